@@ -1,0 +1,33 @@
+//! # consim-core
+//!
+//! The allocation-free, deterministic core of **libconsim**: learning what a driver wants (a
+//! linear reward `w·Φ(τ)`) from a few preference answers, segmenting trajectories, driving
+//! scenarios, and small Bayesian dynamics models — the method of the thesis in
+//! `shared/seeds/` (chapters 4–6).
+//!
+//! Rules this crate keeps (see `DESIGN.md` section 3):
+//! - **No allocation**: neither `std` nor `alloc` is linked. Every buffer has a size fixed at
+//!   compile time or is borrowed from the caller.
+//! - **Bounded work**: every loop is bounded by a configured size or iteration cap.
+//! - **Deterministic**: one scalar type (`f32`), transcendental functions from [`libm`] called
+//!   directly, randomness from seeded xoshiro streams ([`rng`]), fixed summation orders
+//!   ([`math::kernel`]). Same seed and inputs give the same bits on x86-64 and on Cortex-M.
+//! - **Errors, not panics**: fallible functions return [`Result`] with the small [`Error`] enum;
+//!   a failed call leaves its object as it was.
+//!
+//! ```
+//! use consim_core::{math, rng::{Rng, StreamId}};
+//! let mut r = Rng::stream(42, StreamId::PRIOR);
+//! let mut w = [0.0f32; 5];
+//! r.unit_ball(&mut w).unwrap();
+//! assert!(math::kernel::dot(&w, &w) <= 1.0);
+//! ```
+#![cfg_attr(not(test), no_std)]
+#![forbid(unsafe_code)]
+#![deny(missing_docs)]
+
+pub mod error;
+pub mod math;
+pub mod rng;
+
+pub use error::{Error, Result};

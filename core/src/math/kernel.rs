@@ -1,0 +1,156 @@
+//! Deterministic reduction kernels with a fixed summation order.
+//!
+//! Every reduction here accumulates into [`LANES`] explicit partial sums — element `i` goes to
+//! lane `i % LANES` — and combines the lanes in one fixed tree. The order of floating-point
+//! additions therefore depends only on the length, never on the target: LLVM may vectorise the
+//! lanes on x86-64 (no re-association is needed) and Cortex-M runs the same order in scalar
+//! code, so both give the same bits (DESIGN.md section 3, invariant 3).
+
+use crate::{Error, Result};
+
+/// Number of explicit accumulators in every reduction.
+pub const LANES: usize = 8;
+
+#[inline(always)]
+fn combine(acc: [f32; LANES]) -> f32 {
+    ((acc[0] + acc[4]) + (acc[2] + acc[6])) + ((acc[1] + acc[5]) + (acc[3] + acc[7]))
+}
+
+/// Dot product `Σ_i a_i b_i` over the common length of `a` and `b` (the shorter one decides),
+/// in the fixed lane order of this module.
+///
+/// ```
+/// use consim_core::math::kernel::dot;
+/// assert_eq!(dot(&[1.0, 2.0, 3.0], &[4.0, 5.0, 6.0]), 32.0);
+/// ```
+#[inline]
+pub fn dot(a: &[f32], b: &[f32]) -> f32 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f32; LANES];
+    let mut ca = a.chunks_exact(LANES);
+    let mut cb = b.chunks_exact(LANES);
+    for (x, y) in (&mut ca).zip(&mut cb) {
+        for l in 0..LANES {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    for (l, (x, y)) in ca.remainder().iter().zip(cb.remainder()).enumerate() {
+        acc[l] += x * y;
+    }
+    combine(acc)
+}
+
+/// Sum `Σ_i a_i` in the fixed lane order of this module.
+#[inline]
+pub fn sum(a: &[f32]) -> f32 {
+    let mut acc = [0.0f32; LANES];
+    let mut c = a.chunks_exact(LANES);
+    for x in &mut c {
+        for l in 0..LANES {
+            acc[l] += x[l];
+        }
+    }
+    for (l, x) in c.remainder().iter().enumerate() {
+        acc[l] += x;
+    }
+    combine(acc)
+}
+
+/// `y ← a·x + y` over the common length (element-wise, no reduction).
+#[inline]
+pub fn axpy(a: f32, x: &[f32], y: &mut [f32]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
+    }
+}
+
+/// Matrix–vector product `y = A x` for a row-major `rows × cols` matrix `a`.
+///
+/// Each output is a [`dot`] of one row with `x`, so it has the same fixed summation order.
+///
+/// # Errors
+/// [`Error::DimensionMismatch`] unless `a.len() == rows·cols`, `x.len() == cols` and
+/// `y.len() == rows`; `y` is not touched then.
+pub fn matvec(a: &[f32], rows: usize, cols: usize, x: &[f32], y: &mut [f32]) -> Result<()> {
+    if rows.checked_mul(cols) != Some(a.len()) || x.len() != cols || y.len() != rows {
+        return Err(Error::DimensionMismatch);
+    }
+    if cols == 0 {
+        y.iter_mut().for_each(|v| *v = 0.0);
+        return Ok(());
+    }
+    for (yi, row) in y.iter_mut().zip(a.chunks_exact(cols)) {
+        *yi = dot(row, x);
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lane_order_reference(a: &[f32], b: &[f32]) -> f32 {
+        let mut acc = [0.0f32; LANES];
+        for i in 0..a.len().min(b.len()) {
+            acc[i % LANES] += a[i] * b[i];
+        }
+        ((acc[0] + acc[4]) + (acc[2] + acc[6])) + ((acc[1] + acc[5]) + (acc[3] + acc[7]))
+    }
+
+    #[test]
+    fn dot_is_exact_on_integers_and_follows_lane_order() {
+        for n in 0..40usize {
+            let a: Vec<f32> = (0..n).map(|i| i as f32 - 7.0).collect();
+            let b: Vec<f32> = (0..n).map(|i| (i as f32) * 0.5 + 1.0).collect();
+            let exact: f64 = a.iter().zip(&b).map(|(x, y)| *x as f64 * *y as f64).sum();
+            assert_eq!(dot(&a, &b) as f64, exact, "n={n}");
+            let c: Vec<f32> = (0..n).map(|i| 1.0 / (i as f32 + 1.3)).collect();
+            assert_eq!(
+                dot(&c, &b).to_bits(),
+                lane_order_reference(&c, &b).to_bits(),
+                "n={n}"
+            );
+        }
+    }
+
+    #[test]
+    fn dot_uses_shorter_length() {
+        assert_eq!(dot(&[1.0, 2.0, 3.0], &[1.0, 1.0]), 3.0);
+        assert_eq!(dot(&[], &[1.0]), 0.0);
+    }
+
+    #[test]
+    fn sum_matches_dot_with_ones() {
+        let a: Vec<f32> = (0..37).map(|i| 1.0 / (i as f32 + 0.7)).collect();
+        let ones = vec![1.0f32; 37];
+        assert_eq!(sum(&a).to_bits(), dot(&a, &ones).to_bits());
+    }
+
+    #[test]
+    fn matvec_against_naive_and_rejects_bad_shapes() {
+        let a = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+        let x = [1.0, -1.0, 2.0];
+        let mut y = [9.0f32; 2];
+        matvec(&a, 2, 3, &x, &mut y).unwrap();
+        assert_eq!(y, [5.0, 11.0]);
+        let mut y2 = [7.0f32; 2];
+        assert_eq!(matvec(&a, 3, 3, &x, &mut y2), Err(Error::DimensionMismatch));
+        assert_eq!(
+            matvec(&a, 2, 3, &x[..2], &mut y2),
+            Err(Error::DimensionMismatch)
+        );
+        assert_eq!(
+            matvec(&a, usize::MAX, 2, &x, &mut y2),
+            Err(Error::DimensionMismatch)
+        );
+        assert_eq!(y2, [7.0, 7.0]);
+    }
+
+    #[test]
+    fn axpy_adds() {
+        let mut y = [1.0f32, 1.0];
+        axpy(2.0, &[1.0, 3.0], &mut y);
+        assert_eq!(y, [3.0, 7.0]);
+    }
+}
