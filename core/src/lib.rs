@@ -25,6 +25,8 @@
 #![cfg_attr(not(test), no_std)]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
+// Numerical kernels index several arrays with one loop variable; iterator chains read worse.
+#![allow(clippy::needless_range_loop)]
 
 pub mod error;
 pub mod math;
