@@ -30,6 +30,8 @@
 
 pub mod error;
 pub mod math;
+pub mod query;
+pub mod reward;
 pub mod rng;
 
 pub use error::{Error, Result};

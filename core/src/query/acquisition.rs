@@ -1,0 +1,433 @@
+//! Acquisition functions on a candidate query `ψ` (section 5.4 and 5.10).
+//!
+//! With `z_m = β·w_m·ψ`, `p_m = σ(z_m)` (eq. 5.7 for `I = +1`) and `p̄ = Σ_m π_m p_m`:
+//! - **information gain** (default): `I(w; answer) = H(p̄) − Σ_m π_m H(p_m)` in nats
+//!   (`0 ≤ I ≤ ln 2`, `I(0) = 0`); algebraically equal to Bıyık et al.'s
+//!   `Σ_m π_m Σ_a P(a|w_m) ln(P(a|w_m)/P̄(a))` ([`information_gain_kl_form`]);
+//! - **volume removal** (Sadigh et al. 2017, thesis eq. 5.8 and 5.11):
+//!   `min(E[1 − f_ψ(w)], E[1 − f_{−ψ}(w)])` with `f_ψ(w) = min(1, exp(β·w·ψ))`.
+//!   **Why not the logistic `f`**: with `f = σ` the two terms are `P̄(−)` and `P̄(+)`, whose
+//!   minimum is at most ½ and equals ½ exactly at the trivial query `ψ = 0` (two identical
+//!   trajectories, every `w` answers at random) — the global maximum is a useless question,
+//!   and an optimiser drifts to near-identical trajectories. Sadigh's `min(1, e^x)` is not a
+//!   probability, but it gives `VR(0) = 0`. Information gain has neither problem;
+//! - **random**: a uniform score (a uniformly random query over a candidate set);
+//! - **joint information** of a `K`-segment query (all `K` answers, eq. 5.12):
+//!   `I(w; I_1..I_K) = H(P(a)) − Σ_k Σ_m π_m H(p_mk)` with
+//!   `P(a) = Σ_m π_m Π_k P(a_k | w_m)` over the `2^K` answer patterns (`K ≤ 8`), bounded by
+//!   `max_k I_k ≤ joint ≤ min(Σ_k I_k, K ln 2, ln M)`;
+//! - **smart segment query** (section 5.10): ask only `argmax_k I_k` ([`best_segment`]), or a
+//!   greedy set of the most informative segments by joint information ([`greedy_segments`]).
+//!
+//! Queries may be zero (then `I = 0`); they must be finite with norm at most
+//! [`crate::reward::MAX_PSI_NORM`].
+
+use crate::math::kernel::dot;
+use crate::math::special::{binary_entropy, binary_entropy_logit, log_sigmoid, sigmoid};
+use crate::reward::{check_beta, check_psi, check_samples, MAX_DIM};
+use crate::rng::Rng;
+use crate::{Error, Result};
+use libm::{expm1f, logf};
+
+/// Largest number of segments of one joint-information evaluation (`2^8 = 256` answer
+/// patterns).
+pub const MAX_JOINT_SEGMENTS: usize = 8;
+/// Largest number of segment queries passed to [`greedy_segments`] / [`best_segment`] /
+/// [`segment_information`].
+pub const MAX_SEGMENTS: usize = 64;
+
+/// Particles per block of the joint-information enumeration (stack scratch
+/// `2·BLOCK·MAX_JOINT_SEGMENTS + 256` floats ≈ 3 KiB).
+const BLOCK: usize = 32;
+
+/// Which acquisition function scores a query.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Acquisition {
+    /// Information gain `H(p̄) − Σ π_m H(p_m)` (default).
+    InformationGain,
+    /// Sadigh's volume removal with `f = min(1, exp(β w·ψ))`.
+    VolumeRemoval,
+    /// A uniform random score in `[0, 1)`.
+    Random,
+}
+
+impl Acquisition {
+    /// Scores `ψ` (see the module documentation); `rng` is used only by
+    /// [`Acquisition::Random`] (one uniform).
+    ///
+    /// # Errors
+    /// As [`information_gain`].
+    pub fn score(
+        self,
+        samples: &[f32],
+        weights: &[f32],
+        dim: usize,
+        psi: &[f32],
+        beta: f32,
+        rng: &mut Rng,
+    ) -> Result<f32> {
+        let inv = prepare(samples, weights, dim, beta)?;
+        check_psi(psi, dim, true)?;
+        Ok(self.score_unchecked(samples, weights, dim, psi, beta, inv, rng))
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn score_unchecked(
+        self,
+        samples: &[f32],
+        weights: &[f32],
+        dim: usize,
+        psi: &[f32],
+        beta: f32,
+        inv_total: f32,
+        rng: &mut Rng,
+    ) -> f32 {
+        match self {
+            Acquisition::InformationGain => ig(samples, weights, dim, psi, beta, inv_total),
+            Acquisition::VolumeRemoval => vr(samples, weights, dim, psi, beta, inv_total),
+            Acquisition::Random => rng.uniform(),
+        }
+    }
+}
+
+/// Checks the sample set and `β`; returns `1/Σπ`.
+pub(crate) fn prepare(samples: &[f32], weights: &[f32], dim: usize, beta: f32) -> Result<f32> {
+    let (_, total) = check_samples(samples, weights, dim)?;
+    check_beta(beta)?;
+    Ok(1.0 / total)
+}
+
+pub(crate) fn ig(samples: &[f32], weights: &[f32], dim: usize, psi: &[f32], beta: f32, inv: f32) -> f32 {
+    let mut pbar = 0.0f32;
+    let mut cond = 0.0f32;
+    for (w, &p) in samples.chunks_exact(dim).zip(weights) {
+        let z = beta * dot(w, psi);
+        pbar += p * sigmoid(z);
+        cond += p * binary_entropy_logit(z);
+    }
+    (binary_entropy(pbar * inv) - cond * inv).max(0.0)
+}
+
+fn vr(samples: &[f32], weights: &[f32], dim: usize, psi: &[f32], beta: f32, inv: f32) -> f32 {
+    // 1 − min(1, e^{z}) = −expm1(min(z, 0)).
+    let mut plus = 0.0f32;
+    let mut minus = 0.0f32;
+    for (w, &p) in samples.chunks_exact(dim).zip(weights) {
+        let z = beta * dot(w, psi);
+        plus += p * -expm1f(z.min(0.0));
+        minus += p * -expm1f((-z).min(0.0));
+    }
+    (plus * inv).min(minus * inv)
+}
+
+/// Information gain `I(w; answer) = H(p̄) − Σ_m π_m H(p_m)` of the query `ψ` in nats, with
+/// `p_m = σ(β·w_m·ψ)` (sections 5.4 and 5.10; the default acquisition). `0 ≤ I ≤ ln 2`
+/// (negative round-off is clamped to 0) and `I = 0` for `ψ = 0`.
+///
+/// Cost: `M·(dim + 1)` multiply-adds, `M` sigmoids and `M` binary entropies.
+///
+/// # Errors
+/// [`Error::InvalidArgument`] (dimension out of range, empty or negative weights, `β` out of
+/// range, `‖ψ‖ > MAX_PSI_NORM`), [`Error::DimensionMismatch`], [`Error::NonFinite`].
+pub fn information_gain(samples: &[f32], weights: &[f32], dim: usize, psi: &[f32], beta: f32) -> Result<f32> {
+    let inv = prepare(samples, weights, dim, beta)?;
+    check_psi(psi, dim, true)?;
+    Ok(ig(samples, weights, dim, psi, beta, inv))
+}
+
+/// The information gain in Bıyık et al.'s (2019) form,
+/// `Σ_m π_m Σ_{a=±1} P(a|w_m) ln(P(a|w_m) / P̄(a))` with `P̄(a) = Σ_m π_m P(a|w_m)`: the same
+/// quantity as [`information_gain`] by another route (a cross-check; twice the cost).
+///
+/// # Errors
+/// As [`information_gain`].
+pub fn information_gain_kl_form(
+    samples: &[f32],
+    weights: &[f32],
+    dim: usize,
+    psi: &[f32],
+    beta: f32,
+) -> Result<f32> {
+    let inv = prepare(samples, weights, dim, beta)?;
+    check_psi(psi, dim, true)?;
+    let (mut pp, mut pm) = (0.0f32, 0.0f32);
+    for (w, &p) in samples.chunks_exact(dim).zip(weights) {
+        let z = beta * dot(w, psi);
+        pp += p * sigmoid(z);
+        pm += p * sigmoid(-z);
+    }
+    let (lp, lm) = (logf(pp * inv), logf(pm * inv));
+    let mut s = 0.0f32;
+    for (w, &p) in samples.chunks_exact(dim).zip(weights) {
+        let z = beta * dot(w, psi);
+        let (a, b) = (log_sigmoid(z), log_sigmoid(-z));
+        let mut t = 0.0f32;
+        if pp > 0.0 {
+            t += sigmoid(z) * (a - lp);
+        }
+        if pm > 0.0 {
+            t += sigmoid(-z) * (b - lm);
+        }
+        s += p * t;
+    }
+    Ok((s * inv).max(0.0))
+}
+
+/// Information gain and its gradient with respect to `ψ` (for query synthesis by
+/// trajectory optimisation, section 5.4 eq. 5.10):
+/// `∂I/∂ψ = β Σ_m π_m (z_m − logit p̄) σ(z_m) σ(−z_m) w_m` (using `H'(p) = −logit p`),
+/// written to `grad` (`dim` floats). Returns `I` (as [`information_gain`], unclamped
+/// round-off aside).
+///
+/// # Errors
+/// As [`information_gain`]; [`Error::DimensionMismatch`] unless `grad.len() == dim`. `grad`
+/// is written only on success.
+pub fn information_gain_gradient(
+    samples: &[f32],
+    weights: &[f32],
+    dim: usize,
+    psi: &[f32],
+    beta: f32,
+    grad: &mut [f32],
+) -> Result<f32> {
+    let inv = prepare(samples, weights, dim, beta)?;
+    check_psi(psi, dim, true)?;
+    if grad.len() != dim {
+        return Err(Error::DimensionMismatch);
+    }
+    let (mut pp, mut pm) = (0.0f32, 0.0f32);
+    for (w, &p) in samples.chunks_exact(dim).zip(weights) {
+        let z = beta * dot(w, psi);
+        pp += p * sigmoid(z);
+        pm += p * sigmoid(-z);
+    }
+    let logit = if pp > 0.0 && pm > 0.0 { logf(pp) - logf(pm) } else { 0.0 };
+    let mut g = [0.0f32; MAX_DIM];
+    for (w, &p) in samples.chunks_exact(dim).zip(weights) {
+        let z = beta * dot(w, psi);
+        let c = p * (z - logit) * sigmoid(z) * sigmoid(-z);
+        for (gj, &wj) in g.iter_mut().zip(w) {
+            *gj += c * wj;
+        }
+    }
+    for (o, &gj) in grad.iter_mut().zip(&g) {
+        *o = beta * gj * inv;
+    }
+    Ok(ig(samples, weights, dim, psi, beta, inv))
+}
+
+/// Sadigh's volume removal `min(E[1 − f_ψ(w)], E[1 − f_{−ψ}(w)])` with
+/// `f_ψ(w) = min(1, exp(β·w·ψ))` (thesis eq. 5.8, 5.11; `0 ≤ VR < 1`, `VR(0) = 0`). See the
+/// module documentation for why the logistic `f` must not be used here.
+///
+/// # Errors
+/// As [`information_gain`].
+pub fn volume_removal(samples: &[f32], weights: &[f32], dim: usize, psi: &[f32], beta: f32) -> Result<f32> {
+    let inv = prepare(samples, weights, dim, beta)?;
+    check_psi(psi, dim, true)?;
+    Ok(vr(samples, weights, dim, psi, beta, inv))
+}
+
+fn check_segments(psis: &[f32], dim: usize, max: usize) -> Result<usize> {
+    if psis.is_empty() || psis.len() % dim != 0 {
+        return Err(Error::DimensionMismatch);
+    }
+    let k = psis.len() / dim;
+    if k > max {
+        return Err(Error::CapacityExceeded);
+    }
+    for psi in psis.chunks_exact(dim) {
+        check_psi(psi, dim, true)?;
+    }
+    Ok(k)
+}
+
+/// Per-segment information gains `I_k` of `K = out.len()` segment queries `ψ_k` (row-major in
+/// `psis`; section 5.10), written to `out`.
+///
+/// # Errors
+/// As [`information_gain`]; [`Error::DimensionMismatch`] unless `psis.len() == K·dim` with
+/// `K ≥ 1`; [`Error::CapacityExceeded`] if `K > MAX_SEGMENTS`. `out` is written only on
+/// success.
+pub fn segment_information(
+    samples: &[f32],
+    weights: &[f32],
+    dim: usize,
+    psis: &[f32],
+    beta: f32,
+    out: &mut [f32],
+) -> Result<()> {
+    let inv = prepare(samples, weights, dim, beta)?;
+    let k = check_segments(psis, dim, MAX_SEGMENTS)?;
+    if out.len() != k {
+        return Err(Error::DimensionMismatch);
+    }
+    for (o, psi) in out.iter_mut().zip(psis.chunks_exact(dim)) {
+        *o = ig(samples, weights, dim, psi, beta, inv);
+    }
+    Ok(())
+}
+
+/// The "smart segment query" of section 5.10: the segment `k* = argmax_k I_k` (first index
+/// on ties) and its information gain.
+///
+/// # Errors
+/// As [`segment_information`].
+pub fn best_segment(samples: &[f32], weights: &[f32], dim: usize, psis: &[f32], beta: f32) -> Result<(usize, f32)> {
+    let inv = prepare(samples, weights, dim, beta)?;
+    check_segments(psis, dim, MAX_SEGMENTS)?;
+    let mut best = (0usize, f32::NEG_INFINITY);
+    for (k, psi) in psis.chunks_exact(dim).enumerate() {
+        let v = ig(samples, weights, dim, psi, beta, inv);
+        if v > best.1 {
+            best = (k, v);
+        }
+    }
+    Ok(best)
+}
+
+/// Joint information of the segments `subset` of the segment queries in `psis` (all
+/// answered; eq. 5.12): `H(P(a)) − Σ_k Σ_m π_m H(p_mk)` over the `2^{|subset|}` answer
+/// patterns.
+fn joint_unchecked(
+    samples: &[f32],
+    weights: &[f32],
+    dim: usize,
+    psis: &[f32],
+    subset: &[usize],
+    beta: f32,
+    inv: f32,
+) -> f32 {
+    let k = subset.len();
+    let patterns = 1usize << k;
+    let mut pa = [0.0f32; 1 << MAX_JOINT_SEGMENTS];
+    let mut cond = 0.0f32;
+    let mut sp = [[0.0f32; MAX_JOINT_SEGMENTS]; BLOCK];
+    let mut sn = [[0.0f32; MAX_JOINT_SEGMENTS]; BLOCK];
+    for (wb, pb) in samples.chunks(BLOCK * dim).zip(weights.chunks(BLOCK)) {
+        for (b, (w, &p)) in wb.chunks_exact(dim).zip(pb).enumerate() {
+            for (j, &s) in subset.iter().enumerate() {
+                let psi = psis.get(s * dim..(s + 1) * dim).unwrap_or(&[]);
+                let z = beta * dot(w, psi);
+                sp[b][j] = sigmoid(z);
+                sn[b][j] = sigmoid(-z);
+                cond += p * binary_entropy_logit(z);
+            }
+        }
+        for (a, acc_out) in pa.iter_mut().enumerate().take(patterns) {
+            let mut acc = 0.0f32;
+            for (b, &p) in pb.iter().enumerate() {
+                let mut prod = p;
+                for j in 0..k {
+                    prod *= if (a >> j) & 1 == 1 { sp[b][j] } else { sn[b][j] };
+                }
+                acc += prod;
+            }
+            *acc_out += acc;
+        }
+    }
+    let mut h = 0.0f32;
+    for &p in pa.iter().take(patterns) {
+        let q = p * inv;
+        if q > 0.0 {
+            h -= q * logf(q);
+        }
+    }
+    (h - cond * inv).max(0.0)
+}
+
+/// Joint information `I(w; I_1..I_K)` of all `K = psis.len()/dim ≤ 8` segment answers of a
+/// segmented query (eq. 5.12), in nats, by exact enumeration of the `2^K` answer patterns.
+/// Satisfies `max_k I_k ≤ joint ≤ min(Σ_k I_k, K ln 2, ln M)` up to round-off.
+///
+/// Cost: `M·K·(dim + 1)` multiply-adds, `3·M·K` transcendental functions and `M·K·2^K`
+/// multiplications. Stack: about 3 KiB.
+///
+/// # Errors
+/// As [`segment_information`], with [`Error::CapacityExceeded`] for `K > MAX_JOINT_SEGMENTS`.
+pub fn joint_information(samples: &[f32], weights: &[f32], dim: usize, psis: &[f32], beta: f32) -> Result<f32> {
+    let inv = prepare(samples, weights, dim, beta)?;
+    let k = check_segments(psis, dim, MAX_JOINT_SEGMENTS)?;
+    let all = [0usize, 1, 2, 3, 4, 5, 6, 7];
+    Ok(joint_unchecked(samples, weights, dim, psis, &all[..k], beta, inv))
+}
+
+/// Joint information of the answers to the segments listed in `subset` (distinct indices
+/// into the `K = psis.len()/dim ≤ MAX_SEGMENTS` segment queries; `1 ≤ |subset| ≤ 8`).
+///
+/// # Errors
+/// As [`joint_information`]; [`Error::InvalidArgument`] for an empty subset, an index out of
+/// range or a repeated index.
+pub fn joint_information_of(
+    samples: &[f32],
+    weights: &[f32],
+    dim: usize,
+    psis: &[f32],
+    subset: &[usize],
+    beta: f32,
+) -> Result<f32> {
+    let inv = prepare(samples, weights, dim, beta)?;
+    let k = check_segments(psis, dim, MAX_SEGMENTS)?;
+    if subset.is_empty() || subset.len() > MAX_JOINT_SEGMENTS {
+        return Err(if subset.is_empty() {
+            Error::InvalidArgument
+        } else {
+            Error::CapacityExceeded
+        });
+    }
+    for (i, &s) in subset.iter().enumerate() {
+        if s >= k || subset[..i].contains(&s) {
+            return Err(Error::InvalidArgument);
+        }
+    }
+    Ok(joint_unchecked(samples, weights, dim, psis, subset, beta, inv))
+}
+
+/// Greedy choice of `r = chosen.len()` segments (`1 ≤ r ≤ min(K, 8)`) to ask about: at each
+/// step adds the segment that maximises the joint information of the chosen set (first index
+/// on ties). Joint information is monotone submodular in the set, so this is within
+/// `1 − 1/e` of the best `r`-set. The chosen indices are written in the order picked; returns
+/// the joint information of the whole chosen set. With `r = 1` this is [`best_segment`].
+///
+/// Cost: at most `Σ_{s=1..r} (K − s + 1)` joint evaluations of `s` segments.
+///
+/// # Errors
+/// As [`joint_information_of`]; [`Error::InvalidArgument`] if `r = 0` or `r > K`. `chosen`
+/// is written only on success.
+pub fn greedy_segments(
+    samples: &[f32],
+    weights: &[f32],
+    dim: usize,
+    psis: &[f32],
+    beta: f32,
+    chosen: &mut [usize],
+) -> Result<f32> {
+    let inv = prepare(samples, weights, dim, beta)?;
+    let k = check_segments(psis, dim, MAX_SEGMENTS)?;
+    let r = chosen.len();
+    if r == 0 || r > k {
+        return Err(Error::InvalidArgument);
+    }
+    if r > MAX_JOINT_SEGMENTS {
+        return Err(Error::CapacityExceeded);
+    }
+    let mut set = [0usize; MAX_JOINT_SEGMENTS];
+    let mut value = 0.0f32;
+    for s in 0..r {
+        let mut best = (usize::MAX, f32::NEG_INFINITY);
+        for cand in 0..k {
+            if set[..s].contains(&cand) {
+                continue;
+            }
+            set[s] = cand;
+            let v = joint_unchecked(samples, weights, dim, psis, &set[..=s], beta, inv);
+            if v > best.1 {
+                best = (cand, v);
+            }
+        }
+        set[s] = best.0;
+        value = best.1;
+    }
+    chosen.copy_from_slice(&set[..r]);
+    Ok(value)
+}

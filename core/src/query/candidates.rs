@@ -1,0 +1,101 @@
+//! Query choice over a fixed candidate set (section 5.4 over a discrete feasible set instead
+//! of trajectory optimisation; APReL's `exhaustive_search`): given the feature vectors
+//! `Φ_1..Φ_N` of `N` candidate trajectories, find the pair `(i, j)`, `i < j`, whose query
+//! `ψ = Φ_i − Φ_j` maximises the acquisition — exactly, over all `N(N−1)/2` pairs.
+
+use super::acquisition::{prepare, Acquisition};
+use crate::reward::{MAX_DIM, MAX_PSI_NORM};
+use crate::rng::Rng;
+use crate::{Error, Result};
+
+/// Largest number of candidates `N` (bounds the cost to `N(N−1)/2` pair evaluations).
+pub const MAX_CANDIDATES: usize = 1024;
+
+/// The chosen pair: ask "τ_first or τ_second?" with `ψ = Φ_first − Φ_second` (an answer
+/// `PreferA` means τ_first is preferred).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PairChoice {
+    /// Index of τ_A (the smaller index).
+    pub first: usize,
+    /// Index of τ_B.
+    pub second: usize,
+    /// Acquisition value of the pair (nats for information gain).
+    pub score: f32,
+}
+
+/// The best pair of the `N = features.len()/dim` candidates (`features` row-major `N × dim`,
+/// `2 ≤ N ≤ MAX_CANDIDATES`) under `acquisition`, by exhaustive search over all pairs in
+/// lexicographic order (first maximum wins, so the result is deterministic). With
+/// [`Acquisition::Random`] each pair gets one uniform from `rng` (a uniformly random pair);
+/// other acquisitions do not touch `rng`.
+///
+/// Cost: `N(N−1)/2` evaluations of `M·(dim + 1)` multiply-adds and `2M` transcendental
+/// functions each (information gain); for `N = 40`, `M = 100`, `d = 5` that is 780 pairs.
+///
+/// # Errors
+/// As [`super::information_gain`] for the samples; [`Error::DimensionMismatch`] unless
+/// `features.len()` is a positive multiple of `dim`; [`Error::InvalidArgument`] if `N < 2` or
+/// a feature vector has norm above `MAX_PSI_NORM/2`; [`Error::CapacityExceeded`] if
+/// `N > MAX_CANDIDATES`; [`Error::NonFinite`] for NaN/±∞ features. `rng` is untouched on error.
+pub fn best_pair(
+    samples: &[f32],
+    weights: &[f32],
+    dim: usize,
+    features: &[f32],
+    beta: f32,
+    acquisition: Acquisition,
+    rng: &mut Rng,
+) -> Result<PairChoice> {
+    let inv = prepare(samples, weights, dim, beta)?;
+    if features.is_empty() || features.len() % dim != 0 {
+        return Err(Error::DimensionMismatch);
+    }
+    let n = features.len() / dim;
+    if n < 2 {
+        return Err(Error::InvalidArgument);
+    }
+    if n > MAX_CANDIDATES {
+        return Err(Error::CapacityExceeded);
+    }
+    crate::error::ensure_finite(features)?;
+    let half = 0.5 * MAX_PSI_NORM;
+    for phi in features.chunks_exact(dim) {
+        let mut n2 = 0.0f32;
+        for &v in phi {
+            let s = v / half;
+            n2 += s * s;
+        }
+        if !(n2 <= 1.0) {
+            return Err(Error::InvalidArgument);
+        }
+    }
+    let mut best = PairChoice {
+        first: 0,
+        second: 1,
+        score: f32::NEG_INFINITY,
+    };
+    let mut psi = [0.0f32; MAX_DIM];
+    let psi = &mut psi[..dim];
+    for i in 0..n {
+        let fi = &features[i * dim..(i + 1) * dim];
+        for j in (i + 1)..n {
+            let fj = &features[j * dim..(j + 1) * dim];
+            for ((p, &a), &b) in psi.iter_mut().zip(fi).zip(fj) {
+                *p = a - b;
+            }
+            let v = acquisition.score_unchecked(samples, weights, dim, psi, beta, inv, rng);
+            if v > best.score {
+                best = PairChoice {
+                    first: i,
+                    second: j,
+                    score: v,
+                };
+            }
+        }
+    }
+    // A NaN-free score is guaranteed by the checks; keep a defined pair regardless.
+    if !best.score.is_finite() {
+        best.score = 0.0;
+    }
+    Ok(best)
+}

@@ -1,0 +1,663 @@
+//! The posterior over reward weights `w` (thesis section 5.3, eq. 5.4–5.7; multiple evidence
+//! eq. 5.12), kept as `M` weighted samples in caller memory.
+//!
+//! Prior: uniform in the unit ball `‖w‖ ≤ 1` (section 5.3). Likelihood: `σ(I·β·w·ψ)` (eq. 5.7)
+//! or the weak "about equal" model when `δ > 0` ([`super::likelihood`]).
+//!
+//! Two samplers ([`Sampler`]):
+//! - [`Sampler::Particles`] (default): the `M` particles are reweighted by the likelihood of
+//!   each answer, `ln π_m += Σ_k ln P(I_k | w_m)`. When the effective sample size
+//!   `1/Σπ²` falls below `M/2` they are resampled (systematic resampling, in place) and then
+//!   rejuvenated by a fixed number of Metropolis steps over all stored evidence, with a
+//!   proposal `scale·L z` where `L Lᵀ` is the weighted particle covariance (plus a floor of
+//!   `10⁻⁴·I`) computed before resampling.
+//! - [`Sampler::Metropolis`] (the thesis' baseline, for A/B comparison): after every answer,
+//!   one Metropolis chain (isotropic step, burn-in, thinning) is re-run over all evidence from
+//!   the current posterior mean; its `M` thinned states become equally weighted samples.
+//!
+//! **Cost of one update** (`K` answers, `n` stored items after the update, `d` dimension,
+//! `R` rejuvenation steps) — bounded by the configuration:
+//! - particles: `K·M·(d+1)` multiply-adds and `K·M` log-sigmoids for the reweighting, plus,
+//!   when resampling is triggered, `M·d²` for the covariance, `O(M·d)` for resampling and
+//!   `R·M` Metropolis steps of `d² + n·(d+1)` multiply-adds and `n` log-sigmoids each;
+//! - Metropolis: `(burn_in + M·thinning)` steps of `d² + n·(d+1)` multiply-adds and `n`
+//!   log-sigmoids each.
+//!
+//! **Determinism**: one seed gives independent streams for the prior, the Metropolis
+//! proposals, the resampling offsets and random queries; every step draws a fixed number of
+//! numbers; all sums run in sample order. Same seed and answers ⇒ same bits.
+//!
+//! **Failure atomicity**: every check (dimensions, finite, non-zero and bounded ψ, allowed
+//! answers, capacity) runs before anything is written; a failed call leaves the state and the
+//! arena bit-identical.
+//!
+//! ```
+//! use consim_core::reward::{Answer, Posterior, PosteriorConfig};
+//! let cfg = PosteriorConfig::particles(2, 256, 16);
+//! let mut arena = [0.0f32; 2048];
+//! assert!(cfg.floats_needed() <= arena.len());
+//! let mut post = Posterior::new(cfg, &mut arena, 7).unwrap();
+//! post.update(&[1.0, 0.0], Answer::PreferA).unwrap();
+//! let mut mean = [0.0f32; 2];
+//! post.mean(&mut mean).unwrap();
+//! assert!(mean[0] > 0.1);
+//! ```
+
+use super::evidence::{evidence_floats, Answer, EvidenceStore, EvidenceView};
+use super::mcmc::{metropolis_step, run_chain, ChainConfig, Proposal};
+use super::metrics;
+use super::{check_beta, check_psi, MAX_DELTA, MAX_DIM, MAX_EVIDENCE, MAX_SAMPLES};
+use crate::math::kernel::dot;
+use crate::math::linalg::cholesky_jittered;
+use crate::rng::{Rng, StreamId};
+use crate::{Error, Result};
+use libm::{ceilf, expf, sqrtf};
+
+/// Largest number of rejuvenation steps per particle and update.
+pub const MAX_REJUVENATION_STEPS: u32 = 10_000;
+/// Largest burn-in of the baseline chain.
+pub const MAX_BURN_IN: u32 = 1_000_000;
+/// Largest thinning of the baseline chain.
+pub const MAX_THINNING: u32 = 10_000;
+/// Isotropic floor added to the particle covariance of the rejuvenation proposal (units of
+/// `w²`): keeps the kernel able to move in every direction after a collapse.
+pub const PROPOSAL_FLOOR: f32 = 1.0e-4;
+
+/// Which sampler keeps the posterior.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Sampler {
+    /// Weighted particles with resample-move (default; bounded, incremental).
+    Particles,
+    /// The thesis' Metropolis chain re-run over all evidence after each answer (baseline).
+    Metropolis,
+}
+
+/// Configuration of a [`Posterior`]: sizes (which fix the footprint) and hyper-parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PosteriorConfig {
+    /// Feature dimension `d` (length of `w`), `1..=MAX_DIM`.
+    pub dim: usize,
+    /// Number of samples `M`, `2..=MAX_SAMPLES`.
+    pub samples: usize,
+    /// Maximum number of stored answers (a `K`-segment answer uses `K`), `1..=MAX_EVIDENCE`.
+    pub evidence_capacity: usize,
+    /// Rationality `β` of eq. 5.7 (thesis: 1), `0 < β ≤ MAX_BETA`.
+    pub beta: f32,
+    /// Weak-preference margin `δ ≥ 0`; 0 = strict answers only (thesis default). With
+    /// `δ > 0` every answer uses the weak model and "about equal" is allowed.
+    pub delta: f32,
+    /// Sampler.
+    pub sampler: Sampler,
+    /// Proposal standard deviation of the baseline chain (units of `w`; Bıyık et al.: 0.1),
+    /// `0 < step ≤ 2`. Also the particle proposal if the covariance cannot be factored.
+    pub step: f32,
+    /// Metropolis steps per particle after each resampling (particles), `≤ 10 000`.
+    pub rejuvenation_steps: u32,
+    /// Multiplier of the particle-covariance proposal (default `2.38/√d`), `0 < s ≤ 10`.
+    pub rejuvenation_scale: f32,
+    /// Burn-in steps of the baseline chain, `≤ 10⁶`.
+    pub burn_in: u32,
+    /// Thinning of the baseline chain, `1..=10 000`.
+    pub thinning: u32,
+}
+
+impl PosteriorConfig {
+    /// The default particle posterior: `β = 1`, strict answers, 10 rejuvenation steps with
+    /// scale `2.38/√d`; chain settings as Bıyık et al. (step 0.1, burn-in 1000, thinning 50)
+    /// for a later switch to the baseline.
+    pub fn particles(dim: usize, samples: usize, evidence_capacity: usize) -> Self {
+        PosteriorConfig {
+            dim,
+            samples,
+            evidence_capacity,
+            beta: 1.0,
+            delta: 0.0,
+            sampler: Sampler::Particles,
+            step: 0.1,
+            rejuvenation_steps: 10,
+            rejuvenation_scale: 2.38 / sqrtf(dim.max(1) as f32),
+            burn_in: 1000,
+            thinning: 50,
+        }
+    }
+
+    /// The thesis' baseline: Metropolis re-run over all evidence, step 0.1, burn-in 1000,
+    /// thinning 50 (Bıyık et al. 2019 defaults).
+    pub fn metropolis(dim: usize, samples: usize, evidence_capacity: usize) -> Self {
+        PosteriorConfig {
+            sampler: Sampler::Metropolis,
+            ..PosteriorConfig::particles(dim, samples, evidence_capacity)
+        }
+    }
+
+    /// Checks every range documented on the fields.
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] for any value out of range (NaN included);
+    /// [`Error::CapacityExceeded`] if the footprint overflows `usize`.
+    pub fn validate(&self) -> Result<()> {
+        let ok = (1..=MAX_DIM).contains(&self.dim)
+            && (2..=MAX_SAMPLES).contains(&self.samples)
+            && (1..=MAX_EVIDENCE).contains(&self.evidence_capacity)
+            && self.delta >= 0.0
+            && self.delta <= MAX_DELTA
+            && self.step > 0.0
+            && self.step <= 2.0
+            && self.rejuvenation_steps <= MAX_REJUVENATION_STEPS
+            && self.rejuvenation_scale > 0.0
+            && self.rejuvenation_scale <= 10.0
+            && self.burn_in <= MAX_BURN_IN
+            && (1..=MAX_THINNING).contains(&self.thinning);
+        if !ok {
+            return Err(Error::InvalidArgument);
+        }
+        check_beta(self.beta)?;
+        if Self::floats_for(self.dim, self.samples, self.evidence_capacity).is_none() {
+            return Err(Error::CapacityExceeded);
+        }
+        Ok(())
+    }
+
+    /// Floats of arena for sizes `(dim, samples, evidence_capacity)`:
+    /// `M·(d + 3) + C·(d + 1) + 2·d²` (samples, log-likelihoods, log-weights, weights;
+    /// evidence; covariance and its factor). `None` on overflow.
+    pub const fn floats_for(dim: usize, samples: usize, evidence_capacity: usize) -> Option<usize> {
+        let per_sample = match dim.checked_add(3) {
+            Some(v) => v,
+            None => return None,
+        };
+        let a = match samples.checked_mul(per_sample) {
+            Some(v) => v,
+            None => return None,
+        };
+        let b = match evidence_floats(dim, evidence_capacity) {
+            Some(v) => v,
+            None => return None,
+        };
+        let c = match dim.checked_mul(dim) {
+            Some(v) => match v.checked_mul(2) {
+                Some(v) => v,
+                None => return None,
+            },
+            None => return None,
+        };
+        match a.checked_add(b) {
+            Some(ab) => ab.checked_add(c),
+            None => None,
+        }
+    }
+
+    /// Floats of arena this configuration needs ([`PosteriorConfig::floats_for`]); 0 if it
+    /// overflows (such a configuration fails [`PosteriorConfig::validate`]).
+    pub const fn floats_needed(&self) -> usize {
+        match Self::floats_for(self.dim, self.samples, self.evidence_capacity) {
+            Some(v) => v,
+            None => 0,
+        }
+    }
+
+    /// Bytes of arena this configuration needs (`4·floats_needed`).
+    pub const fn bytes_needed(&self) -> usize {
+        self.floats_needed().saturating_mul(4)
+    }
+
+    fn weak(&self) -> bool {
+        self.delta > 0.0
+    }
+
+    fn chain(&self) -> ChainConfig {
+        ChainConfig {
+            step: self.step,
+            burn_in: self.burn_in,
+            thinning: self.thinning,
+        }
+    }
+}
+
+/// The small scalar state of a [`Posterior`] (configuration, counters, random streams):
+/// everything except the arena. `Clone`, so the C layer keeps it in its handle slot and
+/// re-attaches the arena on every call ([`Posterior::attach`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PosteriorState {
+    cfg: PosteriorConfig,
+    evidence_len: usize,
+    answers: u32,
+    resamples: u32,
+    acceptance: f32,
+    mcmc: Rng,
+    resample: Rng,
+    query: Rng,
+}
+
+impl PosteriorState {
+    /// The configuration.
+    pub fn config(&self) -> &PosteriorConfig {
+        &self.cfg
+    }
+
+    /// Number of stored evidence items.
+    pub fn evidence_len(&self) -> usize {
+        self.evidence_len
+    }
+
+    /// Number of successful updates (a `K`-answer update counts once).
+    pub fn updates(&self) -> u32 {
+        self.answers
+    }
+
+    /// Number of resampling events so far (particles).
+    pub fn resamples(&self) -> u32 {
+        self.resamples
+    }
+
+    /// Acceptance rate of the last Metropolis run (rejuvenation or chain), 0 before any.
+    pub fn acceptance(&self) -> f32 {
+        self.acceptance
+    }
+}
+
+struct Parts<'b> {
+    samples: &'b mut [f32],
+    loglik: &'b mut [f32],
+    logw: &'b mut [f32],
+    weights: &'b mut [f32],
+    psi: &'b mut [f32],
+    codes: &'b mut [f32],
+    cov: &'b mut [f32],
+    chol: &'b mut [f32],
+}
+
+fn take<'b>(rest: &mut &'b mut [f32], n: usize) -> Result<&'b mut [f32]> {
+    let r = core::mem::take(rest);
+    let (a, b) = r.split_at_mut_checked(n).ok_or(Error::BufferTooSmall)?;
+    *rest = b;
+    Ok(a)
+}
+
+fn split<'b>(cfg: &PosteriorConfig, arena: &'b mut [f32]) -> Result<Parts<'b>> {
+    let (d, m, c) = (cfg.dim, cfg.samples, cfg.evidence_capacity);
+    let mut rest = arena;
+    Ok(Parts {
+        samples: take(&mut rest, m * d)?,
+        loglik: take(&mut rest, m)?,
+        logw: take(&mut rest, m)?,
+        weights: take(&mut rest, m)?,
+        psi: take(&mut rest, c * d)?,
+        codes: take(&mut rest, c)?,
+        cov: take(&mut rest, d * d)?,
+        chol: take(&mut rest, d * d)?,
+    })
+}
+
+/// Normalises log-weights (max becomes 0) and writes normalised weights; returns the ESS.
+fn normalise(logw: &mut [f32], weights: &mut [f32]) -> f32 {
+    let mut mx = f32::NEG_INFINITY;
+    for &l in logw.iter() {
+        if l > mx {
+            mx = l;
+        }
+    }
+    let mut s = 0.0f32;
+    for (l, p) in logw.iter_mut().zip(weights.iter_mut()) {
+        *l -= mx;
+        *p = expf(*l);
+        s += *p;
+    }
+    let inv = 1.0 / s;
+    let mut s2 = 0.0f32;
+    for p in weights.iter_mut() {
+        *p *= inv;
+        s2 += *p * *p;
+    }
+    1.0 / s2
+}
+
+/// Systematic resampling in place: particle `i` gets `N_i − N_{i−1}` copies with
+/// `N_i = ⌈M·C_i − u₀⌉` (`C_i` the cumulative weight, `u₀ ~ U[0,1)`). Particles with at least
+/// one copy keep their slot; empty slots are filled from particles with several copies. The
+/// weight buffer is used for the counts and left at `1/M`. Cost `O(M·d)`, no scratch.
+fn systematic_resample(
+    samples: &mut [f32],
+    loglik: &mut [f32],
+    weights: &mut [f32],
+    dim: usize,
+    rng: &mut Rng,
+) {
+    let m = weights.len();
+    let mf = m as f32;
+    let u0 = rng.uniform();
+    let mut cum = 0.0f32;
+    let mut prev = 0.0f32;
+    for (i, p) in weights.iter_mut().enumerate() {
+        cum += *p;
+        let n = if i + 1 == m {
+            mf
+        } else {
+            ceilf(mf * cum - u0).clamp(prev, mf)
+        };
+        *p = n - prev;
+        prev = n;
+    }
+    let mut donor = 0usize;
+    for i in 0..m {
+        if weights[i] != 0.0 {
+            continue;
+        }
+        while donor < m && weights[donor] < 2.0 {
+            donor += 1;
+        }
+        if donor >= m {
+            break;
+        }
+        samples.copy_within(donor * dim..(donor + 1) * dim, i * dim);
+        loglik[i] = loglik[donor];
+        weights[donor] -= 1.0;
+        weights[i] = 1.0;
+    }
+    let inv = 1.0 / mf;
+    weights.iter_mut().for_each(|p| *p = inv);
+}
+
+/// A posterior over reward weights in caller memory (see the module documentation).
+#[derive(Debug)]
+pub struct Posterior<'a> {
+    st: PosteriorState,
+    arena: &'a mut [f32],
+}
+
+impl<'a> Posterior<'a> {
+    /// A new posterior over `arena` (at least [`PosteriorConfig::floats_needed`] floats):
+    /// `M` samples drawn uniformly from the unit ball (prior, section 5.3) with equal weights,
+    /// empty evidence. `seed` determines every random stream.
+    ///
+    /// # Errors
+    /// As [`PosteriorConfig::validate`]; [`Error::BufferTooSmall`] if the arena is too short.
+    /// The arena is not touched on error.
+    pub fn new(cfg: PosteriorConfig, arena: &'a mut [f32], seed: u64) -> Result<Self> {
+        cfg.validate()?;
+        if arena.len() < cfg.floats_needed() {
+            return Err(Error::BufferTooSmall);
+        }
+        let st = PosteriorState {
+            cfg,
+            evidence_len: 0,
+            answers: 0,
+            resamples: 0,
+            acceptance: 0.0,
+            mcmc: Rng::stream(seed, StreamId::MCMC),
+            resample: Rng::stream(seed, StreamId::RESAMPLE),
+            query: Rng::stream(seed, StreamId::QUERY),
+        };
+        let mut prior = Rng::stream(seed, StreamId::PRIOR);
+        let p = split(&cfg, arena)?;
+        for w in p.samples.chunks_exact_mut(cfg.dim) {
+            prior.unit_ball(w)?;
+        }
+        p.loglik.iter_mut().for_each(|v| *v = 0.0);
+        p.logw.iter_mut().for_each(|v| *v = 0.0);
+        let inv = 1.0 / cfg.samples as f32;
+        p.weights.iter_mut().for_each(|v| *v = inv);
+        p.psi.iter_mut().for_each(|v| *v = 0.0);
+        p.codes.iter_mut().for_each(|v| *v = 0.0);
+        p.cov.iter_mut().for_each(|v| *v = 0.0);
+        p.chol.iter_mut().for_each(|v| *v = 0.0);
+        Ok(Posterior { st, arena })
+    }
+
+    /// Re-attaches an arena to a saved state (no re-initialisation): the arena must be the
+    /// one the state was created with (or a bit-copy of it).
+    ///
+    /// # Errors
+    /// As [`PosteriorConfig::validate`]; [`Error::BufferTooSmall`] if the arena is too short;
+    /// [`Error::CapacityExceeded`] if the state's evidence count exceeds the capacity.
+    pub fn attach(state: PosteriorState, arena: &'a mut [f32]) -> Result<Self> {
+        state.cfg.validate()?;
+        if arena.len() < state.cfg.floats_needed() {
+            return Err(Error::BufferTooSmall);
+        }
+        if state.evidence_len > state.cfg.evidence_capacity {
+            return Err(Error::CapacityExceeded);
+        }
+        Ok(Posterior { st: state, arena })
+    }
+
+    /// The scalar state (to save, or to keep in a C handle slot).
+    pub fn state(&self) -> &PosteriorState {
+        &self.st
+    }
+
+    /// Gives back the scalar state, releasing the arena borrow.
+    pub fn into_state(self) -> PosteriorState {
+        self.st
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &PosteriorConfig {
+        &self.st.cfg
+    }
+
+    fn region(&self, start: usize, len: usize) -> &[f32] {
+        self.arena.get(start..start + len).unwrap_or(&[])
+    }
+
+    /// The samples `w_m`, row-major `M × d`.
+    pub fn samples(&self) -> &[f32] {
+        let c = &self.st.cfg;
+        self.region(0, c.samples * c.dim)
+    }
+
+    /// The log-likelihood `ln P(D | w_m)` of all stored evidence at each sample.
+    pub fn log_likelihoods(&self) -> &[f32] {
+        let c = &self.st.cfg;
+        self.region(c.samples * c.dim, c.samples)
+    }
+
+    /// The normalised weights `π_m` (sum 1; all `1/M` after resampling or a chain run).
+    pub fn weights(&self) -> &[f32] {
+        let c = &self.st.cfg;
+        self.region(c.samples * (c.dim + 2), c.samples)
+    }
+
+    /// The stored evidence (read-only).
+    pub fn evidence(&self) -> EvidenceView<'_> {
+        let c = &self.st.cfg;
+        let base = c.samples * (c.dim + 3);
+        let n = self.st.evidence_len;
+        let psis = self.region(base, n * c.dim);
+        let codes = self.region(base + c.evidence_capacity * c.dim, n);
+        // Lengths are consistent by construction; fall back to an empty view otherwise.
+        EvidenceView::new(c.dim, psis, codes).unwrap_or(EvidenceView::empty(c.dim))
+    }
+
+    /// Updates the posterior with one answer to the query `ψ = Φ(τ_A) − Φ(τ_B)` (eq. 5.4,
+    /// 5.7). Same as [`Posterior::update_many`] with `K = 1`.
+    ///
+    /// # Errors
+    /// As [`Posterior::update_many`].
+    pub fn update(&mut self, psi: &[f32], answer: Answer) -> Result<()> {
+        self.update_many(psi, core::slice::from_ref(&answer))
+    }
+
+    /// Multiple-evidence update with the `K = answers.len()` answers of a segmented query
+    /// (eq. 5.12: the likelihood is the product of the `K` segment likelihoods); `psis` holds
+    /// `ψ_1..ψ_K` row-major (`K·d` floats). Equivalent in distribution to `K` single updates.
+    ///
+    /// # Errors
+    /// Checked before anything changes (the posterior is then bit-identical):
+    /// [`Error::InvalidArgument`] (`K = 0`, a zero ψ or one with norm above
+    /// [`super::MAX_PSI_NORM`], "about equal" with `δ = 0`), [`Error::DimensionMismatch`]
+    /// (`psis.len() ≠ K·d`), [`Error::NonFinite`] (NaN/±∞ in ψ), [`Error::CapacityExceeded`]
+    /// (the `K` items do not fit in the evidence store).
+    pub fn update_many(&mut self, psis: &[f32], answers: &[Answer]) -> Result<()> {
+        let cfg = self.st.cfg;
+        let d = cfg.dim;
+        let p = split(&cfg, self.arena)?;
+        let mut store = EvidenceStore::attach(d, self.st.evidence_len, p.psi, p.codes)?;
+        store.push(psis, answers, cfg.weak())?;
+        // Nothing below can fail: all inputs are validated and stored.
+        self.st.evidence_len = store.len();
+        self.st.answers = self.st.answers.wrapping_add(1);
+        let evidence = store.view();
+        match cfg.sampler {
+            Sampler::Particles => {
+                let eqc = super::likelihood::weak_equal_log_constant(cfg.delta);
+                for ((w, ll), lw) in p
+                    .samples
+                    .chunks_exact(d)
+                    .zip(p.loglik.iter_mut())
+                    .zip(p.logw.iter_mut())
+                {
+                    let mut inc = 0.0f32;
+                    for (psi, &a) in psis.chunks_exact(d).zip(answers) {
+                        inc += super::likelihood::log_likelihood_with(
+                            a,
+                            dot(w, psi),
+                            cfg.beta,
+                            cfg.delta,
+                            eqc,
+                        );
+                    }
+                    *ll += inc;
+                    *lw += inc;
+                }
+                let ess = normalise(p.logw, p.weights);
+                if ess < 0.5 * cfg.samples as f32 {
+                    self.st.resamples = self.st.resamples.wrapping_add(1);
+                    // Proposal from the weighted cloud before resampling.
+                    let chol_ok = metrics::covariance(p.samples, p.weights, d, p.cov).is_ok() && {
+                        for i in 0..d {
+                            p.cov[i * d + i] += PROPOSAL_FLOOR;
+                        }
+                        cholesky_jittered(p.cov, d, 1.0e-6, 4, p.chol).is_ok()
+                    };
+                    systematic_resample(p.samples, p.loglik, p.weights, d, &mut self.st.resample);
+                    p.logw.iter_mut().for_each(|v| *v = 0.0);
+                    let prop = if chol_ok {
+                        Proposal::Correlated {
+                            factor: p.chol,
+                            scale: cfg.rejuvenation_scale,
+                        }
+                    } else {
+                        Proposal::Isotropic(cfg.step)
+                    };
+                    let mut accepted = 0u64;
+                    for (w, ll) in p.samples.chunks_exact_mut(d).zip(p.loglik.iter_mut()) {
+                        for _ in 0..cfg.rejuvenation_steps {
+                            let moved = metropolis_step(
+                                w,
+                                ll,
+                                prop,
+                                &evidence,
+                                cfg.beta,
+                                cfg.delta,
+                                &mut self.st.mcmc,
+                            )
+                            .unwrap_or(false);
+                            accepted += moved as u64;
+                        }
+                    }
+                    let total = cfg.rejuvenation_steps as u64 * cfg.samples as u64;
+                    self.st.acceptance = if total > 0 {
+                        (accepted as f64 / total as f64) as f32
+                    } else {
+                        0.0
+                    };
+                }
+            }
+            Sampler::Metropolis => {
+                let mut start = [0.0f32; MAX_DIM];
+                let start = &mut start[..d];
+                if metrics::weighted_mean(p.samples, p.weights, d, start).is_err() {
+                    start.iter_mut().for_each(|v| *v = 0.0);
+                }
+                if let Ok(acc) = run_chain(
+                    &cfg.chain(),
+                    start,
+                    &evidence,
+                    cfg.beta,
+                    cfg.delta,
+                    &mut self.st.mcmc,
+                    p.samples,
+                    p.loglik,
+                ) {
+                    self.st.acceptance = acc;
+                }
+                p.logw.iter_mut().for_each(|v| *v = 0.0);
+                let inv = 1.0 / cfg.samples as f32;
+                p.weights.iter_mut().for_each(|v| *v = inv);
+            }
+        }
+        Ok(())
+    }
+
+    /// Posterior mean `E[w]` (weighted), written to `out` (`d` floats).
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] unless `out.len() == d`.
+    pub fn mean(&self, out: &mut [f32]) -> Result<()> {
+        metrics::weighted_mean(self.samples(), self.weights(), self.st.cfg.dim, out)
+    }
+
+    /// Normalised posterior mean `E[w]/‖E[w]‖` (APReL's estimate of the reward direction),
+    /// written to `out`; returns `‖E[w]‖` (0 and zeros if the mean is zero).
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] unless `out.len() == d`.
+    pub fn mean_direction(&self, out: &mut [f32]) -> Result<f32> {
+        metrics::mean_direction(self.samples(), self.weights(), self.st.cfg.dim, out)
+    }
+
+    /// Posterior covariance (weighted, centred), row-major `d × d` into `out`.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] unless `out.len() == d²`.
+    pub fn covariance(&self, out: &mut [f32]) -> Result<()> {
+        metrics::covariance(self.samples(), self.weights(), self.st.cfg.dim, out)
+    }
+
+    /// Effective sample size `1/Σ π_m²` of the current weights, in `[1, M]`.
+    pub fn ess(&self) -> f32 {
+        metrics::effective_sample_size(self.weights()).unwrap_or(0.0)
+    }
+
+    /// Goodness `m = E[w·w_true/(|w||w_true|)]` (eq. 6.1).
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`], [`Error::NonFinite`], [`Error::InvalidArgument`]
+    /// (`w_true` zero).
+    pub fn goodness(&self, w_true: &[f32]) -> Result<f32> {
+        metrics::goodness(self.samples(), self.weights(), self.st.cfg.dim, w_true)
+    }
+
+    /// Alignment `cos(E[w], w_true)`.
+    ///
+    /// # Errors
+    /// As [`Posterior::goodness`].
+    pub fn alignment(&self, w_true: &[f32]) -> Result<f32> {
+        metrics::alignment(self.samples(), self.weights(), self.st.cfg.dim, w_true)
+    }
+
+    /// Posterior predictive probability `P(answer | ψ, D) = Σ_m π_m P(answer | w_m)` of an
+    /// answer to a new query `ψ` (zero ψ allowed).
+    ///
+    /// # Errors
+    /// As [`check_psi`] (zero allowed); [`Error::InvalidArgument`] for "about equal" under the
+    /// strict model.
+    pub fn predictive(&self, psi: &[f32], answer: Answer) -> Result<f32> {
+        let c = &self.st.cfg;
+        check_psi(psi, c.dim, true)?;
+        if answer == Answer::AboutEqual && !c.weak() {
+            return Err(Error::InvalidArgument);
+        }
+        let mut s = 0.0f32;
+        for (w, &p) in self.samples().chunks_exact(c.dim).zip(self.weights()) {
+            s += p * super::likelihood::probability(answer, dot(w, psi), c.beta, c.delta);
+        }
+        Ok(s.clamp(0.0, 1.0))
+    }
+
+    /// The random stream reserved for random query choices (stream `QUERY` of the seed).
+    pub fn query_rng(&mut self) -> &mut Rng {
+        &mut self.st.query
+    }
+}

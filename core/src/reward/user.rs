@@ -1,0 +1,323 @@
+//! Simulated users for experiments and tests (thesis section 6.1: a hidden `w_true` answers
+//! the queries; the B-Pref "scripted teacher" zoo of Lee et al. 2021).
+//!
+//! A user has hidden weights `w_true` and answers a query `ψ = Φ(τ_A) − Φ(τ_B)` from the
+//! utility difference `u = w_true·ψ`:
+//! 1. "equal" teacher: if `|u| < equal_threshold` the answer is "about equal";
+//! 2. otherwise noisy-rational: τ_A with probability `σ(β·u)` (eq. 5.7 with the true weights),
+//!    or the deterministic sign of `u` (`u ≥ 0` ⇒ τ_A) if `deterministic`;
+//! 3. "mistake" teacher: the answer is flipped with probability `mistake_rate`.
+//!
+//! With per-step features ([`SimulatedUser::answer_steps`]) the "myopic" teacher discounts
+//! early steps: `u = Σ_t γ^{T−1−t} w_true·(φ_A(t) − φ_B(t))`.
+//!
+//! Every answer draws exactly two uniforms, so the stream stays aligned.
+
+use super::evidence::Answer;
+use super::{check_beta, check_psi, MAX_DIM};
+use crate::math::kernel::dot;
+use crate::math::special::sigmoid;
+use crate::rng::{Rng, StreamId};
+use crate::{Error, Result};
+
+/// Behaviour of a [`SimulatedUser`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UserConfig {
+    /// Rationality `β` of the noisy-rational answer (`0 < β ≤ MAX_BETA`; ignored if
+    /// `deterministic`).
+    pub beta: f32,
+    /// Answer the sign of `u` instead of sampling.
+    pub deterministic: bool,
+    /// Probability of flipping the answer, `[0, 1]` (B-Pref "mistake", ε = 0.1 there).
+    pub mistake_rate: f32,
+    /// "About equal" below this `|u|` (feature·weight units), `≥ 0`; 0 = never.
+    pub equal_threshold: f32,
+    /// Myopic discount `γ ∈ (0, 1]` of [`SimulatedUser::answer_steps`] (B-Pref 0.9); 1 = none.
+    pub myopic_gamma: f32,
+}
+
+impl UserConfig {
+    /// The thesis' user: noisy-rational with `β`, no mistakes, strict answers, no discount.
+    pub const fn noisy(beta: f32) -> Self {
+        UserConfig {
+            beta,
+            deterministic: false,
+            mistake_rate: 0.0,
+            equal_threshold: 0.0,
+            myopic_gamma: 1.0,
+        }
+    }
+
+    /// A perfect user: the sign of `w_true·ψ`.
+    pub const fn oracle() -> Self {
+        UserConfig {
+            beta: 1.0,
+            deterministic: true,
+            mistake_rate: 0.0,
+            equal_threshold: 0.0,
+            myopic_gamma: 1.0,
+        }
+    }
+
+    /// Checks the documented ranges.
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] for any value out of range (NaN included).
+    pub fn validate(&self) -> Result<()> {
+        check_beta(self.beta)?;
+        let ok = (0.0..=1.0).contains(&self.mistake_rate)
+            && self.equal_threshold >= 0.0
+            && self.equal_threshold.is_finite()
+            && self.myopic_gamma > 0.0
+            && self.myopic_gamma <= 1.0;
+        if ok {
+            Ok(())
+        } else {
+            Err(Error::InvalidArgument)
+        }
+    }
+}
+
+/// A simulated user with hidden weights `w_true` (see the module documentation).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimulatedUser {
+    w: [f32; MAX_DIM],
+    dim: usize,
+    cfg: UserConfig,
+    rng: Rng,
+}
+
+impl SimulatedUser {
+    /// A user with weights `w_true` (any non-zero finite vector of length `1..=MAX_DIM`),
+    /// behaviour `cfg`, answering from stream `USER` of `seed`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] (bad config, length out of range, zero `w_true`),
+    /// [`Error::NonFinite`] (NaN/±∞ in `w_true`).
+    pub fn new(w_true: &[f32], cfg: UserConfig, seed: u64) -> Result<Self> {
+        cfg.validate()?;
+        let d = w_true.len();
+        if d == 0 || d > MAX_DIM {
+            return Err(Error::InvalidArgument);
+        }
+        crate::error::ensure_finite(w_true)?;
+        if w_true.iter().all(|&v| v == 0.0) {
+            return Err(Error::InvalidArgument);
+        }
+        let mut w = [0.0f32; MAX_DIM];
+        w[..d].copy_from_slice(w_true);
+        Ok(SimulatedUser {
+            w,
+            dim: d,
+            cfg,
+            rng: Rng::stream(seed, StreamId::USER),
+        })
+    }
+
+    /// The hidden weights.
+    pub fn w_true(&self) -> &[f32] {
+        &self.w[..self.dim]
+    }
+
+    /// The behaviour.
+    pub fn config(&self) -> &UserConfig {
+        &self.cfg
+    }
+
+    /// Probability that the next answer to `ψ` is "τ_A" (before nothing is drawn), including
+    /// mistakes; 0 in the "about equal" zone.
+    ///
+    /// # Errors
+    /// As [`check_psi`] (zero allowed).
+    pub fn probability_prefer_a(&self, psi: &[f32]) -> Result<f32> {
+        check_psi(psi, self.dim, true)?;
+        Ok(self.p_a(dot(self.w_true(), psi)))
+    }
+
+    fn p_a(&self, u: f32) -> f32 {
+        if self.cfg.equal_threshold > 0.0 && u.abs() < self.cfg.equal_threshold {
+            return 0.0;
+        }
+        let p = if self.cfg.deterministic {
+            if u >= 0.0 {
+                1.0
+            } else {
+                0.0
+            }
+        } else {
+            sigmoid(self.cfg.beta * u)
+        };
+        let e = self.cfg.mistake_rate;
+        p * (1.0 - e) + (1.0 - p) * e
+    }
+
+    fn decide(&mut self, u: f32) -> Answer {
+        let x = self.rng.uniform();
+        let y = self.rng.uniform();
+        if self.cfg.equal_threshold > 0.0 && u.abs() < self.cfg.equal_threshold {
+            return Answer::AboutEqual;
+        }
+        let a = if self.cfg.deterministic {
+            if u >= 0.0 {
+                Answer::PreferA
+            } else {
+                Answer::PreferB
+            }
+        } else if x < sigmoid(self.cfg.beta * u) {
+            Answer::PreferA
+        } else {
+            Answer::PreferB
+        };
+        if y < self.cfg.mistake_rate {
+            a.flipped()
+        } else {
+            a
+        }
+    }
+
+    /// Answers the query `ψ = Φ(τ_A) − Φ(τ_B)`.
+    ///
+    /// # Errors
+    /// As [`check_psi`] (zero allowed: then `u = 0`). Nothing is drawn on error.
+    pub fn answer(&mut self, psi: &[f32]) -> Result<Answer> {
+        check_psi(psi, self.dim, true)?;
+        let u = dot(self.w_true(), psi);
+        Ok(self.decide(u))
+    }
+
+    /// Answers `K = out.len()` segment queries `ψ_1..ψ_K` (row-major in `psis`)
+    /// independently (section 5.8: a `K`-bit answer).
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] unless `psis.len() == K·d`; as [`check_psi`] for each.
+    /// Nothing is drawn or written on error.
+    pub fn answer_many(&mut self, psis: &[f32], out: &mut [Answer]) -> Result<()> {
+        if out.len().checked_mul(self.dim) != Some(psis.len()) {
+            return Err(Error::DimensionMismatch);
+        }
+        for psi in psis.chunks_exact(self.dim) {
+            check_psi(psi, self.dim, true)?;
+        }
+        for (o, psi) in out.iter_mut().zip(psis.chunks_exact(self.dim)) {
+            let u = dot(self.w_true(), psi);
+            *o = self.decide(u);
+        }
+        Ok(())
+    }
+
+    /// Answers from per-step features of both trajectories (`T × d` row-major each, same
+    /// `T ≥ 1`), with the myopic discount `u = Σ_t γ^{T−1−t} w_true·(φ_A(t) − φ_B(t))`.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] (lengths), [`Error::InvalidArgument`] (`T = 0`),
+    /// [`Error::NonFinite`]. Nothing is drawn on error.
+    pub fn answer_steps(&mut self, phi_a: &[f32], phi_b: &[f32]) -> Result<Answer> {
+        let d = self.dim;
+        if phi_a.len() != phi_b.len() || phi_a.len() % d != 0 {
+            return Err(Error::DimensionMismatch);
+        }
+        if phi_a.is_empty() {
+            return Err(Error::InvalidArgument);
+        }
+        crate::error::ensure_finite(phi_a)?;
+        crate::error::ensure_finite(phi_b)?;
+        // Horner form in time order: u ← γ·u + w·(φ_A(t) − φ_B(t)).
+        let mut u = 0.0f32;
+        for (a, b) in phi_a.chunks_exact(d).zip(phi_b.chunks_exact(d)) {
+            u = self.cfg.myopic_gamma * u + (dot(self.w_true(), a) - dot(self.w_true(), b));
+        }
+        if !u.is_finite() {
+            return Err(Error::NonFinite);
+        }
+        Ok(self.decide(u))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frequencies_match_the_model() {
+        let w = [0.6f32, -0.8];
+        let psi = [1.0f32, 0.5]; // u = 0.2
+        for cfg in [
+            UserConfig::noisy(2.0),
+            UserConfig {
+                mistake_rate: 0.2,
+                ..UserConfig::noisy(5.0)
+            },
+            UserConfig {
+                mistake_rate: 0.1,
+                ..UserConfig::oracle()
+            },
+        ] {
+            let mut u = SimulatedUser::new(&w, cfg, 3).unwrap();
+            let want = u.probability_prefer_a(&psi).unwrap() as f64;
+            let n = 40_000;
+            let a = (0..n)
+                .filter(|_| u.answer(&psi).unwrap() == Answer::PreferA)
+                .count() as f64
+                / n as f64;
+            let sd = (want * (1.0 - want) / n as f64).sqrt();
+            assert!((a - want).abs() < 5.0 * sd + 1e-9, "{cfg:?}: {a} vs {want}");
+        }
+        // Closed forms of the model.
+        let u = SimulatedUser::new(&w, UserConfig::noisy(2.0), 0).unwrap();
+        let p = u.probability_prefer_a(&psi).unwrap() as f64;
+        assert!((p - 1.0 / (1.0 + (-0.4f64).exp())).abs() < 1e-6);
+    }
+
+    #[test]
+    fn oracle_equal_threshold_and_myopic() {
+        let w = [1.0f32, 0.0];
+        let mut o = SimulatedUser::new(&w, UserConfig::oracle(), 1).unwrap();
+        assert_eq!(o.answer(&[0.3, 9.0]).unwrap(), Answer::PreferA);
+        assert_eq!(o.answer(&[-0.3, 9.0]).unwrap(), Answer::PreferB);
+        let mut e = SimulatedUser::new(
+            &w,
+            UserConfig {
+                equal_threshold: 0.5,
+                ..UserConfig::oracle()
+            },
+            1,
+        )
+        .unwrap();
+        assert_eq!(e.answer(&[0.3, 0.0]).unwrap(), Answer::AboutEqual);
+        assert_eq!(e.answer(&[0.7, 0.0]).unwrap(), Answer::PreferA);
+        // Myopic: A better early (+1 at t=0), worse late (−0.6 at t=1).
+        // γ = 1: u = 0.4 > 0 → A; γ = 0.5: u = 0.5·1 − 0.6 < 0 → B.
+        let pa = [1.0f32, 0.0, 0.0, 0.0];
+        let pb = [0.0f32, 0.0, 0.6, 0.0];
+        assert_eq!(o.answer_steps(&pa, &pb).unwrap(), Answer::PreferA);
+        let mut m = SimulatedUser::new(
+            &w,
+            UserConfig {
+                myopic_gamma: 0.5,
+                ..UserConfig::oracle()
+            },
+            1,
+        )
+        .unwrap();
+        assert_eq!(m.answer_steps(&pa, &pb).unwrap(), Answer::PreferB);
+        // Bad input leaves the stream untouched.
+        let before = m.clone();
+        assert_eq!(m.answer(&[f32::NAN, 0.0]), Err(Error::NonFinite));
+        assert_eq!(m.answer(&[1.0]), Err(Error::DimensionMismatch));
+        assert_eq!(m.answer_steps(&pa, &pb[..2]), Err(Error::DimensionMismatch));
+        assert_eq!(m, before);
+        assert_eq!(
+            SimulatedUser::new(&[0.0, 0.0], UserConfig::oracle(), 0),
+            Err(Error::InvalidArgument)
+        );
+        assert!(SimulatedUser::new(
+            &w,
+            UserConfig {
+                mistake_rate: 1.5,
+                ..UserConfig::oracle()
+            },
+            0
+        )
+        .is_err());
+    }
+}

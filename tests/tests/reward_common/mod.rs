@@ -1,0 +1,157 @@
+//! Shared helpers of the reward tests: an exact grid posterior (f64) as the independent oracle.
+#![allow(dead_code)]
+
+use consim_core::reward::{Answer, Posterior, PosteriorConfig, SimulatedUser, UserConfig};
+
+/// Log-likelihood of one answer in f64 (strict model, eq. 5.7).
+pub fn ll64(a: Answer, z: f64, beta: f64) -> f64 {
+    let x = a.sign() as f64 * beta * z;
+    // log σ(x) = −softplus(−x)
+    -((-x).max(0.0) + (-(x.abs())).exp().ln_1p())
+}
+
+/// An exact posterior on a regular grid of cell centres over [−1, 1]^d restricted to the
+/// unit ball: points (row-major, d per point) and normalised probabilities.
+pub struct Grid {
+    pub dim: usize,
+    pub points: Vec<f64>,
+    pub probs: Vec<f64>,
+}
+
+impl Grid {
+    pub fn new(dim: usize, n: usize, evidence: &[(Vec<f32>, Answer)], beta: f64) -> Grid {
+        let h = 2.0 / n as f64;
+        let total = n.pow(dim as u32);
+        let mut points = Vec::new();
+        let mut logp = Vec::new();
+        let mut idx = vec![0usize; dim];
+        for _ in 0..total {
+            let w: Vec<f64> = idx.iter().map(|&i| -1.0 + h * (i as f64 + 0.5)).collect();
+            if w.iter().map(|x| x * x).sum::<f64>() <= 1.0 {
+                let mut l = 0.0;
+                for (psi, a) in evidence {
+                    let z: f64 = w.iter().zip(psi).map(|(x, &p)| x * p as f64).sum();
+                    l += ll64(*a, z, beta);
+                }
+                points.extend_from_slice(&w);
+                logp.push(l);
+            }
+            for k in 0..dim {
+                idx[k] += 1;
+                if idx[k] < n {
+                    break;
+                }
+                idx[k] = 0;
+            }
+        }
+        let mx = logp.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let mut probs: Vec<f64> = logp.iter().map(|l| (l - mx).exp()).collect();
+        let s: f64 = probs.iter().sum();
+        probs.iter_mut().for_each(|p| *p /= s);
+        Grid { dim, points, probs }
+    }
+
+    pub fn mean(&self) -> Vec<f64> {
+        let mut m = vec![0.0; self.dim];
+        for (w, p) in self.points.chunks(self.dim).zip(&self.probs) {
+            for j in 0..self.dim {
+                m[j] += p * w[j];
+            }
+        }
+        m
+    }
+
+    pub fn sd(&self) -> Vec<f64> {
+        let m = self.mean();
+        let mut v = vec![0.0; self.dim];
+        for (w, p) in self.points.chunks(self.dim).zip(&self.probs) {
+            for j in 0..self.dim {
+                v[j] += p * (w[j] - m[j]).powi(2);
+            }
+        }
+        v.iter().map(|x| x.sqrt()).collect()
+    }
+
+    /// P(PreferA | ψ, D).
+    pub fn predictive(&self, psi: &[f32], beta: f64) -> f64 {
+        let mut s = 0.0;
+        for (w, p) in self.points.chunks(self.dim).zip(&self.probs) {
+            let z: f64 = w.iter().zip(psi).map(|(x, &q)| x * q as f64).sum();
+            s += p * (ll64(Answer::PreferA, z, beta)).exp();
+        }
+        s
+    }
+
+    /// Mutual information between w and the answer to ψ (exact on the grid).
+    pub fn information(&self, psi: &[f32], beta: f64) -> f64 {
+        let h = |p: f64| {
+            if p <= 0.0 || p >= 1.0 {
+                0.0
+            } else {
+                -p * p.ln() - (1.0 - p) * (1.0 - p).ln()
+            }
+        };
+        let mut pbar = 0.0;
+        let mut cond = 0.0;
+        for (w, p) in self.points.chunks(self.dim).zip(&self.probs) {
+            let z: f64 = w.iter().zip(psi).map(|(x, &q)| x * q as f64).sum();
+            let pm = 1.0 / (1.0 + (-beta * z).exp());
+            pbar += p * pm;
+            cond += p * h(pm);
+        }
+        h(pbar) - cond
+    }
+
+    /// Histogram over `bins^d` cells of [−1,1]^d.
+    pub fn histogram(&self, bins: usize) -> Vec<f64> {
+        histogram(&self.points, &self.probs, self.dim, bins)
+    }
+}
+
+pub fn bin_of(w: &[f64], bins: usize) -> usize {
+    let mut b = 0;
+    for &x in w.iter().rev() {
+        let i = (((x + 1.0) / 2.0 * bins as f64).floor() as isize).clamp(0, bins as isize - 1);
+        b = b * bins + i as usize;
+    }
+    b
+}
+
+pub fn histogram(points: &[f64], probs: &[f64], dim: usize, bins: usize) -> Vec<f64> {
+    let mut h = vec![0.0; bins.pow(dim as u32)];
+    for (w, p) in points.chunks(dim).zip(probs) {
+        h[bin_of(w, bins)] += p;
+    }
+    h
+}
+
+pub fn tv(a: &[f64], b: &[f64]) -> f64 {
+    0.5 * a.iter().zip(b).map(|(x, y)| (x - y).abs()).sum::<f64>()
+}
+
+/// Posterior samples and weights as f64 (weights normalised).
+pub fn sample_set(p: &Posterior<'_>) -> (Vec<f64>, Vec<f64>) {
+    let s = p.samples().iter().map(|&x| x as f64).collect();
+    let w: Vec<f64> = p.weights().iter().map(|&x| x as f64).collect();
+    let t: f64 = w.iter().sum();
+    (s, w.iter().map(|x| x / t).collect())
+}
+
+/// Reproducible evidence: `n` random ψ (entries uniform in [−s, s]) answered by a noisy
+/// user with hidden `w_true`.
+pub fn make_evidence(w_true: &[f32], n: usize, scale: f32, seed: u64) -> Vec<(Vec<f32>, Answer)> {
+    let d = w_true.len();
+    let mut user = SimulatedUser::new(w_true, UserConfig::noisy(1.0), seed).unwrap();
+    let mut r = consim_core::rng::Rng::stream(seed, consim_core::rng::StreamId(40));
+    (0..n)
+        .map(|_| {
+            let psi: Vec<f32> = (0..d).map(|_| r.uniform_in(-scale, scale)).collect();
+            let a = user.answer(&psi).unwrap();
+            (psi, a)
+        })
+        .collect()
+}
+
+pub fn arena_for(cfg: &PosteriorConfig) -> Vec<f32> {
+    vec![0.0f32; cfg.floats_needed()]
+}
