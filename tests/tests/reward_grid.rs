@@ -1,6 +1,8 @@
 //! The posterior against an exact grid posterior in 2-D and 3-D (mean, total variation,
 //! predictive probability, information gain), for both samplers.
 
+#![allow(clippy::needless_range_loop)]
+
 mod reward_common;
 use consim_core::query;
 use consim_core::reward::{Answer, Posterior, PosteriorConfig};
@@ -16,7 +18,12 @@ struct Errors {
 }
 
 /// Runs `cfg` over `evidence` (answer by answer, or all at once), compares with the grid.
-fn compare(cfg: PosteriorConfig, evidence: &[(Vec<f32>, Answer)], all_at_once: bool, seed: u64) -> Errors {
+fn compare(
+    cfg: PosteriorConfig,
+    evidence: &[(Vec<f32>, Answer)],
+    all_at_once: bool,
+    seed: u64,
+) -> Errors {
     let d = cfg.dim;
     let grid = Grid::new(d, if d == 2 { 400 } else { 60 }, evidence, cfg.beta as f64);
     let mut arena = arena_for(&cfg);
@@ -69,7 +76,8 @@ fn compare(cfg: PosteriorConfig, evidence: &[(Vec<f32>, Answer)], all_at_once: b
         let psi: Vec<f32> = (0..d).map(|_| rq.uniform_in(-3.0, 3.0)).collect();
         let p = post.predictive(&psi, Answer::PreferA).unwrap() as f64;
         pred = pred.max((p - grid.predictive(&psi, cfg.beta as f64)).abs());
-        let i = query::information_gain(post.samples(), post.weights(), d, &psi, cfg.beta).unwrap() as f64;
+        let i = query::information_gain(post.samples(), post.weights(), d, &psi, cfg.beta).unwrap()
+            as f64;
         info = info.max((i - grid.information(&psi, cfg.beta as f64)).abs());
     }
     Errors {
@@ -89,9 +97,18 @@ fn check(name: &str, e: &Errors, m: usize) {
     );
     // Mean within 4 posterior sd / sqrt(M/4) (an effective sample size of at least M/4).
     let tol_mean = 4.0 / ((m as f64) / 4.0).sqrt();
-    assert!(e.mean_z < tol_mean, "{name}: mean error {} ≥ {tol_mean}", e.mean_z);
+    assert!(
+        e.mean_z < tol_mean,
+        "{name}: mean error {} ≥ {tol_mean}",
+        e.mean_z
+    );
     // TV at most twice the iid Monte Carlo floor plus 0.03.
-    assert!(e.tv < 2.0 * e.tv_ref + 0.03, "{name}: TV {} vs iid {}", e.tv, e.tv_ref);
+    assert!(
+        e.tv < 2.0 * e.tv_ref + 0.03,
+        "{name}: TV {} vs iid {}",
+        e.tv,
+        e.tv_ref
+    );
     assert!(e.pred < 0.02, "{name}: predictive error {}", e.pred);
     assert!(e.info < 0.01, "{name}: information error {}", e.info);
 }
@@ -100,8 +117,16 @@ fn check(name: &str, e: &Errors, m: usize) {
 fn particles_2d_sequential_and_batch() {
     let ev = make_evidence(&[0.6, -0.8], 12, 3.0, 11);
     let cfg = PosteriorConfig::particles(2, 2000, 64);
-    check("particles 2-D sequential", &compare(cfg, &ev, false, 1), 2000);
-    check("particles 2-D update_many", &compare(cfg, &ev, true, 2), 2000);
+    check(
+        "particles 2-D sequential",
+        &compare(cfg, &ev, false, 1),
+        2000,
+    );
+    check(
+        "particles 2-D update_many",
+        &compare(cfg, &ev, true, 2),
+        2000,
+    );
 }
 
 #[test]
@@ -116,8 +141,16 @@ fn metropolis_2d() {
 fn particles_3d() {
     let ev = make_evidence(&[0.3, 0.5, -0.8], 15, 3.0, 12);
     let cfg = PosteriorConfig::particles(3, 2000, 64);
-    check("particles 3-D sequential", &compare(cfg, &ev, false, 4), 2000);
-    check("particles 3-D update_many", &compare(cfg, &ev, true, 5), 2000);
+    check(
+        "particles 3-D sequential",
+        &compare(cfg, &ev, false, 4),
+        2000,
+    );
+    check(
+        "particles 3-D update_many",
+        &compare(cfg, &ev, true, 5),
+        2000,
+    );
 }
 
 #[test]

@@ -27,6 +27,7 @@ use crate::math::special::{binary_entropy, binary_entropy_logit, log_sigmoid, si
 use crate::reward::{check_beta, check_psi, check_samples, MAX_DIM};
 use crate::rng::Rng;
 use crate::{Error, Result};
+use core::f32::consts::LN_2;
 use libm::{expm1f, logf};
 
 /// Largest number of segments of one joint-information evaluation (`2^8 = 256` answer
@@ -66,9 +67,9 @@ impl Acquisition {
         beta: f32,
         rng: &mut Rng,
     ) -> Result<f32> {
-        let inv = prepare(samples, weights, dim, beta)?;
+        let total = prepare(samples, weights, dim, beta)?;
         check_psi(psi, dim, true)?;
-        Ok(self.score_unchecked(samples, weights, dim, psi, beta, inv, rng))
+        Ok(self.score_unchecked(samples, weights, dim, psi, beta, total, rng))
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -79,36 +80,47 @@ impl Acquisition {
         dim: usize,
         psi: &[f32],
         beta: f32,
-        inv_total: f32,
+        total: f32,
         rng: &mut Rng,
     ) -> f32 {
         match self {
-            Acquisition::InformationGain => ig(samples, weights, dim, psi, beta, inv_total),
-            Acquisition::VolumeRemoval => vr(samples, weights, dim, psi, beta, inv_total),
+            Acquisition::InformationGain => ig(samples, weights, dim, psi, beta, total),
+            Acquisition::VolumeRemoval => vr(samples, weights, dim, psi, beta, total),
             Acquisition::Random => rng.uniform(),
         }
     }
 }
 
-/// Checks the sample set and `β`; returns `1/Σπ`.
+/// Checks the sample set and `β`; returns the weight total `Σπ`.
 pub(crate) fn prepare(samples: &[f32], weights: &[f32], dim: usize, beta: f32) -> Result<f32> {
     let (_, total) = check_samples(samples, weights, dim)?;
     check_beta(beta)?;
-    Ok(1.0 / total)
+    Ok(total)
 }
 
-pub(crate) fn ig(samples: &[f32], weights: &[f32], dim: usize, psi: &[f32], beta: f32, inv: f32) -> f32 {
+/// `I = Σ_m π_m (ln 2 − H(p_m)) − (ln 2 − H(p̄))`: the same quantity as
+/// `H(p̄) − Σ π_m H(p_m)`, written as the difference of two non-negative "entropy gaps" so that
+/// `ψ = 0` gives exactly 0 (every gap is exactly 0 and `p̄ = (½Σπ)/Σπ = ½` exactly).
+pub(crate) fn ig(
+    samples: &[f32],
+    weights: &[f32],
+    dim: usize,
+    psi: &[f32],
+    beta: f32,
+    total: f32,
+) -> f32 {
     let mut pbar = 0.0f32;
-    let mut cond = 0.0f32;
+    let mut gap = 0.0f32;
     for (w, &p) in samples.chunks_exact(dim).zip(weights) {
         let z = beta * dot(w, psi);
         pbar += p * sigmoid(z);
-        cond += p * binary_entropy_logit(z);
+        gap += p * (LN_2 - binary_entropy_logit(z));
     }
-    (binary_entropy(pbar * inv) - cond * inv).max(0.0)
+    (gap / total - (LN_2 - binary_entropy(pbar / total))).max(0.0)
 }
 
-fn vr(samples: &[f32], weights: &[f32], dim: usize, psi: &[f32], beta: f32, inv: f32) -> f32 {
+fn vr(samples: &[f32], weights: &[f32], dim: usize, psi: &[f32], beta: f32, total: f32) -> f32 {
+    let inv = 1.0 / total;
     // 1 − min(1, e^{z}) = −expm1(min(z, 0)).
     let mut plus = 0.0f32;
     let mut minus = 0.0f32;
@@ -129,10 +141,16 @@ fn vr(samples: &[f32], weights: &[f32], dim: usize, psi: &[f32], beta: f32, inv:
 /// # Errors
 /// [`Error::InvalidArgument`] (dimension out of range, empty or negative weights, `β` out of
 /// range, `‖ψ‖ > MAX_PSI_NORM`), [`Error::DimensionMismatch`], [`Error::NonFinite`].
-pub fn information_gain(samples: &[f32], weights: &[f32], dim: usize, psi: &[f32], beta: f32) -> Result<f32> {
-    let inv = prepare(samples, weights, dim, beta)?;
+pub fn information_gain(
+    samples: &[f32],
+    weights: &[f32],
+    dim: usize,
+    psi: &[f32],
+    beta: f32,
+) -> Result<f32> {
+    let total = prepare(samples, weights, dim, beta)?;
     check_psi(psi, dim, true)?;
-    Ok(ig(samples, weights, dim, psi, beta, inv))
+    Ok(ig(samples, weights, dim, psi, beta, total))
 }
 
 /// The information gain in Bıyık et al.'s (2019) form,
@@ -148,7 +166,8 @@ pub fn information_gain_kl_form(
     psi: &[f32],
     beta: f32,
 ) -> Result<f32> {
-    let inv = prepare(samples, weights, dim, beta)?;
+    let total = prepare(samples, weights, dim, beta)?;
+    let inv = 1.0 / total;
     check_psi(psi, dim, true)?;
     let (mut pp, mut pm) = (0.0f32, 0.0f32);
     for (w, &p) in samples.chunks_exact(dim).zip(weights) {
@@ -190,7 +209,7 @@ pub fn information_gain_gradient(
     beta: f32,
     grad: &mut [f32],
 ) -> Result<f32> {
-    let inv = prepare(samples, weights, dim, beta)?;
+    let total = prepare(samples, weights, dim, beta)?;
     check_psi(psi, dim, true)?;
     if grad.len() != dim {
         return Err(Error::DimensionMismatch);
@@ -201,7 +220,11 @@ pub fn information_gain_gradient(
         pp += p * sigmoid(z);
         pm += p * sigmoid(-z);
     }
-    let logit = if pp > 0.0 && pm > 0.0 { logf(pp) - logf(pm) } else { 0.0 };
+    let logit = if pp > 0.0 && pm > 0.0 {
+        logf(pp) - logf(pm)
+    } else {
+        0.0
+    };
     let mut g = [0.0f32; MAX_DIM];
     for (w, &p) in samples.chunks_exact(dim).zip(weights) {
         let z = beta * dot(w, psi);
@@ -211,9 +234,9 @@ pub fn information_gain_gradient(
         }
     }
     for (o, &gj) in grad.iter_mut().zip(&g) {
-        *o = beta * gj * inv;
+        *o = beta * gj / total;
     }
-    Ok(ig(samples, weights, dim, psi, beta, inv))
+    Ok(ig(samples, weights, dim, psi, beta, total))
 }
 
 /// Sadigh's volume removal `min(E[1 − f_ψ(w)], E[1 − f_{−ψ}(w)])` with
@@ -222,10 +245,16 @@ pub fn information_gain_gradient(
 ///
 /// # Errors
 /// As [`information_gain`].
-pub fn volume_removal(samples: &[f32], weights: &[f32], dim: usize, psi: &[f32], beta: f32) -> Result<f32> {
-    let inv = prepare(samples, weights, dim, beta)?;
+pub fn volume_removal(
+    samples: &[f32],
+    weights: &[f32],
+    dim: usize,
+    psi: &[f32],
+    beta: f32,
+) -> Result<f32> {
+    let total = prepare(samples, weights, dim, beta)?;
     check_psi(psi, dim, true)?;
-    Ok(vr(samples, weights, dim, psi, beta, inv))
+    Ok(vr(samples, weights, dim, psi, beta, total))
 }
 
 fn check_segments(psis: &[f32], dim: usize, max: usize) -> Result<usize> {
@@ -257,13 +286,13 @@ pub fn segment_information(
     beta: f32,
     out: &mut [f32],
 ) -> Result<()> {
-    let inv = prepare(samples, weights, dim, beta)?;
+    let total = prepare(samples, weights, dim, beta)?;
     let k = check_segments(psis, dim, MAX_SEGMENTS)?;
     if out.len() != k {
         return Err(Error::DimensionMismatch);
     }
     for (o, psi) in out.iter_mut().zip(psis.chunks_exact(dim)) {
-        *o = ig(samples, weights, dim, psi, beta, inv);
+        *o = ig(samples, weights, dim, psi, beta, total);
     }
     Ok(())
 }
@@ -273,12 +302,18 @@ pub fn segment_information(
 ///
 /// # Errors
 /// As [`segment_information`].
-pub fn best_segment(samples: &[f32], weights: &[f32], dim: usize, psis: &[f32], beta: f32) -> Result<(usize, f32)> {
-    let inv = prepare(samples, weights, dim, beta)?;
+pub fn best_segment(
+    samples: &[f32],
+    weights: &[f32],
+    dim: usize,
+    psis: &[f32],
+    beta: f32,
+) -> Result<(usize, f32)> {
+    let total = prepare(samples, weights, dim, beta)?;
     check_segments(psis, dim, MAX_SEGMENTS)?;
     let mut best = (0usize, f32::NEG_INFINITY);
     for (k, psi) in psis.chunks_exact(dim).enumerate() {
-        let v = ig(samples, weights, dim, psi, beta, inv);
+        let v = ig(samples, weights, dim, psi, beta, total);
         if v > best.1 {
             best = (k, v);
         }
@@ -296,8 +331,9 @@ fn joint_unchecked(
     psis: &[f32],
     subset: &[usize],
     beta: f32,
-    inv: f32,
+    total: f32,
 ) -> f32 {
+    let inv = 1.0 / total;
     let k = subset.len();
     let patterns = 1usize << k;
     let mut pa = [0.0f32; 1 << MAX_JOINT_SEGMENTS];
@@ -319,7 +355,11 @@ fn joint_unchecked(
             for (b, &p) in pb.iter().enumerate() {
                 let mut prod = p;
                 for j in 0..k {
-                    prod *= if (a >> j) & 1 == 1 { sp[b][j] } else { sn[b][j] };
+                    prod *= if (a >> j) & 1 == 1 {
+                        sp[b][j]
+                    } else {
+                        sn[b][j]
+                    };
                 }
                 acc += prod;
             }
@@ -345,11 +385,25 @@ fn joint_unchecked(
 ///
 /// # Errors
 /// As [`segment_information`], with [`Error::CapacityExceeded`] for `K > MAX_JOINT_SEGMENTS`.
-pub fn joint_information(samples: &[f32], weights: &[f32], dim: usize, psis: &[f32], beta: f32) -> Result<f32> {
-    let inv = prepare(samples, weights, dim, beta)?;
+pub fn joint_information(
+    samples: &[f32],
+    weights: &[f32],
+    dim: usize,
+    psis: &[f32],
+    beta: f32,
+) -> Result<f32> {
+    let total = prepare(samples, weights, dim, beta)?;
     let k = check_segments(psis, dim, MAX_JOINT_SEGMENTS)?;
     let all = [0usize, 1, 2, 3, 4, 5, 6, 7];
-    Ok(joint_unchecked(samples, weights, dim, psis, &all[..k], beta, inv))
+    Ok(joint_unchecked(
+        samples,
+        weights,
+        dim,
+        psis,
+        &all[..k],
+        beta,
+        total,
+    ))
 }
 
 /// Joint information of the answers to the segments listed in `subset` (distinct indices
@@ -366,7 +420,7 @@ pub fn joint_information_of(
     subset: &[usize],
     beta: f32,
 ) -> Result<f32> {
-    let inv = prepare(samples, weights, dim, beta)?;
+    let total = prepare(samples, weights, dim, beta)?;
     let k = check_segments(psis, dim, MAX_SEGMENTS)?;
     if subset.is_empty() || subset.len() > MAX_JOINT_SEGMENTS {
         return Err(if subset.is_empty() {
@@ -380,7 +434,9 @@ pub fn joint_information_of(
             return Err(Error::InvalidArgument);
         }
     }
-    Ok(joint_unchecked(samples, weights, dim, psis, subset, beta, inv))
+    Ok(joint_unchecked(
+        samples, weights, dim, psis, subset, beta, total,
+    ))
 }
 
 /// Greedy choice of `r = chosen.len()` segments (`1 ≤ r ≤ min(K, 8)`) to ask about: at each
@@ -402,7 +458,7 @@ pub fn greedy_segments(
     beta: f32,
     chosen: &mut [usize],
 ) -> Result<f32> {
-    let inv = prepare(samples, weights, dim, beta)?;
+    let total = prepare(samples, weights, dim, beta)?;
     let k = check_segments(psis, dim, MAX_SEGMENTS)?;
     let r = chosen.len();
     if r == 0 || r > k {
@@ -420,7 +476,7 @@ pub fn greedy_segments(
                 continue;
             }
             set[s] = cand;
-            let v = joint_unchecked(samples, weights, dim, psis, &set[..=s], beta, inv);
+            let v = joint_unchecked(samples, weights, dim, psis, &set[..=s], beta, total);
             if v > best.1 {
                 best = (cand, v);
             }

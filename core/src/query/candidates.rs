@@ -46,7 +46,7 @@ pub fn best_pair(
     acquisition: Acquisition,
     rng: &mut Rng,
 ) -> Result<PairChoice> {
-    let inv = prepare(samples, weights, dim, beta)?;
+    let total = prepare(samples, weights, dim, beta)?;
     if features.is_empty() || features.len() % dim != 0 {
         return Err(Error::DimensionMismatch);
     }
@@ -65,7 +65,7 @@ pub fn best_pair(
             let s = v / half;
             n2 += s * s;
         }
-        if !(n2 <= 1.0) {
+        if n2.is_nan() || n2 > 1.0 {
             return Err(Error::InvalidArgument);
         }
     }
@@ -83,7 +83,7 @@ pub fn best_pair(
             for ((p, &a), &b) in psi.iter_mut().zip(fi).zip(fj) {
                 *p = a - b;
             }
-            let v = acquisition.score_unchecked(samples, weights, dim, psi, beta, inv, rng);
+            let v = acquisition.score_unchecked(samples, weights, dim, psi, beta, total, rng);
             if v > best.score {
                 best = PairChoice {
                     first: i,

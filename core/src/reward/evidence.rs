@@ -181,7 +181,12 @@ impl<'a> EvidenceStore<'a> {
     /// # Errors
     /// [`Error::InvalidArgument`] if `dim == 0`; [`Error::DimensionMismatch`] unless
     /// `psi.len() == codes.len()·dim`; [`Error::CapacityExceeded`] if `len > capacity`.
-    pub fn attach(dim: usize, len: usize, psi: &'a mut [f32], codes: &'a mut [f32]) -> Result<Self> {
+    pub fn attach(
+        dim: usize,
+        len: usize,
+        psi: &'a mut [f32],
+        codes: &'a mut [f32],
+    ) -> Result<Self> {
         if dim == 0 {
             return Err(Error::InvalidArgument);
         }
@@ -340,7 +345,11 @@ mod tests {
         assert_eq!(s.push(&[1.0, 2.0], &[Answer::PreferA], false), Ok(0));
         // Rejected batches store nothing.
         assert_eq!(
-            s.push(&[1.0, 2.0, 0.0, 0.0], &[Answer::PreferA, Answer::PreferB], false),
+            s.push(
+                &[1.0, 2.0, 0.0, 0.0],
+                &[Answer::PreferA, Answer::PreferB],
+                false
+            ),
             Err(Error::InvalidArgument)
         );
         assert_eq!(
@@ -352,7 +361,11 @@ mod tests {
             Err(Error::InvalidArgument)
         );
         assert_eq!(
-            s.push(&[1.0, 1.0, 2.0, 2.0, 3.0, 3.0], &[Answer::PreferA; 3], false),
+            s.push(
+                &[1.0, 1.0, 2.0, 2.0, 3.0, 3.0],
+                &[Answer::PreferA; 3],
+                false
+            ),
             Err(Error::CapacityExceeded)
         );
         assert_eq!(
@@ -361,7 +374,11 @@ mod tests {
         );
         assert_eq!(s.len(), 1);
         assert_eq!(
-            s.push(&[3.0, 4.0, 5.0, 6.0], &[Answer::PreferB, Answer::AboutEqual], true),
+            s.push(
+                &[3.0, 4.0, 5.0, 6.0],
+                &[Answer::PreferB, Answer::AboutEqual],
+                true
+            ),
             Ok(1)
         );
         let got: Vec<(Vec<f32>, Answer)> = s.iter().map(|(p, a)| (p.to_vec(), a)).collect();

@@ -107,13 +107,18 @@ mod tests {
                 assert!((a + b + e - 1.0).abs() < 2e-6, "δ={delta} z={z}");
                 // Bıyık et al.: P(=) = (e^{2δ}−1)/(1 + e^{δ+βz} + e^{δ−βz} + e^{2δ}).
                 let (d, bz) = (delta as f64, 1.3 * z as f64);
-                let want =
-                    ((2.0 * d).exp() - 1.0) / (1.0 + (d + bz).exp() + (d - bz).exp() + (2.0 * d).exp());
+                let want = ((2.0 * d).exp() - 1.0)
+                    / (1.0 + (d + bz).exp() + (d - bz).exp() + (2.0 * d).exp());
                 assert!((e - want).abs() < 2e-6);
                 assert!((a - sig(bz - d)).abs() < 2e-6);
                 assert!(
-                    (log_likelihood_with(Answer::AboutEqual, z, 1.3, delta, weak_equal_log_constant(delta))
-                        - log_likelihood(Answer::AboutEqual, z, 1.3, delta))
+                    (log_likelihood_with(
+                        Answer::AboutEqual,
+                        z,
+                        1.3,
+                        delta,
+                        weak_equal_log_constant(delta)
+                    ) - log_likelihood(Answer::AboutEqual, z, 1.3, delta))
                     .abs()
                         == 0.0
                 );

@@ -80,7 +80,7 @@ pub fn metropolis_step(
     }
     let wp = &wp[..d];
     let n2 = dot(wp, wp);
-    if !(n2 <= 1.0) {
+    if n2.is_nan() || n2 > 1.0 {
         return Ok(false);
     }
     let llp = evidence.log_likelihood(wp, beta, delta);
@@ -135,6 +135,7 @@ impl ChainConfig {
 /// [`Error::InvalidArgument`] (bad config, `dim` out of range, empty output),
 /// [`Error::DimensionMismatch`] (lengths), [`Error::NonFinite`] (start not finite). Nothing is
 /// written or drawn on error.
+#[allow(clippy::too_many_arguments)]
 pub fn run_chain(
     cfg: &ChainConfig,
     start: &[f32],

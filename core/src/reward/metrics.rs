@@ -42,7 +42,12 @@ pub fn weighted_mean(samples: &[f32], weights: &[f32], dim: usize, out: &mut [f3
 ///
 /// # Errors
 /// As [`weighted_mean`].
-pub fn mean_direction(samples: &[f32], weights: &[f32], dim: usize, out: &mut [f32]) -> Result<f32> {
+pub fn mean_direction(
+    samples: &[f32],
+    weights: &[f32],
+    dim: usize,
+    out: &mut [f32],
+) -> Result<f32> {
     let mut mean = [0.0f32; MAX_DIM];
     let mean = mean.get_mut(..dim).ok_or(Error::InvalidArgument)?;
     weighted_mean(samples, weights, dim, mean)?;
@@ -173,14 +178,14 @@ mod tests {
         covariance(&s, &w, 2, &mut c).unwrap();
         // Direct: E[xxᵀ] − μμᵀ
         let exx = 0.5 * 1.0 + 0.25 * 0.0 + 0.25 * 1.0;
-        let exy = 0.5 * 0.0 + 0.25 * 0.0 + 0.25 * -1.0;
+        let exy = -0.25;
         let eyy = 0.0 + 0.25 * 4.0 + 0.25 * 1.0;
         let want = [exx - 0.0625, exy - 0.1875, exy - 0.1875, eyy - 0.5625];
         for (a, b) in c.iter().zip(want) {
             assert!((a - b).abs() < 1e-6);
         }
         assert!((effective_sample_size(&w).unwrap() - 1.0 / 0.375).abs() < 1e-5);
-        assert_eq!(effective_sample_size(&[0.2; 5]).unwrap(), 5.0);
+        assert!((effective_sample_size(&[0.2; 5]).unwrap() - 5.0).abs() < 1e-5);
         let wt = [0.0f32, 3.0];
         let g = goodness(&s, &w, 2, &wt).unwrap();
         let want_g = 0.5 * 0.0 + 0.25 * 1.0 + 0.25 * (1.0 / 2f32.sqrt());
@@ -197,12 +202,27 @@ mod tests {
     fn bad_inputs_rejected() {
         let s = [1.0f32, 0.0];
         let mut out = [7.0f32; 2];
-        assert_eq!(weighted_mean(&s, &[1.0], 3, &mut out), Err(Error::DimensionMismatch));
-        assert_eq!(weighted_mean(&s, &[-1.0], 2, &mut out), Err(Error::InvalidArgument));
-        assert_eq!(weighted_mean(&s, &[f32::NAN], 2, &mut out), Err(Error::NonFinite));
+        assert_eq!(
+            weighted_mean(&s, &[1.0], 3, &mut out),
+            Err(Error::DimensionMismatch)
+        );
+        assert_eq!(
+            weighted_mean(&s, &[-1.0], 2, &mut out),
+            Err(Error::InvalidArgument)
+        );
+        assert_eq!(
+            weighted_mean(&s, &[f32::NAN], 2, &mut out),
+            Err(Error::NonFinite)
+        );
         assert_eq!(out, [7.0; 2]);
-        assert_eq!(goodness(&s, &[1.0], 2, &[0.0, 0.0]), Err(Error::InvalidArgument));
+        assert_eq!(
+            goodness(&s, &[1.0], 2, &[0.0, 0.0]),
+            Err(Error::InvalidArgument)
+        );
         assert_eq!(effective_sample_size(&[]), Err(Error::InvalidArgument));
-        assert_eq!(effective_sample_size(&[0.0, 0.0]), Err(Error::InvalidArgument));
+        assert_eq!(
+            effective_sample_size(&[0.0, 0.0]),
+            Err(Error::InvalidArgument)
+        );
     }
 }

@@ -63,7 +63,7 @@ pub fn check_psi(psi: &[f32], dim: usize, allow_zero: bool) -> Result<()> {
         n2 += s * s;
         any |= v != 0.0;
     }
-    if !(n2 <= 1.0) {
+    if n2.is_nan() || n2 > 1.0 {
         return Err(Error::InvalidArgument);
     }
     if !any && !allow_zero {

@@ -661,3 +661,52 @@ impl<'a> Posterior<'a> {
         &mut self.st.query
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn systematic_resampling_counts_are_floor_or_ceil_of_m_pi() {
+        // Each particle appears ⌊Mπ⌋ or ⌈Mπ⌉ times (the defining property of systematic
+        // resampling), slots with copies keep their particle, and nothing else appears.
+        let m = 50;
+        let mut r = Rng::from_seed(4);
+        for trial in 0..50 {
+            let mut w: Vec<f32> = (0..m)
+                .map(|i| if i % 7 == trial % 7 { 0.0 } else { r.uniform() })
+                .collect();
+            let t: f32 = w.iter().sum();
+            w.iter_mut().for_each(|p| *p /= t);
+            let pi = w.clone();
+            let mut samples: Vec<f32> = (0..m).map(|i| i as f32).collect();
+            let mut ll: Vec<f32> = (0..m).map(|i| -(i as f32)).collect();
+            systematic_resample(&mut samples, &mut ll, &mut w, 1, &mut r);
+            let mut count = vec![0usize; m];
+            for (&s, &l) in samples.iter().zip(&ll) {
+                assert_eq!(l, -s, "log-likelihood travels with its sample");
+                count[s as usize] += 1;
+            }
+            for i in 0..m {
+                let e = m as f32 * pi[i];
+                assert!(
+                    (count[i] as f32) >= e.floor() - 1e-3 && (count[i] as f32) <= e.ceil() + 1e-3,
+                    "particle {i}: {} copies for Mπ = {e}",
+                    count[i]
+                );
+                if count[i] > 0 {
+                    assert_eq!(samples[i], i as f32, "a surviving particle keeps its slot");
+                }
+            }
+            assert!(w.iter().all(|&p| p == 1.0 / m as f32));
+        }
+    }
+
+    #[test]
+    fn footprint_of_reference_configuration() {
+        let cfg = PosteriorConfig::particles(5, 512, 256);
+        assert_eq!(cfg.floats_needed(), 512 * 8 + 256 * 6 + 50);
+        assert!(cfg.bytes_needed() < 64 * 1024);
+        assert_eq!(PosteriorConfig::floats_for(usize::MAX, 2, 2), None);
+    }
+}

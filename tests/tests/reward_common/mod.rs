@@ -1,5 +1,5 @@
 //! Shared helpers of the reward tests: an exact grid posterior (f64) as the independent oracle.
-#![allow(dead_code)]
+#![allow(dead_code, clippy::needless_range_loop)]
 
 use consim_core::reward::{Answer, Posterior, PosteriorConfig, SimulatedUser, UserConfig};
 
