@@ -50,32 +50,57 @@ fn cholesky_shifted(a: &[f32], n: usize, shift: f32, l: &mut [f32]) -> Result<()
     if l.len() != a.len() {
         return Err(Error::DimensionMismatch);
     }
-    for i in 0..n {
-        for j in 0..=i {
-            if !a[i * n + j].is_finite() {
-                return Err(Error::NonFinite);
-            }
+    for (i, a_row) in a.chunks_exact(n).enumerate() {
+        if a_row.iter().take(i + 1).any(|v| !v.is_finite()) {
+            return Err(Error::NonFinite);
         }
     }
+    // Rows are taken as sub-slices (no index can be out of bounds, so no panic path: the
+    // firmware's panic-never link checks this); the arithmetic and its order are those of the
+    // textbook loop `d = a_jj − Σ_k l_jk²`, `l_ij = (a_ij − Σ_k l_ik l_jk) / l_jj`.
     for j in 0..n {
-        let mut d = a[j * n + j] + shift;
-        for k in 0..j {
-            d -= l[j * n + k] * l[j * n + k];
+        // above: rows 0..j; row_j: row j; below: rows j+1..n.
+        let (above, rest) = l
+            .split_at_mut_checked(j * n)
+            .ok_or(Error::DimensionMismatch)?;
+        let (row_j, below) = rest
+            .split_at_mut_checked(n)
+            .ok_or(Error::DimensionMismatch)?;
+        let (lj, diag_j) = row_j
+            .split_at_mut_checked(j)
+            .ok_or(Error::DimensionMismatch)?;
+        let mut a_rows = a.chunks_exact(n).skip(j);
+        let a_jj = a_rows
+            .next()
+            .and_then(|r| r.get(j))
+            .ok_or(Error::DimensionMismatch)?;
+        let mut d = a_jj + shift;
+        for &x in lj.iter() {
+            d -= x * x;
         }
         if !(d > 0.0 && d.is_finite()) {
             return Err(Error::NotPositiveDefinite);
         }
         let ljj = sqrtf(d);
-        l[j * n + j] = ljj;
-        for i in (j + 1)..n {
-            let mut s = a[i * n + j];
-            for k in 0..j {
-                s -= l[i * n + k] * l[j * n + k];
-            }
-            l[i * n + j] = s / ljj;
+        if let Some(v) = diag_j.first_mut() {
+            *v = ljj;
         }
-        for i in 0..j {
-            l[i * n + j] = 0.0;
+        for (row_i, a_row_i) in below.chunks_exact_mut(n).zip(a_rows) {
+            let (li, rest_i) = row_i
+                .split_at_mut_checked(j)
+                .ok_or(Error::DimensionMismatch)?;
+            let mut s = *a_row_i.get(j).ok_or(Error::DimensionMismatch)?;
+            for (x, y) in li.iter().zip(lj.iter()) {
+                s -= x * y;
+            }
+            if let Some(v) = rest_i.first_mut() {
+                *v = s / ljj;
+            }
+        }
+        for row_i in above.chunks_exact_mut(n) {
+            if let Some(v) = row_i.get_mut(j) {
+                *v = 0.0;
+            }
         }
     }
     Ok(())
@@ -132,12 +157,17 @@ fn check_factor(l: &[f32], n: usize, b: &[f32]) -> Result<()> {
 /// (`b` untouched). A zero on the diagonal gives ±∞/NaN entries, as IEEE division does.
 pub fn solve_lower(l: &[f32], n: usize, b: &mut [f32]) -> Result<()> {
     check_factor(l, n, b)?;
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[i * n + k] * b[k];
+    for (i, row) in l.chunks_exact(n).enumerate() {
+        // solved = x[0..i], b_i = b[i]
+        let (solved, rest) = b.split_at_mut_checked(i).ok_or(Error::DimensionMismatch)?;
+        let (Some(b_i), Some(l_ii)) = (rest.first_mut(), row.get(i)) else {
+            return Err(Error::DimensionMismatch);
+        };
+        let mut s = *b_i;
+        for (x, y) in row.iter().zip(solved.iter()) {
+            s -= x * y;
         }
-        b[i] = s / l[i * n + i];
+        *b_i = s / l_ii;
     }
     Ok(())
 }
@@ -151,11 +181,17 @@ pub fn solve_lower(l: &[f32], n: usize, b: &mut [f32]) -> Result<()> {
 pub fn solve_lower_transpose(l: &[f32], n: usize, b: &mut [f32]) -> Result<()> {
     check_factor(l, n, b)?;
     for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in (i + 1)..n {
-            s -= l[k * n + i] * b[k];
+        // head = b[0..=i], solved = x[i+1..n]
+        let (head, solved) = b
+            .split_at_mut_checked(i + 1)
+            .ok_or(Error::DimensionMismatch)?;
+        let b_i = head.last_mut().ok_or(Error::DimensionMismatch)?;
+        let l_ii = *l.get(i * n + i).ok_or(Error::DimensionMismatch)?;
+        let mut s = *b_i;
+        for (row_k, x_k) in l.chunks_exact(n).skip(i + 1).zip(solved.iter()) {
+            s -= row_k.get(i).ok_or(Error::DimensionMismatch)? * x_k;
         }
-        b[i] = s / l[i * n + i];
+        *b_i = s / l_ii;
     }
     Ok(())
 }
@@ -170,12 +206,12 @@ pub fn lower_mul(l: &[f32], n: usize, z: &[f32], out: &mut [f32]) -> Result<()> 
     if out.len() != n {
         return Err(Error::DimensionMismatch);
     }
-    for i in 0..n {
+    for ((i, row), o) in l.chunks_exact(n).enumerate().zip(out.iter_mut()) {
         let mut s = 0.0f32;
-        for k in 0..=i {
-            s += l[i * n + k] * z[k];
+        for (x, y) in row.iter().take(i + 1).zip(z.iter()) {
+            s += x * y;
         }
-        out[i] = s;
+        *o = s;
     }
     Ok(())
 }
@@ -187,8 +223,8 @@ pub fn lower_mul(l: &[f32], n: usize, z: &[f32], out: &mut [f32]) -> Result<()> 
 pub fn log_det_cholesky(l: &[f32], n: usize) -> Result<f32> {
     check_square(l, n)?;
     let mut s = 0.0f32;
-    for i in 0..n {
-        s += logf(l[i * n + i]);
+    for (i, row) in l.chunks_exact(n).enumerate() {
+        s += logf(*row.get(i).ok_or(Error::DimensionMismatch)?);
     }
     Ok(2.0 * s)
 }

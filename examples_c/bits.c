@@ -1,0 +1,385 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * bits.c: a fixed computation through the libconsim C API, printed as IEEE-754 bit patterns.
+ *
+ * The same source is compiled for the host (x86_64, against target/release/libconsim.a) and
+ * as Cortex-M firmware (examples_c/embedded/, run under QEMU with semihosting). Every value
+ * line has the form
+ *
+ *     <group>.<name>[<index>] 0x<8 hex digits>
+ *
+ * (the index is left out for scalars): floats are printed as their IEEE-754 binary32 bits,
+ * integers and status codes as their 32-bit two's complement. Lines starting with '#' are
+ * comments (stack figures of the firmware build). scripts/firmware.sh diffs the value lines of
+ * the host run and of the firmware runs with examples_c/bits.expected, and
+ * tests/tests/bits_golden.rs recomputes that file through consim-core alone: host Rust, host
+ * C and firmware C must agree bit for bit.
+ *
+ * To add a computation: write a `static void case_x(const char *group, long arg)` that calls
+ * the C API and records results with put_f32 / put_f32s / put_u32 / put_status, append it to
+ * BITS_CASES at the bottom, and append the same values to tests/tests/bits_golden.rs and
+ * examples_c/bits.expected. A case must only use exact C arithmetic on its inputs (integers,
+ * int-to-float conversions, scaling by powers of two), so that the C compiler (which may fuse
+ * a*b+c into an FMA on Cortex-M4F) cannot change a bit; everything else is the library's job.
+ *
+ * Exit status: 0 if every call that should succeed did, 1 otherwise (each failure is reported
+ * on stderr). Values are collected first and printed at the end, so the stack probe of the
+ * firmware build measures the library calls, not printf.
+ */
+#include "consim.h"
+
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+
+/* _Static_assert is C11; GCC and Clang accept it in C99 as an extension (marked, so that
+ * -pedantic stays quiet); C++ spells it static_assert. */
+#if defined(__cplusplus)
+#define BITS_STATIC_ASSERT(cond, msg) static_assert(cond, msg)
+#elif defined(__GNUC__)
+#define BITS_STATIC_ASSERT(cond, msg) __extension__ _Static_assert(cond, msg)
+#else
+#define BITS_STATIC_ASSERT(cond, msg) _Static_assert(cond, msg)
+#endif
+BITS_STATIC_ASSERT(sizeof(consim_status_t) == 4, "consim_status_t must be 4 bytes everywhere");
+BITS_STATIC_ASSERT(sizeof(float) == 4, "float must be IEEE-754 binary32");
+
+/* The seed of every stream used here (fixed: the golden file depends on it). */
+#define BITS_SEED 0x5EEDC0DE20260001ULL
+/* Stream used to derive matrix and vector inputs (free for callers: >= 32). */
+#define BITS_INPUT_STREAM 40u
+
+#define BITS_MAX_VALUES 1024
+
+struct bits_value {
+    const char *group;
+    const char *name;
+    long index; /* < 0: scalar */
+    uint32_t bits;
+};
+
+static struct bits_value g_values[BITS_MAX_VALUES];
+static size_t g_count;
+static int g_failures;
+
+static void put_u32(const char *group, const char *name, long index, uint32_t bits)
+{
+    if (g_count >= BITS_MAX_VALUES) {
+        fprintf(stderr, "bits: more than %d values, raise BITS_MAX_VALUES\n", BITS_MAX_VALUES);
+        g_failures++;
+        return;
+    }
+    g_values[g_count].group = group;
+    g_values[g_count].name = name;
+    g_values[g_count].index = index;
+    g_values[g_count].bits = bits;
+    g_count++;
+}
+
+static void put_f32(const char *group, const char *name, long index, float v)
+{
+    uint32_t b;
+    memcpy(&b, &v, sizeof b);
+    put_u32(group, name, index, b);
+}
+
+static void put_f32s(const char *group, const char *name, const float *v, size_t n)
+{
+    size_t i;
+    for (i = 0; i < n; i++) {
+        put_f32(group, name, (long)i, v[i]);
+    }
+}
+
+static void put_status(const char *group, const char *name, consim_status_t s)
+{
+    put_u32(group, name, -1, (uint32_t)s);
+}
+
+/* Records a failure if `s` is not OK; returns non-zero on success. */
+static int ok(consim_status_t s, const char *group, const char *what)
+{
+    if (s != CONSIM_STATUS_OK) {
+        fprintf(stderr, "bits: %s: %s failed: %ld (%s)\n", group, what, (long)s,
+                consim_status_str(s));
+        g_failures++;
+        return 0;
+    }
+    return 1;
+}
+
+/* Object memory, aligned to CONSIM_ALIGN (8) through uint64_t. */
+static uint64_t g_rng_mem[(CONSIM_RNG_FOOTPRINT + 7) / 8 + 1];
+
+static consim_rng_t *open_rng(const char *group, uint32_t stream)
+{
+    consim_rng_t *rng = NULL;
+    if (!ok(consim_rng_init(g_rng_mem, CONSIM_RNG_FOOTPRINT, BITS_SEED, stream, &rng), group,
+            "consim_rng_init")) {
+        return NULL;
+    }
+    return rng;
+}
+
+static void close_rng(const char *group, consim_rng_t *rng)
+{
+    (void)ok(consim_rng_deinit(rng), group, "consim_rng_deinit");
+}
+
+/* An exact input value k/scale with k uniform in [-half_range, half_range] (scale a power
+ * of two). */
+static float dyadic(consim_rng_t *rng, uint32_t half_range, float scale)
+{
+    uint32_t u = 0;
+    (void)ok(consim_rng_next_u32(rng, &u), "input", "consim_rng_next_u32");
+    return (float)((int32_t)(u % (2u * half_range + 1u)) - (int32_t)half_range) / scale;
+}
+
+/* ABI facts that must agree between targets (DESIGN.md section 4, pitfall P11). */
+static void case_abi(const char *group, long arg)
+{
+    size_t fp = 0;
+    (void)arg;
+    put_u32(group, "abi_version", -1, consim_abi_version());
+    put_u32(group, "status_size", -1, (uint32_t)sizeof(consim_status_t));
+    if (ok(consim_rng_footprint(&fp), group, "consim_rng_footprint")) {
+        put_u32(group, "rng_footprint", -1, (uint32_t)fp);
+    }
+    put_u32(group, "rng_footprint_macro", -1, (uint32_t)CONSIM_RNG_FOOTPRINT);
+}
+
+/* Random stream `arg` of BITS_SEED: raw bits, uniforms, normals, unit-ball points. */
+static void case_rng(const char *group, long arg)
+{
+    static const size_t dims[4] = {1, 2, 3, 8};
+    uint32_t u[8];
+    float f[9];
+    size_t i;
+    consim_rng_t *rng = open_rng(group, (uint32_t)arg);
+    if (rng == NULL) {
+        return;
+    }
+    for (i = 0; i < 8; i++) {
+        if (!ok(consim_rng_next_u32(rng, &u[i]), group, "consim_rng_next_u32")) {
+            return;
+        }
+        put_u32(group, "u32", (long)i, u[i]);
+    }
+    if (ok(consim_rng_fill_uniform(rng, f, 8), group, "consim_rng_fill_uniform")) {
+        put_f32s(group, "uniform", f, 8);
+    }
+    if (ok(consim_rng_fill_normal(rng, f, 9), group, "consim_rng_fill_normal")) {
+        put_f32s(group, "normal", f, 9);
+    }
+    for (i = 0; i < 4; i++) {
+        static const char *const names[4] = {"ball1", "ball2", "ball3", "ball8"};
+        if (ok(consim_rng_unit_ball(rng, f, dims[i]), group, "consim_rng_unit_ball")) {
+            put_f32s(group, names[i], f, dims[i]);
+        }
+    }
+    close_rng(group, rng);
+}
+
+/* Dot products (8-lane fixed order): exact dyadic inputs, uniforms, normals; lengths that
+ * are not multiples of 8. */
+static void case_dot(const char *group, long arg)
+{
+    float a[100], b[100], d = 0.0f;
+    size_t i;
+    consim_rng_t *rng = open_rng(group, BITS_INPUT_STREAM);
+    (void)arg;
+    if (rng == NULL) {
+        return;
+    }
+    for (i = 0; i < 37; i++) {
+        a[i] = dyadic(rng, 1000u, 64.0f);
+        b[i] = dyadic(rng, 1000u, 64.0f);
+    }
+    if (ok(consim_math_dot(a, b, 37, &d), group, "consim_math_dot")) {
+        put_f32(group, "dyadic37", -1, d);
+    }
+    if (ok(consim_rng_fill_uniform(rng, a, 37), group, "fill_uniform") &&
+        ok(consim_rng_fill_uniform(rng, b, 37), group, "fill_uniform") &&
+        ok(consim_math_dot(a, b, 37, &d), group, "consim_math_dot")) {
+        put_f32(group, "uniform37", -1, d);
+    }
+    if (ok(consim_rng_fill_normal(rng, a, 100), group, "fill_normal") &&
+        ok(consim_rng_fill_normal(rng, b, 100), group, "fill_normal")) {
+        static const size_t lens[5] = {1, 7, 8, 9, 100};
+        static const char *const names[5] = {"normal1", "normal7", "normal8", "normal9",
+                                             "normal100"};
+        for (i = 0; i < 5; i++) {
+            if (ok(consim_math_dot(a, b, lens[i], &d), group, "consim_math_dot")) {
+                put_f32(group, names[i], -1, d);
+            }
+        }
+    }
+    close_rng(group, rng);
+}
+
+/* Log-sum-exp: normals, wide dyadic values (tests the max shift), -inf entries. */
+static void case_logsumexp(const char *group, long arg)
+{
+    float x[21], r = 0.0f;
+    size_t i;
+    consim_rng_t *rng = open_rng(group, BITS_INPUT_STREAM + 1u);
+    (void)arg;
+    if (rng == NULL) {
+        return;
+    }
+    if (ok(consim_rng_fill_normal(rng, x, 21), group, "fill_normal") &&
+        ok(consim_math_logsumexp(x, 21, &r), group, "consim_math_logsumexp")) {
+        put_f32(group, "normal21", -1, r);
+    }
+    for (i = 0; i < 13; i++) {
+        x[i] = dyadic(rng, 1000u, 8.0f);
+    }
+    if (ok(consim_math_logsumexp(x, 13, &r), group, "consim_math_logsumexp")) {
+        put_f32(group, "wide13", -1, r);
+    }
+    x[0] = -INFINITY;
+    x[1] = 1.5f;
+    x[2] = -INFINITY;
+    if (ok(consim_math_logsumexp(x, 3, &r), group, "consim_math_logsumexp")) {
+        put_f32(group, "neginf3", -1, r);
+    }
+    x[1] = -INFINITY;
+    if (ok(consim_math_logsumexp(x, 3, &r), group, "consim_math_logsumexp")) {
+        put_f32(group, "allneginf3", -1, r);
+    }
+    close_rng(group, rng);
+}
+
+/* A = B Bᵀ + n I with B entries k/8, |k| <= 8: every entry exact in binary32. */
+static void spd_matrix(consim_rng_t *rng, size_t n, float *a)
+{
+    float bm[CONSIM_MATH_MAX_N * CONSIM_MATH_MAX_N];
+    size_t i, j, k;
+    for (i = 0; i < n * n; i++) {
+        bm[i] = dyadic(rng, 8u, 8.0f);
+    }
+    for (i = 0; i < n; i++) {
+        for (j = 0; j < n; j++) {
+            float s = (i == j) ? (float)n : 0.0f;
+            for (k = 0; k < n; k++) {
+                s += bm[i * n + k] * bm[j * n + k];
+            }
+            a[i * n + j] = s;
+        }
+    }
+}
+
+/* Cholesky factor and log-determinant of fixed SPD matrices (orders 6 and 16). */
+static void case_cholesky(const char *group, long arg)
+{
+    float a[CONSIM_MATH_MAX_N * CONSIM_MATH_MAX_N], l[CONSIM_MATH_MAX_N * CONSIM_MATH_MAX_N];
+    float ld = 0.0f;
+    size_t i;
+    consim_rng_t *rng = open_rng(group, BITS_INPUT_STREAM + 2u);
+    (void)arg;
+    if (rng == NULL) {
+        return;
+    }
+    spd_matrix(rng, 6, a);
+    if (ok(consim_math_cholesky(a, 36, 6, l, 36, &ld), group, "consim_math_cholesky")) {
+        put_f32s(group, "l6", l, 36);
+        put_f32(group, "logdet6", -1, ld);
+    }
+    spd_matrix(rng, 16, a);
+    if (ok(consim_math_cholesky(a, 256, 16, l, 256, &ld), group, "consim_math_cholesky")) {
+        for (i = 0; i < 16; i++) {
+            put_f32(group, "l16diag", (long)i, l[i * 16 + i]);
+        }
+        put_f32(group, "l16last", -1, l[255]);
+        put_f32(group, "logdet16", -1, ld);
+    }
+    close_rng(group, rng);
+}
+
+/* Error paths: the documented status codes, identical on every target. */
+static void case_status(const char *group, long arg)
+{
+    static const float indefinite[4] = {1.0f, 2.0f, 2.0f, 1.0f};
+    float v[4] = {1.0f, 2.0f, 3.0f, 4.0f}, out = 0.0f, l[4];
+    uint32_t u = 0;
+    consim_rng_t *rng = NULL;
+    (void)arg;
+    put_status(group, "dot_len0", consim_math_dot(v, v, 0, &out));
+    put_status(group, "dot_null", consim_math_dot(NULL, v, 4, &out));
+    v[2] = NAN;
+    put_status(group, "dot_nan", consim_math_dot(v, v, 4, &out));
+    put_status(group, "lse_nan", consim_math_logsumexp(v, 4, &out));
+    put_status(group, "chol_indefinite", consim_math_cholesky(indefinite, 4, 2, l, 4, NULL));
+    put_status(group, "chol_n17", consim_math_cholesky(indefinite, 4, 17, l, 4, NULL));
+    put_status(group, "rng_stream256",
+               consim_rng_init(g_rng_mem, sizeof g_rng_mem, BITS_SEED, 256u, &rng));
+    put_status(group, "rng_misaligned",
+               consim_rng_init((unsigned char *)g_rng_mem + 4, CONSIM_RNG_FOOTPRINT, BITS_SEED,
+                               0u, &rng));
+    put_status(group, "rng_too_small",
+               consim_rng_init(g_rng_mem, CONSIM_RNG_FOOTPRINT - 1, BITS_SEED, 0u, &rng));
+    rng = open_rng(group, 0u);
+    if (rng != NULL) {
+        close_rng(group, rng);
+        put_status(group, "rng_after_deinit", consim_rng_next_u32(rng, &u));
+        put_status(group, "rng_double_deinit", consim_rng_deinit(rng));
+    }
+    put_f32(group, "out_untouched", -1, out);
+}
+
+/* The table of computations, run in order. Append new cases at the end. */
+static const struct bits_case {
+    const char *group;
+    void (*run)(const char *group, long arg);
+    long arg;
+} BITS_CASES[] = {
+    {"abi", case_abi, 0},
+    {"rng0", case_rng, 0},
+    {"rng3", case_rng, 3},
+    {"rng32", case_rng, 32},
+    {"rng255", case_rng, 255},
+    {"dot", case_dot, 0},
+    {"lse", case_logsumexp, 0},
+    {"chol", case_cholesky, 0},
+    {"status", case_status, 0},
+};
+
+#define BITS_NCASES (sizeof BITS_CASES / sizeof BITS_CASES[0])
+
+#ifdef BITS_STACK_PROBE
+/* Provided by the firmware startup (examples_c/embedded/startup.c): paints the stack below
+ * the caller's stack pointer, and returns the bytes below it that were written since. */
+void bits_stack_paint(void);
+unsigned long bits_stack_used(void);
+static unsigned long g_stack[BITS_NCASES];
+#endif
+
+int main(void)
+{
+    size_t i;
+    for (i = 0; i < BITS_NCASES; i++) {
+#ifdef BITS_STACK_PROBE
+        bits_stack_paint();
+        BITS_CASES[i].run(BITS_CASES[i].group, BITS_CASES[i].arg);
+        g_stack[i] = bits_stack_used();
+#else
+        BITS_CASES[i].run(BITS_CASES[i].group, BITS_CASES[i].arg);
+#endif
+    }
+    for (i = 0; i < g_count; i++) {
+        const struct bits_value *v = &g_values[i];
+        if (v->index < 0) {
+            printf("%s.%s 0x%08lx\n", v->group, v->name, (unsigned long)v->bits);
+        } else {
+            printf("%s.%s[%ld] 0x%08lx\n", v->group, v->name, v->index, (unsigned long)v->bits);
+        }
+    }
+#ifdef BITS_STACK_PROBE
+    for (i = 0; i < BITS_NCASES; i++) {
+        printf("# stack %s %lu\n", BITS_CASES[i].group, g_stack[i]);
+    }
+#endif
+    printf("# bits: %lu values, %d failures\n", (unsigned long)g_count, g_failures);
+    return g_failures == 0 ? 0 : 1;
+}

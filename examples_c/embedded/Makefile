@@ -1,0 +1,67 @@
+# SPDX-License-Identifier: MIT
+# Firmware builds of ../bits.c against the Rust static library, and the same program for the
+# host. Driven by scripts/firmware.sh, which builds the libraries first:
+#   cargo build --release -p consim-ffi --target thumbv7em-none-eabihf --features panic-never
+#   cargo build --release -p consim-ffi --target thumbv7m-none-eabi    --features panic-never
+#   cargo build --release -p consim-ffi
+# Targets: m4f (build/bits-m4f.elf), m3 (build/bits-m3.elf), host (build/bits-host), all.
+
+ROOT       ?= ../..
+INC        ?= $(ROOT)/include
+TARGET_DIR ?= $(ROOT)/target
+OUT        ?= build
+
+M4F_LIB  := $(TARGET_DIR)/thumbv7em-none-eabihf/release/libconsim.a
+M3_LIB   := $(TARGET_DIR)/thumbv7m-none-eabi/release/libconsim.a
+HOST_LIB := $(TARGET_DIR)/release/libconsim.a
+
+ARM_CC  ?= arm-none-eabi-gcc
+READELF ?= arm-none-eabi-readelf
+HOST_CC ?= cc
+
+# The float ABI must match the Rust target exactly (research pitfall P5).
+M4F_ARCH := -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16
+M3_ARCH  := -mcpu=cortex-m3 -mthumb -mfloat-abi=soft
+
+# -ffp-contract=off: the C side must never fuse a*b+c (the M4F has VFMA); bits.c only does
+# exact arithmetic anyway.
+WARN     := -std=c99 -Wall -Wextra -Werror -pedantic
+FW_CFLAGS := $(WARN) -O2 -g -ffunction-sections -fdata-sections -ffp-contract=off \
+             -I$(INC) -DBITS_STACK_PROBE
+FW_LDFLAGS := --specs=nano.specs --specs=rdimon.specs -nostartfiles -Wl,--gc-sections \
+              -Wl,--no-warn-execstack
+
+# Every exported consim_* function is made a GC root, so the panic-never link proves the
+# whole C API (not only what bits.c calls) free of panic paths. readelf, not nm: the archive
+# members carry LLVM bitcode that binutils' nm plugin cannot read (it then lists nothing).
+exports = $(shell $(READELF) -sW $(1) 2>/dev/null | \
+            awk '$$5 == "GLOBAL" && $$7 != "UND" && $$8 ~ /^consim_/ { print $$8 }' | sort -u)
+roots = $(foreach s,$(call exports,$(1)),-Wl,--require-defined=$(s))
+
+# Host link line: from RUSTFLAGS="--print native-static-libs" cargo build -p consim-ffi.
+HOST_LIBS := -lgcc_s -lutil -lrt -lpthread -lm -ldl -lc
+
+.PHONY: all m4f m3 host clean
+all: m4f m3 host
+m4f: $(OUT)/bits-m4f.elf
+m3: $(OUT)/bits-m3.elf
+host: $(OUT)/bits-host
+
+$(OUT):
+	mkdir -p $@
+
+$(OUT)/bits-m4f.elf: ../bits.c startup.c mps2_an386.ld $(M4F_LIB) | $(OUT)
+	$(ARM_CC) $(M4F_ARCH) $(FW_CFLAGS) $(FW_LDFLAGS) -T mps2_an386.ld \
+	  -Wl,-Map=$(OUT)/bits-m4f.map $(call roots,$(M4F_LIB)) \
+	  startup.c ../bits.c $(M4F_LIB) -o $@
+
+$(OUT)/bits-m3.elf: ../bits.c startup.c lm3s6965.ld $(M3_LIB) | $(OUT)
+	$(ARM_CC) $(M3_ARCH) $(FW_CFLAGS) -DSTACK_PAINT_BYTES=12288u $(FW_LDFLAGS) -T lm3s6965.ld \
+	  -Wl,-Map=$(OUT)/bits-m3.map $(call roots,$(M3_LIB)) \
+	  startup.c ../bits.c $(M3_LIB) -o $@
+
+$(OUT)/bits-host: ../bits.c $(HOST_LIB) | $(OUT)
+	$(HOST_CC) $(WARN) -O2 -g -ffp-contract=off -I$(INC) ../bits.c $(HOST_LIB) $(HOST_LIBS) -o $@
+
+clean:
+	rm -rf $(OUT)
