@@ -23,8 +23,9 @@
  * a*b+c into an FMA on Cortex-M4F) cannot change a bit; everything else is the library's job.
  *
  * Exit status: 0 if every call that should succeed did, 1 otherwise (each failure is reported
- * on stderr). Values are collected first and printed at the end, so the stack probe of the
- * firmware build measures the library calls, not printf.
+ * on stderr). Values are collected first and printed at the end, and large buffers are
+ * static, so the stack probe of the firmware build measures the library calls, not printf or
+ * this program's arrays.
  */
 #include "consim.h"
 
@@ -185,7 +186,8 @@ static void case_rng(const char *group, long arg)
  * are not multiples of 8. */
 static void case_dot(const char *group, long arg)
 {
-    float a[100], b[100], d = 0.0f;
+    static float a[100], b[100];
+    float d = 0.0f;
     size_t i;
     consim_rng_t *rng = open_rng(group, BITS_INPUT_STREAM);
     (void)arg;
@@ -254,7 +256,7 @@ static void case_logsumexp(const char *group, long arg)
 /* A = B Bᵀ + n I with B entries k/8, |k| <= 8: every entry exact in binary32. */
 static void spd_matrix(consim_rng_t *rng, size_t n, float *a)
 {
-    float bm[CONSIM_MATH_MAX_N * CONSIM_MATH_MAX_N];
+    static float bm[CONSIM_MATH_MAX_N * CONSIM_MATH_MAX_N];
     size_t i, j, k;
     for (i = 0; i < n * n; i++) {
         bm[i] = dyadic(rng, 8u, 8.0f);
@@ -273,7 +275,8 @@ static void spd_matrix(consim_rng_t *rng, size_t n, float *a)
 /* Cholesky factor and log-determinant of fixed SPD matrices (orders 6 and 16). */
 static void case_cholesky(const char *group, long arg)
 {
-    float a[CONSIM_MATH_MAX_N * CONSIM_MATH_MAX_N], l[CONSIM_MATH_MAX_N * CONSIM_MATH_MAX_N];
+    static float a[CONSIM_MATH_MAX_N * CONSIM_MATH_MAX_N];
+    static float l[CONSIM_MATH_MAX_N * CONSIM_MATH_MAX_N];
     float ld = 0.0f;
     size_t i;
     consim_rng_t *rng = open_rng(group, BITS_INPUT_STREAM + 2u);

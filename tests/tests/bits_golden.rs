@@ -1,0 +1,275 @@
+//! Golden bit patterns of `examples_c/bits.c`, recomputed through `consim-core` alone.
+//!
+//! `examples_c/bits.c` runs a fixed computation through the C API and prints one
+//! `<group>.<name>[<index>] 0x<bits>` line per value; `scripts/firmware.sh` runs it on the
+//! host and as Cortex-M4F / Cortex-M3 firmware under QEMU and diffs every run with the
+//! committed `examples_c/bits.expected`. This test derives the same lines from the core's Rust
+//! API (no C, no `extern "C"` call), so host Rust, host C and firmware C must all agree bit
+//! for bit. It also checks the values for plausibility (ranges, `L Lᵀ = A`), so a golden file
+//! that is self-consistent but wrong still fails.
+//!
+//! To add a computation: append a case to `BITS_CASES` in bits.c, the same values to
+//! [`golden_lines`] here (same group, names and order), and the new lines to
+//! `examples_c/bits.expected` (the actual lines are written to
+//! `$CARGO_TARGET_TMPDIR/bits.actual` on every run, ready to diff or copy).
+
+use consim_core::error::ensure_finite;
+use consim_core::math::{kernel, linalg, special};
+use consim_core::rng::{Rng, StreamId};
+use consim::math::CONSIM_MATH_MAX_N;
+use consim::rng::CONSIM_RNG_FOOTPRINT;
+use consim::status::consim_status_t::{self, *};
+use consim::version::CONSIM_ABI_VERSION;
+use consim_tests::workspace_root;
+
+/// `BITS_SEED` of bits.c.
+const SEED: u64 = 0x5EED_C0DE_2026_0001;
+/// `BITS_INPUT_STREAM` of bits.c.
+const INPUT_STREAM: u32 = 40;
+
+/// The value lines, in bits.c's format and order.
+#[derive(Default)]
+struct Lines(Vec<String>);
+
+impl Lines {
+    fn u32(&mut self, group: &str, name: &str, index: Option<usize>, bits: u32) {
+        self.0.push(match index {
+            Some(i) => format!("{group}.{name}[{i}] 0x{bits:08x}"),
+            None => format!("{group}.{name} 0x{bits:08x}"),
+        });
+    }
+    fn f32(&mut self, group: &str, name: &str, index: Option<usize>, v: f32) {
+        self.u32(group, name, index, v.to_bits());
+    }
+    fn f32s(&mut self, group: &str, name: &str, v: &[f32]) {
+        for (i, x) in v.iter().enumerate() {
+            self.f32(group, name, Some(i), *x);
+        }
+    }
+    fn status(&mut self, group: &str, name: &str, s: consim_status_t) {
+        self.u32(group, name, None, s as i32 as u32);
+    }
+}
+
+/// bits.c `dyadic`: k / scale with k uniform in [-half, half] (exact in binary32).
+fn dyadic(r: &mut Rng, half: u32, scale: f32) -> f32 {
+    ((r.next_u32() % (2 * half + 1)) as i32 - half as i32) as f32 / scale
+}
+
+fn case_abi(o: &mut Lines, g: &str) {
+    o.u32(g, "abi_version", None, CONSIM_ABI_VERSION);
+    o.u32(g, "status_size", None, size_of::<consim_status_t>() as u32);
+    o.u32(g, "rng_footprint", None, CONSIM_RNG_FOOTPRINT as u32);
+    o.u32(g, "rng_footprint_macro", None, CONSIM_RNG_FOOTPRINT as u32);
+}
+
+fn case_rng(o: &mut Lines, g: &str, stream: u32) {
+    let mut r = Rng::stream(SEED, StreamId(stream));
+    for i in 0..8 {
+        o.u32(g, "u32", Some(i), r.next_u32());
+    }
+    let uniform: Vec<f32> = (0..8).map(|_| r.uniform()).collect();
+    assert!(uniform.iter().all(|u| (0.0..1.0).contains(u)));
+    o.f32s(g, "uniform", &uniform);
+    let mut normal = [0.0f32; 9];
+    r.fill_normal(&mut normal);
+    assert!(normal.iter().all(|z| z.is_finite() && z.abs() < 8.0));
+    o.f32s(g, "normal", &normal);
+    for (dim, name) in [(1, "ball1"), (2, "ball2"), (3, "ball3"), (8, "ball8")] {
+        let mut w = vec![0.0f32; dim];
+        r.unit_ball(&mut w).expect("dim > 0");
+        let norm: f64 = w.iter().map(|x| f64::from(*x).powi(2)).sum::<f64>().sqrt();
+        assert!(norm <= 1.0 + 1e-6, "{g}.{name}: |w| = {norm}");
+        o.f32s(g, name, &w);
+    }
+}
+
+fn case_dot(o: &mut Lines, g: &str) {
+    let mut r = Rng::stream(SEED, StreamId(INPUT_STREAM));
+    let mut a = [0.0f32; 100];
+    let mut b = [0.0f32; 100];
+    for i in 0..37 {
+        a[i] = dyadic(&mut r, 1000, 64.0);
+        b[i] = dyadic(&mut r, 1000, 64.0);
+    }
+    let d = kernel::dot(&a[..37], &b[..37]);
+    // Dyadic inputs: every product and partial sum is exact, so any order gives this.
+    let exact: f64 = (0..37).map(|i| f64::from(a[i]) * f64::from(b[i])).sum();
+    assert_eq!(f64::from(d), exact);
+    o.f32(g, "dyadic37", None, d);
+    a[..37].iter_mut().for_each(|v| *v = r.uniform());
+    b[..37].iter_mut().for_each(|v| *v = r.uniform());
+    o.f32(g, "uniform37", None, kernel::dot(&a[..37], &b[..37]));
+    r.fill_normal(&mut a);
+    r.fill_normal(&mut b);
+    for (len, name) in [
+        (1, "normal1"),
+        (7, "normal7"),
+        (8, "normal8"),
+        (9, "normal9"),
+        (100, "normal100"),
+    ] {
+        let d = kernel::dot(&a[..len], &b[..len]);
+        let reference: f64 = (0..len).map(|i| f64::from(a[i]) * f64::from(b[i])).sum();
+        assert!((f64::from(d) - reference).abs() <= 1e-5 * (1.0 + reference.abs()));
+        o.f32(g, name, None, d);
+    }
+}
+
+fn case_logsumexp(o: &mut Lines, g: &str) {
+    let mut r = Rng::stream(SEED, StreamId(INPUT_STREAM + 1));
+    let mut x = [0.0f32; 21];
+    r.fill_normal(&mut x);
+    let lse = |x: &[f32]| {
+        let v = special::logsumexp(x);
+        let m = x.iter().fold(f64::NEG_INFINITY, |m, v| m.max(f64::from(*v)));
+        if m.is_finite() {
+            let reference = m + x.iter().map(|v| (f64::from(*v) - m).exp()).sum::<f64>().ln();
+            assert!((f64::from(v) - reference).abs() <= 1e-5 * (1.0 + reference.abs()));
+        }
+        v
+    };
+    o.f32(g, "normal21", None, lse(&x));
+    for v in x.iter_mut().take(13) {
+        *v = dyadic(&mut r, 1000, 8.0);
+    }
+    o.f32(g, "wide13", None, lse(&x[..13]));
+    x[0] = f32::NEG_INFINITY;
+    x[1] = 1.5;
+    x[2] = f32::NEG_INFINITY;
+    o.f32(g, "neginf3", None, lse(&x[..3]));
+    x[1] = f32::NEG_INFINITY;
+    let all = lse(&x[..3]);
+    assert_eq!(all, f32::NEG_INFINITY);
+    o.f32(g, "allneginf3", None, all);
+}
+
+/// bits.c `spd_matrix`: A = B Bᵀ + n I with B entries k/8, |k| <= 8.
+fn spd_matrix(r: &mut Rng, n: usize) -> Vec<f32> {
+    let bm: Vec<f32> = (0..n * n).map(|_| dyadic(r, 8, 8.0)).collect();
+    let mut a = vec![0.0f32; n * n];
+    for i in 0..n {
+        for j in 0..n {
+            let mut s = if i == j { n as f32 } else { 0.0 };
+            for k in 0..n {
+                s += bm[i * n + k] * bm[j * n + k];
+            }
+            a[i * n + j] = s;
+        }
+    }
+    a
+}
+
+/// Checks `L Lᵀ = A` and returns `(L, ln|A|)` from the core.
+fn factor(a: &[f32], n: usize) -> (Vec<f32>, f32) {
+    let mut l = vec![0.0f32; n * n];
+    linalg::cholesky(a, n, &mut l).expect("A is SPD");
+    for i in 0..n {
+        for j in 0..n {
+            let llt: f64 = (0..n)
+                .map(|k| f64::from(l[i * n + k]) * f64::from(l[j * n + k]))
+                .sum();
+            let aij = f64::from(a[i * n + j]);
+            assert!((llt - aij).abs() <= 1e-4 * (1.0 + aij.abs()), "LLᵀ[{i},{j}]");
+        }
+    }
+    let log_det = linalg::log_det_cholesky(&l, n).expect("square");
+    let reference: f64 = 2.0 * (0..n).map(|i| f64::from(l[i * n + i]).ln()).sum::<f64>();
+    assert!((f64::from(log_det) - reference).abs() <= 1e-5 * (1.0 + reference.abs()));
+    (l, log_det)
+}
+
+fn case_cholesky(o: &mut Lines, g: &str) {
+    let mut r = Rng::stream(SEED, StreamId(INPUT_STREAM + 2));
+    let a6 = spd_matrix(&mut r, 6);
+    let (l6, ld6) = factor(&a6, 6);
+    o.f32s(g, "l6", &l6);
+    o.f32(g, "logdet6", None, ld6);
+    let n = CONSIM_MATH_MAX_N;
+    let a16 = spd_matrix(&mut r, n);
+    let (l16, ld16) = factor(&a16, n);
+    for i in 0..n {
+        o.f32(g, "l16diag", Some(i), l16[i * n + i]);
+    }
+    o.f32(g, "l16last", None, l16[n * n - 1]);
+    o.f32(g, "logdet16", None, ld16);
+}
+
+fn case_status(o: &mut Lines, g: &str) {
+    let mut v = [1.0f32, 2.0, 3.0, 4.0];
+    o.status(g, "dot_len0", CONSIM_STATUS_EMPTY);
+    o.status(g, "dot_null", CONSIM_STATUS_NULL_POINTER);
+    v[2] = f32::NAN;
+    let non_finite = ensure_finite(&v).expect_err("NaN input");
+    o.status(g, "dot_nan", non_finite.into());
+    o.status(g, "lse_nan", CONSIM_STATUS_NON_FINITE);
+    let mut l = [0.0f32; 4];
+    let indefinite = linalg::cholesky(&[1.0, 2.0, 2.0, 1.0], 2, &mut l).expect_err("indefinite");
+    o.status(g, "chol_indefinite", indefinite.into());
+    o.status(g, "chol_n17", CONSIM_STATUS_CAPACITY_EXCEEDED);
+    o.status(g, "rng_stream256", CONSIM_STATUS_INVALID_ARGUMENT);
+    o.status(g, "rng_misaligned", CONSIM_STATUS_MISALIGNED);
+    o.status(g, "rng_too_small", CONSIM_STATUS_BUFFER_TOO_SMALL);
+    o.status(g, "rng_after_deinit", CONSIM_STATUS_INVALID_HANDLE);
+    o.status(g, "rng_double_deinit", CONSIM_STATUS_INVALID_HANDLE);
+    o.f32(g, "out_untouched", None, 0.0);
+}
+
+/// All value lines of bits.c, in `BITS_CASES` order.
+fn golden_lines() -> Vec<String> {
+    let mut o = Lines::default();
+    case_abi(&mut o, "abi");
+    for (g, s) in [("rng0", 0), ("rng3", 3), ("rng32", 32), ("rng255", 255)] {
+        case_rng(&mut o, g, s);
+    }
+    case_dot(&mut o, "dot");
+    case_logsumexp(&mut o, "lse");
+    case_cholesky(&mut o, "chol");
+    case_status(&mut o, "status");
+    o.0
+}
+
+#[test]
+fn core_reproduces_the_c_golden_bits() {
+    let actual = golden_lines();
+    let out = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("bits.actual");
+    std::fs::write(&out, actual.join("\n") + "\n").expect("write bits.actual");
+
+    let path = workspace_root().join("examples_c/bits.expected");
+    let text = std::fs::read_to_string(&path).expect("examples_c/bits.expected");
+    let expected: Vec<&str> = text
+        .lines()
+        .filter(|l| !l.is_empty() && !l.starts_with('#'))
+        .collect();
+    let diffs: Vec<String> = actual
+        .iter()
+        .map(String::as_str)
+        .zip(expected.iter().copied())
+        .enumerate()
+        .filter(|(_, (a, e))| a != e)
+        .take(10)
+        .map(|(i, (a, e))| format!("line {}: core `{a}` vs golden `{e}`", i + 1))
+        .collect();
+    assert!(
+        diffs.is_empty() && actual.len() == expected.len(),
+        "core and {} disagree ({} vs {} lines; actual in {}):\n{}",
+        path.display(),
+        actual.len(),
+        expected.len(),
+        out.display(),
+        diffs.join("\n")
+    );
+}
+
+#[test]
+fn golden_streams_differ_and_are_reproducible() {
+    // The golden file would be meaningless if the named streams coincided.
+    let first = |s| Rng::stream(SEED, StreamId(s)).next_u32();
+    let firsts = [first(0), first(3), first(32), first(255), first(INPUT_STREAM)];
+    for i in 0..firsts.len() {
+        for j in i + 1..firsts.len() {
+            assert_ne!(firsts[i], firsts[j]);
+        }
+    }
+    assert_eq!(golden_lines(), golden_lines());
+}
