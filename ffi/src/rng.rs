@@ -12,7 +12,6 @@ use core::ffi::c_void;
 pub const CONSIM_RNG_FOOTPRINT: usize = 32;
 
 /// Opaque handle of a random stream; points into memory the caller owns.
-#[repr(C)]
 pub struct consim_rng_t {
     _private: [u8; 0],
 }
