@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# All tests of libconsim, from one command (the README's test command; .ci/run calls it):
+#   1. Rust unit, integration, property, header-drift and C-ABI tests (cargo test --workspace);
+#   2. the core and the C library build for Cortex-M4F and Cortex-M3 (no_std, no alloc);
+#   3. the C programs under examples_c/: C99, C++, ASan+UBSan, shared library, valgrind;
+#   4. the firmware under QEMU, bit-identical to the host (examples_c/embedded).
+# Installs what is missing first (scripts/setup.sh). Exits non-zero if anything fails.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup.sh
+
+echo "== cargo test --workspace"
+cargo test --workspace
+
+echo "== MCU builds (thumbv7em-none-eabihf, thumbv7m-none-eabi)"
+for t in thumbv7em-none-eabihf thumbv7m-none-eabi; do
+  cargo build -q -p consim-core --target "$t"
+  cargo build -q --release -p consim-ffi --target "$t"
+done
+
+echo "== C programs"
+make -s -C examples_c check
+
+if [ -x scripts/firmware.sh ]; then
+  echo "== firmware under QEMU"
+  CONSIM_REQUIRE_EMBEDDED=${CONSIM_REQUIRE_EMBEDDED:-1} scripts/firmware.sh
+fi
+echo "== all tests passed"
