@@ -33,6 +33,14 @@ if ! rustup toolchain list | grep -q '^nightly'; then
   rustup toolchain install nightly --profile minimal
 fi
 
+nightly_components=$(rustup component list --toolchain nightly --installed 2>/dev/null || true)
+for c in miri rust-src llvm-tools; do
+  if ! grep -q "^$c" <<<"$nightly_components"; then
+    echo "setup: rustup component add $c --toolchain nightly"
+    rustup component add "$c" --toolchain nightly
+  fi
+done
+
 CARGO_FUZZ_VERSION=0.13.2
 if ! command -v cargo-fuzz >/dev/null; then
   echo "setup: cargo install cargo-fuzz $CARGO_FUZZ_VERSION (takes a few minutes once)"

@@ -73,7 +73,9 @@ fn rng_handle_lifecycle_and_bad_handles() {
     unsafe {
         assert_eq!(consim_rng_footprint(&mut n), CONSIM_STATUS_OK);
         assert_eq!(n, CONSIM_RNG_FOOTPRINT);
-        let p = mem.0.as_mut_ptr().cast();
+        // One base pointer for every access, so no reborrow invalidates another (Miri).
+        let base = mem.0.as_mut_ptr();
+        let p = base.cast();
         assert_eq!(
             consim_rng_init(null_mut(), 64, 1, 0, &mut h),
             CONSIM_STATUS_NULL_POINTER
@@ -83,7 +85,7 @@ fn rng_handle_lifecycle_and_bad_handles() {
             CONSIM_STATUS_NULL_POINTER
         );
         assert_eq!(
-            consim_rng_init(mem.0.as_mut_ptr().add(4).cast(), 60, 1, 0, &mut h),
+            consim_rng_init(base.add(4).cast(), 60, 1, 0, &mut h),
             CONSIM_STATUS_MISALIGNED
         );
         assert_eq!(
@@ -96,7 +98,7 @@ fn rng_handle_lifecycle_and_bad_handles() {
         );
         assert!(h.is_null(), "handle written on error");
         assert_eq!(consim_rng_init(p, 64, 1, 3, &mut h), CONSIM_STATUS_OK);
-        assert_eq!(h.cast::<u8>(), mem.0.as_mut_ptr());
+        assert_eq!(h.cast::<u8>(), base);
 
         let mut x = 7u32;
         let never: *mut consim_rng_t = other.0.as_mut_ptr().cast();
