@@ -13,13 +13,13 @@
 //! `examples_c/bits.expected` (the actual lines are written to
 //! `$CARGO_TARGET_TMPDIR/bits.actual` on every run, ready to diff or copy).
 
-use consim_core::error::ensure_finite;
-use consim_core::math::{kernel, linalg, special};
-use consim_core::rng::{Rng, StreamId};
 use consim::math::CONSIM_MATH_MAX_N;
 use consim::rng::CONSIM_RNG_FOOTPRINT;
 use consim::status::consim_status_t::{self, *};
 use consim::version::CONSIM_ABI_VERSION;
+use consim_core::error::ensure_finite;
+use consim_core::math::{kernel, linalg, special};
+use consim_core::rng::{Rng, StreamId};
 use consim_tests::workspace_root;
 
 /// `BITS_SEED` of bits.c.
@@ -122,9 +122,15 @@ fn case_logsumexp(o: &mut Lines, g: &str) {
     r.fill_normal(&mut x);
     let lse = |x: &[f32]| {
         let v = special::logsumexp(x);
-        let m = x.iter().fold(f64::NEG_INFINITY, |m, v| m.max(f64::from(*v)));
+        let m = x
+            .iter()
+            .fold(f64::NEG_INFINITY, |m, v| m.max(f64::from(*v)));
         if m.is_finite() {
-            let reference = m + x.iter().map(|v| (f64::from(*v) - m).exp()).sum::<f64>().ln();
+            let reference = m + x
+                .iter()
+                .map(|v| (f64::from(*v) - m).exp())
+                .sum::<f64>()
+                .ln();
             assert!((f64::from(v) - reference).abs() <= 1e-5 * (1.0 + reference.abs()));
         }
         v
@@ -170,7 +176,10 @@ fn factor(a: &[f32], n: usize) -> (Vec<f32>, f32) {
                 .map(|k| f64::from(l[i * n + k]) * f64::from(l[j * n + k]))
                 .sum();
             let aij = f64::from(a[i * n + j]);
-            assert!((llt - aij).abs() <= 1e-4 * (1.0 + aij.abs()), "LLᵀ[{i},{j}]");
+            assert!(
+                (llt - aij).abs() <= 1e-4 * (1.0 + aij.abs()),
+                "LLᵀ[{i},{j}]"
+            );
         }
     }
     let log_det = linalg::log_det_cholesky(&l, n).expect("square");
@@ -265,7 +274,13 @@ fn core_reproduces_the_c_golden_bits() {
 fn golden_streams_differ_and_are_reproducible() {
     // The golden file would be meaningless if the named streams coincided.
     let first = |s| Rng::stream(SEED, StreamId(s)).next_u32();
-    let firsts = [first(0), first(3), first(32), first(255), first(INPUT_STREAM)];
+    let firsts = [
+        first(0),
+        first(3),
+        first(32),
+        first(255),
+        first(INPUT_STREAM),
+    ];
     for i in 0..firsts.len() {
         for j in i + 1..firsts.len() {
             assert_ne!(firsts[i], firsts[j]);

@@ -1,0 +1,212 @@
+#!/usr/bin/env bash
+# Embedded checks of libconsim (issue 2, item 6). From the workspace root:
+#   1. builds libconsim.a for Cortex-M4F (thumbv7em-none-eabihf) with feature `panic-never`;
+#   2. checks the archive's symbol table: no Rust allocator (__rust_alloc, __rg_alloc, ...) and
+#      no malloc/free referenced by Rust code; the panic handler is armed (it references the
+#      undefined error_panic_path_reachable_in_libconsim);
+#   3. links examples_c/bits.c + examples_c/embedded/startup.c into firmware with every
+#      exported consim_* function kept as a GC root: the link succeeds only if no panic path
+#      is reachable from any export (the link-time no-panic proof);
+#   4. checks the ELF has no panic symbol, runs it under QEMU mps2-an386 with semihosting,
+#      and diffs its bit patterns with examples_c/bits.expected;
+#   5. builds and runs the same bits.c on the host (target/release/libconsim.a) and diffs it
+#      with the golden file and with the firmware output;
+#   6. the same for Cortex-M3 without FPU (thumbv7m-none-eabi, soft float, lm3s6965evb);
+#   7. cargo build of consim-core and consim-ffi for thumbv7m-none-eabi;
+#   and reports the stack high-water mark (stack painting) and the .text size.
+# Prints `firmware: N passed, M failed` last; exits non-zero on any failure. Installs nothing:
+# if qemu-system-arm or the arm-none-eabi toolchain is missing it prints SKIP and exits 0,
+# unless CONSIM_REQUIRE_EMBEDDED=1 (then missing tools are a failure). scripts/setup.sh
+# installs them.
+set -uo pipefail
+cd "$(dirname "$0")/.."
+
+EMB=examples_c/embedded
+OUT=$EMB/build
+GOLDEN=examples_c/bits.expected
+STACK_BUDGET=${CONSIM_STACK_BUDGET:-4096} # bytes, per bits.c case (library calls only)
+# One value line of bits.c: <group>.<name>[<index>] 0x<8 hex digits>
+VALUE_RE='^[A-Za-z0-9_]+\.[A-Za-z0-9_]+(\[[0-9]+\])? 0x[0-9a-f]{8}$'
+
+pass=0
+fail=0
+ok() { pass=$((pass + 1)); echo "PASS: $*"; }
+bad() { fail=$((fail + 1)); echo "FAIL: $*"; }
+finish() {
+  echo "firmware: $pass passed, $fail failed"
+  [ "$fail" -eq 0 ] && exit 0
+  exit 1
+}
+
+missing=""
+for t in qemu-system-arm arm-none-eabi-gcc arm-none-eabi-readelf arm-none-eabi-nm arm-none-eabi-size; do
+  command -v "$t" >/dev/null 2>&1 || missing="$missing $t"
+done
+if [ -n "$missing" ]; then
+  if [ "${CONSIM_REQUIRE_EMBEDDED:-0}" = 1 ]; then
+    bad "missing tools:$missing (run scripts/setup.sh)"
+    finish
+  fi
+  echo "SKIP: firmware checks: missing$missing (scripts/setup.sh installs them;" \
+    "CONSIM_REQUIRE_EMBEDDED=1 makes this a failure)"
+  echo "firmware: 0 passed, 0 failed (skipped)"
+  exit 0
+fi
+if [ ! -s "$GOLDEN" ]; then
+  bad "golden file $GOLDEN missing or empty"
+  finish
+fi
+mkdir -p "$OUT"
+
+# step <description> <command...>: run quietly, PASS/FAIL, show the log tail on failure.
+step() {
+  local what=$1 log
+  shift
+  log=$OUT/step.log
+  if "$@" >"$log" 2>&1; then
+    ok "$what"
+    return 0
+  fi
+  bad "$what"
+  tail -25 "$log" | sed 's/^/    /'
+  return 1
+}
+
+# Value lines of a bits run.
+values() { grep -E "$VALUE_RE" "$1"; }
+
+# same <description> <file a> <file b>: value lines identical (and non-empty).
+same() {
+  local what=$1 a=$2 b=$3 n
+  n=$(values "$a" | wc -l)
+  if [ "$n" -gt 0 ] && diff <(values "$a") <(values "$b") >"$OUT/diff.log"; then
+    ok "$what ($n values bit-identical)"
+  else
+    bad "$what ($n value lines)"
+    head -20 "$OUT/diff.log" | sed 's/^/    /'
+  fi
+}
+
+# archive_checks <label> <libconsim.a>
+archive_checks() {
+  local label=$1 lib=$2 syms names
+  # readelf, not only nm: the members carry LLVM bitcode (.llvmbc) that binutils' nm LTO
+  # plugin cannot read; nm then lists nothing for them and a grep would pass vacuously.
+  syms=$(arm-none-eabi-readelf -sW "$lib" 2>/dev/null)
+  names=$( (awk 'NF >= 8 { print $8 }' <<<"$syms"; arm-none-eabi-nm "$lib" 2>/dev/null |
+    awk 'NF >= 2 { print $NF }') | sort -u)
+  if ! grep -qx consim_rng_init <<<"$names"; then
+    bad "$label: symbol table unreadable (consim_rng_init not found in $lib)"
+    return
+  fi
+  local alloc
+  alloc=$(grep -E '^(__rust_(alloc|dealloc|realloc|alloc_zeroed|alloc_error_handler|no_alloc_shim_is_unstable.*)|__rg_(alloc|dealloc|realloc|alloc_zeroed|oom)|__rdl_(alloc|dealloc|realloc|alloc_zeroed|oom)|malloc|calloc|realloc|free|_malloc_r|_free_r|_calloc_r|_realloc_r)$' <<<"$names")
+  if [ -z "$alloc" ]; then
+    ok "$label: no allocator symbol in the archive (readelf + nm; $(wc -l <<<"$names") names)"
+  else
+    bad "$label: allocator symbols in the archive: $(tr '\n' ' ' <<<"$alloc")"
+  fi
+  if grep -qE 'UND error_panic_path_reachable_in_libconsim$' <<<"$syms"; then
+    ok "$label: panic-never handler armed (references the undefined proof symbol)"
+  else
+    bad "$label: panic-never handler not found (was the archive built with --features panic-never?)"
+  fi
+}
+
+# elf_checks <label> <elf>
+elf_checks() {
+  local label=$1 elf=$2 p
+  p=$(arm-none-eabi-nm -C "$elf" | grep -iE 'panic|rust_begin_unwind|error_panic_path')
+  if [ -z "$p" ]; then
+    ok "$label: no panic symbol in the ELF"
+  else
+    bad "$label: panic symbols in the ELF: $(tr '\n' ' ' <<<"$p")"
+  fi
+}
+
+# Bytes of .text+.rodata that libconsim.a contributes to a linked ELF (from the link map).
+lib_bytes() {
+  awk '
+    function hex(s, i, v) {
+      v = 0; s = tolower(s); sub(/^0x/, "", s)
+      for (i = 1; i <= length(s); i++) v = v * 16 + index("0123456789abcdef", substr(s, i, 1)) - 1
+      return v
+    }
+    /^Linker script and memory map/ { on = 1; next }
+    !on { next }
+    /^\./ { sec = 0 }
+    /^ \.(text|rodata)/ { sec = 1 }
+    /^ \.[a-zA-Z]/ && !/^ \.(text|rodata)/ { sec = 0 }
+    sec && /libconsim\.a\(/ && $(NF - 1) ~ /^0x/ { total += hex($(NF - 1)) }
+    END { print total + 0 }' "$1"
+}
+
+# report <label> <elf> <map> <run output>
+report() {
+  local label=$1 elf=$2 map=$3 run=$4 text data bss maxst
+  read -r text data bss _ < <(arm-none-eabi-size "$elf" | awk 'NR == 2')
+  echo "INFO: $label size: .text ${text} B (of which libconsim $(lib_bytes "$map") B), .data ${data} B, .bss ${bss} B"
+  maxst=$(awk '/^# stack / { if ($4 > m) { m = $4; c = $3 } } END { print m + 0, c }' "$run")
+  echo "INFO: $label stack high-water per case (bytes): $(awk '/^# stack / { printf "%s=%s ", $3, $4 }' "$run")"
+  if [ "${maxst% *}" -gt 0 ] && [ "${maxst% *}" -le "$STACK_BUDGET" ]; then
+    ok "$label: stack high-water ${maxst% *} B (case ${maxst#* }) within budget $STACK_BUDGET B"
+  else
+    bad "$label: stack high-water '${maxst}' missing or above budget $STACK_BUDGET B"
+  fi
+}
+
+# firmware <label> <rust target> <make target> <qemu machine> <qemu cpu>
+firmware() {
+  local label=$1 target=$2 mk=$3 machine=$4 cpu=$5
+  local lib=target/$target/release/libconsim.a elf=$OUT/bits-$mk.elf run=$OUT/bits-$mk.out rc
+  step "$label: cargo build --release -p consim-ffi --target $target --features panic-never" \
+    cargo build --release -p consim-ffi --target "$target" --features panic-never || return
+  archive_checks "$label" "$lib"
+  rm -f "$elf" "$run" "$run.err"
+  step "$label: firmware link with all consim_* exports as GC roots (link-time no-panic proof)" \
+    make -s -C "$EMB" "$mk" || return
+  elf_checks "$label" "$elf"
+  timeout 30 qemu-system-arm -machine "$machine" -cpu "$cpu" -nographic -monitor none \
+    -semihosting-config enable=on,target=native -kernel "$elf" >"$run" 2>"$run.err"
+  rc=$?
+  if [ "$rc" -eq 0 ]; then
+    ok "$label: runs under qemu-system-arm -machine $machine (exit 0; $(sed -n 's/^# bits: //p' "$run"))"
+  else
+    bad "$label: qemu -machine $machine exit status $rc (124 = timeout)"
+    tail -5 "$run" "$run.err" | sed 's/^/    /'
+  fi
+  same "$label: firmware == $GOLDEN" "$run" "$GOLDEN"
+  report "$label" "$elf" "$OUT/bits-$mk.map" "$run"
+}
+
+t0=$(date +%s)
+echo "== Cortex-M4F (thumbv7em-none-eabihf, hard float) on QEMU mps2-an386"
+firmware "M4F" thumbv7em-none-eabihf m4f mps2-an386 cortex-m4
+
+echo "== host (target/release/libconsim.a)"
+rm -f "$OUT/bits-host.out"
+if step "host: cargo build --release -p consim-ffi" cargo build --release -p consim-ffi &&
+  step "host: build bits.c (C99, -Wall -Wextra -Werror -pedantic)" make -s -C "$EMB" -B host; then
+  if "$OUT/bits-host" >"$OUT/bits-host.out" 2>"$OUT/bits-host.err"; then
+    ok "host: bits runs (exit 0; $(sed -n 's/^# bits: //p' "$OUT/bits-host.out"))"
+  else
+    bad "host: bits exit status $?"
+    tail -5 "$OUT/bits-host.err" | sed 's/^/    /'
+  fi
+  same "host: C == $GOLDEN" "$OUT/bits-host.out" "$GOLDEN"
+  [ -s "$OUT/bits-m4f.out" ] && same "host C == M4F firmware" "$OUT/bits-host.out" "$OUT/bits-m4f.out"
+fi
+
+echo "== Cortex-M3 (thumbv7m-none-eabi, soft float) on QEMU lm3s6965evb"
+firmware "M3" thumbv7m-none-eabi m3 lm3s6965evb cortex-m3
+[ -s "$OUT/bits-m3.out" ] && [ -s "$OUT/bits-host.out" ] &&
+  same "host C == M3 firmware" "$OUT/bits-host.out" "$OUT/bits-m3.out"
+
+echo "== no_std builds for thumbv7m-none-eabi"
+step "cargo build -p consim-core --target thumbv7m-none-eabi" \
+  cargo build -p consim-core --target thumbv7m-none-eabi
+step "cargo build -p consim-ffi --target thumbv7m-none-eabi" \
+  cargo build -p consim-ffi --target thumbv7m-none-eabi
+
+echo "INFO: firmware checks took $(($(date +%s) - t0)) s"
+finish
