@@ -22,6 +22,8 @@ set -uo pipefail
 cd "$(dirname "$0")/.."
 
 EMB=examples_c/embedded
+TD=$(realpath -m "${CARGO_TARGET_DIR:-target}") # cargo's target directory
+MAKE_EMB=(make -s -C "$EMB" TARGET_DIR="$TD")
 OUT=$EMB/build
 GOLDEN=examples_c/bits.expected
 STACK_BUDGET=${CONSIM_STACK_BUDGET:-4096} # bytes, per bits.c case (library calls only)
@@ -158,13 +160,13 @@ report() {
 # firmware <label> <rust target> <make target> <qemu machine> <qemu cpu>
 firmware() {
   local label=$1 target=$2 mk=$3 machine=$4 cpu=$5
-  local lib=target/$target/release/libconsim.a elf=$OUT/bits-$mk.elf run=$OUT/bits-$mk.out rc
+  local lib=$TD/$target/release/libconsim.a elf=$OUT/bits-$mk.elf run=$OUT/bits-$mk.out rc
   step "$label: cargo build --release -p consim-ffi --target $target --features panic-never" \
     cargo build --release -p consim-ffi --target "$target" --features panic-never || return
   archive_checks "$label" "$lib"
   rm -f "$elf" "$run" "$run.err"
   step "$label: firmware link with all consim_* exports as GC roots (link-time no-panic proof)" \
-    make -s -C "$EMB" "$mk" || return
+    "${MAKE_EMB[@]}" "$mk" || return
   elf_checks "$label" "$elf"
   timeout 30 qemu-system-arm -machine "$machine" -cpu "$cpu" -nographic -monitor none \
     -semihosting-config enable=on,target=native -kernel "$elf" >"$run" 2>"$run.err"
@@ -186,7 +188,7 @@ firmware "M4F" thumbv7em-none-eabihf m4f mps2-an386 cortex-m4
 echo "== host (target/release/libconsim.a)"
 rm -f "$OUT/bits-host.out"
 if step "host: cargo build --release -p consim-ffi" cargo build --release -p consim-ffi &&
-  step "host: build bits.c (C99, -Wall -Wextra -Werror -pedantic)" make -s -C "$EMB" -B host; then
+  step "host: build bits.c (C99, -Wall -Wextra -Werror -pedantic)" "${MAKE_EMB[@]}" -B host; then
   if "$OUT/bits-host" >"$OUT/bits-host.out" 2>"$OUT/bits-host.err"; then
     ok "host: bits runs (exit 0; $(sed -n 's/^# bits: //p' "$OUT/bits-host.out"))"
   else
