@@ -34,6 +34,19 @@
 #else
 #  define CONSIM_MUST_USE
 #endif
+/*
+ * Bytes of memory a consim_posterior_t needs for the given sizes: the fixed header, then an
+ * f32 arena of samples*(dim+3) + evidence_capacity*(dim+1) + 2*dim*dim floats, rounded up to
+ * CONSIM_ALIGN. Equals consim_posterior_footprint() for any valid configuration (tested);
+ * usable for static arrays. Reference configuration: CONSIM_POSTERIOR_FOOTPRINT(5, 512, 256)
+ * = CONSIM_POSTERIOR_REFERENCE_FOOTPRINT = 22984 bytes.
+ */
+#define CONSIM_POSTERIOR_FOOTPRINT(dim, samples, evidence_capacity) \
+    ((((size_t)CONSIM_POSTERIOR_HEADER_BYTES \
+       + (size_t)4u * ((size_t)(samples) * ((size_t)(dim) + 3u) \
+                       + (size_t)(evidence_capacity) * ((size_t)(dim) + 1u) \
+                       + (size_t)2u * (size_t)(dim) * (size_t)(dim))) \
+      + (size_t)CONSIM_ALIGN - 1u) / (size_t)CONSIM_ALIGN * (size_t)CONSIM_ALIGN)
 
 
 /**
@@ -43,9 +56,80 @@
 #define CONSIM_MATH_MAX_N 16
 
 /**
+ * Bytes of the fixed part of a `consim_posterior_t` (before its arena).
+ */
+#define CONSIM_POSTERIOR_HEADER_BYTES 256
+
+/**
+ * Largest number of answers in one `consim_posterior_add_answers` call and of segments in
+ * one segment-information call.
+ */
+#define CONSIM_POSTERIOR_MAX_BATCH 64
+
+/**
+ * Largest number of segments of `consim_posterior_joint_information` (2^8 answer patterns).
+ */
+#define CONSIM_POSTERIOR_MAX_JOINT 8
+
+/**
+ * Footprint in bytes of the reference configuration (dim 5, 512 samples, 256 answers);
+ * equals `CONSIM_POSTERIOR_FOOTPRINT(5, 512, 256)` (tested).
+ */
+#define CONSIM_POSTERIOR_REFERENCE_FOOTPRINT 22984
+
+/**
+ * Sampler `consim_posterior_config_t.sampler`: weighted particles, reweighted per answer,
+ * systematically resampled when the effective sample size drops below M/2, then rejuvenated
+ * by `rejuvenation_steps` Metropolis steps over all evidence (default).
+ */
+#define CONSIM_SAMPLER_PARTICLES 0
+
+/**
+ * Sampler: the thesis' Metropolis chain re-run over all evidence after every answer
+ * (`step`, `burn_in`, `thinning`), for A/B comparison.
+ */
+#define CONSIM_SAMPLER_METROPOLIS 1
+
+/**
+ * Acquisition: information gain `H(p̄) − Σ π_m H(p_m)` in nats (default).
+ */
+#define CONSIM_ACQUISITION_INFORMATION_GAIN 0
+
+/**
+ * Acquisition: Sadigh's volume removal `min(E[1 − f_ψ], E[1 − f_−ψ])`,
+ * `f = min(1, exp(β w·ψ))` (never the logistic f, which ψ = 0 maximises).
+ */
+#define CONSIM_ACQUISITION_VOLUME_REMOVAL 1
+
+/**
+ * Acquisition: a uniform random score (a uniformly random query).
+ */
+#define CONSIM_ACQUISITION_RANDOM 2
+
+/**
+ * Answer code: τ_A preferred (I = +1).
+ */
+#define CONSIM_ANSWER_PREFER_A 1
+
+/**
+ * Answer code: τ_B preferred (I = −1).
+ */
+#define CONSIM_ANSWER_PREFER_B -1
+
+/**
+ * Answer code: "about equal" (only with `delta > 0`).
+ */
+#define CONSIM_ANSWER_ABOUT_EQUAL 0
+
+/**
  * Bytes of memory a `consim_rng_t` needs (equals `consim_rng_footprint`, tested).
  */
 #define CONSIM_RNG_FOOTPRINT 32
+
+/**
+ * Bytes of memory a `consim_user_t` needs (equals `consim_user_footprint`, tested).
+ */
+#define CONSIM_USER_FOOTPRINT 128
 
 /**
  * Major version of libconsim (equals the crate's `CARGO_PKG_VERSION_MAJOR`, tested).
@@ -149,9 +233,101 @@ typedef int32_t consim_status_t;
 #endif // __cplusplus
 
 /**
+ * Opaque handle of a posterior; points into memory the caller owns.
+ */
+typedef struct consim_posterior_t consim_posterior_t;
+
+/**
  * Opaque handle of a random stream; points into memory the caller owns.
  */
 typedef struct consim_rng_t consim_rng_t;
+
+/**
+ * Opaque handle of a simulated user; points into memory the caller owns.
+ */
+typedef struct consim_user_t consim_user_t;
+
+/**
+ * Configuration of a posterior. Fill it with `consim_posterior_config_default`, then change
+ * fields. Ranges (checked by `consim_posterior_init` / `_footprint`):
+ * `1 ≤ dim ≤ 16`, `2 ≤ samples ≤ 65536`, `1 ≤ evidence_capacity ≤ 65536`,
+ * `0 < beta ≤ 1000`, `0 ≤ delta ≤ 20`, `0 < step ≤ 2`, `rejuvenation_steps ≤ 10000`,
+ * `0 < rejuvenation_scale ≤ 10`, `burn_in ≤ 10^6`, `1 ≤ thinning ≤ 10000`.
+ */
+typedef struct consim_posterior_config_t {
+  /**
+   * Feature dimension d (length of w and ψ).
+   */
+  uint32_t dim;
+  /**
+   * Number of samples M.
+   */
+  uint32_t samples;
+  /**
+   * Maximum number of stored answers (a K-segment answer uses K).
+   */
+  uint32_t evidence_capacity;
+  /**
+   * `CONSIM_SAMPLER_PARTICLES` or `CONSIM_SAMPLER_METROPOLIS`.
+   */
+  uint32_t sampler;
+  /**
+   * Rationality β of the likelihood σ(I·β·w·ψ) (eq. 5.7; thesis 1).
+   */
+  float beta;
+  /**
+   * Weak-preference margin δ (0 = strict answers only, the thesis default).
+   */
+  float delta;
+  /**
+   * Proposal standard deviation of the Metropolis chain (units of w; default 0.1).
+   */
+  float step;
+  /**
+   * Metropolis steps per particle after each resampling (default 10).
+   */
+  uint32_t rejuvenation_steps;
+  /**
+   * Multiplier of the particle-covariance proposal (default 2.38/sqrt(dim)).
+   */
+  float rejuvenation_scale;
+  /**
+   * Burn-in of the Metropolis chain (default 1000).
+   */
+  uint32_t burn_in;
+  /**
+   * Thinning of the Metropolis chain (default 50).
+   */
+  uint32_t thinning;
+} consim_posterior_config_t;
+
+/**
+ * Behaviour of a simulated user. Ranges: `0 < beta ≤ 1000`, `deterministic` 0 or 1,
+ * `0 ≤ mistake_rate ≤ 1`, `equal_threshold ≥ 0` (0 = never "about equal"),
+ * `0 < myopic_gamma ≤ 1` (1 = no discount).
+ */
+typedef struct consim_user_config_t {
+  /**
+   * Rationality β: P(τ_A) = σ(β·w_true·ψ) (ignored if `deterministic`).
+   */
+  float beta;
+  /**
+   * 1: answer the sign of w_true·ψ (w_true·ψ ≥ 0 gives τ_A); 0: sample.
+   */
+  uint32_t deterministic;
+  /**
+   * Probability of flipping the answer.
+   */
+  float mistake_rate;
+  /**
+   * "About equal" when |w_true·ψ| is below this (feature·weight units).
+   */
+  float equal_threshold;
+  /**
+   * Discount γ of `consim_user_answer_steps`: u = Σ_t γ^(T−1−t) w_true·(φ_A(t) − φ_B(t)).
+   */
+  float myopic_gamma;
+} consim_user_config_t;
 
 /**
  * Every status, in code order (0, −1, −2, …).
@@ -214,6 +390,342 @@ consim_status_t consim_math_cholesky(const float *a,
                                      float *l,
                                      size_t l_len,
                                      float *out_log_det);
+
+/**
+ * Writes the default configuration for the given sizes to `*out_config`: particles, β = 1,
+ * δ = 0 (strict), step 0.1, 10 rejuvenation steps with scale 2.38/sqrt(dim), burn-in 1000,
+ * thinning 50. The sizes are not range-checked here (`consim_posterior_init` does).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED` (`out_config`).
+ *
+ * # Safety
+ * `out_config` must be NULL or valid for writing one `consim_posterior_config_t`.
+ */
+consim_status_t consim_posterior_config_default(uint32_t dim,
+                                                uint32_t samples,
+                                                uint32_t evidence_capacity,
+                                                struct consim_posterior_config_t *out_config);
+
+/**
+ * Writes the bytes of memory a posterior with `*config` needs to `*out_bytes` (equal to
+ * `CONSIM_POSTERIOR_FOOTPRINT(dim, samples, evidence_capacity)`).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (a field out of range), `CONSIM_STATUS_UNKNOWN_ENUM`
+ * (`sampler`).
+ *
+ * # Safety
+ * `config` valid for reading one config; `out_bytes` valid for writing one `size_t`.
+ */
+consim_status_t consim_posterior_footprint(const struct consim_posterior_config_t *config,
+                                           size_t *out_bytes);
+
+/**
+ * Creates a posterior in `mem` (at least the footprint, aligned to `CONSIM_ALIGN`): M samples
+ * drawn uniformly from the unit ball (the prior, section 5.3), no evidence. `seed` fixes
+ * every random stream (same seed and answers ⇒ same bits on every target).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_BUFFER_TOO_SMALL` (`mem_len` below the footprint),
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (a config field out of range), `CONSIM_STATUS_UNKNOWN_ENUM`
+ * (`sampler`). Nothing is written on error.
+ *
+ * # Safety
+ * `mem` valid for writes of `mem_len` bytes and not holding another live object; `config`
+ * valid for reading; `out_posterior` valid for writing one pointer.
+ */
+consim_status_t consim_posterior_init(void *mem,
+                                      size_t mem_len,
+                                      const struct consim_posterior_config_t *config,
+                                      uint64_t seed,
+                                      struct consim_posterior_t **out_posterior);
+
+/**
+ * De-initialises `posterior`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`.
+ *
+ * # Safety
+ * `posterior` NULL or the memory given to `consim_posterior_init`.
+ */
+consim_status_t consim_posterior_deinit(struct consim_posterior_t *posterior);
+
+/**
+ * Updates the posterior with one answer to the query `ψ = Φ(τ_A) − Φ(τ_B)` (`psi_len ==
+ * dim` floats): `answer` is `CONSIM_ANSWER_PREFER_A` (+1), `CONSIM_ANSWER_PREFER_B` (−1) or,
+ * with `delta > 0`, `CONSIM_ANSWER_ABOUT_EQUAL` (0). Cost bounded by the configuration (see
+ * the core's `Posterior` documentation).
+ *
+ * Errors (the posterior is then unchanged, bit for bit): `CONSIM_STATUS_NULL_POINTER`,
+ * `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`,
+ * `CONSIM_STATUS_DIMENSION_MISMATCH` (`psi_len != dim`), `CONSIM_STATUS_NON_FINITE`
+ * (NaN/inf in ψ), `CONSIM_STATUS_INVALID_ARGUMENT` (ψ zero or with norm above 10^6, an
+ * answer other than +1/−1, or 0 with `delta == 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED`
+ * (evidence store full).
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `psi` valid for reading `psi_len` floats.
+ */
+consim_status_t consim_posterior_add_answer(struct consim_posterior_t *posterior,
+                                            const float *psi,
+                                            size_t psi_len,
+                                            int32_t answer);
+
+/**
+ * Multiple-evidence update with the `k` answers of a segmented query (eq. 5.12: product of
+ * the k segment likelihoods): `psis` holds ψ_1..ψ_k row-major (`psis_len == k·dim`),
+ * `answers` the k answer codes. `1 ≤ k ≤ CONSIM_POSTERIOR_MAX_BATCH`.
+ *
+ * Errors: as `consim_posterior_add_answer`, plus `CONSIM_STATUS_CAPACITY_EXCEEDED` for
+ * `k > CONSIM_POSTERIOR_MAX_BATCH` or if the k items do not fit, and
+ * `CONSIM_STATUS_INVALID_ARGUMENT` for `k == 0`. All-or-nothing: on error nothing changes.
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `psis` valid for `psis_len` floats;
+ * `answers` valid for `k` `int32_t`.
+ */
+consim_status_t consim_posterior_add_answers(struct consim_posterior_t *posterior,
+                                             const float *psis,
+                                             size_t psis_len,
+                                             const int32_t *answers,
+                                             size_t k);
+
+/**
+ * Copies the samples w_m (row-major M × dim) to `out` (`out_len ≥ M·dim` floats).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_BUFFER_TOO_SMALL`. Nothing written on error.
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `out` valid for writing `out_len` floats.
+ */
+consim_status_t consim_posterior_samples(struct consim_posterior_t *posterior,
+                                         float *out,
+                                         size_t out_len);
+
+/**
+ * Copies the normalised weights π_m (M floats, sum 1) to `out` (`out_len ≥ M`).
+ *
+ * Errors: as `consim_posterior_samples`.
+ *
+ * # Safety
+ * As `consim_posterior_samples`.
+ */
+consim_status_t consim_posterior_weights(struct consim_posterior_t *posterior,
+                                         float *out,
+                                         size_t out_len);
+
+/**
+ * Writes the posterior mean E[w] (`dim` floats) to `out` (`out_len ≥ dim`); with
+ * `normalised != 0` writes E[w]/|E[w]| instead (zeros if the mean is zero).
+ *
+ * Errors: as `consim_posterior_samples`.
+ *
+ * # Safety
+ * As `consim_posterior_samples`.
+ */
+consim_status_t consim_posterior_mean(struct consim_posterior_t *posterior,
+                                      uint32_t normalised,
+                                      float *out,
+                                      size_t out_len);
+
+/**
+ * Writes the posterior covariance (row-major dim × dim) to `out` (`out_len ≥ dim²`).
+ *
+ * Errors: as `consim_posterior_samples`.
+ *
+ * # Safety
+ * As `consim_posterior_samples`.
+ */
+consim_status_t consim_posterior_covariance(struct consim_posterior_t *posterior,
+                                            float *out,
+                                            size_t out_len);
+
+/**
+ * Writes scalar diagnostics: effective sample size 1/Σπ² (in [1, M]) to `*out_ess`, the
+ * number of stored answers to `*out_evidence`. Either pointer may be NULL if not wanted.
+ *
+ * Errors: `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`,
+ * `CONSIM_STATUS_NULL_POINTER` (handle NULL).
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; each out pointer NULL or valid for writing.
+ */
+consim_status_t consim_posterior_stats(struct consim_posterior_t *posterior,
+                                       float *out_ess,
+                                       size_t *out_evidence);
+
+/**
+ * Writes the goodness m = E[w·w_true/(|w||w_true|)] (thesis eq. 6.1) to `*out_goodness` and
+ * the alignment cos(E[w], w_true) to `*out_alignment` (either may be NULL). `w_true` has
+ * `len == dim` floats, finite and non-zero. Note: m rewards an overconfident posterior.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
+ * `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (zero `w_true`).
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `w_true` valid for `len` floats; outs NULL or
+ * valid for writing one float.
+ */
+consim_status_t consim_posterior_goodness(struct consim_posterior_t *posterior,
+                                          const float *w_true,
+                                          size_t len,
+                                          float *out_goodness,
+                                          float *out_alignment);
+
+/**
+ * Writes the posterior predictive probability P(answer | ψ, D) = Σ π_m P(answer | w_m) of an
+ * answer code to a new query ψ (`psi_len == dim`; zero ψ allowed) to `*out`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
+ * `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (answer code, norm of ψ).
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `psi` valid for `psi_len` floats; `out`
+ * valid for writing one float.
+ */
+consim_status_t consim_posterior_predictive(struct consim_posterior_t *posterior,
+                                            const float *psi,
+                                            size_t psi_len,
+                                            int32_t answer,
+                                            float *out);
+
+/**
+ * Scores the query ψ (`psi_len == dim`; zero allowed) with `acquisition`
+ * (`CONSIM_ACQUISITION_*`) on the current samples, writing the score to `*out` (nats for
+ * information gain). The random acquisition advances the posterior's query stream.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_UNKNOWN_ENUM`,
+ * `CONSIM_STATUS_DIMENSION_MISMATCH`, `CONSIM_STATUS_NON_FINITE`,
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (norm of ψ above 10^6).
+ *
+ * # Safety
+ * As `consim_posterior_predictive`.
+ */
+consim_status_t consim_posterior_acquisition(struct consim_posterior_t *posterior,
+                                             uint32_t acquisition,
+                                             const float *psi,
+                                             size_t psi_len,
+                                             float *out);
+
+/**
+ * Information gain of ψ and its gradient ∂I/∂ψ (for query synthesis by trajectory
+ * optimisation): writes I (nats) to `*out_value` and the gradient to `grad` (`grad_len ≥
+ * dim`; `dim` floats written).
+ *
+ * Errors: as `consim_posterior_acquisition` (no enum), plus `CONSIM_STATUS_BUFFER_TOO_SMALL`.
+ *
+ * # Safety
+ * As `consim_posterior_predictive`; `grad` valid for writing `grad_len` floats.
+ */
+consim_status_t consim_posterior_information_gain_gradient(struct consim_posterior_t *posterior,
+                                                           const float *psi,
+                                                           size_t psi_len,
+                                                           float *grad,
+                                                           size_t grad_len,
+                                                           float *out_value);
+
+/**
+ * Per-segment information gains I_k of `k` segment queries (section 5.10): `psis` row-major
+ * `k × dim` (`psis_len == k·dim`), gains written to `out[0..k]` (`out_len ≥ k`).
+ * `1 ≤ k ≤ CONSIM_POSTERIOR_MAX_BATCH`.
+ *
+ * Errors: as `consim_posterior_acquisition` (no enum), plus `CONSIM_STATUS_BUFFER_TOO_SMALL`
+ * and `CONSIM_STATUS_CAPACITY_EXCEEDED` (`k` too large).
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `psis` valid for `psis_len` floats; `out`
+ * valid for writing `out_len` floats.
+ */
+consim_status_t consim_posterior_segment_information(struct consim_posterior_t *posterior,
+                                                     const float *psis,
+                                                     size_t psis_len,
+                                                     size_t k,
+                                                     float *out,
+                                                     size_t out_len);
+
+/**
+ * Joint information I(w; I_1..I_k) of all `k ≤ CONSIM_POSTERIOR_MAX_JOINT` answers of a
+ * segmented query (eq. 5.12; exact over 2^k answer patterns), written to `*out` (nats).
+ *
+ * Errors: as `consim_posterior_segment_information`.
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `psis` valid for `psis_len` floats; `out`
+ * valid for writing one float.
+ */
+consim_status_t consim_posterior_joint_information(struct consim_posterior_t *posterior,
+                                                   const float *psis,
+                                                   size_t psis_len,
+                                                   size_t k,
+                                                   float *out);
+
+/**
+ * The "smart segment query" (section 5.10): writes the index of the segment with the largest
+ * information gain to `*out_index` and its gain to `*out_value` (may be NULL).
+ *
+ * Errors: as `consim_posterior_segment_information`.
+ *
+ * # Safety
+ * As `consim_posterior_joint_information`; `out_index` valid for one `uint32_t`.
+ */
+consim_status_t consim_posterior_best_segment(struct consim_posterior_t *posterior,
+                                              const float *psis,
+                                              size_t psis_len,
+                                              size_t k,
+                                              uint32_t *out_index,
+                                              float *out_value);
+
+/**
+ * Greedy choice of `r = out_len` segments (`1 ≤ r ≤ min(k, 8)`) of `k` segment queries by
+ * joint information (within 1 − 1/e of the best r-set); writes the indices in the order
+ * picked to `out_indices[0..r]` and the joint information of the set to `*out_value` (may
+ * be NULL).
+ *
+ * Errors: as `consim_posterior_segment_information`; `CONSIM_STATUS_INVALID_ARGUMENT` for
+ * `r == 0` or `r > k`.
+ *
+ * # Safety
+ * As `consim_posterior_joint_information`; `out_indices` valid for `out_len` `uint32_t`.
+ */
+consim_status_t consim_posterior_greedy_segments(struct consim_posterior_t *posterior,
+                                                 const float *psis,
+                                                 size_t psis_len,
+                                                 size_t k,
+                                                 uint32_t *out_indices,
+                                                 size_t out_len,
+                                                 float *out_value);
+
+/**
+ * Query choice over a candidate set: the pair (i, j), i < j, of the `n` candidate feature
+ * vectors `features` (row-major `n × dim`, `features_len == n·dim`, `2 ≤ n ≤ 1024`, each
+ * norm ≤ 5·10^5) whose query ψ = Φ_i − Φ_j maximises `acquisition`, by exhaustive search
+ * over all n(n−1)/2 pairs (first maximum in lexicographic order). Writes i, j and the score.
+ * Ask "τ_i or τ_j?"; `CONSIM_ANSWER_PREFER_A` then means τ_i. The random acquisition
+ * advances the posterior's query stream.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_UNKNOWN_ENUM`,
+ * `CONSIM_STATUS_DIMENSION_MISMATCH`, `CONSIM_STATUS_NON_FINITE`,
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (`n < 2`, oversized features),
+ * `CONSIM_STATUS_CAPACITY_EXCEEDED` (`n > 1024`).
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `features` valid for `features_len` floats;
+ * the outs valid for writing one value each (`out_score` may be NULL).
+ */
+consim_status_t consim_posterior_best_pair(struct consim_posterior_t *posterior,
+                                           const float *features,
+                                           size_t features_len,
+                                           size_t n,
+                                           uint32_t acquisition,
+                                           uint32_t *out_first,
+                                           uint32_t *out_second,
+                                           float *out_score);
 
 /**
  * Writes the number of bytes a `consim_rng_t` needs to `*out_bytes` (always
@@ -318,6 +830,83 @@ consim_status_t consim_rng_unit_ball(struct consim_rng_t *rng, float *out, size_
  * The returned pointer is never NULL, points to static storage and must not be freed.
  */
 const char *consim_status_str(int32_t status);
+
+/**
+ * Writes `CONSIM_USER_FOOTPRINT` to `*out_bytes`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`.
+ *
+ * # Safety
+ * `out_bytes` NULL or valid for writing one `size_t`.
+ */
+consim_status_t consim_user_footprint(size_t *out_bytes);
+
+/**
+ * Creates a simulated user in `mem` with hidden weights `w_true` (`dim` floats, `1 ≤ dim ≤
+ * 16`, finite, not all zero) answering from stream 3 (USER) of `seed`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_BUFFER_TOO_SMALL`, `CONSIM_STATUS_INVALID_ARGUMENT` (config range,
+ * `deterministic` not 0/1, dim, zero `w_true`), `CONSIM_STATUS_NON_FINITE`. Nothing is
+ * written on error.
+ *
+ * # Safety
+ * `mem` valid for writes of `mem_len` bytes and not holding a live object; `config` valid for
+ * reading; `w_true` valid for `dim` floats; `out_user` valid for writing one pointer.
+ */
+consim_status_t consim_user_init(void *mem,
+                                 size_t mem_len,
+                                 const struct consim_user_config_t *config,
+                                 const float *w_true,
+                                 size_t dim,
+                                 uint64_t seed,
+                                 struct consim_user_t **out_user);
+
+/**
+ * De-initialises `user`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`.
+ *
+ * # Safety
+ * `user` NULL or the memory given to `consim_user_init`.
+ */
+consim_status_t consim_user_deinit(struct consim_user_t *user);
+
+/**
+ * The user's answer to the query ψ = Φ(τ_A) − Φ(τ_B) (`psi_len == dim`), written to
+ * `*out_answer` as `CONSIM_ANSWER_PREFER_A` (+1), `CONSIM_ANSWER_PREFER_B` (−1) or
+ * `CONSIM_ANSWER_ABOUT_EQUAL` (0).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
+ * `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (norm of ψ above 10^6).
+ * Nothing is drawn on error.
+ *
+ * # Safety
+ * `user` as for `consim_user_deinit`; `psi` valid for `psi_len` floats; `out_answer` valid
+ * for writing one `int32_t`.
+ */
+consim_status_t consim_user_answer(struct consim_user_t *user,
+                                   const float *psi,
+                                   size_t psi_len,
+                                   int32_t *out_answer);
+
+/**
+ * The user's answer from per-step features of both trajectories (`phi_a`, `phi_b`, each
+ * `len = T·dim` floats, T ≥ 1), with the myopic discount of the config.
+ *
+ * Errors: as `consim_user_answer`, plus `CONSIM_STATUS_INVALID_ARGUMENT` for `len == 0`.
+ *
+ * # Safety
+ * `user` as for `consim_user_deinit`; `phi_a`, `phi_b` valid for `len` floats each;
+ * `out_answer` valid for writing one `int32_t`.
+ */
+consim_status_t consim_user_answer_steps(struct consim_user_t *user,
+                                         const float *phi_a,
+                                         const float *phi_b,
+                                         size_t len,
+                                         int32_t *out_answer);
 
 /**
  * The library version as a static NUL-terminated string `"MAJOR.MINOR.PATCH"`.

@@ -20,8 +20,10 @@
 mod check;
 pub mod handle;
 pub mod math;
+pub mod posterior;
 pub mod rng;
 pub mod status;
+pub mod user;
 pub mod version;
 
 pub use status::consim_status_t;
