@@ -335,7 +335,7 @@ pub unsafe extern "C" fn consim_posterior_add_answers(
     // SAFETY: forwarded.
     tri!(unsafe {
         with_posterior(posterior, |p| {
-            p.update_many(psis, &buf[..n])
+            p.update_many(psis, buf.get(..n).unwrap_or(&[]))
                 .map_err(consim_status_t::from)
         })
     });
@@ -425,7 +425,7 @@ pub unsafe extern "C" fn consim_posterior_mean(
         read(posterior, |p| {
             let d = p.config().dim;
             let mut m = [0.0f32; consim_core::reward::MAX_DIM];
-            let m = &mut m[..d];
+            let m = &mut m[..d.min(consim_core::reward::MAX_DIM)];
             if normalised != 0 {
                 p.mean_direction(m).map_err(consim_status_t::from)?;
             } else {
@@ -456,7 +456,8 @@ pub unsafe extern "C" fn consim_posterior_covariance(
         read(posterior, |p| {
             let d = p.config().dim;
             let mut c = [0.0f32; consim_core::reward::MAX_DIM * consim_core::reward::MAX_DIM];
-            let c = &mut c[..d * d];
+            let c =
+                &mut c[..(d * d).min(consim_core::reward::MAX_DIM * consim_core::reward::MAX_DIM)];
             p.covariance(c).map_err(consim_status_t::from)?;
             copy_out(out, c)
         })
@@ -658,7 +659,7 @@ pub unsafe extern "C" fn consim_posterior_information_gain_gradient(
         read(posterior, |p| {
             let c = p.config();
             let mut g = [0.0f32; consim_core::reward::MAX_DIM];
-            let g = &mut g[..c.dim];
+            let g = &mut g[..c.dim.min(consim_core::reward::MAX_DIM)];
             let v =
                 query::information_gain_gradient(p.samples(), p.weights(), c.dim, psi, c.beta, g)
                     .map_err(consim_status_t::from)?;
@@ -710,9 +711,16 @@ pub unsafe extern "C" fn consim_posterior_segment_information(
                 return Err(CONSIM_STATUS_DIMENSION_MISMATCH);
             }
             let mut g = [0.0f32; CONSIM_POSTERIOR_MAX_BATCH];
-            query::segment_information(p.samples(), p.weights(), c.dim, psis, c.beta, &mut g[..k])
-                .map_err(consim_status_t::from)?;
-            copy_out(out, &g[..k])
+            query::segment_information(
+                p.samples(),
+                p.weights(),
+                c.dim,
+                psis,
+                c.beta,
+                &mut g[..k.min(CONSIM_POSTERIOR_MAX_BATCH)],
+            )
+            .map_err(consim_status_t::from)?;
+            copy_out(out, &g[..k.min(CONSIM_POSTERIOR_MAX_BATCH)])
         })
     });
     CONSIM_STATUS_OK
@@ -851,12 +859,12 @@ pub unsafe extern "C" fn consim_posterior_greedy_segments(
                 c.dim,
                 psis,
                 c.beta,
-                &mut chosen[..out_len],
+                &mut chosen[..out_len.min(CONSIM_POSTERIOR_MAX_JOINT)],
             )
             .map_err(consim_status_t::from)
         })
     });
-    for (o, &c) in oi.iter_mut().zip(&chosen[..out_len]) {
+    for (o, &c) in oi.iter_mut().zip(chosen.iter()) {
         *o = c as u32;
     }
     if let Some(o) = ov {

@@ -111,7 +111,7 @@ pub(crate) fn ig(
 ) -> f32 {
     let mut pbar = 0.0f32;
     let mut gap = 0.0f32;
-    for (w, &p) in samples.chunks_exact(dim).zip(weights) {
+    for (w, &p) in samples.chunks_exact(dim.max(1)).zip(weights) {
         let z = beta * dot(w, psi);
         pbar += p * sigmoid(z);
         gap += p * (LN_2 - binary_entropy_logit(z));
@@ -124,7 +124,7 @@ fn vr(samples: &[f32], weights: &[f32], dim: usize, psi: &[f32], beta: f32, tota
     // 1 − min(1, e^{z}) = −expm1(min(z, 0)).
     let mut plus = 0.0f32;
     let mut minus = 0.0f32;
-    for (w, &p) in samples.chunks_exact(dim).zip(weights) {
+    for (w, &p) in samples.chunks_exact(dim.max(1)).zip(weights) {
         let z = beta * dot(w, psi);
         plus += p * -expm1f(z.min(0.0));
         minus += p * -expm1f((-z).min(0.0));
@@ -170,14 +170,14 @@ pub fn information_gain_kl_form(
     let inv = 1.0 / total;
     check_psi(psi, dim, true)?;
     let (mut pp, mut pm) = (0.0f32, 0.0f32);
-    for (w, &p) in samples.chunks_exact(dim).zip(weights) {
+    for (w, &p) in samples.chunks_exact(dim.max(1)).zip(weights) {
         let z = beta * dot(w, psi);
         pp += p * sigmoid(z);
         pm += p * sigmoid(-z);
     }
     let (lp, lm) = (logf(pp * inv), logf(pm * inv));
     let mut s = 0.0f32;
-    for (w, &p) in samples.chunks_exact(dim).zip(weights) {
+    for (w, &p) in samples.chunks_exact(dim.max(1)).zip(weights) {
         let z = beta * dot(w, psi);
         let (a, b) = (log_sigmoid(z), log_sigmoid(-z));
         let mut t = 0.0f32;
@@ -215,7 +215,7 @@ pub fn information_gain_gradient(
         return Err(Error::DimensionMismatch);
     }
     let (mut pp, mut pm) = (0.0f32, 0.0f32);
-    for (w, &p) in samples.chunks_exact(dim).zip(weights) {
+    for (w, &p) in samples.chunks_exact(dim.max(1)).zip(weights) {
         let z = beta * dot(w, psi);
         pp += p * sigmoid(z);
         pm += p * sigmoid(-z);
@@ -226,7 +226,7 @@ pub fn information_gain_gradient(
         0.0
     };
     let mut g = [0.0f32; MAX_DIM];
-    for (w, &p) in samples.chunks_exact(dim).zip(weights) {
+    for (w, &p) in samples.chunks_exact(dim.max(1)).zip(weights) {
         let z = beta * dot(w, psi);
         let c = p * (z - logit) * sigmoid(z) * sigmoid(-z);
         for (gj, &wj) in g.iter_mut().zip(w) {
@@ -258,14 +258,14 @@ pub fn volume_removal(
 }
 
 fn check_segments(psis: &[f32], dim: usize, max: usize) -> Result<usize> {
-    if psis.is_empty() || psis.len() % dim != 0 {
+    if psis.is_empty() || psis.len() % dim.max(1) != 0 {
         return Err(Error::DimensionMismatch);
     }
-    let k = psis.len() / dim;
+    let k = psis.len() / dim.max(1);
     if k > max {
         return Err(Error::CapacityExceeded);
     }
-    for psi in psis.chunks_exact(dim) {
+    for psi in psis.chunks_exact(dim.max(1)) {
         check_psi(psi, dim, true)?;
     }
     Ok(k)
@@ -291,7 +291,7 @@ pub fn segment_information(
     if out.len() != k {
         return Err(Error::DimensionMismatch);
     }
-    for (o, psi) in out.iter_mut().zip(psis.chunks_exact(dim)) {
+    for (o, psi) in out.iter_mut().zip(psis.chunks_exact(dim.max(1))) {
         *o = ig(samples, weights, dim, psi, beta, total);
     }
     Ok(())
@@ -312,7 +312,7 @@ pub fn best_segment(
     let total = prepare(samples, weights, dim, beta)?;
     check_segments(psis, dim, MAX_SEGMENTS)?;
     let mut best = (0usize, f32::NEG_INFINITY);
-    for (k, psi) in psis.chunks_exact(dim).enumerate() {
+    for (k, psi) in psis.chunks_exact(dim.max(1)).enumerate() {
         let v = ig(samples, weights, dim, psi, beta, total);
         if v > best.1 {
             best = (k, v);
@@ -340,26 +340,30 @@ fn joint_unchecked(
     let mut cond = 0.0f32;
     let mut sp = [[0.0f32; MAX_JOINT_SEGMENTS]; BLOCK];
     let mut sn = [[0.0f32; MAX_JOINT_SEGMENTS]; BLOCK];
-    for (wb, pb) in samples.chunks(BLOCK * dim).zip(weights.chunks(BLOCK)) {
-        for (b, (w, &p)) in wb.chunks_exact(dim).zip(pb).enumerate() {
-            for (j, &s) in subset.iter().enumerate() {
+    for (wb, pb) in samples
+        .chunks((BLOCK * dim).max(1))
+        .zip(weights.chunks(BLOCK))
+    {
+        for (((w, &p), spb), snb) in wb
+            .chunks_exact(dim.max(1))
+            .zip(pb)
+            .zip(sp.iter_mut())
+            .zip(sn.iter_mut())
+        {
+            for ((&s, spj), snj) in subset.iter().zip(spb.iter_mut()).zip(snb.iter_mut()) {
                 let psi = psis.get(s * dim..(s + 1) * dim).unwrap_or(&[]);
                 let z = beta * dot(w, psi);
-                sp[b][j] = sigmoid(z);
-                sn[b][j] = sigmoid(-z);
+                *spj = sigmoid(z);
+                *snj = sigmoid(-z);
                 cond += p * binary_entropy_logit(z);
             }
         }
         for (a, acc_out) in pa.iter_mut().enumerate().take(patterns) {
             let mut acc = 0.0f32;
-            for (b, &p) in pb.iter().enumerate() {
+            for ((&p, spb), snb) in pb.iter().zip(sp.iter()).zip(sn.iter()) {
                 let mut prod = p;
-                for j in 0..k {
-                    prod *= if (a >> j) & 1 == 1 {
-                        sp[b][j]
-                    } else {
-                        sn[b][j]
-                    };
+                for (j, (&x, &y)) in spb.iter().zip(snb.iter()).take(k).enumerate() {
+                    prod *= if (a >> j) & 1 == 1 { x } else { y };
                 }
                 acc += prod;
             }

@@ -47,10 +47,10 @@ pub fn best_pair(
     rng: &mut Rng,
 ) -> Result<PairChoice> {
     let total = prepare(samples, weights, dim, beta)?;
-    if features.is_empty() || features.len() % dim != 0 {
+    if features.is_empty() || features.len() % dim.max(1) != 0 {
         return Err(Error::DimensionMismatch);
     }
-    let n = features.len() / dim;
+    let n = features.len() / dim.max(1);
     if n < 2 {
         return Err(Error::InvalidArgument);
     }
@@ -59,7 +59,7 @@ pub fn best_pair(
     }
     crate::error::ensure_finite(features)?;
     let half = 0.5 * MAX_PSI_NORM;
-    for phi in features.chunks_exact(dim) {
+    for phi in features.chunks_exact(dim.max(1)) {
         let mut n2 = 0.0f32;
         for &v in phi {
             let s = v / half;
@@ -75,11 +75,9 @@ pub fn best_pair(
         score: f32::NEG_INFINITY,
     };
     let mut psi = [0.0f32; MAX_DIM];
-    let psi = &mut psi[..dim];
-    for i in 0..n {
-        let fi = &features[i * dim..(i + 1) * dim];
-        for j in (i + 1)..n {
-            let fj = &features[j * dim..(j + 1) * dim];
+    let psi = &mut psi[..dim.min(MAX_DIM)];
+    for (i, fi) in features.chunks_exact(dim.max(1)).enumerate() {
+        for (j, fj) in features.chunks_exact(dim.max(1)).enumerate().skip(i + 1) {
             for ((p, &a), &b) in psi.iter_mut().zip(fi).zip(fj) {
                 *p = a - b;
             }

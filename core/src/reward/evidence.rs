@@ -138,7 +138,7 @@ impl<'a> EvidenceView<'a> {
     /// Items in insertion order.
     pub fn iter(&self) -> impl Iterator<Item = (&'a [f32], Answer)> + 'a {
         let (psis, codes) = (self.psis, self.codes);
-        psis.chunks_exact(self.dim)
+        psis.chunks_exact(self.dim.max(1))
             .zip(codes)
             .map(|(p, &c)| (p, Answer::from_stored(c)))
     }
@@ -260,7 +260,7 @@ impl<'a> EvidenceStore<'a> {
         if k.checked_mul(self.dim) != Some(psis.len()) {
             return Err(Error::DimensionMismatch);
         }
-        for (psi, &a) in psis.chunks_exact(self.dim).zip(answers) {
+        for (psi, &a) in psis.chunks_exact(self.dim.max(1)).zip(answers) {
             check_psi(psi, self.dim, false)?;
             if a == Answer::AboutEqual && !weak {
                 return Err(Error::InvalidArgument);
@@ -285,7 +285,9 @@ impl<'a> EvidenceStore<'a> {
             .psi
             .get_mut(first * d..(first + answers.len()) * d)
             .ok_or(Error::CapacityExceeded)?;
-        dst.copy_from_slice(psis);
+        for (d, &s) in dst.iter_mut().zip(psis) {
+            *d = s;
+        }
         let codes = self
             .codes
             .get_mut(first..first + answers.len())
@@ -314,7 +316,7 @@ impl<'a> EvidenceStore<'a> {
     /// Iterator over the stored items in insertion order.
     pub fn iter(&self) -> impl Iterator<Item = (&[f32], Answer)> + '_ {
         self.psis()
-            .chunks_exact(self.dim)
+            .chunks_exact(self.dim.max(1))
             .zip(self.codes())
             .map(|(p, &c)| (p, Answer::from_stored(c)))
     }

@@ -62,30 +62,39 @@ pub fn metropolis_step(
     }
     let u = rng.uniform_open0();
     let mut wp = [0.0f32; MAX_DIM];
+    let wp = &mut wp[..d];
+    let z = &z[..d];
     match proposal {
         Proposal::Isotropic(step) => {
-            for j in 0..d {
-                wp[j] = w[j] + step * z[j];
+            for ((p, &wj), &zj) in wp.iter_mut().zip(w.iter()).zip(z) {
+                *p = wj + step * zj;
             }
         }
         Proposal::Correlated { factor, scale } => {
-            for i in 0..d {
+            for (i, ((p, &wi), row)) in wp
+                .iter_mut()
+                .zip(w.iter())
+                .zip(factor.chunks_exact(d))
+                .enumerate()
+            {
                 let mut s = 0.0f32;
-                for k in 0..=i {
-                    s += factor[i * d + k] * z[k];
+                for (&l, &zk) in row.iter().zip(z).take(i + 1) {
+                    s += l * zk;
                 }
-                wp[i] = w[i] + scale * s;
+                *p = wi + scale * s;
             }
         }
     }
-    let wp = &wp[..d];
+    let wp = &*wp;
     let n2 = dot(wp, wp);
     if n2.is_nan() || n2 > 1.0 {
         return Ok(false);
     }
     let llp = evidence.log_likelihood(wp, beta, delta);
     if logf(u) < llp - *ll {
-        w.copy_from_slice(wp);
+        for (x, &y) in w.iter_mut().zip(wp) {
+            *x = y;
+        }
         *ll = llp;
         Ok(true)
     } else {
@@ -156,7 +165,9 @@ pub fn run_chain(
     }
     crate::error::ensure_finite(start)?;
     let mut w = [0.0f32; MAX_DIM];
-    w[..d].copy_from_slice(start);
+    for (x, &y) in w.iter_mut().zip(start) {
+        *x = y;
+    }
     let n = sqrtf(dot(&w[..d], &w[..d]));
     if n > 1.0 {
         let s = (1.0 - 1.0e-6) / n;
@@ -169,11 +180,13 @@ pub fn run_chain(
     for _ in 0..cfg.burn_in {
         accepted += metropolis_step(w, &mut ll, prop, evidence, beta, delta, rng)? as u64;
     }
-    for (out, l) in samples.chunks_exact_mut(d).zip(loglik.iter_mut()) {
+    for (out, l) in samples.chunks_exact_mut(d.max(1)).zip(loglik.iter_mut()) {
         for _ in 0..cfg.thinning {
             accepted += metropolis_step(w, &mut ll, prop, evidence, beta, delta, rng)? as u64;
         }
-        out.copy_from_slice(w);
+        for (o, &x) in out.iter_mut().zip(w.iter()) {
+            *o = x;
+        }
         *l = ll;
     }
     let total = cfg.steps(loglik.len());

@@ -24,7 +24,7 @@ pub fn weighted_mean(samples: &[f32], weights: &[f32], dim: usize, out: &mut [f3
         return Err(Error::DimensionMismatch);
     }
     let mut acc = [0.0f32; MAX_DIM];
-    for (w, &p) in samples.chunks_exact(dim).zip(weights) {
+    for (w, &p) in samples.chunks_exact(dim.max(1)).zip(weights) {
         for (a, &x) in acc.iter_mut().zip(w) {
             *a += p * x;
         }
@@ -73,25 +73,29 @@ pub fn covariance(samples: &[f32], weights: &[f32], dim: usize, out: &mut [f32])
     if Some(out.len()) != dim.checked_mul(dim) {
         return Err(Error::DimensionMismatch);
     }
-    let total = crate::math::kernel::sum(weights);
+    let total: f32 = weights.iter().sum();
     let inv = 1.0 / total;
     out.iter_mut().for_each(|v| *v = 0.0);
     let mut c = [0.0f32; MAX_DIM];
-    for (w, &p) in samples.chunks_exact(dim).zip(weights) {
-        for j in 0..dim {
-            c[j] = w[j] - mean[j];
+    let c = &mut c[..dim.min(MAX_DIM)];
+    for (w, &p) in samples.chunks_exact(dim.max(1)).zip(weights) {
+        for ((cj, &wj), &mj) in c.iter_mut().zip(w).zip(mean.iter()) {
+            *cj = wj - mj;
         }
-        for i in 0..dim {
-            for j in 0..=i {
-                out[i * dim + j] += p * c[i] * c[j];
+        for (row, &ci) in out.chunks_exact_mut(dim.max(1)).zip(c.iter()) {
+            for (o, &cj) in row.iter_mut().zip(c.iter()) {
+                *o += p * ci * cj;
             }
         }
     }
+    // Scale, then copy the lower triangle over the upper one (exact symmetry).
+    out.iter_mut().for_each(|v| *v *= inv);
     for i in 0..dim {
-        for j in 0..=i {
-            let v = out[i * dim + j] * inv;
-            out[i * dim + j] = v;
-            out[j * dim + i] = v;
+        for j in 0..i {
+            let v = out.get(i * dim + j).copied().unwrap_or(0.0);
+            if let Some(u) = out.get_mut(j * dim + i) {
+                *u = v;
+            }
         }
     }
     Ok(())
@@ -110,8 +114,12 @@ pub fn effective_sample_size(weights: &[f32]) -> Result<f32> {
     if weights.iter().any(|&p| p < 0.0) {
         return Err(Error::InvalidArgument);
     }
-    let s = crate::math::kernel::sum(weights);
-    let s2 = dot(weights, weights);
+    // Index-order sums (a plain loop: no lane remainder indexing).
+    let (mut s, mut s2) = (0.0f32, 0.0f32);
+    for &p in weights {
+        s += p;
+        s2 += p * p;
+    }
     if !(s > 0.0 && s2 > 0.0) {
         return Err(Error::InvalidArgument);
     }
@@ -141,7 +149,7 @@ pub fn goodness(samples: &[f32], weights: &[f32], dim: usize, w_true: &[f32]) ->
     let (_, total) = check_samples(samples, weights, dim)?;
     let nt = check_true(w_true, dim)?;
     let mut acc = 0.0f32;
-    for (w, &p) in samples.chunks_exact(dim).zip(weights) {
+    for (w, &p) in samples.chunks_exact(dim.max(1)).zip(weights) {
         let nw = sqrtf(dot(w, w));
         if nw > 0.0 {
             acc += p * (dot(w, w_true) / (nw * nt));

@@ -312,6 +312,24 @@ fn normalise(logw: &mut [f32], weights: &mut [f32]) -> f32 {
     1.0 / s2
 }
 
+/// Copies row `from` of a row-major `· × dim` array over row `to` (no-op if out of range).
+fn copy_row(xs: &mut [f32], from: usize, to: usize, dim: usize) {
+    let mut tmp = [0.0f32; MAX_DIM];
+    let tmp = &mut tmp[..dim.min(MAX_DIM)];
+    if let Some(src) = xs.get(from * dim..(from + 1) * dim) {
+        for (t, &s) in tmp.iter_mut().zip(src) {
+            *t = s;
+        }
+    } else {
+        return;
+    }
+    if let Some(dst) = xs.get_mut(to * dim..(to + 1) * dim) {
+        for (d, &t) in dst.iter_mut().zip(tmp.iter()) {
+            *d = t;
+        }
+    }
+}
+
 /// Systematic resampling in place: particle `i` gets `N_i − N_{i−1}` copies with
 /// `N_i = ⌈M·C_i − u₀⌉` (`C_i` the cumulative weight, `u₀ ~ U[0,1)`). Particles with at least
 /// one copy keep their slot; empty slots are filled from particles with several copies. The
@@ -333,7 +351,8 @@ fn systematic_resample(
         let n = if i + 1 == m {
             mf
         } else {
-            ceilf(mf * cum - u0).clamp(prev, mf)
+            // max/min rather than clamp: clamp asserts its bounds (a panic path).
+            ceilf(mf * cum - u0).max(prev).min(mf)
         };
         *p = n - prev;
         prev = n;
@@ -349,8 +368,11 @@ fn systematic_resample(
         if donor >= m {
             break;
         }
-        samples.copy_within(donor * dim..(donor + 1) * dim, i * dim);
-        loglik[i] = loglik[donor];
+        copy_row(samples, donor, i, dim);
+        let l = loglik.get(donor).copied().unwrap_or(0.0);
+        if let Some(x) = loglik.get_mut(i) {
+            *x = l;
+        }
         weights[donor] -= 1.0;
         weights[i] = 1.0;
     }
@@ -390,7 +412,7 @@ impl<'a> Posterior<'a> {
         };
         let mut prior = Rng::stream(seed, StreamId::PRIOR);
         let p = split(&cfg, arena)?;
-        for w in p.samples.chunks_exact_mut(cfg.dim) {
+        for w in p.samples.chunks_exact_mut(cfg.dim.max(1)) {
             prior.unit_ball(w)?;
         }
         p.loglik.iter_mut().for_each(|v| *v = 0.0);
@@ -503,12 +525,12 @@ impl<'a> Posterior<'a> {
                 let eqc = super::likelihood::weak_equal_log_constant(cfg.delta);
                 for ((w, ll), lw) in p
                     .samples
-                    .chunks_exact(d)
+                    .chunks_exact(d.max(1))
                     .zip(p.loglik.iter_mut())
                     .zip(p.logw.iter_mut())
                 {
                     let mut inc = 0.0f32;
-                    for (psi, &a) in psis.chunks_exact(d).zip(answers) {
+                    for (psi, &a) in psis.chunks_exact(d.max(1)).zip(answers) {
                         inc += super::likelihood::log_likelihood_with(
                             a,
                             dot(w, psi),
@@ -525,8 +547,10 @@ impl<'a> Posterior<'a> {
                     self.st.resamples = self.st.resamples.wrapping_add(1);
                     // Proposal from the weighted cloud before resampling.
                     let chol_ok = metrics::covariance(p.samples, p.weights, d, p.cov).is_ok() && {
-                        for i in 0..d {
-                            p.cov[i * d + i] += PROPOSAL_FLOOR;
+                        for (i, row) in p.cov.chunks_exact_mut(d.max(1)).enumerate() {
+                            if let Some(v) = row.get_mut(i) {
+                                *v += PROPOSAL_FLOOR;
+                            }
                         }
                         cholesky_jittered(p.cov, d, 1.0e-6, 4, p.chol).is_ok()
                     };
@@ -541,7 +565,11 @@ impl<'a> Posterior<'a> {
                         Proposal::Isotropic(cfg.step)
                     };
                     let mut accepted = 0u64;
-                    for (w, ll) in p.samples.chunks_exact_mut(d).zip(p.loglik.iter_mut()) {
+                    for (w, ll) in p
+                        .samples
+                        .chunks_exact_mut(d.max(1))
+                        .zip(p.loglik.iter_mut())
+                    {
                         for _ in 0..cfg.rejuvenation_steps {
                             let moved = metropolis_step(
                                 w,
@@ -566,7 +594,7 @@ impl<'a> Posterior<'a> {
             }
             Sampler::Metropolis => {
                 let mut start = [0.0f32; MAX_DIM];
-                let start = &mut start[..d];
+                let start = &mut start[..d.min(MAX_DIM)];
                 if metrics::weighted_mean(p.samples, p.weights, d, start).is_err() {
                     start.iter_mut().for_each(|v| *v = 0.0);
                 }
@@ -650,7 +678,11 @@ impl<'a> Posterior<'a> {
             return Err(Error::InvalidArgument);
         }
         let mut s = 0.0f32;
-        for (w, &p) in self.samples().chunks_exact(c.dim).zip(self.weights()) {
+        for (w, &p) in self
+            .samples()
+            .chunks_exact(c.dim.max(1))
+            .zip(self.weights())
+        {
             s += p * super::likelihood::probability(answer, dot(w, psi), c.beta, c.delta);
         }
         Ok(s.clamp(0.0, 1.0))

@@ -105,7 +105,9 @@ impl SimulatedUser {
             return Err(Error::InvalidArgument);
         }
         let mut w = [0.0f32; MAX_DIM];
-        w[..d].copy_from_slice(w_true);
+        for (x, &y) in w.iter_mut().zip(w_true) {
+            *x = y;
+        }
         Ok(SimulatedUser {
             w,
             dim: d,
@@ -116,7 +118,7 @@ impl SimulatedUser {
 
     /// The hidden weights.
     pub fn w_true(&self) -> &[f32] {
-        &self.w[..self.dim]
+        self.w.get(..self.dim).unwrap_or(&[])
     }
 
     /// The behaviour.
@@ -195,10 +197,10 @@ impl SimulatedUser {
         if out.len().checked_mul(self.dim) != Some(psis.len()) {
             return Err(Error::DimensionMismatch);
         }
-        for psi in psis.chunks_exact(self.dim) {
+        for psi in psis.chunks_exact(self.dim.max(1)) {
             check_psi(psi, self.dim, true)?;
         }
-        for (o, psi) in out.iter_mut().zip(psis.chunks_exact(self.dim)) {
+        for (o, psi) in out.iter_mut().zip(psis.chunks_exact(self.dim.max(1))) {
             let u = dot(self.w_true(), psi);
             *o = self.decide(u);
         }
@@ -213,7 +215,7 @@ impl SimulatedUser {
     /// [`Error::NonFinite`]. Nothing is drawn on error.
     pub fn answer_steps(&mut self, phi_a: &[f32], phi_b: &[f32]) -> Result<Answer> {
         let d = self.dim;
-        if phi_a.len() != phi_b.len() || phi_a.len() % d != 0 {
+        if phi_a.len() != phi_b.len() || phi_a.len() % d.max(1) != 0 {
             return Err(Error::DimensionMismatch);
         }
         if phi_a.is_empty() {
@@ -223,7 +225,10 @@ impl SimulatedUser {
         crate::error::ensure_finite(phi_b)?;
         // Horner form in time order: u ← γ·u + w·(φ_A(t) − φ_B(t)).
         let mut u = 0.0f32;
-        for (a, b) in phi_a.chunks_exact(d).zip(phi_b.chunks_exact(d)) {
+        for (a, b) in phi_a
+            .chunks_exact(d.max(1))
+            .zip(phi_b.chunks_exact(d.max(1)))
+        {
             u = self.cfg.myopic_gamma * u + (dot(self.w_true(), a) - dot(self.w_true(), b));
         }
         if !u.is_finite() {
