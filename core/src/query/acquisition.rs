@@ -28,7 +28,7 @@ use crate::reward::{check_beta, check_psi, check_samples, MAX_DIM};
 use crate::rng::Rng;
 use crate::{Error, Result};
 use core::f32::consts::LN_2;
-use libm::{expm1f, logf};
+use libm::{expf, expm1f, log1pf, logf};
 
 /// Largest number of segments of one joint-information evaluation (`2^8 = 256` answer
 /// patterns).
@@ -91,6 +91,23 @@ impl Acquisition {
     }
 }
 
+/// `(σ(z), σ(−z), H(σ(z)))` from one exponential `e = exp(−|z|)`: bit-identical to
+/// `sigmoid(z)`, `sigmoid(−z)` and `binary_entropy_logit(z)` of [`crate::math::special`]
+/// (the same expressions with the shared `e`; tested), at half the transcendental cost.
+#[inline]
+fn logistic_terms(z: f32) -> (f32, f32, f32) {
+    let a = z.abs();
+    let e = expf(-a);
+    let big = 1.0 / (1.0 + e);
+    let small = e / (1.0 + e);
+    let h = log1pf(e) + a * small;
+    if z >= 0.0 {
+        (big, small, h)
+    } else {
+        (small, big, h)
+    }
+}
+
 /// Checks the sample set and `β`; returns the weight total `Σπ`.
 pub(crate) fn prepare(samples: &[f32], weights: &[f32], dim: usize, beta: f32) -> Result<f32> {
     let (_, total) = check_samples(samples, weights, dim)?;
@@ -112,9 +129,9 @@ pub(crate) fn ig(
     let mut pbar = 0.0f32;
     let mut gap = 0.0f32;
     for (w, &p) in samples.chunks_exact(dim.max(1)).zip(weights) {
-        let z = beta * dot(w, psi);
-        pbar += p * sigmoid(z);
-        gap += p * (LN_2 - binary_entropy_logit(z));
+        let (sp, _, h) = logistic_terms(beta * dot(w, psi));
+        pbar += p * sp;
+        gap += p * (LN_2 - h);
     }
     (gap / total - (LN_2 - binary_entropy(pbar / total))).max(0.0)
 }
@@ -125,9 +142,13 @@ fn vr(samples: &[f32], weights: &[f32], dim: usize, psi: &[f32], beta: f32, tota
     let mut plus = 0.0f32;
     let mut minus = 0.0f32;
     for (w, &p) in samples.chunks_exact(dim.max(1)).zip(weights) {
+        // Only one branch is non-zero: expm1(0) = 0.
         let z = beta * dot(w, psi);
-        plus += p * -expm1f(z.min(0.0));
-        minus += p * -expm1f((-z).min(0.0));
+        if z < 0.0 {
+            plus += p * -expm1f(z);
+        } else {
+            minus += p * -expm1f(-z);
+        }
     }
     (plus * inv).min(minus * inv)
 }
@@ -352,10 +373,10 @@ fn joint_unchecked(
         {
             for ((&s, spj), snj) in subset.iter().zip(spb.iter_mut()).zip(snb.iter_mut()) {
                 let psi = psis.get(s * dim..(s + 1) * dim).unwrap_or(&[]);
-                let z = beta * dot(w, psi);
-                *spj = sigmoid(z);
-                *snj = sigmoid(-z);
-                cond += p * binary_entropy_logit(z);
+                let (a, b, h) = logistic_terms(beta * dot(w, psi));
+                *spj = a;
+                *snj = b;
+                cond += p * h;
             }
         }
         for (a, acc_out) in pa.iter_mut().enumerate().take(patterns) {
@@ -490,4 +511,23 @@ pub fn greedy_segments(
     }
     chosen.copy_from_slice(&set[..r]);
     Ok(value)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fused_logistic_terms_are_bit_identical_to_the_special_functions() {
+        let mut z = -120.0f32;
+        while z < 120.0 {
+            for v in [z, -z, z * 1.0e-3, 0.0, -0.0] {
+                let (a, b, h) = logistic_terms(v);
+                assert_eq!(a.to_bits(), sigmoid(v).to_bits(), "σ({v})");
+                assert_eq!(b.to_bits(), sigmoid(-v).to_bits(), "σ(−{v})");
+                assert_eq!(h.to_bits(), binary_entropy_logit(v).to_bits(), "H({v})");
+            }
+            z += 0.0137;
+        }
+    }
 }
