@@ -23,7 +23,7 @@
 //! [`crate::reward::MAX_PSI_NORM`].
 
 use crate::math::kernel::dot;
-use crate::math::special::{binary_entropy, binary_entropy_logit, log_sigmoid, sigmoid};
+use crate::math::special::{binary_entropy, log_sigmoid, sigmoid};
 use crate::reward::{check_beta, check_psi, check_samples, MAX_DIM};
 use crate::rng::Rng;
 use crate::{Error, Result};
@@ -516,6 +516,7 @@ pub fn greedy_segments(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::math::special::binary_entropy_logit;
 
     #[test]
     fn fused_logistic_terms_are_bit_identical_to_the_special_functions() {
