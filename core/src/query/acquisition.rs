@@ -38,8 +38,8 @@ pub const MAX_JOINT_SEGMENTS: usize = 8;
 pub const MAX_SEGMENTS: usize = 64;
 
 /// Particles per block of the joint-information enumeration (stack scratch
-/// `2·BLOCK·MAX_JOINT_SEGMENTS + 256` floats ≈ 3 KiB).
-const BLOCK: usize = 32;
+/// `2·BLOCK·MAX_JOINT_SEGMENTS + 256` floats = 2 KiB).
+const BLOCK: usize = 16;
 
 /// Which acquisition function scores a query.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -406,7 +406,7 @@ fn joint_unchecked(
 /// Satisfies `max_k I_k ≤ joint ≤ min(Σ_k I_k, K ln 2, ln M)` up to round-off.
 ///
 /// Cost: `M·K·(dim + 1)` multiply-adds, `3·M·K` transcendental functions and `M·K·2^K`
-/// multiplications. Stack: about 3 KiB.
+/// multiplications. Stack: about 2 KiB.
 ///
 /// # Errors
 /// As [`segment_information`], with [`Error::CapacityExceeded`] for `K > MAX_JOINT_SEGMENTS`.

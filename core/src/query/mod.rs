@@ -7,6 +7,9 @@
 //! query `ψ` (or `K` segment queries `ψ_k`, row-major `K × dim`) and the rationality `β` —
 //! so that trajectory-optimisation code can call them directly (e.g. with
 //! [`crate::reward::Posterior::samples`] and [`crate::reward::Posterior::weights`]).
+//!
+//! The acquisition functions use the strict answer model `σ(β·w·ψ)` (eq. 5.7), also for a
+//! posterior that accepts "about equal" answers (`δ > 0`).
 
 pub mod acquisition;
 pub mod candidates;

@@ -21,7 +21,7 @@ pub mod posterior;
 pub mod user;
 
 pub use evidence::{Answer, EvidenceStore};
-pub use posterior::{Posterior, PosteriorConfig, PosteriorState, Sampler};
+pub use posterior::{OwnedPosterior, Posterior, PosteriorConfig, PosteriorState, Sampler};
 pub use user::{SimulatedUser, UserConfig};
 
 use crate::{Error, Result};

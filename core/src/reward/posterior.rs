@@ -694,6 +694,51 @@ impl<'a> Posterior<'a> {
     }
 }
 
+/// A posterior that owns its arena of `F` floats (heapless style, for Rust users who know the
+/// sizes at compile time; `F ≥ cfg.floats_needed()`). The same code as [`Posterior`].
+///
+/// ```
+/// use consim_core::reward::{Answer, PosteriorConfig, OwnedPosterior};
+/// let cfg = PosteriorConfig::particles(2, 64, 8);
+/// let mut post: OwnedPosterior<512> = OwnedPosterior::new(cfg, 1).unwrap();
+/// post.with(|p| p.update(&[1.0, 0.0], Answer::PreferA)).unwrap().unwrap();
+/// assert_eq!(post.state().evidence_len(), 1);
+/// ```
+#[derive(Clone, Debug)]
+pub struct OwnedPosterior<const F: usize> {
+    arena: [f32; F],
+    state: PosteriorState,
+}
+
+impl<const F: usize> OwnedPosterior<F> {
+    /// A new posterior (see [`Posterior::new`]).
+    ///
+    /// # Errors
+    /// As [`Posterior::new`] ([`Error::BufferTooSmall`] if `F < cfg.floats_needed()`).
+    pub fn new(cfg: PosteriorConfig, seed: u64) -> Result<Self> {
+        let mut arena = [0.0f32; F];
+        let state = Posterior::new(cfg, &mut arena, seed)?.into_state();
+        Ok(OwnedPosterior { arena, state })
+    }
+
+    /// The scalar state.
+    pub fn state(&self) -> &PosteriorState {
+        &self.state
+    }
+
+    /// Runs `f` on the attached [`Posterior`] and keeps its new state (a failed call inside
+    /// `f` changes nothing, so the state stays consistent whatever `f` returns).
+    ///
+    /// # Errors
+    /// As [`Posterior::attach`] (cannot happen after a successful [`OwnedPosterior::new`]).
+    pub fn with<R>(&mut self, f: impl FnOnce(&mut Posterior<'_>) -> R) -> Result<R> {
+        let mut p = Posterior::attach(self.state.clone(), &mut self.arena)?;
+        let r = f(&mut p);
+        self.state = p.into_state();
+        Ok(r)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
