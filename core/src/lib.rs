@@ -30,6 +30,7 @@
 
 pub mod error;
 pub mod math;
+pub mod optim;
 pub mod rng;
 
 pub use error::{Error, Result};
