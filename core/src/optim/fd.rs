@@ -156,3 +156,132 @@ pub fn check_gradient<const N: usize, O: Objective + ?Sized>(
         evaluations: evals,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::test_problems::{rosenbrock, Quadratic};
+    use super::*;
+
+    /// `f(x) = Σ sin(x_i) e^{x_{i+1}/2} + x_i²` with its exact gradient.
+    fn smooth(x: &[f32], g: &mut [f32]) -> Result<f32> {
+        let n = x.len();
+        let mut gd = vec![0.0f64; n];
+        let mut f = 0.0f64;
+        for i in 0..n {
+            let a = x[i] as f64;
+            f += a * a;
+            gd[i] += 2.0 * a;
+            if i + 1 < n {
+                let b = x[i + 1] as f64;
+                f += a.sin() * (b / 2.0).exp();
+                gd[i] += a.cos() * (b / 2.0).exp();
+                gd[i + 1] += a.sin() * (b / 2.0).exp() / 2.0;
+            }
+        }
+        for (gi, v) in g.iter_mut().zip(&gd) {
+            *gi = *v as f32;
+        }
+        Ok(f as f32)
+    }
+
+    #[test]
+    fn correct_gradients_pass_with_both_stencils() {
+        let x = [0.3f32, -1.1, 2.0, 0.7, -0.4, 1.5];
+        let c2 = check_gradient::<8, _>(&mut smooth, &x, 1e-3, Stencil::Central2).unwrap();
+        let c4 = check_gradient::<8, _>(&mut smooth, &x, 1e-2, Stencil::Central4).unwrap();
+        assert!(c2.max_rel_error < 2e-3, "{c2:?}");
+        assert!(c4.max_rel_error < 1e-3, "{c4:?}");
+        assert!(c2.norm_rel_error < 1e-3 && c4.norm_rel_error < 5e-4);
+        assert_eq!(c2.evaluations, 1 + 2 * 6);
+        assert_eq!(c4.evaluations, 1 + 4 * 6);
+        assert_eq!(c2.analytic().len(), 6);
+        assert_eq!(c2.numeric().len(), 6);
+        let mut g = [0.0f32; 6];
+        assert_eq!(c2.value, smooth(&x, &mut g).unwrap());
+        assert_eq!(c2.analytic(), &g);
+        // Rosenbrock and a quadratic: central differences of a quadratic are exact up to
+        // rounding.
+        let c = check_gradient::<4, _>(
+            &mut rosenbrock,
+            &[-1.2, 1.0, 0.5, 2.0],
+            1e-3,
+            Stencil::Central4,
+        )
+        .unwrap();
+        assert!(c.max_rel_error < 1e-3, "{c:?}");
+        let mut q = Quadratic::rotated(5, 10.0, 1);
+        let c = check_gradient::<5, _>(&mut q, &[0.1, 0.2, 0.3, 0.4, 0.5], 1e-2, Stencil::Central2)
+            .unwrap();
+        assert!(c.max_rel_error < 1e-3, "{c:?}");
+    }
+
+    #[test]
+    fn a_wrong_component_is_found() {
+        // A plausible adjoint bug: one component with the wrong sign, another scaled by 1.1.
+        let mut buggy = |x: &[f32], g: &mut [f32]| {
+            let f = smooth(x, g)?;
+            g[2] = -g[2];
+            g[4] *= 1.1;
+            Ok(f)
+        };
+        let x = [0.3f32, -1.1, 2.0, 0.7, -0.4, 1.5];
+        let c = check_gradient::<8, _>(&mut buggy, &x, 1e-3, Stencil::Central2).unwrap();
+        assert_eq!(c.worst, 2);
+        assert!(c.max_rel_error > 1.5, "{c:?}");
+        let mut only_scaled = |x: &[f32], g: &mut [f32]| {
+            let f = smooth(x, g)?;
+            g[4] *= 1.1;
+            Ok(f)
+        };
+        let c = check_gradient::<8, _>(&mut only_scaled, &x, 1e-3, Stencil::Central2).unwrap();
+        assert_eq!(c.worst, 4);
+        assert!((c.max_rel_error - 0.1 / 1.1).abs() < 5e-3, "{c:?}");
+    }
+
+    #[test]
+    fn zero_gradient_reports_zero_error() {
+        let mut flat = |_: &[f32], g: &mut [f32]| {
+            g.fill(0.0);
+            Ok(3.0)
+        };
+        let c =
+            check_gradient::<3, _>(&mut flat, &[1.0, 2.0, 3.0], 1e-3, Stencil::Central4).unwrap();
+        assert_eq!(
+            (c.max_abs_error, c.max_rel_error, c.norm_rel_error),
+            (0.0, 0.0, 0.0)
+        );
+    }
+
+    #[test]
+    fn bad_input_is_rejected() {
+        let mut f = smooth;
+        assert_eq!(
+            check_gradient::<4, _>(&mut f, &[], 1e-3, Stencil::Central2),
+            Err(Error::InvalidArgument)
+        );
+        assert_eq!(
+            check_gradient::<4, _>(&mut f, &[1.0], 0.0, Stencil::Central2),
+            Err(Error::InvalidArgument)
+        );
+        assert_eq!(
+            check_gradient::<4, _>(&mut f, &[1.0], f32::NAN, Stencil::Central2),
+            Err(Error::InvalidArgument)
+        );
+        assert_eq!(
+            check_gradient::<2, _>(&mut f, &[1.0; 3], 1e-3, Stencil::Central2),
+            Err(Error::CapacityExceeded)
+        );
+        assert_eq!(
+            check_gradient::<4, _>(&mut f, &[f32::NAN], 1e-3, Stencil::Central2),
+            Err(Error::NonFinite)
+        );
+        let mut nan_near = |x: &[f32], g: &mut [f32]| {
+            g.fill(0.0);
+            Ok(if x[0] > 1.0 { f32::NAN } else { 0.0 })
+        };
+        assert_eq!(
+            check_gradient::<4, _>(&mut nan_near, &[1.0], 1e-3, Stencil::Central2),
+            Err(Error::NonFinite)
+        );
+    }
+}
