@@ -1,6 +1,6 @@
 //! Benchmark problems shared by `benches/lbfgs.rs` and `examples/lbfgs_timing.rs` (f32, as the
 //! optimiser sees them; the scipy baseline `benches/scipy_lbfgs_baseline.py` uses the same).
-#![allow(dead_code)]
+#![allow(dead_code, clippy::needless_range_loop)]
 
 use consim_core::optim::{Lbfgs, LbfgsConfig, Report};
 use consim_core::rng::Rng;

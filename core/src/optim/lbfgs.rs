@@ -4,7 +4,7 @@
 //! acquisition over the controls of two trajectories with L-BFGS under control limits. This is
 //! that optimiser, written for `no_std` from Nocedal & Wright, *Numerical Optimization*
 //! (2nd ed.), Algorithm 7.4 (two-loop recursion), Bertsekas (1982) for the active set and the
-//! projected arc, and Moré & Thuente (1994) for the line search ([`super::line_search`]).
+//! projected arc, and Moré & Thuente (1994) for the line search (module `line_search`).
 //!
 //! # Method (one iteration)
 //! 1. **Projected gradient.** With bounds `l ≤ x ≤ u`, component `i` is *active* when
@@ -34,8 +34,12 @@
 //!
 //! # Guarantees
 //! - **Feasible**: every evaluated point lies in the box (the start is projected into it).
-//! - **Bounded**: at most `max_iterations` iterations and exactly at most `max_evaluations`
+//! - **Bounded**: at most `max_iterations` iterations and never more than `max_evaluations`
 //!   objective evaluations; each line search at most `max_line_search_trials` evaluations.
+//! - **f32 resolution**: progress is judged on `f32` values, so decreases below about
+//!   `6e-8·|f|` are invisible; a run then stops with [`ConvergenceReason::ValueDecrease`]
+//!   (also with `value_tolerance = 0`). With a large constant offset in `f`, expect `x` to be
+//!   accurate to about `√(2·ulp(f)/λ)` along a direction of curvature `λ`.
 //! - **Best point**: the returned point is the best (lowest finite value) point evaluated,
 //!   never worse than the (projected) start.
 //! - **Non-finite values**: a NaN or infinite value or gradient at the start is an error
@@ -217,7 +221,7 @@ impl Default for LbfgsConfig {
 }
 
 /// Projected L-BFGS workspace for up to `N` variables with history length `M` (see the module
-/// doc). All storage is inline: `Lbfgs<64, 8>` is about 6.5 KiB. The work arrays are scratch:
+/// doc). All storage is inline: `Lbfgs<64, 8>` is about 6 KiB. The work arrays are scratch:
 /// a call's result depends only on its arguments and the config.
 #[derive(Clone, Debug)]
 pub struct Lbfgs<const N: usize, const M: usize> {

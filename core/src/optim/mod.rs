@@ -4,7 +4,7 @@
 //!
 //! - [`lbfgs`]: projected (box-constrained) L-BFGS with a fixed history length, Moré–Thuente
 //!   and projected-arc Armijo line searches, iteration and evaluation caps;
-//! - [`multistart`]: several seeded starts within one total evaluation budget, keeping the best;
+//! - [`mod@multistart`]: several seeded starts within one total evaluation budget, keeping the best;
 //! - [`fd`]: a central finite-difference gradient checker for the adjoint gradients of other
 //!   modules' objectives.
 //!
