@@ -1027,6 +1027,7 @@ mod tests {
 
     #[test]
     fn active_bounds_rotated_satisfy_kkt_and_match_reference() {
+        let mut kinds_seen = std::collections::BTreeSet::new();
         for seed in 0..4 {
             let n = 8;
             let mut q = Quadratic::rotated(n, 100.0, 100 + seed);
@@ -1036,9 +1037,24 @@ mod tests {
                 .collect();
             let hi: Vec<f32> = (0..n).map(|i| if i % 2 == 0 { 0.5 } else { 1.0 }).collect();
             let mut opt = Opt::new(cfg(500, 2000, 1e-5)).unwrap();
-            let mut x = vec![0.0f32; n];
-            let r = opt.minimize(&mut q.clone(), &mut x, &lo, &hi).unwrap();
+            let x0 = vec![0.0f32; n];
+            let mut x = x0.clone();
+            let mut rec = Recorder::new(q.clone());
+            let r = opt.minimize(&mut rec, &mut x, &lo, &hi).unwrap();
             assert!(matches!(r.termination, Termination::Converged(_)), "{r:?}");
+            // Every evaluated point is feasible; every step satisfies its claimed condition.
+            for e in &rec.evals {
+                assert!(e
+                    .x
+                    .iter()
+                    .zip(&lo)
+                    .zip(&hi)
+                    .all(|((v, l), h)| v >= l && v <= h));
+            }
+            check_steps(&rec, &x0, 1e-4, 0.9);
+            for s in &rec.steps {
+                kinds_seen.insert(format!("{:?}", s.3));
+            }
             let x64: Vec<f64> = x.iter().map(|&v| v as f64).collect();
             let g = q.gradient64(&x64);
             let mut active = 0;
@@ -1069,6 +1085,34 @@ mod tests {
             }
             assert!(q.value64(&x64) <= q.value64(&reference) + 1e-6);
         }
+        // Both searches (ray with Moré–Thuente, projected arc) were exercised.
+        assert!(
+            kinds_seen.contains("StrongWolfe") && kinds_seen.contains("Armijo"),
+            "{kinds_seen:?}"
+        );
+    }
+
+    #[test]
+    fn start_at_kkt_point_stops_at_once() {
+        // Box [−2, 0] × [4, 5], start at the corner (0, 4): ∇f(0, 4) = (−2, 800), so x₀ sits
+        // on its upper bound with g₀ < 0 and x₁ on its lower bound with g₁ > 0 — a KKT point
+        // (f = 100·16 + 1 = 1601).
+        let mut opt = Opt::new(LbfgsConfig::DEFAULT).unwrap();
+        let mut rec = Recorder::new(rosenbrock);
+        let mut x = [0.0f32, 4.0];
+        let r = opt
+            .minimize(&mut rec, &mut x, &[-2.0, 4.0], &[0.0, 5.0])
+            .unwrap();
+        assert_eq!(
+            r.termination,
+            Termination::Converged(ConvergenceReason::ProjectedGradient)
+        );
+        assert_eq!(
+            (r.evaluations, r.iterations, r.projected_gradient),
+            (1, 0, 0.0)
+        );
+        assert_eq!(x, [0.0, 4.0]);
+        assert_eq!(r.value, 1601.0);
     }
 
     #[test]
