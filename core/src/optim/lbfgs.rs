@@ -46,7 +46,7 @@
 //!   ([`Error::NonFinite`]); at a trial point it is a failed trial (the step is shortened:
 //!   halved towards the best step in the Moré–Thuente search, divided by ten on the arc).
 //! - **Deterministic**: no randomness; sums in index order; same inputs, same bits.
-//! - **No allocation**: all storage is in the [`Lbfgs`] value, `(2M + 7)·N + 2M` floats.
+//! - **No allocation**: all storage is in the [`Lbfgs`] value, `(2M + 7)·N + 4M` floats.
 //!
 //! # Maximising
 //! To maximise `J`, minimise `−J`: return `-J(x)` and write `−∇J(x)` into `grad`; the
@@ -69,6 +69,7 @@
 //! ```
 
 use super::line_search::{MoreThuente, Next};
+use crate::math::kernel::dot;
 use crate::{Error, Result};
 
 /// A function to minimise with its gradient: `f: ℝⁿ → ℝ`, `n = x.len()`.
@@ -230,6 +231,9 @@ pub struct Lbfgs<const N: usize, const M: usize> {
     y: [[f32; N]; M],
     rho: [f32; M],
     alpha: [f32; M],
+    /// `sᵀy` and `yᵀy` of each stored pair over all components.
+    sy: [f32; M],
+    yy: [f32; M],
     x: [f32; N],
     g: [f32; N],
     d: [f32; N],
@@ -276,6 +280,8 @@ impl<const N: usize, const M: usize> Lbfgs<N, M> {
             y: [[0.0; N]; M],
             rho: [0.0; M],
             alpha: [0.0; M],
+            sy: [0.0; M],
+            yy: [0.0; M],
             x: [0.0; N],
             g: [0.0; N],
             d: [0.0; N],
@@ -377,13 +383,18 @@ impl<const N: usize, const M: usize> Lbfgs<N, M> {
             for attempt in 0..2 {
                 let mut used = 0;
                 if attempt == 0 && count > 0 {
-                    used = two_loop(
-                        &self.s,
-                        &self.y,
-                        &mut self.rho,
-                        &mut self.alpha,
+                    let pairs = Pairs {
+                        s: &self.s,
+                        y: &self.y,
+                        sy: &self.sy,
+                        yy: &self.yy,
                         head,
                         count,
+                    };
+                    used = two_loop(
+                        &pairs,
+                        &mut self.rho,
+                        &mut self.alpha,
                         &self.g[..n],
                         &self.free[..n],
                         &mut self.d[..n],
@@ -395,7 +406,7 @@ impl<const N: usize, const M: usize> Lbfgs<N, M> {
                     }
                 }
                 let mut alpha_break = feasible_direction(&self.x[..n], lo, hi, &mut self.d[..n]);
-                let mut dg = dot_in_order(&self.g[..n], &self.d[..n]);
+                let mut dg = dot(&self.g[..n], &self.d[..n]);
                 if (dg.is_nan() || dg >= 0.0) && used > 0 {
                     // Not a descent direction after all (rounding): use steepest descent.
                     used = 0;
@@ -403,14 +414,14 @@ impl<const N: usize, const M: usize> Lbfgs<N, M> {
                         self.d[i] = if self.free[i] { -self.g[i] } else { 0.0 };
                     }
                     alpha_break = feasible_direction(&self.x[..n], lo, hi, &mut self.d[..n]);
-                    dg = dot_in_order(&self.g[..n], &self.d[..n]);
+                    dg = dot(&self.g[..n], &self.d[..n]);
                 }
                 if dg.is_nan() || dg >= 0.0 {
                     outcome = Search::Failed;
                     break;
                 }
                 let alpha0 = if used == 0 {
-                    let norm = libm::sqrtf(dot_in_order(&self.d[..n], &self.d[..n]));
+                    let norm = libm::sqrtf(dot(&self.d[..n], &self.d[..n]));
                     if norm > 1.0 {
                         1.0 / norm
                     } else {
@@ -444,18 +455,19 @@ impl<const N: usize, const M: usize> Lbfgs<N, M> {
                     alpha,
                     kind,
                 } => {
-                    let (mut sy, mut yy) = (0.0f32, 0.0f32);
+                    // s into d and y into gb (both scratch now), then keep the pair only if
+                    // it has enough positive curvature.
                     for i in 0..n {
-                        let si = self.xt[i] - self.x[i];
-                        let yi = self.gt[i] - self.g[i];
-                        sy += si * yi;
-                        yy += yi * yi;
+                        self.d[i] = self.xt[i] - self.x[i];
+                        self.gb[i] = self.gt[i] - self.g[i];
                     }
+                    let sy = dot(&self.d[..n], &self.gb[..n]);
+                    let yy = dot(&self.gb[..n], &self.gb[..n]);
                     if sy > f32::EPSILON * yy && yy > 0.0 && sy.is_finite() && yy.is_finite() {
-                        for i in 0..n {
-                            self.s[head][i] = self.xt[i] - self.x[i];
-                            self.y[head][i] = self.gt[i] - self.g[i];
-                        }
+                        self.s[head][..n].copy_from_slice(&self.d[..n]);
+                        self.y[head][..n].copy_from_slice(&self.gb[..n]);
+                        self.sy[head] = sy;
+                        self.yy[head] = yy;
                         head = (head + 1) % M;
                         count = (count + 1).min(M);
                     }
@@ -554,7 +566,7 @@ impl<const N: usize, const M: usize> Lbfgs<N, M> {
                     _ => break,
                 }
             };
-            let slope = dot_in_order(&self.gt[..n], &self.d[..n]);
+            let slope = dot(&self.gt[..n], &self.d[..n]);
             let (next, moved) = mt.feed(stp, f, slope);
             if moved {
                 self.gb[..n].copy_from_slice(&self.gt[..n]);
@@ -681,15 +693,6 @@ fn all_finite(v: &[f32]) -> bool {
     v.iter().all(|a| a.is_finite())
 }
 
-/// `Σ a_i b_i` in index order.
-fn dot_in_order(a: &[f32], b: &[f32]) -> f32 {
-    let mut s = 0.0f32;
-    for (x, y) in a.iter().zip(b) {
-        s += x * y;
-    }
-    s
-}
-
 /// `Σ_{i free} a_i b_i` in index order.
 fn dot_free(a: &[f32], b: &[f32], free: &[bool]) -> f32 {
     let mut s = 0.0f32;
@@ -739,31 +742,45 @@ fn feasible_direction(x: &[f32], lo: &[f32], hi: &[f32], d: &mut [f32]) -> f32 {
     amax
 }
 
-/// Two-loop recursion (Nocedal & Wright Algorithm 7.4) restricted to the free components:
-/// writes `d = −H g` and returns the number of pairs used (0: `d` is not set).
-#[allow(clippy::too_many_arguments)]
-fn two_loop<const N: usize, const M: usize>(
-    s: &[[f32; N]; M],
-    y: &[[f32; N]; M],
-    rho: &mut [f32; M],
-    alpha: &mut [f32; M],
+/// The stored correction pairs: a ring of `count` pairs, the newest in slot `head − 1`.
+struct Pairs<'a, const N: usize, const M: usize> {
+    s: &'a [[f32; N]; M],
+    y: &'a [[f32; N]; M],
+    sy: &'a [f32; M],
+    yy: &'a [f32; M],
     head: usize,
     count: usize,
+}
+
+/// Two-loop recursion (Nocedal & Wright Algorithm 7.4) restricted to the free components:
+/// writes `d = −H g` and returns the number of pairs used (0: `d` is not set).
+///
+/// The work vector is zero on the active components throughout, so `sᵀq` and `yᵀr` over all
+/// components equal the free-set sums (fixed-order [`dot`]); only `sᵀy` and `yᵀy` need the
+/// mask, and when every component is free the stored full values are used.
+fn two_loop<const N: usize, const M: usize>(
+    p: &Pairs<'_, N, M>,
+    rho: &mut [f32; M],
+    alpha: &mut [f32; M],
     g: &[f32],
     free: &[bool],
     d: &mut [f32],
 ) -> usize {
     let n = g.len();
+    let all_free = free.iter().all(|&f| f);
     for i in 0..n {
         d[i] = if free[i] { g[i] } else { 0.0 };
     }
     let mut used = 0usize;
     let mut gamma = 1.0f32;
-    for k in 0..count {
-        let j = (head + M - 1 - k) % M; // newest first
-        let (sj, yj) = (&s[j][..n], &y[j][..n]);
-        let sy = dot_free(sj, yj, free);
-        let yy = dot_free(yj, yj, free);
+    for k in 0..p.count {
+        let j = (p.head + M - 1 - k) % M; // newest first
+        let (sj, yj) = (&p.s[j][..n], &p.y[j][..n]);
+        let (sy, yy) = if all_free {
+            (p.sy[j], p.yy[j])
+        } else {
+            (dot_free(sj, yj, free), dot_free(yj, yj, free))
+        };
         if !(sy > f32::EPSILON * yy && yy > 0.0) {
             rho[j] = 0.0;
             continue;
@@ -772,7 +789,7 @@ fn two_loop<const N: usize, const M: usize>(
         if used == 0 {
             gamma = sy / yy;
         }
-        let a = rho[j] * dot_free(sj, d, free);
+        let a = rho[j] * dot(sj, d);
         alpha[j] = a;
         for i in 0..n {
             if free[i] {
@@ -787,14 +804,13 @@ fn two_loop<const N: usize, const M: usize>(
     for v in d.iter_mut() {
         *v *= gamma;
     }
-    for k in (0..count).rev() {
-        let j = (head + M - 1 - k) % M; // oldest first
+    for k in (0..p.count).rev() {
+        let j = (p.head + M - 1 - k) % M; // oldest first
         if rho[j] == 0.0 {
             continue;
         }
-        let (sj, yj) = (&s[j][..n], &y[j][..n]);
-        let b = rho[j] * dot_free(yj, d, free);
-        let c = alpha[j] - b;
+        let (sj, yj) = (&p.s[j][..n], &p.y[j][..n]);
+        let c = alpha[j] - rho[j] * dot(yj, d);
         for i in 0..n {
             if free[i] {
                 d[i] += c * sj[i];
