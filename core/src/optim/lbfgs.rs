@@ -30,7 +30,7 @@
 //!    (ε = `f32::EPSILON`, as L-BFGS-B), which keeps the inverse Hessian approximation
 //!    positive definite also after Armijo-only steps. Stop when the decrease
 //!    `f − f⁺ ≤` [`LbfgsConfig::value_tolerance`]` · max(|f|, |f⁺|, 1)` (scipy's `factr`
-//!    test).
+//!    test), except after a step that stopped at a bound.
 //!
 //! # Guarantees
 //! - **Feasible**: every evaluated point lies in the box (the start is projected into it).
@@ -486,7 +486,9 @@ impl<const N: usize, const M: usize> Lbfgs<N, M> {
                         kind,
                         evaluations: ctr.evals,
                     });
-                    if decrease <= cfg.value_tolerance * scale {
+                    // A step that stopped at a bound changed the active set: progress may go
+                    // on, so the decrease test is skipped for it.
+                    if kind != StepKind::MaxStep && decrease <= cfg.value_tolerance * scale {
                         pg_norm = free_set(&self.x[..n], &self.g[..n], lo, hi, &mut self.free[..n]);
                         termination =
                             Termination::Converged(if pg_norm <= cfg.gradient_tolerance {
@@ -1144,6 +1146,42 @@ mod tests {
         assert_eq!(x[0], 0.5);
         assert!((x[1] - 0.25).abs() < 1e-4, "{x:?}");
         assert!((r.value - 0.25).abs() < 1e-5);
+    }
+
+    #[test]
+    fn rosenbrock_box_many_active_bounds_kkt() {
+        // Chained Rosenbrock-10 on a box that cuts off (1, …, 1): x₀ ≤ 0.6 and every other
+        // coordinate ≤ 0.6; the KKT conditions are checked, not a guessed active set.
+        let n = 10;
+        let lo = vec![-2.0f32; n];
+        let hi: Vec<f32> = (0..n).map(|i| if i % 2 == 0 { 0.6 } else { 2.0 }).collect();
+        let mut opt = Opt::new(cfg(2000, 5000, 1e-4)).unwrap();
+        let mut x: Vec<f32> = (0..n)
+            .map(|i| if i % 2 == 0 { -1.2 } else { 1.0 })
+            .collect();
+        let r = opt.minimize(&mut rosenbrock, &mut x, &lo, &hi).unwrap();
+        assert!(matches!(r.termination, Termination::Converged(_)), "{r:?}");
+        // KKT from an f64 gradient at the result.
+        let x64: Vec<f64> = x.iter().map(|&v| v as f64).collect();
+        let mut g = vec![0.0f64; n];
+        for i in 0..n - 1 {
+            let t = x64[i + 1] - x64[i] * x64[i];
+            g[i] += -400.0 * x64[i] * t - 2.0 * (1.0 - x64[i]);
+            g[i + 1] += 200.0 * t;
+        }
+        let mut active = 0;
+        for i in 0..n {
+            if x[i] == lo[i] {
+                assert!(g[i] >= -1e-2, "{i}: {}", g[i]);
+                active += 1;
+            } else if x[i] == hi[i] {
+                assert!(g[i] <= 1e-2, "{i}: {}", g[i]);
+                active += 1;
+            } else {
+                assert!(g[i].abs() <= 1e-2, "{i}: {} at {x:?}", g[i]);
+            }
+        }
+        assert!(active >= 1, "{active} active at {x:?}");
     }
 
     #[test]
