@@ -51,11 +51,11 @@ pub struct GradientCheck<const N: usize> {
 impl<const N: usize> GradientCheck<N> {
     /// The objective's own gradient `a = ∇f(x)`.
     pub fn analytic(&self) -> &[f32] {
-        &self.analytic[..self.n]
+        self.analytic.get(..self.n).unwrap_or(&[])
     }
     /// The finite-difference gradient `n`.
     pub fn numeric(&self) -> &[f32] {
-        &self.numeric[..self.n]
+        self.numeric.get(..self.n).unwrap_or(&[])
     }
 }
 
@@ -81,20 +81,31 @@ pub fn check_gradient<const N: usize, O: Objective + ?Sized>(
         return Err(Error::CapacityExceeded);
     }
     crate::error::ensure_finite(x)?;
-    let mut analytic = [0.0f32; N];
-    let mut numeric = [0.0f32; N];
-    let mut scratch = [0.0f32; N];
-    let mut xp = [0.0f32; N];
-    xp[..n].copy_from_slice(x);
-    let value = objective.eval(x, &mut analytic[..n])?;
+    let mut analytic_buf = [0.0f32; N];
+    let mut numeric_buf = [0.0f32; N];
+    let mut scratch_buf = [0.0f32; N];
+    let mut xp_buf = [0.0f32; N];
+    let (Some(analytic), Some(numeric), Some(scratch), Some(xp)) = (
+        analytic_buf.get_mut(..n),
+        numeric_buf.get_mut(..n),
+        scratch_buf.get_mut(..n),
+        xp_buf.get_mut(..n),
+    ) else {
+        return Err(Error::CapacityExceeded);
+    };
+    super::lbfgs::copy(xp, x);
+    let value = objective.eval(x, analytic)?;
     if !value.is_finite() {
         return Err(Error::NonFinite);
     }
-    crate::error::ensure_finite(&analytic[..n])?;
+    crate::error::ensure_finite(analytic)?;
     let mut evals = 1u32;
-    let mut at = |xp: &mut [f32; N], i: usize, xi: f32, objective: &mut O| -> Result<f32> {
-        xp[i] = xi;
-        let f = objective.eval(&xp[..n], &mut scratch[..n])?;
+    // f at x with component i replaced by v.
+    let mut at = |xp: &mut [f32], i: usize, v: f32, objective: &mut O| -> Result<f32> {
+        if let Some(slot) = xp.get_mut(i) {
+            *slot = v;
+        }
+        let f = objective.eval(xp, scratch)?;
         evals += 1;
         if f.is_finite() {
             Ok(f)
@@ -102,37 +113,36 @@ pub fn check_gradient<const N: usize, O: Objective + ?Sized>(
             Err(Error::NonFinite)
         }
     };
-    for i in 0..n {
-        let xi = x[i];
+    for (i, (&xi, ni)) in x.iter().zip(numeric.iter_mut()).enumerate() {
         let h_nominal = step * xi.abs().max(1.0);
         // The half-width actually realised by the rounded points.
         let h = ((xi + h_nominal) - (xi - h_nominal)) * 0.5;
-        let d1 = at(&mut xp, i, xi + h, objective)? - at(&mut xp, i, xi - h, objective)?;
-        numeric[i] = match stencil {
+        let d1 = at(xp, i, xi + h, objective)? - at(xp, i, xi - h, objective)?;
+        *ni = match stencil {
             Stencil::Central2 => d1 / (2.0 * h),
             Stencil::Central4 => {
-                let d2 = at(&mut xp, i, xi + 2.0 * h, objective)?
-                    - at(&mut xp, i, xi - 2.0 * h, objective)?;
+                let d2 = at(xp, i, xi + 2.0 * h, objective)? - at(xp, i, xi - 2.0 * h, objective)?;
                 (8.0 * d1 - d2) / (12.0 * h)
             }
         };
-        xp[i] = xi;
+        if let Some(slot) = xp.get_mut(i) {
+            *slot = xi;
+        }
     }
     let (mut scale, mut max_abs, mut diff2, mut a2, mut n2) =
         (0.0f32, 0.0f32, 0.0f32, 0.0f32, 0.0f32);
-    for i in 0..n {
-        scale = scale.max(analytic[i].abs()).max(numeric[i].abs());
-        let e = (analytic[i] - numeric[i]).abs();
+    for (&a, &b) in analytic.iter().zip(numeric.iter()) {
+        scale = scale.max(a.abs()).max(b.abs());
+        let e = (a - b).abs();
         max_abs = max_abs.max(e);
         diff2 += e * e;
-        a2 += analytic[i] * analytic[i];
-        n2 += numeric[i] * numeric[i];
+        a2 += a * a;
+        n2 += b * b;
     }
     let floor = (1e-2 * scale).max(f32::MIN_POSITIVE);
     let (mut max_rel, mut worst) = (0.0f32, 0usize);
-    for i in 0..n {
-        let e = (analytic[i] - numeric[i]).abs();
-        let r = e / analytic[i].abs().max(numeric[i].abs()).max(floor);
+    for (i, (&a, &b)) in analytic.iter().zip(numeric.iter()).enumerate() {
+        let r = (a - b).abs() / a.abs().max(b.abs()).max(floor);
         if r > max_rel {
             max_rel = r;
             worst = i;
@@ -145,8 +155,8 @@ pub fn check_gradient<const N: usize, O: Objective + ?Sized>(
         0.0
     };
     Ok(GradientCheck {
-        analytic,
-        numeric,
+        analytic: analytic_buf,
+        numeric: numeric_buf,
         n,
         value,
         max_abs_error: max_abs,

@@ -256,13 +256,6 @@ enum Search {
     CapHit,
 }
 
-/// Bookkeeping shared by the searches: evaluation count and cap, best point.
-struct Counter {
-    evals: u32,
-    cap: u32,
-    best_f: f32,
-}
-
 impl<const N: usize, const M: usize> Lbfgs<N, M> {
     /// A workspace with the given limits.
     ///
@@ -341,30 +334,123 @@ impl<const N: usize, const M: usize> Lbfgs<N, M> {
         }
         let n = x.len();
         let cfg = self.config;
-        let (lo, hi) = (&lower[..n], &upper[..n]);
-        for i in 0..n {
-            self.x[i] = project(x[i], lo[i], hi[i]);
+        let Lbfgs {
+            s,
+            y,
+            rho,
+            alpha,
+            sy,
+            yy,
+            x: xw,
+            g,
+            d,
+            xt,
+            gt,
+            gb,
+            best,
+            free,
+            ..
+        } = self;
+        // Views of length n (n ≤ N was checked; `get_mut` keeps this free of panics).
+        let (Some(xw), Some(g), Some(d), Some(xt), Some(gt), Some(gb), Some(best), Some(free)) = (
+            xw.get_mut(..n),
+            g.get_mut(..n),
+            d.get_mut(..n),
+            xt.get_mut(..n),
+            gt.get_mut(..n),
+            gb.get_mut(..n),
+            best.get_mut(..n),
+            free.get_mut(..n),
+        ) else {
+            return Err(Error::CapacityExceeded);
+        };
+        let mut w = Work {
+            x: xw,
+            g,
+            d,
+            xt,
+            gt,
+            gb,
+            best,
+            free,
+            lo: lower,
+            hi: upper,
+            cfg,
+            evals: 0,
+            cap: cap.min(cfg.max_evaluations),
+            best_f: 0.0,
+        };
+        let mut mem = Memory {
+            s,
+            y,
+            rho,
+            alpha,
+            sy,
+            yy,
+            head: 0,
+            count: 0,
+        };
+        w.solve(objective, &mut mem, x)
+    }
+}
+
+/// The `n`-long views of the work arrays, the box, the counters and the best value of one run.
+struct Work<'a> {
+    x: &'a mut [f32],
+    g: &'a mut [f32],
+    d: &'a mut [f32],
+    xt: &'a mut [f32],
+    gt: &'a mut [f32],
+    gb: &'a mut [f32],
+    best: &'a mut [f32],
+    free: &'a mut [bool],
+    lo: &'a [f32],
+    hi: &'a [f32],
+    cfg: LbfgsConfig,
+    evals: u32,
+    cap: u32,
+    best_f: f32,
+}
+
+/// The stored correction pairs: a ring of `count` pairs, the newest in slot `head − 1`.
+struct Memory<'a, const N: usize, const M: usize> {
+    s: &'a mut [[f32; N]; M],
+    y: &'a mut [[f32; N]; M],
+    rho: &'a mut [f32; M],
+    alpha: &'a mut [f32; M],
+    sy: &'a mut [f32; M],
+    yy: &'a mut [f32; M],
+    head: usize,
+    count: usize,
+}
+
+impl Work<'_> {
+    /// The iteration of the module doc; writes the best point into `out` on success.
+    fn solve<O: Objective + ?Sized, const N: usize, const M: usize>(
+        &mut self,
+        objective: &mut O,
+        mem: &mut Memory<'_, N, M>,
+        out: &mut [f32],
+    ) -> Result<Report> {
+        let cfg = self.cfg;
+        for (((xi, &si), &l), &h) in self.x.iter_mut().zip(out.iter()).zip(self.lo).zip(self.hi) {
+            *xi = project(si, l, h);
         }
-        let mut f = objective.eval(&self.x[..n], &mut self.g[..n])?;
-        if !f.is_finite() || !all_finite(&self.g[..n]) {
+        let mut f = objective.eval(self.x, self.g)?;
+        if !f.is_finite() || !all_finite(self.g) {
             return Err(Error::NonFinite);
         }
-        let mut ctr = Counter {
-            evals: 1,
-            cap: cap.min(cfg.max_evaluations),
-            best_f: f,
-        };
-        self.best[..n].copy_from_slice(&self.x[..n]);
+        self.evals = 1;
+        self.best_f = f;
+        copy(self.best, self.x);
 
-        let mut count = 0usize; // stored pairs
-        let mut head = 0usize; // slot of the next pair
         let mut iterations = 0u32;
         let mut pg_norm;
         let termination;
         // Bounded: at most max_iterations + 1 passes (the last only runs the tests).
         let mut pass = 0u32;
         loop {
-            pg_norm = free_set(&self.x[..n], &self.g[..n], lo, hi, &mut self.free[..n]);
+            pg_norm = free_set(self.x, self.g, self.lo, self.hi, self.free);
             if pg_norm <= cfg.gradient_tolerance {
                 termination = Termination::Converged(ConvergenceReason::ProjectedGradient);
                 break;
@@ -374,7 +460,7 @@ impl<const N: usize, const M: usize> Lbfgs<N, M> {
                 break;
             }
             pass += 1;
-            if ctr.evals >= ctr.cap {
+            if self.evals >= self.cap {
                 termination = Termination::EvaluationCap;
                 break;
             }
@@ -382,46 +468,27 @@ impl<const N: usize, const M: usize> Lbfgs<N, M> {
             // Attempt 0: quasi-Newton (when pairs are stored); attempt 1: steepest descent.
             for attempt in 0..2 {
                 let mut used = 0;
-                if attempt == 0 && count > 0 {
-                    let pairs = Pairs {
-                        s: &self.s,
-                        y: &self.y,
-                        sy: &self.sy,
-                        yy: &self.yy,
-                        head,
-                        count,
-                    };
-                    used = two_loop(
-                        &pairs,
-                        &mut self.rho,
-                        &mut self.alpha,
-                        &self.g[..n],
-                        &self.free[..n],
-                        &mut self.d[..n],
-                    );
+                if attempt == 0 && mem.count > 0 {
+                    used = mem.two_loop(self.g, self.free, self.d);
                 }
                 if used == 0 {
-                    for i in 0..n {
-                        self.d[i] = if self.free[i] { -self.g[i] } else { 0.0 };
-                    }
+                    self.steepest();
                 }
-                let mut alpha_break = feasible_direction(&self.x[..n], lo, hi, &mut self.d[..n]);
-                let mut dg = dot(&self.g[..n], &self.d[..n]);
+                let mut alpha_break = feasible_direction(self.x, self.lo, self.hi, self.d);
+                let mut dg = dot(self.g, self.d);
                 if (dg.is_nan() || dg >= 0.0) && used > 0 {
                     // Not a descent direction after all (rounding): use steepest descent.
                     used = 0;
-                    for i in 0..n {
-                        self.d[i] = if self.free[i] { -self.g[i] } else { 0.0 };
-                    }
-                    alpha_break = feasible_direction(&self.x[..n], lo, hi, &mut self.d[..n]);
-                    dg = dot(&self.g[..n], &self.d[..n]);
+                    self.steepest();
+                    alpha_break = feasible_direction(self.x, self.lo, self.hi, self.d);
+                    dg = dot(self.g, self.d);
                 }
                 if dg.is_nan() || dg >= 0.0 {
                     outcome = Search::Failed;
                     break;
                 }
                 let alpha0 = if used == 0 {
-                    let norm = libm::sqrtf(dot(&self.d[..n], &self.d[..n]));
+                    let norm = libm::sqrtf(dot(self.d, self.d));
                     if norm > 1.0 {
                         1.0 / norm
                     } else {
@@ -431,13 +498,13 @@ impl<const N: usize, const M: usize> Lbfgs<N, M> {
                     1.0
                 };
                 outcome = if alpha0 <= alpha_break {
-                    self.more_thuente(objective, n, lo, hi, f, dg, alpha0, alpha_break, &mut ctr)?
+                    self.more_thuente(objective, f, dg, alpha0, alpha_break)?
                 } else {
-                    self.projected_arc(objective, n, lo, hi, f, dg, alpha0, &mut ctr)?
+                    self.projected_arc(objective, f, dg, alpha0)?
                 };
                 match outcome {
                     // Quasi-Newton search failed: clear the memory, retry with steepest descent.
-                    Search::Failed if used > 0 => count = 0,
+                    Search::Failed if used > 0 => mem.count = 0,
                     _ => break,
                 }
             }
@@ -457,39 +524,37 @@ impl<const N: usize, const M: usize> Lbfgs<N, M> {
                 } => {
                     // s into d and y into gb (both scratch now), then keep the pair only if
                     // it has enough positive curvature.
-                    for i in 0..n {
-                        self.d[i] = self.xt[i] - self.x[i];
-                        self.gb[i] = self.gt[i] - self.g[i];
+                    for ((((di, yi), &xt), &x), (&gt, &g)) in self
+                        .d
+                        .iter_mut()
+                        .zip(self.gb.iter_mut())
+                        .zip(self.xt.iter())
+                        .zip(self.x.iter())
+                        .zip(self.gt.iter().zip(self.g.iter()))
+                    {
+                        *di = xt - x;
+                        *yi = gt - g;
                     }
-                    let sy = dot(&self.d[..n], &self.gb[..n]);
-                    let yy = dot(&self.gb[..n], &self.gb[..n]);
-                    if sy > f32::EPSILON * yy && yy > 0.0 && sy.is_finite() && yy.is_finite() {
-                        self.s[head][..n].copy_from_slice(&self.d[..n]);
-                        self.y[head][..n].copy_from_slice(&self.gb[..n]);
-                        self.sy[head] = sy;
-                        self.yy[head] = yy;
-                        head = (head + 1) % M;
-                        count = (count + 1).min(M);
-                    }
+                    mem.push(self.d, self.gb);
                     let decrease = f - f_new;
                     let scale = f.abs().max(f_new.abs()).max(1.0);
-                    self.x[..n].copy_from_slice(&self.xt[..n]);
-                    self.g[..n].copy_from_slice(&self.gt[..n]);
+                    copy(self.x, self.xt);
+                    copy(self.g, self.gt);
                     f = f_new;
                     iterations += 1;
                     objective.on_step(&AcceptedStep {
                         iteration: iterations,
-                        x: &self.x[..n],
+                        x: self.x,
                         value: f,
-                        gradient: &self.g[..n],
+                        gradient: self.g,
                         step_length: alpha,
                         kind,
-                        evaluations: ctr.evals,
+                        evaluations: self.evals,
                     });
                     // A step that stopped at a bound changed the active set: progress may go
                     // on, so the decrease test is skipped for it.
                     if kind != StepKind::MaxStep && decrease <= cfg.value_tolerance * scale {
-                        pg_norm = free_set(&self.x[..n], &self.g[..n], lo, hi, &mut self.free[..n]);
+                        pg_norm = free_set(self.x, self.g, self.lo, self.hi, self.free);
                         termination =
                             Termination::Converged(if pg_norm <= cfg.gradient_tolerance {
                                 ConvergenceReason::ProjectedGradient
@@ -501,14 +566,33 @@ impl<const N: usize, const M: usize> Lbfgs<N, M> {
                 }
             }
         }
-        x.copy_from_slice(&self.best[..n]);
+        copy(out, self.best);
         Ok(Report {
             termination,
-            value: ctr.best_f,
+            value: self.best_f,
             iterations,
-            evaluations: ctr.evals,
+            evaluations: self.evals,
             projected_gradient: pg_norm,
         })
+    }
+
+    /// `d = −pg`: steepest descent on the free components.
+    fn steepest(&mut self) {
+        for ((di, &gi), &fr) in self.d.iter_mut().zip(self.g.iter()).zip(self.free.iter()) {
+            *di = if fr { -gi } else { 0.0 };
+        }
+    }
+
+    /// `xt = P(x + α d)`.
+    fn set_trial_point(&mut self, alpha: f32) {
+        for ((xt, (&x, &d)), (&l, &h)) in self
+            .xt
+            .iter_mut()
+            .zip(self.x.iter().zip(self.d.iter()))
+            .zip(self.lo.iter().zip(self.hi))
+        {
+            *xt = project(x + alpha * d, l, h);
+        }
     }
 
     /// Evaluates the trial `xt = P(x + α d)` into `xt`/`gt`; returns the value if it and the
@@ -516,50 +600,39 @@ impl<const N: usize, const M: usize> Lbfgs<N, M> {
     fn trial<O: Objective + ?Sized>(
         &mut self,
         objective: &mut O,
-        n: usize,
-        lo: &[f32],
-        hi: &[f32],
         alpha: f32,
-        ctr: &mut Counter,
     ) -> Result<Option<f32>> {
-        for i in 0..n {
-            self.xt[i] = project(self.x[i] + alpha * self.d[i], lo[i], hi[i]);
-        }
-        let f = objective.eval(&self.xt[..n], &mut self.gt[..n])?;
-        ctr.evals += 1;
-        if !f.is_finite() || !all_finite(&self.gt[..n]) {
+        self.set_trial_point(alpha);
+        let f = objective.eval(self.xt, self.gt)?;
+        self.evals += 1;
+        if !f.is_finite() || !all_finite(self.gt) {
             return Ok(None);
         }
-        if f < ctr.best_f {
-            ctr.best_f = f;
-            self.best[..n].copy_from_slice(&self.xt[..n]);
+        if f < self.best_f {
+            self.best_f = f;
+            copy(self.best, self.xt);
         }
         Ok(Some(f))
     }
 
     /// Moré–Thuente search on the ray `x + α d`, `α ∈ (0, alpha_max]`.
-    #[allow(clippy::too_many_arguments)]
     fn more_thuente<O: Objective + ?Sized>(
         &mut self,
         objective: &mut O,
-        n: usize,
-        lo: &[f32],
-        hi: &[f32],
         f0: f32,
         dg: f32,
         alpha0: f32,
         alpha_max: f32,
-        ctr: &mut Counter,
     ) -> Result<Search> {
-        let c1 = self.config.armijo;
+        let c1 = self.cfg.armijo;
         let stpmax = alpha_max.min(STEP_MAX);
         let mut stp = alpha0.min(stpmax);
-        let mut mt = MoreThuente::new(f0, dg, stp, c1, self.config.curvature, 0.0, stpmax);
-        for _ in 0..self.config.max_line_search_trials {
-            if ctr.evals >= ctr.cap {
+        let mut mt = MoreThuente::new(f0, dg, stp, c1, self.cfg.curvature, 0.0, stpmax);
+        for _ in 0..self.cfg.max_line_search_trials {
+            if self.evals >= self.cap {
                 return Ok(Search::CapHit);
             }
-            let Some(f) = self.trial(objective, n, lo, hi, stp, ctr)? else {
+            let Some(f) = self.trial(objective, stp)? else {
                 match mt.reject(stp) {
                     Next::Evaluate(next) => {
                         stp = next;
@@ -568,10 +641,10 @@ impl<const N: usize, const M: usize> Lbfgs<N, M> {
                     _ => break,
                 }
             };
-            let slope = dot(&self.gt[..n], &self.d[..n]);
+            let slope = dot(self.gt, self.d);
             let (next, moved) = mt.feed(stp, f, slope);
             if moved {
-                self.gb[..n].copy_from_slice(&self.gt[..n]);
+                copy(self.gb, self.gt);
             }
             match next {
                 Next::Converged => {
@@ -596,10 +669,8 @@ impl<const N: usize, const M: usize> Lbfgs<N, M> {
         // recomputed bit-identically and its gradient was kept in `gb`.
         let (stx, fx) = mt.best();
         if stx > 0.0 && fx <= mt.armijo_threshold(stx) && fx < f0 {
-            for i in 0..n {
-                self.xt[i] = project(self.x[i] + stx * self.d[i], lo[i], hi[i]);
-            }
-            self.gt[..n].copy_from_slice(&self.gb[..n]);
+            self.set_trial_point(stx);
+            copy(self.gt, self.gb);
             return Ok(Search::Accepted {
                 f: fx,
                 alpha: stx,
@@ -610,30 +681,25 @@ impl<const N: usize, const M: usize> Lbfgs<N, M> {
     }
 
     /// Backtracking Armijo search on the projected arc `P(x + α d)` from `alpha0`.
-    #[allow(clippy::too_many_arguments)]
     fn projected_arc<O: Objective + ?Sized>(
         &mut self,
         objective: &mut O,
-        n: usize,
-        lo: &[f32],
-        hi: &[f32],
         f0: f32,
         dg: f32,
         alpha0: f32,
-        ctr: &mut Counter,
     ) -> Result<Search> {
-        let c1 = self.config.armijo;
+        let c1 = self.cfg.armijo;
         let mut alpha = alpha0;
-        for _ in 0..self.config.max_line_search_trials {
-            if ctr.evals >= ctr.cap {
+        for _ in 0..self.cfg.max_line_search_trials {
+            if self.evals >= self.cap {
                 return Ok(Search::CapHit);
             }
-            match self.trial(objective, n, lo, hi, alpha, ctr)? {
+            match self.trial(objective, alpha)? {
                 None => alpha *= 0.1,
                 Some(f) => {
                     let mut gs = 0.0f32;
-                    for i in 0..n {
-                        gs += self.g[i] * (self.xt[i] - self.x[i]);
+                    for ((&g, &xt), &x) in self.g.iter().zip(self.xt.iter()).zip(self.x.iter()) {
+                        gs += g * (xt - x);
                     }
                     if gs < 0.0 && f <= f0 + c1 * gs {
                         return Ok(Search::Accepted {
@@ -657,6 +723,101 @@ impl<const N: usize, const M: usize> Lbfgs<N, M> {
             }
         }
         Ok(Search::Failed)
+    }
+}
+
+impl<const N: usize, const M: usize> Memory<'_, N, M> {
+    /// Stores the pair `(s, y)` if `sᵀy > ε·yᵀy` (finite), overwriting the oldest when full.
+    fn push(&mut self, s: &[f32], y: &[f32]) {
+        let sy = dot(s, y);
+        let yy = dot(y, y);
+        if !(sy > f32::EPSILON * yy && yy > 0.0 && sy.is_finite() && yy.is_finite()) {
+            return;
+        }
+        let h = self.head % M;
+        let (Some(slot_s), Some(slot_y), Some(slot_sy), Some(slot_yy)) = (
+            self.s.get_mut(h),
+            self.y.get_mut(h),
+            self.sy.get_mut(h),
+            self.yy.get_mut(h),
+        ) else {
+            return;
+        };
+        copy(slot_s, s);
+        copy(slot_y, y);
+        *slot_sy = sy;
+        *slot_yy = yy;
+        self.head = (h + 1) % M;
+        self.count = (self.count + 1).min(M);
+    }
+
+    /// Two-loop recursion (Nocedal & Wright Algorithm 7.4) restricted to the free components:
+    /// writes `d = −H g` and returns the number of pairs used (0: `d` is not set).
+    ///
+    /// The work vector is zero on the active components throughout, so `sᵀq` and `yᵀr` over
+    /// all components equal the free-set sums (fixed-order [`dot`]); only `sᵀy` and `yᵀy`
+    /// need the mask, and when every component is free the stored full values are used.
+    fn two_loop(&mut self, g: &[f32], free: &[bool], d: &mut [f32]) -> usize {
+        let n = g.len().min(d.len()).min(N);
+        let all_free = free.iter().all(|&f| f);
+        for ((di, &gi), &fr) in d.iter_mut().zip(g).zip(free) {
+            *di = if fr { gi } else { 0.0 };
+        }
+        let count = self.count.min(M);
+        let mut used = 0usize;
+        let mut gamma = 1.0f32;
+        for k in 0..count {
+            let j = (self.head + M - 1 - k) % M; // newest first
+            let (Some(sj), Some(yj)) = (self.s[j].get(..n), self.y[j].get(..n)) else {
+                return 0;
+            };
+            let (sy, yy) = if all_free {
+                (self.sy[j], self.yy[j])
+            } else {
+                (dot_free(sj, yj, free), dot_free(yj, yj, free))
+            };
+            if !(sy > f32::EPSILON * yy && yy > 0.0) {
+                self.rho[j] = 0.0;
+                continue;
+            }
+            self.rho[j] = 1.0 / sy;
+            if used == 0 {
+                gamma = sy / yy;
+            }
+            let a = self.rho[j] * dot(sj, d);
+            self.alpha[j] = a;
+            for ((di, &yi), &fr) in d.iter_mut().zip(yj).zip(free) {
+                if fr {
+                    *di -= a * yi;
+                }
+            }
+            used += 1;
+        }
+        if used == 0 {
+            return 0;
+        }
+        for v in d.iter_mut() {
+            *v *= gamma;
+        }
+        for k in (0..count).rev() {
+            let j = (self.head + M - 1 - k) % M; // oldest first
+            if self.rho[j] == 0.0 {
+                continue;
+            }
+            let (Some(sj), Some(yj)) = (self.s[j].get(..n), self.y[j].get(..n)) else {
+                return 0;
+            };
+            let c = self.alpha[j] - self.rho[j] * dot(yj, d);
+            for ((di, &si), &fr) in d.iter_mut().zip(sj).zip(free) {
+                if fr {
+                    *di += c * si;
+                }
+            }
+        }
+        for v in d.iter_mut() {
+            *v = -*v;
+        }
+        used
     }
 }
 
@@ -695,6 +856,14 @@ fn all_finite(v: &[f32]) -> bool {
     v.iter().all(|a| a.is_finite())
 }
 
+/// `dst ← src` over the common length (no length-mismatch panic).
+#[inline]
+pub(crate) fn copy(dst: &mut [f32], src: &[f32]) {
+    for (d, s) in dst.iter_mut().zip(src) {
+        *d = *s;
+    }
+}
+
 /// `Σ_{i free} a_i b_i` in index order.
 fn dot_free(a: &[f32], b: &[f32], free: &[bool]) -> f32 {
     let mut s = 0.0f32;
@@ -707,16 +876,16 @@ fn dot_free(a: &[f32], b: &[f32], free: &[bool]) -> f32 {
 }
 
 /// Marks the free components (see the module doc) and returns `‖pg‖_∞`.
-pub(crate) fn free_set(x: &[f32], g: &[f32], lo: &[f32], hi: &[f32], free: &mut [bool]) -> f32 {
+fn free_set(x: &[f32], g: &[f32], lo: &[f32], hi: &[f32], free: &mut [bool]) -> f32 {
     let mut norm = 0.0f32;
-    for i in 0..x.len() {
-        let at_lo = x[i] <= lo[i];
-        let at_hi = x[i] >= hi[i];
+    for ((((&xi, &gi), &l), &h), fr) in x.iter().zip(g).zip(lo).zip(hi).zip(free.iter_mut()) {
+        let at_lo = xi <= l;
+        let at_hi = xi >= h;
         // Fixed (lo == hi), or at a bound with the gradient pushing outwards.
-        let active = (at_lo && (at_hi || g[i] > 0.0)) || (at_hi && g[i] < 0.0);
-        free[i] = !active;
+        let active = (at_lo && (at_hi || gi > 0.0)) || (at_hi && gi < 0.0);
+        *fr = !active;
         if !active {
-            norm = norm.max(g[i].abs());
+            norm = norm.max(gi.abs());
         }
     }
     norm
@@ -726,14 +895,14 @@ pub(crate) fn free_set(x: &[f32], g: &[f32], lo: &[f32], hi: &[f32], free: &mut 
 /// `x + α d` in the box (`+∞` if unbounded).
 fn feasible_direction(x: &[f32], lo: &[f32], hi: &[f32], d: &mut [f32]) -> f32 {
     let mut amax = f32::INFINITY;
-    for i in 0..x.len() {
-        if (d[i] < 0.0 && x[i] <= lo[i]) || (d[i] > 0.0 && x[i] >= hi[i]) {
-            d[i] = 0.0;
+    for (((&xi, &l), &h), di) in x.iter().zip(lo).zip(hi).zip(d.iter_mut()) {
+        if (*di < 0.0 && xi <= l) || (*di > 0.0 && xi >= h) {
+            *di = 0.0;
         }
-        let t = if d[i] < 0.0 {
-            (lo[i] - x[i]) / d[i]
-        } else if d[i] > 0.0 {
-            (hi[i] - x[i]) / d[i]
+        let t = if *di < 0.0 {
+            (l - xi) / *di
+        } else if *di > 0.0 {
+            (h - xi) / *di
         } else {
             f32::INFINITY
         };
@@ -742,87 +911,6 @@ fn feasible_direction(x: &[f32], lo: &[f32], hi: &[f32], d: &mut [f32]) -> f32 {
         }
     }
     amax
-}
-
-/// The stored correction pairs: a ring of `count` pairs, the newest in slot `head − 1`.
-struct Pairs<'a, const N: usize, const M: usize> {
-    s: &'a [[f32; N]; M],
-    y: &'a [[f32; N]; M],
-    sy: &'a [f32; M],
-    yy: &'a [f32; M],
-    head: usize,
-    count: usize,
-}
-
-/// Two-loop recursion (Nocedal & Wright Algorithm 7.4) restricted to the free components:
-/// writes `d = −H g` and returns the number of pairs used (0: `d` is not set).
-///
-/// The work vector is zero on the active components throughout, so `sᵀq` and `yᵀr` over all
-/// components equal the free-set sums (fixed-order [`dot`]); only `sᵀy` and `yᵀy` need the
-/// mask, and when every component is free the stored full values are used.
-fn two_loop<const N: usize, const M: usize>(
-    p: &Pairs<'_, N, M>,
-    rho: &mut [f32; M],
-    alpha: &mut [f32; M],
-    g: &[f32],
-    free: &[bool],
-    d: &mut [f32],
-) -> usize {
-    let n = g.len();
-    let all_free = free.iter().all(|&f| f);
-    for i in 0..n {
-        d[i] = if free[i] { g[i] } else { 0.0 };
-    }
-    let mut used = 0usize;
-    let mut gamma = 1.0f32;
-    for k in 0..p.count {
-        let j = (p.head + M - 1 - k) % M; // newest first
-        let (sj, yj) = (&p.s[j][..n], &p.y[j][..n]);
-        let (sy, yy) = if all_free {
-            (p.sy[j], p.yy[j])
-        } else {
-            (dot_free(sj, yj, free), dot_free(yj, yj, free))
-        };
-        if !(sy > f32::EPSILON * yy && yy > 0.0) {
-            rho[j] = 0.0;
-            continue;
-        }
-        rho[j] = 1.0 / sy;
-        if used == 0 {
-            gamma = sy / yy;
-        }
-        let a = rho[j] * dot(sj, d);
-        alpha[j] = a;
-        for i in 0..n {
-            if free[i] {
-                d[i] -= a * yj[i];
-            }
-        }
-        used += 1;
-    }
-    if used == 0 {
-        return 0;
-    }
-    for v in d.iter_mut() {
-        *v *= gamma;
-    }
-    for k in (0..p.count).rev() {
-        let j = (p.head + M - 1 - k) % M; // oldest first
-        if rho[j] == 0.0 {
-            continue;
-        }
-        let (sj, yj) = (&p.s[j][..n], &p.y[j][..n]);
-        let c = alpha[j] - rho[j] * dot(yj, d);
-        for i in 0..n {
-            if free[i] {
-                d[i] += c * sj[i];
-            }
-        }
-    }
-    for v in d.iter_mut() {
-        *v = -*v;
-    }
-    used
 }
 
 #[cfg(test)]

@@ -14,7 +14,7 @@
 //! evaluated point, and the overall best is the minimum over runs, so the result is at most
 //! the value of every start that could be evaluated.
 
-use super::lbfgs::{check_problem, AcceptedStep, Lbfgs, Objective, Report};
+use super::lbfgs::{check_problem, copy, AcceptedStep, Lbfgs, Objective, Report};
 use crate::rng::Rng;
 use crate::{Error, Result};
 
@@ -115,7 +115,11 @@ pub fn multistart<O: Objective + ?Sized, const N: usize, const M: usize>(
     if n > N {
         return Err(Error::CapacityExceeded);
     }
-    let mut start = [0.0f32; N];
+    let mut start_buf = [0.0f32; N];
+    let mut best_buf = [0.0f32; N];
+    let (Some(start), Some(best_x)) = (start_buf.get_mut(..n), best_buf.get_mut(..n)) else {
+        return Err(Error::CapacityExceeded);
+    };
     match first_start {
         Some(s) => {
             if s.len() != n {
@@ -123,7 +127,7 @@ pub fn multistart<O: Objective + ?Sized, const N: usize, const M: usize>(
             }
             check_problem::<N>(s, lower, upper)?;
         }
-        None => check_problem::<N>(&start[..n], lower, upper)?,
+        None => check_problem::<N>(start, lower, upper)?,
     }
     let random_starts = config.starts - u32::from(first_start.is_some());
     if random_starts > 0 && lower.iter().chain(upper).any(|b| !b.is_finite()) {
@@ -131,27 +135,27 @@ pub fn multistart<O: Objective + ?Sized, const N: usize, const M: usize>(
     }
 
     let mut stream = rng.clone();
-    let mut best_x = [0.0f32; N];
     let mut best: Option<(f32, u32, Report)> = None;
     let mut used = 0u32;
     let mut failed = 0u32;
+    // Bounded by `starts`; each run by its evaluation share.
     for k in 0..config.starts {
         let share = (config.total_evaluations - used) / (config.starts - k);
         match (k, first_start) {
-            (0, Some(s)) => start[..n].copy_from_slice(s),
-            _ => draw_start(&mut stream, lower, upper, &mut start[..n]),
+            (0, Some(s)) => copy(start, s),
+            _ => draw_start(&mut stream, lower, upper, start),
         }
         let mut counted = Counted {
             inner: objective,
             evals: 0,
         };
-        let run = lbfgs.run(&mut counted, &mut start[..n], lower, upper, share.max(1));
+        let run = lbfgs.run(&mut counted, start, lower, upper, share.max(1));
         used += counted.evals;
         match run {
             Ok(report) => {
                 if best.is_none_or(|(v, _, _)| report.value < v) {
                     best = Some((report.value, k, report));
-                    best_x[..n].copy_from_slice(&start[..n]);
+                    copy(best_x, start);
                 }
             }
             Err(Error::NonFinite) => failed += 1,
@@ -161,7 +165,7 @@ pub fn multistart<O: Objective + ?Sized, const N: usize, const M: usize>(
     let Some((value, best_start, best_run)) = best else {
         return Err(Error::NonFinite);
     };
-    x.copy_from_slice(&best_x[..n]);
+    copy(x, best_x);
     *rng = stream;
     Ok(MultiStartReport {
         value,
