@@ -1571,3 +1571,86 @@ mod tests {
         assert!(r.value.abs() < 1e-9);
     }
 }
+
+#[cfg(test)]
+mod props {
+    use super::super::test_problems::{Quadratic, Recorder};
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+        /// Random box-constrained strictly convex QPs: the result is feasible, never worse
+        /// than the start, satisfies the KKT conditions, and matches the value of an f64
+        /// projected-gradient reference; the evaluation cap holds.
+        #[test]
+        fn random_box_qp(
+            n in 1usize..10,
+            seed in 0u64..1000,
+            log_cond in 0.0f64..3.0,
+            scale in 0.5f64..4.0,
+            bounds in proptest::collection::vec((-2.0f32..0.0, 0.0f32..2.0, 0u8..4), 10),
+            cap in 5u32..400,
+        ) {
+            let mut q = Quadratic::rotated(n, 10f64.powf(log_cond), seed);
+            q.c.iter_mut().for_each(|c| *c *= scale);
+            // Kind 0: both bounds, 1: no lower, 2: no upper, 3: fixed at the lower bound.
+            let lo: Vec<f32> = bounds[..n]
+                .iter()
+                .map(|&(l, _, k)| if k == 1 { f32::NEG_INFINITY } else { l })
+                .collect();
+            let hi: Vec<f32> = bounds[..n]
+                .iter()
+                .map(|&(l, h, k)| match k { 2 => f32::INFINITY, 3 => l, _ => h })
+                .collect();
+            let x0: Vec<f32> = lo.iter().zip(&hi).map(|(&l, &h)| 0.3f32.max(l).min(h)).collect();
+            let config = LbfgsConfig {
+                max_evaluations: cap,
+                max_iterations: 1000,
+                gradient_tolerance: 1e-5,
+                value_tolerance: 0.0,
+                ..LbfgsConfig::DEFAULT
+            };
+            let mut opt = Lbfgs::<16, 5>::new(config).unwrap();
+            let mut rec = Recorder::new(q.clone());
+            let mut x = x0.clone();
+            let r = opt.minimize(&mut rec, &mut x, &lo, &hi).unwrap();
+            prop_assert!(rec.evals.len() as u32 <= cap);
+            prop_assert!(rec
+                .evals
+                .iter()
+                .all(|e| e.x.iter().zip(&lo).zip(&hi).all(|((v, l), h)| v >= l && v <= h)));
+            prop_assert!(r.value <= rec.evals[0].f);
+            if matches!(r.termination, Termination::Converged(_)) {
+                let x64: Vec<f64> = x.iter().map(|&v| v as f64).collect();
+                let g = q.gradient64(&x64);
+                // Decreases below f32 resolution are invisible: a step 1/λ_max along the
+                // free gradient would gain ‖g‖²/(2λ_max), so at a stop ‖g‖ is at most about
+                // √(8 ε |f| λ_max) (ε = 2⁻²³); margin 30.
+                let lmax = 10f64.powf(log_cond);
+                let f_at = q.value64(&x64).abs().max(1e-6);
+                let gscale = 1e-5 + 30.0 * (8.0 * f32::EPSILON as f64 * f_at * lmax).sqrt();
+                for i in 0..n {
+                    if x[i] > lo[i] && x[i] < hi[i] {
+                        prop_assert!(g[i].abs() <= gscale, "interior {i}: {} > {gscale}", g[i]);
+                    } else if x[i] == lo[i] && lo[i] < hi[i] {
+                        prop_assert!(g[i] >= -gscale);
+                    } else if x[i] == hi[i] && lo[i] < hi[i] {
+                        prop_assert!(g[i] <= gscale);
+                    }
+                }
+                // Reference: projected gradient descent with step 1/λ_max in f64.
+                let mut z: Vec<f64> = x0.iter().map(|&v| v as f64).collect();
+                for _ in 0..20_000 {
+                    let gz = q.gradient64(&z);
+                    for i in 0..n {
+                        z[i] = (z[i] - gz[i] / lmax).max(lo[i] as f64).min(hi[i] as f64);
+                    }
+                }
+                let (fx, fz) = (q.value64(&x64), q.value64(&z));
+                prop_assert!(fx <= fz + 1e-4 * (1.0 + fz.abs()), "{fx} vs reference {fz}");
+            }
+        }
+    }
+}
