@@ -31,5 +31,6 @@
 pub mod error;
 pub mod math;
 pub mod rng;
+pub mod segment;
 
 pub use error::{Error, Result};
