@@ -650,3 +650,530 @@ fn min_length_dp(
     }
     Outcome::Done(k)
 }
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::rng::{Rng, StreamId};
+    use crate::segment::attribute::{attribute_values, Attribute};
+    use proptest::prelude::*;
+
+    const CAP: usize = 64;
+
+    /// A random trajectory: speed and heading random walks (heading starting anywhere on the
+    /// circle, so the walk often crosses ±π), positions integrated with simple kinematics.
+    pub(crate) fn random_trajectory(rng: &mut Rng, n: usize, dv: f32, dh: f32) -> Vec<State> {
+        let dt = 0.1;
+        let mut v = rng.uniform_in(0.0, 20.0);
+        let mut h = rng.uniform_in(-3.14159, 3.14159);
+        let (mut x, mut y) = (rng.uniform_in(-50.0, 50.0), rng.uniform_in(-5.0, 5.0));
+        let mut out = Vec::with_capacity(n);
+        for _ in 0..n {
+            out.push([x, y, h, v]);
+            v += dv * rng.normal();
+            h += dh * rng.normal();
+            if h >= core::f32::consts::PI {
+                h -= core::f32::consts::TAU;
+            } else if h < -core::f32::consts::PI {
+                h += core::f32::consts::TAU;
+            }
+            x += v * dt * libm::cosf(h);
+            y += v * dt * libm::sinf(h);
+        }
+        out
+    }
+
+    pub(crate) fn random_criterion(rng: &mut Rng) -> Criterion {
+        let mut c = Criterion::none();
+        // At least one attribute on; ε drawn so that segments have a few steps.
+        let mask = 1 + rng.below(7);
+        if mask & 1 != 0 {
+            c = c.with(Attribute::Speed, rng.uniform_in(0.0, 2.0));
+        }
+        if mask & 2 != 0 {
+            c = c.with(Attribute::Heading, rng.uniform_in(0.0, 0.3));
+        }
+        if mask & 4 != 0 {
+            c = c.with(Attribute::Curvature, rng.uniform_in(0.0, 0.3));
+        }
+        c
+    }
+
+    fn vals(s: &[State], c: &Criterion) -> Vec<AttributeValues> {
+        let mut v = vec![[0.0; 3]; s.len()];
+        attribute_values(s, 0.1, c.curvature_min_speed, &mut v).unwrap();
+        v
+    }
+
+    /// Brute-force O(n³) DP: minimum number of segments of length ≥ `l` valid on both value
+    /// sequences (None if infeasible). Validity by direct range evaluation.
+    fn brute_force(
+        va: &[AttributeValues],
+        vb: &[AttributeValues],
+        c: &Criterion,
+        l: usize,
+    ) -> Option<usize> {
+        let n = va.len();
+        let mut best = vec![usize::MAX; n + 1];
+        best[0] = 0;
+        for j in 1..=n {
+            for i in 0..j {
+                if j - i >= l
+                    && best[i] != usize::MAX
+                    && c.holds_on(&va[i..j])
+                    && c.holds_on(&vb[i..j])
+                {
+                    best[j] = best[j].min(best[i] + 1);
+                }
+            }
+        }
+        (best[n] != usize::MAX).then_some(best[n])
+    }
+
+    fn cfg(c: Criterion, l: usize, mode: PairMode) -> SegmentConfig {
+        SegmentConfig {
+            criterion: c,
+            min_length: l,
+            max_segments: None,
+            mode,
+        }
+    }
+
+    #[test]
+    fn joint_greedy_is_minimal_valid_maximal_and_bounded() {
+        let mut rng = Rng::stream(1, StreamId::USER_DEFINED);
+        let mut splits = 0;
+        for _ in 0..3000 {
+            let n = 1 + rng.below(30) as usize;
+            let a = random_trajectory(&mut rng, n, 0.5, 0.05);
+            let b = random_trajectory(&mut rng, n, 0.5, 0.05);
+            let c = random_criterion(&mut rng);
+            let (va, vb) = (vals(&a, &c), vals(&b, &c));
+            let s: Segmentation<CAP> =
+                segment_pair(&a, &b, 0.1, &cfg(c, 1, PairMode::Joint), &mut []).unwrap();
+            assert_eq!(Some(s.len()), brute_force(&va, &vb, &c, 1));
+            splits += s.len() - 1;
+            for r in s.iter() {
+                assert!(c.holds_on(&va[r.clone()]) && c.holds_on(&vb[r.clone()]));
+                if r.end < n {
+                    let longer = r.start..r.end + 1;
+                    assert!(
+                        !(c.holds_on(&va[longer.clone()]) && c.holds_on(&vb[longer])),
+                        "not maximal"
+                    );
+                }
+            }
+            let sa: Segmentation<CAP> =
+                segment(&a, 0.1, &cfg(c, 1, PairMode::Joint), &mut []).unwrap();
+            let sb: Segmentation<CAP> =
+                segment(&b, 0.1, &cfg(c, 1, PairMode::Joint), &mut []).unwrap();
+            assert_eq!(Some(sa.len()), brute_force(&va, &va, &c, 1));
+            let mut union: Vec<u32> = sa.cuts().iter().chain(sb.cuts()).copied().collect();
+            union.sort_unstable();
+            union.dedup();
+            assert!(sa.len().max(sb.len()) <= s.len() && s.len() <= union.len() + 1);
+            assert_eq!(count_invalid(&a, 0.1, &c, s.ends()), Ok(0));
+            assert_eq!(count_invalid(&b, 0.1, &c, s.ends()), Ok(0));
+        }
+        // The random data must actually exercise cutting.
+        assert!(splits > 3000, "only {splits} cuts");
+    }
+
+    #[test]
+    fn min_length_dp_equals_quadratic_dp() {
+        let mut rng = Rng::stream(2, StreamId::USER_DEFINED);
+        let (mut feasible, mut infeasible) = (0, 0);
+        for _ in 0..3000 {
+            let n = 1 + rng.below(30) as usize;
+            let a = random_trajectory(&mut rng, n, 0.5, 0.05);
+            let b = random_trajectory(&mut rng, n, 0.5, 0.05);
+            let c = random_criterion(&mut rng);
+            let l = 2 + rng.below(4) as usize;
+            let (va, vb) = (vals(&a, &c), vals(&b, &c));
+            let mut work = vec![0u32; work_len(n, l)];
+            let got = segment_pair::<CAP>(&a, &b, 0.1, &cfg(c, l, PairMode::Joint), &mut work);
+            match brute_force(&va, &vb, &c, l) {
+                Some(k) => {
+                    feasible += 1;
+                    let s = got.unwrap();
+                    assert_eq!(s.len(), k);
+                    for r in s.iter() {
+                        assert!(r.len() >= l);
+                        assert!(c.holds_on(&va[r.clone()]) && c.holds_on(&vb[r]));
+                    }
+                }
+                None => {
+                    infeasible += 1;
+                    assert_eq!(got, Err(Error::InvalidArgument));
+                }
+            }
+        }
+        assert!(
+            feasible > 500 && infeasible > 100,
+            "{feasible} feasible, {infeasible} infeasible"
+        );
+    }
+
+    #[test]
+    fn thesis_rule_takes_the_finer_cuts_and_often_breaks_the_other_trajectory() {
+        // Random-walk pairs as in the research note (n = 5–25); the rule's segments are valid on
+        // the trajectory whose cuts it took, but often not on the other one.
+        let mut rng = Rng::stream(3, StreamId::USER_DEFINED);
+        let trials = 3000;
+        let mut broken = 0;
+        let mut joint_more = 0;
+        for _ in 0..trials {
+            let n = 5 + rng.below(21) as usize;
+            let a = random_trajectory(&mut rng, n, 0.5, 0.02);
+            let b = random_trajectory(&mut rng, n, 0.5, 0.02);
+            let c = Criterion::none().with(Attribute::Speed, 1.0);
+            let t: Segmentation<CAP> =
+                segment_pair(&a, &b, 0.1, &cfg(c, 1, PairMode::ThesisRule), &mut []).unwrap();
+            let j: Segmentation<CAP> =
+                segment_pair(&a, &b, 0.1, &cfg(c, 1, PairMode::Joint), &mut []).unwrap();
+            let sa: Segmentation<CAP> =
+                segment(&a, 0.1, &cfg(c, 1, PairMode::Joint), &mut []).unwrap();
+            let sb: Segmentation<CAP> =
+                segment(&b, 0.1, &cfg(c, 1, PairMode::Joint), &mut []).unwrap();
+            let (chosen, other) = if sa.len() >= sb.len() {
+                (&sa, &b)
+            } else {
+                (&sb, &a)
+            };
+            assert_eq!(t.ends(), chosen.ends());
+            assert!(j.len() >= t.len());
+            let bad_a = count_invalid(&a, 0.1, &c, t.ends()).unwrap();
+            let bad_b = count_invalid(&b, 0.1, &c, t.ends()).unwrap();
+            let bad_other = count_invalid(other, 0.1, &c, t.ends()).unwrap();
+            assert_eq!(
+                bad_a + bad_b,
+                bad_other,
+                "the chosen trajectory's own cuts must be valid on it"
+            );
+            if bad_other > 0 {
+                broken += 1;
+            }
+            if j.len() > t.len() {
+                joint_more += 1;
+            }
+        }
+        let rate = broken as f64 / trials as f64;
+        std::println!(
+            "thesis rule: a segment breaks the criterion on the other trajectory in {broken}/{trials} pairs ({:.1}%); joint needs more segments in {joint_more}",
+            100.0 * rate
+        );
+        // The research note measured 66% on similar random walks; joint greedy is valid always,
+        // so every broken pair must be one where joint needs at least as many segments.
+        assert!((0.4..0.9).contains(&rate), "rate {rate}");
+        assert!(joint_more <= broken);
+    }
+
+    #[test]
+    fn heading_wrap_around_is_one_segment() {
+        // Driving straight west: headings ±π with tiny noise; raw max − min would be ~2π.
+        let states: Vec<State> = (0..50)
+            .map(|t| {
+                let h = if t % 2 == 0 { 3.14 } else { -3.14 };
+                [-(t as f32), 0.0, h, 10.0]
+            })
+            .collect();
+        let c = Criterion::none().with(Attribute::Heading, 0.01);
+        let s: Segmentation<4> = segment(&states, 0.1, &SegmentConfig::new(c), &mut []).unwrap();
+        assert_eq!(s.ends(), &[50]);
+        let raw_range = 3.14f32 - -3.14;
+        assert!(raw_range > 6.0);
+        // A real heading change across ±π: cut exactly there.
+        let turn: Vec<State> = (0..20)
+            .map(|t| [0.0, 0.0, if t < 10 { 3.1 } else { -2.9 }, 1.0])
+            .collect();
+        let s: Segmentation<4> = segment(&turn, 0.1, &SegmentConfig::new(c), &mut []).unwrap();
+        assert_eq!(s.ends(), &[10, 20]);
+    }
+
+    #[test]
+    fn constant_attribute_gives_one_segment() {
+        let mut rng = Rng::stream(4, StreamId::USER_DEFINED);
+        // Constant speed (exactly), heading wandering: speed criterion with ε = 0.
+        let mut s = random_trajectory(&mut rng, 40, 0.0, 0.3);
+        for st in s.iter_mut() {
+            st[3] = 7.5;
+        }
+        let c = Criterion::none().with(Attribute::Speed, 0.0);
+        for l in [1usize, 3, 40] {
+            let mut work = vec![0; work_len(40, l)];
+            let cfg = SegmentConfig {
+                min_length: l,
+                ..SegmentConfig::new(c)
+            };
+            let seg: Segmentation<2> = segment(&s, 0.1, &cfg, &mut work).unwrap();
+            assert_eq!(seg.ends(), &[40]);
+        }
+    }
+
+    #[test]
+    fn zero_tolerance_gives_finest_segmentation_allowed_by_min_length() {
+        // Speed ramps strictly (0.1 m/s per step): with ε = 0 every step is its own segment.
+        let n = 24;
+        let s: Vec<State> = (0..n)
+            .map(|t| [t as f32, 0.0, 0.0, 0.1 * t as f32])
+            .collect();
+        let c = Criterion::none().with(Attribute::Speed, 0.0);
+        let seg: Segmentation<32> = segment(&s, 0.1, &SegmentConfig::new(c), &mut []).unwrap();
+        assert_eq!(seg.len(), n);
+        assert!(seg.iter().all(|r| r.len() == 1));
+        // With a minimum length L, ε = 0 is infeasible; bisection relaxes ε just enough, giving
+        // the finest segmentation with segments of at least L steps: n / L segments of L steps.
+        for l in [2usize, 3, 4, 6] {
+            let mut work = vec![0; work_len(n, l)];
+            let strict = SegmentConfig {
+                min_length: l,
+                ..SegmentConfig::new(c)
+            };
+            assert_eq!(
+                segment::<32>(&s, 0.1, &strict, &mut work),
+                Err(Error::InvalidArgument)
+            );
+            let relaxed = SegmentConfig {
+                max_segments: Some(32),
+                ..strict
+            };
+            let seg: Segmentation<32> = segment(&s, 0.1, &relaxed, &mut work).unwrap();
+            assert_eq!(seg.len(), n / l, "L = {l}");
+            assert!(seg.iter().all(|r| r.len() == l));
+            let e = seg.criterion().epsilon[0].unwrap();
+            assert!(
+                e >= 0.1 * (l - 1) as f32 - 1e-4 && e < 0.1 * l as f32,
+                "ε = {e}"
+            );
+        }
+    }
+
+    #[test]
+    fn max_segments_bisection_meets_the_limit_with_a_minimal_relaxation() {
+        let mut rng = Rng::stream(5, StreamId::USER_DEFINED);
+        let mut relaxed = 0;
+        for _ in 0..300 {
+            let n = 2 + rng.below(60) as usize;
+            let a = random_trajectory(&mut rng, n, 0.5, 0.05);
+            let b = random_trajectory(&mut rng, n, 0.5, 0.05);
+            let c = random_criterion(&mut rng);
+            let l = 1 + rng.below(3) as usize;
+            let m = 1 + rng.below(6) as usize;
+            let mode = if rng.below(2) == 0 {
+                PairMode::Joint
+            } else {
+                PairMode::ThesisRule
+            };
+            let mut work = vec![0; work_len(n, l)];
+            let cf = SegmentConfig {
+                criterion: c,
+                min_length: l,
+                max_segments: Some(m),
+                mode,
+            };
+            let Ok(s) = segment_pair::<CAP>(&a, &b, 0.1, &cf, &mut work) else {
+                assert!(n < l);
+                continue;
+            };
+            assert!(s.len() <= m);
+            assert!(s.iter().all(|r| r.len() >= l));
+            let used = *s.criterion();
+            if mode == PairMode::Joint {
+                assert_eq!(count_invalid(&a, 0.1, &used, s.ends()), Ok(0));
+                assert_eq!(count_invalid(&b, 0.1, &used, s.ends()), Ok(0));
+            }
+            if used != c {
+                relaxed += 1;
+                // Minimal: a clearly smaller relaxation (1% of the way back) exceeds the limit.
+                let mut less = used;
+                for (e, e0) in less.epsilon.iter_mut().zip(c.epsilon) {
+                    if let (Some(e), Some(e0)) = (e.as_mut(), e0) {
+                        *e = e0 + 0.99 * (*e - e0);
+                    }
+                }
+                let strict = SegmentConfig {
+                    criterion: less,
+                    max_segments: None,
+                    ..cf
+                };
+                match segment_pair::<CAP>(&a, &b, 0.1, &strict, &mut work) {
+                    Ok(t) => assert!(t.len() > m, "{} ≤ {m} with less relaxation", t.len()),
+                    Err(e) => assert_eq!(e, Error::InvalidArgument),
+                }
+            } else {
+                let strict = SegmentConfig {
+                    max_segments: None,
+                    ..cf
+                };
+                assert_eq!(segment_pair::<CAP>(&a, &b, 0.1, &strict, &mut work), Ok(s));
+            }
+        }
+        assert!(relaxed > 50, "only {relaxed} relaxed");
+    }
+
+    #[test]
+    fn bad_input_is_an_error() {
+        let good = [
+            [0.0f32, 0.0, 0.0, 1.0],
+            [1.0, 0.0, 0.0, 2.0],
+            [2.0, 0.0, 0.0, 3.0],
+        ];
+        let c = Criterion::none().with(Attribute::Speed, 0.5);
+        let cf = SegmentConfig::new(c);
+        let mut nan = good;
+        nan[1][0] = f32::NAN;
+        let mut inf = good;
+        inf[2][3] = f32::INFINITY;
+        let s = |a: &[State], b: &[State], dt: f32, cf: &SegmentConfig, w: &mut [u32]| {
+            segment_pair::<4>(a, b, dt, cf, w)
+        };
+        assert_eq!(s(&nan, &good, 0.1, &cf, &mut []), Err(Error::NonFinite));
+        assert_eq!(s(&good, &inf, 0.1, &cf, &mut []), Err(Error::NonFinite));
+        assert_eq!(s(&[], &[], 0.1, &cf, &mut []), Err(Error::Empty));
+        assert_eq!(
+            s(&good, &good[..2], 0.1, &cf, &mut []),
+            Err(Error::DimensionMismatch)
+        );
+        assert_eq!(
+            s(&good, &good, 0.0, &cf, &mut []),
+            Err(Error::InvalidArgument)
+        );
+        assert_eq!(
+            s(&good, &good, f32::NAN, &cf, &mut []),
+            Err(Error::NonFinite)
+        );
+        let neg = SegmentConfig::new(c.with(Attribute::Heading, -0.1));
+        assert_eq!(
+            s(&good, &good, 0.1, &neg, &mut []),
+            Err(Error::InvalidArgument)
+        );
+        let zero_len = SegmentConfig {
+            min_length: 0,
+            ..cf
+        };
+        assert_eq!(
+            s(&good, &good, 0.1, &zero_len, &mut []),
+            Err(Error::InvalidArgument)
+        );
+        let zero_max = SegmentConfig {
+            max_segments: Some(0),
+            ..cf
+        };
+        assert_eq!(
+            s(&good, &good, 0.1, &zero_max, &mut []),
+            Err(Error::InvalidArgument)
+        );
+        let over = SegmentConfig {
+            max_segments: Some(5),
+            ..cf
+        };
+        assert_eq!(
+            s(&good, &good, 0.1, &over, &mut []),
+            Err(Error::CapacityExceeded)
+        );
+        // Three segments needed, capacity two.
+        assert_eq!(
+            segment_pair::<2>(&good, &good, 0.1, &cf, &mut []),
+            Err(Error::CapacityExceeded)
+        );
+        assert_eq!(
+            segment_pair::<0>(&good, &good, 0.1, &cf, &mut []),
+            Err(Error::CapacityExceeded)
+        );
+        let ml = SegmentConfig {
+            min_length: 2,
+            ..cf
+        };
+        let mut short = vec![0; work_len(3, 2) - 1];
+        assert_eq!(
+            s(&good, &good, 0.1, &ml, &mut short),
+            Err(Error::BufferTooSmall)
+        );
+        let ml4 = SegmentConfig {
+            min_length: 4,
+            max_segments: Some(4),
+            ..cf
+        };
+        let mut work = vec![0; work_len(3, 4)];
+        assert_eq!(
+            s(&good, &good, 0.1, &ml4, &mut work),
+            Err(Error::InvalidArgument)
+        );
+        assert_eq!(
+            count_invalid(&good, 0.1, &c, &[1, 1, 3]),
+            Err(Error::InvalidArgument)
+        );
+        assert_eq!(
+            count_invalid(&good, 0.1, &c, &[2]),
+            Err(Error::InvalidArgument)
+        );
+        assert_eq!(count_invalid(&good, 0.1, &c, &[]), Err(Error::Empty));
+        assert_eq!(count_invalid(&good, 0.1, &c, &[1, 2, 3]), Ok(0));
+        assert_eq!(count_invalid(&good, 0.1, &c, &[1, 3]), Ok(1));
+    }
+
+    #[test]
+    fn deterministic_bits() {
+        let mut rng = Rng::stream(6, StreamId::USER_DEFINED);
+        let a = random_trajectory(&mut rng, 148, 0.3, 0.02);
+        let b = random_trajectory(&mut rng, 148, 0.3, 0.02);
+        let c = Criterion::none()
+            .with(Attribute::Speed, 0.8)
+            .with(Attribute::Heading, 0.05);
+        let cf = SegmentConfig {
+            min_length: 3,
+            max_segments: Some(6),
+            ..SegmentConfig::new(c)
+        };
+        let mut w = vec![0; work_len(148, 3)];
+        let s1 = segment_pair::<16>(&a, &b, 0.1, &cf, &mut w).unwrap();
+        w.iter_mut().for_each(|x| *x = 0xdead_beef);
+        let s2 = segment_pair::<16>(&a, &b, 0.1, &cf, &mut w).unwrap();
+        assert_eq!(s1, s2);
+        assert!(s1.len() <= 6);
+    }
+
+    fn arb_states(n: usize) -> impl Strategy<Value = Vec<State>> {
+        proptest::collection::vec(
+            (-100.0f32..100.0, -10.0f32..10.0, -3.2f32..3.2, 0.0f32..30.0)
+                .prop_map(|(x, y, h, v)| [x, y, h, v]),
+            n,
+        )
+    }
+
+    fn arb_pair() -> impl Strategy<Value = (Vec<State>, Vec<State>)> {
+        (1usize..25).prop_flat_map(|n| (arb_states(n), arb_states(n)))
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(256))]
+
+        #[test]
+        fn prop_joint_valid_and_bounded((a, b) in arb_pair(), es in 0.0f32..20.0, eh in 0.0f32..3.0, l in 1usize..4) {
+            let c = Criterion::none().with(Attribute::Speed, es).with(Attribute::Heading, eh);
+            let n = a.len();
+            let mut work = vec![0; work_len(n, l)];
+            let cf = SegmentConfig { min_length: l, ..SegmentConfig::new(c) };
+            match segment_pair::<CAP>(&a, &b, 0.1, &cf, &mut work) {
+                Ok(s) => {
+                    prop_assert_eq!(s.ends().last().copied(), Some(n as u32));
+                    prop_assert_eq!(count_invalid(&a, 0.1, &c, s.ends()), Ok(0));
+                    prop_assert_eq!(count_invalid(&b, 0.1, &c, s.ends()), Ok(0));
+                    prop_assert!(s.iter().all(|r| r.len() >= l));
+                    let sa = segment::<CAP>(&a, 0.1, &cf, &mut work).unwrap();
+                    prop_assert!(sa.len() <= s.len());
+                }
+                Err(e) => prop_assert_eq!(e, Error::InvalidArgument),
+            }
+        }
+
+        #[test]
+        fn prop_more_tolerance_never_more_segments((a, b) in arb_pair(), e in 0.0f32..10.0, f in 1.0f32..3.0) {
+            let c1 = Criterion::none().with(Attribute::Speed, e);
+            let c2 = Criterion::none().with(Attribute::Speed, e * f);
+            let s1 = segment_pair::<CAP>(&a, &b, 0.1, &SegmentConfig::new(c1), &mut []).unwrap();
+            let s2 = segment_pair::<CAP>(&a, &b, 0.1, &SegmentConfig::new(c2), &mut []).unwrap();
+            prop_assert!(s2.len() <= s1.len());
+        }
+    }
+}
