@@ -213,7 +213,7 @@ mod tests {
     #[test]
     fn heading_unwraps_across_pi() {
         // Headings oscillating across ±π: raw values jump by ~2π, unwrapped ones by 0.02.
-        let raw = [3.13f32, -3.13, 3.12, -3.12, 3.14];
+        let raw = [3.13f32, -3.13, 3.12, -3.12, 3.135];
         let states: Vec<State> = raw.iter().map(|&h| [0.0, 0.0, h, 1.0]).collect();
         let v = values(&states, 0.1);
         let (mut lo, mut hi) = (f32::MAX, f32::MIN);
@@ -221,13 +221,13 @@ mod tests {
             lo = lo.min(x[1]);
             hi = hi.max(x[1]);
         }
-        // Independent: true angles 3.13, 2π−3.13, 3.12, 2π−3.12, 3.14 → range = 2π − 6.24 − ...
+        // Independent: the true angles along the shortest rotations, 2π − |h| for the negative ones.
         let truth: Vec<f64> = vec![
             3.13,
             2.0 * core::f64::consts::PI - 3.13,
             3.12,
             2.0 * core::f64::consts::PI - 3.12,
-            3.14,
+            3.135,
         ];
         for (x, t) in v.iter().zip(&truth) {
             assert!((x[1] as f64 - t).abs() < 1e-5, "{} vs {}", x[1], t);

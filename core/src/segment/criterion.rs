@@ -98,16 +98,16 @@ impl Criterion {
     }
 
     /// The criterion with every enabled tolerance relaxed towards `full_range`:
-    /// `ε_a(t) = ε_a + t·max(0, r_a − ε_a)`, `t ∈ [0, 1]` (clamped). At `t = 1` every enabled
+    /// `ε_a(t) = ε_a + t·max(0, r_a − ε_a)`, `t ∈ [0, 1]` (clamped; NaN counts as 0). At `t = 1` every enabled
     /// attribute tolerates the range `r_a` of the whole trajectory (pair), so one segment is
     /// valid; the relaxed tolerances never decrease in `t`. Used by the bisection on ε that
     /// meets a maximum number of segments.
     pub fn relaxed(&self, t: f32, full_range: &AttributeValues) -> Criterion {
-        let t = t.clamp(0.0, 1.0);
+        let t = if t.is_nan() { 0.0 } else { t.clamp(0.0, 1.0) };
         let mut out = *self;
         for (e, r) in out.epsilon.iter_mut().zip(full_range) {
             if let Some(e) = e {
-                let gap = (*r - *e).max(0.0).min(f32::MAX);
+                let gap = (*r - *e).clamp(0.0, f32::MAX);
                 let relaxed = *e + t * gap;
                 *e = if t >= 1.0 {
                     (*e).max(*r)

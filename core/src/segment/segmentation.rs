@@ -665,7 +665,7 @@ pub(crate) mod tests {
     pub(crate) fn random_trajectory(rng: &mut Rng, n: usize, dv: f32, dh: f32) -> Vec<State> {
         let dt = 0.1;
         let mut v = rng.uniform_in(0.0, 20.0);
-        let mut h = rng.uniform_in(-3.14159, 3.14159);
+        let mut h = rng.uniform_in(-core::f32::consts::PI, core::f32::consts::PI);
         let (mut x, mut y) = (rng.uniform_in(-50.0, 50.0), rng.uniform_in(-5.0, 5.0));
         let mut out = Vec::with_capacity(n);
         for _ in 0..n {
@@ -873,14 +873,14 @@ pub(crate) mod tests {
         // Driving straight west: headings ±π with tiny noise; raw max − min would be ~2π.
         let states: Vec<State> = (0..50)
             .map(|t| {
-                let h = if t % 2 == 0 { 3.14 } else { -3.14 };
+                let h = if t % 2 == 0 { 3.138 } else { -3.138 };
                 [-(t as f32), 0.0, h, 10.0]
             })
             .collect();
         let c = Criterion::none().with(Attribute::Heading, 0.01);
         let s: Segmentation<4> = segment(&states, 0.1, &SegmentConfig::new(c), &mut []).unwrap();
         assert_eq!(s.ends(), &[50]);
-        let raw_range = 3.14f32 - -3.14;
+        let raw_range = 3.138f32 - -3.138;
         assert!(raw_range > 6.0);
         // A real heading change across ±π: cut exactly there.
         let turn: Vec<State> = (0..20)
