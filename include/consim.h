@@ -29,6 +29,9 @@
  *    Functions without a handle are reentrant.
  *  - Units: metres, seconds, radians, metres per second unless a function says otherwise.
  */
+/* Workspace words (uint32_t) of consim_segment_pair for n_steps steps and minimum segment
+ * length min_length; equals consim_segment_work_len() (which saturates instead of wrapping). */
+#define CONSIM_SEGMENT_WORK_LEN(n_steps, min_length) ((min_length) <= 1u ? (size_t)0 : (size_t)(n_steps) * (size_t)21 + (size_t)3)
 #if defined(__GNUC__) || defined(__clang__)
 #  define CONSIM_MUST_USE __attribute__((warn_unused_result))
 #else
@@ -46,6 +49,44 @@
  * Bytes of memory a `consim_rng_t` needs (equals `consim_rng_footprint`, tested).
  */
 #define CONSIM_RNG_FOOTPRINT 32
+
+/**
+ * Largest number of segments one `consim_segment_pair` call can produce.
+ */
+#define CONSIM_SEGMENT_MAX_SEGMENTS 256
+
+/**
+ * Floats per trajectory state (`[x, y, heading, speed]`).
+ */
+#define CONSIM_STATE_DIM STATE_DIM
+
+/**
+ * Number of attributes (entries of `consim_segment_config_t::epsilon`).
+ */
+#define CONSIM_ATTRIBUTE_COUNT ATTRIBUTE_COUNT
+
+
+
+
+
+
+
+/**
+ * Mode: one greedy scan with the criterion on both trajectories (minimum number of common
+ * segments, all valid on both).
+ */
+#define CONSIM_SEGMENT_MODE_JOINT 0
+
+/**
+ * Mode: the thesis' rule (segment each trajectory alone, apply the cuts of the one with more
+ * segments to both; may break the criterion on the other trajectory).
+ */
+#define CONSIM_SEGMENT_MODE_THESIS_RULE 1
+
+/**
+ * Workspace words per step needed when `min_length ≥ 2` (see `CONSIM_SEGMENT_WORK_LEN`).
+ */
+#define CONSIM_SEGMENT_WORK_PER_STEP 21
 
 /**
  * Major version of libconsim (equals the crate's `CARGO_PKG_VERSION_MAJOR`, tested).
@@ -152,6 +193,39 @@ typedef int32_t consim_status_t;
  * Opaque handle of a random stream; points into memory the caller owns.
  */
 typedef struct consim_rng_t consim_rng_t;
+
+/**
+ * Segmentation criterion and limits (thesis §5.7).
+ */
+typedef struct consim_segment_config_t {
+  /**
+   * Range tolerance `ε` per attribute, indexed by `CONSIM_ATTRIBUTE_*`: a segment is valid
+   * when `max − min ≤ ε` of that attribute over the segment, for every attribute with
+   * `ε ≥ 0` (units m/s, rad, 1/m). A negative value switches the attribute off. NaN or ±inf
+   * give `CONSIM_STATUS_NON_FINITE`.
+   */
+  float epsilon[ATTRIBUTE_COUNT];
+  /**
+   * `v_min` (m/s, > 0) of the curvature floor `v_min·dt`; use
+   * `CONSIM_SEGMENT_DEFAULT_CURVATURE_MIN_SPEED` if unsure.
+   */
+  float curvature_min_speed;
+  /**
+   * Minimum segment length in steps (≥ 1; 1 = none). With ≥ 2 a workspace of
+   * `CONSIM_SEGMENT_WORK_LEN(n_steps, min_length)` words is needed.
+   */
+  uint32_t min_length;
+  /**
+   * Maximum number of segments: 0 = no limit (more than the output capacity is an error);
+   * `1 ≤ m ≤ CONSIM_SEGMENT_MAX_SEGMENTS` relaxes the tolerances by bisection until at most
+   * `m` segments (and the minimum length) can be met.
+   */
+  uint32_t max_segments;
+  /**
+   * `CONSIM_SEGMENT_MODE_JOINT` or `CONSIM_SEGMENT_MODE_THESIS_RULE`.
+   */
+  uint32_t mode;
+} consim_segment_config_t;
 
 /**
  * Every status, in code order (0, −1, −2, …).
@@ -310,6 +384,120 @@ consim_status_t consim_rng_fill_normal(struct consim_rng_t *rng, float *out, siz
  * `rng` as for `consim_rng_deinit`; `out` valid for writing `dim` floats.
  */
 consim_status_t consim_rng_unit_ball(struct consim_rng_t *rng, float *out, size_t dim);
+
+/**
+ * Workspace words (`uint32_t`) `consim_segment_pair` needs for `n_steps` steps and minimum
+ * length `min_length`: 0 if `min_length ≤ 1`, else `21·n_steps + 3` (saturating). Equals the
+ * macro `CONSIM_SEGMENT_WORK_LEN(n_steps, min_length)`. Cannot fail.
+ */
+size_t consim_segment_work_len(size_t n_steps, uint32_t min_length);
+
+/**
+ * Common segmentation of trajectories A and B (`n_steps` states each, step `dt` s) under
+ * `*config` (thesis §5.7): writes the segment ends to `ends[0..K]` and `K` to
+ * `*out_n_segments`, and, if `out_epsilon` is not NULL, the tolerances actually used (3
+ * floats, −1 for an attribute that is off; larger than configured when `max_segments` forced
+ * a relaxation).
+ *
+ * `work`/`work_len`: `consim_segment_work_len(n_steps, config->min_length)` words of scratch
+ * (may be NULL with `work_len == 0` when `min_length ≤ 1`).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`;
+ * `CONSIM_STATUS_EMPTY` (`n_steps == 0`); `CONSIM_STATUS_NON_FINITE` (NaN/±inf in a state,
+ * `dt`, `epsilon` or `curvature_min_speed`); `CONSIM_STATUS_INVALID_ARGUMENT` (`dt ≤ 0`,
+ * `curvature_min_speed ≤ 0`, `min_length == 0`, `n_steps` overflows, or the minimum length
+ * admits no segmentation: infeasible with `max_segments == 0`, or `n_steps < min_length`);
+ * `CONSIM_STATUS_UNKNOWN_ENUM` (`mode`); `CONSIM_STATUS_CAPACITY_EXCEEDED`
+ * (`max_segments > CONSIM_SEGMENT_MAX_SEGMENTS`, or with `max_segments == 0` more than
+ * `CONSIM_SEGMENT_MAX_SEGMENTS` segments needed); `CONSIM_STATUS_BUFFER_TOO_SMALL` (`work_len`
+ * too small, or `ends_len` smaller than the number of segments). Nothing is written on error
+ * except `work` (scratch, contents unspecified).
+ *
+ * # Safety
+ * `states_a`, `states_b` valid for reading `4·n_steps` floats; `config` valid for reading;
+ * `work` NULL (with `work_len == 0`) or valid for writing `work_len` words; `ends` valid for
+ * writing `ends_len` words; `out_n_segments` valid for writing; `out_epsilon` NULL or valid
+ * for writing 3 floats. No output may overlap an input.
+ */
+consim_status_t consim_segment_pair(const float *states_a,
+                                    const float *states_b,
+                                    size_t n_steps,
+                                    float dt,
+                                    const struct consim_segment_config_t *config,
+                                    uint32_t *work,
+                                    size_t work_len,
+                                    uint32_t *ends,
+                                    size_t ends_len,
+                                    size_t *out_n_segments,
+                                    float *out_epsilon);
+
+/**
+ * Number of the `n_segments` segments given by `ends` on which the criterion of `*config`
+ * (its `epsilon` and `curvature_min_speed`; the other fields are ignored) does **not** hold
+ * for the trajectory `states` (`n_steps` states, step `dt` s), written to `*out_count`.
+ * 0 means the segmentation is valid on that trajectory; use it to check the thesis' rule.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`; `CONSIM_STATUS_EMPTY`
+ * (`n_steps == 0` or `n_segments == 0`); `CONSIM_STATUS_NON_FINITE`;
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (`dt ≤ 0`, `curvature_min_speed ≤ 0`, or `ends` not
+ * strictly increasing from > 0 to `n_steps`). `*out_count` is written only on success.
+ *
+ * # Safety
+ * `states` valid for reading `4·n_steps` floats, `config` for one config, `ends` for
+ * `n_segments` words; `out_count` valid for writing.
+ */
+consim_status_t consim_segment_count_invalid(const float *states,
+                                             size_t n_steps,
+                                             float dt,
+                                             const struct consim_segment_config_t *config,
+                                             const uint32_t *ends,
+                                             size_t n_segments,
+                                             size_t *out_count);
+
+/**
+ * Segment features `Φ_k = Σ_{t∈seg k} φ_t` (thesis eq. 5.3 per segment) of one trajectory:
+ * `phi` holds the per-step features (`n_steps × n_features` floats, row-major), `ends` the
+ * `n_segments` segment ends; `Φ` is written row-major to `out[0 .. n_segments·n_features]`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`; `CONSIM_STATUS_EMPTY`
+ * (`n_steps == 0` or `n_segments == 0`); `CONSIM_STATUS_INVALID_ARGUMENT` (`n_features == 0`
+ * or a size overflows); `CONSIM_STATUS_DIMENSION_MISMATCH` (`ends` not strictly increasing
+ * from > 0 to `n_steps`); `CONSIM_STATUS_BUFFER_TOO_SMALL` (`out_len < n_segments·n_features`);
+ * `CONSIM_STATUS_NON_FINITE` (NaN/±inf in `phi`, or a sum overflows). `out` is written only
+ * on success.
+ *
+ * # Safety
+ * `ends` valid for reading `n_segments` words, `phi` for `n_steps·n_features` floats; `out`
+ * valid for writing `out_len` floats and not overlapping the inputs.
+ */
+consim_status_t consim_segment_features(const uint32_t *ends,
+                                        size_t n_segments,
+                                        const float *phi,
+                                        size_t n_steps,
+                                        size_t n_features,
+                                        float *out,
+                                        size_t out_len);
+
+/**
+ * Segment query features `ψ_k = Φ_{A,k} − Φ_{B,k}` (thesis eq. 5.7 per segment) of a pair:
+ * `phi_a`, `phi_b` per-step features of A and B (`n_steps × n_features` each, row-major);
+ * written row-major to `out[0 .. n_segments·n_features]`.
+ *
+ * Errors: as `consim_segment_features`. `out` is written only on success.
+ *
+ * # Safety
+ * `ends` valid for reading `n_segments` words, `phi_a` and `phi_b` for
+ * `n_steps·n_features` floats each; `out` valid for writing `out_len` floats and not
+ * overlapping the inputs.
+ */
+consim_status_t consim_segment_psi(const uint32_t *ends,
+                                   size_t n_segments,
+                                   const float *phi_a,
+                                   const float *phi_b,
+                                   size_t n_steps,
+                                   size_t n_features,
+                                   float *out,
+                                   size_t out_len);
 
 /**
  * A static, NUL-terminated English description of `status`.

@@ -21,6 +21,7 @@ mod check;
 pub mod handle;
 pub mod math;
 pub mod rng;
+pub mod segment;
 pub mod status;
 pub mod version;
 
