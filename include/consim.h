@@ -58,18 +58,27 @@
 /**
  * Floats per trajectory state (`[x, y, heading, speed]`).
  */
-#define CONSIM_STATE_DIM STATE_DIM
+#define CONSIM_STATE_DIM 4
 
 /**
  * Number of attributes (entries of `consim_segment_config_t::epsilon`).
  */
-#define CONSIM_ATTRIBUTE_COUNT ATTRIBUTE_COUNT
+#define CONSIM_ATTRIBUTE_COUNT 3
 
+/**
+ * Index of the speed attribute (m/s) in `epsilon`.
+ */
+#define CONSIM_ATTRIBUTE_SPEED 0
 
+/**
+ * Index of the heading attribute (rad, unwrapped over time) in `epsilon`.
+ */
+#define CONSIM_ATTRIBUTE_HEADING 1
 
-
-
-
+/**
+ * Index of the curvature attribute (1/m, heading change per distance) in `epsilon`.
+ */
+#define CONSIM_ATTRIBUTE_CURVATURE 2
 
 /**
  * Mode: one greedy scan with the criterion on both trajectories (minimum number of common
@@ -82,6 +91,11 @@
  * segments to both; may break the criterion on the other trajectory).
  */
 #define CONSIM_SEGMENT_MODE_THESIS_RULE 1
+
+/**
+ * Default curvature minimum speed (m/s) of the curvature floor `v_min·dt`.
+ */
+#define CONSIM_SEGMENT_DEFAULT_CURVATURE_MIN_SPEED 0.5
 
 /**
  * Workspace words per step needed when `min_length ≥ 2` (see `CONSIM_SEGMENT_WORK_LEN`).
@@ -204,7 +218,7 @@ typedef struct consim_segment_config_t {
    * `ε ≥ 0` (units m/s, rad, 1/m). A negative value switches the attribute off. NaN or ±inf
    * give `CONSIM_STATUS_NON_FINITE`.
    */
-  float epsilon[ATTRIBUTE_COUNT];
+  float epsilon[CONSIM_ATTRIBUTE_COUNT];
   /**
    * `v_min` (m/s, > 0) of the curvature floor `v_min·dt`; use
    * `CONSIM_SEGMENT_DEFAULT_CURVATURE_MIN_SPEED` if unsure.

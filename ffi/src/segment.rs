@@ -16,15 +16,15 @@ use consim_core::segment::{
 /// Largest number of segments one `consim_segment_pair` call can produce.
 pub const CONSIM_SEGMENT_MAX_SEGMENTS: usize = 256;
 /// Floats per trajectory state (`[x, y, heading, speed]`).
-pub const CONSIM_STATE_DIM: usize = STATE_DIM;
+pub const CONSIM_STATE_DIM: usize = 4;
 /// Number of attributes (entries of `consim_segment_config_t::epsilon`).
-pub const CONSIM_ATTRIBUTE_COUNT: usize = ATTRIBUTE_COUNT;
+pub const CONSIM_ATTRIBUTE_COUNT: usize = 3;
 /// Index of the speed attribute (m/s) in `epsilon`.
-pub const CONSIM_ATTRIBUTE_SPEED: u32 = Attribute::Speed as u32;
+pub const CONSIM_ATTRIBUTE_SPEED: u32 = 0;
 /// Index of the heading attribute (rad, unwrapped over time) in `epsilon`.
-pub const CONSIM_ATTRIBUTE_HEADING: u32 = Attribute::Heading as u32;
+pub const CONSIM_ATTRIBUTE_HEADING: u32 = 1;
 /// Index of the curvature attribute (1/m, heading change per distance) in `epsilon`.
-pub const CONSIM_ATTRIBUTE_CURVATURE: u32 = Attribute::Curvature as u32;
+pub const CONSIM_ATTRIBUTE_CURVATURE: u32 = 2;
 /// Mode: one greedy scan with the criterion on both trajectories (minimum number of common
 /// segments, all valid on both).
 pub const CONSIM_SEGMENT_MODE_JOINT: u32 = 0;
@@ -32,10 +32,24 @@ pub const CONSIM_SEGMENT_MODE_JOINT: u32 = 0;
 /// segments to both; may break the criterion on the other trajectory).
 pub const CONSIM_SEGMENT_MODE_THESIS_RULE: u32 = 1;
 /// Default curvature minimum speed (m/s) of the curvature floor `v_min·dt`.
-pub const CONSIM_SEGMENT_DEFAULT_CURVATURE_MIN_SPEED: f32 =
-    consim_core::segment::attribute::DEFAULT_CURVATURE_MIN_SPEED;
+pub const CONSIM_SEGMENT_DEFAULT_CURVATURE_MIN_SPEED: f32 = 0.5;
 /// Workspace words per step needed when `min_length ≥ 2` (see `CONSIM_SEGMENT_WORK_LEN`).
 pub const CONSIM_SEGMENT_WORK_PER_STEP: usize = 21;
+
+// The header constants are literals (cbindgen does not read the core crate); they must equal
+// the core's values.
+const _: () = {
+    assert!(CONSIM_STATE_DIM == STATE_DIM);
+    assert!(CONSIM_ATTRIBUTE_COUNT == ATTRIBUTE_COUNT);
+    assert!(CONSIM_ATTRIBUTE_SPEED as usize == Attribute::Speed.index());
+    assert!(CONSIM_ATTRIBUTE_HEADING as usize == Attribute::Heading.index());
+    assert!(CONSIM_ATTRIBUTE_CURVATURE as usize == Attribute::Curvature.index());
+    assert!(
+        CONSIM_SEGMENT_DEFAULT_CURVATURE_MIN_SPEED
+            == consim_core::segment::attribute::DEFAULT_CURVATURE_MIN_SPEED
+    );
+    assert!(segmentation::work_len(1, 2) == CONSIM_SEGMENT_WORK_PER_STEP + 3);
+};
 
 /// Segmentation criterion and limits (thesis §5.7).
 #[repr(C)]
@@ -45,7 +59,7 @@ pub struct consim_segment_config_t {
     /// when `max − min ≤ ε` of that attribute over the segment, for every attribute with
     /// `ε ≥ 0` (units m/s, rad, 1/m). A negative value switches the attribute off. NaN or ±inf
     /// give `CONSIM_STATUS_NON_FINITE`.
-    pub epsilon: [f32; ATTRIBUTE_COUNT],
+    pub epsilon: [f32; CONSIM_ATTRIBUTE_COUNT],
     /// `v_min` (m/s, > 0) of the curvature floor `v_min·dt`; use
     /// `CONSIM_SEGMENT_DEFAULT_CURVATURE_MIN_SPEED` if unsure.
     pub curvature_min_speed: f32,
