@@ -26,7 +26,7 @@ use crate::{Error, Result};
 /// of the curvature attribute (see [`attribute`](super::attribute)).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Criterion {
-    /// Per-attribute tolerance ε (≥ 0, finite) or `None` (attribute off).
+    /// Per-attribute tolerance ε (≥ 0; `+∞` accepts any range) or `None` (attribute off).
     pub epsilon: [Option<f32>; ATTRIBUTE_COUNT],
     /// `v_min` (m/s, > 0) of the curvature floor `v_min·dt`.
     pub curvature_min_speed: f32,
@@ -58,11 +58,11 @@ impl Criterion {
     /// Checks the tolerances and `curvature_min_speed` (with a sampling step `dt`, s).
     ///
     /// # Errors
-    /// [`Error::NonFinite`] for a NaN/±∞ tolerance, [`Error::InvalidArgument`] for a negative
+    /// [`Error::NonFinite`] for a NaN tolerance, [`Error::InvalidArgument`] for a negative
     /// one; otherwise as [`validate_sampling`](super::attribute::validate_sampling).
     pub fn validate(&self, dt: f32) -> Result<()> {
         for e in self.epsilon.iter().flatten() {
-            if !e.is_finite() {
+            if e.is_nan() {
                 return Err(Error::NonFinite);
             }
             if *e < 0.0 {
@@ -107,13 +107,14 @@ impl Criterion {
         let mut out = *self;
         for (e, r) in out.epsilon.iter_mut().zip(full_range) {
             if let Some(e) = e {
-                let gap = (*r - *e).clamp(0.0, f32::MAX);
-                let relaxed = *e + t * gap;
-                *e = if t >= 1.0 {
-                    (*e).max(*r)
-                } else {
-                    relaxed.min(f32::MAX)
-                };
+                if t >= 1.0 {
+                    *e = (*e).max(*r);
+                } else if e.is_finite() {
+                    // Both terms are finite, so the sum is finite or +∞ (clamped to f32::MAX,
+                    // still ≤ the t = 1 value max(ε, r) because that exceeds it).
+                    let gap = (*r - *e).clamp(0.0, f32::MAX);
+                    *e = (*e + t * gap).min(f32::MAX).max(*e);
+                }
             }
         }
         out
@@ -196,9 +197,13 @@ mod tests {
             ok.with(Attribute::Heading, f32::NAN).validate(0.1),
             Err(Error::NonFinite)
         );
+        // +∞ accepts every range (a relaxed criterion can reach it when a range overflows).
+        let inf = ok.with(Attribute::Heading, f32::INFINITY);
+        assert_eq!(inf.validate(0.1), Ok(()));
+        assert!(inf.holds_for_range(&[0.0, -3e38, 0.0], &[0.0, 3e38, 0.0]));
         assert_eq!(
-            ok.with(Attribute::Heading, f32::INFINITY).validate(0.1),
-            Err(Error::NonFinite)
+            ok.with(Attribute::Heading, f32::NEG_INFINITY).validate(0.1),
+            Err(Error::InvalidArgument)
         );
         let mut c = ok;
         c.curvature_min_speed = 0.0;

@@ -1113,6 +1113,31 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn overflowing_ranges_relax_to_infinity_and_stay_checkable() {
+        // Found by the fuzz target: a speed range of 6e38 overflows to +∞, so the full
+        // relaxation is ε = +∞, which must still be a valid, checkable criterion.
+        let a = [
+            [0.0f32, 0.0, 0.0, 3e38],
+            [1.0, 0.0, 0.0, -3e38],
+            [2.0, 0.0, 0.0, 0.0],
+        ];
+        let c = Criterion::none().with(Attribute::Speed, 1.0);
+        let cf = SegmentConfig {
+            max_segments: Some(1),
+            ..SegmentConfig::new(c)
+        };
+        let s = segment_pair::<4>(&a, &a, 0.1, &cf, &mut []).unwrap();
+        assert_eq!(s.ends(), &[3]);
+        assert_eq!(s.criterion().epsilon[0], Some(f32::INFINITY));
+        assert_eq!(count_invalid(&a, 0.1, s.criterion(), s.ends()), Ok(0));
+        let c = SegmentConfig::new(Criterion::none().with(Attribute::Speed, f32::INFINITY));
+        assert_eq!(
+            segment_pair::<4>(&a, &a, 0.1, &c, &mut []).map(|s| s.len()),
+            Ok(1)
+        );
+    }
+
+    #[test]
     fn deterministic_bits() {
         let mut rng = Rng::stream(6, StreamId::USER_DEFINED);
         let a = random_trajectory(&mut rng, 148, 0.3, 0.02);
