@@ -215,8 +215,8 @@ typedef struct consim_segment_config_t {
   /**
    * Range tolerance `ε` per attribute, indexed by `CONSIM_ATTRIBUTE_*`: a segment is valid
    * when `max − min ≤ ε` of that attribute over the segment, for every attribute with
-   * `ε ≥ 0` (units m/s, rad, 1/m). A negative value switches the attribute off. NaN or ±inf
-   * give `CONSIM_STATUS_NON_FINITE`.
+   * `ε ≥ 0` (units m/s, rad, 1/m; `+inf` accepts any range). A negative value (or `-inf`)
+   * switches the attribute off. NaN gives `CONSIM_STATUS_NON_FINITE`.
    */
   float epsilon[CONSIM_ATTRIBUTE_COUNT];
   /**
@@ -418,7 +418,7 @@ size_t consim_segment_work_len(size_t n_steps, uint32_t min_length);
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`;
  * `CONSIM_STATUS_EMPTY` (`n_steps == 0`); `CONSIM_STATUS_NON_FINITE` (NaN/±inf in a state,
- * `dt`, `epsilon` or `curvature_min_speed`); `CONSIM_STATUS_INVALID_ARGUMENT` (`dt ≤ 0`,
+ * `dt` or `curvature_min_speed`, NaN in `epsilon`); `CONSIM_STATUS_INVALID_ARGUMENT` (`dt ≤ 0`,
  * `curvature_min_speed ≤ 0`, `min_length == 0`, `n_steps` overflows, or the minimum length
  * admits no segmentation: infeasible with `max_segments == 0`, or `n_steps < min_length`);
  * `CONSIM_STATUS_UNKNOWN_ENUM` (`mode`); `CONSIM_STATUS_CAPACITY_EXCEEDED`
