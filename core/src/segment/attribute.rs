@@ -73,7 +73,12 @@ fn wrap_step(a: f32) -> f32 {
 
 /// `h` reduced into `[−π, π)` (exact for |h| < π; IEEE remainder otherwise).
 fn wrap_angle(h: f32) -> f32 {
-    wrap_step(libm::remainderf(h, TAU))
+    if (-PI..PI).contains(&h) {
+        // Same bits as the general path (the IEEE remainder of |h| < π by 2π is h).
+        h
+    } else {
+        wrap_step(libm::remainderf(h, TAU))
+    }
 }
 
 /// Shortest signed rotation (rad, in `[−π, π)`) from heading `a` to heading `b`.
@@ -142,9 +147,9 @@ impl<'a> AttributeStream<'a> {
         }
     }
 
-    /// Curvature of the step from sample `t−1` to `t` (`t ≥ 1`), in 1/m.
-    fn curvature(&self, prev: &State, cur: &State) -> f32 {
-        let turn = heading_step(prev[2], cur[2]);
+    /// Curvature of the step from sample `t−1` to `t` (`t ≥ 1`) that turns by `turn` rad, in
+    /// 1/m.
+    fn curvature(&self, turn: f32, prev: &State, cur: &State) -> f32 {
         let ds = libm::hypotf(cur[0] - prev[0], cur[1] - prev[1]);
         let k = turn / ds.max(self.floor);
         k.clamp(-f32::MAX, f32::MAX)
@@ -160,13 +165,14 @@ impl Iterator for AttributeStream<'_> {
         let kappa = if t == 0 {
             self.heading = wrap_angle(cur[2]);
             match self.states.get(1) {
-                Some(s1) => self.curvature(cur, s1),
+                Some(s1) => self.curvature(heading_step(cur[2], s1[2]), cur, s1),
                 None => 0.0,
             }
         } else {
             let prev = self.states.get(t - 1)?;
-            self.heading += heading_step(prev[2], cur[2]);
-            self.curvature(prev, cur)
+            let turn = heading_step(prev[2], cur[2]);
+            self.heading += turn;
+            self.curvature(turn, prev, cur)
         };
         self.next = t + 1;
         Some([cur[3], self.heading, kappa])
