@@ -59,7 +59,7 @@ impl Criterion {
     ///
     /// # Errors
     /// [`Error::NonFinite`] for a NaN tolerance, [`Error::InvalidArgument`] for a negative
-    /// one; otherwise as [`validate_sampling`](super::attribute::validate_sampling).
+    /// one; otherwise as [`validate_sampling`].
     pub fn validate(&self, dt: f32) -> Result<()> {
         for e in self.epsilon.iter().flatten() {
             if e.is_nan() {
