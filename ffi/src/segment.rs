@@ -191,7 +191,9 @@ pub unsafe extern "C" fn consim_segment_pair(
     let Some(dst) = ends.get_mut(..seg.len()) else {
         return CONSIM_STATUS_BUFFER_TOO_SMALL;
     };
-    dst.copy_from_slice(seg.ends());
+    for (d, e) in dst.iter_mut().zip(seg.ends()) {
+        *d = *e;
+    }
     if let Some(o) = out_eps {
         for (o, e) in o.iter_mut().zip(seg.criterion().epsilon) {
             *o = e.unwrap_or(-1.0);

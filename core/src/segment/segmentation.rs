@@ -420,7 +420,9 @@ impl Pass<'_> {
                     Outcome::Done(kb) if kb > ka => Outcome::Done(kb),
                     Outcome::Done(_) => match (out.get_mut(..ka), tmp.get(..ka)) {
                         (Some(o), Some(t)) => {
-                            o.copy_from_slice(t);
+                            for (o, t) in o.iter_mut().zip(t.iter()) {
+                                *o = *t;
+                            }
                             Outcome::Done(ka)
                         }
                         _ => Outcome::TooMany,
@@ -489,39 +491,53 @@ fn greedy(a: &[State], b: &[State], dt: f32, c: &Criterion, out: &mut [u32]) -> 
     }
 }
 
-/// Monotone deque of step indices stored in a slice (head only moves right; each index is
-/// pushed once, so `len` slots suffice).
-struct Deque {
+/// Monotone deque of step indices over a caller slice (the head only moves right and each
+/// index is pushed at most once, so `len` slots suffice). Every access is checked; with the
+/// sizes validated by the caller the checks never fail.
+struct Deque<'w> {
+    buf: &'w mut [u32],
     head: usize,
     tail: usize,
 }
 
-impl Deque {
-    fn front(&self, buf: &[u32]) -> Option<usize> {
+impl<'w> Deque<'w> {
+    fn new(buf: &'w mut [u32]) -> Self {
+        Deque {
+            buf,
+            head: 0,
+            tail: 0,
+        }
+    }
+
+    fn front(&self) -> Option<usize> {
         if self.head < self.tail {
-            buf.get(self.head).map(|&i| i as usize)
+            self.buf.get(self.head).map(|&i| i as usize)
         } else {
             None
         }
     }
 
-    fn back(&self, buf: &[u32]) -> Option<usize> {
+    fn back(&self) -> Option<usize> {
         if self.head < self.tail {
-            buf.get(self.tail - 1).map(|&i| i as usize)
+            self.buf.get(self.tail - 1).map(|&i| i as usize)
         } else {
             None
         }
     }
 
-    fn push(&mut self, buf: &mut [u32], i: usize) {
-        if let Some(slot) = buf.get_mut(self.tail) {
+    /// Pops from the back while `pop(back)` holds, then pushes `i`.
+    fn push_popping(&mut self, i: usize, pop: impl Fn(usize) -> bool) {
+        while self.back().is_some_and(&pop) {
+            self.tail -= 1;
+        }
+        if let Some(slot) = self.buf.get_mut(self.tail) {
             *slot = i as u32;
             self.tail += 1;
         }
     }
 
-    fn pop_front_below(&mut self, buf: &[u32], lo: usize) {
-        while self.front(buf).is_some_and(|i| i < lo) {
+    fn pop_front_below(&mut self, lo: usize) {
+        while self.front().is_some_and(|i| i < lo) {
             self.head += 1;
         }
     }
@@ -537,8 +553,59 @@ fn take<'w>(work: &mut &'w mut [u32], len: usize) -> Option<&'w mut [u32]> {
     Some(head)
 }
 
+/// One attribute series of one trajectory in the minimum-length DP: its values (as `f32`
+/// bits) and the monotone deques of its window minimum and maximum.
+struct Series<'w> {
+    epsilon: Option<f32>,
+    vals: &'w mut [u32],
+    min: Deque<'w>,
+    max: Deque<'w>,
+}
+
+impl<'w> Series<'w> {
+    fn new(epsilon: Option<f32>, work: &mut &'w mut [u32], n: usize) -> Option<Self> {
+        Some(Series {
+            epsilon,
+            vals: take(work, n)?,
+            min: Deque::new(take(work, n)?),
+            max: Deque::new(take(work, n)?),
+        })
+    }
+
+    fn val(vals: &[u32], i: usize) -> f32 {
+        vals.get(i).map_or(0.0, |b| f32::from_bits(*b))
+    }
+
+    /// Appends the value of step `t`.
+    fn push(&mut self, t: usize, v: f32) {
+        if self.epsilon.is_none() {
+            return;
+        }
+        if let Some(slot) = self.vals.get_mut(t) {
+            *slot = v.to_bits();
+        }
+        let vals = &*self.vals;
+        self.min.push_popping(t, |i| Self::val(vals, i) >= v);
+        self.max.push_popping(t, |i| Self::val(vals, i) <= v);
+    }
+
+    /// Whether the range criterion holds on the current window.
+    fn holds(&self) -> bool {
+        match (self.epsilon, self.min.front(), self.max.front()) {
+            (Some(e), Some(i), Some(k)) => Self::val(self.vals, k) - Self::val(self.vals, i) <= e,
+            _ => true,
+        }
+    }
+
+    fn drop_below(&mut self, lo: usize) {
+        self.min.pop_front_below(lo);
+        self.max.pop_front_below(lo);
+    }
+}
+
 /// Exact minimum-count segmentation with minimum length `l ≥ 2` (O(n) amortised, see module
-/// docs). The outer loop runs `n` times; every deque pop is paid for by a push.
+/// docs). The outer loop runs `n` times; every deque pop is paid for by a push, and `lo`
+/// advances at most `n` times in total.
 fn min_length_dp(
     a: &[State],
     b: &[State],
@@ -550,92 +617,60 @@ fn min_length_dp(
 ) -> Outcome {
     let n = a.len();
     let mut rest = work;
-    let (Some(best), Some(parent), Some(dqbuf), Some(vals), Some(mins), Some(maxs)) = (
+    let (Some(best), Some(parent), Some(dqbuf)) = (
         take(&mut rest, n + 1),
         take(&mut rest, n + 1),
         take(&mut rest, n + 1),
-        take(&mut rest, SERIES * n),
-        take(&mut rest, SERIES * n),
-        take(&mut rest, SERIES * n),
     ) else {
         return Outcome::Infeasible;
     };
+    let mut series: [Option<Series<'_>>; SERIES] =
+        core::array::from_fn(|s| Series::new(c.epsilon[s % ATTRIBUTE_COUNT], &mut rest, n));
+    if series.iter().any(Option::is_none) {
+        return Outcome::Infeasible;
+    }
     let cms = c.curvature_min_speed;
     let sa = AttributeStream::new_unchecked(a, dt, cms);
     let sb = AttributeStream::new_unchecked(b, dt, cms);
-    let enabled = |s: usize| c.epsilon[s % ATTRIBUTE_COUNT];
-    let mut mind: [Deque; SERIES] = core::array::from_fn(|_| Deque { head: 0, tail: 0 });
-    let mut maxd: [Deque; SERIES] = core::array::from_fn(|_| Deque { head: 0, tail: 0 });
-    let mut dq = Deque { head: 0, tail: 0 };
-    let val = |vals: &[u32], s: usize, t: usize| f32::from_bits(vals[s * n + t]);
-    best[0] = 0;
-    parent[0] = 0;
+    let mut dq = Deque::new(dqbuf);
+    let get = |best: &[u32], i: usize| best.get(i).copied().unwrap_or(INF);
+    if let Some(b0) = best.get_mut(0) {
+        *b0 = 0;
+    }
     let mut lo = 0usize;
     for (t, (va, vb)) in sa.zip(sb).enumerate() {
         let j = t + 1;
-        for s in 0..SERIES {
-            if enabled(s).is_none() {
-                continue;
-            }
+        for (s, ser) in series.iter_mut().flatten().enumerate() {
             let v = if s < ATTRIBUTE_COUNT {
-                va[s]
+                va.get(s)
             } else {
-                vb[s - ATTRIBUTE_COUNT]
+                vb.get(s - ATTRIBUTE_COUNT)
             };
-            vals[s * n + t] = v.to_bits();
-            let (mb, xb) = (&mut mins[s * n..(s + 1) * n], &mut maxs[s * n..(s + 1) * n]);
-            while mind[s].back(mb).is_some_and(|i| val(vals, s, i) >= v) {
-                mind[s].tail -= 1;
-            }
-            mind[s].push(mb, t);
-            while maxd[s].back(xb).is_some_and(|i| val(vals, s, i) <= v) {
-                maxd[s].tail -= 1;
-            }
-            maxd[s].push(xb, t);
+            ser.push(t, v.copied().unwrap_or(0.0));
         }
         // Shrink the window [lo, t] until valid; [t, t] always is (range 0 ≤ ε).
-        while lo < t {
-            let valid = (0..SERIES).all(|s| match enabled(s) {
-                None => true,
-                Some(e) => {
-                    let (mb, xb) = (&mins[s * n..(s + 1) * n], &maxs[s * n..(s + 1) * n]);
-                    match (mind[s].front(mb), maxd[s].front(xb)) {
-                        (Some(i), Some(k)) => val(vals, s, k) - val(vals, s, i) <= e,
-                        _ => true,
-                    }
-                }
-            });
-            if valid {
-                break;
-            }
+        while lo < t && !series.iter().flatten().all(Series::holds) {
             lo += 1;
-            for s in 0..SERIES {
-                if enabled(s).is_some() {
-                    mind[s].pop_front_below(&mins[s * n..(s + 1) * n], lo);
-                    maxd[s].pop_front_below(&maxs[s * n..(s + 1) * n], lo);
-                }
+            for ser in series.iter_mut().flatten() {
+                ser.drop_below(lo);
             }
         }
         if j >= l {
             let i = j - l;
-            while dq.back(dqbuf).is_some_and(|k| best[k] >= best[i]) {
-                dq.tail -= 1;
-            }
-            dq.push(dqbuf, i);
+            let bi = get(best, i);
+            dq.push_popping(i, |k| get(best, k) >= bi);
         }
-        dq.pop_front_below(dqbuf, lo);
-        match dq.front(dqbuf) {
-            Some(i) if best[i] != INF => {
-                best[j] = best[i] + 1;
-                parent[j] = i as u32;
-            }
-            _ => {
-                best[j] = INF;
-                parent[j] = 0;
-            }
+        dq.pop_front_below(lo);
+        let (bj, pj) = match dq.front() {
+            Some(i) if get(best, i) != INF => (get(best, i) + 1, i as u32),
+            _ => (INF, 0),
+        };
+        if let (Some(x), Some(p)) = (best.get_mut(j), parent.get_mut(j)) {
+            *x = bj;
+            *p = pj;
         }
     }
-    let k = best[n];
+    let k = get(best, n);
     if k == INF {
         return Outcome::Infeasible;
     }
@@ -644,9 +679,9 @@ fn min_length_dp(
         return Outcome::TooMany;
     }
     let mut j = n;
-    for idx in (0..k).rev() {
-        out[idx] = j as u32;
-        j = parent[j] as usize;
+    for o in out.iter_mut().take(k).rev() {
+        *o = j as u32;
+        j = parent.get(j).map_or(0, |&p| p as usize);
     }
     Outcome::Done(k)
 }
