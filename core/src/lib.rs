@@ -32,5 +32,6 @@ pub mod error;
 pub mod math;
 pub mod optim;
 pub mod rng;
+pub mod segment;
 
 pub use error::{Error, Result};
