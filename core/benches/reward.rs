@@ -11,7 +11,8 @@ use consim_core::reward::{
     Answer, Posterior, PosteriorConfig, PosteriorState, SimulatedUser, UserConfig,
 };
 use consim_core::rng::{Rng, StreamId};
-use criterion::{black_box, criterion_group, criterion_main, BatchSize, Criterion};
+use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
+use std::hint::black_box;
 
 const D: usize = 5;
 const N: usize = 40;

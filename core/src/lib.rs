@@ -30,8 +30,10 @@
 
 pub mod error;
 pub mod math;
+pub mod optim;
 pub mod query;
 pub mod reward;
 pub mod rng;
+pub mod segment;
 
 pub use error::{Error, Result};

@@ -22,6 +22,7 @@ pub mod handle;
 pub mod math;
 pub mod posterior;
 pub mod rng;
+pub mod segment;
 pub mod status;
 pub mod user;
 pub mod version;
