@@ -35,8 +35,11 @@ pub fn dot(a: &[f32], b: &[f32]) -> f32 {
             acc[l] += x[l] * y[l];
         }
     }
-    for (l, (x, y)) in ca.remainder().iter().zip(cb.remainder()).enumerate() {
-        acc[l] += x * y;
+    for (a, (x, y)) in acc
+        .iter_mut()
+        .zip(ca.remainder().iter().zip(cb.remainder()))
+    {
+        *a += x * y;
     }
     combine(acc)
 }
@@ -51,8 +54,8 @@ pub fn sum(a: &[f32]) -> f32 {
             acc[l] += x[l];
         }
     }
-    for (l, x) in c.remainder().iter().enumerate() {
-        acc[l] += x;
+    for (a, x) in acc.iter_mut().zip(c.remainder()) {
+        *a += x;
     }
     combine(acc)
 }
