@@ -28,8 +28,10 @@
 // Numerical kernels index several arrays with one loop variable; iterator chains read worse.
 #![allow(clippy::needless_range_loop)]
 
+pub mod bnn;
 pub mod error;
 pub mod math;
 pub mod rng;
+pub mod rollout;
 
 pub use error::{Error, Result};

@@ -1,0 +1,684 @@
+//! The multilayer perceptron of the MC-dropout Bayesian neural network (thesis section 2.5,
+//! Gal & Ghahramani): dense layers with ReLU on every hidden layer and Bernoulli dropout
+//! applied to every hidden layer's output, i.e. before every weight layer but the first
+//! (eq. 2.15: `W_i = M_i · diag(z_i)`, `z_{i,j} ~ Bernoulli(1 − p)`).
+//!
+//! The weights live in a caller `f32` slice. Layer `l` (input width `n_l`, output width
+//! `m_l`) stores its weights **input-major** (`Wᵀ`, `n_l × m_l`: row `i` holds the weights from
+//! input `i` to every output), followed by its `m_l` biases. Input-major storage lets the
+//! batched forward kernel vectorise across outputs.
+//!
+//! **Summation order.** Every output of a layer is `b_j + Σ_i x_i W_ij` accumulated in index
+//! order `i = 0, 1, …` starting from the bias, one accumulator per output. The kernel blocks
+//! 4 rows × 16 outputs so that LLVM vectorises across the 16 *independent* outputs; no sum is
+//! re-associated, so the bits depend only on the inputs — the same for any block size, batch
+//! size, SIMD width or target (DESIGN.md section 3, invariant 3; checked by the tests against a
+//! plain scalar loop). The backward pass sums over the batch in row order and uses
+//! [`kernel::dot`] for input gradients.
+//!
+//! Dropout masks are `0` or `1/(1 − p)` ("inverted" dropout, so the mean activation is
+//! unchanged) and are supplied by the caller: drawn once per particle and kept (PEGASUS,
+//! Algorithm 2) or drawn per mini-batch row during training ([`draw_masks`]).
+
+use crate::math::kernel;
+use crate::rng::Rng;
+use crate::{Error, Result};
+
+/// Most hidden layers an [`MlpShape`] may have.
+pub const MAX_HIDDEN: usize = 4;
+/// Largest width of any layer (inputs, hidden units or outputs).
+pub const MAX_WIDTH: usize = 1024;
+
+/// Widths of an MLP: `n_in → hidden[0] → … → hidden[depth − 1] → n_out`.
+///
+/// `depth == 0` is a single affine layer (no hidden layer, no dropout).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MlpShape {
+    /// Number of inputs.
+    pub n_in: usize,
+    /// Widths of the hidden layers; entries at `depth..` are ignored.
+    pub hidden: [usize; MAX_HIDDEN],
+    /// Number of hidden layers, `0..=MAX_HIDDEN`.
+    pub depth: usize,
+    /// Number of outputs.
+    pub n_out: usize,
+}
+
+impl MlpShape {
+    /// The shape `n_in → hidden… → n_out`. Widths beyond [`MAX_HIDDEN`] layers are dropped
+    /// (and [`MlpShape::validate`] then fails because `depth` is too large).
+    pub const fn new(n_in: usize, hidden: &[usize], n_out: usize) -> MlpShape {
+        let mut h = [0usize; MAX_HIDDEN];
+        let mut i = 0;
+        while i < hidden.len() && i < MAX_HIDDEN {
+            h[i] = hidden[i];
+            i += 1;
+        }
+        MlpShape {
+            n_in,
+            hidden: h,
+            depth: hidden.len(),
+            n_out,
+        }
+    }
+
+    /// Checks every width is in `1..=MAX_WIDTH` and `depth <= MAX_HIDDEN`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] for a zero width; [`Error::CapacityExceeded`] for a width
+    /// above [`MAX_WIDTH`] or a depth above [`MAX_HIDDEN`].
+    pub fn validate(&self) -> Result<()> {
+        if self.depth > MAX_HIDDEN {
+            return Err(Error::CapacityExceeded);
+        }
+        let mut l = 0;
+        while l <= self.depth {
+            let (a, b) = self.layer_dims(l);
+            if a == 0 || b == 0 {
+                return Err(Error::InvalidArgument);
+            }
+            if a > MAX_WIDTH || b > MAX_WIDTH {
+                return Err(Error::CapacityExceeded);
+            }
+            l += 1;
+        }
+        Ok(())
+    }
+
+    /// Number of weight layers, `depth + 1`.
+    pub const fn layers(&self) -> usize {
+        self.depth + 1
+    }
+
+    /// `(inputs, outputs)` of weight layer `l` (`0..layers()`); `(0, 0)` beyond the last.
+    pub const fn layer_dims(&self, l: usize) -> (usize, usize) {
+        if l > self.depth || self.depth > MAX_HIDDEN {
+            return (0, 0);
+        }
+        let a = if l == 0 { self.n_in } else { self.hidden[l - 1] };
+        let b = if l == self.depth {
+            self.n_out
+        } else {
+            self.hidden[l]
+        };
+        (a, b)
+    }
+
+    /// Number of parameters `Σ_l (n_l + 1)·m_l` (weights and biases).
+    pub const fn param_count(&self) -> usize {
+        let mut s = 0;
+        let mut l = 0;
+        while l < self.layers() {
+            let (a, b) = self.layer_dims(l);
+            s += (a + 1) * b;
+            l += 1;
+        }
+        s
+    }
+
+    /// Offset of layer `l`'s weights in the parameter slice (its biases follow `n_l·m_l`
+    /// floats later).
+    pub const fn param_offset(&self, l: usize) -> usize {
+        let mut s = 0;
+        let mut i = 0;
+        while i < l && i < self.layers() {
+            let (a, b) = self.layer_dims(i);
+            s += (a + 1) * b;
+            i += 1;
+        }
+        s
+    }
+
+    /// Number of hidden units `Σ hidden[..depth]`: the dropout-mask floats per row.
+    pub const fn hidden_total(&self) -> usize {
+        let mut s = 0;
+        let mut l = 0;
+        while l < self.depth && l < MAX_HIDDEN {
+            s += self.hidden[l];
+            l += 1;
+        }
+        s
+    }
+
+    /// Activation floats per row kept by [`forward`]: every layer's output,
+    /// `hidden_total() + n_out`.
+    pub const fn act_total(&self) -> usize {
+        self.hidden_total() + self.n_out
+    }
+
+    /// Widest layer (inputs, hidden or outputs).
+    pub const fn max_width(&self) -> usize {
+        let mut m = if self.n_in > self.n_out {
+            self.n_in
+        } else {
+            self.n_out
+        };
+        let mut l = 0;
+        while l < self.depth && l < MAX_HIDDEN {
+            if self.hidden[l] > m {
+                m = self.hidden[l];
+            }
+            l += 1;
+        }
+        m
+    }
+
+    /// Offset of layer `l`'s output block within one batch's activation buffer of `rows`
+    /// rows (layer blocks are `rows × m_l`, one after the other).
+    const fn act_offset(&self, l: usize, rows: usize) -> usize {
+        let mut s = 0;
+        let mut i = 0;
+        while i < l && i < self.layers() {
+            s += rows * self.layer_dims(i).1;
+            i += 1;
+        }
+        s
+    }
+
+    /// Offset of layer `l`'s mask within one row's mask (`hidden_total` floats per row).
+    const fn mask_offset(&self, l: usize) -> usize {
+        let mut s = 0;
+        let mut i = 0;
+        while i < l && i < self.depth && i < MAX_HIDDEN {
+            s += self.hidden[i];
+            i += 1;
+        }
+        s
+    }
+}
+
+/// Fills `masks` with dropout multipliers: `0` with probability `p`, else `1/(1 − p)`
+/// (one uniform draw per entry, in order).
+///
+/// # Errors
+/// [`Error::InvalidArgument`] unless `0 ≤ p < 1`; nothing is drawn then.
+pub fn draw_masks(rng: &mut Rng, p: f32, masks: &mut [f32]) -> Result<()> {
+    if !(0.0..1.0).contains(&p) {
+        return Err(Error::InvalidArgument);
+    }
+    let keep = 1.0 / (1.0 - p);
+    for m in masks.iter_mut() {
+        *m = if rng.uniform() < p { 0.0 } else { keep };
+    }
+    Ok(())
+}
+
+/// Rows per register block of the forward kernel.
+const RB: usize = 4;
+/// Outputs per register block of the forward kernel (vectorised lanes).
+const CB: usize = 16;
+
+/// One `R × CB` block of `y = b + x Wᵀ`: rows `k0..k0+R`, outputs `j0..j0+CB`.
+#[inline(always)]
+fn block<const R: usize>(
+    wt: &[f32],
+    bias: &[f32],
+    x: &[f32],
+    n_in: usize,
+    n_out: usize,
+    k0: usize,
+    j0: usize,
+    y: &mut [f32],
+) {
+    let mut acc = [[0.0f32; CB]; R];
+    for a in acc.iter_mut() {
+        a.copy_from_slice(&bias[j0..j0 + CB]);
+    }
+    for i in 0..n_in {
+        let w = &wt[i * n_out + j0..i * n_out + j0 + CB];
+        for r in 0..R {
+            let xv = x[(k0 + r) * n_in + i];
+            for c in 0..CB {
+                acc[r][c] += xv * w[c];
+            }
+        }
+    }
+    for r in 0..R {
+        y[(k0 + r) * n_out + j0..(k0 + r) * n_out + j0 + CB].copy_from_slice(&acc[r]);
+    }
+}
+
+/// `y = b + x Wᵀ` for `rows` rows (`x`: `rows × n_in`, `y`: `rows × n_out`); each output
+/// summed in index order starting from its bias. Sizes are validated by the callers.
+fn affine(wt: &[f32], bias: &[f32], x: &[f32], n_in: usize, n_out: usize, rows: usize, y: &mut [f32]) {
+    let jb = n_out / CB * CB;
+    let mut k = 0;
+    while k + RB <= rows {
+        let mut j = 0;
+        while j < jb {
+            block::<RB>(wt, bias, x, n_in, n_out, k, j, y);
+            j += CB;
+        }
+        k += RB;
+    }
+    while k < rows {
+        let mut j = 0;
+        while j < jb {
+            block::<1>(wt, bias, x, n_in, n_out, k, j, y);
+            j += CB;
+        }
+        k += 1;
+    }
+    // Remaining outputs (n_out not a multiple of CB): the same per-output order.
+    if jb < n_out {
+        for k in 0..rows {
+            let xr = &x[k * n_in..(k + 1) * n_in];
+            for j in jb..n_out {
+                let mut acc = bias[j];
+                for (i, xv) in xr.iter().enumerate() {
+                    acc += xv * wt[i * n_out + j];
+                }
+                y[k * n_out + j] = acc;
+            }
+        }
+    }
+}
+
+fn check_forward(
+    shape: &MlpShape,
+    params: &[f32],
+    x: &[f32],
+    rows: usize,
+    masks: Option<&[f32]>,
+    acts: &[f32],
+) -> Result<()> {
+    shape.validate()?;
+    if params.len() != shape.param_count()
+        || rows.checked_mul(shape.n_in) != Some(x.len())
+        || rows.checked_mul(shape.act_total()) != Some(acts.len())
+    {
+        return Err(Error::DimensionMismatch);
+    }
+    if let Some(m) = masks {
+        if rows.checked_mul(shape.hidden_total()) != Some(m.len()) {
+            return Err(Error::DimensionMismatch);
+        }
+    }
+    Ok(())
+}
+
+/// Forward pass of `rows` inputs `x` (`rows × n_in`, row-major).
+///
+/// Writes every layer's output to `acts` (`rows × act_total()`: layer blocks of
+/// `rows × m_l`, one after the other): hidden layers `mask ⊙ ReLU(b + x W)` (mask from
+/// `masks`, `rows × hidden_total()`, per row the layers' masks in order; `None` = no
+/// dropout, the deterministic network), the last layer affine (raw outputs). The raw outputs
+/// of row `k` are `output(shape, acts, rows)[k·n_out..]`.
+///
+/// # Errors
+/// [`MlpShape::validate`]'s errors; [`Error::DimensionMismatch`] if any slice length
+/// disagrees with `shape` and `rows`. Nothing is written then.
+pub fn forward(
+    shape: &MlpShape,
+    params: &[f32],
+    x: &[f32],
+    rows: usize,
+    masks: Option<&[f32]>,
+    acts: &mut [f32],
+) -> Result<()> {
+    check_forward(shape, params, x, rows, masks, acts)?;
+    let ht = shape.hidden_total();
+    for l in 0..shape.layers() {
+        let (n_in, n_out) = shape.layer_dims(l);
+        let po = shape.param_offset(l);
+        let wt = &params[po..po + n_in * n_out];
+        let bias = &params[po + n_in * n_out..po + (n_in + 1) * n_out];
+        let out_off = shape.act_offset(l, rows);
+        let (before, rest) = acts.split_at_mut(out_off);
+        let y = &mut rest[..rows * n_out];
+        let input: &[f32] = if l == 0 {
+            x
+        } else {
+            let in_off = shape.act_offset(l - 1, rows);
+            &before[in_off..in_off + rows * n_in]
+        };
+        affine(wt, bias, input, n_in, n_out, rows, y);
+        if l < shape.depth {
+            let mo = shape.mask_offset(l);
+            for (k, yr) in y.chunks_exact_mut(n_out).enumerate() {
+                match masks {
+                    Some(m) => {
+                        let mr = &m[k * ht + mo..k * ht + mo + n_out];
+                        for (v, mv) in yr.iter_mut().zip(mr) {
+                            *v = if *v > 0.0 { *v * mv } else { 0.0 };
+                        }
+                    }
+                    None => {
+                        for v in yr.iter_mut() {
+                            *v = if *v > 0.0 { *v } else { 0.0 };
+                        }
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The raw outputs (`rows × n_out`) inside an activation buffer filled by [`forward`].
+pub fn output<'b>(shape: &MlpShape, acts: &'b [f32], rows: usize) -> &'b [f32] {
+    let off = shape.act_offset(shape.depth, rows);
+    acts.get(off..off + rows * shape.n_out).unwrap_or(&[])
+}
+
+/// Scratch floats [`backward`] needs for `rows` rows: two `rows × max_width()` buffers.
+pub const fn backward_scratch(shape: &MlpShape, rows: usize) -> usize {
+    2 * rows * shape.max_width()
+}
+
+/// Backward pass (reverse-mode, hand-written) of [`forward`] for the same `x`, `masks` and
+/// `acts`: given `d_out = ∂L/∂(raw outputs)` (`rows × n_out`), **adds** `∂L/∂θ` to `grad`
+/// (same layout as `params`) and, if `d_x` is given, writes `∂L/∂x` (`rows × n_in`).
+///
+/// Per layer with output gradient `δ` (after the mask and ReLU: `δ ← δ ⊙ mask ⊙ [a > 0]`):
+/// `∂W_ij += Σ_k x_ki δ_kj` (rows in order), `∂b_j += Σ_k δ_kj`, `δ_in,ki = Σ_j W_ij δ_kj`
+/// ([`kernel::dot`]).
+///
+/// # Errors
+/// As [`forward`], plus [`Error::DimensionMismatch`] for `d_out`, `grad`, `d_x` or a
+/// `scratch` shorter than [`backward_scratch`]. Nothing is written then.
+#[allow(clippy::too_many_arguments)]
+pub fn backward(
+    shape: &MlpShape,
+    params: &[f32],
+    x: &[f32],
+    rows: usize,
+    masks: Option<&[f32]>,
+    acts: &[f32],
+    d_out: &[f32],
+    grad: &mut [f32],
+    d_x: Option<&mut [f32]>,
+    scratch: &mut [f32],
+) -> Result<()> {
+    check_forward(shape, params, x, rows, masks, acts)?;
+    let w = shape.max_width();
+    if rows.checked_mul(shape.n_out) != Some(d_out.len())
+        || grad.len() != params.len()
+        || scratch.len() < 2 * rows * w
+    {
+        return Err(Error::DimensionMismatch);
+    }
+    if let Some(d) = d_x.as_deref() {
+        if d.len() != x.len() {
+            return Err(Error::DimensionMismatch);
+        }
+    }
+    let ht = shape.hidden_total();
+    let (cur, next) = scratch.split_at_mut(rows * w);
+    let next = &mut next[..rows * w];
+    cur[..d_out.len()].copy_from_slice(d_out);
+    let mut d_x = d_x;
+    for l in (0..shape.layers()).rev() {
+        let (n_in, n_out) = shape.layer_dims(l);
+        let po = shape.param_offset(l);
+        let delta = &mut cur[..rows * n_out];
+        if l < shape.depth {
+            // Through the mask and the ReLU: a = m·max(z, 0), so ∂a/∂z = m where a > 0
+            // (if m = 0 the gradient is 0 anyway).
+            let mo = shape.mask_offset(l);
+            let a = &acts[shape.act_offset(l, rows)..shape.act_offset(l, rows) + rows * n_out];
+            for k in 0..rows {
+                for j in 0..n_out {
+                    let idx = k * n_out + j;
+                    let m = match masks {
+                        Some(m) => m[k * ht + mo + j],
+                        None => 1.0,
+                    };
+                    delta[idx] = if a[idx] > 0.0 { delta[idx] * m } else { 0.0 };
+                }
+            }
+        }
+        let input: &[f32] = if l == 0 {
+            x
+        } else {
+            let o = shape.act_offset(l - 1, rows);
+            &acts[o..o + rows * n_in]
+        };
+        {
+            let (gw, gb) = grad[po..po + (n_in + 1) * n_out].split_at_mut(n_in * n_out);
+            for k in 0..rows {
+                let dr = &delta[k * n_out..(k + 1) * n_out];
+                let xr = &input[k * n_in..(k + 1) * n_in];
+                for (i, xv) in xr.iter().enumerate() {
+                    kernel::axpy(*xv, dr, &mut gw[i * n_out..(i + 1) * n_out]);
+                }
+                for (g, d) in gb.iter_mut().zip(dr) {
+                    *g += d;
+                }
+            }
+        }
+        let need_dx = l > 0 || d_x.is_some();
+        if need_dx {
+            let wt = &params[po..po + n_in * n_out];
+            let out: &mut [f32] = if l == 0 {
+                match d_x.as_deref_mut() {
+                    Some(d) => d,
+                    None => &mut next[..0],
+                }
+            } else {
+                &mut next[..rows * n_in]
+            };
+            if !out.is_empty() {
+                for k in 0..rows {
+                    let dr = &delta[k * n_out..(k + 1) * n_out];
+                    for i in 0..n_in {
+                        out[k * n_in + i] = kernel::dot(&wt[i * n_out..(i + 1) * n_out], dr);
+                    }
+                }
+            }
+        }
+        if l > 0 {
+            cur[..rows * n_in].copy_from_slice(&next[..rows * n_in]);
+        }
+    }
+    Ok(())
+}
+
+/// Glorot/Xavier-normal initialisation with ReLU gain (`std = √2·√(2/(n_l + m_l))`) for the
+/// weights and `U(−0.1, 0.1)` for the biases (the prob_mbrl anchor defaults), drawn layer by
+/// layer in storage order from `rng`.
+///
+/// # Errors
+/// [`MlpShape::validate`]'s errors; [`Error::DimensionMismatch`] if
+/// `params.len() != param_count()`. Nothing is drawn then.
+pub fn init_params(shape: &MlpShape, rng: &mut Rng, params: &mut [f32]) -> Result<()> {
+    shape.validate()?;
+    if params.len() != shape.param_count() {
+        return Err(Error::DimensionMismatch);
+    }
+    for l in 0..shape.layers() {
+        let (a, b) = shape.layer_dims(l);
+        let po = shape.param_offset(l);
+        let std = libm::sqrtf(2.0) * libm::sqrtf(2.0 / (a + b) as f32);
+        for v in params[po..po + a * b].iter_mut() {
+            *v = std * rng.normal();
+        }
+        for v in params[po + a * b..po + (a + 1) * b].iter_mut() {
+            *v = rng.uniform_in(-0.1, 0.1);
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::StreamId;
+
+    /// Plain scalar reference of the forward pass (same per-output order).
+    fn reference_forward(shape: &MlpShape, p: &[f32], x: &[f32], mask: Option<&[f32]>) -> Vec<f32> {
+        let mut cur = x.to_vec();
+        let mut mo = 0;
+        for l in 0..shape.layers() {
+            let (a, b) = shape.layer_dims(l);
+            let po = shape.param_offset(l);
+            let mut out = vec![0.0f32; b];
+            for j in 0..b {
+                let mut acc = p[po + a * b + j];
+                for i in 0..a {
+                    acc += cur[i] * p[po + i * b + j];
+                }
+                out[j] = acc;
+            }
+            if l < shape.depth {
+                for j in 0..b {
+                    let m = mask.map_or(1.0, |m| m[mo + j]);
+                    out[j] = if out[j] > 0.0 { out[j] * m } else { 0.0 };
+                }
+                mo += b;
+            }
+            cur = out;
+        }
+        cur
+    }
+
+    fn setup(shape: &MlpShape, rows: usize, seed: u64) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+        let mut r = Rng::stream(seed, StreamId::BNN_INIT);
+        let mut p = vec![0.0; shape.param_count()];
+        init_params(shape, &mut r, &mut p).unwrap();
+        let mut x = vec![0.0; rows * shape.n_in];
+        r.fill_normal(&mut x);
+        let mut m = vec![0.0; rows * shape.hidden_total()];
+        draw_masks(&mut r, 0.1, &mut m).unwrap();
+        (p, x, m)
+    }
+
+    #[test]
+    fn shape_bookkeeping() {
+        let s = MlpShape::new(7, &[200, 200], 10);
+        s.validate().unwrap();
+        assert_eq!(s.param_count(), 8 * 200 + 201 * 200 + 201 * 10);
+        assert_eq!(s.hidden_total(), 400);
+        assert_eq!(s.max_width(), 200);
+        assert_eq!(s.param_offset(2), 8 * 200 + 201 * 200);
+        assert_eq!(MlpShape::new(3, &[], 2).param_count(), 8);
+        assert_eq!(
+            MlpShape::new(3, &[MAX_WIDTH + 1], 2).validate(),
+            Err(Error::CapacityExceeded)
+        );
+        assert_eq!(
+            MlpShape::new(3, &[4, 4, 4, 4, 4], 2).validate(),
+            Err(Error::CapacityExceeded)
+        );
+        assert_eq!(MlpShape::new(0, &[4], 2).validate(), Err(Error::InvalidArgument));
+    }
+
+    #[test]
+    fn blocked_forward_equals_scalar_reference_bitwise() {
+        // Widths that exercise full blocks, row tails and column tails.
+        for (shape, rows) in [
+            (MlpShape::new(7, &[37, 16], 10), 9usize),
+            (MlpShape::new(5, &[32, 33], 2), 4),
+            (MlpShape::new(3, &[], 17), 3),
+        ] {
+            let (p, x, m) = setup(&shape, rows, 11);
+            let mut acts = vec![0.0; rows * shape.act_total()];
+            forward(&shape, &p, &x, rows, Some(&m), &mut acts).unwrap();
+            let out = output(&shape, &acts, rows);
+            let ht = shape.hidden_total();
+            for k in 0..rows {
+                let want = reference_forward(
+                    &shape,
+                    &p,
+                    &x[k * shape.n_in..(k + 1) * shape.n_in],
+                    Some(&m[k * ht..(k + 1) * ht]),
+                );
+                for (a, b) in out[k * shape.n_out..(k + 1) * shape.n_out].iter().zip(&want) {
+                    assert_eq!(a.to_bits(), b.to_bits());
+                }
+                // A single row computed alone gives the same bits as inside the batch.
+                let mut a1 = vec![0.0; shape.act_total()];
+                forward(
+                    &shape,
+                    &p,
+                    &x[k * shape.n_in..(k + 1) * shape.n_in],
+                    1,
+                    Some(&m[k * ht..(k + 1) * ht]),
+                    &mut a1,
+                )
+                .unwrap();
+                assert_eq!(output(&shape, &a1, 1), &want[..]);
+            }
+        }
+    }
+
+    /// Backward vs central finite differences (in f64 of the f32 forward with a linear loss
+    /// `L = Σ c ⊙ out`) for every layer's weights and biases and for the inputs.
+    #[test]
+    fn backward_matches_finite_differences_every_layer() {
+        let shape = MlpShape::new(4, &[6, 5, 7], 3);
+        let rows = 3;
+        let (p, x, m) = setup(&shape, rows, 5);
+        let mut c = vec![0.0f32; rows * shape.n_out];
+        Rng::from_seed(9).fill_normal(&mut c);
+        let loss = |p: &[f32], x: &[f32]| -> f64 {
+            let mut acts = vec![0.0; rows * shape.act_total()];
+            forward(&shape, p, x, rows, Some(&m), &mut acts).unwrap();
+            output(&shape, &acts, rows)
+                .iter()
+                .zip(&c)
+                .map(|(o, c)| *o as f64 * *c as f64)
+                .sum()
+        };
+        let mut acts = vec![0.0; rows * shape.act_total()];
+        forward(&shape, &p, &x, rows, Some(&m), &mut acts).unwrap();
+        let mut grad = vec![0.0; p.len()];
+        let mut dx = vec![0.0; x.len()];
+        let mut scratch = vec![0.0; backward_scratch(&shape, rows)];
+        backward(
+            &shape, &p, &x, rows, Some(&m), &acts, &c, &mut grad, Some(&mut dx), &mut scratch,
+        )
+        .unwrap();
+        let h = 1e-2f32;
+        let mut checked = 0;
+        for l in 0..shape.layers() {
+            let (a, b) = shape.layer_dims(l);
+            let po = shape.param_offset(l);
+            for idx in po..po + (a + 1) * b {
+                let mut pp = p.clone();
+                pp[idx] = p[idx] + h;
+                let up = loss(&pp, &x);
+                pp[idx] = p[idx] - h;
+                let dn = loss(&pp, &x);
+                let fd = (up - dn) / (2.0 * h as f64);
+                let g = grad[idx] as f64;
+                assert!(
+                    (fd - g).abs() <= 2e-3 * (1.0 + g.abs()),
+                    "layer {l} param {idx}: fd {fd} vs {g}"
+                );
+                checked += 1;
+            }
+        }
+        assert_eq!(checked, shape.param_count());
+        for i in 0..x.len() {
+            let mut xx = x.clone();
+            xx[i] = x[i] + h;
+            let up = loss(&p, &xx);
+            xx[i] = x[i] - h;
+            let dn = loss(&p, &xx);
+            let fd = (up - dn) / (2.0 * h as f64);
+            assert!((fd - dx[i] as f64).abs() <= 2e-3 * (1.0 + fd.abs()), "x {i}");
+        }
+        // Gradients are not trivially zero.
+        assert!(grad.iter().filter(|g| g.abs() > 1e-6).count() > p.len() / 2);
+    }
+
+    #[test]
+    fn masks_have_the_dropout_rate_and_bad_sizes_are_rejected() {
+        let mut r = Rng::from_seed(1);
+        let mut m = vec![0.0; 20_000];
+        draw_masks(&mut r, 0.1, &mut m).unwrap();
+        let zeros = m.iter().filter(|v| **v == 0.0).count() as f32 / m.len() as f32;
+        assert!((zeros - 0.1).abs() < 0.01);
+        assert!(m.iter().all(|v| *v == 0.0 || *v == 1.0 / 0.9));
+        assert_eq!(draw_masks(&mut r, 1.0, &mut m), Err(Error::InvalidArgument));
+        let shape = MlpShape::new(2, &[3], 1);
+        let p = vec![0.0; shape.param_count()];
+        let mut acts = vec![7.0; shape.act_total()];
+        assert_eq!(
+            forward(&shape, &p, &[1.0], 1, None, &mut acts),
+            Err(Error::DimensionMismatch)
+        );
+        assert!(acts.iter().all(|v| *v == 7.0));
+    }
+}

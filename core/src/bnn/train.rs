@@ -1,0 +1,261 @@
+//! Training of the dynamics model (thesis eq. 4.3, `L(θ) = −L_D(θ) + KL(q(θ) ‖ p(θ))`), in the
+//! form of Gal & Ghahramani's MC-dropout objective used by the anchors: the mean Gaussian
+//! negative log-likelihood of a mini-batch (one dropout mask per row) plus the dropout weight
+//! penalty divided by the number of data `N`,
+//!
+//! `L = 1/B Σ_k Σ_d [½ ((δ̃_kd − μ_kd)/σ_kd)² + ln σ_kd + ½ ln 2π]
+//!      + λ/N Σ_l [(1 − p_l)/2 ‖W_l‖² + ½ ‖b_l‖²]`
+//!
+//! in normalised units. Minimised by mini-batch Adam (β₁ 0.9, β₂ 0.999, ε 1e-8) for a bounded
+//! number of steps; mini-batch rows (with replacement) and masks come from the model's
+//! `BNN_TRAIN` stream, so the result is a function of the seed and the data only.
+
+use super::dataset::Dataset;
+use super::mlp;
+use super::model::{bounded_log_std, normalise_into, Bnn, STD_FLOOR};
+use crate::{Error, Result};
+use libm::{expf, powf, sqrtf};
+
+/// Most Adam steps one [`Bnn::train`] call may take.
+pub const MAX_TRAIN_STEPS: usize = 1 << 24;
+
+const HALF_LN_2PI: f32 = 0.918_938_5;
+const BETA1: f32 = 0.9;
+const BETA2: f32 = 0.999;
+const ADAM_EPS: f32 = 1e-8;
+
+impl Bnn<'_> {
+    fn check_data(&self, data: &Dataset) -> Result<()> {
+        let l = data.layout();
+        if l.state_dim != self.st.cfg.state_dim || l.action_dim != self.st.cfg.action_dim {
+            return Err(Error::DimensionMismatch);
+        }
+        if data.is_empty() {
+            return Err(Error::Empty);
+        }
+        Ok(())
+    }
+
+    /// Sets the input and target normalisation from `data`: per dimension the mean and the
+    /// standard deviation (centred two-pass, divisor `N`, floored at [`STD_FLOOR`]).
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] if the dataset's dimensions differ from the model's;
+    /// [`Error::Empty`] if it holds no transition. The model is unchanged on error.
+    pub fn fit_normalisation(&mut self, data: &Dataset) -> Result<()> {
+        self.check_data(data)?;
+        let n = data.len();
+        let (d, a) = (self.st.cfg.state_dim, self.st.cfg.action_dim);
+        let p = self.parts();
+        // Columns 0..D+U of a row are the inputs, D+U.. the targets.
+        for c in 0..(2 * d + a) {
+            let mut s = 0.0f32;
+            for i in 0..n {
+                s += data.row(i).map_or(0.0, |r| r[c]);
+            }
+            let mean = s / n as f32;
+            let mut s2 = 0.0f32;
+            for i in 0..n {
+                let e = data.row(i).map_or(0.0, |r| r[c]) - mean;
+                s2 += e * e;
+            }
+            let std = sqrtf(s2 / n as f32).max(STD_FLOOR);
+            if c < d + a {
+                p.in_mean[c] = mean;
+                p.in_std[c] = std;
+            } else {
+                p.out_mean[c - d - a] = mean;
+                p.out_std[c - d - a] = std;
+            }
+        }
+        Ok(())
+    }
+
+    /// The objective `L` of the first `rows` workspace rows (inputs `xb`, targets `yb`,
+    /// masks), with `n_data` the `N` of the penalty; if `with_grad`, also `∂L/∂θ` into the
+    /// gradient buffer. Sizes are the configuration's (validated at construction).
+    pub(crate) fn batch_objective(&mut self, rows: usize, n_data: usize, with_grad: bool) -> Result<f32> {
+        let cfg = self.st.cfg;
+        let shape = cfg.shape();
+        let d = cfg.state_dim;
+        let ht = shape.hidden_total();
+        let p = self.parts();
+        let acts = &mut p.acts[..rows * shape.act_total()];
+        let xb = &p.xb[..rows * shape.n_in];
+        let masks = &p.masks[..rows * ht];
+        mlp::forward(&shape, p.params, xb, rows, Some(masks), acts)?;
+        let out = mlp::output(&shape, acts, rows);
+        let inv_b = 1.0 / rows as f32;
+        let mut nll = 0.0f32;
+        for k in 0..rows {
+            for j in 0..d {
+                let mu = out[k * 2 * d + j];
+                let (ls, dls) = bounded_log_std(out[k * 2 * d + d + j], cfg.log_std_min, cfg.log_std_max);
+                let inv_s = expf(-ls);
+                let z = (p.yb[k * d + j] - mu) * inv_s;
+                nll += 0.5 * z * z + ls + HALF_LN_2PI;
+                p.dout[k * 2 * d + j] = -z * inv_s * inv_b;
+                p.dout[k * 2 * d + d + j] = (1.0 - z * z) * dls * inv_b;
+            }
+        }
+        let coef = cfg.weight_decay / n_data as f32;
+        let mut pen = 0.0f32;
+        for l in 0..shape.layers() {
+            let (a, b) = shape.layer_dims(l);
+            let po = shape.param_offset(l);
+            let keep = if l == 0 { 1.0 } else { 1.0 - cfg.dropout };
+            let w = &p.params[po..po + a * b];
+            let bias = &p.params[po + a * b..po + (a + 1) * b];
+            pen += 0.5 * keep * crate::math::kernel::dot(w, w) + 0.5 * crate::math::kernel::dot(bias, bias);
+        }
+        let loss = nll * inv_b + coef * pen;
+        if with_grad {
+            p.grad.iter_mut().for_each(|g| *g = 0.0);
+            mlp::backward(
+                &shape,
+                p.params,
+                xb,
+                rows,
+                Some(masks),
+                acts,
+                &p.dout[..rows * shape.n_out],
+                p.grad,
+                None,
+                p.scratch,
+            )?;
+            for l in 0..shape.layers() {
+                let (a, b) = shape.layer_dims(l);
+                let po = shape.param_offset(l);
+                let keep = if l == 0 { 1.0 } else { 1.0 - cfg.dropout };
+                for i in po..po + a * b {
+                    p.grad[i] += coef * keep * p.params[i];
+                }
+                for i in po + a * b..po + (a + 1) * b {
+                    p.grad[i] += coef * p.params[i];
+                }
+            }
+        }
+        Ok(loss)
+    }
+
+    /// Trains for `steps` Adam steps on mini-batches of `data` and returns the objective of
+    /// the last mini-batch (before its update).
+    ///
+    /// First refits the normalisation to `data` ([`Bnn::fit_normalisation`]), so weights and
+    /// normalisation always describe the same data. Each step draws `batch` rows with
+    /// replacement and one dropout mask per row from the `BNN_TRAIN` stream. Bounded work:
+    /// `steps · batch` forward/backward rows.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`], [`Error::Empty`] as [`Bnn::fit_normalisation`];
+    /// [`Error::InvalidArgument`] if `steps == 0` or `steps > MAX_TRAIN_STEPS`. The model is
+    /// unchanged on these errors. [`Error::NonFinite`] if an objective or gradient becomes
+    /// non-finite: training stops before that step's update (earlier steps stay applied).
+    pub fn train(&mut self, data: &Dataset, steps: usize) -> Result<f32> {
+        self.check_data(data)?;
+        if steps == 0 || steps > MAX_TRAIN_STEPS {
+            return Err(Error::InvalidArgument);
+        }
+        self.fit_normalisation(data)?;
+        let cfg = self.st.cfg;
+        let shape = cfg.shape();
+        let (d, n_in) = (cfg.state_dim, shape.n_in);
+        let rows = cfg.batch;
+        let n = data.len();
+        let mut last = 0.0f32;
+        for _ in 0..steps {
+            let mut rng = self.st.train_rng.clone();
+            {
+                let p = self.parts();
+                for k in 0..rows {
+                    let i = rng.below(n as u32) as usize;
+                    let Some(r) = data.row(i) else {
+                        return Err(Error::Empty);
+                    };
+                    normalise_into(
+                        &r[..d],
+                        &r[d..n_in],
+                        p.in_mean,
+                        p.in_std,
+                        &mut p.xb[k * n_in..(k + 1) * n_in],
+                    );
+                    for j in 0..d {
+                        p.yb[k * d + j] = (r[n_in + j] - p.out_mean[j]) / p.out_std[j];
+                    }
+                }
+                mlp::draw_masks(&mut rng, cfg.dropout, &mut p.masks[..rows * shape.hidden_total()])?;
+            }
+            let loss = self.batch_objective(rows, n, true)?;
+            self.st.train_rng = rng;
+            let t = self.st.adam_t.saturating_add(1);
+            let p = self.parts();
+            if !loss.is_finite() || !p.grad.iter().all(|g| g.is_finite()) {
+                return Err(Error::NonFinite);
+            }
+            last = loss;
+            let c1 = 1.0 / (1.0 - powf(BETA1, t as f32));
+            let c2 = 1.0 / (1.0 - powf(BETA2, t as f32));
+            let lr = cfg.learning_rate;
+            for (((w, m), v), g) in p
+                .params
+                .iter_mut()
+                .zip(p.adam_m.iter_mut())
+                .zip(p.adam_v.iter_mut())
+                .zip(p.grad.iter())
+            {
+                *m = BETA1 * *m + (1.0 - BETA1) * g;
+                *v = BETA2 * *v + (1.0 - BETA2) * g * g;
+                *w -= lr * (*m * c1) / (sqrtf(*v * c2) + ADAM_EPS);
+            }
+            self.st.adam_t = t;
+        }
+        Ok(last)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::model::{BnnConfig, BnnState};
+    use super::*;
+    use crate::rng::Rng;
+
+    /// ∂L/∂θ of the full objective (NLL head + penalty) against central differences.
+    #[test]
+    fn objective_gradient_matches_finite_differences() {
+        let mut cfg = BnnConfig::with_hidden(2, 1, 6, 2);
+        cfg.batch = 5;
+        cfg.max_samples = 5;
+        cfg.weight_decay = 3.0;
+        cfg.log_std_min = -2.0;
+        cfg.log_std_max = 1.0;
+        let mut st = BnnState::new(cfg, 4).unwrap();
+        let mut arena = vec![0.0; cfg.floats_needed()];
+        let mut b = Bnn::init(&mut st, &mut arena).unwrap();
+        let mut r = Rng::from_seed(8);
+        {
+            let p = b.parts();
+            r.fill_normal(&mut p.xb[..15]);
+            r.fill_normal(&mut p.yb[..10]);
+            mlp::draw_masks(&mut r, 0.1, &mut p.masks[..5 * 12]).unwrap();
+        }
+        let n_data = 7;
+        b.batch_objective(5, n_data, true).unwrap();
+        let grad = b.parts().grad.to_vec();
+        let np = cfg.shape().param_count();
+        let h = 2e-3f32;
+        for i in 0..np {
+            let w0 = b.parts().params[i];
+            b.parts().params[i] = w0 + h;
+            let up = b.batch_objective(5, n_data, false).unwrap() as f64;
+            b.parts().params[i] = w0 - h;
+            let dn = b.batch_objective(5, n_data, false).unwrap() as f64;
+            b.parts().params[i] = w0;
+            let fd = (up - dn) / (2.0 * h as f64);
+            assert!(
+                (fd - grad[i] as f64).abs() <= 3e-3 * (1.0 + fd.abs()),
+                "param {i}: fd {fd} vs {}",
+                grad[i]
+            );
+        }
+    }
+}
