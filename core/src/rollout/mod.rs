@@ -1,1 +1,792 @@
-//! placeholder
+//! Particle rollouts through the BNN dynamics model: thesis Algorithm 2 ("Predict agent's
+//! trajectory roll-outs", section 4.3.2, after HMD18) with fixed random numbers (PEGASUS).
+//!
+//! All random numbers are drawn once by [`Rollout::redraw`] and kept for every later
+//! [`Rollout::run`] (so a policy optimiser sees a deterministic function of θ):
+//! - per particle `k` a dropout mask of the dynamics net (`z_w^{(k)}`) and of the policy net
+//!   (`z_θ^{(k)}`);
+//! - per step and particle the output noise of the heteroscedastic head (`ε_t^{(k)}`) and the
+//!   resampling normals (`z_t^{(k)}`, plus `z_0` for the initial particles).
+//!
+//! One step `t → t+1`, for every particle: `u = π(x; z_θ)`,
+//! `y = x + mean_out + std_out ⊙ (μ̃(x̃, ũ; z_w) + σ̃ ⊙ ε)`; then the particles' mean and
+//! covariance are fitted (centred two-pass, divisor `K − 1`) and the particles are resampled
+//! as `x = μ + L z` with `L` the Cholesky factor of `Σ` (the thesis prints `Σ z`, which has
+//! covariance `Σ³`; [`linalg::cholesky_jittered`] adds a jitter floor, then fails clearly).
+//!
+//! **Whitened resampling normals (moment matching exact at finite K).** A raw sample of `K`
+//! normals has sample mean ≠ 0 and sample covariance ≠ I, so `μ + L z` would only match the
+//! fitted moments in expectation. [`Rollout::redraw`] therefore whitens every step's `K × D`
+//! block once: `z ← L_z⁻¹ (z − z̄)` with `L_z` the Cholesky factor of the block's sample
+//! covariance. Each block then has sample mean exactly 0 and sample covariance exactly I, and
+//! the resampled particles have sample mean `μ` and sample covariance `Σ` (to rounding), at
+//! every step. This needs `K ≥ D + 1`. (The prob_mbrl anchor standardises each column only,
+//! which matches the diagonal but not the correlations.)
+
+pub mod policy;
+
+pub use policy::Policy;
+
+use crate::bnn::mlp::{self, MlpShape};
+use crate::bnn::model::{bounded_log_std, normalise_into, Bnn, BnnConfig};
+use crate::error::ensure_finite;
+use crate::math::linalg;
+use crate::rng::{Rng, StreamId};
+use crate::{Error, Result};
+use libm::expf;
+
+/// Most particles `K` of a rollout.
+pub const MAX_PARTICLES: usize = 1 << 16;
+/// Longest horizon `H` of a rollout (steps).
+pub const MAX_HORIZON: usize = 1 << 16;
+
+/// Sizes and numerical settings of a [`Rollout`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RolloutConfig {
+    /// Number of particles `K` (`D + 1 ..= MAX_PARTICLES`; the anchors use 100).
+    pub particles: usize,
+    /// Horizon `H` in steps (`1..=MAX_HORIZON`).
+    pub horizon: usize,
+    /// Shape of the dynamics network: `(D + U) → … → 2D` (a [`BnnConfig::shape`]).
+    pub dynamics: MlpShape,
+    /// Shape of the policy network: `D → … → U`.
+    pub policy: MlpShape,
+    /// Dropout rate of the fixed dynamics masks (normally the model's `dropout`).
+    pub dynamics_dropout: f32,
+    /// Dropout rate of the fixed policy masks (0 for a deterministic policy; anchors 0.1).
+    pub policy_dropout: f32,
+    /// First jitter added to the diagonal of a covariance that does not factor
+    /// (units of the state squared), multiplied by 10 on each retry.
+    pub jitter: f32,
+    /// Retries with growing jitter before [`Error::NotPositiveDefinite`].
+    pub jitter_tries: u32,
+}
+
+impl RolloutConfig {
+    /// A rollout of `particles × horizon` through `model` with `policy`, policy dropout 0.1,
+    /// jitter 1e-6 with 6 retries.
+    pub const fn new(model: &BnnConfig, policy: MlpShape, particles: usize, horizon: usize) -> Self {
+        RolloutConfig {
+            particles,
+            horizon,
+            dynamics: model.shape(),
+            policy,
+            dynamics_dropout: model.dropout,
+            policy_dropout: 0.1,
+            jitter: 1e-6,
+            jitter_tries: 6,
+        }
+    }
+
+    /// State dimension `D` (the policy's inputs).
+    pub const fn state_dim(&self) -> usize {
+        self.policy.n_in
+    }
+
+    /// Action dimension `U` (the policy's outputs).
+    pub const fn action_dim(&self) -> usize {
+        self.policy.n_out
+    }
+
+    /// Floats of the rollout arena (saturating): fixed masks `K·(h_w + h_θ)`, output noise
+    /// `H·K·D`, resampling normals `(H+1)·K·D`, outputs (means `(H+1)·D`, covariances
+    /// `(H+1)·D²`, particles `(H+1)·K·D`) and per-step scratch.
+    pub const fn floats_needed(&self) -> usize {
+        let (k, h, d, u) = (self.particles, self.horizon, self.state_dim(), self.action_dim());
+        let kd = k.saturating_mul(d);
+        let h1 = h.saturating_add(1);
+        let parts = [
+            k.saturating_mul(self.dynamics.hidden_total() + self.policy.hidden_total()),
+            h.saturating_mul(kd),
+            h1.saturating_mul(kd),
+            h1.saturating_mul(d),
+            h1.saturating_mul(d * d),
+            h1.saturating_mul(kd),
+            k.saturating_mul(d + u + self.dynamics.act_total() + self.policy.act_total() + u + d),
+            2 * d * d,
+        ];
+        let mut s = 0usize;
+        let mut i = 0;
+        while i < parts.len() {
+            s = s.saturating_add(parts[i]);
+            i += 1;
+        }
+        s
+    }
+
+    /// # Errors
+    /// [`Error::InvalidArgument`] for `K ≤ D`, `H == 0`, dropout rates outside `[0, 1)`, a
+    /// jitter that is not finite and positive; [`Error::CapacityExceeded`] for `K` or `H`
+    /// beyond [`MAX_PARTICLES`]/[`MAX_HORIZON`] or a state dimension above
+    /// [`crate::bnn::model::MAX_STATE`]; [`Error::DimensionMismatch`] unless the dynamics
+    /// shape is `(D + U) → … → 2D`; the shapes' own errors.
+    pub fn validate(&self) -> Result<()> {
+        self.dynamics.validate()?;
+        self.policy.validate()?;
+        let (d, u) = (self.state_dim(), self.action_dim());
+        if self.particles > MAX_PARTICLES || self.horizon > MAX_HORIZON || d > crate::bnn::model::MAX_STATE {
+            return Err(Error::CapacityExceeded);
+        }
+        if self.dynamics.n_in != d + u || self.dynamics.n_out != 2 * d {
+            return Err(Error::DimensionMismatch);
+        }
+        if self.particles <= d
+            || self.horizon == 0
+            || !(0.0..1.0).contains(&self.dynamics_dropout)
+            || !(0.0..1.0).contains(&self.policy_dropout)
+            || !(self.jitter.is_finite() && self.jitter > 0.0)
+        {
+            return Err(Error::InvalidArgument);
+        }
+        Ok(())
+    }
+}
+
+/// The scalar state of a [`Rollout`]: configuration and flags.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RolloutState {
+    cfg: RolloutConfig,
+    drawn: bool,
+    valid: bool,
+    jitter_used: f32,
+}
+
+impl RolloutState {
+    /// State for `cfg` (no random numbers drawn yet).
+    ///
+    /// # Errors
+    /// [`RolloutConfig::validate`]'s errors.
+    pub fn new(cfg: RolloutConfig) -> Result<RolloutState> {
+        cfg.validate()?;
+        Ok(RolloutState {
+            cfg,
+            drawn: false,
+            valid: false,
+            jitter_used: 0.0,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &RolloutConfig {
+        &self.cfg
+    }
+}
+
+struct Parts<'b> {
+    dyn_masks: &'b mut [f32],
+    pol_masks: &'b mut [f32],
+    z_out: &'b mut [f32],
+    z_x: &'b mut [f32],
+    means: &'b mut [f32],
+    covs: &'b mut [f32],
+    particles: &'b mut [f32],
+    inp: &'b mut [f32],
+    dyn_acts: &'b mut [f32],
+    pol_acts: &'b mut [f32],
+    u: &'b mut [f32],
+    y: &'b mut [f32],
+    chol: &'b mut [f32],
+    cov: &'b mut [f32],
+}
+
+/// A particle rollout (Algorithm 2) over a caller arena: fixed random numbers, and the
+/// outputs of the last successful [`Rollout::run`].
+#[derive(Debug)]
+pub struct Rollout<'a> {
+    st: &'a mut RolloutState,
+    arena: &'a mut [f32],
+}
+
+impl<'a> Rollout<'a> {
+    /// A rollout over `arena` with its fixed random numbers drawn from `seed` (stream
+    /// `ROLLOUT`, see [`Rollout::redraw`]).
+    ///
+    /// # Errors
+    /// [`Error::BufferTooSmall`] if `arena.len() < floats_needed()`.
+    pub fn init(state: &'a mut RolloutState, arena: &'a mut [f32], seed: u64) -> Result<Rollout<'a>> {
+        let mut r = Rollout::attach(state, arena)?;
+        r.redraw(seed)?;
+        Ok(r)
+    }
+
+    /// Re-attaches an arena initialised before (nothing is changed).
+    ///
+    /// # Errors
+    /// [`Error::BufferTooSmall`] if `arena.len() < floats_needed()`.
+    pub fn attach(state: &'a mut RolloutState, arena: &'a mut [f32]) -> Result<Rollout<'a>> {
+        state.cfg.validate()?;
+        if arena.len() < state.cfg.floats_needed() {
+            return Err(Error::BufferTooSmall);
+        }
+        Ok(Rollout { st: state, arena })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &RolloutConfig {
+        &self.st.cfg
+    }
+
+    fn parts(&mut self) -> Parts<'_> {
+        let c = self.st.cfg;
+        let (k, h, d, u) = (c.particles, c.horizon, c.state_dim(), c.action_dim());
+        let (dyn_masks, r) = self.arena.split_at_mut(k * c.dynamics.hidden_total());
+        let (pol_masks, r) = r.split_at_mut(k * c.policy.hidden_total());
+        let (z_out, r) = r.split_at_mut(h * k * d);
+        let (z_x, r) = r.split_at_mut((h + 1) * k * d);
+        let (means, r) = r.split_at_mut((h + 1) * d);
+        let (covs, r) = r.split_at_mut((h + 1) * d * d);
+        let (particles, r) = r.split_at_mut((h + 1) * k * d);
+        let (inp, r) = r.split_at_mut(k * (d + u));
+        let (dyn_acts, r) = r.split_at_mut(k * c.dynamics.act_total());
+        let (pol_acts, r) = r.split_at_mut(k * c.policy.act_total());
+        let (uu, r) = r.split_at_mut(k * u);
+        let (y, r) = r.split_at_mut(k * d);
+        let (chol, r) = r.split_at_mut(d * d);
+        let (cov, _) = r.split_at_mut(d * d);
+        Parts {
+            dyn_masks,
+            pol_masks,
+            z_out,
+            z_x,
+            means,
+            covs,
+            particles,
+            inp,
+            dyn_acts,
+            pol_acts,
+            u: uu,
+            y,
+            chol,
+            cov,
+        }
+    }
+
+    /// Draws all fixed random numbers (PEGASUS) from `Rng::stream(seed, ROLLOUT)`, in this
+    /// order: dynamics masks, policy masks, output noise, resampling normals; then whitens
+    /// each step's resampling block (module docs). Invalidates earlier outputs.
+    ///
+    /// # Errors
+    /// [`Error::NotPositiveDefinite`] if a block of normals cannot be whitened (probability
+    /// zero for `K > D`); the rollout is then marked as not drawn.
+    pub fn redraw(&mut self, seed: u64) -> Result<()> {
+        let c = self.st.cfg;
+        let (k, d) = (c.particles, c.state_dim());
+        self.st.valid = false;
+        self.st.drawn = false;
+        let mut rng = Rng::stream(seed, StreamId::ROLLOUT);
+        let p = self.parts();
+        mlp::draw_masks(&mut rng, c.dynamics_dropout, p.dyn_masks)?;
+        mlp::draw_masks(&mut rng, c.policy_dropout, p.pol_masks)?;
+        rng.fill_normal(p.z_out);
+        rng.fill_normal(p.z_x);
+        for block in p.z_x.chunks_exact_mut(k * d) {
+            fit_moments(block, k, d, p.y, p.cov);
+            linalg::cholesky(p.cov, d, p.chol)?;
+            for zk in block.chunks_exact_mut(d) {
+                for (v, m) in zk.iter_mut().zip(p.y.iter()) {
+                    *v -= m;
+                }
+                linalg::solve_lower(p.chol, d, zk)?;
+            }
+        }
+        self.st.drawn = true;
+        Ok(())
+    }
+
+    /// Runs Algorithm 2 from `x_0 ~ N(x0_mean, x0_cov)` (particles `x0_mean + L₀ z₀`, with the
+    /// whitened `z₀`, so they have exactly these moments) for `H` steps of `model` under
+    /// `policy`, with the fixed random numbers. Afterwards [`Rollout::means`],
+    /// [`Rollout::covariances`] and [`Rollout::particles`] hold steps `0..=H`.
+    ///
+    /// Only the arena of the rollout is written; the model is read only. Work: `H·K` policy
+    /// and dynamics forwards plus `H` `D×D` Cholesky factorisations.
+    ///
+    /// # Errors
+    /// Checked before anything is written (the rollout is then unchanged):
+    /// [`Error::Empty`] if no random numbers are drawn; [`Error::DimensionMismatch`] if the
+    /// model's or the policy's shape differs from the configuration, or for wrong lengths of
+    /// `x0_mean` (`D`) / `x0_cov` (`D²`, row-major); [`Error::NonFinite`] for NaN/∞ in them;
+    /// [`Error::NotPositiveDefinite`] if `x0_cov` does not factor even with the jitter floor.
+    /// During the run: [`Error::NotPositiveDefinite`] if a fitted covariance does not factor
+    /// with the largest jitter, [`Error::NonFinite`] if a particle becomes non-finite; the
+    /// outputs are then invalid (getters return [`Error::Empty`]) while the fixed random
+    /// numbers are kept.
+    pub fn run(&mut self, model: &Bnn, policy: &Policy, x0_mean: &[f32], x0_cov: &[f32]) -> Result<()> {
+        let c = self.st.cfg;
+        let (k, h, d, ud) = (c.particles, c.horizon, c.state_dim(), c.action_dim());
+        if !self.st.drawn {
+            return Err(Error::Empty);
+        }
+        let mcfg = model.config();
+        if mcfg.shape() != c.dynamics || *policy.shape() != c.policy {
+            return Err(Error::DimensionMismatch);
+        }
+        if x0_mean.len() != d || x0_cov.len() != d * d {
+            return Err(Error::DimensionMismatch);
+        }
+        ensure_finite(x0_mean)?;
+        ensure_finite(x0_cov)?;
+        let (lo, hi) = (mcfg.log_std_min, mcfg.log_std_max);
+        let params = model.params();
+        let (in_mean, in_std, out_mean, out_std) = model.normalisation();
+        let mut jitter_used;
+        {
+            let p = self.parts();
+            // Factor the initial covariance first: a failure leaves everything unchanged.
+            jitter_used = linalg::cholesky_jittered(x0_cov, d, c.jitter, c.jitter_tries, p.chol)?;
+        }
+        self.st.valid = false;
+        let p = self.parts();
+        p.means[..d].copy_from_slice(x0_mean);
+        p.covs[..d * d].copy_from_slice(x0_cov);
+        for i in 0..d {
+            p.covs[i * d + i] += jitter_used;
+        }
+        resample(p.chol, x0_mean, &p.z_x[..k * d], d, &mut p.particles[..k * d])?;
+        for t in 0..h {
+            let (done, rest) = p.particles.split_at_mut((t + 1) * k * d);
+            let x = &done[t * k * d..];
+            let x_next = &mut rest[..k * d];
+            policy.act(x, k, Some(p.pol_masks), p.pol_acts, p.u)?;
+            for j in 0..k {
+                normalise_into(
+                    &x[j * d..(j + 1) * d],
+                    &p.u[j * ud..(j + 1) * ud],
+                    in_mean,
+                    in_std,
+                    &mut p.inp[j * (d + ud)..(j + 1) * (d + ud)],
+                );
+            }
+            mlp::forward(&c.dynamics, params, p.inp, k, Some(p.dyn_masks), p.dyn_acts)?;
+            let raw = mlp::output(&c.dynamics, p.dyn_acts, k);
+            let eps = &p.z_out[t * k * d..(t + 1) * k * d];
+            for j in 0..k {
+                for i in 0..d {
+                    let m = raw[j * 2 * d + i];
+                    let (ls, _) = bounded_log_std(raw[j * 2 * d + d + i], lo, hi);
+                    let delta = out_mean[i] + out_std[i] * (m + expf(ls) * eps[j * d + i]);
+                    p.y[j * d + i] = x[j * d + i] + delta;
+                }
+            }
+            ensure_finite(p.y)?;
+            let (mu, cov) = (
+                &mut p.means[(t + 1) * d..(t + 2) * d],
+                &mut p.covs[(t + 1) * d * d..(t + 2) * d * d],
+            );
+            fit_moments(p.y, k, d, mu, cov);
+            let j = linalg::cholesky_jittered(cov, d, c.jitter, c.jitter_tries, p.chol)?;
+            for i in 0..d {
+                cov[i * d + i] += j;
+            }
+            if j > jitter_used {
+                jitter_used = j;
+            }
+            resample(p.chol, mu, &p.z_x[(t + 1) * k * d..(t + 2) * k * d], d, x_next)?;
+        }
+        self.st.jitter_used = jitter_used;
+        self.st.valid = true;
+        Ok(())
+    }
+
+    fn output(&self, off: usize, len: usize) -> Result<&[f32]> {
+        if !self.st.valid {
+            return Err(Error::Empty);
+        }
+        self.arena.get(off..off + len).ok_or(Error::Empty)
+    }
+
+    fn out_offsets(&self) -> (usize, usize, usize) {
+        let c = self.st.cfg;
+        let (k, h, d) = (c.particles, c.horizon, c.state_dim());
+        let means = k * (c.dynamics.hidden_total() + c.policy.hidden_total()) + h * k * d + (h + 1) * k * d;
+        let covs = means + (h + 1) * d;
+        let parts = covs + (h + 1) * d * d;
+        (means, covs, parts)
+    }
+
+    /// Means `μ_t` of steps `t = 0..=H`, `(H+1) × D` (state units).
+    ///
+    /// # Errors
+    /// [`Error::Empty`] unless the last [`Rollout::run`] succeeded.
+    pub fn means(&self) -> Result<&[f32]> {
+        let d = self.st.cfg.state_dim();
+        self.output(self.out_offsets().0, (self.st.cfg.horizon + 1) * d)
+    }
+
+    /// Covariances `Σ_t` of steps `0..=H`, `(H+1) × D × D` row-major (state units²),
+    /// including any jitter that was added (they are the exact sample covariances of the
+    /// resampled particles).
+    ///
+    /// # Errors
+    /// As [`Rollout::means`].
+    pub fn covariances(&self) -> Result<&[f32]> {
+        let d = self.st.cfg.state_dim();
+        self.output(self.out_offsets().1, (self.st.cfg.horizon + 1) * d * d)
+    }
+
+    /// The resampled particles `x_t^{(k)}` of steps `0..=H`, `(H+1) × K × D`.
+    ///
+    /// # Errors
+    /// As [`Rollout::means`].
+    pub fn particles(&self) -> Result<&[f32]> {
+        let c = self.st.cfg;
+        self.output(self.out_offsets().2, (c.horizon + 1) * c.particles * c.state_dim())
+    }
+
+    /// Largest jitter added to a covariance diagonal in the last successful run (0 if none).
+    pub fn jitter_used(&self) -> f32 {
+        self.st.jitter_used
+    }
+}
+
+/// Mean (`mean`, `d`) and centred two-pass sample covariance (`cov`, `d × d`, divisor
+/// `k − 1`) of the `k × d` rows of `x`; sums in row order.
+pub fn fit_moments(x: &[f32], k: usize, d: usize, mean: &mut [f32], cov: &mut [f32]) {
+    let inv_k = 1.0 / k as f32;
+    for i in 0..d {
+        let mut s = 0.0f32;
+        for r in 0..k {
+            s += x[r * d + i];
+        }
+        mean[i] = s * inv_k;
+    }
+    let inv = 1.0 / (k as f32 - 1.0);
+    for i in 0..d {
+        for j in 0..=i {
+            let mut s = 0.0f32;
+            for r in 0..k {
+                s += (x[r * d + i] - mean[i]) * (x[r * d + j] - mean[j]);
+            }
+            cov[i * d + j] = s * inv;
+            cov[j * d + i] = s * inv;
+        }
+    }
+}
+
+/// `out_k = μ + L z_k` for the `k` rows of `z`.
+fn resample(l: &[f32], mu: &[f32], z: &[f32], d: usize, out: &mut [f32]) -> Result<()> {
+    for (zk, ok) in z.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
+        linalg::lower_mul(l, d, zk, ok)?;
+        for (o, m) in ok.iter_mut().zip(mu) {
+            *o += m;
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bnn::model::BnnState;
+
+    fn policy_params(shape: &MlpShape, seed: u64) -> Vec<f32> {
+        let mut p = vec![0.0; shape.param_count()];
+        mlp::init_params(shape, &mut Rng::from_seed(seed), &mut p).unwrap();
+        p
+    }
+
+    /// Sample mean and covariance in f64 (independent of `fit_moments`).
+    fn moments64(x: &[f32], k: usize, d: usize) -> (Vec<f64>, Vec<f64>) {
+        let mut m = vec![0.0f64; d];
+        for r in 0..k {
+            for i in 0..d {
+                m[i] += x[r * d + i] as f64 / k as f64;
+            }
+        }
+        let mut c = vec![0.0f64; d * d];
+        for r in 0..k {
+            for i in 0..d {
+                for j in 0..d {
+                    c[i * d + j] += (x[r * d + i] as f64 - m[i]) * (x[r * d + j] as f64 - m[j])
+                        / (k as f64 - 1.0);
+                }
+            }
+        }
+        (m, c)
+    }
+
+    struct Setup {
+        mcfg: BnnConfig,
+        pshape: MlpShape,
+        pparams: Vec<f32>,
+    }
+
+    fn nonlinear_setup() -> Setup {
+        let mut mcfg = BnnConfig::with_hidden(5, 2, 24, 2);
+        mcfg.batch = 8;
+        mcfg.max_samples = 8;
+        let pshape = MlpShape::new(5, &[16, 16], 2);
+        Setup {
+            mcfg,
+            pparams: policy_params(&pshape, 3),
+            pshape,
+        }
+    }
+
+    const X0: [f32; 5] = [0.0, 1.0, 0.2, -0.1, 3.0];
+
+    fn x0_cov() -> Vec<f32> {
+        let mut c = vec![0.0; 25];
+        for i in 0..5 {
+            c[i * 5 + i] = 0.04 * (i + 1) as f32;
+        }
+        c[1] = 0.01;
+        c[5] = 0.01;
+        c
+    }
+
+    #[test]
+    fn resampled_particles_have_exactly_the_fitted_moments() {
+        let s = nonlinear_setup();
+        let mut mst = BnnState::new(s.mcfg, 1).unwrap();
+        let mut marena = vec![0.0; s.mcfg.floats_needed()];
+        let model = Bnn::init(&mut mst, &mut marena).unwrap();
+        let (lo, hi) = ([-1.0, -0.5], [1.0, 0.5]);
+        let policy = Policy::new(s.pshape, &s.pparams, &lo, &hi).unwrap();
+        let cfg = RolloutConfig::new(&s.mcfg, s.pshape, 12, 8);
+        let mut st = RolloutState::new(cfg).unwrap();
+        let mut arena = vec![0.0; cfg.floats_needed()];
+        let mut ro = Rollout::init(&mut st, &mut arena, 5).unwrap();
+        assert_eq!(ro.means(), Err(Error::Empty));
+        ro.run(&model, &policy, &X0, &x0_cov()).unwrap();
+        let (k, d) = (12, 5);
+        let (means, covs, parts) = (ro.means().unwrap(), ro.covariances().unwrap(), ro.particles().unwrap());
+        let mut moved = 0.0f64;
+        for t in 0..=8 {
+            let (m, c) = moments64(&parts[t * k * d..(t + 1) * k * d], k, d);
+            for i in 0..d {
+                let want = means[t * d + i] as f64;
+                assert!((m[i] - want).abs() <= 1e-5 * (1.0 + want.abs()), "t={t} mean {i}: {} vs {want}", m[i]);
+                moved += (want - X0[i] as f64).abs();
+            }
+            for i in 0..d * d {
+                let want = covs[t * d * d + i] as f64;
+                assert!((c[i] - want).abs() <= 1e-4 * (1e-3 + want.abs()) + 1e-7, "t={t} cov {i}: {} vs {want}", c[i]);
+            }
+        }
+        // The particles really moved (the test is not vacuous).
+        assert!(moved > 0.1);
+        // Step 0 reproduces the given initial distribution.
+        assert_eq!(&means[..5], &X0);
+    }
+
+    /// A linear model `δx = A x + B u + c` (no hidden layer, negligible output noise) and a
+    /// constant policy: the particle moments must follow `μ' = Mμ + Bu + c`, `Σ' = MΣMᵀ`,
+    /// `M = I + A`, computed here in f64.
+    #[test]
+    fn linear_dynamics_match_closed_form_gaussian_propagation() {
+        let (d, u) = (3usize, 1usize);
+        let mut mcfg = BnnConfig::with_hidden(d, u, 8, 0);
+        mcfg.log_std_min = -30.0;
+        mcfg.batch = 4;
+        mcfg.max_samples = 4;
+        let mut mst = BnnState::new(mcfg, 1).unwrap();
+        let mut marena = vec![0.0; mcfg.floats_needed()];
+        let mut model = Bnn::init(&mut mst, &mut marena).unwrap();
+        let a = [[-0.05f32, 0.1, 0.0], [0.0, -0.02, 0.08], [0.03, 0.0, -0.1]];
+        let b = [0.1f32, 0.0, 0.05];
+        let c = [0.01f32, -0.02, 0.0];
+        let shape = mcfg.shape();
+        let mut p = vec![0.0f32; shape.param_count()];
+        // Weights are input-major: p[i * n_out + j] maps input i to output j.
+        let n_out = 2 * d;
+        for j in 0..d {
+            for i in 0..d {
+                p[i * n_out + j] = a[j][i];
+            }
+            p[d * n_out + j] = b[j];
+            p[(d + u) * n_out + j] = c[j];
+            p[(d + u) * n_out + d + j] = -100.0; // log-std → lower bound
+        }
+        model
+            .load(&p, &[0.0; 4], &[1.0; 4], &[0.0; 3], &[1.0; 3])
+            .unwrap();
+        let pshape = MlpShape::new(d, &[4], 1);
+        let pp = vec![0.0f32; pshape.param_count()]; // tanh(0) = 0 → u = mid = 0.5
+        let policy = Policy::new(pshape, &pp, &[0.0], &[1.0]).unwrap();
+        let mut cfg = RolloutConfig::new(&mcfg, pshape, 16, 20);
+        cfg.policy_dropout = 0.0;
+        let mut st = RolloutState::new(cfg).unwrap();
+        let mut arena = vec![0.0; cfg.floats_needed()];
+        let mut ro = Rollout::init(&mut st, &mut arena, 9).unwrap();
+        let m0 = [1.0f32, -0.5, 2.0];
+        let s0 = [0.5f32, 0.1, 0.0, 0.1, 0.3, -0.05, 0.0, -0.05, 0.2];
+        ro.run(&model, &policy, &m0, &s0).unwrap();
+        let mut mu: Vec<f64> = m0.iter().map(|v| *v as f64).collect();
+        let mut sig: Vec<f64> = s0.iter().map(|v| *v as f64).collect();
+        let mm: Vec<f64> = (0..9)
+            .map(|k| (a[k / 3][k % 3] as f64) + if k / 3 == k % 3 { 1.0 } else { 0.0 })
+            .collect();
+        let (means, covs) = (ro.means().unwrap(), ro.covariances().unwrap());
+        for t in 1..=20 {
+            let mut nmu = vec![0.0f64; 3];
+            for i in 0..3 {
+                nmu[i] = (0..3).map(|j| mm[i * 3 + j] * mu[j]).sum::<f64>() + 0.5 * b[i] as f64 + c[i] as f64;
+            }
+            let mut nsig = vec![0.0f64; 9];
+            for i in 0..3 {
+                for j in 0..3 {
+                    for p in 0..3 {
+                        for q in 0..3 {
+                            nsig[i * 3 + j] += mm[i * 3 + p] * sig[p * 3 + q] * mm[j * 3 + q];
+                        }
+                    }
+                }
+            }
+            mu = nmu;
+            sig = nsig;
+            for i in 0..3 {
+                let got = means[t * 3 + i] as f64;
+                assert!((got - mu[i]).abs() < 1e-4 * (1.0 + mu[i].abs()), "t={t} μ{i} {got} vs {}", mu[i]);
+            }
+            for i in 0..9 {
+                let got = covs[t * 9 + i] as f64;
+                assert!((got - sig[i]).abs() < 2e-4 * (0.1 + sig[i].abs()), "t={t} Σ{i} {got} vs {}", sig[i]);
+            }
+        }
+    }
+
+    /// With output noise σ (normalised units = state units here) the closed form is
+    /// `Σ' = MΣMᵀ + σ²I`; the output noise is not whitened, so this holds up to sampling
+    /// error (checked with many particles).
+    #[test]
+    fn linear_dynamics_with_noise_match_in_distribution() {
+        let (d, u) = (2usize, 1usize);
+        let mut mcfg = BnnConfig::with_hidden(d, u, 8, 0);
+        mcfg.batch = 4;
+        mcfg.max_samples = 4;
+        let mut mst = BnnState::new(mcfg, 1).unwrap();
+        let mut marena = vec![0.0; mcfg.floats_needed()];
+        let mut model = Bnn::init(&mut mst, &mut marena).unwrap();
+        let shape = mcfg.shape();
+        let mut p = vec![0.0f32; shape.param_count()];
+        let n_out = 2 * d;
+        let a = [[0.0f32, 0.1], [-0.1, 0.0]];
+        for j in 0..d {
+            for i in 0..d {
+                p[i * n_out + j] = a[j][i];
+            }
+        }
+        // Raw log-std s with bounded(s) = ln 0.1.
+        let target = libm::logf(0.1);
+        let (mut s_lo, mut s_hi) = (-20.0f32, 1.0f32);
+        for _ in 0..60 {
+            let mid = 0.5 * (s_lo + s_hi);
+            if bounded_log_std(mid, mcfg.log_std_min, mcfg.log_std_max).0 < target {
+                s_lo = mid;
+            } else {
+                s_hi = mid;
+            }
+        }
+        let sigma = libm::expf(bounded_log_std(s_lo, mcfg.log_std_min, mcfg.log_std_max).0) as f64;
+        for j in 0..d {
+            p[(d + u) * n_out + d + j] = s_lo;
+        }
+        model.load(&p, &[0.0; 3], &[1.0; 3], &[0.0; 2], &[1.0; 2]).unwrap();
+        let pshape = MlpShape::new(d, &[], 1);
+        let pp = vec![0.0f32; pshape.param_count()];
+        let policy = Policy::new(pshape, &pp, &[-1.0], &[1.0]).unwrap();
+        let h = 5;
+        let cfg = RolloutConfig::new(&mcfg, pshape, 4000, h);
+        let mut st = RolloutState::new(cfg).unwrap();
+        let mut arena = vec![0.0; cfg.floats_needed()];
+        let mut ro = Rollout::init(&mut st, &mut arena, 2).unwrap();
+        ro.run(&model, &policy, &[0.0, 0.0], &[0.01, 0.0, 0.0, 0.01]).unwrap();
+        let covs = ro.covariances().unwrap();
+        let mm = [1.0f64, 0.1, -0.1, 1.0];
+        let mut sig = [0.01f64, 0.0, 0.0, 0.01];
+        for t in 1..=h {
+            let mut n = [0.0f64; 4];
+            for i in 0..2 {
+                for j in 0..2 {
+                    for p in 0..2 {
+                        for q in 0..2 {
+                            n[i * 2 + j] += mm[i * 2 + p] * sig[p * 2 + q] * mm[j * 2 + q];
+                        }
+                    }
+                }
+                n[i * 2 + i] += sigma * sigma;
+            }
+            sig = n;
+            for i in [0usize, 3] {
+                let got = covs[t * 4 + i] as f64;
+                assert!((got - sig[i]).abs() < 0.08 * sig[i], "t={t} Σ{i} {got} vs {}", sig[i]);
+            }
+            // Without the noise term the variance would be far smaller: the check can fail.
+            assert!(sig[0] > 1.5 * 0.01);
+        }
+    }
+
+    #[test]
+    fn same_seed_same_bits_and_bad_input_leaves_the_rollout_unchanged() {
+        let s = nonlinear_setup();
+        let mut mst = BnnState::new(s.mcfg, 1).unwrap();
+        let mut marena = vec![0.0; s.mcfg.floats_needed()];
+        let model = Bnn::init(&mut mst, &mut marena).unwrap();
+        let (lo, hi) = ([-1.0, -0.5], [1.0, 0.5]);
+        let policy = Policy::new(s.pshape, &s.pparams, &lo, &hi).unwrap();
+        let cfg = RolloutConfig::new(&s.mcfg, s.pshape, 10, 6);
+        let run = |seed: u64| {
+            let mut st = RolloutState::new(cfg).unwrap();
+            let mut arena = vec![0.0; cfg.floats_needed()];
+            let mut ro = Rollout::init(&mut st, &mut arena, seed).unwrap();
+            ro.run(&model, &policy, &X0, &x0_cov()).unwrap();
+            ro.particles().unwrap().iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        };
+        assert_eq!(run(4), run(4));
+        assert_ne!(run(4), run(5));
+
+        let mut st = RolloutState::new(cfg).unwrap();
+        let mut arena = vec![0.0; cfg.floats_needed()];
+        let mut ro = Rollout::init(&mut st, &mut arena, 4).unwrap();
+        ro.run(&model, &policy, &X0, &x0_cov()).unwrap();
+        let before: Vec<u32> = ro.arena.iter().map(|v| v.to_bits()).collect();
+        let st_before = *ro.st;
+        let mut broken = x0_cov();
+        broken[0] = -1.0;
+        assert_eq!(ro.run(&model, &policy, &X0, &broken), Err(Error::NotPositiveDefinite));
+        let mut nan = X0;
+        nan[2] = f32::NAN;
+        assert_eq!(ro.run(&model, &policy, &nan, &x0_cov()), Err(Error::NonFinite));
+        assert_eq!(ro.run(&model, &policy, &X0[..4], &x0_cov()), Err(Error::DimensionMismatch));
+        let other = MlpShape::new(5, &[8], 2);
+        let op = vec![0.0; other.param_count()];
+        let wrong = Policy::new(other, &op, &lo, &hi).unwrap();
+        assert_eq!(ro.run(&model, &wrong, &X0, &x0_cov()), Err(Error::DimensionMismatch));
+        let after: Vec<u32> = ro.arena.iter().map(|v| v.to_bits()).collect();
+        assert_eq!(before, after);
+        assert_eq!(st_before, *ro.st);
+        assert!(ro.means().is_ok());
+
+        // Capacities and shapes.
+        let mut c = cfg;
+        c.particles = MAX_PARTICLES + 1;
+        assert_eq!(RolloutState::new(c).err(), Some(Error::CapacityExceeded));
+        c.particles = 5; // K ≤ D: cannot whiten
+        assert_eq!(RolloutState::new(c).err(), Some(Error::InvalidArgument));
+        let mut st = RolloutState::new(cfg).unwrap();
+        let mut short = vec![0.0; cfg.floats_needed() - 1];
+        assert_eq!(Rollout::init(&mut st, &mut short, 1).err(), Some(Error::BufferTooSmall));
+        assert_eq!(Policy::new(s.pshape, &s.pparams, &hi, &lo).err(), Some(Error::InvalidArgument));
+    }
+
+    #[test]
+    fn whitened_normals_have_zero_mean_and_identity_covariance() {
+        let s = nonlinear_setup();
+        let cfg = RolloutConfig::new(&s.mcfg, s.pshape, 7, 3);
+        let mut st = RolloutState::new(cfg).unwrap();
+        let mut arena = vec![0.0; cfg.floats_needed()];
+        let mut ro = Rollout::init(&mut st, &mut arena, 11).unwrap();
+        let p = ro.parts();
+        for block in p.z_x.chunks_exact(7 * 5) {
+            let (m, c) = moments64(block, 7, 5);
+            for i in 0..5 {
+                assert!(m[i].abs() < 1e-5);
+                for j in 0..5 {
+                    let want = if i == j { 1.0 } else { 0.0 };
+                    assert!((c[i * 5 + j] - want).abs() < 1e-4, "{i},{j} {}", c[i * 5 + j]);
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,82 @@
+//! The policy `π_θ(x)` evaluated on every particle (thesis Algorithm 2, "Evaluate policy"): an
+//! MLP ([`crate::bnn::mlp`], ReLU hidden layers, optional dropout masks = the policy noise
+//! `z_θ`) whose raw outputs are squashed into the action box by
+//! `u = (hi + lo)/2 + (hi − lo)/2 · tanh(r)` (the anchors' tanh saturation).
+
+use crate::bnn::mlp::{self, MlpShape};
+use crate::error::ensure_finite;
+use crate::{Error, Result};
+use libm::tanhf;
+
+/// A policy network borrowed from the caller: shape `D → hidden… → U`, parameters in the
+/// [`mlp`] layout, action bounds `lo < hi` per action dimension (units of the action, e.g.
+/// m/s² and rad).
+#[derive(Clone, Copy, Debug)]
+pub struct Policy<'p> {
+    shape: MlpShape,
+    params: &'p [f32],
+    low: &'p [f32],
+    high: &'p [f32],
+}
+
+impl<'p> Policy<'p> {
+    /// Checks and wraps a policy network.
+    ///
+    /// # Errors
+    /// [`MlpShape::validate`]'s errors; [`Error::DimensionMismatch`] unless
+    /// `params.len() == shape.param_count()` and both bounds have `shape.n_out` entries;
+    /// [`Error::NonFinite`] for NaN/∞ parameters or bounds; [`Error::InvalidArgument`] unless
+    /// `low[i] < high[i]`.
+    pub fn new(shape: MlpShape, params: &'p [f32], low: &'p [f32], high: &'p [f32]) -> Result<Self> {
+        shape.validate()?;
+        if params.len() != shape.param_count() || low.len() != shape.n_out || high.len() != shape.n_out {
+            return Err(Error::DimensionMismatch);
+        }
+        ensure_finite(params)?;
+        ensure_finite(low)?;
+        ensure_finite(high)?;
+        if low.iter().zip(high).any(|(l, h)| l >= h) {
+            return Err(Error::InvalidArgument);
+        }
+        Ok(Policy {
+            shape,
+            params,
+            low,
+            high,
+        })
+    }
+
+    /// The network shape.
+    pub fn shape(&self) -> &MlpShape {
+        &self.shape
+    }
+
+    /// Actions `u` (`rows × U`) for states `x` (`rows × D`) with per-row dropout `masks`
+    /// (`rows × hidden_total`, or `None` for the deterministic network); `acts` is scratch of
+    /// `rows × act_total` floats.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for wrong lengths (nothing written to `u` then).
+    pub fn act(
+        &self,
+        x: &[f32],
+        rows: usize,
+        masks: Option<&[f32]>,
+        acts: &mut [f32],
+        u: &mut [f32],
+    ) -> Result<()> {
+        let n_out = self.shape.n_out;
+        if rows.checked_mul(n_out) != Some(u.len()) {
+            return Err(Error::DimensionMismatch);
+        }
+        mlp::forward(&self.shape, self.params, x, rows, masks, acts)?;
+        let raw = mlp::output(&self.shape, acts, rows);
+        for (ur, rr) in u.chunks_exact_mut(n_out).zip(raw.chunks_exact(n_out)) {
+            for j in 0..n_out {
+                let (lo, hi) = (self.low[j], self.high[j]);
+                ur[j] = 0.5 * (hi + lo) + 0.5 * (hi - lo) * tanhf(rr[j]);
+            }
+        }
+        Ok(())
+    }
+}
