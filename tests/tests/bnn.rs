@@ -27,7 +27,11 @@ fn random_transition(r: &mut Rng, wide: bool) -> ([f32; 4], [f32; 2]) {
         r.uniform_in(-20.0, 20.0),
         r.uniform_in(-6.0, 6.0),
         r.uniform_in(-0.5, 0.5) * k,
-        if wide { r.uniform_in(30.0, 45.0) } else { r.uniform_in(2.0, 15.0) },
+        if wide {
+            r.uniform_in(30.0, 45.0)
+        } else {
+            r.uniform_in(2.0, 15.0)
+        },
     ];
     let u = [r.uniform_in(-3.0, 3.0) * k, r.uniform_in(-0.3, 0.3) * k];
     (s, u)
@@ -88,7 +92,10 @@ fn trained_model_beats_constant_velocity_and_knows_where_it_has_no_data() {
     }
     let (rmse_model, rmse_cv) = ((err_model / n as f64).sqrt(), (err_cv / n as f64).sqrt());
     println!("one-step RMSE: model {rmse_model:.4}, constant velocity {rmse_cv:.4}");
-    assert!(rmse_model < 0.4 * rmse_cv, "model {rmse_model} vs cv {rmse_cv}");
+    assert!(
+        rmse_model < 0.4 * rmse_cv,
+        "model {rmse_model} vs cv {rmse_cv}"
+    );
 
     let mut var_out = 0.0f64;
     for _ in 0..n {
@@ -97,7 +104,11 @@ fn trained_model_beats_constant_velocity_and_knows_where_it_has_no_data() {
         model.predict(&s, &u, 32, &mut pr, &mut m, &mut v).unwrap();
         var_out += v.iter().map(|x| *x as f64).sum::<f64>();
     }
-    println!("mean predictive variance: on data {:.3e}, away {:.3e}", var_in / n as f64, var_out / n as f64);
+    println!(
+        "mean predictive variance: on data {:.3e}, away {:.3e}",
+        var_in / n as f64,
+        var_out / n as f64
+    );
     assert!(var_out > 5.0 * var_in, "in {var_in} out {var_out}");
 }
 
@@ -131,7 +142,10 @@ fn same_seed_same_bits_and_bad_input_leaves_the_model_unchanged() {
     let mut ebuf = vec![0.0; LAYOUT.floats_needed()];
     let empty = Dataset::new(LAYOUT, &mut ebuf).unwrap();
     assert_eq!(model.train(&empty, 5), Err(Error::Empty));
-    let other = DatasetLayout { state_dim: 3, ..LAYOUT };
+    let other = DatasetLayout {
+        state_dim: 3,
+        ..LAYOUT
+    };
     let mut obuf = vec![0.0; other.floats_needed()];
     let mut od = Dataset::new(other, &mut obuf).unwrap();
     od.push(&[0.0; 3], &[0.0; 2], &[0.0; 3]).unwrap();
@@ -142,14 +156,31 @@ fn same_seed_same_bits_and_bad_input_leaves_the_model_unchanged() {
     let r0 = r.clone();
     let (mut m, mut v) = ([7.0f32; 4], [7.0f32; 4]);
     assert_eq!(
-        model.predict(&[f32::NAN, 0.0, 0.0, 1.0], &[0.0, 0.0], 4, &mut r, &mut m, &mut v),
+        model.predict(
+            &[f32::NAN, 0.0, 0.0, 1.0],
+            &[0.0, 0.0],
+            4,
+            &mut r,
+            &mut m,
+            &mut v
+        ),
         Err(Error::NonFinite)
     );
     assert_eq!(
-        model.predict(&[0.0; 4], &[0.0, 0.0], cfg.max_samples + 1, &mut r, &mut m, &mut v),
+        model.predict(
+            &[0.0; 4],
+            &[0.0, 0.0],
+            cfg.max_samples + 1,
+            &mut r,
+            &mut m,
+            &mut v
+        ),
         Err(Error::CapacityExceeded)
     );
-    assert_eq!(model.load(&[f32::NAN], &[], &[], &[], &[]), Err(Error::DimensionMismatch));
+    assert_eq!(
+        model.load(&[f32::NAN], &[], &[], &[], &[]),
+        Err(Error::DimensionMismatch)
+    );
     assert_eq!((m, v, r), ([7.0; 4], [7.0; 4], r0));
     drop(model);
     assert_eq!(st, st0);

@@ -6,7 +6,8 @@ use consim_tests::workspace_root;
 fn generate() -> String {
     let root = workspace_root();
     let ffi = root.join("ffi");
-    let config = cbindgen::Config::from_file(ffi.join("cbindgen.toml")).expect("cbindgen.toml parses");
+    let config =
+        cbindgen::Config::from_file(ffi.join("cbindgen.toml")).expect("cbindgen.toml parses");
     let mut out = Vec::new();
     cbindgen::Builder::new()
         .with_crate(&ffi)
@@ -42,7 +43,10 @@ fn header_version_macros_match_cargo() {
         let line = format!("#define CONSIM_VERSION_{name} {want}");
         assert!(header.contains(&line), "header lacks `{line}`");
     }
-    let abi = format!("#define CONSIM_ABI_VERSION {}", consim::version::CONSIM_ABI_VERSION);
+    let abi = format!(
+        "#define CONSIM_ABI_VERSION {}",
+        consim::version::CONSIM_ABI_VERSION
+    );
     assert!(header.contains(&abi));
 }
 
@@ -53,28 +57,42 @@ fn every_exported_function_is_documented_and_named_by_the_scheme() {
     let mut count = 0;
     for (i, line) in lines.iter().enumerate() {
         let t = line.trim_start();
-        let is_decl = t.contains("consim_") && t.contains('(') && !t.starts_with('*')
-            && !t.starts_with("/*") && !t.starts_with("#") && !t.starts_with("//");
+        let is_decl = t.contains("consim_")
+            && t.contains('(')
+            && !t.starts_with('*')
+            && !t.starts_with("/*")
+            && !t.starts_with("#")
+            && !t.starts_with("//");
         if !is_decl {
             continue;
         }
         // Find the function name: the identifier right before the first '('.
         let before = &t[..t.find('(').unwrap()];
-        let name = before.rsplit(|c: char| !(c.is_alphanumeric() || c == '_')).next().unwrap();
+        let name = before
+            .rsplit(|c: char| !(c.is_alphanumeric() || c == '_'))
+            .next()
+            .unwrap();
         if !name.starts_with("consim_") {
             continue;
         }
         count += 1;
         assert!(
-            name.split('_').count() >= 3 || name == "consim_version" || name == "consim_abi_version",
+            name.split('_').count() >= 3
+                || name == "consim_version"
+                || name == "consim_abi_version",
             "{name} does not follow consim_<object>_<verb>"
         );
         // The line above the declaration (skipping the CONSIM_MUST_USE line) closes a doc comment.
         let mut j = i;
-        while j > 0 && (lines[j - 1].trim() == "CONSIM_MUST_USE" || lines[j - 1].trim().is_empty() && false) {
+        while j > 0
+            && (lines[j - 1].trim() == "CONSIM_MUST_USE" || lines[j - 1].trim().is_empty() && false)
+        {
             j -= 1;
         }
-        assert!(j > 0 && lines[j - 1].trim_end().ends_with("*/"), "{name} has no doc comment");
+        assert!(
+            j > 0 && lines[j - 1].trim_end().ends_with("*/"),
+            "{name} has no doc comment"
+        );
     }
     assert!(count >= 10, "found only {count} functions");
 }

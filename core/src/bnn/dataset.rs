@@ -66,9 +66,15 @@ impl<'a> Dataset<'a> {
     ///
     /// # Errors
     /// As [`Dataset::new`]; [`Error::CapacityExceeded`] if `len > capacity`.
-    pub fn attach(layout: DatasetLayout, storage: &'a mut [f32], len: usize) -> Result<Dataset<'a>> {
+    pub fn attach(
+        layout: DatasetLayout,
+        storage: &'a mut [f32],
+        len: usize,
+    ) -> Result<Dataset<'a>> {
         layout.validate()?;
-        if storage.len() < layout.floats_needed() || layout.capacity.checked_mul(layout.row_floats()).is_none() {
+        if storage.len() < layout.floats_needed()
+            || layout.capacity.checked_mul(layout.row_floats()).is_none()
+        {
             return Err(Error::BufferTooSmall);
         }
         if len > layout.capacity {
@@ -215,13 +221,20 @@ mod tests {
         };
         let mut buf = vec![0.0; layout.floats_needed()];
         let mut ds = Dataset::new(layout, &mut buf).unwrap();
-        ds.push_transition(&[1.0, 2.0], &[0.5], &[1.5, 1.0]).unwrap();
-        assert_eq!(ds.get(0), Some((&[1.0, 2.0][..], &[0.5][..], &[0.5, -1.0][..])));
+        ds.push_transition(&[1.0, 2.0], &[0.5], &[1.5, 1.0])
+            .unwrap();
+        assert_eq!(
+            ds.get(0),
+            Some((&[1.0, 2.0][..], &[0.5][..], &[0.5, -1.0][..]))
+        );
         assert_eq!(
             ds.push(&[f32::NAN, 0.0], &[0.0], &[0.0, 0.0]),
             Err(Error::NonFinite)
         );
-        assert_eq!(ds.push(&[0.0], &[0.0], &[0.0, 0.0]), Err(Error::DimensionMismatch));
+        assert_eq!(
+            ds.push(&[0.0], &[0.0], &[0.0, 0.0]),
+            Err(Error::DimensionMismatch)
+        );
         assert_eq!(ds.len(), 1);
         // All-or-nothing batch: the second row holds a NaN.
         assert_eq!(
@@ -234,13 +247,14 @@ mod tests {
         );
         assert_eq!(ds.len(), 1);
         ds.push(&[3.0, 4.0], &[1.0], &[0.0, 0.0]).unwrap();
-        assert_eq!(ds.push(&[3.0, 4.0], &[1.0], &[0.0, 0.0]), Err(Error::CapacityExceeded));
+        assert_eq!(
+            ds.push(&[3.0, 4.0], &[1.0], &[0.0, 0.0]),
+            Err(Error::CapacityExceeded)
+        );
         assert_eq!(ds.get(2), None);
-        drop(ds);
         let snapshot = buf.clone();
         let ds = Dataset::attach(layout, &mut buf, 2).unwrap();
         assert_eq!(ds.get(1).unwrap().0, &[3.0, 4.0]);
-        drop(ds);
         assert_eq!(buf, snapshot);
         assert_eq!(
             Dataset::attach(layout, &mut buf, 3).err(),

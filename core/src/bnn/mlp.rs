@@ -95,7 +95,11 @@ impl MlpShape {
         if l > self.depth || self.depth > MAX_HIDDEN {
             return (0, 0);
         }
-        let a = if l == 0 { self.n_in } else { self.hidden[l - 1] };
+        let a = if l == 0 {
+            self.n_in
+        } else {
+            self.hidden[l - 1]
+        };
         let b = if l == self.depth {
             self.n_out
         } else {
@@ -210,6 +214,7 @@ const CB: usize = 16;
 
 /// One `R × CB` block of `y = b + x Wᵀ`: rows `k0..k0+R`, outputs `j0..j0+CB`.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn block<const R: usize>(
     wt: &[f32],
     bias: &[f32],
@@ -240,7 +245,15 @@ fn block<const R: usize>(
 
 /// `y = b + x Wᵀ` for `rows` rows (`x`: `rows × n_in`, `y`: `rows × n_out`); each output
 /// summed in index order starting from its bias. Sizes are validated by the callers.
-fn affine(wt: &[f32], bias: &[f32], x: &[f32], n_in: usize, n_out: usize, rows: usize, y: &mut [f32]) {
+fn affine(
+    wt: &[f32],
+    bias: &[f32],
+    x: &[f32],
+    n_in: usize,
+    n_out: usize,
+    rows: usize,
+    y: &mut [f32],
+) {
     let jb = n_out / CB * CB;
     let mut k = 0;
     while k + RB <= rows {
@@ -560,7 +573,10 @@ mod tests {
             MlpShape::new(3, &[4, 4, 4, 4, 4], 2).validate(),
             Err(Error::CapacityExceeded)
         );
-        assert_eq!(MlpShape::new(0, &[4], 2).validate(), Err(Error::InvalidArgument));
+        assert_eq!(
+            MlpShape::new(0, &[4], 2).validate(),
+            Err(Error::InvalidArgument)
+        );
     }
 
     #[test]
@@ -583,7 +599,10 @@ mod tests {
                     &x[k * shape.n_in..(k + 1) * shape.n_in],
                     Some(&m[k * ht..(k + 1) * ht]),
                 );
-                for (a, b) in out[k * shape.n_out..(k + 1) * shape.n_out].iter().zip(&want) {
+                for (a, b) in out[k * shape.n_out..(k + 1) * shape.n_out]
+                    .iter()
+                    .zip(&want)
+                {
                     assert_eq!(a.to_bits(), b.to_bits());
                 }
                 // A single row computed alone gives the same bits as inside the batch.
@@ -626,7 +645,16 @@ mod tests {
         let mut dx = vec![0.0; x.len()];
         let mut scratch = vec![0.0; backward_scratch(&shape, rows)];
         backward(
-            &shape, &p, &x, rows, Some(&m), &acts, &c, &mut grad, Some(&mut dx), &mut scratch,
+            &shape,
+            &p,
+            &x,
+            rows,
+            Some(&m),
+            &acts,
+            &c,
+            &mut grad,
+            Some(&mut dx),
+            &mut scratch,
         )
         .unwrap();
         let h = 1e-2f32;
@@ -657,7 +685,10 @@ mod tests {
             xx[i] = x[i] - h;
             let dn = loss(&p, &xx);
             let fd = (up - dn) / (2.0 * h as f64);
-            assert!((fd - dx[i] as f64).abs() <= 2e-3 * (1.0 + fd.abs()), "x {i}");
+            assert!(
+                (fd - dx[i] as f64).abs() <= 2e-3 * (1.0 + fd.abs()),
+                "x {i}"
+            );
         }
         // Gradients are not trivially zero.
         assert!(grad.iter().filter(|g| g.abs() > 1e-6).count() > p.len() / 2);

@@ -120,8 +120,7 @@ impl BnnConfig {
     /// or depth beyond [`mlp::MAX_WIDTH`]/[`MAX_HIDDEN`], or batch/sample counts above
     /// [`MAX_ROWS`].
     pub fn validate(&self) -> Result<()> {
-        if self.state_dim == 0 || self.action_dim == 0 || self.batch == 0 || self.max_samples == 0
-        {
+        if self.state_dim == 0 || self.action_dim == 0 || self.batch == 0 || self.max_samples == 0 {
             return Err(Error::InvalidArgument);
         }
         if self.state_dim > MAX_STATE
@@ -132,13 +131,15 @@ impl BnnConfig {
             return Err(Error::CapacityExceeded);
         }
         self.shape().validate()?;
-        if !(0.0..1.0).contains(&self.dropout)
-            || !(self.log_std_min.is_finite()
-                && self.log_std_max.is_finite()
-                && self.log_std_min < self.log_std_max)
-            || !(self.learning_rate.is_finite() && self.learning_rate > 0.0)
-            || !(self.weight_decay.is_finite() && self.weight_decay >= 0.0)
-        {
+        let ok = (0.0..1.0).contains(&self.dropout)
+            && self.log_std_min.is_finite()
+            && self.log_std_max.is_finite()
+            && self.log_std_min < self.log_std_max
+            && self.learning_rate.is_finite()
+            && self.learning_rate > 0.0
+            && self.weight_decay.is_finite()
+            && self.weight_decay >= 0.0;
+        if !ok {
             return Err(Error::InvalidArgument);
         }
         Ok(())
@@ -389,10 +390,7 @@ pub(crate) fn bounded_log_std(s: f32, lo: f32, hi: f32) -> (f32, f32) {
 /// Normalised input row `[(x − m)/s, (u − m)/s]`.
 #[inline]
 pub(crate) fn normalise_into(x: &[f32], u: &[f32], mean: &[f32], std: &[f32], out: &mut [f32]) {
-    for (o, ((v, m), s)) in out
-        .iter_mut()
-        .zip(x.iter().chain(u).zip(mean).zip(std))
-    {
+    for (o, ((v, m), s)) in out.iter_mut().zip(x.iter().chain(u).zip(mean).zip(std)) {
         *o = (v - m) / s;
     }
 }
@@ -410,8 +408,8 @@ mod tests {
             // Upper bound up to softplus(lo − hi) (the second clamp adds a little).
             assert!(ls >= lo && ls < hi + softplus(lo - hi) + 1e-6, "{s} {ls}");
             let h = 1e-2;
-            let fd = (bounded_log_std(s + h, lo, hi).0 - bounded_log_std(s - h, lo, hi).0)
-                / (2.0 * h);
+            let fd =
+                (bounded_log_std(s + h, lo, hi).0 - bounded_log_std(s - h, lo, hi).0) / (2.0 * h);
             assert!((fd - d).abs() < 2e-3, "{s}: {fd} vs {d}");
         }
     }
@@ -429,7 +427,10 @@ mod tests {
         let cfg = BnnConfig::with_hidden(5, 2, 32, 2);
         let mut st = BnnState::new(cfg, 3).unwrap();
         let mut small = vec![1.0; cfg.floats_needed() - 1];
-        assert_eq!(Bnn::init(&mut st, &mut small).err(), Some(Error::BufferTooSmall));
+        assert_eq!(
+            Bnn::init(&mut st, &mut small).err(),
+            Some(Error::BufferTooSmall)
+        );
         assert!(small.iter().all(|v| *v == 1.0));
         let mut arena = vec![0.0; cfg.floats_needed()];
         let b = Bnn::init(&mut st, &mut arena).unwrap();

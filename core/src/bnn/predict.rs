@@ -52,12 +52,25 @@ impl Bnn<'_> {
         let n_in = shape.n_in;
         let p = self.parts();
         for k in 0..samples {
-            normalise_into(x, u, p.in_mean, p.in_std, &mut p.xb[k * n_in..(k + 1) * n_in]);
+            normalise_into(
+                x,
+                u,
+                p.in_mean,
+                p.in_std,
+                &mut p.xb[k * n_in..(k + 1) * n_in],
+            );
         }
         let masks = &mut p.masks[..samples * shape.hidden_total()];
         mlp::draw_masks(rng, cfg.dropout, masks)?;
         let acts = &mut p.acts[..samples * shape.act_total()];
-        mlp::forward(&shape, p.params, &p.xb[..samples * n_in], samples, Some(masks), acts)?;
+        mlp::forward(
+            &shape,
+            p.params,
+            &p.xb[..samples * n_in],
+            samples,
+            Some(masks),
+            acts,
+        )?;
         let out = mlp::output(&shape, acts, samples);
         let inv = 1.0 / samples as f32;
         for j in 0..d {
@@ -70,7 +83,8 @@ impl Bnn<'_> {
             let mut v = 0.0f32;
             for k in 0..samples {
                 let e = om + os * out[k * 2 * d + j] - m;
-                let (ls, _) = bounded_log_std(out[k * 2 * d + d + j], cfg.log_std_min, cfg.log_std_max);
+                let (ls, _) =
+                    bounded_log_std(out[k * 2 * d + d + j], cfg.log_std_min, cfg.log_std_max);
                 let s = os * expf(ls);
                 v += e * e + s * s;
             }

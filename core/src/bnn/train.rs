@@ -74,7 +74,12 @@ impl Bnn<'_> {
     /// The objective `L` of the first `rows` workspace rows (inputs `xb`, targets `yb`,
     /// masks), with `n_data` the `N` of the penalty; if `with_grad`, also `∂L/∂θ` into the
     /// gradient buffer. Sizes are the configuration's (validated at construction).
-    pub(crate) fn batch_objective(&mut self, rows: usize, n_data: usize, with_grad: bool) -> Result<f32> {
+    pub(crate) fn batch_objective(
+        &mut self,
+        rows: usize,
+        n_data: usize,
+        with_grad: bool,
+    ) -> Result<f32> {
         let cfg = self.st.cfg;
         let shape = cfg.shape();
         let d = cfg.state_dim;
@@ -90,7 +95,8 @@ impl Bnn<'_> {
         for k in 0..rows {
             for j in 0..d {
                 let mu = out[k * 2 * d + j];
-                let (ls, dls) = bounded_log_std(out[k * 2 * d + d + j], cfg.log_std_min, cfg.log_std_max);
+                let (ls, dls) =
+                    bounded_log_std(out[k * 2 * d + d + j], cfg.log_std_min, cfg.log_std_max);
                 let inv_s = expf(-ls);
                 let z = (p.yb[k * d + j] - mu) * inv_s;
                 nll += 0.5 * z * z + ls + HALF_LN_2PI;
@@ -106,7 +112,8 @@ impl Bnn<'_> {
             let keep = if l == 0 { 1.0 } else { 1.0 - cfg.dropout };
             let w = &p.params[po..po + a * b];
             let bias = &p.params[po + a * b..po + (a + 1) * b];
-            pen += 0.5 * keep * crate::math::kernel::dot(w, w) + 0.5 * crate::math::kernel::dot(bias, bias);
+            pen += 0.5 * keep * crate::math::kernel::dot(w, w)
+                + 0.5 * crate::math::kernel::dot(bias, bias);
         }
         let loss = nll * inv_b + coef * pen;
         if with_grad {
@@ -183,7 +190,11 @@ impl Bnn<'_> {
                         p.yb[k * d + j] = (r[n_in + j] - p.out_mean[j]) / p.out_std[j];
                     }
                 }
-                mlp::draw_masks(&mut rng, cfg.dropout, &mut p.masks[..rows * shape.hidden_total()])?;
+                mlp::draw_masks(
+                    &mut rng,
+                    cfg.dropout,
+                    &mut p.masks[..rows * shape.hidden_total()],
+                )?;
             }
             let loss = self.batch_objective(rows, n, true)?;
             self.st.train_rng = rng;

@@ -65,7 +65,12 @@ pub struct RolloutConfig {
 impl RolloutConfig {
     /// A rollout of `particles × horizon` through `model` with `policy`, policy dropout 0.1,
     /// jitter 1e-6 with 6 retries.
-    pub const fn new(model: &BnnConfig, policy: MlpShape, particles: usize, horizon: usize) -> Self {
+    pub const fn new(
+        model: &BnnConfig,
+        policy: MlpShape,
+        particles: usize,
+        horizon: usize,
+    ) -> Self {
         RolloutConfig {
             particles,
             horizon,
@@ -92,7 +97,12 @@ impl RolloutConfig {
     /// `H·K·D`, resampling normals `(H+1)·K·D`, outputs (means `(H+1)·D`, covariances
     /// `(H+1)·D²`, particles `(H+1)·K·D`) and per-step scratch.
     pub const fn floats_needed(&self) -> usize {
-        let (k, h, d, u) = (self.particles, self.horizon, self.state_dim(), self.action_dim());
+        let (k, h, d, u) = (
+            self.particles,
+            self.horizon,
+            self.state_dim(),
+            self.action_dim(),
+        );
         let kd = k.saturating_mul(d);
         let h1 = h.saturating_add(1);
         let parts = [
@@ -124,7 +134,10 @@ impl RolloutConfig {
         self.dynamics.validate()?;
         self.policy.validate()?;
         let (d, u) = (self.state_dim(), self.action_dim());
-        if self.particles > MAX_PARTICLES || self.horizon > MAX_HORIZON || d > crate::bnn::model::MAX_STATE {
+        if self.particles > MAX_PARTICLES
+            || self.horizon > MAX_HORIZON
+            || d > crate::bnn::model::MAX_STATE
+        {
             return Err(Error::CapacityExceeded);
         }
         if self.dynamics.n_in != d + u || self.dynamics.n_out != 2 * d {
@@ -203,7 +216,11 @@ impl<'a> Rollout<'a> {
     ///
     /// # Errors
     /// [`Error::BufferTooSmall`] if `arena.len() < floats_needed()`.
-    pub fn init(state: &'a mut RolloutState, arena: &'a mut [f32], seed: u64) -> Result<Rollout<'a>> {
+    pub fn init(
+        state: &'a mut RolloutState,
+        arena: &'a mut [f32],
+        seed: u64,
+    ) -> Result<Rollout<'a>> {
         let mut r = Rollout::attach(state, arena)?;
         r.redraw(seed)?;
         Ok(r)
@@ -311,7 +328,13 @@ impl<'a> Rollout<'a> {
     /// with the largest jitter, [`Error::NonFinite`] if a particle becomes non-finite; the
     /// outputs are then invalid (getters return [`Error::Empty`]) while the fixed random
     /// numbers are kept.
-    pub fn run(&mut self, model: &Bnn, policy: &Policy, x0_mean: &[f32], x0_cov: &[f32]) -> Result<()> {
+    pub fn run(
+        &mut self,
+        model: &Bnn,
+        policy: &Policy,
+        x0_mean: &[f32],
+        x0_cov: &[f32],
+    ) -> Result<()> {
         let c = self.st.cfg;
         let (k, h, d, ud) = (c.particles, c.horizon, c.state_dim(), c.action_dim());
         if !self.st.drawn {
@@ -342,7 +365,13 @@ impl<'a> Rollout<'a> {
         for i in 0..d {
             p.covs[i * d + i] += jitter_used;
         }
-        resample(p.chol, x0_mean, &p.z_x[..k * d], d, &mut p.particles[..k * d])?;
+        resample(
+            p.chol,
+            x0_mean,
+            &p.z_x[..k * d],
+            d,
+            &mut p.particles[..k * d],
+        )?;
         for t in 0..h {
             let (done, rest) = p.particles.split_at_mut((t + 1) * k * d);
             let x = &done[t * k * d..];
@@ -381,7 +410,13 @@ impl<'a> Rollout<'a> {
             if j > jitter_used {
                 jitter_used = j;
             }
-            resample(p.chol, mu, &p.z_x[(t + 1) * k * d..(t + 2) * k * d], d, x_next)?;
+            resample(
+                p.chol,
+                mu,
+                &p.z_x[(t + 1) * k * d..(t + 2) * k * d],
+                d,
+                x_next,
+            )?;
         }
         self.st.jitter_used = jitter_used;
         self.st.valid = true;
@@ -398,7 +433,8 @@ impl<'a> Rollout<'a> {
     fn out_offsets(&self) -> (usize, usize, usize) {
         let c = self.st.cfg;
         let (k, h, d) = (c.particles, c.horizon, c.state_dim());
-        let means = k * (c.dynamics.hidden_total() + c.policy.hidden_total()) + h * k * d + (h + 1) * k * d;
+        let means =
+            k * (c.dynamics.hidden_total() + c.policy.hidden_total()) + h * k * d + (h + 1) * k * d;
         let covs = means + (h + 1) * d;
         let parts = covs + (h + 1) * d * d;
         (means, covs, parts)
@@ -430,7 +466,10 @@ impl<'a> Rollout<'a> {
     /// As [`Rollout::means`].
     pub fn particles(&self) -> Result<&[f32]> {
         let c = self.st.cfg;
-        self.output(self.out_offsets().2, (c.horizon + 1) * c.particles * c.state_dim())
+        self.output(
+            self.out_offsets().2,
+            (c.horizon + 1) * c.particles * c.state_dim(),
+        )
     }
 
     /// Largest jitter added to a covariance diagonal in the last successful run (0 if none).
@@ -550,18 +589,30 @@ mod tests {
         assert_eq!(ro.means(), Err(Error::Empty));
         ro.run(&model, &policy, &X0, &x0_cov()).unwrap();
         let (k, d) = (12, 5);
-        let (means, covs, parts) = (ro.means().unwrap(), ro.covariances().unwrap(), ro.particles().unwrap());
+        let (means, covs, parts) = (
+            ro.means().unwrap(),
+            ro.covariances().unwrap(),
+            ro.particles().unwrap(),
+        );
         let mut moved = 0.0f64;
         for t in 0..=8 {
             let (m, c) = moments64(&parts[t * k * d..(t + 1) * k * d], k, d);
             for i in 0..d {
                 let want = means[t * d + i] as f64;
-                assert!((m[i] - want).abs() <= 1e-5 * (1.0 + want.abs()), "t={t} mean {i}: {} vs {want}", m[i]);
+                assert!(
+                    (m[i] - want).abs() <= 1e-5 * (1.0 + want.abs()),
+                    "t={t} mean {i}: {} vs {want}",
+                    m[i]
+                );
                 moved += (want - X0[i] as f64).abs();
             }
             for i in 0..d * d {
                 let want = covs[t * d * d + i] as f64;
-                assert!((c[i] - want).abs() <= 1e-4 * (1e-3 + want.abs()) + 1e-7, "t={t} cov {i}: {} vs {want}", c[i]);
+                assert!(
+                    (c[i] - want).abs() <= 1e-4 * (1e-3 + want.abs()) + 1e-7,
+                    "t={t} cov {i}: {} vs {want}",
+                    c[i]
+                );
             }
         }
         // The particles really moved (the test is not vacuous).
@@ -621,7 +672,9 @@ mod tests {
         for t in 1..=20 {
             let mut nmu = vec![0.0f64; 3];
             for i in 0..3 {
-                nmu[i] = (0..3).map(|j| mm[i * 3 + j] * mu[j]).sum::<f64>() + 0.5 * b[i] as f64 + c[i] as f64;
+                nmu[i] = (0..3).map(|j| mm[i * 3 + j] * mu[j]).sum::<f64>()
+                    + 0.5 * b[i] as f64
+                    + c[i] as f64;
             }
             let mut nsig = vec![0.0f64; 9];
             for i in 0..3 {
@@ -637,11 +690,19 @@ mod tests {
             sig = nsig;
             for i in 0..3 {
                 let got = means[t * 3 + i] as f64;
-                assert!((got - mu[i]).abs() < 1e-4 * (1.0 + mu[i].abs()), "t={t} μ{i} {got} vs {}", mu[i]);
+                assert!(
+                    (got - mu[i]).abs() < 1e-4 * (1.0 + mu[i].abs()),
+                    "t={t} μ{i} {got} vs {}",
+                    mu[i]
+                );
             }
             for i in 0..9 {
                 let got = covs[t * 9 + i] as f64;
-                assert!((got - sig[i]).abs() < 2e-4 * (0.1 + sig[i].abs()), "t={t} Σ{i} {got} vs {}", sig[i]);
+                assert!(
+                    (got - sig[i]).abs() < 2e-4 * (0.1 + sig[i].abs()),
+                    "t={t} Σ{i} {got} vs {}",
+                    sig[i]
+                );
             }
         }
     }
@@ -682,7 +743,9 @@ mod tests {
         for j in 0..d {
             p[(d + u) * n_out + d + j] = s_lo;
         }
-        model.load(&p, &[0.0; 3], &[1.0; 3], &[0.0; 2], &[1.0; 2]).unwrap();
+        model
+            .load(&p, &[0.0; 3], &[1.0; 3], &[0.0; 2], &[1.0; 2])
+            .unwrap();
         let pshape = MlpShape::new(d, &[], 1);
         let pp = vec![0.0f32; pshape.param_count()];
         let policy = Policy::new(pshape, &pp, &[-1.0], &[1.0]).unwrap();
@@ -691,7 +754,8 @@ mod tests {
         let mut st = RolloutState::new(cfg).unwrap();
         let mut arena = vec![0.0; cfg.floats_needed()];
         let mut ro = Rollout::init(&mut st, &mut arena, 2).unwrap();
-        ro.run(&model, &policy, &[0.0, 0.0], &[0.01, 0.0, 0.0, 0.01]).unwrap();
+        ro.run(&model, &policy, &[0.0, 0.0], &[0.01, 0.0, 0.0, 0.01])
+            .unwrap();
         let covs = ro.covariances().unwrap();
         let mm = [1.0f64, 0.1, -0.1, 1.0];
         let mut sig = [0.01f64, 0.0, 0.0, 0.01];
@@ -710,7 +774,11 @@ mod tests {
             sig = n;
             for i in [0usize, 3] {
                 let got = covs[t * 4 + i] as f64;
-                assert!((got - sig[i]).abs() < 0.08 * sig[i], "t={t} Σ{i} {got} vs {}", sig[i]);
+                assert!(
+                    (got - sig[i]).abs() < 0.08 * sig[i],
+                    "t={t} Σ{i} {got} vs {}",
+                    sig[i]
+                );
             }
             // Without the noise term the variance would be far smaller: the check can fail.
             assert!(sig[0] > 1.5 * 0.01);
@@ -731,7 +799,11 @@ mod tests {
             let mut arena = vec![0.0; cfg.floats_needed()];
             let mut ro = Rollout::init(&mut st, &mut arena, seed).unwrap();
             ro.run(&model, &policy, &X0, &x0_cov()).unwrap();
-            ro.particles().unwrap().iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+            ro.particles()
+                .unwrap()
+                .iter()
+                .map(|v| v.to_bits())
+                .collect::<Vec<_>>()
         };
         assert_eq!(run(4), run(4));
         assert_ne!(run(4), run(5));
@@ -744,15 +816,27 @@ mod tests {
         let st_before = *ro.st;
         let mut broken = x0_cov();
         broken[0] = -1.0;
-        assert_eq!(ro.run(&model, &policy, &X0, &broken), Err(Error::NotPositiveDefinite));
+        assert_eq!(
+            ro.run(&model, &policy, &X0, &broken),
+            Err(Error::NotPositiveDefinite)
+        );
         let mut nan = X0;
         nan[2] = f32::NAN;
-        assert_eq!(ro.run(&model, &policy, &nan, &x0_cov()), Err(Error::NonFinite));
-        assert_eq!(ro.run(&model, &policy, &X0[..4], &x0_cov()), Err(Error::DimensionMismatch));
+        assert_eq!(
+            ro.run(&model, &policy, &nan, &x0_cov()),
+            Err(Error::NonFinite)
+        );
+        assert_eq!(
+            ro.run(&model, &policy, &X0[..4], &x0_cov()),
+            Err(Error::DimensionMismatch)
+        );
         let other = MlpShape::new(5, &[8], 2);
         let op = vec![0.0; other.param_count()];
         let wrong = Policy::new(other, &op, &lo, &hi).unwrap();
-        assert_eq!(ro.run(&model, &wrong, &X0, &x0_cov()), Err(Error::DimensionMismatch));
+        assert_eq!(
+            ro.run(&model, &wrong, &X0, &x0_cov()),
+            Err(Error::DimensionMismatch)
+        );
         let after: Vec<u32> = ro.arena.iter().map(|v| v.to_bits()).collect();
         assert_eq!(before, after);
         assert_eq!(st_before, *ro.st);
@@ -766,8 +850,14 @@ mod tests {
         assert_eq!(RolloutState::new(c).err(), Some(Error::InvalidArgument));
         let mut st = RolloutState::new(cfg).unwrap();
         let mut short = vec![0.0; cfg.floats_needed() - 1];
-        assert_eq!(Rollout::init(&mut st, &mut short, 1).err(), Some(Error::BufferTooSmall));
-        assert_eq!(Policy::new(s.pshape, &s.pparams, &hi, &lo).err(), Some(Error::InvalidArgument));
+        assert_eq!(
+            Rollout::init(&mut st, &mut short, 1).err(),
+            Some(Error::BufferTooSmall)
+        );
+        assert_eq!(
+            Policy::new(s.pshape, &s.pparams, &hi, &lo).err(),
+            Some(Error::InvalidArgument)
+        );
     }
 
     #[test]
@@ -784,7 +874,11 @@ mod tests {
                 assert!(m[i].abs() < 1e-5);
                 for j in 0..5 {
                     let want = if i == j { 1.0 } else { 0.0 };
-                    assert!((c[i * 5 + j] - want).abs() < 1e-4, "{i},{j} {}", c[i * 5 + j]);
+                    assert!(
+                        (c[i * 5 + j] - want).abs() < 1e-4,
+                        "{i},{j} {}",
+                        c[i * 5 + j]
+                    );
                 }
             }
         }

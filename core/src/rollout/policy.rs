@@ -27,9 +27,17 @@ impl<'p> Policy<'p> {
     /// `params.len() == shape.param_count()` and both bounds have `shape.n_out` entries;
     /// [`Error::NonFinite`] for NaN/∞ parameters or bounds; [`Error::InvalidArgument`] unless
     /// `low[i] < high[i]`.
-    pub fn new(shape: MlpShape, params: &'p [f32], low: &'p [f32], high: &'p [f32]) -> Result<Self> {
+    pub fn new(
+        shape: MlpShape,
+        params: &'p [f32],
+        low: &'p [f32],
+        high: &'p [f32],
+    ) -> Result<Self> {
         shape.validate()?;
-        if params.len() != shape.param_count() || low.len() != shape.n_out || high.len() != shape.n_out {
+        if params.len() != shape.param_count()
+            || low.len() != shape.n_out
+            || high.len() != shape.n_out
+        {
             return Err(Error::DimensionMismatch);
         }
         ensure_finite(params)?;
