@@ -154,6 +154,119 @@ typedef int32_t consim_status_t;
 typedef struct consim_rng_t consim_rng_t;
 
 /**
+ * Configuration of a `consim_bnn_t`: dynamics network `(D+U) → hidden… → 2D` (mean and
+ * bounded log-std of each state change, in normalised units), training set capacity, and
+ * training hyper-parameters. `consim_bnn_config_default` fills the defaults.
+ */
+typedef struct consim_bnn_config_t {
+  /**
+   * State dimension D, 1..=32.
+   */
+  uint32_t state_dim;
+  /**
+   * Action dimension U, 1..=16.
+   */
+  uint32_t action_dim;
+  /**
+   * Number of hidden layers, 0..=4.
+   */
+  uint32_t depth;
+  /**
+   * Hidden widths (1..=1024); entries at `depth..` are ignored.
+   */
+  uint32_t hidden[4];
+  /**
+   * Capacity of the training set (transitions), ≥ 1.
+   */
+  uint32_t capacity;
+  /**
+   * Mini-batch size of training, 1..=4096 (default 100).
+   */
+  uint32_t batch;
+  /**
+   * Most dropout samples per prediction, 1..=4096 (default 64).
+   */
+  uint32_t max_samples;
+  /**
+   * Dropout probability of every hidden layer, [0, 1) (default 0.1).
+   */
+  float dropout;
+  /**
+   * Lower bound of the log-std head, normalised units (default −10).
+   */
+  float log_std_min;
+  /**
+   * Upper bound of the log-std head, normalised units (default ln 5).
+   */
+  float log_std_max;
+  /**
+   * Adam step size (default 1e-3).
+   */
+  float learning_rate;
+  /**
+   * Factor of the dropout weight penalty / N (eq. 4.3), ≥ 0 (default 1).
+   */
+  float weight_decay;
+  /**
+   * Seed of weight initialisation, mini-batches and training masks.
+   */
+  uint64_t seed;
+} consim_bnn_config_t;
+
+/**
+ * Opaque handle of a BNN dynamics model with its training set; points into caller memory.
+ */
+typedef struct consim_bnn_t {
+  uint8_t _private[0];
+} consim_bnn_t;
+
+/**
+ * Configuration of a `consim_rollout_t`: particles, horizon, the policy network
+ * `D → hidden… → U` and numerical settings.
+ */
+typedef struct consim_rollout_config_t {
+  /**
+   * Number of particles K, D+1..=65536 (anchors: 100).
+   */
+  uint32_t particles;
+  /**
+   * Horizon H in steps, 1..=65536.
+   */
+  uint32_t horizon;
+  /**
+   * Hidden layers of the policy network, 0..=4.
+   */
+  uint32_t policy_depth;
+  /**
+   * Hidden widths of the policy network; entries at `policy_depth..` ignored.
+   */
+  uint32_t policy_hidden[4];
+  /**
+   * Dropout rate of the fixed policy masks, [0, 1) (0 = deterministic policy).
+   */
+  float policy_dropout;
+  /**
+   * First diagonal jitter for a covariance that does not factor (state units²), > 0.
+   */
+  float jitter;
+  /**
+   * Retries with 10× larger jitter before CONSIM_STATUS_NOT_POSITIVE_DEFINITE.
+   */
+  uint32_t jitter_tries;
+  /**
+   * Seed of the fixed random numbers (masks, output noise, resampling normals).
+   */
+  uint64_t seed;
+} consim_rollout_config_t;
+
+/**
+ * Opaque handle of a particle rollout; points into caller memory.
+ */
+typedef struct consim_rollout_t {
+  uint8_t _private[0];
+} consim_rollout_t;
+
+/**
  * Every status, in code order (0, −1, −2, …).
  */
 #define consim_status_t_ALL { CONSIM_STATUS_OK, CONSIM_STATUS_NULL_POINTER, CONSIM_STATUS_INVALID_ARGUMENT, CONSIM_STATUS_NON_FINITE, CONSIM_STATUS_CAPACITY_EXCEEDED, CONSIM_STATUS_BUFFER_TOO_SMALL, CONSIM_STATUS_MISALIGNED, CONSIM_STATUS_INVALID_HANDLE, CONSIM_STATUS_UNKNOWN_ENUM, CONSIM_STATUS_DIMENSION_MISMATCH, CONSIM_STATUS_NOT_POSITIVE_DEFINITE, CONSIM_STATUS_NOT_CONVERGED, CONSIM_STATUS_EMPTY, }
@@ -161,6 +274,234 @@ typedef struct consim_rng_t consim_rng_t;
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
+
+/**
+ * Fills `*out_config` with the defaults for a model `D → width^depth → 2D` holding
+ * `capacity` transitions: batch 100, 64 prediction samples, dropout 0.1, log-std in
+ * [−10, ln 5], Adam step 1e-3, weight penalty 1, seed 0.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED` (`out_config`). No range
+ * check here: `consim_bnn_footprint`/`consim_bnn_init` validate.
+ *
+ * # Safety
+ * `out_config` NULL or valid for writing one `consim_bnn_config_t`.
+ */
+consim_status_t consim_bnn_config_default(uint32_t state_dim,
+                                          uint32_t action_dim,
+                                          uint32_t width,
+                                          uint32_t depth,
+                                          uint32_t capacity,
+                                          struct consim_bnn_config_t *out_config);
+
+/**
+ * Writes the bytes of memory a `consim_bnn_t` with `config` needs to `*out_bytes` (model
+ * weights, Adam moments, gradient, workspace and the training set; a multiple of
+ * `CONSIM_ALIGN`).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (a zero size, dropout outside [0, 1), log-std bounds not
+ * increasing, non-positive step size, negative penalty, size overflow),
+ * `CONSIM_STATUS_CAPACITY_EXCEEDED` (D > 32, U > 16, depth > 4, width > 1024, batch or
+ * samples > 4096).
+ *
+ * # Safety
+ * `config` NULL or valid for reading one config; `out_bytes` NULL or valid for one `size_t`.
+ */
+consim_status_t consim_bnn_footprint(const struct consim_bnn_config_t *config, size_t *out_bytes);
+
+/**
+ * Creates a model in `mem` (weights drawn from `config->seed`, identity normalisation, empty
+ * training set) and writes its handle to `*out_bnn`.
+ *
+ * Errors: those of `consim_bnn_footprint`, plus `CONSIM_STATUS_NULL_POINTER` (`mem`,
+ * `out_bnn`), `CONSIM_STATUS_MISALIGNED` (`mem` not aligned to `CONSIM_ALIGN`),
+ * `CONSIM_STATUS_BUFFER_TOO_SMALL` (`mem_len` below the footprint). Nothing is written on
+ * error.
+ *
+ * # Safety
+ * `mem` valid for writes of `mem_len` bytes and not holding another live object; `config`
+ * valid for reading; `out_bnn` valid for writing one pointer.
+ */
+consim_status_t consim_bnn_init(void *mem,
+                                size_t mem_len,
+                                const struct consim_bnn_config_t *config,
+                                struct consim_bnn_t **out_bnn);
+
+/**
+ * De-initialises `bnn`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`.
+ *
+ * # Safety
+ * `bnn` NULL or pointing to memory given to `consim_bnn_init`.
+ */
+consim_status_t consim_bnn_deinit(struct consim_bnn_t *bnn);
+
+/**
+ * Appends `n` transitions to the training set: states `x[n·D]`, actions `u[n·U]` and next
+ * states `x_next[n·D]`, row-major; stores `δx = x_next − x`. All or nothing.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH` (lengths not `n·D`,
+ * `n·U`, `n·D`), `CONSIM_STATUS_NON_FINITE` (NaN/inf anywhere), `CONSIM_STATUS_CAPACITY_EXCEEDED`
+ * (the set would exceed `capacity`). The set is unchanged on error.
+ *
+ * # Safety
+ * `bnn` as for `consim_bnn_deinit`; each array valid for reading its length.
+ */
+consim_status_t consim_bnn_add_transitions(struct consim_bnn_t *bnn,
+                                           const float *x,
+                                           size_t x_len,
+                                           const float *u,
+                                           size_t u_len,
+                                           const float *x_next,
+                                           size_t x_next_len);
+
+/**
+ * Writes the number of stored transitions to `*out_len`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`.
+ *
+ * # Safety
+ * `bnn` as for `consim_bnn_deinit`; `out_len` valid for writing one `size_t`.
+ */
+consim_status_t consim_bnn_len(struct consim_bnn_t *bnn, size_t *out_len);
+
+/**
+ * Trains for `steps` mini-batch Adam steps on the stored transitions (first refitting the
+ * normalisation to them) and writes the last mini-batch objective (Gaussian NLL per row plus
+ * the weight penalty / N, normalised units) to `*out_loss`. Deterministic given the seed.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (no data),
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (`steps` 0 or above 2^24) — model unchanged;
+ * `CONSIM_STATUS_NON_FINITE` if training diverges (stops before the bad update).
+ *
+ * # Safety
+ * `bnn` as for `consim_bnn_deinit`; `out_loss` valid for writing one float.
+ */
+consim_status_t consim_bnn_train(struct consim_bnn_t *bnn, uint32_t steps, float *out_loss);
+
+/**
+ * One-step prediction: mean `out_mean[D]` and variance `out_var[D]` of the state change
+ * `δx = x_{t+1} − x_t` at state `x[D]` and action `u[U]`, from `samples` dropout masks drawn
+ * from `rng` (state units, units²).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE` (either handle), `CONSIM_STATUS_DIMENSION_MISMATCH`
+ * (lengths), `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (`samples == 0`),
+ * `CONSIM_STATUS_CAPACITY_EXCEEDED` (`samples > max_samples`). On error neither the outputs
+ * nor `rng` change.
+ *
+ * # Safety
+ * Handles as for the deinit functions; arrays valid for their lengths; outputs not aliasing
+ * inputs.
+ */
+consim_status_t consim_bnn_predict(struct consim_bnn_t *bnn,
+                                   const float *x,
+                                   size_t x_len,
+                                   const float *u,
+                                   size_t u_len,
+                                   uint32_t samples,
+                                   struct consim_rng_t *rng,
+                                   float *out_mean,
+                                   size_t mean_len,
+                                   float *out_var,
+                                   size_t var_len);
+
+/**
+ * Writes the bytes a `consim_rollout_t` for a model with `bnn_config` and `config` needs to
+ * `*out_bytes`: fixed masks, noise, outputs `(H+1)·(D + D² + K·D)` floats and scratch.
+ *
+ * Errors: those of `consim_bnn_footprint` for `bnn_config`; `CONSIM_STATUS_INVALID_ARGUMENT`
+ * (`K ≤ D`, `H == 0`, dropout outside [0, 1), jitter not finite and positive);
+ * `CONSIM_STATUS_CAPACITY_EXCEEDED` (K or H above 65536, policy width/depth beyond caps).
+ *
+ * # Safety
+ * Pointers NULL or valid for one value each.
+ */
+consim_status_t consim_rollout_footprint(const struct consim_bnn_config_t *bnn_config,
+                                         const struct consim_rollout_config_t *config,
+                                         size_t *out_bytes);
+
+/**
+ * Creates a rollout in `mem` for models with `bnn_config`, drawing its fixed random numbers
+ * from `config->seed` (dropout masks per particle, output noise and whitened resampling
+ * normals per step, kept for every run), and writes its handle to `*out_rollout`.
+ *
+ * Errors: those of `consim_rollout_footprint`, `CONSIM_STATUS_NULL_POINTER`,
+ * `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_BUFFER_TOO_SMALL`. Nothing written on error.
+ *
+ * # Safety
+ * As `consim_bnn_init`.
+ */
+consim_status_t consim_rollout_init(void *mem,
+                                    size_t mem_len,
+                                    const struct consim_bnn_config_t *bnn_config,
+                                    const struct consim_rollout_config_t *config,
+                                    struct consim_rollout_t **out_rollout);
+
+/**
+ * De-initialises `rollout`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`.
+ *
+ * # Safety
+ * `rollout` NULL or pointing to memory given to `consim_rollout_init`.
+ */
+consim_status_t consim_rollout_deinit(struct consim_rollout_t *rollout);
+
+/**
+ * Runs Algorithm 2: `K` particles from `N(x0_mean[D], x0_cov[D·D])` for `H` steps through
+ * `bnn` under the caller's policy network (`policy_params[n_params]` in the core's MLP
+ * layout: per layer the weights input-major, `W[i·m + j]` from input i to output j, then the
+ * m biases; outputs squashed to `[action_low[j], action_high[j]]` by tanh). At every step the
+ * particles' mean and covariance are fitted and the particles resampled `x = μ + L z`.
+ * Writes the means `out_means[(H+1)·D]` and covariances `out_covs[(H+1)·D·D]` of steps
+ * 0..=H; `consim_rollout_particles` gives the particles.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH` (lengths, or a model
+ * whose shape differs from the rollout's `bnn_config`), `CONSIM_STATUS_NON_FINITE`,
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (`action_low[j] >= action_high[j]`),
+ * `CONSIM_STATUS_NOT_POSITIVE_DEFINITE` (`x0_cov`, or a fitted covariance, does not factor
+ * with the largest jitter). Outputs are written only on success; the model never changes.
+ *
+ * # Safety
+ * Handles as for the deinit functions; arrays valid for their lengths; outputs not aliasing
+ * inputs.
+ */
+consim_status_t consim_rollout_run(struct consim_rollout_t *rollout,
+                                   struct consim_bnn_t *bnn,
+                                   const float *policy_params,
+                                   size_t n_params,
+                                   const float *action_low,
+                                   const float *action_high,
+                                   size_t action_len,
+                                   const float *x0_mean,
+                                   size_t x0_mean_len,
+                                   const float *x0_cov,
+                                   size_t x0_cov_len,
+                                   float *out_means,
+                                   size_t means_len,
+                                   float *out_covs,
+                                   size_t covs_len);
+
+/**
+ * Copies the particles of the last successful run, `out[(H+1)·K·D]` (step, particle,
+ * dimension), to `out`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH` (`len`),
+ * `CONSIM_STATUS_EMPTY` (no successful run yet).
+ *
+ * # Safety
+ * `rollout` as for `consim_rollout_deinit`; `out` valid for writing `len` floats.
+ */
+consim_status_t consim_rollout_particles(struct consim_rollout_t *rollout, float *out, size_t len);
 
 /**
  * Dot product `Σ a[i]·b[i]` of two arrays of `len` floats, with the core's fixed summation

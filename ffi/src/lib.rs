@@ -18,6 +18,7 @@
 
 #[macro_use]
 mod check;
+pub mod bnn;
 pub mod handle;
 pub mod math;
 pub mod rng;
