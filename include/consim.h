@@ -149,9 +149,19 @@ typedef int32_t consim_status_t;
 #endif // __cplusplus
 
 /**
+ * Opaque handle of a BNN dynamics model with its training set; points into caller memory.
+ */
+typedef struct consim_bnn_t consim_bnn_t;
+
+/**
  * Opaque handle of a random stream; points into memory the caller owns.
  */
 typedef struct consim_rng_t consim_rng_t;
+
+/**
+ * Opaque handle of a particle rollout; points into caller memory.
+ */
+typedef struct consim_rollout_t consim_rollout_t;
 
 /**
  * Configuration of a `consim_bnn_t`: dynamics network `(D+U) → hidden… → 2D` (mean and
@@ -214,13 +224,6 @@ typedef struct consim_bnn_config_t {
 } consim_bnn_config_t;
 
 /**
- * Opaque handle of a BNN dynamics model with its training set; points into caller memory.
- */
-typedef struct consim_bnn_t {
-  uint8_t _private[0];
-} consim_bnn_t;
-
-/**
  * Configuration of a `consim_rollout_t`: particles, horizon, the policy network
  * `D → hidden… → U` and numerical settings.
  */
@@ -258,13 +261,6 @@ typedef struct consim_rollout_config_t {
    */
   uint64_t seed;
 } consim_rollout_config_t;
-
-/**
- * Opaque handle of a particle rollout; points into caller memory.
- */
-typedef struct consim_rollout_t {
-  uint8_t _private[0];
-} consim_rollout_t;
 
 /**
  * Every status, in code order (0, −1, −2, …).

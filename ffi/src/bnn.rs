@@ -69,13 +69,11 @@ pub struct consim_rollout_config_t {
 }
 
 /// Opaque handle of a BNN dynamics model with its training set; points into caller memory.
-#[repr(C)]
 pub struct consim_bnn_t {
     _private: [u8; 0],
 }
 
 /// Opaque handle of a particle rollout; points into caller memory.
-#[repr(C)]
 pub struct consim_rollout_t {
     _private: [u8; 0],
 }
