@@ -1,0 +1,134 @@
+//! Benchmarks of the BNN dynamics model and the particle rollout (Algorithm 2) at the anchor
+//! sizes of `pilco-sim-anchors.md` section 4/5 (K = 100, H = 148, dynamics 7-200-200-(2·5),
+//! policy 5-200-200-2, f32, one thread), plus an embedded configuration (7-32-32-10, K = 32).
+//!
+//! Run: `cargo bench -p consim-core --bench bnn` (add `RUSTFLAGS="-C target-cpu=native"` for
+//! AVX-512/AVX2 code; the bits do not change, as no sum is re-associated).
+//! Compare with `benches/pytorch_baseline.py` run on the same machine.
+
+use consim_core::bnn::mlp::{self, MlpShape};
+use consim_core::bnn::{Bnn, BnnConfig, BnnState, Dataset, DatasetLayout};
+use consim_core::rng::Rng;
+use consim_core::rollout::{Policy, Rollout, RolloutConfig, RolloutState};
+use criterion::{criterion_group, criterion_main, Criterion};
+use std::hint::black_box;
+use std::time::Duration;
+
+const D: usize = 5;
+const U: usize = 2;
+
+fn filled_dataset(buf: &mut [f32], layout: DatasetLayout) -> Dataset<'_> {
+    let mut ds = Dataset::new(layout, buf).unwrap();
+    let mut r = Rng::from_seed(3);
+    for _ in 0..layout.capacity {
+        let mut x = [0.0f32; D];
+        let mut u = [0.0f32; U];
+        r.fill_normal(&mut x);
+        r.fill_normal(&mut u);
+        let xn = [x[0] + 0.1 * x[4], x[1] + 0.1 * x[2], x[2], x[3], x[4] + 0.1 * u[0]];
+        ds.push_transition(&x, &u, &xn).unwrap();
+    }
+    ds
+}
+
+fn rollout_bench(c: &mut Criterion, name: &str, width: usize, k: usize, h: usize) {
+    let mcfg = BnnConfig {
+        batch: 100,
+        max_samples: 32,
+        ..BnnConfig::with_hidden(D, U, width, 2)
+    };
+    let mut mst = BnnState::new(mcfg, 1).unwrap();
+    let mut marena = vec![0.0f32; mcfg.floats_needed()];
+    let model = Bnn::init(&mut mst, &mut marena).unwrap();
+    let pshape = MlpShape::new(D, &[width, width], U);
+    let mut pp = vec![0.0f32; pshape.param_count()];
+    mlp::init_params(&pshape, &mut Rng::from_seed(2), &mut pp).unwrap();
+    for v in pp.iter_mut() {
+        *v *= 0.1;
+    }
+    let (lo, hi) = ([-5.0f32, -0.8], [5.0f32, 0.8]);
+    let policy = Policy::new(pshape, &pp, &lo, &hi).unwrap();
+    let cfg = RolloutConfig::new(&mcfg, pshape, k, h);
+    let mut st = RolloutState::new(cfg).unwrap();
+    let mut arena = vec![0.0f32; cfg.floats_needed()];
+    let mut ro = Rollout::init(&mut st, &mut arena, 4).unwrap();
+    let m0 = [0.0f32, 0.0, 1.0, 0.0, 0.5];
+    let mut s0 = [0.0f32; D * D];
+    for i in 0..D {
+        s0[i * D + i] = 0.01;
+    }
+    eprintln!(
+        "{name}: model arena {} B ({} params), rollout arena {} B",
+        4 * mcfg.floats_needed(),
+        mcfg.shape().param_count(),
+        4 * cfg.floats_needed()
+    );
+    let mut g = c.benchmark_group(name);
+    g.sample_size(10).measurement_time(Duration::from_secs(4));
+    g.bench_function(format!("rollout_forward_K{k}_H{h}"), |b| {
+        b.iter(|| {
+            ro.run(&model, &policy, black_box(&m0), black_box(&s0)).unwrap();
+            black_box(ro.means().unwrap()[h * D]);
+        })
+    });
+    g.finish();
+}
+
+fn train_bench(c: &mut Criterion, name: &str, width: usize, batch: usize) {
+    let mcfg = BnnConfig {
+        batch,
+        max_samples: 32,
+        ..BnnConfig::with_hidden(D, U, width, 2)
+    };
+    let layout = DatasetLayout {
+        state_dim: D,
+        action_dim: U,
+        capacity: 1000,
+    };
+    let mut buf = vec![0.0f32; layout.floats_needed()];
+    let ds = filled_dataset(&mut buf, layout);
+    let mut mst = BnnState::new(mcfg, 1).unwrap();
+    let mut marena = vec![0.0f32; mcfg.floats_needed()];
+    let mut model = Bnn::init(&mut mst, &mut marena).unwrap();
+    let mut g = c.benchmark_group(name);
+    g.sample_size(20).measurement_time(Duration::from_secs(3));
+    // One call = refit normalisation (1000 rows) + one Adam step on `batch` rows.
+    g.bench_function(format!("train_step_batch{batch}"), |b| {
+        b.iter(|| black_box(model.train(&ds, 1).unwrap()))
+    });
+    g.bench_function("train_100_steps", |b| {
+        b.iter(|| black_box(model.train(&ds, 100).unwrap()))
+    });
+    let mut r = Rng::from_seed(5);
+    let (mut m, mut v) = ([0.0f32; D], [0.0f32; D]);
+    g.bench_function("predict_1_sample", |b| {
+        b.iter(|| {
+            model
+                .predict(black_box(&[0.1; D]), &[0.0; U], 1, &mut r, &mut m, &mut v)
+                .unwrap();
+            black_box(m[0])
+        })
+    });
+    g.bench_function("predict_32_samples", |b| {
+        b.iter(|| {
+            model
+                .predict(black_box(&[0.1; D]), &[0.0; U], 32, &mut r, &mut m, &mut v)
+                .unwrap();
+            black_box(m[0])
+        })
+    });
+    g.finish();
+}
+
+fn anchor(c: &mut Criterion) {
+    rollout_bench(c, "anchor_200x200", 200, 100, 148);
+    train_bench(c, "anchor_200x200", 200, 100);
+}
+
+fn embedded(c: &mut Criterion) {
+    rollout_bench(c, "embedded_32x32", 32, 32, 25);
+    train_bench(c, "embedded_32x32", 32, 32);
+}
+
+criterion_group!(benches, anchor, embedded);
+criterion_main!(benches);
