@@ -25,10 +25,50 @@ fn filled_dataset(buf: &mut [f32], layout: DatasetLayout) -> Dataset<'_> {
         let mut u = [0.0f32; U];
         r.fill_normal(&mut x);
         r.fill_normal(&mut u);
-        let xn = [x[0] + 0.1 * x[4], x[1] + 0.1 * x[2], x[2], x[3], x[4] + 0.1 * u[0]];
+        let xn = [
+            x[0] + 0.1 * x[4],
+            x[1] + 0.1 * x[2],
+            x[2],
+            x[3],
+            x[4] + 0.1 * u[0],
+        ];
         ds.push_transition(&x, &u, &xn).unwrap();
     }
     ds
+}
+
+/// CPU time of this thread in ns (Linux `/proc/thread-self/schedstat`), insensitive to other
+/// processes sharing the core; `None` elsewhere.
+fn thread_cpu_ns() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    s.split_whitespace().next()?.parse().ok()
+}
+
+/// Prints min and median wall time and median thread CPU time of `reps` runs of `f`.
+fn report(name: &str, reps: usize, mut f: impl FnMut()) {
+    f();
+    let (mut wall, mut cpu) = (Vec::new(), Vec::new());
+    for _ in 0..reps {
+        let (t0, c0) = (std::time::Instant::now(), thread_cpu_ns());
+        f();
+        wall.push(t0.elapsed().as_secs_f64() * 1e3);
+        if let (Some(a), Some(b)) = (c0, thread_cpu_ns()) {
+            cpu.push((b - a) as f64 * 1e-6);
+        }
+    }
+    wall.sort_by(|a, b| a.total_cmp(b));
+    cpu.sort_by(|a, b| a.total_cmp(b));
+    let med = |v: &[f64]| v.get(v.len() / 2).copied().unwrap_or(f64::NAN);
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    eprintln!(
+        "{name}: wall min {:.3} ms, median {:.3} ms; thread CPU median {:.3} ms, min {:.3} ms ({} reps; loadavg {})",
+        wall[0],
+        med(&wall),
+        med(&cpu),
+        cpu.first().copied().unwrap_or(f64::NAN),
+        reps,
+        load.trim()
+    );
 }
 
 fn rollout_bench(c: &mut Criterion, name: &str, width: usize, k: usize, h: usize) {
@@ -63,11 +103,15 @@ fn rollout_bench(c: &mut Criterion, name: &str, width: usize, k: usize, h: usize
         mcfg.shape().param_count(),
         4 * cfg.floats_needed()
     );
+    report(&format!("{name} rollout_forward_K{k}_H{h}"), 15, || {
+        ro.run(&model, &policy, &m0, &s0).unwrap();
+    });
     let mut g = c.benchmark_group(name);
     g.sample_size(10).measurement_time(Duration::from_secs(4));
     g.bench_function(format!("rollout_forward_K{k}_H{h}"), |b| {
         b.iter(|| {
-            ro.run(&model, &policy, black_box(&m0), black_box(&s0)).unwrap();
+            ro.run(&model, &policy, black_box(&m0), black_box(&s0))
+                .unwrap();
             black_box(ro.means().unwrap()[h * D]);
         })
     });
@@ -90,6 +134,9 @@ fn train_bench(c: &mut Criterion, name: &str, width: usize, batch: usize) {
     let mut mst = BnnState::new(mcfg, 1).unwrap();
     let mut marena = vec![0.0f32; mcfg.floats_needed()];
     let mut model = Bnn::init(&mut mst, &mut marena).unwrap();
+    report(&format!("{name} train_step_batch{batch}"), 30, || {
+        model.train(&ds, 1).unwrap();
+    });
     let mut g = c.benchmark_group(name);
     g.sample_size(20).measurement_time(Duration::from_secs(3));
     // One call = refit normalisation (1000 rows) + one Adam step on `batch` rows.

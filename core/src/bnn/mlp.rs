@@ -10,7 +10,8 @@
 //!
 //! **Summation order.** Every output of a layer is `b_j + Σ_i x_i W_ij` accumulated in index
 //! order `i = 0, 1, …` starting from the bias, one accumulator per output. The kernel blocks
-//! 4 rows × 16 outputs so that LLVM vectorises across the 16 *independent* outputs; no sum is
+//! a few rows × 8–16 outputs (per target) so that LLVM vectorises across *independent*
+//! outputs; no sum is
 //! re-associated, so the bits depend only on the inputs — the same for any block size, batch
 //! size, SIMD width or target (DESIGN.md section 3, invariant 3; checked by the tests against a
 //! plain scalar loop). The backward pass sums over the batch in row order and uses
@@ -207,12 +208,23 @@ pub fn draw_masks(rng: &mut Rng, p: f32, masks: &mut [f32]) -> Result<()> {
     Ok(())
 }
 
-/// Rows per register block of the forward kernel.
-const RB: usize = 4;
-/// Outputs per register block of the forward kernel (vectorised lanes).
+// Register blocking of the forward kernel, chosen per target so the accumulators fit the
+// vector registers (the bits do not depend on it: every output is summed in the same order).
+#[cfg(target_feature = "avx512f")]
+const RB: usize = 8;
+#[cfg(target_feature = "avx512f")]
 const CB: usize = 16;
+#[cfg(all(target_feature = "avx", not(target_feature = "avx512f")))]
+const RB: usize = 4;
+#[cfg(all(target_feature = "avx", not(target_feature = "avx512f")))]
+const CB: usize = 16;
+#[cfg(not(target_feature = "avx"))]
+const RB: usize = 4;
+#[cfg(not(target_feature = "avx"))]
+const CB: usize = 8;
 
-/// One `R × CB` block of `y = b + x Wᵀ`: rows `k0..k0+R`, outputs `j0..j0+CB`.
+/// One `R × CB` block of `y = b + x Wᵀ`: rows `k0..k0+R`, outputs `j0..j0+w` (`w ≤ CB`;
+/// `w < CB` only for the last, partial block).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn block<const R: usize>(
@@ -229,10 +241,14 @@ fn block<const R: usize>(
     for a in acc.iter_mut() {
         a.copy_from_slice(&bias[j0..j0 + CB]);
     }
+    let xs = &x[k0 * n_in..(k0 + R) * n_in];
     for i in 0..n_in {
-        let w = &wt[i * n_out + j0..i * n_out + j0 + CB];
+        let w: &[f32; CB] = match wt[i * n_out + j0..i * n_out + j0 + CB].try_into() {
+            Ok(w) => w,
+            Err(_) => return,
+        };
         for r in 0..R {
-            let xv = x[(k0 + r) * n_in + i];
+            let xv = xs[r * n_in + i];
             for c in 0..CB {
                 acc[r][c] += xv * w[c];
             }
@@ -240,6 +256,39 @@ fn block<const R: usize>(
     }
     for r in 0..R {
         y[(k0 + r) * n_out + j0..(k0 + r) * n_out + j0 + CB].copy_from_slice(&acc[r]);
+    }
+}
+
+/// The last `w < CB` outputs of rows `k0..k0+R` (same per-output order as [`block`]).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn block_tail<const R: usize>(
+    wt: &[f32],
+    bias: &[f32],
+    x: &[f32],
+    n_in: usize,
+    n_out: usize,
+    k0: usize,
+    j0: usize,
+    y: &mut [f32],
+) {
+    let w = n_out - j0;
+    let mut acc = [[0.0f32; CB]; R];
+    for a in acc.iter_mut() {
+        a[..w].copy_from_slice(&bias[j0..n_out]);
+    }
+    let xs = &x[k0 * n_in..(k0 + R) * n_in];
+    for i in 0..n_in {
+        let wr = &wt[i * n_out + j0..(i + 1) * n_out];
+        for r in 0..R {
+            let xv = xs[r * n_in + i];
+            for (a, wv) in acc[r][..w].iter_mut().zip(wr) {
+                *a += xv * wv;
+            }
+        }
+    }
+    for r in 0..R {
+        y[(k0 + r) * n_out + j0..(k0 + r + 1) * n_out].copy_from_slice(&acc[r][..w]);
     }
 }
 
@@ -262,6 +311,9 @@ fn affine(
             block::<RB>(wt, bias, x, n_in, n_out, k, j, y);
             j += CB;
         }
+        if jb < n_out {
+            block_tail::<RB>(wt, bias, x, n_in, n_out, k, jb, y);
+        }
         k += RB;
     }
     while k < rows {
@@ -270,20 +322,10 @@ fn affine(
             block::<1>(wt, bias, x, n_in, n_out, k, j, y);
             j += CB;
         }
-        k += 1;
-    }
-    // Remaining outputs (n_out not a multiple of CB): the same per-output order.
-    if jb < n_out {
-        for k in 0..rows {
-            let xr = &x[k * n_in..(k + 1) * n_in];
-            for j in jb..n_out {
-                let mut acc = bias[j];
-                for (i, xv) in xr.iter().enumerate() {
-                    acc += xv * wt[i * n_out + j];
-                }
-                y[k * n_out + j] = acc;
-            }
+        if jb < n_out {
+            block_tail::<1>(wt, bias, x, n_in, n_out, k, jb, y);
         }
+        k += 1;
     }
 }
 
