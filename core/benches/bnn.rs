@@ -167,6 +167,37 @@ fn train_bench(c: &mut Criterion, name: &str, width: usize, batch: usize) {
     g.finish();
 }
 
+/// The GEMM part alone: 2H forwards of K rows through the two 200×200 nets.
+fn mlp_only(c: &mut Criterion) {
+    let (k, h) = (100usize, 148usize);
+    let dynamics = MlpShape::new(D + U, &[200, 200], 2 * D);
+    let policy = MlpShape::new(D, &[200, 200], U);
+    let mut r = Rng::from_seed(1);
+    let mut pd = vec![0.0f32; dynamics.param_count()];
+    let mut pp = vec![0.0f32; policy.param_count()];
+    mlp::init_params(&dynamics, &mut r, &mut pd).unwrap();
+    mlp::init_params(&policy, &mut r, &mut pp).unwrap();
+    let mut xd = vec![0.0f32; k * (D + U)];
+    let mut xp = vec![0.0f32; k * D];
+    r.fill_normal(&mut xd);
+    r.fill_normal(&mut xp);
+    let mut md = vec![0.0f32; k * dynamics.hidden_total()];
+    let mut mp = vec![0.0f32; k * policy.hidden_total()];
+    mlp::draw_masks(&mut r, 0.1, &mut md).unwrap();
+    mlp::draw_masks(&mut r, 0.1, &mut mp).unwrap();
+    let mut ad = vec![0.0f32; k * dynamics.act_total()];
+    let mut ap = vec![0.0f32; k * policy.act_total()];
+    let mut run = || {
+        for _ in 0..h {
+            mlp::forward(&policy, &pp, &xp, k, Some(&mp), &mut ap).unwrap();
+            mlp::forward(&dynamics, &pd, &xd, k, Some(&md), &mut ad).unwrap();
+        }
+        black_box(ad[0]);
+    };
+    report("mlp_only 2H forwards K100 H148", 10, &mut run);
+    let _ = c;
+}
+
 fn anchor(c: &mut Criterion) {
     rollout_bench(c, "anchor_200x200", 200, 100, 148);
     train_bench(c, "anchor_200x200", 200, 100);
@@ -177,5 +208,5 @@ fn embedded(c: &mut Criterion) {
     train_bench(c, "embedded_32x32", 32, 32);
 }
 
-criterion_group!(benches, anchor, embedded);
+criterion_group!(benches, mlp_only, anchor, embedded);
 criterion_main!(benches);

@@ -208,26 +208,30 @@ pub fn draw_masks(rng: &mut Rng, p: f32, masks: &mut [f32]) -> Result<()> {
     Ok(())
 }
 
-// Register blocking of the forward kernel, chosen per target so the accumulators fit the
-// vector registers (the bits do not depend on it: every output is summed in the same order).
+// Register blocking of the forward kernel: 4 rows × CB outputs, CB chosen per target so the
+// 4 accumulators fit the vector registers (the bits do not depend on it: every output is
+// summed in the same order).
 #[cfg(target_feature = "avx512f")]
-const RB: usize = 8;
-#[cfg(target_feature = "avx512f")]
-const CB: usize = 16;
-#[cfg(all(target_feature = "avx", not(target_feature = "avx512f")))]
-const RB: usize = 4;
+const CB: usize = 32;
 #[cfg(all(target_feature = "avx", not(target_feature = "avx512f")))]
 const CB: usize = 16;
-#[cfg(not(target_feature = "avx"))]
-const RB: usize = 4;
 #[cfg(not(target_feature = "avx"))]
 const CB: usize = 8;
+const RB: usize = 4;
 
-/// One `R × CB` block of `y = b + x Wᵀ`: rows `k0..k0+R`, outputs `j0..j0+w` (`w ≤ CB`;
-/// `w < CB` only for the last, partial block).
+#[inline(always)]
+fn chunk(s: &[f32], at: usize) -> &[f32; CB] {
+    match s.get(at..at + CB).map(<&[f32; CB]>::try_from) {
+        Some(Ok(c)) => c,
+        _ => &[0.0; CB],
+    }
+}
+
+/// One 4 × CB block of `y = b + x Wᵀ`: rows `k0..k0+4`, outputs `j0..j0+CB`; four named
+/// accumulators so that they stay in registers.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn block<const R: usize>(
+fn block4(
     wt: &[f32],
     bias: &[f32],
     x: &[f32],
@@ -237,29 +241,55 @@ fn block<const R: usize>(
     j0: usize,
     y: &mut [f32],
 ) {
-    let mut acc = [[0.0f32; CB]; R];
-    for a in acc.iter_mut() {
-        a.copy_from_slice(&bias[j0..j0 + CB]);
-    }
-    let xs = &x[k0 * n_in..(k0 + R) * n_in];
-    for i in 0..n_in {
-        let w: &[f32; CB] = match wt[i * n_out + j0..i * n_out + j0 + CB].try_into() {
-            Ok(w) => w,
-            Err(_) => return,
-        };
-        for r in 0..R {
-            let xv = xs[r * n_in + i];
-            for c in 0..CB {
-                acc[r][c] += xv * w[c];
-            }
+    let b = *chunk(bias, j0);
+    let (mut a0, mut a1, mut a2, mut a3) = (b, b, b, b);
+    let xs = &x[k0 * n_in..(k0 + 4) * n_in];
+    let (x0, r) = xs.split_at(n_in);
+    let (x1, r) = r.split_at(n_in);
+    let (x2, x3) = r.split_at(n_in);
+    for ((wr, (v0, v1)), (v2, v3)) in wt
+        .chunks_exact(n_out)
+        .zip(x0.iter().zip(x1))
+        .zip(x2.iter().zip(x3))
+    {
+        let w = chunk(wr, j0);
+        for c in 0..CB {
+            a0[c] += v0 * w[c];
+            a1[c] += v1 * w[c];
+            a2[c] += v2 * w[c];
+            a3[c] += v3 * w[c];
         }
     }
-    for r in 0..R {
-        y[(k0 + r) * n_out + j0..(k0 + r) * n_out + j0 + CB].copy_from_slice(&acc[r]);
+    for (r, a) in [a0, a1, a2, a3].iter().enumerate() {
+        y[(k0 + r) * n_out + j0..(k0 + r) * n_out + j0 + CB].copy_from_slice(a);
     }
 }
 
-/// The last `w < CB` outputs of rows `k0..k0+R` (same per-output order as [`block`]).
+/// One 1 × CB block (rows left over after the 4-row blocks).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn block1(
+    wt: &[f32],
+    bias: &[f32],
+    x: &[f32],
+    n_in: usize,
+    n_out: usize,
+    k0: usize,
+    j0: usize,
+    y: &mut [f32],
+) {
+    let mut a0 = *chunk(bias, j0);
+    let x0 = &x[k0 * n_in..(k0 + 1) * n_in];
+    for (wr, v0) in wt.chunks_exact(n_out).zip(x0) {
+        let w = chunk(wr, j0);
+        for c in 0..CB {
+            a0[c] += v0 * w[c];
+        }
+    }
+    y[k0 * n_out + j0..k0 * n_out + j0 + CB].copy_from_slice(&a0);
+}
+
+/// The last `w < CB` outputs of rows `k0..k0+R` (same per-output order as [`block4`]).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn block_tail<const R: usize>(
@@ -308,7 +338,7 @@ fn affine(
     while k + RB <= rows {
         let mut j = 0;
         while j < jb {
-            block::<RB>(wt, bias, x, n_in, n_out, k, j, y);
+            block4(wt, bias, x, n_in, n_out, k, j, y);
             j += CB;
         }
         if jb < n_out {
@@ -319,7 +349,7 @@ fn affine(
     while k < rows {
         let mut j = 0;
         while j < jb {
-            block::<1>(wt, bias, x, n_in, n_out, k, j, y);
+            block1(wt, bias, x, n_in, n_out, k, j, y);
             j += CB;
         }
         if jb < n_out {
