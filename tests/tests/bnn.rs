@@ -135,7 +135,6 @@ fn same_seed_same_bits_and_bad_input_leaves_the_model_unchanged() {
     let mut arena = vec![0.0; cfg.floats_needed()];
     let mut model = Bnn::init(&mut st, &mut arena).unwrap();
     model.train(&ds, 3).unwrap();
-    drop(model);
     let (st0, arena0) = (st.clone(), arena.clone());
     let mut model = Bnn::attach(&mut st, &mut arena).unwrap();
     // Empty data, wrong dimensions, zero or too many steps.
@@ -182,7 +181,6 @@ fn same_seed_same_bits_and_bad_input_leaves_the_model_unchanged() {
         Err(Error::DimensionMismatch)
     );
     assert_eq!((m, v, r), ([7.0; 4], [7.0; 4], r0));
-    drop(model);
     assert_eq!(st, st0);
     assert_eq!(
         arena.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
