@@ -4,7 +4,7 @@
 //!
 //! Run: `cargo bench -p consim-core --bench bnn` (add `RUSTFLAGS="-C target-cpu=native"` for
 //! AVX-512/AVX2 code; the bits do not change, as no sum is re-associated).
-//! Compare with `benches/pytorch_baseline.py` run on the same machine.
+//! Compare with `core/benches/pytorch_baseline.py` run on the same machine.
 
 use consim_core::bnn::mlp::{self, MlpShape};
 use consim_core::bnn::{Bnn, BnnConfig, BnnState, Dataset, DatasetLayout};

@@ -31,7 +31,9 @@
 pub mod bnn;
 pub mod error;
 pub mod math;
+pub mod optim;
 pub mod rng;
 pub mod rollout;
+pub mod segment;
 
 pub use error::{Error, Result};

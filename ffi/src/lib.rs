@@ -22,6 +22,7 @@ pub mod bnn;
 pub mod handle;
 pub mod math;
 pub mod rng;
+pub mod segment;
 pub mod status;
 pub mod version;
 

@@ -84,9 +84,7 @@ fn every_exported_function_is_documented_and_named_by_the_scheme() {
         );
         // The line above the declaration (skipping the CONSIM_MUST_USE line) closes a doc comment.
         let mut j = i;
-        while j > 0
-            && (lines[j - 1].trim() == "CONSIM_MUST_USE" || lines[j - 1].trim().is_empty() && false)
-        {
+        while j > 0 && lines[j - 1].trim() == "CONSIM_MUST_USE" {
             j -= 1;
         }
         assert!(

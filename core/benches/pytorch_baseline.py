@@ -5,8 +5,8 @@ sizes as `core/benches/bnn.rs`: K = 100 particles, H = 148 steps, D = 5, U = 2, 
 per-particle dropout masks (p = 0.1), fixed output noise, whitened resampling normals,
 centred covariance, Cholesky, x = mu + L z. float32, one thread, no autograd.
 
-Usage: python3 benches/pytorch_baseline.py [RUST_MS]
-Sets up benches/.venv with torch from the Python package index on first use, then re-runs
+Usage: python3 core/benches/pytorch_baseline.py [RUST_MS]
+Sets up core/benches/.venv with torch from the Python package index on first use, then re-runs
 itself inside it. Prints median and minimum over 9 repetitions (after 2 warm-ups) and, if the
 Rust time in ms is given, the ratio torch / rust.
 """
