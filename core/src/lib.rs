@@ -28,12 +28,14 @@
 // Numerical kernels index several arrays with one loop variable; iterator chains read worse.
 #![allow(clippy::needless_range_loop)]
 
+pub mod bnn;
 pub mod error;
 pub mod math;
 pub mod optim;
 pub mod query;
 pub mod reward;
 pub mod rng;
+pub mod rollout;
 pub mod segment;
 
 pub use error::{Error, Result};
