@@ -29,7 +29,9 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod error;
+pub mod features;
 pub mod math;
 pub mod rng;
+pub mod sim;
 
 pub use error::{Error, Result};

@@ -1,0 +1,275 @@
+//! Per-step features φ(x, u) of section 6.2 and their gradient with respect to the ego state.
+
+use super::{FeatureConfig, BORDER, COLLISION, FEATURES, HEADING, LANE, SPEED};
+use crate::sim::road::Road;
+use crate::sim::scenario::ScenarioConfig;
+use crate::sim::vehicle::{Action, State, STATE_DIM};
+use crate::Result;
+use libm::{cosf, expf, sinf};
+
+/// The feature map of one scenario: its road and feature constants. `Copy`, built once.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Features {
+    road: Road,
+    cfg: FeatureConfig,
+}
+
+impl Features {
+    /// The features of a scenario configuration.
+    ///
+    /// # Errors
+    /// As [`ScenarioConfig::validate`].
+    pub fn new(cfg: &ScenarioConfig) -> Result<Features> {
+        cfg.validate()?;
+        Ok(Features {
+            road: cfg.road()?,
+            cfg: cfg.features,
+        })
+    }
+
+    /// Features over an explicit road.
+    ///
+    /// # Errors
+    /// As [`FeatureConfig::validate`].
+    pub fn with_road(road: Road, cfg: FeatureConfig) -> Result<Features> {
+        cfg.validate()?;
+        Ok(Features { road, cfg })
+    }
+
+    /// The road.
+    pub const fn road(&self) -> &Road {
+        &self.road
+    }
+
+    /// The constants.
+    pub const fn config(&self) -> &FeatureConfig {
+        &self.cfg
+    }
+
+    /// φ(x, u) (module table of [`crate::features`]): `[border, lane, speed, heading,
+    /// collision]`. The action is accepted for extensions (control-effort features); the five
+    /// thesis features do not depend on it.
+    ///
+    /// # Errors
+    /// [`crate::Error::NonFinite`] if a component of `ego`, `action` or `npc` is NaN or
+    /// infinite.
+    pub fn phi(&self, ego: &State, action: &Action, npc: &State) -> Result<[f32; FEATURES]> {
+        ego.validate()?;
+        action.validate()?;
+        npc.validate()?;
+        Ok(self.phi_unchecked(ego, npc))
+    }
+
+    /// φ without input checks (finite inputs give finite outputs). Pure.
+    #[inline]
+    pub fn phi_unchecked(&self, ego: &State, npc: &State) -> [f32; FEATURES] {
+        self.eval(ego, npc, None)
+    }
+
+    /// φ and its Jacobian `∂φ_i/∂x_j` with respect to the ego state `[x, y, θ, v]` (row i =
+    /// feature). The road's nearest-piece choice is held fixed (the gradient is that of the
+    /// active branch; the features are continuous but not differentiable where the nearest
+    /// lane or border switches).
+    ///
+    /// # Errors
+    /// As [`Features::phi`].
+    pub fn gradient(
+        &self,
+        ego: &State,
+        action: &Action,
+        npc: &State,
+    ) -> Result<([f32; FEATURES], [[f32; STATE_DIM]; FEATURES])> {
+        ego.validate()?;
+        action.validate()?;
+        npc.validate()?;
+        let mut jac = [[0.0f32; STATE_DIM]; FEATURES];
+        let phi = self.eval(ego, npc, Some(&mut jac));
+        Ok((phi, jac))
+    }
+
+    fn eval(
+        &self,
+        ego: &State,
+        npc: &State,
+        mut jac: Option<&mut [[f32; STATE_DIM]; FEATURES]>,
+    ) -> [f32; FEATURES] {
+        let c = &self.cfg;
+        let p = ego.position();
+        let q = self.road.query(p);
+        let mut phi = [0.0f32; FEATURES];
+
+        // 0: border penalty.
+        for b in 0..self.road.border_count() {
+            let d = q.border[b];
+            let off_nearest = !q.on_road && b == q.nearest_border;
+            if off_nearest {
+                phi[BORDER] += c.border_scale;
+            } else {
+                let e = c.border_scale * expf(-c.border_sharpness * d * d);
+                phi[BORDER] += e;
+                if let Some(j) = jac.as_deref_mut() {
+                    // ∂(c1 e^{−c2 d²})/∂p = −2 c2 c1 e^{−c2 d²} d ∇d, d ∇d = p − closest.
+                    let k = -2.0 * c.border_sharpness * e;
+                    j[BORDER][0] += k * (p[0] - q.border_closest[b][0]);
+                    j[BORDER][1] += k * (p[1] - q.border_closest[b][1]);
+                }
+            }
+        }
+
+        // 1: lane centre.
+        let d = q.lane.distance;
+        let inv_s2 = 1.0 / (c.lane_sigma * c.lane_sigma);
+        phi[LANE] = expf(-0.5 * d * d * inv_s2);
+        if let Some(j) = jac.as_deref_mut() {
+            j[LANE][0] = -phi[LANE] * inv_s2 * (p[0] - q.lane.closest[0]);
+            j[LANE][1] = -phi[LANE] * inv_s2 * (p[1] - q.lane.closest[1]);
+        }
+
+        // 2: speed.
+        let dv = (ego.speed - c.speed_limit) / c.speed_scale;
+        phi[SPEED] = dv * dv;
+        if let Some(j) = jac.as_deref_mut() {
+            j[SPEED][3] = 2.0 * dv / c.speed_scale;
+        }
+
+        // 3: heading alignment cos(θ − θ_road).
+        let rel = ego.heading - q.lane.heading;
+        phi[HEADING] = cosf(rel);
+        if let Some(j) = jac.as_deref_mut() {
+            let s = sinf(rel);
+            j[HEADING][2] = -s;
+            j[HEADING][0] = s * q.lane.heading_grad[0];
+            j[HEADING][1] = s * q.lane.heading_grad[1];
+        }
+
+        // 4: collision Gaussian in the ego frame.
+        let (ch, sh) = (cosf(ego.heading), sinf(ego.heading));
+        let (dx, dy) = (npc.x - ego.x, npc.y - ego.y);
+        let dl = dx * ch + dy * sh;
+        let dw = -dx * sh + dy * ch;
+        let (il, iw) = (
+            1.0 / (c.collision_sigma_long * c.collision_sigma_long),
+            1.0 / (c.collision_sigma_lat * c.collision_sigma_lat),
+        );
+        let g = expf(-0.5 * (dl * dl * il + dw * dw * iw));
+        phi[COLLISION] = g;
+        if let Some(j) = jac {
+            // ∂dl/∂(x, y, θ) = (−cos, −sin, dw); ∂dw/∂(x, y, θ) = (sin, −cos, −dl).
+            let (a, b) = (dl * il, dw * iw);
+            j[COLLISION][0] = -g * (a * -ch + b * sh);
+            j[COLLISION][1] = -g * (a * -sh + b * -ch);
+            j[COLLISION][2] = -g * (a * dw + b * -dl);
+        }
+        phi
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::scenario::Scenario;
+    use core::f32::consts::{FRAC_PI_2, PI};
+
+    fn feats(s: Scenario) -> Features {
+        Features::new(&s.config()).unwrap()
+    }
+
+    const FAR: State = State::new(1.0e4, 1.0e4, 0.0, 0.0);
+    const U: Action = Action::new(0.0, 0.0);
+
+    #[test]
+    fn hand_computed_values_overtaking() {
+        let f = feats(Scenario::Overtaking);
+        // Ego at (10, 0.5), heading 0.1, 12 m/s; NPC 4 m ahead and 1 m to the left.
+        let ego = State::new(10.0, 0.5, 0.1, 12.0);
+        let npc = State::new(10.0 + 4.0 * 0.1f32.cos() - 0.1f32.sin(), 0.5 + 4.0 * 0.1f32.sin() + 0.1f32.cos(), 0.0, 8.0);
+        let phi = f.phi(&ego, &U, &npc).unwrap();
+        let border = (-(2.5f32 * 2.5)).exp() + (-(5.5f32 * 5.5)).exp();
+        assert!((phi[BORDER] - border).abs() < 1e-6, "{}", phi[BORDER]);
+        assert!((phi[LANE] - (-0.125f32).exp()).abs() < 1e-6);
+        assert!((phi[SPEED] - (3.0f32 / 15.0).powi(2)).abs() < 1e-6);
+        assert!((phi[HEADING] - 0.1f32.cos()).abs() < 1e-6);
+        let want = (-0.5 * (16.0 / 9.0 + 1.0 / 1.44f32)).exp();
+        assert!((phi[COLLISION] - want).abs() < 1e-5, "{} {want}", phi[COLLISION]);
+        // Off the road, beyond the lower kerb: the nearest border counts c1 = 1.
+        let off = f.phi(&State::new(10.0, -5.0, 0.0, 12.0), &U, &FAR).unwrap();
+        assert!((off[BORDER] - (1.0 + (-(11.0f32 * 11.0)).exp())).abs() < 1e-6);
+        assert!(off[COLLISION] == 0.0);
+    }
+
+    #[test]
+    fn heading_handles_wrap_on_the_ring() {
+        let f = feats(Scenario::Roundabout);
+        // At the ring's west point (−20, 0) the road runs south (−π/2, counter-clockwise).
+        let p = [-20.0f32, 0.0];
+        for k in -3..=3 {
+            let th = -FRAC_PI_2 + 2.0 * PI * k as f32;
+            let phi = f.phi(&State::new(p[0], p[1], th, 10.0), &U, &FAR).unwrap();
+            assert!((phi[HEADING] - 1.0).abs() < 1e-4, "k {k}: {}", phi[HEADING]);
+            let back = f.phi(&State::new(p[0], p[1], th + PI, 10.0), &U, &FAR).unwrap();
+            assert!((back[HEADING] + 1.0).abs() < 1e-4);
+        }
+    }
+
+    #[test]
+    fn features_finite_and_bounded_everywhere() {
+        for s in Scenario::ALL {
+            let f = feats(s);
+            let n = f.road().border_count() as f32;
+            for ix in -40..40 {
+                for iy in -40..40 {
+                    let ego = State::new(ix as f32 * 3.1, iy as f32 * 1.7, ix as f32 * 0.3, 30.0);
+                    let npc = State::new(3.0, 1.0, 0.0, 0.0);
+                    let phi = f.phi(&ego, &U, &npc).unwrap();
+                    assert!(phi.iter().all(|v| v.is_finite()));
+                    assert!(phi[BORDER] >= 0.0 && phi[BORDER] <= n + 1e-6);
+                    assert!((0.0..=1.0).contains(&phi[LANE]) && (0.0..=1.0).contains(&phi[COLLISION]));
+                    assert!(phi[HEADING].abs() <= 1.0 + 1e-6);
+                }
+            }
+        }
+        let f = feats(Scenario::Merge);
+        assert!(f.phi(&State::new(f32::NAN, 0.0, 0.0, 0.0), &U, &FAR).is_err());
+        assert!(f.phi(&State::new(0.0, 0.0, 0.0, 0.0), &Action::new(f32::INFINITY, 0.0), &FAR).is_err());
+        assert!(f.phi(&State::new(0.0, 0.0, 0.0, 0.0), &U, &State::new(0.0, f32::NAN, 0.0, 0.0)).is_err());
+    }
+
+    #[test]
+    fn gradient_matches_finite_differences() {
+        let cases = [
+            (Scenario::Overtaking, State::new(10.0, 1.2, 0.2, 11.0), State::new(14.0, 2.0, 0.0, 8.0)),
+            (Scenario::Merge, State::new(90.0, -2.7, 0.05, 12.0), State::new(93.0, 0.0, 0.0, 11.0)),
+            (Scenario::Intersection, State::new(-7.0, -1.5, 0.3, 5.0), State::new(-3.0, -3.0, 1.5, 8.0)),
+            (Scenario::Roundabout, State::new(12.0, 13.0, 2.5, 9.0), State::new(9.0, 17.0, 2.7, 8.0)),
+            (Scenario::Roundabout, State::new(-19.0, 3.0, -1.4, 9.0), State::new(-18.0, -1.0, -1.6, 8.0)),
+            (Scenario::FourLanes, State::new(50.0, 10.3, -0.2, 14.0), State::new(52.0, 9.0, 0.1, 8.0)),
+        ];
+        for (s, ego, npc) in cases {
+            let f = feats(s);
+            let (phi, jac) = f.gradient(&ego, &U, &npc).unwrap();
+            assert_eq!(phi, f.phi(&ego, &U, &npc).unwrap());
+            let h = 1e-2f32;
+            for j in 0..STATE_DIM {
+                let mut a = ego.to_array();
+                let mut b = ego.to_array();
+                a[j] += h;
+                b[j] -= h;
+                let pa = f.phi(&State::from_array(a), &U, &npc).unwrap();
+                let pb = f.phi(&State::from_array(b), &U, &npc).unwrap();
+                for i in 0..FEATURES {
+                    let fd = (pa[i] - pb[i]) / (2.0 * h);
+                    let tol = 2e-3 + 2e-2 * fd.abs();
+                    assert!((fd - jac[i][j]).abs() < tol, "{s:?} φ{i}/x{j}: fd {fd} analytic {}", jac[i][j]);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn scenario_features_shortcut() {
+        let ego = State::new(0.0, 0.0, 0.0, 10.0);
+        let a = Scenario::Intersection.features(&ego, &U, &FAR).unwrap();
+        let b = feats(Scenario::Intersection).phi(&ego, &U, &FAR).unwrap();
+        assert_eq!(a, b);
+    }
+}

@@ -1,0 +1,182 @@
+//! Trajectory and segment features: `Φ = Σ_t φ_t` (eq. 5.3) over any step range `[a, b)`
+//! (a segment Φ_k, section 5.7), from recorded [`Step`]s or from caller arrays (logged data).
+
+use super::{Features, FEATURES};
+use crate::sim::trajectory::Step;
+use crate::sim::vehicle::{Action, State};
+use crate::{Error, Result};
+
+/// Checks `begin < end ≤ n`.
+fn check_range(n: usize, begin: usize, end: usize) -> Result<()> {
+    if n == 0 || begin == end {
+        Err(Error::Empty)
+    } else if begin > end || end > n {
+        Err(Error::InvalidArgument)
+    } else {
+        Ok(())
+    }
+}
+
+impl Features {
+    /// `Σ_{t ∈ [begin, end)} φ(steps[t])`, summed in index order.
+    ///
+    /// # Errors
+    /// [`Error::Empty`] for no steps or `begin == end`, [`Error::InvalidArgument`] for
+    /// `begin > end` or `end > steps.len()`, [`Error::NonFinite`] for a non-finite value in
+    /// the range.
+    pub fn sum(&self, steps: &[Step], begin: usize, end: usize) -> Result<[f32; FEATURES]> {
+        check_range(steps.len(), begin, end)?;
+        let range = &steps[begin..end];
+        for s in range {
+            s.ego.validate()?;
+            s.action.validate()?;
+            s.npc.validate()?;
+        }
+        let mut acc = [0.0f32; FEATURES];
+        for s in range {
+            let phi = self.phi_unchecked(&s.ego, &s.npc);
+            for (a, p) in acc.iter_mut().zip(phi) {
+                *a += p;
+            }
+        }
+        Ok(acc)
+    }
+
+    /// φ of every step, written to `out` (`5·steps.len()` values, row-major).
+    ///
+    /// # Errors
+    /// [`Error::Empty`] for no steps, [`Error::BufferTooSmall`] if `out` is shorter than
+    /// `5·steps.len()`, [`Error::NonFinite`] for a non-finite value. `out` is written only
+    /// on success.
+    pub fn phi_all(&self, steps: &[Step], out: &mut [f32]) -> Result<()> {
+        if steps.is_empty() {
+            return Err(Error::Empty);
+        }
+        if out.len() / FEATURES < steps.len() {
+            return Err(Error::BufferTooSmall);
+        }
+        for s in steps {
+            s.ego.validate()?;
+            s.action.validate()?;
+            s.npc.validate()?;
+        }
+        for (s, o) in steps.iter().zip(out.chunks_exact_mut(FEATURES)) {
+            o.copy_from_slice(&self.phi_unchecked(&s.ego, &s.npc));
+        }
+        Ok(())
+    }
+
+    /// As [`Features::sum`] over caller arrays of `n` steps: `ego` (`4n` values
+    /// `[x, y, θ, v]` per step), `actions` (`2n`, `[δ, a]`), `npc` (`4n`). Step `t` pairs
+    /// `ego[t]`, `actions[t]`, `npc[t]` (see [`crate::sim::trajectory`] for the convention
+    /// the simulator records).
+    ///
+    /// # Errors
+    /// [`Error::Empty`] for `n == 0` or `begin == end`, [`Error::BufferTooSmall`] if an
+    /// array is shorter than required, [`Error::InvalidArgument`] for a bad range,
+    /// [`Error::NonFinite`] for a non-finite value in the range.
+    pub fn sum_arrays(
+        &self,
+        ego: &[f32],
+        actions: &[f32],
+        npc: &[f32],
+        n: usize,
+        begin: usize,
+        end: usize,
+    ) -> Result<[f32; FEATURES]> {
+        if n == 0 {
+            return Err(Error::Empty);
+        }
+        let need4 = n.checked_mul(4).ok_or(Error::InvalidArgument)?;
+        if ego.len() < need4 || npc.len() < need4 || actions.len() / 2 < n {
+            return Err(Error::BufferTooSmall);
+        }
+        check_range(n, begin, end)?;
+        let rows = || {
+            ego.chunks_exact(4)
+                .zip(actions.chunks_exact(2))
+                .zip(npc.chunks_exact(4))
+                .skip(begin)
+                .take(end - begin)
+        };
+        for ((e, a), p) in rows() {
+            State::from_slice(e)?;
+            Action::from_slice(a)?;
+            State::from_slice(p)?;
+        }
+        let mut acc = [0.0f32; FEATURES];
+        for ((e, _), p) in rows() {
+            let (e, p) = (State::from_slice(e)?, State::from_slice(p)?);
+            let phi = self.phi_unchecked(&e, &p);
+            for (a, v) in acc.iter_mut().zip(phi) {
+                *a += v;
+            }
+        }
+        Ok(acc)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::scenario::Scenario;
+
+    fn steps(n: usize) -> Vec<Step> {
+        (0..n)
+            .map(|t| Step {
+                ego: State::new(t as f32 * 1.3, 0.1 * t as f32, 0.01 * t as f32, 10.0 + 0.1 * t as f32),
+                action: Action::new(0.0, 0.1),
+                npc: State::new(20.0 + t as f32 * 0.8, 0.0, 0.0, 8.0),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn sums_are_sums_of_phi_and_additive_over_segments() {
+        let f = Features::new(&Scenario::Overtaking.config()).unwrap();
+        let s = steps(40);
+        let total = f.sum(&s, 0, 40).unwrap();
+        let mut brute = [0.0f64; FEATURES];
+        for st in &s {
+            let p = f.phi(&st.ego, &st.action, &st.npc).unwrap();
+            for i in 0..FEATURES {
+                brute[i] += p[i] as f64;
+            }
+        }
+        let a = f.sum(&s, 0, 13).unwrap();
+        let b = f.sum(&s, 13, 40).unwrap();
+        for i in 0..FEATURES {
+            assert!((total[i] as f64 - brute[i]).abs() < 1e-4 * (1.0 + brute[i].abs()));
+            assert!((a[i] + b[i] - total[i]).abs() < 1e-4 * (1.0 + total[i].abs()));
+        }
+        // Arrays agree bit for bit with steps.
+        let ego: Vec<f32> = s.iter().flat_map(|x| x.ego.to_array()).collect();
+        let act: Vec<f32> = s.iter().flat_map(|x| x.action.to_array()).collect();
+        let npc: Vec<f32> = s.iter().flat_map(|x| x.npc.to_array()).collect();
+        assert_eq!(f.sum_arrays(&ego, &act, &npc, 40, 5, 31).unwrap(), f.sum(&s, 5, 31).unwrap());
+        let mut out = vec![0.0; 5 * 40];
+        f.phi_all(&s, &mut out).unwrap();
+        assert_eq!(&out[5 * 7..5 * 8], &f.phi(&s[7].ego, &s[7].action, &s[7].npc).unwrap());
+    }
+
+    #[test]
+    fn bad_ranges_and_buffers() {
+        let f = Features::new(&Scenario::Merge.config()).unwrap();
+        let s = steps(10);
+        assert_eq!(f.sum(&s, 3, 3), Err(Error::Empty));
+        assert_eq!(f.sum(&[], 0, 1), Err(Error::Empty));
+        assert_eq!(f.sum(&s, 4, 3), Err(Error::InvalidArgument));
+        assert_eq!(f.sum(&s, 0, 11), Err(Error::InvalidArgument));
+        let mut bad = s.clone();
+        bad[2].npc.y = f32::INFINITY;
+        assert_eq!(f.sum(&bad, 0, 10), Err(Error::NonFinite));
+        assert!(f.sum(&bad, 3, 10).is_ok());
+        let z = [0.0f32; 40];
+        assert_eq!(f.sum_arrays(&z, &z[..19], &z, 10, 0, 10), Err(Error::BufferTooSmall));
+        assert_eq!(f.sum_arrays(&z[..39], &z, &z, 10, 0, 10), Err(Error::BufferTooSmall));
+        assert_eq!(f.sum_arrays(&z, &z, &z, 0, 0, 0), Err(Error::Empty));
+        let mut out = [7.0f32; 49];
+        assert_eq!(f.phi_all(&s, &mut out), Err(Error::BufferTooSmall));
+        assert!(out.iter().all(|v| *v == 7.0));
+    }
+}
