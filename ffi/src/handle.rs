@@ -135,7 +135,10 @@ pub(crate) unsafe fn get<'a, T: Object, H>(h: *mut H) -> Result<&'a mut T, consi
 /// # Safety
 /// As [`get`]; additionally the memory must still be the `mem_len ≥ footprint` bytes given to
 /// `init`.
-#[expect(dead_code, reason = "first used by objects with arenas (posterior, world)")]
+#[expect(
+    dead_code,
+    reason = "first used by objects with arenas (posterior, world)"
+)]
 pub(crate) unsafe fn get_with_arena<'a, T: Object, H>(
     h: *mut H,
 ) -> Result<(&'a mut T, &'a mut [f32]), consim_status_t> {

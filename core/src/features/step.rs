@@ -182,7 +182,12 @@ mod tests {
         let f = feats(Scenario::Overtaking);
         // Ego at (10, 0.5), heading 0.1, 12 m/s; NPC 4 m ahead and 1 m to the left.
         let ego = State::new(10.0, 0.5, 0.1, 12.0);
-        let npc = State::new(10.0 + 4.0 * 0.1f32.cos() - 0.1f32.sin(), 0.5 + 4.0 * 0.1f32.sin() + 0.1f32.cos(), 0.0, 8.0);
+        let npc = State::new(
+            10.0 + 4.0 * 0.1f32.cos() - 0.1f32.sin(),
+            0.5 + 4.0 * 0.1f32.sin() + 0.1f32.cos(),
+            0.0,
+            8.0,
+        );
         let phi = f.phi(&ego, &U, &npc).unwrap();
         let border = (-(2.5f32 * 2.5)).exp() + (-(5.5f32 * 5.5)).exp();
         assert!((phi[BORDER] - border).abs() < 1e-6, "{}", phi[BORDER]);
@@ -190,7 +195,11 @@ mod tests {
         assert!((phi[SPEED] - (3.0f32 / 15.0).powi(2)).abs() < 1e-6);
         assert!((phi[HEADING] - 0.1f32.cos()).abs() < 1e-6);
         let want = (-0.5 * (16.0 / 9.0 + 1.0 / 1.44f32)).exp();
-        assert!((phi[COLLISION] - want).abs() < 1e-5, "{} {want}", phi[COLLISION]);
+        assert!(
+            (phi[COLLISION] - want).abs() < 1e-5,
+            "{} {want}",
+            phi[COLLISION]
+        );
         // Off the road, beyond the lower kerb: the nearest border counts c1 = 1.
         let off = f.phi(&State::new(10.0, -5.0, 0.0, 12.0), &U, &FAR).unwrap();
         assert!((off[BORDER] - (1.0 + (-(11.0f32 * 11.0)).exp())).abs() < 1e-6);
@@ -206,7 +215,9 @@ mod tests {
             let th = -FRAC_PI_2 + 2.0 * PI * k as f32;
             let phi = f.phi(&State::new(p[0], p[1], th, 10.0), &U, &FAR).unwrap();
             assert!((phi[HEADING] - 1.0).abs() < 1e-4, "k {k}: {}", phi[HEADING]);
-            let back = f.phi(&State::new(p[0], p[1], th + PI, 10.0), &U, &FAR).unwrap();
+            let back = f
+                .phi(&State::new(p[0], p[1], th + PI, 10.0), &U, &FAR)
+                .unwrap();
             assert!((back[HEADING] + 1.0).abs() < 1e-4);
         }
     }
@@ -223,26 +234,66 @@ mod tests {
                     let phi = f.phi(&ego, &U, &npc).unwrap();
                     assert!(phi.iter().all(|v| v.is_finite()));
                     assert!(phi[BORDER] >= 0.0 && phi[BORDER] <= n + 1e-6);
-                    assert!((0.0..=1.0).contains(&phi[LANE]) && (0.0..=1.0).contains(&phi[COLLISION]));
+                    assert!(
+                        (0.0..=1.0).contains(&phi[LANE]) && (0.0..=1.0).contains(&phi[COLLISION])
+                    );
                     assert!(phi[HEADING].abs() <= 1.0 + 1e-6);
                 }
             }
         }
         let f = feats(Scenario::Merge);
-        assert!(f.phi(&State::new(f32::NAN, 0.0, 0.0, 0.0), &U, &FAR).is_err());
-        assert!(f.phi(&State::new(0.0, 0.0, 0.0, 0.0), &Action::new(f32::INFINITY, 0.0), &FAR).is_err());
-        assert!(f.phi(&State::new(0.0, 0.0, 0.0, 0.0), &U, &State::new(0.0, f32::NAN, 0.0, 0.0)).is_err());
+        assert!(f
+            .phi(&State::new(f32::NAN, 0.0, 0.0, 0.0), &U, &FAR)
+            .is_err());
+        assert!(f
+            .phi(
+                &State::new(0.0, 0.0, 0.0, 0.0),
+                &Action::new(f32::INFINITY, 0.0),
+                &FAR
+            )
+            .is_err());
+        assert!(f
+            .phi(
+                &State::new(0.0, 0.0, 0.0, 0.0),
+                &U,
+                &State::new(0.0, f32::NAN, 0.0, 0.0)
+            )
+            .is_err());
     }
 
     #[test]
     fn gradient_matches_finite_differences() {
         let cases = [
-            (Scenario::Overtaking, State::new(10.0, 1.2, 0.2, 11.0), State::new(14.0, 2.0, 0.0, 8.0)),
-            (Scenario::Merge, State::new(90.0, -2.7, 0.05, 12.0), State::new(93.0, 0.0, 0.0, 11.0)),
-            (Scenario::Intersection, State::new(-7.0, -1.5, 0.3, 5.0), State::new(-3.0, -3.0, 1.5, 8.0)),
-            (Scenario::Roundabout, State::new(12.0, 13.0, 2.5, 9.0), State::new(9.0, 17.0, 2.7, 8.0)),
-            (Scenario::Roundabout, State::new(-19.0, 3.0, -1.4, 9.0), State::new(-18.0, -1.0, -1.6, 8.0)),
-            (Scenario::FourLanes, State::new(50.0, 10.3, -0.2, 14.0), State::new(52.0, 9.0, 0.1, 8.0)),
+            (
+                Scenario::Overtaking,
+                State::new(10.0, 1.2, 0.2, 11.0),
+                State::new(14.0, 2.0, 0.0, 8.0),
+            ),
+            (
+                Scenario::Merge,
+                State::new(90.0, -2.7, 0.05, 12.0),
+                State::new(93.0, 0.0, 0.0, 11.0),
+            ),
+            (
+                Scenario::Intersection,
+                State::new(-7.0, -1.5, 0.3, 5.0),
+                State::new(-3.0, -3.0, 1.5, 8.0),
+            ),
+            (
+                Scenario::Roundabout,
+                State::new(12.0, 13.0, 2.5, 9.0),
+                State::new(9.0, 17.0, 2.7, 8.0),
+            ),
+            (
+                Scenario::Roundabout,
+                State::new(-19.0, 3.0, -1.4, 9.0),
+                State::new(-18.0, -1.0, -1.6, 8.0),
+            ),
+            (
+                Scenario::FourLanes,
+                State::new(50.0, 10.3, -0.2, 14.0),
+                State::new(52.0, 9.0, 0.1, 8.0),
+            ),
         ];
         for (s, ego, npc) in cases {
             let f = feats(s);
@@ -259,7 +310,11 @@ mod tests {
                 for i in 0..FEATURES {
                     let fd = (pa[i] - pb[i]) / (2.0 * h);
                     let tol = 2e-3 + 2e-2 * fd.abs();
-                    assert!((fd - jac[i][j]).abs() < tol, "{s:?} φ{i}/x{j}: fd {fd} analytic {}", jac[i][j]);
+                    assert!(
+                        (fd - jac[i][j]).abs() < tol,
+                        "{s:?} φ{i}/x{j}: fd {fd} analytic {}",
+                        jac[i][j]
+                    );
                 }
             }
         }

@@ -124,7 +124,12 @@ mod tests {
     fn steps(n: usize) -> Vec<Step> {
         (0..n)
             .map(|t| Step {
-                ego: State::new(t as f32 * 1.3, 0.1 * t as f32, 0.01 * t as f32, 10.0 + 0.1 * t as f32),
+                ego: State::new(
+                    t as f32 * 1.3,
+                    0.1 * t as f32,
+                    0.01 * t as f32,
+                    10.0 + 0.1 * t as f32,
+                ),
                 action: Action::new(0.0, 0.1),
                 npc: State::new(20.0 + t as f32 * 0.8, 0.0, 0.0, 8.0),
             })
@@ -153,10 +158,16 @@ mod tests {
         let ego: Vec<f32> = s.iter().flat_map(|x| x.ego.to_array()).collect();
         let act: Vec<f32> = s.iter().flat_map(|x| x.action.to_array()).collect();
         let npc: Vec<f32> = s.iter().flat_map(|x| x.npc.to_array()).collect();
-        assert_eq!(f.sum_arrays(&ego, &act, &npc, 40, 5, 31).unwrap(), f.sum(&s, 5, 31).unwrap());
+        assert_eq!(
+            f.sum_arrays(&ego, &act, &npc, 40, 5, 31).unwrap(),
+            f.sum(&s, 5, 31).unwrap()
+        );
         let mut out = vec![0.0; 5 * 40];
         f.phi_all(&s, &mut out).unwrap();
-        assert_eq!(&out[5 * 7..5 * 8], &f.phi(&s[7].ego, &s[7].action, &s[7].npc).unwrap());
+        assert_eq!(
+            &out[5 * 7..5 * 8],
+            &f.phi(&s[7].ego, &s[7].action, &s[7].npc).unwrap()
+        );
     }
 
     #[test]
@@ -172,8 +183,14 @@ mod tests {
         assert_eq!(f.sum(&bad, 0, 10), Err(Error::NonFinite));
         assert!(f.sum(&bad, 3, 10).is_ok());
         let z = [0.0f32; 40];
-        assert_eq!(f.sum_arrays(&z, &z[..19], &z, 10, 0, 10), Err(Error::BufferTooSmall));
-        assert_eq!(f.sum_arrays(&z[..39], &z, &z, 10, 0, 10), Err(Error::BufferTooSmall));
+        assert_eq!(
+            f.sum_arrays(&z, &z[..19], &z, 10, 0, 10),
+            Err(Error::BufferTooSmall)
+        );
+        assert_eq!(
+            f.sum_arrays(&z[..39], &z, &z, 10, 0, 10),
+            Err(Error::BufferTooSmall)
+        );
         assert_eq!(f.sum_arrays(&z, &z, &z, 0, 0, 0), Err(Error::Empty));
         let mut out = [7.0f32; 49];
         assert_eq!(f.phi_all(&s, &mut out), Err(Error::BufferTooSmall));

@@ -198,7 +198,15 @@ impl Expert {
                 for i in [current, target] {
                     if let Some(l) = lanes.get(i) {
                         let s = l.project(ego.position()).s;
-                        take(leader_on_path(l, s, &npc, p.length, p.width, idm.lateral_margin, idm.lookahead));
+                        take(leader_on_path(
+                            l,
+                            s,
+                            &npc,
+                            p.length,
+                            p.width,
+                            idm.lateral_margin,
+                            idm.lookahead,
+                        ));
                     }
                 }
                 lanes.get(target).copied().unwrap_or(*world.ego_route())
@@ -237,7 +245,15 @@ impl Expert {
                 }
                 let _ = x_in;
                 let s = route.project(ego.position()).s;
-                take(leader_on_path(&route, s, &npc, p.length, p.width, idm.lateral_margin, idm.lookahead));
+                take(leader_on_path(
+                    &route,
+                    s,
+                    &npc,
+                    p.length,
+                    p.width,
+                    idm.lateral_margin,
+                    idm.lookahead,
+                ));
                 route
             }
             Scenario::Roundabout => {
@@ -264,7 +280,15 @@ impl Expert {
                 if !go {
                     take(Some((s_yield - s_e + idm.min_gap, 0.0)));
                 }
-                take(leader_on_path(&route, s_e, &npc, p.length, p.width, idm.lateral_margin, idm.lookahead));
+                take(leader_on_path(
+                    &route,
+                    s_e,
+                    &npc,
+                    p.length,
+                    p.width,
+                    idm.lateral_margin,
+                    idm.lookahead,
+                ));
                 route
             }
         };

@@ -210,7 +210,11 @@ mod tests {
     fn follower_never_hits_a_braking_leader() {
         // Leader brakes to a stop at 5 m/s²; the IDM follower keeps ≥ 5 m centre distance.
         let route = Path::new(&[Piece::line([0.0, 0.0], [1000.0, 0.0])]).unwrap();
-        let mut f = Npc { s: 0.0, speed: 15.0, desired_speed: 15.0 };
+        let mut f = Npc {
+            s: 0.0,
+            speed: 15.0,
+            desired_speed: 15.0,
+        };
         let mut lead = State::new(40.0, 0.0, 0.0, 15.0);
         for _ in 0..300 {
             f = f.step(&route, &IDM, 0.1, &lead, 5.0, 2.0);
@@ -225,12 +229,24 @@ mod tests {
     fn leader_detection() {
         let route = Path::new(&[Piece::line([0.0, 0.0], [1000.0, 0.0])]).unwrap();
         let ahead = State::new(50.0, 0.5, 0.0, 7.0);
-        assert_eq!(leader_on_path(&route, 20.0, &ahead, 5.0, 2.0, 0.5, 100.0), Some((30.0, 7.0)));
+        assert_eq!(
+            leader_on_path(&route, 20.0, &ahead, 5.0, 2.0, 0.5, 100.0),
+            Some((30.0, 7.0))
+        );
         // Behind, too far, next lane: no leader.
-        assert_eq!(leader_on_path(&route, 60.0, &ahead, 5.0, 2.0, 0.5, 100.0), None);
-        assert_eq!(leader_on_path(&route, 20.0, &ahead, 5.0, 2.0, 0.5, 10.0), None);
+        assert_eq!(
+            leader_on_path(&route, 60.0, &ahead, 5.0, 2.0, 0.5, 100.0),
+            None
+        );
+        assert_eq!(
+            leader_on_path(&route, 20.0, &ahead, 5.0, 2.0, 0.5, 10.0),
+            None
+        );
         let next = State::new(50.0, 4.0, 0.0, 7.0);
-        assert_eq!(leader_on_path(&route, 20.0, &next, 5.0, 2.0, 0.5, 100.0), None);
+        assert_eq!(
+            leader_on_path(&route, 20.0, &next, 5.0, 2.0, 0.5, 100.0),
+            None
+        );
         // Crossing car 3 m off the path: its length reaches in.
         let crossing = State::new(50.0, 3.0, core::f32::consts::FRAC_PI_2, 7.0);
         let l = leader_on_path(&route, 20.0, &crossing, 5.0, 2.0, 0.5, 100.0).unwrap();
@@ -247,7 +263,11 @@ mod tests {
     #[test]
     fn npc_state_follows_route() {
         let ring = Path::circle([0.0, 0.0], 20.0, -core::f32::consts::FRAC_PI_2).unwrap();
-        let n = Npc { s: 0.0, speed: 5.0, desired_speed: 5.0 };
+        let n = Npc {
+            s: 0.0,
+            speed: 5.0,
+            desired_speed: 5.0,
+        };
         let st = n.state(&ring);
         assert!((st.x).abs() < 1e-4 && (st.y + 20.0).abs() < 1e-4 && st.heading.abs() < 1e-5);
         let far = State::new(1000.0, 1000.0, 0.0, 0.0);

@@ -140,7 +140,10 @@ impl Piece {
                 let sign = if sweep >= 0.0 { 1.0 } else { -1.0 };
                 let ang = start + sign * s / radius;
                 (
-                    [centre[0] + radius * cosf(ang), centre[1] + radius * sinf(ang)],
+                    [
+                        centre[0] + radius * cosf(ang),
+                        centre[1] + radius * sinf(ang),
+                    ],
                     ang + sign * FRAC_PI_2,
                 )
             }
@@ -229,7 +232,11 @@ impl Path {
         if pieces.len() > MAX_PIECES {
             return Err(Error::CapacityExceeded);
         }
-        if pieces.is_empty() || pieces.iter().any(|p| !(p.length() > 0.0 && p.length().is_finite())) {
+        if pieces.is_empty()
+            || pieces
+                .iter()
+                .any(|p| !(p.length() > 0.0 && p.length().is_finite()))
+        {
             return Err(Error::InvalidArgument);
         }
         let mut all = [pieces[0]; MAX_PIECES];
@@ -490,7 +497,11 @@ impl Road {
         let line = |a: [f32; 2], b: [f32; 2]| Path::new(&[Piece::line(a, b)]);
         match scenario {
             Scenario::Overtaking | Scenario::FourLanes => {
-                let n = if scenario == Scenario::Overtaking { 2 } else { 4 };
+                let n = if scenario == Scenario::Overtaking {
+                    2
+                } else {
+                    4
+                };
                 let top = g.lane_y(n - 1) + h;
                 let borders = [line([x0, -h], [x1, -h])?, line([x1, top], [x0, top])?];
                 let mut lanes = [borders[0]; 4];
@@ -511,7 +522,10 @@ impl Road {
                 ];
                 let lanes = [
                     line([x0, 0.0], [x1, 0.0])?,
-                    Path::new(&[Piece::line([x0, -w], [ms, -w]), Piece::line([ms, -w], [me, 0.0])])?,
+                    Path::new(&[
+                        Piece::line([x0, -w], [ms, -w]),
+                        Piece::line([ms, -w], [me, 0.0]),
+                    ])?,
                 ];
                 Road::new(&borders, &lanes, w)
             }
@@ -657,7 +671,9 @@ mod tests {
                 assert!(close(q.border[0], (y + 2.0).abs(), 1e-4));
                 assert!(close(q.border[1], (top - y).abs(), 1e-4));
                 // Nearest lane centre by brute force over y = 0, 4, ...
-                let want = (0..n).map(|i| (y - 4.0 * i as f32).abs()).fold(f32::MAX, f32::min);
+                let want = (0..n)
+                    .map(|i| (y - 4.0 * i as f32).abs())
+                    .fold(f32::MAX, f32::min);
                 assert!(close(q.lane.distance, want, 1e-4), "{s:?} {y}");
                 assert!(close(q.direction(), 0.0, 1e-6));
                 assert_eq!(q.on_road, (-2.0..=top).contains(&y));
@@ -681,7 +697,11 @@ mod tests {
         // distance measured perpendicular to the slope 4/60.
         let q = r.query([90.0, -3.0]);
         let slope = (4.0f32 / 60.0).atan();
-        assert!(close(q.border[1], 1.0 * slope.cos(), 1e-3), "{}", q.border[1]);
+        assert!(
+            close(q.border[1], 1.0 * slope.cos(), 1e-3),
+            "{}",
+            q.border[1]
+        );
         assert!(close(q.direction(), slope, 1e-4) && q.lane_index == 1);
         // After the merge: one lane, border at −2.
         let q = r.query([200.0, -1.5]);
@@ -728,9 +748,17 @@ mod tests {
             let q = r.query(p);
             assert!(close(q.border[0], rho - 14.0, 1e-3));
             assert!(close(q.border[1], 22.0 - rho, 1e-3));
-            assert!(close(q.lane.distance, (rho - 20.0).abs().min((rho - 16.0).abs()), 1e-3));
+            assert!(close(
+                q.lane.distance,
+                (rho - 20.0).abs().min((rho - 16.0).abs()),
+                1e-3
+            ));
             // Counter-clockwise direction: angle + π/2.
-            assert!(close(wrap_angle(q.direction() - (a + FRAC_PI_2)), 0.0, 1e-4));
+            assert!(close(
+                wrap_angle(q.direction() - (a + FRAC_PI_2)),
+                0.0,
+                1e-4
+            ));
             assert!(q.on_road);
         }
         // West of the ring between entry and exit roads: off the road.
@@ -772,14 +800,20 @@ mod tests {
         let (b, _) = c.point_at(1.0);
         assert!(close(a[0], b[0], 1e-3) && close(a[1], b[1], 1e-3));
         assert_eq!(Path::new(&[]), Err(Error::InvalidArgument));
-        assert_eq!(Path::new(&[Piece::line([0.0, 0.0], [0.0, 0.0])]), Err(Error::InvalidArgument));
+        assert_eq!(
+            Path::new(&[Piece::line([0.0, 0.0], [0.0, 0.0])]),
+            Err(Error::InvalidArgument)
+        );
     }
 
     #[test]
     fn bad_geometry_rejected() {
         let mut g = Geometry::DEFAULT;
         g.lane_width = f32::NAN;
-        assert_eq!(Road::build(Scenario::Merge, &g), Err(Error::InvalidArgument));
+        assert_eq!(
+            Road::build(Scenario::Merge, &g),
+            Err(Error::InvalidArgument)
+        );
         let mut g = Geometry::DEFAULT;
         g.merge_end = g.merge_start;
         assert_eq!(g.validate(), Err(Error::InvalidArgument));

@@ -7,7 +7,7 @@
 //! | FourLanes | (0, 0), 0 rad, 12 m/s, lane 0 | slower car ahead in lane 0, x = 30 m, 8 m/s | 15 m/s |
 //! | Merge | (0, −4), 0 rad, 12 m/s, merging lane | car on the main lane, x = 15 m, 11 m/s | 13 m/s |
 //! | Intersection | (−50, −2), 0 rad, 10 m/s, eastbound | crossing car northbound, y = −40 m, 8 m/s | 10 m/s |
-//! | Roundabout | (−30, −20), 0 rad, 9 m/s, entry lane | car on the ring's outer lane, 35 m before the entry point, 8 m/s | 10 m/s |
+//! | Roundabout | (−22, −20), 0 rad, 9 m/s, entry lane | car on the ring's outer lane, 35 m before the entry point, 8 m/s | 10 m/s |
 //!
 //! Every reset draws, from the seed's `SIM` stream, uniform offsets of at most
 //! `npc_position_jitter` (default 3 m) on the NPC start, `npc_speed_jitter` (0.5 m/s) on its
@@ -200,7 +200,7 @@ impl ScenarioConfig {
                 Observation::NpcXY,
             ),
             Scenario::Roundabout => (
-                State::new(-30.0, -g.ring_radius, 0.0, 9.0),
+                State::new(-22.0, -g.ring_radius, 0.0, 9.0),
                 2.0 * PI * g.ring_radius - 35.0,
                 8.0,
                 10.0,
@@ -335,7 +335,11 @@ mod tests {
         }
         assert_eq!(Scenario::from_u32(5), None);
         assert_eq!(Scenario::from_u32(u32::MAX), None);
-        for o in [Observation::NpcY, Observation::NpcDistance, Observation::NpcXY] {
+        for o in [
+            Observation::NpcY,
+            Observation::NpcDistance,
+            Observation::NpcXY,
+        ] {
             assert_eq!(Observation::from_u32(o as u32), Some(o));
         }
         assert_eq!(Observation::from_u32(3), None);

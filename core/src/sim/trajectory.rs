@@ -248,7 +248,11 @@ mod tests {
         let mut want = Vec::new();
         for u in &actions {
             manual.step(u).unwrap();
-            want.push(Step { ego: *manual.ego(), action: *u, npc: manual.npc_state() });
+            want.push(Step {
+                ego: *manual.ego(),
+                action: *u,
+                npc: manual.npc_state(),
+            });
         }
         let mut buf = [Step::ZERO; 32];
         let mut t = Trajectory::over(&mut buf);

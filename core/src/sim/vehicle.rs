@@ -226,7 +226,10 @@ pub fn step_jacobian(
     p: &VehicleParams,
     s: &State,
     u: &Action,
-) -> ([[f32; STATE_DIM]; STATE_DIM], [[f32; ACTION_DIM]; STATE_DIM]) {
+) -> (
+    [[f32; STATE_DIM]; STATE_DIM],
+    [[f32; ACTION_DIM]; STATE_DIM],
+) {
     let steer_free = u.steer.abs() <= p.max_steer;
     let accel_free = u.accel.abs() <= p.max_accel;
     let uc = p.clamp(u);
@@ -390,14 +393,22 @@ mod tests {
                     let (fp, fm) = (f(xp, d0, a0), f(xm, d0, a0));
                     for i in 0..4 {
                         let fd = (fp[i] - fm[i]) / (2.0 * h);
-                        assert!((fd - jx[i][j] as f64).abs() < 1e-4, "dx {i}{j} {fd} {}", jx[i][j]);
+                        assert!(
+                            (fd - jx[i][j] as f64).abs() < 1e-4,
+                            "dx {i}{j} {fd} {}",
+                            jx[i][j]
+                        );
                     }
                 }
                 for (j, (dd, da)) in [(h, 0.0), (0.0, h)].iter().enumerate() {
                     let (fp, fm) = (f(x0, d0 + dd, a0 + da), f(x0, d0 - dd, a0 - da));
                     for i in 0..4 {
                         let fd = (fp[i] - fm[i]) / (2.0 * h);
-                        assert!((fd - ju[i][j] as f64).abs() < 1e-4, "du {i}{j} {fd} {}", ju[i][j]);
+                        assert!(
+                            (fd - ju[i][j] as f64).abs() < 1e-4,
+                            "du {i}{j} {fd} {}",
+                            ju[i][j]
+                        );
                     }
                 }
             }
@@ -411,9 +422,18 @@ mod tests {
 
     #[test]
     fn slices_are_checked() {
-        assert_eq!(State::from_slice(&[1.0, 2.0, 3.0]), Err(Error::BufferTooSmall));
-        assert_eq!(State::from_slice(&[1.0, 2.0, f32::NAN, 0.0]), Err(Error::NonFinite));
-        assert_eq!(Action::from_slice(&[f32::INFINITY, 0.0]), Err(Error::NonFinite));
+        assert_eq!(
+            State::from_slice(&[1.0, 2.0, 3.0]),
+            Err(Error::BufferTooSmall)
+        );
+        assert_eq!(
+            State::from_slice(&[1.0, 2.0, f32::NAN, 0.0]),
+            Err(Error::NonFinite)
+        );
+        assert_eq!(
+            Action::from_slice(&[f32::INFINITY, 0.0]),
+            Err(Error::NonFinite)
+        );
         assert_eq!(Action::from_slice(&[0.1]), Err(Error::BufferTooSmall));
         assert_eq!(Action::from_slice(&[0.1, 2.0]), Ok(Action::new(0.1, 2.0)));
         assert!(VehicleParams::DEFAULT.validate().is_ok());
