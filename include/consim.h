@@ -37,6 +37,11 @@
 
 
 /**
+ * Number of features per step.
+ */
+#define CONSIM_FEATURES FEATURES
+
+/**
  * Largest matrix order accepted by `consim_math_cholesky` (its scratch is on the stack:
  * `CONSIM_MATH_MAX_N²` floats = 1 KiB).
  */
@@ -72,6 +77,69 @@
  * Alignment in bytes that object memory passed to any `consim_X_init` must have.
  */
 #define CONSIM_ALIGN 8
+
+/**
+ * Bytes of memory a `consim_world_t` needs (equals `consim_world_footprint`, tested). The
+ * world holds no pointers and no arena; this is a fixed size with room for growth.
+ */
+#define CONSIM_WORLD_FOOTPRINT 2048
+
+/**
+ * Scenario id: two-lane overtaking.
+ */
+#define CONSIM_SCENARIO_OVERTAKING 0
+
+/**
+ * Scenario id: four lanes.
+ */
+#define CONSIM_SCENARIO_FOUR_LANES 1
+
+/**
+ * Scenario id: lane merge.
+ */
+#define CONSIM_SCENARIO_MERGE 2
+
+/**
+ * Scenario id: intersection with crossing traffic.
+ */
+#define CONSIM_SCENARIO_INTERSECTION 3
+
+/**
+ * Scenario id: roundabout.
+ */
+#define CONSIM_SCENARIO_ROUNDABOUT 4
+
+/**
+ * Observation id: the scenario's default (overtaking, four lanes, merge: NPC_Y;
+ * intersection: NPC_XY; roundabout: NPC_DISTANCE).
+ */
+#define CONSIM_OBSERVATION_DEFAULT 0
+
+/**
+ * Observation id: `[x, y, heading, speed, y_npc]`.
+ */
+#define CONSIM_OBSERVATION_NPC_Y 1
+
+/**
+ * Observation id: `[x, y, heading, speed, d_npc]` (centre distance, m).
+ */
+#define CONSIM_OBSERVATION_NPC_DISTANCE 2
+
+/**
+ * Observation id: `[x, y, heading, speed, x_npc, y_npc]`.
+ */
+#define CONSIM_OBSERVATION_NPC_XY 3
+
+/**
+ * Longest observation (floats).
+ */
+#define CONSIM_OBSERVATION_MAX 6
+
+/**
+ * Flag of `consim_world_config_t.flags`: no random start jitter at reset (every seed gives
+ * the configured start).
+ */
+#define CONSIM_WORLD_NO_JITTER 1
 
 /**
  * Result of every fallible libconsim call: `CONSIM_STATUS_OK` (0) or a negative error.
@@ -154,6 +222,80 @@ typedef int32_t consim_status_t;
 typedef struct consim_rng_t consim_rng_t;
 
 /**
+ * Configuration of a world: which scenario, and the few settings C callers change. All
+ * other constants are the documented defaults of the scenario (lane width 4 m, car 5 × 2 m,
+ * IDM a = 3, b = 5, s0 = 10 m, T = 1.5 s, δ = 4; features of section 6.2).
+ */
+typedef struct consim_world_config_t {
+  /**
+   * `CONSIM_SCENARIO_*` (0..=4).
+   */
+  uint32_t scenario;
+  /**
+   * Episode length in steps; 0 = default 148; at most 100000.
+   */
+  uint32_t horizon;
+  /**
+   * `CONSIM_OBSERVATION_*`.
+   */
+  uint32_t observation;
+  /**
+   * Bit set of `CONSIM_WORLD_*` flags; unknown bits give `CONSIM_STATUS_INVALID_ARGUMENT`.
+   */
+  uint32_t flags;
+  /**
+   * Time step in seconds, in (0, 1]; 0 = default 0.1.
+   */
+  float dt;
+} consim_world_config_t;
+
+/**
+ * Style of the scripted expert (thesis section 3.2); start from
+ * `consim_expert_default_config`.
+ */
+typedef struct consim_expert_config_t {
+  /**
+   * Cruise speed (m/s), > 0.
+   */
+  float target_speed;
+  /**
+   * Time headway behind a leader (s), ≥ 0.
+   */
+  float time_headway;
+  /**
+   * Overtaking / four lanes: start the lane change when the NPC is this close ahead (m).
+   */
+  float lane_change_distance;
+  /**
+   * Overtaking: return to the right lane once this far ahead of the NPC (m).
+   */
+  float return_gap;
+  /**
+   * Merge: centre distance to the NPC needed to merge (m).
+   */
+  float merge_gap;
+  /**
+   * Intersection / roundabout: time margin of gap acceptance (s).
+   */
+  float time_margin;
+  /**
+   * Standard deviation of Gaussian acceleration noise (m/s²), ≥ 0; 0 = deterministic.
+   */
+  float accel_noise;
+  /**
+   * Four lanes: the lane to end in (1..=3).
+   */
+  uint32_t target_lane;
+} consim_expert_config_t;
+
+/**
+ * Opaque handle of a scenario world; points into memory the caller owns.
+ */
+typedef struct consim_world_t {
+  uint8_t _private[0];
+} consim_world_t;
+
+/**
  * Every status, in code order (0, −1, −2, …).
  */
 #define consim_status_t_ALL { CONSIM_STATUS_OK, CONSIM_STATUS_NULL_POINTER, CONSIM_STATUS_INVALID_ARGUMENT, CONSIM_STATUS_NON_FINITE, CONSIM_STATUS_CAPACITY_EXCEEDED, CONSIM_STATUS_BUFFER_TOO_SMALL, CONSIM_STATUS_MISALIGNED, CONSIM_STATUS_INVALID_HANDLE, CONSIM_STATUS_UNKNOWN_ENUM, CONSIM_STATUS_DIMENSION_MISMATCH, CONSIM_STATUS_NOT_POSITIVE_DEFINITE, CONSIM_STATUS_NOT_CONVERGED, CONSIM_STATUS_EMPTY, }
@@ -161,6 +303,76 @@ typedef struct consim_rng_t consim_rng_t;
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
+
+/**
+ * Features of one step of the scenario of `*config`, written to `out[0..5]`:
+ * 0 border `Σ_b exp(−d_b²/1 m²)` (the nearest border counts 1 off the road),
+ * 1 lane centre `exp(−d²/(2·1 m²))`, 2 speed `((v − v_max)/v_max)²`,
+ * 3 heading `cos(θ − θ_road)`, 4 collision `exp(−½(d_l²/3² + d_w²/1.2²))` in the ego's
+ * heading frame. `ego` and `npc` are `[x, y, heading, speed]`, `action` `[steer, accel]`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_UNKNOWN_ENUM` (scenario/observation id), `CONSIM_STATUS_INVALID_ARGUMENT`
+ * or `CONSIM_STATUS_NON_FINITE` (config values), `CONSIM_STATUS_NON_FINITE` (NaN/inf input).
+ * `out` is written only on success.
+ *
+ * # Safety
+ * `config` one readable `consim_world_config_t`; `ego`, `npc` 4 readable floats; `action` 2
+ * readable floats; `out` 5 writable floats.
+ */
+consim_status_t consim_features_step(const struct consim_world_config_t *config,
+                                     const float *ego,
+                                     const float *action,
+                                     const float *npc,
+                                     float *out);
+
+/**
+ * Sum of the features over steps `[begin, end)` of a trajectory of `n_steps` steps given as
+ * arrays: `ego` (4 floats per step), `actions` (2 per step), `npc` (4 per step); step `t`
+ * pairs `ego[t]`, `actions[t]`, `npc[t]`. Writes Φ to `out[0..5]` (summed in step order).
+ *
+ * Errors: as `consim_features_step`, plus `CONSIM_STATUS_EMPTY` (`n_steps == 0` or
+ * `begin == end`), `CONSIM_STATUS_BUFFER_TOO_SMALL` (an array shorter than `n_steps` steps),
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (`begin > end` or `end > n_steps`). `out` is written only
+ * on success.
+ *
+ * # Safety
+ * `config` one readable config; each array its length of readable floats; `out` 5
+ * writable floats.
+ */
+consim_status_t consim_features_sum(const struct consim_world_config_t *config,
+                                    const float *ego,
+                                    size_t ego_len,
+                                    const float *actions,
+                                    size_t actions_len,
+                                    const float *npc,
+                                    size_t npc_len,
+                                    size_t n_steps,
+                                    size_t begin,
+                                    size_t end,
+                                    float *out);
+
+/**
+ * Features of every step of a trajectory given as arrays (as `consim_features_sum`),
+ * written row by row to `out` (5 floats per step, `out_len ≥ 5·n_steps`).
+ *
+ * Errors: as `consim_features_sum` (without the range errors), plus
+ * `CONSIM_STATUS_BUFFER_TOO_SMALL` for `out_len < 5·n_steps`. `out` is written only on
+ * success.
+ *
+ * # Safety
+ * As `consim_features_sum`; `out` `out_len` writable floats.
+ */
+consim_status_t consim_features_per_step(const struct consim_world_config_t *config,
+                                         const float *ego,
+                                         size_t ego_len,
+                                         const float *actions,
+                                         size_t actions_len,
+                                         const float *npc,
+                                         size_t npc_len,
+                                         size_t n_steps,
+                                         float *out,
+                                         size_t out_len);
 
 /**
  * Dot product `Σ a[i]·b[i]` of two arrays of `len` floats, with the core's fixed summation
@@ -331,6 +543,193 @@ const char *consim_version(void);
  * header.
  */
 uint32_t consim_abi_version(void);
+
+/**
+ * Writes the bytes a `consim_world_t` needs to `*out_bytes` (always `CONSIM_WORLD_FOOTPRINT`).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED` (`out_bytes`).
+ *
+ * # Safety
+ * `out_bytes` must be NULL or valid for writing one `size_t`.
+ */
+consim_status_t consim_world_footprint(size_t *out_bytes);
+
+/**
+ * Fills `*out` with the default expert style of scenario `scenario`: target speed = the
+ * scenario's speed limit (15, 15, 13, 10, 10 m/s), 1 s headway, lane change at 25 m, return
+ * 12 m ahead, merge gap 15 m, time margin 1.5 s, noise 0.3 m/s², target lane 2.
+ *
+ * Errors: `CONSIM_STATUS_UNKNOWN_ENUM` (scenario), `CONSIM_STATUS_NULL_POINTER`,
+ * `CONSIM_STATUS_MISALIGNED`. `*out` is written only on success.
+ *
+ * # Safety
+ * `out` must be NULL or valid for writing one `consim_expert_config_t`.
+ */
+consim_status_t consim_expert_default_config(uint32_t scenario, struct consim_expert_config_t *out);
+
+/**
+ * Creates a world of `*config` in `mem`, reset with `seed`, and writes its handle to
+ * `*out_world`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER` (`mem`, `config`, `out_world`),
+ * `CONSIM_STATUS_MISALIGNED` (`mem` not aligned to `CONSIM_ALIGN`),
+ * `CONSIM_STATUS_BUFFER_TOO_SMALL` (`mem_len < CONSIM_WORLD_FOOTPRINT`),
+ * `CONSIM_STATUS_UNKNOWN_ENUM` (scenario or observation id), `CONSIM_STATUS_NON_FINITE`
+ * (`dt`), `CONSIM_STATUS_INVALID_ARGUMENT` (horizon > 100000, dt outside (0, 1], unknown
+ * flag bits). Nothing is written on error.
+ *
+ * # Safety
+ * `mem` valid for writes of `mem_len` bytes and not holding another live object; `config`
+ * NULL or pointing to one `consim_world_config_t`; `out_world` NULL or valid for one pointer.
+ */
+consim_status_t consim_world_init(void *mem,
+                                  size_t mem_len,
+                                  const struct consim_world_config_t *config,
+                                  uint64_t seed,
+                                  struct consim_world_t **out_world);
+
+/**
+ * De-initialises `world`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`.
+ *
+ * # Safety
+ * `world` NULL or pointing to at least `CONSIM_WORLD_FOOTPRINT` readable, writable bytes.
+ */
+consim_status_t consim_world_deinit(struct consim_world_t *world);
+
+/**
+ * Starts a new episode with `seed` (start jitter from the seed unless
+ * `CONSIM_WORLD_NO_JITTER`). Same seed, same bits.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`.
+ *
+ * # Safety
+ * As `consim_world_deinit`.
+ */
+consim_status_t consim_world_reset(struct consim_world_t *world, uint64_t seed);
+
+/**
+ * One step with `action[0..2]` = (steering rad, acceleration m/s²; clamped to ±π/4, ±5):
+ * the ego moves (kinematic bicycle), then the NPC (IDM), then collision is checked. Writes
+ * the new observation to `obs[0..n]` (`obs_len ≥ n`, n = 5 or 6) and its length to
+ * `*out_obs_len`, and `*out_done` = 1 if the episode is over (horizon or collision), else 0.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_BUFFER_TOO_SMALL` (`obs_len` below the
+ * observation length), `CONSIM_STATUS_NON_FINITE` (NaN/inf action),
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (the episode is already over: reset first). The world
+ * and the outputs are unchanged on error.
+ *
+ * # Safety
+ * `world` as `consim_world_deinit`; `action` NULL or 2 readable floats; `obs` NULL or
+ * `obs_len` writable floats; `out_obs_len` NULL or one `size_t`; `out_done` NULL or one
+ * `uint32_t`.
+ */
+consim_status_t consim_world_step(struct consim_world_t *world,
+                                  const float *action,
+                                  float *obs,
+                                  size_t obs_len,
+                                  size_t *out_obs_len,
+                                  uint32_t *out_done);
+
+/**
+ * Writes the ego state `[x, y, heading, speed]` to `out[0..4]` and the NPC state to
+ * `npc_out[0..4]` (`npc_out` may be NULL to skip it).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER` (`world`, `out`), `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`. Nothing is written on error.
+ *
+ * # Safety
+ * `world` as `consim_world_deinit`; `out` 4 writable floats; `npc_out` NULL or 4 writable
+ * floats.
+ */
+consim_status_t consim_world_state(struct consim_world_t *world, float *out, float *npc_out);
+
+/**
+ * Writes the current observation to `obs[0..n]` and `n` (5 or 6) to `*out_len`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_BUFFER_TOO_SMALL` (`obs_len < n`).
+ * Nothing is written on error.
+ *
+ * # Safety
+ * `world` as `consim_world_deinit`; `obs` `obs_len` writable floats; `out_len` one `size_t`.
+ */
+consim_status_t consim_world_observation(struct consim_world_t *world,
+                                         float *obs,
+                                         size_t obs_len,
+                                         size_t *out_len);
+
+/**
+ * Writes `*out_t` = steps since the reset, `*out_collided`, `*out_completed` (1/0): whether
+ * the boxes have overlapped, whether the ego reached the scenario's goal.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`. Nothing is written on error.
+ *
+ * # Safety
+ * `world` as `consim_world_deinit`; each output one writable `uint32_t`.
+ */
+consim_status_t consim_world_status(struct consim_world_t *world,
+                                    uint32_t *out_t,
+                                    uint32_t *out_collided,
+                                    uint32_t *out_completed);
+
+/**
+ * Lets the scripted expert of style `*expert` (noise stream from `seed`) drive `world` from
+ * its current state to the end of the episode, recording every step: ego states to
+ * `states` (4 floats per step), actions to `actions` (2 per step), NPC states to `npc`
+ * (4 per step); the number of steps to `*out_steps`. The world ends in the final state.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_INVALID_ARGUMENT` (a style value out of
+ * range, or the episode is already over), `CONSIM_STATUS_BUFFER_TOO_SMALL` (an array holds
+ * fewer than the steps left in the episode). World and arrays are unchanged on error.
+ *
+ * # Safety
+ * `world` as `consim_world_deinit`; `expert` one readable `consim_expert_config_t`; each
+ * array valid for its length of writable floats and not aliasing another; `out_steps` one
+ * `size_t`.
+ */
+consim_status_t consim_world_run_expert(struct consim_world_t *world,
+                                        const struct consim_expert_config_t *expert,
+                                        uint64_t seed,
+                                        float *states,
+                                        size_t states_len,
+                                        float *actions,
+                                        size_t actions_len,
+                                        float *npc,
+                                        size_t npc_len,
+                                        size_t *out_steps);
+
+/**
+ * Steps `world` with the `n_actions` actions in `actions` (2 floats each), recording each
+ * step's ego and NPC states (4 floats each) into `states` and `npc`; stops early when the
+ * episode ends. Writes the number of steps taken to `*out_steps`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (`n_actions == 0`),
+ * `CONSIM_STATUS_BUFFER_TOO_SMALL` (`actions_len < 2·n_actions`, or `states`/`npc` hold fewer
+ * than `n_actions` steps), `CONSIM_STATUS_NON_FINITE` (a NaN/inf action),
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (episode already over, or sizes overflow). World and
+ * arrays are unchanged on error.
+ *
+ * # Safety
+ * `world` as `consim_world_deinit`; `actions` `actions_len` readable floats; `states`,
+ * `npc` their lengths of writable floats, not aliasing; `out_steps` one `size_t`.
+ */
+consim_status_t consim_world_rollout(struct consim_world_t *world,
+                                     const float *actions,
+                                     size_t actions_len,
+                                     size_t n_actions,
+                                     float *states,
+                                     size_t states_len,
+                                     float *npc,
+                                     size_t npc_len,
+                                     size_t *out_steps);
 
 #ifdef __cplusplus
 }  // extern "C"

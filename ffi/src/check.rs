@@ -58,10 +58,6 @@ pub(crate) unsafe fn input<'a, T>(p: *const T, len: usize) -> Result<&'a [T], co
 ///
 /// # Safety
 /// If `p` is non-NULL it must point to one initialised `T`.
-#[expect(
-    dead_code,
-    reason = "first used by configuration structs of later objects"
-)]
 pub(crate) unsafe fn input_value<T: Copy>(p: *const T) -> Result<T, consim_status_t> {
     check_ptr(p)?;
     // SAFETY: non-NULL and aligned (checked); the caller promises a valid T.

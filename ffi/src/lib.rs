@@ -18,11 +18,13 @@
 
 #[macro_use]
 mod check;
+pub mod features;
 pub mod handle;
 pub mod math;
 pub mod rng;
 pub mod status;
 pub mod version;
+pub mod world;
 
 pub use status::consim_status_t;
 

@@ -1,0 +1,152 @@
+//! `consim_features_*`: the reward features of thesis section 6.2 for states the caller
+//! supplies (e.g. logged vehicle data): per step φ(x, u) and sums Φ over a step range
+//! (eq. 5.3; segments, section 5.7). Five features per step, in this order: road border,
+//! lane centre, speed, heading alignment, collision (see `consim_features_step`).
+//!
+//! Each call builds the scenario's road from `*config` (a few hundred floating-point
+//! operations); the cost per step is one road query and five exponentials or cosines.
+
+use crate::check::{input, input_value, output};
+use crate::status::consim_status_t::{self, *};
+use crate::world::{consim_world_config_t, scenario_config};
+use consim_core::features::{Features, FEATURES};
+use consim_core::sim::{Action, State};
+
+/// Number of features per step.
+pub const CONSIM_FEATURES: usize = FEATURES;
+
+fn features_of(c: *const consim_world_config_t) -> Result<Features, consim_status_t> {
+    // SAFETY: the callers forward their own contract on `c` (NULL or one readable config).
+    let c = unsafe { input_value(c)? };
+    let cfg = scenario_config(&c)?;
+    Features::new(&cfg).map_err(consim_status_t::from)
+}
+
+/// Features of one step of the scenario of `*config`, written to `out[0..5]`:
+/// 0 border `Σ_b exp(−d_b²/1 m²)` (the nearest border counts 1 off the road),
+/// 1 lane centre `exp(−d²/(2·1 m²))`, 2 speed `((v − v_max)/v_max)²`,
+/// 3 heading `cos(θ − θ_road)`, 4 collision `exp(−½(d_l²/3² + d_w²/1.2²))` in the ego's
+/// heading frame. `ego` and `npc` are `[x, y, heading, speed]`, `action` `[steer, accel]`.
+///
+/// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_UNKNOWN_ENUM` (scenario/observation id), `CONSIM_STATUS_INVALID_ARGUMENT`
+/// or `CONSIM_STATUS_NON_FINITE` (config values), `CONSIM_STATUS_NON_FINITE` (NaN/inf input).
+/// `out` is written only on success.
+///
+/// # Safety
+/// `config` one readable `consim_world_config_t`; `ego`, `npc` 4 readable floats; `action` 2
+/// readable floats; `out` 5 writable floats.
+#[no_mangle]
+pub unsafe extern "C" fn consim_features_step(
+    config: *const consim_world_config_t,
+    ego: *const f32,
+    action: *const f32,
+    npc: *const f32,
+    out: *mut f32,
+) -> consim_status_t {
+    // SAFETY: forwarded.
+    let e = tri!(unsafe { input(ego, 4) });
+    // SAFETY: forwarded.
+    let a = tri!(unsafe { input(action, 2) });
+    // SAFETY: forwarded.
+    let n = tri!(unsafe { input(npc, 4) });
+    // SAFETY: forwarded.
+    let out = tri!(unsafe { output(out, FEATURES) });
+    let f = tri!(features_of(config));
+    let phi = tri_core!(f.phi(
+        &tri_core!(State::from_slice(e)),
+        &tri_core!(Action::from_slice(a)),
+        &tri_core!(State::from_slice(n))
+    ));
+    out.copy_from_slice(&phi);
+    CONSIM_STATUS_OK
+}
+
+/// Sum of the features over steps `[begin, end)` of a trajectory of `n_steps` steps given as
+/// arrays: `ego` (4 floats per step), `actions` (2 per step), `npc` (4 per step); step `t`
+/// pairs `ego[t]`, `actions[t]`, `npc[t]`. Writes Φ to `out[0..5]` (summed in step order).
+///
+/// Errors: as `consim_features_step`, plus `CONSIM_STATUS_EMPTY` (`n_steps == 0` or
+/// `begin == end`), `CONSIM_STATUS_BUFFER_TOO_SMALL` (an array shorter than `n_steps` steps),
+/// `CONSIM_STATUS_INVALID_ARGUMENT` (`begin > end` or `end > n_steps`). `out` is written only
+/// on success.
+///
+/// # Safety
+/// `config` one readable config; each array its length of readable floats; `out` 5
+/// writable floats.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn consim_features_sum(
+    config: *const consim_world_config_t,
+    ego: *const f32,
+    ego_len: usize,
+    actions: *const f32,
+    actions_len: usize,
+    npc: *const f32,
+    npc_len: usize,
+    n_steps: usize,
+    begin: usize,
+    end: usize,
+    out: *mut f32,
+) -> consim_status_t {
+    // SAFETY: forwarded.
+    let e = tri!(unsafe { input(ego, ego_len) });
+    // SAFETY: forwarded.
+    let a = tri!(unsafe { input(actions, actions_len) });
+    // SAFETY: forwarded.
+    let n = tri!(unsafe { input(npc, npc_len) });
+    // SAFETY: forwarded.
+    let out = tri!(unsafe { output(out, FEATURES) });
+    let f = tri!(features_of(config));
+    let phi = tri_core!(f.sum_arrays(e, a, n, n_steps, begin, end));
+    out.copy_from_slice(&phi);
+    CONSIM_STATUS_OK
+}
+
+/// Features of every step of a trajectory given as arrays (as `consim_features_sum`),
+/// written row by row to `out` (5 floats per step, `out_len ≥ 5·n_steps`).
+///
+/// Errors: as `consim_features_sum` (without the range errors), plus
+/// `CONSIM_STATUS_BUFFER_TOO_SMALL` for `out_len < 5·n_steps`. `out` is written only on
+/// success.
+///
+/// # Safety
+/// As `consim_features_sum`; `out` `out_len` writable floats.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn consim_features_per_step(
+    config: *const consim_world_config_t,
+    ego: *const f32,
+    ego_len: usize,
+    actions: *const f32,
+    actions_len: usize,
+    npc: *const f32,
+    npc_len: usize,
+    n_steps: usize,
+    out: *mut f32,
+    out_len: usize,
+) -> consim_status_t {
+    // SAFETY: forwarded.
+    let e = tri!(unsafe { input(ego, ego_len) });
+    // SAFETY: forwarded.
+    let a = tri!(unsafe { input(actions, actions_len) });
+    // SAFETY: forwarded.
+    let n = tri!(unsafe { input(npc, npc_len) });
+    // SAFETY: forwarded.
+    let out = tri!(unsafe { output(out, out_len) });
+    let f = tri!(features_of(config));
+    // Validates everything (sizes, finiteness) before anything is written.
+    tri_core!(f.sum_arrays(e, a, n, n_steps, 0, n_steps));
+    if out.len() / FEATURES < n_steps {
+        return CONSIM_STATUS_BUFFER_TOO_SMALL;
+    }
+    let rows = e.chunks_exact(4).zip(n.chunks_exact(4)).take(n_steps);
+    for ((es, ns), o) in rows.zip(out.chunks_exact_mut(FEATURES)) {
+        let (x, p) = (
+            tri_core!(State::from_slice(es)),
+            tri_core!(State::from_slice(ns)),
+        );
+        o.copy_from_slice(&f.phi_unchecked(&x, &p));
+    }
+    CONSIM_STATUS_OK
+}
