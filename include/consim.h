@@ -37,9 +37,9 @@
 
 
 /**
- * Number of features per step.
+ * Number of features per step (the core's `FEATURES`, checked at compile time).
  */
-#define CONSIM_FEATURES FEATURES
+#define CONSIM_FEATURES 5
 
 /**
  * Largest matrix order accepted by `consim_math_cholesky` (its scratch is on the stack:
@@ -222,6 +222,11 @@ typedef int32_t consim_status_t;
 typedef struct consim_rng_t consim_rng_t;
 
 /**
+ * Opaque handle of a scenario world; points into memory the caller owns.
+ */
+typedef struct consim_world_t consim_world_t;
+
+/**
  * Configuration of a world: which scenario, and the few settings C callers change. All
  * other constants are the documented defaults of the scenario (lane width 4 m, car 5 × 2 m,
  * IDM a = 3, b = 5, s0 = 10 m, T = 1.5 s, δ = 4; features of section 6.2).
@@ -287,13 +292,6 @@ typedef struct consim_expert_config_t {
    */
   uint32_t target_lane;
 } consim_expert_config_t;
-
-/**
- * Opaque handle of a scenario world; points into memory the caller owns.
- */
-typedef struct consim_world_t {
-  uint8_t _private[0];
-} consim_world_t;
 
 /**
  * Every status, in code order (0, −1, −2, …).

@@ -12,8 +12,9 @@ use crate::world::{consim_world_config_t, scenario_config};
 use consim_core::features::{Features, FEATURES};
 use consim_core::sim::{Action, State};
 
-/// Number of features per step.
-pub const CONSIM_FEATURES: usize = FEATURES;
+/// Number of features per step (the core's `FEATURES`, checked at compile time).
+pub const CONSIM_FEATURES: usize = 5;
+const _: () = assert!(CONSIM_FEATURES == FEATURES);
 
 fn features_of(c: *const consim_world_config_t) -> Result<Features, consim_status_t> {
     // SAFETY: the callers forward their own contract on `c` (NULL or one readable config).

@@ -135,7 +135,6 @@ fn expert_style(
 }
 
 /// Opaque handle of a scenario world; points into memory the caller owns.
-#[repr(C)]
 pub struct consim_world_t {
     _private: [u8; 0],
 }
