@@ -5,7 +5,7 @@
 //! |---|---|---|---|
 //! | Overtaking | (0, 0), 0 rad, 12 m/s, right lane | slower car ahead in the right lane, x = 30 m, 8 m/s | 15 m/s |
 //! | FourLanes | (0, 0), 0 rad, 12 m/s, lane 0 | slower car ahead in lane 0, x = 30 m, 8 m/s | 15 m/s |
-//! | Merge | (0, −4), 0 rad, 12 m/s, merging lane | car on the main lane, x = 15 m, 11 m/s | 13 m/s |
+//! | Merge | (0, −4), 0 rad, 12 m/s, merging lane | car on the main lane, x = 8 m, 11 m/s | 13 m/s |
 //! | Intersection | (−50, −2), 0 rad, 10 m/s, eastbound | crossing car northbound, y = −40 m, 8 m/s | 10 m/s |
 //! | Roundabout | (−22, −20), 0 rad, 9 m/s, entry lane | car on the ring's outer lane, 35 m before the entry point, 8 m/s | 10 m/s |
 //!
@@ -187,7 +187,7 @@ impl ScenarioConfig {
             ),
             Scenario::Merge => (
                 State::new(0.0, -g.lane_width, 0.0, 12.0),
-                15.0 - g.road_start,
+                8.0 - g.road_start,
                 11.0,
                 13.0,
                 Observation::NpcY,
