@@ -539,10 +539,12 @@ pub unsafe extern "C" fn consim_world_rollout(
     let Some(need2) = n_actions.checked_mul(2) else {
         return CONSIM_STATUS_INVALID_ARGUMENT;
     };
-    if acts.len() < need2 || s.len() / 4 < n_actions || n.len() / 4 < n_actions {
+    if s.len() / 4 < n_actions || n.len() / 4 < n_actions {
         return CONSIM_STATUS_BUFFER_TOO_SMALL;
     }
-    let acts = &acts[..need2];
+    let Some(acts) = acts.get(..need2) else {
+        return CONSIM_STATUS_BUFFER_TOO_SMALL;
+    };
     tri_core!(consim_core::error::ensure_finite(acts));
     if w.done() {
         return CONSIM_STATUS_INVALID_ARGUMENT;

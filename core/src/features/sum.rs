@@ -26,7 +26,7 @@ impl Features {
     /// the range.
     pub fn sum(&self, steps: &[Step], begin: usize, end: usize) -> Result<[f32; FEATURES]> {
         check_range(steps.len(), begin, end)?;
-        let range = &steps[begin..end];
+        let range = steps.get(begin..end).ok_or(Error::InvalidArgument)?;
         for s in range {
             s.ego.validate()?;
             s.action.validate()?;

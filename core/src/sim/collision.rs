@@ -4,7 +4,7 @@
 //! normals are disjoint.
 
 use super::vehicle::State;
-use libm::{cosf, sinf};
+use libm::sincosf;
 
 /// An oriented rectangle: centre (m), heading (rad), half length and half width (m).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -24,7 +24,10 @@ impl OrientedBox {
     pub fn of_car(s: &State, length: f32, width: f32) -> OrientedBox {
         OrientedBox {
             centre: [s.x, s.y],
-            axis: [cosf(s.heading), sinf(s.heading)],
+            axis: {
+                let (s, c) = sincosf(s.heading);
+                [c, s]
+            },
             half_length: 0.5 * length,
             half_width: 0.5 * width,
         }
@@ -75,6 +78,11 @@ pub fn overlap(a: &OrientedBox, b: &OrientedBox) -> bool {
 
 /// Whether two cars of the same `length` × `width` (m) collide.
 pub fn cars_collide(a: &State, b: &State, length: f32, width: f32) -> bool {
+    // Bounding circles first, before any sine or cosine.
+    let (dx, dy) = (b.x - a.x, b.y - a.y);
+    if dx * dx + dy * dy >= (length + width) * (length + width) {
+        return false;
+    }
     overlap(
         &OrientedBox::of_car(a, length, width),
         &OrientedBox::of_car(b, length, width),

@@ -59,6 +59,8 @@ pub enum Piece {
         dir: [f32; 2],
         /// Length (m), > 0.
         len: f32,
+        /// Direction of travel (rad), `atan2(dir.y, dir.x)`.
+        heading: f32,
     },
     /// Arc of `radius` around `centre`, starting at polar angle `start` (rad) and sweeping
     /// `sweep` rad (positive = counter-clockwise, |sweep| ≤ 2π; 2π is a full circle).
@@ -102,6 +104,7 @@ impl Piece {
             a,
             dir: [dx * inv, dy * inv],
             len,
+            heading: atan2f(dy, dx),
         }
     }
 
@@ -127,10 +130,9 @@ impl Piece {
     /// `[0, length]` extends the end tangents (lines) or the circle (arcs).
     pub fn point_at(&self, s: f32) -> ([f32; 2], f32) {
         match *self {
-            Piece::Line { a, dir, .. } => (
-                [a[0] + s * dir[0], a[1] + s * dir[1]],
-                atan2f(dir[1], dir[0]),
-            ),
+            Piece::Line {
+                a, dir, heading, ..
+            } => ([a[0] + s * dir[0], a[1] + s * dir[1]], heading),
             Piece::Arc {
                 centre,
                 radius,
@@ -150,21 +152,54 @@ impl Piece {
         }
     }
 
+    /// Squared distance from `p` to the piece and the closest point, without the direction
+    /// (cheap: no transcendental function except for partial arcs).
+    #[inline]
+    fn nearest(&self, p: [f32; 2]) -> (f32, [f32; 2]) {
+        match *self {
+            Piece::Line { a, dir, len, .. } => {
+                let t = ((p[0] - a[0]) * dir[0] + (p[1] - a[1]) * dir[1]).clamp(0.0, len);
+                let c = [a[0] + t * dir[0], a[1] + t * dir[1]];
+                let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
+                (dx * dx + dy * dy, c)
+            }
+            Piece::Arc {
+                centre,
+                radius,
+                sweep,
+                ..
+            } if sweep.abs() >= TAU => {
+                let (dx, dy) = (p[0] - centre[0], p[1] - centre[1]);
+                let rho = sqrtf(dx * dx + dy * dy);
+                let c = if rho > 0.0 {
+                    [centre[0] + radius * dx / rho, centre[1] + radius * dy / rho]
+                } else {
+                    [centre[0] + radius, centre[1]]
+                };
+                let d = rho - radius;
+                (d * d, c)
+            }
+            Piece::Arc { .. } => {
+                let (d, _, c, _, _) = self.project(p);
+                (d * d, c)
+            }
+        }
+    }
+
     /// Closest point of the piece to `p`: `(distance, local arc length, closest point,
     /// direction, direction gradient)`.
     fn project(&self, p: [f32; 2]) -> (f32, f32, [f32; 2], f32, [f32; 2]) {
         match *self {
-            Piece::Line { a, dir, len } => {
+            Piece::Line {
+                a,
+                dir,
+                len,
+                heading,
+            } => {
                 let t = ((p[0] - a[0]) * dir[0] + (p[1] - a[1]) * dir[1]).clamp(0.0, len);
                 let c = [a[0] + t * dir[0], a[1] + t * dir[1]];
                 let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
-                (
-                    sqrtf(dx * dx + dy * dy),
-                    t,
-                    c,
-                    atan2f(dir[1], dir[0]),
-                    [0.0, 0.0],
-                )
+                (sqrtf(dx * dx + dy * dy), t, c, heading, [0.0, 0.0])
             }
             Piece::Arc {
                 centre,
@@ -284,24 +319,45 @@ impl Path {
             closest: p,
             heading_grad: [0.0, 0.0],
         };
-        let mut offset = 0.0f32;
-        for piece in self.pieces() {
-            let (d, s, c, h, g) = piece.project(p);
-            if d < best.distance {
-                best = Projection {
-                    distance: d,
-                    lateral: 0.0,
-                    s: offset + s,
-                    heading: h,
-                    closest: c,
-                    heading_grad: g,
-                };
+        // First pass: squared distances only; then the full projection on the nearest piece.
+        let pieces = self.pieces();
+        let mut best_i = 0;
+        let mut best_d2 = f32::INFINITY;
+        for (i, piece) in pieces.iter().enumerate() {
+            let d2 = piece.nearest(p).0;
+            if d2 < best_d2 {
+                best_d2 = d2;
+                best_i = i;
             }
-            offset += piece.length();
+        }
+        let offset: f32 = pieces.iter().take(best_i).map(Piece::length).sum();
+        if let Some(piece) = pieces.get(best_i) {
+            let (d, s, c, h, g) = piece.project(p);
+            best = Projection {
+                distance: d,
+                lateral: 0.0,
+                s: offset + s,
+                heading: h,
+                closest: c,
+                heading_grad: g,
+            };
         }
         let (dx, dy) = (p[0] - best.closest[0], p[1] - best.closest[1]);
         best.lateral = cosf(best.heading) * dy - sinf(best.heading) * dx;
         best
+    }
+
+    /// Distance (m) from `p` to the path and the closest point, without direction or arc
+    /// length (cheaper than [`Path::project`]). Bounded: one pass over the pieces.
+    pub fn nearest(&self, p: [f32; 2]) -> (f32, [f32; 2]) {
+        let mut best = (f32::INFINITY, p);
+        for piece in self.pieces() {
+            let n = piece.nearest(p);
+            if n.0 < best.0 {
+                best = n;
+            }
+        }
+        (sqrtf(best.0), best.1)
     }
 
     /// Point (m) and travel direction (rad) at arc length `s`. Closed paths wrap `s`; open
@@ -610,22 +666,23 @@ impl Road {
         let mut border_closest = [p; MAX_BORDERS];
         let mut nearest_border = 0;
         for (i, b) in self.borders().iter().enumerate() {
-            let pr = b.project(p);
-            border[i] = pr.distance;
-            border_closest[i] = pr.closest;
-            if pr.distance < border[nearest_border] {
+            let (d, c) = b.nearest(p);
+            border[i] = d;
+            border_closest[i] = c;
+            if d < border[nearest_border] {
                 nearest_border = i;
             }
         }
-        let mut lane = self.lanes[0].project(p);
         let mut lane_index = 0;
-        for (i, l) in self.lanes().iter().enumerate().skip(1) {
-            let pr = l.project(p);
-            if pr.distance < lane.distance {
-                lane = pr;
+        let mut lane_d = f32::INFINITY;
+        for (i, l) in self.lanes().iter().enumerate() {
+            let (d, _) = l.nearest(p);
+            if d < lane_d {
+                lane_d = d;
                 lane_index = i;
             }
         }
+        let lane = self.lanes[lane_index.min(MAX_LANES - 1)].project(p);
         RoadQuery {
             border,
             border_closest,

@@ -16,6 +16,7 @@
 use super::expert::Expert;
 use super::vehicle::{Action, State};
 use super::world::World;
+use crate::features::{Features, FEATURES};
 use crate::{Error, Result};
 
 /// One recorded step: the action and the ego and NPC states it led to.
@@ -103,6 +104,12 @@ impl<S: AsRef<[Step]> + AsMut<[Step]>> Trajectory<S> {
     /// Ego and NPC states at time 0.
     pub fn start(&self) -> (State, State) {
         (self.start_ego, self.start_npc)
+    }
+
+    /// Φ over steps `[begin, end)`: the trajectory feature (eq. 5.3) for `[0, len)`, a
+    /// segment feature (section 5.7) otherwise. Errors as [`Features::sum`].
+    pub fn features(&self, f: &Features, begin: usize, end: usize) -> Result<[f32; FEATURES]> {
+        f.sum(self.steps(), begin, end)
     }
 
     /// Empties the trajectory and sets its time-0 states.

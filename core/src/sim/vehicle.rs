@@ -15,7 +15,7 @@
 //! (query synthesis, DESIGN.md section 5, `query/`) can be written through them.
 
 use crate::{Error, Result};
-use libm::{atanf, cosf, sinf, tanf};
+use libm::{atanf, cosf, sincosf, sinf, sqrtf, tanf};
 
 /// Number of state components `[x, y, θ, v]`.
 pub const STATE_DIM: usize = 4;
@@ -201,19 +201,22 @@ pub fn slip_angle(steer: f32) -> f32 {
     atanf(0.5 * tanf(steer))
 }
 
-/// One step of the kinematic bicycle, in the update order of the module documentation.
-/// Pure: the result depends only on the arguments. Inputs are not checked (the caller
+/// One step of the kinematic bicycle, in the update order of the module documentation
+/// (`cos(θ+β)` and `sin(θ+β)` by the angle-sum formulas). Pure: the result depends only on the arguments. Inputs are not checked (the caller
 /// validates; NaN in gives NaN out).
 #[inline]
 pub fn step(p: &VehicleParams, s: &State, u: &Action) -> State {
     let u = p.clamp(u);
-    let beta = slip_angle(u.steer);
-    let dir = s.heading + beta;
+    // β = atan(t) with t = ½ tan δ: cos β = 1/√(1+t²), sin β = t cos β (no atan/sin/cos of β).
+    let t = 0.5 * tanf(u.steer);
+    let cb = 1.0 / sqrtf(1.0 + t * t);
+    let sb = t * cb;
+    let (sh, ch) = sincosf(s.heading);
     let vdt = s.speed * p.dt;
     State {
-        x: s.x + vdt * cosf(dir),
-        y: s.y + vdt * sinf(dir),
-        heading: s.heading + vdt * sinf(beta) / (0.5 * p.length),
+        x: s.x + vdt * (ch * cb - sh * sb),
+        y: s.y + vdt * (sh * cb + ch * sb),
+        heading: s.heading + vdt * sb / (0.5 * p.length),
         speed: (s.speed + u.accel * p.dt).clamp(0.0, p.max_speed),
     }
 }
