@@ -7,6 +7,17 @@ use crate::sim::vehicle::{Action, State, STATE_DIM};
 use crate::Result;
 use libm::{cosf, expf, sinf};
 
+/// `exp(−x)` for `x ≥ 0`, returning exactly 0 without calling `expf` where `expf` would
+/// underflow to 0 anyway (`x > 110`), so the bits are those of `expf(−x)`.
+#[inline]
+fn exp_neg(x: f32) -> f32 {
+    if x > 110.0 {
+        0.0
+    } else {
+        expf(-x)
+    }
+}
+
 /// The feature map of one scenario: its road and feature constants. `Copy`, built once.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Features {
@@ -105,7 +116,7 @@ impl Features {
             if off_nearest {
                 phi[BORDER] += c.border_scale;
             } else {
-                let e = c.border_scale * expf(-c.border_sharpness * d * d);
+                let e = c.border_scale * exp_neg(c.border_sharpness * d * d);
                 phi[BORDER] += e;
                 if let Some(j) = jac.as_deref_mut() {
                     // ∂(c1 e^{−c2 d²})/∂p = −2 c2 c1 e^{−c2 d²} d ∇d, d ∇d = p − closest.
@@ -151,7 +162,7 @@ impl Features {
             1.0 / (c.collision_sigma_long * c.collision_sigma_long),
             1.0 / (c.collision_sigma_lat * c.collision_sigma_lat),
         );
-        let g = expf(-0.5 * (dl * dl * il + dw * dw * iw));
+        let g = exp_neg(0.5 * (dl * dl * il + dw * dw * iw));
         phi[COLLISION] = g;
         if let Some(j) = jac {
             // ∂dl/∂(x, y, θ) = (−cos, −sin, dw); ∂dw/∂(x, y, θ) = (sin, −cos, −dl).
@@ -317,6 +328,14 @@ mod tests {
                     );
                 }
             }
+        }
+    }
+
+    #[test]
+    fn exp_neg_has_the_bits_of_expf() {
+        for k in 0..24_000 {
+            let x = k as f32 * 0.005;
+            assert_eq!(exp_neg(x).to_bits(), expf(-x).to_bits(), "x {x}");
         }
     }
 
