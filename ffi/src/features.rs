@@ -141,13 +141,21 @@ pub unsafe extern "C" fn consim_features_per_step(
     if out.len() / FEATURES < n_steps {
         return CONSIM_STATUS_BUFFER_TOO_SMALL;
     }
-    let rows = e.chunks_exact(4).zip(n.chunks_exact(4)).take(n_steps);
-    for ((es, ns), o) in rows.zip(out.chunks_exact_mut(FEATURES)) {
+    for i in 0..n_steps {
+        let (Some(es), Some(ns), Some(o)) = (
+            e.get(4 * i..4 * i + 4),
+            n.get(4 * i..4 * i + 4),
+            out.get_mut(FEATURES * i..FEATURES * i + FEATURES),
+        ) else {
+            break;
+        };
         let (x, p) = (
             tri_core!(State::from_slice(es)),
             tri_core!(State::from_slice(ns)),
         );
-        o.copy_from_slice(&f.phi_unchecked(&x, &p));
+        for (dst, v) in o.iter_mut().zip(f.phi_unchecked(&x, &p)) {
+            *dst = v;
+        }
     }
     CONSIM_STATUS_OK
 }

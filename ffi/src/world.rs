@@ -413,6 +413,13 @@ unsafe fn trajectory_outputs<'a>(
     Ok((s, a, n, cap))
 }
 
+/// Copies `src` into the front of `dst` (element by element: no length assertion).
+fn fill(dst: &mut [f32], src: &[f32]) {
+    for (d, v) in dst.iter_mut().zip(src) {
+        *d = *v;
+    }
+}
+
 /// Runs `w` from its state with `policy` for up to `n` steps, writing each step into the
 /// arrays; returns the number of steps (stops when the episode ends).
 fn record(
@@ -424,17 +431,19 @@ fn record(
     npc: &mut [f32],
 ) -> Result<usize, consim_status_t> {
     let mut k = 0;
-    let rows = states
-        .chunks_exact_mut(4)
-        .zip(actions.chunks_exact_mut(2))
-        .zip(npc.chunks_exact_mut(4))
-        .take(n);
-    for ((s, a), p) in rows {
+    for i in 0..n {
+        let (Some(s), Some(a), Some(p)) = (
+            states.get_mut(4 * i..4 * i + 4),
+            actions.get_mut(2 * i..2 * i + 2),
+            npc.get_mut(4 * i..4 * i + 4),
+        ) else {
+            break;
+        };
         let u = policy(w, k);
         let info = w.step(&u).map_err(consim_status_t::from)?;
-        s.copy_from_slice(&w.ego().to_array());
-        a.copy_from_slice(&u.to_array());
-        p.copy_from_slice(&w.npc_state().to_array());
+        fill(s, &w.ego().to_array());
+        fill(a, &u.to_array());
+        fill(p, &w.npc_state().to_array());
         k += 1;
         if info.done {
             break;
@@ -551,14 +560,20 @@ pub unsafe extern "C" fn consim_world_rollout(
     }
     let mut copy = *w;
     let mut k = 0;
-    let rows = s
-        .chunks_exact_mut(4)
-        .zip(n.chunks_exact_mut(4))
-        .zip(acts.chunks_exact(2));
-    for ((st, np), a) in rows {
-        let info = tri_core!(copy.step(&Action::new(a[0], a[1])));
-        st.copy_from_slice(&copy.ego().to_array());
-        np.copy_from_slice(&copy.npc_state().to_array());
+    // Index loop with `get` (no iterator adapters whose length arithmetic could keep a
+    // division-by-zero panic path in the firmware build).
+    for i in 0..n_actions {
+        let (Some(st), Some(np), Some(a)) = (
+            s.get_mut(4 * i..4 * i + 4),
+            n.get_mut(4 * i..4 * i + 4),
+            acts.get(2 * i..2 * i + 2),
+        ) else {
+            break;
+        };
+        let u = tri_core!(Action::from_slice(a));
+        let info = tri_core!(copy.step(&u));
+        fill(st, &copy.ego().to_array());
+        fill(np, &copy.npc_state().to_array());
         k += 1;
         if info.done {
             break;

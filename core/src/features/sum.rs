@@ -92,21 +92,28 @@ impl Features {
             return Err(Error::BufferTooSmall);
         }
         check_range(n, begin, end)?;
-        let rows = || {
-            ego.chunks_exact(4)
-                .zip(actions.chunks_exact(2))
-                .zip(npc.chunks_exact(4))
-                .skip(begin)
-                .take(end - begin)
+        // Index loops with `get`: no iterator adapters whose length arithmetic could keep a
+        // panic path in firmware builds.
+        let row = |t: usize| -> Result<(State, Action, State)> {
+            match (
+                ego.get(4 * t..4 * t + 4),
+                actions.get(2 * t..2 * t + 2),
+                npc.get(4 * t..4 * t + 4),
+            ) {
+                (Some(e), Some(a), Some(p)) => Ok((
+                    State::from_slice(e)?,
+                    Action::from_slice(a)?,
+                    State::from_slice(p)?,
+                )),
+                _ => Err(Error::BufferTooSmall),
+            }
         };
-        for ((e, a), p) in rows() {
-            State::from_slice(e)?;
-            Action::from_slice(a)?;
-            State::from_slice(p)?;
+        for t in begin..end {
+            row(t)?;
         }
         let mut acc = [0.0f32; FEATURES];
-        for ((e, _), p) in rows() {
-            let (e, p) = (State::from_slice(e)?, State::from_slice(p)?);
+        for t in begin..end {
+            let (e, _, p) = row(t)?;
             let phi = self.phi_unchecked(&e, &p);
             for (a, v) in acc.iter_mut().zip(phi) {
                 *a += v;

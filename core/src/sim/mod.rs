@@ -27,6 +27,13 @@ pub mod trajectory;
 pub mod vehicle;
 pub mod world;
 
+/// `x` limited to `[lo, hi]` as `x.max(lo).min(hi)`: unlike `f32::clamp` it has no panic
+/// path for run-time bounds (the firmware's no-panic proof); NaN gives `lo`.
+#[inline]
+pub(crate) fn clamp_to(x: f32, lo: f32, hi: f32) -> f32 {
+    x.max(lo).min(hi)
+}
+
 pub use expert::{Expert, ExpertStyle};
 pub use scenario::{Observation, Scenario, ScenarioConfig};
 pub use trajectory::{Step, Trajectory};

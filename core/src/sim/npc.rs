@@ -96,7 +96,11 @@ impl IdmParams {
             }
             None => 0.0,
         };
-        (self.max_accel * (free - interaction)).clamp(-self.acc_limit, self.acc_limit)
+        super::clamp_to(
+            self.max_accel * (free - interaction),
+            -self.acc_limit,
+            self.acc_limit,
+        )
     }
 }
 

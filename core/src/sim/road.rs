@@ -158,7 +158,7 @@ impl Piece {
     fn nearest(&self, p: [f32; 2]) -> (f32, [f32; 2]) {
         match *self {
             Piece::Line { a, dir, len, .. } => {
-                let t = ((p[0] - a[0]) * dir[0] + (p[1] - a[1]) * dir[1]).clamp(0.0, len);
+                let t = super::clamp_to((p[0] - a[0]) * dir[0] + (p[1] - a[1]) * dir[1], 0.0, len);
                 let c = [a[0] + t * dir[0], a[1] + t * dir[1]];
                 let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
                 (dx * dx + dy * dy, c)
@@ -196,7 +196,7 @@ impl Piece {
                 len,
                 heading,
             } => {
-                let t = ((p[0] - a[0]) * dir[0] + (p[1] - a[1]) * dir[1]).clamp(0.0, len);
+                let t = super::clamp_to((p[0] - a[0]) * dir[0] + (p[1] - a[1]) * dir[1], 0.0, len);
                 let c = [a[0] + t * dir[0], a[1] + t * dir[1]];
                 let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
                 (sqrtf(dx * dx + dy * dy), t, c, heading, [0.0, 0.0])

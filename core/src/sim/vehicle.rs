@@ -189,8 +189,8 @@ impl VehicleParams {
     #[inline]
     pub fn clamp(&self, u: &Action) -> Action {
         Action::new(
-            u.steer.clamp(-self.max_steer, self.max_steer),
-            u.accel.clamp(-self.max_accel, self.max_accel),
+            super::clamp_to(u.steer, -self.max_steer, self.max_steer),
+            super::clamp_to(u.accel, -self.max_accel, self.max_accel),
         )
     }
 }
@@ -217,7 +217,7 @@ pub fn step(p: &VehicleParams, s: &State, u: &Action) -> State {
         x: s.x + vdt * (ch * cb - sh * sb),
         y: s.y + vdt * (sh * cb + ch * sb),
         heading: s.heading + vdt * sb / (0.5 * p.length),
-        speed: (s.speed + u.accel * p.dt).clamp(0.0, p.max_speed),
+        speed: super::clamp_to(s.speed + u.accel * p.dt, 0.0, p.max_speed),
     }
 }
 

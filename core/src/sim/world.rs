@@ -85,7 +85,7 @@ impl World {
             desired_speed: v_npc,
         };
         self.ego = c.ego_start;
-        self.ego.speed = (c.ego_start.speed + de).clamp(0.0, c.vehicle.max_speed);
+        self.ego.speed = super::clamp_to(c.ego_start.speed + de, 0.0, c.vehicle.max_speed);
         self.t = 0;
         self.collided = false;
     }
