@@ -184,7 +184,9 @@ impl World {
     pub fn observation(&self, out: &mut [f32]) -> Result<usize> {
         let (obs, n) = self.observe();
         let dst = out.get_mut(..n).ok_or(Error::BufferTooSmall)?;
-        dst.copy_from_slice(&obs[..n]);
+        for (d, v) in dst.iter_mut().zip(obs) {
+            *d = v;
+        }
         Ok(n)
     }
 
