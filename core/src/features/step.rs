@@ -218,6 +218,34 @@ mod tests {
     }
 
     #[test]
+    fn hand_computed_values_roundabout_and_intersection() {
+        // At the entry point (0, −20), heading 0, at the speed limit: island kerb 6 m away,
+        // outer kerb 2 m, the western kerb ≈ 12.8 m (underflows), on the lane centre.
+        let f = feats(Scenario::Roundabout);
+        let phi = f.phi(&State::new(0.0, -20.0, 0.0, 10.0), &U, &FAR).unwrap();
+        let border = (-36.0f32).exp() + (-4.0f32).exp();
+        assert!((phi[BORDER] - border).abs() < 1e-7, "{}", phi[BORDER]);
+        assert_eq!((phi[LANE], phi[SPEED]), (1.0, 0.0));
+        assert!((phi[HEADING] - 1.0).abs() < 1e-6);
+        // On the ring's east point (21, 0), heading north-east: 1 m outside the outer lane
+        // centre, 7 m from the island, 1 m from the outer kerb; road direction +π/2.
+        let phi = f.phi(&State::new(21.0, 0.0, 0.8, 5.0), &U, &FAR).unwrap();
+        assert!((phi[BORDER] - ((-49.0f32).exp() + (-1.0f32).exp())).abs() < 1e-6);
+        assert!((phi[LANE] - (-0.5f32).exp()).abs() < 1e-6);
+        assert!((phi[SPEED] - 0.25).abs() < 1e-6);
+        assert!((phi[HEADING] - (0.8f32 - FRAC_PI_2).cos()).abs() < 1e-5);
+        // Intersection: in the box at (1, −1), 3 m from the SW and SE kerb corners' legs.
+        let f = feats(Scenario::Intersection);
+        let npc = State::new(2.0, -1.0, FRAC_PI_2, 8.0); // 1 m ahead of the ego
+        let phi = f.phi(&State::new(1.0, -1.0, 0.0, 10.0), &U, &npc).unwrap();
+        // Nearest points: SW (−4,−4): d² = 25+9; SE (4,−4): 9+9; NE (4,4): 9+25; NW 25+25.
+        let want = (-34.0f32).exp() + (-18.0f32).exp() + (-34.0f32).exp() + (-50.0f32).exp();
+        assert!((phi[BORDER] - want).abs() < 1e-9, "{}", phi[BORDER]);
+        assert!((phi[LANE] - (-0.5f32).exp()).abs() < 1e-6); // 1 m from y = −2
+        assert!((phi[COLLISION] - (-0.5f32 / 9.0).exp()).abs() < 1e-6);
+    }
+
+    #[test]
     fn heading_handles_wrap_on_the_ring() {
         let f = feats(Scenario::Roundabout);
         // At the ring's west point (−20, 0) the road runs south (−π/2, counter-clockwise).
