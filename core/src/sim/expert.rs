@@ -167,7 +167,7 @@ impl Expert {
             i.time_headway = st.time_headway;
             i
         };
-        // (route, leader (gap, speed), v_target)
+        // The nearest leader (gap m, speed m/s) over all candidates; then the route to follow.
         let mut leader: Option<(f32, f32)> = None;
         let mut take = |l: Option<(f32, f32)>| {
             if let Some((g, v)) = l {
@@ -228,7 +228,6 @@ impl Expert {
                 let route = *world.ego_route();
                 let h = 0.5 * w;
                 let reach = 0.5 * p.width + 0.5 * p.length + 1.0;
-                let x_in = h - reach;
                 let x_out = h + reach;
                 let y_in = -h - reach;
                 let y_out = -h + reach;
@@ -243,7 +242,6 @@ impl Expert {
                 if !go {
                     take(Some((stop - ego.x + idm.min_gap, 0.0)));
                 }
-                let _ = x_in;
                 let s = route.project(ego.position()).s;
                 take(leader_on_path(
                     &route,
