@@ -30,7 +30,7 @@ use super::scenario::Scenario;
 use core::f32::consts::{FRAC_PI_2, PI, TAU};
 
 /// Largest number of pieces of one path.
-pub const MAX_PIECES: usize = 4;
+pub const MAX_PIECES: usize = 3;
 /// Largest number of border paths of a road.
 pub const MAX_BORDERS: usize = 4;
 /// Largest number of lane-centre paths of a road.
@@ -73,6 +73,9 @@ pub enum Piece {
         start: f32,
         /// Signed swept angle (rad).
         sweep: f32,
+        /// Unit vectors from the centre to the start and to the end point (precomputed by
+        /// [`Piece::arc`], so distance queries need no `atan2`).
+        ends: [[f32; 2]; 2],
     },
 }
 
@@ -109,12 +112,15 @@ impl Piece {
     }
 
     /// An arc (see [`Piece::Arc`]).
-    pub const fn arc(centre: [f32; 2], radius: f32, start: f32, sweep: f32) -> Piece {
+    pub fn arc(centre: [f32; 2], radius: f32, start: f32, sweep: f32) -> Piece {
+        let (s0, c0) = libm::sincosf(start);
+        let (s1, c1) = libm::sincosf(start + sweep);
         Piece::Arc {
             centre,
             radius,
             start,
             sweep,
+            ends: [[c0, s0], [c1, s1]],
         }
     }
 
@@ -138,6 +144,7 @@ impl Piece {
                 radius,
                 start,
                 sweep,
+                ..
             } => {
                 let sign = if sweep >= 0.0 { 1.0 } else { -1.0 };
                 let ang = start + sign * s / radius;
@@ -179,9 +186,43 @@ impl Piece {
                 let d = rho - radius;
                 (d * d, c)
             }
-            Piece::Arc { .. } => {
-                let (d, _, c, _, _) = self.project(p);
-                (d * d, c)
+            Piece::Arc {
+                centre,
+                radius,
+                sweep,
+                ends,
+                ..
+            } => {
+                let (dx, dy) = (p[0] - centre[0], p[1] - centre[1]);
+                let rho = sqrtf(dx * dx + dy * dy);
+                // Is the direction (dx, dy) within the swept sector? Cross products with the
+                // end directions (counter-clockwise sweep; a clockwise one is mirrored).
+                let sign = if sweep >= 0.0 { 1.0 } else { -1.0 };
+                let [u0, u1] = ends;
+                let c0 = sign * (u0[0] * dy - u0[1] * dx);
+                let c1 = sign * (dx * u1[1] - dy * u1[0]);
+                let inside = if sweep.abs() <= PI {
+                    c0 >= 0.0 && c1 >= 0.0
+                } else {
+                    c0 >= 0.0 || c1 >= 0.0
+                };
+                if inside && rho > 0.0 {
+                    let d = rho - radius;
+                    (
+                        d * d,
+                        [centre[0] + radius * dx / rho, centre[1] + radius * dy / rho],
+                    )
+                } else {
+                    let e0 = [centre[0] + radius * u0[0], centre[1] + radius * u0[1]];
+                    let e1 = [centre[0] + radius * u1[0], centre[1] + radius * u1[1]];
+                    let d0 = (p[0] - e0[0]) * (p[0] - e0[0]) + (p[1] - e0[1]) * (p[1] - e0[1]);
+                    let d1 = (p[0] - e1[0]) * (p[0] - e1[0]) + (p[1] - e1[1]) * (p[1] - e1[1]);
+                    if d0 <= d1 {
+                        (d0, e0)
+                    } else {
+                        (d1, e1)
+                    }
+                }
             }
         }
     }
@@ -206,6 +247,7 @@ impl Piece {
                 radius,
                 start,
                 sweep,
+                ..
             } => {
                 let (dx, dy) = (p[0] - centre[0], p[1] - centre[1]);
                 let rho2 = dx * dx + dy * dy;
@@ -861,6 +903,35 @@ mod tests {
             Path::new(&[Piece::line([0.0, 0.0], [0.0, 0.0])]),
             Err(Error::InvalidArgument)
         );
+    }
+
+    #[test]
+    fn nearest_agrees_with_project_on_partial_arcs() {
+        let mut r = crate::rng::Rng::from_seed(5);
+        for &(start, sweep) in &[
+            (0.3f32, 1.2f32),
+            (-1.0, 4.0),
+            (2.0, -2.5),
+            (1.0, -5.5),
+            (-FRAC_PI_2, PI),
+        ] {
+            let arc = Piece::arc([1.0, -2.0], 7.0, start, sweep);
+            for _ in 0..2000 {
+                let p = [r.uniform_in(-15.0, 17.0), r.uniform_in(-18.0, 14.0)];
+                let (d2, c) = arc.nearest(p);
+                let (d, _, cp, _, _) = arc.project(p);
+                assert!(
+                    (d2.sqrt() - d).abs() < 1e-3,
+                    "{start} {sweep} {p:?}: {} vs {d}",
+                    d2.sqrt()
+                );
+                if (d2.sqrt() - d).abs() < 1e-4 {
+                    // Same distance; the closest points agree unless two are equidistant.
+                    let gap = ((c[0] - cp[0]).powi(2) + (c[1] - cp[1]).powi(2)).sqrt();
+                    assert!(gap < 1e-2 || d > 6.9, "{p:?} {c:?} {cp:?}");
+                }
+            }
+        }
     }
 
     #[test]
