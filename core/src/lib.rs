@@ -30,6 +30,7 @@
 
 pub mod bnn;
 pub mod error;
+pub mod features;
 pub mod math;
 pub mod optim;
 pub mod query;
@@ -37,5 +38,6 @@ pub mod reward;
 pub mod rng;
 pub mod rollout;
 pub mod segment;
+pub mod sim;
 
 pub use error::{Error, Result};

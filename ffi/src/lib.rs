@@ -22,6 +22,7 @@ mod check;
 // indexing that the firmware's link-time no-panic proof (feature `panic-never`) rejects.
 #[cfg(not(target_os = "none"))]
 pub mod bnn;
+pub mod features;
 pub mod handle;
 pub mod math;
 pub mod posterior;
@@ -30,6 +31,7 @@ pub mod segment;
 pub mod status;
 pub mod user;
 pub mod version;
+pub mod world;
 
 pub use status::consim_status_t;
 
