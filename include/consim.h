@@ -29,11 +29,27 @@
  *    Functions without a handle are reentrant.
  *  - Units: metres, seconds, radians, metres per second unless a function says otherwise.
  */
+/* Workspace words (uint32_t) of consim_segment_pair for n_steps steps and minimum segment
+ * length min_length; equals consim_segment_work_len() (which saturates instead of wrapping). */
+#define CONSIM_SEGMENT_WORK_LEN(n_steps, min_length) ((min_length) <= 1u ? (size_t)0 : (size_t)(n_steps) * (size_t)21 + (size_t)3)
 #if defined(__GNUC__) || defined(__clang__)
 #  define CONSIM_MUST_USE __attribute__((warn_unused_result))
 #else
 #  define CONSIM_MUST_USE
 #endif
+/*
+ * Bytes of memory a consim_posterior_t needs for the given sizes: the fixed header, then an
+ * f32 arena of samples*(dim+3) + evidence_capacity*(dim+1) + 2*dim*dim floats, rounded up to
+ * CONSIM_ALIGN. Equals consim_posterior_footprint() for any valid configuration (tested);
+ * usable for static arrays. Reference configuration: CONSIM_POSTERIOR_FOOTPRINT(5, 512, 256)
+ * = CONSIM_POSTERIOR_REFERENCE_FOOTPRINT = 22984 bytes.
+ */
+#define CONSIM_POSTERIOR_FOOTPRINT(dim, samples, evidence_capacity) \
+    ((((size_t)CONSIM_POSTERIOR_HEADER_BYTES \
+       + (size_t)4u * ((size_t)(samples) * ((size_t)(dim) + 3u) \
+                       + (size_t)(evidence_capacity) * ((size_t)(dim) + 1u) \
+                       + (size_t)2u * (size_t)(dim) * (size_t)(dim))) \
+      + (size_t)CONSIM_ALIGN - 1u) / (size_t)CONSIM_ALIGN * (size_t)CONSIM_ALIGN)
 
 
 /**
@@ -48,9 +64,132 @@
 #define CONSIM_MATH_MAX_N 16
 
 /**
+ * Bytes of the fixed part of a `consim_posterior_t` (before its arena).
+ */
+#define CONSIM_POSTERIOR_HEADER_BYTES 256
+
+/**
+ * Largest number of answers in one `consim_posterior_add_answers` call and of segments in
+ * one segment-information call.
+ */
+#define CONSIM_POSTERIOR_MAX_BATCH 64
+
+/**
+ * Largest number of segments of `consim_posterior_joint_information` (2^8 answer patterns).
+ */
+#define CONSIM_POSTERIOR_MAX_JOINT 8
+
+/**
+ * Footprint in bytes of the reference configuration (dim 5, 512 samples, 256 answers);
+ * equals `CONSIM_POSTERIOR_FOOTPRINT(5, 512, 256)` (tested).
+ */
+#define CONSIM_POSTERIOR_REFERENCE_FOOTPRINT 22984
+
+/**
+ * Sampler `consim_posterior_config_t.sampler`: weighted particles, reweighted per answer,
+ * systematically resampled when the effective sample size drops below M/2, then rejuvenated
+ * by `rejuvenation_steps` Metropolis steps over all evidence (default).
+ */
+#define CONSIM_SAMPLER_PARTICLES 0
+
+/**
+ * Sampler: the thesis' Metropolis chain re-run over all evidence after every answer
+ * (`step`, `burn_in`, `thinning`), for A/B comparison.
+ */
+#define CONSIM_SAMPLER_METROPOLIS 1
+
+/**
+ * Acquisition: information gain `H(p̄) − Σ π_m H(p_m)` in nats (default).
+ */
+#define CONSIM_ACQUISITION_INFORMATION_GAIN 0
+
+/**
+ * Acquisition: Sadigh's volume removal `min(E[1 − f_ψ], E[1 − f_−ψ])`,
+ * `f = min(1, exp(β w·ψ))` (never the logistic f, which ψ = 0 maximises).
+ */
+#define CONSIM_ACQUISITION_VOLUME_REMOVAL 1
+
+/**
+ * Acquisition: a uniform random score (a uniformly random query).
+ */
+#define CONSIM_ACQUISITION_RANDOM 2
+
+/**
+ * Answer code: τ_A preferred (I = +1).
+ */
+#define CONSIM_ANSWER_PREFER_A 1
+
+/**
+ * Answer code: τ_B preferred (I = −1).
+ */
+#define CONSIM_ANSWER_PREFER_B -1
+
+/**
+ * Answer code: "about equal" (only with `delta > 0`).
+ */
+#define CONSIM_ANSWER_ABOUT_EQUAL 0
+
+/**
  * Bytes of memory a `consim_rng_t` needs (equals `consim_rng_footprint`, tested).
  */
 #define CONSIM_RNG_FOOTPRINT 32
+
+/**
+ * Largest number of segments one `consim_segment_pair` call can produce.
+ */
+#define CONSIM_SEGMENT_MAX_SEGMENTS 256
+
+/**
+ * Floats per trajectory state (`[x, y, heading, speed]`).
+ */
+#define CONSIM_STATE_DIM 4
+
+/**
+ * Number of attributes (entries of `consim_segment_config_t::epsilon`).
+ */
+#define CONSIM_ATTRIBUTE_COUNT 3
+
+/**
+ * Index of the speed attribute (m/s) in `epsilon`.
+ */
+#define CONSIM_ATTRIBUTE_SPEED 0
+
+/**
+ * Index of the heading attribute (rad, unwrapped over time) in `epsilon`.
+ */
+#define CONSIM_ATTRIBUTE_HEADING 1
+
+/**
+ * Index of the curvature attribute (1/m, heading change per distance) in `epsilon`.
+ */
+#define CONSIM_ATTRIBUTE_CURVATURE 2
+
+/**
+ * Mode: one greedy scan with the criterion on both trajectories (minimum number of common
+ * segments, all valid on both).
+ */
+#define CONSIM_SEGMENT_MODE_JOINT 0
+
+/**
+ * Mode: the thesis' rule (segment each trajectory alone, apply the cuts of the one with more
+ * segments to both; may break the criterion on the other trajectory).
+ */
+#define CONSIM_SEGMENT_MODE_THESIS_RULE 1
+
+/**
+ * Default curvature minimum speed (m/s) of the curvature floor `v_min·dt`.
+ */
+#define CONSIM_SEGMENT_DEFAULT_CURVATURE_MIN_SPEED 0.5
+
+/**
+ * Workspace words per step needed when `min_length ≥ 2` (see `CONSIM_SEGMENT_WORK_LEN`).
+ */
+#define CONSIM_SEGMENT_WORK_PER_STEP 21
+
+/**
+ * Bytes of memory a `consim_user_t` needs (equals `consim_user_footprint`, tested).
+ */
+#define CONSIM_USER_FOOTPRINT 128
 
 /**
  * Major version of libconsim (equals the crate's `CARGO_PKG_VERSION_MAJOR`, tested).
@@ -217,14 +356,133 @@ typedef int32_t consim_status_t;
 #endif // __cplusplus
 
 /**
+ * Opaque handle of a BNN dynamics model with its training set; points into caller memory.
+ */
+typedef struct consim_bnn_t consim_bnn_t;
+
+/**
+ * Opaque handle of a posterior; points into memory the caller owns.
+ */
+typedef struct consim_posterior_t consim_posterior_t;
+
+/**
  * Opaque handle of a random stream; points into memory the caller owns.
  */
 typedef struct consim_rng_t consim_rng_t;
 
 /**
+ * Opaque handle of a particle rollout; points into caller memory.
+ */
+typedef struct consim_rollout_t consim_rollout_t;
+
+/**
+ * Opaque handle of a simulated user; points into memory the caller owns.
+ */
+typedef struct consim_user_t consim_user_t;
+
+/**
  * Opaque handle of a scenario world; points into memory the caller owns.
  */
 typedef struct consim_world_t consim_world_t;
+
+/**
+ * Configuration of a `consim_bnn_t`: dynamics network `(D+U) → hidden… → 2D` (mean and
+ * bounded log-std of each state change, in normalised units), training set capacity, and
+ * training hyper-parameters. `consim_bnn_config_default` fills the defaults.
+ */
+typedef struct consim_bnn_config_t {
+  /**
+   * State dimension D, 1..=32.
+   */
+  uint32_t state_dim;
+  /**
+   * Action dimension U, 1..=16.
+   */
+  uint32_t action_dim;
+  /**
+   * Number of hidden layers, 0..=4.
+   */
+  uint32_t depth;
+  /**
+   * Hidden widths (1..=1024); entries at `depth..` are ignored.
+   */
+  uint32_t hidden[4];
+  /**
+   * Capacity of the training set (transitions), ≥ 1.
+   */
+  uint32_t capacity;
+  /**
+   * Mini-batch size of training, 1..=4096 (default 100).
+   */
+  uint32_t batch;
+  /**
+   * Most dropout samples per prediction, 1..=4096 (default 64).
+   */
+  uint32_t max_samples;
+  /**
+   * Dropout probability of every hidden layer, [0, 1) (default 0.1).
+   */
+  float dropout;
+  /**
+   * Lower bound of the log-std head, normalised units (default −10).
+   */
+  float log_std_min;
+  /**
+   * Upper bound of the log-std head, normalised units (default ln 5).
+   */
+  float log_std_max;
+  /**
+   * Adam step size (default 1e-3).
+   */
+  float learning_rate;
+  /**
+   * Factor of the dropout weight penalty / N (eq. 4.3), ≥ 0 (default 1).
+   */
+  float weight_decay;
+  /**
+   * Seed of weight initialisation, mini-batches and training masks.
+   */
+  uint64_t seed;
+} consim_bnn_config_t;
+
+/**
+ * Configuration of a `consim_rollout_t`: particles, horizon, the policy network
+ * `D → hidden… → U` and numerical settings.
+ */
+typedef struct consim_rollout_config_t {
+  /**
+   * Number of particles K, D+1..=65536 (anchors: 100).
+   */
+  uint32_t particles;
+  /**
+   * Horizon H in steps, 1..=65536.
+   */
+  uint32_t horizon;
+  /**
+   * Hidden layers of the policy network, 0..=4.
+   */
+  uint32_t policy_depth;
+  /**
+   * Hidden widths of the policy network; entries at `policy_depth..` ignored.
+   */
+  uint32_t policy_hidden[4];
+  /**
+   * Dropout rate of the fixed policy masks, [0, 1) (0 = deterministic policy).
+   */
+  float policy_dropout;
+  /**
+   * First diagonal jitter for a covariance that does not factor (state units²), > 0.
+   */
+  float jitter;
+  /**
+   * Retries with 10× larger jitter before CONSIM_STATUS_NOT_POSITIVE_DEFINITE.
+   */
+  uint32_t jitter_tries;
+  /**
+   * Seed of the fixed random numbers (masks, output noise, resampling normals).
+   */
+  uint64_t seed;
+} consim_rollout_config_t;
 
 /**
  * Configuration of a world: which scenario, and the few settings C callers change. All
@@ -253,6 +511,121 @@ typedef struct consim_world_config_t {
    */
   float dt;
 } consim_world_config_t;
+
+/**
+ * Configuration of a posterior. Fill it with `consim_posterior_config_default`, then change
+ * fields. Ranges (checked by `consim_posterior_init` / `_footprint`):
+ * `1 ≤ dim ≤ 16`, `2 ≤ samples ≤ 65536`, `1 ≤ evidence_capacity ≤ 65536`,
+ * `0 < beta ≤ 1000`, `0 ≤ delta ≤ 20`, `0 < step ≤ 2`, `rejuvenation_steps ≤ 10000`,
+ * `0 < rejuvenation_scale ≤ 10`, `burn_in ≤ 10^6`, `1 ≤ thinning ≤ 10000`.
+ */
+typedef struct consim_posterior_config_t {
+  /**
+   * Feature dimension d (length of w and ψ).
+   */
+  uint32_t dim;
+  /**
+   * Number of samples M.
+   */
+  uint32_t samples;
+  /**
+   * Maximum number of stored answers (a K-segment answer uses K).
+   */
+  uint32_t evidence_capacity;
+  /**
+   * `CONSIM_SAMPLER_PARTICLES` or `CONSIM_SAMPLER_METROPOLIS`.
+   */
+  uint32_t sampler;
+  /**
+   * Rationality β of the likelihood σ(I·β·w·ψ) (eq. 5.7; thesis 1).
+   */
+  float beta;
+  /**
+   * Weak-preference margin δ (0 = strict answers only, the thesis default).
+   */
+  float delta;
+  /**
+   * Proposal standard deviation of the Metropolis chain (units of w; default 0.1).
+   */
+  float step;
+  /**
+   * Metropolis steps per particle after each resampling (default 10).
+   */
+  uint32_t rejuvenation_steps;
+  /**
+   * Multiplier of the particle-covariance proposal (default 2.38/sqrt(dim)).
+   */
+  float rejuvenation_scale;
+  /**
+   * Burn-in of the Metropolis chain (default 1000).
+   */
+  uint32_t burn_in;
+  /**
+   * Thinning of the Metropolis chain (default 50).
+   */
+  uint32_t thinning;
+} consim_posterior_config_t;
+
+/**
+ * Segmentation criterion and limits (thesis §5.7).
+ */
+typedef struct consim_segment_config_t {
+  /**
+   * Range tolerance `ε` per attribute, indexed by `CONSIM_ATTRIBUTE_*`: a segment is valid
+   * when `max − min ≤ ε` of that attribute over the segment, for every attribute with
+   * `ε ≥ 0` (units m/s, rad, 1/m; `+inf` accepts any range). A negative value (or `-inf`)
+   * switches the attribute off. NaN gives `CONSIM_STATUS_NON_FINITE`.
+   */
+  float epsilon[CONSIM_ATTRIBUTE_COUNT];
+  /**
+   * `v_min` (m/s, > 0) of the curvature floor `v_min·dt`; use
+   * `CONSIM_SEGMENT_DEFAULT_CURVATURE_MIN_SPEED` if unsure.
+   */
+  float curvature_min_speed;
+  /**
+   * Minimum segment length in steps (≥ 1; 1 = none). With ≥ 2 a workspace of
+   * `CONSIM_SEGMENT_WORK_LEN(n_steps, min_length)` words is needed.
+   */
+  uint32_t min_length;
+  /**
+   * Maximum number of segments: 0 = no limit (more than the output capacity is an error);
+   * `1 ≤ m ≤ CONSIM_SEGMENT_MAX_SEGMENTS` relaxes the tolerances by bisection until at most
+   * `m` segments (and the minimum length) can be met.
+   */
+  uint32_t max_segments;
+  /**
+   * `CONSIM_SEGMENT_MODE_JOINT` or `CONSIM_SEGMENT_MODE_THESIS_RULE`.
+   */
+  uint32_t mode;
+} consim_segment_config_t;
+
+/**
+ * Behaviour of a simulated user. Ranges: `0 < beta ≤ 1000`, `deterministic` 0 or 1,
+ * `0 ≤ mistake_rate ≤ 1`, `equal_threshold ≥ 0` (0 = never "about equal"),
+ * `0 < myopic_gamma ≤ 1` (1 = no discount).
+ */
+typedef struct consim_user_config_t {
+  /**
+   * Rationality β: P(τ_A) = σ(β·w_true·ψ) (ignored if `deterministic`).
+   */
+  float beta;
+  /**
+   * 1: answer the sign of w_true·ψ (w_true·ψ ≥ 0 gives τ_A); 0: sample.
+   */
+  uint32_t deterministic;
+  /**
+   * Probability of flipping the answer.
+   */
+  float mistake_rate;
+  /**
+   * "About equal" when |w_true·ψ| is below this (feature·weight units).
+   */
+  float equal_threshold;
+  /**
+   * Discount γ of `consim_user_answer_steps`: u = Σ_t γ^(T−1−t) w_true·(φ_A(t) − φ_B(t)).
+   */
+  float myopic_gamma;
+} consim_user_config_t;
 
 /**
  * Style of the scripted expert (thesis section 3.2); start from
@@ -301,6 +674,234 @@ typedef struct consim_expert_config_t {
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
+
+/**
+ * Fills `*out_config` with the defaults for a model `D → width^depth → 2D` holding
+ * `capacity` transitions: batch 100, 64 prediction samples, dropout 0.1, log-std in
+ * [−10, ln 5], Adam step 1e-3, weight penalty 1, seed 0.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED` (`out_config`). No range
+ * check here: `consim_bnn_footprint`/`consim_bnn_init` validate.
+ *
+ * # Safety
+ * `out_config` NULL or valid for writing one `consim_bnn_config_t`.
+ */
+consim_status_t consim_bnn_config_default(uint32_t state_dim,
+                                          uint32_t action_dim,
+                                          uint32_t width,
+                                          uint32_t depth,
+                                          uint32_t capacity,
+                                          struct consim_bnn_config_t *out_config);
+
+/**
+ * Writes the bytes of memory a `consim_bnn_t` with `config` needs to `*out_bytes` (model
+ * weights, Adam moments, gradient, workspace and the training set; a multiple of
+ * `CONSIM_ALIGN`).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (a zero size, dropout outside [0, 1), log-std bounds not
+ * increasing, non-positive step size, negative penalty, size overflow),
+ * `CONSIM_STATUS_CAPACITY_EXCEEDED` (D > 32, U > 16, depth > 4, width > 1024, batch or
+ * samples > 4096).
+ *
+ * # Safety
+ * `config` NULL or valid for reading one config; `out_bytes` NULL or valid for one `size_t`.
+ */
+consim_status_t consim_bnn_footprint(const struct consim_bnn_config_t *config, size_t *out_bytes);
+
+/**
+ * Creates a model in `mem` (weights drawn from `config->seed`, identity normalisation, empty
+ * training set) and writes its handle to `*out_bnn`.
+ *
+ * Errors: those of `consim_bnn_footprint`, plus `CONSIM_STATUS_NULL_POINTER` (`mem`,
+ * `out_bnn`), `CONSIM_STATUS_MISALIGNED` (`mem` not aligned to `CONSIM_ALIGN`),
+ * `CONSIM_STATUS_BUFFER_TOO_SMALL` (`mem_len` below the footprint). Nothing is written on
+ * error.
+ *
+ * # Safety
+ * `mem` valid for writes of `mem_len` bytes and not holding another live object; `config`
+ * valid for reading; `out_bnn` valid for writing one pointer.
+ */
+consim_status_t consim_bnn_init(void *mem,
+                                size_t mem_len,
+                                const struct consim_bnn_config_t *config,
+                                struct consim_bnn_t **out_bnn);
+
+/**
+ * De-initialises `bnn`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`.
+ *
+ * # Safety
+ * `bnn` NULL or pointing to memory given to `consim_bnn_init`.
+ */
+consim_status_t consim_bnn_deinit(struct consim_bnn_t *bnn);
+
+/**
+ * Appends `n` transitions to the training set: states `x[n·D]`, actions `u[n·U]` and next
+ * states `x_next[n·D]`, row-major; stores `δx = x_next − x`. All or nothing.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH` (lengths not `n·D`,
+ * `n·U`, `n·D`), `CONSIM_STATUS_NON_FINITE` (NaN/inf anywhere), `CONSIM_STATUS_CAPACITY_EXCEEDED`
+ * (the set would exceed `capacity`). The set is unchanged on error.
+ *
+ * # Safety
+ * `bnn` as for `consim_bnn_deinit`; each array valid for reading its length.
+ */
+consim_status_t consim_bnn_add_transitions(struct consim_bnn_t *bnn,
+                                           const float *x,
+                                           size_t x_len,
+                                           const float *u,
+                                           size_t u_len,
+                                           const float *x_next,
+                                           size_t x_next_len);
+
+/**
+ * Writes the number of stored transitions to `*out_len`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`.
+ *
+ * # Safety
+ * `bnn` as for `consim_bnn_deinit`; `out_len` valid for writing one `size_t`.
+ */
+consim_status_t consim_bnn_len(struct consim_bnn_t *bnn, size_t *out_len);
+
+/**
+ * Trains for `steps` mini-batch Adam steps on the stored transitions (first refitting the
+ * normalisation to them) and writes the last mini-batch objective (Gaussian NLL per row plus
+ * the weight penalty / N, normalised units) to `*out_loss`. Deterministic given the seed.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (no data),
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (`steps` 0 or above 2^24) — model unchanged;
+ * `CONSIM_STATUS_NON_FINITE` if training diverges (stops before the bad update).
+ *
+ * # Safety
+ * `bnn` as for `consim_bnn_deinit`; `out_loss` valid for writing one float.
+ */
+consim_status_t consim_bnn_train(struct consim_bnn_t *bnn, uint32_t steps, float *out_loss);
+
+/**
+ * One-step prediction: mean `out_mean[D]` and variance `out_var[D]` of the state change
+ * `δx = x_{t+1} − x_t` at state `x[D]` and action `u[U]`, from `samples` dropout masks drawn
+ * from `rng` (state units, units²).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE` (either handle), `CONSIM_STATUS_DIMENSION_MISMATCH`
+ * (lengths), `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (`samples == 0`),
+ * `CONSIM_STATUS_CAPACITY_EXCEEDED` (`samples > max_samples`). On error neither the outputs
+ * nor `rng` change.
+ *
+ * # Safety
+ * Handles as for the deinit functions; arrays valid for their lengths; outputs not aliasing
+ * inputs.
+ */
+consim_status_t consim_bnn_predict(struct consim_bnn_t *bnn,
+                                   const float *x,
+                                   size_t x_len,
+                                   const float *u,
+                                   size_t u_len,
+                                   uint32_t samples,
+                                   struct consim_rng_t *rng,
+                                   float *out_mean,
+                                   size_t mean_len,
+                                   float *out_var,
+                                   size_t var_len);
+
+/**
+ * Writes the bytes a `consim_rollout_t` for a model with `bnn_config` and `config` needs to
+ * `*out_bytes`: fixed masks, noise, outputs `(H+1)·(D + D² + K·D)` floats and scratch.
+ *
+ * Errors: those of `consim_bnn_footprint` for `bnn_config`; `CONSIM_STATUS_INVALID_ARGUMENT`
+ * (`K ≤ D`, `H == 0`, dropout outside [0, 1), jitter not finite and positive);
+ * `CONSIM_STATUS_CAPACITY_EXCEEDED` (K or H above 65536, policy width/depth beyond caps).
+ *
+ * # Safety
+ * Pointers NULL or valid for one value each.
+ */
+consim_status_t consim_rollout_footprint(const struct consim_bnn_config_t *bnn_config,
+                                         const struct consim_rollout_config_t *config,
+                                         size_t *out_bytes);
+
+/**
+ * Creates a rollout in `mem` for models with `bnn_config`, drawing its fixed random numbers
+ * from `config->seed` (dropout masks per particle, output noise and whitened resampling
+ * normals per step, kept for every run), and writes its handle to `*out_rollout`.
+ *
+ * Errors: those of `consim_rollout_footprint`, `CONSIM_STATUS_NULL_POINTER`,
+ * `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_BUFFER_TOO_SMALL`. Nothing written on error.
+ *
+ * # Safety
+ * As `consim_bnn_init`.
+ */
+consim_status_t consim_rollout_init(void *mem,
+                                    size_t mem_len,
+                                    const struct consim_bnn_config_t *bnn_config,
+                                    const struct consim_rollout_config_t *config,
+                                    struct consim_rollout_t **out_rollout);
+
+/**
+ * De-initialises `rollout`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`.
+ *
+ * # Safety
+ * `rollout` NULL or pointing to memory given to `consim_rollout_init`.
+ */
+consim_status_t consim_rollout_deinit(struct consim_rollout_t *rollout);
+
+/**
+ * Runs Algorithm 2: `K` particles from `N(x0_mean[D], x0_cov[D·D])` for `H` steps through
+ * `bnn` under the caller's policy network (`policy_params[n_params]` in the core's MLP
+ * layout: per layer the weights input-major, `W[i·m + j]` from input i to output j, then the
+ * m biases; outputs squashed to `[action_low[j], action_high[j]]` by tanh). At every step the
+ * particles' mean and covariance are fitted and the particles resampled `x = μ + L z`.
+ * Writes the means `out_means[(H+1)·D]` and covariances `out_covs[(H+1)·D·D]` of steps
+ * 0..=H; `consim_rollout_particles` gives the particles.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH` (lengths, or a model
+ * whose shape differs from the rollout's `bnn_config`), `CONSIM_STATUS_NON_FINITE`,
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (`action_low[j] >= action_high[j]`),
+ * `CONSIM_STATUS_NOT_POSITIVE_DEFINITE` (`x0_cov`, or a fitted covariance, does not factor
+ * with the largest jitter). Outputs are written only on success; the model never changes.
+ *
+ * # Safety
+ * Handles as for the deinit functions; arrays valid for their lengths; outputs not aliasing
+ * inputs.
+ */
+consim_status_t consim_rollout_run(struct consim_rollout_t *rollout,
+                                   struct consim_bnn_t *bnn,
+                                   const float *policy_params,
+                                   size_t n_params,
+                                   const float *action_low,
+                                   const float *action_high,
+                                   size_t action_len,
+                                   const float *x0_mean,
+                                   size_t x0_mean_len,
+                                   const float *x0_cov,
+                                   size_t x0_cov_len,
+                                   float *out_means,
+                                   size_t means_len,
+                                   float *out_covs,
+                                   size_t covs_len);
+
+/**
+ * Copies the particles of the last successful run, `out[(H+1)·K·D]` (step, particle,
+ * dimension), to `out`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH` (`len`),
+ * `CONSIM_STATUS_EMPTY` (no successful run yet).
+ *
+ * # Safety
+ * `rollout` as for `consim_rollout_deinit`; `out` valid for writing `len` floats.
+ */
+consim_status_t consim_rollout_particles(struct consim_rollout_t *rollout, float *out, size_t len);
 
 /**
  * Features of one step of the scenario of `*config`, written to `out[0..5]`:
@@ -426,6 +1027,342 @@ consim_status_t consim_math_cholesky(const float *a,
                                      float *out_log_det);
 
 /**
+ * Writes the default configuration for the given sizes to `*out_config`: particles, β = 1,
+ * δ = 0 (strict), step 0.1, 10 rejuvenation steps with scale 2.38/sqrt(dim), burn-in 1000,
+ * thinning 50. The sizes are not range-checked here (`consim_posterior_init` does).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED` (`out_config`).
+ *
+ * # Safety
+ * `out_config` must be NULL or valid for writing one `consim_posterior_config_t`.
+ */
+consim_status_t consim_posterior_config_default(uint32_t dim,
+                                                uint32_t samples,
+                                                uint32_t evidence_capacity,
+                                                struct consim_posterior_config_t *out_config);
+
+/**
+ * Writes the bytes of memory a posterior with `*config` needs to `*out_bytes` (equal to
+ * `CONSIM_POSTERIOR_FOOTPRINT(dim, samples, evidence_capacity)`).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (a field out of range), `CONSIM_STATUS_UNKNOWN_ENUM`
+ * (`sampler`).
+ *
+ * # Safety
+ * `config` valid for reading one config; `out_bytes` valid for writing one `size_t`.
+ */
+consim_status_t consim_posterior_footprint(const struct consim_posterior_config_t *config,
+                                           size_t *out_bytes);
+
+/**
+ * Creates a posterior in `mem` (at least the footprint, aligned to `CONSIM_ALIGN`): M samples
+ * drawn uniformly from the unit ball (the prior, section 5.3), no evidence. `seed` fixes
+ * every random stream (same seed and answers ⇒ same bits on every target).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_BUFFER_TOO_SMALL` (`mem_len` below the footprint),
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (a config field out of range), `CONSIM_STATUS_UNKNOWN_ENUM`
+ * (`sampler`). Nothing is written on error.
+ *
+ * # Safety
+ * `mem` valid for writes of `mem_len` bytes and not holding another live object; `config`
+ * valid for reading; `out_posterior` valid for writing one pointer.
+ */
+consim_status_t consim_posterior_init(void *mem,
+                                      size_t mem_len,
+                                      const struct consim_posterior_config_t *config,
+                                      uint64_t seed,
+                                      struct consim_posterior_t **out_posterior);
+
+/**
+ * De-initialises `posterior`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`.
+ *
+ * # Safety
+ * `posterior` NULL or the memory given to `consim_posterior_init`.
+ */
+consim_status_t consim_posterior_deinit(struct consim_posterior_t *posterior);
+
+/**
+ * Updates the posterior with one answer to the query `ψ = Φ(τ_A) − Φ(τ_B)` (`psi_len ==
+ * dim` floats): `answer` is `CONSIM_ANSWER_PREFER_A` (+1), `CONSIM_ANSWER_PREFER_B` (−1) or,
+ * with `delta > 0`, `CONSIM_ANSWER_ABOUT_EQUAL` (0). Cost bounded by the configuration (see
+ * the core's `Posterior` documentation).
+ *
+ * Errors (the posterior is then unchanged, bit for bit): `CONSIM_STATUS_NULL_POINTER`,
+ * `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`,
+ * `CONSIM_STATUS_DIMENSION_MISMATCH` (`psi_len != dim`), `CONSIM_STATUS_NON_FINITE`
+ * (NaN/inf in ψ), `CONSIM_STATUS_INVALID_ARGUMENT` (ψ zero or with norm above 10^6, an
+ * answer other than +1/−1, or 0 with `delta == 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED`
+ * (evidence store full).
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `psi` valid for reading `psi_len` floats.
+ */
+consim_status_t consim_posterior_add_answer(struct consim_posterior_t *posterior,
+                                            const float *psi,
+                                            size_t psi_len,
+                                            int32_t answer);
+
+/**
+ * Multiple-evidence update with the `k` answers of a segmented query (eq. 5.12: product of
+ * the k segment likelihoods): `psis` holds ψ_1..ψ_k row-major (`psis_len == k·dim`),
+ * `answers` the k answer codes. `1 ≤ k ≤ CONSIM_POSTERIOR_MAX_BATCH`.
+ *
+ * Errors: as `consim_posterior_add_answer`, plus `CONSIM_STATUS_CAPACITY_EXCEEDED` for
+ * `k > CONSIM_POSTERIOR_MAX_BATCH` or if the k items do not fit, and
+ * `CONSIM_STATUS_INVALID_ARGUMENT` for `k == 0`. All-or-nothing: on error nothing changes.
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `psis` valid for `psis_len` floats;
+ * `answers` valid for `k` `int32_t`.
+ */
+consim_status_t consim_posterior_add_answers(struct consim_posterior_t *posterior,
+                                             const float *psis,
+                                             size_t psis_len,
+                                             const int32_t *answers,
+                                             size_t k);
+
+/**
+ * Copies the samples w_m (row-major M × dim) to `out` (`out_len ≥ M·dim` floats).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_BUFFER_TOO_SMALL`. Nothing written on error.
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `out` valid for writing `out_len` floats.
+ */
+consim_status_t consim_posterior_samples(struct consim_posterior_t *posterior,
+                                         float *out,
+                                         size_t out_len);
+
+/**
+ * Copies the normalised weights π_m (M floats, sum 1) to `out` (`out_len ≥ M`).
+ *
+ * Errors: as `consim_posterior_samples`.
+ *
+ * # Safety
+ * As `consim_posterior_samples`.
+ */
+consim_status_t consim_posterior_weights(struct consim_posterior_t *posterior,
+                                         float *out,
+                                         size_t out_len);
+
+/**
+ * Writes the posterior mean E[w] (`dim` floats) to `out` (`out_len ≥ dim`); with
+ * `normalised != 0` writes E[w]/|E[w]| instead (zeros if the mean is zero).
+ *
+ * Errors: as `consim_posterior_samples`.
+ *
+ * # Safety
+ * As `consim_posterior_samples`.
+ */
+consim_status_t consim_posterior_mean(struct consim_posterior_t *posterior,
+                                      uint32_t normalised,
+                                      float *out,
+                                      size_t out_len);
+
+/**
+ * Writes the posterior covariance (row-major dim × dim) to `out` (`out_len ≥ dim²`).
+ *
+ * Errors: as `consim_posterior_samples`.
+ *
+ * # Safety
+ * As `consim_posterior_samples`.
+ */
+consim_status_t consim_posterior_covariance(struct consim_posterior_t *posterior,
+                                            float *out,
+                                            size_t out_len);
+
+/**
+ * Writes scalar diagnostics: effective sample size 1/Σπ² (in [1, M]) to `*out_ess`, the
+ * number of stored answers to `*out_evidence`. Either pointer may be NULL if not wanted.
+ *
+ * Errors: `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`,
+ * `CONSIM_STATUS_NULL_POINTER` (handle NULL).
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; each out pointer NULL or valid for writing.
+ */
+consim_status_t consim_posterior_stats(struct consim_posterior_t *posterior,
+                                       float *out_ess,
+                                       size_t *out_evidence);
+
+/**
+ * Writes the goodness m = E[w·w_true/(|w||w_true|)] (thesis eq. 6.1) to `*out_goodness` and
+ * the alignment cos(E[w], w_true) to `*out_alignment` (either may be NULL). `w_true` has
+ * `len == dim` floats, finite and non-zero. Note: m rewards an overconfident posterior.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
+ * `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (zero `w_true`).
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `w_true` valid for `len` floats; outs NULL or
+ * valid for writing one float.
+ */
+consim_status_t consim_posterior_goodness(struct consim_posterior_t *posterior,
+                                          const float *w_true,
+                                          size_t len,
+                                          float *out_goodness,
+                                          float *out_alignment);
+
+/**
+ * Writes the posterior predictive probability P(answer | ψ, D) = Σ π_m P(answer | w_m) of an
+ * answer code to a new query ψ (`psi_len == dim`; zero ψ allowed) to `*out`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
+ * `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (answer code, norm of ψ).
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `psi` valid for `psi_len` floats; `out`
+ * valid for writing one float.
+ */
+consim_status_t consim_posterior_predictive(struct consim_posterior_t *posterior,
+                                            const float *psi,
+                                            size_t psi_len,
+                                            int32_t answer,
+                                            float *out);
+
+/**
+ * Scores the query ψ (`psi_len == dim`; zero allowed) with `acquisition`
+ * (`CONSIM_ACQUISITION_*`) on the current samples, writing the score to `*out` (nats for
+ * information gain). The random acquisition advances the posterior's query stream.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_UNKNOWN_ENUM`,
+ * `CONSIM_STATUS_DIMENSION_MISMATCH`, `CONSIM_STATUS_NON_FINITE`,
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (norm of ψ above 10^6).
+ *
+ * # Safety
+ * As `consim_posterior_predictive`.
+ */
+consim_status_t consim_posterior_acquisition(struct consim_posterior_t *posterior,
+                                             uint32_t acquisition,
+                                             const float *psi,
+                                             size_t psi_len,
+                                             float *out);
+
+/**
+ * Information gain of ψ and its gradient ∂I/∂ψ (for query synthesis by trajectory
+ * optimisation): writes I (nats) to `*out_value` and the gradient to `grad` (`grad_len ≥
+ * dim`; `dim` floats written).
+ *
+ * Errors: as `consim_posterior_acquisition` (no enum), plus `CONSIM_STATUS_BUFFER_TOO_SMALL`.
+ *
+ * # Safety
+ * As `consim_posterior_predictive`; `grad` valid for writing `grad_len` floats.
+ */
+consim_status_t consim_posterior_information_gain_gradient(struct consim_posterior_t *posterior,
+                                                           const float *psi,
+                                                           size_t psi_len,
+                                                           float *grad,
+                                                           size_t grad_len,
+                                                           float *out_value);
+
+/**
+ * Per-segment information gains I_k of `k` segment queries (section 5.10): `psis` row-major
+ * `k × dim` (`psis_len == k·dim`), gains written to `out[0..k]` (`out_len ≥ k`).
+ * `1 ≤ k ≤ CONSIM_POSTERIOR_MAX_BATCH`.
+ *
+ * Errors: as `consim_posterior_acquisition` (no enum), plus `CONSIM_STATUS_BUFFER_TOO_SMALL`
+ * and `CONSIM_STATUS_CAPACITY_EXCEEDED` (`k` too large).
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `psis` valid for `psis_len` floats; `out`
+ * valid for writing `out_len` floats.
+ */
+consim_status_t consim_posterior_segment_information(struct consim_posterior_t *posterior,
+                                                     const float *psis,
+                                                     size_t psis_len,
+                                                     size_t k,
+                                                     float *out,
+                                                     size_t out_len);
+
+/**
+ * Joint information I(w; I_1..I_k) of all `k ≤ CONSIM_POSTERIOR_MAX_JOINT` answers of a
+ * segmented query (eq. 5.12; exact over 2^k answer patterns), written to `*out` (nats).
+ *
+ * Errors: as `consim_posterior_segment_information`.
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `psis` valid for `psis_len` floats; `out`
+ * valid for writing one float.
+ */
+consim_status_t consim_posterior_joint_information(struct consim_posterior_t *posterior,
+                                                   const float *psis,
+                                                   size_t psis_len,
+                                                   size_t k,
+                                                   float *out);
+
+/**
+ * The "smart segment query" (section 5.10): writes the index of the segment with the largest
+ * information gain to `*out_index` and its gain to `*out_value` (may be NULL).
+ *
+ * Errors: as `consim_posterior_segment_information`.
+ *
+ * # Safety
+ * As `consim_posterior_joint_information`; `out_index` valid for one `uint32_t`.
+ */
+consim_status_t consim_posterior_best_segment(struct consim_posterior_t *posterior,
+                                              const float *psis,
+                                              size_t psis_len,
+                                              size_t k,
+                                              uint32_t *out_index,
+                                              float *out_value);
+
+/**
+ * Greedy choice of `r = out_len` segments (`1 ≤ r ≤ min(k, 8)`) of `k` segment queries by
+ * joint information (within 1 − 1/e of the best r-set); writes the indices in the order
+ * picked to `out_indices[0..r]` and the joint information of the set to `*out_value` (may
+ * be NULL).
+ *
+ * Errors: as `consim_posterior_segment_information`; `CONSIM_STATUS_INVALID_ARGUMENT` for
+ * `r == 0` or `r > k`.
+ *
+ * # Safety
+ * As `consim_posterior_joint_information`; `out_indices` valid for `out_len` `uint32_t`.
+ */
+consim_status_t consim_posterior_greedy_segments(struct consim_posterior_t *posterior,
+                                                 const float *psis,
+                                                 size_t psis_len,
+                                                 size_t k,
+                                                 uint32_t *out_indices,
+                                                 size_t out_len,
+                                                 float *out_value);
+
+/**
+ * Query choice over a candidate set: the pair (i, j), i < j, of the `n` candidate feature
+ * vectors `features` (row-major `n × dim`, `features_len == n·dim`, `2 ≤ n ≤ 1024`, each
+ * norm ≤ 5·10^5) whose query ψ = Φ_i − Φ_j maximises `acquisition`, by exhaustive search
+ * over all n(n−1)/2 pairs (first maximum in lexicographic order). Writes i, j and the score.
+ * Ask "τ_i or τ_j?"; `CONSIM_ANSWER_PREFER_A` then means τ_i. The random acquisition
+ * advances the posterior's query stream.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_UNKNOWN_ENUM`,
+ * `CONSIM_STATUS_DIMENSION_MISMATCH`, `CONSIM_STATUS_NON_FINITE`,
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (`n < 2`, oversized features),
+ * `CONSIM_STATUS_CAPACITY_EXCEEDED` (`n > 1024`).
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `features` valid for `features_len` floats;
+ * the outs valid for writing one value each (`out_score` may be NULL).
+ */
+consim_status_t consim_posterior_best_pair(struct consim_posterior_t *posterior,
+                                           const float *features,
+                                           size_t features_len,
+                                           size_t n,
+                                           uint32_t acquisition,
+                                           uint32_t *out_first,
+                                           uint32_t *out_second,
+                                           float *out_score);
+
+/**
  * Writes the number of bytes a `consim_rng_t` needs to `*out_bytes` (always
  * `CONSIM_RNG_FOOTPRINT`).
  *
@@ -522,12 +1459,203 @@ consim_status_t consim_rng_fill_normal(struct consim_rng_t *rng, float *out, siz
 consim_status_t consim_rng_unit_ball(struct consim_rng_t *rng, float *out, size_t dim);
 
 /**
+ * Workspace words (`uint32_t`) `consim_segment_pair` needs for `n_steps` steps and minimum
+ * length `min_length`: 0 if `min_length ≤ 1`, else `21·n_steps + 3` (saturating). Equals the
+ * macro `CONSIM_SEGMENT_WORK_LEN(n_steps, min_length)`. Cannot fail.
+ */
+size_t consim_segment_work_len(size_t n_steps, uint32_t min_length);
+
+/**
+ * Common segmentation of trajectories A and B (`n_steps` states each, step `dt` s) under
+ * `*config` (thesis §5.7): writes the segment ends to `ends[0..K]` and `K` to
+ * `*out_n_segments`, and, if `out_epsilon` is not NULL, the tolerances actually used (3
+ * floats, −1 for an attribute that is off; larger than configured when `max_segments` forced
+ * a relaxation).
+ *
+ * `work`/`work_len`: `consim_segment_work_len(n_steps, config->min_length)` words of scratch
+ * (may be NULL with `work_len == 0` when `min_length ≤ 1`).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`;
+ * `CONSIM_STATUS_EMPTY` (`n_steps == 0`); `CONSIM_STATUS_NON_FINITE` (NaN/±inf in a state,
+ * `dt` or `curvature_min_speed`, NaN in `epsilon`); `CONSIM_STATUS_INVALID_ARGUMENT` (`dt ≤ 0`,
+ * `curvature_min_speed ≤ 0`, `min_length == 0`, `n_steps` overflows, or the minimum length
+ * admits no segmentation: infeasible with `max_segments == 0`, or `n_steps < min_length`);
+ * `CONSIM_STATUS_UNKNOWN_ENUM` (`mode`); `CONSIM_STATUS_CAPACITY_EXCEEDED`
+ * (`max_segments > CONSIM_SEGMENT_MAX_SEGMENTS`, or with `max_segments == 0` more than
+ * `CONSIM_SEGMENT_MAX_SEGMENTS` segments needed); `CONSIM_STATUS_BUFFER_TOO_SMALL` (`work_len`
+ * too small, or `ends_len` smaller than the number of segments). Nothing is written on error
+ * except `work` (scratch, contents unspecified).
+ *
+ * # Safety
+ * `states_a`, `states_b` valid for reading `4·n_steps` floats; `config` valid for reading;
+ * `work` NULL (with `work_len == 0`) or valid for writing `work_len` words; `ends` valid for
+ * writing `ends_len` words; `out_n_segments` valid for writing; `out_epsilon` NULL or valid
+ * for writing 3 floats. No output may overlap an input.
+ */
+consim_status_t consim_segment_pair(const float *states_a,
+                                    const float *states_b,
+                                    size_t n_steps,
+                                    float dt,
+                                    const struct consim_segment_config_t *config,
+                                    uint32_t *work,
+                                    size_t work_len,
+                                    uint32_t *ends,
+                                    size_t ends_len,
+                                    size_t *out_n_segments,
+                                    float *out_epsilon);
+
+/**
+ * Number of the `n_segments` segments given by `ends` on which the criterion of `*config`
+ * (its `epsilon` and `curvature_min_speed`; the other fields are ignored) does **not** hold
+ * for the trajectory `states` (`n_steps` states, step `dt` s), written to `*out_count`.
+ * 0 means the segmentation is valid on that trajectory; use it to check the thesis' rule.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`; `CONSIM_STATUS_EMPTY`
+ * (`n_steps == 0` or `n_segments == 0`); `CONSIM_STATUS_NON_FINITE`;
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (`dt ≤ 0`, `curvature_min_speed ≤ 0`, or `ends` not
+ * strictly increasing from > 0 to `n_steps`). `*out_count` is written only on success.
+ *
+ * # Safety
+ * `states` valid for reading `4·n_steps` floats, `config` for one config, `ends` for
+ * `n_segments` words; `out_count` valid for writing.
+ */
+consim_status_t consim_segment_count_invalid(const float *states,
+                                             size_t n_steps,
+                                             float dt,
+                                             const struct consim_segment_config_t *config,
+                                             const uint32_t *ends,
+                                             size_t n_segments,
+                                             size_t *out_count);
+
+/**
+ * Segment features `Φ_k = Σ_{t∈seg k} φ_t` (thesis eq. 5.3 per segment) of one trajectory:
+ * `phi` holds the per-step features (`n_steps × n_features` floats, row-major), `ends` the
+ * `n_segments` segment ends; `Φ` is written row-major to `out[0 .. n_segments·n_features]`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`; `CONSIM_STATUS_EMPTY`
+ * (`n_steps == 0` or `n_segments == 0`); `CONSIM_STATUS_INVALID_ARGUMENT` (`n_features == 0`
+ * or a size overflows); `CONSIM_STATUS_DIMENSION_MISMATCH` (`ends` not strictly increasing
+ * from > 0 to `n_steps`); `CONSIM_STATUS_BUFFER_TOO_SMALL` (`out_len < n_segments·n_features`);
+ * `CONSIM_STATUS_NON_FINITE` (NaN/±inf in `phi`, or a sum overflows). `out` is written only
+ * on success.
+ *
+ * # Safety
+ * `ends` valid for reading `n_segments` words, `phi` for `n_steps·n_features` floats; `out`
+ * valid for writing `out_len` floats and not overlapping the inputs.
+ */
+consim_status_t consim_segment_features(const uint32_t *ends,
+                                        size_t n_segments,
+                                        const float *phi,
+                                        size_t n_steps,
+                                        size_t n_features,
+                                        float *out,
+                                        size_t out_len);
+
+/**
+ * Segment query features `ψ_k = Φ_{A,k} − Φ_{B,k}` (thesis eq. 5.7 per segment) of a pair:
+ * `phi_a`, `phi_b` per-step features of A and B (`n_steps × n_features` each, row-major);
+ * written row-major to `out[0 .. n_segments·n_features]`.
+ *
+ * Errors: as `consim_segment_features`. `out` is written only on success.
+ *
+ * # Safety
+ * `ends` valid for reading `n_segments` words, `phi_a` and `phi_b` for
+ * `n_steps·n_features` floats each; `out` valid for writing `out_len` floats and not
+ * overlapping the inputs.
+ */
+consim_status_t consim_segment_psi(const uint32_t *ends,
+                                   size_t n_segments,
+                                   const float *phi_a,
+                                   const float *phi_b,
+                                   size_t n_steps,
+                                   size_t n_features,
+                                   float *out,
+                                   size_t out_len);
+
+/**
  * A static, NUL-terminated English description of `status`.
  *
  * Accepts any integer: values that are not a known status give `"unknown status"`.
  * The returned pointer is never NULL, points to static storage and must not be freed.
  */
 const char *consim_status_str(int32_t status);
+
+/**
+ * Writes `CONSIM_USER_FOOTPRINT` to `*out_bytes`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`.
+ *
+ * # Safety
+ * `out_bytes` NULL or valid for writing one `size_t`.
+ */
+consim_status_t consim_user_footprint(size_t *out_bytes);
+
+/**
+ * Creates a simulated user in `mem` with hidden weights `w_true` (`dim` floats, `1 ≤ dim ≤
+ * 16`, finite, not all zero) answering from stream 3 (USER) of `seed`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_BUFFER_TOO_SMALL`, `CONSIM_STATUS_INVALID_ARGUMENT` (config range,
+ * `deterministic` not 0/1, dim, zero `w_true`), `CONSIM_STATUS_NON_FINITE`. Nothing is
+ * written on error.
+ *
+ * # Safety
+ * `mem` valid for writes of `mem_len` bytes and not holding a live object; `config` valid for
+ * reading; `w_true` valid for `dim` floats; `out_user` valid for writing one pointer.
+ */
+consim_status_t consim_user_init(void *mem,
+                                 size_t mem_len,
+                                 const struct consim_user_config_t *config,
+                                 const float *w_true,
+                                 size_t dim,
+                                 uint64_t seed,
+                                 struct consim_user_t **out_user);
+
+/**
+ * De-initialises `user`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`.
+ *
+ * # Safety
+ * `user` NULL or the memory given to `consim_user_init`.
+ */
+consim_status_t consim_user_deinit(struct consim_user_t *user);
+
+/**
+ * The user's answer to the query ψ = Φ(τ_A) − Φ(τ_B) (`psi_len == dim`), written to
+ * `*out_answer` as `CONSIM_ANSWER_PREFER_A` (+1), `CONSIM_ANSWER_PREFER_B` (−1) or
+ * `CONSIM_ANSWER_ABOUT_EQUAL` (0).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
+ * `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (norm of ψ above 10^6).
+ * Nothing is drawn on error.
+ *
+ * # Safety
+ * `user` as for `consim_user_deinit`; `psi` valid for `psi_len` floats; `out_answer` valid
+ * for writing one `int32_t`.
+ */
+consim_status_t consim_user_answer(struct consim_user_t *user,
+                                   const float *psi,
+                                   size_t psi_len,
+                                   int32_t *out_answer);
+
+/**
+ * The user's answer from per-step features of both trajectories (`phi_a`, `phi_b`, each
+ * `len = T·dim` floats, T ≥ 1), with the myopic discount of the config.
+ *
+ * Errors: as `consim_user_answer`, plus `CONSIM_STATUS_INVALID_ARGUMENT` for `len == 0`.
+ *
+ * # Safety
+ * `user` as for `consim_user_deinit`; `phi_a`, `phi_b` valid for `len` floats each;
+ * `out_answer` valid for writing one `int32_t`.
+ */
+consim_status_t consim_user_answer_steps(struct consim_user_t *user,
+                                         const float *phi_a,
+                                         const float *phi_b,
+                                         size_t len,
+                                         int32_t *out_answer);
 
 /**
  * The library version as a static NUL-terminated string `"MAJOR.MINOR.PATCH"`.

@@ -10,7 +10,8 @@
 use consim_core::features::Features;
 use consim_core::sim::vehicle::{self, VehicleParams};
 use consim_core::sim::{Action, Expert, ExpertStyle, Scenario, State, Step, Trajectory, World};
-use criterion::{black_box, criterion_group, Criterion, Throughput};
+use criterion::{criterion_group, Criterion, Throughput};
+use std::hint::black_box;
 use std::time::Instant;
 
 fn vehicle_step(c: &mut Criterion) {

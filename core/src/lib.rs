@@ -28,10 +28,16 @@
 // Numerical kernels index several arrays with one loop variable; iterator chains read worse.
 #![allow(clippy::needless_range_loop)]
 
+pub mod bnn;
 pub mod error;
 pub mod features;
 pub mod math;
+pub mod optim;
+pub mod query;
+pub mod reward;
 pub mod rng;
+pub mod rollout;
+pub mod segment;
 pub mod sim;
 
 pub use error::{Error, Result};
