@@ -20,3 +20,12 @@ pub use acquisition::{
     volume_removal, Acquisition, MAX_JOINT_SEGMENTS, MAX_SEGMENTS,
 };
 pub use candidates::{best_pair, PairChoice, MAX_CANDIDATES};
+pub mod adjoint;
+pub mod psi_gradient;
+pub mod synthesis;
+
+pub use psi_gradient::{joint_information_gradient, volume_removal_gradient};
+pub use synthesis::{
+    synthesize, synthesize_for, QueryPair, SynthesisConfig, SynthesisObjective, SynthesisReport,
+    SynthesisWork,
+};

@@ -1,0 +1,224 @@
+//! Gradients of the acquisitions with respect to the query `ψ` (section 5.4, eq. 5.8–5.12),
+//! the outer factor `dJ/dψ` of the adjoint of query synthesis ([`super::synthesis`]). The
+//! information-gain gradient is [`super::information_gain_gradient`]; this file adds the two
+//! others:
+//!
+//! - **volume removal** `VR = min(A, B)`, `A = E[−expm1(min(z, 0))]`,
+//!   `B = E[−expm1(min(−z, 0))]`, `z_m = β w_m·ψ`:
+//!   `∂A/∂ψ = −β Σ_{z_m<0} π̂_m e^{z_m} w_m`, `∂B/∂ψ = β Σ_{z_m>0} π̂_m e^{−z_m} w_m`
+//!   (`π̂ = π/Σπ`), the gradient of the smaller term (of `A` on a tie; VR is not
+//!   differentiable there);
+//! - **joint information** of `K` segment queries (eq. 5.12),
+//!   `J = H(P(a)) − Σ_k Σ_m π̂_m H(σ(z_mk))` with `P(a) = Σ_m π̂_m Π_k q_mk(a_k)`:
+//!   `∂J/∂z_mk = π̂_m [−Σ_a ln P(a) · Π_j q_mj(a_j) · s_mk(a) + z_mk σ(z_mk) σ(−z_mk)]`,
+//!   `s_mk(a) = σ(−z_mk)` if `a_k = +1` else `−σ(z_mk)` (using `Σ_a ∂P(a) = 0` and
+//!   `H'(p) = −logit p`), and `∂J/∂ψ_k = β Σ_m (∂J/∂z_mk) w_m`.
+//!
+//! Both are checked against central finite differences in the tests.
+
+use super::acquisition::{joint_information, prepare, volume_removal, MAX_JOINT_SEGMENTS};
+use crate::math::kernel::dot;
+use crate::math::special::sigmoid;
+use crate::reward::MAX_DIM;
+use crate::{Error, Result};
+use libm::{expf, logf};
+
+/// Volume removal ([`super::volume_removal`]) and its gradient with respect to `ψ`, written
+/// to `grad` (`dim` floats; module documentation). Returns `VR`.
+///
+/// # Errors
+/// As [`super::volume_removal`]; [`Error::DimensionMismatch`] unless `grad.len() == dim`.
+/// `grad` is written only on success.
+pub fn volume_removal_gradient(
+    samples: &[f32],
+    weights: &[f32],
+    dim: usize,
+    psi: &[f32],
+    beta: f32,
+    grad: &mut [f32],
+) -> Result<f32> {
+    let value = volume_removal(samples, weights, dim, psi, beta)?;
+    let total = prepare(samples, weights, dim, beta)?;
+    if grad.len() != dim {
+        return Err(Error::DimensionMismatch);
+    }
+    let (mut plus, mut minus) = (0.0f32, 0.0f32);
+    let mut ga = [0.0f32; MAX_DIM];
+    let mut gb = [0.0f32; MAX_DIM];
+    for (w, &p) in samples.chunks_exact(dim.max(1)).zip(weights) {
+        let z = beta * dot(w, psi);
+        if z < 0.0 {
+            let e = expf(z);
+            plus += p * (1.0 - e);
+            for (g, &wj) in ga.iter_mut().zip(w) {
+                *g -= p * e * wj;
+            }
+        } else if z > 0.0 {
+            let e = expf(-z);
+            minus += p * (1.0 - e);
+            for (g, &wj) in gb.iter_mut().zip(w) {
+                *g += p * e * wj;
+            }
+        }
+    }
+    let src = if plus <= minus { &ga } else { &gb };
+    for (o, &g) in grad.iter_mut().zip(src.iter()) {
+        *o = beta * g / total;
+    }
+    Ok(value)
+}
+
+/// Joint information ([`super::joint_information`], eq. 5.12) of the `K = psis.len()/dim`
+/// segment queries and its gradient with respect to every `ψ_k`, written to `grad`
+/// (`K·dim` floats, row-major like `psis`; module documentation). Returns `J`.
+///
+/// Cost: `M·K·(2 dim + 2^K)` multiply-adds and `2^K` logarithms.
+///
+/// # Errors
+/// As [`super::joint_information`]; [`Error::DimensionMismatch`] unless
+/// `grad.len() == psis.len()`. `grad` is written only on success.
+pub fn joint_information_gradient(
+    samples: &[f32],
+    weights: &[f32],
+    dim: usize,
+    psis: &[f32],
+    beta: f32,
+    grad: &mut [f32],
+) -> Result<f32> {
+    let value = joint_information(samples, weights, dim, psis, beta)?;
+    let total = prepare(samples, weights, dim, beta)?;
+    if grad.len() != psis.len() {
+        return Err(Error::DimensionMismatch);
+    }
+    let d = dim.max(1);
+    let k = psis.len() / d;
+    let patterns = 1usize << k.min(MAX_JOINT_SEGMENTS);
+    let inv = 1.0 / total;
+    // Per-sample logits and answer probabilities.
+    let logits = |w: &[f32], z: &mut [f32; MAX_JOINT_SEGMENTS]| {
+        for (zk, psi) in z.iter_mut().zip(psis.chunks_exact(d)) {
+            *zk = beta * dot(w, psi);
+        }
+    };
+    let prod = |z: &[f32; MAX_JOINT_SEGMENTS], a: usize| {
+        let mut q = 1.0f32;
+        for (j, &zj) in z.iter().take(k).enumerate() {
+            q *= if (a >> j) & 1 == 1 {
+                sigmoid(zj)
+            } else {
+                sigmoid(-zj)
+            };
+        }
+        q
+    };
+    // Pass 1: P(a).
+    let mut pa = [0.0f32; 1 << MAX_JOINT_SEGMENTS];
+    let mut z = [0.0f32; MAX_JOINT_SEGMENTS];
+    for (w, &p) in samples.chunks_exact(d).zip(weights) {
+        logits(w, &mut z);
+        for (a, acc) in pa.iter_mut().enumerate().take(patterns) {
+            *acc += p * inv * prod(&z, a);
+        }
+    }
+    let mut lnp = [0.0f32; 1 << MAX_JOINT_SEGMENTS];
+    for (l, &p) in lnp.iter_mut().zip(pa.iter()).take(patterns) {
+        *l = if p > 0.0 { logf(p) } else { 0.0 };
+    }
+    // Pass 2: ∂J/∂z_mk, accumulated into ∂J/∂ψ_k.
+    let mut g = [0.0f32; MAX_JOINT_SEGMENTS * MAX_DIM];
+    for (w, &p) in samples.chunks_exact(d).zip(weights) {
+        logits(w, &mut z);
+        let mut dz = [0.0f32; MAX_JOINT_SEGMENTS];
+        for (a, &l) in lnp.iter().enumerate().take(patterns) {
+            let q = prod(&z, a);
+            for (j, (dzj, &zj)) in dz.iter_mut().zip(z.iter()).take(k).enumerate() {
+                let s = if (a >> j) & 1 == 1 {
+                    sigmoid(-zj)
+                } else {
+                    -sigmoid(zj)
+                };
+                *dzj -= l * q * s;
+            }
+        }
+        for ((dzj, &zj), gk) in dz.iter().zip(z.iter()).take(k).zip(g.chunks_exact_mut(d)) {
+            let c = p * inv * (dzj + zj * sigmoid(zj) * sigmoid(-zj));
+            for (gi, &wi) in gk.iter_mut().zip(w) {
+                *gi += c * wi;
+            }
+        }
+    }
+    for (o, &gi) in grad.iter_mut().zip(g.iter()) {
+        *o = beta * gi;
+    }
+    Ok(value)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::optim::{check_gradient, Stencil};
+    use crate::query::information_gain;
+    use crate::rng::{Rng, StreamId};
+
+    fn particles(m: usize, dim: usize, seed: u64) -> (std::vec::Vec<f32>, std::vec::Vec<f32>) {
+        let mut rng = Rng::stream(seed, StreamId::USER_DEFINED);
+        let s = (0..m * dim).map(|_| rng.uniform_in(-1.0, 1.0)).collect();
+        let w = (0..m).map(|_| rng.uniform_in(0.2, 1.0)).collect();
+        (s, w)
+    }
+
+    #[test]
+    fn volume_removal_gradient_matches_finite_differences() {
+        let (s, w) = particles(50, 5, 1);
+        let mut rng = Rng::stream(2, StreamId::USER_DEFINED);
+        let mut good = 0;
+        for _ in 0..5 {
+            let psi: std::vec::Vec<f32> = (0..5).map(|_| rng.uniform_in(-2.0, 2.0)).collect();
+            let mut f = |x: &[f32], g: &mut [f32]| volume_removal_gradient(&s, &w, 5, x, 1.0, g);
+            // VR has kinks (z_m = 0, A = B): a short step keeps most samples on one side.
+            let c = check_gradient::<5, _>(&mut f, &psi, 1e-3, Stencil::Central2).unwrap();
+            good += usize::from(c.norm_rel_error < 1e-2);
+        }
+        assert!(good >= 4, "{good} of 5 points agree");
+    }
+
+    #[test]
+    fn joint_gradient_matches_finite_differences_and_k1_is_information_gain() {
+        let (s, w) = particles(40, 5, 3);
+        let mut rng = Rng::stream(4, StreamId::USER_DEFINED);
+        for k in 1..=3usize {
+            let psis: std::vec::Vec<f32> = (0..5 * k).map(|_| rng.uniform_in(-1.5, 1.5)).collect();
+            let mut f = |x: &[f32], g: &mut [f32]| joint_information_gradient(&s, &w, 5, x, 1.0, g);
+            let c = check_gradient::<15, _>(&mut f, &psis, 1e-2, Stencil::Central2).unwrap();
+            assert!(c.norm_rel_error < 2e-2, "k={k} {c:?}");
+            if k == 1 {
+                let mut g1 = [0.0f32; 5];
+                let mut g2 = [0.0f32; 5];
+                let j = joint_information_gradient(&s, &w, 5, &psis, 1.0, &mut g1).unwrap();
+                let i = crate::query::information_gain_gradient(&s, &w, 5, &psis, 1.0, &mut g2)
+                    .unwrap();
+                assert!((j - information_gain(&s, &w, 5, &psis, 1.0).unwrap()).abs() < 1e-4);
+                assert!((j - i).abs() < 1e-4);
+                for (a, b) in g1.iter().zip(&g2) {
+                    assert!((a - b).abs() < 1e-3 * (1.0 + b.abs()), "{g1:?} {g2:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn bad_gradient_length_leaves_output_unchanged() {
+        let (s, w) = particles(10, 5, 5);
+        let mut g = [7.0f32; 4];
+        let psi = [0.1f32; 5];
+        assert_eq!(
+            volume_removal_gradient(&s, &w, 5, &psi, 1.0, &mut g),
+            Err(Error::DimensionMismatch)
+        );
+        assert_eq!(
+            joint_information_gradient(&s, &w, 5, &psi, 1.0, &mut g),
+            Err(Error::DimensionMismatch)
+        );
+        assert_eq!(g, [7.0; 4]);
+    }
+}

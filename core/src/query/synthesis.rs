@@ -1,0 +1,1066 @@
+//! Query synthesis by trajectory optimisation (thesis section 5.4, after Sadigh et al.): the
+//! two trajectories of a query are found by maximising an acquisition over a shared start
+//! state and their controls, under the car's dynamics, with bounded L-BFGS.
+//!
+//! # Parameterisation
+//! The decision vector is `x = [x_0 (4), u^A (2K), u^B (2K)]`: the start state
+//! `[x, y, θ, v]` shared by both trajectories (fixed at the world's ego state unless
+//! [`SynthesisConfig::optimize_start`], then within `[start_lower, start_upper]`; a fixed
+//! start is a degenerate box) and `K` piecewise-constant controls `[δ, a]` per trajectory,
+//! control `k` acting on steps `t` with `⌊tK/H⌋ = k` ([`super::adjoint::interval_of`]), inside
+//! `[control_lower, control_upper]` (default the vehicle's `±δ_max`, `±a_max`). Both
+//! trajectories run `H` steps ([`SynthesisConfig::horizon`], default the scenario's).
+//!
+//! **NPC (approximation).** The NPC's IDM reacts to the ego. It is simulated **once per
+//! query**, from the world's current NPC state, with the ego as possible leader driving the
+//! *nominal* trajectory (the first start's state with zero controls), and that NPC trajectory
+//! is then held fixed for both trajectories and every evaluation. So `∂npc/∂x = 0` in the
+//! gradient and the objective is exactly the one optimised (gradients are exact for it).
+//!
+//! # Objectives (maximised; L-BFGS minimises `−J`)
+//! With `Φ = Σ_t φ_t` (eq. 5.3) and `ψ = Φ_A − Φ_B` (eq. 5.6):
+//! - [`SynthesisObjective::InformationGain`] (default): [`super::information_gain`] of `ψ`;
+//! - [`SynthesisObjective::VolumeRemoval`]: Sadigh's [`super::volume_removal`] of `ψ`;
+//! - [`SynthesisObjective::JointInformation`]: [`super::joint_information`] of the segment
+//!   queries `ψ_k = Σ_{t∈[e_{k−1}, e_k)} (φ^A_t − φ^B_t)` with the segment cuts `e_k`
+//!   ([`SynthesisConfig::segment_ends`], step indices, last = H) frozen during the run.
+//!
+//! # Gradient
+//! Analytic adjoint: `∂J/∂ψ` ([`super::information_gain_gradient`],
+//! [`super::volume_removal_gradient`], [`super::joint_information_gradient`]) weights the
+//! per-step features (`+` for A, `−` for B) and [`super::adjoint::backpropagate`] carries it
+//! through the features and the bicycle to the controls and the start state.
+//!
+//! # Search
+//! [`crate::optim::multistart`] with `starts` random starts drawn uniformly in the box from
+//! the seed's `QUERY` stream, within `evaluations` objective evaluations in total (the
+//! zero-control query is a stationary point, `ψ = 0`, so no start is placed there). The
+//! result is never worse than the best start. Deterministic: same inputs, same bits.
+//!
+//! Memory: the caller's [`SynthesisWork`] arena (`H·(2·29 + 4) + 16` floats,
+//! [`SynthesisWork::floats_needed`]) and about 4 KiB of stack for the optimiser.
+
+use super::adjoint::{backpropagate, interval_of, rollout, STEP_FLOATS};
+use super::psi_gradient::{joint_information_gradient, volume_removal_gradient};
+use super::{information_gain_gradient, MAX_JOINT_SEGMENTS};
+use crate::features::{Features, FEATURES};
+use crate::optim::{multistart, Lbfgs, LbfgsConfig, MultiStartConfig, MultiStartReport, Objective};
+use crate::reward::Posterior;
+use crate::rng::{Rng, StreamId};
+use crate::sim::vehicle::{step, Action, State, ACTION_DIM, STATE_DIM};
+use crate::sim::{VehicleParams, World};
+use crate::{Error, Result};
+
+/// Largest number of control intervals per trajectory `K`.
+pub const MAX_INTERVALS: usize = 10;
+/// Largest synthesis horizon `H` (steps).
+pub const MAX_HORIZON: usize = 200;
+/// Largest decision-vector length `4 + 4K`.
+pub const MAX_VARIABLES: usize = STATE_DIM + 2 * ACTION_DIM * MAX_INTERVALS;
+/// L-BFGS history length used by [`synthesize`].
+pub const HISTORY: usize = 6;
+/// Floats of a [`SynthesisWork`] arena for [`MAX_HORIZON`].
+pub const MAX_WORK_FLOATS: usize = SynthesisWork::floats_needed(MAX_HORIZON);
+
+/// The acquisition maximised by [`synthesize`] (module documentation).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u32)]
+pub enum SynthesisObjective {
+    /// Information gain of `ψ` (default).
+    InformationGain = 0,
+    /// Sadigh's volume removal of `ψ`.
+    VolumeRemoval = 1,
+    /// Joint information of the frozen segments' `ψ_k` (eq. 5.12).
+    JointInformation = 2,
+}
+
+impl SynthesisObjective {
+    /// The objective with id `id` (0..=2), `None` otherwise.
+    pub const fn from_u32(id: u32) -> Option<SynthesisObjective> {
+        match id {
+            0 => Some(SynthesisObjective::InformationGain),
+            1 => Some(SynthesisObjective::VolumeRemoval),
+            2 => Some(SynthesisObjective::JointInformation),
+            _ => None,
+        }
+    }
+}
+
+/// Settings of one synthesis (module documentation). `Copy`; [`SynthesisConfig::validate`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SynthesisConfig {
+    /// Control intervals per trajectory `K`, `1..=MAX_INTERVALS`, `≤ H`. Default 5.
+    pub intervals: u32,
+    /// Horizon `H` in steps, `1..=MAX_HORIZON`; 0 = the scenario's horizon (148). Default 0.
+    pub horizon: u32,
+    /// Number of L-BFGS starts, ≥ 1. Default 3.
+    pub starts: u32,
+    /// Total objective evaluations over all starts, ≥ `starts`. Default 300.
+    pub evaluations: u32,
+    /// The acquisition. Default information gain.
+    pub objective: SynthesisObjective,
+    /// Number of segments for [`SynthesisObjective::JointInformation`],
+    /// `1..=MAX_JOINT_SEGMENTS` (ignored otherwise).
+    pub segments: u32,
+    /// Segment ends `e_1 < … < e_K = H` (steps) of the first `segments` entries.
+    pub segment_ends: [u32; MAX_JOINT_SEGMENTS],
+    /// Optimise the shared start state within `[start_lower, start_upper]`. Default false
+    /// (the world's ego state).
+    pub optimize_start: bool,
+    /// Lower start bound `[x, y, θ, v]` (m, m, rad, m/s), used if `optimize_start`.
+    pub start_lower: State,
+    /// Upper start bound, `≥ start_lower`, speed `≤ v_max`, used if `optimize_start`.
+    pub start_upper: State,
+    /// Lower control bound `[δ, a]` (rad, m/s²), within the vehicle's bounds.
+    pub control_lower: Action,
+    /// Upper control bound `[δ, a]`, `≥ control_lower`, within the vehicle's bounds.
+    pub control_upper: Action,
+    /// Seed of the random starts (stream `QUERY`).
+    pub seed: u64,
+    /// Optimiser settings (its `max_evaluations` also caps each start).
+    pub lbfgs: LbfgsConfig,
+}
+
+impl Default for SynthesisConfig {
+    fn default() -> Self {
+        SynthesisConfig::for_vehicle(&VehicleParams::DEFAULT)
+    }
+}
+
+impl SynthesisConfig {
+    /// The defaults with control bounds `±δ_max`, `±a_max` of `p`.
+    pub fn for_vehicle(p: &VehicleParams) -> SynthesisConfig {
+        SynthesisConfig {
+            intervals: 5,
+            horizon: 0,
+            starts: 3,
+            evaluations: 300,
+            objective: SynthesisObjective::InformationGain,
+            segments: 1,
+            segment_ends: [0; MAX_JOINT_SEGMENTS],
+            optimize_start: false,
+            start_lower: State::default(),
+            start_upper: State::default(),
+            control_lower: Action::new(-p.max_steer, -p.max_accel),
+            control_upper: Action::new(p.max_steer, p.max_accel),
+            seed: 0,
+            lbfgs: LbfgsConfig::DEFAULT,
+        }
+    }
+
+    /// The horizon used with a scenario horizon `scenario_horizon` (steps).
+    pub fn effective_horizon(&self, scenario_horizon: u32) -> usize {
+        if self.horizon == 0 {
+            scenario_horizon as usize
+        } else {
+            self.horizon as usize
+        }
+    }
+
+    /// Checks every documented range against the vehicle `p` and a scenario horizon.
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] for a range violation (zero budget or starts, empty or
+    /// inverted bounds, bad segment ends, too few steps per interval, invalid L-BFGS
+    /// settings); [`Error::NonFinite`] for a NaN bound; [`Error::CapacityExceeded`] for
+    /// `K > MAX_INTERVALS`, `H > MAX_HORIZON` or too many segments.
+    pub fn validate(&self, p: &VehicleParams, scenario_horizon: u32) -> Result<()> {
+        self.lbfgs.validate()?;
+        let h = self.effective_horizon(scenario_horizon);
+        let k = self.intervals as usize;
+        if k > MAX_INTERVALS || h > MAX_HORIZON {
+            return Err(Error::CapacityExceeded);
+        }
+        if k == 0 || h == 0 || k > h || self.starts == 0 || self.evaluations < self.starts {
+            return Err(Error::InvalidArgument);
+        }
+        let cl = self.control_lower.to_array();
+        let cu = self.control_upper.to_array();
+        let cmax = [p.max_steer, p.max_accel];
+        crate::error::ensure_finite(&cl)?;
+        crate::error::ensure_finite(&cu)?;
+        for ((l, u), m) in cl.iter().zip(&cu).zip(&cmax) {
+            if !(l <= u && *l >= -m && *u <= *m) {
+                return Err(Error::InvalidArgument);
+            }
+        }
+        if self.optimize_start {
+            let sl = self.start_lower.to_array();
+            let su = self.start_upper.to_array();
+            crate::error::ensure_finite(&sl)?;
+            crate::error::ensure_finite(&su)?;
+            if sl.iter().zip(&su).any(|(l, u)| l > u)
+                || self.start_lower.speed < 0.0
+                || self.start_upper.speed > p.max_speed
+            {
+                return Err(Error::InvalidArgument);
+            }
+        }
+        if self.objective == SynthesisObjective::JointInformation {
+            let ks = self.segments as usize;
+            if ks > MAX_JOINT_SEGMENTS {
+                return Err(Error::CapacityExceeded);
+            }
+            let ends = self.segment_ends.get(..ks).ok_or(Error::CapacityExceeded)?;
+            let mut prev = 0u32;
+            for &e in ends {
+                if e <= prev {
+                    return Err(Error::InvalidArgument);
+                }
+                prev = e;
+            }
+            if ks == 0 || prev as usize != h {
+                return Err(Error::InvalidArgument);
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Scratch storage of [`synthesize`] over a caller arena of
+/// [`SynthesisWork::floats_needed`]`(H)` floats: per-step records of both trajectories and
+/// the fixed NPC trajectory. Its content after a call is scratch.
+#[derive(Debug)]
+pub struct SynthesisWork<'a> {
+    arena: &'a mut [f32],
+}
+
+impl<'a> SynthesisWork<'a> {
+    /// Floats needed for horizon `h`: `h·(2·29 + 4) + 16`.
+    pub const fn floats_needed(h: usize) -> usize {
+        h * (2 * STEP_FLOATS + STATE_DIM) + 16
+    }
+
+    /// A workspace over `arena`.
+    ///
+    /// # Errors
+    /// [`Error::BufferTooSmall`] if `arena` is shorter than `floats_needed(1)`.
+    pub fn new(arena: &'a mut [f32]) -> Result<Self> {
+        if arena.len() < Self::floats_needed(1) {
+            return Err(Error::BufferTooSmall);
+        }
+        Ok(SynthesisWork { arena })
+    }
+
+    /// Largest horizon this arena supports.
+    pub fn max_horizon(&self) -> usize {
+        self.arena.len().saturating_sub(16) / (2 * STEP_FLOATS + STATE_DIM)
+    }
+
+    /// `(steps A, steps B, npc)` for horizon `h`.
+    fn split(&mut self, h: usize) -> Result<(&mut [f32], &mut [f32], &mut [f32])> {
+        let n = h * STEP_FLOATS;
+        let buf = self
+            .arena
+            .get_mut(..Self::floats_needed(h))
+            .ok_or(Error::BufferTooSmall)?;
+        let (a, rest) = buf.split_at_mut(n);
+        let (b, rest) = rest.split_at_mut(n);
+        let npc = rest.get_mut(..STATE_DIM * h).ok_or(Error::BufferTooSmall)?;
+        Ok((a, b, npc))
+    }
+}
+
+/// A synthesised query (output of [`synthesize`]): for trajectories A (index 0) and B (1),
+/// the states `x_0..x_H` (`[x, y, θ, v]`), the controls per step `u_0..u_{H−1}` (`[δ, a]`,
+/// the piecewise-constant values), the per-step features `φ_t = φ(x_{t+1}, npc_{t+1})`, the
+/// shared NPC states after each step, and the totals. Flat row-major `f32` arrays; only the
+/// first `horizon` steps are meaningful.
+#[derive(Clone, Debug, PartialEq)]
+pub struct QueryPair {
+    /// Horizon `H` (steps).
+    pub horizon: usize,
+    /// States `(H+1)·4` per trajectory.
+    pub states: [[f32; (MAX_HORIZON + 1) * STATE_DIM]; 2],
+    /// Controls `H·2` per trajectory.
+    pub controls: [[f32; MAX_HORIZON * ACTION_DIM]; 2],
+    /// Per-step features `H·5` per trajectory.
+    pub phi: [[f32; MAX_HORIZON * FEATURES]; 2],
+    /// NPC states after each step, `H·4`.
+    pub npc: [f32; MAX_HORIZON * STATE_DIM],
+    /// `Φ_A`, `Φ_B` (eq. 5.3).
+    pub totals: [[f32; FEATURES]; 2],
+    /// `ψ = Φ_A − Φ_B` (eq. 5.6).
+    pub psi: [f32; FEATURES],
+    /// Objective value `J` (maximised).
+    pub value: f32,
+}
+
+impl Default for QueryPair {
+    fn default() -> Self {
+        QueryPair::new()
+    }
+}
+
+impl QueryPair {
+    /// All zeros.
+    pub const fn new() -> QueryPair {
+        QueryPair {
+            horizon: 0,
+            states: [[0.0; (MAX_HORIZON + 1) * STATE_DIM]; 2],
+            controls: [[0.0; MAX_HORIZON * ACTION_DIM]; 2],
+            phi: [[0.0; MAX_HORIZON * FEATURES]; 2],
+            npc: [0.0; MAX_HORIZON * STATE_DIM],
+            totals: [[0.0; FEATURES]; 2],
+            psi: [0.0; FEATURES],
+            value: 0.0,
+        }
+    }
+
+    /// State `x_t` of trajectory `traj` (0 = A, 1 = B), `t ≤ H`.
+    pub fn state(&self, traj: usize, t: usize) -> Option<State> {
+        if t > self.horizon {
+            return None;
+        }
+        let s = self
+            .states
+            .get(traj)?
+            .get(t * STATE_DIM..(t + 1) * STATE_DIM)?;
+        State::from_slice(s).ok()
+    }
+
+    /// Control `u_t` of trajectory `traj`, `t < H`.
+    pub fn control(&self, traj: usize, t: usize) -> Option<Action> {
+        if t >= self.horizon {
+            return None;
+        }
+        let u = self
+            .controls
+            .get(traj)?
+            .get(t * ACTION_DIM..(t + 1) * ACTION_DIM)?;
+        Action::from_slice(u).ok()
+    }
+
+    /// Per-step features `φ_t` of trajectory `traj` (`H·5` values).
+    pub fn step_features(&self, traj: usize) -> &[f32] {
+        self.phi
+            .get(traj)
+            .and_then(|p| p.get(..self.horizon * FEATURES))
+            .unwrap_or(&[])
+    }
+
+    /// Writes trajectory `traj` as simulator steps ([`crate::sim::Step`]: state and NPC
+    /// after each step, the control) into `out`; returns `H`.
+    ///
+    /// # Errors
+    /// [`Error::BufferTooSmall`] if `out` has fewer than `H` entries; [`Error::InvalidArgument`]
+    /// for `traj > 1`.
+    pub fn to_steps(&self, traj: usize, out: &mut [crate::sim::Step]) -> Result<usize> {
+        if traj > 1 {
+            return Err(Error::InvalidArgument);
+        }
+        let out = out.get_mut(..self.horizon).ok_or(Error::BufferTooSmall)?;
+        for (t, o) in out.iter_mut().enumerate() {
+            let ego = self.state(traj, t + 1).ok_or(Error::NonFinite)?;
+            let action = self.control(traj, t).ok_or(Error::NonFinite)?;
+            let npc = self
+                .npc
+                .get(t * STATE_DIM..(t + 1) * STATE_DIM)
+                .ok_or(Error::BufferTooSmall)?;
+            *o = crate::sim::Step {
+                ego,
+                action,
+                npc: State::from_slice(npc)?,
+            };
+        }
+        Ok(self.horizon)
+    }
+}
+
+/// What [`synthesize`] reports besides the [`QueryPair`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SynthesisReport {
+    /// Objective value `J` of the synthesised query (maximised).
+    pub value: f32,
+    /// The shared start state used (optimised if requested).
+    pub start: State,
+    /// Horizon `H` (steps) and intervals `K`.
+    pub horizon: u32,
+    /// Control intervals per trajectory.
+    pub intervals: u32,
+    /// The multi-start L-BFGS report (its values are `−J`).
+    pub optimizer: MultiStartReport,
+}
+
+/// The optimisation problem: `−J(x)` and `−∇J(x)` (module documentation).
+pub struct SynthesisProblem<'w, 's> {
+    params: VehicleParams,
+    features: Features,
+    objective: SynthesisObjective,
+    segments: usize,
+    segment_ends: [u32; MAX_JOINT_SEGMENTS],
+    intervals: usize,
+    samples: &'s [f32],
+    weights: &'s [f32],
+    beta: f32,
+    steps_a: &'w mut [f32],
+    steps_b: &'w mut [f32],
+    npc: &'w [f32],
+}
+
+/// Segment of step `t` under frozen cuts `ends` (0 for single-query objectives).
+fn segment_of(
+    objective: SynthesisObjective,
+    ends: &[u32; MAX_JOINT_SEGMENTS],
+    segments: usize,
+    t: usize,
+) -> usize {
+    if objective != SynthesisObjective::JointInformation {
+        return 0;
+    }
+    ends.iter()
+        .take(segments)
+        .position(|&e| t < e as usize)
+        .unwrap_or(0)
+}
+
+/// Decision-vector layout `(start, controls A, controls B)` of `x` (`4 + 4K` values).
+fn split_x(x: &[f32], k: usize) -> Result<(State, &[f32], &[f32])> {
+    let (s, rest) = x
+        .split_at_checked(STATE_DIM)
+        .ok_or(Error::DimensionMismatch)?;
+    let (a, b) = rest
+        .split_at_checked(ACTION_DIM * k)
+        .ok_or(Error::DimensionMismatch)?;
+    if b.len() != ACTION_DIM * k {
+        return Err(Error::DimensionMismatch);
+    }
+    Ok((State::from_slice(s)?, a, b))
+}
+
+impl SynthesisProblem<'_, '_> {
+    /// Decision-vector length `4 + 4K`.
+    pub fn dimension(&self) -> usize {
+        STATE_DIM + 2 * ACTION_DIM * self.intervals
+    }
+
+    /// Segment of step `t` (0 for single-query objectives).
+    fn segment_of(&self, t: usize) -> usize {
+        segment_of(self.objective, &self.segment_ends, self.segments, t)
+    }
+
+    /// `J(x)`; if `grad` is given, also `∇J(x)` into it.
+    pub fn value(&mut self, x: &[f32], grad: Option<&mut [f32]>) -> Result<f32> {
+        let k = self.intervals;
+        let (start, ua, ub) = split_x(x, k)?;
+        let phi_a = rollout(
+            &self.params,
+            &self.features,
+            &start,
+            ua,
+            k,
+            self.npc,
+            self.steps_a,
+        )?;
+        let phi_b = rollout(
+            &self.params,
+            &self.features,
+            &start,
+            ub,
+            k,
+            self.npc,
+            self.steps_b,
+        )?;
+        let dim = FEATURES;
+        // ψ or the segment ψ_k, and ∂J/∂ψ_k.
+        let mut psis = [0.0f32; FEATURES * MAX_JOINT_SEGMENTS];
+        let mut dpsi = [0.0f32; FEATURES * MAX_JOINT_SEGMENTS];
+        let ks = if self.objective == SynthesisObjective::JointInformation {
+            self.segments
+        } else {
+            1
+        };
+        if ks == 1 {
+            for ((p, a), b) in psis.iter_mut().zip(phi_a).zip(phi_b) {
+                *p = a - b;
+            }
+        } else {
+            for (t, (ra, rb)) in self
+                .steps_a
+                .chunks_exact(STEP_FLOATS)
+                .zip(self.steps_b.chunks_exact(STEP_FLOATS))
+                .enumerate()
+            {
+                let seg = self.segment_of(t);
+                if let Some(p) = psis.get_mut(seg * dim..(seg + 1) * dim) {
+                    let fa = ra.get(STATE_DIM..STATE_DIM + dim).unwrap_or(&[]);
+                    let fb = rb.get(STATE_DIM..STATE_DIM + dim).unwrap_or(&[]);
+                    for ((pi, a), b) in p.iter_mut().zip(fa).zip(fb) {
+                        *pi += a - b;
+                    }
+                }
+            }
+        }
+        let psis = psis.get(..ks * dim).ok_or(Error::CapacityExceeded)?;
+        let g = dpsi.get_mut(..ks * dim).ok_or(Error::CapacityExceeded)?;
+        let (s, w, beta) = (self.samples, self.weights, self.beta);
+        let j = match self.objective {
+            SynthesisObjective::InformationGain => {
+                information_gain_gradient(s, w, dim, psis, beta, g)?
+            }
+            SynthesisObjective::VolumeRemoval => volume_removal_gradient(s, w, dim, psis, beta, g)?,
+            SynthesisObjective::JointInformation => {
+                joint_information_gradient(s, w, dim, psis, beta, g)?
+            }
+        };
+        if let Some(grad) = grad {
+            if grad.len() != x.len() {
+                return Err(Error::DimensionMismatch);
+            }
+            for v in grad.iter_mut() {
+                *v = 0.0;
+            }
+            let (gs, rest) = grad.split_at_mut(STATE_DIM);
+            let (ga, gb) = rest.split_at_mut(ACTION_DIM * k);
+            let dpsi = &dpsi;
+            let (obj, ends, nseg) = (self.objective, self.segment_ends, self.segments);
+            let weight = |sign: f32| {
+                move |t: usize| {
+                    let seg = segment_of(obj, &ends, nseg, t);
+                    let mut c = [0.0f32; FEATURES];
+                    if let Some(d) = dpsi.get(seg * dim..(seg + 1) * dim) {
+                        for (ci, &di) in c.iter_mut().zip(d) {
+                            *ci = sign * di;
+                        }
+                    }
+                    c
+                }
+            };
+            let la = backpropagate(&self.params, &start, ua, k, self.steps_a, weight(1.0), ga);
+            let lb = backpropagate(&self.params, &start, ub, k, self.steps_b, weight(-1.0), gb);
+            for ((o, a), b) in gs.iter_mut().zip(la).zip(lb) {
+                *o = a + b;
+            }
+        }
+        Ok(j)
+    }
+}
+
+impl Objective for SynthesisProblem<'_, '_> {
+    /// `−J(x)` and `−∇J(x)` (L-BFGS minimises).
+    fn eval(&mut self, x: &[f32], grad: &mut [f32]) -> Result<f32> {
+        let j = self.value(x, Some(&mut *grad))?;
+        for g in grad.iter_mut() {
+            *g = -*g;
+        }
+        Ok(-j)
+    }
+}
+
+/// The problem of one synthesis and its box, built by [`prepare`]: everything [`synthesize`]
+/// optimises, exposed for gradient checks and baselines.
+pub struct Prepared<'w, 's> {
+    /// The objective over the decision vector.
+    pub problem: SynthesisProblem<'w, 's>,
+    /// Lower bounds (`problem.dimension()` values).
+    pub lower: [f32; MAX_VARIABLES],
+    /// Upper bounds.
+    pub upper: [f32; MAX_VARIABLES],
+    /// The first start's state (world ego projected into the start box).
+    pub start: State,
+    /// Horizon `H`.
+    pub horizon: usize,
+}
+
+/// Validates the inputs, simulates the NPC once (module documentation) and builds the
+/// problem of [`synthesize`] without optimising.
+///
+/// # Errors
+/// As [`synthesize`].
+pub fn prepare<'w, 's>(
+    world: &World,
+    samples: &'s [f32],
+    weights: &'s [f32],
+    beta: f32,
+    cfg: &SynthesisConfig,
+    work: &'w mut SynthesisWork<'_>,
+) -> Result<Prepared<'w, 's>> {
+    let wc = world.config();
+    let p = wc.vehicle;
+    cfg.validate(&p, wc.horizon)?;
+    let h = cfg.effective_horizon(wc.horizon);
+    if h > work.max_horizon() {
+        return Err(Error::BufferTooSmall);
+    }
+    // The posterior: checked by the acquisition at ψ = 0.
+    if weights.is_empty() || samples.len() != FEATURES * weights.len() {
+        return Err(Error::DimensionMismatch);
+    }
+    super::information_gain(samples, weights, FEATURES, &[0.0; FEATURES], beta)?;
+    let ego = *world.ego();
+    ego.validate()?;
+    let k = cfg.intervals as usize;
+    let n = STATE_DIM + 2 * ACTION_DIM * k;
+    let mut lower = [0.0f32; MAX_VARIABLES];
+    let mut upper = [0.0f32; MAX_VARIABLES];
+    let start = if cfg.optimize_start {
+        let (l, u) = (cfg.start_lower.to_array(), cfg.start_upper.to_array());
+        let e = ego.to_array();
+        let mut s = [0.0f32; STATE_DIM];
+        for (((si, ei), li), ui) in s.iter_mut().zip(e).zip(l).zip(u) {
+            *si = ei.max(li).min(ui);
+        }
+        lower.iter_mut().zip(l).for_each(|(o, v)| *o = v);
+        upper.iter_mut().zip(u).for_each(|(o, v)| *o = v);
+        State::from_array(s)
+    } else {
+        lower
+            .iter_mut()
+            .zip(ego.to_array())
+            .for_each(|(o, v)| *o = v);
+        upper
+            .iter_mut()
+            .zip(ego.to_array())
+            .for_each(|(o, v)| *o = v);
+        ego
+    };
+    let (cl, cu) = (cfg.control_lower.to_array(), cfg.control_upper.to_array());
+    for (i, (l, u)) in lower
+        .iter_mut()
+        .zip(upper.iter_mut())
+        .enumerate()
+        .take(n)
+        .skip(STATE_DIM)
+    {
+        let c = (i - STATE_DIM) % ACTION_DIM;
+        *l = cl.get(c).copied().unwrap_or(0.0);
+        *u = cu.get(c).copied().unwrap_or(0.0);
+    }
+    let features = Features::with_road(*world.road(), wc.features)?;
+    let (steps_a, steps_b, npc) = work.split(h)?;
+    // The NPC, once: against the nominal ego (start state, zero controls).
+    let mut car = *world.npc();
+    let mut nominal = start;
+    for q in npc.chunks_exact_mut(STATE_DIM) {
+        car = car.step(
+            world.npc_route(),
+            &wc.idm,
+            p.dt,
+            &nominal,
+            p.length,
+            p.width,
+        );
+        nominal = step(&p, &nominal, &Action::default());
+        let s = car.state(world.npc_route());
+        s.validate()?;
+        q.iter_mut().zip(s.to_array()).for_each(|(o, v)| *o = v);
+    }
+    Ok(Prepared {
+        problem: SynthesisProblem {
+            params: p,
+            features,
+            objective: cfg.objective,
+            segments: cfg.segments as usize,
+            segment_ends: cfg.segment_ends,
+            intervals: k,
+            samples,
+            weights,
+            beta,
+            steps_a,
+            steps_b,
+            npc,
+        },
+        lower,
+        upper,
+        start,
+        horizon: h,
+    })
+}
+
+/// Synthesises a query for the scenario world `world` (its current ego and NPC states are
+/// the start) and the posterior `(samples, weights, beta)` (`M × 5` samples row-major, `M`
+/// weights, rationality β of eq. 5.7): multi-start bounded L-BFGS with the adjoint gradient
+/// (module documentation), writing the best pair to `out`.
+///
+/// # Errors
+/// Checked before anything is written (`out` unchanged on every error):
+/// - [`Error::InvalidArgument`], [`Error::CapacityExceeded`], [`Error::NonFinite`]: as
+///   [`SynthesisConfig::validate`];
+/// - [`Error::DimensionMismatch`]: the posterior's dimension is not 5 (features) or the
+///   lengths disagree; other posterior errors as [`super::information_gain`];
+/// - [`Error::NonFinite`]: a non-finite ego/NPC state, or every start failed;
+/// - [`Error::BufferTooSmall`]: `work` is too small for the horizon.
+pub fn synthesize(
+    world: &World,
+    samples: &[f32],
+    weights: &[f32],
+    beta: f32,
+    cfg: &SynthesisConfig,
+    work: &mut SynthesisWork<'_>,
+    out: &mut QueryPair,
+) -> Result<SynthesisReport> {
+    let mut prep = prepare(world, samples, weights, beta, cfg, work)?;
+    let n = prep.problem.dimension();
+    let h = prep.horizon;
+    let lower = prep.lower.get(..n).ok_or(Error::CapacityExceeded)?;
+    let upper = prep.upper.get(..n).ok_or(Error::CapacityExceeded)?;
+    let mut lbfgs = Lbfgs::<MAX_VARIABLES, HISTORY>::new(cfg.lbfgs)?;
+    let mut rng = Rng::stream(cfg.seed, StreamId::QUERY);
+    let ms = MultiStartConfig {
+        starts: cfg.starts,
+        total_evaluations: cfg.evaluations,
+    };
+    let mut xbuf = [0.0f32; MAX_VARIABLES];
+    let x = xbuf.get_mut(..n).ok_or(Error::CapacityExceeded)?;
+    let report = multistart(
+        &mut lbfgs,
+        &mut prep.problem,
+        &mut rng,
+        &ms,
+        None,
+        lower,
+        upper,
+        x,
+    )?;
+    // Re-run the best point to fill the per-step records.
+    let value = prep.problem.value(x, None)?;
+    let (start, ua, ub) = split_x(x, cfg.intervals as usize)?;
+    let k = cfg.intervals as usize;
+    out.horizon = h;
+    for (traj, (steps, u)) in [(&*prep.problem.steps_a, ua), (&*prep.problem.steps_b, ub)]
+        .into_iter()
+        .enumerate()
+    {
+        let (Some(states), Some(controls), Some(phi), Some(total)) = (
+            out.states.get_mut(traj),
+            out.controls.get_mut(traj),
+            out.phi.get_mut(traj),
+            out.totals.get_mut(traj),
+        ) else {
+            return Err(Error::CapacityExceeded);
+        };
+        states
+            .iter_mut()
+            .zip(start.to_array())
+            .for_each(|(o, v)| *o = v);
+        *total = [0.0; FEATURES];
+        let rows = steps
+            .chunks_exact(STEP_FLOATS)
+            .zip(
+                states
+                    .get_mut(STATE_DIM..)
+                    .unwrap_or(&mut [])
+                    .chunks_exact_mut(STATE_DIM),
+            )
+            .zip(controls.chunks_exact_mut(ACTION_DIM))
+            .zip(phi.chunks_exact_mut(FEATURES))
+            .enumerate();
+        for (t, (((rec, so), co), po)) in rows {
+            so.iter_mut().zip(rec).for_each(|(o, v)| *o = *v);
+            let uk = super::adjoint::control(u, interval_of(t, h, k)).to_array();
+            co.iter_mut().zip(uk).for_each(|(o, v)| *o = v);
+            let f = rec.get(STATE_DIM..STATE_DIM + FEATURES).unwrap_or(&[]);
+            for ((o, v), tot) in po.iter_mut().zip(f).zip(total.iter_mut()) {
+                *o = *v;
+                *tot += *v;
+            }
+        }
+    }
+    out.npc
+        .iter_mut()
+        .zip(prep.problem.npc.iter())
+        .for_each(|(o, v)| *o = *v);
+    let [ta, tb] = out.totals;
+    for ((p, a), b) in out.psi.iter_mut().zip(ta).zip(tb) {
+        *p = a - b;
+    }
+    out.value = value;
+    Ok(SynthesisReport {
+        value,
+        start,
+        horizon: h as u32,
+        intervals: cfg.intervals,
+        optimizer: report,
+    })
+}
+
+/// [`synthesize`] with the samples, weights and β of a [`Posterior`].
+///
+/// # Errors
+/// As [`synthesize`].
+pub fn synthesize_for(
+    world: &World,
+    posterior: &Posterior<'_>,
+    cfg: &SynthesisConfig,
+    work: &mut SynthesisWork<'_>,
+    out: &mut QueryPair,
+) -> Result<SynthesisReport> {
+    synthesize(
+        world,
+        posterior.samples(),
+        posterior.weights(),
+        posterior.config().beta,
+        cfg,
+        work,
+        out,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::optim::{check_gradient, draw_start, Stencil};
+    use crate::sim::Scenario;
+    use std::vec;
+    use std::vec::Vec;
+
+    /// `m` samples uniform in the unit ball's cube, normalised, equal weights.
+    fn posterior(m: usize, seed: u64) -> (Vec<f32>, Vec<f32>) {
+        let mut rng = Rng::stream(seed, StreamId::USER_DEFINED);
+        let mut s = Vec::new();
+        for _ in 0..m {
+            let w: Vec<f32> = (0..FEATURES).map(|_| rng.uniform_in(-1.0, 1.0)).collect();
+            let n = w.iter().map(|v| v * v).sum::<f32>().sqrt();
+            s.extend(w.iter().map(|v| v / n));
+        }
+        (s, vec![1.0; m])
+    }
+
+    fn world(sc: Scenario) -> World {
+        let mut w = World::new(&sc.config()).unwrap();
+        w.reset(3);
+        w
+    }
+
+    fn start_box(cfg: &mut SynthesisConfig, w: &World) {
+        let e = *w.ego();
+        cfg.optimize_start = true;
+        cfg.start_lower = State::new(
+            e.x - 1.0,
+            e.y - 0.5,
+            e.heading - 0.1,
+            (e.speed - 2.0).max(0.0),
+        );
+        cfg.start_upper = State::new(e.x + 1.0, e.y + 0.5, e.heading + 0.1, e.speed + 2.0);
+    }
+
+    #[test]
+    fn adjoint_matches_finite_differences_every_scenario_and_objective() {
+        let (s, wt) = posterior(40, 1);
+        let mut arena = vec![0.0f32; SynthesisWork::floats_needed(60)];
+        let mut errors = Vec::new();
+        for sc in Scenario::ALL {
+            let w = world(sc);
+            for obj in [
+                SynthesisObjective::InformationGain,
+                SynthesisObjective::VolumeRemoval,
+                SynthesisObjective::JointInformation,
+            ] {
+                let mut cfg = SynthesisConfig::for_vehicle(&w.config().vehicle);
+                cfg.horizon = 60;
+                cfg.objective = obj;
+                cfg.segments = 3;
+                cfg.segment_ends[..3].copy_from_slice(&[20, 35, 60]);
+                start_box(&mut cfg, &w);
+                // Moderate controls: clamping kinks stay away from the test points.
+                cfg.control_lower = Action::new(-0.2, -2.0);
+                cfg.control_upper = Action::new(0.2, 2.0);
+                let mut work = SynthesisWork::new(&mut arena).unwrap();
+                let mut prep = prepare(&w, &s, &wt, 1.0, &cfg, &mut work).unwrap();
+                let n = prep.problem.dimension();
+                let mut rng = Rng::stream(sc as u64 * 7 + obj as u64, StreamId::USER_DEFINED);
+                // ConSim's features have kinks (nearest lane / border switches, the on-road
+                // test) and volume removal one at every z_m = 0, so a stencil straddling one
+                // disagrees; per point the best of three step sizes is taken, and 2 of 3
+                // random points must agree to 3e-2, the median to 3e-3 (a wrong adjoint fails
+                // everywhere).
+                let mut good = 0;
+                for _ in 0..3 {
+                    let mut x = vec![0.0f32; n];
+                    draw_start(&mut rng, &prep.lower[..n], &prep.upper[..n], &mut x);
+                    let mut best = f32::INFINITY;
+                    for h in [1e-3f32, 3e-4, 1e-4] {
+                        let c = check_gradient::<MAX_VARIABLES, _>(
+                            &mut prep.problem,
+                            &x,
+                            h,
+                            Stencil::Central2,
+                        )
+                        .unwrap();
+                        assert!(
+                            c.analytic().iter().any(|v| v.abs() > 1e-6),
+                            "{sc:?} {obj:?}"
+                        );
+                        best = best.min(c.norm_rel_error);
+                    }
+                    errors.push(best);
+                    good += usize::from(best < 3e-2);
+                }
+                assert!(good >= 2, "{sc:?} {obj:?} {errors:?}");
+            }
+        }
+        errors.sort_by(f32::total_cmp);
+        let median = errors[errors.len() / 2];
+        std::println!("relative errors: median {median}, max {:?}", errors.last());
+        assert!(median < 3e-3, "{errors:?}");
+    }
+
+    fn run(
+        sc: Scenario,
+        cfg: &SynthesisConfig,
+        s: &[f32],
+        wt: &[f32],
+    ) -> (Result<SynthesisReport>, std::boxed::Box<QueryPair>) {
+        let w = world(sc);
+        let mut arena = vec![0.0f32; MAX_WORK_FLOATS];
+        let mut work = SynthesisWork::new(&mut arena).unwrap();
+        let mut out = std::boxed::Box::new(QueryPair::new());
+        let r = synthesize(&w, s, wt, 1.0, cfg, &mut work, &mut out);
+        (r, out)
+    }
+
+    #[test]
+    fn output_is_consistent_with_an_independent_simulation() {
+        let (s, wt) = posterior(50, 2);
+        let sc = Scenario::Overtaking;
+        let w = world(sc);
+        let mut cfg = SynthesisConfig::for_vehicle(&w.config().vehicle);
+        cfg.evaluations = 60;
+        let (r, out) = run(sc, &cfg, &s, &wt);
+        let r = r.unwrap();
+        let p = w.config().vehicle;
+        let f = Features::new(w.config()).unwrap();
+        assert_eq!(out.horizon, 148);
+        let mut steps = vec![crate::sim::Step::ZERO; 148];
+        for traj in 0..2 {
+            let mut x = *w.ego();
+            assert_eq!(out.state(traj, 0).unwrap(), x);
+            for t in 0..148 {
+                let u = out.control(traj, t).unwrap();
+                assert!(u.steer.abs() <= p.max_steer && u.accel.abs() <= p.max_accel);
+                x = step(&p, &x, &u);
+                assert_eq!(out.state(traj, t + 1).unwrap(), x);
+                assert!(x.speed >= 0.0 && x.speed <= p.max_speed);
+            }
+            out.to_steps(traj, &mut steps).unwrap();
+            let phi = f.sum(&steps, 0, 148).unwrap();
+            for (a, b) in phi.iter().zip(&out.totals[traj]) {
+                assert!(
+                    (a - b).abs() <= 1e-3 * (1.0 + a.abs()),
+                    "{phi:?} {:?}",
+                    out.totals
+                );
+            }
+        }
+        let ig = super::super::information_gain(&s, &wt, 5, &out.psi, 1.0).unwrap();
+        assert!((ig - r.value).abs() < 1e-5 && out.value == r.value);
+        assert!(r.optimizer.evaluations <= 60);
+        // Deterministic.
+        let (r2, out2) = run(sc, &cfg, &s, &wt);
+        assert_eq!(r2.unwrap(), r);
+        assert!(*out2 == *out);
+    }
+
+    #[test]
+    fn never_worse_than_its_starts_and_beats_random_controls_on_average() {
+        let (s, wt) = posterior(100, 3);
+        let mut gain = 0.0f32;
+        let seeds = 3u64;
+        for (i, sc) in [Scenario::Overtaking, Scenario::Merge, Scenario::Roundabout]
+            .into_iter()
+            .enumerate()
+        {
+            for obj in [
+                SynthesisObjective::InformationGain,
+                SynthesisObjective::VolumeRemoval,
+            ] {
+                for seed in 0..seeds {
+                    let w = world(sc);
+                    let mut cfg = SynthesisConfig::for_vehicle(&w.config().vehicle);
+                    cfg.horizon = 100;
+                    cfg.objective = obj;
+                    cfg.seed = seed + 10 * i as u64;
+                    cfg.evaluations = 150;
+                    let (r, _) = run(sc, &cfg, &s, &wt);
+                    let r = r.unwrap();
+                    // Random search with the same budget, and the multistart's own starts.
+                    let mut arena = vec![0.0f32; MAX_WORK_FLOATS];
+                    let mut work = SynthesisWork::new(&mut arena).unwrap();
+                    let mut prep = prepare(&w, &s, &wt, 1.0, &cfg, &mut work).unwrap();
+                    let n = prep.problem.dimension();
+                    let (lo, hi) = (prep.lower, prep.upper);
+                    let mut own = Rng::stream(cfg.seed, StreamId::QUERY);
+                    let mut x = vec![0.0f32; n];
+                    for _ in 0..cfg.starts {
+                        draw_start(&mut own, &lo[..n], &hi[..n], &mut x);
+                        let v = prep.problem.value(&x, None).unwrap();
+                        assert!(r.value >= v, "worse than a start: {} < {v}", r.value);
+                    }
+                    let mut rng = Rng::stream(cfg.seed + 1000, StreamId::USER_DEFINED);
+                    let mut best = f32::NEG_INFINITY;
+                    for _ in 0..cfg.evaluations {
+                        draw_start(&mut rng, &lo[..n], &hi[..n], &mut x);
+                        best = best.max(prep.problem.value(&x, None).unwrap());
+                    }
+                    gain += r.value - best;
+                }
+            }
+        }
+        assert!(gain > 0.0, "average gain over random search {gain}");
+    }
+
+    #[test]
+    fn bad_input_is_rejected_and_changes_nothing() {
+        let (s, wt) = posterior(20, 4);
+        let sc = Scenario::Intersection;
+        let w = world(sc);
+        let base = SynthesisConfig::for_vehicle(&w.config().vehicle);
+        let mut cases: Vec<(SynthesisConfig, Error)> = Vec::new();
+        let mut c = base;
+        start_box(&mut c, &w);
+        let good_box = c;
+        c.start_lower.x = f32::NAN;
+        cases.push((c, Error::NonFinite));
+        let mut c = good_box;
+        c.start_upper.speed = f32::INFINITY;
+        cases.push((c, Error::NonFinite));
+        let mut c = good_box;
+        c.start_lower.y = c.start_upper.y + 1.0;
+        cases.push((c, Error::InvalidArgument));
+        let mut c = base;
+        c.control_lower.accel = 1.0;
+        c.control_upper.accel = -1.0;
+        cases.push((c, Error::InvalidArgument));
+        let mut c = base;
+        c.control_upper.steer = 2.0;
+        cases.push((c, Error::InvalidArgument));
+        let mut c = base;
+        c.evaluations = 0;
+        cases.push((c, Error::InvalidArgument));
+        let mut c = base;
+        c.starts = 0;
+        cases.push((c, Error::InvalidArgument));
+        let mut c = base;
+        c.intervals = 0;
+        cases.push((c, Error::InvalidArgument));
+        let mut c = base;
+        c.horizon = MAX_HORIZON as u32 + 1;
+        cases.push((c, Error::CapacityExceeded));
+        let mut c = base;
+        c.objective = SynthesisObjective::JointInformation;
+        c.segments = 2;
+        c.segment_ends[..2].copy_from_slice(&[100, 90]);
+        cases.push((c, Error::InvalidArgument));
+        for (cfg, err) in cases {
+            let (r, out) = run(sc, &cfg, &s, &wt);
+            assert_eq!(r.err(), Some(err), "{cfg:?}");
+            assert!(*out == QueryPair::new());
+        }
+        // Posterior of the wrong dimension (4 features per sample), NaN sample, zero β.
+        let s4: Vec<f32> = s.iter().take(4 * 20).copied().collect();
+        let (r, out) = run(sc, &base, &s4, &wt);
+        assert_eq!(r.err(), Some(Error::DimensionMismatch));
+        assert!(*out == QueryPair::new());
+        let mut sn = s.clone();
+        sn[3] = f32::NAN;
+        assert_eq!(run(sc, &base, &sn, &wt).0.err(), Some(Error::NonFinite));
+        let w2 = world(sc);
+        let mut arena = vec![0.0f32; SynthesisWork::floats_needed(100)];
+        let mut work = SynthesisWork::new(&mut arena).unwrap();
+        let mut out = QueryPair::new();
+        assert_eq!(
+            synthesize(&w2, &s, &wt, 1.0, &base, &mut work, &mut out).err(),
+            Some(Error::BufferTooSmall)
+        );
+    }
+}
