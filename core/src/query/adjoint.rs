@@ -68,8 +68,12 @@ pub fn rollout(
         s = step(p, &s, &u);
         let npc_s = State::from_slice(q)?;
         let (phi, jac) = features.gradient(&s, &u, &npc_s)?;
-        let (xs, rest) = out.split_at_mut(STATE_DIM);
-        let (ph, jc) = rest.split_at_mut(FEATURES);
+        let (xs, rest) = out
+            .split_at_mut_checked(STATE_DIM)
+            .ok_or(Error::BufferTooSmall)?;
+        let (ph, jc) = rest
+            .split_at_mut_checked(FEATURES)
+            .ok_or(Error::BufferTooSmall)?;
         for (o, v) in xs.iter_mut().zip(s.to_array()) {
             *o = v;
         }

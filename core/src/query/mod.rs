@@ -26,6 +26,6 @@ pub mod synthesis;
 
 pub use psi_gradient::{joint_information_gradient, volume_removal_gradient};
 pub use synthesis::{
-    synthesize, synthesize_for, QueryPair, SynthesisConfig, SynthesisObjective, SynthesisReport,
-    SynthesisWork,
+    synthesize, synthesize_for, synthesize_into, PairBuffers, QueryPair, SynthesisConfig,
+    SynthesisObjective, SynthesisReport, SynthesisWork,
 };

@@ -254,8 +254,8 @@ impl<'a> SynthesisWork<'a> {
             .arena
             .get_mut(..Self::floats_needed(h))
             .ok_or(Error::BufferTooSmall)?;
-        let (a, rest) = buf.split_at_mut(n);
-        let (b, rest) = rest.split_at_mut(n);
+        let (a, rest) = buf.split_at_mut_checked(n).ok_or(Error::BufferTooSmall)?;
+        let (b, rest) = rest.split_at_mut_checked(n).ok_or(Error::BufferTooSmall)?;
         let npc = rest.get_mut(..STATE_DIM * h).ok_or(Error::BufferTooSmall)?;
         Ok((a, b, npc))
     }
@@ -378,6 +378,10 @@ pub struct SynthesisReport {
     pub horizon: u32,
     /// Control intervals per trajectory.
     pub intervals: u32,
+    /// `Φ_A`, `Φ_B` (eq. 5.3).
+    pub totals: [[f32; FEATURES]; 2],
+    /// `ψ = Φ_A − Φ_B` (eq. 5.6).
+    pub psi: [f32; FEATURES],
     /// The multi-start L-BFGS report (its values are `−J`).
     pub optimizer: MultiStartReport,
 }
@@ -510,8 +514,12 @@ impl SynthesisProblem<'_, '_> {
             for v in grad.iter_mut() {
                 *v = 0.0;
             }
-            let (gs, rest) = grad.split_at_mut(STATE_DIM);
-            let (ga, gb) = rest.split_at_mut(ACTION_DIM * k);
+            let (gs, rest) = grad
+                .split_at_mut_checked(STATE_DIM)
+                .ok_or(Error::DimensionMismatch)?;
+            let (ga, gb) = rest
+                .split_at_mut_checked(ACTION_DIM * k)
+                .ok_or(Error::DimensionMismatch)?;
             let dpsi = &dpsi;
             let (obj, ends, nseg) = (self.objective, self.segment_ends, self.segments);
             let weight = |sign: f32| {
@@ -667,6 +675,36 @@ pub fn prepare<'w, 's>(
     })
 }
 
+/// Caller buffers receiving a synthesised pair (see [`QueryPair`] for the layout): per
+/// trajectory (0 = A, 1 = B) states `(H+1)·4`, controls `H·2`, per-step features `H·5`, and
+/// the NPC states `H·4`. Longer buffers are fine (only the first values are written).
+#[derive(Debug)]
+pub struct PairBuffers<'o> {
+    /// States `x_0..x_H` of A and B.
+    pub states: [&'o mut [f32]; 2],
+    /// Controls `u_0..u_{H−1}` of A and B.
+    pub controls: [&'o mut [f32]; 2],
+    /// Per-step features `φ_0..φ_{H−1}` of A and B.
+    pub phi: [&'o mut [f32]; 2],
+    /// NPC states after each step (may be empty: then not written).
+    pub npc: &'o mut [f32],
+}
+
+impl PairBuffers<'_> {
+    /// [`Error::BufferTooSmall`] unless every buffer holds horizon `h`.
+    fn check(&self, h: usize) -> Result<()> {
+        let ok = self.states.iter().all(|b| b.len() >= (h + 1) * STATE_DIM)
+            && self.controls.iter().all(|b| b.len() >= h * ACTION_DIM)
+            && self.phi.iter().all(|b| b.len() >= h * FEATURES)
+            && (self.npc.is_empty() || self.npc.len() >= h * STATE_DIM);
+        if ok {
+            Ok(())
+        } else {
+            Err(Error::BufferTooSmall)
+        }
+    }
+}
+
 /// Synthesises a query for the scenario world `world` (its current ego and NPC states are
 /// the start) and the posterior `(samples, weights, beta)` (`M × 5` samples row-major, `M`
 /// weights, rationality β of eq. 5.7): multi-start bounded L-BFGS with the adjoint gradient
@@ -689,9 +727,42 @@ pub fn synthesize(
     work: &mut SynthesisWork<'_>,
     out: &mut QueryPair,
 ) -> Result<SynthesisReport> {
+    let [sa, sb] = &mut out.states;
+    let [ca, cb] = &mut out.controls;
+    let [pa, pb] = &mut out.phi;
+    let bufs = PairBuffers {
+        states: [sa, sb],
+        controls: [ca, cb],
+        phi: [pa, pb],
+        npc: &mut out.npc,
+    };
+    let r = synthesize_into(world, samples, weights, beta, cfg, work, bufs)?;
+    out.horizon = r.horizon as usize;
+    out.totals = r.totals;
+    out.psi = r.psi;
+    out.value = r.value;
+    Ok(r)
+}
+
+/// [`synthesize`] writing into caller buffers (for the C ABI and for callers with their own
+/// storage); `Φ_A`, `Φ_B` and `ψ` are in the report.
+///
+/// # Errors
+/// As [`synthesize`], plus [`Error::BufferTooSmall`] if a buffer of `out` is too short for
+/// the horizon. Nothing is written on error.
+pub fn synthesize_into(
+    world: &World,
+    samples: &[f32],
+    weights: &[f32],
+    beta: f32,
+    cfg: &SynthesisConfig,
+    work: &mut SynthesisWork<'_>,
+    out: PairBuffers<'_>,
+) -> Result<SynthesisReport> {
     let mut prep = prepare(world, samples, weights, beta, cfg, work)?;
     let n = prep.problem.dimension();
     let h = prep.horizon;
+    out.check(h)?;
     let lower = prep.lower.get(..n).ok_or(Error::CapacityExceeded)?;
     let upper = prep.upper.get(..n).ok_or(Error::CapacityExceeded)?;
     let mut lbfgs = Lbfgs::<MAX_VARIABLES, HISTORY>::new(cfg.lbfgs)?;
@@ -714,41 +785,41 @@ pub fn synthesize(
     )?;
     // Re-run the best point to fill the per-step records.
     let value = prep.problem.value(x, None)?;
-    let (start, ua, ub) = split_x(x, cfg.intervals as usize)?;
     let k = cfg.intervals as usize;
-    out.horizon = h;
-    for (traj, (steps, u)) in [(&*prep.problem.steps_a, ua), (&*prep.problem.steps_b, ub)]
+    let (start, ua, ub) = split_x(x, k)?;
+    let mut totals = [[0.0f32; FEATURES]; 2];
+    let PairBuffers {
+        states,
+        controls,
+        phi,
+        npc,
+    } = out;
+    let records = [&*prep.problem.steps_a, &*prep.problem.steps_b];
+    let us = [ua, ub];
+    for (((((steps, u), st), co), ph), total) in records
         .into_iter()
-        .enumerate()
+        .zip(us)
+        .zip(states)
+        .zip(controls)
+        .zip(phi)
+        .zip(totals.iter_mut())
     {
-        let (Some(states), Some(controls), Some(phi), Some(total)) = (
-            out.states.get_mut(traj),
-            out.controls.get_mut(traj),
-            out.phi.get_mut(traj),
-            out.totals.get_mut(traj),
-        ) else {
-            return Err(Error::CapacityExceeded);
-        };
-        states
-            .iter_mut()
+        let (s0, rest) = st
+            .split_at_mut_checked(STATE_DIM)
+            .ok_or(Error::BufferTooSmall)?;
+        s0.iter_mut()
             .zip(start.to_array())
             .for_each(|(o, v)| *o = v);
-        *total = [0.0; FEATURES];
         let rows = steps
             .chunks_exact(STEP_FLOATS)
-            .zip(
-                states
-                    .get_mut(STATE_DIM..)
-                    .unwrap_or(&mut [])
-                    .chunks_exact_mut(STATE_DIM),
-            )
-            .zip(controls.chunks_exact_mut(ACTION_DIM))
-            .zip(phi.chunks_exact_mut(FEATURES))
+            .zip(rest.chunks_exact_mut(STATE_DIM))
+            .zip(co.chunks_exact_mut(ACTION_DIM))
+            .zip(ph.chunks_exact_mut(FEATURES))
             .enumerate();
-        for (t, (((rec, so), co), po)) in rows {
+        for (t, (((rec, so), uo), po)) in rows {
             so.iter_mut().zip(rec).for_each(|(o, v)| *o = *v);
             let uk = super::adjoint::control(u, interval_of(t, h, k)).to_array();
-            co.iter_mut().zip(uk).for_each(|(o, v)| *o = v);
+            uo.iter_mut().zip(uk).for_each(|(o, v)| *o = v);
             let f = rec.get(STATE_DIM..STATE_DIM + FEATURES).unwrap_or(&[]);
             for ((o, v), tot) in po.iter_mut().zip(f).zip(total.iter_mut()) {
                 *o = *v;
@@ -756,20 +827,21 @@ pub fn synthesize(
             }
         }
     }
-    out.npc
-        .iter_mut()
+    npc.iter_mut()
         .zip(prep.problem.npc.iter())
         .for_each(|(o, v)| *o = *v);
-    let [ta, tb] = out.totals;
-    for ((p, a), b) in out.psi.iter_mut().zip(ta).zip(tb) {
+    let [ta, tb] = totals;
+    let mut psi = [0.0f32; FEATURES];
+    for ((p, a), b) in psi.iter_mut().zip(ta).zip(tb) {
         *p = a - b;
     }
-    out.value = value;
     Ok(SynthesisReport {
         value,
         start,
         horizon: h as u32,
         intervals: cfg.intervals,
+        totals,
+        psi,
         optimizer: report,
     })
 }
