@@ -51,6 +51,12 @@
                        + (size_t)2u * (size_t)(dim) * (size_t)(dim))) \
       + (size_t)CONSIM_ALIGN - 1u) / (size_t)CONSIM_ALIGN * (size_t)CONSIM_ALIGN)
 
+/*
+ * Floats of the workspace consim_query_synthesize needs for a horizon of h steps
+ * (62*h + 16). Equals consim_synthesis_work_floats() (checked by examples_c/synthesize.c).
+ */
+#define CONSIM_SYNTHESIS_WORK_FLOATS(h) ((size_t)62u * (size_t)(h) + 16u)
+
 
 /**
  * Number of features per step (the core's `FEATURES`, checked at compile time).
@@ -128,6 +134,36 @@
  * Answer code: "about equal" (only with `delta > 0`).
  */
 #define CONSIM_ANSWER_ABOUT_EQUAL 0
+
+/**
+ * Objective `consim_synthesis_config_t.objective`: information gain of ψ (default).
+ */
+#define CONSIM_SYNTHESIS_INFORMATION_GAIN 0
+
+/**
+ * Objective: Sadigh's volume removal of ψ.
+ */
+#define CONSIM_SYNTHESIS_VOLUME_REMOVAL 1
+
+/**
+ * Objective: joint information of the segments cut at `segment_ends` (eq. 5.12).
+ */
+#define CONSIM_SYNTHESIS_JOINT_INFORMATION 2
+
+/**
+ * Largest `intervals`.
+ */
+#define CONSIM_SYNTHESIS_MAX_INTERVALS 10
+
+/**
+ * Largest `horizon` (steps).
+ */
+#define CONSIM_SYNTHESIS_MAX_HORIZON 200
+
+/**
+ * Length of `segment_ends`.
+ */
+#define CONSIM_SYNTHESIS_MAX_SEGMENTS 8
 
 /**
  * Bytes of memory a `consim_rng_t` needs (equals `consim_rng_footprint`, tested).
@@ -565,6 +601,78 @@ typedef struct consim_posterior_config_t {
    */
   uint32_t thinning;
 } consim_posterior_config_t;
+
+/**
+ * Settings of `consim_query_synthesize`. Fill with `consim_synthesis_config_default`, then
+ * change fields. Ranges (checked by `consim_query_synthesize`): `1 ≤ intervals ≤ 10`,
+ * `intervals ≤ horizon ≤ 200` (0 = the scenario's 148), `starts ≥ 1`,
+ * `evaluations ≥ starts`, lower ≤ upper bounds, control bounds within the car's
+ * (|δ| ≤ π/4 rad, |a| ≤ 5 m/s²), start speeds within [0, v_max].
+ */
+typedef struct consim_synthesis_config_t {
+  /**
+   * `CONSIM_SCENARIO_*` (0..=4).
+   */
+  uint32_t scenario;
+  /**
+   * Control intervals per trajectory (default 5).
+   */
+  uint32_t intervals;
+  /**
+   * Horizon in steps; 0 = the scenario's (148).
+   */
+  uint32_t horizon;
+  /**
+   * L-BFGS starts (default 3).
+   */
+  uint32_t starts;
+  /**
+   * Total objective evaluations over all starts (default 300).
+   */
+  uint32_t evaluations;
+  /**
+   * `CONSIM_SYNTHESIS_*` objective.
+   */
+  uint32_t objective;
+  /**
+   * Segments for the joint-information objective, 1..=8.
+   */
+  uint32_t segments;
+  /**
+   * Segment ends (steps), strictly increasing, the last (`segment_ends[segments-1]`) equal
+   * to the horizon; only for the joint-information objective.
+   */
+  uint32_t segment_ends[8];
+  /**
+   * 1 = optimise the shared start state within `start_lower..start_upper`, 0 = use the
+   * scenario's start after the reset with `world_seed`.
+   */
+  uint32_t optimize_start;
+  /**
+   * Lower start bound `[x, y, θ, v]` (m, m, rad, m/s).
+   */
+  float start_lower[4];
+  /**
+   * Upper start bound.
+   */
+  float start_upper[4];
+  /**
+   * Lower control bound `[δ, a]` (rad, m/s²).
+   */
+  float control_lower[2];
+  /**
+   * Upper control bound `[δ, a]`.
+   */
+  float control_upper[2];
+  /**
+   * Seed of the random starts.
+   */
+  uint64_t seed;
+  /**
+   * Seed of the world reset (start jitter of the scenario).
+   */
+  uint64_t world_seed;
+} consim_synthesis_config_t;
 
 /**
  * Segmentation criterion and limits (thesis §5.7).
@@ -1361,6 +1469,74 @@ consim_status_t consim_posterior_best_pair(struct consim_posterior_t *posterior,
                                            uint32_t *out_first,
                                            uint32_t *out_second,
                                            float *out_score);
+
+/**
+ * Fills `*out` with the defaults for scenario `scenario`: 5 intervals, the scenario's
+ * horizon (0), 3 starts, 300 evaluations, information gain, 1 segment (ends all 0), fixed
+ * start (bounds all 0), control bounds `±π/4` rad and `±5` m/s², seeds 0.
+ *
+ * Errors: `CONSIM_STATUS_UNKNOWN_ENUM` (scenario), `CONSIM_STATUS_NULL_POINTER`,
+ * `CONSIM_STATUS_MISALIGNED`.
+ *
+ * # Safety
+ * `out` NULL or valid for writing one `consim_synthesis_config_t`.
+ */
+consim_status_t consim_synthesis_config_default(uint32_t scenario,
+                                                struct consim_synthesis_config_t *out);
+
+/**
+ * Writes to `*out_floats` the workspace length `CONSIM_SYNTHESIS_WORK_FLOATS(horizon)` =
+ * `62·horizon + 16` floats that `consim_query_synthesize` needs for `horizon` steps (use the
+ * scenario's 148 for `horizon = 0` configurations).
+ *
+ * Errors: `CONSIM_STATUS_CAPACITY_EXCEEDED` (horizon above 200),
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (horizon 0), `CONSIM_STATUS_NULL_POINTER`,
+ * `CONSIM_STATUS_MISALIGNED`.
+ *
+ * # Safety
+ * `out_floats` NULL or valid for writing one `size_t`.
+ */
+consim_status_t consim_synthesis_work_floats(uint32_t horizon, size_t *out_floats);
+
+/**
+ * Synthesises a query for the scenario of `config` and the posterior `posterior` (its
+ * dimension must be 5, the ConSim features): writes both trajectories — states
+ * `x_0..x_H` (`[x, y, θ, v]` per step, `(H+1)·4` floats), controls `u_0..u_{H−1}`
+ * (`[δ, a]`, `H·2`) and per-step features `φ_t = φ(x_{t+1}, npc_{t+1})` (`H·5`) — the query
+ * `ψ = Φ_A − Φ_B` (5 floats) and the maximised objective value (nats for information
+ * gain). `H` is `config->horizon` or the scenario's 148. Deterministic from the seeds. The
+ * posterior is not changed.
+ *
+ * Errors (no output is written): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_UNKNOWN_ENUM` (scenario or objective),
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (zero starts or budget, budget below starts, zero
+ * intervals or more than the horizon, empty/inverted/out-of-range bounds, bad segment ends,
+ * `optimize_start` not 0/1), `CONSIM_STATUS_NON_FINITE` (NaN/inf bounds; every start gave
+ * a non-finite value), `CONSIM_STATUS_CAPACITY_EXCEEDED` (intervals above 10, horizon above
+ * 200, segments above 8), `CONSIM_STATUS_DIMENSION_MISMATCH` (posterior dimension not 5),
+ * `CONSIM_STATUS_BUFFER_TOO_SMALL` (workspace or an output buffer too short).
+ *
+ * # Safety
+ * `config` valid for reading; `posterior` as for `consim_posterior_deinit`; `work` valid
+ * for writing `work_len` floats; `states_a`/`states_b` for `states_len`, `controls_a`/
+ * `controls_b` for `controls_len`, `phi_a`/`phi_b` for `phi_len` floats, `psi` for 5 floats
+ * and `out_value` for one float; no output buffer overlaps another or the posterior.
+ */
+consim_status_t consim_query_synthesize(const struct consim_synthesis_config_t *config,
+                                        struct consim_posterior_t *posterior,
+                                        float *work,
+                                        size_t work_len,
+                                        float *states_a,
+                                        float *states_b,
+                                        size_t states_len,
+                                        float *controls_a,
+                                        float *controls_b,
+                                        size_t controls_len,
+                                        float *phi_a,
+                                        float *phi_b,
+                                        size_t phi_len,
+                                        float *psi,
+                                        float *out_value);
 
 /**
  * Writes the number of bytes a `consim_rng_t` needs to `*out_bytes` (always

@@ -26,6 +26,7 @@ pub mod features;
 pub mod handle;
 pub mod math;
 pub mod posterior;
+pub mod query;
 pub mod rng;
 pub mod segment;
 pub mod status;

@@ -1,0 +1,273 @@
+//! Query synthesis by trajectory optimisation (thesis section 5.4, after Sadigh et al.): the
+//! C ABI of [`consim_core::query::synthesis`]. For a scenario and a posterior, finds the two
+//! trajectories (shared start state, piecewise-constant steering/acceleration over
+//! `intervals` control intervals, the scenario's NPC held fixed) that maximise information
+//! gain, volume removal or the joint information of frozen segments, by multi-start bounded
+//! L-BFGS with adjoint gradients, within a total evaluation budget.
+//!
+//! Memory: the caller gives a float workspace of `CONSIM_SYNTHESIS_WORK_FLOATS(horizon)`
+//! floats (`consim_synthesis_work_floats`) and the output buffers; nothing is allocated.
+//! About 6 KiB of stack is used for the optimiser.
+
+use crate::check::{input_value, output, Out};
+use crate::handle;
+use crate::posterior::consim_posterior_t;
+use crate::status::consim_status_t::{self, *};
+use consim_core::query::synthesis::{
+    synthesize_into, PairBuffers, SynthesisConfig, SynthesisObjective, SynthesisWork, MAX_HORIZON,
+    MAX_INTERVALS,
+};
+use consim_core::query::MAX_JOINT_SEGMENTS;
+use consim_core::reward::{Posterior, PosteriorState};
+use consim_core::sim::{Action, Scenario, State, World};
+
+/// Objective `consim_synthesis_config_t.objective`: information gain of ψ (default).
+pub const CONSIM_SYNTHESIS_INFORMATION_GAIN: u32 = 0;
+/// Objective: Sadigh's volume removal of ψ.
+pub const CONSIM_SYNTHESIS_VOLUME_REMOVAL: u32 = 1;
+/// Objective: joint information of the segments cut at `segment_ends` (eq. 5.12).
+pub const CONSIM_SYNTHESIS_JOINT_INFORMATION: u32 = 2;
+/// Largest `intervals`.
+pub const CONSIM_SYNTHESIS_MAX_INTERVALS: u32 = 10;
+/// Largest `horizon` (steps).
+pub const CONSIM_SYNTHESIS_MAX_HORIZON: u32 = 200;
+/// Length of `segment_ends`.
+pub const CONSIM_SYNTHESIS_MAX_SEGMENTS: u32 = 8;
+
+const _: () = assert!(
+    CONSIM_SYNTHESIS_MAX_INTERVALS as usize == MAX_INTERVALS
+        && CONSIM_SYNTHESIS_MAX_HORIZON as usize == MAX_HORIZON
+        && CONSIM_SYNTHESIS_MAX_SEGMENTS as usize == MAX_JOINT_SEGMENTS
+);
+
+/// Settings of `consim_query_synthesize`. Fill with `consim_synthesis_config_default`, then
+/// change fields. Ranges (checked by `consim_query_synthesize`): `1 ≤ intervals ≤ 10`,
+/// `intervals ≤ horizon ≤ 200` (0 = the scenario's 148), `starts ≥ 1`,
+/// `evaluations ≥ starts`, lower ≤ upper bounds, control bounds within the car's
+/// (|δ| ≤ π/4 rad, |a| ≤ 5 m/s²), start speeds within [0, v_max].
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct consim_synthesis_config_t {
+    /// `CONSIM_SCENARIO_*` (0..=4).
+    pub scenario: u32,
+    /// Control intervals per trajectory (default 5).
+    pub intervals: u32,
+    /// Horizon in steps; 0 = the scenario's (148).
+    pub horizon: u32,
+    /// L-BFGS starts (default 3).
+    pub starts: u32,
+    /// Total objective evaluations over all starts (default 300).
+    pub evaluations: u32,
+    /// `CONSIM_SYNTHESIS_*` objective.
+    pub objective: u32,
+    /// Segments for the joint-information objective, 1..=8.
+    pub segments: u32,
+    /// Segment ends (steps), strictly increasing, the last (`segment_ends[segments-1]`) equal
+    /// to the horizon; only for the joint-information objective.
+    pub segment_ends: [u32; 8],
+    /// 1 = optimise the shared start state within `start_lower..start_upper`, 0 = use the
+    /// scenario's start after the reset with `world_seed`.
+    pub optimize_start: u32,
+    /// Lower start bound `[x, y, θ, v]` (m, m, rad, m/s).
+    pub start_lower: [f32; 4],
+    /// Upper start bound.
+    pub start_upper: [f32; 4],
+    /// Lower control bound `[δ, a]` (rad, m/s²).
+    pub control_lower: [f32; 2],
+    /// Upper control bound `[δ, a]`.
+    pub control_upper: [f32; 2],
+    /// Seed of the random starts.
+    pub seed: u64,
+    /// Seed of the world reset (start jitter of the scenario).
+    pub world_seed: u64,
+}
+
+fn core_config(c: &consim_synthesis_config_t) -> Result<(World, SynthesisConfig), consim_status_t> {
+    let sc = Scenario::from_u32(c.scenario).ok_or(CONSIM_STATUS_UNKNOWN_ENUM)?;
+    let objective = SynthesisObjective::from_u32(c.objective).ok_or(CONSIM_STATUS_UNKNOWN_ENUM)?;
+    if c.optimize_start > 1 {
+        return Err(CONSIM_STATUS_INVALID_ARGUMENT);
+    }
+    let mut world = World::new(&sc.config()).map_err(consim_status_t::from)?;
+    world.reset(c.world_seed);
+    let mut cfg = SynthesisConfig::for_vehicle(&world.config().vehicle);
+    cfg.intervals = c.intervals;
+    cfg.horizon = c.horizon;
+    cfg.starts = c.starts;
+    cfg.evaluations = c.evaluations;
+    cfg.objective = objective;
+    cfg.segments = c.segments;
+    cfg.segment_ends = c.segment_ends;
+    cfg.optimize_start = c.optimize_start == 1;
+    cfg.start_lower = State::from_array(c.start_lower);
+    cfg.start_upper = State::from_array(c.start_upper);
+    let [dl, al] = c.control_lower;
+    let [du, au] = c.control_upper;
+    cfg.control_lower = Action::new(dl, al);
+    cfg.control_upper = Action::new(du, au);
+    cfg.seed = c.seed;
+    Ok((world, cfg))
+}
+
+/// Fills `*out` with the defaults for scenario `scenario`: 5 intervals, the scenario's
+/// horizon (0), 3 starts, 300 evaluations, information gain, 1 segment (ends all 0), fixed
+/// start (bounds all 0), control bounds `±π/4` rad and `±5` m/s², seeds 0.
+///
+/// Errors: `CONSIM_STATUS_UNKNOWN_ENUM` (scenario), `CONSIM_STATUS_NULL_POINTER`,
+/// `CONSIM_STATUS_MISALIGNED`.
+///
+/// # Safety
+/// `out` NULL or valid for writing one `consim_synthesis_config_t`.
+#[no_mangle]
+pub unsafe extern "C" fn consim_synthesis_config_default(
+    scenario: u32,
+    out: *mut consim_synthesis_config_t,
+) -> consim_status_t {
+    let Some(sc) = Scenario::from_u32(scenario) else {
+        return CONSIM_STATUS_UNKNOWN_ENUM;
+    };
+    // SAFETY: forwarded.
+    let out = tri!(unsafe { Out::new(out) });
+    let d = SynthesisConfig::for_vehicle(&sc.config().vehicle);
+    out.write(consim_synthesis_config_t {
+        scenario,
+        intervals: d.intervals,
+        horizon: d.horizon,
+        starts: d.starts,
+        evaluations: d.evaluations,
+        objective: CONSIM_SYNTHESIS_INFORMATION_GAIN,
+        segments: d.segments,
+        segment_ends: d.segment_ends,
+        optimize_start: 0,
+        start_lower: [0.0; 4],
+        start_upper: [0.0; 4],
+        control_lower: d.control_lower.to_array(),
+        control_upper: d.control_upper.to_array(),
+        seed: 0,
+        world_seed: 0,
+    });
+    CONSIM_STATUS_OK
+}
+
+/// Writes to `*out_floats` the workspace length `CONSIM_SYNTHESIS_WORK_FLOATS(horizon)` =
+/// `62·horizon + 16` floats that `consim_query_synthesize` needs for `horizon` steps (use the
+/// scenario's 148 for `horizon = 0` configurations).
+///
+/// Errors: `CONSIM_STATUS_CAPACITY_EXCEEDED` (horizon above 200),
+/// `CONSIM_STATUS_INVALID_ARGUMENT` (horizon 0), `CONSIM_STATUS_NULL_POINTER`,
+/// `CONSIM_STATUS_MISALIGNED`.
+///
+/// # Safety
+/// `out_floats` NULL or valid for writing one `size_t`.
+#[no_mangle]
+pub unsafe extern "C" fn consim_synthesis_work_floats(
+    horizon: u32,
+    out_floats: *mut usize,
+) -> consim_status_t {
+    // SAFETY: forwarded.
+    let out = tri!(unsafe { Out::new(out_floats) });
+    if horizon == 0 {
+        return CONSIM_STATUS_INVALID_ARGUMENT;
+    }
+    if horizon as usize > MAX_HORIZON {
+        return CONSIM_STATUS_CAPACITY_EXCEEDED;
+    }
+    out.write(SynthesisWork::floats_needed(horizon as usize));
+    CONSIM_STATUS_OK
+}
+
+/// Synthesises a query for the scenario of `config` and the posterior `posterior` (its
+/// dimension must be 5, the ConSim features): writes both trajectories — states
+/// `x_0..x_H` (`[x, y, θ, v]` per step, `(H+1)·4` floats), controls `u_0..u_{H−1}`
+/// (`[δ, a]`, `H·2`) and per-step features `φ_t = φ(x_{t+1}, npc_{t+1})` (`H·5`) — the query
+/// `ψ = Φ_A − Φ_B` (5 floats) and the maximised objective value (nats for information
+/// gain). `H` is `config->horizon` or the scenario's 148. Deterministic from the seeds. The
+/// posterior is not changed.
+///
+/// Errors (no output is written): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_UNKNOWN_ENUM` (scenario or objective),
+/// `CONSIM_STATUS_INVALID_ARGUMENT` (zero starts or budget, budget below starts, zero
+/// intervals or more than the horizon, empty/inverted/out-of-range bounds, bad segment ends,
+/// `optimize_start` not 0/1), `CONSIM_STATUS_NON_FINITE` (NaN/inf bounds; every start gave
+/// a non-finite value), `CONSIM_STATUS_CAPACITY_EXCEEDED` (intervals above 10, horizon above
+/// 200, segments above 8), `CONSIM_STATUS_DIMENSION_MISMATCH` (posterior dimension not 5),
+/// `CONSIM_STATUS_BUFFER_TOO_SMALL` (workspace or an output buffer too short).
+///
+/// # Safety
+/// `config` valid for reading; `posterior` as for `consim_posterior_deinit`; `work` valid
+/// for writing `work_len` floats; `states_a`/`states_b` for `states_len`, `controls_a`/
+/// `controls_b` for `controls_len`, `phi_a`/`phi_b` for `phi_len` floats, `psi` for 5 floats
+/// and `out_value` for one float; no output buffer overlaps another or the posterior.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn consim_query_synthesize(
+    config: *const consim_synthesis_config_t,
+    posterior: *mut consim_posterior_t,
+    work: *mut f32,
+    work_len: usize,
+    states_a: *mut f32,
+    states_b: *mut f32,
+    states_len: usize,
+    controls_a: *mut f32,
+    controls_b: *mut f32,
+    controls_len: usize,
+    phi_a: *mut f32,
+    phi_b: *mut f32,
+    phi_len: usize,
+    psi: *mut f32,
+    out_value: *mut f32,
+) -> consim_status_t {
+    // SAFETY: forwarded (the caller's promises of the # Safety section).
+    let c = tri!(unsafe { input_value(config) });
+    // SAFETY: forwarded.
+    let work = tri!(unsafe { output(work, work_len) });
+    // SAFETY: forwarded.
+    let sa = tri!(unsafe { output(states_a, states_len) });
+    // SAFETY: forwarded.
+    let sb = tri!(unsafe { output(states_b, states_len) });
+    // SAFETY: forwarded.
+    let ca = tri!(unsafe { output(controls_a, controls_len) });
+    // SAFETY: forwarded.
+    let cb = tri!(unsafe { output(controls_b, controls_len) });
+    // SAFETY: forwarded.
+    let pa = tri!(unsafe { output(phi_a, phi_len) });
+    // SAFETY: forwarded.
+    let pb = tri!(unsafe { output(phi_b, phi_len) });
+    // SAFETY: forwarded.
+    let psi_out = tri!(unsafe { output(psi, 5) });
+    // SAFETY: forwarded.
+    let value_out = tri!(unsafe { Out::new(out_value) });
+    let (world, cfg) = tri!(core_config(&c));
+    // SAFETY: forwarded.
+    let (st, arena) = tri!(unsafe { handle::get_with_arena::<PosteriorState, _>(posterior) });
+    let post = tri_core!(Posterior::attach(st.clone(), arena));
+    if post.config().dim != consim_core::features::FEATURES {
+        return CONSIM_STATUS_DIMENSION_MISMATCH;
+    }
+    // Buffers are checked by the core before anything is written (the work arena is scratch).
+    let mut ws = tri_core!(SynthesisWork::new(work));
+    let h = cfg.effective_horizon(world.config().horizon);
+    let short = sa.len() < (h + 1) * 4 || ca.len() < 2 * h || pa.len() < 5 * h;
+    if short {
+        return CONSIM_STATUS_BUFFER_TOO_SMALL;
+    }
+    let bufs = PairBuffers {
+        states: [sa, sb],
+        controls: [ca, cb],
+        phi: [pa, pb],
+        npc: &mut [],
+    };
+    let beta = post.config().beta;
+    let r = tri_core!(synthesize_into(
+        &world,
+        post.samples(),
+        post.weights(),
+        beta,
+        &cfg,
+        &mut ws,
+        bufs
+    ));
+    psi_out.iter_mut().zip(r.psi).for_each(|(o, v)| *o = v);
+    value_out.write(r.value);
+    CONSIM_STATUS_OK
+}
