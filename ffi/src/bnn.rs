@@ -280,7 +280,9 @@ pub unsafe extern "C" fn consim_bnn_init(
     // SAFETY: `h` was just initialised over `mem` with a checked footprint.
     let (slot, arena) = tri!(unsafe { handle::get_with_arena::<BnnSlot, _>(h) });
     let model_floats = slot.model_floats();
-    let (model_arena, _) = arena.split_at_mut(model_floats);
+    let Some((model_arena, _)) = arena.split_at_mut_checked(model_floats) else {
+        return CONSIM_STATUS_BUFFER_TOO_SMALL;
+    };
     tri_core!(Bnn::init(&mut slot.state, model_arena));
     out.write(h);
     CONSIM_STATUS_OK
@@ -299,6 +301,14 @@ pub unsafe extern "C" fn consim_bnn_deinit(bnn: *mut consim_bnn_t) -> consim_sta
     unsafe { handle::deinit::<BnnSlot, _>(bnn) }
 }
 
+/// `dst[i] = src[i]` over the common length (lengths are checked by the callers; this form
+/// has no length-mismatch panic path for the firmware's no-panic proof).
+fn copy(dst: &mut [f32], src: &[f32]) {
+    for (a, b) in dst.iter_mut().zip(src) {
+        *a = *b;
+    }
+}
+
 /// Views of a model handle: model, dataset.
 ///
 /// # Safety
@@ -309,7 +319,9 @@ unsafe fn open<'a>(
     // SAFETY: forwarded.
     let (slot, arena) = unsafe { handle::get_with_arena::<BnnSlot, _>(h)? };
     let mf = slot.model_floats();
-    let (ma, da) = arena.split_at_mut(mf);
+    let (ma, da) = arena
+        .split_at_mut_checked(mf)
+        .ok_or(CONSIM_STATUS_BUFFER_TOO_SMALL)?;
     let model = Bnn::attach(&mut slot.state, ma).map_err(consim_status_t::from)?;
     let data = Dataset::attach(slot.layout, da, slot.len).map_err(consim_status_t::from)?;
     Ok((model, data, &mut slot.len))
@@ -439,9 +451,12 @@ pub unsafe extern "C" fn consim_bnn_predict(
     }
     let mut m = [0.0f32; consim_core::bnn::model::MAX_STATE];
     let mut v = [0.0f32; consim_core::bnn::model::MAX_STATE];
-    tri_core!(model.predict(x, u, usz(samples), r, &mut m[..d], &mut v[..d]));
-    om.copy_from_slice(&m[..d]);
-    ov.copy_from_slice(&v[..d]);
+    let (Some(md), Some(vd)) = (m.get_mut(..d), v.get_mut(..d)) else {
+        return CONSIM_STATUS_CAPACITY_EXCEEDED;
+    };
+    tri_core!(model.predict(x, u, usz(samples), r, md, vd));
+    copy(om, md);
+    copy(ov, vd);
     CONSIM_STATUS_OK
 }
 
@@ -587,8 +602,8 @@ pub unsafe extern "C" fn consim_rollout_run(
     let policy = tri_core!(Policy::new(cfg.policy, pp, lo, hi));
     let mut ro = tri_core!(Rollout::attach(st, arena));
     tri_core!(ro.run(&model, &policy, m0, s0));
-    om.copy_from_slice(tri_core!(ro.means()));
-    oc.copy_from_slice(tri_core!(ro.covariances()));
+    copy(om, tri_core!(ro.means()));
+    copy(oc, tri_core!(ro.covariances()));
     CONSIM_STATUS_OK
 }
 

@@ -18,9 +18,6 @@
 
 #[macro_use]
 mod check;
-// The BNN/rollout C ABI is host-only for now: its core kernels still contain bounds-checked
-// indexing that the firmware's link-time no-panic proof (feature `panic-never`) rejects.
-#[cfg(not(target_os = "none"))]
 pub mod bnn;
 pub mod features;
 pub mod handle;

@@ -5,6 +5,7 @@
 //! The buffer is generic over where transitions come from: random-action and expert runs of a
 //! simulator, logged vehicle data, or a synthetic system in a test.
 
+use super::model::{copy_into, row, row_mut};
 use crate::error::ensure_finite;
 use crate::{Error, Result};
 
@@ -119,10 +120,12 @@ impl<'a> Dataset<'a> {
             return Err(Error::CapacityExceeded);
         }
         let rf = self.layout.row_floats();
-        let row = &mut self.storage[self.len * rf..(self.len + 1) * rf];
-        row[..d].copy_from_slice(x);
-        row[d..d + a].copy_from_slice(u);
-        row[d + a..].copy_from_slice(dx);
+        let row = row_mut(self.storage, self.len, rf);
+        let (rx, rest) = row.split_at_mut_checked(d).ok_or(Error::BufferTooSmall)?;
+        let (ru, rdx) = rest.split_at_mut_checked(a).ok_or(Error::BufferTooSmall)?;
+        copy_into(rx, x);
+        copy_into(ru, u);
+        copy_into(rdx, dx);
         self.len += 1;
         Ok(())
     }
@@ -150,7 +153,7 @@ impl<'a> Dataset<'a> {
     /// As [`Dataset::push_transition`], checked for every row before anything is stored.
     pub fn extend_transitions(&mut self, xs: &[f32], us: &[f32], xs_next: &[f32]) -> Result<()> {
         let (d, a) = (self.layout.state_dim, self.layout.action_dim);
-        if xs.len() % d != 0 {
+        if d == 0 || xs.len() % d != 0 {
             return Err(Error::DimensionMismatch);
         }
         let n = xs.len() / d;
@@ -169,11 +172,7 @@ impl<'a> Dataset<'a> {
             return Err(Error::CapacityExceeded);
         }
         for k in 0..n {
-            self.push_transition(
-                &xs[k * d..(k + 1) * d],
-                &us[k * a..(k + 1) * a],
-                &xs_next[k * d..(k + 1) * d],
-            )?;
+            self.push_transition(row(xs, k, d), row(us, k, a), row(xs_next, k, d))?;
         }
         Ok(())
     }
@@ -191,7 +190,9 @@ impl<'a> Dataset<'a> {
         let (d, a) = (self.layout.state_dim, self.layout.action_dim);
         let rf = self.layout.row_floats();
         let row = self.storage.get(i * rf..(i + 1) * rf)?;
-        Some((&row[..d], &row[d..d + a], &row[d + a..]))
+        let (x, rest) = row.split_at_checked(d)?;
+        let (u, dx) = rest.split_at_checked(a)?;
+        Some((x, u, dx))
     }
 
     /// Row `i` as one slice `x | u | δx`, or `None` if `i >= len()`.

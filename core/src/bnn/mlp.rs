@@ -96,15 +96,21 @@ impl MlpShape {
         if l > self.depth || self.depth > MAX_HIDDEN {
             return (0, 0);
         }
+        // `l ≤ depth ≤ MAX_HIDDEN`, so the indices are in range; the explicit `< MAX_HIDDEN`
+        // tests let the optimiser see it (no bounds-check panic path).
         let a = if l == 0 {
             self.n_in
-        } else {
+        } else if l - 1 < MAX_HIDDEN {
             self.hidden[l - 1]
+        } else {
+            0
         };
         let b = if l == self.depth {
             self.n_out
-        } else {
+        } else if l < MAX_HIDDEN {
             self.hidden[l]
+        } else {
+            0
         };
         (a, b)
     }
@@ -227,28 +233,40 @@ fn chunk(s: &[f32], at: usize) -> &[f32; CB] {
     }
 }
 
-/// One 4 × CB block of `y = b + x Wᵀ`: rows `k0..k0+4`, outputs `j0..j0+CB`; four named
-/// accumulators so that they stay in registers.
+/// Stores `a` at `y[at..at + CB]` (nothing if out of range: sizes are validated by the
+/// callers, the check only keeps the kernel free of a panic path).
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
+fn store(y: &mut [f32], at: usize, a: &[f32; CB]) {
+    if let Some(d) = y.get_mut(at..at + CB) {
+        d.copy_from_slice(a);
+    }
+}
+
+/// One 4 × CB block of `y = b + x Wᵀ`: the 4 rows `xs` (`4 × n_in`) into `ys` (`4 × n_out`),
+/// outputs `j0..j0+CB`; four named accumulators so that they stay in registers.
+#[inline(always)]
 fn block4(
     wt: &[f32],
     bias: &[f32],
-    x: &[f32],
+    xs: &[f32],
     n_in: usize,
     n_out: usize,
-    k0: usize,
     j0: usize,
-    y: &mut [f32],
+    ys: &mut [f32],
 ) {
     let b = *chunk(bias, j0);
     let (mut a0, mut a1, mut a2, mut a3) = (b, b, b, b);
-    let xs = &x[k0 * n_in..(k0 + 4) * n_in];
-    let (x0, r) = xs.split_at(n_in);
-    let (x1, r) = r.split_at(n_in);
-    let (x2, x3) = r.split_at(n_in);
+    let Some((x0, r)) = xs.split_at_checked(n_in) else {
+        return;
+    };
+    let Some((x1, r)) = r.split_at_checked(n_in) else {
+        return;
+    };
+    let Some((x2, x3)) = r.split_at_checked(n_in) else {
+        return;
+    };
     for ((wr, (v0, v1)), (v2, v3)) in wt
-        .chunks_exact(n_out)
+        .chunks_exact(n_out.max(1))
         .zip(x0.iter().zip(x1))
         .zip(x2.iter().zip(x3))
     {
@@ -261,101 +279,90 @@ fn block4(
         }
     }
     for (r, a) in [a0, a1, a2, a3].iter().enumerate() {
-        y[(k0 + r) * n_out + j0..(k0 + r) * n_out + j0 + CB].copy_from_slice(a);
+        store(ys, r * n_out + j0, a);
     }
 }
 
-/// One 1 × CB block (rows left over after the 4-row blocks).
+/// One 1 × CB block (rows left over after the 4-row blocks): row `x0` (`n_in`) into `y0`
+/// (`n_out`).
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn block1(
-    wt: &[f32],
-    bias: &[f32],
-    x: &[f32],
-    n_in: usize,
-    n_out: usize,
-    k0: usize,
-    j0: usize,
-    y: &mut [f32],
-) {
+fn block1(wt: &[f32], bias: &[f32], x0: &[f32], n_out: usize, j0: usize, y0: &mut [f32]) {
     let mut a0 = *chunk(bias, j0);
-    let x0 = &x[k0 * n_in..(k0 + 1) * n_in];
-    for (wr, v0) in wt.chunks_exact(n_out).zip(x0) {
+    for (wr, v0) in wt.chunks_exact(n_out.max(1)).zip(x0) {
         let w = chunk(wr, j0);
         for c in 0..CB {
             a0[c] += v0 * w[c];
         }
     }
-    y[k0 * n_out + j0..k0 * n_out + j0 + CB].copy_from_slice(&a0);
+    store(y0, j0, &a0);
 }
 
-/// The last `w < CB` outputs of rows `k0..k0+R` (same per-output order as [`block4`]).
+/// The last `n_out − j0 < CB` outputs of the `R` rows `xs` (`R × n_in`) into `ys`
+/// (`R × n_out`), same per-output order as [`block4`].
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
 fn block_tail<const R: usize>(
     wt: &[f32],
     bias: &[f32],
-    x: &[f32],
+    xs: &[f32],
     n_in: usize,
     n_out: usize,
-    k0: usize,
     j0: usize,
-    y: &mut [f32],
+    ys: &mut [f32],
 ) {
-    let w = n_out - j0;
+    let tail_bias = bias.get(j0..n_out).unwrap_or(&[]);
     let mut acc = [[0.0f32; CB]; R];
     for a in acc.iter_mut() {
-        a[..w].copy_from_slice(&bias[j0..n_out]);
+        for (v, b) in a.iter_mut().zip(tail_bias) {
+            *v = *b;
+        }
     }
-    let xs = &x[k0 * n_in..(k0 + R) * n_in];
-    for i in 0..n_in {
-        let wr = &wt[i * n_out + j0..(i + 1) * n_out];
-        for r in 0..R {
-            let xv = xs[r * n_in + i];
-            for (a, wv) in acc[r][..w].iter_mut().zip(wr) {
+    for (i, wrow) in wt.chunks_exact(n_out.max(1)).take(n_in).enumerate() {
+        let wr = wrow.get(j0..).unwrap_or(&[]);
+        for (a, xr) in acc.iter_mut().zip(xs.chunks_exact(n_in.max(1))) {
+            let xv = xr.get(i).copied().unwrap_or(0.0);
+            for (a, wv) in a.iter_mut().zip(wr) {
                 *a += xv * wv;
             }
         }
     }
-    for r in 0..R {
-        y[(k0 + r) * n_out + j0..(k0 + r + 1) * n_out].copy_from_slice(&acc[r][..w]);
+    for (a, yr) in acc.iter().zip(ys.chunks_exact_mut(n_out.max(1))) {
+        for (d, v) in yr.get_mut(j0..).unwrap_or(&mut []).iter_mut().zip(a) {
+            *d = *v;
+        }
     }
 }
 
 /// `y = b + x Wᵀ` for `rows` rows (`x`: `rows × n_in`, `y`: `rows × n_out`); each output
-/// summed in index order starting from its bias. Sizes are validated by the callers.
-fn affine(
-    wt: &[f32],
-    bias: &[f32],
-    x: &[f32],
-    n_in: usize,
-    n_out: usize,
-    rows: usize,
-    y: &mut [f32],
-) {
+/// summed in index order starting from its bias. Sizes are validated by the callers (rows
+/// beyond `min(x.len() / n_in, y.len() / n_out)` are not computed).
+fn affine(wt: &[f32], bias: &[f32], x: &[f32], n_in: usize, n_out: usize, y: &mut [f32]) {
     let jb = n_out / CB * CB;
-    let mut k = 0;
-    while k + RB <= rows {
+    let (ni, no) = (n_in.max(1), n_out.max(1));
+    let mut xb = x.chunks_exact((RB * n_in).max(1));
+    let mut yb = y.chunks_exact_mut((RB * n_out).max(1));
+    for (xs, ys) in (&mut xb).zip(&mut yb) {
         let mut j = 0;
         while j < jb {
-            block4(wt, bias, x, n_in, n_out, k, j, y);
+            block4(wt, bias, xs, n_in, n_out, j, ys);
             j += CB;
         }
         if jb < n_out {
-            block_tail::<RB>(wt, bias, x, n_in, n_out, k, jb, y);
+            block_tail::<RB>(wt, bias, xs, n_in, n_out, jb, ys);
         }
-        k += RB;
     }
-    while k < rows {
+    for (x0, y0) in xb
+        .remainder()
+        .chunks_exact(ni)
+        .zip(yb.into_remainder().chunks_exact_mut(no))
+    {
         let mut j = 0;
         while j < jb {
-            block1(wt, bias, x, n_in, n_out, k, j, y);
+            block1(wt, bias, x0, n_out, j, y0);
             j += CB;
         }
         if jb < n_out {
-            block_tail::<1>(wt, bias, x, n_in, n_out, k, jb, y);
+            block_tail::<1>(wt, bias, x0, n_in, n_out, jb, y0);
         }
-        k += 1;
     }
 }
 
@@ -405,39 +412,57 @@ pub fn forward(
     let ht = shape.hidden_total();
     for l in 0..shape.layers() {
         let (n_in, n_out) = shape.layer_dims(l);
-        let po = shape.param_offset(l);
-        let wt = &params[po..po + n_in * n_out];
-        let bias = &params[po + n_in * n_out..po + (n_in + 1) * n_out];
+        let (wt, bias) = layer_params(shape, params, l);
         let out_off = shape.act_offset(l, rows);
-        let (before, rest) = acts.split_at_mut(out_off);
-        let y = &mut rest[..rows * n_out];
+        let (before, rest) = acts
+            .split_at_mut_checked(out_off)
+            .unwrap_or((&mut [], &mut []));
+        let y = rest.get_mut(..rows * n_out).unwrap_or(&mut []);
         let input: &[f32] = if l == 0 {
             x
         } else {
             let in_off = shape.act_offset(l - 1, rows);
-            &before[in_off..in_off + rows * n_in]
+            before.get(in_off..in_off + rows * n_in).unwrap_or(&[])
         };
-        affine(wt, bias, input, n_in, n_out, rows, y);
+        affine(wt, bias, input, n_in, n_out, y);
         if l < shape.depth {
             let mo = shape.mask_offset(l);
-            for (k, yr) in y.chunks_exact_mut(n_out).enumerate() {
-                match masks {
-                    Some(m) => {
-                        let mr = &m[k * ht + mo..k * ht + mo + n_out];
+            match masks {
+                Some(m) => {
+                    for (yr, mrow) in y
+                        .chunks_exact_mut(n_out.max(1))
+                        .zip(m.chunks_exact(ht.max(1)))
+                    {
+                        let mr = mrow.get(mo..mo + n_out).unwrap_or(&[]);
                         for (v, mv) in yr.iter_mut().zip(mr) {
                             *v = if *v > 0.0 { *v * mv } else { 0.0 };
                         }
                     }
-                    None => {
-                        for v in yr.iter_mut() {
-                            *v = if *v > 0.0 { *v } else { 0.0 };
-                        }
+                }
+                None => {
+                    for v in y.iter_mut() {
+                        *v = if *v > 0.0 { *v } else { 0.0 };
                     }
                 }
             }
         }
     }
     Ok(())
+}
+
+/// `(weights, biases)` of layer `l` inside `params` (empty if `params` is too short, which
+/// the validated callers rule out).
+pub(crate) fn layer_params<'p>(
+    shape: &MlpShape,
+    params: &'p [f32],
+    l: usize,
+) -> (&'p [f32], &'p [f32]) {
+    let (a, b) = shape.layer_dims(l);
+    let po = shape.param_offset(l);
+    match params.get(po..po + (a + 1) * b) {
+        Some(p) => p.split_at_checked(a * b).unwrap_or((&[], &[])),
+        None => (&[], &[]),
+    }
 }
 
 /// The raw outputs (`rows × n_out`) inside an activation buffer filled by [`forward`].
@@ -489,27 +514,37 @@ pub fn backward(
         }
     }
     let ht = shape.hidden_total();
-    let (cur, next) = scratch.split_at_mut(rows * w);
-    let next = &mut next[..rows * w];
-    cur[..d_out.len()].copy_from_slice(d_out);
+    let (cur, next) = scratch
+        .split_at_mut_checked(rows * w)
+        .ok_or(Error::DimensionMismatch)?;
+    let next = next.get_mut(..rows * w).ok_or(Error::DimensionMismatch)?;
+    cur.get_mut(..d_out.len())
+        .ok_or(Error::DimensionMismatch)?
+        .copy_from_slice(d_out);
     let mut d_x = d_x;
     for l in (0..shape.layers()).rev() {
         let (n_in, n_out) = shape.layer_dims(l);
+        let (ni, no) = (n_in.max(1), n_out.max(1));
         let po = shape.param_offset(l);
-        let delta = &mut cur[..rows * n_out];
+        let delta = cur.get_mut(..rows * n_out).unwrap_or(&mut []);
         if l < shape.depth {
             // Through the mask and the ReLU: a = m·max(z, 0), so ∂a/∂z = m where a > 0
             // (if m = 0 the gradient is 0 anyway).
             let mo = shape.mask_offset(l);
-            let a = &acts[shape.act_offset(l, rows)..shape.act_offset(l, rows) + rows * n_out];
-            for k in 0..rows {
-                for j in 0..n_out {
-                    let idx = k * n_out + j;
-                    let m = match masks {
-                        Some(m) => m[k * ht + mo + j],
+            let ao = shape.act_offset(l, rows);
+            let a = acts.get(ao..ao + rows * n_out).unwrap_or(&[]);
+            for (k, (dr, ar)) in delta
+                .chunks_exact_mut(no)
+                .zip(a.chunks_exact(no))
+                .enumerate()
+            {
+                let mr = masks.and_then(|m| m.get(k * ht + mo..k * ht + mo + n_out));
+                for (j, (dv, av)) in dr.iter_mut().zip(ar).enumerate() {
+                    let m = match mr {
+                        Some(mr) => mr.get(j).copied().unwrap_or(0.0),
                         None => 1.0,
                     };
-                    delta[idx] = if a[idx] > 0.0 { delta[idx] * m } else { 0.0 };
+                    *dv = if *av > 0.0 { *dv * m } else { 0.0 };
                 }
             }
         }
@@ -517,15 +552,16 @@ pub fn backward(
             x
         } else {
             let o = shape.act_offset(l - 1, rows);
-            &acts[o..o + rows * n_in]
+            acts.get(o..o + rows * n_in).unwrap_or(&[])
         };
         {
-            let (gw, gb) = grad[po..po + (n_in + 1) * n_out].split_at_mut(n_in * n_out);
-            for k in 0..rows {
-                let dr = &delta[k * n_out..(k + 1) * n_out];
-                let xr = &input[k * n_in..(k + 1) * n_in];
-                for (i, xv) in xr.iter().enumerate() {
-                    kernel::axpy(*xv, dr, &mut gw[i * n_out..(i + 1) * n_out]);
+            let g = grad.get_mut(po..po + (n_in + 1) * n_out).unwrap_or(&mut []);
+            let (gw, gb) = g
+                .split_at_mut_checked(n_in * n_out)
+                .unwrap_or((&mut [], &mut []));
+            for (dr, xr) in delta.chunks_exact(no).zip(input.chunks_exact(ni)) {
+                for (xv, gr) in xr.iter().zip(gw.chunks_exact_mut(no)) {
+                    kernel::axpy(*xv, dr, gr);
                 }
                 for (g, d) in gb.iter_mut().zip(dr) {
                     *g += d;
@@ -534,26 +570,25 @@ pub fn backward(
         }
         let need_dx = l > 0 || d_x.is_some();
         if need_dx {
-            let wt = &params[po..po + n_in * n_out];
+            let (wt, _) = layer_params(shape, params, l);
             let out: &mut [f32] = if l == 0 {
                 match d_x.as_deref_mut() {
                     Some(d) => d,
-                    None => &mut next[..0],
+                    None => &mut [],
                 }
             } else {
-                &mut next[..rows * n_in]
+                next.get_mut(..rows * n_in).unwrap_or(&mut [])
             };
-            if !out.is_empty() {
-                for k in 0..rows {
-                    let dr = &delta[k * n_out..(k + 1) * n_out];
-                    for i in 0..n_in {
-                        out[k * n_in + i] = kernel::dot(&wt[i * n_out..(i + 1) * n_out], dr);
-                    }
+            for (dr, or) in delta.chunks_exact(no).zip(out.chunks_exact_mut(ni)) {
+                for (o, wr) in or.iter_mut().zip(wt.chunks_exact(no)) {
+                    *o = kernel::dot(wr, dr);
                 }
             }
         }
         if l > 0 {
-            cur[..rows * n_in].copy_from_slice(&next[..rows * n_in]);
+            if let (Some(c), Some(nx)) = (cur.get_mut(..rows * n_in), next.get(..rows * n_in)) {
+                c.copy_from_slice(nx);
+            }
         }
     }
     Ok(())
@@ -571,14 +606,19 @@ pub fn init_params(shape: &MlpShape, rng: &mut Rng, params: &mut [f32]) -> Resul
     if params.len() != shape.param_count() {
         return Err(Error::DimensionMismatch);
     }
+    let mut rest = params;
     for l in 0..shape.layers() {
         let (a, b) = shape.layer_dims(l);
-        let po = shape.param_offset(l);
         let std = libm::sqrtf(2.0) * libm::sqrtf(2.0 / (a + b) as f32);
-        for v in params[po..po + a * b].iter_mut() {
+        let (w, r) = rest
+            .split_at_mut_checked(a * b)
+            .ok_or(Error::DimensionMismatch)?;
+        let (bias, r) = r.split_at_mut_checked(b).ok_or(Error::DimensionMismatch)?;
+        rest = r;
+        for v in w.iter_mut() {
             *v = std * rng.normal();
         }
-        for v in params[po + a * b..po + (a + 1) * b].iter_mut() {
+        for v in bias.iter_mut() {
             *v = rng.uniform_in(-0.1, 0.1);
         }
     }

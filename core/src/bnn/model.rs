@@ -255,7 +255,7 @@ impl<'a> Bnn<'a> {
         b.st.train_rng = Rng::stream(b.st.seed, StreamId::BNN_TRAIN);
         b.arena.iter_mut().for_each(|v| *v = 0.0);
         {
-            let p = b.parts();
+            let p = b.parts()?;
             mlp::init_params(&shape, &mut rng, p.params)?;
             p.in_std.iter_mut().for_each(|v| *v = 1.0);
             p.out_std.iter_mut().for_each(|v| *v = 1.0);
@@ -284,24 +284,24 @@ impl<'a> Bnn<'a> {
         self.st
     }
 
-    pub(crate) fn parts(&mut self) -> Parts<'_> {
+    pub(crate) fn parts(&mut self) -> Result<Parts<'_>> {
         let l = Layout::of(&self.st.cfg);
         let shape = self.st.cfg.shape();
         let r = l.rows;
-        let (params, rest) = self.arena.split_at_mut(l.p);
-        let (adam_m, rest) = rest.split_at_mut(l.p);
-        let (adam_v, rest) = rest.split_at_mut(l.p);
-        let (grad, rest) = rest.split_at_mut(l.p);
-        let (in_mean, rest) = rest.split_at_mut(l.n_in);
-        let (in_std, rest) = rest.split_at_mut(l.n_in);
-        let (out_mean, rest) = rest.split_at_mut(l.d);
-        let (out_std, rest) = rest.split_at_mut(l.d);
-        let (xb, rest) = rest.split_at_mut(r * l.n_in);
-        let (yb, rest) = rest.split_at_mut(r * l.d);
-        let (masks, rest) = rest.split_at_mut(r * shape.hidden_total());
-        let (acts, rest) = rest.split_at_mut(r * shape.act_total());
-        let (dout, scratch) = rest.split_at_mut(r * shape.n_out);
-        Parts {
+        let (params, rest) = carve(self.arena, l.p)?;
+        let (adam_m, rest) = carve(rest, l.p)?;
+        let (adam_v, rest) = carve(rest, l.p)?;
+        let (grad, rest) = carve(rest, l.p)?;
+        let (in_mean, rest) = carve(rest, l.n_in)?;
+        let (in_std, rest) = carve(rest, l.n_in)?;
+        let (out_mean, rest) = carve(rest, l.d)?;
+        let (out_std, rest) = carve(rest, l.d)?;
+        let (xb, rest) = carve(rest, r * l.n_in)?;
+        let (yb, rest) = carve(rest, r * l.d)?;
+        let (masks, rest) = carve(rest, r * shape.hidden_total())?;
+        let (acts, rest) = carve(rest, r * shape.act_total())?;
+        let (dout, scratch) = carve(rest, r * shape.n_out)?;
+        Ok(Parts {
             params,
             adam_m,
             adam_v,
@@ -316,12 +316,14 @@ impl<'a> Bnn<'a> {
             acts,
             dout,
             scratch,
-        }
+        })
     }
 
     /// The network parameters (layout of [`mlp`]), `shape().param_count()` floats.
     pub fn params(&self) -> &[f32] {
-        &self.arena[..self.st.cfg.shape().param_count()]
+        self.arena
+            .get(..self.st.cfg.shape().param_count())
+            .unwrap_or(&[])
     }
 
     /// `(mean_in, std_in, mean_out, std_out)`: the normalisation of inputs `[x, u]` and of
@@ -329,10 +331,15 @@ impl<'a> Bnn<'a> {
     pub fn normalisation(&self) -> (&[f32], &[f32], &[f32], &[f32]) {
         let l = Layout::of(&self.st.cfg);
         let base = 4 * l.p;
-        let a = &self.arena[base..base + 2 * l.n_in + 2 * l.d];
-        let (im, rest) = a.split_at(l.n_in);
-        let (is, rest) = rest.split_at(l.n_in);
-        let (om, os) = rest.split_at(l.d);
+        // The arena length was checked against the configuration at `init`/`attach`; the
+        // empty fallback only keeps this free of a panic path.
+        let a = self
+            .arena
+            .get(base..base + 2 * l.n_in + 2 * l.d)
+            .unwrap_or(&[]);
+        let (im, rest) = a.split_at_checked(l.n_in).unwrap_or((&[], &[]));
+        let (is, rest) = rest.split_at_checked(l.n_in).unwrap_or((&[], &[]));
+        let (om, os) = rest.split_at_checked(l.d).unwrap_or((&[], &[]));
         (im, is, om, os)
     }
 
@@ -366,16 +373,46 @@ impl<'a> Bnn<'a> {
         if in_std.iter().chain(out_std).any(|s| *s <= 0.0) {
             return Err(Error::InvalidArgument);
         }
-        self.st.adam_t = 0;
-        let p = self.parts();
-        p.params.copy_from_slice(params);
-        p.in_mean.copy_from_slice(in_mean);
-        p.in_std.copy_from_slice(in_std);
-        p.out_mean.copy_from_slice(out_mean);
-        p.out_std.copy_from_slice(out_std);
+        let p = self.parts()?;
+        copy_into(p.params, params);
+        copy_into(p.in_mean, in_mean);
+        copy_into(p.in_std, in_std);
+        copy_into(p.out_mean, out_mean);
+        copy_into(p.out_std, out_std);
         p.adam_m.iter_mut().for_each(|v| *v = 0.0);
         p.adam_v.iter_mut().for_each(|v| *v = 0.0);
+        self.st.adam_t = 0;
         Ok(())
+    }
+}
+
+/// Splits the first `n` floats off `s` (arena carving without a panic path).
+///
+/// # Errors
+/// [`Error::BufferTooSmall`] if `s` holds fewer than `n` floats.
+pub(crate) fn carve(s: &mut [f32], n: usize) -> Result<(&mut [f32], &mut [f32])> {
+    s.split_at_mut_checked(n).ok_or(Error::BufferTooSmall)
+}
+
+/// Row `k` of width `w` of the row-major `s` (empty if out of range: the callers validate
+/// sizes first, the check only keeps the kernels free of a panic path).
+#[inline(always)]
+pub(crate) fn row(s: &[f32], k: usize, w: usize) -> &[f32] {
+    s.get(k * w..(k + 1) * w).unwrap_or(&[])
+}
+
+/// Mutable [`row`].
+#[inline(always)]
+pub(crate) fn row_mut(s: &mut [f32], k: usize, w: usize) -> &mut [f32] {
+    s.get_mut(k * w..(k + 1) * w).unwrap_or(&mut [])
+}
+
+/// `dst[i] = src[i]` over the common length (a `copy_from_slice` without its length panic;
+/// the callers check the lengths first).
+#[inline]
+pub(crate) fn copy_into(dst: &mut [f32], src: &[f32]) {
+    for (a, b) in dst.iter_mut().zip(src) {
+        *a = *b;
     }
 }
 

@@ -7,7 +7,7 @@
 //! aleatoric and the epistemic part.
 
 use super::mlp;
-use super::model::{bounded_log_std, normalise_into, Bnn};
+use super::model::{bounded_log_std, normalise_into, row, Bnn};
 use crate::error::ensure_finite;
 use crate::rng::Rng;
 use crate::{Error, Result};
@@ -50,46 +50,41 @@ impl Bnn<'_> {
         }
         let shape = cfg.shape();
         let n_in = shape.n_in;
-        let p = self.parts();
-        for k in 0..samples {
-            normalise_into(
-                x,
-                u,
-                p.in_mean,
-                p.in_std,
-                &mut p.xb[k * n_in..(k + 1) * n_in],
-            );
+        let p = self.parts()?;
+        let short = Error::BufferTooSmall;
+        let xb = p.xb.get_mut(..samples * n_in).ok_or(short)?;
+        for xr in xb.chunks_exact_mut(n_in.max(1)) {
+            normalise_into(x, u, p.in_mean, p.in_std, xr);
         }
-        let masks = &mut p.masks[..samples * shape.hidden_total()];
+        let masks = p
+            .masks
+            .get_mut(..samples * shape.hidden_total())
+            .ok_or(short)?;
+        let acts = p.acts.get_mut(..samples * shape.act_total()).ok_or(short)?;
         mlp::draw_masks(rng, cfg.dropout, masks)?;
-        let acts = &mut p.acts[..samples * shape.act_total()];
-        mlp::forward(
-            &shape,
-            p.params,
-            &p.xb[..samples * n_in],
-            samples,
-            Some(masks),
-            acts,
-        )?;
+        mlp::forward(&shape, p.params, xb, samples, Some(masks), acts)?;
         let out = mlp::output(&shape, acts, samples);
         let inv = 1.0 / samples as f32;
-        for j in 0..d {
-            let (om, os) = (p.out_mean[j], p.out_std[j]);
+        let outs = mean.iter_mut().zip(var.iter_mut());
+        for (j, ((mo, vo), (om, os))) in outs.zip(p.out_mean.iter().zip(&*p.out_std)).enumerate() {
+            let (om, os) = (*om, *os);
+            let mu = |o: &[f32]| o.get(j).copied().unwrap_or(0.0);
             let mut m = 0.0f32;
             for k in 0..samples {
-                m += om + os * out[k * 2 * d + j];
+                m += om + os * mu(row(out, k, 2 * d));
             }
             m *= inv;
             let mut v = 0.0f32;
             for k in 0..samples {
-                let e = om + os * out[k * 2 * d + j] - m;
-                let (ls, _) =
-                    bounded_log_std(out[k * 2 * d + d + j], cfg.log_std_min, cfg.log_std_max);
+                let o = row(out, k, 2 * d);
+                let e = om + os * mu(o) - m;
+                let raw = o.get(d + j).copied().unwrap_or(0.0);
+                let (ls, _) = bounded_log_std(raw, cfg.log_std_min, cfg.log_std_max);
                 let s = os * expf(ls);
                 v += e * e + s * s;
             }
-            mean[j] = m;
-            var[j] = v * inv;
+            *mo = m;
+            *vo = v * inv;
         }
         Ok(())
     }

@@ -12,7 +12,7 @@
 
 use super::dataset::Dataset;
 use super::mlp;
-use super::model::{bounded_log_std, normalise_into, Bnn, STD_FLOOR};
+use super::model::{bounded_log_std, normalise_into, row, row_mut, Bnn, STD_FLOOR};
 use crate::{Error, Result};
 use libm::{expf, powf, sqrtf};
 
@@ -45,28 +45,24 @@ impl Bnn<'_> {
     pub fn fit_normalisation(&mut self, data: &Dataset) -> Result<()> {
         self.check_data(data)?;
         let n = data.len();
-        let (d, a) = (self.st.cfg.state_dim, self.st.cfg.action_dim);
-        let p = self.parts();
+        let p = self.parts()?;
         // Columns 0..D+U of a row are the inputs, D+U.. the targets.
-        for c in 0..(2 * d + a) {
+        let means = p.in_mean.iter_mut().chain(p.out_mean.iter_mut());
+        let stds = p.in_std.iter_mut().chain(p.out_std.iter_mut());
+        for (c, (m, sd)) in means.zip(stds).enumerate() {
+            let col = |i: usize| data.row(i).and_then(|r| r.get(c)).copied().unwrap_or(0.0);
             let mut s = 0.0f32;
             for i in 0..n {
-                s += data.row(i).map_or(0.0, |r| r[c]);
+                s += col(i);
             }
             let mean = s / n as f32;
             let mut s2 = 0.0f32;
             for i in 0..n {
-                let e = data.row(i).map_or(0.0, |r| r[c]) - mean;
+                let e = col(i) - mean;
                 s2 += e * e;
             }
-            let std = sqrtf(s2 / n as f32).max(STD_FLOOR);
-            if c < d + a {
-                p.in_mean[c] = mean;
-                p.in_std[c] = std;
-            } else {
-                p.out_mean[c - d - a] = mean;
-                p.out_std[c - d - a] = std;
-            }
+            *m = mean;
+            *sd = sqrtf(s2 / n as f32).max(STD_FLOOR);
         }
         Ok(())
     }
@@ -84,34 +80,36 @@ impl Bnn<'_> {
         let shape = cfg.shape();
         let d = cfg.state_dim;
         let ht = shape.hidden_total();
-        let p = self.parts();
-        let acts = &mut p.acts[..rows * shape.act_total()];
-        let xb = &p.xb[..rows * shape.n_in];
-        let masks = &p.masks[..rows * ht];
+        let p = self.parts()?;
+        let short = Error::BufferTooSmall;
+        let acts = p.acts.get_mut(..rows * shape.act_total()).ok_or(short)?;
+        let xb = p.xb.get(..rows * shape.n_in).ok_or(short)?;
+        let yb = p.yb.get(..rows * d).ok_or(short)?;
+        let masks = p.masks.get(..rows * ht).ok_or(short)?;
+        let dout = p.dout.get_mut(..rows * shape.n_out).ok_or(short)?;
         mlp::forward(&shape, p.params, xb, rows, Some(masks), acts)?;
         let out = mlp::output(&shape, acts, rows);
         let inv_b = 1.0 / rows as f32;
         let mut nll = 0.0f32;
         for k in 0..rows {
-            for j in 0..d {
-                let mu = out[k * 2 * d + j];
-                let (ls, dls) =
-                    bounded_log_std(out[k * 2 * d + d + j], cfg.log_std_min, cfg.log_std_max);
+            let (o_mu, o_s) = row(out, k, 2 * d).split_at_checked(d).unwrap_or((&[], &[]));
+            let g = row_mut(dout, k, 2 * d);
+            let (g_mu, g_s) = g.split_at_mut_checked(d).unwrap_or((&mut [], &mut []));
+            let heads = o_mu.iter().zip(o_s).zip(row(yb, k, d));
+            for (((mu, s), yv), (gm, gs)) in heads.zip(g_mu.iter_mut().zip(g_s)) {
+                let (ls, dls) = bounded_log_std(*s, cfg.log_std_min, cfg.log_std_max);
                 let inv_s = expf(-ls);
-                let z = (p.yb[k * d + j] - mu) * inv_s;
+                let z = (yv - mu) * inv_s;
                 nll += 0.5 * z * z + ls + HALF_LN_2PI;
-                p.dout[k * 2 * d + j] = -z * inv_s * inv_b;
-                p.dout[k * 2 * d + d + j] = (1.0 - z * z) * dls * inv_b;
+                *gm = -z * inv_s * inv_b;
+                *gs = (1.0 - z * z) * dls * inv_b;
             }
         }
         let coef = cfg.weight_decay / n_data as f32;
         let mut pen = 0.0f32;
         for l in 0..shape.layers() {
-            let (a, b) = shape.layer_dims(l);
-            let po = shape.param_offset(l);
             let keep = if l == 0 { 1.0 } else { 1.0 - cfg.dropout };
-            let w = &p.params[po..po + a * b];
-            let bias = &p.params[po + a * b..po + (a + 1) * b];
+            let (w, bias) = mlp::layer_params(&shape, p.params, l);
             pen += 0.5 * keep * crate::math::kernel::dot(w, w)
                 + 0.5 * crate::math::kernel::dot(bias, bias);
         }
@@ -125,20 +123,24 @@ impl Bnn<'_> {
                 rows,
                 Some(masks),
                 acts,
-                &p.dout[..rows * shape.n_out],
+                dout,
                 p.grad,
                 None,
                 p.scratch,
             )?;
+            let mut g_rest = &mut p.grad[..];
             for l in 0..shape.layers() {
                 let (a, b) = shape.layer_dims(l);
-                let po = shape.param_offset(l);
                 let keep = if l == 0 { 1.0 } else { 1.0 - cfg.dropout };
-                for i in po..po + a * b {
-                    p.grad[i] += coef * keep * p.params[i];
+                let (w, bias) = mlp::layer_params(&shape, p.params, l);
+                let (gw, r) = g_rest.split_at_mut_checked(a * b).ok_or(short)?;
+                let (gb, r) = r.split_at_mut_checked(b).ok_or(short)?;
+                g_rest = r;
+                for (g, w) in gw.iter_mut().zip(w) {
+                    *g += coef * keep * w;
                 }
-                for i in po + a * b..po + (a + 1) * b {
-                    p.grad[i] += coef * p.params[i];
+                for (g, w) in gb.iter_mut().zip(bias) {
+                    *g += coef * w;
                 }
             }
         }
@@ -173,33 +175,32 @@ impl Bnn<'_> {
         for _ in 0..steps {
             let mut rng = self.st.train_rng.clone();
             {
-                let p = self.parts();
+                let p = self.parts()?;
                 for k in 0..rows {
                     let i = rng.below(n as u32) as usize;
                     let Some(r) = data.row(i) else {
                         return Err(Error::Empty);
                     };
-                    normalise_into(
-                        &r[..d],
-                        &r[d..n_in],
-                        p.in_mean,
-                        p.in_std,
-                        &mut p.xb[k * n_in..(k + 1) * n_in],
-                    );
-                    for j in 0..d {
-                        p.yb[k * d + j] = (r[n_in + j] - p.out_mean[j]) / p.out_std[j];
+                    // A row is `[x, u, δx]`: inputs `..n_in`, targets `n_in..`.
+                    let (inp, target) = r.split_at_checked(n_in).ok_or(Error::DimensionMismatch)?;
+                    normalise_into(inp, &[], p.in_mean, p.in_std, row_mut(p.xb, k, n_in));
+                    let norm = p.out_mean.iter().zip(&*p.out_std);
+                    for ((y, t), (m, s)) in row_mut(p.yb, k, d).iter_mut().zip(target).zip(norm) {
+                        *y = (t - m) / s;
                     }
                 }
                 mlp::draw_masks(
                     &mut rng,
                     cfg.dropout,
-                    &mut p.masks[..rows * shape.hidden_total()],
+                    p.masks
+                        .get_mut(..rows * shape.hidden_total())
+                        .ok_or(Error::BufferTooSmall)?,
                 )?;
             }
             let loss = self.batch_objective(rows, n, true)?;
             self.st.train_rng = rng;
             let t = self.st.adam_t.saturating_add(1);
-            let p = self.parts();
+            let p = self.parts()?;
             if !loss.is_finite() || !p.grad.iter().all(|g| g.is_finite()) {
                 return Err(Error::NonFinite);
             }
@@ -244,23 +245,23 @@ mod tests {
         let mut b = Bnn::init(&mut st, &mut arena).unwrap();
         let mut r = Rng::from_seed(8);
         {
-            let p = b.parts();
+            let p = b.parts().unwrap();
             r.fill_normal(&mut p.xb[..15]);
             r.fill_normal(&mut p.yb[..10]);
             mlp::draw_masks(&mut r, 0.1, &mut p.masks[..5 * 12]).unwrap();
         }
         let n_data = 7;
         b.batch_objective(5, n_data, true).unwrap();
-        let grad = b.parts().grad.to_vec();
+        let grad = b.parts().unwrap().grad.to_vec();
         let np = cfg.shape().param_count();
         let h = 2e-3f32;
         for i in 0..np {
-            let w0 = b.parts().params[i];
-            b.parts().params[i] = w0 + h;
+            let w0 = b.parts().unwrap().params[i];
+            b.parts().unwrap().params[i] = w0 + h;
             let up = b.batch_objective(5, n_data, false).unwrap() as f64;
-            b.parts().params[i] = w0 - h;
+            b.parts().unwrap().params[i] = w0 - h;
             let dn = b.batch_objective(5, n_data, false).unwrap() as f64;
-            b.parts().params[i] = w0;
+            b.parts().unwrap().params[i] = w0;
             let fd = (up - dn) / (2.0 * h as f64);
             assert!(
                 (fd - grad[i] as f64).abs() <= 3e-3 * (1.0 + fd.abs()),

@@ -28,7 +28,9 @@ pub mod policy;
 pub use policy::Policy;
 
 use crate::bnn::mlp::{self, MlpShape};
-use crate::bnn::model::{bounded_log_std, normalise_into, Bnn, BnnConfig};
+use crate::bnn::model::{
+    bounded_log_std, carve, copy_into, normalise_into, row, row_mut, Bnn, BnnConfig,
+};
 use crate::error::ensure_finite;
 use crate::math::linalg;
 use crate::rng::{Rng, StreamId};
@@ -243,24 +245,24 @@ impl<'a> Rollout<'a> {
         &self.st.cfg
     }
 
-    fn parts(&mut self) -> Parts<'_> {
+    fn parts(&mut self) -> Result<Parts<'_>> {
         let c = self.st.cfg;
         let (k, h, d, u) = (c.particles, c.horizon, c.state_dim(), c.action_dim());
-        let (dyn_masks, r) = self.arena.split_at_mut(k * c.dynamics.hidden_total());
-        let (pol_masks, r) = r.split_at_mut(k * c.policy.hidden_total());
-        let (z_out, r) = r.split_at_mut(h * k * d);
-        let (z_x, r) = r.split_at_mut((h + 1) * k * d);
-        let (means, r) = r.split_at_mut((h + 1) * d);
-        let (covs, r) = r.split_at_mut((h + 1) * d * d);
-        let (particles, r) = r.split_at_mut((h + 1) * k * d);
-        let (inp, r) = r.split_at_mut(k * (d + u));
-        let (dyn_acts, r) = r.split_at_mut(k * c.dynamics.act_total());
-        let (pol_acts, r) = r.split_at_mut(k * c.policy.act_total());
-        let (uu, r) = r.split_at_mut(k * u);
-        let (y, r) = r.split_at_mut(k * d);
-        let (chol, r) = r.split_at_mut(d * d);
-        let (cov, _) = r.split_at_mut(d * d);
-        Parts {
+        let (dyn_masks, r) = carve(self.arena, k * c.dynamics.hidden_total())?;
+        let (pol_masks, r) = carve(r, k * c.policy.hidden_total())?;
+        let (z_out, r) = carve(r, h * k * d)?;
+        let (z_x, r) = carve(r, (h + 1) * k * d)?;
+        let (means, r) = carve(r, (h + 1) * d)?;
+        let (covs, r) = carve(r, (h + 1) * d * d)?;
+        let (particles, r) = carve(r, (h + 1) * k * d)?;
+        let (inp, r) = carve(r, k * (d + u))?;
+        let (dyn_acts, r) = carve(r, k * c.dynamics.act_total())?;
+        let (pol_acts, r) = carve(r, k * c.policy.act_total())?;
+        let (uu, r) = carve(r, k * u)?;
+        let (y, r) = carve(r, k * d)?;
+        let (chol, r) = carve(r, d * d)?;
+        let (cov, _) = carve(r, d * d)?;
+        Ok(Parts {
             dyn_masks,
             pol_masks,
             z_out,
@@ -275,7 +277,7 @@ impl<'a> Rollout<'a> {
             y,
             chol,
             cov,
-        }
+        })
     }
 
     /// Draws all fixed random numbers (PEGASUS) from `Rng::stream(seed, ROLLOUT)`, in this
@@ -291,15 +293,15 @@ impl<'a> Rollout<'a> {
         self.st.valid = false;
         self.st.drawn = false;
         let mut rng = Rng::stream(seed, StreamId::ROLLOUT);
-        let p = self.parts();
+        let p = self.parts()?;
         mlp::draw_masks(&mut rng, c.dynamics_dropout, p.dyn_masks)?;
         mlp::draw_masks(&mut rng, c.policy_dropout, p.pol_masks)?;
         rng.fill_normal(p.z_out);
         rng.fill_normal(p.z_x);
-        for block in p.z_x.chunks_exact_mut(k * d) {
+        for block in p.z_x.chunks_exact_mut((k * d).max(1)) {
             fit_moments(block, k, d, p.y, p.cov);
             linalg::cholesky(p.cov, d, p.chol)?;
-            for zk in block.chunks_exact_mut(d) {
+            for zk in block.chunks_exact_mut(d.max(1)) {
                 for (v, m) in zk.iter_mut().zip(p.y.iter()) {
                     *v -= m;
                 }
@@ -354,69 +356,60 @@ impl<'a> Rollout<'a> {
         let (in_mean, in_std, out_mean, out_std) = model.normalisation();
         let mut jitter_used;
         {
-            let p = self.parts();
+            let p = self.parts()?;
             // Factor the initial covariance first: a failure leaves everything unchanged.
             jitter_used = linalg::cholesky_jittered(x0_cov, d, c.jitter, c.jitter_tries, p.chol)?;
         }
         self.st.valid = false;
-        let p = self.parts();
-        p.means[..d].copy_from_slice(x0_mean);
-        p.covs[..d * d].copy_from_slice(x0_cov);
-        for i in 0..d {
-            p.covs[i * d + i] += jitter_used;
-        }
+        let p = self.parts()?;
+        let (kd, dd) = (k * d, d * d);
+        let short = Error::BufferTooSmall;
+        copy_into(row_mut(p.means, 0, d), x0_mean);
+        let c0 = row_mut(p.covs, 0, dd);
+        copy_into(c0, x0_cov);
+        add_diagonal(c0, d, jitter_used);
         resample(
             p.chol,
             x0_mean,
-            &p.z_x[..k * d],
+            row(p.z_x, 0, kd),
             d,
-            &mut p.particles[..k * d],
+            row_mut(p.particles, 0, kd),
         )?;
         for t in 0..h {
-            let (done, rest) = p.particles.split_at_mut((t + 1) * k * d);
-            let x = &done[t * k * d..];
-            let x_next = &mut rest[..k * d];
+            let (done, rest) = p
+                .particles
+                .split_at_mut_checked((t + 1) * kd)
+                .ok_or(short)?;
+            let x = row(done, t, kd);
+            let x_next = row_mut(rest, 0, kd);
             policy.act(x, k, Some(p.pol_masks), p.pol_acts, p.u)?;
             for j in 0..k {
-                normalise_into(
-                    &x[j * d..(j + 1) * d],
-                    &p.u[j * ud..(j + 1) * ud],
-                    in_mean,
-                    in_std,
-                    &mut p.inp[j * (d + ud)..(j + 1) * (d + ud)],
-                );
+                let inp = row_mut(p.inp, j, d + ud);
+                normalise_into(row(x, j, d), row(p.u, j, ud), in_mean, in_std, inp);
             }
             mlp::forward(&c.dynamics, params, p.inp, k, Some(p.dyn_masks), p.dyn_acts)?;
             let raw = mlp::output(&c.dynamics, p.dyn_acts, k);
-            let eps = &p.z_out[t * k * d..(t + 1) * k * d];
+            let eps = row(p.z_out, t, kd);
             for j in 0..k {
-                for i in 0..d {
-                    let m = raw[j * 2 * d + i];
-                    let (ls, _) = bounded_log_std(raw[j * 2 * d + d + i], lo, hi);
-                    let delta = out_mean[i] + out_std[i] * (m + expf(ls) * eps[j * d + i]);
-                    p.y[j * d + i] = x[j * d + i] + delta;
+                let (r_mu, r_s) = row(raw, j, 2 * d).split_at_checked(d).unwrap_or((&[], &[]));
+                let head = r_mu.iter().zip(r_s).zip(row(eps, j, d));
+                let norm = out_mean.iter().zip(out_std);
+                let xy = row(x, j, d).iter().zip(row_mut(p.y, j, d));
+                for ((((m, s), e), (om, os)), (xv, yv)) in head.zip(norm).zip(xy) {
+                    let (ls, _) = bounded_log_std(*s, lo, hi);
+                    let delta = om + os * (m + expf(ls) * e);
+                    *yv = xv + delta;
                 }
             }
             ensure_finite(p.y)?;
-            let (mu, cov) = (
-                &mut p.means[(t + 1) * d..(t + 2) * d],
-                &mut p.covs[(t + 1) * d * d..(t + 2) * d * d],
-            );
+            let (mu, cov) = (row_mut(p.means, t + 1, d), row_mut(p.covs, t + 1, dd));
             fit_moments(p.y, k, d, mu, cov);
             let j = linalg::cholesky_jittered(cov, d, c.jitter, c.jitter_tries, p.chol)?;
-            for i in 0..d {
-                cov[i * d + i] += j;
-            }
+            add_diagonal(cov, d, j);
             if j > jitter_used {
                 jitter_used = j;
             }
-            resample(
-                p.chol,
-                mu,
-                &p.z_x[(t + 1) * k * d..(t + 2) * k * d],
-                d,
-                x_next,
-            )?;
+            resample(p.chol, mu, row(p.z_x, t + 1, kd), d, x_next)?;
         }
         self.st.jitter_used = jitter_used;
         self.st.valid = true;
@@ -479,32 +472,48 @@ impl<'a> Rollout<'a> {
 }
 
 /// Mean (`mean`, `d`) and centred two-pass sample covariance (`cov`, `d × d`, divisor
-/// `k − 1`) of the `k × d` rows of `x`; sums in row order.
+/// `k − 1`) of the `k × d` rows of `x`; sums in row order. Entries beyond the slices'
+/// lengths are skipped (read as 0), so short slices give garbage but never a panic.
 pub fn fit_moments(x: &[f32], k: usize, d: usize, mean: &mut [f32], cov: &mut [f32]) {
+    let rows = || x.chunks_exact(d.max(1)).take(k);
+    let at = |s: &[f32], i: usize| s.get(i).copied().unwrap_or(0.0);
     let inv_k = 1.0 / k as f32;
-    for i in 0..d {
+    for (i, m) in mean.iter_mut().enumerate().take(d) {
         let mut s = 0.0f32;
-        for r in 0..k {
-            s += x[r * d + i];
+        for xr in rows() {
+            s += at(xr, i);
         }
-        mean[i] = s * inv_k;
+        *m = s * inv_k;
     }
     let inv = 1.0 / (k as f32 - 1.0);
     for i in 0..d {
         for j in 0..=i {
+            let (mi, mj) = (at(mean, i), at(mean, j));
             let mut s = 0.0f32;
-            for r in 0..k {
-                s += (x[r * d + i] - mean[i]) * (x[r * d + j] - mean[j]);
+            for xr in rows() {
+                s += (at(xr, i) - mi) * (at(xr, j) - mj);
             }
-            cov[i * d + j] = s * inv;
-            cov[j * d + i] = s * inv;
+            for idx in [i * d + j, j * d + i] {
+                if let Some(c) = cov.get_mut(idx) {
+                    *c = s * inv;
+                }
+            }
+        }
+    }
+}
+
+/// `Σ_ii += j` for the `d × d` row-major `cov`.
+fn add_diagonal(cov: &mut [f32], d: usize, j: f32) {
+    for (i, row) in cov.chunks_exact_mut(d.max(1)).take(d).enumerate() {
+        if let Some(v) = row.get_mut(i) {
+            *v += j;
         }
     }
 }
 
 /// `out_k = μ + L z_k` for the `k` rows of `z`.
 fn resample(l: &[f32], mu: &[f32], z: &[f32], d: usize, out: &mut [f32]) -> Result<()> {
-    for (zk, ok) in z.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
+    for (zk, ok) in z.chunks_exact(d.max(1)).zip(out.chunks_exact_mut(d.max(1))) {
         linalg::lower_mul(l, d, zk, ok)?;
         for (o, m) in ok.iter_mut().zip(mu) {
             *o += m;
@@ -867,7 +876,7 @@ mod tests {
         let mut st = RolloutState::new(cfg).unwrap();
         let mut arena = vec![0.0; cfg.floats_needed()];
         let mut ro = Rollout::init(&mut st, &mut arena, 11).unwrap();
-        let p = ro.parts();
+        let p = ro.parts().unwrap();
         for block in p.z_x.chunks_exact(7 * 5) {
             let (m, c) = moments64(block, 7, 5);
             for i in 0..5 {

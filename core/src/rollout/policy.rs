@@ -79,10 +79,10 @@ impl<'p> Policy<'p> {
         }
         mlp::forward(&self.shape, self.params, x, rows, masks, acts)?;
         let raw = mlp::output(&self.shape, acts, rows);
-        for (ur, rr) in u.chunks_exact_mut(n_out).zip(raw.chunks_exact(n_out)) {
-            for j in 0..n_out {
-                let (lo, hi) = (self.low[j], self.high[j]);
-                ur[j] = 0.5 * (hi + lo) + 0.5 * (hi - lo) * tanhf(rr[j]);
+        let no = n_out.max(1);
+        for (ur, rr) in u.chunks_exact_mut(no).zip(raw.chunks_exact(no)) {
+            for ((uv, r), (lo, hi)) in ur.iter_mut().zip(rr).zip(self.low.iter().zip(self.high)) {
+                *uv = 0.5 * (hi + lo) + 0.5 * (hi - lo) * tanhf(*r);
             }
         }
         Ok(())
