@@ -331,6 +331,128 @@ static void case_status(const char *group, long arg)
     put_f32(group, "out_untouched", -1, out);
 }
 
+/* A small BNN dynamics model end to end (issue 8): D = 3, U = 1, dynamics 4-8-8-6 from a
+ * fixed seed, 16 exact transitions, 5 Adam steps, one 4-sample prediction, and a rollout of
+ * K = 5 particles for H = 3 steps under a fixed 3-4-1 policy. */
+#define BITS_BNN_D 3u
+#define BITS_BNN_N 16u
+#define BITS_BNN_K 5u
+#define BITS_BNN_H 3u
+#define BITS_BNN_POLICY_PARAMS ((BITS_BNN_D + 1u) * 4u + (4u + 1u) * 1u)
+static uint64_t g_bnn_mem[8192 / 8];
+static uint64_t g_rollout_mem[4096 / 8];
+
+/* The configurations of case_bnn (shared with tests/tests/bits_golden.rs by value). */
+static int bnn_configs(const char *group, consim_bnn_config_t *mc, consim_rollout_config_t *rc)
+{
+    if (!ok(consim_bnn_config_default(BITS_BNN_D, 1u, 8u, 2u, BITS_BNN_N, mc), group,
+            "consim_bnn_config_default")) {
+        return 0;
+    }
+    mc->batch = 8u;
+    mc->max_samples = 4u;
+    mc->learning_rate = 0.0078125f; /* 2^-7 */
+    mc->seed = BITS_SEED;
+    rc->particles = BITS_BNN_K;
+    rc->horizon = BITS_BNN_H;
+    rc->policy_depth = 1u;
+    rc->policy_hidden[0] = 4u;
+    rc->policy_hidden[1] = rc->policy_hidden[2] = rc->policy_hidden[3] = 0u;
+    rc->policy_dropout = 0.125f;
+    rc->jitter = 9.5367431640625e-07f; /* 2^-20 */
+    rc->jitter_tries = 6u;
+    rc->seed = BITS_SEED + 1u;
+    return 1;
+}
+
+static void case_bnn(const char *group, long arg)
+{
+    static float x[BITS_BNN_N * BITS_BNN_D], u[BITS_BNN_N], xn[BITS_BNN_N * BITS_BNN_D];
+    static float pp[BITS_BNN_POLICY_PARAMS];
+    static float means[(BITS_BNN_H + 1u) * BITS_BNN_D];
+    static float covs[(BITS_BNN_H + 1u) * BITS_BNN_D * BITS_BNN_D];
+    static const float lo[1] = {-1.0f}, hi[1] = {1.0f};
+    static const float m0[BITS_BNN_D] = {0.25f, -0.5f, 0.125f};
+    static const float s0[BITS_BNN_D * BITS_BNN_D] = {0.015625f, 0.0f, 0.0f, 0.0f, 0.015625f,
+                                                      0.0f,      0.0f, 0.0f, 0.03125f};
+    static const float xq[BITS_BNN_D] = {0.5f, 0.25f, -0.25f}, uq[1] = {0.5f};
+    consim_bnn_config_t mc;
+    consim_rollout_config_t rc;
+    consim_bnn_t *bnn = NULL;
+    consim_rollout_t *ro = NULL;
+    consim_rng_t *rng;
+    size_t bytes = 0, i, j;
+    float loss = 0.0f, mean[BITS_BNN_D], var[BITS_BNN_D];
+    (void)arg;
+    if (!bnn_configs(group, &mc, &rc)) {
+        return;
+    }
+    /* Exact inputs: dyadic values from index patterns (no arithmetic that could round). */
+    for (i = 0; i < BITS_BNN_N; i++) {
+        u[i] = (float)((int)((i * 7u) % 5u) - 2) / 4.0f;
+        for (j = 0; j < BITS_BNN_D; j++) {
+            x[i * BITS_BNN_D + j] = (float)((int)((i * 3u + j * 5u) % 9u) - 4) / 8.0f;
+            xn[i * BITS_BNN_D + j] =
+                x[i * BITS_BNN_D + j] + (float)((int)((i + 2u * j) % 5u) - 2) / 16.0f;
+        }
+    }
+    for (i = 0; i < BITS_BNN_POLICY_PARAMS; i++) {
+        pp[i] = (float)((int)((i * 5u) % 9u) - 4) / 16.0f;
+    }
+    if (!ok(consim_bnn_footprint(&mc, &bytes), group, "consim_bnn_footprint")) {
+        return;
+    }
+    put_u32(group, "footprint", -1, (uint32_t)bytes);
+    if (bytes > sizeof g_bnn_mem) {
+        fprintf(stderr, "bits: %s: model footprint %lu above the static buffer\n", group,
+                (unsigned long)bytes);
+        g_failures++;
+        return;
+    }
+    if (!ok(consim_bnn_init(g_bnn_mem, sizeof g_bnn_mem, &mc, &bnn), group, "consim_bnn_init") ||
+        !ok(consim_bnn_add_transitions(bnn, x, BITS_BNN_N * BITS_BNN_D, u, BITS_BNN_N, xn,
+                                       BITS_BNN_N * BITS_BNN_D),
+            group, "consim_bnn_add_transitions") ||
+        !ok(consim_bnn_train(bnn, 5u, &loss), group, "consim_bnn_train")) {
+        return;
+    }
+    put_f32(group, "loss", -1, loss);
+    rng = open_rng(group, BITS_INPUT_STREAM + 3u);
+    if (rng == NULL) {
+        return;
+    }
+    if (ok(consim_bnn_predict(bnn, xq, BITS_BNN_D, uq, 1u, 4u, rng, mean, BITS_BNN_D, var,
+                              BITS_BNN_D),
+           group, "consim_bnn_predict")) {
+        put_f32s(group, "pred_mean", mean, BITS_BNN_D);
+        put_f32s(group, "pred_var", var, BITS_BNN_D);
+    }
+    close_rng(group, rng);
+    if (!ok(consim_rollout_footprint(&mc, &rc, &bytes), group, "consim_rollout_footprint")) {
+        return;
+    }
+    put_u32(group, "rollout_footprint", -1, (uint32_t)bytes);
+    if (bytes > sizeof g_rollout_mem) {
+        fprintf(stderr, "bits: %s: rollout footprint %lu above the static buffer\n", group,
+                (unsigned long)bytes);
+        g_failures++;
+        return;
+    }
+    if (ok(consim_rollout_init(g_rollout_mem, sizeof g_rollout_mem, &mc, &rc, &ro), group,
+           "consim_rollout_init") &&
+        ok(consim_rollout_run(ro, bnn, pp, BITS_BNN_POLICY_PARAMS, lo, hi, 1u, m0, BITS_BNN_D,
+                              s0, BITS_BNN_D * BITS_BNN_D, means, (BITS_BNN_H + 1u) * BITS_BNN_D,
+                              covs, (BITS_BNN_H + 1u) * BITS_BNN_D * BITS_BNN_D),
+           group, "consim_rollout_run")) {
+        put_f32s(group, "ro_means", means, (BITS_BNN_H + 1u) * BITS_BNN_D);
+        put_f32s(group, "ro_covs", covs, (BITS_BNN_H + 1u) * BITS_BNN_D * BITS_BNN_D);
+    }
+    if (ro != NULL) {
+        (void)ok(consim_rollout_deinit(ro), group, "consim_rollout_deinit");
+    }
+    (void)ok(consim_bnn_deinit(bnn), group, "consim_bnn_deinit");
+}
+
 /* The table of computations, run in order. Append new cases at the end. */
 static const struct bits_case {
     const char *group;
@@ -346,6 +468,7 @@ static const struct bits_case {
     {"lse", case_logsumexp, 0},
     {"chol", case_cholesky, 0},
     {"status", case_status, 0},
+    {"bnn", case_bnn, 0},
 };
 
 #define BITS_NCASES (sizeof BITS_CASES / sizeof BITS_CASES[0])

@@ -17,9 +17,11 @@ use consim::math::CONSIM_MATH_MAX_N;
 use consim::rng::CONSIM_RNG_FOOTPRINT;
 use consim::status::consim_status_t::{self, *};
 use consim::version::CONSIM_ABI_VERSION;
+use consim_core::bnn::{Bnn, BnnConfig, BnnState, Dataset, DatasetLayout, MlpShape};
 use consim_core::error::ensure_finite;
 use consim_core::math::{kernel, linalg, special};
 use consim_core::rng::{Rng, StreamId};
+use consim_core::rollout::{Policy, Rollout, RolloutConfig, RolloutState};
 use consim_tests::workspace_root;
 
 /// `BITS_SEED` of bits.c.
@@ -224,6 +226,99 @@ fn case_status(o: &mut Lines, g: &str) {
     o.f32(g, "out_untouched", None, 0.0);
 }
 
+/// bits.c `case_bnn`: D = 3, U = 1, dynamics 4-8-8-6, 16 exact transitions, 5 Adam steps, one
+/// 4-sample prediction, a K = 5, H = 3 rollout under a fixed 3-4-1 policy; through the core
+/// (`Bnn`, `Dataset`, `Rollout`) exactly as `ffi/src/bnn.rs` calls it.
+fn case_bnn(o: &mut Lines, g: &str) {
+    const D: usize = 3;
+    const N: usize = 16;
+    const K: usize = 5;
+    const H: usize = 3;
+    let mcfg = BnnConfig {
+        batch: 8,
+        max_samples: 4,
+        learning_rate: 0.007_812_5,
+        ..BnnConfig::with_hidden(D, 1, 8, 2)
+    };
+    let layout = DatasetLayout {
+        state_dim: D,
+        action_dim: 1,
+        capacity: N,
+    };
+    // The handle's footprint: 320 header bytes + 4 bytes per arena float, rounded to 8.
+    let fp = |floats: usize| (320 + 4 * floats).div_ceil(8) * 8;
+    o.u32(
+        g,
+        "footprint",
+        None,
+        fp(mcfg.floats_needed() + layout.floats_needed()) as u32,
+    );
+    let (mut x, mut u, mut xn) = ([0.0f32; N * D], [0.0f32; N], [0.0f32; N * D]);
+    for i in 0..N {
+        u[i] = (((i * 7) % 5) as i32 - 2) as f32 / 4.0;
+        for j in 0..D {
+            x[i * D + j] = (((i * 3 + j * 5) % 9) as i32 - 4) as f32 / 8.0;
+            xn[i * D + j] = x[i * D + j] + (((i + 2 * j) % 5) as i32 - 2) as f32 / 16.0;
+        }
+    }
+    let pshape = MlpShape::new(D, &[4], 1);
+    let pp: Vec<f32> = (0..pshape.param_count())
+        .map(|i| (((i * 5) % 9) as i32 - 4) as f32 / 16.0)
+        .collect();
+    assert_eq!(pp.len(), (D + 1) * 4 + 5);
+    let mut st = BnnState::new(mcfg, SEED).unwrap();
+    let mut arena = vec![0.0f32; mcfg.floats_needed()];
+    let mut model = Bnn::init(&mut st, &mut arena).unwrap();
+    let mut buf = vec![0.0f32; layout.floats_needed()];
+    let mut data = Dataset::new(layout, &mut buf).unwrap();
+    data.extend_transitions(&x, &u, &xn).unwrap();
+    let loss = model.train(&data, 5).unwrap();
+    assert!(loss.is_finite());
+    o.f32(g, "loss", None, loss);
+    let mut rng = Rng::stream(SEED, StreamId(INPUT_STREAM + 3));
+    let (mut mean, mut var) = ([0.0f32; D], [0.0f32; D]);
+    model
+        .predict(
+            &[0.5, 0.25, -0.25],
+            &[0.5],
+            4,
+            &mut rng,
+            &mut mean,
+            &mut var,
+        )
+        .unwrap();
+    // Plausible: the data's state changes are within ±1/8, variances positive.
+    assert!(mean.iter().all(|m| m.abs() < 1.0) && var.iter().all(|v| *v > 0.0));
+    o.f32s(g, "pred_mean", &mean);
+    o.f32s(g, "pred_var", &var);
+    let rcfg = RolloutConfig {
+        policy_dropout: 0.125,
+        jitter: 1.0 / 1_048_576.0, // 2^-20
+        jitter_tries: 6,
+        ..RolloutConfig::new(&mcfg, pshape, K, H)
+    };
+    o.u32(
+        g,
+        "rollout_footprint",
+        None,
+        fp(rcfg.floats_needed()) as u32,
+    );
+    let policy = Policy::new(pshape, &pp, &[-1.0], &[1.0]).unwrap();
+    let mut rst = RolloutState::new(rcfg).unwrap();
+    let mut rarena = vec![0.0f32; rcfg.floats_needed()];
+    let mut ro = Rollout::init(&mut rst, &mut rarena, SEED + 1).unwrap();
+    let m0 = [0.25f32, -0.5, 0.125];
+    let s0 = [0.015625f32, 0.0, 0.0, 0.0, 0.015625, 0.0, 0.0, 0.0, 0.03125];
+    ro.run(&model, &policy, &m0, &s0).unwrap();
+    let means = ro.means().unwrap();
+    // Step 0 has exactly the requested moments (whitened resampling normals).
+    for (a, b) in means[..D].iter().zip(&m0) {
+        assert!((a - b).abs() < 1e-5);
+    }
+    o.f32s(g, "ro_means", means);
+    o.f32s(g, "ro_covs", ro.covariances().unwrap());
+}
+
 /// All value lines of bits.c, in `BITS_CASES` order.
 fn golden_lines() -> Vec<String> {
     let mut o = Lines::default();
@@ -235,6 +330,7 @@ fn golden_lines() -> Vec<String> {
     case_logsumexp(&mut o, "lse");
     case_cholesky(&mut o, "chol");
     case_status(&mut o, "status");
+    case_bnn(&mut o, "bnn");
     o.0
 }
 
