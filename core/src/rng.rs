@@ -44,6 +44,8 @@ impl StreamId {
     pub const BNN_TRAIN: StreamId = StreamId(8);
     /// Fixed random numbers of particle rollouts (PEGASUS).
     pub const ROLLOUT: StreamId = StreamId(9);
+    /// Random actions when collecting simulator transitions for the dynamics model.
+    pub const BNN_COLLECT: StreamId = StreamId(10);
     /// First index free for callers' own streams.
     pub const USER_DEFINED: StreamId = StreamId(32);
 }

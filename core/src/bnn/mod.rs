@@ -8,7 +8,8 @@
 //! - [`dataset`]: the transition buffer `(x, u, δx)`;
 //! - [`model`]: configuration, arena layout, normalisation and heteroscedastic head ([`Bnn`]);
 //! - [`train`]: Gaussian NLL + dropout weight penalty / N, mini-batch Adam;
-//! - [`predict`]: one-step predictive mean and variance from dropout samples.
+//! - [`predict`]: one-step predictive mean and variance from dropout samples;
+//! - [`collect`]: transitions from ConSim (random actions, experts, or both).
 //!
 //! Particle rollouts through the model (Algorithm 2) are in [`crate::rollout`].
 //!
@@ -32,6 +33,7 @@
 //! assert!(var.iter().all(|v| *v > 0.0));
 //! ```
 
+pub mod collect;
 pub mod dataset;
 pub mod mlp;
 pub mod model;
