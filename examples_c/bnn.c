@@ -1,13 +1,13 @@
 /* bnn: the BNN dynamics model and particle rollouts through the C ABI.
  *
- * Generates transitions of a kinematic bicycle car (state x, y, heading, speed; action
- * acceleration, steering; dt 0.1 s) in C, trains a consim_bnn_t on them, and checks:
- *  - the one-step prediction error on fresh transitions is well below (< 0.5x) the
+ * Collects transitions of the ConSim overtaking scenario through the C API (consim_world_*:
+ * ego state x, y, heading, speed; action steering, acceleration; dt 0.1 s), alternating
+ * scripted-expert and random-action episodes, trains a consim_bnn_t on them, and checks:
+ *  - the one-step prediction error on held-out episodes is well below (< 0.5x) the
  *    constant-velocity baseline;
- *  - a particle rollout (consim_rollout_t) under a constant-action policy follows the car
- *    simulated in C (mean path printed side by side);
+ *  - a particle rollout (consim_rollout_t) under a constant-action policy follows ConSim
+ *    driven by the same action (mean path printed side by side);
  *  - bad input returns the documented status and changes nothing.
- * (Data from the ConSim simulator itself is pending: the synthetic car stands in for it.)
  * Exits 0 only if every check passes. */
 #include "consim.h"
 
@@ -41,38 +41,60 @@ static int checks = 0;
 
 #define D 4
 #define U 2
-#define N_TRAIN 1500
-#define N_TEST 200
+#define EPISODES 12
+#define HORIZON 148
+#define N_TRAIN (EPISODES * HORIZON)
+#define TEST_EPISODES 3
 #define K 64
 #define H 30
 #define DT 0.1f
-
-static void car_step(const float *s, const float *u, float *out) {
-    float beta = atanf(0.5f * tanf(u[1]));
-    out[0] = s[0] + s[3] * cosf(s[2] + beta) * DT;
-    out[1] = s[1] + s[3] * sinf(s[2] + beta) * DT;
-    out[2] = s[2] + s[3] * sinf(beta) / 2.5f * DT;
-    out[3] = s[3] + u[0] * DT;
-}
-
-/* A random state/action from uniforms r[0..6). */
-static void random_sa(const float *r, float *s, float *u) {
-    s[0] = -20.0f + 40.0f * r[0];
-    s[1] = -6.0f + 12.0f * r[1];
-    s[2] = -0.5f + 1.0f * r[2];
-    s[3] = 2.0f + 13.0f * r[3];
-    u[0] = -3.0f + 6.0f * r[4];
-    u[1] = -0.3f + 0.6f * r[5];
-}
 
 typedef union {
     uint64_t align;
     unsigned char bytes[CONSIM_RNG_FOOTPRINT];
 } rng_mem_t;
 
+typedef union {
+    uint64_t align;
+    unsigned char bytes[CONSIM_WORLD_FOOTPRINT];
+} world_mem_t;
+
 static void *aligned_block(size_t n) {
     /* malloc returns memory aligned for any standard type (>= 8 bytes = CONSIM_ALIGN). */
     return malloc(n);
+}
+
+/* One ConSim overtaking episode (reset with `seed`) as transitions appended to xs/us/xn at
+ * `*n`: driven by the scripted expert if `expert` is non-zero, else by uniform random actions
+ * (steering within +-0.15 rad, acceleration within +-2.5 m/s^2) drawn from `rng`. */
+static void episode(consim_world_t *w, const consim_expert_config_t *ex, int expert,
+                    uint64_t seed, consim_rng_t *rng, float *xs, float *us, float *xn, size_t *n,
+                    size_t cap) {
+    static float states[HORIZON * D], actions[HORIZON * U], npc[HORIZON * D];
+    float start[D], npc0[D];
+    size_t steps = 0, i;
+    CHECK_STATUS(consim_world_reset(w, seed), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_world_state(w, start, npc0), CONSIM_STATUS_OK);
+    if (expert) {
+        CHECK_STATUS(consim_world_run_expert(w, ex, seed, states, HORIZON * D, actions,
+                                             HORIZON * U, npc, HORIZON * D, &steps),
+                     CONSIM_STATUS_OK);
+    } else {
+        float r[HORIZON * U];
+        CHECK_STATUS(consim_rng_fill_uniform(rng, r, HORIZON * U), CONSIM_STATUS_OK);
+        for (i = 0; i < HORIZON; i++) {
+            actions[i * U] = 0.3f * r[i * U] - 0.15f;
+            actions[i * U + 1] = 5.0f * r[i * U + 1] - 2.5f;
+        }
+        CHECK_STATUS(consim_world_rollout(w, actions, HORIZON * U, HORIZON, states, HORIZON * D,
+                                          npc, HORIZON * D, &steps),
+                     CONSIM_STATUS_OK);
+    }
+    for (i = 0; i < steps && *n < cap; i++, (*n)++) {
+        memcpy(&xs[*n * D], i == 0 ? start : &states[(i - 1) * D], D * sizeof(float));
+        memcpy(&us[*n * U], &actions[i * U], U * sizeof(float));
+        memcpy(&xn[*n * D], &states[i * D], D * sizeof(float));
+    }
 }
 
 int main(void) {
@@ -97,49 +119,80 @@ int main(void) {
     consim_rng_t *rng = NULL;
     CHECK_STATUS(consim_rng_init(rng_mem.bytes, sizeof rng_mem.bytes, 7, 32, &rng), CONSIM_STATUS_OK);
 
+    /* ConSim overtaking: alternate expert and random-action episodes. */
+    world_mem_t wmem;
+    consim_world_t *w = NULL;
+    consim_world_config_t wc;
+    consim_expert_config_t ex;
+    memset(&wc, 0, sizeof wc);
+    wc.scenario = CONSIM_SCENARIO_OVERTAKING;
+    wc.dt = DT;
+    CHECK_STATUS(consim_expert_default_config(CONSIM_SCENARIO_OVERTAKING, &ex), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_world_init(wmem.bytes, sizeof wmem.bytes, &wc, 0, &w), CONSIM_STATUS_OK);
     static float xs[N_TRAIN * D], us[N_TRAIN * U], xn[N_TRAIN * D];
-    for (int i = 0; i < N_TRAIN; i++) {
-        float r[6];
-        CHECK_STATUS(consim_rng_fill_uniform(rng, r, 6), CONSIM_STATUS_OK);
-        random_sa(r, &xs[i * D], &us[i * U]);
-        car_step(&xs[i * D], &us[i * U], &xn[i * D]);
+    size_t n_train = 0;
+    for (int e = 0; e < EPISODES; e++) {
+        episode(w, &ex, e % 2 == 0, (uint64_t)e, rng, xs, us, xn, &n_train, N_TRAIN);
     }
-    CHECK_STATUS(consim_bnn_add_transitions(bnn, xs, N_TRAIN * D, us, N_TRAIN * U, xn,
-                                            N_TRAIN * D),
+    printf("collected %zu ConSim overtaking transitions (%d episodes, expert and random)\n",
+           n_train, EPISODES);
+    CHECK(n_train > N_TRAIN / 2);
+    CHECK_STATUS(consim_bnn_add_transitions(bnn, xs, n_train * D, us, n_train * U, xn,
+                                            n_train * D),
                  CONSIM_STATUS_OK);
     size_t len = 0;
     CHECK_STATUS(consim_bnn_len(bnn, &len), CONSIM_STATUS_OK);
-    CHECK(len == N_TRAIN);
+    CHECK(len == n_train);
+    /* Per-dimension standard deviation of the training state changes (error units). */
+    double sd[D];
+    for (int j = 0; j < D; j++) {
+        double m = 0.0, q = 0.0;
+        for (size_t i = 0; i < n_train; i++) m += xn[i * D + j] - xs[i * D + j];
+        m /= (double)n_train;
+        for (size_t i = 0; i < n_train; i++) {
+            double e = xn[i * D + j] - xs[i * D + j] - m;
+            q += e * e;
+        }
+        sd[j] = sqrt(q / (double)n_train) + 1e-6;
+    }
     float loss0 = 0.0f, loss = 0.0f;
     CHECK_STATUS(consim_bnn_train(bnn, 1, &loss0), CONSIM_STATUS_OK);
     CHECK_STATUS(consim_bnn_train(bnn, 2000, &loss), CONSIM_STATUS_OK);
     printf("training objective: %.3f after 1 step, %.3f after 2001 steps\n", loss0, loss);
     CHECK(loss < loss0);
 
-    /* One-step error on fresh transitions vs the constant-velocity baseline. */
+    /* One-step error on held-out episodes (other seeds) vs the constant-velocity baseline,
+     * per dimension in units of the training state changes' standard deviation. */
     rng_mem_t prng_mem;
     consim_rng_t *prng = NULL;
     CHECK_STATUS(consim_rng_init(prng_mem.bytes, sizeof prng_mem.bytes, 8, 33, &prng), CONSIM_STATUS_OK);
+    static float txs[TEST_EPISODES * HORIZON * D], tus[TEST_EPISODES * HORIZON * U],
+        txn[TEST_EPISODES * HORIZON * D];
+    size_t n_test = 0;
+    for (int e = 0; e < TEST_EPISODES; e++) {
+        episode(w, &ex, e % 2 == 0, 1000u + (uint64_t)e, rng, txs, tus, txn, &n_test,
+                TEST_EPISODES * HORIZON);
+    }
     double se_model = 0.0, se_cv = 0.0;
-    for (int i = 0; i < N_TEST; i++) {
-        float r[6], s[D], u[U], nx[D], m[D], v[D];
-        CHECK_STATUS(consim_rng_fill_uniform(rng, r, 6), CONSIM_STATUS_OK);
-        random_sa(r, s, u);
-        car_step(s, u, nx);
+    for (size_t i = 0; i < n_test; i++) {
+        const float *s = &txs[i * D], *u = &tus[i * U], *nx = &txn[i * D];
+        float m[D], v[D];
         CHECK_STATUS(consim_bnn_predict(bnn, s, D, u, U, 32, prng, m, D, v, D), CONSIM_STATUS_OK);
         float cv[D] = {s[3] * cosf(s[2]) * DT, s[3] * sinf(s[2]) * DT, 0.0f, 0.0f};
         for (int j = 0; j < D; j++) {
             double t = (double)nx[j] - (double)s[j];
-            se_model += (m[j] - t) * (m[j] - t);
-            se_cv += (cv[j] - t) * (cv[j] - t);
+            se_model += (m[j] - t) * (m[j] - t) / (sd[j] * sd[j]);
+            se_cv += (cv[j] - t) * (cv[j] - t) / (sd[j] * sd[j]);
         }
     }
-    double rmse_model = sqrt(se_model / N_TEST), rmse_cv = sqrt(se_cv / N_TEST);
-    printf("one-step RMSE over %d fresh transitions: model %.4f, constant velocity %.4f\n", N_TEST,
-           rmse_model, rmse_cv);
+    double rmse_model = sqrt(se_model / (double)n_test), rmse_cv = sqrt(se_cv / (double)n_test);
+    printf("one-step RMSE over %zu held-out ConSim transitions (units of std(dx)): model %.4f, "
+           "constant velocity %.4f\n",
+           n_test, rmse_model, rmse_cv);
     CHECK(rmse_model < 0.5 * rmse_cv);
 
-    /* Rollout: policy 4-16-2 with zero weights, so u = mid + half*tanh(bias). */
+    /* Rollout: policy 4-16-2 with zero weights, so u = mid + half*tanh(bias) (steering,
+     * acceleration); compared with ConSim driven by that constant action. */
     consim_rollout_config_t rc;
     memset(&rc, 0, sizeof rc);
     rc.particles = K;
@@ -159,14 +212,25 @@ int main(void) {
     enum { NP = (D + 1) * 16 + (16 + 1) * U };
     float pp[NP];
     memset(pp, 0, sizeof pp);
-    pp[(D + 1) * 16 + 16 * U + 0] = 0.3f; /* bias of the acceleration output */
-    pp[(D + 1) * 16 + 16 * U + 1] = 0.2f; /* bias of the steering output */
-    const float lo[U] = {-3.0f, -0.3f}, hi[U] = {3.0f, 0.3f};
-    float u_const[U];
-    for (int j = 0; j < U; j++) {
-        u_const[j] = 0.5f * (hi[j] + lo[j]) + 0.5f * (hi[j] - lo[j]) * tanhf(pp[(D + 1) * 16 + 16 * U + j]);
+    pp[(D + 1) * 16 + 16 * U + 0] = 0.1f; /* bias of the steering output */
+    pp[(D + 1) * 16 + 16 * U + 1] = 0.4f; /* bias of the acceleration output */
+    const float lo[U] = {-0.15f, -2.5f}, hi[U] = {0.15f, 2.5f};
+    float u_const[H * U];
+    for (int t = 0; t < H; t++) {
+        for (int j = 0; j < U; j++) {
+            u_const[t * U + j] = 0.5f * (hi[j] + lo[j]) +
+                                 0.5f * (hi[j] - lo[j]) * tanhf(pp[(D + 1) * 16 + 16 * U + j]);
+        }
     }
-    const float m0[D] = {0.0f, 0.0f, 0.0f, 8.0f};
+    float m0[D], npc0[D];
+    CHECK_STATUS(consim_world_reset(w, 2000), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_world_state(w, m0, npc0), CONSIM_STATUS_OK);
+    static float sim[H * D], sim_npc[H * D];
+    size_t sim_steps = 0;
+    CHECK_STATUS(consim_world_rollout(w, u_const, H * U, H, sim, H * D, sim_npc, H * D,
+                                      &sim_steps),
+                 CONSIM_STATUS_OK);
+    CHECK(sim_steps == H);
     float s0[D * D];
     memset(s0, 0, sizeof s0);
     for (int j = 0; j < D; j++) s0[j * D + j] = 1e-3f;
@@ -174,11 +238,10 @@ int main(void) {
     CHECK_STATUS(consim_rollout_run(ro, bnn, pp, NP, lo, hi, U, m0, D, s0, D * D, means,
                                     (H + 1) * D, covs, (H + 1) * D * D),
                  CONSIM_STATUS_OK);
-    float truth[D];
-    memcpy(truth, m0, sizeof truth);
-    printf("step   rollout mean (x, y, heading, v)        car simulated in C          std(x)\n");
+    printf("step   rollout mean (x, y, heading, v)        ConSim                      std(x)\n");
     double max_pos_err = 0.0;
     for (int t = 0; t <= H; t++) {
+        const float *truth = t == 0 ? m0 : &sim[(t - 1) * D];
         if (t % 5 == 0) {
             printf("%4d  %7.3f %7.3f %6.3f %6.3f   %7.3f %7.3f %6.3f %6.3f   %.3f\n", t,
                    means[t * D], means[t * D + 1], means[t * D + 2], means[t * D + 3], truth[0],
@@ -186,12 +249,10 @@ int main(void) {
         }
         double e = hypot(means[t * D] - truth[0], means[t * D + 1] - truth[1]);
         if (e > max_pos_err) max_pos_err = e;
-        float nx[D];
-        car_step(truth, u_const, nx);
-        memcpy(truth, nx, sizeof truth);
     }
-    printf("largest position error of the rollout mean over %d steps: %.3f m\n", H, max_pos_err);
-    CHECK(max_pos_err < 1.5);
+    printf("largest position error of the rollout mean over %d steps (%.1f s): %.3f m\n", H,
+           H * DT, max_pos_err);
+    CHECK(max_pos_err < 3.0);
     static float parts[(H + 1) * K * D];
     CHECK_STATUS(consim_rollout_particles(ro, parts, (H + 1) * K * D), CONSIM_STATUS_OK);
     /* The particles' sample mean at the last step equals the reported mean. */
@@ -206,7 +267,7 @@ int main(void) {
     CHECK_STATUS(consim_bnn_add_transitions(bnn, nan_x, D, zero_u, U, nan_x, D),
                  CONSIM_STATUS_NON_FINITE);
     CHECK_STATUS(consim_bnn_len(bnn, &len), CONSIM_STATUS_OK);
-    CHECK(len == N_TRAIN);
+    CHECK(len == n_train);
     float m[D] = {5, 5, 5, 5}, v[D] = {5, 5, 5, 5};
     CHECK_STATUS(consim_bnn_predict(bnn, m0, D, zero_u, U, 33, prng, m, D, v, D),
                  CONSIM_STATUS_CAPACITY_EXCEEDED);
@@ -240,6 +301,7 @@ int main(void) {
     CHECK_STATUS(consim_bnn_train(bnn, 1, &loss), CONSIM_STATUS_INVALID_HANDLE);
     CHECK_STATUS(consim_rng_deinit(rng), CONSIM_STATUS_OK);
     CHECK_STATUS(consim_rng_deinit(prng), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_world_deinit(w), CONSIM_STATUS_OK);
     free(rmem);
     free(mem);
     printf("bnn: %d checks, %d failed\n", checks, failures);
