@@ -108,6 +108,29 @@ int main(void) {
     CHECK_STATUS(consim_bnn_footprint(&cfg, &bytes), CONSIM_STATUS_OK);
     printf("bnn %u-64-64-%u with %d transitions: footprint %zu bytes\n", D + U, 2 * D, N_TRAIN,
            bytes);
+    CHECK(bytes == CONSIM_BNN_FOOTPRINT(D, U, 64, 2, N_TRAIN, 64, 32));
+    /* The macro equals the function over a grid of configurations (all hidden widths equal). */
+    {
+        static const unsigned grid[][7] = {
+            {1, 1, 1, 0, 1, 1, 1},      {4, 2, 64, 2, 1776, 64, 32}, {7, 2, 32, 2, 500, 32, 64},
+            {5, 2, 200, 2, 1000, 100, 64}, {3, 1, 8, 2, 16, 8, 4},     {32, 16, 1024, 4, 3, 4096, 1},
+            {6, 3, 5, 1, 10, 7, 9},     {2, 1, 3, 3, 100, 1, 200},   {9, 4, 2, 0, 50, 20, 30},
+        };
+        for (size_t g = 0; g < sizeof grid / sizeof grid[0]; g++) {
+            consim_bnn_config_t c;
+            size_t fb = 0;
+            CHECK_STATUS(consim_bnn_config_default(grid[g][0], grid[g][1], grid[g][2], grid[g][3],
+                                                   grid[g][4], &c),
+                         CONSIM_STATUS_OK);
+            c.batch = grid[g][5];
+            c.max_samples = grid[g][6];
+            CHECK_STATUS(consim_bnn_footprint(&c, &fb), CONSIM_STATUS_OK);
+            CHECK(fb == CONSIM_BNN_FOOTPRINT(grid[g][0], grid[g][1], grid[g][2], grid[g][3],
+                                             grid[g][4], grid[g][5], grid[g][6]));
+        }
+        printf("CONSIM_BNN_FOOTPRINT equals consim_bnn_footprint on %zu configurations\n",
+               sizeof grid / sizeof grid[0]);
+    }
     void *mem = aligned_block(bytes);
     consim_bnn_t *bnn = NULL;
     CHECK_STATUS(consim_bnn_init(mem, bytes - 8, &cfg, &bnn), CONSIM_STATUS_BUFFER_TOO_SMALL);

@@ -29,6 +29,39 @@
  *    Functions without a handle are reentrant.
  *  - Units: metres, seconds, radians, metres per second unless a function says otherwise.
  */
+/*
+ * Bytes of memory a consim_bnn_t needs for a model D -> width^depth -> 2D (every hidden layer
+ * of the same width; depth 0 = one affine layer) with U actions, a training set of capacity
+ * transitions, mini-batch batch and max_samples prediction samples: the fixed header, then
+ * an f32 arena of 4 P (weights, Adam moments, gradient) + 2 (D+U) + 2 D (normalisation)
+ * + R ((D+U) + D + 2 L W + 4 D) (workspace rows, R = max(batch, max_samples))
+ * + 2 R max(D+U, 2D, W) (backward scratch) + capacity (2D+U) floats, with
+ * P = (D+U+1) W + (L-1)(W+1) W + (W+1) 2D (L >= 1) or (D+U+1) 2D (L = 0), rounded up to
+ * CONSIM_ALIGN. Equals consim_bnn_footprint() for any valid configuration with equal hidden
+ * widths (tested); usable for static arrays.
+ */
+#define CONSIM_BNN_PARAMS_(d, u, w, l) \
+    ((size_t)(l) == 0u ? ((size_t)(d) + (size_t)(u) + 1u) * 2u * (size_t)(d) \
+     : ((size_t)(d) + (size_t)(u) + 1u) * (size_t)(w) \
+       + ((size_t)(l) - 1u) * ((size_t)(w) + 1u) * (size_t)(w) \
+       + ((size_t)(w) + 1u) * 2u * (size_t)(d))
+#define CONSIM_BNN_MAX3_(a, b, c) \
+    ((a) > (b) ? ((a) > (c) ? (a) : (c)) : ((b) > (c) ? (b) : (c)))
+#define CONSIM_BNN_ROWS_(batch, samples) \
+    ((size_t)(batch) > (size_t)(samples) ? (size_t)(batch) : (size_t)(samples))
+#define CONSIM_BNN_FOOTPRINT(d, u, width, depth, capacity, batch, samples) \
+    ((((size_t)CONSIM_BNN_HEADER_BYTES \
+       + (size_t)4u * ((size_t)4u * CONSIM_BNN_PARAMS_(d, u, width, depth) \
+                       + (size_t)2u * ((size_t)(d) + (size_t)(u)) + (size_t)2u * (size_t)(d) \
+                       + CONSIM_BNN_ROWS_(batch, samples) \
+                           * ((size_t)(d) + (size_t)(u) + (size_t)(d) \
+                              + (size_t)2u * (size_t)(depth) * (size_t)(width) \
+                              + (size_t)4u * (size_t)(d)) \
+                       + (size_t)2u * CONSIM_BNN_ROWS_(batch, samples) \
+                           * CONSIM_BNN_MAX3_((size_t)(d) + (size_t)(u), (size_t)2u * (size_t)(d), \
+                                              (size_t)(depth) == 0u ? (size_t)0u : (size_t)(width)) \
+                       + (size_t)(capacity) * ((size_t)2u * (size_t)(d) + (size_t)(u)))) \
+      + (size_t)CONSIM_ALIGN - 1u) / (size_t)CONSIM_ALIGN * (size_t)CONSIM_ALIGN)
 /* Workspace words (uint32_t) of consim_segment_pair for n_steps steps and minimum segment
  * length min_length; equals consim_segment_work_len() (which saturates instead of wrapping). */
 #define CONSIM_SEGMENT_WORK_LEN(n_steps, min_length) ((min_length) <= 1u ? (size_t)0 : (size_t)(n_steps) * (size_t)21 + (size_t)3)
@@ -51,6 +84,12 @@
                        + (size_t)2u * (size_t)(dim) * (size_t)(dim))) \
       + (size_t)CONSIM_ALIGN - 1u) / (size_t)CONSIM_ALIGN * (size_t)CONSIM_ALIGN)
 
+
+/**
+ * Bytes of the fixed header in front of a `consim_bnn_t`'s arena (used by
+ * `CONSIM_BNN_FOOTPRINT`).
+ */
+#define CONSIM_BNN_HEADER_BYTES 320
 
 /**
  * Number of features per step (the core's `FEATURES`, checked at compile time).

@@ -78,6 +78,10 @@ pub struct consim_rollout_t {
     _private: [u8; 0],
 }
 
+/// Bytes of the fixed header in front of a `consim_bnn_t`'s arena (used by
+/// `CONSIM_BNN_FOOTPRINT`).
+pub const CONSIM_BNN_HEADER_BYTES: usize = 320;
+
 pub(crate) struct BnnSlot {
     state: BnnState,
     layout: DatasetLayout,
@@ -92,7 +96,7 @@ impl BnnSlot {
 
 impl Object for BnnSlot {
     const MAGIC: u32 = 0xC515_0B00;
-    const HEADER_BYTES: usize = 320;
+    const HEADER_BYTES: usize = CONSIM_BNN_HEADER_BYTES;
     fn arena_floats(&self) -> usize {
         self.model_floats()
             .saturating_add(self.layout.floats_needed())
