@@ -308,7 +308,7 @@ fn write_summary(groups: &[Group], a: &Args, wall: f64, dir: &Path) -> Result<()
         "seeds {}, iterations {}, samples {}, candidates {}, wall time {:.1} s\n\n",
         a.seeds, a.iterations, a.samples, a.candidates, wall
     );
-    s.push_str("| scenario | acq | seg | method | reached m≥0.9 | queries to m≥0.9 (mean ± sd over reached; unreached = n+1) | answers to m≥0.9 | m@10 | m@20 | m@40 | s/iteration (all 3 methods) |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+    s.push_str("| scenario | acq | seg | method | reached m≥0.9 | queries to m≥0.9 (mean ± sd; unreached counted as N+1) | answers to m≥0.9 (mean over reached) | m@10 | m@20 | m@40 | s/iteration (all 3 methods) |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
     for g in groups {
         for (k, m) in METHODS.iter().enumerate() {
             let mut q = vec![];
