@@ -41,9 +41,33 @@ fn rust_lines(cfg: &active::RunConfig) -> Vec<String> {
 fn c_program_equals_rust_loop_bit_for_bit() {
     let bin = demo();
     let cases = [
-        (Scenario::Overtaking, "overtaking", 5u64, Acquisition::InformationGain, "ig", PairMode::Joint, "joint"),
-        (Scenario::Roundabout, "roundabout", 2u64, Acquisition::VolumeRemoval, "vr", PairMode::ThesisRule, "thesis"),
-        (Scenario::Merge, "merge", 11u64, Acquisition::InformationGain, "ig", PairMode::ThesisRule, "thesis"),
+        (
+            Scenario::Overtaking,
+            "overtaking",
+            5u64,
+            Acquisition::InformationGain,
+            "ig",
+            PairMode::Joint,
+            "joint",
+        ),
+        (
+            Scenario::Roundabout,
+            "roundabout",
+            2u64,
+            Acquisition::VolumeRemoval,
+            "vr",
+            PairMode::ThesisRule,
+            "thesis",
+        ),
+        (
+            Scenario::Merge,
+            "merge",
+            11u64,
+            Acquisition::InformationGain,
+            "ig",
+            PairMode::ThesisRule,
+            "thesis",
+        ),
     ];
     for (sc, name, seed, acq, acq_s, mode, mode_s) in cases {
         let cfg = active::RunConfig {
@@ -56,17 +80,45 @@ fn c_program_equals_rust_loop_bit_for_bit() {
             mode,
         };
         let out = Command::new(&bin)
-            .args(["--bits", "--scenario", name, "--seed", &seed.to_string(), "--iterations", "10"])
-            .args(["--samples", "96", "--candidates", "8", "--acquisition", acq_s, "--segmentation", mode_s])
+            .args([
+                "--bits",
+                "--scenario",
+                name,
+                "--seed",
+                &seed.to_string(),
+                "--iterations",
+                "10",
+            ])
+            .args([
+                "--samples",
+                "96",
+                "--candidates",
+                "8",
+                "--acquisition",
+                acq_s,
+                "--segmentation",
+                mode_s,
+            ])
             .output()
             .expect("consim_demo runs");
-        assert!(out.status.success(), "consim_demo failed: {}", String::from_utf8_lossy(&out.stderr));
-        let c: Vec<String> = String::from_utf8_lossy(&out.stdout).lines().map(str::to_string).collect();
+        assert!(
+            out.status.success(),
+            "consim_demo failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let c: Vec<String> = String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .map(str::to_string)
+            .collect();
         let r = rust_lines(&cfg);
         assert_eq!(c.len(), 33, "{name}: 11 iterations × 3 methods");
         assert_eq!(c, r, "{name}: C and Rust curves differ");
         // The curves are not trivially equal: m moves.
-        assert_ne!(c[0].split(' ').nth(2), c[30].split(' ').nth(2), "{name}: m did not change");
+        assert_ne!(
+            c[0].split(' ').nth(2),
+            c[30].split(' ').nth(2),
+            "{name}: m did not change"
+        );
     }
 }
 
@@ -94,7 +146,10 @@ fn c_program_rejects_bad_input_without_partial_files() {
     assert!(!missing.exists());
     // A good run writes the CSV (and no temporary file remains).
     let csv = dir.join("ok.csv");
-    let out = Command::new(&bin).args(["--iterations", "2", "--csv", csv.to_str().unwrap()]).output().unwrap();
+    let out = Command::new(&bin)
+        .args(["--iterations", "2", "--csv", csv.to_str().unwrap()])
+        .output()
+        .unwrap();
     assert!(out.status.success());
     let text = std::fs::read_to_string(&csv).unwrap();
     assert_eq!(text.lines().count(), 1 + 3 * 3);

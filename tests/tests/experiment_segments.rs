@@ -42,7 +42,20 @@ fn segments_reach_goodness_in_fewer_queries_on_overtaking() {
             }
         }
     }
-    eprintln!("mean queries to m >= 0.9: whole {:.1}, every {:.1}, selective {:.1}", q[0], q[1], q[2]);
-    assert!(q[1] <= q[0] - 10.0, "every-segment {:.1} not 10 queries below whole {:.1}", q[1], q[0]);
-    assert!(q[2] < q[0], "selective {:.1} not below whole {:.1}", q[2], q[0]);
+    eprintln!(
+        "mean queries to m >= 0.9: whole {:.1}, every {:.1}, selective {:.1}",
+        q[0], q[1], q[2]
+    );
+    assert!(
+        q[1] <= q[0] - 10.0,
+        "every-segment {:.1} not 10 queries below whole {:.1}",
+        q[1],
+        q[0]
+    );
+    assert!(
+        q[2] < q[0],
+        "selective {:.1} not below whole {:.1}",
+        q[2],
+        q[0]
+    );
 }

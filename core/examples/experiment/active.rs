@@ -14,7 +14,7 @@
 //!    over all candidate pairs of whole-trajectory features Φ; then
 //!    (a) whole: one answer on ψ = Φ_A − Φ_B;
 //!    (b) every segment: segment the pair (thesis section 5.2; joint or thesis rule), one
-//!        answer per segment ψ_k, one multiple-evidence update (eq. 5.12);
+//!    answer per segment ψ_k, one multiple-evidence update (eq. 5.12);
 //!    (c) selective: the segment with the largest information (section 5.3), one answer;
 //! 3. goodness m (eq. 6.1) and alignment of each posterior.
 //!
@@ -26,7 +26,9 @@ use consim_core::features::{Features, FEATURES};
 use consim_core::query::{self, Acquisition};
 use consim_core::reward::{Answer, Posterior, PosteriorConfig, SimulatedUser, UserConfig};
 use consim_core::rng::{Rng, StreamId};
-use consim_core::segment::{segment_pair, segment_psi, Criterion, PairMode, SegmentConfig, Segmentation, State};
+use consim_core::segment::{
+    segment_pair, segment_psi, Criterion, PairMode, SegmentConfig, Segmentation, State,
+};
 use consim_core::sim::{Expert, ExpertStyle, Scenario, ScenarioConfig, World};
 
 /// Hidden reward weights of the simulated user (border, lane, speed, heading, collision).
@@ -116,7 +118,12 @@ pub fn segment_config(mode: PairMode) -> SegmentConfig {
     let criterion = Criterion::none()
         .with(consim_core::segment::Attribute::Speed, 1.0)
         .with(consim_core::segment::Attribute::Heading, 0.1);
-    SegmentConfig { criterion, min_length: MIN_LENGTH as usize, max_segments: Some(MAX_SEGMENTS as usize), mode }
+    SegmentConfig {
+        criterion,
+        min_length: MIN_LENGTH as usize,
+        max_segments: Some(MAX_SEGMENTS as usize),
+        mode,
+    }
 }
 
 /// Expert style of one candidate from six uniforms `u` (must match consim_demo.c).
@@ -146,7 +153,11 @@ pub fn weave_of(u6: f32, u7: f32, u8: f32) -> (f32, usize) {
 /// `⌊(t + P/2)/P⌋` is even, so the heading swings symmetrically around the expert's.
 pub fn perturb(actions: &mut [f32], n: usize, amp: f32, period: usize) {
     for t in 0..n {
-        let s = if ((t + period / 2) / period) % 2 == 0 { amp } else { -amp };
+        let s = if ((t + period / 2) / period).is_multiple_of(2) {
+            amp
+        } else {
+            -amp
+        };
         actions[2 * t] += s;
     }
 }
@@ -160,7 +171,8 @@ fn replay(world: &World, f: &Features, t: &mut Traj) -> Result<(), String> {
     t.npc.clear();
     let mut k = 0;
     for i in 0..n {
-        let u = consim_core::sim::Action::from_slice(&t.actions[2 * i..2 * i + 2]).map_err(|e| format!("{e:?}"))?;
+        let u = consim_core::sim::Action::from_slice(&t.actions[2 * i..2 * i + 2])
+            .map_err(|e| format!("{e:?}"))?;
         let info = w.step(&u).map_err(|e| format!("world step: {e:?}"))?;
         t.states.extend_from_slice(&w.ego().to_array());
         t.npc.extend_from_slice(&w.npc_state().to_array());
@@ -175,11 +187,15 @@ fn replay(world: &World, f: &Features, t: &mut Traj) -> Result<(), String> {
 
 fn finish(f: &Features, t: &mut Traj, k: usize) -> Result<(), String> {
     t.n = k;
-    t.phi_sum = f.sum_arrays(&t.states, &t.actions, &t.npc, k, 0, k).map_err(|e| format!("features: {e:?}"))?;
+    t.phi_sum = f
+        .sum_arrays(&t.states, &t.actions, &t.npc, k, 0, k)
+        .map_err(|e| format!("features: {e:?}"))?;
     t.phi_steps.clear();
     for i in 0..k {
-        let x = consim_core::sim::State::from_slice(&t.states[4 * i..4 * i + 4]).map_err(|e| format!("{e:?}"))?;
-        let p = consim_core::sim::State::from_slice(&t.npc[4 * i..4 * i + 4]).map_err(|e| format!("{e:?}"))?;
+        let x = consim_core::sim::State::from_slice(&t.states[4 * i..4 * i + 4])
+            .map_err(|e| format!("{e:?}"))?;
+        let p = consim_core::sim::State::from_slice(&t.npc[4 * i..4 * i + 4])
+            .map_err(|e| format!("{e:?}"))?;
         t.phi_steps.extend_from_slice(&f.phi_unchecked(&x, &p));
     }
     Ok(())
@@ -250,13 +266,27 @@ pub fn pair_segments(
     psis.clear();
     let mut raw = vec![0.0f32; SEG_CAP * FEATURES];
     if a.n == b.n {
-        let sa: Vec<State> = a.states.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]).collect();
-        let sb: Vec<State> = b.states.chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]).collect();
+        let sa: Vec<State> = a
+            .states
+            .chunks_exact(4)
+            .map(|c| [c[0], c[1], c[2], c[3]])
+            .collect();
+        let sb: Vec<State> = b
+            .states
+            .chunks_exact(4)
+            .map(|c| [c[0], c[1], c[2], c[3]])
+            .collect();
         let s: Segmentation<SEG_CAP> =
             segment_pair(&sa, &sb, dt, seg, work).map_err(|e| format!("segment: {e:?}"))?;
         ends.extend_from_slice(s.ends());
-        segment_psi(ends, &a.phi_steps, &b.phi_steps, FEATURES, &mut raw[..ends.len() * FEATURES])
-            .map_err(|e| format!("psi: {e:?}"))?;
+        segment_psi(
+            ends,
+            &a.phi_steps,
+            &b.phi_steps,
+            FEATURES,
+            &mut raw[..ends.len() * FEATURES],
+        )
+        .map_err(|e| format!("psi: {e:?}"))?;
     } else {
         ends.push(a.n.min(b.n) as u32);
         for (r, (x, y)) in raw.iter_mut().zip(a.phi_sum.iter().zip(&b.phi_sum)) {
@@ -280,12 +310,19 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
     let mut world = World::new(&sc).map_err(|e| format!("world: {e:?}"))?;
     let dt = sc.vehicle.dt;
     let seg = segment_config(cfg.mode);
-    let mut work = vec![0u32; consim_core::segment::segmentation::work_len(sc.horizon as usize, MIN_LENGTH as usize)];
+    let mut work =
+        vec![
+            0u32;
+            consim_core::segment::segmentation::work_len(sc.horizon as usize, MIN_LENGTH as usize)
+        ];
     let pcfg = PosteriorConfig::particles(FEATURES, cfg.samples, CAPACITY);
     let mut arenas: Vec<Vec<f32>> = (0..3).map(|_| vec![0.0f32; pcfg.floats_needed()]).collect();
     let mut posts = Vec::new();
     for (k, a) in arenas.iter_mut().enumerate() {
-        posts.push(Posterior::new(pcfg, a, cfg.seed * 4 + k as u64 + 1).map_err(|e| format!("posterior: {e:?}"))?);
+        posts.push(
+            Posterior::new(pcfg, a, cfg.seed * 4 + k as u64 + 1)
+                .map_err(|e| format!("posterior: {e:?}"))?,
+        );
     }
     let mut users = Vec::new();
     for _ in 0..3 {
@@ -297,7 +334,9 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
     let mut rng = Rng::stream(cfg.seed, StreamId(CAND_STREAM));
     let mut cands = vec![Traj::default(); cfg.candidates];
     let mut feats = vec![0.0f32; cfg.candidates * FEATURES];
-    let mut curves = vec![Vec::with_capacity(cfg.iterations + 1); 3];
+    let mut curves: Vec<Vec<Point>> = (0..3)
+        .map(|_| Vec::with_capacity(cfg.iterations + 1))
+        .collect();
     let empty = Traj::default();
     let mut answers = [0usize; 3];
     for (k, p) in posts.iter().enumerate() {
@@ -308,7 +347,16 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
             segments: 0,
         };
         curves[k].push(point);
-        observe(&Step { iteration: 0, method: METHODS[k], point, a: &empty, b: &empty, ends: &[], chosen: None, samples: p.samples() });
+        observe(&Step {
+            iteration: 0,
+            method: METHODS[k],
+            point,
+            a: &empty,
+            b: &empty,
+            ends: &[],
+            chosen: None,
+            samples: p.samples(),
+        });
     }
     let (mut ends, mut psis) = (Vec::new(), Vec::new());
     for it in 1..=cfg.iterations {
@@ -322,19 +370,33 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
             let user = &mut users[k];
             let (d, beta) = (p.config().dim, p.config().beta);
             let mut qrng = p.query_rng().clone();
-            let pair = query::best_pair(p.samples(), p.weights(), d, &feats, beta, cfg.acquisition, &mut qrng)
-                .map_err(|e| format!("best pair: {e:?}"))?;
+            let pair = query::best_pair(
+                p.samples(),
+                p.weights(),
+                d,
+                &feats,
+                beta,
+                cfg.acquisition,
+                &mut qrng,
+            )
+            .map_err(|e| format!("best pair: {e:?}"))?;
             *p.query_rng() = qrng;
             let (a, b) = (&cands[pair.first], &cands[pair.second]);
             let mut chosen = None;
             let mut segments = 1;
             match method {
                 Method::Whole => {
-                    let psi: Vec<f32> = a.phi_sum.iter().zip(&b.phi_sum).map(|(x, y)| x - y).collect();
+                    let psi: Vec<f32> = a
+                        .phi_sum
+                        .iter()
+                        .zip(&b.phi_sum)
+                        .map(|(x, y)| x - y)
+                        .collect();
                     ends.clear();
                     ends.push(a.n.min(b.n) as u32);
                     let ans = user.answer(&psi).map_err(|e| format!("answer: {e:?}"))?;
-                    p.update_many(&psi, &[ans]).map_err(|e| format!("update: {e:?}"))?;
+                    p.update_many(&psi, &[ans])
+                        .map_err(|e| format!("update: {e:?}"))?;
                     answers[k] += 1;
                 }
                 Method::Every | Method::Selective => {
@@ -346,14 +408,17 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
                             for (o, psi) in ans.iter_mut().zip(psis.chunks_exact(FEATURES)) {
                                 *o = user.answer(psi).map_err(|e| format!("answer: {e:?}"))?;
                             }
-                            p.update_many(&psis, &ans).map_err(|e| format!("update: {e:?}"))?;
+                            p.update_many(&psis, &ans)
+                                .map_err(|e| format!("update: {e:?}"))?;
                             answers[k] += kk;
                         } else {
-                            let (i, _) = query::best_segment(p.samples(), p.weights(), d, &psis, beta)
-                                .map_err(|e| format!("best segment: {e:?}"))?;
+                            let (i, _) =
+                                query::best_segment(p.samples(), p.weights(), d, &psis, beta)
+                                    .map_err(|e| format!("best segment: {e:?}"))?;
                             let psi = &psis[i * FEATURES..(i + 1) * FEATURES];
                             let ans = user.answer(psi).map_err(|e| format!("answer: {e:?}"))?;
-                            p.update_many(psi, &[ans]).map_err(|e| format!("update: {e:?}"))?;
+                            p.update_many(psi, &[ans])
+                                .map_err(|e| format!("update: {e:?}"))?;
                             answers[k] += 1;
                             chosen = Some(i);
                         }
@@ -367,7 +432,16 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
                 segments,
             };
             curves[k].push(point);
-            observe(&Step { iteration: it, method, point, a, b, ends: &ends, chosen, samples: p.samples() });
+            observe(&Step {
+                iteration: it,
+                method,
+                point,
+                a,
+                b,
+                ends: &ends,
+                chosen,
+                samples: p.samples(),
+            });
         }
     }
     Ok(curves)
@@ -380,5 +454,12 @@ pub fn queries_to(curve: &[Point], level: f32) -> Option<usize> {
 
 /// The machine-readable line of one point, shared with consim_demo.c's `--bits` mode.
 pub fn bits_line(it: usize, method: Method, p: &Point) -> String {
-    format!("{} {} {:08x} {:08x} {}", it, method.name(), p.m.to_bits(), p.align.to_bits(), p.answers)
+    format!(
+        "{} {} {:08x} {:08x} {}",
+        it,
+        method.name(),
+        p.m.to_bits(),
+        p.align.to_bits(),
+        p.answers
+    )
 }

@@ -21,8 +21,13 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-const SCENARIOS: [Scenario; 5] =
-    [Scenario::Overtaking, Scenario::FourLanes, Scenario::Merge, Scenario::Intersection, Scenario::Roundabout];
+const SCENARIOS: [Scenario; 5] = [
+    Scenario::Overtaking,
+    Scenario::FourLanes,
+    Scenario::Merge,
+    Scenario::Intersection,
+    Scenario::Roundabout,
+];
 
 struct Args {
     quick: bool,
@@ -57,7 +62,9 @@ fn mode_name(m: PairMode) -> &'static str {
 
 fn count(v: Option<String>, flag: &str, min: usize) -> Result<usize, String> {
     let v = v.ok_or(format!("{flag} needs a value"))?;
-    let n: i64 = v.parse().map_err(|_| format!("{flag}: not an integer: {v}"))?;
+    let n: i64 = v
+        .parse()
+        .map_err(|_| format!("{flag}: not an integer: {v}"))?;
     if n < min as i64 {
         return Err(format!("{flag}: must be at least {min}, got {n}"));
     }
@@ -145,6 +152,9 @@ fn main() {
     }
 }
 
+/// A drawn query: states of A and B, NPC states, segment ends, chosen segment.
+type Pair = (Vec<f32>, Vec<f32>, Vec<f32>, Vec<u32>, Option<usize>);
+
 /// Results of one configuration (scenario, acquisition, mode) over seeds.
 struct Group {
     scenario: Scenario,
@@ -155,7 +165,7 @@ struct Group {
     /// Per method: samples at the snapshot iterations of seed 0.
     snapshots: Vec<Vec<(usize, Vec<f32>)>>,
     /// Seed 0's first query of the selective method: states A, B, NPC of A, ends, chosen.
-    pair: Option<(Vec<f32>, Vec<f32>, Vec<f32>, Vec<u32>, Option<usize>)>,
+    pair: Option<Pair>,
     /// Mean wall time of one iteration per method (s).
     secs: f64,
 }
@@ -176,8 +186,8 @@ fn real_main() -> Result<(), String> {
         };
         let curves = active::run(&cfg, |_| {})?;
         for it in 0..=a.iterations {
-            for (k, m) in METHODS.iter().enumerate() {
-                println!("{}", active::bits_line(it, *m, &curves[k][it]));
+            for (m, c) in METHODS.iter().zip(&curves) {
+                println!("{}", active::bits_line(it, *m, &c[it]));
             }
         }
         return Ok(());
@@ -187,17 +197,27 @@ fn real_main() -> Result<(), String> {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
-    let name = a.out.file_name().ok_or("--out: not a folder name")?.to_string_lossy().to_string();
+    let name = a
+        .out
+        .file_name()
+        .ok_or("--out: not a folder name")?
+        .to_string_lossy()
+        .to_string();
     let tmp = parent.join(format!(".{name}.tmp-{}", std::process::id()));
-    std::fs::create_dir_all(tmp.join("img"))
-        .map_err(|e| format!("cannot create output folder next to {}: {e}", a.out.display()))?;
+    std::fs::create_dir_all(tmp.join("img")).map_err(|e| {
+        format!(
+            "cannot create output folder next to {}: {e}",
+            a.out.display()
+        )
+    })?;
     let r = run_all(&a, &tmp);
     if let Err(e) = r {
         let _ = std::fs::remove_dir_all(&tmp);
         return Err(e);
     }
     if a.out.exists() {
-        std::fs::remove_dir_all(&a.out).map_err(|e| format!("cannot replace {}: {e}", a.out.display()))?;
+        std::fs::remove_dir_all(&a.out)
+            .map_err(|e| format!("cannot replace {}: {e}", a.out.display()))?;
     }
     std::fs::rename(&tmp, &a.out).map_err(|e| {
         let _ = std::fs::remove_dir_all(&tmp);
@@ -215,7 +235,15 @@ fn run_all(a: &Args, dir: &Path) -> Result<(), String> {
     for &scenario in &a.scenarios {
         for &acq in &a.acq {
             for &mode in &a.modes {
-                let mut g = Group { scenario, acq, mode, curves: vec![], snapshots: vec![vec![]; 3], pair: None, secs: 0.0 };
+                let mut g = Group {
+                    scenario,
+                    acq,
+                    mode,
+                    curves: vec![],
+                    snapshots: vec![vec![]; 3],
+                    pair: None,
+                    secs: 0.0,
+                };
                 let t0 = Instant::now();
                 for seed in 0..a.seeds as u64 {
                     let cfg = RunConfig {
@@ -237,7 +265,13 @@ fn run_all(a: &Args, dir: &Path) -> Result<(), String> {
                             snaps[k].push((s.iteration, s.samples.to_vec()));
                         }
                         if s.iteration == 1 && s.method == Method::Selective {
-                            *pair = Some((s.a.states.clone(), s.b.states.clone(), s.a.npc.clone(), s.ends.to_vec(), s.chosen));
+                            *pair = Some((
+                                s.a.states.clone(),
+                                s.b.states.clone(),
+                                s.a.npc.clone(),
+                                s.ends.to_vec(),
+                                s.chosen,
+                            ));
                         }
                     })?;
                     g.curves.push(curves);
@@ -269,11 +303,18 @@ fn run_all(a: &Args, dir: &Path) -> Result<(), String> {
 }
 
 fn tag(g: &Group) -> String {
-    format!("{}_{}_{}", g.scenario.name(), acq_name(g.acq), mode_name(g.mode))
+    format!(
+        "{}_{}_{}",
+        g.scenario.name(),
+        acq_name(g.acq),
+        mode_name(g.mode)
+    )
 }
 
 fn write_csv(groups: &[Group], dir: &Path) -> Result<(), String> {
-    let mut s = String::from("scenario,acquisition,segmentation,seed,method,iteration,m,alignment,answers\n");
+    let mut s = String::from(
+        "scenario,acquisition,segmentation,seed,method,iteration,m,alignment,answers\n",
+    );
     for g in groups {
         for (seed, c) in g.curves.iter().enumerate() {
             for (k, m) in METHODS.iter().enumerate() {
@@ -345,7 +386,11 @@ fn write_summary(groups: &[Group], a: &Args, wall: f64, dir: &Path) -> Result<()
                 g.curves.len(),
                 qm,
                 qs,
-                if ans.is_empty() { "–".to_string() } else { format!("{am:.1}") },
+                if ans.is_empty() {
+                    "–".to_string()
+                } else {
+                    format!("{am:.1}")
+                },
                 at(10),
                 at(20),
                 at(40),
@@ -356,7 +401,11 @@ fn write_summary(groups: &[Group], a: &Args, wall: f64, dir: &Path) -> Result<()
     std::fs::write(dir.join("summary.md"), s).map_err(|e| format!("write summary.md: {e}"))
 }
 
-const COLORS: [RGBColor; 3] = [RGBColor(200, 30, 30), RGBColor(30, 100, 200), RGBColor(20, 150, 60)];
+const COLORS: [RGBColor; 3] = [
+    RGBColor(200, 30, 30),
+    RGBColor(30, 100, 200),
+    RGBColor(20, 150, 60),
+];
 
 fn perr<E: std::fmt::Debug>(e: E) -> String {
     format!("plot: {e:?}")
@@ -368,13 +417,26 @@ fn plot_goodness(g: &Group, dir: &Path) -> Result<(), String> {
     root.fill(&WHITE).map_err(perr)?;
     let n = g.curves.first().map_or(0, |c| c[0].len());
     let mut ch = ChartBuilder::on(&root)
-        .caption(format!("m vs queries: {} ({}, {}), {} seeds", g.scenario.name(), acq_name(g.acq), mode_name(g.mode), g.curves.len()), ("sans-serif", 16))
+        .caption(
+            format!(
+                "m vs queries: {} ({}, {}), {} seeds",
+                g.scenario.name(),
+                acq_name(g.acq),
+                mode_name(g.mode),
+                g.curves.len()
+            ),
+            ("sans-serif", 16),
+        )
         .margin(10)
         .x_label_area_size(30)
         .y_label_area_size(40)
         .build_cartesian_2d(0f32..(n.max(2) - 1) as f32, -0.5f32..1.0f32)
         .map_err(perr)?;
-    ch.configure_mesh().x_desc("queries").y_desc("m").draw().map_err(perr)?;
+    ch.configure_mesh()
+        .x_desc("queries")
+        .y_desc("m")
+        .draw()
+        .map_err(perr)?;
     for (k, m) in METHODS.iter().enumerate() {
         let mut mean = vec![];
         let mut lo = vec![];
@@ -388,13 +450,19 @@ fn plot_goodness(g: &Group, dir: &Path) -> Result<(), String> {
         }
         let mut band = lo.clone();
         band.extend(hi.iter().rev());
-        ch.draw_series(std::iter::once(Polygon::new(band, COLORS[k].mix(0.15)))).map_err(perr)?;
+        ch.draw_series(std::iter::once(Polygon::new(band, COLORS[k].mix(0.15))))
+            .map_err(perr)?;
         ch.draw_series(LineSeries::new(mean, COLORS[k].stroke_width(2)))
             .map_err(perr)?
             .label(format!("{} (mean ± sd)", m.name()))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], COLORS[k]));
     }
-    ch.configure_series_labels().position(SeriesLabelPosition::LowerRight).border_style(BLACK).background_style(WHITE).draw().map_err(perr)?;
+    ch.configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .border_style(BLACK)
+        .background_style(WHITE)
+        .draw()
+        .map_err(perr)?;
     root.present().map_err(perr)
 }
 
@@ -410,17 +478,37 @@ fn plot_scatter(g: &Group, dir: &Path) -> Result<(), String> {
         for (c, (it, samples)) in g.snapshots[k].iter().enumerate() {
             let area = &rows[r * snaps_n + c];
             let mut ch = ChartBuilder::on(area)
-                .caption(format!("{} it {}", METHODS[k].name(), it), ("sans-serif", 13))
+                .caption(
+                    format!("{} it {}", METHODS[k].name(), it),
+                    ("sans-serif", 13),
+                )
                 .margin(5)
                 .x_label_area_size(20)
                 .y_label_area_size(25)
                 .build_cartesian_2d(-1f32..1f32, -1f32..1f32)
                 .map_err(perr)?;
-            ch.configure_mesh().x_desc("w_speed").y_desc("w_collision").x_labels(3).y_labels(3).draw().map_err(perr)?;
-            ch.draw_series(samples.chunks_exact(5).map(|w| Circle::new((w[fx], w[fy]), 1, COLORS[k].mix(0.5).filled())))
+            ch.configure_mesh()
+                .x_desc("w_speed")
+                .y_desc("w_collision")
+                .x_labels(3)
+                .y_labels(3)
+                .draw()
                 .map_err(perr)?;
-            ch.draw_series(std::iter::once(Cross::new((active::W_TRUE[fx] / norm(&active::W_TRUE), active::W_TRUE[fy] / norm(&active::W_TRUE)), 5, BLACK.stroke_width(2))))
-                .map_err(perr)?;
+            ch.draw_series(
+                samples
+                    .chunks_exact(5)
+                    .map(|w| Circle::new((w[fx], w[fy]), 1, COLORS[k].mix(0.5).filled())),
+            )
+            .map_err(perr)?;
+            ch.draw_series(std::iter::once(Cross::new(
+                (
+                    active::W_TRUE[fx] / norm(&active::W_TRUE),
+                    active::W_TRUE[fy] / norm(&active::W_TRUE),
+                ),
+                5,
+                BLACK.stroke_width(2),
+            )))
+            .map_err(perr)?;
         }
     }
     root.present().map_err(perr)
@@ -442,17 +530,33 @@ const SEG_COLORS: [RGBColor; 8] = [
 ];
 
 fn plot_pair(g: &Group, dir: &Path) -> Result<(), String> {
-    let Some((sa, sb, npc, ends, chosen)) = &g.pair else { return Ok(()) };
+    let Some((sa, sb, npc, ends, chosen)) = &g.pair else {
+        return Ok(());
+    };
     let path = dir.join("img").join(format!("pair_{}.svg", tag(g)));
     let root = SVGBackend::new(&path, (800, 360)).into_drawing_area();
     root.fill(&WHITE).map_err(perr)?;
-    let all: Vec<f32> = sa.iter().chain(sb.iter()).chain(npc.iter()).copied().collect();
+    let all: Vec<f32> = sa
+        .iter()
+        .chain(sb.iter())
+        .chain(npc.iter())
+        .copied()
+        .collect();
     let xs: Vec<f32> = all.chunks_exact(4).map(|s| s[0]).collect();
     let ys: Vec<f32> = all.chunks_exact(4).map(|s| s[1]).collect();
-    let (x0, x1) = (xs.iter().cloned().fold(f32::MAX, f32::min), xs.iter().cloned().fold(f32::MIN, f32::max));
-    let (y0, y1) = (ys.iter().cloned().fold(f32::MAX, f32::min), ys.iter().cloned().fold(f32::MIN, f32::max));
+    let (x0, x1) = (
+        xs.iter().cloned().fold(f32::MAX, f32::min),
+        xs.iter().cloned().fold(f32::MIN, f32::max),
+    );
+    let (y0, y1) = (
+        ys.iter().cloned().fold(f32::MAX, f32::min),
+        ys.iter().cloned().fold(f32::MIN, f32::max),
+    );
     let cap = match chosen {
-        Some(c) => format!("{}: first query pair, segments coloured, chosen segment {c} (thick)", g.scenario.name()),
+        Some(c) => format!(
+            "{}: first query pair, segments coloured, chosen segment {c} (thick)",
+            g.scenario.name()
+        ),
         None => format!("{}: first query pair, segments coloured", g.scenario.name()),
     };
     let mut ch = ChartBuilder::on(&root)
@@ -462,25 +566,44 @@ fn plot_pair(g: &Group, dir: &Path) -> Result<(), String> {
         .y_label_area_size(40)
         .build_cartesian_2d((x0 - 2.0)..(x1 + 2.0), (y0 - 3.0)..(y1 + 3.0))
         .map_err(perr)?;
-    ch.configure_mesh().x_desc("x (m)").y_desc("y (m)").draw().map_err(perr)?;
-    ch.draw_series(LineSeries::new(npc.chunks_exact(4).map(|s| (s[0], s[1])), RGBColor(170, 170, 170).stroke_width(3)))
-        .map_err(perr)?
-        .label("NPC (with A)")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], RGBColor(170, 170, 170)));
+    ch.configure_mesh()
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .draw()
+        .map_err(perr)?;
+    ch.draw_series(LineSeries::new(
+        npc.chunks_exact(4).map(|s| (s[0], s[1])),
+        RGBColor(170, 170, 170).stroke_width(3),
+    ))
+    .map_err(perr)?
+    .label("NPC (with A)")
+    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], RGBColor(170, 170, 170)));
     for (traj, width, marker) in [(sa, 2u32, "A"), (sb, 1u32, "B")] {
         let mut start = 0usize;
         for (k, &e) in ends.iter().enumerate() {
             let e = (e as usize).min(traj.len() / 4);
             let w = if *chosen == Some(k) { width + 3 } else { width };
-            let pts: Vec<(f32, f32)> = traj[4 * start..4 * e].chunks_exact(4).map(|s| (s[0], s[1])).collect();
-            ch.draw_series(LineSeries::new(pts, SEG_COLORS[k % 8].stroke_width(w))).map_err(perr)?;
+            let pts: Vec<(f32, f32)> = traj[4 * start..4 * e]
+                .chunks_exact(4)
+                .map(|s| (s[0], s[1]))
+                .collect();
+            ch.draw_series(LineSeries::new(pts, SEG_COLORS[k % 8].stroke_width(w)))
+                .map_err(perr)?;
             start = e.saturating_sub(1);
         }
         if traj.len() >= 4 {
-            ch.draw_series(std::iter::once(Text::new(marker.to_string(), (traj[0], traj[1] + 0.8), ("sans-serif", 14))))
-                .map_err(perr)?;
+            ch.draw_series(std::iter::once(Text::new(
+                marker.to_string(),
+                (traj[0], traj[1] + 0.8),
+                ("sans-serif", 14),
+            )))
+            .map_err(perr)?;
         }
     }
-    ch.configure_series_labels().border_style(BLACK).background_style(WHITE).draw().map_err(perr)?;
+    ch.configure_series_labels()
+        .border_style(BLACK)
+        .background_style(WHITE)
+        .draw()
+        .map_err(perr)?;
     root.present().map_err(perr)
 }
