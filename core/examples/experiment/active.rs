@@ -153,7 +153,7 @@ pub fn weave_of(u6: f32, u7: f32, u8: f32) -> (f32, usize) {
 /// `⌊(t + P/2)/P⌋` is even, so the heading swings symmetrically around the expert's.
 pub fn perturb(actions: &mut [f32], n: usize, amp: f32, period: usize) {
     for t in 0..n {
-        let s = if ((t + period / 2) / period).is_multiple_of(2) {
+        let s = if ((t + period / 2) / period) & 1 == 0 {
             amp
         } else {
             -amp
