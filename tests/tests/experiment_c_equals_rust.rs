@@ -30,8 +30,8 @@ fn rust_lines(cfg: &active::RunConfig) -> Vec<String> {
     let curves = active::run(cfg, |_| {}).expect("rust loop runs");
     let mut out = vec![];
     for it in 0..=cfg.iterations {
-        for (k, m) in active::METHODS.iter().enumerate() {
-            out.push(active::bits_line(it, *m, &curves[k][it]));
+        for (m, c) in active::METHODS.iter().zip(&curves) {
+            out.push(active::bits_line(it, *m, &c[it]));
         }
     }
     out
