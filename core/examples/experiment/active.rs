@@ -86,6 +86,9 @@ pub struct Point {
     pub align: f32,
     pub answers: usize,
     pub segments: usize,
+    /// Wall time of this method's part of the iteration (s): acquisition over the candidate
+    /// pairs, segmentation, answers, update, goodness; the shared candidate set excluded.
+    pub secs: f64,
 }
 
 /// A recorded candidate trajectory.
@@ -345,6 +348,7 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
             align: p.alignment(&W_TRUE).map_err(|e| format!("{e:?}"))?,
             answers: 0,
             segments: 0,
+            secs: 0.0,
         };
         curves[k].push(point);
         observe(&Step {
@@ -365,6 +369,7 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
             c.copy_from_slice(&t.phi_sum);
         }
         for k in 0..3 {
+            let t0 = std::time::Instant::now();
             let method = METHODS[k];
             let p = &mut posts[k];
             let user = &mut users[k];
@@ -430,6 +435,7 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
                 align: p.alignment(&W_TRUE).map_err(|e| format!("{e:?}"))?,
                 answers: answers[k],
                 segments,
+                secs: t0.elapsed().as_secs_f64(),
             };
             curves[k].push(point);
             observe(&Step {

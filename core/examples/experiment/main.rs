@@ -349,7 +349,7 @@ fn write_summary(groups: &[Group], a: &Args, wall: f64, dir: &Path) -> Result<()
         "seeds {}, iterations {}, samples {}, candidates {}, wall time {:.1} s\n\n",
         a.seeds, a.iterations, a.samples, a.candidates, wall
     );
-    s.push_str("| scenario | acq | seg | method | reached m≥0.9 | queries to m≥0.9 (mean ± sd; unreached counted as N+1) | answers to m≥0.9 (mean over reached) | m@10 | m@20 | m@40 | s/iteration (all 3 methods) |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+    s.push_str("| scenario | acq | seg | method | reached m≥0.9 | queries to m≥0.9 (mean ± sd; unreached counted as N+1) | answers to m≥0.9 (mean over reached) | m@10 | m@20 | m@40 | m@80 | ms/iteration of the method | ms/iteration incl. candidates (all 3) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for g in groups {
         for (k, m) in METHODS.iter().enumerate() {
             let mut q = vec![];
@@ -377,7 +377,7 @@ fn write_summary(groups: &[Group], a: &Args, wall: f64, dir: &Path) -> Result<()
             };
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {}/{} | {:.1} ± {:.1} | {} | {} | {} | {} | {:.4} |",
+                "| {} | {} | {} | {} | {}/{} | {:.1} ± {:.1} | {} | {} | {} | {} | {} | {:.2} | {:.2} |",
                 g.scenario.name(),
                 acq_name(g.acq),
                 mode_name(g.mode),
@@ -394,7 +394,10 @@ fn write_summary(groups: &[Group], a: &Args, wall: f64, dir: &Path) -> Result<()
                 at(10),
                 at(20),
                 at(40),
-                g.secs
+                at(80),
+                1e3 * g.curves.iter().map(|c| c[k].iter().map(|p| p.secs).sum::<f64>()).sum::<f64>()
+                    / (g.curves.len() * a.iterations).max(1) as f64,
+                1e3 * g.secs
             );
         }
     }
