@@ -78,6 +78,7 @@ fn c_program_equals_rust_loop_bit_for_bit() {
             candidates: 8,
             acquisition: acq,
             mode,
+            synth: false,
         };
         let out = Command::new(&bin)
             .args([

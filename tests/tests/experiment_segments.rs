@@ -29,6 +29,7 @@ fn segments_reach_goodness_in_fewer_queries_on_overtaking() {
             candidates: 16,
             acquisition: Acquisition::InformationGain,
             mode: PairMode::Joint,
+            synth: false,
         };
         let curves = active::run(&cfg, |_| {}).expect("loop runs");
         for k in 0..3 {

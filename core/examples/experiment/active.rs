@@ -77,6 +77,9 @@ pub struct RunConfig {
     pub candidates: usize,
     pub acquisition: Acquisition,
     pub mode: PairMode,
+    /// Query source: `false` = candidate set, `true` = synthesised by L-BFGS (thesis section
+    /// 5.4, `query::synthesize`, Rust only: the C API of synthesis is not merged yet).
+    pub synth: bool,
 }
 
 /// One method's state after one iteration.
@@ -225,6 +228,51 @@ fn record(world: &World, expert: &mut Expert, f: &Features, t: &mut Traj) -> Res
     finish(f, t, k)
 }
 
+/// Synthesises the query of one method (thesis section 5.4): from the start of
+/// `world.reset(world_seed)`, the acquisition of `acq` maximised over the controls of both
+/// trajectories by multi-start L-BFGS (library defaults: 5 control intervals, 3 starts, 300
+/// evaluations); the pair is returned as two [`Traj`] (post-step states and features).
+pub fn synthesised(
+    world: &mut World,
+    world_seed: u64,
+    p: &Posterior<'_>,
+    acq: Acquisition,
+    seed: u64,
+    arena: &mut [f32],
+    qp: &mut query::QueryPair,
+    out: &mut [Traj; 2],
+) -> Result<(), String> {
+    world.reset(world_seed);
+    let mut cfg = query::SynthesisConfig::for_vehicle(&world.config().vehicle);
+    cfg.objective = match acq {
+        Acquisition::VolumeRemoval => query::SynthesisObjective::VolumeRemoval,
+        _ => query::SynthesisObjective::InformationGain,
+    };
+    cfg.seed = seed;
+    let mut work =
+        query::SynthesisWork::new(arena).map_err(|e| format!("synthesis work: {e:?}"))?;
+    query::synthesize(
+        world,
+        p.samples(),
+        p.weights(),
+        p.config().beta,
+        &cfg,
+        &mut work,
+        qp,
+    )
+    .map_err(|e| format!("synthesis: {e:?}"))?;
+    let h = qp.horizon;
+    for (k, t) in out.iter_mut().enumerate() {
+        t.n = h;
+        t.states = qp.states[k][4..4 * (h + 1)].to_vec();
+        t.actions = qp.controls[k][..2 * h].to_vec();
+        t.npc = qp.npc[..4 * h].to_vec();
+        t.phi_steps = qp.phi[k][..FEATURES * h].to_vec();
+        t.phi_sum = qp.totals[k];
+    }
+    Ok(())
+}
+
 /// Draws the iteration's candidate set (step 1 of the module doc).
 pub fn candidates(
     sc: &ScenarioConfig,
@@ -363,8 +411,25 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
         });
     }
     let (mut ends, mut psis) = (Vec::new(), Vec::new());
+    let mut synth_arena = vec![
+        0.0f32;
+        if cfg.synth {
+            query::SynthesisWork::floats_needed(sc.horizon as usize)
+        } else {
+            0
+        }
+    ];
+    let mut qp = Box::new(query::QueryPair::new());
+    let mut pair_buf = [Traj::default(), Traj::default()];
     for it in 1..=cfg.iterations {
-        candidates(&sc, &f, &mut world, &mut rng, &mut cands)?;
+        let world_seed = if cfg.synth {
+            u64::from(rng.next_u32())
+        } else {
+            0
+        };
+        if !cfg.synth {
+            candidates(&sc, &f, &mut world, &mut rng, &mut cands)?;
+        }
         for (c, t) in feats.chunks_exact_mut(FEATURES).zip(&cands) {
             c.copy_from_slice(&t.phi_sum);
         }
@@ -374,19 +439,34 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
             let p = &mut posts[k];
             let user = &mut users[k];
             let (d, beta) = (p.config().dim, p.config().beta);
-            let mut qrng = p.query_rng().clone();
-            let pair = query::best_pair(
-                p.samples(),
-                p.weights(),
-                d,
-                &feats,
-                beta,
-                cfg.acquisition,
-                &mut qrng,
-            )
-            .map_err(|e| format!("best pair: {e:?}"))?;
-            *p.query_rng() = qrng;
-            let (a, b) = (&cands[pair.first], &cands[pair.second]);
+            let (a, b) = if cfg.synth {
+                let seed = world_seed * 3 + k as u64;
+                synthesised(
+                    &mut world,
+                    world_seed,
+                    p,
+                    cfg.acquisition,
+                    seed,
+                    &mut synth_arena,
+                    &mut qp,
+                    &mut pair_buf,
+                )?;
+                (&pair_buf[0], &pair_buf[1])
+            } else {
+                let mut qrng = p.query_rng().clone();
+                let pair = query::best_pair(
+                    p.samples(),
+                    p.weights(),
+                    d,
+                    &feats,
+                    beta,
+                    cfg.acquisition,
+                    &mut qrng,
+                )
+                .map_err(|e| format!("best pair: {e:?}"))?;
+                *p.query_rng() = qrng;
+                (&cands[pair.first], &cands[pair.second])
+            };
             let mut chosen = None;
             let mut segments = 1;
             match method {

@@ -38,6 +38,7 @@ struct Args {
     candidates: usize,
     scenarios: Vec<Scenario>,
     bits: bool,
+    synth: bool,
     seed: u64,
     acq: Vec<Acquisition>,
     modes: Vec<PairMode>,
@@ -81,6 +82,7 @@ fn parse() -> Result<Args, String> {
         candidates: 16,
         scenarios: SCENARIOS.to_vec(),
         bits: false,
+        synth: false,
         seed: 0,
         acq: vec![Acquisition::InformationGain, Acquisition::VolumeRemoval],
         modes: vec![PairMode::Joint, PairMode::ThesisRule],
@@ -91,6 +93,14 @@ fn parse() -> Result<Args, String> {
         match f.as_str() {
             "--quick" => a.quick = true,
             "--bits" => a.bits = true,
+            "--queries" => {
+                let s = it.next().ok_or("--queries needs candidates or synth")?;
+                a.synth = match s.as_str() {
+                    "candidates" => false,
+                    "synth" => true,
+                    _ => return Err(format!("unknown query source '{s}' (candidates, synth)")),
+                };
+            }
             "--out" => a.out = PathBuf::from(it.next().ok_or("--out needs a folder")?),
             "--seeds" => seeds = Some(count(it.next(), "--seeds", 1)?),
             "--iterations" => iters = Some(count(it.next(), "--iterations", 1)?),
@@ -183,6 +193,7 @@ fn real_main() -> Result<(), String> {
             candidates: a.candidates,
             acquisition: a.acq[0],
             mode: a.modes[0],
+            synth: a.synth,
         };
         let curves = active::run(&cfg, |_| {})?;
         for it in 0..=a.iterations {
@@ -254,6 +265,7 @@ fn run_all(a: &Args, dir: &Path) -> Result<(), String> {
                         candidates: a.candidates,
                         acquisition: acq,
                         mode,
+                        synth: a.synth,
                     };
                     let (snaps, pair) = (&mut g.snapshots, &mut g.pair);
                     let curves = active::run(&cfg, |s| {
