@@ -232,6 +232,7 @@ fn record(world: &World, expert: &mut Expert, f: &Features, t: &mut Traj) -> Res
 /// `world.reset(world_seed)`, the acquisition of `acq` maximised over the controls of both
 /// trajectories by multi-start L-BFGS (library defaults: 5 control intervals, 3 starts, 300
 /// evaluations); the pair is returned as two [`Traj`] (post-step states and features).
+#[allow(clippy::too_many_arguments)]
 pub fn synthesised(
     world: &mut World,
     world_seed: u64,
