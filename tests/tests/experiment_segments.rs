@@ -6,7 +6,8 @@
 //!
 //! Stated margins (measured 2026-12-15, docs/results.md): every-segment needs on average at
 //! least 10 queries fewer than whole trajectories (measured 51 vs 81); the selective method
-//! needs fewer on average (measured 78.5 vs 81: a small gain, reported as such).
+//! needs fewer on average (measured 78.5 vs 81 on seeds 0..19, 79.2 vs 80.7 on the seeds
+//! 1000..1019 used here: a small gain, within noise, reported as such in docs/results.md).
 #[path = "../../core/examples/experiment/active.rs"]
 mod active;
 
