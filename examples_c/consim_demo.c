@@ -6,9 +6,12 @@
  *   (b) every:     the pair is segmented (thesis section 5.2) and the user answers every
  *                  segment; one multiple-evidence update with K answers (eq. 5.12);
  *   (c) selective: only the most informative segment is asked (section 5.3), one answer.
- * Queries come from a candidate set: per iteration N trajectories of the scenario's expert
- * with random styles, noise seeds and steering weaves, all from the same start; the query is
- * the pair with the largest acquisition (information gain or volume removal) over all pairs.
+ * Queries (--queries): `candidates` (the default of the no-argument run) — per iteration N
+ * trajectories of the scenario's expert with random styles, noise seeds and steering weaves,
+ * all from the same start, and the pair with the largest acquisition (information gain or
+ * volume removal) over all pairs; `synth` (what scripts/run.sh uses, as the thesis does) —
+ * the pair synthesised per method by multi-start L-BFGS (consim_query_synthesize, thesis
+ * section 5.4) from the start of a fresh world seed.
  * Per iteration it prints m (goodness, eq. 6.1) and the alignment cos(E[w], w_true) of each
  * method, then the queries and answers each needed to reach m >= 0.9.
  *
@@ -19,8 +22,9 @@
  * Usage: consim_demo [--scenario NAME] [--iterations N] [--seed S] [--samples M]
  *          [--candidates N] [--queries candidates|synth] [--acquisition ig|vr]
  *          [--segmentation joint|thesis] [--csv FILE] [--bits]
- * Without arguments it makes a short smoke run (overtaking, 6 iterations, 64 samples,
- * 6 candidates: seconds even under valgrind); scripts/run.sh passes the full configuration.
+ * Without arguments it makes a short smoke run (overtaking, candidate set, 6 iterations,
+ * 64 samples, 6 candidates: seconds even under valgrind, which the Makefile's checks run);
+ * scripts/run.sh passes the full configuration (synthesised queries, 40 iterations).
  * Exit status 0 on success, 2 on bad input or a library error (nothing is left at --csv). */
 #include "consim.h"
 
@@ -37,6 +41,7 @@
 #define CAND_STREAM 40u
 #define DT 0.1f
 #define N_METHODS 3
+#define SYNTH_HORIZON 148u
 
 static const float W_TRUE[DIM] = {-0.4f, 0.6f, -0.65f, 0.15f, -0.15f};
 static const char *SCENARIOS[] = {"overtaking", "four_lanes", "merge", "intersection", "roundabout"};
@@ -52,7 +57,7 @@ typedef struct {
     uint32_t scenario, acquisition, mode;
     long iterations, samples, candidates;
     uint64_t seed;
-    int bits;
+    int bits, synth;
     const char *csv;
 } options_t;
 
@@ -75,6 +80,7 @@ static rng_mem_t rng_mem;
 static uint32_t work[CONSIM_SEGMENT_WORK_LEN(MAX_STEPS, MIN_LENGTH)];
 static float raw[MAX_SEG * DIM], psis[MAX_SEG * DIM];
 static uint32_t ends[MAX_SEG];
+static traj_t syn_pair[2];
 
 /* Reports a failed library call and returns 0. */
 static int ok(consim_status_t s, const char *what) {
@@ -117,6 +123,7 @@ static int parse(int argc, char **argv, options_t *o) {
     o->candidates = 6;
     o->seed = 0;
     o->bits = 0;
+    o->synth = 0;
     o->csv = NULL;
     for (i = 1; i < argc; i++) {
         const char *f = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
@@ -152,11 +159,13 @@ static int parse(int argc, char **argv, options_t *o) {
             if (!parse_count(f, v, 0, &n)) return 0;
             o->seed = (uint64_t)n;
         } else if (strcmp(f, "--queries") == 0) {
-            if (v != NULL && strcmp(v, "candidates") == 0) continue;
+            if (v != NULL && strcmp(v, "candidates") == 0) {
+                o->synth = 0;
+                continue;
+            }
             if (v != NULL && strcmp(v, "synth") == 0) {
-                fprintf(stderr, "consim_demo: --queries synth: query synthesis is not in this "
-                                "build of libconsim yet; use --queries candidates\n");
-                return 0;
+                o->synth = 1;
+                continue;
             }
             fprintf(stderr, "consim_demo: unknown query source '%s' (candidates, synth)\n", v ? v : "");
             return 0;
@@ -237,6 +246,40 @@ static int candidates(const consim_world_config_t *wc, consim_world_t *w, consim
                                 MAX_STEPS * 4, n, 0, n, t->phi_sum));
         TRY(consim_features_per_step(wc, t->states, MAX_STEPS * 4, t->actions, MAX_STEPS * 2, t->npc,
                                      MAX_STEPS * 4, n, t->phi_steps, MAX_STEPS * DIM));
+    }
+    return 1;
+fail:
+    return 0;
+}
+
+/* Synthesises the query of one method (as `synthesised` in active.rs): from the start of
+ * world seed ws, the acquisition maximised over both trajectories' controls by multi-start
+ * L-BFGS (library defaults), into the two trajectories of pair[] (post-step states, per-step
+ * features, Phi summed in step order). */
+static float syn_work[CONSIM_SYNTHESIS_WORK_FLOATS(SYNTH_HORIZON)];
+static float syn_states[2][(SYNTH_HORIZON + 1) * 4];
+static int synthesised(uint32_t scenario, uint32_t acquisition, uint32_t ws, uint64_t seed, consim_posterior_t *post,
+                       traj_t *pair) {
+    consim_synthesis_config_t c;
+    float psi[DIM], value = 0.0f;
+    int k, f;
+    size_t t;
+    TRY(consim_synthesis_config_default(scenario, &c));
+    c.objective = acquisition == CONSIM_ACQUISITION_VOLUME_REMOVAL ? CONSIM_SYNTHESIS_VOLUME_REMOVAL
+                                                                    : CONSIM_SYNTHESIS_INFORMATION_GAIN;
+    c.seed = seed;
+    c.horizon = SYNTH_HORIZON;
+    c.world_seed = ws;
+    TRY(consim_query_synthesize(&c, post, syn_work, CONSIM_SYNTHESIS_WORK_FLOATS(SYNTH_HORIZON), syn_states[0],
+                                syn_states[1], (SYNTH_HORIZON + 1) * 4, pair[0].actions, pair[1].actions,
+                                MAX_STEPS * 2, pair[0].phi_steps, pair[1].phi_steps, MAX_STEPS * DIM, psi, &value));
+    for (k = 0; k < 2; k++) {
+        pair[k].n = SYNTH_HORIZON;
+        memcpy(pair[k].states, &syn_states[k][4], SYNTH_HORIZON * 4 * sizeof(float));
+        for (f = 0; f < DIM; f++) pair[k].phi_sum[f] = 0.0f;
+        for (t = 0; t < SYNTH_HORIZON; t++) {
+            for (f = 0; f < DIM; f++) pair[k].phi_sum[f] += pair[k].phi_steps[t * DIM + f];
+        }
     }
     return 1;
 fail:
@@ -355,17 +398,21 @@ int main(int argc, char **argv) {
     }
     if (!o.bits) {
         printf("consim_demo: scenario %s, seed %lu, %ld iterations, %ld samples, %ld candidates, "
-               "acquisition %s, segmentation %s, queries from the candidate set\n",
+               "acquisition %s, segmentation %s, queries %s\n",
                SCENARIOS[o.scenario], (unsigned long)o.seed, o.iterations, o.samples, o.candidates,
                o.acquisition == CONSIM_ACQUISITION_INFORMATION_GAIN ? "information gain" : "volume removal",
-               o.mode == CONSIM_SEGMENT_MODE_JOINT ? "joint" : "thesis rule");
+               o.mode == CONSIM_SEGMENT_MODE_JOINT ? "joint" : "thesis rule",
+               o.synth ? "synthesised (L-BFGS)" : "from the candidate set");
         printf("w_true = [%.2f %.2f %.2f %.2f %.2f] (border, lane, speed, heading, collision)\n",
                (double)W_TRUE[0], (double)W_TRUE[1], (double)W_TRUE[2], (double)W_TRUE[3], (double)W_TRUE[4]);
         printf("%4s | %-18s | %-18s | %-18s\n", "it", "whole: m   align", "every: m   align", "selective: m align");
     }
     for (it = 0; it <= o.iterations; it++) {
         float m[N_METHODS], al[N_METHODS];
-        if (it > 0) {
+        uint32_t ws = 0;
+        if (it > 0 && o.synth) {
+            TRY(consim_rng_next_u32(rng, &ws));
+        } else if (it > 0) {
             if (!candidates(&wc, world, rng, &base, cand, o.candidates)) goto fail;
             for (i = 0; i < o.candidates; i++) memcpy(&feats[i * DIM], cand[i].phi_sum, sizeof cand[i].phi_sum);
         }
@@ -373,10 +420,17 @@ int main(int argc, char **argv) {
             if (it > 0) {
                 uint32_t ia = 0, ib = 0;
                 const traj_t *a, *b;
-                TRY(consim_posterior_best_pair(post[k], feats, (size_t)o.candidates * DIM, (size_t)o.candidates,
-                                               o.acquisition, &ia, &ib, NULL));
-                a = &cand[ia];
-                b = &cand[ib];
+                if (o.synth) {
+                    if (!synthesised(o.scenario, o.acquisition, ws, (uint64_t)ws * 3u + (uint64_t)k, post[k], syn_pair))
+                        goto fail;
+                    a = &syn_pair[0];
+                    b = &syn_pair[1];
+                } else {
+                    TRY(consim_posterior_best_pair(post[k], feats, (size_t)o.candidates * DIM, (size_t)o.candidates,
+                                                   o.acquisition, &ia, &ib, NULL));
+                    a = &cand[ia];
+                    b = &cand[ib];
+                }
                 if (k == 0) {
                     float psi[DIM];
                     int32_t ans = 0;

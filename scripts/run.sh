@@ -4,7 +4,9 @@
 # experiment (chapter 6) on the overtaking scenario: a hidden reward learned from a simulated
 # noisy-rational user's answers by three methods side by side — whole trajectories, every
 # segment, the most informative segment — with m and cos(E[w], w_true) per query and the
-# queries/answers each method needs to reach m >= 0.9. Finishes in seconds.
+# queries/answers each method needs to reach m >= 0.9. Queries are synthesised by L-BFGS
+# (thesis section 5.4, as the thesis does); `--queries candidates` uses the candidate set.
+# Finishes in seconds.
 # Extra arguments are passed to consim_demo (e.g. --scenario roundabout --seed 3 --csv m.csv).
 # The figures and the table of docs/results.md come from the Rust runner:
 #   cargo run --release -p consim-core --example experiment -- --quick --out results
@@ -13,4 +15,4 @@ cd "$(dirname "$0")/.."
 scripts/setup.sh
 cargo build --release -q -p consim-ffi
 make -s -C examples_c build/consim_demo
-exec examples_c/build/consim_demo --iterations 80 --samples 256 --candidates 16 "$@"
+exec examples_c/build/consim_demo --queries synth --iterations 40 --samples 256 --candidates 16 "$@"

@@ -16,13 +16,18 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
+/// Builds consim_demo once per test process (both tests share it; building it while the
+/// other test runs it would fail with "text file busy").
 fn demo() -> PathBuf {
-    let st = Command::new("make")
-        .args(["-s", "-C", "examples_c", "lib", "build/consim_demo"])
-        .current_dir(root())
-        .status()
-        .expect("make runs");
-    assert!(st.success(), "building consim_demo failed");
+    static BUILT: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    let ok = *BUILT.get_or_init(|| {
+        Command::new("make")
+            .args(["-s", "-C", "examples_c", "lib", "build/consim_demo"])
+            .current_dir(root())
+            .status()
+            .is_ok_and(|s| s.success())
+    });
+    assert!(ok, "building consim_demo failed");
     root().join("examples_c/build/consim_demo")
 }
 
@@ -40,59 +45,47 @@ fn rust_lines(cfg: &active::RunConfig) -> Vec<String> {
 #[test]
 fn c_program_equals_rust_loop_bit_for_bit() {
     let bin = demo();
+    use Acquisition::{InformationGain as Ig, VolumeRemoval as Vr};
+    use PairMode::{Joint, ThesisRule};
+    // (scenario, seed, acquisition, segmentation, synthesised queries, iterations, samples)
     let cases = [
         (
             Scenario::Overtaking,
-            "overtaking",
             5u64,
-            Acquisition::InformationGain,
-            "ig",
-            PairMode::Joint,
-            "joint",
+            Ig,
+            Joint,
+            false,
+            10usize,
+            96usize,
         ),
-        (
-            Scenario::Roundabout,
-            "roundabout",
-            2u64,
-            Acquisition::VolumeRemoval,
-            "vr",
-            PairMode::ThesisRule,
-            "thesis",
-        ),
-        (
-            Scenario::Merge,
-            "merge",
-            11u64,
-            Acquisition::InformationGain,
-            "ig",
-            PairMode::ThesisRule,
-            "thesis",
-        ),
+        (Scenario::Roundabout, 2, Vr, ThesisRule, false, 10, 96),
+        (Scenario::Merge, 11, Ig, ThesisRule, false, 10, 96),
+        (Scenario::Overtaking, 7, Ig, Joint, true, 3, 64),
+        (Scenario::Intersection, 4, Vr, ThesisRule, true, 2, 64),
     ];
-    for (sc, name, seed, acq, acq_s, mode, mode_s) in cases {
+    for (sc, seed, acq, mode, synth, iters, samples) in cases {
+        let name = sc.name();
         let cfg = active::RunConfig {
             scenario: sc,
             seed,
-            iterations: 10,
-            samples: 96,
+            iterations: iters,
+            samples,
             candidates: 8,
             acquisition: acq,
             mode,
-            synth: false,
+            synth,
         };
+        let acq_s = if acq == Vr { "vr" } else { "ig" };
+        let mode_s = if mode == Joint { "joint" } else { "thesis" };
         let out = Command::new(&bin)
+            .args(["--bits", "--scenario", name, "--seed", &seed.to_string()])
             .args([
-                "--bits",
-                "--scenario",
-                name,
-                "--seed",
-                &seed.to_string(),
                 "--iterations",
-                "10",
+                &iters.to_string(),
+                "--samples",
+                &samples.to_string(),
             ])
             .args([
-                "--samples",
-                "96",
                 "--candidates",
                 "8",
                 "--acquisition",
@@ -100,6 +93,7 @@ fn c_program_equals_rust_loop_bit_for_bit() {
                 "--segmentation",
                 mode_s,
             ])
+            .args(["--queries", if synth { "synth" } else { "candidates" }])
             .output()
             .expect("consim_demo runs");
         assert!(
@@ -112,12 +106,12 @@ fn c_program_equals_rust_loop_bit_for_bit() {
             .map(str::to_string)
             .collect();
         let r = rust_lines(&cfg);
-        assert_eq!(c.len(), 33, "{name}: 11 iterations × 3 methods");
-        assert_eq!(c, r, "{name}: C and Rust curves differ");
+        assert_eq!(c.len(), 3 * (iters + 1), "{name}: iterations × 3 methods");
+        assert_eq!(c, r, "{name} (synth {synth}): C and Rust curves differ");
         // The curves are not trivially equal: m moves.
         assert_ne!(
             c[0].split(' ').nth(2),
-            c[30].split(' ').nth(2),
+            c[3 * iters].split(' ').nth(2),
             "{name}: m did not change"
         );
     }

@@ -41,6 +41,8 @@ pub const MAX_SEGMENTS: u32 = 8;
 pub const MIN_LENGTH: u32 = 10;
 /// Evidence capacity of each posterior (answers).
 pub const CAPACITY: usize = 1024;
+/// Horizon of synthesised queries (steps; the scenarios' horizon).
+pub const SYNTH_HORIZON: u32 = 148;
 /// Segments (ffi capacity, used as the `Segmentation` const).
 const SEG_CAP: usize = 256;
 
@@ -78,7 +80,7 @@ pub struct RunConfig {
     pub acquisition: Acquisition,
     pub mode: PairMode,
     /// Query source: `false` = candidate set, `true` = synthesised by L-BFGS (thesis section
-    /// 5.4, `query::synthesize`, Rust only: the C API of synthesis is not merged yet).
+    /// 5.4, `query::synthesize`; C: `consim_query_synthesize`).
     pub synth: bool,
 }
 
@@ -250,6 +252,7 @@ pub fn synthesised(
         _ => query::SynthesisObjective::InformationGain,
     };
     cfg.seed = seed;
+    cfg.horizon = SYNTH_HORIZON;
     let mut work =
         query::SynthesisWork::new(arena).map_err(|e| format!("synthesis work: {e:?}"))?;
     query::synthesize(
@@ -269,7 +272,14 @@ pub fn synthesised(
         t.actions = qp.controls[k][..2 * h].to_vec();
         t.npc = qp.npc[..4 * h].to_vec();
         t.phi_steps = qp.phi[k][..FEATURES * h].to_vec();
-        t.phi_sum = qp.totals[k];
+        // Φ summed in step order (as consim_demo.c does from the per-step features).
+        let mut sum = [0.0f32; FEATURES];
+        for row in t.phi_steps.chunks_exact(FEATURES) {
+            for (o, v) in sum.iter_mut().zip(row) {
+                *o += v;
+            }
+        }
+        t.phi_sum = sum;
     }
     Ok(())
 }
@@ -415,7 +425,7 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
     let mut synth_arena = vec![
         0.0f32;
         if cfg.synth {
-            query::SynthesisWork::floats_needed(sc.horizon as usize)
+            query::SynthesisWork::floats_needed(SYNTH_HORIZON as usize)
         } else {
             0
         }
