@@ -1,0 +1,153 @@
+//! The C program `examples_c/consim_demo.c` (driving the loop through the C ABI) and the Rust
+//! loop `core/examples/experiment/active.rs` (the Rust API) print the same curves, bit for
+//! bit, for the same seed and configuration (issue 7: the C ABI adds nothing, loses nothing).
+//!
+//! Builds libconsim (release) and consim_demo with `make -C examples_c lib build/consim_demo`.
+#[path = "../../core/examples/experiment/active.rs"]
+mod active;
+
+use consim_core::query::Acquisition;
+use consim_core::segment::PairMode;
+use consim_core::sim::Scenario;
+use std::path::PathBuf;
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// Builds consim_demo once per test process (both tests share it; building it while the
+/// other test runs it would fail with "text file busy").
+fn demo() -> PathBuf {
+    static BUILT: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    let ok = *BUILT.get_or_init(|| {
+        Command::new("make")
+            .args(["-s", "-C", "examples_c", "lib", "build/consim_demo"])
+            .current_dir(root())
+            .status()
+            .is_ok_and(|s| s.success())
+    });
+    assert!(ok, "building consim_demo failed");
+    root().join("examples_c/build/consim_demo")
+}
+
+fn rust_lines(cfg: &active::RunConfig) -> Vec<String> {
+    let curves = active::run(cfg, |_| {}).expect("rust loop runs");
+    let mut out = vec![];
+    for it in 0..=cfg.iterations {
+        for (m, c) in active::METHODS.iter().zip(&curves) {
+            out.push(active::bits_line(it, *m, &c[it]));
+        }
+    }
+    out
+}
+
+#[test]
+fn c_program_equals_rust_loop_bit_for_bit() {
+    let bin = demo();
+    use Acquisition::{InformationGain as Ig, VolumeRemoval as Vr};
+    use PairMode::{Joint, ThesisRule};
+    // (scenario, seed, acquisition, segmentation, synthesised queries, iterations, samples)
+    let cases = [
+        (
+            Scenario::Overtaking,
+            5u64,
+            Ig,
+            Joint,
+            false,
+            10usize,
+            96usize,
+        ),
+        (Scenario::Roundabout, 2, Vr, ThesisRule, false, 10, 96),
+        (Scenario::Merge, 11, Ig, ThesisRule, false, 10, 96),
+        (Scenario::Overtaking, 7, Ig, Joint, true, 3, 64),
+        (Scenario::Intersection, 4, Vr, ThesisRule, true, 2, 64),
+    ];
+    for (sc, seed, acq, mode, synth, iters, samples) in cases {
+        let name = sc.name();
+        let cfg = active::RunConfig {
+            scenario: sc,
+            seed,
+            iterations: iters,
+            samples,
+            candidates: 8,
+            acquisition: acq,
+            mode,
+            synth,
+        };
+        let acq_s = if acq == Vr { "vr" } else { "ig" };
+        let mode_s = if mode == Joint { "joint" } else { "thesis" };
+        let out = Command::new(&bin)
+            .args(["--bits", "--scenario", name, "--seed", &seed.to_string()])
+            .args([
+                "--iterations",
+                &iters.to_string(),
+                "--samples",
+                &samples.to_string(),
+            ])
+            .args([
+                "--candidates",
+                "8",
+                "--acquisition",
+                acq_s,
+                "--segmentation",
+                mode_s,
+            ])
+            .args(["--queries", if synth { "synth" } else { "candidates" }])
+            .output()
+            .expect("consim_demo runs");
+        assert!(
+            out.status.success(),
+            "consim_demo failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let c: Vec<String> = String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .map(str::to_string)
+            .collect();
+        let r = rust_lines(&cfg);
+        assert_eq!(c.len(), 3 * (iters + 1), "{name}: iterations × 3 methods");
+        assert_eq!(c, r, "{name} (synth {synth}): C and Rust curves differ");
+        // The curves are not trivially equal: m moves.
+        assert_ne!(
+            c[0].split(' ').nth(2),
+            c[3 * iters].split(' ').nth(2),
+            "{name}: m did not change"
+        );
+    }
+}
+
+#[test]
+fn c_program_rejects_bad_input_without_partial_files() {
+    let bin = demo();
+    let dir = std::env::temp_dir().join(format!("consim_demo_bad_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let missing = dir.join("no/such/folder/out.csv");
+    let bad: [&[&str]; 6] = [
+        &["--scenario", "highway"],
+        &["--iterations", "-3"],
+        &["--samples", "abc"],
+        &["--candidates"],
+        &["--acquisition", "random"],
+        &["--csv", missing.to_str().unwrap()],
+    ];
+    for args in bad {
+        let out = Command::new(&bin).args(args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("consim_demo:"), "{args:?}: message {err}");
+        assert!(out.stdout.is_empty(), "{args:?}: printed results");
+    }
+    assert!(!missing.exists());
+    // A good run writes the CSV (and no temporary file remains).
+    let csv = dir.join("ok.csv");
+    let out = Command::new(&bin)
+        .args(["--iterations", "2", "--csv", csv.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(text.lines().count(), 1 + 3 * 3);
+    assert!(!dir.join("ok.csv.tmp").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
