@@ -27,17 +27,17 @@ lib:
 $(BUILD):
 	mkdir -p $(BUILD)
 
-$(BUILD)/%: %.c $(ROOT)/include/consim.h $(LIB) | $(BUILD)
+$(BUILD)/%: %.c check.h $(ROOT)/include/consim.h $(LIB) | $(BUILD)
 	$(CC) -std=c99 $(WARN) $(CFLAGS) $(INC) $< $(LIB) $(NATIVE) -o $@
 
-$(BUILD)/%.cxx: %.c $(ROOT)/include/consim.h $(LIB) | $(BUILD)
+$(BUILD)/%.cxx: %.c check.h $(ROOT)/include/consim.h $(LIB) | $(BUILD)
 	$(CXX) -x c++ -std=c++11 $(WARN) $(CFLAGS) $(INC) $< -x none $(LIB) $(NATIVE) -o $@
 
-$(BUILD)/%.asan: %.c $(ROOT)/include/consim.h $(LIB) | $(BUILD)
+$(BUILD)/%.asan: %.c check.h $(ROOT)/include/consim.h $(LIB) | $(BUILD)
 	$(CC) -std=c11 $(WARN) -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all \
 	  -fno-omit-frame-pointer $(INC) $< $(LIB) $(NATIVE) -o $@
 
-$(BUILD)/%.shared: %.c $(ROOT)/include/consim.h $(LIB) | $(BUILD)
+$(BUILD)/%.shared: %.c check.h $(ROOT)/include/consim.h $(LIB) | $(BUILD)
 	$(CC) -std=c99 $(WARN) $(CFLAGS) $(INC) $< -L$(LIBDIR) -Wl,-rpath,$(LIBDIR) -lconsim -lm -o $@
 
 # Runs one kind of build of every program; counts passes and failures.

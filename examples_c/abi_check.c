@@ -10,36 +10,7 @@
 #include <stdio.h>
 #include <string.h>
 
-#if defined(__cplusplus)
-static_assert(sizeof(consim_status_t) == 4, "consim_status_t must be 4 bytes");
-#elif defined(__STDC_VERSION__) && __STDC_VERSION__ >= 201112L
-_Static_assert(sizeof(consim_status_t) == 4, "consim_status_t must be 4 bytes");
-#else
-typedef char consim_status_t_is_4_bytes[(sizeof(consim_status_t) == 4) ? 1 : -1];
-#endif
-
-static int failures = 0;
-static int checks = 0;
-
-#define CHECK(cond)                                                        \
-    do {                                                                   \
-        checks++;                                                          \
-        if (!(cond)) {                                                     \
-            failures++;                                                    \
-            fprintf(stderr, "%s:%d: check failed: %s\n", __FILE__, __LINE__, #cond); \
-        }                                                                  \
-    } while (0)
-
-#define CHECK_STATUS(expr, want)                                           \
-    do {                                                                   \
-        consim_status_t got_ = (expr);                                     \
-        checks++;                                                          \
-        if (got_ != (want)) {                                              \
-            failures++;                                                    \
-            fprintf(stderr, "%s:%d: %s returned %d (%s), want %d\n", __FILE__, __LINE__, \
-                    #expr, (int)got_, consim_status_str(got_), (int)(want)); \
-        }                                                                  \
-    } while (0)
+#include "check.h"
 
 /* Object memory must be aligned to CONSIM_ALIGN (8): a union with uint64_t gives that in C99. */
 typedef union {

@@ -15,28 +15,7 @@
 #include <stdio.h>
 #include <string.h>
 
-static int failures = 0;
-static int checks = 0;
-
-#define CHECK(cond)                                                                    \
-    do {                                                                               \
-        checks++;                                                                      \
-        if (!(cond)) {                                                                 \
-            failures++;                                                                \
-            fprintf(stderr, "%s:%d: check failed: %s\n", __FILE__, __LINE__, #cond);   \
-        }                                                                              \
-    } while (0)
-
-#define CHECK_STATUS(expr, want)                                                       \
-    do {                                                                               \
-        consim_status_t got_ = (expr);                                                 \
-        checks++;                                                                      \
-        if (got_ != (want)) {                                                          \
-            failures++;                                                                \
-            fprintf(stderr, "%s:%d: %s returned %d (%s), want %d\n", __FILE__, __LINE__, \
-                    #expr, (int)got_, consim_status_str(got_), (int)(want));           \
-        }                                                                              \
-    } while (0)
+#include "check.h"
 
 #define H 148
 #define DIM 5
