@@ -113,6 +113,21 @@ static int parse_count(const char *flag, const char *v, long min, long *out) {
     return 1;
 }
 
+static const char USAGE[] =
+    "usage: consim_demo [--scenario NAME] [--iterations N] [--seed S] [--samples M]\n"
+    "                   [--candidates N] [--queries candidates|synth] [--acquisition ig|vr]\n"
+    "                   [--segmentation joint|thesis] [--csv FILE] [--bits]\n"
+    "  --scenario      overtaking (default), four_lanes, merge, intersection, roundabout\n"
+    "  --iterations    queries per method\n"
+    "  --seed          seed of the user, posteriors and queries\n"
+    "  --samples       posterior particles M\n"
+    "  --candidates    candidate trajectories per query (with --queries candidates)\n"
+    "  --queries       candidates: best pair of expert trajectories; synth: L-BFGS synthesis\n"
+    "  --acquisition   ig: information gain (default); vr: volume removal\n"
+    "  --segmentation  joint: common segments valid on both (default); thesis: thesis rule\n"
+    "  --csv FILE      also write every curve to FILE (written whole, or not at all)\n"
+    "  --bits          machine-readable output (IEEE bit patterns), for the C = Rust test\n";
+
 static int parse(int argc, char **argv, options_t *o) {
     int i;
     o->scenario = CONSIM_SCENARIO_OVERTAKING;
@@ -128,6 +143,10 @@ static int parse(int argc, char **argv, options_t *o) {
     for (i = 1; i < argc; i++) {
         const char *f = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         long n = 0;
+        if (strcmp(f, "--help") == 0 || strcmp(f, "-h") == 0) {
+            fputs(USAGE, stdout);
+            exit(0);
+        }
         if (strcmp(f, "--bits") == 0) {
             o->bits = 1;
             continue;
@@ -190,11 +209,7 @@ static int parse(int argc, char **argv, options_t *o) {
             }
             o->csv = v;
         } else {
-            fprintf(stderr,
-                    "consim_demo: unknown argument '%s'\nusage: consim_demo [--scenario NAME] "
-                    "[--iterations N] [--seed S] [--samples M] [--candidates N] [--queries "
-                    "candidates|synth] [--acquisition ig|vr] [--segmentation joint|thesis] "
-                    "[--csv FILE] [--bits]\n", f);
+            fprintf(stderr, "consim_demo: unknown argument '%s'\n%s", f, USAGE);
             return 0;
         }
     }
