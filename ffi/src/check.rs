@@ -77,6 +77,22 @@ pub(crate) unsafe fn output<'a, T>(p: *mut T, len: usize) -> Result<&'a mut [T],
     Ok(unsafe { core::slice::from_raw_parts_mut(p, len) })
 }
 
+/// A checked output array that the caller may omit: NULL means "not wanted" (`None`).
+///
+/// # Safety
+/// As [`output`] when `p` is non-NULL.
+pub(crate) unsafe fn optional_output<'a, T>(
+    p: *mut T,
+    len: usize,
+) -> Result<Option<&'a mut [T]>, consim_status_t> {
+    if p.is_null() {
+        Ok(None)
+    } else {
+        // SAFETY: forwarded from this function's contract; non-NULL.
+        unsafe { output(p, len) }.map(Some)
+    }
+}
+
 /// A checked pointer to one output value. Writing goes through [`Out::write`], which callers
 /// do last, after every fallible step.
 pub(crate) struct Out<T>(NonNull<T>);
@@ -90,6 +106,19 @@ impl<T> Out<T> {
         check_ptr(p.cast_const())?;
         // Non-NULL was just checked.
         NonNull::new(p).map(Out).ok_or(CONSIM_STATUS_NULL_POINTER)
+    }
+
+    /// Checks an output pointer the caller may omit: NULL means "not wanted" (`None`).
+    ///
+    /// # Safety
+    /// As [`Out::new`] when `p` is non-NULL.
+    pub(crate) unsafe fn optional(p: *mut T) -> Result<Option<Out<T>>, consim_status_t> {
+        if p.is_null() {
+            Ok(None)
+        } else {
+            // SAFETY: forwarded from this function's contract; non-NULL.
+            unsafe { Out::new(p) }.map(Some)
+        }
     }
 
     /// Writes the value.

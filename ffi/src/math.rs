@@ -101,12 +101,8 @@ pub unsafe extern "C" fn consim_math_cholesky(
     let a = tri!(unsafe { input(a, a_len) });
     // SAFETY: as above.
     let l = tri!(unsafe { output(l, l_len) });
-    let log_det_out = if out_log_det.is_null() {
-        None
-    } else {
-        // SAFETY: forwarded; non-NULL.
-        Some(tri!(unsafe { Out::new(out_log_det) }))
-    };
+    // SAFETY: as above (NULL allowed).
+    let log_det_out = tri!(unsafe { Out::optional(out_log_det) });
     if n == 0 {
         return CONSIM_STATUS_INVALID_ARGUMENT;
     }

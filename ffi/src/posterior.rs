@@ -480,9 +480,9 @@ pub unsafe extern "C" fn consim_posterior_stats(
     out_evidence: *mut usize,
 ) -> consim_status_t {
     // SAFETY: forwarded (NULL allowed, checked below).
-    let ess_out = tri!(unsafe { optional_out(out_ess) });
+    let ess_out = tri!(unsafe { Out::optional(out_ess) });
     // SAFETY: as above.
-    let ev_out = tri!(unsafe { optional_out(out_evidence) });
+    let ev_out = tri!(unsafe { Out::optional(out_evidence) });
     // SAFETY: forwarded.
     let (ess, n) = tri!(unsafe { read(posterior, |p| Ok((p.ess(), p.evidence().len()))) });
     if let Some(o) = ess_out {
@@ -516,9 +516,9 @@ pub unsafe extern "C" fn consim_posterior_goodness(
     // SAFETY: forwarded.
     let w = tri!(unsafe { input(w_true, len) });
     // SAFETY: forwarded (NULL allowed).
-    let g_out = tri!(unsafe { optional_out(out_goodness) });
+    let g_out = tri!(unsafe { Out::optional(out_goodness) });
     // SAFETY: forwarded (NULL allowed).
-    let a_out = tri!(unsafe { optional_out(out_alignment) });
+    let a_out = tri!(unsafe { Out::optional(out_alignment) });
     // SAFETY: forwarded.
     let (g, a) = tri!(unsafe {
         read(posterior, |p| {
@@ -567,19 +567,6 @@ pub unsafe extern "C" fn consim_posterior_predictive(
     });
     out.write(v);
     CONSIM_STATUS_OK
-}
-
-/// A checked optional output: `None` for NULL, else as [`Out::new`].
-///
-/// # Safety
-/// If `p` is non-NULL it must be valid for writing one `T`.
-unsafe fn optional_out<T>(p: *mut T) -> Result<Option<Out<T>>, consim_status_t> {
-    if p.is_null() {
-        Ok(None)
-    } else {
-        // SAFETY: forwarded from this function's contract.
-        unsafe { Out::new(p) }.map(Some)
-    }
 }
 
 fn acquisition_of(a: u32) -> Result<Acquisition, consim_status_t> {
@@ -788,7 +775,7 @@ pub unsafe extern "C" fn consim_posterior_best_segment(
     // SAFETY: forwarded.
     let oi = tri!(unsafe { Out::new(out_index) });
     // SAFETY: forwarded (NULL allowed).
-    let ov = tri!(unsafe { optional_out(out_value) });
+    let ov = tri!(unsafe { Out::optional(out_value) });
     if k == 0 {
         return CONSIM_STATUS_INVALID_ARGUMENT;
     }
@@ -838,7 +825,7 @@ pub unsafe extern "C" fn consim_posterior_greedy_segments(
     // SAFETY: forwarded.
     let oi = tri!(unsafe { output(out_indices, out_len) });
     // SAFETY: forwarded (NULL allowed).
-    let ov = tri!(unsafe { optional_out(out_value) });
+    let ov = tri!(unsafe { Out::optional(out_value) });
     if k == 0 || out_len == 0 || out_len > k {
         return CONSIM_STATUS_INVALID_ARGUMENT;
     }
@@ -908,7 +895,7 @@ pub unsafe extern "C" fn consim_posterior_best_pair(
     // SAFETY: forwarded.
     let o2 = tri!(unsafe { Out::new(out_second) });
     // SAFETY: forwarded (NULL allowed).
-    let os = tri!(unsafe { optional_out(out_score) });
+    let os = tri!(unsafe { Out::optional(out_score) });
     // SAFETY: forwarded.
     let c = tri!(unsafe {
         with_posterior(posterior, |p| {

@@ -6,7 +6,7 @@
 //! segment ends `0 < ends[0] < … < ends[K−1] = n_steps`: segment `k` holds the steps
 //! `[ends[k−1], ends[k])` (with `ends[−1] = 0`).
 
-use crate::check::{input, input_value, output, Out};
+use crate::check::{input, input_value, optional_output, output, Out};
 use crate::status::consim_status_t::{self, *};
 use consim_core::segment::{
     count_invalid, segment_features, segment_pair, segmentation, Attribute, Criterion, PairMode,
@@ -173,12 +173,8 @@ pub unsafe extern "C" fn consim_segment_pair(
     let ends = tri!(unsafe { output(ends, ends_len) });
     // SAFETY: as above.
     let out_n = tri!(unsafe { Out::new(out_n_segments) });
-    let out_eps = if out_epsilon.is_null() {
-        None
-    } else {
-        // SAFETY: as above; non-NULL.
-        Some(tri!(unsafe { output(out_epsilon, ATTRIBUTE_COUNT) }))
-    };
+    // SAFETY: as above (NULL allowed).
+    let out_eps = tri!(unsafe { optional_output(out_epsilon, ATTRIBUTE_COUNT) });
     let work: &mut [u32] = if work.is_null() && work_len == 0 {
         &mut []
     } else {

@@ -5,7 +5,7 @@
 //! `[steering, acceleration]` (rad, m/s²). Step `t` of a recorded trajectory holds the action
 //! taken at time `t` and the ego/NPC states it led to.
 
-use crate::check::{input, input_value, output, Out};
+use crate::check::{input, input_value, optional_output, output, Out};
 use crate::handle::{self, assert_layout, Object};
 use crate::status::consim_status_t::{self, *};
 use consim_core::sim::{Action, Expert, ExpertStyle, Observation, Scenario, ScenarioConfig, World};
@@ -317,12 +317,8 @@ pub unsafe extern "C" fn consim_world_state(
 ) -> consim_status_t {
     // SAFETY: forwarded.
     let out = tri!(unsafe { output(out, 4) });
-    let npc_out = if npc_out.is_null() {
-        None
-    } else {
-        // SAFETY: forwarded.
-        Some(tri!(unsafe { output(npc_out, 4) }))
-    };
+    // SAFETY: forwarded (NULL allowed).
+    let npc_out = tri!(unsafe { optional_output(npc_out, 4) });
     // SAFETY: forwarded.
     let w = tri!(unsafe { handle::get::<World, _>(world) });
     out.copy_from_slice(&w.ego().to_array());
