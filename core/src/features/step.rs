@@ -18,6 +18,26 @@ fn exp_neg(x: f32) -> f32 {
     }
 }
 
+/// Bound (m, m/s) applied to the positions and speeds of `ego` and `npc` before the features
+/// are evaluated: physical states are far inside it, and it keeps every feature finite for any
+/// finite input (without it a speed of 10³⁴ m/s squared to +inf, and positions near ±f32::MAX
+/// made `npc − ego` overflow). Beyond it the features are those of the clamped state.
+pub const STATE_MAGNITUDE_BOUND: f32 = 1.0e6;
+
+fn bounded(s: &State) -> State {
+    // Comparisons, not `f32::clamp` (no panic path) and NaN passes through unchanged.
+    let b = |v: f32| {
+        if v > STATE_MAGNITUDE_BOUND {
+            STATE_MAGNITUDE_BOUND
+        } else if v < -STATE_MAGNITUDE_BOUND {
+            -STATE_MAGNITUDE_BOUND
+        } else {
+            v
+        }
+    };
+    State::new(b(s.x), b(s.y), s.heading, b(s.speed))
+}
+
 /// The feature map of one scenario: its road and feature constants. `Copy`, built once.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Features {
@@ -71,7 +91,8 @@ impl Features {
         Ok(self.phi_unchecked(ego, npc))
     }
 
-    /// φ without input checks (finite inputs give finite outputs). Pure.
+    /// φ without input checks (finite inputs give finite outputs: positions and speeds are
+    /// clamped to ±[`STATE_MAGNITUDE_BOUND`] first). Pure.
     #[inline]
     pub fn phi_unchecked(&self, ego: &State, npc: &State) -> [f32; FEATURES] {
         self.eval(ego, npc, None)
@@ -104,6 +125,7 @@ impl Features {
         npc: &State,
         mut jac: Option<&mut [[f32; STATE_DIM]; FEATURES]>,
     ) -> [f32; FEATURES] {
+        let (ego, npc) = (&bounded(ego), &bounded(npc));
         let c = &self.cfg;
         let p = ego.position();
         let q = self.road.query(p);
@@ -187,6 +209,36 @@ mod tests {
 
     const FAR: State = State::new(1.0e4, 1.0e4, 0.0, 0.0);
     const U: Action = Action::new(0.0, 0.0);
+
+    /// Regression (fuzz target ffi_features): huge finite states gave +inf/NaN features.
+    #[test]
+    fn huge_finite_states_give_finite_features() {
+        let big = [1.0e34f32, -1.0e34, 3.0e38, -3.0e38, f32::MAX, -f32::MAX];
+        for s in [Scenario::Overtaking, Scenario::Merge, Scenario::Roundabout] {
+            let f = feats(s);
+            for &a in &big {
+                for &b in &big {
+                    let ego = State::new(a, b, a, b);
+                    let npc = State::new(b, a, 0.0, a);
+                    let phi = f.phi(&ego, &U, &npc).unwrap();
+                    assert!(phi.iter().all(|v| v.is_finite()), "{s:?} {a} {b}: {phi:?}");
+                    let (g, jac) = f.gradient(&ego, &U, &npc).unwrap();
+                    assert!(g.iter().all(|v| v.is_finite()));
+                    assert!(jac.iter().flatten().all(|v| v.is_finite()), "{jac:?}");
+                }
+            }
+        }
+        // Inside the bound nothing changes: the speed feature keeps its closed form.
+        let f = feats(Scenario::Overtaking);
+        let v = 0.9 * STATE_MAGNITUDE_BOUND;
+        let phi = f.phi(&State::new(10.0, 0.0, 0.0, v), &U, &FAR).unwrap();
+        let want = ((v - 15.0) / 15.0).powi(2);
+        assert!(
+            (phi[SPEED] - want).abs() <= 1e-6 * want,
+            "{} vs {want}",
+            phi[SPEED]
+        );
+    }
 
     #[test]
     fn hand_computed_values_overtaking() {
