@@ -25,16 +25,9 @@ fn exp_neg(x: f32) -> f32 {
 pub const STATE_MAGNITUDE_BOUND: f32 = 1.0e6;
 
 fn bounded(s: &State) -> State {
-    // Comparisons, not `f32::clamp` (no panic path) and NaN passes through unchanged.
-    let b = |v: f32| {
-        if v > STATE_MAGNITUDE_BOUND {
-            STATE_MAGNITUDE_BOUND
-        } else if v < -STATE_MAGNITUDE_BOUND {
-            -STATE_MAGNITUDE_BOUND
-        } else {
-            v
-        }
-    };
+    // `f32::clamp` returns NaN for NaN (phi_unchecked keeps propagating it); its min ≤ max
+    // assertion folds away for these constants.
+    let b = |v: f32| v.clamp(-STATE_MAGNITUDE_BOUND, STATE_MAGNITUDE_BOUND);
     State::new(b(s.x), b(s.y), s.heading, b(s.speed))
 }
 
