@@ -6,7 +6,7 @@
 
 use consim::segment::{consim_segment_config_t, consim_segment_pair, consim_segment_work_len};
 use consim::status::consim_status_t::*;
-use consim_core::segment::{count_invalid, segment_pair, Criterion, PairMode, SegmentConfig, Segmentation, State};
+use consim_core::segment::{count_invalid, segment_pair, Criterion, PairMode, SegmentConfig, State};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|input: (u8, u8, u8, [f32; 4], Vec<f32>)| {
