@@ -5,7 +5,13 @@
  *   (a) whole:     one preference over the whole trajectories of the query pair;
  *   (b) every:     the pair is segmented (thesis section 5.2) and the user answers every
  *                  segment; one multiple-evidence update with K answers (eq. 5.12);
- *   (c) selective: only the most informative segment is asked (section 5.3), one answer.
+ *   (c) selective: only the most informative segment is asked (section 5.10), one answer;
+ *                  with synthesised queries and information gain its pair is synthesised
+ *                  for segment answers: the joint information (eq. 5.12) of SELECTIVE_CUTS
+ *                  equal frozen segments (CONSIM_SYNTHESIS_JOINT_INFORMATION).
+ * --user-gamma G < 1 makes the user the B-Pref myopic teacher: it judges per-step features
+ * with discount G (consim_user_answer_steps), so early steps of a long trajectory count less
+ * (the temporal credit-assignment problem of thesis section 5.5).
  * Queries (--queries): `candidates` (the default of the no-argument run) — per iteration N
  * trajectories of the scenario's expert with random styles, noise seeds and steering weaves,
  * all from the same start, and the pair with the largest acquisition (information gain or
@@ -21,7 +27,7 @@
  *
  * Usage: consim_demo [--scenario NAME] [--iterations N] [--seed S] [--samples M]
  *          [--candidates N] [--queries candidates|synth] [--acquisition ig|vr]
- *          [--segmentation joint|thesis] [--csv FILE] [--bits]
+ *          [--segmentation joint|thesis] [--user-gamma G] [--csv FILE] [--bits]
  * Without arguments it makes a short smoke run (overtaking, candidate set, 6 iterations,
  * 64 samples, 6 candidates: seconds even under valgrind, which the Makefile's checks run);
  * scripts/run.sh passes the full configuration (synthesised queries, 40 iterations).
@@ -42,6 +48,7 @@
 #define DT 0.1f
 #define N_METHODS 3
 #define SYNTH_HORIZON 148u
+#define SELECTIVE_CUTS 3u
 
 static const float W_TRUE[DIM] = {-0.4f, 0.6f, -0.65f, 0.15f, -0.15f};
 static const char *SCENARIOS[] = {"overtaking", "four_lanes", "merge", "intersection", "roundabout"};
@@ -58,6 +65,7 @@ typedef struct {
     long iterations, samples, candidates;
     uint64_t seed;
     int bits, synth;
+    float user_gamma;
     const char *csv;
 } options_t;
 
@@ -116,7 +124,7 @@ static int parse_count(const char *flag, const char *v, long min, long *out) {
 static const char USAGE[] =
     "usage: consim_demo [--scenario NAME] [--iterations N] [--seed S] [--samples M]\n"
     "                   [--candidates N] [--queries candidates|synth] [--acquisition ig|vr]\n"
-    "                   [--segmentation joint|thesis] [--csv FILE] [--bits]\n"
+    "                   [--segmentation joint|thesis] [--user-gamma G] [--csv FILE] [--bits]\n"
     "  --scenario      overtaking (default), four_lanes, merge, intersection, roundabout\n"
     "  --iterations    queries per method\n"
     "  --seed          seed of the user, posteriors and queries\n"
@@ -125,6 +133,7 @@ static const char USAGE[] =
     "  --queries       candidates: best pair of expert trajectories; synth: L-BFGS synthesis\n"
     "  --acquisition   ig: information gain (default); vr: volume removal\n"
     "  --segmentation  joint: common segments valid on both (default); thesis: thesis rule\n"
+"  --user-gamma G  user's myopic discount per step, in (0, 1]; 1 (default): judges summed features\n"
     "  --csv FILE      also write every curve to FILE (written whole, or not at all)\n"
     "  --bits          machine-readable output (IEEE bit patterns), for the C = Rust test\n";
 
@@ -139,6 +148,7 @@ static int parse(int argc, char **argv, options_t *o) {
     o->seed = 0;
     o->bits = 0;
     o->synth = 0;
+    o->user_gamma = 1.0f;
     o->csv = NULL;
     for (i = 1; i < argc; i++) {
         const char *f = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
@@ -202,6 +212,14 @@ static int parse(int argc, char **argv, options_t *o) {
                 fprintf(stderr, "consim_demo: unknown segmentation '%s' (joint, thesis)\n", v ? v : "");
                 return 0;
             }
+        } else if (strcmp(f, "--user-gamma") == 0) {
+            char *end = NULL;
+            float g = v != NULL ? strtof(v, &end) : 0.0f;
+            if (v == NULL || end == v || *end != '\0' || !(g > 0.0f && g <= 1.0f)) {
+                fprintf(stderr, "consim_demo: --user-gamma: must be a number in (0, 1], got '%s'\n", v ? v : "");
+                return 0;
+            }
+            o->user_gamma = g;
         } else if (strcmp(f, "--csv") == 0) {
             if (v == NULL) {
                 fprintf(stderr, "consim_demo: --csv needs a file name\n");
@@ -267,21 +285,32 @@ fail:
     return 0;
 }
 
+/* The synthesis objective of method k for the acquisition (as `synthesis_objective` in
+ * active.rs). */
+static uint32_t synthesis_objective(int k, uint32_t acquisition) {
+    if (acquisition == CONSIM_ACQUISITION_VOLUME_REMOVAL) return CONSIM_SYNTHESIS_VOLUME_REMOVAL;
+    return k == 2 ? CONSIM_SYNTHESIS_JOINT_INFORMATION : CONSIM_SYNTHESIS_INFORMATION_GAIN;
+}
+
 /* Synthesises the query of one method (as `synthesised` in active.rs): from the start of
- * world seed ws, the acquisition maximised over both trajectories' controls by multi-start
+ * world seed ws, the objective maximised over both trajectories' controls by multi-start
  * L-BFGS (library defaults), into the two trajectories of pair[] (post-step states, per-step
  * features, Phi summed in step order). */
 static float syn_work[CONSIM_SYNTHESIS_WORK_FLOATS(SYNTH_HORIZON)];
 static float syn_states[2][(SYNTH_HORIZON + 1) * 4];
-static int synthesised(uint32_t scenario, uint32_t acquisition, uint32_t ws, uint64_t seed, consim_posterior_t *post,
+static int synthesised(uint32_t scenario, uint32_t objective, uint32_t ws, uint64_t seed, consim_posterior_t *post,
                        traj_t *pair) {
     consim_synthesis_config_t c;
     float psi[DIM], value = 0.0f;
     int k, f;
     size_t t;
+    uint32_t i;
     TRY(consim_synthesis_config_default(scenario, &c));
-    c.objective = acquisition == CONSIM_ACQUISITION_VOLUME_REMOVAL ? CONSIM_SYNTHESIS_VOLUME_REMOVAL
-                                                                    : CONSIM_SYNTHESIS_INFORMATION_GAIN;
+    c.objective = objective;
+    if (objective == CONSIM_SYNTHESIS_JOINT_INFORMATION) {
+        c.segments = SELECTIVE_CUTS;
+        for (i = 0; i < SELECTIVE_CUTS; i++) c.segment_ends[i] = SYNTH_HORIZON * (i + 1u) / SELECTIVE_CUTS;
+    }
     c.seed = seed;
     c.horizon = SYNTH_HORIZON;
     c.world_seed = ws;
@@ -301,7 +330,9 @@ fail:
     return 0;
 }
 
-/* Segment features of the pair into psis (zero rows dropped); returns K, or -1 on error. */
+/* Segment features of the pair into psis (zero rows dropped) and the step range
+ * [range_start[k], range_end[k]) of each kept segment; returns K, or -1 on error. */
+static size_t range_start[MAX_SEG], range_end[MAX_SEG];
 static long pair_segments(const traj_t *a, const traj_t *b, const consim_segment_config_t *sc,
                           size_t *n_ends) {
     size_t k, n_seg = 0;
@@ -321,6 +352,8 @@ static long pair_segments(const traj_t *a, const traj_t *b, const consim_segment
         for (f = 0; f < DIM; f++) nz |= raw[k * DIM + f] != 0.0f;
         if (nz) {
             memcpy(&psis[kk * DIM], &raw[k * DIM], DIM * sizeof(float));
+            range_start[kk] = k == 0 ? 0 : ends[k - 1];
+            range_end[kk] = ends[k];
             kk++;
         }
     }
@@ -328,6 +361,20 @@ static long pair_segments(const traj_t *a, const traj_t *b, const consim_segment
     return kk;
 fail:
     return -1;
+}
+
+/* The user's answer on steps [s, e) of pair (a, b) with difference psi (as `answer` in
+ * active.rs): on psi unless the user is myopic and both trajectories have the same length. */
+static int answer(consim_user_t *user, float gamma, const traj_t *a, const traj_t *b, size_t s, size_t e,
+                  const float *psi, int32_t *out) {
+    if (gamma < 1.0f && a->n == b->n && s < e) {
+        TRY(consim_user_answer_steps(user, &a->phi_steps[s * DIM], &b->phi_steps[s * DIM], (e - s) * DIM, out));
+    } else {
+        TRY(consim_user_answer(user, psi, DIM, out));
+    }
+    return 1;
+fail:
+    return 0;
 }
 
 static unsigned bits_of(float x) {
@@ -400,7 +447,7 @@ int main(int argc, char **argv) {
     uc.deterministic = 0;
     uc.mistake_rate = 0.0f;
     uc.equal_threshold = 0.0f;
-    uc.myopic_gamma = 1.0f;
+    uc.myopic_gamma = o.user_gamma;
     for (k = 0; k < N_METHODS; k++) {
         post_mem[k] = (unsigned char *)malloc(bytes);
         if (post_mem[k] == NULL) {
@@ -413,11 +460,11 @@ int main(int argc, char **argv) {
     }
     if (!o.bits) {
         printf("consim_demo: scenario %s, seed %lu, %ld iterations, %ld samples, %ld candidates, "
-               "acquisition %s, segmentation %s, queries %s\n",
+               "acquisition %s, segmentation %s, queries %s, user gamma %.3g\n",
                SCENARIOS[o.scenario], (unsigned long)o.seed, o.iterations, o.samples, o.candidates,
                o.acquisition == CONSIM_ACQUISITION_INFORMATION_GAIN ? "information gain" : "volume removal",
                o.mode == CONSIM_SEGMENT_MODE_JOINT ? "joint" : "thesis rule",
-               o.synth ? "synthesised (L-BFGS)" : "from the candidate set");
+               o.synth ? "synthesised (L-BFGS)" : "from the candidate set", (double)o.user_gamma);
         printf("w_true = [%.2f %.2f %.2f %.2f %.2f] (border, lane, speed, heading, collision)\n",
                (double)W_TRUE[0], (double)W_TRUE[1], (double)W_TRUE[2], (double)W_TRUE[3], (double)W_TRUE[4]);
         printf("%4s | %-18s | %-18s | %-18s\n", "it", "whole: m   align", "every: m   align", "selective: m align");
@@ -436,7 +483,8 @@ int main(int argc, char **argv) {
                 uint32_t ia = 0, ib = 0;
                 const traj_t *a, *b;
                 if (o.synth) {
-                    if (!synthesised(o.scenario, o.acquisition, ws, (uint64_t)ws * 3u + (uint64_t)k, post[k], syn_pair))
+                    if (!synthesised(o.scenario, synthesis_objective(k, o.acquisition), ws, (uint64_t)ws * 3u + (uint64_t)k,
+                                     post[k], syn_pair))
                         goto fail;
                     a = &syn_pair[0];
                     b = &syn_pair[1];
@@ -451,7 +499,7 @@ int main(int argc, char **argv) {
                     int32_t ans = 0;
                     int f;
                     for (f = 0; f < DIM; f++) psi[f] = a->phi_sum[f] - b->phi_sum[f];
-                    TRY(consim_user_answer(user[k], psi, DIM, &ans));
+                    if (!answer(user[k], o.user_gamma, a, b, 0, a->n < b->n ? a->n : b->n, psi, &ans)) goto fail;
                     TRY(consim_posterior_add_answer(post[k], psi, DIM, ans));
                     answers[k] += 1;
                 } else {
@@ -460,14 +508,20 @@ int main(int argc, char **argv) {
                     if (kk < 0) goto fail;
                     if (kk > 0 && k == 1) {
                         int32_t ans[MAX_SEG];
-                        for (s = 0; s < kk; s++) TRY(consim_user_answer(user[k], &psis[s * DIM], DIM, &ans[s]));
+                        for (s = 0; s < kk; s++) {
+                            if (!answer(user[k], o.user_gamma, a, b, range_start[s], range_end[s], &psis[s * DIM],
+                                        &ans[s]))
+                                goto fail;
+                        }
                         TRY(consim_posterior_add_answers(post[k], psis, (size_t)kk * DIM, ans, (size_t)kk));
                         answers[k] += (size_t)kk;
                     } else if (kk > 0) {
                         uint32_t best = 0;
                         int32_t ans = 0;
                         TRY(consim_posterior_best_segment(post[k], psis, (size_t)kk * DIM, (size_t)kk, &best, NULL));
-                        TRY(consim_user_answer(user[k], &psis[best * DIM], DIM, &ans));
+                        if (!answer(user[k], o.user_gamma, a, b, range_start[best], range_end[best], &psis[best * DIM],
+                                    &ans))
+                            goto fail;
                         TRY(consim_posterior_add_answer(post[k], &psis[best * DIM], DIM, ans));
                         answers[k] += 1;
                     }

@@ -47,23 +47,18 @@ fn c_program_equals_rust_loop_bit_for_bit() {
     let bin = demo();
     use Acquisition::{InformationGain as Ig, VolumeRemoval as Vr};
     use PairMode::{Joint, ThesisRule};
-    // (scenario, seed, acquisition, segmentation, synthesised queries, iterations, samples)
+    // (scenario, seed, acquisition, segmentation, synthesised queries, iterations, samples,
+    // user's myopic discount γ)
     let cases = [
-        (
-            Scenario::Overtaking,
-            5u64,
-            Ig,
-            Joint,
-            false,
-            10usize,
-            96usize,
-        ),
-        (Scenario::Roundabout, 2, Vr, ThesisRule, false, 10, 96),
-        (Scenario::Merge, 11, Ig, ThesisRule, false, 10, 96),
-        (Scenario::Overtaking, 7, Ig, Joint, true, 3, 64),
-        (Scenario::Intersection, 4, Vr, ThesisRule, true, 2, 64),
+        (Scenario::Overtaking, 5u64, Ig, Joint, false, 10usize, 96usize, 1.0f32),
+        (Scenario::Roundabout, 2, Vr, ThesisRule, false, 10, 96, 1.0),
+        (Scenario::Merge, 11, Ig, ThesisRule, false, 10, 96, 1.0),
+        (Scenario::FourLanes, 3, Ig, Joint, false, 8, 96, 0.97),
+        (Scenario::Overtaking, 7, Ig, Joint, true, 3, 64, 1.0),
+        (Scenario::Overtaking, 8, Ig, Joint, true, 2, 64, 0.97),
+        (Scenario::Intersection, 4, Vr, ThesisRule, true, 2, 64, 1.0),
     ];
-    for (sc, seed, acq, mode, synth, iters, samples) in cases {
+    for (sc, seed, acq, mode, synth, iters, samples, gamma) in cases {
         let name = sc.name();
         let cfg = active::RunConfig {
             scenario: sc,
@@ -74,6 +69,7 @@ fn c_program_equals_rust_loop_bit_for_bit() {
             acquisition: acq,
             mode,
             synth,
+            user_gamma: gamma,
         };
         let acq_s = if acq == Vr { "vr" } else { "ig" };
         let mode_s = if mode == Joint { "joint" } else { "thesis" };
@@ -94,6 +90,7 @@ fn c_program_equals_rust_loop_bit_for_bit() {
                 mode_s,
             ])
             .args(["--queries", if synth { "synth" } else { "candidates" }])
+            .args(["--user-gamma", &format!("{gamma}")])
             .output()
             .expect("consim_demo runs");
         assert!(

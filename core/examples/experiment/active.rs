@@ -6,7 +6,11 @@
 //!
 //! Per run (scenario, seed): hidden weights [`W_TRUE`], three methods each with its own
 //! posterior (seed `seed·4 + method + 1`) and simulated noisy-rational user (β = 1, seed
-//! `seed·4 + 3`, the same for all methods). Per iteration:
+//! `seed·4 + 3`, the same for all methods; with `RunConfig::user_gamma` < 1 the user is
+//! the B-Pref *myopic* teacher: it judges per-step features with the discount γ, eq. of
+//! `SimulatedUser::answer_steps`, so a long trajectory's early steps count less — the
+//! temporal credit-assignment problem that segmentation addresses, thesis section 5.5). Per
+//! iteration:
 //! 1. candidate set: a world seed and `n_cand` expert styles drawn from
 //!    `Rng::stream(seed, StreamId(40))` (9 uniforms + one `u32` expert seed per candidate; see [`weave_of`]);
 //!    every candidate drives from the same start (`World::reset(world_seed)`) to the end;
@@ -15,7 +19,11 @@
 //!    (a) whole: one answer on ψ = Φ_A − Φ_B;
 //!    (b) every segment: segment the pair (thesis section 5.2; joint or thesis rule), one
 //!    answer per segment ψ_k, one multiple-evidence update (eq. 5.12);
-//!    (c) selective: the segment with the largest information (section 5.3), one answer;
+//!    (c) selective: the segment with the largest information (section 5.10), one answer;
+//!    with synthesised queries and information gain, the selective method's pair is
+//!    synthesised for segment answers: the joint information (eq. 5.12) of
+//!    [`SELECTIVE_CUTS`] equal frozen segments (`SynthesisObjective::JointInformation`),
+//!    then segmented by the criterion as for (b);
 //! 3. goodness m (eq. 6.1) and alignment of each posterior.
 //!
 //! Segments with ψ_k = 0 exactly are dropped (the posterior refuses them); a pair of unequal
@@ -43,6 +51,10 @@ pub const MIN_LENGTH: u32 = 10;
 pub const CAPACITY: usize = 1024;
 /// Horizon of synthesised queries (steps; the scenarios' horizon).
 pub const SYNTH_HORIZON: u32 = 148;
+/// Equal frozen segments of the joint-information objective with which the selective
+/// method's queries are synthesised (information gain only; see the module doc).
+pub const SELECTIVE_CUTS: u32 = 3;
+fn selective_cuts() -> u32 { std::env::var("SELK").ok().and_then(|v| v.parse().ok()).unwrap_or(SELECTIVE_CUTS) }
 /// Segments (ffi capacity, used as the `Segmentation` const).
 const SEG_CAP: usize = 256;
 
@@ -82,6 +94,10 @@ pub struct RunConfig {
     /// Query source: `false` = candidate set, `true` = synthesised by L-BFGS (thesis section
     /// 5.4, `query::synthesize`; C: `consim_query_synthesize`).
     pub synth: bool,
+    /// The simulated user's myopic discount γ ∈ (0, 1] per step (1 = judges the summed
+    /// features ψ, the learner's own model; < 1 = B-Pref myopic teacher on per-step
+    /// features).
+    pub user_gamma: f32,
 }
 
 /// One method's state after one iteration.
@@ -230,16 +246,26 @@ fn record(world: &World, expert: &mut Expert, f: &Features, t: &mut Traj) -> Res
     finish(f, t, k)
 }
 
+/// The synthesis objective of `method` for acquisition `acq` (module doc, step 2).
+pub fn synthesis_objective(method: Method, acq: Acquisition) -> query::SynthesisObjective {
+    match (method, acq) {
+        (_, Acquisition::VolumeRemoval) => query::SynthesisObjective::VolumeRemoval,
+        (Method::Selective, _) => query::SynthesisObjective::JointInformation,
+        _ => query::SynthesisObjective::InformationGain,
+    }
+}
+
 /// Synthesises the query of one method (thesis section 5.4): from the start of
-/// `world.reset(world_seed)`, the acquisition of `acq` maximised over the controls of both
-/// trajectories by multi-start L-BFGS (library defaults: 5 control intervals, 3 starts, 300
-/// evaluations); the pair is returned as two [`Traj`] (post-step states and features).
+/// `world.reset(world_seed)`, `objective` maximised over the controls of both trajectories
+/// by multi-start L-BFGS (library defaults: 5 control intervals, 3 starts, 300 evaluations;
+/// joint information over [`SELECTIVE_CUTS`] equal segments); the pair is returned as two
+/// [`Traj`] (post-step states and features).
 #[allow(clippy::too_many_arguments)]
 pub fn synthesised(
     world: &mut World,
     world_seed: u64,
     p: &Posterior<'_>,
-    acq: Acquisition,
+    objective: query::SynthesisObjective,
     seed: u64,
     arena: &mut [f32],
     qp: &mut query::QueryPair,
@@ -247,10 +273,14 @@ pub fn synthesised(
 ) -> Result<(), String> {
     world.reset(world_seed);
     let mut cfg = query::SynthesisConfig::for_vehicle(&world.config().vehicle);
-    cfg.objective = match acq {
-        Acquisition::VolumeRemoval => query::SynthesisObjective::VolumeRemoval,
-        _ => query::SynthesisObjective::InformationGain,
-    };
+    cfg.objective = objective;
+    if objective == query::SynthesisObjective::JointInformation {
+        let kc = selective_cuts();
+        cfg.segments = kc;
+        for (i, e) in cfg.segment_ends[..kc as usize].iter_mut().enumerate() {
+            *e = SYNTH_HORIZON * (i as u32 + 1) / kc;
+        }
+    }
     cfg.seed = seed;
     cfg.horizon = SYNTH_HORIZON;
     let mut work =
@@ -313,8 +343,10 @@ pub fn candidates(
     Ok(())
 }
 
-/// Segment features ψ_k of pair (a, b) into `psis` (K·5 floats) and the segment ends;
-/// zero ψ_k dropped. Returns K.
+/// Segment features ψ_k of pair (a, b) into `psis` (K·5 floats), the segment ends, and the
+/// step range `[start, end)` of each kept segment into `ranges`; zero ψ_k dropped.
+/// Returns K.
+#[allow(clippy::too_many_arguments)]
 pub fn pair_segments(
     a: &Traj,
     b: &Traj,
@@ -323,9 +355,11 @@ pub fn pair_segments(
     work: &mut [u32],
     ends: &mut Vec<u32>,
     psis: &mut Vec<f32>,
+    ranges: &mut Vec<(usize, usize)>,
 ) -> Result<usize, String> {
     ends.clear();
     psis.clear();
+    ranges.clear();
     let mut raw = vec![0.0f32; SEG_CAP * FEATURES];
     if a.n == b.n {
         let sa: Vec<State> = a
@@ -355,13 +389,35 @@ pub fn pair_segments(
             *r = x - y;
         }
     }
+    let mut start = 0usize;
     for k in 0..ends.len() {
         let p = &raw[k * FEATURES..(k + 1) * FEATURES];
         if p.iter().any(|v| *v != 0.0) {
             psis.extend_from_slice(p);
+            ranges.push((start, ends[k] as usize));
         }
+        start = ends[k] as usize;
     }
     Ok(psis.len() / FEATURES)
+}
+
+/// The user's answer on the steps `range` of pair (a, b) with difference `psi`: on `psi`
+/// (eq. 5.7) if the user is not myopic or the pair has unequal lengths, else on the per-step
+/// features of the range (`SimulatedUser::answer_steps`).
+fn answer(
+    user: &mut SimulatedUser,
+    a: &Traj,
+    b: &Traj,
+    range: (usize, usize),
+    psi: &[f32],
+) -> Result<Answer, String> {
+    let (s, e) = (range.0 * FEATURES, range.1 * FEATURES);
+    let r = if user.config().myopic_gamma < 1.0 && a.n == b.n && s < e {
+        user.answer_steps(&a.phi_steps[s..e], &b.phi_steps[s..e])
+    } else {
+        user.answer(psi)
+    };
+    r.map_err(|e| format!("answer: {e:?}"))
 }
 
 /// Runs the loop; calls `observe` after each method's iteration (iteration 0 = prior, with
@@ -389,7 +445,14 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
     let mut users = Vec::new();
     for _ in 0..3 {
         users.push(
-            SimulatedUser::new(&W_TRUE, UserConfig::noisy(pcfg.beta), cfg.seed * 4 + 3)
+            SimulatedUser::new(
+                &W_TRUE,
+                UserConfig {
+                    myopic_gamma: cfg.user_gamma,
+                    ..UserConfig::noisy(pcfg.beta)
+                },
+                cfg.seed * 4 + 3,
+            )
                 .map_err(|e| format!("user: {e:?}"))?,
         );
     }
@@ -421,7 +484,7 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
             samples: p.samples(),
         });
     }
-    let (mut ends, mut psis) = (Vec::new(), Vec::new());
+    let (mut ends, mut psis, mut ranges) = (Vec::new(), Vec::new(), Vec::new());
     let mut synth_arena = vec![
         0.0f32;
         if cfg.synth {
@@ -456,7 +519,7 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
                     &mut world,
                     world_seed,
                     p,
-                    cfg.acquisition,
+                    synthesis_objective(method, cfg.acquisition),
                     seed,
                     &mut synth_arena,
                     &mut qp,
@@ -490,19 +553,32 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
                         .collect();
                     ends.clear();
                     ends.push(a.n.min(b.n) as u32);
-                    let ans = user.answer(&psi).map_err(|e| format!("answer: {e:?}"))?;
+                    let ans = answer(user, a, b, (0, a.n.min(b.n)), &psi)?;
                     p.update_many(&psi, &[ans])
                         .map_err(|e| format!("update: {e:?}"))?;
                     answers[k] += 1;
                 }
                 Method::Every | Method::Selective => {
-                    let kk = pair_segments(a, b, dt, &seg, &mut work, &mut ends, &mut psis)?;
+                    let kk = pair_segments(
+                        a,
+                        b,
+                        dt,
+                        &seg,
+                        &mut work,
+                        &mut ends,
+                        &mut psis,
+                        &mut ranges,
+                    )?;
                     segments = kk;
                     if kk > 0 {
                         if method == Method::Every {
                             let mut ans = vec![Answer::PreferA; kk];
-                            for (o, psi) in ans.iter_mut().zip(psis.chunks_exact(FEATURES)) {
-                                *o = user.answer(psi).map_err(|e| format!("answer: {e:?}"))?;
+                            for ((o, psi), r) in ans
+                                .iter_mut()
+                                .zip(psis.chunks_exact(FEATURES))
+                                .zip(&ranges)
+                            {
+                                *o = answer(user, a, b, *r, psi)?;
                             }
                             p.update_many(&psis, &ans)
                                 .map_err(|e| format!("update: {e:?}"))?;
@@ -512,7 +588,7 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
                                 query::best_segment(p.samples(), p.weights(), d, &psis, beta)
                                     .map_err(|e| format!("best segment: {e:?}"))?;
                             let psi = &psis[i * FEATURES..(i + 1) * FEATURES];
-                            let ans = user.answer(psi).map_err(|e| format!("answer: {e:?}"))?;
+                            let ans = answer(user, a, b, ranges[i], psi)?;
                             p.update_many(psi, &[ans])
                                 .map_err(|e| format!("update: {e:?}"))?;
                             answers[k] += 1;

@@ -15,7 +15,7 @@ mod active;
 use active::{Method, Point, RunConfig, METHODS};
 use consim_core::query::Acquisition;
 use consim_core::segment::PairMode;
-use consim_core::sim::Scenario;
+use consim_core::sim::{Scenario, World};
 use plotters::prelude::*;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -42,6 +42,7 @@ struct Args {
     seed: u64,
     acq: Vec<Acquisition>,
     modes: Vec<PairMode>,
+    user_gamma: f32,
 }
 
 fn scenario_by_name(s: &str) -> Option<Scenario> {
@@ -86,6 +87,7 @@ fn parse() -> Result<Args, String> {
         seed: 0,
         acq: vec![Acquisition::InformationGain, Acquisition::VolumeRemoval],
         modes: vec![PairMode::Joint, PairMode::ThesisRule],
+        user_gamma: 1.0,
     };
     let mut it = std::env::args().skip(1);
     let (mut seeds, mut iters) = (None, None);
@@ -133,7 +135,17 @@ fn parse() -> Result<Args, String> {
                     _ => return Err(format!("unknown segmentation '{s}' (joint, thesis)")),
                 }];
             }
-            "-h" | "--help" => return Err("usage: experiment [--quick] [--out DIR] [--seeds N] [--iterations N] [--samples N] [--candidates N] [--scenario NAME|all] [--acquisition ig|vr] [--segmentation joint|thesis] [--bits --seed S]".into()),
+            "--user-gamma" => {
+                let v = it.next().ok_or("--user-gamma needs a value in (0, 1]")?;
+                let g: f32 = v
+                    .parse()
+                    .map_err(|_| format!("--user-gamma: not a number: {v}"))?;
+                if !(g > 0.0 && g <= 1.0) {
+                    return Err(format!("--user-gamma: must be in (0, 1], got {v}"));
+                }
+                a.user_gamma = g;
+            }
+            "-h" | "--help" => return Err("usage: experiment [--quick] [--out DIR] [--seeds N] [--iterations N] [--samples N] [--candidates N] [--scenario NAME|all] [--acquisition ig|vr] [--segmentation joint|thesis] [--queries candidates|synth] [--user-gamma G] [--bits --seed S]".into()),
             other => return Err(format!("unknown argument '{other}'")),
         }
     }
@@ -194,6 +206,7 @@ fn real_main() -> Result<(), String> {
             acquisition: a.acq[0],
             mode: a.modes[0],
             synth: a.synth,
+            user_gamma: a.user_gamma,
         };
         let curves = active::run(&cfg, |_| {})?;
         for it in 0..=a.iterations {
@@ -256,7 +269,7 @@ fn run_all(a: &Args, dir: &Path) -> Result<(), String> {
                     secs: 0.0,
                 };
                 let t0 = Instant::now();
-                for seed in 0..a.seeds as u64 {
+                for seed in a.seed..a.seed + a.seeds as u64 {
                     let cfg = RunConfig {
                         scenario,
                         seed,
@@ -266,10 +279,11 @@ fn run_all(a: &Args, dir: &Path) -> Result<(), String> {
                         acquisition: acq,
                         mode,
                         synth: a.synth,
+                        user_gamma: a.user_gamma,
                     };
                     let (snaps, pair) = (&mut g.snapshots, &mut g.pair);
                     let curves = active::run(&cfg, |s| {
-                        if seed != 0 {
+                        if seed != a.seed {
                             return;
                         }
                         let k = METHODS.iter().position(|m| *m == s.method).unwrap_or(0);
@@ -358,8 +372,14 @@ fn mean_sd(v: &[f64]) -> (f64, f64) {
 
 fn write_summary(groups: &[Group], a: &Args, wall: f64, dir: &Path) -> Result<(), String> {
     let mut s = format!(
-        "seeds {}, iterations {}, samples {}, candidates {}, wall time {:.1} s\n\n",
-        a.seeds, a.iterations, a.samples, a.candidates, wall
+        "seeds {}, iterations {}, samples {}, candidates {}, queries {}, user γ {}, wall time {:.1} s\n\n",
+        a.seeds,
+        a.iterations,
+        a.samples,
+        a.candidates,
+        if a.synth { "synthesised" } else { "candidate set" },
+        a.user_gamma,
+        wall
     );
     s.push_str("| scenario | acq | seg | method | reached m≥0.9 | queries to m≥0.9 (mean ± sd; unreached counted as N+1) | answers to m≥0.9 (mean over reached) | m@10 | m@20 | m@40 | m@80 | ms/iteration of the method | ms/iteration incl. candidates (all 3) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for g in groups {
@@ -582,10 +602,40 @@ fn plot_pair(g: &Group, dir: &Path) -> Result<(), String> {
         .build_cartesian_2d((x0 - 2.0)..(x1 + 2.0), (y0 - 3.0)..(y1 + 3.0))
         .map_err(perr)?;
     ch.configure_mesh()
+        .light_line_style(WHITE)
         .x_desc("x (m)")
         .y_desc("y (m)")
         .draw()
         .map_err(perr)?;
+    // The road (figures 1.1, 5.3): borders solid, lane centres dashed, sampled every 0.5 m
+    // and clipped to the plotted window.
+    let world = World::new(&g.scenario.config()).map_err(|e| format!("world: {e:?}"))?;
+    let road = world.road();
+    let (wx, wy) = ((x0 - 2.0)..(x1 + 2.0), (y0 - 3.0)..(y1 + 3.0));
+    for (paths, colour, dashed) in [
+        (road.borders(), RGBColor(60, 60, 60), false),
+        (road.lanes(), RGBColor(140, 140, 140), true),
+    ] {
+        for path in paths {
+            let n = ((path.length() / 0.5) as usize).min(20_000);
+            let mut run: Vec<(f32, f32)> = Vec::new();
+            for i in 0..=n {
+                let (p, _) = path.point_at(i as f32 * 0.5);
+                let inside = wx.contains(&p[0]) && wy.contains(&p[1]);
+                // Dashes: 3 m drawn, 3 m left out.
+                let gap = dashed && (i / 6) % 2 == 1;
+                if inside && !gap {
+                    run.push((p[0], p[1]));
+                } else if !run.is_empty() {
+                    ch.draw_series(LineSeries::new(std::mem::take(&mut run), colour))
+                        .map_err(perr)?;
+                }
+            }
+            if !run.is_empty() {
+                ch.draw_series(LineSeries::new(run, colour)).map_err(perr)?;
+            }
+        }
+    }
     ch.draw_series(LineSeries::new(
         npc.chunks_exact(4).map(|s| (s[0], s[1])),
         RGBColor(170, 170, 170).stroke_width(3),
