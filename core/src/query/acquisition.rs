@@ -235,29 +235,54 @@ pub fn information_gain_gradient(
     if grad.len() != dim {
         return Err(Error::DimensionMismatch);
     }
-    let (mut pp, mut pm) = (0.0f32, 0.0f32);
+    let mut g = [0.0f32; MAX_DIM];
+    let value = ig_with_gradient(samples, weights, dim, psi, beta, total, &mut g);
+    for (o, &gj) in grad.iter_mut().zip(&g) {
+        *o = gj;
+    }
+    Ok(value)
+}
+
+/// [`information_gain_gradient`] without input checks (the caller has checked the samples,
+/// weights, `β` and `ψ`; `total = Σπ`), writing `∂I/∂ψ` into the first `dim` entries of
+/// `grad`, in **one pass** over the samples with one `exp` and one `log1p` per sample: with
+/// `s_m = σ(z_m) σ(−z_m)`, `∂I/∂ψ = β (Σ π_m z_m s_m w_m − logit p̄ · Σ π_m s_m w_m) / Σπ`
+/// (the gradient's sum split at `logit p̄`, which needs every sample first). The value is
+/// bit-identical to [`information_gain`].
+pub(crate) fn ig_with_gradient(
+    samples: &[f32],
+    weights: &[f32],
+    dim: usize,
+    psi: &[f32],
+    beta: f32,
+    total: f32,
+    grad: &mut [f32; MAX_DIM],
+) -> f32 {
+    let (mut pp, mut pm, mut gap) = (0.0f32, 0.0f32, 0.0f32);
+    let mut a = [0.0f32; MAX_DIM];
+    let mut b = [0.0f32; MAX_DIM];
     for (w, &p) in samples.chunks_exact(dim.max(1)).zip(weights) {
         let z = beta * dot(w, psi);
-        pp += p * sigmoid(z);
-        pm += p * sigmoid(-z);
+        let (sp, sm, h) = logistic_terms(z);
+        pp += p * sp;
+        pm += p * sm;
+        gap += p * (LN_2 - h);
+        let cs = p * (sp * sm);
+        let cz = cs * z;
+        for ((aj, bj), &wj) in a.iter_mut().zip(b.iter_mut()).zip(w) {
+            *aj += cz * wj;
+            *bj += cs * wj;
+        }
     }
     let logit = if pp > 0.0 && pm > 0.0 {
         logf(pp) - logf(pm)
     } else {
         0.0
     };
-    let mut g = [0.0f32; MAX_DIM];
-    for (w, &p) in samples.chunks_exact(dim.max(1)).zip(weights) {
-        let z = beta * dot(w, psi);
-        let c = p * (z - logit) * sigmoid(z) * sigmoid(-z);
-        for (gj, &wj) in g.iter_mut().zip(w) {
-            *gj += c * wj;
-        }
+    for ((o, &aj), &bj) in grad.iter_mut().zip(&a).zip(&b).take(dim) {
+        *o = beta * (aj - logit * bj) / total;
     }
-    for (o, &gj) in grad.iter_mut().zip(&g) {
-        *o = beta * gj / total;
-    }
-    Ok(ig(samples, weights, dim, psi, beta, total))
+    (gap / total - (LN_2 - binary_entropy(pp / total))).max(0.0)
 }
 
 /// Sadigh's volume removal `min(E[1 − f_ψ(w)], E[1 − f_{−ψ}(w)])` with

@@ -8,18 +8,47 @@
 //! `λ_H = 0`; for `t = H−1 … 0`: `λ ← λ + (∂φ_t/∂x_{t+1})ᵀ c_t`,
 //! `∂J/∂u_{k(t)} += (∂x_{t+1}/∂u_t)ᵀ λ`, `λ ← (∂x_{t+1}/∂x_t)ᵀ λ`; finally `∂J/∂x_0 = λ`,
 //!
-//! with the Jacobians of [`crate::sim::vehicle::step_jacobian`] and
+//! with the Jacobians of [`crate::sim::vehicle::step_with_jacobian`] and
 //! [`crate::features::Features::gradient`]. Step `t` uses control interval
 //! `k(t) = ⌊t·K/H⌋` of `K` intervals. Bounded: `H` steps each way.
+//!
+//! **Cost.** The forward pass computes the step's slip terms once per control interval
+//! ([`crate::sim::vehicle::SlipTerms`], bit-identical states) and records the step and
+//! feature Jacobians in compact form, so the reverse pass is about 25 multiply-adds per step
+//! and evaluates no function.
 
 use crate::features::{Features, FEATURES};
-use crate::sim::vehicle::{step, step_jacobian, Action, State, ACTION_DIM, STATE_DIM};
+use crate::features::{BORDER, COLLISION, HEADING, LANE, SPEED};
+use crate::sim::vehicle::{step_with_jacobian, Action, SlipTerms, State, ACTION_DIM, STATE_DIM};
 use crate::sim::VehicleParams;
 use crate::{Error, Result};
 
-/// Floats of per-step storage of one trajectory: state after the step (4), φ (5) and
-/// `∂φ/∂x` (20).
-pub const STEP_FLOATS: usize = STATE_DIM + FEATURES + FEATURES * STATE_DIM;
+/// Floats of per-step storage of one trajectory: state after the step (4), φ (5), the
+/// [`PHI_JACOBIAN_FLOATS`] structurally non-zero entries of `∂φ/∂x` and the
+/// [`STEP_JACOBIAN_FLOATS`] entries of the step's Jacobian (29 in all).
+pub const STEP_FLOATS: usize = STATE_DIM + FEATURES + PHI_JACOBIAN_FLOATS + STEP_JACOBIAN_FLOATS;
+
+/// Structurally non-zero entries of `∂φ/∂x` ([`crate::features`] module table): border and
+/// lane depend on `(x, y)`, speed on `v`, heading and collision on `(x, y, θ)`; stored as
+/// `[∂border/∂x, ∂border/∂y, ∂lane/∂x, ∂lane/∂y, ∂speed/∂v, ∂heading/∂(x, y, θ),
+/// ∂collision/∂(x, y, θ)]`.
+pub const PHI_JACOBIAN_FLOATS: usize = 11;
+
+/// Entries of [`crate::sim::vehicle::StepJacobian`] stored per step (all nine).
+pub const STEP_JACOBIAN_FLOATS: usize = 9;
+
+/// Offset of the φ values in a step record.
+const PHI_AT: usize = STATE_DIM;
+/// Offset of the compact `∂φ/∂x` in a step record.
+const DPHI_AT: usize = PHI_AT + FEATURES;
+/// Offset of the step Jacobian in a step record.
+const JAC_AT: usize = DPHI_AT + PHI_JACOBIAN_FLOATS;
+
+/// The compact `∂φ/∂x` ([`PHI_JACOBIAN_FLOATS`]) of a full `5 × 4` Jacobian.
+fn compact_phi_jacobian(j: &[[f32; STATE_DIM]; FEATURES]) -> [f32; PHI_JACOBIAN_FLOATS] {
+    let (b, l, v, h, c) = (j[BORDER], j[LANE], j[SPEED], j[HEADING], j[COLLISION]);
+    [b[0], b[1], l[0], l[1], v[3], h[0], h[1], h[2], c[0], c[1], c[2]]
+}
 
 /// Control interval `⌊t·K/H⌋` of step `t` (`K ≥ 1` intervals over `H ≥ K` steps).
 #[inline]
@@ -59,20 +88,34 @@ pub fn rollout(
     }
     let mut s = *start;
     let mut total = [0.0f32; FEATURES];
+    let mut current: Option<(usize, Action, SlipTerms)> = None;
     for (t, (out, q)) in steps
         .chunks_exact_mut(STEP_FLOATS)
         .zip(npc.chunks_exact(STATE_DIM))
         .enumerate()
     {
-        let u = control(controls, interval_of(t, h, intervals));
-        s = step(p, &s, &u);
+        let k = interval_of(t, h, intervals);
+        let (u, terms) = match current {
+            Some((kc, u, terms)) if kc == k => (u, terms),
+            _ => {
+                let u = control(controls, k);
+                let terms = SlipTerms::new(p, &u);
+                current = Some((k, u, terms));
+                (u, terms)
+            }
+        };
+        let (next, sj) = step_with_jacobian(p, &s, &u, &terms);
+        s = next;
         let npc_s = State::from_slice(q)?;
         let (phi, jac) = features.gradient(&s, &u, &npc_s)?;
         let (xs, rest) = out
             .split_at_mut_checked(STATE_DIM)
             .ok_or(Error::BufferTooSmall)?;
-        let (ph, jc) = rest
+        let (ph, rest) = rest
             .split_at_mut_checked(FEATURES)
+            .ok_or(Error::BufferTooSmall)?;
+        let (jc, jx) = rest
+            .split_at_mut_checked(PHI_JACOBIAN_FLOATS)
             .ok_or(Error::BufferTooSmall)?;
         for (o, v) in xs.iter_mut().zip(s.to_array()) {
             *o = v;
@@ -81,8 +124,22 @@ pub fn rollout(
             *o = v;
             *tot += v;
         }
-        for (o, v) in jc.iter_mut().zip(jac.iter().flatten()) {
-            *o = *v;
+        for (o, v) in jc.iter_mut().zip(compact_phi_jacobian(&jac)) {
+            *o = v;
+        }
+        let sj = [
+            sj.dx_dheading,
+            sj.dx_dspeed,
+            sj.dy_dheading,
+            sj.dy_dspeed,
+            sj.dheading_dspeed,
+            sj.dspeed_dspeed,
+            sj.dslip,
+            sj.dheading_dsteer,
+            sj.dspeed_daccel,
+        ];
+        for (o, v) in jx.iter_mut().zip(sj) {
+            *o = v;
         }
     }
     if total.iter().all(|v| v.is_finite()) {
@@ -92,61 +149,119 @@ pub fn rollout(
     }
 }
 
-/// Reverse pass (module documentation) over the `steps` written by [`rollout`] from `start`
-/// with `controls`: with per-step feature weights `weight(t) = ∂J/∂φ_t`, **adds**
-/// `∂J/∂controls` to `grad_controls` (`2K` values) and returns `∂J/∂x_0`.
+/// Reverse pass (module documentation) over the `steps` written by [`rollout`] with `2K`
+/// controls of `intervals` intervals: with per-step feature weights `weight(t) = ∂J/∂φ_t`,
+/// **adds** `∂J/∂controls` to `grad_controls` (`2K` values) and returns `∂J/∂x_0`.
 pub fn backpropagate<F: Fn(usize) -> [f32; FEATURES]>(
-    p: &VehicleParams,
-    start: &State,
-    controls: &[f32],
     intervals: usize,
     steps: &[f32],
     weight: F,
     grad_controls: &mut [f32],
 ) -> [f32; STATE_DIM] {
     let h = steps.len() / STEP_FLOATS;
-    let mut lam = [0.0f32; STATE_DIM];
-    let state_at = |t: usize| -> State {
-        // State x_t: the start for t = 0, else the state after step t − 1.
-        if t == 0 {
-            return *start;
-        }
-        match steps.get((t - 1) * STEP_FLOATS..(t - 1) * STEP_FLOATS + STATE_DIM) {
-            Some(s) => State::new(
-                s.first().copied().unwrap_or(0.0),
-                s.get(1).copied().unwrap_or(0.0),
-                s.get(2).copied().unwrap_or(0.0),
-                s.get(3).copied().unwrap_or(0.0),
-            ),
-            None => *start,
+    // λ = (λ_x, λ_y, λ_θ, λ_v).
+    let (mut lx, mut ly, mut lh, mut lv) = (0.0f32, 0.0f32, 0.0f32, 0.0f32);
+    let mut k_cur = usize::MAX;
+    let (mut g_steer, mut g_accel) = (0.0f32, 0.0f32);
+    let mut flush = |k: usize, gs: f32, ga: f32| {
+        if let Some([d, a]) = grad_controls.get_mut(ACTION_DIM * k..ACTION_DIM * k + ACTION_DIM) {
+            *d += gs;
+            *a += ga;
         }
     };
     for (t, rec) in steps.chunks_exact(STEP_FLOATS).enumerate().rev() {
         let c = weight(t);
-        let jac = rec.get(STATE_DIM + FEATURES..).unwrap_or(&[]);
+        let (Some(d), Some(j)) = (
+            rec.get(DPHI_AT..DPHI_AT + PHI_JACOBIAN_FLOATS),
+            rec.get(JAC_AT..JAC_AT + STEP_JACOBIAN_FLOATS),
+        ) else {
+            continue;
+        };
+        let (
+            [db_x, db_y, dl_x, dl_y, ds_v, dh_x, dh_y, dh_h, dc_x, dc_y, dc_h],
+            [jx_h, jx_v, jy_h, jy_v, jh_v, jv_v, dslip, jh_d, jv_a],
+        ) = (
+            <[f32; PHI_JACOBIAN_FLOATS]>::try_from(d).unwrap_or([0.0; PHI_JACOBIAN_FLOATS]),
+            <[f32; STEP_JACOBIAN_FLOATS]>::try_from(j).unwrap_or([0.0; STEP_JACOBIAN_FLOATS]),
+        );
+        let [cb, cl, cs, ch, cc] = c;
         // λ += (∂φ/∂x)ᵀ c.
-        for (row, &ci) in jac.chunks_exact(STATE_DIM).zip(c.iter()) {
-            for (l, &j) in lam.iter_mut().zip(row) {
-                *l += ci * j;
-            }
-        }
+        lx += cb * db_x + cl * dl_x + ch * dh_x + cc * dc_x;
+        ly += cb * db_y + cl * dl_y + ch * dh_y + cc * dc_y;
+        lh += ch * dh_h + cc * dc_h;
+        lv += cs * ds_v;
+        // ∂J/∂u_k += (∂x'/∂u)ᵀ λ, summed per interval and added when the interval changes.
         let k = interval_of(t, h, intervals);
-        let u = control(controls, k);
-        let (jx, ju) = step_jacobian(p, &state_at(t), &u);
-        if let Some(g) = grad_controls.get_mut(ACTION_DIM * k..ACTION_DIM * k + ACTION_DIM) {
-            for (row, &l) in ju.iter().zip(lam.iter()) {
-                for (gj, &v) in g.iter_mut().zip(row) {
-                    *gj += v * l;
-                }
+        if k != k_cur {
+            if k_cur != usize::MAX {
+                flush(k_cur, g_steer, g_accel);
             }
+            k_cur = k;
+            g_steer = 0.0;
+            g_accel = 0.0;
         }
-        let mut next = [0.0f32; STATE_DIM];
-        for (row, &l) in jx.iter().zip(lam.iter()) {
-            for (nj, &v) in next.iter_mut().zip(row) {
-                *nj += v * l;
-            }
-        }
-        lam = next;
+        g_steer += (lx * jx_h + ly * jy_h) * dslip + lh * jh_d;
+        g_accel += lv * jv_a;
+        // λ ← (∂x'/∂x)ᵀ λ.
+        let lh_new = lh + lx * jx_h + ly * jy_h;
+        let lv_new = lx * jx_v + ly * jy_v + lh * jh_v + lv * jv_v;
+        lh = lh_new;
+        lv = lv_new;
     }
-    lam
+    if k_cur != usize::MAX {
+        flush(k_cur, g_steer, g_accel);
+    }
+    [lx, ly, lh, lv]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::{Rng, StreamId};
+    use crate::sim::Scenario;
+
+    /// The compact `∂φ/∂x` keeps every entry that can be non-zero: over random states of
+    /// every scenario the dropped entries of [`Features::gradient`] are exactly 0.
+    #[test]
+    fn compact_phi_jacobian_keeps_every_non_zero_entry() {
+        let mut rng = Rng::stream(9, StreamId::USER_DEFINED);
+        let kept = |i: usize, j: usize| {
+            matches!(
+                (i, j),
+                (BORDER | LANE, 0 | 1) | (SPEED, 3) | (HEADING | COLLISION, 0..=2)
+            )
+        };
+        for sc in Scenario::ALL {
+            let f = Features::new(&sc.config()).unwrap();
+            let mut nonzero = 0;
+            for _ in 0..300 {
+                let ego = State::new(
+                    rng.uniform_in(-60.0, 60.0),
+                    rng.uniform_in(-60.0, 60.0),
+                    rng.uniform_in(-4.0, 4.0),
+                    rng.uniform_in(0.0, 40.0),
+                );
+                let npc = State::new(
+                    ego.x + rng.uniform_in(-6.0, 6.0),
+                    ego.y + rng.uniform_in(-3.0, 3.0),
+                    0.0,
+                    8.0,
+                );
+                let (_, jac) = f.gradient(&ego, &Action::default(), &npc).unwrap();
+                let c = compact_phi_jacobian(&jac);
+                for (i, row) in jac.iter().enumerate() {
+                    for (j, &v) in row.iter().enumerate() {
+                        if !kept(i, j) {
+                            assert_eq!(v, 0.0, "{sc:?} d{i}/dx{j}");
+                        }
+                    }
+                }
+                let sum_full: f32 = jac.iter().flatten().map(|v| v.abs()).sum();
+                let sum_kept: f32 = c.iter().map(|v| v.abs()).sum();
+                assert_eq!(sum_full, sum_kept);
+                nonzero += usize::from(c.iter().all(|v| *v != 0.0));
+            }
+            std::println!("{sc:?}: {nonzero} of 300 states with all 11 entries non-zero");
+        }
+    }
 }

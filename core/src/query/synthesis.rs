@@ -42,7 +42,8 @@
 
 use super::adjoint::{backpropagate, interval_of, rollout, STEP_FLOATS};
 use super::psi_gradient::{joint_information_gradient, volume_removal_gradient};
-use super::{information_gain_gradient, MAX_JOINT_SEGMENTS};
+use super::acquisition::ig_with_gradient;
+use super::MAX_JOINT_SEGMENTS;
 use crate::features::{Features, FEATURES};
 use crate::optim::{multistart, Lbfgs, LbfgsConfig, MultiStartConfig, MultiStartReport, Objective};
 use crate::reward::Posterior;
@@ -397,6 +398,8 @@ pub struct SynthesisProblem<'w, 's> {
     samples: &'s [f32],
     weights: &'s [f32],
     beta: f32,
+    /// `Σπ` of the (checked) weights.
+    total: f32,
     steps_a: &'w mut [f32],
     steps_b: &'w mut [f32],
     npc: &'w [f32],
@@ -500,7 +503,12 @@ impl SynthesisProblem<'_, '_> {
         let (s, w, beta) = (self.samples, self.weights, self.beta);
         let j = match self.objective {
             SynthesisObjective::InformationGain => {
-                information_gain_gradient(s, w, dim, psis, beta, g)?
+                // The posterior was checked by `prepare` (and is borrowed unchanged since).
+                crate::reward::check_psi(psis, dim, true)?;
+                let mut full = [0.0f32; crate::reward::MAX_DIM];
+                let j = ig_with_gradient(s, w, dim, psis, beta, self.total, &mut full);
+                g.iter_mut().zip(full).for_each(|(o, v)| *o = v);
+                j
             }
             SynthesisObjective::VolumeRemoval => volume_removal_gradient(s, w, dim, psis, beta, g)?,
             SynthesisObjective::JointInformation => {
@@ -534,8 +542,8 @@ impl SynthesisProblem<'_, '_> {
                     c
                 }
             };
-            let la = backpropagate(&self.params, &start, ua, k, self.steps_a, weight(1.0), ga);
-            let lb = backpropagate(&self.params, &start, ub, k, self.steps_b, weight(-1.0), gb);
+            let la = backpropagate(k, self.steps_a, weight(1.0), ga);
+            let lb = backpropagate(k, self.steps_b, weight(-1.0), gb);
             for ((o, a), b) in gs.iter_mut().zip(la).zip(lb) {
                 *o = a + b;
             }
@@ -595,6 +603,7 @@ pub fn prepare<'w, 's>(
         return Err(Error::DimensionMismatch);
     }
     super::information_gain(samples, weights, FEATURES, &[0.0; FEATURES], beta)?;
+    let total = super::acquisition::prepare(samples, weights, FEATURES, beta)?;
     let ego = *world.ego();
     ego.validate()?;
     let k = cfg.intervals as usize;
@@ -664,6 +673,7 @@ pub fn prepare<'w, 's>(
             samples,
             weights,
             beta,
+            total,
             steps_a,
             steps_b,
             npc,

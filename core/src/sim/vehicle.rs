@@ -206,19 +206,130 @@ pub fn slip_angle(steer: f32) -> f32 {
 /// validates; NaN in gives NaN out).
 #[inline]
 pub fn step(p: &VehicleParams, s: &State, u: &Action) -> State {
-    let u = p.clamp(u);
-    // β = atan(t) with t = ½ tan δ: cos β = 1/√(1+t²), sin β = t cos β (no atan/sin/cos of β).
-    let t = 0.5 * tanf(u.steer);
-    let cb = 1.0 / sqrtf(1.0 + t * t);
-    let sb = t * cb;
+    step_with(p, s, &SlipTerms::new(p, u))
+}
+
+/// The action-only part of [`step`]: the clamped action and the slip angle's `cos β`,
+/// `sin β` (computed without trigonometry of β). Constant while the action is, so a caller
+/// stepping many times with one action (piecewise-constant controls) computes it once;
+/// [`step_with`] then gives bit-for-bit the result of [`step`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SlipTerms {
+    /// The action clamped to the bounds (step 1 of the update order).
+    pub action: Action,
+    /// `t = ½ tan δ` of the clamped steering angle (`β = atan t`).
+    pub half_tan: f32,
+    /// `cos β = 1/√(1+t²)`.
+    pub cos_slip: f32,
+    /// `sin β = t cos β`.
+    pub sin_slip: f32,
+}
+
+impl SlipTerms {
+    /// The terms of action `u` under the bounds of `p`.
+    #[inline]
+    pub fn new(p: &VehicleParams, u: &Action) -> SlipTerms {
+        let u = p.clamp(u);
+        // β = atan(t) with t = ½ tan δ: cos β = 1/√(1+t²), sin β = t cos β (no atan/sin/cos of β).
+        let t = 0.5 * tanf(u.steer);
+        let cb = 1.0 / sqrtf(1.0 + t * t);
+        SlipTerms {
+            action: u,
+            half_tan: t,
+            cos_slip: cb,
+            sin_slip: t * cb,
+        }
+    }
+}
+
+/// [`step`] with the action's [`SlipTerms`] precomputed (bit-identical to [`step`] with the
+/// action the terms were made from).
+#[inline]
+pub fn step_with(p: &VehicleParams, s: &State, terms: &SlipTerms) -> State {
+    step_parts(p, s, terms).0
+}
+
+/// [`step`] and its heading's `(sin θ, cos θ)` (the same operations as [`step`]).
+#[inline]
+fn step_parts(p: &VehicleParams, s: &State, terms: &SlipTerms) -> (State, f32, f32) {
+    let (cb, sb) = (terms.cos_slip, terms.sin_slip);
     let (sh, ch) = sincosf(s.heading);
     let vdt = s.speed * p.dt;
-    State {
+    let next = State {
         x: s.x + vdt * (ch * cb - sh * sb),
         y: s.y + vdt * (sh * cb + ch * sb),
         heading: s.heading + vdt * sb / (0.5 * p.length),
-        speed: super::clamp_to(s.speed + u.accel * p.dt, 0.0, p.max_speed),
-    }
+        speed: super::clamp_to(s.speed + terms.action.accel * p.dt, 0.0, p.max_speed),
+    };
+    (next, sh, ch)
+}
+
+/// The non-trivial entries of the Jacobians of [`step`] at `(x_t, u_t)` as the step is
+/// evaluated (angle-sum form, `s_d = sin θ cos β + cos θ sin β`, `c_d = cos θ cos β − sin θ
+/// sin β`): `∂x'/∂x = [[1, 0, dx_dheading, dx_dspeed], [0, 1, dy_dheading, dy_dspeed],
+/// [0, 0, 1, dheading_dspeed], [0, 0, 0, dspeed_dspeed]]` and `∂x'/∂u = [[dx_dheading·
+/// dslip, 0], [dy_dheading·dslip, 0], [dheading_dsteer, 0], [0, dspeed_daccel]]` with
+/// `dslip = dβ/dδ = ½(1+4t²) cos²β` (0 where δ is clamped). The same values as
+/// [`step_jacobian`] up to rounding, without its trigonometry.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct StepJacobian {
+    /// `∂x'/∂θ = −v dt s_d` (m/rad).
+    pub dx_dheading: f32,
+    /// `∂x'/∂v = dt c_d` (s).
+    pub dx_dspeed: f32,
+    /// `∂y'/∂θ = v dt c_d` (m/rad).
+    pub dy_dheading: f32,
+    /// `∂y'/∂v = dt s_d` (s).
+    pub dy_dspeed: f32,
+    /// `∂θ'/∂v = dt sin β / (L/2)` (rad·s/m).
+    pub dheading_dspeed: f32,
+    /// `∂v'/∂v`: 1 inside the speed bounds, else 0.
+    pub dspeed_dspeed: f32,
+    /// `dβ/dδ` (0 where the steering is clamped).
+    pub dslip: f32,
+    /// `∂θ'/∂δ = v dt cos β dβ/dδ / (L/2)` (1/m·m = rad/rad).
+    pub dheading_dsteer: f32,
+    /// `∂v'/∂a = dt` inside the speed and acceleration bounds, else 0 (s).
+    pub dspeed_daccel: f32,
+}
+
+/// [`step_with`] (bit-identical next state) and the [`StepJacobian`] at `(s, u)`, where `u`
+/// is the action `terms` were made from (`u` itself is needed for the clamping tests).
+#[inline]
+pub fn step_with_jacobian(
+    p: &VehicleParams,
+    s: &State,
+    u: &Action,
+    terms: &SlipTerms,
+) -> (State, StepJacobian) {
+    let (next, sh, ch) = step_parts(p, s, terms);
+    let (cb, sb, t) = (terms.cos_slip, terms.sin_slip, terms.half_tan);
+    let steer_free = u.steer.abs() <= p.max_steer;
+    let accel_free = u.accel.abs() <= p.max_accel;
+    let dt = p.dt;
+    let vdt = s.speed * dt;
+    let half = 0.5 * p.length;
+    let sd = sh * cb + ch * sb;
+    let cd = ch * cb - sh * sb;
+    let v_new = s.speed + terms.action.accel * dt;
+    let speed_free = v_new > 0.0 && v_new < p.max_speed;
+    let dslip = if steer_free {
+        0.5 * (1.0 + 4.0 * t * t) * cb * cb
+    } else {
+        0.0
+    };
+    let jac = StepJacobian {
+        dx_dheading: -vdt * sd,
+        dx_dspeed: dt * cd,
+        dy_dheading: vdt * cd,
+        dy_dspeed: dt * sd,
+        dheading_dspeed: dt * sb / half,
+        dspeed_dspeed: if speed_free { 1.0 } else { 0.0 },
+        dslip,
+        dheading_dsteer: vdt * cb * dslip / half,
+        dspeed_daccel: if speed_free && accel_free { dt } else { 0.0 },
+    };
+    (next, jac)
 }
 
 /// Jacobians of [`step`]: `∂x'/∂x` (4 × 4, row-major, row = output component) and `∂x'/∂u`
@@ -420,6 +531,46 @@ mod tests {
         let (_, ju) = step_jacobian(&P, &states[0], &Action::new(2.0, 9.0));
         for row in ju {
             assert_eq!(row, [0.0, 0.0]);
+        }
+    }
+
+    #[test]
+    fn step_with_jacobian_is_step_and_matches_step_jacobian() {
+        let mut rng = crate::rng::Rng::stream(5, crate::rng::StreamId::USER_DEFINED);
+        for i in 0..2000 {
+            let s = State::new(
+                rng.uniform_in(-50.0, 50.0),
+                rng.uniform_in(-10.0, 10.0),
+                rng.uniform_in(-7.0, 7.0),
+                // Includes the speed bounds (0 and v_max reached or left by the step).
+                rng.uniform_in(-0.2, 40.2).clamp(0.0, 40.0),
+            );
+            // Includes clamped actions.
+            let u = Action::new(rng.uniform_in(-1.0, 1.0), rng.uniform_in(-6.0, 6.0));
+            let terms = SlipTerms::new(&P, &u);
+            let (next, j) = step_with_jacobian(&P, &s, &u, &terms);
+            let want = step(&P, &s, &u);
+            assert_eq!(next.to_array().map(f32::to_bits), want.to_array().map(f32::to_bits));
+            assert_eq!(step_with(&P, &s, &terms), want, "{i}");
+            let (jx, ju) = step_jacobian(&P, &s, &u);
+            let got_x = [
+                [1.0, 0.0, j.dx_dheading, j.dx_dspeed],
+                [0.0, 1.0, j.dy_dheading, j.dy_dspeed],
+                [0.0, 0.0, 1.0, j.dheading_dspeed],
+                [0.0, 0.0, 0.0, j.dspeed_dspeed],
+            ];
+            let got_u = [
+                [j.dx_dheading * j.dslip, 0.0],
+                [j.dy_dheading * j.dslip, 0.0],
+                [j.dheading_dsteer, 0.0],
+                [0.0, j.dspeed_daccel],
+            ];
+            for (a, b) in got_x.iter().flatten().zip(jx.iter().flatten()) {
+                assert!((a - b).abs() <= 1e-5 * (1.0 + b.abs()), "{i}: {got_x:?} {jx:?}");
+            }
+            for (a, b) in got_u.iter().flatten().zip(ju.iter().flatten()) {
+                assert!((a - b).abs() <= 1e-5 * (1.0 + b.abs()), "{i}: {got_u:?} {ju:?}");
+            }
         }
     }
 
