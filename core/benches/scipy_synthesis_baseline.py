@@ -19,9 +19,13 @@ Same workload as core/benches/synthesis.rs, kept small and faithful:
     fixed: 20 variables; objective = information gain of psi = Phi_A - Phi_B over M prior
     samples (uniform in the unit ball), beta = 1, maximised (minimise the negative).
 
-Prints the time per query for M = 100 and 1000, one start and three starts. The script
-makes its own virtual environment under <repo>/target/scipy-venv (pip install numpy scipy)
-and re-runs itself there. Usage: python3 core/benches/scipy_synthesis_baseline.py [H]
+Prints the time per query for M = 100 and 1000, one start and three starts: one query of
+three starts per M (the one-start time is the mean of its three runs), so a run takes about a
+minute (tens of seconds per query; scripts/bench-synthesis.sh relies on this bound), and one
+machine-readable line per M, `scipy M=<m> one_start_s=<..> three_starts_s=<..> objective=<..>
+evaluations=<..>`. The script makes its own virtual environment under
+<repo>/target/scipy-venv (pip install numpy scipy) and re-runs itself there.
+Usage: python3 core/benches/scipy_synthesis_baseline.py [H]
 """
 
 import os
@@ -118,6 +122,8 @@ def main():
             nfev.append(r.nfev)
         print(f"M={m}: one start {np.mean(times):.2f} s (mean of 3), three starts "
               f"{sum(times):.2f} s; best IG {max(values):.4f} nats; evaluations {nfev}")
+        print(f"scipy M={m} one_start_s={np.mean(times):.4f} three_starts_s={sum(times):.4f} "
+              f"objective={max(values):.5f} evaluations={sum(nfev)}", flush=True)
 
 
 if __name__ == "__main__":
