@@ -37,6 +37,14 @@
 //! zero-control query is a stationary point, `ψ = 0`, so no start is placed there). The
 //! result is never worse than the best start. Deterministic: same inputs, same bits.
 //!
+//! The optimiser works on **normalised variables** `t ∈ [0, 1]` per free decision variable,
+//! `x = l + (u − l)·t` ([`to_decision`]; fixed variables stay at their bound), so that the
+//! steering angles (±0.79 rad) and accelerations (±5 m/s²) are on one scale: the problem and
+//! its maximiser are the same, only L-BFGS's metric changes. Measured (docs/bench-synthesis.md,
+//! 12–24 seeds, overtaking and merge, M = 100 and 1000), normalised L-BFGS with 150
+//! evaluations reaches on average at least the objective that the unnormalised one reached
+//! with 300, hence the default budget of 150 (three starts of 50).
+//!
 //! Memory: the caller's [`SynthesisWork`] arena (`H·(2·29 + 4) + 16` floats,
 //! [`SynthesisWork::floats_needed`]) and about 4 KiB of stack for the optimiser.
 
@@ -96,7 +104,8 @@ pub struct SynthesisConfig {
     pub horizon: u32,
     /// Number of L-BFGS starts, ≥ 1. Default 3.
     pub starts: u32,
-    /// Total objective evaluations over all starts, ≥ `starts`. Default 300.
+    /// Total objective evaluations over all starts, ≥ `starts`. Default 150 (module
+    /// documentation, *Search*).
     pub evaluations: u32,
     /// The acquisition. Default information gain.
     pub objective: SynthesisObjective,
@@ -135,7 +144,7 @@ impl SynthesisConfig {
             intervals: 5,
             horizon: 0,
             starts: 3,
-            evaluations: 300,
+            evaluations: 150,
             objective: SynthesisObjective::InformationGain,
             segments: 1,
             segment_ends: [0; MAX_JOINT_SEGMENTS],
@@ -563,6 +572,45 @@ impl Objective for SynthesisProblem<'_, '_> {
     }
 }
 
+/// The search variable `t ∈ [0, 1]` of decision variable `i` (module documentation,
+/// *Search*): `x_i = clamp(l_i + (u_i − l_i)·t_i, l_i, u_i)`, written into `x` for the first
+/// `min(t.len(), x.len())` variables. A fixed variable (`l_i = u_i`) is `l_i` for every `t_i`.
+pub fn to_decision(lower: &[f32], upper: &[f32], t: &[f32], x: &mut [f32]) {
+    for (((xi, &ti), &l), &u) in x.iter_mut().zip(t).zip(lower).zip(upper) {
+        *xi = (l + (u - l) * ti).max(l).min(u);
+    }
+}
+
+/// The box of the search variables: `[0, 1]` for a free decision variable, `[0, 0]` for a
+/// fixed one (`lower = upper`); `n` values each.
+fn unit_box(lower: &[f32], upper: &[f32], lo: &mut [f32], hi: &mut [f32]) {
+    for (((a, b), &l), &u) in lo.iter_mut().zip(hi.iter_mut()).zip(lower).zip(upper) {
+        *a = 0.0;
+        *b = if u > l { 1.0 } else { 0.0 };
+    }
+}
+
+/// `−J` and `−∇J` over the search variables `t` ([`to_decision`]; `∂/∂t_i = (u_i − l_i)
+/// ∂/∂x_i`), the objective [`synthesize`] hands to the optimiser.
+struct Normalised<'p, 'w, 's> {
+    problem: &'p mut SynthesisProblem<'w, 's>,
+    lower: &'p [f32],
+    upper: &'p [f32],
+}
+
+impl Objective for Normalised<'_, '_, '_> {
+    fn eval(&mut self, t: &[f32], grad: &mut [f32]) -> Result<f32> {
+        let mut xbuf = [0.0f32; MAX_VARIABLES];
+        let x = xbuf.get_mut(..t.len()).ok_or(Error::CapacityExceeded)?;
+        to_decision(self.lower, self.upper, t, x);
+        let f = self.problem.eval(x, grad)?;
+        for ((g, &l), &u) in grad.iter_mut().zip(self.lower).zip(self.upper) {
+            *g *= u - l;
+        }
+        Ok(f)
+    }
+}
+
 /// The problem of one synthesis and its box, built by [`prepare`]: everything [`synthesize`]
 /// optimises, exposed for gradient checks and baselines.
 pub struct Prepared<'w, 's> {
@@ -781,18 +829,30 @@ pub fn synthesize_into(
         starts: cfg.starts,
         total_evaluations: cfg.evaluations,
     };
-    let mut xbuf = [0.0f32; MAX_VARIABLES];
-    let x = xbuf.get_mut(..n).ok_or(Error::CapacityExceeded)?;
+    let (mut lo_buf, mut hi_buf) = ([0.0f32; MAX_VARIABLES], [0.0f32; MAX_VARIABLES]);
+    let t_lower = lo_buf.get_mut(..n).ok_or(Error::CapacityExceeded)?;
+    let t_upper = hi_buf.get_mut(..n).ok_or(Error::CapacityExceeded)?;
+    unit_box(lower, upper, t_lower, t_upper);
+    let mut tbuf = [0.0f32; MAX_VARIABLES];
+    let t = tbuf.get_mut(..n).ok_or(Error::CapacityExceeded)?;
+    let mut normalised = Normalised {
+        problem: &mut prep.problem,
+        lower,
+        upper,
+    };
     let report = multistart(
         &mut lbfgs,
-        &mut prep.problem,
+        &mut normalised,
         &mut rng,
         &ms,
         None,
-        lower,
-        upper,
-        x,
+        t_lower,
+        t_upper,
+        t,
     )?;
+    let mut xbuf = [0.0f32; MAX_VARIABLES];
+    let x = xbuf.get_mut(..n).ok_or(Error::CapacityExceeded)?;
+    to_decision(lower, upper, t, x);
     // Re-run the best point to fill the per-step records.
     let value = prep.problem.value(x, None)?;
     let k = cfg.intervals as usize;
@@ -1063,8 +1123,11 @@ mod tests {
                     let (lo, hi) = (prep.lower, prep.upper);
                     let mut own = Rng::stream(cfg.seed, StreamId::QUERY);
                     let mut x = vec![0.0f32; n];
+                    let (mut tl, mut tu, mut t) = (vec![0.0f32; n], vec![0.0f32; n], vec![0.0; n]);
+                    unit_box(&lo[..n], &hi[..n], &mut tl, &mut tu);
                     for _ in 0..cfg.starts {
-                        draw_start(&mut own, &lo[..n], &hi[..n], &mut x);
+                        draw_start(&mut own, &tl, &tu, &mut t);
+                        to_decision(&lo[..n], &hi[..n], &t, &mut x);
                         let v = prep.problem.value(&x, None).unwrap();
                         assert!(r.value >= v, "worse than a start: {} < {v}", r.value);
                     }
@@ -1078,6 +1141,7 @@ mod tests {
                 }
             }
         }
+        std::println!("summed gain over random search: {gain}");
         assert!(gain > 0.0, "average gain over random search {gain}");
     }
 
