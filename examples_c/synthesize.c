@@ -1,7 +1,7 @@
 /* synthesize: query synthesis by trajectory optimisation through the C API (thesis 5.4).
  *
  * For every ConSim scenario: a prior posterior (dim 5, 100 samples) in a static buffer, one
- * synthesised query (5 control intervals, H = 148, 3 starts, 300 evaluations), printed as a
+ * synthesised query (5 control intervals, H = 148, 3 starts, 150 evaluations), printed as a
  * few states of both trajectories. Checks: the workspace macro equals the function; the
  * objective beats the zero-control query's (both trajectories equal, psi = 0) and equals the
  * posterior's information gain of the returned psi; psi = sum of the per-step features of A

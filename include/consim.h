@@ -666,7 +666,7 @@ typedef struct consim_synthesis_config_t {
    */
   uint32_t starts;
   /**
-   * Total objective evaluations over all starts (default 300).
+   * Total objective evaluations over all starts (default 150).
    */
   uint32_t evaluations;
   /**
@@ -1511,7 +1511,7 @@ consim_status_t consim_posterior_best_pair(struct consim_posterior_t *posterior,
 
 /**
  * Fills `*out` with the defaults for scenario `scenario`: 5 intervals, the scenario's
- * horizon (0), 3 starts, 300 evaluations, information gain, 1 segment (ends all 0), fixed
+ * horizon (0), 3 starts, 150 evaluations, information gain, 1 segment (ends all 0), fixed
  * start (bounds all 0), control bounds `±π/4` rad and `±5` m/s², seeds 0.
  *
  * Errors: `CONSIM_STATUS_UNKNOWN_ENUM` (scenario), `CONSIM_STATUS_NULL_POINTER`,

@@ -56,7 +56,7 @@ pub struct consim_synthesis_config_t {
     pub horizon: u32,
     /// L-BFGS starts (default 3).
     pub starts: u32,
-    /// Total objective evaluations over all starts (default 300).
+    /// Total objective evaluations over all starts (default 150).
     pub evaluations: u32,
     /// `CONSIM_SYNTHESIS_*` objective.
     pub objective: u32,
@@ -110,7 +110,7 @@ fn core_config(c: &consim_synthesis_config_t) -> Result<(World, SynthesisConfig)
 }
 
 /// Fills `*out` with the defaults for scenario `scenario`: 5 intervals, the scenario's
-/// horizon (0), 3 starts, 300 evaluations, information gain, 1 segment (ends all 0), fixed
+/// horizon (0), 3 starts, 150 evaluations, information gain, 1 segment (ends all 0), fixed
 /// start (bounds all 0), control bounds `±π/4` rad and `±5` m/s², seeds 0.
 ///
 /// Errors: `CONSIM_STATUS_UNKNOWN_ENUM` (scenario), `CONSIM_STATUS_NULL_POINTER`,
