@@ -1,7 +1,7 @@
 //! Benchmark of query synthesis (thesis section 5.4): time per synthesised query with 5
 //! control intervals, H = 148 (the scenario's horizon; `CONSIM_BENCH_H` overrides), L-BFGS
-//! with the default budget (three starts within 300 objective evaluations; one start with
-//! its 100-evaluation share), information gain over a prior posterior of M = 100 and
+//! with the default budget (three starts within 150 objective evaluations; one start with
+//! its 50-evaluation share), information gain over a prior posterior of M = 100 and
 //! M = 1000 samples, overtaking scenario. The scipy L-BFGS-B baseline with finite-difference
 //! gradients on the same objective is `benches/scipy_synthesis_baseline.py`; both run side by
 //! side in `scripts/bench-synthesis.sh`.
@@ -36,7 +36,7 @@ fn setup(starts: u32) -> Setup {
     world.reset(1);
     let mut cfg = SynthesisConfig::for_vehicle(&world.config().vehicle);
     cfg.horizon = h;
-    // The default budget per start (300 evaluations for 3 starts).
+    // The default budget per start (150 evaluations for 3 starts).
     cfg.evaluations = cfg.evaluations / cfg.starts * starts;
     cfg.starts = starts;
     Setup { world, cfg, h }
