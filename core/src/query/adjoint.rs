@@ -47,7 +47,9 @@ const JAC_AT: usize = DPHI_AT + PHI_JACOBIAN_FLOATS;
 /// The compact `∂φ/∂x` ([`PHI_JACOBIAN_FLOATS`]) of a full `5 × 4` Jacobian.
 fn compact_phi_jacobian(j: &[[f32; STATE_DIM]; FEATURES]) -> [f32; PHI_JACOBIAN_FLOATS] {
     let (b, l, v, h, c) = (j[BORDER], j[LANE], j[SPEED], j[HEADING], j[COLLISION]);
-    [b[0], b[1], l[0], l[1], v[3], h[0], h[1], h[2], c[0], c[1], c[2]]
+    [
+        b[0], b[1], l[0], l[1], v[3], h[0], h[1], h[2], c[0], c[1], c[2],
+    ]
 }
 
 /// Control interval `⌊t·K/H⌋` of step `t` (`K ≥ 1` intervals over `H ≥ K` steps).

@@ -48,9 +48,9 @@
 //! Memory: the caller's [`SynthesisWork`] arena (`H·(2·29 + 4) + 16` floats,
 //! [`SynthesisWork::floats_needed`]) and about 4 KiB of stack for the optimiser.
 
+use super::acquisition::ig_with_gradient;
 use super::adjoint::{backpropagate, interval_of, rollout, STEP_FLOATS};
 use super::psi_gradient::{joint_information_gradient, volume_removal_gradient};
-use super::acquisition::ig_with_gradient;
 use super::MAX_JOINT_SEGMENTS;
 use crate::features::{Features, FEATURES};
 use crate::optim::{multistart, Lbfgs, LbfgsConfig, MultiStartConfig, MultiStartReport, Objective};

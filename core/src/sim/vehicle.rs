@@ -550,7 +550,10 @@ mod tests {
             let terms = SlipTerms::new(&P, &u);
             let (next, j) = step_with_jacobian(&P, &s, &u, &terms);
             let want = step(&P, &s, &u);
-            assert_eq!(next.to_array().map(f32::to_bits), want.to_array().map(f32::to_bits));
+            assert_eq!(
+                next.to_array().map(f32::to_bits),
+                want.to_array().map(f32::to_bits)
+            );
             assert_eq!(step_with(&P, &s, &terms), want, "{i}");
             let (jx, ju) = step_jacobian(&P, &s, &u);
             let got_x = [
@@ -566,10 +569,16 @@ mod tests {
                 [0.0, j.dspeed_daccel],
             ];
             for (a, b) in got_x.iter().flatten().zip(jx.iter().flatten()) {
-                assert!((a - b).abs() <= 1e-5 * (1.0 + b.abs()), "{i}: {got_x:?} {jx:?}");
+                assert!(
+                    (a - b).abs() <= 1e-5 * (1.0 + b.abs()),
+                    "{i}: {got_x:?} {jx:?}"
+                );
             }
             for (a, b) in got_u.iter().flatten().zip(ju.iter().flatten()) {
-                assert!((a - b).abs() <= 1e-5 * (1.0 + b.abs()), "{i}: {got_u:?} {ju:?}");
+                assert!(
+                    (a - b).abs() <= 1e-5 * (1.0 + b.abs()),
+                    "{i}: {got_u:?} {ju:?}"
+                );
             }
         }
     }
