@@ -29,10 +29,16 @@
 //! Analytic adjoint: `∂J/∂ψ` ([`super::information_gain_gradient`],
 //! [`super::volume_removal_gradient`], [`super::joint_information_gradient`]) weights the
 //! per-step features (`+` for A, `−` for B) and [`super::adjoint::backpropagate`] carries it
-//! through the features and the bicycle to the controls and the start state.
+//! through the features and the bicycle to the controls and the start state. The posterior
+//! is checked once per synthesis (it is borrowed unchanged), and the information gain and
+//! its gradient come from one pass over the samples (one `exp` and one `log1p` each).
+//!
+//! **Cost** (docs/bench-synthesis.md): one evaluation is two rollouts of `H` steps and their
+//! reverse passes plus `O(M)` for the acquisition; about 70 % of it are the features' road
+//! queries and transcendental functions, which are shared with ConSim and kept bit-identical.
 //!
 //! # Search
-//! [`crate::optim::multistart`] with `starts` random starts drawn uniformly in the box from
+//! [`crate::optim::multistart()`] with `starts` random starts drawn uniformly in the box from
 //! the seed's `QUERY` stream, within `evaluations` objective evaluations in total (the
 //! zero-control query is a stationary point, `ψ = 0`, so no start is placed there). The
 //! result is never worse than the best start. Deterministic: same inputs, same bits.
