@@ -6,7 +6,9 @@
 #   2. runs core/benches/scipy_synthesis_baseline.py on the same workload (scipy L-BFGS-B with
 #      finite-difference gradients; it makes its own venv under target/scipy-venv with numpy
 #      and scipy from PyPI on first use): ONE query of three starts per M, because one query
-#      takes tens of seconds (about a minute in all);
+#      takes tens of seconds to minutes. Each scipy start is bounded by L-BFGS-B's default
+#      maxfun = 15000 objective calls, so the scipy part is bounded; measured 4.3 min in all on
+#      the shared 2-core machine at load 4 (docs/bench-synthesis.md);
 #   3. prints the ratio scipy / Rust (scipy's time over the Rust median) per M and start count.
 # Also prints `uptime` before and after (the machine is shared; timings are noisy).
 # Usage: scripts/bench-synthesis.sh [rust-queries]   (CONSIM_BENCH_H overrides the horizon)

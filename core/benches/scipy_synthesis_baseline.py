@@ -20,8 +20,10 @@ Same workload as core/benches/synthesis.rs, kept small and faithful:
     samples (uniform in the unit ball), beta = 1, maximised (minimise the negative).
 
 Prints the time per query for M = 100 and 1000, one start and three starts: one query of
-three starts per M (the one-start time is the mean of its three runs), so a run takes about a
-minute (tens of seconds per query; scripts/bench-synthesis.sh relies on this bound), and one
+three starts per M (the one-start time is the mean of its three runs); each start is bounded
+by L-BFGS-B's default maxfun = 15000 calls, so a run takes one to a few minutes (measured
+4.3 min at load 4 on the shared 2-core machine; scripts/bench-synthesis.sh relies on this
+bound), and one
 machine-readable line per M, `scipy M=<m> one_start_s=<..> three_starts_s=<..> objective=<..>
 evaluations=<..>`. The script makes its own virtual environment under
 <repo>/target/scipy-venv (pip install numpy scipy) and re-runs itself there.
