@@ -1043,6 +1043,52 @@ mod tests {
         assert!(median < 3e-3, "{errors:?}");
     }
 
+    #[test]
+    fn normalised_objective_is_the_problem_in_unit_variables() {
+        let (s, wt) = posterior(30, 5);
+        let sc = Scenario::Merge;
+        let w = world(sc);
+        let mut cfg = SynthesisConfig::for_vehicle(&w.config().vehicle);
+        cfg.horizon = 60;
+        start_box(&mut cfg, &w);
+        cfg.control_lower = Action::new(-0.2, -2.0);
+        cfg.control_upper = Action::new(0.2, 3.0);
+        let mut arena = vec![0.0f32; SynthesisWork::floats_needed(60)];
+        let mut work = SynthesisWork::new(&mut arena).unwrap();
+        let mut prep = prepare(&w, &s, &wt, 1.0, &cfg, &mut work).unwrap();
+        let n = prep.problem.dimension();
+        let (lo, hi) = (prep.lower, prep.upper);
+        let (mut tl, mut tu) = (vec![0.0f32; n], vec![0.0f32; n]);
+        unit_box(&lo[..n], &hi[..n], &mut tl, &mut tu);
+        assert!(tu.iter().all(|&u| u == 1.0), "every variable is free here");
+        let mut rng = Rng::stream(11, StreamId::USER_DEFINED);
+        let mut t = vec![0.0f32; n];
+        draw_start(&mut rng, &tl, &tu, &mut t);
+        // The ends of the unit box map onto the bounds exactly.
+        let mut x = vec![0.0f32; n];
+        to_decision(&lo[..n], &hi[..n], &tu, &mut x);
+        assert_eq!(&x[..], &hi[..n]);
+        to_decision(&lo[..n], &hi[..n], &tl, &mut x);
+        assert_eq!(&x[..], &lo[..n]);
+        // Same value as the problem at the mapped point; gradient = (u − l) ∂/∂x, and it
+        // agrees with central differences in t.
+        to_decision(&lo[..n], &hi[..n], &t, &mut x);
+        let mut gx = vec![0.0f32; n];
+        let fx = prep.problem.eval(&x, &mut gx).unwrap();
+        let mut norm = Normalised {
+            problem: &mut prep.problem,
+            lower: &lo[..n],
+            upper: &hi[..n],
+        };
+        let mut gt = vec![0.0f32; n];
+        assert_eq!(norm.eval(&t, &mut gt).unwrap(), fx);
+        for i in 0..n {
+            assert_eq!(gt[i], gx[i] * (hi[i] - lo[i]));
+        }
+        let c = check_gradient::<MAX_VARIABLES, _>(&mut norm, &t, 1e-3, Stencil::Central2).unwrap();
+        assert!(c.norm_rel_error < 3e-2, "{c:?}");
+    }
+
     fn run(
         sc: Scenario,
         cfg: &SynthesisConfig,
