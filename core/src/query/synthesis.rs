@@ -29,20 +29,35 @@
 //! Analytic adjoint: `∂J/∂ψ` ([`super::information_gain_gradient`],
 //! [`super::volume_removal_gradient`], [`super::joint_information_gradient`]) weights the
 //! per-step features (`+` for A, `−` for B) and [`super::adjoint::backpropagate`] carries it
-//! through the features and the bicycle to the controls and the start state.
+//! through the features and the bicycle to the controls and the start state. The posterior
+//! is checked once per synthesis (it is borrowed unchanged), and the information gain and
+//! its gradient come from one pass over the samples (one `exp` and one `log1p` each).
+//!
+//! **Cost** (docs/bench-synthesis.md): one evaluation is two rollouts of `H` steps and their
+//! reverse passes plus `O(M)` for the acquisition; about 70 % of it are the features' road
+//! queries and transcendental functions, which are shared with ConSim and kept bit-identical.
 //!
 //! # Search
-//! [`crate::optim::multistart`] with `starts` random starts drawn uniformly in the box from
+//! [`crate::optim::multistart()`] with `starts` random starts drawn uniformly in the box from
 //! the seed's `QUERY` stream, within `evaluations` objective evaluations in total (the
 //! zero-control query is a stationary point, `ψ = 0`, so no start is placed there). The
 //! result is never worse than the best start. Deterministic: same inputs, same bits.
 //!
+//! The optimiser works on **normalised variables** `t ∈ [0, 1]` per free decision variable,
+//! `x = l + (u − l)·t` ([`to_decision`]; fixed variables stay at their bound), so that the
+//! steering angles (±0.79 rad) and accelerations (±5 m/s²) are on one scale: the problem and
+//! its maximiser are the same, only L-BFGS's metric changes. Measured (docs/bench-synthesis.md,
+//! 12–24 seeds, overtaking and merge, M = 100 and 1000), normalised L-BFGS with 150
+//! evaluations reaches on average at least the objective that the unnormalised one reached
+//! with 300, hence the default budget of 150 (three starts of 50).
+//!
 //! Memory: the caller's [`SynthesisWork`] arena (`H·(2·29 + 4) + 16` floats,
 //! [`SynthesisWork::floats_needed`]) and about 4 KiB of stack for the optimiser.
 
+use super::acquisition::ig_with_gradient;
 use super::adjoint::{backpropagate, interval_of, rollout, STEP_FLOATS};
 use super::psi_gradient::{joint_information_gradient, volume_removal_gradient};
-use super::{information_gain_gradient, MAX_JOINT_SEGMENTS};
+use super::MAX_JOINT_SEGMENTS;
 use crate::features::{Features, FEATURES};
 use crate::optim::{multistart, Lbfgs, LbfgsConfig, MultiStartConfig, MultiStartReport, Objective};
 use crate::reward::Posterior;
@@ -95,7 +110,8 @@ pub struct SynthesisConfig {
     pub horizon: u32,
     /// Number of L-BFGS starts, ≥ 1. Default 3.
     pub starts: u32,
-    /// Total objective evaluations over all starts, ≥ `starts`. Default 300.
+    /// Total objective evaluations over all starts, ≥ `starts`. Default 150 (module
+    /// documentation, *Search*).
     pub evaluations: u32,
     /// The acquisition. Default information gain.
     pub objective: SynthesisObjective,
@@ -134,7 +150,7 @@ impl SynthesisConfig {
             intervals: 5,
             horizon: 0,
             starts: 3,
-            evaluations: 300,
+            evaluations: 150,
             objective: SynthesisObjective::InformationGain,
             segments: 1,
             segment_ends: [0; MAX_JOINT_SEGMENTS],
@@ -397,6 +413,8 @@ pub struct SynthesisProblem<'w, 's> {
     samples: &'s [f32],
     weights: &'s [f32],
     beta: f32,
+    /// `Σπ` of the (checked) weights.
+    total: f32,
     steps_a: &'w mut [f32],
     steps_b: &'w mut [f32],
     npc: &'w [f32],
@@ -500,7 +518,12 @@ impl SynthesisProblem<'_, '_> {
         let (s, w, beta) = (self.samples, self.weights, self.beta);
         let j = match self.objective {
             SynthesisObjective::InformationGain => {
-                information_gain_gradient(s, w, dim, psis, beta, g)?
+                // The posterior was checked by `prepare` (and is borrowed unchanged since).
+                crate::reward::check_psi(psis, dim, true)?;
+                let mut full = [0.0f32; crate::reward::MAX_DIM];
+                let j = ig_with_gradient(s, w, dim, psis, beta, self.total, &mut full);
+                g.iter_mut().zip(full).for_each(|(o, v)| *o = v);
+                j
             }
             SynthesisObjective::VolumeRemoval => volume_removal_gradient(s, w, dim, psis, beta, g)?,
             SynthesisObjective::JointInformation => {
@@ -534,8 +557,8 @@ impl SynthesisProblem<'_, '_> {
                     c
                 }
             };
-            let la = backpropagate(&self.params, &start, ua, k, self.steps_a, weight(1.0), ga);
-            let lb = backpropagate(&self.params, &start, ub, k, self.steps_b, weight(-1.0), gb);
+            let la = backpropagate(k, self.steps_a, weight(1.0), ga);
+            let lb = backpropagate(k, self.steps_b, weight(-1.0), gb);
             for ((o, a), b) in gs.iter_mut().zip(la).zip(lb) {
                 *o = a + b;
             }
@@ -552,6 +575,45 @@ impl Objective for SynthesisProblem<'_, '_> {
             *g = -*g;
         }
         Ok(-j)
+    }
+}
+
+/// The search variable `t ∈ [0, 1]` of decision variable `i` (module documentation,
+/// *Search*): `x_i = clamp(l_i + (u_i − l_i)·t_i, l_i, u_i)`, written into `x` for the first
+/// `min(t.len(), x.len())` variables. A fixed variable (`l_i = u_i`) is `l_i` for every `t_i`.
+pub fn to_decision(lower: &[f32], upper: &[f32], t: &[f32], x: &mut [f32]) {
+    for (((xi, &ti), &l), &u) in x.iter_mut().zip(t).zip(lower).zip(upper) {
+        *xi = (l + (u - l) * ti).max(l).min(u);
+    }
+}
+
+/// The box of the search variables: `[0, 1]` for a free decision variable, `[0, 0]` for a
+/// fixed one (`lower = upper`); `n` values each.
+fn unit_box(lower: &[f32], upper: &[f32], lo: &mut [f32], hi: &mut [f32]) {
+    for (((a, b), &l), &u) in lo.iter_mut().zip(hi.iter_mut()).zip(lower).zip(upper) {
+        *a = 0.0;
+        *b = if u > l { 1.0 } else { 0.0 };
+    }
+}
+
+/// `−J` and `−∇J` over the search variables `t` ([`to_decision`]; `∂/∂t_i = (u_i − l_i)
+/// ∂/∂x_i`), the objective [`synthesize`] hands to the optimiser.
+struct Normalised<'p, 'w, 's> {
+    problem: &'p mut SynthesisProblem<'w, 's>,
+    lower: &'p [f32],
+    upper: &'p [f32],
+}
+
+impl Objective for Normalised<'_, '_, '_> {
+    fn eval(&mut self, t: &[f32], grad: &mut [f32]) -> Result<f32> {
+        let mut xbuf = [0.0f32; MAX_VARIABLES];
+        let x = xbuf.get_mut(..t.len()).ok_or(Error::CapacityExceeded)?;
+        to_decision(self.lower, self.upper, t, x);
+        let f = self.problem.eval(x, grad)?;
+        for ((g, &l), &u) in grad.iter_mut().zip(self.lower).zip(self.upper) {
+            *g *= u - l;
+        }
+        Ok(f)
     }
 }
 
@@ -595,6 +657,7 @@ pub fn prepare<'w, 's>(
         return Err(Error::DimensionMismatch);
     }
     super::information_gain(samples, weights, FEATURES, &[0.0; FEATURES], beta)?;
+    let total = super::acquisition::prepare(samples, weights, FEATURES, beta)?;
     let ego = *world.ego();
     ego.validate()?;
     let k = cfg.intervals as usize;
@@ -664,6 +727,7 @@ pub fn prepare<'w, 's>(
             samples,
             weights,
             beta,
+            total,
             steps_a,
             steps_b,
             npc,
@@ -771,18 +835,30 @@ pub fn synthesize_into(
         starts: cfg.starts,
         total_evaluations: cfg.evaluations,
     };
-    let mut xbuf = [0.0f32; MAX_VARIABLES];
-    let x = xbuf.get_mut(..n).ok_or(Error::CapacityExceeded)?;
+    let (mut lo_buf, mut hi_buf) = ([0.0f32; MAX_VARIABLES], [0.0f32; MAX_VARIABLES]);
+    let t_lower = lo_buf.get_mut(..n).ok_or(Error::CapacityExceeded)?;
+    let t_upper = hi_buf.get_mut(..n).ok_or(Error::CapacityExceeded)?;
+    unit_box(lower, upper, t_lower, t_upper);
+    let mut tbuf = [0.0f32; MAX_VARIABLES];
+    let t = tbuf.get_mut(..n).ok_or(Error::CapacityExceeded)?;
+    let mut normalised = Normalised {
+        problem: &mut prep.problem,
+        lower,
+        upper,
+    };
     let report = multistart(
         &mut lbfgs,
-        &mut prep.problem,
+        &mut normalised,
         &mut rng,
         &ms,
         None,
-        lower,
-        upper,
-        x,
+        t_lower,
+        t_upper,
+        t,
     )?;
+    let mut xbuf = [0.0f32; MAX_VARIABLES];
+    let x = xbuf.get_mut(..n).ok_or(Error::CapacityExceeded)?;
+    to_decision(lower, upper, t, x);
     // Re-run the best point to fill the per-step records.
     let value = prep.problem.value(x, None)?;
     let k = cfg.intervals as usize;
@@ -967,6 +1043,52 @@ mod tests {
         assert!(median < 3e-3, "{errors:?}");
     }
 
+    #[test]
+    fn normalised_objective_is_the_problem_in_unit_variables() {
+        let (s, wt) = posterior(30, 5);
+        let sc = Scenario::Merge;
+        let w = world(sc);
+        let mut cfg = SynthesisConfig::for_vehicle(&w.config().vehicle);
+        cfg.horizon = 60;
+        start_box(&mut cfg, &w);
+        cfg.control_lower = Action::new(-0.2, -2.0);
+        cfg.control_upper = Action::new(0.2, 3.0);
+        let mut arena = vec![0.0f32; SynthesisWork::floats_needed(60)];
+        let mut work = SynthesisWork::new(&mut arena).unwrap();
+        let mut prep = prepare(&w, &s, &wt, 1.0, &cfg, &mut work).unwrap();
+        let n = prep.problem.dimension();
+        let (lo, hi) = (prep.lower, prep.upper);
+        let (mut tl, mut tu) = (vec![0.0f32; n], vec![0.0f32; n]);
+        unit_box(&lo[..n], &hi[..n], &mut tl, &mut tu);
+        assert!(tu.iter().all(|&u| u == 1.0), "every variable is free here");
+        let mut rng = Rng::stream(11, StreamId::USER_DEFINED);
+        let mut t = vec![0.0f32; n];
+        draw_start(&mut rng, &tl, &tu, &mut t);
+        // The ends of the unit box map onto the bounds exactly.
+        let mut x = vec![0.0f32; n];
+        to_decision(&lo[..n], &hi[..n], &tu, &mut x);
+        assert_eq!(&x[..], &hi[..n]);
+        to_decision(&lo[..n], &hi[..n], &tl, &mut x);
+        assert_eq!(&x[..], &lo[..n]);
+        // Same value as the problem at the mapped point; gradient = (u − l) ∂/∂x, and it
+        // agrees with central differences in t.
+        to_decision(&lo[..n], &hi[..n], &t, &mut x);
+        let mut gx = vec![0.0f32; n];
+        let fx = prep.problem.eval(&x, &mut gx).unwrap();
+        let mut norm = Normalised {
+            problem: &mut prep.problem,
+            lower: &lo[..n],
+            upper: &hi[..n],
+        };
+        let mut gt = vec![0.0f32; n];
+        assert_eq!(norm.eval(&t, &mut gt).unwrap(), fx);
+        for i in 0..n {
+            assert_eq!(gt[i], gx[i] * (hi[i] - lo[i]));
+        }
+        let c = check_gradient::<MAX_VARIABLES, _>(&mut norm, &t, 1e-3, Stencil::Central2).unwrap();
+        assert!(c.norm_rel_error < 3e-2, "{c:?}");
+    }
+
     fn run(
         sc: Scenario,
         cfg: &SynthesisConfig,
@@ -1053,8 +1175,11 @@ mod tests {
                     let (lo, hi) = (prep.lower, prep.upper);
                     let mut own = Rng::stream(cfg.seed, StreamId::QUERY);
                     let mut x = vec![0.0f32; n];
+                    let (mut tl, mut tu, mut t) = (vec![0.0f32; n], vec![0.0f32; n], vec![0.0; n]);
+                    unit_box(&lo[..n], &hi[..n], &mut tl, &mut tu);
                     for _ in 0..cfg.starts {
-                        draw_start(&mut own, &lo[..n], &hi[..n], &mut x);
+                        draw_start(&mut own, &tl, &tu, &mut t);
+                        to_decision(&lo[..n], &hi[..n], &t, &mut x);
                         let v = prep.problem.value(&x, None).unwrap();
                         assert!(r.value >= v, "worse than a start: {} < {v}", r.value);
                     }
@@ -1068,6 +1193,7 @@ mod tests {
                 }
             }
         }
+        std::println!("summed gain over random search: {gain}");
         assert!(gain > 0.0, "average gain over random search {gain}");
     }
 
