@@ -50,7 +50,16 @@ fn c_program_equals_rust_loop_bit_for_bit() {
     // (scenario, seed, acquisition, segmentation, synthesised queries, iterations, samples,
     // user's myopic discount γ)
     let cases = [
-        (Scenario::Overtaking, 5u64, Ig, Joint, false, 10usize, 96usize, 1.0f32),
+        (
+            Scenario::Overtaking,
+            5u64,
+            Ig,
+            Joint,
+            false,
+            10usize,
+            96usize,
+            1.0f32,
+        ),
         (Scenario::Roundabout, 2, Vr, ThesisRule, false, 10, 96, 1.0),
         (Scenario::Merge, 11, Ig, ThesisRule, false, 10, 96, 1.0),
         (Scenario::FourLanes, 3, Ig, Joint, false, 8, 96, 0.97),

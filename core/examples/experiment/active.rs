@@ -54,7 +54,6 @@ pub const SYNTH_HORIZON: u32 = 148;
 /// Equal frozen segments of the joint-information objective with which the selective
 /// method's queries are synthesised (information gain only; see the module doc).
 pub const SELECTIVE_CUTS: u32 = 3;
-fn selective_cuts() -> u32 { std::env::var("SELK").ok().and_then(|v| v.parse().ok()).unwrap_or(SELECTIVE_CUTS) }
 /// Segments (ffi capacity, used as the `Segmentation` const).
 const SEG_CAP: usize = 256;
 
@@ -275,10 +274,12 @@ pub fn synthesised(
     let mut cfg = query::SynthesisConfig::for_vehicle(&world.config().vehicle);
     cfg.objective = objective;
     if objective == query::SynthesisObjective::JointInformation {
-        let kc = selective_cuts();
-        cfg.segments = kc;
-        for (i, e) in cfg.segment_ends[..kc as usize].iter_mut().enumerate() {
-            *e = SYNTH_HORIZON * (i as u32 + 1) / kc;
+        cfg.segments = SELECTIVE_CUTS;
+        for (i, e) in cfg.segment_ends[..SELECTIVE_CUTS as usize]
+            .iter_mut()
+            .enumerate()
+        {
+            *e = SYNTH_HORIZON * (i as u32 + 1) / SELECTIVE_CUTS;
         }
     }
     cfg.seed = seed;
@@ -453,7 +454,7 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
                 },
                 cfg.seed * 4 + 3,
             )
-                .map_err(|e| format!("user: {e:?}"))?,
+            .map_err(|e| format!("user: {e:?}"))?,
         );
     }
     let mut rng = Rng::stream(cfg.seed, StreamId(CAND_STREAM));
@@ -573,10 +574,8 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
                     if kk > 0 {
                         if method == Method::Every {
                             let mut ans = vec![Answer::PreferA; kk];
-                            for ((o, psi), r) in ans
-                                .iter_mut()
-                                .zip(psis.chunks_exact(FEATURES))
-                                .zip(&ranges)
+                            for ((o, psi), r) in
+                                ans.iter_mut().zip(psis.chunks_exact(FEATURES)).zip(&ranges)
                             {
                                 *o = answer(user, a, b, *r, psi)?;
                             }
