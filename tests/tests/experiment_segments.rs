@@ -11,7 +11,7 @@
 //!   (thesis section 5.5): both segment methods need fewer queries than whole trajectories.
 //!   40 seeds (0..19, the seeds of docs/results.md, and 1000..1019), 40 queries. Stated
 //!   margins: on average every segment ≥ 8 queries fewer and selective ≥ 2 queries fewer than
-//!   whole, and both end higher, m after 40 queries ≥ 0.05 above whole. Measured: whole 37.4,
+//!   whole, and both end higher, m after 40 queries ≥ 0.05 above whole. Measured: whole 37.3,
 //!   every 22.4, selective 34.0 queries (seeds 0..19: 36.6 / 23.2 / 34.8; 1000..1019:
 //!   38.1 / 21.6 / 33.1 — the selective gain is small and seed-dependent, hence the pooled
 //!   check); m@40 whole 0.77, every 0.92, selective 0.89.
