@@ -129,8 +129,11 @@ fn c_program_rejects_bad_input_without_partial_files() {
     let dir = std::env::temp_dir().join(format!("consim_demo_bad_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let missing = dir.join("no/such/folder/out.csv");
-    let bad: [&[&str]; 6] = [
+    let bad: [&[&str]; 9] = [
         &["--scenario", "highway"],
+        &["--user-gamma", "0"],
+        &["--user-gamma", "1.5"],
+        &["--user-gamma", "nan"],
         &["--iterations", "-3"],
         &["--samples", "abc"],
         &["--candidates"],
