@@ -10,7 +10,7 @@ use consim_core::bnn::mlp::{self, MlpShape};
 use consim_core::bnn::{Bnn, BnnConfig, BnnState, Dataset, DatasetLayout};
 use consim_core::rng::Rng;
 use consim_core::rollout::{Policy, Rollout, RolloutConfig, RolloutState};
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, Criterion};
 use std::hint::black_box;
 use std::time::Duration;
 
@@ -44,7 +44,8 @@ fn thread_cpu_ns() -> Option<u64> {
     s.split_whitespace().next()?.parse().ok()
 }
 
-/// Prints min and median wall time and median thread CPU time of `reps` runs of `f`.
+/// Prints min and median wall time and median thread CPU time of `reps` runs of `f` (stderr),
+/// and a `BENCH name median min` line (stdout).
 fn report(name: &str, reps: usize, mut f: impl FnMut()) {
     f();
     let (mut wall, mut cpu) = (Vec::new(), Vec::new());
@@ -69,9 +70,19 @@ fn report(name: &str, reps: usize, mut f: impl FnMut()) {
         reps,
         load.trim()
     );
+    // Machine-readable line for scripts/bench-bnn.sh: name, wall median and min, thread CPU
+    // median and min (ms; the CPU times are coarse for runs of a few ms).
+    println!(
+        "BENCH {} {:.3} {:.3} {:.3} {:.3}",
+        name.replace(' ', "_"),
+        med(&wall),
+        wall[0],
+        med(&cpu),
+        cpu.first().copied().unwrap_or(f64::NAN)
+    );
 }
 
-fn rollout_bench(c: &mut Criterion, name: &str, width: usize, k: usize, h: usize) {
+fn rollout_bench(c: Option<&mut Criterion>, name: &str, width: usize, k: usize, h: usize) {
     let mcfg = BnnConfig {
         batch: 100,
         max_samples: 32,
@@ -79,7 +90,14 @@ fn rollout_bench(c: &mut Criterion, name: &str, width: usize, k: usize, h: usize
     };
     let mut mst = BnnState::new(mcfg, 1).unwrap();
     let mut marena = vec![0.0f32; mcfg.floats_needed()];
-    let model = Bnn::init(&mut mst, &mut marena).unwrap();
+    let mut model = Bnn::init(&mut mst, &mut marena).unwrap();
+    // Target std 0.05 (normalised deltas of a trained model are small), so that the
+    // untrained net's rollout stays bounded; pytorch_baseline.py does the same.
+    let params = model.params().to_vec();
+    let (n_in, out_std) = (D + U, [0.05f32; D]);
+    model
+        .load(&params, &vec![0.0; n_in], &vec![1.0; n_in], &[0.0; D], &out_std)
+        .unwrap();
     let pshape = MlpShape::new(D, &[width, width], U);
     let mut pp = vec![0.0f32; pshape.param_count()];
     mlp::init_params(&pshape, &mut Rng::from_seed(2), &mut pp).unwrap();
@@ -106,6 +124,13 @@ fn rollout_bench(c: &mut Criterion, name: &str, width: usize, k: usize, h: usize
     report(&format!("{name} rollout_forward_K{k}_H{h}"), 15, || {
         ro.run(&model, &policy, &m0, &s0).unwrap();
     });
+    let means = ro.means().unwrap();
+    eprintln!(
+        "{name}: mean x_H {:?}, jitter used {}",
+        &means[h * D..],
+        ro.jitter_used()
+    );
+    let Some(c) = c else { return };
     let mut g = c.benchmark_group(name);
     g.sample_size(10).measurement_time(Duration::from_secs(4));
     g.bench_function(format!("rollout_forward_K{k}_H{h}"), |b| {
@@ -118,7 +143,7 @@ fn rollout_bench(c: &mut Criterion, name: &str, width: usize, k: usize, h: usize
     g.finish();
 }
 
-fn train_bench(c: &mut Criterion, name: &str, width: usize, batch: usize) {
+fn train_bench(c: Option<&mut Criterion>, name: &str, width: usize, batch: usize) {
     let mcfg = BnnConfig {
         batch,
         max_samples: 32,
@@ -137,6 +162,7 @@ fn train_bench(c: &mut Criterion, name: &str, width: usize, batch: usize) {
     report(&format!("{name} train_step_batch{batch}"), 30, || {
         model.train(&ds, 1).unwrap();
     });
+    let Some(c) = c else { return };
     let mut g = c.benchmark_group(name);
     g.sample_size(20).measurement_time(Duration::from_secs(3));
     // One call = refit normalisation (1000 rows) + one Adam step on `batch` rows.
@@ -168,7 +194,7 @@ fn train_bench(c: &mut Criterion, name: &str, width: usize, batch: usize) {
 }
 
 /// The GEMM part alone: 2H forwards of K rows through the two 200×200 nets.
-fn mlp_only(c: &mut Criterion) {
+fn mlp_only() {
     let (k, h) = (100usize, 148usize);
     let dynamics = MlpShape::new(D + U, &[200, 200], 2 * D);
     let policy = MlpShape::new(D, &[200, 200], U);
@@ -195,18 +221,30 @@ fn mlp_only(c: &mut Criterion) {
         black_box(ad[0]);
     };
     report("mlp_only 2H forwards K100 H148", 10, &mut run);
-    let _ = c;
 }
 
 fn anchor(c: &mut Criterion) {
-    rollout_bench(c, "anchor_200x200", 200, 100, 148);
-    train_bench(c, "anchor_200x200", 200, 100);
+    mlp_only();
+    rollout_bench(Some(&mut *c), "anchor_200x200", 200, 100, 148);
+    train_bench(Some(c), "anchor_200x200", 200, 100);
 }
 
 fn embedded(c: &mut Criterion) {
-    rollout_bench(c, "embedded_32x32", 32, 32, 25);
-    train_bench(c, "embedded_32x32", 32, 32);
+    rollout_bench(Some(&mut *c), "embedded_32x32", 32, 32, 25);
+    train_bench(Some(c), "embedded_32x32", 32, 32);
 }
 
-criterion_group!(benches, mlp_only, anchor, embedded);
-criterion_main!(benches);
+criterion_group!(benches, anchor, embedded);
+
+/// `CONSIM_BNN_QUICK=1`: only the min/median lines of the anchor size (used by
+/// `scripts/bench-bnn.sh`), no criterion groups.
+fn main() {
+    if std::env::var_os("CONSIM_BNN_QUICK").is_some() {
+        mlp_only();
+        rollout_bench(None, "anchor_200x200", 200, 100, 148);
+        train_bench(None, "anchor_200x200", 200, 100);
+        return;
+    }
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}
