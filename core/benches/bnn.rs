@@ -47,6 +47,11 @@ fn thread_cpu_ns() -> Option<u64> {
 /// Prints min and median wall time and median thread CPU time of `reps` runs of `f` (stderr),
 /// and a `BENCH name median min` line (stdout).
 fn report(name: &str, reps: usize, mut f: impl FnMut()) {
+    // `CONSIM_BNN_REPS=n` overrides the repetitions (e.g. 1 under callgrind).
+    let reps = std::env::var("CONSIM_BNN_REPS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(reps);
     f();
     let (mut wall, mut cpu) = (Vec::new(), Vec::new());
     for _ in 0..reps {

@@ -215,8 +215,9 @@ pub fn draw_masks(rng: &mut Rng, p: f32, masks: &mut [f32]) -> Result<()> {
 }
 
 // Register blocking of the forward kernel: 4 rows × CB outputs, CB chosen per target so the
-// 4 accumulators fit the vector registers (the bits do not depend on it: every output is
-// summed in the same order).
+// 4 accumulators fit the vector registers; the `n_out mod CB` outputs left over are done in
+// narrower blocks of 16, 8, 4 and 1 outputs (the bits do not depend on any of this: every
+// output is summed in the same order).
 #[cfg(target_feature = "avx512f")]
 const CB: usize = 32;
 #[cfg(all(target_feature = "avx", not(target_feature = "avx512f")))]
@@ -224,28 +225,34 @@ const CB: usize = 16;
 #[cfg(not(target_feature = "avx"))]
 const CB: usize = 8;
 const RB: usize = 4;
+// Tile of the input-gradient kernel (`DB × DB` dot products of `kernel::LANES` partial sums
+// each): 16 accumulators fit 32 vector registers (AVX-512), 4 fit SSE2's 16.
+#[cfg(target_feature = "avx512f")]
+const DB: usize = 4;
+#[cfg(not(target_feature = "avx512f"))]
+const DB: usize = 2;
 
 #[inline(always)]
-fn chunk(s: &[f32], at: usize) -> &[f32; CB] {
-    match s.get(at..at + CB).map(<&[f32; CB]>::try_from) {
+fn chunk<const C: usize>(s: &[f32], at: usize) -> &[f32; C] {
+    match s.get(at..at + C).map(<&[f32; C]>::try_from) {
         Some(Ok(c)) => c,
-        _ => &[0.0; CB],
+        _ => &[0.0; C],
     }
 }
 
-/// Stores `a` at `y[at..at + CB]` (nothing if out of range: sizes are validated by the
+/// Stores `a` at `y[at..at + C]` (nothing if out of range: sizes are validated by the
 /// callers, the check only keeps the kernel free of a panic path).
 #[inline(always)]
-fn store(y: &mut [f32], at: usize, a: &[f32; CB]) {
-    if let Some(d) = y.get_mut(at..at + CB) {
+fn store<const C: usize>(y: &mut [f32], at: usize, a: &[f32; C]) {
+    if let Some(d) = y.get_mut(at..at + C) {
         d.copy_from_slice(a);
     }
 }
 
-/// One 4 × CB block of `y = b + x Wᵀ`: the 4 rows `xs` (`4 × n_in`) into `ys` (`4 × n_out`),
-/// outputs `j0..j0+CB`; four named accumulators so that they stay in registers.
+/// One 4 × C block of `y = b + x Wᵀ`: the 4 rows `xs` (`4 × n_in`) into `ys` (`4 × n_out`),
+/// outputs `j0..j0+C`; four named accumulators so that they stay in registers.
 #[inline(always)]
-fn block4(
+fn block4<const C: usize>(
     wt: &[f32],
     bias: &[f32],
     xs: &[f32],
@@ -254,7 +261,7 @@ fn block4(
     j0: usize,
     ys: &mut [f32],
 ) {
-    let b = *chunk(bias, j0);
+    let b = *chunk::<C>(bias, j0);
     let (mut a0, mut a1, mut a2, mut a3) = (b, b, b, b);
     let Some((x0, r)) = xs.split_at_checked(n_in) else {
         return;
@@ -270,8 +277,8 @@ fn block4(
         .zip(x0.iter().zip(x1))
         .zip(x2.iter().zip(x3))
     {
-        let w = chunk(wr, j0);
-        for c in 0..CB {
+        let w = chunk::<C>(wr, j0);
+        for c in 0..C {
             a0[c] += v0 * w[c];
             a1[c] += v1 * w[c];
             a2[c] += v2 * w[c];
@@ -283,52 +290,46 @@ fn block4(
     }
 }
 
-/// One 1 × CB block (rows left over after the 4-row blocks): row `x0` (`n_in`) into `y0`
+/// One 1 × C block (rows left over after the 4-row blocks): row `x0` (`n_in`) into `y0`
 /// (`n_out`).
 #[inline(always)]
-fn block1(wt: &[f32], bias: &[f32], x0: &[f32], n_out: usize, j0: usize, y0: &mut [f32]) {
-    let mut a0 = *chunk(bias, j0);
+fn block1<const C: usize>(
+    wt: &[f32],
+    bias: &[f32],
+    x0: &[f32],
+    n_out: usize,
+    j0: usize,
+    y0: &mut [f32],
+) {
+    let mut a0 = *chunk::<C>(bias, j0);
     for (wr, v0) in wt.chunks_exact(n_out.max(1)).zip(x0) {
-        let w = chunk(wr, j0);
-        for c in 0..CB {
+        let w = chunk::<C>(wr, j0);
+        for c in 0..C {
             a0[c] += v0 * w[c];
         }
     }
     store(y0, j0, &a0);
 }
 
-/// The last `n_out − j0 < CB` outputs of the `R` rows `xs` (`R × n_in`) into `ys`
-/// (`R × n_out`), same per-output order as [`block4`].
+/// Calls `f(j0, width)` for consecutive column blocks covering `0..n_out`: blocks of `CB`,
+/// then at most one each of 16 (if `CB > 16`), 8 (if `CB > 8`) and 4, then single columns
+/// (at most 3). Bounded: `n_out / CB + 6` calls.
 #[inline(always)]
-fn block_tail<const R: usize>(
-    wt: &[f32],
-    bias: &[f32],
-    xs: &[f32],
-    n_in: usize,
-    n_out: usize,
-    j0: usize,
-    ys: &mut [f32],
-) {
-    let tail_bias = bias.get(j0..n_out).unwrap_or(&[]);
-    let mut acc = [[0.0f32; CB]; R];
-    for a in acc.iter_mut() {
-        for (v, b) in a.iter_mut().zip(tail_bias) {
-            *v = *b;
+fn column_blocks(n_out: usize, mut f: impl FnMut(usize, usize)) {
+    let mut j = 0;
+    while j + CB <= n_out {
+        f(j, CB);
+        j += CB;
+    }
+    for w in [16, 8, 4] {
+        if w < CB && j + w <= n_out {
+            f(j, w);
+            j += w;
         }
     }
-    for (i, wrow) in wt.chunks_exact(n_out.max(1)).take(n_in).enumerate() {
-        let wr = wrow.get(j0..).unwrap_or(&[]);
-        for (a, xr) in acc.iter_mut().zip(xs.chunks_exact(n_in.max(1))) {
-            let xv = xr.get(i).copied().unwrap_or(0.0);
-            for (a, wv) in a.iter_mut().zip(wr) {
-                *a += xv * wv;
-            }
-        }
-    }
-    for (a, yr) in acc.iter().zip(ys.chunks_exact_mut(n_out.max(1))) {
-        for (d, v) in yr.get_mut(j0..).unwrap_or(&mut []).iter_mut().zip(a) {
-            *d = *v;
-        }
+    while j < n_out {
+        f(j, 1);
+        j += 1;
     }
 }
 
@@ -336,33 +337,42 @@ fn block_tail<const R: usize>(
 /// summed in index order starting from its bias. Sizes are validated by the callers (rows
 /// beyond `min(x.len() / n_in, y.len() / n_out)` are not computed).
 fn affine(wt: &[f32], bias: &[f32], x: &[f32], n_in: usize, n_out: usize, y: &mut [f32]) {
-    let jb = n_out / CB * CB;
     let (ni, no) = (n_in.max(1), n_out.max(1));
     let mut xb = x.chunks_exact((RB * n_in).max(1));
     let mut yb = y.chunks_exact_mut((RB * n_out).max(1));
     for (xs, ys) in (&mut xb).zip(&mut yb) {
-        let mut j = 0;
-        while j < jb {
-            block4(wt, bias, xs, n_in, n_out, j, ys);
-            j += CB;
-        }
-        if jb < n_out {
-            block_tail::<RB>(wt, bias, xs, n_in, n_out, jb, ys);
-        }
+        column_blocks(n_out, |j, w| {
+            if w == CB {
+                block4::<CB>(wt, bias, xs, n_in, n_out, j, ys);
+            } else if w == 16 {
+                block4::<16>(wt, bias, xs, n_in, n_out, j, ys);
+            } else if w == 8 {
+                block4::<8>(wt, bias, xs, n_in, n_out, j, ys);
+            } else if w == 4 {
+                block4::<4>(wt, bias, xs, n_in, n_out, j, ys);
+            } else {
+                block4::<1>(wt, bias, xs, n_in, n_out, j, ys);
+            }
+        });
     }
     for (x0, y0) in xb
         .remainder()
         .chunks_exact(ni)
         .zip(yb.into_remainder().chunks_exact_mut(no))
     {
-        let mut j = 0;
-        while j < jb {
-            block1(wt, bias, x0, n_out, j, y0);
-            j += CB;
-        }
-        if jb < n_out {
-            block_tail::<1>(wt, bias, x0, n_in, n_out, jb, y0);
-        }
+        column_blocks(n_out, |j, w| {
+            if w == CB {
+                block1::<CB>(wt, bias, x0, n_out, j, y0);
+            } else if w == 16 {
+                block1::<16>(wt, bias, x0, n_out, j, y0);
+            } else if w == 8 {
+                block1::<8>(wt, bias, x0, n_out, j, y0);
+            } else if w == 4 {
+                block1::<4>(wt, bias, x0, n_out, j, y0);
+            } else {
+                block1::<1>(wt, bias, x0, n_out, j, y0);
+            }
+        });
     }
 }
 
@@ -559,10 +569,8 @@ pub fn backward(
             let (gw, gb) = g
                 .split_at_mut_checked(n_in * n_out)
                 .unwrap_or((&mut [], &mut []));
-            for (dr, xr) in delta.chunks_exact(no).zip(input.chunks_exact(ni)) {
-                for (xv, gr) in xr.iter().zip(gw.chunks_exact_mut(no)) {
-                    kernel::axpy(*xv, dr, gr);
-                }
+            grad_weights(input, delta, n_in, n_out, gw);
+            for dr in delta.chunks_exact(no) {
                 for (g, d) in gb.iter_mut().zip(dr) {
                     *g += d;
                 }
@@ -579,11 +587,7 @@ pub fn backward(
             } else {
                 next.get_mut(..rows * n_in).unwrap_or(&mut [])
             };
-            for (dr, or) in delta.chunks_exact(no).zip(out.chunks_exact_mut(ni)) {
-                for (o, wr) in or.iter_mut().zip(wt.chunks_exact(no)) {
-                    *o = kernel::dot(wr, dr);
-                }
-            }
+            grad_inputs(wt, delta, n_in, n_out, out);
         }
         if l > 0 {
             if let (Some(c), Some(nx)) = (cur.get_mut(..rows * n_in), next.get(..rows * n_in)) {
@@ -592,6 +596,111 @@ pub fn backward(
         }
     }
     Ok(())
+}
+
+/// One `R × C` block of `∂W += Xᵀ Δ`: inputs `i0..i0+R`, outputs `j0..j0+C`, each entry
+/// accumulated over the rows `k = 0, 1, …` in order starting from its current value (the order
+/// of `∂W_ij += x_ki δ_kj` row by row), in registers.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn grad_w_block<const R: usize, const C: usize>(
+    input: &[f32],
+    delta: &[f32],
+    n_in: usize,
+    n_out: usize,
+    i0: usize,
+    j0: usize,
+    gw: &mut [f32],
+) {
+    let mut acc: [[f32; C]; R] = core::array::from_fn(|r| *chunk::<C>(gw, (i0 + r) * n_out + j0));
+    for (dr, xr) in delta
+        .chunks_exact(n_out.max(1))
+        .zip(input.chunks_exact(n_in.max(1)))
+    {
+        let d = chunk::<C>(dr, j0);
+        let xv = chunk::<R>(xr, i0);
+        for (a, x) in acc.iter_mut().zip(xv) {
+            for c in 0..C {
+                a[c] += x * d[c];
+            }
+        }
+    }
+    for (r, a) in acc.iter().enumerate() {
+        store(gw, (i0 + r) * n_out + j0, a);
+    }
+}
+
+/// `∂W += Xᵀ Δ` (`X`: `rows × n_in`, `Δ`: `rows × n_out`, `∂W`: `n_in × n_out`), every entry
+/// summed over the rows in order (bit-identical to one `axpy` per row and input). Blocks of
+/// 4 inputs × [`column_blocks`] outputs; bounded by the sizes.
+fn grad_weights(input: &[f32], delta: &[f32], n_in: usize, n_out: usize, gw: &mut [f32]) {
+    let mut i = 0;
+    while i < n_in {
+        let four = i + RB <= n_in;
+        column_blocks(n_out, |j, w| {
+            macro_rules! go {
+                ($c:expr) => {
+                    if four {
+                        grad_w_block::<RB, $c>(input, delta, n_in, n_out, i, j, gw)
+                    } else {
+                        grad_w_block::<1, $c>(input, delta, n_in, n_out, i, j, gw)
+                    }
+                };
+            }
+            if w == CB {
+                go!(CB);
+            } else if w == 16 {
+                go!(16);
+            } else if w == 8 {
+                go!(8);
+            } else if w == 4 {
+                go!(4);
+            } else {
+                go!(1);
+            }
+        });
+        i += if four { RB } else { 1 };
+    }
+}
+
+/// `Δ_in = Δ W` for the input-major `wt` (`n_in × n_out`): `out[k][i] = dot(wt_i, δ_k)`
+/// ([`kernel::dot`] bits), in [`kernel::dot_tile`] tiles of `DB` inputs × `DB` rows.
+fn grad_inputs(wt: &[f32], delta: &[f32], n_in: usize, n_out: usize, out: &mut [f32]) {
+    let (ni, no) = (n_in.max(1), n_out.max(1));
+    let rows = (delta.len() / no).min(out.len() / ni);
+    let w_row = |i: usize| wt.get(i * n_out..(i + 1) * n_out).unwrap_or(&[]);
+    let d_row = |k: usize| delta.get(k * n_out..(k + 1) * n_out).unwrap_or(&[]);
+    let mut put = |k: usize, i: usize, v: f32| {
+        if let Some(o) = out.get_mut(k * n_in + i) {
+            *o = v;
+        }
+    };
+    let mut k = 0;
+    while k < rows {
+        let kb = if k + DB <= rows { DB } else { 1 };
+        let mut i = 0;
+        while i < n_in {
+            let ib = if i + DB <= n_in { DB } else { 1 };
+            if kb == DB && ib == DB {
+                let a: [&[f32]; DB] = core::array::from_fn(|r| w_row(i + r));
+                let b: [&[f32]; DB] = core::array::from_fn(|s| d_row(k + s));
+                let t = kernel::dot_tile(&a, &b);
+                for (r, tr) in t.iter().enumerate() {
+                    for (s, v) in tr.iter().enumerate() {
+                        put(k + s, i + r, *v);
+                    }
+                }
+            } else {
+                for s in 0..kb {
+                    for r in 0..ib {
+                        put(k + s, i + r, kernel::dot(w_row(i + r), d_row(k + s)));
+                    }
+                }
+            }
+            i += ib;
+        }
+        k += kb;
+    }
 }
 
 /// Glorot/Xavier-normal initialisation with ReLU gain (`std = √2·√(2/(n_l + m_l))`) for the
@@ -804,6 +913,105 @@ mod tests {
         }
         // Gradients are not trivially zero.
         assert!(grad.iter().filter(|g| g.abs() > 1e-6).count() > p.len() / 2);
+    }
+
+    /// Plain reference of [`backward`] (one `axpy` per row and input for `∂W`, one `dot` per
+    /// row and input for `∂x`), to check the blocked kernels bit for bit.
+    #[allow(clippy::too_many_arguments)]
+    fn reference_backward(
+        shape: &MlpShape,
+        p: &[f32],
+        x: &[f32],
+        rows: usize,
+        m: &[f32],
+        acts: &[f32],
+        d_out: &[f32],
+        grad: &mut [f32],
+        d_x: &mut [f32],
+    ) {
+        let ht = shape.hidden_total();
+        let mut cur = d_out.to_vec();
+        for l in (0..shape.layers()).rev() {
+            let (a, b) = shape.layer_dims(l);
+            let po = shape.param_offset(l);
+            if l < shape.depth {
+                let (mo, ao) = (shape.mask_offset(l), shape.act_offset(l, rows));
+                for k in 0..rows {
+                    for j in 0..b {
+                        let av = acts[ao + k * b + j];
+                        let d = &mut cur[k * b + j];
+                        *d = if av > 0.0 { *d * m[k * ht + mo + j] } else { 0.0 };
+                    }
+                }
+            }
+            let input: Vec<f32> = if l == 0 {
+                x.to_vec()
+            } else {
+                let o = shape.act_offset(l - 1, rows);
+                acts[o..o + rows * a].to_vec()
+            };
+            for k in 0..rows {
+                for i in 0..a {
+                    kernel::axpy(
+                        input[k * a + i],
+                        &cur[k * b..(k + 1) * b],
+                        &mut grad[po + i * b..po + (i + 1) * b],
+                    );
+                }
+                for j in 0..b {
+                    grad[po + a * b + j] += cur[k * b + j];
+                }
+            }
+            let mut next = vec![0.0f32; rows * a];
+            for k in 0..rows {
+                for i in 0..a {
+                    next[k * a + i] =
+                        kernel::dot(&p[po + i * b..po + (i + 1) * b], &cur[k * b..(k + 1) * b]);
+                }
+            }
+            if l == 0 {
+                d_x.copy_from_slice(&next);
+            }
+            cur = next;
+        }
+    }
+
+    #[test]
+    fn blocked_backward_equals_plain_reference_bitwise() {
+        for (shape, rows) in [
+            (MlpShape::new(7, &[200, 37], 10), 9usize),
+            (MlpShape::new(5, &[33, 64], 2), 8),
+            (MlpShape::new(3, &[], 17), 5),
+        ] {
+            let (p, x, m) = setup(&shape, rows, 21);
+            let mut acts = vec![0.0; rows * shape.act_total()];
+            forward(&shape, &p, &x, rows, Some(&m), &mut acts).unwrap();
+            let mut c = vec![0.0f32; rows * shape.n_out];
+            Rng::from_seed(4).fill_normal(&mut c);
+            let mut g0 = vec![0.0f32; p.len()];
+            Rng::from_seed(6).fill_normal(&mut g0);
+            let (mut g1, mut g2) = (g0.clone(), g0.clone());
+            let (mut dx1, mut dx2) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+            let mut scratch = vec![0.0; backward_scratch(&shape, rows)];
+            backward(
+                &shape,
+                &p,
+                &x,
+                rows,
+                Some(&m),
+                &acts,
+                &c,
+                &mut g1,
+                Some(&mut dx1),
+                &mut scratch,
+            )
+            .unwrap();
+            reference_backward(&shape, &p, &x, rows, &m, &acts, &c, &mut g2, &mut dx2);
+            let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&g1), bits(&g2), "{shape:?}");
+            assert_eq!(bits(&dx1), bits(&dx2), "{shape:?}");
+            assert!(g1.iter().zip(&g0).filter(|(a, b)| a != b).count() > p.len() / 2);
+        }
     }
 
     #[test]
