@@ -101,7 +101,13 @@ fn rollout_bench(c: Option<&mut Criterion>, name: &str, width: usize, k: usize, 
     let params = model.params().to_vec();
     let (n_in, out_std) = (D + U, [0.05f32; D]);
     model
-        .load(&params, &vec![0.0; n_in], &vec![1.0; n_in], &[0.0; D], &out_std)
+        .load(
+            &params,
+            &vec![0.0; n_in],
+            &vec![1.0; n_in],
+            &[0.0; D],
+            &out_std,
+        )
         .unwrap();
     let pshape = MlpShape::new(D, &[width, width], U);
     let mut pp = vec![0.0f32; pshape.param_count()];

@@ -225,12 +225,6 @@ const CB: usize = 16;
 #[cfg(not(target_feature = "avx"))]
 const CB: usize = 8;
 const RB: usize = 4;
-// Tile of the input-gradient kernel (`DB × DB` dot products of `kernel::LANES` partial sums
-// each): 16 accumulators fit 32 vector registers (AVX-512), 4 fit SSE2's 16.
-#[cfg(target_feature = "avx512f")]
-const DB: usize = 4;
-#[cfg(not(target_feature = "avx512f"))]
-const DB: usize = 2;
 
 #[inline(always)]
 fn chunk<const C: usize>(s: &[f32], at: usize) -> &[f32; C] {
@@ -534,7 +528,7 @@ pub fn backward(
     let mut d_x = d_x;
     for l in (0..shape.layers()).rev() {
         let (n_in, n_out) = shape.layer_dims(l);
-        let (ni, no) = (n_in.max(1), n_out.max(1));
+        let no = n_out.max(1);
         let po = shape.param_offset(l);
         let delta = cur.get_mut(..rows * n_out).unwrap_or(&mut []);
         if l < shape.depth {
@@ -569,8 +563,12 @@ pub fn backward(
             let (gw, gb) = g
                 .split_at_mut_checked(n_in * n_out)
                 .unwrap_or((&mut [], &mut []));
-            grad_weights(input, delta, n_in, n_out, gw);
-            for dr in delta.chunks_exact(no) {
+            // One axpy per row and input: measured faster than a register-blocked `Xᵀ Δ`
+            // here (docs/bench-bnn.md); the row order of every sum is the same either way.
+            for (dr, xr) in delta.chunks_exact(no).zip(input.chunks_exact(n_in.max(1))) {
+                for (xv, gr) in xr.iter().zip(gw.chunks_exact_mut(no)) {
+                    kernel::axpy(*xv, dr, gr);
+                }
                 for (g, d) in gb.iter_mut().zip(dr) {
                     *g += d;
                 }
@@ -587,7 +585,14 @@ pub fn backward(
             } else {
                 next.get_mut(..rows * n_in).unwrap_or(&mut [])
             };
-            grad_inputs(wt, delta, n_in, n_out, out);
+            for (dr, or) in delta
+                .chunks_exact(no)
+                .zip(out.chunks_exact_mut(n_in.max(1)))
+            {
+                for (o, wr) in or.iter_mut().zip(wt.chunks_exact(no)) {
+                    *o = kernel::dot(wr, dr);
+                }
+            }
         }
         if l > 0 {
             if let (Some(c), Some(nx)) = (cur.get_mut(..rows * n_in), next.get(..rows * n_in)) {
@@ -596,111 +601,6 @@ pub fn backward(
         }
     }
     Ok(())
-}
-
-/// One `R × C` block of `∂W += Xᵀ Δ`: inputs `i0..i0+R`, outputs `j0..j0+C`, each entry
-/// accumulated over the rows `k = 0, 1, …` in order starting from its current value (the order
-/// of `∂W_ij += x_ki δ_kj` row by row), in registers.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn grad_w_block<const R: usize, const C: usize>(
-    input: &[f32],
-    delta: &[f32],
-    n_in: usize,
-    n_out: usize,
-    i0: usize,
-    j0: usize,
-    gw: &mut [f32],
-) {
-    let mut acc: [[f32; C]; R] = core::array::from_fn(|r| *chunk::<C>(gw, (i0 + r) * n_out + j0));
-    for (dr, xr) in delta
-        .chunks_exact(n_out.max(1))
-        .zip(input.chunks_exact(n_in.max(1)))
-    {
-        let d = chunk::<C>(dr, j0);
-        let xv = chunk::<R>(xr, i0);
-        for (a, x) in acc.iter_mut().zip(xv) {
-            for c in 0..C {
-                a[c] += x * d[c];
-            }
-        }
-    }
-    for (r, a) in acc.iter().enumerate() {
-        store(gw, (i0 + r) * n_out + j0, a);
-    }
-}
-
-/// `∂W += Xᵀ Δ` (`X`: `rows × n_in`, `Δ`: `rows × n_out`, `∂W`: `n_in × n_out`), every entry
-/// summed over the rows in order (bit-identical to one `axpy` per row and input). Blocks of
-/// 4 inputs × [`column_blocks`] outputs; bounded by the sizes.
-fn grad_weights(input: &[f32], delta: &[f32], n_in: usize, n_out: usize, gw: &mut [f32]) {
-    let mut i = 0;
-    while i < n_in {
-        let four = i + RB <= n_in;
-        column_blocks(n_out, |j, w| {
-            macro_rules! go {
-                ($c:expr) => {
-                    if four {
-                        grad_w_block::<RB, $c>(input, delta, n_in, n_out, i, j, gw)
-                    } else {
-                        grad_w_block::<1, $c>(input, delta, n_in, n_out, i, j, gw)
-                    }
-                };
-            }
-            if w == CB {
-                go!(CB);
-            } else if w == 16 {
-                go!(16);
-            } else if w == 8 {
-                go!(8);
-            } else if w == 4 {
-                go!(4);
-            } else {
-                go!(1);
-            }
-        });
-        i += if four { RB } else { 1 };
-    }
-}
-
-/// `Δ_in = Δ W` for the input-major `wt` (`n_in × n_out`): `out[k][i] = dot(wt_i, δ_k)`
-/// ([`kernel::dot`] bits), in [`kernel::dot_tile`] tiles of `DB` inputs × `DB` rows.
-fn grad_inputs(wt: &[f32], delta: &[f32], n_in: usize, n_out: usize, out: &mut [f32]) {
-    let (ni, no) = (n_in.max(1), n_out.max(1));
-    let rows = (delta.len() / no).min(out.len() / ni);
-    let w_row = |i: usize| wt.get(i * n_out..(i + 1) * n_out).unwrap_or(&[]);
-    let d_row = |k: usize| delta.get(k * n_out..(k + 1) * n_out).unwrap_or(&[]);
-    let mut put = |k: usize, i: usize, v: f32| {
-        if let Some(o) = out.get_mut(k * n_in + i) {
-            *o = v;
-        }
-    };
-    let mut k = 0;
-    while k < rows {
-        let kb = if k + DB <= rows { DB } else { 1 };
-        let mut i = 0;
-        while i < n_in {
-            let ib = if i + DB <= n_in { DB } else { 1 };
-            if kb == DB && ib == DB {
-                let a: [&[f32]; DB] = core::array::from_fn(|r| w_row(i + r));
-                let b: [&[f32]; DB] = core::array::from_fn(|s| d_row(k + s));
-                let t = kernel::dot_tile(&a, &b);
-                for (r, tr) in t.iter().enumerate() {
-                    for (s, v) in tr.iter().enumerate() {
-                        put(k + s, i + r, *v);
-                    }
-                }
-            } else {
-                for s in 0..kb {
-                    for r in 0..ib {
-                        put(k + s, i + r, kernel::dot(w_row(i + r), d_row(k + s)));
-                    }
-                }
-            }
-            i += ib;
-        }
-        k += kb;
-    }
 }
 
 /// Glorot/Xavier-normal initialisation with ReLU gain (`std = √2·√(2/(n_l + m_l))`) for the
@@ -940,7 +840,11 @@ mod tests {
                     for j in 0..b {
                         let av = acts[ao + k * b + j];
                         let d = &mut cur[k * b + j];
-                        *d = if av > 0.0 { *d * m[k * ht + mo + j] } else { 0.0 };
+                        *d = if av > 0.0 {
+                            *d * m[k * ht + mo + j]
+                        } else {
+                            0.0
+                        };
                     }
                 }
             }

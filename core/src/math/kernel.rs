@@ -60,65 +60,6 @@ pub fn sum(a: &[f32]) -> f32 {
     combine(acc)
 }
 
-#[inline(always)]
-fn lanes_at(s: &[f32], at: usize) -> &[f32; LANES] {
-    match s.get(at..at + LANES).map(<&[f32; LANES]>::try_from) {
-        Some(Ok(c)) => c,
-        _ => &[0.0; LANES],
-    }
-}
-
-/// A register tile of dot products: `out[r][s] = dot(a[r], b[s])` for `R` rows `a` and `S`
-/// rows `b`, **bit-identical to [`dot`]** of each pair when all rows have the same length
-/// (otherwise the shortest row decides the length for the whole tile). Each pair keeps its own
-/// [`LANES`] partial sums in the same order as [`dot`]; the tile only shares the loads (every
-/// `a` chunk is used `S` times, every `b` chunk `R` times), which makes matrix products such
-/// as `Δ Wᵀ` load-bound no longer.
-#[inline(always)]
-pub fn dot_tile<const R: usize, const S: usize>(
-    a: &[&[f32]; R],
-    b: &[&[f32]; S],
-) -> [[f32; S]; R] {
-    let mut n = usize::MAX;
-    for r in a.iter().chain(b.iter()) {
-        n = n.min(r.len());
-    }
-    if R == 0 || S == 0 {
-        n = 0;
-    }
-    let full = n / LANES * LANES;
-    let mut acc = [[[0.0f32; LANES]; S]; R];
-    let mut o = 0;
-    while o < full {
-        let ca: [&[f32; LANES]; R] = core::array::from_fn(|r| lanes_at(a[r], o));
-        let cb: [&[f32; LANES]; S] = core::array::from_fn(|s| lanes_at(b[s], o));
-        for (ar, x) in acc.iter_mut().zip(ca) {
-            for (acc, y) in ar.iter_mut().zip(cb) {
-                for l in 0..LANES {
-                    acc[l] += x[l] * y[l];
-                }
-            }
-        }
-        o += LANES;
-    }
-    for (ar, x) in acc.iter_mut().zip(a) {
-        let xt = x.get(full..n).unwrap_or(&[]);
-        for (acc, y) in ar.iter_mut().zip(b) {
-            let yt = y.get(full..n).unwrap_or(&[]);
-            for (a, (x, y)) in acc.iter_mut().zip(xt.iter().zip(yt)) {
-                *a += x * y;
-            }
-        }
-    }
-    let mut out = [[0.0f32; S]; R];
-    for (orow, ar) in out.iter_mut().zip(&acc) {
-        for (o, a) in orow.iter_mut().zip(ar) {
-            *o = combine(*a);
-        }
-    }
-    out
-}
-
 /// `y ← a·x + y` over the common length (element-wise, no reduction).
 #[inline]
 pub fn axpy(a: f32, x: &[f32], y: &mut [f32]) {
@@ -207,29 +148,6 @@ mod tests {
             Err(Error::DimensionMismatch)
         );
         assert_eq!(y2, [7.0, 7.0]);
-    }
-
-    #[test]
-    fn dot_tile_is_bitwise_dot() {
-        for n in [0usize, 1, 7, 8, 9, 23, 200] {
-            let rows: Vec<Vec<f32>> = (0..7)
-                .map(|r| (0..n).map(|i| 1.0 / (i as f32 + 0.3 * r as f32 + 1.1)).collect())
-                .collect();
-            let a: [&[f32]; 4] = core::array::from_fn(|r| rows[r].as_slice());
-            let b: [&[f32]; 3] = core::array::from_fn(|s| rows[4 + s].as_slice());
-            let t = dot_tile(&a, &b);
-            for r in 0..4 {
-                for s in 0..3 {
-                    assert_eq!(t[r][s].to_bits(), dot(a[r], b[s]).to_bits(), "n={n}");
-                    assert_eq!(
-                        t[r][s].to_bits(),
-                        lane_order_reference(a[r], b[s]).to_bits()
-                    );
-                }
-            }
-            let one = dot_tile(&[a[0]], &[b[1]]);
-            assert_eq!(one[0][0].to_bits(), dot(a[0], b[1]).to_bits());
-        }
     }
 
     #[test]
