@@ -438,8 +438,11 @@ pub fn forward(
                         .zip(m.chunks_exact(ht.max(1)))
                     {
                         let mr = mrow.get(mo..mo + n_out).unwrap_or(&[]);
+                        // Branch-free select (same bits as `if v > 0 { v·m } else { 0 }`):
+                        // ReLU signs are random, a branch here mispredicts half the time.
                         for (v, mv) in yr.iter_mut().zip(mr) {
-                            *v = if *v > 0.0 { *v * mv } else { 0.0 };
+                            let p = *v * mv;
+                            *v = if *v > 0.0 { p } else { 0.0 };
                         }
                     }
                 }
@@ -548,7 +551,8 @@ pub fn backward(
                         Some(mr) => mr.get(j).copied().unwrap_or(0.0),
                         None => 1.0,
                     };
-                    *dv = if *av > 0.0 { *dv * m } else { 0.0 };
+                    let p = *dv * m;
+                    *dv = if *av > 0.0 { p } else { 0.0 };
                 }
             }
         }
