@@ -5,7 +5,8 @@
 #      size K = 100, H = 148, dynamics 7-200-200-10, policy 5-200-200-2, f32, one thread),
 #      built for the default target (x86-64 baseline, SSE2) in target/ and with
 #      RUSTFLAGS="-C target-cpu=native" in target/native (separate dirs: no mutual rebuilds);
-#      with CONSIM_BENCH_FMA=1 also the `fma` feature + native in target/native-fma;
+#      with CONSIM_BENCH_512=1 also native + 512-bit vectors (`-prefer-256-bit`) in
+#      target/native512 (no FMA build: not expressible in safe no_std Rust, docs/bench-bnn.md);
 #   2. core/benches/pytorch_baseline.py (same modes and sizes, torch.set_num_threads(1)),
 #      with the interpreter $CONSIM_TORCH_PYTHON if set (e.g. /work/torch-venv/bin/python),
 #      else the script's own venv setup;
@@ -36,9 +37,10 @@ run_rust() { # label, target dir, rustflags, extra cargo args...
 run_rust default target ""
 run_rust native target/native "-C target-cpu=native"
 builds=(default native)
-if [ "${CONSIM_BENCH_FMA:-0}" = 1 ]; then
-  run_rust native-fma target/native-fma "-C target-cpu=native" --features fma
-  builds+=(native-fma)
+if [ "${CONSIM_BENCH_512:-0}" = 1 ]; then
+  # LLVM prefers 256-bit vectors on AVX-512 Intel cores; this lifts that preference (zmm).
+  run_rust native512 target/native512 "-C target-cpu=native -C target-feature=-prefer-256-bit"
+  builds+=(native512)
 fi
 
 echo "bench-bnn: running pytorch_baseline.py" >&2
@@ -61,18 +63,18 @@ rust = {b: load(f"{out}/{b}.txt") for b in builds}
 modes = [("rollout", "anchor_200x200_rollout_forward_K100_H148", "torch_rollout"),
          ("train_step", "anchor_200x200_train_step_batch100", "torch_train_step"),
          ("mlp_only", "mlp_only_2H_forwards_K100_H148", "torch_mlp_only")]
-print(f"{'mode':<11} {'build':<11} {'wall med':>9} {'wall min':>9} {'cpu med':>9} {'cpu min':>9}"
+print(f"{'mode':<11} {'build':<15} {'wall med':>9} {'wall min':>9} {'cpu med':>9} {'cpu min':>9}"
       f"   {'torch/rust med':>14} {'min':>6}")
 for m, rk, tk in modes:
     t = torch.get(tk)
     if t:
-        print(f"{m:<11} {'torch':<11} {t[0]:9.2f} {t[1]:9.2f} {t[2]:9.2f} {t[3]:9.2f}")
+        print(f"{m:<11} {'torch':<15} {t[0]:9.2f} {t[1]:9.2f} {t[2]:9.2f} {t[3]:9.2f}")
     for b in builds:
         r = rust[b].get(rk)
         if not r:
             continue
         ratio = f"   {t[0] / r[0]:13.2f}x {t[1] / r[1]:5.2f}x" if t else ""
-        print(f"{m:<11} {'rust-' + b:<11} {r[0]:9.2f} {r[1]:9.2f} {r[2]:9.2f} {r[3]:9.2f}{ratio}")
+        print(f"{m:<11} {'rust-' + b:<15} {r[0]:9.2f} {r[1]:9.2f} {r[2]:9.2f} {r[3]:9.2f}{ratio}")
 print("(ms; wall = elapsed, cpu = thread CPU time; ratios from wall median and wall min;"
       " Rust train_step CPU times are tick-coarse)")
 PY
