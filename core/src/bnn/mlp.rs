@@ -567,12 +567,8 @@ pub fn backward(
             let (gw, gb) = g
                 .split_at_mut_checked(n_in * n_out)
                 .unwrap_or((&mut [], &mut []));
-            // One axpy per row and input: measured faster than a register-blocked `Xᵀ Δ`
-            // here (docs/bench-bnn.md); the row order of every sum is the same either way.
-            for (dr, xr) in delta.chunks_exact(no).zip(input.chunks_exact(n_in.max(1))) {
-                for (xv, gr) in xr.iter().zip(gw.chunks_exact_mut(no)) {
-                    kernel::axpy(*xv, dr, gr);
-                }
+            grad_weights(input, delta, n_in, n_out, gw);
+            for dr in delta.chunks_exact(no) {
                 for (g, d) in gb.iter_mut().zip(dr) {
                     *g += d;
                 }
@@ -605,6 +601,108 @@ pub fn backward(
         }
     }
     Ok(())
+}
+
+/// One 4 × C block of `∂W += Xᵀ Δ`: inputs `i0..i0+4`, outputs `j0..j0+C`, each entry summed
+/// over the rows `k = 0, 1, …` in order from its current value (the order of one `axpy` per
+/// row and input); four named accumulators so that they stay in registers.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn grad_w_block4<const C: usize>(
+    input: &[f32],
+    delta: &[f32],
+    n_in: usize,
+    n_out: usize,
+    i0: usize,
+    j0: usize,
+    gw: &mut [f32],
+) {
+    let mut a0 = *chunk::<C>(gw, i0 * n_out + j0);
+    let mut a1 = *chunk::<C>(gw, (i0 + 1) * n_out + j0);
+    let mut a2 = *chunk::<C>(gw, (i0 + 2) * n_out + j0);
+    let mut a3 = *chunk::<C>(gw, (i0 + 3) * n_out + j0);
+    for (dr, xr) in delta
+        .chunks_exact(n_out.max(1))
+        .zip(input.chunks_exact(n_in.max(1)))
+    {
+        let d = chunk::<C>(dr, j0);
+        let [v0, v1, v2, v3] = *chunk::<4>(xr, i0);
+        for c in 0..C {
+            a0[c] += v0 * d[c];
+            a1[c] += v1 * d[c];
+            a2[c] += v2 * d[c];
+            a3[c] += v3 * d[c];
+        }
+    }
+    for (r, a) in [a0, a1, a2, a3].iter().enumerate() {
+        store(gw, (i0 + r) * n_out + j0, a);
+    }
+}
+
+/// One 1 × C block of `∂W += Xᵀ Δ` (input `i0`), same order as [`grad_w_block4`].
+#[inline(always)]
+fn grad_w_block1<const C: usize>(
+    input: &[f32],
+    delta: &[f32],
+    n_in: usize,
+    n_out: usize,
+    i0: usize,
+    j0: usize,
+    gw: &mut [f32],
+) {
+    let mut a0 = *chunk::<C>(gw, i0 * n_out + j0);
+    for (dr, xr) in delta
+        .chunks_exact(n_out.max(1))
+        .zip(input.chunks_exact(n_in.max(1)))
+    {
+        let d = chunk::<C>(dr, j0);
+        let v0 = xr.get(i0).copied().unwrap_or(0.0);
+        for c in 0..C {
+            a0[c] += v0 * d[c];
+        }
+    }
+    store(gw, i0 * n_out + j0, &a0);
+}
+
+/// `∂W += Xᵀ Δ` (`X`: `rows × n_in`, `Δ`: `rows × n_out`, `∂W`: `n_in × n_out`), every entry
+/// summed over the rows in order (bit-identical to one `axpy` per row and input, checked by
+/// `blocked_backward_equals_plain_reference_bitwise`). Blocks of 4 inputs (then single inputs)
+/// × [`column_blocks`] outputs; bounded by the sizes.
+fn grad_weights(input: &[f32], delta: &[f32], n_in: usize, n_out: usize, gw: &mut [f32]) {
+    let mut i = 0;
+    while i < n_in {
+        if i + RB <= n_in {
+            column_blocks(n_out, |j, w| {
+                if w == CB {
+                    grad_w_block4::<CB>(input, delta, n_in, n_out, i, j, gw);
+                } else if w == 16 {
+                    grad_w_block4::<16>(input, delta, n_in, n_out, i, j, gw);
+                } else if w == 8 {
+                    grad_w_block4::<8>(input, delta, n_in, n_out, i, j, gw);
+                } else if w == 4 {
+                    grad_w_block4::<4>(input, delta, n_in, n_out, i, j, gw);
+                } else {
+                    grad_w_block4::<1>(input, delta, n_in, n_out, i, j, gw);
+                }
+            });
+            i += RB;
+        } else {
+            column_blocks(n_out, |j, w| {
+                if w == CB {
+                    grad_w_block1::<CB>(input, delta, n_in, n_out, i, j, gw);
+                } else if w == 16 {
+                    grad_w_block1::<16>(input, delta, n_in, n_out, i, j, gw);
+                } else if w == 8 {
+                    grad_w_block1::<8>(input, delta, n_in, n_out, i, j, gw);
+                } else if w == 4 {
+                    grad_w_block1::<4>(input, delta, n_in, n_out, i, j, gw);
+                } else {
+                    grad_w_block1::<1>(input, delta, n_in, n_out, i, j, gw);
+                }
+            });
+            i += 1;
+        }
+    }
 }
 
 /// Glorot/Xavier-normal initialisation with ReLU gain (`std = √2·√(2/(n_l + m_l))`) for the
