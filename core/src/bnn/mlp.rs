@@ -10,12 +10,12 @@
 //!
 //! **Summation order.** Every output of a layer is `b_j + Σ_i x_i W_ij` accumulated in index
 //! order `i = 0, 1, …` starting from the bias, one accumulator per output. The kernel blocks
-//! a few rows × 8–16 outputs (per target) so that LLVM vectorises across *independent*
-//! outputs; no sum is
-//! re-associated, so the bits depend only on the inputs — the same for any block size, batch
-//! size, SIMD width or target (DESIGN.md section 3, invariant 3; checked by the tests against a
-//! plain scalar loop). The backward pass sums over the batch in row order and uses
-//! [`kernel::dot`] for input gradients.
+//! 4 rows × 8–32 outputs (per target; narrower blocks for the last outputs) so that LLVM
+//! vectorises across *independent* outputs; no sum is re-associated, so the bits depend only
+//! on the inputs — the same for any block size, batch size, SIMD width or target (DESIGN.md
+//! section 3, invariant 3; checked by the tests against a plain scalar loop). The backward
+//! pass sums every weight gradient over the batch in row order (register-blocked on vector
+//! targets, same order) and uses [`kernel::dot`] for input gradients.
 //!
 //! Dropout masks are `0` or `1/(1 − p)` ("inverted" dropout, so the mean activation is
 //! unchanged) and are supplied by the caller: drawn once per particle and kept (PEGASUS,
@@ -225,6 +225,21 @@ const CB: usize = 16;
 #[cfg(not(target_feature = "avx"))]
 const CB: usize = 8;
 const RB: usize = 4;
+// Narrower column blocks for the `n_out mod CB` tail, and the register-blocked `∂W`, only on
+// vector targets: on scalar FPUs (Cortex-M) they buy nothing and cost flash (~11-15 kB).
+#[cfg(any(
+    target_feature = "sse2",
+    target_feature = "neon",
+    target_feature = "simd128"
+))]
+const TAIL_BLOCKS: [usize; 3] = [16, 8, 4];
+#[cfg(not(any(
+    target_feature = "sse2",
+    target_feature = "neon",
+    target_feature = "simd128"
+)))]
+const TAIL_BLOCKS: [usize; 0] = [];
+const BLOCKED_GRAD_W: bool = !TAIL_BLOCKS.is_empty();
 
 #[inline(always)]
 fn chunk<const C: usize>(s: &[f32], at: usize) -> &[f32; C] {
@@ -306,8 +321,9 @@ fn block1<const C: usize>(
 }
 
 /// Calls `f(j0, width)` for consecutive column blocks covering `0..n_out`: blocks of `CB`,
-/// then at most one each of 16 (if `CB > 16`), 8 (if `CB > 8`) and 4, then single columns
-/// (at most 3). Bounded: `n_out / CB + 6` calls.
+/// then (vector targets) at most one each of 16 (if `CB > 16`), 8 (if `CB > 8`) and 4, then
+/// single columns (at most 3 on vector targets, `CB − 1` otherwise). Bounded:
+/// `n_out / CB + CB + 3` calls.
 #[inline(always)]
 fn column_blocks(n_out: usize, mut f: impl FnMut(usize, usize)) {
     let mut j = 0;
@@ -315,7 +331,7 @@ fn column_blocks(n_out: usize, mut f: impl FnMut(usize, usize)) {
         f(j, CB);
         j += CB;
     }
-    for w in [16, 8, 4] {
+    for w in TAIL_BLOCKS {
         if w < CB && j + w <= n_out {
             f(j, w);
             j += w;
@@ -567,7 +583,16 @@ pub fn backward(
             let (gw, gb) = g
                 .split_at_mut_checked(n_in * n_out)
                 .unwrap_or((&mut [], &mut []));
-            grad_weights(input, delta, n_in, n_out, gw);
+            if BLOCKED_GRAD_W {
+                grad_weights(input, delta, n_in, n_out, gw);
+            } else {
+                // One axpy per row and input: the same order as `grad_weights`.
+                for (dr, xr) in delta.chunks_exact(no).zip(input.chunks_exact(n_in.max(1))) {
+                    for (xv, gr) in xr.iter().zip(gw.chunks_exact_mut(no)) {
+                        kernel::axpy(*xv, dr, gr);
+                    }
+                }
+            }
             for dr in delta.chunks_exact(no) {
                 for (g, d) in gb.iter_mut().zip(dr) {
                     *g += d;
