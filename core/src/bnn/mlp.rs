@@ -10,12 +10,12 @@
 //!
 //! **Summation order.** Every output of a layer is `b_j + Σ_i x_i W_ij` accumulated in index
 //! order `i = 0, 1, …` starting from the bias, one accumulator per output. The kernel blocks
-//! a few rows × 8–16 outputs (per target) so that LLVM vectorises across *independent*
-//! outputs; no sum is
-//! re-associated, so the bits depend only on the inputs — the same for any block size, batch
-//! size, SIMD width or target (DESIGN.md section 3, invariant 3; checked by the tests against a
-//! plain scalar loop). The backward pass sums over the batch in row order and uses
-//! [`kernel::dot`] for input gradients.
+//! 4 rows × 8–32 outputs (per target; narrower blocks for the last outputs) so that LLVM
+//! vectorises across *independent* outputs; no sum is re-associated, so the bits depend only
+//! on the inputs — the same for any block size, batch size, SIMD width or target (DESIGN.md
+//! section 3, invariant 3; checked by the tests against a plain scalar loop). The backward
+//! pass sums every weight gradient over the batch in row order (register-blocked on vector
+//! targets, same order) and uses [`kernel::dot`] for input gradients.
 //!
 //! Dropout masks are `0` or `1/(1 − p)` ("inverted" dropout, so the mean activation is
 //! unchanged) and are supplied by the caller: drawn once per particle and kept (PEGASUS,
@@ -215,8 +215,9 @@ pub fn draw_masks(rng: &mut Rng, p: f32, masks: &mut [f32]) -> Result<()> {
 }
 
 // Register blocking of the forward kernel: 4 rows × CB outputs, CB chosen per target so the
-// 4 accumulators fit the vector registers (the bits do not depend on it: every output is
-// summed in the same order).
+// 4 accumulators fit the vector registers; the `n_out mod CB` outputs left over are done in
+// narrower blocks of 16, 8, 4 and 1 outputs (the bits do not depend on any of this: every
+// output is summed in the same order).
 #[cfg(target_feature = "avx512f")]
 const CB: usize = 32;
 #[cfg(all(target_feature = "avx", not(target_feature = "avx512f")))]
@@ -224,28 +225,43 @@ const CB: usize = 16;
 #[cfg(not(target_feature = "avx"))]
 const CB: usize = 8;
 const RB: usize = 4;
+// Narrower column blocks for the `n_out mod CB` tail, and the register-blocked `∂W`, only on
+// vector targets: on scalar FPUs (Cortex-M) they buy nothing and cost flash (~11-15 kB).
+#[cfg(any(
+    target_feature = "sse2",
+    target_feature = "neon",
+    target_feature = "simd128"
+))]
+const TAIL_BLOCKS: [usize; 3] = [16, 8, 4];
+#[cfg(not(any(
+    target_feature = "sse2",
+    target_feature = "neon",
+    target_feature = "simd128"
+)))]
+const TAIL_BLOCKS: [usize; 0] = [];
+const BLOCKED_GRAD_W: bool = !TAIL_BLOCKS.is_empty();
 
 #[inline(always)]
-fn chunk(s: &[f32], at: usize) -> &[f32; CB] {
-    match s.get(at..at + CB).map(<&[f32; CB]>::try_from) {
+fn chunk<const C: usize>(s: &[f32], at: usize) -> &[f32; C] {
+    match s.get(at..at + C).map(<&[f32; C]>::try_from) {
         Some(Ok(c)) => c,
-        _ => &[0.0; CB],
+        _ => &[0.0; C],
     }
 }
 
-/// Stores `a` at `y[at..at + CB]` (nothing if out of range: sizes are validated by the
+/// Stores `a` at `y[at..at + C]` (nothing if out of range: sizes are validated by the
 /// callers, the check only keeps the kernel free of a panic path).
 #[inline(always)]
-fn store(y: &mut [f32], at: usize, a: &[f32; CB]) {
-    if let Some(d) = y.get_mut(at..at + CB) {
+fn store<const C: usize>(y: &mut [f32], at: usize, a: &[f32; C]) {
+    if let Some(d) = y.get_mut(at..at + C) {
         d.copy_from_slice(a);
     }
 }
 
-/// One 4 × CB block of `y = b + x Wᵀ`: the 4 rows `xs` (`4 × n_in`) into `ys` (`4 × n_out`),
-/// outputs `j0..j0+CB`; four named accumulators so that they stay in registers.
+/// One 4 × C block of `y = b + x Wᵀ`: the 4 rows `xs` (`4 × n_in`) into `ys` (`4 × n_out`),
+/// outputs `j0..j0+C`; four named accumulators so that they stay in registers.
 #[inline(always)]
-fn block4(
+fn block4<const C: usize>(
     wt: &[f32],
     bias: &[f32],
     xs: &[f32],
@@ -254,7 +270,7 @@ fn block4(
     j0: usize,
     ys: &mut [f32],
 ) {
-    let b = *chunk(bias, j0);
+    let b = *chunk::<C>(bias, j0);
     let (mut a0, mut a1, mut a2, mut a3) = (b, b, b, b);
     let Some((x0, r)) = xs.split_at_checked(n_in) else {
         return;
@@ -270,8 +286,8 @@ fn block4(
         .zip(x0.iter().zip(x1))
         .zip(x2.iter().zip(x3))
     {
-        let w = chunk(wr, j0);
-        for c in 0..CB {
+        let w = chunk::<C>(wr, j0);
+        for c in 0..C {
             a0[c] += v0 * w[c];
             a1[c] += v1 * w[c];
             a2[c] += v2 * w[c];
@@ -283,52 +299,47 @@ fn block4(
     }
 }
 
-/// One 1 × CB block (rows left over after the 4-row blocks): row `x0` (`n_in`) into `y0`
+/// One 1 × C block (rows left over after the 4-row blocks): row `x0` (`n_in`) into `y0`
 /// (`n_out`).
 #[inline(always)]
-fn block1(wt: &[f32], bias: &[f32], x0: &[f32], n_out: usize, j0: usize, y0: &mut [f32]) {
-    let mut a0 = *chunk(bias, j0);
+fn block1<const C: usize>(
+    wt: &[f32],
+    bias: &[f32],
+    x0: &[f32],
+    n_out: usize,
+    j0: usize,
+    y0: &mut [f32],
+) {
+    let mut a0 = *chunk::<C>(bias, j0);
     for (wr, v0) in wt.chunks_exact(n_out.max(1)).zip(x0) {
-        let w = chunk(wr, j0);
-        for c in 0..CB {
+        let w = chunk::<C>(wr, j0);
+        for c in 0..C {
             a0[c] += v0 * w[c];
         }
     }
     store(y0, j0, &a0);
 }
 
-/// The last `n_out − j0 < CB` outputs of the `R` rows `xs` (`R × n_in`) into `ys`
-/// (`R × n_out`), same per-output order as [`block4`].
+/// Calls `f(j0, width)` for consecutive column blocks covering `0..n_out`: blocks of `CB`,
+/// then (vector targets) at most one each of 16 (if `CB > 16`), 8 (if `CB > 8`) and 4, then
+/// single columns (at most 3 on vector targets, `CB − 1` otherwise). Bounded:
+/// `n_out / CB + CB + 3` calls.
 #[inline(always)]
-fn block_tail<const R: usize>(
-    wt: &[f32],
-    bias: &[f32],
-    xs: &[f32],
-    n_in: usize,
-    n_out: usize,
-    j0: usize,
-    ys: &mut [f32],
-) {
-    let tail_bias = bias.get(j0..n_out).unwrap_or(&[]);
-    let mut acc = [[0.0f32; CB]; R];
-    for a in acc.iter_mut() {
-        for (v, b) in a.iter_mut().zip(tail_bias) {
-            *v = *b;
+fn column_blocks(n_out: usize, mut f: impl FnMut(usize, usize)) {
+    let mut j = 0;
+    while j + CB <= n_out {
+        f(j, CB);
+        j += CB;
+    }
+    for w in TAIL_BLOCKS {
+        if w < CB && j + w <= n_out {
+            f(j, w);
+            j += w;
         }
     }
-    for (i, wrow) in wt.chunks_exact(n_out.max(1)).take(n_in).enumerate() {
-        let wr = wrow.get(j0..).unwrap_or(&[]);
-        for (a, xr) in acc.iter_mut().zip(xs.chunks_exact(n_in.max(1))) {
-            let xv = xr.get(i).copied().unwrap_or(0.0);
-            for (a, wv) in a.iter_mut().zip(wr) {
-                *a += xv * wv;
-            }
-        }
-    }
-    for (a, yr) in acc.iter().zip(ys.chunks_exact_mut(n_out.max(1))) {
-        for (d, v) in yr.get_mut(j0..).unwrap_or(&mut []).iter_mut().zip(a) {
-            *d = *v;
-        }
+    while j < n_out {
+        f(j, 1);
+        j += 1;
     }
 }
 
@@ -336,33 +347,42 @@ fn block_tail<const R: usize>(
 /// summed in index order starting from its bias. Sizes are validated by the callers (rows
 /// beyond `min(x.len() / n_in, y.len() / n_out)` are not computed).
 fn affine(wt: &[f32], bias: &[f32], x: &[f32], n_in: usize, n_out: usize, y: &mut [f32]) {
-    let jb = n_out / CB * CB;
     let (ni, no) = (n_in.max(1), n_out.max(1));
     let mut xb = x.chunks_exact((RB * n_in).max(1));
     let mut yb = y.chunks_exact_mut((RB * n_out).max(1));
     for (xs, ys) in (&mut xb).zip(&mut yb) {
-        let mut j = 0;
-        while j < jb {
-            block4(wt, bias, xs, n_in, n_out, j, ys);
-            j += CB;
-        }
-        if jb < n_out {
-            block_tail::<RB>(wt, bias, xs, n_in, n_out, jb, ys);
-        }
+        column_blocks(n_out, |j, w| {
+            if w == CB {
+                block4::<CB>(wt, bias, xs, n_in, n_out, j, ys);
+            } else if w == 16 {
+                block4::<16>(wt, bias, xs, n_in, n_out, j, ys);
+            } else if w == 8 {
+                block4::<8>(wt, bias, xs, n_in, n_out, j, ys);
+            } else if w == 4 {
+                block4::<4>(wt, bias, xs, n_in, n_out, j, ys);
+            } else {
+                block4::<1>(wt, bias, xs, n_in, n_out, j, ys);
+            }
+        });
     }
     for (x0, y0) in xb
         .remainder()
         .chunks_exact(ni)
         .zip(yb.into_remainder().chunks_exact_mut(no))
     {
-        let mut j = 0;
-        while j < jb {
-            block1(wt, bias, x0, n_out, j, y0);
-            j += CB;
-        }
-        if jb < n_out {
-            block_tail::<1>(wt, bias, x0, n_in, n_out, jb, y0);
-        }
+        column_blocks(n_out, |j, w| {
+            if w == CB {
+                block1::<CB>(wt, bias, x0, n_out, j, y0);
+            } else if w == 16 {
+                block1::<16>(wt, bias, x0, n_out, j, y0);
+            } else if w == 8 {
+                block1::<8>(wt, bias, x0, n_out, j, y0);
+            } else if w == 4 {
+                block1::<4>(wt, bias, x0, n_out, j, y0);
+            } else {
+                block1::<1>(wt, bias, x0, n_out, j, y0);
+            }
+        });
     }
 }
 
@@ -434,8 +454,11 @@ pub fn forward(
                         .zip(m.chunks_exact(ht.max(1)))
                     {
                         let mr = mrow.get(mo..mo + n_out).unwrap_or(&[]);
+                        // Branch-free select (same bits as `if v > 0 { v·m } else { 0 }`):
+                        // ReLU signs are random, a branch here mispredicts half the time.
                         for (v, mv) in yr.iter_mut().zip(mr) {
-                            *v = if *v > 0.0 { *v * mv } else { 0.0 };
+                            let p = *v * mv;
+                            *v = if *v > 0.0 { p } else { 0.0 };
                         }
                     }
                 }
@@ -524,7 +547,7 @@ pub fn backward(
     let mut d_x = d_x;
     for l in (0..shape.layers()).rev() {
         let (n_in, n_out) = shape.layer_dims(l);
-        let (ni, no) = (n_in.max(1), n_out.max(1));
+        let no = n_out.max(1);
         let po = shape.param_offset(l);
         let delta = cur.get_mut(..rows * n_out).unwrap_or(&mut []);
         if l < shape.depth {
@@ -544,7 +567,8 @@ pub fn backward(
                         Some(mr) => mr.get(j).copied().unwrap_or(0.0),
                         None => 1.0,
                     };
-                    *dv = if *av > 0.0 { *dv * m } else { 0.0 };
+                    let p = *dv * m;
+                    *dv = if *av > 0.0 { p } else { 0.0 };
                 }
             }
         }
@@ -559,10 +583,17 @@ pub fn backward(
             let (gw, gb) = g
                 .split_at_mut_checked(n_in * n_out)
                 .unwrap_or((&mut [], &mut []));
-            for (dr, xr) in delta.chunks_exact(no).zip(input.chunks_exact(ni)) {
-                for (xv, gr) in xr.iter().zip(gw.chunks_exact_mut(no)) {
-                    kernel::axpy(*xv, dr, gr);
+            if BLOCKED_GRAD_W {
+                grad_weights(input, delta, n_in, n_out, gw);
+            } else {
+                // One axpy per row and input: the same order as `grad_weights`.
+                for (dr, xr) in delta.chunks_exact(no).zip(input.chunks_exact(n_in.max(1))) {
+                    for (xv, gr) in xr.iter().zip(gw.chunks_exact_mut(no)) {
+                        kernel::axpy(*xv, dr, gr);
+                    }
                 }
+            }
+            for dr in delta.chunks_exact(no) {
                 for (g, d) in gb.iter_mut().zip(dr) {
                     *g += d;
                 }
@@ -579,7 +610,10 @@ pub fn backward(
             } else {
                 next.get_mut(..rows * n_in).unwrap_or(&mut [])
             };
-            for (dr, or) in delta.chunks_exact(no).zip(out.chunks_exact_mut(ni)) {
+            for (dr, or) in delta
+                .chunks_exact(no)
+                .zip(out.chunks_exact_mut(n_in.max(1)))
+            {
                 for (o, wr) in or.iter_mut().zip(wt.chunks_exact(no)) {
                     *o = kernel::dot(wr, dr);
                 }
@@ -592,6 +626,108 @@ pub fn backward(
         }
     }
     Ok(())
+}
+
+/// One 4 × C block of `∂W += Xᵀ Δ`: inputs `i0..i0+4`, outputs `j0..j0+C`, each entry summed
+/// over the rows `k = 0, 1, …` in order from its current value (the order of one `axpy` per
+/// row and input); four named accumulators so that they stay in registers.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn grad_w_block4<const C: usize>(
+    input: &[f32],
+    delta: &[f32],
+    n_in: usize,
+    n_out: usize,
+    i0: usize,
+    j0: usize,
+    gw: &mut [f32],
+) {
+    let mut a0 = *chunk::<C>(gw, i0 * n_out + j0);
+    let mut a1 = *chunk::<C>(gw, (i0 + 1) * n_out + j0);
+    let mut a2 = *chunk::<C>(gw, (i0 + 2) * n_out + j0);
+    let mut a3 = *chunk::<C>(gw, (i0 + 3) * n_out + j0);
+    for (dr, xr) in delta
+        .chunks_exact(n_out.max(1))
+        .zip(input.chunks_exact(n_in.max(1)))
+    {
+        let d = chunk::<C>(dr, j0);
+        let [v0, v1, v2, v3] = *chunk::<4>(xr, i0);
+        for c in 0..C {
+            a0[c] += v0 * d[c];
+            a1[c] += v1 * d[c];
+            a2[c] += v2 * d[c];
+            a3[c] += v3 * d[c];
+        }
+    }
+    for (r, a) in [a0, a1, a2, a3].iter().enumerate() {
+        store(gw, (i0 + r) * n_out + j0, a);
+    }
+}
+
+/// One 1 × C block of `∂W += Xᵀ Δ` (input `i0`), same order as [`grad_w_block4`].
+#[inline(always)]
+fn grad_w_block1<const C: usize>(
+    input: &[f32],
+    delta: &[f32],
+    n_in: usize,
+    n_out: usize,
+    i0: usize,
+    j0: usize,
+    gw: &mut [f32],
+) {
+    let mut a0 = *chunk::<C>(gw, i0 * n_out + j0);
+    for (dr, xr) in delta
+        .chunks_exact(n_out.max(1))
+        .zip(input.chunks_exact(n_in.max(1)))
+    {
+        let d = chunk::<C>(dr, j0);
+        let v0 = xr.get(i0).copied().unwrap_or(0.0);
+        for c in 0..C {
+            a0[c] += v0 * d[c];
+        }
+    }
+    store(gw, i0 * n_out + j0, &a0);
+}
+
+/// `∂W += Xᵀ Δ` (`X`: `rows × n_in`, `Δ`: `rows × n_out`, `∂W`: `n_in × n_out`), every entry
+/// summed over the rows in order (bit-identical to one `axpy` per row and input, checked by
+/// `blocked_backward_equals_plain_reference_bitwise`). Blocks of 4 inputs (then single inputs)
+/// × [`column_blocks`] outputs; bounded by the sizes.
+fn grad_weights(input: &[f32], delta: &[f32], n_in: usize, n_out: usize, gw: &mut [f32]) {
+    let mut i = 0;
+    while i < n_in {
+        if i + RB <= n_in {
+            column_blocks(n_out, |j, w| {
+                if w == CB {
+                    grad_w_block4::<CB>(input, delta, n_in, n_out, i, j, gw);
+                } else if w == 16 {
+                    grad_w_block4::<16>(input, delta, n_in, n_out, i, j, gw);
+                } else if w == 8 {
+                    grad_w_block4::<8>(input, delta, n_in, n_out, i, j, gw);
+                } else if w == 4 {
+                    grad_w_block4::<4>(input, delta, n_in, n_out, i, j, gw);
+                } else {
+                    grad_w_block4::<1>(input, delta, n_in, n_out, i, j, gw);
+                }
+            });
+            i += RB;
+        } else {
+            column_blocks(n_out, |j, w| {
+                if w == CB {
+                    grad_w_block1::<CB>(input, delta, n_in, n_out, i, j, gw);
+                } else if w == 16 {
+                    grad_w_block1::<16>(input, delta, n_in, n_out, i, j, gw);
+                } else if w == 8 {
+                    grad_w_block1::<8>(input, delta, n_in, n_out, i, j, gw);
+                } else if w == 4 {
+                    grad_w_block1::<4>(input, delta, n_in, n_out, i, j, gw);
+                } else {
+                    grad_w_block1::<1>(input, delta, n_in, n_out, i, j, gw);
+                }
+            });
+            i += 1;
+        }
+    }
 }
 
 /// Glorot/Xavier-normal initialisation with ReLU gain (`std = √2·√(2/(n_l + m_l))`) for the
@@ -804,6 +940,109 @@ mod tests {
         }
         // Gradients are not trivially zero.
         assert!(grad.iter().filter(|g| g.abs() > 1e-6).count() > p.len() / 2);
+    }
+
+    /// Plain reference of [`backward`] (one `axpy` per row and input for `∂W`, one `dot` per
+    /// row and input for `∂x`), to check the blocked kernels bit for bit.
+    #[allow(clippy::too_many_arguments)]
+    fn reference_backward(
+        shape: &MlpShape,
+        p: &[f32],
+        x: &[f32],
+        rows: usize,
+        m: &[f32],
+        acts: &[f32],
+        d_out: &[f32],
+        grad: &mut [f32],
+        d_x: &mut [f32],
+    ) {
+        let ht = shape.hidden_total();
+        let mut cur = d_out.to_vec();
+        for l in (0..shape.layers()).rev() {
+            let (a, b) = shape.layer_dims(l);
+            let po = shape.param_offset(l);
+            if l < shape.depth {
+                let (mo, ao) = (shape.mask_offset(l), shape.act_offset(l, rows));
+                for k in 0..rows {
+                    for j in 0..b {
+                        let av = acts[ao + k * b + j];
+                        let d = &mut cur[k * b + j];
+                        *d = if av > 0.0 {
+                            *d * m[k * ht + mo + j]
+                        } else {
+                            0.0
+                        };
+                    }
+                }
+            }
+            let input: Vec<f32> = if l == 0 {
+                x.to_vec()
+            } else {
+                let o = shape.act_offset(l - 1, rows);
+                acts[o..o + rows * a].to_vec()
+            };
+            for k in 0..rows {
+                for i in 0..a {
+                    kernel::axpy(
+                        input[k * a + i],
+                        &cur[k * b..(k + 1) * b],
+                        &mut grad[po + i * b..po + (i + 1) * b],
+                    );
+                }
+                for j in 0..b {
+                    grad[po + a * b + j] += cur[k * b + j];
+                }
+            }
+            let mut next = vec![0.0f32; rows * a];
+            for k in 0..rows {
+                for i in 0..a {
+                    next[k * a + i] =
+                        kernel::dot(&p[po + i * b..po + (i + 1) * b], &cur[k * b..(k + 1) * b]);
+                }
+            }
+            if l == 0 {
+                d_x.copy_from_slice(&next);
+            }
+            cur = next;
+        }
+    }
+
+    #[test]
+    fn blocked_backward_equals_plain_reference_bitwise() {
+        for (shape, rows) in [
+            (MlpShape::new(7, &[200, 37], 10), 9usize),
+            (MlpShape::new(5, &[33, 64], 2), 8),
+            (MlpShape::new(3, &[], 17), 5),
+        ] {
+            let (p, x, m) = setup(&shape, rows, 21);
+            let mut acts = vec![0.0; rows * shape.act_total()];
+            forward(&shape, &p, &x, rows, Some(&m), &mut acts).unwrap();
+            let mut c = vec![0.0f32; rows * shape.n_out];
+            Rng::from_seed(4).fill_normal(&mut c);
+            let mut g0 = vec![0.0f32; p.len()];
+            Rng::from_seed(6).fill_normal(&mut g0);
+            let (mut g1, mut g2) = (g0.clone(), g0.clone());
+            let (mut dx1, mut dx2) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+            let mut scratch = vec![0.0; backward_scratch(&shape, rows)];
+            backward(
+                &shape,
+                &p,
+                &x,
+                rows,
+                Some(&m),
+                &acts,
+                &c,
+                &mut g1,
+                Some(&mut dx1),
+                &mut scratch,
+            )
+            .unwrap();
+            reference_backward(&shape, &p, &x, rows, &m, &acts, &c, &mut g2, &mut dx2);
+            let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&g1), bits(&g2), "{shape:?}");
+            assert_eq!(bits(&dx1), bits(&dx2), "{shape:?}");
+            assert!(g1.iter().zip(&g0).filter(|(a, b)| a != b).count() > p.len() / 2);
+        }
     }
 
     #[test]
