@@ -4,7 +4,9 @@
 #   cargo build --release -p consim-ffi --target thumbv7em-none-eabihf --features panic-never
 #   cargo build --release -p consim-ffi --target thumbv7m-none-eabi    --features panic-never
 #   cargo build --release -p consim-ffi
-# Targets: m4f (build/bits-m4f.elf), m3 (build/bits-m3.elf), host (build/bits-host), all.
+# Targets: m4f (build/bits-m4f.elf), m3 (build/bits-m3.elf), host (build/bits-host), all;
+# cost (build/cost-m4f.elf: cost.c, the embedded BNN's footprint and one-step prediction,
+# counted by scripts/mcu-cost.sh).
 
 ROOT       ?= ../..
 INC        ?= $(ROOT)/include
@@ -41,7 +43,7 @@ roots = $(foreach s,$(call exports,$(1)),-Wl,--require-defined=$(s))
 # Host link line: from RUSTFLAGS="--print native-static-libs" cargo build -p consim-ffi.
 HOST_LIBS := -lgcc_s -lutil -lrt -lpthread -lm -ldl -lc
 
-.PHONY: all m4f m3 host clean
+.PHONY: all m4f m3 host cost clean
 all: m4f m3 host
 m4f: $(OUT)/bits-m4f.elf
 m3: $(OUT)/bits-m3.elf
@@ -59,6 +61,12 @@ $(OUT)/bits-m3.elf: ../bits.c startup.c lm3s6965.ld $(M3_LIB) | $(OUT)
 	$(ARM_CC) $(M3_ARCH) $(FW_CFLAGS) -DSTACK_PAINT_BYTES=12288u $(FW_LDFLAGS) -T lm3s6965.ld \
 	  -Wl,-Map=$(OUT)/bits-m3.map $(call roots,$(M3_LIB)) \
 	  startup.c ../bits.c $(M3_LIB) -o $@
+
+cost: $(OUT)/cost-m4f.elf
+
+$(OUT)/cost-m4f.elf: cost.c startup.c mps2_an386.ld $(M4F_LIB) | $(OUT)
+	$(ARM_CC) $(M4F_ARCH) $(WARN) -O2 -g -ffunction-sections -fdata-sections -ffp-contract=off \
+	  -I$(INC) $(FW_LDFLAGS) -T mps2_an386.ld startup.c cost.c $(M4F_LIB) -o $@
 
 $(OUT)/bits-host: ../bits.c $(HOST_LIB) | $(OUT)
 	$(HOST_CC) $(WARN) -O2 -g -ffp-contract=off -I$(INC) ../bits.c $(HOST_LIB) $(HOST_LIBS) -o $@
