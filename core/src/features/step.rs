@@ -5,7 +5,7 @@ use crate::sim::road::Road;
 use crate::sim::scenario::ScenarioConfig;
 use crate::sim::vehicle::{Action, State, STATE_DIM};
 use crate::Result;
-use libm::{cosf, expf, sinf};
+use libm::{cosf, expf, sincosf};
 
 /// `exp(−x)` for `x ≥ 0`, returning exactly 0 without calling `expf` where `expf` would
 /// underflow to 0 anyway (`x > 110`), so the bits are those of `expf(−x)`.
@@ -36,6 +36,26 @@ fn bounded(s: &State) -> State {
 pub struct Features {
     road: Road,
     cfg: FeatureConfig,
+    inv: InverseSquares,
+}
+
+/// `1/σ²` of the lane and collision Gaussians, computed once from the [`FeatureConfig`] by
+/// the same expressions [`Features::eval`] used per call (so the same bits).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct InverseSquares {
+    lane: f32,
+    long: f32,
+    lat: f32,
+}
+
+impl InverseSquares {
+    fn of(c: &FeatureConfig) -> InverseSquares {
+        InverseSquares {
+            lane: 1.0 / (c.lane_sigma * c.lane_sigma),
+            long: 1.0 / (c.collision_sigma_long * c.collision_sigma_long),
+            lat: 1.0 / (c.collision_sigma_lat * c.collision_sigma_lat),
+        }
+    }
 }
 
 impl Features {
@@ -48,6 +68,7 @@ impl Features {
         Ok(Features {
             road: cfg.road()?,
             cfg: cfg.features,
+            inv: InverseSquares::of(&cfg.features),
         })
     }
 
@@ -57,7 +78,11 @@ impl Features {
     /// As [`FeatureConfig::validate`].
     pub fn with_road(road: Road, cfg: FeatureConfig) -> Result<Features> {
         cfg.validate()?;
-        Ok(Features { road, cfg })
+        Ok(Features {
+            road,
+            cfg,
+            inv: InverseSquares::of(&cfg),
+        })
     }
 
     /// The road.
@@ -144,7 +169,7 @@ impl Features {
 
         // 1: lane centre.
         let d = q.lane.distance;
-        let inv_s2 = 1.0 / (c.lane_sigma * c.lane_sigma);
+        let inv_s2 = self.inv.lane;
         phi[LANE] = expf(-0.5 * d * d * inv_s2);
         if let Some(j) = jac.as_deref_mut() {
             j[LANE][0] = -phi[LANE] * inv_s2 * (p[0] - q.lane.closest[0]);
@@ -159,24 +184,25 @@ impl Features {
         }
 
         // 3: heading alignment cos(θ − θ_road).
+        // `sincosf` returns exactly the bits of `sinf` and `cosf` (tests: sampled here, and
+        // exhaustively over all 2³² inputs once, see docs/bench-synthesis.md).
         let rel = ego.heading - q.lane.heading;
-        phi[HEADING] = cosf(rel);
         if let Some(j) = jac.as_deref_mut() {
-            let s = sinf(rel);
+            let (s, cr) = sincosf(rel);
+            phi[HEADING] = cr;
             j[HEADING][2] = -s;
             j[HEADING][0] = s * q.lane.heading_grad[0];
             j[HEADING][1] = s * q.lane.heading_grad[1];
+        } else {
+            phi[HEADING] = cosf(rel);
         }
 
         // 4: collision Gaussian in the ego frame.
-        let (ch, sh) = (cosf(ego.heading), sinf(ego.heading));
+        let (sh, ch) = sincosf(ego.heading);
         let (dx, dy) = (npc.x - ego.x, npc.y - ego.y);
         let dl = dx * ch + dy * sh;
         let dw = -dx * sh + dy * ch;
-        let (il, iw) = (
-            1.0 / (c.collision_sigma_long * c.collision_sigma_long),
-            1.0 / (c.collision_sigma_lat * c.collision_sigma_lat),
-        );
+        let (il, iw) = (self.inv.long, self.inv.lat);
         let g = exp_neg(0.5 * (dl * dl * il + dw * dw * iw));
         phi[COLLISION] = g;
         if let Some(j) = jac {
@@ -400,6 +426,150 @@ mod tests {
                         jac[i][j]
                     );
                 }
+            }
+        }
+    }
+
+    use libm::sinf;
+
+    /// The feature evaluation before the fast paths (verbatim, over the old road query).
+    fn reference_eval(
+        f: &Features,
+        ego: &State,
+        npc: &State,
+        mut jac: Option<&mut [[f32; STATE_DIM]; FEATURES]>,
+    ) -> [f32; FEATURES] {
+        let (ego, npc) = (&bounded(ego), &bounded(npc));
+        let c = &f.cfg;
+        let p = ego.position();
+        let q = crate::sim::road::reference::road_query(&f.road, p);
+        let mut phi = [0.0f32; FEATURES];
+
+        // 0: border penalty.
+        for b in 0..f.road.border_count() {
+            let d = q.border[b];
+            let off_nearest = !q.on_road && b == q.nearest_border;
+            if off_nearest {
+                phi[BORDER] += c.border_scale;
+            } else {
+                let e = c.border_scale * exp_neg(c.border_sharpness * d * d);
+                phi[BORDER] += e;
+                if let Some(j) = jac.as_deref_mut() {
+                    // ∂(c1 e^{−c2 d²})/∂p = −2 c2 c1 e^{−c2 d²} d ∇d, d ∇d = p − closest.
+                    let k = -2.0 * c.border_sharpness * e;
+                    j[BORDER][0] += k * (p[0] - q.border_closest[b][0]);
+                    j[BORDER][1] += k * (p[1] - q.border_closest[b][1]);
+                }
+            }
+        }
+
+        // 1: lane centre.
+        let d = q.lane.distance;
+        let inv_s2 = 1.0 / (c.lane_sigma * c.lane_sigma);
+        phi[LANE] = expf(-0.5 * d * d * inv_s2);
+        if let Some(j) = jac.as_deref_mut() {
+            j[LANE][0] = -phi[LANE] * inv_s2 * (p[0] - q.lane.closest[0]);
+            j[LANE][1] = -phi[LANE] * inv_s2 * (p[1] - q.lane.closest[1]);
+        }
+
+        // 2: speed.
+        let dv = (ego.speed - c.speed_limit) / c.speed_scale;
+        phi[SPEED] = dv * dv;
+        if let Some(j) = jac.as_deref_mut() {
+            j[SPEED][3] = 2.0 * dv / c.speed_scale;
+        }
+
+        // 3: heading alignment cos(θ − θ_road).
+        let rel = ego.heading - q.lane.heading;
+        phi[HEADING] = cosf(rel);
+        if let Some(j) = jac.as_deref_mut() {
+            let s = sinf(rel);
+            j[HEADING][2] = -s;
+            j[HEADING][0] = s * q.lane.heading_grad[0];
+            j[HEADING][1] = s * q.lane.heading_grad[1];
+        }
+
+        // 4: collision Gaussian in the ego frame.
+        let (ch, sh) = (cosf(ego.heading), sinf(ego.heading));
+        let (dx, dy) = (npc.x - ego.x, npc.y - ego.y);
+        let dl = dx * ch + dy * sh;
+        let dw = -dx * sh + dy * ch;
+        let (il, iw) = (
+            1.0 / (c.collision_sigma_long * c.collision_sigma_long),
+            1.0 / (c.collision_sigma_lat * c.collision_sigma_lat),
+        );
+        let g = exp_neg(0.5 * (dl * dl * il + dw * dw * iw));
+        phi[COLLISION] = g;
+        if let Some(j) = jac {
+            // ∂dl/∂(x, y, θ) = (−cos, −sin, dw); ∂dw/∂(x, y, θ) = (sin, −cos, −dl).
+            let (a, b) = (dl * il, dw * iw);
+            j[COLLISION][0] = -g * (a * -ch + b * sh);
+            j[COLLISION][1] = -g * (a * -sh + b * -ch);
+            j[COLLISION][2] = -g * (a * dw + b * -dl);
+        }
+        phi
+    }
+
+    /// `sincosf` has exactly the bits of `sinf` and `cosf` (a stride over all 2³² bit
+    /// patterns, every sign, exponent and reduction branch; the full sweep was run once).
+    #[test]
+    fn sincosf_has_the_bits_of_sinf_and_cosf() {
+        for k in 0..(1u64 << 22) {
+            let x = f32::from_bits((k * 1021) as u32);
+            let (s, c) = sincosf(x);
+            assert_eq!(s.to_bits(), sinf(x).to_bits(), "{x}");
+            assert_eq!(c.to_bits(), cosf(x).to_bits(), "{x}");
+        }
+    }
+
+    /// `phi_unchecked` and `gradient` return exactly the bits of the old evaluation
+    /// ([`reference_eval`]) for random states of every scenario (on and off the road, any
+    /// heading, NPC near and far) and for huge inputs.
+    #[test]
+    fn eval_bit_identical_to_reference() {
+        let mut rng = crate::rng::Rng::from_seed(3);
+        let bits = |phi: [f32; FEATURES], jac: [[f32; STATE_DIM]; FEATURES]| {
+            let mut out = [0u32; FEATURES * (STATE_DIM + 1)];
+            for (o, v) in out.iter_mut().zip(phi.iter().chain(jac.iter().flatten())) {
+                *o = v.to_bits();
+            }
+            out
+        };
+        for s in Scenario::ALL {
+            let f = feats(s);
+            for k in 0..20_000 {
+                let ego = if k % 50 == 0 {
+                    let big = [1.0e34f32, -3.0e38, 2.0e6, -0.0][k / 50 % 4];
+                    State::new(big, -big, big, big)
+                } else {
+                    State::new(
+                        rng.uniform_in(-80.0, 520.0),
+                        rng.uniform_in(-60.0, 60.0),
+                        rng.uniform_in(-20.0, 20.0),
+                        rng.uniform_in(-5.0, 40.0),
+                    )
+                };
+                let npc = State::new(
+                    ego.x + rng.uniform_in(-15.0, 15.0),
+                    ego.y + rng.uniform_in(-6.0, 6.0),
+                    rng.uniform_in(-4.0, 4.0),
+                    rng.uniform_in(0.0, 20.0),
+                );
+                let (phi, jac) = f.gradient(&ego, &U, &npc).unwrap();
+                let mut want_jac = [[0.0f32; STATE_DIM]; FEATURES];
+                let want = reference_eval(&f, &ego, &npc, Some(&mut want_jac));
+                assert_eq!(
+                    bits(phi, jac),
+                    bits(want, want_jac),
+                    "{s:?} {ego:?} {npc:?}"
+                );
+                let plain = f.phi_unchecked(&ego, &npc);
+                let want = reference_eval(&f, &ego, &npc, None);
+                assert_eq!(
+                    plain.map(f32::to_bits),
+                    want.map(f32::to_bits),
+                    "{s:?} {ego:?}"
+                );
             }
         }
     }

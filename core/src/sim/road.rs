@@ -295,6 +295,10 @@ impl Piece {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Path {
     pieces: [Piece; MAX_PIECES],
+    /// `(cosf(heading), sinf(heading))` of each line piece (`(1, 0)` for arcs), computed once
+    /// by [`Path::new`]: a line's direction is constant, so [`Path::project`] needs no
+    /// `cosf`/`sinf` call for its lateral offset (same bits as calling them per query).
+    line_trig: [[f32; 2]; MAX_PIECES],
     count: u8,
     closed: bool,
 }
@@ -318,8 +322,15 @@ impl Path {
         }
         let mut all = [pieces[0]; MAX_PIECES];
         all[..pieces.len()].copy_from_slice(pieces);
+        let mut line_trig = [[1.0, 0.0]; MAX_PIECES];
+        for (t, piece) in line_trig.iter_mut().zip(&all) {
+            if let Piece::Line { heading, .. } = *piece {
+                *t = [cosf(heading), sinf(heading)];
+            }
+        }
         Ok(Path {
             pieces: all,
+            line_trig,
             count: pieces.len() as u8,
             closed: false,
         })
@@ -362,14 +373,17 @@ impl Path {
             heading_grad: [0.0, 0.0],
         };
         // First pass: squared distances only; then the full projection on the nearest piece.
+        // A single piece is the nearest whatever its distance (the pass could only pick 0).
         let pieces = self.pieces();
         let mut best_i = 0;
-        let mut best_d2 = f32::INFINITY;
-        for (i, piece) in pieces.iter().enumerate() {
-            let d2 = piece.nearest(p).0;
-            if d2 < best_d2 {
-                best_d2 = d2;
-                best_i = i;
+        if pieces.len() > 1 {
+            let mut best_d2 = f32::INFINITY;
+            for (i, piece) in pieces.iter().enumerate() {
+                let d2 = piece.nearest(p).0;
+                if d2 < best_d2 {
+                    best_d2 = d2;
+                    best_i = i;
+                }
             }
         }
         let offset: f32 = pieces.iter().take(best_i).map(Piece::length).sum();
@@ -385,7 +399,12 @@ impl Path {
             };
         }
         let (dx, dy) = (p[0] - best.closest[0], p[1] - best.closest[1]);
-        best.lateral = cosf(best.heading) * dy - sinf(best.heading) * dx;
+        // Lines: the heading is the piece's constant one, whose cosine and sine are cached.
+        let (c, s) = match (pieces.get(best_i), self.line_trig.get(best_i)) {
+            (Some(Piece::Line { .. }), Some(&[c, s])) => (c, s),
+            _ => (cosf(best.heading), sinf(best.heading)),
+        };
+        best.lateral = c * dy - s * dx;
         best
     }
 
@@ -736,6 +755,228 @@ impl Road {
     }
 }
 
+/// The formulation of the road queries before the fast paths (kept verbatim, as free
+/// functions over the public API) for the bit-identity tests here and in `features`.
+#[cfg(test)]
+pub(crate) mod reference {
+    use super::*;
+
+    /// Old `Piece::nearest`.
+    pub(crate) fn piece_nearest(piece: &Piece, p: [f32; 2]) -> (f32, [f32; 2]) {
+        match *piece {
+            Piece::Line { a, dir, len, .. } => {
+                let t = super::super::clamp_to(
+                    (p[0] - a[0]) * dir[0] + (p[1] - a[1]) * dir[1],
+                    0.0,
+                    len,
+                );
+                let c = [a[0] + t * dir[0], a[1] + t * dir[1]];
+                let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
+                (dx * dx + dy * dy, c)
+            }
+            Piece::Arc {
+                centre,
+                radius,
+                sweep,
+                ..
+            } if sweep.abs() >= TAU => {
+                let (dx, dy) = (p[0] - centre[0], p[1] - centre[1]);
+                let rho = sqrtf(dx * dx + dy * dy);
+                let c = if rho > 0.0 {
+                    [centre[0] + radius * dx / rho, centre[1] + radius * dy / rho]
+                } else {
+                    [centre[0] + radius, centre[1]]
+                };
+                let d = rho - radius;
+                (d * d, c)
+            }
+            Piece::Arc {
+                centre,
+                radius,
+                sweep,
+                ends,
+                ..
+            } => {
+                let (dx, dy) = (p[0] - centre[0], p[1] - centre[1]);
+                let rho = sqrtf(dx * dx + dy * dy);
+                let sign = if sweep >= 0.0 { 1.0 } else { -1.0 };
+                let [u0, u1] = ends;
+                let c0 = sign * (u0[0] * dy - u0[1] * dx);
+                let c1 = sign * (dx * u1[1] - dy * u1[0]);
+                let inside = if sweep.abs() <= PI {
+                    c0 >= 0.0 && c1 >= 0.0
+                } else {
+                    c0 >= 0.0 || c1 >= 0.0
+                };
+                if inside && rho > 0.0 {
+                    let d = rho - radius;
+                    (
+                        d * d,
+                        [centre[0] + radius * dx / rho, centre[1] + radius * dy / rho],
+                    )
+                } else {
+                    let e0 = [centre[0] + radius * u0[0], centre[1] + radius * u0[1]];
+                    let e1 = [centre[0] + radius * u1[0], centre[1] + radius * u1[1]];
+                    let d0 = (p[0] - e0[0]) * (p[0] - e0[0]) + (p[1] - e0[1]) * (p[1] - e0[1]);
+                    let d1 = (p[0] - e1[0]) * (p[0] - e1[0]) + (p[1] - e1[1]) * (p[1] - e1[1]);
+                    if d0 <= d1 {
+                        (d0, e0)
+                    } else {
+                        (d1, e1)
+                    }
+                }
+            }
+        }
+    }
+
+    /// Old `Piece::project`.
+    pub(crate) fn piece_project(piece: &Piece, p: [f32; 2]) -> (f32, f32, [f32; 2], f32, [f32; 2]) {
+        match *piece {
+            Piece::Line {
+                a,
+                dir,
+                len,
+                heading,
+            } => {
+                let t = super::super::clamp_to(
+                    (p[0] - a[0]) * dir[0] + (p[1] - a[1]) * dir[1],
+                    0.0,
+                    len,
+                );
+                let c = [a[0] + t * dir[0], a[1] + t * dir[1]];
+                let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
+                (sqrtf(dx * dx + dy * dy), t, c, heading, [0.0, 0.0])
+            }
+            Piece::Arc {
+                centre,
+                radius,
+                start,
+                sweep,
+                ..
+            } => {
+                let (dx, dy) = (p[0] - centre[0], p[1] - centre[1]);
+                let rho2 = dx * dx + dy * dy;
+                let rho = sqrtf(rho2);
+                let phi = atan2f(dy, dx);
+                let sign = if sweep >= 0.0 { 1.0 } else { -1.0 };
+                let span = sweep.abs();
+                let rel = {
+                    let r = sign * (phi - start);
+                    r - TAU * floorf(r / TAU)
+                };
+                if rel <= span || span >= TAU {
+                    let (c, s) = (cosf(phi), sinf(phi));
+                    let closest = [centre[0] + radius * c, centre[1] + radius * s];
+                    let grad = if rho2 > 0.0 {
+                        [-dy / rho2, dx / rho2]
+                    } else {
+                        [0.0, 0.0]
+                    };
+                    (
+                        (rho - radius).abs(),
+                        radius * rel,
+                        closest,
+                        phi + sign * FRAC_PI_2,
+                        grad,
+                    )
+                } else {
+                    let (p0, h0) = piece.point_at(0.0);
+                    let (p1, h1) = piece.point_at(radius * span);
+                    let d0 = (p[0] - p0[0]) * (p[0] - p0[0]) + (p[1] - p0[1]) * (p[1] - p0[1]);
+                    let d1 = (p[0] - p1[0]) * (p[0] - p1[0]) + (p[1] - p1[1]) * (p[1] - p1[1]);
+                    if d0 <= d1 {
+                        (sqrtf(d0), 0.0, p0, h0, [0.0, 0.0])
+                    } else {
+                        (sqrtf(d1), radius * span, p1, h1, [0.0, 0.0])
+                    }
+                }
+            }
+        }
+    }
+
+    /// Old `Path::project`.
+    pub(crate) fn path_project(path: &Path, p: [f32; 2]) -> Projection {
+        let mut best = Projection {
+            distance: f32::INFINITY,
+            lateral: 0.0,
+            s: 0.0,
+            heading: 0.0,
+            closest: p,
+            heading_grad: [0.0, 0.0],
+        };
+        let pieces = path.pieces();
+        let mut best_i = 0;
+        let mut best_d2 = f32::INFINITY;
+        for (i, piece) in pieces.iter().enumerate() {
+            let d2 = piece_nearest(piece, p).0;
+            if d2 < best_d2 {
+                best_d2 = d2;
+                best_i = i;
+            }
+        }
+        let offset: f32 = pieces.iter().take(best_i).map(Piece::length).sum();
+        if let Some(piece) = pieces.get(best_i) {
+            let (d, s, c, h, g) = piece_project(piece, p);
+            best = Projection {
+                distance: d,
+                lateral: 0.0,
+                s: offset + s,
+                heading: h,
+                closest: c,
+                heading_grad: g,
+            };
+        }
+        let (dx, dy) = (p[0] - best.closest[0], p[1] - best.closest[1]);
+        best.lateral = cosf(best.heading) * dy - sinf(best.heading) * dx;
+        best
+    }
+
+    /// Old `Path::nearest`.
+    pub(crate) fn path_nearest(path: &Path, p: [f32; 2]) -> (f32, [f32; 2]) {
+        let mut best = (f32::INFINITY, p);
+        for piece in path.pieces() {
+            let n = piece_nearest(piece, p);
+            if n.0 < best.0 {
+                best = n;
+            }
+        }
+        (sqrtf(best.0), best.1)
+    }
+
+    /// Old `Road::query`.
+    pub(crate) fn road_query(road: &Road, p: [f32; 2]) -> RoadQuery {
+        let mut border = [f32::MAX; MAX_BORDERS];
+        let mut border_closest = [p; MAX_BORDERS];
+        let mut nearest_border = 0;
+        for (i, b) in road.borders().iter().enumerate() {
+            let (d, c) = path_nearest(b, p);
+            border[i] = d;
+            border_closest[i] = c;
+            if d < border[nearest_border] {
+                nearest_border = i;
+            }
+        }
+        let mut lane_index = 0;
+        let mut lane_d = f32::INFINITY;
+        for (i, l) in road.lanes().iter().enumerate() {
+            let (d, _) = path_nearest(l, p);
+            if d < lane_d {
+                lane_d = d;
+                lane_index = i;
+            }
+        }
+        let lane = path_project(&road.lanes[lane_index.min(MAX_LANES - 1)], p);
+        RoadQuery {
+            border,
+            border_closest,
+            nearest_border,
+            lane,
+            lane_index,
+            on_road: lane.distance <= 0.5 * road.lane_width,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -932,6 +1173,137 @@ mod tests {
                 }
             }
         }
+    }
+
+    fn query_bits(q: &RoadQuery) -> [u32; 24] {
+        let mut out = [0u32; 24];
+        let l = &q.lane;
+        let vals = q
+            .border
+            .iter()
+            .copied()
+            .chain(q.border_closest.iter().flatten().copied())
+            .chain([l.distance, l.lateral, l.s, l.heading])
+            .chain(l.closest)
+            .chain(l.heading_grad);
+        for (o, v) in out.iter_mut().zip(vals) {
+            *o = v.to_bits();
+        }
+        out
+    }
+
+    /// Query points for the bit-identity tests: uniform over the road's area and beyond,
+    /// concentrated near the lanes (Gaussian offsets around points of each path), special
+    /// points (piece ends, arc centres, the origin, ±0) and huge coordinates.
+    fn test_points(r: &Road, rng: &mut crate::rng::Rng, n: usize) -> std::vec::Vec<[f32; 2]> {
+        let mut pts = std::vec::Vec::new();
+        for path in r.borders().iter().chain(r.lanes()) {
+            for piece in path.pieces() {
+                let (a, _) = piece.point_at(0.0);
+                let (b, _) = piece.point_at(piece.length());
+                pts.push(a);
+                pts.push(b);
+                if let Piece::Arc { centre, .. } = *piece {
+                    pts.push(centre);
+                }
+            }
+        }
+        for &p in &[
+            [0.0f32, 0.0],
+            [-0.0, -0.0],
+            [1.0e6, -1.0e6],
+            [-1.0e6, 3.0],
+            [3.0e38, -3.0e38],
+        ] {
+            pts.push(p);
+        }
+        let paths: std::vec::Vec<&Path> = r.borders().iter().chain(r.lanes()).collect();
+        for k in 0..n {
+            let p = match k % 3 {
+                0 => [rng.uniform_in(-120.0, 600.0), rng.uniform_in(-150.0, 150.0)],
+                1 => [rng.uniform_in(-60.0, 60.0), rng.uniform_in(-60.0, 60.0)],
+                _ => {
+                    let path = paths[k % paths.len()];
+                    let s = rng.uniform_in(-5.0, path.length() + 5.0);
+                    let (c, _) = path.point_at(s);
+                    let sd = [0.01f32, 0.5, 3.0][(k / 3) % 3];
+                    [c[0] + sd * rng.normal(), c[1] + sd * rng.normal()]
+                }
+            };
+            pts.push(p);
+        }
+        pts
+    }
+
+    /// The fast paths of `Path::project`, `Path::nearest` and `Road::query` return exactly
+    /// the bits of the old formulation ([`reference`]) for every scenario's road (default and
+    /// randomised geometry) and for a path mixing lines and partial arcs.
+    #[test]
+    fn fast_paths_bit_identical_to_reference() {
+        let mut rng = crate::rng::Rng::from_seed(11);
+        let mut roads = std::vec::Vec::new();
+        for s in Scenario::ALL {
+            roads.push(road(s));
+            for _ in 0..3 {
+                let mut g = Geometry::DEFAULT;
+                g.lane_width = rng.uniform_in(2.0, 10.0);
+                g.ring_radius = 2.0 * g.lane_width + rng.uniform_in(0.0, 30.0);
+                g.merge_start = rng.uniform_in(0.0, 100.0);
+                g.merge_end = g.merge_start + rng.uniform_in(1.0, 100.0);
+                g.arm_length = rng.uniform_in(1.0, 150.0);
+                roads.push(Road::build(s, &g).unwrap());
+            }
+        }
+        let mixed = Path::new(&[
+            Piece::line([-30.0, -20.0], [0.0, -20.0]),
+            Piece::arc([0.0, 0.0], 20.0, -FRAC_PI_2, PI),
+            Piece::arc([3.0, 1.0], 7.0, 2.0, -4.5),
+        ])
+        .unwrap();
+        let ring = Path::circle([1.0, -2.0], 9.0, 0.7).unwrap();
+        roads.push(
+            Road::new(
+                &[mixed, ring],
+                &[mixed, ring, road(Scenario::Merge).lanes()[1]],
+                4.0,
+            )
+            .unwrap(),
+        );
+        let mut checked = 0;
+        for r in &roads {
+            for p in test_points(r, &mut rng, 20_000) {
+                let (q, want) = (r.query(p), reference::road_query(r, p));
+                assert_eq!(query_bits(&q), query_bits(&want), "{p:?}");
+                assert_eq!(
+                    (q.nearest_border, q.lane_index, q.on_road),
+                    (want.nearest_border, want.lane_index, want.on_road)
+                );
+                for path in r.borders().iter().chain(r.lanes()) {
+                    let (a, b) = (path.project(p), reference::path_project(path, p));
+                    let bits = |x: Projection| {
+                        [
+                            x.distance,
+                            x.lateral,
+                            x.s,
+                            x.heading,
+                            x.closest[0],
+                            x.closest[1],
+                            x.heading_grad[0],
+                            x.heading_grad[1],
+                        ]
+                        .map(f32::to_bits)
+                    };
+                    assert_eq!(bits(a), bits(b), "{p:?}");
+                    let (a, b) = (path.nearest(p), reference::path_nearest(path, p));
+                    assert_eq!(
+                        [a.0, a.1[0], a.1[1]].map(f32::to_bits),
+                        [b.0, b.1[0], b.1[1]].map(f32::to_bits)
+                    );
+                }
+                checked += 1;
+            }
+        }
+        assert!(checked > 20 * 20_000);
     }
 
     #[test]
