@@ -291,6 +291,12 @@ impl Piece {
     }
 }
 
+/// Arc length (m) of the pieces before piece `i`, summed in order (as [`Path::project`]).
+#[inline]
+fn offset_before(pieces: &[Piece], i: usize) -> f32 {
+    pieces.iter().take(i).map(Piece::length).sum()
+}
+
 /// A chain of pieces with a direction of travel (a lane centre, a border or a route).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Path {
@@ -386,7 +392,7 @@ impl Path {
                 }
             }
         }
-        let offset: f32 = pieces.iter().take(best_i).map(Piece::length).sum();
+        let offset = offset_before(pieces, best_i);
         if let Some(piece) = pieces.get(best_i) {
             let (d, s, c, h, g) = piece.project(p);
             best = Projection {
@@ -406,6 +412,29 @@ impl Path {
         };
         best.lateral = c * dy - s * dx;
         best
+    }
+
+    /// As [`Path::nearest`], plus, for a path of one line piece whose squared distance is
+    /// below infinity, the clamped local arc length `t` and the cached `(cos, sin)` of its
+    /// heading (exactly what [`Piece::project`] would compute for `t`).
+    #[inline]
+    fn nearest_line(&self, p: [f32; 2]) -> (f32, [f32; 2], Option<(f32, [f32; 2])>) {
+        if let ([Piece::Line { a, dir, len, .. }], Some(&trig)) =
+            (self.pieces(), self.line_trig.first())
+        {
+            // The body of `Piece::nearest` for a line, keeping `t`.
+            let t = super::clamp_to((p[0] - a[0]) * dir[0] + (p[1] - a[1]) * dir[1], 0.0, *len);
+            let c = [a[0] + t * dir[0], a[1] + t * dir[1]];
+            let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
+            let d2 = dx * dx + dy * dy;
+            return if d2 < f32::INFINITY {
+                (sqrtf(d2), c, Some((t, trig)))
+            } else {
+                (sqrtf(f32::INFINITY), p, None)
+            };
+        }
+        let (d, c) = self.nearest(p);
+        (d, c, None)
     }
 
     /// Distance (m) from `p` to the path and the closest point, without direction or arc
@@ -736,14 +765,32 @@ impl Road {
         }
         let mut lane_index = 0;
         let mut lane_d = f32::INFINITY;
+        // The nearest lane's projection if that lane is a single line: `Path::project` would
+        // repeat the same clamp and distance on the same values (same bits).
+        let mut line_hit = None;
         for (i, l) in self.lanes().iter().enumerate() {
-            let (d, _) = l.nearest(p);
+            let (d, c, hit) = l.nearest_line(p);
             if d < lane_d {
                 lane_d = d;
                 lane_index = i;
+                line_hit = hit.map(|(t, trig)| (d, t, c, trig));
             }
         }
-        let lane = self.lanes[lane_index.min(MAX_LANES - 1)].project(p);
+        let path = &self.lanes[lane_index.min(MAX_LANES - 1)];
+        let lane = match (line_hit, path.pieces.first()) {
+            (Some((d, t, c, [cos_h, sin_h])), Some(&Piece::Line { heading, .. })) => {
+                let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
+                Projection {
+                    distance: d,
+                    lateral: cos_h * dy - sin_h * dx,
+                    s: offset_before(path.pieces(), 0) + t,
+                    heading,
+                    closest: c,
+                    heading_grad: [0.0, 0.0],
+                }
+            }
+            _ => path.project(p),
+        };
         RoadQuery {
             border,
             border_closest,
@@ -914,7 +961,7 @@ pub(crate) mod reference {
                 best_i = i;
             }
         }
-        let offset: f32 = pieces.iter().take(best_i).map(Piece::length).sum();
+        let offset = offset_before(pieces, best_i);
         if let Some(piece) = pieces.get(best_i) {
             let (d, s, c, h, g) = piece_project(piece, p);
             best = Projection {
