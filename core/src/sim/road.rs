@@ -291,6 +291,10 @@ impl Piece {
     }
 }
 
+/// Of the nearest point on a one-line path: the clamped local arc length (m) and the cached
+/// `(cos, sin)` of the line's heading.
+type LineHit = (f32, [f32; 2]);
+
 /// Arc length (m) of the pieces before piece `i`, summed in order (as [`Path::project`]).
 #[inline]
 fn offset_before(pieces: &[Piece], i: usize) -> f32 {
@@ -418,7 +422,7 @@ impl Path {
     /// below infinity, the clamped local arc length `t` and the cached `(cos, sin)` of its
     /// heading (exactly what [`Piece::project`] would compute for `t`).
     #[inline]
-    fn nearest_line(&self, p: [f32; 2]) -> (f32, [f32; 2], Option<(f32, [f32; 2])>) {
+    fn nearest_line(&self, p: [f32; 2]) -> (f32, [f32; 2], Option<LineHit>) {
         if let ([Piece::Line { a, dir, len, .. }], Some(&trig)) =
             (self.pieces(), self.line_trig.first())
         {
