@@ -110,7 +110,7 @@ impl Features {
     }
 
     /// φ without input checks (finite inputs give finite outputs: positions and speeds are
-    /// clamped to ±[`STATE_MAGNITUDE_BOUND`] first). Pure.
+    /// clamped to ±`STATE_MAGNITUDE_BOUND` (10⁶) first). Pure.
     #[inline]
     pub fn phi_unchecked(&self, ego: &State, npc: &State) -> [f32; FEATURES] {
         self.eval(ego, npc, None)
