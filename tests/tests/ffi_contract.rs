@@ -1,5 +1,6 @@
 //! The C ABI contract exercised from Rust (also runs under Miri:
-//! `cargo +nightly miri test -p consim-tests --test ffi_contract`): NULL, misaligned,
+//! `cargo +nightly miri test -p consim-tests --features consim-core/soft-float --test ffi_contract`;
+//! the feature swaps libm's inline-assembly sqrt, which Miri cannot run, for the soft one): NULL, misaligned,
 //! too-small memory, wrong and de-initialised handles, and that failed calls write nothing.
 
 use consim::math::*;
