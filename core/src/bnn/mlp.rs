@@ -320,6 +320,25 @@ fn block1<const C: usize>(
     store(y0, j0, &a0);
 }
 
+/// Calls the const-generic kernel `$f::<W>(args)` for the column-block width `$w` produced by
+/// [`column_blocks`] (`CB`, 16, 8, 4 or 1). An `if` chain, not a `match`: `CB` equals 16 or 8
+/// on some targets.
+macro_rules! by_width {
+    ($w:expr, $f:ident($($a:expr),*)) => {
+        if $w == CB {
+            $f::<CB>($($a),*)
+        } else if $w == 16 {
+            $f::<16>($($a),*)
+        } else if $w == 8 {
+            $f::<8>($($a),*)
+        } else if $w == 4 {
+            $f::<4>($($a),*)
+        } else {
+            $f::<1>($($a),*)
+        }
+    };
+}
+
 /// Calls `f(j0, width)` for consecutive column blocks covering `0..n_out`: blocks of `CB`,
 /// then (vector targets) at most one each of 16 (if `CB > 16`), 8 (if `CB > 8`) and 4, then
 /// single columns (at most 3 on vector targets, `CB − 1` otherwise). Bounded:
@@ -352,17 +371,7 @@ fn affine(wt: &[f32], bias: &[f32], x: &[f32], n_in: usize, n_out: usize, y: &mu
     let mut yb = y.chunks_exact_mut((RB * n_out).max(1));
     for (xs, ys) in (&mut xb).zip(&mut yb) {
         column_blocks(n_out, |j, w| {
-            if w == CB {
-                block4::<CB>(wt, bias, xs, n_in, n_out, j, ys);
-            } else if w == 16 {
-                block4::<16>(wt, bias, xs, n_in, n_out, j, ys);
-            } else if w == 8 {
-                block4::<8>(wt, bias, xs, n_in, n_out, j, ys);
-            } else if w == 4 {
-                block4::<4>(wt, bias, xs, n_in, n_out, j, ys);
-            } else {
-                block4::<1>(wt, bias, xs, n_in, n_out, j, ys);
-            }
+            by_width!(w, block4(wt, bias, xs, n_in, n_out, j, ys));
         });
     }
     for (x0, y0) in xb
@@ -371,17 +380,7 @@ fn affine(wt: &[f32], bias: &[f32], x: &[f32], n_in: usize, n_out: usize, y: &mu
         .zip(yb.into_remainder().chunks_exact_mut(no))
     {
         column_blocks(n_out, |j, w| {
-            if w == CB {
-                block1::<CB>(wt, bias, x0, n_out, j, y0);
-            } else if w == 16 {
-                block1::<16>(wt, bias, x0, n_out, j, y0);
-            } else if w == 8 {
-                block1::<8>(wt, bias, x0, n_out, j, y0);
-            } else if w == 4 {
-                block1::<4>(wt, bias, x0, n_out, j, y0);
-            } else {
-                block1::<1>(wt, bias, x0, n_out, j, y0);
-            }
+            by_width!(w, block1(wt, bias, x0, n_out, j, y0));
         });
     }
 }
@@ -698,32 +697,12 @@ fn grad_weights(input: &[f32], delta: &[f32], n_in: usize, n_out: usize, gw: &mu
     while i < n_in {
         if i + RB <= n_in {
             column_blocks(n_out, |j, w| {
-                if w == CB {
-                    grad_w_block4::<CB>(input, delta, n_in, n_out, i, j, gw);
-                } else if w == 16 {
-                    grad_w_block4::<16>(input, delta, n_in, n_out, i, j, gw);
-                } else if w == 8 {
-                    grad_w_block4::<8>(input, delta, n_in, n_out, i, j, gw);
-                } else if w == 4 {
-                    grad_w_block4::<4>(input, delta, n_in, n_out, i, j, gw);
-                } else {
-                    grad_w_block4::<1>(input, delta, n_in, n_out, i, j, gw);
-                }
+                by_width!(w, grad_w_block4(input, delta, n_in, n_out, i, j, gw));
             });
             i += RB;
         } else {
             column_blocks(n_out, |j, w| {
-                if w == CB {
-                    grad_w_block1::<CB>(input, delta, n_in, n_out, i, j, gw);
-                } else if w == 16 {
-                    grad_w_block1::<16>(input, delta, n_in, n_out, i, j, gw);
-                } else if w == 8 {
-                    grad_w_block1::<8>(input, delta, n_in, n_out, i, j, gw);
-                } else if w == 4 {
-                    grad_w_block1::<4>(input, delta, n_in, n_out, i, j, gw);
-                } else {
-                    grad_w_block1::<1>(input, delta, n_in, n_out, i, j, gw);
-                }
+                by_width!(w, grad_w_block1(input, delta, n_in, n_out, i, j, gw));
             });
             i += 1;
         }
