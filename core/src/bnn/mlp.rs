@@ -560,14 +560,20 @@ pub fn backward(
                 .zip(a.chunks_exact(no))
                 .enumerate()
             {
-                let mr = masks.and_then(|m| m.get(k * ht + mo..k * ht + mo + n_out));
-                for (j, (dv, av)) in dr.iter_mut().zip(ar).enumerate() {
-                    let m = match mr {
-                        Some(mr) => mr.get(j).copied().unwrap_or(0.0),
-                        None => 1.0,
-                    };
-                    let p = *dv * m;
-                    *dv = if *av > 0.0 { p } else { 0.0 };
+                // Branch-free selects, as in the forward pass (they vectorise).
+                match masks.and_then(|m| m.get(k * ht + mo..k * ht + mo + n_out)) {
+                    Some(mr) => {
+                        for ((dv, av), mv) in dr.iter_mut().zip(ar).zip(mr) {
+                            let p = *dv * mv;
+                            *dv = if *av > 0.0 { p } else { 0.0 };
+                        }
+                    }
+                    None => {
+                        for (dv, av) in dr.iter_mut().zip(ar) {
+                            let p = *dv * 1.0;
+                            *dv = if *av > 0.0 { p } else { 0.0 };
+                        }
+                    }
                 }
             }
         }
@@ -609,14 +615,7 @@ pub fn backward(
             } else {
                 next.get_mut(..rows * n_in).unwrap_or(&mut [])
             };
-            for (dr, or) in delta
-                .chunks_exact(no)
-                .zip(out.chunks_exact_mut(n_in.max(1)))
-            {
-                for (o, wr) in or.iter_mut().zip(wt.chunks_exact(no)) {
-                    *o = kernel::dot(wr, dr);
-                }
-            }
+            input_gradient(wt, delta, n_in, n_out, out);
         }
         if l > 0 {
             if let (Some(c), Some(nx)) = (cur.get_mut(..rows * n_in), next.get(..rows * n_in)) {
@@ -625,6 +624,65 @@ pub fn backward(
         }
     }
     Ok(())
+}
+
+/// Two rows of `∂x = Δ W` (`δ_in,ki = Σ_j W_ij δ_kj`, each a [`kernel::dot`] of weight row
+/// `i` with `δ_k`): tiles of 2 rows × 4 inputs ([`kernel::dot_2x4`], the same bits), then
+/// single inputs.
+#[inline(always)]
+fn input_gradient_pair(wt: &[f32], d0: &[f32], d1: &[f32], n_out: usize, out: &mut [f32]) {
+    let no = n_out.max(1);
+    let (o0, o1) = out.split_at_mut(out.len() / 2);
+    let mut w4 = wt.chunks_exact(4 * no);
+    for ((w, p0), p1) in (&mut w4)
+        .zip(o0.chunks_exact_mut(4))
+        .zip(o1.chunks_exact_mut(4))
+    {
+        let (wa, wb) = w.split_at(2 * no);
+        let ((w0, w1), (w2, w3)) = (wa.split_at(no), wb.split_at(no));
+        let [t0, t1] = kernel::dot_2x4(d0, d1, [w0, w1, w2, w3]);
+        p0.copy_from_slice(&t0);
+        p1.copy_from_slice(&t1);
+    }
+    let done = wt.len() / (4 * no) * 4;
+    for (i, wr) in w4.remainder().chunks_exact(no).enumerate() {
+        if let (Some(p0), Some(p1)) = (o0.get_mut(done + i), o1.get_mut(done + i)) {
+            *p0 = kernel::dot(wr, d0);
+            *p1 = kernel::dot(wr, d1);
+        }
+    }
+}
+
+/// `∂x = Δ W` for every row of `delta` (`rows × n_out`) into `out` (`rows × n_in`), every
+/// entry a [`kernel::dot`] of a weight row with a `δ` row (bit-identical): on vector targets
+/// pairs of rows in 2 × 4 tiles (eight independent accumulators instead of one dependent
+/// chain per dot), elsewhere and for an odd last row one dot per entry.
+fn input_gradient(wt: &[f32], delta: &[f32], n_in: usize, n_out: usize, out: &mut [f32]) {
+    let (ni, no) = (n_in.max(1), n_out.max(1));
+    let mut d2 = delta.chunks_exact(2 * no);
+    let mut o2 = out.chunks_exact_mut(2 * ni);
+    if BLOCKED_GRAD_W {
+        for (d, o) in (&mut d2).zip(&mut o2) {
+            let (d0, d1) = d.split_at(no);
+            input_gradient_pair(wt, d0, d1, n_out, o);
+        }
+    }
+    let pairs = if BLOCKED_GRAD_W {
+        delta.len() / (2 * no)
+    } else {
+        0
+    };
+    let rest = out.get_mut(pairs * 2 * ni..).unwrap_or(&mut []);
+    for (dr, or) in delta
+        .get(pairs * 2 * no..)
+        .unwrap_or(&[])
+        .chunks_exact(no)
+        .zip(rest.chunks_exact_mut(ni))
+    {
+        for (o, wr) in or.iter_mut().zip(wt.chunks_exact(no)) {
+            *o = kernel::dot(wr, dr);
+        }
+    }
 }
 
 /// One 4 × C block of `∂W += Xᵀ Δ`: inputs `i0..i0+4`, outputs `j0..j0+C`, each entry summed

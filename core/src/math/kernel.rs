@@ -44,6 +44,90 @@ pub fn dot(a: &[f32], b: &[f32]) -> f32 {
     combine(acc)
 }
 
+/// `acc[l] += x[l] · y[l]` for every lane (one vector multiply and add).
+#[inline(always)]
+fn mac_lanes(acc: &mut [f32; LANES], x: &[f32; LANES], y: &[f32; LANES]) {
+    for ((a, xv), yv) in acc.iter_mut().zip(x).zip(y) {
+        *a += xv * yv;
+    }
+}
+
+/// A `LANES`-long chunk as an array (zeros for any other length, which `chunks_exact` rules
+/// out; the fallback only keeps the kernel free of a panic path).
+#[inline(always)]
+fn lanes(s: &[f32]) -> &[f32; LANES] {
+    <&[f32; LANES]>::try_from(s).unwrap_or(&[0.0; LANES])
+}
+
+/// The full `LANES`-long chunks of `s[..n]` (none if `s` is shorter, which the callers rule
+/// out).
+#[inline(always)]
+fn chunks_upto(s: &[f32], n: usize) -> core::slice::ChunksExact<'_, f32> {
+    s.get(..n).unwrap_or(&[]).chunks_exact(LANES)
+}
+
+/// Adds the elements `t..n` of `x · y` to their lanes (the tail of [`dot`]) and combines.
+#[inline(always)]
+fn finish(mut acc: [f32; LANES], x: &[f32], y: &[f32], t: usize, n: usize) -> f32 {
+    if t < n {
+        let (xs, ys) = (x.get(t..n).unwrap_or(&[]), y.get(t..n).unwrap_or(&[]));
+        for (l, (xv, yv)) in acc.iter_mut().zip(xs.iter().zip(ys)) {
+            *l += xv * yv;
+        }
+    }
+    combine(acc)
+}
+
+/// The 2 × 4 dot products `[[dot(a0, b_k)], [dot(a1, b_k)]]`, `k = 0..4`, **bit-identical**
+/// to [`dot`] (the same lanes, per-lane order and combining tree) over the shortest length of
+/// all six slices. Eight independent lane accumulators, and every loaded chunk used two or
+/// four times: this runs at the arithmetic throughput, where one [`dot`] waits on its single
+/// chain's add latency.
+///
+/// ```
+/// use consim_core::math::kernel::{dot, dot_2x4};
+/// let (a, b) = ([1.0, 2.0, 3.0], [4.0, 5.0, 6.0]);
+/// let t = dot_2x4(&a, &b, [&a, &b, &a, &b]);
+/// assert_eq!(t, [[dot(&a, &a), dot(&a, &b), dot(&a, &a), dot(&a, &b)],
+///                [dot(&b, &a), dot(&b, &b), dot(&b, &a), dot(&b, &b)]]);
+/// ```
+#[inline(always)]
+pub fn dot_2x4(a0: &[f32], a1: &[f32], b: [&[f32]; 4]) -> [[f32; 4]; 2] {
+    let n = b.iter().fold(a0.len().min(a1.len()), |m, s| m.min(s.len()));
+    let cut = |s| chunks_upto(s, n);
+    let z = [0.0f32; LANES];
+    let (mut c00, mut c01, mut c02, mut c03) = (z, z, z, z);
+    let (mut c10, mut c11, mut c12, mut c13) = (z, z, z, z);
+    let ys = cut(b[0]).zip(cut(b[1])).zip(cut(b[2]).zip(cut(b[3])));
+    for ((x0, x1), ((y0, y1), (y2, y3))) in cut(a0).zip(cut(a1)).zip(ys) {
+        let (x0, x1) = (lanes(x0), lanes(x1));
+        let (y0, y1, y2, y3) = (lanes(y0), lanes(y1), lanes(y2), lanes(y3));
+        mac_lanes(&mut c00, x0, y0);
+        mac_lanes(&mut c01, x0, y1);
+        mac_lanes(&mut c02, x0, y2);
+        mac_lanes(&mut c03, x0, y3);
+        mac_lanes(&mut c10, x1, y0);
+        mac_lanes(&mut c11, x1, y1);
+        mac_lanes(&mut c12, x1, y2);
+        mac_lanes(&mut c13, x1, y3);
+    }
+    let t = n / LANES * LANES;
+    [
+        [
+            finish(c00, a0, b[0], t, n),
+            finish(c01, a0, b[1], t, n),
+            finish(c02, a0, b[2], t, n),
+            finish(c03, a0, b[3], t, n),
+        ],
+        [
+            finish(c10, a1, b[0], t, n),
+            finish(c11, a1, b[1], t, n),
+            finish(c12, a1, b[2], t, n),
+            finish(c13, a1, b[3], t, n),
+        ],
+    ]
+}
+
 /// Sum `Σ_i a_i` in the fixed lane order of this module.
 #[inline]
 pub fn sum(a: &[f32]) -> f32 {
@@ -114,6 +198,28 @@ mod tests {
                 lane_order_reference(&c, &b).to_bits(),
                 "n={n}"
             );
+        }
+    }
+
+    #[test]
+    fn dot_2x4_equals_six_dots_bitwise_with_tails_and_unequal_lengths() {
+        let v = |n: usize, s: f32| {
+            (0..n)
+                .map(|i| 1.0 / (i as f32 * s + 1.3))
+                .collect::<Vec<_>>()
+        };
+        for n in 0..40usize {
+            let (a0, a1) = (v(n, 0.7), v(n + 3, -0.3));
+            let (b0, b1, b2, b3) = (v(n + 1, 1.1), v(n, 0.2), v(n + 9, -2.5), v(n + 2, 0.9));
+            let t = dot_2x4(&a0, &a1, [&b0, &b1, &b2, &b3]);
+            for (r, a) in [&a0, &a1].iter().enumerate() {
+                for (k, b) in [&b0, &b1, &b2, &b3].iter().enumerate() {
+                    // The shortest of all six slices decides (`n`, from a0 and b1).
+                    let want = lane_order_reference(&a[..n], &b[..n]);
+                    assert_eq!(t[r][k].to_bits(), want.to_bits(), "n={n} r={r} k={k}");
+                    assert_eq!(t[r][k].to_bits(), dot(&a[..n], &b[..n]).to_bits());
+                }
+            }
         }
     }
 
