@@ -240,6 +240,10 @@ const TAIL_BLOCKS: [usize; 3] = [16, 8, 4];
 )))]
 const TAIL_BLOCKS: [usize; 0] = [];
 const BLOCKED_GRAD_W: bool = !TAIL_BLOCKS.is_empty();
+// Input-gradient dot tiles (2 rows × 4 inputs: eight 8-lane accumulators) only with 256-bit
+// AVX: 128-bit targets hold half of them in their 16 registers, and measured slower than one
+// dot per entry (SSE2: 1.56 vs 1.49 ms per training step); the bits are the same either way.
+const DOT_TILES: bool = cfg!(target_feature = "avx");
 
 #[inline(always)]
 fn chunk<const C: usize>(s: &[f32], at: usize) -> &[f32; C] {
@@ -654,20 +658,20 @@ fn input_gradient_pair(wt: &[f32], d0: &[f32], d1: &[f32], n_out: usize, out: &m
 }
 
 /// `∂x = Δ W` for every row of `delta` (`rows × n_out`) into `out` (`rows × n_in`), every
-/// entry a [`kernel::dot`] of a weight row with a `δ` row (bit-identical): on vector targets
-/// pairs of rows in 2 × 4 tiles (eight independent accumulators instead of one dependent
+/// entry a [`kernel::dot`] of a weight row with a `δ` row (bit-identical): with AVX pairs of
+/// rows in 2 × 4 tiles (eight independent accumulators instead of one dependent
 /// chain per dot), elsewhere and for an odd last row one dot per entry.
 fn input_gradient(wt: &[f32], delta: &[f32], n_in: usize, n_out: usize, out: &mut [f32]) {
     let (ni, no) = (n_in.max(1), n_out.max(1));
     let mut d2 = delta.chunks_exact(2 * no);
     let mut o2 = out.chunks_exact_mut(2 * ni);
-    if BLOCKED_GRAD_W {
+    if DOT_TILES {
         for (d, o) in (&mut d2).zip(&mut o2) {
             let (d0, d1) = d.split_at(no);
             input_gradient_pair(wt, d0, d1, n_out, o);
         }
     }
-    let pairs = if BLOCKED_GRAD_W {
+    let pairs = if DOT_TILES {
         delta.len() / (2 * no)
     } else {
         0
