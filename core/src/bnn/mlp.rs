@@ -671,11 +671,7 @@ fn input_gradient(wt: &[f32], delta: &[f32], n_in: usize, n_out: usize, out: &mu
             input_gradient_pair(wt, d0, d1, n_out, o);
         }
     }
-    let pairs = if DOT_TILES {
-        delta.len() / (2 * no)
-    } else {
-        0
-    };
+    let pairs = if DOT_TILES { delta.len() / (2 * no) } else { 0 };
     let rest = out.get_mut(pairs * 2 * ni..).unwrap_or(&mut []);
     for (dr, or) in delta
         .get(pairs * 2 * no..)

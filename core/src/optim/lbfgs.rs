@@ -8,8 +8,11 @@
 //!
 //! # Method (one iteration)
 //! 1. **Projected gradient.** With bounds `l ≤ x ≤ u`, component `i` is *active* when
-//!    `x_i = l_i` and `g_i > 0`, or `x_i = u_i` and `g_i < 0` (or `l_i = u_i`); the projected
-//!    gradient `pg` is `g` with the active components zeroed. Stop when `‖pg‖_∞ ≤`
+//!    `l_i = u_i`, or `x_i` lies within `ε_i = 2⁻²⁰·max(1, |l_i|)` of `l_i` and `g_i > 0`, or
+//!    within `2⁻²⁰·max(1, |u_i|)` of `u_i` and `g_i < 0` (Bertsekas' ε-active set: a
+//!    component an ulp inside its bound would otherwise stay free and cap every step at a
+//!    vanishing `α_b`); trial points put active components exactly on their bound. The
+//!    projected gradient `pg` is `g` with the active components zeroed. Stop when `‖pg‖_∞ ≤`
 //!    [`LbfgsConfig::gradient_tolerance`] (the first-order KKT conditions).
 //! 2. **Direction.** The two-loop recursion on the *free* components only (stored pairs
 //!    `s, y` restricted to the free set, pairs with `sᵀy ≤ ε·yᵀy` there skipped, initial
@@ -583,15 +586,24 @@ impl Work<'_> {
         }
     }
 
-    /// `xt = P(x + α d)`.
+    /// `xt = P(x + α d)` on the free components, every component whose breakpoint `α` has
+    /// reached exactly on its bound ([`step_component`]); active components exactly on their
+    /// (nearer) bound.
     fn set_trial_point(&mut self, alpha: f32) {
-        for ((xt, (&x, &d)), (&l, &h)) in self
+        for (((xt, &fr), (&x, &d)), (&l, &h)) in self
             .xt
             .iter_mut()
+            .zip(self.free.iter())
             .zip(self.x.iter().zip(self.d.iter()))
             .zip(self.lo.iter().zip(self.hi))
         {
-            *xt = project(x + alpha * d, l, h);
+            *xt = if fr {
+                step_component(x, d, alpha, l, h)
+            } else if x - l <= h - x {
+                l
+            } else {
+                h
+            };
         }
     }
 
@@ -852,6 +864,20 @@ fn project(v: f32, lo: f32, hi: f32) -> f32 {
     v.max(lo).min(hi)
 }
 
+/// One component of `P(x + α d)`: exactly the bound once `α` reaches the component's
+/// breakpoint `(bound − x)/d` (computed as in [`feasible_direction`]), else the projected
+/// step (`x + α_b·d` may round to an ulp inside the bound for the blocking component).
+#[inline]
+fn step_component(x: f32, d: f32, alpha: f32, lo: f32, hi: f32) -> f32 {
+    if d < 0.0 && alpha >= (lo - x) / d {
+        lo
+    } else if d > 0.0 && alpha >= (hi - x) / d {
+        hi
+    } else {
+        project(x + alpha * d, lo, hi)
+    }
+}
+
 fn all_finite(v: &[f32]) -> bool {
     v.iter().all(|a| a.is_finite())
 }
@@ -875,14 +901,31 @@ fn dot_free(a: &[f32], b: &[f32], free: &[bool]) -> f32 {
     s
 }
 
+/// Half-width of the ε-active band at a bound `b`: `2⁻²⁰·max(1, |b|)` (Bertsekas 1982).
+#[inline]
+fn active_band(b: f32) -> f32 {
+    const EPS: f32 = 1.0 / 1_048_576.0;
+    EPS * b.abs().max(1.0)
+}
+
+/// Whether `x` is within the ε-active band of its lower / upper bound (`false` for an
+/// infinite bound).
+#[inline]
+fn near_bounds(x: f32, lo: f32, hi: f32) -> (bool, bool) {
+    (
+        lo.is_finite() && x - lo <= active_band(lo),
+        hi.is_finite() && hi - x <= active_band(hi),
+    )
+}
+
 /// Marks the free components (see the module doc) and returns `‖pg‖_∞`.
 fn free_set(x: &[f32], g: &[f32], lo: &[f32], hi: &[f32], free: &mut [bool]) -> f32 {
     let mut norm = 0.0f32;
     for ((((&xi, &gi), &l), &h), fr) in x.iter().zip(g).zip(lo).zip(hi).zip(free.iter_mut()) {
-        let at_lo = xi <= l;
-        let at_hi = xi >= h;
-        // Fixed (lo == hi), or at a bound with the gradient pushing outwards.
-        let active = (at_lo && (at_hi || gi > 0.0)) || (at_hi && gi < 0.0);
+        let (near_lo, near_hi) = near_bounds(xi, l, h);
+        // Fixed (lo == hi), or within the ε-active band of a bound with the gradient pushing
+        // outwards.
+        let active = l >= h || (near_lo && gi > 0.0) || (near_hi && gi < 0.0);
         *fr = !active;
         if !active {
             norm = norm.max(gi.abs());
@@ -1632,7 +1675,11 @@ mod props {
                 let f_at = q.value64(&x64).abs().max(1e-6);
                 let gscale = 1e-5 + 30.0 * (8.0 * f32::EPSILON as f64 * f_at * lmax).sqrt();
                 for i in 0..n {
-                    if x[i] > lo[i] && x[i] < hi[i] {
+                    // The optimiser's KKT conditions use its ε-active set: within the band of a
+                    // bound with the gradient pushing outwards counts as on the bound.
+                    let (near_lo, near_hi) = near_bounds(x[i], lo[i], hi[i]);
+                    let eps_active = (near_lo && g[i] > 0.0) || (near_hi && g[i] < 0.0);
+                    if x[i] > lo[i] && x[i] < hi[i] && !eps_active {
                         prop_assert!(g[i].abs() <= gscale, "interior {i}: {} > {gscale}", g[i]);
                     } else if x[i] == lo[i] && lo[i] < hi[i] {
                         prop_assert!(g[i] >= -gscale);
