@@ -632,23 +632,33 @@ pub fn backward(
 
 /// Two rows of `∂x = Δ W` (`δ_in,ki = Σ_j W_ij δ_kj`, each a [`kernel::dot`] of weight row
 /// `i` with `δ_k`): tiles of 2 rows × 4 inputs ([`kernel::dot_2x4`], the same bits), then
-/// single inputs.
+/// single inputs. `d` holds the two `δ` rows, `out` the two output rows.
 #[inline(always)]
-fn input_gradient_pair(wt: &[f32], d0: &[f32], d1: &[f32], n_out: usize, out: &mut [f32]) {
+fn input_gradient_pair(wt: &[f32], d: &[f32], n_out: usize, out: &mut [f32]) {
     let no = n_out.max(1);
-    let (o0, o1) = out.split_at_mut(out.len() / 2);
-    let mut w4 = wt.chunks_exact(4 * no);
+    let (Some((d0, d1)), Some((o0, o1))) = (
+        d.split_at_checked(d.len() / 2),
+        out.split_at_mut_checked(out.len() / 2),
+    ) else {
+        return;
+    };
+    let mut w4 = wt.chunks_exact(no.saturating_mul(4));
+    let mut done = 0;
     for ((w, p0), p1) in (&mut w4)
         .zip(o0.chunks_exact_mut(4))
         .zip(o1.chunks_exact_mut(4))
     {
-        let (wa, wb) = w.split_at(2 * no);
-        let ((w0, w1), (w2, w3)) = (wa.split_at(no), wb.split_at(no));
+        let mut rows = w.chunks_exact(no);
+        let (Some(w0), Some(w1), Some(w2), Some(w3)) =
+            (rows.next(), rows.next(), rows.next(), rows.next())
+        else {
+            return;
+        };
         let [t0, t1] = kernel::dot_2x4(d0, d1, [w0, w1, w2, w3]);
         p0.copy_from_slice(&t0);
         p1.copy_from_slice(&t1);
+        done += 4;
     }
-    let done = wt.len() / (4 * no) * 4;
     for (i, wr) in w4.remainder().chunks_exact(no).enumerate() {
         if let (Some(p0), Some(p1)) = (o0.get_mut(done + i), o1.get_mut(done + i)) {
             *p0 = kernel::dot(wr, d0);
@@ -659,26 +669,26 @@ fn input_gradient_pair(wt: &[f32], d0: &[f32], d1: &[f32], n_out: usize, out: &m
 
 /// `∂x = Δ W` for every row of `delta` (`rows × n_out`) into `out` (`rows × n_in`), every
 /// entry a [`kernel::dot`] of a weight row with a `δ` row (bit-identical): with AVX pairs of
-/// rows in 2 × 4 tiles (eight independent accumulators instead of one dependent
-/// chain per dot), elsewhere and for an odd last row one dot per entry.
+/// rows in 2 × 4 tiles (eight independent accumulators instead of one dependent chain per
+/// dot), elsewhere and for an odd last row one dot per entry.
 fn input_gradient(wt: &[f32], delta: &[f32], n_in: usize, n_out: usize, out: &mut [f32]) {
     let (ni, no) = (n_in.max(1), n_out.max(1));
-    let mut d2 = delta.chunks_exact(2 * no);
-    let mut o2 = out.chunks_exact_mut(2 * ni);
+    let mut pairs = 0usize;
     if DOT_TILES {
-        for (d, o) in (&mut d2).zip(&mut o2) {
-            let (d0, d1) = d.split_at(no);
-            input_gradient_pair(wt, d0, d1, n_out, o);
+        let d2 = delta.chunks_exact(no.saturating_mul(2));
+        for (d, o) in d2.zip(out.chunks_exact_mut(ni.saturating_mul(2))) {
+            input_gradient_pair(wt, d, n_out, o);
+            pairs += 1;
         }
     }
-    let pairs = if DOT_TILES { delta.len() / (2 * no) } else { 0 };
-    let rest = out.get_mut(pairs * 2 * ni..).unwrap_or(&mut []);
-    for (dr, or) in delta
-        .get(pairs * 2 * no..)
-        .unwrap_or(&[])
-        .chunks_exact(no)
-        .zip(rest.chunks_exact_mut(ni))
-    {
+    let (rest_d, rest_o) = (
+        delta
+            .get(pairs.saturating_mul(no.saturating_mul(2))..)
+            .unwrap_or(&[]),
+        out.get_mut(pairs.saturating_mul(ni.saturating_mul(2))..)
+            .unwrap_or(&mut []),
+    );
+    for (dr, or) in rest_d.chunks_exact(no).zip(rest_o.chunks_exact_mut(ni)) {
         for (o, wr) in or.iter_mut().zip(wt.chunks_exact(no)) {
             *o = kernel::dot(wr, dr);
         }
