@@ -1063,6 +1063,38 @@ mod tests {
         }
     }
 
+    /// The case `random_box_qp` found (its committed regression seed): the minimiser has a
+    /// component on a lower bound, which the iterates approach geometrically. Before the
+    /// ε-active set that component stayed free an ulp inside its bound, every step was
+    /// capped at a vanishing `α_b`, and the run stopped on the value test at f = 2.6098 with
+    /// free gradients of 6 and 9. Now it lands on the bound and converges.
+    #[test]
+    fn a_component_creeping_onto_its_bound_becomes_active() {
+        let mut q = Quadratic::rotated(4, 10f64.powf(2.825_389_562_901_728_7), 917);
+        q.c.iter_mut().for_each(|c| *c *= 2.876_060_921_196_454);
+        let lo = [-1.373_375_7f32, -0.190_086_9, 0.0, f32::NEG_INFINITY];
+        let hi = [-1.373_375_7f32, f32::INFINITY, f32::INFINITY, 0.853_288_7];
+        let mut x: Vec<f32> = lo
+            .iter()
+            .zip(&hi)
+            .map(|(&l, &h)| 0.3f32.max(l).min(h))
+            .collect();
+        let mut opt = Lbfgs::<16, 5>::new(cfg(1000, 88, 1e-5)).unwrap();
+        let r = opt.minimize(&mut q.clone(), &mut x, &lo, &hi).unwrap();
+        assert_eq!(
+            r.termination,
+            Termination::Converged(ConvergenceReason::ProjectedGradient),
+            "{r:?}"
+        );
+        assert_eq!(x[1], lo[1], "the bound component sits exactly on its bound");
+        let g = q.gradient64(&x.iter().map(|&v| f64::from(v)).collect::<Vec<_>>());
+        assert!(
+            g[1] > 0.0 && g[2].abs() < 1e-4 && g[3].abs() < 1e-4,
+            "{g:?}"
+        );
+        assert!(r.value < 2.49, "{r:?}");
+    }
+
     #[test]
     fn ill_conditioned_quadratic() {
         for seed in 0..3 {
