@@ -9,7 +9,8 @@
 #      is reachable from any export (the link-time no-panic proof);
 #   4. checks the ELF has no panic symbol, runs it under QEMU mps2-an386 with semihosting,
 #      and diffs its bit patterns with examples_c/bits.expected;
-#   5. builds and runs the same bits.c on the host (target/release/libconsim.a) and diffs it
+#   5. builds and runs the same bits.c on the host (target/release/libconsim.a, and a second
+#      library built with -C target-cpu=native) and diffs it
 #      with the golden file and with the firmware output;
 #   6. the same for Cortex-M3 without FPU (thumbv7m-none-eabi, soft float, lm3s6965evb);
 #   7. cargo build of consim-core and consim-ffi for thumbv7m-none-eabi;
@@ -197,6 +198,20 @@ if step "host: cargo build --release -p consim-ffi" cargo build --release -p con
   fi
   same "host: C == $GOLDEN" "$OUT/bits-host.out" "$GOLDEN"
   [ -s "$OUT/bits-m4f.out" ] && same "host C == M4F firmware" "$OUT/bits-host.out" "$OUT/bits-m4f.out"
+fi
+
+# The bits must not depend on the vector width either: the same program against a library
+# built for this CPU's own features (AVX2/AVX-512 on x86-64; separate target dir).
+echo "== host, -C target-cpu=native ($TD/native/release/libconsim.a)"
+if step "host-native: cargo build --release -p consim-ffi (RUSTFLAGS=-C target-cpu=native)" \
+  env CARGO_TARGET_DIR="$TD/native" RUSTFLAGS="-C target-cpu=native" \
+  cargo build --release -p consim-ffi &&
+  step "host-native: build bits.c" make -s -C "$EMB" TARGET_DIR="$TD/native" OUT=build/native -B host; then
+  if "$OUT/native/bits-host" >"$OUT/bits-native.out" 2>"$OUT/bits-native.err"; then
+    same "host-native: C == $GOLDEN" "$OUT/bits-native.out" "$GOLDEN"
+  else
+    bad "host-native: bits exit status $?"
+  fi
 fi
 
 echo "== Cortex-M3 (thumbv7m-none-eabi, soft float) on QEMU lm3s6965evb"
