@@ -186,33 +186,32 @@ t0=$(date +%s)
 echo "== Cortex-M4F (thumbv7em-none-eabihf, hard float) on QEMU mps2-an386"
 firmware "M4F" thumbv7em-none-eabihf m4f mps2-an386 cortex-m4
 
-echo "== host (target/release/libconsim.a)"
-rm -f "$OUT/bits-host.out"
-if step "host: cargo build --release -p consim-ffi" cargo build --release -p consim-ffi &&
-  step "host: build bits.c (C99, -Wall -Wextra -Werror -pedantic)" "${MAKE_EMB[@]}" -B host; then
-  if "$OUT/bits-host" >"$OUT/bits-host.out" 2>"$OUT/bits-host.err"; then
-    ok "host: bits runs (exit 0; $(sed -n 's/^# bits: //p' "$OUT/bits-host.out"))"
+# bits.c on the host against the library in target dir $2 (built with RUSTFLAGS $3), into
+# $OUT/$4/bits-host; compared with the golden file (and the M4F firmware output, if any).
+host_bits() { # label, target dir, rustflags, output subdir
+  local label=$1 td=$2 flags=$3 sub=$4 out="$OUT/bits-$1.out"
+  rm -f "$out"
+  step "$label: cargo build --release -p consim-ffi${flags:+ (RUSTFLAGS=$flags)}" \
+    env CARGO_TARGET_DIR="$td" RUSTFLAGS="$flags" cargo build --release -p consim-ffi &&
+    step "$label: build bits.c (C99, -Wall -Wextra -Werror -pedantic)" \
+      make -s -C "$EMB" TARGET_DIR="$td" OUT="$sub" -B host || return 0
+  if "$EMB/$sub/bits-host" >"$out" 2>"$out.err"; then
+    ok "$label: bits runs (exit 0; $(sed -n 's/^# bits: //p' "$out"))"
   else
-    bad "host: bits exit status $?"
-    tail -5 "$OUT/bits-host.err" | sed 's/^/    /'
+    bad "$label: bits exit status $?"
+    tail -5 "$out.err" | sed 's/^/    /'
   fi
-  same "host: C == $GOLDEN" "$OUT/bits-host.out" "$GOLDEN"
-  [ -s "$OUT/bits-m4f.out" ] && same "host C == M4F firmware" "$OUT/bits-host.out" "$OUT/bits-m4f.out"
-fi
+  same "$label: C == $GOLDEN" "$out" "$GOLDEN"
+  [ -s "$OUT/bits-m4f.out" ] && same "$label C == M4F firmware" "$out" "$OUT/bits-m4f.out"
+  return 0
+}
 
+echo "== host (target/release/libconsim.a)"
+host_bits host "$TD" "" build
 # The bits must not depend on the vector width either: the same program against a library
 # built for this CPU's own features (AVX2/AVX-512 on x86-64; separate target dir).
 echo "== host, -C target-cpu=native ($TD/native/release/libconsim.a)"
-if step "host-native: cargo build --release -p consim-ffi (RUSTFLAGS=-C target-cpu=native)" \
-  env CARGO_TARGET_DIR="$TD/native" RUSTFLAGS="-C target-cpu=native" \
-  cargo build --release -p consim-ffi &&
-  step "host-native: build bits.c" make -s -C "$EMB" TARGET_DIR="$TD/native" OUT=build/native -B host; then
-  if "$OUT/native/bits-host" >"$OUT/bits-native.out" 2>"$OUT/bits-native.err"; then
-    same "host-native: C == $GOLDEN" "$OUT/bits-native.out" "$GOLDEN"
-  else
-    bad "host-native: bits exit status $?"
-  fi
-fi
+host_bits host-native "$TD/native" "-C target-cpu=native" build/native
 
 echo "== Cortex-M3 (thumbv7m-none-eabi, soft float) on QEMU lm3s6965evb"
 firmware "M3" thumbv7m-none-eabi m3 lm3s6965evb cortex-m3

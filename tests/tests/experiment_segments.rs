@@ -11,10 +11,10 @@
 //!   (thesis section 5.5): both segment methods need fewer queries than whole trajectories.
 //!   40 seeds (0..19, the seeds of docs/results.md, and 1000..1019), 40 queries. Stated
 //!   margins: on average every segment ≥ 8 queries fewer and selective ≥ 2 queries fewer than
-//!   whole, and both end higher, m after 40 queries ≥ 0.05 above whole. Measured: whole 38.9,
-//!   every 21.8, selective 35.4 queries (seeds 0..19: 38.9 / 22.5 / 35.5; 1000..1019:
-//!   39.0 / 21.2 / 35.2 — the selective gain is small, hence the pooled check); m@40 whole
-//!   0.78, every 0.92, selective 0.89.
+//!   whole, and both end higher, m after 40 queries ≥ 0.05 above whole. Measured: whole 38.1,
+//!   every 22.3, selective 35.9 queries (seeds 0..19: 38.9 / 23.7 / 36.1; 1000..1019:
+//!   37.4 / 20.9 / 35.8 — the selective gain is small, hence the pooled check); m@40 whole
+//!   0.77, every 0.92, selective 0.88.
 //! - candidate-set queries and a user who judges the summed features exactly as the learner
 //!   models (eq. 5.7), seeds 1000..1019, 80 queries: every segment ≥ 10 queries fewer than
 //!   whole (measured 48.9 vs 80.7); the

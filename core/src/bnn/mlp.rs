@@ -241,9 +241,11 @@ const TAIL_BLOCKS: [usize; 3] = [16, 8, 4];
 const TAIL_BLOCKS: [usize; 0] = [];
 const BLOCKED_GRAD_W: bool = !TAIL_BLOCKS.is_empty();
 // Input-gradient dot tiles (2 rows × 4 inputs: eight 8-lane accumulators) only with 256-bit
-// AVX: 128-bit targets hold half of them in their 16 registers, and measured slower than one
-// dot per entry (SSE2: 1.56 vs 1.49 ms per training step); the bits are the same either way.
-const DOT_TILES: bool = cfg!(target_feature = "avx");
+// AVX, where they take 8 of the 16+ ymm registers: on 128-bit targets they need all 16 xmm
+// registers and measured slower than one dot per entry (SSE2: 1.56–1.88 vs 1.49 ms per
+// training step). The bits are the same either way; unit tests always take the tiles, so
+// the bitwise test covers them on every host.
+const DOT_TILES: bool = cfg!(any(target_feature = "avx", test));
 
 #[inline(always)]
 fn chunk<const C: usize>(s: &[f32], at: usize) -> &[f32; C] {
@@ -574,8 +576,7 @@ pub fn backward(
                     }
                     None => {
                         for (dv, av) in dr.iter_mut().zip(ar) {
-                            let p = *dv * 1.0;
-                            *dv = if *av > 0.0 { p } else { 0.0 };
+                            *dv = if *av > 0.0 { *dv } else { 0.0 };
                         }
                     }
                 }
@@ -655,8 +656,9 @@ fn input_gradient_pair(wt: &[f32], d: &[f32], n_out: usize, out: &mut [f32]) {
             return;
         };
         let [t0, t1] = kernel::dot_2x4(d0, d1, [w0, w1, w2, w3]);
-        p0.copy_from_slice(&t0);
-        p1.copy_from_slice(&t1);
+        for ((a, b), (ta, tb)) in p0.iter_mut().zip(p1.iter_mut()).zip(t0.iter().zip(&t1)) {
+            (*a, *b) = (*ta, *tb);
+        }
         done += 4;
     }
     for (i, wr) in w4.remainder().chunks_exact(no).enumerate() {

@@ -26,22 +26,11 @@ fn combine(acc: [f32; LANES]) -> f32 {
 #[inline]
 pub fn dot(a: &[f32], b: &[f32]) -> f32 {
     let n = a.len().min(b.len());
-    let (a, b) = (&a[..n], &b[..n]);
     let mut acc = [0.0f32; LANES];
-    let mut ca = a.chunks_exact(LANES);
-    let mut cb = b.chunks_exact(LANES);
-    for (x, y) in (&mut ca).zip(&mut cb) {
-        for l in 0..LANES {
-            acc[l] += x[l] * y[l];
-        }
+    for (x, y) in chunks_upto(a, n).zip(chunks_upto(b, n)) {
+        mac_lanes(&mut acc, lanes(x), lanes(y));
     }
-    for (a, (x, y)) in acc
-        .iter_mut()
-        .zip(ca.remainder().iter().zip(cb.remainder()))
-    {
-        *a += x * y;
-    }
-    combine(acc)
+    finish(acc, a, b, n / LANES * LANES, n)
 }
 
 /// `acc[l] += x[l] · y[l]` for every lane (one vector multiply and add).
@@ -78,9 +67,10 @@ fn finish(mut acc: [f32; LANES], x: &[f32], y: &[f32], t: usize, n: usize) -> f3
     combine(acc)
 }
 
-/// The 2 × 4 dot products `[[dot(a0, b_k)], [dot(a1, b_k)]]`, `k = 0..4`, **bit-identical**
-/// to [`dot`] (the same lanes, per-lane order and combining tree) over the shortest length of
-/// all six slices. Eight independent lane accumulators, and every loaded chunk used two or
+/// The 2 × 4 dot products `a_r · b_k` over the shortest length `n` of all six slices:
+/// `[[dot(&a0[..n], &b_k[..n])], [dot(&a1[..n], &b_k[..n])]]`, `k = 0..4`, **bit-identical**
+/// (the same lanes, per-lane order and combining tree; [`dot`] is built from the same
+/// pieces). Eight independent lane accumulators, and every loaded chunk used two or
 /// four times: this runs at the arithmetic throughput, where one [`dot`] waits on its single
 /// chain's add latency.
 ///
@@ -202,7 +192,7 @@ mod tests {
     }
 
     #[test]
-    fn dot_2x4_equals_six_dots_bitwise_with_tails_and_unequal_lengths() {
+    fn dot_2x4_equals_the_eight_dots_bitwise_with_tails_and_unequal_lengths() {
         let v = |n: usize, s: f32| {
             (0..n)
                 .map(|i| 1.0 / (i as f32 * s + 1.3))

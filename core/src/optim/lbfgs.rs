@@ -8,11 +8,14 @@
 //!
 //! # Method (one iteration)
 //! 1. **Projected gradient.** With bounds `l ≤ x ≤ u`, component `i` is *active* when
-//!    `l_i = u_i`, or `x_i` lies within `ε_i = 2⁻²⁰·max(1, |l_i|)` of `l_i` and `g_i > 0`, or
-//!    within `2⁻²⁰·max(1, |u_i|)` of `u_i` and `g_i < 0` (Bertsekas' ε-active set: a
-//!    component an ulp inside its bound would otherwise stay free and cap every step at a
-//!    vanishing `α_b`); trial points put active components exactly on their bound. The
-//!    projected gradient `pg` is `g` with the active components zeroed. Stop when `‖pg‖_∞ ≤`
+//!    `l_i = u_i`, or `x_i` lies within the band `2⁻²⁰·max(1, |l_i|)` of `l_i` and `g_i > 0`,
+//!    or within `2⁻²⁰·max(1, |u_i|)` of `u_i` and `g_i < 0` (a fixed-width ε-active set in
+//!    the manner of Bertsekas): a component creeping towards its bound, every step capped
+//!    where the ray meets it, would otherwise stay free and stall the run. Active components
+//!    off their bound are first moved onto it — one evaluation, kept if `f` does not increase
+//!    (else the pass uses the exact active set, `x_i` on the bound) — and trial points keep
+//!    active components exactly on their bounds, so every stop has them there. The projected
+//!    gradient `pg` is `g` with the active components zeroed. Stop when `‖pg‖_∞ ≤`
 //!    [`LbfgsConfig::gradient_tolerance`] (the first-order KKT conditions).
 //! 2. **Direction.** The two-loop recursion on the *free* components only (stored pairs
 //!    `s, y` restricted to the free set, pairs with `sᵀy ≤ ε·yᵀy` there skipped, initial
@@ -33,7 +36,8 @@
 //!    (ε = `f32::EPSILON`, as L-BFGS-B), which keeps the inverse Hessian approximation
 //!    positive definite also after Armijo-only steps. Stop when the decrease
 //!    `f − f⁺ ≤` [`LbfgsConfig::value_tolerance`]` · max(|f|, |f⁺|, 1)` (scipy's `factr`
-//!    test), except after a step that stopped at a bound.
+//!    test), except after a step that stopped at a bound or while an active component is off
+//!    its bound.
 //!
 //! # Guarantees
 //! - **Feasible**: every evaluated point lies in the box (the start is projected into it).
@@ -453,7 +457,27 @@ impl Work<'_> {
         // Bounded: at most max_iterations + 1 passes (the last only runs the tests).
         let mut pass = 0u32;
         loop {
-            pg_norm = free_set(self.x, self.g, self.lo, self.hi, self.free);
+            pg_norm = free_set(self.x, self.g, self.lo, self.hi, self.free, true);
+            if self.active_off_bound() {
+                // Move the ε-active components onto their bounds first (one evaluation); if
+                // that does not decrease f, this pass uses the exact active set instead. So a
+                // convergence stop always has its active components exactly on their bounds.
+                if self.evals >= self.cap {
+                    termination = Termination::EvaluationCap;
+                    break;
+                }
+                match self.trial(objective, 0.0)? {
+                    Some(f_snap) if f_snap <= f => {
+                        copy(self.x, self.xt);
+                        copy(self.g, self.gt);
+                        f = f_snap;
+                        pg_norm = free_set(self.x, self.g, self.lo, self.hi, self.free, true);
+                    }
+                    _ => {
+                        pg_norm = free_set(self.x, self.g, self.lo, self.hi, self.free, false);
+                    }
+                }
+            }
             if pg_norm <= cfg.gradient_tolerance {
                 termination = Termination::Converged(ConvergenceReason::ProjectedGradient);
                 break;
@@ -556,8 +580,13 @@ impl Work<'_> {
                     });
                     // A step that stopped at a bound changed the active set: progress may go
                     // on, so the decrease test is skipped for it.
-                    if kind != StepKind::MaxStep && decrease <= cfg.value_tolerance * scale {
-                        pg_norm = free_set(self.x, self.g, self.lo, self.hi, self.free);
+                    // Nor does it stop while an ε-active component is off its bound (the next
+                    // pass moves it there).
+                    pg_norm = free_set(self.x, self.g, self.lo, self.hi, self.free, true);
+                    if kind != StepKind::MaxStep
+                        && decrease <= cfg.value_tolerance * scale
+                        && !self.active_off_bound()
+                    {
                         termination =
                             Termination::Converged(if pg_norm <= cfg.gradient_tolerance {
                                 ConvergenceReason::ProjectedGradient
@@ -587,24 +616,32 @@ impl Work<'_> {
     }
 
     /// `xt = P(x + α d)` on the free components, every component whose breakpoint `α` has
-    /// reached exactly on its bound ([`step_component`]); active components exactly on their
-    /// (nearer) bound.
+    /// reached exactly on its bound ([`step_component`]); active components exactly on the
+    /// bound their gradient pushes against ([`active_bound`]).
     fn set_trial_point(&mut self, alpha: f32) {
-        for (((xt, &fr), (&x, &d)), (&l, &h)) in self
+        for ((((xt, &fr), &g), (&x, &d)), (&l, &h)) in self
             .xt
             .iter_mut()
             .zip(self.free.iter())
+            .zip(self.g.iter())
             .zip(self.x.iter().zip(self.d.iter()))
             .zip(self.lo.iter().zip(self.hi))
         {
             *xt = if fr {
                 step_component(x, d, alpha, l, h)
-            } else if x - l <= h - x {
-                l
             } else {
-                h
+                active_bound(g, l, h)
             };
         }
+    }
+
+    /// Whether an active component is not exactly on its bound (it lies in the ε band).
+    fn active_off_bound(&self) -> bool {
+        self.free
+            .iter()
+            .zip(self.g.iter())
+            .zip(self.x.iter().zip(self.lo.iter().zip(self.hi)))
+            .any(|((&fr, &g), (&x, (&l, &h)))| !fr && x != active_bound(g, l, h))
     }
 
     /// Evaluates the trial `xt = P(x + α d)` into `xt`/`gt`; returns the value if it and the
@@ -918,12 +955,17 @@ fn near_bounds(x: f32, lo: f32, hi: f32) -> (bool, bool) {
     )
 }
 
-/// Marks the free components (see the module doc) and returns `‖pg‖_∞`.
-fn free_set(x: &[f32], g: &[f32], lo: &[f32], hi: &[f32], free: &mut [bool]) -> f32 {
+/// Marks the free components (see the module doc; with `band`, the ε-active set, else only
+/// components exactly on a bound) and returns `‖pg‖_∞`.
+fn free_set(x: &[f32], g: &[f32], lo: &[f32], hi: &[f32], free: &mut [bool], band: bool) -> f32 {
     let mut norm = 0.0f32;
     for ((((&xi, &gi), &l), &h), fr) in x.iter().zip(g).zip(lo).zip(hi).zip(free.iter_mut()) {
-        let (near_lo, near_hi) = near_bounds(xi, l, h);
-        // Fixed (lo == hi), or within the ε-active band of a bound with the gradient pushing
+        let (near_lo, near_hi) = if band {
+            near_bounds(xi, l, h)
+        } else {
+            (xi <= l, xi >= h)
+        };
+        // Fixed (lo == hi), or at (within the band of) a bound with the gradient pushing
         // outwards.
         let active = l >= h || (near_lo && gi > 0.0) || (near_hi && gi < 0.0);
         *fr = !active;
@@ -932,6 +974,17 @@ fn free_set(x: &[f32], g: &[f32], lo: &[f32], hi: &[f32], free: &mut [bool]) -> 
         }
     }
     norm
+}
+
+/// The bound an active component belongs on: the one its gradient pushes against (the lower
+/// for `g > 0`, the upper for `g < 0`; `lo` for a fixed component, `lo == hi`).
+#[inline]
+fn active_bound(g: f32, lo: f32, hi: f32) -> f32 {
+    if lo >= hi || g > 0.0 {
+        lo
+    } else {
+        hi
+    }
 }
 
 /// Zeroes components of `d` that leave the box at once and returns the largest `α` with
@@ -1093,6 +1146,50 @@ mod tests {
             "{g:?}"
         );
         assert!(r.value < 2.49, "{r:?}");
+    }
+
+    /// The reviewer's two cases for the ε band: a box narrower than the band (the bound is
+    /// chosen by the gradient, not by distance) and a start inside the band (moved onto the
+    /// bound before the stop, not reported converged off it).
+    #[test]
+    fn the_band_picks_the_gradient_side_and_stops_only_on_the_bound() {
+        struct F;
+        impl Objective for F {
+            fn eval(&mut self, x: &[f32], g: &mut [f32]) -> Result<f32> {
+                g[0] = 1.0;
+                g[1] = 2.0 * (x[1] - 1.0);
+                Ok(x[0] + (x[1] - 1.0) * (x[1] - 1.0))
+            }
+        }
+        let mut x = [0.8e-7f32, 0.0];
+        let r = Opt::new(cfg(100, 100, 1e-6))
+            .unwrap()
+            .minimize(&mut F, &mut x, &[0.0, -5.0], &[1e-7, 5.0])
+            .unwrap();
+        assert!(matches!(r.termination, Termination::Converged(_)), "{r:?}");
+        assert_eq!(x[0], 0.0, "{x:?}");
+        assert!((x[1] - 1.0).abs() < 1e-3, "{x:?}");
+
+        struct G;
+        impl Objective for G {
+            fn eval(&mut self, x: &[f32], g: &mut [f32]) -> Result<f32> {
+                g[0] = 2.0 * (x[0] + 1.0);
+                Ok((x[0] + 1.0) * (x[0] + 1.0))
+            }
+        }
+        let mut x = [5e-7f32];
+        let r = Opt::new(cfg(100, 100, 1e-6))
+            .unwrap()
+            .minimize(&mut G, &mut x, &[0.0], &[f32::INFINITY])
+            .unwrap();
+        assert_eq!(
+            r.termination,
+            Termination::Converged(ConvergenceReason::ProjectedGradient),
+            "{r:?}"
+        );
+        assert_eq!(x[0], 0.0);
+        assert_eq!(r.value, 1.0);
+        assert_eq!(r.evaluations, 2, "one snap evaluation");
     }
 
     #[test]
@@ -1707,11 +1804,7 @@ mod props {
                 let f_at = q.value64(&x64).abs().max(1e-6);
                 let gscale = 1e-5 + 30.0 * (8.0 * f32::EPSILON as f64 * f_at * lmax).sqrt();
                 for i in 0..n {
-                    // The optimiser's KKT conditions use its ε-active set: within the band of a
-                    // bound with the gradient pushing outwards counts as on the bound.
-                    let (near_lo, near_hi) = near_bounds(x[i], lo[i], hi[i]);
-                    let eps_active = (near_lo && g[i] > 0.0) || (near_hi && g[i] < 0.0);
-                    if x[i] > lo[i] && x[i] < hi[i] && !eps_active {
+                    if x[i] > lo[i] && x[i] < hi[i] {
                         prop_assert!(g[i].abs() <= gscale, "interior {i}: {} > {gscale}", g[i]);
                     } else if x[i] == lo[i] && lo[i] < hi[i] {
                         prop_assert!(g[i] >= -gscale);
