@@ -582,18 +582,17 @@ impl Work<'_> {
                     // on, so the decrease test is skipped for it.
                     // Nor does it stop while an ε-active component is off its bound (the next
                     // pass moves it there).
-                    pg_norm = free_set(self.x, self.g, self.lo, self.hi, self.free, true);
-                    if kind != StepKind::MaxStep
-                        && decrease <= cfg.value_tolerance * scale
-                        && !self.active_off_bound()
-                    {
-                        termination =
-                            Termination::Converged(if pg_norm <= cfg.gradient_tolerance {
-                                ConvergenceReason::ProjectedGradient
-                            } else {
-                                ConvergenceReason::ValueDecrease
-                            });
-                        break;
+                    if kind != StepKind::MaxStep && decrease <= cfg.value_tolerance * scale {
+                        pg_norm = free_set(self.x, self.g, self.lo, self.hi, self.free, true);
+                        if !self.active_off_bound() {
+                            termination =
+                                Termination::Converged(if pg_norm <= cfg.gradient_tolerance {
+                                    ConvergenceReason::ProjectedGradient
+                                } else {
+                                    ConvergenceReason::ValueDecrease
+                                });
+                            break;
+                        }
                     }
                 }
             }
@@ -938,7 +937,8 @@ fn dot_free(a: &[f32], b: &[f32], free: &[bool]) -> f32 {
     s
 }
 
-/// Half-width of the ε-active band at a bound `b`: `2⁻²⁰·max(1, |b|)` (Bertsekas 1982).
+/// Half-width of the ε-active band at a bound `b`: `2⁻²⁰·max(1, |b|)` (a fixed-width
+/// ε-active set in the manner of Bertsekas 1982, whose ε shrinks with the iterate).
 #[inline]
 fn active_band(b: f32) -> f32 {
     const EPS: f32 = 1.0 / 1_048_576.0;
