@@ -2,14 +2,20 @@
 # PROGRAMS four ways and runs it: plain C99, as C++, under ASan+UBSan, and under valgrind.
 # Each program checks values itself and exits non-zero on failure.
 #
-# Link line for C users (from `cargo rustc --release -p consim-ffi -- --print native-static-libs`):
-#   cc -std=c99 -I include app.c target/release/libconsim.a -lgcc_s -lutil -lrt -lpthread -lm -ldl -lc
+# Link line for C users: libconsim.a needs no native library of its own (`cargo rustc --release
+# -p consim-ffi -- --print native-static-libs` prints none; scripts/check-packaging.sh checks);
+# the programs here use the C math library themselves:
+#   cc -std=c99 -I include app.c target/release/libconsim.a -lm
 ROOT     := $(abspath ..)
 BUILD    := build
 LIB      := $(ROOT)/target/release/libconsim.a
 LIBDIR   := $(ROOT)/target/release
 INC      := -I$(ROOT)/include
-NATIVE   := -lgcc_s -lutil -lrt -lpthread -lm -ldl -lc
+NATIVE   := -lm
+# The shared library's SONAME is libconsim.so.<ABI>: the .shared programs find it through a
+# symlink of that name in $(BUILD)/lib (their rpath) to cargo's libconsim.so.
+ABI      := $(shell sed -n 's/^\#define CONSIM_ABI_VERSION \([0-9]*\)$$/\1/p' $(ROOT)/include/consim.h)
+SONAME   := $(BUILD)/lib/libconsim.so.$(ABI)
 WARN     := -Wall -Wextra -Werror -pedantic
 CFLAGS   ?= -O2 -g
 CC       ?= cc
@@ -37,8 +43,12 @@ $(BUILD)/%.asan: %.c check.h $(ROOT)/include/consim.h $(LIB) | $(BUILD)
 	$(CC) -std=c11 $(WARN) -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all \
 	  -fno-omit-frame-pointer $(INC) $< $(LIB) $(NATIVE) -o $@
 
-$(BUILD)/%.shared: %.c check.h $(ROOT)/include/consim.h $(LIB) | $(BUILD)
-	$(CC) -std=c99 $(WARN) $(CFLAGS) $(INC) $< -L$(LIBDIR) -Wl,-rpath,$(LIBDIR) -lconsim -lm -o $@
+$(SONAME): $(LIB) | $(BUILD)
+	mkdir -p $(BUILD)/lib && ln -sf $(LIBDIR)/libconsim.so $@
+
+$(BUILD)/%.shared: %.c check.h $(ROOT)/include/consim.h $(LIB) $(SONAME) | $(BUILD)
+	$(CC) -std=c99 $(WARN) $(CFLAGS) $(INC) $< -L$(LIBDIR) -Wl,-rpath,$(abspath $(BUILD)/lib) \
+	  -lconsim -lm -o $@
 
 # Runs one kind of build of every program; counts passes and failures.
 define run_all

@@ -574,12 +574,13 @@ fail:
     if (csv != NULL) fclose(csv);
     if (status != 0 && tmp_name != NULL) remove(tmp_name);
     for (k = 0; k < N_METHODS; k++) {
-        if (post[k] != NULL) consim_posterior_deinit(post[k]);
-        if (user[k] != NULL) consim_user_deinit(user[k]);
+        /* A handle that no longer de-initialises is a bug: fail the run. */
+        if (post[k] != NULL && consim_posterior_deinit(post[k]) != CONSIM_STATUS_OK) status = 1;
+        if (user[k] != NULL && consim_user_deinit(user[k]) != CONSIM_STATUS_OK) status = 1;
         free(post_mem[k]);
     }
-    if (rng != NULL) consim_rng_deinit(rng);
-    if (world != NULL) consim_world_deinit(world);
+    if (rng != NULL && consim_rng_deinit(rng) != CONSIM_STATUS_OK) status = 1;
+    if (world != NULL && consim_world_deinit(world) != CONSIM_STATUS_OK) status = 1;
     free(tmp_name);
     free(cand);
     free(feats);

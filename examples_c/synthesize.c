@@ -138,8 +138,8 @@ int main(void) {
         }
     }
     bad_input(post, post4);
-    consim_posterior_deinit(post);
-    consim_posterior_deinit(post4);
+    CHECK_STATUS(consim_posterior_deinit(post), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_posterior_deinit(post4), CONSIM_STATUS_OK);
     printf("synthesize: %d checks, %d failures\n", checks, failures);
     return failures == 0 ? 0 : 1;
 }

@@ -2,8 +2,9 @@
 # Embedded checks of libconsim (issue 2, item 6). From the workspace root:
 #   1. builds libconsim.a for Cortex-M4F (thumbv7em-none-eabihf) with feature `panic-never`;
 #   2. checks the archive's symbol table: no Rust allocator (__rust_alloc, __rg_alloc, ...) and
-#      no malloc/free referenced by Rust code; the panic handler is armed (it references the
-#      undefined error_panic_path_reachable_in_libconsim);
+#      no malloc/free referenced by Rust code; no panic symbol (the link-time-optimised
+#      library keeps its panic handler, which references the undefined
+#      error_panic_path_reachable_in_libconsim, only if some panic path survived);
 #   3. links examples_c/bits.c + examples_c/embedded/startup.c into firmware with every
 #      exported consim_* function kept as a GC root: the link succeeds only if no panic path
 #      is reachable from any export (the link-time no-panic proof);
@@ -109,10 +110,15 @@ archive_checks() {
   else
     bad "$label: allocator symbols in the archive: $(tr '\n' ' ' <<<"$alloc")"
   fi
-  if grep -qE 'UND error_panic_path_reachable_in_libconsim$' <<<"$syms"; then
-    ok "$label: panic-never handler armed (references the undefined proof symbol)"
+  # The library is link-time optimised into one object (crate consim-ffi): a panic path that
+  # survived in any export would keep the panic handler (rust_begin_unwind) and, with
+  # panic-never, its reference to the undefined proof symbol.
+  local panics
+  panics=$(grep -iE 'panic|begin_unwind' <<<"$names")
+  if [ -z "$panics" ]; then
+    ok "$label: no panic path survived link-time optimisation (no panic symbol in the archive)"
   else
-    bad "$label: panic-never handler not found (was the archive built with --features panic-never?)"
+    bad "$label: panic symbols in the archive: $(tr '\n' ' ' <<<"$panics")"
   fi
 }
 

@@ -40,8 +40,9 @@ exports = $(shell $(READELF) -sW $(1) 2>/dev/null | \
             awk '$$5 == "GLOBAL" && $$7 != "UND" && $$8 ~ /^consim_/ { print $$8 }' | sort -u)
 roots = $(foreach s,$(call exports,$(1)),-Wl,--require-defined=$(s))
 
-# Host link line: from RUSTFLAGS="--print native-static-libs" cargo build -p consim-ffi.
-HOST_LIBS := -lgcc_s -lutil -lrt -lpthread -lm -ldl -lc
+# Host link line: libconsim.a needs no native library (`--print native-static-libs` of
+# consim-ffi prints none); bits.c itself uses the C math library.
+HOST_LIBS := -lm
 
 .PHONY: all m4f m3 host cost clean
 all: m4f m3 host

@@ -1,4 +1,4 @@
-//! # consim-ffi — the C ABI of libconsim
+//! # consim-abi — the C ABI of libconsim
 //!
 //! A thin, careful layer over `consim-core` (in the style of `rustls-ffi`):
 //! - every function is `consim_<object>_<verb>` and returns a [`consim_status_t`] (0 = OK,
@@ -10,10 +10,15 @@
 //!   length, enums arrive as `uint32_t` and unknown values are rejected;
 //! - outputs are written only on success, and a failed call leaves the object unchanged;
 //! - no allocation, and no panic can cross the boundary (`panic = "abort"`; the firmware build
-//!   proves at link time that no panic path remains, feature `panic-never`).
+//!   proves at link time that no panic path remains, feature `panic-never` of `consim-ffi`).
 //!
 //! `unsafe` lives here alone; each block states why it is sound in a `// SAFETY:` line.
-#![cfg_attr(target_os = "none", no_std)]
+//!
+//! This crate is a `no_std` rlib on every target: the Rust tests, Miri and the fuzz targets
+//! link it and call the C functions directly. The C libraries `libconsim.a` and
+//! `libconsim.so` are the crate `consim-ffi` (`ffi/libconsim`), which links this one and adds
+//! the panic handler; neither carries anything of the Rust standard library.
+#![no_std]
 #![allow(non_camel_case_types)]
 
 #[macro_use]
@@ -32,23 +37,3 @@ pub mod version;
 pub mod world;
 
 pub use status::consim_status_t;
-
-#[cfg(all(target_os = "none", not(feature = "panic-never")))]
-#[panic_handler]
-fn panic(_info: &core::panic::PanicInfo<'_>) -> ! {
-    loop {
-        core::hint::spin_loop();
-    }
-}
-
-#[cfg(all(target_os = "none", feature = "panic-never"))]
-#[panic_handler]
-fn panic(_info: &core::panic::PanicInfo<'_>) -> ! {
-    extern "C" {
-        /// Deliberately undefined: if the linker needs it, a panic path survived.
-        fn error_panic_path_reachable_in_libconsim() -> !;
-    }
-    // SAFETY: never actually called in a successful link; the symbol does not exist, so a
-    // build that still references it fails to link (the no-panic proof).
-    unsafe { error_panic_path_reachable_in_libconsim() }
-}
