@@ -50,11 +50,10 @@ fn header_version_macros_match_cargo() {
     assert!(header.contains(&abi));
 }
 
-#[test]
-fn every_exported_function_is_documented_and_named_by_the_scheme() {
-    let header = std::fs::read_to_string(workspace_root().join("include/consim.h")).unwrap();
-    let lines: Vec<&str> = header.lines().collect();
-    let mut count = 0;
+/// The exported function declarations of the header: (line index, name). C++ helpers of the
+/// footprint macros (`constexpr` functions) and preprocessor lines are not exports.
+fn declarations(lines: &[&str]) -> Vec<(usize, String)> {
+    let mut found = Vec::new();
     for (i, line) in lines.iter().enumerate() {
         let t = line.trim_start();
         let is_decl = t.contains("consim_")
@@ -62,7 +61,8 @@ fn every_exported_function_is_documented_and_named_by_the_scheme() {
             && !t.starts_with('*')
             && !t.starts_with("/*")
             && !t.starts_with("#")
-            && !t.starts_with("//");
+            && !t.starts_with("//")
+            && !t.starts_with("constexpr");
         if !is_decl {
             continue;
         }
@@ -72,10 +72,19 @@ fn every_exported_function_is_documented_and_named_by_the_scheme() {
             .rsplit(|c: char| !(c.is_alphanumeric() || c == '_'))
             .next()
             .unwrap();
-        if !name.starts_with("consim_") {
-            continue;
+        if name.starts_with("consim_") {
+            found.push((i, name.to_string()));
         }
-        count += 1;
+    }
+    found
+}
+
+#[test]
+fn every_exported_function_is_documented_and_named_by_the_scheme() {
+    let header = std::fs::read_to_string(workspace_root().join("include/consim.h")).unwrap();
+    let lines: Vec<&str> = header.lines().collect();
+    let decls = declarations(&lines);
+    for (i, name) in &decls {
         assert!(
             name.split('_').count() >= 3
                 || name == "consim_version"
@@ -83,7 +92,7 @@ fn every_exported_function_is_documented_and_named_by_the_scheme() {
             "{name} does not follow consim_<object>_<verb>"
         );
         // The line above the declaration (skipping the CONSIM_MUST_USE line) closes a doc comment.
-        let mut j = i;
+        let mut j = *i;
         while j > 0 && lines[j - 1].trim() == "CONSIM_MUST_USE" {
             j -= 1;
         }
@@ -92,5 +101,31 @@ fn every_exported_function_is_documented_and_named_by_the_scheme() {
             "{name} has no doc comment"
         );
     }
-    assert!(count >= 10, "found only {count} functions");
+    assert!(decls.len() >= 10, "found only {} functions", decls.len());
+}
+
+/// Issue 18: every function returns a status or another value that must be looked at, so
+/// every declaration carries CONSIM_MUST_USE (cbindgen's `[fn] prefix`), on its own line above
+/// or in front of the declaration.
+#[test]
+fn every_function_is_must_use() {
+    let header = std::fs::read_to_string(workspace_root().join("include/consim.h")).unwrap();
+    let lines: Vec<&str> = header.lines().collect();
+    let decls = declarations(&lines);
+    let mut statuses = 0;
+    for (i, name) in &decls {
+        let line = lines[*i].trim_start();
+        let marked = line.starts_with("CONSIM_MUST_USE ")
+            || (*i > 0 && lines[*i - 1].trim() == "CONSIM_MUST_USE");
+        assert!(marked, "{name} lacks CONSIM_MUST_USE");
+        assert!(
+            !line.contains("void consim_"),
+            "{name} returns nothing but is must-use"
+        );
+        statuses += usize::from(line.contains("consim_status_t consim_"));
+    }
+    assert!(
+        statuses >= 10,
+        "found only {statuses} status-returning functions"
+    );
 }
