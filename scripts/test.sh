@@ -3,7 +3,10 @@
 #   1. Rust unit, integration, property, header-drift and C-ABI tests (cargo test --workspace);
 #   2. the core and the C library build for Cortex-M4F and Cortex-M3 (no_std, no alloc);
 #   3. the C programs under examples_c/: C99, C++, ASan+UBSan, shared library, valgrind;
-#   4. the firmware under QEMU, bit-identical to the host (examples_c/embedded).
+#   4. the firmware under QEMU, bit-identical to the host (examples_c/embedded);
+#   5. packaging for C and C++ teams (scripts/check-packaging.sh): install into a temporary
+#      prefix, the CMake and pkg-config examples static and shared, SONAME and exports, the
+#      README's link line, the header under strict C++ warnings.
 # Installs what is missing first (scripts/setup.sh). Exits non-zero if anything fails.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -25,4 +28,6 @@ if [ -x scripts/firmware.sh ]; then
   echo "== firmware under QEMU"
   CONSIM_REQUIRE_EMBEDDED=${CONSIM_REQUIRE_EMBEDDED:-1} scripts/firmware.sh
 fi
+echo "== packaging (install, CMake, pkg-config, link lines, C++ header)"
+scripts/check-packaging.sh
 echo "== all tests passed"

@@ -23,10 +23,10 @@ $(BUILD):
 	mkdir -p $@
 
 $(BUILD)/app-static: app.c | $(BUILD)
-	$(CC) $(WARN) $(CFLAGS) $(CONSIM_CFLAGS) $< $(CONSIM_STATIC) -lm -o $@
+	$(CC) $(WARN) $(CFLAGS) $(CONSIM_CFLAGS) $< $(CONSIM_STATIC) -o $@
 
 $(BUILD)/app-shared: app.c | $(BUILD)
-	$(CC) $(WARN) $(CFLAGS) $(CONSIM_CFLAGS) $< $(CONSIM_SHARED) -lm -o $@
+	$(CC) $(WARN) $(CFLAGS) $(CONSIM_CFLAGS) $< $(CONSIM_SHARED) -o $@
 
 check: all
 	$(BUILD)/app-static

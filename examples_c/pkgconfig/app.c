@@ -3,7 +3,6 @@
  * CONSIM_POSTERIOR_FOOTPRINT, one preference answer, and its mean E[w] checked against the
  * weighted sum of its samples computed here. Exits non-zero on failure. */
 #include <consim.h>
-#include <math.h>
 #include <stdio.h>
 
 #define DIM 5u
@@ -35,9 +34,10 @@ int main(void) {
         return 1;
     }
     for (i = 0; i < DIM; i++) {
-        double sum = 0.0;
+        double sum = 0.0, diff;
         for (m = 0; m < SAMPLES; m++) sum += (double)weights[m] * (double)samples[m * DIM + i];
-        if (fabs(sum - (double)mean[i]) > 1e-5) {
+        diff = sum - (double)mean[i];
+        if (diff > 1e-5 || diff < -1e-5) {
             fprintf(stderr, "E[w]_%u = %g, but sum of pi_m w_m = %g\n", i, (double)mean[i], sum);
             return 1;
         }
