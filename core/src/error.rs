@@ -1,7 +1,7 @@
 //! The one error type of the core.
 //!
 //! Every fallible function in `consim-core` returns [`Result<T>`](Result). The error is a small
-//! `Copy` enum so that it can cross the C boundary as a status code (see the `consim-ffi`
+//! `Copy` enum so that it can cross the C boundary as a status code (see the `consim-abi`
 //! crate's `consim_status_t`, which maps each variant to one negative code).
 
 use core::fmt;

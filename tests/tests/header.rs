@@ -104,11 +104,11 @@ fn every_exported_function_is_documented_and_named_by_the_scheme() {
     assert!(decls.len() >= 10, "found only {} functions", decls.len());
 }
 
-/// Issue 18: every function returns a status or another value that must be looked at, so
-/// every declaration carries CONSIM_MUST_USE (cbindgen's `[fn] prefix`), on its own line above
-/// or in front of the declaration.
+/// Issue 18: every function that returns a value (a status, a size, a static string) carries
+/// CONSIM_MUST_USE (cbindgen's `[fn] prefix`), on its own line above or in front of the
+/// declaration; a function returning nothing must not (C++17 warns on `[[nodiscard]] void`).
 #[test]
-fn every_function_is_must_use() {
+fn every_function_returning_a_value_is_must_use() {
     let header = std::fs::read_to_string(workspace_root().join("include/consim.h")).unwrap();
     let lines: Vec<&str> = header.lines().collect();
     let decls = declarations(&lines);
@@ -117,10 +117,18 @@ fn every_function_is_must_use() {
         let line = lines[*i].trim_start();
         let marked = line.starts_with("CONSIM_MUST_USE ")
             || (*i > 0 && lines[*i - 1].trim() == "CONSIM_MUST_USE");
-        assert!(marked, "{name} lacks CONSIM_MUST_USE");
+        let returns_nothing = line
+            .trim_start_matches("CONSIM_MUST_USE ")
+            .starts_with("void consim_");
         assert!(
-            !line.contains("void consim_"),
-            "{name} returns nothing but is must-use"
+            marked != returns_nothing,
+            "{name}: CONSIM_MUST_USE {} but it returns {}",
+            if marked { "present" } else { "missing" },
+            if returns_nothing {
+                "nothing"
+            } else {
+                "a value"
+            }
         );
         statuses += usize::from(line.contains("consim_status_t consim_"));
     }
