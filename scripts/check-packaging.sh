@@ -114,12 +114,16 @@ crate-type = ["staticlib"]
 [workspace]
 EOF
 cat >"$other/src/lib.rs" <<'EOF'
-//! An unrelated Rust static library with std: sums bytes inside catch_unwind (unwinding
-//! machinery and rust_eh_personality included).
+//! An unrelated Rust static library that uses std (formatting, printing, a Vec, unwinding):
+//! beside it, a libconsim.a that carried its own std failed to link ("multiple definition of
+//! rust_eh_personality", checked with the 26 MB library of before).
 #[no_mangle]
 pub extern "C" fn other_rust_sum(bytes: *const u8, len: usize) -> u64 {
     let data = if bytes.is_null() { &[][..] } else { unsafe { std::slice::from_raw_parts(bytes, len) } };
-    std::panic::catch_unwind(|| data.iter().map(|&b| u64::from(b)).sum()).unwrap_or(u64::MAX)
+    let words: Vec<String> = data.iter().map(|b| format!("{b}")).collect();
+    println!("other_rust: {} bytes", words.len());
+    std::panic::catch_unwind(|| words.iter().map(|w| w.parse::<u64>().unwrap_or(0)).sum())
+        .unwrap_or(u64::MAX)
 }
 EOF
 toolchain=()
