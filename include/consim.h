@@ -103,6 +103,11 @@
 #define CONSIM_FEATURES 5
 
 /**
+ * Bytes of the slot before the object's state (tag, seal, recorded arena length).
+ */
+#define SLOT_PREFIX_BYTES 16
+
+/**
  * Largest matrix order accepted by `consim_math_cholesky` (its scratch is on the stack:
  * `CONSIM_MATH_MAX_N²` floats = 1 KiB).
  */
@@ -421,6 +426,12 @@ enum consim_status_t
    * The operation needs data that is not there (empty input, empty store).
    */
   CONSIM_STATUS_EMPTY = -12,
+  /**
+   * The handle's tag is live but its header fails the consistency check (seal, recorded
+   * size, configuration, counters): the object's memory was changed outside libconsim.
+   * Nothing was read beyond the header or written.
+   */
+  CONSIM_STATUS_CORRUPT = -13,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L
@@ -816,7 +827,7 @@ typedef struct consim_expert_config_t {
 /**
  * Every status, in code order (0, −1, −2, …).
  */
-#define consim_status_t_ALL { CONSIM_STATUS_OK, CONSIM_STATUS_NULL_POINTER, CONSIM_STATUS_INVALID_ARGUMENT, CONSIM_STATUS_NON_FINITE, CONSIM_STATUS_CAPACITY_EXCEEDED, CONSIM_STATUS_BUFFER_TOO_SMALL, CONSIM_STATUS_MISALIGNED, CONSIM_STATUS_INVALID_HANDLE, CONSIM_STATUS_UNKNOWN_ENUM, CONSIM_STATUS_DIMENSION_MISMATCH, CONSIM_STATUS_NOT_POSITIVE_DEFINITE, CONSIM_STATUS_NOT_CONVERGED, CONSIM_STATUS_EMPTY, }
+#define consim_status_t_ALL { CONSIM_STATUS_OK, CONSIM_STATUS_NULL_POINTER, CONSIM_STATUS_INVALID_ARGUMENT, CONSIM_STATUS_NON_FINITE, CONSIM_STATUS_CAPACITY_EXCEEDED, CONSIM_STATUS_BUFFER_TOO_SMALL, CONSIM_STATUS_MISALIGNED, CONSIM_STATUS_INVALID_HANDLE, CONSIM_STATUS_UNKNOWN_ENUM, CONSIM_STATUS_DIMENSION_MISMATCH, CONSIM_STATUS_NOT_POSITIVE_DEFINITE, CONSIM_STATUS_NOT_CONVERGED, CONSIM_STATUS_EMPTY, CONSIM_STATUS_CORRUPT, }
 
 #ifdef __cplusplus
 extern "C" {
@@ -875,10 +886,10 @@ consim_status_t consim_bnn_init(void *mem,
                                 struct consim_bnn_t **out_bnn);
 
 /**
- * De-initialises `bnn`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+ * De-initialises `bnn`; later use gives `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`.
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
  *
  * # Safety
  * `bnn` NULL or pointing to memory given to `consim_bnn_init`.
@@ -890,7 +901,7 @@ consim_status_t consim_bnn_deinit(struct consim_bnn_t *bnn);
  * states `x_next[n·D]`, row-major; stores `δx = x_next − x`. All or nothing.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH` (lengths not `n·D`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH` (lengths not `n·D`,
  * `n·U`, `n·D`), `CONSIM_STATUS_NON_FINITE` (NaN/inf anywhere), `CONSIM_STATUS_CAPACITY_EXCEEDED`
  * (the set would exceed `capacity`). The set is unchanged on error.
  *
@@ -909,7 +920,7 @@ consim_status_t consim_bnn_add_transitions(struct consim_bnn_t *bnn,
  * Writes the number of stored transitions to `*out_len`.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`.
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
  *
  * # Safety
  * `bnn` as for `consim_bnn_deinit`; `out_len` valid for writing one `size_t`.
@@ -922,7 +933,7 @@ consim_status_t consim_bnn_len(struct consim_bnn_t *bnn, size_t *out_len);
  * the weight penalty / N, normalised units) to `*out_loss`. Deterministic given the seed.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (no data),
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_EMPTY` (no data),
  * `CONSIM_STATUS_INVALID_ARGUMENT` (`steps` 0 or above 2^24) — model unchanged;
  * `CONSIM_STATUS_NON_FINITE` if training diverges (stops before the bad update).
  *
@@ -937,7 +948,7 @@ consim_status_t consim_bnn_train(struct consim_bnn_t *bnn, uint32_t steps, float
  * from `rng` (state units, units²).
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE` (either handle), `CONSIM_STATUS_DIMENSION_MISMATCH`
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT` (either handle), `CONSIM_STATUS_DIMENSION_MISMATCH`
  * (lengths), `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (`samples == 0`),
  * `CONSIM_STATUS_CAPACITY_EXCEEDED` (`samples > max_samples`). On error neither the outputs
  * nor `rng` change.
@@ -991,10 +1002,10 @@ consim_status_t consim_rollout_init(void *mem,
                                     struct consim_rollout_t **out_rollout);
 
 /**
- * De-initialises `rollout`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+ * De-initialises `rollout`; later use gives `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`.
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
  *
  * # Safety
  * `rollout` NULL or pointing to memory given to `consim_rollout_init`.
@@ -1011,7 +1022,7 @@ consim_status_t consim_rollout_deinit(struct consim_rollout_t *rollout);
  * 0..=H; `consim_rollout_particles` gives the particles.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH` (lengths, or a model
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH` (lengths, or a model
  * whose shape differs from the rollout's `bnn_config`), `CONSIM_STATUS_NON_FINITE`,
  * `CONSIM_STATUS_INVALID_ARGUMENT` (`action_low[j] >= action_high[j]`),
  * `CONSIM_STATUS_NOT_POSITIVE_DEFINITE` (`x0_cov`, or a fitted covariance, does not factor
@@ -1042,13 +1053,15 @@ consim_status_t consim_rollout_run(struct consim_rollout_t *rollout,
  * dimension), to `out`.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH` (`len`),
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH` (`len`),
  * `CONSIM_STATUS_EMPTY` (no successful run yet).
  *
  * # Safety
  * `rollout` as for `consim_rollout_deinit`; `out` valid for writing `len` floats.
  */
-consim_status_t consim_rollout_particles(struct consim_rollout_t *rollout, float *out, size_t len);
+consim_status_t consim_rollout_particles(struct consim_rollout_t *rollout,
+                                         float *out,
+                                         size_t len);
 
 /**
  * Features of one step of the scenario of `*config`, written to `out[0..5]`:
@@ -1223,10 +1236,10 @@ consim_status_t consim_posterior_init(void *mem,
                                       struct consim_posterior_t **out_posterior);
 
 /**
- * De-initialises `posterior`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+ * De-initialises `posterior`; later use gives `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`.
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
  *
  * # Safety
  * `posterior` NULL or the memory given to `consim_posterior_init`.
@@ -1240,7 +1253,7 @@ consim_status_t consim_posterior_deinit(struct consim_posterior_t *posterior);
  * the core's `Posterior` documentation).
  *
  * Errors (the posterior is then unchanged, bit for bit): `CONSIM_STATUS_NULL_POINTER`,
- * `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`,
+ * `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
  * `CONSIM_STATUS_DIMENSION_MISMATCH` (`psi_len != dim`), `CONSIM_STATUS_NON_FINITE`
  * (NaN/inf in ψ), `CONSIM_STATUS_INVALID_ARGUMENT` (ψ zero or with norm above 10^6, an
  * answer other than +1/−1, or 0 with `delta == 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED`
@@ -1277,7 +1290,7 @@ consim_status_t consim_posterior_add_answers(struct consim_posterior_t *posterio
  * Copies the samples w_m (row-major M × dim) to `out` (`out_len ≥ M·dim` floats).
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_BUFFER_TOO_SMALL`. Nothing written on error.
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_BUFFER_TOO_SMALL`. Nothing written on error.
  *
  * # Safety
  * `posterior` as for `consim_posterior_deinit`; `out` valid for writing `out_len` floats.
@@ -1328,7 +1341,7 @@ consim_status_t consim_posterior_covariance(struct consim_posterior_t *posterior
  * Writes scalar diagnostics: effective sample size 1/Σπ² (in [1, M]) to `*out_ess`, the
  * number of stored answers to `*out_evidence`. Either pointer may be NULL if not wanted.
  *
- * Errors: `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`,
+ * Errors: `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
  * `CONSIM_STATUS_NULL_POINTER` (handle NULL).
  *
  * # Safety
@@ -1344,7 +1357,7 @@ consim_status_t consim_posterior_stats(struct consim_posterior_t *posterior,
  * `len == dim` floats, finite and non-zero. Note: m rewards an overconfident posterior.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
  * `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (zero `w_true`).
  *
  * # Safety
@@ -1362,7 +1375,7 @@ consim_status_t consim_posterior_goodness(struct consim_posterior_t *posterior,
  * answer code to a new query ψ (`psi_len == dim`; zero ψ allowed) to `*out`.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
  * `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (answer code, norm of ψ).
  *
  * # Safety
@@ -1381,7 +1394,7 @@ consim_status_t consim_posterior_predictive(struct consim_posterior_t *posterior
  * information gain). The random acquisition advances the posterior's query stream.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_UNKNOWN_ENUM`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_UNKNOWN_ENUM`,
  * `CONSIM_STATUS_DIMENSION_MISMATCH`, `CONSIM_STATUS_NON_FINITE`,
  * `CONSIM_STATUS_INVALID_ARGUMENT` (norm of ψ above 10^6).
  *
@@ -1491,7 +1504,7 @@ consim_status_t consim_posterior_greedy_segments(struct consim_posterior_t *post
  * advances the posterior's query stream.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_UNKNOWN_ENUM`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_UNKNOWN_ENUM`,
  * `CONSIM_STATUS_DIMENSION_MISMATCH`, `CONSIM_STATUS_NON_FINITE`,
  * `CONSIM_STATUS_INVALID_ARGUMENT` (`n < 2`, oversized features),
  * `CONSIM_STATUS_CAPACITY_EXCEEDED` (`n > 1024`).
@@ -1547,7 +1560,7 @@ consim_status_t consim_synthesis_work_floats(uint32_t horizon, size_t *out_float
  * posterior is not changed.
  *
  * Errors (no output is written): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_UNKNOWN_ENUM` (scenario or objective),
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_UNKNOWN_ENUM` (scenario or objective),
  * `CONSIM_STATUS_INVALID_ARGUMENT` (zero starts or budget, budget below starts, zero
  * intervals or more than the horizon, empty/inverted/out-of-range bounds, bad segment ends,
  * `optimize_start` not 0/1), `CONSIM_STATUS_NON_FINITE` (NaN/inf bounds; every start gave
@@ -1617,11 +1630,11 @@ consim_status_t consim_rng_init(void *mem,
                                 struct consim_rng_t **out_rng);
 
 /**
- * De-initialises `rng`; any later use of the handle gives `CONSIM_STATUS_INVALID_HANDLE`.
+ * De-initialises `rng`; any later use of the handle gives `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
  * The memory is the caller's again.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE` (not a live `consim_rng_t`, e.g. a second deinit).
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT` (not a live `consim_rng_t`, e.g. a second deinit).
  *
  * # Safety
  * `rng` must be NULL or point to at least `CONSIM_RNG_FOOTPRINT` readable and writable bytes.
@@ -1632,24 +1645,27 @@ consim_status_t consim_rng_deinit(struct consim_rng_t *rng);
  * Draws the next 32 random bits into `*out`.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`. On error neither `*out` nor the stream changes.
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`. On error neither `*out` nor the stream changes.
  *
  * # Safety
  * `rng` as for `consim_rng_deinit`; `out` NULL or valid for writing one `uint32_t`.
  */
-consim_status_t consim_rng_next_u32(struct consim_rng_t *rng, uint32_t *out);
+consim_status_t consim_rng_next_u32(struct consim_rng_t *rng,
+                                    uint32_t *out);
 
 /**
  * Fills `out[0..len]` with uniform numbers on [0, 1) (multiples of 2^-24).
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_INVALID_ARGUMENT` (`len` so large that the
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_INVALID_ARGUMENT` (`len` so large that the
  * byte size overflows). `len == 0` is allowed and draws nothing. On error nothing changes.
  *
  * # Safety
  * `rng` as for `consim_rng_deinit`; `out` valid for writing `len` floats.
  */
-consim_status_t consim_rng_fill_uniform(struct consim_rng_t *rng, float *out, size_t len);
+consim_status_t consim_rng_fill_uniform(struct consim_rng_t *rng,
+                                        float *out,
+                                        size_t len);
 
 /**
  * Fills `out[0..len]` with independent standard normal numbers (Box–Muller, libm).
@@ -1830,7 +1846,7 @@ consim_status_t consim_user_init(void *mem,
  * De-initialises `user`.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`.
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
  *
  * # Safety
  * `user` NULL or the memory given to `consim_user_init`.
@@ -1843,7 +1859,7 @@ consim_status_t consim_user_deinit(struct consim_user_t *user);
  * `CONSIM_ANSWER_ABOUT_EQUAL` (0).
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
  * `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (norm of ψ above 10^6).
  * Nothing is drawn on error.
  *
@@ -1930,10 +1946,10 @@ consim_status_t consim_world_init(void *mem,
                                   struct consim_world_t **out_world);
 
 /**
- * De-initialises `world`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+ * De-initialises `world`; later use gives `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`.
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
  *
  * # Safety
  * `world` NULL or pointing to at least `CONSIM_WORLD_FOOTPRINT` readable, writable bytes.
@@ -1945,7 +1961,7 @@ consim_status_t consim_world_deinit(struct consim_world_t *world);
  * `CONSIM_WORLD_NO_JITTER`). Same seed, same bits.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`.
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
  *
  * # Safety
  * As `consim_world_deinit`.
@@ -1959,7 +1975,7 @@ consim_status_t consim_world_reset(struct consim_world_t *world, uint64_t seed);
  * `*out_obs_len`, and `*out_done` = 1 if the episode is over (horizon or collision), else 0.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_BUFFER_TOO_SMALL` (`obs_len` below the
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_BUFFER_TOO_SMALL` (`obs_len` below the
  * observation length), `CONSIM_STATUS_NON_FINITE` (NaN/inf action),
  * `CONSIM_STATUS_INVALID_ARGUMENT` (the episode is already over: reset first). The world
  * and the outputs are unchanged on error.
@@ -1981,7 +1997,7 @@ consim_status_t consim_world_step(struct consim_world_t *world,
  * `npc_out[0..4]` (`npc_out` may be NULL to skip it).
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER` (`world`, `out`), `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`. Nothing is written on error.
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`. Nothing is written on error.
  *
  * # Safety
  * `world` as `consim_world_deinit`; `out` 4 writable floats; `npc_out` NULL or 4 writable
@@ -1993,7 +2009,7 @@ consim_status_t consim_world_state(struct consim_world_t *world, float *out, flo
  * Writes the current observation to `obs[0..n]` and `n` (5 or 6) to `*out_len`.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_BUFFER_TOO_SMALL` (`obs_len < n`).
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_BUFFER_TOO_SMALL` (`obs_len < n`).
  * Nothing is written on error.
  *
  * # Safety
@@ -2009,7 +2025,7 @@ consim_status_t consim_world_observation(struct consim_world_t *world,
  * the boxes have overlapped, whether the ego reached the scenario's goal.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`. Nothing is written on error.
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`. Nothing is written on error.
  *
  * # Safety
  * `world` as `consim_world_deinit`; each output one writable `uint32_t`.
@@ -2026,7 +2042,7 @@ consim_status_t consim_world_status(struct consim_world_t *world,
  * (4 per step); the number of steps to `*out_steps`. The world ends in the final state.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_INVALID_ARGUMENT` (a style value out of
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_INVALID_ARGUMENT` (a style value out of
  * range, or the episode is already over), `CONSIM_STATUS_BUFFER_TOO_SMALL` (an array holds
  * fewer than the steps left in the episode). World and arrays are unchanged on error.
  *
@@ -2052,7 +2068,7 @@ consim_status_t consim_world_run_expert(struct consim_world_t *world,
  * episode ends. Writes the number of steps taken to `*out_steps`.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (`n_actions == 0`),
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_EMPTY` (`n_actions == 0`),
  * `CONSIM_STATUS_BUFFER_TOO_SMALL` (`actions_len < 2·n_actions`, or `states`/`npc` hold fewer
  * than `n_actions` steps), `CONSIM_STATUS_NON_FINITE` (a NaN/inf action),
  * `CONSIM_STATUS_INVALID_ARGUMENT` (episode already over, or sizes overflow). World and

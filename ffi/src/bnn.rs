@@ -101,6 +101,14 @@ impl Object for BnnSlot {
         self.model_floats()
             .saturating_add(self.layout.floats_needed())
     }
+    fn consistent(&self) -> bool {
+        let c = self.state.config();
+        c.validate().is_ok()
+            && self.layout.validate().is_ok()
+            && self.layout.state_dim == c.state_dim
+            && self.layout.action_dim == c.action_dim
+            && self.len <= self.layout.capacity
+    }
 }
 const _: () = assert_layout::<BnnSlot>();
 
@@ -109,6 +117,9 @@ impl Object for RolloutState {
     const HEADER_BYTES: usize = 320;
     fn arena_floats(&self) -> usize {
         self.config().floats_needed()
+    }
+    fn consistent(&self) -> bool {
+        self.config().validate().is_ok()
     }
 }
 const _: () = assert_layout::<RolloutState>();
@@ -292,10 +303,10 @@ pub unsafe extern "C" fn consim_bnn_init(
     CONSIM_STATUS_OK
 }
 
-/// De-initialises `bnn`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+/// De-initialises `bnn`; later use gives `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`.
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
 ///
 /// # Safety
 /// `bnn` NULL or pointing to memory given to `consim_bnn_init`.
@@ -335,7 +346,7 @@ unsafe fn open<'a>(
 /// states `x_next[n·D]`, row-major; stores `δx = x_next − x`. All or nothing.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH` (lengths not `n·D`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH` (lengths not `n·D`,
 /// `n·U`, `n·D`), `CONSIM_STATUS_NON_FINITE` (NaN/inf anywhere), `CONSIM_STATUS_CAPACITY_EXCEEDED`
 /// (the set would exceed `capacity`). The set is unchanged on error.
 ///
@@ -367,7 +378,7 @@ pub unsafe extern "C" fn consim_bnn_add_transitions(
 /// Writes the number of stored transitions to `*out_len`.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`.
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
 ///
 /// # Safety
 /// `bnn` as for `consim_bnn_deinit`; `out_len` valid for writing one `size_t`.
@@ -389,7 +400,7 @@ pub unsafe extern "C" fn consim_bnn_len(
 /// the weight penalty / N, normalised units) to `*out_loss`. Deterministic given the seed.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (no data),
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_EMPTY` (no data),
 /// `CONSIM_STATUS_INVALID_ARGUMENT` (`steps` 0 or above 2^24) — model unchanged;
 /// `CONSIM_STATUS_NON_FINITE` if training diverges (stops before the bad update).
 ///
@@ -415,7 +426,7 @@ pub unsafe extern "C" fn consim_bnn_train(
 /// from `rng` (state units, units²).
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE` (either handle), `CONSIM_STATUS_DIMENSION_MISMATCH`
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT` (either handle), `CONSIM_STATUS_DIMENSION_MISMATCH`
 /// (lengths), `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (`samples == 0`),
 /// `CONSIM_STATUS_CAPACITY_EXCEEDED` (`samples > max_samples`). On error neither the outputs
 /// nor `rng` change.
@@ -531,10 +542,10 @@ pub unsafe extern "C" fn consim_rollout_init(
     CONSIM_STATUS_OK
 }
 
-/// De-initialises `rollout`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+/// De-initialises `rollout`; later use gives `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`.
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
 ///
 /// # Safety
 /// `rollout` NULL or pointing to memory given to `consim_rollout_init`.
@@ -553,7 +564,7 @@ pub unsafe extern "C" fn consim_rollout_deinit(rollout: *mut consim_rollout_t) -
 /// 0..=H; `consim_rollout_particles` gives the particles.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH` (lengths, or a model
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH` (lengths, or a model
 /// whose shape differs from the rollout's `bnn_config`), `CONSIM_STATUS_NON_FINITE`,
 /// `CONSIM_STATUS_INVALID_ARGUMENT` (`action_low[j] >= action_high[j]`),
 /// `CONSIM_STATUS_NOT_POSITIVE_DEFINITE` (`x0_cov`, or a fitted covariance, does not factor
@@ -615,7 +626,7 @@ pub unsafe extern "C" fn consim_rollout_run(
 /// dimension), to `out`.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH` (`len`),
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH` (`len`),
 /// `CONSIM_STATUS_EMPTY` (no successful run yet).
 ///
 /// # Safety

@@ -11,6 +11,15 @@
 //! type's live tag; `consim_X_deinit` overwrites the tag with [`FREED`], so any later use
 //! (or a second deinit) gives `CONSIM_STATUS_INVALID_HANDLE`. The slot holds no pointers, so
 //! an object stays valid if the caller moves its memory with `memcpy`.
+//!
+//! Memory changed behind the library's back is caught before any use: `init` records the
+//! arena length (in floats, hence the memory the object may touch) in the slot together with
+//! a seal (a mix of the tag and that length). `get` accepts a slot only if the seal matches,
+//! the state's own configuration still asks for exactly the recorded arena, and the state is
+//! internally consistent ([`Object::consistent`]: configuration in range, counters within
+//! capacities); otherwise it gives `CONSIM_STATUS_CORRUPT` and touches nothing. So no
+//! corruption of the header can make the library read or write outside the memory given to
+//! `init`. `init` zeroes the whole footprint first, so unused bytes are reproducible.
 
 use crate::check::Out;
 use crate::status::consim_status_t::{self, *};
@@ -32,19 +41,42 @@ pub(crate) trait Object: Sized {
     fn arena_floats(&self) -> usize {
         0
     }
+    /// Whether the state is one that `init` and the methods can produce (configuration in
+    /// range, counters within capacities). Checked by [`get`] before every use, and before
+    /// [`Object::arena_floats`] (which may overflow on sizes out of range).
+    fn consistent(&self) -> bool {
+        true
+    }
 }
 
 /// The start of an object's memory: tag, then state.
 #[repr(C)]
 pub(crate) struct Slot<T> {
     magic: u32,
-    _reserved: u32,
+    /// [`seal`] of `magic` and `arena_floats`.
+    seal: u32,
+    /// Arena length in floats, fixed at init (the memory bound of every later view).
+    arena_floats: u64,
     value: T,
+}
+
+/// Bytes of the slot before the object's state (tag, seal, recorded arena length).
+pub const SLOT_PREFIX_BYTES: usize = 16;
+
+/// The seal of a slot: the low half of SplitMix64's finaliser (a bijection of `u64`) of the
+/// tag and the arena length, so any change of either is caught (but for a 2^-32 chance).
+const fn seal(magic: u32, arena_floats: u64) -> u32 {
+    let mut z = arena_floats ^ ((magic as u64) << 32) ^ 0x9E37_79B9_7F4A_7C15;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    z as u32
 }
 
 /// Compile-time layout check of an [`Object`]; use as `const _: () = assert_layout::<T>();`.
 pub(crate) const fn assert_layout<T: Object>() {
     assert!(size_of::<Slot<T>>() <= T::HEADER_BYTES);
+    assert!(core::mem::offset_of!(Slot<T>, value) == SLOT_PREFIX_BYTES);
     assert!(T::HEADER_BYTES % CONSIM_ALIGN == 0);
     assert!(align_of::<Slot<T>>() <= CONSIM_ALIGN);
 }
@@ -66,7 +98,7 @@ pub(crate) const fn footprint<T: Object>(arena_floats: usize) -> Option<usize> {
 
 /// Writes `value` into `mem` and returns the handle through `out`.
 ///
-/// Checks, in order: `mem` and `out` non-NULL; `mem` aligned to `CONSIM_ALIGN`; `mem_len` at
+/// Checks, in order: `out` and `mem` non-NULL; `mem` aligned to `CONSIM_ALIGN`; `mem_len` at
 /// least the object's footprint. Nothing is written unless all pass.
 ///
 /// # Safety
@@ -78,6 +110,27 @@ pub(crate) unsafe fn init<T: Object, H>(
     value: T,
     out: *mut *mut H,
 ) -> consim_status_t {
+    let floats = value.arena_floats();
+    // SAFETY: forwarded from this function's contract.
+    unsafe { init_with(mem, mem_len, floats, |_| Ok(value), out) }
+}
+
+/// Checks `out`, `mem` and `mem_len` for an object with `arena_floats` floats of arena,
+/// zeroes the whole footprint, lets `make` build the object over its (zeroed) arena, then
+/// writes the sealed slot and returns the handle through `out`.
+///
+/// Nothing is written if a check fails. If `make` fails the footprint is left zeroed (no
+/// handle is returned, so no object exists there).
+///
+/// # Safety
+/// As [`init`].
+pub(crate) unsafe fn init_with<T: Object, H>(
+    mem: *mut core::ffi::c_void,
+    mem_len: usize,
+    arena_floats: usize,
+    make: impl FnOnce(&mut [f32]) -> Result<T, consim_status_t>,
+    out: *mut *mut H,
+) -> consim_status_t {
     // SAFETY: forwarded from this function's contract.
     let out = tri!(unsafe { Out::new(out) });
     if mem.is_null() {
@@ -86,19 +139,36 @@ pub(crate) unsafe fn init<T: Object, H>(
     if (mem as usize) % CONSIM_ALIGN != 0 {
         return CONSIM_STATUS_MISALIGNED;
     }
-    let Some(need) = footprint::<T>(value.arena_floats()) else {
+    let Some(need) = footprint::<T>(arena_floats) else {
         return CONSIM_STATUS_INVALID_ARGUMENT;
     };
     if mem_len < need {
         return CONSIM_STATUS_BUFFER_TOO_SMALL;
     }
+    // SAFETY: mem is valid for writes of mem_len ≥ need bytes (contract, checked above).
+    unsafe { core::ptr::write_bytes(mem.cast::<u8>(), 0, need) };
+    // SAFETY: the block holds HEADER_BYTES + 4·arena_floats ≤ need bytes, now initialised
+    // (zeroed, a valid f32 pattern); HEADER_BYTES is a multiple of CONSIM_ALIGN, so the arena
+    // is aligned for f32; it does not overlap the slot, which is written only after `make`.
+    let arena = unsafe {
+        core::slice::from_raw_parts_mut(
+            mem.cast::<u8>().add(T::HEADER_BYTES).cast::<f32>(),
+            arena_floats,
+        )
+    };
+    let value = tri!(make(arena));
+    if value.arena_floats() != arena_floats {
+        return CONSIM_STATUS_INVALID_ARGUMENT;
+    }
+    let recorded = arena_floats as u64;
     let slot = mem.cast::<Slot<T>>();
     // SAFETY: mem is non-NULL, aligned to CONSIM_ALIGN ≥ align_of::<Slot<T>>() (assert_layout)
     // and holds ≥ HEADER_BYTES ≥ size_of::<Slot<T>>() writable bytes (checked above).
     unsafe {
         slot.write(Slot {
             magic: T::MAGIC,
-            _reserved: 0,
+            seal: seal(T::MAGIC, recorded),
+            arena_floats: recorded,
             value,
         })
     };
@@ -121,13 +191,31 @@ pub(crate) unsafe fn get<'a, T: Object, H>(h: *mut H) -> Result<&'a mut T, consi
     }
     let slot = h.cast::<Slot<T>>();
     // SAFETY: h is non-NULL and aligned; reading the leading u32 tag is in bounds of any
-    // object's memory (every footprint is ≥ 8 bytes).
+    // object's memory (every footprint is ≥ 16 bytes).
     let magic = unsafe { core::ptr::addr_of!((*slot).magic).read() };
     if magic != T::MAGIC {
         return Err(CONSIM_STATUS_INVALID_HANDLE);
     }
+    // SAFETY: the tag says `init::<T>` wrote a Slot<T> here; the seal and the recorded
+    // length are plain integers (any bit pattern is valid), read before the state.
+    let (sealed, recorded) = unsafe {
+        (
+            core::ptr::addr_of!((*slot).seal).read(),
+            core::ptr::addr_of!((*slot).arena_floats).read(),
+        )
+    };
+    if sealed != seal(magic, recorded) {
+        return Err(CONSIM_STATUS_CORRUPT);
+    }
     // SAFETY: the tag proves `init::<T>` wrote a valid Slot<T> here and no deinit happened.
-    Ok(unsafe { &mut (*slot).value })
+    // Every state type is plain data (integers, floats, and field-less enums or bools whose
+    // bytes are only ever written by the library); `consistent` then checks its values.
+    let value = unsafe { &mut (*slot).value };
+    // `consistent` first: it bounds the sizes that `arena_floats` multiplies.
+    if !value.consistent() || value.arena_floats() as u64 != recorded {
+        return Err(CONSIM_STATUS_CORRUPT);
+    }
+    Ok(value)
 }
 
 /// Checks a handle and returns the object together with its arena.
@@ -141,8 +229,9 @@ pub(crate) unsafe fn get_with_arena<'a, T: Object, H>(
     // SAFETY: forwarded.
     let obj: &'a mut T = unsafe { get::<T, H>(h)? };
     let n = obj.arena_floats();
-    // SAFETY: init checked that the block holds HEADER_BYTES + 4·n bytes; HEADER_BYTES is a
-    // multiple of CONSIM_ALIGN, so the arena is aligned for f32; it does not overlap the slot.
+    // SAFETY: init checked that the block holds HEADER_BYTES + 4·n bytes (`get` checked that
+    // n is still the length recorded, under seal, at init); HEADER_BYTES is a multiple of
+    // CONSIM_ALIGN, so the arena is aligned for f32; it does not overlap the slot.
     let arena = unsafe {
         core::slice::from_raw_parts_mut(h.cast::<u8>().add(T::HEADER_BYTES).cast::<f32>(), n)
     };

@@ -115,6 +115,9 @@ impl Object for PosteriorState {
     fn arena_floats(&self) -> usize {
         self.config().floats_needed()
     }
+    fn consistent(&self) -> bool {
+        self.config().validate().is_ok() && self.evidence_len() <= self.config().evidence_capacity
+    }
 }
 const _: () = assert_layout::<PosteriorState>();
 
@@ -204,44 +207,27 @@ pub unsafe extern "C" fn consim_posterior_init(
     // SAFETY: forwarded from this function's contract.
     let c = tri!(unsafe { input_value(config) });
     let cfg = tri!(to_core(&c));
-    // SAFETY: as above.
-    let out = tri!(unsafe { Out::new(out_posterior) });
-    if mem.is_null() {
-        return CONSIM_STATUS_NULL_POINTER;
-    }
-    if (mem as usize) % crate::version::CONSIM_ALIGN != 0 {
-        return CONSIM_STATUS_MISALIGNED;
-    }
-    let need = tri!(footprint_of(&cfg));
-    if mem_len < need {
-        return CONSIM_STATUS_BUFFER_TOO_SMALL;
-    }
     let floats = cfg.floats_needed();
-    // SAFETY: mem is non-NULL, aligned to CONSIM_ALIGN and holds `need ≥ HEADER_BYTES +
-    // 4·floats` writable bytes (checked); the arena starts at HEADER_BYTES (a multiple of 8)
-    // and does not overlap the slot written by handle::init below.
-    let arena = unsafe {
-        core::slice::from_raw_parts_mut(
-            mem.cast::<u8>()
-                .add(CONSIM_POSTERIOR_HEADER_BYTES)
-                .cast::<f32>(),
+    // SAFETY: forwarded from this function's contract.
+    unsafe {
+        handle::init_with(
+            mem,
+            mem_len,
             floats,
+            |arena| {
+                Posterior::new(cfg, arena, seed)
+                    .map(Posterior::into_state)
+                    .map_err(consim_status_t::from)
+            },
+            out_posterior,
         )
-    };
-    let state = tri_core!(Posterior::new(cfg, arena, seed)).into_state();
-    let mut h: *mut consim_posterior_t = core::ptr::null_mut();
-    // SAFETY: forwarded; `h` is a valid local out-pointer.
-    let s = unsafe { handle::init(mem, mem_len, state, &mut h) };
-    if s == CONSIM_STATUS_OK {
-        out.write(h);
     }
-    s
 }
 
-/// De-initialises `posterior`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+/// De-initialises `posterior`; later use gives `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`.
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
 ///
 /// # Safety
 /// `posterior` NULL or the memory given to `consim_posterior_init`.
@@ -288,7 +274,7 @@ fn answers_from(
 /// the core's `Posterior` documentation).
 ///
 /// Errors (the posterior is then unchanged, bit for bit): `CONSIM_STATUS_NULL_POINTER`,
-/// `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`,
+/// `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
 /// `CONSIM_STATUS_DIMENSION_MISMATCH` (`psi_len != dim`), `CONSIM_STATUS_NON_FINITE`
 /// (NaN/inf in ψ), `CONSIM_STATUS_INVALID_ARGUMENT` (ψ zero or with norm above 10^6, an
 /// answer other than +1/−1, or 0 with `delta == 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED`
@@ -368,7 +354,7 @@ fn copy_out(dst: &mut [f32], src: &[f32]) -> Result<(), consim_status_t> {
 /// Copies the samples w_m (row-major M × dim) to `out` (`out_len ≥ M·dim` floats).
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_BUFFER_TOO_SMALL`. Nothing written on error.
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_BUFFER_TOO_SMALL`. Nothing written on error.
 ///
 /// # Safety
 /// `posterior` as for `consim_posterior_deinit`; `out` valid for writing `out_len` floats.
@@ -468,7 +454,7 @@ pub unsafe extern "C" fn consim_posterior_covariance(
 /// Writes scalar diagnostics: effective sample size 1/Σπ² (in [1, M]) to `*out_ess`, the
 /// number of stored answers to `*out_evidence`. Either pointer may be NULL if not wanted.
 ///
-/// Errors: `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`,
+/// Errors: `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
 /// `CONSIM_STATUS_NULL_POINTER` (handle NULL).
 ///
 /// # Safety
@@ -499,7 +485,7 @@ pub unsafe extern "C" fn consim_posterior_stats(
 /// `len == dim` floats, finite and non-zero. Note: m rewards an overconfident posterior.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
 /// `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (zero `w_true`).
 ///
 /// # Safety
@@ -540,7 +526,7 @@ pub unsafe extern "C" fn consim_posterior_goodness(
 /// answer code to a new query ψ (`psi_len == dim`; zero ψ allowed) to `*out`.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
 /// `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (answer code, norm of ψ).
 ///
 /// # Safety
@@ -583,7 +569,7 @@ fn acquisition_of(a: u32) -> Result<Acquisition, consim_status_t> {
 /// information gain). The random acquisition advances the posterior's query stream.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_UNKNOWN_ENUM`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_UNKNOWN_ENUM`,
 /// `CONSIM_STATUS_DIMENSION_MISMATCH`, `CONSIM_STATUS_NON_FINITE`,
 /// `CONSIM_STATUS_INVALID_ARGUMENT` (norm of ψ above 10^6).
 ///
@@ -868,7 +854,7 @@ pub unsafe extern "C" fn consim_posterior_greedy_segments(
 /// advances the posterior's query stream.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_UNKNOWN_ENUM`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_UNKNOWN_ENUM`,
 /// `CONSIM_STATUS_DIMENSION_MISMATCH`, `CONSIM_STATUS_NON_FINITE`,
 /// `CONSIM_STATUS_INVALID_ARGUMENT` (`n < 2`, oversized features),
 /// `CONSIM_STATUS_CAPACITY_EXCEEDED` (`n > 1024`).

@@ -185,7 +185,7 @@ pub unsafe extern "C" fn consim_synthesis_work_floats(
 /// posterior is not changed.
 ///
 /// Errors (no output is written): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_UNKNOWN_ENUM` (scenario or objective),
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_UNKNOWN_ENUM` (scenario or objective),
 /// `CONSIM_STATUS_INVALID_ARGUMENT` (zero starts or budget, budget below starts, zero
 /// intervals or more than the horizon, empty/inverted/out-of-range bounds, bad segment ends,
 /// `optimize_start` not 0/1), `CONSIM_STATUS_NON_FINITE` (NaN/inf bounds; every start gave

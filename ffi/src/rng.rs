@@ -72,11 +72,11 @@ pub unsafe extern "C" fn consim_rng_init(
     unsafe { handle::init(mem, mem_len, Rng::stream(seed, StreamId(stream)), out_rng) }
 }
 
-/// De-initialises `rng`; any later use of the handle gives `CONSIM_STATUS_INVALID_HANDLE`.
+/// De-initialises `rng`; any later use of the handle gives `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
 /// The memory is the caller's again.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE` (not a live `consim_rng_t`, e.g. a second deinit).
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT` (not a live `consim_rng_t`, e.g. a second deinit).
 ///
 /// # Safety
 /// `rng` must be NULL or point to at least `CONSIM_RNG_FOOTPRINT` readable and writable bytes.
@@ -89,7 +89,7 @@ pub unsafe extern "C" fn consim_rng_deinit(rng: *mut consim_rng_t) -> consim_sta
 /// Draws the next 32 random bits into `*out`.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`. On error neither `*out` nor the stream changes.
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`. On error neither `*out` nor the stream changes.
 ///
 /// # Safety
 /// `rng` as for `consim_rng_deinit`; `out` NULL or valid for writing one `uint32_t`.
@@ -109,7 +109,7 @@ pub unsafe extern "C" fn consim_rng_next_u32(
 /// Fills `out[0..len]` with uniform numbers on [0, 1) (multiples of 2^-24).
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_INVALID_ARGUMENT` (`len` so large that the
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_INVALID_ARGUMENT` (`len` so large that the
 /// byte size overflows). `len == 0` is allowed and draws nothing. On error nothing changes.
 ///
 /// # Safety

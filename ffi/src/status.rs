@@ -39,6 +39,10 @@ pub enum consim_status_t {
     CONSIM_STATUS_NOT_CONVERGED = -11,
     /// The operation needs data that is not there (empty input, empty store).
     CONSIM_STATUS_EMPTY = -12,
+    /// The handle's tag is live but its header fails the consistency check (seal, recorded
+    /// size, configuration, counters): the object's memory was changed outside libconsim.
+    /// Nothing was read beyond the header or written.
+    CONSIM_STATUS_CORRUPT = -13,
 }
 
 use consim_status_t::*;
@@ -60,7 +64,7 @@ impl From<Error> for consim_status_t {
 
 impl consim_status_t {
     /// Every status, in code order (0, −1, −2, …).
-    pub const ALL: [consim_status_t; 13] = [
+    pub const ALL: [consim_status_t; 14] = [
         CONSIM_STATUS_OK,
         CONSIM_STATUS_NULL_POINTER,
         CONSIM_STATUS_INVALID_ARGUMENT,
@@ -74,6 +78,7 @@ impl consim_status_t {
         CONSIM_STATUS_NOT_POSITIVE_DEFINITE,
         CONSIM_STATUS_NOT_CONVERGED,
         CONSIM_STATUS_EMPTY,
+        CONSIM_STATUS_CORRUPT,
     ];
 
     /// Static NUL-terminated message.
@@ -92,6 +97,7 @@ impl consim_status_t {
             CONSIM_STATUS_NOT_POSITIVE_DEFINITE => "matrix is not positive definite\0",
             CONSIM_STATUS_NOT_CONVERGED => "iteration cap reached before convergence\0",
             CONSIM_STATUS_EMPTY => "no data\0",
+            CONSIM_STATUS_CORRUPT => "object memory corrupted (header check failed)\0",
         }
     }
 }

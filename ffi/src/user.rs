@@ -98,7 +98,7 @@ pub unsafe extern "C" fn consim_user_init(
 /// De-initialises `user`.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`.
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
 ///
 /// # Safety
 /// `user` NULL or the memory given to `consim_user_init`.
@@ -113,7 +113,7 @@ pub unsafe extern "C" fn consim_user_deinit(user: *mut consim_user_t) -> consim_
 /// `CONSIM_ANSWER_ABOUT_EQUAL` (0).
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
 /// `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (norm of ψ above 10^6).
 /// Nothing is drawn on error.
 ///

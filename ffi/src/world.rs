@@ -222,10 +222,10 @@ pub unsafe extern "C" fn consim_world_init(
     unsafe { handle::init(mem, mem_len, w, out_world) }
 }
 
-/// De-initialises `world`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+/// De-initialises `world`; later use gives `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`.
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
 ///
 /// # Safety
 /// `world` NULL or pointing to at least `CONSIM_WORLD_FOOTPRINT` readable, writable bytes.
@@ -239,7 +239,7 @@ pub unsafe extern "C" fn consim_world_deinit(world: *mut consim_world_t) -> cons
 /// `CONSIM_WORLD_NO_JITTER`). Same seed, same bits.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`.
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
 ///
 /// # Safety
 /// As `consim_world_deinit`.
@@ -260,7 +260,7 @@ pub unsafe extern "C" fn consim_world_reset(
 /// `*out_obs_len`, and `*out_done` = 1 if the episode is over (horizon or collision), else 0.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_BUFFER_TOO_SMALL` (`obs_len` below the
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_BUFFER_TOO_SMALL` (`obs_len` below the
 /// observation length), `CONSIM_STATUS_NON_FINITE` (NaN/inf action),
 /// `CONSIM_STATUS_INVALID_ARGUMENT` (the episode is already over: reset first). The world
 /// and the outputs are unchanged on error.
@@ -304,7 +304,7 @@ pub unsafe extern "C" fn consim_world_step(
 /// `npc_out[0..4]` (`npc_out` may be NULL to skip it).
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER` (`world`, `out`), `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`. Nothing is written on error.
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`. Nothing is written on error.
 ///
 /// # Safety
 /// `world` as `consim_world_deinit`; `out` 4 writable floats; `npc_out` NULL or 4 writable
@@ -331,7 +331,7 @@ pub unsafe extern "C" fn consim_world_state(
 /// Writes the current observation to `obs[0..n]` and `n` (5 or 6) to `*out_len`.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_BUFFER_TOO_SMALL` (`obs_len < n`).
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_BUFFER_TOO_SMALL` (`obs_len < n`).
 /// Nothing is written on error.
 ///
 /// # Safety
@@ -358,7 +358,7 @@ pub unsafe extern "C" fn consim_world_observation(
 /// the boxes have overlapped, whether the ego reached the scenario's goal.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`. Nothing is written on error.
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`. Nothing is written on error.
 ///
 /// # Safety
 /// `world` as `consim_world_deinit`; each output one writable `uint32_t`.
@@ -454,7 +454,7 @@ fn record(
 /// (4 per step); the number of steps to `*out_steps`. The world ends in the final state.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_INVALID_ARGUMENT` (a style value out of
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_INVALID_ARGUMENT` (a style value out of
 /// range, or the episode is already over), `CONSIM_STATUS_BUFFER_TOO_SMALL` (an array holds
 /// fewer than the steps left in the episode). World and arrays are unchanged on error.
 ///
@@ -506,7 +506,7 @@ pub unsafe extern "C" fn consim_world_run_expert(
 /// episode ends. Writes the number of steps taken to `*out_steps`.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (`n_actions == 0`),
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_EMPTY` (`n_actions == 0`),
 /// `CONSIM_STATUS_BUFFER_TOO_SMALL` (`actions_len < 2·n_actions`, or `states`/`npc` hold fewer
 /// than `n_actions` steps), `CONSIM_STATUS_NON_FINITE` (a NaN/inf action),
 /// `CONSIM_STATUS_INVALID_ARGUMENT` (episode already over, or sizes overflow). World and

@@ -24,7 +24,7 @@ fn msg(s: consim_status_t) -> String {
 #[test]
 fn status_codes_are_stable_and_described() {
     let codes: Vec<i32> = consim_status_t::ALL.iter().map(|s| *s as i32).collect();
-    assert_eq!(codes, (-12..=0).rev().collect::<Vec<_>>());
+    assert_eq!(codes, (-13..=0).rev().collect::<Vec<_>>());
     assert_eq!(std::mem::size_of::<consim_status_t>(), 4);
     let mut seen = std::collections::HashSet::new();
     for s in consim_status_t::ALL {

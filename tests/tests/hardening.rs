@@ -1,0 +1,283 @@
+//! Regression tests of issue 14 (every promise of the C surface holds): corrupted headers,
+//! reproducible bytes, atomic failure, finite outputs. Each test failed on the code before
+//! the fix it names.
+
+use consim::bnn::*;
+use consim::posterior::*;
+use consim::rng::*;
+use consim::status::consim_status_t::{self, *};
+use consim::user::*;
+use consim::world::*;
+use std::ptr::null_mut;
+
+/// Bytes after every object's footprint that must never change (an out-of-bounds write by a
+/// call on a corrupted header lands here).
+const GUARD: usize = 4096;
+const GUARD_BYTE: u8 = 0xA5;
+
+/// Object memory (8-aligned) followed by a guard zone.
+struct Block {
+    words: Vec<u64>,
+    len: usize,
+}
+
+impl Block {
+    fn new(len: usize, fill: u8) -> Block {
+        let words = (len + GUARD).div_ceil(8);
+        let mut b = Block {
+            words: vec![0; words],
+            len,
+        };
+        b.bytes_mut().fill(fill);
+        let l = b.len;
+        b.bytes_mut()[l..].fill(GUARD_BYTE);
+        b
+    }
+    fn ptr(&mut self) -> *mut std::ffi::c_void {
+        self.words.as_mut_ptr().cast()
+    }
+    fn bytes(&self) -> &[u8] {
+        // SAFETY: a Vec<u64> of `words` elements holds 8·words initialised bytes.
+        unsafe { std::slice::from_raw_parts(self.words.as_ptr().cast(), self.words.len() * 8) }
+    }
+    fn bytes_mut(&mut self) -> &mut [u8] {
+        // SAFETY: as above, uniquely borrowed.
+        unsafe {
+            std::slice::from_raw_parts_mut(self.words.as_mut_ptr().cast(), self.words.len() * 8)
+        }
+    }
+    fn object(&self) -> &[u8] {
+        &self.bytes()[..self.len]
+    }
+    fn guard_intact(&self) -> bool {
+        self.bytes()[self.len..self.len + GUARD]
+            .iter()
+            .all(|b| *b == GUARD_BYTE)
+    }
+}
+
+fn posterior_config() -> consim_posterior_config_t {
+    let mut c = std::mem::MaybeUninit::uninit();
+    // SAFETY: valid out pointer.
+    let s = unsafe { consim_posterior_config_default(3, 16, 8, c.as_mut_ptr()) };
+    assert_eq!(s, CONSIM_STATUS_OK);
+    // SAFETY: written on OK.
+    unsafe { c.assume_init() }
+}
+
+fn new_posterior(fill: u8) -> (Block, *mut consim_posterior_t) {
+    let c = posterior_config();
+    let mut n = 0;
+    // SAFETY: valid pointers.
+    assert_eq!(
+        unsafe { consim_posterior_footprint(&c, &mut n) },
+        CONSIM_STATUS_OK
+    );
+    let mut b = Block::new(n, fill);
+    let mut h = null_mut();
+    // SAFETY: b holds n + GUARD writable bytes, 8-aligned.
+    let s = unsafe { consim_posterior_init(b.ptr(), n, &c, 7, &mut h) };
+    assert_eq!(s, CONSIM_STATUS_OK);
+    (b, h)
+}
+
+fn bnn_config() -> consim_bnn_config_t {
+    let mut c = std::mem::MaybeUninit::uninit();
+    // SAFETY: valid out pointer.
+    let s = unsafe { consim_bnn_config_default(2, 1, 8, 1, 16, c.as_mut_ptr()) };
+    assert_eq!(s, CONSIM_STATUS_OK);
+    // SAFETY: written on OK.
+    let mut c = unsafe { c.assume_init() };
+    c.batch = 4;
+    c.max_samples = 4;
+    c
+}
+
+fn new_bnn(fill: u8) -> (Block, *mut consim_bnn_t) {
+    let c = bnn_config();
+    let mut n = 0;
+    // SAFETY: valid pointers.
+    assert_eq!(
+        unsafe { consim_bnn_footprint(&c, &mut n) },
+        CONSIM_STATUS_OK
+    );
+    let mut b = Block::new(n, fill);
+    let mut h = null_mut();
+    // SAFETY: b holds n + GUARD writable bytes, 8-aligned.
+    let s = unsafe { consim_bnn_init(b.ptr(), n, &c, &mut h) };
+    assert_eq!(s, CONSIM_STATUS_OK);
+    (b, h)
+}
+
+/// Four transitions of `x' = x + (u, −u)` for the 2-state, 1-action model.
+const X: [f32; 8] = [0.0, 1.0, 0.5, -0.5, 1.0, 0.0, -1.0, 2.0];
+const U: [f32; 4] = [0.1, -0.2, 0.3, 0.0];
+fn x_next() -> [f32; 8] {
+    let mut n = X;
+    for (i, u) in U.iter().enumerate() {
+        n[2 * i] += u;
+        n[2 * i + 1] -= u;
+    }
+    n
+}
+
+fn add_data(h: *mut consim_bnn_t) -> consim_status_t {
+    let xn = x_next();
+    // SAFETY: arrays of the stated lengths.
+    unsafe { consim_bnn_add_transitions(h, X.as_ptr(), 8, U.as_ptr(), 4, xn.as_ptr(), 8) }
+}
+
+fn new_rng(mem: &mut [u64; 4]) -> *mut consim_rng_t {
+    let mut r = null_mut();
+    // SAFETY: 32 aligned bytes.
+    let s = unsafe { consim_rng_init(mem.as_mut_ptr().cast(), 32, 1, 0, &mut r) };
+    assert_eq!(s, CONSIM_STATUS_OK);
+    r
+}
+
+/// Calls on a posterior: an answer, then the mean (the answer is undone by restoring the
+/// bytes before the next corruption).
+fn exercise_posterior(h: *mut consim_posterior_t) -> consim_status_t {
+    let psi = [0.3f32, -0.2, 0.1];
+    let mut mean = [0.0f32; 3];
+    // SAFETY: arrays of the stated lengths.
+    let s = unsafe { consim_posterior_add_answer(h, psi.as_ptr(), 3, CONSIM_ANSWER_PREFER_A) };
+    // SAFETY: as above.
+    let m = unsafe { consim_posterior_mean(h, 0, mean.as_mut_ptr(), 3) };
+    if s != CONSIM_STATUS_OK {
+        s
+    } else {
+        m
+    }
+}
+
+fn exercise_bnn(h: *mut consim_bnn_t, rng: *mut consim_rng_t) -> consim_status_t {
+    let s = add_data(h);
+    let mut loss = 0.0f32;
+    // SAFETY: valid out pointer.
+    let t = unsafe { consim_bnn_train(h, 2, &mut loss) };
+    let (mut m, mut v) = ([0.0f32; 2], [0.0f32; 2]);
+    // SAFETY: arrays of the stated lengths.
+    let p = unsafe {
+        consim_bnn_predict(
+            h,
+            X.as_ptr(),
+            2,
+            U.as_ptr(),
+            1,
+            2,
+            rng,
+            m.as_mut_ptr(),
+            2,
+            v.as_mut_ptr(),
+            2,
+        )
+    };
+    [s, t, p]
+        .into_iter()
+        .find(|x| *x != CONSIM_STATUS_OK)
+        .unwrap_or(CONSIM_STATUS_OK)
+}
+
+/// Flips every byte of the header in turn (xor 0xFF, and xor 0x01) and calls methods: no call
+/// may write past the footprint (guard zone intact), and a change of the tag, seal or recorded
+/// length — the bytes every bound derives from — must give INVALID_HANDLE or CORRUPT.
+fn corrupt_every_header_byte(
+    b: &mut Block,
+    header: usize,
+    mut call: impl FnMut(&mut Block) -> consim_status_t,
+) -> [usize; 2] {
+    let clean = b.object().to_vec();
+    let mut rejected = [0usize; 2];
+    for i in 0..header {
+        for flip in [0xFFu8, 0x01] {
+            b.bytes_mut()[i] ^= flip;
+            let s = call(b);
+            assert!(
+                b.guard_intact(),
+                "byte {i} ^ {flip:#x}: write past the object"
+            );
+            if i < consim::handle::SLOT_PREFIX_BYTES {
+                assert!(
+                    s == CONSIM_STATUS_INVALID_HANDLE || s == CONSIM_STATUS_CORRUPT,
+                    "byte {i} ^ {flip:#x}: {s:?}"
+                );
+            }
+            match s {
+                CONSIM_STATUS_INVALID_HANDLE => rejected[0] += 1,
+                CONSIM_STATUS_CORRUPT => rejected[1] += 1,
+                _ => {}
+            }
+            let l = b.len;
+            b.bytes_mut()[..l].copy_from_slice(&clean);
+        }
+    }
+    rejected
+}
+
+#[test]
+fn corrupted_posterior_header_never_reaches_outside_its_memory() {
+    let (mut b, h) = new_posterior(0);
+    assert_eq!(exercise_posterior(h), CONSIM_STATUS_OK);
+    let r = corrupt_every_header_byte(&mut b, CONSIM_POSTERIOR_HEADER_BYTES, |_| {
+        exercise_posterior(h)
+    });
+    // The size fields (dim, samples, capacity) are caught through the recorded length.
+    assert!(r[1] >= 2 * 8, "{r:?}");
+}
+
+#[test]
+fn corrupted_bnn_header_never_reaches_outside_its_memory() {
+    let (mut b, h) = new_bnn(0);
+    let mut rm = [0u64; 4];
+    let rng = new_rng(&mut rm);
+    assert_eq!(exercise_bnn(h, rng), CONSIM_STATUS_OK);
+    let r = corrupt_every_header_byte(&mut b, CONSIM_BNN_HEADER_BYTES, |_| exercise_bnn(h, rng));
+    assert!(r[1] >= 2 * 8, "{r:?}");
+}
+
+#[test]
+fn equal_objects_are_byte_equal_whatever_the_memory_held() {
+    // Two inits with the same arguments over memory pre-filled with different bytes.
+    let (a, _) = new_posterior(0x00);
+    let (b, _) = new_posterior(0xFF);
+    assert_eq!(a.object(), b.object(), "posterior");
+    let (a, _) = new_bnn(0x00);
+    let (b, _) = new_bnn(0xFF);
+    assert_eq!(a.object(), b.object(), "bnn");
+
+    let ucfg = consim_user_config_t {
+        beta: 2.0,
+        deterministic: 0,
+        mistake_rate: 0.1,
+        equal_threshold: 0.0,
+        myopic_gamma: 1.0,
+    };
+    let w = [0.5f32, -0.5, 0.25];
+    let user = |fill| {
+        let mut b = Block::new(CONSIM_USER_FOOTPRINT, fill);
+        let mut h = null_mut();
+        // SAFETY: b holds the footprint, 8-aligned; arrays of the stated lengths.
+        let s = unsafe { consim_user_init(b.ptr(), b.len, &ucfg, w.as_ptr(), 3, 9, &mut h) };
+        assert_eq!(s, CONSIM_STATUS_OK);
+        b
+    };
+    assert_eq!(user(0x00).object(), user(0xFF).object(), "user");
+
+    let world = |fill| {
+        let mut b = Block::new(CONSIM_WORLD_FOOTPRINT, fill);
+        let c = consim_world_config_t {
+            scenario: CONSIM_SCENARIO_OVERTAKING,
+            horizon: 0,
+            observation: CONSIM_OBSERVATION_DEFAULT,
+            flags: 0,
+            dt: 0.0,
+        };
+        let mut h = null_mut();
+        // SAFETY: b holds the footprint, 8-aligned.
+        let s = unsafe { consim_world_init(b.ptr(), b.len, &c, 3, &mut h) };
+        assert_eq!(s, CONSIM_STATUS_OK);
+        b
+    };
+    assert_eq!(world(0x00).object(), world(0xFF).object(), "world");
+}
