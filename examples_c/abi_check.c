@@ -32,16 +32,16 @@ static void check_status_strings(void) {
     const char *unknown = consim_status_str(12345);
     CHECK(unknown != NULL && strcmp(unknown, "unknown status") == 0);
     CHECK(strcmp(consim_status_str(CONSIM_STATUS_OK), "ok") == 0);
-    for (code = CONSIM_STATUS_EMPTY; code <= CONSIM_STATUS_OK; code++) {
+    for (code = CONSIM_STATUS_CORRUPT; code <= CONSIM_STATUS_OK; code++) {
         int other;
         const char *msg = consim_status_str(code);
         CHECK(msg != NULL && strlen(msg) > 1 && strcmp(msg, unknown) != 0);
-        for (other = CONSIM_STATUS_EMPTY; other < code; other++) {
+        for (other = CONSIM_STATUS_CORRUPT; other < code; other++) {
             CHECK(strcmp(msg, consim_status_str(other)) != 0);
         }
     }
     CHECK(strcmp(consim_status_str(1), unknown) == 0);
-    CHECK(strcmp(consim_status_str(CONSIM_STATUS_EMPTY - 1), unknown) == 0);
+    CHECK(strcmp(consim_status_str(CONSIM_STATUS_CORRUPT - 1), unknown) == 0);
 }
 
 static void check_rng(void) {

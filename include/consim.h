@@ -51,8 +51,8 @@
     ((size_t)(batch) > (size_t)(samples) ? (size_t)(batch) : (size_t)(samples))
 #define CONSIM_BNN_FOOTPRINT(d, u, width, depth, capacity, batch, samples) \
     ((((size_t)CONSIM_BNN_HEADER_BYTES \
-       + (size_t)4u * ((size_t)4u * CONSIM_BNN_PARAMS_(d, u, width, depth) \
-                       + (size_t)2u * ((size_t)(d) + (size_t)(u)) + (size_t)2u * (size_t)(d) \
+       + (size_t)4u * ((size_t)7u * CONSIM_BNN_PARAMS_(d, u, width, depth) \
+                       + (size_t)4u * ((size_t)(d) + (size_t)(u)) + (size_t)4u * (size_t)(d) \
                        + CONSIM_BNN_ROWS_(batch, samples) \
                            * ((size_t)(d) + (size_t)(u) + (size_t)(d) \
                               + (size_t)2u * (size_t)(depth) * (size_t)(width) \
@@ -901,9 +901,12 @@ consim_status_t consim_bnn_deinit(struct consim_bnn_t *bnn);
  * states `x_next[n·D]`, row-major; stores `δx = x_next − x`. All or nothing.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH` (lengths not `n·D`,
- * `n·U`, `n·D`), `CONSIM_STATUS_NON_FINITE` (NaN/inf anywhere), `CONSIM_STATUS_CAPACITY_EXCEEDED`
- * (the set would exceed `capacity`). The set is unchanged on error.
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH`
+ * (lengths not `n·D`, `n·U`, `n·D`), `CONSIM_STATUS_NON_FINITE` (NaN/inf anywhere, or a state
+ * change `x_next − x` that overflows), `CONSIM_STATUS_INVALID_ARGUMENT` (a state, action or
+ * state change of magnitude above 10^12, where training's sums would overflow),
+ * `CONSIM_STATUS_CAPACITY_EXCEEDED` (the set would exceed `capacity`). The set is unchanged
+ * on error.
  *
  * # Safety
  * `bnn` as for `consim_bnn_deinit`; each array valid for reading its length.
@@ -934,8 +937,10 @@ consim_status_t consim_bnn_len(struct consim_bnn_t *bnn, size_t *out_len);
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
  * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_EMPTY` (no data),
- * `CONSIM_STATUS_INVALID_ARGUMENT` (`steps` 0 or above 2^24) — model unchanged;
- * `CONSIM_STATUS_NON_FINITE` if training diverges (stops before the bad update).
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (`steps` 0 or above 2^24), `CONSIM_STATUS_NON_FINITE`
+ * (an objective, gradient or updated weight became non-finite). On every error the model
+ * (weights, Adam state, normalisation, every byte of its memory) is exactly as before the
+ * call: the model keeps an undo copy in its memory for the length of the call.
  *
  * # Safety
  * `bnn` as for `consim_bnn_deinit`; `out_loss` valid for writing one float.
@@ -950,8 +955,9 @@ consim_status_t consim_bnn_train(struct consim_bnn_t *bnn, uint32_t steps, float
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
  * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT` (either handle), `CONSIM_STATUS_DIMENSION_MISMATCH`
  * (lengths), `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (`samples == 0`),
- * `CONSIM_STATUS_CAPACITY_EXCEEDED` (`samples > max_samples`). On error neither the outputs
- * nor `rng` change.
+ * `CONSIM_STATUS_CAPACITY_EXCEEDED` (`samples > max_samples`), `CONSIM_STATUS_NON_FINITE`
+ * (also when a mean or variance overflows for finite inputs far outside the data). On error
+ * neither the outputs, `rng` nor the model change.
  *
  * # Safety
  * Handles as for the deinit functions; arrays valid for their lengths; outputs not aliasing
@@ -1026,7 +1032,9 @@ consim_status_t consim_rollout_deinit(struct consim_rollout_t *rollout);
  * whose shape differs from the rollout's `bnn_config`), `CONSIM_STATUS_NON_FINITE`,
  * `CONSIM_STATUS_INVALID_ARGUMENT` (`action_low[j] >= action_high[j]`),
  * `CONSIM_STATUS_NOT_POSITIVE_DEFINITE` (`x0_cov`, or a fitted covariance, does not factor
- * with the largest jitter). Outputs are written only on success; the model never changes.
+ * with the largest jitter). Outputs are written only on success; the model never changes;
+ * a failed run leaves every byte of the rollout as it was (the run works on copies inside
+ * the rollout's memory), so `consim_rollout_particles` still gives the last successful run.
  *
  * # Safety
  * Handles as for the deinit functions; arrays valid for their lengths; outputs not aliasing
@@ -1139,8 +1147,8 @@ consim_status_t consim_features_per_step(const struct consim_world_config_t *con
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED` (a pointer not aligned for
  * its type), `CONSIM_STATUS_EMPTY` (`len == 0`), `CONSIM_STATUS_INVALID_ARGUMENT` (`len`
- * overflows a byte size), `CONSIM_STATUS_NON_FINITE` (NaN or ±inf in `a` or `b`).
- * `*out` is written only on success.
+ * overflows a byte size), `CONSIM_STATUS_NON_FINITE` (NaN or ±inf in `a` or `b`, or finite
+ * inputs whose products or sum overflow `float`). `*out` is written only on success.
  *
  * # Safety
  * `a` and `b` valid for reading `len` floats; `out` valid for writing one float.
@@ -1172,7 +1180,8 @@ consim_status_t consim_math_logsumexp(const float *x, size_t len, float *out);
  * Errors: `CONSIM_STATUS_NULL_POINTER` (`a` or `l`), `CONSIM_STATUS_MISALIGNED`,
  * `CONSIM_STATUS_INVALID_ARGUMENT` (`n == 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED`
  * (`n > CONSIM_MATH_MAX_N`), `CONSIM_STATUS_BUFFER_TOO_SMALL` (`a_len` or `l_len < n²`),
- * `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_NOT_POSITIVE_DEFINITE`. Outputs are written
+ * `CONSIM_STATUS_NON_FINITE` (NaN/inf in `a`, or a factor or log-determinant that
+ * overflows), `CONSIM_STATUS_NOT_POSITIVE_DEFINITE`. Outputs are written
  * only on success. `a` and `l` may not overlap.
  *
  * # Safety

@@ -346,9 +346,12 @@ unsafe fn open<'a>(
 /// states `x_next[n·D]`, row-major; stores `δx = x_next − x`. All or nothing.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH` (lengths not `n·D`,
-/// `n·U`, `n·D`), `CONSIM_STATUS_NON_FINITE` (NaN/inf anywhere), `CONSIM_STATUS_CAPACITY_EXCEEDED`
-/// (the set would exceed `capacity`). The set is unchanged on error.
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH`
+/// (lengths not `n·D`, `n·U`, `n·D`), `CONSIM_STATUS_NON_FINITE` (NaN/inf anywhere, or a state
+/// change `x_next − x` that overflows), `CONSIM_STATUS_INVALID_ARGUMENT` (a state, action or
+/// state change of magnitude above 10^12, where training's sums would overflow),
+/// `CONSIM_STATUS_CAPACITY_EXCEEDED` (the set would exceed `capacity`). The set is unchanged
+/// on error.
 ///
 /// # Safety
 /// `bnn` as for `consim_bnn_deinit`; each array valid for reading its length.
@@ -401,8 +404,10 @@ pub unsafe extern "C" fn consim_bnn_len(
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
 /// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_EMPTY` (no data),
-/// `CONSIM_STATUS_INVALID_ARGUMENT` (`steps` 0 or above 2^24) — model unchanged;
-/// `CONSIM_STATUS_NON_FINITE` if training diverges (stops before the bad update).
+/// `CONSIM_STATUS_INVALID_ARGUMENT` (`steps` 0 or above 2^24), `CONSIM_STATUS_NON_FINITE`
+/// (an objective, gradient or updated weight became non-finite). On every error the model
+/// (weights, Adam state, normalisation, every byte of its memory) is exactly as before the
+/// call: the model keeps an undo copy in its memory for the length of the call.
 ///
 /// # Safety
 /// `bnn` as for `consim_bnn_deinit`; `out_loss` valid for writing one float.
@@ -428,8 +433,9 @@ pub unsafe extern "C" fn consim_bnn_train(
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
 /// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT` (either handle), `CONSIM_STATUS_DIMENSION_MISMATCH`
 /// (lengths), `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (`samples == 0`),
-/// `CONSIM_STATUS_CAPACITY_EXCEEDED` (`samples > max_samples`). On error neither the outputs
-/// nor `rng` change.
+/// `CONSIM_STATUS_CAPACITY_EXCEEDED` (`samples > max_samples`), `CONSIM_STATUS_NON_FINITE`
+/// (also when a mean or variance overflows for finite inputs far outside the data). On error
+/// neither the outputs, `rng` nor the model change.
 ///
 /// # Safety
 /// Handles as for the deinit functions; arrays valid for their lengths; outputs not aliasing
@@ -469,7 +475,11 @@ pub unsafe extern "C" fn consim_bnn_predict(
     let (Some(md), Some(vd)) = (m.get_mut(..d), v.get_mut(..d)) else {
         return CONSIM_STATUS_CAPACITY_EXCEEDED;
     };
-    tri_core!(model.predict(x, u, usz(samples), r, md, vd));
+    // Predict with a copy of the stream: a failure (an overflowing output) leaves `rng` as
+    // it was.
+    let mut drawn = r.clone();
+    tri_core!(model.predict(x, u, usz(samples), &mut drawn, md, vd));
+    *r = drawn;
     copy(om, md);
     copy(ov, vd);
     CONSIM_STATUS_OK
@@ -568,7 +578,9 @@ pub unsafe extern "C" fn consim_rollout_deinit(rollout: *mut consim_rollout_t) -
 /// whose shape differs from the rollout's `bnn_config`), `CONSIM_STATUS_NON_FINITE`,
 /// `CONSIM_STATUS_INVALID_ARGUMENT` (`action_low[j] >= action_high[j]`),
 /// `CONSIM_STATUS_NOT_POSITIVE_DEFINITE` (`x0_cov`, or a fitted covariance, does not factor
-/// with the largest jitter). Outputs are written only on success; the model never changes.
+/// with the largest jitter). Outputs are written only on success; the model never changes;
+/// a failed run leaves every byte of the rollout as it was (the run works on copies inside
+/// the rollout's memory), so `consim_rollout_particles` still gives the last successful run.
 ///
 /// # Safety
 /// Handles as for the deinit functions; arrays valid for their lengths; outputs not aliasing

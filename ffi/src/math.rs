@@ -15,8 +15,8 @@ pub const CONSIM_MATH_MAX_N: usize = 16;
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED` (a pointer not aligned for
 /// its type), `CONSIM_STATUS_EMPTY` (`len == 0`), `CONSIM_STATUS_INVALID_ARGUMENT` (`len`
-/// overflows a byte size), `CONSIM_STATUS_NON_FINITE` (NaN or ±inf in `a` or `b`).
-/// `*out` is written only on success.
+/// overflows a byte size), `CONSIM_STATUS_NON_FINITE` (NaN or ±inf in `a` or `b`, or finite
+/// inputs whose products or sum overflow `float`). `*out` is written only on success.
 ///
 /// # Safety
 /// `a` and `b` valid for reading `len` floats; `out` valid for writing one float.
@@ -38,7 +38,11 @@ pub unsafe extern "C" fn consim_math_dot(
     }
     tri_core!(ensure_finite(a));
     tri_core!(ensure_finite(b));
-    out.write(kernel::dot(a, b));
+    let d = kernel::dot(a, b);
+    if !d.is_finite() {
+        return CONSIM_STATUS_NON_FINITE;
+    }
+    out.write(d);
     CONSIM_STATUS_OK
 }
 
@@ -82,7 +86,8 @@ pub unsafe extern "C" fn consim_math_logsumexp(
 /// Errors: `CONSIM_STATUS_NULL_POINTER` (`a` or `l`), `CONSIM_STATUS_MISALIGNED`,
 /// `CONSIM_STATUS_INVALID_ARGUMENT` (`n == 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED`
 /// (`n > CONSIM_MATH_MAX_N`), `CONSIM_STATUS_BUFFER_TOO_SMALL` (`a_len` or `l_len < n²`),
-/// `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_NOT_POSITIVE_DEFINITE`. Outputs are written
+/// `CONSIM_STATUS_NON_FINITE` (NaN/inf in `a`, or a factor or log-determinant that
+/// overflows), `CONSIM_STATUS_NOT_POSITIVE_DEFINITE`. Outputs are written
 /// only on success. `a` and `l` may not overlap.
 ///
 /// # Safety
@@ -117,6 +122,9 @@ pub unsafe extern "C" fn consim_math_cholesky(
     let s = &mut scratch[..nn];
     tri_core!(linalg::cholesky(&a[..nn], n, s));
     let log_det = tri_core!(linalg::log_det_cholesky(s, n));
+    if !log_det.is_finite() || !s.iter().all(|v| v.is_finite()) {
+        return CONSIM_STATUS_NON_FINITE;
+    }
     l[..nn].copy_from_slice(s);
     if let Some(o) = log_det_out {
         o.write(log_det);

@@ -281,3 +281,219 @@ fn equal_objects_are_byte_equal_whatever_the_memory_held() {
     };
     assert_eq!(world(0x00).object(), world(0xFF).object(), "world");
 }
+
+fn rollout_config() -> consim_rollout_config_t {
+    consim_rollout_config_t {
+        particles: 8,
+        horizon: 3,
+        policy_depth: 0,
+        policy_hidden: [0; 4],
+        policy_dropout: 0.0,
+        jitter: 1e-6,
+        jitter_tries: 3,
+        seed: 5,
+    }
+}
+
+fn new_rollout() -> (Block, *mut consim_rollout_t) {
+    let (bc, rc) = (bnn_config(), rollout_config());
+    let mut n = 0;
+    // SAFETY: valid pointers.
+    assert_eq!(
+        unsafe { consim_rollout_footprint(&bc, &rc, &mut n) },
+        CONSIM_STATUS_OK
+    );
+    let mut b = Block::new(n, 0x5A);
+    let mut h = null_mut();
+    // SAFETY: b holds n + GUARD writable bytes, 8-aligned.
+    let s = unsafe { consim_rollout_init(b.ptr(), n, &bc, &rc, &mut h) };
+    assert_eq!(s, CONSIM_STATUS_OK);
+    (b, h)
+}
+
+/// One rollout run of the 2-state model from `N(mean, cov)` under the linear policy `u = 0.1
+/// x_0`.
+fn run(
+    ro: *mut consim_rollout_t,
+    bnn: *mut consim_bnn_t,
+    mean: [f32; 2],
+    cov: [f32; 4],
+) -> (consim_status_t, Vec<f32>) {
+    let pp = [0.1f32, 0.0, 0.0];
+    let (lo, hi) = ([-1.0f32], [1.0f32]);
+    let mut means = vec![0.0f32; 4 * 2];
+    let mut covs = vec![0.0f32; 4 * 4];
+    // SAFETY: arrays of the stated lengths.
+    let s = unsafe {
+        consim_rollout_run(
+            ro,
+            bnn,
+            pp.as_ptr(),
+            3,
+            lo.as_ptr(),
+            hi.as_ptr(),
+            1,
+            mean.as_ptr(),
+            2,
+            cov.as_ptr(),
+            4,
+            means.as_mut_ptr(),
+            means.len(),
+            covs.as_mut_ptr(),
+            covs.len(),
+        )
+    };
+    means.extend(covs);
+    (s, means)
+}
+
+fn particles(ro: *mut consim_rollout_t) -> (consim_status_t, Vec<f32>) {
+    let mut p = vec![0.0f32; 4 * 8 * 2];
+    // SAFETY: array of the stated length.
+    let s = unsafe { consim_rollout_particles(ro, p.as_mut_ptr(), p.len()) };
+    (s, p)
+}
+
+#[test]
+fn failed_rollout_runs_leave_the_rollout_byte_identical() {
+    let (_bb, bnn) = new_bnn(0);
+    assert_eq!(add_data(bnn), CONSIM_STATUS_OK);
+    let mut loss = 0.0;
+    // SAFETY: valid out pointer.
+    assert_eq!(
+        unsafe { consim_bnn_train(bnn, 5, &mut loss) },
+        CONSIM_STATUS_OK
+    );
+    let (b, ro) = new_rollout();
+    let eye = [1.0, 0.0, 0.0, 1.0];
+    let (s, good) = run(ro, bnn, [0.0, 0.5], eye);
+    assert_eq!(s, CONSIM_STATUS_OK);
+    let (s, parts) = particles(ro);
+    assert_eq!(s, CONSIM_STATUS_OK);
+    let before = b.object().to_vec();
+    // Rejected up front: x0_cov not positive definite (it used to leave its factor behind).
+    let (s, out) = run(ro, bnn, [0.0, 0.5], [1.0, 2.0, 2.0, 1.0]);
+    assert_eq!(s, CONSIM_STATUS_NOT_POSITIVE_DEFINITE);
+    assert!(out.iter().all(|v| *v == 0.0), "outputs written on failure");
+    assert!(
+        b.object() == before.as_slice(),
+        "x0_cov rejection changed the rollout"
+    );
+    // Fails during the run: particles near FLT_MAX overflow after the first step.
+    let (s, _) = run(ro, bnn, [3.0e38, 3.0e38], eye);
+    assert!(
+        s == CONSIM_STATUS_NON_FINITE || s == CONSIM_STATUS_NOT_POSITIVE_DEFINITE,
+        "{s:?}"
+    );
+    let changed = b
+        .object()
+        .iter()
+        .zip(&before)
+        .filter(|(x, y)| x != y)
+        .count();
+    assert_eq!(changed, 0, "a failed run changed {changed} bytes");
+    // The last successful run is still there, and runs again to the same bits.
+    assert_eq!(particles(ro), (CONSIM_STATUS_OK, parts));
+    assert_eq!(run(ro, bnn, [0.0, 0.5], eye), (CONSIM_STATUS_OK, good));
+}
+
+#[test]
+fn failed_training_leaves_the_model_byte_identical() {
+    let mut c = bnn_config();
+    c.learning_rate = 1e30; // finite, and the first update overflows the weights
+    let mut n = 0;
+    // SAFETY: valid pointers.
+    assert_eq!(
+        unsafe { consim_bnn_footprint(&c, &mut n) },
+        CONSIM_STATUS_OK
+    );
+    let mut b = Block::new(n, 0);
+    let mut h = null_mut();
+    // SAFETY: b holds the footprint, 8-aligned.
+    assert_eq!(
+        unsafe { consim_bnn_init(b.ptr(), n, &c, &mut h) },
+        CONSIM_STATUS_OK
+    );
+    assert_eq!(add_data(h), CONSIM_STATUS_OK);
+    let before = b.object().to_vec();
+    let mut loss = -7.0f32;
+    // SAFETY: valid out pointer.
+    let s = unsafe { consim_bnn_train(h, 3, &mut loss) };
+    assert_eq!(s, CONSIM_STATUS_NON_FINITE);
+    assert_eq!(loss, -7.0);
+    let changed = b
+        .object()
+        .iter()
+        .zip(&before)
+        .filter(|(x, y)| x != y)
+        .count();
+    assert_eq!(changed, 0, "a failed training changed {changed} bytes");
+}
+
+#[test]
+fn overflowing_finite_inputs_are_rejected_not_answered_with_infinities() {
+    // A state change of FLT_MAX: rejected (it used to be stored, and training then gave OK
+    // with a finite loss and predictions with a mean of -inf and a NaN variance).
+    let (b, h) = new_bnn(0);
+    let before = b.object().to_vec();
+    let x = [0.0f32, 0.0];
+    let xn = [f32::MAX, 0.0];
+    // SAFETY: arrays of the stated lengths.
+    let s = unsafe { consim_bnn_add_transitions(h, x.as_ptr(), 2, U.as_ptr(), 1, xn.as_ptr(), 2) };
+    assert_eq!(s, CONSIM_STATUS_INVALID_ARGUMENT);
+    let xn = [f32::MAX, 0.0];
+    let x = [-f32::MAX, 0.0];
+    // SAFETY: as above.
+    let s = unsafe { consim_bnn_add_transitions(h, x.as_ptr(), 2, U.as_ptr(), 1, xn.as_ptr(), 2) };
+    assert_eq!(s, CONSIM_STATUS_INVALID_ARGUMENT);
+    assert!(b.object() == before.as_slice());
+
+    // A prediction far outside the data: either finite or NON_FINITE, never OK with inf.
+    assert_eq!(add_data(h), CONSIM_STATUS_OK);
+    let mut loss = 0.0;
+    // SAFETY: valid out pointer.
+    assert_eq!(
+        unsafe { consim_bnn_train(h, 5, &mut loss) },
+        CONSIM_STATUS_OK
+    );
+    let mut rm = [0u64; 4];
+    let rng = new_rng(&mut rm);
+    let rng_before = rm;
+    let x = [f32::MAX, -f32::MAX];
+    let u = [f32::MAX];
+    let (mut m, mut v) = ([1.0f32; 2], [1.0f32; 2]);
+    // SAFETY: arrays of the stated lengths.
+    let s = unsafe {
+        consim_bnn_predict(
+            h,
+            x.as_ptr(),
+            2,
+            u.as_ptr(),
+            1,
+            2,
+            rng,
+            m.as_mut_ptr(),
+            2,
+            v.as_mut_ptr(),
+            2,
+        )
+    };
+    if s == CONSIM_STATUS_OK {
+        assert!(m.iter().chain(&v).all(|x| x.is_finite()), "{m:?} {v:?}");
+    } else {
+        assert_eq!(s, CONSIM_STATUS_NON_FINITE);
+        assert_eq!((m, v), ([1.0; 2], [1.0; 2]));
+        assert_eq!(rm, rng_before, "the stream advanced on failure");
+    }
+
+    // consim_math_dot of finite inputs whose products overflow.
+    let a = [f32::MAX, f32::MAX];
+    let mut out = 3.0f32;
+    // SAFETY: arrays of the stated lengths.
+    let s = unsafe { consim::math::consim_math_dot(a.as_ptr(), a.as_ptr(), 2, &mut out) };
+    assert_eq!((s, out), (CONSIM_STATUS_NON_FINITE, 3.0));
+    let (a, b2) = ([f32::MAX, f32::MAX], [1.0f32, 1.0]);
+    // SAFETY: as above.
+    let s = unsafe { consim::math::consim_math_dot(a.as_ptr(), b2.as_ptr(), 2, &mut out) };
+    assert_eq!((s, out), (CONSIM_STATUS_NON_FINITE, 3.0));
+}

@@ -53,6 +53,20 @@ pub struct Dataset<'a> {
     len: usize,
 }
 
+/// Largest magnitude of a stored value (state, action or state change; 10¹²). Beyond it the
+/// normalisation's sums of squares over a full buffer could overflow `f32`, and training and
+/// prediction would give infinities for finite data; such rows are rejected instead.
+pub const MAX_MAGNITUDE: f32 = 1e12;
+
+/// [`Error::NonFinite`] for NaN/∞, [`Error::InvalidArgument`] beyond [`MAX_MAGNITUDE`].
+fn in_range(v: &[f32]) -> Result<()> {
+    ensure_finite(v)?;
+    if v.iter().any(|x| x.abs() > MAX_MAGNITUDE) {
+        return Err(Error::InvalidArgument);
+    }
+    Ok(())
+}
+
 impl<'a> Dataset<'a> {
     /// An empty dataset over `storage`.
     ///
@@ -107,15 +121,16 @@ impl<'a> Dataset<'a> {
     ///
     /// # Errors
     /// [`Error::DimensionMismatch`] for wrong lengths, [`Error::NonFinite`] for NaN/∞,
+    /// [`Error::InvalidArgument`] for a value of magnitude above [`MAX_MAGNITUDE`],
     /// [`Error::CapacityExceeded`] when full. The dataset is unchanged on error.
     pub fn push(&mut self, x: &[f32], u: &[f32], dx: &[f32]) -> Result<()> {
         let (d, a) = (self.layout.state_dim, self.layout.action_dim);
         if x.len() != d || u.len() != a || dx.len() != d {
             return Err(Error::DimensionMismatch);
         }
-        ensure_finite(x)?;
-        ensure_finite(u)?;
-        ensure_finite(dx)?;
+        for v in [x, u, dx] {
+            in_range(v)?;
+        }
         if self.len >= self.layout.capacity {
             return Err(Error::CapacityExceeded);
         }
@@ -160,13 +175,11 @@ impl<'a> Dataset<'a> {
         if n.checked_mul(a) != Some(us.len()) || xs_next.len() != xs.len() || d > MAX_STATE_DIM {
             return Err(Error::DimensionMismatch);
         }
-        ensure_finite(xs)?;
-        ensure_finite(us)?;
-        ensure_finite(xs_next)?;
+        for v in [xs, us, xs_next] {
+            in_range(v)?;
+        }
         for (x, xn) in xs.iter().zip(xs_next) {
-            if !(xn - x).is_finite() {
-                return Err(Error::NonFinite);
-            }
+            in_range(&[xn - x])?;
         }
         if n > self.layout.capacity - self.len {
             return Err(Error::CapacityExceeded);

@@ -102,7 +102,8 @@ impl BnnConfig {
     }
 
     /// Floats of the model arena: parameters, Adam moments, gradient (4 × `param_count`),
-    /// normalisation (`2(D+U) + 2D`), and the workspace of [`BnnConfig::work_rows`] rows.
+    /// normalisation (`2(D+U) + 2D`), the workspace of [`BnnConfig::work_rows`] rows, and
+    /// the undo copy of the trained state ([`BnnConfig::undo_floats`]).
     pub const fn floats_needed(&self) -> usize {
         let s = self.shape();
         let r = self.work_rows();
@@ -110,7 +111,14 @@ impl BnnConfig {
             + 2 * s.n_in
             + 2 * self.state_dim
             + r * (s.n_in + self.state_dim + s.hidden_total() + s.act_total() + s.n_out)
+            + self.undo_floats()
             + mlp::backward_scratch(&s, r)
+    }
+
+    /// Floats of the undo copy that makes a failed [`Bnn::train`] leave the model unchanged:
+    /// parameters and Adam moments (3 × `param_count`) and the normalisation (`2(D+U) + 2D`).
+    pub const fn undo_floats(&self) -> usize {
+        3 * self.shape().param_count() + 2 * self.shape().n_in + 2 * self.state_dim
     }
 
     /// # Errors
@@ -224,6 +232,8 @@ pub(crate) struct Parts<'b> {
     pub masks: &'b mut [f32],
     pub acts: &'b mut [f32],
     pub dout: &'b mut [f32],
+    /// Undo copy of params, Adam moments and normalisation during a training call.
+    pub undo: &'b mut [f32],
     pub scratch: &'b mut [f32],
 }
 
@@ -300,7 +310,8 @@ impl<'a> Bnn<'a> {
         let (yb, rest) = carve(rest, r * l.d)?;
         let (masks, rest) = carve(rest, r * shape.hidden_total())?;
         let (acts, rest) = carve(rest, r * shape.act_total())?;
-        let (dout, scratch) = carve(rest, r * shape.n_out)?;
+        let (dout, rest) = carve(rest, r * shape.n_out)?;
+        let (undo, scratch) = carve(rest, self.st.cfg.undo_floats())?;
         Ok(Parts {
             params,
             adam_m,
@@ -315,8 +326,44 @@ impl<'a> Bnn<'a> {
             masks,
             acts,
             dout,
+            undo,
             scratch,
         })
+    }
+
+    /// Zeroes the gradient and everything after the normalisation (workspace, undo copy,
+    /// backward scratch). Training and prediction call it on every exit, so these parts are
+    /// all zero between calls and a failed call leaves the arena bit-identical.
+    pub(crate) fn clear_work(&mut self) {
+        let l = Layout::of(&self.st.cfg);
+        if let Some(g) = self.arena.get_mut(3 * l.p..4 * l.p) {
+            g.fill(0.0);
+        }
+        let start = 4 * l.p + 2 * l.n_in + 2 * l.d;
+        let end = self.st.cfg.floats_needed();
+        if let Some(w) = self.arena.get_mut(start..end) {
+            w.fill(0.0);
+        }
+    }
+
+    /// Copies (`save`) or restores (`!save`) params, Adam moments and normalisation to / from
+    /// the undo part.
+    pub(crate) fn undo_copy(&mut self, save: bool) -> Result<()> {
+        let p = self.parts()?;
+        let mut off = 0;
+        for part in [
+            p.params, p.adam_m, p.adam_v, p.in_mean, p.in_std, p.out_mean, p.out_std,
+        ] {
+            let n = part.len();
+            let u = p.undo.get_mut(off..off + n).ok_or(Error::BufferTooSmall)?;
+            if save {
+                copy_into(u, part);
+            } else {
+                copy_into(part, u);
+            }
+            off += n;
+        }
+        Ok(())
     }
 
     /// The network parameters (layout of [`mlp`]), `shape().param_count()` floats.

@@ -25,8 +25,29 @@ impl Bnn<'_> {
     /// [`Error::DimensionMismatch`] for wrong lengths of `x` (`D`), `u` (`U`), `mean`, `var`
     /// (`D`); [`Error::NonFinite`] for NaN/∞ inputs; [`Error::InvalidArgument`] if
     /// `samples == 0`; [`Error::CapacityExceeded`] if `samples > max_samples`. Nothing is
-    /// written and nothing drawn then.
+    /// written and nothing drawn then. [`Error::NonFinite`] if a mean or variance overflows
+    /// (finite inputs far outside the data's scale): `mean`/`var` then hold garbage and
+    /// `rng` has advanced, so callers that promise atomicity (the C layer) predict into
+    /// copies. The workspace is zeroed on every exit (it is all zero between calls).
     pub fn predict(
+        &mut self,
+        x: &[f32],
+        u: &[f32],
+        samples: usize,
+        rng: &mut Rng,
+        mean: &mut [f32],
+        var: &mut [f32],
+    ) -> Result<()> {
+        let r = self.predict_into(x, u, samples, rng, mean, var);
+        self.clear_work();
+        r?;
+        if !mean.iter().chain(var.iter()).all(|v| v.is_finite()) {
+            return Err(Error::NonFinite);
+        }
+        Ok(())
+    }
+
+    fn predict_into(
         &mut self,
         x: &[f32],
         u: &[f32],

@@ -157,14 +157,30 @@ impl Bnn<'_> {
     ///
     /// # Errors
     /// [`Error::DimensionMismatch`], [`Error::Empty`] as [`Bnn::fit_normalisation`];
-    /// [`Error::InvalidArgument`] if `steps == 0` or `steps > MAX_TRAIN_STEPS`. The model is
-    /// unchanged on these errors. [`Error::NonFinite`] if an objective or gradient becomes
-    /// non-finite: training stops before that step's update (earlier steps stay applied).
+    /// [`Error::InvalidArgument`] if `steps == 0` or `steps > MAX_TRAIN_STEPS`;
+    /// [`Error::NonFinite`] if an objective, a gradient or an updated parameter becomes
+    /// non-finite. The model is bit-identical to before on every error: the parameters, Adam
+    /// moments and normalisation are copied to the arena's undo part first and restored on
+    /// failure, the scalar state (Adam count, training stream) is restored, and the
+    /// workspace is zeroed on every exit (as between calls).
     pub fn train(&mut self, data: &Dataset, steps: usize) -> Result<f32> {
         self.check_data(data)?;
         if steps == 0 || steps > MAX_TRAIN_STEPS {
             return Err(Error::InvalidArgument);
         }
+        let before = self.st.clone();
+        // Fails only if the arena cannot be carved, before anything is written.
+        self.undo_copy(true)?;
+        let r = self.train_steps(data, steps);
+        if r.is_err() {
+            self.undo_copy(false)?;
+            *self.st = before;
+        }
+        self.clear_work();
+        r
+    }
+
+    fn train_steps(&mut self, data: &Dataset, steps: usize) -> Result<f32> {
         self.fit_normalisation(data)?;
         let cfg = self.st.cfg;
         let shape = cfg.shape();
@@ -218,6 +234,9 @@ impl Bnn<'_> {
                 *m = BETA1 * *m + (1.0 - BETA1) * g;
                 *v = BETA2 * *v + (1.0 - BETA2) * g * g;
                 *w -= lr * (*m * c1) / (sqrtf(*v * c2) + ADAM_EPS);
+            }
+            if !p.params.iter().all(|w| w.is_finite()) {
+                return Err(Error::NonFinite);
             }
             self.st.adam_t = t;
         }

@@ -116,6 +116,10 @@ impl RolloutConfig {
             h1.saturating_mul(kd),
             k.saturating_mul(d + u + self.dynamics.act_total() + self.policy.act_total() + u + d),
             2 * d * d,
+            // The run's working copies of means, covariances and particles (atomic runs).
+            h1.saturating_mul(d),
+            h1.saturating_mul(d * d),
+            h1.saturating_mul(kd),
         ];
         let mut s = 0usize;
         let mut i = 0;
@@ -202,6 +206,9 @@ struct Parts<'b> {
     y: &'b mut [f32],
     chol: &'b mut [f32],
     cov: &'b mut [f32],
+    work_means: &'b mut [f32],
+    work_covs: &'b mut [f32],
+    work_particles: &'b mut [f32],
 }
 
 /// A particle rollout (Algorithm 2) over a caller arena: fixed random numbers, and the
@@ -261,7 +268,10 @@ impl<'a> Rollout<'a> {
         let (uu, r) = carve(r, k * u)?;
         let (y, r) = carve(r, k * d)?;
         let (chol, r) = carve(r, d * d)?;
-        let (cov, _) = carve(r, d * d)?;
+        let (cov, r) = carve(r, d * d)?;
+        let (work_means, r) = carve(r, (h + 1) * d)?;
+        let (work_covs, r) = carve(r, (h + 1) * d * d)?;
+        let (work_particles, _) = carve(r, (h + 1) * k * d)?;
         Ok(Parts {
             dyn_masks,
             pol_masks,
@@ -277,7 +287,22 @@ impl<'a> Rollout<'a> {
             y,
             chol,
             cov,
+            work_means,
+            work_covs,
+            work_particles,
         })
+    }
+
+    /// Zeroes everything after the committed outputs: the per-step scratch and the run's
+    /// working copies. Between calls this tail is all zero, so a failed call that used it
+    /// leaves the arena bit-identical to before.
+    fn clear_work(&mut self) {
+        let c = self.st.cfg;
+        let start = self.out_offsets().2 + (c.horizon + 1) * c.particles * c.state_dim();
+        let end = c.floats_needed();
+        if let Some(tail) = self.arena.get_mut(start..end) {
+            tail.fill(0.0);
+        }
     }
 
     /// Draws all fixed random numbers (PEGASUS) from `Rng::stream(seed, ROLLOUT)`, in this
@@ -288,10 +313,18 @@ impl<'a> Rollout<'a> {
     /// [`Error::NotPositiveDefinite`] if a block of normals cannot be whitened (probability
     /// zero for `K > D`); the rollout is then marked as not drawn.
     pub fn redraw(&mut self, seed: u64) -> Result<()> {
-        let c = self.st.cfg;
-        let (k, d) = (c.particles, c.state_dim());
         self.st.valid = false;
         self.st.drawn = false;
+        let r = self.draw(seed);
+        self.clear_work();
+        r?;
+        self.st.drawn = true;
+        Ok(())
+    }
+
+    fn draw(&mut self, seed: u64) -> Result<()> {
+        let c = self.st.cfg;
+        let (k, d) = (c.particles, c.state_dim());
         let mut rng = Rng::stream(seed, StreamId::ROLLOUT);
         let p = self.parts()?;
         mlp::draw_masks(&mut rng, c.dynamics_dropout, p.dyn_masks)?;
@@ -308,7 +341,6 @@ impl<'a> Rollout<'a> {
                 linalg::solve_lower(p.chol, d, zk)?;
             }
         }
-        self.st.drawn = true;
         Ok(())
     }
 
@@ -337,6 +369,27 @@ impl<'a> Rollout<'a> {
         x0_mean: &[f32],
         x0_cov: &[f32],
     ) -> Result<()> {
+        let r = self.run_into_work(model, policy, x0_mean, x0_cov);
+        if r.is_ok() {
+            let p = self.parts()?;
+            copy_into(p.means, p.work_means);
+            copy_into(p.covs, p.work_covs);
+            copy_into(p.particles, p.work_particles);
+        }
+        self.clear_work();
+        self.st.jitter_used = r?;
+        self.st.valid = true;
+        Ok(())
+    }
+
+    /// [`Rollout::run`] into the working copies; gives the largest jitter used.
+    fn run_into_work(
+        &mut self,
+        model: &Bnn,
+        policy: &Policy,
+        x0_mean: &[f32],
+        x0_cov: &[f32],
+    ) -> Result<f32> {
         let c = self.st.cfg;
         let (k, h, d, ud) = (c.particles, c.horizon, c.state_dim(), c.action_dim());
         if !self.st.drawn {
@@ -354,18 +407,14 @@ impl<'a> Rollout<'a> {
         let (lo, hi) = (mcfg.log_std_min, mcfg.log_std_max);
         let params = model.params();
         let (in_mean, in_std, out_mean, out_std) = model.normalisation();
-        let mut jitter_used;
-        {
-            let p = self.parts()?;
-            // Factor the initial covariance first: a failure leaves everything unchanged.
-            jitter_used = linalg::cholesky_jittered(x0_cov, d, c.jitter, c.jitter_tries, p.chol)?;
-        }
-        self.st.valid = false;
         let p = self.parts()?;
+        let mut jitter_used =
+            linalg::cholesky_jittered(x0_cov, d, c.jitter, c.jitter_tries, p.chol)?;
+        let (means, covs, particles) = (p.work_means, p.work_covs, p.work_particles);
         let (kd, dd) = (k * d, d * d);
         let short = Error::BufferTooSmall;
-        copy_into(row_mut(p.means, 0, d), x0_mean);
-        let c0 = row_mut(p.covs, 0, dd);
+        copy_into(row_mut(means, 0, d), x0_mean);
+        let c0 = row_mut(covs, 0, dd);
         copy_into(c0, x0_cov);
         add_diagonal(c0, d, jitter_used);
         resample(
@@ -373,13 +422,10 @@ impl<'a> Rollout<'a> {
             x0_mean,
             row(p.z_x, 0, kd),
             d,
-            row_mut(p.particles, 0, kd),
+            row_mut(particles, 0, kd),
         )?;
         for t in 0..h {
-            let (done, rest) = p
-                .particles
-                .split_at_mut_checked((t + 1) * kd)
-                .ok_or(short)?;
+            let (done, rest) = particles.split_at_mut_checked((t + 1) * kd).ok_or(short)?;
             let x = row(done, t, kd);
             let x_next = row_mut(rest, 0, kd);
             policy.act(x, k, Some(p.pol_masks), p.pol_acts, p.u)?;
@@ -402,7 +448,7 @@ impl<'a> Rollout<'a> {
                 }
             }
             ensure_finite(p.y)?;
-            let (mu, cov) = (row_mut(p.means, t + 1, d), row_mut(p.covs, t + 1, dd));
+            let (mu, cov) = (row_mut(means, t + 1, d), row_mut(covs, t + 1, dd));
             fit_moments(p.y, k, d, mu, cov);
             let j = linalg::cholesky_jittered(cov, d, c.jitter, c.jitter_tries, p.chol)?;
             add_diagonal(cov, d, j);
@@ -411,9 +457,7 @@ impl<'a> Rollout<'a> {
             }
             resample(p.chol, mu, row(p.z_x, t + 1, kd), d, x_next)?;
         }
-        self.st.jitter_used = jitter_used;
-        self.st.valid = true;
-        Ok(())
+        Ok(jitter_used)
     }
 
     fn output(&self, off: usize, len: usize) -> Result<&[f32]> {
