@@ -857,8 +857,9 @@ consim_status_t consim_bnn_config_default(uint32_t state_dim,
  * `CONSIM_ALIGN`).
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_ARGUMENT` (a zero size, dropout outside [0, 1), log-std bounds not
- * increasing, non-positive step size, negative penalty, size overflow),
+ * `CONSIM_STATUS_NON_FINITE` (NaN/inf in a float field), `CONSIM_STATUS_INVALID_ARGUMENT` (a
+ * zero size, dropout outside [0, 1), log-std bounds not increasing, non-positive step size,
+ * negative penalty, size overflow),
  * `CONSIM_STATUS_CAPACITY_EXCEEDED` (D > 32, U > 16, depth > 4, width > 1024, batch or
  * samples > 4096).
  *
@@ -979,8 +980,9 @@ consim_status_t consim_bnn_predict(struct consim_bnn_t *bnn,
  * Writes the bytes a `consim_rollout_t` for a model with `bnn_config` and `config` needs to
  * `*out_bytes`: fixed masks, noise, outputs `(H+1)·(D + D² + K·D)` floats and scratch.
  *
- * Errors: those of `consim_bnn_footprint` for `bnn_config`; `CONSIM_STATUS_INVALID_ARGUMENT`
- * (`K ≤ D`, `H == 0`, dropout outside [0, 1), jitter not finite and positive);
+ * Errors: those of `consim_bnn_footprint` for `bnn_config`; `CONSIM_STATUS_NON_FINITE` (NaN/inf
+ * in `policy_dropout` or `jitter`); `CONSIM_STATUS_INVALID_ARGUMENT` (`K ≤ D`, `H == 0`,
+ * dropout outside [0, 1), jitter not positive);
  * `CONSIM_STATUS_CAPACITY_EXCEEDED` (K or H above 65536, policy width/depth beyond caps).
  *
  * # Safety
@@ -1215,8 +1217,8 @@ consim_status_t consim_posterior_config_default(uint32_t dim,
  * `CONSIM_POSTERIOR_FOOTPRINT(dim, samples, evidence_capacity)`).
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_ARGUMENT` (a field out of range), `CONSIM_STATUS_UNKNOWN_ENUM`
- * (`sampler`).
+ * `CONSIM_STATUS_NON_FINITE` (NaN/inf in a float field), `CONSIM_STATUS_INVALID_ARGUMENT`
+ * (a field out of range), `CONSIM_STATUS_UNKNOWN_ENUM` (`sampler`).
  *
  * # Safety
  * `config` valid for reading one config; `out_bytes` valid for writing one `size_t`.
@@ -1231,6 +1233,7 @@ consim_status_t consim_posterior_footprint(const struct consim_posterior_config_
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
  * `CONSIM_STATUS_BUFFER_TOO_SMALL` (`mem_len` below the footprint),
+ * `CONSIM_STATUS_NON_FINITE` (NaN/inf in a config float field),
  * `CONSIM_STATUS_INVALID_ARGUMENT` (a config field out of range), `CONSIM_STATUS_UNKNOWN_ENUM`
  * (`sampler`). Nothing is written on error.
  *
@@ -2051,8 +2054,9 @@ consim_status_t consim_world_status(struct consim_world_t *world,
  * (4 per step); the number of steps to `*out_steps`. The world ends in the final state.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_INVALID_ARGUMENT` (a style value out of
- * range, or the episode is already over), `CONSIM_STATUS_BUFFER_TOO_SMALL` (an array holds
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_NON_FINITE` (NaN/inf
+ * in a style field), `CONSIM_STATUS_INVALID_ARGUMENT` (a style value out of range, or the
+ * episode is already over), `CONSIM_STATUS_BUFFER_TOO_SMALL` (an array holds
  * fewer than the steps left in the episode). World and arrays are unchanged on error.
  *
  * # Safety

@@ -2,7 +2,7 @@
 //! (thesis section 4.2, MC-dropout MLP predicting state changes) with its training buffer, and
 //! particle rollouts through it (Algorithm 2, fixed random numbers), in caller memory.
 
-use crate::check::{input, input_value, output, Out};
+use crate::check::{finite_fields, input, input_value, output, Out};
 use crate::handle::{self, assert_layout, Object};
 use crate::status::consim_status_t::{self, *};
 use consim_core::bnn::mlp::MAX_HIDDEN;
@@ -137,6 +137,13 @@ fn hidden(h: [u32; 4]) -> [usize; MAX_HIDDEN] {
 }
 
 fn core_config(c: &consim_bnn_config_t) -> Result<(BnnConfig, DatasetLayout), consim_status_t> {
+    finite_fields(&[
+        c.dropout,
+        c.log_std_min,
+        c.log_std_max,
+        c.learning_rate,
+        c.weight_decay,
+    ])?;
     let cfg = BnnConfig {
         state_dim: usz(c.state_dim),
         action_dim: usz(c.action_dim),
@@ -179,6 +186,7 @@ fn rollout_config(
     r: &consim_rollout_config_t,
 ) -> Result<RolloutConfig, consim_status_t> {
     let (mcfg, _) = core_config(b)?;
+    finite_fields(&[r.policy_dropout, r.jitter])?;
     let policy = MlpShape {
         n_in: mcfg.state_dim,
         hidden: hidden(r.policy_hidden),
@@ -239,8 +247,9 @@ pub unsafe extern "C" fn consim_bnn_config_default(
 /// `CONSIM_ALIGN`).
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_ARGUMENT` (a zero size, dropout outside [0, 1), log-std bounds not
-/// increasing, non-positive step size, negative penalty, size overflow),
+/// `CONSIM_STATUS_NON_FINITE` (NaN/inf in a float field), `CONSIM_STATUS_INVALID_ARGUMENT` (a
+/// zero size, dropout outside [0, 1), log-std bounds not increasing, non-positive step size,
+/// negative penalty, size overflow),
 /// `CONSIM_STATUS_CAPACITY_EXCEEDED` (D > 32, U > 16, depth > 4, width > 1024, batch or
 /// samples > 4096).
 ///
@@ -488,8 +497,9 @@ pub unsafe extern "C" fn consim_bnn_predict(
 /// Writes the bytes a `consim_rollout_t` for a model with `bnn_config` and `config` needs to
 /// `*out_bytes`: fixed masks, noise, outputs `(H+1)·(D + D² + K·D)` floats and scratch.
 ///
-/// Errors: those of `consim_bnn_footprint` for `bnn_config`; `CONSIM_STATUS_INVALID_ARGUMENT`
-/// (`K ≤ D`, `H == 0`, dropout outside [0, 1), jitter not finite and positive);
+/// Errors: those of `consim_bnn_footprint` for `bnn_config`; `CONSIM_STATUS_NON_FINITE` (NaN/inf
+/// in `policy_dropout` or `jitter`); `CONSIM_STATUS_INVALID_ARGUMENT` (`K ≤ D`, `H == 0`,
+/// dropout outside [0, 1), jitter not positive);
 /// `CONSIM_STATUS_CAPACITY_EXCEEDED` (K or H above 65536, policy width/depth beyond caps).
 ///
 /// # Safety

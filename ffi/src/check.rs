@@ -41,6 +41,17 @@ fn check_len<T>(len: usize) -> Result<(), consim_status_t> {
     }
 }
 
+/// `CONSIM_STATUS_NON_FINITE` if any float field of a configuration struct is NaN or ±inf
+/// (the README's rule covers configs too); each config conversion calls it before its range
+/// checks.
+pub(crate) fn finite_fields(fields: &[f32]) -> Result<(), consim_status_t> {
+    if fields.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(CONSIM_STATUS_NON_FINITE)
+    }
+}
+
 /// A checked input array.
 ///
 /// # Safety

@@ -8,7 +8,7 @@
 //! `samples·(dim+3) + evidence_capacity·(dim+1) + 2·dim²` floats. The reference
 //! configuration `dim = 5, samples = 512, evidence_capacity = 256` needs 22 984 bytes.
 
-use crate::check::{input, input_value, output, Out};
+use crate::check::{finite_fields, input, input_value, output, Out};
 use crate::handle::{self, assert_layout, footprint, Object};
 use crate::status::consim_status_t::{self, *};
 use consim_core::query::{self, Acquisition};
@@ -87,6 +87,7 @@ pub struct consim_posterior_config_t {
 }
 
 fn to_core(c: &consim_posterior_config_t) -> Result<PosteriorConfig, consim_status_t> {
+    finite_fields(&[c.beta, c.delta, c.step, c.rejuvenation_scale])?;
     let sampler = match c.sampler {
         CONSIM_SAMPLER_PARTICLES => Sampler::Particles,
         CONSIM_SAMPLER_METROPOLIS => Sampler::Metropolis,
@@ -165,8 +166,8 @@ pub unsafe extern "C" fn consim_posterior_config_default(
 /// `CONSIM_POSTERIOR_FOOTPRINT(dim, samples, evidence_capacity)`).
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_ARGUMENT` (a field out of range), `CONSIM_STATUS_UNKNOWN_ENUM`
-/// (`sampler`).
+/// `CONSIM_STATUS_NON_FINITE` (NaN/inf in a float field), `CONSIM_STATUS_INVALID_ARGUMENT`
+/// (a field out of range), `CONSIM_STATUS_UNKNOWN_ENUM` (`sampler`).
 ///
 /// # Safety
 /// `config` valid for reading one config; `out_bytes` valid for writing one `size_t`.
@@ -190,6 +191,7 @@ pub unsafe extern "C" fn consim_posterior_footprint(
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
 /// `CONSIM_STATUS_BUFFER_TOO_SMALL` (`mem_len` below the footprint),
+/// `CONSIM_STATUS_NON_FINITE` (NaN/inf in a config float field),
 /// `CONSIM_STATUS_INVALID_ARGUMENT` (a config field out of range), `CONSIM_STATUS_UNKNOWN_ENUM`
 /// (`sampler`). Nothing is written on error.
 ///

@@ -9,7 +9,7 @@
 //! floats (`consim_synthesis_work_floats`) and the output buffers; nothing is allocated.
 //! About 6 KiB of stack is used for the optimiser.
 
-use crate::check::{input_value, output, Out};
+use crate::check::{finite_fields, input_value, output, Out};
 use crate::handle;
 use crate::posterior::consim_posterior_t;
 use crate::status::consim_status_t::{self, *};
@@ -83,6 +83,14 @@ pub struct consim_synthesis_config_t {
 }
 
 fn core_config(c: &consim_synthesis_config_t) -> Result<(World, SynthesisConfig), consim_status_t> {
+    for f in [
+        &c.start_lower[..],
+        &c.start_upper,
+        &c.control_lower,
+        &c.control_upper,
+    ] {
+        finite_fields(f)?;
+    }
     let sc = Scenario::from_u32(c.scenario).ok_or(CONSIM_STATUS_UNKNOWN_ENUM)?;
     let objective = SynthesisObjective::from_u32(c.objective).ok_or(CONSIM_STATUS_UNKNOWN_ENUM)?;
     if c.optimize_start > 1 {

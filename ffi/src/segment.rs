@@ -6,7 +6,7 @@
 //! segment ends `0 < ends[0] < … < ends[K−1] = n_steps`: segment `k` holds the steps
 //! `[ends[k−1], ends[k])` (with `ends[−1] = 0`).
 
-use crate::check::{input, input_value, optional_output, output, Out};
+use crate::check::{finite_fields, input, input_value, optional_output, output, Out};
 use crate::status::consim_status_t::{self, *};
 use consim_core::segment::{
     count_invalid, segment_features, segment_pair, segmentation, Attribute, Criterion, PairMode,
@@ -76,6 +76,7 @@ pub struct consim_segment_config_t {
 
 impl consim_segment_config_t {
     fn to_core(self) -> Result<SegmentConfig, consim_status_t> {
+        finite_fields(&[self.curvature_min_speed])?;
         let mut criterion = Criterion::none();
         for (e, &v) in criterion.epsilon.iter_mut().zip(&self.epsilon) {
             if v.is_nan() {

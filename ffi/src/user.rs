@@ -3,7 +3,7 @@
 //! rate; "about equal" threshold; myopic discount over per-step features. The core type is
 //! [`consim_core::reward::SimulatedUser`].
 
-use crate::check::{input, input_value, Out};
+use crate::check::{finite_fields, input, input_value, Out};
 use crate::handle::{self, assert_layout, Object};
 use crate::status::consim_status_t::{self, *};
 use consim_core::reward::{SimulatedUser, UserConfig};
@@ -80,6 +80,12 @@ pub unsafe extern "C" fn consim_user_init(
     let c = tri!(unsafe { input_value(config) });
     // SAFETY: as above.
     let w = tri!(unsafe { input(w_true, dim) });
+    tri!(finite_fields(&[
+        c.beta,
+        c.mistake_rate,
+        c.equal_threshold,
+        c.myopic_gamma
+    ]));
     if c.deterministic > 1 {
         return CONSIM_STATUS_INVALID_ARGUMENT;
     }

@@ -5,7 +5,7 @@
 //! `[steering, acceleration]` (rad, m/s²). Step `t` of a recorded trajectory holds the action
 //! taken at time `t` and the ego/NPC states it led to.
 
-use crate::check::{input, input_value, optional_output, output, Out};
+use crate::check::{finite_fields, input, input_value, optional_output, output, Out};
 use crate::handle::{self, assert_layout, Object};
 use crate::status::consim_status_t::{self, *};
 use consim_core::sim::{Action, Expert, ExpertStyle, Observation, Scenario, ScenarioConfig, World};
@@ -121,6 +121,15 @@ fn expert_style(
     scenario: Scenario,
     c: &consim_expert_config_t,
 ) -> Result<ExpertStyle, consim_status_t> {
+    finite_fields(&[
+        c.target_speed,
+        c.time_headway,
+        c.lane_change_distance,
+        c.return_gap,
+        c.merge_gap,
+        c.time_margin,
+        c.accel_noise,
+    ])?;
     let mut s = ExpertStyle::default_for(scenario);
     s.target_speed = c.target_speed;
     s.time_headway = c.time_headway;
@@ -454,8 +463,9 @@ fn record(
 /// (4 per step); the number of steps to `*out_steps`. The world ends in the final state.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_INVALID_ARGUMENT` (a style value out of
-/// range, or the episode is already over), `CONSIM_STATUS_BUFFER_TOO_SMALL` (an array holds
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_NON_FINITE` (NaN/inf
+/// in a style field), `CONSIM_STATUS_INVALID_ARGUMENT` (a style value out of range, or the
+/// episode is already over), `CONSIM_STATUS_BUFFER_TOO_SMALL` (an array holds
 /// fewer than the steps left in the episode). World and arrays are unchanged on error.
 ///
 /// # Safety

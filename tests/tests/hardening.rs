@@ -497,3 +497,65 @@ fn overflowing_finite_inputs_are_rejected_not_answered_with_infinities() {
     let s = unsafe { consim::math::consim_math_dot(a.as_ptr(), b2.as_ptr(), 2, &mut out) };
     assert_eq!((s, out), (CONSIM_STATUS_NON_FINITE, 3.0));
 }
+
+#[test]
+fn nan_or_inf_in_a_config_field_gives_non_finite() {
+    for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+        let mut n = 0usize;
+        for field in 0..4 {
+            let mut c = posterior_config();
+            *[
+                &mut c.beta,
+                &mut c.delta,
+                &mut c.step,
+                &mut c.rejuvenation_scale,
+            ][field] = bad;
+            // SAFETY: valid pointers.
+            let s = unsafe { consim_posterior_footprint(&c, &mut n) };
+            assert_eq!(s, CONSIM_STATUS_NON_FINITE, "posterior field {field}");
+        }
+        for field in 0..5 {
+            let mut c = bnn_config();
+            let f = [
+                &mut c.dropout,
+                &mut c.log_std_min,
+                &mut c.log_std_max,
+                &mut c.learning_rate,
+                &mut c.weight_decay,
+            ];
+            *f.into_iter().nth(field).unwrap() = bad;
+            // SAFETY: valid pointers.
+            let s = unsafe { consim_bnn_footprint(&c, &mut n) };
+            assert_eq!(s, CONSIM_STATUS_NON_FINITE, "bnn field {field}");
+        }
+        for field in 0..2 {
+            let mut r = rollout_config();
+            *[&mut r.policy_dropout, &mut r.jitter][field] = bad;
+            // SAFETY: valid pointers.
+            let s = unsafe { consim_rollout_footprint(&bnn_config(), &r, &mut n) };
+            assert_eq!(s, CONSIM_STATUS_NON_FINITE, "rollout field {field}");
+        }
+        for field in 0..4 {
+            let mut c = consim_user_config_t {
+                beta: 2.0,
+                deterministic: 0,
+                mistake_rate: 0.1,
+                equal_threshold: 0.0,
+                myopic_gamma: 1.0,
+            };
+            *[
+                &mut c.beta,
+                &mut c.mistake_rate,
+                &mut c.equal_threshold,
+                &mut c.myopic_gamma,
+            ][field] = bad;
+            let mut b = Block::new(CONSIM_USER_FOOTPRINT, 0);
+            let w = [1.0f32, 0.0];
+            let mut h = null_mut();
+            // SAFETY: b holds the footprint; arrays of the stated lengths.
+            let s = unsafe { consim_user_init(b.ptr(), b.len, &c, w.as_ptr(), 2, 1, &mut h) };
+            assert_eq!(s, CONSIM_STATUS_NON_FINITE, "user field {field}");
+            assert!(h.is_null());
+        }
+    }
+}

@@ -295,7 +295,7 @@ fn bad_inputs_leave_world_and_outputs_unchanged() {
                 np.len(),
                 &mut n
             ),
-            CONSIM_STATUS_INVALID_ARGUMENT
+            CONSIM_STATUS_NON_FINITE
         );
         let mut acts = [0.0f32; 20];
         acts[13] = f32::NAN;
