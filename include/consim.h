@@ -1515,11 +1515,16 @@ consim_status_t consim_posterior_greedy_segments(struct consim_posterior_t *post
  * Ask "τ_i or τ_j?"; `CONSIM_ANSWER_PREFER_A` then means τ_i. The random acquisition
  * advances the posterior's query stream.
  *
+ * Cost: n(n−1)/2 acquisition evaluations of M·(dim+1) multiply-adds and 2M exponentials
+ * or logarithms each (M samples): 780 pairs for n = 40, but 523 776 pairs for n = 1024
+ * (10.5 s with M = 512 on x86-64). Equals `consim_posterior_best_pair_capped` with
+ * `max_pairs = n(n−1)/2`; use that function to bound the work.
+ *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
  * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_UNKNOWN_ENUM`,
  * `CONSIM_STATUS_DIMENSION_MISMATCH`, `CONSIM_STATUS_NON_FINITE`,
  * `CONSIM_STATUS_INVALID_ARGUMENT` (`n < 2`, oversized features),
- * `CONSIM_STATUS_CAPACITY_EXCEEDED` (`n > 1024`).
+ * `CONSIM_STATUS_CAPACITY_EXCEEDED` (`n > 1024`). Nothing is written on error.
  *
  * # Safety
  * `posterior` as for `consim_posterior_deinit`; `features` valid for `features_len` floats;
@@ -1533,6 +1538,31 @@ consim_status_t consim_posterior_best_pair(struct consim_posterior_t *posterior,
                                            uint32_t *out_first,
                                            uint32_t *out_second,
                                            float *out_score);
+
+/**
+ * As `consim_posterior_best_pair`, but evaluating at most `max_pairs` pairs: all
+ * P = n(n−1)/2 pairs if `max_pairs ≥ P`, otherwise the `max_pairs` pairs at the
+ * lexicographic indices ⌊k·P/max_pairs⌋, k = 0..max_pairs−1 (spread evenly over the
+ * candidates; the same pairs on every call, no random numbers). Cost: min(max_pairs, P)
+ * acquisition evaluations (each M·(dim+1) multiply-adds and 2M exponentials/logarithms)
+ * plus P index increments (`max_pairs = 1000` with M = 512: 1/524 of the 10.5 s full search
+ * over n = 1024, about 20 ms by proportion).
+ *
+ * Errors: those of `consim_posterior_best_pair`; `CONSIM_STATUS_INVALID_ARGUMENT` also for
+ * `max_pairs == 0`. Nothing is written on error.
+ *
+ * # Safety
+ * As `consim_posterior_best_pair`.
+ */
+consim_status_t consim_posterior_best_pair_capped(struct consim_posterior_t *posterior,
+                                                  const float *features,
+                                                  size_t features_len,
+                                                  size_t n,
+                                                  uint32_t acquisition,
+                                                  size_t max_pairs,
+                                                  uint32_t *out_first,
+                                                  uint32_t *out_second,
+                                                  float *out_score);
 
 /**
  * Fills `*out` with the defaults for scenario `scenario`: 5 intervals, the scenario's

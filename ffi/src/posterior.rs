@@ -855,11 +855,16 @@ pub unsafe extern "C" fn consim_posterior_greedy_segments(
 /// Ask "τ_i or τ_j?"; `CONSIM_ANSWER_PREFER_A` then means τ_i. The random acquisition
 /// advances the posterior's query stream.
 ///
+/// Cost: n(n−1)/2 acquisition evaluations of M·(dim+1) multiply-adds and 2M exponentials
+/// or logarithms each (M samples): 780 pairs for n = 40, but 523 776 pairs for n = 1024
+/// (10.5 s with M = 512 on x86-64). Equals `consim_posterior_best_pair_capped` with
+/// `max_pairs = n(n−1)/2`; use that function to bound the work.
+///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
 /// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_UNKNOWN_ENUM`,
 /// `CONSIM_STATUS_DIMENSION_MISMATCH`, `CONSIM_STATUS_NON_FINITE`,
 /// `CONSIM_STATUS_INVALID_ARGUMENT` (`n < 2`, oversized features),
-/// `CONSIM_STATUS_CAPACITY_EXCEEDED` (`n > 1024`).
+/// `CONSIM_STATUS_CAPACITY_EXCEEDED` (`n > 1024`). Nothing is written on error.
 ///
 /// # Safety
 /// `posterior` as for `consim_posterior_deinit`; `features` valid for `features_len` floats;
@@ -871,6 +876,49 @@ pub unsafe extern "C" fn consim_posterior_best_pair(
     features_len: usize,
     n: usize,
     acquisition: u32,
+    out_first: *mut u32,
+    out_second: *mut u32,
+    out_score: *mut f32,
+) -> consim_status_t {
+    let all = query::pair_count(n.min(query::MAX_CANDIDATES)).max(1);
+    // SAFETY: forwarded from this function's contract.
+    unsafe {
+        consim_posterior_best_pair_capped(
+            posterior,
+            features,
+            features_len,
+            n,
+            acquisition,
+            all,
+            out_first,
+            out_second,
+            out_score,
+        )
+    }
+}
+
+/// As `consim_posterior_best_pair`, but evaluating at most `max_pairs` pairs: all
+/// P = n(n−1)/2 pairs if `max_pairs ≥ P`, otherwise the `max_pairs` pairs at the
+/// lexicographic indices ⌊k·P/max_pairs⌋, k = 0..max_pairs−1 (spread evenly over the
+/// candidates; the same pairs on every call, no random numbers). Cost: min(max_pairs, P)
+/// acquisition evaluations (each M·(dim+1) multiply-adds and 2M exponentials/logarithms)
+/// plus P index increments (`max_pairs = 1000` with M = 512: 1/524 of the 10.5 s full search
+/// over n = 1024, about 20 ms by proportion).
+///
+/// Errors: those of `consim_posterior_best_pair`; `CONSIM_STATUS_INVALID_ARGUMENT` also for
+/// `max_pairs == 0`. Nothing is written on error.
+///
+/// # Safety
+/// As `consim_posterior_best_pair`.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn consim_posterior_best_pair_capped(
+    posterior: *mut consim_posterior_t,
+    features: *const f32,
+    features_len: usize,
+    n: usize,
+    acquisition: u32,
+    max_pairs: usize,
     out_first: *mut u32,
     out_second: *mut u32,
     out_score: *mut f32,
@@ -892,7 +940,8 @@ pub unsafe extern "C" fn consim_posterior_best_pair(
                 return Err(CONSIM_STATUS_DIMENSION_MISMATCH);
             }
             let mut rng = p.query_rng().clone();
-            let c = query::best_pair(p.samples(), p.weights(), d, feats, beta, acq, &mut rng)
+            let (s, w) = (p.samples(), p.weights());
+            let c = query::best_pair_within(s, w, d, feats, beta, acq, max_pairs, &mut rng)
                 .map_err(consim_status_t::from)?;
             *p.query_rng() = rng;
             Ok(c)

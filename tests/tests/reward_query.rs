@@ -364,3 +364,59 @@ fn best_pair_is_the_exhaustive_maximum() {
         Err(Error::InvalidArgument)
     );
 }
+
+/// Issue 14, item 8: the caller bounds the candidate-set search. With a cap below the
+/// `P = N(N−1)/2` pairs exactly `cap` pairs are scored (the random acquisition draws one
+/// uniform per scored pair), they are the evenly spread `⌊k·P/cap⌋`, and the choice is the
+/// maximum over them (brute force); with a cap of `P` or more it is `best_pair`.
+#[test]
+fn best_pair_within_scores_at_most_max_pairs_and_takes_their_maximum() {
+    let d = 5;
+    let (s, w) = sample_set(64, d, 21);
+    let mut r = Rng::stream(22, StreamId(57));
+    let n = 30;
+    let feats: Vec<f32> = (0..n * d).map(|_| r.normal()).collect();
+    let p = n * (n - 1) / 2;
+    assert_eq!(query::pair_count(n), p);
+    let pairs: Vec<(usize, usize)> = (0..n)
+        .flat_map(|i| (i + 1..n).map(move |j| (i, j)))
+        .collect();
+    let vr = Acquisition::VolumeRemoval;
+    for cap in [1, 7, 100, p - 1] {
+        let picks: Vec<usize> = (0..cap).map(|k| k * p / cap).collect();
+        let mut best = (0, 0, f32::NEG_INFINITY);
+        for &ix in &picks {
+            let (i, j) = pairs[ix];
+            let psi: Vec<f32> = (0..d)
+                .map(|k| feats[i * d + k] - feats[j * d + k])
+                .collect();
+            let v = query::volume_removal(&s, &w, d, &psi, 1.0).unwrap();
+            if v > best.2 {
+                best = (i, j, v);
+            }
+        }
+        let mut rng = Rng::stream(3, StreamId::QUERY);
+        let c = query::best_pair_within(&s, &w, d, &feats, 1.0, vr, cap, &mut rng).unwrap();
+        assert_eq!((c.first, c.second, c.score), best, "cap {cap}");
+        // Work bound: the random acquisition draws exactly one uniform per scored pair.
+        let mut drawn = Rng::stream(4, StreamId::QUERY);
+        let mut expect = drawn.clone();
+        let ra = Acquisition::Random;
+        query::best_pair_within(&s, &w, d, &feats, 1.0, ra, cap, &mut drawn).unwrap();
+        for _ in 0..cap {
+            expect.uniform();
+        }
+        assert_eq!(drawn, expect, "cap {cap}: not exactly {cap} pairs scored");
+    }
+    let mut a = Rng::stream(5, StreamId::QUERY);
+    let mut b = a.clone();
+    let full = query::best_pair(&s, &w, d, &feats, 1.0, vr, &mut a).unwrap();
+    for cap in [p, p + 1, usize::MAX] {
+        let c = query::best_pair_within(&s, &w, d, &feats, 1.0, vr, cap, &mut b).unwrap();
+        assert_eq!(c, full);
+    }
+    assert_eq!(
+        query::best_pair_within(&s, &w, d, &feats, 1.0, vr, 0, &mut b),
+        Err(Error::InvalidArgument)
+    );
+}

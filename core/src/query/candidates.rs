@@ -25,18 +25,17 @@ pub struct PairChoice {
 
 /// The best pair of the `N = features.len()/dim` candidates (`features` row-major `N × dim`,
 /// `2 ≤ N ≤ MAX_CANDIDATES`) under `acquisition`, by exhaustive search over all pairs in
-/// lexicographic order (first maximum wins, so the result is deterministic). With
-/// [`Acquisition::Random`] each pair gets one uniform from `rng` (a uniformly random pair);
-/// other acquisitions do not touch `rng`.
+/// lexicographic order (first maximum wins, so the result is deterministic): [`best_pair_within`]
+/// with no cap. With [`Acquisition::Random`] each pair gets one uniform from `rng` (a
+/// uniformly random pair); other acquisitions do not touch `rng`.
 ///
 /// Cost: `N(N−1)/2` evaluations of `M·(dim + 1)` multiply-adds and `2M` transcendental
-/// functions each (information gain); for `N = 40`, `M = 100`, `d = 5` that is 780 pairs.
+/// functions each (information gain); for `N = 40`, `M = 100`, `d = 5` that is 780 pairs,
+/// for `N = 1024` 523 776 pairs (10.5 s with M = 512 on x86-64): cap it with
+/// [`best_pair_within`].
 ///
 /// # Errors
-/// As [`super::information_gain`] for the samples; [`Error::DimensionMismatch`] unless
-/// `features.len()` is a positive multiple of `dim`; [`Error::InvalidArgument`] if `N < 2` or
-/// a feature vector has norm above `MAX_PSI_NORM/2`; [`Error::CapacityExceeded`] if
-/// `N > MAX_CANDIDATES`; [`Error::NonFinite`] for NaN/±∞ features. `rng` is untouched on error.
+/// As [`best_pair_within`].
 pub fn best_pair(
     samples: &[f32],
     weights: &[f32],
@@ -46,6 +45,52 @@ pub fn best_pair(
     acquisition: Acquisition,
     rng: &mut Rng,
 ) -> Result<PairChoice> {
+    let n = features.len() / dim.max(1);
+    let all = pair_count(n.min(MAX_CANDIDATES));
+    best_pair_within(
+        samples,
+        weights,
+        dim,
+        features,
+        beta,
+        acquisition,
+        all.max(1),
+        rng,
+    )
+}
+
+/// Number of pairs `N(N−1)/2` of `n` candidates.
+pub const fn pair_count(n: usize) -> usize {
+    n * n.saturating_sub(1) / 2
+}
+
+/// The best pair among at most `max_pairs` pairs of the `N` candidates: all `P = N(N−1)/2`
+/// pairs if `max_pairs ≥ P`, otherwise the `max_pairs` pairs at the lexicographic indices
+/// `⌊k·P/max_pairs⌋`, `k = 0..max_pairs` (evenly spread over the candidates, no random
+/// numbers: the same pairs every call). Cost: `min(max_pairs, P)` acquisition evaluations
+/// (each `M·(dim + 1)` multiply-adds and `2M` transcendental functions for information gain)
+/// plus `P` index steps. First maximum in lexicographic order wins.
+///
+/// # Errors
+/// As [`super::information_gain`] for the samples; [`Error::DimensionMismatch`] unless
+/// `features.len()` is a positive multiple of `dim`; [`Error::InvalidArgument`] if `N < 2`,
+/// `max_pairs == 0`, or a feature vector has norm above `MAX_PSI_NORM/2`;
+/// [`Error::CapacityExceeded`] if `N > MAX_CANDIDATES`; [`Error::NonFinite`] for NaN/±∞
+/// features. `rng` is untouched on error.
+#[allow(clippy::too_many_arguments)]
+pub fn best_pair_within(
+    samples: &[f32],
+    weights: &[f32],
+    dim: usize,
+    features: &[f32],
+    beta: f32,
+    acquisition: Acquisition,
+    max_pairs: usize,
+    rng: &mut Rng,
+) -> Result<PairChoice> {
+    if max_pairs == 0 {
+        return Err(Error::InvalidArgument);
+    }
     let total = prepare(samples, weights, dim, beta)?;
     if features.is_empty() || features.len() % dim.max(1) != 0 {
         return Err(Error::DimensionMismatch);
@@ -76,8 +121,18 @@ pub fn best_pair(
     };
     let mut psi = [0.0f32; MAX_DIM];
     let psi = &mut psi[..dim.min(MAX_DIM)];
+    // Pair `idx` (lexicographic) is evaluated when it is the next pick ⌊k·P/cap⌋.
+    let total_pairs = pair_count(n) as u64;
+    let cap = (max_pairs as u64).min(total_pairs);
+    let (mut idx, mut k) = (0u64, 0u64);
     for (i, fi) in features.chunks_exact(dim.max(1)).enumerate() {
         for (j, fj) in features.chunks_exact(dim.max(1)).enumerate().skip(i + 1) {
+            let pick = k < cap && idx == k * total_pairs / cap;
+            idx += 1;
+            if !pick {
+                continue;
+            }
+            k += 1;
             for ((p, &a), &b) in psi.iter_mut().zip(fi).zip(fj) {
                 *p = a - b;
             }

@@ -19,7 +19,7 @@ pub use acquisition::{
     information_gain_kl_form, joint_information, joint_information_of, segment_information,
     volume_removal, Acquisition, MAX_JOINT_SEGMENTS, MAX_SEGMENTS,
 };
-pub use candidates::{best_pair, PairChoice, MAX_CANDIDATES};
+pub use candidates::{best_pair, best_pair_within, pair_count, PairChoice, MAX_CANDIDATES};
 pub mod adjoint;
 pub mod psi_gradient;
 pub mod synthesis;
