@@ -290,7 +290,7 @@
  * ABI version: bumped on every incompatible change of a signature, struct or constant.
  * Compare `consim_abi_version()` with this macro at start-up.
  */
-#define CONSIM_ABI_VERSION 1
+#define CONSIM_ABI_VERSION 2
 
 /**
  * Alignment in bytes that object memory passed to any `consim_X_init` must have.
