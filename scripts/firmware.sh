@@ -14,6 +14,9 @@
 #      with the golden file and with the firmware output;
 #   6. the same for Cortex-M3 without FPU (thumbv7m-none-eabi, soft float, lm3s6965evb);
 #   7. cargo build of consim-core and consim-ffi for thumbv7m-none-eabi;
+#   8. on both boards, runs examples_c/embedded/stack.c (one call of every group of entry
+#      points) and checks each call's painted-stack high-water against the committed budget
+#      table examples_c/embedded/budget.txt;
 #   and reports the stack high-water mark (stack painting) and the .text size.
 # Prints `firmware: N passed, M failed` last; exits non-zero on any failure. Installs nothing:
 # if qemu-system-arm or the arm-none-eabi toolchain is missing it prints SKIP and exits 0,
@@ -27,6 +30,7 @@ TD=$(realpath -m "${CARGO_TARGET_DIR:-target}") # cargo's target directory
 MAKE_EMB=(make -s -C "$EMB" TARGET_DIR="$TD")
 OUT=$EMB/build
 GOLDEN=examples_c/bits.expected
+BUDGET=$EMB/budget.txt
 STACK_BUDGET=${CONSIM_STACK_BUDGET:-4096} # bytes, per bits.c case (library calls only)
 # One value line of bits.c: <group>.<name>[<index>] 0x<8 hex digits>
 VALUE_RE='^[A-Za-z0-9_]+\.[A-Za-z0-9_]+(\[[0-9]+\])? 0x[0-9a-f]{8}$'
@@ -182,6 +186,45 @@ firmware() {
   report "$label" "$elf" "$OUT/bits-$mk.map" "$run"
 }
 
+# stack_table <label> <make target> <qemu machine> <qemu cpu> <budget column>: runs stack.c on
+# the board and compares every "# stack <group> <bytes>" line with the budget table.
+stack_table() {
+  local label=$1 mk=$2 machine=$3 cpu=$4 col=$5 elf=$OUT/stack-$2.elf run=$OUT/stack-$2.out rc
+  rm -f "$elf" "$run"
+  step "$label: build stack.c (every group of entry points)" "${MAKE_EMB[@]}" "stack-$mk" || return
+  timeout 60 qemu-system-arm -machine "$machine" -cpu "$cpu" -nographic -monitor none \
+    -semihosting-config enable=on,target=native -kernel "$elf" >"$run" 2>"$run.err"
+  rc=$?
+  if [ "$rc" -ne 0 ]; then
+    bad "$label: stack.c exit status $rc (124 = timeout)"
+    tail -5 "$run" "$run.err" | sed 's/^/    /'
+    return
+  fi
+  awk -v col="$col" -v label="$label" '
+    FNR == NR {
+      if ($0 ~ /^#/ || NF == 0) next
+      if (!hdr) { for (i = 1; i <= NF; i++) if ($i == col) c = i; hdr = 1; next }
+      if (c) budget[$1] = $c
+      next
+    }
+    /^# stack / {
+      g = $3; v = $4 + 0; seen[g] = 1
+      if (!(g in budget) || budget[g] == "-") { printf "FAIL: %s: %s %d B has no budget\n", label, g, v; bad++; next }
+      if (v > budget[g] + 0) { printf "FAIL: %s: %s stack %d B above its budget %d B\n", label, g, v, budget[g]; bad++ }
+      else { printf "PASS: %s: %s stack %d B within budget %d B%s\n", label, g, v, budget[g], (v > 4096 ? " (above the 4096 B target)" : ""); good++ }
+    }
+    END {
+      if (!c) { printf "FAIL: %s: no column %s in the budget table\n", label, col; bad++ }
+      for (g in budget) if (!(g in seen) && budget[g] != "-") { printf "FAIL: %s: group %s not measured\n", label, g; bad++ }
+      printf "STACKTABLE %d %d\n", good, bad
+    }' "$BUDGET" "$run" >"$run.check"
+  grep -v '^STACKTABLE' "$run.check"
+  local counts
+  counts=$(sed -n 's/^STACKTABLE //p' "$run.check")
+  pass=$((pass + ${counts% *}))
+  fail=$((fail + ${counts#* }))
+}
+
 t0=$(date +%s)
 echo "== Cortex-M4F (thumbv7em-none-eabihf, hard float) on QEMU mps2-an386"
 firmware "M4F" thumbv7em-none-eabihf m4f mps2-an386 cortex-m4
@@ -217,6 +260,10 @@ echo "== Cortex-M3 (thumbv7m-none-eabi, soft float) on QEMU lm3s6965evb"
 firmware "M3" thumbv7m-none-eabi m3 lm3s6965evb cortex-m3
 [ -s "$OUT/bits-m3.out" ] && [ -s "$OUT/bits-host.out" ] &&
   same "host C == M3 firmware" "$OUT/bits-host.out" "$OUT/bits-m3.out"
+
+echo "== painted-stack budget table ($BUDGET)"
+stack_table "M4F" m4f mps2-an386 cortex-m4 stack_m4f
+stack_table "M3" m3 lm3s6965evb cortex-m3 stack_m3
 
 echo "== no_std builds for thumbv7m-none-eabi"
 step "cargo build -p consim-core --target thumbv7m-none-eabi" \

@@ -6,7 +6,8 @@
 #   cargo build --release -p consim-ffi
 # Targets: m4f (build/bits-m4f.elf), m3 (build/bits-m3.elf), host (build/bits-host), all;
 # cost (build/cost-m4f.elf: cost.c, the embedded BNN's footprint and one-step prediction,
-# counted by scripts/mcu-cost.sh).
+# counted by scripts/mcu-cost.sh); stack-m4f, stack-m3 (build/stack-*.elf: stack.c, the
+# painted-stack high-water of every group of entry points, checked against budget.txt).
 
 ROOT       ?= ../..
 INC        ?= $(ROOT)/include
@@ -43,7 +44,7 @@ roots = $(foreach s,$(call exports,$(1)),-Wl,--require-defined=$(s))
 # Host link line: from RUSTFLAGS="--print native-static-libs" cargo build -p consim-ffi.
 HOST_LIBS := -lgcc_s -lutil -lrt -lpthread -lm -ldl -lc
 
-.PHONY: all m4f m3 host cost clean
+.PHONY: all m4f m3 host cost stack-m4f stack-m3 clean
 all: m4f m3 host
 m4f: $(OUT)/bits-m4f.elf
 m3: $(OUT)/bits-m3.elf
@@ -63,6 +64,16 @@ $(OUT)/bits-m3.elf: ../bits.c startup.c lm3s6965.ld $(M3_LIB) | $(OUT)
 	  startup.c ../bits.c $(M3_LIB) -o $@
 
 cost: $(OUT)/cost-m4f.elf
+stack-m4f: $(OUT)/stack-m4f.elf
+stack-m3: $(OUT)/stack-m3.elf
+
+$(OUT)/stack-m4f.elf: stack.c startup.c mps2_an386.ld $(M4F_LIB) | $(OUT)
+	$(ARM_CC) $(M4F_ARCH) $(FW_CFLAGS) -DSTACK_PAINT_BYTES=65536u $(FW_LDFLAGS) -T mps2_an386.ld \
+	  startup.c stack.c $(M4F_LIB) -o $@
+
+$(OUT)/stack-m3.elf: stack.c startup.c lm3s6965.ld $(M3_LIB) | $(OUT)
+	$(ARM_CC) $(M3_ARCH) $(FW_CFLAGS) -DSTACK_PAINT_BYTES=24576u $(FW_LDFLAGS) -T lm3s6965.ld \
+	  startup.c stack.c $(M3_LIB) -o $@
 
 $(OUT)/cost-m4f.elf: cost.c startup.c mps2_an386.ld $(M4F_LIB) | $(OUT)
 	$(ARM_CC) $(M4F_ARCH) $(WARN) -O2 -g -ffunction-sections -fdata-sections -ffp-contract=off \

@@ -1,0 +1,273 @@
+/* SPDX-License-Identifier: MIT
+ * Stack high-water of every group of entry points on the firmware (issue 14): one
+ * representative call per group, each run right after painting the stack below the caller's
+ * stack pointer (startup.c's bits_stack_paint / bits_stack_used), printed as
+ *   # stack <group> <bytes>
+ * scripts/firmware.sh compares each line with the committed budget table
+ * examples_c/embedded/budget.txt (one row per group, one column per measure and target).
+ * Every object lives in static memory, so only the calls themselves use the stack. Each call
+ * is checked to return CONSIM_STATUS_OK (a failing call would measure an early exit).
+ * Sizes are small enough for the Cortex-M3 board's 64 KiB of RAM; the stack-hungry parts of
+ * the calls do not depend on them (fixed-size locals). */
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "consim.h"
+
+void bits_stack_paint(void);
+unsigned long bits_stack_used(void);
+
+#define DIM 5
+#define SAMPLES 32
+#define CAPACITY 16
+#define STEPS 24
+#define SYN_H 10
+#define BNN_D 4
+#define BNN_U 2
+#define BNN_W 16
+#define BNN_N 8
+#define RO_K 8
+#define RO_H 4
+
+static int g_failures;
+static const char *g_group;
+
+static void expect_ok(consim_status_t s, const char *what)
+{
+    if (s != CONSIM_STATUS_OK) {
+        printf("FAIL %s: %s: %s\n", g_group, what, consim_status_str(s));
+        g_failures++;
+    }
+}
+
+static union {
+    uint64_t align;
+    unsigned char bytes[CONSIM_POSTERIOR_FOOTPRINT(DIM, SAMPLES, CAPACITY)];
+} g_post_mem;
+static union {
+    uint64_t align;
+    unsigned char bytes[CONSIM_WORLD_FOOTPRINT];
+} g_world_mem;
+static union {
+    uint64_t align;
+    unsigned char bytes[CONSIM_RNG_FOOTPRINT];
+} g_rng_mem;
+static union {
+    uint64_t align;
+    unsigned char bytes[CONSIM_BNN_FOOTPRINT(BNN_D, BNN_U, BNN_W, 1, BNN_N, BNN_N, BNN_N)];
+} g_bnn_mem;
+static union {
+    uint64_t align;
+    unsigned char bytes[8192];
+} g_ro_mem;
+
+static consim_posterior_t *g_post;
+static consim_world_t *g_world;
+static consim_rng_t *g_rng;
+static consim_bnn_t *g_bnn;
+static consim_rollout_t *g_ro;
+static consim_world_config_t g_wcfg;
+
+/* Two trajectories of the world (states [x, y, θ, v] per step), actions and NPC states. */
+static float g_states[2][STEPS * 4];
+static float g_actions[2][STEPS * 2];
+static float g_npc[2][STEPS * 4];
+static float g_feats[4 * DIM];
+static float g_psis[3 * DIM];
+static uint32_t g_seg_work[CONSIM_SEGMENT_WORK_LEN(STEPS, 2)];
+static float g_syn_work[CONSIM_SYNTHESIS_WORK_FLOATS(SYN_H)];
+static float g_syn_states[2][(SYN_H + 1) * 4];
+static float g_syn_controls[2][SYN_H * 2];
+static float g_syn_phi[2][SYN_H * 5];
+
+static void setup(void)
+{
+    consim_posterior_config_t pc;
+    consim_expert_config_t ex;
+    consim_bnn_config_t bc;
+    consim_rollout_config_t rc;
+    size_t i, n = 0;
+    float x[BNN_N * BNN_D], u[BNN_N * BNN_U], xn[BNN_N * BNN_D], loss = 0.0f;
+
+    g_group = "setup";
+    expect_ok(consim_posterior_config_default(DIM, SAMPLES, CAPACITY, &pc), "posterior config");
+    expect_ok(consim_posterior_init(g_post_mem.bytes, sizeof g_post_mem.bytes, &pc, 1, &g_post),
+              "posterior init");
+    memset(&g_wcfg, 0, sizeof g_wcfg);
+    g_wcfg.scenario = CONSIM_SCENARIO_OVERTAKING;
+    g_wcfg.horizon = STEPS;
+    expect_ok(consim_world_init(g_world_mem.bytes, sizeof g_world_mem.bytes, &g_wcfg, 2, &g_world),
+              "world init");
+    expect_ok(consim_expert_default_config(CONSIM_SCENARIO_OVERTAKING, &ex), "expert config");
+    for (i = 0; i < 2; i++) {
+        expect_ok(consim_world_reset(g_world, 3 + i), "world reset");
+        expect_ok(consim_world_run_expert(g_world, &ex, 7 + i, g_states[i], STEPS * 4, g_actions[i],
+                                          STEPS * 2, g_npc[i], STEPS * 4, &n),
+                  "expert");
+    }
+    for (i = 0; i < 4 * DIM; i++) {
+        g_feats[i] = 0.1f * (float)((i * 7) % 11) - 0.5f;
+    }
+    for (i = 0; i < 3 * DIM; i++) {
+        g_psis[i] = 0.2f * (float)((i * 5) % 7) - 0.6f;
+    }
+    expect_ok(consim_rng_init(g_rng_mem.bytes, sizeof g_rng_mem.bytes, 9, 0, &g_rng), "rng init");
+    expect_ok(consim_bnn_config_default(BNN_D, BNN_U, BNN_W, 1, BNN_N, &bc), "bnn config");
+    bc.batch = BNN_N;
+    bc.max_samples = BNN_N;
+    expect_ok(consim_bnn_init(g_bnn_mem.bytes, sizeof g_bnn_mem.bytes, &bc, &g_bnn), "bnn init");
+    for (i = 0; i < BNN_N * BNN_D; i++) {
+        x[i] = 0.1f * (float)(i % 5);
+        xn[i] = x[i] + 0.01f * (float)(i % 3);
+    }
+    for (i = 0; i < BNN_N * BNN_U; i++) {
+        u[i] = 0.05f * (float)(i % 4);
+    }
+    expect_ok(consim_bnn_add_transitions(g_bnn, x, BNN_N * BNN_D, u, BNN_N * BNN_U, xn,
+                                         BNN_N * BNN_D),
+              "bnn data");
+    expect_ok(consim_bnn_train(g_bnn, 3, &loss), "bnn train");
+    memset(&rc, 0, sizeof rc);
+    rc.particles = RO_K;
+    rc.horizon = RO_H;
+    rc.jitter = 1e-6f;
+    rc.jitter_tries = 3;
+    rc.seed = 4;
+    expect_ok(consim_rollout_footprint(&bc, &rc, &n), "rollout footprint");
+    if (n > sizeof g_ro_mem.bytes) {
+        printf("FAIL setup: rollout needs %lu bytes\n", (unsigned long)n);
+        g_failures++;
+        return;
+    }
+    expect_ok(consim_rollout_init(g_ro_mem.bytes, sizeof g_ro_mem.bytes, &bc, &rc, &g_ro),
+              "rollout init");
+}
+
+static void posterior_update(void)
+{
+    expect_ok(consim_posterior_add_answer(g_post, g_psis, DIM, CONSIM_ANSWER_PREFER_A), "answer");
+}
+
+static void segmentation(void)
+{
+    consim_segment_config_t c;
+    uint32_t ends[STEPS];
+    size_t k = 0;
+    float eps = 0.0f;
+    memset(&c, 0, sizeof c);
+    c.epsilon[CONSIM_ATTRIBUTE_SPEED] = 1.0f;
+    c.epsilon[CONSIM_ATTRIBUTE_HEADING] = 0.03f;
+    c.epsilon[CONSIM_ATTRIBUTE_CURVATURE] = -1.0f;
+    c.curvature_min_speed = CONSIM_SEGMENT_DEFAULT_CURVATURE_MIN_SPEED;
+    c.min_length = 2;
+    c.max_segments = 4; /* relaxation by bisection: the deepest path */
+    c.mode = CONSIM_SEGMENT_MODE_JOINT;
+    expect_ok(consim_segment_pair(g_states[0], g_states[1], STEPS, 0.1f, &c, g_seg_work,
+                                  sizeof g_seg_work / sizeof g_seg_work[0], ends, STEPS, &k, &eps),
+              "segment pair");
+}
+
+static void best_segment(void)
+{
+    uint32_t idx = 0;
+    float v = 0.0f;
+    expect_ok(consim_posterior_best_segment(g_post, g_psis, 3 * DIM, 3, &idx, &v), "best segment");
+}
+
+static void best_pair(void)
+{
+    uint32_t a = 0, b = 0;
+    expect_ok(consim_posterior_best_pair_capped(g_post, g_feats, 4 * DIM, 4,
+                                                CONSIM_ACQUISITION_INFORMATION_GAIN, 4, &a, &b,
+                                                NULL),
+              "best pair");
+}
+
+static void world_step(void)
+{
+    float action[2] = {0.0f, 0.5f}, obs[CONSIM_OBSERVATION_MAX];
+    size_t n = 0;
+    uint32_t done = 0;
+    expect_ok(consim_world_reset(g_world, 5), "reset");
+    expect_ok(consim_world_step(g_world, action, obs, CONSIM_OBSERVATION_MAX, &n, &done), "step");
+}
+
+static void features(void)
+{
+    float phi[5];
+    expect_ok(consim_features_sum(&g_wcfg, g_states[0], STEPS * 4, g_actions[0], STEPS * 2,
+                                  g_npc[0], STEPS * 4, STEPS, 0, STEPS, phi),
+              "features sum");
+}
+
+static void synthesis(void)
+{
+    consim_synthesis_config_t c;
+    float psi[5], value = 0.0f;
+    expect_ok(consim_synthesis_config_default(CONSIM_SCENARIO_OVERTAKING, &c), "config");
+    c.horizon = SYN_H;
+    c.intervals = 2;
+    c.starts = 1;
+    c.evaluations = 4;
+    expect_ok(consim_query_synthesize(&c, g_post, g_syn_work,
+                                      sizeof g_syn_work / sizeof g_syn_work[0], g_syn_states[0],
+                                      g_syn_states[1], (SYN_H + 1) * 4, g_syn_controls[0],
+                                      g_syn_controls[1], SYN_H * 2, g_syn_phi[0], g_syn_phi[1],
+                                      SYN_H * 5, psi, &value),
+              "synthesize");
+}
+
+static void bnn_predict(void)
+{
+    float x[BNN_D] = {0.1f, 0.2f, 0.0f, 0.3f}, u[BNN_U] = {0.0f, 0.1f}, m[BNN_D], v[BNN_D];
+    expect_ok(consim_bnn_predict(g_bnn, x, BNN_D, u, BNN_U, 4, g_rng, m, BNN_D, v, BNN_D),
+              "predict");
+}
+
+static void rollout(void)
+{
+    /* Linear policy D -> U: (D + 1)·U parameters. */
+    static float params[(BNN_D + 1) * BNN_U];
+    static float means[(RO_H + 1) * BNN_D], covs[(RO_H + 1) * BNN_D * BNN_D];
+    float lo[BNN_U] = {-1.0f, -1.0f}, hi[BNN_U] = {1.0f, 1.0f};
+    float m0[BNN_D] = {0.0f, 0.0f, 0.0f, 1.0f};
+    float c0[BNN_D * BNN_D] = {0.01f, 0, 0, 0, 0, 0.01f, 0, 0, 0, 0, 0.01f, 0, 0, 0, 0, 0.01f};
+    expect_ok(consim_rollout_run(g_ro, g_bnn, params, (BNN_D + 1) * BNN_U, lo, hi, BNN_U, m0,
+                                 BNN_D, c0, BNN_D * BNN_D, means, (RO_H + 1) * BNN_D, covs,
+                                 (RO_H + 1) * BNN_D * BNN_D),
+              "rollout run");
+}
+
+static const struct {
+    const char *group;
+    void (*run)(void);
+} CASES[] = {
+    {"posterior_update", posterior_update},
+    {"segmentation", segmentation},
+    {"best_segment", best_segment},
+    {"best_pair", best_pair},
+    {"world_step", world_step},
+    {"features", features},
+    {"synthesis", synthesis},
+    {"bnn_predict", bnn_predict},
+    {"rollout", rollout},
+};
+
+int main(void)
+{
+    size_t i;
+    unsigned long used[sizeof CASES / sizeof CASES[0]];
+    setup();
+    for (i = 0; i < sizeof CASES / sizeof CASES[0]; i++) {
+        g_group = CASES[i].group;
+        bits_stack_paint();
+        CASES[i].run();
+        used[i] = bits_stack_used();
+    }
+    for (i = 0; i < sizeof CASES / sizeof CASES[0]; i++) {
+        printf("# stack %s %lu\n", CASES[i].group, used[i]);
+    }
+    printf("# stack-table: %d failures\n", g_failures);
+    return g_failures == 0 ? 0 : 1;
+}

@@ -1,0 +1,560 @@
+//! One table-driven test of the C surface's promises on bad input (issue 14): for every row —
+//! an entry point, a class of bad input, the status it must return — the call is made on live
+//! objects in every state (a posterior after answers, a trained model, a rollout after a
+//! successful run, a world mid-episode), and afterwards every object's memory and every output
+//! buffer must be byte-identical to before. The table is also the documentation:
+//! `docs/robustness.md` is generated from it (`CONSIM_BLESS=1` rewrites it; the test fails when
+//! the committed file differs), so every row of the document is exercised here.
+
+// Rows whose call is a safe helper share the macro's unsafe block.
+#![allow(unused_unsafe)]
+
+use consim::bnn::*;
+use consim::math::*;
+use consim::posterior::*;
+use consim::query::*;
+use consim::rng::*;
+use consim::segment::*;
+use consim::status::consim_status_t::{self, *};
+use consim::user::*;
+use consim::world::*;
+use std::ptr::null_mut;
+
+mod ffi_objects;
+use ffi_objects::*;
+
+/// Live objects and output buffers every row works on.
+struct Fx {
+    rng_mem: Block,
+    rng: *mut consim_rng_t,
+    post_mem: Block,
+    post: *mut consim_posterior_t,
+    /// A de-initialised posterior (stale handle).
+    stale_mem: Block,
+    stale: *mut consim_posterior_t,
+    /// A copy of the live posterior with a corrupted size field (handle of the copy).
+    bad_post_mem: Block,
+    bad_post: *mut consim_posterior_t,
+    bad_bnn_mem: Block,
+    bad_bnn: *mut consim_bnn_t,
+    user_mem: Block,
+    user: *mut consim_user_t,
+    world_mem: Block,
+    world: *mut consim_world_t,
+    bnn_mem: Block,
+    bnn: *mut consim_bnn_t,
+    ro_mem: Block,
+    ro: *mut consim_rollout_t,
+    /// Memory for init rows (must stay untouched on failure).
+    fresh: Block,
+    out: Vec<f32>,
+    out_u32: [u32; 4],
+    out_usize: [usize; 4],
+    out_i32: [i32; 4],
+}
+
+const SENTINEL: f32 = -12345.5;
+const PSI: [f32; 3] = [0.3, -0.2, 0.1];
+
+fn world_config() -> consim_world_config_t {
+    consim_world_config_t {
+        scenario: CONSIM_SCENARIO_OVERTAKING,
+        horizon: 0,
+        observation: CONSIM_OBSERVATION_DEFAULT,
+        flags: 0,
+        dt: 0.0,
+    }
+}
+
+fn user_config() -> consim_user_config_t {
+    consim_user_config_t {
+        beta: 2.0,
+        deterministic: 0,
+        mistake_rate: 0.1,
+        equal_threshold: 0.0,
+        myopic_gamma: 1.0,
+    }
+}
+
+/// A copy of `src` (objects may be moved with memcpy) with byte `at` changed.
+fn corrupted_copy(src: &Block, at: usize) -> Block {
+    let mut b = Block::new(src.len, 0);
+    let l = src.len;
+    b.bytes_mut()[..l].copy_from_slice(src.object());
+    b.bytes_mut()[at] ^= 0x40;
+    b
+}
+
+fn fixture() -> Fx {
+    let mut rng_mem = Block::new(CONSIM_RNG_FOOTPRINT, 0);
+    let mut rng = null_mut();
+    let (post_mem, post) = new_posterior(0);
+    let (mut stale_mem, stale) = new_posterior(0);
+    let mut user_mem = Block::new(CONSIM_USER_FOOTPRINT, 0);
+    let mut user = null_mut();
+    let mut world_mem = Block::new(CONSIM_WORLD_FOOTPRINT, 0);
+    let mut world = null_mut();
+    let (bnn_mem, bnn) = new_bnn(0);
+    let (ro_mem, ro) = new_rollout();
+    let w = [0.5f32, -0.5, 0.25];
+    let (mut obs, mut n, mut done, mut loss) = ([0.0f32; 8], 0usize, 0u32, 0.0f32);
+    // SAFETY: every pointer is to live memory of the stated size.
+    unsafe {
+        assert_eq!(
+            consim_rng_init(rng_mem.ptr(), CONSIM_RNG_FOOTPRINT, 1, 0, &mut rng),
+            CONSIM_STATUS_OK
+        );
+        for a in [CONSIM_ANSWER_PREFER_A, CONSIM_ANSWER_PREFER_B] {
+            assert_eq!(
+                consim_posterior_add_answer(post, PSI.as_ptr(), 3, a),
+                CONSIM_STATUS_OK
+            );
+        }
+        assert_eq!(consim_posterior_deinit(stale), CONSIM_STATUS_OK);
+        let _ = &mut stale_mem;
+        let uc = user_config();
+        assert_eq!(
+            consim_user_init(
+                user_mem.ptr(),
+                user_mem.len,
+                &uc,
+                w.as_ptr(),
+                3,
+                2,
+                &mut user
+            ),
+            CONSIM_STATUS_OK
+        );
+        let wc = world_config();
+        assert_eq!(
+            consim_world_init(world_mem.ptr(), world_mem.len, &wc, 3, &mut world),
+            CONSIM_STATUS_OK
+        );
+        let act = [0.0f32, 0.5];
+        assert_eq!(
+            consim_world_step(world, act.as_ptr(), obs.as_mut_ptr(), 8, &mut n, &mut done),
+            CONSIM_STATUS_OK
+        );
+        assert_eq!(add_data(bnn), CONSIM_STATUS_OK);
+        assert_eq!(consim_bnn_train(bnn, 4, &mut loss), CONSIM_STATUS_OK);
+    }
+    let eye = [1.0, 0.0, 0.0, 1.0];
+    assert_eq!(run(ro, bnn, [0.0, 0.5], eye).0, CONSIM_STATUS_OK);
+    // Byte 8 is the arena length recorded (under seal) at init.
+    let mut bad_post_mem = corrupted_copy(&post_mem, 8);
+    let bad_post = bad_post_mem.ptr().cast();
+    let mut bad_bnn_mem = corrupted_copy(&bnn_mem, 8);
+    let bad_bnn = bad_bnn_mem.ptr().cast();
+    Fx {
+        rng_mem,
+        rng,
+        post_mem,
+        post,
+        stale_mem,
+        stale,
+        bad_post_mem,
+        bad_post,
+        bad_bnn_mem,
+        bad_bnn,
+        user_mem,
+        user,
+        world_mem,
+        world,
+        bnn_mem,
+        bnn,
+        ro_mem,
+        ro,
+        fresh: Block::new(1 << 16, 0x77),
+        out: vec![SENTINEL; 4096],
+        out_u32: [7; 4],
+        out_usize: [7; 4],
+        out_i32: [7; 4],
+    }
+}
+
+impl Fx {
+    /// Every byte the library may touch: objects, fresh memory, outputs.
+    fn snapshot(&self) -> Vec<u8> {
+        let mut v = Vec::new();
+        for b in [
+            &self.rng_mem,
+            &self.post_mem,
+            &self.stale_mem,
+            &self.bad_post_mem,
+            &self.bad_bnn_mem,
+            &self.user_mem,
+            &self.world_mem,
+            &self.bnn_mem,
+            &self.ro_mem,
+            &self.fresh,
+        ] {
+            v.extend_from_slice(b.bytes());
+        }
+        for f in &self.out {
+            v.extend_from_slice(&f.to_ne_bytes());
+        }
+        for x in self.out_u32 {
+            v.extend_from_slice(&x.to_ne_bytes());
+        }
+        for x in self.out_usize {
+            v.extend_from_slice(&x.to_ne_bytes());
+        }
+        for x in self.out_i32 {
+            v.extend_from_slice(&x.to_ne_bytes());
+        }
+        v
+    }
+    fn o(&mut self) -> *mut f32 {
+        self.out.as_mut_ptr()
+    }
+    /// An `f32` output pointer that is not 4-aligned.
+    fn odd(&mut self) -> *mut f32 {
+        // SAFETY: one byte into a live buffer of 16 KiB (never dereferenced: rejected first).
+        unsafe { self.out.as_mut_ptr().cast::<u8>().add(1).cast() }
+    }
+    fn fresh(&mut self) -> *mut std::ffi::c_void {
+        self.fresh.ptr()
+    }
+    fn fresh_odd(&mut self) -> *mut std::ffi::c_void {
+        // SAFETY: 4 bytes into the fresh block (rejected before any access).
+        unsafe { self.fresh.ptr().cast::<u8>().add(4).cast() }
+    }
+}
+
+/// One row: entry point, class of bad input, the status it must give, and the call.
+struct Row {
+    entry: &'static str,
+    class: &'static str,
+    expect: consim_status_t,
+    call: fn(&mut Fx) -> consim_status_t,
+}
+
+macro_rules! rows {
+    ($( $entry:literal, $class:literal => $expect:ident : |$f:ident| $body:expr ;)*) => {
+        vec![$( Row {
+            entry: $entry,
+            class: $class,
+            expect: $expect,
+            // SAFETY: each call passes live pointers of the stated sizes, NULL, or pointers
+            // the library rejects before any access (misaligned, stale, corrupted, wrong type).
+            call: |$f: &mut Fx| {
+                let _ = &$f;
+                unsafe { $body }
+            },
+        } ),*]
+    };
+}
+
+const NAN3: [f32; 3] = [f32::NAN, 0.0, 0.0];
+const BIG3: [f32; 3] = [f32::MAX, f32::MAX, 0.0];
+
+fn table() -> Vec<Row> {
+    rows![
+        "consim_rng_init", "NULL (mem, out)" => CONSIM_STATUS_NULL_POINTER:
+            |f| consim_rng_init(null_mut(), 32, 1, 0, &mut null_mut());
+        "consim_rng_init", "misaligned memory" => CONSIM_STATUS_MISALIGNED:
+            |f| { let m = f.fresh_odd(); consim_rng_init(m, 64, 1, 0, &mut null_mut()) };
+        "consim_rng_init", "memory too small" => CONSIM_STATUS_BUFFER_TOO_SMALL:
+            |f| { let m = f.fresh(); consim_rng_init(m, 8, 1, 0, &mut null_mut()) };
+        "consim_rng_init", "argument out of range (stream)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| { let m = f.fresh(); consim_rng_init(m, 32, 1, u32::MAX, &mut null_mut()) };
+        "consim_rng_fill_uniform", "NULL output" => CONSIM_STATUS_NULL_POINTER:
+            |f| consim_rng_fill_uniform(f.rng, null_mut(), 4);
+        "consim_rng_fill_uniform", "misaligned output" => CONSIM_STATUS_MISALIGNED:
+            |f| { let o = f.odd(); consim_rng_fill_uniform(f.rng, o, 4) };
+        "consim_rng_fill_uniform", "wrong handle type" => CONSIM_STATUS_INVALID_HANDLE:
+            |f| { let o = f.o(); consim_rng_fill_uniform(f.post.cast(), o, 4) };
+        "consim_rng_fill_uniform", "length overflow" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| { let o = f.o(); consim_rng_fill_uniform(f.rng, o, usize::MAX / 2) };
+
+        "consim_posterior_init", "memory too small" => CONSIM_STATUS_BUFFER_TOO_SMALL:
+            |f| { let m = f.fresh(); consim_posterior_init(m, 100, &posterior_config(), 1, &mut null_mut()) };
+        "consim_posterior_init", "misaligned memory" => CONSIM_STATUS_MISALIGNED:
+            |f| { let m = f.fresh_odd(); consim_posterior_init(m, 60000, &posterior_config(), 1, &mut null_mut()) };
+        "consim_posterior_init", "unknown enum (sampler)" => CONSIM_STATUS_UNKNOWN_ENUM:
+            |f| { let mut c = posterior_config(); c.sampler = 9; let m = f.fresh(); consim_posterior_init(m, 60000, &c, 1, &mut null_mut()) };
+        "consim_posterior_init", "NaN/inf in config (beta)" => CONSIM_STATUS_NON_FINITE:
+            |f| { let mut c = posterior_config(); c.beta = f32::INFINITY; let m = f.fresh(); consim_posterior_init(m, 60000, &c, 1, &mut null_mut()) };
+        "consim_posterior_init", "config out of range (dim 0)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| { let mut c = posterior_config(); c.dim = 0; let m = f.fresh(); consim_posterior_init(m, 60000, &c, 1, &mut null_mut()) };
+        "consim_posterior_add_answers", "NULL handle" => CONSIM_STATUS_NULL_POINTER:
+            |f| consim_posterior_add_answers(null_mut(), PSI.as_ptr(), 3, [1].as_ptr(), 1);
+        "consim_posterior_add_answers", "stale handle (after deinit)" => CONSIM_STATUS_INVALID_HANDLE:
+            |f| consim_posterior_add_answers(f.stale, PSI.as_ptr(), 3, [1].as_ptr(), 1);
+        "consim_posterior_add_answers", "corrupted object (recorded size)" => CONSIM_STATUS_CORRUPT:
+            |f| consim_posterior_add_answers(f.bad_post, PSI.as_ptr(), 3, [1].as_ptr(), 1);
+        "consim_posterior_add_answers", "length mismatch (psis_len != k·dim)" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| consim_posterior_add_answers(f.post, PSI.as_ptr(), 2, [1].as_ptr(), 1);
+        "consim_posterior_add_answers", "NaN in array (psi)" => CONSIM_STATUS_NON_FINITE:
+            |f| consim_posterior_add_answers(f.post, NAN3.as_ptr(), 3, [1].as_ptr(), 1);
+        "consim_posterior_add_answers", "overflowing finite values (norm of psi)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| consim_posterior_add_answers(f.post, BIG3.as_ptr(), 3, [1].as_ptr(), 1);
+        "consim_posterior_add_answers", "unknown answer code" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| consim_posterior_add_answers(f.post, PSI.as_ptr(), 3, [5].as_ptr(), 1);
+        "consim_posterior_add_answers", "capacity (k above the batch cap)" => CONSIM_STATUS_CAPACITY_EXCEEDED:
+            |f| { let p = vec![0.1f32; 3 * 65]; let a = vec![1i32; 65]; consim_posterior_add_answers(f.post, p.as_ptr(), p.len(), a.as_ptr(), 65) };
+        "consim_posterior_mean", "output too short" => CONSIM_STATUS_BUFFER_TOO_SMALL:
+            |f| { let o = f.o(); consim_posterior_mean(f.post, 0, o, 2) };
+        "consim_posterior_mean", "misaligned output" => CONSIM_STATUS_MISALIGNED:
+            |f| { let o = f.odd(); consim_posterior_mean(f.post, 0, o, 3) };
+        "consim_posterior_mean", "corrupted object (recorded size)" => CONSIM_STATUS_CORRUPT:
+            |f| { let o = f.o(); consim_posterior_mean(f.bad_post, 0, o, 3) };
+        "consim_posterior_best_pair_capped", "unknown enum (acquisition)" => CONSIM_STATUS_UNKNOWN_ENUM:
+            |f| { let x = [0.1f32; 6]; let (a, b) = f.out_u32.split_at_mut(1); consim_posterior_best_pair_capped(f.post, x.as_ptr(), 6, 2, 77, 1, a.as_mut_ptr(), b.as_mut_ptr(), null_mut()) };
+        "consim_posterior_best_pair_capped", "argument out of range (max_pairs 0)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| { let x = [0.1f32, 0.2, 0.3, 0.0, 0.0, 0.0]; let (a, b) = f.out_u32.split_at_mut(1); consim_posterior_best_pair_capped(f.post, x.as_ptr(), 6, 2, 0, 0, a.as_mut_ptr(), b.as_mut_ptr(), null_mut()) };
+        "consim_posterior_best_pair_capped", "capacity (n above 1024)" => CONSIM_STATUS_CAPACITY_EXCEEDED:
+            |f| { let x = vec![0.01f32; 3 * 1025]; let (a, b) = f.out_u32.split_at_mut(1); consim_posterior_best_pair_capped(f.post, x.as_ptr(), x.len(), 1025, 0, 10, a.as_mut_ptr(), b.as_mut_ptr(), null_mut()) };
+        "consim_posterior_best_pair_capped", "NaN in array (features)" => CONSIM_STATUS_NON_FINITE:
+            |f| { let x = [f32::NAN, 0.2, 0.3, 0.0, 0.0, 0.0]; let (a, b) = f.out_u32.split_at_mut(1); consim_posterior_best_pair_capped(f.post, x.as_ptr(), 6, 2, 0, 1, a.as_mut_ptr(), b.as_mut_ptr(), null_mut()) };
+
+        "consim_user_init", "NaN/inf in config (myopic_gamma)" => CONSIM_STATUS_NON_FINITE:
+            |f| { let mut c = user_config(); c.myopic_gamma = f32::NAN; let m = f.fresh(); consim_user_init(m, 128, &c, PSI.as_ptr(), 3, 1, &mut null_mut()) };
+        "consim_user_init", "length out of range (dim 0)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| { let m = f.fresh(); consim_user_init(m, 128, &user_config(), PSI.as_ptr(), 0, 1, &mut null_mut()) };
+        "consim_user_answer", "length mismatch" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| consim_user_answer(f.user, PSI.as_ptr(), 2, f.out_i32.as_mut_ptr());
+        "consim_user_answer", "NaN in array (psi)" => CONSIM_STATUS_NON_FINITE:
+            |f| consim_user_answer(f.user, NAN3.as_ptr(), 3, f.out_i32.as_mut_ptr());
+        "consim_user_answer", "wrong handle type" => CONSIM_STATUS_INVALID_HANDLE:
+            |f| consim_user_answer(f.world.cast(), PSI.as_ptr(), 3, f.out_i32.as_mut_ptr());
+
+        "consim_world_init", "unknown enum (scenario)" => CONSIM_STATUS_UNKNOWN_ENUM:
+            |f| { let mut c = world_config(); c.scenario = 40; let m = f.fresh(); consim_world_init(m, 4096, &c, 1, &mut null_mut()) };
+        "consim_world_init", "NaN/inf in config (dt)" => CONSIM_STATUS_NON_FINITE:
+            |f| { let mut c = world_config(); c.dt = f32::NAN; let m = f.fresh(); consim_world_init(m, 4096, &c, 1, &mut null_mut()) };
+        "consim_world_init", "memory too small" => CONSIM_STATUS_BUFFER_TOO_SMALL:
+            |f| { let m = f.fresh(); consim_world_init(m, 100, &world_config(), 1, &mut null_mut()) };
+        "consim_world_step", "NaN in array (action)" => CONSIM_STATUS_NON_FINITE:
+            |f| { let a = [f32::NAN, 0.0]; let (o, n) = (f.out.as_mut_ptr(), f.out_usize.as_mut_ptr()); consim_world_step(f.world, a.as_ptr(), o, 8, n, f.out_u32.as_mut_ptr()) };
+        "consim_world_step", "output too short (obs)" => CONSIM_STATUS_BUFFER_TOO_SMALL:
+            |f| { let a = [0.0f32, 0.0]; let (o, n) = (f.out.as_mut_ptr(), f.out_usize.as_mut_ptr()); consim_world_step(f.world, a.as_ptr(), o, 1, n, f.out_u32.as_mut_ptr()) };
+        "consim_world_step", "wrong handle type" => CONSIM_STATUS_INVALID_HANDLE:
+            |f| { let a = [0.0f32, 0.0]; let (o, n) = (f.out.as_mut_ptr(), f.out_usize.as_mut_ptr()); consim_world_step(f.user.cast(), a.as_ptr(), o, 8, n, f.out_u32.as_mut_ptr()) };
+
+        "consim_bnn_init", "NaN/inf in config (learning_rate)" => CONSIM_STATUS_NON_FINITE:
+            |f| { let mut c = bnn_config(); c.learning_rate = f32::NAN; let m = f.fresh(); consim_bnn_init(m, 60000, &c, &mut null_mut()) };
+        "consim_bnn_init", "capacity (state_dim above 32)" => CONSIM_STATUS_CAPACITY_EXCEEDED:
+            |f| { let mut c = bnn_config(); c.state_dim = 33; let m = f.fresh(); consim_bnn_init(m, 60000, &c, &mut null_mut()) };
+        "consim_bnn_init", "memory too small" => CONSIM_STATUS_BUFFER_TOO_SMALL:
+            |f| { let m = f.fresh(); consim_bnn_init(m, 400, &bnn_config(), &mut null_mut()) };
+        "consim_bnn_add_transitions", "length mismatch" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| { let xn = x_next(); consim_bnn_add_transitions(f.bnn, X.as_ptr(), 8, U.as_ptr(), 3, xn.as_ptr(), 8) };
+        "consim_bnn_add_transitions", "NaN in array (x)" => CONSIM_STATUS_NON_FINITE:
+            |f| { let x = [f32::NAN, 0.0]; consim_bnn_add_transitions(f.bnn, x.as_ptr(), 2, U.as_ptr(), 1, x.as_ptr(), 2) };
+        "consim_bnn_add_transitions", "overflowing finite values (state change FLT_MAX)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| { let (x, xn) = ([0.0f32, 0.0], [f32::MAX, 0.0]); consim_bnn_add_transitions(f.bnn, x.as_ptr(), 2, U.as_ptr(), 1, xn.as_ptr(), 2) };
+        "consim_bnn_add_transitions", "capacity (set full)" => CONSIM_STATUS_CAPACITY_EXCEEDED:
+            |f| { let x = [0.1f32; 2 * 20]; let u = [0.1f32; 20]; consim_bnn_add_transitions(f.bnn, x.as_ptr(), 40, u.as_ptr(), 20, x.as_ptr(), 40) };
+        "consim_bnn_add_transitions", "corrupted object (recorded size)" => CONSIM_STATUS_CORRUPT:
+            |f| { let xn = x_next(); consim_bnn_add_transitions(f.bad_bnn, X.as_ptr(), 8, U.as_ptr(), 4, xn.as_ptr(), 8) };
+        "consim_bnn_train", "argument out of range (steps 0)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| consim_bnn_train(f.bnn, 0, f.out.as_mut_ptr());
+        "consim_bnn_train", "NULL output" => CONSIM_STATUS_NULL_POINTER:
+            |f| consim_bnn_train(f.bnn, 1, null_mut());
+        "consim_bnn_predict", "NaN in array (x)" => CONSIM_STATUS_NON_FINITE:
+            |f| { let x = [f32::NAN, 0.0]; let (m, v) = f.out.split_at_mut(8); consim_bnn_predict(f.bnn, x.as_ptr(), 2, U.as_ptr(), 1, 2, f.rng, m.as_mut_ptr(), 2, v.as_mut_ptr(), 2) };
+        "consim_bnn_predict", "capacity (samples above max_samples)" => CONSIM_STATUS_CAPACITY_EXCEEDED:
+            |f| { let (m, v) = f.out.split_at_mut(8); consim_bnn_predict(f.bnn, X.as_ptr(), 2, U.as_ptr(), 1, 99, f.rng, m.as_mut_ptr(), 2, v.as_mut_ptr(), 2) };
+        "consim_bnn_predict", "wrong handle type (rng)" => CONSIM_STATUS_INVALID_HANDLE:
+            |f| { let (m, v) = f.out.split_at_mut(8); consim_bnn_predict(f.bnn, X.as_ptr(), 2, U.as_ptr(), 1, 2, f.user.cast(), m.as_mut_ptr(), 2, v.as_mut_ptr(), 2) };
+
+        "consim_rollout_init", "NaN/inf in config (jitter)" => CONSIM_STATUS_NON_FINITE:
+            |f| { let mut r = rollout_config(); r.jitter = f32::NAN; let m = f.fresh(); consim_rollout_init(m, 60000, &bnn_config(), &r, &mut null_mut()) };
+        "consim_rollout_init", "config out of range (K ≤ D)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| { let mut r = rollout_config(); r.particles = 2; let m = f.fresh(); consim_rollout_init(m, 60000, &bnn_config(), &r, &mut null_mut()) };
+        "consim_rollout_run", "x0_cov not positive definite" => CONSIM_STATUS_NOT_POSITIVE_DEFINITE:
+            |f| run(f.ro, f.bnn, [0.0, 0.5], [1.0, 2.0, 2.0, 1.0]).0;
+        "consim_rollout_run", "NaN in array (x0_mean)" => CONSIM_STATUS_NON_FINITE:
+            |f| run(f.ro, f.bnn, [f32::NAN, 0.5], [1.0, 0.0, 0.0, 1.0]).0;
+        "consim_rollout_run", "overflowing finite values (x0_mean near FLT_MAX)" => CONSIM_STATUS_NON_FINITE:
+            |f| run(f.ro, f.bnn, [3.0e38, 3.0e38], [1.0, 0.0, 0.0, 1.0]).0;
+        "consim_rollout_run", "wrong handle type (model)" => CONSIM_STATUS_INVALID_HANDLE:
+            |f| run(f.ro, f.post.cast(), [0.0, 0.5], [1.0, 0.0, 0.0, 1.0]).0;
+        "consim_rollout_particles", "output length mismatch" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| { let o = f.o(); consim_rollout_particles(f.ro, o, 3) };
+        "consim_rollout_particles", "out of order (no successful run yet)" => CONSIM_STATUS_EMPTY:
+            |f| {
+                let (bc, rc) = (bnn_config(), rollout_config());
+                let (m, mut h) = (f.fresh(), null_mut());
+                assert_eq!(consim_rollout_init(m, 60000, &bc, &rc, &mut h), CONSIM_STATUS_OK);
+                let s = consim_rollout_particles(h, f.out.as_mut_ptr(), 64);
+                // Back to the untouched state the snapshot holds.
+                std::ptr::write_bytes(m.cast::<u8>(), 0x77, 60000);
+                s
+            };
+
+        "consim_math_dot", "overflowing finite values" => CONSIM_STATUS_NON_FINITE:
+            |f| consim_math_dot(BIG3.as_ptr(), BIG3.as_ptr(), 3, f.out.as_mut_ptr());
+        "consim_math_dot", "zero length" => CONSIM_STATUS_EMPTY:
+            |f| consim_math_dot(PSI.as_ptr(), PSI.as_ptr(), 0, f.out.as_mut_ptr());
+        "consim_math_cholesky", "capacity (n above 16)" => CONSIM_STATUS_CAPACITY_EXCEEDED:
+            |f| { let a = vec![1.0f32; 17 * 17]; let o = f.o(); consim_math_cholesky(a.as_ptr(), a.len(), 17, o, 17 * 17, null_mut()) };
+        "consim_math_cholesky", "not positive definite" => CONSIM_STATUS_NOT_POSITIVE_DEFINITE:
+            |f| { let a = [1.0f32, 2.0, 2.0, 1.0]; let o = f.o(); consim_math_cholesky(a.as_ptr(), 4, 2, o, 4, null_mut()) };
+
+        "consim_segment_pair", "unknown enum (mode)" => CONSIM_STATUS_UNKNOWN_ENUM:
+            |f| segment(f, |c| c.mode = 9);
+        "consim_segment_pair", "NaN/inf in config (curvature_min_speed)" => CONSIM_STATUS_NON_FINITE:
+            |f| segment(f, |c| c.curvature_min_speed = f32::INFINITY);
+        "consim_segment_pair", "capacity (max_segments above 256)" => CONSIM_STATUS_CAPACITY_EXCEEDED:
+            |f| segment(f, |c| c.max_segments = 257);
+
+        "consim_query_synthesize", "NaN/inf in config (start bound)" => CONSIM_STATUS_NON_FINITE:
+            |f| synthesize(f, f.post, |c| c.start_lower[0] = f32::NAN);
+        "consim_query_synthesize", "unknown enum (objective)" => CONSIM_STATUS_UNKNOWN_ENUM:
+            |f| synthesize(f, f.post, |c| c.objective = 9);
+        "consim_query_synthesize", "corrupted object (posterior)" => CONSIM_STATUS_CORRUPT:
+            |f| synthesize(f, f.bad_post, |_| {});
+    ]
+}
+
+/// `consim_segment_pair` on two straight 10-step trajectories under a modified config.
+///
+/// # Safety
+/// `f`'s buffers are live.
+unsafe fn segment(f: &mut Fx, change: fn(&mut consim_segment_config_t)) -> consim_status_t {
+    let mut states = [0.0f32; 40];
+    for t in 0..10 {
+        states[4 * t] = t as f32;
+        states[4 * t + 3] = 10.0;
+    }
+    let mut c = consim_segment_config_t {
+        epsilon: [1.0, 0.1, -1.0],
+        curvature_min_speed: 1.0,
+        min_length: 1,
+        max_segments: 0,
+        mode: CONSIM_SEGMENT_MODE_JOINT,
+    };
+    change(&mut c);
+    let (ends, eps) = f.out.split_at_mut(64);
+    // SAFETY: forwarded from this function's contract.
+    unsafe {
+        consim_segment_pair(
+            states.as_ptr(),
+            states.as_ptr(),
+            10,
+            0.1,
+            &c,
+            null_mut(),
+            0,
+            ends.as_mut_ptr().cast(),
+            16,
+            f.out_usize.as_mut_ptr(),
+            eps.as_mut_ptr(),
+        )
+    }
+}
+
+/// `consim_query_synthesize` (horizon 10) with a modified config on posterior `p`.
+///
+/// # Safety
+/// `f`'s buffers are live; `p` one of its posterior handles.
+unsafe fn synthesize(
+    f: &mut Fx,
+    p: *mut consim_posterior_t,
+    change: fn(&mut consim_synthesis_config_t),
+) -> consim_status_t {
+    let mut c = std::mem::MaybeUninit::uninit();
+    // SAFETY: valid out pointer.
+    let s = unsafe { consim_synthesis_config_default(CONSIM_SCENARIO_OVERTAKING, c.as_mut_ptr()) };
+    assert_eq!(s, CONSIM_STATUS_OK);
+    // SAFETY: written on OK.
+    let mut c = unsafe { c.assume_init() };
+    c.horizon = 10;
+    change(&mut c);
+    let o = f.out.as_mut_ptr();
+    // SAFETY: the parts below are disjoint ranges of the 4096-float output buffer.
+    unsafe {
+        consim_query_synthesize(
+            &c,
+            p,
+            o,
+            1000,
+            o.add(1000),
+            o.add(1100),
+            44,
+            o.add(1200),
+            o.add(1300),
+            20,
+            o.add(1400),
+            o.add(1500),
+            50,
+            o.add(1600),
+            o.add(1700),
+        )
+    }
+}
+
+fn render(rows: &[Row]) -> String {
+    let mut s = String::from(
+        "# Robustness of the C surface: bad input and the status it gets\n\n\
+         Generated by `tests/tests/robustness.rs` (`CONSIM_BLESS=1 cargo test -p consim-tests \
+         --test robustness` rewrites it); that test makes every call below on live objects in \
+         every state (a posterior after answers, a trained model, a rollout after a successful \
+         run, a world mid-episode) and checks the status and that every object's memory and \
+         every output buffer is byte-identical afterwards.\n\n\
+         Rules that hold for every entry point (README, API conventions): NULL pointers give \
+         `CONSIM_STATUS_NULL_POINTER`; a pointer not aligned for its type (`CONSIM_ALIGN` for \
+         object memory) `CONSIM_STATUS_MISALIGNED`; object memory below the footprint \
+         `CONSIM_STATUS_BUFFER_TOO_SMALL`; a handle of another type, never initialised or \
+         de-initialised `CONSIM_STATUS_INVALID_HANDLE`; a live tag over a header changed \
+         outside the library (seal, recorded size, configuration or counters) \
+         `CONSIM_STATUS_CORRUPT`; an unknown enumeration value `CONSIM_STATUS_UNKNOWN_ENUM`; \
+         NaN or ±inf in an array or a configuration field `CONSIM_STATUS_NON_FINITE`; finite \
+         inputs whose result would overflow `CONSIM_STATUS_NON_FINITE` or a documented range \
+         error; a fixed capacity `CONSIM_STATUS_CAPACITY_EXCEEDED`; a call out of order \
+         (no data, no run yet) `CONSIM_STATUS_EMPTY`. A failed call writes no output and \
+         leaves its objects byte-identical. Each function's header comment lists its \
+         statuses.\n\n\
+         | entry point | bad input | status |\n|---|---|---|\n",
+    );
+    for r in rows {
+        s += &format!("| `{}` | {} | `{:?}` |\n", r.entry, r.class, r.expect);
+    }
+    s
+}
+
+#[test]
+fn every_bad_input_gets_its_status_and_changes_nothing() {
+    let mut f = fixture();
+    let rows = table();
+    let mut failures = Vec::new();
+    for r in &rows {
+        let before = f.snapshot();
+        let got = (r.call)(&mut f);
+        if got != r.expect {
+            failures.push(format!(
+                "{} / {}: {:?}, expected {:?}",
+                r.entry, r.class, got, r.expect
+            ));
+        }
+        let after = f.snapshot();
+        let changed = before.iter().zip(&after).filter(|(a, b)| a != b).count();
+        if changed != 0 {
+            failures.push(format!(
+                "{} / {}: {changed} bytes changed",
+                r.entry, r.class
+            ));
+        }
+    }
+    // The objects still work after all the failures (and their states are the live ones).
+    let mut o = [0.0f32; 3];
+    // SAFETY: live handle and buffer.
+    assert_eq!(
+        unsafe { consim_posterior_mean(f.post, 0, o.as_mut_ptr(), 3) },
+        CONSIM_STATUS_OK
+    );
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+
+    let doc = render(&rows);
+    let path = consim_tests::workspace_root().join("docs/robustness.md");
+    if std::env::var_os("CONSIM_BLESS").is_some() {
+        std::fs::write(&path, &doc).unwrap();
+    }
+    let committed = std::fs::read_to_string(&path).unwrap_or_default();
+    assert!(
+        committed == doc,
+        "docs/robustness.md differs from the table (CONSIM_BLESS=1 regenerates it)"
+    );
+}
