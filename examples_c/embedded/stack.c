@@ -149,7 +149,7 @@ static void posterior_update(void)
     expect_ok(consim_posterior_add_answer(g_post, g_psis, DIM, CONSIM_ANSWER_PREFER_A), "answer");
 }
 
-static void segmentation(void)
+static void segment_with(uint32_t mode)
 {
     consim_segment_config_t c;
     uint32_t ends[STEPS];
@@ -162,10 +162,20 @@ static void segmentation(void)
     c.curvature_min_speed = CONSIM_SEGMENT_DEFAULT_CURVATURE_MIN_SPEED;
     c.min_length = 2;
     c.max_segments = 4; /* relaxation by bisection: the deepest path */
-    c.mode = CONSIM_SEGMENT_MODE_JOINT;
+    c.mode = mode;
     expect_ok(consim_segment_pair(g_states[0], g_states[1], STEPS, 0.1f, &c, g_seg_work,
                                   sizeof g_seg_work / sizeof g_seg_work[0], ends, STEPS, &k, &eps),
               "segment pair");
+}
+
+static void segmentation(void)
+{
+    segment_with(CONSIM_SEGMENT_MODE_JOINT);
+}
+
+static void segmentation_thesis_rule(void)
+{
+    segment_with(CONSIM_SEGMENT_MODE_THESIS_RULE);
 }
 
 static void best_segment(void)
@@ -245,6 +255,7 @@ static const struct {
 } CASES[] = {
     {"posterior_update", posterior_update},
     {"segmentation", segmentation},
+    {"segmentation_thesis_rule", segmentation_thesis_rule},
     {"best_segment", best_segment},
     {"best_pair", best_pair},
     {"world_step", world_step},

@@ -9,8 +9,8 @@
 use crate::check::{finite_fields, input, input_value, optional_output, output, Out};
 use crate::status::consim_status_t::{self, *};
 use consim_core::segment::{
-    count_invalid, segment_features, segment_pair, segmentation, Attribute, Criterion, PairMode,
-    SegmentConfig, Segmentation, State, ATTRIBUTE_COUNT, STATE_DIM,
+    count_invalid, segment_features, segment_pair_into, segmentation, Attribute, Criterion,
+    PairMode, SegmentConfig, Segmentation, State, ATTRIBUTE_COUNT, STATE_DIM,
 };
 
 /// Largest number of segments one `consim_segment_pair` call can produce.
@@ -183,8 +183,8 @@ pub unsafe extern "C" fn consim_segment_pair(
         tri!(unsafe { output(work, work_len) })
     };
     let cfg = tri!(cfg.to_core());
-    let seg: Segmentation<CONSIM_SEGMENT_MAX_SEGMENTS> =
-        tri_core!(segment_pair(a, b, dt, &cfg, work));
+    let mut seg = Segmentation::<CONSIM_SEGMENT_MAX_SEGMENTS>::empty();
+    tri_core!(segment_pair_into(a, b, dt, &cfg, work, &mut seg));
     let Some(dst) = ends.get_mut(..seg.len()) else {
         return CONSIM_STATUS_BUFFER_TOO_SMALL;
     };

@@ -139,6 +139,16 @@ pub struct Segmentation<const K: usize> {
 }
 
 impl<const K: usize> Segmentation<K> {
+    /// No segments yet (the starting value for [`segment_pair_into`]).
+    pub const fn empty() -> Self {
+        Segmentation {
+            ends: [0; K],
+            len: 0,
+            n_steps: 0,
+            criterion: Criterion::none(),
+        }
+    }
+
     /// Number of segments (≥ 1 for a computed segmentation).
     pub fn len(&self) -> usize {
         self.len
@@ -250,6 +260,25 @@ pub fn segment_pair<const K: usize>(
     cfg: &SegmentConfig,
     work: &mut [u32],
 ) -> Result<Segmentation<K>> {
+    let mut seg = Segmentation::empty();
+    segment_pair_into(a, b, dt, cfg, work, &mut seg)?;
+    Ok(seg)
+}
+
+/// [`segment_pair`] into `seg` (its previous contents are overwritten; on error they are
+/// unspecified): lets a caller keep the one `K`-array of ends where it likes (the C layer
+/// keeps it in its own frame, so the call's stack holds no second copy).
+///
+/// # Errors
+/// As [`segment_pair`].
+pub fn segment_pair_into<const K: usize>(
+    a: &[State],
+    b: &[State],
+    dt: f32,
+    cfg: &SegmentConfig,
+    work: &mut [u32],
+    seg: &mut Segmentation<K>,
+) -> Result<()> {
     cfg.validate(dt, K)?;
     let cms = cfg.criterion.curvature_min_speed;
     validate_trajectory(a, dt, cms)?;
@@ -271,11 +300,14 @@ pub fn segment_pair<const K: usize>(
         min_length: cfg.min_length,
         mode: cfg.mode,
     };
-    let mut ends = [0u32; K];
+    // One K-array for the whole call (the result itself), filled in place by every pass:
+    // the stack holds no second copy of the ends (firmware stack budget).
+    seg.len = 0;
+    seg.n_steps = n;
+    seg.criterion = cfg.criterion;
     let cap = cfg.max_segments.unwrap_or(K);
     let base = cfg.criterion;
-    let mut criterion = base;
-    let mut outcome = pass.run(&base, cap, &mut ends, work);
+    let mut outcome = pass.run(&base, cap, &mut seg.ends, work);
     if !matches!(outcome, Outcome::Done(_)) {
         if cfg.max_segments.is_none() {
             return Err(match outcome {
@@ -285,14 +317,14 @@ pub fn segment_pair<const K: usize>(
         }
         let range = pair_range(a, b, dt, cms);
         let full = base.relaxed(1.0, &range);
-        if !matches!(pass.run(&full, cap, &mut ends, work), Outcome::Done(_)) {
+        if !matches!(pass.run(&full, cap, &mut seg.ends, work), Outcome::Done(_)) {
             return Err(Error::InvalidArgument);
         }
         let (mut lo, mut hi) = (0.0f32, 1.0f32);
         for _ in 0..BISECTION_STEPS {
             let mid = 0.5 * (lo + hi);
             if matches!(
-                pass.run(&base.relaxed(mid, &range), cap, &mut ends, work),
+                pass.run(&base.relaxed(mid, &range), cap, &mut seg.ends, work),
                 Outcome::Done(_)
             ) {
                 hi = mid;
@@ -300,20 +332,18 @@ pub fn segment_pair<const K: usize>(
                 lo = mid;
             }
         }
-        criterion = if hi >= 1.0 {
+        seg.criterion = if hi >= 1.0 {
             full
         } else {
             base.relaxed(hi, &range)
         };
-        outcome = pass.run(&criterion, cap, &mut ends, work);
+        outcome = pass.run(&seg.criterion, cap, &mut seg.ends, work);
     }
     match outcome {
-        Outcome::Done(len) => Ok(Segmentation {
-            ends,
-            len,
-            n_steps: n,
-            criterion,
-        }),
+        Outcome::Done(len) => {
+            seg.len = len;
+            Ok(())
+        }
         _ => Err(Error::InvalidArgument),
     }
 }
@@ -406,30 +436,41 @@ impl Pass<'_> {
         };
         match self.mode {
             PairMode::Joint => self.scan(self.a, self.b, c, out, work),
-            PairMode::ThesisRule => {
-                let mut tmp = [0u32; K];
-                let Some(tmp) = tmp.get_mut(..cap) else {
-                    return Outcome::TooMany;
-                };
-                let ka = match self.scan(self.a, self.a, c, tmp, work) {
-                    Outcome::Done(k) => k,
-                    other => return other,
-                };
-                match self.scan(self.b, self.b, c, out, work) {
-                    // B has strictly more segments: its cuts are already in `out`.
-                    Outcome::Done(kb) if kb > ka => Outcome::Done(kb),
-                    Outcome::Done(_) => match (out.get_mut(..ka), tmp.get(..ka)) {
-                        (Some(o), Some(t)) => {
-                            for (o, t) in o.iter_mut().zip(t.iter()) {
-                                *o = *t;
-                            }
-                            Outcome::Done(ka)
-                        }
-                        _ => Outcome::TooMany,
-                    },
-                    other => other,
+            PairMode::ThesisRule => self.thesis_rule::<K>(c, cap, out, work),
+        }
+    }
+
+    /// The thesis' rule (module docs): A's and B's own segmentations, the one with more
+    /// segments wins. Not inlined, so its second K-array is on the stack only in this mode.
+    #[inline(never)]
+    fn thesis_rule<const K: usize>(
+        &self,
+        c: &Criterion,
+        cap: usize,
+        out: &mut [u32],
+        work: &mut [u32],
+    ) -> Outcome {
+        let mut tmp = [0u32; K];
+        let Some(tmp) = tmp.get_mut(..cap) else {
+            return Outcome::TooMany;
+        };
+        let ka = match self.scan(self.a, self.a, c, tmp, work) {
+            Outcome::Done(k) => k,
+            other => return other,
+        };
+        match self.scan(self.b, self.b, c, out, work) {
+            // B has strictly more segments: its cuts are already in `out`.
+            Outcome::Done(kb) if kb > ka => Outcome::Done(kb),
+            Outcome::Done(_) => match (out.get_mut(..ka), tmp.get(..ka)) {
+                (Some(o), Some(t)) => {
+                    for (o, t) in o.iter_mut().zip(t.iter()) {
+                        *o = *t;
+                    }
+                    Outcome::Done(ka)
                 }
-            }
+                _ => Outcome::TooMany,
+            },
+            other => other,
         }
     }
 
