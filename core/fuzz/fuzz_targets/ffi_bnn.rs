@@ -2,8 +2,12 @@
 //! configurations (dimensions, widths, depths, batch and sample counts, dropout, bounds),
 //! arbitrary transition data (NaN and infinities included), training step counts, prediction
 //! inputs and rollout policies/initial moments. Buffers are real (lengths never lie about
-//! memory); checks: failed calls leave outputs and the stored data unchanged, successful
-//! predictions have finite means and non-negative variances.
+//! memory); the model and rollout are driven through every state (empty, with data, trained,
+//! after a failed training, after a successful and a failed run). Checks: every failed call
+//! leaves its objects (every byte of their memory) and outputs unchanged; successful
+//! predictions and runs have finite outputs; after a failed run the last successful run's
+//! particles are still there; a copy of the trained model with one header byte changed is
+//! rejected or used without touching memory past its footprint.
 #![no_main]
 
 use consim::bnn::*;
@@ -99,6 +103,7 @@ fuzz_target!(|data: &[u8]| {
             let xn = b.floats(n * du);
             let mut before = 0usize;
             assert_eq!(consim_bnn_len(bnn, &mut before), CONSIM_STATUS_OK);
+            let snap = mem.clone();
             let s = consim_bnn_add_transitions(
                 bnn, x.as_ptr(), x.len(), a.as_ptr(), a.len(), xn.as_ptr(), xn.len(),
             );
@@ -108,13 +113,36 @@ fuzz_target!(|data: &[u8]| {
                 assert_eq!(after, before + n);
             } else {
                 assert_eq!(after, before, "data changed on error {s:?}");
+                assert!(mem == snap, "add_transitions changed the model on error {s:?}");
             }
         }
-        let mut loss = f32::from_bits(0x7fc0_4321);
-        let steps = u32::from(b.u8() % 6);
-        let s = consim_bnn_train(bnn, steps, &mut loss);
-        if s != CONSIM_STATUS_OK {
-            assert_eq!(loss.to_bits(), 0x7fc0_4321, "loss written on error");
+        // Training twice: the second call sees a trained model (or one after a failure).
+        for _ in 0..2 {
+            let mut loss = f32::from_bits(0x7fc0_4321);
+            let steps = u32::from(b.u8() % 6);
+            let snap = mem.clone();
+            let s = consim_bnn_train(bnn, steps, &mut loss);
+            if s != CONSIM_STATUS_OK {
+                assert_eq!(loss.to_bits(), 0x7fc0_4321, "loss written on error");
+                assert!(mem == snap, "failed training changed the model ({s:?})");
+            } else {
+                assert!(loss.is_finite(), "non-finite loss on success");
+            }
+        }
+        // A moved copy of the model with one header byte changed: rejected, or used without
+        // writing past its memory (the guard words after it).
+        {
+            let at = usize::from(b.u8()) % CONSIM_BNN_HEADER_BYTES;
+            let mut copy = mem.clone();
+            copy.extend_from_slice(&[0xA5A5_A5A5_A5A5_A5A5u64; 512]);
+            let base = copy.as_mut_ptr().cast::<u8>();
+            *base.add(at) ^= 1 << (b.u8() % 8);
+            let h2 = base.cast::<consim_bnn_t>();
+            let mut n = 0usize;
+            let _ = consim_bnn_len(h2, &mut n);
+            let mut loss = 0.0f32;
+            let _ = consim_bnn_train(h2, 1, &mut loss);
+            assert!(copy[mem.len()..].iter().all(|w| *w == 0xA5A5_A5A5_A5A5_A5A5), "write past a corrupted model");
         }
         // Prediction.
         let mut rmem = [0u64; 8];
@@ -125,15 +153,19 @@ fuzz_target!(|data: &[u8]| {
         let samples = u32::from(b.u8() % 24);
         let mut m = vec![7.0f32; du];
         let mut v = vec![7.0f32; du];
+        let (snap, rsnap) = (mem.clone(), rmem);
         let s = consim_bnn_predict(
             bnn, x.as_ptr(), x.len(), a.as_ptr(), a.len(), samples, rng, m.as_mut_ptr(), m.len(),
             v.as_mut_ptr(), v.len(),
         );
         if s == CONSIM_STATUS_OK {
             assert!(v.iter().all(|v| !(*v < 0.0)), "negative variance {v:?}");
+            assert!(m.iter().chain(&v).all(|t| t.is_finite()), "OK with a non-finite prediction");
         } else {
             assert!(m.iter().chain(&v).all(|t| *t == 7.0), "outputs written on error");
+            assert!(rmem == rsnap, "failed prediction advanced the stream");
         }
+        assert!(mem == snap, "prediction changed the model");
         // Rollout with an arbitrary small policy.
         let mut rc = consim_rollout_config_t {
             particles: u32::from(b.u8() % 12),
@@ -169,22 +201,33 @@ fuzz_target!(|data: &[u8]| {
                 for i in 0..du {
                     s0[i * du + i] = b.value();
                 }
-                let mut om = vec![3.0f32; (h + 1) * du];
-                let mut oc = vec![3.0f32; (h + 1) * du * du];
-                let s = consim_rollout_run(
-                    ro, bnn, pp.as_ptr(), pp.len(), lo.as_ptr(), hi.as_ptr(), uu, m0.as_ptr(),
-                    m0.len(), s0.as_ptr(), s0.len(), om.as_mut_ptr(), om.len(), oc.as_mut_ptr(),
-                    oc.len(),
-                );
-                if s == CONSIM_STATUS_OK {
-                    assert!(om.iter().all(|v| v.is_finite()), "non-finite mean on success");
-                    let mut parts = vec![0.0f32; (h + 1) * k * du];
-                    assert_eq!(
-                        consim_rollout_particles(ro, parts.as_mut_ptr(), parts.len()),
-                        CONSIM_STATUS_OK
+                // Two runs from different initial moments: the second sees a rollout after a
+                // success or a failure.
+                let mut last: Option<Vec<f32>> = None;
+                for round in 0..2 {
+                    let m0 = if round == 0 { m0.clone() } else { b.floats(du) };
+                    let mut om = vec![3.0f32; (h + 1) * du];
+                    let mut oc = vec![3.0f32; (h + 1) * du * du];
+                    let snap = rm.clone();
+                    let s = consim_rollout_run(
+                        ro, bnn, pp.as_ptr(), pp.len(), lo.as_ptr(), hi.as_ptr(), uu, m0.as_ptr(),
+                        m0.len(), s0.as_ptr(), s0.len(), om.as_mut_ptr(), om.len(), oc.as_mut_ptr(),
+                        oc.len(),
                     );
-                } else {
-                    assert!(om.iter().chain(&oc).all(|t| *t == 3.0), "outputs written on error");
+                    let mut parts = vec![0.0f32; (h + 1) * k * du];
+                    let sp = consim_rollout_particles(ro, parts.as_mut_ptr(), parts.len());
+                    if s == CONSIM_STATUS_OK {
+                        assert!(om.iter().chain(&oc).all(|v| v.is_finite()), "non-finite output on success");
+                        assert_eq!(sp, CONSIM_STATUS_OK);
+                        last = Some(parts);
+                    } else {
+                        assert!(om.iter().chain(&oc).all(|t| *t == 3.0), "outputs written on error");
+                        assert!(rm == snap, "failed run changed the rollout ({s:?})");
+                        match &last {
+                            Some(p) => assert!(sp == CONSIM_STATUS_OK && *p == parts, "last run lost"),
+                            None => assert_eq!(sp, CONSIM_STATUS_EMPTY),
+                        }
+                    }
                 }
                 assert_eq!(consim_rollout_deinit(ro), CONSIM_STATUS_OK);
             }

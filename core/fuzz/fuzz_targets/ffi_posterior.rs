@@ -71,7 +71,8 @@ fuzz_target!(|data: &[u8]| {
                     let n = (x.len() / d).min(6);
                     let (mut i, mut j, mut sc) = (0u32, 0u32, 0.0f32);
                     let acq = u32::from(head[7] % 4);
-                    let s = consim_posterior_best_pair(h, x.as_ptr(), n * d, n, acq, &mut i, &mut j, &mut sc);
+                    let cap = 1 + usize::from(head[5] % 16);
+                    let s = consim_posterior_best_pair_capped(h, x.as_ptr(), n * d, n, acq, cap, &mut i, &mut j, &mut sc);
                     if s == CONSIM_STATUS_OK {
                         assert!(i < j && (j as usize) < n);
                         assert!(sc.is_finite());
@@ -103,6 +104,28 @@ fuzz_target!(|data: &[u8]| {
             let n2: f32 = row.iter().map(|v| v * v).sum();
             assert!(n2 <= 1.0 + 1e-5, "sample outside the unit ball");
         }
+    }
+    // A moved copy of the posterior (after its answers) with one header byte changed:
+    // rejected, or used without writing past its footprint.
+    {
+        let at = usize::from(head[0] ^ head[5]) % CONSIM_POSTERIOR_HEADER_BYTES;
+        let mut copy = mem.clone();
+        copy.extend_from_slice(&[0xA5A5_A5A5_A5A5_A5A5u64; 512]);
+        let base = copy.as_mut_ptr().cast::<u8>();
+        // SAFETY: `at` is inside the copy; the copy is a valid memory block for the calls
+        // (any header is allowed: the library must reject or tolerate it).
+        unsafe {
+            *base.add(at) ^= 1 << (head[6] % 8);
+            let h2 = base.cast::<consim_posterior_t>();
+            let psi = [0.25f32; 16];
+            let _ = consim_posterior_add_answer(h2, psi.as_ptr(), d, 1);
+            let mut out = [0.0f32; 16];
+            let _ = consim_posterior_mean(h2, 0, out.as_mut_ptr(), 16);
+        }
+        assert!(
+            copy[mem.len()..].iter().all(|w| *w == 0xA5A5_A5A5_A5A5_A5A5),
+            "write past a corrupted posterior"
+        );
     }
     // SAFETY: valid handle.
     unsafe {
