@@ -56,7 +56,7 @@
 #define CONSIM_BNN_ROWS_(batch, samples) ((batch) > (samples) ? (batch) : (samples))
 #define CONSIM_BNN_BYTES_(header, align, d, u, width, depth, capacity, batch, samples) \
     (((header) \
-      + 4u * (4u * CONSIM_BNN_PARAMS_(d, u, width, depth) + 2u * ((d) + (u)) + 2u * (d) \
+      + 4u * (7u * CONSIM_BNN_PARAMS_(d, u, width, depth) + 4u * ((d) + (u)) + 4u * (d) \
               + CONSIM_BNN_ROWS_(batch, samples) \
                   * ((d) + (u) + (d) + 2u * (depth) * (width) + 4u * (d)) \
               + 2u * CONSIM_BNN_ROWS_(batch, samples) \
@@ -154,6 +154,11 @@ constexpr size_t consim_synthesis_work_floats_(size_t h) { return CONSIM_SYNTHES
  * Number of features per step (the core's `FEATURES`, checked at compile time).
  */
 #define CONSIM_FEATURES 5
+
+/**
+ * Bytes of the slot before the object's state (tag, seal, recorded arena length).
+ */
+#define SLOT_PREFIX_BYTES 16
 
 /**
  * Largest matrix order accepted by `consim_math_cholesky` (its scratch is on the stack:
@@ -338,7 +343,7 @@ constexpr size_t consim_synthesis_work_floats_(size_t h) { return CONSIM_SYNTHES
  * ABI version: bumped on every incompatible change of a signature, struct or constant.
  * Compare `consim_abi_version()` with this macro at start-up.
  */
-#define CONSIM_ABI_VERSION 1
+#define CONSIM_ABI_VERSION 2
 
 /**
  * Alignment in bytes that object memory passed to any `consim_X_init` must have.
@@ -474,6 +479,12 @@ enum consim_status_t
    * The operation needs data that is not there (empty input, empty store).
    */
   CONSIM_STATUS_EMPTY = -12,
+  /**
+   * The handle's tag is live but its header fails the consistency check (seal, recorded
+   * size, configuration, counters): the object's memory was changed outside libconsim.
+   * Nothing was read beyond the header or written.
+   */
+  CONSIM_STATUS_CORRUPT = -13,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L
@@ -869,7 +880,7 @@ typedef struct consim_expert_config_t {
 /**
  * Every status, in code order (0, −1, −2, …).
  */
-#define consim_status_t_ALL { CONSIM_STATUS_OK, CONSIM_STATUS_NULL_POINTER, CONSIM_STATUS_INVALID_ARGUMENT, CONSIM_STATUS_NON_FINITE, CONSIM_STATUS_CAPACITY_EXCEEDED, CONSIM_STATUS_BUFFER_TOO_SMALL, CONSIM_STATUS_MISALIGNED, CONSIM_STATUS_INVALID_HANDLE, CONSIM_STATUS_UNKNOWN_ENUM, CONSIM_STATUS_DIMENSION_MISMATCH, CONSIM_STATUS_NOT_POSITIVE_DEFINITE, CONSIM_STATUS_NOT_CONVERGED, CONSIM_STATUS_EMPTY, }
+#define consim_status_t_ALL { CONSIM_STATUS_OK, CONSIM_STATUS_NULL_POINTER, CONSIM_STATUS_INVALID_ARGUMENT, CONSIM_STATUS_NON_FINITE, CONSIM_STATUS_CAPACITY_EXCEEDED, CONSIM_STATUS_BUFFER_TOO_SMALL, CONSIM_STATUS_MISALIGNED, CONSIM_STATUS_INVALID_HANDLE, CONSIM_STATUS_UNKNOWN_ENUM, CONSIM_STATUS_DIMENSION_MISMATCH, CONSIM_STATUS_NOT_POSITIVE_DEFINITE, CONSIM_STATUS_NOT_CONVERGED, CONSIM_STATUS_EMPTY, CONSIM_STATUS_CORRUPT, }
 
 #ifdef __cplusplus
 extern "C" {
@@ -900,8 +911,9 @@ consim_status_t consim_bnn_config_default(uint32_t state_dim,
  * `CONSIM_ALIGN`).
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_ARGUMENT` (a zero size, dropout outside [0, 1), log-std bounds not
- * increasing, non-positive step size, negative penalty, size overflow),
+ * `CONSIM_STATUS_NON_FINITE` (NaN/inf in a float field), `CONSIM_STATUS_INVALID_ARGUMENT` (a
+ * zero size, dropout outside [0, 1), log-std bounds not increasing, non-positive step size,
+ * negative penalty, size overflow),
  * `CONSIM_STATUS_CAPACITY_EXCEEDED` (D > 32, U > 16, depth > 4, width > 1024, batch or
  * samples > 4096).
  *
@@ -932,10 +944,10 @@ consim_status_t consim_bnn_init(void *mem,
                                 struct consim_bnn_t **out_bnn);
 
 /**
- * De-initialises `bnn`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+ * De-initialises `bnn`; later use gives `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`.
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
  *
  * # Safety
  * `bnn` NULL or pointing to memory given to `consim_bnn_init`.
@@ -947,9 +959,12 @@ CONSIM_MUST_USE consim_status_t consim_bnn_deinit(struct consim_bnn_t *bnn);
  * states `x_next[n·D]`, row-major; stores `δx = x_next − x`. All or nothing.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH` (lengths not `n·D`,
- * `n·U`, `n·D`), `CONSIM_STATUS_NON_FINITE` (NaN/inf anywhere), `CONSIM_STATUS_CAPACITY_EXCEEDED`
- * (the set would exceed `capacity`). The set is unchanged on error.
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH`
+ * (lengths not `n·D`, `n·U`, `n·D`), `CONSIM_STATUS_NON_FINITE` (NaN/inf anywhere, or a state
+ * change `x_next − x` that overflows), `CONSIM_STATUS_INVALID_ARGUMENT` (a state, action or
+ * state change of magnitude above 10^12, where training's sums would overflow),
+ * `CONSIM_STATUS_CAPACITY_EXCEEDED` (the set would exceed `capacity`). The set is unchanged
+ * on error.
  *
  * # Safety
  * `bnn` as for `consim_bnn_deinit`; each array valid for reading its length.
@@ -967,7 +982,7 @@ consim_status_t consim_bnn_add_transitions(struct consim_bnn_t *bnn,
  * Writes the number of stored transitions to `*out_len`.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`.
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
  *
  * # Safety
  * `bnn` as for `consim_bnn_deinit`; `out_len` valid for writing one `size_t`.
@@ -980,9 +995,11 @@ CONSIM_MUST_USE consim_status_t consim_bnn_len(struct consim_bnn_t *bnn, size_t 
  * the weight penalty / N, normalised units) to `*out_loss`. Deterministic given the seed.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (no data),
- * `CONSIM_STATUS_INVALID_ARGUMENT` (`steps` 0 or above 2^24) — model unchanged;
- * `CONSIM_STATUS_NON_FINITE` if training diverges (stops before the bad update).
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_EMPTY` (no data),
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (`steps` 0 or above 2^24), `CONSIM_STATUS_NON_FINITE`
+ * (an objective, gradient or updated weight became non-finite). On every error the model
+ * (weights, Adam state, normalisation, every byte of its memory) is exactly as before the
+ * call: the model keeps an undo copy in its memory for the length of the call.
  *
  * # Safety
  * `bnn` as for `consim_bnn_deinit`; `out_loss` valid for writing one float.
@@ -998,10 +1015,11 @@ consim_status_t consim_bnn_train(struct consim_bnn_t *bnn,
  * from `rng` (state units, units²).
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE` (either handle), `CONSIM_STATUS_DIMENSION_MISMATCH`
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT` (either handle), `CONSIM_STATUS_DIMENSION_MISMATCH`
  * (lengths), `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (`samples == 0`),
- * `CONSIM_STATUS_CAPACITY_EXCEEDED` (`samples > max_samples`). On error neither the outputs
- * nor `rng` change.
+ * `CONSIM_STATUS_CAPACITY_EXCEEDED` (`samples > max_samples`), `CONSIM_STATUS_NON_FINITE`
+ * (also when a mean or variance overflows for finite inputs far outside the data). On error
+ * neither the outputs, `rng` nor the model change.
  *
  * # Safety
  * Handles as for the deinit functions; arrays valid for their lengths; outputs not aliasing
@@ -1024,8 +1042,9 @@ consim_status_t consim_bnn_predict(struct consim_bnn_t *bnn,
  * Writes the bytes a `consim_rollout_t` for a model with `bnn_config` and `config` needs to
  * `*out_bytes`: fixed masks, noise, outputs `(H+1)·(D + D² + K·D)` floats and scratch.
  *
- * Errors: those of `consim_bnn_footprint` for `bnn_config`; `CONSIM_STATUS_INVALID_ARGUMENT`
- * (`K ≤ D`, `H == 0`, dropout outside [0, 1), jitter not finite and positive);
+ * Errors: those of `consim_bnn_footprint` for `bnn_config`; `CONSIM_STATUS_NON_FINITE` (NaN/inf
+ * in `policy_dropout` or `jitter`); `CONSIM_STATUS_INVALID_ARGUMENT` (`K ≤ D`, `H == 0`,
+ * dropout outside [0, 1), jitter not positive);
  * `CONSIM_STATUS_CAPACITY_EXCEEDED` (K or H above 65536, policy width/depth beyond caps).
  *
  * # Safety
@@ -1055,15 +1074,16 @@ consim_status_t consim_rollout_init(void *mem,
                                     struct consim_rollout_t **out_rollout);
 
 /**
- * De-initialises `rollout`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+ * De-initialises `rollout`; later use gives `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`.
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
  *
  * # Safety
  * `rollout` NULL or pointing to memory given to `consim_rollout_init`.
  */
-CONSIM_MUST_USE consim_status_t consim_rollout_deinit(struct consim_rollout_t *rollout);
+CONSIM_MUST_USE
+consim_status_t consim_rollout_deinit(struct consim_rollout_t *rollout);
 
 /**
  * Runs Algorithm 2: `K` particles from `N(x0_mean[D], x0_cov[D·D])` for `H` steps through
@@ -1075,11 +1095,13 @@ CONSIM_MUST_USE consim_status_t consim_rollout_deinit(struct consim_rollout_t *r
  * 0..=H; `consim_rollout_particles` gives the particles.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH` (lengths, or a model
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH` (lengths, or a model
  * whose shape differs from the rollout's `bnn_config`), `CONSIM_STATUS_NON_FINITE`,
  * `CONSIM_STATUS_INVALID_ARGUMENT` (`action_low[j] >= action_high[j]`),
  * `CONSIM_STATUS_NOT_POSITIVE_DEFINITE` (`x0_cov`, or a fitted covariance, does not factor
- * with the largest jitter). Outputs are written only on success; the model never changes.
+ * with the largest jitter). Outputs are written only on success; the model never changes;
+ * a failed run leaves every byte of the rollout as it was (the run works on copies inside
+ * the rollout's memory), so `consim_rollout_particles` still gives the last successful run.
  *
  * # Safety
  * Handles as for the deinit functions; arrays valid for their lengths; outputs not aliasing
@@ -1107,7 +1129,7 @@ consim_status_t consim_rollout_run(struct consim_rollout_t *rollout,
  * dimension), to `out`.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH` (`len`),
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH` (`len`),
  * `CONSIM_STATUS_EMPTY` (no successful run yet).
  *
  * # Safety
@@ -1197,8 +1219,8 @@ consim_status_t consim_features_per_step(const struct consim_world_config_t *con
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED` (a pointer not aligned for
  * its type), `CONSIM_STATUS_EMPTY` (`len == 0`), `CONSIM_STATUS_INVALID_ARGUMENT` (`len`
- * overflows a byte size), `CONSIM_STATUS_NON_FINITE` (NaN or ±inf in `a` or `b`).
- * `*out` is written only on success.
+ * overflows a byte size), `CONSIM_STATUS_NON_FINITE` (NaN or ±inf in `a` or `b`, or finite
+ * inputs whose products or sum overflow `float`). `*out` is written only on success.
  *
  * # Safety
  * `a` and `b` valid for reading `len` floats; `out` valid for writing one float.
@@ -1234,7 +1256,8 @@ CONSIM_MUST_USE consim_status_t consim_math_logsumexp(const float *x, size_t len
  * Errors: `CONSIM_STATUS_NULL_POINTER` (`a` or `l`), `CONSIM_STATUS_MISALIGNED`,
  * `CONSIM_STATUS_INVALID_ARGUMENT` (`n == 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED`
  * (`n > CONSIM_MATH_MAX_N`), `CONSIM_STATUS_BUFFER_TOO_SMALL` (`a_len` or `l_len < n²`),
- * `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_NOT_POSITIVE_DEFINITE`. Outputs are written
+ * `CONSIM_STATUS_NON_FINITE` (NaN/inf in `a`, or a factor or log-determinant that
+ * overflows), `CONSIM_STATUS_NOT_POSITIVE_DEFINITE`. Outputs are written
  * only on success. `a` and `l` may not overlap.
  *
  * # Safety
@@ -1270,8 +1293,8 @@ consim_status_t consim_posterior_config_default(uint32_t dim,
  * `CONSIM_POSTERIOR_FOOTPRINT(dim, samples, evidence_capacity)`).
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_ARGUMENT` (a field out of range), `CONSIM_STATUS_UNKNOWN_ENUM`
- * (`sampler`).
+ * `CONSIM_STATUS_NON_FINITE` (NaN/inf in a float field), `CONSIM_STATUS_INVALID_ARGUMENT`
+ * (a field out of range), `CONSIM_STATUS_UNKNOWN_ENUM` (`sampler`).
  *
  * # Safety
  * `config` valid for reading one config; `out_bytes` valid for writing one `size_t`.
@@ -1287,6 +1310,7 @@ consim_status_t consim_posterior_footprint(const struct consim_posterior_config_
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
  * `CONSIM_STATUS_BUFFER_TOO_SMALL` (`mem_len` below the footprint),
+ * `CONSIM_STATUS_NON_FINITE` (NaN/inf in a config float field),
  * `CONSIM_STATUS_INVALID_ARGUMENT` (a config field out of range), `CONSIM_STATUS_UNKNOWN_ENUM`
  * (`sampler`). Nothing is written on error.
  *
@@ -1302,15 +1326,16 @@ consim_status_t consim_posterior_init(void *mem,
                                       struct consim_posterior_t **out_posterior);
 
 /**
- * De-initialises `posterior`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+ * De-initialises `posterior`; later use gives `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`.
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
  *
  * # Safety
  * `posterior` NULL or the memory given to `consim_posterior_init`.
  */
-CONSIM_MUST_USE consim_status_t consim_posterior_deinit(struct consim_posterior_t *posterior);
+CONSIM_MUST_USE
+consim_status_t consim_posterior_deinit(struct consim_posterior_t *posterior);
 
 /**
  * Updates the posterior with one answer to the query `ψ = Φ(τ_A) − Φ(τ_B)` (`psi_len ==
@@ -1319,7 +1344,7 @@ CONSIM_MUST_USE consim_status_t consim_posterior_deinit(struct consim_posterior_
  * the core's `Posterior` documentation).
  *
  * Errors (the posterior is then unchanged, bit for bit): `CONSIM_STATUS_NULL_POINTER`,
- * `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`,
+ * `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
  * `CONSIM_STATUS_DIMENSION_MISMATCH` (`psi_len != dim`), `CONSIM_STATUS_NON_FINITE`
  * (NaN/inf in ψ), `CONSIM_STATUS_INVALID_ARGUMENT` (ψ zero or with norm above 10^6, an
  * answer other than +1/−1, or 0 with `delta == 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED`
@@ -1358,7 +1383,7 @@ consim_status_t consim_posterior_add_answers(struct consim_posterior_t *posterio
  * Copies the samples w_m (row-major M × dim) to `out` (`out_len ≥ M·dim` floats).
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_BUFFER_TOO_SMALL`. Nothing written on error.
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_BUFFER_TOO_SMALL`. Nothing written on error.
  *
  * # Safety
  * `posterior` as for `consim_posterior_deinit`; `out` valid for writing `out_len` floats.
@@ -1413,7 +1438,7 @@ consim_status_t consim_posterior_covariance(struct consim_posterior_t *posterior
  * Writes scalar diagnostics: effective sample size 1/Σπ² (in [1, M]) to `*out_ess`, the
  * number of stored answers to `*out_evidence`. Either pointer may be NULL if not wanted.
  *
- * Errors: `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`,
+ * Errors: `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
  * `CONSIM_STATUS_NULL_POINTER` (handle NULL).
  *
  * # Safety
@@ -1430,7 +1455,7 @@ consim_status_t consim_posterior_stats(struct consim_posterior_t *posterior,
  * `len == dim` floats, finite and non-zero. Note: m rewards an overconfident posterior.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
  * `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (zero `w_true`).
  *
  * # Safety
@@ -1449,7 +1474,7 @@ consim_status_t consim_posterior_goodness(struct consim_posterior_t *posterior,
  * answer code to a new query ψ (`psi_len == dim`; zero ψ allowed) to `*out`.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
  * `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (answer code, norm of ψ).
  *
  * # Safety
@@ -1469,7 +1494,7 @@ consim_status_t consim_posterior_predictive(struct consim_posterior_t *posterior
  * information gain). The random acquisition advances the posterior's query stream.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_UNKNOWN_ENUM`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_UNKNOWN_ENUM`,
  * `CONSIM_STATUS_DIMENSION_MISMATCH`, `CONSIM_STATUS_NON_FINITE`,
  * `CONSIM_STATUS_INVALID_ARGUMENT` (norm of ψ above 10^6).
  *
@@ -1584,11 +1609,16 @@ consim_status_t consim_posterior_greedy_segments(struct consim_posterior_t *post
  * Ask "τ_i or τ_j?"; `CONSIM_ANSWER_PREFER_A` then means τ_i. The random acquisition
  * advances the posterior's query stream.
  *
+ * Cost: n(n−1)/2 acquisition evaluations of M·(dim+1) multiply-adds and 2M exponentials
+ * or logarithms each (M samples): 780 pairs for n = 40, but 523 776 pairs for n = 1024
+ * (10.5 s with M = 512 on x86-64). Equals `consim_posterior_best_pair_capped` with
+ * `max_pairs = n(n−1)/2`; use that function to bound the work.
+ *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_UNKNOWN_ENUM`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_UNKNOWN_ENUM`,
  * `CONSIM_STATUS_DIMENSION_MISMATCH`, `CONSIM_STATUS_NON_FINITE`,
  * `CONSIM_STATUS_INVALID_ARGUMENT` (`n < 2`, oversized features),
- * `CONSIM_STATUS_CAPACITY_EXCEEDED` (`n > 1024`).
+ * `CONSIM_STATUS_CAPACITY_EXCEEDED` (`n > 1024`). Nothing is written on error.
  *
  * # Safety
  * `posterior` as for `consim_posterior_deinit`; `features` valid for `features_len` floats;
@@ -1603,6 +1633,32 @@ consim_status_t consim_posterior_best_pair(struct consim_posterior_t *posterior,
                                            uint32_t *out_first,
                                            uint32_t *out_second,
                                            float *out_score);
+
+/**
+ * As `consim_posterior_best_pair`, but evaluating at most `max_pairs` pairs: all
+ * P = n(n−1)/2 pairs if `max_pairs ≥ P`, otherwise the `max_pairs` pairs at the
+ * lexicographic indices ⌊k·P/max_pairs⌋, k = 0..max_pairs−1 (spread evenly over the
+ * candidates; the same pairs on every call, no random numbers). Cost: min(max_pairs, P)
+ * acquisition evaluations (each M·(dim+1) multiply-adds and 2M exponentials/logarithms)
+ * plus P index increments (`max_pairs = 1000` with M = 512: 1/524 of the 10.5 s full search
+ * over n = 1024, about 20 ms by proportion).
+ *
+ * Errors: those of `consim_posterior_best_pair`; `CONSIM_STATUS_INVALID_ARGUMENT` also for
+ * `max_pairs == 0`. Nothing is written on error.
+ *
+ * # Safety
+ * As `consim_posterior_best_pair`.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_posterior_best_pair_capped(struct consim_posterior_t *posterior,
+                                                  const float *features,
+                                                  size_t features_len,
+                                                  size_t n,
+                                                  uint32_t acquisition,
+                                                  size_t max_pairs,
+                                                  uint32_t *out_first,
+                                                  uint32_t *out_second,
+                                                  float *out_score);
 
 /**
  * Fills `*out` with the defaults for scenario `scenario`: 5 intervals, the scenario's
@@ -1643,7 +1699,7 @@ CONSIM_MUST_USE consim_status_t consim_synthesis_work_floats(uint32_t horizon, s
  * posterior is not changed.
  *
  * Errors (no output is written): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_UNKNOWN_ENUM` (scenario or objective),
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_UNKNOWN_ENUM` (scenario or objective),
  * `CONSIM_STATUS_INVALID_ARGUMENT` (zero starts or budget, budget below starts, zero
  * intervals or more than the horizon, empty/inverted/out-of-range bounds, bad segment ends,
  * `optimize_start` not 0/1), `CONSIM_STATUS_NON_FINITE` (NaN/inf bounds; every start gave
@@ -1715,33 +1771,36 @@ consim_status_t consim_rng_init(void *mem,
                                 struct consim_rng_t **out_rng);
 
 /**
- * De-initialises `rng`; any later use of the handle gives `CONSIM_STATUS_INVALID_HANDLE`.
+ * De-initialises `rng`; any later use of the handle gives `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
  * The memory is the caller's again.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE` (not a live `consim_rng_t`, e.g. a second deinit).
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT` (not a live `consim_rng_t`, e.g. a second deinit).
  *
  * # Safety
  * `rng` must be NULL or point to at least `CONSIM_RNG_FOOTPRINT` readable and writable bytes.
  */
-CONSIM_MUST_USE consim_status_t consim_rng_deinit(struct consim_rng_t *rng);
+CONSIM_MUST_USE
+consim_status_t consim_rng_deinit(struct consim_rng_t *rng);
 
 /**
  * Draws the next 32 random bits into `*out`.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`. On error neither `*out` nor the stream changes.
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`. On error neither `*out` nor the stream changes.
  *
  * # Safety
  * `rng` as for `consim_rng_deinit`; `out` NULL or valid for writing one `uint32_t`.
  */
-CONSIM_MUST_USE consim_status_t consim_rng_next_u32(struct consim_rng_t *rng, uint32_t *out);
+CONSIM_MUST_USE
+consim_status_t consim_rng_next_u32(struct consim_rng_t *rng,
+                                    uint32_t *out);
 
 /**
  * Fills `out[0..len]` with uniform numbers on [0, 1) (multiples of 2^-24).
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_INVALID_ARGUMENT` (`len` so large that the
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_INVALID_ARGUMENT` (`len` so large that the
  * byte size overflows). `len == 0` is allowed and draws nothing. On error nothing changes.
  *
  * # Safety
@@ -1942,7 +2001,7 @@ consim_status_t consim_user_init(void *mem,
  * De-initialises `user`.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`.
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
  *
  * # Safety
  * `user` NULL or the memory given to `consim_user_init`.
@@ -1955,7 +2014,7 @@ CONSIM_MUST_USE consim_status_t consim_user_deinit(struct consim_user_t *user);
  * `CONSIM_ANSWER_ABOUT_EQUAL` (0).
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
  * `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (norm of ψ above 10^6).
  * Nothing is drawn on error.
  *
@@ -2047,10 +2106,10 @@ consim_status_t consim_world_init(void *mem,
                                   struct consim_world_t **out_world);
 
 /**
- * De-initialises `world`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+ * De-initialises `world`; later use gives `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`.
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
  *
  * # Safety
  * `world` NULL or pointing to at least `CONSIM_WORLD_FOOTPRINT` readable, writable bytes.
@@ -2062,7 +2121,7 @@ CONSIM_MUST_USE consim_status_t consim_world_deinit(struct consim_world_t *world
  * `CONSIM_WORLD_NO_JITTER`). Same seed, same bits.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`.
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
  *
  * # Safety
  * As `consim_world_deinit`.
@@ -2076,7 +2135,7 @@ CONSIM_MUST_USE consim_status_t consim_world_reset(struct consim_world_t *world,
  * `*out_obs_len`, and `*out_done` = 1 if the episode is over (horizon or collision), else 0.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_BUFFER_TOO_SMALL` (`obs_len` below the
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_BUFFER_TOO_SMALL` (`obs_len` below the
  * observation length), `CONSIM_STATUS_NON_FINITE` (NaN/inf action),
  * `CONSIM_STATUS_INVALID_ARGUMENT` (the episode is already over: reset first). The world
  * and the outputs are unchanged on error.
@@ -2099,7 +2158,7 @@ consim_status_t consim_world_step(struct consim_world_t *world,
  * `npc_out[0..4]` (`npc_out` may be NULL to skip it).
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER` (`world`, `out`), `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`. Nothing is written on error.
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`. Nothing is written on error.
  *
  * # Safety
  * `world` as `consim_world_deinit`; `out` 4 writable floats; `npc_out` NULL or 4 writable
@@ -2114,7 +2173,7 @@ consim_status_t consim_world_state(struct consim_world_t *world,
  * Writes the current observation to `obs[0..n]` and `n` (5 or 6) to `*out_len`.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_BUFFER_TOO_SMALL` (`obs_len < n`).
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_BUFFER_TOO_SMALL` (`obs_len < n`).
  * Nothing is written on error.
  *
  * # Safety
@@ -2131,7 +2190,7 @@ consim_status_t consim_world_observation(struct consim_world_t *world,
  * the boxes have overlapped, whether the ego reached the scenario's goal.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`. Nothing is written on error.
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`. Nothing is written on error.
  *
  * # Safety
  * `world` as `consim_world_deinit`; each output one writable `uint32_t`.
@@ -2149,8 +2208,9 @@ consim_status_t consim_world_status(struct consim_world_t *world,
  * (4 per step); the number of steps to `*out_steps`. The world ends in the final state.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_INVALID_ARGUMENT` (a style value out of
- * range, or the episode is already over), `CONSIM_STATUS_BUFFER_TOO_SMALL` (an array holds
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_NON_FINITE` (NaN/inf
+ * in a style field), `CONSIM_STATUS_INVALID_ARGUMENT` (a style value out of range, or the
+ * episode is already over), `CONSIM_STATUS_BUFFER_TOO_SMALL` (an array holds
  * fewer than the steps left in the episode). World and arrays are unchanged on error.
  *
  * # Safety
@@ -2176,7 +2236,7 @@ consim_status_t consim_world_run_expert(struct consim_world_t *world,
  * episode ends. Writes the number of steps taken to `*out_steps`.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (`n_actions == 0`),
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_EMPTY` (`n_actions == 0`),
  * `CONSIM_STATUS_BUFFER_TOO_SMALL` (`actions_len < 2·n_actions`, or `states`/`npc` hold fewer
  * than `n_actions` steps), `CONSIM_STATUS_NON_FINITE` (a NaN/inf action),
  * `CONSIM_STATUS_INVALID_ARGUMENT` (episode already over, or sizes overflow). World and

@@ -2,7 +2,7 @@
 //! (thesis section 4.2, MC-dropout MLP predicting state changes) with its training buffer, and
 //! particle rollouts through it (Algorithm 2, fixed random numbers), in caller memory.
 
-use crate::check::{input, input_value, output, Out};
+use crate::check::{finite_fields, input, input_value, output, Out};
 use crate::handle::{self, assert_layout, Object};
 use crate::status::consim_status_t::{self, *};
 use consim_core::bnn::mlp::MAX_HIDDEN;
@@ -101,6 +101,14 @@ impl Object for BnnSlot {
         self.model_floats()
             .saturating_add(self.layout.floats_needed())
     }
+    fn consistent(&self) -> bool {
+        let c = self.state.config();
+        c.validate().is_ok()
+            && self.layout.validate().is_ok()
+            && self.layout.state_dim == c.state_dim
+            && self.layout.action_dim == c.action_dim
+            && self.len <= self.layout.capacity
+    }
 }
 const _: () = assert_layout::<BnnSlot>();
 
@@ -109,6 +117,9 @@ impl Object for RolloutState {
     const HEADER_BYTES: usize = 320;
     fn arena_floats(&self) -> usize {
         self.config().floats_needed()
+    }
+    fn consistent(&self) -> bool {
+        self.config().validate().is_ok()
     }
 }
 const _: () = assert_layout::<RolloutState>();
@@ -126,6 +137,13 @@ fn hidden(h: [u32; 4]) -> [usize; MAX_HIDDEN] {
 }
 
 fn core_config(c: &consim_bnn_config_t) -> Result<(BnnConfig, DatasetLayout), consim_status_t> {
+    finite_fields(&[
+        c.dropout,
+        c.log_std_min,
+        c.log_std_max,
+        c.learning_rate,
+        c.weight_decay,
+    ])?;
     let cfg = BnnConfig {
         state_dim: usz(c.state_dim),
         action_dim: usz(c.action_dim),
@@ -168,6 +186,7 @@ fn rollout_config(
     r: &consim_rollout_config_t,
 ) -> Result<RolloutConfig, consim_status_t> {
     let (mcfg, _) = core_config(b)?;
+    finite_fields(&[r.policy_dropout, r.jitter])?;
     let policy = MlpShape {
         n_in: mcfg.state_dim,
         hidden: hidden(r.policy_hidden),
@@ -228,8 +247,9 @@ pub unsafe extern "C" fn consim_bnn_config_default(
 /// `CONSIM_ALIGN`).
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_ARGUMENT` (a zero size, dropout outside [0, 1), log-std bounds not
-/// increasing, non-positive step size, negative penalty, size overflow),
+/// `CONSIM_STATUS_NON_FINITE` (NaN/inf in a float field), `CONSIM_STATUS_INVALID_ARGUMENT` (a
+/// zero size, dropout outside [0, 1), log-std bounds not increasing, non-positive step size,
+/// negative penalty, size overflow),
 /// `CONSIM_STATUS_CAPACITY_EXCEEDED` (D > 32, U > 16, depth > 4, width > 1024, batch or
 /// samples > 4096).
 ///
@@ -292,10 +312,10 @@ pub unsafe extern "C" fn consim_bnn_init(
     CONSIM_STATUS_OK
 }
 
-/// De-initialises `bnn`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+/// De-initialises `bnn`; later use gives `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`.
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
 ///
 /// # Safety
 /// `bnn` NULL or pointing to memory given to `consim_bnn_init`.
@@ -335,9 +355,12 @@ unsafe fn open<'a>(
 /// states `x_next[n·D]`, row-major; stores `δx = x_next − x`. All or nothing.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH` (lengths not `n·D`,
-/// `n·U`, `n·D`), `CONSIM_STATUS_NON_FINITE` (NaN/inf anywhere), `CONSIM_STATUS_CAPACITY_EXCEEDED`
-/// (the set would exceed `capacity`). The set is unchanged on error.
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH`
+/// (lengths not `n·D`, `n·U`, `n·D`), `CONSIM_STATUS_NON_FINITE` (NaN/inf anywhere, or a state
+/// change `x_next − x` that overflows), `CONSIM_STATUS_INVALID_ARGUMENT` (a state, action or
+/// state change of magnitude above 10^12, where training's sums would overflow),
+/// `CONSIM_STATUS_CAPACITY_EXCEEDED` (the set would exceed `capacity`). The set is unchanged
+/// on error.
 ///
 /// # Safety
 /// `bnn` as for `consim_bnn_deinit`; each array valid for reading its length.
@@ -367,7 +390,7 @@ pub unsafe extern "C" fn consim_bnn_add_transitions(
 /// Writes the number of stored transitions to `*out_len`.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`.
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
 ///
 /// # Safety
 /// `bnn` as for `consim_bnn_deinit`; `out_len` valid for writing one `size_t`.
@@ -389,9 +412,11 @@ pub unsafe extern "C" fn consim_bnn_len(
 /// the weight penalty / N, normalised units) to `*out_loss`. Deterministic given the seed.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (no data),
-/// `CONSIM_STATUS_INVALID_ARGUMENT` (`steps` 0 or above 2^24) — model unchanged;
-/// `CONSIM_STATUS_NON_FINITE` if training diverges (stops before the bad update).
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_EMPTY` (no data),
+/// `CONSIM_STATUS_INVALID_ARGUMENT` (`steps` 0 or above 2^24), `CONSIM_STATUS_NON_FINITE`
+/// (an objective, gradient or updated weight became non-finite). On every error the model
+/// (weights, Adam state, normalisation, every byte of its memory) is exactly as before the
+/// call: the model keeps an undo copy in its memory for the length of the call.
 ///
 /// # Safety
 /// `bnn` as for `consim_bnn_deinit`; `out_loss` valid for writing one float.
@@ -415,10 +440,11 @@ pub unsafe extern "C" fn consim_bnn_train(
 /// from `rng` (state units, units²).
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE` (either handle), `CONSIM_STATUS_DIMENSION_MISMATCH`
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT` (either handle), `CONSIM_STATUS_DIMENSION_MISMATCH`
 /// (lengths), `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (`samples == 0`),
-/// `CONSIM_STATUS_CAPACITY_EXCEEDED` (`samples > max_samples`). On error neither the outputs
-/// nor `rng` change.
+/// `CONSIM_STATUS_CAPACITY_EXCEEDED` (`samples > max_samples`), `CONSIM_STATUS_NON_FINITE`
+/// (also when a mean or variance overflows for finite inputs far outside the data). On error
+/// neither the outputs, `rng` nor the model change.
 ///
 /// # Safety
 /// Handles as for the deinit functions; arrays valid for their lengths; outputs not aliasing
@@ -458,7 +484,11 @@ pub unsafe extern "C" fn consim_bnn_predict(
     let (Some(md), Some(vd)) = (m.get_mut(..d), v.get_mut(..d)) else {
         return CONSIM_STATUS_CAPACITY_EXCEEDED;
     };
-    tri_core!(model.predict(x, u, usz(samples), r, md, vd));
+    // Predict with a copy of the stream: a failure (an overflowing output) leaves `rng` as
+    // it was.
+    let mut drawn = r.clone();
+    tri_core!(model.predict(x, u, usz(samples), &mut drawn, md, vd));
+    *r = drawn;
     copy(om, md);
     copy(ov, vd);
     CONSIM_STATUS_OK
@@ -467,8 +497,9 @@ pub unsafe extern "C" fn consim_bnn_predict(
 /// Writes the bytes a `consim_rollout_t` for a model with `bnn_config` and `config` needs to
 /// `*out_bytes`: fixed masks, noise, outputs `(H+1)·(D + D² + K·D)` floats and scratch.
 ///
-/// Errors: those of `consim_bnn_footprint` for `bnn_config`; `CONSIM_STATUS_INVALID_ARGUMENT`
-/// (`K ≤ D`, `H == 0`, dropout outside [0, 1), jitter not finite and positive);
+/// Errors: those of `consim_bnn_footprint` for `bnn_config`; `CONSIM_STATUS_NON_FINITE` (NaN/inf
+/// in `policy_dropout` or `jitter`); `CONSIM_STATUS_INVALID_ARGUMENT` (`K ≤ D`, `H == 0`,
+/// dropout outside [0, 1), jitter not positive);
 /// `CONSIM_STATUS_CAPACITY_EXCEEDED` (K or H above 65536, policy width/depth beyond caps).
 ///
 /// # Safety
@@ -531,10 +562,10 @@ pub unsafe extern "C" fn consim_rollout_init(
     CONSIM_STATUS_OK
 }
 
-/// De-initialises `rollout`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+/// De-initialises `rollout`; later use gives `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`.
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
 ///
 /// # Safety
 /// `rollout` NULL or pointing to memory given to `consim_rollout_init`.
@@ -553,11 +584,13 @@ pub unsafe extern "C" fn consim_rollout_deinit(rollout: *mut consim_rollout_t) -
 /// 0..=H; `consim_rollout_particles` gives the particles.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH` (lengths, or a model
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH` (lengths, or a model
 /// whose shape differs from the rollout's `bnn_config`), `CONSIM_STATUS_NON_FINITE`,
 /// `CONSIM_STATUS_INVALID_ARGUMENT` (`action_low[j] >= action_high[j]`),
 /// `CONSIM_STATUS_NOT_POSITIVE_DEFINITE` (`x0_cov`, or a fitted covariance, does not factor
-/// with the largest jitter). Outputs are written only on success; the model never changes.
+/// with the largest jitter). Outputs are written only on success; the model never changes;
+/// a failed run leaves every byte of the rollout as it was (the run works on copies inside
+/// the rollout's memory), so `consim_rollout_particles` still gives the last successful run.
 ///
 /// # Safety
 /// Handles as for the deinit functions; arrays valid for their lengths; outputs not aliasing
@@ -615,7 +648,7 @@ pub unsafe extern "C" fn consim_rollout_run(
 /// dimension), to `out`.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH` (`len`),
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH` (`len`),
 /// `CONSIM_STATUS_EMPTY` (no successful run yet).
 ///
 /// # Safety

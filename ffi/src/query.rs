@@ -9,7 +9,7 @@
 //! floats (`consim_synthesis_work_floats`) and the output buffers; nothing is allocated.
 //! About 6 KiB of stack is used for the optimiser.
 
-use crate::check::{input_value, output, Out};
+use crate::check::{finite_fields, input_value, output, Out};
 use crate::handle;
 use crate::posterior::consim_posterior_t;
 use crate::status::consim_status_t::{self, *};
@@ -83,6 +83,14 @@ pub struct consim_synthesis_config_t {
 }
 
 fn core_config(c: &consim_synthesis_config_t) -> Result<(World, SynthesisConfig), consim_status_t> {
+    for f in [
+        &c.start_lower[..],
+        &c.start_upper,
+        &c.control_lower,
+        &c.control_upper,
+    ] {
+        finite_fields(f)?;
+    }
     let sc = Scenario::from_u32(c.scenario).ok_or(CONSIM_STATUS_UNKNOWN_ENUM)?;
     let objective = SynthesisObjective::from_u32(c.objective).ok_or(CONSIM_STATUS_UNKNOWN_ENUM)?;
     if c.optimize_start > 1 {
@@ -185,7 +193,7 @@ pub unsafe extern "C" fn consim_synthesis_work_floats(
 /// posterior is not changed.
 ///
 /// Errors (no output is written): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_UNKNOWN_ENUM` (scenario or objective),
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_UNKNOWN_ENUM` (scenario or objective),
 /// `CONSIM_STATUS_INVALID_ARGUMENT` (zero starts or budget, budget below starts, zero
 /// intervals or more than the horizon, empty/inverted/out-of-range bounds, bad segment ends,
 /// `optimize_start` not 0/1), `CONSIM_STATUS_NON_FINITE` (NaN/inf bounds; every start gave

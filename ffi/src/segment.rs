@@ -6,11 +6,11 @@
 //! segment ends `0 < ends[0] < … < ends[K−1] = n_steps`: segment `k` holds the steps
 //! `[ends[k−1], ends[k])` (with `ends[−1] = 0`).
 
-use crate::check::{input, input_value, optional_output, output, Out};
+use crate::check::{finite_fields, input, input_value, optional_output, output, Out};
 use crate::status::consim_status_t::{self, *};
 use consim_core::segment::{
-    count_invalid, segment_features, segment_pair, segmentation, Attribute, Criterion, PairMode,
-    SegmentConfig, Segmentation, State, ATTRIBUTE_COUNT, STATE_DIM,
+    count_invalid, segment_features, segment_pair_into, segmentation, Attribute, Criterion,
+    PairMode, SegmentConfig, Segmentation, State, ATTRIBUTE_COUNT, STATE_DIM,
 };
 
 /// Largest number of segments one `consim_segment_pair` call can produce.
@@ -76,6 +76,7 @@ pub struct consim_segment_config_t {
 
 impl consim_segment_config_t {
     fn to_core(self) -> Result<SegmentConfig, consim_status_t> {
+        finite_fields(&[self.curvature_min_speed])?;
         let mut criterion = Criterion::none();
         for (e, &v) in criterion.epsilon.iter_mut().zip(&self.epsilon) {
             if v.is_nan() {
@@ -182,8 +183,8 @@ pub unsafe extern "C" fn consim_segment_pair(
         tri!(unsafe { output(work, work_len) })
     };
     let cfg = tri!(cfg.to_core());
-    let seg: Segmentation<CONSIM_SEGMENT_MAX_SEGMENTS> =
-        tri_core!(segment_pair(a, b, dt, &cfg, work));
+    let mut seg = Segmentation::<CONSIM_SEGMENT_MAX_SEGMENTS>::empty();
+    tri_core!(segment_pair_into(a, b, dt, &cfg, work, &mut seg));
     let Some(dst) = ends.get_mut(..seg.len()) else {
         return CONSIM_STATUS_BUFFER_TOO_SMALL;
     };

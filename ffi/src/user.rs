@@ -3,7 +3,7 @@
 //! rate; "about equal" threshold; myopic discount over per-step features. The core type is
 //! [`consim_core::reward::SimulatedUser`].
 
-use crate::check::{input, input_value, Out};
+use crate::check::{finite_fields, input, input_value, Out};
 use crate::handle::{self, assert_layout, Object};
 use crate::status::consim_status_t::{self, *};
 use consim_core::reward::{SimulatedUser, UserConfig};
@@ -80,6 +80,12 @@ pub unsafe extern "C" fn consim_user_init(
     let c = tri!(unsafe { input_value(config) });
     // SAFETY: as above.
     let w = tri!(unsafe { input(w_true, dim) });
+    tri!(finite_fields(&[
+        c.beta,
+        c.mistake_rate,
+        c.equal_threshold,
+        c.myopic_gamma
+    ]));
     if c.deterministic > 1 {
         return CONSIM_STATUS_INVALID_ARGUMENT;
     }
@@ -98,7 +104,7 @@ pub unsafe extern "C" fn consim_user_init(
 /// De-initialises `user`.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`.
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
 ///
 /// # Safety
 /// `user` NULL or the memory given to `consim_user_init`.
@@ -113,7 +119,7 @@ pub unsafe extern "C" fn consim_user_deinit(user: *mut consim_user_t) -> consim_
 /// `CONSIM_ANSWER_ABOUT_EQUAL` (0).
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
 /// `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (norm of ψ above 10^6).
 /// Nothing is drawn on error.
 ///
