@@ -8,8 +8,9 @@
 //! Run: `cargo bench -p consim-core --bench sim`.
 
 use consim_core::features::Features;
+use consim_core::scenario::Scenario;
 use consim_core::sim::vehicle::{self, VehicleParams};
-use consim_core::sim::{Action, Expert, ExpertStyle, Scenario, State, Step, Trajectory, World};
+use consim_core::sim::{Action, Expert, ExpertStyle, State, Step, Trajectory, World};
 use criterion::{criterion_group, Criterion, Throughput};
 use std::hint::black_box;
 use std::time::Instant;

@@ -15,7 +15,8 @@
 
 use consim_core::query::synthesis::{synthesize_for, QueryPair, SynthesisConfig, SynthesisWork};
 use consim_core::reward::{Posterior, PosteriorConfig};
-use consim_core::sim::{Scenario, World};
+use consim_core::scenario::Scenario;
+use consim_core::sim::World;
 use criterion::{criterion_group, Criterion};
 use std::hint::black_box;
 use std::time::Instant;

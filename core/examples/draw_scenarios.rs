@@ -6,9 +6,10 @@
 //! `target/consim-figures`); writes `<scenario>.svg` and `<scenario>.csv` (t, seed, ego and
 //! NPC states, actions).
 
+use consim_core::road::Path;
+use consim_core::scenario::Scenario;
 use consim_core::sim::collision::OrientedBox;
-use consim_core::sim::road::Path;
-use consim_core::sim::{Expert, ExpertStyle, Scenario, Step, Trajectory, World};
+use consim_core::sim::{Expert, ExpertStyle, Step, Trajectory, World};
 use plotters::prelude::*;
 use std::io::Write;
 

@@ -36,7 +36,9 @@ pub mod optim;
 pub mod query;
 pub mod reward;
 pub mod rng;
+pub mod road;
 pub mod rollout;
+pub mod scenario;
 pub mod segment;
 pub mod sim;
 

@@ -19,7 +19,8 @@ use consim_core::query::synthesis::{
 };
 use consim_core::query::MAX_JOINT_SEGMENTS;
 use consim_core::reward::{Posterior, PosteriorState};
-use consim_core::sim::{Action, Scenario, State, World};
+use consim_core::scenario::Scenario;
+use consim_core::sim::{Action, State, World};
 
 /// Objective `consim_synthesis_config_t.objective`: information gain of ψ (default).
 pub const CONSIM_SYNTHESIS_INFORMATION_GAIN: u32 = 0;

@@ -8,7 +8,8 @@
 use crate::check::{input, input_value, optional_output, output, Out};
 use crate::handle::{self, assert_layout, Object};
 use crate::status::consim_status_t::{self, *};
-use consim_core::sim::{Action, Expert, ExpertStyle, Observation, Scenario, ScenarioConfig, World};
+use consim_core::scenario::{Scenario, ScenarioConfig};
+use consim_core::sim::{Action, Expert, ExpertStyle, Observation, World, WorldConfig};
 use core::ffi::c_void;
 
 /// Bytes of memory a `consim_world_t` needs (equals `consim_world_footprint`, tested). The
@@ -118,10 +119,10 @@ pub(crate) fn scenario_config(
 }
 
 fn expert_style(
-    scenario: Scenario,
+    world: &WorldConfig,
     c: &consim_expert_config_t,
 ) -> Result<ExpertStyle, consim_status_t> {
-    let mut s = ExpertStyle::default_for(scenario);
+    let mut s = ExpertStyle::default_for(world);
     s.target_speed = c.target_speed;
     s.time_headway = c.time_headway;
     s.lane_change_distance = c.lane_change_distance;
@@ -485,7 +486,7 @@ pub unsafe extern "C" fn consim_world_run_expert(
     let out_steps = tri!(unsafe { Out::new(out_steps) });
     // SAFETY: forwarded.
     let w = tri!(unsafe { handle::get::<World, _>(world) });
-    let style = tri!(expert_style(w.config().scenario, &ex));
+    let style = tri!(expert_style(w.config(), &ex));
     let mut e = tri_core!(Expert::new(&style, seed));
     if w.done() {
         return CONSIM_STATUS_INVALID_ARGUMENT;

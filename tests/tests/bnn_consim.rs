@@ -5,8 +5,9 @@
 use consim_core::bnn::collect::{collect, Collection};
 use consim_core::bnn::{Bnn, BnnConfig, BnnState, Dataset, DatasetLayout};
 use consim_core::rng::Rng;
+use consim_core::scenario::Scenario;
 use consim_core::sim::vehicle::{self, Action, State};
-use consim_core::sim::{Expert, ExpertStyle, Scenario, World};
+use consim_core::sim::{Expert, ExpertStyle, World};
 use consim_core::Error;
 
 fn layout(capacity: usize) -> DatasetLayout {

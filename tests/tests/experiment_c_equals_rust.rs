@@ -7,8 +7,8 @@
 mod active;
 
 use consim_core::query::Acquisition;
+use consim_core::scenario::Scenario;
 use consim_core::segment::PairMode;
-use consim_core::sim::Scenario;
 use std::path::PathBuf;
 use std::process::Command;
 

@@ -24,8 +24,8 @@
 mod active;
 
 use consim_core::query::Acquisition;
+use consim_core::scenario::Scenario;
 use consim_core::segment::PairMode;
-use consim_core::sim::Scenario;
 
 const SEEDS: u64 = 20;
 const ITERS: usize = 80;

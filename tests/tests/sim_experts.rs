@@ -3,7 +3,8 @@
 //! when the acceleration noise is on.
 
 use consim_core::features::Features;
-use consim_core::sim::{Expert, ExpertStyle, Scenario, Step, Trajectory, World};
+use consim_core::scenario::Scenario;
+use consim_core::sim::{Expert, ExpertStyle, Step, Trajectory, World};
 
 const SEEDS: u64 = 100;
 

@@ -5,7 +5,8 @@ use consim::features::*;
 use consim::status::consim_status_t::{self, *};
 use consim::world::*;
 use consim_core::features::Features;
-use consim_core::sim::{Expert, ExpertStyle, Scenario, Step, Trajectory, World};
+use consim_core::scenario::Scenario;
+use consim_core::sim::{Expert, ExpertStyle, Step, Trajectory, World};
 use std::ptr::{null, null_mut};
 
 #[repr(C, align(8))]

@@ -3,9 +3,10 @@
 //! over densely sampled path points, and symmetric collision.
 
 use consim_core::features::Features;
+use consim_core::scenario::Scenario;
 use consim_core::sim::collision::cars_collide;
 use consim_core::sim::vehicle::{slip_angle, VehicleParams};
-use consim_core::sim::{Action, Scenario, State, World};
+use consim_core::sim::{Action, State, World};
 use proptest::prelude::*;
 
 fn scenario() -> impl Strategy<Value = Scenario> {

@@ -34,10 +34,11 @@ use consim_core::features::{Features, FEATURES};
 use consim_core::query::{self, Acquisition};
 use consim_core::reward::{Answer, Posterior, PosteriorConfig, SimulatedUser, UserConfig};
 use consim_core::rng::{Rng, StreamId};
+use consim_core::scenario::{Scenario, ScenarioConfig};
 use consim_core::segment::{
     segment_pair, segment_psi, Criterion, PairMode, SegmentConfig, Segmentation, State,
 };
-use consim_core::sim::{Expert, ExpertStyle, Scenario, ScenarioConfig, World};
+use consim_core::sim::{Expert, ExpertStyle, World};
 
 /// Hidden reward weights of the simulated user (border, lane, speed, heading, collision).
 pub const W_TRUE: [f32; FEATURES] = [-0.4, 0.6, -0.65, 0.15, -0.15];

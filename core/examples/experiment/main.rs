@@ -14,8 +14,9 @@ mod active;
 
 use active::{Method, Point, RunConfig, METHODS};
 use consim_core::query::Acquisition;
+use consim_core::scenario::Scenario;
 use consim_core::segment::PairMode;
-use consim_core::sim::{Scenario, World};
+use consim_core::sim::World;
 use plotters::prelude::*;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};

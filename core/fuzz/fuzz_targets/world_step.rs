@@ -8,7 +8,8 @@
 use consim::status::consim_status_t::*;
 use consim::world::{consim_world_config_t, consim_world_init, consim_world_step, CONSIM_WORLD_FOOTPRINT};
 use consim_core::features::Features;
-use consim_core::sim::{Action, Scenario, World};
+use consim_core::sim::{Action, World};
+use consim_core::scenario::Scenario;
 use libfuzzer_sys::fuzz_target;
 
 #[repr(C, align(8))]

@@ -1,9 +1,9 @@
 //! Per-step features φ(x, u) of section 6.2 and their gradient with respect to the ego state.
 
 use super::{FeatureConfig, BORDER, COLLISION, FEATURES, HEADING, LANE, SPEED};
-use crate::sim::road::Road;
-use crate::sim::scenario::ScenarioConfig;
+use crate::road::Road;
 use crate::sim::vehicle::{Action, State, STATE_DIM};
+use crate::sim::WorldSource;
 use crate::Result;
 use libm::{cosf, expf, sincosf};
 
@@ -59,17 +59,16 @@ impl InverseSquares {
 }
 
 impl Features {
-    /// The features of a scenario configuration.
+    /// The features on the road of the world `source` describes (a scenario preset or a
+    /// [`crate::sim::WorldConfig`]), with the default constants for its speed limit
+    /// ([`FeatureConfig::with_speed_limit`]).
     ///
     /// # Errors
-    /// As [`ScenarioConfig::validate`].
-    pub fn new(cfg: &ScenarioConfig) -> Result<Features> {
-        cfg.validate()?;
-        Ok(Features {
-            road: cfg.road()?,
-            cfg: cfg.features,
-            inv: InverseSquares::of(&cfg.features),
-        })
+    /// As [`WorldSource::world_config`] and [`crate::sim::WorldConfig::validate`].
+    pub fn new(source: &impl WorldSource) -> Result<Features> {
+        let w = source.world_config()?;
+        w.validate()?;
+        Features::with_road(w.road, FeatureConfig::with_speed_limit(w.speed_limit))
     }
 
     /// Features over an explicit road.
@@ -219,7 +218,7 @@ impl Features {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::scenario::Scenario;
+    use crate::scenario::Scenario;
     use core::f32::consts::{FRAC_PI_2, PI};
 
     fn feats(s: Scenario) -> Features {
@@ -442,7 +441,7 @@ mod tests {
         let (ego, npc) = (&bounded(ego), &bounded(npc));
         let c = &f.cfg;
         let p = ego.position();
-        let q = crate::sim::road::reference::road_query(&f.road, p);
+        let q = crate::road::reference::road_query(&f.road, p);
         let mut phi = [0.0f32; FEATURES];
 
         // 0: border penalty.

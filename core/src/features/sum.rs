@@ -126,7 +126,7 @@ impl Features {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::scenario::Scenario;
+    use crate::scenario::Scenario;
 
     fn steps(n: usize) -> Vec<Step> {
         (0..n)

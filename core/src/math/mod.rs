@@ -9,3 +9,10 @@
 pub mod kernel;
 pub mod linalg;
 pub mod special;
+
+/// `x` limited to `[lo, hi]` as `x.max(lo).min(hi)`: unlike `f32::clamp` it has no panic
+/// path for run-time bounds (the firmware's no-panic proof); NaN gives `lo`.
+#[inline]
+pub(crate) fn clamp_to(x: f32, lo: f32, hi: f32) -> f32 {
+    x.max(lo).min(hi)
+}

@@ -220,7 +220,7 @@ pub fn backpropagate<F: Fn(usize) -> [f32; FEATURES]>(
 mod tests {
     use super::*;
     use crate::rng::{Rng, StreamId};
-    use crate::sim::Scenario;
+    use crate::scenario::Scenario;
 
     /// The compact `∂φ/∂x` keeps every entry that can be non-zero: over random states of
     /// every scenario the dropped entries of [`Features::gradient`] are exactly 0.

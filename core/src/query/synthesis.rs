@@ -58,7 +58,7 @@ use super::acquisition::ig_with_gradient;
 use super::adjoint::{backpropagate, interval_of, rollout, STEP_FLOATS};
 use super::psi_gradient::{joint_information_gradient, volume_removal_gradient};
 use super::MAX_JOINT_SEGMENTS;
-use crate::features::{Features, FEATURES};
+use crate::features::{FeatureConfig, Features, FEATURES};
 use crate::optim::{multistart, Lbfgs, LbfgsConfig, MultiStartConfig, MultiStartReport, Objective};
 use crate::reward::Posterior;
 use crate::rng::{Rng, StreamId};
@@ -697,7 +697,10 @@ pub fn prepare<'w, 's>(
         *l = cl.get(c).copied().unwrap_or(0.0);
         *u = cu.get(c).copied().unwrap_or(0.0);
     }
-    let features = Features::with_road(*world.road(), wc.features)?;
+    let features = Features::with_road(
+        *world.road(),
+        FeatureConfig::with_speed_limit(wc.speed_limit),
+    )?;
     let (steps_a, steps_b, npc) = work.split(h)?;
     // The NPC, once: against the nominal ego (start state, zero controls).
     let mut car = *world.npc();
@@ -948,7 +951,7 @@ pub fn synthesize_for(
 mod tests {
     use super::*;
     use crate::optim::{check_gradient, draw_start, Stencil};
-    use crate::sim::Scenario;
+    use crate::scenario::Scenario;
     use std::vec;
     use std::vec::Vec;
 

@@ -8,7 +8,7 @@
 //!
 //! Everything is computed in log space with the stable [`log_sigmoid`].
 
-use super::evidence::Answer;
+use super::answer::Answer;
 use crate::math::special::log_sigmoid;
 use libm::{expf, expm1f, logf};
 

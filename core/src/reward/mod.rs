@@ -13,6 +13,7 @@
 //! [`mcmc`] (the Metropolis kernel), [`metrics`] (mean, covariance, ESS, goodness eq. 6.1),
 //! [`user`] (simulated users).
 
+pub mod answer;
 pub mod evidence;
 pub mod likelihood;
 pub mod mcmc;
@@ -20,7 +21,8 @@ pub mod metrics;
 pub mod posterior;
 pub mod user;
 
-pub use evidence::{Answer, EvidenceStore};
+pub use answer::Answer;
+pub use evidence::EvidenceStore;
 pub use posterior::{OwnedPosterior, Posterior, PosteriorConfig, PosteriorState, Sampler};
 pub use user::{SimulatedUser, UserConfig};
 

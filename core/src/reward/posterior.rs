@@ -43,7 +43,8 @@
 //! assert!(mean[0] > 0.1);
 //! ```
 
-use super::evidence::{evidence_floats, Answer, EvidenceStore, EvidenceView};
+use super::answer::Answer;
+use super::evidence::{evidence_floats, EvidenceStore, EvidenceView};
 use super::mcmc::{metropolis_step, run_chain, ChainConfig, Proposal};
 use super::metrics;
 use super::{check_beta, check_psi, MAX_DELTA, MAX_DIM, MAX_EVIDENCE, MAX_SAMPLES};

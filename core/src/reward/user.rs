@@ -13,7 +13,7 @@
 //!
 //! Every answer draws exactly two uniforms, so the stream stays aligned.
 
-use super::evidence::Answer;
+use super::answer::Answer;
 use super::{check_beta, check_psi, MAX_DIM};
 use crate::math::kernel::dot;
 use crate::math::special::sigmoid;

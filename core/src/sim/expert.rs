@@ -26,12 +26,12 @@
 //! Noise: `accel_noise` (m/s², standard deviation) of Gaussian noise added to the
 //! acceleration before clamping, from the seed's `EXPERT` stream.
 
+use super::config::{ExpertRule, WorldSource};
 use super::npc::leader_on_path;
-use super::road::{wrap_angle, Path};
-use super::scenario::Scenario;
 use super::vehicle::{Action, State};
 use super::world::World;
 use crate::rng::{Rng, StreamId};
+use crate::road::{wrap_angle, Path};
 use crate::{Error, Result};
 use core::f32::consts::{FRAC_PI_4, PI};
 use libm::{asinf, atanf, roundf, tanf};
@@ -66,12 +66,19 @@ pub struct ExpertStyle {
 }
 
 impl ExpertStyle {
-    /// The default style of `scenario`: target speed = the scenario's speed limit, 1 s
-    /// headway, lane change at 25 m, return at 12 m ahead, four lanes to lane 2, merge gap
-    /// 15 m, time margin 1.5 s, acceleration noise 0.3 m/s².
-    pub fn default_for(scenario: Scenario) -> ExpertStyle {
+    /// The default style for the world `source` describes (a scenario, its configuration or
+    /// a [`super::config::WorldConfig`]): [`ExpertStyle::with_target_speed`] of its speed
+    /// limit.
+    pub fn default_for(source: impl WorldSource) -> ExpertStyle {
+        ExpertStyle::with_target_speed(source.speed_limit())
+    }
+
+    /// The default style with cruise speed `target_speed` (m/s): 1 s headway, lane change at
+    /// 25 m, return at 12 m ahead, four lanes to lane 2, merge gap 15 m, time margin 1.5 s,
+    /// acceleration noise 0.3 m/s², highway-env's time constants.
+    pub const fn with_target_speed(target_speed: f32) -> ExpertStyle {
         ExpertStyle {
-            target_speed: scenario.config().features.speed_limit,
+            target_speed,
             time_headway: 1.0,
             lane_change_distance: 25.0,
             return_gap: 12.0,
@@ -161,7 +168,7 @@ impl Expert {
         let ego = world.ego();
         let npc = world.npc_state();
         let road = world.road();
-        let w = cfg.geometry.lane_width;
+        let w = road.lane_width();
         let idm = {
             let mut i = cfg.idm;
             i.time_headway = st.time_headway;
@@ -178,11 +185,11 @@ impl Expert {
             }
         };
         let lanes = road.lanes();
-        let route: Path = match cfg.scenario {
-            Scenario::Overtaking | Scenario::FourLanes => {
+        let route: Path = match cfg.expert {
+            ExpertRule::Overtake | ExpertRule::ChangeLanes => {
                 let gap = npc.x - ego.x;
                 let n_lanes = lanes.len().max(1);
-                let desired = if cfg.scenario == Scenario::Overtaking {
+                let desired = if cfg.expert == ExpertRule::Overtake {
                     usize::from(gap < st.lane_change_distance && gap > -st.return_gap)
                 } else if gap < st.lane_change_distance {
                     (st.target_lane as usize).min(n_lanes - 1)
@@ -211,7 +218,7 @@ impl Expert {
                 }
                 lanes.get(target).copied().unwrap_or(*world.ego_route())
             }
-            Scenario::Merge => {
+            ExpertRule::Merge => {
                 let dx = npc.x - ego.x;
                 if dx > 0.0 {
                     take(Some((dx, npc.speed)));
@@ -224,7 +231,7 @@ impl Expert {
                     *world.ego_route()
                 }
             }
-            Scenario::Intersection => {
+            ExpertRule::Cross => {
                 let route = *world.ego_route();
                 let h = 0.5 * w;
                 let reach = 0.5 * p.width + 0.5 * p.length + 1.0;
@@ -254,12 +261,15 @@ impl Expert {
                 ));
                 route
             }
-            Scenario::Roundabout => {
+            ExpertRule::Roundabout {
+                entry_s,
+                kerb_x,
+                ring_radius,
+            } => {
                 let route = *world.ego_route();
-                let g = &cfg.geometry;
                 let s_e = route.project(ego.position()).s;
-                let s_merge = g.arm_length;
-                let s_yield = s_merge + g.roundabout_kerb_x() - 0.5 * p.length - 1.0;
+                let s_merge = entry_s;
+                let s_yield = s_merge + kerb_x - 0.5 * p.length - 1.0;
                 let ring = world.npc_route();
                 let c = ring.length();
                 let pos = {
@@ -267,7 +277,7 @@ impl Expert {
                     s - c * libm::floorf(s / c)
                 };
                 // NPC on the western half: approaching the entry point.
-                let approaching = pos > PI * g.ring_radius;
+                let approaching = pos > PI * ring_radius;
                 let committed = s_e > s_yield + 0.5;
                 let go = !approaching || committed || {
                     let clear = s_merge + p.length + 1.0 - s_e;
@@ -308,6 +318,7 @@ impl Expert {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scenario::Scenario;
 
     #[test]
     fn lane_keeping_converges_to_the_lane() {

@@ -6,13 +6,13 @@
 //! a car length) and `Δv = v − v_leader` with the leader's velocity projected on the route.
 //!
 //! The scripted behaviour of each scenario is the route plus the start offset and desired
-//! speed set in [`ScenarioConfig`](super::scenario::ScenarioConfig): a slower car ahead
+//! speed set in the world's description ([`super::config::WorldConfig`]): a slower car ahead
 //! (overtaking, four lanes), a car on the main lane (merge), a crossing car (intersection), a
 //! car circling the ring (roundabout). The only possible leader is the ego car, taken as the
 //! leader when its footprint intrudes on the route's corridor ahead ([`leader_on_path`]).
 
-use super::road::Path;
 use super::vehicle::State;
+use crate::road::Path;
 use crate::{Error, Result};
 use libm::{cosf, powf, sinf, sqrtf};
 
@@ -96,7 +96,7 @@ impl IdmParams {
             }
             None => 0.0,
         };
-        super::clamp_to(
+        crate::math::clamp_to(
             self.max_accel * (free - interaction),
             -self.acc_limit,
             self.acc_limit,
@@ -189,7 +189,7 @@ impl Npc {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::road::Piece;
+    use crate::road::Piece;
 
     const IDM: IdmParams = IdmParams::DEFAULT;
 

@@ -7,7 +7,7 @@
 //! led to, `x_{t+1}` and `npc_{t+1}` (the states reached after the step); the states at time
 //! 0 are kept separately ([`Trajectory::start`]). So every action influences the features of
 //! its own step (Sadigh's convention: features of the states after each control), and
-//! `Φ = Σ_t φ(x_{t+1}, u_t, npc_{t+1})` (eq. 5.3, [`crate::features::Features::sum`]).
+//! `Φ = Σ_t φ(x_{t+1}, u_t, npc_{t+1})` (eq. 5.3, computed by the `features` module).
 //!
 //! Recording ([`Trajectory::record_actions`], [`Trajectory::record_expert`]) checks the
 //! capacity and inputs first and works on a copy of the world, which is written back only on
@@ -16,7 +16,6 @@
 use super::expert::Expert;
 use super::vehicle::{Action, State};
 use super::world::World;
-use crate::features::{Features, FEATURES};
 use crate::{Error, Result};
 
 /// One recorded step: the action and the ego and NPC states it led to.
@@ -104,12 +103,6 @@ impl<S: AsRef<[Step]> + AsMut<[Step]>> Trajectory<S> {
     /// Ego and NPC states at time 0.
     pub fn start(&self) -> (State, State) {
         (self.start_ego, self.start_npc)
-    }
-
-    /// Φ over steps `[begin, end)`: the trajectory feature (eq. 5.3) for `[0, len)`, a
-    /// segment feature (section 5.7) otherwise. Errors as [`Features::sum`].
-    pub fn features(&self, f: &Features, begin: usize, end: usize) -> Result<[f32; FEATURES]> {
-        f.sum(self.steps(), begin, end)
     }
 
     /// Empties the trajectory and sets its time-0 states.
@@ -227,7 +220,7 @@ impl<S: AsRef<[Step]> + AsMut<[Step]>> Trajectory<S> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::scenario::Scenario;
+    use crate::scenario::Scenario;
 
     #[test]
     fn push_and_capacity() {

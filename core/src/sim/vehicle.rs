@@ -189,8 +189,8 @@ impl VehicleParams {
     #[inline]
     pub fn clamp(&self, u: &Action) -> Action {
         Action::new(
-            super::clamp_to(u.steer, -self.max_steer, self.max_steer),
-            super::clamp_to(u.accel, -self.max_accel, self.max_accel),
+            crate::math::clamp_to(u.steer, -self.max_steer, self.max_steer),
+            crate::math::clamp_to(u.accel, -self.max_accel, self.max_accel),
         )
     }
 }
@@ -259,7 +259,7 @@ fn step_parts(p: &VehicleParams, s: &State, terms: &SlipTerms) -> (State, f32, f
         x: s.x + vdt * (ch * cb - sh * sb),
         y: s.y + vdt * (sh * cb + ch * sb),
         heading: s.heading + vdt * sb / (0.5 * p.length),
-        speed: super::clamp_to(s.speed + terms.action.accel * p.dt, 0.0, p.max_speed),
+        speed: crate::math::clamp_to(s.speed + terms.action.accel * p.dt, 0.0, p.max_speed),
     };
     (next, sh, ch)
 }

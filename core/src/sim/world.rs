@@ -8,11 +8,11 @@
 //! `horizon` steps or at the first collision. A `World` is a small `Copy` value (no arena).
 
 use super::collision::cars_collide;
+use super::config::{Observation, WorldConfig, WorldSource};
 use super::npc::Npc;
-use super::road::{Path, Road};
-use super::scenario::{Observation, Scenario, ScenarioConfig};
 use super::vehicle::{self, Action, State};
 use crate::rng::{Rng, StreamId};
+use crate::road::{Path, Road};
 use crate::{Error, Result};
 use libm::sqrtf;
 
@@ -31,13 +31,11 @@ pub struct StepInfo {
     pub completed: bool,
 }
 
-/// A scenario world: configuration, road, routes, and the current ego and NPC states.
+/// A world: its description (road, routes, goal, constants) and the current ego and NPC
+/// states.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct World {
-    cfg: ScenarioConfig,
-    road: Road,
-    ego_route: Path,
-    npc_route: Path,
+    cfg: WorldConfig,
     ego: State,
     npc: Npc,
     t: u32,
@@ -45,17 +43,16 @@ pub struct World {
 }
 
 impl World {
-    /// A world of `cfg`, reset with seed 0.
+    /// The world `source` describes (a [`WorldConfig`], or a scenario preset:
+    /// [`crate::scenario::ScenarioConfig`], [`crate::scenario::Scenario`]), reset with seed 0.
     ///
     /// # Errors
-    /// As [`ScenarioConfig::validate`].
-    pub fn new(cfg: &ScenarioConfig) -> Result<World> {
+    /// As [`WorldSource::world_config`] and [`WorldConfig::validate`].
+    pub fn new(source: &impl WorldSource) -> Result<World> {
+        let cfg = source.world_config()?;
         cfg.validate()?;
         let mut w = World {
-            cfg: *cfg,
-            road: cfg.road()?,
-            ego_route: cfg.ego_route()?,
-            npc_route: cfg.npc_route()?,
+            cfg,
             ego: cfg.ego_start,
             npc: Npc {
                 s: cfg.npc_start,
@@ -85,7 +82,7 @@ impl World {
             desired_speed: v_npc,
         };
         self.ego = c.ego_start;
-        self.ego.speed = super::clamp_to(c.ego_start.speed + de, 0.0, c.vehicle.max_speed);
+        self.ego.speed = crate::math::clamp_to(c.ego_start.speed + de, 0.0, c.vehicle.max_speed);
         self.t = 0;
         self.collided = false;
     }
@@ -103,7 +100,7 @@ impl World {
         let p = &self.cfg.vehicle;
         let ego = vehicle::step(p, &self.ego, action);
         let npc = self.npc.step(
-            &self.npc_route,
+            &self.cfg.npc_route,
             &self.cfg.idm,
             p.dt,
             &self.ego,
@@ -138,7 +135,7 @@ impl World {
             t: self.t,
             done: self.done(),
             collided: self.collided,
-            on_road: self.road.query(self.ego.position()).on_road,
+            on_road: self.cfg.road.query(self.ego.position()).on_road,
             completed: self.completed(),
         }
     }
@@ -153,26 +150,16 @@ impl World {
         self.cfg.horizon.saturating_sub(self.t)
     }
 
-    /// Whether the ego has reached its scenario's goal (and not collided): overtaking and
-    /// four lanes — ahead of the NPC by more than a car length; merge — past `merge_end` on
-    /// the main lane; intersection — beyond the crossing box by a car length; roundabout — on
-    /// the exit road, 5 m past the ring's exit point.
+    /// Whether the ego has reached its goal ([`WorldConfig::goal`]) and not collided.
     pub fn completed(&self) -> bool {
         if self.collided {
             return false;
         }
-        let g = &self.cfg.geometry;
         let (e, n) = (&self.ego, self.npc_state());
-        let len = self.cfg.vehicle.length;
-        let h = 0.5 * g.lane_width;
-        match self.cfg.scenario {
-            Scenario::Overtaking | Scenario::FourLanes => {
-                e.x > n.x + len && self.road.query(e.position()).on_road
-            }
-            Scenario::Merge => e.x > g.merge_end && e.y.abs() < h,
-            Scenario::Intersection => e.x > g.lane_width + len && (e.y + h).abs() < h,
-            Scenario::Roundabout => e.x < -5.0 && (e.y - g.ring_radius).abs() < h,
-        }
+        let on_road = || self.cfg.road.query(e.position()).on_road;
+        self.cfg
+            .goal
+            .reached(e, &n, self.cfg.vehicle.length, on_road)
     }
 
     /// Writes the configured observation to `out` and returns its length: `[x, y, θ, v,
@@ -235,7 +222,7 @@ impl World {
 
     /// The NPC's car state `[x, y, θ, v]`.
     pub fn npc_state(&self) -> State {
-        self.npc.state(&self.npc_route)
+        self.npc.state(&self.cfg.npc_route)
     }
 
     /// Steps since the reset.
@@ -249,29 +236,30 @@ impl World {
     }
 
     /// The configuration.
-    pub const fn config(&self) -> &ScenarioConfig {
+    pub const fn config(&self) -> &WorldConfig {
         &self.cfg
     }
 
     /// The road.
     pub const fn road(&self) -> &Road {
-        &self.road
+        &self.cfg.road
     }
 
-    /// The ego's base route ([`ScenarioConfig::ego_route`]).
+    /// The ego's base route ([`WorldConfig::ego_route`]).
     pub const fn ego_route(&self) -> &Path {
-        &self.ego_route
+        &self.cfg.ego_route
     }
 
-    /// The NPC's route ([`ScenarioConfig::npc_route`]).
+    /// The NPC's route ([`WorldConfig::npc_route`]).
     pub const fn npc_route(&self) -> &Path {
-        &self.npc_route
+        &self.cfg.npc_route
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scenario::Scenario;
 
     #[test]
     fn reset_is_deterministic_and_seeds_differ() {

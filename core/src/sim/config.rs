@@ -1,0 +1,273 @@
+//! What defines one ConSim world (thesis chapter 3): the road and the two routes, the goal,
+//! the scripted expert's rule, the car and IDM constants, the horizon, the start states and
+//! their random jitter, and the observation vector. The five thesis scenarios are presets of
+//! this description ([`crate::scenario`]); a caller may also fill it from its own road
+//! ([`crate::road::description`]).
+
+use super::npc::IdmParams;
+use super::vehicle::{State, VehicleParams};
+use crate::road::{Path, Road};
+use crate::{Error, Result};
+
+/// Which observation vector [`World`](super::world::World) reports (thesis sections 4.5, 6.2,
+/// 6.3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u32)]
+pub enum Observation {
+    /// `[x, y, θ, v, y_npc]` (overtaking and merge, sections 4.5.1, 6.2).
+    NpcY = 0,
+    /// `[x, y, θ, v, d_npc]`, d the centre distance (roundabout, section 4.5.3).
+    NpcDistance = 1,
+    /// `[x, y, θ, v, x_npc, y_npc]` (roundabout, section 6.3).
+    NpcXY = 2,
+}
+
+impl Observation {
+    /// Largest observation length.
+    pub const MAX_LEN: usize = 6;
+
+    /// The observation with id `id` (0..=2), `None` otherwise.
+    pub const fn from_u32(id: u32) -> Option<Observation> {
+        match id {
+            0 => Some(Observation::NpcY),
+            1 => Some(Observation::NpcDistance),
+            2 => Some(Observation::NpcXY),
+            _ => None,
+        }
+    }
+
+    /// Number of values.
+    pub const fn len(self) -> usize {
+        match self {
+            Observation::NpcY | Observation::NpcDistance => 5,
+            Observation::NpcXY => 6,
+        }
+    }
+
+    /// Never empty (always false; for clippy's `len_without_is_empty`).
+    pub const fn is_empty(self) -> bool {
+        false
+    }
+}
+
+/// The goal of the ego car ([`World::completed`](super::world::World::completed)); reached
+/// only without a collision.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Goal {
+    /// Ahead of the NPC by more than a car length, on the road (overtaking, four lanes).
+    PassNpc,
+    /// Beyond `x` (m) — east of it, or west if `westward` — within `half_width` (m) of the
+    /// line `y` (merge: past the taper on the main lane; intersection: past the crossing;
+    /// roundabout: on the exit road).
+    Reach {
+        /// The line to cross (m).
+        x: f32,
+        /// Cross it towards −x instead of +x.
+        westward: bool,
+        /// Centre of the band to be in (m).
+        y: f32,
+        /// Half width of the band (m), > 0.
+        half_width: f32,
+    },
+}
+
+impl Goal {
+    /// Whether `ego` has reached the goal, with the NPC at `npc`, car length `length` (m) and
+    /// `on_road` the road's verdict on the ego's centre.
+    pub fn reached(
+        &self,
+        ego: &State,
+        npc: &State,
+        length: f32,
+        on_road: impl Fn() -> bool,
+    ) -> bool {
+        match *self {
+            Goal::PassNpc => ego.x > npc.x + length && on_road(),
+            Goal::Reach {
+                x,
+                westward,
+                y,
+                half_width,
+            } => {
+                let past = if westward { ego.x < x } else { ego.x > x };
+                past && (ego.y - y).abs() < half_width
+            }
+        }
+    }
+
+    fn validate(&self) -> Result<()> {
+        match *self {
+            Goal::PassNpc => Ok(()),
+            Goal::Reach {
+                x, y, half_width, ..
+            } => {
+                if x.is_finite() && y.is_finite() && half_width.is_finite() && half_width > 0.0 {
+                    Ok(())
+                } else {
+                    Err(Error::InvalidArgument)
+                }
+            }
+        }
+    }
+}
+
+/// Which scenario rule a scripted expert follows (module documentation), with the dimensions
+/// of the road it needs ([`WorldConfig::expert`]; the rules are in [`super::expert`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ExpertRule {
+    /// Overtaking: over to the left lane (lane 1) and back to the right lane (lane 0); the
+    /// lanes are the road's lanes `0, 1, …` at `y = i·w`.
+    Overtake,
+    /// Four lanes: lane by lane to the style's `target_lane`, and stay.
+    ChangeLanes,
+    /// Merge: the road's first lane is the main lane; merged once `y > −w/2`.
+    Merge,
+    /// Intersection: the ego route runs east along `y = −w/2`, the NPC north along
+    /// `x = w/2`; the stop line is before the crossing box `x = −w`.
+    Cross,
+    /// Roundabout: gap acceptance at the ring's entry.
+    Roundabout {
+        /// Arc length of the ego route at the entry point onto the ring (m).
+        entry_s: f32,
+        /// x where the entry road's kerb meets the outer border (m, negative): the yield
+        /// line is a car half length and 1 m before it.
+        kerb_x: f32,
+        /// Radius of the ring lane R (m): the NPC approaches the entry on the western half.
+        ring_radius: f32,
+    },
+}
+
+impl ExpertRule {
+    /// [`Error::InvalidArgument`] unless the roundabout's dimensions are finite and its
+    /// radius positive.
+    pub fn validate(&self) -> Result<()> {
+        match *self {
+            ExpertRule::Roundabout {
+                entry_s,
+                kerb_x,
+                ring_radius,
+            } if !(entry_s.is_finite()
+                && kerb_x.is_finite()
+                && ring_radius.is_finite()
+                && ring_radius > 0.0) =>
+            {
+                Err(Error::InvalidArgument)
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
+/// Everything that defines one world. `Copy` (about 1.9 KB, most of it the road);
+/// [`WorldConfig::validate`] checks it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WorldConfig {
+    /// The road (lanes and borders).
+    pub road: Road,
+    /// The ego's base route (the scripted expert's route before lane choices).
+    pub ego_route: Path,
+    /// The route the NPC drives (its arc length is [`super::npc::Npc::s`]).
+    pub npc_route: Path,
+    /// The ego's goal.
+    pub goal: Goal,
+    /// The rule of the scripted expert ([`super::expert`]).
+    pub expert: ExpertRule,
+    /// Speed limit v_max (m/s) of the road: the expert's default cruise speed and the
+    /// speed feature's reference (section 6.2).
+    pub speed_limit: f32,
+    /// Car and time-step constants (shared by ego and NPC).
+    pub vehicle: VehicleParams,
+    /// IDM constants of the NPC.
+    pub idm: IdmParams,
+    /// Episode length H in steps (default 148).
+    pub horizon: u32,
+    /// Ego start state before jitter.
+    pub ego_start: State,
+    /// NPC start: arc length along its route (m) before jitter.
+    pub npc_start: f32,
+    /// NPC start speed and IDM desired speed (m/s), > 0, before jitter.
+    pub npc_speed: f32,
+    /// Half range of the uniform NPC start offset drawn at reset (m).
+    pub npc_position_jitter: f32,
+    /// Half range of the uniform NPC speed offset drawn at reset (m/s).
+    pub npc_speed_jitter: f32,
+    /// Half range of the uniform ego start-speed offset drawn at reset (m/s).
+    pub ego_speed_jitter: f32,
+    /// Observation vector reported by the world.
+    pub observation: Observation,
+}
+
+impl WorldConfig {
+    /// Largest accepted horizon (steps).
+    pub const MAX_HORIZON: u32 = 100_000;
+
+    /// Checks every part.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] for a non-finite start state; [`Error::InvalidArgument`] for a
+    /// horizon of 0 or above [`WorldConfig::MAX_HORIZON`], a non-positive NPC speed or speed
+    /// limit, negative or non-finite jitters, a start speed outside `[0, v_max]`, a bad goal,
+    /// or an invalid vehicle or IDM part.
+    pub fn validate(&self) -> Result<()> {
+        self.vehicle.validate()?;
+        self.idm.validate()?;
+        self.ego_start.validate()?;
+        self.goal.validate()?;
+        self.expert.validate()?;
+        let jit = [
+            self.npc_position_jitter,
+            self.npc_speed_jitter,
+            self.ego_speed_jitter,
+        ];
+        let ok = self.horizon > 0
+            && self.horizon <= Self::MAX_HORIZON
+            && self.npc_start.is_finite()
+            && self.npc_speed.is_finite()
+            && self.npc_speed > 0.0
+            && self.speed_limit.is_finite()
+            && self.speed_limit > 0.0
+            && jit.iter().all(|j| j.is_finite() && *j >= 0.0)
+            && self.npc_speed > self.npc_speed_jitter
+            && (0.0..=self.vehicle.max_speed).contains(&self.ego_start.speed);
+        if ok {
+            Ok(())
+        } else {
+            Err(Error::InvalidArgument)
+        }
+    }
+}
+
+/// Anything that describes a world: a [`WorldConfig`] itself, or a scenario preset (the
+/// `scenario` module's `ScenarioConfig` and `Scenario`, which build one). Lets
+/// [`World::new`](super::world::World::new) and
+/// [`ExpertStyle::default_for`](super::expert::ExpertStyle::default_for) take either.
+pub trait WorldSource {
+    /// The description of the world.
+    ///
+    /// # Errors
+    /// As the source's own checks (e.g. an invalid road geometry).
+    fn world_config(&self) -> Result<WorldConfig>;
+
+    /// Speed limit v_max (m/s) of the world's road.
+    fn speed_limit(&self) -> f32;
+}
+
+impl WorldSource for WorldConfig {
+    fn world_config(&self) -> Result<WorldConfig> {
+        Ok(*self)
+    }
+
+    fn speed_limit(&self) -> f32 {
+        self.speed_limit
+    }
+}
+
+impl<T: WorldSource> WorldSource for &T {
+    fn world_config(&self) -> Result<WorldConfig> {
+        (**self).world_config()
+    }
+
+    fn speed_limit(&self) -> f32 {
+        (**self).speed_limit()
+    }
+}
