@@ -20,14 +20,17 @@
 //! Gaussian is 0.25 at the boxes' contact distance in both directions).
 //!
 //! Trajectory feature `Φ = Σ_t φ_t` (eq. 5.3) and segment features over any step range
-//! `[a, b)` ([`Features::sum`]). Analytic gradients with respect to the ego state
+//! `[a, b)` of a [`TrajectoryView`] on any road ([`FeatureMap::sum_view`]; [`Features::sum`]
+//! on a fixed road). Analytic gradients with respect to the ego state
 //! ([`Features::gradient`]) are provided for query synthesis and checked by finite
 //! differences.
 
 mod step;
 mod sum;
+mod view;
 
-pub use step::Features;
+pub use step::{FeatureMap, Features};
+pub use view::{TrajectoryView, ViewColumns};
 
 use crate::{Error, Result};
 

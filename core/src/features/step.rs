@@ -31,12 +31,21 @@ fn bounded(s: &State) -> State {
     State::new(b(s.x), b(s.y), s.heading, b(s.speed))
 }
 
-/// The feature map of one scenario: its road and feature constants. `Copy`, built once.
+/// The feature map φ of section 6.2 without a road: the constants and the `1/σ²` derived from
+/// them. Small (40 bytes) and `Copy`; evaluated on a borrowed [`Road`]
+/// ([`FeatureMap::phi_on`], and on a whole [`super::TrajectoryView`] in [`super::sum`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FeatureMap {
+    cfg: FeatureConfig,
+    inv: InverseSquares,
+}
+
+/// The feature map on one road (a scenario's, or the caller's): the road and the
+/// [`FeatureMap`]. `Copy`, built once.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Features {
     road: Road,
-    cfg: FeatureConfig,
-    inv: InverseSquares,
+    map: FeatureMap,
 }
 
 /// `1/σ²` of the lane and collision Gaussians, computed once from the [`FeatureConfig`] by
@@ -76,12 +85,15 @@ impl Features {
     /// # Errors
     /// As [`FeatureConfig::validate`].
     pub fn with_road(road: Road, cfg: FeatureConfig) -> Result<Features> {
-        cfg.validate()?;
         Ok(Features {
             road,
-            cfg,
-            inv: InverseSquares::of(&cfg),
+            map: FeatureMap::new(cfg)?,
         })
+    }
+
+    /// The road-free feature map.
+    pub const fn map(&self) -> &FeatureMap {
+        &self.map
     }
 
     /// The road.
@@ -91,7 +103,7 @@ impl Features {
 
     /// The constants.
     pub const fn config(&self) -> &FeatureConfig {
-        &self.cfg
+        &self.map.cfg
     }
 
     /// φ(x, u) (module table of [`crate::features`]): `[border, lane, speed, heading,
@@ -112,7 +124,7 @@ impl Features {
     /// clamped to ±`STATE_MAGNITUDE_BOUND` (10⁶) first). Pure.
     #[inline]
     pub fn phi_unchecked(&self, ego: &State, npc: &State) -> [f32; FEATURES] {
-        self.eval(ego, npc, None)
+        self.map.eval(&self.road, ego, npc, None)
     }
 
     /// φ and its Jacobian `∂φ_i/∂x_j` with respect to the ego state `[x, y, θ, v]` (row i =
@@ -132,12 +144,38 @@ impl Features {
         action.validate()?;
         npc.validate()?;
         let mut jac = [[0.0f32; STATE_DIM]; FEATURES];
-        let phi = self.eval(ego, npc, Some(&mut jac));
+        let phi = self.map.eval(&self.road, ego, npc, Some(&mut jac));
         Ok((phi, jac))
+    }
+}
+
+impl FeatureMap {
+    /// The map of constants `cfg`.
+    ///
+    /// # Errors
+    /// As [`FeatureConfig::validate`].
+    pub fn new(cfg: FeatureConfig) -> Result<FeatureMap> {
+        cfg.validate()?;
+        Ok(FeatureMap {
+            cfg,
+            inv: InverseSquares::of(&cfg),
+        })
+    }
+
+    /// The constants.
+    pub const fn config(&self) -> &FeatureConfig {
+        &self.cfg
+    }
+
+    /// φ on `road` without input checks, as [`Features::phi_unchecked`]. Pure.
+    #[inline]
+    pub fn phi_on(&self, road: &Road, ego: &State, npc: &State) -> [f32; FEATURES] {
+        self.eval(road, ego, npc, None)
     }
 
     fn eval(
         &self,
+        road: &Road,
         ego: &State,
         npc: &State,
         mut jac: Option<&mut [[f32; STATE_DIM]; FEATURES]>,
@@ -145,11 +183,11 @@ impl Features {
         let (ego, npc) = (&bounded(ego), &bounded(npc));
         let c = &self.cfg;
         let p = ego.position();
-        let q = self.road.query(p);
+        let q = road.query(p);
         let mut phi = [0.0f32; FEATURES];
 
         // 0: border penalty.
-        for b in 0..self.road.border_count() {
+        for b in 0..road.border_count() {
             let d = q.border[b];
             let off_nearest = !q.on_road && b == q.nearest_border;
             if off_nearest {
@@ -439,7 +477,7 @@ mod tests {
         mut jac: Option<&mut [[f32; STATE_DIM]; FEATURES]>,
     ) -> [f32; FEATURES] {
         let (ego, npc) = (&bounded(ego), &bounded(npc));
-        let c = &f.cfg;
+        let c = f.config();
         let p = ego.position();
         let q = crate::road::reference::road_query(&f.road, p);
         let mut phi = [0.0f32; FEATURES];

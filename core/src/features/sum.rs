@@ -1,7 +1,10 @@
 //! Trajectory and segment features: `Φ = Σ_t φ_t` (eq. 5.3) over any step range `[a, b)`
-//! (a segment Φ_k, section 5.7), from recorded [`Step`]s or from caller arrays (logged data).
+//! (a segment Φ_k, section 5.7), of a [`TrajectoryView`] (on the road it carries), of recorded
+//! [`Step`]s or of caller arrays (logged data) on a [`Features`]' road. One loop serves them
+//! all ([`sum_rows`], [`phi_rows`]): the same bits whichever shape the steps come in.
 
-use super::{Features, FEATURES};
+use super::{FeatureMap, Features, TrajectoryView, FEATURES};
+use crate::road::Road;
 use crate::sim::trajectory::Step;
 use crate::sim::vehicle::{Action, State};
 use crate::{Error, Result};
@@ -17,29 +20,106 @@ fn check_range(n: usize, begin: usize, end: usize) -> Result<()> {
     }
 }
 
+/// Step `t` of some storage: ego state after it, action, NPC state after it.
+type Row = (State, Action, State);
+
+/// Checks that every value of the rows is finite.
+fn check_row((ego, action, npc): &Row) -> Result<()> {
+    ego.validate()?;
+    action.validate()?;
+    npc.validate()
+}
+
+/// `Σ_{t ∈ [begin, end)} φ(row(t))` on `road`, summed in index order, after checking the
+/// range and every row in it (nothing is summed unless all are finite).
+fn sum_rows(
+    map: &FeatureMap,
+    road: &Road,
+    n: usize,
+    begin: usize,
+    end: usize,
+    row: impl Fn(usize) -> Option<Row>,
+) -> Result<[f32; FEATURES]> {
+    check_range(n, begin, end)?;
+    for t in begin..end {
+        check_row(&row(t).ok_or(Error::InvalidArgument)?)?;
+    }
+    let mut acc = [0.0f32; FEATURES];
+    for t in begin..end {
+        let (e, _, p) = row(t).ok_or(Error::InvalidArgument)?;
+        for (a, v) in acc.iter_mut().zip(map.phi_on(road, &e, &p)) {
+            *a += v;
+        }
+    }
+    Ok(acc)
+}
+
+/// φ of rows `0..n` written to `out` (`5n` values, row-major), after checking every row.
+fn phi_rows(
+    map: &FeatureMap,
+    road: &Road,
+    n: usize,
+    row: impl Fn(usize) -> Option<Row>,
+    out: &mut [f32],
+) -> Result<()> {
+    if n == 0 {
+        return Err(Error::Empty);
+    }
+    if out.len() / FEATURES < n {
+        return Err(Error::BufferTooSmall);
+    }
+    for t in 0..n {
+        check_row(&row(t).ok_or(Error::InvalidArgument)?)?;
+    }
+    for (t, o) in out.chunks_exact_mut(FEATURES).take(n).enumerate() {
+        let (e, _, p) = row(t).ok_or(Error::InvalidArgument)?;
+        o.copy_from_slice(&map.phi_on(road, &e, &p));
+    }
+    Ok(())
+}
+
+fn step_row(steps: &[Step], t: usize) -> Option<Row> {
+    steps.get(t).map(|s| (s.ego, s.action, s.npc))
+}
+
+impl FeatureMap {
+    /// `Φ = Σ_{t ∈ [begin, end)} φ_t` of `view` on the road it carries (eq. 5.3; a segment
+    /// feature Φ_k for a sub-range, section 5.7), summed in step order.
+    ///
+    /// # Errors
+    /// [`Error::Empty`] for `begin == end`, [`Error::InvalidArgument`] for `begin > end` or
+    /// `end > view.len()`, [`Error::NonFinite`] for a non-finite value in the range.
+    pub fn sum_view(
+        &self,
+        view: &TrajectoryView<'_>,
+        begin: usize,
+        end: usize,
+    ) -> Result<[f32; FEATURES]> {
+        sum_rows(self, view.road(), view.len(), begin, end, |t| view.step(t))
+    }
+
+    /// φ of every step of `view` on its road, written to `out` (`5·view.len()` values,
+    /// row-major; give them back to the view with [`TrajectoryView::with_phi`]).
+    ///
+    /// # Errors
+    /// [`Error::BufferTooSmall`] if `out` is shorter than `5·view.len()`, [`Error::NonFinite`]
+    /// for a non-finite value. `out` is written only on success.
+    pub fn phi_view(&self, view: &TrajectoryView<'_>, out: &mut [f32]) -> Result<()> {
+        phi_rows(self, view.road(), view.len(), |t| view.step(t), out)
+    }
+}
+
 impl Features {
-    /// `Σ_{t ∈ [begin, end)} φ(steps[t])`, summed in index order.
+    /// `Σ_{t ∈ [begin, end)} φ(steps[t])` on this road, summed in index order.
     ///
     /// # Errors
     /// [`Error::Empty`] for no steps or `begin == end`, [`Error::InvalidArgument`] for
     /// `begin > end` or `end > steps.len()`, [`Error::NonFinite`] for a non-finite value in
     /// the range.
     pub fn sum(&self, steps: &[Step], begin: usize, end: usize) -> Result<[f32; FEATURES]> {
-        check_range(steps.len(), begin, end)?;
-        let range = steps.get(begin..end).ok_or(Error::InvalidArgument)?;
-        for s in range {
-            s.ego.validate()?;
-            s.action.validate()?;
-            s.npc.validate()?;
-        }
-        let mut acc = [0.0f32; FEATURES];
-        for s in range {
-            let phi = self.phi_unchecked(&s.ego, &s.npc);
-            for (a, p) in acc.iter_mut().zip(phi) {
-                *a += p;
-            }
-        }
-        Ok(acc)
+        sum_rows(self.map(), self.road(), steps.len(), begin, end, |t| {
+            step_row(steps, t)
+        })
     }
 
     /// φ of every step, written to `out` (`5·steps.len()` values, row-major).
@@ -49,27 +129,18 @@ impl Features {
     /// `5·steps.len()`, [`Error::NonFinite`] for a non-finite value. `out` is written only
     /// on success.
     pub fn phi_all(&self, steps: &[Step], out: &mut [f32]) -> Result<()> {
-        if steps.is_empty() {
-            return Err(Error::Empty);
-        }
-        if out.len() / FEATURES < steps.len() {
-            return Err(Error::BufferTooSmall);
-        }
-        for s in steps {
-            s.ego.validate()?;
-            s.action.validate()?;
-            s.npc.validate()?;
-        }
-        for (s, o) in steps.iter().zip(out.chunks_exact_mut(FEATURES)) {
-            o.copy_from_slice(&self.phi_unchecked(&s.ego, &s.npc));
-        }
-        Ok(())
+        phi_rows(
+            self.map(),
+            self.road(),
+            steps.len(),
+            |t| step_row(steps, t),
+            out,
+        )
     }
 
-    /// As [`Features::sum`] over caller arrays of `n` steps: `ego` (`4n` values
-    /// `[x, y, θ, v]` per step), `actions` (`2n`, `[δ, a]`), `npc` (`4n`). Step `t` pairs
-    /// `ego[t]`, `actions[t]`, `npc[t]` (see [`crate::sim::trajectory`] for the convention
-    /// the simulator records).
+    /// As [`Features::sum`] over caller arrays of `n` steps on this road: `ego` (`4n` values
+    /// `[x, y, θ, v]` per step), `actions` (`2n`, `[δ, a]`), `npc` (`4n`) — the
+    /// [`TrajectoryView::from_flat`] of them.
     ///
     /// # Errors
     /// [`Error::Empty`] for `n == 0` or `begin == end`, [`Error::BufferTooSmall`] if an
@@ -84,42 +155,8 @@ impl Features {
         begin: usize,
         end: usize,
     ) -> Result<[f32; FEATURES]> {
-        if n == 0 {
-            return Err(Error::Empty);
-        }
-        let need4 = n.checked_mul(4).ok_or(Error::InvalidArgument)?;
-        if ego.len() < need4 || npc.len() < need4 || actions.len() / 2 < n {
-            return Err(Error::BufferTooSmall);
-        }
-        check_range(n, begin, end)?;
-        // Index loops with `get`: no iterator adapters whose length arithmetic could keep a
-        // panic path in firmware builds.
-        let row = |t: usize| -> Result<(State, Action, State)> {
-            match (
-                ego.get(4 * t..4 * t + 4),
-                actions.get(2 * t..2 * t + 2),
-                npc.get(4 * t..4 * t + 4),
-            ) {
-                (Some(e), Some(a), Some(p)) => Ok((
-                    State::from_slice(e)?,
-                    Action::from_slice(a)?,
-                    State::from_slice(p)?,
-                )),
-                _ => Err(Error::BufferTooSmall),
-            }
-        };
-        for t in begin..end {
-            row(t)?;
-        }
-        let mut acc = [0.0f32; FEATURES];
-        for t in begin..end {
-            let (e, _, p) = row(t)?;
-            let phi = self.phi_unchecked(&e, &p);
-            for (a, v) in acc.iter_mut().zip(phi) {
-                *a += v;
-            }
-        }
-        Ok(acc)
+        let view = TrajectoryView::from_flat(self.road(), ego, actions, npc, n)?;
+        self.map().sum_view(&view, begin, end)
     }
 }
 

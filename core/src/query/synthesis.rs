@@ -58,10 +58,11 @@ use super::acquisition::ig_with_gradient;
 use super::adjoint::{backpropagate, interval_of, rollout, STEP_FLOATS};
 use super::psi_gradient::{joint_information_gradient, volume_removal_gradient};
 use super::MAX_JOINT_SEGMENTS;
-use crate::features::{FeatureConfig, Features, FEATURES};
+use crate::features::{FeatureConfig, Features, TrajectoryView, FEATURES};
 use crate::optim::{multistart, Lbfgs, LbfgsConfig, MultiStartConfig, MultiStartReport, Objective};
 use crate::reward::Posterior;
 use crate::rng::{Rng, StreamId};
+use crate::road::Road;
 use crate::sim::vehicle::{step, Action, State, ACTION_DIM, STATE_DIM};
 use crate::sim::{VehicleParams, World};
 use crate::{Error, Result};
@@ -353,6 +354,26 @@ impl QueryPair {
             .get(traj)
             .and_then(|p| p.get(..self.horizon * FEATURES))
             .unwrap_or(&[])
+    }
+
+    /// Trajectory `traj` (0 = A, 1 = B) as a [`TrajectoryView`] on `road` (the road of the
+    /// world it was synthesised in): states `x_1..x_H`, controls, the shared NPC states and the
+    /// per-step features, borrowed from this pair.
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] for `traj > 1`, [`Error::Empty`] for an empty pair.
+    pub fn view<'a>(&'a self, traj: usize, road: &'a Road) -> Result<TrajectoryView<'a>> {
+        let h = self.horizon;
+        let (s, u, f) = match (
+            self.states.get(traj),
+            self.controls.get(traj),
+            self.phi.get(traj),
+        ) {
+            (Some(s), Some(u), Some(f)) => (s, u, f),
+            _ => return Err(Error::InvalidArgument),
+        };
+        let after = s.get(STATE_DIM..).ok_or(Error::BufferTooSmall)?;
+        TrajectoryView::from_flat(road, after, u, &self.npc, h)?.with_phi(f)
     }
 
     /// Writes trajectory `traj` as simulator steps ([`crate::sim::Step`]: state and NPC
@@ -1131,6 +1152,14 @@ mod tests {
             }
             out.to_steps(traj, &mut steps).unwrap();
             let phi = f.sum(&steps, 0, 148).unwrap();
+            // The pair's view: the same steps and features, on the world's road.
+            let v = out.view(traj, w.road()).unwrap();
+            assert_eq!(v.len(), 148);
+            assert_eq!(f.map().sum_view(&v, 0, 148).unwrap(), phi);
+            assert_eq!(v.phi().as_flattened(), out.step_features(traj));
+            for (t, st) in steps.iter().enumerate() {
+                assert_eq!(v.step(t), Some((st.ego, st.action, st.npc)));
+            }
             for (a, b) in phi.iter().zip(&out.totals[traj]) {
                 assert!(
                     (a - b).abs() <= 1e-3 * (1.0 + a.abs()),
@@ -1139,6 +1168,25 @@ mod tests {
                 );
             }
         }
+        // Segmenting the views is segmenting the states x_1..x_H of A and B.
+        let (va, vb) = (
+            out.view(0, w.road()).unwrap(),
+            out.view(1, w.road()).unwrap(),
+        );
+        let states = |traj: usize| -> Vec<[f32; 4]> {
+            (1..=148)
+                .map(|t| out.state(traj, t).unwrap().to_array())
+                .collect()
+        };
+        let sc_cfg = crate::segment::SegmentConfig::new(
+            crate::segment::Criterion::none().with(crate::segment::Attribute::Heading, 0.2),
+        );
+        let by_view: crate::segment::Segmentation<256> =
+            crate::segment::segment_views(&va, &vb, 0.1, &sc_cfg, &mut []).unwrap();
+        let by_states: crate::segment::Segmentation<256> =
+            crate::segment::segment_pair(&states(0), &states(1), 0.1, &sc_cfg, &mut []).unwrap();
+        assert_eq!(by_view, by_states);
+        assert_eq!(out.view(2, w.road()), Err(Error::InvalidArgument));
         let ig = super::super::information_gain(&s, &wt, 5, &out.psi, 1.0).unwrap();
         assert!((ig - r.value).abs() < 1e-5 && out.value == r.value);
         assert!(r.optimizer.evaluations <= 60);

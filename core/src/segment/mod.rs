@@ -32,6 +32,6 @@ pub use attribute::{
 pub use criterion::{Criterion, RangeWindow};
 pub use features::{segment_features, segment_psi};
 pub use segmentation::{
-    count_invalid, segment, segment_pair, validate_ends, work_len, PairMode, SegmentConfig,
-    Segmentation,
+    count_invalid, segment, segment_pair, segment_views, validate_ends, work_len, PairMode,
+    SegmentConfig, Segmentation,
 };

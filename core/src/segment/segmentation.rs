@@ -40,6 +40,7 @@ use super::attribute::{
     validate_trajectory, AttributeStream, AttributeValues, State, ATTRIBUTE_COUNT,
 };
 use super::criterion::{Criterion, RangeWindow};
+use crate::features::TrajectoryView;
 use crate::{Error, Result};
 use core::ops::Range;
 
@@ -316,6 +317,22 @@ pub fn segment_pair<const K: usize>(
         }),
         _ => Err(Error::InvalidArgument),
     }
+}
+
+/// [`segment_pair`] of two [`TrajectoryView`]s: their ego states `[x, y, θ, v]` sampled every
+/// `dt` seconds (thesis §5.7–5.8; the segments' features are then
+/// [`crate::features::FeatureMap::sum_view`] over each segment's steps).
+///
+/// # Errors
+/// As [`segment_pair`].
+pub fn segment_views<const K: usize>(
+    a: &TrajectoryView<'_>,
+    b: &TrajectoryView<'_>,
+    dt: f32,
+    cfg: &SegmentConfig,
+    work: &mut [u32],
+) -> Result<Segmentation<K>> {
+    segment_pair(a.states(), b.states(), dt, cfg, work)
 }
 
 /// Number of segments (given by `ends`) of the trajectory `states` on which `criterion` does

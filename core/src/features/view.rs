@@ -1,0 +1,293 @@
+//! One view of a trajectory (DESIGN.md section 2, "the spine"): its states over time, the
+//! actions, the NPC's states, optionally the per-step features, and the road it was driven
+//! on — borrowed slices and a borrowed [`Road`], nothing copied. The features
+//! ([`super::FeatureMap::sum_view`]), the segmentation (`segment::segment_views`) and the
+//! output of query synthesis (`query::QueryPair::view`) all take or give this one shape; the
+//! C layer builds it over the caller's arrays.
+//!
+//! Step `t` holds the action `u_t` and the states it led to, `x_{t+1}` and `npc_{t+1}` (the
+//! convention of [`crate::sim::trajectory`]): so `Φ = Σ_t φ(x_{t+1}, npc_{t+1})` (eq. 5.3).
+//! A simulator recording ([`crate::sim::Trajectory`], one [`crate::sim::Step`] per step) is
+//! split into these columns by [`ViewColumns::record`].
+
+use super::FEATURES;
+use crate::road::Road;
+use crate::sim::trajectory::Step;
+use crate::sim::vehicle::{Action, State, ACTION_DIM, STATE_DIM};
+use crate::{Error, Result};
+
+/// A trajectory of `n` steps on a road (module documentation). `Copy`: it only borrows.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrajectoryView<'a> {
+    road: &'a Road,
+    states: &'a [[f32; STATE_DIM]],
+    actions: &'a [[f32; ACTION_DIM]],
+    npc: &'a [[f32; STATE_DIM]],
+    phi: &'a [[f32; FEATURES]],
+}
+
+/// The first `n` rows of `flat` read as rows of `K` floats.
+fn rows<const K: usize>(flat: &[f32], n: usize) -> Result<&[[f32; K]]> {
+    let need = n.checked_mul(K).ok_or(Error::InvalidArgument)?;
+    let head = flat.get(..need).ok_or(Error::BufferTooSmall)?;
+    Ok(head.as_chunks::<K>().0)
+}
+
+impl<'a> TrajectoryView<'a> {
+    /// A view of `n` steps over flat row-major arrays: `states` (`4n` floats `[x, y, θ, v]`,
+    /// m, m, rad, m/s), `actions` (`2n`, `[δ, a]`, rad, m/s²), `npc` (`4n`); longer arrays
+    /// are fine (only the first rows are viewed). Values are checked by the functions that
+    /// read them.
+    ///
+    /// # Errors
+    /// [`Error::Empty`] for `n == 0`, [`Error::InvalidArgument`] if `4n` overflows,
+    /// [`Error::BufferTooSmall`] if an array is shorter than required.
+    pub fn from_flat(
+        road: &'a Road,
+        states: &'a [f32],
+        actions: &'a [f32],
+        npc: &'a [f32],
+        n: usize,
+    ) -> Result<TrajectoryView<'a>> {
+        if n == 0 {
+            return Err(Error::Empty);
+        }
+        n.checked_mul(STATE_DIM).ok_or(Error::InvalidArgument)?;
+        Ok(TrajectoryView {
+            road,
+            states: rows::<STATE_DIM>(states, n)?,
+            actions: rows::<ACTION_DIM>(actions, n)?,
+            npc: rows::<STATE_DIM>(npc, n)?,
+            phi: &[],
+        })
+    }
+
+    /// The same view with per-step features `phi` (`5n` floats, row-major; e.g. from
+    /// [`super::FeatureMap::phi_view`] or a synthesised query).
+    ///
+    /// # Errors
+    /// [`Error::BufferTooSmall`] if `phi` is shorter than `5n`.
+    pub fn with_phi(self, phi: &'a [f32]) -> Result<TrajectoryView<'a>> {
+        Ok(TrajectoryView {
+            phi: rows::<FEATURES>(phi, self.len())?,
+            ..self
+        })
+    }
+
+    /// Number of steps `n` (≥ 1).
+    pub fn len(&self) -> usize {
+        self.states.len()
+    }
+
+    /// Never empty (a view has at least one step; for clippy's `len_without_is_empty`).
+    pub fn is_empty(&self) -> bool {
+        self.states.is_empty()
+    }
+
+    /// The road the trajectory was driven on.
+    pub const fn road(&self) -> &'a Road {
+        self.road
+    }
+
+    /// The ego states `x_1..x_n` as `[x, y, θ, v]` rows (the segmentation's input).
+    pub const fn states(&self) -> &'a [[f32; STATE_DIM]] {
+        self.states
+    }
+
+    /// The actions `u_0..u_{n−1}` as `[δ, a]` rows.
+    pub const fn actions(&self) -> &'a [[f32; ACTION_DIM]] {
+        self.actions
+    }
+
+    /// The NPC states `npc_1..npc_n` as `[x, y, θ, v]` rows.
+    pub const fn npc(&self) -> &'a [[f32; STATE_DIM]] {
+        self.npc
+    }
+
+    /// Per-step features `φ_0..φ_{n−1}`, empty unless given ([`TrajectoryView::with_phi`]).
+    pub const fn phi(&self) -> &'a [[f32; FEATURES]] {
+        self.phi
+    }
+
+    /// Step `t`: ego state after it, action, NPC state after it (`None` for `t ≥ n`).
+    pub fn step(&self, t: usize) -> Option<(State, Action, State)> {
+        let (e, a, p) = (self.states.get(t)?, self.actions.get(t)?, self.npc.get(t)?);
+        Some((
+            State::from_array(*e),
+            Action::new(a[0], a[1]),
+            State::from_array(*p),
+        ))
+    }
+}
+
+/// Storage for the columns of a view of at most `N` steps, filled from a simulator recording
+/// ([`ViewColumns::record`]): the one copy between the simulator's per-step records and the
+/// view (about `40·N` bytes; `N = 148` is 5.9 KB, so keep it in an object or a static, not on
+/// a microcontroller's stack).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ViewColumns<const N: usize> {
+    states: [[f32; STATE_DIM]; N],
+    actions: [[f32; ACTION_DIM]; N],
+    npc: [[f32; STATE_DIM]; N],
+    n: usize,
+}
+
+impl<const N: usize> Default for ViewColumns<N> {
+    fn default() -> Self {
+        ViewColumns {
+            states: [[0.0; STATE_DIM]; N],
+            actions: [[0.0; ACTION_DIM]; N],
+            npc: [[0.0; STATE_DIM]; N],
+            n: 0,
+        }
+    }
+}
+
+impl<const N: usize> ViewColumns<N> {
+    /// Copies `steps` into the columns and returns the view of them on `road`.
+    ///
+    /// # Errors
+    /// [`Error::Empty`] for no steps, [`Error::CapacityExceeded`] for more than `N`. Nothing
+    /// changes on error.
+    pub fn record<'a>(&'a mut self, road: &'a Road, steps: &[Step]) -> Result<TrajectoryView<'a>> {
+        if steps.is_empty() {
+            return Err(Error::Empty);
+        }
+        if steps.len() > N {
+            return Err(Error::CapacityExceeded);
+        }
+        let cols = self
+            .states
+            .iter_mut()
+            .zip(self.actions.iter_mut())
+            .zip(self.npc.iter_mut());
+        for (((s, a), p), step) in cols.zip(steps) {
+            *s = step.ego.to_array();
+            *a = step.action.to_array();
+            *p = step.npc.to_array();
+        }
+        self.n = steps.len();
+        Ok(TrajectoryView {
+            road,
+            states: self.states.get(..self.n).ok_or(Error::CapacityExceeded)?,
+            actions: self.actions.get(..self.n).ok_or(Error::CapacityExceeded)?,
+            npc: self.npc.get(..self.n).ok_or(Error::CapacityExceeded)?,
+            phi: &[],
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::features::{FeatureConfig, FeatureMap, Features};
+    use crate::road::{Path, Piece};
+
+    /// A two-lane straight road built by hand (y = 0 and 4, borders at −2 and 6).
+    fn road() -> Road {
+        let line = |a, b| Path::new(&[Piece::line(a, b)]).unwrap();
+        Road::new(
+            &[
+                line([-50.0, -2.0], [500.0, -2.0]),
+                line([500.0, 6.0], [-50.0, 6.0]),
+            ],
+            &[
+                line([-50.0, 0.0], [500.0, 0.0]),
+                line([-50.0, 4.0], [500.0, 4.0]),
+            ],
+            4.0,
+        )
+        .unwrap()
+    }
+
+    fn steps(n: usize) -> std::vec::Vec<Step> {
+        (0..n)
+            .map(|t| Step {
+                ego: State::new(
+                    1.2 * t as f32,
+                    0.05 * t as f32,
+                    0.02,
+                    11.0 + 0.03 * t as f32,
+                ),
+                action: Action::new(0.01, 0.2),
+                npc: State::new(25.0 + 0.8 * t as f32, 0.0, 0.0, 8.0),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn views_of_recordings_and_of_arrays_give_the_features_of_the_steps() {
+        let r = road();
+        let f = Features::with_road(r, FeatureConfig::with_speed_limit(15.0)).unwrap();
+        let map = FeatureMap::new(FeatureConfig::with_speed_limit(15.0)).unwrap();
+        let s = steps(30);
+        let mut cols = ViewColumns::<32>::default();
+        let v = cols.record(&r, &s).unwrap();
+        assert_eq!(v.len(), 30);
+        // Independent: φ summed by hand, step by step, in order.
+        let mut want = [0.0f32; FEATURES];
+        for st in &s[4..17] {
+            let p = f.phi(&st.ego, &st.action, &st.npc).unwrap();
+            for (w, x) in want.iter_mut().zip(p) {
+                *w += x;
+            }
+        }
+        assert_eq!(map.sum_view(&v, 4, 17).unwrap(), want);
+        assert_eq!(map.sum_view(&v, 0, 30).unwrap(), f.sum(&s, 0, 30).unwrap());
+        // Flat arrays: the same view.
+        let ego: std::vec::Vec<f32> = s.iter().flat_map(|x| x.ego.to_array()).collect();
+        let act: std::vec::Vec<f32> = s.iter().flat_map(|x| x.action.to_array()).collect();
+        let npc: std::vec::Vec<f32> = s.iter().flat_map(|x| x.npc.to_array()).collect();
+        let flat = TrajectoryView::from_flat(&r, &ego, &act, &npc, 30).unwrap();
+        assert_eq!(flat, v);
+        let mut phi = std::vec![0.0f32; 5 * 30];
+        map.phi_view(&flat, &mut phi).unwrap();
+        let mut all = std::vec![0.0f32; 5 * 30];
+        f.phi_all(&s, &mut all).unwrap();
+        assert_eq!(phi, all);
+        let with = flat.with_phi(&phi).unwrap();
+        assert_eq!(
+            with.phi()[7],
+            f.phi(&s[7].ego, &s[7].action, &s[7].npc).unwrap()
+        );
+    }
+
+    #[test]
+    fn bad_views_are_errors() {
+        let r = road();
+        let z = [0.0f32; 40];
+        assert_eq!(
+            TrajectoryView::from_flat(&r, &z, &z, &z, 0),
+            Err(Error::Empty)
+        );
+        assert_eq!(
+            TrajectoryView::from_flat(&r, &z[..39], &z, &z, 10),
+            Err(Error::BufferTooSmall)
+        );
+        assert_eq!(
+            TrajectoryView::from_flat(&r, &z, &z[..19], &z, 10),
+            Err(Error::BufferTooSmall)
+        );
+        assert_eq!(
+            TrajectoryView::from_flat(&r, &z, &z, &z, usize::MAX),
+            Err(Error::InvalidArgument)
+        );
+        let v = TrajectoryView::from_flat(&r, &z, &z, &z, 10).unwrap();
+        let p = [0.0f32; 60];
+        assert_eq!(v.with_phi(&p[..49]), Err(Error::BufferTooSmall));
+        assert!(v.with_phi(&p[..50]).is_ok());
+        assert_eq!(v.step(10), None);
+        let mut cols = ViewColumns::<4>::default();
+        let before = cols.clone();
+        assert_eq!(cols.record(&r, &steps(5)), Err(Error::CapacityExceeded));
+        assert_eq!(cols.record(&r, &[]), Err(Error::Empty));
+        assert_eq!(cols, before);
+        // Non-finite values are caught by the functions that read them.
+        let mut bad = z;
+        bad[6] = f32::NAN;
+        let v = TrajectoryView::from_flat(&r, &bad, &z, &z, 10).unwrap();
+        let map = FeatureMap::new(FeatureConfig::with_speed_limit(15.0)).unwrap();
+        assert_eq!(map.sum_view(&v, 0, 10), Err(Error::NonFinite));
+        assert!(map.sum_view(&v, 2, 10).is_ok());
+    }
+}
