@@ -300,10 +300,10 @@ pub fn synthesised(
     let h = qp.horizon;
     for (k, t) in out.iter_mut().enumerate() {
         t.n = h;
-        t.states = qp.states[k][4..4 * (h + 1)].to_vec();
-        t.actions = qp.controls[k][..2 * h].to_vec();
-        t.npc = qp.npc[..4 * h].to_vec();
-        t.phi_steps = qp.phi[k][..FEATURES * h].to_vec();
+        t.states = qp.states[k].as_flattened()[4..4 * (h + 1)].to_vec();
+        t.actions = qp.controls[k].as_flattened()[..2 * h].to_vec();
+        t.npc = qp.npc.as_flattened()[..4 * h].to_vec();
+        t.phi_steps = qp.phi[k].as_flattened()[..FEATURES * h].to_vec();
         // Φ summed in step order (as consim_demo.c does from the per-step features).
         let mut sum = [0.0f32; FEATURES];
         for row in t.phi_steps.chunks_exact(FEATURES) {

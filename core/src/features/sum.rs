@@ -139,8 +139,8 @@ impl Features {
     }
 
     /// As [`Features::sum`] over caller arrays of `n` steps on this road: `ego` (`4n` values
-    /// `[x, y, θ, v]` per step), `actions` (`2n`, `[δ, a]`), `npc` (`4n`) — the
-    /// [`TrajectoryView::from_flat`] of them.
+    /// `[x, y, θ, v]` per step), `actions` (`2n`, `[δ, a]`), `npc` (`4n`); step `t` pairs
+    /// `ego[t]`, `actions[t]`, `npc[t]` (the [`TrajectoryView`] convention).
     ///
     /// # Errors
     /// [`Error::Empty`] for `n == 0` or `begin == end`, [`Error::BufferTooSmall`] if an
@@ -155,8 +155,30 @@ impl Features {
         begin: usize,
         end: usize,
     ) -> Result<[f32; FEATURES]> {
-        let view = TrajectoryView::from_flat(self.road(), ego, actions, npc, n)?;
-        self.map().sum_view(&view, begin, end)
+        if n == 0 {
+            return Err(Error::Empty);
+        }
+        let need4 = n.checked_mul(4).ok_or(Error::InvalidArgument)?;
+        if ego.len() < need4 || npc.len() < need4 || actions.len() / 2 < n {
+            return Err(Error::BufferTooSmall);
+        }
+        // Rows read with `get`: no iterator adapters whose length arithmetic could keep a
+        // panic path in firmware builds. Non-finite rows read as `None` → checked first.
+        let row = |t: usize| -> Option<Row> {
+            match (
+                ego.get(4 * t..4 * t + 4),
+                actions.get(2 * t..2 * t + 2),
+                npc.get(4 * t..4 * t + 4),
+            ) {
+                (Some(e), Some(a), Some(p)) => Some((
+                    State::new(e[0], e[1], e[2], e[3]),
+                    Action::new(a[0], a[1]),
+                    State::new(p[0], p[1], p[2], p[3]),
+                )),
+                _ => None,
+            }
+        };
+        sum_rows(self.map(), self.road(), n, begin, end, row)
     }
 }
 

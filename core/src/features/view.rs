@@ -26,50 +26,44 @@ pub struct TrajectoryView<'a> {
     phi: &'a [[f32; FEATURES]],
 }
 
-/// The first `n` rows of `flat` read as rows of `K` floats.
-fn rows<const K: usize>(flat: &[f32], n: usize) -> Result<&[[f32; K]]> {
-    let need = n.checked_mul(K).ok_or(Error::InvalidArgument)?;
-    let head = flat.get(..need).ok_or(Error::BufferTooSmall)?;
-    Ok(head.as_chunks::<K>().0)
-}
-
 impl<'a> TrajectoryView<'a> {
-    /// A view of `n` steps over flat row-major arrays: `states` (`4n` floats `[x, y, θ, v]`,
-    /// m, m, rad, m/s), `actions` (`2n`, `[δ, a]`, rad, m/s²), `npc` (`4n`); longer arrays
-    /// are fine (only the first rows are viewed). Values are checked by the functions that
-    /// read them.
+    /// A view of the first `n` rows of `states` (`[x, y, θ, v]`, m, m, rad, m/s), `actions`
+    /// (`[δ, a]`, rad, m/s²) and `npc` (`[x, y, θ, v]`) on `road`; longer slices are fine.
+    /// Values are checked by the functions that read them.
     ///
     /// # Errors
-    /// [`Error::Empty`] for `n == 0`, [`Error::InvalidArgument`] if `4n` overflows,
-    /// [`Error::BufferTooSmall`] if an array is shorter than required.
-    pub fn from_flat(
+    /// [`Error::Empty`] for `n == 0`, [`Error::BufferTooSmall`] if a slice has fewer than `n`
+    /// rows.
+    pub fn new(
         road: &'a Road,
-        states: &'a [f32],
-        actions: &'a [f32],
-        npc: &'a [f32],
+        states: &'a [[f32; STATE_DIM]],
+        actions: &'a [[f32; ACTION_DIM]],
+        npc: &'a [[f32; STATE_DIM]],
         n: usize,
     ) -> Result<TrajectoryView<'a>> {
         if n == 0 {
             return Err(Error::Empty);
         }
-        n.checked_mul(STATE_DIM).ok_or(Error::InvalidArgument)?;
-        Ok(TrajectoryView {
-            road,
-            states: rows::<STATE_DIM>(states, n)?,
-            actions: rows::<ACTION_DIM>(actions, n)?,
-            npc: rows::<STATE_DIM>(npc, n)?,
-            phi: &[],
-        })
+        match (states.get(..n), actions.get(..n), npc.get(..n)) {
+            (Some(states), Some(actions), Some(npc)) => Ok(TrajectoryView {
+                road,
+                states,
+                actions,
+                npc,
+                phi: &[],
+            }),
+            _ => Err(Error::BufferTooSmall),
+        }
     }
 
-    /// The same view with per-step features `phi` (`5n` floats, row-major; e.g. from
+    /// The same view with per-step features `phi` (at least `n` rows; e.g. from
     /// [`super::FeatureMap::phi_view`] or a synthesised query).
     ///
     /// # Errors
-    /// [`Error::BufferTooSmall`] if `phi` is shorter than `5n`.
-    pub fn with_phi(self, phi: &'a [f32]) -> Result<TrajectoryView<'a>> {
+    /// [`Error::BufferTooSmall`] if `phi` has fewer than `n` rows.
+    pub fn with_phi(self, phi: &'a [[f32; FEATURES]]) -> Result<TrajectoryView<'a>> {
         Ok(TrajectoryView {
-            phi: rows::<FEATURES>(phi, self.len())?,
+            phi: phi.get(..self.len()).ok_or(Error::BufferTooSmall)?,
             ..self
         })
     }
@@ -235,17 +229,21 @@ mod tests {
         assert_eq!(map.sum_view(&v, 4, 17).unwrap(), want);
         assert_eq!(map.sum_view(&v, 0, 30).unwrap(), f.sum(&s, 0, 30).unwrap());
         // Flat arrays: the same view.
-        let ego: std::vec::Vec<f32> = s.iter().flat_map(|x| x.ego.to_array()).collect();
-        let act: std::vec::Vec<f32> = s.iter().flat_map(|x| x.action.to_array()).collect();
-        let npc: std::vec::Vec<f32> = s.iter().flat_map(|x| x.npc.to_array()).collect();
-        let flat = TrajectoryView::from_flat(&r, &ego, &act, &npc, 30).unwrap();
+        let ego: std::vec::Vec<[f32; 4]> = s.iter().map(|x| x.ego.to_array()).collect();
+        let act: std::vec::Vec<[f32; 2]> = s.iter().map(|x| x.action.to_array()).collect();
+        let npc: std::vec::Vec<[f32; 4]> = s.iter().map(|x| x.npc.to_array()).collect();
+        let flat = TrajectoryView::new(&r, &ego, &act, &npc, 30).unwrap();
         assert_eq!(flat, v);
         let mut phi = std::vec![0.0f32; 5 * 30];
         map.phi_view(&flat, &mut phi).unwrap();
         let mut all = std::vec![0.0f32; 5 * 30];
         f.phi_all(&s, &mut all).unwrap();
         assert_eq!(phi, all);
-        let with = flat.with_phi(&phi).unwrap();
+        let rows: std::vec::Vec<[f32; 5]> = phi
+            .chunks(5)
+            .map(|c| [c[0], c[1], c[2], c[3], c[4]])
+            .collect();
+        let with = flat.with_phi(&rows).unwrap();
         assert_eq!(
             with.phi()[7],
             f.phi(&s[7].ego, &s[7].action, &s[7].npc).unwrap()
@@ -255,27 +253,25 @@ mod tests {
     #[test]
     fn bad_views_are_errors() {
         let r = road();
-        let z = [0.0f32; 40];
+        let z = [[0.0f32; 4]; 10];
+        let u = [[0.0f32; 2]; 10];
+        assert_eq!(TrajectoryView::new(&r, &z, &u, &z, 0), Err(Error::Empty));
         assert_eq!(
-            TrajectoryView::from_flat(&r, &z, &z, &z, 0),
-            Err(Error::Empty)
-        );
-        assert_eq!(
-            TrajectoryView::from_flat(&r, &z[..39], &z, &z, 10),
+            TrajectoryView::new(&r, &z[..9], &u, &z, 10),
             Err(Error::BufferTooSmall)
         );
         assert_eq!(
-            TrajectoryView::from_flat(&r, &z, &z[..19], &z, 10),
+            TrajectoryView::new(&r, &z, &u[..9], &z, 10),
             Err(Error::BufferTooSmall)
         );
         assert_eq!(
-            TrajectoryView::from_flat(&r, &z, &z, &z, usize::MAX),
-            Err(Error::InvalidArgument)
+            TrajectoryView::new(&r, &z, &u, &z, 11),
+            Err(Error::BufferTooSmall)
         );
-        let v = TrajectoryView::from_flat(&r, &z, &z, &z, 10).unwrap();
-        let p = [0.0f32; 60];
-        assert_eq!(v.with_phi(&p[..49]), Err(Error::BufferTooSmall));
-        assert!(v.with_phi(&p[..50]).is_ok());
+        let v = TrajectoryView::new(&r, &z, &u, &z, 10).unwrap();
+        let p = [[0.0f32; 5]; 10];
+        assert_eq!(v.with_phi(&p[..9]), Err(Error::BufferTooSmall));
+        assert!(v.with_phi(&p).is_ok());
         assert_eq!(v.step(10), None);
         let mut cols = ViewColumns::<4>::default();
         let before = cols.clone();
@@ -284,8 +280,8 @@ mod tests {
         assert_eq!(cols, before);
         // Non-finite values are caught by the functions that read them.
         let mut bad = z;
-        bad[6] = f32::NAN;
-        let v = TrajectoryView::from_flat(&r, &bad, &z, &z, 10).unwrap();
+        bad[1][2] = f32::NAN;
+        let v = TrajectoryView::new(&r, &bad, &u, &z, 10).unwrap();
         let map = FeatureMap::new(FeatureConfig::with_speed_limit(15.0)).unwrap();
         assert_eq!(map.sum_view(&v, 0, 10), Err(Error::NonFinite));
         assert!(map.sum_view(&v, 2, 10).is_ok());

@@ -288,13 +288,13 @@ pub struct QueryPair {
     /// Horizon `H` (steps).
     pub horizon: usize,
     /// States `(H+1)·4` per trajectory.
-    pub states: [[f32; (MAX_HORIZON + 1) * STATE_DIM]; 2],
+    pub states: [[[f32; STATE_DIM]; MAX_HORIZON + 1]; 2],
     /// Controls `H·2` per trajectory.
-    pub controls: [[f32; MAX_HORIZON * ACTION_DIM]; 2],
+    pub controls: [[[f32; ACTION_DIM]; MAX_HORIZON]; 2],
     /// Per-step features `H·5` per trajectory.
-    pub phi: [[f32; MAX_HORIZON * FEATURES]; 2],
+    pub phi: [[[f32; FEATURES]; MAX_HORIZON]; 2],
     /// NPC states after each step, `H·4`.
-    pub npc: [f32; MAX_HORIZON * STATE_DIM],
+    pub npc: [[f32; STATE_DIM]; MAX_HORIZON],
     /// `Φ_A`, `Φ_B` (eq. 5.3).
     pub totals: [[f32; FEATURES]; 2],
     /// `ψ = Φ_A − Φ_B` (eq. 5.6).
@@ -314,10 +314,10 @@ impl QueryPair {
     pub const fn new() -> QueryPair {
         QueryPair {
             horizon: 0,
-            states: [[0.0; (MAX_HORIZON + 1) * STATE_DIM]; 2],
-            controls: [[0.0; MAX_HORIZON * ACTION_DIM]; 2],
-            phi: [[0.0; MAX_HORIZON * FEATURES]; 2],
-            npc: [0.0; MAX_HORIZON * STATE_DIM],
+            states: [[[0.0; STATE_DIM]; MAX_HORIZON + 1]; 2],
+            controls: [[[0.0; ACTION_DIM]; MAX_HORIZON]; 2],
+            phi: [[[0.0; FEATURES]; MAX_HORIZON]; 2],
+            npc: [[0.0; STATE_DIM]; MAX_HORIZON],
             totals: [[0.0; FEATURES]; 2],
             psi: [0.0; FEATURES],
             value: 0.0,
@@ -329,10 +329,7 @@ impl QueryPair {
         if t > self.horizon {
             return None;
         }
-        let s = self
-            .states
-            .get(traj)?
-            .get(t * STATE_DIM..(t + 1) * STATE_DIM)?;
+        let s = self.states.get(traj)?.get(t)?;
         State::from_slice(s).ok()
     }
 
@@ -341,10 +338,7 @@ impl QueryPair {
         if t >= self.horizon {
             return None;
         }
-        let u = self
-            .controls
-            .get(traj)?
-            .get(t * ACTION_DIM..(t + 1) * ACTION_DIM)?;
+        let u = self.controls.get(traj)?.get(t)?;
         Action::from_slice(u).ok()
     }
 
@@ -352,7 +346,7 @@ impl QueryPair {
     pub fn step_features(&self, traj: usize) -> &[f32] {
         self.phi
             .get(traj)
-            .and_then(|p| p.get(..self.horizon * FEATURES))
+            .and_then(|p| p.as_flattened().get(..self.horizon * FEATURES))
             .unwrap_or(&[])
     }
 
@@ -372,8 +366,8 @@ impl QueryPair {
             (Some(s), Some(u), Some(f)) => (s, u, f),
             _ => return Err(Error::InvalidArgument),
         };
-        let after = s.get(STATE_DIM..).ok_or(Error::BufferTooSmall)?;
-        TrajectoryView::from_flat(road, after, u, &self.npc, h)?.with_phi(f)
+        let after = s.get(1..).ok_or(Error::BufferTooSmall)?;
+        TrajectoryView::new(road, after, u, &self.npc, h)?.with_phi(f)
     }
 
     /// Writes trajectory `traj` as simulator steps ([`crate::sim::Step`]: state and NPC
@@ -390,10 +384,7 @@ impl QueryPair {
         for (t, o) in out.iter_mut().enumerate() {
             let ego = self.state(traj, t + 1).ok_or(Error::NonFinite)?;
             let action = self.control(traj, t).ok_or(Error::NonFinite)?;
-            let npc = self
-                .npc
-                .get(t * STATE_DIM..(t + 1) * STATE_DIM)
-                .ok_or(Error::BufferTooSmall)?;
+            let npc = self.npc.get(t).ok_or(Error::BufferTooSmall)?;
             *o = crate::sim::Step {
                 ego,
                 action,
@@ -819,10 +810,10 @@ pub fn synthesize(
     let [ca, cb] = &mut out.controls;
     let [pa, pb] = &mut out.phi;
     let bufs = PairBuffers {
-        states: [sa, sb],
-        controls: [ca, cb],
-        phi: [pa, pb],
-        npc: &mut out.npc,
+        states: [sa.as_flattened_mut(), sb.as_flattened_mut()],
+        controls: [ca.as_flattened_mut(), cb.as_flattened_mut()],
+        phi: [pa.as_flattened_mut(), pb.as_flattened_mut()],
+        npc: out.npc.as_flattened_mut(),
     };
     let r = synthesize_into(world, samples, weights, beta, cfg, work, bufs)?;
     out.horizon = r.horizon as usize;
