@@ -210,6 +210,43 @@
 #define CONSIM_RNG_FOOTPRINT 32
 
 /**
+ * Largest number of pieces of one path.
+ */
+#define CONSIM_ROAD_MAX_PIECES 3
+
+/**
+ * Largest number of lane-centre paths of a road.
+ */
+#define CONSIM_ROAD_MAX_LANES 6
+
+/**
+ * Largest number of border paths of a road.
+ */
+#define CONSIM_ROAD_MAX_BORDERS 4
+
+/**
+ * Bytes of memory a `consim_road_t` needs (equals `consim_road_footprint`, tested).
+ */
+#define CONSIM_ROAD_FOOTPRINT 2048
+
+/**
+ * Piece kind: the segment from `(x0, y0)` to `(x1, y1)` (distinct points).
+ */
+#define CONSIM_ROAD_PIECE_LINE 0
+
+/**
+ * Piece kind: the arc of `radius` (> 0) around `(x0, y0)` from polar angle `start` (rad)
+ * sweeping `sweep` rad (positive = counter-clockwise, 0 < |sweep| ≤ 2π).
+ */
+#define CONSIM_ROAD_PIECE_ARC 1
+
+/**
+ * Piece kind: the full counter-clockwise circle of `radius` around `(x0, y0)` starting at
+ * polar angle `start`, a closed path (arc length wraps); it must be its path's only piece.
+ */
+#define CONSIM_ROAD_PIECE_CIRCLE 2
+
+/**
  * Largest number of segments one `consim_segment_pair` call can produce.
  */
 #define CONSIM_SEGMENT_MAX_SEGMENTS 256
@@ -444,6 +481,11 @@ typedef struct consim_posterior_t consim_posterior_t;
  * Opaque handle of a random stream; points into memory the caller owns.
  */
 typedef struct consim_rng_t consim_rng_t;
+
+/**
+ * Opaque handle of a road; points into memory the caller owns.
+ */
+typedef struct consim_road_t consim_road_t;
 
 /**
  * Opaque handle of a particle rollout; points into caller memory.
@@ -712,6 +754,90 @@ typedef struct consim_synthesis_config_t {
    */
   uint64_t world_seed;
 } consim_synthesis_config_t;
+
+/**
+ * One piece of a path (see `CONSIM_ROAD_PIECE_*`; unused fields are ignored).
+ */
+typedef struct consim_road_piece_t {
+  /**
+   * `CONSIM_ROAD_PIECE_LINE`, `_ARC` or `_CIRCLE`.
+   */
+  uint32_t kind;
+  /**
+   * Line: start x; arc, circle: centre x (m).
+   */
+  float x0;
+  /**
+   * Line: start y; arc, circle: centre y (m).
+   */
+  float y0;
+  /**
+   * Line: end x (m).
+   */
+  float x1;
+  /**
+   * Line: end y (m).
+   */
+  float y1;
+  /**
+   * Arc, circle: radius (m), > 0.
+   */
+  float radius;
+  /**
+   * Arc, circle: polar angle of the start point (rad).
+   */
+  float start;
+  /**
+   * Arc: swept angle (rad), 0 < |sweep| ≤ 2π.
+   */
+  float sweep;
+} consim_road_piece_t;
+
+/**
+ * A path: `n_pieces` (1..=`CONSIM_ROAD_MAX_PIECES`) pieces traversed in order, in the
+ * direction of travel (a lane's centre line, or a border).
+ */
+typedef struct consim_road_path_t {
+  /**
+   * Number of pieces used.
+   */
+  uint32_t n_pieces;
+  /**
+   * The pieces; entries from `n_pieces` on are ignored.
+   */
+  struct consim_road_piece_t pieces[CONSIM_ROAD_MAX_PIECES];
+} consim_road_path_t;
+
+/**
+ * A road: lane centre lines, borders, lane width (a point is on the road within half a lane
+ * width of a lane centre), and the speed limit of the speed feature.
+ */
+typedef struct consim_road_config_t {
+  /**
+   * Lane width (m), > 0.
+   */
+  float lane_width;
+  /**
+   * Speed limit v_max (m/s), > 0: the speed feature is `((v − v_max)/v_max)²`.
+   */
+  float speed_limit;
+  /**
+   * Number of lanes, 1..=`CONSIM_ROAD_MAX_LANES`.
+   */
+  uint32_t n_lanes;
+  /**
+   * Number of borders, 1..=`CONSIM_ROAD_MAX_BORDERS`.
+   */
+  uint32_t n_borders;
+  /**
+   * Lane centre lines (entries from `n_lanes` on are ignored).
+   */
+  struct consim_road_path_t lanes[CONSIM_ROAD_MAX_LANES];
+  /**
+   * Borders (entries from `n_borders` on are ignored).
+   */
+  struct consim_road_path_t borders[CONSIM_ROAD_MAX_BORDERS];
+} consim_road_config_t;
 
 /**
  * Segmentation criterion and limits (thesis §5.7).
@@ -1672,6 +1798,116 @@ consim_status_t consim_rng_fill_normal(struct consim_rng_t *rng, float *out, siz
  * `rng` as for `consim_rng_deinit`; `out` valid for writing `dim` floats.
  */
 consim_status_t consim_rng_unit_ball(struct consim_rng_t *rng, float *out, size_t dim);
+
+/**
+ * Writes the bytes a `consim_road_t` needs to `*out_bytes` (always `CONSIM_ROAD_FOOTPRINT`).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED` (`out_bytes`).
+ *
+ * # Safety
+ * `out_bytes` must be NULL or valid for writing one `size_t`.
+ */
+consim_status_t consim_road_footprint(size_t *out_bytes);
+
+/**
+ * Builds the road `*config` describes in `mem` and writes its handle to `*out_road`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER` (`mem`, `config`, `out_road`),
+ * `CONSIM_STATUS_MISALIGNED` (`mem` or `config` not aligned), `CONSIM_STATUS_BUFFER_TOO_SMALL`
+ * (`mem_len < CONSIM_ROAD_FOOTPRINT`), `CONSIM_STATUS_UNKNOWN_ENUM` (a piece kind),
+ * `CONSIM_STATUS_NON_FINITE` (NaN/inf in a used piece field, the lane width or the speed
+ * limit), `CONSIM_STATUS_CAPACITY_EXCEEDED` (more than `CONSIM_ROAD_MAX_PIECES` pieces in a
+ * path, `CONSIM_ROAD_MAX_LANES` lanes or `CONSIM_ROAD_MAX_BORDERS` borders),
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (no lane, no border, a path without pieces, a piece of
+ * zero length, a radius ≤ 0, a circle that is not its path's only piece, a lane width or
+ * speed limit ≤ 0). Nothing is written on error.
+ *
+ * # Safety
+ * `mem` valid for writes of `mem_len` bytes and not holding another live object; `config`
+ * NULL or pointing to one `consim_road_config_t`; `out_road` NULL or valid for one pointer.
+ */
+consim_status_t consim_road_init(void *mem,
+                                 size_t mem_len,
+                                 const struct consim_road_config_t *config,
+                                 struct consim_road_t **out_road);
+
+/**
+ * De-initialises `road`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`.
+ *
+ * # Safety
+ * `road` NULL or pointing to at least `CONSIM_ROAD_FOOTPRINT` readable, writable bytes.
+ */
+consim_status_t consim_road_deinit(struct consim_road_t *road);
+
+/**
+ * Features of one step on `road`, written to `out[0..5]` (the formulas of
+ * `consim_features_step`, with this road's borders, lanes and speed limit). `ego` and `npc`
+ * are `[x, y, heading, speed]`, `action` `[steer, accel]`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_NON_FINITE` (NaN/inf input). `out` is
+ * written only on success; the road is never changed.
+ *
+ * # Safety
+ * `road` as `consim_road_deinit`; `ego`, `npc` 4 readable floats; `action` 2 readable floats;
+ * `out` 5 writable floats.
+ */
+consim_status_t consim_road_features_step(struct consim_road_t *road,
+                                          const float *ego,
+                                          const float *action,
+                                          const float *npc,
+                                          float *out);
+
+/**
+ * Sum of the features over steps `[begin, end)` of a trajectory of `n_steps` steps on
+ * `road` given as arrays (as `consim_features_sum`): writes Φ to `out[0..5]`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (`n_steps == 0` or `begin == end`),
+ * `CONSIM_STATUS_BUFFER_TOO_SMALL` (an array shorter than `n_steps` steps),
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (`begin > end`, `end > n_steps`, or sizes overflow),
+ * `CONSIM_STATUS_NON_FINITE` (NaN/inf in the range). `out` is written only on success.
+ *
+ * # Safety
+ * `road` as `consim_road_deinit`; each array its length of readable floats; `out` 5
+ * writable floats.
+ */
+consim_status_t consim_road_features_sum(struct consim_road_t *road,
+                                         const float *ego,
+                                         size_t ego_len,
+                                         const float *actions,
+                                         size_t actions_len,
+                                         const float *npc,
+                                         size_t npc_len,
+                                         size_t n_steps,
+                                         size_t begin,
+                                         size_t end,
+                                         float *out);
+
+/**
+ * Features of every step of a trajectory on `road` given as arrays (as
+ * `consim_features_per_step`), written row by row to `out` (`out_len ≥ 5·n_steps`).
+ *
+ * Errors: as `consim_road_features_sum` (without the range errors), plus
+ * `CONSIM_STATUS_BUFFER_TOO_SMALL` for `out_len < 5·n_steps`. `out` is written only on
+ * success.
+ *
+ * # Safety
+ * As `consim_road_features_sum`; `out` `out_len` writable floats.
+ */
+consim_status_t consim_road_features_per_step(struct consim_road_t *road,
+                                              const float *ego,
+                                              size_t ego_len,
+                                              const float *actions,
+                                              size_t actions_len,
+                                              const float *npc,
+                                              size_t npc_len,
+                                              size_t n_steps,
+                                              float *out,
+                                              size_t out_len);
 
 /**
  * Workspace words (`uint32_t`) `consim_segment_pair` needs for `n_steps` steps and minimum

@@ -4,12 +4,15 @@
 //! lane centre, speed, heading alignment, collision (see `consim_features_step`).
 //!
 //! Each call builds the scenario's road from `*config` (a few hundred floating-point
-//! operations); the cost per step is one road query and five exponentials or cosines.
+//! operations, and about 4 KB of stack); the cost per step is one road query and five
+//! exponentials or cosines. A road built once and borrowed — a scenario's or the caller's
+//! own — is `consim_road_t` (`consim_road_features_*`, the same formulas and bits).
 
 use crate::check::{input, input_value, output};
 use crate::status::consim_status_t::{self, *};
 use crate::world::{consim_world_config_t, scenario_config};
-use consim_core::features::{Features, FEATURES};
+use consim_core::features::{FeatureMap, Features, FEATURES};
+use consim_core::road::Road;
 use consim_core::sim::{Action, State};
 
 /// Number of features per step (the core's `FEATURES`, checked at compile time).
@@ -90,6 +93,46 @@ pub unsafe extern "C" fn consim_features_sum(
     end: usize,
     out: *mut f32,
 ) -> consim_status_t {
+    let f = tri!(features_of(config));
+    // SAFETY: forwarded.
+    unsafe {
+        sum(
+            f.road(),
+            f.map(),
+            ego,
+            ego_len,
+            actions,
+            actions_len,
+            npc,
+            npc_len,
+            n_steps,
+            begin,
+            end,
+            out,
+        )
+    }
+}
+
+/// `consim_features_sum` on a given road and feature map (shared with
+/// `consim_road_features_sum`).
+///
+/// # Safety
+/// Each array its length of readable floats (or NULL); `out` 5 writable floats (or NULL).
+#[allow(clippy::too_many_arguments)]
+pub(crate) unsafe fn sum(
+    road: &Road,
+    map: &FeatureMap,
+    ego: *const f32,
+    ego_len: usize,
+    actions: *const f32,
+    actions_len: usize,
+    npc: *const f32,
+    npc_len: usize,
+    n_steps: usize,
+    begin: usize,
+    end: usize,
+    out: *mut f32,
+) -> consim_status_t {
     // SAFETY: forwarded.
     let e = tri!(unsafe { input(ego, ego_len) });
     // SAFETY: forwarded.
@@ -98,8 +141,7 @@ pub unsafe extern "C" fn consim_features_sum(
     let n = tri!(unsafe { input(npc, npc_len) });
     // SAFETY: forwarded.
     let out = tri!(unsafe { output(out, FEATURES) });
-    let f = tri!(features_of(config));
-    let phi = tri_core!(f.sum_arrays(e, a, n, n_steps, begin, end));
+    let phi = tri_core!(map.sum_arrays(road, e, a, n, n_steps, begin, end));
     out.copy_from_slice(&phi);
     CONSIM_STATUS_OK
 }
@@ -127,6 +169,45 @@ pub unsafe extern "C" fn consim_features_per_step(
     out: *mut f32,
     out_len: usize,
 ) -> consim_status_t {
+    let f = tri!(features_of(config));
+    // SAFETY: forwarded.
+    unsafe {
+        per_step(
+            f.road(),
+            f.map(),
+            ego,
+            ego_len,
+            actions,
+            actions_len,
+            npc,
+            npc_len,
+            n_steps,
+            out,
+            out_len,
+        )
+    }
+}
+
+/// `consim_features_per_step` on a given road and feature map (shared with
+/// `consim_road_features_per_step`).
+///
+/// # Safety
+/// Each array its length of readable floats (or NULL); `out` `out_len` writable floats (or
+/// NULL).
+#[allow(clippy::too_many_arguments)]
+pub(crate) unsafe fn per_step(
+    road: &Road,
+    map: &FeatureMap,
+    ego: *const f32,
+    ego_len: usize,
+    actions: *const f32,
+    actions_len: usize,
+    npc: *const f32,
+    npc_len: usize,
+    n_steps: usize,
+    out: *mut f32,
+    out_len: usize,
+) -> consim_status_t {
     // SAFETY: forwarded.
     let e = tri!(unsafe { input(ego, ego_len) });
     // SAFETY: forwarded.
@@ -135,27 +216,8 @@ pub unsafe extern "C" fn consim_features_per_step(
     let n = tri!(unsafe { input(npc, npc_len) });
     // SAFETY: forwarded.
     let out = tri!(unsafe { output(out, out_len) });
-    let f = tri!(features_of(config));
     // Validates everything (sizes, finiteness) before anything is written.
-    tri_core!(f.sum_arrays(e, a, n, n_steps, 0, n_steps));
-    if out.len() / FEATURES < n_steps {
-        return CONSIM_STATUS_BUFFER_TOO_SMALL;
-    }
-    for i in 0..n_steps {
-        let (Some(es), Some(ns), Some(o)) = (
-            e.get(4 * i..4 * i + 4),
-            n.get(4 * i..4 * i + 4),
-            out.get_mut(FEATURES * i..FEATURES * i + FEATURES),
-        ) else {
-            break;
-        };
-        let (x, p) = (
-            tri_core!(State::from_slice(es)),
-            tri_core!(State::from_slice(ns)),
-        );
-        for (dst, v) in o.iter_mut().zip(f.phi_unchecked(&x, &p)) {
-            *dst = v;
-        }
-    }
+    tri_core!(map.sum_arrays(road, e, a, n, n_steps, 0, n_steps));
+    tri_core!(map.phi_arrays(road, e, a, n, n_steps, out));
     CONSIM_STATUS_OK
 }

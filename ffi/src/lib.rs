@@ -25,6 +25,7 @@ pub mod math;
 pub mod posterior;
 pub mod query;
 pub mod rng;
+pub mod road;
 pub mod segment;
 pub mod status;
 pub mod user;

@@ -114,10 +114,7 @@ impl Features {
     /// [`crate::Error::NonFinite`] if a component of `ego`, `action` or `npc` is NaN or
     /// infinite.
     pub fn phi(&self, ego: &State, action: &Action, npc: &State) -> Result<[f32; FEATURES]> {
-        ego.validate()?;
-        action.validate()?;
-        npc.validate()?;
-        Ok(self.phi_unchecked(ego, npc))
+        self.map.phi(&self.road, ego, action, npc)
     }
 
     /// φ without input checks (finite inputs give finite outputs: positions and speeds are
@@ -165,6 +162,24 @@ impl FeatureMap {
     /// The constants.
     pub const fn config(&self) -> &FeatureConfig {
         &self.cfg
+    }
+
+    /// φ(x, u) on `road`, as [`Features::phi`].
+    ///
+    /// # Errors
+    /// [`crate::Error::NonFinite`] if a component of `ego`, `action` or `npc` is NaN or
+    /// infinite.
+    pub fn phi(
+        &self,
+        road: &Road,
+        ego: &State,
+        action: &Action,
+        npc: &State,
+    ) -> Result<[f32; FEATURES]> {
+        ego.validate()?;
+        action.validate()?;
+        npc.validate()?;
+        Ok(self.eval(road, ego, npc, None))
     }
 
     /// φ on `road` without input checks, as [`Features::phi_unchecked`]. Pure.

@@ -109,6 +109,81 @@ impl FeatureMap {
     }
 }
 
+/// Checks the lengths of flat arrays of `n` steps (`4n`, `2n`, `4n` floats) and returns the
+/// reader of their rows.
+fn flat_rows<'a>(
+    ego: &'a [f32],
+    actions: &'a [f32],
+    npc: &'a [f32],
+    n: usize,
+) -> Result<impl Fn(usize) -> Option<Row> + 'a> {
+    if n == 0 {
+        return Err(Error::Empty);
+    }
+    let need4 = n.checked_mul(4).ok_or(Error::InvalidArgument)?;
+    if ego.len() < need4 || npc.len() < need4 || actions.len() / 2 < n {
+        return Err(Error::BufferTooSmall);
+    }
+    // Rows read with `get`: no iterator adapters whose length arithmetic could keep a panic
+    // path in firmware builds.
+    Ok(move |t: usize| -> Option<Row> {
+        match (
+            ego.get(4 * t..4 * t + 4),
+            actions.get(2 * t..2 * t + 2),
+            npc.get(4 * t..4 * t + 4),
+        ) {
+            (Some(&[x, y, h, v]), Some(&[d, a]), Some(&[nx, ny, nh, nv])) => Some((
+                State::new(x, y, h, v),
+                Action::new(d, a),
+                State::new(nx, ny, nh, nv),
+            )),
+            _ => None,
+        }
+    })
+}
+
+impl FeatureMap {
+    /// `Σ_{t ∈ [begin, end)} φ_t` on `road` of caller arrays of `n` steps: `ego` (`4n` values
+    /// `[x, y, θ, v]` per step), `actions` (`2n`, `[δ, a]`), `npc` (`4n`); step `t` pairs
+    /// `ego[t]`, `actions[t]`, `npc[t]` (the [`TrajectoryView`] convention; logged data).
+    ///
+    /// # Errors
+    /// [`Error::Empty`] for `n == 0` or `begin == end`, [`Error::BufferTooSmall`] if an
+    /// array is shorter than required, [`Error::InvalidArgument`] for a bad range or sizes
+    /// that overflow, [`Error::NonFinite`] for a non-finite value in the range.
+    #[allow(clippy::too_many_arguments)]
+    pub fn sum_arrays(
+        &self,
+        road: &Road,
+        ego: &[f32],
+        actions: &[f32],
+        npc: &[f32],
+        n: usize,
+        begin: usize,
+        end: usize,
+    ) -> Result<[f32; FEATURES]> {
+        sum_rows(self, road, n, begin, end, flat_rows(ego, actions, npc, n)?)
+    }
+
+    /// φ on `road` of every step of caller arrays (as [`FeatureMap::sum_arrays`]), written
+    /// to `out` (`5n` values, row-major).
+    ///
+    /// # Errors
+    /// As [`FeatureMap::sum_arrays`] without the range errors, plus [`Error::BufferTooSmall`]
+    /// if `out` is shorter than `5n`. `out` is written only on success.
+    pub fn phi_arrays(
+        &self,
+        road: &Road,
+        ego: &[f32],
+        actions: &[f32],
+        npc: &[f32],
+        n: usize,
+        out: &mut [f32],
+    ) -> Result<()> {
+        phi_rows(self, road, n, flat_rows(ego, actions, npc, n)?, out)
+    }
+}
+
 impl Features {
     /// `Σ_{t ∈ [begin, end)} φ(steps[t])` on this road, summed in index order.
     ///
@@ -138,14 +213,11 @@ impl Features {
         )
     }
 
-    /// As [`Features::sum`] over caller arrays of `n` steps on this road: `ego` (`4n` values
-    /// `[x, y, θ, v]` per step), `actions` (`2n`, `[δ, a]`), `npc` (`4n`); step `t` pairs
-    /// `ego[t]`, `actions[t]`, `npc[t]` (the [`TrajectoryView`] convention).
+    /// As [`Features::sum`] over caller arrays of `n` steps on this road (see
+    /// [`FeatureMap::sum_arrays`]).
     ///
     /// # Errors
-    /// [`Error::Empty`] for `n == 0` or `begin == end`, [`Error::BufferTooSmall`] if an
-    /// array is shorter than required, [`Error::InvalidArgument`] for a bad range,
-    /// [`Error::NonFinite`] for a non-finite value in the range.
+    /// As [`FeatureMap::sum_arrays`].
     pub fn sum_arrays(
         &self,
         ego: &[f32],
@@ -155,30 +227,8 @@ impl Features {
         begin: usize,
         end: usize,
     ) -> Result<[f32; FEATURES]> {
-        if n == 0 {
-            return Err(Error::Empty);
-        }
-        let need4 = n.checked_mul(4).ok_or(Error::InvalidArgument)?;
-        if ego.len() < need4 || npc.len() < need4 || actions.len() / 2 < n {
-            return Err(Error::BufferTooSmall);
-        }
-        // Rows read with `get`: no iterator adapters whose length arithmetic could keep a
-        // panic path in firmware builds. Non-finite rows read as `None` → checked first.
-        let row = |t: usize| -> Option<Row> {
-            match (
-                ego.get(4 * t..4 * t + 4),
-                actions.get(2 * t..2 * t + 2),
-                npc.get(4 * t..4 * t + 4),
-            ) {
-                (Some(e), Some(a), Some(p)) => Some((
-                    State::new(e[0], e[1], e[2], e[3]),
-                    Action::new(a[0], a[1]),
-                    State::new(p[0], p[1], p[2], p[3]),
-                )),
-                _ => None,
-            }
-        };
-        sum_rows(self.map(), self.road(), n, begin, end, row)
+        self.map()
+            .sum_arrays(self.road(), ego, actions, npc, n, begin, end)
     }
 }
 
