@@ -11,7 +11,7 @@
 //! the ego/NPC states it led to. Five features per step, in the order of
 //! `consim_features_step`.
 
-use crate::check::{input, input_value, output};
+use crate::check::{input, output};
 use crate::features::{per_step, sum};
 use crate::handle::{self, assert_layout, Object};
 use crate::status::consim_status_t::{self, *};
@@ -228,9 +228,13 @@ pub unsafe extern "C" fn consim_road_init(
     config: *const consim_road_config_t,
     out_road: *mut *mut consim_road_t,
 ) -> consim_status_t {
-    // SAFETY: forwarded.
-    let c = tri!(unsafe { input_value(config) });
-    let obj = tri!(build(&c));
+    // SAFETY: forwarded. Borrowed, not copied: the description is about 1 KB, and this call
+    // should stay light on a microcontroller's stack.
+    let c = tri!(unsafe { input(config, 1) });
+    let Some(c) = c.first() else {
+        return CONSIM_STATUS_NULL_POINTER;
+    };
+    let obj = tri!(build(c));
     // SAFETY: forwarded.
     unsafe { handle::init(mem, mem_len, obj, out_road) }
 }
