@@ -73,11 +73,12 @@ impl Features {
     /// ([`FeatureConfig::with_speed_limit`]).
     ///
     /// # Errors
-    /// As [`WorldSource::world_config`] and [`crate::sim::WorldConfig::validate`].
+    /// As [`WorldSource::road`].
     pub fn new(source: &impl WorldSource) -> Result<Features> {
-        let w = source.world_config()?;
-        w.validate()?;
-        Features::with_road(w.road, FeatureConfig::with_speed_limit(w.speed_limit))
+        Features::with_road(
+            source.road()?,
+            FeatureConfig::with_speed_limit(source.speed_limit()),
+        )
     }
 
     /// Features over an explicit road.

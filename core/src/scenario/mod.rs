@@ -59,6 +59,7 @@ pub use preset::{Defaults, Geometry, Preset};
 
 use crate::features::FeatureConfig;
 use crate::road::{Path, Road};
+use crate::sim::config::{validate_constants, Constants};
 use crate::sim::{Observation, State, VehicleParams, WorldConfig, WorldSource};
 use crate::Result;
 
@@ -207,7 +208,21 @@ impl ScenarioConfig {
     /// [`crate::Error::InvalidArgument`] for an invalid geometry or speed limit; otherwise as
     /// [`WorldConfig::validate`] ([`crate::Error::NonFinite`] for a non-finite start state).
     pub fn validate(&self) -> Result<()> {
-        self.world_config()?.validate()?;
+        self.geometry.validate()?;
+        validate_constants(&Constants {
+            vehicle: &self.vehicle,
+            idm: &self.idm,
+            horizon: self.horizon,
+            ego_start: &self.ego_start,
+            npc_start: self.npc_start,
+            npc_speed: self.npc_speed,
+            jitters: [
+                self.npc_position_jitter,
+                self.npc_speed_jitter,
+                self.ego_speed_jitter,
+            ],
+            speed_limit: self.speed_limit,
+        })?;
         self.feature_config().validate()
     }
 
@@ -274,6 +289,12 @@ impl WorldSource for ScenarioConfig {
 
     fn speed_limit(&self) -> f32 {
         self.speed_limit
+    }
+
+    /// The road alone (after [`ScenarioConfig::validate`]): no routes, no world.
+    fn road(&self) -> Result<Road> {
+        self.validate()?;
+        ScenarioConfig::road(self)
     }
 }
 

@@ -209,31 +209,74 @@ impl WorldConfig {
     /// limit, negative or non-finite jitters, a start speed outside `[0, v_max]`, a bad goal,
     /// or an invalid vehicle or IDM part.
     pub fn validate(&self) -> Result<()> {
-        self.vehicle.validate()?;
-        self.idm.validate()?;
-        self.ego_start.validate()?;
+        validate_constants(&Constants {
+            vehicle: &self.vehicle,
+            idm: &self.idm,
+            horizon: self.horizon,
+            ego_start: &self.ego_start,
+            npc_start: self.npc_start,
+            npc_speed: self.npc_speed,
+            jitters: [
+                self.npc_position_jitter,
+                self.npc_speed_jitter,
+                self.ego_speed_jitter,
+            ],
+            speed_limit: self.speed_limit,
+        })?;
         self.goal.validate()?;
-        self.expert.validate()?;
-        let jit = [
-            self.npc_position_jitter,
-            self.npc_speed_jitter,
-            self.ego_speed_jitter,
-        ];
-        let ok = self.horizon > 0
-            && self.horizon <= Self::MAX_HORIZON
-            && self.npc_start.is_finite()
-            && self.npc_speed.is_finite()
-            && self.npc_speed > 0.0
-            && self.speed_limit.is_finite()
-            && self.speed_limit > 0.0
-            && jit.iter().all(|j| j.is_finite() && *j >= 0.0)
-            && self.npc_speed > self.npc_speed_jitter
-            && (0.0..=self.vehicle.max_speed).contains(&self.ego_start.speed);
-        if ok {
-            Ok(())
-        } else {
-            Err(Error::InvalidArgument)
-        }
+        self.expert.validate()
+    }
+}
+
+/// The constants of a world (everything but its road, routes, goal and expert rule), as
+/// [`validate_constants`] checks them; borrowed from a [`WorldConfig`] or from a description
+/// that builds one (a scenario preset), so both are checked by the same code without
+/// building a road.
+#[derive(Clone, Copy, Debug)]
+pub struct Constants<'a> {
+    /// Car and time-step constants.
+    pub vehicle: &'a VehicleParams,
+    /// IDM constants.
+    pub idm: &'a IdmParams,
+    /// Horizon H (steps).
+    pub horizon: u32,
+    /// Ego start state.
+    pub ego_start: &'a State,
+    /// NPC start arc length (m).
+    pub npc_start: f32,
+    /// NPC speed (m/s).
+    pub npc_speed: f32,
+    /// Jitters: NPC position (m), NPC speed (m/s), ego speed (m/s).
+    pub jitters: [f32; 3],
+    /// Speed limit (m/s).
+    pub speed_limit: f32,
+}
+
+/// The checks of [`WorldConfig::validate`] on the constants `c`.
+///
+/// # Errors
+/// As [`WorldConfig::validate`], without the goal and rule checks.
+pub fn validate_constants(c: &Constants<'_>) -> Result<()> {
+    c.vehicle.validate()?;
+    c.idm.validate()?;
+    c.ego_start.validate()?;
+    let [npc_position_jitter, npc_speed_jitter, ego_speed_jitter] = c.jitters;
+    let ok = c.horizon > 0
+        && c.horizon <= WorldConfig::MAX_HORIZON
+        && c.npc_start.is_finite()
+        && c.npc_speed.is_finite()
+        && c.npc_speed > 0.0
+        && c.speed_limit.is_finite()
+        && c.speed_limit > 0.0
+        && [npc_position_jitter, npc_speed_jitter, ego_speed_jitter]
+            .iter()
+            .all(|j| j.is_finite() && *j >= 0.0)
+        && c.npc_speed > npc_speed_jitter
+        && (0.0..=c.vehicle.max_speed).contains(&c.ego_start.speed);
+    if ok {
+        Ok(())
+    } else {
+        Err(Error::InvalidArgument)
     }
 }
 
@@ -250,6 +293,18 @@ pub trait WorldSource {
 
     /// Speed limit v_max (m/s) of the world's road.
     fn speed_limit(&self) -> f32;
+
+    /// The world's road alone, after the checks [`WorldSource::world_config`] and
+    /// [`WorldConfig::validate`] would make (a source may override this to build the road
+    /// without the rest of the world: less work and stack).
+    ///
+    /// # Errors
+    /// As those two.
+    fn road(&self) -> Result<Road> {
+        let w = self.world_config()?;
+        w.validate()?;
+        Ok(w.road)
+    }
 }
 
 impl WorldSource for WorldConfig {
@@ -269,5 +324,9 @@ impl<T: WorldSource> WorldSource for &T {
 
     fn speed_limit(&self) -> f32 {
         (**self).speed_limit()
+    }
+
+    fn road(&self) -> Result<Road> {
+        (**self).road()
     }
 }
