@@ -49,19 +49,20 @@ impl World {
     /// # Errors
     /// As [`WorldSource::world_config`] and [`WorldConfig::validate`].
     pub fn new(source: &impl WorldSource) -> Result<World> {
-        let cfg = source.world_config()?;
-        cfg.validate()?;
+        // Built in place (one copy of the ~1.9 KB description on the stack, not two); `reset`
+        // sets every state.
         let mut w = World {
-            cfg,
-            ego: cfg.ego_start,
+            cfg: source.world_config()?,
+            ego: State::new(0.0, 0.0, 0.0, 0.0),
             npc: Npc {
-                s: cfg.npc_start,
-                speed: cfg.npc_speed,
-                desired_speed: cfg.npc_speed,
+                s: 0.0,
+                speed: 0.0,
+                desired_speed: 0.0,
             },
             t: 0,
             collided: false,
         };
+        w.cfg.validate()?;
         w.reset(0);
         Ok(w)
     }
