@@ -29,7 +29,7 @@ typedef union {
 } road_mem_t;
 
 static world_mem_t world_mem;
-static road_mem_t road_mem, road_mem2;
+static road_mem_t road_mem, road_mem2, road_mem3;
 static float states[H * 4], actions[H * 2], npc[H * 4];
 static float phi_preset[H * CONSIM_FEATURES], phi_road[H * CONSIM_FEATURES];
 
@@ -171,7 +171,7 @@ static void bad_input(void) {
     consim_road_config_t rc, c;
     consim_road_t *road = NULL, *keep = NULL;
     size_t bytes = 0;
-    float out[CONSIM_FEATURES] = {7, 7, 7, 7, 7};
+    float out[CONSIM_FEATURES] = {7, 7, 7, 7, 7}, good[CONSIM_FEATURES], again[CONSIM_FEATURES];
     float nan = (float)NAN;
     road_mem_t before;
     overtaking(&rc);
@@ -179,54 +179,58 @@ static void bad_input(void) {
     CHECK(bytes == CONSIM_ROAD_FOOTPRINT);
     CHECK_STATUS(consim_road_init(road_mem2.bytes, sizeof road_mem2.bytes, &rc, &keep),
                  CONSIM_STATUS_OK);
-    memcpy(&before, &road_mem2, sizeof before);
+    CHECK_STATUS(consim_road_features_step(keep, states + 8, actions + 4, npc + 8, good),
+                 CONSIM_STATUS_OK);
+    /* Failed inits go to memory the library never wrote: it must stay exactly as filled. */
+    memset(&road_mem3, 0x5A, sizeof road_mem3);
+    memcpy(&before, &road_mem3, sizeof before);
     /* Every bad description fails and leaves the memory and the handle untouched. */
     c = rc;
     c.lanes[1].pieces[0].y0 = nan;
-    CHECK_STATUS(consim_road_init(road_mem2.bytes, sizeof road_mem2.bytes, &c, &road),
+    CHECK_STATUS(consim_road_init(road_mem3.bytes, sizeof road_mem3.bytes, &c, &road),
                  CONSIM_STATUS_NON_FINITE);
     c = rc;
     c.lanes[0].pieces[0].x1 = c.lanes[0].pieces[0].x0; /* zero length */
     c.lanes[0].pieces[0].y1 = c.lanes[0].pieces[0].y0;
-    CHECK_STATUS(consim_road_init(road_mem2.bytes, sizeof road_mem2.bytes, &c, &road),
+    CHECK_STATUS(consim_road_init(road_mem3.bytes, sizeof road_mem3.bytes, &c, &road),
                  CONSIM_STATUS_INVALID_ARGUMENT);
     c = rc;
     c.lanes[0].n_pieces = CONSIM_ROAD_MAX_PIECES + 1;
-    CHECK_STATUS(consim_road_init(road_mem2.bytes, sizeof road_mem2.bytes, &c, &road),
+    CHECK_STATUS(consim_road_init(road_mem3.bytes, sizeof road_mem3.bytes, &c, &road),
                  CONSIM_STATUS_CAPACITY_EXCEEDED);
     c = rc;
     c.n_lanes = CONSIM_ROAD_MAX_LANES + 1;
-    CHECK_STATUS(consim_road_init(road_mem2.bytes, sizeof road_mem2.bytes, &c, &road),
+    CHECK_STATUS(consim_road_init(road_mem3.bytes, sizeof road_mem3.bytes, &c, &road),
                  CONSIM_STATUS_CAPACITY_EXCEEDED);
     c = rc;
     c.n_borders = 0;
-    CHECK_STATUS(consim_road_init(road_mem2.bytes, sizeof road_mem2.bytes, &c, &road),
+    CHECK_STATUS(consim_road_init(road_mem3.bytes, sizeof road_mem3.bytes, &c, &road),
                  CONSIM_STATUS_INVALID_ARGUMENT);
     c = rc;
     c.lanes[0].n_pieces = 0;
-    CHECK_STATUS(consim_road_init(road_mem2.bytes, sizeof road_mem2.bytes, &c, &road),
+    CHECK_STATUS(consim_road_init(road_mem3.bytes, sizeof road_mem3.bytes, &c, &road),
                  CONSIM_STATUS_INVALID_ARGUMENT);
     c = rc;
     c.borders[0].pieces[0].kind = 9;
-    CHECK_STATUS(consim_road_init(road_mem2.bytes, sizeof road_mem2.bytes, &c, &road),
+    CHECK_STATUS(consim_road_init(road_mem3.bytes, sizeof road_mem3.bytes, &c, &road),
                  CONSIM_STATUS_UNKNOWN_ENUM);
     c = rc;
     c.lane_width = 0.0f;
-    CHECK_STATUS(consim_road_init(road_mem2.bytes, sizeof road_mem2.bytes, &c, &road),
+    CHECK_STATUS(consim_road_init(road_mem3.bytes, sizeof road_mem3.bytes, &c, &road),
                  CONSIM_STATUS_INVALID_ARGUMENT);
     c = rc;
     c.speed_limit = nan;
-    CHECK_STATUS(consim_road_init(road_mem2.bytes, sizeof road_mem2.bytes, &c, &road),
+    CHECK_STATUS(consim_road_init(road_mem3.bytes, sizeof road_mem3.bytes, &c, &road),
                  CONSIM_STATUS_NON_FINITE);
-    CHECK_STATUS(consim_road_init(road_mem2.bytes, sizeof road_mem2.bytes, NULL, &road),
+    CHECK_STATUS(consim_road_init(road_mem3.bytes, sizeof road_mem3.bytes, NULL, &road),
                  CONSIM_STATUS_NULL_POINTER);
-    CHECK_STATUS(consim_road_init(NULL, sizeof road_mem2.bytes, &rc, &road),
+    CHECK_STATUS(consim_road_init(NULL, sizeof road_mem3.bytes, &rc, &road),
                  CONSIM_STATUS_NULL_POINTER);
-    CHECK_STATUS(consim_road_init(road_mem2.bytes, 16, &rc, &road),
+    CHECK_STATUS(consim_road_init(road_mem3.bytes, 16, &rc, &road),
                  CONSIM_STATUS_BUFFER_TOO_SMALL);
     CHECK(road == NULL);
-    CHECK(memcmp(&before, &road_mem2, sizeof before) == 0);
-    /* Bad inputs to the features: status, output untouched. */
+    CHECK(memcmp(&before, &road_mem3, sizeof before) == 0);
+    /* Bad inputs to the features: status, output untouched, the road as it was. */
     states[1] = nan;
     CHECK_STATUS(consim_road_features_step(keep, states, actions, npc, out),
                  CONSIM_STATUS_NON_FINITE);
@@ -240,7 +244,9 @@ static void bad_input(void) {
     CHECK_STATUS(consim_road_features_step(keep, NULL, actions, npc, out),
                  CONSIM_STATUS_NULL_POINTER);
     CHECK(out[0] == 7.0f && out[4] == 7.0f);
-    CHECK(memcmp(&before, &road_mem2, sizeof before) == 0);
+    CHECK_STATUS(consim_road_features_step(keep, states + 8, actions + 4, npc + 8, again),
+                 CONSIM_STATUS_OK);
+    CHECK(memcmp(good, again, sizeof good) == 0);
     CHECK_STATUS(consim_road_deinit(keep), CONSIM_STATUS_OK);
     CHECK_STATUS(consim_road_deinit(keep), CONSIM_STATUS_INVALID_HANDLE);
 }

@@ -1,6 +1,6 @@
 //! Per-step features φ(x, u) of section 6.2 and their gradient with respect to the ego state.
 
-use super::{FeatureConfig, BORDER, COLLISION, FEATURES, HEADING, LANE, SPEED};
+use super::config::{FeatureConfig, BORDER, COLLISION, FEATURES, HEADING, LANE, SPEED};
 use crate::road::Road;
 use crate::sim::vehicle::{Action, State, STATE_DIM};
 use crate::sim::WorldSource;

@@ -3,7 +3,9 @@
 //! [`Step`]s or of caller arrays (logged data) on a [`Features`]' road. One loop serves them
 //! all ([`sum_rows`], [`phi_rows`]): the same bits whichever shape the steps come in.
 
-use super::{FeatureMap, Features, TrajectoryView, FEATURES};
+use super::config::FEATURES;
+use super::step::{FeatureMap, Features};
+use super::view::TrajectoryView;
 use crate::road::Road;
 use crate::sim::trajectory::Step;
 use crate::sim::vehicle::{Action, State};

@@ -10,7 +10,7 @@
 //! A simulator recording ([`crate::sim::Trajectory`], one [`crate::sim::Step`] per step) is
 //! split into these columns by [`ViewColumns::record`].
 
-use super::FEATURES;
+use super::config::FEATURES;
 use crate::road::Road;
 use crate::sim::trajectory::Step;
 use crate::sim::vehicle::{Action, State, ACTION_DIM, STATE_DIM};
