@@ -34,10 +34,11 @@ use consim_core::features::{Features, FEATURES};
 use consim_core::query::{self, Acquisition};
 use consim_core::reward::{Answer, Posterior, PosteriorConfig, SimulatedUser, UserConfig};
 use consim_core::rng::{Rng, StreamId};
+use consim_core::scenario::{Scenario, ScenarioConfig};
 use consim_core::segment::{
     segment_pair, segment_psi, Criterion, PairMode, SegmentConfig, Segmentation, State,
 };
-use consim_core::sim::{Expert, ExpertStyle, Scenario, ScenarioConfig, World};
+use consim_core::sim::{Expert, ExpertStyle, World};
 
 /// Hidden reward weights of the simulated user (border, lane, speed, heading, collision).
 pub const W_TRUE: [f32; FEATURES] = [-0.4, 0.6, -0.65, 0.15, -0.15];
@@ -299,10 +300,10 @@ pub fn synthesised(
     let h = qp.horizon;
     for (k, t) in out.iter_mut().enumerate() {
         t.n = h;
-        t.states = qp.states[k][4..4 * (h + 1)].to_vec();
-        t.actions = qp.controls[k][..2 * h].to_vec();
-        t.npc = qp.npc[..4 * h].to_vec();
-        t.phi_steps = qp.phi[k][..FEATURES * h].to_vec();
+        t.states = qp.states[k].as_flattened()[4..4 * (h + 1)].to_vec();
+        t.actions = qp.controls[k].as_flattened()[..2 * h].to_vec();
+        t.npc = qp.npc.as_flattened()[..4 * h].to_vec();
+        t.phi_steps = qp.phi[k].as_flattened()[..FEATURES * h].to_vec();
         // Φ summed in step order (as consim_demo.c does from the per-step features).
         let mut sum = [0.0f32; FEATURES];
         for row in t.phi_steps.chunks_exact(FEATURES) {

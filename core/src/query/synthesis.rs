@@ -58,10 +58,11 @@ use super::acquisition::ig_with_gradient;
 use super::adjoint::{backpropagate, interval_of, rollout, STEP_FLOATS};
 use super::psi_gradient::{joint_information_gradient, volume_removal_gradient};
 use super::MAX_JOINT_SEGMENTS;
-use crate::features::{Features, FEATURES};
+use crate::features::{FeatureConfig, Features, TrajectoryView, FEATURES};
 use crate::optim::{multistart, Lbfgs, LbfgsConfig, MultiStartConfig, MultiStartReport, Objective};
 use crate::reward::Posterior;
 use crate::rng::{Rng, StreamId};
+use crate::road::Road;
 use crate::sim::vehicle::{step, Action, State, ACTION_DIM, STATE_DIM};
 use crate::sim::{VehicleParams, World};
 use crate::{Error, Result};
@@ -287,13 +288,13 @@ pub struct QueryPair {
     /// Horizon `H` (steps).
     pub horizon: usize,
     /// States `(H+1)·4` per trajectory.
-    pub states: [[f32; (MAX_HORIZON + 1) * STATE_DIM]; 2],
+    pub states: [[[f32; STATE_DIM]; MAX_HORIZON + 1]; 2],
     /// Controls `H·2` per trajectory.
-    pub controls: [[f32; MAX_HORIZON * ACTION_DIM]; 2],
+    pub controls: [[[f32; ACTION_DIM]; MAX_HORIZON]; 2],
     /// Per-step features `H·5` per trajectory.
-    pub phi: [[f32; MAX_HORIZON * FEATURES]; 2],
+    pub phi: [[[f32; FEATURES]; MAX_HORIZON]; 2],
     /// NPC states after each step, `H·4`.
-    pub npc: [f32; MAX_HORIZON * STATE_DIM],
+    pub npc: [[f32; STATE_DIM]; MAX_HORIZON],
     /// `Φ_A`, `Φ_B` (eq. 5.3).
     pub totals: [[f32; FEATURES]; 2],
     /// `ψ = Φ_A − Φ_B` (eq. 5.6).
@@ -313,10 +314,10 @@ impl QueryPair {
     pub const fn new() -> QueryPair {
         QueryPair {
             horizon: 0,
-            states: [[0.0; (MAX_HORIZON + 1) * STATE_DIM]; 2],
-            controls: [[0.0; MAX_HORIZON * ACTION_DIM]; 2],
-            phi: [[0.0; MAX_HORIZON * FEATURES]; 2],
-            npc: [0.0; MAX_HORIZON * STATE_DIM],
+            states: [[[0.0; STATE_DIM]; MAX_HORIZON + 1]; 2],
+            controls: [[[0.0; ACTION_DIM]; MAX_HORIZON]; 2],
+            phi: [[[0.0; FEATURES]; MAX_HORIZON]; 2],
+            npc: [[0.0; STATE_DIM]; MAX_HORIZON],
             totals: [[0.0; FEATURES]; 2],
             psi: [0.0; FEATURES],
             value: 0.0,
@@ -328,10 +329,7 @@ impl QueryPair {
         if t > self.horizon {
             return None;
         }
-        let s = self
-            .states
-            .get(traj)?
-            .get(t * STATE_DIM..(t + 1) * STATE_DIM)?;
+        let s = self.states.get(traj)?.get(t)?;
         State::from_slice(s).ok()
     }
 
@@ -340,10 +338,7 @@ impl QueryPair {
         if t >= self.horizon {
             return None;
         }
-        let u = self
-            .controls
-            .get(traj)?
-            .get(t * ACTION_DIM..(t + 1) * ACTION_DIM)?;
+        let u = self.controls.get(traj)?.get(t)?;
         Action::from_slice(u).ok()
     }
 
@@ -351,8 +346,28 @@ impl QueryPair {
     pub fn step_features(&self, traj: usize) -> &[f32] {
         self.phi
             .get(traj)
-            .and_then(|p| p.get(..self.horizon * FEATURES))
+            .and_then(|p| p.as_flattened().get(..self.horizon * FEATURES))
             .unwrap_or(&[])
+    }
+
+    /// Trajectory `traj` (0 = A, 1 = B) as a [`TrajectoryView`] on `road` (the road of the
+    /// world it was synthesised in): states `x_1..x_H`, controls, the shared NPC states and the
+    /// per-step features, borrowed from this pair.
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] for `traj > 1`, [`Error::Empty`] for an empty pair.
+    pub fn view<'a>(&'a self, traj: usize, road: &'a Road) -> Result<TrajectoryView<'a>> {
+        let h = self.horizon;
+        let (s, u, f) = match (
+            self.states.get(traj),
+            self.controls.get(traj),
+            self.phi.get(traj),
+        ) {
+            (Some(s), Some(u), Some(f)) => (s, u, f),
+            _ => return Err(Error::InvalidArgument),
+        };
+        let after = s.get(1..).ok_or(Error::BufferTooSmall)?;
+        TrajectoryView::new(road, after, u, &self.npc, h)?.with_phi(f)
     }
 
     /// Writes trajectory `traj` as simulator steps ([`crate::sim::Step`]: state and NPC
@@ -369,10 +384,7 @@ impl QueryPair {
         for (t, o) in out.iter_mut().enumerate() {
             let ego = self.state(traj, t + 1).ok_or(Error::NonFinite)?;
             let action = self.control(traj, t).ok_or(Error::NonFinite)?;
-            let npc = self
-                .npc
-                .get(t * STATE_DIM..(t + 1) * STATE_DIM)
-                .ok_or(Error::BufferTooSmall)?;
+            let npc = self.npc.get(t).ok_or(Error::BufferTooSmall)?;
             *o = crate::sim::Step {
                 ego,
                 action,
@@ -697,7 +709,10 @@ pub fn prepare<'w, 's>(
         *l = cl.get(c).copied().unwrap_or(0.0);
         *u = cu.get(c).copied().unwrap_or(0.0);
     }
-    let features = Features::with_road(*world.road(), wc.features)?;
+    let features = Features::with_road(
+        *world.road(),
+        FeatureConfig::with_speed_limit(wc.speed_limit),
+    )?;
     let (steps_a, steps_b, npc) = work.split(h)?;
     // The NPC, once: against the nominal ego (start state, zero controls).
     let mut car = *world.npc();
@@ -795,10 +810,10 @@ pub fn synthesize(
     let [ca, cb] = &mut out.controls;
     let [pa, pb] = &mut out.phi;
     let bufs = PairBuffers {
-        states: [sa, sb],
-        controls: [ca, cb],
-        phi: [pa, pb],
-        npc: &mut out.npc,
+        states: [sa.as_flattened_mut(), sb.as_flattened_mut()],
+        controls: [ca.as_flattened_mut(), cb.as_flattened_mut()],
+        phi: [pa.as_flattened_mut(), pb.as_flattened_mut()],
+        npc: out.npc.as_flattened_mut(),
     };
     let r = synthesize_into(world, samples, weights, beta, cfg, work, bufs)?;
     out.horizon = r.horizon as usize;
@@ -948,7 +963,7 @@ pub fn synthesize_for(
 mod tests {
     use super::*;
     use crate::optim::{check_gradient, draw_start, Stencil};
-    use crate::sim::Scenario;
+    use crate::scenario::Scenario;
     use std::vec;
     use std::vec::Vec;
 
@@ -1128,6 +1143,14 @@ mod tests {
             }
             out.to_steps(traj, &mut steps).unwrap();
             let phi = f.sum(&steps, 0, 148).unwrap();
+            // The pair's view: the same steps and features, on the world's road.
+            let v = out.view(traj, w.road()).unwrap();
+            assert_eq!(v.len(), 148);
+            assert_eq!(f.map().sum_view(&v, 0, 148).unwrap(), phi);
+            assert_eq!(v.phi().as_flattened(), out.step_features(traj));
+            for (t, st) in steps.iter().enumerate() {
+                assert_eq!(v.step(t), Some((st.ego, st.action, st.npc)));
+            }
             for (a, b) in phi.iter().zip(&out.totals[traj]) {
                 assert!(
                     (a - b).abs() <= 1e-3 * (1.0 + a.abs()),
@@ -1136,6 +1159,25 @@ mod tests {
                 );
             }
         }
+        // Segmenting the views is segmenting the states x_1..x_H of A and B.
+        let (va, vb) = (
+            out.view(0, w.road()).unwrap(),
+            out.view(1, w.road()).unwrap(),
+        );
+        let states = |traj: usize| -> Vec<[f32; 4]> {
+            (1..=148)
+                .map(|t| out.state(traj, t).unwrap().to_array())
+                .collect()
+        };
+        let sc_cfg = crate::segment::SegmentConfig::new(
+            crate::segment::Criterion::none().with(crate::segment::Attribute::Heading, 0.2),
+        );
+        let by_view: crate::segment::Segmentation<256> =
+            crate::segment::segment_views(&va, &vb, 0.1, &sc_cfg, &mut []).unwrap();
+        let by_states: crate::segment::Segmentation<256> =
+            crate::segment::segment_pair(&states(0), &states(1), 0.1, &sc_cfg, &mut []).unwrap();
+        assert_eq!(by_view, by_states);
+        assert_eq!(out.view(2, w.road()), Err(Error::InvalidArgument));
         let ig = super::super::information_gain(&s, &wt, 5, &out.psi, 1.0).unwrap();
         assert!((ig - r.value).abs() < 1e-5 && out.value == r.value);
         assert!(r.optimizer.evaluations <= 60);

@@ -32,6 +32,7 @@ pub use attribute::{
 pub use criterion::{Criterion, RangeWindow};
 pub use features::{segment_features, segment_psi};
 pub use segmentation::{
-    count_invalid, segment, segment_pair, segment_pair_into, validate_ends, work_len, PairMode,
+    count_invalid, segment, segment_pair, segment_pair_into, segment_views, validate_ends,
+    work_len, PairMode,
     SegmentConfig, Segmentation,
 };
