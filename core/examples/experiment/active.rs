@@ -1,10 +1,14 @@
-//! The active preference-learning loop of the thesis (chapter 6), in ONE place for Rust.
+//! The active preference-learning experiment of the thesis (chapter 6) for Rust: three
+//! [`Learner`]s (one per method) against one simulated user. The loop itself — query choice
+//! or synthesis, segmentation, what to ask, the update — is the library's
+//! (`consim_core::learn`); this file makes the candidate sets, plays the user and records
+//! the curves.
 //!
-//! `examples_c/consim_demo.c` runs the same loop through the C ABI with the same order of
-//! operations and the same random streams; `tests/tests/experiment_c_equals_rust.rs` checks
-//! that both print the same curves bit for bit. Change one, change the other.
+//! `examples_c/consim_demo.c` runs the same experiment through the C ABI
+//! (`consim_learner_t`) with the same random streams; `tests/tests/experiment_c_equals_rust.rs`
+//! checks that both print the same curves bit for bit.
 //!
-//! Per run (scenario, seed): hidden weights [`W_TRUE`], three methods each with its own
+//! Per run (scenario, seed): hidden weights [`W_TRUE`], three learners each with its own
 //! posterior (seed `seed·4 + method + 1`) and simulated noisy-rational user (β = 1, seed
 //! `seed·4 + 3`, the same for all methods; with `RunConfig::user_gamma` < 1 the user is
 //! the B-Pref *myopic* teacher: it judges per-step features with the discount γ, eq. of
@@ -12,31 +16,23 @@
 //! temporal credit-assignment problem that segmentation addresses, thesis section 5.5). Per
 //! iteration:
 //! 1. candidate set: a world seed and `n_cand` expert styles drawn from
-//!    `Rng::stream(seed, StreamId(40))` (9 uniforms + one `u32` expert seed per candidate; see [`weave_of`]);
-//!    every candidate drives from the same start (`World::reset(world_seed)`) to the end;
-//! 2. per method: the pair maximising the acquisition (information gain or volume removal)
-//!    over all candidate pairs of whole-trajectory features Φ; then
-//!    (a) whole: one answer on ψ = Φ_A − Φ_B;
-//!    (b) every segment: segment the pair (thesis section 5.2; joint or thesis rule), one
-//!    answer per segment ψ_k, one multiple-evidence update (eq. 5.12);
-//!    (c) selective: the segment with the largest information (section 5.10), one answer;
-//!    with synthesised queries and information gain, the selective method's pair is
-//!    synthesised for segment answers: the joint information (eq. 5.12) of
-//!    [`SELECTIVE_CUTS`] equal frozen segments (`SynthesisObjective::JointInformation`),
-//!    then segmented by the criterion as for (b);
+//!    `Rng::stream(seed, StreamId(40))` (9 uniforms + one `u32` expert seed per candidate;
+//!    see [`weave_of`]); every candidate drives from the same start
+//!    (`World::reset(world_seed)`) to the end; or, with synthesised queries, one world seed,
+//!    the synthesis of method `k` seeded by `world_seed·3 + k`;
+//! 2. per method: the learner's next query (best candidate pair, or synthesised, with the
+//!    segment-aware selective pair over [`SELECTIVE_CUTS`] cuts), the user's answers to its
+//!    questions, [`Learner::answer`];
 //! 3. goodness m (eq. 6.1) and alignment of each posterior.
-//!
-//! Segments with ψ_k = 0 exactly are dropped (the posterior refuses them); a pair of unequal
-//! length (an episode ended early) is one segment.
 #![allow(dead_code)]
 
 use consim_core::features::{Features, FEATURES};
+pub use consim_core::learn::Method;
+use consim_core::learn::{Learner, LearnerConfig, SelectivePair, Trajectory};
 use consim_core::query::{self, Acquisition};
-use consim_core::reward::{Answer, Posterior, PosteriorConfig, SimulatedUser, UserConfig};
+use consim_core::reward::{Answer, PosteriorConfig, SimulatedUser, UserConfig};
 use consim_core::rng::{Rng, StreamId};
-use consim_core::segment::{
-    segment_pair, segment_psi, Criterion, PairMode, SegmentConfig, Segmentation, State,
-};
+use consim_core::segment::{Criterion, PairMode, SegmentConfig};
 use consim_core::sim::{Expert, ExpertStyle, Scenario, ScenarioConfig, World};
 
 /// Hidden reward weights of the simulated user (border, lane, speed, heading, collision).
@@ -54,31 +50,8 @@ pub const SYNTH_HORIZON: u32 = 148;
 /// Equal frozen segments of the joint-information objective with which the selective
 /// method's queries are synthesised (information gain only; see the module doc).
 pub const SELECTIVE_CUTS: u32 = 3;
-/// Segments (ffi capacity, used as the `Segmentation` const).
-const SEG_CAP: usize = 256;
-
-/// The three methods of the thesis.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Method {
-    /// (a) preference over whole trajectories.
-    Whole,
-    /// (b) preference over every segment.
-    Every,
-    /// (c) preference over the most informative segment only.
-    Selective,
-}
 /// All methods in loop order.
-pub const METHODS: [Method; 3] = [Method::Whole, Method::Every, Method::Selective];
-impl Method {
-    /// Short name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Whole => "whole",
-            Method::Every => "every",
-            Method::Selective => "selective",
-        }
-    }
-}
+pub const METHODS: [Method; 3] = Method::ALL;
 
 /// Configuration of one run.
 #[derive(Clone, Copy, Debug)]
@@ -245,76 +218,6 @@ fn record(world: &World, expert: &mut Expert, f: &Features, t: &mut Traj) -> Res
     finish(f, t, k)
 }
 
-/// The synthesis objective of `method` for acquisition `acq` (module doc, step 2).
-pub fn synthesis_objective(method: Method, acq: Acquisition) -> query::SynthesisObjective {
-    match (method, acq) {
-        (_, Acquisition::VolumeRemoval) => query::SynthesisObjective::VolumeRemoval,
-        (Method::Selective, _) => query::SynthesisObjective::JointInformation,
-        _ => query::SynthesisObjective::InformationGain,
-    }
-}
-
-/// Synthesises the query of one method (thesis section 5.4): from the start of
-/// `world.reset(world_seed)`, `objective` maximised over the controls of both trajectories
-/// by multi-start L-BFGS (library defaults: 5 control intervals, 3 starts, 300 evaluations;
-/// joint information over [`SELECTIVE_CUTS`] equal segments); the pair is returned as two
-/// [`Traj`] (post-step states and features).
-#[allow(clippy::too_many_arguments)]
-pub fn synthesised(
-    world: &mut World,
-    world_seed: u64,
-    p: &Posterior<'_>,
-    objective: query::SynthesisObjective,
-    seed: u64,
-    arena: &mut [f32],
-    qp: &mut query::QueryPair,
-    out: &mut [Traj; 2],
-) -> Result<(), String> {
-    world.reset(world_seed);
-    let mut cfg = query::SynthesisConfig::for_vehicle(&world.config().vehicle);
-    cfg.objective = objective;
-    if objective == query::SynthesisObjective::JointInformation {
-        cfg.segments = SELECTIVE_CUTS;
-        for (i, e) in cfg.segment_ends[..SELECTIVE_CUTS as usize]
-            .iter_mut()
-            .enumerate()
-        {
-            *e = SYNTH_HORIZON * (i as u32 + 1) / SELECTIVE_CUTS;
-        }
-    }
-    cfg.seed = seed;
-    cfg.horizon = SYNTH_HORIZON;
-    let mut work =
-        query::SynthesisWork::new(arena).map_err(|e| format!("synthesis work: {e:?}"))?;
-    query::synthesize(
-        world,
-        p.samples(),
-        p.weights(),
-        p.config().beta,
-        &cfg,
-        &mut work,
-        qp,
-    )
-    .map_err(|e| format!("synthesis: {e:?}"))?;
-    let h = qp.horizon;
-    for (k, t) in out.iter_mut().enumerate() {
-        t.n = h;
-        t.states = qp.states[k][4..4 * (h + 1)].to_vec();
-        t.actions = qp.controls[k][..2 * h].to_vec();
-        t.npc = qp.npc[..4 * h].to_vec();
-        t.phi_steps = qp.phi[k][..FEATURES * h].to_vec();
-        // Φ summed in step order (as consim_demo.c does from the per-step features).
-        let mut sum = [0.0f32; FEATURES];
-        for row in t.phi_steps.chunks_exact(FEATURES) {
-            for (o, v) in sum.iter_mut().zip(row) {
-                *o += v;
-            }
-        }
-        t.phi_sum = sum;
-    }
-    Ok(())
-}
-
 /// Draws the iteration's candidate set (step 1 of the module doc).
 pub fn candidates(
     sc: &ScenarioConfig,
@@ -344,64 +247,6 @@ pub fn candidates(
     Ok(())
 }
 
-/// Segment features ψ_k of pair (a, b) into `psis` (K·5 floats), the segment ends, and the
-/// step range `[start, end)` of each kept segment into `ranges`; zero ψ_k dropped.
-/// Returns K.
-#[allow(clippy::too_many_arguments)]
-pub fn pair_segments(
-    a: &Traj,
-    b: &Traj,
-    dt: f32,
-    seg: &SegmentConfig,
-    work: &mut [u32],
-    ends: &mut Vec<u32>,
-    psis: &mut Vec<f32>,
-    ranges: &mut Vec<(usize, usize)>,
-) -> Result<usize, String> {
-    ends.clear();
-    psis.clear();
-    ranges.clear();
-    let mut raw = vec![0.0f32; SEG_CAP * FEATURES];
-    if a.n == b.n {
-        let sa: Vec<State> = a
-            .states
-            .chunks_exact(4)
-            .map(|c| [c[0], c[1], c[2], c[3]])
-            .collect();
-        let sb: Vec<State> = b
-            .states
-            .chunks_exact(4)
-            .map(|c| [c[0], c[1], c[2], c[3]])
-            .collect();
-        let s: Segmentation<SEG_CAP> =
-            segment_pair(&sa, &sb, dt, seg, work).map_err(|e| format!("segment: {e:?}"))?;
-        ends.extend_from_slice(s.ends());
-        segment_psi(
-            ends,
-            &a.phi_steps,
-            &b.phi_steps,
-            FEATURES,
-            &mut raw[..ends.len() * FEATURES],
-        )
-        .map_err(|e| format!("psi: {e:?}"))?;
-    } else {
-        ends.push(a.n.min(b.n) as u32);
-        for (r, (x, y)) in raw.iter_mut().zip(a.phi_sum.iter().zip(&b.phi_sum)) {
-            *r = x - y;
-        }
-    }
-    let mut start = 0usize;
-    for k in 0..ends.len() {
-        let p = &raw[k * FEATURES..(k + 1) * FEATURES];
-        if p.iter().any(|v| *v != 0.0) {
-            psis.extend_from_slice(p);
-            ranges.push((start, ends[k] as usize));
-        }
-        start = ends[k] as usize;
-    }
-    Ok(psis.len() / FEATURES)
-}
-
 /// The user's answer on the steps `range` of pair (a, b) with difference `psi`: on `psi`
 /// (eq. 5.7) if the user is not myopic or the pair has unequal lengths, else on the per-step
 /// features of the range (`SimulatedUser::answer_steps`).
@@ -421,27 +266,74 @@ fn answer(
     r.map_err(|e| format!("answer: {e:?}"))
 }
 
+/// The learner configuration of `method` in run `cfg` on scenario `sc` (module doc).
+pub fn learner_config(cfg: &RunConfig, sc: &ScenarioConfig, method: Method) -> LearnerConfig {
+    let mut synthesis = query::SynthesisConfig::for_vehicle(&sc.vehicle);
+    synthesis.horizon = if cfg.synth { SYNTH_HORIZON } else { 0 };
+    LearnerConfig {
+        method,
+        acquisition: cfg.acquisition,
+        selective_pair: SelectivePair::JointInformation,
+        selective_cuts: SELECTIVE_CUTS,
+        segmentation: segment_config(cfg.mode),
+        dt: sc.vehicle.dt,
+        posterior: PosteriorConfig::particles(FEATURES, cfg.samples, CAPACITY),
+        seed: cfg.seed * 4 + method as u64 + 1,
+        synthesis,
+        max_steps: (sc.horizon.max(SYNTH_HORIZON)) as usize,
+        max_candidates: cfg.candidates,
+    }
+}
+
+/// The open query's trajectory `k` of `l` as a [`Traj`] (NPC states of a synthesised
+/// query; none for candidates, whose [`Traj`] the caller has).
+fn traj_of(l: &Learner<'_>, k: usize, out: &mut Traj) -> Result<(), String> {
+    let t = l.trajectory(k).ok_or("no open query")?;
+    out.n = t.len();
+    out.states = t.states.to_vec();
+    out.actions = t.actions.to_vec();
+    out.npc = l.npc().to_vec();
+    out.phi_steps = t.features.to_vec();
+    let mut sum = [0.0f32; FEATURES];
+    for row in t.features.chunks_exact(FEATURES) {
+        for (o, v) in sum.iter_mut().zip(row) {
+            *o += v;
+        }
+    }
+    out.phi_sum = sum;
+    Ok(())
+}
+
+fn view(t: &Traj) -> Trajectory<'_> {
+    Trajectory {
+        states: &t.states,
+        actions: &t.actions,
+        features: &t.phi_steps,
+    }
+}
+
 /// Runs the loop; calls `observe` after each method's iteration (iteration 0 = prior, with
 /// empty trajectories). Returns the curves `[method][iteration]` (iteration 0 = prior).
 pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Vec<Point>>, String> {
     let sc = cfg.scenario.config();
     let f = Features::new(&sc).map_err(|e| format!("features: {e:?}"))?;
     let mut world = World::new(&sc).map_err(|e| format!("world: {e:?}"))?;
-    let dt = sc.vehicle.dt;
-    let seg = segment_config(cfg.mode);
-    let mut work =
-        vec![
-            0u32;
-            consim_core::segment::segmentation::work_len(sc.horizon as usize, MIN_LENGTH as usize)
-        ];
-    let pcfg = PosteriorConfig::particles(FEATURES, cfg.samples, CAPACITY);
-    let mut arenas: Vec<Vec<f32>> = (0..3).map(|_| vec![0.0f32; pcfg.floats_needed()]).collect();
-    let mut posts = Vec::new();
-    for (k, a) in arenas.iter_mut().enumerate() {
-        posts.push(
-            Posterior::new(pcfg, a, cfg.seed * 4 + k as u64 + 1)
-                .map_err(|e| format!("posterior: {e:?}"))?,
-        );
+    let configs: Vec<LearnerConfig> = METHODS
+        .iter()
+        .map(|&m| learner_config(cfg, &sc, m))
+        .collect();
+    let mut arenas: Vec<(Vec<[f32; 4]>, Vec<u32>)> = configs
+        .iter()
+        .map(|c| {
+            (
+                vec![[0.0f32; 4]; c.rows_needed()],
+                vec![0u32; Learner::words_for(c)],
+            )
+        })
+        .collect();
+    let mut learners = Vec::new();
+    for (c, (a, w)) in configs.iter().zip(arenas.iter_mut()) {
+        learners.push(Learner::new(*c, a, w).map_err(|e| format!("learner: {e:?}"))?);
     }
     let mut users = Vec::new();
     for _ in 0..3 {
@@ -450,7 +342,7 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
                 &W_TRUE,
                 UserConfig {
                     myopic_gamma: cfg.user_gamma,
-                    ..UserConfig::noisy(pcfg.beta)
+                    ..UserConfig::noisy(configs[0].posterior.beta)
                 },
                 cfg.seed * 4 + 3,
             )
@@ -459,16 +351,14 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
     }
     let mut rng = Rng::stream(cfg.seed, StreamId(CAND_STREAM));
     let mut cands = vec![Traj::default(); cfg.candidates];
-    let mut feats = vec![0.0f32; cfg.candidates * FEATURES];
     let mut curves: Vec<Vec<Point>> = (0..3)
         .map(|_| Vec::with_capacity(cfg.iterations + 1))
         .collect();
     let empty = Traj::default();
-    let mut answers = [0usize; 3];
-    for (k, p) in posts.iter().enumerate() {
+    for (k, l) in learners.iter().enumerate() {
         let point = Point {
-            m: p.goodness(&W_TRUE).map_err(|e| format!("{e:?}"))?,
-            align: p.alignment(&W_TRUE).map_err(|e| format!("{e:?}"))?,
+            m: l.goodness(&W_TRUE).map_err(|e| format!("{e:?}"))?,
+            align: l.alignment(&W_TRUE).map_err(|e| format!("{e:?}"))?,
             answers: 0,
             segments: 0,
             secs: 0.0,
@@ -482,19 +372,9 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
             b: &empty,
             ends: &[],
             chosen: None,
-            samples: p.samples(),
+            samples: l.posterior().samples(),
         });
     }
-    let (mut ends, mut psis, mut ranges) = (Vec::new(), Vec::new(), Vec::new());
-    let mut synth_arena = vec![
-        0.0f32;
-        if cfg.synth {
-            query::SynthesisWork::floats_needed(SYNTH_HORIZON as usize)
-        } else {
-            0
-        }
-    ];
-    let mut qp = Box::new(query::QueryPair::new());
     let mut pair_buf = [Traj::default(), Traj::default()];
     for it in 1..=cfg.iterations {
         let world_seed = if cfg.synth {
@@ -505,101 +385,42 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
         if !cfg.synth {
             candidates(&sc, &f, &mut world, &mut rng, &mut cands)?;
         }
-        for (c, t) in feats.chunks_exact_mut(FEATURES).zip(&cands) {
-            c.copy_from_slice(&t.phi_sum);
-        }
         for k in 0..3 {
             let t0 = std::time::Instant::now();
             let method = METHODS[k];
-            let p = &mut posts[k];
+            let l = &mut learners[k];
             let user = &mut users[k];
-            let (d, beta) = (p.config().dim, p.config().beta);
             let (a, b) = if cfg.synth {
-                let seed = world_seed * 3 + k as u64;
-                synthesised(
-                    &mut world,
-                    world_seed,
-                    p,
-                    synthesis_objective(method, cfg.acquisition),
-                    seed,
-                    &mut synth_arena,
-                    &mut qp,
-                    &mut pair_buf,
-                )?;
+                world.reset(world_seed);
+                l.next_query_synthesized(&world, world_seed * 3 + k as u64)
+                    .map_err(|e| format!("synthesis: {e:?}"))?;
+                let [pa, pb] = &mut pair_buf;
+                traj_of(l, 0, pa)?;
+                traj_of(l, 1, pb)?;
                 (&pair_buf[0], &pair_buf[1])
             } else {
-                let mut qrng = p.query_rng().clone();
-                let pair = query::best_pair(
-                    p.samples(),
-                    p.weights(),
-                    d,
-                    &feats,
-                    beta,
-                    cfg.acquisition,
-                    &mut qrng,
-                )
-                .map_err(|e| format!("best pair: {e:?}"))?;
-                *p.query_rng() = qrng;
-                (&cands[pair.first], &cands[pair.second])
+                let views: Vec<Trajectory<'_>> = cands.iter().map(view).collect();
+                let (i, j) = l
+                    .next_query_from_candidates(&views)
+                    .map_err(|e| format!("best pair: {e:?}"))?;
+                (&cands[i], &cands[j])
             };
-            let mut chosen = None;
-            let mut segments = 1;
-            match method {
-                Method::Whole => {
-                    let psi: Vec<f32> = a
-                        .phi_sum
-                        .iter()
-                        .zip(&b.phi_sum)
-                        .map(|(x, y)| x - y)
-                        .collect();
-                    ends.clear();
-                    ends.push(a.n.min(b.n) as u32);
-                    let ans = answer(user, a, b, (0, a.n.min(b.n)), &psi)?;
-                    p.update_many(&psi, &[ans])
-                        .map_err(|e| format!("update: {e:?}"))?;
-                    answers[k] += 1;
-                }
-                Method::Every | Method::Selective => {
-                    let kk = pair_segments(
-                        a,
-                        b,
-                        dt,
-                        &seg,
-                        &mut work,
-                        &mut ends,
-                        &mut psis,
-                        &mut ranges,
-                    )?;
-                    segments = kk;
-                    if kk > 0 {
-                        if method == Method::Every {
-                            let mut ans = vec![Answer::PreferA; kk];
-                            for ((o, psi), r) in
-                                ans.iter_mut().zip(psis.chunks_exact(FEATURES)).zip(&ranges)
-                            {
-                                *o = answer(user, a, b, *r, psi)?;
-                            }
-                            p.update_many(&psis, &ans)
-                                .map_err(|e| format!("update: {e:?}"))?;
-                            answers[k] += kk;
-                        } else {
-                            let (i, _) =
-                                query::best_segment(p.samples(), p.weights(), d, &psis, beta)
-                                    .map_err(|e| format!("best segment: {e:?}"))?;
-                            let psi = &psis[i * FEATURES..(i + 1) * FEATURES];
-                            let ans = answer(user, a, b, ranges[i], psi)?;
-                            p.update_many(psi, &[ans])
-                                .map_err(|e| format!("update: {e:?}"))?;
-                            answers[k] += 1;
-                            chosen = Some(i);
-                        }
-                    }
-                }
+            let mut ans = Vec::with_capacity(l.questions());
+            for q in 0..l.questions() {
+                let qn = l.question(q).ok_or("question")?;
+                ans.push(answer(user, a, b, (qn.steps.start, qn.steps.end), qn.psi)?);
             }
+            let ends = l.segment_ends().to_vec();
+            let segments = l.segments();
+            let chosen = match method {
+                Method::Selective => l.question_segment(0),
+                _ => None,
+            };
+            l.answer(&ans).map_err(|e| format!("update: {e:?}"))?;
             let point = Point {
-                m: p.goodness(&W_TRUE).map_err(|e| format!("{e:?}"))?,
-                align: p.alignment(&W_TRUE).map_err(|e| format!("{e:?}"))?,
-                answers: answers[k],
+                m: l.goodness(&W_TRUE).map_err(|e| format!("{e:?}"))?,
+                align: l.alignment(&W_TRUE).map_err(|e| format!("{e:?}"))?,
+                answers: l.answers() as usize,
                 segments,
                 secs: t0.elapsed().as_secs_f64(),
             };
@@ -612,7 +433,7 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
                 b,
                 ends: &ends,
                 chosen,
-                samples: p.samples(),
+                samples: l.posterior().samples(),
             });
         }
     }

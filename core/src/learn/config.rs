@@ -1,0 +1,329 @@
+//! Configuration of a [`super::Learner`]: the thesis' method (chapter 6: whole, every
+//! segment, selective), the acquisition (section 5.4), the segmentation (section 5.7), the
+//! posterior (section 5.3) and the query synthesis (section 5.4), plus the capacities that
+//! fix the learner's footprint.
+
+use crate::query::{Acquisition, SynthesisConfig, SynthesisObjective, SynthesisWork};
+use crate::reward::PosteriorConfig;
+use crate::segment::{work_len, SegmentConfig};
+use crate::{Error, Result};
+
+/// Largest number of segments of one query the learner keeps (its [`crate::segment`]
+/// capacity and the limit of [`crate::query::best_segment`]).
+pub const MAX_QUERY_SEGMENTS: usize = crate::query::MAX_SEGMENTS;
+/// Largest trajectory length (steps) the learner stores.
+pub const MAX_STEPS: usize = 4096;
+/// Largest candidate set of one [`super::Learner::next_query_from_candidates`] call.
+pub const MAX_CANDIDATES: usize = crate::query::MAX_CANDIDATES;
+/// Default number of posterior samples `M` (module documentation of [`super`], *Sample
+/// count*).
+pub const DEFAULT_SAMPLES: usize = 512;
+
+/// What the user is asked about a query pair (thesis chapter 6).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Method {
+    /// (a) one preference over the whole trajectories, `ψ = Φ_A − Φ_B` (eq. 5.6).
+    Whole,
+    /// (b) one preference per segment (section 5.8), one multiple-evidence update (eq. 5.12).
+    Every,
+    /// (c) the most informative segment only (section 5.10).
+    Selective,
+}
+
+impl Method {
+    /// All methods, in the order of their ids.
+    pub const ALL: [Method; 3] = [Method::Whole, Method::Every, Method::Selective];
+
+    /// Short name: `whole`, `every`, `selective`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Method::Whole => "whole",
+            Method::Every => "every",
+            Method::Selective => "selective",
+        }
+    }
+
+    /// The method with id `id` (0 whole, 1 every, 2 selective).
+    pub const fn from_u32(id: u32) -> Option<Method> {
+        match id {
+            0 => Some(Method::Whole),
+            1 => Some(Method::Every),
+            2 => Some(Method::Selective),
+            _ => None,
+        }
+    }
+}
+
+/// How the selective method's pair is synthesised (only with synthesised queries and
+/// information gain; issue 17).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum SelectivePair {
+    /// The thesis (section 5.4): the pair maximises the information gain of the whole `ψ`,
+    /// then its most informative segment is asked.
+    WholeInformation,
+    /// Segment-aware: the pair maximises the joint information (eq. 5.12) of
+    /// [`LearnerConfig::selective_cuts`] equal frozen segments (the thesis' future work,
+    /// section 7.1), then it is segmented by the criterion and its most informative segment
+    /// is asked.
+    JointInformation,
+}
+
+impl SelectivePair {
+    /// The variant with id `id` (0 whole information, 1 joint information).
+    pub const fn from_u32(id: u32) -> Option<SelectivePair> {
+        match id {
+            0 => Some(SelectivePair::WholeInformation),
+            1 => Some(SelectivePair::JointInformation),
+            _ => None,
+        }
+    }
+}
+
+/// Configuration of a [`super::Learner`]. `Copy`; [`LearnerConfig::validate`];
+/// [`LearnerConfig::rows_needed`] and [`LearnerConfig::words_needed`] fix the footprint.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LearnerConfig {
+    /// Whole / every segment / selective.
+    pub method: Method,
+    /// Acquisition of the query pair (candidates and synthesis; [`Acquisition::Random`] only
+    /// for candidate sets).
+    pub acquisition: Acquisition,
+    /// Pair objective of the selective method under synthesis and information gain.
+    pub selective_pair: SelectivePair,
+    /// Equal frozen segments of [`SelectivePair::JointInformation`],
+    /// `1..=MAX_JOINT_SEGMENTS`, at most the synthesis horizon.
+    pub selective_cuts: u32,
+    /// Segmentation (criterion, minimum length, maximum segments `≤ MAX_QUERY_SEGMENTS`,
+    /// pair mode).
+    pub segmentation: SegmentConfig,
+    /// Step of the trajectories (s), for the segmentation's attributes.
+    pub dt: f32,
+    /// The posterior (samples `M`, evidence capacity, β, δ for "about equal", sampler).
+    pub posterior: PosteriorConfig,
+    /// Seed of the posterior's streams ([`crate::reward::Posterior::new`]).
+    pub seed: u64,
+    /// Synthesis settings; `horizon` is the synthesised trajectories' length (steps,
+    /// `≤ max_steps`) and `0` disables synthesis (no work arena). `objective`,
+    /// `segments`, `segment_ends` and `seed` are set by the learner per query.
+    pub synthesis: SynthesisConfig,
+    /// Longest stored trajectory (steps), `1..=MAX_STEPS`.
+    pub max_steps: usize,
+    /// Largest candidate set, `2..=MAX_CANDIDATES` (or 0: no candidate queries).
+    pub max_candidates: usize,
+}
+
+/// The learner's arena regions, in order: `4`-float rows (states of A and B, `S + 1` rows
+/// each; NPC states, `S` rows), then floats (the posterior, actions and features of A and
+/// B, segment queries, candidate totals, synthesis work).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Layout {
+    /// Rows of states per trajectory (`S + 1`).
+    pub states: usize,
+    /// Rows of NPC states (`S`).
+    pub npc: usize,
+    pub posterior: usize,
+    pub actions: usize,
+    pub features: usize,
+    pub psis: usize,
+    pub candidates: usize,
+    pub synthesis: usize,
+}
+
+impl Layout {
+    /// Rows of the row part.
+    pub const fn rows(&self) -> Option<usize> {
+        match self.states.checked_mul(2) {
+            Some(v) => v.checked_add(self.npc),
+            None => None,
+        }
+    }
+
+    /// Offsets of the float regions (posterior, actions A, features A, actions B,
+    /// features B, psis, candidates, synthesis) and the end, relative to the float part.
+    pub const fn floats(&self) -> Option<[usize; 9]> {
+        let sizes = [
+            self.posterior,
+            self.actions,
+            self.features,
+            self.actions,
+            self.features,
+            self.psis,
+            self.candidates,
+            self.synthesis,
+        ];
+        let mut out = [0usize; 9];
+        let mut i = 0;
+        while i < sizes.len() {
+            out[i + 1] = match out[i].checked_add(sizes[i]) {
+                Some(v) => v,
+                None => return None,
+            };
+            i += 1;
+        }
+        Some(out)
+    }
+
+    /// Total rows of 4 floats (the float part rounded up to whole rows).
+    pub const fn total_rows(&self) -> Option<usize> {
+        let (Some(r), Some(f)) = (self.rows(), self.floats()) else {
+            return None;
+        };
+        match f[8].checked_add(3) {
+            Some(v) => r.checked_add(v / 4),
+            None => None,
+        }
+    }
+}
+
+impl LearnerConfig {
+    /// The thesis' experiment settings for `method` (chapter 6): information gain, the
+    /// segment-aware selective pair over 3 cuts, `posterior` with [`DEFAULT_SAMPLES`]
+    /// samples and 1024 answers, synthesis with the library defaults over 148 steps,
+    /// trajectories up to 512 steps, up to 64 candidates; `segmentation` and `dt` as given.
+    pub fn thesis(method: Method, segmentation: SegmentConfig, dt: f32, dim: usize) -> Self {
+        let synthesis = SynthesisConfig {
+            horizon: 148,
+            ..SynthesisConfig::default()
+        };
+        LearnerConfig {
+            method,
+            acquisition: Acquisition::InformationGain,
+            selective_pair: SelectivePair::JointInformation,
+            selective_cuts: 3,
+            segmentation,
+            dt,
+            posterior: PosteriorConfig::particles(dim, DEFAULT_SAMPLES, 1024),
+            seed: 0,
+            synthesis,
+            max_steps: 512,
+            max_candidates: 64,
+        }
+    }
+
+    /// Feature dimension `d` (the posterior's).
+    pub const fn dim(&self) -> usize {
+        self.posterior.dim
+    }
+
+    pub(crate) const fn layout(&self) -> Layout {
+        let (s, d) = (self.max_steps, self.posterior.dim);
+        // Sizes are bounded by validate (MAX_STEPS, MAX_DIM, MAX_CANDIDATES); saturate
+        // otherwise (such a configuration fails validate).
+        Layout {
+            states: s.saturating_add(1),
+            npc: s,
+            posterior: self.posterior.floats_needed(),
+            actions: s.saturating_mul(2),
+            features: s.saturating_mul(d),
+            psis: MAX_QUERY_SEGMENTS * d,
+            candidates: self.max_candidates.saturating_mul(d),
+            synthesis: if self.synthesis.horizon == 0 {
+                0
+            } else {
+                SynthesisWork::floats_needed(self.synthesis.horizon as usize)
+            },
+        }
+    }
+
+    /// Rows of 4 floats (16 bytes, `[f32; 4]`) of arena this configuration needs: states of
+    /// A and B (`S + 1` rows each) and NPC states (`S` rows), then, as floats rounded up to
+    /// rows, the posterior's ([`PosteriorConfig::floats_needed`]), actions and features of
+    /// A and B (`S·(2 + d)` each), segment queries `64·d`, candidate totals `N·d` and the
+    /// synthesis work ([`SynthesisWork::floats_needed`] of the horizon, 0 without
+    /// synthesis). 0 if it overflows (such a configuration fails
+    /// [`LearnerConfig::validate`]).
+    pub const fn rows_needed(&self) -> usize {
+        match self.layout().total_rows() {
+            Some(v) => v,
+            None => 0,
+        }
+    }
+
+    /// Bytes of arena (`16·rows_needed`).
+    pub const fn bytes_needed(&self) -> usize {
+        self.rows_needed().saturating_mul(16)
+    }
+
+    /// Words (`u32`) of segmentation work this configuration needs
+    /// ([`crate::segment::work_len`] of `max_steps` and the minimum length).
+    pub const fn words_needed(&self) -> usize {
+        work_len(self.max_steps, self.segmentation.min_length)
+    }
+
+    /// The synthesis objective of this method and acquisition (module documentation of
+    /// [`super`]), `None` for [`Acquisition::Random`].
+    pub fn synthesis_objective(&self) -> Option<SynthesisObjective> {
+        match (self.acquisition, self.method, self.selective_pair) {
+            (Acquisition::Random, _, _) => None,
+            (Acquisition::VolumeRemoval, _, _) => Some(SynthesisObjective::VolumeRemoval),
+            (_, Method::Selective, SelectivePair::JointInformation) => {
+                Some(SynthesisObjective::JointInformation)
+            }
+            _ => Some(SynthesisObjective::InformationGain),
+        }
+    }
+
+    /// The synthesis settings of one query with seed `seed` (objective and frozen cuts of
+    /// [`LearnerConfig::synthesis_objective`]).
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] without synthesis (`horizon == 0`) or for
+    /// [`Acquisition::Random`].
+    pub fn synthesis_for(&self, seed: u64) -> Result<SynthesisConfig> {
+        let objective = self.synthesis_objective().ok_or(Error::InvalidArgument)?;
+        let h = self.synthesis.horizon;
+        if h == 0 {
+            return Err(Error::InvalidArgument);
+        }
+        let mut c = self.synthesis;
+        c.objective = objective;
+        c.seed = seed;
+        if objective == SynthesisObjective::JointInformation {
+            let k = self.selective_cuts;
+            c.segments = k;
+            for (i, e) in c.segment_ends.iter_mut().take(k as usize).enumerate() {
+                *e = h * (i as u32 + 1) / k;
+            }
+        }
+        Ok(c)
+    }
+
+    /// Checks every documented range.
+    ///
+    /// # Errors
+    /// As [`PosteriorConfig::validate`]; [`Error::InvalidArgument`] for a bad `dt`,
+    /// segmentation (as [`SegmentConfig::validate`]) or `selective_cuts`, `synthesis.horizon
+    /// > max_steps` or `max_candidates == 1`; the other synthesis settings are checked
+    /// against the world's vehicle by each synthesis ([`SynthesisConfig::validate`]); [`Error::CapacityExceeded`] for sizes above
+    /// [`MAX_STEPS`], [`MAX_CANDIDATES`] or [`MAX_QUERY_SEGMENTS`].
+    pub fn validate(&self) -> Result<()> {
+        self.posterior.validate()?;
+        if !(self.dt > 0.0 && self.dt <= 10.0) {
+            return Err(Error::InvalidArgument);
+        }
+        if self.max_steps > MAX_STEPS || self.max_candidates > MAX_CANDIDATES {
+            return Err(Error::CapacityExceeded);
+        }
+        if self.max_steps == 0 || self.max_candidates == 1 {
+            return Err(Error::InvalidArgument);
+        }
+        self.segmentation.validate(self.dt, MAX_QUERY_SEGMENTS)?;
+        if self.synthesis.horizon as usize > self.max_steps {
+            return Err(Error::InvalidArgument);
+        }
+        if self.synthesis.horizon > 0 {
+            let k = self.selective_cuts;
+            let joint = self.synthesis_objective() == Some(SynthesisObjective::JointInformation);
+            if joint
+                && (!(1..=crate::query::MAX_JOINT_SEGMENTS as u32).contains(&k)
+                    || k > self.synthesis.horizon)
+            {
+                return Err(Error::InvalidArgument);
+            }
+        }
+        if self.layout().total_rows().is_none() {
+            return Err(Error::CapacityExceeded);
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,1078 @@
+//! The [`Learner`]: one posterior and the open query of the thesis' loop (chapter 6).
+
+use super::config::{LearnerConfig, Method, MAX_QUERY_SEGMENTS};
+use crate::query::{self, PairBuffers, SynthesisWork};
+use crate::reward::{check_psi, Answer, Posterior, PosteriorState, MAX_DIM, MAX_PSI_NORM};
+use crate::segment::{segment_pair, segment_psi, Segmentation};
+use crate::sim::World;
+use crate::{Error, Result};
+use core::ops::Range;
+
+/// A trajectory as the learner reads it (caller memory): `n` post-step states `[x, y, θ, v]`
+/// (m, m, rad, m/s; `4n` floats), the actions `[δ, a]` (rad, m/s²; `2n`) and the per-step
+/// features `φ_t` (`d·n`, eq. 5.3), row-major, step `t` = the state after action `t`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Trajectory<'t> {
+    /// States after each step, `4n`.
+    pub states: &'t [f32],
+    /// Actions, `2n`.
+    pub actions: &'t [f32],
+    /// Per-step features, `d·n`.
+    pub features: &'t [f32],
+}
+
+impl Trajectory<'_> {
+    /// Number of steps `n` (`states.len()/4`).
+    pub fn len(&self) -> usize {
+        self.states.len() / 4
+    }
+
+    /// Whether there is no step.
+    pub fn is_empty(&self) -> bool {
+        self.states.len() < 4
+    }
+
+    /// Checks the shape (`4n`, `2n`, `d·n` floats, `1 ≤ n ≤ max_steps`) and that every value
+    /// is finite; returns `n`.
+    fn check(&self, dim: usize, max_steps: usize) -> Result<usize> {
+        let n = self.len();
+        if n == 0 {
+            return Err(Error::Empty);
+        }
+        if n > max_steps {
+            return Err(Error::CapacityExceeded);
+        }
+        if self.states.len() != 4 * n
+            || self.actions.len() != 2 * n
+            || self.features.len() != dim * n
+        {
+            return Err(Error::DimensionMismatch);
+        }
+        crate::error::ensure_finite(self.states)?;
+        crate::error::ensure_finite(self.actions)?;
+        crate::error::ensure_finite(self.features)?;
+        Ok(n)
+    }
+
+    /// `Φ = Σ_t φ_t` (eq. 5.3), summed in step order (as [`crate::features::Features::sum`]).
+    fn total(&self, dim: usize) -> [f32; MAX_DIM] {
+        let mut s = [0.0f32; MAX_DIM];
+        for row in self.features.chunks_exact(dim.max(1)) {
+            for (o, v) in s.iter_mut().zip(row) {
+                *o += v;
+            }
+        }
+        s
+    }
+}
+
+/// What the open query asks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Ask {
+    /// One answer about the whole pair (method whole; `ψ = Φ_A − Φ_B`).
+    Whole,
+    /// One answer per kept segment (method every segment).
+    Every,
+    /// One answer about kept segment `k` only (method selective).
+    Segment(usize),
+}
+
+/// One question of the open query: the step range it covers (of both trajectories) and its
+/// feature difference `ψ` (eq. 5.6, or `ψ_k` of a segment).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Question<'q> {
+    /// Steps `[start, end)`.
+    pub steps: Range<usize>,
+    /// `ψ` (`d` floats).
+    pub psi: &'q [f32],
+}
+
+/// The scalar state of a [`Learner`] besides the arena: configuration, the posterior's
+/// state and the open query's bookkeeping. `Clone`, so the C layer keeps it in its handle
+/// slot and re-attaches the arena on every call ([`Learner::attach`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LearnerState {
+    pub(crate) cfg: LearnerConfig,
+    pub(crate) posterior: PosteriorState,
+    pub(crate) open: bool,
+    /// Steps of A and B of the open query.
+    pub(crate) lengths: [u32; 2],
+    /// Segments of the open query (`ends` in the word arena).
+    pub(crate) segments: u32,
+    /// Kept segments (ψ_k ≠ 0; `kept` indices in the word arena, ψ_k in the psi region).
+    pub(crate) kept: u32,
+    /// The asked kept segment (selective), else 0.
+    pub(crate) chosen: u32,
+    /// Whether the NPC region holds the open query's NPC states (synthesised queries).
+    pub(crate) npc: bool,
+    /// Answers given (a K-segment answer counts K).
+    pub(crate) answers: u32,
+    /// Queries opened.
+    pub(crate) queries: u32,
+}
+
+impl LearnerState {
+    /// The configuration.
+    pub fn config(&self) -> &LearnerConfig {
+        &self.cfg
+    }
+
+    /// Number of answers given so far (a `K`-segment answer counts `K`).
+    pub fn answers(&self) -> u32 {
+        self.answers
+    }
+
+    /// Number of queries opened so far.
+    pub fn queries(&self) -> u32 {
+        self.queries
+    }
+
+    /// Whether a query waits for its answers.
+    pub fn is_open(&self) -> bool {
+        self.open
+    }
+}
+
+/// The learner's trajectory storage (one of A, B) in its arena.
+struct TrajectoryBuf<'b> {
+    /// `S + 1` rows: `x_0..x_S` while synthesising, post-step states after.
+    states: &'b mut [[f32; 4]],
+    actions: &'b mut [f32],
+    features: &'b mut [f32],
+}
+
+/// The regions of the arena besides the posterior, in layout order.
+struct Store<'b> {
+    pair: [TrajectoryBuf<'b>; 2],
+    npc: &'b mut [[f32; 4]],
+    psis: &'b mut [f32],
+    candidates: &'b mut [f32],
+    synthesis: &'b mut [f32],
+}
+
+fn take<'b, T>(rest: &mut &'b mut [T], n: usize) -> Result<&'b mut [T]> {
+    let r = core::mem::take(rest);
+    let (a, b) = r.split_at_mut_checked(n).ok_or(Error::BufferTooSmall)?;
+    *rest = b;
+    Ok(a)
+}
+
+fn split_store<'b>(
+    cfg: &LearnerConfig,
+    rows: &'b mut [[f32; 4]],
+    store: &'b mut [f32],
+) -> Result<Store<'b>> {
+    let l = cfg.layout();
+    let mut r = rows;
+    let (sa, sb, npc) = (
+        take(&mut r, l.states)?,
+        take(&mut r, l.states)?,
+        take(&mut r, l.npc)?,
+    );
+    let mut f = store;
+    let (ua, fa, ub, fb) = (
+        take(&mut f, l.actions)?,
+        take(&mut f, l.features)?,
+        take(&mut f, l.actions)?,
+        take(&mut f, l.features)?,
+    );
+    Ok(Store {
+        pair: [
+            TrajectoryBuf {
+                states: sa,
+                actions: ua,
+                features: fa,
+            },
+            TrajectoryBuf {
+                states: sb,
+                actions: ub,
+                features: fb,
+            },
+        ],
+        npc,
+        psis: take(&mut f, l.psis)?,
+        candidates: take(&mut f, l.candidates)?,
+        synthesis: take(&mut f, l.synthesis)?,
+    })
+}
+
+/// Float region `i` of the layout (1 actions A, 2 features A, 3 actions B, 4 features B,
+/// 5 segment queries) as a range of the float part after the posterior.
+fn float_region(cfg: &LearnerConfig, i: usize) -> Range<usize> {
+    match cfg.layout().floats() {
+        Some(f) => match (f.get(i), f.get(i + 1), f.get(1)) {
+            (Some(&a), Some(&b), Some(&p)) => a - p..b - p,
+            _ => 0..0,
+        },
+        None => 0..0,
+    }
+}
+
+/// `(ends, kept, segmentation work)` of the word arena.
+fn split_words(words: &mut [u32]) -> Result<(&mut [u32], &mut [u32], &mut [u32])> {
+    let mut rest = words;
+    let ends = take(&mut rest, MAX_QUERY_SEGMENTS)?;
+    let kept = take(&mut rest, MAX_QUERY_SEGMENTS)?;
+    Ok((ends, kept, rest))
+}
+
+/// Words of the word arena besides the segmentation work: segment ends and kept indices.
+pub(crate) const QUERY_WORDS: usize = 2 * MAX_QUERY_SEGMENTS;
+
+/// A learner arena split into `(rows, posterior, rest)`.
+type ArenaParts<'b> = (&'b mut [[f32; 4]], &'b mut [f32], &'b mut [f32]);
+
+/// Splits a learner arena into `(rows, posterior, rest)`.
+fn split_arena<'b>(cfg: &LearnerConfig, arena: &'b mut [[f32; 4]]) -> Result<ArenaParts<'b>> {
+    let rows = cfg.layout().rows().ok_or(Error::CapacityExceeded)?;
+    let (r, flat) = arena
+        .split_at_mut_checked(rows)
+        .ok_or(Error::BufferTooSmall)?;
+    let (p, rest) = flat
+        .as_flattened_mut()
+        .split_at_mut_checked(cfg.posterior.floats_needed())
+        .ok_or(Error::BufferTooSmall)?;
+    Ok((r, p, rest))
+}
+
+/// The active preference learner (module documentation of [`super`]).
+#[derive(Debug)]
+pub struct Learner<'a> {
+    st: LearnerState,
+    post: Posterior<'a>,
+    rows: &'a mut [[f32; 4]],
+    store: &'a mut [f32],
+    words: &'a mut [u32],
+}
+
+impl<'a> Learner<'a> {
+    /// A new learner over `arena` (at least [`LearnerConfig::rows_needed`] rows) and
+    /// `words` (at least [`LearnerConfig::words_needed`] + 128 words; see
+    /// [`Learner::words_for`]): the posterior's prior samples (seed `cfg.seed`), no query.
+    ///
+    /// # Errors
+    /// As [`LearnerConfig::validate`]; [`Error::BufferTooSmall`] if a buffer is too short.
+    /// Nothing is written on error.
+    pub fn new(
+        cfg: LearnerConfig,
+        arena: &'a mut [[f32; 4]],
+        words: &'a mut [u32],
+    ) -> Result<Self> {
+        cfg.validate()?;
+        if arena.len() < cfg.rows_needed() || words.len() < Self::words_for(&cfg) {
+            return Err(Error::BufferTooSmall);
+        }
+        let (rows, pa, store) = split_arena(&cfg, arena)?;
+        let post = Posterior::new(cfg.posterior, pa, cfg.seed)?;
+        rows.iter_mut().for_each(|v| *v = [0.0; 4]);
+        store.iter_mut().for_each(|v| *v = 0.0);
+        words.iter_mut().for_each(|v| *v = 0);
+        Ok(Learner {
+            st: LearnerState {
+                cfg,
+                posterior: post.state().clone(),
+                open: false,
+                lengths: [0; 2],
+                segments: 0,
+                kept: 0,
+                chosen: 0,
+                npc: false,
+                answers: 0,
+                queries: 0,
+            },
+            post,
+            rows,
+            store,
+            words,
+        })
+    }
+
+    /// Words of the word arena for `cfg`: 128 (the open query's segment ends and kept
+    /// indices) plus the segmentation work ([`LearnerConfig::words_needed`]).
+    pub const fn words_for(cfg: &LearnerConfig) -> usize {
+        QUERY_WORDS + cfg.words_needed()
+    }
+
+    /// Re-attaches the arenas of a saved state (no re-initialisation); they must be the ones
+    /// the state was built with (or bit-copies).
+    ///
+    /// # Errors
+    /// As [`LearnerConfig::validate`] and [`Posterior::attach`]; [`Error::BufferTooSmall`];
+    /// [`Error::InvalidArgument`] if the state is inconsistent (open query bookkeeping out
+    /// of range).
+    pub fn attach(
+        state: LearnerState,
+        arena: &'a mut [[f32; 4]],
+        words: &'a mut [u32],
+    ) -> Result<Self> {
+        let cfg = state.cfg;
+        cfg.validate()?;
+        if arena.len() < cfg.rows_needed() || words.len() < Self::words_for(&cfg) {
+            return Err(Error::BufferTooSmall);
+        }
+        let s = cfg.max_steps as u32;
+        let q = MAX_QUERY_SEGMENTS as u32;
+        let ok = state.lengths.iter().all(|&n| n <= s)
+            && state.segments <= q
+            && state.kept <= state.segments
+            && (state.chosen < state.kept.max(1))
+            && state.posterior.config() == &cfg.posterior;
+        if !ok {
+            return Err(Error::InvalidArgument);
+        }
+        let (rows, pa, store) = split_arena(&cfg, arena)?;
+        let post = Posterior::attach(state.posterior.clone(), pa)?;
+        Ok(Learner {
+            st: state,
+            post,
+            rows,
+            store,
+            words,
+        })
+    }
+
+    /// The scalar state (to keep in a C handle slot). The posterior's part is current.
+    pub fn state(&self) -> &LearnerState {
+        &self.st
+    }
+
+    /// Gives back the scalar state, releasing the arenas.
+    pub fn into_state(self) -> LearnerState {
+        let mut st = self.st;
+        st.posterior = self.post.into_state();
+        st
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &LearnerConfig {
+        &self.st.cfg
+    }
+
+    /// The posterior (read-only).
+    pub fn posterior(&self) -> &Posterior<'a> {
+        &self.post
+    }
+
+    /// Number of answers given so far (a `K`-segment answer counts `K`).
+    pub fn answers(&self) -> u32 {
+        self.st.answers
+    }
+
+    // ---- the open query --------------------------------------------------------------
+
+    /// What the open query asks, `None` if no query is open.
+    pub fn ask(&self) -> Option<Ask> {
+        if !self.st.open {
+            return None;
+        }
+        Some(match self.st.cfg.method {
+            Method::Whole => Ask::Whole,
+            Method::Every => Ask::Every,
+            Method::Selective => Ask::Segment(self.st.chosen as usize),
+        })
+    }
+
+    /// Number of answers the open query needs (0 if none is open, or if every segment of the
+    /// pair has `ψ_k = 0`, when [`Learner::answer`] with no answer closes it).
+    pub fn questions(&self) -> usize {
+        if !self.st.open {
+            return 0;
+        }
+        match self.st.cfg.method {
+            Method::Every => self.st.kept as usize,
+            _ => (self.st.kept as usize).min(1),
+        }
+    }
+
+    fn buf_region(&self, k: usize) -> Option<Trajectory<'_>> {
+        let cfg = &self.st.cfg;
+        let (rows, d) = (cfg.layout().states, cfg.dim());
+        let n = *self.st.lengths.get(k)? as usize;
+        let states = self.rows.get(k * rows..k * rows + n)?.as_flattened();
+        let ua = float_region(cfg, 1 + 2 * k);
+        let fa = float_region(cfg, 2 + 2 * k);
+        let actions = self.store.get(ua.start..ua.start + 2 * n)?;
+        let features = self.store.get(fa.start..fa.start + d * n)?;
+        Some(Trajectory {
+            states,
+            actions,
+            features,
+        })
+    }
+
+    /// Trajectory `k` (0 = A, 1 = B) of the open query, `None` if none is open.
+    pub fn trajectory(&self, k: usize) -> Option<Trajectory<'_>> {
+        if !self.st.open {
+            return None;
+        }
+        self.buf_region(k)
+    }
+
+    /// NPC states after each step (`4n`) of a synthesised open query (shared by A and B);
+    /// empty for caller trajectories or without an open query.
+    pub fn npc(&self) -> &[f32] {
+        if !(self.st.open && self.st.npc) {
+            return &[];
+        }
+        let base = 2 * self.st.cfg.layout().states;
+        let n = self.st.lengths[0] as usize;
+        self.rows
+            .get(base..base + n)
+            .map(|r| r.as_flattened())
+            .unwrap_or(&[])
+    }
+
+    /// Segment ends of the open query's segmentation (`e_0 < … < e_{K−1}`, step indices; one
+    /// segment `[0, min(n_A, n_B))` for the whole method or a pair of unequal lengths).
+    pub fn segment_ends(&self) -> &[u32] {
+        if !self.st.open {
+            return &[];
+        }
+        self.words.get(..self.st.segments as usize).unwrap_or(&[])
+    }
+
+    /// Kept segment `j` (ψ ≠ 0): its index into [`Learner::segment_ends`], its steps and `ψ`.
+    fn kept_question(&self, j: usize) -> Option<(usize, Question<'_>)> {
+        if j >= self.st.kept as usize {
+            return None;
+        }
+        let seg = *self.words.get(MAX_QUERY_SEGMENTS + j)? as usize;
+        let ends = self.segment_ends();
+        let end = *ends.get(seg)? as usize;
+        let start = if seg == 0 {
+            0
+        } else {
+            *ends.get(seg - 1)? as usize
+        };
+        let d = self.st.cfg.dim();
+        let base = float_region(&self.st.cfg, 5).start;
+        let psi = self.store.get(base + j * d..base + (j + 1) * d)?;
+        Some((
+            seg,
+            Question {
+                steps: start..end,
+                psi,
+            },
+        ))
+    }
+
+    /// Number of kept segments of the open query (`ψ_k ≠ 0`; 1 for the whole method unless
+    /// `ψ = 0`).
+    pub fn segments(&self) -> usize {
+        if self.st.open {
+            self.st.kept as usize
+        } else {
+            0
+        }
+    }
+
+    /// Question `i` of the open query (`i < questions()`): its steps and `ψ`.
+    pub fn question(&self, i: usize) -> Option<Question<'_>> {
+        if i >= self.questions() {
+            return None;
+        }
+        let j = match self.st.cfg.method {
+            Method::Every => i,
+            _ => self.st.chosen as usize,
+        };
+        self.kept_question(j).map(|(_, q)| q)
+    }
+
+    /// Index into [`Learner::segment_ends`] of question `i`.
+    pub fn question_segment(&self, i: usize) -> Option<usize> {
+        let j = match self.st.cfg.method {
+            Method::Every => i,
+            _ => self.st.chosen as usize,
+        };
+        if i >= self.questions() {
+            return None;
+        }
+        self.kept_question(j).map(|(s, _)| s)
+    }
+
+    /// The asked `ψ` rows of the open query, row-major (`questions()·d` floats).
+    fn asked_psis(&self) -> &[f32] {
+        let d = self.st.cfg.dim();
+        let base = float_region(&self.st.cfg, 5).start;
+        let (first, count) = match self.st.cfg.method {
+            Method::Every => (0, self.questions()),
+            _ => (self.st.chosen as usize, self.questions()),
+        };
+        self.store
+            .get(base + first * d..base + (first + count) * d)
+            .unwrap_or(&[])
+    }
+
+    /// Information (nats) the answers of the open query are expected to give: the
+    /// information gain of its `ψ` (whole, selective; eq. 5.8–5.10), the joint information
+    /// of its `K` segments (every segment, eq. 5.12; for `K > 8` the sum of the segments'
+    /// information gains, an upper bound). 0 for a query without questions.
+    ///
+    /// # Errors
+    /// [`Error::Empty`] if no query is open.
+    pub fn information(&self) -> Result<f32> {
+        if !self.st.open {
+            return Err(Error::Empty);
+        }
+        let k = self.questions();
+        if k == 0 {
+            return Ok(0.0);
+        }
+        let (p, d) = (&self.post, self.st.cfg.dim());
+        let (s, w, beta) = (p.samples(), p.weights(), p.config().beta);
+        let psis = self.asked_psis();
+        if k == 1 {
+            query::information_gain(s, w, d, psis, beta)
+        } else if k <= query::MAX_JOINT_SEGMENTS {
+            query::joint_information(s, w, d, psis, beta)
+        } else {
+            let mut sum = 0.0f32;
+            for psi in psis.chunks_exact(d.max(1)) {
+                sum += query::information_gain(s, w, d, psi, beta)?;
+            }
+            Ok(sum)
+        }
+    }
+
+    // ---- opening a query -------------------------------------------------------------
+
+    /// Opens a query on a caller-supplied pair (A = `a`, B = `b`): stores both, segments
+    /// them and chooses what to ask ([`Learner::ask`]). An open query is replaced.
+    ///
+    /// # Errors
+    /// Checked before anything changes: [`Error::Empty`] (a trajectory without steps),
+    /// [`Error::CapacityExceeded`] (longer than `max_steps`), [`Error::DimensionMismatch`]
+    /// (array lengths), [`Error::NonFinite`]; [`Error::InvalidArgument`] for a feature
+    /// total of norm above `MAX_PSI_NORM/2`. Then, as [`crate::segment::segment_pair`]
+    /// (segmentation infeasible, e.g. fewer steps than the minimum length): the query is
+    /// not opened (any previous open query is closed); the posterior never changes.
+    pub fn next_query_from_pair(&mut self, a: &Trajectory<'_>, b: &Trajectory<'_>) -> Result<()> {
+        let (d, s) = (self.st.cfg.dim(), self.st.cfg.max_steps);
+        for t in [a, b] {
+            t.check(d, s)?;
+            check_total(&t.total(d), d)?;
+        }
+        self.store_pair(a, b)?;
+        self.open_query(false, None)
+    }
+
+    /// Opens a query on the pair of `candidates` (2 ≤ N ≤ `max_candidates`) whose
+    /// `ψ = Φ_i − Φ_j` maximises the acquisition (exhaustive over the `N(N−1)/2` pairs,
+    /// [`crate::query::best_pair`]; [`crate::query::Acquisition::Random`] draws from the
+    /// posterior's query stream); A = the smaller index. Then as
+    /// [`Learner::next_query_from_pair`]. Returns the chosen indices `(i, j)`.
+    ///
+    /// # Errors
+    /// As [`Learner::next_query_from_pair`] for every candidate; [`Error::InvalidArgument`]
+    /// for `N < 2`; [`Error::CapacityExceeded`] for `N > max_candidates`.
+    pub fn next_query_from_candidates(
+        &mut self,
+        candidates: &[Trajectory<'_>],
+    ) -> Result<(usize, usize)> {
+        let cfg = self.st.cfg;
+        let (d, s) = (cfg.dim(), cfg.max_steps);
+        let n = candidates.len();
+        if n < 2 {
+            return Err(Error::InvalidArgument);
+        }
+        if n > cfg.max_candidates {
+            return Err(Error::CapacityExceeded);
+        }
+        for t in candidates {
+            t.check(d, s)?;
+            check_total(&t.total(d), d)?;
+        }
+        // Validated: from here on only scratch is written until the pair is chosen.
+        let mut qrng = self.post.query_rng().clone();
+        let pair = {
+            let st = split_store(&cfg, self.rows, self.store)?;
+            let feats = st
+                .candidates
+                .get_mut(..n * d)
+                .ok_or(Error::BufferTooSmall)?;
+            for (row, t) in feats.chunks_exact_mut(d.max(1)).zip(candidates) {
+                row.iter_mut().zip(t.total(d)).for_each(|(o, v)| *o = v);
+            }
+            let p = &self.post;
+            query::best_pair(
+                p.samples(),
+                p.weights(),
+                d,
+                feats,
+                p.config().beta,
+                cfg.acquisition,
+                &mut qrng,
+            )?
+        };
+        let (a, b) = match (candidates.get(pair.first), candidates.get(pair.second)) {
+            (Some(a), Some(b)) => (a, b),
+            _ => return Err(Error::InvalidArgument),
+        };
+        self.store_pair(a, b)?;
+        self.open_query(false, Some(qrng))?;
+        Ok((pair.first, pair.second))
+    }
+
+    /// Opens a query on a pair synthesised from the start of `world` (its current ego and
+    /// NPC states; thesis section 5.4, [`crate::query::synthesize`]) with the configured
+    /// synthesis settings, objective [`LearnerConfig::synthesis_objective`] and starts
+    /// seeded by `seed`; both trajectories run `synthesis.horizon` steps. Then as
+    /// [`Learner::next_query_from_pair`]; the NPC states are kept ([`Learner::npc`]).
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] without synthesis (`synthesis.horizon == 0`) or with
+    /// [`crate::query::Acquisition::Random`]; [`Error::DimensionMismatch`] unless `d = 5`;
+    /// as [`crate::query::synthesize`] (nothing changed). After a successful synthesis, as
+    /// [`Learner::next_query_from_pair`] for the segmentation.
+    pub fn next_query_synthesized(&mut self, world: &World, seed: u64) -> Result<()> {
+        let cfg = self.st.cfg;
+        let sc = cfg.synthesis_for(seed)?;
+        let h = sc.horizon as usize;
+        {
+            let st = split_store(&cfg, self.rows, self.store)?;
+            let mut work = SynthesisWork::new(st.synthesis)?;
+            let [a, b] = st.pair;
+            let p = &self.post;
+            query::synthesize_into(
+                world,
+                p.samples(),
+                p.weights(),
+                p.config().beta,
+                &sc,
+                &mut work,
+                PairBuffers {
+                    states: [a.states.as_flattened_mut(), b.states.as_flattened_mut()],
+                    controls: [a.actions, b.actions],
+                    phi: [a.features, b.features],
+                    npc: st.npc.as_flattened_mut(),
+                },
+            )?;
+        }
+        // The buffers now hold the pair: x_0..x_H; keep the post-step states x_1..x_H.
+        let st = split_store(&cfg, self.rows, self.store)?;
+        for t in st.pair {
+            t.states.copy_within(1..h + 1, 0);
+        }
+        self.st.lengths = [h as u32; 2];
+        self.open_query(true, None)
+    }
+
+    /// Copies a validated pair into the trajectory buffers.
+    fn store_pair(&mut self, a: &Trajectory<'_>, b: &Trajectory<'_>) -> Result<()> {
+        let cfg = self.st.cfg;
+        let st = split_store(&cfg, self.rows, self.store)?;
+        for (buf, t) in st.pair.into_iter().zip([a, b]) {
+            let n = t.len();
+            let (s, u, f) = (
+                buf.states.get_mut(..n).map(|r| r.as_flattened_mut()),
+                buf.actions.get_mut(..2 * n),
+                buf.features.get_mut(..cfg.dim() * n),
+            );
+            match (s, u, f) {
+                (Some(s), Some(u), Some(f)) => {
+                    s.copy_from_slice(t.states);
+                    u.copy_from_slice(t.actions);
+                    f.copy_from_slice(t.features);
+                }
+                _ => return Err(Error::BufferTooSmall),
+            }
+        }
+        self.st.lengths = [a.len() as u32, b.len() as u32];
+        Ok(())
+    }
+
+    /// Segments the stored pair, keeps the segments with `ψ_k ≠ 0`, chooses the asked one
+    /// (selective) and opens the query; commits `qrng` as the posterior's query stream.
+    fn open_query(&mut self, npc: bool, qrng: Option<crate::rng::Rng>) -> Result<()> {
+        self.st.open = false;
+        let cfg = self.st.cfg;
+        let d = cfg.dim();
+        let [na, nb] = self.st.lengths;
+        let (na, nb) = (na as usize, nb as usize);
+        let segments = {
+            let st = split_store(&cfg, self.rows, self.store)?;
+            let (ends, kept, work) = split_words(self.words)?;
+            let [a, b] = &st.pair;
+            let raw = if cfg.method != Method::Whole && na == nb {
+                let sa = a.states.get(..na).ok_or(Error::BufferTooSmall)?;
+                let sb = b.states.get(..nb).ok_or(Error::BufferTooSmall)?;
+                let seg: Segmentation<MAX_QUERY_SEGMENTS> =
+                    segment_pair(sa, sb, cfg.dt, &cfg.segmentation, work)?;
+                let k = seg.len();
+                ends.get_mut(..k)
+                    .ok_or(Error::CapacityExceeded)?
+                    .copy_from_slice(seg.ends());
+                let fa = a.features.get(..d * na).ok_or(Error::BufferTooSmall)?;
+                let fb = b.features.get(..d * nb).ok_or(Error::BufferTooSmall)?;
+                let out = st.psis.get_mut(..k * d).ok_or(Error::CapacityExceeded)?;
+                segment_psi(seg.ends(), fa, fb, d, out)?;
+                k
+            } else {
+                // One segment: the whole pair (ψ = Φ_A − Φ_B of the totals).
+                if let Some(e) = ends.first_mut() {
+                    *e = na.min(nb) as u32;
+                }
+                let ta = trajectory_view(a, na, d).total(d);
+                let tb = trajectory_view(b, nb, d).total(d);
+                for ((o, x), y) in st.psis.iter_mut().zip(ta).zip(tb).take(d) {
+                    *o = x - y;
+                }
+                1
+            };
+            // Keep the segments with ψ_k ≠ 0 (the posterior refuses zero queries).
+            let mut n_kept = 0usize;
+            for k in 0..raw {
+                let nz = st
+                    .psis
+                    .get(k * d..(k + 1) * d)
+                    .is_some_and(|p| p.iter().any(|v| *v != 0.0));
+                if nz {
+                    st.psis.copy_within(k * d..(k + 1) * d, n_kept * d);
+                    if let Some(x) = kept.get_mut(n_kept) {
+                        *x = k as u32;
+                    }
+                    n_kept += 1;
+                }
+            }
+            for p in st.psis.get(..n_kept * d).unwrap_or(&[]).chunks_exact(d) {
+                check_psi(p, d, false)?;
+            }
+            (raw, n_kept)
+        };
+        let (raw, n_kept) = segments;
+        self.st.segments = raw as u32;
+        self.st.kept = n_kept as u32;
+        self.st.chosen = 0;
+        if cfg.method == Method::Selective && n_kept > 0 {
+            let base = float_region(&cfg, 5).start;
+            let psis = self
+                .store
+                .get(base..base + n_kept * d)
+                .ok_or(Error::BufferTooSmall)?;
+            let p = &self.post;
+            let (i, _) = query::best_segment(p.samples(), p.weights(), d, psis, p.config().beta)?;
+            self.st.chosen = i as u32;
+        }
+        if let Some(r) = qrng {
+            *self.post.query_rng() = r;
+        }
+        self.st.npc = npc;
+        self.st.open = true;
+        self.st.queries = self.st.queries.wrapping_add(1);
+        Ok(())
+    }
+
+    // ---- answering -------------------------------------------------------------------
+
+    /// Answers the open query: `answers.len() == questions()` answers, in question order
+    /// ([`Answer::AboutEqual`] only with `δ > 0`); one multiple-evidence update (eq. 5.12)
+    /// of the posterior, then the query is closed. A query without questions is closed by an
+    /// empty answer.
+    ///
+    /// # Errors
+    /// Checked before anything changes: [`Error::Empty`] if no query is open;
+    /// [`Error::DimensionMismatch`] for the wrong number of answers; as
+    /// [`Posterior::update_many`] (e.g. [`Error::InvalidArgument`] for "about equal" with
+    /// `δ = 0`, [`Error::CapacityExceeded`] when the evidence store is full).
+    pub fn answer(&mut self, answers: &[Answer]) -> Result<()> {
+        if !self.st.open {
+            return Err(Error::Empty);
+        }
+        let k = self.questions();
+        if answers.len() != k {
+            return Err(Error::DimensionMismatch);
+        }
+        if k > 0 {
+            let d = self.st.cfg.dim();
+            let base = float_region(&self.st.cfg, 5).start;
+            let first = match self.st.cfg.method {
+                Method::Every => 0,
+                _ => self.st.chosen as usize,
+            };
+            let psis = self
+                .store
+                .get(base + first * d..base + (first + k) * d)
+                .ok_or(Error::BufferTooSmall)?;
+            self.post.update_many(psis, answers)?;
+        }
+        self.st.open = false;
+        self.st.answers = self.st.answers.wrapping_add(k as u32);
+        Ok(())
+    }
+
+    // ---- read-outs -------------------------------------------------------------------
+
+    /// Posterior mean `E[w]` into `out` (`d` floats).
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] unless `out.len() == d`.
+    pub fn mean(&self, out: &mut [f32]) -> Result<()> {
+        self.post.mean(out)
+    }
+
+    /// Posterior covariance, row-major `d × d` into `out`.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] unless `out.len() == d²`.
+    pub fn covariance(&self, out: &mut [f32]) -> Result<()> {
+        self.post.covariance(out)
+    }
+
+    /// Goodness `m = E[w·w*/(|w||w*|)]` against `w_true` (eq. 6.1).
+    ///
+    /// # Errors
+    /// As [`Posterior::goodness`].
+    pub fn goodness(&self, w_true: &[f32]) -> Result<f32> {
+        self.post.goodness(w_true)
+    }
+
+    /// Alignment `cos(E[w], w_true)`.
+    ///
+    /// # Errors
+    /// As [`Posterior::alignment`].
+    pub fn alignment(&self, w_true: &[f32]) -> Result<f32> {
+        self.post.alignment(w_true)
+    }
+}
+
+/// A stored trajectory buffer as a [`Trajectory`] of `n` steps.
+fn trajectory_view<'b>(t: &'b TrajectoryBuf<'_>, n: usize, d: usize) -> Trajectory<'b> {
+    Trajectory {
+        states: t.states.get(..n).map(|r| r.as_flattened()).unwrap_or(&[]),
+        actions: t.actions.get(..2 * n).unwrap_or(&[]),
+        features: t.features.get(..d * n).unwrap_or(&[]),
+    }
+}
+
+/// [`Error::InvalidArgument`] if a feature total has norm above `MAX_PSI_NORM/2` (so that
+/// every difference of two totals is a valid query).
+fn check_total(total: &[f32; MAX_DIM], d: usize) -> Result<()> {
+    let half = 0.5 * MAX_PSI_NORM;
+    let mut n2 = 0.0f32;
+    for &v in total.iter().take(d) {
+        let s = v / half;
+        n2 += s * s;
+    }
+    if n2.is_finite() && n2 <= 1.0 {
+        Ok(())
+    } else {
+        Err(Error::InvalidArgument)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::query::Acquisition;
+    use crate::reward::PosteriorConfig;
+    use crate::segment::{Attribute, Criterion, SegmentConfig};
+    use std::vec;
+    use std::vec::Vec;
+
+    const D: usize = 3;
+
+    fn config(method: Method) -> LearnerConfig {
+        let seg = SegmentConfig {
+            criterion: Criterion::none().with(Attribute::Heading, 0.1),
+            min_length: 5,
+            max_segments: Some(8),
+            mode: crate::segment::PairMode::Joint,
+        };
+        let mut c = LearnerConfig::thesis(method, seg, 0.1, D);
+        c.posterior = PosteriorConfig::particles(D, 200, 64);
+        c.synthesis.horizon = 0;
+        c.max_steps = 40;
+        c.max_candidates = 6;
+        c.seed = 9;
+        c
+    }
+
+    /// A 30-step trajectory that turns by `turn` rad on steps 10..20, features of step t
+    /// `[sin(t·a), cos(t·b), c]`.
+    fn traj(turn: f32, a: f32, b: f32, c: f32) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+        let mut s = vec![];
+        let mut u = vec![];
+        let mut f = vec![];
+        for t in 0..30 {
+            let h = if (10..20).contains(&t) { turn } else { 0.0 };
+            s.extend([t as f32, 0.0, h, 10.0]);
+            u.extend([0.0, 0.0]);
+            f.extend([libm::sinf(t as f32 * a), libm::cosf(t as f32 * b), c]);
+        }
+        (s, u, f)
+    }
+
+    fn view(t: &(Vec<f32>, Vec<f32>, Vec<f32>)) -> Trajectory<'_> {
+        Trajectory {
+            states: &t.0,
+            actions: &t.1,
+            features: &t.2,
+        }
+    }
+
+    struct Mem {
+        rows: Vec<[f32; 4]>,
+        words: Vec<u32>,
+    }
+
+    fn mem(c: &LearnerConfig) -> Mem {
+        Mem {
+            rows: vec![[0.0; 4]; c.rows_needed()],
+            words: vec![0; Learner::words_for(c)],
+        }
+    }
+
+    #[test]
+    fn every_segment_update_equals_the_posterior_fed_by_hand() {
+        let c = config(Method::Every);
+        let (ta, tb) = (traj(0.3, 0.2, 0.1, 0.5), traj(0.0, 0.3, 0.05, -0.2));
+        let mut m = mem(&c);
+        let mut l = Learner::new(c, &mut m.rows, &mut m.words).unwrap();
+        l.next_query_from_pair(&view(&ta), &view(&tb)).unwrap();
+        assert_eq!(l.ask(), Some(Ask::Every));
+        // Independent: the heading changes at 10 and 20, so the joint segments are
+        // [0,10), [10,20), [20,30); ψ_k summed by hand.
+        assert_eq!(l.segment_ends(), &[10, 20, 30]);
+        assert_eq!(l.questions(), 3);
+        let mut psis = vec![];
+        for (k, (s, e)) in [(0usize, 10usize), (10, 20), (20, 30)].iter().enumerate() {
+            let q = l.question(k).unwrap();
+            assert_eq!(q.steps, *s..*e);
+            for f in 0..D {
+                let mut v = 0.0f32;
+                for t in *s..*e {
+                    v += ta.2[t * D + f];
+                }
+                let mut w = 0.0f32;
+                for t in *s..*e {
+                    w += tb.2[t * D + f];
+                }
+                assert!((q.psi[f] - (v - w)).abs() < 1e-5);
+                psis.push(q.psi[f]);
+            }
+        }
+        let answers = [Answer::PreferA, Answer::PreferB, Answer::PreferA];
+        l.answer(&answers).unwrap();
+        assert_eq!(l.answers(), 3);
+        assert!(l.ask().is_none());
+        let mut arena = vec![0.0f32; c.posterior.floats_needed()];
+        let mut p = Posterior::new(c.posterior, &mut arena, c.seed).unwrap();
+        p.update_many(&psis, &answers).unwrap();
+        assert_eq!(p.samples(), l.posterior().samples());
+        assert_eq!(p.weights(), l.posterior().weights());
+    }
+
+    #[test]
+    fn selective_asks_the_segment_of_largest_information_gain() {
+        let c = config(Method::Selective);
+        let (ta, tb) = (traj(0.3, 0.2, 0.1, 0.5), traj(0.0, 0.3, 0.05, -0.2));
+        let mut m = mem(&c);
+        let mut l = Learner::new(c, &mut m.rows, &mut m.words).unwrap();
+        l.next_query_from_pair(&view(&ta), &view(&tb)).unwrap();
+        assert_eq!(l.questions(), 1);
+        let Some(Ask::Segment(i)) = l.ask() else {
+            panic!("selective asks one segment")
+        };
+        let p = l.posterior();
+        let mut best = (0, -1.0f32);
+        for k in 0..l.segments() {
+            let (_, q) = l.kept_question(k).unwrap();
+            let g = query::information_gain(p.samples(), p.weights(), D, q.psi, p.config().beta)
+                .unwrap();
+            if g > best.1 {
+                best = (k, g);
+            }
+        }
+        assert_eq!(i, best.0);
+        assert_eq!(l.information().unwrap(), best.1);
+    }
+
+    #[test]
+    fn out_of_order_and_bad_answers_change_nothing() {
+        let c = config(Method::Every);
+        let (ta, tb) = (traj(0.3, 0.2, 0.1, 0.5), traj(0.0, 0.3, 0.05, -0.2));
+        let mut m = mem(&c);
+        let mut l = Learner::new(c, &mut m.rows, &mut m.words).unwrap();
+        let before = l.state().clone();
+        assert_eq!(l.answer(&[Answer::PreferA]), Err(Error::Empty));
+        assert_eq!(l.information(), Err(Error::Empty));
+        assert_eq!(l.state(), &before);
+        l.next_query_from_pair(&view(&ta), &view(&tb)).unwrap();
+        let open = l.state().clone();
+        let samples = l.posterior().samples().to_vec();
+        assert_eq!(l.answer(&[Answer::PreferA]), Err(Error::DimensionMismatch));
+        // "about equal" needs δ > 0.
+        let eq = [Answer::PreferA, Answer::AboutEqual, Answer::PreferA];
+        assert_eq!(l.answer(&eq), Err(Error::InvalidArgument));
+        assert_eq!(l.state(), &open);
+        assert_eq!(l.posterior().samples(), &samples[..]);
+        // Bad trajectories: NaN, wrong shape, too long; the open query stays.
+        let mut bad = ta.clone();
+        bad.2[7] = f32::NAN;
+        assert_eq!(
+            l.next_query_from_pair(&view(&bad), &view(&tb)),
+            Err(Error::NonFinite)
+        );
+        let short = Trajectory {
+            states: &ta.0,
+            actions: &ta.1[..10],
+            features: &ta.2,
+        };
+        assert_eq!(
+            l.next_query_from_pair(&short, &view(&tb)),
+            Err(Error::DimensionMismatch)
+        );
+        let long = traj(0.0, 0.1, 0.1, 0.1);
+        let long2 = (
+            [long.0.clone(), long.0.clone()].concat(),
+            [long.1.clone(), long.1.clone()].concat(),
+            [long.2.clone(), long.2.clone()].concat(),
+        );
+        assert_eq!(
+            l.next_query_from_pair(&view(&long2), &view(&tb)),
+            Err(Error::CapacityExceeded)
+        );
+        assert_eq!(l.state(), &open);
+        // Synthesis is off in this configuration; candidates need two.
+        let w = crate::sim::World::new(&crate::sim::Scenario::Overtaking.config()).unwrap();
+        assert_eq!(l.next_query_synthesized(&w, 1), Err(Error::InvalidArgument));
+        assert_eq!(
+            l.next_query_from_candidates(&[view(&ta)]),
+            Err(Error::InvalidArgument)
+        );
+        assert_eq!(l.state(), &open);
+    }
+
+    #[test]
+    fn candidates_pick_the_exhaustive_best_pair() {
+        let mut c = config(Method::Whole);
+        c.acquisition = Acquisition::InformationGain;
+        let ts: Vec<_> = (0..5)
+            .map(|i| traj(0.0, 0.1 * i as f32, 0.07 * i as f32, 0.1 * i as f32 - 0.2))
+            .collect();
+        let views: Vec<_> = ts.iter().map(view).collect();
+        let mut m = mem(&c);
+        let mut l = Learner::new(c, &mut m.rows, &mut m.words).unwrap();
+        l.next_query_from_pair(&views[0], &views[1]).unwrap();
+        l.answer(&[Answer::PreferB]).unwrap();
+        let (i, j) = l.next_query_from_candidates(&views).unwrap();
+        let p = l.posterior();
+        let tot = |t: &Trajectory<'_>| t.total(D);
+        let mut best = (0, 0, -1.0f32);
+        for a in 0..5 {
+            for b in a + 1..5 {
+                let (x, y) = (tot(&views[a]), tot(&views[b]));
+                let psi: Vec<f32> = (0..D).map(|f| x[f] - y[f]).collect();
+                let g = query::information_gain(p.samples(), p.weights(), D, &psi, 1.0).unwrap();
+                if g > best.2 {
+                    best = (a, b, g);
+                }
+            }
+        }
+        assert_eq!((i, j), (best.0, best.1));
+        assert_eq!(l.trajectory(0).unwrap(), views[i]);
+        assert_eq!(l.trajectory(1).unwrap(), views[j]);
+        assert_eq!(l.ask(), Some(Ask::Whole));
+        assert_eq!(l.segment_ends(), &[30]);
+    }
+}

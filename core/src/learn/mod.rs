@@ -1,0 +1,57 @@
+//! The active preference learner: the thesis' loop (chapter 6) in one object.
+//!
+//! A [`Learner`] owns one [`crate::reward::Posterior`] (section 5.3) and at most one *open
+//! query*. Per iteration:
+//! 1. **next query** — the two trajectories τ_A, τ_B come from one of three sources:
+//!    - [`Learner::next_query_synthesized`]: synthesised by multi-start L-BFGS from a
+//!      world's start state (section 5.4, [`crate::query::synthesize`]);
+//!    - [`Learner::next_query_from_candidates`]: the best pair of a caller-supplied
+//!      candidate set under the acquisition ([`crate::query::best_pair`]);
+//!    - [`Learner::next_query_from_pair`]: a caller-supplied pair.
+//!
+//!    The learner stores both trajectories (states, actions, per-step features) in its
+//!    arena, segments them (section 5.7, [`crate::segment::segment_pair`]; one segment for
+//!    the whole method or a pair of unequal lengths), drops segments with `ψ_k = 0`, and
+//!    decides what to ask ([`Ask`]): the whole pair (method (a)), every segment (b), or the
+//!    segment with the largest information gain (c, section 5.10,
+//!    [`crate::query::best_segment`]);
+//! 2. **answer** — [`Learner::answer`] takes the answers to the open query's questions
+//!    ([`Learner::question`]: steps and `ψ`) and makes one multiple-evidence update (eq.
+//!    5.12);
+//! 3. **read-outs** — mean, covariance, goodness `m` (eq. 6.1), alignment, the open
+//!    query's information ([`Learner::information`]), the number of answers.
+//!
+//! **Synthesis objective** ([`LearnerConfig::synthesis_objective`]): volume removal for
+//! [`crate::query::Acquisition::VolumeRemoval`]; for information gain, the information
+//! gain of the whole `ψ`, except for the selective method with
+//! [`SelectivePair::JointInformation`] (the segment-aware variant, the default of the
+//! experiments), which maximises the joint information of `selective_cuts` equal frozen
+//! segments. [`SelectivePair::WholeInformation`] is the thesis' own selective method.
+//!
+//! **Determinism**: same configuration, seed and answers ⇒ same bits. The operations and
+//! random streams are those of the experiment runner before the learner existed
+//! (`core/examples/experiment/active.rs`, now a user of this module).
+//!
+//! # Sample count
+//! The posterior's `M` samples are most of the footprint (`M·(d + 3)` floats) and set its
+//! calibration. Measured from outside on APReL-style tasks (5-D features, unit-ball prior,
+//! β = 1), the mean |m − exact m| after 5 answers is about 0.04 at M = 100, 0.015 at
+//! M = 512 and 0.010 at M = 1000, and M = 100 is over-confident by about +0.01 in m. The
+//! default [`DEFAULT_SAMPLES`] = 512 takes the knee of that curve: error within about 1.5 %
+//! of m for 8 KiB of samples (`512·8` floats with `d = 5`), where doubling M would buy only
+//! another 0.005 and M = 100 would be biased upwards by as much as its noise.
+//!
+//! # Memory
+//! Two caller arenas, sized by the configuration: `f32` of
+//! [`LearnerConfig::floats_needed`] (posterior, both trajectories, NPC, segment queries,
+//! candidate totals, synthesis work) and `u32` of [`Learner::words_for`] (segment ends and
+//! the segmentation work). Every call's stack stays within the synthesis' ~4 KiB.
+
+pub mod config;
+pub mod learner;
+
+pub use config::{
+    LearnerConfig, Method, SelectivePair, DEFAULT_SAMPLES, MAX_CANDIDATES, MAX_QUERY_SEGMENTS,
+    MAX_STEPS,
+};
+pub use learner::{Ask, Learner, LearnerState, Question, Trajectory};
