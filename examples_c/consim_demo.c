@@ -21,8 +21,10 @@
  * Per iteration it prints m (goodness, eq. 6.1) and the alignment cos(E[w], w_true) of each
  * method, then the queries and answers each needed to reach m >= 0.9.
  *
- * The loop is the same, operation by operation and stream by stream, as the Rust runner
- * core/examples/experiment/active.rs; `--bits` prints the curves as hex float bits, which
+ * The loop itself (query choice or synthesis, segmentation, what to ask, the update) is the
+ * library's consim_learner_t, one per method; this program makes the candidate sets, plays
+ * the user and prints. The Rust runner core/examples/experiment/active.rs does the same with
+ * the same random streams; `--bits` prints the curves as hex float bits, which
  * tests/tests/experiment_c_equals_rust.rs compares with the Rust output.
  *
  * Usage: consim_demo [--scenario NAME] [--iterations N] [--seed S] [--samples M]
@@ -40,15 +42,11 @@
 
 #define DIM CONSIM_FEATURES
 #define MAX_STEPS 512
-#define MAX_SEG 256
-#define MIN_LENGTH 10u
-#define MAX_SEGMENTS 8u
 #define CAPACITY 1024u
 #define CAND_STREAM 40u
 #define DT 0.1f
 #define N_METHODS 3
 #define SYNTH_HORIZON 148u
-#define SELECTIVE_CUTS 3u
 
 static const float W_TRUE[DIM] = {-0.4f, 0.6f, -0.65f, 0.15f, -0.15f};
 static const char *SCENARIOS[] = {"overtaking", "four_lanes", "merge", "intersection", "roundabout"};
@@ -85,10 +83,8 @@ typedef union {
 static world_mem_t world_mem;
 static user_mem_t user_mem[N_METHODS];
 static rng_mem_t rng_mem;
-static uint32_t work[CONSIM_SEGMENT_WORK_LEN(MAX_STEPS, MIN_LENGTH)];
-static float raw[MAX_SEG * DIM], psis[MAX_SEG * DIM];
-static uint32_t ends[MAX_SEG];
-static traj_t syn_pair[2];
+/* Per-step features of the open query's trajectories (for the myopic user). */
+static float phi_a[MAX_STEPS * DIM], phi_b[MAX_STEPS * DIM];
 
 /* Reports a failed library call and returns 0. */
 static int ok(consim_status_t s, const char *what) {
@@ -285,93 +281,63 @@ fail:
     return 0;
 }
 
-/* The synthesis objective of method k for the acquisition (as `synthesis_objective` in
- * active.rs). */
-static uint32_t synthesis_objective(int k, uint32_t acquisition) {
-    if (acquisition == CONSIM_ACQUISITION_VOLUME_REMOVAL) return CONSIM_SYNTHESIS_VOLUME_REMOVAL;
-    return k == 2 ? CONSIM_SYNTHESIS_JOINT_INFORMATION : CONSIM_SYNTHESIS_INFORMATION_GAIN;
-}
-
-/* Synthesises the query of one method (as `synthesised` in active.rs): from the start of
- * world seed ws, the objective maximised over both trajectories' controls by multi-start
- * L-BFGS (library defaults), into the two trajectories of pair[] (post-step states, per-step
- * features, Phi summed in step order). */
-static float syn_work[CONSIM_SYNTHESIS_WORK_FLOATS(SYNTH_HORIZON)];
-static float syn_states[2][(SYNTH_HORIZON + 1) * 4];
-static int synthesised(uint32_t scenario, uint32_t objective, uint32_t ws, uint64_t seed, consim_posterior_t *post,
-                       traj_t *pair) {
-    consim_synthesis_config_t c;
-    float psi[DIM], value = 0.0f;
-    int k, f;
-    size_t t;
-    uint32_t i;
-    TRY(consim_synthesis_config_default(scenario, &c));
-    c.objective = objective;
-    if (objective == CONSIM_SYNTHESIS_JOINT_INFORMATION) {
-        c.segments = SELECTIVE_CUTS;
-        for (i = 0; i < SELECTIVE_CUTS; i++) c.segment_ends[i] = SYNTH_HORIZON * (i + 1u) / SELECTIVE_CUTS;
-    }
-    c.seed = seed;
-    c.horizon = SYNTH_HORIZON;
-    c.world_seed = ws;
-    TRY(consim_query_synthesize(&c, post, syn_work, CONSIM_SYNTHESIS_WORK_FLOATS(SYNTH_HORIZON), syn_states[0],
-                                syn_states[1], (SYNTH_HORIZON + 1) * 4, pair[0].actions, pair[1].actions,
-                                MAX_STEPS * 2, pair[0].phi_steps, pair[1].phi_steps, MAX_STEPS * DIM, psi, &value));
-    for (k = 0; k < 2; k++) {
-        pair[k].n = SYNTH_HORIZON;
-        memcpy(pair[k].states, &syn_states[k][4], SYNTH_HORIZON * 4 * sizeof(float));
-        for (f = 0; f < DIM; f++) pair[k].phi_sum[f] = 0.0f;
-        for (t = 0; t < SYNTH_HORIZON; t++) {
-            for (f = 0; f < DIM; f++) pair[k].phi_sum[f] += pair[k].phi_steps[t * DIM + f];
-        }
+/* The user's answer on steps [s, e) of the open query with difference psi (as `answer` in
+ * active.rs): on psi unless the user is myopic and both trajectories have the same length
+ * (then on the per-step features of the range, phi_a and phi_b). */
+static int answer(consim_user_t *user, float gamma, size_t na, size_t nb, size_t s, size_t e, const float *psi,
+                  int32_t *out) {
+    if (gamma < 1.0f && na == nb && s < e) {
+        TRY(consim_user_answer_steps(user, &phi_a[s * DIM], &phi_b[s * DIM], (e - s) * DIM, out));
+    } else {
+        TRY(consim_user_answer(user, psi, DIM, out));
     }
     return 1;
 fail:
     return 0;
 }
 
-/* Segment features of the pair into psis (zero rows dropped) and the step range
- * [range_start[k], range_end[k]) of each kept segment; returns K, or -1 on error. */
-static size_t range_start[MAX_SEG], range_end[MAX_SEG];
-static long pair_segments(const traj_t *a, const traj_t *b, const consim_segment_config_t *sc,
-                          size_t *n_ends) {
-    size_t k, n_seg = 0;
-    long kk = 0;
-    if (a->n == b->n) {
-        TRY(consim_segment_pair(a->states, b->states, a->n, DT, sc, work, consim_segment_work_len(a->n, MIN_LENGTH),
-                                ends, MAX_SEG, &n_seg, NULL));
-        TRY(consim_segment_psi(ends, n_seg, a->phi_steps, b->phi_steps, a->n, DIM, raw, MAX_SEG * DIM));
-    } else {
-        int f;
-        n_seg = 1;
-        ends[0] = (uint32_t)(a->n < b->n ? a->n : b->n);
-        for (f = 0; f < DIM; f++) raw[f] = a->phi_sum[f] - b->phi_sum[f];
+/* Packs the candidate set one trajectory after the other (consim_learner_next_query_from_
+ * candidates' layout). */
+static void pack(const traj_t *c, long n, float *states, float *actions, float *features, uint32_t *lengths,
+                 size_t *len_s, size_t *len_a, size_t *len_f) {
+    size_t s = 0;
+    long i;
+    for (i = 0; i < n; i++) {
+        memcpy(&states[s * 4], c[i].states, c[i].n * 4 * sizeof(float));
+        memcpy(&actions[s * 2], c[i].actions, c[i].n * 2 * sizeof(float));
+        memcpy(&features[s * DIM], c[i].phi_steps, c[i].n * DIM * sizeof(float));
+        lengths[i] = (uint32_t)c[i].n;
+        s += c[i].n;
     }
-    for (k = 0; k < n_seg; k++) {
-        int f, nz = 0;
-        for (f = 0; f < DIM; f++) nz |= raw[k * DIM + f] != 0.0f;
-        if (nz) {
-            memcpy(&psis[kk * DIM], &raw[k * DIM], DIM * sizeof(float));
-            range_start[kk] = k == 0 ? 0 : ends[k - 1];
-            range_end[kk] = ends[k];
-            kk++;
-        }
-    }
-    *n_ends = n_seg;
-    return kk;
-fail:
-    return -1;
+    *len_s = s * 4;
+    *len_a = s * 2;
+    *len_f = s * DIM;
 }
 
-/* The user's answer on steps [s, e) of pair (a, b) with difference psi (as `answer` in
- * active.rs): on psi unless the user is myopic and both trajectories have the same length. */
-static int answer(consim_user_t *user, float gamma, const traj_t *a, const traj_t *b, size_t s, size_t e,
-                  const float *psi, int32_t *out) {
-    if (gamma < 1.0f && a->n == b->n && s < e) {
-        TRY(consim_user_answer_steps(user, &a->phi_steps[s * DIM], &b->phi_steps[s * DIM], (e - s) * DIM, out));
+/* One method's iteration: the learner's next query, the user's answers, the update. */
+static int iterate(consim_learner_t *l, consim_user_t *user, const options_t *o, consim_world_t *w, uint32_t ws,
+                   int k, const float *ps, size_t ls, const float *pa, size_t la, const float *pf, size_t lf,
+                   const uint32_t *lengths) {
+    consim_learner_query_t q;
+    int32_t ans[CONSIM_LEARNER_MAX_SEGMENTS];
+    float psi[DIM];
+    size_t na = 0, nb = 0;
+    uint32_t i, s, e, ia, ib;
+    if (o->synth) {
+        TRY(consim_world_reset(w, ws));
+        TRY(consim_learner_next_query_synthesized(l, w, (uint64_t)ws * 3u + (uint64_t)k));
     } else {
-        TRY(consim_user_answer(user, psi, DIM, out));
+        TRY(consim_learner_next_query_from_candidates(l, ps, ls, pa, la, pf, lf, lengths, (size_t)o->candidates, &ia,
+                                                      &ib));
     }
+    TRY(consim_learner_query(l, &q));
+    TRY(consim_learner_trajectory(l, 0, NULL, 0, NULL, 0, phi_a, MAX_STEPS * DIM, &na));
+    TRY(consim_learner_trajectory(l, 1, NULL, 0, NULL, 0, phi_b, MAX_STEPS * DIM, &nb));
+    for (i = 0; i < q.questions; i++) {
+        TRY(consim_learner_question(l, i, &s, &e, psi, DIM));
+        if (!answer(user, o->user_gamma, na, nb, s, e, psi, &ans[i])) goto fail;
+    }
+    TRY(consim_learner_answer(l, ans, q.questions));
     return 1;
 fail:
     return 0;
@@ -387,22 +353,22 @@ int main(int argc, char **argv) {
     options_t o;
     consim_world_config_t wc;
     consim_expert_config_t base;
-    consim_posterior_config_t pc;
+    consim_learner_config_t lc;
     consim_user_config_t uc;
-    consim_segment_config_t sc;
     consim_world_t *world = NULL;
     consim_rng_t *rng = NULL;
-    consim_posterior_t *post[N_METHODS] = {NULL, NULL, NULL};
+    consim_learner_t *learner[N_METHODS] = {NULL, NULL, NULL};
     consim_user_t *user[N_METHODS] = {NULL, NULL, NULL};
-    unsigned char *post_mem[N_METHODS] = {NULL, NULL, NULL};
+    unsigned char *learner_mem[N_METHODS] = {NULL, NULL, NULL};
     traj_t *cand = NULL;
-    float *feats = NULL, *curve_m = NULL;
+    float *curve_m = NULL, *ps = NULL, *pa = NULL, *pf = NULL;
+    uint32_t *lengths = NULL;
     size_t *curve_answers = NULL;
-    size_t bytes = 0, answers[N_METHODS] = {0, 0, 0};
+    size_t bytes = 0, ls = 0, la = 0, lf = 0;
     FILE *csv = NULL;
     char *tmp_name = NULL;
     int k, status = 2;
-    long it, i;
+    long it;
 
     if (!parse(argc, argv, &o)) return 2;
     if (o.csv != NULL) {
@@ -422,39 +388,44 @@ int main(int argc, char **argv) {
     memset(&wc, 0, sizeof wc);
     wc.scenario = o.scenario;
     wc.dt = DT;
-    sc.epsilon[CONSIM_ATTRIBUTE_SPEED] = 1.0f;
-    sc.epsilon[CONSIM_ATTRIBUTE_HEADING] = 0.1f;
-    sc.epsilon[CONSIM_ATTRIBUTE_CURVATURE] = -1.0f;
-    sc.curvature_min_speed = CONSIM_SEGMENT_DEFAULT_CURVATURE_MIN_SPEED;
-    sc.min_length = MIN_LENGTH;
-    sc.max_segments = MAX_SEGMENTS;
-    sc.mode = o.mode;
 
     cand = (traj_t *)malloc(sizeof(traj_t) * (size_t)o.candidates);
-    feats = (float *)malloc(sizeof(float) * DIM * (size_t)o.candidates);
+    ps = (float *)malloc(sizeof(float) * 4u * MAX_STEPS * (size_t)o.candidates);
+    pa = (float *)malloc(sizeof(float) * 2u * MAX_STEPS * (size_t)o.candidates);
+    pf = (float *)malloc(sizeof(float) * DIM * MAX_STEPS * (size_t)o.candidates);
+    lengths = (uint32_t *)malloc(sizeof(uint32_t) * (size_t)o.candidates);
     curve_m = (float *)malloc(sizeof(float) * N_METHODS * (size_t)(o.iterations + 1));
     curve_answers = (size_t *)malloc(sizeof(size_t) * N_METHODS * (size_t)(o.iterations + 1));
-    if (cand == NULL || feats == NULL || curve_m == NULL || curve_answers == NULL) {
+    if (cand == NULL || ps == NULL || pa == NULL || pf == NULL || lengths == NULL || curve_m == NULL ||
+        curve_answers == NULL) {
         fprintf(stderr, "consim_demo: out of memory\n");
         goto fail;
     }
     TRY(consim_expert_default_config(o.scenario, &base));
     TRY(consim_world_init(world_mem.bytes, sizeof world_mem.bytes, &wc, 0, &world));
     TRY(consim_rng_init(rng_mem.bytes, sizeof rng_mem.bytes, o.seed, CAND_STREAM, &rng));
-    TRY(consim_posterior_config_default(DIM, (uint32_t)o.samples, CAPACITY, &pc));
-    TRY(consim_posterior_footprint(&pc, &bytes));
-    uc.beta = pc.beta;
-    uc.deterministic = 0;
-    uc.mistake_rate = 0.0f;
-    uc.equal_threshold = 0.0f;
-    uc.myopic_gamma = o.user_gamma;
     for (k = 0; k < N_METHODS; k++) {
-        post_mem[k] = (unsigned char *)malloc(bytes);
-        if (post_mem[k] == NULL) {
+        TRY(consim_learner_config_default((uint32_t)k, o.scenario, &lc));
+        lc.acquisition = o.acquisition;
+        lc.segmentation.mode = o.mode;
+        lc.posterior.samples = (uint32_t)o.samples;
+        lc.posterior.evidence_capacity = CAPACITY;
+        lc.seed = o.seed * 4u + (uint64_t)k + 1u;
+        lc.synthesis.horizon = o.synth ? SYNTH_HORIZON : 0u;
+        lc.max_steps = MAX_STEPS;
+        lc.max_candidates = (uint32_t)o.candidates;
+        TRY(consim_learner_footprint(&lc, &bytes));
+        learner_mem[k] = (unsigned char *)malloc(bytes);
+        if (learner_mem[k] == NULL) {
             fprintf(stderr, "consim_demo: out of memory\n");
             goto fail;
         }
-        TRY(consim_posterior_init(post_mem[k], bytes, &pc, o.seed * 4u + (uint64_t)k + 1u, &post[k]));
+        TRY(consim_learner_init(learner_mem[k], bytes, &lc, &learner[k]));
+        uc.beta = lc.posterior.beta;
+        uc.deterministic = 0;
+        uc.mistake_rate = 0.0f;
+        uc.equal_threshold = 0.0f;
+        uc.myopic_gamma = o.user_gamma;
         TRY(consim_user_init(user_mem[k].bytes, sizeof user_mem[k].bytes, &uc, W_TRUE, DIM, o.seed * 4u + 3u,
                              &user[k]));
     }
@@ -476,67 +447,22 @@ int main(int argc, char **argv) {
             TRY(consim_rng_next_u32(rng, &ws));
         } else if (it > 0) {
             if (!candidates(&wc, world, rng, &base, cand, o.candidates)) goto fail;
-            for (i = 0; i < o.candidates; i++) memcpy(&feats[i * DIM], cand[i].phi_sum, sizeof cand[i].phi_sum);
+            pack(cand, o.candidates, ps, pa, pf, lengths, &ls, &la, &lf);
         }
         for (k = 0; k < N_METHODS; k++) {
-            if (it > 0) {
-                uint32_t ia = 0, ib = 0;
-                const traj_t *a, *b;
-                if (o.synth) {
-                    if (!synthesised(o.scenario, synthesis_objective(k, o.acquisition), ws, (uint64_t)ws * 3u + (uint64_t)k,
-                                     post[k], syn_pair))
-                        goto fail;
-                    a = &syn_pair[0];
-                    b = &syn_pair[1];
-                } else {
-                    TRY(consim_posterior_best_pair(post[k], feats, (size_t)o.candidates * DIM, (size_t)o.candidates,
-                                                   o.acquisition, &ia, &ib, NULL));
-                    a = &cand[ia];
-                    b = &cand[ib];
-                }
-                if (k == 0) {
-                    float psi[DIM];
-                    int32_t ans = 0;
-                    int f;
-                    for (f = 0; f < DIM; f++) psi[f] = a->phi_sum[f] - b->phi_sum[f];
-                    if (!answer(user[k], o.user_gamma, a, b, 0, a->n < b->n ? a->n : b->n, psi, &ans)) goto fail;
-                    TRY(consim_posterior_add_answer(post[k], psi, DIM, ans));
-                    answers[k] += 1;
-                } else {
-                    size_t n_ends = 0;
-                    long kk = pair_segments(a, b, &sc, &n_ends), s;
-                    if (kk < 0) goto fail;
-                    if (kk > 0 && k == 1) {
-                        int32_t ans[MAX_SEG];
-                        for (s = 0; s < kk; s++) {
-                            if (!answer(user[k], o.user_gamma, a, b, range_start[s], range_end[s], &psis[s * DIM],
-                                        &ans[s]))
-                                goto fail;
-                        }
-                        TRY(consim_posterior_add_answers(post[k], psis, (size_t)kk * DIM, ans, (size_t)kk));
-                        answers[k] += (size_t)kk;
-                    } else if (kk > 0) {
-                        uint32_t best = 0;
-                        int32_t ans = 0;
-                        TRY(consim_posterior_best_segment(post[k], psis, (size_t)kk * DIM, (size_t)kk, &best, NULL));
-                        if (!answer(user[k], o.user_gamma, a, b, range_start[best], range_end[best], &psis[best * DIM],
-                                    &ans))
-                            goto fail;
-                        TRY(consim_posterior_add_answer(post[k], &psis[best * DIM], DIM, ans));
-                        answers[k] += 1;
-                    }
-                }
-            }
-            TRY(consim_posterior_goodness(post[k], W_TRUE, DIM, &m[k], &al[k]));
+            consim_learner_query_t q;
+            if (it > 0 && !iterate(learner[k], user[k], &o, world, ws, k, ps, ls, pa, la, pf, lf, lengths)) goto fail;
+            TRY(consim_learner_goodness(learner[k], W_TRUE, DIM, &m[k], &al[k]));
+            TRY(consim_learner_query(learner[k], &q));
             curve_m[it * N_METHODS + k] = m[k];
-            curve_answers[it * N_METHODS + k] = answers[k];
+            curve_answers[it * N_METHODS + k] = q.answers;
             if (o.bits) {
                 printf("%ld %s %08x %08x %lu\n", it, METHODS[k], bits_of(m[k]), bits_of(al[k]),
-                       (unsigned long)answers[k]);
+                       (unsigned long)q.answers);
             }
             if (csv != NULL) {
                 fprintf(csv, "%s,%lu,%s,%ld,%.9g,%.9g,%lu\n", SCENARIOS[o.scenario], (unsigned long)o.seed,
-                        METHODS[k], it, (double)m[k], (double)al[k], (unsigned long)answers[k]);
+                        METHODS[k], it, (double)m[k], (double)al[k], (unsigned long)q.answers);
             }
         }
         if (!o.bits) {
@@ -557,7 +483,8 @@ int main(int argc, char **argv) {
                        (unsigned long)curve_answers[it * N_METHODS + k]);
             } else {
                 printf("  %-9s not reached in %ld queries (%lu answers), final m = %+.3f\n", METHODS[k],
-                       o.iterations, (unsigned long)answers[k], (double)curve_m[o.iterations * N_METHODS + k]);
+                       o.iterations, (unsigned long)curve_answers[o.iterations * N_METHODS + k],
+                       (double)curve_m[o.iterations * N_METHODS + k]);
             }
         }
     }
@@ -574,15 +501,18 @@ fail:
     if (csv != NULL) fclose(csv);
     if (status != 0 && tmp_name != NULL) remove(tmp_name);
     for (k = 0; k < N_METHODS; k++) {
-        if (post[k] != NULL) consim_posterior_deinit(post[k]);
+        if (learner[k] != NULL) consim_learner_deinit(learner[k]);
         if (user[k] != NULL) consim_user_deinit(user[k]);
-        free(post_mem[k]);
+        free(learner_mem[k]);
     }
     if (rng != NULL) consim_rng_deinit(rng);
     if (world != NULL) consim_world_deinit(world);
     free(tmp_name);
     free(cand);
-    free(feats);
+    free(ps);
+    free(pa);
+    free(pf);
+    free(lengths);
     free(curve_m);
     free(curve_answers);
     return status;

@@ -89,6 +89,31 @@
  * (62*h + 16). Equals consim_synthesis_work_floats() (checked by examples_c/synthesize.c).
  */
 #define CONSIM_SYNTHESIS_WORK_FLOATS(h) ((size_t)62u * (size_t)(h) + 16u)
+/*
+ * Bytes of memory a consim_learner_t needs: the fixed header, then 16-byte rows
+ * (3*max_steps + 2 rows of states, then the floats rounded up to rows: the posterior's
+ * samples*(dim+3) + capacity*(dim+1) + 2*dim*dim, actions and features 2*max_steps*(2+dim),
+ * segment queries 64*dim, candidate totals max_candidates*dim, synthesis work
+ * 62*horizon + 16 if horizon > 0), then 128 + (min_length >= 2 ? 21*max_steps + 3 : 0) words,
+ * rounded up to CONSIM_ALIGN. Equals consim_learner_footprint() for any valid configuration
+ * (tested); usable for static arrays. Arguments: posterior dim, samples and
+ * evidence_capacity, max_steps, max_candidates, synthesis horizon, segmentation min_length.
+ */
+#define CONSIM_LEARNER_FLOATS_(d, m, c, s, n, h) \
+    ((size_t)(m) * ((size_t)(d) + 3u) + (size_t)(c) * ((size_t)(d) + 1u) \
+     + (size_t)2u * (size_t)(d) * (size_t)(d) + (size_t)2u * (size_t)(s) * ((size_t)(d) + 2u) \
+     + (size_t)64u * (size_t)(d) + (size_t)(n) * (size_t)(d) \
+     + ((size_t)(h) == 0u ? (size_t)0u : (size_t)62u * (size_t)(h) + 16u))
+#define CONSIM_LEARNER_WORDS_(s, min_length) \
+    ((size_t)128u + ((size_t)(min_length) <= 1u ? (size_t)0u : (size_t)21u * (size_t)(s) + 3u))
+#define CONSIM_LEARNER_FOOTPRINT(dim, samples, capacity, max_steps, max_candidates, horizon, \
+                                 min_length) \
+    ((((size_t)CONSIM_LEARNER_HEADER_BYTES \
+       + (size_t)16u * ((size_t)3u * (size_t)(max_steps) + 2u \
+                        + (CONSIM_LEARNER_FLOATS_(dim, samples, capacity, max_steps, \
+                                                  max_candidates, horizon) + 3u) / 4u) \
+       + (size_t)4u * CONSIM_LEARNER_WORDS_(max_steps, min_length)) \
+      + (size_t)CONSIM_ALIGN - 1u) / (size_t)CONSIM_ALIGN * (size_t)CONSIM_ALIGN)
 
 
 /**
@@ -101,6 +126,79 @@
  * Number of features per step (the core's `FEATURES`, checked at compile time).
  */
 #define CONSIM_FEATURES 5
+
+/**
+ * Bytes of the fixed part of a `consim_learner_t` (before its arena).
+ */
+#define CONSIM_LEARNER_HEADER_BYTES 1024
+
+/**
+ * Method `consim_learner_config_t.method`: one answer about the whole pair (thesis (a)).
+ */
+#define CONSIM_LEARNER_METHOD_WHOLE 0
+
+/**
+ * Method: one answer per segment of the pair (thesis (b), eq. 5.12).
+ */
+#define CONSIM_LEARNER_METHOD_EVERY 1
+
+/**
+ * Method: one answer about the most informative segment (thesis (c), section 5.10).
+ */
+#define CONSIM_LEARNER_METHOD_SELECTIVE 2
+
+/**
+ * Selective pair (synthesis with information gain): the pair maximises the information of
+ * the whole ψ, then its most informative segment is asked (the thesis, section 5.4).
+ */
+#define CONSIM_SELECTIVE_PAIR_WHOLE_INFORMATION 0
+
+/**
+ * Selective pair: the pair maximises the joint information of `selective_cuts` equal frozen
+ * segments (segment-aware synthesis, the experiments' default).
+ */
+#define CONSIM_SELECTIVE_PAIR_JOINT_INFORMATION 1
+
+/**
+ * `consim_learner_query_t.ask`: no query is open.
+ */
+#define CONSIM_LEARNER_ASK_NONE 0
+
+/**
+ * Ask about the whole pair (one answer).
+ */
+#define CONSIM_LEARNER_ASK_WHOLE 1
+
+/**
+ * Ask about every kept segment (`questions` answers, in segment order).
+ */
+#define CONSIM_LEARNER_ASK_EVERY 2
+
+/**
+ * Ask about one segment (`chosen`; one answer).
+ */
+#define CONSIM_LEARNER_ASK_SEGMENT 3
+
+/**
+ * Default number of posterior samples M (512; see the core's `learn` documentation).
+ */
+#define CONSIM_LEARNER_DEFAULT_SAMPLES 512
+
+/**
+ * Largest `max_steps`.
+ */
+#define CONSIM_LEARNER_MAX_STEPS 4096
+
+/**
+ * Largest number of segments of one query.
+ */
+#define CONSIM_LEARNER_MAX_SEGMENTS 64
+
+/**
+ * Largest candidate set of one C call (the trajectory views live on the stack: 48 bytes
+ * each).
+ */
+#define CONSIM_LEARNER_MAX_CANDIDATES 64
 
 /**
  * Largest matrix order accepted by `consim_math_cholesky` (its scratch is on the stack:
@@ -436,6 +534,11 @@ typedef int32_t consim_status_t;
 typedef struct consim_bnn_t consim_bnn_t;
 
 /**
+ * Opaque handle of a learner; points into memory the caller owns.
+ */
+typedef struct consim_learner_t consim_learner_t;
+
+/**
  * Opaque handle of a posterior; points into memory the caller owns.
  */
 typedef struct consim_posterior_t consim_posterior_t;
@@ -588,6 +691,39 @@ typedef struct consim_world_config_t {
 } consim_world_config_t;
 
 /**
+ * Segmentation criterion and limits (thesis §5.7).
+ */
+typedef struct consim_segment_config_t {
+  /**
+   * Range tolerance `ε` per attribute, indexed by `CONSIM_ATTRIBUTE_*`: a segment is valid
+   * when `max − min ≤ ε` of that attribute over the segment, for every attribute with
+   * `ε ≥ 0` (units m/s, rad, 1/m; `+inf` accepts any range). A negative value (or `-inf`)
+   * switches the attribute off. NaN gives `CONSIM_STATUS_NON_FINITE`.
+   */
+  float epsilon[CONSIM_ATTRIBUTE_COUNT];
+  /**
+   * `v_min` (m/s, > 0) of the curvature floor `v_min·dt`; use
+   * `CONSIM_SEGMENT_DEFAULT_CURVATURE_MIN_SPEED` if unsure.
+   */
+  float curvature_min_speed;
+  /**
+   * Minimum segment length in steps (≥ 1; 1 = none). With ≥ 2 a workspace of
+   * `CONSIM_SEGMENT_WORK_LEN(n_steps, min_length)` words is needed.
+   */
+  uint32_t min_length;
+  /**
+   * Maximum number of segments: 0 = no limit (more than the output capacity is an error);
+   * `1 ≤ m ≤ CONSIM_SEGMENT_MAX_SEGMENTS` relaxes the tolerances by bisection until at most
+   * `m` segments (and the minimum length) can be met.
+   */
+  uint32_t max_segments;
+  /**
+   * `CONSIM_SEGMENT_MODE_JOINT` or `CONSIM_SEGMENT_MODE_THESIS_RULE`.
+   */
+  uint32_t mode;
+} consim_segment_config_t;
+
+/**
  * Configuration of a posterior. Fill it with `consim_posterior_config_default`, then change
  * fields. Ranges (checked by `consim_posterior_init` / `_footprint`):
  * `1 ≤ dim ≤ 16`, `2 ≤ samples ≤ 65536`, `1 ≤ evidence_capacity ≤ 65536`,
@@ -714,37 +850,112 @@ typedef struct consim_synthesis_config_t {
 } consim_synthesis_config_t;
 
 /**
- * Segmentation criterion and limits (thesis §5.7).
+ * Configuration of a learner. Fill with `consim_learner_config_default`, then change
+ * fields. Ranges (checked by `consim_learner_footprint` / `_init`): `method`
+ * `CONSIM_LEARNER_METHOD_*`; `acquisition` `CONSIM_ACQUISITION_*` (random only for
+ * candidate sets); `selective_pair` `CONSIM_SELECTIVE_PAIR_*`; `1 ≤ selective_cuts ≤ 8`
+ * and `≤ synthesis.horizon` (joint-information selective pair only); `0 < dt ≤ 10` s;
+ * `1 ≤ max_steps ≤ 4096`; `max_candidates` 0 or `2..=1024`; `segmentation` as
+ * `consim_segment_pair` with `max_segments ≤ 64` (0 = at most 64); `posterior` as
+ * `consim_posterior_init`; `synthesis` as `consim_query_synthesize` except: `horizon` is the
+ * synthesised length (steps, `≤ max_steps`, `≤ 200`), **0 disables synthesis** (no work
+ * memory); `objective`, `segments`, `segment_ends`, `seed` and `world_seed` are ignored (set
+ * per query); `scenario` gives the car whose control bounds apply.
  */
-typedef struct consim_segment_config_t {
+typedef struct consim_learner_config_t {
   /**
-   * Range tolerance `ε` per attribute, indexed by `CONSIM_ATTRIBUTE_*`: a segment is valid
-   * when `max − min ≤ ε` of that attribute over the segment, for every attribute with
-   * `ε ≥ 0` (units m/s, rad, 1/m; `+inf` accepts any range). A negative value (or `-inf`)
-   * switches the attribute off. NaN gives `CONSIM_STATUS_NON_FINITE`.
+   * `CONSIM_LEARNER_METHOD_*`.
    */
-  float epsilon[CONSIM_ATTRIBUTE_COUNT];
+  uint32_t method;
   /**
-   * `v_min` (m/s, > 0) of the curvature floor `v_min·dt`; use
-   * `CONSIM_SEGMENT_DEFAULT_CURVATURE_MIN_SPEED` if unsure.
+   * `CONSIM_ACQUISITION_*` of the query pair.
    */
-  float curvature_min_speed;
+  uint32_t acquisition;
   /**
-   * Minimum segment length in steps (≥ 1; 1 = none). With ≥ 2 a workspace of
-   * `CONSIM_SEGMENT_WORK_LEN(n_steps, min_length)` words is needed.
+   * `CONSIM_SELECTIVE_PAIR_*`.
    */
-  uint32_t min_length;
+  uint32_t selective_pair;
   /**
-   * Maximum number of segments: 0 = no limit (more than the output capacity is an error);
-   * `1 ≤ m ≤ CONSIM_SEGMENT_MAX_SEGMENTS` relaxes the tolerances by bisection until at most
-   * `m` segments (and the minimum length) can be met.
+   * Equal frozen segments of the joint-information selective pair (default 3).
    */
-  uint32_t max_segments;
+  uint32_t selective_cuts;
   /**
-   * `CONSIM_SEGMENT_MODE_JOINT` or `CONSIM_SEGMENT_MODE_THESIS_RULE`.
+   * Step of the trajectories (s), for the segmentation's attributes (default 0.1).
    */
-  uint32_t mode;
-} consim_segment_config_t;
+  float dt;
+  /**
+   * Longest stored trajectory (steps; default 512).
+   */
+  uint32_t max_steps;
+  /**
+   * Largest candidate set (default 64).
+   */
+  uint32_t max_candidates;
+  /**
+   * Seed of the posterior's random streams.
+   */
+  uint64_t seed;
+  /**
+   * Segmentation of the query pair (default: speed range 1 m/s, heading range 0.1 rad,
+   * at least 10 steps, at most 8 segments, joint mode).
+   */
+  struct consim_segment_config_t segmentation;
+  /**
+   * The posterior (default: dim 5, 512 samples, 1024 answers, β = 1, strict answers).
+   */
+  struct consim_posterior_config_t posterior;
+  /**
+   * Synthesis settings (default: the library's, horizon 148).
+   */
+  struct consim_synthesis_config_t synthesis;
+} consim_learner_config_t;
+
+/**
+ * The open query, as `consim_learner_query` reports it.
+ */
+typedef struct consim_learner_query_t {
+  /**
+   * `CONSIM_LEARNER_ASK_*` (`CONSIM_LEARNER_ASK_NONE` when no query is open).
+   */
+  uint32_t ask;
+  /**
+   * Answers `consim_learner_answer` needs (0 with no open query, or when every segment
+   * has ψ = 0: then an answer with k = 0 closes the query).
+   */
+  uint32_t questions;
+  /**
+   * Steps of trajectory A and B.
+   */
+  uint32_t length_a;
+  /**
+   * Steps of trajectory B.
+   */
+  uint32_t length_b;
+  /**
+   * Segments of the pair's segmentation (`consim_learner_segment_ends`).
+   */
+  uint32_t segments;
+  /**
+   * Kept segments (ψ_k ≠ 0).
+   */
+  uint32_t kept;
+  /**
+   * With `CONSIM_LEARNER_ASK_SEGMENT`: the asked segment (index into the segment ends).
+   */
+  uint32_t chosen;
+  /**
+   * 1 if the query was synthesised (NPC states available), else 0.
+   */
+  uint32_t synthesized;
+  /**
+   * Answers given so far (a k-segment answer counts k).
+   */
+  uint32_t answers;
+  /**
+   * Queries opened so far.
+   */
+  uint32_t queries;
+} consim_learner_query_t;
 
 /**
  * Behaviour of a simulated user. Ranges: `0 < beta ≤ 1000`, `deterministic` 0 or 1,
@@ -1119,6 +1330,319 @@ consim_status_t consim_features_per_step(const struct consim_world_config_t *con
                                          size_t n_steps,
                                          float *out,
                                          size_t out_len);
+
+/**
+ * Writes the experiments' configuration of `method` (`CONSIM_LEARNER_METHOD_*`) for the
+ * car of `scenario` (`CONSIM_SCENARIO_*`) to `*out`: information gain, segment-aware
+ * selective pair over 3 cuts, segmentation speed 1 m/s / heading 0.1 rad / at least 10
+ * steps / at most 8 segments / joint, `dt` 0.1 s, posterior dim 5 with 512 samples and 1024
+ * answers, synthesis defaults with horizon 148, trajectories up to 512 steps, up to 64
+ * candidates, seed 0.
+ *
+ * Errors: `CONSIM_STATUS_UNKNOWN_ENUM` (method, scenario), `CONSIM_STATUS_NULL_POINTER`,
+ * `CONSIM_STATUS_MISALIGNED`. `*out` is written only on success.
+ *
+ * # Safety
+ * `out` NULL or valid for writing one `consim_learner_config_t`.
+ */
+consim_status_t consim_learner_config_default(uint32_t method,
+                                              uint32_t scenario,
+                                              struct consim_learner_config_t *out);
+
+/**
+ * Writes the bytes of memory a learner with `*config` needs to `*out_bytes` (equal to
+ * `CONSIM_LEARNER_FOOTPRINT(...)` of its sizes).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (a field out of range), `CONSIM_STATUS_NON_FINITE` (a
+ * NaN field), `CONSIM_STATUS_CAPACITY_EXCEEDED` (a size above its maximum),
+ * `CONSIM_STATUS_UNKNOWN_ENUM` (an enumeration).
+ *
+ * # Safety
+ * `config` valid for reading one config; `out_bytes` valid for writing one `size_t`.
+ */
+consim_status_t consim_learner_footprint(const struct consim_learner_config_t *config,
+                                         size_t *out_bytes);
+
+/**
+ * Creates a learner in `mem` (at least the footprint, aligned to `CONSIM_ALIGN`): the
+ * posterior's prior samples (seed `config->seed`), no open query.
+ *
+ * Errors: as `consim_learner_footprint`, plus `CONSIM_STATUS_BUFFER_TOO_SMALL` (`mem_len`
+ * below the footprint). Nothing is written on error.
+ *
+ * # Safety
+ * `mem` valid for writes of `mem_len` bytes and not holding another live object; `config`
+ * valid for reading; `out_learner` valid for writing one pointer.
+ */
+consim_status_t consim_learner_init(void *mem,
+                                    size_t mem_len,
+                                    const struct consim_learner_config_t *config,
+                                    struct consim_learner_t **out_learner);
+
+/**
+ * De-initialises `learner`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`.
+ *
+ * # Safety
+ * `learner` NULL or the memory given to `consim_learner_init`.
+ */
+consim_status_t consim_learner_deinit(struct consim_learner_t *learner);
+
+/**
+ * Opens a query on the best pair of `n` caller trajectories under the configured
+ * acquisition (exhaustive over all pairs; with `CONSIM_ACQUISITION_RANDOM` a random pair
+ * from the posterior's query stream), writes the chosen indices (`first < second`; A =
+ * first) to `*out_first`, `*out_second`, stores both trajectories, segments them and decides
+ * what to ask (`consim_learner_query`). An open query is replaced.
+ *
+ * Trajectories are packed one after the other: trajectory `i` has `lengths[i]` steps and
+ * takes the next `4·lengths[i]` floats of `states` (post-step `[x, y, θ, v]`, m, m, rad,
+ * m/s), `2·lengths[i]` of `actions` (`[δ, a]`, rad, m/s²) and `dim·lengths[i]` of
+ * `features` (per-step features φ_t, eq. 5.3); the array lengths must equal the sums.
+ *
+ * Errors (nothing changes, except for the segmentation errors below):
+ * `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`,
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (`n < 2`; a feature total with norm above 5·10^5),
+ * `CONSIM_STATUS_CAPACITY_EXCEEDED` (`n > max_candidates` or `n > CONSIM_LEARNER_MAX_CANDIDATES`, a trajectory longer than
+ * `max_steps`), `CONSIM_STATUS_EMPTY` (a trajectory of 0 steps),
+ * `CONSIM_STATUS_DIMENSION_MISMATCH` (array lengths), `CONSIM_STATUS_NON_FINITE`. After the
+ * pair is stored, a segmentation that cannot be met (`CONSIM_STATUS_INVALID_ARGUMENT`, e.g.
+ * fewer steps than `min_length`; `CONSIM_STATUS_CAPACITY_EXCEEDED`, more than 64 segments)
+ * leaves no query open; the posterior never changes.
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; each array valid for reading its length.
+ */
+consim_status_t consim_learner_next_query_from_candidates(struct consim_learner_t *learner,
+                                                          const float *states,
+                                                          size_t states_len,
+                                                          const float *actions,
+                                                          size_t actions_len,
+                                                          const float *features,
+                                                          size_t features_len,
+                                                          const uint32_t *lengths,
+                                                          size_t n,
+                                                          uint32_t *out_first,
+                                                          uint32_t *out_second);
+
+/**
+ * Opens a query on the caller's pair: A has `length_a` steps, B `length_b`, packed one
+ * after the other in `states`, `actions`, `features` as for
+ * `consim_learner_next_query_from_candidates`. Stores both, segments them and decides what
+ * to ask. An open query is replaced.
+ *
+ * Errors: as `consim_learner_next_query_from_candidates` (without the candidate count).
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; each array valid for reading its length.
+ */
+consim_status_t consim_learner_next_query_from_pair(struct consim_learner_t *learner,
+                                                    const float *states,
+                                                    size_t states_len,
+                                                    const float *actions,
+                                                    size_t actions_len,
+                                                    const float *features,
+                                                    size_t features_len,
+                                                    uint32_t length_a,
+                                                    uint32_t length_b);
+
+/**
+ * Opens a query on a pair synthesised from the current state of `world` (its ego and NPC
+ * states are the start; thesis section 5.4, as `consim_query_synthesize`) with the
+ * configured synthesis settings, the objective of the method and acquisition (volume
+ * removal; joint information of `selective_cuts` equal segments for the segment-aware
+ * selective pair; else information gain) and starts seeded by `seed`. Both trajectories
+ * have `synthesis.horizon` steps; the NPC states are kept (`consim_learner_npc`). An open
+ * query is replaced. `world` is not changed.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE` (`learner` or `world`), `CONSIM_STATUS_INVALID_ARGUMENT`
+ * (synthesis disabled, `CONSIM_ACQUISITION_RANDOM`, settings out of range for the world's
+ * car), `CONSIM_STATUS_DIMENSION_MISMATCH` (posterior dim ≠ 5), `CONSIM_STATUS_NON_FINITE`
+ * (every start failed): nothing changes. After the synthesis, a segmentation that cannot
+ * be met leaves no query open (as `consim_learner_next_query_from_candidates`).
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; `world` NULL or the memory given to
+ * `consim_world_init`.
+ */
+consim_status_t consim_learner_next_query_synthesized(struct consim_learner_t *learner,
+                                                      struct consim_world_t *world,
+                                                      uint64_t seed);
+
+/**
+ * Writes the open query's description to `*out` (`ask = CONSIM_LEARNER_ASK_NONE` and zero
+ * sizes when none is open; the answer and query counts always).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`.
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; `out` valid for writing one
+ * `consim_learner_query_t`.
+ */
+consim_status_t consim_learner_query(struct consim_learner_t *learner,
+                                     struct consim_learner_query_t *out);
+
+/**
+ * Copies trajectory `which` (0 = A, 1 = B) of the open query: its `n` post-step states
+ * (`4n` floats), actions (`2n`) and per-step features (`dim·n`) into the arrays that are
+ * not NULL (each at least that long), and `n` to `*out_n`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER` (`out_n`), `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (no open query),
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (`which > 1`), `CONSIM_STATUS_BUFFER_TOO_SMALL`.
+ * Nothing is written on error.
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; each non-NULL array valid for writing its
+ * length; `out_n` valid for writing one `size_t`.
+ */
+consim_status_t consim_learner_trajectory(struct consim_learner_t *learner,
+                                          uint32_t which,
+                                          float *states,
+                                          size_t states_len,
+                                          float *actions,
+                                          size_t actions_len,
+                                          float *features,
+                                          size_t features_len,
+                                          size_t *out_n);
+
+/**
+ * Copies the NPC states after each step (`4n` floats, shared by A and B) of a synthesised
+ * open query into `npc` (at least `4n`), and `n` to `*out_n` (0 and nothing copied for a
+ * query on caller trajectories).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (no open query),
+ * `CONSIM_STATUS_BUFFER_TOO_SMALL`. Nothing is written on error.
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; `npc` valid for writing `npc_len` floats;
+ * `out_n` for one `size_t`.
+ */
+consim_status_t consim_learner_npc(struct consim_learner_t *learner,
+                                   float *npc,
+                                   size_t npc_len,
+                                   size_t *out_n);
+
+/**
+ * Copies the segment ends of the open query's segmentation (`e_0 < … < e_{K−1}`, step
+ * indices; one end `min(n_A, n_B)` for the whole method or a pair of unequal lengths) into
+ * `ends` (at least K) and K to `*out_k`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (no open query),
+ * `CONSIM_STATUS_BUFFER_TOO_SMALL`. Nothing is written on error.
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; `ends` valid for writing `ends_len` words;
+ * `out_k` for one `size_t`.
+ */
+consim_status_t consim_learner_segment_ends(struct consim_learner_t *learner,
+                                            uint32_t *ends,
+                                            size_t ends_len,
+                                            size_t *out_k);
+
+/**
+ * Question `i` (`i < questions`) of the open query: its steps `[*out_start, *out_end)` (of
+ * both trajectories) and its feature difference ψ into `psi` (`psi_len == dim`; eq. 5.6,
+ * or ψ_k of a segment).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (no open query),
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (`i ≥ questions`), `CONSIM_STATUS_DIMENSION_MISMATCH`
+ * (`psi_len != dim`). Nothing is written on error.
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; `psi` valid for writing `psi_len` floats;
+ * `out_start`, `out_end` for one `uint32_t` each.
+ */
+consim_status_t consim_learner_question(struct consim_learner_t *learner,
+                                        uint32_t i,
+                                        uint32_t *out_start,
+                                        uint32_t *out_end,
+                                        float *psi,
+                                        size_t psi_len);
+
+/**
+ * Answers the open query with `k == questions` answer codes in question order
+ * (`CONSIM_ANSWER_PREFER_A` +1, `CONSIM_ANSWER_PREFER_B` −1, `CONSIM_ANSWER_ABOUT_EQUAL` 0
+ * only with `delta > 0`): one multiple-evidence update (eq. 5.12), then the query is
+ * closed. `answers` may be NULL when `k == 0` (closes a query without questions).
+ *
+ * Errors (nothing changes): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (no open query),
+ * `CONSIM_STATUS_DIMENSION_MISMATCH` (`k != questions`), `CONSIM_STATUS_INVALID_ARGUMENT`
+ * (an unknown code, or 0 with `delta == 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED` (evidence
+ * store full, or `k > 64`).
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; `answers` valid for reading `k` `int32_t`.
+ */
+consim_status_t consim_learner_answer(struct consim_learner_t *learner,
+                                      const int32_t *answers,
+                                      size_t k);
+
+/**
+ * Posterior mean E[w] into `out` (`out_len == dim`).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH`.
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; `out` valid for writing `out_len` floats.
+ */
+consim_status_t consim_learner_mean(struct consim_learner_t *learner, float *out, size_t out_len);
+
+/**
+ * Posterior covariance, row-major `dim × dim` into `out` (`out_len == dim²`).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH`.
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; `out` valid for writing `out_len` floats.
+ */
+consim_status_t consim_learner_covariance(struct consim_learner_t *learner,
+                                          float *out,
+                                          size_t out_len);
+
+/**
+ * Goodness m = E[w·w_true/(|w||w_true|)] (eq. 6.1) to `*out_m` and, if `out_alignment` is
+ * not NULL, cos(E[w], w_true) to `*out_alignment`; `w_true_len == dim`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
+ * `CONSIM_STATUS_NON_FINITE` (NaN/inf in `w_true`), `CONSIM_STATUS_INVALID_ARGUMENT`
+ * (`w_true` zero).
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; `w_true` valid for reading `w_true_len` floats;
+ * `out_m` (and `out_alignment` unless NULL) valid for writing one float.
+ */
+consim_status_t consim_learner_goodness(struct consim_learner_t *learner,
+                                        const float *w_true,
+                                        size_t w_true_len,
+                                        float *out_m,
+                                        float *out_alignment);
+
+/**
+ * Information (nats) the open query's answers are expected to give: the information gain
+ * of its ψ (whole, one segment), the joint information of its segments (every segment,
+ * eq. 5.12; above 8 segments the sum of their information gains, an upper bound); 0 for a
+ * query without questions.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (no open query).
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; `out` valid for writing one float.
+ */
+consim_status_t consim_learner_information(struct consim_learner_t *learner, float *out);
 
 /**
  * Dot product `Σ a[i]·b[i]` of two arrays of `len` floats, with the core's fixed summation

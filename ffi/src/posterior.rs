@@ -86,7 +86,7 @@ pub struct consim_posterior_config_t {
     pub thinning: u32,
 }
 
-fn to_core(c: &consim_posterior_config_t) -> Result<PosteriorConfig, consim_status_t> {
+pub(crate) fn to_core(c: &consim_posterior_config_t) -> Result<PosteriorConfig, consim_status_t> {
     let sampler = match c.sampler {
         CONSIM_SAMPLER_PARTICLES => Sampler::Particles,
         CONSIM_SAMPLER_METROPOLIS => Sampler::Metropolis,
@@ -569,7 +569,7 @@ pub unsafe extern "C" fn consim_posterior_predictive(
     CONSIM_STATUS_OK
 }
 
-fn acquisition_of(a: u32) -> Result<Acquisition, consim_status_t> {
+pub(crate) fn acquisition_of(a: u32) -> Result<Acquisition, consim_status_t> {
     match a {
         CONSIM_ACQUISITION_INFORMATION_GAIN => Ok(Acquisition::InformationGain),
         CONSIM_ACQUISITION_VOLUME_REMOVAL => Ok(Acquisition::VolumeRemoval),

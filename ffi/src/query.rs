@@ -85,17 +85,27 @@ pub struct consim_synthesis_config_t {
 fn core_config(c: &consim_synthesis_config_t) -> Result<(World, SynthesisConfig), consim_status_t> {
     let sc = Scenario::from_u32(c.scenario).ok_or(CONSIM_STATUS_UNKNOWN_ENUM)?;
     let objective = SynthesisObjective::from_u32(c.objective).ok_or(CONSIM_STATUS_UNKNOWN_ENUM)?;
+    let mut world = World::new(&sc.config()).map_err(consim_status_t::from)?;
+    world.reset(c.world_seed);
+    let mut cfg = settings(c, &world.config().vehicle)?;
+    cfg.objective = objective;
+    Ok((world, cfg))
+}
+
+/// The core settings of `c` for a car `vehicle` (every field but `scenario`, `objective` and
+/// `world_seed`; the objective is information gain).
+pub(crate) fn settings(
+    c: &consim_synthesis_config_t,
+    vehicle: &consim_core::sim::VehicleParams,
+) -> Result<SynthesisConfig, consim_status_t> {
     if c.optimize_start > 1 {
         return Err(CONSIM_STATUS_INVALID_ARGUMENT);
     }
-    let mut world = World::new(&sc.config()).map_err(consim_status_t::from)?;
-    world.reset(c.world_seed);
-    let mut cfg = SynthesisConfig::for_vehicle(&world.config().vehicle);
+    let mut cfg = SynthesisConfig::for_vehicle(vehicle);
     cfg.intervals = c.intervals;
     cfg.horizon = c.horizon;
     cfg.starts = c.starts;
     cfg.evaluations = c.evaluations;
-    cfg.objective = objective;
     cfg.segments = c.segments;
     cfg.segment_ends = c.segment_ends;
     cfg.optimize_start = c.optimize_start == 1;
@@ -106,7 +116,7 @@ fn core_config(c: &consim_synthesis_config_t) -> Result<(World, SynthesisConfig)
     cfg.control_lower = Action::new(dl, al);
     cfg.control_upper = Action::new(du, au);
     cfg.seed = c.seed;
-    Ok((world, cfg))
+    Ok(cfg)
 }
 
 /// Fills `*out` with the defaults for scenario `scenario`: 5 intervals, the scenario's

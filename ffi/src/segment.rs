@@ -75,7 +75,7 @@ pub struct consim_segment_config_t {
 }
 
 impl consim_segment_config_t {
-    fn to_core(self) -> Result<SegmentConfig, consim_status_t> {
+    pub(crate) fn to_core(self) -> Result<SegmentConfig, consim_status_t> {
         let mut criterion = Criterion::none();
         for (e, &v) in criterion.epsilon.iter_mut().zip(&self.epsilon) {
             if v.is_nan() {

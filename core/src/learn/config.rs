@@ -176,11 +176,11 @@ impl Layout {
 }
 
 impl LearnerConfig {
-    /// The thesis' experiment settings for `method` (chapter 6): information gain, the
+    /// The settings of the experiments for `method` (chapter 6): information gain, the
     /// segment-aware selective pair over 3 cuts, `posterior` with [`DEFAULT_SAMPLES`]
     /// samples and 1024 answers, synthesis with the library defaults over 148 steps,
     /// trajectories up to 512 steps, up to 64 candidates; `segmentation` and `dt` as given.
-    pub fn thesis(method: Method, segmentation: SegmentConfig, dt: f32, dim: usize) -> Self {
+    pub fn experiment(method: Method, segmentation: SegmentConfig, dt: f32, dim: usize) -> Self {
         let synthesis = SynthesisConfig {
             horizon: 148,
             ..SynthesisConfig::default()

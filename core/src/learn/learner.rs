@@ -878,7 +878,7 @@ mod tests {
             max_segments: Some(8),
             mode: crate::segment::PairMode::Joint,
         };
-        let mut c = LearnerConfig::thesis(method, seg, 0.1, D);
+        let mut c = LearnerConfig::experiment(method, seg, 0.1, D);
         c.posterior = PosteriorConfig::particles(D, 200, 64);
         c.synthesis.horizon = 0;
         c.max_steps = 40;

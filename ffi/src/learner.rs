@@ -1,0 +1,1010 @@
+//! `consim_learner_t`: the thesis' active preference-learning loop (chapter 6) as one object
+//! in caller memory — one posterior, the open query's two trajectories, its segmentation and
+//! what to ask. The core type is [`consim_core::learn::Learner`]; this file only checks C
+//! arguments and forwards.
+//!
+//! Per iteration: `consim_learner_next_query_synthesized` / `_from_candidates` / `_from_pair`
+//! opens a query; `consim_learner_query` says what to ask (the whole pair, every segment, or
+//! one segment) and `consim_learner_question` gives each question's steps and ψ;
+//! `consim_learner_answer` takes the answers; `consim_learner_goodness`, `_mean`,
+//! `_covariance`, `_information` read the posterior.
+//!
+//! Memory: `consim_learner_footprint` bytes (or `CONSIM_LEARNER_FOOTPRINT(...)`), aligned to
+//! `CONSIM_ALIGN`: a header of `CONSIM_LEARNER_HEADER_BYTES`, then the arena: 16-byte rows
+//! (states, the posterior, actions, features, segment ψ, candidate totals, synthesis work),
+//! then `u32` words (segment ends, segmentation work).
+
+use crate::check::{input, input_value, optional_output, output, Out};
+use crate::handle::{self, assert_layout, footprint, Object};
+use crate::posterior::{acquisition_of, consim_posterior_config_t};
+use crate::query::consim_synthesis_config_t;
+use crate::segment::consim_segment_config_t;
+use crate::status::consim_status_t::{self, *};
+use consim_core::learn::{
+    Ask, Learner, LearnerConfig, LearnerState, Method, SelectivePair, Trajectory, DEFAULT_SAMPLES,
+};
+use consim_core::reward::{Answer, MAX_DIM};
+use consim_core::sim::{Scenario, World};
+use core::ffi::c_void;
+
+/// Bytes of the fixed part of a `consim_learner_t` (before its arena).
+pub const CONSIM_LEARNER_HEADER_BYTES: usize = 1024;
+/// Method `consim_learner_config_t.method`: one answer about the whole pair (thesis (a)).
+pub const CONSIM_LEARNER_METHOD_WHOLE: u32 = 0;
+/// Method: one answer per segment of the pair (thesis (b), eq. 5.12).
+pub const CONSIM_LEARNER_METHOD_EVERY: u32 = 1;
+/// Method: one answer about the most informative segment (thesis (c), section 5.10).
+pub const CONSIM_LEARNER_METHOD_SELECTIVE: u32 = 2;
+/// Selective pair (synthesis with information gain): the pair maximises the information of
+/// the whole ψ, then its most informative segment is asked (the thesis, section 5.4).
+pub const CONSIM_SELECTIVE_PAIR_WHOLE_INFORMATION: u32 = 0;
+/// Selective pair: the pair maximises the joint information of `selective_cuts` equal frozen
+/// segments (segment-aware synthesis, the experiments' default).
+pub const CONSIM_SELECTIVE_PAIR_JOINT_INFORMATION: u32 = 1;
+/// `consim_learner_query_t.ask`: no query is open.
+pub const CONSIM_LEARNER_ASK_NONE: u32 = 0;
+/// Ask about the whole pair (one answer).
+pub const CONSIM_LEARNER_ASK_WHOLE: u32 = 1;
+/// Ask about every kept segment (`questions` answers, in segment order).
+pub const CONSIM_LEARNER_ASK_EVERY: u32 = 2;
+/// Ask about one segment (`chosen`; one answer).
+pub const CONSIM_LEARNER_ASK_SEGMENT: u32 = 3;
+/// Default number of posterior samples M (512; see the core's `learn` documentation).
+pub const CONSIM_LEARNER_DEFAULT_SAMPLES: u32 = 512;
+/// Largest `max_steps`.
+pub const CONSIM_LEARNER_MAX_STEPS: u32 = 4096;
+/// Largest number of segments of one query.
+pub const CONSIM_LEARNER_MAX_SEGMENTS: u32 = 64;
+
+const _: () = assert!(
+    CONSIM_LEARNER_DEFAULT_SAMPLES as usize == DEFAULT_SAMPLES
+        && CONSIM_LEARNER_MAX_STEPS as usize == consim_core::learn::MAX_STEPS
+        && CONSIM_LEARNER_MAX_SEGMENTS as usize == consim_core::learn::MAX_QUERY_SEGMENTS
+);
+
+/// Opaque handle of a learner; points into memory the caller owns.
+pub struct consim_learner_t {
+    _private: [u8; 0],
+}
+
+/// Configuration of a learner. Fill with `consim_learner_config_default`, then change
+/// fields. Ranges (checked by `consim_learner_footprint` / `_init`): `method`
+/// `CONSIM_LEARNER_METHOD_*`; `acquisition` `CONSIM_ACQUISITION_*` (random only for
+/// candidate sets); `selective_pair` `CONSIM_SELECTIVE_PAIR_*`; `1 ≤ selective_cuts ≤ 8`
+/// and `≤ synthesis.horizon` (joint-information selective pair only); `0 < dt ≤ 10` s;
+/// `1 ≤ max_steps ≤ 4096`; `max_candidates` 0 or `2..=1024`; `segmentation` as
+/// `consim_segment_pair` with `max_segments ≤ 64` (0 = at most 64); `posterior` as
+/// `consim_posterior_init`; `synthesis` as `consim_query_synthesize` except: `horizon` is the
+/// synthesised length (steps, `≤ max_steps`, `≤ 200`), **0 disables synthesis** (no work
+/// memory); `objective`, `segments`, `segment_ends`, `seed` and `world_seed` are ignored (set
+/// per query); `scenario` gives the car whose control bounds apply.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct consim_learner_config_t {
+    /// `CONSIM_LEARNER_METHOD_*`.
+    pub method: u32,
+    /// `CONSIM_ACQUISITION_*` of the query pair.
+    pub acquisition: u32,
+    /// `CONSIM_SELECTIVE_PAIR_*`.
+    pub selective_pair: u32,
+    /// Equal frozen segments of the joint-information selective pair (default 3).
+    pub selective_cuts: u32,
+    /// Step of the trajectories (s), for the segmentation's attributes (default 0.1).
+    pub dt: f32,
+    /// Longest stored trajectory (steps; default 512).
+    pub max_steps: u32,
+    /// Largest candidate set (default 64).
+    pub max_candidates: u32,
+    /// Seed of the posterior's random streams.
+    pub seed: u64,
+    /// Segmentation of the query pair (default: speed range 1 m/s, heading range 0.1 rad,
+    /// at least 10 steps, at most 8 segments, joint mode).
+    pub segmentation: consim_segment_config_t,
+    /// The posterior (default: dim 5, 512 samples, 1024 answers, β = 1, strict answers).
+    pub posterior: consim_posterior_config_t,
+    /// Synthesis settings (default: the library's, horizon 148).
+    pub synthesis: consim_synthesis_config_t,
+}
+
+/// The open query, as `consim_learner_query` reports it.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct consim_learner_query_t {
+    /// `CONSIM_LEARNER_ASK_*` (`CONSIM_LEARNER_ASK_NONE` when no query is open).
+    pub ask: u32,
+    /// Answers `consim_learner_answer` needs (0 with no open query, or when every segment
+    /// has ψ = 0: then an answer with k = 0 closes the query).
+    pub questions: u32,
+    /// Steps of trajectory A and B.
+    pub length_a: u32,
+    /// Steps of trajectory B.
+    pub length_b: u32,
+    /// Segments of the pair's segmentation (`consim_learner_segment_ends`).
+    pub segments: u32,
+    /// Kept segments (ψ_k ≠ 0).
+    pub kept: u32,
+    /// With `CONSIM_LEARNER_ASK_SEGMENT`: the asked segment (index into the segment ends).
+    pub chosen: u32,
+    /// 1 if the query was synthesised (NPC states available), else 0.
+    pub synthesized: u32,
+    /// Answers given so far (a k-segment answer counts k).
+    pub answers: u32,
+    /// Queries opened so far.
+    pub queries: u32,
+}
+
+fn method_of(m: u32) -> Result<Method, consim_status_t> {
+    Method::from_u32(m).ok_or(CONSIM_STATUS_UNKNOWN_ENUM)
+}
+
+pub(crate) fn to_core(c: &consim_learner_config_t) -> Result<LearnerConfig, consim_status_t> {
+    let method = method_of(c.method)?;
+    let acquisition = acquisition_of(c.acquisition)?;
+    let selective_pair =
+        SelectivePair::from_u32(c.selective_pair).ok_or(CONSIM_STATUS_UNKNOWN_ENUM)?;
+    let sc = Scenario::from_u32(c.synthesis.scenario).ok_or(CONSIM_STATUS_UNKNOWN_ENUM)?;
+    let segmentation = c.segmentation.to_core()?;
+    let posterior = crate::posterior::to_core(&c.posterior)?;
+    let synthesis = crate::query::settings(&c.synthesis, &sc.config().vehicle)?;
+    if c.dt.is_nan() {
+        return Err(CONSIM_STATUS_NON_FINITE);
+    }
+    let cfg = LearnerConfig {
+        method,
+        acquisition,
+        selective_pair,
+        selective_cuts: c.selective_cuts,
+        segmentation,
+        dt: c.dt,
+        posterior,
+        seed: c.seed,
+        synthesis,
+        max_steps: c.max_steps as usize,
+        max_candidates: c.max_candidates as usize,
+    };
+    cfg.validate().map_err(consim_status_t::from)?;
+    Ok(cfg)
+}
+
+/// Floats of a learner's arena: `4·rows` then the words (same size as floats).
+fn arena_floats(cfg: &LearnerConfig) -> Option<usize> {
+    cfg.rows_needed()
+        .checked_mul(4)?
+        .checked_add(Learner::words_for(cfg))
+}
+
+impl Object for LearnerState {
+    const MAGIC: u32 = 0xC515_0701;
+    const HEADER_BYTES: usize = CONSIM_LEARNER_HEADER_BYTES;
+    fn arena_floats(&self) -> usize {
+        arena_floats(self.config()).unwrap_or(0)
+    }
+}
+const _: () = assert_layout::<LearnerState>();
+
+fn footprint_of(cfg: &LearnerConfig) -> Result<usize, consim_status_t> {
+    let floats = arena_floats(cfg).ok_or(CONSIM_STATUS_INVALID_ARGUMENT)?;
+    footprint::<LearnerState>(floats).ok_or(CONSIM_STATUS_INVALID_ARGUMENT)
+}
+
+/// Views a learner arena of `rows·4 + words` floats as (rows, words).
+///
+/// # Safety
+/// `arena` must be the arena of a learner with configuration `cfg` (at least
+/// `arena_floats(cfg)` floats, aligned for `f32`).
+unsafe fn split<'a>(
+    cfg: &LearnerConfig,
+    arena: &'a mut [f32],
+) -> Result<(&'a mut [[f32; 4]], &'a mut [u32]), consim_status_t> {
+    let rows = cfg.rows_needed();
+    let (r, w) = arena
+        .split_at_mut_checked(rows * 4)
+        .ok_or(CONSIM_STATUS_BUFFER_TOO_SMALL)?;
+    // SAFETY: `[f32; 4]` has the alignment of f32 and the size of 4 floats; `r` holds
+    // exactly `4·rows` floats, so the cast slice covers the same bytes.
+    let rows = unsafe { core::slice::from_raw_parts_mut(r.as_mut_ptr().cast::<[f32; 4]>(), rows) };
+    // SAFETY: u32 has the size and alignment of f32 and every bit pattern is valid for both;
+    // the slice covers the same bytes as `w`.
+    let words = unsafe { core::slice::from_raw_parts_mut(w.as_mut_ptr().cast::<u32>(), w.len()) };
+    Ok((rows, words))
+}
+
+/// Runs `f` on the attached learner and stores its state afterwards, whatever `f` returns:
+/// the core learner's state is consistent after every call (unchanged when a check fails).
+///
+/// # Safety
+/// `h` NULL or the memory given to `consim_learner_init`.
+unsafe fn with_learner<R>(
+    h: *mut consim_learner_t,
+    f: impl FnOnce(&mut Learner<'_>) -> Result<R, consim_status_t>,
+) -> Result<R, consim_status_t> {
+    // SAFETY: forwarded.
+    let (st, arena) = unsafe { handle::get_with_arena::<LearnerState, _>(h)? };
+    let cfg = *st.config();
+    // SAFETY: the arena of a live learner with this configuration.
+    let (rows, words) = unsafe { split(&cfg, arena)? };
+    let mut l = Learner::attach(st.clone(), rows, words).map_err(consim_status_t::from)?;
+    let r = f(&mut l);
+    let new = l.into_state();
+    if &new != st {
+        *st = new;
+    }
+    r
+}
+
+/// Writes the experiments' configuration of `method` (`CONSIM_LEARNER_METHOD_*`) for the
+/// car of `scenario` (`CONSIM_SCENARIO_*`) to `*out`: information gain, segment-aware
+/// selective pair over 3 cuts, segmentation speed 1 m/s / heading 0.1 rad / at least 10
+/// steps / at most 8 segments / joint, `dt` 0.1 s, posterior dim 5 with 512 samples and 1024
+/// answers, synthesis defaults with horizon 148, trajectories up to 512 steps, up to 64
+/// candidates, seed 0.
+///
+/// Errors: `CONSIM_STATUS_UNKNOWN_ENUM` (method, scenario), `CONSIM_STATUS_NULL_POINTER`,
+/// `CONSIM_STATUS_MISALIGNED`. `*out` is written only on success.
+///
+/// # Safety
+/// `out` NULL or valid for writing one `consim_learner_config_t`.
+#[no_mangle]
+pub unsafe extern "C" fn consim_learner_config_default(
+    method: u32,
+    scenario: u32,
+    out: *mut consim_learner_config_t,
+) -> consim_status_t {
+    // SAFETY: forwarded.
+    let out = tri!(unsafe { Out::new(out) });
+    tri!(method_of(method));
+    let Some(sc) = Scenario::from_u32(scenario) else {
+        return CONSIM_STATUS_UNKNOWN_ENUM;
+    };
+    let core = LearnerConfig::experiment(
+        Method::Whole,
+        consim_core::segment::SegmentConfig::new(consim_core::segment::Criterion::none()),
+        sc.config().vehicle.dt,
+        consim_core::features::FEATURES,
+    );
+    let mut posterior = core::mem::MaybeUninit::<consim_posterior_config_t>::uninit();
+    let p = &core.posterior;
+    // SAFETY: a valid local out-pointer.
+    tri!(unsafe {
+        ok(crate::posterior::consim_posterior_config_default(
+            p.dim as u32,
+            p.samples as u32,
+            p.evidence_capacity as u32,
+            posterior.as_mut_ptr(),
+        ))
+    });
+    let mut synthesis = core::mem::MaybeUninit::<consim_synthesis_config_t>::uninit();
+    // SAFETY: a valid local out-pointer.
+    tri!(unsafe {
+        ok(crate::query::consim_synthesis_config_default(
+            scenario,
+            synthesis.as_mut_ptr(),
+        ))
+    });
+    // SAFETY: both were written by the calls above, which returned OK.
+    let (posterior, mut synthesis) = unsafe { (posterior.assume_init(), synthesis.assume_init()) };
+    synthesis.horizon = core.synthesis.horizon;
+    let mut epsilon = [-1.0f32; 3];
+    epsilon[crate::segment::CONSIM_ATTRIBUTE_SPEED as usize] = 1.0;
+    epsilon[crate::segment::CONSIM_ATTRIBUTE_HEADING as usize] = 0.1;
+    out.write(consim_learner_config_t {
+        method,
+        acquisition: crate::posterior::CONSIM_ACQUISITION_INFORMATION_GAIN,
+        selective_pair: CONSIM_SELECTIVE_PAIR_JOINT_INFORMATION,
+        selective_cuts: core.selective_cuts,
+        dt: core.dt,
+        max_steps: core.max_steps as u32,
+        max_candidates: core.max_candidates as u32,
+        seed: 0,
+        segmentation: consim_segment_config_t {
+            epsilon,
+            curvature_min_speed: crate::segment::CONSIM_SEGMENT_DEFAULT_CURVATURE_MIN_SPEED,
+            min_length: 10,
+            max_segments: 8,
+            mode: crate::segment::CONSIM_SEGMENT_MODE_JOINT,
+        },
+        posterior,
+        synthesis,
+    });
+    CONSIM_STATUS_OK
+}
+
+fn ok(s: consim_status_t) -> Result<(), consim_status_t> {
+    if s == CONSIM_STATUS_OK {
+        Ok(())
+    } else {
+        Err(s)
+    }
+}
+
+/// Writes the bytes of memory a learner with `*config` needs to `*out_bytes` (equal to
+/// `CONSIM_LEARNER_FOOTPRINT(...)` of its sizes).
+///
+/// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_ARGUMENT` (a field out of range), `CONSIM_STATUS_NON_FINITE` (a
+/// NaN field), `CONSIM_STATUS_CAPACITY_EXCEEDED` (a size above its maximum),
+/// `CONSIM_STATUS_UNKNOWN_ENUM` (an enumeration).
+///
+/// # Safety
+/// `config` valid for reading one config; `out_bytes` valid for writing one `size_t`.
+#[no_mangle]
+pub unsafe extern "C" fn consim_learner_footprint(
+    config: *const consim_learner_config_t,
+    out_bytes: *mut usize,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let c = tri!(unsafe { input_value(config) });
+    // SAFETY: as above.
+    let out = tri!(unsafe { Out::new(out_bytes) });
+    let cfg = tri!(to_core(&c));
+    out.write(tri!(footprint_of(&cfg)));
+    CONSIM_STATUS_OK
+}
+
+/// Creates a learner in `mem` (at least the footprint, aligned to `CONSIM_ALIGN`): the
+/// posterior's prior samples (seed `config->seed`), no open query.
+///
+/// Errors: as `consim_learner_footprint`, plus `CONSIM_STATUS_BUFFER_TOO_SMALL` (`mem_len`
+/// below the footprint). Nothing is written on error.
+///
+/// # Safety
+/// `mem` valid for writes of `mem_len` bytes and not holding another live object; `config`
+/// valid for reading; `out_learner` valid for writing one pointer.
+#[no_mangle]
+pub unsafe extern "C" fn consim_learner_init(
+    mem: *mut c_void,
+    mem_len: usize,
+    config: *const consim_learner_config_t,
+    out_learner: *mut *mut consim_learner_t,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let c = tri!(unsafe { input_value(config) });
+    let cfg = tri!(to_core(&c));
+    // SAFETY: as above.
+    let out = tri!(unsafe { Out::new(out_learner) });
+    if mem.is_null() {
+        return CONSIM_STATUS_NULL_POINTER;
+    }
+    if (mem as usize) % crate::version::CONSIM_ALIGN != 0 {
+        return CONSIM_STATUS_MISALIGNED;
+    }
+    let need = tri!(footprint_of(&cfg));
+    if mem_len < need {
+        return CONSIM_STATUS_BUFFER_TOO_SMALL;
+    }
+    let floats = tri!(arena_floats(&cfg).ok_or(CONSIM_STATUS_INVALID_ARGUMENT));
+    // SAFETY: mem is non-NULL, aligned to CONSIM_ALIGN and holds `need ≥ HEADER_BYTES +
+    // 4·floats` writable bytes (checked); the arena starts at HEADER_BYTES (a multiple of 8)
+    // and does not overlap the slot written by handle::init below.
+    let arena = unsafe {
+        core::slice::from_raw_parts_mut(
+            mem.cast::<u8>()
+                .add(CONSIM_LEARNER_HEADER_BYTES)
+                .cast::<f32>(),
+            floats,
+        )
+    };
+    // SAFETY: the arena of this configuration (just formed).
+    let (rows, words) = tri!(unsafe { split(&cfg, arena) });
+    let state = tri_core!(Learner::new(cfg, rows, words)).into_state();
+    let mut h: *mut consim_learner_t = core::ptr::null_mut();
+    // SAFETY: forwarded; `h` is a valid local out-pointer.
+    let s = unsafe { handle::init(mem, mem_len, state, &mut h) };
+    if s == CONSIM_STATUS_OK {
+        out.write(h);
+    }
+    s
+}
+
+/// De-initialises `learner`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+///
+/// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`.
+///
+/// # Safety
+/// `learner` NULL or the memory given to `consim_learner_init`.
+#[no_mangle]
+pub unsafe extern "C" fn consim_learner_deinit(learner: *mut consim_learner_t) -> consim_status_t {
+    // SAFETY: forwarded.
+    unsafe { handle::deinit::<LearnerState, _>(learner) }
+}
+
+/// Checked packed trajectories: trajectory `i` has `lengths[i]` steps and occupies the
+/// next `4·lengths[i]` states, `2·lengths[i]` actions and `d·lengths[i]` features of the
+/// arrays (trajectories one after the other).
+fn unpack<'t>(
+    states: &'t [f32],
+    actions: &'t [f32],
+    features: &'t [f32],
+    lengths: &[u32],
+    dim: usize,
+    out: &mut [Trajectory<'t>],
+) -> Result<(), consim_status_t> {
+    let (mut s, mut u, mut f) = (0usize, 0usize, 0usize);
+    for (o, &n) in out.iter_mut().zip(lengths) {
+        let n = n as usize;
+        let st = states.get(s..s + 4 * n);
+        let ac = actions.get(u..u + 2 * n);
+        let fe = features.get(f..f + dim * n);
+        let (Some(st), Some(ac), Some(fe)) = (st, ac, fe) else {
+            return Err(CONSIM_STATUS_DIMENSION_MISMATCH);
+        };
+        *o = Trajectory {
+            states: st,
+            actions: ac,
+            features: fe,
+        };
+        s += 4 * n;
+        u += 2 * n;
+        f += dim * n;
+    }
+    if s != states.len() || u != actions.len() || f != features.len() {
+        return Err(CONSIM_STATUS_DIMENSION_MISMATCH);
+    }
+    Ok(())
+}
+
+/// Opens a query on the best pair of `n` caller trajectories under the configured
+/// acquisition (exhaustive over all pairs; with `CONSIM_ACQUISITION_RANDOM` a random pair
+/// from the posterior's query stream), writes the chosen indices (`first < second`; A =
+/// first) to `*out_first`, `*out_second`, stores both trajectories, segments them and decides
+/// what to ask (`consim_learner_query`). An open query is replaced.
+///
+/// Trajectories are packed one after the other: trajectory `i` has `lengths[i]` steps and
+/// takes the next `4·lengths[i]` floats of `states` (post-step `[x, y, θ, v]`, m, m, rad,
+/// m/s), `2·lengths[i]` of `actions` (`[δ, a]`, rad, m/s²) and `dim·lengths[i]` of
+/// `features` (per-step features φ_t, eq. 5.3); the array lengths must equal the sums.
+///
+/// Errors (nothing changes, except for the segmentation errors below):
+/// `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`,
+/// `CONSIM_STATUS_INVALID_ARGUMENT` (`n < 2`; a feature total with norm above 5·10^5),
+/// `CONSIM_STATUS_CAPACITY_EXCEEDED` (`n > max_candidates` or `n > CONSIM_LEARNER_MAX_CANDIDATES`, a trajectory longer than
+/// `max_steps`), `CONSIM_STATUS_EMPTY` (a trajectory of 0 steps),
+/// `CONSIM_STATUS_DIMENSION_MISMATCH` (array lengths), `CONSIM_STATUS_NON_FINITE`. After the
+/// pair is stored, a segmentation that cannot be met (`CONSIM_STATUS_INVALID_ARGUMENT`, e.g.
+/// fewer steps than `min_length`; `CONSIM_STATUS_CAPACITY_EXCEEDED`, more than 64 segments)
+/// leaves no query open; the posterior never changes.
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; each array valid for reading its length.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn consim_learner_next_query_from_candidates(
+    learner: *mut consim_learner_t,
+    states: *const f32,
+    states_len: usize,
+    actions: *const f32,
+    actions_len: usize,
+    features: *const f32,
+    features_len: usize,
+    lengths: *const u32,
+    n: usize,
+    out_first: *mut u32,
+    out_second: *mut u32,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let (s, a, f, lens) = tri!(unsafe {
+        (|| {
+            Ok((
+                input(states, states_len)?,
+                input(actions, actions_len)?,
+                input(features, features_len)?,
+                input(lengths, n)?,
+            ))
+        })()
+    });
+    // SAFETY: as above.
+    let o1 = tri!(unsafe { Out::new(out_first) });
+    // SAFETY: as above.
+    let o2 = tri!(unsafe { Out::new(out_second) });
+    // SAFETY: forwarded.
+    let (i, j) = tri!(unsafe {
+        with_learner(learner, |l| {
+            let d = l.config().dim();
+            let mut views = [Trajectory {
+                states: &[],
+                actions: &[],
+                features: &[],
+            }; MAX_CANDIDATES_ON_STACK];
+            if n < 2 {
+                return Err(CONSIM_STATUS_INVALID_ARGUMENT);
+            }
+            let views = views.get_mut(..n).ok_or(CONSIM_STATUS_CAPACITY_EXCEEDED)?;
+            unpack(s, a, f, lens, d, views)?;
+            l.next_query_from_candidates(views)
+                .map_err(consim_status_t::from)
+        })
+    });
+    o1.write(i as u32);
+    o2.write(j as u32);
+    CONSIM_STATUS_OK
+}
+
+/// Largest candidate set of one C call (the trajectory views live on the stack: 48 bytes
+/// each).
+pub const CONSIM_LEARNER_MAX_CANDIDATES: usize = 64;
+const MAX_CANDIDATES_ON_STACK: usize = CONSIM_LEARNER_MAX_CANDIDATES;
+
+/// Opens a query on the caller's pair: A has `length_a` steps, B `length_b`, packed one
+/// after the other in `states`, `actions`, `features` as for
+/// `consim_learner_next_query_from_candidates`. Stores both, segments them and decides what
+/// to ask. An open query is replaced.
+///
+/// Errors: as `consim_learner_next_query_from_candidates` (without the candidate count).
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; each array valid for reading its length.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn consim_learner_next_query_from_pair(
+    learner: *mut consim_learner_t,
+    states: *const f32,
+    states_len: usize,
+    actions: *const f32,
+    actions_len: usize,
+    features: *const f32,
+    features_len: usize,
+    length_a: u32,
+    length_b: u32,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let (s, a, f) = tri!(unsafe {
+        (|| {
+            Ok((
+                input(states, states_len)?,
+                input(actions, actions_len)?,
+                input(features, features_len)?,
+            ))
+        })()
+    });
+    // SAFETY: forwarded.
+    tri!(unsafe {
+        with_learner(learner, |l| {
+            let d = l.config().dim();
+            let mut v = [Trajectory {
+                states: &[],
+                actions: &[],
+                features: &[],
+            }; 2];
+            unpack(s, a, f, &[length_a, length_b], d, &mut v)?;
+            let [ta, tb] = v;
+            l.next_query_from_pair(&ta, &tb)
+                .map_err(consim_status_t::from)
+        })
+    });
+    CONSIM_STATUS_OK
+}
+
+/// Opens a query on a pair synthesised from the current state of `world` (its ego and NPC
+/// states are the start; thesis section 5.4, as `consim_query_synthesize`) with the
+/// configured synthesis settings, the objective of the method and acquisition (volume
+/// removal; joint information of `selective_cuts` equal segments for the segment-aware
+/// selective pair; else information gain) and starts seeded by `seed`. Both trajectories
+/// have `synthesis.horizon` steps; the NPC states are kept (`consim_learner_npc`). An open
+/// query is replaced. `world` is not changed.
+///
+/// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE` (`learner` or `world`), `CONSIM_STATUS_INVALID_ARGUMENT`
+/// (synthesis disabled, `CONSIM_ACQUISITION_RANDOM`, settings out of range for the world's
+/// car), `CONSIM_STATUS_DIMENSION_MISMATCH` (posterior dim ≠ 5), `CONSIM_STATUS_NON_FINITE`
+/// (every start failed): nothing changes. After the synthesis, a segmentation that cannot
+/// be met leaves no query open (as `consim_learner_next_query_from_candidates`).
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; `world` NULL or the memory given to
+/// `consim_world_init`.
+#[no_mangle]
+pub unsafe extern "C" fn consim_learner_next_query_synthesized(
+    learner: *mut consim_learner_t,
+    world: *mut crate::world::consim_world_t,
+    seed: u64,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let w: &World = tri!(unsafe { handle::get::<World, _>(world) });
+    let w = *w;
+    // SAFETY: forwarded.
+    tri!(unsafe {
+        with_learner(learner, |l| {
+            l.next_query_synthesized(&w, seed)
+                .map_err(consim_status_t::from)
+        })
+    });
+    CONSIM_STATUS_OK
+}
+
+/// Writes the open query's description to `*out` (`ask = CONSIM_LEARNER_ASK_NONE` and zero
+/// sizes when none is open; the answer and query counts always).
+///
+/// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`.
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; `out` valid for writing one
+/// `consim_learner_query_t`.
+#[no_mangle]
+pub unsafe extern "C" fn consim_learner_query(
+    learner: *mut consim_learner_t,
+    out: *mut consim_learner_query_t,
+) -> consim_status_t {
+    // SAFETY: forwarded.
+    let out = tri!(unsafe { Out::new(out) });
+    // SAFETY: forwarded.
+    let q = tri!(unsafe {
+        with_learner(learner, |l| {
+            let len = |k| l.trajectory(k).map_or(0, |t| t.len() as u32);
+            let (ask, chosen) = match l.ask() {
+                None => (CONSIM_LEARNER_ASK_NONE, 0),
+                Some(Ask::Whole) => (CONSIM_LEARNER_ASK_WHOLE, 0),
+                Some(Ask::Every) => (CONSIM_LEARNER_ASK_EVERY, 0),
+                Some(Ask::Segment(_)) => (
+                    CONSIM_LEARNER_ASK_SEGMENT,
+                    l.question_segment(0).unwrap_or(0) as u32,
+                ),
+            };
+            Ok(consim_learner_query_t {
+                ask,
+                questions: l.questions() as u32,
+                length_a: len(0),
+                length_b: len(1),
+                segments: l.segment_ends().len() as u32,
+                kept: l.segments() as u32,
+                chosen,
+                synthesized: u32::from(!l.npc().is_empty()),
+                answers: l.answers(),
+                queries: l.state().queries(),
+            })
+        })
+    });
+    out.write(q);
+    CONSIM_STATUS_OK
+}
+
+/// Copies trajectory `which` (0 = A, 1 = B) of the open query: its `n` post-step states
+/// (`4n` floats), actions (`2n`) and per-step features (`dim·n`) into the arrays that are
+/// not NULL (each at least that long), and `n` to `*out_n`.
+///
+/// Errors: `CONSIM_STATUS_NULL_POINTER` (`out_n`), `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (no open query),
+/// `CONSIM_STATUS_INVALID_ARGUMENT` (`which > 1`), `CONSIM_STATUS_BUFFER_TOO_SMALL`.
+/// Nothing is written on error.
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; each non-NULL array valid for writing its
+/// length; `out_n` valid for writing one `size_t`.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn consim_learner_trajectory(
+    learner: *mut consim_learner_t,
+    which: u32,
+    states: *mut f32,
+    states_len: usize,
+    actions: *mut f32,
+    actions_len: usize,
+    features: *mut f32,
+    features_len: usize,
+    out_n: *mut usize,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let (so, ao, fo) = tri!(unsafe {
+        (|| {
+            Ok((
+                optional_output(states, states_len)?,
+                optional_output(actions, actions_len)?,
+                optional_output(features, features_len)?,
+            ))
+        })()
+    });
+    // SAFETY: as above.
+    let on = tri!(unsafe { Out::new(out_n) });
+    if which > 1 {
+        return CONSIM_STATUS_INVALID_ARGUMENT;
+    }
+    // SAFETY: forwarded.
+    let n = tri!(unsafe {
+        with_learner(learner, |l| {
+            let t = l.trajectory(which as usize).ok_or(CONSIM_STATUS_EMPTY)?;
+            let pairs: [(Option<&mut [f32]>, &[f32]); 3] =
+                [(so, t.states), (ao, t.actions), (fo, t.features)];
+            if pairs
+                .iter()
+                .any(|(o, s)| o.as_ref().is_some_and(|o| o.len() < s.len()))
+            {
+                return Err(CONSIM_STATUS_BUFFER_TOO_SMALL);
+            }
+            for (o, s) in pairs {
+                if let Some(o) = o {
+                    o.iter_mut().zip(s).for_each(|(d, v)| *d = *v);
+                }
+            }
+            Ok(t.len())
+        })
+    });
+    on.write(n);
+    CONSIM_STATUS_OK
+}
+
+/// Copies the NPC states after each step (`4n` floats, shared by A and B) of a synthesised
+/// open query into `npc` (at least `4n`), and `n` to `*out_n` (0 and nothing copied for a
+/// query on caller trajectories).
+///
+/// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (no open query),
+/// `CONSIM_STATUS_BUFFER_TOO_SMALL`. Nothing is written on error.
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; `npc` valid for writing `npc_len` floats;
+/// `out_n` for one `size_t`.
+#[no_mangle]
+pub unsafe extern "C" fn consim_learner_npc(
+    learner: *mut consim_learner_t,
+    npc: *mut f32,
+    npc_len: usize,
+    out_n: *mut usize,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let o = tri!(unsafe { output(npc, npc_len) });
+    // SAFETY: as above.
+    let on = tri!(unsafe { Out::new(out_n) });
+    // SAFETY: forwarded.
+    let n = tri!(unsafe {
+        with_learner(learner, |l| {
+            if l.ask().is_none() {
+                return Err(CONSIM_STATUS_EMPTY);
+            }
+            let s = l.npc();
+            let dst = o.get_mut(..s.len()).ok_or(CONSIM_STATUS_BUFFER_TOO_SMALL)?;
+            dst.copy_from_slice(s);
+            Ok(s.len() / 4)
+        })
+    });
+    on.write(n);
+    CONSIM_STATUS_OK
+}
+
+/// Copies the segment ends of the open query's segmentation (`e_0 < … < e_{K−1}`, step
+/// indices; one end `min(n_A, n_B)` for the whole method or a pair of unequal lengths) into
+/// `ends` (at least K) and K to `*out_k`.
+///
+/// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (no open query),
+/// `CONSIM_STATUS_BUFFER_TOO_SMALL`. Nothing is written on error.
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; `ends` valid for writing `ends_len` words;
+/// `out_k` for one `size_t`.
+#[no_mangle]
+pub unsafe extern "C" fn consim_learner_segment_ends(
+    learner: *mut consim_learner_t,
+    ends: *mut u32,
+    ends_len: usize,
+    out_k: *mut usize,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let o = tri!(unsafe { output(ends, ends_len) });
+    // SAFETY: as above.
+    let ok_ = tri!(unsafe { Out::new(out_k) });
+    // SAFETY: forwarded.
+    let k = tri!(unsafe {
+        with_learner(learner, |l| {
+            if l.ask().is_none() {
+                return Err(CONSIM_STATUS_EMPTY);
+            }
+            let e = l.segment_ends();
+            let dst = o.get_mut(..e.len()).ok_or(CONSIM_STATUS_BUFFER_TOO_SMALL)?;
+            dst.copy_from_slice(e);
+            Ok(e.len())
+        })
+    });
+    ok_.write(k);
+    CONSIM_STATUS_OK
+}
+
+/// Question `i` (`i < questions`) of the open query: its steps `[*out_start, *out_end)` (of
+/// both trajectories) and its feature difference ψ into `psi` (`psi_len == dim`; eq. 5.6,
+/// or ψ_k of a segment).
+///
+/// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (no open query),
+/// `CONSIM_STATUS_INVALID_ARGUMENT` (`i ≥ questions`), `CONSIM_STATUS_DIMENSION_MISMATCH`
+/// (`psi_len != dim`). Nothing is written on error.
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; `psi` valid for writing `psi_len` floats;
+/// `out_start`, `out_end` for one `uint32_t` each.
+#[no_mangle]
+pub unsafe extern "C" fn consim_learner_question(
+    learner: *mut consim_learner_t,
+    i: u32,
+    out_start: *mut u32,
+    out_end: *mut u32,
+    psi: *mut f32,
+    psi_len: usize,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let o = tri!(unsafe { output(psi, psi_len) });
+    // SAFETY: as above.
+    let os = tri!(unsafe { Out::new(out_start) });
+    // SAFETY: as above.
+    let oe = tri!(unsafe { Out::new(out_end) });
+    // SAFETY: forwarded.
+    let (s, e) = tri!(unsafe {
+        with_learner(learner, |l| {
+            if l.ask().is_none() {
+                return Err(CONSIM_STATUS_EMPTY);
+            }
+            let q = l
+                .question(i as usize)
+                .ok_or(CONSIM_STATUS_INVALID_ARGUMENT)?;
+            if o.len() != q.psi.len() {
+                return Err(CONSIM_STATUS_DIMENSION_MISMATCH);
+            }
+            o.copy_from_slice(q.psi);
+            Ok((q.steps.start as u32, q.steps.end as u32))
+        })
+    });
+    os.write(s);
+    oe.write(e);
+    CONSIM_STATUS_OK
+}
+
+/// Answers the open query with `k == questions` answer codes in question order
+/// (`CONSIM_ANSWER_PREFER_A` +1, `CONSIM_ANSWER_PREFER_B` −1, `CONSIM_ANSWER_ABOUT_EQUAL` 0
+/// only with `delta > 0`): one multiple-evidence update (eq. 5.12), then the query is
+/// closed. `answers` may be NULL when `k == 0` (closes a query without questions).
+///
+/// Errors (nothing changes): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (no open query),
+/// `CONSIM_STATUS_DIMENSION_MISMATCH` (`k != questions`), `CONSIM_STATUS_INVALID_ARGUMENT`
+/// (an unknown code, or 0 with `delta == 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED` (evidence
+/// store full, or `k > 64`).
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; `answers` valid for reading `k` `int32_t`.
+#[no_mangle]
+pub unsafe extern "C" fn consim_learner_answer(
+    learner: *mut consim_learner_t,
+    answers: *const i32,
+    k: usize,
+) -> consim_status_t {
+    let codes: &[i32] = if k == 0 && answers.is_null() {
+        &[]
+    } else {
+        // SAFETY: forwarded from this function's contract.
+        tri!(unsafe { input(answers, k) })
+    };
+    if codes.len() > CONSIM_LEARNER_MAX_SEGMENTS as usize {
+        return CONSIM_STATUS_CAPACITY_EXCEEDED;
+    }
+    let mut buf = [Answer::PreferA; CONSIM_LEARNER_MAX_SEGMENTS as usize];
+    for (o, &c) in buf.iter_mut().zip(codes) {
+        *o = tri_core!(Answer::from_code(c));
+    }
+    let ans = buf.get(..codes.len()).unwrap_or(&[]);
+    // SAFETY: forwarded.
+    tri!(unsafe { with_learner(learner, |l| l.answer(ans).map_err(consim_status_t::from)) });
+    CONSIM_STATUS_OK
+}
+
+/// Posterior mean E[w] into `out` (`out_len == dim`).
+///
+/// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH`.
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; `out` valid for writing `out_len` floats.
+#[no_mangle]
+pub unsafe extern "C" fn consim_learner_mean(
+    learner: *mut consim_learner_t,
+    out: *mut f32,
+    out_len: usize,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let o = tri!(unsafe { output(out, out_len) });
+    // SAFETY: forwarded.
+    tri!(unsafe {
+        with_learner(learner, |l| {
+            let mut m = [0.0f32; MAX_DIM];
+            let m = m
+                .get_mut(..out_len)
+                .ok_or(CONSIM_STATUS_DIMENSION_MISMATCH)?;
+            l.mean(m).map_err(consim_status_t::from)?;
+            o.copy_from_slice(m);
+            Ok(())
+        })
+    });
+    CONSIM_STATUS_OK
+}
+
+/// Posterior covariance, row-major `dim × dim` into `out` (`out_len == dim²`).
+///
+/// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH`.
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; `out` valid for writing `out_len` floats.
+#[no_mangle]
+pub unsafe extern "C" fn consim_learner_covariance(
+    learner: *mut consim_learner_t,
+    out: *mut f32,
+    out_len: usize,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let o = tri!(unsafe { output(out, out_len) });
+    // SAFETY: forwarded.
+    tri!(unsafe {
+        with_learner(learner, |l| {
+            let mut c = [0.0f32; MAX_DIM * MAX_DIM];
+            let c = c
+                .get_mut(..out_len)
+                .ok_or(CONSIM_STATUS_DIMENSION_MISMATCH)?;
+            l.covariance(c).map_err(consim_status_t::from)?;
+            o.copy_from_slice(c);
+            Ok(())
+        })
+    });
+    CONSIM_STATUS_OK
+}
+
+/// Goodness m = E[w·w_true/(|w||w_true|)] (eq. 6.1) to `*out_m` and, if `out_alignment` is
+/// not NULL, cos(E[w], w_true) to `*out_alignment`; `w_true_len == dim`.
+///
+/// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
+/// `CONSIM_STATUS_NON_FINITE` (NaN/inf in `w_true`), `CONSIM_STATUS_INVALID_ARGUMENT`
+/// (`w_true` zero).
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; `w_true` valid for reading `w_true_len` floats;
+/// `out_m` (and `out_alignment` unless NULL) valid for writing one float.
+#[no_mangle]
+pub unsafe extern "C" fn consim_learner_goodness(
+    learner: *mut consim_learner_t,
+    w_true: *const f32,
+    w_true_len: usize,
+    out_m: *mut f32,
+    out_alignment: *mut f32,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let w = tri!(unsafe { input(w_true, w_true_len) });
+    // SAFETY: as above.
+    let om = tri!(unsafe { Out::new(out_m) });
+    // SAFETY: as above.
+    let oa = tri!(unsafe { Out::optional(out_alignment) });
+    // SAFETY: forwarded.
+    let (m, a) = tri!(unsafe {
+        with_learner(learner, |l| {
+            let m = l.goodness(w).map_err(consim_status_t::from)?;
+            let a = l.alignment(w).map_err(consim_status_t::from)?;
+            Ok((m, a))
+        })
+    });
+    om.write(m);
+    if let Some(oa) = oa {
+        oa.write(a);
+    }
+    CONSIM_STATUS_OK
+}
+
+/// Information (nats) the open query's answers are expected to give: the information gain
+/// of its ψ (whole, one segment), the joint information of its segments (every segment,
+/// eq. 5.12; above 8 segments the sum of their information gains, an upper bound); 0 for a
+/// query without questions.
+///
+/// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (no open query).
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; `out` valid for writing one float.
+#[no_mangle]
+pub unsafe extern "C" fn consim_learner_information(
+    learner: *mut consim_learner_t,
+    out: *mut f32,
+) -> consim_status_t {
+    // SAFETY: forwarded.
+    let o = tri!(unsafe { Out::new(out) });
+    // SAFETY: forwarded.
+    let v =
+        tri!(unsafe { with_learner(learner, |l| l.information().map_err(consim_status_t::from)) });
+    o.write(v);
+    CONSIM_STATUS_OK
+}
