@@ -74,6 +74,20 @@ impl Rng {
         r
     }
 
+    /// The generator's state as 16 little-endian bytes (for save and restore: a generator
+    /// rebuilt by [`Rng::from_state`] continues the same stream bit for bit).
+    pub fn state(&self) -> [u8; 16] {
+        self.inner.state()
+    }
+
+    /// The generator with state `state` (as [`Rng::state`] wrote it). The all-zero state,
+    /// which no seeded generator reaches, gives the stream of `from_seed(0)`.
+    pub fn from_state(state: [u8; 16]) -> Rng {
+        Rng {
+            inner: Xoshiro128PlusPlus::from_seed(state),
+        }
+    }
+
     /// Next 32 random bits.
     #[inline]
     pub fn next_u32(&mut self) -> u32 {

@@ -310,16 +310,7 @@ impl<'a> Learner<'a> {
         if arena.len() < cfg.rows_needed() || words.len() < Self::words_for(&cfg) {
             return Err(Error::BufferTooSmall);
         }
-        let s = cfg.max_steps as u32;
-        let q = MAX_QUERY_SEGMENTS as u32;
-        let ok = state.lengths.iter().all(|&n| n <= s)
-            && state.segments <= q
-            && state.kept <= state.segments
-            && (state.chosen < state.kept.max(1))
-            && state.posterior.config() == &cfg.posterior;
-        if !ok {
-            return Err(Error::InvalidArgument);
-        }
+        state.check_query()?;
         let (rows, pa, store) = split_arena(&cfg, arena)?;
         let post = Posterior::attach(state.posterior.clone(), pa)?;
         Ok(Learner {
@@ -488,6 +479,86 @@ impl<'a> Learner<'a> {
             return None;
         }
         self.kept_question(j).map(|(s, _)| s)
+    }
+
+    /// Indices (into [`Learner::segment_ends`]) of the kept segments of the open query.
+    pub(crate) fn kept_indices(&self) -> &[u32] {
+        let k = if self.st.open {
+            self.st.kept as usize
+        } else {
+            0
+        };
+        self.words
+            .get(MAX_QUERY_SEGMENTS..MAX_QUERY_SEGMENTS + k)
+            .unwrap_or(&[])
+    }
+
+    /// `ψ_k` of the kept segments of the open query, row-major.
+    pub(crate) fn kept_psis(&self) -> &[f32] {
+        let k = if self.st.open {
+            self.st.kept as usize
+        } else {
+            0
+        };
+        let d = self.st.cfg.dim();
+        let base = float_region(&self.st.cfg, 5).start;
+        self.store.get(base..base + k * d).unwrap_or(&[])
+    }
+
+    /// Writes a validated saved state ([`Learner::restore`]): the posterior's arena float
+    /// `i` from `arena(i)`, the open query's regions from `q` (A's states, actions,
+    /// features, B's, NPC, ends, kept indices, ψ), then the scalars.
+    pub(crate) fn restore_parts(
+        &mut self,
+        state: LearnerState,
+        arena: impl FnMut(usize) -> f32,
+        mut q: super::save::QueryReader<'_>,
+    ) -> Result<()> {
+        let cfg = state.cfg;
+        if cfg != self.st.cfg {
+            return Err(Error::DimensionMismatch);
+        }
+        self.post.overwrite(state.posterior.clone(), arena)?;
+        if state.open {
+            let d = cfg.dim();
+            let st = split_store(&cfg, self.rows, self.store)?;
+            let [na, nb] = state.lengths;
+            for (buf, n) in st.pair.into_iter().zip([na as usize, nb as usize]) {
+                buf.states
+                    .iter_mut()
+                    .take(n)
+                    .flatten()
+                    .for_each(|v| *v = q.f32());
+                buf.actions
+                    .iter_mut()
+                    .take(2 * n)
+                    .for_each(|v| *v = q.f32());
+                buf.features
+                    .iter_mut()
+                    .take(d * n)
+                    .for_each(|v| *v = q.f32());
+            }
+            if state.npc {
+                st.npc
+                    .iter_mut()
+                    .take(na as usize)
+                    .flatten()
+                    .for_each(|v| *v = q.f32());
+            }
+            let (ends, kept, _) = split_words(self.words)?;
+            ends.iter_mut()
+                .take(state.segments as usize)
+                .for_each(|v| *v = q.word());
+            kept.iter_mut()
+                .take(state.kept as usize)
+                .for_each(|v| *v = q.word());
+            st.psis
+                .iter_mut()
+                .take(state.kept as usize * d)
+                .for_each(|v| *v = q.f32());
+        }
+        self.st = state;
+        Ok(())
     }
 
     /// The asked `ψ` rows of the open query, row-major (`questions()·d` floats).

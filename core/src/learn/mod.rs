@@ -49,9 +49,11 @@
 
 pub mod config;
 pub mod learner;
+pub mod save;
 
 pub use config::{
     LearnerConfig, Method, SelectivePair, DEFAULT_SAMPLES, MAX_CANDIDATES, MAX_QUERY_SEGMENTS,
     MAX_STEPS,
 };
 pub use learner::{Ask, Learner, LearnerState, Question, Trajectory};
+pub use save::{crc32, MAGIC, VERSION};

@@ -254,6 +254,45 @@ impl PosteriorState {
     pub fn acceptance(&self) -> f32 {
         self.acceptance
     }
+
+    /// The states of the MCMC, resampling and query streams (for save and restore).
+    pub fn stream_states(&self) -> [[u8; 16]; 3] {
+        [self.mcmc.state(), self.resample.state(), self.query.state()]
+    }
+
+    /// A state from saved parts (the inverse of the accessors above and
+    /// [`PosteriorState::stream_states`]).
+    ///
+    /// # Errors
+    /// As [`PosteriorConfig::validate`]; [`Error::CapacityExceeded`] if `evidence_len`
+    /// exceeds the capacity; [`Error::InvalidArgument`] for an acceptance outside `[0, 1]`.
+    pub fn from_parts(
+        cfg: PosteriorConfig,
+        evidence_len: usize,
+        updates: u32,
+        resamples: u32,
+        acceptance: f32,
+        streams: [[u8; 16]; 3],
+    ) -> Result<PosteriorState> {
+        cfg.validate()?;
+        if evidence_len > cfg.evidence_capacity {
+            return Err(Error::CapacityExceeded);
+        }
+        if !(0.0..=1.0).contains(&acceptance) {
+            return Err(Error::InvalidArgument);
+        }
+        let [m, r, q] = streams;
+        Ok(PosteriorState {
+            cfg,
+            evidence_len,
+            answers: updates,
+            resamples,
+            acceptance,
+            mcmc: Rng::from_state(m),
+            resample: Rng::from_state(r),
+            query: Rng::from_state(q),
+        })
+    }
 }
 
 struct Parts<'b> {
@@ -456,6 +495,36 @@ impl<'a> Posterior<'a> {
     /// The configuration.
     pub fn config(&self) -> &PosteriorConfig {
         &self.st.cfg
+    }
+
+    /// The whole arena this posterior uses ([`PosteriorConfig::floats_needed`] floats), for
+    /// save and restore.
+    pub(crate) fn arena(&self) -> &[f32] {
+        let n = self.st.cfg.floats_needed();
+        self.arena.get(..n).unwrap_or(&[])
+    }
+
+    /// Overwrites arena float `i` with `value(i)` for every `i` and the state with `state`
+    /// (restore; the caller has validated both against this posterior's configuration).
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] unless `state` has this configuration; nothing changes
+    /// then.
+    pub(crate) fn overwrite(
+        &mut self,
+        state: PosteriorState,
+        mut value: impl FnMut(usize) -> f32,
+    ) -> Result<()> {
+        let n = self.st.cfg.floats_needed();
+        if state.cfg != self.st.cfg {
+            return Err(Error::DimensionMismatch);
+        }
+        let dst = self.arena.get_mut(..n).ok_or(Error::BufferTooSmall)?;
+        for (i, d) in dst.iter_mut().enumerate() {
+            *d = value(i);
+        }
+        self.st = state;
+        Ok(())
     }
 
     fn region(&self, start: usize, len: usize) -> &[f32] {

@@ -1,0 +1,716 @@
+//! Save and restore of a [`Learner`] into a caller buffer: a versioned little-endian layout
+//! with a CRC-32 (`docs/learner-format.md`).
+//!
+//! The buffer is a sequence of 32-bit little-endian words (`f32` as their IEEE bits, `u64`
+//! as low then high word):
+//! 1. header: magic [`MAGIC`] (`"CSLR"`), [`VERSION`], total bytes, number of
+//!    configuration words;
+//! 2. the configuration, every field ([`LearnerConfig`]);
+//! 3. the posterior's scalars (evidence count, updates, resamples, acceptance) and its three
+//!    random streams (4 words each), then the learner's (open flag, lengths of A and B,
+//!    segments, kept segments, chosen, NPC flag, answers, queries);
+//! 4. the posterior's whole arena ([`crate::reward::PosteriorConfig::floats_needed`]
+//!    floats: samples, log-likelihoods, log-weights, weights, evidence, scratch);
+//! 5. if a query is open: A's states, actions, features, B's, the NPC states of a
+//!    synthesised query, the segment ends, the kept segments' indices and their ψ;
+//! 6. the CRC-32 (IEEE 802.3, reflected, as zlib's `crc32`) of every byte before it.
+//!
+//! [`Learner::restore`] accepts only a buffer saved by a learner with the **same
+//! configuration** (the configuration words must match: the footprint is fixed by it) and
+//! restores the state bit for bit, or fails and changes nothing.
+
+use super::config::{LearnerConfig, Method, SelectivePair, MAX_QUERY_SEGMENTS};
+use super::learner::{Learner, LearnerState};
+use crate::query::{Acquisition, SynthesisObjective};
+use crate::reward::{PosteriorState, Sampler};
+use crate::segment::PairMode;
+use crate::{Error, Result};
+
+/// First word of a saved learner: the bytes `"CSLR"`.
+pub const MAGIC: u32 = u32::from_le_bytes(*b"CSLR");
+/// Layout version written by [`Learner::save`] and the only one [`Learner::restore`] reads.
+pub const VERSION: u32 = 1;
+/// Words of the header.
+const HEADER_WORDS: usize = 4;
+
+/// CRC-32 (IEEE 802.3 polynomial `0xEDB88320`, reflected, initial and final XOR
+/// `0xFFFFFFFF`; zlib's `crc32`) of `bytes`, bitwise (8 steps per byte, no table).
+pub fn crc32(bytes: &[u8]) -> u32 {
+    let mut c = 0xFFFF_FFFFu32;
+    for &b in bytes {
+        c ^= u32::from(b);
+        for _ in 0..8 {
+            let mask = (c & 1).wrapping_neg();
+            c = (c >> 1) ^ (0xEDB8_8320 & mask);
+        }
+    }
+    !c
+}
+
+/// Where words go: counted, written, or compared with a saved buffer.
+trait Sink {
+    fn word(&mut self, v: u32) -> Result<()>;
+    fn f32(&mut self, v: f32) -> Result<()> {
+        self.word(v.to_bits())
+    }
+    fn u64(&mut self, v: u64) -> Result<()> {
+        self.word(v as u32)?;
+        self.word((v >> 32) as u32)
+    }
+    fn size(&mut self, v: usize) -> Result<()> {
+        self.word(u32::try_from(v).map_err(|_| Error::CapacityExceeded)?)
+    }
+    fn floats(&mut self, v: &[f32]) -> Result<()> {
+        for &x in v {
+            self.f32(x)?;
+        }
+        Ok(())
+    }
+    fn words(&mut self, v: &[u32]) -> Result<()> {
+        for &x in v {
+            self.word(x)?;
+        }
+        Ok(())
+    }
+    fn stream(&mut self, s: [u8; 16]) -> Result<()> {
+        for c in s.chunks_exact(4) {
+            self.word(u32::from_le_bytes([c[0], c[1], c[2], c[3]]))?;
+        }
+        Ok(())
+    }
+}
+
+/// Counts words.
+struct Count(usize);
+impl Sink for Count {
+    fn word(&mut self, _: u32) -> Result<()> {
+        self.0 += 1;
+        Ok(())
+    }
+}
+
+/// Writes words into a buffer checked to be long enough.
+struct Writer<'b> {
+    buf: &'b mut [u8],
+    pos: usize,
+}
+impl Sink for Writer<'_> {
+    fn word(&mut self, v: u32) -> Result<()> {
+        let d = self
+            .buf
+            .get_mut(self.pos..self.pos + 4)
+            .ok_or(Error::BufferTooSmall)?;
+        d.copy_from_slice(&v.to_le_bytes());
+        self.pos += 4;
+        Ok(())
+    }
+}
+
+/// Reads words of a saved buffer.
+#[derive(Clone, Copy)]
+struct Reader<'b> {
+    buf: &'b [u8],
+    pos: usize,
+}
+impl Reader<'_> {
+    fn next(&mut self) -> Result<u32> {
+        let v = word_at(self.buf, self.pos)?;
+        self.pos += 4;
+        Ok(v)
+    }
+    fn f32(&mut self) -> Result<f32> {
+        self.next().map(f32::from_bits)
+    }
+    fn stream(&mut self) -> Result<[u8; 16]> {
+        let mut s = [0u8; 16];
+        for c in s.chunks_exact_mut(4) {
+            c.copy_from_slice(&self.next()?.to_le_bytes());
+        }
+        Ok(s)
+    }
+    /// Skips `n` finite floats.
+    fn finite(&mut self, n: usize) -> Result<()> {
+        for _ in 0..n {
+            if !self.f32()?.is_finite() {
+                return Err(Error::NonFinite);
+            }
+        }
+        Ok(())
+    }
+}
+/// Compares words with a saved buffer.
+struct Match<'b>(Reader<'b>);
+impl Sink for Match<'_> {
+    fn word(&mut self, v: u32) -> Result<()> {
+        if self.0.next()? == v {
+            Ok(())
+        } else {
+            Err(Error::DimensionMismatch)
+        }
+    }
+}
+
+fn word_at(buf: &[u8], pos: usize) -> Result<u32> {
+    match buf.get(pos..pos + 4) {
+        Some(&[a, b, c, d]) => Ok(u32::from_le_bytes([a, b, c, d])),
+        _ => Err(Error::BufferTooSmall),
+    }
+}
+
+/// Every field of the configuration, in declaration order.
+fn config_words(s: &mut impl Sink, c: &LearnerConfig) -> Result<()> {
+    s.word(c.method as u32)?;
+    s.word(match c.acquisition {
+        Acquisition::InformationGain => 0,
+        Acquisition::VolumeRemoval => 1,
+        Acquisition::Random => 2,
+    })?;
+    s.word(match c.selective_pair {
+        SelectivePair::WholeInformation => 0,
+        SelectivePair::JointInformation => 1,
+    })?;
+    s.word(c.selective_cuts)?;
+    let g = &c.segmentation;
+    for e in g.criterion.epsilon {
+        s.word(u32::from(e.is_some()))?;
+        s.f32(e.unwrap_or(0.0))?;
+    }
+    s.f32(g.criterion.curvature_min_speed)?;
+    s.size(g.min_length)?;
+    s.size(g.max_segments.unwrap_or(0))?;
+    s.word(match g.mode {
+        PairMode::Joint => 0,
+        PairMode::ThesisRule => 1,
+    })?;
+    s.f32(c.dt)?;
+    let p = &c.posterior;
+    s.size(p.dim)?;
+    s.size(p.samples)?;
+    s.size(p.evidence_capacity)?;
+    s.f32(p.beta)?;
+    s.f32(p.delta)?;
+    s.word(match p.sampler {
+        Sampler::Particles => 0,
+        Sampler::Metropolis => 1,
+    })?;
+    s.f32(p.step)?;
+    s.word(p.rejuvenation_steps)?;
+    s.f32(p.rejuvenation_scale)?;
+    s.word(p.burn_in)?;
+    s.word(p.thinning)?;
+    s.u64(c.seed)?;
+    let y = &c.synthesis;
+    s.words(&[y.intervals, y.horizon, y.starts, y.evaluations])?;
+    s.word(match y.objective {
+        SynthesisObjective::InformationGain => 0,
+        SynthesisObjective::VolumeRemoval => 1,
+        SynthesisObjective::JointInformation => 2,
+    })?;
+    s.word(y.segments)?;
+    s.words(&y.segment_ends)?;
+    s.word(u32::from(y.optimize_start))?;
+    s.floats(&y.start_lower.to_array())?;
+    s.floats(&y.start_upper.to_array())?;
+    s.floats(&y.control_lower.to_array())?;
+    s.floats(&y.control_upper.to_array())?;
+    s.u64(y.seed)?;
+    let l = &y.lbfgs;
+    s.words(&[
+        l.max_iterations,
+        l.max_evaluations,
+        l.max_line_search_trials,
+    ])?;
+    s.floats(&[
+        l.gradient_tolerance,
+        l.value_tolerance,
+        l.armijo,
+        l.curvature,
+    ])?;
+    s.size(c.max_steps)?;
+    s.size(c.max_candidates)
+}
+
+/// Words of the open query for lengths `(n_a, n_b)`, `segments`, `kept` and the NPC flag.
+fn query_words(cfg: &LearnerConfig, st: &LearnerState) -> usize {
+    if !st.open {
+        return 0;
+    }
+    let d = cfg.dim();
+    let [a, b] = st.lengths;
+    let (a, b) = (a as usize, b as usize);
+    let npc = if st.npc { 4 * a } else { 0 };
+    (a + b) * (6 + d) + npc + st.segments as usize + st.kept as usize * (1 + d)
+}
+
+impl Learner<'_> {
+    fn emit(&self, s: &mut impl Sink, total_bytes: usize) -> Result<()> {
+        let cfg = self.config();
+        let mut n = Count(0);
+        config_words(&mut n, cfg)?;
+        s.words(&[MAGIC, VERSION])?;
+        s.size(total_bytes)?;
+        s.size(n.0)?;
+        config_words(s, cfg)?;
+        let p = self.posterior().state();
+        s.size(p.evidence_len())?;
+        s.word(p.updates())?;
+        s.word(p.resamples())?;
+        s.f32(p.acceptance())?;
+        for r in p.stream_states() {
+            s.stream(r)?;
+        }
+        let st = self.state();
+        s.word(u32::from(st.open))?;
+        // A closed query's bookkeeping is saved as zeros (it is not used).
+        let q = |v: u32| if st.open { v } else { 0 };
+        s.words(&[q(st.lengths[0]), q(st.lengths[1])])?;
+        s.words(&[
+            q(st.segments),
+            q(st.kept),
+            q(st.chosen),
+            q(u32::from(st.npc)),
+        ])?;
+        s.words(&[st.answers, st.queries])?;
+        s.floats(self.posterior().arena())?;
+        if st.open {
+            for k in 0..2 {
+                let t = self.trajectory(k).ok_or(Error::Empty)?;
+                s.floats(t.states)?;
+                s.floats(t.actions)?;
+                s.floats(t.features)?;
+            }
+            s.floats(self.npc())?;
+            s.words(self.segment_ends())?;
+            s.words(self.kept_indices())?;
+            s.floats(self.kept_psis())?;
+        }
+        Ok(())
+    }
+
+    /// Bytes [`Learner::save`] writes for the current state (it grows with an open query:
+    /// at most [`LearnerConfig::max_save_len`]).
+    pub fn save_len(&self) -> usize {
+        let mut c = Count(0);
+        match self.emit(&mut c, 0) {
+            Ok(()) => 4 * (c.0 + 1),
+            Err(_) => 0,
+        }
+    }
+
+    /// Writes the whole state (module documentation) into `out`; returns the bytes written
+    /// ([`Learner::save_len`]). The learner is not changed.
+    ///
+    /// # Errors
+    /// [`Error::BufferTooSmall`] if `out` is shorter than [`Learner::save_len`] (nothing is
+    /// written then).
+    pub fn save(&self, out: &mut [u8]) -> Result<usize> {
+        let len = self.save_len();
+        if len == 0 {
+            return Err(Error::CapacityExceeded);
+        }
+        let buf = out.get_mut(..len).ok_or(Error::BufferTooSmall)?;
+        let mut w = Writer { buf, pos: 0 };
+        self.emit(&mut w, len)?;
+        let (body, tail) = buf
+            .split_at_mut_checked(len - 4)
+            .ok_or(Error::BufferTooSmall)?;
+        tail.copy_from_slice(&crc32(body).to_le_bytes());
+        Ok(len)
+    }
+
+    /// Restores a state saved by [`Learner::save`] from a learner with the same
+    /// configuration: afterwards this learner continues exactly as the saved one would (same
+    /// next query, same bits), on any target.
+    ///
+    /// # Errors
+    /// Everything is checked before anything changes (the learner is then bit-identical):
+    /// [`Error::BufferTooSmall`] (shorter than a header); [`Error::InvalidArgument`] (wrong
+    /// magic or version, CRC mismatch, inconsistent counts); [`Error::DimensionMismatch`]
+    /// (the length is not the one recorded, or the configuration differs from this
+    /// learner's); [`Error::NonFinite`] (a non-finite sample, weight or trajectory value);
+    /// [`Error::CapacityExceeded`] (counts above the configuration's capacities).
+    pub fn restore(&mut self, buf: &[u8]) -> Result<()> {
+        let cfg = *self.config();
+        if buf.len() < 4 * (HEADER_WORDS + 1) {
+            return Err(Error::BufferTooSmall);
+        }
+        if word_at(buf, 0)? != MAGIC || word_at(buf, 4)? != VERSION {
+            return Err(Error::InvalidArgument);
+        }
+        if word_at(buf, 8)? as usize != buf.len() || buf.len() % 4 != 0 {
+            return Err(Error::DimensionMismatch);
+        }
+        let (body, tail) = buf
+            .split_at_checked(buf.len() - 4)
+            .ok_or(Error::BufferTooSmall)?;
+        if crc32(body).to_le_bytes() != tail {
+            return Err(Error::InvalidArgument);
+        }
+        let mut n = Count(0);
+        config_words(&mut n, &cfg)?;
+        if word_at(buf, 12)? as usize != n.0 {
+            return Err(Error::DimensionMismatch);
+        }
+        let mut m = Match(Reader {
+            buf: body,
+            pos: 4 * HEADER_WORDS,
+        });
+        config_words(&mut m, &cfg)?;
+        let mut r = m.0;
+        let evidence = r.next()? as usize;
+        let (updates, resamples, acceptance) = (r.next()?, r.next()?, r.f32()?);
+        let streams = [r.stream()?, r.stream()?, r.stream()?];
+        let posterior = PosteriorState::from_parts(
+            cfg.posterior,
+            evidence,
+            updates,
+            resamples,
+            acceptance,
+            streams,
+        )?;
+        let open = match r.next()? {
+            0 => false,
+            1 => true,
+            _ => return Err(Error::InvalidArgument),
+        };
+        let lengths = [r.next()?, r.next()?];
+        let (segments, kept, chosen) = (r.next()?, r.next()?, r.next()?);
+        let npc = match r.next()? {
+            0 => false,
+            1 => true,
+            _ => return Err(Error::InvalidArgument),
+        };
+        let (answers, queries) = (r.next()?, r.next()?);
+        let state = LearnerState {
+            cfg,
+            posterior,
+            open,
+            lengths: if open { lengths } else { [0; 2] },
+            segments,
+            kept,
+            chosen,
+            npc,
+            answers,
+            queries,
+        };
+        if !open && (lengths != [0; 2] || segments != 0 || kept != 0 || chosen != 0 || npc) {
+            // A closed query is saved with zero counts.
+            return Err(Error::InvalidArgument);
+        }
+        state.check_query()?;
+        let arena_at = r;
+        let pf = cfg.posterior.floats_needed();
+        r.finite(pf)?;
+        let query_at = r;
+        let qw = query_words(&cfg, &state);
+        if body.len() != r.pos + 4 * qw {
+            return Err(Error::DimensionMismatch);
+        }
+        if open {
+            let d = cfg.dim();
+            let [a, b] = lengths;
+            let floats = (a as usize + b as usize) * (6 + d) + if npc { 4 * a as usize } else { 0 };
+            r.finite(floats)?;
+            let mut prev = 0u32;
+            for _ in 0..segments {
+                let e = r.next()?;
+                if e <= prev || e > a.min(b) {
+                    return Err(Error::InvalidArgument);
+                }
+                prev = e;
+            }
+            let mut last = None;
+            for _ in 0..kept {
+                let k = r.next()?;
+                if k >= segments || last.is_some_and(|l| k <= l) {
+                    return Err(Error::InvalidArgument);
+                }
+                last = Some(k);
+            }
+            r.finite(kept as usize * d)?;
+        }
+        // Validated: now write.
+        let mut a = arena_at;
+        self.restore_parts(state, |_| a.f32().unwrap_or(0.0), QueryReader(query_at))
+    }
+}
+
+impl LearnerState {
+    /// Checks the open query's bookkeeping against the configuration.
+    pub(crate) fn check_query(&self) -> Result<()> {
+        let s = self.cfg.max_steps as u32;
+        let q = MAX_QUERY_SEGMENTS as u32;
+        if self.lengths.iter().any(|&n| n > s) || self.segments > q {
+            return Err(Error::CapacityExceeded);
+        }
+        let selective = self.cfg.method == Method::Selective;
+        let ok = self.kept <= self.segments
+            && (self.chosen == 0 || selective && self.chosen < self.kept)
+            && (!self.open || self.lengths.iter().all(|&n| n > 0) && self.segments > 0)
+            && (!self.npc || self.lengths[0] == self.lengths[1])
+            && self.posterior.config() == &self.cfg.posterior;
+        if ok {
+            Ok(())
+        } else {
+            Err(Error::InvalidArgument)
+        }
+    }
+}
+
+/// Reads the open query's regions from a validated buffer (used by [`Learner::restore`]).
+pub(crate) struct QueryReader<'b>(Reader<'b>);
+
+impl QueryReader<'_> {
+    /// The next float (0 past the end; the buffer was validated).
+    pub(crate) fn f32(&mut self) -> f32 {
+        self.0.f32().unwrap_or(0.0)
+    }
+    /// The next word.
+    pub(crate) fn word(&mut self) -> u32 {
+        self.0.next().unwrap_or(0)
+    }
+}
+
+impl LearnerConfig {
+    /// Largest number of bytes [`Learner::save`] writes for this configuration (with an open
+    /// query of two `max_steps`-step trajectories, their NPC and 64 kept segments).
+    pub fn max_save_len(&self) -> usize {
+        let mut n = Count(0);
+        if config_words(&mut n, self).is_err() {
+            return 0;
+        }
+        let (s, d) = (self.max_steps, self.dim());
+        let words = HEADER_WORDS
+            + n.0
+            + 4
+            + 12
+            + 10
+            + self.posterior.floats_needed()
+            + 2 * s * (6 + d)
+            + 4 * s
+            + MAX_QUERY_SEGMENTS * (2 + d)
+            + 1;
+        4 * words
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::learn::{Ask, Trajectory};
+    use crate::reward::{Answer, PosteriorConfig};
+    use crate::rng::{Rng, StreamId};
+    use crate::segment::{Attribute, Criterion, SegmentConfig};
+    use std::vec;
+    use std::vec::Vec;
+
+    const D: usize = 3;
+    const W: [f32; D] = [0.6, -0.5, 0.3];
+
+    #[test]
+    fn crc32_known_vectors() {
+        assert_eq!(crc32(b""), 0);
+        assert_eq!(crc32(b"a"), 0xE8B7_BE43);
+        assert_eq!(crc32(b"123456789"), 0xCBF4_3926);
+        assert_eq!(
+            crc32(b"The quick brown fox jumps over the lazy dog"),
+            0x414F_A339
+        );
+    }
+
+    fn config(method: Method, acquisition: Acquisition) -> LearnerConfig {
+        let seg = SegmentConfig {
+            criterion: Criterion::none().with(Attribute::Heading, 0.05),
+            min_length: 3,
+            max_segments: Some(6),
+            mode: PairMode::Joint,
+        };
+        let mut c = LearnerConfig::experiment(method, seg, 0.1, D);
+        c.acquisition = acquisition;
+        c.posterior = PosteriorConfig::particles(D, 64, 200);
+        c.synthesis.horizon = 0;
+        c.max_steps = 24;
+        c.max_candidates = 5;
+        c.seed = 3;
+        c
+    }
+
+    type Traj = (Vec<f32>, Vec<f32>, Vec<f32>);
+
+    /// Candidate set `i`: 5 trajectories of 20 steps with random headings and features.
+    fn candidates(i: u64) -> Vec<Traj> {
+        let mut r = Rng::stream(i, StreamId::USER_DEFINED);
+        (0..5)
+            .map(|_| {
+                let (mut s, mut u, mut f) = (vec![], vec![], vec![]);
+                let turn = r.uniform_in(-0.3, 0.3);
+                for t in 0..20 {
+                    let h = if (5..12).contains(&t) { turn } else { 0.0 };
+                    s.extend([t as f32, 0.0, h, 8.0]);
+                    u.extend([0.0, 0.1]);
+                    f.extend((0..D).map(|_| r.uniform_in(-0.5, 0.5)));
+                }
+                (s, u, f)
+            })
+            .collect()
+    }
+
+    fn views(c: &[Traj]) -> Vec<Trajectory<'_>> {
+        c.iter()
+            .map(|t| Trajectory {
+                states: &t.0,
+                actions: &t.1,
+                features: &t.2,
+            })
+            .collect()
+    }
+
+    /// A deterministic user: the sign of `w·ψ`.
+    fn answers(l: &Learner<'_>) -> Vec<Answer> {
+        (0..l.questions())
+            .map(|i| {
+                let q = l.question(i).unwrap();
+                let z: f32 = q.psi.iter().zip(W).map(|(a, b)| a * b).sum();
+                if z >= 0.0 {
+                    Answer::PreferA
+                } else {
+                    Answer::PreferB
+                }
+            })
+            .collect()
+    }
+
+    struct Mem(Vec<[f32; 4]>, Vec<u32>);
+    fn mem(c: &LearnerConfig) -> Mem {
+        Mem(
+            vec![[0.0; 4]; c.rows_needed()],
+            vec![0; Learner::words_for(c)],
+        )
+    }
+
+    fn save(l: &Learner<'_>) -> Vec<u8> {
+        let mut b = vec![0u8; l.config().max_save_len()];
+        let n = l.save(&mut b).unwrap();
+        assert_eq!(n, l.save_len());
+        b.truncate(n);
+        b
+    }
+
+    /// Runs queries `from..40` on `l` (step 2q opens query q, step 2q+1 answers it), starting
+    /// at half-step `from_step`; returns the saves after every half-step.
+    fn run(l: &mut Learner<'_>, from_step: usize) -> Vec<Vec<u8>> {
+        let mut out = vec![];
+        for step in from_step..80 {
+            if step % 2 == 0 {
+                let c = candidates(step as u64 / 2);
+                l.next_query_from_candidates(&views(&c)).unwrap();
+            } else {
+                let a = answers(l);
+                l.answer(&a).unwrap();
+            }
+            out.push(save(l));
+        }
+        out
+    }
+
+    #[test]
+    fn save_at_every_step_restore_in_fresh_memory_continue_identically() {
+        for (method, acq) in [
+            (Method::Every, Acquisition::InformationGain),
+            (Method::Selective, Acquisition::Random),
+            (Method::Whole, Acquisition::VolumeRemoval),
+        ] {
+            let c = config(method, acq);
+            let mut m = mem(&c);
+            let mut l = Learner::new(c, &mut m.0, &mut m.1).unwrap();
+            let saves = run(&mut l, 0);
+            assert!(
+                l.posterior().state().resamples() > 0,
+                "resampling exercised"
+            );
+            assert!(l.answers() >= 40);
+            for (i, s) in saves.iter().enumerate() {
+                // Fresh memory, a different seed (restore overwrites everything but the
+                // configuration, which must match: use the same).
+                let mut m2 = mem(&c);
+                let mut l2 = Learner::new(c, &mut m2.0, &mut m2.1).unwrap();
+                l2.restore(s).unwrap();
+                assert_eq!(
+                    &save(&l2),
+                    s,
+                    "{method:?} step {i}: restored state saves the same"
+                );
+                let rest = run(&mut l2, i + 1);
+                assert_eq!(
+                    rest[..],
+                    saves[i + 1..],
+                    "{method:?}: continuation after step {i}"
+                );
+                assert_eq!(l2.posterior().samples(), l.posterior().samples());
+            }
+        }
+    }
+
+    #[test]
+    fn corrupt_truncated_wrong_version_and_wrong_size_buffers_change_nothing() {
+        let c = config(Method::Every, Acquisition::InformationGain);
+        let mut m = mem(&c);
+        let mut l = Learner::new(c, &mut m.0, &mut m.1).unwrap();
+        let saves = run(&mut l, 0);
+        let good = &saves[20]; // an open query
+                               // The target: another learner in some other state.
+        let mut m2 = mem(&c);
+        let mut t = Learner::new(c, &mut m2.0, &mut m2.1).unwrap();
+        let cand = candidates(99);
+        t.next_query_from_candidates(&views(&cand)).unwrap();
+        assert_eq!(t.ask(), Some(Ask::Every));
+        let before = save(&t);
+        let state = t.state().clone();
+        let mut check = |buf: &[u8], want: Option<Error>| {
+            let r = t.restore(buf);
+            assert!(r.is_err(), "accepted a bad buffer");
+            if let Some(e) = want {
+                assert_eq!(r, Err(e));
+            }
+            assert_eq!(t.state(), &state);
+            assert_eq!(save(&t), before, "learner changed by a failed restore");
+        };
+        // Every single-bit flip at a spread of positions is caught (CRC or header checks).
+        for pos in (0..good.len()).step_by(7) {
+            let mut b = good.clone();
+            b[pos] ^= 1 << (pos % 8);
+            check(&b, None);
+        }
+        // Truncated, extended.
+        check(&good[..good.len() - 4], None);
+        check(&good[..10], Some(Error::BufferTooSmall));
+        let mut long = good.clone();
+        long.extend([0u8; 4]);
+        check(&long, Some(Error::DimensionMismatch));
+        // Wrong version with a valid CRC.
+        let mut v = good.clone();
+        v[4..8].copy_from_slice(&2u32.to_le_bytes());
+        let n = v.len();
+        let crc = crc32(&v[..n - 4]);
+        v[n - 4..].copy_from_slice(&crc.to_le_bytes());
+        check(&v, Some(Error::InvalidArgument));
+        // Saved by a learner of another configuration (more samples).
+        let mut c3 = c;
+        c3.posterior.samples = 80;
+        let mut m3 = mem(&c3);
+        let l3 = Learner::new(c3, &mut m3.0, &mut m3.1).unwrap();
+        check(&save(&l3), Some(Error::DimensionMismatch));
+        // A NaN sample with a valid CRC.
+        let mut nan = good.clone();
+        let mut cw = Count(0);
+        config_words(&mut cw, &c).unwrap();
+        let at = 4 * (HEADER_WORDS + cw.0 + 16 + 10);
+        nan[at..at + 4].copy_from_slice(&f32::NAN.to_bits().to_le_bytes());
+        let crc = crc32(&nan[..n - 4]);
+        nan[n - 4..].copy_from_slice(&crc.to_le_bytes());
+        check(&nan, Some(Error::NonFinite));
+        // And the good buffer restores.
+        t.restore(good).unwrap();
+        assert_eq!(&save(&t), good);
+    }
+}
