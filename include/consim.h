@@ -1645,6 +1645,69 @@ consim_status_t consim_learner_goodness(struct consim_learner_t *learner,
 consim_status_t consim_learner_information(struct consim_learner_t *learner, float *out);
 
 /**
+ * Writes to `*out_bytes` the bytes `consim_learner_save` needs for the learner's current
+ * state (it grows while a query is open; at most `consim_learner_max_save_size`).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`.
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; `out_bytes` valid for writing one `size_t`.
+ */
+consim_status_t consim_learner_save_size(struct consim_learner_t *learner, size_t *out_bytes);
+
+/**
+ * Writes to `*out_bytes` the largest size `consim_learner_save` can need for a learner of
+ * `*config` (size a flash slot with it).
+ *
+ * Errors: as `consim_learner_footprint`.
+ *
+ * # Safety
+ * `config` valid for reading one config; `out_bytes` valid for writing one `size_t`.
+ */
+consim_status_t consim_learner_max_save_size(const struct consim_learner_config_t *config,
+                                             size_t *out_bytes);
+
+/**
+ * Saves the whole learner (configuration, posterior samples, weights, log-likelihoods,
+ * evidence, random-stream positions, the open query if any) into `buf` in the versioned
+ * little-endian layout of `docs/learner-format.md` (magic "CSLR", version 1, CRC-32 last),
+ * writing its length to `*out_written`. The learner is not changed. The bytes are the same
+ * on every target.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_BUFFER_TOO_SMALL` (`buf_len` below
+ * `consim_learner_save_size`; nothing written).
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; `buf` valid for writing `buf_len` bytes;
+ * `out_written` for one `size_t`.
+ */
+consim_status_t consim_learner_save(struct consim_learner_t *learner,
+                                    uint8_t *buf,
+                                    size_t buf_len,
+                                    size_t *out_written);
+
+/**
+ * Restores a learner saved by `consim_learner_save` from a learner with the same
+ * configuration (possibly on another target): afterwards it asks the next query the saved
+ * one would have asked, bit for bit.
+ *
+ * Errors (the learner is then unchanged, byte for byte): `CONSIM_STATUS_NULL_POINTER`,
+ * `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`,
+ * `CONSIM_STATUS_BUFFER_TOO_SMALL` (shorter than a header), `CONSIM_STATUS_INVALID_ARGUMENT`
+ * (wrong magic or version, CRC mismatch, inconsistent counts),
+ * `CONSIM_STATUS_DIMENSION_MISMATCH` (length differs from the recorded one — truncated —
+ * or the configuration differs), `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_CAPACITY_EXCEEDED`.
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; `buf` valid for reading `buf_len` bytes.
+ */
+consim_status_t consim_learner_restore(struct consim_learner_t *learner,
+                                       const uint8_t *buf,
+                                       size_t buf_len);
+
+/**
  * Dot product `Σ a[i]·b[i]` of two arrays of `len` floats, with the core's fixed summation
  * order (8 lanes), written to `*out`.
  *

@@ -1008,3 +1008,101 @@ pub unsafe extern "C" fn consim_learner_information(
     o.write(v);
     CONSIM_STATUS_OK
 }
+
+/// Writes to `*out_bytes` the bytes `consim_learner_save` needs for the learner's current
+/// state (it grows while a query is open; at most `consim_learner_max_save_size`).
+///
+/// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`.
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; `out_bytes` valid for writing one `size_t`.
+#[no_mangle]
+pub unsafe extern "C" fn consim_learner_save_size(
+    learner: *mut consim_learner_t,
+    out_bytes: *mut usize,
+) -> consim_status_t {
+    // SAFETY: forwarded.
+    let o = tri!(unsafe { Out::new(out_bytes) });
+    // SAFETY: forwarded.
+    let n = tri!(unsafe { with_learner(learner, |l| Ok(l.save_len())) });
+    o.write(n);
+    CONSIM_STATUS_OK
+}
+
+/// Writes to `*out_bytes` the largest size `consim_learner_save` can need for a learner of
+/// `*config` (size a flash slot with it).
+///
+/// Errors: as `consim_learner_footprint`.
+///
+/// # Safety
+/// `config` valid for reading one config; `out_bytes` valid for writing one `size_t`.
+#[no_mangle]
+pub unsafe extern "C" fn consim_learner_max_save_size(
+    config: *const consim_learner_config_t,
+    out_bytes: *mut usize,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let c = tri!(unsafe { input_value(config) });
+    // SAFETY: as above.
+    let out = tri!(unsafe { Out::new(out_bytes) });
+    let cfg = tri!(to_core(&c));
+    out.write(cfg.max_save_len());
+    CONSIM_STATUS_OK
+}
+
+/// Saves the whole learner (configuration, posterior samples, weights, log-likelihoods,
+/// evidence, random-stream positions, the open query if any) into `buf` in the versioned
+/// little-endian layout of `docs/learner-format.md` (magic "CSLR", version 1, CRC-32 last),
+/// writing its length to `*out_written`. The learner is not changed. The bytes are the same
+/// on every target.
+///
+/// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_BUFFER_TOO_SMALL` (`buf_len` below
+/// `consim_learner_save_size`; nothing written).
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; `buf` valid for writing `buf_len` bytes;
+/// `out_written` for one `size_t`.
+#[no_mangle]
+pub unsafe extern "C" fn consim_learner_save(
+    learner: *mut consim_learner_t,
+    buf: *mut u8,
+    buf_len: usize,
+    out_written: *mut usize,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let b = tri!(unsafe { output(buf, buf_len) });
+    // SAFETY: as above.
+    let o = tri!(unsafe { Out::new(out_written) });
+    // SAFETY: forwarded.
+    let n = tri!(unsafe { with_learner(learner, |l| l.save(b).map_err(consim_status_t::from)) });
+    o.write(n);
+    CONSIM_STATUS_OK
+}
+
+/// Restores a learner saved by `consim_learner_save` from a learner with the same
+/// configuration (possibly on another target): afterwards it asks the next query the saved
+/// one would have asked, bit for bit.
+///
+/// Errors (the learner is then unchanged, byte for byte): `CONSIM_STATUS_NULL_POINTER`,
+/// `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`,
+/// `CONSIM_STATUS_BUFFER_TOO_SMALL` (shorter than a header), `CONSIM_STATUS_INVALID_ARGUMENT`
+/// (wrong magic or version, CRC mismatch, inconsistent counts),
+/// `CONSIM_STATUS_DIMENSION_MISMATCH` (length differs from the recorded one — truncated —
+/// or the configuration differs), `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_CAPACITY_EXCEEDED`.
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; `buf` valid for reading `buf_len` bytes.
+#[no_mangle]
+pub unsafe extern "C" fn consim_learner_restore(
+    learner: *mut consim_learner_t,
+    buf: *const u8,
+    buf_len: usize,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let b = tri!(unsafe { input(buf, buf_len) });
+    // SAFETY: forwarded.
+    tri!(unsafe { with_learner(learner, |l| l.restore(b).map_err(consim_status_t::from)) });
+    CONSIM_STATUS_OK
+}
