@@ -1,0 +1,133 @@
+//! Drives `consim_learner_restore` with arbitrary buffers: raw bytes, or a valid save with
+//! bytes changed and (half of the time) its CRC-32 recomputed so that the checks behind the
+//! checksum are reached. A failed restore must leave the learner's memory bit-identical; a
+//! successful one must save back the same bytes and keep working (its open query can be
+//! answered, its read-outs are finite).
+#![no_main]
+
+use consim::learner::*;
+use consim::status::consim_status_t::*;
+use consim_core::learn::crc32;
+use libfuzzer_sys::fuzz_target;
+
+fn learner(mem: &mut [u64]) -> *mut consim_learner_t {
+    let mut c = std::mem::MaybeUninit::uninit();
+    // SAFETY: valid out pointer.
+    unsafe {
+        assert_eq!(
+            consim_learner_config_default(1, 0, c.as_mut_ptr()),
+            CONSIM_STATUS_OK
+        )
+    };
+    // SAFETY: written on success.
+    let mut c = unsafe { c.assume_init() };
+    c.posterior.samples = 16;
+    c.posterior.evidence_capacity = 16;
+    c.max_steps = 12;
+    c.max_candidates = 2;
+    c.synthesis.horizon = 0;
+    c.segmentation.min_length = 2;
+    let mut h = std::ptr::null_mut();
+    // SAFETY: `mem` is aligned and large enough (checked by init).
+    let s = unsafe { consim_learner_init(mem.as_mut_ptr().cast(), mem.len() * 8, &c, &mut h) };
+    assert_eq!(s, CONSIM_STATUS_OK);
+    h
+}
+
+fn save(h: *mut consim_learner_t) -> Vec<u8> {
+    let mut n = 0usize;
+    // SAFETY: valid handle and pointers.
+    unsafe { assert_eq!(consim_learner_save_size(h, &mut n), CONSIM_STATUS_OK) };
+    let mut b = vec![0u8; n];
+    // SAFETY: as above.
+    unsafe {
+        assert_eq!(
+            consim_learner_save(h, b.as_mut_ptr(), n, &mut n),
+            CONSIM_STATUS_OK
+        )
+    };
+    b
+}
+
+fuzz_target!(|data: &[u8]| {
+    let mut src_mem = vec![0u64; 8192];
+    let src = learner(&mut src_mem);
+    // An open query on two 12-step trajectories (turning differently), as the template.
+    let mut states = vec![];
+    let mut features = vec![];
+    for k in 0..2 {
+        for t in 0..12 {
+            let h = if (4..8).contains(&t) {
+                0.2 * k as f32
+            } else {
+                0.0
+            };
+            states.extend([t as f32, 0.0, h, 8.0]);
+            features.extend((0..5).map(|f| ((t * 5 + f + k * 7) % 11) as f32 * 0.1 - 0.5));
+        }
+    }
+    let actions = vec![0.0f32; 48];
+    // SAFETY: valid arrays.
+    let s = unsafe {
+        consim_learner_next_query_from_pair(
+            src,
+            states.as_ptr(),
+            states.len(),
+            actions.as_ptr(),
+            actions.len(),
+            features.as_ptr(),
+            features.len(),
+            12,
+            12,
+        )
+    };
+    assert_eq!(s, CONSIM_STATUS_OK);
+    let mut buf = save(src);
+    if let Some((&mode, rest)) = data.split_first() {
+        if mode & 1 == 0 {
+            buf = rest.to_vec();
+        } else {
+            for (i, &d) in rest.iter().enumerate() {
+                let n = buf.len().max(1);
+                if let Some(b) = buf.get_mut((i * 131 + usize::from(d)) % n) {
+                    *b ^= d;
+                }
+            }
+            if mode & 2 != 0 {
+                buf.truncate(buf.len().saturating_sub(usize::from(mode >> 2)));
+            }
+            if mode & 4 != 0 && buf.len() >= 4 {
+                let n = buf.len();
+                let crc = crc32(&buf[..n - 4]);
+                buf[n - 4..].copy_from_slice(&crc.to_le_bytes());
+            }
+        }
+    }
+    let mut mem = vec![0u64; 8192];
+    let h = learner(&mut mem);
+    let before = mem.clone();
+    // SAFETY: valid handle and buffer.
+    let s = unsafe { consim_learner_restore(h, buf.as_ptr(), buf.len()) };
+    if s != CONSIM_STATUS_OK {
+        assert_eq!(mem, before, "a failed restore changed the learner");
+        return;
+    }
+    assert_eq!(save(h), buf, "a restored learner saves what it read");
+    let mut q = consim_learner_query_t::default();
+    // SAFETY: valid handle and pointers.
+    unsafe {
+        assert_eq!(consim_learner_query(h, &mut q), CONSIM_STATUS_OK);
+        if q.ask != CONSIM_LEARNER_ASK_NONE {
+            let ans = vec![1i32; q.questions as usize];
+            let s = consim_learner_answer(h, ans.as_ptr(), ans.len());
+            assert!(
+                s == CONSIM_STATUS_OK
+                    || s == CONSIM_STATUS_CAPACITY_EXCEEDED
+                    || s == CONSIM_STATUS_INVALID_ARGUMENT
+            );
+        }
+        let mut m = [0.0f32; 5];
+        assert_eq!(consim_learner_mean(h, m.as_mut_ptr(), 5), CONSIM_STATUS_OK);
+        assert!(m.iter().all(|v| v.is_finite()));
+    }
+});

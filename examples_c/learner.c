@@ -1,0 +1,226 @@
+/* learner: the consim_learner_t life cycle of a vehicle — an active preference-learning loop
+ * with a simulated user, saved after every answer into two flash "slots" with a sequence
+ * number (power-loss safe: write the payload, then its sequence number; on start-up restore
+ * the valid slot with the highest number), a power loss, and a restore that continues with
+ * the same bits as the learner that never stopped.
+ *
+ * Checks: CONSIM_LEARNER_FOOTPRINT equals consim_learner_footprint; the restored learner
+ * asks the same queries and ends with bit-identical means and save bytes; a torn write
+ * (the newest slot corrupted) is rejected by restore and the older slot is used; restore
+ * of a corrupt buffer leaves the learner unchanged (its saved bytes; tests/tests/learner_ffi.rs
+ * compares the raw object memory). */
+#include "check.h"
+
+#include <string.h>
+
+#define DIM CONSIM_FEATURES
+#define SAMPLES 64u
+#define CAPACITY 256u
+#define STEPS 32u
+#define N_CAND 6u
+#define MIN_LENGTH 3u
+#define ITERATIONS 20
+#define POWER_LOSS 10
+#define SLOT_BYTES 65536u
+
+#define LEARNER_BYTES CONSIM_LEARNER_FOOTPRINT(DIM, SAMPLES, CAPACITY, STEPS, N_CAND, 0u, MIN_LENGTH)
+
+typedef union {
+    uint64_t align;
+    unsigned char bytes[LEARNER_BYTES];
+} learner_mem_t;
+typedef union {
+    uint64_t align;
+    unsigned char bytes[CONSIM_USER_FOOTPRINT];
+} user_mem_t;
+typedef union {
+    uint64_t align;
+    unsigned char bytes[CONSIM_RNG_FOOTPRINT];
+} rng_mem_t;
+
+/* A flash slot: payload first, then the sequence number that makes it valid. */
+typedef struct {
+    uint32_t seq;
+    uint32_t len;
+    unsigned char data[SLOT_BYTES];
+} slot_t;
+
+static learner_mem_t mem_a, mem_b, mem_c;
+static user_mem_t user_mem;
+static rng_mem_t rng_mem;
+static slot_t slots[2];
+static unsigned char save_a[SLOT_BYTES], save_b[SLOT_BYTES];
+static float states[N_CAND * STEPS * 4], actions[N_CAND * STEPS * 2], features[N_CAND * STEPS * DIM];
+static uint32_t lengths[N_CAND];
+static const float W_TRUE[DIM] = {-0.4f, 0.6f, -0.65f, 0.15f, -0.15f};
+
+/* Candidate set: N_CAND trajectories of STEPS steps at 8 m/s with a heading bump on steps
+ * 8..20 and uniform per-step features in [-0.5, 0.5). */
+static int make_candidates(consim_rng_t *rng) {
+    uint32_t i, t, f;
+    for (i = 0; i < N_CAND; i++) {
+        float turn = 0.0f, u[DIM];
+        CHECK_STATUS(consim_rng_fill_uniform(rng, &turn, 1), CONSIM_STATUS_OK);
+        lengths[i] = STEPS;
+        for (t = 0; t < STEPS; t++) {
+            float *s = &states[(i * STEPS + t) * 4];
+            s[0] = 0.8f * (float)t;
+            s[1] = 0.0f;
+            s[2] = (t >= 8 && t < 20) ? 0.4f * turn - 0.2f : 0.0f;
+            s[3] = 8.0f;
+            actions[(i * STEPS + t) * 2] = 0.0f;
+            actions[(i * STEPS + t) * 2 + 1] = 0.1f;
+            CHECK_STATUS(consim_rng_fill_uniform(rng, u, DIM), CONSIM_STATUS_OK);
+            for (f = 0; f < DIM; f++) features[(i * STEPS + t) * DIM + f] = u[f] - 0.5f;
+        }
+    }
+    return failures == 0;
+}
+
+/* Opens the next query on the candidate set. */
+static consim_status_t next_query(consim_learner_t *l) {
+    uint32_t a = 0, b = 0;
+    return consim_learner_next_query_from_candidates(l, states, sizeof states / sizeof states[0], actions,
+                                                     sizeof actions / sizeof actions[0], features,
+                                                     sizeof features / sizeof features[0], lengths, N_CAND, &a, &b);
+}
+
+/* The user's answers to the open query of l. */
+static uint32_t user_answers(consim_learner_t *l, consim_user_t *user, int32_t *ans) {
+    consim_learner_query_t q;
+    float psi[DIM];
+    uint32_t i, s, e;
+    CHECK_STATUS(consim_learner_query(l, &q), CONSIM_STATUS_OK);
+    for (i = 0; i < q.questions; i++) {
+        CHECK_STATUS(consim_learner_question(l, i, &s, &e, psi, DIM), CONSIM_STATUS_OK);
+        CHECK_STATUS(consim_user_answer(user, psi, DIM, &ans[i]), CONSIM_STATUS_OK);
+    }
+    return q.questions;
+}
+
+/* Saves l into the slot after the newest one (payload, then sequence number). */
+static void save_to_flash(consim_learner_t *l, uint32_t seq) {
+    slot_t *slot = &slots[seq % 2u];
+    size_t n = 0;
+    slot->seq = 0; /* invalid while the payload is written */
+    CHECK_STATUS(consim_learner_save(l, slot->data, SLOT_BYTES, &n), CONSIM_STATUS_OK);
+    slot->len = (uint32_t)n;
+    slot->seq = seq;
+}
+
+/* Restores l from the valid slot with the highest sequence number; returns that number
+ * (0 if neither slot restores). */
+static uint32_t restore_from_flash(consim_learner_t *l) {
+    int newest = slots[1].seq > slots[0].seq ? 1 : 0, k;
+    for (k = 0; k < 2; k++) {
+        const slot_t *s = &slots[k == 0 ? newest : 1 - newest];
+        if (s->seq != 0 && consim_learner_restore(l, s->data, s->len) == CONSIM_STATUS_OK) return s->seq;
+    }
+    return 0;
+}
+
+static consim_learner_t *init(learner_mem_t *mem, const consim_learner_config_t *c) {
+    consim_learner_t *l = NULL;
+    CHECK_STATUS(consim_learner_init(mem->bytes, sizeof mem->bytes, c, &l), CONSIM_STATUS_OK);
+    return l;
+}
+
+int main(void) {
+    consim_learner_config_t c;
+    consim_user_config_t uc;
+    consim_learner_t *a = NULL, *b = NULL, *t = NULL;
+    consim_user_t *user = NULL;
+    consim_rng_t *rng = NULL;
+    size_t bytes = 0, max_save = 0, na = 0, nb = 0;
+    float mean_a[DIM], mean_b[DIM];
+    int32_t ans[CONSIM_LEARNER_MAX_SEGMENTS];
+    int it;
+    uint32_t k, seq = 0, restored;
+
+    CHECK_STATUS(consim_learner_config_default(CONSIM_LEARNER_METHOD_EVERY, CONSIM_SCENARIO_OVERTAKING, &c),
+                 CONSIM_STATUS_OK);
+    c.posterior.samples = SAMPLES;
+    c.posterior.evidence_capacity = CAPACITY;
+    c.max_steps = STEPS;
+    c.max_candidates = N_CAND;
+    c.synthesis.horizon = 0;
+    c.segmentation.min_length = MIN_LENGTH;
+    c.seed = 7;
+    CHECK_STATUS(consim_learner_footprint(&c, &bytes), CONSIM_STATUS_OK);
+    CHECK(bytes == LEARNER_BYTES);
+    CHECK_STATUS(consim_learner_max_save_size(&c, &max_save), CONSIM_STATUS_OK);
+    CHECK(max_save <= SLOT_BYTES);
+    a = init(&mem_a, &c);
+    memset(&uc, 0, sizeof uc);
+    uc.beta = 1.0f;
+    uc.myopic_gamma = 1.0f;
+    CHECK_STATUS(consim_user_init(user_mem.bytes, sizeof user_mem.bytes, &uc, W_TRUE, DIM, 3, &user),
+                 CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_rng_init(rng_mem.bytes, sizeof rng_mem.bytes, 5, 40, &rng), CONSIM_STATUS_OK);
+    if (failures) goto done;
+
+    /* Out of order: no query to answer yet; the object is unchanged. */
+    for (k = 0; k < CONSIM_LEARNER_MAX_SEGMENTS; k++) ans[k] = CONSIM_ANSWER_PREFER_A;
+    CHECK_STATUS(consim_learner_save(a, save_a, SLOT_BYTES, &na), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_learner_answer(a, ans, 1), CONSIM_STATUS_EMPTY);
+    CHECK_STATUS(consim_learner_save(a, save_b, SLOT_BYTES, &nb), CONSIM_STATUS_OK);
+    CHECK(na == nb && memcmp(save_a, save_b, na) == 0);
+
+    for (it = 0; it < ITERATIONS; it++) {
+        if (!make_candidates(rng)) goto done;
+        if (it == POWER_LOSS) {
+            /* Power loss: the newest slot's write was torn (a flipped byte); a fresh learner
+             * in other memory restores the older slot, then catches up one iteration. */
+            uint32_t keep = seq;
+            slots[seq % 2u].data[100] ^= 0x10;
+            b = init(&mem_b, &c);
+            restored = restore_from_flash(b);
+            CHECK(restored == keep - 1u);
+            slots[seq % 2u].data[100] ^= 0x10;
+            restored = restore_from_flash(b);
+            CHECK(restored == keep);
+        }
+        CHECK_STATUS(next_query(a), CONSIM_STATUS_OK);
+        k = user_answers(a, user, ans);
+        if (b != NULL) {
+            CHECK_STATUS(next_query(b), CONSIM_STATUS_OK);
+            CHECK_STATUS(consim_learner_trajectory(a, 0, NULL, 0, NULL, 0, NULL, 0, &na), CONSIM_STATUS_OK);
+            CHECK_STATUS(consim_learner_trajectory(b, 0, NULL, 0, NULL, 0, NULL, 0, &nb), CONSIM_STATUS_OK);
+            CHECK(na == nb);
+            CHECK_STATUS(consim_learner_answer(b, ans, k), CONSIM_STATUS_OK);
+        }
+        CHECK_STATUS(consim_learner_answer(a, ans, k), CONSIM_STATUS_OK);
+        save_to_flash(a, ++seq);
+        if (failures) goto done;
+    }
+    /* The restored learner continued with the same bits. */
+    CHECK_STATUS(consim_learner_mean(a, mean_a, DIM), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_learner_mean(b, mean_b, DIM), CONSIM_STATUS_OK);
+    CHECK(memcmp(mean_a, mean_b, sizeof mean_a) == 0);
+    CHECK_STATUS(consim_learner_save(a, save_a, SLOT_BYTES, &na), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_learner_save(b, save_b, SLOT_BYTES, &nb), CONSIM_STATUS_OK);
+    CHECK(na == nb && memcmp(save_a, save_b, na) == 0);
+    {
+        float m = 0.0f;
+        CHECK_STATUS(consim_learner_goodness(a, W_TRUE, DIM, &m, NULL), CONSIM_STATUS_OK);
+        CHECK(m > 0.5f);
+        printf("learner: %d queries, m = %.3f, save %lu bytes (at most %lu)\n", ITERATIONS, (double)m,
+               (unsigned long)na, (unsigned long)max_save);
+    }
+    /* A corrupt buffer leaves a learner byte for byte unchanged. */
+    t = init(&mem_c, &c);
+    CHECK_STATUS(consim_learner_save(t, save_b, SLOT_BYTES, &nb), CONSIM_STATUS_OK);
+    save_a[na / 2] ^= 1;
+    CHECK_STATUS(consim_learner_restore(t, save_a, na), CONSIM_STATUS_INVALID_ARGUMENT);
+    CHECK_STATUS(consim_learner_restore(t, save_a, na - 4), CONSIM_STATUS_DIMENSION_MISMATCH);
+    CHECK_STATUS(consim_learner_save(t, save_a, SLOT_BYTES, &na), CONSIM_STATUS_OK);
+    CHECK(na == nb && memcmp(save_a, save_b, na) == 0);
+done:
+    if (a != NULL) consim_learner_deinit(a);
+    if (b != NULL) consim_learner_deinit(b);
+    if (t != NULL) consim_learner_deinit(t);
+    if (user != NULL) consim_user_deinit(user);
+    if (rng != NULL) consim_rng_deinit(rng);
+    printf("learner: %d passed, %d failed\n", checks - failures, failures);
+    return failures != 0;
+}
