@@ -74,10 +74,7 @@ fuzz_target!(|data: &[u8]| {
         if consim_bnn_footprint(&cfg, &mut bytes) != CONSIM_STATUS_OK {
             let mut h = std::ptr::null_mut();
             let mut mem = aligned(64);
-            assert_ne!(
-                consim_bnn_init(mem.as_mut_ptr().cast(), 512, &cfg, &mut h),
-                CONSIM_STATUS_OK
-            );
+            assert_ne!(consim_bnn_init(mem.as_mut_ptr().cast(), 512, &cfg, &mut h), CONSIM_STATUS_OK);
             assert!(h.is_null());
             return;
         }
@@ -103,13 +100,7 @@ fuzz_target!(|data: &[u8]| {
             let mut before = 0usize;
             assert_eq!(consim_bnn_len(bnn, &mut before), CONSIM_STATUS_OK);
             let s = consim_bnn_add_transitions(
-                bnn,
-                x.as_ptr(),
-                x.len(),
-                a.as_ptr(),
-                a.len(),
-                xn.as_ptr(),
-                xn.len(),
+                bnn, x.as_ptr(), x.len(), a.as_ptr(), a.len(), xn.as_ptr(), xn.len(),
             );
             let mut after = 0usize;
             assert_eq!(consim_bnn_len(bnn, &mut after), CONSIM_STATUS_OK);
@@ -128,35 +119,20 @@ fuzz_target!(|data: &[u8]| {
         // Prediction.
         let mut rmem = [0u64; 8];
         let mut rng = std::ptr::null_mut();
-        assert_eq!(
-            consim_rng_init(rmem.as_mut_ptr().cast(), 64, 1, 40, &mut rng),
-            CONSIM_STATUS_OK
-        );
+        assert_eq!(consim_rng_init(rmem.as_mut_ptr().cast(), 64, 1, 40, &mut rng), CONSIM_STATUS_OK);
         let x = b.floats(du);
         let a = b.floats(uu);
         let samples = u32::from(b.u8() % 24);
         let mut m = vec![7.0f32; du];
         let mut v = vec![7.0f32; du];
         let s = consim_bnn_predict(
-            bnn,
-            x.as_ptr(),
-            x.len(),
-            a.as_ptr(),
-            a.len(),
-            samples,
-            rng,
-            m.as_mut_ptr(),
-            m.len(),
-            v.as_mut_ptr(),
-            v.len(),
+            bnn, x.as_ptr(), x.len(), a.as_ptr(), a.len(), samples, rng, m.as_mut_ptr(), m.len(),
+            v.as_mut_ptr(), v.len(),
         );
         if s == CONSIM_STATUS_OK {
             assert!(v.iter().all(|v| !(*v < 0.0)), "negative variance {v:?}");
         } else {
-            assert!(
-                m.iter().chain(&v).all(|t| *t == 7.0),
-                "outputs written on error"
-            );
+            assert!(m.iter().chain(&v).all(|t| *t == 7.0), "outputs written on error");
         }
         // Rollout with an arbitrary small policy.
         let mut rc = consim_rollout_config_t {
@@ -173,13 +149,10 @@ fuzz_target!(|data: &[u8]| {
             rc.jitter = b.value();
         }
         let mut rbytes = 0usize;
-        if consim_rollout_footprint(&cfg, &rc, &mut rbytes) == CONSIM_STATUS_OK && rbytes < 1 << 22
-        {
+        if consim_rollout_footprint(&cfg, &rc, &mut rbytes) == CONSIM_STATUS_OK && rbytes < 1 << 22 {
             let mut rm = aligned(rbytes);
             let mut ro = std::ptr::null_mut();
-            if consim_rollout_init(rm.as_mut_ptr().cast(), rbytes, &cfg, &rc, &mut ro)
-                == CONSIM_STATUS_OK
-            {
+            if consim_rollout_init(rm.as_mut_ptr().cast(), rbytes, &cfg, &rc, &mut ro) == CONSIM_STATUS_OK {
                 let (k, h) = (rc.particles as usize, rc.horizon as usize);
                 let pd = rc.policy_depth as usize;
                 let pw = rc.policy_hidden[0] as usize;
@@ -199,37 +172,19 @@ fuzz_target!(|data: &[u8]| {
                 let mut om = vec![3.0f32; (h + 1) * du];
                 let mut oc = vec![3.0f32; (h + 1) * du * du];
                 let s = consim_rollout_run(
-                    ro,
-                    bnn,
-                    pp.as_ptr(),
-                    pp.len(),
-                    lo.as_ptr(),
-                    hi.as_ptr(),
-                    uu,
-                    m0.as_ptr(),
-                    m0.len(),
-                    s0.as_ptr(),
-                    s0.len(),
-                    om.as_mut_ptr(),
-                    om.len(),
-                    oc.as_mut_ptr(),
+                    ro, bnn, pp.as_ptr(), pp.len(), lo.as_ptr(), hi.as_ptr(), uu, m0.as_ptr(),
+                    m0.len(), s0.as_ptr(), s0.len(), om.as_mut_ptr(), om.len(), oc.as_mut_ptr(),
                     oc.len(),
                 );
                 if s == CONSIM_STATUS_OK {
-                    assert!(
-                        om.iter().all(|v| v.is_finite()),
-                        "non-finite mean on success"
-                    );
+                    assert!(om.iter().all(|v| v.is_finite()), "non-finite mean on success");
                     let mut parts = vec![0.0f32; (h + 1) * k * du];
                     assert_eq!(
                         consim_rollout_particles(ro, parts.as_mut_ptr(), parts.len()),
                         CONSIM_STATUS_OK
                     );
                 } else {
-                    assert!(
-                        om.iter().chain(&oc).all(|t| *t == 3.0),
-                        "outputs written on error"
-                    );
+                    assert!(om.iter().chain(&oc).all(|t| *t == 3.0), "outputs written on error");
                 }
                 assert_eq!(consim_rollout_deinit(ro), CONSIM_STATUS_OK);
             }

@@ -13,9 +13,7 @@ use libfuzzer_sys::fuzz_target;
 const SENTINEL: f32 = -12345.5;
 
 fn floats(data: &[u8]) -> Vec<f32> {
-    data.chunks_exact(4)
-        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-        .collect()
+    data.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
 }
 
 fuzz_target!(|data: &[u8]| {
@@ -38,11 +36,7 @@ fuzz_target!(|data: &[u8]| {
         dt,
     };
     let null = h[6];
-    let cp: *const consim_world_config_t = if null & 1 != 0 {
-        std::ptr::null()
-    } else {
-        &cfg
-    };
+    let cp: *const consim_world_config_t = if null & 1 != 0 { std::ptr::null() } else { &cfg };
 
     // One step.
     let mut st = [0.0f32; 10];
@@ -50,28 +44,14 @@ fuzz_target!(|data: &[u8]| {
         *d = *s;
     }
     let mut out = [SENTINEL; CONSIM_FEATURES];
-    let eptr = if null & 2 != 0 {
-        std::ptr::null()
-    } else {
-        st.as_ptr()
-    };
-    let optr = if null & 4 != 0 {
-        std::ptr::null_mut()
-    } else {
-        out.as_mut_ptr()
-    };
+    let eptr = if null & 2 != 0 { std::ptr::null() } else { st.as_ptr() };
+    let optr = if null & 4 != 0 { std::ptr::null_mut() } else { out.as_mut_ptr() };
     // SAFETY: real buffers of 4, 2, 4 and 5 floats (or NULL).
     let s1 = unsafe { consim_features_step(cp, eptr, st[4..].as_ptr(), st[6..].as_ptr(), optr) };
     if s1 == CONSIM_STATUS_OK {
-        assert!(
-            out.iter().all(|v| v.is_finite()),
-            "non-finite feature {out:?}"
-        );
+        assert!(out.iter().all(|v| v.is_finite()), "non-finite feature {out:?}");
     } else {
-        assert!(
-            out.iter().all(|v| v.to_bits() == SENTINEL.to_bits()),
-            "failed step wrote"
-        );
+        assert!(out.iter().all(|v| v.to_bits() == SENTINEL.to_bits()), "failed step wrote");
     }
 
     // Trajectory arrays: lengths may be short of n_steps.
@@ -97,21 +77,14 @@ fuzz_target!(|data: &[u8]| {
             n_steps,
             begin,
             end,
-            if null & 8 != 0 {
-                std::ptr::null_mut()
-            } else {
-                sum.as_mut_ptr()
-            },
+            if null & 8 != 0 { std::ptr::null_mut() } else { sum.as_mut_ptr() },
         )
     };
     if s2 == CONSIM_STATUS_OK {
         assert!(sum.iter().all(|v| v.is_finite()));
         assert!(begin < end && end <= n_steps);
     } else {
-        assert!(
-            sum.iter().all(|v| v.to_bits() == SENTINEL.to_bits()),
-            "failed sum wrote"
-        );
+        assert!(sum.iter().all(|v| v.to_bits() == SENTINEL.to_bits()), "failed sum wrote");
     }
     let out_len = (usize::from(h[5]) % (CONSIM_FEATURES * n_steps + 6)).min(64);
     let mut rows = vec![SENTINEL; out_len];
@@ -131,19 +104,12 @@ fuzz_target!(|data: &[u8]| {
         )
     };
     if s3 != CONSIM_STATUS_OK {
-        assert!(
-            rows.iter().all(|v| v.to_bits() == SENTINEL.to_bits()),
-            "failed per_step wrote"
-        );
+        assert!(rows.iter().all(|v| v.to_bits() == SENTINEL.to_bits()), "failed per_step wrote");
         return;
     }
     assert!(n_steps >= 1 && rows.len() >= CONSIM_FEATURES * n_steps);
-    assert!(rows[..CONSIM_FEATURES * n_steps]
-        .iter()
-        .all(|v| v.is_finite()));
-    assert!(rows[CONSIM_FEATURES * n_steps..]
-        .iter()
-        .all(|v| v.to_bits() == SENTINEL.to_bits()));
+    assert!(rows[..CONSIM_FEATURES * n_steps].iter().all(|v| v.is_finite()));
+    assert!(rows[CONSIM_FEATURES * n_steps..].iter().all(|v| v.to_bits() == SENTINEL.to_bits()));
     if s2 == CONSIM_STATUS_OK {
         let mut acc = [0.0f32; CONSIM_FEATURES];
         for r in rows[CONSIM_FEATURES * begin..CONSIM_FEATURES * end].chunks(CONSIM_FEATURES) {
@@ -152,22 +118,15 @@ fuzz_target!(|data: &[u8]| {
             }
         }
         for (p, q) in acc.iter().zip(sum) {
-            assert!(
-                (p - q).abs() <= 1e-4 * (1.0 + p.abs()),
-                "sum {sum:?} vs rows {acc:?}"
-            );
+            assert!((p - q).abs() <= 1e-4 * (1.0 + p.abs()), "sum {sum:?} vs rows {acc:?}");
         }
     }
     // Step 0 via consim_features_step equals row 0 (the step call takes the action too).
     let mut one = [SENTINEL; CONSIM_FEATURES];
     // SAFETY: e, a, n hold at least one step (per_step succeeded).
-    let s4 =
-        unsafe { consim_features_step(cp, e.as_ptr(), a.as_ptr(), n.as_ptr(), one.as_mut_ptr()) };
+    let s4 = unsafe { consim_features_step(cp, e.as_ptr(), a.as_ptr(), n.as_ptr(), one.as_mut_ptr()) };
     assert_eq!(s4, CONSIM_STATUS_OK);
     for (p, q) in one.iter().zip(&rows[..CONSIM_FEATURES]) {
-        assert!(
-            (p - q).abs() <= 1e-5 * (1.0 + p.abs()),
-            "step {one:?} vs row0"
-        );
+        assert!((p - q).abs() <= 1e-5 * (1.0 + p.abs()), "step {one:?} vs row0");
     }
 });

@@ -4,9 +4,7 @@
 #![no_main]
 
 use consim::math::{consim_math_cholesky, consim_math_dot, consim_math_logsumexp};
-use consim::rng::{
-    consim_rng_deinit, consim_rng_fill_normal, consim_rng_init, consim_rng_unit_ball,
-};
+use consim::rng::{consim_rng_deinit, consim_rng_fill_normal, consim_rng_init, consim_rng_unit_ball};
 use consim::status::consim_status_t::*;
 use libfuzzer_sys::fuzz_target;
 
@@ -26,11 +24,7 @@ fuzz_target!(|data: &[u8]| {
     let len = (head[1] as usize).min(x.len());
     let null_out = head[2] & 1 == 1;
     let mut out = f32::from_bits(0x7fc0_1234);
-    let out_ptr = if null_out {
-        std::ptr::null_mut()
-    } else {
-        &mut out as *mut f32
-    };
+    let out_ptr = if null_out { std::ptr::null_mut() } else { &mut out as *mut f32 };
 
     // SAFETY: every pointer is NULL or points to a live buffer of at least the given length.
     unsafe {
@@ -50,13 +44,7 @@ fuzz_target!(|data: &[u8]| {
         // Random stream: init on aligned memory with an arbitrary stream id, draw, deinit.
         let mut mem = [0u64; 8];
         let mut h = std::ptr::null_mut();
-        let s = consim_rng_init(
-            mem.as_mut_ptr().cast(),
-            64,
-            u64::from(head[3]),
-            u32::from(head[1]) * 3,
-            &mut h,
-        );
+        let s = consim_rng_init(mem.as_mut_ptr().cast(), 64, u64::from(head[3]), u32::from(head[1]) * 3, &mut h);
         if s == CONSIM_STATUS_OK {
             let mut buf = vec![0.0f32; n];
             let _ = consim_rng_fill_normal(h, buf.as_mut_ptr(), n);

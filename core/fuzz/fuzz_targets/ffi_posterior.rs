@@ -26,12 +26,7 @@ fuzz_target!(|data: &[u8]| {
     let cap = 1 + (head[2] as u32) % 8;
     let mut cfg = std::mem::MaybeUninit::uninit();
     // SAFETY: valid out pointer.
-    unsafe {
-        assert_eq!(
-            consim_posterior_config_default(dim, samples, cap, cfg.as_mut_ptr()),
-            CONSIM_STATUS_OK
-        )
-    };
+    unsafe { assert_eq!(consim_posterior_config_default(dim, samples, cap, cfg.as_mut_ptr()), CONSIM_STATUS_OK) };
     // SAFETY: written on success.
     let mut cfg = unsafe { cfg.assume_init() };
     cfg.sampler = (head[3] % 3) as u32; // 2 is an unknown sampler
@@ -46,15 +41,7 @@ fuzz_target!(|data: &[u8]| {
     let bytes = mem.len() * 8;
     let mut h = std::ptr::null_mut();
     // SAFETY: `mem` is aligned and holds `bytes` bytes.
-    let s = unsafe {
-        consim_posterior_init(
-            mem.as_mut_ptr().cast(),
-            bytes,
-            &cfg,
-            u64::from(head[4]),
-            &mut h,
-        )
-    };
+    let s = unsafe { consim_posterior_init(mem.as_mut_ptr().cast(), bytes, &cfg, u64::from(head[4]), &mut h) };
     if cfg.sampler == 2 {
         assert_eq!(s, CONSIM_STATUS_UNKNOWN_ENUM);
         return;
@@ -84,28 +71,13 @@ fuzz_target!(|data: &[u8]| {
                     let n = (x.len() / d).min(6);
                     let (mut i, mut j, mut sc) = (0u32, 0u32, 0.0f32);
                     let acq = u32::from(head[7] % 4);
-                    let s = consim_posterior_best_pair(
-                        h,
-                        x.as_ptr(),
-                        n * d,
-                        n,
-                        acq,
-                        &mut i,
-                        &mut j,
-                        &mut sc,
-                    );
+                    let s = consim_posterior_best_pair(h, x.as_ptr(), n * d, n, acq, &mut i, &mut j, &mut sc);
                     if s == CONSIM_STATUS_OK {
                         assert!(i < j && (j as usize) < n);
                         assert!(sc.is_finite());
                     }
                     let mut v = 0.0f32;
-                    let _ = consim_posterior_joint_information(
-                        h,
-                        x.as_ptr(),
-                        n.min(8) * d,
-                        n.min(8),
-                        &mut v,
-                    );
+                    let _ = consim_posterior_joint_information(h, x.as_ptr(), n.min(8) * d, n.min(8), &mut v);
                     if s != CONSIM_STATUS_OK {
                         assert_eq!(mem, before, "failed call changed the posterior");
                     }
@@ -121,14 +93,8 @@ fuzz_target!(|data: &[u8]| {
         let mut smp = vec![0.0f32; m * d];
         // SAFETY: valid handle and buffers.
         unsafe {
-            assert_eq!(
-                consim_posterior_weights(h, w.as_mut_ptr(), m),
-                CONSIM_STATUS_OK
-            );
-            assert_eq!(
-                consim_posterior_samples(h, smp.as_mut_ptr(), m * d),
-                CONSIM_STATUS_OK
-            );
+            assert_eq!(consim_posterior_weights(h, w.as_mut_ptr(), m), CONSIM_STATUS_OK);
+            assert_eq!(consim_posterior_samples(h, smp.as_mut_ptr(), m * d), CONSIM_STATUS_OK);
         }
         let sum: f32 = w.iter().sum();
         assert!(w.iter().all(|p| p.is_finite() && *p >= 0.0));
@@ -155,15 +121,8 @@ fuzz_target!(|data: &[u8]| {
         let mut u = std::ptr::null_mut();
         // SAFETY: aligned memory of the documented size; arrays of the given lengths.
         unsafe {
-            if consim_user_init(
-                um.as_mut_ptr().cast(),
-                CONSIM_USER_FOOTPRINT,
-                &ucfg,
-                x.as_ptr(),
-                d,
-                1,
-                &mut u,
-            ) == CONSIM_STATUS_OK
+            if consim_user_init(um.as_mut_ptr().cast(), CONSIM_USER_FOOTPRINT, &ucfg, x.as_ptr(), d, 1, &mut u)
+                == CONSIM_STATUS_OK
             {
                 let mut a = 7i32;
                 let s = consim_user_answer(u, x[d..].as_ptr(), d, &mut a);

@@ -15,9 +15,7 @@ use libfuzzer_sys::fuzz_target;
 const S: f32 = -12345.5;
 
 fn floats(data: &[u8]) -> Vec<f32> {
-    data.chunks_exact(4)
-        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-        .collect()
+    data.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
 }
 
 fn untouched(v: &[f32]) -> bool {
@@ -44,18 +42,9 @@ fuzz_target!(|data: &[u8]| {
     // SAFETY: written on success.
     let mut c = unsafe { c.assume_init() };
     // SAFETY: NULL is allowed.
-    unsafe {
-        assert_eq!(
-            consim_synthesis_config_default(0, std::ptr::null_mut()),
-            CONSIM_STATUS_NULL_POINTER
-        )
-    };
+    unsafe { assert_eq!(consim_synthesis_config_default(0, std::ptr::null_mut()), CONSIM_STATUS_NULL_POINTER) };
 
-    c.horizon = if h[1] == 0xff {
-        201 + u32::from(h[2])
-    } else {
-        1 + u32::from(h[1]) % 20
-    };
+    c.horizon = if h[1] == 0xff { 201 + u32::from(h[2]) } else { 1 + u32::from(h[1]) % 20 };
     c.intervals = u32::from(h[2] % 12);
     c.starts = u32::from(h[3] % 4);
     c.evaluations = u32::from(h[4]) % 31;
@@ -100,12 +89,7 @@ fuzz_target!(|data: &[u8]| {
     }
     let mut z = 3usize;
     // SAFETY: valid out pointer.
-    unsafe {
-        assert_eq!(
-            consim_synthesis_work_floats(0, &mut z),
-            CONSIM_STATUS_INVALID_ARGUMENT
-        )
-    };
+    unsafe { assert_eq!(consim_synthesis_work_floats(0, &mut z), CONSIM_STATUS_INVALID_ARGUMENT) };
     assert_eq!(z, 3);
 
     // Posterior.
@@ -113,31 +97,16 @@ fuzz_target!(|data: &[u8]| {
     let samples = 4 + u32::from(h[14] % 29);
     let mut pc = std::mem::MaybeUninit::uninit();
     // SAFETY: valid out pointer.
-    unsafe {
-        assert_eq!(
-            consim_posterior_config_default(dim, samples, 4, pc.as_mut_ptr()),
-            CONSIM_STATUS_OK
-        )
-    };
+    unsafe { assert_eq!(consim_posterior_config_default(dim, samples, 4, pc.as_mut_ptr()), CONSIM_STATUS_OK) };
     // SAFETY: written on success.
     let pc = unsafe { pc.assume_init() };
     let mut bytes = 0usize;
     // SAFETY: valid pointers.
-    unsafe {
-        assert_eq!(
-            consim_posterior_footprint(&pc, &mut bytes),
-            CONSIM_STATUS_OK
-        )
-    };
+    unsafe { assert_eq!(consim_posterior_footprint(&pc, &mut bytes), CONSIM_STATUS_OK) };
     let mut pm = vec![0u64; bytes / 8 + 1];
     let mut p = std::ptr::null_mut();
     // SAFETY: aligned memory of `bytes` bytes.
-    unsafe {
-        assert_eq!(
-            consim_posterior_init(pm.as_mut_ptr().cast(), bytes, &pc, u64::from(h[15]), &mut p),
-            CONSIM_STATUS_OK
-        )
-    };
+    unsafe { assert_eq!(consim_posterior_init(pm.as_mut_ptr().cast(), bytes, &pc, u64::from(h[15]), &mut p), CONSIM_STATUS_OK) };
     for k in 0..usize::from(h[16] % 3) {
         let psi: Vec<f32> = (0..dim as usize).map(|i| r(12 + k * 5 + i, 0.1)).collect();
         // SAFETY: valid handle, dim floats.
@@ -147,13 +116,7 @@ fuzz_target!(|data: &[u8]| {
 
     // Buffers, sometimes short.
     let hh = c.horizon.min(CONSIM_SYNTHESIS_MAX_HORIZON) as usize;
-    let short = |b: u8, n: usize| {
-        if b % 8 == 0 {
-            n.saturating_sub(1 + usize::from(b >> 3) % 4)
-        } else {
-            n
-        }
-    };
+    let short = |b: u8, n: usize| if b % 8 == 0 { n.saturating_sub(1 + usize::from(b >> 3) % 4) } else { n };
     let mut work = vec![S; short(h[17], wf)];
     let sl = short(h[18], (hh + 1) * 4);
     let cl = short(h[18] >> 1, 2 * hh);
@@ -180,16 +143,8 @@ fuzz_target!(|data: &[u8]| {
             fa.as_mut_ptr(),
             fb.as_mut_ptr(),
             fl,
-            if nul == 3 {
-                std::ptr::null_mut()
-            } else {
-                psi.as_mut_ptr()
-            },
-            if nul == 4 {
-                std::ptr::null_mut()
-            } else {
-                &mut value
-            },
+            if nul == 3 { std::ptr::null_mut() } else { psi.as_mut_ptr() },
+            if nul == 4 { std::ptr::null_mut() } else { &mut value },
         )
     };
     assert_eq!(pm, post_before, "synthesis changed the posterior");
@@ -197,10 +152,7 @@ fuzz_target!(|data: &[u8]| {
         for b in [&sa, &sb, &ca, &cb, &fa, &fb] {
             assert!(untouched(b), "failed synthesis wrote an output ({s:?})");
         }
-        assert!(
-            untouched(&psi) && value.to_bits() == S.to_bits(),
-            "failed synthesis wrote ψ/value"
-        );
+        assert!(untouched(&psi) && value.to_bits() == S.to_bits(), "failed synthesis wrote ψ/value");
     } else {
         assert_eq!(dim, 5);
         assert!(value.is_finite(), "value {value}");
@@ -212,10 +164,7 @@ fuzz_target!(|data: &[u8]| {
             let pa: f32 = (0..hh).map(|t| fa[5 * t + i]).sum();
             let pb: f32 = (0..hh).map(|t| fb[5 * t + i]).sum();
             let d = pa - pb;
-            assert!(
-                (d - q).abs() <= 1e-3 * (1.0 + pa.abs() + pb.abs()),
-                "ψ[{i}] {q} vs Φ_A−Φ_B {d}"
-            );
+            assert!((d - q).abs() <= 1e-3 * (1.0 + pa.abs() + pb.abs()), "ψ[{i}] {q} vs Φ_A−Φ_B {d}");
         }
     }
     // SAFETY: valid handle.

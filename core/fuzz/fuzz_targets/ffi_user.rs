@@ -11,9 +11,7 @@ use consim::user::*;
 use libfuzzer_sys::fuzz_target;
 
 fn floats(data: &[u8]) -> Vec<f32> {
-    data.chunks_exact(4)
-        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-        .collect()
+    data.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
 }
 
 fn pick(sel: u8, raw: f32, nice: f32) -> f32 {
@@ -37,12 +35,7 @@ fuzz_target!(|data: &[u8]| {
     unsafe { assert_eq!(consim_user_footprint(&mut fp), CONSIM_STATUS_OK) };
     assert_eq!(fp, CONSIM_USER_FOOTPRINT);
     // SAFETY: NULL is allowed.
-    unsafe {
-        assert_eq!(
-            consim_user_footprint(std::ptr::null_mut()),
-            CONSIM_STATUS_NULL_POINTER
-        )
-    };
+    unsafe { assert_eq!(consim_user_footprint(std::ptr::null_mut()), CONSIM_STATUS_NULL_POINTER) };
     let cfg = consim_user_config_t {
         beta: pick(h[0], r(0), 2.0),
         deterministic: u32::from(h[1] % 3),
@@ -66,11 +59,7 @@ fuzz_target!(|data: &[u8]| {
             mem.as_mut_ptr().cast(),
             mem_len,
             if nul & 1 != 0 { std::ptr::null() } else { &cfg },
-            if nul & 2 != 0 {
-                std::ptr::null()
-            } else {
-                w.as_ptr()
-            },
+            if nul & 2 != 0 { std::ptr::null() } else { w.as_ptr() },
             dim,
             u64::from(h[8]),
             &mut u,
@@ -87,11 +76,7 @@ fuzz_target!(|data: &[u8]| {
     let mut pos = 4 + dim;
     for step in 0..12u8 {
         let mode = h[9].wrapping_add(step.wrapping_mul(h[10] | 1));
-        let len = if mode & 0x10 != 0 {
-            usize::from(mode) % 20
-        } else {
-            dim
-        };
+        let len = if mode & 0x10 != 0 { usize::from(mode) % 20 } else { dim };
         let take = |p: usize, n: usize| -> Vec<f32> { (0..n).map(|i| r(p + i)).collect() };
         let snapshot = mem.clone();
         let mut a = 7i32;
@@ -99,18 +84,7 @@ fuzz_target!(|data: &[u8]| {
             let psi = take(pos, len);
             pos += len;
             // SAFETY: valid handle; psi holds len floats.
-            let s = unsafe {
-                consim_user_answer(
-                    u,
-                    if mode & 0x20 != 0 && step == 0 {
-                        std::ptr::null()
-                    } else {
-                        psi.as_ptr()
-                    },
-                    psi.len(),
-                    &mut a,
-                )
-            };
+            let s = unsafe { consim_user_answer(u, if mode & 0x20 != 0 && step == 0 { std::ptr::null() } else { psi.as_ptr() }, psi.len(), &mut a) };
             (s, Some(psi))
         } else {
             let t = 1 + usize::from(mode >> 5) % 3;
@@ -119,10 +93,7 @@ fuzz_target!(|data: &[u8]| {
             let pb = take(pos + n, n);
             pos += 2 * n;
             // SAFETY: valid handle; pa and pb hold n floats.
-            (
-                unsafe { consim_user_answer_steps(u, pa.as_ptr(), pb.as_ptr(), n, &mut a) },
-                None,
-            )
+            (unsafe { consim_user_answer_steps(u, pa.as_ptr(), pb.as_ptr(), n, &mut a) }, None)
         };
         if s != CONSIM_STATUS_OK {
             assert_eq!(a, 7, "failed answer wrote");
@@ -131,24 +102,9 @@ fuzz_target!(|data: &[u8]| {
         }
         assert!((-1..=1).contains(&a), "answer {a}");
         if let (true, Some(psi)) = (simple, psi) {
-            let dotp: f64 = w
-                .iter()
-                .zip(&psi)
-                .map(|(p, q)| f64::from(*p) * f64::from(*q))
-                .sum();
-            if dotp.abs()
-                > 1e-3
-                    * (1.0
-                        + w.iter()
-                            .zip(&psi)
-                            .map(|(p, q)| f64::from((p * q).abs()))
-                            .sum::<f64>())
-            {
-                assert_eq!(
-                    a,
-                    if dotp > 0.0 { 1 } else { -1 },
-                    "deterministic user w·ψ = {dotp}"
-                );
+            let dotp: f64 = w.iter().zip(&psi).map(|(p, q)| f64::from(*p) * f64::from(*q)).sum();
+            if dotp.abs() > 1e-3 * (1.0 + w.iter().zip(&psi).map(|(p, q)| f64::from((p * q).abs())).sum::<f64>()) {
+                assert_eq!(a, if dotp > 0.0 { 1 } else { -1 }, "deterministic user w·ψ = {dotp}");
             }
         }
     }
@@ -157,10 +113,7 @@ fuzz_target!(|data: &[u8]| {
         assert_eq!(consim_user_deinit(u), CONSIM_STATUS_OK);
         let mut a = 7i32;
         let psi = vec![0.0f32; dim];
-        assert_eq!(
-            consim_user_answer(u, psi.as_ptr(), dim, &mut a),
-            CONSIM_STATUS_INVALID_HANDLE
-        );
+        assert_eq!(consim_user_answer(u, psi.as_ptr(), dim, &mut a), CONSIM_STATUS_INVALID_HANDLE);
         assert_eq!(a, 7);
     }
 });

@@ -19,9 +19,7 @@ const S: f32 = -12345.5;
 struct Mem([u8; CONSIM_WORLD_FOOTPRINT + 8]);
 
 fn floats(data: &[u8]) -> Vec<f32> {
-    data.chunks_exact(4)
-        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-        .collect()
+    data.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()
 }
 
 fn pick(sel: u8, raw: f32, nice: f32) -> f32 {
@@ -62,11 +60,7 @@ fuzz_target!(|data: &[u8]| {
         dt,
     };
     let mut mem = Mem([0xA5; CONSIM_WORLD_FOOTPRINT + 8]);
-    let mem_len = if h[7] % 8 == 0 {
-        CONSIM_WORLD_FOOTPRINT - 8
-    } else {
-        CONSIM_WORLD_FOOTPRINT
-    };
+    let mem_len = if h[7] % 8 == 0 { CONSIM_WORLD_FOOTPRINT - 8 } else { CONSIM_WORLD_FOOTPRINT };
     let mut w: *mut consim_world_t = std::ptr::null_mut();
     let nul = h[8] % 8;
     let seed = u64::from(h[9]) | (u64::from(h[10]) << 56);
@@ -91,18 +85,12 @@ fuzz_target!(|data: &[u8]| {
     // Expert style: defaults of this (or an unknown) scenario, fields perturbed.
     let mut e = std::mem::MaybeUninit::<consim_expert_config_t>::uninit();
     // SAFETY: valid out pointer.
-    assert_eq!(
-        unsafe { consim_expert_default_config(cfg.scenario, e.as_mut_ptr()) },
-        CONSIM_STATUS_OK
-    );
+    assert_eq!(unsafe { consim_expert_default_config(cfg.scenario, e.as_mut_ptr()) }, CONSIM_STATUS_OK);
     // SAFETY: written on success.
     let mut e = unsafe { e.assume_init() };
     let mut bad = std::mem::MaybeUninit::<consim_expert_config_t>::uninit();
     // SAFETY: valid out pointer; unknown scenario.
-    assert_eq!(
-        unsafe { consim_expert_default_config(9, bad.as_mut_ptr()) },
-        CONSIM_STATUS_UNKNOWN_ENUM
-    );
+    assert_eq!(unsafe { consim_expert_default_config(9, bad.as_mut_ptr()) }, CONSIM_STATUS_UNKNOWN_ENUM);
     e.target_speed = pick(h[11], r(1), e.target_speed);
     e.time_headway = pick(h[12], r(2), e.time_headway);
     e.lane_change_distance = pick(h[13], r(3), e.lane_change_distance);
@@ -117,25 +105,12 @@ fuzz_target!(|data: &[u8]| {
     let mut t = 0u32;
     let (mut col, mut comp) = (0u32, 0u32);
     // SAFETY: valid handle and out pointers.
-    unsafe {
-        assert_eq!(
-            consim_world_status(w, &mut t, &mut col, &mut comp),
-            CONSIM_STATUS_OK
-        )
-    };
+    unsafe { assert_eq!(consim_world_status(w, &mut t, &mut col, &mut comp), CONSIM_STATUS_OK) };
     let eff_h = if horizon == 0 { 148 } else { horizon } as usize;
     let left = eff_h.saturating_sub(t as usize);
-    let steps_cap = if h[19] % 4 == 0 {
-        left.saturating_sub(1)
-    } else {
-        left + usize::from(h[19] % 3)
-    };
+    let steps_cap = if h[19] % 4 == 0 { left.saturating_sub(1) } else { left + usize::from(h[19] % 3) };
     let steps_cap = steps_cap.min(2_000);
-    let (mut st, mut ac, mut np) = (
-        vec![S; 4 * steps_cap],
-        vec![S; 2 * steps_cap],
-        vec![S; 4 * steps_cap],
-    );
+    let (mut st, mut ac, mut np) = (vec![S; 4 * steps_cap], vec![S; 2 * steps_cap], vec![S; 4 * steps_cap]);
     if h[19] & 0x40 != 0 {
         st.truncate(st.len().saturating_sub(1));
     }
@@ -153,21 +128,14 @@ fuzz_target!(|data: &[u8]| {
             ac.len(),
             np.as_mut_ptr(),
             np.len(),
-            if nul == 3 {
-                std::ptr::null_mut()
-            } else {
-                &mut k
-            },
+            if nul == 3 { std::ptr::null_mut() } else { &mut k },
         )
     };
     if s != CONSIM_STATUS_OK {
         assert_eq!(k, usize::MAX, "failed run wrote the step count");
         assert!(mem.0 == before, "failed run changed the world ({s:?})");
         for b in [&st, &ac, &np] {
-            assert!(
-                b.iter().all(|v| v.to_bits() == S.to_bits()),
-                "failed run wrote an array"
-            );
+            assert!(b.iter().all(|v| v.to_bits() == S.to_bits()), "failed run wrote an array");
         }
     } else {
         assert!(k >= 1 && k <= left, "k {k} left {left}");
@@ -178,41 +146,19 @@ fuzz_target!(|data: &[u8]| {
             assert!(row[3] >= 0.0 && row[3] <= 100.0, "speed {}", row[3]);
         }
         for b in [&st[4 * k..], &ac[2 * k..], &np[4 * k..]] {
-            assert!(
-                b.iter().all(|v| v.to_bits() == S.to_bits()),
-                "run wrote past its steps"
-            );
+            assert!(b.iter().all(|v| v.to_bits() == S.to_bits()), "run wrote past its steps");
         }
         let (mut t2, mut c2, mut d2) = (0u32, 0u32, 0u32);
         // SAFETY: valid handle and out pointers.
-        unsafe {
-            assert_eq!(
-                consim_world_status(w, &mut t2, &mut c2, &mut d2),
-                CONSIM_STATUS_OK
-            )
-        };
+        unsafe { assert_eq!(consim_world_status(w, &mut t2, &mut c2, &mut d2), CONSIM_STATUS_OK) };
         assert_eq!(t2 as usize, t as usize + k);
-        assert!(
-            c2 == 1 || t2 as usize == eff_h,
-            "run ended early without a collision"
-        );
+        assert!(c2 == 1 || t2 as usize == eff_h, "run ended early without a collision");
         // A second run on a finished episode is rejected and changes nothing.
         let snap = mem.0;
         let mut k2 = 77usize;
         // SAFETY: as above.
         let s2 = unsafe {
-            consim_world_run_expert(
-                w,
-                &e,
-                0,
-                st.as_mut_ptr(),
-                st.len(),
-                ac.as_mut_ptr(),
-                ac.len(),
-                np.as_mut_ptr(),
-                np.len(),
-                &mut k2,
-            )
+            consim_world_run_expert(w, &e, 0, st.as_mut_ptr(), st.len(), ac.as_mut_ptr(), ac.len(), np.as_mut_ptr(), np.len(), &mut k2)
         };
         assert_eq!(s2, CONSIM_STATUS_INVALID_ARGUMENT);
         assert_eq!(k2, 77);
@@ -224,14 +170,8 @@ fuzz_target!(|data: &[u8]| {
     let mut n = 0usize;
     // SAFETY: valid handle and buffers.
     unsafe {
-        assert_eq!(
-            consim_world_state(w, ego.as_mut_ptr(), npc.as_mut_ptr()),
-            CONSIM_STATUS_OK
-        );
-        assert_eq!(
-            consim_world_observation(w, obs.as_mut_ptr(), obs.len(), &mut n),
-            CONSIM_STATUS_OK
-        );
+        assert_eq!(consim_world_state(w, ego.as_mut_ptr(), npc.as_mut_ptr()), CONSIM_STATUS_OK);
+        assert_eq!(consim_world_observation(w, obs.as_mut_ptr(), obs.len(), &mut n), CONSIM_STATUS_OK);
     }
     assert!(ego.iter().chain(&npc).all(|v| v.is_finite()));
     assert!((5..=CONSIM_OBSERVATION_MAX).contains(&n) && obs[..n].iter().all(|v| v.is_finite()));

@@ -6,22 +6,14 @@
 
 use consim::segment::{consim_segment_config_t, consim_segment_pair, consim_segment_work_len};
 use consim::status::consim_status_t::*;
-use consim_core::segment::{
-    count_invalid, segment_pair, Criterion, PairMode, SegmentConfig, State,
-};
+use consim_core::segment::{count_invalid, segment_pair, Criterion, PairMode, SegmentConfig, State};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|input: (u8, u8, u8, [f32; 4], Vec<f32>)| {
     let (flags, l, m, eps, v) = input;
     let n = v.len() / 8;
-    let a: Vec<State> = v[..4 * n]
-        .chunks_exact(4)
-        .map(|c| [c[0], c[1], c[2], c[3]])
-        .collect();
-    let b: Vec<State> = v[4 * n..8 * n]
-        .chunks_exact(4)
-        .map(|c| [c[0], c[1], c[2], c[3]])
-        .collect();
+    let a: Vec<State> = v[..4 * n].chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]).collect();
+    let b: Vec<State> = v[4 * n..8 * n].chunks_exact(4).map(|c| [c[0], c[1], c[2], c[3]]).collect();
     let dt = if flags & 8 != 0 { eps[3] } else { 0.1 };
     let mut criterion = Criterion::none();
     for (k, e) in eps[..3].iter().enumerate() {
@@ -29,19 +21,10 @@ fuzz_target!(|input: (u8, u8, u8, [f32; 4], Vec<f32>)| {
             criterion.epsilon[k] = Some(*e);
         }
     }
-    let mode = if flags & 16 != 0 {
-        PairMode::ThesisRule
-    } else {
-        PairMode::Joint
-    };
+    let mode = if flags & 16 != 0 { PairMode::ThesisRule } else { PairMode::Joint };
     let min_length = (l % 6) as usize;
     let max_segments = (m % 40 != 0).then_some((m % 40) as usize);
-    let cfg = SegmentConfig {
-        criterion,
-        min_length,
-        max_segments,
-        mode,
-    };
+    let cfg = SegmentConfig { criterion, min_length, max_segments, mode };
     let mut work = vec![0u32; consim_core::segment::work_len(n, min_length)];
     let got = segment_pair::<32>(&a, &b, dt, &cfg, &mut work);
     if let Ok(s) = &got {
@@ -70,19 +53,8 @@ fuzz_target!(|input: (u8, u8, u8, [f32; 4], Vec<f32>)| {
     let flat: Vec<f32> = v[..8 * n].to_vec();
     // SAFETY: all pointers are live buffers of the stated lengths.
     let st = unsafe {
-        consim_segment_pair(
-            flat.as_ptr(),
-            flat[4 * n..].as_ptr(),
-            n,
-            dt,
-            &c,
-            work.as_mut_ptr(),
-            work.len(),
-            ends.as_mut_ptr(),
-            ends.len(),
-            &mut out_n,
-            std::ptr::null_mut(),
-        )
+        consim_segment_pair(flat.as_ptr(), flat[4 * n..].as_ptr(), n, dt, &c, work.as_mut_ptr(), work.len(),
+            ends.as_mut_ptr(), ends.len(), &mut out_n, std::ptr::null_mut())
     };
     if st == CONSIM_STATUS_OK {
         if let Ok(s) = &got {

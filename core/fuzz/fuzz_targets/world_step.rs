@@ -6,9 +6,7 @@
 #![no_main]
 
 use consim::status::consim_status_t::*;
-use consim::world::{
-    consim_world_config_t, consim_world_init, consim_world_step, CONSIM_WORLD_FOOTPRINT,
-};
+use consim::world::{consim_world_config_t, consim_world_init, consim_world_step, CONSIM_WORLD_FOOTPRINT};
 use consim_core::features::Features;
 use consim_core::sim::{Action, Scenario, World};
 use libfuzzer_sys::fuzz_target;
@@ -21,16 +19,8 @@ fuzz_target!(|data: &[u8]| {
         return;
     }
     let id = u32::from(data[0]) % 7; // 5 and 6 are unknown ids
-    let seed = u64::from_le_bytes([
-        data[1], data[2], data[3], data[4], data[5], data[6], data[7], data[8],
-    ]);
-    let c = consim_world_config_t {
-        scenario: id,
-        horizon: 0,
-        observation: 0,
-        flags: 0,
-        dt: 0.0,
-    };
+    let seed = u64::from_le_bytes([data[1], data[2], data[3], data[4], data[5], data[6], data[7], data[8]]);
+    let c = consim_world_config_t { scenario: id, horizon: 0, observation: 0, flags: 0, dt: 0.0 };
     let mut mem = Mem([0; CONSIM_WORLD_FOOTPRINT]);
     let mut h = std::ptr::null_mut();
     // SAFETY: mem is aligned and CONSIM_WORLD_FOOTPRINT bytes long; pointers are valid.
@@ -54,16 +44,7 @@ fuzz_target!(|data: &[u8]| {
         ];
         let before = w;
         // SAFETY: h is a live handle, all pointers valid.
-        let sc = unsafe {
-            consim_world_step(
-                h,
-                u.as_ptr(),
-                obs.as_mut_ptr(),
-                obs.len(),
-                &mut len,
-                &mut done,
-            )
-        };
+        let sc = unsafe { consim_world_step(h, u.as_ptr(), obs.as_mut_ptr(), obs.len(), &mut len, &mut done) };
         match w.step(&Action::new(u[0], u[1])) {
             Err(_) => {
                 assert_eq!(w, before, "world changed on a rejected action");
