@@ -94,7 +94,7 @@
  * (3*max_steps + 2 rows of states, then the floats rounded up to rows: the posterior's
  * samples*(dim+3) + capacity*(dim+1) + 2*dim*dim, actions and features 2*max_steps*(2+dim),
  * segment queries 64*dim, candidate totals max_candidates*dim, synthesis work
- * 62*horizon + 16 if horizon > 0), then 128 + (min_length >= 2 ? 21*max_steps + 3 : 0) words,
+ * 62*horizon + 16 if horizon > 0, folded evidence dim*dim + dim), then 128 + (min_length >= 2 ? 21*max_steps + 3 : 0) words,
  * rounded up to CONSIM_ALIGN. Equals consim_learner_footprint() for any valid configuration
  * (tested); usable for static arrays. Arguments: posterior dim, samples and
  * evidence_capacity, max_steps, max_candidates, synthesis horizon, segmentation min_length.
@@ -103,7 +103,8 @@
     ((size_t)(m) * ((size_t)(d) + 3u) + (size_t)(c) * ((size_t)(d) + 1u) \
      + (size_t)2u * (size_t)(d) * (size_t)(d) + (size_t)2u * (size_t)(s) * ((size_t)(d) + 2u) \
      + (size_t)64u * (size_t)(d) + (size_t)(n) * (size_t)(d) \
-     + ((size_t)(h) == 0u ? (size_t)0u : (size_t)62u * (size_t)(h) + 16u))
+     + ((size_t)(h) == 0u ? (size_t)0u : (size_t)62u * (size_t)(h) + 16u) \
+     + (size_t)(d) * (size_t)(d) + (size_t)(d))
 #define CONSIM_LEARNER_WORDS_(s, min_length) \
     ((size_t)128u + ((size_t)(min_length) <= 1u ? (size_t)0u : (size_t)21u * (size_t)(s) + 3u))
 #define CONSIM_LEARNER_FOOTPRINT(dim, samples, capacity, max_steps, max_candidates, horizon, \
@@ -1572,13 +1573,15 @@ consim_status_t consim_learner_question(struct consim_learner_t *learner,
  * Answers the open query with `k == questions` answer codes in question order
  * (`CONSIM_ANSWER_PREFER_A` +1, `CONSIM_ANSWER_PREFER_B` −1, `CONSIM_ANSWER_ABOUT_EQUAL` 0
  * only with `delta > 0`): one multiple-evidence update (eq. 5.12), then the query is
- * closed. `answers` may be NULL when `k == 0` (closes a query without questions).
+ * closed. `answers` may be NULL when `k == 0` (closes a query without questions). When the
+ * evidence store is full, the oldest answers are folded into a quadratic prior first
+ * (docs/learner-capacity.md), so a learner keeps learning for life in bounded memory.
  *
  * Errors (nothing changes): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
  * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (no open query),
  * `CONSIM_STATUS_DIMENSION_MISMATCH` (`k != questions`), `CONSIM_STATUS_INVALID_ARGUMENT`
- * (an unknown code, or 0 with `delta == 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED` (evidence
- * store full, or `k > 64`).
+ * (an unknown code, or 0 with `delta == 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED` (`k > 64`,
+ * or the store is full and cannot be folded: `delta > 0` or the Metropolis sampler).
  *
  * # Safety
  * `learner` as for `consim_learner_deinit`; `answers` valid for reading `k` `int32_t`.

@@ -850,13 +850,15 @@ pub unsafe extern "C" fn consim_learner_question(
 /// Answers the open query with `k == questions` answer codes in question order
 /// (`CONSIM_ANSWER_PREFER_A` +1, `CONSIM_ANSWER_PREFER_B` −1, `CONSIM_ANSWER_ABOUT_EQUAL` 0
 /// only with `delta > 0`): one multiple-evidence update (eq. 5.12), then the query is
-/// closed. `answers` may be NULL when `k == 0` (closes a query without questions).
+/// closed. `answers` may be NULL when `k == 0` (closes a query without questions). When the
+/// evidence store is full, the oldest answers are folded into a quadratic prior first
+/// (docs/learner-capacity.md), so a learner keeps learning for life in bounded memory.
 ///
 /// Errors (nothing changes): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
 /// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (no open query),
 /// `CONSIM_STATUS_DIMENSION_MISMATCH` (`k != questions`), `CONSIM_STATUS_INVALID_ARGUMENT`
-/// (an unknown code, or 0 with `delta == 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED` (evidence
-/// store full, or `k > 64`).
+/// (an unknown code, or 0 with `delta == 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED` (`k > 64`,
+/// or the store is full and cannot be folded: `delta > 0` or the Metropolis sampler).
 ///
 /// # Safety
 /// `learner` as for `consim_learner_deinit`; `answers` valid for reading `k` `int32_t`.

@@ -167,7 +167,9 @@ fn footprint_is_the_documented_formula() {
             + 2 * s * (d + 2)
             + 64 * d
             + n * d
-            + if h == 0 { 0 } else { 62 * h + 16 };
+            + if h == 0 { 0 } else { 62 * h + 16 }
+            + d * d
+            + d;
         let words = 128 + if l <= 1 { 0 } else { 21 * s + 3 };
         let want =
             (CONSIM_LEARNER_HEADER_BYTES + 16 * (3 * s + 2 + floats.div_ceil(4)) + 4 * words)

@@ -127,6 +127,8 @@ pub(crate) struct Layout {
     pub psis: usize,
     pub candidates: usize,
     pub synthesis: usize,
+    /// Folded evidence `H` (`d²`) and `b` (`d`), [`crate::reward::fold`].
+    pub fold: usize,
 }
 
 impl Layout {
@@ -139,8 +141,9 @@ impl Layout {
     }
 
     /// Offsets of the float regions (posterior, actions A, features A, actions B,
-    /// features B, psis, candidates, synthesis) and the end, relative to the float part.
-    pub const fn floats(&self) -> Option<[usize; 9]> {
+    /// features B, psis, candidates, synthesis, fold) and the end, relative to the float
+    /// part.
+    pub const fn floats(&self) -> Option<[usize; 10]> {
         let sizes = [
             self.posterior,
             self.actions,
@@ -150,8 +153,9 @@ impl Layout {
             self.psis,
             self.candidates,
             self.synthesis,
+            self.fold,
         ];
-        let mut out = [0usize; 9];
+        let mut out = [0usize; 10];
         let mut i = 0;
         while i < sizes.len() {
             out[i + 1] = match out[i].checked_add(sizes[i]) {
@@ -168,7 +172,7 @@ impl Layout {
         let (Some(r), Some(f)) = (self.rows(), self.floats()) else {
             return None;
         };
-        match f[8].checked_add(3) {
+        match f[9].checked_add(3) {
             Some(v) => r.checked_add(v / 4),
             None => None,
         }
@@ -222,15 +226,16 @@ impl LearnerConfig {
             } else {
                 SynthesisWork::floats_needed(self.synthesis.horizon as usize)
             },
+            fold: d.saturating_mul(d).saturating_add(d),
         }
     }
 
     /// Rows of 4 floats (16 bytes, `[f32; 4]`) of arena this configuration needs: states of
     /// A and B (`S + 1` rows each) and NPC states (`S` rows), then, as floats rounded up to
     /// rows, the posterior's ([`PosteriorConfig::floats_needed`]), actions and features of
-    /// A and B (`S·(2 + d)` each), segment queries `64·d`, candidate totals `N·d` and the
+    /// A and B (`S·(2 + d)` each), segment queries `64·d`, candidate totals `N·d`, the
     /// synthesis work ([`SynthesisWork::floats_needed`] of the horizon, 0 without
-    /// synthesis). 0 if it overflows (such a configuration fails
+    /// synthesis) and the folded evidence `d² + d`. 0 if it overflows (such a configuration fails
     /// [`LearnerConfig::validate`]).
     pub const fn rows_needed(&self) -> usize {
         match self.layout().total_rows() {

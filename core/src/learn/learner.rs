@@ -2,7 +2,9 @@
 
 use super::config::{LearnerConfig, Method, MAX_QUERY_SEGMENTS};
 use crate::query::{self, PairBuffers, SynthesisWork};
-use crate::reward::{check_psi, Answer, Posterior, PosteriorState, MAX_DIM, MAX_PSI_NORM};
+use crate::reward::evidence::EvidenceView;
+use crate::reward::fold::{accumulate_laplace, QuadraticPrior};
+use crate::reward::{check_psi, Answer, Posterior, PosteriorState, Sampler, MAX_DIM, MAX_PSI_NORM};
 use crate::segment::{segment_pair, segment_psi, Segmentation};
 use crate::sim::World;
 use crate::{Error, Result};
@@ -109,6 +111,8 @@ pub struct LearnerState {
     pub(crate) answers: u32,
     /// Queries opened.
     pub(crate) queries: u32,
+    /// Answers folded into the quadratic prior (past the evidence capacity).
+    pub(crate) folded: u32,
 }
 
 impl LearnerState {
@@ -125,6 +129,11 @@ impl LearnerState {
     /// Number of queries opened so far.
     pub fn queries(&self) -> u32 {
         self.queries
+    }
+
+    /// Number of answers folded into the quadratic prior (past the evidence capacity).
+    pub fn folded(&self) -> u32 {
+        self.folded
     }
 
     /// Whether a query waits for its answers.
@@ -197,7 +206,8 @@ fn split_store<'b>(
 }
 
 /// Float region `i` of the layout (1 actions A, 2 features A, 3 actions B, 4 features B,
-/// 5 segment queries) as a range of the float part after the posterior.
+/// 5 segment queries, 6 candidate totals, 7 synthesis work, 8 folded evidence) as a range of
+/// the float part after the posterior.
 fn float_region(cfg: &LearnerConfig, i: usize) -> Range<usize> {
     match cfg.layout().floats() {
         Some(f) => match (f.get(i), f.get(i + 1), f.get(1)) {
@@ -279,6 +289,7 @@ impl<'a> Learner<'a> {
                 npc: false,
                 answers: 0,
                 queries: 0,
+                folded: 0,
             },
             post,
             rows,
@@ -481,6 +492,11 @@ impl<'a> Learner<'a> {
         self.kept_question(j).map(|(s, _)| s)
     }
 
+    /// The folded evidence `H` (`d²`) then `b` (`d`) ([`crate::reward::fold`]).
+    pub(crate) fn fold_region(&self) -> &[f32] {
+        self.store.get(float_region(&self.st.cfg, 8)).unwrap_or(&[])
+    }
+
     /// Indices (into [`Learner::segment_ends`]) of the kept segments of the open query.
     pub(crate) fn kept_indices(&self) -> &[u32] {
         let k = if self.st.open {
@@ -519,8 +535,12 @@ impl<'a> Learner<'a> {
             return Err(Error::DimensionMismatch);
         }
         self.post.overwrite(state.posterior.clone(), arena)?;
+        let d = cfg.dim();
+        let fold = float_region(&cfg, 8);
+        if let Some(f) = self.store.get_mut(fold) {
+            f.iter_mut().for_each(|v| *v = q.f32());
+        }
         if state.open {
-            let d = cfg.dim();
             let st = split_store(&cfg, self.rows, self.store)?;
             let [na, nb] = state.lengths;
             for (buf, n) in st.pair.into_iter().zip([na as usize, nb as usize]) {
@@ -838,13 +858,15 @@ impl<'a> Learner<'a> {
     /// Answers the open query: `answers.len() == questions()` answers, in question order
     /// ([`Answer::AboutEqual`] only with `δ > 0`); one multiple-evidence update (eq. 5.12)
     /// of the posterior, then the query is closed. A query without questions is closed by an
-    /// empty answer.
+    /// empty answer. When the evidence store is full, the oldest answers are first folded
+    /// into a quadratic prior ([`crate::reward::fold`], docs/learner-capacity.md).
     ///
     /// # Errors
     /// Checked before anything changes: [`Error::Empty`] if no query is open;
     /// [`Error::DimensionMismatch`] for the wrong number of answers; as
     /// [`Posterior::update_many`] (e.g. [`Error::InvalidArgument`] for "about equal" with
-    /// `δ = 0`, [`Error::CapacityExceeded`] when the evidence store is full).
+    /// `δ = 0`); [`Error::CapacityExceeded`] when the store is full and cannot be folded
+    /// (`δ > 0`, the Metropolis sampler, or more answers than the capacity).
     pub fn answer(&mut self, answers: &[Answer]) -> Result<()> {
         if !self.st.open {
             return Err(Error::Empty);
@@ -854,20 +876,78 @@ impl<'a> Learner<'a> {
             return Err(Error::DimensionMismatch);
         }
         if k > 0 {
-            let d = self.st.cfg.dim();
-            let base = float_region(&self.st.cfg, 5).start;
-            let first = match self.st.cfg.method {
+            let cfg = self.st.cfg;
+            let d = cfg.dim();
+            let base = float_region(&cfg, 5).start;
+            let first = match cfg.method {
                 Method::Every => 0,
                 _ => self.st.chosen as usize,
             };
-            let psis = self
-                .store
+            let cap = cfg.posterior.evidence_capacity;
+            let len = self.post.state().evidence_len();
+            if len + k > cap {
+                // Checked before folding (the update would refuse it after the fold).
+                if answers.contains(&Answer::AboutEqual) && cfg.posterior.delta == 0.0 {
+                    return Err(Error::InvalidArgument);
+                }
+                self.fold(len, k)?;
+            }
+            let fold = float_region(&cfg, 8);
+            let (head, tail) = self.store.split_at(fold.start);
+            let psis = head
                 .get(base + first * d..base + (first + k) * d)
                 .ok_or(Error::BufferTooSmall)?;
-            self.post.update_many(psis, answers)?;
+            if self.st.folded > 0 {
+                let (h, b) = tail.split_at(d * d);
+                let q = QuadraticPrior::new(h, b.get(..d).unwrap_or(&[]))?;
+                self.post.update_many_with(psis, answers, Some(&q))?;
+            } else {
+                self.post.update_many(psis, answers)?;
+            }
         }
         self.st.open = false;
         self.st.answers = self.st.answers.wrapping_add(k as u32);
+        Ok(())
+    }
+
+    /// Makes room for `k` answers in a full evidence store of `len` items (module
+    /// documentation of [`crate::reward::fold`]): the oldest `max(len/2, len + k − cap)`
+    /// answers are folded into the quadratic prior by their Laplace approximation at the
+    /// posterior mean. Only strict answers and the particle sampler are folded.
+    ///
+    /// # Errors
+    /// [`Error::CapacityExceeded`] if `k` exceeds the capacity, with the Metropolis sampler
+    /// or with "about equal" answers enabled (`δ > 0`); nothing changes then.
+    fn fold(&mut self, len: usize, k: usize) -> Result<()> {
+        let cfg = self.st.cfg;
+        let p = &cfg.posterior;
+        if k > p.evidence_capacity || p.delta > 0.0 || p.sampler != Sampler::Particles {
+            return Err(Error::CapacityExceeded);
+        }
+        let d = cfg.dim();
+        let n = (len / 2).max(len + k - p.evidence_capacity);
+        let mut w0 = [0.0f32; MAX_DIM];
+        let w0 = w0.get_mut(..d).ok_or(Error::DimensionMismatch)?;
+        self.post.mean(w0)?;
+        let fold = float_region(&cfg, 8);
+        let region = self
+            .store
+            .get_mut(fold.start..fold.end)
+            .ok_or(Error::BufferTooSmall)?;
+        let (h, b) = region.split_at_mut(d * d);
+        {
+            let all = self.post.evidence();
+            let (ps, cs) = (all.psis(), all.codes());
+            let old = EvidenceView::new(
+                d,
+                ps.get(..n * d).ok_or(Error::InvalidArgument)?,
+                cs.get(..n).ok_or(Error::InvalidArgument)?,
+            )?;
+            accumulate_laplace(&old, w0, p.beta, h, b)?;
+        }
+        let q = QuadraticPrior::new(h, b)?;
+        self.post.fold_oldest(n, &q)?;
+        self.st.folded = self.st.folded.wrapping_add(n as u32);
         Ok(())
     }
 

@@ -18,6 +18,8 @@
 //! 2. **answer** — [`Learner::answer`] takes the answers to the open query's questions
 //!    ([`Learner::question`]: steps and `ψ`) and makes one multiple-evidence update (eq.
 //!    5.12);
+//!    Past the evidence capacity the oldest answers are folded into a quadratic (Laplace)
+//!    log-prior ([`crate::reward::fold`]; cost measured in docs/learner-capacity.md);
 //! 3. **read-outs** — mean, covariance, goodness `m` (eq. 6.1), alignment, the open
 //!    query's information ([`Learner::information`]), the number of answers.
 //!

@@ -8,9 +8,10 @@
 //! 2. the configuration, every field ([`LearnerConfig`]);
 //! 3. the posterior's scalars (evidence count, updates, resamples, acceptance) and its three
 //!    random streams (4 words each), then the learner's (open flag, lengths of A and B,
-//!    segments, kept segments, chosen, NPC flag, answers, queries);
+//!    segments, kept segments, chosen, NPC flag, answers, queries, folded answers);
 //! 4. the posterior's whole arena ([`crate::reward::PosteriorConfig::floats_needed`]
-//!    floats: samples, log-likelihoods, log-weights, weights, evidence, scratch);
+//!    floats: samples, log-likelihoods, log-weights, weights, evidence, scratch), then the
+//!    folded evidence `H` (`d²`) and `b` (`d`) ([`crate::reward::fold`]);
 //! 5. if a query is open: A's states, actions, features, B's, the NPC states of a
 //!    synthesised query, the segment ends, the kept segments' indices and their ψ;
 //! 6. the CRC-32 (IEEE 802.3, reflected, as zlib's `crc32`) of every byte before it.
@@ -270,8 +271,9 @@ impl Learner<'_> {
             q(st.chosen),
             q(u32::from(st.npc)),
         ])?;
-        s.words(&[st.answers, st.queries])?;
+        s.words(&[st.answers, st.queries, st.folded])?;
         s.floats(self.posterior().arena())?;
+        s.floats(self.fold_region())?;
         if st.open {
             for k in 0..2 {
                 let t = self.trajectory(k).ok_or(Error::Empty)?;
@@ -380,7 +382,7 @@ impl Learner<'_> {
             1 => true,
             _ => return Err(Error::InvalidArgument),
         };
-        let (answers, queries) = (r.next()?, r.next()?);
+        let (answers, queries, folded) = (r.next()?, r.next()?, r.next()?);
         let state = LearnerState {
             cfg,
             posterior,
@@ -392,6 +394,7 @@ impl Learner<'_> {
             npc,
             answers,
             queries,
+            folded,
         };
         if !open && (lengths != [0; 2] || segments != 0 || kept != 0 || chosen != 0 || npc) {
             // A closed query is saved with zero counts.
@@ -402,12 +405,13 @@ impl Learner<'_> {
         let pf = cfg.posterior.floats_needed();
         r.finite(pf)?;
         let query_at = r;
+        let d = cfg.dim();
+        r.finite(d * d + d)?;
         let qw = query_words(&cfg, &state);
         if body.len() != r.pos + 4 * qw {
             return Err(Error::DimensionMismatch);
         }
         if open {
-            let d = cfg.dim();
             let [a, b] = lengths;
             let floats = (a as usize + b as usize) * (6 + d) + if npc { 4 * a as usize } else { 0 };
             r.finite(floats)?;
@@ -484,8 +488,9 @@ impl LearnerConfig {
             + n.0
             + 4
             + 12
-            + 10
+            + 11
             + self.posterior.floats_needed()
+            + self.dim() * (self.dim() + 1)
             + 2 * s * (6 + d)
             + 4 * s
             + MAX_QUERY_SEGMENTS * (2 + d)
@@ -615,12 +620,15 @@ mod tests {
 
     #[test]
     fn save_at_every_step_restore_in_fresh_memory_continue_identically() {
-        for (method, acq) in [
-            (Method::Every, Acquisition::InformationGain),
-            (Method::Selective, Acquisition::Random),
-            (Method::Whole, Acquisition::VolumeRemoval),
+        for (method, acq, capacity) in [
+            (Method::Every, Acquisition::InformationGain, 200),
+            (Method::Selective, Acquisition::Random, 200),
+            (Method::Whole, Acquisition::VolumeRemoval, 200),
+            // Past the capacity: old answers are folded (and saved) along the way.
+            (Method::Every, Acquisition::InformationGain, 24),
         ] {
-            let c = config(method, acq);
+            let mut c = config(method, acq);
+            c.posterior.evidence_capacity = capacity;
             let mut m = mem(&c);
             let mut l = Learner::new(c, &mut m.0, &mut m.1).unwrap();
             let saves = run(&mut l, 0);
@@ -629,6 +637,7 @@ mod tests {
                 "resampling exercised"
             );
             assert!(l.answers() >= 40);
+            assert_eq!(l.state().folded() > 0, capacity < 40, "folding exercised");
             for (i, s) in saves.iter().enumerate() {
                 // Fresh memory, a different seed (restore overwrites everything but the
                 // configuration, which must match: use the same).
@@ -704,7 +713,7 @@ mod tests {
         let mut nan = good.clone();
         let mut cw = Count(0);
         config_words(&mut cw, &c).unwrap();
-        let at = 4 * (HEADER_WORDS + cw.0 + 16 + 10);
+        let at = 4 * (HEADER_WORDS + cw.0 + 16 + 11);
         nan[at..at + 4].copy_from_slice(&f32::NAN.to_bits().to_le_bytes());
         let crc = crc32(&nan[..n - 4]);
         nan[n - 4..].copy_from_slice(&crc.to_le_bytes());

@@ -135,6 +135,16 @@ impl<'a> EvidenceView<'a> {
         self.codes.is_empty()
     }
 
+    /// The feature differences, row-major `len × dim`.
+    pub fn psis(&self) -> &'a [f32] {
+        self.psis
+    }
+
+    /// The answer codes (`+1`, `−1`, `0` as `f32`).
+    pub fn codes(&self) -> &'a [f32] {
+        self.codes
+    }
+
     /// Items in insertion order.
     pub fn iter(&self) -> impl Iterator<Item = (&'a [f32], Answer)> + 'a {
         let (psis, codes) = (self.psis, self.codes);
@@ -306,6 +316,21 @@ impl<'a> EvidenceStore<'a> {
             psis: self.psis(),
             codes: self.codes(),
         }
+    }
+
+    /// Removes the `n` oldest items (the others move to the front, in order).
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] if `n > len()`; nothing changes then.
+    pub fn drop_oldest(&mut self, n: usize) -> Result<()> {
+        if n > self.len {
+            return Err(Error::InvalidArgument);
+        }
+        let d = self.dim;
+        self.psi.copy_within(n * d..self.len * d, 0);
+        self.codes.copy_within(n..self.len, 0);
+        self.len -= n;
+        Ok(())
     }
 
     /// Removes every item (the memory is kept).

@@ -47,7 +47,31 @@ pub fn metropolis_step(
     delta: f32,
     rng: &mut Rng,
 ) -> Result<bool> {
+    metropolis_step_with_prior(w, ll, proposal, evidence, None, beta, delta, rng)
+}
+
+/// [`metropolis_step`] for the target `1_{‖w‖≤1} exp(q(w)) Π_i P(I_i | w)` with an extra
+/// quadratic log-prior `q` ([`super::fold::QuadraticPrior`], the folded evidence of a
+/// posterior past its capacity); `ll` is then `ln P(D | w) + q(w)`. `None` is
+/// [`metropolis_step`] exactly.
+///
+/// # Errors
+/// As [`metropolis_step`], plus [`Error::InvalidArgument`] if the prior's dimension differs.
+#[allow(clippy::too_many_arguments)]
+pub fn metropolis_step_with_prior(
+    w: &mut [f32],
+    ll: &mut f32,
+    proposal: Proposal<'_>,
+    evidence: &EvidenceView<'_>,
+    prior: Option<&super::fold::QuadraticPrior<'_>>,
+    beta: f32,
+    delta: f32,
+    rng: &mut Rng,
+) -> Result<bool> {
     let d = w.len();
+    if prior.is_some_and(|q| q.dim() != d) {
+        return Err(Error::InvalidArgument);
+    }
     if d == 0 || d > MAX_DIM || d != evidence.dim() {
         return Err(Error::InvalidArgument);
     }
@@ -90,7 +114,10 @@ pub fn metropolis_step(
     if n2.is_nan() || n2 > 1.0 {
         return Ok(false);
     }
-    let llp = evidence.log_likelihood(wp, beta, delta);
+    let mut llp = evidence.log_likelihood(wp, beta, delta);
+    if let Some(q) = prior {
+        llp += q.log_value(wp);
+    }
     if logf(u) < llp - *ll {
         for (x, &y) in w.iter_mut().zip(wp) {
             *x = y;

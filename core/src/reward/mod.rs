@@ -14,6 +14,7 @@
 //! [`user`] (simulated users).
 
 pub mod evidence;
+pub mod fold;
 pub mod likelihood;
 pub mod mcmc;
 pub mod metrics;

@@ -44,7 +44,8 @@
 //! ```
 
 use super::evidence::{evidence_floats, Answer, EvidenceStore, EvidenceView};
-use super::mcmc::{metropolis_step, run_chain, ChainConfig, Proposal};
+use super::fold::QuadraticPrior;
+use super::mcmc::{metropolis_step_with_prior, run_chain, ChainConfig, Proposal};
 use super::metrics;
 use super::{check_beta, check_psi, MAX_DELTA, MAX_DIM, MAX_EVIDENCE, MAX_SAMPLES};
 use crate::math::kernel::dot;
@@ -580,7 +581,26 @@ impl<'a> Posterior<'a> {
     /// (`psis.len() ≠ K·d`), [`Error::NonFinite`] (NaN/±∞ in ψ), [`Error::CapacityExceeded`]
     /// (the `K` items do not fit in the evidence store).
     pub fn update_many(&mut self, psis: &[f32], answers: &[Answer]) -> Result<()> {
+        self.update_many_with(psis, answers, None)
+    }
+
+    /// [`Posterior::update_many`] for a posterior with folded evidence `prior`
+    /// ([`Posterior::fold_oldest`]): the rejuvenation moves target
+    /// `exp(q(w)) Π P(I_i | w)` over the stored items. `None` is [`Posterior::update_many`].
+    ///
+    /// # Errors
+    /// As [`Posterior::update_many`]; [`Error::InvalidArgument`] for a prior with the
+    /// Metropolis sampler or of another dimension.
+    pub fn update_many_with(
+        &mut self,
+        psis: &[f32],
+        answers: &[Answer],
+        prior: Option<&QuadraticPrior<'_>>,
+    ) -> Result<()> {
         let cfg = self.st.cfg;
+        if prior.is_some_and(|q| q.dim() != cfg.dim || cfg.sampler != Sampler::Particles) {
+            return Err(Error::InvalidArgument);
+        }
         let d = cfg.dim;
         let p = split(&cfg, self.arena)?;
         let mut store = EvidenceStore::attach(d, self.st.evidence_len, p.psi, p.codes)?;
@@ -640,11 +660,12 @@ impl<'a> Posterior<'a> {
                         .zip(p.loglik.iter_mut())
                     {
                         for _ in 0..cfg.rejuvenation_steps {
-                            let moved = metropolis_step(
+                            let moved = metropolis_step_with_prior(
                                 w,
                                 ll,
                                 prop,
                                 &evidence,
+                                prior,
                                 cfg.beta,
                                 cfg.delta,
                                 &mut self.st.mcmc,
@@ -684,6 +705,45 @@ impl<'a> Posterior<'a> {
                 p.weights.iter_mut().for_each(|v| *v = inv);
             }
         }
+        Ok(())
+    }
+
+    /// Folds the `n` oldest stored answers into the quadratic log-prior `prior` (which the
+    /// caller has made to include their Laplace approximation, [`super::fold`]): each
+    /// particle's log-likelihood becomes `q(w_m) + Σ_{remaining} ln P(I_i | w_m)` and its
+    /// weight is multiplied by the ratio of the new to the old value (importance reweighting
+    /// to the new target); the `n` items leave the store.
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] for `n` above the stored count, the Metropolis sampler, or
+    /// a prior of another dimension; nothing changes then.
+    pub fn fold_oldest(&mut self, n: usize, prior: &QuadraticPrior<'_>) -> Result<()> {
+        let cfg = self.st.cfg;
+        let d = cfg.dim;
+        let len = self.st.evidence_len;
+        if n > len || cfg.sampler != Sampler::Particles || prior.dim() != d {
+            return Err(Error::InvalidArgument);
+        }
+        let p = split(&cfg, self.arena)?;
+        {
+            let psis = p.psi.get(n * d..len * d).ok_or(Error::InvalidArgument)?;
+            let codes = p.codes.get(n..len).ok_or(Error::InvalidArgument)?;
+            let rest = EvidenceView::new(d, psis, codes)?;
+            for ((w, ll), lw) in p
+                .samples
+                .chunks_exact(d.max(1))
+                .zip(p.loglik.iter_mut())
+                .zip(p.logw.iter_mut())
+            {
+                let new = rest.log_likelihood(w, cfg.beta, cfg.delta) + prior.log_value(w);
+                *lw += new - *ll;
+                *ll = new;
+            }
+        }
+        let mut store = EvidenceStore::attach(d, len, p.psi, p.codes)?;
+        store.drop_oldest(n)?;
+        self.st.evidence_len = store.len();
+        normalise(p.logw, p.weights);
         Ok(())
     }
 
