@@ -453,6 +453,92 @@ static void case_bnn(const char *group, long arg)
     (void)ok(consim_bnn_deinit(bnn), group, "consim_bnn_deinit");
 }
 
+/* ---- learner: a state saved on the host, restored and continued on every target ------- */
+#include "learner_saved.h"
+
+#define BITS_LEARNER_STEPS 8u
+static uint64_t g_learner_mem[CONSIM_LEARNER_FOOTPRINT(5u, 16u, 16u, BITS_LEARNER_STEPS, 2u, 0u, 3u) / 8u + 1u];
+static float g_lp_states[2u * BITS_LEARNER_STEPS * 4u], g_lp_actions[2u * BITS_LEARNER_STEPS * 2u],
+    g_lp_features[2u * BITS_LEARNER_STEPS * 5u];
+static int32_t g_lp_answers[CONSIM_LEARNER_MAX_SEGMENTS];
+
+/* The pair of query q (as learner_pair in tests/tests/bits_golden.rs; exact values). */
+static void learner_pair(uint32_t q)
+{
+    uint32_t k, t, j;
+    for (k = 0; k < 2u; k++) {
+        for (t = 0; t < BITS_LEARNER_STEPS; t++) {
+            float *st = &g_lp_states[(k * BITS_LEARNER_STEPS + t) * 4u];
+            st[0] = (float)t;
+            st[1] = 0.0f;
+            st[2] = (k == 0u && t >= 3u && t < 6u) ? (float)(q % 4u) / 8.0f : 0.0f;
+            st[3] = 8.0f;
+            g_lp_actions[(k * BITS_LEARNER_STEPS + t) * 2u] = 0.0f;
+            g_lp_actions[(k * BITS_LEARNER_STEPS + t) * 2u + 1u] = 0.0f;
+            for (j = 0; j < 5u; j++) {
+                int32_t v = k == 0u ? (int32_t)((t * 5u + j + q) % 9u) - 4 : (int32_t)((t + 2u * j + q) % 7u) - 3;
+                g_lp_features[(k * BITS_LEARNER_STEPS + t) * 5u + j] = (float)v / 16.0f;
+            }
+        }
+    }
+}
+
+/* Answers the open query: question i of query q gets +1 if (i + q) is even. */
+static int learner_answer(consim_learner_t *l, const char *group, uint32_t q, uint32_t *questions)
+{
+    consim_learner_query_t lq;
+    uint32_t i;
+    if (!ok(consim_learner_query(l, &lq), group, "consim_learner_query")) return 0;
+    for (i = 0; i < lq.questions; i++) g_lp_answers[i] = (i + q) % 2u == 0u ? 1 : -1;
+    *questions = lq.questions;
+    return ok(consim_learner_answer(l, g_lp_answers, lq.questions), group, "consim_learner_answer");
+}
+
+static void case_learner(const char *group, long arg)
+{
+    consim_learner_config_t c;
+    consim_learner_t *l = NULL;
+    consim_learner_query_t lq;
+    uint32_t n = 0;
+    float info = 0.0f, mean[5], m = 0.0f;
+    static const float w[5] = {0.5f, -0.5f, 0.5f, -0.5f, 0.5f};
+    size_t len = 0;
+    (void)arg;
+    if (!ok(consim_learner_config_default(CONSIM_LEARNER_METHOD_EVERY, CONSIM_SCENARIO_OVERTAKING, &c), group,
+            "consim_learner_config_default"))
+        return;
+    c.posterior.samples = 16u;
+    c.posterior.evidence_capacity = 16u;
+    c.max_steps = BITS_LEARNER_STEPS;
+    c.max_candidates = 2u;
+    c.synthesis.horizon = 0u;
+    c.segmentation.min_length = 3u;
+    c.seed = 11u;
+    if (!ok(consim_learner_init(g_learner_mem, sizeof g_learner_mem, &c, &l), group, "consim_learner_init")) return;
+    if (ok(consim_learner_restore(l, LEARNER_SAVED, LEARNER_SAVED_LEN), group, "consim_learner_restore") &&
+        ok(consim_learner_query(l, &lq), group, "consim_learner_query") &&
+        ok(consim_learner_information(l, &info), group, "consim_learner_information")) {
+        put_u32(group, "questions", -1, lq.questions);
+        put_f32(group, "information", -1, info);
+        learner_pair(21u);
+        if (learner_answer(l, group, 20u, &n) &&
+            ok(consim_learner_next_query_from_pair(l, g_lp_states, sizeof g_lp_states / sizeof g_lp_states[0],
+                                                   g_lp_actions, sizeof g_lp_actions / sizeof g_lp_actions[0],
+                                                   g_lp_features, sizeof g_lp_features / sizeof g_lp_features[0],
+                                                   BITS_LEARNER_STEPS, BITS_LEARNER_STEPS),
+               group, "consim_learner_next_query_from_pair") &&
+            learner_answer(l, group, 21u, &n) && ok(consim_learner_mean(l, mean, 5), group, "consim_learner_mean") &&
+            ok(consim_learner_goodness(l, w, 5, &m, NULL), group, "consim_learner_goodness") &&
+            ok(consim_learner_save_size(l, &len), group, "consim_learner_save_size")) {
+            put_u32(group, "questions21", -1, n);
+            put_f32s(group, "mean", mean, 5);
+            put_f32(group, "goodness", -1, m);
+            put_u32(group, "save_len", -1, (uint32_t)len);
+        }
+    }
+    (void)ok(consim_learner_deinit(l), group, "consim_learner_deinit");
+}
+
 /* The table of computations, run in order. Append new cases at the end. */
 static const struct bits_case {
     const char *group;
@@ -469,6 +555,7 @@ static const struct bits_case {
     {"chol", case_cholesky, 0},
     {"status", case_status, 0},
     {"bnn", case_bnn, 0},
+    {"learner", case_learner, 0},
 };
 
 #define BITS_NCASES (sizeof BITS_CASES / sizeof BITS_CASES[0])

@@ -190,13 +190,12 @@ fn footprint_of(cfg: &LearnerConfig) -> Result<usize, consim_status_t> {
 /// Views a learner arena of `rows·4 + words` floats as (rows, words).
 ///
 /// # Safety
-/// `arena` must be the arena of a learner with configuration `cfg` (at least
-/// `arena_floats(cfg)` floats, aligned for `f32`).
-unsafe fn split<'a>(
-    cfg: &LearnerConfig,
-    arena: &'a mut [f32],
-) -> Result<(&'a mut [[f32; 4]], &'a mut [u32]), consim_status_t> {
-    let rows = cfg.rows_needed();
+/// `arena` must be the arena of a learner with `rows` rows (at least `4·rows` floats,
+/// aligned for `f32`).
+unsafe fn split(
+    rows: usize,
+    arena: &mut [f32],
+) -> Result<(&mut [[f32; 4]], &mut [u32]), consim_status_t> {
     let (r, w) = arena
         .split_at_mut_checked(rows * 4)
         .ok_or(CONSIM_STATUS_BUFFER_TOO_SMALL)?;
@@ -209,26 +208,24 @@ unsafe fn split<'a>(
     Ok((rows, words))
 }
 
-/// Runs `f` on the attached learner and stores its state afterwards, whatever `f` returns:
-/// the core learner's state is consistent after every call (unchanged when a check fails).
+/// Runs `f` on the learner attached in place to its handle slot (no copy of the state on
+/// the stack) and writes the posterior's state back afterwards, whatever `f` returns: the
+/// core learner's state is consistent after every call (unchanged when a check fails).
 ///
 /// # Safety
 /// `h` NULL or the memory given to `consim_learner_init`.
 unsafe fn with_learner<R>(
     h: *mut consim_learner_t,
-    f: impl FnOnce(&mut Learner<'_>) -> Result<R, consim_status_t>,
+    f: impl FnOnce(&mut Learner<'_, &mut LearnerState>) -> Result<R, consim_status_t>,
 ) -> Result<R, consim_status_t> {
     // SAFETY: forwarded.
     let (st, arena) = unsafe { handle::get_with_arena::<LearnerState, _>(h)? };
-    let cfg = *st.config();
+    let rows_n = st.config().rows_needed();
     // SAFETY: the arena of a live learner with this configuration.
-    let (rows, words) = unsafe { split(&cfg, arena)? };
-    let mut l = Learner::attach(st.clone(), rows, words).map_err(consim_status_t::from)?;
+    let (rows, words) = unsafe { split(rows_n, arena)? };
+    let mut l = Learner::attach_in(st, rows, words).map_err(consim_status_t::from)?;
     let r = f(&mut l);
-    let new = l.into_state();
-    if &new != st {
-        *st = new;
-    }
+    l.finish();
     r
 }
 
@@ -385,7 +382,7 @@ pub unsafe extern "C" fn consim_learner_init(
         )
     };
     // SAFETY: the arena of this configuration (just formed).
-    let (rows, words) = tri!(unsafe { split(&cfg, arena) });
+    let (rows, words) = tri!(unsafe { split(cfg.rows_needed(), arena) });
     let state = tri_core!(Learner::new(cfg, rows, words)).into_state();
     let mut h: *mut consim_learner_t = core::ptr::null_mut();
     // SAFETY: forwarded; `h` is a valid local out-pointer.
@@ -753,7 +750,7 @@ pub unsafe extern "C" fn consim_learner_npc(
             }
             let s = l.npc();
             let dst = o.get_mut(..s.len()).ok_or(CONSIM_STATUS_BUFFER_TOO_SMALL)?;
-            dst.copy_from_slice(s);
+            dst.iter_mut().zip(s).for_each(|(o, v)| *o = *v);
             Ok(s.len() / 4)
         })
     });
@@ -791,7 +788,7 @@ pub unsafe extern "C" fn consim_learner_segment_ends(
             }
             let e = l.segment_ends();
             let dst = o.get_mut(..e.len()).ok_or(CONSIM_STATUS_BUFFER_TOO_SMALL)?;
-            dst.copy_from_slice(e);
+            dst.iter_mut().zip(e).for_each(|(o, v)| *o = *v);
             Ok(e.len())
         })
     });
@@ -838,7 +835,7 @@ pub unsafe extern "C" fn consim_learner_question(
             if o.len() != q.psi.len() {
                 return Err(CONSIM_STATUS_DIMENSION_MISMATCH);
             }
-            o.copy_from_slice(q.psi);
+            o.iter_mut().zip(q.psi).for_each(|(d, v)| *d = *v);
             Ok((q.steps.start as u32, q.steps.end as u32))
         })
     });
@@ -910,7 +907,7 @@ pub unsafe extern "C" fn consim_learner_mean(
                 .get_mut(..out_len)
                 .ok_or(CONSIM_STATUS_DIMENSION_MISMATCH)?;
             l.mean(m).map_err(consim_status_t::from)?;
-            o.copy_from_slice(m);
+            o.iter_mut().zip(m.iter()).for_each(|(d, v)| *d = *v);
             Ok(())
         })
     });
@@ -940,7 +937,7 @@ pub unsafe extern "C" fn consim_learner_covariance(
                 .get_mut(..out_len)
                 .ok_or(CONSIM_STATUS_DIMENSION_MISMATCH)?;
             l.covariance(c).map_err(consim_status_t::from)?;
-            o.copy_from_slice(c);
+            o.iter_mut().zip(c.iter()).for_each(|(d, v)| *d = *v);
             Ok(())
         })
     });

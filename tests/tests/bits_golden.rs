@@ -319,6 +319,160 @@ fn case_bnn(o: &mut Lines, g: &str) {
     o.f32s(g, "ro_covs", ro.covariances().unwrap());
 }
 
+/// The learner of bits.c's `learner` case: dim 5, 16 samples, 16 answers (so that folding
+/// happens), 8-step trajectories, every-segment method (`consim_learner_config_default` of
+/// method 1, scenario 0, with these edits).
+fn learner_config() -> consim_core::learn::LearnerConfig {
+    use consim_core::segment::{Attribute, Criterion, PairMode, SegmentConfig};
+    let seg = SegmentConfig {
+        criterion: Criterion::none()
+            .with(Attribute::Speed, 1.0)
+            .with(Attribute::Heading, 0.1),
+        min_length: 3,
+        max_segments: Some(8),
+        mode: PairMode::Joint,
+    };
+    let mut c = consim_core::learn::LearnerConfig::experiment(
+        consim_core::learn::Method::Every,
+        seg,
+        0.1,
+        5,
+    );
+    c.posterior = consim_core::reward::PosteriorConfig::particles(5, 16, 16);
+    c.max_steps = 8;
+    c.max_candidates = 2;
+    c.synthesis.horizon = 0;
+    c.seed = 11;
+    c
+}
+
+/// The pair of query `q` of the learner case (exact dyadic values, as bits.c's
+/// `learner_pair`): 8 steps, A turns by q/8 rad on steps 3..6, features (t·5 + f + q) mod 9,
+/// minus 4, over 16; B straight with features (t + 2f + q) mod 7, minus 3, over 16.
+fn learner_pair(q: u32) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+    let (mut s, mut u, mut f) = (vec![], vec![], vec![]);
+    for k in 0..2u32 {
+        for t in 0..8u32 {
+            let h = if k == 0 && (3..6).contains(&t) {
+                (q % 4) as f32 / 8.0
+            } else {
+                0.0
+            };
+            s.extend([t as f32, 0.0, h, 8.0]);
+            u.extend([0.0, 0.0]);
+            for j in 0..5u32 {
+                let v = if k == 0 {
+                    ((t * 5 + j + q) % 9) as f32 - 4.0
+                } else {
+                    ((t + 2 * j + q) % 7) as f32 - 3.0
+                };
+                f.push(v / 16.0);
+            }
+        }
+    }
+    (s, u, f)
+}
+
+fn learner_open(l: &mut consim_core::learn::Learner<'_>, q: u32) {
+    let (s, u, f) = learner_pair(q);
+    let t = |k: usize| consim_core::learn::Trajectory {
+        states: &s[k * 32..(k + 1) * 32],
+        actions: &u[k * 16..(k + 1) * 16],
+        features: &f[k * 40..(k + 1) * 40],
+    };
+    l.next_query_from_pair(&t(0), &t(1)).unwrap();
+}
+
+/// Answers of the learner case: question i of query q gets +1 if (i + q) is even.
+fn learner_answers(n: usize, q: u32) -> Vec<consim_core::reward::Answer> {
+    use consim_core::reward::Answer;
+    (0..n)
+        .map(|i| {
+            if (i as u32 + q).is_multiple_of(2) {
+                Answer::PreferA
+            } else {
+                Answer::PreferB
+            }
+        })
+        .collect()
+}
+
+/// The state saved on the host that bits.c restores (examples_c/learner_saved.h): 20
+/// answered queries (past the 16-answer store: folded), then query 20 open.
+fn learner_saved() -> Vec<u8> {
+    let c = learner_config();
+    let mut rows = vec![[0.0f32; 4]; c.rows_needed()];
+    let mut words = vec![0u32; consim_core::learn::Learner::words_for(&c)];
+    let mut l = consim_core::learn::Learner::new(c, &mut rows, &mut words).unwrap();
+    for q in 0..20 {
+        learner_open(&mut l, q);
+        let a = learner_answers(l.questions(), q);
+        l.answer(&a).unwrap();
+    }
+    assert!(l.state().folded() > 0);
+    learner_open(&mut l, 20);
+    let mut b = vec![0u8; l.save_len()];
+    l.save(&mut b).unwrap();
+    b
+}
+
+/// bits.c `case_learner`: restores the host-saved learner, records its open query (questions,
+/// information), answers it, opens and answers query 21, and records the mean, the goodness
+/// against (1, −1, 1, −1, 1)/2 and the save length.
+fn case_learner(o: &mut Lines, g: &str) {
+    let c = learner_config();
+    let mut rows = vec![[0.0f32; 4]; c.rows_needed()];
+    let mut words = vec![0u32; consim_core::learn::Learner::words_for(&c)];
+    let mut l = consim_core::learn::Learner::new(c, &mut rows, &mut words).unwrap();
+    l.restore(&learner_saved()).unwrap();
+    o.u32(g, "questions", None, l.questions() as u32);
+    o.f32(g, "information", None, l.information().unwrap());
+    let a = learner_answers(l.questions(), 20);
+    l.answer(&a).unwrap();
+    learner_open(&mut l, 21);
+    o.u32(g, "questions21", None, l.questions() as u32);
+    let a = learner_answers(l.questions(), 21);
+    l.answer(&a).unwrap();
+    let mut mean = [0.0f32; 5];
+    l.mean(&mut mean).unwrap();
+    o.f32s(g, "mean", &mean);
+    let w = [0.5f32, -0.5, 0.5, -0.5, 0.5];
+    o.f32(g, "goodness", None, l.goodness(&w).unwrap());
+    o.u32(g, "save_len", None, l.save_len() as u32);
+}
+
+/// examples_c/learner_saved.h: the bytes of [`learner_saved`] as a C array.
+fn learner_saved_header() -> String {
+    let b = learner_saved();
+    let mut s = String::from(
+        "/* Generated by tests/tests/bits_golden.rs (regenerate: CONSIM_BLESS=1 cargo test\n * -p consim-tests --test bits_golden): a consim_learner_t saved on the host, restored by\n * bits.c on every target (case `learner`). Do not edit by hand. */\n",
+    );
+    s += &format!("#define LEARNER_SAVED_LEN {}u\nstatic const unsigned char LEARNER_SAVED[LEARNER_SAVED_LEN] = {{\n", b.len());
+    for chunk in b.chunks(16) {
+        s += "   ";
+        for v in chunk {
+            s += &format!(" 0x{v:02x},");
+        }
+        s += "\n";
+    }
+    s += "};\n";
+    s
+}
+
+#[test]
+fn committed_learner_save_matches_the_core() {
+    let path = workspace_root().join("examples_c/learner_saved.h");
+    let want = learner_saved_header();
+    if std::env::var_os("CONSIM_BLESS").is_some() {
+        std::fs::write(&path, &want).expect("write learner_saved.h");
+    }
+    let got = std::fs::read_to_string(&path).expect("examples_c/learner_saved.h");
+    assert!(
+        got == want,
+        "examples_c/learner_saved.h drifted: CONSIM_BLESS=1 regenerates it"
+    );
+}
+
 /// All value lines of bits.c, in `BITS_CASES` order.
 fn golden_lines() -> Vec<String> {
     let mut o = Lines::default();
@@ -331,6 +485,7 @@ fn golden_lines() -> Vec<String> {
     case_cholesky(&mut o, "chol");
     case_status(&mut o, "status");
     case_bnn(&mut o, "bnn");
+    case_learner(&mut o, "learner");
     o.0
 }
 

@@ -151,6 +151,25 @@ fn samples_bits_of_mean(o: &Obj) -> Vec<u32> {
 }
 
 #[test]
+fn default_footprint_is_the_readme_figure() {
+    let mut c = std::mem::MaybeUninit::uninit();
+    // SAFETY: valid out pointer.
+    assert_eq!(
+        unsafe { consim_learner_config_default(1, 0, c.as_mut_ptr()) },
+        CONSIM_STATUS_OK
+    );
+    // SAFETY: written on success.
+    let c = unsafe { c.assume_init() };
+    let mut bytes = 0usize;
+    // SAFETY: valid pointers.
+    assert_eq!(
+        unsafe { consim_learner_footprint(&c, &mut bytes) },
+        CONSIM_STATUS_OK
+    );
+    assert_eq!(bytes, 178_448, "README.md, section The learner");
+}
+
+#[test]
 fn footprint_is_the_documented_formula() {
     for method in 0..3 {
         let c = config(method);

@@ -287,7 +287,7 @@ impl LearnerConfig {
             let k = self.selective_cuts;
             c.segments = k;
             for (i, e) in c.segment_ends.iter_mut().take(k as usize).enumerate() {
-                *e = h * (i as u32 + 1) / k;
+                *e = h * (i as u32 + 1) / k.max(1);
             }
         }
         Ok(c)

@@ -1,6 +1,7 @@
 //! The [`Learner`]: one posterior and the open query of the thesis' loop (chapter 6).
 
 use super::config::{LearnerConfig, Method, MAX_QUERY_SEGMENTS};
+use crate::math::copy_prefix;
 use crate::query::{self, PairBuffers, SynthesisWork};
 use crate::reward::evidence::EvidenceView;
 use crate::reward::fold::{accumulate_laplace, QuadraticPrior};
@@ -245,14 +246,86 @@ fn split_arena<'b>(cfg: &LearnerConfig, arena: &'b mut [[f32; 4]]) -> Result<Are
     Ok((r, p, rest))
 }
 
-/// The active preference learner (module documentation of [`super`]).
+/// A learner's scalar state held by value (the default of [`Learner`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct OwnedState(LearnerState);
+
+impl core::ops::Deref for OwnedState {
+    type Target = LearnerState;
+    fn deref(&self) -> &LearnerState {
+        &self.0
+    }
+}
+
+impl core::ops::DerefMut for OwnedState {
+    fn deref_mut(&mut self) -> &mut LearnerState {
+        &mut self.0
+    }
+}
+
+/// The active preference learner (module documentation of [`super`]). Its scalar state is
+/// `S`: held by value ([`OwnedState`], [`Learner::new`]) or borrowed from a slot
+/// (`&mut LearnerState`, [`Learner::attach_in`], what the C layer uses so that no copy of
+/// the state lands on a microcontroller's stack).
 #[derive(Debug)]
-pub struct Learner<'a> {
-    st: LearnerState,
+pub struct Learner<'a, S = OwnedState>
+where
+    S: core::ops::DerefMut<Target = LearnerState>,
+{
+    st: S,
     post: Posterior<'a>,
     rows: &'a mut [[f32; 4]],
     store: &'a mut [f32],
     words: &'a mut [u32],
+}
+
+impl<'a, 's> Learner<'a, &'s mut LearnerState> {
+    /// Attaches the arenas of the state in `slot` without copying it; the posterior's part
+    /// of the slot is brought up to date by [`Learner::finish`].
+    ///
+    /// # Errors
+    /// As [`Learner::attach`].
+    pub fn attach_in(
+        slot: &'s mut LearnerState,
+        arena: &'a mut [[f32; 4]],
+        words: &'a mut [u32],
+    ) -> Result<Self> {
+        let (rows, pa, store) = check_attach(slot, arena, words)?;
+        let post = Posterior::attach(slot.posterior.clone(), pa)?;
+        Ok(Learner {
+            st: slot,
+            post,
+            rows,
+            store,
+            words,
+        })
+    }
+
+    /// Writes the posterior's state back into the slot (only if it changed, so that a
+    /// failed call leaves every byte of the slot, padding included, as it was) and releases
+    /// it.
+    pub fn finish(self) {
+        let Learner { st, post, .. } = self;
+        let new = post.into_state();
+        if st.posterior != new {
+            st.posterior = new;
+        }
+    }
+}
+
+/// The checks of [`Learner::attach`] and the arena split.
+fn check_attach<'b>(
+    state: &LearnerState,
+    arena: &'b mut [[f32; 4]],
+    words: &[u32],
+) -> Result<ArenaParts<'b>> {
+    let cfg = &state.cfg;
+    cfg.validate()?;
+    if arena.len() < cfg.rows_needed() || words.len() < QUERY_WORDS + cfg.words_needed() {
+        return Err(Error::BufferTooSmall);
+    }
+    state.check_query()?;
+    split_arena(cfg, arena)
 }
 
 impl<'a> Learner<'a> {
@@ -278,7 +351,7 @@ impl<'a> Learner<'a> {
         store.iter_mut().for_each(|v| *v = 0.0);
         words.iter_mut().for_each(|v| *v = 0);
         Ok(Learner {
-            st: LearnerState {
+            st: OwnedState(LearnerState {
                 cfg,
                 posterior: post.state().clone(),
                 open: false,
@@ -290,18 +363,12 @@ impl<'a> Learner<'a> {
                 answers: 0,
                 queries: 0,
                 folded: 0,
-            },
+            }),
             post,
             rows,
             store,
             words,
         })
-    }
-
-    /// Words of the word arena for `cfg`: 128 (the open query's segment ends and kept
-    /// indices) plus the segmentation work ([`LearnerConfig::words_needed`]).
-    pub const fn words_for(cfg: &LearnerConfig) -> usize {
-        QUERY_WORDS + cfg.words_needed()
     }
 
     /// Re-attaches the arenas of a saved state (no re-initialisation); they must be the ones
@@ -316,16 +383,10 @@ impl<'a> Learner<'a> {
         arena: &'a mut [[f32; 4]],
         words: &'a mut [u32],
     ) -> Result<Self> {
-        let cfg = state.cfg;
-        cfg.validate()?;
-        if arena.len() < cfg.rows_needed() || words.len() < Self::words_for(&cfg) {
-            return Err(Error::BufferTooSmall);
-        }
-        state.check_query()?;
-        let (rows, pa, store) = split_arena(&cfg, arena)?;
+        let (rows, pa, store) = check_attach(&state, arena, words)?;
         let post = Posterior::attach(state.posterior.clone(), pa)?;
         Ok(Learner {
-            st: state,
+            st: OwnedState(state),
             post,
             rows,
             store,
@@ -333,16 +394,28 @@ impl<'a> Learner<'a> {
         })
     }
 
-    /// The scalar state (to keep in a C handle slot). The posterior's part is current.
-    pub fn state(&self) -> &LearnerState {
-        &self.st
-    }
-
     /// Gives back the scalar state, releasing the arenas.
     pub fn into_state(self) -> LearnerState {
-        let mut st = self.st;
+        let mut st = self.st.0;
         st.posterior = self.post.into_state();
         st
+    }
+}
+
+impl<'a> Learner<'a, OwnedState> {
+    /// Words of the word arena for `cfg`: 128 (the open query's segment ends and kept
+    /// indices) plus the segmentation work ([`LearnerConfig::words_needed`]).
+    pub const fn words_for(cfg: &LearnerConfig) -> usize {
+        QUERY_WORDS + cfg.words_needed()
+    }
+}
+
+impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
+    /// The scalar state (its posterior part is brought up to date by
+    /// [`Learner::into_state`] or [`Learner::finish`]; read the posterior through
+    /// [`Learner::posterior`]).
+    pub fn state(&self) -> &LearnerState {
+        &self.st
     }
 
     /// The configuration.
@@ -417,7 +490,8 @@ impl<'a> Learner<'a> {
             return &[];
         }
         let base = 2 * self.st.cfg.layout().states;
-        let n = self.st.lengths[0] as usize;
+        let [n, _] = self.st.lengths;
+        let n = n as usize;
         self.rows
             .get(base..base + n)
             .map(|r| r.as_flattened())
@@ -577,7 +651,7 @@ impl<'a> Learner<'a> {
                 .take(state.kept as usize * d)
                 .for_each(|v| *v = q.f32());
         }
-        self.st = state;
+        *self.st = state;
         Ok(())
     }
 
@@ -742,7 +816,7 @@ impl<'a> Learner<'a> {
         // The buffers now hold the pair: x_0..x_H; keep the post-step states x_1..x_H.
         let st = split_store(&cfg, self.rows, self.store)?;
         for t in st.pair {
-            t.states.copy_within(1..h + 1, 0);
+            crate::math::move_left(t.states, 1, 0, h);
         }
         self.st.lengths = [h as u32; 2];
         self.open_query(true, None)
@@ -761,9 +835,9 @@ impl<'a> Learner<'a> {
             );
             match (s, u, f) {
                 (Some(s), Some(u), Some(f)) => {
-                    s.copy_from_slice(t.states);
-                    u.copy_from_slice(t.actions);
-                    f.copy_from_slice(t.features);
+                    copy_prefix(s, t.states);
+                    copy_prefix(u, t.actions);
+                    copy_prefix(f, t.features);
                 }
                 _ => return Err(Error::BufferTooSmall),
             }
@@ -790,9 +864,10 @@ impl<'a> Learner<'a> {
                 let seg: Segmentation<MAX_QUERY_SEGMENTS> =
                     segment_pair(sa, sb, cfg.dt, &cfg.segmentation, work)?;
                 let k = seg.len();
-                ends.get_mut(..k)
-                    .ok_or(Error::CapacityExceeded)?
-                    .copy_from_slice(seg.ends());
+                copy_prefix(
+                    ends.get_mut(..k).ok_or(Error::CapacityExceeded)?,
+                    seg.ends(),
+                );
                 let fa = a.features.get(..d * na).ok_or(Error::BufferTooSmall)?;
                 let fb = b.features.get(..d * nb).ok_or(Error::BufferTooSmall)?;
                 let out = st.psis.get_mut(..k * d).ok_or(Error::CapacityExceeded)?;
@@ -818,14 +893,19 @@ impl<'a> Learner<'a> {
                     .get(k * d..(k + 1) * d)
                     .is_some_and(|p| p.iter().any(|v| *v != 0.0));
                 if nz {
-                    st.psis.copy_within(k * d..(k + 1) * d, n_kept * d);
+                    crate::math::move_left(st.psis, k * d, n_kept * d, d);
                     if let Some(x) = kept.get_mut(n_kept) {
                         *x = k as u32;
                     }
                     n_kept += 1;
                 }
             }
-            for p in st.psis.get(..n_kept * d).unwrap_or(&[]).chunks_exact(d) {
+            for p in st
+                .psis
+                .get(..n_kept * d)
+                .unwrap_or(&[])
+                .chunks_exact(d.max(1))
+            {
                 check_psi(p, d, false)?;
             }
             (raw, n_kept)
@@ -893,12 +973,15 @@ impl<'a> Learner<'a> {
                 self.fold(len, k)?;
             }
             let fold = float_region(&cfg, 8);
-            let (head, tail) = self.store.split_at(fold.start);
+            let (head, tail) = self
+                .store
+                .split_at_checked(fold.start)
+                .ok_or(Error::BufferTooSmall)?;
             let psis = head
                 .get(base + first * d..base + (first + k) * d)
                 .ok_or(Error::BufferTooSmall)?;
             if self.st.folded > 0 {
-                let (h, b) = tail.split_at(d * d);
+                let (h, b) = tail.split_at_checked(d * d).ok_or(Error::BufferTooSmall)?;
                 let q = QuadraticPrior::new(h, b.get(..d).unwrap_or(&[]))?;
                 self.post.update_many_with(psis, answers, Some(&q))?;
             } else {
@@ -934,7 +1017,9 @@ impl<'a> Learner<'a> {
             .store
             .get_mut(fold.start..fold.end)
             .ok_or(Error::BufferTooSmall)?;
-        let (h, b) = region.split_at_mut(d * d);
+        let (h, b) = region
+            .split_at_mut_checked(d * d)
+            .ok_or(Error::BufferTooSmall)?;
         {
             let all = self.post.evidence();
             let (ps, cs) = (all.psis(), all.codes());

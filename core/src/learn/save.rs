@@ -75,7 +75,9 @@ trait Sink {
     }
     fn stream(&mut self, s: [u8; 16]) -> Result<()> {
         for c in s.chunks_exact(4) {
-            self.word(u32::from_le_bytes([c[0], c[1], c[2], c[3]]))?;
+            let mut w = [0u8; 4];
+            crate::math::copy_prefix(&mut w, c);
+            self.word(u32::from_le_bytes(w))?;
         }
         Ok(())
     }
@@ -101,7 +103,7 @@ impl Sink for Writer<'_> {
             .buf
             .get_mut(self.pos..self.pos + 4)
             .ok_or(Error::BufferTooSmall)?;
-        d.copy_from_slice(&v.to_le_bytes());
+        crate::math::copy_prefix(d, &v.to_le_bytes());
         self.pos += 4;
         Ok(())
     }
@@ -125,7 +127,7 @@ impl Reader<'_> {
     fn stream(&mut self) -> Result<[u8; 16]> {
         let mut s = [0u8; 16];
         for c in s.chunks_exact_mut(4) {
-            c.copy_from_slice(&self.next()?.to_le_bytes());
+            crate::math::copy_prefix(c, &self.next()?.to_le_bytes());
         }
         Ok(s)
     }
@@ -243,7 +245,7 @@ fn query_words(cfg: &LearnerConfig, st: &LearnerState) -> usize {
     (a + b) * (6 + d) + npc + st.segments as usize + st.kept as usize * (1 + d)
 }
 
-impl Learner<'_> {
+impl<S: core::ops::DerefMut<Target = LearnerState>> Learner<'_, S> {
     fn emit(&self, s: &mut impl Sink, total_bytes: usize) -> Result<()> {
         let cfg = self.config();
         let mut n = Count(0);
@@ -264,7 +266,8 @@ impl Learner<'_> {
         s.word(u32::from(st.open))?;
         // A closed query's bookkeeping is saved as zeros (it is not used).
         let q = |v: u32| if st.open { v } else { 0 };
-        s.words(&[q(st.lengths[0]), q(st.lengths[1])])?;
+        let [la, lb] = st.lengths;
+        s.words(&[q(la), q(lb)])?;
         s.words(&[
             q(st.segments),
             q(st.kept),
@@ -316,7 +319,7 @@ impl Learner<'_> {
         let (body, tail) = buf
             .split_at_mut_checked(len - 4)
             .ok_or(Error::BufferTooSmall)?;
-        tail.copy_from_slice(&crc32(body).to_le_bytes());
+        crate::math::copy_prefix(tail, &crc32(body).to_le_bytes());
         Ok(len)
     }
 
@@ -451,7 +454,11 @@ impl LearnerState {
         let ok = self.kept <= self.segments
             && (self.chosen == 0 || selective && self.chosen < self.kept)
             && (!self.open || self.lengths.iter().all(|&n| n > 0) && self.segments > 0)
-            && (!self.npc || self.lengths[0] == self.lengths[1])
+            && (!self.npc
+                || self
+                    .lengths
+                    .iter()
+                    .all(|&n| Some(&n) == self.lengths.first()))
             && self.posterior.config() == &self.cfg.posterior;
         if ok {
             Ok(())

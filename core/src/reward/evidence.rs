@@ -327,8 +327,8 @@ impl<'a> EvidenceStore<'a> {
             return Err(Error::InvalidArgument);
         }
         let d = self.dim;
-        self.psi.copy_within(n * d..self.len * d, 0);
-        self.codes.copy_within(n..self.len, 0);
+        crate::math::move_left(self.psi, n * d, 0, (self.len - n) * d);
+        crate::math::move_left(self.codes, n, 0, self.len - n);
         self.len -= n;
         Ok(())
     }

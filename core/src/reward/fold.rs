@@ -88,7 +88,7 @@ pub fn accumulate_laplace(
         for (bi, &pi) in b.iter_mut().zip(psi) {
             *bi += sign * beta * sn * pi + hh * pw * pi;
         }
-        for (row, &pi) in h.chunks_exact_mut(d).zip(psi) {
+        for (row, &pi) in h.chunks_exact_mut(d.max(1)).zip(psi) {
             for (x, &pj) in row.iter_mut().zip(psi) {
                 *x += hh * pi * pj;
             }
