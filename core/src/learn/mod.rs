@@ -44,10 +44,19 @@
 //! another 0.005 and M = 100 would be biased upwards by as much as its noise.
 //!
 //! # Memory
-//! Two caller arenas, sized by the configuration: `f32` of
-//! [`LearnerConfig::floats_needed`] (posterior, both trajectories, NPC, segment queries,
-//! candidate totals, synthesis work) and `u32` of [`Learner::words_for`] (segment ends and
-//! the segmentation work). Every call's stack stays within the synthesis' ~4 KiB.
+//! Two caller arenas, sized by the configuration: rows of 4 floats
+//! ([`LearnerConfig::rows_needed`]: states, then the posterior, actions, features, segment
+//! queries, candidate totals, synthesis work and folded evidence) and `u32` words
+//! ([`Learner::words_for`]: segment ends and the segmentation work). The scalar state
+//! ([`LearnerState`]) is held by value ([`Learner::new`]) or borrowed from a slot
+//! ([`Learner::attach_in`], the C handle), so no copy of it lands on the stack. Stack: on the
+//! Cortex-M4F firmware test (examples_c/bits.c, case `learner`) the deepest learner call
+//! (opening a segmented query) uses 3 380 bytes; synthesis adds the optimiser's ~4 KiB
+//! (`crate::query::synthesis`).
+//!
+//! # Save and restore
+//! [`Learner::save`] / [`Learner::restore`] ([`save`]): a versioned little-endian layout with
+//! a CRC-32, the same bytes on every target (docs/learner-format.md).
 
 pub mod config;
 pub mod learner;
