@@ -49,9 +49,10 @@
 //! queries, candidate totals, synthesis work and folded evidence) and `u32` words
 //! ([`Learner::words_for`]: segment ends and the segmentation work). The scalar state
 //! ([`LearnerState`]) is held by value ([`Learner::new`]) or borrowed from a slot
-//! ([`Learner::attach_in`], the C handle), so no copy of it lands on the stack. Stack: on the
-//! Cortex-M4F firmware test (examples_c/bits.c, case `learner`) the deepest learner call
-//! (opening a segmented query) uses 3 380 bytes; synthesis adds the optimiser's ~4 KiB
+//! ([`Learner::attach_in`], the C handle), so no copy of it lands on the stack. Stack: the
+//! firmware test (examples_c/bits.c, case `learner`: init, restore, query, answer, opening a
+//! segmented query) measures 3 788 bytes on the Cortex-M4F and 3 692 on the M3 (budget
+//! 4 096); synthesis (not in that test) adds the optimiser's frames
 //! (`crate::query::synthesis`).
 //!
 //! # Save and restore
