@@ -15,6 +15,7 @@
 
 pub mod answer;
 pub mod evidence;
+pub mod fold;
 pub mod likelihood;
 pub mod mcmc;
 pub mod metrics;
