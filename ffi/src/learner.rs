@@ -371,23 +371,24 @@ pub unsafe extern "C" fn consim_learner_init(
         return CONSIM_STATUS_BUFFER_TOO_SMALL;
     }
     let floats = tri!(arena_floats(&cfg).ok_or(CONSIM_STATUS_INVALID_ARGUMENT));
-    // SAFETY: mem is non-NULL, aligned to CONSIM_ALIGN and holds `need ≥ HEADER_BYTES +
-    // 4·floats` writable bytes (checked); the arena starts at HEADER_BYTES (a multiple of 8)
-    // and does not overlap the slot written by handle::init below.
-    let arena = unsafe {
-        core::slice::from_raw_parts_mut(
-            mem.cast::<u8>()
-                .add(CONSIM_LEARNER_HEADER_BYTES)
-                .cast::<f32>(),
+    let mut h: *mut consim_learner_t = core::ptr::null_mut();
+    // SAFETY: forwarded (mem, mem_len checked above); `h` is a valid local out-pointer.
+    // `init_with` zeroes the footprint first, then the learner is built over its arena.
+    let s = unsafe {
+        handle::init_with(
+            mem,
+            mem_len,
             floats,
+            |arena| {
+                // SAFETY: the arena `init_with` formed for this configuration.
+                let (rows, words) = unsafe { split(cfg.rows_needed(), arena)? };
+                Learner::new(cfg, rows, words)
+                    .map(Learner::into_state)
+                    .map_err(consim_status_t::from)
+            },
+            &mut h,
         )
     };
-    // SAFETY: the arena of this configuration (just formed).
-    let (rows, words) = tri!(unsafe { split(cfg.rows_needed(), arena) });
-    let state = tri_core!(Learner::new(cfg, rows, words)).into_state();
-    let mut h: *mut consim_learner_t = core::ptr::null_mut();
-    // SAFETY: forwarded; `h` is a valid local out-pointer.
-    let s = unsafe { handle::init(mem, mem_len, state, &mut h) };
     if s == CONSIM_STATUS_OK {
         out.write(h);
     }

@@ -33,6 +33,5 @@ pub use criterion::{Criterion, RangeWindow};
 pub use features::{segment_features, segment_psi};
 pub use segmentation::{
     count_invalid, segment, segment_pair, segment_pair_into, segment_views, validate_ends,
-    work_len, PairMode,
-    SegmentConfig, Segmentation,
+    work_len, PairMode, SegmentConfig, Segmentation,
 };
