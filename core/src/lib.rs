@@ -31,6 +31,7 @@
 pub mod bnn;
 pub mod error;
 pub mod features;
+pub mod imitation;
 pub mod math;
 pub mod optim;
 pub mod query;

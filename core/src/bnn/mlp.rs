@@ -528,10 +528,69 @@ pub fn backward(
     d_x: Option<&mut [f32]>,
     scratch: &mut [f32],
 ) -> Result<()> {
+    backward_impl(
+        shape,
+        params,
+        x,
+        rows,
+        masks,
+        acts,
+        d_out,
+        Some(grad),
+        d_x,
+        scratch,
+    )
+}
+
+/// [`backward`] without the parameter gradient: only `∂L/∂x` is written to `d_x` (the
+/// adjoint of a network whose weights are held fixed, e.g. the dynamics model inside the
+/// policy gradient of thesis section 4.4). Same bits of `d_x` as [`backward`].
+///
+/// # Errors
+/// As [`backward`] (without the `grad` check).
+#[allow(clippy::too_many_arguments)]
+pub fn backward_input(
+    shape: &MlpShape,
+    params: &[f32],
+    x: &[f32],
+    rows: usize,
+    masks: Option<&[f32]>,
+    acts: &[f32],
+    d_out: &[f32],
+    d_x: &mut [f32],
+    scratch: &mut [f32],
+) -> Result<()> {
+    backward_impl(
+        shape,
+        params,
+        x,
+        rows,
+        masks,
+        acts,
+        d_out,
+        None,
+        Some(d_x),
+        scratch,
+    )
+}
+
+#[allow(clippy::too_many_arguments)]
+fn backward_impl(
+    shape: &MlpShape,
+    params: &[f32],
+    x: &[f32],
+    rows: usize,
+    masks: Option<&[f32]>,
+    acts: &[f32],
+    d_out: &[f32],
+    mut grad: Option<&mut [f32]>,
+    d_x: Option<&mut [f32]>,
+    scratch: &mut [f32],
+) -> Result<()> {
     check_forward(shape, params, x, rows, masks, acts)?;
     let w = shape.max_width();
     if rows.checked_mul(shape.n_out) != Some(d_out.len())
-        || grad.len() != params.len()
+        || grad.as_deref().is_some_and(|g| g.len() != params.len())
         || scratch.len() < 2 * rows * w
     {
         return Err(Error::DimensionMismatch);
@@ -588,7 +647,7 @@ pub fn backward(
             let o = shape.act_offset(l - 1, rows);
             acts.get(o..o + rows * n_in).unwrap_or(&[])
         };
-        {
+        if let Some(grad) = grad.as_deref_mut() {
             let g = grad.get_mut(po..po + (n_in + 1) * n_out).unwrap_or(&mut []);
             let (gw, gb) = g
                 .split_at_mut_checked(n_in * n_out)
@@ -1091,6 +1150,21 @@ mod tests {
             assert_eq!(bits(&g1), bits(&g2), "{shape:?}");
             assert_eq!(bits(&dx1), bits(&dx2), "{shape:?}");
             assert!(g1.iter().zip(&g0).filter(|(a, b)| a != b).count() > p.len() / 2);
+            // The input-only adjoint gives the same bits of ∂x.
+            let mut dx3 = vec![f32::NAN; x.len()];
+            backward_input(
+                &shape,
+                &p,
+                &x,
+                rows,
+                Some(&m),
+                &acts,
+                &c,
+                &mut dx3,
+                &mut scratch,
+            )
+            .unwrap();
+            assert_eq!(bits(&dx3), bits(&dx2), "{shape:?}");
         }
     }
 

@@ -24,8 +24,10 @@
 //! which matches the diagonal but not the correlations.)
 
 pub mod policy;
+pub mod tape;
 
 pub use policy::Policy;
+pub use tape::{Tape, TapeConfig};
 
 use crate::bnn::mlp::{self, MlpShape};
 use crate::bnn::model::{
@@ -164,6 +166,7 @@ pub struct RolloutState {
     drawn: bool,
     valid: bool,
     jitter_used: f32,
+    runs: u32,
 }
 
 impl RolloutState {
@@ -178,6 +181,7 @@ impl RolloutState {
             drawn: false,
             valid: false,
             jitter_used: 0.0,
+            runs: 0,
         })
     }
 
@@ -337,8 +341,28 @@ impl<'a> Rollout<'a> {
         x0_mean: &[f32],
         x0_cov: &[f32],
     ) -> Result<()> {
+        self.run_inner(model, policy, None, x0_mean, x0_cov, None)
+    }
+
+    /// [`Rollout::run`], with the policy's inputs scaled by `scale` if given, and every
+    /// step's buffers written to `tape` (slot `t mod segment`) if given.
+    fn run_inner(
+        &mut self,
+        model: &Bnn,
+        policy: &Policy,
+        scale: Option<&InputScale>,
+        x0_mean: &[f32],
+        x0_cov: &[f32],
+        mut tape: Option<&mut Tape>,
+    ) -> Result<()> {
         let c = self.st.cfg;
-        let (k, h, d, ud) = (c.particles, c.horizon, c.state_dim(), c.action_dim());
+        let (k, h, d) = (c.particles, c.horizon, c.state_dim());
+        if let Some(sc) = scale {
+            sc.validate(d)?;
+        }
+        if let Some(tp) = tape.as_deref() {
+            tp.check_for(&c)?;
+        }
         if !self.st.drawn {
             return Err(Error::Empty);
         }
@@ -351,9 +375,6 @@ impl<'a> Rollout<'a> {
         }
         ensure_finite(x0_mean)?;
         ensure_finite(x0_cov)?;
-        let (lo, hi) = (mcfg.log_std_min, mcfg.log_std_max);
-        let params = model.params();
-        let (in_mean, in_std, out_mean, out_std) = model.normalisation();
         let mut jitter_used;
         {
             let p = self.parts()?;
@@ -375,6 +396,10 @@ impl<'a> Rollout<'a> {
             d,
             row_mut(p.particles, 0, kd),
         )?;
+        if let Some(tp) = tape.as_deref_mut() {
+            tp.unmark();
+            copy_into(tp.chol_mut(0), p.chol);
+        }
         for t in 0..h {
             let (done, rest) = p
                 .particles
@@ -382,37 +407,44 @@ impl<'a> Rollout<'a> {
                 .ok_or(short)?;
             let x = row(done, t, kd);
             let x_next = row_mut(rest, 0, kd);
-            policy.act(x, k, Some(p.pol_masks), p.pol_acts, p.u)?;
-            for j in 0..k {
-                let inp = row_mut(p.inp, j, d + ud);
-                normalise_into(row(x, j, d), row(p.u, j, ud), in_mean, in_std, inp);
-            }
-            mlp::forward(&c.dynamics, params, p.inp, k, Some(p.dyn_masks), p.dyn_acts)?;
-            let raw = mlp::output(&c.dynamics, p.dyn_acts, k);
-            let eps = row(p.z_out, t, kd);
-            for j in 0..k {
-                let (r_mu, r_s) = row(raw, j, 2 * d).split_at_checked(d).unwrap_or((&[], &[]));
-                let head = r_mu.iter().zip(r_s).zip(row(eps, j, d));
-                let norm = out_mean.iter().zip(out_std);
-                let xy = row(x, j, d).iter().zip(row_mut(p.y, j, d));
-                for ((((m, s), e), (om, os)), (xv, yv)) in head.zip(norm).zip(xy) {
-                    let (ls, _) = bounded_log_std(*s, lo, hi);
-                    let delta = om + os * (m + expf(ls) * e);
-                    *yv = xv + delta;
-                }
-            }
-            ensure_finite(p.y)?;
+            let noise = StepNoise {
+                pol_masks: p.pol_masks,
+                dyn_masks: p.dyn_masks,
+                eps: row(p.z_out, t, kd),
+            };
             let (mu, cov) = (row_mut(p.means, t + 1, d), row_mut(p.covs, t + 1, dd));
-            fit_moments(p.y, k, d, mu, cov);
-            let j = linalg::cholesky_jittered(cov, d, c.jitter, c.jitter_tries, p.chol)?;
-            add_diagonal(cov, d, j);
+            let z = row(p.z_x, t + 1, kd);
+            let j = match tape.as_deref_mut() {
+                Some(tp) => {
+                    let bufs = tp.slot(t)?;
+                    let y = propagate(&c, model, policy, scale, x, &noise, bufs)?;
+                    let j = fit_and_resample(&c, y, mu, cov, p.chol, z, x_next)?;
+                    copy_into(tp.chol_mut(t + 1), p.chol);
+                    j
+                }
+                None => {
+                    let bufs = StepBuffers {
+                        s: None,
+                        pol_acts: &mut *p.pol_acts,
+                        u: &mut *p.u,
+                        inp: &mut *p.inp,
+                        dyn_acts: &mut *p.dyn_acts,
+                        y: &mut *p.y,
+                    };
+                    let y = propagate(&c, model, policy, scale, x, &noise, bufs)?;
+                    fit_and_resample(&c, y, mu, cov, p.chol, z, x_next)?
+                }
+            };
             if j > jitter_used {
                 jitter_used = j;
             }
-            resample(p.chol, mu, row(p.z_x, t + 1, kd), d, x_next)?;
         }
         self.st.jitter_used = jitter_used;
         self.st.valid = true;
+        self.st.runs = self.st.runs.wrapping_add(1);
+        if let Some(tp) = tape {
+            tp.mark(self.st.runs);
+        }
         Ok(())
     }
 
@@ -468,6 +500,135 @@ impl<'a> Rollout<'a> {
     /// Largest jitter added to a covariance diagonal in the last successful run (0 if none).
     pub fn jitter_used(&self) -> f32 {
         self.st.jitter_used
+    }
+}
+
+/// Per-step buffers of [`propagate`] (each `K ×` the named width): the normalised policy
+/// inputs `s` (`D`, only with an [`InputScale`]), the policy's activations, the actions
+/// (`U`), the dynamics inputs (`D + U`), the dynamics activations and the particles before
+/// resampling `y` (`D`).
+pub(crate) struct StepBuffers<'b> {
+    pub(crate) s: Option<&'b mut [f32]>,
+    pub(crate) pol_acts: &'b mut [f32],
+    pub(crate) u: &'b mut [f32],
+    pub(crate) inp: &'b mut [f32],
+    pub(crate) dyn_acts: &'b mut [f32],
+    pub(crate) y: &'b mut [f32],
+}
+
+/// The fixed random numbers one step reads: both nets' masks and the step's output noise.
+pub(crate) struct StepNoise<'b> {
+    pub(crate) pol_masks: &'b [f32],
+    pub(crate) dyn_masks: &'b [f32],
+    pub(crate) eps: &'b [f32],
+}
+
+/// The per-particle part of one step of Algorithm 2 (all `K` particles `x`, `K × D`):
+/// `u = π((x − m)/s; z_θ)` (the scaling only with `scale`), `y = x + mean_out + std_out ⊙
+/// (μ̃ + σ̃ ⊙ ε)` from the dynamics net on the normalised `[x, u]`. Sizes are validated by
+/// the callers. Returns `y`.
+///
+/// # Errors
+/// [`Error::NonFinite`] if a `y` is not finite; the nets' size errors.
+pub(crate) fn propagate<'b>(
+    c: &RolloutConfig,
+    model: &Bnn,
+    policy: &Policy,
+    scale: Option<&InputScale>,
+    x: &[f32],
+    noise: &StepNoise,
+    b: StepBuffers<'b>,
+) -> Result<&'b [f32]> {
+    let (k, d, ud) = (c.particles, c.state_dim(), c.action_dim());
+    let mcfg = model.config();
+    let (lo, hi) = (mcfg.log_std_min, mcfg.log_std_max);
+    let (in_mean, in_std, out_mean, out_std) = model.normalisation();
+    match (scale, b.s) {
+        (Some(sc), Some(s)) => {
+            for (sr, xr) in s.chunks_exact_mut(d.max(1)).zip(x.chunks_exact(d.max(1))) {
+                for ((o, v), (m, sd)) in sr.iter_mut().zip(xr).zip(sc.mean.iter().zip(sc.std)) {
+                    *o = (v - m) / sd;
+                }
+            }
+            policy.act(s, k, Some(noise.pol_masks), b.pol_acts, b.u)?;
+        }
+        _ => policy.act(x, k, Some(noise.pol_masks), b.pol_acts, b.u)?,
+    }
+    for j in 0..k {
+        let inp = row_mut(b.inp, j, d + ud);
+        normalise_into(row(x, j, d), row(b.u, j, ud), in_mean, in_std, inp);
+    }
+    mlp::forward(
+        &c.dynamics,
+        model.params(),
+        b.inp,
+        k,
+        Some(noise.dyn_masks),
+        b.dyn_acts,
+    )?;
+    let raw = mlp::output(&c.dynamics, b.dyn_acts, k);
+    for j in 0..k {
+        let (r_mu, r_s) = row(raw, j, 2 * d).split_at_checked(d).unwrap_or((&[], &[]));
+        let head = r_mu.iter().zip(r_s).zip(row(noise.eps, j, d));
+        let norm = out_mean.iter().zip(out_std);
+        let xy = row(x, j, d).iter().zip(row_mut(b.y, j, d));
+        for ((((m, s), e), (om, os)), (xv, yv)) in head.zip(norm).zip(xy) {
+            let (ls, _) = bounded_log_std(*s, lo, hi);
+            let delta = om + os * (m + expf(ls) * e);
+            *yv = xv + delta;
+        }
+    }
+    ensure_finite(b.y)?;
+    Ok(b.y)
+}
+
+/// Fits `mu`, `cov` to the `K × D` particles `y` (jitter included in `cov`), factors `cov`
+/// into `chol` and resamples `x_next = μ + L z`; returns the jitter added.
+///
+/// # Errors
+/// [`Error::NotPositiveDefinite`] if the covariance does not factor with the largest jitter.
+pub(crate) fn fit_and_resample(
+    c: &RolloutConfig,
+    y: &[f32],
+    mu: &mut [f32],
+    cov: &mut [f32],
+    chol: &mut [f32],
+    z: &[f32],
+    x_next: &mut [f32],
+) -> Result<f32> {
+    let (k, d) = (c.particles, c.state_dim());
+    fit_moments(y, k, d, mu, cov);
+    let j = linalg::cholesky_jittered(cov, d, c.jitter, c.jitter_tries, chol)?;
+    add_diagonal(cov, d, j);
+    resample(chol, mu, z, d, x_next)?;
+    Ok(j)
+}
+
+/// The scaling of the policy's inputs, `s = (x − mean) / std` per state dimension (state
+/// units), so that a policy sees inputs of order one whatever the units (positions of
+/// hundreds of metres, headings of tenths of a radian).
+#[derive(Clone, Copy, Debug)]
+pub struct InputScale<'s> {
+    /// Offsets, `D` values.
+    pub mean: &'s [f32],
+    /// Scales, `D` positive values.
+    pub std: &'s [f32],
+}
+
+impl InputScale<'_> {
+    /// # Errors
+    /// [`Error::DimensionMismatch`] unless both have `d` entries; [`Error::NonFinite`] for
+    /// NaN/∞; [`Error::InvalidArgument`] for a scale `≤ 0`.
+    pub fn validate(&self, d: usize) -> Result<()> {
+        if self.mean.len() != d || self.std.len() != d {
+            return Err(Error::DimensionMismatch);
+        }
+        ensure_finite(self.mean)?;
+        ensure_finite(self.std)?;
+        if self.std.iter().any(|s| *s <= 0.0) {
+            return Err(Error::InvalidArgument);
+        }
+        Ok(())
     }
 }
 

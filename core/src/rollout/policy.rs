@@ -59,6 +59,71 @@ impl<'p> Policy<'p> {
         &self.shape
     }
 
+    /// The network parameters (layout of [`mlp`]).
+    pub fn params(&self) -> &'p [f32] {
+        self.params
+    }
+
+    /// Adjoint of [`Policy::act`] for the same `x`, `masks` and `acts` (thesis section 4.4,
+    /// the policy's part of the gradient by backpropagation through time): given
+    /// `d_u = ∂J/∂u` (`rows × U`), **adds** `∂J/∂θ` to `grad` (layout of the parameters) and
+    /// writes `∂J/∂x` to `d_x` (`rows × D`). Through the squashing,
+    /// `∂u/∂r = (hi − lo)/2 · (1 − tanh² r)`. `d_raw` is scratch of `rows × U` floats and
+    /// `scratch` of [`mlp::backward_scratch`] floats.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for wrong lengths (nothing written then).
+    #[allow(clippy::too_many_arguments)]
+    pub fn backward(
+        &self,
+        x: &[f32],
+        rows: usize,
+        masks: Option<&[f32]>,
+        acts: &[f32],
+        d_u: &[f32],
+        d_raw: &mut [f32],
+        grad: &mut [f32],
+        d_x: &mut [f32],
+        scratch: &mut [f32],
+    ) -> Result<()> {
+        let n_out = self.shape.n_out;
+        if rows.checked_mul(n_out) != Some(d_u.len()) || d_raw.len() != d_u.len() {
+            return Err(Error::DimensionMismatch);
+        }
+        let raw = mlp::output(&self.shape, acts, rows);
+        if raw.len() != d_u.len() {
+            return Err(Error::DimensionMismatch);
+        }
+        let no = n_out.max(1);
+        for ((dr, du), rr) in d_raw
+            .chunks_exact_mut(no)
+            .zip(d_u.chunks_exact(no))
+            .zip(raw.chunks_exact(no))
+        {
+            for (((o, g), r), (lo, hi)) in dr
+                .iter_mut()
+                .zip(du)
+                .zip(rr)
+                .zip(self.low.iter().zip(self.high))
+            {
+                let t = tanhf(*r);
+                *o = g * (0.5 * (hi - lo)) * (1.0 - t * t);
+            }
+        }
+        mlp::backward(
+            &self.shape,
+            self.params,
+            x,
+            rows,
+            masks,
+            acts,
+            d_raw,
+            grad,
+            Some(d_x),
+            scratch,
+        )
+    }
+
     /// Actions `u` (`rows × U`) for states `x` (`rows × D`) with per-row dropout `masks`
     /// (`rows × hidden_total`, or `None` for the deterministic network); `acts` is scratch of
     /// `rows × act_total` floats.

@@ -1,0 +1,299 @@
+//! Policy optimisation of thesis Algorithm 3 (section 4.4, HMD18): with the rollout's random
+//! numbers fixed (PEGASUS), repeat a bounded number of times — run the particle rollout
+//! under the current policy (taped), evaluate the imitation cost eq. 4.9, compute
+//! `∇_θ J` by backpropagation through time ([`crate::rollout::tape`]), clip it to a global
+//! L2 norm `ε` ("if ‖∇J‖ > ε then ∇J ← ε ∇J/‖∇J‖"), and take an Adam step.
+
+use crate::bnn::mlp::MlpShape;
+use crate::bnn::Bnn;
+use crate::error::ensure_finite;
+use crate::imitation::cost::TrajectoryCost;
+use crate::rollout::tape::Tape;
+use crate::rollout::{InputScale, Policy, Rollout};
+use crate::{Error, Result};
+use libm::{powf, sqrtf};
+
+/// Most optimisation iterations of one [`PolicyOptimiser::run`].
+pub const MAX_ITERATIONS: usize = 1 << 20;
+
+/// Adam's hyper-parameters and the clipping norm (anchors: learning rate 1e-3, clip 1).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AdamConfig {
+    /// Step size (> 0).
+    pub learning_rate: f32,
+    /// First-moment decay `β1 ∈ [0, 1)` (0.9).
+    pub beta1: f32,
+    /// Second-moment decay `β2 ∈ [0, 1)` (0.999).
+    pub beta2: f32,
+    /// Denominator offset `> 0` (1e-8).
+    pub epsilon: f32,
+    /// Global L2 norm the gradient is clipped to (`> 0`; `f32::INFINITY` for none).
+    pub clip: f32,
+}
+
+impl AdamConfig {
+    /// The anchors' policy optimiser: learning rate 1e-3, β = (0.9, 0.999), ε 1e-8, clip 1.
+    pub const DEFAULT: AdamConfig = AdamConfig {
+        learning_rate: 1e-3,
+        beta1: 0.9,
+        beta2: 0.999,
+        epsilon: 1e-8,
+        clip: 1.0,
+    };
+
+    /// # Errors
+    /// [`Error::InvalidArgument`] for values outside their ranges.
+    pub fn validate(&self) -> Result<()> {
+        let ok = self.learning_rate.is_finite()
+            && self.learning_rate > 0.0
+            && (0.0..1.0).contains(&self.beta1)
+            && (0.0..1.0).contains(&self.beta2)
+            && self.epsilon.is_finite()
+            && self.epsilon > 0.0
+            && self.clip > 0.0;
+        if ok {
+            Ok(())
+        } else {
+            Err(Error::InvalidArgument)
+        }
+    }
+}
+
+/// Adam (Kingma & Ba) over caller storage for its moments, with global-norm clipping.
+#[derive(Debug)]
+pub struct Adam<'a> {
+    cfg: AdamConfig,
+    t: u32,
+    m: &'a mut [f32],
+    v: &'a mut [f32],
+}
+
+impl<'a> Adam<'a> {
+    /// Adam for `m.len()` parameters; the moments are zeroed.
+    ///
+    /// # Errors
+    /// [`AdamConfig::validate`]'s errors; [`Error::DimensionMismatch`] unless `m` and `v`
+    /// have the same length.
+    pub fn new(cfg: AdamConfig, m: &'a mut [f32], v: &'a mut [f32]) -> Result<Adam<'a>> {
+        cfg.validate()?;
+        if m.len() != v.len() {
+            return Err(Error::DimensionMismatch);
+        }
+        m.iter_mut().chain(v.iter_mut()).for_each(|x| *x = 0.0);
+        Ok(Adam { cfg, t: 0, m, v })
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u32 {
+        self.t
+    }
+
+    /// Clips `grad` to the global norm `clip` (in place) and takes one Adam step on
+    /// `params`; returns the norm before clipping.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for wrong lengths; [`Error::NonFinite`] for a
+    /// non-finite gradient. Nothing is changed then.
+    pub fn step(&mut self, params: &mut [f32], grad: &mut [f32]) -> Result<f32> {
+        if params.len() != self.m.len() || grad.len() != self.m.len() {
+            return Err(Error::DimensionMismatch);
+        }
+        ensure_finite(grad)?;
+        let mut ss = 0.0f32;
+        for g in grad.iter() {
+            ss += g * g;
+        }
+        let norm = sqrtf(ss);
+        if !norm.is_finite() {
+            return Err(Error::NonFinite);
+        }
+        if norm > self.cfg.clip {
+            let f = self.cfg.clip / norm;
+            grad.iter_mut().for_each(|g| *g *= f);
+        }
+        let c = self.cfg;
+        self.t = self.t.saturating_add(1);
+        let t = self.t as f32;
+        let (b1t, b2t) = (1.0 - powf(c.beta1, t), 1.0 - powf(c.beta2, t));
+        for (((p, g), m), v) in params
+            .iter_mut()
+            .zip(grad.iter())
+            .zip(self.m.iter_mut())
+            .zip(self.v.iter_mut())
+        {
+            *m = c.beta1 * *m + (1.0 - c.beta1) * g;
+            *v = c.beta2 * *v + (1.0 - c.beta2) * g * g;
+            *p -= c.learning_rate * (*m / b1t) / (sqrtf(*v / b2t) + c.epsilon);
+        }
+        Ok(norm)
+    }
+
+    fn save(&self, m: &mut [f32], v: &mut [f32]) -> u32 {
+        m.iter_mut().zip(self.m.iter()).for_each(|(a, b)| *a = *b);
+        v.iter_mut().zip(self.v.iter()).for_each(|(a, b)| *a = *b);
+        self.t
+    }
+
+    fn restore(&mut self, m: &[f32], v: &[f32], t: u32) {
+        self.m.iter_mut().zip(m).for_each(|(a, b)| *a = *b);
+        self.v.iter_mut().zip(v).for_each(|(a, b)| *a = *b);
+        self.t = t;
+    }
+}
+
+/// What a policy is optimised against: the dynamics model, the action bounds, the policy's
+/// input scaling, the initial state distribution and the cost.
+#[derive(Clone, Copy, Debug)]
+pub struct PolicyOptimiser<'p> {
+    /// The learnt dynamics model (read only).
+    pub model: &'p Bnn<'p>,
+    /// Policy shape `D → … → U`.
+    pub shape: MlpShape,
+    /// Lower action bounds (`U`).
+    pub low: &'p [f32],
+    /// Upper action bounds (`U`).
+    pub high: &'p [f32],
+    /// The policy's input scaling.
+    pub scale: InputScale<'p>,
+    /// Mean of `p(x_0)` (`D`).
+    pub x0_mean: &'p [f32],
+    /// Covariance of `p(x_0)` (`D²`).
+    pub x0_cov: &'p [f32],
+    /// The imitation cost (its steps must be `H + 1`).
+    pub cost: TrajectoryCost<'p>,
+}
+
+impl PolicyOptimiser<'_> {
+    /// Work floats of [`PolicyOptimiser::run`] for `param_count` parameters, state
+    /// dimension `d` and horizon `h`: gradient and a backup of parameters and Adam moments
+    /// (`4 P`), `∂J/∂μ`, `∂J/∂Σ` (`(H + 1)(D + D²)`) and the cost's work.
+    pub const fn work_floats(param_count: usize, d: usize, h: usize) -> usize {
+        4 * param_count + (h + 1) * (d + d * d) + TrajectoryCost::work_floats(d)
+    }
+
+    /// The cost `J(θ)` of `params` (one taped run and the cost; no gradient).
+    ///
+    /// # Errors
+    /// As [`Rollout::run_taped`] and [`TrajectoryCost::evaluate`].
+    pub fn cost_of(
+        &self,
+        rollout: &mut Rollout,
+        tape: &mut Tape,
+        params: &[f32],
+        work: &mut [f32],
+    ) -> Result<f32> {
+        let policy = Policy::new(self.shape, params, self.low, self.high)?;
+        rollout.run_taped(
+            self.model,
+            &policy,
+            &self.scale,
+            self.x0_mean,
+            self.x0_cov,
+            tape,
+        )?;
+        self.cost
+            .evaluate(rollout.means()?, rollout.covariances()?, None, work)
+    }
+
+    /// `J(θ)` and `∇_θ J` (unclipped) into `grad`.
+    ///
+    /// # Errors
+    /// As [`PolicyOptimiser::cost_of`] and [`Rollout::backward`].
+    pub fn gradient(
+        &self,
+        rollout: &mut Rollout,
+        tape: &mut Tape,
+        params: &[f32],
+        grad: &mut [f32],
+        work: &mut [f32],
+    ) -> Result<f32> {
+        let c = *rollout.config();
+        let (h, d) = (c.horizon, c.state_dim());
+        let policy = Policy::new(self.shape, params, self.low, self.high)?;
+        rollout.run_taped(
+            self.model,
+            &policy,
+            &self.scale,
+            self.x0_mean,
+            self.x0_cov,
+            tape,
+        )?;
+        let (dm, r) = work
+            .split_at_mut_checked((h + 1) * d)
+            .ok_or(Error::BufferTooSmall)?;
+        let (dc, cw) = r
+            .split_at_mut_checked((h + 1) * d * d)
+            .ok_or(Error::BufferTooSmall)?;
+        let j = self.cost.evaluate(
+            rollout.means()?,
+            rollout.covariances()?,
+            Some((&mut *dm, &mut *dc)),
+            cw,
+        )?;
+        rollout.backward(self.model, &policy, &self.scale, dm, dc, tape, grad)?;
+        Ok(j)
+    }
+
+    /// Algorithm 3's inner loop: `iterations` times, `J` and `∇J` at the current `params`,
+    /// clip, Adam step. `costs`, if given (`iterations` floats), receives `J` before each
+    /// step. Returns `J` of the last iterate evaluated (before its step). Bounded work:
+    /// `iterations` gradients.
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] for `iterations` outside `1..=MAX_ITERATIONS`;
+    /// [`Error::DimensionMismatch`] / [`Error::BufferTooSmall`] for wrong lengths (checked
+    /// first); any error of an iteration (e.g. [`Error::NotPositiveDefinite`]): `params` and
+    /// `adam` are then restored to their values at the call.
+    #[allow(clippy::too_many_arguments)]
+    pub fn run(
+        &self,
+        rollout: &mut Rollout,
+        tape: &mut Tape,
+        params: &mut [f32],
+        adam: &mut Adam,
+        iterations: usize,
+        mut costs: Option<&mut [f32]>,
+        work: &mut [f32],
+    ) -> Result<f32> {
+        let c = *rollout.config();
+        let p = self.shape.param_count();
+        if iterations == 0 || iterations > MAX_ITERATIONS {
+            return Err(Error::InvalidArgument);
+        }
+        if params.len() != p
+            || adam.m.len() != p
+            || costs.as_deref().is_some_and(|s| s.len() != iterations)
+        {
+            return Err(Error::DimensionMismatch);
+        }
+        if work.len() < Self::work_floats(p, c.state_dim(), c.horizon) {
+            return Err(Error::BufferTooSmall);
+        }
+        let (grad, r) = work.split_at_mut(p);
+        let (bp, r) = r.split_at_mut(p);
+        let (bm, r) = r.split_at_mut(p);
+        let (bv, rest) = r.split_at_mut(p);
+        bp.iter_mut().zip(params.iter()).for_each(|(a, b)| *a = *b);
+        let bt = adam.save(bm, bv);
+        let mut last = 0.0f32;
+        for i in 0..iterations {
+            let step = self
+                .gradient(rollout, tape, params, grad, rest)
+                .and_then(|j| adam.step(params, grad).map(|_| j));
+            match step {
+                Ok(j) => {
+                    last = j;
+                    if let Some(s) = costs.as_deref_mut().and_then(|s| s.get_mut(i)) {
+                        *s = j;
+                    }
+                }
+                Err(e) => {
+                    params.iter_mut().zip(bp.iter()).for_each(|(a, b)| *a = *b);
+                    adam.restore(bm, bv, bt);
+                    return Err(e);
+                }
+            }
+        }
+        Ok(last)
+    }
+}
