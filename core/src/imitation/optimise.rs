@@ -297,3 +297,169 @@ impl PolicyOptimiser<'_> {
         Ok(last)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bnn::model::{BnnConfig, BnnState};
+    use crate::imitation::cost::CostWeights;
+    use crate::rollout::tape::{TapeConfig, TapeState};
+    use crate::rollout::{RolloutConfig, RolloutState};
+
+    #[test]
+    fn adam_clips_to_the_global_norm_and_matches_a_hand_step() {
+        let (mut m, mut v) = ([0.0f32; 2], [0.0f32; 2]);
+        let cfg = AdamConfig {
+            learning_rate: 0.1,
+            ..AdamConfig::DEFAULT
+        };
+        let mut adam = Adam::new(cfg, &mut m, &mut v).unwrap();
+        let mut p = [1.0f32, 2.0];
+        let mut g = [3.0f32, 4.0];
+        let n = adam.step(&mut p, &mut g).unwrap();
+        assert_eq!(n, 5.0);
+        assert!((g[0] - 0.6).abs() < 1e-6 && (g[1] - 0.8).abs() < 1e-6);
+        // First Adam step: m̂ = g, v̂ = g², so Δ = lr·g/(|g| + ε) = lr·sign(g).
+        assert!(
+            (p[0] - 0.9).abs() < 1e-6 && (p[1] - 1.9).abs() < 1e-6,
+            "{p:?}"
+        );
+        let mut bad = [f32::NAN, 0.0];
+        let before = p;
+        assert_eq!(adam.step(&mut p, &mut bad), Err(Error::NonFinite));
+        assert_eq!(p, before);
+        assert_eq!(adam.steps(), 1);
+        assert_eq!(
+            AdamConfig {
+                clip: 0.0,
+                ..AdamConfig::DEFAULT
+            }
+            .validate(),
+            Err(Error::InvalidArgument)
+        );
+    }
+
+    /// A linear system and a policy that is a constant action `tanh(b)`: the expert
+    /// distribution is the rollout of `b*`; optimisation from `b = 0` must find it.
+    #[test]
+    fn optimisation_recovers_the_expert_policy_of_a_linear_system() {
+        let (d, u, k, h) = (2usize, 1usize, 8usize, 10usize);
+        let mut mcfg = BnnConfig::with_hidden(d, u, 4, 0);
+        mcfg.log_std_min = -30.0;
+        mcfg.batch = 4;
+        mcfg.max_samples = 4;
+        let mut mst = BnnState::new(mcfg, 1).unwrap();
+        let mut marena = vec![0.0; mcfg.floats_needed()];
+        let mut model = Bnn::init(&mut mst, &mut marena).unwrap();
+        let mut p = vec![0.0f32; mcfg.shape().param_count()];
+        // x' = x + [0.1 v, u], v the second coordinate.
+        p[4] = 0.1; // input 1 (v) → output 0
+        p[2 * 4 + 1] = 1.0; // input 2 (u) → output 1
+        for j in 0..d {
+            p[3 * 4 + d + j] = -100.0;
+        }
+        model
+            .load(&p, &[0.0; 3], &[1.0; 3], &[0.0; 2], &[1.0; 2])
+            .unwrap();
+        let shape = MlpShape::new(d, &[], u);
+        let (lo, hi) = ([-1.0f32], [1.0f32]);
+        let mut rcfg = RolloutConfig::new(&mcfg, shape, k, h);
+        rcfg.policy_dropout = 0.0;
+        let mut rst = RolloutState::new(rcfg).unwrap();
+        let mut rarena = vec![0.0; rcfg.floats_needed()];
+        let mut ro = Rollout::init(&mut rst, &mut rarena, 2).unwrap();
+        let tcfg = TapeConfig::new(rcfg, h);
+        let mut tst = TapeState::new(tcfg).unwrap();
+        let mut tarena = vec![0.0; tcfg.floats_needed()];
+        let mut tape = Tape::attach(&mut tst, &mut tarena).unwrap();
+        let scale = InputScale {
+            mean: &[0.0; 2],
+            std: &[1.0; 2],
+        };
+        let (x0, x0c) = ([0.0f32, 0.0], [0.01f32, 0.0, 0.0, 0.01]);
+        let mut target = vec![0.0f32; shape.param_count()];
+        target[2] = 0.4;
+        let pol = Policy::new(shape, &target, &lo, &hi).unwrap();
+        ro.run_taped(&model, &pol, &scale, &x0, &x0c, &mut tape)
+            .unwrap();
+        let em = ro.means().unwrap().to_vec();
+        let mut ec = ro.covariances().unwrap().to_vec();
+        // Widen the expert a little (its spread is not reachable exactly otherwise).
+        for t in 0..=h {
+            for i in 0..d {
+                ec[(t * d + i) * d + i] += 1e-3;
+            }
+        }
+        let cost = TrajectoryCost::new(&em, &ec, h + 1, d, CostWeights::default()).unwrap();
+        let opt = PolicyOptimiser {
+            model: &model,
+            shape,
+            low: &lo,
+            high: &hi,
+            scale,
+            x0_mean: &x0,
+            x0_cov: &x0c,
+            cost,
+        };
+        let pc = shape.param_count();
+        let (mut m, mut v) = (vec![0.0; pc], vec![0.0; pc]);
+        let cfg = AdamConfig {
+            learning_rate: 0.02,
+            ..AdamConfig::DEFAULT
+        };
+        let mut adam = Adam::new(cfg, &mut m, &mut v).unwrap();
+        let mut params = vec![0.0f32; pc];
+        let mut work = vec![0.0; PolicyOptimiser::work_floats(pc, d, h)];
+        let iters = 300;
+        let mut costs = vec![0.0; iters];
+        opt.run(
+            &mut ro,
+            &mut tape,
+            &mut params,
+            &mut adam,
+            iters,
+            Some(&mut costs),
+            &mut work,
+        )
+        .unwrap();
+        let end = opt.cost_of(&mut ro, &mut tape, &params, &mut work).unwrap();
+        assert!(costs[0] > 50.0 * end, "{} → {end}", costs[0]);
+        assert!((params[2] - 0.4).abs() < 0.05, "{params:?}");
+        // The same seed and start give the same bits.
+        let mut again = vec![0.0f32; pc];
+        let (mut m2, mut v2) = (vec![0.0; pc], vec![0.0; pc]);
+        let mut adam2 = Adam::new(cfg, &mut m2, &mut v2).unwrap();
+        opt.run(
+            &mut ro, &mut tape, &mut again, &mut adam2, iters, None, &mut work,
+        )
+        .unwrap();
+        assert_eq!(again, params);
+        // Bad input changes nothing.
+        let before = params.clone();
+        assert_eq!(
+            opt.run(
+                &mut ro,
+                &mut tape,
+                &mut params,
+                &mut adam2,
+                0,
+                None,
+                &mut work
+            ),
+            Err(Error::InvalidArgument)
+        );
+        assert_eq!(
+            opt.run(
+                &mut ro,
+                &mut tape,
+                &mut params,
+                &mut adam2,
+                3,
+                None,
+                &mut work[..10]
+            ),
+            Err(Error::BufferTooSmall)
+        );
+        assert_eq!(params, before);
+    }
+}

@@ -612,3 +612,594 @@ pub fn cholesky_backward(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bnn::mlp::MlpShape;
+    use crate::bnn::model::{BnnConfig, BnnState};
+    use crate::rng::Rng;
+    use crate::rollout::RolloutState;
+
+    /// Softplus in f64.
+    fn sp(x: f64) -> f64 {
+        if x > 30.0 {
+            x
+        } else {
+            (1.0 + x.exp()).ln()
+        }
+    }
+
+    /// An f64 MLP forward with the layout of [`mlp`] (input-major weights, biases after).
+    fn mlp64(shape: &MlpShape, p: &[f64], x: &[f64], mask: &[f32]) -> Vec<f64> {
+        let mut a = x.to_vec();
+        let mut mo = 0;
+        for l in 0..shape.layers() {
+            let (ni, no) = shape.layer_dims(l);
+            let off = shape.param_offset(l);
+            let mut y: Vec<f64> = (0..no).map(|j| p[off + ni * no + j]).collect();
+            for i in 0..ni {
+                for j in 0..no {
+                    y[j] += a[i] * p[off + i * no + j];
+                }
+            }
+            if l < shape.depth {
+                for j in 0..no {
+                    y[j] = if y[j] > 0.0 {
+                        y[j] * mask[mo + j] as f64
+                    } else {
+                        0.0
+                    };
+                }
+                mo += no;
+            }
+            a = y;
+        }
+        a
+    }
+
+    fn chol64(a: &[f64], d: usize) -> Vec<f64> {
+        let mut l = vec![0.0; d * d];
+        for i in 0..d {
+            for j in 0..=i {
+                let mut s = a[i * d + j];
+                for k in 0..j {
+                    s -= l[i * d + k] * l[j * d + k];
+                }
+                l[i * d + j] = if i == j { s.sqrt() } else { s / l[j * d + j] };
+            }
+        }
+        l
+    }
+
+    struct Case {
+        mcfg: BnnConfig,
+        pshape: MlpShape,
+        k: usize,
+        h: usize,
+    }
+
+    fn case() -> Case {
+        let mut mcfg = BnnConfig::with_hidden(3, 2, 16, 2);
+        mcfg.batch = 4;
+        mcfg.max_samples = 4;
+        Case {
+            mcfg,
+            pshape: MlpShape::new(3, &[8, 8], 2),
+            k: 12,
+            h: 6,
+        }
+    }
+
+    const LO: [f32; 2] = [-0.5, -2.0];
+    const HI: [f32; 2] = [0.5, 1.0];
+    const X0: [f32; 3] = [0.3, -0.2, 1.0];
+    const X0C: [f32; 9] = [0.04, 0.01, 0.0, 0.01, 0.05, 0.0, 0.0, 0.0, 0.03];
+    const SM: [f32; 3] = [0.5, 0.0, 1.0];
+    const SS: [f32; 3] = [0.5, 0.7, 2.0];
+
+    /// The cost `J = Σ_t a_t·μ_t + Σ_t tr(B_t Σ_t)` of the particle rollout, recomputed
+    /// from scratch in f64 with the rollout's fixed random numbers.
+    #[allow(clippy::too_many_arguments)]
+    fn cost64(
+        c: &Case,
+        model: &Bnn,
+        noise: (&[f32], &[f32], &[f32], &[f32]),
+        x0: &[f32],
+        pp: &[f64],
+        a: &[f32],
+        b: &[f32],
+    ) -> f64 {
+        let (k, h, d, u) = (c.k, c.h, 3usize, 2usize);
+        let (dm, pm, zo, zx) = noise;
+        let shape = c.mcfg.shape();
+        let wp: Vec<f64> = model.params().iter().map(|v| *v as f64).collect();
+        let (im, is, om, os) = model.normalisation();
+        let (lo, hi) = (c.mcfg.log_std_min as f64, c.mcfg.log_std_max as f64);
+        let mut x: Vec<f64> = x0.iter().map(|v| *v as f64).collect();
+        let mut j = 0.0;
+        let mut moments = |y: &[f64], t: usize| -> (Vec<f64>, Vec<f64>) {
+            let mut mu = vec![0.0; d];
+            for r in 0..k {
+                for i in 0..d {
+                    mu[i] += y[r * d + i] / k as f64;
+                }
+            }
+            let mut s = vec![0.0; d * d];
+            for r in 0..k {
+                for i in 0..d {
+                    for q in 0..d {
+                        s[i * d + q] +=
+                            (y[r * d + i] - mu[i]) * (y[r * d + q] - mu[q]) / (k as f64 - 1.0);
+                    }
+                }
+            }
+            for i in 0..d {
+                j += a[t * d + i] as f64 * mu[i];
+                for q in 0..d {
+                    j += b[(t * d + i) * d + q] as f64 * s[i * d + q];
+                }
+            }
+            (mu, s)
+        };
+        moments(&x, 0);
+        let ph = c.pshape.hidden_total();
+        let dh = shape.hidden_total();
+        for t in 0..h {
+            let mut y = vec![0.0; k * d];
+            for r in 0..k {
+                let xr = &x[r * d..(r + 1) * d];
+                let s: Vec<f64> = (0..d)
+                    .map(|i| (xr[i] - SM[i] as f64) / SS[i] as f64)
+                    .collect();
+                let raw = mlp64(&c.pshape, pp, &s, &pm[r * ph..(r + 1) * ph]);
+                let uu: Vec<f64> = (0..u)
+                    .map(|i| {
+                        let (l, hh) = (LO[i] as f64, HI[i] as f64);
+                        0.5 * (hh + l) + 0.5 * (hh - l) * raw[i].tanh()
+                    })
+                    .collect();
+                let inp: Vec<f64> = xr
+                    .iter()
+                    .chain(&uu)
+                    .enumerate()
+                    .map(|(i, v)| (v - im[i] as f64) / is[i] as f64)
+                    .collect();
+                let out = mlp64(&shape, &wp, &inp, &dm[r * dh..(r + 1) * dh]);
+                for i in 0..d {
+                    let s1 = hi - sp(hi - out[d + i]);
+                    let ls = lo + sp(s1 - lo);
+                    let e = zo[(t * k + r) * d + i] as f64;
+                    y[r * d + i] = xr[i] + om[i] as f64 + os[i] as f64 * (out[i] + ls.exp() * e);
+                }
+            }
+            let (mu, s) = moments(&y, t + 1);
+            let l = chol64(&s, d);
+            for r in 0..k {
+                for i in 0..d {
+                    let mut v = mu[i];
+                    for q in 0..=i {
+                        v += l[i * d + q] * zx[((t + 1) * k + r) * d + q] as f64;
+                    }
+                    x[r * d + i] = v;
+                }
+            }
+        }
+        j
+    }
+
+    struct Built {
+        mst: BnnState,
+        marena: Vec<f32>,
+        pp: Vec<f32>,
+        a: Vec<f32>,
+        b: Vec<f32>,
+    }
+
+    fn build(c: &Case) -> Built {
+        let mst = BnnState::new(c.mcfg, 3).unwrap();
+        let marena = vec![0.0; c.mcfg.floats_needed()];
+        let mut pp = vec![0.0; c.pshape.param_count()];
+        mlp::init_params(&c.pshape, &mut Rng::from_seed(8), &mut pp).unwrap();
+        let (h1, d) = (c.h + 1, 3);
+        let mut a = vec![0.0; h1 * d];
+        Rng::from_seed(4).fill_normal(&mut a);
+        let mut b = vec![0.0; h1 * d * d];
+        Rng::from_seed(5).fill_normal(&mut b);
+        Built {
+            mst,
+            marena,
+            pp,
+            a,
+            b,
+        }
+    }
+
+    #[test]
+    fn bptt_gradient_equals_central_differences_of_an_f64_rollout_for_every_parameter_group() {
+        let c = case();
+        let mut bl = build(&c);
+        let mut model = Bnn::init(&mut bl.mst, &mut bl.marena).unwrap();
+        // A non-trivial normalisation, so that its adjoint is exercised too.
+        let p = model.params().to_vec();
+        model
+            .load(
+                &p,
+                &[0.1, -0.2, 0.5, 0.0, -0.5],
+                &[0.8, 1.2, 0.6, 0.5, 1.5],
+                &[0.01, 0.0, -0.02],
+                &[0.1, 0.05, 0.2],
+            )
+            .unwrap();
+        let mut rcfg = RolloutConfig::new(&c.mcfg, c.pshape, c.k, c.h);
+        rcfg.policy_dropout = 0.2;
+        let mut rst = RolloutState::new(rcfg).unwrap();
+        let mut rarena = vec![0.0; rcfg.floats_needed()];
+        let mut ro = Rollout::init(&mut rst, &mut rarena, 17).unwrap();
+        let scale = InputScale {
+            mean: &SM,
+            std: &SS,
+        };
+        let policy = Policy::new(c.pshape, &bl.pp, &LO, &HI).unwrap();
+        let mut grads = Vec::new();
+        for seg in [c.h, 1, 4] {
+            let tcfg = TapeConfig::new(rcfg, seg);
+            let mut tst = TapeState::new(tcfg).unwrap();
+            let mut tarena = vec![0.0; tcfg.floats_needed()];
+            let mut tape = Tape::attach(&mut tst, &mut tarena).unwrap();
+            ro.run_taped(&model, &policy, &scale, &X0, &X0C, &mut tape)
+                .unwrap();
+            assert_eq!(ro.jitter_used(), 0.0);
+            let mut g = vec![0.0; c.pshape.param_count()];
+            ro.backward(&model, &policy, &scale, &bl.a, &bl.b, &mut tape, &mut g)
+                .unwrap();
+            grads.push(g);
+        }
+        // Checkpointing recomputes the same bits.
+        assert_eq!(grads[0], grads[1]);
+        assert_eq!(grads[0], grads[2]);
+        let g = &grads[0];
+        let x0 = ro.particles().unwrap()[..c.k * 3].to_vec();
+        let noise = ro.noise();
+        let p64: Vec<f64> = bl.pp.iter().map(|v| *v as f64).collect();
+        let j0 = cost64(&c, &model, noise, &x0, &p64, &bl.a, &bl.b);
+        // The f32 rollout's moments give nearly the same cost as the f64 one.
+        let mut j32 = 0.0f64;
+        let (m, s) = (ro.means().unwrap(), ro.covariances().unwrap());
+        for (v, w) in m.iter().zip(&bl.a).chain(s.iter().zip(&bl.b)) {
+            j32 += (*v as f64) * (*w as f64);
+        }
+        assert!((j32 - j0).abs() < 1e-4 * (1.0 + j0.abs()), "{j32} vs {j0}");
+        let h = 1e-6;
+        let (mut dot, mut n1, mut n2) = (0.0f64, 0.0f64, 0.0f64);
+        for l in 0..c.pshape.layers() {
+            let (ni, no) = c.pshape.layer_dims(l);
+            let off = c.pshape.param_offset(l);
+            for (name, range) in [
+                ("W", off..off + ni * no),
+                ("b", off + ni * no..off + (ni + 1) * no),
+            ] {
+                let mut worst = 0.0f64;
+                let mut scale_g = 0.0f64;
+                for q in range {
+                    let (mut pa, mut pb) = (p64.clone(), p64.clone());
+                    pa[q] += h;
+                    pb[q] -= h;
+                    let fd = (cost64(&c, &model, noise, &x0, &pa, &bl.a, &bl.b)
+                        - cost64(&c, &model, noise, &x0, &pb, &bl.a, &bl.b))
+                        / (2.0 * h);
+                    worst = worst.max((g[q] as f64 - fd).abs());
+                    scale_g = scale_g.max(fd.abs());
+                    dot += g[q] as f64 * fd;
+                    n1 += (g[q] as f64).powi(2);
+                    n2 += fd * fd;
+                }
+                assert!(scale_g > 1e-3, "layer {l} {name}: vacuous ({scale_g})");
+                assert!(
+                    worst < 2e-3 * scale_g + 1e-5,
+                    "layer {l} {name}: worst error {worst} at gradient scale {scale_g}"
+                );
+            }
+        }
+        let cos = dot / (n1.sqrt() * n2.sqrt());
+        assert!(cos > 0.99999, "cosine {cos}");
+    }
+
+    /// Linear dynamics `δx = A x + B u + c` (no hidden layer, negligible output noise) and a
+    /// linear policy `u = mid + half·tanh(W x + b)` at `W = 0`: the moments follow
+    /// `μ' = Mμ + Bu + c`, `Σ' = MΣMᵀ` (`M = I + A`), and their tangents in closed form
+    /// (`∂/∂b_j`: `δμ' = Mδμ + B e_j g_j`; `∂/∂W_ij`: `δμ' = Mδμ + B e_j g_j μ_i`,
+    /// `δΣ' = MδΣMᵀ + MΣe_i vᵀ + v e_iᵀΣMᵀ` with `v = B e_j g_j`, `g_j = half_j(1 − tanh² b_j)`);
+    /// the KL gradient `Σ_t ∂KL/∂μ_t·δμ_t + tr(∂KL/∂Σ_t δΣ_t)` is then computed in f64 with
+    /// the closed-form KL derivatives and compared with the BPTT gradient.
+    #[test]
+    fn linear_gaussian_system_moments_and_kl_gradient_match_the_closed_form() {
+        use crate::imitation::cost::{CostWeights, TrajectoryCost};
+        use nalgebra::{DMatrix, DVector};
+        let (d, u, k, h) = (3usize, 2usize, 16usize, 12usize);
+        let mut mcfg = BnnConfig::with_hidden(d, u, 8, 0);
+        mcfg.log_std_min = -30.0;
+        mcfg.batch = 4;
+        mcfg.max_samples = 4;
+        let mut mst = BnnState::new(mcfg, 1).unwrap();
+        let mut marena = vec![0.0; mcfg.floats_needed()];
+        let mut model = Bnn::init(&mut mst, &mut marena).unwrap();
+        let a = [[-0.05f64, 0.1, 0.0], [0.0, -0.02, 0.08], [0.03, 0.0, -0.1]];
+        let bm = [[0.1f64, 0.0], [0.0, 0.2], [0.05, -0.1]];
+        let cc = [0.01f64, -0.02, 0.0];
+        let n_out = 2 * d;
+        let mut p = vec![0.0f32; mcfg.shape().param_count()];
+        for j in 0..d {
+            for i in 0..d {
+                p[i * n_out + j] = a[j][i] as f32;
+            }
+            for q in 0..u {
+                p[(d + q) * n_out + j] = bm[j][q] as f32;
+            }
+            p[(d + u) * n_out + j] = cc[j] as f32;
+            p[(d + u) * n_out + d + j] = -100.0;
+        }
+        model
+            .load(&p, &[0.0; 5], &[1.0; 5], &[0.0; 3], &[1.0; 3])
+            .unwrap();
+        let pshape = MlpShape::new(d, &[], u);
+        let mut pp = vec![0.0f32; pshape.param_count()];
+        let bias = [0.3f32, -0.4];
+        pp[d * u] = bias[0];
+        pp[d * u + 1] = bias[1];
+        let (lo, hi) = ([-1.0f32, -2.0], [1.0f32, 1.0]);
+        let policy = Policy::new(pshape, &pp, &lo, &hi).unwrap();
+        let mut rcfg = RolloutConfig::new(&mcfg, pshape, k, h);
+        rcfg.policy_dropout = 0.0;
+        let mut rst = RolloutState::new(rcfg).unwrap();
+        let mut rarena = vec![0.0; rcfg.floats_needed()];
+        let mut ro = Rollout::init(&mut rst, &mut rarena, 4).unwrap();
+        let tcfg = TapeConfig::new(rcfg, 5);
+        let mut tst = TapeState::new(tcfg).unwrap();
+        let mut tarena = vec![0.0; tcfg.floats_needed()];
+        let mut tape = Tape::attach(&mut tst, &mut tarena).unwrap();
+        let scale = InputScale {
+            mean: &[0.0; 3],
+            std: &[1.0; 3],
+        };
+        let m0 = [1.0f32, -0.5, 2.0];
+        let s0 = [0.5f32, 0.1, 0.0, 0.1, 0.3, -0.05, 0.0, -0.05, 0.2];
+        ro.run_taped(&model, &policy, &scale, &m0, &s0, &mut tape)
+            .unwrap();
+        // Expert moments: random SPD covariances and means near the trajectory.
+        let mut em = vec![0.0f32; (h + 1) * d];
+        Rng::from_seed(2).fill_normal(&mut em);
+        let mut ec = vec![0.0f32; (h + 1) * d * d];
+        let mut rr = Rng::from_seed(3);
+        for t in 0..=h {
+            let mut bb = [0.0f32; 9];
+            rr.fill_normal(&mut bb);
+            for i in 0..d {
+                for j in 0..d {
+                    let mut s = 0.0;
+                    for q in 0..d {
+                        s += bb[i * d + q] * bb[j * d + q];
+                    }
+                    ec[(t * d + i) * d + j] = 0.2 * s + if i == j { 0.1 } else { 0.0 };
+                }
+            }
+        }
+        let cost = TrajectoryCost::new(&em, &ec, h + 1, d, CostWeights::default()).unwrap();
+        let mut work = vec![0.0; TrajectoryCost::work_floats(d)];
+        let (mut dm, mut dc) = (vec![0.0; (h + 1) * d], vec![0.0; (h + 1) * d * d]);
+        let (means, covs) = (ro.means().unwrap(), ro.covariances().unwrap());
+        cost.evaluate(means, covs, Some((&mut dm, &mut dc)), &mut work)
+            .unwrap();
+        let mut g = vec![0.0f32; pshape.param_count()];
+        ro.backward(&model, &policy, &scale, &dm, &dc, &mut tape, &mut g)
+            .unwrap();
+
+        // Closed form in f64.
+        let mm = DMatrix::from_fn(d, d, |i, j| a[i][j] + if i == j { 1.0 } else { 0.0 });
+        let bmat = DMatrix::from_fn(d, u, |i, j| bm[i][j]);
+        let th: Vec<f64> = bias.iter().map(|b| (*b as f64).tanh()).collect();
+        let uu = DVector::from_fn(u, |j, _| {
+            0.5 * (hi[j] + lo[j]) as f64 + 0.5 * (hi[j] - lo[j]) as f64 * th[j]
+        });
+        let gj: Vec<f64> = (0..u)
+            .map(|j| 0.5 * (hi[j] - lo[j]) as f64 * (1.0 - th[j] * th[j]))
+            .collect();
+        let cv = DVector::from_column_slice(&cc);
+        let mut mus = vec![DVector::from_iterator(d, m0.iter().map(|v| *v as f64))];
+        let mut sigs = vec![DMatrix::from_row_slice(
+            d,
+            d,
+            &s0.iter().map(|v| *v as f64).collect::<Vec<_>>(),
+        )];
+        for t in 0..h {
+            mus.push(&mm * &mus[t] + &bmat * &uu + &cv);
+            sigs.push(&mm * &sigs[t] * mm.transpose());
+        }
+        for t in 0..=h {
+            for i in 0..d {
+                let got = means[t * d + i] as f64;
+                assert!((got - mus[t][i]).abs() < 1e-4 * (1.0 + mus[t][i].abs()));
+                for j in 0..d {
+                    let got = covs[(t * d + i) * d + j] as f64;
+                    let want = sigs[t][(i, j)];
+                    assert!((got - want).abs() < 2e-4 * (0.1 + want.abs()), "Σ{t}{i}{j}");
+                }
+            }
+        }
+        // ∂KL_t/∂μ_t, ∂KL_t/∂Σ_t in closed form (f64).
+        let dkl = |t: usize| {
+            let s1 = &sigs[t];
+            let inv = s1.clone().try_inverse().unwrap();
+            let e0 = DMatrix::from_fn(d, d, |i, j| ec[(t * d + i) * d + j] as f64);
+            let dl = &mus[t] - DVector::from_fn(d, |i, _| em[t * d + i] as f64);
+            let v = &inv * &dl;
+            let gs = 0.5 * (&inv - &inv * &e0 * &inv - &v * v.transpose());
+            (v, gs)
+        };
+        // Tangents: parameter (i, j) of W (i < d) or b_j (i == d).
+        for q in 0..pshape.param_count() {
+            let (i, j) = (q / u, q % u);
+            let vcol = bmat.column(j) * gj[j];
+            let (mut dmu, mut dsig) = (DVector::zeros(d), DMatrix::zeros(d, d));
+            let mut want = 0.0f64;
+            for t in 0..h {
+                let (nmu, nsig) = if i == d {
+                    (&mm * &dmu + &vcol, &mm * &dsig * mm.transpose())
+                } else {
+                    let se = sigs[t].column(i).clone_owned();
+                    let cross = &mm * &se * vcol.transpose();
+                    (
+                        &mm * &dmu + &vcol * mus[t][i],
+                        &mm * &dsig * mm.transpose() + &cross + cross.transpose(),
+                    )
+                };
+                dmu = nmu;
+                dsig = nsig;
+                let (gm, gs) = dkl(t + 1);
+                want += gm.dot(&dmu) + gs.component_mul(&dsig).sum();
+            }
+            let got = g[q] as f64;
+            assert!(
+                (got - want).abs() < 1e-3 * (1.0 + want.abs()),
+                "parameter {q}: BPTT {got} vs closed form {want}"
+            );
+            assert!(want.abs() > 1e-2, "parameter {q}: vacuous {want}");
+        }
+    }
+
+    #[test]
+    fn bad_input_stale_tapes_and_small_arenas_are_errors_and_change_nothing() {
+        let c = case();
+        let mut bl = build(&c);
+        let model = Bnn::init(&mut bl.mst, &mut bl.marena).unwrap();
+        let rcfg = RolloutConfig::new(&c.mcfg, c.pshape, c.k, c.h);
+        let mut rst = RolloutState::new(rcfg).unwrap();
+        let mut rarena = vec![0.0; rcfg.floats_needed()];
+        let mut ro = Rollout::init(&mut rst, &mut rarena, 1).unwrap();
+        let scale = InputScale {
+            mean: &SM,
+            std: &SS,
+        };
+        let policy = Policy::new(c.pshape, &bl.pp, &LO, &HI).unwrap();
+        let tcfg = TapeConfig::new(rcfg, 2);
+        assert_eq!(
+            TapeState::new(TapeConfig::new(rcfg, 0)).err(),
+            Some(Error::InvalidArgument)
+        );
+        assert_eq!(
+            TapeState::new(TapeConfig::new(rcfg, c.h + 1)).err(),
+            Some(Error::InvalidArgument)
+        );
+        let mut tst = TapeState::new(tcfg).unwrap();
+        let mut short = vec![0.0; tcfg.floats_needed() - 1];
+        assert_eq!(
+            Tape::attach(&mut tst, &mut short).err(),
+            Some(Error::BufferTooSmall)
+        );
+        let mut tarena = vec![0.0; tcfg.floats_needed()];
+        let mut tape = Tape::attach(&mut tst, &mut tarena).unwrap();
+        let mut g = vec![0.0; c.pshape.param_count()];
+        // Nothing taped yet.
+        assert_eq!(
+            ro.backward(&model, &policy, &scale, &bl.a, &bl.b, &mut tape, &mut g),
+            Err(Error::Empty)
+        );
+        ro.run_taped(&model, &policy, &scale, &X0, &X0C, &mut tape)
+            .unwrap();
+        let before: Vec<u32> = ro.arena.iter().map(|v| v.to_bits()).collect();
+        let mut nan = bl.a.clone();
+        nan[3] = f32::NAN;
+        assert_eq!(
+            ro.backward(&model, &policy, &scale, &nan, &bl.b, &mut tape, &mut g),
+            Err(Error::NonFinite)
+        );
+        assert_eq!(
+            ro.backward(
+                &model,
+                &policy,
+                &scale,
+                &bl.a[1..],
+                &bl.b,
+                &mut tape,
+                &mut g
+            ),
+            Err(Error::DimensionMismatch)
+        );
+        let bad_std = [1.0f32, 0.0, 1.0];
+        let bad = InputScale {
+            mean: &SM,
+            std: &bad_std,
+        };
+        assert_eq!(
+            ro.backward(&model, &policy, &bad, &bl.a, &bl.b, &mut tape, &mut g),
+            Err(Error::InvalidArgument)
+        );
+        let other = MlpShape::new(3, &[8], 2);
+        let op = vec![0.0; other.param_count()];
+        let wrong = Policy::new(other, &op, &LO, &HI).unwrap();
+        let mut g2 = vec![0.0; other.param_count()];
+        assert_eq!(
+            ro.backward(&model, &wrong, &scale, &bl.a, &bl.b, &mut tape, &mut g2),
+            Err(Error::DimensionMismatch)
+        );
+        assert!(g.iter().all(|v| *v == 0.0));
+        // A successful backward leaves the rollout unchanged too.
+        ro.backward(&model, &policy, &scale, &bl.a, &bl.b, &mut tape, &mut g)
+            .unwrap();
+        let after: Vec<u32> = ro.arena.iter().map(|v| v.to_bits()).collect();
+        assert_eq!(before, after);
+        // A run without the tape makes the tape stale.
+        ro.run(&model, &policy, &X0, &X0C).unwrap();
+        assert_eq!(
+            ro.backward(&model, &policy, &scale, &bl.a, &bl.b, &mut tape, &mut g),
+            Err(Error::Empty)
+        );
+        // A tape of another configuration is refused before anything runs.
+        let mut r2 = rcfg;
+        r2.horizon = c.h - 1;
+        let t2 = TapeConfig::new(r2, 2);
+        let mut st2 = TapeState::new(t2).unwrap();
+        let mut ar2 = vec![0.0; t2.floats_needed()];
+        let mut tape2 = Tape::attach(&mut st2, &mut ar2).unwrap();
+        let before: Vec<u32> = ro.arena.iter().map(|v| v.to_bits()).collect();
+        assert_eq!(
+            ro.run_taped(&model, &policy, &scale, &X0, &X0C, &mut tape2),
+            Err(Error::DimensionMismatch)
+        );
+        let after: Vec<u32> = ro.arena.iter().map(|v| v.to_bits()).collect();
+        assert_eq!(before, after);
+    }
+
+    #[test]
+    fn identity_scaled_taped_run_gives_the_bits_of_the_plain_run() {
+        let c = case();
+        let mut bl = build(&c);
+        let model = Bnn::init(&mut bl.mst, &mut bl.marena).unwrap();
+        let rcfg = RolloutConfig::new(&c.mcfg, c.pshape, c.k, c.h);
+        let policy = Policy::new(c.pshape, &bl.pp, &LO, &HI).unwrap();
+        let mut rst = RolloutState::new(rcfg).unwrap();
+        let mut rarena = vec![0.0; rcfg.floats_needed()];
+        let mut ro = Rollout::init(&mut rst, &mut rarena, 6).unwrap();
+        ro.run(&model, &policy, &X0, &X0C).unwrap();
+        let plain = ro.particles().unwrap().to_vec();
+        let tcfg = TapeConfig::new(rcfg, 3);
+        let mut tst = TapeState::new(tcfg).unwrap();
+        let mut tarena = vec![0.0; tcfg.floats_needed()];
+        let mut tape = Tape::attach(&mut tst, &mut tarena).unwrap();
+        let id = InputScale {
+            mean: &[0.0; 3],
+            std: &[1.0; 3],
+        };
+        ro.run_taped(&model, &policy, &id, &X0, &X0C, &mut tape)
+            .unwrap();
+        let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&plain), bits(ro.particles().unwrap()));
+        let sc = InputScale {
+            mean: &SM,
+            std: &SS,
+        };
+        ro.run_taped(&model, &policy, &sc, &X0, &X0C, &mut tape)
+            .unwrap();
+        assert_ne!(bits(&plain), bits(ro.particles().unwrap()));
+    }
+}
