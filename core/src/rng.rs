@@ -46,6 +46,8 @@ impl StreamId {
     pub const ROLLOUT: StreamId = StreamId(9);
     /// Random actions when collecting simulator transitions for the dynamics model.
     pub const BNN_COLLECT: StreamId = StreamId(10);
+    /// Initial policy weights of the imitation loop (thesis Algorithm 3).
+    pub const IMITATION: StreamId = StreamId(11);
     /// First index free for callers' own streams.
     pub const USER_DEFINED: StreamId = StreamId(32);
 }

@@ -8,8 +8,10 @@
 
 pub mod cost;
 pub mod expert;
+pub mod learn;
 pub mod optimise;
 
 pub use cost::{gaussian_kl, CostWeights, TrajectoryCost};
 pub use expert::{demonstrate, expert_moments};
+pub use learn::{learn, ImitationSystem, IterationReport, LearnConfig};
 pub use optimise::{Adam, AdamConfig, PolicyOptimiser};

@@ -1,0 +1,243 @@
+//! Thesis chapter 4 on ConSim: Algorithm 3 (model-based imitation by probabilistic
+//! trajectory matching) over several seeds, printing per iteration the imitation cost
+//! eq. 4.9 of the policy's ConSim episodes against the expert distribution, the cost on the
+//! model after optimisation, and the share of completed / collided episodes.
+//!
+//! `cargo run --release -p consim-core --example imitation -- [--scenario overtaking|merge|
+//! roundabout] [--seeds 5] [--iterations 6] [--policy-iterations 100] [--csv out.csv]`
+
+use consim_core::bnn::mlp::MlpShape;
+use consim_core::bnn::{Bnn, BnnConfig, BnnState, Dataset, DatasetLayout};
+use consim_core::imitation::optimise::AdamConfig;
+use consim_core::imitation::{
+    demonstrate, expert_moments, learn, ImitationSystem, IterationReport, LearnConfig,
+};
+use consim_core::rollout::tape::{Tape, TapeConfig, TapeState};
+use consim_core::rollout::{InputScale, Rollout, RolloutConfig, RolloutState};
+use consim_core::sim::{ExpertStyle, Scenario, World};
+use std::io::Write;
+
+struct Args {
+    scenario: Scenario,
+    seeds: u64,
+    iterations: usize,
+    policy_iterations: usize,
+    particles: usize,
+    csv: Option<String>,
+}
+
+fn parse() -> Args {
+    let mut a = Args {
+        scenario: Scenario::Overtaking,
+        seeds: 5,
+        iterations: 6,
+        policy_iterations: 100,
+        particles: 20,
+        csv: None,
+    };
+    let v: Vec<String> = std::env::args().skip(1).collect();
+    let mut i = 0;
+    while i < v.len() {
+        let val = v.get(i + 1).cloned().unwrap_or_default();
+        match v[i].as_str() {
+            "--scenario" => {
+                a.scenario = match val.as_str() {
+                    "merge" => Scenario::Merge,
+                    "roundabout" => Scenario::Roundabout,
+                    _ => Scenario::Overtaking,
+                }
+            }
+            "--seeds" => a.seeds = val.parse().unwrap_or(5),
+            "--iterations" => a.iterations = val.parse().unwrap_or(6),
+            "--policy-iterations" => a.policy_iterations = val.parse().unwrap_or(100),
+            "--particles" => a.particles = val.parse().unwrap_or(20),
+            "--csv" => a.csv = Some(val),
+            _ => {
+                eprintln!("unknown option {}", v[i]);
+                std::process::exit(2);
+            }
+        }
+        i += 2;
+    }
+    a
+}
+
+/// Pooled mean and standard deviation of every expert state (the policy's input scale).
+fn pooled_scale(states: &[f32], d: usize) -> (Vec<f32>, Vec<f32>) {
+    let n = states.len() / d;
+    let mut m = vec![0.0f64; d];
+    for r in states.chunks_exact(d) {
+        for i in 0..d {
+            m[i] += r[i] as f64 / n as f64;
+        }
+    }
+    let mut s = vec![0.0f64; d];
+    for r in states.chunks_exact(d) {
+        for i in 0..d {
+            s[i] += (r[i] as f64 - m[i]).powi(2) / n as f64;
+        }
+    }
+    (
+        m.iter().map(|v| *v as f32).collect(),
+        s.iter().map(|v| (v.sqrt() as f32).max(0.1)).collect(),
+    )
+}
+
+fn run_seed(a: &Args, seed: u64) -> Vec<IterationReport> {
+    let cfg = a.scenario.config();
+    let (h, d, u) = (cfg.horizon as usize, cfg.observation.len(), 2usize);
+    let n_demo = 20;
+    let style = ExpertStyle::default_for(a.scenario);
+    let mut demos = vec![0.0f32; n_demo * (h + 1) * d];
+    demonstrate(&cfg, &style, n_demo, 10_000 + seed, &mut demos, None).unwrap();
+    let floor = 1e-3;
+    let (mut em, mut ec) = (vec![0.0; (h + 1) * d], vec![0.0; (h + 1) * d * d]);
+    expert_moments(&demos, n_demo, h + 1, d, floor, &mut em, &mut ec).unwrap();
+    let (sm, ss) = pooled_scale(&demos, d);
+
+    let mut mcfg = BnnConfig::with_hidden(d, u, 64, 2);
+    mcfg.batch = 100;
+    mcfg.max_samples = 8;
+    mcfg.learning_rate = 1e-3;
+    let mut mst = BnnState::new(mcfg, seed).unwrap();
+    let mut marena = vec![0.0; mcfg.floats_needed()];
+    let mut model = Bnn::init(&mut mst, &mut marena).unwrap();
+    let layout = DatasetLayout {
+        state_dim: d,
+        action_dim: u,
+        capacity: 40_000,
+    };
+    let mut dbuf = vec![0.0; layout.floats_needed()];
+    let mut data = Dataset::new(layout, &mut dbuf).unwrap();
+    let shape = MlpShape::new(d, &[32, 32], u);
+    let mut rcfg = RolloutConfig::new(&mcfg, shape, a.particles, h);
+    rcfg.policy_dropout = 0.0;
+    let mut rst = RolloutState::new(rcfg).unwrap();
+    let mut rarena = vec![0.0; rcfg.floats_needed()];
+    let mut rollout = Rollout::init(&mut rst, &mut rarena, seed).unwrap();
+    let tcfg = TapeConfig::new(rcfg, h);
+    let mut tst = TapeState::new(tcfg).unwrap();
+    let mut tarena = vec![0.0; tcfg.floats_needed()];
+    let mut tape = Tape::attach(&mut tst, &mut tarena).unwrap();
+    let mut world = World::new(&cfg).unwrap();
+    let mut params = vec![0.0; shape.param_count()];
+    let lc = LearnConfig {
+        iterations: a.iterations,
+        random_episodes: 10,
+        random_fraction: 0.5,
+        train_steps: 1000,
+        policy_iterations: a.policy_iterations,
+        eval_episodes: 10,
+        floor,
+        adam: AdamConfig {
+            learning_rate: 3e-3,
+            ..AdamConfig::DEFAULT
+        },
+        seed,
+    };
+    let mut work = vec![0.0; ImitationSystem::work_floats(&shape, h, lc.eval_episodes)];
+    let mut sys = ImitationSystem {
+        world: &mut world,
+        model: &mut model,
+        data: &mut data,
+        rollout: &mut rollout,
+        tape: &mut tape,
+        shape,
+        params: &mut params,
+        expert_means: &em,
+        expert_covs: &ec,
+        scale: InputScale {
+            mean: &sm,
+            std: &ss,
+        },
+        work: &mut work,
+    };
+    let mut reports = vec![IterationReport::default(); a.iterations + 1];
+    if let Err(e) = learn(&mut sys, &lc, &mut reports) {
+        eprintln!("seed {seed}: loop stopped: {e}");
+    }
+    reports
+}
+
+fn main() {
+    let a = parse();
+    let mut csv = a
+        .csv
+        .as_ref()
+        .map(|p| std::fs::File::create(p).expect("csv"));
+    if let Some(f) = csv.as_mut() {
+        writeln!(
+            f,
+            "scenario,seed,iteration,kl_env,kl_model,position_error,completed,collided,transitions"
+        )
+        .unwrap();
+    }
+    println!(
+        "{}: {} seeds, {} iterations, {} policy steps, K = {}",
+        a.scenario.name(),
+        a.seeds,
+        a.iterations,
+        a.policy_iterations,
+        a.particles
+    );
+    let mut all = Vec::new();
+    for seed in 1..=a.seeds {
+        let t = std::time::Instant::now();
+        let r = run_seed(&a, seed);
+        for (i, x) in r.iter().enumerate() {
+            println!(
+                "seed {seed} it {i}: KL(env) {:12.1}  KL(model) {:10.1}  mean position error {:6.2} m  completed {:2}/10  collided {:2}/10  data {}",
+                x.kl_env, x.kl_model, x.position_error, x.completed, x.collided, x.transitions
+            );
+            if let Some(f) = csv.as_mut() {
+                writeln!(
+                    f,
+                    "{},{seed},{i},{},{},{},{},{},{}",
+                    a.scenario.name(),
+                    x.kl_env,
+                    x.kl_model,
+                    x.position_error,
+                    x.completed,
+                    x.collided,
+                    x.transitions
+                )
+                .unwrap();
+            }
+        }
+        println!("seed {seed}: {:.1} s", t.elapsed().as_secs_f64());
+        all.push(r);
+    }
+    let first: Vec<f64> = all.iter().map(|r| r[0].kl_env as f64).collect();
+    let last: Vec<f64> = all.iter().map(|r| r[r.len() - 1].kl_env as f64).collect();
+    let best: Vec<f64> = all
+        .iter()
+        .map(|r| {
+            r.iter()
+                .map(|x| x.kl_env as f64)
+                .fold(f64::INFINITY, f64::min)
+        })
+        .collect();
+    let pe_first: Vec<f64> = all.iter().map(|r| r[0].position_error as f64).collect();
+    let pe_last: Vec<f64> = all
+        .iter()
+        .map(|r| r[r.len() - 1].position_error as f64)
+        .collect();
+    let done: u32 = all.iter().map(|r| r[r.len() - 1].completed).sum();
+    let coll: u32 = all.iter().map(|r| r[r.len() - 1].collided).sum();
+    let median = |v: &[f64]| {
+        let mut s = v.to_vec();
+        s.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        s[s.len() / 2]
+    };
+    println!(
+        "median KL(env) first {:.1}, last {:.1}, best {:.1}; median position error first {:.2} m, last {:.2} m; final policy: {} of {} episodes completed, {} collided",
+        median(&first),
+        median(&last),
+        median(&best),
+        median(&pe_first),
+        median(&pe_last),
+        done,
+        10 * all.len(),
+        coll
+    );
+}

@@ -1,0 +1,119 @@
+//! The imitation loop of thesis Algorithm 3 on ConSim (issue 16): deterministic from one
+//! seed, bad input rejected before anything runs.
+
+use consim_core::bnn::mlp::MlpShape;
+use consim_core::bnn::{Bnn, BnnConfig, BnnState, Dataset, DatasetLayout};
+use consim_core::imitation::optimise::AdamConfig;
+use consim_core::imitation::{
+    demonstrate, expert_moments, learn, ImitationSystem, IterationReport, LearnConfig,
+};
+use consim_core::rollout::tape::{Tape, TapeConfig, TapeState};
+use consim_core::rollout::{InputScale, Rollout, RolloutConfig, RolloutState};
+use consim_core::sim::{ExpertStyle, Scenario, World};
+use consim_core::Error;
+
+const H: usize = 30;
+
+fn run(seed: u64, reports_len: usize) -> (Result<(), Error>, Vec<IterationReport>, Vec<f32>) {
+    let mut cfg = Scenario::Overtaking.config();
+    cfg.horizon = H as u32;
+    let (d, u) = (5usize, 2usize);
+    let style = ExpertStyle::default_for(Scenario::Overtaking);
+    let n = 6;
+    let mut demos = vec![0.0f32; n * (H + 1) * d];
+    demonstrate(&cfg, &style, n, 77, &mut demos, None).unwrap();
+    let (mut em, mut ec) = (vec![0.0; (H + 1) * d], vec![0.0; (H + 1) * d * d]);
+    expert_moments(&demos, n, H + 1, d, 1e-3, &mut em, &mut ec).unwrap();
+    let mut mcfg = BnnConfig::with_hidden(d, u, 16, 2);
+    mcfg.batch = 32;
+    mcfg.max_samples = 4;
+    let mut mst = BnnState::new(mcfg, seed).unwrap();
+    let mut marena = vec![0.0; mcfg.floats_needed()];
+    let mut model = Bnn::init(&mut mst, &mut marena).unwrap();
+    let layout = DatasetLayout {
+        state_dim: d,
+        action_dim: u,
+        capacity: 2000,
+    };
+    let mut dbuf = vec![0.0; layout.floats_needed()];
+    let mut data = Dataset::new(layout, &mut dbuf).unwrap();
+    let shape = MlpShape::new(d, &[8, 8], u);
+    let rcfg = RolloutConfig::new(&mcfg, shape, 8, H);
+    let mut rst = RolloutState::new(rcfg).unwrap();
+    let mut rarena = vec![0.0; rcfg.floats_needed()];
+    let mut rollout = Rollout::init(&mut rst, &mut rarena, seed).unwrap();
+    let tcfg = TapeConfig::new(rcfg, 7);
+    let mut tst = TapeState::new(tcfg).unwrap();
+    let mut tarena = vec![0.0; tcfg.floats_needed()];
+    let mut tape = Tape::attach(&mut tst, &mut tarena).unwrap();
+    let mut world = World::new(&cfg).unwrap();
+    let mut params = vec![0.0; shape.param_count()];
+    let lc = LearnConfig {
+        iterations: 2,
+        random_episodes: 2,
+        random_fraction: 0.5,
+        train_steps: 20,
+        policy_iterations: 5,
+        eval_episodes: 3,
+        floor: 1e-3,
+        adam: AdamConfig::DEFAULT,
+        seed,
+    };
+    let mut work = vec![0.0; ImitationSystem::work_floats(&shape, H, 3)];
+    let (sm, ss) = (
+        [50.0f32, 2.0, 0.0, 12.0, 0.0],
+        [50.0f32, 2.0, 0.1, 2.0, 1.0],
+    );
+    let mut sys = ImitationSystem {
+        world: &mut world,
+        model: &mut model,
+        data: &mut data,
+        rollout: &mut rollout,
+        tape: &mut tape,
+        shape,
+        params: &mut params,
+        expert_means: &em,
+        expert_covs: &ec,
+        scale: InputScale {
+            mean: &sm,
+            std: &ss,
+        },
+        work: &mut work,
+    };
+    let mut reports = vec![IterationReport::default(); reports_len];
+    let r = learn(&mut sys, &lc, &mut reports);
+    (r, reports, params)
+}
+
+#[test]
+fn the_loop_is_deterministic_from_one_seed_and_counts_its_transitions() {
+    let (r1, a, pa) = run(3, 3);
+    r1.unwrap();
+    let (r2, b, pb) = run(3, 3);
+    r2.unwrap();
+    assert_eq!(a, b);
+    assert_eq!(
+        pa.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        pb.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+    );
+    let (_, c, pc) = run(4, 3);
+    assert_ne!(pa, pc);
+    assert_ne!(a[0].kl_env, c[0].kl_env);
+    // Two random episodes, then three measured episodes per report, H steps each (no
+    // episode ends early unless it collides).
+    for (i, r) in a.iter().enumerate() {
+        assert!(r.transitions as usize <= (2 + 3 * (i + 1)) * H);
+        assert!(r.kl_env.is_finite() && r.kl_env >= 0.0);
+        assert!(r.completed + r.collided <= 3);
+    }
+    assert!(a[0].kl_model.is_finite() && a[0].kl_model > 0.0);
+    assert_eq!(a[2].kl_model, 0.0);
+}
+
+#[test]
+fn wrong_report_count_is_rejected_before_anything_runs() {
+    let (r, reps, params) = run(3, 2);
+    assert_eq!(r, Err(Error::DimensionMismatch));
+    assert!(reps.iter().all(|x| *x == IterationReport::default()));
+    assert!(params.iter().all(|v| *v == 0.0));
+}
