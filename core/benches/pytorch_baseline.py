@@ -12,6 +12,10 @@ sizes, float32, one thread (`torch.set_num_threads(1)`):
   1000-row data set, draw a batch of 100 rows (with replacement) and per-row dropout masks,
   forward, Gaussian NLL with bounded log-std + dropout weight penalty (lambda/N), backward
   (autograd), one Adam step (lr 1e-3).
+- `policy_gradient`: one policy gradient of thesis Algorithm 3 (`core/benches/imitation.rs`):
+  the rollout above recorded by autograd, the cost sum_t KL(N(mu_e, S_e) || N(mu_t, S_t)) over
+  t = 0..H (the correct Gaussian KL, expert = the no-grad rollout's means + 0.1 and covariances
+  x 2), backward into the policy weights, `clip_grad_norm_(1.0)`. No optimiser step.
 
 Usage: python3 core/benches/pytorch_baseline.py [--reps N] [--mode M ...]
 Uses `$CONSIM_TORCH_PYTHON` if set (an interpreter with torch), else the current interpreter if it
@@ -74,7 +78,7 @@ def main():
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--reps", type=int, default=9)
-    ap.add_argument("--mode", action="append", choices=["mlp_only", "rollout", "train_step"])
+    ap.add_argument("--mode", action="append", choices=["mlp_only", "rollout", "train_step", "policy_gradient"])
     args = ap.parse_args()
     modes = args.mode or ["mlp_only", "rollout", "train_step"]
 
@@ -199,7 +203,53 @@ def main():
         opt.step()
         return loss.item()
 
-    fns = {"mlp_only": (mlp_only, 10), "rollout": (rollout, args.reps), "train_step": (train_step, 30)}
+    # ---- policy_gradient (autograd through the rollout) ----
+    pol_params = [t.clone().requires_grad_(True) for wb in pol for t in wb]
+    pol_layers = [pol_params[0:2], pol_params[2:4], pol_params[4:6]]
+
+    def taped_rollout():
+        x = m0 + z_x[0] @ cholesky_jittered(s0).T
+        means, covs = [m0], [s0]
+        for t in range(H):
+            u = mid + half * torch.tanh(mlp(pol_layers, pol_m, x))
+            inp = (torch.cat([x, u], 1) - in_mean) / in_std
+            raw = mlp(dyn, dyn_m, inp)
+            ls = bounded_log_std(raw[:, D:])
+            y = x + out_mean + out_std * (raw[:, :D] + torch.exp(ls) * z_out[t])
+            mu = y.mean(0)
+            yc = y - mu
+            cov = yc.T @ yc / (K - 1)
+            L = torch.linalg.cholesky(cov)
+            x = mu + z_x[t + 1] @ L.T
+            means.append(mu)
+            covs.append(cov)
+        return torch.stack(means), torch.stack(covs)
+
+    with torch.no_grad():
+        em, ec = taped_rollout()
+        em, ec = em + 0.1, ec * 2.0
+        ld_e = torch.logdet(ec)
+
+    def policy_gradient():
+        for p_ in pol_params:
+            p_.grad = None
+        mu, cov = taped_rollout()
+        L = torch.linalg.cholesky(cov)
+        dl = (mu - em).unsqueeze(-1)
+        tr = torch.cholesky_solve(ec, L).diagonal(dim1=-2, dim2=-1).sum(-1)
+        maha = (dl * torch.cholesky_solve(dl, L)).sum((-2, -1))
+        ld = 2.0 * torch.log(L.diagonal(dim1=-2, dim2=-1)).sum(-1)
+        j = (0.5 * (tr + maha - D + ld - ld_e)).sum()
+        j.backward()
+        torch.nn.utils.clip_grad_norm_(pol_params, 1.0)
+        return j.item()
+
+    fns = {
+        "mlp_only": (mlp_only, 10),
+        "rollout": (rollout, args.reps),
+        "train_step": (train_step, 30),
+        "policy_gradient": (policy_gradient, args.reps),
+    }
     for mode in modes:
         f, reps = fns[mode]
         timeit(mode, f, max(reps, args.reps))

@@ -1,0 +1,181 @@
+//! Benchmark (not a test) of one policy gradient of thesis Algorithm 3 at the anchor sizes of
+//! `pilco-sim-anchors.md` section 4/5: K = 100 particles, H = 148 steps, dynamics
+//! 7-200-200-10, policy 5-200-200-2, f32, one thread — a taped forward rollout, the KL cost
+//! eq. 4.9 against an expert distribution and its moment gradients, the BPTT adjoint and the
+//! global-norm clip (the semantics of `pytorch_baseline.py --mode policy_gradient`). Also: the
+//! tape memory with and without checkpointing and the time each costs; the footprint of one
+//! policy action for the embedded 5-32-32-2 policy.
+//!
+//! Run: `cargo bench -p consim-core --bench imitation` (add `RUSTFLAGS="-C target-cpu=native"`
+//! for AVX code; the bits do not change).
+
+use consim_core::bnn::mlp::{self, MlpShape};
+use consim_core::bnn::{Bnn, BnnConfig, BnnState};
+use consim_core::imitation::cost::{CostWeights, TrajectoryCost};
+use consim_core::rng::Rng;
+use consim_core::rollout::tape::{Tape, TapeConfig, TapeState};
+use consim_core::rollout::{InputScale, Policy, Rollout, RolloutConfig, RolloutState};
+use std::hint::black_box;
+
+const D: usize = 5;
+const U: usize = 2;
+
+fn thread_cpu_ns() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    s.split_whitespace().next()?.parse().ok()
+}
+
+/// Min and median wall time and median thread CPU time of `reps` runs (after one warm-up),
+/// on stderr, and a `BENCH name wall_median wall_min cpu_median cpu_min` line on stdout (ms).
+fn report(name: &str, reps: usize, mut f: impl FnMut()) -> f64 {
+    f();
+    let (mut wall, mut cpu) = (Vec::new(), Vec::new());
+    for _ in 0..reps {
+        let (t0, c0) = (std::time::Instant::now(), thread_cpu_ns());
+        f();
+        wall.push(t0.elapsed().as_secs_f64() * 1e3);
+        if let (Some(a), Some(b)) = (c0, thread_cpu_ns()) {
+            cpu.push((b - a) as f64 * 1e-6);
+        }
+    }
+    wall.sort_by(|a, b| a.total_cmp(b));
+    cpu.sort_by(|a, b| a.total_cmp(b));
+    let med = |v: &[f64]| v.get(v.len() / 2).copied().unwrap_or(f64::NAN);
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    eprintln!(
+        "{name}: wall min {:.2} ms, median {:.2} ms; thread CPU median {:.2} ms, min {:.2} ms ({reps} reps; loadavg {})",
+        wall[0],
+        med(&wall),
+        med(&cpu),
+        cpu.first().copied().unwrap_or(f64::NAN),
+        load.trim()
+    );
+    println!(
+        "BENCH {name} {:.3} {:.3} {:.3} {:.3}",
+        med(&wall),
+        wall[0],
+        med(&cpu),
+        cpu.first().copied().unwrap_or(f64::NAN)
+    );
+    cpu.first().copied().unwrap_or(wall[0])
+}
+
+fn main() {
+    let (k, h, width) = (100usize, 148usize, 200usize);
+    let reps: usize = std::env::var("CONSIM_IMITATION_REPS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(7);
+    let mcfg = BnnConfig {
+        batch: 100,
+        max_samples: 32,
+        ..BnnConfig::with_hidden(D, U, width, 2)
+    };
+    let mut mst = BnnState::new(mcfg, 1).unwrap();
+    let mut marena = vec![0.0f32; mcfg.floats_needed()];
+    let mut model = Bnn::init(&mut mst, &mut marena).unwrap();
+    // As benches/bnn.rs and pytorch_baseline.py: target std 0.05, identity input scaling.
+    let params = model.params().to_vec();
+    model
+        .load(&params, &[0.0; D + U], &[1.0; D + U], &[0.0; D], &[0.05; D])
+        .unwrap();
+    let pshape = MlpShape::new(D, &[width, width], U);
+    let mut pp = vec![0.0f32; pshape.param_count()];
+    mlp::init_params(&pshape, &mut Rng::from_seed(2), &mut pp).unwrap();
+    pp.iter_mut().for_each(|v| *v *= 0.1);
+    let (lo, hi) = ([-5.0f32, -0.8], [5.0f32, 0.8]);
+    let policy = Policy::new(pshape, &pp, &lo, &hi).unwrap();
+    let cfg = RolloutConfig::new(&mcfg, pshape, k, h); // policy dropout 0.1, as the anchors
+    let mut st = RolloutState::new(cfg).unwrap();
+    let mut arena = vec![0.0f32; cfg.floats_needed()];
+    let mut ro = Rollout::init(&mut st, &mut arena, 4).unwrap();
+    let m0 = [0.0f32, 0.0, 1.0, 0.0, 0.5];
+    let mut s0 = [0.0f32; D * D];
+    for i in 0..D {
+        s0[i * D + i] = 0.01;
+    }
+    let scale = InputScale {
+        mean: &[0.0; D],
+        std: &[1.0; D],
+    };
+    // An expert distribution: the untrained rollout's means shifted by 0.1, covariances
+    // doubled (any SPD target gives the same amount of work).
+    let tc = TapeConfig::new(cfg, h);
+    let mut tst = TapeState::new(tc).unwrap();
+    let mut tarena = vec![0.0f32; tc.floats_needed()];
+    {
+        let mut tape = Tape::attach(&mut tst, &mut tarena).unwrap();
+        ro.run_taped(&model, &policy, &scale, &m0, &s0, &mut tape)
+            .unwrap();
+    }
+    let em: Vec<f32> = ro.means().unwrap().iter().map(|v| v + 0.1).collect();
+    let ec: Vec<f32> = ro.covariances().unwrap().iter().map(|v| 2.0 * v).collect();
+    let cost = TrajectoryCost::new(&em, &ec, h + 1, D, CostWeights::default()).unwrap();
+    let mut work = vec![0.0f32; TrajectoryCost::work_floats(D)];
+    let (mut dm, mut dc) = (vec![0.0f32; (h + 1) * D], vec![0.0f32; (h + 1) * D * D]);
+    let mut grad = vec![0.0f32; pshape.param_count()];
+    let mut forward_only = 0.0;
+    let mut reference: Option<Vec<f32>> = None;
+    for seg in [h, 37, 12, 1] {
+        let tc = TapeConfig::new(cfg, seg);
+        let mut tst = TapeState::new(tc).unwrap();
+        let mut tarena = vec![0.0f32; tc.floats_needed()];
+        let mut tape = Tape::attach(&mut tst, &mut tarena).unwrap();
+        eprintln!(
+            "segment {seg:3}: tape {:.2} MB (+ rollout arena {:.2} MB)",
+            4.0 * tc.floats_needed() as f64 / 1e6,
+            4.0 * cfg.floats_needed() as f64 / 1e6
+        );
+        if seg == h {
+            forward_only = report("rollout_forward_taped", reps, || {
+                ro.run_taped(&model, &policy, &scale, &m0, &s0, &mut tape)
+                    .unwrap();
+            });
+        }
+        let t = report(&format!("policy_gradient_segment_{seg}"), reps, || {
+            ro.run_taped(&model, &policy, &scale, &m0, &s0, &mut tape)
+                .unwrap();
+            let j = cost
+                .evaluate(
+                    ro.means().unwrap(),
+                    ro.covariances().unwrap(),
+                    Some((&mut dm, &mut dc)),
+                    &mut work,
+                )
+                .unwrap();
+            ro.backward(&model, &policy, &scale, &dm, &dc, &mut tape, &mut grad)
+                .unwrap();
+            // Global-norm clip to 1 (Algorithm 3).
+            let n = grad.iter().map(|g| g * g).sum::<f32>().sqrt();
+            if n > 1.0 {
+                grad.iter_mut().for_each(|g| *g /= n);
+            }
+            black_box(j);
+        });
+        match &reference {
+            None => reference = Some(grad.clone()),
+            Some(r) => assert_eq!(r, &grad, "checkpointing changed the gradient"),
+        }
+        if seg == h {
+            // MACs: forward 83.8k per particle-step; backward policy dX + dW (2 × 41.4k),
+            // dynamics dX only (42.4k) — pilco-sim-anchors.md section 4.
+            let macs = (k * h) as f64 * (83_800.0 + 2.0 * 41_400.0 + 42_400.0);
+            eprintln!(
+                "gradient: {:.2} GMAC in {:.1} ms = {:.1} GMAC/s ({:.0} % of the forward's {:.1} GMAC/s)",
+                macs / 1e9,
+                t,
+                macs / 1e6 / t,
+                100.0 * (macs / t) / ((k * h) as f64 * 83_800.0 / forward_only),
+                (k * h) as f64 * 83_800.0 / 1e6 / forward_only
+            );
+        }
+    }
+    // The embedded policy: footprint of one action.
+    let small = MlpShape::new(D, &[32, 32], U);
+    eprintln!(
+        "embedded policy 5-32-32-2: {} parameters = {} B, activations of one action {} B",
+        small.param_count(),
+        4 * small.param_count(),
+        4 * small.act_total()
+    );
+}
