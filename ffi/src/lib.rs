@@ -21,6 +21,7 @@ mod check;
 pub mod bnn;
 pub mod features;
 pub mod handle;
+pub mod imitation;
 pub mod math;
 pub mod posterior;
 pub mod query;
