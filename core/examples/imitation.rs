@@ -186,8 +186,9 @@ fn main() {
         let r = run_seed(&a, seed);
         for (i, x) in r.iter().enumerate() {
             println!(
-                "seed {seed} it {i}: KL(env) {:12.1}  KL(model) {:10.1}  mean position error {:6.2} m  completed {:2}/10  collided {:2}/10  data {}",
-                x.kl_env, x.kl_model, x.position_error, x.completed, x.collided, x.transitions
+                "seed {seed} it {i}: KL(env) {:12.1}  KL(model) {:10.1}  mean position error {:6.2} m  completed {:2}/10  collided {:2}/10  data {}{}",
+                x.kl_env, x.kl_model, x.position_error, x.completed, x.collided, x.transitions,
+                if x.optimisation_failed { "  (optimisation failed, policy kept)" } else { "" }
             );
             if let Some(f) = csv.as_mut() {
                 writeln!(

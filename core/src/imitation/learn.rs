@@ -87,6 +87,9 @@ pub struct IterationReport {
     pub collided: u32,
     /// Transitions in the dataset after this measurement.
     pub transitions: u32,
+    /// This iteration's policy optimisation failed (a non-finite gradient or a covariance
+    /// that does not factor on the model): the policy was kept as it was before it.
+    pub optimisation_failed: bool,
 }
 
 /// The objects the loop works on, all borrowed from the caller.
@@ -291,6 +294,7 @@ pub fn learn(
             completed,
             collided,
             transitions: sys.data.len() as u32,
+            optimisation_failed: false,
         };
         if it == cfg.iterations {
             break;
@@ -310,7 +314,7 @@ pub fn learn(
             cost,
         };
         let mut adam = Adam::new(cfg.adam, &mut *am, &mut *av)?;
-        opt.run(
+        let run = opt.run(
             sys.rollout,
             sys.tape,
             sys.params,
@@ -318,8 +322,13 @@ pub fn learn(
             cfg.policy_iterations,
             None,
             ow,
-        )?;
-        rep.kl_model = opt.cost_of(sys.rollout, sys.tape, sys.params, ow)?;
+        );
+        match run {
+            // `run` restored the parameters: keep the policy and go on collecting data.
+            Err(Error::NonFinite | Error::NotPositiveDefinite) => rep.optimisation_failed = true,
+            Err(e) => return Err(e),
+            Ok(_) => rep.kl_model = opt.cost_of(sys.rollout, sys.tape, sys.params, ow)?,
+        }
     }
     Ok(())
 }
