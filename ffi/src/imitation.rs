@@ -23,8 +23,8 @@ pub const CONSIM_IMITATION_MAX_DIM: usize = 8;
 /// element counts and must equal the products above.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_ARGUMENT` (`n < 2`, `steps` or `dim` zero, negative or non-finite
-/// floor), `CONSIM_STATUS_CAPACITY_EXCEEDED` (`n`, `steps` or `dim` above its range),
+/// `CONSIM_STATUS_INVALID_ARGUMENT` (`n < 2`, `steps` or `dim` zero, a floor outside
+/// `[0, 1e16]`, a state beyond `±1e16`), `CONSIM_STATUS_CAPACITY_EXCEEDED` (`n`, `steps` or `dim` above its range),
 /// `CONSIM_STATUS_DIMENSION_MISMATCH` (a length differs from its product),
 /// `CONSIM_STATUS_NON_FINITE` (NaN or ±inf in `states`). Outputs are written only on success.
 ///
@@ -77,7 +77,7 @@ pub unsafe extern "C" fn consim_expert_stats_compute(
 /// `CONSIM_STATUS_INVALID_ARGUMENT` (`dim == 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED`
 /// (`dim > CONSIM_IMITATION_MAX_DIM`), `CONSIM_STATUS_DIMENSION_MISMATCH` (`grad_mu_len !=
 /// dim` or `grad_cov_len != dim²` for a non-NULL gradient), `CONSIM_STATUS_NON_FINITE` (NaN
-/// or ±inf in an input, or a result that overflows), `CONSIM_STATUS_NOT_POSITIVE_DEFINITE`
+/// or ±inf in an input, or a result or gradient that overflows), `CONSIM_STATUS_NOT_POSITIVE_DEFINITE`
 /// (a covariance does not factor). Outputs are written only on success.
 ///
 /// # Safety

@@ -34,8 +34,8 @@ pub const fn kl_work_floats(d: usize) -> usize {
 /// [`Error::InvalidArgument`] for `d == 0`; [`Error::CapacityExceeded`] for
 /// `d > MAX_STATE`; [`Error::DimensionMismatch`] / [`Error::BufferTooSmall`] for wrong
 /// lengths; [`Error::NonFinite`] for NaN/∞ inputs or a non-finite result;
-/// [`Error::NotPositiveDefinite`] if a covariance does not factor. `grad` is written only on
-/// success.
+/// [`Error::NotPositiveDefinite`] if a covariance does not factor; [`Error::NonFinite`] also
+/// if the gradient overflows (a nearly singular `s1`), `grad` is then unspecified.
 pub fn gaussian_kl(
     mu0: &[f32],
     s0: &[f32],
@@ -139,6 +139,8 @@ pub fn gaussian_kl(
         for (o, v) in gm.iter_mut().zip(vv.iter()) {
             *o = *v;
         }
+        ensure_finite(gm)?;
+        ensure_finite(gs)?;
     }
     Ok(kl)
 }

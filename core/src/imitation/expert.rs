@@ -19,6 +19,9 @@ use crate::{Error, Result};
 
 /// Most demonstrations one call accepts.
 pub const MAX_DEMONSTRATIONS: usize = 1 << 16;
+/// Largest state magnitude (and covariance floor) [`expert_moments`] accepts, so that no sum
+/// of squares can overflow (`(2·10¹⁶)² · 2¹⁶ < f32::MAX`).
+pub const MAX_STATE_MAGNITUDE: f32 = 1e16;
 
 /// Per-step mean and floored centred covariance (eq. 4.7) of `n` demonstrations.
 ///
@@ -29,7 +32,8 @@ pub const MAX_DEMONSTRATIONS: usize = 1 << 16;
 ///
 /// # Errors
 /// Checked before anything is written: [`Error::InvalidArgument`] for `n < 2`, `steps == 0`,
-/// `d == 0` or a floor that is negative or not finite; [`Error::CapacityExceeded`] for
+/// `d == 0`, a floor outside `[0, MAX_STATE_MAGNITUDE]` or a state beyond
+/// `±MAX_STATE_MAGNITUDE`; [`Error::CapacityExceeded`] for
 /// `n > MAX_DEMONSTRATIONS`, `steps > MAX_HORIZON + 1` or `d > MAX_STATE`;
 /// [`Error::DimensionMismatch`] for wrong slice lengths; [`Error::NonFinite`] for NaN/∞
 /// states.
@@ -42,7 +46,7 @@ pub fn expert_moments(
     means: &mut [f32],
     covs: &mut [f32],
 ) -> Result<()> {
-    if n < 2 || steps == 0 || d == 0 || !(floor.is_finite() && floor >= 0.0) {
+    if n < 2 || steps == 0 || d == 0 || !(0.0..=MAX_STATE_MAGNITUDE).contains(&floor) {
         return Err(Error::InvalidArgument);
     }
     if n > MAX_DEMONSTRATIONS || steps > MAX_HORIZON + 1 || d > MAX_STATE {
@@ -52,6 +56,9 @@ pub fn expert_moments(
         return Err(Error::DimensionMismatch);
     }
     ensure_finite(states)?;
+    if states.iter().any(|v| v.abs() > MAX_STATE_MAGNITUDE) {
+        return Err(Error::InvalidArgument);
+    }
     let at = |i: usize, t: usize, j: usize| states.get((i * steps + t) * d + j).copied();
     let (inv_n, inv_n1) = (1.0 / n as f32, 1.0 / (n as f32 - 1.0));
     for (t, (mu, cov)) in means
