@@ -247,6 +247,11 @@ mod tests {
             expert_moments(&nan, n, steps, d, 0.0, &mut m, &mut c),
             Err(Error::NonFinite)
         );
+        nan[5] = 2e16; // finite, but its squares would overflow the sums
+        assert_eq!(
+            expert_moments(&nan, n, steps, d, 0.0, &mut m, &mut c),
+            Err(Error::InvalidArgument)
+        );
         assert_eq!(
             expert_moments(&x[..steps * d], 1, steps, d, 0.0, &mut m, &mut c),
             Err(Error::InvalidArgument)
