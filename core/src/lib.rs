@@ -37,12 +37,15 @@ pub mod bnn;
 pub mod error;
 pub mod features;
 pub mod imitation;
+pub mod learn;
 pub mod math;
 pub mod optim;
 pub mod query;
 pub mod reward;
 pub mod rng;
+pub mod road;
 pub mod rollout;
+pub mod scenario;
 pub mod segment;
 pub mod sim;
 

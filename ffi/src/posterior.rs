@@ -8,7 +8,7 @@
 //! `samples·(dim+3) + evidence_capacity·(dim+1) + 2·dim²` floats. The reference
 //! configuration `dim = 5, samples = 512, evidence_capacity = 256` needs 22 984 bytes.
 
-use crate::check::{input, input_value, output, Out};
+use crate::check::{finite_fields, input, input_value, output, Out};
 use crate::handle::{self, assert_layout, footprint, Object};
 use crate::status::consim_status_t::{self, *};
 use consim_core::query::{self, Acquisition};
@@ -86,7 +86,8 @@ pub struct consim_posterior_config_t {
     pub thinning: u32,
 }
 
-fn to_core(c: &consim_posterior_config_t) -> Result<PosteriorConfig, consim_status_t> {
+pub(crate) fn to_core(c: &consim_posterior_config_t) -> Result<PosteriorConfig, consim_status_t> {
+    finite_fields(&[c.beta, c.delta, c.step, c.rejuvenation_scale])?;
     let sampler = match c.sampler {
         CONSIM_SAMPLER_PARTICLES => Sampler::Particles,
         CONSIM_SAMPLER_METROPOLIS => Sampler::Metropolis,
@@ -114,6 +115,9 @@ impl Object for PosteriorState {
     const HEADER_BYTES: usize = CONSIM_POSTERIOR_HEADER_BYTES;
     fn arena_floats(&self) -> usize {
         self.config().floats_needed()
+    }
+    fn consistent(&self) -> bool {
+        self.config().validate().is_ok() && self.evidence_len() <= self.config().evidence_capacity
     }
 }
 const _: () = assert_layout::<PosteriorState>();
@@ -162,8 +166,8 @@ pub unsafe extern "C" fn consim_posterior_config_default(
 /// `CONSIM_POSTERIOR_FOOTPRINT(dim, samples, evidence_capacity)`).
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_ARGUMENT` (a field out of range), `CONSIM_STATUS_UNKNOWN_ENUM`
-/// (`sampler`).
+/// `CONSIM_STATUS_NON_FINITE` (NaN/inf in a float field), `CONSIM_STATUS_INVALID_ARGUMENT`
+/// (a field out of range), `CONSIM_STATUS_UNKNOWN_ENUM` (`sampler`).
 ///
 /// # Safety
 /// `config` valid for reading one config; `out_bytes` valid for writing one `size_t`.
@@ -187,6 +191,7 @@ pub unsafe extern "C" fn consim_posterior_footprint(
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
 /// `CONSIM_STATUS_BUFFER_TOO_SMALL` (`mem_len` below the footprint),
+/// `CONSIM_STATUS_NON_FINITE` (NaN/inf in a config float field),
 /// `CONSIM_STATUS_INVALID_ARGUMENT` (a config field out of range), `CONSIM_STATUS_UNKNOWN_ENUM`
 /// (`sampler`). Nothing is written on error.
 ///
@@ -204,44 +209,27 @@ pub unsafe extern "C" fn consim_posterior_init(
     // SAFETY: forwarded from this function's contract.
     let c = tri!(unsafe { input_value(config) });
     let cfg = tri!(to_core(&c));
-    // SAFETY: as above.
-    let out = tri!(unsafe { Out::new(out_posterior) });
-    if mem.is_null() {
-        return CONSIM_STATUS_NULL_POINTER;
-    }
-    if (mem as usize) % crate::version::CONSIM_ALIGN != 0 {
-        return CONSIM_STATUS_MISALIGNED;
-    }
-    let need = tri!(footprint_of(&cfg));
-    if mem_len < need {
-        return CONSIM_STATUS_BUFFER_TOO_SMALL;
-    }
     let floats = cfg.floats_needed();
-    // SAFETY: mem is non-NULL, aligned to CONSIM_ALIGN and holds `need ≥ HEADER_BYTES +
-    // 4·floats` writable bytes (checked); the arena starts at HEADER_BYTES (a multiple of 8)
-    // and does not overlap the slot written by handle::init below.
-    let arena = unsafe {
-        core::slice::from_raw_parts_mut(
-            mem.cast::<u8>()
-                .add(CONSIM_POSTERIOR_HEADER_BYTES)
-                .cast::<f32>(),
+    // SAFETY: forwarded from this function's contract.
+    unsafe {
+        handle::init_with(
+            mem,
+            mem_len,
             floats,
+            |arena| {
+                Posterior::new(cfg, arena, seed)
+                    .map(Posterior::into_state)
+                    .map_err(consim_status_t::from)
+            },
+            out_posterior,
         )
-    };
-    let state = tri_core!(Posterior::new(cfg, arena, seed)).into_state();
-    let mut h: *mut consim_posterior_t = core::ptr::null_mut();
-    // SAFETY: forwarded; `h` is a valid local out-pointer.
-    let s = unsafe { handle::init(mem, mem_len, state, &mut h) };
-    if s == CONSIM_STATUS_OK {
-        out.write(h);
     }
-    s
 }
 
-/// De-initialises `posterior`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+/// De-initialises `posterior`; later use gives `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`.
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
 ///
 /// # Safety
 /// `posterior` NULL or the memory given to `consim_posterior_init`.
@@ -288,7 +276,7 @@ fn answers_from(
 /// the core's `Posterior` documentation).
 ///
 /// Errors (the posterior is then unchanged, bit for bit): `CONSIM_STATUS_NULL_POINTER`,
-/// `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`,
+/// `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
 /// `CONSIM_STATUS_DIMENSION_MISMATCH` (`psi_len != dim`), `CONSIM_STATUS_NON_FINITE`
 /// (NaN/inf in ψ), `CONSIM_STATUS_INVALID_ARGUMENT` (ψ zero or with norm above 10^6, an
 /// answer other than +1/−1, or 0 with `delta == 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED`
@@ -368,7 +356,7 @@ fn copy_out(dst: &mut [f32], src: &[f32]) -> Result<(), consim_status_t> {
 /// Copies the samples w_m (row-major M × dim) to `out` (`out_len ≥ M·dim` floats).
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_BUFFER_TOO_SMALL`. Nothing written on error.
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_BUFFER_TOO_SMALL`. Nothing written on error.
 ///
 /// # Safety
 /// `posterior` as for `consim_posterior_deinit`; `out` valid for writing `out_len` floats.
@@ -468,7 +456,7 @@ pub unsafe extern "C" fn consim_posterior_covariance(
 /// Writes scalar diagnostics: effective sample size 1/Σπ² (in [1, M]) to `*out_ess`, the
 /// number of stored answers to `*out_evidence`. Either pointer may be NULL if not wanted.
 ///
-/// Errors: `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`,
+/// Errors: `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
 /// `CONSIM_STATUS_NULL_POINTER` (handle NULL).
 ///
 /// # Safety
@@ -499,7 +487,7 @@ pub unsafe extern "C" fn consim_posterior_stats(
 /// `len == dim` floats, finite and non-zero. Note: m rewards an overconfident posterior.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
 /// `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (zero `w_true`).
 ///
 /// # Safety
@@ -540,7 +528,7 @@ pub unsafe extern "C" fn consim_posterior_goodness(
 /// answer code to a new query ψ (`psi_len == dim`; zero ψ allowed) to `*out`.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH`,
 /// `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (answer code, norm of ψ).
 ///
 /// # Safety
@@ -569,7 +557,7 @@ pub unsafe extern "C" fn consim_posterior_predictive(
     CONSIM_STATUS_OK
 }
 
-fn acquisition_of(a: u32) -> Result<Acquisition, consim_status_t> {
+pub(crate) fn acquisition_of(a: u32) -> Result<Acquisition, consim_status_t> {
     match a {
         CONSIM_ACQUISITION_INFORMATION_GAIN => Ok(Acquisition::InformationGain),
         CONSIM_ACQUISITION_VOLUME_REMOVAL => Ok(Acquisition::VolumeRemoval),
@@ -583,7 +571,7 @@ fn acquisition_of(a: u32) -> Result<Acquisition, consim_status_t> {
 /// information gain). The random acquisition advances the posterior's query stream.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_UNKNOWN_ENUM`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_UNKNOWN_ENUM`,
 /// `CONSIM_STATUS_DIMENSION_MISMATCH`, `CONSIM_STATUS_NON_FINITE`,
 /// `CONSIM_STATUS_INVALID_ARGUMENT` (norm of ψ above 10^6).
 ///
@@ -867,11 +855,16 @@ pub unsafe extern "C" fn consim_posterior_greedy_segments(
 /// Ask "τ_i or τ_j?"; `CONSIM_ANSWER_PREFER_A` then means τ_i. The random acquisition
 /// advances the posterior's query stream.
 ///
+/// Cost: n(n−1)/2 acquisition evaluations of M·(dim+1) multiply-adds and 2M exponentials
+/// or logarithms each (M samples): 780 pairs for n = 40, but 523 776 pairs for n = 1024
+/// (10.5 s with M = 512 on x86-64). Equals `consim_posterior_best_pair_capped` with
+/// `max_pairs = n(n−1)/2`; use that function to bound the work.
+///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_UNKNOWN_ENUM`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_UNKNOWN_ENUM`,
 /// `CONSIM_STATUS_DIMENSION_MISMATCH`, `CONSIM_STATUS_NON_FINITE`,
 /// `CONSIM_STATUS_INVALID_ARGUMENT` (`n < 2`, oversized features),
-/// `CONSIM_STATUS_CAPACITY_EXCEEDED` (`n > 1024`).
+/// `CONSIM_STATUS_CAPACITY_EXCEEDED` (`n > 1024`). Nothing is written on error.
 ///
 /// # Safety
 /// `posterior` as for `consim_posterior_deinit`; `features` valid for `features_len` floats;
@@ -883,6 +876,49 @@ pub unsafe extern "C" fn consim_posterior_best_pair(
     features_len: usize,
     n: usize,
     acquisition: u32,
+    out_first: *mut u32,
+    out_second: *mut u32,
+    out_score: *mut f32,
+) -> consim_status_t {
+    let all = query::pair_count(n.min(query::MAX_CANDIDATES)).max(1);
+    // SAFETY: forwarded from this function's contract.
+    unsafe {
+        consim_posterior_best_pair_capped(
+            posterior,
+            features,
+            features_len,
+            n,
+            acquisition,
+            all,
+            out_first,
+            out_second,
+            out_score,
+        )
+    }
+}
+
+/// As `consim_posterior_best_pair`, but evaluating at most `max_pairs` pairs: all
+/// P = n(n−1)/2 pairs if `max_pairs ≥ P`, otherwise the `max_pairs` pairs at the
+/// lexicographic indices ⌊k·P/max_pairs⌋, k = 0..max_pairs−1 (spread evenly over the
+/// candidates; the same pairs on every call, no random numbers). Cost: min(max_pairs, P)
+/// acquisition evaluations (each M·(dim+1) multiply-adds and 2M exponentials/logarithms)
+/// plus P index increments (`max_pairs = 1000` with M = 512: 1/524 of the 10.5 s full search
+/// over n = 1024, about 20 ms by proportion).
+///
+/// Errors: those of `consim_posterior_best_pair`; `CONSIM_STATUS_INVALID_ARGUMENT` also for
+/// `max_pairs == 0`. Nothing is written on error.
+///
+/// # Safety
+/// As `consim_posterior_best_pair`.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn consim_posterior_best_pair_capped(
+    posterior: *mut consim_posterior_t,
+    features: *const f32,
+    features_len: usize,
+    n: usize,
+    acquisition: u32,
+    max_pairs: usize,
     out_first: *mut u32,
     out_second: *mut u32,
     out_score: *mut f32,
@@ -904,7 +940,8 @@ pub unsafe extern "C" fn consim_posterior_best_pair(
                 return Err(CONSIM_STATUS_DIMENSION_MISMATCH);
             }
             let mut rng = p.query_rng().clone();
-            let c = query::best_pair(p.samples(), p.weights(), d, feats, beta, acq, &mut rng)
+            let (s, w) = (p.samples(), p.weights());
+            let c = query::best_pair_within(s, w, d, feats, beta, acq, max_pairs, &mut rng)
                 .map_err(consim_status_t::from)?;
             *p.query_rng() = rng;
             Ok(c)

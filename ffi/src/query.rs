@@ -9,7 +9,7 @@
 //! floats (`consim_synthesis_work_floats`) and the output buffers; nothing is allocated.
 //! About 6 KiB of stack is used for the optimiser.
 
-use crate::check::{input_value, output, Out};
+use crate::check::{finite_fields, input_value, output, Out};
 use crate::handle;
 use crate::posterior::consim_posterior_t;
 use crate::status::consim_status_t::{self, *};
@@ -19,7 +19,8 @@ use consim_core::query::synthesis::{
 };
 use consim_core::query::MAX_JOINT_SEGMENTS;
 use consim_core::reward::{Posterior, PosteriorState};
-use consim_core::sim::{Action, Scenario, State, World};
+use consim_core::scenario::Scenario;
+use consim_core::sim::{Action, State, World};
 
 /// Objective `consim_synthesis_config_t.objective`: information gain of ψ (default).
 pub const CONSIM_SYNTHESIS_INFORMATION_GAIN: u32 = 0;
@@ -83,19 +84,37 @@ pub struct consim_synthesis_config_t {
 }
 
 fn core_config(c: &consim_synthesis_config_t) -> Result<(World, SynthesisConfig), consim_status_t> {
+    for f in [
+        &c.start_lower[..],
+        &c.start_upper,
+        &c.control_lower,
+        &c.control_upper,
+    ] {
+        finite_fields(f)?;
+    }
     let sc = Scenario::from_u32(c.scenario).ok_or(CONSIM_STATUS_UNKNOWN_ENUM)?;
     let objective = SynthesisObjective::from_u32(c.objective).ok_or(CONSIM_STATUS_UNKNOWN_ENUM)?;
+    let mut world = World::new(&sc.config()).map_err(consim_status_t::from)?;
+    world.reset(c.world_seed);
+    let mut cfg = settings(c, &world.config().vehicle)?;
+    cfg.objective = objective;
+    Ok((world, cfg))
+}
+
+/// The core settings of `c` for a car `vehicle` (every field but `scenario`, `objective` and
+/// `world_seed`; the objective is information gain).
+pub(crate) fn settings(
+    c: &consim_synthesis_config_t,
+    vehicle: &consim_core::sim::VehicleParams,
+) -> Result<SynthesisConfig, consim_status_t> {
     if c.optimize_start > 1 {
         return Err(CONSIM_STATUS_INVALID_ARGUMENT);
     }
-    let mut world = World::new(&sc.config()).map_err(consim_status_t::from)?;
-    world.reset(c.world_seed);
-    let mut cfg = SynthesisConfig::for_vehicle(&world.config().vehicle);
+    let mut cfg = SynthesisConfig::for_vehicle(vehicle);
     cfg.intervals = c.intervals;
     cfg.horizon = c.horizon;
     cfg.starts = c.starts;
     cfg.evaluations = c.evaluations;
-    cfg.objective = objective;
     cfg.segments = c.segments;
     cfg.segment_ends = c.segment_ends;
     cfg.optimize_start = c.optimize_start == 1;
@@ -106,7 +125,7 @@ fn core_config(c: &consim_synthesis_config_t) -> Result<(World, SynthesisConfig)
     cfg.control_lower = Action::new(dl, al);
     cfg.control_upper = Action::new(du, au);
     cfg.seed = c.seed;
-    Ok((world, cfg))
+    Ok(cfg)
 }
 
 /// Fills `*out` with the defaults for scenario `scenario`: 5 intervals, the scenario's
@@ -185,7 +204,7 @@ pub unsafe extern "C" fn consim_synthesis_work_floats(
 /// posterior is not changed.
 ///
 /// Errors (no output is written): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_UNKNOWN_ENUM` (scenario or objective),
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_UNKNOWN_ENUM` (scenario or objective),
 /// `CONSIM_STATUS_INVALID_ARGUMENT` (zero starts or budget, budget below starts, zero
 /// intervals or more than the horizon, empty/inverted/out-of-range bounds, bad segment ends,
 /// `optimize_start` not 0/1), `CONSIM_STATUS_NON_FINITE` (NaN/inf bounds; every start gave

@@ -5,10 +5,11 @@
 //! `[steering, acceleration]` (rad, m/s²). Step `t` of a recorded trajectory holds the action
 //! taken at time `t` and the ego/NPC states it led to.
 
-use crate::check::{input, input_value, optional_output, output, Out};
+use crate::check::{finite_fields, input, input_value, optional_output, output, Out};
 use crate::handle::{self, assert_layout, Object};
 use crate::status::consim_status_t::{self, *};
-use consim_core::sim::{Action, Expert, ExpertStyle, Observation, Scenario, ScenarioConfig, World};
+use consim_core::scenario::{Scenario, ScenarioConfig};
+use consim_core::sim::{Action, Expert, ExpertStyle, Observation, World, WorldConfig};
 use core::ffi::c_void;
 
 /// Bytes of memory a `consim_world_t` needs (equals `consim_world_footprint`, tested). The
@@ -118,10 +119,19 @@ pub(crate) fn scenario_config(
 }
 
 fn expert_style(
-    scenario: Scenario,
+    world: &WorldConfig,
     c: &consim_expert_config_t,
 ) -> Result<ExpertStyle, consim_status_t> {
-    let mut s = ExpertStyle::default_for(scenario);
+    finite_fields(&[
+        c.target_speed,
+        c.time_headway,
+        c.lane_change_distance,
+        c.return_gap,
+        c.merge_gap,
+        c.time_margin,
+        c.accel_noise,
+    ])?;
+    let mut s = ExpertStyle::default_for(world);
     s.target_speed = c.target_speed;
     s.time_headway = c.time_headway;
     s.lane_change_distance = c.lane_change_distance;
@@ -222,10 +232,10 @@ pub unsafe extern "C" fn consim_world_init(
     unsafe { handle::init(mem, mem_len, w, out_world) }
 }
 
-/// De-initialises `world`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+/// De-initialises `world`; later use gives `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`.
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
 ///
 /// # Safety
 /// `world` NULL or pointing to at least `CONSIM_WORLD_FOOTPRINT` readable, writable bytes.
@@ -239,7 +249,7 @@ pub unsafe extern "C" fn consim_world_deinit(world: *mut consim_world_t) -> cons
 /// `CONSIM_WORLD_NO_JITTER`). Same seed, same bits.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`.
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
 ///
 /// # Safety
 /// As `consim_world_deinit`.
@@ -260,7 +270,7 @@ pub unsafe extern "C" fn consim_world_reset(
 /// `*out_obs_len`, and `*out_done` = 1 if the episode is over (horizon or collision), else 0.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_BUFFER_TOO_SMALL` (`obs_len` below the
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_BUFFER_TOO_SMALL` (`obs_len` below the
 /// observation length), `CONSIM_STATUS_NON_FINITE` (NaN/inf action),
 /// `CONSIM_STATUS_INVALID_ARGUMENT` (the episode is already over: reset first). The world
 /// and the outputs are unchanged on error.
@@ -304,7 +314,7 @@ pub unsafe extern "C" fn consim_world_step(
 /// `npc_out[0..4]` (`npc_out` may be NULL to skip it).
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER` (`world`, `out`), `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`. Nothing is written on error.
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`. Nothing is written on error.
 ///
 /// # Safety
 /// `world` as `consim_world_deinit`; `out` 4 writable floats; `npc_out` NULL or 4 writable
@@ -331,7 +341,7 @@ pub unsafe extern "C" fn consim_world_state(
 /// Writes the current observation to `obs[0..n]` and `n` (5 or 6) to `*out_len`.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_BUFFER_TOO_SMALL` (`obs_len < n`).
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_BUFFER_TOO_SMALL` (`obs_len < n`).
 /// Nothing is written on error.
 ///
 /// # Safety
@@ -358,7 +368,7 @@ pub unsafe extern "C" fn consim_world_observation(
 /// the boxes have overlapped, whether the ego reached the scenario's goal.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`. Nothing is written on error.
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`. Nothing is written on error.
 ///
 /// # Safety
 /// `world` as `consim_world_deinit`; each output one writable `uint32_t`.
@@ -454,8 +464,9 @@ fn record(
 /// (4 per step); the number of steps to `*out_steps`. The world ends in the final state.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_INVALID_ARGUMENT` (a style value out of
-/// range, or the episode is already over), `CONSIM_STATUS_BUFFER_TOO_SMALL` (an array holds
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_NON_FINITE` (NaN/inf
+/// in a style field), `CONSIM_STATUS_INVALID_ARGUMENT` (a style value out of range, or the
+/// episode is already over), `CONSIM_STATUS_BUFFER_TOO_SMALL` (an array holds
 /// fewer than the steps left in the episode). World and arrays are unchanged on error.
 ///
 /// # Safety
@@ -485,7 +496,7 @@ pub unsafe extern "C" fn consim_world_run_expert(
     let out_steps = tri!(unsafe { Out::new(out_steps) });
     // SAFETY: forwarded.
     let w = tri!(unsafe { handle::get::<World, _>(world) });
-    let style = tri!(expert_style(w.config().scenario, &ex));
+    let style = tri!(expert_style(w.config(), &ex));
     let mut e = tri_core!(Expert::new(&style, seed));
     if w.done() {
         return CONSIM_STATUS_INVALID_ARGUMENT;
@@ -506,7 +517,7 @@ pub unsafe extern "C" fn consim_world_run_expert(
 /// episode ends. Writes the number of steps taken to `*out_steps`.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (`n_actions == 0`),
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_EMPTY` (`n_actions == 0`),
 /// `CONSIM_STATUS_BUFFER_TOO_SMALL` (`actions_len < 2·n_actions`, or `states`/`npc` hold fewer
 /// than `n_actions` steps), `CONSIM_STATUS_NON_FINITE` (a NaN/inf action),
 /// `CONSIM_STATUS_INVALID_ARGUMENT` (episode already over, or sizes overflow). World and

@@ -9,7 +9,8 @@ use consim_core::imitation::{
 };
 use consim_core::rollout::tape::{Tape, TapeConfig, TapeState};
 use consim_core::rollout::{InputScale, Rollout, RolloutConfig, RolloutState};
-use consim_core::sim::{ExpertStyle, Scenario, World};
+use consim_core::scenario::Scenario;
+use consim_core::sim::{ExpertStyle, World};
 use consim_core::Error;
 
 const H: usize = 30;

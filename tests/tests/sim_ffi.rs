@@ -5,7 +5,8 @@ use consim::features::*;
 use consim::status::consim_status_t::{self, *};
 use consim::world::*;
 use consim_core::features::Features;
-use consim_core::sim::{Expert, ExpertStyle, Scenario, Step, Trajectory, World};
+use consim_core::scenario::Scenario;
+use consim_core::sim::{Expert, ExpertStyle, Step, Trajectory, World};
 use std::ptr::{null, null_mut};
 
 #[repr(C, align(8))]
@@ -295,7 +296,7 @@ fn bad_inputs_leave_world_and_outputs_unchanged() {
                 np.len(),
                 &mut n
             ),
-            CONSIM_STATUS_INVALID_ARGUMENT
+            CONSIM_STATUS_NON_FINITE
         );
         let mut acts = [0.0f32; 20];
         acts[13] = f32::NAN;

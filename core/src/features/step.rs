@@ -1,9 +1,9 @@
 //! Per-step features φ(x, u) of section 6.2 and their gradient with respect to the ego state.
 
-use super::{FeatureConfig, BORDER, COLLISION, FEATURES, HEADING, LANE, SPEED};
-use crate::sim::road::Road;
-use crate::sim::scenario::ScenarioConfig;
+use super::config::{FeatureConfig, BORDER, COLLISION, FEATURES, HEADING, LANE, SPEED};
+use crate::road::Road;
 use crate::sim::vehicle::{Action, State, STATE_DIM};
+use crate::sim::WorldSource;
 use crate::Result;
 use libm::{cosf, expf, sincosf};
 
@@ -31,12 +31,21 @@ fn bounded(s: &State) -> State {
     State::new(b(s.x), b(s.y), s.heading, b(s.speed))
 }
 
-/// The feature map of one scenario: its road and feature constants. `Copy`, built once.
+/// The feature map φ of section 6.2 without a road: the constants and the `1/σ²` derived from
+/// them. Small (40 bytes) and `Copy`; evaluated on a borrowed [`Road`]
+/// ([`FeatureMap::phi_on`], and on a whole [`super::TrajectoryView`] in [`super::sum`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FeatureMap {
+    cfg: FeatureConfig,
+    inv: InverseSquares,
+}
+
+/// The feature map on one road (a scenario's, or the caller's): the road and the
+/// [`FeatureMap`]. `Copy`, built once.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Features {
     road: Road,
-    cfg: FeatureConfig,
-    inv: InverseSquares,
+    map: FeatureMap,
 }
 
 /// `1/σ²` of the lane and collision Gaussians, computed once from the [`FeatureConfig`] by
@@ -59,17 +68,17 @@ impl InverseSquares {
 }
 
 impl Features {
-    /// The features of a scenario configuration.
+    /// The features on the road of the world `source` describes (a scenario preset or a
+    /// [`crate::sim::WorldConfig`]), with the default constants for its speed limit
+    /// ([`FeatureConfig::with_speed_limit`]).
     ///
     /// # Errors
-    /// As [`ScenarioConfig::validate`].
-    pub fn new(cfg: &ScenarioConfig) -> Result<Features> {
-        cfg.validate()?;
-        Ok(Features {
-            road: cfg.road()?,
-            cfg: cfg.features,
-            inv: InverseSquares::of(&cfg.features),
-        })
+    /// As [`WorldSource::road`].
+    pub fn new(source: &impl WorldSource) -> Result<Features> {
+        Features::with_road(
+            source.road()?,
+            FeatureConfig::with_speed_limit(source.speed_limit()),
+        )
     }
 
     /// Features over an explicit road.
@@ -77,12 +86,15 @@ impl Features {
     /// # Errors
     /// As [`FeatureConfig::validate`].
     pub fn with_road(road: Road, cfg: FeatureConfig) -> Result<Features> {
-        cfg.validate()?;
         Ok(Features {
             road,
-            cfg,
-            inv: InverseSquares::of(&cfg),
+            map: FeatureMap::new(cfg)?,
         })
+    }
+
+    /// The road-free feature map.
+    pub const fn map(&self) -> &FeatureMap {
+        &self.map
     }
 
     /// The road.
@@ -92,7 +104,7 @@ impl Features {
 
     /// The constants.
     pub const fn config(&self) -> &FeatureConfig {
-        &self.cfg
+        &self.map.cfg
     }
 
     /// φ(x, u) (module table of [`crate::features`]): `[border, lane, speed, heading,
@@ -103,17 +115,14 @@ impl Features {
     /// [`crate::Error::NonFinite`] if a component of `ego`, `action` or `npc` is NaN or
     /// infinite.
     pub fn phi(&self, ego: &State, action: &Action, npc: &State) -> Result<[f32; FEATURES]> {
-        ego.validate()?;
-        action.validate()?;
-        npc.validate()?;
-        Ok(self.phi_unchecked(ego, npc))
+        self.map.phi(&self.road, ego, action, npc)
     }
 
     /// φ without input checks (finite inputs give finite outputs: positions and speeds are
     /// clamped to ±`STATE_MAGNITUDE_BOUND` (10⁶) first). Pure.
     #[inline]
     pub fn phi_unchecked(&self, ego: &State, npc: &State) -> [f32; FEATURES] {
-        self.eval(ego, npc, None)
+        self.map.eval(&self.road, ego, npc, None)
     }
 
     /// φ and its Jacobian `∂φ_i/∂x_j` with respect to the ego state `[x, y, θ, v]` (row i =
@@ -133,12 +142,56 @@ impl Features {
         action.validate()?;
         npc.validate()?;
         let mut jac = [[0.0f32; STATE_DIM]; FEATURES];
-        let phi = self.eval(ego, npc, Some(&mut jac));
+        let phi = self.map.eval(&self.road, ego, npc, Some(&mut jac));
         Ok((phi, jac))
+    }
+}
+
+impl FeatureMap {
+    /// The map of constants `cfg`.
+    ///
+    /// # Errors
+    /// As [`FeatureConfig::validate`].
+    pub fn new(cfg: FeatureConfig) -> Result<FeatureMap> {
+        cfg.validate()?;
+        Ok(FeatureMap {
+            cfg,
+            inv: InverseSquares::of(&cfg),
+        })
+    }
+
+    /// The constants.
+    pub const fn config(&self) -> &FeatureConfig {
+        &self.cfg
+    }
+
+    /// φ(x, u) on `road`, as [`Features::phi`].
+    ///
+    /// # Errors
+    /// [`crate::Error::NonFinite`] if a component of `ego`, `action` or `npc` is NaN or
+    /// infinite.
+    pub fn phi(
+        &self,
+        road: &Road,
+        ego: &State,
+        action: &Action,
+        npc: &State,
+    ) -> Result<[f32; FEATURES]> {
+        ego.validate()?;
+        action.validate()?;
+        npc.validate()?;
+        Ok(self.eval(road, ego, npc, None))
+    }
+
+    /// φ on `road` without input checks, as [`Features::phi_unchecked`]. Pure.
+    #[inline]
+    pub fn phi_on(&self, road: &Road, ego: &State, npc: &State) -> [f32; FEATURES] {
+        self.eval(road, ego, npc, None)
     }
 
     fn eval(
         &self,
+        road: &Road,
         ego: &State,
         npc: &State,
         mut jac: Option<&mut [[f32; STATE_DIM]; FEATURES]>,
@@ -146,11 +199,11 @@ impl Features {
         let (ego, npc) = (&bounded(ego), &bounded(npc));
         let c = &self.cfg;
         let p = ego.position();
-        let q = self.road.query(p);
+        let q = road.query(p);
         let mut phi = [0.0f32; FEATURES];
 
         // 0: border penalty.
-        for b in 0..self.road.border_count() {
+        for b in 0..road.border_count() {
             let d = q.border[b];
             let off_nearest = !q.on_road && b == q.nearest_border;
             if off_nearest {
@@ -219,7 +272,7 @@ impl Features {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::scenario::Scenario;
+    use crate::scenario::Scenario;
     use core::f32::consts::{FRAC_PI_2, PI};
 
     fn feats(s: Scenario) -> Features {
@@ -440,9 +493,9 @@ mod tests {
         mut jac: Option<&mut [[f32; STATE_DIM]; FEATURES]>,
     ) -> [f32; FEATURES] {
         let (ego, npc) = (&bounded(ego), &bounded(npc));
-        let c = &f.cfg;
+        let c = f.config();
         let p = ego.position();
-        let q = crate::sim::road::reference::road_query(&f.road, p);
+        let q = crate::road::reference::road_query(&f.road, p);
         let mut phi = [0.0f32; FEATURES];
 
         // 0: border penalty.

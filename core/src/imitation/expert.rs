@@ -13,8 +13,9 @@
 use crate::bnn::model::MAX_STATE;
 use crate::error::ensure_finite;
 use crate::rollout::MAX_HORIZON;
+use crate::scenario::ScenarioConfig;
 use crate::sim::vehicle::ACTION_DIM;
-use crate::sim::{Expert, ExpertStyle, ScenarioConfig, World};
+use crate::sim::{Expert, ExpertStyle, World};
 use crate::{Error, Result};
 
 /// Most demonstrations one call accepts.
@@ -173,7 +174,7 @@ pub fn demonstrate(
 mod tests {
     use super::*;
     use crate::rng::Rng;
-    use crate::sim::Scenario;
+    use crate::scenario::Scenario;
 
     /// Direct two-pass computation in f64.
     fn reference(states: &[f32], n: usize, steps: usize, d: usize) -> (Vec<f64>, Vec<f64>) {

@@ -13,14 +13,17 @@
 //! [`mcmc`] (the Metropolis kernel), [`metrics`] (mean, covariance, ESS, goodness eq. 6.1),
 //! [`user`] (simulated users).
 
+pub mod answer;
 pub mod evidence;
+pub mod fold;
 pub mod likelihood;
 pub mod mcmc;
 pub mod metrics;
 pub mod posterior;
 pub mod user;
 
-pub use evidence::{Answer, EvidenceStore};
+pub use answer::Answer;
+pub use evidence::EvidenceStore;
 pub use posterior::{OwnedPosterior, Posterior, PosteriorConfig, PosteriorState, Sampler};
 pub use user::{SimulatedUser, UserConfig};
 
