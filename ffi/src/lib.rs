@@ -26,6 +26,7 @@ mod check;
 pub mod bnn;
 pub mod features;
 pub mod handle;
+pub mod imitation;
 pub mod learner;
 pub mod math;
 pub mod posterior;
