@@ -199,6 +199,12 @@ constexpr size_t consim_learner_footprint_bytes_(size_t header, size_t align, si
 #define SLOT_PREFIX_BYTES 16
 
 /**
+ * Largest state dimension accepted by `consim_imitation_kl` (its scratch is on the stack:
+ * `4·CONSIM_IMITATION_MAX_DIM²` floats = 1 KiB).
+ */
+#define CONSIM_IMITATION_MAX_DIM 8
+
+/**
  * Bytes of the fixed part of a `consim_learner_t` (before its arena).
  */
 #define CONSIM_LEARNER_HEADER_BYTES 1024
@@ -1562,6 +1568,75 @@ consim_status_t consim_features_per_step(const struct consim_world_config_t *con
                                          size_t n_steps,
                                          float *out,
                                          size_t out_len);
+
+/**
+ * The expert distribution of thesis eq. 4.7: per step `t` the mean `μ_t = Σ_i x_t^i / n` and
+ * the centred covariance `Σ_t = Σ_i (x_t^i − μ_t)(x_t^i − μ_t)ᵀ/(n − 1) + floor·I` of `n`
+ * time-aligned demonstrations.
+ *
+ * `states` holds `n × steps × dim` floats, demonstration-major (demonstration `i`, step `t`,
+ * dimension `j` at `(i·steps + t)·dim + j`; state units, e.g. m, rad, m/s). `means`
+ * receives `steps × dim` floats, `covs` `steps × dim × dim` (row-major, state units²).
+ * `floor ≥ 0` (state units²) keeps a step where every demonstration agrees a proper
+ * Gaussian. Ranges: `2 ≤ n ≤ 65536`, `1 ≤ steps ≤ 65537`, `1 ≤ dim ≤ 32`; the lengths are
+ * element counts and must equal the products above.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (`n < 2`, `steps` or `dim` zero, a floor outside
+ * `[0, 1e16]`, a state beyond `±1e16`), `CONSIM_STATUS_CAPACITY_EXCEEDED` (`n`, `steps` or `dim` above its range),
+ * `CONSIM_STATUS_DIMENSION_MISMATCH` (a length differs from its product),
+ * `CONSIM_STATUS_NON_FINITE` (NaN or ±inf in `states`). Outputs are written only on success.
+ *
+ * # Safety
+ * `states` valid for reading `states_len` floats; `means` and `covs` valid for writing
+ * `means_len` / `covs_len` floats, not overlapping each other or `states`.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_expert_stats_compute(const float *states,
+                                            size_t states_len,
+                                            uint32_t n,
+                                            uint32_t steps,
+                                            uint32_t dim,
+                                            float floor,
+                                            float *means,
+                                            size_t means_len,
+                                            float *covs,
+                                            size_t covs_len);
+
+/**
+ * The Gaussian KL divergence of the imitation cost (thesis eq. 4.9, from the expert `0` to
+ * the policy `1`, with the `−d` term that eq. 4.5 drops):
+ * `KL(N0‖N1) = ½[tr(Σ1⁻¹Σ0) + (μ1 − μ0)ᵀΣ1⁻¹(μ1 − μ0) − d + ln|Σ1| − ln|Σ0|]`, written to
+ * `*out_kl` (nats). If `grad_mu` / `grad_cov` are non-NULL, `∂KL/∂μ1` (`dim` floats) and
+ * `∂KL/∂Σ1` (`dim²`, symmetric) are written to them.
+ *
+ * Inputs: means `mu0`, `mu1` (`dim` floats), covariances `cov0`, `cov1` (`dim²` floats,
+ * row-major, symmetric positive definite; only their lower triangles are factored).
+ * Range: `1 ≤ dim ≤ CONSIM_IMITATION_MAX_DIM`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER` (an input or `out_kl`), `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (`dim == 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED`
+ * (`dim > CONSIM_IMITATION_MAX_DIM`), `CONSIM_STATUS_DIMENSION_MISMATCH` (`grad_mu_len !=
+ * dim` or `grad_cov_len != dim²` for a non-NULL gradient), `CONSIM_STATUS_NON_FINITE` (NaN
+ * or ±inf in an input, or a result or gradient that overflows), `CONSIM_STATUS_NOT_POSITIVE_DEFINITE`
+ * (a covariance does not factor). Outputs are written only on success.
+ *
+ * # Safety
+ * `mu0`, `mu1` valid for reading `dim` floats, `cov0`, `cov1` for `dim²`; `out_kl` valid
+ * for writing one float; `grad_mu` / `grad_cov` NULL or valid for writing `grad_mu_len` /
+ * `grad_cov_len` floats, not overlapping any other argument.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_imitation_kl(const float *mu0,
+                                    const float *cov0,
+                                    const float *mu1,
+                                    const float *cov1,
+                                    uint32_t dim,
+                                    float *out_kl,
+                                    float *grad_mu,
+                                    size_t grad_mu_len,
+                                    float *grad_cov,
+                                    size_t grad_cov_len);
 
 /**
  * Writes the experiments' configuration of `method` (`CONSIM_LEARNER_METHOD_*`) for the
