@@ -3,7 +3,8 @@
 #   1. Rust unit, integration, property, header-drift and C-ABI tests (cargo test --workspace);
 #   2. the core and the C library build for Cortex-M4F and Cortex-M3 (no_std, no alloc);
 #   3. the C programs under examples_c/: C99, C++, ASan+UBSan, shared library, valgrind;
-#   4. the firmware under QEMU, bit-identical to the host (examples_c/embedded).
+#   4. the firmware under QEMU, bit-identical to the host (examples_c/embedded);
+#   5. the f32 kernels' ulp bounds over all 2^32 inputs (scripts/kernels-exhaustive.sh).
 # Installs what is missing first (scripts/setup.sh). Exits non-zero if anything fails.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -25,4 +26,6 @@ if [ -x scripts/firmware.sh ]; then
   echo "== firmware under QEMU"
   CONSIM_REQUIRE_EMBEDDED=${CONSIM_REQUIRE_EMBEDDED:-1} scripts/firmware.sh
 fi
+echo "== f32 kernels over all 2^32 inputs"
+scripts/kernels-exhaustive.sh
 echo "== all tests passed"

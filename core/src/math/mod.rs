@@ -1,11 +1,26 @@
 //! Numerics shared by every module: stable scalar functions ([`special`]), deterministic
-//! reduction kernels ([`kernel`]) and small dense linear algebra on caller buffers
-//! ([`linalg`]).
+//! reduction kernels ([`kernel`]), small dense linear algebra on caller buffers ([`linalg`]),
+//! and the core's own single-precision transcendental kernels ([`exp`], [`log`], [`trig`]).
 //!
-//! All transcendental functions are `libm`'s, called directly (never through a float trait
-//! whose `std` path a dev-dependency could switch on), so that results are bit-identical
-//! across targets.
+//! Transcendental functions are either these kernels (pure `f32` arithmetic, no fused
+//! multiply-add, a fixed operation order, error bounds checked over all 2³² inputs) or
+//! `libm`'s, called directly (never through a float trait whose `std` path a dev-dependency
+//! could switch on), so that results are bit-identical across targets.
 
+pub mod exp;
 pub mod kernel;
 pub mod linalg;
+pub mod log;
 pub mod special;
+pub mod trig;
+#[cfg(test)]
+pub(crate) mod ulp;
+
+/// High part of `ln 2` (`0x3f317200`, 15 significant bits): `k·LN2_HI` is exact for
+/// `|k| ≤ 512`, which the Cody–Waite reductions of [`exp`] and [`log`] rely on.
+pub(crate) const LN2_HI: f32 = 0.693_145_75;
+/// `ln 2 − LN2_HI` rounded to `f32` (`0x35bfbe8e`; the remaining error is 5.5·10⁻¹⁴).
+pub(crate) const LN2_LO: f32 = 1.428_606_8e-6;
+/// `1.5·2²³`: adding it to `|t| < 2²²` rounds `t` to the nearest integer (ties to even),
+/// which is then `(t + ROUND_TO_INT) − ROUND_TO_INT` and sits in the low mantissa bits.
+pub(crate) const ROUND_TO_INT: f32 = 12_582_912.0;
