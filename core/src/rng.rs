@@ -7,17 +7,25 @@
 //! samples, MCMC proposals, resampling, simulated users, …) draws from its own stream, so
 //! changing how many numbers one purpose consumes never shifts another's.
 //!
-//! Samplers: uniform `[0, 1)` with 24 random bits, standard normal by Box–Muller (bounded
-//! work: no rejection loop), uniform in the unit ball (direction from normals, radius
-//! `u^{1/d}`), and integers below `n` by a widening multiply.
+//! Samplers, all in single precision (no `f64`, no trigonometry on the hot path; the same
+//! bits on x86-64, Cortex-M4F and Cortex-M3): uniform `[0, 1)` with 24 random bits, uniform
+//! on `(−1, 1)` with 24, standard normal by Marsaglia's polar method with the core's own `f32`
+//! logarithm (bounded: at most [`POLAR_TRIES`] pairs, then one Box–Muller draw), uniform in
+//! the unit ball (direction from normals, radius `u^{1/d}`), and integers below `n` by a
+//! widening multiply.
 
+use crate::math::{log::log, trig::cos};
 use crate::{Error, Result};
-use libm::{cosf, logf, powf, sqrtf};
+use libm::{powf, sqrtf};
 use rand_xoshiro::rand_core::{Rng as _, SeedableRng};
 use rand_xoshiro::Xoshiro128PlusPlus;
 
 /// Largest stream index: bounds the cost of [`Rng::stream`] to 255 jumps.
 pub const MAX_STREAM: u32 = 255;
+
+/// Candidate pairs the polar method draws before it falls back to one Box–Muller draw: all
+/// `POLAR_TRIES` fall outside the unit disc with probability `(1 − π/4)^16 ≈ 2·10⁻¹¹`.
+pub const POLAR_TRIES: usize = 16;
 
 /// The name of an independent random stream derived from one seed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -92,6 +100,12 @@ impl Rng {
         ((self.next_u32() >> 8) + 1) as f32 * (1.0 / 16_777_216.0)
     }
 
+    /// Uniform on `[−1, 1)`, a multiple of 2⁻²³ (all values exactly representable in `f32`).
+    #[inline]
+    pub fn uniform_symmetric(&mut self) -> f32 {
+        ((self.next_u32() >> 8) as i32 - (1 << 23)) as f32 * (1.0 / 8_388_608.0)
+    }
+
     /// Uniform on `[lo, hi)`; returns `lo` when `hi <= lo`.
     #[inline]
     pub fn uniform_in(&mut self, lo: f32, hi: f32) -> f32 {
@@ -109,12 +123,32 @@ impl Rng {
         ((self.next_u32() as u64 * n as u64) >> 32) as u32
     }
 
-    /// Standard normal by the Box–Muller transform (one of the pair; two uniforms per draw).
+    /// Standard normal by Marsaglia's polar method: a point `(u, v)` uniform in the square
+    /// `[−1, 1)²` (2⁻²³ grid) is kept if `0 < s = u² + v² < 1` (probability `π/4`), and then
+    /// `u·√(−2 ln s / s)` is normal (one of the pair; the other is dropped so the generator
+    /// state is all there is). `ln` is the core's `f32` kernel ([`crate::math::log`]); no
+    /// `f64`, no trigonometry. Bounded work: after [`POLAR_TRIES`] rejected pairs (probability
+    /// 2·10⁻¹¹) one Box–Muller draw `√(−2 ln u₁)·cos(2π u₂)` with the core's `f32` cosine
+    /// (exact in law too, so the fallback adds no bias). `|x| ≤ 8` (the smallest `s` is
+    /// 2⁻⁴⁶). Expected cost: 2.55 words of 32 bits, one `ln`, one square root, one division.
     #[inline]
     pub fn normal(&mut self) -> f32 {
+        for _ in 0..POLAR_TRIES {
+            let u = self.uniform_symmetric();
+            let v = self.uniform_symmetric();
+            let s = u * u + v * v;
+            if s < 1.0 && s > 0.0 {
+                return u * sqrtf(-2.0 * log(s) / s);
+            }
+        }
+        self.box_muller()
+    }
+
+    /// The polar method's fallback: one Box–Muller draw with the core's `f32` kernels.
+    fn box_muller(&mut self) -> f32 {
         let u1 = self.uniform_open0();
         let u2 = self.uniform();
-        sqrtf(-2.0 * logf(u1)) * cosf(core::f32::consts::TAU * u2)
+        sqrtf(-2.0 * log(u1)) * cos(core::f32::consts::TAU * u2)
     }
 
     /// Fills `out` with independent standard normals.
@@ -222,7 +256,7 @@ mod tests {
             let mut r = Rng::from_seed(42);
             (0..64).map(|_| r.next_u32()).collect::<Vec<_>>()
         });
-        assert_eq!(Rng::from_seed(42).normal().to_bits(), 0xbf5531f1);
+        assert_eq!(Rng::from_seed(42).normal().to_bits(), 0x3fe03245);
         assert_eq!(Rng::stream(42, StreamId::MCMC).next_u32(), 0xe18a9b6e);
     }
 
@@ -250,22 +284,107 @@ mod tests {
         }
     }
 
-    #[test]
-    fn normal_moments() {
-        let mut r = Rng::from_seed(2);
-        let n = 200_000;
-        let (mut s, mut s2, mut s4) = (0.0f64, 0.0f64, 0.0f64);
-        for _ in 0..n {
-            let x = r.normal() as f64;
-            assert!(x.is_finite());
-            s += x;
-            s2 += x * x;
-            s4 += x * x * x * x;
+    /// Φ(x), the exact standard normal CDF (f64 `erfc`, an independent implementation).
+    fn normal_cdf(x: f64) -> f64 {
+        0.5 * libm::erfc(-x / core::f64::consts::SQRT_2)
+    }
+
+    /// Checks `n` draws against N(0, 1): mean, variance, skewness and excess kurtosis each
+    /// within 5 standard errors (√(1/n), √(2/n), √(6/n), √(24/n)), the Kolmogorov–Smirnov
+    /// distance below the 0.1 % critical value 1.95/√n, and the tail counts beyond 2, 3 and
+    /// 4 within 5 binomial standard deviations of n·2(1 − Φ(t)).
+    fn check_standard_normal(mut draw: impl FnMut() -> f32, n: usize) {
+        let mut xs: Vec<f64> = (0..n).map(|_| draw() as f64).collect();
+        assert!(xs.iter().all(|x| x.is_finite() && x.abs() <= 8.0));
+        let nf = n as f64;
+        let mean = xs.iter().sum::<f64>() / nf;
+        let central = |k: i32| xs.iter().map(|x| (x - mean).powi(k)).sum::<f64>() / nf;
+        let var = central(2);
+        let skew = central(3) / var.powf(1.5);
+        let kurt = central(4) / (var * var) - 3.0;
+        for (what, got, want, se) in [
+            ("mean", mean, 0.0, (1.0 / nf).sqrt()),
+            ("variance", var, 1.0, (2.0 / nf).sqrt()),
+            ("skewness", skew, 0.0, (6.0 / nf).sqrt()),
+            ("excess kurtosis", kurt, 0.0, (24.0 / nf).sqrt()),
+        ] {
+            assert!(
+                (got - want).abs() <= 5.0 * se,
+                "{what} {got} (want {want} ± 5·{se})"
+            );
         }
-        let n = n as f64;
-        assert!((s / n).abs() < 0.01);
-        assert!((s2 / n - 1.0).abs() < 0.015);
-        assert!((s4 / n - 3.0).abs() < 0.1);
+        for t in [2.0f64, 3.0, 4.0] {
+            let p = 2.0 * (1.0 - normal_cdf(t));
+            let count = xs.iter().filter(|x| x.abs() > t).count() as f64;
+            let sd = (nf * p * (1.0 - p)).sqrt();
+            assert!(
+                (count - nf * p).abs() <= 5.0 * sd,
+                "|x| > {t}: {count} (want {})",
+                nf * p
+            );
+        }
+        xs.sort_by(f64::total_cmp);
+        let d = xs
+            .iter()
+            .enumerate()
+            .map(|(i, &x)| {
+                let f = normal_cdf(x);
+                (f - i as f64 / nf).max((i + 1) as f64 / nf - f)
+            })
+            .fold(0.0f64, f64::max);
+        assert!(d < 1.95 / nf.sqrt(), "KS distance {d}");
+    }
+
+    #[test]
+    fn normal_matches_the_standard_normal() {
+        let mut r = Rng::from_seed(2);
+        check_standard_normal(|| r.normal(), 1_000_000);
+    }
+
+    #[test]
+    fn box_muller_fallback_matches_the_standard_normal() {
+        let mut r = Rng::from_seed(5);
+        check_standard_normal(|| r.box_muller(), 1_000_000);
+    }
+
+    #[test]
+    fn normal_is_the_polar_transform_of_the_first_pair_inside_the_disc() {
+        // Independent re-derivation of the draws from the raw words (f64 arithmetic): the
+        // first pair with 0 < s < 1, then u·sqrt(-2 ln s / s), within 4 f32 ulps.
+        let mut r = Rng::from_seed(11);
+        let mut words = r.clone();
+        for _ in 0..10_000 {
+            let x = r.normal() as f64;
+            let want = loop {
+                let u = ((words.next_u32() >> 8) as f64 - 8_388_608.0) / 8_388_608.0;
+                let v = ((words.next_u32() >> 8) as f64 - 8_388_608.0) / 8_388_608.0;
+                let s = ((u * u) as f32 + (v * v) as f32) as f64;
+                if s < 1.0 && s > 0.0 {
+                    break u * (-2.0 * s.ln() / s).sqrt();
+                }
+            };
+            assert!((x - want).abs() <= 4.0 * f32::EPSILON as f64 * want.abs().max(1e-30));
+        }
+        assert_eq!(r, words);
+    }
+
+    #[test]
+    fn symmetric_uniform_range_and_moments() {
+        let mut r = Rng::from_seed(4);
+        let n = 200_000;
+        let (mut s, mut s2) = (0.0f64, 0.0f64);
+        for _ in 0..n {
+            let u = r.uniform_symmetric();
+            assert!((-1.0..1.0).contains(&u) && (u * 8_388_608.0).fract() == 0.0);
+            s += u as f64;
+            s2 += (u as f64) * (u as f64);
+        }
+        let (mean, var) = (s / n as f64, s2 / n as f64);
+        assert!(
+            mean.abs() < 5.0 * (1.0 / (3.0 * n as f64)).sqrt(),
+            "mean {mean}"
+        );
+        assert!((var - 1.0 / 3.0).abs() < 0.003, "var {var}");
     }
 
     #[test]

@@ -128,7 +128,8 @@ pub unsafe extern "C" fn consim_rng_fill_uniform(
     CONSIM_STATUS_OK
 }
 
-/// Fills `out[0..len]` with independent standard normal numbers (Box–Muller, libm).
+/// Fills `out[0..len]` with independent standard normal numbers (Marsaglia's polar method in
+/// single precision with the core's own logarithm: the same bits on every target).
 ///
 /// Errors and safety: as `consim_rng_fill_uniform`.
 ///
