@@ -1,21 +1,17 @@
 //! Per-step features φ(x, u) of section 6.2 and their gradient with respect to the ego state.
 
 use super::{FeatureConfig, BORDER, COLLISION, FEATURES, HEADING, LANE, SPEED};
+use crate::math::exp::exp;
+use crate::math::trig::{cos, sincos};
 use crate::sim::road::Road;
 use crate::sim::scenario::ScenarioConfig;
 use crate::sim::vehicle::{Action, State, STATE_DIM};
 use crate::Result;
-use libm::{cosf, expf, sincosf};
 
-/// `exp(−x)` for `x ≥ 0`, returning exactly 0 without calling `expf` where `expf` would
-/// underflow to 0 anyway (`x > 110`), so the bits are those of `expf(−x)`.
+/// `exp(−x)` (the core's branch-free `f32` kernel: no slow path where it underflows).
 #[inline]
 fn exp_neg(x: f32) -> f32 {
-    if x > 110.0 {
-        0.0
-    } else {
-        expf(-x)
-    }
+    exp(-x)
 }
 
 /// Bound (m, m/s) applied to the positions and speeds of `ego` and `npc` before the features
@@ -170,7 +166,7 @@ impl Features {
         // 1: lane centre.
         let d = q.lane.distance;
         let inv_s2 = self.inv.lane;
-        phi[LANE] = expf(-0.5 * d * d * inv_s2);
+        phi[LANE] = exp(-0.5 * d * d * inv_s2);
         if let Some(j) = jac.as_deref_mut() {
             j[LANE][0] = -phi[LANE] * inv_s2 * (p[0] - q.lane.closest[0]);
             j[LANE][1] = -phi[LANE] * inv_s2 * (p[1] - q.lane.closest[1]);
@@ -184,21 +180,20 @@ impl Features {
         }
 
         // 3: heading alignment cos(θ − θ_road).
-        // `sincosf` returns exactly the bits of `sinf` and `cosf` (tests: sampled here, and
-        // exhaustively over all 2³² inputs once, see docs/bench-synthesis.md).
+        // `sincos` returns exactly the bits of `sin` and `cos` (they are its outputs).
         let rel = ego.heading - q.lane.heading;
         if let Some(j) = jac.as_deref_mut() {
-            let (s, cr) = sincosf(rel);
+            let (s, cr) = sincos(rel);
             phi[HEADING] = cr;
             j[HEADING][2] = -s;
             j[HEADING][0] = s * q.lane.heading_grad[0];
             j[HEADING][1] = s * q.lane.heading_grad[1];
         } else {
-            phi[HEADING] = cosf(rel);
+            phi[HEADING] = cos(rel);
         }
 
         // 4: collision Gaussian in the ego frame.
-        let (sh, ch) = sincosf(ego.heading);
+        let (sh, ch) = sincos(ego.heading);
         let (dx, dy) = (npc.x - ego.x, npc.y - ego.y);
         let dl = dx * ch + dy * sh;
         let dw = -dx * sh + dy * ch;
@@ -430,7 +425,7 @@ mod tests {
         }
     }
 
-    use libm::sinf;
+    use crate::math::trig::sin;
 
     /// The feature evaluation before the fast paths (verbatim, over the old road query).
     fn reference_eval(
@@ -466,7 +461,7 @@ mod tests {
         // 1: lane centre.
         let d = q.lane.distance;
         let inv_s2 = 1.0 / (c.lane_sigma * c.lane_sigma);
-        phi[LANE] = expf(-0.5 * d * d * inv_s2);
+        phi[LANE] = exp(-0.5 * d * d * inv_s2);
         if let Some(j) = jac.as_deref_mut() {
             j[LANE][0] = -phi[LANE] * inv_s2 * (p[0] - q.lane.closest[0]);
             j[LANE][1] = -phi[LANE] * inv_s2 * (p[1] - q.lane.closest[1]);
@@ -481,16 +476,16 @@ mod tests {
 
         // 3: heading alignment cos(θ − θ_road).
         let rel = ego.heading - q.lane.heading;
-        phi[HEADING] = cosf(rel);
+        phi[HEADING] = cos(rel);
         if let Some(j) = jac.as_deref_mut() {
-            let s = sinf(rel);
+            let s = sin(rel);
             j[HEADING][2] = -s;
             j[HEADING][0] = s * q.lane.heading_grad[0];
             j[HEADING][1] = s * q.lane.heading_grad[1];
         }
 
         // 4: collision Gaussian in the ego frame.
-        let (ch, sh) = (cosf(ego.heading), sinf(ego.heading));
+        let (ch, sh) = (cos(ego.heading), sin(ego.heading));
         let (dx, dy) = (npc.x - ego.x, npc.y - ego.y);
         let dl = dx * ch + dy * sh;
         let dw = -dx * sh + dy * ch;
@@ -508,18 +503,6 @@ mod tests {
             j[COLLISION][2] = -g * (a * dw + b * -dl);
         }
         phi
-    }
-
-    /// `sincosf` has exactly the bits of `sinf` and `cosf` (a stride over all 2³² bit
-    /// patterns, every sign, exponent and reduction branch; the full sweep was run once).
-    #[test]
-    fn sincosf_has_the_bits_of_sinf_and_cosf() {
-        for k in 0..(1u64 << 22) {
-            let x = f32::from_bits((k * 1021) as u32);
-            let (s, c) = sincosf(x);
-            assert_eq!(s.to_bits(), sinf(x).to_bits(), "{x}");
-            assert_eq!(c.to_bits(), cosf(x).to_bits(), "{x}");
-        }
     }
 
     /// `phi_unchecked` and `gradient` return exactly the bits of the old evaluation
@@ -571,14 +554,6 @@ mod tests {
                     "{s:?} {ego:?}"
                 );
             }
-        }
-    }
-
-    #[test]
-    fn exp_neg_has_the_bits_of_expf() {
-        for k in 0..24_000 {
-            let x = k as f32 * 0.005;
-            assert_eq!(exp_neg(x).to_bits(), expf(-x).to_bits(), "x {x}");
         }
     }
 

@@ -3,9 +3,12 @@
 //!
 //! These are the building blocks of the noisy-rational answer model of the thesis
 //! (eq. 5.5–5.7: `P(I | w) = σ(I·β·w·ψ)`) and of the information gain used to choose queries.
-//! Each is written so that it neither overflows nor loses precision for large `|x|`.
+//! Each is written so that it neither overflows nor loses precision for large `|x|`. The
+//! exponentials and logarithms are the core's branch-free `f32` kernels ([`super::exp`],
+//! [`super::log`]).
 
-use libm::{expf, log1pf, logf};
+use super::exp::exp;
+use super::log::{log, log1p};
 
 /// Logistic sigmoid `σ(x) = 1 / (1 + e^{−x})`, the likelihood of eq. 5.7.
 ///
@@ -20,9 +23,9 @@ use libm::{expf, log1pf, logf};
 #[inline]
 pub fn sigmoid(x: f32) -> f32 {
     if x >= 0.0 {
-        1.0 / (1.0 + expf(-x))
+        1.0 / (1.0 + exp(-x))
     } else {
-        let e = expf(x);
+        let e = exp(x);
         e / (1.0 + e)
     }
 }
@@ -36,7 +39,7 @@ pub fn softplus(x: f32) -> f32 {
         return x;
     }
     let m = if x > 0.0 { x } else { 0.0 };
-    m + log1pf(expf(-x.abs()))
+    m + log1p(exp(-x.abs()))
 }
 
 /// Log-sigmoid `ln σ(x) = −softplus(−x)`: the log-likelihood of one answer (eq. 5.7).
@@ -64,9 +67,9 @@ pub fn logsumexp(xs: &[f32]) -> f32 {
     }
     let mut s = 0.0f32;
     for &x in xs {
-        s += expf(x - m);
+        s += exp(x - m);
     }
-    m + logf(s)
+    m + log(s)
 }
 
 /// Binary entropy in nats, `H(p) = −p ln p − (1−p) ln(1−p)`, with `H(0) = H(1) = 0`.
@@ -77,7 +80,7 @@ pub fn binary_entropy(p: f32) -> f32 {
         return p;
     }
     let p = p.clamp(0.0, 1.0);
-    let term = |q: f32| if q > 0.0 { -q * logf(q) } else { 0.0 };
+    let term = |q: f32| if q > 0.0 { -q * log(q) } else { 0.0 };
     term(p) + term(1.0 - p)
 }
 

@@ -22,13 +22,15 @@
 //! Queries may be zero (then `I = 0`); they must be finite with norm at most
 //! [`crate::reward::MAX_PSI_NORM`].
 
+use crate::math::exp::exp;
 use crate::math::kernel::dot;
+use crate::math::log::{log, log1p};
 use crate::math::special::{binary_entropy, log_sigmoid, sigmoid};
 use crate::reward::{check_beta, check_psi, check_samples, MAX_DIM};
 use crate::rng::Rng;
 use crate::{Error, Result};
 use core::f32::consts::LN_2;
-use libm::{expf, expm1f, log1pf, logf};
+use libm::expm1f;
 
 /// Largest number of segments of one joint-information evaluation (`2^8 = 256` answer
 /// patterns).
@@ -36,6 +38,10 @@ pub const MAX_JOINT_SEGMENTS: usize = 8;
 /// Largest number of segment queries passed to [`greedy_segments`] / [`best_segment`] /
 /// [`segment_information`].
 pub const MAX_SEGMENTS: usize = 64;
+
+/// Particles per block of the information-gain loops ([`LogisticBlock`]; stack scratch
+/// `4·IG_BLOCK` floats = 512 B).
+const IG_BLOCK: usize = 32;
 
 /// Particles per block of the joint-information enumeration (stack scratch
 /// `2·BLOCK·MAX_JOINT_SEGMENTS + 256` floats = 2 KiB).
@@ -94,17 +100,58 @@ impl Acquisition {
 /// `(σ(z), σ(−z), H(σ(z)))` from one exponential `e = exp(−|z|)`: bit-identical to
 /// `sigmoid(z)`, `sigmoid(−z)` and `binary_entropy_logit(z)` of [`crate::math::special`]
 /// (the same expressions with the shared `e`; tested), at half the transcendental cost.
-#[inline]
+/// Branch-free (the core's `exp` and `log1p` kernels, the sign as a select), so a loop of it
+/// vectorises.
+#[inline(always)]
 fn logistic_terms(z: f32) -> (f32, f32, f32) {
     let a = z.abs();
-    let e = expf(-a);
+    let e = exp(-a);
     let big = 1.0 / (1.0 + e);
     let small = e / (1.0 + e);
-    let h = log1pf(e) + a * small;
+    let h = log1p(e) + a * small;
     if z >= 0.0 {
         (big, small, h)
     } else {
         (small, big, h)
+    }
+}
+
+/// The logits `z_m = β·w_m·ψ` of up to [`IG_BLOCK`] particles and their
+/// [`logistic_terms`]: the dot products first, then the logistic terms of the whole block in
+/// one branch-free pass (vectorised on x86-64), so the callers' sums can run in index order
+/// as before (same bits as one particle at a time).
+struct LogisticBlock {
+    z: [f32; IG_BLOCK],
+    sp: [f32; IG_BLOCK],
+    sm: [f32; IG_BLOCK],
+    h: [f32; IG_BLOCK],
+}
+
+impl LogisticBlock {
+    fn new() -> LogisticBlock {
+        LogisticBlock {
+            z: [0.0; IG_BLOCK],
+            sp: [0.0; IG_BLOCK],
+            sm: [0.0; IG_BLOCK],
+            h: [0.0; IG_BLOCK],
+        }
+    }
+
+    /// Fills the block from the rows of `wb` (at most `IG_BLOCK` rows of `dim`).
+    #[inline]
+    fn fill(&mut self, wb: &[f32], dim: usize, psi: &[f32], beta: f32) {
+        for (z, w) in self.z.iter_mut().zip(wb.chunks_exact(dim.max(1))) {
+            *z = beta * dot(w, psi);
+        }
+        for (((&z, sp), sm), h) in self
+            .z
+            .iter()
+            .zip(self.sp.iter_mut())
+            .zip(self.sm.iter_mut())
+            .zip(self.h.iter_mut())
+        {
+            (*sp, *sm, *h) = logistic_terms(z);
+        }
     }
 }
 
@@ -128,10 +175,16 @@ pub(crate) fn ig(
 ) -> f32 {
     let mut pbar = 0.0f32;
     let mut gap = 0.0f32;
-    for (w, &p) in samples.chunks_exact(dim.max(1)).zip(weights) {
-        let (sp, _, h) = logistic_terms(beta * dot(w, psi));
-        pbar += p * sp;
-        gap += p * (LN_2 - h);
+    let mut block = LogisticBlock::new();
+    for (wb, pb) in samples
+        .chunks(IG_BLOCK * dim.max(1))
+        .zip(weights.chunks(IG_BLOCK))
+    {
+        block.fill(wb, dim, psi, beta);
+        for ((&p, &sp), &h) in pb.iter().zip(&block.sp).zip(&block.h) {
+            pbar += p * sp;
+            gap += p * (LN_2 - h);
+        }
     }
     (gap / total - (LN_2 - binary_entropy(pbar / total))).max(0.0)
 }
@@ -196,7 +249,7 @@ pub fn information_gain_kl_form(
         pp += p * sigmoid(z);
         pm += p * sigmoid(-z);
     }
-    let (lp, lm) = (logf(pp * inv), logf(pm * inv));
+    let (lp, lm) = (log(pp * inv), log(pm * inv));
     let mut s = 0.0f32;
     for (w, &p) in samples.chunks_exact(dim.max(1)).zip(weights) {
         let z = beta * dot(w, psi);
@@ -261,21 +314,27 @@ pub(crate) fn ig_with_gradient(
     let (mut pp, mut pm, mut gap) = (0.0f32, 0.0f32, 0.0f32);
     let mut a = [0.0f32; MAX_DIM];
     let mut b = [0.0f32; MAX_DIM];
-    for (w, &p) in samples.chunks_exact(dim.max(1)).zip(weights) {
-        let z = beta * dot(w, psi);
-        let (sp, sm, h) = logistic_terms(z);
-        pp += p * sp;
-        pm += p * sm;
-        gap += p * (LN_2 - h);
-        let cs = p * (sp * sm);
-        let cz = cs * z;
-        for ((aj, bj), &wj) in a.iter_mut().zip(b.iter_mut()).zip(w) {
-            *aj += cz * wj;
-            *bj += cs * wj;
+    let mut block = LogisticBlock::new();
+    for (wb, pb) in samples
+        .chunks(IG_BLOCK * dim.max(1))
+        .zip(weights.chunks(IG_BLOCK))
+    {
+        block.fill(wb, dim, psi, beta);
+        let terms = block.z.iter().zip(&block.sp).zip(&block.sm).zip(&block.h);
+        for ((w, &p), (((&z, &sp), &sm), &h)) in wb.chunks_exact(dim.max(1)).zip(pb).zip(terms) {
+            pp += p * sp;
+            pm += p * sm;
+            gap += p * (LN_2 - h);
+            let cs = p * (sp * sm);
+            let cz = cs * z;
+            for ((aj, bj), &wj) in a.iter_mut().zip(b.iter_mut()).zip(w) {
+                *aj += cz * wj;
+                *bj += cs * wj;
+            }
         }
     }
     let logit = if pp > 0.0 && pm > 0.0 {
-        logf(pp) - logf(pm)
+        log(pp) - log(pm)
     } else {
         0.0
     };
@@ -420,7 +479,7 @@ fn joint_unchecked(
     for &p in pa.iter().take(patterns) {
         let q = p * inv;
         if q > 0.0 {
-            h -= q * logf(q);
+            h -= q * log(q);
         }
     }
     (h - cond * inv).max(0.0)

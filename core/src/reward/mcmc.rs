@@ -10,9 +10,10 @@
 use super::evidence::EvidenceView;
 use super::MAX_DIM;
 use crate::math::kernel::dot;
+use crate::math::log::log;
 use crate::rng::Rng;
 use crate::{Error, Result};
-use libm::{logf, sqrtf};
+use libm::sqrtf;
 
 /// The proposal of the random-walk kernel.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -91,7 +92,7 @@ pub fn metropolis_step(
         return Ok(false);
     }
     let llp = evidence.log_likelihood(wp, beta, delta);
-    if logf(u) < llp - *ll {
+    if log(u) < llp - *ll {
         for (x, &y) in w.iter_mut().zip(wp) {
             *x = y;
         }

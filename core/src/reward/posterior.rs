@@ -47,11 +47,12 @@ use super::evidence::{evidence_floats, Answer, EvidenceStore, EvidenceView};
 use super::mcmc::{metropolis_step, run_chain, ChainConfig, Proposal};
 use super::metrics;
 use super::{check_beta, check_psi, MAX_DELTA, MAX_DIM, MAX_EVIDENCE, MAX_SAMPLES};
+use crate::math::exp::exp;
 use crate::math::kernel::dot;
 use crate::math::linalg::cholesky_jittered;
 use crate::rng::{Rng, StreamId};
 use crate::{Error, Result};
-use libm::{ceilf, expf, sqrtf};
+use libm::{ceilf, sqrtf};
 
 /// Largest number of rejuvenation steps per particle and update.
 pub const MAX_REJUVENATION_STEPS: u32 = 10_000;
@@ -300,7 +301,7 @@ fn normalise(logw: &mut [f32], weights: &mut [f32]) -> f32 {
     let mut s = 0.0f32;
     for (l, p) in logw.iter_mut().zip(weights.iter_mut()) {
         *l -= mx;
-        *p = expf(*l);
+        *p = exp(*l);
         s += *p;
     }
     let inv = 1.0 / s;

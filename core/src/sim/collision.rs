@@ -4,7 +4,7 @@
 //! normals are disjoint.
 
 use super::vehicle::State;
-use libm::sincosf;
+use crate::math::trig::sincos;
 
 /// An oriented rectangle: centre (m), heading (rad), half length and half width (m).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -25,7 +25,7 @@ impl OrientedBox {
         OrientedBox {
             centre: [s.x, s.y],
             axis: {
-                let (s, c) = sincosf(s.heading);
+                let (s, c) = sincos(s.heading);
                 [c, s]
             },
             half_length: 0.5 * length,

@@ -14,8 +14,9 @@
 //! [`step`] and its Jacobian [`step_jacobian`] are small pure functions so that an adjoint
 //! (query synthesis, DESIGN.md section 5, `query/`) can be written through them.
 
+use crate::math::trig::{cos, sincos};
 use crate::{Error, Result};
-use libm::{atanf, cosf, sincosf, sinf, sqrtf, tanf};
+use libm::{atanf, sqrtf, tanf};
 
 /// Number of state components `[x, y, θ, v]`.
 pub const STATE_DIM: usize = 4;
@@ -253,7 +254,7 @@ pub fn step_with(p: &VehicleParams, s: &State, terms: &SlipTerms) -> State {
 #[inline]
 fn step_parts(p: &VehicleParams, s: &State, terms: &SlipTerms) -> (State, f32, f32) {
     let (cb, sb) = (terms.cos_slip, terms.sin_slip);
-    let (sh, ch) = sincosf(s.heading);
+    let (sh, ch) = sincos(s.heading);
     let vdt = s.speed * p.dt;
     let next = State {
         x: s.x + vdt * (ch * cb - sh * sb),
@@ -348,8 +349,8 @@ pub fn step_jacobian(
     let accel_free = u.accel.abs() <= p.max_accel;
     let uc = p.clamp(u);
     let beta = slip_angle(uc.steer);
-    let (sb, cb) = (sinf(beta), cosf(beta));
-    let cd = cosf(uc.steer);
+    let (sb, cb) = sincos(beta);
+    let cd = cos(uc.steer);
     // dβ/dδ = ½ sec²δ / (1 + ¼ tan²δ) = 2 / (1 + 3 cos²δ).
     let dbeta = if steer_free {
         2.0 / (1.0 + 3.0 * cd * cd)
@@ -357,7 +358,7 @@ pub fn step_jacobian(
         0.0
     };
     let dir = s.heading + beta;
-    let (sd, cdir) = (sinf(dir), cosf(dir));
+    let (sd, cdir) = sincos(dir);
     let dt = p.dt;
     let v = s.speed;
     let half = 0.5 * p.length;
