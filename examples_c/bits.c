@@ -182,6 +182,36 @@ static void case_rng(const char *group, long arg)
     close_rng(group, rng);
 }
 
+/* 4096 normals of stream `arg` (the polar method: rejections, the core's f32 logarithm,
+ * tails): an FNV-1a hash of their bit patterns (integer arithmetic only), the smallest and
+ * the largest. */
+static void case_normals(const char *group, long arg)
+{
+    static float f[256];
+    uint32_t hash = 2166136261u, b;
+    float lo = 0.0f, hi = 0.0f;
+    size_t i, k;
+    consim_rng_t *rng = open_rng(group, (uint32_t)arg);
+    if (rng == NULL) {
+        return;
+    }
+    for (k = 0; k < 16; k++) {
+        if (!ok(consim_rng_fill_normal(rng, f, 256), group, "consim_rng_fill_normal")) {
+            break;
+        }
+        for (i = 0; i < 256; i++) {
+            memcpy(&b, &f[i], sizeof b);
+            hash = (hash ^ b) * 16777619u;
+            lo = f[i] < lo ? f[i] : lo;
+            hi = f[i] > hi ? f[i] : hi;
+        }
+    }
+    put_u32(group, "fnv1a", -1, hash);
+    put_f32(group, "min", -1, lo);
+    put_f32(group, "max", -1, hi);
+    close_rng(group, rng);
+}
+
 /* Dot products (8-lane fixed order): exact dyadic inputs, uniforms, normals; lengths that
  * are not multiples of 8. */
 static void case_dot(const char *group, long arg)
@@ -469,6 +499,7 @@ static const struct bits_case {
     {"chol", case_cholesky, 0},
     {"status", case_status, 0},
     {"bnn", case_bnn, 0},
+    {"normals", case_normals, 41},
 };
 
 #define BITS_NCASES (sizeof BITS_CASES / sizeof BITS_CASES[0])

@@ -1652,7 +1652,8 @@ consim_status_t consim_rng_next_u32(struct consim_rng_t *rng, uint32_t *out);
 consim_status_t consim_rng_fill_uniform(struct consim_rng_t *rng, float *out, size_t len);
 
 /**
- * Fills `out[0..len]` with independent standard normal numbers (Box–Muller, libm).
+ * Fills `out[0..len]` with independent standard normal numbers (Marsaglia's polar method in
+ * single precision with the core's own logarithm: the same bits on every target).
  *
  * Errors and safety: as `consim_rng_fill_uniform`.
  *

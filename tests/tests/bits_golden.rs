@@ -86,6 +86,24 @@ fn case_rng(o: &mut Lines, g: &str, stream: u32) {
     }
 }
 
+/// bits.c's `case_normals`: 4096 normals of `stream`, FNV-1a of their bits, min and max
+/// (checked against a direct scan here, and the sample against N(0, 1) loosely: mean and
+/// variance within 5 standard errors).
+fn case_normals(o: &mut Lines, g: &str, stream: u32) {
+    let mut r = Rng::stream(SEED, StreamId(stream));
+    let mut z = vec![0.0f32; 4096];
+    r.fill_normal(&mut z);
+    let hash = z.iter().fold(2_166_136_261u32, |h, x| (h ^ x.to_bits()).wrapping_mul(16_777_619));
+    let (lo, hi) = z.iter().fold((0.0f32, 0.0f32), |(l, h), &x| (l.min(x), h.max(x)));
+    let n = z.len() as f64;
+    let mean = z.iter().map(|&x| f64::from(x)).sum::<f64>() / n;
+    let var = z.iter().map(|&x| (f64::from(x) - mean).powi(2)).sum::<f64>() / n;
+    assert!(mean.abs() < 5.0 / n.sqrt() && (var - 1.0).abs() < 5.0 * (2.0 / n).sqrt());
+    o.u32(g, "fnv1a", None, hash);
+    o.f32(g, "min", None, lo);
+    o.f32(g, "max", None, hi);
+}
+
 fn case_dot(o: &mut Lines, g: &str) {
     let mut r = Rng::stream(SEED, StreamId(INPUT_STREAM));
     let mut a = [0.0f32; 100];
@@ -331,6 +349,7 @@ fn golden_lines() -> Vec<String> {
     case_cholesky(&mut o, "chol");
     case_status(&mut o, "status");
     case_bnn(&mut o, "bnn");
+    case_normals(&mut o, "normals", 41);
     o.0
 }
 
