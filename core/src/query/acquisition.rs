@@ -177,7 +177,7 @@ pub(crate) fn ig(
     let mut gap = 0.0f32;
     let mut block = LogisticBlock::new();
     for (wb, pb) in samples
-        .chunks(IG_BLOCK * dim.max(1))
+        .chunks((IG_BLOCK * dim).max(1))
         .zip(weights.chunks(IG_BLOCK))
     {
         block.fill(wb, dim, psi, beta);
@@ -316,7 +316,7 @@ pub(crate) fn ig_with_gradient(
     let mut b = [0.0f32; MAX_DIM];
     let mut block = LogisticBlock::new();
     for (wb, pb) in samples
-        .chunks(IG_BLOCK * dim.max(1))
+        .chunks((IG_BLOCK * dim).max(1))
         .zip(weights.chunks(IG_BLOCK))
     {
         block.fill(wb, dim, psi, beta);
@@ -539,7 +539,7 @@ pub fn joint_information_of(
         });
     }
     for (i, &s) in subset.iter().enumerate() {
-        if s >= k || subset[..i].contains(&s) {
+        if s >= k || subset.iter().take(i).any(|&t| t == s) {
             return Err(Error::InvalidArgument);
         }
     }
