@@ -6,14 +6,15 @@
 #   cargo build --release -p consim-ffi
 # Targets: m4f (build/bits-m4f.elf), m3 (build/bits-m3.elf), host (build/bits-host), all;
 # cost (build/cost-m4f.elf: cost.c, the embedded BNN's footprint and one-step prediction,
-# counted by scripts/mcu-cost.sh).
+# counted by scripts/mcu-cost.sh); cost-posterior (build/cost-posterior-m4f.elf: posterior
+# updates at d = 5, M = 512, counted by scripts/mcu-cost-posterior.sh).
 
 ROOT       ?= ../..
 INC        ?= $(ROOT)/include
 TARGET_DIR ?= $(ROOT)/target
 OUT        ?= build
 
-M4F_LIB  := $(TARGET_DIR)/thumbv7em-none-eabihf/release/libconsim.a
+M4F_LIB  ?= $(TARGET_DIR)/thumbv7em-none-eabihf/release/libconsim.a
 M3_LIB   := $(TARGET_DIR)/thumbv7m-none-eabi/release/libconsim.a
 HOST_LIB := $(TARGET_DIR)/release/libconsim.a
 
@@ -43,7 +44,7 @@ roots = $(foreach s,$(call exports,$(1)),-Wl,--require-defined=$(s))
 # Host link line: from RUSTFLAGS="--print native-static-libs" cargo build -p consim-ffi.
 HOST_LIBS := -lgcc_s -lutil -lrt -lpthread -lm -ldl -lc
 
-.PHONY: all m4f m3 host cost clean
+.PHONY: all m4f m3 host cost cost-posterior clean
 all: m4f m3 host
 m4f: $(OUT)/bits-m4f.elf
 m3: $(OUT)/bits-m3.elf
@@ -67,6 +68,12 @@ cost: $(OUT)/cost-m4f.elf
 $(OUT)/cost-m4f.elf: cost.c startup.c mps2_an386.ld $(M4F_LIB) | $(OUT)
 	$(ARM_CC) $(M4F_ARCH) $(WARN) -O2 -g -ffunction-sections -fdata-sections -ffp-contract=off \
 	  -I$(INC) $(FW_LDFLAGS) -T mps2_an386.ld startup.c cost.c $(M4F_LIB) -o $@
+
+cost-posterior: $(OUT)/cost-posterior-m4f.elf
+
+$(OUT)/cost-posterior-m4f.elf: cost_posterior.c startup.c mps2_an386.ld $(M4F_LIB) | $(OUT)
+	$(ARM_CC) $(M4F_ARCH) $(WARN) -O2 -g -ffunction-sections -fdata-sections -ffp-contract=off \
+	  -I$(INC) $(FW_LDFLAGS) -T mps2_an386.ld startup.c cost_posterior.c $(M4F_LIB) -o $@
 
 $(OUT)/bits-host: ../bits.c $(HOST_LIB) | $(OUT)
 	$(HOST_CC) $(WARN) -O2 -g -ffp-contract=off -I$(INC) ../bits.c $(HOST_LIB) $(HOST_LIBS) -o $@
