@@ -22,29 +22,30 @@ rm -rf "$SRC"
 mkdir -p "$SRC"
 git archive "$BASE" | tar -x -C "$SRC"
 
-# bench_bins <source dir>: paths of its synthesis and reward bench executables (same target
-# directory: dependencies are shared, the workspace crates are built per source path).
+# bench_bins <source dir> <target dir>: paths of its synthesis and reward bench executables.
+# The base tree needs its own target directory: cargo hashes workspace members by their path
+# relative to the workspace root, so both trees would share (and overwrite) artifacts.
 bench_bins() {
-  (cd "$1" && CARGO_TARGET_DIR="$TD" cargo bench -q -p consim-core --bench synthesis --bench reward \
+  (cd "$1" && CARGO_TARGET_DIR="$2" cargo bench -q -p consim-core --bench synthesis --bench reward \
     --no-run --message-format=json 2>/dev/null) |
     sed -n 's/.*"executable":"\([^"]*\)".*/\1/p'
 }
 echo "== building the libm build ($BASE) and the kernel build ($(git rev-parse --short HEAD))"
-mapfile -t OLD < <(bench_bins "$SRC" | sort)
-mapfile -t NEW < <(bench_bins . | sort)
+mapfile -t OLD < <(bench_bins "$SRC" "$TD/bench-kernels-base-target" | sort)
+mapfile -t NEW < <(bench_bins . "$TD" | sort)
 [ "${#OLD[@]}" -eq 2 ] && [ "${#NEW[@]}" -eq 2 ] || { echo "FAIL: bench binaries not found"; exit 1; }
 # sorted: reward-*, synthesis-*
 echo "== $(date -u +%FT%TZ) load: $(uptime)"
 echo "== kernels against libm, same binary, same inputs (core/benches/kernels.rs)"
-cargo bench -q -p consim-core --bench kernels 2>/dev/null | grep -E '^kernels/|time:' |
-  paste - - | awk '{ printf "%-58s %s %s %s %s %s %s\n", $1" "$2" "$3" "$4" "$5" "$6" "$7, $9, $10, $11, $12, $13, $14 }'
+cargo bench -q -p consim-core --bench kernels -- --warm-up-time 1 --measurement-time 3 2>&1 |
+  grep -E '^kernels/|time:' || true
 for round in 1 2; do
   for build in libm kernels; do
     if [ "$build" = libm ]; then bins=("${OLD[@]}"); else bins=("${NEW[@]}"); fi
     echo "== round $round, $build build"
     CONSIM_BENCH_QUERIES=$N "${bins[1]}" 2>/dev/null | grep '^rust M=1000' | sed "s/^/$build /"
     "${bins[0]}" --bench --warm-up-time 1 --measurement-time 3 '780 pairs\), information gain' 2>/dev/null |
-      grep -E '^reward|time:' | paste - - | awk -v b="$build" '{ print b, $1, $2, $3, "time:", $(NF-5), $(NF-4), $(NF-3), $(NF-2), $(NF-1), $NF }'
+      grep -E '^reward|time:' | sed "s/^/$build /" || true
   done
 done
 echo "== load after: $(uptime)"

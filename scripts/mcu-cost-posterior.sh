@@ -52,10 +52,11 @@ if [ $# -ge 1 ]; then
   rm -rf "$SRC"
   mkdir -p "$SRC"
   git archive "$1" | tar -x -C "$SRC"
-  (cd "$SRC" && CARGO_TARGET_DIR="$TD" cargo build -q --release -p consim-ffi --target "$TARGET" --features panic-never)
-  cp "$TD/$TARGET/release/libconsim.a" "$WORK/libconsim-base.a"
-  # Leave the target directory's library as this checkout built it.
-  cp "$WORK/libconsim-head.a" "$TD/$TARGET/release/libconsim.a"
+  # Its own target directory: cargo hashes workspace members by their path relative to the
+  # workspace root, so both trees would share (and overwrite) artifacts.
+  (cd "$SRC" && CARGO_TARGET_DIR="$TD/mcu-cost-base-target" cargo build -q --release -p consim-ffi \
+    --target "$TARGET" --features panic-never)
+  cp "$TD/mcu-cost-base-target/$TARGET/release/libconsim.a" "$WORK/libconsim-base.a"
   count "base-$1" "$WORK/libconsim-base.a"
 fi
 count "head-$(git rev-parse --short HEAD)" "$WORK/libconsim-head.a"
