@@ -93,11 +93,19 @@ fn case_normals(o: &mut Lines, g: &str, stream: u32) {
     let mut r = Rng::stream(SEED, StreamId(stream));
     let mut z = vec![0.0f32; 4096];
     r.fill_normal(&mut z);
-    let hash = z.iter().fold(2_166_136_261u32, |h, x| (h ^ x.to_bits()).wrapping_mul(16_777_619));
-    let (lo, hi) = z.iter().fold((0.0f32, 0.0f32), |(l, h), &x| (l.min(x), h.max(x)));
+    let hash = z.iter().fold(2_166_136_261u32, |h, x| {
+        (h ^ x.to_bits()).wrapping_mul(16_777_619)
+    });
+    let (lo, hi) = z
+        .iter()
+        .fold((0.0f32, 0.0f32), |(l, h), &x| (l.min(x), h.max(x)));
     let n = z.len() as f64;
     let mean = z.iter().map(|&x| f64::from(x)).sum::<f64>() / n;
-    let var = z.iter().map(|&x| (f64::from(x) - mean).powi(2)).sum::<f64>() / n;
+    let var = z
+        .iter()
+        .map(|&x| (f64::from(x) - mean).powi(2))
+        .sum::<f64>()
+        / n;
     assert!(mean.abs() < 5.0 / n.sqrt() && (var - 1.0).abs() < 5.0 * (2.0 / n).sqrt());
     o.u32(g, "fnv1a", None, hash);
     o.f32(g, "min", None, lo);
