@@ -2639,7 +2639,8 @@ consim_status_t consim_rng_fill_uniform(struct consim_rng_t *rng,
                                         size_t len);
 
 /**
- * Fills `out[0..len]` with independent standard normal numbers (Box–Muller, libm).
+ * Fills `out[0..len]` with independent standard normal numbers (Marsaglia's polar method in
+ * single precision with the core's own logarithm: the same bits on every target).
  *
  * Errors and safety: as `consim_rng_fill_uniform`.
  *

@@ -7,6 +7,7 @@
 #   5. packaging for C and C++ teams (scripts/check-packaging.sh): install into a temporary
 #      prefix, the CMake and pkg-config examples static and shared, SONAME and exports, the
 #      README's link line, the header under strict C++ warnings.
+#   6. the f32 kernels' ulp bounds over all 2^32 inputs (scripts/kernels-exhaustive.sh).
 # Installs what is missing first (scripts/setup.sh). Exits non-zero if anything fails.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -30,4 +31,6 @@ if [ -x scripts/firmware.sh ]; then
 fi
 echo "== packaging (install, CMake, pkg-config, link lines, C++ header)"
 scripts/check-packaging.sh
+echo "== f32 kernels over all 2^32 inputs"
+scripts/kernels-exhaustive.sh
 echo "== all tests passed"

@@ -6,15 +6,17 @@
 #   cargo build --release -p consim-ffi
 # Targets: m4f (build/bits-m4f.elf), m3 (build/bits-m3.elf), host (build/bits-host), all;
 # cost (build/cost-m4f.elf: cost.c, the embedded BNN's footprint and one-step prediction,
-# counted by scripts/mcu-cost.sh); stack-m4f, stack-m3 (build/stack-*.elf: stack.c, the
-# painted-stack high-water of every group of entry points, checked against budget.txt).
+# counted by scripts/mcu-cost.sh); cost-posterior (build/cost-posterior-m4f.elf: posterior
+# updates at d = 5, M = 512, counted by scripts/mcu-cost-posterior.sh); stack-m4f, stack-m3
+# (build/stack-*.elf: stack.c, the painted-stack high-water of every group of entry points,
+# checked against budget.txt).
 
 ROOT       ?= ../..
 INC        ?= $(ROOT)/include
 TARGET_DIR ?= $(ROOT)/target
 OUT        ?= build
 
-M4F_LIB  := $(TARGET_DIR)/thumbv7em-none-eabihf/release/libconsim.a
+M4F_LIB  ?= $(TARGET_DIR)/thumbv7em-none-eabihf/release/libconsim.a
 M3_LIB   := $(TARGET_DIR)/thumbv7m-none-eabi/release/libconsim.a
 HOST_LIB := $(TARGET_DIR)/release/libconsim.a
 
@@ -45,7 +47,7 @@ roots = $(foreach s,$(call exports,$(1)),-Wl,--require-defined=$(s))
 # consim-ffi prints none); bits.c itself uses the C math library.
 HOST_LIBS := -lm
 
-.PHONY: all m4f m3 host cost stack-m4f stack-m3 clean
+.PHONY: all m4f m3 host cost cost-posterior stack-m4f stack-m3 clean
 all: m4f m3 host
 m4f: $(OUT)/bits-m4f.elf
 m3: $(OUT)/bits-m3.elf
@@ -79,6 +81,12 @@ $(OUT)/stack-m3.elf: stack.c startup.c lm3s6965.ld $(M3_LIB) | $(OUT)
 $(OUT)/cost-m4f.elf: cost.c startup.c mps2_an386.ld $(M4F_LIB) | $(OUT)
 	$(ARM_CC) $(M4F_ARCH) $(WARN) -O2 -g -ffunction-sections -fdata-sections -ffp-contract=off \
 	  -I$(INC) $(FW_LDFLAGS) -T mps2_an386.ld startup.c cost.c $(M4F_LIB) -o $@
+
+cost-posterior: $(OUT)/cost-posterior-m4f.elf
+
+$(OUT)/cost-posterior-m4f.elf: cost_posterior.c startup.c mps2_an386.ld $(M4F_LIB) | $(OUT)
+	$(ARM_CC) $(M4F_ARCH) $(WARN) -O2 -g -ffunction-sections -fdata-sections -ffp-contract=off \
+	  -I$(INC) $(FW_LDFLAGS) -T mps2_an386.ld startup.c cost_posterior.c $(M4F_LIB) -o $@
 
 $(OUT)/bits-host: ../bits.c $(HOST_LIB) | $(OUT)
 	$(HOST_CC) $(WARN) -O2 -g -ffp-contract=off -I$(INC) ../bits.c $(HOST_LIB) $(HOST_LIBS) -o $@

@@ -380,8 +380,9 @@ pub unsafe extern "C" fn consim_learner_init(
             mem_len,
             floats,
             |arena| {
-                // SAFETY: the arena `init_with` formed for this configuration.
-                let (rows, words) = unsafe { split(cfg.rows_needed(), arena)? };
+                // `split` is sound here: `arena` is the one `init_with` formed for this
+                // configuration (the enclosing unsafe block covers the call).
+                let (rows, words) = split(cfg.rows_needed(), arena)?;
                 Learner::new(cfg, rows, words)
                     .map(Learner::into_state)
                     .map_err(consim_status_t::from)
