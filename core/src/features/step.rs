@@ -1,9 +1,9 @@
 //! Per-step features φ(x, u) of section 6.2 and their gradient with respect to the ego state.
 
 use super::config::{FeatureConfig, BORDER, COLLISION, FEATURES, HEADING, LANE, SPEED};
-use crate::road::Road;
 use crate::math::exp::exp;
 use crate::math::trig::{cos, sincos};
+use crate::road::Road;
 use crate::sim::vehicle::{Action, State, STATE_DIM};
 use crate::sim::WorldSource;
 use crate::Result;
