@@ -1013,8 +1013,16 @@ mod tests {
             &mut scratch,
         )
         .unwrap();
-        let h = 1e-2f32;
-        let mut checked = 0;
+        let h = 2e-3f32;
+        // Which ReLU units are off (exactly 0) at parameters `p`: central differences are
+        // only valid where no unit switches within ±h, so such parameters are skipped.
+        let off = |p: &[f32], x: &[f32]| -> Vec<bool> {
+            let mut acts = vec![0.0; rows * shape.act_total()];
+            forward(&shape, p, x, rows, Some(&m), &mut acts).unwrap();
+            acts.iter().map(|v| *v == 0.0).collect()
+        };
+        let base = off(&p, &x);
+        let (mut checked, mut skipped) = (0, 0);
         for l in 0..shape.layers() {
             let (a, b) = shape.layer_dims(l);
             let po = shape.param_offset(l);
@@ -1022,8 +1030,13 @@ mod tests {
                 let mut pp = p.clone();
                 pp[idx] = p[idx] + h;
                 let up = loss(&pp, &x);
+                let kink = off(&pp, &x) != base;
                 pp[idx] = p[idx] - h;
                 let dn = loss(&pp, &x);
+                if kink || off(&pp, &x) != base {
+                    skipped += 1;
+                    continue;
+                }
                 let fd = (up - dn) / (2.0 * h as f64);
                 let g = grad[idx] as f64;
                 assert!(
@@ -1033,13 +1046,21 @@ mod tests {
                 checked += 1;
             }
         }
-        assert_eq!(checked, shape.param_count());
+        assert_eq!(checked + skipped, shape.param_count());
+        assert!(
+            skipped * 10 <= shape.param_count(),
+            "{skipped} parameters at a kink"
+        );
         for i in 0..x.len() {
             let mut xx = x.clone();
             xx[i] = x[i] + h;
             let up = loss(&p, &xx);
+            let kink = off(&p, &xx) != base;
             xx[i] = x[i] - h;
             let dn = loss(&p, &xx);
+            if kink || off(&p, &xx) != base {
+                continue;
+            }
             let fd = (up - dn) / (2.0 * h as f64);
             assert!(
                 (fd - dx[i] as f64).abs() <= 2e-3 * (1.0 + fd.abs()),

@@ -41,7 +41,7 @@ impl Quadratic {
             q[i * n + i] = 1.0;
         }
         for _ in 0..2 {
-            let mut v: Vec<f64> = (0..n).map(|_| rng.normal() as f64).collect();
+            let mut v: Vec<f64> = (0..n).map(|_| box_muller(&mut rng)).collect();
             let norm = v.iter().map(|a| a * a).sum::<f64>().sqrt();
             v.iter_mut().for_each(|a| *a /= norm);
             // q ← (I − 2 v vᵀ) q
@@ -143,4 +143,13 @@ impl<O: Objective> Objective for Recorder<O> {
             s.evaluations,
         ));
     }
+}
+
+/// A standard normal by the Box–Muller transform in libm's f32 functions: the test problems
+/// keep their values whatever sampler the library's [`Rng::normal`] uses (the regression
+/// cases of the optimiser tests are problems drawn this way).
+fn box_muller(rng: &mut Rng) -> f64 {
+    let u1 = rng.uniform_open0();
+    let u2 = rng.uniform();
+    f64::from(libm::sqrtf(-2.0 * libm::logf(u1)) * libm::cosf(core::f32::consts::TAU * u2))
 }
