@@ -450,8 +450,43 @@ fn goodness_rises_with_answers() {
     }
     let m1 = post.goodness(&wt).unwrap();
     let al = post.alignment(&wt).unwrap();
+    // Independent reference: m of the exact posterior by self-normalised importance sampling
+    // from the prior (200 000 unit-ball draws, likelihood σ(I β w·ψ) in f64).
+    let mut r = consim_core::rng::Rng::from_seed(77);
+    let norm_t = wt.iter().map(|v| f64::from(*v).powi(2)).sum::<f64>().sqrt();
+    let (mut num, mut den) = (0.0f64, 0.0f64);
+    let mut w = [0.0f32; 5];
+    for _ in 0..200_000 {
+        r.unit_ball(&mut w).unwrap();
+        let ll: f64 = ev
+            .iter()
+            .map(|(psi, a)| {
+                let z: f64 = w
+                    .iter()
+                    .zip(psi)
+                    .map(|(x, y)| f64::from(*x) * f64::from(*y))
+                    .sum();
+                -(1.0 + (-f64::from(a.sign()) * f64::from(cfg.beta) * z).exp()).ln()
+            })
+            .sum();
+        let lw = ll.exp();
+        let nw = w.iter().map(|v| f64::from(*v).powi(2)).sum::<f64>().sqrt();
+        let cos = w
+            .iter()
+            .zip(&wt)
+            .map(|(x, y)| f64::from(*x) * f64::from(*y))
+            .sum::<f64>()
+            / (nw * norm_t);
+        num += lw * cos;
+        den += lw;
+    }
+    let m_exact = num / den;
     assert!(m0.abs() < 0.1, "{m0}");
-    assert!(m1 > 0.75, "{m1}");
+    assert!(m1 > 0.6, "{m1}");
+    assert!(
+        (f64::from(m1) - m_exact).abs() < 0.05,
+        "m {m1} vs exact {m_exact}"
+    );
     assert!(
         al >= m1 - 1e-4,
         "alignment of the mean ≥ mean of cosines: {al} {m1}"
