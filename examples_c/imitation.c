@@ -97,18 +97,18 @@ int main(void) {
     for (a = 0; a < D; a++) {
       float h = 1e-2f, kp, km, save = mu1[a];
       mu1[a] = save + h;
-      consim_imitation_kl(m0, c0, mu1, c1, D, &kp, NULL, 0, NULL, 0);
+      CHECK_STATUS(consim_imitation_kl(m0, c0, mu1, c1, D, &kp, NULL, 0, NULL, 0), CONSIM_STATUS_OK);
       mu1[a] = save - h;
-      consim_imitation_kl(m0, c0, mu1, c1, D, &km, NULL, 0, NULL, 0);
+      CHECK_STATUS(consim_imitation_kl(m0, c0, mu1, c1, D, &km, NULL, 0, NULL, 0), CONSIM_STATUS_OK);
       mu1[a] = save;
       CHECK(fabsf((kp - km) / (2.0f * h) - gm[a]) < 2e-2f * (1.0f + fabsf(gm[a])));
     }
     for (a = 0; a < D; a++) {
       float h = 1e-3f, kp, km, save = c1[a * D + a];
       c1[a * D + a] = save + h;
-      consim_imitation_kl(m0, c0, mu1, c1, D, &kp, NULL, 0, NULL, 0);
+      CHECK_STATUS(consim_imitation_kl(m0, c0, mu1, c1, D, &kp, NULL, 0, NULL, 0), CONSIM_STATUS_OK);
       c1[a * D + a] = save - h;
-      consim_imitation_kl(m0, c0, mu1, c1, D, &km, NULL, 0, NULL, 0);
+      CHECK_STATUS(consim_imitation_kl(m0, c0, mu1, c1, D, &km, NULL, 0, NULL, 0), CONSIM_STATUS_OK);
       c1[a * D + a] = save;
       CHECK(fabsf((kp - km) / (2.0f * h) - gs[a * D + a]) <
             5e-2f * (1.0f + fabsf(gs[a * D + a])));

@@ -216,11 +216,11 @@ int main(void) {
     CHECK_STATUS(consim_learner_save(t, save_a, SLOT_BYTES, &na), CONSIM_STATUS_OK);
     CHECK(na == nb && memcmp(save_a, save_b, na) == 0);
 done:
-    if (a != NULL) consim_learner_deinit(a);
-    if (b != NULL) consim_learner_deinit(b);
-    if (t != NULL) consim_learner_deinit(t);
-    if (user != NULL) consim_user_deinit(user);
-    if (rng != NULL) consim_rng_deinit(rng);
+    if (a != NULL) CHECK_STATUS(consim_learner_deinit(a), CONSIM_STATUS_OK);
+    if (b != NULL) CHECK_STATUS(consim_learner_deinit(b), CONSIM_STATUS_OK);
+    if (t != NULL) CHECK_STATUS(consim_learner_deinit(t), CONSIM_STATUS_OK);
+    if (user != NULL) CHECK_STATUS(consim_user_deinit(user), CONSIM_STATUS_OK);
+    if (rng != NULL) CHECK_STATUS(consim_rng_deinit(rng), CONSIM_STATUS_OK);
     printf("learner: %d passed, %d failed\n", checks - failures, failures);
     return failures != 0;
 }
