@@ -63,8 +63,8 @@ pub fn expert_moments(
     let at = |i: usize, t: usize, j: usize| states.get((i * steps + t) * d + j).copied();
     let (inv_n, inv_n1) = (1.0 / n as f32, 1.0 / (n as f32 - 1.0));
     for (t, (mu, cov)) in means
-        .chunks_exact_mut(d)
-        .zip(covs.chunks_exact_mut(d * d))
+        .chunks_exact_mut(d.max(1))
+        .zip(covs.chunks_exact_mut((d * d).max(1)))
         .enumerate()
     {
         for (j, m) in mu.iter_mut().enumerate() {
@@ -135,11 +135,11 @@ pub fn demonstrate(
         return Err(Error::DimensionMismatch);
     }
     let mut early = 0;
-    for (i, demo) in states.chunks_exact_mut((h + 1) * d).enumerate() {
+    for (i, demo) in states.chunks_exact_mut(((h + 1) * d).max(1)).enumerate() {
         let s = seed.wrapping_add(i as u64);
         world.reset(s);
         let mut expert = Expert::new(style, s)?;
-        let mut rows = demo.chunks_exact_mut(d);
+        let mut rows = demo.chunks_exact_mut(d.max(1));
         let mut last = world.observe().0;
         if let Some(r0) = rows.next() {
             r0.iter_mut().zip(last).for_each(|(o, v)| *o = v);
