@@ -61,10 +61,15 @@ $(OUT)/bits-m4f.elf: ../bits.c startup.c mps2_an386.ld $(M4F_LIB) | $(OUT)
 	  -Wl,-Map=$(OUT)/bits-m4f.map $(call roots,$(M4F_LIB)) \
 	  startup.c ../bits.c $(M4F_LIB) -o $@
 
+# The M3 board's 256 KiB of flash no longer holds every export of the soft-float build, so
+# the no-panic proof (all exports as GC roots) links a second image with the same script but
+# 1 MiB of flash, which is never run; the image run under QEMU keeps what bits.c calls.
 $(OUT)/bits-m3.elf: ../bits.c startup.c lm3s6965.ld $(M3_LIB) | $(OUT)
+	sed 's/LENGTH = 256K/LENGTH = 1024K/' lm3s6965.ld > $(OUT)/proof-m3.ld
+	$(ARM_CC) $(M3_ARCH) $(FW_CFLAGS) -DSTACK_PAINT_BYTES=12288u $(FW_LDFLAGS) -T $(OUT)/proof-m3.ld \
+	  $(call roots,$(M3_LIB)) startup.c ../bits.c $(M3_LIB) -o $(OUT)/proof-m3.elf
 	$(ARM_CC) $(M3_ARCH) $(FW_CFLAGS) -DSTACK_PAINT_BYTES=12288u $(FW_LDFLAGS) -T lm3s6965.ld \
-	  -Wl,-Map=$(OUT)/bits-m3.map $(call roots,$(M3_LIB)) \
-	  startup.c ../bits.c $(M3_LIB) -o $@
+	  -Wl,-Map=$(OUT)/bits-m3.map startup.c ../bits.c $(M3_LIB) -o $@
 
 cost: $(OUT)/cost-m4f.elf
 stack-m4f: $(OUT)/stack-m4f.elf

@@ -62,11 +62,15 @@ pub fn expert_moments(
     }
     let at = |i: usize, t: usize, j: usize| states.get((i * steps + t) * d + j).copied();
     let (inv_n, inv_n1) = (1.0 / n as f32, 1.0 / (n as f32 - 1.0));
-    for (t, (mu, cov)) in means
-        .chunks_exact_mut(d.max(1))
-        .zip(covs.chunks_exact_mut((d * d).max(1)))
-        .enumerate()
-    {
+    // Rows by index, not `chunks_exact_mut(..).zip(..)`: the zip of two chunk iterators keeps
+    // a division-by-zero panic path the firmware's no-panic link proof rejects.
+    for t in 0..steps {
+        let (Some(mu), Some(cov)) = (
+            means.get_mut(t * d..(t + 1) * d),
+            covs.get_mut(t * d * d..(t + 1) * d * d),
+        ) else {
+            return Err(Error::DimensionMismatch);
+        };
         for (j, m) in mu.iter_mut().enumerate() {
             let mut s = 0.0f32;
             for i in 0..n {
