@@ -410,6 +410,15 @@ impl<'a> Learner<'a, OwnedState> {
     }
 }
 
+/// The words of a validated saved learner, in the order [`Learner::restore_parts`] reads them
+/// (the reader lives in `save.rs`, which depends on this file, not the other way round).
+pub(crate) trait SavedWords {
+    /// The next float.
+    fn f32(&mut self) -> f32;
+    /// The next word.
+    fn word(&mut self) -> u32;
+}
+
 impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
     /// The scalar state (its posterior part is brought up to date by
     /// [`Learner::into_state`] or [`Learner::finish`]; read the posterior through
@@ -602,7 +611,7 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
         &mut self,
         state: LearnerState,
         arena: impl FnMut(usize) -> f32,
-        mut q: super::save::QueryReader<'_>,
+        mut q: impl SavedWords,
     ) -> Result<()> {
         let cfg = state.cfg;
         if cfg != self.st.cfg {

@@ -21,7 +21,7 @@
 //! restores the state bit for bit, or fails and changes nothing.
 
 use super::config::{LearnerConfig, Method, SelectivePair, MAX_QUERY_SEGMENTS};
-use super::learner::{Learner, LearnerState};
+use super::learner::{Learner, LearnerState, SavedWords};
 use crate::query::{Acquisition, SynthesisObjective};
 use crate::reward::{PosteriorState, Sampler};
 use crate::segment::PairMode;
@@ -471,13 +471,13 @@ impl LearnerState {
 /// Reads the open query's regions from a validated buffer (used by [`Learner::restore`]).
 pub(crate) struct QueryReader<'b>(Reader<'b>);
 
-impl QueryReader<'_> {
+impl SavedWords for QueryReader<'_> {
     /// The next float (0 past the end; the buffer was validated).
-    pub(crate) fn f32(&mut self) -> f32 {
+    fn f32(&mut self) -> f32 {
         self.0.f32().unwrap_or(0.0)
     }
     /// The next word.
-    pub(crate) fn word(&mut self) -> u32 {
+    fn word(&mut self) -> u32 {
         self.0.next().unwrap_or(0)
     }
 }
