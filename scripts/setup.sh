@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs what the tests and the main program need, only when missing, at pinned versions:
 # Debian packages (C toolchain checks, Cortex-M cross compiler, QEMU, valgrind, cmake and
-# pkg-config for the packaging checks), rustup targets for the MCU builds, a nightly
+# pkg-config for the packaging checks, Chromium and chromedriver for the browser test of
+# consim-ask), rustup targets for the MCU builds, a nightly
 # toolchain for fuzzing, and cargo-fuzz.
 # Safe to run repeatedly; prints what it installs.
 set -euo pipefail
@@ -16,6 +17,9 @@ command -v arm-none-eabi-gcc >/dev/null || need_apt+=(gcc-arm-none-eabi)
 command -v qemu-system-arm >/dev/null || need_apt+=(qemu-system-arm)
 command -v cmake >/dev/null || need_apt+=(cmake)
 command -v pkg-config >/dev/null || need_apt+=(pkg-config)
+# The headless-browser test of consim-ask (ask/tests/browser.rs).
+command -v chromium >/dev/null || need_apt+=(chromium)
+command -v chromedriver >/dev/null || need_apt+=(chromium-driver)
 if [ ${#need_apt[@]} -gt 0 ]; then
   echo "setup: installing Debian packages: ${need_apt[*]}"
   SUDO=""; [ "$(id -u)" -eq 0 ] || SUDO="sudo"
