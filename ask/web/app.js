@@ -48,7 +48,8 @@ function drawScene() {
   svg.setAttribute("preserveAspectRatio", "xMidYMid meet");
   const px = svg.clientWidth || 900;
   svg.style.height = Math.max(220, Math.min(520, px * h / w)) + "px";
-  const unit = Math.max(w, h) / 300; // text and line scale (m per "pixel")
+  const pxh = parseFloat(svg.style.height) || 300;
+  const unit = Math.max(w / px, h / pxh); // metres per screen pixel (equal scale, "meet")
   const gRoad = el("g", { id: "road" }, svg);
   for (const b of road.borders) el("polyline", { class: "border", points: points(b), fill: "none", stroke: "#333", "stroke-width": 0.35 }, gRoad);
   for (const l of road.lanes) el("polyline", { class: "lane", points: points(l), fill: "none", stroke: "#fff", "stroke-width": 0.2, "stroke-dasharray": "3 3" }, gRoad);
@@ -68,7 +69,8 @@ function drawScene() {
     }
     const mid = q.a[Math.min(q.a.length - 1, Math.floor((s.start + s.end) / 2))];
     if (mid) {
-      const label = el("text", { x: mid[0], y: -mid[1] - 2.2, "font-size": 14 * unit, fill: colour, stroke: "#fff", "stroke-width": 3 * unit, "text-anchor": "middle" }, g);
+      const side = s.index % 2 === 0 ? -1 : 1; // alternate above / below the path
+      const label = el("text", { x: mid[0], y: -mid[1] + side * 12 * unit + 5 * unit, "font-size": 15 * unit, fill: colour, stroke: "#fff", "stroke-width": 3 * unit, "text-anchor": "middle", class: "label" }, g);
       label.textContent = String(s.index + 1);
     }
   }
