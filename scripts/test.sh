@@ -7,14 +7,17 @@
 #   5. packaging for C and C++ teams (scripts/check-packaging.sh): install into a temporary
 #      prefix, the CMake and pkg-config examples static and shared, SONAME and exports, the
 #      README's link line, the header under strict C++ warnings.
-#   6. the f32 kernels' ulp bounds over all 2^32 inputs (scripts/kernels-exhaustive.sh).
+#   6. the f32 kernels' ulp bounds over all 2^32 inputs (scripts/kernels-exhaustive.sh);
+#   7. consim-ask's page in headless Chromium (ask/tests/browser.rs; required here, so a
+#      missing browser fails instead of skipping).
 # Installs what is missing first (scripts/setup.sh). Exits non-zero if anything fails.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
 
 echo "== cargo test --workspace"
-cargo test --workspace
+# The browser test runs as its own stage below.
+cargo test --workspace -- --skip a_person_answers_ten_queries_in_chromium
 
 echo "== MCU builds (thumbv7em-none-eabihf, thumbv7m-none-eabi)"
 for t in thumbv7em-none-eabihf thumbv7m-none-eabi; do
@@ -33,4 +36,6 @@ echo "== packaging (install, CMake, pkg-config, link lines, C++ header)"
 scripts/check-packaging.sh
 echo "== f32 kernels over all 2^32 inputs"
 scripts/kernels-exhaustive.sh
+echo "== consim-ask in headless Chromium"
+CONSIM_REQUIRE_BROWSER=1 cargo test -q -p consim-ask --test browser
 echo "== all tests passed"
