@@ -128,10 +128,10 @@ impl App {
                 answers,
                 line,
                 query,
-                ..
+                fingerprint,
             } = &e;
             machine
-                .check_entry(&e)
+                .check_recorded(*query, *fingerprint)
                 .map_err(|m| format!("journal {shown}: line {n}: {m}"))?;
             machine = machine
                 .answered(answers)

@@ -13,7 +13,6 @@
 //! Every change is made on a copy ([`Machine`]) that replaces the live one only after the
 //! journal has the answer on disk ([`crate::journal`]), so a failed call changes nothing.
 
-use crate::journal::Entry;
 use consim_core::features::FEATURES;
 use consim_core::learn::{Ask, Learner, LearnerConfig, LearnerState, Method, SelectivePair};
 use consim_core::query::{Acquisition, SynthesisConfig};
@@ -298,22 +297,19 @@ impl Machine {
         Ok(next)
     }
 
-    /// Checks that journal entry `e` answers the open query (id and fingerprint).
+    /// Checks that a recorded answer to query `id` with `fingerprint` answers the open query.
     ///
     /// # Errors
     /// A message naming what differs.
-    pub fn check_entry(&mut self, e: &Entry) -> Result<(), String> {
+    pub fn check_recorded(&mut self, id: u64, fingerprint: u64) -> Result<(), String> {
         let q = self.query()?;
-        if e.query != q.id {
-            return Err(format!(
-                "answers query {}, the learner asks {}",
-                e.query, q.id
-            ));
+        if id != q.id {
+            return Err(format!("answers query {id}, the learner asks {}", q.id));
         }
-        if e.fingerprint != q.fingerprint {
+        if fingerprint != q.fingerprint {
             return Err(format!(
-                "query {} differs from the one the learner asks (fingerprint {:016x}, expected {:016x})",
-                q.id, e.fingerprint, q.fingerprint
+                "query {} differs from the one the learner asks (fingerprint {fingerprint:016x}, expected {:016x})",
+                q.id, q.fingerprint
             ));
         }
         Ok(())
