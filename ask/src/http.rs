@@ -4,7 +4,7 @@
 
 use std::io::{Read, Write};
 use std::net::TcpStream;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// Largest request head (request line and headers, bytes).
 pub const MAX_HEAD: usize = 16 * 1024;
@@ -12,8 +12,19 @@ pub const MAX_HEAD: usize = 16 * 1024;
 pub const MAX_HEADERS: usize = 64;
 /// Largest request body (bytes).
 pub const MAX_BODY: usize = 64 * 1024;
-/// Read and write timeout of a connection.
+/// Read and write timeout of a connection: the whole request must arrive within it (a slow
+/// client cannot hold the serial server longer).
 pub const TIMEOUT: Duration = Duration::from_secs(5);
+
+/// Reads into `buf` before `deadline`.
+fn read_by(s: &mut TcpStream, buf: &mut [u8], deadline: Instant) -> Result<usize, Response> {
+    let left = deadline.saturating_duration_since(Instant::now());
+    if left.is_zero() || s.set_read_timeout(Some(left)).is_err() {
+        return Err(Response::error(408, "request timed out"));
+    }
+    s.read(buf)
+        .map_err(|_| Response::error(408, "request timed out"))
+}
 
 /// A parsed request.
 #[derive(Debug)]
@@ -73,6 +84,7 @@ fn reason(status: u16) -> &'static str {
 
 /// Reads one request from `s`, or the error response to send.
 pub fn read_request(s: &mut TcpStream) -> Result<Request, Response> {
+    let deadline = Instant::now() + TIMEOUT;
     let mut head = Vec::with_capacity(1024);
     let mut buf = [0u8; 4096];
     let end = loop {
@@ -82,10 +94,9 @@ pub fn read_request(s: &mut TcpStream) -> Result<Request, Response> {
         if head.len() > MAX_HEAD {
             return Err(Response::error(431, "request head too large"));
         }
-        match s.read(&mut buf) {
-            Ok(0) => return Err(Response::error(400, "connection closed mid-request")),
-            Ok(n) => head.extend_from_slice(buf.get(..n).unwrap_or(&[])),
-            Err(_) => return Err(Response::error(408, "request timed out")),
+        match read_by(s, &mut buf, deadline)? {
+            0 => return Err(Response::error(400, "connection closed mid-request")),
+            n => head.extend_from_slice(buf.get(..n).unwrap_or(&[])),
         }
     };
     let rest = head.split_off(end + 4);
@@ -131,10 +142,9 @@ pub fn read_request(s: &mut TcpStream) -> Result<Request, Response> {
     }
     while body.len() < length {
         let want = (length - body.len()).min(buf.len());
-        match s.read(buf.get_mut(..want).unwrap_or(&mut [])) {
-            Ok(0) => return Err(Response::error(400, "body shorter than Content-Length")),
-            Ok(n) => body.extend_from_slice(buf.get(..n).unwrap_or(&[])),
-            Err(_) => return Err(Response::error(408, "request timed out")),
+        match read_by(s, buf.get_mut(..want).unwrap_or(&mut []), deadline)? {
+            0 => return Err(Response::error(400, "body shorter than Content-Length")),
+            n => body.extend_from_slice(buf.get(..n).unwrap_or(&[])),
         }
     }
     let path = target.split('?').next().unwrap_or("").to_string();

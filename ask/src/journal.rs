@@ -164,6 +164,12 @@ impl Journal {
         let mut entries = Vec::new();
         if text.is_empty() {
             j.append(&header(s))?;
+            // A new file: make its directory entry durable too.
+            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                File::open(dir)
+                    .and_then(|d| d.sync_all())
+                    .map_err(|e| format!("journal {shown}: cannot sync its directory: {e}"))?;
+            }
             return Ok((j, Replay { entries }));
         }
         if !text.ends_with('\n') {

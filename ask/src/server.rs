@@ -35,26 +35,39 @@ pub struct App {
     road: Value,
 }
 
-fn polyline(p: &consim_core::road::Path) -> Value {
+/// Points of `p` every [`ROAD_STEP`] metres, shifted `offset` metres to the left of its
+/// direction (0: the path itself; ±w/2 of a lane centre: the lane's edges).
+fn polyline(p: &consim_core::road::Path, offset: f32) -> Value {
     let len = p.length();
     let n = ((len / ROAD_STEP) as usize).clamp(1, MAX_ROAD_POINTS);
     let pts: Vec<Value> = (0..=n)
         .map(|i| {
-            let (xy, _) = p.point_at(len * i as f32 / n as f32);
-            json!([xy[0], xy[1]])
+            let (xy, heading) = p.point_at(len * i as f32 / n as f32);
+            let (sin, cos) = (libm::sinf(heading), libm::cosf(heading));
+            json!([xy[0] - offset * sin, xy[1] + offset * cos])
         })
         .collect();
     Value::Array(pts)
 }
 
+/// The road of `s` to draw: borders, lane centres, lane edges (the markings), the NPC's
+/// route.
 fn road_of(s: &Settings) -> Result<Value, String> {
     let sc = s.scenario.config();
     let road = sc.road().map_err(|e| format!("road: {e:?}"))?;
     let npc = sc.npc_route().map_err(|e| format!("npc route: {e:?}"))?;
+    let half = 0.5 * sc.geometry.lane_width;
+    let edges: Vec<Value> = road
+        .lanes()
+        .iter()
+        .flat_map(|l| [polyline(l, half), polyline(l, -half)])
+        .collect();
     Ok(json!({
-        "borders": road.borders().iter().map(polyline).collect::<Vec<_>>(),
-        "lanes": road.lanes().iter().map(polyline).collect::<Vec<_>>(),
-        "npc_route": polyline(&npc),
+        "borders": road.borders().iter().map(|b| polyline(b, 0.0)).collect::<Vec<_>>(),
+        "lanes": road.lanes().iter().map(|l| polyline(l, 0.0)).collect::<Vec<_>>(),
+        "lane_edges": edges,
+        "lane_half": half,
+        "npc_route": polyline(&npc, 0.0),
     }))
 }
 

@@ -220,3 +220,34 @@ fn concurrent_duplicate_submissions_are_applied_exactly_once() {
     dedup.dedup();
     assert_eq!((ids.len(), dedup), (3, ids));
 }
+
+#[test]
+fn a_silent_client_times_out_and_the_server_keeps_serving() {
+    let dir = scratch("silent");
+    let srv = spawn(&["--method", "whole", "--seed", "4"], &dir.join("j.jsonl"));
+    let p = srv.port;
+    // A client that connects and sends half a head, then a byte now and then.
+    let mut silent = std::net::TcpStream::connect(("127.0.0.1", p)).unwrap();
+    std::io::Write::write_all(&mut silent, b"GET / HTTP/1.1\r\n").unwrap();
+    let t0 = std::time::Instant::now();
+    let mut drip = silent.try_clone().unwrap();
+    std::thread::spawn(move || {
+        for _ in 0..40 {
+            std::thread::sleep(std::time::Duration::from_secs(1));
+            if std::io::Write::write_all(&mut drip, b"X").is_err() {
+                break;
+            }
+        }
+    });
+    let other = std::thread::spawn(move || state(p));
+    let st = other.join().unwrap();
+    assert_eq!(st["query"]["id"], 1);
+    let waited = t0.elapsed();
+    assert!(waited < std::time::Duration::from_secs(15), "{waited:?}");
+    let mut resp = String::new();
+    silent
+        .set_read_timeout(Some(std::time::Duration::from_secs(30)))
+        .unwrap();
+    let _ = std::io::Read::read_to_string(&mut silent, &mut resp);
+    assert!(resp.starts_with("HTTP/1.1 408"), "{resp}");
+}

@@ -223,7 +223,7 @@ fn check_drawing(d: &Driver, st: &Value) {
                  asked: s.querySelectorAll('g.segment.asked').length,
                  faint: s.querySelectorAll('g.segment.faint').length,
                  borders: s.querySelectorAll('polyline.border').length,
-                 lanes: s.querySelectorAll('polyline.lane').length,
+                 lanes: s.querySelectorAll('polyline.lane').length, edges: s.querySelectorAll('polyline.lane-edge').length,
                  cars: s.querySelectorAll('#cars rect').length,
                  id: window.consim.state.query.id}",
     );
@@ -244,6 +244,10 @@ fn check_drawing(d: &Driver, st: &Value) {
     assert_eq!(
         counts["lanes"].as_u64().unwrap() as usize,
         st["road"]["lanes"].as_array().unwrap().len()
+    );
+    assert_eq!(
+        counts["edges"].as_u64().unwrap() as usize,
+        2 * st["road"]["lanes"].as_array().unwrap().len()
     );
     assert_eq!(counts["cars"], 3);
     assert_eq!(counts["id"], q["id"]);

@@ -51,8 +51,11 @@ function drawScene() {
   const pxh = parseFloat(svg.style.height) || 300;
   const unit = Math.max(w / px, h / pxh); // metres per screen pixel (equal scale, "meet")
   const gRoad = el("g", { id: "road" }, svg);
+  el("rect", { x: x0, y: -y1, width: w, height: h, fill: "#e8efe6" }, gRoad);
+  for (const l of road.lanes) el("polyline", { class: "lane-area", points: points(l), fill: "none", stroke: "#c9ccc9", "stroke-width": 2 * road.lane_half, "stroke-linejoin": "round" }, gRoad);
+  for (const e of road.lane_edges) el("polyline", { class: "lane-edge", points: points(e), fill: "none", stroke: "#fff", "stroke-width": 0.2, "stroke-dasharray": "3 3" }, gRoad);
+  for (const l of road.lanes) el("polyline", { class: "lane", points: points(l), fill: "none", stroke: "#b0b4b0", "stroke-width": 0.08 }, gRoad);
   for (const b of road.borders) el("polyline", { class: "border", points: points(b), fill: "none", stroke: "#333", "stroke-width": 0.35 }, gRoad);
-  for (const l of road.lanes) el("polyline", { class: "lane", points: points(l), fill: "none", stroke: "#fff", "stroke-width": 0.2, "stroke-dasharray": "3 3" }, gRoad);
   el("polyline", { class: "npc-route", points: points(road.npc_route), fill: "none", stroke: "#999", "stroke-width": 0.15, "stroke-dasharray": "0.6 1.2" }, gRoad);
   // Segments under the trajectories, each in its colour with its number.
   const asked = askedSegments(q);
@@ -221,7 +224,12 @@ async function submit(codes) {
   try {
     const r = await fetch("/api/answer", { method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify({ query: id, answers: codes }) });
     const body = await r.json();
-    if (!r.ok) { show(`Not accepted: ${body.error}`, true); return; }
+    if (!r.ok) {
+      show(`Not accepted: ${body.error}`, true);
+      // Another tab or a restart may have moved on: show the query the tool asks now.
+      if (r.status === 409) { const s = await fetch("/api/state"); if (s.ok) { busy = false; adopt(await s.json()); } }
+      return;
+    }
     show(body.duplicate ? `Query ${id} was already answered (not applied twice).` : `Answer to query ${id} saved.`, false);
     busy = false;
     adopt(body);
