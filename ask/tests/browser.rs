@@ -275,7 +275,11 @@ fn a_person_answers_ten_queries_in_chromium() {
         if std::env::var_os("CONSIM_REQUIRE_BROWSER").is_some() {
             panic!("CONSIM_REQUIRE_BROWSER is set but chromium or chromedriver is missing (scripts/setup.sh installs them)");
         }
-        eprintln!("\n\n!!!!! SKIPPED: the browser test needs chromium and chromedriver (apt-get install chromium chromium-driver, or scripts/setup.sh) !!!!!\n\n");
+        // Written to the process's stderr directly, so the test harness does not capture it.
+        let _ = writeln!(
+            std::io::stderr(),
+            "\n\n!!!!! SKIPPED: the browser test needs chromium and chromedriver (apt-get install chromium chromium-driver, or scripts/setup.sh) !!!!!\n\n"
+        );
         return;
     };
     let dir = scratch("browser");
