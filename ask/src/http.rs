@@ -35,6 +35,10 @@ pub struct Request {
     pub path: String,
     /// The body.
     pub body: Vec<u8>,
+    /// The `Host` header, if any.
+    pub host: Option<String>,
+    /// The `Content-Type` header (lower case, parameters dropped), if any.
+    pub content_type: Option<String>,
 }
 
 /// A response.
@@ -73,7 +77,9 @@ fn reason(status: u16) -> &'static str {
         408 => "Request Timeout",
         409 => "Conflict",
         411 => "Length Required",
+        403 => "Forbidden",
         413 => "Payload Too Large",
+        415 => "Unsupported Media Type",
         422 => "Unprocessable Entity",
         431 => "Request Header Fields Too Large",
         500 => "Internal Server Error",
@@ -112,6 +118,7 @@ pub fn read_request(s: &mut TcpStream) -> Result<Request, Response> {
         return Err(Response::error(400, "malformed request line"));
     }
     let mut length: Option<usize> = None;
+    let (mut host, mut content_type) = (None, None);
     for (i, line) in lines.enumerate() {
         if i >= MAX_HEADERS {
             return Err(Response::error(431, "too many header lines"));
@@ -128,6 +135,11 @@ pub fn read_request(s: &mut TcpStream) -> Result<Request, Response> {
                 return Err(Response::error(400, "conflicting Content-Length"));
             }
             length = Some(n);
+        } else if name == "host" {
+            host = Some(value.to_ascii_lowercase());
+        } else if name == "content-type" {
+            let base = value.split(';').next().unwrap_or("");
+            content_type = Some(base.trim().to_ascii_lowercase());
         } else if name == "transfer-encoding" {
             return Err(Response::error(501, "Transfer-Encoding is not supported"));
         }
@@ -152,6 +164,8 @@ pub fn read_request(s: &mut TcpStream) -> Result<Request, Response> {
         method: method.to_string(),
         path,
         body,
+        host,
+        content_type,
     })
 }
 

@@ -266,8 +266,20 @@ impl App {
         }
     }
 
-    /// The response to `r`.
-    pub fn handle(&mut self, r: &Request) -> Response {
+    /// The response to `r`, served on `port`. Requests naming another host than 127.0.0.1
+    /// or localhost (DNS rebinding) get 403; answers must come as `application/json`
+    /// (so another web site's page cannot post one without a CORS preflight, which this
+    /// server never grants): 415 otherwise.
+    pub fn handle(&mut self, r: &Request, port: u16) -> Response {
+        if let Some(h) = &r.host {
+            let ok = [format!("127.0.0.1:{port}"), format!("localhost:{port}")];
+            if !(h == "127.0.0.1" || h == "localhost" || ok.contains(h)) {
+                return Response::error(403, &format!("host {h} is not this tool"));
+            }
+        }
+        if r.method == "POST" && r.content_type.as_deref() != Some("application/json") {
+            return Response::error(415, "answers must be sent as application/json");
+        }
         let page = |ct, body: &str| Response {
             status: 200,
             content_type: ct,
@@ -298,12 +310,13 @@ impl App {
 
     /// Serves `listener` forever, one connection at a time.
     pub fn serve(&mut self, listener: &TcpListener) {
+        let port = listener.local_addr().map_or(0, |a| a.port());
         for stream in listener.incoming() {
             let Ok(mut s) = stream else { continue };
             let _ = s.set_read_timeout(Some(TIMEOUT));
             let _ = s.set_write_timeout(Some(TIMEOUT));
             let resp = match read_request(&mut s) {
-                Ok(r) => self.handle(&r),
+                Ok(r) => self.handle(&r, port),
                 Err(resp) => resp,
             };
             write_response(&mut s, &resp);

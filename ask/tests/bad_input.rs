@@ -150,6 +150,39 @@ fn malformed_requests_and_answers_get_4xx_and_change_nothing() {
         assert!(v["error"].is_string(), "{name}: {v}");
         assert_eq!(snapshot(p, &j), before, "{name} changed something");
     }
+    let good_body = serde_json::json!({"query": id, "answers": good}).to_string();
+    let headers_cases: Vec<(&str, String, u16)> = vec![
+        (
+            "text/plain answer (a cross-site form or fetch)",
+            format!("POST /api/answer HTTP/1.1\r\nHost: 127.0.0.1:{p}\r\nContent-Type: text/plain\r\nContent-Length: {}\r\n\r\n{good_body}", good_body.len()),
+            415,
+        ),
+        (
+            "answer without a content type",
+            format!("POST /api/answer HTTP/1.1\r\nContent-Length: {}\r\n\r\n{good_body}", good_body.len()),
+            415,
+        ),
+        (
+            "foreign host (DNS rebinding)",
+            format!("POST /api/answer HTTP/1.1\r\nHost: evil.example:{p}\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{good_body}", good_body.len()),
+            403,
+        ),
+        (
+            "foreign host reading the state",
+            "GET /api/state HTTP/1.1\r\nHost: evil.example\r\n\r\n".to_string(),
+            403,
+        ),
+    ];
+    for (name, req, want) in headers_cases {
+        let (code, body) = raw(p, req.as_bytes());
+        assert_eq!(code, want, "{name}: {body}");
+        assert_eq!(snapshot(p, &j), before, "{name} changed something");
+    }
+    let (code, _) = raw(
+        p,
+        format!("GET / HTTP/1.1\r\nHost: localhost:{p}\r\n\r\n").as_bytes(),
+    );
+    assert_eq!(code, 200, "localhost is this tool");
     // The server still serves the page and takes a good answer.
     let (code, page) = raw(p, b"GET / HTTP/1.1\r\n\r\n");
     assert_eq!(code, 200);
