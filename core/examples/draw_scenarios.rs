@@ -80,8 +80,16 @@ fn draw(s: Scenario, dir: &std::path::Path) -> Result<(), Box<dyn std::error::Er
 
     let ((x0, x1), (y0, y1), size) = view(s);
     let file = dir.join(format!("{}.svg", s.name()));
-    let root = SVGBackend::new(&file, size).into_drawing_area();
+    let root = SVGBackend::new(&file, (size.0, size.1 + 24)).into_drawing_area();
     root.fill(&WHITE)?;
+    let root = root.titled(
+        &format!(
+            "{}: road, scripted expert (red, seeds 0..{}), NPC (blue), both cars at t ≈ 0, 4, 8, 12, 14.8 s",
+            s.name(),
+            SEEDS - 1
+        ),
+        ("sans-serif", 14),
+    )?;
     let mut chart = ChartBuilder::on(&root)
         .margin(8)
         .build_cartesian_2d(x0..x1, y0..y1)?;

@@ -53,6 +53,7 @@ fn mean_queries(
             mode: PairMode::Joint,
             synth,
             user_gamma,
+            selective_pair: active::SelectivePair::JointInformation,
         };
         let curves = active::run(&cfg, |_| {}).expect("loop runs");
         for k in 0..3 {

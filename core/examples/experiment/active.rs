@@ -28,7 +28,8 @@
 
 use consim_core::features::{Features, FEATURES};
 pub use consim_core::learn::Method;
-use consim_core::learn::{Learner, LearnerConfig, SelectivePair, Trajectory};
+pub use consim_core::learn::SelectivePair;
+use consim_core::learn::{Learner, LearnerConfig, Trajectory};
 use consim_core::query::{self, Acquisition};
 use consim_core::reward::{Answer, PosteriorConfig, SimulatedUser, UserConfig};
 use consim_core::rng::{Rng, StreamId};
@@ -71,6 +72,11 @@ pub struct RunConfig {
     /// features ψ, the learner's own model; < 1 = B-Pref myopic teacher on per-step
     /// features).
     pub user_gamma: f32,
+    /// How the selective method's pair is synthesised (synthesised queries with information
+    /// gain only): [`SelectivePair::WholeInformation`] is the thesis' method (section 5.4),
+    /// [`SelectivePair::JointInformation`] the segment-aware variant (the default; the only one
+    /// `consim_demo` runs).
+    pub selective_pair: SelectivePair,
 }
 
 /// One method's state after one iteration.
@@ -274,7 +280,7 @@ pub fn learner_config(cfg: &RunConfig, sc: &ScenarioConfig, method: Method) -> L
     LearnerConfig {
         method,
         acquisition: cfg.acquisition,
-        selective_pair: SelectivePair::JointInformation,
+        selective_pair: cfg.selective_pair,
         selective_cuts: SELECTIVE_CUTS,
         segmentation: segment_config(cfg.mode),
         dt: sc.vehicle.dt,

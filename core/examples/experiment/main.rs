@@ -1,10 +1,14 @@
-//! Experiment runner of thesis chapter 6: scenarios × methods × acquisition × segmentation
-//! mode × seeds, with CSV and SVG plots (figures 1.1, 5.3, 6.1, 6.2, 6.5, 6.6).
+//! Experiment runner of thesis chapter 6: scenarios × user discounts γ × methods ×
+//! acquisition × segmentation mode × seeds, with CSV, markdown tables (means ± standard errors
+//! over seeds, paired differences to whole trajectories with a within-noise verdict) and SVG
+//! plots (figures 1.1, 5.3, 6.1, 6.2, 6.5, 6.6; the γ sweep). `scripts/results.sh` runs it for
+//! every table and figure of docs/results.md.
 //!
 //! ```text
 //! cargo run --release -p consim-core --example experiment -- [--quick] [--out DIR]
 //!     [--seeds N] [--iterations N] [--samples N] [--candidates N] [--scenario NAME|all]
-//!     [--bits --seed S --acquisition ig|vr --segmentation joint|thesis]
+//!     [--queries candidates|synth] [--user-gamma G[,G...]] [--selective-pair joint|whole]
+//!     [--jobs N] [--bits --seed S --acquisition ig|vr --segmentation joint|thesis]
 //! ```
 //! Full run: 5 scenarios × {ig, vr} × {joint, thesis} × 20 seeds × 40 iterations. `--quick`:
 //! 5 scenarios × ig × joint × 4 seeds × 20 iterations. Results go to a temporary folder next
@@ -12,14 +16,17 @@
 //! `--bits` prints one run's curves in the machine-readable form of `consim_demo --bits`.
 mod active;
 
-use active::{Method, Point, RunConfig, METHODS};
+use active::{Method, Point, RunConfig, SelectivePair, METHODS};
 use consim_core::query::Acquisition;
 use consim_core::scenario::Scenario;
 use consim_core::segment::PairMode;
 use consim_core::sim::World;
 use plotters::prelude::*;
 use std::fmt::Write as _;
+use std::io::IsTerminal as _;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 use std::time::Instant;
 
 const SCENARIOS: [Scenario; 5] = [
@@ -43,7 +50,11 @@ struct Args {
     seed: u64,
     acq: Vec<Acquisition>,
     modes: Vec<PairMode>,
-    user_gamma: f32,
+    /// The simulated users' myopic discounts (one group of runs per value).
+    user_gammas: Vec<f32>,
+    selective_pair: SelectivePair,
+    /// Worker threads over the runs (the runs are independent; results do not depend on it).
+    jobs: usize,
 }
 
 fn scenario_by_name(s: &str) -> Option<Scenario> {
@@ -88,7 +99,9 @@ fn parse() -> Result<Args, String> {
         seed: 0,
         acq: vec![Acquisition::InformationGain, Acquisition::VolumeRemoval],
         modes: vec![PairMode::Joint, PairMode::ThesisRule],
-        user_gamma: 1.0,
+        user_gammas: vec![1.0],
+        selective_pair: SelectivePair::JointInformation,
+        jobs: 1,
     };
     let mut it = std::env::args().skip(1);
     let (mut seeds, mut iters) = (None, None);
@@ -137,16 +150,30 @@ fn parse() -> Result<Args, String> {
                 }];
             }
             "--user-gamma" => {
-                let v = it.next().ok_or("--user-gamma needs a value in (0, 1]")?;
-                let g: f32 = v
-                    .parse()
-                    .map_err(|_| format!("--user-gamma: not a number: {v}"))?;
-                if !(g > 0.0 && g <= 1.0) {
-                    return Err(format!("--user-gamma: must be in (0, 1], got {v}"));
+                let v = it
+                    .next()
+                    .ok_or("--user-gamma needs values in (0, 1], comma-separated")?;
+                a.user_gammas.clear();
+                for x in v.split(',') {
+                    let g: f32 = x
+                        .parse()
+                        .map_err(|_| format!("--user-gamma: not a number: {x}"))?;
+                    if !(g > 0.0 && g <= 1.0) {
+                        return Err(format!("--user-gamma: must be in (0, 1], got {x}"));
+                    }
+                    a.user_gammas.push(g);
                 }
-                a.user_gamma = g;
             }
-            "-h" | "--help" => return Err("usage: experiment [--quick] [--out DIR] [--seeds N] [--iterations N] [--samples N] [--candidates N] [--scenario NAME|all] [--acquisition ig|vr] [--segmentation joint|thesis] [--queries candidates|synth] [--user-gamma G] [--bits --seed S]".into()),
+            "--selective-pair" => {
+                let s = it.next().ok_or("--selective-pair needs joint or whole")?;
+                a.selective_pair = match s.as_str() {
+                    "joint" => SelectivePair::JointInformation,
+                    "whole" => SelectivePair::WholeInformation,
+                    _ => return Err(format!("unknown selective pair '{s}' (joint, whole)")),
+                };
+            }
+            "--jobs" => a.jobs = count(it.next(), "--jobs", 1)?,
+            "-h" | "--help" => return Err("usage: experiment [--quick] [--out DIR] [--seeds N] [--iterations N] [--samples N] [--candidates N] [--scenario NAME|all] [--acquisition ig|vr] [--segmentation joint|thesis] [--queries candidates|synth] [--user-gamma G[,G...]] [--selective-pair joint|whole] [--jobs N] [--bits --seed S]".into()),
             other => return Err(format!("unknown argument '{other}'")),
         }
     }
@@ -178,37 +205,62 @@ fn main() {
 /// A drawn query: states of A and B, NPC states, segment ends, chosen segment.
 type Pair = (Vec<f32>, Vec<f32>, Vec<f32>, Vec<u32>, Option<usize>);
 
-/// Results of one configuration (scenario, acquisition, mode) over seeds.
+/// Results of one configuration (scenario, user γ, acquisition, mode) over seeds.
 struct Group {
     scenario: Scenario,
+    gamma: f32,
     acq: Acquisition,
     mode: PairMode,
     /// `[seed][method][iteration]`.
     curves: Vec<Vec<Vec<Point>>>,
-    /// Per method: samples at the snapshot iterations of seed 0.
+    /// Per method: samples at the snapshot iterations of the first seed.
     snapshots: Vec<Vec<(usize, Vec<f32>)>>,
-    /// Seed 0's first query of the selective method: states A, B, NPC of A, ends, chosen.
+    /// First seed's first query of the selective method: states A, B, NPC of A, ends, chosen.
     pair: Option<Pair>,
-    /// Mean wall time of one iteration per method (s).
-    secs: f64,
+}
+
+/// One run's output: curves, and for the first seed the snapshots and the first pair.
+struct RunOut {
+    curves: Vec<Vec<Point>>,
+    snapshots: Vec<Vec<(usize, Vec<f32>)>>,
+    pair: Option<Pair>,
 }
 
 const SNAPS: [usize; 4] = [0, 5, 10, 20];
 
+fn run_config(
+    a: &Args,
+    scenario: Scenario,
+    gamma: f32,
+    acq: Acquisition,
+    mode: PairMode,
+    seed: u64,
+) -> RunConfig {
+    RunConfig {
+        scenario,
+        seed,
+        iterations: a.iterations,
+        samples: a.samples,
+        candidates: a.candidates,
+        acquisition: acq,
+        mode,
+        synth: a.synth,
+        user_gamma: gamma,
+        selective_pair: a.selective_pair,
+    }
+}
+
 fn real_main() -> Result<(), String> {
     let a = parse()?;
     if a.bits {
-        let cfg = RunConfig {
-            scenario: a.scenarios[0],
-            seed: a.seed,
-            iterations: a.iterations,
-            samples: a.samples,
-            candidates: a.candidates,
-            acquisition: a.acq[0],
-            mode: a.modes[0],
-            synth: a.synth,
-            user_gamma: a.user_gamma,
-        };
+        let cfg = run_config(
+            &a,
+            a.scenarios[0],
+            a.user_gammas[0],
+            a.acq[0],
+            a.modes[0],
+            a.seed,
+        );
         let curves = active::run(&cfg, |_| {})?;
         for it in 0..=a.iterations {
             for (m, c) in METHODS.iter().zip(&curves) {
@@ -252,104 +304,208 @@ fn real_main() -> Result<(), String> {
     Ok(())
 }
 
+/// One run; records the snapshots and the first pair when `capture`.
+fn run_one(cfg: &RunConfig, capture: bool) -> Result<RunOut, String> {
+    let mut snapshots = vec![vec![]; 3];
+    let mut pair = None;
+    let curves = active::run(cfg, |s| {
+        if !capture {
+            return;
+        }
+        let k = METHODS.iter().position(|m| *m == s.method).unwrap_or(0);
+        if SNAPS.contains(&s.iteration) {
+            snapshots[k].push((s.iteration, s.samples.to_vec()));
+        }
+        if s.iteration == 1 && s.method == Method::Selective {
+            pair = Some((
+                s.a.states.clone(),
+                s.b.states.clone(),
+                s.a.npc.clone(),
+                s.ends.to_vec(),
+                s.chosen,
+            ));
+        }
+    })?;
+    Ok(RunOut {
+        curves,
+        snapshots,
+        pair,
+    })
+}
+
 fn run_all(a: &Args, dir: &Path) -> Result<(), String> {
     let start = Instant::now();
-    let total = a.scenarios.len() * a.acq.len() * a.modes.len() * a.seeds;
-    let mut done = 0;
     let mut groups = Vec::new();
     for &scenario in &a.scenarios {
-        for &acq in &a.acq {
-            for &mode in &a.modes {
-                let mut g = Group {
-                    scenario,
-                    acq,
-                    mode,
-                    curves: vec![],
-                    snapshots: vec![vec![]; 3],
-                    pair: None,
-                    secs: 0.0,
-                };
-                let t0 = Instant::now();
-                for seed in a.seed..a.seed + a.seeds as u64 {
-                    let cfg = RunConfig {
+        for &gamma in &a.user_gammas {
+            for &acq in &a.acq {
+                for &mode in &a.modes {
+                    groups.push(Group {
                         scenario,
-                        seed,
-                        iterations: a.iterations,
-                        samples: a.samples,
-                        candidates: a.candidates,
-                        acquisition: acq,
+                        gamma,
+                        acq,
                         mode,
-                        synth: a.synth,
-                        user_gamma: a.user_gamma,
-                    };
-                    let (snaps, pair) = (&mut g.snapshots, &mut g.pair);
-                    let curves = active::run(&cfg, |s| {
-                        if seed != a.seed {
-                            return;
-                        }
-                        let k = METHODS.iter().position(|m| *m == s.method).unwrap_or(0);
-                        if SNAPS.contains(&s.iteration) {
-                            snaps[k].push((s.iteration, s.samples.to_vec()));
-                        }
-                        if s.iteration == 1 && s.method == Method::Selective {
-                            *pair = Some((
-                                s.a.states.clone(),
-                                s.b.states.clone(),
-                                s.a.npc.clone(),
-                                s.ends.to_vec(),
-                                s.chosen,
-                            ));
-                        }
-                    })?;
-                    g.curves.push(curves);
-                    done += 1;
-                    let el = start.elapsed().as_secs_f64();
-                    eprint!(
-                        "\r[{:<30}] {done}/{total} runs, {:.0} s elapsed, ~{:.0} s left   ",
-                        "#".repeat(30 * done / total),
-                        el,
-                        el / done as f64 * (total - done) as f64
-                    );
+                        curves: vec![],
+                        snapshots: vec![vec![]; 3],
+                        pair: None,
+                    });
                 }
-                g.secs = t0.elapsed().as_secs_f64() / (a.seeds * a.iterations) as f64;
-                groups.push(g);
             }
         }
     }
-    eprintln!();
-    write_csv(&groups, dir)?;
-    write_summary(&groups, a, start.elapsed().as_secs_f64(), dir)?;
+    // Every (group, seed) is an independent run; `jobs` workers take them in order.
+    let tasks: Vec<(usize, u64)> = (0..groups.len())
+        .flat_map(|g| (a.seed..a.seed + a.seeds as u64).map(move |s| (g, s)))
+        .collect();
+    let results: Vec<Mutex<Option<Result<RunOut, String>>>> =
+        tasks.iter().map(|_| Mutex::new(None)).collect();
+    let (next, done) = (AtomicUsize::new(0), AtomicUsize::new(0));
+    let tty = std::io::stderr().is_terminal();
+    std::thread::scope(|sc| {
+        for _ in 0..a.jobs {
+            sc.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some(&(g, seed)) = tasks.get(i) else {
+                    return;
+                };
+                let gr = &groups[g];
+                let cfg = run_config(a, gr.scenario, gr.gamma, gr.acq, gr.mode, seed);
+                let out = run_one(&cfg, seed == a.seed);
+                let failed = out.is_err();
+                if let Ok(mut r) = results[i].lock() {
+                    *r = Some(out);
+                }
+                let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+                let (total, el) = (tasks.len(), start.elapsed().as_secs_f64());
+                if tty {
+                    eprint!(
+                        "\r[{:<30}] {d}/{total} runs, {el:.0} s elapsed, ~{:.0} s left   ",
+                        "#".repeat(30 * d / total),
+                        el / d as f64 * (total - d) as f64
+                    );
+                } else if d % (total / 10).max(1) == 0 || d == total {
+                    eprintln!("{d}/{total} runs, {el:.0} s elapsed");
+                }
+                if failed {
+                    next.store(tasks.len(), Ordering::Relaxed);
+                }
+            });
+        }
+    });
+    if tty {
+        eprintln!();
+    }
+    let outs: Vec<Option<Result<RunOut, String>>> = results
+        .into_iter()
+        .map(|r| r.into_inner().map_err(|_| "a worker panicked".to_string()))
+        .collect::<Result<_, _>>()?;
+    if let Some(Err(e)) = outs.iter().flatten().find(|r| r.is_err()) {
+        return Err(e.clone());
+    }
+    for (&(g, _), out) in tasks.iter().zip(outs) {
+        let out = out.ok_or("a run did not finish")??;
+        let gr = &mut groups[g];
+        if out.snapshots.iter().any(|s| !s.is_empty()) {
+            gr.snapshots = out.snapshots;
+        }
+        if out.pair.is_some() {
+            gr.pair = out.pair;
+        }
+        gr.curves.push(out.curves);
+    }
+    let wall = start.elapsed().as_secs_f64();
+    write_csv(&groups, a, dir)?;
+    write_summary(&groups, a, wall, dir)?;
+    for &gamma in &a.user_gammas {
+        let gs: Vec<&Group> = groups.iter().filter(|g| g.gamma == gamma).collect();
+        write_compare(&gs, a, &dir.join(format!("compare_{}.md", user_tag(gamma))))?;
+        write_table(&gs, a, &dir.join(format!("table_{}.md", user_tag(gamma))))?;
+    }
+    if a.user_gammas.len() > 1 {
+        write_sweep(&groups, a, dir)?;
+        plot_sweep(&groups, a, dir)?;
+    }
     for g in &groups {
-        plot_goodness(g, dir)?;
+        plot_goodness(g, a, dir)?;
         if g.acq == a.acq[0] && g.mode == a.modes[0] {
-            plot_scatter(g, dir)?;
-            plot_pair(g, dir)?;
+            plot_scatter(g, a, dir)?;
+            plot_pair(g, a, dir)?;
         }
     }
     Ok(())
 }
 
-fn tag(g: &Group) -> String {
+/// `sum` for the summing user (γ = 1), else `g<γ>`.
+fn user_tag(gamma: f32) -> String {
+    if gamma >= 1.0 {
+        "sum".into()
+    } else {
+        format!("g{gamma}")
+    }
+}
+
+/// The user in words, for titles and captions.
+fn user_words(gamma: f32) -> String {
+    if gamma >= 1.0 {
+        "summing user".into()
+    } else {
+        format!("myopic user γ = {gamma}")
+    }
+}
+
+/// Query source (and for synthesis the selective pair) in words.
+fn source_words(a: &Args) -> String {
+    if a.synth {
+        match a.selective_pair {
+            SelectivePair::WholeInformation => {
+                "synthesised queries, selective pair for whole ψ".into()
+            }
+            SelectivePair::JointInformation => "synthesised queries".into(),
+        }
+    } else {
+        "candidate-set queries".into()
+    }
+}
+
+fn seeds_words(a: &Args) -> String {
+    format!("seeds {}..{}", a.seed, a.seed + a.seeds as u64 - 1)
+}
+
+fn tag(g: &Group, a: &Args) -> String {
     format!(
-        "{}_{}_{}",
+        "{}_{}_{}_{}_{}{}",
         g.scenario.name(),
+        if a.synth { "synth" } else { "cand" },
+        user_tag(g.gamma),
         acq_name(g.acq),
-        mode_name(g.mode)
+        mode_name(g.mode),
+        if a.synth && a.selective_pair == SelectivePair::WholeInformation {
+            "_selwhole"
+        } else {
+            ""
+        }
     )
 }
 
-fn write_csv(groups: &[Group], dir: &Path) -> Result<(), String> {
+fn write_csv(groups: &[Group], a: &Args, dir: &Path) -> Result<(), String> {
     let mut s = String::from(
-        "scenario,acquisition,segmentation,seed,method,iteration,m,alignment,answers\n",
+        "scenario,queries,user_gamma,acquisition,segmentation,selective_pair,seed,method,iteration,m,alignment,answers\n",
     );
+    let pair = match a.selective_pair {
+        SelectivePair::WholeInformation => "whole",
+        SelectivePair::JointInformation => "joint",
+    };
     for g in groups {
-        for (seed, c) in g.curves.iter().enumerate() {
+        for (i, c) in g.curves.iter().enumerate() {
+            let seed = a.seed + i as u64;
             for (k, m) in METHODS.iter().enumerate() {
                 for (it, p) in c[k].iter().enumerate() {
                     let _ = writeln!(
                         s,
-                        "{},{},{},{seed},{},{it},{},{},{}",
+                        "{},{},{},{},{},{pair},{seed},{},{it},{},{},{}",
                         g.scenario.name(),
+                        if a.synth { "synth" } else { "candidates" },
+                        g.gamma,
                         acq_name(g.acq),
                         mode_name(g.mode),
                         m.name(),
@@ -371,70 +527,194 @@ fn mean_sd(v: &[f64]) -> (f64, f64) {
     (m, var.sqrt())
 }
 
-fn write_summary(groups: &[Group], a: &Args, wall: f64, dir: &Path) -> Result<(), String> {
-    let mut s = format!(
-        "seeds {}, iterations {}, samples {}, candidates {}, queries {}, user γ {}, wall time {:.1} s\n\n",
-        a.seeds,
+/// Mean and standard error of the mean.
+fn mean_se(v: &[f64]) -> (f64, f64) {
+    let (m, sd) = mean_sd(v);
+    (m, sd / (v.len().max(1) as f64).sqrt())
+}
+
+/// Per seed: queries to m ≥ 0.9 of method `k` (unreached = N + 1).
+fn queries(g: &Group, k: usize, n: usize) -> Vec<f64> {
+    g.curves
+        .iter()
+        .map(|c| active::queries_to(&c[k], 0.9).map_or((n + 1) as f64, |i| i as f64))
+        .collect()
+}
+
+/// Per seed: m of method `k` after `i` queries.
+fn m_at(g: &Group, k: usize, i: usize) -> Vec<f64> {
+    g.curves.iter().map(|c| f64::from(c[k][i].m)).collect()
+}
+
+fn pm(v: &[f64], digits: usize) -> String {
+    let (m, se) = mean_se(v);
+    format!("{m:.digits$} ± {se:.digits$}")
+}
+
+/// Budgets at which m is reported: 10, 20, 40, 80 up to the run's length.
+fn budgets(n: usize) -> Vec<usize> {
+    [10, 20, 40, 80].into_iter().filter(|&i| i <= n).collect()
+}
+
+fn header(a: &Args) -> String {
+    format!(
+        "{}, {}, {} iterations, {} particles{}",
+        source_words(a),
+        seeds_words(a),
         a.iterations,
         a.samples,
-        a.candidates,
-        if a.synth { "synthesised" } else { "candidate set" },
-        a.user_gamma,
-        wall
+        if a.synth {
+            String::new()
+        } else {
+            format!(", {} candidates", a.candidates)
+        }
+    )
+}
+
+fn write_summary(groups: &[Group], a: &Args, wall: f64, dir: &Path) -> Result<(), String> {
+    let mut s = format!(
+        "{}; users γ {:?}; wall time {wall:.1} s with {} jobs\n\n",
+        header(a),
+        a.user_gammas,
+        a.jobs
     );
-    s.push_str("| scenario | acq | seg | method | reached m≥0.9 | queries to m≥0.9 (mean ± sd; unreached counted as N+1) | answers to m≥0.9 (mean over reached) | m@10 | m@20 | m@40 | m@80 | ms/iteration of the method | ms/iteration incl. candidates (all 3) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    let gs: Vec<&Group> = groups.iter().collect();
+    s.push_str(&table(&gs, a, true));
+    std::fs::write(dir.join("summary.md"), s).map_err(|e| format!("write summary.md: {e}"))
+}
+
+fn write_table(groups: &[&Group], a: &Args, path: &Path) -> Result<(), String> {
+    std::fs::write(path, table(groups, a, false))
+        .map_err(|e| format!("write {}: {e}", path.display()))
+}
+
+/// The per-method table: reached, queries and answers to m ≥ 0.9, m at the budgets, time.
+fn table(groups: &[&Group], a: &Args, all_columns: bool) -> String {
+    let b = budgets(a.iterations);
+    let mut s = String::from("| scenario |");
+    if all_columns {
+        s.push_str(" user γ | acq | seg |");
+    }
+    s.push_str(" method | reached m≥0.9 | queries to m≥0.9 (mean ± s.e.; unreached = N+1) | answers at m≥0.9 (mean over reached) |");
+    for i in &b {
+        let _ = write!(s, " m@{i} |");
+    }
+    s.push_str(" ms/iteration |\n|---|");
+    let cols = if all_columns { 3 } else { 0 } + 4 + b.len() + 1;
+    s.push_str(&"---|".repeat(cols));
+    s.push('\n');
     for g in groups {
         for (k, m) in METHODS.iter().enumerate() {
-            let mut q = vec![];
             let mut ans = vec![];
-            let mut reached = 0;
             for c in &g.curves {
-                match active::queries_to(&c[k], 0.9) {
-                    Some(i) => {
-                        reached += 1;
-                        q.push(i as f64);
-                        ans.push(c[k][i].answers as f64);
-                    }
-                    None => q.push((a.iterations + 1) as f64),
+                if let Some(i) = active::queries_to(&c[k], 0.9) {
+                    ans.push(c[k][i].answers as f64);
                 }
             }
-            let (qm, qs) = mean_sd(&q);
-            let (am, _) = mean_sd(&ans);
-            let at = |i: usize| -> String {
-                if i > a.iterations {
-                    return "–".into();
-                }
-                let v: Vec<f64> = g.curves.iter().map(|c| c[k][i].m as f64).collect();
-                let (mm, ss) = mean_sd(&v);
-                format!("{mm:.3} ± {ss:.3}")
-            };
-            let _ = writeln!(
+            let _ = write!(s, "| {} |", g.scenario.name());
+            if all_columns {
+                let _ = write!(
+                    s,
+                    " {} | {} | {} |",
+                    g.gamma,
+                    acq_name(g.acq),
+                    mode_name(g.mode)
+                );
+            }
+            let _ = write!(
                 s,
-                "| {} | {} | {} | {} | {}/{} | {:.1} ± {:.1} | {} | {} | {} | {} | {} | {:.2} | {:.2} |",
-                g.scenario.name(),
-                acq_name(g.acq),
-                mode_name(g.mode),
+                " {} | {}/{} | {} | {} |",
                 m.name(),
-                reached,
+                ans.len(),
                 g.curves.len(),
-                qm,
-                qs,
+                pm(&queries(g, k, a.iterations), 1),
                 if ans.is_empty() {
                     "–".to_string()
                 } else {
-                    format!("{am:.1}")
-                },
-                at(10),
-                at(20),
-                at(40),
-                at(80),
-                1e3 * g.curves.iter().map(|c| c[k].iter().map(|p| p.secs).sum::<f64>()).sum::<f64>()
-                    / (g.curves.len() * a.iterations).max(1) as f64,
-                1e3 * g.secs
+                    format!("{:.1}", mean_sd(&ans).0)
+                }
+            );
+            for &i in &b {
+                let _ = write!(s, " {} |", pm(&m_at(g, k, i), 3));
+            }
+            let _ = writeln!(
+                s,
+                " {:.2} |",
+                1e3 * g
+                    .curves
+                    .iter()
+                    .map(|c| c[k].iter().map(|p| p.secs).sum::<f64>())
+                    .sum::<f64>()
+                    / (g.curves.len() * a.iterations).max(1) as f64
             );
         }
     }
-    std::fs::write(dir.join("summary.md"), s).map_err(|e| format!("write summary.md: {e}"))
+    s
+}
+
+/// Paired difference `x − y` over seeds, with its verdict: a difference whose mean is within
+/// two standard errors of 0 is "within noise".
+fn diff(x: &[f64], y: &[f64], digits: usize, less: &str, more: &str) -> String {
+    let d: Vec<f64> = x.iter().zip(y).map(|(p, q)| p - q).collect();
+    let (m, se) = mean_se(&d);
+    let verdict = if m.abs() < 2.0 * se || (m == 0.0 && se == 0.0) {
+        "within noise"
+    } else if m < 0.0 {
+        less
+    } else {
+        more
+    };
+    format!("{m:+.digits$} ± {se:.digits$} ({verdict})")
+}
+
+/// Segment methods against whole trajectories, paired by seed (same seeds, same user stream).
+fn write_compare(groups: &[&Group], a: &Args, path: &Path) -> Result<(), String> {
+    let n = a.iterations;
+    let mut s = format!(
+        "| scenario | acq | seg | every − whole: queries to m≥0.9 | selective − whole: queries | every − whole: m@{n} | selective − whole: m@{n} |\n|---|---|---|---|---|---|---|\n"
+    );
+    for g in groups {
+        let q: Vec<Vec<f64>> = (0..3).map(|k| queries(g, k, n)).collect();
+        let m: Vec<Vec<f64>> = (0..3).map(|k| m_at(g, k, n)).collect();
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {} |",
+            g.scenario.name(),
+            acq_name(g.acq),
+            mode_name(g.mode),
+            diff(&q[1], &q[0], 1, "fewer", "more"),
+            diff(&q[2], &q[0], 1, "fewer", "more"),
+            diff(&m[1], &m[0], 3, "lower", "higher"),
+            diff(&m[2], &m[0], 3, "lower", "higher"),
+        );
+    }
+    std::fs::write(path, s).map_err(|e| format!("write {}: {e}", path.display()))
+}
+
+/// The γ sweep: per scenario, γ and method m@20, m@N and the paired change m@N − m@20.
+fn write_sweep(groups: &[Group], a: &Args, dir: &Path) -> Result<(), String> {
+    let n = a.iterations;
+    let h = (n / 2).max(1);
+    let mut s = format!("| scenario | user γ | method | queries to m≥0.9 | m@{h} | m@{n} | m@{n} − m@{h} |\n|---|---|---|---|---|---|---|\n");
+    for g in groups
+        .iter()
+        .filter(|g| g.acq == a.acq[0] && g.mode == a.modes[0])
+    {
+        for (k, m) in METHODS.iter().enumerate() {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {} |",
+                g.scenario.name(),
+                g.gamma,
+                m.name(),
+                pm(&queries(g, k, n), 1),
+                pm(&m_at(g, k, h), 3),
+                pm(&m_at(g, k, n), 3),
+                diff(&m_at(g, k, n), &m_at(g, k, h), 3, "falls", "rises"),
+            );
+        }
+    }
+    std::fs::write(dir.join("sweep.md"), s).map_err(|e| format!("write sweep.md: {e}"))
 }
 
 const COLORS: [RGBColor; 3] = [
@@ -447,21 +727,23 @@ fn perr<E: std::fmt::Debug>(e: E) -> String {
     format!("plot: {e:?}")
 }
 
-fn plot_goodness(g: &Group, dir: &Path) -> Result<(), String> {
-    let path = dir.join("img").join(format!("goodness_{}.svg", tag(g)));
+fn plot_goodness(g: &Group, a: &Args, dir: &Path) -> Result<(), String> {
+    let path = dir.join("img").join(format!("goodness_{}.svg", tag(g, a)));
     let root = SVGBackend::new(&path, (640, 420)).into_drawing_area();
     root.fill(&WHITE).map_err(perr)?;
     let n = g.curves.first().map_or(0, |c| c[0].len());
     let mut ch = ChartBuilder::on(&root)
         .caption(
             format!(
-                "m vs queries: {} ({}, {}), {} seeds",
+                "{}: {}, {}, {} {}, {}",
                 g.scenario.name(),
+                source_words(a),
+                user_words(g.gamma),
                 acq_name(g.acq),
                 mode_name(g.mode),
-                g.curves.len()
+                seeds_words(a)
             ),
-            ("sans-serif", 16),
+            ("sans-serif", 13),
         )
         .margin(10)
         .x_label_area_size(30)
@@ -478,8 +760,7 @@ fn plot_goodness(g: &Group, dir: &Path) -> Result<(), String> {
         let mut lo = vec![];
         let mut hi = vec![];
         for i in 0..n {
-            let v: Vec<f64> = g.curves.iter().map(|c| c[k][i].m as f64).collect();
-            let (mm, ss) = mean_sd(&v);
+            let (mm, ss) = mean_se(&m_at(g, k, i));
             mean.push((i as f32, mm as f32));
             lo.push((i as f32, (mm - ss) as f32));
             hi.push((i as f32, (mm + ss) as f32));
@@ -490,7 +771,7 @@ fn plot_goodness(g: &Group, dir: &Path) -> Result<(), String> {
             .map_err(perr)?;
         ch.draw_series(LineSeries::new(mean, COLORS[k].stroke_width(2)))
             .map_err(perr)?
-            .label(format!("{} (mean ± sd)", m.name()))
+            .label(format!("{} (mean ± s.e.)", m.name()))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], COLORS[k]));
     }
     ch.configure_series_labels()
@@ -502,20 +783,34 @@ fn plot_goodness(g: &Group, dir: &Path) -> Result<(), String> {
     root.present().map_err(perr)
 }
 
-fn plot_scatter(g: &Group, dir: &Path) -> Result<(), String> {
-    let path = dir.join("img").join(format!("scatter_{}.svg", tag(g)));
+/// Figures 6.1/6.5: posterior samples (speed and collision weights) of whole trajectories
+/// (top) and every segment (bottom) after 0, 5, 10 and 20 queries, first seed.
+fn plot_scatter(g: &Group, a: &Args, dir: &Path) -> Result<(), String> {
+    let path = dir.join("img").join(format!("scatter_{}.svg", tag(g, a)));
     let snaps_n = g.snapshots[0].len().max(1);
-    let root = SVGBackend::new(&path, (220 * snaps_n as u32, 460)).into_drawing_area();
+    let root = SVGBackend::new(&path, (220 * snaps_n as u32, 490)).into_drawing_area();
     root.fill(&WHITE).map_err(perr)?;
+    let root = root
+        .titled(
+            &format!(
+                "{}: {}, {}, seed {} — posterior samples, × = w_true",
+                g.scenario.name(),
+                source_words(a),
+                user_words(g.gamma),
+                a.seed
+            ),
+            ("sans-serif", 13),
+        )
+        .map_err(perr)?;
     let rows = root.split_evenly((2, snaps_n));
-    let methods = [0usize, 2usize];
+    let methods = [0usize, 1usize];
     let (fx, fy) = (2usize, 4usize);
     for (r, &k) in methods.iter().enumerate() {
         for (c, (it, samples)) in g.snapshots[k].iter().enumerate() {
             let area = &rows[r * snaps_n + c];
             let mut ch = ChartBuilder::on(area)
                 .caption(
-                    format!("{} it {}", METHODS[k].name(), it),
+                    format!("{} after {} queries", METHODS[k].name(), it),
                     ("sans-serif", 13),
                 )
                 .margin(5)
@@ -565,13 +860,13 @@ const SEG_COLORS: [RGBColor; 8] = [
     RGBColor(80, 80, 80),
 ];
 
-fn plot_pair(g: &Group, dir: &Path) -> Result<(), String> {
+/// Figures 1.1/5.3: the first query pair of the selective method (first seed) on the road,
+/// segments coloured, the asked segment thick; x and y drawn to the same scale.
+fn plot_pair(g: &Group, a: &Args, dir: &Path) -> Result<(), String> {
     let Some((sa, sb, npc, ends, chosen)) = &g.pair else {
         return Ok(());
     };
-    let path = dir.join("img").join(format!("pair_{}.svg", tag(g)));
-    let root = SVGBackend::new(&path, (800, 360)).into_drawing_area();
-    root.fill(&WHITE).map_err(perr)?;
+    let path = dir.join("img").join(format!("pair_{}.svg", tag(g, a)));
     let all: Vec<f32> = sa
         .iter()
         .chain(sb.iter())
@@ -581,26 +876,53 @@ fn plot_pair(g: &Group, dir: &Path) -> Result<(), String> {
     let xs: Vec<f32> = all.chunks_exact(4).map(|s| s[0]).collect();
     let ys: Vec<f32> = all.chunks_exact(4).map(|s| s[1]).collect();
     let (x0, x1) = (
-        xs.iter().cloned().fold(f32::MAX, f32::min),
-        xs.iter().cloned().fold(f32::MIN, f32::max),
+        xs.iter().cloned().fold(f32::MAX, f32::min) - 2.0,
+        xs.iter().cloned().fold(f32::MIN, f32::max) + 2.0,
     );
     let (y0, y1) = (
-        ys.iter().cloned().fold(f32::MAX, f32::min),
-        ys.iter().cloned().fold(f32::MIN, f32::max),
+        ys.iter().cloned().fold(f32::MAX, f32::min) - 3.0,
+        ys.iter().cloned().fold(f32::MIN, f32::max) + 3.0,
     );
+    // Equal scale: the plotting area (image less margins 2 × 10, y labels 40, x labels 30,
+    // title) gets the data's aspect within [150, 600] px of height; the shorter data range is
+    // widened around its centre to the common metres per pixel.
+    let (width, lab_w, lab_h) = (820u32, 60u32, 50u32);
+    let ph = ((width - lab_w) as f32 * (y1 - y0) / (x1 - x0)).clamp(150.0, 600.0);
+    let root = SVGBackend::new(&path, (width, ph as u32 + lab_h + 40)).into_drawing_area();
+    root.fill(&WHITE).map_err(perr)?;
     let cap = match chosen {
         Some(c) => format!(
-            "{}: first query pair, segments coloured, chosen segment {c} (thick)",
-            g.scenario.name()
+            "{}: first query ({}, {}, seed {}), segments coloured, asked segment {c} thick",
+            g.scenario.name(),
+            source_words(a),
+            user_words(g.gamma),
+            a.seed
         ),
-        None => format!("{}: first query pair, segments coloured", g.scenario.name()),
+        None => format!(
+            "{}: first query ({}, {}, seed {}), segments coloured",
+            g.scenario.name(),
+            source_words(a),
+            user_words(g.gamma),
+            a.seed
+        ),
     };
-    let mut ch = ChartBuilder::on(&root)
-        .caption(cap, ("sans-serif", 14))
+    let area = root.titled(&cap, ("sans-serif", 13)).map_err(perr)?;
+    let (aw, ah) = area.dim_in_pixel();
+    let (pw, ph) = (
+        aw.saturating_sub(lab_w).max(1) as f32,
+        ah.saturating_sub(lab_h).max(1) as f32,
+    );
+    let mpp = ((x1 - x0) / pw).max((y1 - y0) / ph);
+    let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    let (wx, wy) = (
+        (cx - 0.5 * mpp * pw)..(cx + 0.5 * mpp * pw),
+        (cy - 0.5 * mpp * ph)..(cy + 0.5 * mpp * ph),
+    );
+    let mut ch = ChartBuilder::on(&area)
         .margin(10)
         .x_label_area_size(30)
         .y_label_area_size(40)
-        .build_cartesian_2d((x0 - 2.0)..(x1 + 2.0), (y0 - 3.0)..(y1 + 3.0))
+        .build_cartesian_2d(wx.clone(), wy.clone())
         .map_err(perr)?;
     ch.configure_mesh()
         .light_line_style(WHITE)
@@ -612,7 +934,6 @@ fn plot_pair(g: &Group, dir: &Path) -> Result<(), String> {
     // and clipped to the plotted window.
     let world = World::new(&g.scenario.config()).map_err(|e| format!("world: {e:?}"))?;
     let road = world.road();
-    let (wx, wy) = ((x0 - 2.0)..(x1 + 2.0), (y0 - 3.0)..(y1 + 3.0));
     for (paths, colour, dashed) in [
         (road.borders(), RGBColor(60, 60, 60), false),
         (road.lanes(), RGBColor(140, 140, 140), true),
@@ -671,5 +992,86 @@ fn plot_pair(g: &Group, dir: &Path) -> Result<(), String> {
         .background_style(WHITE)
         .draw()
         .map_err(perr)?;
+    root.present().map_err(perr)
+}
+
+/// The γ sweep (one panel per scenario): m after N queries against the user's discount γ, per
+/// method, mean ± s.e. over seeds (first acquisition and segmentation mode).
+fn plot_sweep(groups: &[Group], a: &Args, dir: &Path) -> Result<(), String> {
+    let path = dir.join("img").join(format!(
+        "sweep_{}.svg",
+        if a.synth { "synth" } else { "cand" }
+    ));
+    let n = a.iterations;
+    let cols = a.scenarios.len().min(3);
+    let rows = a.scenarios.len().div_ceil(cols);
+    let root =
+        SVGBackend::new(&path, (330 * cols as u32, 60 + 270 * rows as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(perr)?;
+    let root = root
+        .titled(
+            &format!(
+                "m after {n} queries vs the user's discount γ: {}, {}",
+                source_words(a),
+                seeds_words(a)
+            ),
+            ("sans-serif", 14),
+        )
+        .map_err(perr)?;
+    let panels = root.split_evenly((rows, cols));
+    let (g0, g1) = a
+        .user_gammas
+        .iter()
+        .fold((1.0f32, 0.0f32), |(lo, hi), &g| (lo.min(g), hi.max(g)));
+    let span = (g1 - g0).max(0.01);
+    for (sc, area) in a.scenarios.iter().zip(panels.iter()) {
+        let gs: Vec<&Group> = groups
+            .iter()
+            .filter(|g| g.scenario == *sc && g.acq == a.acq[0] && g.mode == a.modes[0])
+            .collect();
+        let mut ch = ChartBuilder::on(area)
+            .caption(sc.name(), ("sans-serif", 13))
+            .margin(8)
+            .x_label_area_size(28)
+            .y_label_area_size(36)
+            .build_cartesian_2d((g0 - 0.05 * span)..(g1 + 0.05 * span), 0.3f32..1.0f32)
+            .map_err(perr)?;
+        ch.configure_mesh()
+            .x_desc("γ")
+            .y_desc(format!("m@{n}"))
+            .x_labels(6)
+            .draw()
+            .map_err(perr)?;
+        for (k, m) in METHODS.iter().enumerate() {
+            let pts: Vec<(f32, f32, f32)> = gs
+                .iter()
+                .map(|g| {
+                    let (mm, se) = mean_se(&m_at(g, k, n));
+                    (g.gamma, mm as f32, se as f32)
+                })
+                .collect();
+            ch.draw_series(LineSeries::new(
+                pts.iter().map(|p| (p.0, p.1)),
+                COLORS[k].stroke_width(2),
+            ))
+            .map_err(perr)?
+            .label(m.name())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 15, y)], COLORS[k]));
+            ch.draw_series(pts.iter().map(|p| {
+                PathElement::new(
+                    vec![(p.0, p.1 - p.2), (p.0, p.1 + p.2)],
+                    COLORS[k].stroke_width(2),
+                )
+            }))
+            .map_err(perr)?;
+        }
+        ch.configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .border_style(BLACK)
+            .background_style(WHITE)
+            .label_font(("sans-serif", 11))
+            .draw()
+            .map_err(perr)?;
+    }
     root.present().map_err(perr)
 }

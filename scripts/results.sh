@@ -1,0 +1,123 @@
+#!/usr/bin/env bash
+# Regenerates every table and figure of the chapter-6 sections of docs/results.md from the runs
+# they report (issue 17), so no figure can drift from its table:
+#   1. synthesised queries (thesis section 5.4), information gain, joint segmentation, 40
+#      queries, the user's discount γ in {0.9, 0.95, 0.98, 0.99, 1} (γ = 1: the summing user of
+#      thesis chapter 6, the headline), 5 scenarios, segment-aware selective pair;
+#   2. the same with the thesis' own selective method (`--selective-pair whole`), γ in {0.99, 1};
+#   3. candidate-set queries, 80 queries, summing user, {ig, vr} x {joint, thesis};
+#   4. candidate-set queries, ig, joint, 40 queries, the same γ sweep;
+#   5. the scenario pictures (figures 3.3-3.6) with the scripted expert's trajectories.
+# Tables (means ± standard errors over seeds, paired differences to whole trajectories with a
+# within-noise verdict) are spliced into docs/results.md between the markers
+# `<!-- results:NAME -->` and `<!-- /results:NAME -->`; the figures replace docs/img's
+# goodness_*, pair_*, scatter_*, sweep_* and scenario_* files (stale ones are deleted).
+#
+# Usage: scripts/results.sh [--quick] [--seeds N] [--synth-seeds N] [--jobs N] [--splice-only]
+#   default: 20 seeds for every run (the issue's ask; about 45 CPU-minutes, run under nice);
+#   --synth-seeds N: seeds of runs 1-2 only (synthesis is ~4x the cost of the candidate set);
+#   --splice-only: no runs, only the figures and tables from the runs in target/results-runs;
+#   --quick: 3 seeds (2 synthesised), 10/20 queries, writes target/results-quick/ (results.md
+#   img/ and runs/) and leaves docs/ alone — a check of the pipeline in about a minute.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+QUICK=0
+SEEDS=20
+SYNTH_SEEDS=
+JOBS=2
+RUN=1
+while [ $# -gt 0 ]; do
+    case "$1" in
+    --quick) QUICK=1 ;;
+    --seeds) SEEDS="$2"; shift ;;
+    --synth-seeds) SYNTH_SEEDS="$2"; shift ;;
+    --jobs) JOBS="$2"; shift ;;
+    --splice-only) RUN=0 ;;
+    -h | --help) sed -n '2,24p' "$0"; exit 0 ;;
+    *) echo "results.sh: unknown argument '$1'" >&2; exit 2 ;;
+    esac
+    shift
+done
+SYNTH_ITERS=40
+CAND_ITERS=80
+DOC=docs/results.md
+IMG=docs/img
+if [ "$QUICK" = 1 ]; then
+    SEEDS=3
+    SYNTH_SEEDS=${SYNTH_SEEDS:-2}
+    SYNTH_ITERS=10
+    CAND_ITERS=20
+    mkdir -p target/results-quick
+    cp docs/results.md target/results-quick/results.md
+    DOC=target/results-quick/results.md
+    IMG=target/results-quick/img
+    RUNS=target/results-quick/runs
+fi
+SYNTH_SEEDS=${SYNTH_SEEDS:-$SEEDS}
+GAMMAS=0.9,0.95,0.98,0.99,1
+RUNS=${RUNS:-target/results-runs}
+mkdir -p "$RUNS" "$IMG"
+
+if [ "$RUN" = 1 ]; then
+    cargo build --release -q -p consim-core --example experiment --example draw_scenarios
+    BIN=${CARGO_TARGET_DIR:-target}/release/examples
+    X="nice -n 10 $BIN/experiment --jobs $JOBS"
+    SYNTH="--queries synth --iterations $SYNTH_ITERS --seeds $SYNTH_SEEDS --acquisition ig --segmentation joint"
+    $X $SYNTH --user-gamma $GAMMAS --out "$RUNS/synth"
+    $X $SYNTH --user-gamma 0.99,1 --selective-pair whole --out "$RUNS/synth-whole"
+    $X --iterations "$CAND_ITERS" --seeds "$SEEDS" --out "$RUNS/cand"
+    $X --iterations $((CAND_ITERS / 2)) --seeds "$SEEDS" --acquisition ig --segmentation joint \
+        --user-gamma $GAMMAS --out "$RUNS/cand-sweep"
+    rm -rf "$RUNS/scenarios"
+    nice -n 10 "$BIN/draw_scenarios" "$RUNS/scenarios" >/dev/null
+fi
+
+# Figures: replace this script's files in $IMG.
+rm -f "$IMG"/goodness_*.svg "$IMG"/pair_*.svg "$IMG"/scatter_*.svg "$IMG"/sweep_*.svg \
+    "$IMG"/scenario_*.svg
+cp "$RUNS"/synth/img/goodness_*_{sum,g0.99}_*.svg "$RUNS"/synth/img/sweep_synth.svg \
+    "$RUNS"/synth/img/{pair,scatter}_*_sum_*.svg "$IMG"/
+cp "$RUNS"/synth-whole/img/goodness_*.svg "$RUNS"/synth-whole/img/pair_*_sum_*.svg "$IMG"/
+cp "$RUNS"/cand/img/{goodness,pair}_*.svg "$RUNS"/cand/img/scatter_overtaking_*.svg \
+    "$RUNS"/cand-sweep/img/sweep_cand.svg "$IMG"/
+for f in "$RUNS"/scenarios/*.svg; do cp "$f" "$IMG/scenario_$(basename "$f")"; done
+
+# Tables: fragment NAME -> file.
+frag() {
+    case "$1" in
+    runs)
+        for r in synth synth-whole cand cand-sweep; do
+            printf -- '- `%s`: %s\n' "$r" "$(head -n 1 "$RUNS/$r/summary.md")"
+        done
+        ;;
+    headline) cat "$RUNS/synth/table_sum.md" ;;
+    headline-compare) cat "$RUNS/synth/compare_sum.md" ;;
+    myopic) cat "$RUNS/synth/table_g0.99.md" ;;
+    myopic-compare) cat "$RUNS/synth/compare_g0.99.md" ;;
+    whole-pair) cat "$RUNS/synth-whole/table_sum.md" ;;
+    whole-pair-compare) cat "$RUNS/synth-whole/compare_sum.md" ;;
+    whole-pair-myopic-compare) cat "$RUNS/synth-whole/compare_g0.99.md" ;;
+    sweep-synth) cat "$RUNS/synth/sweep.md" ;;
+    sweep-cand) cat "$RUNS/cand-sweep/sweep.md" ;;
+    cand) tail -n +3 "$RUNS/cand/summary.md" ;;
+    cand-compare) cat "$RUNS/cand/compare_sum.md" ;;
+    *) echo "results.sh: unknown fragment '$1' in $DOC" >&2; return 1 ;;
+    esac
+}
+TMP="$DOC.tmp"
+: >"$TMP"
+skip=0
+while IFS= read -r line || [ -n "$line" ]; do
+    if [[ $line =~ ^\<\!--\ results:([a-z-]+)\ --\>$ ]]; then
+        printf '%s\n' "$line" >>"$TMP"
+        frag "${BASH_REMATCH[1]}" >>"$TMP"
+        skip=1
+    elif [[ $line =~ ^\<\!--\ /results:[a-z-]+\ --\>$ ]]; then
+        printf '%s\n' "$line" >>"$TMP"
+        skip=0
+    elif [ "$skip" = 0 ]; then
+        printf '%s\n' "$line" >>"$TMP"
+    fi
+done <"$DOC"
+mv "$TMP" "$DOC"
+echo "results.sh: tables in $DOC, figures in $IMG (runs in $RUNS)"
