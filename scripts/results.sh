@@ -7,7 +7,8 @@
 #   2. the same with the thesis' own selective method (`--selective-pair whole`), γ in {0.99, 1};
 #   3. candidate-set queries, 80 queries, summing user, {ig, vr} x {joint, thesis};
 #   4. candidate-set queries, ig, joint, 40 queries, the same γ sweep;
-#   5. the scenario pictures (figures 3.3-3.6) with the scripted expert's trajectories.
+#   5. the scenario pictures (figures 3.3-3.6) with the scripted expert's trajectories;
+#   6. greedy vs two-step look-ahead query choice on APReL's synthetic tasks (40 tasks).
 # Tables (means ± standard errors over seeds, paired differences to whole trajectories with a
 # within-noise verdict) are spliced into docs/results.md between the markers
 # `<!-- results:NAME -->` and `<!-- /results:NAME -->`; the figures replace docs/img's
@@ -33,7 +34,7 @@ while [ $# -gt 0 ]; do
     --synth-seeds) SYNTH_SEEDS="$2"; shift ;;
     --jobs) JOBS="$2"; shift ;;
     --splice-only) RUN=0 ;;
-    -h | --help) sed -n '2,24p' "$0"; exit 0 ;;
+    -h | --help) sed -n '2,25p' "$0"; exit 0 ;;
     *) echo "results.sh: unknown argument '$1'" >&2; exit 2 ;;
     esac
     shift
@@ -59,7 +60,8 @@ RUNS=${RUNS:-target/results-runs}
 mkdir -p "$RUNS" "$IMG"
 
 if [ "$RUN" = 1 ]; then
-    cargo build --release -q -p consim-core --example experiment --example draw_scenarios
+    cargo build --release -q -p consim-core --example experiment --example draw_scenarios \
+        --example lookahead
     BIN=${CARGO_TARGET_DIR:-target}/release/examples
     X="nice -n 10 $BIN/experiment --jobs $JOBS"
     SYNTH="--queries synth --iterations $SYNTH_ITERS --seeds $SYNTH_SEEDS --acquisition ig --segmentation joint"
@@ -70,6 +72,8 @@ if [ "$RUN" = 1 ]; then
         --user-gamma $GAMMAS --out "$RUNS/cand-sweep"
     rm -rf "$RUNS/scenarios"
     nice -n 10 "$BIN/draw_scenarios" "$RUNS/scenarios" >/dev/null
+    nice -n 10 "$BIN/lookahead" --seeds $((QUICK == 1 ? 4 : 40)) --answers 20 \
+        --out "$RUNS/lookahead.md" >/dev/null
 fi
 
 # Figures: replace this script's files in $IMG.
@@ -101,6 +105,7 @@ frag() {
     sweep-cand) cat "$RUNS/cand-sweep/sweep.md" ;;
     cand) tail -n +3 "$RUNS/cand/summary.md" ;;
     cand-compare) cat "$RUNS/cand/compare_sum.md" ;;
+    lookahead) cat "$RUNS/lookahead.md" ;;
     *) echo "results.sh: unknown fragment '$1' in $DOC" >&2; return 1 ;;
     esac
 }

@@ -109,3 +109,44 @@ fn every_segment_reaches_goodness_in_fewer_queries_with_candidate_queries() {
         q[0]
     );
 }
+
+/// The thesis' selective method (`SelectivePair::WholeInformation`, thesis section 5.4) runs
+/// beside the segment-aware one: whole and every segment do not depend on the switch (bit
+/// for bit), the selective method does (its pair is synthesised for another objective), and
+/// it still asks one answer per query.
+#[test]
+fn selective_pair_switch_changes_only_the_selective_method() {
+    let run = |pair| {
+        let cfg = active::RunConfig {
+            scenario: Scenario::Overtaking,
+            seed: 3,
+            iterations: 4,
+            samples: 64,
+            candidates: 16,
+            acquisition: Acquisition::InformationGain,
+            mode: PairMode::Joint,
+            synth: true,
+            user_gamma: 1.0,
+            selective_pair: pair,
+        };
+        active::run(&cfg, |_| {}).expect("loop runs")
+    };
+    let joint = run(active::SelectivePair::JointInformation);
+    let whole = run(active::SelectivePair::WholeInformation);
+    let bits = |c: &[active::Point]| -> Vec<(u32, u32, usize)> {
+        c.iter()
+            .map(|p| (p.m.to_bits(), p.align.to_bits(), p.answers))
+            .collect()
+    };
+    for k in 0..2 {
+        assert_eq!(bits(&joint[k]), bits(&whole[k]), "{:?}", active::METHODS[k]);
+    }
+    assert_ne!(
+        bits(&joint[2]),
+        bits(&whole[2]),
+        "selective pair switch had no effect"
+    );
+    for (it, p) in whole[2].iter().enumerate() {
+        assert_eq!(p.answers, it, "one answer per query");
+    }
+}
