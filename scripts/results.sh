@@ -15,11 +15,11 @@
 # goodness_*, pair_*, scatter_*, sweep_* and scenario_* files (stale ones are deleted).
 #
 # Usage: scripts/results.sh [--quick] [--seeds N] [--synth-seeds N] [--jobs N] [--splice-only]
-#   default: 20 seeds for every run (the issue's ask; about 45 CPU-minutes, run under nice);
+#   default: 20 seeds for every run (the issue's ask; about 40 CPU-minutes, run under nice);
 #   --synth-seeds N: seeds of runs 1-2 only (synthesis is ~4x the cost of the candidate set);
 #   --splice-only: no runs, only the figures and tables from the runs in target/results-runs;
 #   --quick: 3 seeds (2 synthesised), 10/20 queries, writes target/results-quick/ (results.md
-#   img/ and runs/) and leaves docs/ alone — a check of the pipeline in about a minute.
+#   img/ and runs/) and leaves docs/ alone — a check of the pipeline (a few minutes).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 QUICK=0
@@ -93,6 +93,7 @@ frag() {
         for r in synth synth-whole cand cand-sweep; do
             printf -- '- `%s`: %s\n' "$r" "$(head -n 1 "$RUNS/$r/summary.md")"
         done
+        printf -- '- `lookahead`: %s\n' "$(head -n 1 "$RUNS/lookahead.md")"
         ;;
     headline) cat "$RUNS/synth/table_sum.md" ;;
     headline-compare) cat "$RUNS/synth/compare_sum.md" ;;
