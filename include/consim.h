@@ -78,6 +78,42 @@ constexpr size_t consim_bnn_footprint_bytes_(size_t header, size_t align, size_t
                       (size_t)(u), (size_t)(width), (size_t)(depth), (size_t)(capacity), \
                       (size_t)(batch), (size_t)(samples))
 #endif
+/*
+ * Bytes of memory a consim_policy_t needs for a policy D -> width^depth -> U (every hidden
+ * layer of the same width; depth 0 = one affine layer): the fixed header, then an f32 arena
+ * of P + depth width + U floats (parameters, one row of activations), with
+ * P = (D+1) W + (L-1)(W+1) W + (W+1) U (L >= 1) or (D+1) U (L = 0), rounded up to
+ * CONSIM_ALIGN. CONSIM_POLICY_SAVE_BYTES: the bytes consim_policy_save writes,
+ * 4 (12 + 2 U + P) (docs/policy-format.md). Both equal the functions for equal hidden widths
+ * (checked by examples_c/policy.c); usable for static arrays.
+ */
+#define CONSIM_POLICY_PARAMS_(d, u, w, l) \
+    ((l) == 0u ? ((d) + 1u) * (u) \
+     : ((d) + 1u) * (w) + ((l) - 1u) * ((w) + 1u) * (w) + ((w) + 1u) * (u))
+#define CONSIM_POLICY_BYTES_(header, align, d, u, width, depth) \
+    (((header) + 4u * (CONSIM_POLICY_PARAMS_(d, u, width, depth) + (depth) * (width) + (u)) \
+      + (align) - 1u) / (align) * (align))
+#define CONSIM_POLICY_SAVED_(d, u, width, depth) \
+    (4u * (12u + 2u * (u) + CONSIM_POLICY_PARAMS_(d, u, width, depth)))
+#if defined(__cplusplus)
+constexpr size_t consim_policy_footprint_bytes_(size_t header, size_t align, size_t d, size_t u,
+                                                size_t width, size_t depth) {
+    return CONSIM_POLICY_BYTES_(header, align, d, u, width, depth);
+}
+constexpr size_t consim_policy_save_bytes_(size_t d, size_t u, size_t width, size_t depth) {
+    return CONSIM_POLICY_SAVED_(d, u, width, depth);
+}
+#  define CONSIM_POLICY_FOOTPRINT(d, u, width, depth) \
+    (consim_policy_footprint_bytes_(CONSIM_POLICY_HEADER_BYTES, CONSIM_ALIGN, d, u, width, depth))
+#  define CONSIM_POLICY_SAVE_BYTES(d, u, width, depth) \
+    (consim_policy_save_bytes_(d, u, width, depth))
+#else
+#  define CONSIM_POLICY_FOOTPRINT(d, u, width, depth) \
+    CONSIM_POLICY_BYTES_((size_t)CONSIM_POLICY_HEADER_BYTES, (size_t)CONSIM_ALIGN, (size_t)(d), \
+                         (size_t)(u), (size_t)(width), (size_t)(depth))
+#  define CONSIM_POLICY_SAVE_BYTES(d, u, width, depth) \
+    CONSIM_POLICY_SAVED_((size_t)(d), (size_t)(u), (size_t)(width), (size_t)(depth))
+#endif
 /* Workspace words (uint32_t) of consim_segment_pair for n_steps steps and minimum segment
  * length min_length; equals consim_segment_work_len() (which saturates instead of wrapping). */
 #define CONSIM_SEGMENT_WORDS_(n_steps, min_length) \
@@ -282,6 +318,17 @@ constexpr size_t consim_learner_footprint_bytes_(size_t header, size_t align, si
  * `CONSIM_MATH_MAX_N²` floats = 1 KiB).
  */
 #define CONSIM_MATH_MAX_N 16
+
+/**
+ * Most action dimensions of a `consim_policy_t` (the length of the bound arrays).
+ */
+#define CONSIM_POLICY_MAX_ACTION 16
+
+/**
+ * Bytes of the fixed header in front of a `consim_policy_t`'s arena (used by
+ * `CONSIM_POLICY_FOOTPRINT`).
+ */
+#define CONSIM_POLICY_HEADER_BYTES 256
 
 /**
  * Bytes of the fixed part of a `consim_posterior_t` (before its arena).
@@ -657,6 +704,11 @@ typedef struct consim_bnn_t consim_bnn_t;
  * Opaque handle of a learner; points into memory the caller owns.
  */
 typedef struct consim_learner_t consim_learner_t;
+
+/**
+ * Opaque handle of a policy network; points into caller memory.
+ */
+typedef struct consim_policy_t consim_policy_t;
 
 /**
  * Opaque handle of a posterior; points into memory the caller owns.
@@ -1081,6 +1133,42 @@ typedef struct consim_learner_query_t {
    */
   uint32_t queries;
 } consim_learner_query_t;
+
+/**
+ * Configuration of a `consim_policy_t`: network `D → hidden… → U` and the action box.
+ * `consim_policy_config_default` fills the defaults.
+ */
+typedef struct consim_policy_config_t {
+  /**
+   * State dimension D (inputs), 1..=32.
+   */
+  uint32_t state_dim;
+  /**
+   * Action dimension U (outputs), 1..=CONSIM_POLICY_MAX_ACTION.
+   */
+  uint32_t action_dim;
+  /**
+   * Number of hidden layers, 0..=4.
+   */
+  uint32_t depth;
+  /**
+   * Hidden widths (1..=1024); entries at `depth..` are ignored.
+   */
+  uint32_t hidden[4];
+  /**
+   * Lower action bounds (action units, e.g. rad, m/s²); entries at `action_dim..` ignored.
+   */
+  float action_low[CONSIM_POLICY_MAX_ACTION];
+  /**
+   * Upper action bounds, each above its lower bound; entries at `action_dim..` ignored.
+   */
+  float action_high[CONSIM_POLICY_MAX_ACTION];
+  /**
+   * Seed of the initial weights (Glorot-normal with ReLU gain, biases U(−0.1, 0.1), from
+   * the imitation stream: the initial policy of the learning loop with the same seed).
+   */
+  uint64_t seed;
+} consim_policy_config_t;
 
 /**
  * One piece of a path (see `CONSIM_ROAD_PIECE_*`; unused fields are ignored).
@@ -2098,6 +2186,147 @@ consim_status_t consim_math_cholesky(const float *a,
                                      float *l,
                                      size_t l_len,
                                      float *out_log_det);
+
+/**
+ * Fills `*out_config` with a policy `D → width^depth → U`, every action bounded to
+ * [−1, 1], seed 0.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED` (`out_config`). No range
+ * check here: `consim_policy_footprint`/`consim_policy_init` validate.
+ *
+ * # Safety
+ * `out_config` NULL or valid for writing one `consim_policy_config_t`.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_policy_config_default(uint32_t state_dim,
+                                             uint32_t action_dim,
+                                             uint32_t width,
+                                             uint32_t depth,
+                                             struct consim_policy_config_t *out_config);
+
+/**
+ * Writes the bytes of memory a `consim_policy_t` with `config` needs to `*out_bytes`: the
+ * header, then `P` parameter floats and one row of activations (`Σ hidden + U` floats),
+ * rounded up to `CONSIM_ALIGN` (`CONSIM_POLICY_FOOTPRINT` for equal widths).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_NON_FINITE` (a NaN/inf bound, also at unused entries),
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (a zero size, a lower bound not below its upper bound),
+ * `CONSIM_STATUS_CAPACITY_EXCEEDED` (D > 32, U > CONSIM_POLICY_MAX_ACTION, depth > 4,
+ * width > 1024).
+ *
+ * # Safety
+ * `config` NULL or valid for reading one config; `out_bytes` NULL or valid for one `size_t`.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_policy_footprint(const struct consim_policy_config_t *config,
+                                        size_t *out_bytes);
+
+/**
+ * Creates a policy in `mem` (initial weights drawn from `config->seed`) and writes its
+ * handle to `*out_policy`.
+ *
+ * Errors: those of `consim_policy_footprint`, plus `CONSIM_STATUS_NULL_POINTER` (`mem`,
+ * `out_policy`), `CONSIM_STATUS_MISALIGNED` (`mem` not aligned to `CONSIM_ALIGN`),
+ * `CONSIM_STATUS_BUFFER_TOO_SMALL` (`mem_len` below the footprint). Nothing is written on
+ * error.
+ *
+ * # Safety
+ * `mem` valid for writes of `mem_len` bytes and not holding another live object; `config`
+ * valid for reading; `out_policy` valid for writing one pointer.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_policy_init(void *mem,
+                                   size_t mem_len,
+                                   const struct consim_policy_config_t *config,
+                                   struct consim_policy_t **out_policy);
+
+/**
+ * De-initialises `policy`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
+ *
+ * # Safety
+ * `policy` NULL or pointing to memory given to `consim_policy_init`.
+ */
+CONSIM_MUST_USE consim_status_t consim_policy_deinit(struct consim_policy_t *policy);
+
+/**
+ * The deterministic action `out_u[U] = (hi + lo)/2 + (hi − lo)/2 · tanh(r)` of the network for
+ * the state `x[D]` (state units; `r` the raw outputs, no dropout: the deployed policy).
+ * Bounded work: `P` multiply-adds. Same bits on every target. The policy's memory is not
+ * changed (its activation scratch is zeroed again before returning).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH`
+ * (`x_len != D` or `u_len != U`), `CONSIM_STATUS_NON_FINITE` (NaN/inf in `x`, or a state so
+ * large that the network overflows). `out_u` is written only on success.
+ *
+ * # Safety
+ * `policy` as for `consim_policy_deinit`; `x` valid for reading `x_len` floats; `out_u`
+ * valid for writing `u_len` floats, not overlapping `x`.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_policy_act(struct consim_policy_t *policy,
+                                  const float *x,
+                                  size_t x_len,
+                                  float *out_u,
+                                  size_t u_len);
+
+/**
+ * Writes the bytes `consim_policy_save` writes for `policy` to `*out_bytes`:
+ * `4·(12 + 2U + P)` (`CONSIM_POLICY_SAVE_BYTES` for equal widths).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
+ *
+ * # Safety
+ * `policy` as for `consim_policy_deinit`; `out_bytes` valid for writing one `size_t`.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_policy_save_size(struct consim_policy_t *policy,
+                                        size_t *out_bytes);
+
+/**
+ * Saves the policy (shape, action bounds, weights) into `buf` in the layout of
+ * `docs/policy-format.md` (magic "CSPL", version 1, CRC-32 last) and writes its length to
+ * `*out_written`. The bytes are the same on every target; the policy is not changed.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_BUFFER_TOO_SMALL`
+ * (`buf_len` below `consim_policy_save_size`; nothing written).
+ *
+ * # Safety
+ * `policy` as for `consim_policy_deinit`; `buf` valid for writing `buf_len` bytes;
+ * `out_written` for one `size_t`.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_policy_save(struct consim_policy_t *policy,
+                                   uint8_t *buf,
+                                   size_t buf_len,
+                                   size_t *out_written);
+
+/**
+ * Loads weights and action bounds saved by `consim_policy_save` from a policy of the same
+ * shape (possibly on another target): afterwards `consim_policy_act` gives the saved
+ * policy's actions, bit for bit.
+ *
+ * Errors (the policy is then unchanged, byte for byte): `CONSIM_STATUS_NULL_POINTER`,
+ * `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
+ * `CONSIM_STATUS_BUFFER_TOO_SMALL` (shorter than header and checksum),
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (wrong magic or version, CRC mismatch, bounds not
+ * increasing), `CONSIM_STATUS_DIMENSION_MISMATCH` (length differs from the recorded one —
+ * truncated — or another shape), `CONSIM_STATUS_NON_FINITE` (a NaN/inf weight or bound).
+ *
+ * # Safety
+ * `policy` as for `consim_policy_deinit`; `buf` valid for reading `buf_len` bytes, not
+ * overlapping the policy's memory.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_policy_load(struct consim_policy_t *policy,
+                                   const uint8_t *buf,
+                                   size_t buf_len);
 
 /**
  * Writes the default configuration for the given sizes to `*out_config`: particles, β = 1,

@@ -29,6 +29,7 @@ pub mod handle;
 pub mod imitation;
 pub mod learner;
 pub mod math;
+pub mod policy;
 pub mod posterior;
 pub mod query;
 pub mod rng;

@@ -4,12 +4,14 @@
 //! divergence from the expert's to the policy's predicted state distribution (eq. 4.9, with
 //! the correct Gaussian KL) — and the policy optimiser of Algorithm 3 (gradient by
 //! backpropagation through the particle rollout, [`crate::rollout::tape`], global-norm
-//! clipping, Adam, a bounded number of iterations).
+//! clipping, Adam, a bounded number of iterations), and the learned policy saved for
+//! deployment ([`saved`]).
 
 pub mod cost;
 pub mod expert;
 pub mod learn;
 pub mod optimise;
+pub mod saved;
 
 pub use cost::{gaussian_kl, CostWeights, TrajectoryCost};
 pub use expert::{demonstrate, expert_moments};

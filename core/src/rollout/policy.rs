@@ -64,6 +64,11 @@ impl<'p> Policy<'p> {
         self.params
     }
 
+    /// The action bounds `(lo, hi)`, `U` floats each (units of the action).
+    pub fn bounds(&self) -> (&'p [f32], &'p [f32]) {
+        (self.low, self.high)
+    }
+
     /// Adjoint of [`Policy::act`] for the same `x`, `masks` and `acts` (thesis section 4.4,
     /// the policy's part of the gradient by backpropagation through time): given
     /// `d_u = ∂J/∂u` (`rows × U`), **adds** `∂J/∂θ` to `grad` (layout of the parameters) and
