@@ -569,6 +569,52 @@ static void case_learner(const char *group, long arg)
     (void)ok(consim_learner_deinit(l), group, "consim_learner_deinit");
 }
 
+/* The embedded policy 5-32-32-2 (thesis chapter 4's MLP with tanh squashing into the action
+ * box): initial weights from seed 7, the actions for four fixed dyadic states, the saved
+ * length and the saved blob's CRC-32 (its last word: a digest of every weight). */
+#define BITS_POLICY_D 5u
+#define BITS_POLICY_U 2u
+static uint64_t g_policy_mem[CONSIM_POLICY_FOOTPRINT(BITS_POLICY_D, BITS_POLICY_U, 32u, 2u) / 8u + 1u];
+static unsigned char g_policy_blob[CONSIM_POLICY_SAVE_BYTES(BITS_POLICY_D, BITS_POLICY_U, 32u, 2u)];
+
+static void case_policy(const char *group, long arg)
+{
+    consim_policy_config_t c;
+    consim_policy_t *p = NULL;
+    float x[BITS_POLICY_D], u[4u * BITS_POLICY_U];
+    size_t len = 0, k;
+    (void)arg;
+    if (!ok(consim_policy_config_default(BITS_POLICY_D, BITS_POLICY_U, 32u, 2u, &c), group,
+            "consim_policy_config_default"))
+        return;
+    c.action_low[0] = -0.5f;
+    c.action_high[0] = 0.5f;
+    c.action_low[1] = -3.0f;
+    c.action_high[1] = 2.0f;
+    c.seed = 7u;
+    if (!ok(consim_policy_init(g_policy_mem, sizeof g_policy_mem, &c, &p), group, "consim_policy_init")) return;
+    for (k = 0; k < 4u; k++) {
+        /* Exact in binary32 (dyadic), whatever the compiler fuses. */
+        x[0] = (float)k * 0.25f - 0.5f;
+        x[1] = 1.5f - (float)k * 0.125f;
+        x[2] = (float)k * 0.0625f;
+        x[3] = 1.0f + 0.5f * (float)k;
+        x[4] = -0.5f;
+        if (!ok(consim_policy_act(p, x, BITS_POLICY_D, u + k * BITS_POLICY_U, BITS_POLICY_U), group,
+                "consim_policy_act"))
+            return;
+    }
+    if (ok(consim_policy_save(p, g_policy_blob, sizeof g_policy_blob, &len), group, "consim_policy_save") &&
+        len == sizeof g_policy_blob) {
+        put_f32s(group, "actions", u, 4u * BITS_POLICY_U);
+        put_u32(group, "save_len", -1, (uint32_t)len);
+        put_u32(group, "crc", -1,
+                (uint32_t)g_policy_blob[len - 4] | ((uint32_t)g_policy_blob[len - 3] << 8) |
+                    ((uint32_t)g_policy_blob[len - 2] << 16) | ((uint32_t)g_policy_blob[len - 1] << 24));
+    }
+    (void)ok(consim_policy_deinit(p), group, "consim_policy_deinit");
+}
+
 /* The table of computations, run in order. Append new cases at the end. */
 static const struct bits_case {
     const char *group;
@@ -587,6 +633,7 @@ static const struct bits_case {
     {"bnn", case_bnn, 0},
     {"learner", case_learner, 0},
     {"normals", case_normals, 41},
+    {"policy", case_policy, 0},
 };
 
 #define BITS_NCASES (sizeof BITS_CASES / sizeof BITS_CASES[0])

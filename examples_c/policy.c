@@ -3,8 +3,9 @@
  *   - CONSIM_POLICY_FOOTPRINT / CONSIM_POLICY_SAVE_BYTES equal the functions on a grid of
  *     shapes, and the embedded 5-32-32-2 policy lives in a static array;
  *   - the saved bytes follow docs/policy-format.md (parsed here: magic, version, sizes,
- *     bounds, weights, a CRC-32 computed here), and consim_policy_act equals a forward pass
- *     in double over the weights read from them;
+ *     bounds, input scaling, weights, a CRC-32 computed here), and consim_policy_act equals
+ *     a forward pass in double over the scaling and weights read from them, also after a
+ *     non-identity input scaling is loaded;
  *   - save then load into a policy of another seed gives bit-identical actions;
  *   - bad input (NaN state, wrong lengths, a corrupt, truncated, wrong-version or
  *     other-shape blob, a bad configuration) gives an error and leaves outputs and the
@@ -58,13 +59,15 @@ static float fword(const unsigned char *b, size_t i) {
 
 static void reseal(unsigned char *b, size_t n) { put_word(b, n / 4 - 1, crc32(b, n - 4)); }
 
-/* Forward pass in double over the saved weights (layout: per layer weights input-major,
- * W[i*m + j] from input i to output j, then the m biases; ReLU hidden, tanh squashing). */
+/* Forward pass in double over the saved scaling and weights (layout: inputs s = (x - m)/sd,
+ * per layer weights input-major, W[i*m + j] from input i to output j, then the m biases;
+ * ReLU hidden, tanh squashing). */
 static void reference_act(const unsigned char *b, const float *x, double *u) {
     double cur[W], next[W];
-    size_t pos = 11 + 2 * U, i, j, l;
+    size_t pos = 11 + 2 * U + 2 * D, i, j, l;
     size_t dims[L + 2] = {D, W, W, U};
-    for (i = 0; i < D; i++) cur[i] = x[i];
+    for (i = 0; i < D; i++)
+        cur[i] = ((double)x[i] - fword(b, 11 + 2 * U + i)) / fword(b, 11 + 2 * U + D + i);
     for (l = 0; l <= L; l++) {
         size_t n = dims[l], m = dims[l + 1];
         for (j = 0; j < m; j++) {
@@ -124,8 +127,10 @@ int main(void) {
     CHECK(word(blob, 3) == D && word(blob, 4) == L && word(blob, 5) == W && word(blob, 6) == W);
     CHECK(word(blob, 7) == 0u && word(blob, 8) == 0u && word(blob, 9) == U);
     CHECK(word(blob, 10) == (uint32_t)((D + 1) * W + (W + 1) * W + (W + 1) * U));
+    CHECK(sizeof blob == 4 * (12 + 2 * U + 2 * D + word(blob, 10)));
     CHECK(fword(blob, 11) == -0.5f && fword(blob, 12) == -3.0f);
     CHECK(fword(blob, 13) == 0.5f && fword(blob, 14) == 2.0f);
+    for (j = 0; j < D; j++) CHECK(fword(blob, 15 + j) == 0.0f && fword(blob, 15 + D + j) == 1.0f);
     CHECK(word(blob, sizeof blob / 4 - 1) == crc32(blob, sizeof blob - 4));
 
     /* The action against the double forward pass, for a few states. */
@@ -160,7 +165,7 @@ int main(void) {
     CHECK_STATUS(consim_policy_load(pb, blob, sizeof blob - 4), CONSIM_STATUS_DIMENSION_MISMATCH);
     CHECK_STATUS(consim_policy_load(pb, blob, 16), CONSIM_STATUS_BUFFER_TOO_SMALL);
     memcpy(bad, blob, sizeof blob);
-    put_word(bad, 20, 0x7FC00000u); /* a NaN weight */
+    put_word(bad, 30, 0x7FC00000u); /* a NaN weight */
     reseal(bad, sizeof bad);
     CHECK_STATUS(consim_policy_load(pb, bad, sizeof bad), CONSIM_STATUS_NON_FINITE);
     memcpy(bad, blob, sizeof blob);
@@ -183,6 +188,22 @@ int main(void) {
     CHECK_STATUS(consim_policy_act(pb, x, D, ub, U), CONSIM_STATUS_OK);
     CHECK(memcmp(ua, ub, sizeof ua) == 0);
     printf("saved and loaded into a policy of another seed: bit-identical actions\n");
+
+    /* A non-identity input scaling (offset 5 m, scale 2.5 on the fourth input; a zero scale
+     * is refused). */
+    memcpy(bad, blob, sizeof blob);
+    put_word(bad, 15 + D + 3, 0u);
+    reseal(bad, sizeof bad);
+    CHECK_STATUS(consim_policy_load(pb, bad, sizeof bad), CONSIM_STATUS_INVALID_ARGUMENT);
+    put_word(bad, 15 + 3, 0x40A00000u);     /* 5.0 */
+    put_word(bad, 15 + D + 3, 0x40200000u); /* 2.5 */
+    reseal(bad, sizeof bad);
+    CHECK_STATUS(consim_policy_load(pb, bad, sizeof bad), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_policy_act(pb, x, D, ub, U), CONSIM_STATUS_OK);
+    reference_act(bad, x, ref);
+    for (j = 0; j < U; j++) CHECK(fabs(ub[j] - ref[j]) < 1e-5 * (1.0 + fabs(ref[j])));
+    CHECK(memcmp(ua, ub, sizeof ua) != 0);
+    printf("a loaded input scaling is applied: consim_policy_act equals the double pass\n");
 
     /* Bad states and lengths: an error, the output untouched. */
     memcpy(keep, ub, sizeof keep);

@@ -81,20 +81,21 @@ constexpr size_t consim_bnn_footprint_bytes_(size_t header, size_t align, size_t
 /*
  * Bytes of memory a consim_policy_t needs for a policy D -> width^depth -> U (every hidden
  * layer of the same width; depth 0 = one affine layer): the fixed header, then an f32 arena
- * of P + depth width + U floats (parameters, one row of activations), with
+ * of P + 3 D + depth width + U floats (parameters, input scaling, scratch), with
  * P = (D+1) W + (L-1)(W+1) W + (W+1) U (L >= 1) or (D+1) U (L = 0), rounded up to
  * CONSIM_ALIGN. CONSIM_POLICY_SAVE_BYTES: the bytes consim_policy_save writes,
- * 4 (12 + 2 U + P) (docs/policy-format.md). Both equal the functions for equal hidden widths
+ * 4 (12 + 2 U + 2 D + P) (docs/policy-format.md). Both equal the functions for equal hidden widths
  * (checked by examples_c/policy.c); usable for static arrays.
  */
 #define CONSIM_POLICY_PARAMS_(d, u, w, l) \
     ((l) == 0u ? ((d) + 1u) * (u) \
      : ((d) + 1u) * (w) + ((l) - 1u) * ((w) + 1u) * (w) + ((w) + 1u) * (u))
 #define CONSIM_POLICY_BYTES_(header, align, d, u, width, depth) \
-    (((header) + 4u * (CONSIM_POLICY_PARAMS_(d, u, width, depth) + (depth) * (width) + (u)) \
+    (((header) \
+      + 4u * (CONSIM_POLICY_PARAMS_(d, u, width, depth) + 3u * (d) + (depth) * (width) + (u)) \
       + (align) - 1u) / (align) * (align))
 #define CONSIM_POLICY_SAVED_(d, u, width, depth) \
-    (4u * (12u + 2u * (u) + CONSIM_POLICY_PARAMS_(d, u, width, depth)))
+    (4u * (12u + 2u * (u) + 2u * (d) + CONSIM_POLICY_PARAMS_(d, u, width, depth)))
 #if defined(__cplusplus)
 constexpr size_t consim_policy_footprint_bytes_(size_t header, size_t align, size_t d, size_t u,
                                                 size_t width, size_t depth) {
@@ -868,6 +869,144 @@ typedef struct consim_world_config_t {
 } consim_world_config_t;
 
 /**
+ * Style of the scripted expert (thesis section 3.2); start from
+ * `consim_expert_default_config`.
+ */
+typedef struct consim_expert_config_t {
+  /**
+   * Cruise speed (m/s), > 0.
+   */
+  float target_speed;
+  /**
+   * Time headway behind a leader (s), ≥ 0.
+   */
+  float time_headway;
+  /**
+   * Overtaking / four lanes: start the lane change when the NPC is this close ahead (m).
+   */
+  float lane_change_distance;
+  /**
+   * Overtaking: return to the right lane once this far ahead of the NPC (m).
+   */
+  float return_gap;
+  /**
+   * Merge: centre distance to the NPC needed to merge (m).
+   */
+  float merge_gap;
+  /**
+   * Intersection / roundabout: time margin of gap acceptance (s).
+   */
+  float time_margin;
+  /**
+   * Standard deviation of Gaussian acceleration noise (m/s²), ≥ 0; 0 = deterministic.
+   */
+  float accel_noise;
+  /**
+   * Four lanes: the lane to end in (1..=3).
+   */
+  uint32_t target_lane;
+} consim_expert_config_t;
+
+/**
+ * Settings of `consim_imitation_learn` (thesis Algorithm 3); `consim_imitation_config_default`
+ * fills them.
+ */
+typedef struct consim_imitation_config_t {
+  /**
+   * Outer iterations (train the model, optimise the policy, run it in ConSim), 1..=4096.
+   */
+  uint32_t iterations;
+  /**
+   * Episodes of uniformly random actions collected first, 0..=4096 (default 10).
+   */
+  uint32_t random_episodes;
+  /**
+   * Random actions are uniform in ± this fraction of the vehicle's bounds, (0, 1] (0.5).
+   */
+  float random_fraction;
+  /**
+   * BNN training steps per iteration, ≥ 1 (default 1000).
+   */
+  uint32_t train_steps;
+  /**
+   * Policy optimisation steps (BPTT gradient, clipping, Adam) per iteration, ≥ 1 (100).
+   */
+  uint32_t policy_iterations;
+  /**
+   * ConSim episodes of the policy per measurement, 2..=4096 (default 10).
+   */
+  uint32_t eval_episodes;
+  /**
+   * Covariance floor of the measured distributions (state units², as the expert's), ≥ 0.
+   */
+  float floor;
+  /**
+   * Adam step size, > 0 (default 3e-3).
+   */
+  float learning_rate;
+  /**
+   * Adam first-moment decay in [0, 1) (0.9).
+   */
+  float beta1;
+  /**
+   * Adam second-moment decay in [0, 1) (0.999).
+   */
+  float beta2;
+  /**
+   * Adam denominator offset, > 0 (1e-8).
+   */
+  float epsilon;
+  /**
+   * Global L2 norm the gradient is clipped to, > 0 (1; +inf for none).
+   */
+  float clip;
+  /**
+   * Tape checkpoint segment in steps, 1..=H (the horizon: the whole rollout is taped; a
+   * shorter segment stores 1/segment of the tape and recomputes, trading time for memory).
+   */
+  uint32_t tape_segment;
+  /**
+   * The one seed: policy initialisation, random actions, world resets.
+   */
+  uint64_t seed;
+} consim_imitation_config_t;
+
+/**
+ * What one measurement of the policy in ConSim found (one per iteration, plus the first:
+ * the initial policy).
+ */
+typedef struct consim_imitation_report_t {
+  /**
+   * Imitation cost eq. 4.9 (nats) of the policy's ConSim episodes against the expert's.
+   */
+  float kl_env;
+  /**
+   * The cost on the model after this iteration's optimisation (0 in the last report).
+   */
+  float kl_model;
+  /**
+   * RMS over steps of the distance between the policy's and the expert's mean position (m).
+   */
+  float position_error;
+  /**
+   * Episodes that reached the goal without a collision.
+   */
+  uint32_t completed;
+  /**
+   * Episodes that ended in a collision.
+   */
+  uint32_t collided;
+  /**
+   * Transitions in the model's training set after this measurement.
+   */
+  uint32_t transitions;
+  /**
+   * 1 if this iteration's optimisation failed (the policy was kept as before it), else 0.
+   */
+  uint32_t optimisation_failed;
+} consim_imitation_report_t;
+
+/**
  * Segmentation criterion and limits (thesis §5.7).
  */
 typedef struct consim_segment_config_t {
@@ -1283,45 +1422,6 @@ typedef struct consim_user_config_t {
 } consim_user_config_t;
 
 /**
- * Style of the scripted expert (thesis section 3.2); start from
- * `consim_expert_default_config`.
- */
-typedef struct consim_expert_config_t {
-  /**
-   * Cruise speed (m/s), > 0.
-   */
-  float target_speed;
-  /**
-   * Time headway behind a leader (s), ≥ 0.
-   */
-  float time_headway;
-  /**
-   * Overtaking / four lanes: start the lane change when the NPC is this close ahead (m).
-   */
-  float lane_change_distance;
-  /**
-   * Overtaking: return to the right lane once this far ahead of the NPC (m).
-   */
-  float return_gap;
-  /**
-   * Merge: centre distance to the NPC needed to merge (m).
-   */
-  float merge_gap;
-  /**
-   * Intersection / roundabout: time margin of gap acceptance (s).
-   */
-  float time_margin;
-  /**
-   * Standard deviation of Gaussian acceleration noise (m/s²), ≥ 0; 0 = deterministic.
-   */
-  float accel_noise;
-  /**
-   * Four lanes: the lane to end in (1..=3).
-   */
-  uint32_t target_lane;
-} consim_expert_config_t;
-
-/**
  * Every status, in code order (0, −1, −2, …).
  */
 #define consim_status_t_ALL { CONSIM_STATUS_OK, CONSIM_STATUS_NULL_POINTER, CONSIM_STATUS_INVALID_ARGUMENT, CONSIM_STATUS_NON_FINITE, CONSIM_STATUS_CAPACITY_EXCEEDED, CONSIM_STATUS_BUFFER_TOO_SMALL, CONSIM_STATUS_MISALIGNED, CONSIM_STATUS_INVALID_HANDLE, CONSIM_STATUS_UNKNOWN_ENUM, CONSIM_STATUS_DIMENSION_MISMATCH, CONSIM_STATUS_NOT_POSITIVE_DEFINITE, CONSIM_STATUS_NOT_CONVERGED, CONSIM_STATUS_EMPTY, CONSIM_STATUS_CORRUPT, }
@@ -1725,6 +1825,121 @@ consim_status_t consim_imitation_kl(const float *mu0,
                                     size_t grad_mu_len,
                                     float *grad_cov,
                                     size_t grad_cov_len);
+
+/**
+ * Records `n` demonstrations of the scripted expert of style `*expert` in `world`'s
+ * scenario (thesis section 4.5), for `consim_expert_stats_compute`: demonstration `i`
+ * resets a copy of the world with seed `seed + i` and lets the expert (acceleration noise
+ * seeded with `seed + i`) drive `H` steps (`H` the world's horizon); `states` receives
+ * `n × (H + 1) × D` observations (the world's observation, `D` floats, e.g.
+ * `[x, y, θ, v, y_npc]`), demonstration-major. A demonstration that ends early (a
+ * collision) repeats its last observation; their number goes to `*out_early`. `world` itself
+ * is not changed. Range: `1 ≤ n ≤ 65536`. Work: `n·H` world steps.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_NON_FINITE` /
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (a style field NaN/inf or out of range, `n == 0`),
+ * `CONSIM_STATUS_CAPACITY_EXCEEDED` (`n` or `H` above 65536),
+ * `CONSIM_STATUS_DIMENSION_MISMATCH` (`states_len ≠ n·(H+1)·D`). Nothing is written on error.
+ *
+ * # Safety
+ * `world` as for `consim_world_deinit`; `expert` one readable config; `states` valid for
+ * writing `states_len` floats; `out_early` for one `uint32_t`.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_imitation_demonstrate(struct consim_world_t *world,
+                                             const struct consim_expert_config_t *expert,
+                                             uint32_t n,
+                                             uint64_t seed,
+                                             float *states,
+                                             size_t states_len,
+                                             uint32_t *out_early);
+
+/**
+ * Fills `*out_config` with the defaults: 10 random episodes at half the bounds, 1000
+ * training steps, 100 policy steps, 10 evaluation episodes, floor 1e-3, Adam 3e-3 /
+ * (0.9, 0.999) / 1e-8, clip 1, the whole rollout taped (segment = `tape_segment` 0 is
+ * replaced by the horizon), seed 0; `iterations` as given.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`.
+ *
+ * # Safety
+ * `out_config` NULL or valid for writing one config.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_imitation_config_default(uint32_t iterations,
+                                                struct consim_imitation_config_t *out_config);
+
+/**
+ * Writes to `*out_floats` the floats of the work buffer `consim_imitation_learn` needs for
+ * `rollout`, `policy` and `config`: the tape (`H/segment` checkpoints of the particles and
+ * the taped steps of one segment; see `docs/bench-imitation.md`), Adam moments, gradient
+ * and backups (`6P`), the cost's gradients `(H+1)(D+D²)`, the measured episodes
+ * `eval_episodes·(H+1)·D` and their moments.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_NON_FINITE`,
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (a setting out of range, `tape_segment > H`),
+ * `CONSIM_STATUS_DIMENSION_MISMATCH` (the policy's shape differs from the rollout's policy).
+ *
+ * # Safety
+ * Handles as for their deinit functions; `config` valid for reading; `out_floats` for
+ * writing one `size_t`.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_imitation_work_floats(struct consim_rollout_t *rollout,
+                                             struct consim_policy_t *policy,
+                                             const struct consim_imitation_config_t *config,
+                                             size_t *out_floats);
+
+/**
+ * Runs the imitation loop of thesis Algorithm 3 in `world`'s scenario: `random_episodes`
+ * episodes of random actions into `bnn`'s training set, then per iteration: train `bnn`
+ * (`train_steps`), optimise `policy` on the model (`policy_iterations` steps of the BPTT
+ * gradient of the imitation cost eq. 4.9 through `rollout`'s particles, global-norm
+ * clipping, Adam), run it for `eval_episodes` ConSim episodes, add their transitions, and
+ * write a report; `reports[iterations + 1]` (the first measures the initial policy, drawn
+ * from `config->seed`). The expert distribution `expert_means[(H+1)·D]`,
+ * `expert_covs[(H+1)·D·D]` comes from `consim_expert_stats_compute` on demonstrations of
+ * the same scenario (`H` the world's horizon = the rollout's). The initial state
+ * distribution of the model rollouts is the expert's at step 0. The policy's inputs are
+ * scaled with its input scaling (set by `consim_policy_load`; identity after init), and its
+ * action box becomes the vehicle's `[−max_steer, max_steer] × [−max_accel, max_accel]`.
+ * Deterministic from the seed. Bounded work: `iterations × (train_steps + policy_iterations
+ * + eval_episodes)` steps plus the random episodes; one call may take long (seconds to
+ * minutes for the scenarios' H = 148): the caller chooses `iterations` (and may call again
+ * to continue: the model and its data carry over, the policy restarts from `config->seed`).
+ *
+ * Errors checked before anything changes: `CONSIM_STATUS_NULL_POINTER`,
+ * `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
+ * `CONSIM_STATUS_NON_FINITE` (NaN/inf in a setting or the expert moments),
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (a setting out of range),
+ * `CONSIM_STATUS_DIMENSION_MISMATCH` (the world's observation length ≠ D, U ≠ 2, the
+ * rollout's horizon ≠ the world's, the policy's shape ≠ the rollout's policy, the model's
+ * sizes, the expert lengths, `reports_len ≠ iterations + 1`),
+ * `CONSIM_STATUS_BUFFER_TOO_SMALL` (`work_len` below `consim_imitation_work_floats`).
+ * Later errors (the model or a rollout failing, e.g. `CONSIM_STATUS_NOT_POSITIVE_DEFINITE`
+ * or `CONSIM_STATUS_NON_FINITE`) stop the loop and leave the objects in the state of the
+ * failed step; `reports` are written only on success.
+ *
+ * # Safety
+ * Handles as for their deinit functions, distinct objects; arrays valid for their lengths,
+ * `work` and `reports` writable and not overlapping anything else.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_imitation_learn(struct consim_world_t *world,
+                                       struct consim_bnn_t *bnn,
+                                       struct consim_rollout_t *rollout,
+                                       struct consim_policy_t *policy,
+                                       const float *expert_means,
+                                       size_t expert_means_len,
+                                       const float *expert_covs,
+                                       size_t expert_covs_len,
+                                       const struct consim_imitation_config_t *config,
+                                       float *work,
+                                       size_t work_len,
+                                       struct consim_imitation_report_t *reports,
+                                       size_t reports_len);
 
 /**
  * Writes the experiments' configuration of `method` (`CONSIM_LEARNER_METHOD_*`) for the
@@ -2206,8 +2421,8 @@ consim_status_t consim_policy_config_default(uint32_t state_dim,
 
 /**
  * Writes the bytes of memory a `consim_policy_t` with `config` needs to `*out_bytes`: the
- * header, then `P` parameter floats and one row of activations (`Σ hidden + U` floats),
- * rounded up to `CONSIM_ALIGN` (`CONSIM_POLICY_FOOTPRINT` for equal widths).
+ * header, then `P` parameter floats, the input scaling (`2D`) and scratch (`Σ hidden + U + D`
+ * floats), rounded up to `CONSIM_ALIGN` (`CONSIM_POLICY_FOOTPRINT` for equal widths).
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
  * `CONSIM_STATUS_NON_FINITE` (a NaN/inf bound, also at unused entries),
@@ -2223,8 +2438,9 @@ consim_status_t consim_policy_footprint(const struct consim_policy_config_t *con
                                         size_t *out_bytes);
 
 /**
- * Creates a policy in `mem` (initial weights drawn from `config->seed`) and writes its
- * handle to `*out_policy`.
+ * Creates a policy in `mem` (initial weights drawn from `config->seed`, identity input
+ * scaling `m = 0`, `σ = 1`) and writes its handle to `*out_policy`. A trained policy's
+ * weights, bounds and input scaling come in with `consim_policy_load`.
  *
  * Errors: those of `consim_policy_footprint`, plus `CONSIM_STATUS_NULL_POINTER` (`mem`,
  * `out_policy`), `CONSIM_STATUS_MISALIGNED` (`mem` not aligned to `CONSIM_ALIGN`),
@@ -2253,8 +2469,9 @@ consim_status_t consim_policy_init(void *mem,
 CONSIM_MUST_USE consim_status_t consim_policy_deinit(struct consim_policy_t *policy);
 
 /**
- * The deterministic action `out_u[U] = (hi + lo)/2 + (hi − lo)/2 · tanh(r)` of the network for
- * the state `x[D]` (state units; `r` the raw outputs, no dropout: the deployed policy).
+ * The deterministic action `out_u[U] = (hi + lo)/2 + (hi − lo)/2 · tanh(r)` for the state
+ * `x[D]` (state units), `r` the raw outputs of the network on `s = (x − m)/σ` (no dropout:
+ * the deployed policy; the same bits as the rollout's policy step).
  * Bounded work: `P` multiply-adds. Same bits on every target. The policy's memory is not
  * changed (its activation scratch is zeroed again before returning).
  *
@@ -2275,8 +2492,27 @@ consim_status_t consim_policy_act(struct consim_policy_t *policy,
                                   size_t u_len);
 
 /**
+ * Sets the policy's input scaling `s_i = (x_i − mean[i]) / std[i]` (state units; e.g. the
+ * pooled mean and standard deviation of the expert's states, so the network sees inputs of
+ * order one). `mean` and `std` hold `D` floats each.
+ *
+ * Errors (the policy is then unchanged): `CONSIM_STATUS_NULL_POINTER`,
+ * `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
+ * `CONSIM_STATUS_DIMENSION_MISMATCH` (`len != D`), `CONSIM_STATUS_NON_FINITE` (NaN/inf),
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (a scale `≤ 0`).
+ *
+ * # Safety
+ * `policy` as for `consim_policy_deinit`; `mean` and `std` valid for reading `len` floats.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_policy_set_input_scale(struct consim_policy_t *policy,
+                                              const float *mean,
+                                              const float *std,
+                                              size_t len);
+
+/**
  * Writes the bytes `consim_policy_save` writes for `policy` to `*out_bytes`:
- * `4·(12 + 2U + P)` (`CONSIM_POLICY_SAVE_BYTES` for equal widths).
+ * `4·(12 + 2U + 2D + P)` (`CONSIM_POLICY_SAVE_BYTES` for equal widths).
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
  * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
@@ -2289,7 +2525,7 @@ consim_status_t consim_policy_save_size(struct consim_policy_t *policy,
                                         size_t *out_bytes);
 
 /**
- * Saves the policy (shape, action bounds, weights) into `buf` in the layout of
+ * Saves the policy (shape, action bounds, input scaling, weights) into `buf` in the layout of
  * `docs/policy-format.md` (magic "CSPL", version 1, CRC-32 last) and writes its length to
  * `*out_written`. The bytes are the same on every target; the policy is not changed.
  *
@@ -2308,7 +2544,7 @@ consim_status_t consim_policy_save(struct consim_policy_t *policy,
                                    size_t *out_written);
 
 /**
- * Loads weights and action bounds saved by `consim_policy_save` from a policy of the same
+ * Loads weights, action bounds and input scaling saved by `consim_policy_save` from a policy of the same
  * shape (possibly on another target): afterwards `consim_policy_act` gives the saved
  * policy's actions, bit for bit.
  *
@@ -2316,8 +2552,9 @@ consim_status_t consim_policy_save(struct consim_policy_t *policy,
  * `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
  * `CONSIM_STATUS_BUFFER_TOO_SMALL` (shorter than header and checksum),
  * `CONSIM_STATUS_INVALID_ARGUMENT` (wrong magic or version, CRC mismatch, bounds not
- * increasing), `CONSIM_STATUS_DIMENSION_MISMATCH` (length differs from the recorded one —
- * truncated — or another shape), `CONSIM_STATUS_NON_FINITE` (a NaN/inf weight or bound).
+ * increasing, an input scale `≤ 0`), `CONSIM_STATUS_DIMENSION_MISMATCH` (length differs from the recorded one —
+ * truncated — or another shape), `CONSIM_STATUS_NON_FINITE` (a NaN/inf weight, bound or
+ * scaling).
  *
  * # Safety
  * `policy` as for `consim_policy_deinit`; `buf` valid for reading `buf_len` bytes, not

@@ -154,7 +154,7 @@ fn run_seed(a: &Args, seed: u64) -> Vec<IterationReport> {
         work: &mut work,
     };
     let mut reports = vec![IterationReport::default(); a.iterations + 1];
-    if let Err(e) = learn(&mut sys, &lc, &mut reports) {
+    if let Err(e) = learn(&mut sys, &lc, &mut reports[..]) {
         eprintln!("seed {seed}: loop stopped: {e}");
     }
     reports

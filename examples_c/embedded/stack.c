@@ -61,12 +61,17 @@ static union {
     uint64_t align;
     unsigned char bytes[8192];
 } g_ro_mem;
+static union {
+    uint64_t align;
+    unsigned char bytes[CONSIM_POLICY_FOOTPRINT(5, 2, 32, 2)];
+} g_policy_mem;
 
 static consim_posterior_t *g_post;
 static consim_world_t *g_world;
 static consim_rng_t *g_rng;
 static consim_bnn_t *g_bnn;
 static consim_rollout_t *g_ro;
+static consim_policy_t *g_policy;
 static consim_world_config_t g_wcfg;
 
 /* Two trajectories of the world (states [x, y, θ, v] per step), actions and NPC states. */
@@ -87,6 +92,7 @@ static void setup(void)
     consim_expert_config_t ex;
     consim_bnn_config_t bc;
     consim_rollout_config_t rc;
+    consim_policy_config_t pol;
     size_t i, n = 0;
     float x[BNN_N * BNN_D], u[BNN_N * BNN_U], xn[BNN_N * BNN_D], loss = 0.0f;
 
@@ -142,6 +148,9 @@ static void setup(void)
     }
     expect_ok(consim_rollout_init(g_ro_mem.bytes, sizeof g_ro_mem.bytes, &bc, &rc, &g_ro),
               "rollout init");
+    expect_ok(consim_policy_config_default(5, 2, 32, 2, &pol), "policy config");
+    expect_ok(consim_policy_init(g_policy_mem.bytes, sizeof g_policy_mem.bytes, &pol, &g_policy),
+              "policy init");
 }
 
 static void posterior_update(void)
@@ -249,6 +258,13 @@ static void rollout(void)
               "rollout run");
 }
 
+static void policy_act(void)
+{
+    /* The embedded policy 5-32-32-2 (thesis chapter 4): one deterministic action. */
+    float x[5] = {0.25f, -0.5f, 0.125f, 1.0f, -0.25f}, u[2];
+    expect_ok(consim_policy_act(g_policy, x, 5, u, 2), "policy act");
+}
+
 static const struct {
     const char *group;
     void (*run)(void);
@@ -263,6 +279,7 @@ static const struct {
     {"synthesis", synthesis},
     {"bnn_predict", bnn_predict},
     {"rollout", rollout},
+    {"policy_act", policy_act},
 };
 
 int main(void)

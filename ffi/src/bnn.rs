@@ -337,7 +337,7 @@ fn copy(dst: &mut [f32], src: &[f32]) {
 ///
 /// # Safety
 /// As `handle::get_with_arena`.
-unsafe fn open<'a>(
+pub(crate) unsafe fn open<'a>(
     h: *mut consim_bnn_t,
 ) -> Result<(Bnn<'a>, Dataset<'a>, &'a mut usize), consim_status_t> {
     // SAFETY: forwarded.

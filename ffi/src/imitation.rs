@@ -1,11 +1,24 @@
 //! `consim_expert_stats_*` and `consim_imitation_*`: the expert distribution of thesis
-//! eq. 4.7 from the caller's demonstrations and the Gaussian KL divergence of the imitation
-//! cost eq. 4.9, with its gradient (stateless, on caller buffers; no allocation).
+//! eq. 4.7 from the caller's demonstrations, the Gaussian KL divergence of the imitation
+//! cost eq. 4.9 with its gradient, and the whole imitation loop of Algorithm 3 over the
+//! caller's world, model, rollout and policy objects (on caller buffers; no allocation).
 
-use crate::check::{input, optional_output, output, Out};
+use crate::bnn::{self, consim_bnn_t, consim_rollout_t};
+use crate::check::{finite_fields, input, input_value, optional_output, output, Out};
+use crate::handle;
+use crate::policy::{self, consim_policy_t};
 use crate::status::consim_status_t::{self, *};
+use crate::world::{consim_expert_config_t, consim_world_t, expert_style};
+use consim_core::bnn::MlpShape;
+use consim_core::error::ensure_finite;
 use consim_core::imitation::cost::{gaussian_kl, kl_work_floats};
-use consim_core::imitation::expert_moments;
+use consim_core::imitation::{
+    demonstrate, expert_moments, learn, AdamConfig, ImitationSystem, IterationReport, LearnConfig,
+    ReportSink,
+};
+use consim_core::rollout::tape::{Tape, TapeConfig, TapeState};
+use consim_core::rollout::{InputScale, Rollout, RolloutConfig, RolloutState};
+use consim_core::sim::World;
 
 /// Largest state dimension accepted by `consim_imitation_kl` (its scratch is on the stack:
 /// `4·CONSIM_IMITATION_MAX_DIM²` floats = 1 KiB).
@@ -149,6 +162,379 @@ pub unsafe extern "C" fn consim_imitation_kl(
     }
     if let Some(g) = gs {
         g.iter_mut().zip(b.iter()).for_each(|(o, v)| *o = *v);
+    }
+    CONSIM_STATUS_OK
+}
+
+/// Records `n` demonstrations of the scripted expert of style `*expert` in `world`'s
+/// scenario (thesis section 4.5), for `consim_expert_stats_compute`: demonstration `i`
+/// resets a copy of the world with seed `seed + i` and lets the expert (acceleration noise
+/// seeded with `seed + i`) drive `H` steps (`H` the world's horizon); `states` receives
+/// `n × (H + 1) × D` observations (the world's observation, `D` floats, e.g.
+/// `[x, y, θ, v, y_npc]`), demonstration-major. A demonstration that ends early (a
+/// collision) repeats its last observation; their number goes to `*out_early`. `world` itself
+/// is not changed. Range: `1 ≤ n ≤ 65536`. Work: `n·H` world steps.
+///
+/// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_NON_FINITE` /
+/// `CONSIM_STATUS_INVALID_ARGUMENT` (a style field NaN/inf or out of range, `n == 0`),
+/// `CONSIM_STATUS_CAPACITY_EXCEEDED` (`n` or `H` above 65536),
+/// `CONSIM_STATUS_DIMENSION_MISMATCH` (`states_len ≠ n·(H+1)·D`). Nothing is written on error.
+///
+/// # Safety
+/// `world` as for `consim_world_deinit`; `expert` one readable config; `states` valid for
+/// writing `states_len` floats; `out_early` for one `uint32_t`.
+#[no_mangle]
+pub unsafe extern "C" fn consim_imitation_demonstrate(
+    world: *mut consim_world_t,
+    expert: *const consim_expert_config_t,
+    n: u32,
+    seed: u64,
+    states: *mut f32,
+    states_len: usize,
+    out_early: *mut u32,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let ex = tri!(unsafe { input_value(expert) });
+    // SAFETY: as above.
+    let states = tri!(unsafe { output(states, states_len) });
+    // SAFETY: as above.
+    let out = tri!(unsafe { Out::new(out_early) });
+    // SAFETY: as above.
+    let w = tri!(unsafe { handle::get::<World, _>(world) });
+    let wc = *w.config();
+    let style = tri!(expert_style(&wc, &ex));
+    let early = tri_core!(demonstrate(&wc, &style, n as usize, seed, states, None));
+    out.write(early as u32);
+    CONSIM_STATUS_OK
+}
+
+/// The C reports as the core loop's sink.
+struct CReports<'a>(&'a mut [consim_imitation_report_t]);
+
+impl ReportSink for CReports<'_> {
+    fn capacity(&self) -> usize {
+        self.0.len()
+    }
+    fn record(&mut self, i: usize, r: IterationReport) {
+        if let Some(o) = self.0.get_mut(i) {
+            *o = consim_imitation_report_t {
+                kl_env: r.kl_env,
+                kl_model: r.kl_model,
+                position_error: r.position_error,
+                completed: r.completed,
+                collided: r.collided,
+                transitions: r.transitions,
+                optimisation_failed: u32::from(r.optimisation_failed),
+            };
+        }
+    }
+}
+
+/// Settings of `consim_imitation_learn` (thesis Algorithm 3); `consim_imitation_config_default`
+/// fills them.
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct consim_imitation_config_t {
+    /// Outer iterations (train the model, optimise the policy, run it in ConSim), 1..=4096.
+    pub iterations: u32,
+    /// Episodes of uniformly random actions collected first, 0..=4096 (default 10).
+    pub random_episodes: u32,
+    /// Random actions are uniform in ± this fraction of the vehicle's bounds, (0, 1] (0.5).
+    pub random_fraction: f32,
+    /// BNN training steps per iteration, ≥ 1 (default 1000).
+    pub train_steps: u32,
+    /// Policy optimisation steps (BPTT gradient, clipping, Adam) per iteration, ≥ 1 (100).
+    pub policy_iterations: u32,
+    /// ConSim episodes of the policy per measurement, 2..=4096 (default 10).
+    pub eval_episodes: u32,
+    /// Covariance floor of the measured distributions (state units², as the expert's), ≥ 0.
+    pub floor: f32,
+    /// Adam step size, > 0 (default 3e-3).
+    pub learning_rate: f32,
+    /// Adam first-moment decay in [0, 1) (0.9).
+    pub beta1: f32,
+    /// Adam second-moment decay in [0, 1) (0.999).
+    pub beta2: f32,
+    /// Adam denominator offset, > 0 (1e-8).
+    pub epsilon: f32,
+    /// Global L2 norm the gradient is clipped to, > 0 (1; +inf for none).
+    pub clip: f32,
+    /// Tape checkpoint segment in steps, 1..=H (the horizon: the whole rollout is taped; a
+    /// shorter segment stores 1/segment of the tape and recomputes, trading time for memory).
+    pub tape_segment: u32,
+    /// The one seed: policy initialisation, random actions, world resets.
+    pub seed: u64,
+}
+
+/// What one measurement of the policy in ConSim found (one per iteration, plus the first:
+/// the initial policy).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct consim_imitation_report_t {
+    /// Imitation cost eq. 4.9 (nats) of the policy's ConSim episodes against the expert's.
+    pub kl_env: f32,
+    /// The cost on the model after this iteration's optimisation (0 in the last report).
+    pub kl_model: f32,
+    /// RMS over steps of the distance between the policy's and the expert's mean position (m).
+    pub position_error: f32,
+    /// Episodes that reached the goal without a collision.
+    pub completed: u32,
+    /// Episodes that ended in a collision.
+    pub collided: u32,
+    /// Transitions in the model's training set after this measurement.
+    pub transitions: u32,
+    /// 1 if this iteration's optimisation failed (the policy was kept as before it), else 0.
+    pub optimisation_failed: u32,
+}
+
+/// Fills `*out_config` with the defaults: 10 random episodes at half the bounds, 1000
+/// training steps, 100 policy steps, 10 evaluation episodes, floor 1e-3, Adam 3e-3 /
+/// (0.9, 0.999) / 1e-8, clip 1, the whole rollout taped (segment = `tape_segment` 0 is
+/// replaced by the horizon), seed 0; `iterations` as given.
+///
+/// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`.
+///
+/// # Safety
+/// `out_config` NULL or valid for writing one config.
+#[no_mangle]
+pub unsafe extern "C" fn consim_imitation_config_default(
+    iterations: u32,
+    out_config: *mut consim_imitation_config_t,
+) -> consim_status_t {
+    // SAFETY: forwarded.
+    let out = tri!(unsafe { Out::new(out_config) });
+    let a = AdamConfig::DEFAULT;
+    out.write(consim_imitation_config_t {
+        iterations,
+        random_episodes: 10,
+        random_fraction: 0.5,
+        train_steps: 1000,
+        policy_iterations: 100,
+        eval_episodes: 10,
+        floor: 1e-3,
+        learning_rate: 3e-3,
+        beta1: a.beta1,
+        beta2: a.beta2,
+        epsilon: a.epsilon,
+        clip: a.clip,
+        tape_segment: 0,
+        seed: 0,
+    });
+    CONSIM_STATUS_OK
+}
+
+/// The core settings and the tape's of a C config for `rollout`'s sizes.
+fn learn_config(
+    c: &consim_imitation_config_t,
+    rc: &RolloutConfig,
+) -> Result<(LearnConfig, TapeConfig), consim_status_t> {
+    finite_fields(&[
+        c.random_fraction,
+        c.floor,
+        c.learning_rate,
+        c.beta1,
+        c.beta2,
+        c.epsilon,
+    ])?;
+    if c.clip.is_nan() {
+        return Err(CONSIM_STATUS_NON_FINITE);
+    }
+    let lc = LearnConfig {
+        iterations: c.iterations as usize,
+        random_episodes: c.random_episodes as usize,
+        random_fraction: c.random_fraction,
+        train_steps: c.train_steps as usize,
+        policy_iterations: c.policy_iterations as usize,
+        eval_episodes: c.eval_episodes as usize,
+        floor: c.floor,
+        adam: AdamConfig {
+            learning_rate: c.learning_rate,
+            beta1: c.beta1,
+            beta2: c.beta2,
+            epsilon: c.epsilon,
+            clip: c.clip,
+        },
+        seed: c.seed,
+    };
+    lc.validate().map_err(consim_status_t::from)?;
+    let segment = match c.tape_segment {
+        0 => rc.horizon,
+        s => s as usize,
+    };
+    let tc = TapeConfig::new(*rc, segment);
+    tc.validate().map_err(consim_status_t::from)?;
+    Ok((lc, tc))
+}
+
+/// Floats of the work buffer of `consim_imitation_learn` for a policy of `shape` and `cfg`.
+fn learn_work_floats(shape: &MlpShape, lc: &LearnConfig, tc: &TapeConfig) -> usize {
+    let h = tc.rollout.horizon;
+    tc.floats_needed()
+        .saturating_add(ImitationSystem::work_floats(shape, h, lc.eval_episodes))
+}
+
+/// Writes to `*out_floats` the floats of the work buffer `consim_imitation_learn` needs for
+/// `rollout`, `policy` and `config`: the tape (`H/segment` checkpoints of the particles and
+/// the taped steps of one segment; see `docs/bench-imitation.md`), Adam moments, gradient
+/// and backups (`6P`), the cost's gradients `(H+1)(D+D²)`, the measured episodes
+/// `eval_episodes·(H+1)·D` and their moments.
+///
+/// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_NON_FINITE`,
+/// `CONSIM_STATUS_INVALID_ARGUMENT` (a setting out of range, `tape_segment > H`),
+/// `CONSIM_STATUS_DIMENSION_MISMATCH` (the policy's shape differs from the rollout's policy).
+///
+/// # Safety
+/// Handles as for their deinit functions; `config` valid for reading; `out_floats` for
+/// writing one `size_t`.
+#[no_mangle]
+pub unsafe extern "C" fn consim_imitation_work_floats(
+    rollout: *mut consim_rollout_t,
+    policy: *mut consim_policy_t,
+    config: *const consim_imitation_config_t,
+    out_floats: *mut usize,
+) -> consim_status_t {
+    // SAFETY: forwarded.
+    let out = tri!(unsafe { Out::new(out_floats) });
+    // SAFETY: forwarded.
+    let c = tri!(unsafe { input_value(config) });
+    // SAFETY: forwarded.
+    let (st, _) = tri!(unsafe { handle::get_with_arena::<RolloutState, _>(rollout) });
+    // SAFETY: forwarded.
+    let pv = tri!(unsafe { policy::view(policy) });
+    let rc = *st.config();
+    if rc.policy != pv.shape {
+        return CONSIM_STATUS_DIMENSION_MISMATCH;
+    }
+    let (lc, tc) = tri!(learn_config(&c, &rc));
+    out.write(learn_work_floats(&pv.shape, &lc, &tc));
+    CONSIM_STATUS_OK
+}
+
+/// Runs the imitation loop of thesis Algorithm 3 in `world`'s scenario: `random_episodes`
+/// episodes of random actions into `bnn`'s training set, then per iteration: train `bnn`
+/// (`train_steps`), optimise `policy` on the model (`policy_iterations` steps of the BPTT
+/// gradient of the imitation cost eq. 4.9 through `rollout`'s particles, global-norm
+/// clipping, Adam), run it for `eval_episodes` ConSim episodes, add their transitions, and
+/// write a report; `reports[iterations + 1]` (the first measures the initial policy, drawn
+/// from `config->seed`). The expert distribution `expert_means[(H+1)·D]`,
+/// `expert_covs[(H+1)·D·D]` comes from `consim_expert_stats_compute` on demonstrations of
+/// the same scenario (`H` the world's horizon = the rollout's). The initial state
+/// distribution of the model rollouts is the expert's at step 0. The policy's inputs are
+/// scaled with its input scaling (set by `consim_policy_load`; identity after init), and its
+/// action box becomes the vehicle's `[−max_steer, max_steer] × [−max_accel, max_accel]`.
+/// Deterministic from the seed. Bounded work: `iterations × (train_steps + policy_iterations
+/// + eval_episodes)` steps plus the random episodes; one call may take long (seconds to
+/// minutes for the scenarios' H = 148): the caller chooses `iterations` (and may call again
+/// to continue: the model and its data carry over, the policy restarts from `config->seed`).
+///
+/// Errors checked before anything changes: `CONSIM_STATUS_NULL_POINTER`,
+/// `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
+/// `CONSIM_STATUS_NON_FINITE` (NaN/inf in a setting or the expert moments),
+/// `CONSIM_STATUS_INVALID_ARGUMENT` (a setting out of range),
+/// `CONSIM_STATUS_DIMENSION_MISMATCH` (the world's observation length ≠ D, U ≠ 2, the
+/// rollout's horizon ≠ the world's, the policy's shape ≠ the rollout's policy, the model's
+/// sizes, the expert lengths, `reports_len ≠ iterations + 1`),
+/// `CONSIM_STATUS_BUFFER_TOO_SMALL` (`work_len` below `consim_imitation_work_floats`).
+/// Later errors (the model or a rollout failing, e.g. `CONSIM_STATUS_NOT_POSITIVE_DEFINITE`
+/// or `CONSIM_STATUS_NON_FINITE`) stop the loop and leave the objects in the state of the
+/// failed step; `reports` are written only on success.
+///
+/// # Safety
+/// Handles as for their deinit functions, distinct objects; arrays valid for their lengths,
+/// `work` and `reports` writable and not overlapping anything else.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn consim_imitation_learn(
+    world: *mut consim_world_t,
+    bnn: *mut consim_bnn_t,
+    rollout: *mut consim_rollout_t,
+    policy: *mut consim_policy_t,
+    expert_means: *const f32,
+    expert_means_len: usize,
+    expert_covs: *const f32,
+    expert_covs_len: usize,
+    config: *const consim_imitation_config_t,
+    work: *mut f32,
+    work_len: usize,
+    reports: *mut consim_imitation_report_t,
+    reports_len: usize,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let em = tri!(unsafe { input(expert_means, expert_means_len) });
+    // SAFETY: as above.
+    let ec = tri!(unsafe { input(expert_covs, expert_covs_len) });
+    // SAFETY: as above.
+    let c = tri!(unsafe { input_value(config) });
+    // SAFETY: as above.
+    let work = tri!(unsafe { output(work, work_len) });
+    // SAFETY: as above.
+    let out = tri!(unsafe { output(reports, reports_len) });
+    // SAFETY: as above.
+    let w = tri!(unsafe { handle::get::<World, _>(world) });
+    // SAFETY: as above.
+    let (mut model, mut data, data_len) = tri!(unsafe { bnn::open(bnn) });
+    // SAFETY: as above.
+    let (rst, rarena) = tri!(unsafe { handle::get_with_arena::<RolloutState, _>(rollout) });
+    // SAFETY: as above.
+    let pv = tri!(unsafe { policy::view(policy) });
+    let rc = *rst.config();
+    let (lc, tc) = tri!(learn_config(&c, &rc));
+    let wc = *w.config();
+    let (h, d) = (wc.horizon as usize, wc.observation.len());
+    let shape = pv.shape;
+    let mc = model.config();
+    if shape.n_in != d
+        || shape.n_out != 2
+        || rc.horizon != h
+        || rc.policy != shape
+        || rc.dynamics != mc.shape()
+        || data.layout().state_dim != d
+        || data.layout().action_dim != 2
+        || em.len() != (h + 1) * d
+        || ec.len() != (h + 1) * d * d
+        || out.len() != lc.iterations + 1
+    {
+        return CONSIM_STATUS_DIMENSION_MISMATCH;
+    }
+    tri_core!(ensure_finite(em));
+    tri_core!(ensure_finite(ec));
+    let need = learn_work_floats(&shape, &lc, &tc);
+    if work.len() < need {
+        return CONSIM_STATUS_BUFFER_TOO_SMALL;
+    }
+    let mut tst = tri_core!(TapeState::new(tc));
+    let Some((tarena, rest)) = work.split_at_mut_checked(tc.floats_needed()) else {
+        return CONSIM_STATUS_BUFFER_TOO_SMALL;
+    };
+    let mut tape = tri_core!(Tape::attach(&mut tst, tarena));
+    let mut ro = tri_core!(Rollout::attach(rst, rarena));
+    let vp = wc.vehicle;
+    let mut sys = ImitationSystem {
+        world: w,
+        model: &mut model,
+        data: &mut data,
+        rollout: &mut ro,
+        tape: &mut tape,
+        shape,
+        params: pv.params,
+        expert_means: em,
+        expert_covs: ec,
+        scale: InputScale {
+            mean: pv.mean,
+            std: pv.std,
+        },
+        work: rest,
+    };
+    let r = learn(&mut sys, &lc, &mut CReports(out));
+    *data_len = data.len();
+    tri_core!(r);
+    for (o, v) in pv.low.iter_mut().zip([-vp.max_steer, -vp.max_accel]) {
+        *o = v;
+    }
+    for (o, v) in pv.high.iter_mut().zip([vp.max_steer, vp.max_accel]) {
+        *o = v;
     }
     CONSIM_STATUS_OK
 }

@@ -1,7 +1,7 @@
 //! `consim_policy_t`: the policy network `π_θ` of thesis chapter 4 (Algorithm 3's output, an
-//! MLP `D → hidden… → U` with ReLU hidden layers and tanh squashing into the action box) in
-//! caller memory: evaluated for one state, saved and loaded in the versioned little-endian
-//! layout of `docs/policy-format.md`.
+//! MLP `D → hidden… → U` with ReLU hidden layers and tanh squashing into the action box, on
+//! inputs scaled `s = (x − m)/σ`) in caller memory: evaluated for one state, saved and loaded
+//! in the versioned little-endian layout of `docs/policy-format.md`.
 
 use crate::check::{finite_fields, input, input_value, output, Out};
 use crate::handle::{self, assert_layout, Object};
@@ -9,9 +9,9 @@ use crate::status::consim_status_t::{self, *};
 use consim_core::bnn::mlp::{self, MlpShape, MAX_HIDDEN};
 use consim_core::bnn::model::MAX_STATE;
 use consim_core::error::ensure_finite;
-use consim_core::imitation::saved;
+use consim_core::imitation::saved::{self, PolicyParts};
 use consim_core::rng::{Rng, StreamId};
-use consim_core::rollout::Policy;
+use consim_core::rollout::{InputScale, Policy};
 use core::ffi::c_void;
 
 /// Most action dimensions of a `consim_policy_t` (the length of the bound arrays).
@@ -48,8 +48,8 @@ pub struct consim_policy_t {
     _private: [u8; 0],
 }
 
-/// The handle's state: shape and action box; the arena holds the parameters, then one row of
-/// activations.
+/// The handle's state: shape and action box; the arena holds the parameters `P`, the input
+/// offsets and scales (`D` each), then scratch: one row of activations and one scaled input.
 pub(crate) struct PolicySlot {
     shape: MlpShape,
     low: [f32; CONSIM_POLICY_MAX_ACTION],
@@ -70,9 +70,10 @@ impl Object for PolicySlot {
     const MAGIC: u32 = 0xC515_0B10;
     const HEADER_BYTES: usize = CONSIM_POLICY_HEADER_BYTES;
     fn arena_floats(&self) -> usize {
-        self.shape
-            .param_count()
-            .saturating_add(self.shape.act_total())
+        let s = &self.shape;
+        s.param_count()
+            .saturating_add(s.n_in.saturating_mul(3))
+            .saturating_add(s.act_total())
     }
     fn consistent(&self) -> bool {
         let s = &self.shape;
@@ -118,14 +119,33 @@ fn slot_of(c: &consim_policy_config_t) -> Result<PolicySlot, consim_status_t> {
     Ok(slot)
 }
 
-/// The parameters (first `P` floats) and the activation row of a policy's arena.
-fn split<'a>(
-    shape: &MlpShape,
-    arena: &'a mut [f32],
-) -> Result<(&'a mut [f32], &'a mut [f32]), consim_status_t> {
-    arena
+/// A policy's arena: parameters, input offsets, input scales, scratch (activations and the
+/// scaled input).
+struct Arena<'a> {
+    params: &'a mut [f32],
+    mean: &'a mut [f32],
+    std: &'a mut [f32],
+    acts: &'a mut [f32],
+    s: &'a mut [f32],
+}
+
+fn split<'a>(shape: &MlpShape, arena: &'a mut [f32]) -> Result<Arena<'a>, consim_status_t> {
+    let d = shape.n_in;
+    let (params, r) = arena
         .split_at_mut_checked(shape.param_count())
-        .ok_or(CONSIM_STATUS_CORRUPT)
+        .ok_or(CONSIM_STATUS_CORRUPT)?;
+    let (mean, r) = r.split_at_mut_checked(d).ok_or(CONSIM_STATUS_CORRUPT)?;
+    let (std, r) = r.split_at_mut_checked(d).ok_or(CONSIM_STATUS_CORRUPT)?;
+    let (acts, s) = r
+        .split_at_mut_checked(shape.act_total())
+        .ok_or(CONSIM_STATUS_CORRUPT)?;
+    Ok(Arena {
+        params,
+        mean,
+        std,
+        acts,
+        s,
+    })
 }
 
 /// Fills `*out_config` with a policy `D → width^depth → U`, every action bounded to
@@ -159,8 +179,8 @@ pub unsafe extern "C" fn consim_policy_config_default(
 }
 
 /// Writes the bytes of memory a `consim_policy_t` with `config` needs to `*out_bytes`: the
-/// header, then `P` parameter floats and one row of activations (`Σ hidden + U` floats),
-/// rounded up to `CONSIM_ALIGN` (`CONSIM_POLICY_FOOTPRINT` for equal widths).
+/// header, then `P` parameter floats, the input scaling (`2D`) and scratch (`Σ hidden + U + D`
+/// floats), rounded up to `CONSIM_ALIGN` (`CONSIM_POLICY_FOOTPRINT` for equal widths).
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
 /// `CONSIM_STATUS_NON_FINITE` (a NaN/inf bound, also at unused entries),
@@ -187,8 +207,9 @@ pub unsafe extern "C" fn consim_policy_footprint(
     CONSIM_STATUS_OK
 }
 
-/// Creates a policy in `mem` (initial weights drawn from `config->seed`) and writes its
-/// handle to `*out_policy`.
+/// Creates a policy in `mem` (initial weights drawn from `config->seed`, identity input
+/// scaling `m = 0`, `σ = 1`) and writes its handle to `*out_policy`. A trained policy's
+/// weights, bounds and input scaling come in with `consim_policy_load`.
 ///
 /// Errors: those of `consim_policy_footprint`, plus `CONSIM_STATUS_NULL_POINTER` (`mem`,
 /// `out_policy`), `CONSIM_STATUS_MISALIGNED` (`mem` not aligned to `CONSIM_ALIGN`),
@@ -210,9 +231,10 @@ pub unsafe extern "C" fn consim_policy_init(
     let slot = tri!(slot_of(&c));
     let floats = slot.arena_floats();
     let make = |arena: &mut [f32]| {
-        let (params, _) = split(&slot.shape, arena)?;
+        let a = split(&slot.shape, arena)?;
+        a.std.fill(1.0);
         let mut rng = Rng::stream(c.seed, StreamId::IMITATION);
-        mlp::init_params(&slot.shape, &mut rng, params).map_err(consim_status_t::from)?;
+        mlp::init_params(&slot.shape, &mut rng, a.params).map_err(consim_status_t::from)?;
         Ok(slot)
     };
     // SAFETY: forwarded from this function's contract.
@@ -232,8 +254,9 @@ pub unsafe extern "C" fn consim_policy_deinit(policy: *mut consim_policy_t) -> c
     unsafe { handle::deinit::<PolicySlot, _>(policy) }
 }
 
-/// The deterministic action `out_u[U] = (hi + lo)/2 + (hi − lo)/2 · tanh(r)` of the network for
-/// the state `x[D]` (state units; `r` the raw outputs, no dropout: the deployed policy).
+/// The deterministic action `out_u[U] = (hi + lo)/2 + (hi − lo)/2 · tanh(r)` for the state
+/// `x[D]` (state units), `r` the raw outputs of the network on `s = (x − m)/σ` (no dropout:
+/// the deployed policy; the same bits as the rollout's policy step).
 /// Bounded work: `P` multiply-adds. Same bits on every target. The policy's memory is not
 /// changed (its activation scratch is zeroed again before returning).
 ///
@@ -264,17 +287,25 @@ pub unsafe extern "C" fn consim_policy_act(
         return CONSIM_STATUS_DIMENSION_MISMATCH;
     }
     tri_core!(ensure_finite(x));
-    let (params, acts) = tri!(split(&slot.shape, arena));
+    let ar = tri!(split(&slot.shape, arena));
     let (lo, hi) = slot.bounds();
-    let pol = tri_core!(Policy::new(slot.shape, params, lo, hi));
+    let pol = tri_core!(Policy::new(slot.shape, ar.params, lo, hi));
     let mut a = [0.0f32; CONSIM_POLICY_MAX_ACTION];
     let Some(a) = a.get_mut(..u) else {
         return CONSIM_STATUS_CORRUPT;
     };
-    let r = pol.act(x, 1, None, acts, a);
-    // The activation row is scratch: zeroed after every call, as init leaves it, so no call
-    // (failed or not) changes the object's bytes.
-    acts.fill(0.0);
+    for ((o, v), (m, sd)) in
+        ar.s.iter_mut()
+            .zip(x)
+            .zip(ar.mean.iter().zip(ar.std.iter()))
+    {
+        *o = (v - m) / sd;
+    }
+    let r = pol.act(ar.s, 1, None, ar.acts, a);
+    // Scratch is zeroed after every call, as init leaves it, so no call (failed or not)
+    // changes the object's bytes.
+    ar.acts.fill(0.0);
+    ar.s.fill(0.0);
     tri_core!(r);
     tri_core!(ensure_finite(a));
     for (dst, v) in o.iter_mut().zip(a.iter()) {
@@ -283,8 +314,43 @@ pub unsafe extern "C" fn consim_policy_act(
     CONSIM_STATUS_OK
 }
 
+/// Sets the policy's input scaling `s_i = (x_i − mean[i]) / std[i]` (state units; e.g. the
+/// pooled mean and standard deviation of the expert's states, so the network sees inputs of
+/// order one). `mean` and `std` hold `D` floats each.
+///
+/// Errors (the policy is then unchanged): `CONSIM_STATUS_NULL_POINTER`,
+/// `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
+/// `CONSIM_STATUS_DIMENSION_MISMATCH` (`len != D`), `CONSIM_STATUS_NON_FINITE` (NaN/inf),
+/// `CONSIM_STATUS_INVALID_ARGUMENT` (a scale `≤ 0`).
+///
+/// # Safety
+/// `policy` as for `consim_policy_deinit`; `mean` and `std` valid for reading `len` floats.
+#[no_mangle]
+pub unsafe extern "C" fn consim_policy_set_input_scale(
+    policy: *mut consim_policy_t,
+    mean: *const f32,
+    std: *const f32,
+    len: usize,
+) -> consim_status_t {
+    // SAFETY: forwarded.
+    let m = tri!(unsafe { input(mean, len) });
+    // SAFETY: forwarded.
+    let sd = tri!(unsafe { input(std, len) });
+    // SAFETY: forwarded.
+    let (slot, arena) = tri!(unsafe { handle::get_with_arena::<PolicySlot, _>(policy) });
+    let ar = tri!(split(&slot.shape, arena));
+    tri_core!(InputScale { mean: m, std: sd }.validate(slot.shape.n_in));
+    for (o, v) in ar.mean.iter_mut().zip(m) {
+        *o = *v;
+    }
+    for (o, v) in ar.std.iter_mut().zip(sd) {
+        *o = *v;
+    }
+    CONSIM_STATUS_OK
+}
+
 /// Writes the bytes `consim_policy_save` writes for `policy` to `*out_bytes`:
-/// `4·(12 + 2U + P)` (`CONSIM_POLICY_SAVE_BYTES` for equal widths).
+/// `4·(12 + 2U + 2D + P)` (`CONSIM_POLICY_SAVE_BYTES` for equal widths).
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
 /// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
@@ -304,7 +370,7 @@ pub unsafe extern "C" fn consim_policy_save_size(
     CONSIM_STATUS_OK
 }
 
-/// Saves the policy (shape, action bounds, weights) into `buf` in the layout of
+/// Saves the policy (shape, action bounds, input scaling, weights) into `buf` in the layout of
 /// `docs/policy-format.md` (magic "CSPL", version 1, CRC-32 last) and writes its length to
 /// `*out_written`. The bytes are the same on every target; the policy is not changed.
 ///
@@ -328,15 +394,19 @@ pub unsafe extern "C" fn consim_policy_save(
     let o = tri!(unsafe { Out::new(out_written) });
     // SAFETY: forwarded.
     let (slot, arena) = tri!(unsafe { handle::get_with_arena::<PolicySlot, _>(policy) });
-    let (params, _) = tri!(split(&slot.shape, arena));
+    let ar = tri!(split(&slot.shape, arena));
     let (lo, hi) = slot.bounds();
-    let pol = tri_core!(Policy::new(slot.shape, params, lo, hi));
-    let n = tri_core!(saved::save(&pol, b));
+    let pol = tri_core!(Policy::new(slot.shape, ar.params, lo, hi));
+    let scale = InputScale {
+        mean: ar.mean,
+        std: ar.std,
+    };
+    let n = tri_core!(saved::save(&pol, &scale, b));
     o.write(n);
     CONSIM_STATUS_OK
 }
 
-/// Loads weights and action bounds saved by `consim_policy_save` from a policy of the same
+/// Loads weights, action bounds and input scaling saved by `consim_policy_save` from a policy of the same
 /// shape (possibly on another target): afterwards `consim_policy_act` gives the saved
 /// policy's actions, bit for bit.
 ///
@@ -344,8 +414,9 @@ pub unsafe extern "C" fn consim_policy_save(
 /// `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
 /// `CONSIM_STATUS_BUFFER_TOO_SMALL` (shorter than header and checksum),
 /// `CONSIM_STATUS_INVALID_ARGUMENT` (wrong magic or version, CRC mismatch, bounds not
-/// increasing), `CONSIM_STATUS_DIMENSION_MISMATCH` (length differs from the recorded one —
-/// truncated — or another shape), `CONSIM_STATUS_NON_FINITE` (a NaN/inf weight or bound).
+/// increasing, an input scale `≤ 0`), `CONSIM_STATUS_DIMENSION_MISMATCH` (length differs from the recorded one —
+/// truncated — or another shape), `CONSIM_STATUS_NON_FINITE` (a NaN/inf weight, bound or
+/// scaling).
 ///
 /// # Safety
 /// `policy` as for `consim_policy_deinit`; `buf` valid for reading `buf_len` bytes, not
@@ -362,10 +433,51 @@ pub unsafe extern "C" fn consim_policy_load(
     let (slot, arena) = tri!(unsafe { handle::get_with_arena::<PolicySlot, _>(policy) });
     let u = slot.shape.n_out;
     let shape = slot.shape;
-    let (params, _) = tri!(split(&shape, arena));
-    let (Some(lo), Some(hi)) = (slot.low.get_mut(..u), slot.high.get_mut(..u)) else {
+    let ar = tri!(split(&shape, arena));
+    let (Some(low), Some(high)) = (slot.low.get_mut(..u), slot.high.get_mut(..u)) else {
         return CONSIM_STATUS_CORRUPT;
     };
-    tri_core!(saved::load(&shape, b, params, lo, hi));
+    let parts = PolicyParts {
+        params: ar.params,
+        low,
+        high,
+        mean: ar.mean,
+        std: ar.std,
+    };
+    tri_core!(saved::load(&shape, b, parts));
     CONSIM_STATUS_OK
+}
+
+/// A checked policy handle's parts, for the imitation loop (`ffi/src/imitation.rs`), which
+/// optimises the parameters in place and sets the action box.
+pub(crate) struct PolicyView<'a> {
+    pub(crate) shape: MlpShape,
+    pub(crate) params: &'a mut [f32],
+    pub(crate) mean: &'a [f32],
+    pub(crate) std: &'a [f32],
+    pub(crate) low: &'a mut [f32],
+    pub(crate) high: &'a mut [f32],
+}
+
+/// Opens a policy handle.
+///
+/// # Safety
+/// As `handle::get_with_arena`.
+pub(crate) unsafe fn view<'a>(h: *mut consim_policy_t) -> Result<PolicyView<'a>, consim_status_t> {
+    // SAFETY: forwarded.
+    let (slot, arena) = unsafe { handle::get_with_arena::<PolicySlot, _>(h)? };
+    let shape = slot.shape;
+    let u = shape.n_out;
+    let ar = split(&shape, arena)?;
+    let (Some(low), Some(high)) = (slot.low.get_mut(..u), slot.high.get_mut(..u)) else {
+        return Err(CONSIM_STATUS_CORRUPT);
+    };
+    Ok(PolicyView {
+        shape,
+        params: ar.params,
+        mean: ar.mean,
+        std: ar.std,
+        low,
+        high,
+    })
 }

@@ -118,7 +118,7 @@ pub(crate) fn scenario_config(
     Ok(cfg)
 }
 
-fn expert_style(
+pub(crate) fn expert_style(
     world: &WorldConfig,
     c: &consim_expert_config_t,
 ) -> Result<ExpertStyle, consim_status_t> {

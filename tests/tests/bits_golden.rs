@@ -499,6 +499,48 @@ fn committed_learner_save_matches_the_core() {
     );
 }
 
+/// bits.c `case_policy`: the 5-32-32-2 policy with seed 7 (weights from the imitation stream,
+/// identity input scaling), bounds [−0.5, 0.5] × [−3, 2], actions for four dyadic states,
+/// the saved length and the saved blob's CRC word, through the core as `ffi/src/policy.rs`
+/// calls it.
+fn case_policy(o: &mut Lines, g: &str) {
+    use consim_core::imitation::saved;
+    use consim_core::rollout::{InputScale, Policy};
+    let shape = MlpShape::new(5, &[32, 32], 2);
+    let mut p = vec![0.0; shape.param_count()];
+    consim_core::bnn::mlp::init_params(&shape, &mut Rng::stream(7, StreamId::IMITATION), &mut p)
+        .unwrap();
+    let (lo, hi) = ([-0.5f32, -3.0], [0.5f32, 2.0]);
+    let pol = Policy::new(shape, &p, &lo, &hi).unwrap();
+    let mut acts = vec![0.0; shape.act_total()];
+    let mut u = vec![0.0f32; 8];
+    for k in 0..4 {
+        let kf = k as f32;
+        let x = [
+            kf * 0.25 - 0.5,
+            1.5 - kf * 0.125,
+            kf * 0.0625,
+            1.0 + 0.5 * kf,
+            -0.5,
+        ];
+        // The ffi scales (x − 0)/1 first: the same bits.
+        let s: Vec<f32> = x.iter().map(|v| (v - 0.0) / 1.0).collect();
+        pol.act(&s, 1, None, &mut acts, &mut u[2 * k..2 * k + 2])
+            .unwrap();
+    }
+    let (m, sd) = ([0.0f32; 5], [1.0f32; 5]);
+    let mut b = vec![0u8; saved::saved_len(&shape)];
+    let n = saved::save(&pol, &InputScale { mean: &m, std: &sd }, &mut b).unwrap();
+    o.f32s(g, "actions", &u);
+    o.u32(g, "save_len", None, n as u32);
+    o.u32(
+        g,
+        "crc",
+        None,
+        u32::from_le_bytes(b[n - 4..].try_into().unwrap()),
+    );
+}
+
 /// All value lines of bits.c, in `BITS_CASES` order.
 fn golden_lines() -> Vec<String> {
     let mut o = Lines::default();
@@ -513,6 +555,7 @@ fn golden_lines() -> Vec<String> {
     case_bnn(&mut o, "bnn");
     case_learner(&mut o, "learner");
     case_normals(&mut o, "normals", 41);
+    case_policy(&mut o, "policy");
     o.0
 }
 

@@ -82,7 +82,7 @@ fn run(seed: u64, reports_len: usize) -> (Result<(), Error>, Vec<IterationReport
         work: &mut work,
     };
     let mut reports = vec![IterationReport::default(); reports_len];
-    let r = learn(&mut sys, &lc, &mut reports);
+    let r = learn(&mut sys, &lc, &mut reports[..]);
     (r, reports, params)
 }
 

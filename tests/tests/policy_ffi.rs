@@ -10,7 +10,7 @@ use consim::status::consim_status_t::{self, *};
 use consim_core::bnn::mlp::{self, MlpShape};
 use consim_core::imitation::saved;
 use consim_core::rng::{Rng, StreamId};
-use consim_core::rollout::Policy;
+use consim_core::rollout::{InputScale, Policy};
 use ffi_objects::Block;
 
 fn config(d: u32, u: u32, w: u32, l: u32, seed: u64) -> consim_policy_config_t {
@@ -85,8 +85,10 @@ fn actions_are_the_core_policys_with_the_learning_loops_initial_weights() {
         assert_eq!(want.map(f32::to_bits), got.map(f32::to_bits), "state {k}");
     }
     // The saved bytes are the core's.
+    let (m, sd) = ([0.0f32; 5], [1.0f32; 5]);
+    let scale = InputScale { mean: &m, std: &sd };
     let mut v = vec![0u8; saved::saved_len(&shape)];
-    saved::save(&pol, &mut v).unwrap();
+    saved::save(&pol, &scale, &mut v).unwrap();
     assert_eq!(save(h), v);
 }
 

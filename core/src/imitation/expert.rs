@@ -13,9 +13,8 @@
 use crate::bnn::model::MAX_STATE;
 use crate::error::ensure_finite;
 use crate::rollout::MAX_HORIZON;
-use crate::scenario::ScenarioConfig;
 use crate::sim::vehicle::ACTION_DIM;
-use crate::sim::{Expert, ExpertStyle, World};
+use crate::sim::{Expert, ExpertStyle, World, WorldSource};
 use crate::{Error, Result};
 
 /// Most demonstrations one call accepts.
@@ -100,7 +99,8 @@ pub fn expert_moments(
     Ok(())
 }
 
-/// Records `n` demonstrations of `style`'s scripted expert in the scenario `cfg` (thesis
+/// Records `n` demonstrations of `style`'s scripted expert in the world `cfg` describes (a
+/// scenario's or a world's configuration; thesis
 /// section 4.5): demonstration `i` resets the world with seed `seed + i` and drives an
 /// expert whose acceleration noise is seeded with `seed + i`, for `H = cfg.horizon` steps.
 /// `states` receives `n × (H + 1) × D` observations (`D = cfg.observation.len()`, the
@@ -110,12 +110,12 @@ pub fn expert_moments(
 /// demonstrations ended early. Work: `n·H` world steps.
 ///
 /// # Errors
-/// Checked first: [`ScenarioConfig::validate`]'s and [`ExpertStyle::validate`]'s errors;
+/// Checked first: the world source's errors ([`World::new`]) and [`ExpertStyle::validate`]'s;
 /// [`Error::InvalidArgument`] for `n == 0`; [`Error::CapacityExceeded`] for
 /// `n > MAX_DEMONSTRATIONS` or `H > MAX_HORIZON`; [`Error::DimensionMismatch`] for wrong
 /// lengths. Nothing is written then.
 pub fn demonstrate(
-    cfg: &ScenarioConfig,
+    cfg: &impl WorldSource,
     style: &ExpertStyle,
     n: usize,
     seed: u64,
@@ -124,7 +124,8 @@ pub fn demonstrate(
 ) -> Result<usize> {
     let mut world = World::new(cfg)?;
     style.validate()?;
-    let (h, d) = (cfg.horizon as usize, cfg.observation.len());
+    let wc = *world.config();
+    let (h, d) = (wc.horizon as usize, wc.observation.len());
     if n == 0 {
         return Err(Error::InvalidArgument);
     }

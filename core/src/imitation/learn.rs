@@ -92,6 +92,26 @@ pub struct IterationReport {
     pub optimisation_failed: bool,
 }
 
+/// Where [`learn`] writes its `iterations + 1` reports: a slice of [`IterationReport`], or a
+/// caller's array of another layout (the C API's `consim_imitation_report_t`).
+pub trait ReportSink {
+    /// Number of reports the sink holds.
+    fn capacity(&self) -> usize;
+    /// Stores report `i` (`i < capacity()`; others are ignored).
+    fn record(&mut self, i: usize, report: IterationReport);
+}
+
+impl ReportSink for [IterationReport] {
+    fn capacity(&self) -> usize {
+        self.len()
+    }
+    fn record(&mut self, i: usize, report: IterationReport) {
+        if let Some(r) = self.get_mut(i) {
+            *r = report;
+        }
+    }
+}
+
 /// The objects the loop works on, all borrowed from the caller.
 #[derive(Debug)]
 pub struct ImitationSystem<'s, 'o> {
@@ -162,7 +182,7 @@ fn act(
 pub fn learn(
     sys: &mut ImitationSystem,
     cfg: &LearnConfig,
-    reports: &mut [IterationReport],
+    reports: &mut (impl ReportSink + ?Sized),
 ) -> Result<()> {
     cfg.validate()?;
     let wcfg = *sys.world.config();
@@ -176,7 +196,7 @@ pub fn learn(
         || rc.horizon != h
         || rc.policy != shape
         || sys.params.len() != p
-        || reports.len() != cfg.iterations + 1
+        || reports.capacity() != cfg.iterations + 1
         || sys.expert_means.len() != (h + 1) * d
         || sys.expert_covs.len() != (h + 1) * d * d
         || sys.data.layout().state_dim != d
@@ -242,7 +262,7 @@ pub fn learn(
         .expert_covs
         .get(..d * d)
         .ok_or(Error::DimensionMismatch)?;
-    for (it, rep) in reports.iter_mut().enumerate() {
+    for it in 0..=cfg.iterations {
         // Measure the current policy in ConSim and add its transitions.
         let (mut completed, mut collided) = (0u32, 0u32);
         {
@@ -287,7 +307,7 @@ pub fn learn(
                 se += (a - b) * (a - b);
             }
         }
-        *rep = IterationReport {
+        let mut rep = IterationReport {
             kl_env,
             kl_model: 0.0,
             position_error: libm::sqrtf(se / h as f32),
@@ -297,6 +317,7 @@ pub fn learn(
             optimisation_failed: false,
         };
         if it == cfg.iterations {
+            reports.record(it, rep);
             break;
         }
         // Train the model on all data, then optimise the policy on it.
@@ -329,6 +350,7 @@ pub fn learn(
             Err(e) => return Err(e),
             Ok(_) => rep.kl_model = opt.cost_of(sys.rollout, sys.tape, sys.params, ow)?,
         }
+        reports.record(it, rep);
     }
     Ok(())
 }

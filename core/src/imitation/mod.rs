@@ -15,5 +15,5 @@ pub mod saved;
 
 pub use cost::{gaussian_kl, CostWeights, TrajectoryCost};
 pub use expert::{demonstrate, expert_moments};
-pub use learn::{learn, ImitationSystem, IterationReport, LearnConfig};
+pub use learn::{learn, ImitationSystem, IterationReport, LearnConfig, ReportSink};
 pub use optimise::{Adam, AdamConfig, PolicyOptimiser};

@@ -129,7 +129,8 @@ impl<'p> Policy<'p> {
         )
     }
 
-    /// Actions `u` (`rows × U`) for states `x` (`rows × D`) with per-row dropout `masks`
+    /// Actions `u = (hi + lo)/2 + (hi − lo)/2 · tanh(r)`, kept in `[lo, hi]` against rounding
+    /// (`rows × U`), for states `x` (`rows × D`) with per-row dropout `masks`
     /// (`rows × hidden_total`, or `None` for the deterministic network); `acts` is scratch of
     /// `rows × act_total` floats.
     ///
@@ -152,9 +153,42 @@ impl<'p> Policy<'p> {
         let no = n_out.max(1);
         for (ur, rr) in u.chunks_exact_mut(no).zip(raw.chunks_exact(no)) {
             for ((uv, r), (lo, hi)) in ur.iter_mut().zip(rr).zip(self.low.iter().zip(self.high)) {
-                *uv = 0.5 * (hi + lo) + 0.5 * (hi - lo) * tanhf(*r);
+                // Kept inside the box against rounding: with bounds of very different
+                // magnitudes (lo = −1, hi = 1e−8) the formula alone can leave it.
+                *uv = (0.5 * (hi + lo) + 0.5 * (hi - lo) * tanhf(*r))
+                    .max(*lo)
+                    .min(*hi);
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A one-input affine policy `r = w x` against the closed form of the squashing, and the
+    /// box kept against rounding for bounds of very different magnitudes.
+    #[test]
+    fn squashing_is_the_closed_form_and_stays_in_the_box() {
+        let shape = MlpShape::new(1, &[], 1);
+        let params = [0.5f32, 0.0]; // weight, bias
+        let (lo, hi) = ([-3.0f32], [2.0f32]);
+        let p = Policy::new(shape, &params, &lo, &hi).unwrap();
+        let mut acts = [0.0f32; 1];
+        for x in [-4.0f32, -0.5, 0.0, 1.0, 3.0] {
+            let mut u = [0.0f32];
+            p.act(&[x], 1, None, &mut acts, &mut u).unwrap();
+            let want = -0.5 + 2.5 * (0.5 * f64::from(x)).tanh();
+            assert!((f64::from(u[0]) - want).abs() < 1e-6, "x = {x}");
+        }
+        let (lo, hi) = ([-1.0f32], [1e-8f32]);
+        let p = Policy::new(shape, &params, &lo, &hi).unwrap();
+        let mut u = [0.0f32];
+        p.act(&[100.0], 1, None, &mut acts, &mut u).unwrap();
+        // Unclamped, 0.5·(hi + lo) + 0.5·(hi − lo)·1 rounds to 0 > hi.
+        assert_eq!(0.5 * (hi[0] + lo[0]) + 0.5 * (hi[0] - lo[0]), 0.0);
+        assert!(u[0] <= hi[0] && u[0] >= lo[0]);
     }
 }
