@@ -4,7 +4,8 @@
 # capacity 64; rollout K = 32, H = 25, policy 5-32-32-2), runs it under qemu-system-arm
 # (mps2-an386, cortex-m4) with one instruction per translation block and the exec trace on,
 # and counts the instructions executed from the entry of consim_bnn_predict to its return
-# (one one-step prediction, one dropout sample). Prints the footprints the firmware reports.
+# (one one-step prediction, one dropout sample). CONSIM_COST_FN=consim_policy_act counts one
+# action of the embedded policy 5-32-32-2 instead. Prints the footprints the firmware reports.
 # Instruction counts under QEMU are exact and repeatable (no timing involved); cycles on a real
 # M4F differ (wait states, FPU latencies). Needs qemu-system-arm and arm-none-eabi-gcc
 # (scripts/setup.sh installs them); prints SKIP and exits 0 if they are missing.
@@ -20,10 +21,11 @@ make -s -C examples_c/embedded cost TARGET_DIR="$TD"
 ELF=examples_c/embedded/build/cost-m4f.elf
 LOG=$(mktemp)
 trap 'rm -f "$LOG"' EXIT
-entry=$(arm-none-eabi-nm "$ELF" | awk '$3 == "consim_bnn_predict" { print $1 }')
+FN=${CONSIM_COST_FN:-consim_bnn_predict}
+entry=$(arm-none-eabi-nm "$ELF" | awk -v fn="$FN" '$3 == fn { print $1 }')
 # (no early `exit` in awk: objdump would get SIGPIPE and pipefail would stop the script)
-call=$(arm-none-eabi-objdump -d "$ELF" | awk '!found && /\tbl\t.*<consim_bnn_predict>/ { sub(":", "", $1); print $1; found = 1 }')
-[ -n "$entry" ] && [ -n "$call" ] || { echo "FAIL: consim_bnn_predict or its call not found"; exit 1; }
+call=$(arm-none-eabi-objdump -d "$ELF" | awk -v fn="<$FN>" '!found && /\tbl\t/ && index($0, fn) { sub(":", "", $1); print $1; found = 1 }')
+[ -n "$entry" ] && [ -n "$call" ] || { echo "FAIL: $FN or its call not found"; exit 1; }
 ret=$(printf '%08x' $((0x$call + 4)))   # Thumb-2 BL is 4 bytes
 run_qemu() {
   timeout 300 qemu-system-arm -machine mps2-an386 -cpu cortex-m4 -nographic -monitor none \
@@ -36,5 +38,9 @@ n=$(awk -v entry="$entry" -v ret="$ret" '
   { split($4, f, "/"); pc = f[2] "" }   # "Trace 0: <host> [flags/PC/...] symbol"
   !on && pc == entry "" { on = 1; n = 0 }
   on { if (pc == ret "") { print n; exit } n++ }' "$LOG")
-[ -n "$n" ] || { echo "FAIL: the return from consim_bnn_predict was not traced"; exit 1; }
-echo "mcu-cost: Cortex-M4F one-step predict (7-32-32-10, 1 dropout sample): $n instructions (QEMU $(qemu-system-arm --version | sed -n '1s/.*version \([^ ]*\).*/\1/p'))"
+[ -n "$n" ] || { echo "FAIL: the return from $FN was not traced"; exit 1; }
+case $FN in
+  consim_bnn_predict) what="one-step predict (7-32-32-10, 1 dropout sample)" ;;
+  *) what="$FN (policy 5-32-32-2, one action)" ;;
+esac
+echo "mcu-cost: Cortex-M4F $what: $n instructions (QEMU $(qemu-system-arm --version | sed -n '1s/.*version \([^ ]*\).*/\1/p'))"

@@ -6,8 +6,10 @@
  * consim_bnn_footprint / consim_rollout_footprint (they equal the CONSIM_*_FOOTPRINT macros)
  * and runs ONE one-step prediction with one dropout sample (consim_bnn_predict), the call whose
  * instructions scripts/mcu-cost.sh counts under QEMU (entry of consim_bnn_predict to its
- * return). Inputs are exact dyadic values; the model is untrained (initialised weights): the
- * cost of a prediction does not depend on the weights' values.
+ * return), and ONE action of the embedded policy 5-32-32-2 (consim_policy_act, counted by
+ * CONSIM_COST_FN=consim_policy_act scripts/mcu-cost.sh). Inputs are exact dyadic values; the
+ * model and the policy are untrained (initialised weights): the cost of a call does not
+ * depend on the weights' values.
  * Exit status 0 on success, 1 on a library error. */
 #include "consim.h"
 
@@ -20,6 +22,7 @@
 
 static uint64_t g_bnn_mem[131072 / 8];
 static uint64_t g_rng_mem[(CONSIM_RNG_FOOTPRINT + 7u) / 8u];
+static uint64_t g_policy_mem[CONSIM_POLICY_FOOTPRINT(D, U, 32u, 2u) / 8u + 1u];
 
 static int ok(consim_status_t s, const char *what)
 {
@@ -83,6 +86,21 @@ int main(void)
         printf(" %08lx", (unsigned long)b);
     }
     printf("\n");
+    {
+        consim_policy_config_t pc;
+        consim_policy_t *pol = NULL;
+        float a[U];
+        if (!ok(consim_policy_config_default(D, U, 32u, 2u, &pc), "consim_policy_config_default") ||
+            !ok(consim_policy_footprint(&pc, &bytes), "consim_policy_footprint") ||
+            !ok(consim_policy_init(g_policy_mem, sizeof g_policy_mem, &pc, &pol), "consim_policy_init")) {
+            return 1;
+        }
+        printf("# cost: policy 5-32-32-2: footprint %lu B, saved %lu B\n", (unsigned long)bytes,
+               (unsigned long)CONSIM_POLICY_SAVE_BYTES(D, U, 32u, 2u));
+        /* The second measured call: one deterministic action. */
+        if (!ok(consim_policy_act(pol, xq, D, a, U), "consim_policy_act")) return 1;
+        (void)consim_policy_deinit(pol);
+    }
     (void)consim_rng_deinit(rng);
     (void)consim_bnn_deinit(bnn);
     return 0;

@@ -15,6 +15,7 @@
 //! the KL of the marginal over the selected dimensions only (e.g. leave out a coordinate
 //! the policy cannot influence).
 
+use crate::bnn::model::carve;
 use crate::bnn::model::MAX_STATE;
 use crate::error::ensure_finite;
 use crate::math::linalg;
@@ -64,9 +65,9 @@ pub fn gaussian_kl(
         ensure_finite(v)?;
     }
     let w = work.get_mut(..4 * dd).ok_or(Error::BufferTooSmall)?;
-    let (l1, r) = w.split_at_mut(dd);
-    let (l0, r) = r.split_at_mut(dd);
-    let (inv, m) = r.split_at_mut(dd);
+    let (l1, r) = carve(w, dd)?;
+    let (l0, r) = carve(r, dd)?;
+    let (inv, m) = carve(r, dd)?;
     linalg::cholesky(s1, d, l1)?;
     linalg::cholesky(s0, d, l0)?;
     // Σ1⁻¹ column by column: L1 L1ᵀ c = e_j.
@@ -252,12 +253,12 @@ impl<'e> TrajectoryCost<'e> {
         let w = work
             .get_mut(..Self::work_floats(d))
             .ok_or(Error::BufferTooSmall)?;
-        let (kw, r) = w.split_at_mut(kl_work_floats(d));
-        let (s0, r) = r.split_at_mut(dd);
-        let (s1, r) = r.split_at_mut(dd);
-        let (gsub, r) = r.split_at_mut(dd);
-        let (m0, r) = r.split_at_mut(d);
-        let (m1, gmu) = r.split_at_mut(d);
+        let (kw, r) = carve(w, kl_work_floats(d))?;
+        let (s0, r) = carve(r, dd)?;
+        let (s1, r) = carve(r, dd)?;
+        let (gsub, r) = carve(r, dd)?;
+        let (m0, r) = carve(r, d)?;
+        let (m1, gmu) = carve(r, d)?;
         // The selected dimensions, in order.
         let mut idx = [0usize; MAX_STATE];
         let mut m = 0usize;

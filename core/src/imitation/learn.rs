@@ -14,6 +14,7 @@ use super::cost::TrajectoryCost;
 use super::expert::expert_moments;
 use super::optimise::{Adam, AdamConfig, PolicyOptimiser};
 use crate::bnn::mlp::{self, MlpShape};
+use crate::bnn::model::{carve, row};
 use crate::bnn::{Bnn, Dataset};
 use crate::rng::{Rng, StreamId};
 use crate::rollout::tape::Tape;
@@ -218,13 +219,13 @@ pub fn learn(
     let vp = wcfg.vehicle;
     let low = [-vp.max_steer, -vp.max_accel];
     let high = [vp.max_steer, vp.max_accel];
-    let (am, r) = sys.work.split_at_mut(p);
-    let (av, r) = r.split_at_mut(p);
-    let (ow, r) = r.split_at_mut(PolicyOptimiser::work_floats(p, d, h));
-    let (episodes, r) = r.split_at_mut(e * (h + 1) * d);
-    let (ep_means, r) = r.split_at_mut((h + 1) * d);
-    let (ep_covs, r) = r.split_at_mut((h + 1) * d * d);
-    let (s_buf, r) = r.split_at_mut(d);
+    let (am, r) = carve(sys.work, p)?;
+    let (av, r) = carve(r, p)?;
+    let (ow, r) = carve(r, PolicyOptimiser::work_floats(p, d, h))?;
+    let (episodes, r) = carve(r, e * (h + 1) * d)?;
+    let (ep_means, r) = carve(r, (h + 1) * d)?;
+    let (ep_covs, r) = carve(r, (h + 1) * d * d)?;
+    let (s_buf, r) = carve(r, d)?;
     let acts = r
         .get_mut(..shape.act_total())
         .ok_or(Error::BufferTooSmall)?;
@@ -267,11 +268,11 @@ pub fn learn(
         let (mut completed, mut collided) = (0u32, 0u32);
         {
             let policy = Policy::new(shape, sys.params, &low, &high)?;
-            for (ep, demo) in episodes.chunks_exact_mut((h + 1) * d).enumerate() {
+            for (ep, demo) in episodes.chunks_exact_mut(((h + 1) * d).max(1)).enumerate() {
                 sys.world
                     .reset(cfg.seed.wrapping_add(2_000_000 + (it * e + ep) as u64));
                 let mut last = sys.world.observe().0;
-                for (t, row) in demo.chunks_exact_mut(d).enumerate() {
+                for (t, row) in demo.chunks_exact_mut(d.max(1)).enumerate() {
                     if t > 0 && !sys.world.done() {
                         let x = last;
                         let a = act(&policy, &sys.scale, x.get(..d).unwrap_or(&[]), s_buf, acts)?;
@@ -298,11 +299,9 @@ pub fn learn(
         expert_moments(episodes, e, h + 1, d, cfg.floor, ep_means, ep_covs)?;
         let kl_env = cost.evaluate(ep_means, ep_covs, None, ow)?;
         let mut se = 0.0f32;
-        for (pm, xm) in ep_means
-            .chunks_exact(d)
-            .zip(sys.expert_means.chunks_exact(d))
-            .skip(1)
-        {
+        // Rows by index (a zip of chunk iterators keeps a division panic path).
+        for t in 1..=h {
+            let (pm, xm) = (row(ep_means, t, d), row(sys.expert_means, t, d));
             for (a, b) in pm.iter().zip(xm).take(2) {
                 se += (a - b) * (a - b);
             }

@@ -5,6 +5,7 @@
 //! L2 norm `ε` ("if ‖∇J‖ > ε then ∇J ← ε ∇J/‖∇J‖"), and take an Adam step.
 
 use crate::bnn::mlp::MlpShape;
+use crate::bnn::model::carve;
 use crate::bnn::Bnn;
 use crate::error::ensure_finite;
 use crate::imitation::cost::TrajectoryCost;
@@ -269,10 +270,10 @@ impl PolicyOptimiser<'_> {
         if work.len() < Self::work_floats(p, c.state_dim(), c.horizon) {
             return Err(Error::BufferTooSmall);
         }
-        let (grad, r) = work.split_at_mut(p);
-        let (bp, r) = r.split_at_mut(p);
-        let (bm, r) = r.split_at_mut(p);
-        let (bv, rest) = r.split_at_mut(p);
+        let (grad, r) = carve(work, p)?;
+        let (bp, r) = carve(r, p)?;
+        let (bm, r) = carve(r, p)?;
+        let (bv, rest) = carve(r, p)?;
         bp.iter_mut().zip(params.iter()).for_each(|(a, b)| *a = *b);
         let bt = adam.save(bm, bv);
         let mut last = 0.0f32;

@@ -365,7 +365,8 @@ impl Rollout<'_> {
         ensure_finite(d_means)?;
         ensure_finite(d_covs)?;
         let cfg = tape.st.cfg;
-        let seg = cfg.segment;
+        // `max(1)`: the validated segment is ≥ 1; the compiler must see it (no-panic proof).
+        let seg = cfg.segment.max(1);
         let particles = self.particles()?;
         let means = self.means()?;
         let (dyn_masks, pol_masks, z_out, z_x) = self.noise();
@@ -418,7 +419,10 @@ impl Rollout<'_> {
                     for j in 0..d {
                         let mut s = 0.0f32;
                         if j <= i {
-                            for (xr, zr) in sc.xbar.chunks_exact(d).zip(z.chunks_exact(d)) {
+                            // Rows by index: a zip of chunk iterators keeps a division
+                            // panic path (the firmware's no-panic proof).
+                            for r in 0..k {
+                                let (xr, zr) = (row(sc.xbar, r, d), row(z, r, d));
                                 s += xr.get(i).copied().unwrap_or(0.0)
                                     * zr.get(j).copied().unwrap_or(0.0);
                             }
@@ -442,7 +446,8 @@ impl Rollout<'_> {
                 }
                 // Moments: ȳ_k = μ̄/K + 2 Σ̄ (y_k − μ)/(K − 1).
                 let (inv_k, two_k1) = (1.0 / k as f32, 2.0 / (k as f32 - 1.0));
-                for (yb, yr) in sc.ybar.chunks_exact_mut(d).zip(sl.y.chunks_exact(d)) {
+                for r in 0..k {
+                    let (yb, yr) = (row_mut(sc.ybar, r, d), row(sl.y, r, d));
                     for (i, v) in yb.iter_mut().enumerate() {
                         let mut s = 0.0f32;
                         for (j, (yv, m)) in yr.iter().zip(mu).enumerate() {
@@ -513,7 +518,8 @@ impl Rollout<'_> {
                     sc.d_s,
                     sc.mlp,
                 )?;
-                for (xr, sr) in sc.xbar.chunks_exact_mut(d).zip(sc.d_s.chunks_exact(d)) {
+                for r in 0..k {
+                    let (xr, sr) = (row_mut(sc.xbar, r, d), row(sc.d_s, r, d));
                     for ((xv, g), s) in xr.iter_mut().zip(sr).zip(scale.std) {
                         *xv += g / s;
                     }
