@@ -20,7 +20,8 @@
 #define U 2u
 #define N 64u
 
-static uint64_t g_bnn_mem[131072 / 8];
+/* The defaults of consim_bnn_config_default: batch 100, 64 prediction samples. */
+static uint64_t g_bnn_mem[CONSIM_BNN_FOOTPRINT(D, U, 32u, 2u, N, 100u, 64u) / 8u + 1u];
 static uint64_t g_rng_mem[(CONSIM_RNG_FOOTPRINT + 7u) / 8u];
 static uint64_t g_policy_mem[CONSIM_POLICY_FOOTPRINT(D, U, 32u, 2u) / 8u + 1u];
 
@@ -99,9 +100,9 @@ int main(void)
                (unsigned long)CONSIM_POLICY_SAVE_BYTES(D, U, 32u, 2u));
         /* The second measured call: one deterministic action. */
         if (!ok(consim_policy_act(pol, xq, D, a, U), "consim_policy_act")) return 1;
-        (void)consim_policy_deinit(pol);
+        if (consim_policy_deinit(pol) != CONSIM_STATUS_OK) return 1;
     }
-    (void)consim_rng_deinit(rng);
-    (void)consim_bnn_deinit(bnn);
+    if (consim_rng_deinit(rng) != CONSIM_STATUS_OK) return 1;
+    if (consim_bnn_deinit(bnn) != CONSIM_STATUS_OK) return 1;
     return 0;
 }
