@@ -164,3 +164,164 @@ fn failed_calls_change_no_byte_and_a_corrupt_header_is_caught() {
         );
     }
 }
+
+/// `consim_imitation_learn` with bad settings or sizes: an error, and not one byte of the
+/// world, the model, the rollout or the policy changes (C programs cannot compare these under
+/// valgrind: the handles' padding bytes are undefined).
+#[test]
+fn imitation_learn_bad_input_changes_no_object_byte() {
+    use consim::bnn::*;
+    use consim::imitation::*;
+    use consim::world::*;
+    let (h, d) = (6u32, 5usize);
+    let mut wc: consim_world_config_t = unsafe { std::mem::zeroed() };
+    wc.scenario = 0; // overtaking
+    wc.horizon = h;
+    let mut wb = Block::new(CONSIM_WORLD_FOOTPRINT, 0);
+    let mut w = std::ptr::null_mut();
+    // SAFETY: the block holds the footprint, 8-aligned.
+    let s = unsafe { consim_world_init(wb.ptr(), CONSIM_WORLD_FOOTPRINT, &wc, 1, &mut w) };
+    assert_eq!(s, CONSIM_STATUS_OK);
+    let mut bc = std::mem::MaybeUninit::uninit();
+    // SAFETY: valid out pointer.
+    assert_eq!(
+        unsafe { consim_bnn_config_default(5, 2, 8, 1, 100, bc.as_mut_ptr()) },
+        CONSIM_STATUS_OK
+    );
+    // SAFETY: written on success.
+    let mut bc = unsafe { bc.assume_init() };
+    bc.batch = 8;
+    bc.max_samples = 4;
+    let mut n = 0;
+    // SAFETY: valid pointers.
+    assert_eq!(
+        unsafe { consim_bnn_footprint(&bc, &mut n) },
+        CONSIM_STATUS_OK
+    );
+    let mut bb = Block::new(n, 0);
+    let mut bnn = std::ptr::null_mut();
+    // SAFETY: as above.
+    assert_eq!(
+        unsafe { consim_bnn_init(bb.ptr(), n, &bc, &mut bnn) },
+        CONSIM_STATUS_OK
+    );
+    let rc = consim_rollout_config_t {
+        particles: 7,
+        horizon: h,
+        policy_depth: 1,
+        policy_hidden: [4; 4],
+        policy_dropout: 0.0,
+        jitter: 1e-6,
+        jitter_tries: 6,
+        seed: 2,
+    };
+    // SAFETY: valid pointers.
+    assert_eq!(
+        unsafe { consim_rollout_footprint(&bc, &rc, &mut n) },
+        CONSIM_STATUS_OK
+    );
+    let mut rb = Block::new(n, 0);
+    let mut ro = std::ptr::null_mut();
+    // SAFETY: as above.
+    assert_eq!(
+        unsafe { consim_rollout_init(rb.ptr(), n, &bc, &rc, &mut ro) },
+        CONSIM_STATUS_OK
+    );
+    let (mut pb, pol) = make(&config(5, 2, 4, 1, 3));
+    let mut ic = std::mem::MaybeUninit::uninit();
+    // SAFETY: valid out pointer.
+    assert_eq!(
+        unsafe { consim_imitation_config_default(2, ic.as_mut_ptr()) },
+        CONSIM_STATUS_OK
+    );
+    // SAFETY: written on success.
+    let ic = unsafe { ic.assume_init() };
+    let mut floats = 0;
+    // SAFETY: valid handles and pointers.
+    let s = unsafe { consim_imitation_work_floats(ro, pol, &ic, &mut floats) };
+    assert_eq!(s, CONSIM_STATUS_OK);
+    let steps = h as usize + 1;
+    let em = vec![0.0f32; steps * d];
+    let mut ec = vec![0.0f32; steps * d * d];
+    for t in 0..steps {
+        for i in 0..d {
+            ec[t * d * d + i * d + i] = 1.0;
+        }
+    }
+    let mut work = vec![0.0f32; floats];
+    let mut reports = vec![consim_imitation_report_t::default(); 3];
+    let snapshot = |b: &[&Block]| b.iter().map(|x| x.bytes().to_vec()).collect::<Vec<_>>();
+    let before = snapshot(&[&wb, &bb, &rb, &pb]);
+    let mut bad_nan = ic;
+    bad_nan.floor = f32::NAN;
+    let mut bad_range = ic;
+    bad_range.eval_episodes = 1;
+    let mut nan_em = em.clone();
+    nan_em[3] = f32::INFINITY;
+    let cases: [(
+        consim_imitation_config_t,
+        &[f32],
+        usize,
+        usize,
+        consim_status_t,
+    ); 6] = [
+        (bad_nan, &em, floats, 3, CONSIM_STATUS_NON_FINITE),
+        (bad_range, &em, floats, 3, CONSIM_STATUS_INVALID_ARGUMENT),
+        (ic, &em[1..], floats, 3, CONSIM_STATUS_DIMENSION_MISMATCH),
+        (ic, &em, floats, 2, CONSIM_STATUS_DIMENSION_MISMATCH),
+        (ic, &em, floats - 1, 3, CONSIM_STATUS_BUFFER_TOO_SMALL),
+        (ic, &nan_em, floats, 3, CONSIM_STATUS_NON_FINITE),
+    ];
+    for (i, (c, m, wl, rl, want)) in cases.iter().enumerate() {
+        // SAFETY: valid handles; arrays of the given lengths (wl ≤ work.len(), rl ≤ 3).
+        let s = unsafe {
+            consim_imitation_learn(
+                w,
+                bnn,
+                ro,
+                pol,
+                m.as_ptr(),
+                m.len(),
+                ec.as_ptr(),
+                ec.len(),
+                c,
+                work.as_mut_ptr(),
+                *wl,
+                reports.as_mut_ptr(),
+                *rl,
+            )
+        };
+        assert_eq!(s, *want, "case {i}");
+        assert!(
+            snapshot(&[&wb, &bb, &rb, &pb]) == before,
+            "case {i} changed an object"
+        );
+        assert!(
+            reports.iter().all(|r| r.transitions == 0),
+            "case {i} wrote a report"
+        );
+    }
+    // The policy of another shape than the rollout's: a mismatch, nothing changed.
+    let (_ob, other) = make(&config(5, 2, 5, 1, 3));
+    // SAFETY: as above.
+    let s = unsafe {
+        consim_imitation_learn(
+            w,
+            bnn,
+            ro,
+            other,
+            em.as_ptr(),
+            em.len(),
+            ec.as_ptr(),
+            ec.len(),
+            &ic,
+            work.as_mut_ptr(),
+            floats,
+            reports.as_mut_ptr(),
+            3,
+        )
+    };
+    assert_eq!(s, CONSIM_STATUS_DIMENSION_MISMATCH);
+    assert!(snapshot(&[&wb, &bb, &rb, &pb]) == before);
+    let _ = (&mut wb, &mut bb, &mut rb, &mut pb);
+}

@@ -154,10 +154,17 @@ impl<'p> Policy<'p> {
         for (ur, rr) in u.chunks_exact_mut(no).zip(raw.chunks_exact(no)) {
             for ((uv, r), (lo, hi)) in ur.iter_mut().zip(rr).zip(self.low.iter().zip(self.high)) {
                 // Kept inside the box against rounding: with bounds of very different
-                // magnitudes (lo = −1, hi = 1e−8) the formula alone can leave it.
-                *uv = (0.5 * (hi + lo) + 0.5 * (hi - lo) * tanhf(*r))
-                    .max(*lo)
-                    .min(*hi);
+                // magnitudes (lo = −1, hi = 1e−8) the formula alone can leave it. Written
+                // with comparisons, so a NaN (an overflowed network) stays NaN for the
+                // callers' finiteness checks (`f32::max` would turn it into `lo`).
+                let v = 0.5 * (hi + lo) + 0.5 * (hi - lo) * tanhf(*r);
+                *uv = if v < *lo {
+                    *lo
+                } else if v > *hi {
+                    *hi
+                } else {
+                    v
+                };
             }
         }
         Ok(())
