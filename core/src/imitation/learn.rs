@@ -14,6 +14,7 @@ use super::cost::TrajectoryCost;
 use super::expert::expert_moments;
 use super::optimise::{Adam, AdamConfig, PolicyOptimiser};
 use crate::bnn::mlp::{self, MlpShape};
+use crate::bnn::model::{carve, row};
 use crate::bnn::{Bnn, Dataset};
 use crate::rng::{Rng, StreamId};
 use crate::rollout::tape::Tape;
@@ -92,6 +93,26 @@ pub struct IterationReport {
     pub optimisation_failed: bool,
 }
 
+/// Where [`learn`] writes its `iterations + 1` reports: a slice of [`IterationReport`], or a
+/// caller's array of another layout (the C API's `consim_imitation_report_t`).
+pub trait ReportSink {
+    /// Number of reports the sink holds.
+    fn capacity(&self) -> usize;
+    /// Stores report `i` (`i < capacity()`; others are ignored).
+    fn record(&mut self, i: usize, report: IterationReport);
+}
+
+impl ReportSink for [IterationReport] {
+    fn capacity(&self) -> usize {
+        self.len()
+    }
+    fn record(&mut self, i: usize, report: IterationReport) {
+        if let Some(r) = self.get_mut(i) {
+            *r = report;
+        }
+    }
+}
+
 /// The objects the loop works on, all borrowed from the caller.
 #[derive(Debug)]
 pub struct ImitationSystem<'s, 'o> {
@@ -162,7 +183,7 @@ fn act(
 pub fn learn(
     sys: &mut ImitationSystem,
     cfg: &LearnConfig,
-    reports: &mut [IterationReport],
+    reports: &mut (impl ReportSink + ?Sized),
 ) -> Result<()> {
     cfg.validate()?;
     let wcfg = *sys.world.config();
@@ -176,7 +197,7 @@ pub fn learn(
         || rc.horizon != h
         || rc.policy != shape
         || sys.params.len() != p
-        || reports.len() != cfg.iterations + 1
+        || reports.capacity() != cfg.iterations + 1
         || sys.expert_means.len() != (h + 1) * d
         || sys.expert_covs.len() != (h + 1) * d * d
         || sys.data.layout().state_dim != d
@@ -198,13 +219,13 @@ pub fn learn(
     let vp = wcfg.vehicle;
     let low = [-vp.max_steer, -vp.max_accel];
     let high = [vp.max_steer, vp.max_accel];
-    let (am, r) = sys.work.split_at_mut(p);
-    let (av, r) = r.split_at_mut(p);
-    let (ow, r) = r.split_at_mut(PolicyOptimiser::work_floats(p, d, h));
-    let (episodes, r) = r.split_at_mut(e * (h + 1) * d);
-    let (ep_means, r) = r.split_at_mut((h + 1) * d);
-    let (ep_covs, r) = r.split_at_mut((h + 1) * d * d);
-    let (s_buf, r) = r.split_at_mut(d);
+    let (am, r) = carve(sys.work, p)?;
+    let (av, r) = carve(r, p)?;
+    let (ow, r) = carve(r, PolicyOptimiser::work_floats(p, d, h))?;
+    let (episodes, r) = carve(r, e * (h + 1) * d)?;
+    let (ep_means, r) = carve(r, (h + 1) * d)?;
+    let (ep_covs, r) = carve(r, (h + 1) * d * d)?;
+    let (s_buf, r) = carve(r, d)?;
     let acts = r
         .get_mut(..shape.act_total())
         .ok_or(Error::BufferTooSmall)?;
@@ -242,16 +263,16 @@ pub fn learn(
         .expert_covs
         .get(..d * d)
         .ok_or(Error::DimensionMismatch)?;
-    for (it, rep) in reports.iter_mut().enumerate() {
+    for it in 0..=cfg.iterations {
         // Measure the current policy in ConSim and add its transitions.
         let (mut completed, mut collided) = (0u32, 0u32);
         {
             let policy = Policy::new(shape, sys.params, &low, &high)?;
-            for (ep, demo) in episodes.chunks_exact_mut((h + 1) * d).enumerate() {
+            for (ep, demo) in episodes.chunks_exact_mut(((h + 1) * d).max(1)).enumerate() {
                 sys.world
                     .reset(cfg.seed.wrapping_add(2_000_000 + (it * e + ep) as u64));
                 let mut last = sys.world.observe().0;
-                for (t, row) in demo.chunks_exact_mut(d).enumerate() {
+                for (t, row) in demo.chunks_exact_mut(d.max(1)).enumerate() {
                     if t > 0 && !sys.world.done() {
                         let x = last;
                         let a = act(&policy, &sys.scale, x.get(..d).unwrap_or(&[]), s_buf, acts)?;
@@ -278,16 +299,14 @@ pub fn learn(
         expert_moments(episodes, e, h + 1, d, cfg.floor, ep_means, ep_covs)?;
         let kl_env = cost.evaluate(ep_means, ep_covs, None, ow)?;
         let mut se = 0.0f32;
-        for (pm, xm) in ep_means
-            .chunks_exact(d)
-            .zip(sys.expert_means.chunks_exact(d))
-            .skip(1)
-        {
+        // Rows by index (a zip of chunk iterators keeps a division panic path).
+        for t in 1..=h {
+            let (pm, xm) = (row(ep_means, t, d), row(sys.expert_means, t, d));
             for (a, b) in pm.iter().zip(xm).take(2) {
                 se += (a - b) * (a - b);
             }
         }
-        *rep = IterationReport {
+        let mut rep = IterationReport {
             kl_env,
             kl_model: 0.0,
             position_error: libm::sqrtf(se / h as f32),
@@ -297,6 +316,7 @@ pub fn learn(
             optimisation_failed: false,
         };
         if it == cfg.iterations {
+            reports.record(it, rep);
             break;
         }
         // Train the model on all data, then optimise the policy on it.
@@ -329,6 +349,7 @@ pub fn learn(
             Err(e) => return Err(e),
             Ok(_) => rep.kl_model = opt.cost_of(sys.rollout, sys.tape, sys.params, ow)?,
         }
+        reports.record(it, rep);
     }
     Ok(())
 }
