@@ -956,7 +956,58 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
     /// [`Posterior::update_many`] (e.g. [`Error::InvalidArgument`] for "about equal" with
     /// `δ = 0`); [`Error::CapacityExceeded`] when the store is full and cannot be folded
     /// (`δ > 0`, the Metropolis sampler, or more answers than the capacity).
+    ///
+    /// The update is complete when it returns: rejuvenation moves still pending from an
+    /// earlier [`Learner::answer_deferred`] run first (at most `R·M` moves in all, one
+    /// rejuvenation's worth, because a new resampling drops what is left of the old one).
     pub fn answer(&mut self, answers: &[Answer]) -> Result<()> {
+        self.answer_with(answers, true)
+    }
+
+    /// [`Learner::answer`] with a bounded cost that does not grow with the stored answers:
+    /// the answers are stored and reweighted in ([`Posterior::observe_many_with`]) and, if
+    /// that resamples, the Metropolis rejuvenation moves are only scheduled; run them with
+    /// [`Learner::work`] when there is time. Until they have run the learner is usable as
+    /// usual (queries, mean, save/restore), its posterior the weighted particles. The same
+    /// calls with the same budgets give the same bits; `answer_deferred` followed by `work`
+    /// to completion gives the bits of [`Learner::answer`].
+    ///
+    /// # Errors
+    /// As [`Learner::answer`].
+    pub fn answer_deferred(&mut self, answers: &[Answer]) -> Result<()> {
+        self.answer_with(answers, false)
+    }
+
+    /// Runs at most `budget` pending rejuvenation moves ([`Posterior::rejuvenate`]: one
+    /// Metropolis proposal over the stored answers each) and returns how many remain (0 =
+    /// the posterior is fully updated). Cost per move in docs/data-sheet.md.
+    ///
+    /// # Errors
+    /// None in practice (a corrupted folded prior gives [`Error::InvalidArgument`], nothing
+    /// changes then).
+    pub fn work(&mut self, budget: u32) -> Result<u32> {
+        let d = self.st.cfg.dim();
+        if self.st.folded == 0 {
+            return self.post.rejuvenate(budget, None);
+        }
+        let fold = float_region(&self.st.cfg, 8);
+        let region = self
+            .store
+            .get(fold.start..fold.end)
+            .ok_or(Error::BufferTooSmall)?;
+        let (h, b) = region
+            .split_at_checked(d * d)
+            .ok_or(Error::BufferTooSmall)?;
+        let q = QuadraticPrior::new(h, b.get(..d).unwrap_or(&[]))?;
+        self.post.rejuvenate(budget, Some(&q))
+    }
+
+    /// Rejuvenation moves still pending ([`Learner::work`]).
+    pub fn pending_work(&self) -> u32 {
+        self.post.pending_rejuvenation()
+    }
+
+    fn answer_with(&mut self, answers: &[Answer], now: bool) -> Result<()> {
         if !self.st.open {
             return Err(Error::Empty);
         }
@@ -989,13 +1040,17 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
             let psis = head
                 .get(base + first * d..base + (first + k) * d)
                 .ok_or(Error::BufferTooSmall)?;
-            if self.st.folded > 0 {
+            let q = if self.st.folded > 0 {
                 let (h, b) = tail.split_at_checked(d * d).ok_or(Error::BufferTooSmall)?;
-                let q = QuadraticPrior::new(h, b.get(..d).unwrap_or(&[]))?;
-                self.post.update_many_with(psis, answers, Some(&q))?;
+                Some(QuadraticPrior::new(h, b.get(..d).unwrap_or(&[]))?)
             } else {
-                self.post.update_many(psis, answers)?;
-            }
+                None
+            };
+            self.post.observe_many_with(psis, answers, q.as_ref())?;
+        }
+        if now {
+            // Cannot fail: the folded prior was accepted by `observe_many_with` (or unused).
+            self.work(u32::MAX)?;
         }
         self.st.open = false;
         self.st.answers = self.st.answers.wrapping_add(k as u32);

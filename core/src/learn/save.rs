@@ -6,7 +6,8 @@
 //! 1. header: magic [`MAGIC`] (`"CSLR"`), [`VERSION`], total bytes, number of
 //!    configuration words;
 //! 2. the configuration, every field ([`LearnerConfig`]);
-//! 3. the posterior's scalars (evidence count, updates, resamples, acceptance) and its three
+//! 3. the posterior's scalars (evidence count, updates, resamples, acceptance, the pending
+//!    rejuvenation: moves remaining, accepted, proposal kind) and its three
 //!    random streams (4 words each), then the learner's (open flag, lengths of A and B,
 //!    segments, kept segments, chosen, NPC flag, answers, queries, folded answers);
 //! 4. the posterior's whole arena ([`crate::reward::PosteriorConfig::floats_needed`]
@@ -23,14 +24,14 @@
 use super::config::{LearnerConfig, Method, SelectivePair, MAX_QUERY_SEGMENTS};
 use super::learner::{Learner, LearnerState, SavedWords};
 use crate::query::{Acquisition, SynthesisObjective};
-use crate::reward::{PosteriorState, Sampler};
+use crate::reward::{PendingWork, PosteriorState, Sampler};
 use crate::segment::PairMode;
 use crate::{Error, Result};
 
 /// First word of a saved learner: the bytes `"CSLR"`.
 pub const MAGIC: u32 = u32::from_le_bytes(*b"CSLR");
 /// Layout version written by [`Learner::save`] and the only one [`Learner::restore`] reads.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 /// Words of the header.
 const HEADER_WORDS: usize = 4;
 
@@ -259,6 +260,8 @@ impl<S: core::ops::DerefMut<Target = LearnerState>> Learner<'_, S> {
         s.word(p.updates())?;
         s.word(p.resamples())?;
         s.f32(p.acceptance())?;
+        let w = p.pending_work();
+        s.words(&[w.remaining, w.accepted, u32::from(w.correlated)])?;
         for r in p.stream_states() {
             s.stream(r)?;
         }
@@ -364,6 +367,17 @@ impl<S: core::ops::DerefMut<Target = LearnerState>> Learner<'_, S> {
         let mut r = m.0;
         let evidence = r.next()? as usize;
         let (updates, resamples, acceptance) = (r.next()?, r.next()?, r.f32()?);
+        let (remaining, accepted) = (r.next()?, r.next()?);
+        let correlated = match r.next()? {
+            0 => false,
+            1 => true,
+            _ => return Err(Error::InvalidArgument),
+        };
+        let work = PendingWork {
+            remaining,
+            accepted,
+            correlated,
+        };
         let streams = [r.stream()?, r.stream()?, r.stream()?];
         let posterior = PosteriorState::from_parts(
             cfg.posterior,
@@ -371,6 +385,7 @@ impl<S: core::ops::DerefMut<Target = LearnerState>> Learner<'_, S> {
             updates,
             resamples,
             acceptance,
+            work,
             streams,
         )?;
         let open = match r.next()? {
@@ -493,7 +508,7 @@ impl LearnerConfig {
         let (s, d) = (self.max_steps, self.dim());
         let words = HEADER_WORDS
             + n.0
-            + 4
+            + 7
             + 12
             + 11
             + self.posterior.floats_needed()
@@ -609,8 +624,9 @@ mod tests {
     }
 
     /// Runs queries `from..40` on `l` (step 2q opens query q, step 2q+1 answers it), starting
-    /// at half-step `from_step`; returns the saves after every half-step.
-    fn run(l: &mut Learner<'_>, from_step: usize) -> Vec<Vec<u8>> {
+    /// at half-step `from_step`; returns the saves after every half-step. With a `budget`
+    /// the answers are deferred and `budget` rejuvenation moves run after each.
+    fn run(l: &mut Learner<'_>, from_step: usize, budget: Option<u32>) -> Vec<Vec<u8>> {
         let mut out = vec![];
         for step in from_step..80 {
             if step % 2 == 0 {
@@ -618,7 +634,13 @@ mod tests {
                 l.next_query_from_candidates(&views(&c)).unwrap();
             } else {
                 let a = answers(l);
-                l.answer(&a).unwrap();
+                match budget {
+                    None => l.answer(&a).unwrap(),
+                    Some(b) => {
+                        l.answer_deferred(&a).unwrap();
+                        l.work(b).unwrap();
+                    }
+                }
             }
             out.push(save(l));
         }
@@ -627,18 +649,26 @@ mod tests {
 
     #[test]
     fn save_at_every_step_restore_in_fresh_memory_continue_identically() {
-        for (method, acq, capacity) in [
-            (Method::Every, Acquisition::InformationGain, 200),
-            (Method::Selective, Acquisition::Random, 200),
-            (Method::Whole, Acquisition::VolumeRemoval, 200),
+        for (method, acq, capacity, budget) in [
+            (Method::Every, Acquisition::InformationGain, 200, None),
+            (Method::Selective, Acquisition::Random, 200, None),
+            (Method::Whole, Acquisition::VolumeRemoval, 200, None),
             // Past the capacity: old answers are folded (and saved) along the way.
-            (Method::Every, Acquisition::InformationGain, 24),
+            (Method::Every, Acquisition::InformationGain, 24, None),
+            // Deferred rejuvenation in slices of 150 of the R·M = 640 moves: saved and
+            // restored while moves are pending, folding included.
+            (Method::Every, Acquisition::InformationGain, 24, Some(150)),
         ] {
             let mut c = config(method, acq);
             c.posterior.evidence_capacity = capacity;
             let mut m = mem(&c);
             let mut l = Learner::new(c, &mut m.0, &mut m.1).unwrap();
-            let saves = run(&mut l, 0);
+            let saves = run(&mut l, 0, budget);
+            let mut cw = Count(0);
+            config_words(&mut cw, &c).unwrap();
+            let at = 4 * (HEADER_WORDS + cw.0 + 4);
+            let pending = saves.iter().filter(|s| s[at..at + 4] != [0; 4]).count();
+            assert_eq!(pending > 0, budget.is_some(), "saved with moves pending");
             assert!(
                 l.posterior().state().resamples() > 0,
                 "resampling exercised"
@@ -656,7 +686,7 @@ mod tests {
                     s,
                     "{method:?} step {i}: restored state saves the same"
                 );
-                let rest = run(&mut l2, i + 1);
+                let rest = run(&mut l2, i + 1, budget);
                 assert_eq!(
                     rest[..],
                     saves[i + 1..],
@@ -672,7 +702,7 @@ mod tests {
         let c = config(Method::Every, Acquisition::InformationGain);
         let mut m = mem(&c);
         let mut l = Learner::new(c, &mut m.0, &mut m.1).unwrap();
-        let saves = run(&mut l, 0);
+        let saves = run(&mut l, 0, None);
         let good = &saves[20]; // an open query
                                // The target: another learner in some other state.
         let mut m2 = mem(&c);
@@ -705,7 +735,7 @@ mod tests {
         check(&long, Some(Error::DimensionMismatch));
         // Wrong version with a valid CRC.
         let mut v = good.clone();
-        v[4..8].copy_from_slice(&2u32.to_le_bytes());
+        v[4..8].copy_from_slice(&(VERSION + 1).to_le_bytes());
         let n = v.len();
         let crc = crc32(&v[..n - 4]);
         v[n - 4..].copy_from_slice(&crc.to_le_bytes());
@@ -720,11 +750,20 @@ mod tests {
         let mut nan = good.clone();
         let mut cw = Count(0);
         config_words(&mut cw, &c).unwrap();
-        let at = 4 * (HEADER_WORDS + cw.0 + 16 + 11);
+        let at = 4 * (HEADER_WORDS + cw.0 + 19 + 11);
         nan[at..at + 4].copy_from_slice(&f32::NAN.to_bits().to_le_bytes());
         let crc = crc32(&nan[..n - 4]);
         nan[n - 4..].copy_from_slice(&crc.to_le_bytes());
         check(&nan, Some(Error::NonFinite));
+        // Pending rejuvenation beyond one resampling's R·M moves, or a bad proposal flag.
+        for (word, value) in [(4, c.posterior.moves_per_resampling() + 1), (6, 2)] {
+            let mut bad = good.clone();
+            let at = 4 * (HEADER_WORDS + cw.0 + word);
+            bad[at..at + 4].copy_from_slice(&value.to_le_bytes());
+            let crc = crc32(&bad[..n - 4]);
+            bad[n - 4..].copy_from_slice(&crc.to_le_bytes());
+            check(&bad, Some(Error::InvalidArgument));
+        }
         // And the good buffer restores.
         t.restore(good).unwrap();
         assert_eq!(&save(&t), good);

@@ -24,7 +24,9 @@ pub mod user;
 
 pub use answer::Answer;
 pub use evidence::EvidenceStore;
-pub use posterior::{OwnedPosterior, Posterior, PosteriorConfig, PosteriorState, Sampler};
+pub use posterior::{
+    OwnedPosterior, PendingWork, Posterior, PosteriorConfig, PosteriorState, Sampler,
+};
 pub use user::{SimulatedUser, UserConfig};
 
 use crate::{Error, Result};

@@ -208,6 +208,11 @@ impl PosteriorConfig {
         self.delta > 0.0
     }
 
+    /// Metropolis moves of one rejuvenation, `R·M` (at most `10⁴ · 65 536`, fits `u32`).
+    pub const fn moves_per_resampling(&self) -> u32 {
+        (self.rejuvenation_steps as usize).saturating_mul(self.samples) as u32
+    }
+
     fn chain(&self) -> ChainConfig {
         ChainConfig {
             step: self.step,
@@ -215,6 +220,20 @@ impl PosteriorConfig {
             thinning: self.thinning,
         }
     }
+}
+
+/// The rejuvenation moves a resampling scheduled and that have not run yet
+/// ([`Posterior::observe_many_with`], [`Posterior::rejuvenate`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct PendingWork {
+    /// Moves still to run (`≤ R·M`; 0 = nothing pending). The next one moves particle
+    /// `(R·M − remaining) / R`.
+    pub remaining: u32,
+    /// Moves accepted so far in this rejuvenation (`≤ R·M − remaining`).
+    pub accepted: u32,
+    /// Whether the proposal is the particle-covariance factor kept in the arena (else the
+    /// isotropic `step`).
+    pub correlated: bool,
 }
 
 /// The small scalar state of a [`Posterior`] (configuration, counters, random streams):
@@ -227,6 +246,7 @@ pub struct PosteriorState {
     answers: u32,
     resamples: u32,
     acceptance: f32,
+    work: PendingWork,
     mcmc: Rng,
     resample: Rng,
     query: Rng,
@@ -258,6 +278,11 @@ impl PosteriorState {
         self.acceptance
     }
 
+    /// The rejuvenation still pending (for save and restore).
+    pub fn pending_work(&self) -> PendingWork {
+        self.work
+    }
+
     /// The states of the MCMC, resampling and query streams (for save and restore).
     pub fn stream_states(&self) -> [[u8; 16]; 3] {
         [self.mcmc.state(), self.resample.state(), self.query.state()]
@@ -268,13 +293,16 @@ impl PosteriorState {
     ///
     /// # Errors
     /// As [`PosteriorConfig::validate`]; [`Error::CapacityExceeded`] if `evidence_len`
-    /// exceeds the capacity; [`Error::InvalidArgument`] for an acceptance outside `[0, 1]`.
+    /// exceeds the capacity; [`Error::InvalidArgument`] for an acceptance outside `[0, 1]`
+    /// or pending work beyond one rejuvenation (`remaining + accepted > R·M`, or any with
+    /// the Metropolis sampler).
     pub fn from_parts(
         cfg: PosteriorConfig,
         evidence_len: usize,
         updates: u32,
         resamples: u32,
         acceptance: f32,
+        work: PendingWork,
         streams: [[u8; 16]; 3],
     ) -> Result<PosteriorState> {
         cfg.validate()?;
@@ -284,6 +312,11 @@ impl PosteriorState {
         if !(0.0..=1.0).contains(&acceptance) {
             return Err(Error::InvalidArgument);
         }
+        let total = cfg.moves_per_resampling() as u64;
+        let busy = work.remaining as u64 + work.accepted as u64;
+        if busy > total || (work.remaining > 0 && cfg.sampler != Sampler::Particles) {
+            return Err(Error::InvalidArgument);
+        }
         let [m, r, q] = streams;
         Ok(PosteriorState {
             cfg,
@@ -291,6 +324,7 @@ impl PosteriorState {
             answers: updates,
             resamples,
             acceptance,
+            work,
             mcmc: Rng::from_state(m),
             resample: Rng::from_state(r),
             query: Rng::from_state(q),
@@ -448,6 +482,7 @@ impl<'a> Posterior<'a> {
             answers: 0,
             resamples: 0,
             acceptance: 0.0,
+            work: PendingWork::default(),
             mcmc: Rng::stream(seed, StreamId::MCMC),
             resample: Rng::stream(seed, StreamId::RESAMPLE),
             query: Rng::stream(seed, StreamId::QUERY),
@@ -599,6 +634,41 @@ impl<'a> Posterior<'a> {
         answers: &[Answer],
         prior: Option<&QuadraticPrior<'_>>,
     ) -> Result<()> {
+        self.observe_many_with(psis, answers, prior)?;
+        // Cannot fail: the prior was checked by `observe_many_with`.
+        self.rejuvenate(u32::MAX, prior)?;
+        Ok(())
+    }
+
+    /// The cheap half of [`Posterior::update_many_with`] (bounded, independent of the number
+    /// of stored answers): stores the `K` answers and reweights the particles by them; when
+    /// the effective sample size falls below `M/2` it also computes the rejuvenation proposal
+    /// from the weighted cloud, resamples, and *schedules* the `R·M` Metropolis moves
+    /// ([`Posterior::pending_rejuvenation`]) instead of running them. Run them with
+    /// [`Posterior::rejuvenate`], in slices, when there is time.
+    ///
+    /// Between slices the posterior is valid and usable (mean, queries, save/restore): the
+    /// weighted particles target the posterior of every stored answer, and a Metropolis move
+    /// invariant for that target leaves it so (resample-move, Del Moral et al. 2006), whether
+    /// a particle has had its moves yet or not. When a new answer arrives while moves are
+    /// pending, it is reweighted in as usual and the pending moves then target the new
+    /// posterior; if it triggers a new resampling, the moves still pending are dropped (the
+    /// resampled cloud gets a fresh schedule of `R·M` moves). Run to completion without
+    /// answers in between, `observe` + `rejuvenate` gives the bits of the one-shot update
+    /// (same streams, same order). The Metropolis sampler re-runs its chain here (not
+    /// budgeted).
+    ///
+    /// Cost: `K·M·(d+1)` multiply-adds and `K·M` log-sigmoids, plus, when resampling,
+    /// `M·d²` (covariance), a `d × d` Cholesky and `O(M·d)` (resampling).
+    ///
+    /// # Errors
+    /// As [`Posterior::update_many_with`]; nothing changes then.
+    pub fn observe_many_with(
+        &mut self,
+        psis: &[f32],
+        answers: &[Answer],
+        prior: Option<&QuadraticPrior<'_>>,
+    ) -> Result<()> {
         let cfg = self.st.cfg;
         if prior.is_some_and(|q| q.dim() != cfg.dim || cfg.sampler != Sampler::Particles) {
             return Err(Error::InvalidArgument);
@@ -647,41 +717,14 @@ impl<'a> Posterior<'a> {
                     };
                     systematic_resample(p.samples, p.loglik, p.weights, d, &mut self.st.resample);
                     p.logw.iter_mut().for_each(|v| *v = 0.0);
-                    let prop = if chol_ok {
-                        Proposal::Correlated {
-                            factor: p.chol,
-                            scale: cfg.rejuvenation_scale,
-                        }
-                    } else {
-                        Proposal::Isotropic(cfg.step)
+                    self.st.work = PendingWork {
+                        remaining: cfg.moves_per_resampling(),
+                        accepted: 0,
+                        correlated: chol_ok,
                     };
-                    let mut accepted = 0u64;
-                    for (w, ll) in p
-                        .samples
-                        .chunks_exact_mut(d.max(1))
-                        .zip(p.loglik.iter_mut())
-                    {
-                        for _ in 0..cfg.rejuvenation_steps {
-                            let moved = metropolis_step_with_prior(
-                                w,
-                                ll,
-                                prop,
-                                &evidence,
-                                prior,
-                                cfg.beta,
-                                cfg.delta,
-                                &mut self.st.mcmc,
-                            )
-                            .unwrap_or(false);
-                            accepted += moved as u64;
-                        }
+                    if self.st.work.remaining == 0 {
+                        self.st.acceptance = 0.0;
                     }
-                    let total = cfg.rejuvenation_steps as u64 * cfg.samples as u64;
-                    self.st.acceptance = if total > 0 {
-                        (accepted as f64 / total as f64) as f32
-                    } else {
-                        0.0
-                    };
                 }
             }
             Sampler::Metropolis => {
@@ -708,6 +751,81 @@ impl<'a> Posterior<'a> {
             }
         }
         Ok(())
+    }
+
+    /// Metropolis moves still scheduled by the last resampling ([`Posterior::observe_many_with`]);
+    /// 0 when the rejuvenation is complete.
+    pub fn pending_rejuvenation(&self) -> u32 {
+        self.st.work.remaining
+    }
+
+    /// Runs at most `budget` of the pending rejuvenation moves (one Metropolis proposal each,
+    /// over all stored evidence and the folded `prior` if any, in the order of the one-shot
+    /// update: particle by particle, `R` moves each) and returns how many are still pending.
+    /// Weights are not changed (the moves keep the target invariant). When the last move runs
+    /// the acceptance rate of the whole rejuvenation is recorded.
+    ///
+    /// Cost per move: `d` normals, one uniform, `d²` multiply-adds, and, when the proposal is
+    /// inside the unit ball, `n·(d+1)` multiply-adds and `n` log-sigmoids (`n` stored answers),
+    /// plus `d²` for the folded prior (docs/data-sheet.md has instruction counts).
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] for a prior of another dimension or with the Metropolis
+    /// sampler; nothing changes then.
+    pub fn rejuvenate(&mut self, budget: u32, prior: Option<&QuadraticPrior<'_>>) -> Result<u32> {
+        let cfg = self.st.cfg;
+        if prior.is_some_and(|q| q.dim() != cfg.dim || cfg.sampler != Sampler::Particles) {
+            return Err(Error::InvalidArgument);
+        }
+        let total = cfg.moves_per_resampling();
+        let mut work = self.st.work;
+        if work.remaining == 0 || total == 0 || work.remaining > total {
+            return Ok(0);
+        }
+        let d = cfg.dim;
+        let p = split(&cfg, self.arena)?;
+        let evidence = EvidenceView::new(
+            d,
+            p.psi.get(..self.st.evidence_len * d).unwrap_or(&[]),
+            p.codes.get(..self.st.evidence_len).unwrap_or(&[]),
+        )?;
+        let prop = if work.correlated {
+            Proposal::Correlated {
+                factor: p.chol,
+                scale: cfg.rejuvenation_scale,
+            }
+        } else {
+            Proposal::Isotropic(cfg.step)
+        };
+        let r = cfg.rejuvenation_steps;
+        // Bounded by `budget` and by the `remaining ≤ R·M` moves.
+        let run = budget.min(work.remaining);
+        for _ in 0..run {
+            let done = (total - work.remaining) as usize;
+            let i = done / r as usize;
+            let (Some(w), Some(ll)) = (p.samples.get_mut(i * d..(i + 1) * d), p.loglik.get_mut(i))
+            else {
+                break;
+            };
+            let moved = metropolis_step_with_prior(
+                w,
+                ll,
+                prop,
+                &evidence,
+                prior,
+                cfg.beta,
+                cfg.delta,
+                &mut self.st.mcmc,
+            )
+            .unwrap_or(false);
+            work.accepted += moved as u32;
+            work.remaining -= 1;
+        }
+        if work.remaining == 0 {
+            self.st.acceptance = (work.accepted as f64 / total as f64) as f32;
+        }
+        self.st.work = work;
+        Ok(work.remaining)
     }
 
     /// Folds the `n` oldest stored answers into the quadratic log-prior `prior` (which the
@@ -908,6 +1026,62 @@ mod tests {
             }
             assert!(w.iter().all(|&p| p == 1.0 / m as f32));
         }
+    }
+
+    fn bits(p: &Posterior<'_>) -> std::vec::Vec<u32> {
+        p.arena().iter().map(|v| v.to_bits()).collect()
+    }
+
+    #[test]
+    fn rejuvenation_in_random_slices_gives_the_one_shot_bits() {
+        let cfg = PosteriorConfig::particles(3, 64, 64);
+        let total = cfg.moves_per_resampling();
+        assert_eq!(total, 640);
+        let (mut a1, mut a2) = (
+            std::vec![0.0f32; cfg.floats_needed()],
+            std::vec![0.0f32; cfg.floats_needed()],
+        );
+        let mut one = Posterior::new(cfg, &mut a1, 9).unwrap();
+        let mut sliced = Posterior::new(cfg, &mut a2, 9).unwrap();
+        let mut r = Rng::from_seed(5);
+        let mut resampled = 0;
+        for _ in 0..40 {
+            let psi: std::vec::Vec<f32> = (0..3).map(|_| r.uniform_in(-3.0, 3.0)).collect();
+            let a = if r.uniform() < 0.5 {
+                Answer::PreferA
+            } else {
+                Answer::PreferB
+            };
+            one.update(&psi, a).unwrap();
+            sliced.observe_many_with(&psi, &[a], None).unwrap();
+            let mut left = sliced.pending_rejuvenation();
+            assert!(
+                left == 0 || left == total,
+                "a resampling schedules R·M moves"
+            );
+            resampled += (left > 0) as u32;
+            for _ in 0..total {
+                if left == 0 {
+                    break;
+                }
+                let b = r.below(200);
+                let now = sliced.rejuvenate(b, None).unwrap();
+                assert_eq!(
+                    now,
+                    left.saturating_sub(b),
+                    "a slice runs min(budget, pending)"
+                );
+                left = now;
+            }
+            assert_eq!(left, 0);
+            assert_eq!(bits(&one), bits(&sliced));
+            assert_eq!(one.state(), sliced.state());
+        }
+        assert!(resampled >= 3, "resampling exercised ({resampled})");
+        // Nothing pending: a slice does nothing.
+        let before = bits(&sliced);
+        assert_eq!(sliced.rejuvenate(100, None).unwrap(), 0);
+        assert_eq!(bits(&sliced), before);
     }
 
     #[test]
