@@ -2,13 +2,16 @@
  * with a simulated user, saved after every answer into two flash "slots" with a sequence
  * number (power-loss safe: write the payload, then its sequence number; on start-up restore
  * the valid slot with the highest number), a power loss, and a restore that continues with
- * the same bits as the learner that never stopped.
+ * the same bits as the learner that never stopped; and a real-time twin that answers with
+ * consim_learner_answer_deferred and runs the rejuvenation in slices (consim_learner_work).
  *
  * Checks: CONSIM_LEARNER_FOOTPRINT equals consim_learner_footprint; the restored learner
  * asks the same queries and ends with bit-identical means and save bytes; a torn write
  * (the newest slot corrupted) is rejected by restore and the older slot is used; restore
  * of a corrupt buffer leaves the learner unchanged (its saved bytes; tests/tests/learner_ffi.rs
- * compares the raw object memory). */
+ * compares the raw object memory); the real-time twin, its slices run to completion after
+ * every answer, ends bit-identical to the learner answered in one call, and its mean is
+ * finite between slices. */
 #include "check.h"
 
 #include <string.h>
@@ -22,6 +25,7 @@
 #define ITERATIONS 20
 #define POWER_LOSS 10
 #define SLOT_BYTES 65536u
+#define WORK_BUDGET 100u /* rejuvenation moves per slice (R·M = 10 · 64 = 640 per resampling) */
 
 #define LEARNER_BYTES CONSIM_LEARNER_FOOTPRINT(DIM, SAMPLES, CAPACITY, STEPS, N_CAND, 0u, MIN_LENGTH)
 
@@ -45,7 +49,7 @@ typedef struct {
     unsigned char data[SLOT_BYTES];
 } slot_t;
 
-static learner_mem_t mem_a, mem_b, mem_c;
+static learner_mem_t mem_a, mem_b, mem_c, mem_d;
 static user_mem_t user_mem;
 static rng_mem_t rng_mem;
 static slot_t slots[2];
@@ -128,14 +132,14 @@ static consim_learner_t *init(learner_mem_t *mem, const consim_learner_config_t 
 int main(void) {
     consim_learner_config_t c;
     consim_user_config_t uc;
-    consim_learner_t *a = NULL, *b = NULL, *t = NULL;
+    consim_learner_t *a = NULL, *b = NULL, *t = NULL, *d = NULL;
     consim_user_t *user = NULL;
     consim_rng_t *rng = NULL;
     size_t bytes = 0, max_save = 0, na = 0, nb = 0;
     float mean_a[DIM], mean_b[DIM];
     int32_t ans[CONSIM_LEARNER_MAX_SEGMENTS];
     int it;
-    uint32_t k, seq = 0, restored;
+    uint32_t k, seq = 0, restored, left = 0, slice, sliced = 0;
 
     CHECK_STATUS(consim_learner_config_default(CONSIM_LEARNER_METHOD_EVERY, CONSIM_SCENARIO_OVERTAKING, &c),
                  CONSIM_STATUS_OK);
@@ -151,6 +155,7 @@ int main(void) {
     CHECK_STATUS(consim_learner_max_save_size(&c, &max_save), CONSIM_STATUS_OK);
     CHECK(max_save <= SLOT_BYTES);
     a = init(&mem_a, &c);
+    d = init(&mem_d, &c);
     memset(&uc, 0, sizeof uc);
     uc.beta = 1.0f;
     uc.myopic_gamma = 1.0f;
@@ -190,6 +195,18 @@ int main(void) {
             CHECK_STATUS(consim_learner_answer(b, ans, k), CONSIM_STATUS_OK);
         }
         CHECK_STATUS(consim_learner_answer(a, ans, k), CONSIM_STATUS_OK);
+        /* The real-time twin: a cheap answer, then the rejuvenation in bounded slices. */
+        CHECK_STATUS(next_query(d), CONSIM_STATUS_OK);
+        CHECK_STATUS(consim_learner_answer_deferred(d, ans, k), CONSIM_STATUS_OK);
+        CHECK_STATUS(consim_learner_work(d, 0, &left), CONSIM_STATUS_OK);
+        for (slice = 0; left > 0 && slice < 2u * SAMPLES * 10u; slice++) {
+            float m[DIM];
+            CHECK_STATUS(consim_learner_mean(d, m, DIM), CONSIM_STATUS_OK);
+            CHECK(m[0] == m[0] && m[0] - m[0] == 0.0f);
+            CHECK_STATUS(consim_learner_work(d, WORK_BUDGET, &left), CONSIM_STATUS_OK);
+            sliced++;
+        }
+        CHECK(left == 0);
         save_to_flash(a, ++seq);
         if (failures) goto done;
     }
@@ -200,6 +217,12 @@ int main(void) {
     CHECK_STATUS(consim_learner_save(a, save_a, SLOT_BYTES, &na), CONSIM_STATUS_OK);
     CHECK_STATUS(consim_learner_save(b, save_b, SLOT_BYTES, &nb), CONSIM_STATUS_OK);
     CHECK(na == nb && memcmp(save_a, save_b, na) == 0);
+    CHECK_STATUS(consim_learner_save(d, save_b, SLOT_BYTES, &nb), CONSIM_STATUS_OK);
+    CHECK(na == nb && memcmp(save_a, save_b, na) == 0);
+    CHECK(sliced > 0);
+    CHECK_STATUS(consim_learner_work(d, 1, NULL), CONSIM_STATUS_NULL_POINTER);
+    printf("learner: real-time twin bit-identical after %u work slices of %u moves\n", (unsigned)sliced,
+           (unsigned)WORK_BUDGET);
     {
         float m = 0.0f;
         CHECK_STATUS(consim_learner_goodness(a, W_TRUE, DIM, &m, NULL), CONSIM_STATUS_OK);
@@ -219,6 +242,7 @@ done:
     if (a != NULL) CHECK_STATUS(consim_learner_deinit(a), CONSIM_STATUS_OK);
     if (b != NULL) CHECK_STATUS(consim_learner_deinit(b), CONSIM_STATUS_OK);
     if (t != NULL) CHECK_STATUS(consim_learner_deinit(t), CONSIM_STATUS_OK);
+    if (d != NULL) CHECK_STATUS(consim_learner_deinit(d), CONSIM_STATUS_OK);
     if (user != NULL) CHECK_STATUS(consim_user_deinit(user), CONSIM_STATUS_OK);
     if (rng != NULL) CHECK_STATUS(consim_rng_deinit(rng), CONSIM_STATUS_OK);
     printf("learner: %d passed, %d failed\n", checks - failures, failures);

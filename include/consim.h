@@ -1893,6 +1893,8 @@ consim_status_t consim_learner_question(struct consim_learner_t *learner,
  * closed. `answers` may be NULL when `k == 0` (closes a query without questions). When the
  * evidence store is full, the oldest answers are folded into a quadratic prior first
  * (docs/learner-capacity.md), so a learner keeps learning for life in bounded memory.
+ * The update is complete on return: rejuvenation moves still pending from
+ * `consim_learner_answer_deferred` run too (at most one resampling's `R·M` moves in all).
  *
  * Errors (nothing changes): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
  * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (no open query),
@@ -1907,6 +1909,47 @@ CONSIM_MUST_USE
 consim_status_t consim_learner_answer(struct consim_learner_t *learner,
                                       const int32_t *answers,
                                       size_t k);
+
+/**
+ * `consim_learner_answer` with a bounded cost that does not grow with the number of
+ * stored answers (real time): the answers are stored and the particles reweighted; when
+ * that resamples, the Metropolis rejuvenation moves (`R·M` of them, each over every stored
+ * answer) are only scheduled. Run them with `consim_learner_work` when there is time. In
+ * between the learner is fully usable (queries, mean, save and restore carry the pending
+ * moves); an answer arriving while moves are pending is reweighted in as usual, and a new
+ * resampling drops the moves still pending from the previous one. Deterministic: the same
+ * calls with the same budgets give the same bits, and run to completion the result is
+ * bit-identical to `consim_learner_answer`. Cost on a Cortex-M4F: docs/data-sheet.md.
+ *
+ * Errors (nothing changes): as `consim_learner_answer`.
+ *
+ * # Safety
+ * As `consim_learner_answer`.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_learner_answer_deferred(struct consim_learner_t *learner,
+                                               const int32_t *answers,
+                                               size_t k);
+
+/**
+ * Runs at most `budget` pending rejuvenation moves (Metropolis proposals over every stored
+ * answer, in the order `consim_learner_answer` runs them) and writes to `*remaining` how
+ * many are still pending (0: the posterior is fully updated). `budget == 0` only reads the
+ * pending count. One move costs `d` normals, `d²` multiply-adds and `n·(d+1)`
+ * multiply-adds plus `n` log-sigmoids over the `n` stored answers: about
+ * `a + b·n` instructions on a Cortex-M4F (docs/data-sheet.md), so a caller with `I`
+ * instructions to spare runs `budget = I / (a + b·n)`.
+ *
+ * Errors (nothing changes): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`. `*remaining` is written only on success.
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; `remaining` valid for writing one `uint32_t`.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_learner_work(struct consim_learner_t *learner,
+                                    uint32_t budget,
+                                    uint32_t *remaining);
 
 /**
  * Posterior mean E[w] into `out` (`out_len == dim`).

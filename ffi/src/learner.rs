@@ -847,26 +847,16 @@ pub unsafe extern "C" fn consim_learner_question(
     CONSIM_STATUS_OK
 }
 
-/// Answers the open query with `k == questions` answer codes in question order
-/// (`CONSIM_ANSWER_PREFER_A` +1, `CONSIM_ANSWER_PREFER_B` −1, `CONSIM_ANSWER_ABOUT_EQUAL` 0
-/// only with `delta > 0`): one multiple-evidence update (eq. 5.12), then the query is
-/// closed. `answers` may be NULL when `k == 0` (closes a query without questions). When the
-/// evidence store is full, the oldest answers are folded into a quadratic prior first
-/// (docs/learner-capacity.md), so a learner keeps learning for life in bounded memory.
-///
-/// Errors (nothing changes): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (no open query),
-/// `CONSIM_STATUS_DIMENSION_MISMATCH` (`k != questions`), `CONSIM_STATUS_INVALID_ARGUMENT`
-/// (an unknown code, or 0 with `delta == 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED` (`k > 64`,
-/// or the store is full and cannot be folded: `delta > 0` or the Metropolis sampler).
+/// Reads `k` answer codes (`answers` may be NULL when `k == 0`) and runs `f` on the learner
+/// with them: the shared part of `consim_learner_answer` and `consim_learner_answer_deferred`.
 ///
 /// # Safety
-/// `learner` as for `consim_learner_deinit`; `answers` valid for reading `k` `int32_t`.
-#[no_mangle]
-pub unsafe extern "C" fn consim_learner_answer(
+/// As `consim_learner_answer`.
+unsafe fn answer_with(
     learner: *mut consim_learner_t,
     answers: *const i32,
     k: usize,
+    f: impl FnOnce(&mut Learner<'_, &mut LearnerState>, &[Answer]) -> consim_core::Result<()>,
 ) -> consim_status_t {
     let codes: &[i32] = if k == 0 && answers.is_null() {
         &[]
@@ -883,7 +873,86 @@ pub unsafe extern "C" fn consim_learner_answer(
     }
     let ans = buf.get(..codes.len()).unwrap_or(&[]);
     // SAFETY: forwarded.
-    tri!(unsafe { with_learner(learner, |l| l.answer(ans).map_err(consim_status_t::from)) });
+    tri!(unsafe { with_learner(learner, |l| f(l, ans).map_err(consim_status_t::from)) });
+    CONSIM_STATUS_OK
+}
+
+/// Answers the open query with `k == questions` answer codes in question order
+/// (`CONSIM_ANSWER_PREFER_A` +1, `CONSIM_ANSWER_PREFER_B` −1, `CONSIM_ANSWER_ABOUT_EQUAL` 0
+/// only with `delta > 0`): one multiple-evidence update (eq. 5.12), then the query is
+/// closed. `answers` may be NULL when `k == 0` (closes a query without questions). When the
+/// evidence store is full, the oldest answers are folded into a quadratic prior first
+/// (docs/learner-capacity.md), so a learner keeps learning for life in bounded memory.
+/// The update is complete on return: rejuvenation moves still pending from
+/// `consim_learner_answer_deferred` run too (at most one resampling's `R·M` moves in all).
+///
+/// Errors (nothing changes): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (no open query),
+/// `CONSIM_STATUS_DIMENSION_MISMATCH` (`k != questions`), `CONSIM_STATUS_INVALID_ARGUMENT`
+/// (an unknown code, or 0 with `delta == 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED` (`k > 64`,
+/// or the store is full and cannot be folded: `delta > 0` or the Metropolis sampler).
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; `answers` valid for reading `k` `int32_t`.
+#[no_mangle]
+pub unsafe extern "C" fn consim_learner_answer(
+    learner: *mut consim_learner_t,
+    answers: *const i32,
+    k: usize,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    unsafe { answer_with(learner, answers, k, |l, a| l.answer(a)) }
+}
+
+/// `consim_learner_answer` with a bounded cost that does not grow with the number of
+/// stored answers (real time): the answers are stored and the particles reweighted; when
+/// that resamples, the Metropolis rejuvenation moves (`R·M` of them, each over every stored
+/// answer) are only scheduled. Run them with `consim_learner_work` when there is time. In
+/// between the learner is fully usable (queries, mean, save and restore carry the pending
+/// moves); an answer arriving while moves are pending is reweighted in as usual, and a new
+/// resampling drops the moves still pending from the previous one. Deterministic: the same
+/// calls with the same budgets give the same bits, and run to completion the result is
+/// bit-identical to `consim_learner_answer`. Cost on a Cortex-M4F: docs/data-sheet.md.
+///
+/// Errors (nothing changes): as `consim_learner_answer`.
+///
+/// # Safety
+/// As `consim_learner_answer`.
+#[no_mangle]
+pub unsafe extern "C" fn consim_learner_answer_deferred(
+    learner: *mut consim_learner_t,
+    answers: *const i32,
+    k: usize,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    unsafe { answer_with(learner, answers, k, |l, a| l.answer_deferred(a)) }
+}
+
+/// Runs at most `budget` pending rejuvenation moves (Metropolis proposals over every stored
+/// answer, in the order `consim_learner_answer` runs them) and writes to `*remaining` how
+/// many are still pending (0: the posterior is fully updated). `budget == 0` only reads the
+/// pending count. One move costs `d` normals, `d²` multiply-adds and `n·(d+1)`
+/// multiply-adds plus `n` log-sigmoids over the `n` stored answers: about
+/// `a + b·n` instructions on a Cortex-M4F (docs/data-sheet.md), so a caller with `I`
+/// instructions to spare runs `budget = I / (a + b·n)`.
+///
+/// Errors (nothing changes): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`. `*remaining` is written only on success.
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; `remaining` valid for writing one `uint32_t`.
+#[no_mangle]
+pub unsafe extern "C" fn consim_learner_work(
+    learner: *mut consim_learner_t,
+    budget: u32,
+    remaining: *mut u32,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let o = tri!(unsafe { Out::new(remaining) });
+    // SAFETY: forwarded.
+    let left =
+        tri!(unsafe { with_learner(learner, |l| l.work(budget).map_err(consim_status_t::from)) });
+    o.write(left);
     CONSIM_STATUS_OK
 }
 
