@@ -137,3 +137,55 @@ unsigned long bits_stack_used(void)
     }
     return (unsigned long)((const unsigned char *)g_paint_hi - (const unsigned char *)p);
 }
+
+/* ---- instruction counter --------------------------------------------------------------
+ * Under QEMU with -icount shift=0 the virtual clock advances 1 ns per executed instruction,
+ * and SysTick (processor clock) ticks at the board's clock rate, so the tick count of a call
+ * is proportional to its instruction count. bits_icount_start calibrates the ratio once on a
+ * loop of known length (2 instructions per iteration) and starts the 24-bit down-counter;
+ * bits_icount_stop returns the instructions since the start, or ULONG_MAX if the counter
+ * wrapped (SysTick's COUNTFLAG: more than 2^24 ticks, about 670 M instructions at 40
+ * instructions per tick). Resolution: one tick (40 instructions on mps2-an386). On real
+ * hardware the figure is cycles scaled by the calibration, not instructions. */
+#define SYST_CSR (*(volatile uint32_t *)0xE000E010u)
+#define SYST_RVR (*(volatile uint32_t *)0xE000E014u)
+#define SYST_CVR (*(volatile uint32_t *)0xE000E018u)
+#define CALIBRATION_LOOPS 100000u
+
+static uint32_t g_calib_ticks;
+static uint32_t g_icount_t0;
+
+static void systick_restart(void)
+{
+    SYST_CSR = 0u;
+    SYST_RVR = 0xFFFFFFu;
+    SYST_CVR = 0u; /* any write clears the counter and COUNTFLAG */
+    SYST_CSR = 5u; /* enable, processor clock, no interrupt */
+    g_icount_t0 = SYST_CVR;
+}
+
+void bits_icount_start(void)
+{
+    if (g_calib_ticks == 0u) {
+        uint32_t n = CALIBRATION_LOOPS, t1;
+        systick_restart();
+        __asm__ volatile("1: subs %0, %0, #1\n\tbne 1b" : "+r"(n) : : "cc");
+        t1 = SYST_CVR;
+        g_calib_ticks = (g_icount_t0 - t1) & 0xFFFFFFu;
+        if (g_calib_ticks == 0u) {
+            g_calib_ticks = 1u;
+        }
+    }
+    systick_restart();
+}
+
+unsigned long bits_icount_stop(void)
+{
+    uint32_t t1 = SYST_CVR;
+    uint64_t ticks;
+    if (SYST_CSR & (1u << 16)) {
+        return (unsigned long)-1;
+    }
+    ticks = (g_icount_t0 - t1) & 0xFFFFFFu;
+    return (unsigned long)((ticks * (2u * CALIBRATION_LOOPS) + g_calib_ticks / 2u) / g_calib_ticks);
+}

@@ -801,8 +801,10 @@ impl<'a> Posterior<'a> {
         // Bounded by `budget` and by the `remaining ≤ R·M` moves.
         let run = budget.min(work.remaining);
         for _ in 0..run {
-            let done = (total - work.remaining) as usize;
-            let i = done / r as usize;
+            let done = total.saturating_sub(work.remaining);
+            let Some(i) = done.checked_div(r).map(|i| i as usize) else {
+                break;
+            };
             let (Some(w), Some(ll)) = (p.samples.get_mut(i * d..(i + 1) * d), p.loglik.get_mut(i))
             else {
                 break;
@@ -818,8 +820,8 @@ impl<'a> Posterior<'a> {
                 &mut self.st.mcmc,
             )
             .unwrap_or(false);
-            work.accepted += moved as u32;
-            work.remaining -= 1;
+            work.accepted = work.accepted.saturating_add(moved as u32);
+            work.remaining = work.remaining.saturating_sub(1);
         }
         if work.remaining == 0 {
             self.st.acceptance = (work.accepted as f64 / total as f64) as f32;
