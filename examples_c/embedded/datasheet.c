@@ -36,7 +36,10 @@ unsigned long bits_icount_stop(void);
 #endif
 #define DIM CONSIM_FEATURES
 #define CAPACITY 256u
-#define QUERIES 256u
+#ifndef DS_QUERIES
+#define DS_QUERIES 256u
+#endif
+#define QUERIES DS_QUERIES
 #define STEPS 148u
 #define MIN_LENGTH 10u
 #define WORK_BUDGET 64u

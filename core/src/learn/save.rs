@@ -35,16 +35,38 @@ pub const VERSION: u32 = 2;
 /// Words of the header.
 const HEADER_WORDS: usize = 4;
 
+/// The CRC-32 register after shifting the 4 low bits of `i` through it (bitwise), for
+/// [`crc32`]'s nibble table.
+const fn crc_nibble(i: u32) -> u32 {
+    let mut c = i;
+    let mut k = 0;
+    while k < 4 {
+        c = (c >> 1) ^ (0xEDB8_8320 & (c & 1).wrapping_neg());
+        k += 1;
+    }
+    c
+}
+
+/// [`crc32`]'s 16-entry table (64 bytes of flash): `CRC_NIBBLE[i] = crc_nibble(i)`.
+const CRC_NIBBLE: [u32; 16] = {
+    let mut t = [0u32; 16];
+    let mut i = 0;
+    while i < 16 {
+        t[i] = crc_nibble(i as u32);
+        i += 1;
+    }
+    t
+};
+
 /// CRC-32 (IEEE 802.3 polynomial `0xEDB88320`, reflected, initial and final XOR
-/// `0xFFFFFFFF`; zlib's `crc32`) of `bytes`, bitwise (8 steps per byte, no table).
+/// `0xFFFFFFFF`; zlib's `crc32`) of `bytes`, a nibble at a time (two table steps per byte:
+/// a quarter of the bitwise loop's instructions on a Cortex-M4F).
 pub fn crc32(bytes: &[u8]) -> u32 {
     let mut c = 0xFFFF_FFFFu32;
     for &b in bytes {
         c ^= u32::from(b);
-        for _ in 0..8 {
-            let mask = (c & 1).wrapping_neg();
-            c = (c >> 1) ^ (0xEDB8_8320 & mask);
-        }
+        c = (c >> 4) ^ CRC_NIBBLE[(c & 15) as usize];
+        c = (c >> 4) ^ CRC_NIBBLE[(c & 15) as usize];
     }
     !c
 }
@@ -533,6 +555,27 @@ mod tests {
 
     const D: usize = 3;
     const W: [f32; D] = [0.6, -0.5, 0.3];
+
+    /// The bitwise definition (8 shift steps per byte), against which the table is checked.
+    fn crc32_bitwise(bytes: &[u8]) -> u32 {
+        let mut c = 0xFFFF_FFFFu32;
+        for &b in bytes {
+            c ^= u32::from(b);
+            for _ in 0..8 {
+                c = (c >> 1) ^ (0xEDB8_8320 & (c & 1).wrapping_neg());
+            }
+        }
+        !c
+    }
+
+    #[test]
+    fn crc32_table_equals_the_bitwise_definition() {
+        let mut r = Rng::from_seed(8);
+        for n in 0..300 {
+            let b: Vec<u8> = (0..n).map(|_| r.next_u32() as u8).collect();
+            assert_eq!(crc32(&b), crc32_bitwise(&b));
+        }
+    }
 
     #[test]
     fn crc32_known_vectors() {

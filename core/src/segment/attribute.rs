@@ -127,6 +127,7 @@ pub struct AttributeStream<'a> {
     floor: f32,
     next: usize,
     heading: f32,
+    curvature: bool,
 }
 
 impl<'a> AttributeStream<'a> {
@@ -144,12 +145,24 @@ impl<'a> AttributeStream<'a> {
             floor: curvature_min_speed * dt,
             next: 0,
             heading: 0.0,
+            curvature: true,
         }
+    }
+
+    /// This stream with the curvature attribute computed only if `on` (else it yields 0 for
+    /// it): a criterion that ignores curvature saves the distance of every step (`hypotf`,
+    /// which computes in double precision: software arithmetic on a Cortex-M4F).
+    pub(crate) fn with_curvature(mut self, on: bool) -> Self {
+        self.curvature = on;
+        self
     }
 
     /// Curvature of the step from sample `t−1` to `t` (`t ≥ 1`) that turns by `turn` rad, in
     /// 1/m.
     fn curvature(&self, turn: f32, prev: &State, cur: &State) -> f32 {
+        if !self.curvature {
+            return 0.0;
+        }
         let ds = libm::hypotf(cur[0] - prev[0], cur[1] - prev[1]);
         let k = turn / ds.max(self.floor);
         k.clamp(-f32::MAX, f32::MAX)

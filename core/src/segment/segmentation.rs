@@ -37,7 +37,7 @@
 //! The number of segments is bounded by the const generic capacity `K` of [`Segmentation`].
 
 use super::attribute::{
-    validate_trajectory, AttributeStream, AttributeValues, State, ATTRIBUTE_COUNT,
+    validate_trajectory, Attribute, AttributeStream, AttributeValues, State, ATTRIBUTE_COUNT,
 };
 use super::criterion::{Criterion, RangeWindow};
 use crate::features::TrajectoryView;
@@ -523,8 +523,9 @@ fn emit(out: &mut [u32], count: &mut usize, end: usize) -> bool {
 /// criterion on either trajectory. At most `n` iterations.
 fn greedy(a: &[State], b: &[State], dt: f32, c: &Criterion, out: &mut [u32]) -> Outcome {
     let cms = c.curvature_min_speed;
-    let sa = AttributeStream::new_unchecked(a, dt, cms);
-    let sb = AttributeStream::new_unchecked(b, dt, cms);
+    let curv = c.epsilon[Attribute::Curvature.index()].is_some();
+    let sa = AttributeStream::new_unchecked(a, dt, cms).with_curvature(curv);
+    let sb = AttributeStream::new_unchecked(b, dt, cms).with_curvature(curv);
     let mut count = 0;
     let mut win: Option<(RangeWindow, RangeWindow)> = None;
     for (t, (va, vb)) in sa.zip(sb).enumerate() {
@@ -567,6 +568,7 @@ impl<'w> Deque<'w> {
         }
     }
 
+    #[inline]
     fn front(&self) -> Option<usize> {
         if self.head < self.tail {
             self.buf.get(self.head).map(|&i| i as usize)
@@ -575,6 +577,7 @@ impl<'w> Deque<'w> {
         }
     }
 
+    #[inline]
     fn back(&self) -> Option<usize> {
         if self.head < self.tail {
             self.buf.get(self.tail - 1).map(|&i| i as usize)
@@ -584,6 +587,7 @@ impl<'w> Deque<'w> {
     }
 
     /// Pops from the back while `pop(back)` holds, then pushes `i`.
+    #[inline]
     fn push_popping(&mut self, i: usize, pop: impl Fn(usize) -> bool) {
         while self.back().is_some_and(&pop) {
             self.tail -= 1;
@@ -594,6 +598,7 @@ impl<'w> Deque<'w> {
         }
     }
 
+    #[inline]
     fn pop_front_below(&mut self, lo: usize) {
         while self.front().is_some_and(|i| i < lo) {
             self.head += 1;
@@ -618,6 +623,9 @@ struct Series<'w> {
     vals: &'w mut [u32],
     min: Deque<'w>,
     max: Deque<'w>,
+    /// Smallest start of a window ending at the last step on which this series' range
+    /// criterion holds (never decreases).
+    lo: usize,
 }
 
 impl<'w> Series<'w> {
@@ -627,14 +635,17 @@ impl<'w> Series<'w> {
             vals: take(work, n)?,
             min: Deque::new(take(work, n)?),
             max: Deque::new(take(work, n)?),
+            lo: 0,
         })
     }
 
+    #[inline]
     fn val(vals: &[u32], i: usize) -> f32 {
         vals.get(i).map_or(0.0, |b| f32::from_bits(*b))
     }
 
     /// Appends the value of step `t`.
+    #[inline]
     fn push(&mut self, t: usize, v: f32) {
         if self.epsilon.is_none() {
             return;
@@ -647,17 +658,24 @@ impl<'w> Series<'w> {
         self.max.push_popping(t, |i| Self::val(vals, i) <= v);
     }
 
-    /// Whether the range criterion holds on the current window.
-    fn holds(&self) -> bool {
-        match (self.epsilon, self.min.front(), self.max.front()) {
-            (Some(e), Some(i), Some(k)) => Self::val(self.vals, k) - Self::val(self.vals, i) <= e,
-            _ => true,
+    /// Moves this series' window start `lo` right until the range criterion holds on
+    /// `[lo, t]` (`t` the last pushed step): while the range of the fronts exceeds ε, every
+    /// start up to the older front keeps both fronts, so `lo` jumps past it. Each iteration
+    /// pops at least one front (the window `[t, t]` always holds: range 0 ≤ ε), so the work
+    /// over a whole pass is bounded by the pushes.
+    #[inline]
+    fn shrink(&mut self) {
+        let Some(e) = self.epsilon else {
+            return;
+        };
+        while let (Some(i), Some(k)) = (self.min.front(), self.max.front()) {
+            if Self::val(self.vals, k) - Self::val(self.vals, i) <= e {
+                break;
+            }
+            self.lo = i.min(k) + 1;
+            self.min.pop_front_below(self.lo);
+            self.max.pop_front_below(self.lo);
         }
-    }
-
-    fn drop_below(&mut self, lo: usize) {
-        self.min.pop_front_below(lo);
-        self.max.pop_front_below(lo);
     }
 }
 
@@ -688,8 +706,9 @@ fn min_length_dp(
         return Outcome::Infeasible;
     }
     let cms = c.curvature_min_speed;
-    let sa = AttributeStream::new_unchecked(a, dt, cms);
-    let sb = AttributeStream::new_unchecked(b, dt, cms);
+    let curv = c.epsilon[Attribute::Curvature.index()].is_some();
+    let sa = AttributeStream::new_unchecked(a, dt, cms).with_curvature(curv);
+    let sb = AttributeStream::new_unchecked(b, dt, cms).with_curvature(curv);
     let mut dq = Deque::new(dqbuf);
     let get = |best: &[u32], i: usize| best.get(i).copied().unwrap_or(INF);
     if let Some(b0) = best.get_mut(0) {
@@ -706,12 +725,11 @@ fn min_length_dp(
             };
             ser.push(t, v.copied().unwrap_or(0.0));
         }
-        // Shrink the window [lo, t] until valid; [t, t] always is (range 0 ≤ ε).
-        while lo < t && !series.iter().flatten().all(Series::holds) {
-            lo += 1;
-            for ser in series.iter_mut().flatten() {
-                ser.drop_below(lo);
-            }
+        // The smallest valid start of the conjunction is the largest of the series' own
+        // (each criterion is decreasing monotone); [t, t] is always valid (range 0 ≤ ε).
+        for ser in series.iter_mut().flatten() {
+            ser.shrink();
+            lo = lo.max(ser.lo);
         }
         if j >= l {
             let i = j - l;
