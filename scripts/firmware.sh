@@ -16,8 +16,12 @@
 #   6. the same for Cortex-M3 without FPU (thumbv7m-none-eabi, soft float, lm3s6965evb);
 #   7. cargo build of consim-core and consim-ffi for thumbv7m-none-eabi;
 #   8. on both boards, runs examples_c/embedded/stack.c (one call of every group of entry
-#      points) and checks each call's painted-stack high-water against the committed budget
-#      table examples_c/embedded/budget.txt;
+#      points) and examples_c/embedded/datasheet.c (the learner's real-time calls at M = 128
+#      and 512, counted under QEMU -icount; on the M3 on mps2-an385 for its RAM) and checks
+#      each call's painted-stack high-water, instruction count, the learner's RAM and the
+#      data-sheet firmware's flash against the committed budget table
+#      examples_c/embedded/budget.txt (scripts/data-sheet.sh makes the README's data sheet
+#      from it; its drift check runs here too);
 #   and reports the stack high-water mark (stack painting) and the .text size.
 # Prints `firmware: N passed, M failed` last; exits non-zero on any failure. Installs nothing:
 # if qemu-system-arm or the arm-none-eabi toolchain is missing it prints SKIP and exits 0,
@@ -45,6 +49,16 @@ finish() {
   [ "$fail" -eq 0 ] && exit 0
   exit 1
 }
+
+# The README's data sheet is generated from the budget table: no tools needed to check it.
+dslog=$(mktemp)
+if scripts/data-sheet.sh --check >"$dslog" 2>&1; then
+  ok "README.md's data sheet matches $BUDGET (scripts/data-sheet.sh --check)"
+else
+  bad "README.md's data sheet drifted from $BUDGET (run scripts/data-sheet.sh --write)"
+  tail -20 "$dslog" | sed 's/^/    /'
+fi
+rm -f "$dslog"
 
 missing=""
 for t in qemu-system-arm arm-none-eabi-gcc arm-none-eabi-readelf arm-none-eabi-nm arm-none-eabi-size; do
@@ -192,43 +206,98 @@ firmware() {
   report "$label" "$elf" "$OUT/bits-$mk.map" "$run"
 }
 
-# stack_table <label> <make target> <qemu machine> <qemu cpu> <budget column>: runs stack.c on
-# the board and compares every "# stack <group> <bytes>" line with the budget table.
-stack_table() {
-  local label=$1 mk=$2 machine=$3 cpu=$4 col=$5 elf=$OUT/stack-$2.elf run=$OUT/stack-$2.out rc
-  rm -f "$elf" "$run"
-  step "$label: build stack.c (every group of entry points)" "${MAKE_EMB[@]}" "stack-$mk" || return
-  timeout 60 qemu-system-arm -machine "$machine" -cpu "$cpu" -nographic -monitor none \
-    -semihosting-config enable=on,target=native -kernel "$elf" >"$run" 2>"$run.err"
+# run_board <label> <elf> <qemu machine> <qemu cpu> <output> [qemu args...]: runs a firmware
+# image, PASS/FAIL on its exit status.
+run_board() {
+  local label=$1 elf=$2 machine=$3 cpu=$4 run=$5 rc
+  shift 5
+  timeout 120 qemu-system-arm -machine "$machine" -cpu "$cpu" -nographic -monitor none \
+    -semihosting-config enable=on,target=native "$@" -kernel "$elf" >"$run" 2>"$run.err"
   rc=$?
   if [ "$rc" -ne 0 ]; then
-    bad "$label: stack.c exit status $rc (124 = timeout)"
+    bad "$label: $(basename "$elf") exit status $rc (124 = timeout)"
     tail -5 "$run" "$run.err" | sed 's/^/    /'
-    return
+    return 1
   fi
-  awk -v col="$col" -v label="$label" '
+  ok "$label: $(basename "$elf") runs under qemu -machine $machine (exit 0)"
+}
+
+# budget_awk <budget table> <label> <target> <measured lines file>: compares every
+# "# <measure> <group> <value>" line (stack, instr, ram, flash) with column <measure>_<target>
+# of the table; prints PASS/FAIL lines and "BUDGETTABLE <passed> <failed>". Fails a value
+# above its budget, a measured value without a budget, and a budgeted group not measured.
+budget_awk() {
+  awk -v target="$3" -v label="$2" '
     FNR == NR {
       if ($0 ~ /^#/ || NF == 0) next
-      if (!hdr) { for (i = 1; i <= NF; i++) if ($i == col) c = i; hdr = 1; next }
-      if (c) budget[$1] = $c
+      if (!hdr) { for (i = 2; i <= NF; i++) col[i] = $i; ncol = NF; hdr = 1; next }
+      for (i = 2; i <= ncol; i++) {
+        split(col[i], m, "_")
+        if (m[2] == target && $i != "-") budget[m[1] SUBSEP $1] = $i
+      }
       next
     }
-    /^# stack / {
-      g = $3; v = $4 + 0; seen[g] = 1
-      if (!(g in budget) || budget[g] == "-") { printf "FAIL: %s: %s %d B has no budget\n", label, g, v; bad++; next }
-      if (v > budget[g] + 0) { printf "FAIL: %s: %s stack %d B above its budget %d B\n", label, g, v, budget[g]; bad++ }
-      else { printf "PASS: %s: %s stack %d B within budget %d B%s\n", label, g, v, budget[g], (v > 4096 ? " (above the 4096 B target)" : ""); good++ }
+    /^# (stack|instr|ram|flash) / {
+      k = $2 SUBSEP $3; v = $4 + 0; seen[k] = 1
+      if (!(k in budget)) { printf "FAIL: %s: %s %s = %d has no budget\n", label, $3, $2, v; bad++; next }
+      if (v > budget[k] + 0) { printf "FAIL: %s: %s %s %d above its budget %d\n", label, $3, $2, v, budget[k]; bad++ }
+      else { printf "PASS: %s: %s %s %d within budget %d%s\n", label, $3, $2, v, budget[k], ($2 == "stack" && v > 4096 ? " (above the 4096 B target)" : ""); good++ }
     }
     END {
-      if (!c) { printf "FAIL: %s: no column %s in the budget table\n", label, col; bad++ }
-      for (g in budget) if (!(g in seen) && budget[g] != "-") { printf "FAIL: %s: group %s not measured\n", label, g; bad++ }
-      printf "STACKTABLE %d %d\n", good, bad
-    }' "$BUDGET" "$run" >"$run.check"
-  grep -v '^STACKTABLE' "$run.check"
-  local counts
-  counts=$(sed -n 's/^STACKTABLE //p' "$run.check")
+      for (k in budget) if (!(k in seen)) { split(k, p, SUBSEP); printf "FAIL: %s: %s %s not measured\n", label, p[2], p[1]; bad++ }
+      printf "BUDGETTABLE %d %d\n", good, bad
+    }' "$1" "$4"
+}
+
+# check_budgets <label> <target> <measured lines file>: budget_awk against the committed
+# table, counted; then the checker's own test: the same figures against a copy of the table
+# with the first instruction budget lowered to one below its measured value must fail on
+# exactly that entry.
+check_budgets() {
+  local label=$1 target=$2 measured=$3 counts g v low=$OUT/budget-lowered-$2.txt
+  budget_awk "$BUDGET" "$label" "$target" "$measured" >"$measured.check"
+  grep -v '^BUDGETTABLE' "$measured.check"
+  counts=$(sed -n 's/^BUDGETTABLE //p' "$measured.check")
   pass=$((pass + ${counts% *}))
   fail=$((fail + ${counts#* }))
+  read -r g v < <(awk '/^# instr / { print $3, $4; exit }' "$measured") || return 0
+  awk -v g="$g" -v v="$v" -v col="instr_$target" '
+    /^#/ || NF == 0 { print; next }
+    !hdr { for (i = 1; i <= NF; i++) if ($i == col) c = i; hdr = 1; print; next }
+    $1 == g && c { $c = v - 1 }
+    { print }' "$BUDGET" >"$low"
+  if budget_awk "$low" "$label" "$target" "$measured" |
+    grep -qx "FAIL: $label: $g instr $v above its budget $((v - 1))" &&
+    [ "$(budget_awk "$low" "$label" "$target" "$measured" | sed -n 's/^BUDGETTABLE [0-9]* //p')" = 1 ]; then
+    ok "$label: the checker fails when $g's instruction budget is lowered to $((v - 1)) (measured $v)"
+  else
+    bad "$label: the checker did not catch $g's instruction budget lowered below its measured $v"
+  fi
+}
+
+# board_table <label> <target> <stack machine> <stack cpu> <datasheet machine> <datasheet cpu>:
+# runs stack.c (one call of every group) and datasheet.c (the learner's real-time calls at
+# M = 128 and 512, instruction counts under -icount) on the board, adds the data-sheet
+# firmware's flash (.text + .data), and checks every figure against the budget table.
+board_table() {
+  local label=$1 t=$2 m1=$3 c1=$4 m2=$5 c2=$6 all=$OUT/measured-$2.txt elf
+  : >"$all"
+  rm -f "$OUT/stack-$t.elf" "$OUT"/datasheet-"$t"-m*.elf
+  if step "$label: build stack.c (every group of entry points)" "${MAKE_EMB[@]}" "stack-$t" &&
+    run_board "$label" "$OUT/stack-$t.elf" "$m1" "$c1" "$OUT/stack-$t.out"; then
+    grep '^# stack ' "$OUT/stack-$t.out" >>"$all"
+  fi
+  step "$label: build datasheet.c at M = 128 and 512" "${MAKE_EMB[@]}" "datasheet-$t" || return
+  for elf in "$OUT"/datasheet-"$t"-m128.elf "$OUT"/datasheet-"$t"-m512.elf; do
+    local run=${elf%.elf}.out m
+    m=${elf##*-m}
+    m=${m%.elf}
+    run_board "$label" "$elf" "$m2" "$c2" "$run" -icount shift=0 || continue
+    grep -E '^# (stack|instr|ram) ' "$run" >>"$all"
+    echo "# flash datasheet_m$m $(arm-none-eabi-size "$elf" | awk 'NR == 2 { print $1 + $2 }')" >>"$all"
+    sed -n 's/^# datasheet: M/INFO: '"$label"' data sheet: M/p' "$run"
+  done
+  check_budgets "$label" "$t" "$all"
 }
 
 t0=$(date +%s)
@@ -267,9 +336,18 @@ firmware "M3" thumbv7m-none-eabi m3 lm3s6965evb cortex-m3
 [ -s "$OUT/bits-m3.out" ] && [ -s "$OUT/bits-host.out" ] &&
   same "host C == M3 firmware" "$OUT/bits-host.out" "$OUT/bits-m3.out"
 
-echo "== painted-stack budget table ($BUDGET)"
-stack_table "M4F" m4f mps2-an386 cortex-m4 stack_m4f
-stack_table "M3" m3 lm3s6965evb cortex-m3 stack_m3
+echo "== budget table ($BUDGET): painted stack, instructions, RAM, flash"
+board_table "M4F" m4f mps2-an386 cortex-m4 mps2-an386 cortex-m4
+board_table "M3" m3 lm3s6965evb cortex-m3 mps2-an385 cortex-m3
+for m in 128 512; do
+  a=$OUT/datasheet-m4f-m$m.out b=$OUT/datasheet-m3-m$m.out
+  if [ -s "$a" ] && [ -s "$b" ] && [ "$(grep '^# bits ' "$a")" = "$(grep '^# bits ' "$b")" ] &&
+    grep -q '^# bits ' "$a"; then
+    ok "data sheet M = $m: M4F and M3 end with the same learner bits ($(sed -n 's/^# bits [^ ]* //p' "$a"))"
+  else
+    bad "data sheet M = $m: the M4F and M3 learners differ (or did not run)"
+  fi
+done
 
 echo "== no_std builds for thumbv7m-none-eabi"
 step "cargo build -p consim-core --target thumbv7m-none-eabi" \

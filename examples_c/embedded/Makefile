@@ -10,7 +10,7 @@
 # updates at d = 5, M = 512, counted by scripts/mcu-cost-posterior.sh); stack-m4f, stack-m3
 # (build/stack-*.elf: stack.c, the painted-stack high-water of every group of entry points,
 # checked against budget.txt); datasheet-m4f, datasheet-m3 (build/datasheet-*-m*.elf:
-# datasheet.c at M = 128 and 512 on the M4F, M = 128 on the M3: instructions and stack of
+# datasheet.c at M = 128 and 512 on the M4F and the M3: instructions and stack of
 # the learner's real-time calls, checked against budget.txt).
 
 ROOT       ?= ../..
@@ -86,15 +86,17 @@ $(OUT)/stack-m3.elf: stack.c startup.c lm3s6965.ld $(M3_LIB) | $(OUT)
 	  startup.c stack.c $(M3_LIB) -o $@
 
 datasheet-m4f: $(OUT)/datasheet-m4f-m128.elf $(OUT)/datasheet-m4f-m512.elf
-datasheet-m3: $(OUT)/datasheet-m3-m128.elf
+datasheet-m3: $(OUT)/datasheet-m3-m128.elf $(OUT)/datasheet-m3-m512.elf
 
 $(OUT)/datasheet-m4f-m%.elf: datasheet.c startup.c mps2_an386.ld $(M4F_LIB) | $(OUT)
 	$(ARM_CC) $(M4F_ARCH) $(FW_CFLAGS) -DDS_SAMPLES=$*u -DSTACK_PAINT_BYTES=32768u $(FW_LDFLAGS) \
 	  -T mps2_an386.ld startup.c datasheet.c $(M4F_LIB) -o $@
 
-$(OUT)/datasheet-m3-m%.elf: datasheet.c startup.c lm3s6965.ld $(M3_LIB) | $(OUT)
-	$(ARM_CC) $(M3_ARCH) $(FW_CFLAGS) -DDS_SAMPLES=$*u -DSTACK_PAINT_BYTES=8192u $(FW_LDFLAGS) \
-	  -T lm3s6965.ld startup.c datasheet.c $(M3_LIB) -o $@
+# The M3 data sheet runs on QEMU's mps2-an385 (Cortex-M3, the same 4 MiB memory map as the
+# an386): the lm3s6965's 64 KiB of RAM do not hold a learner at M = 128 with 148-step pairs.
+$(OUT)/datasheet-m3-m%.elf: datasheet.c startup.c mps2_an386.ld $(M3_LIB) | $(OUT)
+	$(ARM_CC) $(M3_ARCH) $(FW_CFLAGS) -DDS_SAMPLES=$*u -DSTACK_PAINT_BYTES=32768u $(FW_LDFLAGS) \
+	  -T mps2_an386.ld startup.c datasheet.c $(M3_LIB) -o $@
 
 $(OUT)/cost-m4f.elf: cost.c startup.c mps2_an386.ld $(M4F_LIB) | $(OUT)
 	$(ARM_CC) $(M4F_ARCH) $(WARN) -O2 -g -ffunction-sections -fdata-sections -ffp-contract=off \

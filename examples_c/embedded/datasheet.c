@@ -19,7 +19,8 @@
  *   save_mM, restore_mM  consim_learner_save / consim_learner_restore at 256 answers
  * It also prints the learner's RAM (footprint) and the fraction of resampling updates, and
  * checks the results: every status OK, the work runs to completion after every answer, the
- * restored learner saves the same bytes, and the learned mean points towards the user's w. */
+ * restored learner saves the same bytes, and the learned mean points towards the user's w;
+ * the FNV-1a hash of the final save is printed for firmware.sh to compare across boards. */
 #include <stdint.h>
 #include <stdio.h>
 #include <string.h>
@@ -43,14 +44,14 @@ unsigned long bits_icount_stop(void);
 #define STEPS 148u
 #define MIN_LENGTH 10u
 #define WORK_BUDGET 64u
-#define SAVE_BYTES 65536u
+#define SAVE_BYTES (2u * (DS_SAMPLES * 40u + 8192u)) /* two saves: one to restore, one to compare */
 
 #define LEARNER_BYTES CONSIM_LEARNER_FOOTPRINT(DIM, DS_SAMPLES, CAPACITY, STEPS, 2u, 0u, MIN_LENGTH)
 
 static union {
     uint64_t align;
     unsigned char bytes[LEARNER_BYTES];
-} g_mem, g_mem2;
+} g_mem;
 static union {
     uint64_t align;
     unsigned char bytes[CONSIM_RNG_FOOTPRINT];
@@ -133,7 +134,7 @@ static void make_pair(consim_rng_t *rng)
 int main(void)
 {
     consim_learner_config_t c;
-    consim_learner_t *l = NULL, *l2 = NULL;
+    consim_learner_t *l = NULL;
     consim_rng_t *rng = NULL;
     size_t bytes = 0, n = 0, n2 = 0;
     uint32_t q, left = 0, slice, resampling = 0, k;
@@ -155,7 +156,6 @@ int main(void)
         g_failures++;
     }
     expect_ok(consim_learner_init(g_mem.bytes, sizeof g_mem.bytes, &c, &l), "init");
-    expect_ok(consim_learner_init(g_mem2.bytes, sizeof g_mem2.bytes, &c, &l2), "init 2");
     expect_ok(consim_rng_init(g_rng_mem.bytes, sizeof g_rng_mem.bytes, 11, 40, &rng), "rng init");
     if (g_failures) return 1;
     for (q = 0; q < QUERIES && !g_failures; q++) {
@@ -205,9 +205,9 @@ int main(void)
     expect_ok(consim_learner_save(l, g_save, sizeof g_save, &n), "save");
     end(SAVE, 1);
     begin();
-    expect_ok(consim_learner_restore(l2, g_save, n), "restore");
+    expect_ok(consim_learner_restore(l, g_save, n), "restore");
     end(RESTORE, 1);
-    expect_ok(consim_learner_save(l2, g_save + n, sizeof g_save - n, &n2), "save 2");
+    expect_ok(consim_learner_save(l, g_save + n, sizeof g_save - n, &n2), "save 2");
     if (n2 != n || memcmp(g_save, g_save + n, n) != 0) {
         printf("FAIL datasheet: restored learner saves other bytes\n");
         g_failures++;
@@ -225,6 +225,14 @@ int main(void)
     printf("# datasheet: M = %u, %u answers, learner %lu B of RAM, save %lu B, %u of %u answers resampled\n",
            (unsigned)DS_SAMPLES, (unsigned)QUERIES, (unsigned long)bytes, (unsigned long)n, (unsigned)resampling,
            (unsigned)QUERIES);
+    {
+        /* The bits of the whole run (FNV-1a of the final save, which holds every particle,
+         * weight and stream state): scripts/firmware.sh compares the M4F's with the M3's. */
+        uint32_t h = 2166136261u;
+        size_t i;
+        for (i = 0; i < n; i++) h = (h ^ g_save[i]) * 16777619u;
+        printf("# bits datasheet_m%u save_fnv1a 0x%08lx\n", (unsigned)DS_SAMPLES, (unsigned long)h);
+    }
     printf("# ram learner_m%u %lu\n", (unsigned)DS_SAMPLES, (unsigned long)bytes);
     for (g = 0; g < GROUPS; g++) {
         printf("# instr %s_m%u %lu\n", g_groups[g].name, (unsigned)DS_SAMPLES, g_groups[g].instr);
@@ -232,7 +240,6 @@ int main(void)
     }
     printf("# instr update_choice_m%u %lu\n", (unsigned)DS_SAMPLES, worst_choice);
     expect_ok(consim_learner_deinit(l), "deinit");
-    expect_ok(consim_learner_deinit(l2), "deinit 2");
     expect_ok(consim_rng_deinit(rng), "rng deinit");
     printf("# datasheet: %s\n", g_failures ? "FAILED" : "ok");
     return g_failures != 0;
