@@ -50,8 +50,13 @@ use core::ops::Range;
 /// passes of O(n).
 pub const BISECTION_STEPS: u32 = 24;
 
-/// Words of workspace per step for the minimum-length dynamic programme.
-const WORK_PER_STEP: usize = 21;
+/// Words of workspace per step for the minimum-length dynamic programme: the attribute
+/// values of both trajectories ([`VALUE_WORDS_PER_STEP`]), the DP's best count, parent and
+/// window deque (3), and the min and max deques of every series (`2·SERIES`).
+const WORK_PER_STEP: usize = VALUE_WORDS_PER_STEP + 3 + 2 * SERIES;
+
+/// Words per step of the attribute values kept for the whole call (both trajectories).
+const VALUE_WORDS_PER_STEP: usize = SERIES;
 
 /// Number of attribute series a pair has (2 trajectories × [`ATTRIBUTE_COUNT`]).
 const SERIES: usize = 2 * ATTRIBUTE_COUNT;
@@ -294,12 +299,23 @@ pub fn segment_pair_into<const K: usize>(
     if work.len() < work_len(n, cfg.min_length) {
         return Err(Error::BufferTooSmall);
     }
+    let (values, work) = if cfg.min_length > 1 {
+        let (v, w) = work
+            .split_at_mut_checked(VALUE_WORDS_PER_STEP * n)
+            .ok_or(Error::BufferTooSmall)?;
+        let curvature = cfg.criterion.epsilon[Attribute::Curvature.index()].is_some();
+        attribute_bits(a, b, dt, cms, curvature, v);
+        (&*v, w)
+    } else {
+        (&[][..], work)
+    };
     let pass = Pass {
         a,
         b,
         dt,
         min_length: cfg.min_length,
         mode: cfg.mode,
+        values,
     };
     // One K-array for the whole call (the result itself), filled in place by every pass:
     // the stack holds no second copy of the ends (firmware stack budget).
@@ -437,6 +453,9 @@ struct Pass<'a> {
     dt: f32,
     min_length: usize,
     mode: PairMode,
+    /// The minimum-length DP's attribute values, computed once per call ([`attribute_bits`]):
+    /// A's `ATTRIBUTE_COUNT` series of `n` values, then B's (empty for the greedy scan).
+    values: &'a [u32],
 }
 
 impl Pass<'_> {
@@ -452,7 +471,7 @@ impl Pass<'_> {
             return Outcome::TooMany;
         };
         match self.mode {
-            PairMode::Joint => self.scan(self.a, self.b, c, out, work),
+            PairMode::Joint => self.scan((self.a, 0), (self.b, 1), c, out, work),
             PairMode::ThesisRule => self.thesis_rule::<K>(c, cap, out, work),
         }
     }
@@ -471,11 +490,11 @@ impl Pass<'_> {
         let Some(tmp) = tmp.get_mut(..cap) else {
             return Outcome::TooMany;
         };
-        let ka = match self.scan(self.a, self.a, c, tmp, work) {
+        let ka = match self.scan((self.a, 0), (self.a, 0), c, tmp, work) {
             Outcome::Done(k) => k,
             other => return other,
         };
-        match self.scan(self.b, self.b, c, out, work) {
+        match self.scan((self.b, 1), (self.b, 1), c, out, work) {
             // B has strictly more segments: its cuts are already in `out`.
             Outcome::Done(kb) if kb > ka => Outcome::Done(kb),
             Outcome::Done(_) => match (out.get_mut(..ka), tmp.get(..ka)) {
@@ -491,18 +510,42 @@ impl Pass<'_> {
         }
     }
 
+    /// One pass over the pair `(a, b)`; the second element of each is the trajectory's index
+    /// in [`Pass::values`] (0 = A, 1 = B).
     fn scan(
         &self,
-        a: &[State],
-        b: &[State],
+        (a, ia): (&[State], usize),
+        (b, ib): (&[State], usize),
         c: &Criterion,
         out: &mut [u32],
         work: &mut [u32],
     ) -> Outcome {
         if self.min_length <= 1 {
-            greedy(a, b, self.dt, c, out)
-        } else {
-            min_length_dp(a, b, self.dt, c, self.min_length, out, work)
+            return greedy(a, b, self.dt, c, out);
+        }
+        let n = a.len();
+        let per = ATTRIBUTE_COUNT * n;
+        let of = |i: usize| self.values.get(i * per..(i + 1) * per).unwrap_or(&[]);
+        // The same trajectory twice (the thesis rule): its own series suffice.
+        let second = if ia == ib { None } else { Some(of(ib)) };
+        min_length_dp(n, [Some(of(ia)), second], c, self.min_length, out, work)
+    }
+}
+
+/// Writes the attribute values of `a` and then `b` (as `f32` bits) into `out`
+/// (`2·ATTRIBUTE_COUNT·n` words, series by series: A's speed, heading, curvature, then B's),
+/// computing curvature only if `curvature` (else 0). Computed once per segmentation call:
+/// every pass of the tolerance bisection reads them.
+fn attribute_bits(a: &[State], b: &[State], dt: f32, cms: f32, curvature: bool, out: &mut [u32]) {
+    let n = a.len();
+    for (k, s) in [a, b].into_iter().enumerate() {
+        let stream = AttributeStream::new_unchecked(s, dt, cms).with_curvature(curvature);
+        for (t, v) in stream.enumerate() {
+            for (at, x) in v.iter().enumerate() {
+                if let Some(o) = out.get_mut((k * ATTRIBUTE_COUNT + at) * n + t) {
+                    *o = x.to_bits();
+                }
+            }
         }
     }
 }
@@ -617,10 +660,10 @@ fn take<'w>(work: &mut &'w mut [u32], len: usize) -> Option<&'w mut [u32]> {
 }
 
 /// One attribute series of one trajectory in the minimum-length DP: its values (as `f32`
-/// bits) and the monotone deques of its window minimum and maximum.
+/// bits, computed once per call) and the monotone deques of its window minimum and maximum.
 struct Series<'w> {
-    epsilon: Option<f32>,
-    vals: &'w mut [u32],
+    epsilon: f32,
+    vals: &'w [u32],
     min: Deque<'w>,
     max: Deque<'w>,
     /// Smallest start of a window ending at the last step on which this series' range
@@ -629,10 +672,10 @@ struct Series<'w> {
 }
 
 impl<'w> Series<'w> {
-    fn new(epsilon: Option<f32>, work: &mut &'w mut [u32], n: usize) -> Option<Self> {
+    fn new(epsilon: f32, vals: &'w [u32], work: &mut &'w mut [u32], n: usize) -> Option<Self> {
         Some(Series {
             epsilon,
-            vals: take(work, n)?,
+            vals,
             min: Deque::new(take(work, n)?),
             max: Deque::new(take(work, n)?),
             lo: 0,
@@ -644,32 +687,19 @@ impl<'w> Series<'w> {
         vals.get(i).map_or(0.0, |b| f32::from_bits(*b))
     }
 
-    /// Appends the value of step `t`.
+    /// Appends step `t` and moves the window start `lo` right until the range criterion
+    /// holds on `[lo, t]`: while the range of the fronts exceeds ε, every start up to the
+    /// older front keeps both fronts, so `lo` jumps past it. Each iteration pops at least one
+    /// front (the window `[t, t]` always holds: range 0 ≤ ε), so the work over a whole pass
+    /// is bounded by the pushes.
     #[inline]
-    fn push(&mut self, t: usize, v: f32) {
-        if self.epsilon.is_none() {
-            return;
-        }
-        if let Some(slot) = self.vals.get_mut(t) {
-            *slot = v.to_bits();
-        }
-        let vals = &*self.vals;
+    fn push(&mut self, t: usize) {
+        let vals = self.vals;
+        let v = Self::val(vals, t);
         self.min.push_popping(t, |i| Self::val(vals, i) >= v);
         self.max.push_popping(t, |i| Self::val(vals, i) <= v);
-    }
-
-    /// Moves this series' window start `lo` right until the range criterion holds on
-    /// `[lo, t]` (`t` the last pushed step): while the range of the fronts exceeds ε, every
-    /// start up to the older front keeps both fronts, so `lo` jumps past it. Each iteration
-    /// pops at least one front (the window `[t, t]` always holds: range 0 ≤ ε), so the work
-    /// over a whole pass is bounded by the pushes.
-    #[inline]
-    fn shrink(&mut self) {
-        let Some(e) = self.epsilon else {
-            return;
-        };
         while let (Some(i), Some(k)) = (self.min.front(), self.max.front()) {
-            if Self::val(self.vals, k) - Self::val(self.vals, i) <= e {
+            if Self::val(vals, k) - Self::val(vals, i) <= self.epsilon {
                 break;
             }
             self.lo = i.min(k) + 1;
@@ -680,18 +710,18 @@ impl<'w> Series<'w> {
 }
 
 /// Exact minimum-count segmentation with minimum length `l ≥ 2` (O(n) amortised, see module
-/// docs). The outer loop runs `n` times; every deque pop is paid for by a push, and `lo`
-/// advances at most `n` times in total.
+/// docs) of `n` steps whose attribute values (`ATTRIBUTE_COUNT` series of `n` words per
+/// trajectory, [`attribute_bits`]) are `trajectories` (`None`: not used). Only the series
+/// of enabled attributes run. The outer loop runs `n` times; every deque pop is paid for by
+/// a push.
 fn min_length_dp(
-    a: &[State],
-    b: &[State],
-    dt: f32,
+    n: usize,
+    trajectories: [Option<&[u32]>; 2],
     c: &Criterion,
     l: usize,
     out: &mut [u32],
     work: &mut [u32],
 ) -> Outcome {
-    let n = a.len();
     let mut rest = work;
     let (Some(best), Some(parent), Some(dqbuf)) = (
         take(&mut rest, n + 1),
@@ -700,35 +730,36 @@ fn min_length_dp(
     ) else {
         return Outcome::Infeasible;
     };
-    let mut series: [Option<Series<'_>>; SERIES] =
-        core::array::from_fn(|s| Series::new(c.epsilon[s % ATTRIBUTE_COUNT], &mut rest, n));
-    if series.iter().any(Option::is_none) {
-        return Outcome::Infeasible;
+    // The enabled series, packed at the front (at most SERIES).
+    let mut series: [Option<Series<'_>>; SERIES] = [const { None }; SERIES];
+    let mut active = 0usize;
+    for vals in trajectories.into_iter().flatten() {
+        for (at, e) in c.epsilon.iter().enumerate() {
+            let (Some(e), Some(v)) = (e, vals.get(at * n..(at + 1) * n)) else {
+                continue;
+            };
+            let (Some(slot), Some(ser)) =
+                (series.get_mut(active), Series::new(*e, v, &mut rest, n))
+            else {
+                return Outcome::Infeasible;
+            };
+            *slot = Some(ser);
+            active += 1;
+        }
     }
-    let cms = c.curvature_min_speed;
-    let curv = c.epsilon[Attribute::Curvature.index()].is_some();
-    let sa = AttributeStream::new_unchecked(a, dt, cms).with_curvature(curv);
-    let sb = AttributeStream::new_unchecked(b, dt, cms).with_curvature(curv);
+    let series = series.get_mut(..active).unwrap_or(&mut []);
     let mut dq = Deque::new(dqbuf);
     let get = |best: &[u32], i: usize| best.get(i).copied().unwrap_or(INF);
     if let Some(b0) = best.get_mut(0) {
         *b0 = 0;
     }
     let mut lo = 0usize;
-    for (t, (va, vb)) in sa.zip(sb).enumerate() {
+    for t in 0..n {
         let j = t + 1;
-        for (s, ser) in series.iter_mut().flatten().enumerate() {
-            let v = if s < ATTRIBUTE_COUNT {
-                va.get(s)
-            } else {
-                vb.get(s - ATTRIBUTE_COUNT)
-            };
-            ser.push(t, v.copied().unwrap_or(0.0));
-        }
         // The smallest valid start of the conjunction is the largest of the series' own
         // (each criterion is decreasing monotone); [t, t] is always valid (range 0 ≤ ε).
         for ser in series.iter_mut().flatten() {
-            ser.shrink();
+            ser.push(t);
             lo = lo.max(ser.lo);
         }
         if j >= l {
