@@ -39,8 +39,16 @@ section() {
           ms(v(b, "instr_m4f")), sp(v(a, "instr_m3")), sp(v(b, "instr_m3")), sp(v(b, "stack_m4f")), sp(v(b, "stack_m3"))
       }
       print ""
+      print "Every other group of entry points, one call at the small sizes of `examples_c/embedded/stack.c` (d = 5, M = 32, 16 answers, 24-step pairs; synthesis horizon 10; BNN of state 4, action 2, width 16, 8 transitions; rollout K = 8, H = 4):"
+      print ""
+      print "| group | M4F instructions | M3 instructions | stack M4F / M3 (B) |"
+      print "|---|---:|---:|---:|"
+      m = split("posterior_update segmentation segmentation_thesis_rule best_segment best_pair world_step features synthesis bnn_predict rollout", o, " ")
+      for (i = 1; i <= m; i++)
+        printf "| %s | %s | %s | %s / %s |\n", o[i], sp(v(o[i], "instr_m4f")), sp(v(o[i], "instr_m3")), sp(v(o[i], "stack_m4f")), sp(v(o[i], "stack_m3"))
+      print ""
       printf "RAM of the learner (`CONSIM_LEARNER_FOOTPRINT`, the posterior and two stored trajectories): %s B at M = 128, %s B at M = 512. ", sp(v("learner_m128", "ram_m4f")), sp(v("learner_m512", "ram_m4f"))
-      printf "Flash of the reward-learning-only firmware (`.text` + `.data`, learner and rng linked): %s B on the M4F, %s B on the M3.\n", sp(v("datasheet_m512", "flash_m4f")), sp(v("datasheet_m512", "flash_m3"))
+      printf "Flash of the reward-learning-only firmware `datasheet.c` (`.text` + `.data`: the learner, segmentation and rng, and newlib printf): %s B on the M4F, %s B on the M3.\n", sp(v("datasheet_m512", "flash_m4f")), sp(v("datasheet_m512", "flash_m3"))
     }' "$BUDGET"
 }
 

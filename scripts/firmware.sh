@@ -276,7 +276,7 @@ check_budgets() {
 }
 
 # board_table <label> <target> <stack machine> <stack cpu> <datasheet machine> <datasheet cpu>:
-# runs stack.c (one call of every group) and datasheet.c (the learner's real-time calls at
+# runs stack.c (one call of every group, small sizes; stack and instructions) and datasheet.c (the learner's real-time calls at
 # M = 128 and 512, instruction counts under -icount) on the board, adds the data-sheet
 # firmware's flash (.text + .data), and checks every figure against the budget table.
 board_table() {
@@ -284,8 +284,8 @@ board_table() {
   : >"$all"
   rm -f "$OUT/stack-$t.elf" "$OUT"/datasheet-"$t"-m*.elf
   if step "$label: build stack.c (every group of entry points)" "${MAKE_EMB[@]}" "stack-$t" &&
-    run_board "$label" "$OUT/stack-$t.elf" "$m1" "$c1" "$OUT/stack-$t.out"; then
-    grep '^# stack ' "$OUT/stack-$t.out" >>"$all"
+    run_board "$label" "$OUT/stack-$t.elf" "$m1" "$c1" "$OUT/stack-$t.out" -icount shift=0; then
+    grep -E '^# (stack|instr) ' "$OUT/stack-$t.out" >>"$all"
   fi
   step "$label: build datasheet.c at M = 128 and 512" "${MAKE_EMB[@]}" "datasheet-$t" || return
   for elf in "$OUT"/datasheet-"$t"-m128.elf "$OUT"/datasheet-"$t"-m512.elf; do

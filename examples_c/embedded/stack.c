@@ -8,7 +8,10 @@
  * Every object lives in static memory, so only the calls themselves use the stack. Each call
  * is checked to return CONSIM_STATUS_OK (a failing call would measure an early exit).
  * Sizes are small enough for the Cortex-M3 board's 64 KiB of RAM; the stack-hungry parts of
- * the calls do not depend on them (fixed-size locals). */
+ * the calls do not depend on them (fixed-size locals). Each call's instruction count at these
+ * sizes (run under QEMU -icount shift=0; startup.c's bits_icount_*) is printed as
+ *   # instr <group> <instructions>
+ * and budgeted in the same table (datasheet.c measures the learner's calls at full size). */
 #include <stdint.h>
 #include <stdio.h>
 #include <string.h>
@@ -17,6 +20,8 @@
 
 void bits_stack_paint(void);
 unsigned long bits_stack_used(void);
+void bits_icount_start(void);
+unsigned long bits_icount_stop(void);
 
 #define DIM 5
 #define SAMPLES 32
@@ -268,16 +273,19 @@ static const struct {
 int main(void)
 {
     size_t i;
-    unsigned long used[sizeof CASES / sizeof CASES[0]];
+    unsigned long used[sizeof CASES / sizeof CASES[0]], instr[sizeof CASES / sizeof CASES[0]];
     setup();
     for (i = 0; i < sizeof CASES / sizeof CASES[0]; i++) {
         g_group = CASES[i].group;
         bits_stack_paint();
+        bits_icount_start();
         CASES[i].run();
+        instr[i] = bits_icount_stop();
         used[i] = bits_stack_used();
     }
     for (i = 0; i < sizeof CASES / sizeof CASES[0]; i++) {
         printf("# stack %s %lu\n", CASES[i].group, used[i]);
+        printf("# instr %s %lu\n", CASES[i].group, instr[i]);
     }
     printf("# stack-table: %d failures\n", g_failures);
     return g_failures == 0 ? 0 : 1;
