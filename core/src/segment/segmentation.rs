@@ -46,8 +46,9 @@ use core::ops::Range;
 
 /// Number of bisection steps on the tolerance relaxation when a maximum number of segments is
 /// configured: the relaxation parameter is located to within `2^−24` of the full range.
-/// Each step runs one segmentation pass, so the worst-case cost is `(BISECTION_STEPS + 3)`
-/// passes of O(n).
+/// Each step runs one segmentation pass, so the worst-case cost is `(BISECTION_STEPS + 2)`
+/// passes of O(n) (the first at the configured tolerances, one per step, and one at the
+/// result unless the last step already ran there).
 pub const BISECTION_STEPS: u32 = 24;
 
 /// Words of workspace per step for the minimum-length dynamic programme: the attribute
@@ -334,16 +335,18 @@ pub fn segment_pair_into<const K: usize>(
         }
         let range = pair_range(a, b, dt, cms);
         let full = base.relaxed(1.0, &range);
-        if !matches!(pass.run(&full, cap, &mut seg.ends, work), Outcome::Done(_)) {
+        // At full relaxation every window of either trajectory holds (its range is at most
+        // that trajectory's whole range, and rounding is monotone), so one segment is valid
+        // exactly when it is long enough and allowed: no pass is needed to know it.
+        if n < cfg.min_length.max(1) || cap.min(K) == 0 {
             return Err(Error::InvalidArgument);
         }
         let (mut lo, mut hi) = (0.0f32, 1.0f32);
+        let mut last = Outcome::Infeasible;
         for _ in 0..BISECTION_STEPS {
             let mid = 0.5 * (lo + hi);
-            if matches!(
-                pass.run(&base.relaxed(mid, &range), cap, &mut seg.ends, work),
-                Outcome::Done(_)
-            ) {
+            last = pass.run(&base.relaxed(mid, &range), cap, &mut seg.ends, work);
+            if matches!(last, Outcome::Done(_)) {
                 hi = mid;
             } else {
                 lo = mid;
@@ -354,7 +357,12 @@ pub fn segment_pair_into<const K: usize>(
         } else {
             base.relaxed(hi, &range)
         };
-        outcome = pass.run(&seg.criterion, cap, &mut seg.ends, work);
+        // The last bisection pass ran at `hi` when it succeeded: its ends are in place.
+        outcome = if matches!(last, Outcome::Done(_)) {
+            last
+        } else {
+            pass.run(&seg.criterion, cap, &mut seg.ends, work)
+        };
     }
     match outcome {
         Outcome::Done(len) => {
