@@ -18,8 +18,11 @@
  * volume removal) over all pairs; `synth` (what scripts/run.sh uses, as the thesis does) —
  * the pair synthesised per method by multi-start L-BFGS (consim_query_synthesize, thesis
  * section 5.4) from the start of a fresh world seed.
- * Per iteration it prints m (goodness, eq. 6.1) and the alignment cos(E[w], w_true) of each
- * method, then the queries and answers each needed to reach m >= 0.9.
+ * For one seed it prints m (goodness, eq. 6.1) and the alignment cos(E[w], w_true) of each
+ * method per iteration, then the queries and answers each needed to reach m >= 0.9; with
+ * --seeds N it runs seeds S..S+N-1 and prints the means and standard errors over the seeds.
+ * The table is printed once every run is done; while running, a progress line goes to stderr
+ * only when stderr is a terminal (it is cleared before the table).
  *
  * The loop itself (query choice or synthesis, segmentation, what to ask, the update) is the
  * library's consim_learner_t, one per method; this program makes the candidate sets, plays
@@ -27,18 +30,30 @@
  * the same random streams; `--bits` prints the curves as hex float bits, which
  * tests/tests/experiment_c_equals_rust.rs compares with the Rust output.
  *
- * Usage: consim_demo [--scenario NAME] [--iterations N] [--seed S] [--samples M]
- *          [--candidates N] [--queries candidates|synth] [--acquisition ig|vr]
- *          [--segmentation joint|thesis] [--user-gamma G] [--csv FILE] [--bits]
+ * --csv FILE: the curves of one seed go to FILE; with --seeds N > 1 seed s goes to FILE with
+ * ".seed<s>" inserted before its extension (m.csv -> m.seed3.csv; out -> out.seed3). Each
+ * file is written whole or not at all: before anything runs the target must be a non-empty name in
+ * an existing folder and, if it exists, a regular file (a FIFO, device or directory is
+ * refused); the curves go to a temporary file created exclusively (mkstemp) in the target's
+ * folder, which is flushed to disk (fsync) and then renamed over the target.
+ *
+ * Usage: consim_demo --help (the options and the defaults; tests/tests/demo_cli.rs checks the
+ * defaults it prints against the ones it uses and against scripts/run.sh).
  * Without arguments it makes a short smoke run (overtaking, candidate set, 6 iterations,
  * 64 samples, 6 candidates: seconds even under valgrind, which the Makefile's checks run);
  * scripts/run.sh passes the full configuration (synthesised queries, 40 iterations).
  * Exit status 0 on success, 2 on bad input or a library error (nothing is left at --csv). */
+#define _POSIX_C_SOURCE 200809L
 #include "consim.h"
 
+#include <errno.h>
+#include <fcntl.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #define DIM CONSIM_FEATURES
 #define MAX_STEPS 512
@@ -47,6 +62,16 @@
 #define DT 0.1f
 #define N_METHODS 3
 #define SYNTH_HORIZON 148u
+#define MAX_COUNT 100000L
+/* Defaults of the no-argument run (printed by --help). */
+#define DEFAULT_ITERATIONS 6L
+#define DEFAULT_SAMPLES 64L
+#define DEFAULT_CANDIDATES 6L
+#define DEFAULT_SEED 0L
+#define DEFAULT_SEEDS 1L
+#define MAX_CANDIDATES 64L
+/* What scripts/run.sh passes (printed by --help; tests/tests/demo_cli.rs checks it is). */
+#define RUN_SH_ARGS "--queries synth --iterations 40 --samples 256 --candidates 16 --user-gamma 0.99"
 
 static const float W_TRUE[DIM] = {-0.4f, 0.6f, -0.65f, 0.15f, -0.15f};
 static const char *SCENARIOS[] = {"overtaking", "four_lanes", "merge", "intersection", "roundabout"};
@@ -60,12 +85,24 @@ typedef struct {
 
 typedef struct {
     uint32_t scenario, acquisition, mode;
-    long iterations, samples, candidates;
+    long iterations, samples, candidates, seeds;
     uint64_t seed;
     int bits, synth;
     float user_gamma;
     const char *csv;
 } options_t;
+
+/* The curves of one seed: per iteration 0..iterations and method, m, alignment, answers. */
+typedef struct {
+    float *m, *al;
+    size_t *answers;
+} curves_t;
+
+/* One --csv target: the final name and the exclusive temporary file in its folder. */
+typedef struct {
+    char *final_name, *tmp_name;
+    FILE *f;
+} csv_out_t;
 
 typedef union {
     uint64_t align;
@@ -97,6 +134,8 @@ static int ok(consim_status_t s, const char *what) {
 #define TRY(expr) \
     do { if (!ok((expr), #expr)) goto fail; } while (0)
 
+/* A decimal integer in [min, MAX_COUNT]: digits only (no sign, no leading space, no trailing
+ * characters), no overflow. */
 static int parse_count(const char *flag, const char *v, long min, long *out) {
     char *end = NULL;
     long n;
@@ -104,44 +143,63 @@ static int parse_count(const char *flag, const char *v, long min, long *out) {
         fprintf(stderr, "consim_demo: %s needs a value\n", flag);
         return 0;
     }
-    n = strtol(v, &end, 10);
-    if (end == v || *end != '\0') {
-        fprintf(stderr, "consim_demo: %s: not an integer: '%s'\n", flag, v);
+    if (v[0] < '0' || v[0] > '9') {
+        fprintf(stderr, "consim_demo: %s: not a decimal integer: '%s'\n", flag, v);
         return 0;
     }
-    if (n < min || n > 100000) {
-        fprintf(stderr, "consim_demo: %s: must be in [%ld, 100000], got %ld\n", flag, min, n);
+    errno = 0;
+    n = strtol(v, &end, 10);
+    if (*end != '\0') {
+        fprintf(stderr, "consim_demo: %s: not a decimal integer: '%s'\n", flag, v);
+        return 0;
+    }
+    if (errno == ERANGE || n < min || n > MAX_COUNT) {
+        fprintf(stderr, "consim_demo: %s: must be in [%ld, %ld], got '%s'\n", flag, min, MAX_COUNT, v);
         return 0;
     }
     *out = n;
     return 1;
 }
 
-static const char USAGE[] =
-    "usage: consim_demo [--scenario NAME] [--iterations N] [--seed S] [--samples M]\n"
-    "                   [--candidates N] [--queries candidates|synth] [--acquisition ig|vr]\n"
-    "                   [--segmentation joint|thesis] [--user-gamma G] [--csv FILE] [--bits]\n"
-    "  --scenario      overtaking (default), four_lanes, merge, intersection, roundabout\n"
-    "  --iterations    queries per method\n"
-    "  --seed          seed of the user, posteriors and queries\n"
-    "  --samples       posterior particles M\n"
-    "  --candidates    candidate trajectories per query (with --queries candidates)\n"
-    "  --queries       candidates: best pair of expert trajectories; synth: L-BFGS synthesis\n"
-    "  --acquisition   ig: information gain (default); vr: volume removal\n"
-    "  --segmentation  joint: common segments valid on both (default); thesis: thesis rule\n"
-"  --user-gamma G  user's myopic discount per step, in (0, 1]; 1 (default): judges summed features\n"
-    "  --csv FILE      also write every curve to FILE (written whole, or not at all)\n"
-    "  --bits          machine-readable output (IEEE bit patterns), for the C = Rust test\n";
+static void usage(FILE *to) {
+    fprintf(to,
+            "usage: consim_demo [--scenario NAME] [--iterations N] [--seed S] [--seeds N] [--samples M]\n"
+            "                   [--candidates N] [--queries candidates|synth] [--acquisition ig|vr]\n"
+            "                   [--segmentation joint|thesis] [--user-gamma G] [--csv FILE] [--bits]\n"
+            "  --scenario      overtaking (default), four_lanes, merge, intersection, roundabout\n"
+            "  --iterations N  queries per method (default %ld)\n"
+            "  --seed S        first seed of the user, posteriors and queries (default %ld)\n"
+            "  --seeds N       run seeds S..S+N-1; print means and standard errors (default %ld)\n"
+            "  --samples M     posterior particles (default %ld)\n"
+            "  --candidates N  candidate trajectories per query, 2..%ld, with --queries candidates\n"
+            "                  (default %ld)\n"
+            "  --queries       candidates (default): best pair of expert trajectories;\n"
+            "                  synth: L-BFGS synthesis (thesis section 5.4)\n"
+            "  --acquisition   ig: information gain (default); vr: volume removal\n"
+            "  --segmentation  joint: common segments valid on both (default); thesis: thesis rule\n"
+            "  --user-gamma G  user's myopic discount per step, in (0, 1]; 1 (default): judges summed\n"
+            "                  features\n"
+            "  --csv FILE      also write the curves to FILE (one seed), or one file per seed with\n"
+            "                  .seed<s> before the extension (m.csv -> m.seed3.csv); each written\n"
+            "                  whole or not at all; FILE must be a regular file or not exist\n"
+            "  --bits          machine-readable output (IEEE bit patterns, one seed), for the C = Rust\n"
+            "                  test\n"
+            "Integers are plain decimal digits. scripts/run.sh overrides the defaults with\n"
+            "  " RUN_SH_ARGS "\n",
+            DEFAULT_ITERATIONS, DEFAULT_SEED, DEFAULT_SEEDS, DEFAULT_SAMPLES, MAX_CANDIDATES,
+            DEFAULT_CANDIDATES);
+}
 
 static int parse(int argc, char **argv, options_t *o) {
     int i;
     o->scenario = CONSIM_SCENARIO_OVERTAKING;
     o->acquisition = CONSIM_ACQUISITION_INFORMATION_GAIN;
     o->mode = CONSIM_SEGMENT_MODE_JOINT;
-    o->iterations = 6;
-    o->samples = 64;
-    o->candidates = 6;
-    o->seed = 0;
+    o->iterations = DEFAULT_ITERATIONS;
+    o->samples = DEFAULT_SAMPLES;
+    o->candidates = DEFAULT_CANDIDATES;
+    o->seed = (uint64_t)DEFAULT_SEED;
+    o->seeds = DEFAULT_SEEDS;
     o->bits = 0;
     o->synth = 0;
     o->user_gamma = 1.0f;
@@ -150,7 +208,7 @@ static int parse(int argc, char **argv, options_t *o) {
         const char *f = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         long n = 0;
         if (strcmp(f, "--help") == 0 || strcmp(f, "-h") == 0) {
-            fputs(USAGE, stdout);
+            usage(stdout);
             exit(0);
         }
         if (strcmp(f, "--bits") == 0) {
@@ -176,13 +234,15 @@ static int parse(int argc, char **argv, options_t *o) {
             if (!parse_count(f, v, 2, &o->samples)) return 0;
         } else if (strcmp(f, "--candidates") == 0) {
             if (!parse_count(f, v, 2, &o->candidates)) return 0;
-            if (o->candidates > 64) {
-                fprintf(stderr, "consim_demo: --candidates: at most 64\n");
+            if (o->candidates > MAX_CANDIDATES) {
+                fprintf(stderr, "consim_demo: --candidates: at most %ld\n", MAX_CANDIDATES);
                 return 0;
             }
         } else if (strcmp(f, "--seed") == 0) {
             if (!parse_count(f, v, 0, &n)) return 0;
             o->seed = (uint64_t)n;
+        } else if (strcmp(f, "--seeds") == 0) {
+            if (!parse_count(f, v, 1, &o->seeds)) return 0;
         } else if (strcmp(f, "--queries") == 0) {
             if (v != NULL && strcmp(v, "candidates") == 0) {
                 o->synth = 0;
@@ -210,24 +270,134 @@ static int parse(int argc, char **argv, options_t *o) {
             }
         } else if (strcmp(f, "--user-gamma") == 0) {
             char *end = NULL;
-            float g = v != NULL ? strtof(v, &end) : 0.0f;
-            if (v == NULL || end == v || *end != '\0' || !(g > 0.0f && g <= 1.0f)) {
+            int plain = v != NULL && ((v[0] >= '0' && v[0] <= '9') || v[0] == '.');
+            float g = plain ? strtof(v, &end) : 0.0f;
+            if (!plain || end == v || *end != '\0' || !(g > 0.0f && g <= 1.0f)) {
                 fprintf(stderr, "consim_demo: --user-gamma: must be a number in (0, 1], got '%s'\n", v ? v : "");
                 return 0;
             }
             o->user_gamma = g;
         } else if (strcmp(f, "--csv") == 0) {
-            if (v == NULL) {
+            if (v == NULL || v[0] == '\0') {
                 fprintf(stderr, "consim_demo: --csv needs a file name\n");
                 return 0;
             }
             o->csv = v;
         } else {
-            fprintf(stderr, "consim_demo: unknown argument '%s'\n%s", f, USAGE);
+            fprintf(stderr, "consim_demo: unknown argument '%s'\n", f);
+            usage(stderr);
             return 0;
         }
     }
+    if (o->bits && o->seeds != 1) {
+        fprintf(stderr, "consim_demo: --bits prints one seed: use --seeds 1\n");
+        return 0;
+    }
+    if (o->seed > (uint64_t)MAX_COUNT - (uint64_t)(o->seeds - 1)) {
+        fprintf(stderr, "consim_demo: --seed + --seeds - 1 must be at most %ld\n", MAX_COUNT);
+        return 0;
+    }
     return 1;
+}
+
+/* --csv: the target of seed `seed` (module comment: FILE, or FILE with .seed<s> before its
+ * extension when several seeds run); NULL when out of memory. */
+static char *csv_name(const char *path, int several, uint64_t seed) {
+    const char *slash = strrchr(path, '/'), *base = slash != NULL ? slash + 1 : path;
+    const char *dot = strrchr(base, '.');
+    size_t len = strlen(path) + 32, stem;
+    char *out = (char *)malloc(len);
+    if (out == NULL) return NULL;
+    if (!several) {
+        snprintf(out, len, "%s", path);
+        return out;
+    }
+    stem = dot != NULL && dot != base ? (size_t)(dot - path) : strlen(path);
+    snprintf(out, len, "%.*s.seed%lu%s", (int)stem, path, (unsigned long)seed, path + stem);
+    return out;
+}
+
+/* Checks a --csv target before anything runs and creates its temporary file exclusively in
+ * the target's folder (mkstemp: O_CREAT | O_EXCL, a random name; nothing planted there is
+ * followed). Returns 1, or 0 with a message. */
+static int csv_open(csv_out_t *c, const char *name) {
+    const char *slash = strrchr(name, '/');
+    size_t dir_len = slash != NULL ? (size_t)(slash - name) + 1 : 0, len;
+    struct stat st;
+    int fd;
+    c->final_name = NULL;
+    c->f = NULL;
+    c->tmp_name = NULL;
+    if (name[0] == '\0' || name[strlen(name) - 1] == '/') {
+        fprintf(stderr, "consim_demo: --csv '%s': not a file name\n", name);
+        return 0;
+    }
+    if (stat(name, &st) == 0 && !S_ISREG(st.st_mode)) {
+        fprintf(stderr, "consim_demo: --csv '%s': exists and is not a regular file\n", name);
+        return 0;
+    }
+    len = strlen(name) + 16;
+    c->final_name = (char *)malloc(strlen(name) + 1);
+    c->tmp_name = (char *)malloc(len);
+    if (c->final_name == NULL || c->tmp_name == NULL) {
+        fprintf(stderr, "consim_demo: out of memory\n");
+        return 0;
+    }
+    strcpy(c->final_name, name);
+    snprintf(c->tmp_name, len, "%.*s.%s.XXXXXX", (int)dir_len, name, name + dir_len);
+    fd = mkstemp(c->tmp_name);
+    if (fd < 0) {
+        fprintf(stderr, "consim_demo: cannot write --csv '%s' (%s)\n", name, strerror(errno));
+        free(c->tmp_name);
+        c->tmp_name = NULL;
+        return 0;
+    }
+    /* mkstemp makes the file 0600; give it the mode fopen would (0666 less the umask). */
+    {
+        mode_t mask = umask(0);
+        umask(mask);
+        if (fchmod(fd, (mode_t)0666 & ~mask) != 0) {
+            close(fd);
+            return 0;
+        }
+    }
+    c->f = fdopen(fd, "w");
+    if (c->f == NULL) {
+        close(fd);
+        return 0;
+    }
+    fprintf(c->f, "scenario,seed,method,iteration,m,alignment,answers\n");
+    return 1;
+}
+
+/* Flushes the temporary file to disk, checks the target again and renames the file over it. */
+static int csv_commit(csv_out_t *c) {
+    struct stat st;
+    int bad = fflush(c->f) != 0 || fsync(fileno(c->f)) != 0;
+    bad = fclose(c->f) != 0 || bad;
+    c->f = NULL;
+    if (!bad && stat(c->final_name, &st) == 0 && !S_ISREG(st.st_mode)) {
+        fprintf(stderr, "consim_demo: --csv '%s': became a non-regular file\n", c->final_name);
+        return 0;
+    }
+    if (bad || rename(c->tmp_name, c->final_name) != 0) {
+        fprintf(stderr, "consim_demo: cannot write --csv '%s'\n", c->final_name);
+        return 0;
+    }
+    free(c->tmp_name);
+    c->tmp_name = NULL;
+    return 1;
+}
+
+/* Closes and removes a temporary file that was not committed; frees the names. */
+static void csv_discard(csv_out_t *c) {
+    if (c->f != NULL) fclose(c->f);
+    if (c->tmp_name != NULL) remove(c->tmp_name);
+    free(c->tmp_name);
+    free(c->final_name);
+    c->f = NULL;
+    c->tmp_name = NULL;
+    c->final_name = NULL;
 }
 
 /* Expert style of one candidate from uniforms u[0..6] (as style_of in active.rs). */
@@ -349,8 +519,30 @@ static unsigned bits_of(float x) {
     return (unsigned)b;
 }
 
-int main(int argc, char **argv) {
-    options_t o;
+/* Progress on stderr, only when it is a terminal (`progress_on`); cleared by progress_clear. */
+static int progress_on;
+static void progress(uint64_t seed, long s, long seeds, long it, long iterations) {
+    if (progress_on) {
+        fprintf(stderr, "\rconsim_demo: seed %lu (%ld/%ld), iteration %ld/%ld ", (unsigned long)seed, s + 1, seeds,
+                it, iterations);
+        fflush(stderr);
+    }
+}
+static void progress_clear(void) {
+    if (progress_on) fprintf(stderr, "\r%79s\r", "");
+}
+
+/* Buffers shared by the seeds: the candidate set and its packed arrays. */
+typedef struct {
+    traj_t *cand;
+    float *ps, *pa, *pf;
+    uint32_t *lengths;
+} buffers_t;
+
+/* One seed of the experiment: three learners and users, `iterations` queries each; fills the
+ * curves of `seed` and writes them to `csv` (if not NULL). Returns 0 on success, 2 on a
+ * library error, 1 if a handle did not de-initialise. */
+static int run_seed(const options_t *o, uint64_t seed, long index, const buffers_t *b, curves_t *c, FILE *csv) {
     consim_world_config_t wc;
     consim_expert_config_t base;
     consim_learner_config_t lc;
@@ -360,60 +552,26 @@ int main(int argc, char **argv) {
     consim_learner_t *learner[N_METHODS] = {NULL, NULL, NULL};
     consim_user_t *user[N_METHODS] = {NULL, NULL, NULL};
     unsigned char *learner_mem[N_METHODS] = {NULL, NULL, NULL};
-    traj_t *cand = NULL;
-    float *curve_m = NULL, *ps = NULL, *pa = NULL, *pf = NULL;
-    uint32_t *lengths = NULL;
-    size_t *curve_answers = NULL;
     size_t bytes = 0, ls = 0, la = 0, lf = 0;
-    FILE *csv = NULL;
-    char *tmp_name = NULL;
     int k, status = 2;
     long it;
 
-    if (!parse(argc, argv, &o)) return 2;
-    if (o.csv != NULL) {
-        size_t len = strlen(o.csv) + 16;
-        tmp_name = (char *)malloc(len);
-        if (tmp_name == NULL) return 2;
-        snprintf(tmp_name, len, "%s.tmp", o.csv);
-        csv = fopen(tmp_name, "w");
-        if (csv == NULL) {
-            fprintf(stderr, "consim_demo: cannot write --csv '%s' (folder missing or not writable)\n", o.csv);
-            free(tmp_name);
-            return 2;
-        }
-        fprintf(csv, "scenario,seed,method,iteration,m,alignment,answers\n");
-    }
-
     memset(&wc, 0, sizeof wc);
-    wc.scenario = o.scenario;
+    wc.scenario = o->scenario;
     wc.dt = DT;
-
-    cand = (traj_t *)malloc(sizeof(traj_t) * (size_t)o.candidates);
-    ps = (float *)malloc(sizeof(float) * 4u * MAX_STEPS * (size_t)o.candidates);
-    pa = (float *)malloc(sizeof(float) * 2u * MAX_STEPS * (size_t)o.candidates);
-    pf = (float *)malloc(sizeof(float) * DIM * MAX_STEPS * (size_t)o.candidates);
-    lengths = (uint32_t *)malloc(sizeof(uint32_t) * (size_t)o.candidates);
-    curve_m = (float *)malloc(sizeof(float) * N_METHODS * (size_t)(o.iterations + 1));
-    curve_answers = (size_t *)malloc(sizeof(size_t) * N_METHODS * (size_t)(o.iterations + 1));
-    if (cand == NULL || ps == NULL || pa == NULL || pf == NULL || lengths == NULL || curve_m == NULL ||
-        curve_answers == NULL) {
-        fprintf(stderr, "consim_demo: out of memory\n");
-        goto fail;
-    }
-    TRY(consim_expert_default_config(o.scenario, &base));
+    TRY(consim_expert_default_config(o->scenario, &base));
     TRY(consim_world_init(world_mem.bytes, sizeof world_mem.bytes, &wc, 0, &world));
-    TRY(consim_rng_init(rng_mem.bytes, sizeof rng_mem.bytes, o.seed, CAND_STREAM, &rng));
+    TRY(consim_rng_init(rng_mem.bytes, sizeof rng_mem.bytes, seed, CAND_STREAM, &rng));
     for (k = 0; k < N_METHODS; k++) {
-        TRY(consim_learner_config_default((uint32_t)k, o.scenario, &lc));
-        lc.acquisition = o.acquisition;
-        lc.segmentation.mode = o.mode;
-        lc.posterior.samples = (uint32_t)o.samples;
+        TRY(consim_learner_config_default((uint32_t)k, o->scenario, &lc));
+        lc.acquisition = o->acquisition;
+        lc.segmentation.mode = o->mode;
+        lc.posterior.samples = (uint32_t)o->samples;
         lc.posterior.evidence_capacity = CAPACITY;
-        lc.seed = o.seed * 4u + (uint64_t)k + 1u;
-        lc.synthesis.horizon = o.synth ? SYNTH_HORIZON : 0u;
+        lc.seed = seed * 4u + (uint64_t)k + 1u;
+        lc.synthesis.horizon = o->synth ? SYNTH_HORIZON : 0u;
         lc.max_steps = MAX_STEPS;
-        lc.max_candidates = (uint32_t)o.candidates;
+        lc.max_candidates = (uint32_t)o->candidates;
         TRY(consim_learner_footprint(&lc, &bytes));
         learner_mem[k] = (unsigned char *)malloc(bytes);
         if (learner_mem[k] == NULL) {
@@ -425,96 +583,223 @@ int main(int argc, char **argv) {
         uc.deterministic = 0;
         uc.mistake_rate = 0.0f;
         uc.equal_threshold = 0.0f;
-        uc.myopic_gamma = o.user_gamma;
-        TRY(consim_user_init(user_mem[k].bytes, sizeof user_mem[k].bytes, &uc, W_TRUE, DIM, o.seed * 4u + 3u,
+        uc.myopic_gamma = o->user_gamma;
+        TRY(consim_user_init(user_mem[k].bytes, sizeof user_mem[k].bytes, &uc, W_TRUE, DIM, seed * 4u + 3u,
                              &user[k]));
     }
-    if (!o.bits) {
-        printf("consim_demo: scenario %s, seed %lu, %ld iterations, %ld samples, %ld candidates, "
-               "acquisition %s, segmentation %s, queries %s, user gamma %.3g\n",
-               SCENARIOS[o.scenario], (unsigned long)o.seed, o.iterations, o.samples, o.candidates,
-               o.acquisition == CONSIM_ACQUISITION_INFORMATION_GAIN ? "information gain" : "volume removal",
-               o.mode == CONSIM_SEGMENT_MODE_JOINT ? "joint" : "thesis rule",
-               o.synth ? "synthesised (L-BFGS)" : "from the candidate set", (double)o.user_gamma);
-        printf("w_true = [%.2f %.2f %.2f %.2f %.2f] (border, lane, speed, heading, collision)\n",
-               (double)W_TRUE[0], (double)W_TRUE[1], (double)W_TRUE[2], (double)W_TRUE[3], (double)W_TRUE[4]);
-        printf("%4s | %-18s | %-18s | %-18s\n", "it", "whole: m   align", "every: m   align", "selective: m align");
-    }
-    for (it = 0; it <= o.iterations; it++) {
-        float m[N_METHODS], al[N_METHODS];
+    for (it = 0; it <= o->iterations; it++) {
         uint32_t ws = 0;
-        if (it > 0 && o.synth) {
+        if (it > 0 && o->synth) {
             TRY(consim_rng_next_u32(rng, &ws));
         } else if (it > 0) {
-            if (!candidates(&wc, world, rng, &base, cand, o.candidates)) goto fail;
-            pack(cand, o.candidates, ps, pa, pf, lengths, &ls, &la, &lf);
+            if (!candidates(&wc, world, rng, &base, b->cand, o->candidates)) goto fail;
+            pack(b->cand, o->candidates, b->ps, b->pa, b->pf, b->lengths, &ls, &la, &lf);
         }
         for (k = 0; k < N_METHODS; k++) {
             consim_learner_query_t q;
-            if (it > 0 && !iterate(learner[k], user[k], &o, world, ws, k, ps, ls, pa, la, pf, lf, lengths)) goto fail;
-            TRY(consim_learner_goodness(learner[k], W_TRUE, DIM, &m[k], &al[k]));
+            size_t at = (size_t)it * N_METHODS + (size_t)k;
+            if (it > 0 && !iterate(learner[k], user[k], o, world, ws, k, b->ps, ls, b->pa, la, b->pf, lf, b->lengths))
+                goto fail;
+            TRY(consim_learner_goodness(learner[k], W_TRUE, DIM, &c->m[at], &c->al[at]));
             TRY(consim_learner_query(learner[k], &q));
-            curve_m[it * N_METHODS + k] = m[k];
-            curve_answers[it * N_METHODS + k] = q.answers;
-            if (o.bits) {
-                printf("%ld %s %08x %08x %lu\n", it, METHODS[k], bits_of(m[k]), bits_of(al[k]),
-                       (unsigned long)q.answers);
-            }
+            c->answers[at] = q.answers;
             if (csv != NULL) {
-                fprintf(csv, "%s,%lu,%s,%ld,%.9g,%.9g,%lu\n", SCENARIOS[o.scenario], (unsigned long)o.seed,
-                        METHODS[k], it, (double)m[k], (double)al[k], (unsigned long)q.answers);
+                fprintf(csv, "%s,%lu,%s,%ld,%.9g,%.9g,%lu\n", SCENARIOS[o->scenario], (unsigned long)seed,
+                        METHODS[k], it, (double)c->m[at], (double)c->al[at], (unsigned long)q.answers);
             }
         }
-        if (!o.bits) {
-            printf("%4ld | %+.3f  %+.3f     | %+.3f  %+.3f     | %+.3f  %+.3f\n", it, (double)m[0], (double)al[0],
-                   (double)m[1], (double)al[1], (double)m[2], (double)al[2]);
-        }
-        fprintf(stderr, "\rconsim_demo: iteration %ld/%ld", it, o.iterations);
-    }
-    fprintf(stderr, "\n");
-    if (!o.bits) {
-        printf("queries (and answers) to reach m >= 0.9:\n");
-        for (k = 0; k < N_METHODS; k++) {
-            for (it = 0; it <= o.iterations; it++) {
-                if (curve_m[it * N_METHODS + k] >= 0.9f) break;
-            }
-            if (it <= o.iterations) {
-                printf("  %-9s %3ld queries, %4lu answers\n", METHODS[k], it,
-                       (unsigned long)curve_answers[it * N_METHODS + k]);
-            } else {
-                printf("  %-9s not reached in %ld queries (%lu answers), final m = %+.3f\n", METHODS[k],
-                       o.iterations, (unsigned long)curve_answers[o.iterations * N_METHODS + k],
-                       (double)curve_m[o.iterations * N_METHODS + k]);
-            }
-        }
-    }
-    if (csv != NULL) {
-        int bad = fclose(csv) != 0;
-        csv = NULL;
-        if (bad || rename(tmp_name, o.csv) != 0) {
-            fprintf(stderr, "consim_demo: cannot write --csv '%s'\n", o.csv);
-            goto fail;
-        }
+        progress(seed, index, o->seeds, it, o->iterations);
     }
     status = 0;
 fail:
-    if (csv != NULL) fclose(csv);
-    if (status != 0 && tmp_name != NULL) remove(tmp_name);
     for (k = 0; k < N_METHODS; k++) {
         /* A handle that no longer de-initialises is a bug: fail the run. */
-        if (learner[k] != NULL && consim_learner_deinit(learner[k]) != CONSIM_STATUS_OK) status = 1;
-        if (user[k] != NULL && consim_user_deinit(user[k]) != CONSIM_STATUS_OK) status = 1;
+        if (learner[k] != NULL && consim_learner_deinit(learner[k]) != CONSIM_STATUS_OK && status == 0) status = 1;
+        if (user[k] != NULL && consim_user_deinit(user[k]) != CONSIM_STATUS_OK && status == 0) status = 1;
         free(learner_mem[k]);
     }
-    if (rng != NULL && consim_rng_deinit(rng) != CONSIM_STATUS_OK) status = 1;
-    if (world != NULL && consim_world_deinit(world) != CONSIM_STATUS_OK) status = 1;
-    free(tmp_name);
-    free(cand);
-    free(ps);
-    free(pa);
-    free(pf);
-    free(lengths);
-    free(curve_m);
-    free(curve_answers);
+    if (rng != NULL && consim_rng_deinit(rng) != CONSIM_STATUS_OK && status == 0) status = 1;
+    if (world != NULL && consim_world_deinit(world) != CONSIM_STATUS_OK && status == 0) status = 1;
+    return status;
+}
+
+/* First iteration at which method k of curves c reaches m >= 0.9, or -1. */
+static long reached(const curves_t *c, long iterations, int k) {
+    long it;
+    for (it = 0; it <= iterations; it++) {
+        if (c->m[(size_t)it * N_METHODS + (size_t)k] >= 0.9f) return it;
+    }
+    return -1;
+}
+
+/* Mean and standard error (sample standard deviation / sqrt(n); 0 for n = 1) of x[0..n) with
+ * stride `stride`, in double. */
+static void mean_se(const float *x, size_t stride, long n, double *mean, double *se) {
+    double s = 0.0, ss = 0.0;
+    long i;
+    for (i = 0; i < n; i++) s += (double)x[(size_t)i * stride];
+    *mean = s / (double)n;
+    for (i = 0; i < n; i++) {
+        double d = (double)x[(size_t)i * stride] - *mean;
+        ss += d * d;
+    }
+    *se = n > 1 ? sqrt(ss / (double)(n - 1) / (double)n) : 0.0;
+}
+
+static void print_header(const options_t *o) {
+    printf("consim_demo: scenario %s, seed %lu", SCENARIOS[o->scenario], (unsigned long)o->seed);
+    if (o->seeds > 1) printf("..%lu (%ld seeds)", (unsigned long)(o->seed + (uint64_t)o->seeds - 1u), o->seeds);
+    printf(", %ld iterations, %ld samples, %ld candidates, acquisition %s, segmentation %s, queries %s, "
+           "user gamma %.3g\n",
+           o->iterations, o->samples, o->candidates,
+           o->acquisition == CONSIM_ACQUISITION_INFORMATION_GAIN ? "information gain" : "volume removal",
+           o->mode == CONSIM_SEGMENT_MODE_JOINT ? "joint" : "thesis rule",
+           o->synth ? "synthesised (L-BFGS)" : "from the candidate set", (double)o->user_gamma);
+    printf("w_true = [%.2f %.2f %.2f %.2f %.2f] (border, lane, speed, heading, collision)\n", (double)W_TRUE[0],
+           (double)W_TRUE[1], (double)W_TRUE[2], (double)W_TRUE[3], (double)W_TRUE[4]);
+}
+
+/* The table of one seed: m and alignment per iteration, then the queries to m >= 0.9. */
+static void print_one(const options_t *o, const curves_t *c) {
+    long it;
+    int k;
+    print_header(o);
+    printf("%4s | %-18s | %-18s | %-18s\n", "it", "whole: m   align", "every: m   align", "selective: m align");
+    for (it = 0; it <= o->iterations; it++) {
+        const size_t at = (size_t)it * N_METHODS;
+        printf("%4ld | %+.3f  %+.3f     | %+.3f  %+.3f     | %+.3f  %+.3f\n", it, (double)c->m[at],
+               (double)c->al[at], (double)c->m[at + 1], (double)c->al[at + 1], (double)c->m[at + 2],
+               (double)c->al[at + 2]);
+    }
+    printf("queries (and answers) to reach m >= 0.9:\n");
+    for (k = 0; k < N_METHODS; k++) {
+        long r = reached(c, o->iterations, k);
+        const size_t last = (size_t)o->iterations * N_METHODS + (size_t)k;
+        if (r >= 0) {
+            printf("  %-9s %3ld queries, %4lu answers\n", METHODS[k], r,
+                   (unsigned long)c->answers[(size_t)r * N_METHODS + (size_t)k]);
+        } else {
+            printf("  %-9s not reached in %ld queries (%lu answers), final m = %+.3f\n", METHODS[k], o->iterations,
+                   (unsigned long)c->answers[last], (double)c->m[last]);
+        }
+    }
+}
+
+/* The table of several seeds (all curves in `all`, seed after seed): per iteration the mean
+ * m and its standard error per method, then the mean queries to m >= 0.9 over the seeds
+ * that reached it. */
+static void print_means(const options_t *o, const curves_t *all) {
+    const size_t per_seed = (size_t)(o->iterations + 1) * N_METHODS;
+    float *q = (float *)malloc(sizeof(float) * (size_t)o->seeds);
+    long it, s;
+    int k;
+    print_header(o);
+    printf("mean m +/- standard error over %ld seeds\n", o->seeds);
+    printf("%4s | %-18s | %-18s | %-18s\n", "it", "whole", "every", "selective");
+    for (it = 0; it <= o->iterations; it++) {
+        printf("%4ld", it);
+        for (k = 0; k < N_METHODS; k++) {
+            double mean, se;
+            mean_se(&all->m[(size_t)it * N_METHODS + (size_t)k], per_seed, o->seeds, &mean, &se);
+            printf(" | %+.4f +/- %.4f", mean, se);
+        }
+        printf("\n");
+    }
+    printf("queries to reach m >= 0.9 (mean +/- standard error over the seeds that reach it):\n");
+    for (k = 0; k < N_METHODS; k++) {
+        long n = 0;
+        for (s = 0; s < o->seeds && q != NULL; s++) {
+            curves_t c;
+            long r;
+            c.m = &all->m[(size_t)s * per_seed];
+            r = reached(&c, o->iterations, k);
+            if (r >= 0) q[n++] = (float)r;
+        }
+        if (n > 0) {
+            double mean, se;
+            mean_se(q, 1, n, &mean, &se);
+            printf("  %-9s %6.2f +/- %.2f queries (%ld of %ld seeds)\n", METHODS[k], mean, se, n, o->seeds);
+        } else {
+            printf("  %-9s not reached in %ld queries (0 of %ld seeds)\n", METHODS[k], o->iterations, o->seeds);
+        }
+    }
+    free(q);
+}
+
+int main(int argc, char **argv) {
+    options_t o;
+    buffers_t b;
+    curves_t all;
+    csv_out_t *csv = NULL;
+    size_t per_seed;
+    int status = 2;
+    long s, it;
+    int k;
+
+    if (!parse(argc, argv, &o)) return 2;
+    per_seed = (size_t)(o.iterations + 1) * N_METHODS;
+    memset(&b, 0, sizeof b);
+    b.cand = (traj_t *)malloc(sizeof(traj_t) * (size_t)o.candidates);
+    b.ps = (float *)malloc(sizeof(float) * 4u * MAX_STEPS * (size_t)o.candidates);
+    b.pa = (float *)malloc(sizeof(float) * 2u * MAX_STEPS * (size_t)o.candidates);
+    b.pf = (float *)malloc(sizeof(float) * DIM * MAX_STEPS * (size_t)o.candidates);
+    b.lengths = (uint32_t *)malloc(sizeof(uint32_t) * (size_t)o.candidates);
+    all.m = (float *)malloc(sizeof(float) * per_seed * (size_t)o.seeds);
+    all.al = (float *)malloc(sizeof(float) * per_seed * (size_t)o.seeds);
+    all.answers = (size_t *)malloc(sizeof(size_t) * per_seed * (size_t)o.seeds);
+    csv = (csv_out_t *)calloc((size_t)o.seeds, sizeof(csv_out_t));
+    if (b.cand == NULL || b.ps == NULL || b.pa == NULL || b.pf == NULL || b.lengths == NULL || all.m == NULL ||
+        all.al == NULL || all.answers == NULL || csv == NULL) {
+        fprintf(stderr, "consim_demo: out of memory\n");
+        goto done;
+    }
+    /* Every --csv target is checked, and its temporary file created, before anything runs. */
+    for (s = 0; s < o.seeds && o.csv != NULL; s++) {
+        char *name = csv_name(o.csv, o.seeds > 1, o.seed + (uint64_t)s);
+        int opened = name != NULL && csv_open(&csv[s], name);
+        free(name);
+        if (!opened) goto done;
+    }
+    progress_on = !o.bits && isatty(STDERR_FILENO);
+    for (s = 0; s < o.seeds; s++) {
+        curves_t c;
+        c.m = &all.m[(size_t)s * per_seed];
+        c.al = &all.al[(size_t)s * per_seed];
+        c.answers = &all.answers[(size_t)s * per_seed];
+        status = run_seed(&o, o.seed + (uint64_t)s, s, &b, &c, o.csv != NULL ? csv[s].f : NULL);
+        if (status != 0) break;
+    }
+    progress_clear();
+    if (status != 0) goto done;
+    for (s = 0; s < o.seeds && o.csv != NULL; s++) {
+        if (!csv_commit(&csv[s])) {
+            status = 2;
+            goto done;
+        }
+    }
+    if (o.bits) {
+        for (it = 0; it <= o.iterations; it++) {
+            for (k = 0; k < N_METHODS; k++) {
+                const size_t at = (size_t)it * N_METHODS + (size_t)k;
+                printf("%ld %s %08x %08x %lu\n", it, METHODS[k], bits_of(all.m[at]), bits_of(all.al[at]),
+                       (unsigned long)all.answers[at]);
+            }
+        }
+    } else if (o.seeds == 1) {
+        print_one(&o, &all);
+    } else {
+        print_means(&o, &all);
+    }
+done:
+    for (s = 0; s < o.seeds && csv != NULL; s++) csv_discard(&csv[s]);
+    free(csv);
+    free(b.cand);
+    free(b.ps);
+    free(b.pa);
+    free(b.pf);
+    free(b.lengths);
+    free(all.m);
+    free(all.al);
+    free(all.answers);
     return status;
 }

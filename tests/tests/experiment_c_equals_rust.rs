@@ -12,23 +12,9 @@ use consim_core::segment::PairMode;
 use std::path::PathBuf;
 use std::process::Command;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-/// Builds consim_demo once per test process (both tests share it; building it while the
-/// other test runs it would fail with "text file busy").
+/// The built consim_demo (shared by both tests: `consim_tests::consim_demo`).
 fn demo() -> PathBuf {
-    static BUILT: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    let ok = *BUILT.get_or_init(|| {
-        Command::new("make")
-            .args(["-s", "-C", "examples_c", "lib", "build/consim_demo"])
-            .current_dir(root())
-            .status()
-            .is_ok_and(|s| s.success())
-    });
-    assert!(ok, "building consim_demo failed");
-    root().join("examples_c/build/consim_demo")
+    consim_tests::consim_demo()
 }
 
 fn rust_lines(cfg: &active::RunConfig) -> Vec<String> {
