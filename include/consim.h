@@ -119,9 +119,11 @@ constexpr size_t consim_posterior_footprint_bytes_(size_t header, size_t align, 
 #endif
 /*
  * Floats of the workspace consim_query_synthesize needs for a horizon of h steps
- * (62*h + 16). Equals consim_synthesis_work_floats() (checked by examples_c/synthesize.c).
+ * (CONSIM_SYNTHESIS_SCRATCH_FLOATS + 62*h + 16: the world and the optimiser's state, then the
+ * per-step records). Equals consim_synthesis_work_floats() (checked by
+ * examples_c/synthesize.c).
  */
-#define CONSIM_SYNTHESIS_FLOATS_(h) (62u * (h) + 16u)
+#define CONSIM_SYNTHESIS_FLOATS_(h) (1700u + 62u * (h) + 16u)
 #if defined(__cplusplus)
 constexpr size_t consim_synthesis_work_floats_(size_t h) { return CONSIM_SYNTHESIS_FLOATS_(h); }
 #  define CONSIM_SYNTHESIS_WORK_FLOATS(h) (consim_synthesis_work_floats_(h))
@@ -378,6 +380,13 @@ constexpr size_t consim_learner_footprint_bytes_(size_t header, size_t align, si
  * Length of `segment_ends`.
  */
 #define CONSIM_SYNTHESIS_MAX_SEGMENTS 8
+
+/**
+ * Floats at the start of the workspace of `consim_query_synthesize` that hold the
+ * scenario's world and the optimiser's state (so that the call stays within 4 KB of stack);
+ * included in `CONSIM_SYNTHESIS_WORK_FLOATS`.
+ */
+#define CONSIM_SYNTHESIS_SCRATCH_FLOATS 1700
 
 /**
  * Bytes of memory a `consim_rng_t` needs (equals `consim_rng_footprint`, tested).
@@ -2504,8 +2513,8 @@ consim_status_t consim_synthesis_config_default(uint32_t scenario,
 
 /**
  * Writes to `*out_floats` the workspace length `CONSIM_SYNTHESIS_WORK_FLOATS(horizon)` =
- * `62·horizon + 16` floats that `consim_query_synthesize` needs for `horizon` steps (use the
- * scenario's 148 for `horizon = 0` configurations).
+ * `CONSIM_SYNTHESIS_SCRATCH_FLOATS + 62·horizon + 16` floats that `consim_query_synthesize`
+ * needs for `horizon` steps (use the scenario's 148 for `horizon = 0` configurations).
  *
  * Errors: `CONSIM_STATUS_CAPACITY_EXCEEDED` (horizon above 200),
  * `CONSIM_STATUS_INVALID_ARGUMENT` (horizon 0), `CONSIM_STATUS_NULL_POINTER`,

@@ -61,6 +61,16 @@ static union {
     uint64_t align;
     unsigned char bytes[8192];
 } g_ro_mem;
+static union {
+    uint64_t align;
+    unsigned char bytes[CONSIM_WORLD_FOOTPRINT];
+} g_world2_mem;
+static union {
+    uint64_t align;
+    unsigned char bytes[CONSIM_ROAD_FOOTPRINT];
+} g_road_mem;
+/* A road with every lane and border used, each of the most pieces (built in setup). */
+static consim_road_config_t g_road_cfg;
 
 static consim_posterior_t *g_post;
 static consim_world_t *g_world;
@@ -81,6 +91,23 @@ static float g_syn_states[2][(SYN_H + 1) * 4];
 static float g_syn_controls[2][SYN_H * 2];
 static float g_syn_phi[2][SYN_H * 5];
 
+/* Path of CONSIM_ROAD_MAX_PIECES collinear segments along y from x = -50 to 400 m. */
+static void straight_path(consim_road_path_t *p, float y, int westward)
+{
+    uint32_t k;
+    memset(p, 0, sizeof *p);
+    p->n_pieces = CONSIM_ROAD_MAX_PIECES;
+    for (k = 0; k < CONSIM_ROAD_MAX_PIECES; k++) {
+        float a = -50.0f + 150.0f * (float)k, b = a + 150.0f;
+        consim_road_piece_t *q = &p->pieces[k];
+        q->kind = CONSIM_ROAD_PIECE_LINE;
+        q->x0 = westward ? 350.0f - a : a;
+        q->x1 = westward ? 350.0f - b : b;
+        q->y0 = y;
+        q->y1 = y;
+    }
+}
+
 static void setup(void)
 {
     consim_posterior_config_t pc;
@@ -91,6 +118,17 @@ static void setup(void)
     float x[BNN_N * BNN_D], u[BNN_N * BNN_U], xn[BNN_N * BNN_D], loss = 0.0f;
 
     g_group = "setup";
+    memset(&g_road_cfg, 0, sizeof g_road_cfg);
+    g_road_cfg.lane_width = 4.0f;
+    g_road_cfg.speed_limit = 15.0f;
+    g_road_cfg.n_lanes = CONSIM_ROAD_MAX_LANES;
+    g_road_cfg.n_borders = CONSIM_ROAD_MAX_BORDERS;
+    for (i = 0; i < CONSIM_ROAD_MAX_LANES; i++) {
+        straight_path(&g_road_cfg.lanes[i], 4.0f * (float)i, 0);
+    }
+    for (i = 0; i < CONSIM_ROAD_MAX_BORDERS; i++) {
+        straight_path(&g_road_cfg.borders[i], -2.0f + 8.0f * (float)i, (int)(i % 2));
+    }
     expect_ok(consim_posterior_config_default(DIM, SAMPLES, CAPACITY, &pc), "posterior config");
     expect_ok(consim_posterior_init(g_post_mem.bytes, sizeof g_post_mem.bytes, &pc, 1, &g_post),
               "posterior init");
@@ -203,6 +241,28 @@ static void world_step(void)
     expect_ok(consim_world_step(g_world, action, obs, CONSIM_OBSERVATION_MAX, &n, &done), "step");
 }
 
+static void world_init(void)
+{
+    /* Intersection: the preset with the most paths (4 borders, 6 lanes). */
+    consim_world_config_t c;
+    consim_world_t *w = NULL;
+    memset(&c, 0, sizeof c);
+    c.scenario = CONSIM_SCENARIO_INTERSECTION;
+    expect_ok(consim_world_init(g_world2_mem.bytes, sizeof g_world2_mem.bytes, &c, 3, &w), "world init");
+    if (w != NULL) {
+        expect_ok(consim_world_deinit(w), "world deinit");
+    }
+}
+
+static void road_init(void)
+{
+    consim_road_t *r = NULL;
+    expect_ok(consim_road_init(g_road_mem.bytes, sizeof g_road_mem.bytes, &g_road_cfg, &r), "road init");
+    if (r != NULL) {
+        expect_ok(consim_road_deinit(r), "road deinit");
+    }
+}
+
 static void features(void)
 {
     float phi[5];
@@ -259,6 +319,8 @@ static const struct {
     {"best_segment", best_segment},
     {"best_pair", best_pair},
     {"world_step", world_step},
+    {"world_init", world_init},
+    {"road_init", road_init},
     {"features", features},
     {"synthesis", synthesis},
     {"bnn_predict", bnn_predict},

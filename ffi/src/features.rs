@@ -3,27 +3,35 @@
 //! (eq. 5.3; segments, section 5.7). Five features per step, in this order: road border,
 //! lane centre, speed, heading alignment, collision (see `consim_features_step`).
 //!
-//! Each call builds the scenario's road from `*config` (a few hundred floating-point
-//! operations, and about 4 KB of stack); the cost per step is one road query and five
+//! Each call builds the scenario's road from `*config` in place on its stack (a few hundred
+//! floating-point operations; one 1.5 KB road, within the 4 KB stack budget of every call);
+//! the cost per step is one road query and five
 //! exponentials or cosines. A road built once and borrowed — a scenario's or the caller's
 //! own — is `consim_road_t` (`consim_road_features_*`, the same formulas and bits).
 
 use crate::check::{input, input_value, output};
 use crate::status::consim_status_t::{self, *};
 use crate::world::{consim_world_config_t, scenario_config};
-use consim_core::features::{FeatureMap, Features, FEATURES};
+use consim_core::features::{FeatureMap, FEATURES};
 use consim_core::road::Road;
+use consim_core::sim::WorldSource;
 use consim_core::sim::{Action, State};
 
 /// Number of features per step (the core's `FEATURES`, checked at compile time).
 pub const CONSIM_FEATURES: usize = 5;
 const _: () = assert!(CONSIM_FEATURES == FEATURES);
 
-fn features_of(c: *const consim_world_config_t) -> Result<Features, consim_status_t> {
+/// The feature map of the scenario of `*c`, its road built in place over `road` (one road on
+/// the caller's stack, no copies: issue 14, item 1).
+fn scenario_features(
+    c: *const consim_world_config_t,
+    road: &mut Road,
+) -> Result<FeatureMap, consim_status_t> {
     // SAFETY: the callers forward their own contract on `c` (NULL or one readable config).
     let c = unsafe { input_value(c)? };
     let cfg = scenario_config(&c)?;
-    Features::new(&cfg).map_err(consim_status_t::from)
+    cfg.road_into(road)?;
+    FeatureMap::new(cfg.feature_config()).map_err(consim_status_t::from)
 }
 
 /// Features of one step of the scenario of `*config`, written to `out[0..5]`:
@@ -56,8 +64,10 @@ pub unsafe extern "C" fn consim_features_step(
     let n = tri!(unsafe { input(npc, 4) });
     // SAFETY: forwarded.
     let out = tri!(unsafe { output(out, FEATURES) });
-    let f = tri!(features_of(config));
-    let phi = tri_core!(f.phi(
+    let mut road = Road::BLANK;
+    let map = tri!(scenario_features(config, &mut road));
+    let phi = tri_core!(map.phi(
+        &road,
         &tri_core!(State::from_slice(e)),
         &tri_core!(Action::from_slice(a)),
         &tri_core!(State::from_slice(n))
@@ -93,12 +103,13 @@ pub unsafe extern "C" fn consim_features_sum(
     end: usize,
     out: *mut f32,
 ) -> consim_status_t {
-    let f = tri!(features_of(config));
+    let mut road = Road::BLANK;
+    let map = tri!(scenario_features(config, &mut road));
     // SAFETY: forwarded.
     unsafe {
         sum(
-            f.road(),
-            f.map(),
+            &road,
+            &map,
             ego,
             ego_len,
             actions,
@@ -169,12 +180,13 @@ pub unsafe extern "C" fn consim_features_per_step(
     out: *mut f32,
     out_len: usize,
 ) -> consim_status_t {
-    let f = tri!(features_of(config));
+    let mut road = Road::BLANK;
+    let map = tri!(scenario_features(config, &mut road));
     // SAFETY: forwarded.
     unsafe {
         per_step(
-            f.road(),
-            f.map(),
+            &road,
+            &map,
             ego,
             ego_len,
             actions,

@@ -176,6 +176,72 @@ pub(crate) unsafe fn init_with<T: Object, H>(
     CONSIM_STATUS_OK
 }
 
+/// An [`Object`] without an arena that can be built in place ([`init_in_place`]): a constant
+/// blank value to write first, then filled through `&mut` (so the object, e.g. a 1.9 KB
+/// world, never passes through the stack by value).
+pub(crate) trait Blank: Object {
+    /// The blank state written over the zeroed footprint before it is filled.
+    const BLANK: Self;
+}
+
+/// As [`init_with`] for an object without an arena, built in place: checks `out`, `mem` and
+/// `mem_len`, zeroes the footprint, writes [`Blank::BLANK`] into the slot, lets `fill` build
+/// the object there through `&mut`, then writes the tag and seal and returns the handle.
+///
+/// Nothing is written if a check fails; if `fill` fails the footprint is zeroed again (no
+/// handle is returned, so no object exists there).
+///
+/// # Safety
+/// As [`init`].
+pub(crate) unsafe fn init_in_place<T: Blank, H>(
+    mem: *mut core::ffi::c_void,
+    mem_len: usize,
+    fill: impl FnOnce(&mut T) -> Result<(), consim_status_t>,
+    out: *mut *mut H,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let out = tri!(unsafe { Out::new(out) });
+    if mem.is_null() {
+        return CONSIM_STATUS_NULL_POINTER;
+    }
+    if (mem as usize) % CONSIM_ALIGN != 0 {
+        return CONSIM_STATUS_MISALIGNED;
+    }
+    let need = T::HEADER_BYTES;
+    if mem_len < need {
+        return CONSIM_STATUS_BUFFER_TOO_SMALL;
+    }
+    // SAFETY: mem is valid for writes of mem_len ≥ need bytes (contract, checked above).
+    unsafe { core::ptr::write_bytes(mem.cast::<u8>(), 0, need) };
+    let slot = mem.cast::<Slot<T>>();
+    // SAFETY: mem is non-NULL, aligned to CONSIM_ALIGN ≥ align_of::<Slot<T>>() (assert_layout)
+    // and holds ≥ HEADER_BYTES ≥ size_of::<Slot<T>>() writable bytes (checked above); the
+    // tag is still 0 (zeroed), so no handle names this memory while `fill` runs.
+    let value = unsafe {
+        let v = core::ptr::addr_of_mut!((*slot).value);
+        v.write(T::BLANK);
+        &mut *v
+    };
+    if let Err(e) = fill(value) {
+        // SAFETY: as the first zeroing.
+        unsafe { core::ptr::write_bytes(mem.cast::<u8>(), 0, need) };
+        return e;
+    }
+    if value.arena_floats() != 0 {
+        // SAFETY: as the first zeroing.
+        unsafe { core::ptr::write_bytes(mem.cast::<u8>(), 0, need) };
+        return CONSIM_STATUS_INVALID_ARGUMENT;
+    }
+    // SAFETY: the slot's prefix fields are plain integers inside the checked block.
+    unsafe {
+        core::ptr::addr_of_mut!((*slot).magic).write(T::MAGIC);
+        core::ptr::addr_of_mut!((*slot).seal).write(seal(T::MAGIC, 0));
+        core::ptr::addr_of_mut!((*slot).arena_floats).write(0);
+    }
+    out.write(mem.cast());
+    CONSIM_STATUS_OK
+}
+
 /// Checks a handle and returns the object it names.
 ///
 /// # Safety

@@ -7,20 +7,22 @@
 //!
 //! Memory: the caller gives a float workspace of `CONSIM_SYNTHESIS_WORK_FLOATS(horizon)`
 //! floats (`consim_synthesis_work_floats`) and the output buffers; nothing is allocated.
-//! About 6 KiB of stack is used for the optimiser.
+//! The scenario's world and the optimiser's state live at the start of that workspace
+//! (`CONSIM_SYNTHESIS_SCRATCH_FLOATS`), so the call needs less than 4 KB of stack.
 
 use crate::check::{finite_fields, input_value, output, Out};
 use crate::handle;
 use crate::posterior::consim_posterior_t;
 use crate::status::consim_status_t::{self, *};
 use consim_core::query::synthesis::{
-    synthesize_into, PairBuffers, SynthesisConfig, SynthesisObjective, SynthesisWork, MAX_HORIZON,
-    MAX_INTERVALS,
+    synthesize_into_with, PairBuffers, SynthesisConfig, SynthesisObjective, SynthesisScratch,
+    SynthesisWork, MAX_HORIZON, MAX_INTERVALS,
 };
 use consim_core::query::MAX_JOINT_SEGMENTS;
 use consim_core::reward::{Posterior, PosteriorState};
 use consim_core::scenario::Scenario;
 use consim_core::sim::{Action, State, World};
+use core::mem::{align_of, size_of};
 
 /// Objective `consim_synthesis_config_t.objective`: information gain of ψ (default).
 pub const CONSIM_SYNTHESIS_INFORMATION_GAIN: u32 = 0;
@@ -83,7 +85,10 @@ pub struct consim_synthesis_config_t {
     pub world_seed: u64,
 }
 
-fn core_config(c: &consim_synthesis_config_t) -> Result<(World, SynthesisConfig), consim_status_t> {
+/// Checks `c` and returns its scenario and the core settings.
+fn core_config(
+    c: &consim_synthesis_config_t,
+) -> Result<(Scenario, SynthesisConfig), consim_status_t> {
     for f in [
         &c.start_lower[..],
         &c.start_upper,
@@ -94,11 +99,39 @@ fn core_config(c: &consim_synthesis_config_t) -> Result<(World, SynthesisConfig)
     }
     let sc = Scenario::from_u32(c.scenario).ok_or(CONSIM_STATUS_UNKNOWN_ENUM)?;
     let objective = SynthesisObjective::from_u32(c.objective).ok_or(CONSIM_STATUS_UNKNOWN_ENUM)?;
-    let mut world = World::new(&sc.config()).map_err(consim_status_t::from)?;
-    world.reset(c.world_seed);
-    let mut cfg = settings(c, &world.config().vehicle)?;
+    let mut cfg = settings(c, &sc.config().vehicle)?;
     cfg.objective = objective;
-    Ok((world, cfg))
+    Ok((sc, cfg))
+}
+
+/// What `consim_query_synthesize` keeps at the start of the caller's workspace instead of on
+/// its stack (issue 14, item 1): the scenario's world (~1.9 KB) and the optimiser's state
+/// (~4.7 KB).
+#[repr(C)]
+struct Scratch {
+    world: World,
+    optimiser: SynthesisScratch,
+}
+
+impl Scratch {
+    const BLANK: Scratch = Scratch {
+        world: World::BLANK,
+        optimiser: SynthesisScratch::BLANK,
+    };
+}
+
+/// Floats at the start of the workspace of `consim_query_synthesize` that hold the
+/// scenario's world and the optimiser's state (so that the call stays within 4 KB of stack);
+/// included in `CONSIM_SYNTHESIS_WORK_FLOATS`.
+pub const CONSIM_SYNTHESIS_SCRATCH_FLOATS: usize = 1700;
+const _: () = assert!(
+    size_of::<Scratch>() <= CONSIM_SYNTHESIS_SCRATCH_FLOATS * size_of::<f32>()
+        && align_of::<Scratch>() <= align_of::<f32>()
+);
+
+/// Workspace floats of `consim_query_synthesize` for horizon `h` (≤ `MAX_HORIZON`).
+const fn work_floats(h: usize) -> usize {
+    CONSIM_SYNTHESIS_SCRATCH_FLOATS + SynthesisWork::floats_needed(h)
 }
 
 /// The core settings of `c` for a car `vehicle` (every field but `scenario`, `objective` and
@@ -169,8 +202,8 @@ pub unsafe extern "C" fn consim_synthesis_config_default(
 }
 
 /// Writes to `*out_floats` the workspace length `CONSIM_SYNTHESIS_WORK_FLOATS(horizon)` =
-/// `62·horizon + 16` floats that `consim_query_synthesize` needs for `horizon` steps (use the
-/// scenario's 148 for `horizon = 0` configurations).
+/// `CONSIM_SYNTHESIS_SCRATCH_FLOATS + 62·horizon + 16` floats that `consim_query_synthesize`
+/// needs for `horizon` steps (use the scenario's 148 for `horizon = 0` configurations).
 ///
 /// Errors: `CONSIM_STATUS_CAPACITY_EXCEEDED` (horizon above 200),
 /// `CONSIM_STATUS_INVALID_ARGUMENT` (horizon 0), `CONSIM_STATUS_NULL_POINTER`,
@@ -191,7 +224,7 @@ pub unsafe extern "C" fn consim_synthesis_work_floats(
     if horizon as usize > MAX_HORIZON {
         return CONSIM_STATUS_CAPACITY_EXCEEDED;
     }
-    out.write(SynthesisWork::floats_needed(horizon as usize));
+    out.write(work_floats(horizon as usize));
     CONSIM_STATUS_OK
 }
 
@@ -256,7 +289,7 @@ pub unsafe extern "C" fn consim_query_synthesize(
     let psi_out = tri!(unsafe { output(psi, 5) });
     // SAFETY: forwarded.
     let value_out = tri!(unsafe { Out::new(out_value) });
-    let (world, cfg) = tri!(core_config(&c));
+    let (scenario, cfg) = tri!(core_config(&c));
     // SAFETY: forwarded.
     let (st, arena) = tri!(unsafe { handle::get_with_arena::<PosteriorState, _>(posterior) });
     let post = tri_core!(Posterior::attach(st.clone(), arena));
@@ -264,7 +297,22 @@ pub unsafe extern "C" fn consim_query_synthesize(
         return CONSIM_STATUS_DIMENSION_MISMATCH;
     }
     // Buffers are checked by the core before anything is written (the work arena is scratch).
+    let Some((scratch, work)) = work.split_at_mut_checked(CONSIM_SYNTHESIS_SCRATCH_FLOATS) else {
+        return CONSIM_STATUS_BUFFER_TOO_SMALL;
+    };
     let mut ws = tri_core!(SynthesisWork::new(work));
+    let scratch = scratch.as_mut_ptr().cast::<Scratch>();
+    // SAFETY: `scratch` points to CONSIM_SYNTHESIS_SCRATCH_FLOATS writable floats borrowed
+    // exclusively for this call (≥ size_of::<Scratch>() bytes, and f32 alignment ≥
+    // align_of::<Scratch>(): both checked at compile time); a whole valid Scratch is written
+    // before the reference is made, and the floats are not used as floats again in this call.
+    let Scratch { world, optimiser } = unsafe {
+        scratch.write(Scratch::BLANK);
+        &mut *scratch
+    };
+    // The scenario's world, built in place (it cannot fail for a checked configuration).
+    tri_core!(world.init(&scenario));
+    world.reset(c.world_seed);
     let h = cfg.effective_horizon(world.config().horizon);
     let short = sa.len() < (h + 1) * 4 || ca.len() < 2 * h || pa.len() < 5 * h;
     if short {
@@ -277,14 +325,15 @@ pub unsafe extern "C" fn consim_query_synthesize(
         npc: &mut [],
     };
     let beta = post.config().beta;
-    let r = tri_core!(synthesize_into(
-        &world,
+    let r = tri_core!(synthesize_into_with(
+        world,
         post.samples(),
         post.weights(),
         beta,
         &cfg,
         &mut ws,
-        bufs
+        bufs,
+        optimiser
     ));
     psi_out.iter_mut().zip(r.psi).for_each(|(o, v)| *o = v);
     value_out.write(r.value);

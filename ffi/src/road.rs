@@ -111,6 +111,12 @@ impl Object for RoadObject {
     const HEADER_BYTES: usize = CONSIM_ROAD_FOOTPRINT;
 }
 const _: () = assert_layout::<RoadObject>();
+impl handle::Blank for RoadObject {
+    const BLANK: RoadObject = RoadObject {
+        road: Road::BLANK,
+        map: FeatureMap::BLANK,
+    };
+}
 
 /// The core's piece of a C piece (kind and finiteness checked; lengths by `Path::new`).
 fn piece(p: &consim_road_piece_t) -> Result<Piece, consim_status_t> {
@@ -156,40 +162,41 @@ fn path(c: &consim_road_path_t) -> Result<Path, consim_status_t> {
     }
 }
 
-/// Fills `out` with the paths of `given` (count checked against the capacity `N`).
-fn paths<const N: usize>(
-    given: &[consim_road_path_t; N],
-    count: u32,
-    out: &mut [Path; N],
-) -> Result<usize, consim_status_t> {
-    let n = count as usize;
-    let src = given.get(..n).ok_or(CONSIM_STATUS_CAPACITY_EXCEEDED)?;
-    for (dst, p) in out.iter_mut().zip(src) {
-        *dst = path(p)?;
-    }
-    Ok(n)
+/// Path `i` of `given` (an index past the array: `CONSIM_STATUS_CAPACITY_EXCEEDED`).
+fn path_at(given: &[consim_road_path_t], i: usize) -> Result<Path, consim_status_t> {
+    path(given.get(i).ok_or(CONSIM_STATUS_CAPACITY_EXCEEDED)?)
 }
 
-/// The road and feature map of a C road description (everything checked).
-fn build(c: &consim_road_config_t) -> Result<RoadObject, consim_status_t> {
+/// The feature map of a C road description, after the checks of its numbers.
+fn feature_map(c: &consim_road_config_t) -> Result<FeatureMap, consim_status_t> {
     if !c.lane_width.is_finite() || !c.speed_limit.is_finite() {
         return Err(CONSIM_STATUS_NON_FINITE);
     }
-    let map = FeatureMap::new(FeatureConfig::with_speed_limit(c.speed_limit))
-        .map_err(consim_status_t::from)?;
-    let filler =
-        Path::new(&[Piece::line([0.0, 0.0], [1.0, 0.0])]).map_err(consim_status_t::from)?;
-    let mut lanes = [filler; MAX_LANES];
-    let mut borders = [filler; MAX_BORDERS];
-    let nl = paths(&c.lanes, c.n_lanes, &mut lanes)?;
-    let nb = paths(&c.borders, c.n_borders, &mut borders)?;
-    let road = Road::new(
-        borders.get(..nb).unwrap_or(&[]),
-        lanes.get(..nl).unwrap_or(&[]),
+    FeatureMap::new(FeatureConfig::with_speed_limit(c.speed_limit)).map_err(consim_status_t::from)
+}
+
+/// Checks a whole C road description (nothing is built: each path is made and dropped).
+fn check(c: &consim_road_config_t) -> Result<(), consim_status_t> {
+    feature_map(c)?;
+    Road::check_with(
         c.lane_width,
+        c.n_borders as usize,
+        c.n_lanes as usize,
+        |i| path_at(&c.borders, i),
+        |i| path_at(&c.lanes, i),
     )
-    .map_err(consim_status_t::from)?;
-    Ok(RoadObject { road, map })
+}
+
+/// Builds the road object of a checked C road description in place.
+fn build(c: &consim_road_config_t, obj: &mut RoadObject) -> Result<(), consim_status_t> {
+    obj.map = feature_map(c)?;
+    obj.road.build_with(
+        c.lane_width,
+        c.n_borders as usize,
+        c.n_lanes as usize,
+        |i| path_at(&c.borders, i),
+        |i| path_at(&c.lanes, i),
+    )
 }
 
 /// Writes the bytes a `consim_road_t` needs to `*out_bytes` (always `CONSIM_ROAD_FOOTPRINT`).
@@ -234,9 +241,10 @@ pub unsafe extern "C" fn consim_road_init(
     let Some(c) = c.first() else {
         return CONSIM_STATUS_NULL_POINTER;
     };
-    let obj = tri!(build(c));
+    tri!(check(c));
+    // Built in place in `mem` (the ~1.5 KB road never passes through the stack).
     // SAFETY: forwarded.
-    unsafe { handle::init(mem, mem_len, obj, out_road) }
+    unsafe { handle::init_in_place(mem, mem_len, |obj| build(c, obj), out_road) }
 }
 
 /// De-initialises `road`; later use gives `CONSIM_STATUS_INVALID_HANDLE`.

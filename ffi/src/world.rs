@@ -154,6 +154,9 @@ impl Object for World {
     const HEADER_BYTES: usize = CONSIM_WORLD_FOOTPRINT;
 }
 const _: () = assert_layout::<World>();
+impl handle::Blank for World {
+    const BLANK: World = World::BLANK;
+}
 
 /// Writes the bytes a `consim_world_t` needs to `*out_bytes` (always `CONSIM_WORLD_FOOTPRINT`).
 ///
@@ -226,10 +229,14 @@ pub unsafe extern "C" fn consim_world_init(
     // SAFETY: forwarded.
     let c = tri!(unsafe { input_value(config) });
     let cfg = tri!(scenario_config(&c));
-    let mut w = tri_core!(World::new(&cfg));
-    w.reset(seed);
+    // Built in place in `mem` (the ~1.9 KB world never passes through the stack).
+    let fill = |w: &mut World| {
+        w.init(&cfg).map_err(consim_status_t::from)?;
+        w.reset(seed);
+        Ok(())
+    };
     // SAFETY: forwarded.
-    unsafe { handle::init(mem, mem_len, w, out_world) }
+    unsafe { handle::init_in_place(mem, mem_len, fill, out_world) }
 }
 
 /// De-initialises `world`; later use gives `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.

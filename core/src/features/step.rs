@@ -134,16 +134,23 @@ impl Features {
         action: &Action,
         npc: &State,
     ) -> Result<([f32; FEATURES], [[f32; STATE_DIM]; FEATURES])> {
-        ego.validate()?;
-        action.validate()?;
-        npc.validate()?;
-        let mut jac = [[0.0f32; STATE_DIM]; FEATURES];
-        let phi = self.map.eval(&self.road, ego, npc, Some(&mut jac));
-        Ok((phi, jac))
+        self.map.gradient(&self.road, ego, action, npc)
     }
 }
 
 impl FeatureMap {
+    /// A placeholder map (constants for a 1 m/s speed limit, the `1/σ²` zero) that objects
+    /// built in place start from before they are filled ([`crate::road::Road::BLANK`]); not
+    /// a map to evaluate.
+    pub const BLANK: FeatureMap = FeatureMap {
+        cfg: FeatureConfig::with_speed_limit(1.0),
+        inv: InverseSquares {
+            lane: 0.0,
+            long: 0.0,
+            lat: 0.0,
+        },
+    };
+
     /// The map of constants `cfg`.
     ///
     /// # Errors
@@ -159,6 +166,25 @@ impl FeatureMap {
     /// The constants.
     pub const fn config(&self) -> &FeatureConfig {
         &self.cfg
+    }
+
+    /// φ and `∂φ/∂x` on `road`, as [`Features::gradient`].
+    ///
+    /// # Errors
+    /// As [`Features::phi`].
+    pub fn gradient(
+        &self,
+        road: &Road,
+        ego: &State,
+        action: &Action,
+        npc: &State,
+    ) -> Result<([f32; FEATURES], [[f32; STATE_DIM]; FEATURES])> {
+        ego.validate()?;
+        action.validate()?;
+        npc.validate()?;
+        let mut jac = [[0.0f32; STATE_DIM]; FEATURES];
+        let phi = self.eval(road, ego, npc, Some(&mut jac));
+        Ok((phi, jac))
     }
 
     /// φ(x, u) on `road`, as [`Features::phi`].

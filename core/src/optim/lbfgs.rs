@@ -264,6 +264,59 @@ enum Search {
 }
 
 impl<const N: usize, const M: usize> Lbfgs<N, M> {
+    /// A zeroed workspace with the default limits ([`LbfgsConfig::DEFAULT`]), to be placed
+    /// in caller memory (e.g. the synthesis workspace of the C ABI, so that its
+    /// `(2M + 7)·N` floats are not on a microcontroller's stack) and set up by
+    /// [`Lbfgs::reset`]. Equal to `Lbfgs::new(LbfgsConfig::DEFAULT)` for `N, M > 0`.
+    pub const BLANK: Self = Lbfgs {
+        config: LbfgsConfig::DEFAULT,
+        s: [[0.0; N]; M],
+        y: [[0.0; N]; M],
+        rho: [0.0; M],
+        alpha: [0.0; M],
+        sy: [0.0; M],
+        yy: [0.0; M],
+        x: [0.0; N],
+        g: [0.0; N],
+        d: [0.0; N],
+        xt: [0.0; N],
+        gt: [0.0; N],
+        gb: [0.0; N],
+        best: [0.0; N],
+        free: [false; N],
+    };
+
+    /// Makes this workspace equal to `Lbfgs::new(config)` in place (every array zeroed).
+    ///
+    /// # Errors
+    /// As [`Lbfgs::new`]; the workspace is unchanged on error.
+    pub fn reset(&mut self, config: LbfgsConfig) -> Result<()> {
+        config.validate()?;
+        if N == 0 || M == 0 {
+            return Err(Error::InvalidArgument);
+        }
+        self.config = config;
+        for v in [&mut self.s, &mut self.y] {
+            v.iter_mut().for_each(|r| r.fill(0.0));
+        }
+        for v in [&mut self.rho, &mut self.alpha, &mut self.sy, &mut self.yy] {
+            v.fill(0.0);
+        }
+        for v in [
+            &mut self.x,
+            &mut self.g,
+            &mut self.d,
+            &mut self.xt,
+            &mut self.gt,
+            &mut self.gb,
+            &mut self.best,
+        ] {
+            v.fill(0.0);
+        }
+        self.free.fill(false);
+        Ok(())
+    }
+
     /// A workspace with the given limits.
     ///
     /// # Errors

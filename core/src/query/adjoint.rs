@@ -17,8 +17,9 @@
 //! feature Jacobians in compact form, so the reverse pass is about 25 multiply-adds per step
 //! and evaluates no function.
 
-use crate::features::{Features, FEATURES};
+use crate::features::{FeatureMap, FEATURES};
 use crate::features::{BORDER, COLLISION, HEADING, LANE, SPEED};
+use crate::road::Road;
 use crate::sim::vehicle::{step_with_jacobian, Action, SlipTerms, State, ACTION_DIM, STATE_DIM};
 use crate::sim::VehicleParams;
 use crate::{Error, Result};
@@ -75,9 +76,11 @@ pub(crate) fn control(controls: &[f32], k: usize) -> Action {
 /// # Errors
 /// [`Error::NonFinite`] if a state or feature becomes non-finite; [`Error::BufferTooSmall`]
 /// if `npc` is shorter than `4H`.
+#[allow(clippy::too_many_arguments)]
 pub fn rollout(
     p: &VehicleParams,
-    features: &Features,
+    road: &Road,
+    features: &FeatureMap,
     start: &State,
     controls: &[f32],
     intervals: usize,
@@ -109,7 +112,7 @@ pub fn rollout(
         let (next, sj) = step_with_jacobian(p, &s, &u, &terms);
         s = next;
         let npc_s = State::from_slice(q)?;
-        let (phi, jac) = features.gradient(&s, &u, &npc_s)?;
+        let (phi, jac) = features.gradient(road, &s, &u, &npc_s)?;
         let (xs, rest) = out
             .split_at_mut_checked(STATE_DIM)
             .ok_or(Error::BufferTooSmall)?;
@@ -219,6 +222,7 @@ pub fn backpropagate<F: Fn(usize) -> [f32; FEATURES]>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::features::Features;
     use crate::rng::{Rng, StreamId};
     use crate::scenario::Scenario;
 

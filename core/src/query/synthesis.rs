@@ -58,7 +58,7 @@ use super::acquisition::ig_with_gradient;
 use super::adjoint::{backpropagate, interval_of, rollout, STEP_FLOATS};
 use super::psi_gradient::{joint_information_gradient, volume_removal_gradient};
 use super::MAX_JOINT_SEGMENTS;
-use crate::features::{FeatureConfig, Features, TrajectoryView, FEATURES};
+use crate::features::{FeatureConfig, FeatureMap, TrajectoryView, FEATURES};
 use crate::optim::{multistart, Lbfgs, LbfgsConfig, MultiStartConfig, MultiStartReport, Objective};
 use crate::reward::Posterior;
 use crate::rng::{Rng, StreamId};
@@ -417,7 +417,9 @@ pub struct SynthesisReport {
 /// The optimisation problem: `−J(x)` and `−∇J(x)` (module documentation).
 pub struct SynthesisProblem<'w, 's> {
     params: VehicleParams,
-    features: Features,
+    /// The world's road, borrowed (no ~1.5 KB copy on the stack: issue 14, item 1).
+    road: &'w Road,
+    features: FeatureMap,
     objective: SynthesisObjective,
     segments: usize,
     segment_ends: [u32; MAX_JOINT_SEGMENTS],
@@ -479,6 +481,7 @@ impl SynthesisProblem<'_, '_> {
         let (start, ua, ub) = split_x(x, k)?;
         let phi_a = rollout(
             &self.params,
+            self.road,
             &self.features,
             &start,
             ua,
@@ -488,6 +491,7 @@ impl SynthesisProblem<'_, '_> {
         )?;
         let phi_b = rollout(
             &self.params,
+            self.road,
             &self.features,
             &start,
             ub,
@@ -614,12 +618,13 @@ struct Normalised<'p, 'w, 's> {
     problem: &'p mut SynthesisProblem<'w, 's>,
     lower: &'p [f32],
     upper: &'p [f32],
+    /// Storage of the decision vector of one evaluation.
+    x: &'p mut [f32; MAX_VARIABLES],
 }
 
 impl Objective for Normalised<'_, '_, '_> {
     fn eval(&mut self, t: &[f32], grad: &mut [f32]) -> Result<f32> {
-        let mut xbuf = [0.0f32; MAX_VARIABLES];
-        let x = xbuf.get_mut(..t.len()).ok_or(Error::CapacityExceeded)?;
+        let x = self.x.get_mut(..t.len()).ok_or(Error::CapacityExceeded)?;
         to_decision(self.lower, self.upper, t, x);
         let f = self.problem.eval(x, grad)?;
         for ((g, &l), &u) in grad.iter_mut().zip(self.lower).zip(self.upper) {
@@ -650,13 +655,39 @@ pub struct Prepared<'w, 's> {
 /// # Errors
 /// As [`synthesize`].
 pub fn prepare<'w, 's>(
-    world: &World,
+    world: &'w World,
     samples: &'s [f32],
     weights: &'s [f32],
     beta: f32,
     cfg: &SynthesisConfig,
     work: &'w mut SynthesisWork<'_>,
 ) -> Result<Prepared<'w, 's>> {
+    let (mut lower, mut upper) = ([0.0f32; MAX_VARIABLES], [0.0f32; MAX_VARIABLES]);
+    let (problem, start, horizon) = prepare_in(
+        world, samples, weights, beta, cfg, work, &mut lower, &mut upper,
+    )?;
+    Ok(Prepared {
+        problem,
+        lower,
+        upper,
+        start,
+        horizon,
+    })
+}
+
+/// [`prepare`] writing the box to `lower` and `upper` (caller storage, e.g. a
+/// [`SynthesisScratch`]) and returning the problem, the first start and the horizon.
+#[allow(clippy::too_many_arguments)]
+fn prepare_in<'w, 's>(
+    world: &'w World,
+    samples: &'s [f32],
+    weights: &'s [f32],
+    beta: f32,
+    cfg: &SynthesisConfig,
+    work: &'w mut SynthesisWork<'_>,
+    lower: &mut [f32; MAX_VARIABLES],
+    upper: &mut [f32; MAX_VARIABLES],
+) -> Result<(SynthesisProblem<'w, 's>, State, usize)> {
     let wc = world.config();
     let p = wc.vehicle;
     cfg.validate(&p, wc.horizon)?;
@@ -674,8 +705,8 @@ pub fn prepare<'w, 's>(
     ego.validate()?;
     let k = cfg.intervals as usize;
     let n = STATE_DIM + 2 * ACTION_DIM * k;
-    let mut lower = [0.0f32; MAX_VARIABLES];
-    let mut upper = [0.0f32; MAX_VARIABLES];
+    lower.fill(0.0);
+    upper.fill(0.0);
     let start = if cfg.optimize_start {
         let (l, u) = (cfg.start_lower.to_array(), cfg.start_upper.to_array());
         let e = ego.to_array();
@@ -709,10 +740,7 @@ pub fn prepare<'w, 's>(
         *l = cl.get(c).copied().unwrap_or(0.0);
         *u = cu.get(c).copied().unwrap_or(0.0);
     }
-    let features = Features::with_road(
-        *world.road(),
-        FeatureConfig::with_speed_limit(wc.speed_limit),
-    )?;
+    let features = FeatureMap::new(FeatureConfig::with_speed_limit(wc.speed_limit))?;
     let (steps_a, steps_b, npc) = work.split(h)?;
     // The NPC, once: against the nominal ego (start state, zero controls).
     let mut car = *world.npc();
@@ -731,9 +759,10 @@ pub fn prepare<'w, 's>(
         s.validate()?;
         q.iter_mut().zip(s.to_array()).for_each(|(o, v)| *o = v);
     }
-    Ok(Prepared {
-        problem: SynthesisProblem {
+    Ok((
+        SynthesisProblem {
             params: p,
+            road: world.road(),
             features,
             objective: cfg.objective,
             segments: cfg.segments as usize,
@@ -747,11 +776,9 @@ pub fn prepare<'w, 's>(
             steps_b,
             npc,
         },
-        lower,
-        upper,
         start,
-        horizon: h,
-    })
+        h,
+    ))
 }
 
 /// Caller buffers receiving a synthesised pair (see [`QueryPair`] for the layout): per
@@ -838,31 +865,98 @@ pub fn synthesize_into(
     work: &mut SynthesisWork<'_>,
     out: PairBuffers<'_>,
 ) -> Result<SynthesisReport> {
-    let mut prep = prepare(world, samples, weights, beta, cfg, work)?;
-    let n = prep.problem.dimension();
-    let h = prep.horizon;
+    let mut scratch = SynthesisScratch::BLANK;
+    synthesize_into_with(world, samples, weights, beta, cfg, work, out, &mut scratch)
+}
+
+/// The L-BFGS workspace of a synthesis (`(2·6 + 7)·44` floats, about 3.5 KiB).
+pub type SynthesisLbfgs = Lbfgs<MAX_VARIABLES, HISTORY>;
+
+/// The optimiser's state of one synthesis (about 4.7 KB: the L-BFGS workspace, the box of
+/// the decision vector and the unit box, the optimiser's point and decision vectors), which
+/// [`synthesize_into_with`] takes from its caller so that it need not be on the stack. Its
+/// content between calls is scratch.
+#[derive(Clone, Debug)]
+pub struct SynthesisScratch {
+    lbfgs: SynthesisLbfgs,
+    lower: [f32; MAX_VARIABLES],
+    upper: [f32; MAX_VARIABLES],
+    eval_x: [f32; MAX_VARIABLES],
+    unit_lower: [f32; MAX_VARIABLES],
+    unit_upper: [f32; MAX_VARIABLES],
+    t: [f32; MAX_VARIABLES],
+    x: [f32; MAX_VARIABLES],
+}
+
+impl SynthesisScratch {
+    /// A zeroed scratch (place it where it is needed, e.g. in caller memory).
+    pub const BLANK: SynthesisScratch = SynthesisScratch {
+        lbfgs: SynthesisLbfgs::BLANK,
+        lower: [0.0; MAX_VARIABLES],
+        upper: [0.0; MAX_VARIABLES],
+        eval_x: [0.0; MAX_VARIABLES],
+        unit_lower: [0.0; MAX_VARIABLES],
+        unit_upper: [0.0; MAX_VARIABLES],
+        t: [0.0; MAX_VARIABLES],
+        x: [0.0; MAX_VARIABLES],
+    };
+}
+
+/// [`synthesize_into`] with the optimiser's state in `scratch`, given by the caller (reset
+/// here; its content after the call is scratch), so that it need not live on the stack:
+/// the C ABI keeps it, with the world, in the caller's synthesis workspace.
+///
+/// # Errors
+/// As [`synthesize_into`].
+#[allow(clippy::too_many_arguments)]
+pub fn synthesize_into_with(
+    world: &World,
+    samples: &[f32],
+    weights: &[f32],
+    beta: f32,
+    cfg: &SynthesisConfig,
+    work: &mut SynthesisWork<'_>,
+    out: PairBuffers<'_>,
+    scratch: &mut SynthesisScratch,
+) -> Result<SynthesisReport> {
+    let SynthesisScratch {
+        lbfgs,
+        lower: lower_buf,
+        upper: upper_buf,
+        eval_x,
+        unit_lower,
+        unit_upper,
+        t: tbuf,
+        x: xbuf,
+    } = scratch;
+    let (mut problem, _first_start, h) = prepare_in(
+        world, samples, weights, beta, cfg, work, lower_buf, upper_buf,
+    )?;
+    let n = problem.dimension();
     out.check(h)?;
-    let lower = prep.lower.get(..n).ok_or(Error::CapacityExceeded)?;
-    let upper = prep.upper.get(..n).ok_or(Error::CapacityExceeded)?;
-    let mut lbfgs = Lbfgs::<MAX_VARIABLES, HISTORY>::new(cfg.lbfgs)?;
+    let lower = lower_buf.get(..n).ok_or(Error::CapacityExceeded)?;
+    let upper = upper_buf.get(..n).ok_or(Error::CapacityExceeded)?;
+    lbfgs.reset(cfg.lbfgs)?;
     let mut rng = Rng::stream(cfg.seed, StreamId::QUERY);
     let ms = MultiStartConfig {
         starts: cfg.starts,
         total_evaluations: cfg.evaluations,
     };
-    let (mut lo_buf, mut hi_buf) = ([0.0f32; MAX_VARIABLES], [0.0f32; MAX_VARIABLES]);
-    let t_lower = lo_buf.get_mut(..n).ok_or(Error::CapacityExceeded)?;
-    let t_upper = hi_buf.get_mut(..n).ok_or(Error::CapacityExceeded)?;
+    for b in [&mut *unit_lower, &mut *unit_upper, &mut *tbuf, &mut *xbuf] {
+        b.fill(0.0);
+    }
+    let t_lower = unit_lower.get_mut(..n).ok_or(Error::CapacityExceeded)?;
+    let t_upper = unit_upper.get_mut(..n).ok_or(Error::CapacityExceeded)?;
     unit_box(lower, upper, t_lower, t_upper);
-    let mut tbuf = [0.0f32; MAX_VARIABLES];
     let t = tbuf.get_mut(..n).ok_or(Error::CapacityExceeded)?;
     let mut normalised = Normalised {
-        problem: &mut prep.problem,
+        problem: &mut problem,
         lower,
         upper,
+        x: eval_x,
     };
     let report = multistart(
-        &mut lbfgs,
+        lbfgs,
         &mut normalised,
         &mut rng,
         &ms,
@@ -871,11 +965,10 @@ pub fn synthesize_into(
         t_upper,
         t,
     )?;
-    let mut xbuf = [0.0f32; MAX_VARIABLES];
     let x = xbuf.get_mut(..n).ok_or(Error::CapacityExceeded)?;
     to_decision(lower, upper, t, x);
     // Re-run the best point to fill the per-step records.
-    let value = prep.problem.value(x, None)?;
+    let value = problem.value(x, None)?;
     let k = cfg.intervals as usize;
     let (start, ua, ub) = split_x(x, k)?;
     let mut totals = [[0.0f32; FEATURES]; 2];
@@ -885,7 +978,7 @@ pub fn synthesize_into(
         phi,
         npc,
     } = out;
-    let records = [&*prep.problem.steps_a, &*prep.problem.steps_b];
+    let records = [&*problem.steps_a, &*problem.steps_b];
     let us = [ua, ub];
     for (((((steps, u), st), co), ph), total) in records
         .into_iter()
@@ -919,7 +1012,7 @@ pub fn synthesize_into(
         }
     }
     npc.iter_mut()
-        .zip(prep.problem.npc.iter())
+        .zip(problem.npc.iter())
         .for_each(|(o, v)| *o = *v);
     let [ta, tb] = totals;
     let mut psi = [0.0f32; FEATURES];
@@ -962,6 +1055,7 @@ pub fn synthesize_for(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::features::Features;
     use crate::optim::{check_gradient, draw_start, Stencil};
     use crate::scenario::Scenario;
     use std::vec;
@@ -1090,10 +1184,12 @@ mod tests {
         to_decision(&lo[..n], &hi[..n], &t, &mut x);
         let mut gx = vec![0.0f32; n];
         let fx = prep.problem.eval(&x, &mut gx).unwrap();
+        let mut eval_x = [0.0f32; MAX_VARIABLES];
         let mut norm = Normalised {
             problem: &mut prep.problem,
             lower: &lo[..n],
             upper: &hi[..n],
+            x: &mut eval_x,
         };
         let mut gt = vec![0.0f32; n];
         assert_eq!(norm.eval(&t, &mut gt).unwrap(), fx);

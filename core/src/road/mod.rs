@@ -54,22 +54,24 @@ pub struct Road {
     n_borders: u8,
     lanes: [Path; MAX_LANES],
     n_lanes: u8,
+    /// Always zero: the two bytes that would otherwise be padding (reproducible bytes).
+    pad: [u8; 2],
     lane_width: f32,
 }
 
-/// Collects up to `N` paths into a fixed array (all error checks are done by the caller's
-/// `?` on each `Path::new`).
-fn fill<const N: usize>(paths: &[Path]) -> Result<([Path; N], u8)> {
-    let first = *paths.first().ok_or(Error::InvalidArgument)?;
-    if paths.len() > N {
-        return Err(Error::CapacityExceeded);
-    }
-    let mut out = [first; N];
-    out[..paths.len()].copy_from_slice(paths);
-    Ok((out, paths.len() as u8))
-}
-
 impl Road {
+    /// A road of no paths: the blank a road is built over in place ([`Road::build_with`]),
+    /// e.g. inside an object in caller memory, so that no copy of the ~1.5 KB road passes
+    /// through the stack. Not a usable road (no lane, no border, lane width 0).
+    pub const BLANK: Road = Road {
+        borders: [Path::BLANK; MAX_BORDERS],
+        n_borders: 0,
+        lanes: [Path::BLANK; MAX_LANES],
+        n_lanes: 0,
+        pad: [0; 2],
+        lane_width: 0.0,
+    };
+
     /// A road from explicit border and lane paths.
     ///
     /// # Errors
@@ -80,15 +82,86 @@ impl Road {
         if !(lane_width.is_finite() && lane_width > 0.0) {
             return Err(Error::InvalidArgument);
         }
-        let (borders, n_borders) = fill::<MAX_BORDERS>(borders)?;
-        let (lanes, n_lanes) = fill::<MAX_LANES>(lanes)?;
-        Ok(Road {
-            borders,
-            n_borders,
-            lanes,
-            n_lanes,
+        for (paths, cap) in [(borders, MAX_BORDERS), (lanes, MAX_LANES)] {
+            if paths.is_empty() {
+                return Err(Error::InvalidArgument);
+            }
+            if paths.len() > cap {
+                return Err(Error::CapacityExceeded);
+            }
+        }
+        let mut road = Road::BLANK;
+        let at = |p: &[Path], i: usize| p.get(i).copied().ok_or(Error::InvalidArgument);
+        road.build_with(
             lane_width,
-        })
+            borders.len(),
+            lanes.len(),
+            |i| at(borders, i),
+            |i| at(lanes, i),
+        )?;
+        Ok(road)
+    }
+
+    /// Builds the road in place, path by path: lane `i` (`i < n_lanes`) is `lane(i)`, border
+    /// `i` is `border(i)`, so no array of paths and no second road is ever on the stack.
+    /// Validates first ([`Road::check_with`]: every path is made once and dropped), then
+    /// writes: on error the road is unchanged.
+    ///
+    /// # Errors
+    /// As [`Road::check_with`].
+    pub fn build_with<E: From<Error>>(
+        &mut self,
+        lane_width: f32,
+        n_borders: usize,
+        n_lanes: usize,
+        mut border: impl FnMut(usize) -> core::result::Result<Path, E>,
+        mut lane: impl FnMut(usize) -> core::result::Result<Path, E>,
+    ) -> core::result::Result<(), E> {
+        Road::check_with(lane_width, n_borders, n_lanes, &mut border, &mut lane)?;
+        for (i, dst) in self.lanes.iter_mut().take(n_lanes).enumerate() {
+            *dst = lane(i)?;
+        }
+        for (i, dst) in self.borders.iter_mut().take(n_borders).enumerate() {
+            *dst = border(i)?;
+        }
+        // ≤ MAX_LANES, MAX_BORDERS (checked): the casts are exact.
+        self.n_lanes = n_lanes as u8;
+        self.n_borders = n_borders as u8;
+        self.lane_width = lane_width;
+        Ok(())
+    }
+
+    /// Checks what [`Road::build_with`] would build, without building it: asks every lane,
+    /// then every border (each path is made and dropped, one at a time).
+    ///
+    /// # Errors
+    /// In this order: [`Error::CapacityExceeded`] for more than [`MAX_LANES`] lanes, the
+    /// first error of `lane`, [`Error::CapacityExceeded`] for more than [`MAX_BORDERS`]
+    /// borders, the first error of `border`, then [`Error::InvalidArgument`] for a lane width
+    /// that is not finite and positive, no border or no lane.
+    pub fn check_with<E: From<Error>>(
+        lane_width: f32,
+        n_borders: usize,
+        n_lanes: usize,
+        mut border: impl FnMut(usize) -> core::result::Result<Path, E>,
+        mut lane: impl FnMut(usize) -> core::result::Result<Path, E>,
+    ) -> core::result::Result<(), E> {
+        if n_lanes > MAX_LANES {
+            return Err(Error::CapacityExceeded.into());
+        }
+        for i in 0..n_lanes {
+            lane(i)?;
+        }
+        if n_borders > MAX_BORDERS {
+            return Err(Error::CapacityExceeded.into());
+        }
+        for i in 0..n_borders {
+            border(i)?;
+        }
+        if !(lane_width.is_finite() && lane_width > 0.0) || n_borders == 0 || n_lanes == 0 {
+            return Err(Error::InvalidArgument.into());
+        }
+        Ok(())
     }
 
     /// Number of borders.
@@ -248,6 +321,7 @@ pub(crate) mod reference {
                 dir,
                 len,
                 heading,
+                ..
             } => {
                 let t = crate::math::clamp_to(
                     (p[0] - a[0]) * dir[0] + (p[1] - a[1]) * dir[1],

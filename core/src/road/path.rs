@@ -25,7 +25,12 @@ pub fn wrap_angle(a: f32) -> f32 {
 }
 
 /// One piece of a path: a line segment or a circular arc, traversed in a fixed direction.
+///
+/// Laid out without padding bytes (`repr(u32)`: a 4-byte tag, then the variant's floats, both
+/// variants 36 bytes long), so that a road or world in caller memory has reproducible bytes
+/// (issue 14, item 4).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(u32)]
 pub enum Piece {
     /// Segment from `a` along the unit direction `dir` for `len` metres.
     Line {
@@ -37,6 +42,8 @@ pub enum Piece {
         len: f32,
         /// Direction of travel (rad), `atan2(dir.y, dir.x)`.
         heading: f32,
+        /// Always zero: makes a line as long as an arc, so that no padding byte follows it.
+        pad: [f32; 3],
     },
     /// Arc of `radius` around `centre`, starting at polar angle `start` (rad) and sweeping
     /// `sweep` rad (positive = counter-clockwise, |sweep| ≤ 2π; 2π is a full circle).
@@ -84,6 +91,7 @@ impl Piece {
             dir: [dx * inv, dy * inv],
             len,
             heading: atan2f(dy, dx),
+            pad: [0.0; 3],
         }
     }
 
@@ -212,6 +220,7 @@ impl Piece {
                 dir,
                 len,
                 heading,
+                ..
             } => {
                 let t = clamp_to((p[0] - a[0]) * dir[0] + (p[1] - a[1]) * dir[1], 0.0, len);
                 let c = [a[0] + t * dir[0], a[1] + t * dir[1]];
@@ -287,9 +296,27 @@ pub struct Path {
     line_trig: [[f32; 2]; MAX_PIECES],
     count: u8,
     closed: bool,
+    /// Always zero: the two bytes that would otherwise be padding (reproducible bytes).
+    pad: [u8; 2],
 }
 
 impl Path {
+    /// A path of no pieces: the placeholder of unused and not yet built paths of a road
+    /// built in place ([`crate::road::Road::BLANK`]). Not a usable path (no piece).
+    pub const BLANK: Path = Path {
+        pieces: [Piece::Line {
+            a: [0.0, 0.0],
+            dir: [1.0, 0.0],
+            len: 0.0,
+            heading: 0.0,
+            pad: [0.0; 3],
+        }; MAX_PIECES],
+        line_trig: [[1.0, 0.0]; MAX_PIECES],
+        count: 0,
+        closed: false,
+        pad: [0; 2],
+    };
+
     /// An open path of the given pieces (at most [`MAX_PIECES`], each of positive length).
     ///
     /// # Errors
@@ -319,6 +346,7 @@ impl Path {
             line_trig,
             count: pieces.len() as u8,
             closed: false,
+            pad: [0; 2],
         })
     }
 

@@ -8,7 +8,7 @@ use crate::sim::{ExpertRule, Goal, Observation, State};
 pub(super) const PRESET: Preset = Preset {
     name: "four_lanes",
     defaults,
-    road: |g| straight_road(g, 4),
+    road: |g, road| straight_road(g, 4, road),
     ego_route: right_lane,
     npc_route: right_lane,
     goal: |_, _| Goal::PassNpc,

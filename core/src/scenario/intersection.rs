@@ -43,7 +43,7 @@ fn defaults(g: &Geometry) -> Defaults {
 
 /// Six lanes (the east–west pair through the box, the four arms of the north–south road)
 /// and the four corner kerbs.
-fn road(g: &Geometry) -> Result<Road> {
+fn road(g: &Geometry, road: &mut Road) -> Result<()> {
     let w = g.lane_width;
     let h = 0.5 * w;
     let e = w + g.arm_length;
@@ -53,19 +53,23 @@ fn road(g: &Geometry) -> Result<Road> {
             Piece::line([sx * w, sy * w], [sx * w, sy * e]),
         ])
     };
-    let borders = [
-        corner(-1.0, -1.0)?,
-        corner(1.0, -1.0)?,
-        corner(1.0, 1.0)?,
-        corner(-1.0, 1.0)?,
-    ];
-    let lanes = [
-        line([-e, -h], [e, -h])?,
-        line([e, h], [-e, h])?,
-        line([h, -e], [h, -w])?,
-        line([h, w], [h, e])?,
-        line([-h, e], [-h, w])?,
-        line([-h, -w], [-h, -e])?,
-    ];
-    Road::new(&borders, &lanes, w)
+    road.build_with(
+        w,
+        4,
+        6,
+        |i| match i {
+            0 => corner(-1.0, -1.0),
+            1 => corner(1.0, -1.0),
+            2 => corner(1.0, 1.0),
+            _ => corner(-1.0, 1.0),
+        },
+        |i| match i {
+            0 => line([-e, -h], [e, -h]),
+            1 => line([e, h], [-e, h]),
+            2 => line([h, -e], [h, -w]),
+            3 => line([h, w], [h, e]),
+            4 => line([-h, e], [-h, w]),
+            _ => line([-h, -w], [-h, -e]),
+        },
+    )
 }

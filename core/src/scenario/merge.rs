@@ -36,27 +36,31 @@ fn defaults(g: &Geometry) -> Defaults {
 }
 
 /// Main lane and merging lane; the lower border follows the taper.
-fn road(g: &Geometry) -> Result<Road> {
+fn road(g: &Geometry, road: &mut Road) -> Result<()> {
     let w = g.lane_width;
     let h = 0.5 * w;
     let (x0, x1) = (g.road_start, g.road_end);
     let (ms, me) = (g.merge_start, g.merge_end);
-    let borders = [
-        line([x1, h], [x0, h])?,
-        Path::new(&[
-            Piece::line([x0, -w - h], [ms, -w - h]),
-            Piece::line([ms, -w - h], [me, -h]),
-            Piece::line([me, -h], [x1, -h]),
-        ])?,
-    ];
-    let lanes = [
-        line([x0, 0.0], [x1, 0.0])?,
-        Path::new(&[
-            Piece::line([x0, -w], [ms, -w]),
-            Piece::line([ms, -w], [me, 0.0]),
-        ])?,
-    ];
-    Road::new(&borders, &lanes, w)
+    road.build_with(
+        w,
+        2,
+        2,
+        |i| match i {
+            0 => line([x1, h], [x0, h]),
+            _ => Path::new(&[
+                Piece::line([x0, -w - h], [ms, -w - h]),
+                Piece::line([ms, -w - h], [me, -h]),
+                Piece::line([me, -h], [x1, -h]),
+            ]),
+        },
+        |i| match i {
+            0 => line([x0, 0.0], [x1, 0.0]),
+            _ => Path::new(&[
+                Piece::line([x0, -w], [ms, -w]),
+                Piece::line([ms, -w], [me, 0.0]),
+            ]),
+        },
+    )
 }
 
 /// The merging lane, its taper, then the main lane.

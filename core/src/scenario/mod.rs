@@ -231,8 +231,19 @@ impl ScenarioConfig {
     /// # Errors
     /// [`crate::Error::InvalidArgument`] if the geometry fails [`Geometry::validate`].
     pub fn road(&self) -> Result<Road> {
+        let mut road = Road::BLANK;
+        self.build_road(&mut road)?;
+        Ok(road)
+    }
+
+    /// Builds the road of this scenario in place over `road` (no copy of the ~1.5 KB road on
+    /// the stack; [`Road::build_with`]); on error `road` is unchanged.
+    ///
+    /// # Errors
+    /// As [`ScenarioConfig::road`].
+    pub fn build_road(&self, road: &mut Road) -> Result<()> {
         self.geometry.validate()?;
-        (self.scenario.preset().road)(&self.geometry)
+        (self.scenario.preset().road)(&self.geometry, road)
     }
 
     /// The route the NPC drives (its arc length is [`crate::sim::npc::Npc::s`]): the right
@@ -265,26 +276,34 @@ impl WorldSource for ScenarioConfig {
     /// # Errors
     /// [`crate::Error::InvalidArgument`] for an invalid geometry.
     fn world_config(&self) -> Result<WorldConfig> {
+        let mut w = WorldConfig::BLANK;
+        self.world_config_into(&mut w)?;
+        Ok(w)
+    }
+
+    /// [`WorldSource::world_config`] field by field in place: the road by
+    /// [`ScenarioConfig::build_road`], the routes and constants by assignment (no ~1.9 KB
+    /// description on the stack).
+    fn world_config_into(&self, out: &mut WorldConfig) -> Result<()> {
         let p = self.scenario.preset();
         let g = &self.geometry;
-        Ok(WorldConfig {
-            road: self.road()?,
-            ego_route: self.ego_route()?,
-            npc_route: self.npc_route()?,
-            goal: (p.goal)(g, &self.vehicle),
-            expert: (p.expert)(g),
-            speed_limit: self.speed_limit,
-            vehicle: self.vehicle,
-            idm: self.idm,
-            horizon: self.horizon,
-            ego_start: self.ego_start,
-            npc_start: self.npc_start,
-            npc_speed: self.npc_speed,
-            npc_position_jitter: self.npc_position_jitter,
-            npc_speed_jitter: self.npc_speed_jitter,
-            ego_speed_jitter: self.ego_speed_jitter,
-            observation: self.observation,
-        })
+        self.build_road(&mut out.road)?;
+        out.ego_route = self.ego_route()?;
+        out.npc_route = self.npc_route()?;
+        out.goal = (p.goal)(g, &self.vehicle);
+        out.expert = (p.expert)(g);
+        out.speed_limit = self.speed_limit;
+        out.vehicle = self.vehicle;
+        out.idm = self.idm;
+        out.horizon = self.horizon;
+        out.ego_start = self.ego_start;
+        out.npc_start = self.npc_start;
+        out.npc_speed = self.npc_speed;
+        out.npc_position_jitter = self.npc_position_jitter;
+        out.npc_speed_jitter = self.npc_speed_jitter;
+        out.ego_speed_jitter = self.ego_speed_jitter;
+        out.observation = self.observation;
+        Ok(())
     }
 
     fn speed_limit(&self) -> f32 {
@@ -296,12 +315,26 @@ impl WorldSource for ScenarioConfig {
         self.validate()?;
         ScenarioConfig::road(self)
     }
+
+    /// [`WorldSource::road`] built in place ([`ScenarioConfig::build_road`]).
+    fn road_into(&self, out: &mut Road) -> Result<()> {
+        self.validate()?;
+        self.build_road(out)
+    }
 }
 
 impl WorldSource for Scenario {
     /// The world of this scenario's default configuration.
     fn world_config(&self) -> Result<WorldConfig> {
         self.config().world_config()
+    }
+
+    fn world_config_into(&self, out: &mut WorldConfig) -> Result<()> {
+        self.config().world_config_into(out)
+    }
+
+    fn road_into(&self, out: &mut Road) -> Result<()> {
+        self.config().road_into(out)
     }
 
     fn speed_limit(&self) -> f32 {

@@ -8,7 +8,7 @@ use crate::sim::{ExpertRule, Goal, Observation, State};
 pub(super) const PRESET: Preset = Preset {
     name: "overtaking",
     defaults,
-    road: |g| straight_road(g, 2),
+    road: |g, road| straight_road(g, 2, road),
     ego_route: right_lane,
     npc_route: right_lane,
     goal: |_, _| Goal::PassNpc,

@@ -12,8 +12,9 @@ pub struct Preset {
     pub name: &'static str,
     /// Start states, NPC start and speed, speed limit and observation for dimensions `g`.
     pub defaults: fn(g: &Geometry) -> Defaults,
-    /// The road (lanes and borders).
-    pub road: fn(g: &Geometry) -> Result<Road>,
+    /// Builds the road (lanes and borders) in place ([`Road::build_with`]; on error the road
+    /// is unchanged).
+    pub road: fn(g: &Geometry, road: &mut Road) -> Result<()>,
     /// The ego's base route (the expert's route before lane choices).
     pub ego_route: fn(g: &Geometry) -> Result<Path>,
     /// The NPC's route.
@@ -132,15 +133,19 @@ pub(super) fn right_lane(g: &Geometry) -> Result<Path> {
 
 /// A straight road of `n` lanes along +x at `y = 0, w, …` with borders half a lane outside
 /// (overtaking: 2, four lanes: 4).
-pub(super) fn straight_road(g: &Geometry, n: usize) -> Result<Road> {
+pub(super) fn straight_road(g: &Geometry, n: usize, road: &mut Road) -> Result<()> {
     let w = g.lane_width;
     let h = 0.5 * w;
     let (x0, x1) = (g.road_start, g.road_end);
-    let top = g.lane_y(n - 1) + h;
-    let borders = [line([x0, -h], [x1, -h])?, line([x1, top], [x0, top])?];
-    let mut lanes = [borders[0]; 4];
-    for (i, l) in lanes.iter_mut().enumerate().take(n) {
-        *l = line([x0, g.lane_y(i)], [x1, g.lane_y(i)])?;
-    }
-    Road::new(&borders, lanes.get(..n).ok_or(Error::CapacityExceeded)?, w)
+    let top = g.lane_y(n.saturating_sub(1)) + h;
+    road.build_with(
+        w,
+        2,
+        n,
+        |i| match i {
+            0 => line([x0, -h], [x1, -h]),
+            _ => line([x1, top], [x0, top]),
+        },
+        |i| line([x0, g.lane_y(i)], [x1, g.lane_y(i)]),
+    )
 }

@@ -44,7 +44,7 @@ fn defaults(g: &Geometry) -> Defaults {
 
 /// Entry lane, the two ring lanes, exit lane; the island, the outer border south and north
 /// of the entry/exit gap, and the kerb between entry and exit roads.
-fn road(g: &Geometry) -> Result<Road> {
+fn road(g: &Geometry, road: &mut Road) -> Result<()> {
     let w = g.lane_width;
     let h = 0.5 * w;
     let r = g.ring_radius;
@@ -52,26 +52,30 @@ fn road(g: &Geometry) -> Result<Road> {
     let xk = g.roundabout_kerb_x();
     let far = -g.arm_length;
     let ak = atan2f(-(r - h), xk); // lower kerb meeting point, in (−π, −π/2)
-    let borders = [
-        Path::circle([0.0, 0.0], r - w - h, 0.0)?,
-        Path::new(&[
-            Piece::line([far, -ro], [0.0, -ro]),
-            Piece::arc([0.0, 0.0], ro, -FRAC_PI_2, PI),
-            Piece::line([0.0, ro], [far, ro]),
-        ])?,
-        Path::new(&[
-            Piece::line([far, r - h], [xk, r - h]),
-            Piece::arc([0.0, 0.0], ro, -ak, 2.0 * ak + TAU),
-            Piece::line([xk, -(r - h)], [far, -(r - h)]),
-        ])?,
-    ];
-    let lanes = [
-        line([far, -r], [0.0, -r])?,
-        Path::circle([0.0, 0.0], r, -FRAC_PI_2)?,
-        Path::circle([0.0, 0.0], r - w, -FRAC_PI_2)?,
-        line([0.0, r], [far, r])?,
-    ];
-    Road::new(&borders, &lanes, w)
+    road.build_with(
+        w,
+        3,
+        4,
+        |i| match i {
+            0 => Path::circle([0.0, 0.0], r - w - h, 0.0),
+            1 => Path::new(&[
+                Piece::line([far, -ro], [0.0, -ro]),
+                Piece::arc([0.0, 0.0], ro, -FRAC_PI_2, PI),
+                Piece::line([0.0, ro], [far, ro]),
+            ]),
+            _ => Path::new(&[
+                Piece::line([far, r - h], [xk, r - h]),
+                Piece::arc([0.0, 0.0], ro, -ak, 2.0 * ak + TAU),
+                Piece::line([xk, -(r - h)], [far, -(r - h)]),
+            ]),
+        },
+        |i| match i {
+            0 => line([far, -r], [0.0, -r]),
+            1 => Path::circle([0.0, 0.0], r, -FRAC_PI_2),
+            2 => Path::circle([0.0, 0.0], r - w, -FRAC_PI_2),
+            _ => line([0.0, r], [far, r]),
+        },
+    )
 }
 
 /// Entry lane → half of the ring (counter-clockwise from (0, −R) to (0, R)) → exit lane.

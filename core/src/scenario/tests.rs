@@ -8,7 +8,9 @@ use core::f32::consts::{FRAC_PI_2, PI};
 
 fn build(s: Scenario, g: &Geometry) -> Result<Road> {
     g.validate()?;
-    (s.preset().road)(g)
+    let mut road = Road::BLANK;
+    (s.preset().road)(g, &mut road)?;
+    Ok(road)
 }
 
 fn road(s: Scenario) -> Road {

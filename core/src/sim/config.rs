@@ -198,6 +198,28 @@ pub struct WorldConfig {
 }
 
 impl WorldConfig {
+    /// A description with no road and no routes ([`Road::BLANK`], [`Path::BLANK`]), the
+    /// default constants and zero starts: the blank a world is built over in place
+    /// ([`crate::sim::World::init`]). Not a valid description.
+    pub const BLANK: WorldConfig = WorldConfig {
+        road: Road::BLANK,
+        ego_route: Path::BLANK,
+        npc_route: Path::BLANK,
+        goal: Goal::PassNpc,
+        expert: ExpertRule::Overtake,
+        speed_limit: 0.0,
+        vehicle: VehicleParams::DEFAULT,
+        idm: IdmParams::DEFAULT,
+        horizon: 0,
+        ego_start: State::new(0.0, 0.0, 0.0, 0.0),
+        npc_start: 0.0,
+        npc_speed: 0.0,
+        npc_position_jitter: 0.0,
+        npc_speed_jitter: 0.0,
+        ego_speed_jitter: 0.0,
+        observation: Observation::NpcY,
+    };
+
     /// Largest accepted horizon (steps).
     pub const MAX_HORIZON: u32 = 100_000;
 
@@ -305,6 +327,27 @@ pub trait WorldSource {
         w.validate()?;
         Ok(w.road)
     }
+
+    /// [`WorldSource::world_config`] written over `out` (the scenario presets build it there
+    /// in place, so no ~1.9 KB description passes through the stack; this default copies).
+    /// On error `out` holds a partly written description: callers start over or discard it.
+    ///
+    /// # Errors
+    /// As [`WorldSource::world_config`].
+    fn world_config_into(&self, out: &mut WorldConfig) -> Result<()> {
+        *out = self.world_config()?;
+        Ok(())
+    }
+
+    /// [`WorldSource::road`] written over `out` (in place for the scenario presets; this
+    /// default copies). On error `out` may be partly written.
+    ///
+    /// # Errors
+    /// As [`WorldSource::road`].
+    fn road_into(&self, out: &mut Road) -> Result<()> {
+        *out = self.road()?;
+        Ok(())
+    }
 }
 
 impl WorldSource for WorldConfig {
@@ -328,5 +371,13 @@ impl<T: WorldSource> WorldSource for &T {
 
     fn road(&self) -> Result<Road> {
         (**self).road()
+    }
+
+    fn world_config_into(&self, out: &mut WorldConfig) -> Result<()> {
+        (**self).world_config_into(out)
+    }
+
+    fn road_into(&self, out: &mut Road) -> Result<()> {
+        (**self).road_into(out)
     }
 }

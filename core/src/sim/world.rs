@@ -43,28 +43,48 @@ pub struct World {
 }
 
 impl World {
+    /// A world with a blank description ([`WorldConfig::BLANK`]): what a world in caller
+    /// memory is built over in place by [`World::init`]. Not a usable world.
+    pub const BLANK: World = World {
+        cfg: WorldConfig::BLANK,
+        ego: State::new(0.0, 0.0, 0.0, 0.0),
+        npc: Npc {
+            s: 0.0,
+            speed: 0.0,
+            desired_speed: 0.0,
+        },
+        t: 0,
+        collided: false,
+    };
+
     /// The world `source` describes (a [`WorldConfig`], or a scenario preset:
     /// [`crate::scenario::ScenarioConfig`], [`crate::scenario::Scenario`]), reset with seed 0.
     ///
     /// # Errors
     /// As [`WorldSource::world_config`] and [`WorldConfig::validate`].
     pub fn new(source: &impl WorldSource) -> Result<World> {
-        // Built in place (one copy of the ~1.9 KB description on the stack, not two); `reset`
-        // sets every state.
-        let mut w = World {
-            cfg: source.world_config()?,
-            ego: State::new(0.0, 0.0, 0.0, 0.0),
-            npc: Npc {
-                s: 0.0,
-                speed: 0.0,
-                desired_speed: 0.0,
-            },
-            t: 0,
-            collided: false,
-        };
-        w.cfg.validate()?;
-        w.reset(0);
+        let mut w = World::BLANK;
+        w.init(source)?;
         Ok(w)
+    }
+
+    /// Makes this the world `source` describes, reset with seed 0, building the ~1.9 KB
+    /// description in place ([`WorldSource::world_config_into`]): a world inside an object in
+    /// caller memory is made without a copy of it on the stack (issue 14, item 1). On error
+    /// the world is left [`World::BLANK`].
+    ///
+    /// # Errors
+    /// As [`World::new`].
+    pub fn init(&mut self, source: &impl WorldSource) -> Result<()> {
+        let built = source
+            .world_config_into(&mut self.cfg)
+            .and_then(|()| self.cfg.validate());
+        if let Err(e) = built {
+            *self = World::BLANK;
+            return Err(e);
+        }
+        self.reset(0);
+        Ok(())
     }
 
     /// Starts a new episode: start states from the configuration with the seed's jitter
