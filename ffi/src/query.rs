@@ -113,13 +113,6 @@ struct Scratch {
     optimiser: SynthesisScratch,
 }
 
-impl Scratch {
-    const BLANK: Scratch = Scratch {
-        world: World::BLANK,
-        optimiser: SynthesisScratch::BLANK,
-    };
-}
-
 /// Floats at the start of the workspace of `consim_query_synthesize` that hold the
 /// scenario's world and the optimiser's state (so that the call stays within 4 KB of stack);
 /// included in `CONSIM_SYNTHESIS_WORK_FLOATS`.
@@ -306,8 +299,11 @@ pub unsafe extern "C" fn consim_query_synthesize(
     // exclusively for this call (≥ size_of::<Scratch>() bytes, and f32 alignment ≥
     // align_of::<Scratch>(): both checked at compile time); a whole valid Scratch is written
     // before the reference is made, and the floats are not used as floats again in this call.
+    // The two parts are written separately: the optimiser's blank is all zero bits (a
+    // memset), the world's blank is the constant `consim_world_init` also writes.
     let Scratch { world, optimiser } = unsafe {
-        scratch.write(Scratch::BLANK);
+        core::ptr::addr_of_mut!((*scratch).world).write(World::BLANK);
+        core::ptr::addr_of_mut!((*scratch).optimiser).write(SynthesisScratch::BLANK);
         &mut *scratch
     };
     // The scenario's world, built in place (it cannot fail for a checked configuration).

@@ -264,12 +264,20 @@ enum Search {
 }
 
 impl<const N: usize, const M: usize> Lbfgs<N, M> {
-    /// A zeroed workspace with the default limits ([`LbfgsConfig::DEFAULT`]), to be placed
-    /// in caller memory (e.g. the synthesis workspace of the C ABI, so that its
-    /// `(2M + 7)·N` floats are not on a microcontroller's stack) and set up by
-    /// [`Lbfgs::reset`]. Equal to `Lbfgs::new(LbfgsConfig::DEFAULT)` for `N, M > 0`.
+    /// An all-zero workspace (its limits too, so not usable before [`Lbfgs::reset`]), to be
+    /// placed in caller memory (e.g. the synthesis workspace of the C ABI, so that its
+    /// `(2M + 7)·N` floats are not on a microcontroller's stack). All zero bits, so writing
+    /// it is a memset, not a copy of a constant kept in flash.
     pub const BLANK: Self = Lbfgs {
-        config: LbfgsConfig::DEFAULT,
+        config: LbfgsConfig {
+            max_iterations: 0,
+            max_evaluations: 0,
+            max_line_search_trials: 0,
+            gradient_tolerance: 0.0,
+            value_tolerance: 0.0,
+            armijo: 0.0,
+            curvature: 0.0,
+        },
         s: [[0.0; N]; M],
         y: [[0.0; N]; M],
         rho: [0.0; M],

@@ -889,7 +889,8 @@ pub struct SynthesisScratch {
 }
 
 impl SynthesisScratch {
-    /// A zeroed scratch (place it where it is needed, e.g. in caller memory).
+    /// An all-zero scratch (place it where it is needed, e.g. in caller memory; all zero
+    /// bits, so writing it is a memset).
     pub const BLANK: SynthesisScratch = SynthesisScratch {
         lbfgs: SynthesisLbfgs::BLANK,
         lower: [0.0; MAX_VARIABLES],

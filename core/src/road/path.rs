@@ -302,16 +302,17 @@ pub struct Path {
 
 impl Path {
     /// A path of no pieces: the placeholder of unused and not yet built paths of a road
-    /// built in place ([`crate::road::Road::BLANK`]). Not a usable path (no piece).
+    /// built in place ([`crate::road::Road::BLANK`]). Not a usable path (no piece). All zero
+    /// bits, so writing a blank road is a memset, not a copy of a constant kept in flash.
     pub const BLANK: Path = Path {
         pieces: [Piece::Line {
             a: [0.0, 0.0],
-            dir: [1.0, 0.0],
+            dir: [0.0, 0.0],
             len: 0.0,
             heading: 0.0,
             pad: [0.0; 3],
         }; MAX_PIECES],
-        line_trig: [[1.0, 0.0]; MAX_PIECES],
+        line_trig: [[0.0, 0.0]; MAX_PIECES],
         count: 0,
         closed: false,
         pad: [0; 2],
