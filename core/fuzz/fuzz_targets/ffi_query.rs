@@ -5,6 +5,11 @@
 //! the 200 cap) and evaluations ≤ 30 so each run is fast. Checks: a failed call writes no
 //! output and leaves the posterior bit-identical; success gives finite trajectories,
 //! features, ψ = Φ_A − Φ_B and value, and the posterior is unchanged.
+//!
+//! The posterior is driven into every state first (issue 14): fresh, after answers, after a
+//! failed answer (NaN ψ), after answers up to and past its evidence capacity. After the
+//! fuzzed call (failed or not) the same posterior synthesises again with full buffers, and
+//! must give bit for bit what a byte copy of it taken before that call gives.
 #![no_main]
 
 use consim::posterior::*;
@@ -107,10 +112,35 @@ fuzz_target!(|data: &[u8]| {
     let mut p = std::ptr::null_mut();
     // SAFETY: aligned memory of `bytes` bytes.
     unsafe { assert_eq!(consim_posterior_init(pm.as_mut_ptr().cast(), bytes, &pc, u64::from(h[15]), &mut p), CONSIM_STATUS_OK) };
-    for k in 0..usize::from(h[16] % 3) {
+    // The posterior's state: 0 fresh, 1 after one or two answers, 2 after an answer and a
+    // failed one (NaN ψ), 3 after four answers (its capacity) and one more.
+    let state = h[16] % 4;
+    let answers = [0, 1 + usize::from(h[16] >> 2) % 2, 1, 4][usize::from(state)];
+    let answer = |p: *mut consim_posterior_t, psi: &[f32]| {
+        // SAFETY: valid handle, psi.len() floats.
+        unsafe { consim_posterior_add_answer(p, psi.as_ptr(), psi.len(), 1) }
+    };
+    for k in 0..answers {
         let psi: Vec<f32> = (0..dim as usize).map(|i| r(12 + k * 5 + i, 0.1)).collect();
-        // SAFETY: valid handle, dim floats.
-        let _ = unsafe { consim_posterior_add_answer(p, psi.as_ptr(), psi.len(), 1) };
+        let before = pm.clone();
+        if answer(p, &psi) != CONSIM_STATUS_OK {
+            assert_eq!(pm, before, "a failed answer changed the posterior");
+        }
+    }
+    if state >= 2 {
+        let mut psi: Vec<f32> = (0..dim as usize).map(|i| 0.2 * i as f32 - 0.3).collect();
+        if state == 2 {
+            let at = usize::from(h[16] >> 4) % psi.len();
+            psi[at] = f32::NAN;
+        }
+        let before = pm.clone();
+        let s = answer(p, &psi);
+        if state == 2 {
+            assert_eq!(s, CONSIM_STATUS_NON_FINITE);
+        }
+        if s != CONSIM_STATUS_OK {
+            assert_eq!(pm, before, "a failed answer changed the posterior");
+        }
     }
     let post_before = pm.clone();
 
@@ -166,6 +196,49 @@ fuzz_target!(|data: &[u8]| {
             let d = pa - pb;
             assert!((d - q).abs() <= 1e-3 * (1.0 + pa.abs() + pb.abs()), "ψ[{i}] {q} vs Φ_A−Φ_B {d}");
         }
+    }
+    // After that call the posterior synthesises as before it: compare with a byte copy of
+    // it taken before the call (objects may be moved with memcpy), with full buffers.
+    if c.horizon <= CONSIM_SYNTHESIS_MAX_HORIZON && nul == 0 {
+        let mut copy = post_before.clone();
+        let q = copy.as_mut_ptr().cast::<consim_posterior_t>();
+        let again = |p: *mut consim_posterior_t| {
+            let mut work = vec![S; wf];
+            let mut out = vec![S; 2 * (hh + 1) * 4 + 2 * 2 * hh + 2 * 5 * hh + 6];
+            let (st, rest) = out.split_at_mut(2 * (hh + 1) * 4);
+            let (sa, sb) = st.split_at_mut((hh + 1) * 4);
+            let (co, rest) = rest.split_at_mut(2 * 2 * hh);
+            let (ca, cb) = co.split_at_mut(2 * hh);
+            let (fe, rest) = rest.split_at_mut(2 * 5 * hh);
+            let (fa, fb) = fe.split_at_mut(5 * hh);
+            let (psi, value) = rest.split_at_mut(5);
+            // SAFETY: every buffer is a disjoint part of a real allocation of its length.
+            let s = unsafe {
+                consim_query_synthesize(
+                    &c,
+                    p,
+                    work.as_mut_ptr(),
+                    work.len(),
+                    sa.as_mut_ptr(),
+                    sb.as_mut_ptr(),
+                    (hh + 1) * 4,
+                    ca.as_mut_ptr(),
+                    cb.as_mut_ptr(),
+                    2 * hh,
+                    fa.as_mut_ptr(),
+                    fb.as_mut_ptr(),
+                    5 * hh,
+                    psi.as_mut_ptr(),
+                    value.as_mut_ptr(),
+                )
+            };
+            (s, out.iter().map(|v| v.to_bits()).collect::<Vec<u32>>())
+        };
+        let (s1, o1) = again(p);
+        let (s2, o2) = again(q);
+        assert_eq!(s1, s2, "a synthesis after the call differs from one before it");
+        assert_eq!(o1, o2, "a synthesis after the call differs from one before it");
+        assert_eq!(copy, post_before, "synthesis changed the posterior copy");
     }
     // SAFETY: valid handle.
     unsafe { assert_eq!(consim_posterior_deinit(p), CONSIM_STATUS_OK) };
