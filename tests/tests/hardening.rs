@@ -365,3 +365,155 @@ fn nan_or_inf_in_a_config_field_gives_non_finite() {
         }
     }
 }
+
+/// A road of `n` straight lanes along +x (one piece each) and its two borders.
+fn straight_road(n: u32) -> consim::road::consim_road_config_t {
+    use consim::road::*;
+    let line = |y: f32, westward: bool| {
+        let (x0, x1) = if westward {
+            (400.0, -50.0)
+        } else {
+            (-50.0, 400.0)
+        };
+        let piece = consim_road_piece_t {
+            kind: CONSIM_ROAD_PIECE_LINE,
+            x0,
+            y0: y,
+            x1,
+            y1: y,
+            radius: 0.0,
+            start: 0.0,
+            sweep: 0.0,
+        };
+        consim_road_path_t {
+            n_pieces: 1,
+            pieces: [piece; CONSIM_ROAD_MAX_PIECES],
+        }
+    };
+    let mut c = consim_road_config_t {
+        lane_width: 4.0,
+        speed_limit: 15.0,
+        n_lanes: n,
+        n_borders: 2,
+        lanes: [line(0.0, false); CONSIM_ROAD_MAX_LANES],
+        borders: [line(-2.0, false); CONSIM_ROAD_MAX_BORDERS],
+    };
+    for (i, l) in c.lanes.iter_mut().enumerate() {
+        *l = line(4.0 * i as f32, false);
+    }
+    c.borders[1] = line(4.0 * n as f32 - 2.0, true);
+    c
+}
+
+#[test]
+fn equal_objects_stay_byte_equal_after_the_same_calls() {
+    // Issue 14 item 4: objects built over memory pre-filled with 0x00 and with 0xA5 are
+    // byte-equal after init and after the same calls (no padding byte keeps what the memory
+    // held, and none is written from the stack).
+    // Posterior after answers.
+    let post = |fill| {
+        let (b, h) = new_posterior(fill);
+        for _ in 0..3 {
+            assert_eq!(exercise_posterior(h), CONSIM_STATUS_OK);
+        }
+        b
+    };
+    assert_eq!(post(0x00).object(), post(0xA5).object(), "posterior");
+    // Model after data and training.
+    let bnn = |fill| {
+        let (b, h) = new_bnn(fill);
+        let mut rm = [0u64; 4];
+        let rng = new_rng(&mut rm);
+        assert_eq!(exercise_bnn(h, rng), CONSIM_STATUS_OK);
+        b
+    };
+    assert_eq!(bnn(0x00).object(), bnn(0xA5).object(), "bnn");
+    // World after a reset and steps, for every scenario.
+    for scenario in 0..5 {
+        let world = |fill| {
+            let mut b = Block::new(CONSIM_WORLD_FOOTPRINT, fill);
+            let c = consim_world_config_t {
+                scenario,
+                horizon: 0,
+                observation: CONSIM_OBSERVATION_DEFAULT,
+                flags: 0,
+                dt: 0.0,
+            };
+            let mut h = null_mut();
+            let (mut obs, mut n, mut done) = ([0.0f32; CONSIM_OBSERVATION_MAX], 0usize, 0u32);
+            // SAFETY: b holds the footprint, 8-aligned; arrays of the stated lengths.
+            unsafe {
+                assert_eq!(
+                    consim_world_init(b.ptr(), b.len, &c, 3, &mut h),
+                    CONSIM_STATUS_OK
+                );
+                assert_eq!(consim_world_reset(h, 11), CONSIM_STATUS_OK);
+                for _ in 0..5 {
+                    let a = [0.01f32, 0.5];
+                    let s = consim_world_step(
+                        h,
+                        a.as_ptr(),
+                        obs.as_mut_ptr(),
+                        obs.len(),
+                        &mut n,
+                        &mut done,
+                    );
+                    assert_eq!(s, CONSIM_STATUS_OK);
+                }
+            }
+            b
+        };
+        assert_eq!(
+            world(0x00).object(),
+            world(0xA5).object(),
+            "world {scenario}"
+        );
+    }
+    // Road object (every lane count).
+    for lanes in 1..=consim::road::CONSIM_ROAD_MAX_LANES as u32 {
+        let rc = straight_road(lanes);
+        let road = |fill| {
+            let mut b = Block::new(consim::road::CONSIM_ROAD_FOOTPRINT, fill);
+            let mut h = null_mut();
+            // SAFETY: b holds the footprint, 8-aligned.
+            let s = unsafe { consim::road::consim_road_init(b.ptr(), b.len, &rc, &mut h) };
+            assert_eq!(s, CONSIM_STATUS_OK);
+            b
+        };
+        assert_eq!(
+            road(0x00).object(),
+            road(0xA5).object(),
+            "road of {lanes} lanes"
+        );
+    }
+    // Simulated user after answers.
+    let ucfg = consim_user_config_t {
+        beta: 2.0,
+        deterministic: 0,
+        mistake_rate: 0.1,
+        equal_threshold: 0.0,
+        myopic_gamma: 1.0,
+    };
+    let w = [0.5f32, -0.5, 0.25];
+    let user = |fill| {
+        let mut b = Block::new(CONSIM_USER_FOOTPRINT, fill);
+        let mut h = null_mut();
+        // SAFETY: b holds the footprint, 8-aligned; arrays of the stated lengths.
+        unsafe {
+            assert_eq!(
+                consim_user_init(b.ptr(), b.len, &ucfg, w.as_ptr(), 3, 9, &mut h),
+                CONSIM_STATUS_OK
+            );
+            for k in 0..4 {
+                let psi = [0.1 * k as f32, -0.2, 0.3];
+                let mut a = 0i32;
+                assert_eq!(
+                    consim_user_answer(h, psi.as_ptr(), 3, &mut a),
+                    CONSIM_STATUS_OK
+                );
+            }
+        }
+        b
+    };
+    assert_eq!(user(0x00).object(), user(0xA5).object(), "user");
+}
