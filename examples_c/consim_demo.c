@@ -8,7 +8,7 @@
  *   (c) selective: only the most informative segment is asked (section 5.10), one answer;
  *                  with synthesised queries and information gain its pair is synthesised
  *                  for segment answers: the joint information (eq. 5.12) of SELECTIVE_CUTS
- *                  equal frozen segments (CONSIM_SYNTHESIS_JOINT_INFORMATION).
+ *                  equal frozen segments (CONSIM_ACQUISITION_JOINT_INFORMATION).
  * --user-gamma G < 1 makes the user the B-Pref myopic teacher: it judges per-step features
  * with discount G (consim_user_answer_steps), so early steps of a long trajectory count less
  * (the temporal credit-assignment problem of thesis section 5.5).

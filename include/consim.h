@@ -330,9 +330,16 @@ constexpr size_t consim_learner_footprint_bytes_(size_t header, size_t align, si
 #define CONSIM_ACQUISITION_VOLUME_REMOVAL 1
 
 /**
- * Acquisition: a uniform random score (a uniformly random query).
+ * Acquisition: a uniform random score (a uniformly random query; no gradient, so not a
+ * synthesis objective).
  */
 #define CONSIM_ACQUISITION_RANDOM 2
+
+/**
+ * Acquisition: joint information I(w; I_1..I_k) of the k ≤ 8 segment answers of a segmented
+ * query (eq. 5.12); on one query (k = 1) the information gain.
+ */
+#define CONSIM_ACQUISITION_JOINT_INFORMATION 3
 
 /**
  * Answer code: τ_A preferred (I = +1).
@@ -348,21 +355,6 @@ constexpr size_t consim_learner_footprint_bytes_(size_t header, size_t align, si
  * Answer code: "about equal" (only with `delta > 0`).
  */
 #define CONSIM_ANSWER_ABOUT_EQUAL 0
-
-/**
- * Objective `consim_synthesis_config_t.objective`: information gain of ψ (default).
- */
-#define CONSIM_SYNTHESIS_INFORMATION_GAIN 0
-
-/**
- * Objective: Sadigh's volume removal of ψ.
- */
-#define CONSIM_SYNTHESIS_VOLUME_REMOVAL 1
-
-/**
- * Objective: joint information of the segments cut at `segment_ends` (eq. 5.12).
- */
-#define CONSIM_SYNTHESIS_JOINT_INFORMATION 2
 
 /**
  * Largest `intervals`.
@@ -931,7 +923,9 @@ typedef struct consim_synthesis_config_t {
    */
   uint32_t evaluations;
   /**
-   * `CONSIM_SYNTHESIS_*` objective.
+   * Objective, a `CONSIM_ACQUISITION_*` code: information gain (default), volume removal
+   * or joint information of the segments cut at `segment_ends` (eq. 5.12); random is
+   * rejected (no gradient).
    */
   uint32_t objective;
   /**
@@ -978,7 +972,8 @@ typedef struct consim_synthesis_config_t {
  * Configuration of a learner. Fill with `consim_learner_config_default`, then change
  * fields. Ranges (checked by `consim_learner_footprint` / `_init`): `method`
  * `CONSIM_LEARNER_METHOD_*`; `acquisition` `CONSIM_ACQUISITION_*` (random only for
- * candidate sets); `selective_pair` `CONSIM_SELECTIVE_PAIR_*`; `1 ≤ selective_cuts ≤ 8`
+ * candidate sets; joint information is not a pair acquisition, `CONSIM_STATUS_INVALID_ARGUMENT`:
+ * the selective method's joint pair is `CONSIM_SELECTIVE_PAIR_*`); `selective_pair` `CONSIM_SELECTIVE_PAIR_*`; `1 ≤ selective_cuts ≤ 8`
  * and `≤ synthesis.horizon` (joint-information selective pair only); `0 < dt ≤ 10` s;
  * `1 ≤ max_steps ≤ 4096`; `max_candidates` 0 or `2..=1024`; `segmentation` as
  * `consim_segment_pair` with `max_segments ≤ 64` (0 = at most 64); `posterior` as
@@ -2318,12 +2313,15 @@ consim_status_t consim_posterior_predictive(struct consim_posterior_t *posterior
 /**
  * Scores the query ψ (`psi_len == dim`; zero allowed) with `acquisition`
  * (`CONSIM_ACQUISITION_*`) on the current samples, writing the score to `*out` (nats for
- * information gain). The random acquisition advances the posterior's query stream.
+ * information gain and joint information). With `CONSIM_ACQUISITION_JOINT_INFORMATION`,
+ * `psi` may hold `k` segment queries (`psi_len == k·dim`, `1 ≤ k ≤ 8`). The random
+ * acquisition advances the posterior's query stream.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
  * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_UNKNOWN_ENUM`,
  * `CONSIM_STATUS_DIMENSION_MISMATCH`, `CONSIM_STATUS_NON_FINITE`,
- * `CONSIM_STATUS_INVALID_ARGUMENT` (norm of ψ above 10^6).
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (norm of ψ above 10^6), `CONSIM_STATUS_CAPACITY_EXCEEDED`
+ * (joint information of more than 8 segments).
  *
  * # Safety
  * As `consim_posterior_predictive`.
@@ -2527,7 +2525,7 @@ CONSIM_MUST_USE consim_status_t consim_synthesis_work_floats(uint32_t horizon, s
  *
  * Errors (no output is written): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
  * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_UNKNOWN_ENUM` (scenario or objective),
- * `CONSIM_STATUS_INVALID_ARGUMENT` (zero starts or budget, budget below starts, zero
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (the random objective, zero starts or budget, budget below starts, zero
  * intervals or more than the horizon, empty/inverted/out-of-range bounds, bad segment ends,
  * `optimize_start` not 0/1), `CONSIM_STATUS_NON_FINITE` (NaN/inf bounds; every start gave
  * a non-finite value), `CONSIM_STATUS_CAPACITY_EXCEEDED` (intervals above 10, horizon above

@@ -108,11 +108,8 @@ fn bench(c: &mut Criterion) {
         g.bench_function("best pair of N=40 (780 pairs), information gain", |b| {
             b.iter(|| {
                 query::best_pair(
-                    p.samples(),
-                    p.weights(),
-                    D,
+                    &view(p.samples(), p.weights(), D, 1.0),
                     black_box(&feats),
-                    1.0,
                     Acquisition::InformationGain,
                     &mut rng,
                 )
@@ -122,11 +119,8 @@ fn bench(c: &mut Criterion) {
         g.bench_function("best pair of N=40 (780 pairs), volume removal", |b| {
             b.iter(|| {
                 query::best_pair(
-                    p.samples(),
-                    p.weights(),
-                    D,
+                    &view(p.samples(), p.weights(), D, 1.0),
                     black_box(&feats),
-                    1.0,
                     Acquisition::VolumeRemoval,
                     &mut rng,
                 )
@@ -140,7 +134,7 @@ fn bench(c: &mut Criterion) {
             .collect();
         g.bench_function("joint information of K=8 segments (256 patterns)", |b| {
             b.iter(|| {
-                query::joint_information(p.samples(), p.weights(), D, black_box(&psis), 1.0)
+                query::joint_information(&view(p.samples(), p.weights(), D, 1.0), black_box(&psis))
                     .unwrap()
             })
         });
@@ -150,3 +144,8 @@ fn bench(c: &mut Criterion) {
 
 criterion_group!(benches, bench);
 criterion_main!(benches);
+
+/// The validated posterior view of `(samples, weights, dim, beta)` (panics on bad input).
+fn view<'a>(s: &'a [f32], w: &'a [f32], d: usize, beta: f32) -> consim_core::reward::SampleSet<'a> {
+    consim_core::reward::SampleSet::new(s, w, d, beta).unwrap()
+}

@@ -71,7 +71,8 @@ pub struct consim_learner_t {
 /// Configuration of a learner. Fill with `consim_learner_config_default`, then change
 /// fields. Ranges (checked by `consim_learner_footprint` / `_init`): `method`
 /// `CONSIM_LEARNER_METHOD_*`; `acquisition` `CONSIM_ACQUISITION_*` (random only for
-/// candidate sets); `selective_pair` `CONSIM_SELECTIVE_PAIR_*`; `1 ≤ selective_cuts ≤ 8`
+/// candidate sets; joint information is not a pair acquisition, `CONSIM_STATUS_INVALID_ARGUMENT`:
+/// the selective method's joint pair is `CONSIM_SELECTIVE_PAIR_*`); `selective_pair` `CONSIM_SELECTIVE_PAIR_*`; `1 ≤ selective_cuts ≤ 8`
 /// and `≤ synthesis.horizon` (joint-information selective pair only); `0 < dt ≤ 10` s;
 /// `1 ≤ max_steps ≤ 4096`; `max_candidates` 0 or `2..=1024`; `segmentation` as
 /// `consim_segment_pair` with `max_segments ≤ 64` (0 = at most 64); `posterior` as

@@ -39,8 +39,20 @@ pub const CONSIM_ACQUISITION_INFORMATION_GAIN: u32 = 0;
 /// Acquisition: Sadigh's volume removal `min(E[1 − f_ψ], E[1 − f_−ψ])`,
 /// `f = min(1, exp(β w·ψ))` (never the logistic f, which ψ = 0 maximises).
 pub const CONSIM_ACQUISITION_VOLUME_REMOVAL: u32 = 1;
-/// Acquisition: a uniform random score (a uniformly random query).
+/// Acquisition: a uniform random score (a uniformly random query; no gradient, so not a
+/// synthesis objective).
 pub const CONSIM_ACQUISITION_RANDOM: u32 = 2;
+/// Acquisition: joint information I(w; I_1..I_k) of the k ≤ 8 segment answers of a segmented
+/// query (eq. 5.12); on one query (k = 1) the information gain.
+pub const CONSIM_ACQUISITION_JOINT_INFORMATION: u32 = 3;
+
+// The C codes are the core's one enumeration.
+const _: () = assert!(
+    Acquisition::InformationGain.code() == CONSIM_ACQUISITION_INFORMATION_GAIN
+        && Acquisition::VolumeRemoval.code() == CONSIM_ACQUISITION_VOLUME_REMOVAL
+        && Acquisition::Random.code() == CONSIM_ACQUISITION_RANDOM
+        && Acquisition::JointInformation.code() == CONSIM_ACQUISITION_JOINT_INFORMATION
+);
 
 /// Answer code: τ_A preferred (I = +1).
 pub const CONSIM_ANSWER_PREFER_A: i32 = 1;
@@ -558,22 +570,20 @@ pub unsafe extern "C" fn consim_posterior_predictive(
 }
 
 pub(crate) fn acquisition_of(a: u32) -> Result<Acquisition, consim_status_t> {
-    match a {
-        CONSIM_ACQUISITION_INFORMATION_GAIN => Ok(Acquisition::InformationGain),
-        CONSIM_ACQUISITION_VOLUME_REMOVAL => Ok(Acquisition::VolumeRemoval),
-        CONSIM_ACQUISITION_RANDOM => Ok(Acquisition::Random),
-        _ => Err(CONSIM_STATUS_UNKNOWN_ENUM),
-    }
+    Acquisition::from_u32(a).ok_or(CONSIM_STATUS_UNKNOWN_ENUM)
 }
 
 /// Scores the query ψ (`psi_len == dim`; zero allowed) with `acquisition`
 /// (`CONSIM_ACQUISITION_*`) on the current samples, writing the score to `*out` (nats for
-/// information gain). The random acquisition advances the posterior's query stream.
+/// information gain and joint information). With `CONSIM_ACQUISITION_JOINT_INFORMATION`,
+/// `psi` may hold `k` segment queries (`psi_len == k·dim`, `1 ≤ k ≤ 8`). The random
+/// acquisition advances the posterior's query stream.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
 /// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_UNKNOWN_ENUM`,
 /// `CONSIM_STATUS_DIMENSION_MISMATCH`, `CONSIM_STATUS_NON_FINITE`,
-/// `CONSIM_STATUS_INVALID_ARGUMENT` (norm of ψ above 10^6).
+/// `CONSIM_STATUS_INVALID_ARGUMENT` (norm of ψ above 10^6), `CONSIM_STATUS_CAPACITY_EXCEEDED`
+/// (joint information of more than 8 segments).
 ///
 /// # Safety
 /// As `consim_posterior_predictive`.
@@ -593,10 +603,9 @@ pub unsafe extern "C" fn consim_posterior_acquisition(
     // SAFETY: forwarded.
     let v = tri!(unsafe {
         with_posterior(posterior, |p| {
-            let (d, beta) = (p.config().dim, p.config().beta);
             let mut rng = p.query_rng().clone();
             let v = acq
-                .score(p.samples(), p.weights(), d, psi, beta, &mut rng)
+                .score(&p.sample_set()?, psi, &mut rng)
                 .map_err(consim_status_t::from)?;
             *p.query_rng() = rng;
             Ok(v)
@@ -635,9 +644,8 @@ pub unsafe extern "C" fn consim_posterior_information_gain_gradient(
             let c = p.config();
             let mut g = [0.0f32; consim_core::reward::MAX_DIM];
             let g = &mut g[..c.dim.min(consim_core::reward::MAX_DIM)];
-            let v =
-                query::information_gain_gradient(p.samples(), p.weights(), c.dim, psi, c.beta, g)
-                    .map_err(consim_status_t::from)?;
+            let v = query::information_gain_gradient(&p.sample_set()?, psi, g)
+                .map_err(consim_status_t::from)?;
             copy_out(grad, g)?;
             Ok(v)
         })
@@ -686,16 +694,9 @@ pub unsafe extern "C" fn consim_posterior_segment_information(
                 return Err(CONSIM_STATUS_DIMENSION_MISMATCH);
             }
             let mut g = [0.0f32; CONSIM_POSTERIOR_MAX_BATCH];
-            query::segment_information(
-                p.samples(),
-                p.weights(),
-                c.dim,
-                psis,
-                c.beta,
-                &mut g[..k.min(CONSIM_POSTERIOR_MAX_BATCH)],
-            )
-            .map_err(consim_status_t::from)?;
-            copy_out(out, &g[..k.min(CONSIM_POSTERIOR_MAX_BATCH)])
+            let g = &mut g[..k.min(CONSIM_POSTERIOR_MAX_BATCH)];
+            query::segment_information(&p.sample_set()?, psis, g).map_err(consim_status_t::from)?;
+            copy_out(out, g)
         })
     });
     CONSIM_STATUS_OK
@@ -734,8 +735,7 @@ pub unsafe extern "C" fn consim_posterior_joint_information(
             if Some(psis.len()) != k.checked_mul(c.dim) {
                 return Err(CONSIM_STATUS_DIMENSION_MISMATCH);
             }
-            query::joint_information(p.samples(), p.weights(), c.dim, psis, c.beta)
-                .map_err(consim_status_t::from)
+            query::joint_information(&p.sample_set()?, psis).map_err(consim_status_t::from)
         })
     });
     out.write(v);
@@ -777,8 +777,7 @@ pub unsafe extern "C" fn consim_posterior_best_segment(
             if Some(psis.len()) != k.checked_mul(c.dim) {
                 return Err(CONSIM_STATUS_DIMENSION_MISMATCH);
             }
-            query::best_segment(p.samples(), p.weights(), c.dim, psis, c.beta)
-                .map_err(consim_status_t::from)
+            query::best_segment(&p.sample_set()?, psis).map_err(consim_status_t::from)
         })
     });
     oi.write(i as u32);
@@ -828,15 +827,8 @@ pub unsafe extern "C" fn consim_posterior_greedy_segments(
             if Some(psis.len()) != k.checked_mul(c.dim) {
                 return Err(CONSIM_STATUS_DIMENSION_MISMATCH);
             }
-            query::greedy_segments(
-                p.samples(),
-                p.weights(),
-                c.dim,
-                psis,
-                c.beta,
-                &mut chosen[..out_len.min(CONSIM_POSTERIOR_MAX_JOINT)],
-            )
-            .map_err(consim_status_t::from)
+            let chosen = &mut chosen[..out_len.min(CONSIM_POSTERIOR_MAX_JOINT)];
+            query::greedy_segments(&p.sample_set()?, psis, chosen).map_err(consim_status_t::from)
         })
     });
     for (o, &c) in oi.iter_mut().zip(chosen.iter()) {
@@ -935,13 +927,11 @@ pub unsafe extern "C" fn consim_posterior_best_pair_capped(
     // SAFETY: forwarded.
     let c = tri!(unsafe {
         with_posterior(posterior, |p| {
-            let (d, beta) = (p.config().dim, p.config().beta);
-            if Some(feats.len()) != n.checked_mul(d) {
+            if Some(feats.len()) != n.checked_mul(p.config().dim) {
                 return Err(CONSIM_STATUS_DIMENSION_MISMATCH);
             }
             let mut rng = p.query_rng().clone();
-            let (s, w) = (p.samples(), p.weights());
-            let c = query::best_pair_within(s, w, d, feats, beta, acq, max_pairs, &mut rng)
+            let c = query::best_pair_within(&p.sample_set()?, feats, acq, max_pairs, &mut rng)
                 .map_err(consim_status_t::from)?;
             *p.query_rng() = rng;
             Ok(c)

@@ -14,20 +14,13 @@ use crate::handle;
 use crate::posterior::consim_posterior_t;
 use crate::status::consim_status_t::{self, *};
 use consim_core::query::synthesis::{
-    synthesize_into, PairBuffers, SynthesisConfig, SynthesisObjective, SynthesisWork, MAX_HORIZON,
-    MAX_INTERVALS,
+    synthesize_into, PairBuffers, SynthesisConfig, SynthesisWork, MAX_HORIZON, MAX_INTERVALS,
 };
-use consim_core::query::MAX_JOINT_SEGMENTS;
+use consim_core::query::{Acquisition, MAX_JOINT_SEGMENTS};
 use consim_core::reward::{Posterior, PosteriorState};
 use consim_core::scenario::Scenario;
 use consim_core::sim::{Action, State, World};
 
-/// Objective `consim_synthesis_config_t.objective`: information gain of ψ (default).
-pub const CONSIM_SYNTHESIS_INFORMATION_GAIN: u32 = 0;
-/// Objective: Sadigh's volume removal of ψ.
-pub const CONSIM_SYNTHESIS_VOLUME_REMOVAL: u32 = 1;
-/// Objective: joint information of the segments cut at `segment_ends` (eq. 5.12).
-pub const CONSIM_SYNTHESIS_JOINT_INFORMATION: u32 = 2;
 /// Largest `intervals`.
 pub const CONSIM_SYNTHESIS_MAX_INTERVALS: u32 = 10;
 /// Largest `horizon` (steps).
@@ -59,7 +52,9 @@ pub struct consim_synthesis_config_t {
     pub starts: u32,
     /// Total objective evaluations over all starts (default 150).
     pub evaluations: u32,
-    /// `CONSIM_SYNTHESIS_*` objective.
+    /// Objective, a `CONSIM_ACQUISITION_*` code: information gain (default), volume removal
+    /// or joint information of the segments cut at `segment_ends` (eq. 5.12); random is
+    /// rejected (no gradient).
     pub objective: u32,
     /// Segments for the joint-information objective, 1..=8.
     pub segments: u32,
@@ -93,11 +88,14 @@ fn core_config(c: &consim_synthesis_config_t) -> Result<(World, SynthesisConfig)
         finite_fields(f)?;
     }
     let sc = Scenario::from_u32(c.scenario).ok_or(CONSIM_STATUS_UNKNOWN_ENUM)?;
-    let objective = SynthesisObjective::from_u32(c.objective).ok_or(CONSIM_STATUS_UNKNOWN_ENUM)?;
+    let objective = Acquisition::from_u32(c.objective).ok_or(CONSIM_STATUS_UNKNOWN_ENUM)?;
     let mut world = World::new(&sc.config()).map_err(consim_status_t::from)?;
     world.reset(c.world_seed);
     let mut cfg = settings(c, &world.config().vehicle)?;
     cfg.objective = objective;
+    // Every setting is checked before the posterior is looked at.
+    cfg.validate(&world.config().vehicle, world.config().horizon)
+        .map_err(consim_status_t::from)?;
     Ok((world, cfg))
 }
 
@@ -154,7 +152,7 @@ pub unsafe extern "C" fn consim_synthesis_config_default(
         horizon: d.horizon,
         starts: d.starts,
         evaluations: d.evaluations,
-        objective: CONSIM_SYNTHESIS_INFORMATION_GAIN,
+        objective: crate::posterior::CONSIM_ACQUISITION_INFORMATION_GAIN,
         segments: d.segments,
         segment_ends: d.segment_ends,
         optimize_start: 0,
@@ -205,7 +203,7 @@ pub unsafe extern "C" fn consim_synthesis_work_floats(
 ///
 /// Errors (no output is written): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
 /// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_UNKNOWN_ENUM` (scenario or objective),
-/// `CONSIM_STATUS_INVALID_ARGUMENT` (zero starts or budget, budget below starts, zero
+/// `CONSIM_STATUS_INVALID_ARGUMENT` (the random objective, zero starts or budget, budget below starts, zero
 /// intervals or more than the horizon, empty/inverted/out-of-range bounds, bad segment ends,
 /// `optimize_start` not 0/1), `CONSIM_STATUS_NON_FINITE` (NaN/inf bounds; every start gave
 /// a non-finite value), `CONSIM_STATUS_CAPACITY_EXCEEDED` (intervals above 10, horizon above
@@ -276,16 +274,8 @@ pub unsafe extern "C" fn consim_query_synthesize(
         phi: [pa, pb],
         npc: &mut [],
     };
-    let beta = post.config().beta;
-    let r = tri_core!(synthesize_into(
-        &world,
-        post.samples(),
-        post.weights(),
-        beta,
-        &cfg,
-        &mut ws,
-        bufs
-    ));
+    let set = tri_core!(post.sample_set());
+    let r = tri_core!(synthesize_into(&world, &set, &cfg, &mut ws, bufs));
     psi_out.iter_mut().zip(r.psi).for_each(|(o, v)| *o = v);
     value_out.write(r.value);
     CONSIM_STATUS_OK

@@ -565,6 +565,11 @@ fn bad_input_gives_a_status_and_changes_no_byte() {
             CONSIM_STATUS_UNKNOWN_ENUM,
         ),
         (
+            // Joint information is not a pair acquisition (the selective pair's objective).
+            Box::new(|c: &mut consim_learner_config_t| c.acquisition = 3),
+            CONSIM_STATUS_INVALID_ARGUMENT,
+        ),
+        (
             Box::new(|c: &mut consim_learner_config_t| c.selective_pair = 2),
             CONSIM_STATUS_UNKNOWN_ENUM,
         ),

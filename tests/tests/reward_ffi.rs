@@ -172,11 +172,8 @@ fn c_api_gives_the_rust_api_bits_and_refuses_bad_input() {
     }
     let mut rng = consim_core::rng::Rng::from_seed(0);
     let c = consim_core::query::best_pair(
-        rp.samples(),
-        rp.weights(),
-        3,
+        &view(rp.samples(), rp.weights(), 3, 1.0),
         &feats,
-        1.0,
         consim_core::query::Acquisition::InformationGain,
         &mut rng,
     )
@@ -184,7 +181,7 @@ fn c_api_gives_the_rust_api_bits_and_refuses_bad_input() {
     assert_eq!((i as usize, j as usize, sc), (c.first, c.second, c.score));
     assert_eq!(
         ig,
-        consim_core::query::information_gain(rp.samples(), rp.weights(), 3, &psis[..3], 1.0)
+        consim_core::query::information_gain(&view(rp.samples(), rp.weights(), 3, 1.0), &psis[..3])
             .unwrap()
     );
     let (mut ess, mut n) = (0.0f32, 0usize);
@@ -243,7 +240,7 @@ fn c_api_gives_the_rust_api_bits_and_refuses_bad_input() {
             CONSIM_STATUS_CAPACITY_EXCEEDED
         );
         assert_eq!(
-            consim_posterior_acquisition(h, 3, psis.as_ptr(), 3, &mut out[0]),
+            consim_posterior_acquisition(h, 4, psis.as_ptr(), 3, &mut out[0]),
             CONSIM_STATUS_UNKNOWN_ENUM
         );
         assert_eq!(
@@ -362,4 +359,9 @@ fn user_answers_like_the_core_user() {
             CONSIM_STATUS_INVALID_HANDLE
         );
     }
+}
+
+/// The validated posterior view of `(samples, weights, dim, beta)` (panics on bad input).
+fn view<'a>(s: &'a [f32], w: &'a [f32], d: usize, beta: f32) -> consim_core::reward::SampleSet<'a> {
+    consim_core::reward::SampleSet::new(s, w, d, beta).unwrap()
 }

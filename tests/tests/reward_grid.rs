@@ -76,8 +76,8 @@ fn compare(
         let psi: Vec<f32> = (0..d).map(|_| rq.uniform_in(-3.0, 3.0)).collect();
         let p = post.predictive(&psi, Answer::PreferA).unwrap() as f64;
         pred = pred.max((p - grid.predictive(&psi, cfg.beta as f64)).abs());
-        let i = query::information_gain(post.samples(), post.weights(), d, &psi, cfg.beta).unwrap()
-            as f64;
+        let i = query::information_gain(&view(post.samples(), post.weights(), d, cfg.beta), &psi)
+            .unwrap() as f64;
         info = info.max((i - grid.information(&psi, cfg.beta as f64)).abs());
     }
     Errors {
@@ -158,4 +158,9 @@ fn metropolis_3d() {
     let ev = make_evidence(&[0.3, 0.5, -0.8], 15, 3.0, 12);
     let cfg = PosteriorConfig::metropolis(3, 1000, 64);
     check("metropolis 3-D", &compare(cfg, &ev, false, 6), 1000);
+}
+
+/// The validated posterior view of `(samples, weights, dim, beta)` (panics on bad input).
+fn view<'a>(s: &'a [f32], w: &'a [f32], d: usize, beta: f32) -> consim_core::reward::SampleSet<'a> {
+    consim_core::reward::SampleSet::new(s, w, d, beta).unwrap()
 }

@@ -98,24 +98,24 @@ fn information_gain_forms_bounds_and_zero_query() {
         let scale = [0.1f32, 1.0, 5.0, 50.0][i % 4];
         let psi: Vec<f32> = (0..d).map(|_| r.uniform_in(-scale, scale)).collect();
         for beta in [0.5f32, 1.0, 4.0] {
-            let a = query::information_gain(&s, &w, d, &psi, beta).unwrap();
-            let b = query::information_gain_kl_form(&s, &w, d, &psi, beta).unwrap();
+            let a = query::information_gain(&view(&s, &w, d, beta), &psi).unwrap();
+            let b = query::information_gain_kl_form(&view(&s, &w, d, beta), &psi).unwrap();
             let want = ig64(&s, &w, d, &psi, beta as f64);
             assert!((a - b).abs() < 2e-5, "forms differ: {a} {b}");
             assert!((a as f64 - want).abs() < 2e-5, "{a} vs f64 {want}");
             assert!((0.0..=ln2).contains(&a));
             // Swapping τ_A and τ_B does not change the information.
             let neg: Vec<f32> = psi.iter().map(|x| -x).collect();
-            let c = query::information_gain(&s, &w, d, &neg, beta).unwrap();
+            let c = query::information_gain(&view(&s, &w, d, beta), &neg).unwrap();
             assert!((a - c).abs() < 2e-6);
         }
     }
     assert_eq!(
-        query::information_gain(&s, &w, d, &[0.0; 4], 1.0).unwrap(),
+        query::information_gain(&view(&s, &w, d, 1.0), &[0.0; 4]).unwrap(),
         0.0
     );
     assert_eq!(
-        query::volume_removal(&s, &w, d, &[0.0; 4], 1.0).unwrap(),
+        query::volume_removal(&view(&s, &w, d, 1.0), &[0.0; 4]).unwrap(),
         0.0
     );
 }
@@ -128,7 +128,7 @@ fn information_gain_gradient_matches_finite_differences() {
     for _ in 0..20 {
         let psi: Vec<f32> = (0..d).map(|_| r.uniform_in(-3.0, 3.0)).collect();
         let mut g = vec![0.0f32; d];
-        let v = query::information_gain_gradient(&s, &w, d, &psi, 1.5, &mut g).unwrap();
+        let v = query::information_gain_gradient(&view(&s, &w, d, 1.5), &psi, &mut g).unwrap();
         assert!((v as f64 - ig64(&s, &w, d, &psi, 1.5)).abs() < 2e-5);
         for j in 0..d {
             let eps = 1e-4f32;
@@ -169,7 +169,7 @@ fn volume_removal_is_sadigh_min_form_and_logistic_form_is_maximal_at_zero() {
             a += p as f64 * (1.0 - z.exp().min(1.0));
             b += p as f64 * (1.0 - (-z).exp().min(1.0));
         }
-        let got = query::volume_removal(&s, &w, d, &psi, 1.0).unwrap() as f64;
+        let got = query::volume_removal(&view(&s, &w, d, 1.0), &psi).unwrap() as f64;
         assert!((got - a.min(b)).abs() < 1e-5);
         // The reason the logistic form is not offered: ψ = 0 beats every real query.
         assert!(logistic_vr(&psi) < logistic_vr(&[0.0; 3]));
@@ -185,7 +185,7 @@ fn joint_information_bounds_and_brute_force() {
         let mut r = Rng::stream(seed, StreamId(54));
         for k in 1..=8usize {
             let psis: Vec<f32> = (0..k * d).map(|_| r.uniform_in(-3.0, 3.0)).collect();
-            let joint = query::joint_information(&s, &w, d, &psis, 1.0).unwrap();
+            let joint = query::joint_information(&view(&s, &w, d, 1.0), &psis).unwrap();
             let all: Vec<usize> = (0..k).collect();
             let want = joint64(&s, &w, d, &psis, &all, 1.0);
             assert!(
@@ -193,7 +193,7 @@ fn joint_information_bounds_and_brute_force() {
                 "K={k}: {joint} vs {want}"
             );
             let mut ik = vec![0.0f32; k];
-            query::segment_information(&s, &w, d, &psis, 1.0, &mut ik).unwrap();
+            query::segment_information(&view(&s, &w, d, 1.0), &psis, &mut ik).unwrap();
             let max = ik.iter().cloned().fold(0.0f32, f32::max);
             let sum: f32 = ik.iter().sum();
             let upper = sum
@@ -202,11 +202,11 @@ fn joint_information_bounds_and_brute_force() {
             assert!(max <= joint + 1e-4, "K={k}: max I_k {max} > joint {joint}");
             assert!(joint <= upper + 1e-4, "K={k}: joint {joint} > {upper}");
             if k == 1 {
-                let i = query::information_gain(&s, &w, d, &psis, 1.0).unwrap();
+                let i = query::information_gain(&view(&s, &w, d, 1.0), &psis).unwrap();
                 assert!((i - joint).abs() < 1e-5);
             }
             // Best segment = argmax of the per-segment gains.
-            let (bk, bv) = query::best_segment(&s, &w, d, &psis, 1.0).unwrap();
+            let (bk, bv) = query::best_segment(&view(&s, &w, d, 1.0), &psis).unwrap();
             assert_eq!(bv, max);
             assert_eq!(ik[bk], max);
         }
@@ -222,8 +222,8 @@ fn greedy_segments_against_brute_force_subsets() {
     let psis: Vec<f32> = (0..k * d).map(|_| r.uniform_in(-3.0, 3.0)).collect();
     for rr in 1..=4usize {
         let mut chosen = vec![0usize; rr];
-        let v = query::greedy_segments(&s, &w, d, &psis, 1.0, &mut chosen).unwrap();
-        let check = query::joint_information_of(&s, &w, d, &psis, &chosen, 1.0).unwrap();
+        let v = query::greedy_segments(&view(&s, &w, d, 1.0), &psis, &mut chosen).unwrap();
+        let check = query::joint_information_of(&view(&s, &w, d, 1.0), &psis, &chosen).unwrap();
         assert!((v - check).abs() < 1e-6);
         // Best subset of size rr by brute force.
         let mut best = 0.0f64;
@@ -238,27 +238,27 @@ fn greedy_segments_against_brute_force_subsets() {
         if rr == 1 {
             assert_eq!(
                 chosen[0],
-                query::best_segment(&s, &w, d, &psis, 1.0).unwrap().0
+                query::best_segment(&view(&s, &w, d, 1.0), &psis).unwrap().0
             );
         }
     }
     // Bad subsets and sizes.
     assert_eq!(
-        query::joint_information_of(&s, &w, d, &psis, &[0, 0], 1.0),
+        query::joint_information_of(&view(&s, &w, d, 1.0), &psis, &[0, 0]),
         Err(Error::InvalidArgument)
     );
     assert_eq!(
-        query::joint_information_of(&s, &w, d, &psis, &[6], 1.0),
+        query::joint_information_of(&view(&s, &w, d, 1.0), &psis, &[6]),
         Err(Error::InvalidArgument)
     );
     let nine: Vec<f32> = vec![1.0; 9 * d];
     assert_eq!(
-        query::joint_information(&s, &w, d, &nine, 1.0),
+        query::joint_information(&view(&s, &w, d, 1.0), &nine),
         Err(Error::CapacityExceeded)
     );
     let mut seven = vec![0usize; 7];
     assert_eq!(
-        query::greedy_segments(&s, &w, d, &psis, 1.0, &mut seven),
+        query::greedy_segments(&view(&s, &w, d, 1.0), &psis, &mut seven),
         Err(Error::InvalidArgument)
     );
 }
@@ -273,7 +273,7 @@ fn best_pair_is_the_exhaustive_maximum() {
     let mut rng = Rng::stream(1, StreamId::QUERY);
     for acq in [Acquisition::InformationGain, Acquisition::VolumeRemoval] {
         let before = rng.clone();
-        let c = query::best_pair(&s, &w, d, &feats, 1.0, acq, &mut rng).unwrap();
+        let c = query::best_pair(&view(&s, &w, d, 1.0), &feats, acq, &mut rng).unwrap();
         assert_eq!(rng, before, "deterministic acquisitions do not draw");
         let mut best = (0, 0, f64::NEG_INFINITY);
         for i in 0..n {
@@ -283,7 +283,7 @@ fn best_pair_is_the_exhaustive_maximum() {
                     .collect();
                 let v = match acq {
                     Acquisition::InformationGain => ig64(&s, &w, d, &psi, 1.0),
-                    _ => query::volume_removal(&s, &w, d, &psi, 1.0).unwrap() as f64,
+                    _ => query::volume_removal(&view(&s, &w, d, 1.0), &psi).unwrap() as f64,
                 };
                 if v > best.2 {
                     best = (i, j, v);
@@ -298,11 +298,8 @@ fn best_pair_is_the_exhaustive_maximum() {
     let mut counts = vec![0usize; n * n];
     for _ in 0..5000 {
         let c = query::best_pair(
-            &s,
-            &w,
-            d,
+            &view(&s, &w, d, 1.0),
             &feats[..n * d],
-            1.0,
             Acquisition::Random,
             &mut rng,
         )
@@ -323,16 +320,13 @@ fn best_pair_is_the_exhaustive_maximum() {
     bad[7] = f32::NAN;
     let before = rng.clone();
     assert_eq!(
-        query::best_pair(&s, &w, d, &bad, 1.0, Acquisition::Random, &mut rng),
+        query::best_pair(&view(&s, &w, d, 1.0), &bad, Acquisition::Random, &mut rng),
         Err(Error::NonFinite)
     );
     assert_eq!(
         query::best_pair(
-            &s,
-            &w,
-            d,
+            &view(&s, &w, d, 1.0),
             &feats[..d],
-            1.0,
             Acquisition::InformationGain,
             &mut rng
         ),
@@ -340,11 +334,8 @@ fn best_pair_is_the_exhaustive_maximum() {
     );
     assert_eq!(
         query::best_pair(
-            &s,
-            &w,
-            d,
+            &view(&s, &w, d, 1.0),
             &feats[..d + 1],
-            1.0,
             Acquisition::InformationGain,
             &mut rng
         ),
@@ -352,16 +343,16 @@ fn best_pair_is_the_exhaustive_maximum() {
     );
     assert_eq!(rng, before);
     assert_eq!(
-        query::information_gain(&s, &w, d, &[1.0, f32::INFINITY, 0.0, 0.0, 0.0], 1.0),
+        query::information_gain(&view(&s, &w, d, 1.0), &[1.0, f32::INFINITY, 0.0, 0.0, 0.0]),
         Err(Error::NonFinite)
     );
     assert_eq!(
-        query::information_gain(&s, &w, d, &[1.0; 4], 1.0),
+        query::information_gain(&view(&s, &w, d, 1.0), &[1.0; 4]),
         Err(Error::DimensionMismatch)
     );
     assert_eq!(
-        query::information_gain(&s, &w, d, &[1.0; 5], 0.0),
-        Err(Error::InvalidArgument)
+        consim_core::reward::SampleSet::new(&s, &w, d, 0.0).err(),
+        Some(Error::InvalidArgument)
     );
 }
 
@@ -390,19 +381,19 @@ fn best_pair_within_scores_at_most_max_pairs_and_takes_their_maximum() {
             let psi: Vec<f32> = (0..d)
                 .map(|k| feats[i * d + k] - feats[j * d + k])
                 .collect();
-            let v = query::volume_removal(&s, &w, d, &psi, 1.0).unwrap();
+            let v = query::volume_removal(&view(&s, &w, d, 1.0), &psi).unwrap();
             if v > best.2 {
                 best = (i, j, v);
             }
         }
         let mut rng = Rng::stream(3, StreamId::QUERY);
-        let c = query::best_pair_within(&s, &w, d, &feats, 1.0, vr, cap, &mut rng).unwrap();
+        let c = query::best_pair_within(&view(&s, &w, d, 1.0), &feats, vr, cap, &mut rng).unwrap();
         assert_eq!((c.first, c.second, c.score), best, "cap {cap}");
         // Work bound: the random acquisition draws exactly one uniform per scored pair.
         let mut drawn = Rng::stream(4, StreamId::QUERY);
         let mut expect = drawn.clone();
         let ra = Acquisition::Random;
-        query::best_pair_within(&s, &w, d, &feats, 1.0, ra, cap, &mut drawn).unwrap();
+        query::best_pair_within(&view(&s, &w, d, 1.0), &feats, ra, cap, &mut drawn).unwrap();
         for _ in 0..cap {
             expect.uniform();
         }
@@ -410,13 +401,18 @@ fn best_pair_within_scores_at_most_max_pairs_and_takes_their_maximum() {
     }
     let mut a = Rng::stream(5, StreamId::QUERY);
     let mut b = a.clone();
-    let full = query::best_pair(&s, &w, d, &feats, 1.0, vr, &mut a).unwrap();
+    let full = query::best_pair(&view(&s, &w, d, 1.0), &feats, vr, &mut a).unwrap();
     for cap in [p, p + 1, usize::MAX] {
-        let c = query::best_pair_within(&s, &w, d, &feats, 1.0, vr, cap, &mut b).unwrap();
+        let c = query::best_pair_within(&view(&s, &w, d, 1.0), &feats, vr, cap, &mut b).unwrap();
         assert_eq!(c, full);
     }
     assert_eq!(
-        query::best_pair_within(&s, &w, d, &feats, 1.0, vr, 0, &mut b),
+        query::best_pair_within(&view(&s, &w, d, 1.0), &feats, vr, 0, &mut b),
         Err(Error::InvalidArgument)
     );
+}
+
+/// The validated posterior view of `(samples, weights, dim, beta)` (panics on bad input).
+fn view<'a>(s: &'a [f32], w: &'a [f32], d: usize, beta: f32) -> consim_core::reward::SampleSet<'a> {
+    consim_core::reward::SampleSet::new(s, w, d, beta).unwrap()
 }

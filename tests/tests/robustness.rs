@@ -404,6 +404,8 @@ fn table() -> Vec<Row> {
             |f| synthesize(f, f.post, |c| c.start_lower[0] = f32::NAN);
         "consim_query_synthesize", "unknown enum (objective)" => CONSIM_STATUS_UNKNOWN_ENUM:
             |f| synthesize(f, f.post, |c| c.objective = 9);
+        "consim_query_synthesize", "random objective (no gradient)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| synthesize(f, f.post, |c| c.objective = CONSIM_ACQUISITION_RANDOM);
         "consim_query_synthesize", "corrupted object (posterior)" => CONSIM_STATUS_CORRUPT:
             |f| synthesize(f, f.bad_post, |_| {});
     ]

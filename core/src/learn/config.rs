@@ -3,7 +3,7 @@
 //! posterior (section 5.3) and the query synthesis (section 5.4), plus the capacities that
 //! fix the learner's footprint.
 
-use crate::query::{Acquisition, SynthesisConfig, SynthesisObjective, SynthesisWork};
+use crate::query::{Acquisition, SynthesisConfig, SynthesisWork};
 use crate::reward::PosteriorConfig;
 use crate::segment::{work_len, SegmentConfig};
 use crate::{Error, Result};
@@ -86,7 +86,8 @@ pub struct LearnerConfig {
     /// Whole / every segment / selective.
     pub method: Method,
     /// Acquisition of the query pair (candidates and synthesis; [`Acquisition::Random`] only
-    /// for candidate sets).
+    /// for candidate sets; [`Acquisition::JointInformation`] is not a pair objective here:
+    /// the selective method's joint pair is [`SelectivePair::JointInformation`]).
     pub acquisition: Acquisition,
     /// Pair objective of the selective method under synthesis and information gain.
     pub selective_pair: SelectivePair,
@@ -256,15 +257,15 @@ impl LearnerConfig {
     }
 
     /// The synthesis objective of this method and acquisition (module documentation of
-    /// [`super`]), `None` for [`Acquisition::Random`].
-    pub fn synthesis_objective(&self) -> Option<SynthesisObjective> {
+    /// [`super`]), `None` for [`Acquisition::Random`] and [`Acquisition::JointInformation`].
+    pub fn synthesis_objective(&self) -> Option<Acquisition> {
         match (self.acquisition, self.method, self.selective_pair) {
-            (Acquisition::Random, _, _) => None,
-            (Acquisition::VolumeRemoval, _, _) => Some(SynthesisObjective::VolumeRemoval),
+            (Acquisition::Random | Acquisition::JointInformation, _, _) => None,
+            (Acquisition::VolumeRemoval, _, _) => Some(Acquisition::VolumeRemoval),
             (_, Method::Selective, SelectivePair::JointInformation) => {
-                Some(SynthesisObjective::JointInformation)
+                Some(Acquisition::JointInformation)
             }
-            _ => Some(SynthesisObjective::InformationGain),
+            _ => Some(Acquisition::InformationGain),
         }
     }
 
@@ -283,7 +284,7 @@ impl LearnerConfig {
         let mut c = self.synthesis;
         c.objective = objective;
         c.seed = seed;
-        if objective == SynthesisObjective::JointInformation {
+        if objective == Acquisition::JointInformation {
             let k = self.selective_cuts;
             c.segments = k;
             for (i, e) in c.segment_ends.iter_mut().take(k as usize).enumerate() {
@@ -296,13 +297,17 @@ impl LearnerConfig {
     /// Checks every documented range.
     ///
     /// # Errors
-    /// As [`PosteriorConfig::validate`]; [`Error::InvalidArgument`] for a bad `dt`,
+    /// As [`PosteriorConfig::validate`]; [`Error::InvalidArgument`] for the
+    /// [`Acquisition::JointInformation`] acquisition, a bad `dt`,
     /// segmentation (as [`SegmentConfig::validate`]) or `selective_cuts`, `synthesis.horizon
     /// > max_steps` or `max_candidates == 1`; the other synthesis settings are checked
     /// against the world's vehicle by each synthesis ([`SynthesisConfig::validate`]); [`Error::CapacityExceeded`] for sizes above
     /// [`MAX_STEPS`], [`MAX_CANDIDATES`] or [`MAX_QUERY_SEGMENTS`].
     pub fn validate(&self) -> Result<()> {
         self.posterior.validate()?;
+        if self.acquisition == Acquisition::JointInformation {
+            return Err(Error::InvalidArgument);
+        }
         if !(self.dt > 0.0 && self.dt <= 10.0) {
             return Err(Error::InvalidArgument);
         }
@@ -318,7 +323,7 @@ impl LearnerConfig {
         }
         if self.synthesis.horizon > 0 {
             let k = self.selective_cuts;
-            let joint = self.synthesis_objective() == Some(SynthesisObjective::JointInformation);
+            let joint = self.synthesis_objective() == Some(Acquisition::JointInformation);
             if joint
                 && (!(1..=crate::query::MAX_JOINT_SEGMENTS as u32).contains(&k)
                     || k > self.synthesis.horizon)

@@ -693,16 +693,16 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
             return Ok(0.0);
         }
         let (p, d) = (&self.post, self.st.cfg.dim());
-        let (s, w, beta) = (p.samples(), p.weights(), p.config().beta);
+        let set = p.sample_set()?;
         let psis = self.asked_psis();
         if k == 1 {
-            query::information_gain(s, w, d, psis, beta)
+            query::information_gain(&set, psis)
         } else if k <= query::MAX_JOINT_SEGMENTS {
-            query::joint_information(s, w, d, psis, beta)
+            query::joint_information(&set, psis)
         } else {
             let mut sum = 0.0f32;
             for psi in psis.chunks_exact(d.max(1)) {
-                sum += query::information_gain(s, w, d, psi, beta)?;
+                sum += query::information_gain(&set, psi)?;
             }
             Ok(sum)
         }
@@ -768,15 +768,7 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
                 row.iter_mut().zip(t.total(d)).for_each(|(o, v)| *o = v);
             }
             let p = &self.post;
-            query::best_pair(
-                p.samples(),
-                p.weights(),
-                d,
-                feats,
-                p.config().beta,
-                cfg.acquisition,
-                &mut qrng,
-            )?
+            query::best_pair(&p.sample_set()?, feats, cfg.acquisition, &mut qrng)?
         };
         let (a, b) = match (candidates.get(pair.first), candidates.get(pair.second)) {
             (Some(a), Some(b)) => (a, b),
@@ -809,9 +801,7 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
             let p = &self.post;
             query::synthesize_into(
                 world,
-                p.samples(),
-                p.weights(),
-                p.config().beta,
+                &p.sample_set()?,
                 &sc,
                 &mut work,
                 PairBuffers {
@@ -930,7 +920,7 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
                 .get(base..base + n_kept * d)
                 .ok_or(Error::BufferTooSmall)?;
             let p = &self.post;
-            let (i, _) = query::best_segment(p.samples(), p.weights(), d, psis, p.config().beta)?;
+            let (i, _) = query::best_segment(&p.sample_set()?, psis)?;
             self.st.chosen = i as u32;
         }
         if let Some(r) = qrng {
@@ -1222,8 +1212,7 @@ mod tests {
         let mut best = (0, -1.0f32);
         for k in 0..l.segments() {
             let (_, q) = l.kept_question(k).unwrap();
-            let g = query::information_gain(p.samples(), p.weights(), D, q.psi, p.config().beta)
-                .unwrap();
+            let g = query::information_gain(&p.sample_set().unwrap(), q.psi).unwrap();
             if g > best.1 {
                 best = (k, g);
             }
@@ -1308,7 +1297,7 @@ mod tests {
             for b in a + 1..5 {
                 let (x, y) = (tot(&views[a]), tot(&views[b]));
                 let psi: Vec<f32> = (0..D).map(|f| x[f] - y[f]).collect();
-                let g = query::information_gain(p.samples(), p.weights(), D, &psi, 1.0).unwrap();
+                let g = query::information_gain(&p.sample_set().unwrap(), &psi).unwrap();
                 if g > best.2 {
                     best = (a, b, g);
                 }

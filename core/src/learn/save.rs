@@ -22,7 +22,6 @@
 
 use super::config::{LearnerConfig, Method, SelectivePair, MAX_QUERY_SEGMENTS};
 use super::learner::{Learner, LearnerState, SavedWords};
-use crate::query::{Acquisition, SynthesisObjective};
 use crate::reward::{PosteriorState, Sampler};
 use crate::segment::PairMode;
 use crate::{Error, Result};
@@ -163,11 +162,7 @@ fn word_at(buf: &[u8], pos: usize) -> Result<u32> {
 /// Every field of the configuration, in declaration order.
 fn config_words(s: &mut impl Sink, c: &LearnerConfig) -> Result<()> {
     s.word(c.method as u32)?;
-    s.word(match c.acquisition {
-        Acquisition::InformationGain => 0,
-        Acquisition::VolumeRemoval => 1,
-        Acquisition::Random => 2,
-    })?;
+    s.word(c.acquisition.code())?;
     s.word(match c.selective_pair {
         SelectivePair::WholeInformation => 0,
         SelectivePair::JointInformation => 1,
@@ -204,11 +199,7 @@ fn config_words(s: &mut impl Sink, c: &LearnerConfig) -> Result<()> {
     s.u64(c.seed)?;
     let y = &c.synthesis;
     s.words(&[y.intervals, y.horizon, y.starts, y.evaluations])?;
-    s.word(match y.objective {
-        SynthesisObjective::InformationGain => 0,
-        SynthesisObjective::VolumeRemoval => 1,
-        SynthesisObjective::JointInformation => 2,
-    })?;
+    s.word(y.objective.code())?;
     s.word(y.segments)?;
     s.words(&y.segment_ends)?;
     s.word(u32::from(y.optimize_start))?;
@@ -510,6 +501,7 @@ impl LearnerConfig {
 mod tests {
     use super::*;
     use crate::learn::{Ask, Trajectory};
+    use crate::query::Acquisition;
     use crate::reward::{Answer, PosteriorConfig};
     use crate::rng::{Rng, StreamId};
     use crate::segment::{Attribute, Criterion, SegmentConfig};

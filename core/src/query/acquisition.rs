@@ -22,11 +22,12 @@
 //! Queries may be zero (then `I = 0`); they must be finite with norm at most
 //! [`crate::reward::MAX_PSI_NORM`].
 
+use super::psi_gradient::{joint_information_gradient, volume_removal_gradient};
 use crate::math::exp::exp;
 use crate::math::kernel::dot;
 use crate::math::log::{log, log1p};
 use crate::math::special::{binary_entropy, log_sigmoid, sigmoid};
-use crate::reward::{check_beta, check_psi, check_samples, MAX_DIM};
+use crate::reward::{check_psi, SampleSet, MAX_DIM};
 use crate::rng::Rng;
 use crate::{Error, Result};
 use core::f32::consts::LN_2;
@@ -47,52 +48,81 @@ const IG_BLOCK: usize = 32;
 /// `2·BLOCK·MAX_JOINT_SEGMENTS + 256` floats = 2 KiB).
 const BLOCK: usize = 16;
 
-/// Which acquisition function scores a query.
+/// The acquisition objectives: the one enumeration of the library (the C ABI's
+/// `CONSIM_ACQUISITION_*` codes are [`Acquisition::code`]). Each objective's value and
+/// gradient are dispatched here ([`Acquisition::score`], [`Acquisition::gradient`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u32)]
 pub enum Acquisition {
-    /// Information gain `H(p̄) − Σ π_m H(p_m)` (default).
-    InformationGain,
-    /// Sadigh's volume removal with `f = min(1, exp(β w·ψ))`.
-    VolumeRemoval,
-    /// A uniform random score in `[0, 1)`.
-    Random,
+    /// Information gain `H(p̄) − Σ π_m H(p_m)` (default). Code 0.
+    InformationGain = 0,
+    /// Sadigh's volume removal with `f = min(1, exp(β w·ψ))`. Code 1.
+    VolumeRemoval = 1,
+    /// A uniform random score in `[0, 1)` (no gradient). Code 2.
+    Random = 2,
+    /// Joint information of the `K` segment answers of a segmented query (eq. 5.12); on one
+    /// query (`K = 1`) it is the information gain. Code 3.
+    JointInformation = 3,
 }
 
 impl Acquisition {
-    /// Scores `ψ` (see the module documentation); `rng` is used only by
-    /// [`Acquisition::Random`] (one uniform).
-    ///
-    /// # Errors
-    /// As [`information_gain`].
-    pub fn score(
-        self,
-        samples: &[f32],
-        weights: &[f32],
-        dim: usize,
-        psi: &[f32],
-        beta: f32,
-        rng: &mut Rng,
-    ) -> Result<f32> {
-        let total = prepare(samples, weights, dim, beta)?;
-        check_psi(psi, dim, true)?;
-        Ok(self.score_unchecked(samples, weights, dim, psi, beta, total, rng))
+    /// The objective of code `id` (0..=3), `None` otherwise.
+    pub const fn from_u32(id: u32) -> Option<Acquisition> {
+        match id {
+            0 => Some(Acquisition::InformationGain),
+            1 => Some(Acquisition::VolumeRemoval),
+            2 => Some(Acquisition::Random),
+            3 => Some(Acquisition::JointInformation),
+            _ => None,
+        }
     }
 
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn score_unchecked(
-        self,
-        samples: &[f32],
-        weights: &[f32],
-        dim: usize,
-        psi: &[f32],
-        beta: f32,
-        total: f32,
-        rng: &mut Rng,
-    ) -> f32 {
+    /// The code of the objective (the inverse of [`Acquisition::from_u32`]).
+    pub const fn code(self) -> u32 {
+        self as u32
+    }
+
+    /// Scores the query `psis` (see the module documentation): one `ψ` (`dim` floats) for
+    /// information gain, volume removal and random, `K = psis.len()/dim ≤ 8` segment
+    /// queries for joint information. `rng` is used only by [`Acquisition::Random`] (one
+    /// uniform).
+    ///
+    /// # Errors
+    /// As [`information_gain`] / [`joint_information`].
+    pub fn score(self, set: &SampleSet<'_>, psis: &[f32], rng: &mut Rng) -> Result<f32> {
         match self {
-            Acquisition::InformationGain => ig(samples, weights, dim, psi, beta, total),
-            Acquisition::VolumeRemoval => vr(samples, weights, dim, psi, beta, total),
+            Acquisition::JointInformation => joint_information(set, psis),
+            _ => {
+                check_psi(psis, set.dim(), true)?;
+                Ok(self.score_unchecked(set, psis, rng))
+            }
+        }
+    }
+
+    /// The value and the gradient `∂J/∂ψ` (written to `grad`, `psis.len()` floats) of the
+    /// objective at `psis` (one `ψ`, or `K` segment queries for joint information): the
+    /// outer factor of query synthesis (section 5.4).
+    ///
+    /// # Errors
+    /// As [`information_gain_gradient`], [`volume_removal_gradient`],
+    /// [`joint_information_gradient`]; [`Error::InvalidArgument`] for
+    /// [`Acquisition::Random`] (no gradient).
+    pub fn gradient(self, set: &SampleSet<'_>, psis: &[f32], grad: &mut [f32]) -> Result<f32> {
+        match self {
+            Acquisition::InformationGain => information_gain_gradient(set, psis, grad),
+            Acquisition::VolumeRemoval => volume_removal_gradient(set, psis, grad),
+            Acquisition::JointInformation => joint_information_gradient(set, psis, grad),
+            Acquisition::Random => Err(Error::InvalidArgument),
+        }
+    }
+
+    /// [`Acquisition::score`] of one checked `ψ` (`dim` floats).
+    pub(crate) fn score_unchecked(self, set: &SampleSet<'_>, psi: &[f32], rng: &mut Rng) -> f32 {
+        match self {
+            Acquisition::InformationGain => ig(set, psi),
+            Acquisition::VolumeRemoval => vr(set, psi),
             Acquisition::Random => rng.uniform(),
+            Acquisition::JointInformation => joint_unchecked(set, psi, &[0]),
         }
     }
 }
@@ -155,24 +185,12 @@ impl LogisticBlock {
     }
 }
 
-/// Checks the sample set and `β`; returns the weight total `Σπ`.
-pub(crate) fn prepare(samples: &[f32], weights: &[f32], dim: usize, beta: f32) -> Result<f32> {
-    let (_, total) = check_samples(samples, weights, dim)?;
-    check_beta(beta)?;
-    Ok(total)
-}
-
 /// `I = Σ_m π_m (ln 2 − H(p_m)) − (ln 2 − H(p̄))`: the same quantity as
 /// `H(p̄) − Σ π_m H(p_m)`, written as the difference of two non-negative "entropy gaps" so that
 /// `ψ = 0` gives exactly 0 (every gap is exactly 0 and `p̄ = (½Σπ)/Σπ = ½` exactly).
-pub(crate) fn ig(
-    samples: &[f32],
-    weights: &[f32],
-    dim: usize,
-    psi: &[f32],
-    beta: f32,
-    total: f32,
-) -> f32 {
+pub(crate) fn ig(set: &SampleSet<'_>, psi: &[f32]) -> f32 {
+    let (samples, weights, dim) = (set.samples(), set.weights(), set.dim());
+    let (beta, total) = (set.beta(), set.total());
     let mut pbar = 0.0f32;
     let mut gap = 0.0f32;
     let mut block = LogisticBlock::new();
@@ -189,12 +207,13 @@ pub(crate) fn ig(
     (gap / total - (LN_2 - binary_entropy(pbar / total))).max(0.0)
 }
 
-fn vr(samples: &[f32], weights: &[f32], dim: usize, psi: &[f32], beta: f32, total: f32) -> f32 {
-    let inv = 1.0 / total;
+fn vr(set: &SampleSet<'_>, psi: &[f32]) -> f32 {
+    let inv = 1.0 / set.total();
+    let beta = set.beta();
     // 1 − min(1, e^{z}) = −expm1(min(z, 0)).
     let mut plus = 0.0f32;
     let mut minus = 0.0f32;
-    for (w, &p) in samples.chunks_exact(dim.max(1)).zip(weights) {
+    for (w, p) in set.iter() {
         // Only one branch is non-zero: expm1(0) = 0.
         let z = beta * dot(w, psi);
         if z < 0.0 {
@@ -213,18 +232,12 @@ fn vr(samples: &[f32], weights: &[f32], dim: usize, psi: &[f32], beta: f32, tota
 /// Cost: `M·(dim + 1)` multiply-adds, `M` sigmoids and `M` binary entropies.
 ///
 /// # Errors
-/// [`Error::InvalidArgument`] (dimension out of range, empty or negative weights, `β` out of
-/// range, `‖ψ‖ > MAX_PSI_NORM`), [`Error::DimensionMismatch`], [`Error::NonFinite`].
-pub fn information_gain(
-    samples: &[f32],
-    weights: &[f32],
-    dim: usize,
-    psi: &[f32],
-    beta: f32,
-) -> Result<f32> {
-    let total = prepare(samples, weights, dim, beta)?;
-    check_psi(psi, dim, true)?;
-    Ok(ig(samples, weights, dim, psi, beta, total))
+/// [`Error::InvalidArgument`] (`‖ψ‖ > MAX_PSI_NORM`), [`Error::DimensionMismatch`]
+/// (`ψ.len() ≠ dim`), [`Error::NonFinite`] (NaN/±∞ in `ψ`); the sample set was checked by
+/// [`SampleSet::new`].
+pub fn information_gain(set: &SampleSet<'_>, psi: &[f32]) -> Result<f32> {
+    check_psi(psi, set.dim(), true)?;
+    Ok(ig(set, psi))
 }
 
 /// The information gain in Bıyık et al.'s (2019) form,
@@ -233,25 +246,18 @@ pub fn information_gain(
 ///
 /// # Errors
 /// As [`information_gain`].
-pub fn information_gain_kl_form(
-    samples: &[f32],
-    weights: &[f32],
-    dim: usize,
-    psi: &[f32],
-    beta: f32,
-) -> Result<f32> {
-    let total = prepare(samples, weights, dim, beta)?;
-    let inv = 1.0 / total;
-    check_psi(psi, dim, true)?;
+pub fn information_gain_kl_form(set: &SampleSet<'_>, psi: &[f32]) -> Result<f32> {
+    let (inv, beta) = (1.0 / set.total(), set.beta());
+    check_psi(psi, set.dim(), true)?;
     let (mut pp, mut pm) = (0.0f32, 0.0f32);
-    for (w, &p) in samples.chunks_exact(dim.max(1)).zip(weights) {
+    for (w, p) in set.iter() {
         let z = beta * dot(w, psi);
         pp += p * sigmoid(z);
         pm += p * sigmoid(-z);
     }
     let (lp, lm) = (log(pp * inv), log(pm * inv));
     let mut s = 0.0f32;
-    for (w, &p) in samples.chunks_exact(dim.max(1)).zip(weights) {
+    for (w, p) in set.iter() {
         let z = beta * dot(w, psi);
         let (a, b) = (log_sigmoid(z), log_sigmoid(-z));
         let mut t = 0.0f32;
@@ -276,41 +282,30 @@ pub fn information_gain_kl_form(
 /// As [`information_gain`]; [`Error::DimensionMismatch`] unless `grad.len() == dim`. `grad`
 /// is written only on success.
 pub fn information_gain_gradient(
-    samples: &[f32],
-    weights: &[f32],
-    dim: usize,
+    set: &SampleSet<'_>,
     psi: &[f32],
-    beta: f32,
     grad: &mut [f32],
 ) -> Result<f32> {
-    let total = prepare(samples, weights, dim, beta)?;
-    check_psi(psi, dim, true)?;
-    if grad.len() != dim {
+    check_psi(psi, set.dim(), true)?;
+    if grad.len() != set.dim() {
         return Err(Error::DimensionMismatch);
     }
     let mut g = [0.0f32; MAX_DIM];
-    let value = ig_with_gradient(samples, weights, dim, psi, beta, total, &mut g);
+    let value = ig_with_gradient(set, psi, &mut g);
     for (o, &gj) in grad.iter_mut().zip(&g) {
         *o = gj;
     }
     Ok(value)
 }
 
-/// [`information_gain_gradient`] without input checks (the caller has checked the samples,
-/// weights, `β` and `ψ`; `total = Σπ`), writing `∂I/∂ψ` into the first `dim` entries of
+/// [`information_gain_gradient`] without input checks (the caller has checked `ψ`), writing `∂I/∂ψ` into the first `dim` entries of
 /// `grad`, in **one pass** over the samples with one `exp` and one `log1p` per sample: with
 /// `s_m = σ(z_m) σ(−z_m)`, `∂I/∂ψ = β (Σ π_m z_m s_m w_m − logit p̄ · Σ π_m s_m w_m) / Σπ`
 /// (the gradient's sum split at `logit p̄`, which needs every sample first). The value is
 /// bit-identical to [`information_gain`].
-pub(crate) fn ig_with_gradient(
-    samples: &[f32],
-    weights: &[f32],
-    dim: usize,
-    psi: &[f32],
-    beta: f32,
-    total: f32,
-    grad: &mut [f32; MAX_DIM],
-) -> f32 {
+pub(crate) fn ig_with_gradient(set: &SampleSet<'_>, psi: &[f32], grad: &mut [f32; MAX_DIM]) -> f32 {
+    let (samples, weights, dim) = (set.samples(), set.weights(), set.dim());
+    let (beta, total) = (set.beta(), set.total());
     let (mut pp, mut pm, mut gap) = (0.0f32, 0.0f32, 0.0f32);
     let mut a = [0.0f32; MAX_DIM];
     let mut b = [0.0f32; MAX_DIM];
@@ -350,16 +345,9 @@ pub(crate) fn ig_with_gradient(
 ///
 /// # Errors
 /// As [`information_gain`].
-pub fn volume_removal(
-    samples: &[f32],
-    weights: &[f32],
-    dim: usize,
-    psi: &[f32],
-    beta: f32,
-) -> Result<f32> {
-    let total = prepare(samples, weights, dim, beta)?;
-    check_psi(psi, dim, true)?;
-    Ok(vr(samples, weights, dim, psi, beta, total))
+pub fn volume_removal(set: &SampleSet<'_>, psi: &[f32]) -> Result<f32> {
+    check_psi(psi, set.dim(), true)?;
+    Ok(vr(set, psi))
 }
 
 fn check_segments(psis: &[f32], dim: usize, max: usize) -> Result<usize> {
@@ -383,21 +371,14 @@ fn check_segments(psis: &[f32], dim: usize, max: usize) -> Result<usize> {
 /// As [`information_gain`]; [`Error::DimensionMismatch`] unless `psis.len() == K·dim` with
 /// `K ≥ 1`; [`Error::CapacityExceeded`] if `K > MAX_SEGMENTS`. `out` is written only on
 /// success.
-pub fn segment_information(
-    samples: &[f32],
-    weights: &[f32],
-    dim: usize,
-    psis: &[f32],
-    beta: f32,
-    out: &mut [f32],
-) -> Result<()> {
-    let total = prepare(samples, weights, dim, beta)?;
+pub fn segment_information(set: &SampleSet<'_>, psis: &[f32], out: &mut [f32]) -> Result<()> {
+    let dim = set.dim();
     let k = check_segments(psis, dim, MAX_SEGMENTS)?;
     if out.len() != k {
         return Err(Error::DimensionMismatch);
     }
-    for (o, psi) in out.iter_mut().zip(psis.chunks_exact(dim.max(1))) {
-        *o = ig(samples, weights, dim, psi, beta, total);
+    for (o, psi) in out.iter_mut().zip(psis.chunks_exact(dim)) {
+        *o = ig(set, psi);
     }
     Ok(())
 }
@@ -407,18 +388,12 @@ pub fn segment_information(
 ///
 /// # Errors
 /// As [`segment_information`].
-pub fn best_segment(
-    samples: &[f32],
-    weights: &[f32],
-    dim: usize,
-    psis: &[f32],
-    beta: f32,
-) -> Result<(usize, f32)> {
-    let total = prepare(samples, weights, dim, beta)?;
+pub fn best_segment(set: &SampleSet<'_>, psis: &[f32]) -> Result<(usize, f32)> {
+    let dim = set.dim();
     check_segments(psis, dim, MAX_SEGMENTS)?;
     let mut best = (0usize, f32::NEG_INFINITY);
-    for (k, psi) in psis.chunks_exact(dim.max(1)).enumerate() {
-        let v = ig(samples, weights, dim, psi, beta, total);
+    for (k, psi) in psis.chunks_exact(dim).enumerate() {
+        let v = ig(set, psi);
         if v > best.1 {
             best = (k, v);
         }
@@ -429,16 +404,9 @@ pub fn best_segment(
 /// Joint information of the segments `subset` of the segment queries in `psis` (all
 /// answered; eq. 5.12): `H(P(a)) − Σ_k Σ_m π_m H(p_mk)` over the `2^{|subset|}` answer
 /// patterns.
-fn joint_unchecked(
-    samples: &[f32],
-    weights: &[f32],
-    dim: usize,
-    psis: &[f32],
-    subset: &[usize],
-    beta: f32,
-    total: f32,
-) -> f32 {
-    let inv = 1.0 / total;
+fn joint_unchecked(set: &SampleSet<'_>, psis: &[f32], subset: &[usize]) -> f32 {
+    let (samples, weights, dim) = (set.samples(), set.weights(), set.dim());
+    let (beta, inv) = (set.beta(), 1.0 / set.total());
     let k = subset.len();
     let patterns = 1usize << k;
     let mut pa = [0.0f32; 1 << MAX_JOINT_SEGMENTS];
@@ -494,25 +462,10 @@ fn joint_unchecked(
 ///
 /// # Errors
 /// As [`segment_information`], with [`Error::CapacityExceeded`] for `K > MAX_JOINT_SEGMENTS`.
-pub fn joint_information(
-    samples: &[f32],
-    weights: &[f32],
-    dim: usize,
-    psis: &[f32],
-    beta: f32,
-) -> Result<f32> {
-    let total = prepare(samples, weights, dim, beta)?;
-    let k = check_segments(psis, dim, MAX_JOINT_SEGMENTS)?;
+pub fn joint_information(set: &SampleSet<'_>, psis: &[f32]) -> Result<f32> {
+    let k = check_segments(psis, set.dim(), MAX_JOINT_SEGMENTS)?;
     let all = [0usize, 1, 2, 3, 4, 5, 6, 7];
-    Ok(joint_unchecked(
-        samples,
-        weights,
-        dim,
-        psis,
-        &all[..k],
-        beta,
-        total,
-    ))
+    Ok(joint_unchecked(set, psis, all.get(..k).unwrap_or(&all)))
 }
 
 /// Joint information of the answers to the segments listed in `subset` (distinct indices
@@ -521,16 +474,8 @@ pub fn joint_information(
 /// # Errors
 /// As [`joint_information`]; [`Error::InvalidArgument`] for an empty subset, an index out of
 /// range or a repeated index.
-pub fn joint_information_of(
-    samples: &[f32],
-    weights: &[f32],
-    dim: usize,
-    psis: &[f32],
-    subset: &[usize],
-    beta: f32,
-) -> Result<f32> {
-    let total = prepare(samples, weights, dim, beta)?;
-    let k = check_segments(psis, dim, MAX_SEGMENTS)?;
+pub fn joint_information_of(set: &SampleSet<'_>, psis: &[f32], subset: &[usize]) -> Result<f32> {
+    let k = check_segments(psis, set.dim(), MAX_SEGMENTS)?;
     if subset.is_empty() || subset.len() > MAX_JOINT_SEGMENTS {
         return Err(if subset.is_empty() {
             Error::InvalidArgument
@@ -543,9 +488,7 @@ pub fn joint_information_of(
             return Err(Error::InvalidArgument);
         }
     }
-    Ok(joint_unchecked(
-        samples, weights, dim, psis, subset, beta, total,
-    ))
+    Ok(joint_unchecked(set, psis, subset))
 }
 
 /// Greedy choice of `r = chosen.len()` segments (`1 ≤ r ≤ min(K, 8)`) to ask about: at each
@@ -559,16 +502,8 @@ pub fn joint_information_of(
 /// # Errors
 /// As [`joint_information_of`]; [`Error::InvalidArgument`] if `r = 0` or `r > K`. `chosen`
 /// is written only on success.
-pub fn greedy_segments(
-    samples: &[f32],
-    weights: &[f32],
-    dim: usize,
-    psis: &[f32],
-    beta: f32,
-    chosen: &mut [usize],
-) -> Result<f32> {
-    let total = prepare(samples, weights, dim, beta)?;
-    let k = check_segments(psis, dim, MAX_SEGMENTS)?;
+pub fn greedy_segments(set: &SampleSet<'_>, psis: &[f32], chosen: &mut [usize]) -> Result<f32> {
+    let k = check_segments(psis, set.dim(), MAX_SEGMENTS)?;
     let r = chosen.len();
     if r == 0 || r > k {
         return Err(Error::InvalidArgument);
@@ -576,24 +511,24 @@ pub fn greedy_segments(
     if r > MAX_JOINT_SEGMENTS {
         return Err(Error::CapacityExceeded);
     }
-    let mut set = [0usize; MAX_JOINT_SEGMENTS];
+    let mut picked = [0usize; MAX_JOINT_SEGMENTS];
     let mut value = 0.0f32;
     for s in 0..r {
         let mut best = (usize::MAX, f32::NEG_INFINITY);
         for cand in 0..k {
-            if set[..s].contains(&cand) {
+            if picked[..s].contains(&cand) {
                 continue;
             }
-            set[s] = cand;
-            let v = joint_unchecked(samples, weights, dim, psis, &set[..=s], beta, total);
+            picked[s] = cand;
+            let v = joint_unchecked(set, psis, &picked[..=s]);
             if v > best.1 {
                 best = (cand, v);
             }
         }
-        set[s] = best.0;
+        picked[s] = best.0;
         value = best.1;
     }
-    chosen.copy_from_slice(&set[..r]);
+    chosen.copy_from_slice(&picked[..r]);
     Ok(value)
 }
 

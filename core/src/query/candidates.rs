@@ -3,8 +3,8 @@
 //! `Φ_1..Φ_N` of `N` candidate trajectories, find the pair `(i, j)`, `i < j`, whose query
 //! `ψ = Φ_i − Φ_j` maximises the acquisition — exactly, over all `N(N−1)/2` pairs.
 
-use super::acquisition::{prepare, Acquisition};
-use crate::reward::{MAX_DIM, MAX_PSI_NORM};
+use super::acquisition::Acquisition;
+use crate::reward::{SampleSet, MAX_DIM, MAX_PSI_NORM};
 use crate::rng::Rng;
 use crate::{Error, Result};
 
@@ -37,26 +37,14 @@ pub struct PairChoice {
 /// # Errors
 /// As [`best_pair_within`].
 pub fn best_pair(
-    samples: &[f32],
-    weights: &[f32],
-    dim: usize,
+    set: &SampleSet<'_>,
     features: &[f32],
-    beta: f32,
     acquisition: Acquisition,
     rng: &mut Rng,
 ) -> Result<PairChoice> {
-    let n = features.len() / dim.max(1);
+    let n = features.len() / set.dim();
     let all = pair_count(n.min(MAX_CANDIDATES));
-    best_pair_within(
-        samples,
-        weights,
-        dim,
-        features,
-        beta,
-        acquisition,
-        all.max(1),
-        rng,
-    )
+    best_pair_within(set, features, acquisition, all.max(1), rng)
 }
 
 /// Number of pairs `N(N−1)/2` of `n` candidates.
@@ -77,13 +65,9 @@ pub const fn pair_count(n: usize) -> usize {
 /// `max_pairs == 0`, or a feature vector has norm above `MAX_PSI_NORM/2`;
 /// [`Error::CapacityExceeded`] if `N > MAX_CANDIDATES`; [`Error::NonFinite`] for NaN/±∞
 /// features. `rng` is untouched on error.
-#[allow(clippy::too_many_arguments)]
 pub fn best_pair_within(
-    samples: &[f32],
-    weights: &[f32],
-    dim: usize,
+    set: &SampleSet<'_>,
     features: &[f32],
-    beta: f32,
     acquisition: Acquisition,
     max_pairs: usize,
     rng: &mut Rng,
@@ -91,7 +75,7 @@ pub fn best_pair_within(
     if max_pairs == 0 {
         return Err(Error::InvalidArgument);
     }
-    let total = prepare(samples, weights, dim, beta)?;
+    let dim = set.dim();
     if features.is_empty() || features.len() % dim.max(1) != 0 {
         return Err(Error::DimensionMismatch);
     }
@@ -136,7 +120,7 @@ pub fn best_pair_within(
             for ((p, &a), &b) in psi.iter_mut().zip(fi).zip(fj) {
                 *p = a - b;
             }
-            let v = acquisition.score_unchecked(samples, weights, dim, psi, beta, total, rng);
+            let v = acquisition.score_unchecked(set, psi, rng);
             if v > best.score {
                 best = PairChoice {
                     first: i,

@@ -2,11 +2,12 @@
 //! query"): acquisition functions that score a candidate query `ψ` against the current
 //! posterior samples, and the exact choice of the best pair from a candidate set.
 //!
-//! All functions are pure and take the posterior as slices — samples `w_m` row-major
-//! (`M × dim`), weights `π_m` (`M`, normalised internally by their sum), the dimension, the
-//! query `ψ` (or `K` segment queries `ψ_k`, row-major `K × dim`) and the rationality `β` —
-//! so that trajectory-optimisation code can call them directly (e.g. with
-//! [`crate::reward::Posterior::samples`] and [`crate::reward::Posterior::weights`]).
+//! All functions are pure and take the posterior as one validated
+//! [`crate::reward::SampleSet`] — samples `w_m` row-major (`M × dim`), weights `π_m` (`M`,
+//! normalised internally by their sum), the dimension and the rationality `β`, checked once
+//! by [`crate::reward::SampleSet::new`] or [`crate::reward::Posterior::sample_set`] — and the
+//! query `ψ` (or `K` segment queries `ψ_k`, row-major `K × dim`). The objectives are one
+//! enumeration, [`Acquisition`], with each objective's value and gradient dispatched there.
 //!
 //! The acquisition functions use the strict answer model `σ(β·w·ψ)` (eq. 5.7), also for a
 //! posterior that accepts "about equal" answers (`δ > 0`).
@@ -27,5 +28,5 @@ pub mod synthesis;
 pub use psi_gradient::{joint_information_gradient, volume_removal_gradient};
 pub use synthesis::{
     synthesize, synthesize_for, synthesize_into, PairBuffers, QueryPair, SynthesisConfig,
-    SynthesisObjective, SynthesisReport, SynthesisWork,
+    SynthesisReport, SynthesisWork,
 };

@@ -16,10 +16,10 @@
 //!
 //! Both are checked against central finite differences in the tests.
 
-use super::acquisition::{joint_information, prepare, volume_removal, MAX_JOINT_SEGMENTS};
+use super::acquisition::{joint_information, volume_removal, MAX_JOINT_SEGMENTS};
 use crate::math::kernel::dot;
 use crate::math::special::sigmoid;
-use crate::reward::MAX_DIM;
+use crate::reward::{SampleSet, MAX_DIM};
 use crate::{Error, Result};
 use libm::{expf, logf};
 
@@ -29,23 +29,16 @@ use libm::{expf, logf};
 /// # Errors
 /// As [`super::volume_removal`]; [`Error::DimensionMismatch`] unless `grad.len() == dim`.
 /// `grad` is written only on success.
-pub fn volume_removal_gradient(
-    samples: &[f32],
-    weights: &[f32],
-    dim: usize,
-    psi: &[f32],
-    beta: f32,
-    grad: &mut [f32],
-) -> Result<f32> {
-    let value = volume_removal(samples, weights, dim, psi, beta)?;
-    let total = prepare(samples, weights, dim, beta)?;
-    if grad.len() != dim {
+pub fn volume_removal_gradient(set: &SampleSet<'_>, psi: &[f32], grad: &mut [f32]) -> Result<f32> {
+    let value = volume_removal(set, psi)?;
+    let (beta, total) = (set.beta(), set.total());
+    if grad.len() != set.dim() {
         return Err(Error::DimensionMismatch);
     }
     let (mut plus, mut minus) = (0.0f32, 0.0f32);
     let mut ga = [0.0f32; MAX_DIM];
     let mut gb = [0.0f32; MAX_DIM];
-    for (w, &p) in samples.chunks_exact(dim.max(1)).zip(weights) {
+    for (w, p) in set.iter() {
         let z = beta * dot(w, psi);
         if z < 0.0 {
             let e = expf(z);
@@ -78,19 +71,16 @@ pub fn volume_removal_gradient(
 /// As [`super::joint_information`]; [`Error::DimensionMismatch`] unless
 /// `grad.len() == psis.len()`. `grad` is written only on success.
 pub fn joint_information_gradient(
-    samples: &[f32],
-    weights: &[f32],
-    dim: usize,
+    set: &SampleSet<'_>,
     psis: &[f32],
-    beta: f32,
     grad: &mut [f32],
 ) -> Result<f32> {
-    let value = joint_information(samples, weights, dim, psis, beta)?;
-    let total = prepare(samples, weights, dim, beta)?;
+    let value = joint_information(set, psis)?;
+    let (beta, total) = (set.beta(), set.total());
     if grad.len() != psis.len() {
         return Err(Error::DimensionMismatch);
     }
-    let d = dim.max(1);
+    let d = set.dim();
     let k = psis.len() / d;
     let patterns = 1usize << k.min(MAX_JOINT_SEGMENTS);
     let inv = 1.0 / total;
@@ -114,7 +104,7 @@ pub fn joint_information_gradient(
     // Pass 1: P(a).
     let mut pa = [0.0f32; 1 << MAX_JOINT_SEGMENTS];
     let mut z = [0.0f32; MAX_JOINT_SEGMENTS];
-    for (w, &p) in samples.chunks_exact(d).zip(weights) {
+    for (w, p) in set.iter() {
         logits(w, &mut z);
         for (a, acc) in pa.iter_mut().enumerate().take(patterns) {
             *acc += p * inv * prod(&z, a);
@@ -126,7 +116,7 @@ pub fn joint_information_gradient(
     }
     // Pass 2: ∂J/∂z_mk, accumulated into ∂J/∂ψ_k.
     let mut g = [0.0f32; MAX_JOINT_SEGMENTS * MAX_DIM];
-    for (w, &p) in samples.chunks_exact(d).zip(weights) {
+    for (w, p) in set.iter() {
         logits(w, &mut z);
         let mut dz = [0.0f32; MAX_JOINT_SEGMENTS];
         for (a, &l) in lnp.iter().enumerate().take(patterns) {
@@ -174,7 +164,8 @@ mod tests {
         let mut good = 0;
         for _ in 0..5 {
             let psi: std::vec::Vec<f32> = (0..5).map(|_| rng.uniform_in(-2.0, 2.0)).collect();
-            let mut f = |x: &[f32], g: &mut [f32]| volume_removal_gradient(&s, &w, 5, x, 1.0, g);
+            let set = SampleSet::new(&s, &w, 5, 1.0).unwrap();
+            let mut f = |x: &[f32], g: &mut [f32]| volume_removal_gradient(&set, x, g);
             // VR has kinks (z_m = 0, A = B): a short step keeps most samples on one side.
             let c = check_gradient::<5, _>(&mut f, &psi, 1e-3, Stencil::Central2).unwrap();
             good += usize::from(c.norm_rel_error < 1e-2);
@@ -188,16 +179,16 @@ mod tests {
         let mut rng = Rng::stream(4, StreamId::USER_DEFINED);
         for k in 1..=3usize {
             let psis: std::vec::Vec<f32> = (0..5 * k).map(|_| rng.uniform_in(-1.5, 1.5)).collect();
-            let mut f = |x: &[f32], g: &mut [f32]| joint_information_gradient(&s, &w, 5, x, 1.0, g);
+            let set = SampleSet::new(&s, &w, 5, 1.0).unwrap();
+            let mut f = |x: &[f32], g: &mut [f32]| joint_information_gradient(&set, x, g);
             let c = check_gradient::<15, _>(&mut f, &psis, 1e-2, Stencil::Central2).unwrap();
             assert!(c.norm_rel_error < 2e-2, "k={k} {c:?}");
             if k == 1 {
                 let mut g1 = [0.0f32; 5];
                 let mut g2 = [0.0f32; 5];
-                let j = joint_information_gradient(&s, &w, 5, &psis, 1.0, &mut g1).unwrap();
-                let i = crate::query::information_gain_gradient(&s, &w, 5, &psis, 1.0, &mut g2)
-                    .unwrap();
-                assert!((j - information_gain(&s, &w, 5, &psis, 1.0).unwrap()).abs() < 1e-4);
+                let j = joint_information_gradient(&set, &psis, &mut g1).unwrap();
+                let i = crate::query::information_gain_gradient(&set, &psis, &mut g2).unwrap();
+                assert!((j - information_gain(&set, &psis).unwrap()).abs() < 1e-4);
                 assert!((j - i).abs() < 1e-4);
                 for (a, b) in g1.iter().zip(&g2) {
                     assert!((a - b).abs() < 1e-3 * (1.0 + b.abs()), "{g1:?} {g2:?}");
@@ -209,14 +200,15 @@ mod tests {
     #[test]
     fn bad_gradient_length_leaves_output_unchanged() {
         let (s, w) = particles(10, 5, 5);
+        let set = SampleSet::new(&s, &w, 5, 1.0).unwrap();
         let mut g = [7.0f32; 4];
         let psi = [0.1f32; 5];
         assert_eq!(
-            volume_removal_gradient(&s, &w, 5, &psi, 1.0, &mut g),
+            volume_removal_gradient(&set, &psi, &mut g),
             Err(Error::DimensionMismatch)
         );
         assert_eq!(
-            joint_information_gradient(&s, &w, 5, &psi, 1.0, &mut g),
+            joint_information_gradient(&set, &psi, &mut g),
             Err(Error::DimensionMismatch)
         );
         assert_eq!(g, [7.0; 4]);

@@ -19,9 +19,9 @@
 //!
 //! # Objectives (maximised; L-BFGS minimises `−J`)
 //! With `Φ = Σ_t φ_t` (eq. 5.3) and `ψ = Φ_A − Φ_B` (eq. 5.6):
-//! - [`SynthesisObjective::InformationGain`] (default): [`super::information_gain`] of `ψ`;
-//! - [`SynthesisObjective::VolumeRemoval`]: Sadigh's [`super::volume_removal`] of `ψ`;
-//! - [`SynthesisObjective::JointInformation`]: [`super::joint_information`] of the segment
+//! - [`Acquisition::InformationGain`] (default): [`super::information_gain`] of `ψ`;
+//! - [`Acquisition::VolumeRemoval`]: Sadigh's [`super::volume_removal`] of `ψ`;
+//! - [`Acquisition::JointInformation`]: [`super::joint_information`] of the segment
 //!   queries `ψ_k = Σ_{t∈[e_{k−1}, e_k)} (φ^A_t − φ^B_t)` with the segment cuts `e_k`
 //!   ([`SynthesisConfig::segment_ends`], step indices, last = H) frozen during the run.
 //!
@@ -54,13 +54,12 @@
 //! Memory: the caller's [`SynthesisWork`] arena (`H·(2·29 + 4) + 16` floats,
 //! [`SynthesisWork::floats_needed`]) and about 4 KiB of stack for the optimiser.
 
-use super::acquisition::ig_with_gradient;
+use super::acquisition::Acquisition;
 use super::adjoint::{backpropagate, interval_of, rollout, STEP_FLOATS};
-use super::psi_gradient::{joint_information_gradient, volume_removal_gradient};
 use super::MAX_JOINT_SEGMENTS;
 use crate::features::{FeatureConfig, Features, TrajectoryView, FEATURES};
 use crate::optim::{multistart, Lbfgs, LbfgsConfig, MultiStartConfig, MultiStartReport, Objective};
-use crate::reward::Posterior;
+use crate::reward::{Posterior, SampleSet};
 use crate::rng::{Rng, StreamId};
 use crate::road::Road;
 use crate::sim::vehicle::{step, Action, State, ACTION_DIM, STATE_DIM};
@@ -78,30 +77,6 @@ pub const HISTORY: usize = 6;
 /// Floats of a [`SynthesisWork`] arena for [`MAX_HORIZON`].
 pub const MAX_WORK_FLOATS: usize = SynthesisWork::floats_needed(MAX_HORIZON);
 
-/// The acquisition maximised by [`synthesize`] (module documentation).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-#[repr(u32)]
-pub enum SynthesisObjective {
-    /// Information gain of `ψ` (default).
-    InformationGain = 0,
-    /// Sadigh's volume removal of `ψ`.
-    VolumeRemoval = 1,
-    /// Joint information of the frozen segments' `ψ_k` (eq. 5.12).
-    JointInformation = 2,
-}
-
-impl SynthesisObjective {
-    /// The objective with id `id` (0..=2), `None` otherwise.
-    pub const fn from_u32(id: u32) -> Option<SynthesisObjective> {
-        match id {
-            0 => Some(SynthesisObjective::InformationGain),
-            1 => Some(SynthesisObjective::VolumeRemoval),
-            2 => Some(SynthesisObjective::JointInformation),
-            _ => None,
-        }
-    }
-}
-
 /// Settings of one synthesis (module documentation). `Copy`; [`SynthesisConfig::validate`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SynthesisConfig {
@@ -114,9 +89,10 @@ pub struct SynthesisConfig {
     /// Total objective evaluations over all starts, ≥ `starts`. Default 150 (module
     /// documentation, *Search*).
     pub evaluations: u32,
-    /// The acquisition. Default information gain.
-    pub objective: SynthesisObjective,
-    /// Number of segments for [`SynthesisObjective::JointInformation`],
+    /// The acquisition maximised (module documentation): information gain (default), volume
+    /// removal or joint information; [`Acquisition::Random`] has no gradient and is rejected.
+    pub objective: Acquisition,
+    /// Number of segments for [`Acquisition::JointInformation`],
     /// `1..=MAX_JOINT_SEGMENTS` (ignored otherwise).
     pub segments: u32,
     /// Segment ends `e_1 < … < e_K = H` (steps) of the first `segments` entries.
@@ -152,7 +128,7 @@ impl SynthesisConfig {
             horizon: 0,
             starts: 3,
             evaluations: 150,
-            objective: SynthesisObjective::InformationGain,
+            objective: Acquisition::InformationGain,
             segments: 1,
             segment_ends: [0; MAX_JOINT_SEGMENTS],
             optimize_start: false,
@@ -177,7 +153,7 @@ impl SynthesisConfig {
     /// Checks every documented range against the vehicle `p` and a scenario horizon.
     ///
     /// # Errors
-    /// [`Error::InvalidArgument`] for a range violation (zero budget or starts, empty or
+    /// [`Error::InvalidArgument`] for a range violation (the random objective, zero budget or starts, empty or
     /// inverted bounds, bad segment ends, too few steps per interval, invalid L-BFGS
     /// settings); [`Error::NonFinite`] for a NaN bound; [`Error::CapacityExceeded`] for
     /// `K > MAX_INTERVALS`, `H > MAX_HORIZON` or too many segments.
@@ -213,7 +189,10 @@ impl SynthesisConfig {
                 return Err(Error::InvalidArgument);
             }
         }
-        if self.objective == SynthesisObjective::JointInformation {
+        if self.objective == Acquisition::Random {
+            return Err(Error::InvalidArgument);
+        }
+        if self.objective == Acquisition::JointInformation {
             let ks = self.segments as usize;
             if ks > MAX_JOINT_SEGMENTS {
                 return Err(Error::CapacityExceeded);
@@ -418,15 +397,12 @@ pub struct SynthesisReport {
 pub struct SynthesisProblem<'w, 's> {
     params: VehicleParams,
     features: Features,
-    objective: SynthesisObjective,
+    objective: Acquisition,
     segments: usize,
     segment_ends: [u32; MAX_JOINT_SEGMENTS],
     intervals: usize,
-    samples: &'s [f32],
-    weights: &'s [f32],
-    beta: f32,
-    /// `Σπ` of the (checked) weights.
-    total: f32,
+    /// The posterior's particles (checked once, borrowed unchanged).
+    set: SampleSet<'s>,
     steps_a: &'w mut [f32],
     steps_b: &'w mut [f32],
     npc: &'w [f32],
@@ -434,12 +410,12 @@ pub struct SynthesisProblem<'w, 's> {
 
 /// Segment of step `t` under frozen cuts `ends` (0 for single-query objectives).
 fn segment_of(
-    objective: SynthesisObjective,
+    objective: Acquisition,
     ends: &[u32; MAX_JOINT_SEGMENTS],
     segments: usize,
     t: usize,
 ) -> usize {
-    if objective != SynthesisObjective::JointInformation {
+    if objective != Acquisition::JointInformation {
         return 0;
     }
     ends.iter()
@@ -499,7 +475,7 @@ impl SynthesisProblem<'_, '_> {
         // ψ or the segment ψ_k, and ∂J/∂ψ_k.
         let mut psis = [0.0f32; FEATURES * MAX_JOINT_SEGMENTS];
         let mut dpsi = [0.0f32; FEATURES * MAX_JOINT_SEGMENTS];
-        let ks = if self.objective == SynthesisObjective::JointInformation {
+        let ks = if self.objective == Acquisition::JointInformation {
             self.segments
         } else {
             1
@@ -527,21 +503,7 @@ impl SynthesisProblem<'_, '_> {
         }
         let psis = psis.get(..ks * dim).ok_or(Error::CapacityExceeded)?;
         let g = dpsi.get_mut(..ks * dim).ok_or(Error::CapacityExceeded)?;
-        let (s, w, beta) = (self.samples, self.weights, self.beta);
-        let j = match self.objective {
-            SynthesisObjective::InformationGain => {
-                // The posterior was checked by `prepare` (and is borrowed unchanged since).
-                crate::reward::check_psi(psis, dim, true)?;
-                let mut full = [0.0f32; crate::reward::MAX_DIM];
-                let j = ig_with_gradient(s, w, dim, psis, beta, self.total, &mut full);
-                g.iter_mut().zip(full).for_each(|(o, v)| *o = v);
-                j
-            }
-            SynthesisObjective::VolumeRemoval => volume_removal_gradient(s, w, dim, psis, beta, g)?,
-            SynthesisObjective::JointInformation => {
-                joint_information_gradient(s, w, dim, psis, beta, g)?
-            }
-        };
+        let j = self.objective.gradient(&self.set, psis, g)?;
         if let Some(grad) = grad {
             if grad.len() != x.len() {
                 return Err(Error::DimensionMismatch);
@@ -651,9 +613,7 @@ pub struct Prepared<'w, 's> {
 /// As [`synthesize`].
 pub fn prepare<'w, 's>(
     world: &World,
-    samples: &'s [f32],
-    weights: &'s [f32],
-    beta: f32,
+    set: &SampleSet<'s>,
     cfg: &SynthesisConfig,
     work: &'w mut SynthesisWork<'_>,
 ) -> Result<Prepared<'w, 's>> {
@@ -664,12 +624,10 @@ pub fn prepare<'w, 's>(
     if h > work.max_horizon() {
         return Err(Error::BufferTooSmall);
     }
-    // The posterior: checked by the acquisition at ψ = 0.
-    if weights.is_empty() || samples.len() != FEATURES * weights.len() {
+    // The posterior (checked by `SampleSet::new`) must be over the features.
+    if set.dim() != FEATURES {
         return Err(Error::DimensionMismatch);
     }
-    super::information_gain(samples, weights, FEATURES, &[0.0; FEATURES], beta)?;
-    let total = super::acquisition::prepare(samples, weights, FEATURES, beta)?;
     let ego = *world.ego();
     ego.validate()?;
     let k = cfg.intervals as usize;
@@ -739,10 +697,7 @@ pub fn prepare<'w, 's>(
             segments: cfg.segments as usize,
             segment_ends: cfg.segment_ends,
             intervals: k,
-            samples,
-            weights,
-            beta,
-            total,
+            set: *set,
             steps_a,
             steps_b,
             npc,
@@ -785,23 +740,20 @@ impl PairBuffers<'_> {
 }
 
 /// Synthesises a query for the scenario world `world` (its current ego and NPC states are
-/// the start) and the posterior `(samples, weights, beta)` (`M × 5` samples row-major, `M`
-/// weights, rationality β of eq. 5.7): multi-start bounded L-BFGS with the adjoint gradient
+/// the start) and the posterior's particles `set` (dimension 5, the features; rationality β
+/// of eq. 5.7): multi-start bounded L-BFGS with the adjoint gradient
 /// (module documentation), writing the best pair to `out`.
 ///
 /// # Errors
 /// Checked before anything is written (`out` unchanged on every error):
 /// - [`Error::InvalidArgument`], [`Error::CapacityExceeded`], [`Error::NonFinite`]: as
 ///   [`SynthesisConfig::validate`];
-/// - [`Error::DimensionMismatch`]: the posterior's dimension is not 5 (features) or the
-///   lengths disagree; other posterior errors as [`super::information_gain`];
+/// - [`Error::DimensionMismatch`]: the posterior's dimension is not 5 (features);
 /// - [`Error::NonFinite`]: a non-finite ego/NPC state, or every start failed;
 /// - [`Error::BufferTooSmall`]: `work` is too small for the horizon.
 pub fn synthesize(
     world: &World,
-    samples: &[f32],
-    weights: &[f32],
-    beta: f32,
+    set: &SampleSet<'_>,
     cfg: &SynthesisConfig,
     work: &mut SynthesisWork<'_>,
     out: &mut QueryPair,
@@ -815,7 +767,7 @@ pub fn synthesize(
         phi: [pa.as_flattened_mut(), pb.as_flattened_mut()],
         npc: out.npc.as_flattened_mut(),
     };
-    let r = synthesize_into(world, samples, weights, beta, cfg, work, bufs)?;
+    let r = synthesize_into(world, set, cfg, work, bufs)?;
     out.horizon = r.horizon as usize;
     out.totals = r.totals;
     out.psi = r.psi;
@@ -831,14 +783,12 @@ pub fn synthesize(
 /// the horizon. Nothing is written on error.
 pub fn synthesize_into(
     world: &World,
-    samples: &[f32],
-    weights: &[f32],
-    beta: f32,
+    set: &SampleSet<'_>,
     cfg: &SynthesisConfig,
     work: &mut SynthesisWork<'_>,
     out: PairBuffers<'_>,
 ) -> Result<SynthesisReport> {
-    let mut prep = prepare(world, samples, weights, beta, cfg, work)?;
+    let mut prep = prepare(world, set, cfg, work)?;
     let n = prep.problem.dimension();
     let h = prep.horizon;
     out.check(h)?;
@@ -948,15 +898,7 @@ pub fn synthesize_for(
     work: &mut SynthesisWork<'_>,
     out: &mut QueryPair,
 ) -> Result<SynthesisReport> {
-    synthesize(
-        world,
-        posterior.samples(),
-        posterior.weights(),
-        posterior.config().beta,
-        cfg,
-        work,
-        out,
-    )
+    synthesize(world, &posterior.sample_set()?, cfg, work, out)
 }
 
 #[cfg(test)]
@@ -977,6 +919,10 @@ mod tests {
             s.extend(w.iter().map(|v| v / n));
         }
         (s, vec![1.0; m])
+    }
+
+    fn set_of<'a>(s: &'a [f32], wt: &'a [f32]) -> SampleSet<'a> {
+        SampleSet::new(s, wt, FEATURES, 1.0).unwrap()
     }
 
     fn world(sc: Scenario) -> World {
@@ -1005,9 +951,9 @@ mod tests {
         for sc in Scenario::ALL {
             let w = world(sc);
             for obj in [
-                SynthesisObjective::InformationGain,
-                SynthesisObjective::VolumeRemoval,
-                SynthesisObjective::JointInformation,
+                Acquisition::InformationGain,
+                Acquisition::VolumeRemoval,
+                Acquisition::JointInformation,
             ] {
                 let mut cfg = SynthesisConfig::for_vehicle(&w.config().vehicle);
                 cfg.horizon = 60;
@@ -1019,7 +965,7 @@ mod tests {
                 cfg.control_lower = Action::new(-0.2, -2.0);
                 cfg.control_upper = Action::new(0.2, 2.0);
                 let mut work = SynthesisWork::new(&mut arena).unwrap();
-                let mut prep = prepare(&w, &s, &wt, 1.0, &cfg, &mut work).unwrap();
+                let mut prep = prepare(&w, &set_of(&s, &wt), &cfg, &mut work).unwrap();
                 let n = prep.problem.dimension();
                 let mut rng = Rng::stream(sc as u64 * 7 + obj as u64, StreamId::USER_DEFINED);
                 // ConSim's features have kinks (nearest lane / border switches, the on-road
@@ -1070,7 +1016,7 @@ mod tests {
         cfg.control_upper = Action::new(0.2, 3.0);
         let mut arena = vec![0.0f32; SynthesisWork::floats_needed(60)];
         let mut work = SynthesisWork::new(&mut arena).unwrap();
-        let mut prep = prepare(&w, &s, &wt, 1.0, &cfg, &mut work).unwrap();
+        let mut prep = prepare(&w, &set_of(&s, &wt), &cfg, &mut work).unwrap();
         let n = prep.problem.dimension();
         let (lo, hi) = (prep.lower, prep.upper);
         let (mut tl, mut tu) = (vec![0.0f32; n], vec![0.0f32; n]);
@@ -1114,7 +1060,8 @@ mod tests {
         let mut arena = vec![0.0f32; MAX_WORK_FLOATS];
         let mut work = SynthesisWork::new(&mut arena).unwrap();
         let mut out = std::boxed::Box::new(QueryPair::new());
-        let r = synthesize(&w, s, wt, 1.0, cfg, &mut work, &mut out);
+        let r = SampleSet::new(s, wt, FEATURES, 1.0)
+            .and_then(|set| synthesize(&w, &set, cfg, &mut work, &mut out));
         (r, out)
     }
 
@@ -1178,7 +1125,7 @@ mod tests {
             crate::segment::segment_pair(&states(0), &states(1), 0.1, &sc_cfg, &mut []).unwrap();
         assert_eq!(by_view, by_states);
         assert_eq!(out.view(2, w.road()), Err(Error::InvalidArgument));
-        let ig = super::super::information_gain(&s, &wt, 5, &out.psi, 1.0).unwrap();
+        let ig = super::super::information_gain(&set_of(&s, &wt), &out.psi).unwrap();
         assert!((ig - r.value).abs() < 1e-5 && out.value == r.value);
         assert!(r.optimizer.evaluations <= 60);
         // Deterministic.
@@ -1196,10 +1143,7 @@ mod tests {
             .into_iter()
             .enumerate()
         {
-            for obj in [
-                SynthesisObjective::InformationGain,
-                SynthesisObjective::VolumeRemoval,
-            ] {
+            for obj in [Acquisition::InformationGain, Acquisition::VolumeRemoval] {
                 for seed in 0..seeds {
                     let w = world(sc);
                     let mut cfg = SynthesisConfig::for_vehicle(&w.config().vehicle);
@@ -1212,7 +1156,7 @@ mod tests {
                     // Random search with the same budget, and the multistart's own starts.
                     let mut arena = vec![0.0f32; MAX_WORK_FLOATS];
                     let mut work = SynthesisWork::new(&mut arena).unwrap();
-                    let mut prep = prepare(&w, &s, &wt, 1.0, &cfg, &mut work).unwrap();
+                    let mut prep = prepare(&w, &set_of(&s, &wt), &cfg, &mut work).unwrap();
                     let n = prep.problem.dimension();
                     let (lo, hi) = (prep.lower, prep.upper);
                     let mut own = Rng::stream(cfg.seed, StreamId::QUERY);
@@ -1277,7 +1221,7 @@ mod tests {
         c.horizon = MAX_HORIZON as u32 + 1;
         cases.push((c, Error::CapacityExceeded));
         let mut c = base;
-        c.objective = SynthesisObjective::JointInformation;
+        c.objective = Acquisition::JointInformation;
         c.segments = 2;
         c.segment_ends[..2].copy_from_slice(&[100, 90]);
         cases.push((c, Error::InvalidArgument));
@@ -1299,7 +1243,7 @@ mod tests {
         let mut work = SynthesisWork::new(&mut arena).unwrap();
         let mut out = QueryPair::new();
         assert_eq!(
-            synthesize(&w2, &s, &wt, 1.0, &base, &mut work, &mut out).err(),
+            synthesize(&w2, &set_of(&s, &wt), &base, &mut work, &mut out).err(),
             Some(Error::BufferTooSmall)
         );
     }

@@ -20,11 +20,13 @@ pub mod likelihood;
 pub mod mcmc;
 pub mod metrics;
 pub mod posterior;
+pub mod sample_set;
 pub mod user;
 
 pub use answer::Answer;
 pub use evidence::EvidenceStore;
 pub use posterior::{OwnedPosterior, Posterior, PosteriorConfig, PosteriorState, Sampler};
+pub use sample_set::SampleSet;
 pub use user::{SimulatedUser, UserConfig};
 
 use crate::{Error, Result};

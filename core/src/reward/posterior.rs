@@ -48,6 +48,7 @@ use super::evidence::{evidence_floats, EvidenceStore, EvidenceView};
 use super::fold::QuadraticPrior;
 use super::mcmc::{metropolis_step_with_prior, run_chain, ChainConfig, Proposal};
 use super::metrics;
+use super::sample_set::SampleSet;
 use super::{check_beta, check_psi, MAX_DELTA, MAX_DIM, MAX_EVIDENCE, MAX_SAMPLES};
 use crate::math::exp::exp;
 use crate::math::kernel::dot;
@@ -550,6 +551,16 @@ impl<'a> Posterior<'a> {
     pub fn weights(&self) -> &[f32] {
         let c = &self.st.cfg;
         self.region(c.samples * (c.dim + 2), c.samples)
+    }
+
+    /// The samples, weights, dimension and `β` as one validated [`SampleSet`] (the argument
+    /// of the acquisition functions of [`crate::query`]).
+    ///
+    /// # Errors
+    /// As [`SampleSet::new`] (only for a posterior whose arena was corrupted).
+    pub fn sample_set(&self) -> Result<SampleSet<'_>> {
+        let c = &self.st.cfg;
+        SampleSet::new(self.samples(), self.weights(), c.dim, c.beta)
     }
 
     /// The stored evidence (read-only).
