@@ -14,6 +14,7 @@
 
 pub mod acquisition;
 pub mod candidates;
+pub mod choice;
 
 pub use acquisition::{
     best_segment, greedy_segments, information_gain, information_gain_gradient,
@@ -21,6 +22,9 @@ pub use acquisition::{
     volume_removal, Acquisition, MAX_JOINT_SEGMENTS, MAX_SEGMENTS,
 };
 pub use candidates::{best_pair, best_pair_within, pair_count, PairChoice, MAX_CANDIDATES};
+pub use choice::{
+    answer_count, choice_information, greedy_choice, ChoiceKind, MAX_RANKING_OPTIONS,
+};
 pub mod adjoint;
 pub mod psi_gradient;
 pub mod synthesis;

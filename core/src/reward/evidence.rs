@@ -8,6 +8,7 @@
 
 use super::answer::Answer;
 use super::check_psi;
+use super::choice::{Choice, Stage, CONTINUES};
 use crate::{Error, Result};
 
 /// Floats of arena an evidence store of `capacity` items of dimension `dim` needs:
@@ -87,18 +88,34 @@ impl<'a> EvidenceView<'a> {
     }
 
     /// Log-likelihood of all items, `Σ_i ln P(I_i | w)` (eq. 5.12 over the whole store; eq. 5.7
-    /// per item), summed in insertion order. Cost: `len·(dim + 1)` multiply-adds and `len`
-    /// log-sigmoids.
+    /// per item), summed in insertion order. Rows coded [`CONTINUES`] join the choice stage of
+    /// the row before (a K-way answer, [`super::choice`]; a continuation row at the start of
+    /// the store, left by dropping old items, starts a stage). Cost: `len·(dim + 1)`
+    /// multiply-adds and `len` log-sigmoids or exponentials.
     pub fn log_likelihood(&self, w: &[f32], beta: f32, delta: f32) -> f32 {
         let c = if delta > 0.0 {
             super::likelihood::weak_equal_log_constant(delta)
         } else {
             f32::NEG_INFINITY
         };
+        let pair =
+            |a: Answer| move |z: f32| super::likelihood::log_likelihood_with(a, z, beta, delta, c);
         let mut s = 0.0f32;
-        for (psi, a) in self.iter() {
+        let mut open: Option<(Stage, Answer)> = None;
+        for (psi, &code) in self.psis.chunks_exact(self.dim.max(1)).zip(self.codes) {
             let z = crate::math::kernel::dot(w, psi);
-            s += super::likelihood::log_likelihood_with(a, z, beta, delta, c);
+            match open.as_mut() {
+                Some((stage, _)) if code == CONTINUES => stage.push(z, beta),
+                _ => {
+                    if let Some((stage, a)) = open.take() {
+                        s += stage.value(pair(a));
+                    }
+                    open = Some((Stage::new(z), Answer::from_stored(code)));
+                }
+            }
+        }
+        if let Some((stage, a)) = open {
+            s += stage.value(pair(a));
         }
         s
     }
@@ -239,6 +256,41 @@ impl<'a> EvidenceStore<'a> {
             *c = a.code() as f32;
         }
         self.len += answers.len();
+        Ok(first)
+    }
+
+    /// Appends the rows of a checked K-way answer ([`Choice`]: the first row of each stage
+    /// with code `+1`, the others [`CONTINUES`]). Returns the index of the first new row.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] if the choice has another dimension,
+    /// [`Error::CapacityExceeded`] if its rows do not fit; nothing is stored on error.
+    pub fn push_choice(&mut self, choice: &Choice<'_>) -> Result<usize> {
+        if choice.dim() != self.dim {
+            return Err(Error::DimensionMismatch);
+        }
+        let rows = choice.rows();
+        if rows > self.capacity() - self.len {
+            return Err(Error::CapacityExceeded);
+        }
+        let first = self.len;
+        let d = self.dim;
+        let psi = self
+            .psi
+            .get_mut(first * d..(first + rows) * d)
+            .ok_or(Error::CapacityExceeded)?;
+        let codes = self
+            .codes
+            .get_mut(first..first + rows)
+            .ok_or(Error::CapacityExceeded)?;
+        let mut dst = psi.chunks_exact_mut(d).zip(codes.iter_mut());
+        choice.for_each_row(|lead, row| {
+            if let Some((p, c)) = dst.next() {
+                p.iter_mut().zip(row).for_each(|(o, &v)| *o = v);
+                *c = if lead { 1.0 } else { CONTINUES };
+            }
+        });
+        self.len += rows;
         Ok(first)
     }
 

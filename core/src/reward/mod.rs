@@ -14,6 +14,7 @@
 //! [`user`] (simulated users).
 
 pub mod answer;
+pub mod choice;
 pub mod evidence;
 pub mod fold;
 pub mod likelihood;
@@ -24,6 +25,7 @@ pub mod sample_set;
 pub mod user;
 
 pub use answer::Answer;
+pub use choice::{Choice, MAX_CHOICE};
 pub use evidence::EvidenceStore;
 pub use posterior::{OwnedPosterior, Posterior, PosteriorConfig, PosteriorState, Sampler};
 pub use sample_set::SampleSet;

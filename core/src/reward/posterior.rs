@@ -44,6 +44,7 @@
 //! ```
 
 use super::answer::Answer;
+use super::choice::Choice;
 use super::evidence::{evidence_floats, EvidenceStore, EvidenceView};
 use super::fold::QuadraticPrior;
 use super::mcmc::{metropolis_step_with_prior, run_chain, ChainConfig, Proposal};
@@ -614,33 +615,86 @@ impl<'a> Posterior<'a> {
         if prior.is_some_and(|q| q.dim() != cfg.dim || cfg.sampler != Sampler::Particles) {
             return Err(Error::InvalidArgument);
         }
+        let len = {
+            let p = split(&cfg, self.arena)?;
+            let mut store = EvidenceStore::attach(cfg.dim, self.st.evidence_len, p.psi, p.codes)?;
+            store.push(psis, answers, cfg.weak())?;
+            store.len()
+        };
+        self.absorb(len, prior)
+    }
+
+    /// Updates the posterior with a K-way answer (best-of-K or a ranking, Plackett–Luce;
+    /// [`super::choice`]): `features` holds the `K` options' `Φ_1..Φ_K` row-major (`K·d`
+    /// floats, `2 ≤ K ≤ MAX_CHOICE`), `order` the ranked prefix, best first (one index for
+    /// best-of-K, `K − 1` or `K` for a full ranking). A `K = 2` answer is exactly
+    /// [`Posterior::update`] with `ψ = Φ_1 − Φ_2` (same bits). `prior` as in
+    /// [`Posterior::update_many_with`].
+    ///
+    /// # Errors
+    /// Checked before anything changes: as [`Choice::new`]; [`Error::InvalidArgument`] for
+    /// `K > 2` on a posterior with the weak model (`δ > 0`, no "about equal" among `K`) or
+    /// a bad `prior`; [`Error::CapacityExceeded`] if the `Σ_i (K − 1 − i)` rows do not fit
+    /// in the evidence store.
+    pub fn update_choice(
+        &mut self,
+        features: &[f32],
+        order: &[usize],
+        prior: Option<&QuadraticPrior<'_>>,
+    ) -> Result<()> {
+        let cfg = self.st.cfg;
+        let choice = Choice::new(features, cfg.dim, order)?;
+        let mut psi = [0.0f32; MAX_DIM];
+        let psi = psi.get_mut(..cfg.dim).ok_or(Error::DimensionMismatch)?;
+        if let Some(first) = choice.as_pair(psi) {
+            let a = if first {
+                Answer::PreferA
+            } else {
+                Answer::PreferB
+            };
+            return self.update_many_with(psi, &[a], prior);
+        }
+        if cfg.weak()
+            || prior.is_some_and(|q| q.dim() != cfg.dim || cfg.sampler != Sampler::Particles)
+        {
+            return Err(Error::InvalidArgument);
+        }
+        let len = {
+            let p = split(&cfg, self.arena)?;
+            let mut store = EvidenceStore::attach(cfg.dim, self.st.evidence_len, p.psi, p.codes)?;
+            store.push_choice(&choice)?;
+            store.len()
+        };
+        self.absorb(len, prior)
+    }
+
+    /// Takes in the items stored from `self.st.evidence_len` to `len` (validated and stored
+    /// by the caller; one answer): reweights (eq. 5.4) by their likelihood, resamples and
+    /// rejuvenates, or re-runs the chain.
+    fn absorb(&mut self, len: usize, prior: Option<&QuadraticPrior<'_>>) -> Result<()> {
+        let cfg = self.st.cfg;
         let d = cfg.dim;
         let p = split(&cfg, self.arena)?;
-        let mut store = EvidenceStore::attach(d, self.st.evidence_len, p.psi, p.codes)?;
-        store.push(psis, answers, cfg.weak())?;
+        let old = self.st.evidence_len;
+        let store = EvidenceStore::attach(d, len, p.psi, p.codes)?;
+        let evidence = store.view();
+        let new = EvidenceView::new(
+            d,
+            evidence.psis().get(old * d..).unwrap_or(&[]),
+            evidence.codes().get(old..).unwrap_or(&[]),
+        )?;
         // Nothing below can fail: all inputs are validated and stored.
         self.st.evidence_len = store.len();
         self.st.answers = self.st.answers.wrapping_add(1);
-        let evidence = store.view();
         match cfg.sampler {
             Sampler::Particles => {
-                let eqc = super::likelihood::weak_equal_log_constant(cfg.delta);
                 for ((w, ll), lw) in p
                     .samples
                     .chunks_exact(d.max(1))
                     .zip(p.loglik.iter_mut())
                     .zip(p.logw.iter_mut())
                 {
-                    let mut inc = 0.0f32;
-                    for (psi, &a) in psis.chunks_exact(d.max(1)).zip(answers) {
-                        inc += super::likelihood::log_likelihood_with(
-                            a,
-                            dot(w, psi),
-                            cfg.beta,
-                            cfg.delta,
-                            eqc,
-                        );
-                    }
+                    let inc = new.log_likelihood(w, cfg.beta, cfg.delta);
                     *ll += inc;
                     *lw += inc;
                 }

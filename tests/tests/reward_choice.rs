@@ -1,0 +1,413 @@
+//! K-way answers (best-of-K and Plackett–Luce rankings, issue 20 item 1): the posterior
+//! against an exact grid posterior in 2-D and 3-D, the K-way information gain against
+//! brute-force enumeration in f64, `K = 2` against today's pairwise update bit for bit, the
+//! greedy K-tuple choice against brute force, and bad input.
+
+#![allow(clippy::needless_range_loop)]
+
+mod reward_common;
+use consim_core::query::{self, ChoiceKind};
+use consim_core::reward::{Answer, Posterior, PosteriorConfig, SampleSet};
+use consim_core::rng::{Rng, StreamId};
+use consim_core::Error;
+use reward_common::*;
+
+/// All orders of `0..k` (f64 oracle side).
+fn permutations(k: usize) -> Vec<Vec<usize>> {
+    if k == 0 {
+        return vec![vec![]];
+    }
+    let mut out = Vec::new();
+    for p in permutations(k - 1) {
+        for i in 0..=p.len() {
+            let mut q = p.clone();
+            q.insert(i, k - 1);
+            out.push(q);
+        }
+    }
+    out
+}
+
+/// Plackett–Luce log-probability of the ranked prefix `order` of options with scores `s`.
+fn pl64(s: &[f64], order: &[usize]) -> f64 {
+    let mut left: Vec<usize> = (0..s.len()).collect();
+    let mut lp = 0.0;
+    for &c in order.iter().take(s.len() - 1) {
+        let z: f64 = left.iter().map(|&j| s[j].exp()).sum();
+        lp += s[c] - z.ln();
+        left.retain(|&j| j != c);
+    }
+    lp
+}
+
+fn scores(w: &[f64], feats: &[f32], d: usize, beta: f64) -> Vec<f64> {
+    feats
+        .chunks(d)
+        .map(|f| beta * w.iter().zip(f).map(|(a, &b)| a * b as f64).sum::<f64>())
+        .collect()
+}
+
+/// Brute-force information gain: every sample, every answer, in f64.
+fn info64(s: &[f32], wt: &[f32], d: usize, feats: &[f32], kind: ChoiceKind, beta: f64) -> f64 {
+    let k = feats.len() / d;
+    let answers: Vec<Vec<usize>> = match kind {
+        ChoiceKind::BestOf => (0..k).map(|c| vec![c]).collect(),
+        ChoiceKind::Ranking => permutations(k),
+    };
+    let total: f64 = wt.iter().map(|&v| v as f64).sum();
+    let mut pbar = vec![0.0; answers.len()];
+    let mut cond = 0.0;
+    for (w, &p) in s.chunks(d).zip(wt) {
+        let w: Vec<f64> = w.iter().map(|&v| v as f64).collect();
+        let sc = scores(&w, feats, d, beta);
+        for (a, o) in answers.iter().enumerate() {
+            let q = pl64(&sc, o).exp();
+            pbar[a] += p as f64 / total * q;
+            if q > 0.0 {
+                cond -= p as f64 / total * q * q.ln();
+            }
+        }
+    }
+    let h: f64 = pbar.iter().filter(|&&q| q > 0.0).map(|q| -q * q.ln()).sum();
+    h - cond
+}
+
+/// A random cloud of `m` samples in the unit ball with random weights.
+fn cloud(m: usize, d: usize, seed: u64) -> (Vec<f32>, Vec<f32>) {
+    let mut r = Rng::stream(seed, StreamId(61));
+    let mut s = Vec::new();
+    while s.len() < m * d {
+        let w: Vec<f32> = (0..d).map(|_| r.uniform_in(-1.0, 1.0)).collect();
+        if w.iter().map(|x| x * x).sum::<f32>() <= 1.0 {
+            s.extend(w);
+        }
+    }
+    let wt = (0..m).map(|_| r.uniform_in(0.1, 1.0)).collect();
+    (s, wt)
+}
+
+#[test]
+fn k_way_information_equals_brute_force_enumeration() {
+    for d in [2usize, 3, 5] {
+        let (s, wt) = cloud(200, d, d as u64);
+        let mut r = Rng::stream(7, StreamId(62));
+        for beta in [0.5f32, 1.0, 3.0] {
+            let set = SampleSet::new(&s, &wt, d, beta).unwrap();
+            for k in 2..=8usize {
+                let feats: Vec<f32> = (0..k * d).map(|_| 2.0 * r.normal()).collect();
+                let got = query::choice_information(&set, &feats, ChoiceKind::BestOf).unwrap();
+                let want = info64(&s, &wt, d, &feats, ChoiceKind::BestOf, beta as f64);
+                assert!(
+                    (got as f64 - want).abs() < 3e-5,
+                    "best-of-{k}: {got} vs {want}"
+                );
+                assert!(got as f64 <= (k as f64).ln() + 1e-6);
+                if k <= query::MAX_RANKING_OPTIONS {
+                    let got = query::choice_information(&set, &feats, ChoiceKind::Ranking).unwrap();
+                    let want = info64(&s, &wt, d, &feats, ChoiceKind::Ranking, beta as f64);
+                    assert!(
+                        (got as f64 - want).abs() < 1e-4,
+                        "ranking {k}: {got} vs {want}"
+                    );
+                } else {
+                    assert_eq!(
+                        query::choice_information(&set, &feats, ChoiceKind::Ranking),
+                        Err(Error::CapacityExceeded)
+                    );
+                }
+                if k == 2 {
+                    let psi: Vec<f32> = (0..d).map(|j| feats[j] - feats[d + j]).collect();
+                    let ig = query::information_gain(&set, &psi).unwrap();
+                    assert!((got - ig).abs() < 2e-5, "K = 2 is pairwise: {got} vs {ig}");
+                }
+            }
+        }
+    }
+}
+
+/// Exact grid posterior of K-way evidence (strict PL likelihood), `n` cells per axis.
+fn grid(d: usize, n: usize, ev: &[(Vec<f32>, Vec<usize>)], beta: f64) -> (Vec<f64>, Vec<f64>) {
+    let h = 2.0 / n as f64;
+    let mut pts = Vec::new();
+    let mut logp = Vec::new();
+    let mut idx = vec![0usize; d];
+    for _ in 0..n.pow(d as u32) {
+        let w: Vec<f64> = idx.iter().map(|&i| -1.0 + h * (i as f64 + 0.5)).collect();
+        if w.iter().map(|x| x * x).sum::<f64>() <= 1.0 {
+            logp.push(
+                ev.iter()
+                    .map(|(f, o)| pl64(&scores(&w, f, d, beta), o))
+                    .sum::<f64>(),
+            );
+            pts.extend(w);
+        }
+        for k in 0..d {
+            idx[k] += 1;
+            if idx[k] < n {
+                break;
+            }
+            idx[k] = 0;
+        }
+    }
+    let mx = logp.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let mut p: Vec<f64> = logp.iter().map(|l| (l - mx).exp()).collect();
+    let t: f64 = p.iter().sum();
+    p.iter_mut().for_each(|v| *v /= t);
+    (pts, p)
+}
+
+/// K-way evidence answered by a Plackett–Luce user with hidden `w_true` (β = 1).
+fn k_way_evidence(
+    w_true: &[f32],
+    k: usize,
+    n: usize,
+    ranked: bool,
+    seed: u64,
+) -> Vec<(Vec<f32>, Vec<usize>)> {
+    let d = w_true.len();
+    let mut r = Rng::stream(seed, StreamId(63));
+    let wt: Vec<f64> = w_true.iter().map(|&v| v as f64).collect();
+    (0..n)
+        .map(|_| {
+            let f: Vec<f32> = (0..k * d).map(|_| r.uniform_in(-2.0, 2.0)).collect();
+            let sc = scores(&wt, &f, d, 1.0);
+            let mut left: Vec<usize> = (0..k).collect();
+            let mut order = Vec::new();
+            let stages = if ranked { k - 1 } else { 1 };
+            for _ in 0..stages {
+                let z: f64 = left.iter().map(|&j| sc[j].exp()).sum();
+                let mut u = r.uniform() as f64 * z;
+                let mut c = left[left.len() - 1];
+                for &j in &left {
+                    u -= sc[j].exp();
+                    if u <= 0.0 {
+                        c = j;
+                        break;
+                    }
+                }
+                order.push(c);
+                left.retain(|&j| j != c);
+            }
+            (f, order)
+        })
+        .collect()
+}
+
+fn grid_check(d: usize, n_cells: usize, ranked: bool, seed: u64) {
+    let w_true: Vec<f32> = if d == 2 {
+        vec![0.6, -0.8]
+    } else {
+        vec![0.5, -0.7, 0.5]
+    };
+    let ev = k_way_evidence(&w_true, 3, 8, ranked, seed);
+    let (pts, probs) = grid(d, n_cells, &ev, 1.0);
+    let mut gm = vec![0.0f64; d];
+    let mut g2 = vec![0.0f64; d];
+    for (w, p) in pts.chunks(d).zip(&probs) {
+        for j in 0..d {
+            gm[j] += p * w[j];
+            g2[j] += p * w[j] * w[j];
+        }
+    }
+    let m = 2000;
+    let cfg = PosteriorConfig::particles(d, m, 64);
+    let mut arena = arena_for(&cfg);
+    let mut post = Posterior::new(cfg, &mut arena, seed).unwrap();
+    for (f, o) in &ev {
+        post.update_choice(f, o, None).unwrap();
+    }
+    let rows: usize = if ranked { 3 } else { 2 };
+    assert_eq!(post.evidence().len(), rows * ev.len());
+    let mut mean = vec![0.0f32; d];
+    post.mean(&mut mean).unwrap();
+    let kind = if ranked {
+        ChoiceKind::Ranking
+    } else {
+        ChoiceKind::BestOf
+    };
+    let mut worst: f64 = 0.0;
+    for j in 0..d {
+        let sd = (g2[j] - gm[j] * gm[j]).sqrt();
+        worst = worst.max((mean[j] as f64 - gm[j]).abs() / sd);
+    }
+    // Information of fresh 3-way queries: particles against the grid posterior.
+    let set = post.sample_set().unwrap();
+    let gw: Vec<f32> = probs.iter().map(|&p| p as f32).collect();
+    let gp: Vec<f32> = pts.iter().map(|&v| v as f32).collect();
+    let mut r = Rng::stream(seed, StreamId(64));
+    let mut info: f64 = 0.0;
+    for _ in 0..10 {
+        let f: Vec<f32> = (0..3 * d).map(|_| r.uniform_in(-2.0, 2.0)).collect();
+        let got = query::choice_information(&set, &f, kind).unwrap() as f64;
+        info = info.max((got - info64(&gp, &gw, d, &f, kind, 1.0)).abs());
+    }
+    println!(
+        "{d}-D ranked={ranked}: mean |err|/sd {worst:.3}, info err {info:.4}, ess {:.0}",
+        post.ess()
+    );
+    assert!(
+        worst < 4.0 / ((m as f64) / 4.0).sqrt(),
+        "mean error {worst}"
+    );
+    assert!(info < 0.01, "information error {info}");
+}
+
+#[test]
+fn best_of_3_and_ranking_of_3_match_the_grid_posterior_2d() {
+    grid_check(2, 300, false, 1);
+    grid_check(2, 300, true, 2);
+}
+
+#[test]
+fn best_of_3_and_ranking_of_3_match_the_grid_posterior_3d() {
+    grid_check(3, 50, false, 3);
+    grid_check(3, 50, true, 4);
+}
+
+#[test]
+fn two_way_ranking_is_the_pairwise_update_bit_for_bit() {
+    let d = 4;
+    let cfg = PosteriorConfig::particles(d, 256, 64);
+    let (mut a1, mut a2) = (arena_for(&cfg), arena_for(&cfg));
+    let mut p1 = Posterior::new(cfg, &mut a1, 9).unwrap();
+    let mut p2 = Posterior::new(cfg, &mut a2, 9).unwrap();
+    let mut r = Rng::stream(10, StreamId(65));
+    for i in 0..40 {
+        let f: Vec<f32> = (0..2 * d).map(|_| r.uniform_in(-2.0, 2.0)).collect();
+        let first = r.uniform() < 0.6;
+        let order: &[usize] = match (first, i % 2) {
+            (true, 0) => &[0],
+            (true, _) => &[0, 1],
+            (false, 0) => &[1],
+            (false, _) => &[1, 0],
+        };
+        p1.update_choice(&f, order, None).unwrap();
+        let psi: Vec<f32> = (0..d).map(|j| f[j] - f[d + j]).collect();
+        p2.update(
+            &psi,
+            if first {
+                Answer::PreferA
+            } else {
+                Answer::PreferB
+            },
+        )
+        .unwrap();
+    }
+    assert!(
+        p1.state().resamples() > 0,
+        "the run resampled and rejuvenated"
+    );
+    assert_eq!(p1.state(), p2.state());
+    assert!(a1.iter().zip(&a2).all(|(x, y)| x.to_bits() == y.to_bits()));
+}
+
+#[test]
+fn greedy_k_tuple_against_brute_force() {
+    let d = 3;
+    let (s, wt) = cloud(150, d, 21);
+    let set = SampleSet::new(&s, &wt, d, 1.0).unwrap();
+    let mut r = Rng::stream(22, StreamId(66));
+    let n = 9;
+    let feats: Vec<f32> = (0..n * d).map(|_| r.normal()).collect();
+    for (k, kind) in [
+        (2, ChoiceKind::BestOf),
+        (3, ChoiceKind::BestOf),
+        (4, ChoiceKind::BestOf),
+        (3, ChoiceKind::Ranking),
+    ] {
+        let mut chosen = vec![0usize; k];
+        let v = query::greedy_choice(&set, &feats, kind, &mut chosen).unwrap();
+        let tuple: Vec<f32> = chosen
+            .iter()
+            .flat_map(|&c| feats[c * d..(c + 1) * d].to_vec())
+            .collect();
+        assert_eq!(v, query::choice_information(&set, &tuple, kind).unwrap());
+        // Brute force over every k-subset (the information does not depend on the order).
+        let mut best = 0.0f64;
+        for mask in 0u32..(1 << n) {
+            if mask.count_ones() as usize == k {
+                let f: Vec<f32> = (0..n)
+                    .filter(|i| mask >> i & 1 == 1)
+                    .flat_map(|c| feats[c * d..(c + 1) * d].to_vec())
+                    .collect();
+                best = best.max(info64(&s, &wt, d, &f, kind, 1.0));
+            }
+        }
+        println!("K={k} {kind:?}: greedy {v:.4}, best {best:.4}");
+        assert!(v as f64 <= best + 1e-4);
+        assert!(
+            v as f64 >= 0.9 * best,
+            "greedy {v} far below the best {best}"
+        );
+        if k == 2 {
+            let mut rng = Rng::stream(0, StreamId::QUERY);
+            let p = query::best_pair(&set, &feats, query::Acquisition::InformationGain, &mut rng)
+                .unwrap();
+            assert_eq!((chosen[0], chosen[1]), (p.first, p.second));
+        }
+    }
+    let mut nine = vec![0usize; 9];
+    assert_eq!(
+        query::greedy_choice(&set, &feats, ChoiceKind::BestOf, &mut nine),
+        Err(Error::CapacityExceeded)
+    );
+    let mut one = vec![7usize; 1];
+    assert_eq!(
+        query::greedy_choice(&set, &feats, ChoiceKind::BestOf, &mut one),
+        Err(Error::InvalidArgument)
+    );
+    assert_eq!(one, vec![7]);
+}
+
+#[test]
+fn bad_k_way_answers_change_nothing() {
+    let d = 2;
+    let cfg = PosteriorConfig::particles(d, 64, 8);
+    let mut arena = arena_for(&cfg);
+    {
+        let mut p = Posterior::new(cfg, &mut arena, 1).unwrap();
+        let st = p.state().clone();
+        let snap: Vec<u32> = p
+            .samples()
+            .iter()
+            .chain(p.weights())
+            .map(|v| v.to_bits())
+            .collect();
+        let f3 = [1.0f32, 0.0, 0.0, 1.0, -1.0, 0.5];
+        let cases: Vec<(Vec<f32>, Vec<usize>, Error)> = vec![
+            (vec![1.0; 18], vec![0], Error::CapacityExceeded), // K = 9
+            (f3.to_vec(), vec![0, 0], Error::InvalidArgument), // repeated index
+            (f3.to_vec(), vec![3], Error::InvalidArgument),    // index ≥ K
+            (f3[..5].to_vec(), vec![0], Error::DimensionMismatch), // wrong length
+            (vec![1.0, f32::NAN, 0.0, 1.0], vec![0], Error::NonFinite), // NaN
+            (f3.to_vec(), vec![], Error::InvalidArgument),     // no answer
+            (vec![1.0, 2.0, 1.0, 2.0], vec![0], Error::InvalidArgument), // equal options
+            (
+                (0..16).map(|i| (i * i) as f32 * 0.1).collect(),
+                vec![0, 1, 2, 3, 4, 5, 6, 7],
+                Error::CapacityExceeded,
+            ), // 28 rows > 8
+        ];
+        for (f, o, e) in cases {
+            assert_eq!(p.update_choice(&f, &o, None), Err(e), "{f:?} {o:?}");
+        }
+        assert_eq!(p.state(), &st);
+        let now: Vec<u32> = p
+            .samples()
+            .iter()
+            .chain(p.weights())
+            .map(|v| v.to_bits())
+            .collect();
+        assert_eq!(now, snap);
+    }
+    // The weak model takes K = 2 only.
+    let mut weak = cfg;
+    weak.delta = 1.0;
+    let mut wa = arena_for(&weak);
+    let mut p = Posterior::new(weak, &mut wa, 1).unwrap();
+    assert_eq!(
+        p.update_choice(&[1.0, 0.0, 0.0, 1.0, -1.0, 0.5], &[0], None),
+        Err(Error::InvalidArgument)
+    );
+    assert!(p.update_choice(&[1.0, 0.0, 0.0, 1.0], &[1], None).is_ok());
+}
