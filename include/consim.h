@@ -189,6 +189,26 @@ constexpr size_t consim_learner_footprint_bytes_(size_t header, size_t align, si
 #define CONSIM_BNN_HEADER_BYTES 320
 
 /**
+ * Largest number of options K of a K-way answer or query.
+ */
+#define CONSIM_CHOICE_MAX_OPTIONS 8
+
+/**
+ * Largest K of a ranking query's information (`K!` answer orders, exact).
+ */
+#define CONSIM_RANKING_MAX_OPTIONS 5
+
+/**
+ * K-way query kind: "which is best?" (K answers).
+ */
+#define CONSIM_CHOICE_BEST_OF 0
+
+/**
+ * K-way query kind: "rank them" (K! answers, K ≤ `CONSIM_RANKING_MAX_OPTIONS`).
+ */
+#define CONSIM_CHOICE_RANKING 1
+
+/**
  * Number of features per step (the core's `FEATURES`, checked at compile time).
  */
 #define CONSIM_FEATURES 5
@@ -1490,6 +1510,83 @@ CONSIM_MUST_USE
 consim_status_t consim_rollout_particles(struct consim_rollout_t *rollout,
                                          float *out,
                                          size_t len);
+
+/**
+ * Updates the posterior with a K-way answer: `features` holds the K options' feature totals
+ * Φ_1..Φ_K row-major (`features_len == k·dim`, `2 ≤ k ≤ CONSIM_CHOICE_MAX_OPTIONS`), `order`
+ * the options ranked best first (`order_len` distinct indices below k: 1 for "which is
+ * best?", k − 1 or k for a full ranking). Likelihood: Plackett–Luce with the posterior's β
+ * (each stage a softmax over the remaining options); it uses `Σ_i (k − 1 − i)` evidence
+ * rows (28 for a full ranking of 8). A k = 2 answer is exactly `consim_posterior_add_answer`
+ * with ψ = Φ_1 − Φ_2.
+ *
+ * Errors (the posterior is then unchanged, bit for bit): `CONSIM_STATUS_NULL_POINTER`,
+ * `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
+ * `CONSIM_STATUS_DIMENSION_MISMATCH` (`features_len != k·dim`), `CONSIM_STATUS_NON_FINITE`,
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (k < 2, `order_len` 0 or above k, an index ≥ k or
+ * repeated, two equal options compared, a difference of norm above 10^6, k > 2 with
+ * `delta > 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED` (k above 8, or the rows do not fit).
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `features` valid for `features_len` floats;
+ * `order` for `order_len` `uint32_t`.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_posterior_add_choice(struct consim_posterior_t *posterior,
+                                            const float *features,
+                                            size_t features_len,
+                                            size_t k,
+                                            const uint32_t *order,
+                                            size_t order_len);
+
+/**
+ * Information gain (nats) of showing the k options `features` (row-major, `features_len ==
+ * k·dim`) and asking `kind` (`CONSIM_CHOICE_*`): best-of-k is exact over its k answers
+ * (`2 ≤ k ≤ 8`), a ranking exact over its k! orders (`2 ≤ k ≤ 5`). Written to `*out`.
+ * Cost: M·k·(dim + 1) multiply-adds (best-of-k), M·k!·k² (ranking).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_UNKNOWN_ENUM`,
+ * `CONSIM_STATUS_DIMENSION_MISMATCH`, `CONSIM_STATUS_NON_FINITE`,
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (k < 2, an option of norm above 5·10^5),
+ * `CONSIM_STATUS_CAPACITY_EXCEEDED` (k above the kind's maximum).
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `features` valid for `features_len` floats;
+ * `out` for one float.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_posterior_choice_information(struct consim_posterior_t *posterior,
+                                                    const float *features,
+                                                    size_t features_len,
+                                                    size_t k,
+                                                    uint32_t kind,
+                                                    float *out);
+
+/**
+ * Greedy choice of a k-way query (`k = out_len`, `2 ≤ k ≤ n`) from `n` candidate feature
+ * vectors (row-major, `features_len == n·dim`, `2 ≤ n ≤ 1024`): the best pair by
+ * information gain, then each further option maximising the information of `kind`
+ * (`CONSIM_CHOICE_*`). Writes the indices in the order picked to `out_indices[0..k]` and
+ * the information of the set to `*out_value` (may be NULL). Cost: n(n−1)/2 pair
+ * evaluations plus Σ_{s=2}^{k−1} (n − s) evaluations of s + 1 options.
+ *
+ * Errors: as `consim_posterior_choice_information` and `consim_posterior_best_pair`;
+ * `CONSIM_STATUS_INVALID_ARGUMENT` for k < 2 or k > n. Nothing is written on error.
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `features` valid for `features_len` floats;
+ * `out_indices` for writing `out_len` `uint32_t`; `out_value` NULL or one float.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_posterior_greedy_choice(struct consim_posterior_t *posterior,
+                                               const float *features,
+                                               size_t features_len,
+                                               size_t n,
+                                               uint32_t kind,
+                                               uint32_t *out_indices,
+                                               size_t out_len,
+                                               float *out_value);
 
 /**
  * Features of one step of the scenario of `*config`, written to `out[0..5]`:

@@ -24,6 +24,7 @@
 #[macro_use]
 mod check;
 pub mod bnn;
+pub mod choice;
 pub mod features;
 pub mod handle;
 pub mod imitation;

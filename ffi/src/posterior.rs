@@ -257,7 +257,7 @@ pub unsafe extern "C" fn consim_posterior_deinit(
 ///
 /// # Safety
 /// `h` NULL or the memory given to `consim_posterior_init`.
-unsafe fn with_posterior<R>(
+pub(crate) unsafe fn with_posterior<R>(
     h: *mut consim_posterior_t,
     f: impl FnOnce(&mut Posterior<'_>) -> Result<R, consim_status_t>,
 ) -> Result<R, consim_status_t> {
@@ -346,7 +346,7 @@ pub unsafe extern "C" fn consim_posterior_add_answers(
 ///
 /// # Safety
 /// As [`with_posterior`].
-unsafe fn read<R>(
+pub(crate) unsafe fn read<R>(
     h: *mut consim_posterior_t,
     f: impl FnOnce(&Posterior<'_>) -> Result<R, consim_status_t>,
 ) -> Result<R, consim_status_t> {

@@ -1,0 +1,150 @@
+/* queries: K-way queries and answers from C (best-of-K and rankings, Plackett–Luce).
+ *
+ * Two posteriors (d = 3, M = 256) with the same seed: a 2-way answer through
+ * consim_posterior_add_choice must leave the first bit-identical to the second updated by
+ * consim_posterior_add_answer with ψ = Φ_1 − Φ_2. Then: the information of a best-of-2 query
+ * equals the pairwise information gain; best-of-3 information lies within [0, ln 3]; a ranking
+ * of 3 carries at least as much as best-of-3 (its answer refines the top choice) and at most
+ * ln 6; the greedy 3-tuple's reported information
+ * equals consim_posterior_choice_information of the tuple. A 3-way ranking is added and the
+ * evidence count grows by 3 rows. Bad input (K = 9, repeated index, wrong length, NaN,
+ * unknown kind) returns a status and leaves the posterior bit-identical. Exits 0 only if
+ * every check passes. */
+#include "consim.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#define DIM 3
+#define SAMPLES 256
+#define CAPACITY 64
+#define N_CAND 12
+
+#include "check.h"
+
+static union {
+    uint64_t align;
+    unsigned char bytes[CONSIM_POSTERIOR_FOOTPRINT(DIM, SAMPLES, CAPACITY)];
+} mem_a, mem_b;
+
+static union {
+    uint64_t align;
+    unsigned char bytes[CONSIM_RNG_FOOTPRINT];
+} rng_mem;
+
+static float before[SAMPLES * DIM];
+static float after[SAMPLES * DIM];
+static float wa[SAMPLES], wb[SAMPLES];
+
+/* 1 if the two posteriors hold the same samples and weights, bit for bit. */
+static int same_posteriors(consim_posterior_t *a, consim_posterior_t *b) {
+    CHECK_STATUS(consim_posterior_samples(a, before, SAMPLES * DIM), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_posterior_samples(b, after, SAMPLES * DIM), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_posterior_weights(a, wa, SAMPLES), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_posterior_weights(b, wb, SAMPLES), CONSIM_STATUS_OK);
+    return memcmp(before, after, sizeof before) == 0 && memcmp(wa, wb, sizeof wa) == 0;
+}
+
+int main(void) {
+    consim_posterior_config_t cfg;
+    consim_posterior_t *a = NULL, *b = NULL;
+    consim_rng_t *rng = NULL;
+    static float cand[N_CAND * DIM];
+    float psi[DIM], pair_ig = 0.0f, best2 = 0.0f, best3 = 0.0f, rank3 = 0.0f, greedy = 0.0f;
+    float tuple[3 * DIM], check_v = 0.0f, ess = 0.0f;
+    uint32_t order2[1] = {1}, order3[3] = {2, 0, 1}, picked[3] = {0, 0, 0};
+    size_t n_a = 0, n_b = 0, n_before = 0, i, k;
+    int same;
+
+    CHECK_STATUS(consim_rng_init(&rng_mem, sizeof rng_mem, 77, 32, &rng), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_rng_fill_normal(rng, cand, N_CAND * DIM), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_posterior_config_default(DIM, SAMPLES, CAPACITY, &cfg), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_posterior_init(&mem_a, sizeof mem_a, &cfg, 5, &a), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_posterior_init(&mem_b, sizeof mem_b, &cfg, 5, &b), CONSIM_STATUS_OK);
+    if (failures) {
+        fprintf(stderr, "setup failed\n");
+        return 1;
+    }
+
+    /* K = 2 is the pairwise answer, bit for bit ("option 2 is best" = PREFER_B). */
+    for (k = 0; k < DIM; k++) psi[k] = cand[k] - cand[DIM + k];
+    CHECK_STATUS(consim_posterior_add_choice(a, cand, 2 * DIM, 2, order2, 1), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_posterior_add_answer(b, psi, DIM, CONSIM_ANSWER_PREFER_B), CONSIM_STATUS_OK);
+    same = same_posteriors(a, b);
+    CHECK(same);
+    printf("2-way answer = pairwise answer (samples and weights), bit for bit: %s\n", same ? "yes" : "NO");
+
+    /* Information of K-way queries. */
+    CHECK_STATUS(consim_posterior_acquisition(a, CONSIM_ACQUISITION_INFORMATION_GAIN, psi, DIM, &pair_ig),
+                 CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_posterior_choice_information(a, cand, 2 * DIM, 2, CONSIM_CHOICE_BEST_OF, &best2),
+                 CONSIM_STATUS_OK);
+    CHECK(fabsf(best2 - pair_ig) < 1e-5f);
+    CHECK_STATUS(consim_posterior_choice_information(a, cand, 3 * DIM, 3, CONSIM_CHOICE_BEST_OF, &best3),
+                 CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_posterior_choice_information(a, cand, 3 * DIM, 3, CONSIM_CHOICE_RANKING, &rank3),
+                 CONSIM_STATUS_OK);
+    CHECK(best3 >= 0.0f && best3 <= logf(3.0f) + 1e-6f);
+    CHECK(rank3 + 1e-6f >= best3 && rank3 <= logf(6.0f) + 1e-6f);
+    printf("information: pair %.4f = best-of-2 %.4f; best-of-3 %.4f <= ranking of 3 %.4f nats\n",
+           pair_ig, best2, best3, rank3);
+
+    /* Greedy 3-tuple from the candidates. */
+    CHECK_STATUS(consim_posterior_greedy_choice(a, cand, N_CAND * DIM, N_CAND, CONSIM_CHOICE_BEST_OF,
+                                                picked, 3, &greedy),
+                 CONSIM_STATUS_OK);
+    for (i = 0; i < 3; i++) {
+        CHECK(picked[i] < N_CAND);
+        for (k = 0; k < DIM; k++) tuple[i * DIM + k] = cand[picked[i] * DIM + k];
+    }
+    CHECK(picked[0] != picked[1] && picked[0] != picked[2] && picked[1] != picked[2]);
+    CHECK_STATUS(consim_posterior_choice_information(a, tuple, 3 * DIM, 3, CONSIM_CHOICE_BEST_OF, &check_v),
+                 CONSIM_STATUS_OK);
+    CHECK(check_v == greedy);
+    printf("greedy best-of-3 of %d candidates: (%u, %u, %u), %.4f nats\n", N_CAND, (unsigned)picked[0],
+           (unsigned)picked[1], (unsigned)picked[2], greedy);
+
+    /* A ranking of 3 stores 2 + 1 rows. */
+    CHECK_STATUS(consim_posterior_stats(a, &ess, &n_a), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_posterior_add_choice(a, tuple, 3 * DIM, 3, order3, 3), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_posterior_stats(a, &ess, &n_b), CONSIM_STATUS_OK);
+    CHECK(n_b == n_a + 3);
+
+    /* Bad input: a status, nothing changed. */
+    {
+        static float nine[9 * DIM];
+        uint32_t rep[2] = {0, 0}, big[1] = {3}, nine_order[1] = {0};
+        float nan3[3 * DIM];
+        memcpy(nan3, tuple, sizeof nan3);
+        nan3[4] = NAN;
+        for (i = 0; i < 9 * DIM; i++) nine[i] = (float)i;
+        CHECK_STATUS(consim_posterior_samples(a, before, SAMPLES * DIM), CONSIM_STATUS_OK);
+        CHECK_STATUS(consim_posterior_stats(a, &ess, &n_before), CONSIM_STATUS_OK);
+        CHECK_STATUS(consim_posterior_add_choice(a, nine, 9 * DIM, 9, nine_order, 1),
+                     CONSIM_STATUS_CAPACITY_EXCEEDED);
+        CHECK_STATUS(consim_posterior_add_choice(a, tuple, 3 * DIM, 3, rep, 2), CONSIM_STATUS_INVALID_ARGUMENT);
+        CHECK_STATUS(consim_posterior_add_choice(a, tuple, 3 * DIM, 3, big, 1), CONSIM_STATUS_INVALID_ARGUMENT);
+        CHECK_STATUS(consim_posterior_add_choice(a, tuple, 3 * DIM - 1, 3, order3, 1),
+                     CONSIM_STATUS_DIMENSION_MISMATCH);
+        CHECK_STATUS(consim_posterior_add_choice(a, nan3, 3 * DIM, 3, order3, 1), CONSIM_STATUS_NON_FINITE);
+        CHECK_STATUS(consim_posterior_add_choice(a, NULL, 3 * DIM, 3, order3, 1), CONSIM_STATUS_NULL_POINTER);
+        CHECK_STATUS(consim_posterior_choice_information(a, tuple, 3 * DIM, 3, 2, &check_v),
+                     CONSIM_STATUS_UNKNOWN_ENUM);
+        CHECK_STATUS(consim_posterior_choice_information(a, nine, 6 * DIM, 6, CONSIM_CHOICE_RANKING, &check_v),
+                     CONSIM_STATUS_CAPACITY_EXCEEDED);
+        CHECK_STATUS(consim_posterior_greedy_choice(a, cand, N_CAND * DIM, N_CAND, CONSIM_CHOICE_BEST_OF,
+                                                    picked, 1, &greedy),
+                     CONSIM_STATUS_INVALID_ARGUMENT);
+        CHECK_STATUS(consim_posterior_samples(a, after, SAMPLES * DIM), CONSIM_STATUS_OK);
+        CHECK_STATUS(consim_posterior_stats(a, &ess, &n_a), CONSIM_STATUS_OK);
+        same = memcmp(before, after, sizeof before) == 0 && n_a == n_before;
+        CHECK(same);
+        printf("bad K-way input: statuses returned, posterior unchanged: %s\n", same ? "yes" : "NO");
+    }
+
+    CHECK_STATUS(consim_posterior_deinit(a), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_posterior_deinit(b), CONSIM_STATUS_OK);
+    printf("queries: %d checks, %d failures\n", checks, failures);
+    return failures == 0 ? 0 : 1;
+}

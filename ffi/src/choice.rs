@@ -1,0 +1,179 @@
+//! K-way answers and queries on a posterior (best-of-K and rankings, Plackett–Luce; the
+//! core's `reward::choice` and `query::choice`): add a K-way answer, score a K-way query,
+//! choose its K options greedily from a candidate set.
+
+use crate::check::{input, output, Out};
+use crate::posterior::{consim_posterior_t, read, with_posterior};
+use crate::status::consim_status_t::{self, *};
+use consim_core::query::{self, ChoiceKind};
+use consim_core::reward::MAX_CHOICE;
+
+/// Largest number of options K of a K-way answer or query.
+pub const CONSIM_CHOICE_MAX_OPTIONS: usize = 8;
+/// Largest K of a ranking query's information (`K!` answer orders, exact).
+pub const CONSIM_RANKING_MAX_OPTIONS: usize = 5;
+/// K-way query kind: "which is best?" (K answers).
+pub const CONSIM_CHOICE_BEST_OF: u32 = 0;
+/// K-way query kind: "rank them" (K! answers, K ≤ `CONSIM_RANKING_MAX_OPTIONS`).
+pub const CONSIM_CHOICE_RANKING: u32 = 1;
+
+const _: () = assert!(
+    CONSIM_CHOICE_MAX_OPTIONS == MAX_CHOICE
+        && CONSIM_RANKING_MAX_OPTIONS == query::MAX_RANKING_OPTIONS
+);
+
+fn kind_of(kind: u32) -> Result<ChoiceKind, consim_status_t> {
+    match kind {
+        CONSIM_CHOICE_BEST_OF => Ok(ChoiceKind::BestOf),
+        CONSIM_CHOICE_RANKING => Ok(ChoiceKind::Ranking),
+        _ => Err(CONSIM_STATUS_UNKNOWN_ENUM),
+    }
+}
+
+/// Updates the posterior with a K-way answer: `features` holds the K options' feature totals
+/// Φ_1..Φ_K row-major (`features_len == k·dim`, `2 ≤ k ≤ CONSIM_CHOICE_MAX_OPTIONS`), `order`
+/// the options ranked best first (`order_len` distinct indices below k: 1 for "which is
+/// best?", k − 1 or k for a full ranking). Likelihood: Plackett–Luce with the posterior's β
+/// (each stage a softmax over the remaining options); it uses `Σ_i (k − 1 − i)` evidence
+/// rows (28 for a full ranking of 8). A k = 2 answer is exactly `consim_posterior_add_answer`
+/// with ψ = Φ_1 − Φ_2.
+///
+/// Errors (the posterior is then unchanged, bit for bit): `CONSIM_STATUS_NULL_POINTER`,
+/// `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
+/// `CONSIM_STATUS_DIMENSION_MISMATCH` (`features_len != k·dim`), `CONSIM_STATUS_NON_FINITE`,
+/// `CONSIM_STATUS_INVALID_ARGUMENT` (k < 2, `order_len` 0 or above k, an index ≥ k or
+/// repeated, two equal options compared, a difference of norm above 10^6, k > 2 with
+/// `delta > 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED` (k above 8, or the rows do not fit).
+///
+/// # Safety
+/// `posterior` as for `consim_posterior_deinit`; `features` valid for `features_len` floats;
+/// `order` for `order_len` `uint32_t`.
+#[no_mangle]
+pub unsafe extern "C" fn consim_posterior_add_choice(
+    posterior: *mut consim_posterior_t,
+    features: *const f32,
+    features_len: usize,
+    k: usize,
+    order: *const u32,
+    order_len: usize,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let features = tri!(unsafe { input(features, features_len) });
+    // SAFETY: as above.
+    let order = tri!(unsafe { input(order, order_len) });
+    if k > CONSIM_CHOICE_MAX_OPTIONS || order_len > CONSIM_CHOICE_MAX_OPTIONS {
+        return CONSIM_STATUS_CAPACITY_EXCEEDED;
+    }
+    let mut idx = [0usize; CONSIM_CHOICE_MAX_OPTIONS];
+    for (o, &v) in idx.iter_mut().zip(order) {
+        *o = v as usize;
+    }
+    // SAFETY: forwarded.
+    tri!(unsafe {
+        with_posterior(posterior, |p| {
+            if Some(features.len()) != k.checked_mul(p.config().dim) {
+                return Err(CONSIM_STATUS_DIMENSION_MISMATCH);
+            }
+            p.update_choice(features, idx.get(..order_len).unwrap_or(&[]), None)
+                .map_err(consim_status_t::from)
+        })
+    });
+    CONSIM_STATUS_OK
+}
+
+/// Information gain (nats) of showing the k options `features` (row-major, `features_len ==
+/// k·dim`) and asking `kind` (`CONSIM_CHOICE_*`): best-of-k is exact over its k answers
+/// (`2 ≤ k ≤ 8`), a ranking exact over its k! orders (`2 ≤ k ≤ 5`). Written to `*out`.
+/// Cost: M·k·(dim + 1) multiply-adds (best-of-k), M·k!·k² (ranking).
+///
+/// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_UNKNOWN_ENUM`,
+/// `CONSIM_STATUS_DIMENSION_MISMATCH`, `CONSIM_STATUS_NON_FINITE`,
+/// `CONSIM_STATUS_INVALID_ARGUMENT` (k < 2, an option of norm above 5·10^5),
+/// `CONSIM_STATUS_CAPACITY_EXCEEDED` (k above the kind's maximum).
+///
+/// # Safety
+/// `posterior` as for `consim_posterior_deinit`; `features` valid for `features_len` floats;
+/// `out` for one float.
+#[no_mangle]
+pub unsafe extern "C" fn consim_posterior_choice_information(
+    posterior: *mut consim_posterior_t,
+    features: *const f32,
+    features_len: usize,
+    k: usize,
+    kind: u32,
+    out: *mut f32,
+) -> consim_status_t {
+    let kind = tri!(kind_of(kind));
+    // SAFETY: forwarded.
+    let features = tri!(unsafe { input(features, features_len) });
+    // SAFETY: forwarded.
+    let out = tri!(unsafe { Out::new(out) });
+    // SAFETY: forwarded.
+    let v = tri!(unsafe {
+        read(posterior, |p| {
+            if Some(features.len()) != k.checked_mul(p.config().dim) {
+                return Err(CONSIM_STATUS_DIMENSION_MISMATCH);
+            }
+            query::choice_information(&p.sample_set()?, features, kind)
+                .map_err(consim_status_t::from)
+        })
+    });
+    out.write(v);
+    CONSIM_STATUS_OK
+}
+
+/// Greedy choice of a k-way query (`k = out_len`, `2 ≤ k ≤ n`) from `n` candidate feature
+/// vectors (row-major, `features_len == n·dim`, `2 ≤ n ≤ 1024`): the best pair by
+/// information gain, then each further option maximising the information of `kind`
+/// (`CONSIM_CHOICE_*`). Writes the indices in the order picked to `out_indices[0..k]` and
+/// the information of the set to `*out_value` (may be NULL). Cost: n(n−1)/2 pair
+/// evaluations plus Σ_{s=2}^{k−1} (n − s) evaluations of s + 1 options.
+///
+/// Errors: as `consim_posterior_choice_information` and `consim_posterior_best_pair`;
+/// `CONSIM_STATUS_INVALID_ARGUMENT` for k < 2 or k > n. Nothing is written on error.
+///
+/// # Safety
+/// `posterior` as for `consim_posterior_deinit`; `features` valid for `features_len` floats;
+/// `out_indices` for writing `out_len` `uint32_t`; `out_value` NULL or one float.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn consim_posterior_greedy_choice(
+    posterior: *mut consim_posterior_t,
+    features: *const f32,
+    features_len: usize,
+    n: usize,
+    kind: u32,
+    out_indices: *mut u32,
+    out_len: usize,
+    out_value: *mut f32,
+) -> consim_status_t {
+    let kind = tri!(kind_of(kind));
+    // SAFETY: forwarded.
+    let features = tri!(unsafe { input(features, features_len) });
+    // SAFETY: forwarded.
+    let oi = tri!(unsafe { output(out_indices, out_len) });
+    // SAFETY: forwarded (NULL allowed).
+    let ov = tri!(unsafe { Out::optional(out_value) });
+    if out_len > CONSIM_CHOICE_MAX_OPTIONS {
+        return CONSIM_STATUS_CAPACITY_EXCEEDED;
+    }
+    let mut chosen = [0usize; CONSIM_CHOICE_MAX_OPTIONS];
+    // SAFETY: forwarded.
+    let v = tri!(unsafe {
+        read(posterior, |p| {
+            if Some(features.len()) != n.checked_mul(p.config().dim) {
+                return Err(CONSIM_STATUS_DIMENSION_MISMATCH);
+            }
+            let c = chosen.get_mut(..out_len).unwrap_or(&mut []);
+            query::greedy_choice(&p.sample_set()?, features, kind, c).map_err(consim_status_t::from)
+        })
+    });
+    for (o, &c) in oi.iter_mut().zip(chosen.iter()) {
+        *o = c as u32;
+    }
+    if let Some(o) = ov {
+        o.write(v);
+    }
+    CONSIM_STATUS_OK
+}
