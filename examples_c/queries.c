@@ -7,7 +7,8 @@
  * of 3 carries at least as much as best-of-3 (its answer refines the top choice) and at most
  * ln 6; the greedy 3-tuple's reported information
  * equals consim_posterior_choice_information of the tuple. A 3-way ranking is added and the
- * evidence count grows by 3 rows. Bad input (K = 9, repeated index, wrong length, NaN,
+ * evidence count grows by 3 rows; a demonstration preferred to 2 alternatives (β_D = 4) adds
+ * 2 rows and moves the posterior mean towards the demonstration. Bad input (K = 9, repeated index, wrong length, NaN,
  * unknown kind) returns a status and leaves the posterior bit-identical. Exits 0 only if
  * every check passes. */
 #include "consim.h"
@@ -110,6 +111,31 @@ int main(void) {
     CHECK_STATUS(consim_posterior_add_choice(a, tuple, 3 * DIM, 3, order3, 3), CONSIM_STATUS_OK);
     CHECK_STATUS(consim_posterior_stats(a, &ess, &n_b), CONSIM_STATUS_OK);
     CHECK(n_b == n_a + 3);
+
+    /* A demonstration (the user's own driving, preferred to 2 alternatives, β_D = 4): 2 rows;
+     * the posterior mean moves towards the demonstration's features. */
+    {
+        float demo[DIM] = {1.0f, 0.5f, -0.5f}, alts[2 * DIM] = {-1.0f, 0.0f, 0.5f, 0.0f, -1.0f, 0.0f};
+        float mean0[DIM], mean1[DIM], dot0 = 0.0f, dot1 = 0.0f;
+        CHECK_STATUS(consim_posterior_mean(a, 0, mean0, DIM), CONSIM_STATUS_OK);
+        CHECK_STATUS(consim_posterior_stats(a, &ess, &n_a), CONSIM_STATUS_OK);
+        CHECK_STATUS(consim_posterior_add_demonstration(a, demo, DIM, alts, 2 * DIM, 4.0f), CONSIM_STATUS_OK);
+        CHECK_STATUS(consim_posterior_stats(a, &ess, &n_b), CONSIM_STATUS_OK);
+        CHECK(n_b == n_a + 2);
+        CHECK_STATUS(consim_posterior_mean(a, 0, mean1, DIM), CONSIM_STATUS_OK);
+        for (k = 0; k < DIM; k++) {
+            dot0 += mean0[k] * (demo[k] - 0.5f * (alts[k] + alts[DIM + k]));
+            dot1 += mean1[k] * (demo[k] - 0.5f * (alts[k] + alts[DIM + k]));
+        }
+        CHECK(dot1 > dot0);
+        printf("demonstration: E[w]·(Φ_demo − mean Φ_alt) %.3f -> %.3f\n", dot0, dot1);
+        CHECK_STATUS(consim_posterior_add_demonstration(a, demo, DIM - 1, alts, 2 * DIM, 4.0f),
+                     CONSIM_STATUS_DIMENSION_MISMATCH);
+        CHECK_STATUS(consim_posterior_add_demonstration(a, demo, DIM, alts, 2 * DIM, NAN),
+                     CONSIM_STATUS_INVALID_ARGUMENT);
+        CHECK_STATUS(consim_posterior_stats(a, &ess, &n_a), CONSIM_STATUS_OK);
+        CHECK(n_a == n_b);
+    }
 
     /* Bad input: a status, nothing changed. */
     {

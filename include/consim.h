@@ -1589,6 +1589,34 @@ consim_status_t consim_posterior_greedy_choice(struct consim_posterior_t *poster
                                                float *out_value);
 
 /**
+ * Updates the posterior with a demonstration (APReL's `Demonstration`): the user drove the
+ * trajectory with feature totals `demo` (`demo_len == dim`) and preferred it to each of the
+ * `n` alternatives `alternatives` (row-major, `alternatives_len == n·dim`, `1 ≤ n ≤ 7`;
+ * the caller's or sampled trajectories) with its own rationality `beta_d` (`0 < β_D ≤
+ * 1000`): P(demo | w) = e^{β_D w·Φ_demo} / Σ_{j ∈ {demo} ∪ alternatives} e^{β_D w·Φ_j}.
+ * Uses n evidence rows.
+ *
+ * Errors (the posterior is then unchanged, bit for bit): `CONSIM_STATUS_NULL_POINTER`,
+ * `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
+ * `CONSIM_STATUS_DIMENSION_MISMATCH` (`demo_len != dim`, `alternatives_len` not a positive
+ * multiple of dim), `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (β_D out
+ * of range or NaN, an alternative equal to the demonstration, a difference of norm above
+ * 10^6 after scaling by β_D/β, n > 1 with `delta > 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED`
+ * (n > 7, or the rows do not fit).
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `demo` valid for `demo_len` floats,
+ * `alternatives` for `alternatives_len` floats.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_posterior_add_demonstration(struct consim_posterior_t *posterior,
+                                                   const float *demo,
+                                                   size_t demo_len,
+                                                   const float *alternatives,
+                                                   size_t alternatives_len,
+                                                   float beta_d);
+
+/**
  * Features of one step of the scenario of `*config`, written to `out[0..5]`:
  * 0 border `Σ_b exp(−d_b²/1 m²)` (the nearest border counts 1 off the road),
  * 1 lane centre `exp(−d²/(2·1 m²))`, 2 speed `((v − v_max)/v_max)²`,

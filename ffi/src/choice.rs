@@ -1,6 +1,6 @@
 //! K-way answers and queries on a posterior (best-of-K and rankings, Plackett–Luce; the
-//! core's `reward::choice` and `query::choice`): add a K-way answer, score a K-way query,
-//! choose its K options greedily from a candidate set.
+//! core's `reward::choice` and `query::choice`): add a K-way answer or a demonstration, score
+//! a K-way query, choose its K options greedily from a candidate set.
 
 use crate::check::{input, output, Out};
 use crate::posterior::{consim_posterior_t, read, with_posterior};
@@ -175,5 +175,46 @@ pub unsafe extern "C" fn consim_posterior_greedy_choice(
     if let Some(o) = ov {
         o.write(v);
     }
+    CONSIM_STATUS_OK
+}
+
+/// Updates the posterior with a demonstration (APReL's `Demonstration`): the user drove the
+/// trajectory with feature totals `demo` (`demo_len == dim`) and preferred it to each of the
+/// `n` alternatives `alternatives` (row-major, `alternatives_len == n·dim`, `1 ≤ n ≤ 7`;
+/// the caller's or sampled trajectories) with its own rationality `beta_d` (`0 < β_D ≤
+/// 1000`): P(demo | w) = e^{β_D w·Φ_demo} / Σ_{j ∈ {demo} ∪ alternatives} e^{β_D w·Φ_j}.
+/// Uses n evidence rows.
+///
+/// Errors (the posterior is then unchanged, bit for bit): `CONSIM_STATUS_NULL_POINTER`,
+/// `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
+/// `CONSIM_STATUS_DIMENSION_MISMATCH` (`demo_len != dim`, `alternatives_len` not a positive
+/// multiple of dim), `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (β_D out
+/// of range or NaN, an alternative equal to the demonstration, a difference of norm above
+/// 10^6 after scaling by β_D/β, n > 1 with `delta > 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED`
+/// (n > 7, or the rows do not fit).
+///
+/// # Safety
+/// `posterior` as for `consim_posterior_deinit`; `demo` valid for `demo_len` floats,
+/// `alternatives` for `alternatives_len` floats.
+#[no_mangle]
+pub unsafe extern "C" fn consim_posterior_add_demonstration(
+    posterior: *mut consim_posterior_t,
+    demo: *const f32,
+    demo_len: usize,
+    alternatives: *const f32,
+    alternatives_len: usize,
+    beta_d: f32,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let demo = tri!(unsafe { input(demo, demo_len) });
+    // SAFETY: as above.
+    let alts = tri!(unsafe { input(alternatives, alternatives_len) });
+    // SAFETY: forwarded.
+    tri!(unsafe {
+        with_posterior(posterior, |p| {
+            p.update_demonstration(demo, alts, beta_d, None)
+                .map_err(consim_status_t::from)
+        })
+    });
     CONSIM_STATUS_OK
 }

@@ -126,7 +126,7 @@ fn k_way_information_equals_brute_force_enumeration() {
 }
 
 /// Exact grid posterior of K-way evidence (strict PL likelihood), `n` cells per axis.
-fn grid(d: usize, n: usize, ev: &[(Vec<f32>, Vec<usize>)], beta: f64) -> (Vec<f64>, Vec<f64>) {
+fn grid(d: usize, n: usize, ev: &[(Vec<f32>, Vec<usize>, f64)]) -> (Vec<f64>, Vec<f64>) {
     let h = 2.0 / n as f64;
     let mut pts = Vec::new();
     let mut logp = Vec::new();
@@ -136,7 +136,7 @@ fn grid(d: usize, n: usize, ev: &[(Vec<f32>, Vec<usize>)], beta: f64) -> (Vec<f6
         if w.iter().map(|x| x * x).sum::<f64>() <= 1.0 {
             logp.push(
                 ev.iter()
-                    .map(|(f, o)| pl64(&scores(&w, f, d, beta), o))
+                    .map(|(f, o, beta)| pl64(&scores(&w, f, d, *beta), o))
                     .sum::<f64>(),
             );
             pts.extend(w);
@@ -162,15 +162,16 @@ fn k_way_evidence(
     k: usize,
     n: usize,
     ranked: bool,
+    beta: f64,
     seed: u64,
-) -> Vec<(Vec<f32>, Vec<usize>)> {
+) -> Vec<(Vec<f32>, Vec<usize>, f64)> {
     let d = w_true.len();
     let mut r = Rng::stream(seed, StreamId(63));
     let wt: Vec<f64> = w_true.iter().map(|&v| v as f64).collect();
     (0..n)
         .map(|_| {
             let f: Vec<f32> = (0..k * d).map(|_| r.uniform_in(-2.0, 2.0)).collect();
-            let sc = scores(&wt, &f, d, 1.0);
+            let sc = scores(&wt, &f, d, beta);
             let mut left: Vec<usize> = (0..k).collect();
             let mut order = Vec::new();
             let stages = if ranked { k - 1 } else { 1 };
@@ -188,19 +189,32 @@ fn k_way_evidence(
                 order.push(c);
                 left.retain(|&j| j != c);
             }
-            (f, order)
+            (f, order, beta)
         })
         .collect()
 }
 
-fn grid_check(d: usize, n_cells: usize, ranked: bool, seed: u64) {
+/// What the grid check feeds the posterior: 3-way best-of / ranking answers, or
+/// demonstrations (the user's pick of 4 options with β_D = 3, the posterior's β = 1).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Mode {
+    BestOf3,
+    Ranking3,
+    Demonstration,
+}
+
+fn grid_check(d: usize, n_cells: usize, mode: Mode, seed: u64) {
+    let ranked = mode == Mode::Ranking3;
     let w_true: Vec<f32> = if d == 2 {
         vec![0.6, -0.8]
     } else {
         vec![0.5, -0.7, 0.5]
     };
-    let ev = k_way_evidence(&w_true, 3, 8, ranked, seed);
-    let (pts, probs) = grid(d, n_cells, &ev, 1.0);
+    let ev = match mode {
+        Mode::Demonstration => k_way_evidence(&w_true, 4, 6, false, 3.0, seed),
+        _ => k_way_evidence(&w_true, 3, 8, ranked, 1.0, seed),
+    };
+    let (pts, probs) = grid(d, n_cells, &ev);
     let mut gm = vec![0.0f64; d];
     let mut g2 = vec![0.0f64; d];
     for (w, p) in pts.chunks(d).zip(&probs) {
@@ -213,10 +227,25 @@ fn grid_check(d: usize, n_cells: usize, ranked: bool, seed: u64) {
     let cfg = PosteriorConfig::particles(d, m, 64);
     let mut arena = arena_for(&cfg);
     let mut post = Posterior::new(cfg, &mut arena, seed).unwrap();
-    for (f, o) in &ev {
-        post.update_choice(f, o, None).unwrap();
+    for (f, o, beta) in &ev {
+        if mode == Mode::Demonstration {
+            let c = o[0];
+            let demo = &f[c * d..(c + 1) * d];
+            let alts: Vec<f32> = (0..4)
+                .filter(|&j| j != c)
+                .flat_map(|j| f[j * d..(j + 1) * d].to_vec())
+                .collect();
+            post.update_demonstration(demo, &alts, *beta as f32, None)
+                .unwrap();
+        } else {
+            post.update_choice(f, o, None).unwrap();
+        }
     }
-    let rows: usize = if ranked { 3 } else { 2 };
+    let rows: usize = if ranked || mode == Mode::Demonstration {
+        3
+    } else {
+        2
+    };
     assert_eq!(post.evidence().len(), rows * ev.len());
     let mut mean = vec![0.0f32; d];
     post.mean(&mut mean).unwrap();
@@ -242,7 +271,7 @@ fn grid_check(d: usize, n_cells: usize, ranked: bool, seed: u64) {
         info = info.max((got - info64(&gp, &gw, d, &f, kind, 1.0)).abs());
     }
     println!(
-        "{d}-D ranked={ranked}: mean |err|/sd {worst:.3}, info err {info:.4}, ess {:.0}",
+        "{d}-D {mode:?}: mean |err|/sd {worst:.3}, info err {info:.4}, ess {:.0}",
         post.ess()
     );
     assert!(
@@ -253,15 +282,17 @@ fn grid_check(d: usize, n_cells: usize, ranked: bool, seed: u64) {
 }
 
 #[test]
-fn best_of_3_and_ranking_of_3_match_the_grid_posterior_2d() {
-    grid_check(2, 300, false, 1);
-    grid_check(2, 300, true, 2);
+fn best_of_3_ranking_of_3_and_demonstrations_match_the_grid_posterior_2d() {
+    grid_check(2, 300, Mode::BestOf3, 1);
+    grid_check(2, 300, Mode::Ranking3, 2);
+    grid_check(2, 300, Mode::Demonstration, 5);
 }
 
 #[test]
-fn best_of_3_and_ranking_of_3_match_the_grid_posterior_3d() {
-    grid_check(3, 50, false, 3);
-    grid_check(3, 50, true, 4);
+fn best_of_3_ranking_of_3_and_demonstrations_match_the_grid_posterior_3d() {
+    grid_check(3, 50, Mode::BestOf3, 3);
+    grid_check(3, 50, Mode::Ranking3, 4);
+    grid_check(3, 50, Mode::Demonstration, 6);
 }
 
 #[test]
@@ -399,6 +430,45 @@ fn bad_k_way_answers_change_nothing() {
             .map(|v| v.to_bits())
             .collect();
         assert_eq!(now, snap);
+    }
+    // Demonstrations: wrong length, β_D out of range, NaN, too many alternatives.
+    {
+        let mut p = Posterior::new(cfg, &mut arena, 1).unwrap();
+        let st = p.state().clone();
+        let alts = [0.0f32, 1.0, -1.0, 0.5];
+        assert_eq!(
+            p.update_demonstration(&[1.0], &alts, 2.0, None),
+            Err(Error::DimensionMismatch)
+        );
+        assert_eq!(
+            p.update_demonstration(&[1.0, 0.0], &alts[..3], 2.0, None),
+            Err(Error::DimensionMismatch)
+        );
+        assert_eq!(
+            p.update_demonstration(&[1.0, 0.0], &[], 2.0, None),
+            Err(Error::DimensionMismatch)
+        );
+        assert_eq!(
+            p.update_demonstration(&[1.0, 0.0], &alts, 0.0, None),
+            Err(Error::InvalidArgument)
+        );
+        assert_eq!(
+            p.update_demonstration(&[1.0, 0.0], &alts, f32::NAN, None),
+            Err(Error::InvalidArgument)
+        );
+        assert_eq!(
+            p.update_demonstration(&[1.0, f32::NAN], &alts, 2.0, None),
+            Err(Error::NonFinite)
+        );
+        assert_eq!(
+            p.update_demonstration(&[1.0, 0.0], &[0.5; 16], 2.0, None),
+            Err(Error::CapacityExceeded)
+        );
+        assert_eq!(
+            p.update_demonstration(&[1.0, 0.0], &[1.0, 0.0], 2.0, None),
+            Err(Error::InvalidArgument)
+        );
+        assert_eq!(p.state(), &st);
     }
     // The weak model takes K = 2 only.
     let mut weak = cfg;

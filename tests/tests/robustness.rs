@@ -10,6 +10,7 @@
 #![allow(unused_unsafe)]
 
 use consim::bnn::*;
+use consim::choice::*;
 use consim::math::*;
 use consim::posterior::*;
 use consim::query::*;
@@ -293,6 +294,30 @@ fn table() -> Vec<Row> {
             |f| consim_posterior_add_answers(f.post, PSI.as_ptr(), 3, [5].as_ptr(), 1);
         "consim_posterior_add_answers", "capacity (k above the batch cap)" => CONSIM_STATUS_CAPACITY_EXCEEDED:
             |f| { let p = vec![0.1f32; 3 * 65]; let a = vec![1i32; 65]; consim_posterior_add_answers(f.post, p.as_ptr(), p.len(), a.as_ptr(), 65) };
+        "consim_posterior_add_choice", "K beyond the maximum (9 options)" => CONSIM_STATUS_CAPACITY_EXCEEDED:
+            |f| { let x: Vec<f32> = (0..27).map(|i| i as f32 * 0.1).collect(); consim_posterior_add_choice(f.post, x.as_ptr(), 27, 9, [0u32].as_ptr(), 1) };
+        "consim_posterior_add_choice", "repeated index in a ranking" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| { let x: Vec<f32> = (0..9).map(|i| i as f32 * 0.1).collect(); consim_posterior_add_choice(f.post, x.as_ptr(), 9, 3, [1u32, 1].as_ptr(), 2) };
+        "consim_posterior_add_choice", "index out of range" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| { let x: Vec<f32> = (0..9).map(|i| i as f32 * 0.1).collect(); consim_posterior_add_choice(f.post, x.as_ptr(), 9, 3, [3u32].as_ptr(), 1) };
+        "consim_posterior_add_choice", "length mismatch (features_len != k·dim)" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| { let x: Vec<f32> = (0..9).map(|i| i as f32 * 0.1).collect(); consim_posterior_add_choice(f.post, x.as_ptr(), 8, 3, [0u32].as_ptr(), 1) };
+        "consim_posterior_add_choice", "NaN in array (features)" => CONSIM_STATUS_NON_FINITE:
+            |f| { let mut x: Vec<f32> = (0..9).map(|i| i as f32 * 0.1).collect(); x[4] = f32::NAN; consim_posterior_add_choice(f.post, x.as_ptr(), 9, 3, [0u32].as_ptr(), 1) };
+        "consim_posterior_add_choice", "NULL order" => CONSIM_STATUS_NULL_POINTER:
+            |f| { let x: Vec<f32> = (0..9).map(|i| i as f32 * 0.1).collect(); consim_posterior_add_choice(f.post, x.as_ptr(), 9, 3, std::ptr::null(), 1) };
+        "consim_posterior_add_demonstration", "demonstration of the wrong length" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| consim_posterior_add_demonstration(f.post, PSI.as_ptr(), 2, NAN3.as_ptr(), 3, 2.0);
+        "consim_posterior_add_demonstration", "NaN in array (alternatives)" => CONSIM_STATUS_NON_FINITE:
+            |f| consim_posterior_add_demonstration(f.post, PSI.as_ptr(), 3, NAN3.as_ptr(), 3, 2.0);
+        "consim_posterior_add_demonstration", "NaN rationality (beta_d)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| consim_posterior_add_demonstration(f.post, PSI.as_ptr(), 3, BIG3.as_ptr(), 3, f32::NAN);
+        "consim_posterior_choice_information", "unknown enum (kind)" => CONSIM_STATUS_UNKNOWN_ENUM:
+            |f| { let o = f.o(); let x: Vec<f32> = (0..9).map(|i| i as f32 * 0.1).collect(); consim_posterior_choice_information(f.post, x.as_ptr(), 9, 3, 7, o) };
+        "consim_posterior_choice_information", "K beyond the ranking maximum (6 options)" => CONSIM_STATUS_CAPACITY_EXCEEDED:
+            |f| { let o = f.o(); let x: Vec<f32> = (0..18).map(|i| i as f32 * 0.1).collect(); consim_posterior_choice_information(f.post, x.as_ptr(), 18, 6, CONSIM_CHOICE_RANKING, o) };
+        "consim_posterior_greedy_choice", "K above the candidates" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| { let x: Vec<f32> = (0..9).map(|i| i as f32 * 0.1).collect(); let mut i = [0u32; 4]; consim_posterior_greedy_choice(f.post, x.as_ptr(), 9, 3, CONSIM_CHOICE_BEST_OF, i.as_mut_ptr(), 4, null_mut()) };
         "consim_posterior_mean", "output too short" => CONSIM_STATUS_BUFFER_TOO_SMALL:
             |f| { let o = f.o(); consim_posterior_mean(f.post, 0, o, 2) };
         "consim_posterior_mean", "misaligned output" => CONSIM_STATUS_MISALIGNED:

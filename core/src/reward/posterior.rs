@@ -668,6 +668,47 @@ impl<'a> Posterior<'a> {
         self.absorb(len, prior)
     }
 
+    /// Updates the posterior with a demonstration (APReL's `Demonstration`): the user drove
+    /// the trajectory with features `demo` (`d` floats) and preferred it to each of the
+    /// `alternatives` (row-major, `n·d` floats, `1 ≤ n ≤ MAX_CHOICE − 1`) with its own
+    /// rationality `beta_d`: `P(demo | w) = e^{β_D w·Φ_demo} / Σ_{j ∈ {demo} ∪ alts} e^{β_D w·Φ_j}`.
+    /// Stored as the best-of-`(n + 1)` answer of [`Posterior::update_choice`] on the
+    /// features scaled by `β_D/β` (so that the posterior's `β` gives `β_D`).
+    ///
+    /// # Errors
+    /// Checked before anything changes: [`Error::DimensionMismatch`] (`demo.len() ≠ d`,
+    /// `alternatives.len()` not a positive multiple of `d`), [`Error::CapacityExceeded`]
+    /// (more than `MAX_CHOICE − 1` alternatives, or the rows do not fit),
+    /// [`Error::InvalidArgument`] (`β_D` not in `(0, MAX_BETA]`, an alternative equal to the
+    /// demonstration, a scaled difference above [`super::MAX_PSI_NORM`], the weak model with
+    /// more than one alternative), [`Error::NonFinite`].
+    pub fn update_demonstration(
+        &mut self,
+        demo: &[f32],
+        alternatives: &[f32],
+        beta_d: f32,
+        prior: Option<&QuadraticPrior<'_>>,
+    ) -> Result<()> {
+        let cfg = self.st.cfg;
+        let d = cfg.dim;
+        check_beta(beta_d)?;
+        if demo.len() != d || alternatives.is_empty() || alternatives.len() % d != 0 {
+            return Err(Error::DimensionMismatch);
+        }
+        let k = 1 + alternatives.len() / d;
+        if k > super::MAX_CHOICE {
+            return Err(Error::CapacityExceeded);
+        }
+        let scale = beta_d / cfg.beta;
+        let mut f = [0.0f32; super::MAX_CHOICE * MAX_DIM];
+        let f = f.get_mut(..k * d).ok_or(Error::CapacityExceeded)?;
+        for (o, &v) in f.iter_mut().zip(demo.iter().chain(alternatives)) {
+            *o = scale * v;
+        }
+        // A finite input may overflow when scaled: checked by `Choice::new`.
+        self.update_choice(f, &[0], prior)
+    }
+
     /// Takes in the items stored from `self.st.evidence_len` to `len` (validated and stored
     /// by the caller; one answer): reweights (eq. 5.4) by their likelihood, resamples and
     /// rejuvenates, or re-runs the chain.
