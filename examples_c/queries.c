@@ -8,7 +8,8 @@
  * ln 6; the greedy 3-tuple's reported information
  * equals consim_posterior_choice_information of the tuple. A 3-way ranking is added and the
  * evidence count grows by 3 rows; a demonstration preferred to 2 alternatives (β_D = 4) adds
- * 2 rows and moves the posterior mean towards the demonstration. Bad input (K = 9, repeated index, wrong length, NaN,
+ * 2 rows and moves the posterior mean towards the demonstration; a batch of 3 pairs by joint
+ * information has the joint information it reports and at least the best pair's. Bad input (K = 9, repeated index, wrong length, NaN,
  * unknown kind) returns a status and leaves the posterior bit-identical. Exits 0 only if
  * every check passes. */
 #include "consim.h"
@@ -105,6 +106,30 @@ int main(void) {
     CHECK(check_v == greedy);
     printf("greedy best-of-3 of %d candidates: (%u, %u, %u), %.4f nats\n", N_CAND, (unsigned)picked[0],
            (unsigned)picked[1], (unsigned)picked[2], greedy);
+
+    /* A batch of 3 pairs by joint information: its value equals the joint information of the
+     * three ψ, and is at least the best single pair's information gain. */
+    {
+        uint32_t bf[3], bs[3];
+        float bv = 0.0f, joint = 0.0f, one = 0.0f, bpsi[3 * DIM];
+        uint32_t i1 = 0, j1 = 0;
+        CHECK_STATUS(consim_posterior_batch_pairs(a, cand, N_CAND * DIM, N_CAND, 1000, bf, bs, 3, &bv),
+                     CONSIM_STATUS_OK);
+        for (i = 0; i < 3; i++) {
+            CHECK(bf[i] < bs[i] && bs[i] < N_CAND);
+            for (k = 0; k < DIM; k++) bpsi[i * DIM + k] = cand[bf[i] * DIM + k] - cand[bs[i] * DIM + k];
+        }
+        CHECK_STATUS(consim_posterior_joint_information(a, bpsi, 3 * DIM, 3, &joint), CONSIM_STATUS_OK);
+        CHECK(fabsf(joint - bv) < 1e-5f);
+        CHECK_STATUS(consim_posterior_best_pair(a, cand, N_CAND * DIM, N_CAND, CONSIM_ACQUISITION_INFORMATION_GAIN,
+                                                &i1, &j1, &one),
+                     CONSIM_STATUS_OK);
+        CHECK(bv + 1e-5f >= one);
+        printf("batch of 3 pairs: (%u,%u) (%u,%u) (%u,%u), joint %.4f nats >= best pair %.4f\n", (unsigned)bf[0],
+               (unsigned)bs[0], (unsigned)bf[1], (unsigned)bs[1], (unsigned)bf[2], (unsigned)bs[2], bv, one);
+        CHECK_STATUS(consim_posterior_batch_pairs(a, cand, N_CAND * DIM, N_CAND, 1000, bf, bs, 9, &bv),
+                     CONSIM_STATUS_CAPACITY_EXCEEDED);
+    }
 
     /* A ranking of 3 stores 2 + 1 rows. */
     CHECK_STATUS(consim_posterior_stats(a, &ess, &n_a), CONSIM_STATUS_OK);

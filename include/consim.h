@@ -1617,6 +1617,36 @@ consim_status_t consim_posterior_add_demonstration(struct consim_posterior_t *po
                                                    float beta_d);
 
 /**
+ * Batch selection: `b = out_len` pairs (`1 ≤ b ≤ 8`) of the `n` candidate feature vectors
+ * (row-major, `features_len == n·dim`, `2 ≤ n ≤ 1024`, each norm ≤ 5·10^5), chosen greedily
+ * by the joint information of all the batch's answers (eq. 5.12; within 1 − 1/e of the best
+ * b-set), scoring at most `max_pairs` pairs per step (spread as in
+ * `consim_posterior_best_pair_capped`). Writes the pairs to `out_first[0..b]` /
+ * `out_second[0..b]` (first < second; ask "τ_first or τ_second?") and the batch's joint
+ * information to `*out_value` (may be NULL). Cost: b steps of at most min(max_pairs,
+ * n(n−1)/2) joint evaluations of ≤ b queries (M·s·(dim+1) multiply-adds and M·2^s
+ * products each).
+ *
+ * Errors: as `consim_posterior_best_pair_capped` (no enum); `CONSIM_STATUS_INVALID_ARGUMENT`
+ * for b = 0, `max_pairs == 0` or fewer than b pairs scored; `CONSIM_STATUS_CAPACITY_EXCEEDED`
+ * for b > 8. Nothing is written on error.
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `features` valid for `features_len` floats;
+ * `out_first`/`out_second` for writing `out_len` `uint32_t`; `out_value` NULL or one float.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_posterior_batch_pairs(struct consim_posterior_t *posterior,
+                                             const float *features,
+                                             size_t features_len,
+                                             size_t n,
+                                             size_t max_pairs,
+                                             uint32_t *out_first,
+                                             uint32_t *out_second,
+                                             size_t out_len,
+                                             float *out_value);
+
+/**
  * Features of one step of the scenario of `*config`, written to `out[0..5]`:
  * 0 border `Σ_b exp(−d_b²/1 m²)` (the nearest border counts 1 off the road),
  * 1 lane centre `exp(−d²/(2·1 m²))`, 2 speed `((v − v_max)/v_max)²`,

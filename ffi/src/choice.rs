@@ -1,6 +1,7 @@
 //! K-way answers and queries on a posterior (best-of-K and rankings, Plackett–Luce; the
 //! core's `reward::choice` and `query::choice`): add a K-way answer or a demonstration, score
-//! a K-way query, choose its K options greedily from a candidate set.
+//! a K-way query, choose its K options greedily from a candidate set, and choose a batch of
+//! pairs at once.
 
 use crate::check::{input, output, Out};
 use crate::posterior::{consim_posterior_t, read, with_posterior};
@@ -216,5 +217,75 @@ pub unsafe extern "C" fn consim_posterior_add_demonstration(
                 .map_err(consim_status_t::from)
         })
     });
+    CONSIM_STATUS_OK
+}
+
+/// Batch selection: `b = out_len` pairs (`1 ≤ b ≤ 8`) of the `n` candidate feature vectors
+/// (row-major, `features_len == n·dim`, `2 ≤ n ≤ 1024`, each norm ≤ 5·10^5), chosen greedily
+/// by the joint information of all the batch's answers (eq. 5.12; within 1 − 1/e of the best
+/// b-set), scoring at most `max_pairs` pairs per step (spread as in
+/// `consim_posterior_best_pair_capped`). Writes the pairs to `out_first[0..b]` /
+/// `out_second[0..b]` (first < second; ask "τ_first or τ_second?") and the batch's joint
+/// information to `*out_value` (may be NULL). Cost: b steps of at most min(max_pairs,
+/// n(n−1)/2) joint evaluations of ≤ b queries (M·s·(dim+1) multiply-adds and M·2^s
+/// products each).
+///
+/// Errors: as `consim_posterior_best_pair_capped` (no enum); `CONSIM_STATUS_INVALID_ARGUMENT`
+/// for b = 0, `max_pairs == 0` or fewer than b pairs scored; `CONSIM_STATUS_CAPACITY_EXCEEDED`
+/// for b > 8. Nothing is written on error.
+///
+/// # Safety
+/// `posterior` as for `consim_posterior_deinit`; `features` valid for `features_len` floats;
+/// `out_first`/`out_second` for writing `out_len` `uint32_t`; `out_value` NULL or one float.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn consim_posterior_batch_pairs(
+    posterior: *mut consim_posterior_t,
+    features: *const f32,
+    features_len: usize,
+    n: usize,
+    max_pairs: usize,
+    out_first: *mut u32,
+    out_second: *mut u32,
+    out_len: usize,
+    out_value: *mut f32,
+) -> consim_status_t {
+    // SAFETY: forwarded.
+    let features = tri!(unsafe { input(features, features_len) });
+    // SAFETY: forwarded.
+    let o1 = tri!(unsafe { output(out_first, out_len) });
+    // SAFETY: forwarded.
+    let o2 = tri!(unsafe { output(out_second, out_len) });
+    // SAFETY: forwarded (NULL allowed).
+    let ov = tri!(unsafe { Out::optional(out_value) });
+    if out_len > query::MAX_JOINT_SEGMENTS {
+        return CONSIM_STATUS_CAPACITY_EXCEEDED;
+    }
+    let mut f = [0usize; query::MAX_JOINT_SEGMENTS];
+    let mut s = [0usize; query::MAX_JOINT_SEGMENTS];
+    // SAFETY: forwarded.
+    let v = tri!(unsafe {
+        read(posterior, |p| {
+            if Some(features.len()) != n.checked_mul(p.config().dim) {
+                return Err(CONSIM_STATUS_DIMENSION_MISMATCH);
+            }
+            let b = out_len.min(query::MAX_JOINT_SEGMENTS);
+            query::batch_pairs(
+                &p.sample_set()?,
+                features,
+                max_pairs,
+                &mut f[..b],
+                &mut s[..b],
+            )
+            .map_err(consim_status_t::from)
+        })
+    });
+    for ((a, b), (&x, &y)) in o1.iter_mut().zip(o2.iter_mut()).zip(f.iter().zip(&s)) {
+        *a = x as u32;
+        *b = y as u32;
+    }
+    if let Some(o) = ov {
+        o.write(v);
+    }
     CONSIM_STATUS_OK
 }

@@ -416,3 +416,68 @@ fn best_pair_within_scores_at_most_max_pairs_and_takes_their_maximum() {
 fn view<'a>(s: &'a [f32], w: &'a [f32], d: usize, beta: f32) -> consim_core::reward::SampleSet<'a> {
     consim_core::reward::SampleSet::new(s, w, d, beta).unwrap()
 }
+
+/// Issue 20 item 4: a batch of `b` pairs chosen greedily by joint information, against brute
+/// force over every `b`-set of the `N(N−1)/2` pairs (f64 joint information).
+#[test]
+fn batch_pairs_against_brute_force() {
+    let d = 3;
+    let (s, w) = sample_set(120, d, 31);
+    let set = view(&s, &w, d, 1.0);
+    let mut r = Rng::stream(32, StreamId(58));
+    let n = 6;
+    let feats: Vec<f32> = (0..n * d).map(|_| r.normal()).collect();
+    let pairs: Vec<(usize, usize)> = (0..n)
+        .flat_map(|i| (i + 1..n).map(move |j| (i, j)))
+        .collect();
+    let psi_of = |&(i, j): &(usize, usize)| -> Vec<f32> {
+        (0..d)
+            .map(|k| feats[i * d + k] - feats[j * d + k])
+            .collect()
+    };
+    for b in 1..=3usize {
+        let (mut f, mut g) = (vec![0usize; b], vec![0usize; b]);
+        let v = query::batch_pairs(&set, &feats, usize::MAX, &mut f, &mut g).unwrap();
+        let chosen: Vec<(usize, usize)> = f.iter().copied().zip(g.iter().copied()).collect();
+        assert!(chosen.iter().all(|&(i, j)| i < j && j < n));
+        let psis: Vec<f32> = chosen.iter().flat_map(psi_of).collect();
+        let all: Vec<usize> = (0..b).collect();
+        let exact = joint64(&s, &w, d, &psis, &all, 1.0);
+        assert!((v as f64 - exact).abs() < 1e-4, "b={b}: {v} vs {exact}");
+        let mut best = 0.0f64;
+        let p = pairs.len();
+        for mask in 0u32..(1 << p) {
+            if mask.count_ones() as usize == b {
+                let q: Vec<f32> = (0..p)
+                    .filter(|i| mask >> i & 1 == 1)
+                    .flat_map(|i| psi_of(&pairs[i]))
+                    .collect();
+                best = best.max(joint64(&s, &w, d, &q, &all, 1.0));
+            }
+        }
+        println!("batch of {b}: greedy {v:.4}, best {best:.4}");
+        assert!(v as f64 <= best + 1e-4);
+        assert!(v as f64 >= (1.0 - 1.0 / std::f64::consts::E) * best - 1e-5);
+        if b == 1 {
+            let ig = query::information_gain(&set, &psis).unwrap();
+            assert!((v - ig).abs() < 1e-5);
+        }
+    }
+    // Bad sizes: nothing written.
+    let (mut f, mut g) = (vec![7usize; 9], vec![7usize; 9]);
+    assert_eq!(
+        query::batch_pairs(&set, &feats, usize::MAX, &mut f, &mut g),
+        Err(Error::CapacityExceeded)
+    );
+    let (mut f, mut g) = (vec![7usize; 3], vec![7usize; 2]);
+    assert_eq!(
+        query::batch_pairs(&set, &feats, usize::MAX, &mut f, &mut g),
+        Err(Error::InvalidArgument)
+    );
+    let (mut f, mut g) = (vec![7usize; 3], vec![7usize; 3]);
+    assert_eq!(
+        query::batch_pairs(&set, &feats, 2, &mut f, &mut g),
+        Err(Error::InvalidArgument)
+    );
+    assert!(f.iter().chain(&g).all(|&v| v == 7));
+}

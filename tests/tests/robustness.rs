@@ -318,6 +318,10 @@ fn table() -> Vec<Row> {
             |f| { let o = f.o(); let x: Vec<f32> = (0..18).map(|i| i as f32 * 0.1).collect(); consim_posterior_choice_information(f.post, x.as_ptr(), 18, 6, CONSIM_CHOICE_RANKING, o) };
         "consim_posterior_greedy_choice", "K above the candidates" => CONSIM_STATUS_INVALID_ARGUMENT:
             |f| { let x: Vec<f32> = (0..9).map(|i| i as f32 * 0.1).collect(); let mut i = [0u32; 4]; consim_posterior_greedy_choice(f.post, x.as_ptr(), 9, 3, CONSIM_CHOICE_BEST_OF, i.as_mut_ptr(), 4, null_mut()) };
+        "consim_posterior_batch_pairs", "batch beyond the maximum (9 pairs)" => CONSIM_STATUS_CAPACITY_EXCEEDED:
+            |f| { let x: Vec<f32> = (0..30).map(|i| i as f32 * 0.1).collect(); let (mut a, mut b) = ([0u32; 9], [0u32; 9]); consim_posterior_batch_pairs(f.post, x.as_ptr(), 30, 10, 100, a.as_mut_ptr(), b.as_mut_ptr(), 9, null_mut()) };
+        "consim_posterior_batch_pairs", "NaN in array (features)" => CONSIM_STATUS_NON_FINITE:
+            |f| { let mut x: Vec<f32> = (0..30).map(|i| i as f32 * 0.1).collect(); x[7] = f32::NAN; let (mut a, mut b) = ([0u32; 2], [0u32; 2]); consim_posterior_batch_pairs(f.post, x.as_ptr(), 30, 10, 100, a.as_mut_ptr(), b.as_mut_ptr(), 2, null_mut()) };
         "consim_posterior_mean", "output too short" => CONSIM_STATUS_BUFFER_TOO_SMALL:
             |f| { let o = f.o(); consim_posterior_mean(f.post, 0, o, 2) };
         "consim_posterior_mean", "misaligned output" => CONSIM_STATUS_MISALIGNED:

@@ -1,5 +1,5 @@
-//! Drives the K-way entry points `consim_posterior_add_choice`, `_choice_information` and
-//! `_greedy_choice` with arbitrary K, orders (repeated, out of range), feature values (NaN,
+//! Drives the K-way entry points `consim_posterior_add_choice`, `_choice_information`,
+//! `_greedy_choice` and `_batch_pairs` with arbitrary K, orders (repeated, out of range), feature values (NaN,
 //! inf, huge, equal options) and kinds. Every failed call must leave the object memory
 //! bit-identical; every successful update keeps normalised, finite weights; every
 //! information is finite and within [0, ln(#answers)].
@@ -83,6 +83,18 @@ fuzz_target!(|data: &[u8]| {
             assert!(idx[..kk].iter().all(|&i| (i as usize) < nc));
         } else {
             assert!(idx.iter().all(|&i| i == 99), "failed call wrote its output");
+        }
+        let (mut bf, mut bs) = ([99u32; 10], [99u32; 10]);
+        let cap = 1 + usize::from(head[2].wrapping_add(step)) % 20;
+        // SAFETY: valid handle, arrays of the given lengths.
+        let s = unsafe {
+            consim_posterior_batch_pairs(h, x.as_ptr(), nc * d, nc, cap, bf.as_mut_ptr(), bs.as_mut_ptr(), kk, &mut v)
+        };
+        if s == CONSIM_STATUS_OK {
+            assert!(bf[..kk].iter().zip(&bs[..kk]).all(|(&i, &j)| i < j && (j as usize) < nc));
+            assert!(v.is_finite() && v >= 0.0);
+        } else {
+            assert!(bf.iter().chain(&bs).all(|&i| i == 99), "failed call wrote its output");
         }
         assert_eq!(mem, before, "a query changed the posterior");
     }

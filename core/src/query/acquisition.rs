@@ -404,7 +404,7 @@ pub fn best_segment(set: &SampleSet<'_>, psis: &[f32]) -> Result<(usize, f32)> {
 /// Joint information of the segments `subset` of the segment queries in `psis` (all
 /// answered; eq. 5.12): `H(P(a)) − Σ_k Σ_m π_m H(p_mk)` over the `2^{|subset|}` answer
 /// patterns.
-fn joint_unchecked(set: &SampleSet<'_>, psis: &[f32], subset: &[usize]) -> f32 {
+pub(crate) fn joint_unchecked(set: &SampleSet<'_>, psis: &[f32], subset: &[usize]) -> f32 {
     let (samples, weights, dim) = (set.samples(), set.weights(), set.dim());
     let (beta, inv) = (set.beta(), 1.0 / set.total());
     let k = subset.len();

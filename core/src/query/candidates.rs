@@ -136,3 +136,96 @@ pub fn best_pair_within(
     }
     Ok(best)
 }
+
+/// Batch selection (APReL's greedy batch, for a learner that asks several questions in one
+/// stop): `b = first.len()` pairs of the `N` candidates (`features` row-major `N × dim`,
+/// `1 ≤ b ≤ MAX_JOINT_SEGMENTS`), chosen greedily — each step adds the pair whose answer
+/// maximises the **joint information** of all the batch's answers so far (eq. 5.12 over the
+/// batch; first pair in lexicographic order on ties; a pair already in the batch is skipped).
+/// Joint information is monotone submodular in the set of queries, so the batch is within
+/// `1 − 1/e` of the best `b`-set. At most `max_pairs` pairs are scored per step, spread as in
+/// [`best_pair_within`]. Writes the pairs to `first`/`second` (`first[i] < second[i]`) and
+/// returns the joint information of the batch (nats). With `b = 1` the pair is
+/// [`best_pair_within`]'s under joint information of one query (= information gain).
+///
+/// Cost: `b` steps of at most `min(max_pairs, N(N−1)/2)` joint evaluations of `s ≤ b`
+/// queries (`M·s·(dim + 1)` multiply-adds and `M·2^s` products each).
+///
+/// # Errors
+/// As [`best_pair_within`]; [`Error::InvalidArgument`] for `b = 0` or
+/// `first.len() ≠ second.len()`, or fewer than `b` pairs to score; [`Error::CapacityExceeded`]
+/// for `b > MAX_JOINT_SEGMENTS`. The outputs are written only on success.
+pub fn batch_pairs(
+    set: &SampleSet<'_>,
+    features: &[f32],
+    max_pairs: usize,
+    first: &mut [usize],
+    second: &mut [usize],
+) -> Result<f32> {
+    use super::acquisition::{joint_unchecked, MAX_JOINT_SEGMENTS};
+    let b = first.len();
+    if b == 0 || second.len() != b || max_pairs == 0 {
+        return Err(Error::InvalidArgument);
+    }
+    if b > MAX_JOINT_SEGMENTS {
+        return Err(Error::CapacityExceeded);
+    }
+    // Checks the features as the pair search does (one throw-away random draw is never made:
+    // the information-gain acquisition does not use the stream).
+    let mut rng = Rng::stream(0, crate::rng::StreamId::QUERY);
+    best_pair_within(set, features, Acquisition::InformationGain, 1, &mut rng)?;
+    let d = set.dim();
+    let n = features.len() / d;
+    let total_pairs = pair_count(n) as u64;
+    let cap = (max_pairs as u64).min(total_pairs);
+    if (b as u64) > cap {
+        return Err(Error::InvalidArgument);
+    }
+    let mut psis = [0.0f32; MAX_JOINT_SEGMENTS * MAX_DIM];
+    let mut picked = [(0usize, 0usize); MAX_JOINT_SEGMENTS];
+    let all = [0usize, 1, 2, 3, 4, 5, 6, 7];
+    let mut value = 0.0f32;
+    for s in 0..b {
+        let mut best = (0usize, 0usize, f32::NEG_INFINITY);
+        let (mut idx, mut k) = (0u64, 0u64);
+        for (i, fi) in features.chunks_exact(d).enumerate() {
+            for (j, fj) in features.chunks_exact(d).enumerate().skip(i + 1) {
+                let pick = k < cap && idx == k * total_pairs / cap;
+                idx += 1;
+                if !pick {
+                    continue;
+                }
+                k += 1;
+                if picked[..s].contains(&(i, j)) {
+                    continue;
+                }
+                if let Some(slot) = psis.get_mut(s * d..(s + 1) * d) {
+                    for ((p, &x), &y) in slot.iter_mut().zip(fi).zip(fj) {
+                        *p = x - y;
+                    }
+                }
+                let q = psis.get(..(s + 1) * d).unwrap_or(&[]);
+                let v = joint_unchecked(set, q, all.get(..=s).unwrap_or(&all));
+                if v > best.2 {
+                    best = (i, j, v);
+                }
+            }
+        }
+        picked[s] = (best.0, best.1);
+        value = best.2.max(0.0);
+        let (fi, fj) = (
+            features.get(best.0 * d..(best.0 + 1) * d).unwrap_or(&[]),
+            features.get(best.1 * d..(best.1 + 1) * d).unwrap_or(&[]),
+        );
+        if let Some(slot) = psis.get_mut(s * d..(s + 1) * d) {
+            for ((p, &x), &y) in slot.iter_mut().zip(fi).zip(fj) {
+                *p = x - y;
+            }
+        }
+    }
+    for ((f, s), &(i, j)) in first.iter_mut().zip(second.iter_mut()).zip(picked.iter()) {
+        *f = i;
+        *s = j;
+    }
+    Ok(value)
+}

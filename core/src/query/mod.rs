@@ -21,7 +21,9 @@ pub use acquisition::{
     information_gain_kl_form, joint_information, joint_information_of, segment_information,
     volume_removal, Acquisition, MAX_JOINT_SEGMENTS, MAX_SEGMENTS,
 };
-pub use candidates::{best_pair, best_pair_within, pair_count, PairChoice, MAX_CANDIDATES};
+pub use candidates::{
+    batch_pairs, best_pair, best_pair_within, pair_count, PairChoice, MAX_CANDIDATES,
+};
 pub use choice::{
     answer_count, choice_information, greedy_choice, ChoiceKind, MAX_RANKING_OPTIONS,
 };
