@@ -163,6 +163,7 @@ int main(void) {
     for (k = 0; k < CONSIM_LEARNER_MAX_SEGMENTS; k++) ans[k] = CONSIM_ANSWER_PREFER_A;
     CHECK_STATUS(consim_learner_save(a, save_a, SLOT_BYTES, &na), CONSIM_STATUS_OK);
     CHECK_STATUS(consim_learner_answer(a, ans, 1), CONSIM_STATUS_EMPTY);
+    CHECK_STATUS(consim_learner_skip(a, NULL), CONSIM_STATUS_EMPTY);
     CHECK_STATUS(consim_learner_save(a, save_b, SLOT_BYTES, &nb), CONSIM_STATUS_OK);
     CHECK(na == nb && memcmp(save_a, save_b, na) == 0);
 
@@ -206,6 +207,21 @@ int main(void) {
         CHECK(m > 0.5f);
         printf("learner: %d queries, m = %.3f, save %lu bytes (at most %lu)\n", ITERATIONS, (double)m,
                (unsigned long)na, (unsigned long)max_save);
+    }
+    /* "Can't tell": the open query is closed and counted, the posterior is unchanged. */
+    {
+        float before[DIM], after[DIM];
+        uint32_t skipped = 0;
+        CHECK_STATUS(next_query(a), CONSIM_STATUS_OK);
+        CHECK_STATUS(consim_learner_mean(a, before, DIM), CONSIM_STATUS_OK);
+        CHECK_STATUS(consim_learner_skip(a, &skipped), CONSIM_STATUS_OK);
+        CHECK(skipped == 1u);
+        CHECK_STATUS(consim_learner_mean(a, after, DIM), CONSIM_STATUS_OK);
+        CHECK(memcmp(before, after, sizeof before) == 0);
+        CHECK_STATUS(consim_learner_answer(a, ans, 1), CONSIM_STATUS_EMPTY);
+        CHECK_STATUS(consim_learner_skip(a, &skipped), CONSIM_STATUS_EMPTY);
+        CHECK(skipped == 1u);
+        printf("learner: can't tell closes the query, posterior unchanged\n");
     }
     /* A corrupt buffer leaves a learner byte for byte unchanged. */
     t = init(&mem_c, &c);

@@ -2059,6 +2059,22 @@ consim_status_t consim_learner_answer(struct consim_learner_t *learner,
                                       size_t k);
 
 /**
+ * "Can't tell" (B-Pref's skip): closes the open query without evidence — the posterior and
+ * its random streams are unchanged — and counts it; writes the number of queries skipped so
+ * far to `*out_skipped` (may be NULL).
+ *
+ * Errors (nothing changes): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_EMPTY` (no query
+ * is open).
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; `out_skipped` NULL or valid for one `uint32_t`.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_learner_skip(struct consim_learner_t *learner,
+                                    uint32_t *out_skipped);
+
+/**
  * Posterior mean E[w] into `out` (`out_len == dim`).
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,

@@ -888,6 +888,36 @@ pub unsafe extern "C" fn consim_learner_answer(
     CONSIM_STATUS_OK
 }
 
+/// "Can't tell" (B-Pref's skip): closes the open query without evidence — the posterior and
+/// its random streams are unchanged — and counts it; writes the number of queries skipped so
+/// far to `*out_skipped` (may be NULL).
+///
+/// Errors (nothing changes): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_EMPTY` (no query
+/// is open).
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; `out_skipped` NULL or valid for one `uint32_t`.
+#[no_mangle]
+pub unsafe extern "C" fn consim_learner_skip(
+    learner: *mut consim_learner_t,
+    out_skipped: *mut u32,
+) -> consim_status_t {
+    // SAFETY: forwarded (NULL allowed).
+    let out = tri!(unsafe { Out::optional(out_skipped) });
+    // SAFETY: forwarded.
+    let n = tri!(unsafe {
+        with_learner(learner, |l| {
+            l.skip().map_err(consim_status_t::from)?;
+            Ok(l.skipped())
+        })
+    });
+    if let Some(o) = out {
+        o.write(n);
+    }
+    CONSIM_STATUS_OK
+}
+
 /// Posterior mean E[w] into `out` (`out_len == dim`).
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,

@@ -114,6 +114,8 @@ pub struct LearnerState {
     pub(crate) queries: u32,
     /// Answers folded into the quadratic prior (past the evidence capacity).
     pub(crate) folded: u32,
+    /// Queries closed by a "can't tell" ([`Learner::skip`]; no evidence).
+    pub(crate) skipped: u32,
 }
 
 impl LearnerState {
@@ -363,6 +365,7 @@ impl<'a> Learner<'a> {
                 answers: 0,
                 queries: 0,
                 folded: 0,
+                skipped: 0,
             }),
             post,
             rows,
@@ -440,6 +443,11 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
     /// Number of answers given so far (a `K`-segment answer counts `K`).
     pub fn answers(&self) -> u32 {
         self.st.answers
+    }
+
+    /// Number of queries closed by "can't tell" ([`Learner::skip`]).
+    pub fn skipped(&self) -> u32 {
+        self.st.skipped
     }
 
     // ---- the open query --------------------------------------------------------------
@@ -992,6 +1000,22 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
         Ok(())
     }
 
+    /// The user "can't tell" (B-Pref's skip; issue 20 item 3): the open query is closed and
+    /// counted ([`Learner::skipped`]) but carries no evidence — the posterior, its random
+    /// streams and the answer count are unchanged, so the next query is chosen from the same
+    /// posterior.
+    ///
+    /// # Errors
+    /// [`Error::Empty`] if no query is open (nothing changes).
+    pub fn skip(&mut self) -> Result<()> {
+        if !self.st.open {
+            return Err(Error::Empty);
+        }
+        self.st.open = false;
+        self.st.skipped = self.st.skipped.wrapping_add(1);
+        Ok(())
+    }
+
     /// Makes room for `k` answers in a full evidence store of `len` items (module
     /// documentation of [`crate::reward::fold`]): the oldest `max(len/2, len + k − cap)`
     /// answers are folded into the quadratic prior by their Laplace approximation at the
@@ -1275,6 +1299,42 @@ mod tests {
             Err(Error::InvalidArgument)
         );
         assert_eq!(l.state(), &open);
+    }
+
+    #[test]
+    fn cant_tell_closes_the_query_and_leaves_the_posterior_alone() {
+        let c = config(Method::Whole);
+        let ts: Vec<_> = (0..3)
+            .map(|i| traj(0.0, 0.1 * i as f32, 0.07 * i as f32, 0.1 * i as f32 - 0.2))
+            .collect();
+        let views: Vec<_> = ts.iter().map(view).collect();
+        let mut m = mem(&c);
+        let mut l = Learner::new(c, &mut m.rows, &mut m.words).unwrap();
+        assert_eq!(l.skip(), Err(Error::Empty));
+        l.next_query_from_pair(&views[0], &views[1]).unwrap();
+        l.answer(&[Answer::PreferA]).unwrap();
+        let post = l.posterior().state().clone();
+        let bits: Vec<u32> = l
+            .posterior()
+            .samples()
+            .iter()
+            .map(|v| v.to_bits())
+            .collect();
+        let first = l.next_query_from_candidates(&views).unwrap();
+        l.skip().unwrap();
+        assert_eq!((l.skipped(), l.answers(), l.ask()), (1, 1, None));
+        assert_eq!(l.answer(&[Answer::PreferA]), Err(Error::Empty));
+        assert_eq!(l.skip(), Err(Error::Empty));
+        assert_eq!(l.posterior().state(), &post);
+        let now: Vec<u32> = l
+            .posterior()
+            .samples()
+            .iter()
+            .map(|v| v.to_bits())
+            .collect();
+        assert_eq!(now, bits);
+        // No evidence: the same posterior asks the same query again.
+        assert_eq!(l.next_query_from_candidates(&views).unwrap(), first);
     }
 
     #[test]

@@ -8,7 +8,8 @@
 //! 2. the configuration, every field ([`LearnerConfig`]);
 //! 3. the posterior's scalars (evidence count, updates, resamples, acceptance) and its three
 //!    random streams (4 words each), then the learner's (open flag, lengths of A and B,
-//!    segments, kept segments, chosen, NPC flag, answers, queries, folded answers);
+//!    segments, kept segments, chosen, NPC flag, answers, queries, folded answers, skipped
+//!    queries);
 //! 4. the posterior's whole arena ([`crate::reward::PosteriorConfig::floats_needed`]
 //!    floats: samples, log-likelihoods, log-weights, weights, evidence, scratch), then the
 //!    folded evidence `H` (`d²`) and `b` (`d`) ([`crate::reward::fold`]);
@@ -29,7 +30,7 @@ use crate::{Error, Result};
 /// First word of a saved learner: the bytes `"CSLR"`.
 pub const MAGIC: u32 = u32::from_le_bytes(*b"CSLR");
 /// Layout version written by [`Learner::save`] and the only one [`Learner::restore`] reads.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 /// Words of the header.
 const HEADER_WORDS: usize = 4;
 
@@ -265,7 +266,7 @@ impl<S: core::ops::DerefMut<Target = LearnerState>> Learner<'_, S> {
             q(st.chosen),
             q(u32::from(st.npc)),
         ])?;
-        s.words(&[st.answers, st.queries, st.folded])?;
+        s.words(&[st.answers, st.queries, st.folded, st.skipped])?;
         s.floats(self.posterior().arena())?;
         s.floats(self.fold_region())?;
         if st.open {
@@ -377,6 +378,7 @@ impl<S: core::ops::DerefMut<Target = LearnerState>> Learner<'_, S> {
             _ => return Err(Error::InvalidArgument),
         };
         let (answers, queries, folded) = (r.next()?, r.next()?, r.next()?);
+        let skipped = r.next()?;
         let state = LearnerState {
             cfg,
             posterior,
@@ -389,6 +391,7 @@ impl<S: core::ops::DerefMut<Target = LearnerState>> Learner<'_, S> {
             answers,
             queries,
             folded,
+            skipped,
         };
         if !open && (lengths != [0; 2] || segments != 0 || kept != 0 || chosen != 0 || npc) {
             // A closed query is saved with zero counts.
@@ -486,7 +489,7 @@ impl LearnerConfig {
             + n.0
             + 4
             + 12
-            + 11
+            + 12
             + self.posterior.floats_needed()
             + self.dim() * (self.dim() + 1)
             + 2 * s * (6 + d)
@@ -660,6 +663,24 @@ mod tests {
     }
 
     #[test]
+    fn skipped_queries_are_saved_and_restored() {
+        let c = config(Method::Every, Acquisition::InformationGain);
+        let mut m = mem(&c);
+        let mut l = Learner::new(c, &mut m.0, &mut m.1).unwrap();
+        let cand = candidates(5);
+        for _ in 0..3 {
+            l.next_query_from_candidates(&views(&cand)).unwrap();
+            l.skip().unwrap();
+        }
+        let buf = save(&l);
+        let mut m2 = mem(&c);
+        let mut t = Learner::new(c, &mut m2.0, &mut m2.1).unwrap();
+        t.restore(&buf).unwrap();
+        assert_eq!((t.skipped(), t.answers()), (3, 0));
+        assert_eq!(save(&t), buf);
+    }
+
+    #[test]
     fn corrupt_truncated_wrong_version_and_wrong_size_buffers_change_nothing() {
         let c = config(Method::Every, Acquisition::InformationGain);
         let mut m = mem(&c);
@@ -695,9 +716,9 @@ mod tests {
         let mut long = good.clone();
         long.extend([0u8; 4]);
         check(&long, Some(Error::DimensionMismatch));
-        // Wrong version with a valid CRC.
+        // Wrong version (the previous one, 1) with a valid CRC.
         let mut v = good.clone();
-        v[4..8].copy_from_slice(&2u32.to_le_bytes());
+        v[4..8].copy_from_slice(&(VERSION - 1).to_le_bytes());
         let n = v.len();
         let crc = crc32(&v[..n - 4]);
         v[n - 4..].copy_from_slice(&crc.to_le_bytes());
@@ -712,7 +733,7 @@ mod tests {
         let mut nan = good.clone();
         let mut cw = Count(0);
         config_words(&mut cw, &c).unwrap();
-        let at = 4 * (HEADER_WORDS + cw.0 + 16 + 11);
+        let at = 4 * (HEADER_WORDS + cw.0 + 16 + 12);
         nan[at..at + 4].copy_from_slice(&f32::NAN.to_bits().to_le_bytes());
         let crc = crc32(&nan[..n - 4]);
         nan[n - 4..].copy_from_slice(&crc.to_le_bytes());
