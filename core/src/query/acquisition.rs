@@ -22,7 +22,6 @@
 //! Queries may be zero (then `I = 0`); they must be finite with norm at most
 //! [`crate::reward::MAX_PSI_NORM`].
 
-use super::psi_gradient::{joint_information_gradient, volume_removal_gradient};
 use crate::math::exp::exp;
 use crate::math::kernel::dot;
 use crate::math::log::{log, log1p};
@@ -50,7 +49,8 @@ const BLOCK: usize = 16;
 
 /// The acquisition objectives: the one enumeration of the library (the C ABI's
 /// `CONSIM_ACQUISITION_*` codes are [`Acquisition::code`]). Each objective's value and
-/// gradient are dispatched here ([`Acquisition::score`], [`Acquisition::gradient`]).
+/// gradient are dispatched by the enum: [`Acquisition::score`] (values, this file) and
+/// [`Acquisition::gradient`] ([`super::psi_gradient`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 #[repr(u32)]
 pub enum Acquisition {
@@ -96,23 +96,6 @@ impl Acquisition {
                 check_psi(psis, set.dim(), true)?;
                 Ok(self.score_unchecked(set, psis, rng))
             }
-        }
-    }
-
-    /// The value and the gradient `∂J/∂ψ` (written to `grad`, `psis.len()` floats) of the
-    /// objective at `psis` (one `ψ`, or `K` segment queries for joint information): the
-    /// outer factor of query synthesis (section 5.4).
-    ///
-    /// # Errors
-    /// As [`information_gain_gradient`], [`volume_removal_gradient`],
-    /// [`joint_information_gradient`]; [`Error::InvalidArgument`] for
-    /// [`Acquisition::Random`] (no gradient).
-    pub fn gradient(self, set: &SampleSet<'_>, psis: &[f32], grad: &mut [f32]) -> Result<f32> {
-        match self {
-            Acquisition::InformationGain => information_gain_gradient(set, psis, grad),
-            Acquisition::VolumeRemoval => volume_removal_gradient(set, psis, grad),
-            Acquisition::JointInformation => joint_information_gradient(set, psis, grad),
-            Acquisition::Random => Err(Error::InvalidArgument),
         }
     }
 

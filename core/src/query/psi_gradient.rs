@@ -1,7 +1,7 @@
 //! Gradients of the acquisitions with respect to the query `ψ` (section 5.4, eq. 5.8–5.12),
 //! the outer factor `dJ/dψ` of the adjoint of query synthesis ([`super::synthesis`]). The
 //! information-gain gradient is [`super::information_gain_gradient`]; this file adds the two
-//! others:
+//! others and [`Acquisition::gradient`], the dispatch of every objective's gradient:
 //!
 //! - **volume removal** `VR = min(A, B)`, `A = E[−expm1(min(z, 0))]`,
 //!   `B = E[−expm1(min(−z, 0))]`, `z_m = β w_m·ψ`:
@@ -16,12 +16,33 @@
 //!
 //! Both are checked against central finite differences in the tests.
 
-use super::acquisition::{joint_information, volume_removal, MAX_JOINT_SEGMENTS};
+use super::acquisition::{
+    information_gain_gradient, joint_information, volume_removal, Acquisition, MAX_JOINT_SEGMENTS,
+};
 use crate::math::kernel::dot;
 use crate::math::special::sigmoid;
 use crate::reward::{SampleSet, MAX_DIM};
 use crate::{Error, Result};
 use libm::{expf, logf};
+
+impl Acquisition {
+    /// The value and the gradient `∂J/∂ψ` (written to `grad`, `psis.len()` floats) of the
+    /// objective at `psis` (one `ψ`, or `K` segment queries for joint information): the
+    /// outer factor of query synthesis (section 5.4).
+    ///
+    /// # Errors
+    /// As [`super::information_gain_gradient`], [`volume_removal_gradient`],
+    /// [`joint_information_gradient`]; [`Error::InvalidArgument`] for
+    /// [`Acquisition::Random`] (no gradient).
+    pub fn gradient(self, set: &SampleSet<'_>, psis: &[f32], grad: &mut [f32]) -> Result<f32> {
+        match self {
+            Acquisition::InformationGain => information_gain_gradient(set, psis, grad),
+            Acquisition::VolumeRemoval => volume_removal_gradient(set, psis, grad),
+            Acquisition::JointInformation => joint_information_gradient(set, psis, grad),
+            Acquisition::Random => Err(Error::InvalidArgument),
+        }
+    }
+}
 
 /// Volume removal ([`super::volume_removal`]) and its gradient with respect to `ψ`, written
 /// to `grad` (`dim` floats; module documentation). Returns `VR`.
