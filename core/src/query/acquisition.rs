@@ -360,7 +360,7 @@ pub fn segment_information(set: &SampleSet<'_>, psis: &[f32], out: &mut [f32]) -
     if out.len() != k {
         return Err(Error::DimensionMismatch);
     }
-    for (o, psi) in out.iter_mut().zip(psis.chunks_exact(dim)) {
+    for (o, psi) in out.iter_mut().zip(psis.chunks_exact(dim.max(1))) {
         *o = ig(set, psi);
     }
     Ok(())
@@ -375,7 +375,7 @@ pub fn best_segment(set: &SampleSet<'_>, psis: &[f32]) -> Result<(usize, f32)> {
     let dim = set.dim();
     check_segments(psis, dim, MAX_SEGMENTS)?;
     let mut best = (0usize, f32::NEG_INFINITY);
-    for (k, psi) in psis.chunks_exact(dim).enumerate() {
+    for (k, psi) in psis.chunks_exact(dim.max(1)).enumerate() {
         let v = ig(set, psi);
         if v > best.1 {
             best = (k, v);

@@ -42,7 +42,7 @@ pub fn best_pair(
     acquisition: Acquisition,
     rng: &mut Rng,
 ) -> Result<PairChoice> {
-    let n = features.len() / set.dim();
+    let n = features.len() / set.dim().max(1);
     let all = pair_count(n.min(MAX_CANDIDATES));
     best_pair_within(set, features, acquisition, all.max(1), rng)
 }
@@ -174,7 +174,7 @@ pub fn batch_pairs(
     // the information-gain acquisition does not use the stream).
     let mut rng = Rng::stream(0, crate::rng::StreamId::QUERY);
     best_pair_within(set, features, Acquisition::InformationGain, 1, &mut rng)?;
-    let d = set.dim();
+    let d = set.dim().max(1);
     let n = features.len() / d;
     let total_pairs = pair_count(n) as u64;
     let cap = (max_pairs as u64).min(total_pairs);
@@ -196,7 +196,7 @@ pub fn batch_pairs(
                     continue;
                 }
                 k += 1;
-                if picked[..s].contains(&(i, j)) {
+                if picked.get(..s).is_some_and(|p| p.contains(&(i, j))) {
                     continue;
                 }
                 if let Some(slot) = psis.get_mut(s * d..(s + 1) * d) {
@@ -211,7 +211,9 @@ pub fn batch_pairs(
                 }
             }
         }
-        picked[s] = (best.0, best.1);
+        if let Some(p) = picked.get_mut(s) {
+            *p = (best.0, best.1);
+        }
         value = best.2.max(0.0);
         let (fi, fj) = (
             features.get(best.0 * d..(best.0 + 1) * d).unwrap_or(&[]),

@@ -33,8 +33,8 @@ pub enum ChoiceKind {
 /// Checks `K = features.len()/dim` options: `2 ≤ K ≤ MAX_CHOICE` (`≤ MAX_RANKING_OPTIONS` for
 /// a ranking), finite, each of norm at most `MAX_PSI_NORM/2`. Returns `K`.
 fn check_options(set: &SampleSet<'_>, features: &[f32], kind: ChoiceKind) -> Result<usize> {
-    let d = set.dim();
-    if features.len() % d != 0 {
+    let d = set.dim().max(1);
+    if features.len().checked_rem(d) != Some(0) {
         return Err(Error::DimensionMismatch);
     }
     let k = features.len() / d;
@@ -138,7 +138,7 @@ fn choice_information_unchecked(
     let mut p = [0.0f32; MAX_ORDERS];
     let mut s = [0.0f32; MAX_CHOICE];
     let mut cond = 0.0f32;
-    let (beta, d) = (set.beta(), set.dim());
+    let (beta, d) = (set.beta(), set.dim().max(1));
     for (w, pi) in set.iter() {
         for (sc, phi) in s.iter_mut().zip(features.chunks_exact(d)) {
             *sc = beta * dot(w, phi);
@@ -179,7 +179,7 @@ pub fn greedy_choice(
     kind: ChoiceKind,
     chosen: &mut [usize],
 ) -> Result<f32> {
-    let d = set.dim();
+    let d = set.dim().max(1);
     let k = chosen.len();
     let max = match kind {
         ChoiceKind::BestOf => MAX_CHOICE,
@@ -188,7 +188,7 @@ pub fn greedy_choice(
     if k > max {
         return Err(Error::CapacityExceeded);
     }
-    if features.len() % d != 0 {
+    if features.len().checked_rem(d) != Some(0) {
         return Err(Error::DimensionMismatch);
     }
     let n = features.len() / d;
@@ -210,7 +210,7 @@ pub fn greedy_choice(
     for s in 2..k {
         let mut best = (usize::MAX, f32::NEG_INFINITY);
         for c in 0..n {
-            if picked[..s].contains(&c) {
+            if picked.get(..s).is_some_and(|p| p.contains(&c)) {
                 continue;
             }
             if let Some(dst) = opts.get_mut(s * d..(s + 1) * d) {
@@ -222,7 +222,9 @@ pub fn greedy_choice(
                 best = (c, v);
             }
         }
-        picked[s] = best.0;
+        if let Some(p) = picked.get_mut(s) {
+            *p = best.0;
+        }
         value = best.1;
         if let Some(dst) = opts.get_mut(s * d..(s + 1) * d) {
             dst.iter_mut().zip(row(best.0)).for_each(|(o, &v)| *o = v);

@@ -109,7 +109,9 @@ impl<'a> Choice<'a> {
         if self.k != 2 {
             return None;
         }
-        let (a, b) = self.features.split_at(self.dim);
+        let Some((a, b)) = self.features.split_at_checked(self.dim) else {
+            return None;
+        };
         for ((p, &x), &y) in psi.iter_mut().zip(a).zip(b) {
             *p = x - y;
         }
@@ -119,7 +121,7 @@ impl<'a> Choice<'a> {
     /// Calls `f(first, ψ)` for every stored row in order (`first` for the first row of each
     /// stage). Cost: `rows()·dim` subtractions; `K(K−1)/2 ≤ 28` rows.
     pub fn for_each_row(&self, mut f: impl FnMut(bool, &[f32])) {
-        let d = self.dim;
+        let d = self.dim.max(1);
         let mut psi = [0.0f32; super::MAX_DIM];
         let psi = &mut psi[..d.min(super::MAX_DIM)];
         for (i, &c) in self.order.iter().take(self.stages).enumerate() {

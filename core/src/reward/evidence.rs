@@ -274,7 +274,7 @@ impl<'a> EvidenceStore<'a> {
             return Err(Error::CapacityExceeded);
         }
         let first = self.len;
-        let d = self.dim;
+        let d = self.dim.max(1);
         let psi = self
             .psi
             .get_mut(first * d..(first + rows) * d)

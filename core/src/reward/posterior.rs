@@ -692,10 +692,10 @@ impl<'a> Posterior<'a> {
         let cfg = self.st.cfg;
         let d = cfg.dim;
         check_beta(beta_d)?;
-        if demo.len() != d || alternatives.is_empty() || alternatives.len() % d != 0 {
+        if demo.len() != d || alternatives.is_empty() || alternatives.len() % d.max(1) != 0 {
             return Err(Error::DimensionMismatch);
         }
-        let k = 1 + alternatives.len() / d;
+        let k = 1 + alternatives.len() / d.max(1);
         if k > super::MAX_CHOICE {
             return Err(Error::CapacityExceeded);
         }

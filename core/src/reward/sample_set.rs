@@ -51,9 +51,10 @@ impl<'a> SampleSet<'a> {
         self.weights
     }
 
-    /// The feature dimension `d` (`≥ 1`).
+    /// The feature dimension `d` (`≥ 1`; written `max(1)` so that the compiler sees a
+    /// non-zero divisor and chunk size: no panic path in the firmware's link proof).
     pub fn dim(&self) -> usize {
-        self.dim
+        self.dim.max(1)
     }
 
     /// The number of samples `M` (`≥ 1`).
@@ -79,7 +80,7 @@ impl<'a> SampleSet<'a> {
     /// The samples with their weights, `(w_m, π_m)` in index order.
     pub fn iter(&self) -> impl Iterator<Item = (&'a [f32], f32)> + 'a {
         self.samples
-            .chunks_exact(self.dim)
+            .chunks_exact(self.dim.max(1))
             .zip(self.weights.iter().copied())
     }
 }
