@@ -54,7 +54,7 @@
 //! Memory: the caller's [`SynthesisWork`] arena (`H·(2·29 + 4) + 16` floats,
 //! [`SynthesisWork::floats_needed`]) and about 4 KiB of stack for the optimiser.
 
-use super::acquisition::Acquisition;
+use super::acquisition::{ig_with_gradient, Acquisition};
 use super::adjoint::{backpropagate, interval_of, rollout, STEP_FLOATS};
 use super::MAX_JOINT_SEGMENTS;
 use crate::features::{FeatureConfig, Features, TrajectoryView, FEATURES};
@@ -503,7 +503,18 @@ impl SynthesisProblem<'_, '_> {
         }
         let psis = psis.get(..ks * dim).ok_or(Error::CapacityExceeded)?;
         let g = dpsi.get_mut(..ks * dim).ok_or(Error::CapacityExceeded)?;
-        let j = self.objective.gradient(&self.set, psis, g)?;
+        let j = match self.objective {
+            // One pass, straight into `g` (a shallower stack than the dispatch: the M4F
+            // synthesis budget, examples_c/embedded/budget.txt).
+            Acquisition::InformationGain => {
+                crate::reward::check_psi(psis, dim, true)?;
+                let mut full = [0.0f32; crate::reward::MAX_DIM];
+                let j = ig_with_gradient(&self.set, psis, &mut full);
+                g.iter_mut().zip(full).for_each(|(o, v)| *o = v);
+                j
+            }
+            other => other.gradient(&self.set, psis, g)?,
+        };
         if let Some(grad) = grad {
             if grad.len() != x.len() {
                 return Err(Error::DimensionMismatch);

@@ -109,9 +109,7 @@ impl<'a> Choice<'a> {
         if self.k != 2 {
             return None;
         }
-        let Some((a, b)) = self.features.split_at_checked(self.dim) else {
-            return None;
-        };
+        let (a, b) = self.features.split_at_checked(self.dim)?;
         for ((p, &x), &y) in psi.iter_mut().zip(a).zip(b) {
             *p = x - y;
         }
