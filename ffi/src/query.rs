@@ -93,9 +93,11 @@ fn core_config(c: &consim_synthesis_config_t) -> Result<(World, SynthesisConfig)
     world.reset(c.world_seed);
     let mut cfg = settings(c, &world.config().vehicle)?;
     cfg.objective = objective;
-    // Every setting is checked before the posterior is looked at.
-    cfg.validate(&world.config().vehicle, world.config().horizon)
-        .map_err(consim_status_t::from)?;
+    // Random has no gradient (checked here, before the posterior is looked at; the other
+    // settings are validated by the synthesis).
+    if objective == Acquisition::Random {
+        return Err(CONSIM_STATUS_INVALID_ARGUMENT);
+    }
     Ok((world, cfg))
 }
 
