@@ -228,6 +228,26 @@ constexpr size_t consim_learner_footprint_bytes_(size_t header, size_t align, si
 #define CONSIM_BNN_HEADER_BYTES 320
 
 /**
+ * Largest number of options K of a K-way answer or query.
+ */
+#define CONSIM_CHOICE_MAX_OPTIONS 8
+
+/**
+ * Largest K of a ranking query's information (`K!` answer orders, exact).
+ */
+#define CONSIM_RANKING_MAX_OPTIONS 5
+
+/**
+ * K-way query kind: "which is best?" (K answers).
+ */
+#define CONSIM_CHOICE_BEST_OF 0
+
+/**
+ * K-way query kind: "rank them" (K! answers, K ≤ `CONSIM_RANKING_MAX_OPTIONS`).
+ */
+#define CONSIM_CHOICE_RANKING 1
+
+/**
  * Number of features per step (the core's `FEATURES`, checked at compile time).
  */
 #define CONSIM_FEATURES 5
@@ -380,9 +400,16 @@ constexpr size_t consim_learner_footprint_bytes_(size_t header, size_t align, si
 #define CONSIM_ACQUISITION_VOLUME_REMOVAL 1
 
 /**
- * Acquisition: a uniform random score (a uniformly random query).
+ * Acquisition: a uniform random score (a uniformly random query; no gradient, so not a
+ * synthesis objective).
  */
 #define CONSIM_ACQUISITION_RANDOM 2
+
+/**
+ * Acquisition: joint information I(w; I_1..I_k) of the k ≤ 8 segment answers of a segmented
+ * query (eq. 5.12); on one query (k = 1) the information gain.
+ */
+#define CONSIM_ACQUISITION_JOINT_INFORMATION 3
 
 /**
  * Answer code: τ_A preferred (I = +1).
@@ -398,21 +425,6 @@ constexpr size_t consim_learner_footprint_bytes_(size_t header, size_t align, si
  * Answer code: "about equal" (only with `delta > 0`).
  */
 #define CONSIM_ANSWER_ABOUT_EQUAL 0
-
-/**
- * Objective `consim_synthesis_config_t.objective`: information gain of ψ (default).
- */
-#define CONSIM_SYNTHESIS_INFORMATION_GAIN 0
-
-/**
- * Objective: Sadigh's volume removal of ψ.
- */
-#define CONSIM_SYNTHESIS_VOLUME_REMOVAL 1
-
-/**
- * Objective: joint information of the segments cut at `segment_ends` (eq. 5.12).
- */
-#define CONSIM_SYNTHESIS_JOINT_INFORMATION 2
 
 /**
  * Largest `intervals`.
@@ -1131,7 +1143,9 @@ typedef struct consim_synthesis_config_t {
    */
   uint32_t evaluations;
   /**
-   * `CONSIM_SYNTHESIS_*` objective.
+   * Objective, a `CONSIM_ACQUISITION_*` code: information gain (default), volume removal
+   * or joint information of the segments cut at `segment_ends` (eq. 5.12); random is
+   * rejected (no gradient).
    */
   uint32_t objective;
   /**
@@ -1178,7 +1192,8 @@ typedef struct consim_synthesis_config_t {
  * Configuration of a learner. Fill with `consim_learner_config_default`, then change
  * fields. Ranges (checked by `consim_learner_footprint` / `_init`): `method`
  * `CONSIM_LEARNER_METHOD_*`; `acquisition` `CONSIM_ACQUISITION_*` (random only for
- * candidate sets); `selective_pair` `CONSIM_SELECTIVE_PAIR_*`; `1 ≤ selective_cuts ≤ 8`
+ * candidate sets; joint information is not a pair acquisition, `CONSIM_STATUS_INVALID_ARGUMENT`:
+ * the selective method's joint pair is `CONSIM_SELECTIVE_PAIR_*`); `selective_pair` `CONSIM_SELECTIVE_PAIR_*`; `1 ≤ selective_cuts ≤ 8`
  * and `≤ synthesis.horizon` (joint-information selective pair only); `0 < dt ≤ 10` s;
  * `1 ≤ max_steps ≤ 4096`; `max_candidates` 0 or `2..=1024`; `segmentation` as
  * `consim_segment_pair` with `max_segments ≤ 64` (0 = at most 64); `posterior` as
@@ -1692,6 +1707,141 @@ CONSIM_MUST_USE
 consim_status_t consim_rollout_particles(struct consim_rollout_t *rollout,
                                          float *out,
                                          size_t len);
+
+/**
+ * Updates the posterior with a K-way answer: `features` holds the K options' feature totals
+ * Φ_1..Φ_K row-major (`features_len == k·dim`, `2 ≤ k ≤ CONSIM_CHOICE_MAX_OPTIONS`), `order`
+ * the options ranked best first (`order_len` distinct indices below k: 1 for "which is
+ * best?", k − 1 or k for a full ranking). Likelihood: Plackett–Luce with the posterior's β
+ * (each stage a softmax over the remaining options); it uses `Σ_i (k − 1 − i)` evidence
+ * rows (28 for a full ranking of 8). A k = 2 answer is exactly `consim_posterior_add_answer`
+ * with ψ = Φ_1 − Φ_2.
+ *
+ * Errors (the posterior is then unchanged, bit for bit): `CONSIM_STATUS_NULL_POINTER`,
+ * `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
+ * `CONSIM_STATUS_DIMENSION_MISMATCH` (`features_len != k·dim`), `CONSIM_STATUS_NON_FINITE`,
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (k < 2, `order_len` 0 or above k, an index ≥ k or
+ * repeated, two equal options compared, a difference of norm above 10^6, k > 2 with
+ * `delta > 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED` (k above 8, or the rows do not fit).
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `features` valid for `features_len` floats;
+ * `order` for `order_len` `uint32_t`.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_posterior_add_choice(struct consim_posterior_t *posterior,
+                                            const float *features,
+                                            size_t features_len,
+                                            size_t k,
+                                            const uint32_t *order,
+                                            size_t order_len);
+
+/**
+ * Information gain (nats) of showing the k options `features` (row-major, `features_len ==
+ * k·dim`) and asking `kind` (`CONSIM_CHOICE_*`): best-of-k is exact over its k answers
+ * (`2 ≤ k ≤ 8`), a ranking exact over its k! orders (`2 ≤ k ≤ 5`). Written to `*out`.
+ * Cost: M·k·(dim + 1) multiply-adds (best-of-k), M·k!·k² (ranking).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_UNKNOWN_ENUM`,
+ * `CONSIM_STATUS_DIMENSION_MISMATCH`, `CONSIM_STATUS_NON_FINITE`,
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (k < 2, an option of norm above 5·10^5),
+ * `CONSIM_STATUS_CAPACITY_EXCEEDED` (k above the kind's maximum).
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `features` valid for `features_len` floats;
+ * `out` for one float.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_posterior_choice_information(struct consim_posterior_t *posterior,
+                                                    const float *features,
+                                                    size_t features_len,
+                                                    size_t k,
+                                                    uint32_t kind,
+                                                    float *out);
+
+/**
+ * Greedy choice of a k-way query (`k = out_len`, `2 ≤ k ≤ n`) from `n` candidate feature
+ * vectors (row-major, `features_len == n·dim`, `2 ≤ n ≤ 1024`): the best pair by
+ * information gain, then each further option maximising the information of `kind`
+ * (`CONSIM_CHOICE_*`). Writes the indices in the order picked to `out_indices[0..k]` and
+ * the information of the set to `*out_value` (may be NULL). Cost: n(n−1)/2 pair
+ * evaluations plus Σ_{s=2}^{k−1} (n − s) evaluations of s + 1 options.
+ *
+ * Errors: as `consim_posterior_choice_information` and `consim_posterior_best_pair`;
+ * `CONSIM_STATUS_INVALID_ARGUMENT` for k < 2 or k > n. Nothing is written on error.
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `features` valid for `features_len` floats;
+ * `out_indices` for writing `out_len` `uint32_t`; `out_value` NULL or one float.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_posterior_greedy_choice(struct consim_posterior_t *posterior,
+                                               const float *features,
+                                               size_t features_len,
+                                               size_t n,
+                                               uint32_t kind,
+                                               uint32_t *out_indices,
+                                               size_t out_len,
+                                               float *out_value);
+
+/**
+ * Updates the posterior with a demonstration (APReL's `Demonstration`): the user drove the
+ * trajectory with feature totals `demo` (`demo_len == dim`) and preferred it to each of the
+ * `n` alternatives `alternatives` (row-major, `alternatives_len == n·dim`, `1 ≤ n ≤ 7`;
+ * the caller's or sampled trajectories) with its own rationality `beta_d` (`0 < β_D ≤
+ * 1000`): P(demo | w) = e^{β_D w·Φ_demo} / Σ_{j ∈ {demo} ∪ alternatives} e^{β_D w·Φ_j}.
+ * Uses n evidence rows.
+ *
+ * Errors (the posterior is then unchanged, bit for bit): `CONSIM_STATUS_NULL_POINTER`,
+ * `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
+ * `CONSIM_STATUS_DIMENSION_MISMATCH` (`demo_len != dim`, `alternatives_len` not a positive
+ * multiple of dim), `CONSIM_STATUS_NON_FINITE`, `CONSIM_STATUS_INVALID_ARGUMENT` (β_D out
+ * of range or NaN, an alternative equal to the demonstration, a difference of norm above
+ * 10^6 after scaling by β_D/β, n > 1 with `delta > 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED`
+ * (n > 7, or the rows do not fit).
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `demo` valid for `demo_len` floats,
+ * `alternatives` for `alternatives_len` floats.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_posterior_add_demonstration(struct consim_posterior_t *posterior,
+                                                   const float *demo,
+                                                   size_t demo_len,
+                                                   const float *alternatives,
+                                                   size_t alternatives_len,
+                                                   float beta_d);
+
+/**
+ * Batch selection: `b = out_len` pairs (`1 ≤ b ≤ 8`) of the `n` candidate feature vectors
+ * (row-major, `features_len == n·dim`, `2 ≤ n ≤ 1024`, each norm ≤ 5·10^5), chosen greedily
+ * by the joint information of all the batch's answers (eq. 5.12; within 1 − 1/e of the best
+ * b-set), scoring at most `max_pairs` pairs per step (spread as in
+ * `consim_posterior_best_pair_capped`). Writes the pairs to `out_first[0..b]` /
+ * `out_second[0..b]` (first < second; ask "τ_first or τ_second?") and the batch's joint
+ * information to `*out_value` (may be NULL). Cost: b steps of at most min(max_pairs,
+ * n(n−1)/2) joint evaluations of ≤ b queries (M·s·(dim+1) multiply-adds and M·2^s
+ * products each).
+ *
+ * Errors: as `consim_posterior_best_pair_capped` (no enum); `CONSIM_STATUS_INVALID_ARGUMENT`
+ * for b = 0, `max_pairs == 0` or fewer than b pairs scored; `CONSIM_STATUS_CAPACITY_EXCEEDED`
+ * for b > 8. Nothing is written on error.
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `features` valid for `features_len` floats;
+ * `out_first`/`out_second` for writing `out_len` `uint32_t`; `out_value` NULL or one float.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_posterior_batch_pairs(struct consim_posterior_t *posterior,
+                                             const float *features,
+                                             size_t features_len,
+                                             size_t n,
+                                             size_t max_pairs,
+                                             uint32_t *out_first,
+                                             uint32_t *out_second,
+                                             size_t out_len,
+                                             float *out_value);
 
 /**
  * Features of one step of the scenario of `*config`, written to `out[0..5]`:
@@ -2262,6 +2412,22 @@ CONSIM_MUST_USE
 consim_status_t consim_learner_work(struct consim_learner_t *learner,
                                     uint32_t budget,
                                     uint32_t *remaining);
+
+/**
+ * "Can't tell" (B-Pref's skip): closes the open query without evidence — the posterior and
+ * its random streams are unchanged — and counts it; writes the number of queries skipped so
+ * far to `*out_skipped` (may be NULL).
+ *
+ * Errors (nothing changes): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_EMPTY` (no query
+ * is open).
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; `out_skipped` NULL or valid for one `uint32_t`.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_learner_skip(struct consim_learner_t *learner,
+                                    uint32_t *out_skipped);
 
 /**
  * Posterior mean E[w] into `out` (`out_len == dim`).
@@ -2836,12 +3002,15 @@ consim_status_t consim_posterior_predictive(struct consim_posterior_t *posterior
 /**
  * Scores the query ψ (`psi_len == dim`; zero allowed) with `acquisition`
  * (`CONSIM_ACQUISITION_*`) on the current samples, writing the score to `*out` (nats for
- * information gain). The random acquisition advances the posterior's query stream.
+ * information gain and joint information). With `CONSIM_ACQUISITION_JOINT_INFORMATION`,
+ * `psi` may hold `k` segment queries (`psi_len == k·dim`, `1 ≤ k ≤ 8`). The random
+ * acquisition advances the posterior's query stream.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
  * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_UNKNOWN_ENUM`,
  * `CONSIM_STATUS_DIMENSION_MISMATCH`, `CONSIM_STATUS_NON_FINITE`,
- * `CONSIM_STATUS_INVALID_ARGUMENT` (norm of ψ above 10^6).
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (norm of ψ above 10^6), `CONSIM_STATUS_CAPACITY_EXCEEDED`
+ * (joint information of more than 8 segments).
  *
  * # Safety
  * As `consim_posterior_predictive`.
@@ -3045,7 +3214,7 @@ CONSIM_MUST_USE consim_status_t consim_synthesis_work_floats(uint32_t horizon, s
  *
  * Errors (no output is written): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
  * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_UNKNOWN_ENUM` (scenario or objective),
- * `CONSIM_STATUS_INVALID_ARGUMENT` (zero starts or budget, budget below starts, zero
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (the random objective, zero starts or budget, budget below starts, zero
  * intervals or more than the horizon, empty/inverted/out-of-range bounds, bad segment ends,
  * `optimize_start` not 0/1), `CONSIM_STATUS_NON_FINITE` (NaN/inf bounds; every start gave
  * a non-finite value), `CONSIM_STATUS_CAPACITY_EXCEEDED` (intervals above 10, horizon above

@@ -71,7 +71,8 @@ pub struct consim_learner_t {
 /// Configuration of a learner. Fill with `consim_learner_config_default`, then change
 /// fields. Ranges (checked by `consim_learner_footprint` / `_init`): `method`
 /// `CONSIM_LEARNER_METHOD_*`; `acquisition` `CONSIM_ACQUISITION_*` (random only for
-/// candidate sets); `selective_pair` `CONSIM_SELECTIVE_PAIR_*`; `1 ≤ selective_cuts ≤ 8`
+/// candidate sets; joint information is not a pair acquisition, `CONSIM_STATUS_INVALID_ARGUMENT`:
+/// the selective method's joint pair is `CONSIM_SELECTIVE_PAIR_*`); `selective_pair` `CONSIM_SELECTIVE_PAIR_*`; `1 ≤ selective_cuts ≤ 8`
 /// and `≤ synthesis.horizon` (joint-information selective pair only); `0 < dt ≤ 10` s;
 /// `1 ≤ max_steps ≤ 4096`; `max_candidates` 0 or `2..=1024`; `segmentation` as
 /// `consim_segment_pair` with `max_segments ≤ 64` (0 = at most 64); `posterior` as
@@ -953,6 +954,36 @@ pub unsafe extern "C" fn consim_learner_work(
     let left =
         tri!(unsafe { with_learner(learner, |l| l.work(budget).map_err(consim_status_t::from)) });
     o.write(left);
+    CONSIM_STATUS_OK
+}
+
+/// "Can't tell" (B-Pref's skip): closes the open query without evidence — the posterior and
+/// its random streams are unchanged — and counts it; writes the number of queries skipped so
+/// far to `*out_skipped` (may be NULL).
+///
+/// Errors (nothing changes): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_EMPTY` (no query
+/// is open).
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; `out_skipped` NULL or valid for one `uint32_t`.
+#[no_mangle]
+pub unsafe extern "C" fn consim_learner_skip(
+    learner: *mut consim_learner_t,
+    out_skipped: *mut u32,
+) -> consim_status_t {
+    // SAFETY: forwarded (NULL allowed).
+    let out = tri!(unsafe { Out::optional(out_skipped) });
+    // SAFETY: forwarded.
+    let n = tri!(unsafe {
+        with_learner(learner, |l| {
+            l.skip().map_err(consim_status_t::from)?;
+            Ok(l.skipped())
+        })
+    });
+    if let Some(o) = out {
+        o.write(n);
+    }
     CONSIM_STATUS_OK
 }
 

@@ -99,8 +99,8 @@ fn compare(cfg: PosteriorConfig, evidence: &[(Vec<f32>, Answer)], feed: Feed, se
         let psi: Vec<f32> = (0..d).map(|_| rq.uniform_in(-3.0, 3.0)).collect();
         let p = post.predictive(&psi, Answer::PreferA).unwrap() as f64;
         pred = pred.max((p - grid.predictive(&psi, cfg.beta as f64)).abs());
-        let i = query::information_gain(post.samples(), post.weights(), d, &psi, cfg.beta).unwrap()
-            as f64;
+        let i = query::information_gain(&view(post.samples(), post.weights(), d, cfg.beta), &psi)
+            .unwrap() as f64;
         info = info.max((i - grid.information(&psi, cfg.beta as f64)).abs());
     }
     Errors {
@@ -213,4 +213,9 @@ fn particles_deferred_rejuvenation_between_slices() {
         &compare(cfg, &ev, Feed::Deferred(1000), 8),
         2000,
     );
+}
+
+/// The validated posterior view of `(samples, weights, dim, beta)` (panics on bad input).
+fn view<'a>(s: &'a [f32], w: &'a [f32], d: usize, beta: f32) -> consim_core::reward::SampleSet<'a> {
+    consim_core::reward::SampleSet::new(s, w, d, beta).unwrap()
 }

@@ -114,6 +114,8 @@ pub struct LearnerState {
     pub(crate) queries: u32,
     /// Answers folded into the quadratic prior (past the evidence capacity).
     pub(crate) folded: u32,
+    /// Queries closed by a "can't tell" ([`Learner::skip`]; no evidence).
+    pub(crate) skipped: u32,
 }
 
 impl LearnerState {
@@ -363,6 +365,7 @@ impl<'a> Learner<'a> {
                 answers: 0,
                 queries: 0,
                 folded: 0,
+                skipped: 0,
             }),
             post,
             rows,
@@ -440,6 +443,11 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
     /// Number of answers given so far (a `K`-segment answer counts `K`).
     pub fn answers(&self) -> u32 {
         self.st.answers
+    }
+
+    /// Number of queries closed by "can't tell" ([`Learner::skip`]).
+    pub fn skipped(&self) -> u32 {
+        self.st.skipped
     }
 
     // ---- the open query --------------------------------------------------------------
@@ -693,16 +701,16 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
             return Ok(0.0);
         }
         let (p, d) = (&self.post, self.st.cfg.dim());
-        let (s, w, beta) = (p.samples(), p.weights(), p.config().beta);
+        let set = p.sample_set()?;
         let psis = self.asked_psis();
         if k == 1 {
-            query::information_gain(s, w, d, psis, beta)
+            query::information_gain(&set, psis)
         } else if k <= query::MAX_JOINT_SEGMENTS {
-            query::joint_information(s, w, d, psis, beta)
+            query::joint_information(&set, psis)
         } else {
             let mut sum = 0.0f32;
             for psi in psis.chunks_exact(d.max(1)) {
-                sum += query::information_gain(s, w, d, psi, beta)?;
+                sum += query::information_gain(&set, psi)?;
             }
             Ok(sum)
         }
@@ -768,15 +776,7 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
                 row.iter_mut().zip(t.total(d)).for_each(|(o, v)| *o = v);
             }
             let p = &self.post;
-            query::best_pair(
-                p.samples(),
-                p.weights(),
-                d,
-                feats,
-                p.config().beta,
-                cfg.acquisition,
-                &mut qrng,
-            )?
+            query::best_pair(&p.sample_set()?, feats, cfg.acquisition, &mut qrng)?
         };
         let (a, b) = match (candidates.get(pair.first), candidates.get(pair.second)) {
             (Some(a), Some(b)) => (a, b),
@@ -809,9 +809,7 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
             let p = &self.post;
             query::synthesize_into(
                 world,
-                p.samples(),
-                p.weights(),
-                p.config().beta,
+                &p.sample_set()?,
                 &sc,
                 &mut work,
                 PairBuffers {
@@ -930,7 +928,7 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
                 .get(base..base + n_kept * d)
                 .ok_or(Error::BufferTooSmall)?;
             let p = &self.post;
-            let (i, _) = query::best_segment(p.samples(), p.weights(), d, psis, p.config().beta)?;
+            let (i, _) = query::best_segment(&p.sample_set()?, psis)?;
             self.st.chosen = i as u32;
         }
         if let Some(r) = qrng {
@@ -1054,6 +1052,22 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
         }
         self.st.open = false;
         self.st.answers = self.st.answers.wrapping_add(k as u32);
+        Ok(())
+    }
+
+    /// The user "can't tell" (B-Pref's skip; issue 20 item 3): the open query is closed and
+    /// counted ([`Learner::skipped`]) but carries no evidence — the posterior, its random
+    /// streams and the answer count are unchanged, so the next query is chosen from the same
+    /// posterior.
+    ///
+    /// # Errors
+    /// [`Error::Empty`] if no query is open (nothing changes).
+    pub fn skip(&mut self) -> Result<()> {
+        if !self.st.open {
+            return Err(Error::Empty);
+        }
+        self.st.open = false;
+        self.st.skipped = self.st.skipped.wrapping_add(1);
         Ok(())
     }
 
@@ -1277,8 +1291,7 @@ mod tests {
         let mut best = (0, -1.0f32);
         for k in 0..l.segments() {
             let (_, q) = l.kept_question(k).unwrap();
-            let g = query::information_gain(p.samples(), p.weights(), D, q.psi, p.config().beta)
-                .unwrap();
+            let g = query::information_gain(&p.sample_set().unwrap(), q.psi).unwrap();
             if g > best.1 {
                 best = (k, g);
             }
@@ -1344,6 +1357,42 @@ mod tests {
     }
 
     #[test]
+    fn cant_tell_closes_the_query_and_leaves_the_posterior_alone() {
+        let c = config(Method::Whole);
+        let ts: Vec<_> = (0..3)
+            .map(|i| traj(0.0, 0.1 * i as f32, 0.07 * i as f32, 0.1 * i as f32 - 0.2))
+            .collect();
+        let views: Vec<_> = ts.iter().map(view).collect();
+        let mut m = mem(&c);
+        let mut l = Learner::new(c, &mut m.rows, &mut m.words).unwrap();
+        assert_eq!(l.skip(), Err(Error::Empty));
+        l.next_query_from_pair(&views[0], &views[1]).unwrap();
+        l.answer(&[Answer::PreferA]).unwrap();
+        let post = l.posterior().state().clone();
+        let bits: Vec<u32> = l
+            .posterior()
+            .samples()
+            .iter()
+            .map(|v| v.to_bits())
+            .collect();
+        let first = l.next_query_from_candidates(&views).unwrap();
+        l.skip().unwrap();
+        assert_eq!((l.skipped(), l.answers(), l.ask()), (1, 1, None));
+        assert_eq!(l.answer(&[Answer::PreferA]), Err(Error::Empty));
+        assert_eq!(l.skip(), Err(Error::Empty));
+        assert_eq!(l.posterior().state(), &post);
+        let now: Vec<u32> = l
+            .posterior()
+            .samples()
+            .iter()
+            .map(|v| v.to_bits())
+            .collect();
+        assert_eq!(now, bits);
+        // No evidence: the same posterior asks the same query again.
+        assert_eq!(l.next_query_from_candidates(&views).unwrap(), first);
+    }
+
+    #[test]
     fn candidates_pick_the_exhaustive_best_pair() {
         let mut c = config(Method::Whole);
         c.acquisition = Acquisition::InformationGain;
@@ -1363,7 +1412,7 @@ mod tests {
             for b in a + 1..5 {
                 let (x, y) = (tot(&views[a]), tot(&views[b]));
                 let psi: Vec<f32> = (0..D).map(|f| x[f] - y[f]).collect();
-                let g = query::information_gain(p.samples(), p.weights(), D, &psi, 1.0).unwrap();
+                let g = query::information_gain(&p.sample_set().unwrap(), &psi).unwrap();
                 if g > best.2 {
                     best = (a, b, g);
                 }

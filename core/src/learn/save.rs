@@ -9,7 +9,8 @@
 //! 3. the posterior's scalars (evidence count, updates, resamples, acceptance, the pending
 //!    rejuvenation: moves remaining, accepted, proposal kind) and its three
 //!    random streams (4 words each), then the learner's (open flag, lengths of A and B,
-//!    segments, kept segments, chosen, NPC flag, answers, queries, folded answers);
+//!    segments, kept segments, chosen, NPC flag, answers, queries, folded answers, skipped
+//!    queries);
 //! 4. the posterior's whole arena ([`crate::reward::PosteriorConfig::floats_needed`]
 //!    floats: samples, log-likelihoods, log-weights, weights, evidence, scratch), then the
 //!    folded evidence `H` (`d²`) and `b` (`d`) ([`crate::reward::fold`]);
@@ -23,7 +24,6 @@
 
 use super::config::{LearnerConfig, Method, SelectivePair, MAX_QUERY_SEGMENTS};
 use super::learner::{Learner, LearnerState, SavedWords};
-use crate::query::{Acquisition, SynthesisObjective};
 use crate::reward::{PendingWork, PosteriorState, Sampler};
 use crate::segment::PairMode;
 use crate::{Error, Result};
@@ -31,7 +31,7 @@ use crate::{Error, Result};
 /// First word of a saved learner: the bytes `"CSLR"`.
 pub const MAGIC: u32 = u32::from_le_bytes(*b"CSLR");
 /// Layout version written by [`Learner::save`] and the only one [`Learner::restore`] reads.
-pub const VERSION: u32 = 2;
+pub const VERSION: u32 = 3;
 /// Words of the header.
 const HEADER_WORDS: usize = 4;
 
@@ -186,11 +186,7 @@ fn word_at(buf: &[u8], pos: usize) -> Result<u32> {
 /// Every field of the configuration, in declaration order.
 fn config_words(s: &mut impl Sink, c: &LearnerConfig) -> Result<()> {
     s.word(c.method as u32)?;
-    s.word(match c.acquisition {
-        Acquisition::InformationGain => 0,
-        Acquisition::VolumeRemoval => 1,
-        Acquisition::Random => 2,
-    })?;
+    s.word(c.acquisition.code())?;
     s.word(match c.selective_pair {
         SelectivePair::WholeInformation => 0,
         SelectivePair::JointInformation => 1,
@@ -227,11 +223,7 @@ fn config_words(s: &mut impl Sink, c: &LearnerConfig) -> Result<()> {
     s.u64(c.seed)?;
     let y = &c.synthesis;
     s.words(&[y.intervals, y.horizon, y.starts, y.evaluations])?;
-    s.word(match y.objective {
-        SynthesisObjective::InformationGain => 0,
-        SynthesisObjective::VolumeRemoval => 1,
-        SynthesisObjective::JointInformation => 2,
-    })?;
+    s.word(y.objective.code())?;
     s.word(y.segments)?;
     s.words(&y.segment_ends)?;
     s.word(u32::from(y.optimize_start))?;
@@ -299,7 +291,7 @@ impl<S: core::ops::DerefMut<Target = LearnerState>> Learner<'_, S> {
             q(st.chosen),
             q(u32::from(st.npc)),
         ])?;
-        s.words(&[st.answers, st.queries, st.folded])?;
+        s.words(&[st.answers, st.queries, st.folded, st.skipped])?;
         s.floats(self.posterior().arena())?;
         s.floats(self.fold_region())?;
         if st.open {
@@ -423,6 +415,7 @@ impl<S: core::ops::DerefMut<Target = LearnerState>> Learner<'_, S> {
             _ => return Err(Error::InvalidArgument),
         };
         let (answers, queries, folded) = (r.next()?, r.next()?, r.next()?);
+        let skipped = r.next()?;
         let state = LearnerState {
             cfg,
             posterior,
@@ -435,6 +428,7 @@ impl<S: core::ops::DerefMut<Target = LearnerState>> Learner<'_, S> {
             answers,
             queries,
             folded,
+            skipped,
         };
         if !open && (lengths != [0; 2] || segments != 0 || kept != 0 || chosen != 0 || npc) {
             // A closed query is saved with zero counts.
@@ -532,7 +526,7 @@ impl LearnerConfig {
             + n.0
             + 7
             + 12
-            + 11
+            + 12
             + self.posterior.floats_needed()
             + self.dim() * (self.dim() + 1)
             + 2 * s * (6 + d)
@@ -547,6 +541,7 @@ impl LearnerConfig {
 mod tests {
     use super::*;
     use crate::learn::{Ask, Trajectory};
+    use crate::query::Acquisition;
     use crate::reward::{Answer, PosteriorConfig};
     use crate::rng::{Rng, StreamId};
     use crate::segment::{Attribute, Criterion, SegmentConfig};
@@ -741,6 +736,24 @@ mod tests {
     }
 
     #[test]
+    fn skipped_queries_are_saved_and_restored() {
+        let c = config(Method::Every, Acquisition::InformationGain);
+        let mut m = mem(&c);
+        let mut l = Learner::new(c, &mut m.0, &mut m.1).unwrap();
+        let cand = candidates(5);
+        for _ in 0..3 {
+            l.next_query_from_candidates(&views(&cand)).unwrap();
+            l.skip().unwrap();
+        }
+        let buf = save(&l);
+        let mut m2 = mem(&c);
+        let mut t = Learner::new(c, &mut m2.0, &mut m2.1).unwrap();
+        t.restore(&buf).unwrap();
+        assert_eq!((t.skipped(), t.answers()), (3, 0));
+        assert_eq!(save(&t), buf);
+    }
+
+    #[test]
     fn corrupt_truncated_wrong_version_and_wrong_size_buffers_change_nothing() {
         let c = config(Method::Every, Acquisition::InformationGain);
         let mut m = mem(&c);
@@ -776,7 +789,7 @@ mod tests {
         let mut long = good.clone();
         long.extend([0u8; 4]);
         check(&long, Some(Error::DimensionMismatch));
-        // Wrong version with a valid CRC.
+        // Wrong version (the previous one, 1) with a valid CRC.
         let mut v = good.clone();
         v[4..8].copy_from_slice(&(VERSION + 1).to_le_bytes());
         let n = v.len();
@@ -793,7 +806,7 @@ mod tests {
         let mut nan = good.clone();
         let mut cw = Count(0);
         config_words(&mut cw, &c).unwrap();
-        let at = 4 * (HEADER_WORDS + cw.0 + 19 + 11);
+        let at = 4 * (HEADER_WORDS + cw.0 + 19 + 12);
         nan[at..at + 4].copy_from_slice(&f32::NAN.to_bits().to_le_bytes());
         let crc = crc32(&nan[..n - 4]);
         nan[n - 4..].copy_from_slice(&crc.to_le_bytes());

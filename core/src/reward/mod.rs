@@ -14,19 +14,23 @@
 //! [`user`] (simulated users).
 
 pub mod answer;
+pub mod choice;
 pub mod evidence;
 pub mod fold;
 pub mod likelihood;
 pub mod mcmc;
 pub mod metrics;
 pub mod posterior;
+pub mod sample_set;
 pub mod user;
 
 pub use answer::Answer;
+pub use choice::{Choice, MAX_CHOICE};
 pub use evidence::EvidenceStore;
 pub use posterior::{
     OwnedPosterior, PendingWork, Posterior, PosteriorConfig, PosteriorState, Sampler,
 };
+pub use sample_set::SampleSet;
 pub use user::{SimulatedUser, UserConfig};
 
 use crate::{Error, Result};

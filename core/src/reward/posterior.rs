@@ -44,10 +44,12 @@
 //! ```
 
 use super::answer::Answer;
+use super::choice::Choice;
 use super::evidence::{evidence_floats, EvidenceStore, EvidenceView};
 use super::fold::QuadraticPrior;
 use super::mcmc::{metropolis_step_with_prior, run_chain, ChainConfig, Proposal};
 use super::metrics;
+use super::sample_set::SampleSet;
 use super::{check_beta, check_psi, MAX_DELTA, MAX_DIM, MAX_EVIDENCE, MAX_SAMPLES};
 use crate::math::exp::exp;
 use crate::math::kernel::dot;
@@ -587,6 +589,16 @@ impl<'a> Posterior<'a> {
         self.region(c.samples * (c.dim + 2), c.samples)
     }
 
+    /// The samples, weights, dimension and `β` as one validated [`SampleSet`] (the argument
+    /// of the acquisition functions of [`crate::query`]).
+    ///
+    /// # Errors
+    /// As [`SampleSet::new`] (only for a posterior whose arena was corrupted).
+    pub fn sample_set(&self) -> Result<SampleSet<'_>> {
+        let c = &self.st.cfg;
+        SampleSet::new(self.samples(), self.weights(), c.dim, c.beta)
+    }
+
     /// The stored evidence (read-only).
     pub fn evidence(&self) -> EvidenceView<'_> {
         let c = &self.st.cfg;
@@ -673,33 +685,131 @@ impl<'a> Posterior<'a> {
         if prior.is_some_and(|q| q.dim() != cfg.dim || cfg.sampler != Sampler::Particles) {
             return Err(Error::InvalidArgument);
         }
+        let len = {
+            let p = split(&cfg, self.arena)?;
+            let mut store = EvidenceStore::attach(cfg.dim, self.st.evidence_len, p.psi, p.codes)?;
+            store.push(psis, answers, cfg.weak())?;
+            store.len()
+        };
+        self.absorb(len)
+    }
+
+    /// Updates the posterior with a K-way answer (best-of-K or a ranking, Plackett–Luce;
+    /// [`super::choice`]): `features` holds the `K` options' `Φ_1..Φ_K` row-major (`K·d`
+    /// floats, `2 ≤ K ≤ MAX_CHOICE`), `order` the ranked prefix, best first (one index for
+    /// best-of-K, `K − 1` or `K` for a full ranking). A `K = 2` answer is exactly
+    /// [`Posterior::update`] with `ψ = Φ_1 − Φ_2` (same bits). `prior` as in
+    /// [`Posterior::update_many_with`].
+    ///
+    /// # Errors
+    /// Checked before anything changes: as [`Choice::new`]; [`Error::InvalidArgument`] for
+    /// `K > 2` on a posterior with the weak model (`δ > 0`, no "about equal" among `K`) or
+    /// a bad `prior`; [`Error::CapacityExceeded`] if the `Σ_i (K − 1 − i)` rows do not fit
+    /// in the evidence store.
+    pub fn update_choice(
+        &mut self,
+        features: &[f32],
+        order: &[usize],
+        prior: Option<&QuadraticPrior<'_>>,
+    ) -> Result<()> {
+        let cfg = self.st.cfg;
+        let choice = Choice::new(features, cfg.dim, order)?;
+        let mut psi = [0.0f32; MAX_DIM];
+        let psi = psi.get_mut(..cfg.dim).ok_or(Error::DimensionMismatch)?;
+        if let Some(first) = choice.as_pair(psi) {
+            let a = if first {
+                Answer::PreferA
+            } else {
+                Answer::PreferB
+            };
+            return self.update_many_with(psi, &[a], prior);
+        }
+        if cfg.weak()
+            || prior.is_some_and(|q| q.dim() != cfg.dim || cfg.sampler != Sampler::Particles)
+        {
+            return Err(Error::InvalidArgument);
+        }
+        let len = {
+            let p = split(&cfg, self.arena)?;
+            let mut store = EvidenceStore::attach(cfg.dim, self.st.evidence_len, p.psi, p.codes)?;
+            store.push_choice(&choice)?;
+            store.len()
+        };
+        self.absorb(len)?;
+        // Cannot fail: the prior was checked above.
+        self.rejuvenate(u32::MAX, prior)?;
+        Ok(())
+    }
+
+    /// Updates the posterior with a demonstration (APReL's `Demonstration`): the user drove
+    /// the trajectory with features `demo` (`d` floats) and preferred it to each of the
+    /// `alternatives` (row-major, `n·d` floats, `1 ≤ n ≤ MAX_CHOICE − 1`) with its own
+    /// rationality `beta_d`: `P(demo | w) = e^{β_D w·Φ_demo} / Σ_{j ∈ {demo} ∪ alts} e^{β_D w·Φ_j}`.
+    /// Stored as the best-of-`(n + 1)` answer of [`Posterior::update_choice`] on the
+    /// features scaled by `β_D/β` (so that the posterior's `β` gives `β_D`).
+    ///
+    /// # Errors
+    /// Checked before anything changes: [`Error::DimensionMismatch`] (`demo.len() ≠ d`,
+    /// `alternatives.len()` not a positive multiple of `d`), [`Error::CapacityExceeded`]
+    /// (more than `MAX_CHOICE − 1` alternatives, or the rows do not fit),
+    /// [`Error::InvalidArgument`] (`β_D` not in `(0, MAX_BETA]`, an alternative equal to the
+    /// demonstration, a scaled difference above [`super::MAX_PSI_NORM`], the weak model with
+    /// more than one alternative), [`Error::NonFinite`].
+    pub fn update_demonstration(
+        &mut self,
+        demo: &[f32],
+        alternatives: &[f32],
+        beta_d: f32,
+        prior: Option<&QuadraticPrior<'_>>,
+    ) -> Result<()> {
+        let cfg = self.st.cfg;
+        let d = cfg.dim;
+        check_beta(beta_d)?;
+        if demo.len() != d || alternatives.is_empty() || alternatives.len() % d.max(1) != 0 {
+            return Err(Error::DimensionMismatch);
+        }
+        let k = 1 + alternatives.len() / d.max(1);
+        if k > super::MAX_CHOICE {
+            return Err(Error::CapacityExceeded);
+        }
+        let scale = beta_d / cfg.beta;
+        let mut f = [0.0f32; super::MAX_CHOICE * MAX_DIM];
+        let f = f.get_mut(..k * d).ok_or(Error::CapacityExceeded)?;
+        for (o, &v) in f.iter_mut().zip(demo.iter().chain(alternatives)) {
+            *o = scale * v;
+        }
+        // A finite input may overflow when scaled: checked by `Choice::new`.
+        self.update_choice(f, &[0], prior)
+    }
+
+    /// Takes in the items stored from `self.st.evidence_len` to `len` (validated and stored
+    /// by the caller; one answer): reweights (eq. 5.4) by their likelihood and, when the
+    /// effective sample size is low, resamples and schedules the rejuvenation moves
+    /// ([`Posterior::rejuvenate`] runs them); or re-runs the chain.
+    fn absorb(&mut self, len: usize) -> Result<()> {
+        let cfg = self.st.cfg;
         let d = cfg.dim;
         let p = split(&cfg, self.arena)?;
-        let mut store = EvidenceStore::attach(d, self.st.evidence_len, p.psi, p.codes)?;
-        store.push(psis, answers, cfg.weak())?;
+        let old = self.st.evidence_len;
+        let store = EvidenceStore::attach(d, len, p.psi, p.codes)?;
+        let evidence = store.view();
+        let new = EvidenceView::new(
+            d,
+            evidence.psis().get(old * d..).unwrap_or(&[]),
+            evidence.codes().get(old..).unwrap_or(&[]),
+        )?;
         // Nothing below can fail: all inputs are validated and stored.
         self.st.evidence_len = store.len();
         self.st.answers = self.st.answers.wrapping_add(1);
-        let evidence = store.view();
         match cfg.sampler {
             Sampler::Particles => {
-                let eqc = super::likelihood::weak_equal_log_constant(cfg.delta);
                 for ((w, ll), lw) in p
                     .samples
                     .chunks_exact(d.max(1))
                     .zip(p.loglik.iter_mut())
                     .zip(p.logw.iter_mut())
                 {
-                    let mut inc = 0.0f32;
-                    for (psi, &a) in psis.chunks_exact(d.max(1)).zip(answers) {
-                        inc += super::likelihood::log_likelihood_with(
-                            a,
-                            dot(w, psi),
-                            cfg.beta,
-                            cfg.delta,
-                            eqc,
-                        );
-                    }
+                    let inc = new.log_likelihood(w, cfg.beta, cfg.delta);
                     *ll += inc;
                     *lw += inc;
                 }
