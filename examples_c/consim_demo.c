@@ -71,7 +71,7 @@
 #define DEFAULT_SEEDS 1L
 #define MAX_CANDIDATES 64L
 /* What scripts/run.sh passes (printed by --help; tests/tests/demo_cli.rs checks it is). */
-#define RUN_SH_ARGS "--queries synth --iterations 40 --samples 256 --candidates 16 --user-gamma 0.99"
+#define RUN_SH_ARGS "--queries synth --iterations 40 --samples 256 --candidates 16 --user-gamma 1"
 
 static const float W_TRUE[DIM] = {-0.4f, 0.6f, -0.65f, 0.15f, -0.15f};
 static const char *SCENARIOS[] = {"overtaking", "four_lanes", "merge", "intersection", "roundabout"};
