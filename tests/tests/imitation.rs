@@ -5,7 +5,8 @@ use consim_core::bnn::mlp::MlpShape;
 use consim_core::bnn::{Bnn, BnnConfig, BnnState, Dataset, DatasetLayout};
 use consim_core::imitation::optimise::AdamConfig;
 use consim_core::imitation::{
-    demonstrate, expert_moments, learn, ImitationSystem, IterationReport, LearnConfig,
+    demonstrate, expert_moments, learn, CostWeights, ImitationSystem, IterationReport,
+    LearnConfig, ReportSink, TrajectoryCost,
 };
 use consim_core::rollout::tape::{Tape, TapeConfig, TapeState};
 use consim_core::rollout::{InputScale, Rollout, RolloutConfig, RolloutState};
@@ -16,6 +17,16 @@ use consim_core::Error;
 const H: usize = 30;
 
 fn run(seed: u64, reports_len: usize) -> (Result<(), Error>, Vec<IterationReport>, Vec<f32>) {
+    let mut reports = vec![IterationReport::default(); reports_len];
+    let (r, params, _) = run_into(seed, &mut reports[..]);
+    (r, reports, params)
+}
+
+/// The loop into any sink; also returns the expert moments.
+fn run_into(
+    seed: u64,
+    sink: &mut (impl ReportSink + ?Sized),
+) -> (Result<(), Error>, Vec<f32>, (Vec<f32>, Vec<f32>)) {
     let mut cfg = Scenario::Overtaking.config();
     cfg.horizon = H as u32;
     let (d, u) = (5usize, 2usize);
@@ -81,9 +92,62 @@ fn run(seed: u64, reports_len: usize) -> (Result<(), Error>, Vec<IterationReport
         },
         work: &mut work,
     };
-    let mut reports = vec![IterationReport::default(); reports_len];
-    let r = learn(&mut sys, &lc, &mut reports[..]);
-    (r, reports, params)
+    let r = learn(&mut sys, &lc, sink);
+    (r, params, (em, ec))
+}
+
+/// Keeps every report and what the figure hooks see.
+#[derive(Default)]
+struct Recorder {
+    reports: Vec<IterationReport>,
+    measured: Vec<(usize, Vec<f32>, Vec<f32>)>,
+    predicted: Vec<(usize, Vec<f32>, Vec<f32>)>,
+}
+
+impl ReportSink for Recorder {
+    fn capacity(&self) -> usize {
+        self.reports.len()
+    }
+    fn record(&mut self, i: usize, report: IterationReport) {
+        self.reports[i] = report;
+    }
+    fn measured(&mut self, i: usize, params: &[f32], episodes: &[f32]) {
+        self.measured.push((i, params.to_vec(), episodes.to_vec()));
+    }
+    fn predicted(&mut self, i: usize, means: &[f32], covs: &[f32]) {
+        self.predicted.push((i, means.to_vec(), covs.to_vec()));
+    }
+}
+
+#[test]
+fn the_figure_hooks_see_what_the_reports_measure() {
+    let mut rec = Recorder {
+        reports: vec![IterationReport::default(); 3],
+        ..Default::default()
+    };
+    let (r, params, (em, ec)) = run_into(3, &mut rec);
+    r.unwrap();
+    let d = 5;
+    let cost = TrajectoryCost::new(&em, &ec, H + 1, d, CostWeights::default()).unwrap();
+    let mut work = vec![0.0; TrajectoryCost::work_floats(d)];
+    assert_eq!(rec.measured.len(), 3);
+    for (i, p, eps) in &rec.measured {
+        // The episodes' eq. 4.7 moments give back the reported KL(env), bit for bit.
+        let (mut m, mut c) = (vec![0.0; (H + 1) * d], vec![0.0; (H + 1) * d * d]);
+        expert_moments(eps, 3, H + 1, d, 1e-3, &mut m, &mut c).unwrap();
+        let kl = cost.evaluate(&m, &c, None, &mut work).unwrap();
+        assert_eq!(kl.to_bits(), rec.reports[*i].kl_env.to_bits(), "it {i}");
+        if *i == 2 {
+            assert_eq!(p, &params, "the last measurement is of the final policy");
+        }
+    }
+    assert_ne!(rec.measured[0].1, rec.measured[1].1);
+    // The predicted moments give back the reported KL(model).
+    assert!(!rec.predicted.is_empty());
+    for (i, m, c) in &rec.predicted {
+        let kl = cost.evaluate(m, c, None, &mut work).unwrap();
+        assert_eq!(kl.to_bits(), rec.reports[*i].kl_model.to_bits(), "it {i}");
+    }
 }
 
 #[test]

@@ -100,6 +100,13 @@ pub trait ReportSink {
     fn capacity(&self) -> usize;
     /// Stores report `i` (`i < capacity()`; others are ignored).
     fn record(&mut self, i: usize, report: IterationReport);
+    /// Sees measurement `i`: the policy parameters `params` measured and its ConSim
+    /// episodes (`E × (H + 1) × D` states). Default: nothing (figures 4.4/4.5 use it).
+    fn measured(&mut self, _i: usize, _params: &[f32], _episodes: &[f32]) {}
+    /// Sees iteration `i`'s optimised policy on the model: the predicted moments
+    /// (`(H + 1) × D` means, `(H + 1) × D²` covariances) of the policy measured next, as
+    /// `i + 1`. Not called when the optimisation failed. Default: nothing (figure 4.6).
+    fn predicted(&mut self, _i: usize, _means: &[f32], _covs: &[f32]) {}
 }
 
 impl ReportSink for [IterationReport] {
@@ -296,6 +303,7 @@ pub fn learn(
                 }
             }
         }
+        reports.measured(it, sys.params, episodes);
         expert_moments(episodes, e, h + 1, d, cfg.floor, ep_means, ep_covs)?;
         let kl_env = cost.evaluate(ep_means, ep_covs, None, ow)?;
         let mut se = 0.0f32;
@@ -347,7 +355,10 @@ pub fn learn(
             // `run` restored the parameters: keep the policy and go on collecting data.
             Err(Error::NonFinite | Error::NotPositiveDefinite) => rep.optimisation_failed = true,
             Err(e) => return Err(e),
-            Ok(_) => rep.kl_model = opt.cost_of(sys.rollout, sys.tape, sys.params, ow)?,
+            Ok(_) => {
+                rep.kl_model = opt.cost_of(sys.rollout, sys.tape, sys.params, ow)?;
+                reports.predicted(it, sys.rollout.means()?, sys.rollout.covariances()?);
+            }
         }
         reports.record(it, rep);
     }
