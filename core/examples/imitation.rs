@@ -4,7 +4,11 @@
 //! model after optimisation, and the share of completed / collided episodes.
 //!
 //! `cargo run --release -p consim-core --example imitation -- [--scenario overtaking|merge|
-//! roundabout] [--seeds 5] [--iterations 6] [--policy-iterations 100] [--csv out.csv]`
+//! roundabout] [--seeds 5] [--first-seed 1] [--iterations 6] [--policy-iterations 100]
+//! [--particles 20] [--csv out.csv] [--figures docs/img]`
+//!
+//! With `--figures DIR`, writes figures 4.3–4.14 ([`imitation_plot`]) for the first,
+//! middle and last measurement of every seed to `DIR/imitation_<scenario>_seed<s>_it<i>.svg`.
 
 use consim_core::bnn::mlp::MlpShape;
 use consim_core::bnn::{Bnn, BnnConfig, BnnState, Dataset, DatasetLayout};
@@ -18,6 +22,10 @@ use consim_core::scenario::Scenario;
 use consim_core::sim::{ExpertStyle, World};
 use std::io::Write;
 
+mod imitation_plot;
+mod road_plot;
+use imitation_plot::{Context, Figures};
+
 struct Args {
     scenario: Scenario,
     seeds: u64,
@@ -25,6 +33,8 @@ struct Args {
     policy_iterations: usize,
     particles: usize,
     csv: Option<String>,
+    figures: Option<String>,
+    first_seed: u64,
 }
 
 fn parse() -> Args {
@@ -35,6 +45,8 @@ fn parse() -> Args {
         policy_iterations: 100,
         particles: 20,
         csv: None,
+        figures: None,
+        first_seed: 1,
     };
     let v: Vec<String> = std::env::args().skip(1).collect();
     let mut i = 0;
@@ -53,6 +65,8 @@ fn parse() -> Args {
             "--policy-iterations" => a.policy_iterations = val.parse().unwrap_or(100),
             "--particles" => a.particles = val.parse().unwrap_or(20),
             "--csv" => a.csv = Some(val),
+            "--figures" => a.figures = Some(val),
+            "--first-seed" => a.first_seed = val.parse().unwrap_or(1),
             _ => {
                 eprintln!("unknown option {}", v[i]);
                 std::process::exit(2);
@@ -90,7 +104,16 @@ fn run_seed(a: &Args, seed: u64) -> Vec<IterationReport> {
     let n_demo = 20;
     let style = ExpertStyle::default_for(a.scenario);
     let mut demos = vec![0.0f32; n_demo * (h + 1) * d];
-    demonstrate(&cfg, &style, n_demo, 10_000 + seed, &mut demos, None).unwrap();
+    let mut demo_actions = vec![0.0f32; n_demo * h * u];
+    demonstrate(
+        &cfg,
+        &style,
+        n_demo,
+        10_000 + seed,
+        &mut demos,
+        Some(&mut demo_actions),
+    )
+    .unwrap();
     let floor = 1e-3;
     let (mut em, mut ec) = (vec![0.0; (h + 1) * d], vec![0.0; (h + 1) * d * d]);
     expert_moments(&demos, n_demo, h + 1, d, floor, &mut em, &mut ec).unwrap();
@@ -153,11 +176,48 @@ fn run_seed(a: &Args, seed: u64) -> Vec<IterationReport> {
         },
         work: &mut work,
     };
-    let mut reports = vec![IterationReport::default(); a.iterations + 1];
-    if let Err(e) = learn(&mut sys, &lc, &mut reports[..]) {
+    let n = a.iterations;
+    let chosen = if a.figures.is_some() {
+        vec![0, n / 2, n]
+    } else {
+        Vec::new()
+    };
+    let mut fig = Figures::new(n + 1, chosen);
+    if let Err(e) = learn(&mut sys, &lc, &mut fig) {
         eprintln!("seed {seed}: loop stopped: {e}");
     }
-    reports
+    if let Some(dir) = a.figures.as_ref() {
+        let vp = cfg.vehicle;
+        let ctx = Context {
+            scenario: a.scenario,
+            seed,
+            config: format!(
+                "{} demos, BNN {d}+{u}-64-64-{}, policy {d}-32-32-{u}, K = {}, {} iterations × {} policy steps, 1000 training steps",
+                n_demo,
+                2 * d,
+                a.particles,
+                a.iterations,
+                a.policy_iterations
+            ),
+            demos: &demos,
+            demo_actions: &demo_actions,
+            expert_means: &em,
+            expert_covs: &ec,
+            shape,
+            scale: InputScale {
+                mean: &sm,
+                std: &ss,
+            },
+            low: [-vp.max_steer, -vp.max_accel],
+            high: [vp.max_steer, vp.max_accel],
+            h,
+            d,
+            dt: vp.dt,
+        };
+        std::fs::create_dir_all(dir).expect("figure directory");
+        imitation_plot::draw(&fig, &ctx, std::path::Path::new(dir)).expect("figures");
+    }
+    fig.reports
 }
 
 fn main() {
@@ -182,7 +242,7 @@ fn main() {
         a.particles
     );
     let mut all = Vec::new();
-    for seed in 1..=a.seeds {
+    for seed in a.first_seed..a.first_seed + a.seeds {
         let t = std::time::Instant::now();
         let r = run_seed(&a, seed);
         for (i, x) in r.iter().enumerate() {

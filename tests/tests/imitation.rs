@@ -5,8 +5,8 @@ use consim_core::bnn::mlp::MlpShape;
 use consim_core::bnn::{Bnn, BnnConfig, BnnState, Dataset, DatasetLayout};
 use consim_core::imitation::optimise::AdamConfig;
 use consim_core::imitation::{
-    demonstrate, expert_moments, learn, CostWeights, ImitationSystem, IterationReport,
-    LearnConfig, ReportSink, TrajectoryCost,
+    demonstrate, expert_moments, learn, CostWeights, ImitationSystem, IterationReport, LearnConfig,
+    ReportSink, TrajectoryCost,
 };
 use consim_core::rollout::tape::{Tape, TapeConfig, TapeState};
 use consim_core::rollout::{InputScale, Rollout, RolloutConfig, RolloutState};

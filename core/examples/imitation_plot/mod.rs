@@ -1,0 +1,301 @@
+//! Figures 4.3–4.14 of thesis chapter 4 for one seed of the imitation loop: per chosen
+//! iteration, one SVG with (top) the policy's ConSim episodes (blue) against the expert's
+//! demonstrations (red) on the road at equal axes (figures 4.4/4.8/4.12), (middle) the
+//! policy's actions against the expert's over time (4.5/4.9/4.13) and (bottom) per state
+//! dimension the model's predicted mean ± 2 sd for that policy (green) against the expert
+//! distribution's mean ± 2 sd (red, eq. 4.7) (4.6/4.10/4.14).
+
+use crate::road_plot::{sample, view};
+use consim_core::bnn::mlp::MlpShape;
+use consim_core::imitation::{IterationReport, ReportSink};
+use consim_core::rollout::{InputScale, Policy};
+use consim_core::scenario::Scenario;
+use plotters::prelude::*;
+use std::collections::BTreeMap;
+
+/// The loop's sink: keeps every report and, for the chosen measurements, the policy
+/// measured, its ConSim episodes and the model's prediction for it.
+pub struct Figures {
+    /// All `iterations + 1` reports.
+    pub reports: Vec<IterationReport>,
+    chosen: Vec<usize>,
+    /// Measurement → (policy parameters, episodes `E × (H + 1) × D`).
+    pub measured: BTreeMap<usize, (Vec<f32>, Vec<f32>)>,
+    /// Measurement → the model's predicted (means, covariances) of its policy.
+    pub predicted: BTreeMap<usize, (Vec<f32>, Vec<f32>)>,
+}
+
+impl Figures {
+    /// A sink of `n` reports capturing the measurements in `chosen`.
+    pub fn new(n: usize, chosen: Vec<usize>) -> Self {
+        Figures {
+            reports: vec![IterationReport::default(); n],
+            chosen,
+            measured: BTreeMap::new(),
+            predicted: BTreeMap::new(),
+        }
+    }
+}
+
+impl ReportSink for Figures {
+    fn capacity(&self) -> usize {
+        self.reports.len()
+    }
+    fn record(&mut self, i: usize, report: IterationReport) {
+        if let Some(r) = self.reports.get_mut(i) {
+            *r = report;
+        }
+    }
+    fn measured(&mut self, i: usize, params: &[f32], episodes: &[f32]) {
+        if self.chosen.contains(&i) {
+            self.measured
+                .insert(i, (params.to_vec(), episodes.to_vec()));
+        }
+    }
+    fn predicted(&mut self, i: usize, means: &[f32], covs: &[f32]) {
+        // Optimised at iteration i, the policy is measured as i + 1.
+        if self.chosen.contains(&(i + 1)) {
+            self.predicted
+                .insert(i + 1, (means.to_vec(), covs.to_vec()));
+        }
+    }
+}
+
+/// What a figure is drawn from besides the sink.
+pub struct Context<'a> {
+    pub scenario: Scenario,
+    pub seed: u64,
+    /// The configuration in words (for the title).
+    pub config: String,
+    /// Demonstrations `N × (H + 1) × D` and their actions `N × H × 2`.
+    pub demos: &'a [f32],
+    pub demo_actions: &'a [f32],
+    /// Expert moments eq. 4.7.
+    pub expert_means: &'a [f32],
+    pub expert_covs: &'a [f32],
+    pub shape: MlpShape,
+    pub scale: InputScale<'a>,
+    pub low: [f32; 2],
+    pub high: [f32; 2],
+    pub h: usize,
+    pub d: usize,
+    pub dt: f32,
+}
+
+const STATE_NAMES: [&str; 6] = ["x (m)", "y (m)", "θ (rad)", "v (m/s)", "npc 1", "npc 2"];
+
+fn state_name(s: Scenario, i: usize) -> &'static str {
+    match (s, i) {
+        (Scenario::Roundabout, 4) => "d_npc (m)",
+        (_, 4) => "y_npc (m)",
+        _ => STATE_NAMES.get(i).copied().unwrap_or("?"),
+    }
+}
+
+/// The deterministic policy's actions at every step `0..H` of one episode's states.
+fn actions_of(c: &Context, params: &[f32], ep: &[f32]) -> Vec<[f32; 2]> {
+    let policy = Policy::new(c.shape, params, &c.low, &c.high).expect("policy");
+    let mut acts = vec![0.0; c.shape.act_total()];
+    ep.chunks_exact(c.d)
+        .take(c.h)
+        .map(|x| {
+            let s: Vec<f32> = x
+                .iter()
+                .zip(c.scale.mean.iter().zip(c.scale.std))
+                .map(|(v, (m, sd))| (v - m) / sd)
+                .collect();
+            let mut u = [0.0f32; 2];
+            policy.act(&s, 1, None, &mut acts, &mut u).expect("act");
+            u
+        })
+        .collect()
+}
+
+type Area<'a> = DrawingArea<SVGBackend<'a>, plotters::coord::Shift>;
+type Res = Result<(), Box<dyn std::error::Error>>;
+
+/// Lines over time in one panel, each `(points, colour)`; `band` draws mean ± 2 sd areas.
+fn time_panel(
+    area: &Area,
+    caption: &str,
+    lines: &[(Vec<(f32, f32)>, RGBAColor)],
+    bands: &[(Vec<(f32, f32, f32)>, RGBAColor)],
+) -> Res {
+    let mut lo = f32::INFINITY;
+    let mut hi = f32::NEG_INFINITY;
+    for (pts, _) in lines {
+        for p in pts {
+            lo = lo.min(p.1);
+            hi = hi.max(p.1);
+        }
+    }
+    for (pts, _) in bands {
+        for p in pts {
+            lo = lo.min(p.1 - 2.0 * p.2);
+            hi = hi.max(p.1 + 2.0 * p.2);
+        }
+    }
+    if !(lo.is_finite() && hi.is_finite()) {
+        return Ok(());
+    }
+    let pad = ((hi - lo) * 0.05).max(1e-3);
+    let t1 = lines
+        .iter()
+        .flat_map(|l| l.0.iter().map(|p| p.0))
+        .chain(bands.iter().flat_map(|b| b.0.iter().map(|p| p.0)))
+        .fold(0.0f32, f32::max);
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 13))
+        .margin(6)
+        .x_label_area_size(22)
+        .y_label_area_size(44)
+        .build_cartesian_2d(0.0f32..t1.max(0.1), (lo - pad)..(hi + pad))?;
+    chart
+        .configure_mesh()
+        .x_desc("t (s)")
+        .light_line_style(WHITE)
+        .draw()?;
+    for (pts, col) in bands {
+        let upper = pts.iter().map(|p| (p.0, p.1 + 2.0 * p.2));
+        let lower: Vec<(f32, f32)> = pts.iter().rev().map(|p| (p.0, p.1 - 2.0 * p.2)).collect();
+        let poly: Vec<(f32, f32)> = upper.chain(lower).collect();
+        chart.draw_series(std::iter::once(Polygon::new(poly, col.mix(0.25).filled())))?;
+        chart.draw_series(LineSeries::new(
+            pts.iter().map(|p| (p.0, p.1)),
+            col.stroke_width(2),
+        ))?;
+    }
+    for (pts, col) in lines {
+        chart.draw_series(LineSeries::new(pts.iter().copied(), col.stroke_width(1)))?;
+    }
+    Ok(())
+}
+
+/// Writes `dir/imitation_<scenario>_seed<seed>_it<i>.svg` for every captured measurement.
+pub fn draw(fig: &Figures, c: &Context, dir: &std::path::Path) -> Res {
+    let (h, d, dt) = (c.h, c.d, c.dt);
+    let red = RGBColor(200, 30, 30).to_rgba();
+    let blue = RGBColor(30, 60, 200).to_rgba();
+    let green = RGBColor(20, 140, 40).to_rgba();
+    let n_demo = c.demos.len() / ((h + 1) * d);
+    for (&i, (params, episodes)) in &fig.measured {
+        let rep = fig.reports.get(i).copied().unwrap_or_default();
+        let file = dir.join(format!(
+            "imitation_{}_seed{}_it{}.svg",
+            c.scenario.name(),
+            c.seed,
+            i
+        ));
+        let ((x0, x1), (y0, y1), size) = view(c.scenario);
+        let road_h = size.1.max(160);
+        let width = 1600u32;
+        let panel = 210u32;
+        let state_rows = d.div_ceil(3) as u32;
+        let total = 30 + road_h + panel + state_rows * panel;
+        let root = SVGBackend::new(&file, (width, total)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let root = root.titled(
+            &format!(
+                "{} seed {} iteration {} of {}: KL(env) {:.3e}, position error {:.1} m, {} / {} episodes completed, {} collided — {}",
+                c.scenario.name(),
+                c.seed,
+                i,
+                fig.reports.len() - 1,
+                rep.kl_env,
+                rep.position_error,
+                rep.completed,
+                episodes.len() / ((h + 1) * d),
+                rep.collided,
+                c.config
+            ),
+            ("sans-serif", 13),
+        )?;
+        let (top, rest) = root.split_vertically(road_h);
+        let (mid, bottom) = rest.split_vertically(panel);
+        // Road: policy episodes (blue) vs demonstrations (red).
+        let top = if size.0 < width {
+            top.split_horizontally(size.0).0
+        } else {
+            top
+        };
+        let mut chart = ChartBuilder::on(&top)
+            .margin(6)
+            .build_cartesian_2d(x0..x1, y0..y1)?;
+        let road = c.scenario.config().road().map_err(|e| e.message())?;
+        for lane in road.lanes() {
+            chart.draw_series(LineSeries::new(
+                sample(lane),
+                RGBColor(170, 170, 170).stroke_width(1),
+            ))?;
+        }
+        for b in road.borders() {
+            chart.draw_series(LineSeries::new(sample(b), BLACK.stroke_width(2)))?;
+        }
+        for (set, col) in [(c.demos, red), (episodes.as_slice(), blue)] {
+            for ep in set.chunks_exact((h + 1) * d) {
+                let pts = ep.chunks_exact(d).map(|x| (x[0], x[1]));
+                chart.draw_series(LineSeries::new(pts, col.mix(0.7).stroke_width(1)))?;
+            }
+        }
+        // Actions: policy (blue, per episode) vs expert (red, per demonstration).
+        let halves = mid.split_evenly((1, 2));
+        for (k, (area, name)) in halves
+            .iter()
+            .zip(["steering (rad)", "acceleration (m/s²)"])
+            .enumerate()
+        {
+            let mut lines = Vec::new();
+            for a in c.demo_actions.chunks_exact(h * 2).take(n_demo) {
+                let pts = a
+                    .chunks_exact(2)
+                    .enumerate()
+                    .map(|(t, u)| (t as f32 * dt, u[k]));
+                lines.push((pts.collect(), red.mix(0.5)));
+            }
+            for ep in episodes.chunks_exact((h + 1) * d) {
+                let acts = actions_of(c, params, ep);
+                let pts = acts.iter().enumerate().map(|(t, u)| (t as f32 * dt, u[k]));
+                lines.push((pts.collect(), blue.mix(0.7)));
+            }
+            time_panel(
+                area,
+                &format!("{name}: policy in ConSim (blue) vs expert (red)"),
+                &lines,
+                &[],
+            )?;
+        }
+        // States: model prediction ± 2 sd (green) vs expert ± 2 sd (red).
+        let cells = bottom.split_evenly((state_rows as usize, 3));
+        for (j, area) in cells.iter().enumerate().take(d) {
+            let band = |m: &[f32], cv: &[f32]| -> Vec<(f32, f32, f32)> {
+                (0..=h)
+                    .map(|t| {
+                        (
+                            t as f32 * dt,
+                            m[t * d + j],
+                            cv[(t * d + j) * d + j].max(0.0).sqrt(),
+                        )
+                    })
+                    .collect()
+            };
+            let mut bands = vec![(band(c.expert_means, c.expert_covs), red)];
+            let caption = match fig.predicted.get(&i) {
+                Some((m, cv)) => {
+                    bands.push((band(m, cv), green));
+                    format!(
+                        "{}: model prediction ±2 sd (green) vs expert ±2 sd (red)",
+                        state_name(c.scenario, j)
+                    )
+                }
+                None => format!(
+                    "{}: expert ±2 sd (no model prediction for the initial policy)",
+                    state_name(c.scenario, j)
+                ),
+            };
+            time_panel(area, &caption, &[], &bands)?;
+        }
+        root.present()?;
+        println!("wrote {}", file.display());
+    }
+    Ok(())
+}
