@@ -113,13 +113,15 @@ fn actions_of(c: &Context, params: &[f32], ep: &[f32]) -> Vec<[f32; 2]> {
 
 type Area<'a> = DrawingArea<SVGBackend<'a>, plotters::coord::Shift>;
 type Res = Result<(), Box<dyn std::error::Error>>;
+/// Points `(t, mean, sd)` of a band and its colour.
+type Band = (Vec<(f32, f32, f32)>, RGBAColor);
 
 /// Lines over time in one panel, each `(points, colour)`; `band` draws mean ± 2 sd areas.
 fn time_panel(
     area: &Area,
     caption: &str,
     lines: &[(Vec<(f32, f32)>, RGBAColor)],
-    bands: &[(Vec<(f32, f32, f32)>, RGBAColor)],
+    bands: &[Band],
 ) -> Res {
     let mut lo = f32::INFINITY;
     let mut hi = f32::NEG_INFINITY;

@@ -4,16 +4,19 @@
 //! divergence from the expert's to the policy's predicted state distribution (eq. 4.9, with
 //! the correct Gaussian KL) — and the policy optimiser of Algorithm 3 (gradient by
 //! backpropagation through the particle rollout, [`crate::rollout::tape`], global-norm
-//! clipping, Adam, a bounded number of iterations), and the learned policy saved for
-//! deployment ([`saved`]).
+//! clipping, Adam, a bounded number of iterations), the learned policy saved for
+//! deployment ([`saved`]), and the same optimiser driving from a learned reward (section
+//! 6.2.3, [`reward_cost`]).
 
 pub mod cost;
 pub mod expert;
 pub mod learn;
 pub mod optimise;
+pub mod reward_cost;
 pub mod saved;
 
 pub use cost::{gaussian_kl, CostWeights, TrajectoryCost};
 pub use expert::{demonstrate, expert_moments};
 pub use learn::{learn, ImitationSystem, IterationReport, LearnConfig, ReportSink};
-pub use optimise::{Adam, AdamConfig, PolicyOptimiser};
+pub use optimise::{Adam, AdamConfig, PolicyOptimiser, RolloutCost};
+pub use reward_cost::RewardCost;

@@ -142,10 +142,40 @@ impl<'a> Adam<'a> {
     }
 }
 
+/// A differentiable cost of the last run of a particle rollout: the imitation cost eq. 4.9
+/// ([`TrajectoryCost`], of the fitted moments) or minus the expected learned reward
+/// ([`super::RewardCost`], section 6.2.3, of the resampled particles).
+pub trait RolloutCost {
+    /// `J` of the last run of `rollout` (`H + 1` steps); with `grad`, `∂J/∂μ_t` and
+    /// `∂J/∂Σ_t` (`(H + 1) × D` and `(H + 1) × D²`, the layouts of [`Rollout::backward`]).
+    /// `work` holds at least [`TrajectoryCost::work_floats`]`(D)` floats.
+    ///
+    /// # Errors
+    /// The cost's own; `grad` is unspecified after an error.
+    fn of_rollout(
+        &self,
+        rollout: &Rollout,
+        grad: Option<(&mut [f32], &mut [f32])>,
+        work: &mut [f32],
+    ) -> Result<f32>;
+}
+
+impl RolloutCost for TrajectoryCost<'_> {
+    fn of_rollout(
+        &self,
+        rollout: &Rollout,
+        grad: Option<(&mut [f32], &mut [f32])>,
+        work: &mut [f32],
+    ) -> Result<f32> {
+        self.evaluate(rollout.means()?, rollout.covariances()?, grad, work)
+    }
+}
+
 /// What a policy is optimised against: the dynamics model, the action bounds, the policy's
-/// input scaling, the initial state distribution and the cost.
+/// input scaling, the initial state distribution and the cost (by default the imitation
+/// cost eq. 4.9).
 #[derive(Clone, Copy, Debug)]
-pub struct PolicyOptimiser<'p> {
+pub struct PolicyOptimiser<'p, C = TrajectoryCost<'p>> {
     /// The learnt dynamics model (read only).
     pub model: &'p Bnn<'p>,
     /// Policy shape `D → … → U`.
@@ -160,8 +190,8 @@ pub struct PolicyOptimiser<'p> {
     pub x0_mean: &'p [f32],
     /// Covariance of `p(x_0)` (`D²`).
     pub x0_cov: &'p [f32],
-    /// The imitation cost (its steps must be `H + 1`).
-    pub cost: TrajectoryCost<'p>,
+    /// The cost (its steps must be `H + 1`).
+    pub cost: C,
 }
 
 impl PolicyOptimiser<'_> {
@@ -171,7 +201,9 @@ impl PolicyOptimiser<'_> {
     pub const fn work_floats(param_count: usize, d: usize, h: usize) -> usize {
         4 * param_count + (h + 1) * (d + d * d) + TrajectoryCost::work_floats(d)
     }
+}
 
+impl<C: RolloutCost> PolicyOptimiser<'_, C> {
     /// The cost `J(θ)` of `params` (one taped run and the cost; no gradient).
     ///
     /// # Errors
@@ -192,8 +224,7 @@ impl PolicyOptimiser<'_> {
             self.x0_cov,
             tape,
         )?;
-        self.cost
-            .evaluate(rollout.means()?, rollout.covariances()?, None, work)
+        self.cost.of_rollout(rollout, None, work)
     }
 
     /// `J(θ)` and `∇_θ J` (unclipped) into `grad`.
@@ -225,12 +256,9 @@ impl PolicyOptimiser<'_> {
         let (dc, cw) = r
             .split_at_mut_checked((h + 1) * d * d)
             .ok_or(Error::BufferTooSmall)?;
-        let j = self.cost.evaluate(
-            rollout.means()?,
-            rollout.covariances()?,
-            Some((&mut *dm, &mut *dc)),
-            cw,
-        )?;
+        let j = self
+            .cost
+            .of_rollout(rollout, Some((&mut *dm, &mut *dc)), cw)?;
         rollout.backward(self.model, &policy, &self.scale, dm, dc, tape, grad)?;
         Ok(j)
     }
@@ -267,7 +295,7 @@ impl PolicyOptimiser<'_> {
         {
             return Err(Error::DimensionMismatch);
         }
-        if work.len() < Self::work_floats(p, c.state_dim(), c.horizon) {
+        if work.len() < PolicyOptimiser::work_floats(p, c.state_dim(), c.horizon) {
             return Err(Error::BufferTooSmall);
         }
         let (grad, r) = carve(work, p)?;
