@@ -7,14 +7,23 @@
 //! roundabout] [--seeds 5] [--first-seed 1] [--iterations 6] [--policy-iterations 100]
 //! [--particles 20] [--csv out.csv] [--figures docs/img]`
 //!
+//! With `--reward learned|true` (thesis section 6.2.3), the policy is optimised on minus
+//! the expected reward `w·φ` of the predicted particles instead ([`RewardCost`]): `w` the
+//! posterior mean after `--answers N` (20) answers of the summing user (the chapter 6
+//! experiment's candidate-set learner, whole-trajectory queries, seed = the run's seed), or
+//! `w_true`. The NPC's start jitter is then off, so its trajectory (per step, recorded
+//! under the scripted expert from the scenario's start) is the one the cost uses. Each seed
+//! ends with the true return `Σ_t w_true·φ` of the final policy and of the scripted
+//! expert over the same 10 ConSim episodes.
+//!
 //! With `--figures DIR`, writes figures 4.3–4.14 ([`imitation_plot`]) for the first,
-//! middle and last measurement of every seed to `DIR/imitation_<scenario>_seed<s>_it<i>.svg`.
+//! middle and last measurement of every seed to `DIR/imitation_<scenario>[_reward-learned|_reward-true]_seed<s>_it<i>.svg`.
 
 use consim_core::bnn::mlp::MlpShape;
 use consim_core::bnn::{Bnn, BnnConfig, BnnState, Dataset, DatasetLayout};
 use consim_core::imitation::optimise::AdamConfig;
 use consim_core::imitation::{
-    demonstrate, expert_moments, learn, ImitationSystem, IterationReport, LearnConfig,
+    demonstrate, expert_moments, ImitationSystem, IterationReport, LearnConfig,
 };
 use consim_core::rollout::tape::{Tape, TapeConfig, TapeState};
 use consim_core::rollout::{InputScale, Rollout, RolloutConfig, RolloutState};
@@ -22,9 +31,23 @@ use consim_core::scenario::Scenario;
 use consim_core::sim::{ExpertStyle, World};
 use std::io::Write;
 
+#[path = "experiment/active.rs"]
+mod active;
 mod imitation_plot;
 mod road_plot;
-use imitation_plot::{Context, Figures};
+use consim_core::features::{Features, FEATURES};
+use consim_core::imitation::{learn_with, RewardCost, TrajectoryCost};
+use consim_core::learn::Method;
+use consim_core::rollout::Policy;
+use consim_core::sim::{Action, Expert};
+use imitation_plot::{policy_action, Context, Figures};
+
+/// Which reward the policy is optimised on (`--reward`).
+#[derive(Clone, Copy, PartialEq)]
+enum RewardSource {
+    Learned,
+    True,
+}
 
 struct Args {
     scenario: Scenario,
@@ -35,6 +58,8 @@ struct Args {
     csv: Option<String>,
     figures: Option<String>,
     first_seed: u64,
+    reward: Option<RewardSource>,
+    answers: usize,
 }
 
 fn parse() -> Args {
@@ -47,6 +72,8 @@ fn parse() -> Args {
         csv: None,
         figures: None,
         first_seed: 1,
+        reward: None,
+        answers: 20,
     };
     let v: Vec<String> = std::env::args().skip(1).collect();
     let mut i = 0;
@@ -67,6 +94,17 @@ fn parse() -> Args {
             "--csv" => a.csv = Some(val),
             "--figures" => a.figures = Some(val),
             "--first-seed" => a.first_seed = val.parse().unwrap_or(1),
+            "--answers" => a.answers = val.parse().unwrap_or(20),
+            "--reward" => {
+                a.reward = match val.as_str() {
+                    "learned" => Some(RewardSource::Learned),
+                    "true" => Some(RewardSource::True),
+                    _ => {
+                        eprintln!("--reward learned|true");
+                        std::process::exit(2);
+                    }
+                }
+            }
             _ => {
                 eprintln!("unknown option {}", v[i]);
                 std::process::exit(2);
@@ -98,8 +136,89 @@ fn pooled_scale(states: &[f32], d: usize) -> (Vec<f32>, Vec<f32>) {
     )
 }
 
-fn run_seed(a: &Args, seed: u64) -> Vec<IterationReport> {
-    let cfg = a.scenario.config();
+/// The posterior mean after `answers` answers of the summing user (module docs).
+fn learned_w(scenario: Scenario, seed: u64, answers: usize) -> [f32; FEATURES] {
+    let rc = active::RunConfig {
+        scenario,
+        seed,
+        iterations: answers,
+        samples: 256,
+        candidates: 16,
+        acquisition: consim_core::query::Acquisition::InformationGain,
+        mode: consim_core::segment::PairMode::Joint,
+        synth: false,
+        user_gamma: 1.0,
+        selective_pair: active::SelectivePair::JointInformation,
+    };
+    let mut w = [0.0f32; FEATURES];
+    active::run(&rc, |s| {
+        if s.method == Method::Whole && s.iteration == answers {
+            let m = s.samples.len() / FEATURES;
+            for row in s.samples.chunks_exact(FEATURES) {
+                for (o, v) in w.iter_mut().zip(row) {
+                    *o += v / m as f32;
+                }
+            }
+        }
+    })
+    .expect("preference learning");
+    w
+}
+
+/// The NPC's states `[x, y, θ, v]` of steps `0..=H` under the scripted expert from the
+/// scenario's start (world seed 0; the caller turned the NPC jitter off).
+fn npc_trajectory(cfg: &consim_core::scenario::ScenarioConfig, style: &ExpertStyle) -> Vec<f32> {
+    let mut w = World::new(cfg).unwrap();
+    w.reset(0);
+    let mut e = Expert::new(style, 0).unwrap();
+    let mut out = w.npc_state().to_array().to_vec();
+    for _ in 0..cfg.horizon {
+        if !w.done() {
+            let u = e.act(&w);
+            w.step(&u).unwrap();
+        }
+        out.extend(w.npc_state().to_array());
+    }
+    out
+}
+
+/// Mean over `episodes` ConSim episodes (world seeds `base..`) of the true return
+/// `Σ_{t=1..H} w_true·φ(x_t)` (steps until the episode ends), driven by `drive`.
+fn true_return(
+    cfg: &consim_core::scenario::ScenarioConfig,
+    episodes: u64,
+    base: u64,
+    mut drive: impl FnMut(&World, u64) -> Action,
+) -> f64 {
+    let f = Features::new(cfg).unwrap();
+    let mut w = World::new(cfg).unwrap();
+    let mut total = 0.0f64;
+    for ep in 0..episodes {
+        w.reset(base + ep);
+        for _ in 0..cfg.horizon {
+            if w.done() {
+                break;
+            }
+            let u = drive(&w, base + ep);
+            w.step(&u).unwrap();
+            let phi = f.phi(w.ego(), &u, &w.npc_state()).unwrap();
+            let r: f32 = phi.iter().zip(active::W_TRUE).map(|(p, q)| p * q).sum();
+            total += r as f64;
+        }
+    }
+    total / episodes as f64
+}
+
+/// What one seed measured: the reports and, with `--reward`, `(w, policy return, expert
+/// return)`.
+type SeedResult = (Vec<IterationReport>, Option<([f32; FEATURES], f64, f64)>);
+
+fn run_seed(a: &Args, seed: u64) -> SeedResult {
+    let mut cfg = a.scenario.config();
+    if a.reward.is_some() {
+        cfg.npc_position_jitter = 0.0;
+        cfg.npc_speed_jitter = 0.0;
+    }
     let (h, d, u) = (cfg.horizon as usize, cfg.observation.len(), 2usize);
     let n_demo = 20;
     let style = ExpertStyle::default_for(a.scenario);
@@ -183,22 +302,65 @@ fn run_seed(a: &Args, seed: u64) -> Vec<IterationReport> {
         Vec::new()
     };
     let mut fig = Figures::new(n + 1, chosen);
-    if let Err(e) = learn(&mut sys, &lc, &mut fig) {
+    let features = Features::new(&cfg).unwrap();
+    let npc = npc_trajectory(&cfg, &style);
+    let w = a.reward.map(|r| match r {
+        RewardSource::Learned => learned_w(a.scenario, seed, a.answers),
+        RewardSource::True => active::W_TRUE,
+    });
+    let objective = w.map(|w| RewardCost::new(&features, w, &npc, h + 1).unwrap());
+    let run = match objective {
+        Some(c) => learn_with(&mut sys, &lc, Some(c), &mut fig),
+        None => learn_with::<TrajectoryCost>(&mut sys, &lc, None, &mut fig),
+    };
+    if let Err(e) = run {
         eprintln!("seed {seed}: loop stopped: {e}");
     }
+    let vp = cfg.vehicle;
+    let (low, high) = ([-vp.max_steer, -vp.max_accel], [vp.max_steer, vp.max_accel]);
+    let returns = w.map(|w| {
+        let scale = InputScale {
+            mean: &sm,
+            std: &ss,
+        };
+        let policy = Policy::new(shape, &params, &low, &high).unwrap();
+        let base = 5_000_000 + 100 * seed;
+        let pol = true_return(&cfg, 10, base, |world, _| {
+            let u = policy_action(&policy, &scale, &world.observe().0[..d]);
+            Action::new(u[0], u[1])
+        });
+        let mut expert: Option<(u64, Expert)> = None;
+        let exp = true_return(&cfg, 10, base, |world, ep| {
+            if expert.as_ref().is_none_or(|e| e.0 != ep) {
+                expert = Some((ep, Expert::new(&style, ep).unwrap()));
+            }
+            expert.as_mut().map(|e| e.1.act(world)).unwrap()
+        });
+        (w, pol, exp)
+    });
     if let Some(dir) = a.figures.as_ref() {
         let vp = cfg.vehicle;
         let ctx = Context {
             scenario: a.scenario,
             seed,
             config: format!(
-                "{} demos, BNN {d}+{u}-64-64-{}, policy {d}-32-32-{u}, K = {}, {} iterations × {} policy steps, 1000 training steps",
+                "{}{} demos, BNN {d}+{u}-64-64-{}, policy {d}-32-32-{u}, K = {}, {} iterations × {} policy steps, 1000 training steps",
+                match a.reward {
+                    None => String::new(),
+                    Some(RewardSource::True) => "cost −w_true·φ; ".into(),
+                    Some(RewardSource::Learned) => format!("cost −ŵ·φ, ŵ after {} answers; ", a.answers),
+                },
                 n_demo,
                 2 * d,
                 a.particles,
                 a.iterations,
                 a.policy_iterations
             ),
+            tag: match a.reward {
+                None => "",
+                Some(RewardSource::True) => "_reward-true",
+                Some(RewardSource::Learned) => "_reward-learned",
+            },
             demos: &demos,
             demo_actions: &demo_actions,
             expert_means: &em,
@@ -217,7 +379,7 @@ fn run_seed(a: &Args, seed: u64) -> Vec<IterationReport> {
         std::fs::create_dir_all(dir).expect("figure directory");
         imitation_plot::draw(&fig, &ctx, std::path::Path::new(dir)).expect("figures");
     }
-    fig.reports
+    (fig.reports, returns)
 }
 
 fn main() {
@@ -244,7 +406,12 @@ fn main() {
     let mut all = Vec::new();
     for seed in a.first_seed..a.first_seed + a.seeds {
         let t = std::time::Instant::now();
-        let r = run_seed(&a, seed);
+        let (r, returns) = run_seed(&a, seed);
+        if let Some((w, pol, exp)) = returns {
+            println!(
+                "seed {seed}: w = {w:.3?}; true return of the final policy {pol:.2}, of the scripted expert {exp:.2} (mean of 10 episodes)"
+            );
+        }
         for (i, x) in r.iter().enumerate() {
             println!(
                 "seed {seed} it {i}: KL(env) {:12.1}  KL(model) {:10.1}  mean position error {:6.2} m  completed {:2}/10  collided {:2}/10  data {}{}",

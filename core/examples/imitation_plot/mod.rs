@@ -67,6 +67,8 @@ pub struct Context<'a> {
     pub seed: u64,
     /// The configuration in words (for the title).
     pub config: String,
+    /// Inserted in the file names after the scenario (e.g. `_reward-learned`).
+    pub tag: &'static str,
     /// Demonstrations `N × (H + 1) × D` and their actions `N × H × 2`.
     pub demos: &'a [f32],
     pub demo_actions: &'a [f32],
@@ -92,22 +94,25 @@ fn state_name(s: Scenario, i: usize) -> &'static str {
     }
 }
 
+/// The deterministic policy's action for observation `x` (input scaled by `scale`).
+pub fn policy_action(policy: &Policy, scale: &InputScale, x: &[f32]) -> [f32; 2] {
+    let s: Vec<f32> = x
+        .iter()
+        .zip(scale.mean.iter().zip(scale.std))
+        .map(|(v, (m, sd))| (v - m) / sd)
+        .collect();
+    let mut acts = vec![0.0; policy.shape().act_total()];
+    let mut u = [0.0f32; 2];
+    policy.act(&s, 1, None, &mut acts, &mut u).expect("act");
+    u
+}
+
 /// The deterministic policy's actions at every step `0..H` of one episode's states.
 fn actions_of(c: &Context, params: &[f32], ep: &[f32]) -> Vec<[f32; 2]> {
     let policy = Policy::new(c.shape, params, &c.low, &c.high).expect("policy");
-    let mut acts = vec![0.0; c.shape.act_total()];
     ep.chunks_exact(c.d)
         .take(c.h)
-        .map(|x| {
-            let s: Vec<f32> = x
-                .iter()
-                .zip(c.scale.mean.iter().zip(c.scale.std))
-                .map(|(v, (m, sd))| (v - m) / sd)
-                .collect();
-            let mut u = [0.0f32; 2];
-            policy.act(&s, 1, None, &mut acts, &mut u).expect("act");
-            u
-        })
+        .map(|x| policy_action(&policy, &c.scale, x))
         .collect()
 }
 
@@ -173,7 +178,7 @@ fn time_panel(
     Ok(())
 }
 
-/// Writes `dir/imitation_<scenario>_seed<seed>_it<i>.svg` for every captured measurement.
+/// Writes `dir/imitation_<scenario><tag>_seed<seed>_it<i>.svg` for every captured measurement.
 pub fn draw(fig: &Figures, c: &Context, dir: &std::path::Path) -> Res {
     let (h, d, dt) = (c.h, c.d, c.dt);
     let red = RGBColor(200, 30, 30).to_rgba();
@@ -183,8 +188,9 @@ pub fn draw(fig: &Figures, c: &Context, dir: &std::path::Path) -> Res {
     for (&i, (params, episodes)) in &fig.measured {
         let rep = fig.reports.get(i).copied().unwrap_or_default();
         let file = dir.join(format!(
-            "imitation_{}_seed{}_it{}.svg",
+            "imitation_{}{}_seed{}_it{}.svg",
             c.scenario.name(),
+            c.tag,
             c.seed,
             i
         ));

@@ -12,7 +12,7 @@
 
 use super::cost::TrajectoryCost;
 use super::expert::expert_moments;
-use super::optimise::{Adam, AdamConfig, PolicyOptimiser};
+use super::optimise::{Adam, AdamConfig, PolicyOptimiser, RolloutCost};
 use crate::bnn::mlp::{self, MlpShape};
 use crate::bnn::model::{carve, row};
 use crate::bnn::{Bnn, Dataset};
@@ -162,6 +162,25 @@ impl ImitationSystem<'_, '_> {
     }
 }
 
+/// One policy optimisation on the model, then the cost of its result (the rollout then
+/// holds that policy's prediction); `None` if the optimisation failed on a non-finite
+/// gradient or a covariance that does not factor (`run` restored the parameters).
+fn optimise<C: RolloutCost>(
+    opt: &PolicyOptimiser<'_, C>,
+    rollout: &mut Rollout,
+    tape: &mut Tape,
+    params: &mut [f32],
+    adam: &mut Adam,
+    cfg: &LearnConfig,
+    ow: &mut [f32],
+) -> Result<Option<f32>> {
+    match opt.run(rollout, tape, params, adam, cfg.policy_iterations, None, ow) {
+        Err(Error::NonFinite | Error::NotPositiveDefinite) => Ok(None),
+        Err(e) => Err(e),
+        Ok(_) => opt.cost_of(rollout, tape, params, ow).map(Some),
+    }
+}
+
 /// The policy's action for one observation `x` (deterministic network: no dropout masks),
 /// squashed into the vehicle's bounds; `s` (`D`) and `acts` (`act_total`) are scratch.
 fn act(
@@ -182,14 +201,30 @@ fn act(
 /// Runs Algorithm 3 (module docs) and writes `cfg.iterations + 1` reports.
 ///
 /// # Errors
+/// As [`learn_with`].
+pub fn learn(
+    sys: &mut ImitationSystem,
+    cfg: &LearnConfig,
+    reports: &mut (impl ReportSink + ?Sized),
+) -> Result<()> {
+    learn_with::<TrajectoryCost>(sys, cfg, None, reports)
+}
+
+/// [`learn`] with the policy optimised on `objective` instead of the imitation cost, e.g.
+/// minus a learned reward ([`super::RewardCost`], section 6.2.3); `None` is [`learn`].
+/// The measurements are the same (the KL of the ConSim episodes against the expert
+/// distribution); `kl_model` then reports the objective on the model.
+///
+/// # Errors
 /// Checked first: [`LearnConfig::validate`]'s errors; [`Error::DimensionMismatch`] unless
 /// the shapes agree (`D` = the world's observation length, `U = 2`, the rollout's horizon =
 /// the scenario's, the expert moments `(H + 1)` steps, `reports` `iterations + 1` long);
 /// [`Error::BufferTooSmall`] for a short `work`. Later errors (a model or rollout failure)
 /// stop the loop; the objects then hold the state of the failed step.
-pub fn learn(
+pub fn learn_with<C: RolloutCost + Copy>(
     sys: &mut ImitationSystem,
     cfg: &LearnConfig,
+    objective: Option<C>,
     reports: &mut (impl ReportSink + ?Sized),
 ) -> Result<()> {
     cfg.validate()?;
@@ -331,6 +366,7 @@ pub fn learn(
         sys.model.train(sys.data, cfg.train_steps)?;
         sys.rollout
             .redraw(cfg.seed.wrapping_add(3_000_000 + it as u64))?;
+        let mut adam = Adam::new(cfg.adam, &mut *am, &mut *av)?;
         let opt = PolicyOptimiser {
             model: sys.model,
             shape,
@@ -341,22 +377,23 @@ pub fn learn(
             x0_cov,
             cost,
         };
-        let mut adam = Adam::new(cfg.adam, &mut *am, &mut *av)?;
-        let run = opt.run(
-            sys.rollout,
-            sys.tape,
-            sys.params,
-            &mut adam,
-            cfg.policy_iterations,
-            None,
-            ow,
-        );
-        match run {
-            // `run` restored the parameters: keep the policy and go on collecting data.
-            Err(Error::NonFinite | Error::NotPositiveDefinite) => rep.optimisation_failed = true,
-            Err(e) => return Err(e),
-            Ok(_) => {
-                rep.kl_model = opt.cost_of(sys.rollout, sys.tape, sys.params, ow)?;
+        let run = match objective {
+            Some(c) => optimise(
+                &opt.with_cost(c),
+                sys.rollout,
+                sys.tape,
+                sys.params,
+                &mut adam,
+                cfg,
+                ow,
+            ),
+            None => optimise(&opt, sys.rollout, sys.tape, sys.params, &mut adam, cfg, ow),
+        };
+        match run? {
+            // Keep the policy and go on collecting data.
+            None => rep.optimisation_failed = true,
+            Some(j) => {
+                rep.kl_model = j;
                 reports.predicted(it, sys.rollout.means()?, sys.rollout.covariances()?);
             }
         }

@@ -17,6 +17,6 @@ pub mod saved;
 
 pub use cost::{gaussian_kl, CostWeights, TrajectoryCost};
 pub use expert::{demonstrate, expert_moments};
-pub use learn::{learn, ImitationSystem, IterationReport, LearnConfig, ReportSink};
+pub use learn::{learn, learn_with, ImitationSystem, IterationReport, LearnConfig, ReportSink};
 pub use optimise::{Adam, AdamConfig, PolicyOptimiser, RolloutCost};
 pub use reward_cost::RewardCost;

@@ -203,6 +203,22 @@ impl PolicyOptimiser<'_> {
     }
 }
 
+impl<'p, C> PolicyOptimiser<'p, C> {
+    /// The same model, bounds, scaling and `p(x_0)` with another cost.
+    pub fn with_cost<C2>(&self, cost: C2) -> PolicyOptimiser<'p, C2> {
+        PolicyOptimiser {
+            model: self.model,
+            shape: self.shape,
+            low: self.low,
+            high: self.high,
+            scale: self.scale,
+            x0_mean: self.x0_mean,
+            x0_cov: self.x0_cov,
+            cost,
+        }
+    }
+}
+
 impl<C: RolloutCost> PolicyOptimiser<'_, C> {
     /// The cost `J(θ)` of `params` (one taped run and the cost; no gradient).
     ///
