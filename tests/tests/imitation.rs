@@ -182,3 +182,95 @@ fn wrong_report_count_is_rejected_before_anything_runs() {
     assert!(reps.iter().all(|x| *x == IterationReport::default()));
     assert!(params.iter().all(|v| *v == 0.0));
 }
+
+/// Section 6.2.3's cost through the whole rollout: the BPTT gradient of
+/// `−Σ_t E[w·φ(x_t)]` equals central finite differences of the cost (an untrained BNN on
+/// overtaking, H = 10, K = 8, policy 5-6-2; every tenth parameter).
+#[test]
+fn reward_cost_gradient_through_the_rollout_matches_finite_differences() {
+    use consim_core::features::Features;
+    use consim_core::imitation::{PolicyOptimiser, RewardCost};
+    use consim_core::rng::{Rng, StreamId};
+    let h = 10;
+    let mut cfg = Scenario::Overtaking.config();
+    cfg.horizon = h as u32;
+    let (d, u) = (5usize, 2usize);
+    let mut mcfg = BnnConfig::with_hidden(d, u, 16, 2);
+    mcfg.max_samples = 4;
+    let mut mst = BnnState::new(mcfg, 5).unwrap();
+    let mut marena = vec![0.0; mcfg.floats_needed()];
+    let model = Bnn::init(&mut mst, &mut marena).unwrap();
+    let shape = MlpShape::new(d, &[6], u);
+    let mut rcfg = RolloutConfig::new(&mcfg, shape, 8, h);
+    rcfg.policy_dropout = 0.0;
+    let mut rst = RolloutState::new(rcfg).unwrap();
+    let mut rarena = vec![0.0; rcfg.floats_needed()];
+    let mut rollout = Rollout::init(&mut rst, &mut rarena, 6).unwrap();
+    let tcfg = TapeConfig::new(rcfg, h);
+    let mut tst = TapeState::new(tcfg).unwrap();
+    let mut tarena = vec![0.0; tcfg.floats_needed()];
+    let mut tape = Tape::attach(&mut tst, &mut tarena).unwrap();
+    let features = Features::new(&cfg).unwrap();
+    let mut npc = Vec::new();
+    for t in 0..=h {
+        npc.extend([30.0 + t as f32, 0.0, 0.0, 10.0]);
+    }
+    let cost = RewardCost::new(&features, [-0.4, 0.6, -0.65, 0.15, -0.15], &npc, h + 1).unwrap();
+    let (em, ec) = (vec![0.0; (h + 1) * d], vec![1.0; (h + 1) * d * d]);
+    let kl = TrajectoryCost::new(&em, &ec, h + 1, d, CostWeights::default()).unwrap();
+    let (low, high) = ([-0.8f32, -5.0], [0.8f32, 5.0]);
+    let (x0, mut x0c) = ([0.0f32, 0.0, 0.0, 12.0, 0.0], [0.0f32; 25]);
+    for (i, v) in [0.5f32, 0.2, 0.01, 0.3, 0.01].iter().enumerate() {
+        x0c[i * 6] = *v;
+    }
+    let (sm, ss) = (
+        [50.0f32, 2.0, 0.0, 12.0, 0.0],
+        [50.0f32, 2.0, 0.1, 2.0, 1.0],
+    );
+    let opt = PolicyOptimiser {
+        model: &model,
+        shape,
+        low: &low,
+        high: &high,
+        scale: InputScale {
+            mean: &sm,
+            std: &ss,
+        },
+        x0_mean: &x0,
+        x0_cov: &x0c,
+        cost: kl,
+    }
+    .with_cost(cost);
+    let p = shape.param_count();
+    let mut params = vec![0.0f32; p];
+    consim_core::bnn::mlp::init_params(
+        &shape,
+        &mut Rng::stream(7, StreamId::IMITATION),
+        &mut params,
+    )
+    .unwrap();
+    let mut grad = vec![0.0f32; p];
+    let mut work = vec![0.0; consim_core::imitation::PolicyOptimiser::work_floats(p, d, h)];
+    let j = opt
+        .gradient(&mut rollout, &mut tape, &params, &mut grad, &mut work)
+        .unwrap();
+    assert!(j.is_finite() && j != 0.0);
+    let mut checked = 0;
+    for i in (0..p).step_by(10) {
+        let e = 1e-2f32;
+        let mut q = params.clone();
+        q[i] += e;
+        let jp = opt.cost_of(&mut rollout, &mut tape, &q, &mut work).unwrap() as f64;
+        q[i] -= 2.0 * e;
+        let jm = opt.cost_of(&mut rollout, &mut tape, &q, &mut work).unwrap() as f64;
+        let fd = (jp - jm) / (2.0 * e as f64);
+        let g = grad[i] as f64;
+        assert!(
+            (fd - g).abs() <= 0.05 * g.abs().max(fd.abs()) + 2e-3,
+            "param {i}: BPTT {g} vs FD {fd}"
+        );
+        checked += 1;
+    }
+    assert!(checked >= 5);
+    assert!(grad.iter().any(|g| *g != 0.0));
+}
