@@ -22,11 +22,14 @@ fn run(seed: u64, reports_len: usize) -> (Result<(), Error>, Vec<IterationReport
     (r, reports, params)
 }
 
+/// Expert means and covariances.
+type Moments = (Vec<f32>, Vec<f32>);
+
 /// The loop into any sink; also returns the expert moments.
 fn run_into(
     seed: u64,
     sink: &mut (impl ReportSink + ?Sized),
-) -> (Result<(), Error>, Vec<f32>, (Vec<f32>, Vec<f32>)) {
+) -> (Result<(), Error>, Vec<f32>, Moments) {
     let mut cfg = Scenario::Overtaking.config();
     cfg.horizon = H as u32;
     let (d, u) = (5usize, 2usize);
