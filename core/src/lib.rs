@@ -5,10 +5,11 @@
 //! scenarios (chapter 3), small Bayesian dynamics models and imitation by probabilistic
 //! trajectory matching — the method of the thesis in `shared/seeds/`: chapter 3 (ConSim,
 //! [`sim`]), chapter 4 (BNN dynamics [`bnn`], particle rollout and its adjoint [`rollout`],
-//! expert distribution, KL cost and the Algorithm 3 loop [`imitation`]; the thesis' figures
-//! 4.3–4.14 are not reproduced yet), chapters 5–6 (preference learning with segmentation:
-//! [`features`], [`segment`], [`reward`], [`query`]). Not covered: driving from a learned
-//! reward (section 6.2.3, figures 6.3/6.4).
+//! expert distribution, KL cost and the Algorithm 3 loop [`imitation`]; figures 4.3–4.14 by
+//! `examples/imitation.rs --figures`), chapters 5–6 (preference learning with segmentation:
+//! [`features`], [`segment`], [`reward`], [`query`]) and driving from a learned reward
+//! (section 6.2.3, [`imitation::RewardCost`]; compared on the true reward by
+//! `examples/imitation.rs --reward`, figures 6.3/6.4 as a table and trajectory figures).
 //!
 //! Rules this crate keeps (see `DESIGN.md` section 3):
 //! - **No allocation**: neither `std` nor `alloc` is linked. Every buffer has a size fixed at
