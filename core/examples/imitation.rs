@@ -14,7 +14,9 @@
 //! `w_true`. The NPC's start jitter is then off, so its trajectory (per step, recorded
 //! under the scripted expert from the scenario's start) is the one the cost uses. Each seed
 //! ends with the true return `Σ_t w_true·φ` of the final policy and of the scripted
-//! expert over the same 10 ConSim episodes.
+//! expert over the same 10 ConSim episodes. `--reward both` runs every seed with both and,
+//! with `--figures DIR`, draws figure 6.4's comparison to
+//! `DIR/imitation_<scenario>_reward_returns.svg`.
 //!
 //! With `--figures DIR`, writes figures 4.3–4.14 ([`imitation_plot`]) for the first,
 //! middle and last measurement of every seed to `DIR/imitation_<scenario>[_reward-learned|_reward-true]_seed<s>_it<i>.svg`.
@@ -49,6 +51,7 @@ enum RewardSource {
     True,
 }
 
+#[derive(Clone)]
 struct Args {
     scenario: Scenario,
     seeds: u64,
@@ -59,6 +62,8 @@ struct Args {
     figures: Option<String>,
     first_seed: u64,
     reward: Option<RewardSource>,
+    /// `--reward both`: every seed with the learned and with the true reward.
+    both: bool,
     answers: usize,
 }
 
@@ -73,6 +78,7 @@ fn parse() -> Args {
         figures: None,
         first_seed: 1,
         reward: None,
+        both: false,
         answers: 20,
     };
     let v: Vec<String> = std::env::args().skip(1).collect();
@@ -99,8 +105,12 @@ fn parse() -> Args {
                 a.reward = match val.as_str() {
                     "learned" => Some(RewardSource::Learned),
                     "true" => Some(RewardSource::True),
+                    "both" => {
+                        a.both = true;
+                        Some(RewardSource::Learned)
+                    }
                     _ => {
-                        eprintln!("--reward learned|true");
+                        eprintln!("--reward learned|true|both");
                         std::process::exit(2);
                     }
                 }
@@ -133,6 +143,27 @@ fn pooled_scale(states: &[f32], d: usize) -> (Vec<f32>, Vec<f32>) {
     (
         m.iter().map(|v| *v as f32).collect(),
         s.iter().map(|v| (v.sqrt() as f32).max(0.1)).collect(),
+    )
+}
+
+/// `/learned-reward`, `/true-reward` or nothing (imitation): the run's label.
+fn reward_label(m: Option<RewardSource>) -> &'static str {
+    match m {
+        None => "",
+        Some(RewardSource::Learned) => "/learned-reward",
+        Some(RewardSource::True) => "/true-reward",
+    }
+}
+
+/// The configuration of a `--reward both` run in words (the returns figure's title).
+fn a_words(a: &Args) -> String {
+    format!(
+        "{}, {} iterations × {} policy steps, K = {}, ŵ after {} answers",
+        a.scenario.name(),
+        a.iterations,
+        a.policy_iterations,
+        a.particles,
+        a.answers
     )
 }
 
@@ -404,37 +435,59 @@ fn main() {
         a.particles
     );
     let mut all = Vec::new();
+    let modes = if a.both {
+        vec![Some(RewardSource::Learned), Some(RewardSource::True)]
+    } else {
+        vec![a.reward]
+    };
+    let mut returns_all = Vec::new();
     for seed in a.first_seed..a.first_seed + a.seeds {
-        let t = std::time::Instant::now();
-        let (r, returns) = run_seed(&a, seed);
-        if let Some((w, pol, exp)) = returns {
-            println!(
-                "seed {seed}: w = {w:.3?}; true return of the final policy {pol:.2}, of the scripted expert {exp:.2} (mean of 10 episodes)"
+        for mode in &modes {
+            let am = Args {
+                reward: *mode,
+                ..a.clone()
+            };
+            let t = std::time::Instant::now();
+            let (r, returns) = run_seed(&am, seed);
+            if let Some((w, pol, exp)) = returns {
+                println!(
+                "seed {seed}: {} w = {w:.3?}; true return of the final policy {pol:.2}, of the scripted expert {exp:.2} (mean of 10 episodes)",
+                reward_label(*mode)
             );
-        }
-        for (i, x) in r.iter().enumerate() {
-            println!(
+                returns_all.push((seed, *mode == Some(RewardSource::Learned), pol, exp));
+            }
+            for (i, x) in r.iter().enumerate() {
+                println!(
                 "seed {seed} it {i}: KL(env) {:12.1}  KL(model) {:10.1}  mean position error {:6.2} m  completed {:2}/10  collided {:2}/10  data {}{}",
                 x.kl_env, x.kl_model, x.position_error, x.completed, x.collided, x.transitions,
                 if x.optimisation_failed { "  (optimisation failed, policy kept)" } else { "" }
             );
-            if let Some(f) = csv.as_mut() {
-                writeln!(
-                    f,
-                    "{},{seed},{i},{},{},{},{},{},{}",
-                    a.scenario.name(),
-                    x.kl_env,
-                    x.kl_model,
-                    x.position_error,
-                    x.completed,
-                    x.collided,
-                    x.transitions
-                )
-                .unwrap();
+                if let Some(f) = csv.as_mut() {
+                    writeln!(
+                        f,
+                        "{}{},{seed},{i},{},{},{},{},{},{}",
+                        a.scenario.name(),
+                        reward_label(*mode),
+                        x.kl_env,
+                        x.kl_model,
+                        x.position_error,
+                        x.completed,
+                        x.collided,
+                        x.transitions
+                    )
+                    .unwrap();
+                }
             }
+            println!("seed {seed}: {:.1} s", t.elapsed().as_secs_f64());
+            all.push(r);
         }
-        println!("seed {seed}: {:.1} s", t.elapsed().as_secs_f64());
-        all.push(r);
+    }
+    if let (true, Some(dir)) = (a.both, a.figures.as_ref()) {
+        let file = std::path::Path::new(dir).join(format!(
+            "imitation_{}_reward_returns.svg",
+            a.scenario.name()
+        ));
+        imitation_plot::draw_returns(&returns_all, &a_words(&a), &file).expect("returns figure");
     }
     let first: Vec<f64> = all.iter().map(|r| r[0].kl_env as f64).collect();
     let last: Vec<f64> = all.iter().map(|r| r[r.len() - 1].kl_env as f64).collect();

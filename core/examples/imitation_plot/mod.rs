@@ -307,3 +307,96 @@ pub fn draw(fig: &Figures, c: &Context, dir: &std::path::Path) -> Res {
     }
     Ok(())
 }
+
+/// Figure 6.4's comparison: per seed and as mean ± s.e. over seeds, the true return of the
+/// policy from the learned reward (blue), from `w_true` (green) and of the scripted expert
+/// (red). `runs`: `(seed, learned?, policy return, expert return)`.
+pub fn draw_returns(runs: &[(u64, bool, f64, f64)], config: &str, file: &std::path::Path) -> Res {
+    let mut seeds: Vec<u64> = runs.iter().map(|r| r.0).collect();
+    seeds.dedup();
+    let pick = |learned: Option<bool>| -> Vec<f64> {
+        seeds
+            .iter()
+            .map(|s| {
+                runs.iter()
+                    .find(|r| r.0 == *s && learned.is_none_or(|l| r.1 == l))
+                    .map(|r| if learned.is_some() { r.2 } else { r.3 })
+                    .unwrap_or(f64::NAN)
+            })
+            .collect()
+    };
+    let groups = [
+        (
+            pick(Some(true)),
+            RGBColor(30, 60, 200),
+            "policy from learned ŵ",
+        ),
+        (
+            pick(Some(false)),
+            RGBColor(20, 140, 40),
+            "policy from w_true",
+        ),
+        (pick(None), RGBColor(200, 30, 30), "scripted expert"),
+    ];
+    let stats = |v: &[f64]| {
+        let n = v.len() as f64;
+        let m = v.iter().sum::<f64>() / n;
+        let sd = (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt();
+        (m, sd / n.sqrt())
+    };
+    let all: Vec<f64> = groups.iter().flat_map(|g| g.0.iter().copied()).collect();
+    let lo = all.iter().copied().fold(0.0f64, f64::min) * 1.15;
+    let hi = all.iter().copied().fold(0.0f64, f64::max) * 1.6;
+    let root = SVGBackend::new(file, (900, 420)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let n = seeds.len() + 1;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!("true return Σ w_true·φ (mean of 10 ConSim episodes) — {config}"),
+            ("sans-serif", 14),
+        )
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(50)
+        .build_cartesian_2d(0.0f64..n as f64, lo..hi)?;
+    let labels: Vec<String> = seeds
+        .iter()
+        .map(|s| format!("seed {s}"))
+        .chain(std::iter::once("mean ± s.e.".to_string()))
+        .collect();
+    chart.configure_mesh().x_labels(0).disable_x_mesh().draw()?;
+    chart.draw_series(
+        labels
+            .iter()
+            .enumerate()
+            .map(|(i, l)| Text::new(l.clone(), (i as f64 + 0.35, lo), ("sans-serif", 13))),
+    )?;
+    for (k, (vals, col, name)) in groups.iter().enumerate() {
+        let x0 = |i: usize| i as f64 + 0.15 + 0.23 * k as f64;
+        let (m, se) = stats(vals);
+        let bars = vals
+            .iter()
+            .copied()
+            .chain(std::iter::once(m))
+            .enumerate()
+            .map(|(i, v)| Rectangle::new([(x0(i), 0.0), (x0(i) + 0.2, v)], col.filled()));
+        chart
+            .draw_series(bars)?
+            .label(*name)
+            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], col.filled()));
+        let xm = x0(seeds.len()) + 0.1;
+        chart.draw_series(std::iter::once(PathElement::new(
+            vec![(xm, m - se), (xm, m + se)],
+            BLACK.stroke_width(2),
+        )))?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperMiddle)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
+    root.present()?;
+    println!("wrote {}", file.display());
+    Ok(())
+}
