@@ -9,7 +9,7 @@
 //! `examples/imitation.rs --figures`), chapters 5–6 (preference learning with segmentation:
 //! [`features`], [`segment`], [`reward`], [`query`]) and driving from a learned reward
 //! (section 6.2.3, [`imitation::RewardCost`]; compared on the true reward by
-//! `examples/imitation.rs --reward`, figures 6.3/6.4 as a table and trajectory figures).
+//! `examples/imitation.rs --reward`, with figures 6.3/6.4-style plots).
 //!
 //! Rules this crate keeps (see `DESIGN.md` section 3):
 //! - **No allocation**: neither `std` nor `alloc` is linked. Every buffer has a size fixed at
