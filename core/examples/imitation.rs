@@ -4,13 +4,28 @@
 //! model after optimisation, and the share of completed / collided episodes.
 //!
 //! `cargo run --release -p consim-core --example imitation -- [--scenario overtaking|merge|
-//! roundabout] [--seeds 5] [--iterations 6] [--policy-iterations 100] [--csv out.csv]`
+//! roundabout] [--seeds 5] [--first-seed 1] [--iterations 6] [--policy-iterations 100]
+//! [--particles 20] [--csv out.csv] [--figures docs/img]`
+//!
+//! With `--reward learned|true` (thesis section 6.2.3), the policy is optimised on minus
+//! the expected reward `w·φ` of the predicted particles instead ([`RewardCost`]): `w` the
+//! posterior mean after `--answers N` (20) answers of the summing user (the chapter 6
+//! experiment's candidate-set learner, whole-trajectory queries, seed = the run's seed), or
+//! `w_true`. The NPC's start jitter is then off, so its trajectory (per step, recorded
+//! under the scripted expert from the scenario's start) is the one the cost uses. Each seed
+//! ends with the true return `Σ_t w_true·φ` of the final policy and of the scripted
+//! expert over the same 10 ConSim episodes. `--reward both` runs every seed with both and,
+//! with `--figures DIR`, draws figure 6.4's comparison to
+//! `DIR/imitation_<scenario>_reward_returns.svg`.
+//!
+//! With `--figures DIR`, writes figures 4.3–4.14 ([`imitation_plot`]) for the first,
+//! middle and last measurement of every seed to `DIR/imitation_<scenario>[_reward-learned|_reward-true]_seed<s>_it<i>.svg`.
 
 use consim_core::bnn::mlp::MlpShape;
 use consim_core::bnn::{Bnn, BnnConfig, BnnState, Dataset, DatasetLayout};
 use consim_core::imitation::optimise::AdamConfig;
 use consim_core::imitation::{
-    demonstrate, expert_moments, learn, ImitationSystem, IterationReport, LearnConfig,
+    demonstrate, expert_moments, ImitationSystem, IterationReport, LearnConfig,
 };
 use consim_core::rollout::tape::{Tape, TapeConfig, TapeState};
 use consim_core::rollout::{InputScale, Rollout, RolloutConfig, RolloutState};
@@ -18,6 +33,25 @@ use consim_core::scenario::Scenario;
 use consim_core::sim::{ExpertStyle, World};
 use std::io::Write;
 
+#[path = "experiment/active.rs"]
+mod active;
+mod imitation_plot;
+mod road_plot;
+use consim_core::features::{Features, FEATURES};
+use consim_core::imitation::{learn_with, RewardCost, TrajectoryCost};
+use consim_core::learn::Method;
+use consim_core::rollout::Policy;
+use consim_core::sim::{Action, Expert};
+use imitation_plot::{policy_action, Context, Figures};
+
+/// Which reward the policy is optimised on (`--reward`).
+#[derive(Clone, Copy, PartialEq)]
+enum RewardSource {
+    Learned,
+    True,
+}
+
+#[derive(Clone)]
 struct Args {
     scenario: Scenario,
     seeds: u64,
@@ -25,6 +59,12 @@ struct Args {
     policy_iterations: usize,
     particles: usize,
     csv: Option<String>,
+    figures: Option<String>,
+    first_seed: u64,
+    reward: Option<RewardSource>,
+    /// `--reward both`: every seed with the learned and with the true reward.
+    both: bool,
+    answers: usize,
 }
 
 fn parse() -> Args {
@@ -35,6 +75,11 @@ fn parse() -> Args {
         policy_iterations: 100,
         particles: 20,
         csv: None,
+        figures: None,
+        first_seed: 1,
+        reward: None,
+        both: false,
+        answers: 20,
     };
     let v: Vec<String> = std::env::args().skip(1).collect();
     let mut i = 0;
@@ -53,6 +98,23 @@ fn parse() -> Args {
             "--policy-iterations" => a.policy_iterations = val.parse().unwrap_or(100),
             "--particles" => a.particles = val.parse().unwrap_or(20),
             "--csv" => a.csv = Some(val),
+            "--figures" => a.figures = Some(val),
+            "--first-seed" => a.first_seed = val.parse().unwrap_or(1),
+            "--answers" => a.answers = val.parse().unwrap_or(20),
+            "--reward" => {
+                a.reward = match val.as_str() {
+                    "learned" => Some(RewardSource::Learned),
+                    "true" => Some(RewardSource::True),
+                    "both" => {
+                        a.both = true;
+                        Some(RewardSource::Learned)
+                    }
+                    _ => {
+                        eprintln!("--reward learned|true|both");
+                        std::process::exit(2);
+                    }
+                }
+            }
             _ => {
                 eprintln!("unknown option {}", v[i]);
                 std::process::exit(2);
@@ -84,13 +146,124 @@ fn pooled_scale(states: &[f32], d: usize) -> (Vec<f32>, Vec<f32>) {
     )
 }
 
-fn run_seed(a: &Args, seed: u64) -> Vec<IterationReport> {
-    let cfg = a.scenario.config();
+/// `/learned-reward`, `/true-reward` or nothing (imitation): the run's label.
+fn reward_label(m: Option<RewardSource>) -> &'static str {
+    match m {
+        None => "",
+        Some(RewardSource::Learned) => "/learned-reward",
+        Some(RewardSource::True) => "/true-reward",
+    }
+}
+
+/// The configuration of a `--reward both` run in words (the returns figure's title).
+fn a_words(a: &Args) -> String {
+    format!(
+        "{}, {} iterations × {} policy steps, K = {}, ŵ after {} answers",
+        a.scenario.name(),
+        a.iterations,
+        a.policy_iterations,
+        a.particles,
+        a.answers
+    )
+}
+
+/// The posterior mean after `answers` answers of the summing user (module docs).
+fn learned_w(scenario: Scenario, seed: u64, answers: usize) -> [f32; FEATURES] {
+    let rc = active::RunConfig {
+        scenario,
+        seed,
+        iterations: answers,
+        samples: 256,
+        candidates: 16,
+        acquisition: consim_core::query::Acquisition::InformationGain,
+        mode: consim_core::segment::PairMode::Joint,
+        synth: false,
+        user_gamma: 1.0,
+        selective_pair: active::SelectivePair::JointInformation,
+    };
+    let mut w = [0.0f32; FEATURES];
+    active::run(&rc, |s| {
+        if s.method == Method::Whole && s.iteration == answers {
+            let m = s.samples.len() / FEATURES;
+            for row in s.samples.chunks_exact(FEATURES) {
+                for (o, v) in w.iter_mut().zip(row) {
+                    *o += v / m as f32;
+                }
+            }
+        }
+    })
+    .expect("preference learning");
+    w
+}
+
+/// The NPC's states `[x, y, θ, v]` of steps `0..=H` under the scripted expert from the
+/// scenario's start (world seed 0; the caller turned the NPC jitter off).
+fn npc_trajectory(cfg: &consim_core::scenario::ScenarioConfig, style: &ExpertStyle) -> Vec<f32> {
+    let mut w = World::new(cfg).unwrap();
+    w.reset(0);
+    let mut e = Expert::new(style, 0).unwrap();
+    let mut out = w.npc_state().to_array().to_vec();
+    for _ in 0..cfg.horizon {
+        if !w.done() {
+            let u = e.act(&w);
+            w.step(&u).unwrap();
+        }
+        out.extend(w.npc_state().to_array());
+    }
+    out
+}
+
+/// Mean over `episodes` ConSim episodes (world seeds `base..`) of the true return
+/// `Σ_{t=1..H} w_true·φ(x_t)` (steps until the episode ends), driven by `drive`.
+fn true_return(
+    cfg: &consim_core::scenario::ScenarioConfig,
+    episodes: u64,
+    base: u64,
+    mut drive: impl FnMut(&World, u64) -> Action,
+) -> f64 {
+    let f = Features::new(cfg).unwrap();
+    let mut w = World::new(cfg).unwrap();
+    let mut total = 0.0f64;
+    for ep in 0..episodes {
+        w.reset(base + ep);
+        for _ in 0..cfg.horizon {
+            if w.done() {
+                break;
+            }
+            let u = drive(&w, base + ep);
+            w.step(&u).unwrap();
+            let phi = f.phi(w.ego(), &u, &w.npc_state()).unwrap();
+            let r: f32 = phi.iter().zip(active::W_TRUE).map(|(p, q)| p * q).sum();
+            total += r as f64;
+        }
+    }
+    total / episodes as f64
+}
+
+/// What one seed measured: the reports and, with `--reward`, `(w, policy return, expert
+/// return)`.
+type SeedResult = (Vec<IterationReport>, Option<([f32; FEATURES], f64, f64)>);
+
+fn run_seed(a: &Args, seed: u64) -> SeedResult {
+    let mut cfg = a.scenario.config();
+    if a.reward.is_some() {
+        cfg.npc_position_jitter = 0.0;
+        cfg.npc_speed_jitter = 0.0;
+    }
     let (h, d, u) = (cfg.horizon as usize, cfg.observation.len(), 2usize);
     let n_demo = 20;
     let style = ExpertStyle::default_for(a.scenario);
     let mut demos = vec![0.0f32; n_demo * (h + 1) * d];
-    demonstrate(&cfg, &style, n_demo, 10_000 + seed, &mut demos, None).unwrap();
+    let mut demo_actions = vec![0.0f32; n_demo * h * u];
+    demonstrate(
+        &cfg,
+        &style,
+        n_demo,
+        10_000 + seed,
+        &mut demos,
+        Some(&mut demo_actions),
+    )
+    .unwrap();
     let floor = 1e-3;
     let (mut em, mut ec) = (vec![0.0; (h + 1) * d], vec![0.0; (h + 1) * d * d]);
     expert_moments(&demos, n_demo, h + 1, d, floor, &mut em, &mut ec).unwrap();
@@ -153,11 +326,91 @@ fn run_seed(a: &Args, seed: u64) -> Vec<IterationReport> {
         },
         work: &mut work,
     };
-    let mut reports = vec![IterationReport::default(); a.iterations + 1];
-    if let Err(e) = learn(&mut sys, &lc, &mut reports[..]) {
+    let n = a.iterations;
+    let chosen = if a.figures.is_some() {
+        vec![0, n / 2, n]
+    } else {
+        Vec::new()
+    };
+    let mut fig = Figures::new(n + 1, chosen);
+    let features = Features::new(&cfg).unwrap();
+    let npc = npc_trajectory(&cfg, &style);
+    let w = a.reward.map(|r| match r {
+        RewardSource::Learned => learned_w(a.scenario, seed, a.answers),
+        RewardSource::True => active::W_TRUE,
+    });
+    let objective = w.map(|w| RewardCost::new(&features, w, &npc, h + 1).unwrap());
+    let run = match objective {
+        Some(c) => learn_with(&mut sys, &lc, Some(c), &mut fig),
+        None => learn_with::<TrajectoryCost>(&mut sys, &lc, None, &mut fig),
+    };
+    if let Err(e) = run {
         eprintln!("seed {seed}: loop stopped: {e}");
     }
-    reports
+    let vp = cfg.vehicle;
+    let (low, high) = ([-vp.max_steer, -vp.max_accel], [vp.max_steer, vp.max_accel]);
+    let returns = w.map(|w| {
+        let scale = InputScale {
+            mean: &sm,
+            std: &ss,
+        };
+        let policy = Policy::new(shape, &params, &low, &high).unwrap();
+        let base = 5_000_000 + 100 * seed;
+        let pol = true_return(&cfg, 10, base, |world, _| {
+            let u = policy_action(&policy, &scale, &world.observe().0[..d]);
+            Action::new(u[0], u[1])
+        });
+        let mut expert: Option<(u64, Expert)> = None;
+        let exp = true_return(&cfg, 10, base, |world, ep| {
+            if expert.as_ref().is_none_or(|e| e.0 != ep) {
+                expert = Some((ep, Expert::new(&style, ep).unwrap()));
+            }
+            expert.as_mut().map(|e| e.1.act(world)).unwrap()
+        });
+        (w, pol, exp)
+    });
+    if let Some(dir) = a.figures.as_ref() {
+        let vp = cfg.vehicle;
+        let ctx = Context {
+            scenario: a.scenario,
+            seed,
+            config: format!(
+                "{}{} demos, BNN {d}+{u}-64-64-{}, policy {d}-32-32-{u}, K = {}, {} iterations × {} policy steps, 1000 training steps",
+                match a.reward {
+                    None => String::new(),
+                    Some(RewardSource::True) => "cost −w_true·φ; ".into(),
+                    Some(RewardSource::Learned) => format!("cost −ŵ·φ, ŵ after {} answers; ", a.answers),
+                },
+                n_demo,
+                2 * d,
+                a.particles,
+                a.iterations,
+                a.policy_iterations
+            ),
+            tag: match a.reward {
+                None => "",
+                Some(RewardSource::True) => "_reward-true",
+                Some(RewardSource::Learned) => "_reward-learned",
+            },
+            demos: &demos,
+            demo_actions: &demo_actions,
+            expert_means: &em,
+            expert_covs: &ec,
+            shape,
+            scale: InputScale {
+                mean: &sm,
+                std: &ss,
+            },
+            low: [-vp.max_steer, -vp.max_accel],
+            high: [vp.max_steer, vp.max_accel],
+            h,
+            d,
+            dt: vp.dt,
+        };
+        std::fs::create_dir_all(dir).expect("figure directory");
+        imitation_plot::draw(&fig, &ctx, std::path::Path::new(dir)).expect("figures");
+    }
+    (fig.reports, returns)
 }
 
 fn main() {
@@ -182,32 +435,59 @@ fn main() {
         a.particles
     );
     let mut all = Vec::new();
-    for seed in 1..=a.seeds {
-        let t = std::time::Instant::now();
-        let r = run_seed(&a, seed);
-        for (i, x) in r.iter().enumerate() {
-            println!(
+    let modes = if a.both {
+        vec![Some(RewardSource::Learned), Some(RewardSource::True)]
+    } else {
+        vec![a.reward]
+    };
+    let mut returns_all = Vec::new();
+    for seed in a.first_seed..a.first_seed + a.seeds {
+        for mode in &modes {
+            let am = Args {
+                reward: *mode,
+                ..a.clone()
+            };
+            let t = std::time::Instant::now();
+            let (r, returns) = run_seed(&am, seed);
+            if let Some((w, pol, exp)) = returns {
+                println!(
+                "seed {seed}: {} w = {w:.3?}; true return of the final policy {pol:.2}, of the scripted expert {exp:.2} (mean of 10 episodes)",
+                reward_label(*mode)
+            );
+                returns_all.push((seed, *mode == Some(RewardSource::Learned), pol, exp));
+            }
+            for (i, x) in r.iter().enumerate() {
+                println!(
                 "seed {seed} it {i}: KL(env) {:12.1}  KL(model) {:10.1}  mean position error {:6.2} m  completed {:2}/10  collided {:2}/10  data {}{}",
                 x.kl_env, x.kl_model, x.position_error, x.completed, x.collided, x.transitions,
                 if x.optimisation_failed { "  (optimisation failed, policy kept)" } else { "" }
             );
-            if let Some(f) = csv.as_mut() {
-                writeln!(
-                    f,
-                    "{},{seed},{i},{},{},{},{},{},{}",
-                    a.scenario.name(),
-                    x.kl_env,
-                    x.kl_model,
-                    x.position_error,
-                    x.completed,
-                    x.collided,
-                    x.transitions
-                )
-                .unwrap();
+                if let Some(f) = csv.as_mut() {
+                    writeln!(
+                        f,
+                        "{}{},{seed},{i},{},{},{},{},{},{}",
+                        a.scenario.name(),
+                        reward_label(*mode),
+                        x.kl_env,
+                        x.kl_model,
+                        x.position_error,
+                        x.completed,
+                        x.collided,
+                        x.transitions
+                    )
+                    .unwrap();
+                }
             }
+            println!("seed {seed}: {:.1} s", t.elapsed().as_secs_f64());
+            all.push(r);
         }
-        println!("seed {seed}: {:.1} s", t.elapsed().as_secs_f64());
-        all.push(r);
+    }
+    if let (true, Some(dir)) = (a.both, a.figures.as_ref()) {
+        let file = std::path::Path::new(dir).join(format!(
+            "imitation_{}_reward_returns.svg",
+            a.scenario.name()
+        ));
+        imitation_plot::draw_returns(&returns_all, &a_words(&a), &file).expect("returns figure");
     }
     let first: Vec<f64> = all.iter().map(|r| r[0].kl_env as f64).collect();
     let last: Vec<f64> = all.iter().map(|r| r[r.len() - 1].kl_env as f64).collect();
