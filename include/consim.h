@@ -566,7 +566,7 @@ constexpr size_t consim_learner_footprint_bytes_(size_t header, size_t align, si
  * ABI version: bumped on every incompatible change of a signature, struct or constant.
  * Compare `consim_abi_version()` with this macro at start-up.
  */
-#define CONSIM_ABI_VERSION 2
+#define CONSIM_ABI_VERSION 3
 
 /**
  * Alignment in bytes that object memory passed to any `consim_X_init` must have.
