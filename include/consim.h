@@ -160,7 +160,7 @@ constexpr size_t consim_posterior_footprint_bytes_(size_t header, size_t align, 
  * per-step records). Equals consim_synthesis_work_floats() (checked by
  * examples_c/synthesize.c).
  */
-#define CONSIM_SYNTHESIS_FLOATS_(h) (1700u + 62u * (h) + 16u)
+#define CONSIM_SYNTHESIS_FLOATS_(h) (1700u + 62u * (h) + 96u)
 #if defined(__cplusplus)
 constexpr size_t consim_synthesis_work_floats_(size_t h) { return CONSIM_SYNTHESIS_FLOATS_(h); }
 #  define CONSIM_SYNTHESIS_WORK_FLOATS(h) (consim_synthesis_work_floats_(h))
@@ -180,7 +180,7 @@ constexpr size_t consim_synthesis_work_floats_(size_t h) { return CONSIM_SYNTHES
  */
 #define CONSIM_LEARNER_FLOATS_(d, m, c, s, n, h) \
     ((m) * ((d) + 3u) + (c) * ((d) + 1u) + 2u * (d) * (d) + 2u * (s) * ((d) + 2u) + 64u * (d) \
-     + (n) * (d) + ((h) == 0u ? 0u : 62u * (h) + 16u) + (d) * (d) + (d))
+     + (n) * (d) + ((h) == 0u ? 0u : 62u * (h) + 96u) + (d) * (d) + (d))
 #define CONSIM_LEARNER_WORDS_(s, min_length) \
     (128u + ((min_length) <= 1u ? 0u : 21u * (s) + 3u))
 #define CONSIM_LEARNER_BYTES_(header, align, d, m, c, s, n, h, min_length) \
@@ -3191,7 +3191,7 @@ consim_status_t consim_synthesis_config_default(uint32_t scenario,
 
 /**
  * Writes to `*out_floats` the workspace length `CONSIM_SYNTHESIS_WORK_FLOATS(horizon)` =
- * `CONSIM_SYNTHESIS_SCRATCH_FLOATS + 62·horizon + 16` floats that `consim_query_synthesize`
+ * `CONSIM_SYNTHESIS_SCRATCH_FLOATS + 62·horizon + 96` floats that `consim_query_synthesize`
  * needs for `horizon` steps (use the scenario's 148 for `horizon = 0` configurations).
  *
  * Errors: `CONSIM_STATUS_CAPACITY_EXCEEDED` (horizon above 200),

@@ -196,7 +196,7 @@ pub unsafe extern "C" fn consim_synthesis_config_default(
 }
 
 /// Writes to `*out_floats` the workspace length `CONSIM_SYNTHESIS_WORK_FLOATS(horizon)` =
-/// `CONSIM_SYNTHESIS_SCRATCH_FLOATS + 62·horizon + 16` floats that `consim_query_synthesize`
+/// `CONSIM_SYNTHESIS_SCRATCH_FLOATS + 62·horizon + 96` floats that `consim_query_synthesize`
 /// needs for `horizon` steps (use the scenario's 148 for `horizon = 0` configurations).
 ///
 /// Errors: `CONSIM_STATUS_CAPACITY_EXCEEDED` (horizon above 200),

@@ -166,7 +166,7 @@ fn default_footprint_is_the_readme_figure() {
         unsafe { consim_learner_footprint(&c, &mut bytes) },
         CONSIM_STATUS_OK
     );
-    assert_eq!(bytes, 178_448, "README.md, section The learner");
+    assert_eq!(bytes, 178_768, "README.md, section The learner");
 }
 
 #[test]
@@ -186,7 +186,7 @@ fn footprint_is_the_documented_formula() {
             + 2 * s * (d + 2)
             + 64 * d
             + n * d
-            + if h == 0 { 0 } else { 62 * h + 16 }
+            + if h == 0 { 0 } else { 62 * h + 96 }
             + d * d
             + d;
         let words = 128 + if l <= 1 { 0 } else { 21 * s + 3 };

@@ -114,7 +114,7 @@ impl<'a> RewardCost<'a> {
             let npc = self.state(self.npc, t, STATE_DIM);
             let xs = particles.get(t * k * d..(t + 1) * k * d).unwrap_or(&[]);
             let Some((gm, gs)) = grad.as_mut() else {
-                for x in xs.chunks_exact(d) {
+                for x in xs.chunks_exact(d.max(1)) {
                     let phi = self.features.phi(&self.state(x, 0, d), &NO_ACTION, &npc)?;
                     j -= inv_k * dot(&self.w, &phi);
                 }
@@ -125,7 +125,7 @@ impl<'a> RewardCost<'a> {
             linalg::cholesky(cov, d, l)?;
             lbar.iter_mut().for_each(|v| *v = 0.0);
             let gm_t = gm.get_mut(t * d..(t + 1) * d).unwrap_or(&mut []);
-            for x in xs.chunks_exact(d) {
+            for x in xs.chunks_exact(d.max(1)) {
                 let (phi, jac) = self
                     .features
                     .gradient(&self.state(x, 0, d), &NO_ACTION, &npc)?;
@@ -214,7 +214,7 @@ mod tests {
         let mut l = vec![0.0; 25];
         linalg::cholesky(cov, d, &mut l).unwrap();
         let mut out = vec![0.0; 5 * z.len()];
-        for (o, zk) in out.chunks_exact_mut(d).zip(z) {
+        for (o, zk) in out.chunks_exact_mut(d.max(1)).zip(z) {
             linalg::lower_mul(&l, d, zk, o).unwrap();
             for (a, m) in o.iter_mut().zip(mu) {
                 *a += m;

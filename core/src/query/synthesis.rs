@@ -51,7 +51,7 @@
 //! evaluations reaches on average at least the objective that the unnormalised one reached
 //! with 300, hence the default budget of 150 (three starts of 50).
 //!
-//! Memory: the caller's [`SynthesisWork`] arena (`H·(2·29 + 4) + 16` floats,
+//! Memory: the caller's [`SynthesisWork`] arena (`H·(2·29 + 4) + 96` floats,
 //! [`SynthesisWork::floats_needed`]) and about 4 KiB of stack for the optimiser.
 
 use super::acquisition::{ig_with_gradient, Acquisition};
@@ -74,6 +74,10 @@ pub const MAX_HORIZON: usize = 200;
 pub const MAX_VARIABLES: usize = STATE_DIM + 2 * ACTION_DIM * MAX_INTERVALS;
 /// L-BFGS history length used by [`synthesize`].
 pub const HISTORY: usize = 6;
+/// Floats of one evaluation's `ψ_k` and `∂J/∂ψ_k` (`FEATURES · MAX_JOINT_SEGMENTS` each), in
+/// the [`SynthesisWork`] arena.
+const PSI_FLOATS: usize = 2 * FEATURES * MAX_JOINT_SEGMENTS;
+
 /// Floats of a [`SynthesisWork`] arena for [`MAX_HORIZON`].
 pub const MAX_WORK_FLOATS: usize = SynthesisWork::floats_needed(MAX_HORIZON);
 
@@ -222,9 +226,10 @@ pub struct SynthesisWork<'a> {
 }
 
 impl<'a> SynthesisWork<'a> {
-    /// Floats needed for horizon `h`: `h·(2·29 + 4) + 16`.
+    /// Floats needed for horizon `h`: `h·(2·29 + 4) + 96` (the last 80: ψ_k and ∂J/∂ψ_k of
+    /// one evaluation, kept off the stack: issue 14, item 1).
     pub const fn floats_needed(h: usize) -> usize {
-        h * (2 * STEP_FLOATS + STATE_DIM) + 16
+        h * (2 * STEP_FLOATS + STATE_DIM) + 16 + PSI_FLOATS
     }
 
     /// A workspace over `arena`.
@@ -240,11 +245,12 @@ impl<'a> SynthesisWork<'a> {
 
     /// Largest horizon this arena supports.
     pub fn max_horizon(&self) -> usize {
-        self.arena.len().saturating_sub(16) / (2 * STEP_FLOATS + STATE_DIM)
+        self.arena.len().saturating_sub(16 + PSI_FLOATS) / (2 * STEP_FLOATS + STATE_DIM)
     }
 
-    /// `(steps A, steps B, npc)` for horizon `h`.
-    fn split(&mut self, h: usize) -> Result<(&mut [f32], &mut [f32], &mut [f32])> {
+    /// `(steps A, steps B, npc, ψ buffers)` for horizon `h`.
+    #[allow(clippy::type_complexity)]
+    fn split(&mut self, h: usize) -> Result<(&mut [f32], &mut [f32], &mut [f32], &mut [f32])> {
         let n = h * STEP_FLOATS;
         let buf = self
             .arena
@@ -252,8 +258,11 @@ impl<'a> SynthesisWork<'a> {
             .ok_or(Error::BufferTooSmall)?;
         let (a, rest) = buf.split_at_mut_checked(n).ok_or(Error::BufferTooSmall)?;
         let (b, rest) = rest.split_at_mut_checked(n).ok_or(Error::BufferTooSmall)?;
-        let npc = rest.get_mut(..STATE_DIM * h).ok_or(Error::BufferTooSmall)?;
-        Ok((a, b, npc))
+        let (npc, rest) = rest
+            .split_at_mut_checked(STATE_DIM * h)
+            .ok_or(Error::BufferTooSmall)?;
+        let psi = rest.get_mut(..PSI_FLOATS).ok_or(Error::BufferTooSmall)?;
+        Ok((a, b, npc, psi))
     }
 }
 
@@ -408,6 +417,8 @@ pub struct SynthesisProblem<'w, 's> {
     steps_a: &'w mut [f32],
     steps_b: &'w mut [f32],
     npc: &'w [f32],
+    /// `ψ_k` then `∂J/∂ψ_k` of one evaluation ([`PSI_FLOATS`], scratch).
+    psi_buf: &'w mut [f32],
 }
 
 /// Segment of step `t` under frozen cuts `ends` (0 for single-query objectives).
@@ -446,11 +457,6 @@ impl SynthesisProblem<'_, '_> {
         STATE_DIM + 2 * ACTION_DIM * self.intervals
     }
 
-    /// Segment of step `t` (0 for single-query objectives).
-    fn segment_of(&self, t: usize) -> usize {
-        segment_of(self.objective, &self.segment_ends, self.segments, t)
-    }
-
     /// `J(x)`; if `grad` is given, also `∇J(x)` into it.
     pub fn value(&mut self, x: &[f32], grad: Option<&mut [f32]>) -> Result<f32> {
         let k = self.intervals;
@@ -477,8 +483,12 @@ impl SynthesisProblem<'_, '_> {
         )?;
         let dim = FEATURES;
         // ψ or the segment ψ_k, and ∂J/∂ψ_k.
-        let mut psis = [0.0f32; FEATURES * MAX_JOINT_SEGMENTS];
-        let mut dpsi = [0.0f32; FEATURES * MAX_JOINT_SEGMENTS];
+        let (psis, dpsi) = self
+            .psi_buf
+            .split_at_mut_checked(FEATURES * MAX_JOINT_SEGMENTS)
+            .ok_or(Error::BufferTooSmall)?;
+        psis.fill(0.0);
+        dpsi.fill(0.0);
         let ks = if self.objective == Acquisition::JointInformation {
             self.segments
         } else {
@@ -489,13 +499,14 @@ impl SynthesisProblem<'_, '_> {
                 *p = a - b;
             }
         } else {
-            for (t, (ra, rb)) in self
-                .steps_a
-                .chunks_exact(STEP_FLOATS)
-                .zip(self.steps_b.chunks_exact(STEP_FLOATS))
-                .enumerate()
-            {
-                let seg = self.segment_of(t);
+            // Rows by index (no zip of chunk iterators: its length division is a panic path
+            // the firmware's no-panic link proof rejects).
+            let rows = self.steps_a.len().min(self.steps_b.len()) / STEP_FLOATS;
+            for t in 0..rows {
+                let row = t * STEP_FLOATS..(t + 1) * STEP_FLOATS;
+                let ra = self.steps_a.get(row.clone()).unwrap_or(&[]);
+                let rb = self.steps_b.get(row).unwrap_or(&[]);
+                let seg = segment_of(self.objective, &self.segment_ends, self.segments, t);
                 if let Some(p) = psis.get_mut(seg * dim..(seg + 1) * dim) {
                     let fa = ra.get(STATE_DIM..STATE_DIM + dim).unwrap_or(&[]);
                     let fb = rb.get(STATE_DIM..STATE_DIM + dim).unwrap_or(&[]);
@@ -506,18 +517,22 @@ impl SynthesisProblem<'_, '_> {
             }
         }
         let psis = psis.get(..ks * dim).ok_or(Error::CapacityExceeded)?;
-        let g = dpsi.get_mut(..ks * dim).ok_or(Error::CapacityExceeded)?;
         let j = match self.objective {
-            // One pass, straight into `g` (a shallower stack than the dispatch: the M4F
-            // synthesis budget, examples_c/embedded/budget.txt).
+            // One pass, straight into ∂J/∂ψ (a shallower stack than the dispatch: the M4F
+            // synthesis budget, examples_c/embedded/budget.txt); its first `dim` floats are
+            // the gradient of the single query (`ks = 1`).
             Acquisition::InformationGain => {
                 crate::reward::check_psi(psis, dim, true)?;
-                let mut full = [0.0f32; crate::reward::MAX_DIM];
-                let j = ig_with_gradient(&self.set, psis, &mut full);
-                g.iter_mut().zip(full).for_each(|(o, v)| *o = v);
-                j
+                let full: &mut [f32; crate::reward::MAX_DIM] = dpsi
+                    .get_mut(..crate::reward::MAX_DIM)
+                    .and_then(|b| b.try_into().ok())
+                    .ok_or(Error::CapacityExceeded)?;
+                ig_with_gradient(&self.set, psis, full)
             }
-            other => other.gradient(&self.set, psis, g)?,
+            other => {
+                let g = dpsi.get_mut(..ks * dim).ok_or(Error::CapacityExceeded)?;
+                other.gradient(&self.set, psis, g)?
+            }
         };
         if let Some(grad) = grad {
             if grad.len() != x.len() {
@@ -532,7 +547,7 @@ impl SynthesisProblem<'_, '_> {
             let (ga, gb) = rest
                 .split_at_mut_checked(ACTION_DIM * k)
                 .ok_or(Error::DimensionMismatch)?;
-            let dpsi = &dpsi;
+            let dpsi = &*dpsi;
             let (obj, ends, nseg) = (self.objective, self.segment_ends, self.segments);
             let weight = |sign: f32| {
                 move |t: usize| {
@@ -706,7 +721,7 @@ fn prepare_in<'w, 's>(
         *u = cu.get(c).copied().unwrap_or(0.0);
     }
     let features = FeatureMap::new(FeatureConfig::with_speed_limit(wc.speed_limit))?;
-    let (steps_a, steps_b, npc) = work.split(h)?;
+    let (steps_a, steps_b, npc, psi_buf) = work.split(h)?;
     // The NPC, once: against the nominal ego (start state, zero controls).
     let mut car = *world.npc();
     let mut nominal = start;
@@ -737,6 +752,7 @@ fn prepare_in<'w, 's>(
             steps_a,
             steps_b,
             npc,
+            psi_buf,
         },
         start,
         h,
