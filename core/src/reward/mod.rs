@@ -11,7 +11,8 @@
 //! Files: [`evidence`] (the store and the [`Answer`] type), [`likelihood`] (eq. 5.7 and the
 //! weak "about equal" likelihood), [`posterior`] (the particle posterior and its A/B baseline),
 //! [`mcmc`] (the Metropolis kernel), [`metrics`] (mean, covariance, ESS, goodness eq. 6.1),
-//! [`user`] (simulated users).
+//! [`user`] (simulated users), [`misspecified`] (the discount and rationality marginalised on a
+//! grid, for a user the summing model misspecifies).
 
 pub mod answer;
 pub mod evidence;
@@ -19,6 +20,7 @@ pub mod fold;
 pub mod likelihood;
 pub mod mcmc;
 pub mod metrics;
+pub mod misspecified;
 pub mod posterior;
 pub mod user;
 

@@ -332,7 +332,7 @@ fn split<'b>(cfg: &PosteriorConfig, arena: &'b mut [f32]) -> Result<Parts<'b>> {
 }
 
 /// Normalises log-weights (max becomes 0) and writes normalised weights; returns the ESS.
-fn normalise(logw: &mut [f32], weights: &mut [f32]) -> f32 {
+pub(crate) fn normalise(logw: &mut [f32], weights: &mut [f32]) -> f32 {
     let mut mx = f32::NEG_INFINITY;
     for &l in logw.iter() {
         if l > mx {
@@ -376,7 +376,7 @@ fn copy_row(xs: &mut [f32], from: usize, to: usize, dim: usize) {
 /// `N_i = ⌈M·C_i − u₀⌉` (`C_i` the cumulative weight, `u₀ ~ U[0,1)`). Particles with at least
 /// one copy keep their slot; empty slots are filled from particles with several copies. The
 /// weight buffer is used for the counts and left at `1/M`. Cost `O(M·d)`, no scratch.
-fn systematic_resample(
+pub(crate) fn systematic_resample(
     samples: &mut [f32],
     loglik: &mut [f32],
     weights: &mut [f32],
