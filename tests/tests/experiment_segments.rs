@@ -54,6 +54,7 @@ fn mean_queries(
             synth,
             user_gamma,
             selective_pair: active::SelectivePair::JointInformation,
+            model: active::Model::Summing,
         };
         let curves = active::run(&cfg, |_| {}).expect("loop runs");
         for k in 0..3 {
@@ -128,6 +129,7 @@ fn selective_pair_switch_changes_only_the_selective_method() {
             synth: true,
             user_gamma: 1.0,
             selective_pair: pair,
+            model: active::Model::Summing,
         };
         active::run(&cfg, |_| {}).expect("loop runs")
     };

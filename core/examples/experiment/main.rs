@@ -7,16 +7,17 @@
 //! ```text
 //! cargo run --release -p consim-core --example experiment -- [--quick] [--out DIR]
 //!     [--seeds N] [--iterations N] [--samples N] [--candidates N] [--scenario NAME|all]
-//!     [--queries candidates|synth] [--user-gamma G[,G...]] [--selective-pair joint|whole]
+//!     [--queries candidates|synth] [--user-gamma G[,G...]] [--selective-pair joint|whole] [--model summing|grid]
 //!     [--jobs N] [--bits --seed S --acquisition ig|vr --segmentation joint|thesis]
 //! ```
 //! Full run: 5 scenarios × {ig, vr} × {joint, thesis} × 20 seeds × 40 iterations. `--quick`:
 //! 5 scenarios × ig × joint × 4 seeds × 20 iterations. Results go to a temporary folder next
 //! to `--out` (default `results/`) that is renamed to `--out` only when everything is written.
-//! `--bits` prints one run's curves in the machine-readable form of `consim_demo --bits`.
+//! `--model grid` reports m of the grid-marginalised user model (`reward::misspecified`)
+//! fed the learners' questions and answers. `--bits` prints one run's curves in the machine-readable form of `consim_demo --bits`.
 mod active;
 
-use active::{Method, Point, RunConfig, SelectivePair, METHODS};
+use active::{Method, Model, Point, RunConfig, SelectivePair, METHODS};
 use consim_core::query::Acquisition;
 use consim_core::scenario::Scenario;
 use consim_core::segment::PairMode;
@@ -53,6 +54,8 @@ struct Args {
     /// The simulated users' myopic discounts (one group of runs per value).
     user_gammas: Vec<f32>,
     selective_pair: SelectivePair,
+    /// The user model of the reported posterior (`--model`).
+    model: Model,
     /// Worker threads over the runs (the runs are independent; results do not depend on it).
     jobs: usize,
 }
@@ -101,6 +104,7 @@ fn parse() -> Result<Args, String> {
         modes: vec![PairMode::Joint, PairMode::ThesisRule],
         user_gammas: vec![1.0],
         selective_pair: SelectivePair::JointInformation,
+        model: Model::Summing,
         jobs: 1,
     };
     let mut it = std::env::args().skip(1);
@@ -172,8 +176,16 @@ fn parse() -> Result<Args, String> {
                     _ => return Err(format!("unknown selective pair '{s}' (joint, whole)")),
                 };
             }
+            "--model" => {
+                let s = it.next().ok_or("--model needs summing or grid")?;
+                a.model = match s.as_str() {
+                    "summing" => Model::Summing,
+                    "grid" => Model::Grid,
+                    _ => return Err(format!("unknown model '{s}' (summing, grid)")),
+                };
+            }
             "--jobs" => a.jobs = count(it.next(), "--jobs", 1)?,
-            "-h" | "--help" => return Err("usage: experiment [--quick] [--out DIR] [--seeds N] [--iterations N] [--samples N] [--candidates N] [--scenario NAME|all] [--acquisition ig|vr] [--segmentation joint|thesis] [--queries candidates|synth] [--user-gamma G[,G...]] [--selective-pair joint|whole] [--jobs N] [--bits --seed S]".into()),
+            "-h" | "--help" => return Err("usage: experiment [--quick] [--out DIR] [--seeds N] [--iterations N] [--samples N] [--candidates N] [--scenario NAME|all] [--acquisition ig|vr] [--segmentation joint|thesis] [--queries candidates|synth] [--user-gamma G[,G...]] [--selective-pair joint|whole] [--model summing|grid] [--jobs N] [--bits --seed S]".into()),
             other => return Err(format!("unknown argument '{other}'")),
         }
     }
@@ -247,6 +259,7 @@ fn run_config(
         synth: a.synth,
         user_gamma: gamma,
         selective_pair: a.selective_pair,
+        model: a.model,
     }
 }
 
@@ -558,11 +571,17 @@ fn budgets(n: usize) -> Vec<usize> {
 
 fn header(a: &Args) -> String {
     format!(
-        "{}, {}, {} iterations, {} particles{}",
+        "{}, {}, {} iterations, {}{}",
         source_words(a),
         seeds_words(a),
         a.iterations,
-        a.samples,
+        match a.model {
+            Model::Summing => format!("{} particles", a.samples),
+            Model::Grid => format!(
+                "m of the grid user model (γ, β unknown; {} particles)",
+                active::GRID_SAMPLES
+            ),
+        },
         if a.synth {
             String::new()
         } else {

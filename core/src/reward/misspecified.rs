@@ -36,6 +36,7 @@ use super::answer::Answer;
 use super::posterior::{normalise, systematic_resample};
 use super::{check_beta, check_psi, metrics};
 use crate::math::kernel::dot;
+use crate::math::linalg::cholesky_jittered;
 use crate::math::log::log;
 use crate::math::special::{log_sigmoid, logsumexp};
 use crate::rng::{Rng, StreamId};
@@ -54,7 +55,7 @@ pub const BETA_CELLS: usize = 5;
 pub const CELLS: usize = GAMMA_CELLS * BETA_CELLS;
 /// Metropolis steps per particle after each resampling.
 pub const REJUVENATION_STEPS: u32 = 10;
-/// Smallest proposal standard deviation of the rejuvenation kernel (units of `w`).
+/// Standard deviation of the isotropic fallback proposal of the rejuvenation (units of `w`).
 pub const STEP_FLOOR: f32 = 0.01;
 
 /// Discounted features `Φ_γ = Σ_{t<T} γ^{T−1−t} φ_t` of `T = steps.len()/dim` per-step
@@ -191,31 +192,49 @@ impl<const D: usize, const CAP: usize, const M: usize> GridPosterior<D, CAP, M> 
     /// `G × D`, in the order of [`GAMMAS`]) and updates the particles (module documentation).
     ///
     /// # Errors
-    /// [`Error::InvalidArgument`] before [`GridPosterior::init`], for an "about equal" answer
-    /// (strict model only), or if every `ψ_γ` is zero or one is above `MAX_PSI_NORM`;
-    /// [`Error::DimensionMismatch`] unless `psis.len() == G·D`; [`Error::NonFinite`];
-    /// [`Error::CapacityExceeded`] when `CAP` answers are stored. Nothing changes on error.
+    /// As [`GridPosterior::update_many`].
     pub fn update(&mut self, psis: &[f32], answer: Answer) -> Result<()> {
-        if !self.ready || answer == Answer::AboutEqual {
+        self.update_many(psis, &[answer])
+    }
+
+    /// Adds `K = answers.len()` answers (a `K`-segment answer, eq. 5.12), answer `k` with its
+    /// `G` discounted differences at `psis[k·G·D..(k+1)·G·D]`, then reweights the particles
+    /// once (and resample-moves if the effective sample size fell below `M/2`).
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] before [`GridPosterior::init`], for no answer, an "about
+    /// equal" answer (strict model only), or an answer whose `ψ_γ` are all zero or one above
+    /// `MAX_PSI_NORM`; [`Error::DimensionMismatch`] unless `psis.len() == K·G·D`;
+    /// [`Error::NonFinite`]; [`Error::CapacityExceeded`] if the `K` answers do not fit in
+    /// `CAP`. Nothing changes on error.
+    pub fn update_many(&mut self, psis: &[f32], answers: &[Answer]) -> Result<()> {
+        let per = GAMMA_CELLS * D;
+        if !self.ready || answers.is_empty() || answers.contains(&Answer::AboutEqual) {
             return Err(Error::InvalidArgument);
         }
-        if psis.len() != GAMMA_CELLS * D {
+        if answers.len().checked_mul(per) != Some(psis.len()) {
             return Err(Error::DimensionMismatch);
         }
-        for row in psis.chunks_exact(D) {
-            check_psi(row, D, true)?;
+        for one in psis.chunks_exact(per) {
+            for row in one.chunks_exact(D) {
+                check_psi(row, D, true)?;
+            }
+            if one.iter().all(|&v| v == 0.0) {
+                return Err(Error::InvalidArgument);
+            }
         }
-        if psis.iter().all(|&v| v == 0.0) {
-            return Err(Error::InvalidArgument);
+        if answers.len() > CAP - self.len {
+            return Err(Error::CapacityExceeded);
         }
-        let slot = self.psi.get_mut(self.len).ok_or(Error::CapacityExceeded)?;
-        for (dst, src) in slot.iter_mut().zip(psis.chunks_exact(D)) {
-            dst.copy_from_slice(src);
+        let first = self.len;
+        let slots = self.psi.iter_mut().zip(self.codes.iter_mut()).skip(first);
+        for ((slot, code), (one, a)) in slots.zip(psis.chunks_exact(per).zip(answers)) {
+            for (dst, &src) in slot.as_flattened_mut().iter_mut().zip(one) {
+                *dst = src;
+            }
+            *code = a.sign();
         }
-        if let Some(c) = self.codes.get_mut(self.len) {
-            *c = answer.sign();
-        }
-        self.len += 1;
+        self.len += answers.len();
         for m in 0..M {
             let ll = self.log_likelihood(&self.samples[m]);
             self.logw[m] += ll - self.loglik[m];
@@ -229,19 +248,28 @@ impl<const D: usize, const CAP: usize, const M: usize> GridPosterior<D, CAP, M> 
     }
 
     /// Systematic resampling, then [`REJUVENATION_STEPS`] Metropolis steps per particle with
-    /// an isotropic proposal of standard deviation `2.38/√D` times the weighted particle
-    /// spread (root mean of the per-coordinate variances, at least [`STEP_FLOOR`]).
+    /// the proposal `w' = w + (2.38/√D)·L z`, `L Lᵀ` the weighted particle covariance (plus
+    /// [`super::posterior::PROPOSAL_FLOOR`]·I) before resampling, as [`super::posterior`];
+    /// an isotropic step of [`STEP_FLOOR`] if it cannot be factored.
     fn resample_move(&mut self) {
-        let mut mean = [0.0f32; D];
-        // Cannot fail: the sizes are the object's own.
-        let _ = metrics::weighted_mean(self.samples.as_flattened(), &self.weights, D, &mut mean);
-        let mut var = 0.0f32;
-        for (w, &p) in self.samples.iter().zip(&self.weights) {
-            for (x, mu) in w.iter().zip(&mean) {
-                var += p * (x - mu) * (x - mu);
-            }
-        }
-        let step = (2.38 / sqrtf(D as f32) * sqrtf(var / D as f32)).max(STEP_FLOOR);
+        let mut cov = [[0.0f32; D]; D];
+        let mut chol = [[0.0f32; D]; D];
+        let factored = metrics::covariance(
+            self.samples.as_flattened(),
+            &self.weights,
+            D,
+            cov.as_flattened_mut(),
+        )
+        .is_ok()
+            && {
+                for (i, row) in cov.iter_mut().enumerate() {
+                    if let Some(v) = row.get_mut(i) {
+                        *v += super::posterior::PROPOSAL_FLOOR;
+                    }
+                }
+                cholesky_jittered(cov.as_flattened(), D, 1.0e-6, 4, chol.as_flattened_mut()).is_ok()
+            };
+        let scale = 2.38 / sqrtf(D as f32);
         let mut rs = Rng::from_state(self.resample);
         systematic_resample(
             self.samples.as_flattened_mut(),
@@ -255,11 +283,19 @@ impl<const D: usize, const CAP: usize, const M: usize> GridPosterior<D, CAP, M> 
         let mut rng = Rng::from_state(self.mcmc);
         for m in 0..M {
             for _ in 0..REJUVENATION_STEPS {
-                let mut prop = self.samples[m];
-                for x in prop.iter_mut() {
-                    *x += step * rng.normal();
-                }
+                let mut z = [0.0f32; D];
+                rng.fill_normal(&mut z);
                 let u = rng.uniform_open0();
+                let mut prop = self.samples[m];
+                if factored {
+                    for (x, row) in prop.iter_mut().zip(&chol) {
+                        *x += scale * dot(row, &z);
+                    }
+                } else {
+                    for (x, &zi) in prop.iter_mut().zip(&z) {
+                        *x += STEP_FLOOR * zi;
+                    }
+                }
                 if dot(&prop, &prop) > 1.0 {
                     continue;
                 }
@@ -431,7 +467,10 @@ mod tests {
         let (psis, answers) = data(N, 11);
         let mut p = Box::new(GridPosterior::<2, N, 4096>::ZEROED);
         p.init(1.0, 5).unwrap();
-        for (psi, &a) in psis.iter().zip(&answers) {
+        // The first answers as one 8-answer batch, the others one by one.
+        let batch: Vec<f32> = psis[..8].iter().flatten().copied().collect();
+        p.update_many(&batch, &answers[..8]).unwrap();
+        for (psi, &a) in psis.iter().zip(&answers).skip(8) {
             p.update(psi, a).unwrap();
         }
         let (mut mean, mut cells) = ([0.0f32; 2], [0.0f32; CELLS]);
