@@ -20,9 +20,11 @@
 //! [`REJUVENATION_STEPS`] Metropolis steps on the mixture target.
 //!
 //! **Footprint** (const generics `D` dimension, `CAP` answers, `M` particles):
-//! `4·(CAP·(G·D + 1) + M·(D + 3)) + 48` bytes with `G = 5` gamma cells
-//! ([`GridPosterior::BYTES`]); the evidence keeps the `G` discounted differences of every
-//! answer. All work lives in the object or on a stack of `CELLS + 2·D` floats.
+//! `4·(CAP·(G·D + 1) + M·(D + 3)) + 48` bytes (plus up to 4 bytes of padding) with `G = 5`
+//! gamma cells ([`GridPosterior::BYTES`]); the evidence keeps the `G` discounted differences of
+//! every answer. All other work lives on a stack of at most `2·D² + 3·D + CELLS` floats
+//! (covariance, its factor, the mean, a proposal, normals, cell log-likelihoods; 2.3 KB for
+//! `D = 16`).
 //!
 //! **Cost**: one mixture log-likelihood is `n·G` dot products of length `D` and `n·CELLS`
 //! log-sigmoids (`n` stored answers); an update evaluates it `M` times, plus `M·R` times when it
@@ -427,6 +429,11 @@ mod tests {
 
     #[test]
     fn bad_answers_change_nothing() {
+        // The documented footprint: 4·(CAP·(G·D + 1) + M·(D + 3)) + 48 bytes.
+        assert_eq!(
+            GridPosterior::<2, 2, 64>::BYTES,
+            4 * (2 * (GAMMA_CELLS * 2 + 1) + 64 * (2 + 3)) + 48
+        );
         let mut p = Box::new(GridPosterior::<2, 2, 64>::ZEROED);
         let psi = [0.5f32; GAMMA_CELLS * 2];
         assert_eq!(p.update(&psi, Answer::PreferA), Err(Error::InvalidArgument));
