@@ -31,7 +31,9 @@ pub use consim_core::learn::Method;
 pub use consim_core::learn::SelectivePair;
 use consim_core::learn::{Learner, LearnerConfig, Trajectory};
 use consim_core::query::{self, Acquisition};
-use consim_core::reward::misspecified::{discounted_features, GridPosterior, GAMMAS};
+use consim_core::reward::misspecified::{
+    discounted_features, GridPosterior, BETA_CELLS, BETA_SCALES, CELLS, GAMMAS, GAMMA_CELLS,
+};
 use consim_core::reward::{Answer, PosteriorConfig, SimulatedUser, UserConfig};
 use consim_core::rng::{Rng, StreamId};
 use consim_core::scenario::{Scenario, ScenarioConfig};
@@ -70,6 +72,27 @@ pub enum Model {
     /// questions and answers as the learner (which still chooses the queries with its
     /// summing posterior); m and alignment are the grid posterior's.
     Grid,
+    /// [`Model::Grid`] with γ alone unknown (β known: the cells of multiplier 1).
+    GridGamma,
+    /// [`Model::Grid`] with β alone unknown (γ = 1: the summing features).
+    GridBeta,
+}
+
+impl Model {
+    /// The grid cells of the model (`γ`-major), `None` for [`Model::Summing`].
+    fn cells(self) -> Option<[bool; CELLS]> {
+        let mut c = [false; CELLS];
+        for (i, x) in c.iter_mut().enumerate() {
+            let (g, b) = (i / BETA_CELLS, i % BETA_CELLS);
+            *x = match self {
+                Model::Summing => return None,
+                Model::Grid => true,
+                Model::GridGamma => BETA_SCALES[b] == 1.0,
+                Model::GridBeta => g + 1 == GAMMA_CELLS,
+            };
+        }
+        Some(c)
+    }
 }
 
 type Grid = GridPosterior<FEATURES, GRID_CAPACITY, GRID_SAMPLES>;
@@ -394,10 +417,10 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
         );
     }
     let mut grids: Vec<Box<Grid>> = Vec::new();
-    if cfg.model == Model::Grid {
+    if let Some(cells) = cfg.model.cells() {
         for c in &configs {
             let mut g = Box::new(Grid::ZEROED);
-            g.init(c.posterior.beta, c.seed)
+            g.init_cells(c.posterior.beta, c.seed, cells)
                 .map_err(|e| format!("grid: {e:?}"))?;
             grids.push(g);
         }

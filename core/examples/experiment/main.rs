@@ -7,7 +7,7 @@
 //! ```text
 //! cargo run --release -p consim-core --example experiment -- [--quick] [--out DIR]
 //!     [--seeds N] [--iterations N] [--samples N] [--candidates N] [--scenario NAME|all]
-//!     [--queries candidates|synth] [--user-gamma G[,G...]] [--selective-pair joint|whole] [--model summing|grid]
+//!     [--queries candidates|synth] [--user-gamma G[,G...]] [--selective-pair joint|whole] [--model summing|grid|grid-gamma|grid-beta]
 //!     [--jobs N] [--bits --seed S --acquisition ig|vr --segmentation joint|thesis]
 //! ```
 //! Full run: 5 scenarios × {ig, vr} × {joint, thesis} × 20 seeds × 40 iterations. `--quick`:
@@ -177,15 +177,21 @@ fn parse() -> Result<Args, String> {
                 };
             }
             "--model" => {
-                let s = it.next().ok_or("--model needs summing or grid")?;
+                let s = it.next().ok_or("--model needs summing, grid, grid-gamma or grid-beta")?;
                 a.model = match s.as_str() {
                     "summing" => Model::Summing,
                     "grid" => Model::Grid,
-                    _ => return Err(format!("unknown model '{s}' (summing, grid)")),
+                    "grid-gamma" => Model::GridGamma,
+                    "grid-beta" => Model::GridBeta,
+                    _ => {
+                        return Err(format!(
+                            "unknown model '{s}' (summing, grid, grid-gamma, grid-beta)"
+                        ))
+                    }
                 };
             }
             "--jobs" => a.jobs = count(it.next(), "--jobs", 1)?,
-            "-h" | "--help" => return Err("usage: experiment [--quick] [--out DIR] [--seeds N] [--iterations N] [--samples N] [--candidates N] [--scenario NAME|all] [--acquisition ig|vr] [--segmentation joint|thesis] [--queries candidates|synth] [--user-gamma G[,G...]] [--selective-pair joint|whole] [--model summing|grid] [--jobs N] [--bits --seed S]".into()),
+            "-h" | "--help" => return Err("usage: experiment [--quick] [--out DIR] [--seeds N] [--iterations N] [--samples N] [--candidates N] [--scenario NAME|all] [--acquisition ig|vr] [--segmentation joint|thesis] [--queries candidates|synth] [--user-gamma G[,G...]] [--selective-pair joint|whole] [--model summing|grid|grid-gamma|grid-beta] [--jobs N] [--bits --seed S]".into()),
             other => return Err(format!("unknown argument '{other}'")),
         }
     }
@@ -577,8 +583,8 @@ fn header(a: &Args) -> String {
         a.iterations,
         match a.model {
             Model::Summing => format!("{} particles", a.samples),
-            Model::Grid => format!(
-                "m of the grid user model (γ, β unknown; {} particles)",
+            m => format!(
+                "m of the grid user model {m:?} ({} particles)",
                 active::GRID_SAMPLES
             ),
         },

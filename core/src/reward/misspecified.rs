@@ -20,7 +20,7 @@
 //! [`REJUVENATION_STEPS`] Metropolis steps on the mixture target.
 //!
 //! **Footprint** (const generics `D` dimension, `CAP` answers, `M` particles):
-//! `4·(CAP·(G·D + 1) + M·(D + 3)) + 48` bytes (plus up to 4 bytes of padding) with `G = 5`
+//! `4·(CAP·(G·D + 1) + M·(D + 3)) + 72` bytes (plus up to 4 bytes of padding) with `G = 5`
 //! gamma cells ([`GridPosterior::BYTES`]); the evidence keeps the `G` discounted differences of
 //! every answer. All other work lives on a stack of at most `2·D² + 3·D + CELLS` floats
 //! (covariance, its factor, the mean, a proposal, normals, cell log-likelihoods; 2.3 KB for
@@ -101,6 +101,7 @@ pub struct GridPosterior<const D: usize, const CAP: usize, const M: usize> {
     mcmc: [u8; 16],
     resample: [u8; 16],
     ready: bool,
+    cells: [bool; CELLS],
 }
 
 impl<const D: usize, const CAP: usize, const M: usize> GridPosterior<D, CAP, M> {
@@ -117,19 +118,30 @@ impl<const D: usize, const CAP: usize, const M: usize> GridPosterior<D, CAP, M> 
         mcmc: [0; 16],
         resample: [0; 16],
         ready: false,
+        cells: [false; CELLS],
     };
 
     /// Footprint in bytes (module documentation).
     pub const BYTES: usize = core::mem::size_of::<Self>();
 
     /// (Re)initialises in place: `M` particles uniform in the unit ball (`StreamId::PRIOR` of
-    /// `seed`), equal weights, no evidence, base rationality `beta`.
+    /// `seed`), equal weights, no evidence, base rationality `beta`, every cell of the grid.
+    ///
+    /// # Errors
+    /// As [`GridPosterior::init_cells`].
+    pub fn init(&mut self, beta: f32, seed: u64) -> Result<()> {
+        self.init_cells(beta, seed, [true; CELLS])
+    }
+
+    /// [`GridPosterior::init`] with only the cells `c` with `cells[c]` in the model (equally
+    /// likely a priori; the others have prior 0): for example `γ` alone (the cells of `s = 1`)
+    /// or `β` alone (the cells of `γ = 1`).
     ///
     /// # Errors
     /// [`Error::InvalidArgument`] if `D` is 0 or above [`super::MAX_DIM`], `M < 2`, `CAP == 0`,
-    /// or `beta` fails [`check_beta`] (nothing is written then).
-    pub fn init(&mut self, beta: f32, seed: u64) -> Result<()> {
-        if D == 0 || D > super::MAX_DIM || M < 2 || CAP == 0 {
+    /// no cell is selected, or `beta` fails [`check_beta`] (nothing is written then).
+    pub fn init_cells(&mut self, beta: f32, seed: u64, cells: [bool; CELLS]) -> Result<()> {
+        if D == 0 || D > super::MAX_DIM || M < 2 || CAP == 0 || !cells.contains(&true) {
             return Err(Error::InvalidArgument);
         }
         check_beta(beta)?;
@@ -144,6 +156,7 @@ impl<const D: usize, const CAP: usize, const M: usize> GridPosterior<D, CAP, M> 
         self.beta = beta;
         self.mcmc = Rng::stream(seed, StreamId::MCMC).state();
         self.resample = Rng::stream(seed, StreamId::RESAMPLE).state();
+        self.cells = cells;
         self.ready = true;
         Ok(())
     }
@@ -169,7 +182,7 @@ impl<const D: usize, const CAP: usize, const M: usize> GridPosterior<D, CAP, M> 
     }
 
     /// `ln Π_i σ(I_i β_c w·ψ_{γ,i})` of every cell `c` (`γ`-major) at `w`, summed in answer
-    /// order, written to `out`.
+    /// order, written to `out`; `−∞` for a cell left out by [`GridPosterior::init_cells`].
     pub fn cell_log_likelihoods(&self, w: &[f32; D], out: &mut [f32; CELLS]) {
         *out = [0.0; CELLS];
         let stored = self.psi.iter().zip(&self.codes).take(self.len);
@@ -179,6 +192,11 @@ impl<const D: usize, const CAP: usize, const M: usize> GridPosterior<D, CAP, M> 
                 for (o, &s) in cells.iter_mut().zip(&BETA_SCALES) {
                     *o += log_sigmoid(s * z);
                 }
+            }
+        }
+        for (o, &on) in out.iter_mut().zip(&self.cells) {
+            if !on {
+                *o = f32::NEG_INFINITY;
             }
         }
     }
@@ -429,10 +447,10 @@ mod tests {
 
     #[test]
     fn bad_answers_change_nothing() {
-        // The documented footprint: 4·(CAP·(G·D + 1) + M·(D + 3)) + 48 bytes.
+        // The documented footprint: 4·(CAP·(G·D + 1) + M·(D + 3)) + 72 bytes.
         assert_eq!(
             GridPosterior::<2, 2, 64>::BYTES,
-            4 * (2 * (GAMMA_CELLS * 2 + 1) + 64 * (2 + 3)) + 48
+            4 * (2 * (GAMMA_CELLS * 2 + 1) + 64 * (2 + 3)) + 72
         );
         let mut p = Box::new(GridPosterior::<2, 2, 64>::ZEROED);
         let psi = [0.5f32; GAMMA_CELLS * 2];
@@ -463,6 +481,41 @@ mod tests {
             Err(Error::CapacityExceeded)
         );
         assert_eq!(format!("{full:?}"), format!("{p:?}"));
+    }
+
+    /// With only the cell (γ = 1, s = 1) the model is the thesis' summing likelihood
+    /// (eq. 5.7 over the store, [`super::super::evidence::EvidenceView::log_likelihood`]) and
+    /// the other cells get weight 0.
+    #[test]
+    fn one_cell_is_the_summing_model() {
+        let (psis, answers) = data(6, 2);
+        let mut p = Box::new(GridPosterior::<2, 8, 64>::ZEROED);
+        let mut only = [false; CELLS];
+        only[CELLS - BETA_CELLS + 1] = true;
+        assert_eq!(
+            p.init_cells(1.5, 1, [false; CELLS]),
+            Err(Error::InvalidArgument)
+        );
+        p.init_cells(1.5, 1, only).unwrap();
+        for (psi, &a) in psis.iter().zip(&answers) {
+            p.update(psi, a).unwrap();
+        }
+        let sum_rows: Vec<f32> = psis.iter().flat_map(|r| r[8..10].to_vec()).collect();
+        let codes: Vec<f32> = answers.iter().map(|a| a.code() as f32).collect();
+        let view = super::super::evidence::EvidenceView::new(2, &sum_rows, &codes).unwrap();
+        for w in [[0.3f32, -0.2], [-0.5, 0.5], [0.0, 0.9]] {
+            let want = view.log_likelihood(&w, 1.5, 0.0);
+            assert!((p.log_likelihood(&w) - want).abs() <= 1e-5 * want.abs().max(1.0));
+        }
+        let mut cells = [0.0f32; CELLS];
+        p.cell_weights(&mut cells).unwrap();
+        for (c, &x) in cells.iter().enumerate() {
+            if only[c] {
+                assert!((x - 1.0).abs() < 1e-5, "cell {c}: {x}");
+            } else {
+                assert_eq!(x, 0.0, "cell {c}");
+            }
+        }
     }
 
     /// The particle posterior against the exact posterior of the same model on a grid of the
