@@ -180,6 +180,7 @@ fn learned_w(scenario: Scenario, seed: u64, answers: usize) -> [f32; FEATURES] {
         synth: false,
         user_gamma: 1.0,
         selective_pair: active::SelectivePair::JointInformation,
+        model: active::Model::Summing,
     };
     let mut w = [0.0f32; FEATURES];
     active::run(&rc, |s| {
