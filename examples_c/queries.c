@@ -10,7 +10,8 @@
  * evidence count grows by 3 rows; a demonstration preferred to 2 alternatives (β_D = 4) adds
  * 2 rows and moves the posterior mean towards the demonstration; a batch of 3 pairs by joint
  * information has the joint information it reports and at least the best pair's. Bad input (K = 9, repeated index, wrong length, NaN,
- * unknown kind) returns a status and leaves the posterior bit-identical. Exits 0 only if
+ * unknown kind) returns a status and leaves the posterior bit-identical. With the unit-sphere
+ * prior every sample keeps norm 1 and m = ‖E[w]‖ × alignment. Exits 0 only if
  * every check passes. */
 #include "consim.h"
 
@@ -192,6 +193,48 @@ int main(void) {
         same = memcmp(before, after, sizeof before) == 0 && n_a == n_before;
         CHECK(same);
         printf("bad K-way input: statuses returned, posterior unchanged: %s\n", same ? "yes" : "NO");
+    }
+
+    /* The unit-sphere prior (APReL's): every sample has norm 1 before and after answers, the
+     * goodness equals ‖E[w]‖ times the alignment, and an unknown prior code is refused. */
+    CHECK_STATUS(consim_posterior_deinit(b), CONSIM_STATUS_OK);
+    {
+        consim_posterior_config_t sc = cfg;
+        float w_true[DIM] = {0.48f, -0.64f, 0.6f}, mean[DIM], m = 0.0f, al = 0.0f, nm = 0.0f;
+        float worst = 0.0f;
+        size_t bytes = 0;
+        int on_sphere;
+        sc.prior = 2;
+        CHECK_STATUS(consim_posterior_footprint(&sc, &bytes), CONSIM_STATUS_UNKNOWN_ENUM);
+        sc.prior = CONSIM_PRIOR_UNIT_SPHERE;
+        CHECK(cfg.prior == CONSIM_PRIOR_UNIT_BALL);
+        CHECK_STATUS(consim_posterior_init(&mem_b, sizeof mem_b, &sc, 5, &b), CONSIM_STATUS_OK);
+        for (i = 0; i < N_CAND - 1; i++) {
+            float u = 0.0f;
+            for (k = 0; k < DIM; k++) {
+                psi[k] = cand[i * DIM + k] - cand[(i + 1) * DIM + k];
+                u += w_true[k] * psi[k];
+            }
+            CHECK_STATUS(consim_posterior_add_answer(b, psi, DIM, u >= 0.0f ? CONSIM_ANSWER_PREFER_A
+                                                                            : CONSIM_ANSWER_PREFER_B),
+                         CONSIM_STATUS_OK);
+        }
+        CHECK_STATUS(consim_posterior_samples(b, after, SAMPLES * DIM), CONSIM_STATUS_OK);
+        for (i = 0; i < SAMPLES; i++) {
+            float n2 = 0.0f;
+            for (k = 0; k < DIM; k++) n2 += after[i * DIM + k] * after[i * DIM + k];
+            if (fabsf(n2 - 1.0f) > worst) worst = fabsf(n2 - 1.0f);
+        }
+        on_sphere = worst < 1e-5f;
+        CHECK(on_sphere);
+        CHECK_STATUS(consim_posterior_mean(b, 0, mean, DIM), CONSIM_STATUS_OK);
+        for (k = 0; k < DIM; k++) nm += mean[k] * mean[k];
+        nm = sqrtf(nm);
+        CHECK_STATUS(consim_posterior_goodness(b, w_true, DIM, &m, &al), CONSIM_STATUS_OK);
+        CHECK(fabsf(m - nm * al) < 1e-4f);
+        CHECK(al > 0.5f);
+        printf("sphere prior: samples on the sphere (max |‖w‖²−1| %.1e): %s; m %.4f = ‖E[w]‖ %.4f × alignment %.4f\n",
+               worst, on_sphere ? "yes" : "NO", m, nm, al);
     }
 
     CHECK_STATUS(consim_posterior_deinit(a), CONSIM_STATUS_OK);

@@ -389,6 +389,19 @@ constexpr size_t consim_learner_footprint_bytes_(size_t header, size_t align, si
 #define CONSIM_SAMPLER_METROPOLIS 1
 
 /**
+ * Prior `consim_posterior_config_t.prior`: uniform in the unit ball ‖w‖ ≤ 1 (thesis
+ * section 5.3; default).
+ */
+#define CONSIM_PRIOR_UNIT_BALL 0
+
+/**
+ * Prior: uniform on the unit sphere ‖w‖ = 1 (APReL's): every sample has unit norm, the
+ * Metropolis proposals are projected onto the sphere. Goodness m and alignment are defined
+ * as on the ball; on the sphere m = ‖E[w]‖ · alignment.
+ */
+#define CONSIM_PRIOR_UNIT_SPHERE 1
+
+/**
  * Acquisition: information gain `H(p̄) − Σ π_m H(p_m)` in nats (default).
  */
 #define CONSIM_ACQUISITION_INFORMATION_GAIN 0
@@ -1065,7 +1078,8 @@ typedef struct consim_segment_config_t {
  * fields. Ranges (checked by `consim_posterior_init` / `_footprint`):
  * `1 ≤ dim ≤ 16`, `2 ≤ samples ≤ 65536`, `1 ≤ evidence_capacity ≤ 65536`,
  * `0 < beta ≤ 1000`, `0 ≤ delta ≤ 20`, `0 < step ≤ 2`, `rejuvenation_steps ≤ 10000`,
- * `0 < rejuvenation_scale ≤ 10`, `burn_in ≤ 10^6`, `1 ≤ thinning ≤ 10000`.
+ * `0 < rejuvenation_scale ≤ 10`, `burn_in ≤ 10^6`, `1 ≤ thinning ≤ 10000`, `prior` a
+ * `CONSIM_PRIOR_*` code.
  */
 typedef struct consim_posterior_config_t {
   /**
@@ -1112,6 +1126,10 @@ typedef struct consim_posterior_config_t {
    * Thinning of the Metropolis chain (default 50).
    */
   uint32_t thinning;
+  /**
+   * `CONSIM_PRIOR_UNIT_BALL` (default) or `CONSIM_PRIOR_UNIT_SPHERE`.
+   */
+  uint32_t prior;
 } consim_posterior_config_t;
 
 /**
@@ -2786,7 +2804,7 @@ consim_status_t consim_policy_load(struct consim_policy_t *policy,
 /**
  * Writes the default configuration for the given sizes to `*out_config`: particles, β = 1,
  * δ = 0 (strict), step 0.1, 10 rejuvenation steps with scale 2.38/sqrt(dim), burn-in 1000,
- * thinning 50. The sizes are not range-checked here (`consim_posterior_init` does).
+ * thinning 50, the unit-ball prior. The sizes are not range-checked here (`consim_posterior_init` does).
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED` (`out_config`).
  *
@@ -2805,7 +2823,7 @@ consim_status_t consim_posterior_config_default(uint32_t dim,
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
  * `CONSIM_STATUS_NON_FINITE` (NaN/inf in a float field), `CONSIM_STATUS_INVALID_ARGUMENT`
- * (a field out of range), `CONSIM_STATUS_UNKNOWN_ENUM` (`sampler`).
+ * (a field out of range), `CONSIM_STATUS_UNKNOWN_ENUM` (`sampler`, `prior`).
  *
  * # Safety
  * `config` valid for reading one config; `out_bytes` valid for writing one `size_t`.

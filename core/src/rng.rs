@@ -181,30 +181,52 @@ impl Rng {
     /// # Errors
     /// [`Error::InvalidArgument`] if `out` is empty (nothing is drawn then).
     pub fn unit_ball(&mut self, out: &mut [f32]) -> Result<()> {
-        if out.is_empty() {
-            return Err(Error::InvalidArgument);
-        }
-        // A Gaussian vector has norm zero with probability ~0; the bounded retry keeps the
-        // worst case fixed and falls back to the first axis.
-        let mut norm2 = 0.0f32;
-        for _ in 0..4 {
-            self.fill_normal(out);
-            norm2 = crate::math::kernel::dot(out, out);
-            if norm2 > 1e-30 && norm2.is_finite() {
-                break;
-            }
-        }
-        if !(norm2 > 1e-30 && norm2.is_finite()) {
-            out.iter_mut().for_each(|v| *v = 0.0);
-            out[0] = 1.0;
-            norm2 = 1.0;
-        }
+        let norm2 = self.gaussian_direction(out)?;
         let r = powf(self.uniform(), 1.0 / out.len() as f32);
         let scale = r / sqrtf(norm2);
         for v in out.iter_mut() {
             *v *= scale;
         }
         Ok(())
+    }
+
+    /// A point uniform on the unit sphere `‖w‖ = 1` of dimension `out.len()` (APReL's prior):
+    /// a Gaussian vector divided by its norm (the draws of [`Rng::unit_ball`] without the
+    /// radius).
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] if `out` is empty (nothing is drawn then).
+    pub fn unit_sphere(&mut self, out: &mut [f32]) -> Result<()> {
+        let norm2 = self.gaussian_direction(out)?;
+        let scale = 1.0 / sqrtf(norm2);
+        for v in out.iter_mut() {
+            *v *= scale;
+        }
+        Ok(())
+    }
+
+    /// Fills `out` with a Gaussian vector of positive finite squared norm (returned): at most
+    /// 4 tries (a zero norm has probability ~0), then the first axis (bounded worst case).
+    fn gaussian_direction(&mut self, out: &mut [f32]) -> Result<f32> {
+        if out.is_empty() {
+            return Err(Error::InvalidArgument);
+        }
+        let mut norm2 = 0.0f32;
+        for _ in 0..4 {
+            self.fill_normal(out);
+            norm2 = crate::math::kernel::dot(out, out);
+            if norm2 > 1e-30 && norm2.is_finite() {
+                return Ok(norm2);
+            }
+        }
+        if !(norm2 > 1e-30 && norm2.is_finite()) {
+            out.iter_mut().for_each(|v| *v = 0.0);
+            if let Some(v) = out.first_mut() {
+                *v = 1.0;
+            }
+            norm2 = 1.0;
+        }
+        Ok(norm2)
     }
 }
 

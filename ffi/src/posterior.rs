@@ -12,7 +12,7 @@ use crate::check::{finite_fields, input, input_value, output, Out};
 use crate::handle::{self, assert_layout, footprint, Object};
 use crate::status::consim_status_t::{self, *};
 use consim_core::query::{self, Acquisition};
-use consim_core::reward::{Answer, Posterior, PosteriorConfig, PosteriorState, Sampler};
+use consim_core::reward::{Answer, Posterior, PosteriorConfig, PosteriorState, Prior, Sampler};
 use core::ffi::c_void;
 
 /// Bytes of the fixed part of a `consim_posterior_t` (before its arena).
@@ -33,6 +33,19 @@ pub const CONSIM_SAMPLER_PARTICLES: u32 = 0;
 /// Sampler: the thesis' Metropolis chain re-run over all evidence after every answer
 /// (`step`, `burn_in`, `thinning`), for A/B comparison.
 pub const CONSIM_SAMPLER_METROPOLIS: u32 = 1;
+
+/// Prior `consim_posterior_config_t.prior`: uniform in the unit ball ‖w‖ ≤ 1 (thesis
+/// section 5.3; default).
+pub const CONSIM_PRIOR_UNIT_BALL: u32 = 0;
+/// Prior: uniform on the unit sphere ‖w‖ = 1 (APReL's): every sample has unit norm, the
+/// Metropolis proposals are projected onto the sphere. Goodness m and alignment are defined
+/// as on the ball; on the sphere m = ‖E[w]‖ · alignment.
+pub const CONSIM_PRIOR_UNIT_SPHERE: u32 = 1;
+
+const _: () = assert!(
+    Prior::UnitBall.code() == CONSIM_PRIOR_UNIT_BALL
+        && Prior::UnitSphere.code() == CONSIM_PRIOR_UNIT_SPHERE
+);
 
 /// Acquisition: information gain `H(p̄) − Σ π_m H(p_m)` in nats (default).
 pub const CONSIM_ACQUISITION_INFORMATION_GAIN: u32 = 0;
@@ -70,7 +83,8 @@ pub struct consim_posterior_t {
 /// fields. Ranges (checked by `consim_posterior_init` / `_footprint`):
 /// `1 ≤ dim ≤ 16`, `2 ≤ samples ≤ 65536`, `1 ≤ evidence_capacity ≤ 65536`,
 /// `0 < beta ≤ 1000`, `0 ≤ delta ≤ 20`, `0 < step ≤ 2`, `rejuvenation_steps ≤ 10000`,
-/// `0 < rejuvenation_scale ≤ 10`, `burn_in ≤ 10^6`, `1 ≤ thinning ≤ 10000`.
+/// `0 < rejuvenation_scale ≤ 10`, `burn_in ≤ 10^6`, `1 ≤ thinning ≤ 10000`, `prior` a
+/// `CONSIM_PRIOR_*` code.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct consim_posterior_config_t {
@@ -96,6 +110,8 @@ pub struct consim_posterior_config_t {
     pub burn_in: u32,
     /// Thinning of the Metropolis chain (default 50).
     pub thinning: u32,
+    /// `CONSIM_PRIOR_UNIT_BALL` (default) or `CONSIM_PRIOR_UNIT_SPHERE`.
+    pub prior: u32,
 }
 
 pub(crate) fn to_core(c: &consim_posterior_config_t) -> Result<PosteriorConfig, consim_status_t> {
@@ -105,6 +121,7 @@ pub(crate) fn to_core(c: &consim_posterior_config_t) -> Result<PosteriorConfig, 
         CONSIM_SAMPLER_METROPOLIS => Sampler::Metropolis,
         _ => return Err(CONSIM_STATUS_UNKNOWN_ENUM),
     };
+    let prior = Prior::from_code(c.prior).ok_or(CONSIM_STATUS_UNKNOWN_ENUM)?;
     let cfg = PosteriorConfig {
         dim: c.dim as usize,
         samples: c.samples as usize,
@@ -117,6 +134,7 @@ pub(crate) fn to_core(c: &consim_posterior_config_t) -> Result<PosteriorConfig, 
         rejuvenation_scale: c.rejuvenation_scale,
         burn_in: c.burn_in,
         thinning: c.thinning,
+        prior,
     };
     cfg.validate().map_err(consim_status_t::from)?;
     Ok(cfg)
@@ -142,7 +160,7 @@ fn footprint_of(cfg: &PosteriorConfig) -> Result<usize, consim_status_t> {
 
 /// Writes the default configuration for the given sizes to `*out_config`: particles, β = 1,
 /// δ = 0 (strict), step 0.1, 10 rejuvenation steps with scale 2.38/sqrt(dim), burn-in 1000,
-/// thinning 50. The sizes are not range-checked here (`consim_posterior_init` does).
+/// thinning 50, the unit-ball prior. The sizes are not range-checked here (`consim_posterior_init` does).
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED` (`out_config`).
 ///
@@ -170,6 +188,7 @@ pub unsafe extern "C" fn consim_posterior_config_default(
         rejuvenation_scale: c.rejuvenation_scale,
         burn_in: c.burn_in,
         thinning: c.thinning,
+        prior: c.prior.code(),
     });
     CONSIM_STATUS_OK
 }
@@ -179,7 +198,7 @@ pub unsafe extern "C" fn consim_posterior_config_default(
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
 /// `CONSIM_STATUS_NON_FINITE` (NaN/inf in a float field), `CONSIM_STATUS_INVALID_ARGUMENT`
-/// (a field out of range), `CONSIM_STATUS_UNKNOWN_ENUM` (`sampler`).
+/// (a field out of range), `CONSIM_STATUS_UNKNOWN_ENUM` (`sampler`, `prior`).
 ///
 /// # Safety
 /// `config` valid for reading one config; `out_bytes` valid for writing one `size_t`.

@@ -1,19 +1,19 @@
 //! The Metropolis sampler of the thesis (section 5.4: "the samples are obtained using
 //! Metropolis Markov chain methods"): a random-walk kernel inside the unit ball `‖w‖ ≤ 1`
-//! targeting `p(w | D) ∝ 1_{‖w‖≤1} Π_i P(I_i | w)` (eq. 5.4, 5.7, 5.12), and the baseline
+//! targeting `p(w | D) ∝ 1_{‖w‖≤1} Π_i P(I_i | w)` (eq. 5.4, 5.7, 5.12) — or on the unit
+//! sphere, its proposals projected onto `‖w‖ = 1` ([`Prior`]) — and the baseline
 //! sampler that re-runs one chain over all evidence after every answer (Bıyık et al. 2019:
 //! step 0.1, burn-in 1000, thinning 50; APReL: burn-in 200, thinning 20).
 //!
 //! Determinism: every step draws exactly `dim` normals and one uniform, whether or not the
-//! proposal leaves the ball, so the stream stays aligned regardless of acceptance.
+//! proposal leaves the support, so the stream stays aligned regardless of acceptance.
 
 use super::evidence::EvidenceView;
+use super::prior::Prior;
 use super::MAX_DIM;
-use crate::math::kernel::dot;
 use crate::math::log::log;
 use crate::rng::Rng;
 use crate::{Error, Result};
-use libm::sqrtf;
 
 /// The proposal of the random-walk kernel.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -48,13 +48,24 @@ pub fn metropolis_step(
     delta: f32,
     rng: &mut Rng,
 ) -> Result<bool> {
-    metropolis_step_with_prior(w, ll, proposal, evidence, None, beta, delta, rng)
+    metropolis_step_with_prior(
+        w,
+        ll,
+        proposal,
+        evidence,
+        None,
+        Prior::UnitBall,
+        beta,
+        delta,
+        rng,
+    )
 }
 
-/// [`metropolis_step`] for the target `1_{‖w‖≤1} exp(q(w)) Π_i P(I_i | w)` with an extra
+/// [`metropolis_step`] for the target `1_S(w) exp(q(w)) Π_i P(I_i | w)` with an extra
 /// quadratic log-prior `q` ([`super::fold::QuadraticPrior`], the folded evidence of a
-/// posterior past its capacity); `ll` is then `ln P(D | w) + q(w)`. `None` is
-/// [`metropolis_step`] exactly.
+/// posterior past its capacity) and the support `S` of `support` (ball: proposals outside
+/// rejected; sphere: proposals projected onto it, [`Prior::admit`]); `ll` is then
+/// `ln P(D | w) + q(w)`. `None` and [`Prior::UnitBall`] are [`metropolis_step`] exactly.
 ///
 /// # Errors
 /// As [`metropolis_step`], plus [`Error::InvalidArgument`] if the prior's dimension differs.
@@ -65,6 +76,7 @@ pub fn metropolis_step_with_prior(
     proposal: Proposal<'_>,
     evidence: &EvidenceView<'_>,
     prior: Option<&super::fold::QuadraticPrior<'_>>,
+    support: Prior,
     beta: f32,
     delta: f32,
     rng: &mut Rng,
@@ -110,11 +122,10 @@ pub fn metropolis_step_with_prior(
             }
         }
     }
-    let wp = &*wp;
-    let n2 = dot(wp, wp);
-    if n2.is_nan() || n2 > 1.0 {
+    if !support.admit(wp) {
         return Ok(false);
     }
+    let wp = &*wp;
     let mut llp = evidence.log_likelihood(wp, beta, delta);
     if let Some(q) = prior {
         llp += q.log_value(wp);
@@ -161,8 +172,10 @@ impl ChainConfig {
 }
 
 /// Runs one Metropolis chain over all `evidence` from `start` and writes `M = loglik.len()`
-/// samples (row-major into `samples`, `M·dim` floats) and their log-likelihoods. A start
-/// outside the ball is pulled onto radius `1 − 10⁻⁶`. Returns the acceptance rate.
+/// samples (row-major into `samples`, `M·dim` floats) and their log-likelihoods, on the
+/// support of `support` ([`metropolis_step_with_prior`]). The start is moved into the support
+/// ([`Prior::start`]: on the ball a start outside is pulled onto radius `1 − 10⁻⁶`). Returns
+/// the acceptance rate.
 ///
 /// This is the thesis' sampler, re-run after every answer: cost
 /// `(burn_in + M·thinning)·(dim² + len·(dim + 1))` multiply-adds plus as many log-sigmoids
@@ -177,6 +190,7 @@ pub fn run_chain(
     cfg: &ChainConfig,
     start: &[f32],
     evidence: &EvidenceView<'_>,
+    support: Prior,
     beta: f32,
     delta: f32,
     rng: &mut Rng,
@@ -196,21 +210,21 @@ pub fn run_chain(
     for (x, &y) in w.iter_mut().zip(start) {
         *x = y;
     }
-    let n = sqrtf(dot(&w[..d], &w[..d]));
-    if n > 1.0 {
-        let s = (1.0 - 1.0e-6) / n;
-        w[..d].iter_mut().for_each(|v| *v *= s);
-    }
     let w = &mut w[..d];
+    support.start(w);
     let mut ll = evidence.log_likelihood(w, beta, delta);
     let prop = Proposal::Isotropic(cfg.step);
     let mut accepted = 0u64;
     for _ in 0..cfg.burn_in {
-        accepted += metropolis_step(w, &mut ll, prop, evidence, beta, delta, rng)? as u64;
+        accepted += metropolis_step_with_prior(
+            w, &mut ll, prop, evidence, None, support, beta, delta, rng,
+        )? as u64;
     }
     for (out, l) in samples.chunks_exact_mut(d.max(1)).zip(loglik.iter_mut()) {
         for _ in 0..cfg.thinning {
-            accepted += metropolis_step(w, &mut ll, prop, evidence, beta, delta, rng)? as u64;
+            accepted += metropolis_step_with_prior(
+                w, &mut ll, prop, evidence, None, support, beta, delta, rng,
+            )? as u64;
         }
         for (o, &x) in out.iter_mut().zip(w.iter()) {
             *o = x;

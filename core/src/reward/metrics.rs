@@ -7,6 +7,12 @@
 //! Note on the goodness `m = E[w·w_true/(|w||w_true|)]` (eq. 6.1): it rewards an
 //! overconfident posterior (a chain that has not mixed concentrates and scores higher), so
 //! posterior quality is judged by agreement with an exact posterior, not by `m` alone.
+//!
+//! Both priors ([`super::Prior`]): `m` and the alignment are defined on the unit ball and on
+//! the unit sphere alike (only directions enter). On the sphere every `‖w_m‖ = 1`, so
+//! `m = E[w]·ŵ_true = ‖E[w]‖ · alignment` exactly (`‖E[w]‖ ≤ 1` measures how concentrated the
+//! posterior is); on the ball `m` weighs each sample's direction whatever its norm, and the
+//! alignment uses the mean, to which samples of larger norm contribute more.
 
 use super::{check_samples, MAX_DIM};
 use crate::math::kernel::dot;

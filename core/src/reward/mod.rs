@@ -3,14 +3,15 @@
 //! The reward of a trajectory is linear in its features, `R(τ) = w·Φ(τ)` (eq. 5.3). A query
 //! shows two trajectories τ_A, τ_B; their feature difference is `ψ = Φ(τ_A) − Φ(τ_B)`
 //! (eq. 5.6) and the answer is `I = +1` (τ_A preferred) or `I = −1` (τ_B preferred). The
-//! posterior over `w` starts uniform in the unit ball `‖w‖ ≤ 1` (section 5.3) and is updated by
+//! posterior over `w` starts uniform in the unit ball `‖w‖ ≤ 1` (section 5.3; or on the unit
+//! sphere, [`prior`]) and is updated by
 //! Bayes' rule (eq. 5.4) with the noisy-rational likelihood `σ(I·β·w·ψ)` (eq. 5.5–5.7), or by a
 //! product of `K` such likelihoods for a `K`-segment answer (eq. 5.12). The posterior is kept as
 //! `M` weighted samples ([`posterior`]), the evidence in a fixed-capacity store ([`evidence`]).
 //!
 //! Files: [`evidence`] (the store and the [`Answer`] type), [`likelihood`] (eq. 5.7 and the
 //! weak "about equal" likelihood), [`posterior`] (the particle posterior and its A/B baseline),
-//! [`mcmc`] (the Metropolis kernel), [`metrics`] (mean, covariance, ESS, goodness eq. 6.1),
+//! [`mcmc`] (the Metropolis kernel), [`prior`] (unit ball or unit sphere), [`metrics`] (mean, covariance, ESS, goodness eq. 6.1),
 //! [`user`] (simulated users), [`misspecified`] (the discount and rationality marginalised on a
 //! grid, for a user the summing model misspecifies).
 
@@ -23,6 +24,7 @@ pub mod mcmc;
 pub mod metrics;
 pub mod misspecified;
 pub mod posterior;
+pub mod prior;
 pub mod sample_set;
 pub mod user;
 
@@ -32,6 +34,7 @@ pub use evidence::EvidenceStore;
 pub use posterior::{
     OwnedPosterior, PendingWork, Posterior, PosteriorConfig, PosteriorState, Sampler,
 };
+pub use prior::Prior;
 pub use sample_set::SampleSet;
 pub use user::{SimulatedUser, UserConfig};
 

@@ -1,7 +1,8 @@
 //! The posterior over reward weights `w` (thesis section 5.3, eq. 5.4–5.7; multiple evidence
 //! eq. 5.12), kept as `M` weighted samples in caller memory.
 //!
-//! Prior: uniform in the unit ball `‖w‖ ≤ 1` (section 5.3). Likelihood: `σ(I·β·w·ψ)` (eq. 5.7)
+//! Prior: uniform in the unit ball `‖w‖ ≤ 1` (section 5.3), or on the unit sphere `‖w‖ = 1`
+//! (APReL's; [`PosteriorConfig::prior`], [`super::prior`]). Likelihood: `σ(I·β·w·ψ)` (eq. 5.7)
 //! or the weak "about equal" model when `δ > 0` ([`super::likelihood`]).
 //!
 //! Two samplers ([`Sampler`]):
@@ -10,7 +11,8 @@
 //!   `1/Σπ²` falls below `M/2` they are resampled (systematic resampling, in place) and then
 //!   rejuvenated by a fixed number of Metropolis steps over all stored evidence, with a
 //!   proposal `scale·L z` where `L Lᵀ` is the weighted particle covariance (plus a floor of
-//!   `10⁻⁴·I`) computed before resampling.
+//!   `10⁻⁴·I`) computed before resampling (on the sphere the isotropic projected proposal
+//!   with step `scale·√(tr Σ/d)`, [`Prior::isotropic_step`]).
 //! - [`Sampler::Metropolis`] (the thesis' baseline, for A/B comparison): after every answer,
 //!   one Metropolis chain (isotropic step, burn-in, thinning) is re-run over all evidence from
 //!   the current posterior mean; its `M` thinned states become equally weighted samples.
@@ -49,6 +51,7 @@ use super::evidence::{evidence_floats, EvidenceStore, EvidenceView};
 use super::fold::QuadraticPrior;
 use super::mcmc::{metropolis_step_with_prior, run_chain, ChainConfig, Proposal};
 use super::metrics;
+use super::prior::Prior;
 use super::sample_set::SampleSet;
 use super::{check_beta, check_psi, MAX_DELTA, MAX_DIM, MAX_EVIDENCE, MAX_SAMPLES};
 use crate::math::exp::exp;
@@ -104,6 +107,8 @@ pub struct PosteriorConfig {
     pub burn_in: u32,
     /// Thinning of the baseline chain, `1..=10 000`.
     pub thinning: u32,
+    /// The prior over `w`: unit ball (thesis, default) or unit sphere (APReL).
+    pub prior: Prior,
 }
 
 impl PosteriorConfig {
@@ -123,6 +128,7 @@ impl PosteriorConfig {
             rejuvenation_scale: 2.38 / sqrtf(dim.max(1) as f32),
             burn_in: 1000,
             thinning: 50,
+            prior: Prior::UnitBall,
         }
     }
 
@@ -467,7 +473,8 @@ pub struct Posterior<'a> {
 
 impl<'a> Posterior<'a> {
     /// A new posterior over `arena` (at least [`PosteriorConfig::floats_needed`] floats):
-    /// `M` samples drawn uniformly from the unit ball (prior, section 5.3) with equal weights,
+    /// `M` samples drawn from the prior ([`PosteriorConfig::prior`]: uniformly in the unit
+    /// ball, section 5.3, or on the unit sphere) with equal weights,
     /// empty evidence. `seed` determines every random stream.
     ///
     /// # Errors
@@ -492,7 +499,7 @@ impl<'a> Posterior<'a> {
         let mut prior = Rng::stream(seed, StreamId::PRIOR);
         let p = split(&cfg, arena)?;
         for w in p.samples.chunks_exact_mut(cfg.dim.max(1)) {
-            prior.unit_ball(w)?;
+            cfg.prior.draw(&mut prior, w)?;
         }
         p.loglik.iter_mut().for_each(|v| *v = 0.0);
         p.logw.iter_mut().for_each(|v| *v = 0.0);
@@ -847,6 +854,7 @@ impl<'a> Posterior<'a> {
                     &cfg.chain(),
                     start,
                     &evidence,
+                    cfg.prior,
                     cfg.beta,
                     cfg.delta,
                     &mut self.st.mcmc,
@@ -899,13 +907,18 @@ impl<'a> Posterior<'a> {
             p.psi.get(..self.st.evidence_len * d).unwrap_or(&[]),
             p.codes.get(..self.st.evidence_len).unwrap_or(&[]),
         )?;
-        let prop = if work.correlated {
-            Proposal::Correlated {
+        let prop = match (work.correlated, cfg.prior) {
+            (false, _) => Proposal::Isotropic(cfg.step),
+            (true, Prior::UnitBall) => Proposal::Correlated {
                 factor: p.chol,
                 scale: cfg.rejuvenation_scale,
-            }
-        } else {
-            Proposal::Isotropic(cfg.step)
+            },
+            (true, Prior::UnitSphere) => Proposal::Isotropic(Prior::isotropic_step(
+                p.chol,
+                d,
+                cfg.rejuvenation_scale,
+                cfg.step,
+            )?),
         };
         let r = cfg.rejuvenation_steps;
         // Bounded by `budget` and by the `remaining ≤ R·M` moves.
@@ -925,6 +938,7 @@ impl<'a> Posterior<'a> {
                 prop,
                 &evidence,
                 prior,
+                cfg.prior,
                 cfg.beta,
                 cfg.delta,
                 &mut self.st.mcmc,
