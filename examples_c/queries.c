@@ -9,7 +9,8 @@
  * equals consim_posterior_choice_information of the tuple. A 3-way ranking is added and the
  * evidence count grows by 3 rows; a demonstration preferred to 2 alternatives (β_D = 4) adds
  * 2 rows and moves the posterior mean towards the demonstration; a batch of 3 pairs by joint
- * information has the joint information it reports and at least the best pair's. Bad input (K = 9, repeated index, wrong length, NaN,
+ * information has the joint information it reports and at least the best pair's; a DPP batch
+ * of 3 has the joint information it reports, and a DPP batch of 1 from a pool of 1 is the best pair. Bad input (K = 9, repeated index, wrong length, NaN,
  * unknown kind) returns a status and leaves the posterior bit-identical. With the unit-sphere
  * prior every sample keeps norm 1 and m = ‖E[w]‖ × alignment. Exits 0 only if
  * every check passes. */
@@ -129,6 +130,32 @@ int main(void) {
         printf("batch of 3 pairs: (%u,%u) (%u,%u) (%u,%u), joint %.4f nats >= best pair %.4f\n", (unsigned)bf[0],
                (unsigned)bs[0], (unsigned)bf[1], (unsigned)bs[1], (unsigned)bf[2], (unsigned)bs[2], bv, one);
         CHECK_STATUS(consim_posterior_batch_pairs(a, cand, N_CAND * DIM, N_CAND, 1000, bf, bs, 9, &bv),
+                     CONSIM_STATUS_CAPACITY_EXCEEDED);
+
+        /* The DPP batch: 3 distinct pairs whose reported value is their joint information;
+         * one pair from a pool of 1 is the best pair by information gain. */
+        CHECK_STATUS(consim_posterior_dpp_pairs(a, cand, N_CAND * DIM, N_CAND, 1000, 16, 1.0f, 0.0f, bf, bs, 3, &bv),
+                     CONSIM_STATUS_OK);
+        for (i = 0; i < 3; i++) {
+            CHECK(bf[i] < bs[i] && bs[i] < N_CAND);
+            for (k = 0; k < DIM; k++) bpsi[i * DIM + k] = cand[bf[i] * DIM + k] - cand[bs[i] * DIM + k];
+        }
+        CHECK((bf[0] != bf[1] || bs[0] != bs[1]) && (bf[0] != bf[2] || bs[0] != bs[2]) &&
+              (bf[1] != bf[2] || bs[1] != bs[2]));
+        CHECK_STATUS(consim_posterior_joint_information(a, bpsi, 3 * DIM, 3, &joint), CONSIM_STATUS_OK);
+        CHECK(fabsf(joint - bv) < 1e-5f);
+        printf("DPP batch of 3 pairs: (%u,%u) (%u,%u) (%u,%u), joint %.4f nats\n", (unsigned)bf[0], (unsigned)bs[0],
+               (unsigned)bf[1], (unsigned)bs[1], (unsigned)bf[2], (unsigned)bs[2], bv);
+        CHECK_STATUS(consim_posterior_dpp_pairs(a, cand, N_CAND * DIM, N_CAND, 1000, 1, 1.0f, 0.0f, bf, bs, 1, &bv),
+                     CONSIM_STATUS_OK);
+        CHECK(bf[0] == i1 && bs[0] == j1 && fabsf(bv - one) < 1e-6f);
+        CHECK_STATUS(consim_posterior_dpp_pairs(a, cand, N_CAND * DIM, N_CAND, 1000, 0, 1.0f, 0.0f, bf, bs, 1, &bv),
+                     CONSIM_STATUS_INVALID_ARGUMENT);
+        CHECK_STATUS(consim_posterior_dpp_pairs(a, cand, N_CAND * DIM, N_CAND, 1000, 2, 1.0f, 0.0f, bf, bs, 3, &bv),
+                     CONSIM_STATUS_INVALID_ARGUMENT);
+        CHECK_STATUS(consim_posterior_dpp_pairs(a, cand, N_CAND * DIM, N_CAND, 1000, 16, NAN, 0.0f, bf, bs, 3, &bv),
+                     CONSIM_STATUS_NON_FINITE);
+        CHECK_STATUS(consim_posterior_dpp_pairs(a, cand, N_CAND * DIM, N_CAND, 1000, 16, 1.0f, 0.0f, bf, bs, 9, &bv),
                      CONSIM_STATUS_CAPACITY_EXCEEDED);
     }
 

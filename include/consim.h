@@ -1862,6 +1862,45 @@ consim_status_t consim_posterior_batch_pairs(struct consim_posterior_t *posterio
                                              float *out_value);
 
 /**
+ * DPP batch selection (Bıyık et al. 2019; APReL's `dpp`): `b = out_len` pairs (`1 ≤ b ≤ 8`,
+ * `b ≤ pool`) of the `n` candidate feature vectors (row-major, `features_len == n·dim`,
+ * `2 ≤ n ≤ 1024`, each norm ≤ 5·10^5) that are informative and diverse: the greedy MAP of
+ * a determinantal point process with kernel L_ab = q_a^{γ/2} S(ψ_a, ψ_b) q_b^{γ/2}, q the
+ * information gain (nats) and S the sign-invariant similarity
+ * cosh(x·y/R²)/sqrt(cosh(‖x‖²/R²) cosh(‖y‖²/R²)) of the queries ψ = Φ_i − Φ_j, over the
+ * `pool` (1..=64) most informative of at most `max_pairs` scored pairs (spread as in
+ * `consim_posterior_best_pair_capped`). `gamma` (0..=16; APReL 1) weighs information
+ * against diversity; `bandwidth` R in feature units (≥ 10^-3), or 0 for the mean
+ * sign-invariant distance min(‖x − y‖, ‖x + y‖) over the pool. Writes the pairs in the
+ * order picked to `out_first[0..b]` / `out_second[0..b]` (first < second) and the batch's
+ * joint information (nats, as `consim_posterior_batch_pairs`) to `*out_value` (may be
+ * NULL). Cost: min(max_pairs, n(n−1)/2) information gains, ≤ pool comparisons each, then b
+ * greedy steps of pool·(s·dim + s²) multiply-adds; stack under 1.5 KB.
+ *
+ * Errors: as `consim_posterior_best_pair_capped` (no enum); `CONSIM_STATUS_NON_FINITE` (NaN
+ * `gamma` or `bandwidth`); `CONSIM_STATUS_INVALID_ARGUMENT` for b = 0, `max_pairs == 0`,
+ * fewer than b pairs scored, `pool` outside 1..=64 or below b, `gamma` or `bandwidth` out of
+ * range; `CONSIM_STATUS_CAPACITY_EXCEEDED` for b > 8. Nothing is written on error.
+ *
+ * # Safety
+ * `posterior` as for `consim_posterior_deinit`; `features` valid for `features_len` floats;
+ * `out_first`/`out_second` for writing `out_len` `uint32_t`; `out_value` NULL or one float.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_posterior_dpp_pairs(struct consim_posterior_t *posterior,
+                                           const float *features,
+                                           size_t features_len,
+                                           size_t n,
+                                           size_t max_pairs,
+                                           uint32_t pool,
+                                           float gamma,
+                                           float bandwidth,
+                                           uint32_t *out_first,
+                                           uint32_t *out_second,
+                                           size_t out_len,
+                                           float *out_value);
+
+/**
  * Features of one step of the scenario of `*config`, written to `out[0..5]`:
  * 0 border `Σ_b exp(−d_b²/1 m²)` (the nearest border counts 1 off the road),
  * 1 lane centre `exp(−d²/(2·1 m²))`, 2 speed `((v − v_max)/v_max)²`,

@@ -3,7 +3,7 @@
 //! a K-way query, choose its K options greedily from a candidate set, and choose a batch of
 //! pairs at once.
 
-use crate::check::{input, output, Out};
+use crate::check::{finite_fields, input, output, Out};
 use crate::posterior::{consim_posterior_t, read, with_posterior};
 use crate::status::consim_status_t::{self, *};
 use consim_core::query::{self, ChoiceKind};
@@ -250,6 +250,33 @@ pub unsafe extern "C" fn consim_posterior_batch_pairs(
     out_len: usize,
     out_value: *mut f32,
 ) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    unsafe {
+        choose_pairs(
+            posterior,
+            (features, features_len, n),
+            (out_first, out_second, out_len, out_value),
+            |set, f, first, second| query::batch_pairs(set, f, max_pairs, first, second),
+        )
+    }
+}
+
+/// The shared body of the batch selections: checks the pointers, runs `choose` on the
+/// posterior's samples with `b = out_len` output slots, writes the pairs and the value.
+///
+/// # Safety
+/// As `consim_posterior_batch_pairs`.
+unsafe fn choose_pairs(
+    posterior: *mut consim_posterior_t,
+    (features, features_len, n): (*const f32, usize, usize),
+    (out_first, out_second, out_len, out_value): (*mut u32, *mut u32, usize, *mut f32),
+    choose: impl FnOnce(
+        &consim_core::reward::SampleSet<'_>,
+        &[f32],
+        &mut [usize],
+        &mut [usize],
+    ) -> consim_core::Result<f32>,
+) -> consim_status_t {
     // SAFETY: forwarded.
     let features = tri!(unsafe { input(features, features_len) });
     // SAFETY: forwarded.
@@ -270,14 +297,8 @@ pub unsafe extern "C" fn consim_posterior_batch_pairs(
                 return Err(CONSIM_STATUS_DIMENSION_MISMATCH);
             }
             let b = out_len.min(query::MAX_JOINT_SEGMENTS);
-            query::batch_pairs(
-                &p.sample_set()?,
-                features,
-                max_pairs,
-                &mut f[..b],
-                &mut s[..b],
-            )
-            .map_err(consim_status_t::from)
+            choose(&p.sample_set()?, features, &mut f[..b], &mut s[..b])
+                .map_err(consim_status_t::from)
         })
     });
     for ((a, b), (&x, &y)) in o1.iter_mut().zip(o2.iter_mut()).zip(f.iter().zip(&s)) {
@@ -288,4 +309,60 @@ pub unsafe extern "C" fn consim_posterior_batch_pairs(
         o.write(v);
     }
     CONSIM_STATUS_OK
+}
+
+/// DPP batch selection (Bıyık et al. 2019; APReL's `dpp`): `b = out_len` pairs (`1 ≤ b ≤ 8`,
+/// `b ≤ pool`) of the `n` candidate feature vectors (row-major, `features_len == n·dim`,
+/// `2 ≤ n ≤ 1024`, each norm ≤ 5·10^5) that are informative and diverse: the greedy MAP of
+/// a determinantal point process with kernel L_ab = q_a^{γ/2} S(ψ_a, ψ_b) q_b^{γ/2}, q the
+/// information gain (nats) and S the sign-invariant similarity
+/// cosh(x·y/R²)/sqrt(cosh(‖x‖²/R²) cosh(‖y‖²/R²)) of the queries ψ = Φ_i − Φ_j, over the
+/// `pool` (1..=64) most informative of at most `max_pairs` scored pairs (spread as in
+/// `consim_posterior_best_pair_capped`). `gamma` (0..=16; APReL 1) weighs information
+/// against diversity; `bandwidth` R in feature units (≥ 10^-3), or 0 for the mean
+/// sign-invariant distance min(‖x − y‖, ‖x + y‖) over the pool. Writes the pairs in the
+/// order picked to `out_first[0..b]` / `out_second[0..b]` (first < second) and the batch's
+/// joint information (nats, as `consim_posterior_batch_pairs`) to `*out_value` (may be
+/// NULL). Cost: min(max_pairs, n(n−1)/2) information gains, ≤ pool comparisons each, then b
+/// greedy steps of pool·(s·dim + s²) multiply-adds; stack under 1.5 KB.
+///
+/// Errors: as `consim_posterior_best_pair_capped` (no enum); `CONSIM_STATUS_NON_FINITE` (NaN
+/// `gamma` or `bandwidth`); `CONSIM_STATUS_INVALID_ARGUMENT` for b = 0, `max_pairs == 0`,
+/// fewer than b pairs scored, `pool` outside 1..=64 or below b, `gamma` or `bandwidth` out of
+/// range; `CONSIM_STATUS_CAPACITY_EXCEEDED` for b > 8. Nothing is written on error.
+///
+/// # Safety
+/// `posterior` as for `consim_posterior_deinit`; `features` valid for `features_len` floats;
+/// `out_first`/`out_second` for writing `out_len` `uint32_t`; `out_value` NULL or one float.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn consim_posterior_dpp_pairs(
+    posterior: *mut consim_posterior_t,
+    features: *const f32,
+    features_len: usize,
+    n: usize,
+    max_pairs: usize,
+    pool: u32,
+    gamma: f32,
+    bandwidth: f32,
+    out_first: *mut u32,
+    out_second: *mut u32,
+    out_len: usize,
+    out_value: *mut f32,
+) -> consim_status_t {
+    tri!(finite_fields(&[gamma, bandwidth]));
+    let cfg = query::DppConfig {
+        pool: pool as usize,
+        gamma,
+        bandwidth,
+    };
+    // SAFETY: forwarded from this function's contract.
+    unsafe {
+        choose_pairs(
+            posterior,
+            (features, features_len, n),
+            (out_first, out_second, out_len, out_value),
+            |set, f, first, second| query::dpp_pairs(set, f, max_pairs, &cfg, first, second),
+        )
+    }
 }

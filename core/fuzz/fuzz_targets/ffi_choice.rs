@@ -1,5 +1,5 @@
 //! Drives the K-way entry points `consim_posterior_add_choice`, `_choice_information`,
-//! `_greedy_choice` and `_batch_pairs` with arbitrary K, orders (repeated, out of range), feature values (NaN,
+//! `_greedy_choice`, `_batch_pairs` and `_dpp_pairs` (arbitrary pool, γ, bandwidth) with arbitrary K, orders (repeated, out of range), feature values (NaN,
 //! inf, huge, equal options) and kinds. Every failed call must leave the object memory
 //! bit-identical; every successful update keeps normalised, finite weights; every
 //! information is finite and within [0, ln(#answers)].
@@ -95,6 +95,23 @@ fuzz_target!(|data: &[u8]| {
             assert!(v.is_finite() && v >= 0.0);
         } else {
             assert!(bf.iter().chain(&bs).all(|&i| i == 99), "failed call wrote its output");
+        }
+        let (mut df, mut ds) = ([99u32; 10], [99u32; 10]);
+        let pool = u32::from(head[7].wrapping_add(step)) % 70; // 0 and > 64 invalid
+        let gamma = x.get(usize::from(step)).copied().unwrap_or(1.0);
+        let bandwidth = x.get(usize::from(step) + 8).copied().unwrap_or(0.0);
+        let mut dv = -1.0f32;
+        // SAFETY: valid handle, arrays of the given lengths.
+        let s = unsafe {
+            consim_posterior_dpp_pairs(
+                h, x.as_ptr(), nc * d, nc, cap, pool, gamma, bandwidth, df.as_mut_ptr(), ds.as_mut_ptr(), kk, &mut dv,
+            )
+        };
+        if s == CONSIM_STATUS_OK {
+            assert!(df[..kk].iter().zip(&ds[..kk]).all(|(&i, &j)| i < j && (j as usize) < nc));
+            assert!(dv.is_finite() && dv >= 0.0, "DPP joint information {dv}");
+        } else {
+            assert!(df.iter().chain(&ds).all(|&i| i == 99) && dv == -1.0, "failed call wrote its output");
         }
         assert_eq!(mem, before, "a query changed the posterior");
     }

@@ -15,6 +15,7 @@
 pub mod acquisition;
 pub mod candidates;
 pub mod choice;
+pub mod dpp;
 
 pub use acquisition::{
     best_segment, greedy_segments, information_gain, information_gain_gradient,
@@ -27,6 +28,7 @@ pub use candidates::{
 pub use choice::{
     answer_count, choice_information, greedy_choice, ChoiceKind, MAX_RANKING_OPTIONS,
 };
+pub use dpp::{dpp_pairs, DppConfig, MAX_DPP_POOL};
 pub mod adjoint;
 pub mod psi_gradient;
 pub mod synthesis;
