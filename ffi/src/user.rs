@@ -95,6 +95,7 @@ pub unsafe extern "C" fn consim_user_init(
         mistake_rate: c.mistake_rate,
         equal_threshold: c.equal_threshold,
         myopic_gamma: c.myopic_gamma,
+        skip_threshold: f32::NEG_INFINITY,
     };
     let user = tri_core!(SimulatedUser::new(w, cfg, seed));
     // SAFETY: forwarded.

@@ -55,6 +55,7 @@ fn mean_queries(
             user_gamma,
             selective_pair: active::SelectivePair::JointInformation,
             model: active::Model::Summing,
+            teacher: active::Teacher::default(),
         };
         let curves = active::run(&cfg, |_| {}).expect("loop runs");
         for k in 0..3 {
@@ -130,6 +131,7 @@ fn selective_pair_switch_changes_only_the_selective_method() {
             user_gamma: 1.0,
             selective_pair: pair,
             model: active::Model::Summing,
+            teacher: active::Teacher::default(),
         };
         active::run(&cfg, |_| {}).expect("loop runs")
     };

@@ -137,6 +137,138 @@ pub struct RunConfig {
     pub selective_pair: SelectivePair,
     /// The user model of the reported posterior ([`Model::Summing`] = the thesis).
     pub model: Model,
+    /// The simulated user's teacher (B-Pref zoo; [`Teacher::Stochastic`] with β = 1 is the
+    /// thesis' user). The myopic teacher is `user_gamma`.
+    pub teacher: Teacher,
+}
+
+/// The simulated user's teacher, B-Pref's scripted-teacher zoo (Lee et al. 2021;
+/// `SimulatedUser`'s options), selected with `--teacher NAME[:param]`:
+/// `stochastic[:β]` (noisy-rational, Bradley–Terry with β, default 1: the thesis' user),
+/// `oracle` (the sign of `w_true·ψ`), `mistake[:ε]` (stochastic β = 1, each answer flipped
+/// with probability ε, default 0.1), `skip:t` (stochastic; "can't tell" — the learner's
+/// `skip`, no evidence, counted in `Point::skipped` — when both trajectories' returns
+/// `w_true·Φ` are at most `t`), `equal:t` ("about equal" when `|w_true·ψ| < t`; the learners
+/// then use the weak model with APReL's δ = 0.1), `myopic:γ` (per-step discount γ, the same as
+/// `--user-gamma γ`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Teacher {
+    /// Noisy-rational with rationality β.
+    Stochastic(f32),
+    /// Deterministic sign of the utility difference.
+    Oracle,
+    /// Stochastic (β = 1) with answers flipped at rate ε.
+    Mistake(f32),
+    /// Stochastic (β = 1), skipping pairs whose returns are both at most the threshold.
+    Skip(f32),
+    /// Stochastic (β = 1), "about equal" below the utility-difference threshold.
+    Equal(f32),
+}
+
+impl Default for Teacher {
+    fn default() -> Self {
+        Teacher::Stochastic(1.0)
+    }
+}
+
+/// Weak-preference margin δ of the learners under [`Teacher::Equal`] (APReL's default).
+pub const EQUAL_DELTA: f32 = 0.1;
+
+impl Teacher {
+    /// Parses `NAME[:param]` (see [`Teacher`]); `myopic:γ` gives the default teacher and
+    /// `Some(γ)`, the user's discount.
+    pub fn parse(s: &str) -> Result<(Teacher, Option<f32>), String> {
+        let (name, param) = match s.split_once(':') {
+            Some((n, p)) => {
+                let v: f32 = p
+                    .parse()
+                    .map_err(|_| format!("--teacher {name}: not a number: {p}", name = n))?;
+                if !v.is_finite() {
+                    return Err(format!("--teacher {n}: parameter must be finite, got {p}"));
+                }
+                (n, Some(v))
+            }
+            None => (s, None),
+        };
+        let in_unit = |v: f32, what: &str| {
+            if (0.0..=1.0).contains(&v) {
+                Ok(v)
+            } else {
+                Err(format!("--teacher {what}: must be in [0, 1], got {v}"))
+            }
+        };
+        let need =
+            |what: &str| param.ok_or(format!("--teacher {what} needs a threshold: {what}:T"));
+        Ok(match name {
+            "stochastic" | "noisy" => {
+                let b = param.unwrap_or(1.0);
+                if !(b > 0.0 && b <= 1000.0) {
+                    return Err(format!("--teacher {name}: β must be in (0, 1000], got {b}"));
+                }
+                (Teacher::Stochastic(b), None)
+            }
+            "oracle" if param.is_none() => (Teacher::Oracle, None),
+            "mistake" => (Teacher::Mistake(in_unit(param.unwrap_or(0.1), name)?), None),
+            "skip" => (Teacher::Skip(need(name)?), None),
+            "equal" => {
+                let t = need(name)?;
+                if t < 0.0 {
+                    return Err(format!("--teacher equal: threshold must be ≥ 0, got {t}"));
+                }
+                (Teacher::Equal(t), None)
+            }
+            "myopic" => {
+                let g = param.ok_or("--teacher myopic needs a discount: myopic:G")?;
+                if !(g > 0.0 && g <= 1.0) {
+                    return Err(format!("--teacher myopic: γ must be in (0, 1], got {g}"));
+                }
+                (Teacher::default(), Some(g))
+            }
+            _ => {
+                return Err(format!(
+                    "unknown teacher '{s}' (stochastic[:β], oracle, mistake[:ε], skip:T, equal:T, myopic:G)"
+                ))
+            }
+        })
+    }
+
+    /// The short name of the teacher with its parameter (CSV and tables).
+    pub fn label(self) -> String {
+        match self {
+            Teacher::Stochastic(b) => format!("stochastic:{b}"),
+            Teacher::Oracle => "oracle".into(),
+            Teacher::Mistake(e) => format!("mistake:{e}"),
+            Teacher::Skip(t) => format!("skip:{t}"),
+            Teacher::Equal(t) => format!("equal:{t}"),
+        }
+    }
+
+    /// The simulated user's behaviour under this teacher with myopic discount `gamma`.
+    pub fn user_config(self, gamma: f32) -> UserConfig {
+        let base = UserConfig {
+            myopic_gamma: gamma,
+            ..UserConfig::noisy(1.0)
+        };
+        match self {
+            Teacher::Stochastic(beta) => UserConfig { beta, ..base },
+            Teacher::Oracle => UserConfig {
+                deterministic: true,
+                ..base
+            },
+            Teacher::Mistake(e) => UserConfig {
+                mistake_rate: e,
+                ..base
+            },
+            Teacher::Skip(t) => UserConfig {
+                skip_threshold: t,
+                ..base
+            },
+            Teacher::Equal(t) => UserConfig {
+                equal_threshold: t,
+                ..base
+            },
+        }
+    }
 }
 
 /// One method's state after one iteration.
@@ -145,6 +277,8 @@ pub struct Point {
     pub m: f32,
     pub align: f32,
     pub answers: usize,
+    /// Queries the teacher skipped so far ("can't tell", [`Teacher::Skip`]).
+    pub skipped: usize,
     pub segments: usize,
     /// Wall time of this method's part of the iteration (s): acquisition over the candidate
     /// pairs, segmentation, answers, update, goodness; the shared candidate set excluded.
@@ -344,7 +478,13 @@ pub fn learner_config(cfg: &RunConfig, sc: &ScenarioConfig, method: Method) -> L
         selective_cuts: SELECTIVE_CUTS,
         segmentation: segment_config(cfg.mode),
         dt: sc.vehicle.dt,
-        posterior: PosteriorConfig::particles(FEATURES, cfg.samples, CAPACITY),
+        posterior: PosteriorConfig {
+            delta: match cfg.teacher {
+                Teacher::Equal(_) => EQUAL_DELTA,
+                _ => 0.0,
+            },
+            ..PosteriorConfig::particles(FEATURES, cfg.samples, CAPACITY)
+        },
         seed: cfg.seed * 4 + method as u64 + 1,
         synthesis,
         max_steps: (sc.horizon.max(SYNTH_HORIZON)) as usize,
@@ -407,10 +547,7 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
         users.push(
             SimulatedUser::new(
                 &W_TRUE,
-                UserConfig {
-                    myopic_gamma: cfg.user_gamma,
-                    ..UserConfig::noisy(configs[0].posterior.beta)
-                },
+                cfg.teacher.user_config(cfg.user_gamma),
                 cfg.seed * 4 + 3,
             )
             .map_err(|e| format!("user: {e:?}"))?,
@@ -447,6 +584,7 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
             m,
             align,
             answers: 0,
+            skipped: 0,
             segments: 0,
             secs: 0.0,
         };
@@ -492,9 +630,13 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
                     .map_err(|e| format!("best pair: {e:?}"))?;
                 (&cands[i], &cands[j])
             };
+            // The skip teacher's "can't tell" on the whole pair: no answers, no evidence.
+            let skipped = user
+                .skips(&a.phi_sum, &b.phi_sum)
+                .map_err(|e| format!("skip: {e:?}"))?;
             let mut ans = Vec::with_capacity(l.questions());
             let mut gpsis = Vec::new();
-            for q in 0..l.questions() {
+            for q in 0..if skipped { 0 } else { l.questions() } {
                 let qn = l.question(q).ok_or("question")?;
                 let range = (qn.steps.start, qn.steps.end);
                 ans.push(answer(user, a, b, range, qn.psi)?);
@@ -502,7 +644,7 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
                     grid_psis(a, b, range, &mut gpsis)?;
                 }
             }
-            if let Some(g) = grids.get_mut(k) {
+            if let Some(g) = grids.get_mut(k).filter(|_| !skipped) {
                 g.update_many(&gpsis, &ans)
                     .map_err(|e| format!("grid update: {e:?}"))?;
             }
@@ -512,12 +654,17 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
                 Method::Selective => l.question_segment(0),
                 _ => None,
             };
-            l.answer(&ans).map_err(|e| format!("update: {e:?}"))?;
+            if skipped {
+                l.skip().map_err(|e| format!("skip: {e:?}"))?;
+            } else {
+                l.answer(&ans).map_err(|e| format!("update: {e:?}"))?;
+            }
             let (m, align) = measure(k, l, &grids)?;
             let point = Point {
                 m,
                 align,
                 answers: l.answers() as usize,
+                skipped: l.skipped() as usize,
                 segments,
                 secs: t0.elapsed().as_secs_f64(),
             };

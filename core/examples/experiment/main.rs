@@ -8,16 +8,19 @@
 //! cargo run --release -p consim-core --example experiment -- [--quick] [--out DIR]
 //!     [--seeds N] [--iterations N] [--samples N] [--candidates N] [--scenario NAME|all]
 //!     [--queries candidates|synth] [--user-gamma G[,G...]] [--selective-pair joint|whole] [--model summing|grid|grid-gamma|grid-beta]
+//!     [--teacher stochastic[:B]|oracle|mistake[:E]|skip:T|equal:T|myopic:G]
 //!     [--jobs N] [--bits --seed S --acquisition ig|vr --segmentation joint|thesis]
 //! ```
 //! Full run: 5 scenarios × {ig, vr} × {joint, thesis} × 20 seeds × 40 iterations. `--quick`:
 //! 5 scenarios × ig × joint × 4 seeds × 20 iterations. Results go to a temporary folder next
 //! to `--out` (default `results/`) that is renamed to `--out` only when everything is written.
 //! `--model grid` reports m of the grid-marginalised user model (`reward::misspecified`)
-//! fed the learners' questions and answers. `--bits` prints one run's curves in the machine-readable form of `consim_demo --bits`.
+//! fed the learners' questions and answers. `--teacher` picks the simulated user from
+//! B-Pref's teacher zoo (`active::Teacher`; default `stochastic:1`, the thesis' user); the
+//! skip teacher's "can't tell" answers are counted in the CSV column `skipped`. `--bits` prints one run's curves in the machine-readable form of `consim_demo --bits`.
 mod active;
 
-use active::{Method, Model, Point, RunConfig, SelectivePair, METHODS};
+use active::{Method, Model, Point, RunConfig, SelectivePair, Teacher, METHODS};
 use consim_core::query::Acquisition;
 use consim_core::scenario::Scenario;
 use consim_core::segment::PairMode;
@@ -56,6 +59,8 @@ struct Args {
     selective_pair: SelectivePair,
     /// The user model of the reported posterior (`--model`).
     model: Model,
+    /// The simulated user's teacher (`--teacher NAME[:param]`, [`Teacher`]).
+    teacher: Teacher,
     /// Worker threads over the runs (the runs are independent; results do not depend on it).
     jobs: usize,
 }
@@ -105,6 +110,7 @@ fn parse() -> Result<Args, String> {
         user_gammas: vec![1.0],
         selective_pair: SelectivePair::JointInformation,
         model: Model::Summing,
+        teacher: Teacher::default(),
         jobs: 1,
     };
     let mut it = std::env::args().skip(1);
@@ -190,8 +196,16 @@ fn parse() -> Result<Args, String> {
                     }
                 };
             }
+            "--teacher" => {
+                let s = it.next().ok_or("--teacher needs NAME[:param]")?;
+                let (t, gamma) = Teacher::parse(&s)?;
+                a.teacher = t;
+                if let Some(g) = gamma {
+                    a.user_gammas = vec![g];
+                }
+            }
             "--jobs" => a.jobs = count(it.next(), "--jobs", 1)?,
-            "-h" | "--help" => return Err("usage: experiment [--quick] [--out DIR] [--seeds N] [--iterations N] [--samples N] [--candidates N] [--scenario NAME|all] [--acquisition ig|vr] [--segmentation joint|thesis] [--queries candidates|synth] [--user-gamma G[,G...]] [--selective-pair joint|whole] [--model summing|grid|grid-gamma|grid-beta] [--jobs N] [--bits --seed S]".into()),
+            "-h" | "--help" => return Err("usage: experiment [--quick] [--out DIR] [--seeds N] [--iterations N] [--samples N] [--candidates N] [--scenario NAME|all] [--acquisition ig|vr] [--segmentation joint|thesis] [--queries candidates|synth] [--user-gamma G[,G...]] [--selective-pair joint|whole] [--model summing|grid|grid-gamma|grid-beta] [--teacher stochastic[:B]|oracle|mistake[:E]|skip:T|equal:T|myopic:G] [--jobs N] [--bits --seed S]".into()),
             other => return Err(format!("unknown argument '{other}'")),
         }
     }
@@ -266,6 +280,7 @@ fn run_config(
         user_gamma: gamma,
         selective_pair: a.selective_pair,
         model: a.model,
+        teacher: a.teacher,
     }
 }
 
@@ -508,12 +523,13 @@ fn tag(g: &Group, a: &Args) -> String {
 
 fn write_csv(groups: &[Group], a: &Args, dir: &Path) -> Result<(), String> {
     let mut s = String::from(
-        "scenario,queries,user_gamma,acquisition,segmentation,selective_pair,seed,method,iteration,m,alignment,answers\n",
+        "scenario,queries,user_gamma,acquisition,segmentation,selective_pair,seed,method,iteration,m,alignment,answers,teacher,skipped\n",
     );
     let pair = match a.selective_pair {
         SelectivePair::WholeInformation => "whole",
         SelectivePair::JointInformation => "joint",
     };
+    let teacher = a.teacher.label();
     for g in groups {
         for (i, c) in g.curves.iter().enumerate() {
             let seed = a.seed + i as u64;
@@ -521,7 +537,7 @@ fn write_csv(groups: &[Group], a: &Args, dir: &Path) -> Result<(), String> {
                 for (it, p) in c[k].iter().enumerate() {
                     let _ = writeln!(
                         s,
-                        "{},{},{},{},{},{pair},{seed},{},{it},{},{},{}",
+                        "{},{},{},{},{},{pair},{seed},{},{it},{},{},{},{teacher},{}",
                         g.scenario.name(),
                         if a.synth { "synth" } else { "candidates" },
                         g.gamma,
@@ -530,7 +546,8 @@ fn write_csv(groups: &[Group], a: &Args, dir: &Path) -> Result<(), String> {
                         m.name(),
                         p.m,
                         p.align,
-                        p.answers
+                        p.answers,
+                        p.skipped
                     );
                 }
             }

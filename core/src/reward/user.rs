@@ -11,6 +11,16 @@
 //! With per-step features ([`SimulatedUser::answer_steps`]) the "myopic" teacher discounts
 //! early steps: `u = Σ_t γ^{T−1−t} w_true·(φ_A(t) − φ_B(t))`.
 //!
+//! The "skip" teacher (B-Pref `teacher_thres_skip`) needs both trajectories' returns
+//! `R_A = w_true·Φ_A`, `R_B = w_true·Φ_B`: it says "can't tell" (no answer, no evidence) when
+//! both are at most `skip_threshold`, i.e. `max(R_A, R_B) ≤ threshold`
+//! ([`SimulatedUser::skips`], [`SimulatedUser::respond`]). B-Pref sets the threshold relative
+//! to the average segment return; here it is in return units (feature·weight).
+//!
+//! The zoo of B-Pref in these terms: *oracle* [`UserConfig::oracle`]; *stochastic* (noisy,
+//! Bradley–Terry with β) [`UserConfig::noisy`]; *mistake* `mistake_rate = ε`; *skip*
+//! `skip_threshold`; *equal* `equal_threshold`; *myopic* `myopic_gamma`.
+//!
 //! Every answer draws exactly two uniforms, so the stream stays aligned.
 
 use super::answer::Answer;
@@ -34,6 +44,9 @@ pub struct UserConfig {
     pub equal_threshold: f32,
     /// Myopic discount `γ ∈ (0, 1]` of [`SimulatedUser::answer_steps`] (B-Pref 0.9); 1 = none.
     pub myopic_gamma: f32,
+    /// "Can't tell" when both returns are at most this (return units, finite, or `−∞` =
+    /// never, the default; B-Pref skip teacher, [`SimulatedUser::respond`]).
+    pub skip_threshold: f32,
 }
 
 impl UserConfig {
@@ -45,6 +58,7 @@ impl UserConfig {
             mistake_rate: 0.0,
             equal_threshold: 0.0,
             myopic_gamma: 1.0,
+            skip_threshold: f32::NEG_INFINITY,
         }
     }
 
@@ -56,6 +70,7 @@ impl UserConfig {
             mistake_rate: 0.0,
             equal_threshold: 0.0,
             myopic_gamma: 1.0,
+            skip_threshold: f32::NEG_INFINITY,
         }
     }
 
@@ -69,7 +84,8 @@ impl UserConfig {
             && self.equal_threshold >= 0.0
             && self.equal_threshold.is_finite()
             && self.myopic_gamma > 0.0
-            && self.myopic_gamma <= 1.0;
+            && self.myopic_gamma <= 1.0
+            && (self.skip_threshold.is_finite() || self.skip_threshold == f32::NEG_INFINITY);
         if ok {
             Ok(())
         } else {
@@ -187,6 +203,46 @@ impl SimulatedUser {
         Ok(self.decide(u))
     }
 
+    /// Whether the skip teacher says "can't tell" to the pair with feature totals `phi_a`,
+    /// `phi_b`: `max(w_true·Φ_A, w_true·Φ_B) ≤ skip_threshold` (never with `−∞`).
+    /// Draws nothing.
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] (lengths), [`Error::NonFinite`] (NaN/±∞ in the features
+    /// or a non-finite return).
+    pub fn skips(&self, phi_a: &[f32], phi_b: &[f32]) -> Result<bool> {
+        if phi_a.len() != self.dim || phi_b.len() != self.dim {
+            return Err(Error::DimensionMismatch);
+        }
+        crate::error::ensure_finite(phi_a)?;
+        crate::error::ensure_finite(phi_b)?;
+        let (ra, rb) = (dot(self.w_true(), phi_a), dot(self.w_true(), phi_b));
+        if !(ra.is_finite() && rb.is_finite()) {
+            return Err(Error::NonFinite);
+        }
+        Ok(ra.max(rb) <= self.cfg.skip_threshold)
+    }
+
+    /// The whole teacher on a pair with feature totals `phi_a`, `phi_b`: `None` ("can't
+    /// tell") if it [`SimulatedUser::skips`], else the answer to `ψ = Φ_A − Φ_B`
+    /// ([`SimulatedUser::answer`]). Draws the answer's two uniforms either way (the stream
+    /// stays aligned).
+    ///
+    /// # Errors
+    /// As [`SimulatedUser::skips`] and [`check_psi`] on `ψ` (zero allowed). Nothing is drawn
+    /// on error.
+    pub fn respond(&mut self, phi_a: &[f32], phi_b: &[f32]) -> Result<Option<Answer>> {
+        let skip = self.skips(phi_a, phi_b)?;
+        let mut psi = [0.0f32; MAX_DIM];
+        let psi = psi.get_mut(..self.dim).ok_or(Error::DimensionMismatch)?;
+        for ((p, &a), &b) in psi.iter_mut().zip(phi_a).zip(phi_b) {
+            *p = a - b;
+        }
+        check_psi(psi, self.dim, true)?;
+        let a = self.decide(dot(self.w_true(), psi));
+        Ok(if skip { None } else { Some(a) })
+    }
+
     /// Answers `K = out.len()` segment queries `ψ_1..ψ_K` (row-major in `psis`)
     /// independently (section 5.8: a `K`-bit answer).
     ///
@@ -271,6 +327,52 @@ mod tests {
         let u = SimulatedUser::new(&w, UserConfig::noisy(2.0), 0).unwrap();
         let p = u.probability_prefer_a(&psi).unwrap() as f64;
         assert!((p - 1.0 / (1.0 + (-0.4f64).exp())).abs() < 1e-6);
+    }
+
+    #[test]
+    fn skip_teacher_follows_its_definition() {
+        // R_A = w·Φ_A, R_B = w·Φ_B with w = (1, 0): skip iff max(R_A, R_B) ≤ t.
+        let w = [1.0f32, 0.0];
+        let cfg = UserConfig {
+            skip_threshold: -1.0,
+            ..UserConfig::oracle()
+        };
+        let mut u = SimulatedUser::new(&w, cfg, 2).unwrap();
+        let mut never = SimulatedUser::new(&w, UserConfig::oracle(), 2).unwrap();
+        let mut r = Rng::from_seed(8);
+        for _ in 0..500 {
+            let a = [r.uniform_in(-3.0, 1.0), r.uniform_in(-5.0, 5.0)];
+            let b = [r.uniform_in(-3.0, 1.0), r.uniform_in(-5.0, 5.0)];
+            let want_skip = a[0].max(b[0]) <= -1.0;
+            assert_eq!(u.skips(&a, &b).unwrap(), want_skip);
+            let got = u.respond(&a, &b).unwrap();
+            let psi = [a[0] - b[0], a[1] - b[1]];
+            let sign = if psi[0] >= 0.0 {
+                Answer::PreferA
+            } else {
+                Answer::PreferB
+            };
+            assert_eq!(got, (!want_skip).then_some(sign));
+            // The teacher without a threshold never skips and gives the same answers.
+            assert_eq!(never.respond(&a, &b).unwrap(), Some(sign));
+        }
+        // The stream stays aligned through skips: the same draws as a user that never skips.
+        assert_eq!(u.rng, never.rng);
+        let before = u.clone();
+        assert_eq!(
+            u.respond(&[1.0], &[0.0, 0.0]),
+            Err(Error::DimensionMismatch)
+        );
+        assert_eq!(
+            u.respond(&[f32::NAN, 0.0], &[0.0, 0.0]),
+            Err(Error::NonFinite)
+        );
+        assert_eq!(u, before);
+        let bad = UserConfig {
+            skip_threshold: f32::INFINITY,
+            ..UserConfig::oracle()
+        };
+        assert_eq!(bad.validate(), Err(Error::InvalidArgument));
     }
 
     #[test]
