@@ -481,3 +481,59 @@ fn bad_k_way_answers_change_nothing() {
     );
     assert!(p.update_choice(&[1.0, 0.0, 0.0, 1.0], &[1], None).is_ok());
 }
+
+/// The best-of-K information's gradient with respect to the options' features (the objective
+/// gradient a K-trajectory synthesis needs) against central finite differences of the f64
+/// brute-force information, K = 2..8, and for K = 2 against ±∂I/∂ψ of the pairwise gain.
+#[test]
+fn best_of_k_gradient_matches_finite_differences() {
+    for d in [2usize, 3, 5] {
+        let (s, wt) = cloud(150, d, 10 + d as u64);
+        let mut r = Rng::stream(9, StreamId(63));
+        for beta in [0.5f32, 2.0] {
+            let set = SampleSet::new(&s, &wt, d, beta).unwrap();
+            for k in 2..=8usize {
+                let feats: Vec<f32> = (0..k * d).map(|_| 1.5 * r.normal()).collect();
+                let mut g = vec![0.0f32; k * d];
+                let v = query::choice_information_gradient(&set, &feats, &mut g).unwrap();
+                let want = info64(&s, &wt, d, &feats, ChoiceKind::BestOf, beta as f64);
+                assert!((v as f64 - want).abs() < 1e-4, "value {v} vs {want}");
+                let h = 5e-3f32;
+                for i in 0..k * d {
+                    let (mut fp, mut fm) = (feats.clone(), feats.clone());
+                    fp[i] += h;
+                    fm[i] -= h;
+                    let fd = (info64(&s, &wt, d, &fp, ChoiceKind::BestOf, beta as f64)
+                        - info64(&s, &wt, d, &fm, ChoiceKind::BestOf, beta as f64))
+                        / (fp[i] as f64 - fm[i] as f64);
+                    assert!(
+                        (g[i] as f64 - fd).abs() < 1e-3 + 1e-2 * fd.abs(),
+                        "d {d} β {beta} K {k} entry {i}: {} vs finite difference {fd}",
+                        g[i]
+                    );
+                }
+                if k == 2 {
+                    let psi: Vec<f32> = (0..d).map(|j| feats[j] - feats[d + j]).collect();
+                    let mut gp = vec![0.0f32; d];
+                    query::information_gain_gradient(&set, &psi, &mut gp).unwrap();
+                    for j in 0..d {
+                        assert!((g[j] - gp[j]).abs() < 1e-4 && (g[d + j] + gp[j]).abs() < 1e-4);
+                    }
+                }
+            }
+        }
+    }
+    // Bad input: nothing written.
+    let (s, wt) = cloud(10, 2, 1);
+    let set = SampleSet::new(&s, &wt, 2, 1.0).unwrap();
+    let mut g = vec![7.0f32; 6];
+    assert_eq!(
+        query::choice_information_gradient(&set, &[1.0, 0.0, f32::NAN, 1.0, 0.0, 0.0], &mut g),
+        Err(Error::NonFinite)
+    );
+    assert_eq!(
+        query::choice_information_gradient(&set, &[1.0, 0.0, 0.0, 1.0], &mut g),
+        Err(Error::DimensionMismatch)
+    );
+    assert!(g.iter().all(|&x| x == 7.0));
+}

@@ -160,6 +160,86 @@ fn choice_information_unchecked(
     (h - cond * inv).max(0.0)
 }
 
+/// Gradient of the best-of-K information (nats; [`choice_information`] with
+/// [`ChoiceKind::BestOf`]) with respect to the options' features: writes
+/// `∂I/∂Φ_e = Σ_m g_me β w_m` to `grad` (row-major `K × dim`, like `features`) and returns
+/// `I`. With `P_m = softmax(β w_m·Φ)`, `P̄ = Σ_m π̂_m P_m` and `KL_m = KL(P_m ‖ P̄)`,
+/// `g_me = ∂I/∂s_me = π̂_m P_me (ln(P_me/P̄_e) − KL_m)` (differentiating `H(P̄)` and
+/// `Σ π̂_m H(P_m)` through the softmax). This is the objective gradient a synthesis of `K`
+/// trajectories needs (`∂J/∂Φ_k`, to be pushed back through each trajectory's rollout as the
+/// pair synthesis does with `±∂J/∂ψ`); for `K = 2` it is `(∂I/∂ψ, −∂I/∂ψ)` of the pairwise
+/// information gain.
+///
+/// Cost: two passes, `2·M·K·(dim + 1)` multiply-adds and `2·M·K` exponentials and
+/// logarithms. Stack under 1 KiB.
+///
+/// # Errors
+/// As [`choice_information`] for best-of-K; [`Error::DimensionMismatch`] unless
+/// `grad.len() == features.len()`. `grad` is written only on success.
+pub fn choice_information_gradient(
+    set: &SampleSet<'_>,
+    features: &[f32],
+    grad: &mut [f32],
+) -> Result<f32> {
+    let k = check_options(set, features, ChoiceKind::BestOf)?;
+    if grad.len() != features.len() {
+        return Err(Error::DimensionMismatch);
+    }
+    let (beta, d) = (set.beta(), set.dim().max(1));
+    let inv = 1.0 / set.total();
+    let mut s = [0.0f32; MAX_CHOICE];
+    let mut p = [0.0f32; MAX_CHOICE];
+    let scores = |w: &[f32], s: &mut [f32; MAX_CHOICE]| {
+        for (sc, phi) in s.iter_mut().zip(features.chunks_exact(d)) {
+            *sc = beta * dot(w, phi);
+        }
+    };
+    // Pass 1: P̄ and the conditional entropy.
+    let mut pbar = [0.0f32; MAX_CHOICE];
+    let mut cond = 0.0f32;
+    for (w, pi) in set.iter() {
+        scores(w, &mut s);
+        let pm = p.get_mut(..k).unwrap_or(&mut []);
+        cond += pi * answer_distribution(s.get(..k).unwrap_or(&[]), ChoiceKind::BestOf, pm);
+        for (b, &q) in pbar.iter_mut().zip(pm.iter()) {
+            *b += pi * q;
+        }
+    }
+    let mut lbar = [0.0f32; MAX_CHOICE];
+    let mut h = 0.0f32;
+    for (l, b) in lbar.iter_mut().zip(pbar.iter_mut()).take(k) {
+        *b *= inv;
+        *l = if *b > 0.0 { log(*b) } else { 0.0 };
+        h -= *b * *l;
+    }
+    // Pass 2: g_me = π̂_m P_me (ln P_me − ln P̄_e − KL_m), accumulated into Σ_m g_me β w_m.
+    grad.iter_mut().for_each(|g| *g = 0.0);
+    for (w, pi) in set.iter() {
+        scores(w, &mut s);
+        let sk = s.get(..k).unwrap_or(&[]);
+        let mx = sk.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        let mut z = 0.0f32;
+        for (q, &sc) in p.iter_mut().zip(sk) {
+            *q = exp(sc - mx);
+            z += *q;
+        }
+        let lz = log(z);
+        // ln P_me = s_me − max − ln Z (no log of a probability rounded to zero).
+        let mut kl = 0.0f32;
+        for ((q, &sc), &l) in p.iter_mut().zip(sk).zip(&lbar) {
+            *q /= z;
+            kl += *q * (sc - mx - lz - l);
+        }
+        for (((row, &q), &sc), &l) in grad.chunks_exact_mut(d).zip(p.iter()).zip(sk).zip(&lbar) {
+            let g = pi * inv * q * ((sc - mx - lz - l) - kl) * beta;
+            for (o, &x) in row.iter_mut().zip(w) {
+                *o += g * x;
+            }
+        }
+    }
+    Ok((h - cond * inv).max(0.0))
+}
+
 /// Greedy choice of a K-way query from `N = features.len()/dim` candidates (row-major,
 /// `K = chosen.len()`, `2 ≤ K ≤ N`): the first two options are the best pair by information
 /// gain ([`super::best_pair`], exhaustive), then each further option is the candidate that

@@ -26,7 +26,8 @@ pub use candidates::{
     batch_pairs, best_pair, best_pair_within, pair_count, PairChoice, MAX_CANDIDATES,
 };
 pub use choice::{
-    answer_count, choice_information, greedy_choice, ChoiceKind, MAX_RANKING_OPTIONS,
+    answer_count, choice_information, choice_information_gradient, greedy_choice, ChoiceKind,
+    MAX_RANKING_OPTIONS,
 };
 pub use dpp::{dpp_pairs, DppConfig, MAX_DPP_POOL};
 pub mod adjoint;
