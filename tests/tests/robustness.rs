@@ -274,6 +274,8 @@ fn table() -> Vec<Row> {
             |f| { let m = f.fresh_odd(); consim_posterior_init(m, 60000, &posterior_config(), 1, &mut null_mut()) };
         "consim_posterior_init", "unknown enum (sampler)" => CONSIM_STATUS_UNKNOWN_ENUM:
             |f| { let mut c = posterior_config(); c.sampler = 9; let m = f.fresh(); consim_posterior_init(m, 60000, &c, 1, &mut null_mut()) };
+        "consim_posterior_init", "unknown enum (prior)" => CONSIM_STATUS_UNKNOWN_ENUM:
+            |f| { let mut c = posterior_config(); c.prior = 2; let m = f.fresh(); consim_posterior_init(m, 60000, &c, 1, &mut null_mut()) };
         "consim_posterior_init", "NaN/inf in config (beta)" => CONSIM_STATUS_NON_FINITE:
             |f| { let mut c = posterior_config(); c.beta = f32::INFINITY; let m = f.fresh(); consim_posterior_init(m, 60000, &c, 1, &mut null_mut()) };
         "consim_posterior_init", "config out of range (dim 0)" => CONSIM_STATUS_INVALID_ARGUMENT:
@@ -322,6 +324,14 @@ fn table() -> Vec<Row> {
             |f| { let x: Vec<f32> = (0..30).map(|i| i as f32 * 0.1).collect(); let (mut a, mut b) = ([0u32; 9], [0u32; 9]); consim_posterior_batch_pairs(f.post, x.as_ptr(), 30, 10, 100, a.as_mut_ptr(), b.as_mut_ptr(), 9, null_mut()) };
         "consim_posterior_batch_pairs", "NaN in array (features)" => CONSIM_STATUS_NON_FINITE:
             |f| { let mut x: Vec<f32> = (0..30).map(|i| i as f32 * 0.1).collect(); x[7] = f32::NAN; let (mut a, mut b) = ([0u32; 2], [0u32; 2]); consim_posterior_batch_pairs(f.post, x.as_ptr(), 30, 10, 100, a.as_mut_ptr(), b.as_mut_ptr(), 2, null_mut()) };
+        "consim_posterior_dpp_pairs", "batch beyond the maximum (9 pairs)" => CONSIM_STATUS_CAPACITY_EXCEEDED:
+            |f| { let x: Vec<f32> = (0..30).map(|i| i as f32 * 0.1).collect(); let (mut a, mut b) = ([0u32; 9], [0u32; 9]); consim_posterior_dpp_pairs(f.post, x.as_ptr(), 30, 10, 100, 16, 1.0, 0.0, a.as_mut_ptr(), b.as_mut_ptr(), 9, null_mut()) };
+        "consim_posterior_dpp_pairs", "argument out of range (pool 0)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| { let x: Vec<f32> = (0..30).map(|i| i as f32 * 0.1).collect(); let (mut a, mut b) = ([0u32; 2], [0u32; 2]); consim_posterior_dpp_pairs(f.post, x.as_ptr(), 30, 10, 100, 0, 1.0, 0.0, a.as_mut_ptr(), b.as_mut_ptr(), 2, null_mut()) };
+        "consim_posterior_dpp_pairs", "NaN argument (gamma)" => CONSIM_STATUS_NON_FINITE:
+            |f| { let x: Vec<f32> = (0..30).map(|i| i as f32 * 0.1).collect(); let (mut a, mut b) = ([0u32; 2], [0u32; 2]); consim_posterior_dpp_pairs(f.post, x.as_ptr(), 30, 10, 100, 16, f32::NAN, 0.0, a.as_mut_ptr(), b.as_mut_ptr(), 2, null_mut()) };
+        "consim_posterior_dpp_pairs", "NaN in array (features)" => CONSIM_STATUS_NON_FINITE:
+            |f| { let mut x: Vec<f32> = (0..30).map(|i| i as f32 * 0.1).collect(); x[7] = f32::NAN; let (mut a, mut b) = ([0u32; 2], [0u32; 2]); consim_posterior_dpp_pairs(f.post, x.as_ptr(), 30, 10, 100, 16, 1.0, 0.0, a.as_mut_ptr(), b.as_mut_ptr(), 2, null_mut()) };
         "consim_posterior_mean", "output too short" => CONSIM_STATUS_BUFFER_TOO_SMALL:
             |f| { let o = f.o(); consim_posterior_mean(f.post, 0, o, 2) };
         "consim_posterior_mean", "misaligned output" => CONSIM_STATUS_MISALIGNED:
