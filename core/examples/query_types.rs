@@ -9,13 +9,12 @@
 //! Run: `cargo run --release -p consim-core --example query_types [seeds] [queries]`
 //! (defaults 24 seeds, 20 queries).
 
-use consim_core::query::{self, Acquisition, ChoiceKind};
-use consim_core::reward::{Posterior, PosteriorConfig};
-use consim_core::rng::{Rng, StreamId};
+#[path = "common/aprel.rs"]
+mod aprel;
 
-const D: usize = 5;
-const N: usize = 40;
-const M: usize = 512;
+use aprel::{mean_se, Task, D, M, N};
+use consim_core::query::{self, Acquisition, ChoiceKind};
+use consim_core::rng::{Rng, StreamId};
 
 /// The softmax user's pick among `opts` (indices into `feats`), β = 1.
 fn pick(w: &[f32], feats: &[f32], opts: &[usize], rng: &mut Rng) -> usize {
@@ -37,15 +36,9 @@ fn pick(w: &[f32], feats: &[f32], opts: &[usize], rng: &mut Rng) -> usize {
 
 /// Alignment after each of `queries` queries of `k` options (2 = pairs) for one seed.
 fn run(seed: u64, k: usize, queries: usize) -> Vec<f64> {
-    let mut r = Rng::stream(seed, StreamId(90));
-    let feats: Vec<f32> = (0..N * D).map(|_| r.normal()).collect();
-    let mut w: Vec<f32> = (0..D).map(|_| r.normal()).collect();
-    let n = w.iter().map(|v| v * v).sum::<f32>().sqrt();
-    w.iter_mut().for_each(|v| *v /= n);
-    let mut user = Rng::stream(seed, StreamId(91));
-    let cfg = PosteriorConfig::particles(D, M, 256);
-    let mut arena = vec![0.0f32; cfg.floats_needed()];
-    let mut p = Posterior::new(cfg, &mut arena, seed).unwrap();
+    let mut arena = Vec::new();
+    let (task, mut p) = Task::start(seed, &mut arena);
+    let (feats, w, mut user) = (task.feats, task.w, task.user);
     let mut out = Vec::new();
     for _ in 0..queries {
         {
@@ -71,17 +64,9 @@ fn run(seed: u64, k: usize, queries: usize) -> Vec<f64> {
     out
 }
 
-fn mean_se(v: &[f64]) -> (f64, f64) {
-    let n = v.len() as f64;
-    let m = v.iter().sum::<f64>() / n;
-    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0);
-    (m, (var / n).sqrt())
-}
-
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let seeds: u64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(24);
-    let queries: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(20);
+    let seeds: u64 = aprel::arg(1, 24);
+    let queries: usize = aprel::arg(2, 20);
     let runs = |k| -> Vec<Vec<f64>> { (0..seeds).map(|s| run(1000 + s, k, queries)).collect() };
     let (pairs, triples) = (runs(2), runs(3));
     let at = |r: &[Vec<f64>], q: usize| mean_se(&r.iter().map(|v| v[q - 1]).collect::<Vec<_>>());

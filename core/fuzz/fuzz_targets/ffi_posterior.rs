@@ -37,12 +37,17 @@ fuzz_target!(|data: &[u8]| {
         cfg.burn_in = 5;
         cfg.thinning = 2;
     }
+    // Ball, sphere, or (rarely) an unknown prior code.
+    cfg.prior = match head[3] & 0x70 {
+        0x70 => 2,
+        v => u32::from(v & 0x10 != 0),
+    };
     let mut mem = vec![0u64; 4096];
     let bytes = mem.len() * 8;
     let mut h = std::ptr::null_mut();
     // SAFETY: `mem` is aligned and holds `bytes` bytes.
     let s = unsafe { consim_posterior_init(mem.as_mut_ptr().cast(), bytes, &cfg, u64::from(head[4]), &mut h) };
-    if cfg.sampler == 2 {
+    if cfg.sampler == 2 || cfg.prior == 2 {
         assert_eq!(s, CONSIM_STATUS_UNKNOWN_ENUM);
         return;
     }
