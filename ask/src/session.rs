@@ -208,7 +208,7 @@ impl Machine {
             let ask = l.ask().ok_or("no open query")?;
             let traj = |k| {
                 l.trajectory(k)
-                    .map(|t| t.states.to_vec())
+                    .map(|t| t.states().as_flattened().to_vec())
                     .ok_or("no trajectory")
             };
             let (a, b) = (traj(0)?, traj(1)?);

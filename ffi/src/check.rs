@@ -65,6 +65,19 @@ pub(crate) unsafe fn input<'a, T>(p: *const T, len: usize) -> Result<&'a [T], co
     Ok(unsafe { core::slice::from_raw_parts(p, len) })
 }
 
+/// `flat` read as `flat.len()/N` rows of `N` floats (e.g. `[x, y, θ, v]` states).
+///
+/// # Errors
+/// `CONSIM_STATUS_DIMENSION_MISMATCH` unless `N ≥ 1` divides `flat.len()`.
+pub(crate) fn rows<const N: usize>(flat: &[f32]) -> Result<&[[f32; N]], consim_status_t> {
+    if N == 0 || flat.len() % N != 0 {
+        return Err(CONSIM_STATUS_DIMENSION_MISMATCH);
+    }
+    // SAFETY: `[f32; N]` has the size of `N` floats and the alignment of `f32`, so the
+    // `len/N` rows cover exactly the valid, aligned floats of `flat`, with its lifetime.
+    Ok(unsafe { core::slice::from_raw_parts(flat.as_ptr().cast::<[f32; N]>(), flat.len() / N) })
+}
+
 /// A checked single input value, copied out.
 ///
 /// # Safety

@@ -20,8 +20,9 @@ use crate::posterior::{acquisition_of, consim_posterior_config_t};
 use crate::query::consim_synthesis_config_t;
 use crate::segment::consim_segment_config_t;
 use crate::status::consim_status_t::{self, *};
+use consim_core::features::TrajectoryView;
 use consim_core::learn::{
-    Ask, Learner, LearnerConfig, LearnerState, Method, SelectivePair, Trajectory, DEFAULT_SAMPLES,
+    Ask, Learner, LearnerConfig, LearnerState, Method, SelectivePair, DEFAULT_SAMPLES,
 };
 use consim_core::reward::{Answer, MAX_DIM};
 use consim_core::scenario::Scenario;
@@ -410,39 +411,62 @@ pub unsafe extern "C" fn consim_learner_deinit(learner: *mut consim_learner_t) -
     unsafe { handle::deinit::<LearnerState, _>(learner) }
 }
 
-/// Checked packed trajectories: trajectory `i` has `lengths[i]` steps and occupies the
-/// next `4·lengths[i]` states, `2·lengths[i]` actions and `d·lengths[i]` features of the
-/// arrays (trajectories one after the other).
-fn unpack<'t>(
-    states: &'t [f32],
+/// Packed caller trajectories (C arrays): trajectory `i` has `lengths[i]` steps and occupies
+/// the next `4·lengths[i]` states, `2·lengths[i]` actions and `d·lengths[i]` features of the
+/// arrays (one after the other). Read as the core's one trajectory view (given features, no
+/// road) by [`Packed::view`]; no array of views is built.
+#[derive(Clone, Copy)]
+struct Packed<'t> {
+    states: &'t [[f32; 4]],
     actions: &'t [f32],
     features: &'t [f32],
-    lengths: &[u32],
+    lengths: &'t [u32],
     dim: usize,
-    out: &mut [Trajectory<'t>],
-) -> Result<(), consim_status_t> {
-    let (mut s, mut u, mut f) = (0usize, 0usize, 0usize);
-    for (o, &n) in out.iter_mut().zip(lengths) {
-        let n = n as usize;
-        let st = states.get(s..s + 4 * n);
-        let ac = actions.get(u..u + 2 * n);
-        let fe = features.get(f..f + dim * n);
-        let (Some(st), Some(ac), Some(fe)) = (st, ac, fe) else {
+}
+
+impl<'t> Packed<'t> {
+    /// Checks that the array lengths are the sums the lengths imply.
+    fn new(
+        states: &'t [f32],
+        actions: &'t [f32],
+        features: &'t [f32],
+        lengths: &'t [u32],
+        dim: usize,
+    ) -> Result<Self, consim_status_t> {
+        let steps = lengths
+            .iter()
+            .try_fold(0usize, |a, &n| a.checked_add(n as usize));
+        let fits = |len: usize, per: usize| steps.and_then(|s| s.checked_mul(per)) == Some(len);
+        let states = crate::check::rows::<4>(states)?;
+        if !(fits(states.len(), 1) && fits(actions.len(), 2) && fits(features.len(), dim)) {
             return Err(CONSIM_STATUS_DIMENSION_MISMATCH);
-        };
-        *o = Trajectory {
-            states: st,
-            actions: ac,
-            features: fe,
-        };
-        s += 4 * n;
-        u += 2 * n;
-        f += dim * n;
+        }
+        Ok(Packed {
+            states,
+            actions,
+            features,
+            lengths,
+            dim,
+        })
     }
-    if s != states.len() || u != actions.len() || f != features.len() {
-        return Err(CONSIM_STATUS_DIMENSION_MISMATCH);
+
+    /// Trajectory `i` (`O(i)`: its offset is the sum of the lengths before it).
+    fn view(&self, i: usize) -> consim_core::Result<TrajectoryView<'t>> {
+        let before: usize = self.lengths.iter().take(i).map(|&n| n as usize).sum();
+        let n = *self
+            .lengths
+            .get(i)
+            .ok_or(consim_core::Error::InvalidArgument)? as usize;
+        let (d, e) = (self.dim, before + n);
+        match (
+            self.states.get(before..e),
+            self.actions.get(2 * before..2 * e),
+            self.features.get(d * before..d * e),
+        ) {
+            (Some(s), Some(a), Some(f)) => TrajectoryView::from_features(s, a, f, d),
+            _ => Err(consim_core::Error::DimensionMismatch),
+        }
     }
-    Ok(())
 }
 
 /// Opens a query on the best pair of `n` caller trajectories under the configured
@@ -501,18 +525,14 @@ pub unsafe extern "C" fn consim_learner_next_query_from_candidates(
     // SAFETY: forwarded.
     let (i, j) = tri!(unsafe {
         with_learner(learner, |l| {
-            let d = l.config().dim();
-            let mut views = [Trajectory {
-                states: &[],
-                actions: &[],
-                features: &[],
-            }; MAX_CANDIDATES_ON_STACK];
             if n < 2 {
                 return Err(CONSIM_STATUS_INVALID_ARGUMENT);
             }
-            let views = views.get_mut(..n).ok_or(CONSIM_STATUS_CAPACITY_EXCEEDED)?;
-            unpack(s, a, f, lens, d, views)?;
-            l.next_query_from_candidates(views)
+            if n > CONSIM_LEARNER_MAX_CANDIDATES {
+                return Err(CONSIM_STATUS_CAPACITY_EXCEEDED);
+            }
+            let p = Packed::new(s, a, f, lens, l.config().dim())?;
+            l.next_query_from_candidates_with(n, |i| p.view(i))
                 .map_err(consim_status_t::from)
         })
     });
@@ -521,10 +541,8 @@ pub unsafe extern "C" fn consim_learner_next_query_from_candidates(
     CONSIM_STATUS_OK
 }
 
-/// Largest candidate set of one C call (the trajectory views live on the stack: 48 bytes
-/// each).
+/// Largest candidate set of one C call.
 pub const CONSIM_LEARNER_MAX_CANDIDATES: usize = 64;
-const MAX_CANDIDATES_ON_STACK: usize = CONSIM_LEARNER_MAX_CANDIDATES;
 
 /// Opens a query on the caller's pair: A has `length_a` steps, B `length_b`, packed one
 /// after the other in `states`, `actions`, `features` as for
@@ -561,15 +579,9 @@ pub unsafe extern "C" fn consim_learner_next_query_from_pair(
     // SAFETY: forwarded.
     tri!(unsafe {
         with_learner(learner, |l| {
-            let d = l.config().dim();
-            let mut v = [Trajectory {
-                states: &[],
-                actions: &[],
-                features: &[],
-            }; 2];
-            unpack(s, a, f, &[length_a, length_b], d, &mut v)?;
-            let [ta, tb] = v;
-            l.next_query_from_pair(&ta, &tb)
+            let lengths = [length_a, length_b];
+            let p = Packed::new(s, a, f, &lengths, l.config().dim())?;
+            l.next_query_from_pair(&p.view(0)?, &p.view(1)?)
                 .map_err(consim_status_t::from)
         })
     });
@@ -704,8 +716,11 @@ pub unsafe extern "C" fn consim_learner_trajectory(
     let n = tri!(unsafe {
         with_learner(learner, |l| {
             let t = l.trajectory(which as usize).ok_or(CONSIM_STATUS_EMPTY)?;
-            let pairs: [(Option<&mut [f32]>, &[f32]); 3] =
-                [(so, t.states), (ao, t.actions), (fo, t.features)];
+            let pairs: [(Option<&mut [f32]>, &[f32]); 3] = [
+                (so, t.states().as_flattened()),
+                (ao, t.actions()),
+                (fo, t.phi()),
+            ];
             if pairs
                 .iter()
                 .any(|(o, s)| o.as_ref().is_some_and(|o| o.len() < s.len()))

@@ -401,10 +401,15 @@ fn learner_pair(q: u32) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
 
 fn learner_open(l: &mut consim_core::learn::Learner<'_>, q: u32) {
     let (s, u, f) = learner_pair(q);
-    let t = |k: usize| consim_core::learn::Trajectory {
-        states: &s[k * 32..(k + 1) * 32],
-        actions: &u[k * 16..(k + 1) * 16],
-        features: &f[k * 40..(k + 1) * 40],
+    let rows: Vec<[f32; 4]> = s.chunks(4).map(|c| [c[0], c[1], c[2], c[3]]).collect();
+    let t = |k: usize| {
+        consim_core::features::TrajectoryView::from_features(
+            &rows[k * 8..(k + 1) * 8],
+            &u[k * 16..(k + 1) * 16],
+            &f[k * 40..(k + 1) * 40],
+            5,
+        )
+        .unwrap()
     };
     l.next_query_from_pair(&t(0), &t(1)).unwrap();
 }

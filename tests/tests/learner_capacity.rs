@@ -6,7 +6,8 @@
 //!
 //! Prints the figures reported in docs/learner-capacity.md.
 
-use consim_core::learn::{Learner, LearnerConfig, Method, Trajectory};
+use consim_core::features::TrajectoryView;
+use consim_core::learn::{Learner, LearnerConfig, Method};
 use consim_core::query::Acquisition;
 use consim_core::reward::{Answer, PosteriorConfig};
 use consim_core::rng::{Rng, StreamId};
@@ -44,19 +45,15 @@ fn run(cfg: LearnerConfig) -> Run {
     let mut cand_rng = Rng::stream(5, StreamId::USER_DEFINED);
     let mut user = Rng::stream(6, StreamId::USER);
     let mut history = vec![];
-    let states = [0.0f32, 0.0, 0.0, 1.0];
+    let states = [[0.0f32, 0.0, 0.0, 1.0]];
     let actions = [0.0f32; 2];
     for _ in 0..ANSWERS {
         let feats: Vec<[f32; D]> = (0..6)
             .map(|_| [0; D].map(|_| cand_rng.uniform_in(-1.0, 1.0)))
             .collect();
-        let views: Vec<Trajectory<'_>> = feats
+        let views: Vec<TrajectoryView<'_>> = feats
             .iter()
-            .map(|f| Trajectory {
-                states: &states,
-                actions: &actions,
-                features: f,
-            })
+            .map(|f| TrajectoryView::from_features(&states, &actions, f, D).unwrap())
             .collect();
         l.next_query_from_candidates(&views).unwrap();
         let q = l.question(0).unwrap();

@@ -6,7 +6,8 @@
 use consim::learner::*;
 use consim::posterior::{CONSIM_ACQUISITION_INFORMATION_GAIN, CONSIM_ANSWER_PREFER_A};
 use consim::status::consim_status_t::{self, *};
-use consim_core::learn::{Learner, Trajectory};
+use consim_core::features::TrajectoryView;
+use consim_core::learn::Learner;
 use consim_core::reward::Answer;
 use consim_core::rng::{Rng, StreamId};
 use std::ptr::{null, null_mut};
@@ -57,7 +58,7 @@ impl Obj {
     }
 }
 
-type Traj = (Vec<f32>, Vec<f32>, Vec<f32>);
+type Traj = (Vec<[f32; 4]>, Vec<f32>, Vec<f32>);
 
 fn candidates(i: u64, n: usize) -> Vec<Traj> {
     let mut r = Rng::stream(i, StreamId::USER_DEFINED);
@@ -67,7 +68,7 @@ fn candidates(i: u64, n: usize) -> Vec<Traj> {
             let turn = r.uniform_in(-0.3, 0.3);
             for t in 0..30 {
                 let h = if (8..20).contains(&t) { turn } else { 0.0 };
-                s.extend([t as f32, 0.0, h, 8.0]);
+                s.push([t as f32, 0.0, h, 8.0]);
                 u.extend([0.0, 0.1]);
                 f.extend((0..D).map(|_| r.uniform_in(-0.5, 0.5)));
             }
@@ -79,10 +80,10 @@ fn candidates(i: u64, n: usize) -> Vec<Traj> {
 fn packed(c: &[Traj]) -> (Vec<f32>, Vec<f32>, Vec<f32>, Vec<u32>) {
     let mut p = (vec![], vec![], vec![], vec![]);
     for t in c {
-        p.0.extend(&t.0);
+        p.0.extend(t.0.as_flattened());
         p.1.extend(&t.1);
         p.2.extend(&t.2);
-        p.3.push((t.0.len() / 4) as u32);
+        p.3.push(t.0.len() as u32);
     }
     p
 }
@@ -228,13 +229,9 @@ fn c_learner_equals_the_core_learner_bit_for_bit_and_restores() {
     for it in 0..12u64 {
         let cs = candidates(it, 6);
         assert_eq!(next(&o, &cs), CONSIM_STATUS_OK);
-        let views: Vec<Trajectory<'_>> = cs
+        let views: Vec<TrajectoryView<'_>> = cs
             .iter()
-            .map(|t| Trajectory {
-                states: &t.0,
-                actions: &t.1,
-                features: &t.2,
-            })
+            .map(|t| TrajectoryView::from_features(&t.0, &t.1, &t.2, rc.dim()).unwrap())
             .collect();
         l.next_query_from_candidates(&views).unwrap();
         assert_eq!(query(&o).questions as usize, l.questions());

@@ -26,10 +26,10 @@
 //! 3. goodness m (eq. 6.1) and alignment of each posterior.
 #![allow(dead_code)]
 
-use consim_core::features::{Features, FEATURES};
+use consim_core::features::{Features, TrajectoryView, FEATURES};
 pub use consim_core::learn::Method;
 pub use consim_core::learn::SelectivePair;
-use consim_core::learn::{Learner, LearnerConfig, Trajectory};
+use consim_core::learn::{Learner, LearnerConfig};
 use consim_core::query::{self, Acquisition};
 use consim_core::reward::misspecified::{
     discounted_features, GridPosterior, BETA_CELLS, BETA_SCALES, CELLS, GAMMAS, GAMMA_CELLS,
@@ -154,7 +154,8 @@ pub struct Point {
 /// A recorded candidate trajectory.
 #[derive(Clone, Debug, Default)]
 pub struct Traj {
-    pub states: Vec<f32>,
+    /// Post-step ego states `[x, y, θ, v]`.
+    pub states: Vec<[f32; 4]>,
     pub actions: Vec<f32>,
     pub npc: Vec<f32>,
     pub n: usize,
@@ -237,7 +238,7 @@ fn replay(world: &World, f: &Features, t: &mut Traj) -> Result<(), String> {
         let u = consim_core::sim::Action::from_slice(&t.actions[2 * i..2 * i + 2])
             .map_err(|e| format!("{e:?}"))?;
         let info = w.step(&u).map_err(|e| format!("world step: {e:?}"))?;
-        t.states.extend_from_slice(&w.ego().to_array());
+        t.states.push(w.ego().to_array());
         t.npc.extend_from_slice(&w.npc_state().to_array());
         k += 1;
         if info.done {
@@ -251,12 +252,11 @@ fn replay(world: &World, f: &Features, t: &mut Traj) -> Result<(), String> {
 fn finish(f: &Features, t: &mut Traj, k: usize) -> Result<(), String> {
     t.n = k;
     t.phi_sum = f
-        .sum_arrays(&t.states, &t.actions, &t.npc, k, 0, k)
+        .sum_arrays(t.states.as_flattened(), &t.actions, &t.npc, k, 0, k)
         .map_err(|e| format!("features: {e:?}"))?;
     t.phi_steps.clear();
     for i in 0..k {
-        let x = consim_core::sim::State::from_slice(&t.states[4 * i..4 * i + 4])
-            .map_err(|e| format!("{e:?}"))?;
+        let x = consim_core::sim::State::from_slice(&t.states[i]).map_err(|e| format!("{e:?}"))?;
         let p = consim_core::sim::State::from_slice(&t.npc[4 * i..4 * i + 4])
             .map_err(|e| format!("{e:?}"))?;
         t.phi_steps.extend_from_slice(&f.phi_unchecked(&x, &p));
@@ -274,7 +274,7 @@ fn record(world: &World, expert: &mut Expert, f: &Features, t: &mut Traj) -> Res
     for _ in 0..left {
         let u = expert.act(&w);
         let info = w.step(&u).map_err(|e| format!("world step: {e:?}"))?;
-        t.states.extend_from_slice(&w.ego().to_array());
+        t.states.push(w.ego().to_array());
         t.actions.extend_from_slice(&u.to_array());
         t.npc.extend_from_slice(&w.npc_state().to_array());
         k += 1;
@@ -357,26 +357,19 @@ pub fn learner_config(cfg: &RunConfig, sc: &ScenarioConfig, method: Method) -> L
 fn traj_of(l: &Learner<'_>, k: usize, out: &mut Traj) -> Result<(), String> {
     let t = l.trajectory(k).ok_or("no open query")?;
     out.n = t.len();
-    out.states = t.states.to_vec();
-    out.actions = t.actions.to_vec();
+    out.states = t.states().to_vec();
+    out.actions = t.actions().to_vec();
     out.npc = l.npc().to_vec();
-    out.phi_steps = t.features.to_vec();
+    out.phi_steps = t.phi().to_vec();
     let mut sum = [0.0f32; FEATURES];
-    for row in t.features.chunks_exact(FEATURES) {
-        for (o, v) in sum.iter_mut().zip(row) {
-            *o += v;
-        }
-    }
+    sum.copy_from_slice(&t.phi_total()[..FEATURES]);
     out.phi_sum = sum;
     Ok(())
 }
 
-fn view(t: &Traj) -> Trajectory<'_> {
-    Trajectory {
-        states: &t.states,
-        actions: &t.actions,
-        features: &t.phi_steps,
-    }
+fn view(t: &Traj) -> Result<TrajectoryView<'_>, String> {
+    TrajectoryView::from_features(&t.states, &t.actions, &t.phi_steps, FEATURES)
+        .map_err(|e| format!("trajectory: {e:?}"))
 }
 
 /// Runs the loop; calls `observe` after each method's iteration (iteration 0 = prior, with
@@ -486,7 +479,8 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
                 traj_of(l, 1, pb)?;
                 (&pair_buf[0], &pair_buf[1])
             } else {
-                let views: Vec<Trajectory<'_>> = cands.iter().map(view).collect();
+                let views: Vec<TrajectoryView<'_>> =
+                    cands.iter().map(view).collect::<Result<_, _>>()?;
                 let (i, j) = l
                     .next_query_from_candidates(&views)
                     .map_err(|e| format!("best pair: {e:?}"))?;

@@ -337,8 +337,8 @@ fn run_one(cfg: &RunConfig, capture: bool) -> Result<RunOut, String> {
         }
         if s.iteration == 1 && s.method == Method::Selective {
             pair = Some((
-                s.a.states.clone(),
-                s.b.states.clone(),
+                s.a.states.as_flattened().to_vec(),
+                s.b.states.as_flattened().to_vec(),
                 s.a.npc.clone(),
                 s.ends.to_vec(),
                 s.chosen,

@@ -32,4 +32,4 @@ mod view;
 
 pub use config::{FeatureConfig, BORDER, COLLISION, FEATURES, HEADING, LANE, SPEED};
 pub use step::{FeatureMap, Features};
-pub use view::{TrajectoryView, ViewColumns};
+pub use view::{TrajectoryView, ViewColumns, MAX_DIM};

@@ -89,15 +89,18 @@ impl FeatureMap {
     /// feature Φ_k for a sub-range, section 5.7), summed in step order.
     ///
     /// # Errors
-    /// [`Error::Empty`] for `begin == end`, [`Error::InvalidArgument`] for `begin > end` or
-    /// `end > view.len()`, [`Error::NonFinite`] for a non-finite value in the range.
+    /// [`Error::Empty`] for `begin == end`, [`Error::InvalidArgument`] for `begin > end`,
+    /// `end > view.len()` or a view without road or NPC states (given features: sum them with
+    /// [`TrajectoryView::phi_total`]), [`Error::NonFinite`] for a non-finite value in the
+    /// range.
     pub fn sum_view(
         &self,
         view: &TrajectoryView<'_>,
         begin: usize,
         end: usize,
     ) -> Result<[f32; FEATURES]> {
-        sum_rows(self, view.road(), view.len(), begin, end, |t| view.step(t))
+        let road = view.road().ok_or(Error::InvalidArgument)?;
+        sum_rows(self, road, view.len(), begin, end, |t| view.step(t))
     }
 
     /// φ of every step of `view` on its road, written to `out` (`5·view.len()` values,
@@ -105,9 +108,11 @@ impl FeatureMap {
     ///
     /// # Errors
     /// [`Error::BufferTooSmall`] if `out` is shorter than `5·view.len()`, [`Error::NonFinite`]
-    /// for a non-finite value. `out` is written only on success.
+    /// for a non-finite value, [`Error::InvalidArgument`] for a view without road or NPC
+    /// states. `out` is written only on success.
     pub fn phi_view(&self, view: &TrajectoryView<'_>, out: &mut [f32]) -> Result<()> {
-        phi_rows(self, view.road(), view.len(), |t| view.step(t), out)
+        let road = view.road().ok_or(Error::InvalidArgument)?;
+        phi_rows(self, road, view.len(), |t| view.step(t), out)
     }
 }
 

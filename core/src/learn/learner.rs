@@ -1,72 +1,40 @@
 //! The [`Learner`]: one posterior and the open query of the thesis' loop (chapter 6).
 
 use super::config::{LearnerConfig, Method, MAX_QUERY_SEGMENTS};
+use crate::features::TrajectoryView;
 use crate::math::copy_prefix;
 use crate::query::{self, PairBuffers, SynthesisWork};
 use crate::reward::evidence::EvidenceView;
 use crate::reward::fold::{accumulate_laplace, QuadraticPrior};
-use crate::reward::{check_psi, Answer, Posterior, PosteriorState, Sampler, MAX_DIM, MAX_PSI_NORM};
+use crate::reward::{
+    check_psi, Answer, Choice, Posterior, PosteriorState, Sampler, MAX_CHOICE, MAX_DIM,
+    MAX_PSI_NORM,
+};
 use crate::segment::{segment_pair, segment_psi, Segmentation};
 use crate::sim::World;
 use crate::{Error, Result};
 use core::ops::Range;
 
-/// A trajectory as the learner reads it (caller memory): `n` post-step states `[x, y, θ, v]`
-/// (m, m, rad, m/s; `4n` floats), the actions `[δ, a]` (rad, m/s²; `2n`) and the per-step
-/// features `φ_t` (`d·n`, eq. 5.3), row-major, step `t` = the state after action `t`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Trajectory<'t> {
-    /// States after each step, `4n`.
-    pub states: &'t [f32],
-    /// Actions, `2n`.
-    pub actions: &'t [f32],
-    /// Per-step features, `d·n`.
-    pub features: &'t [f32],
-}
-
-impl Trajectory<'_> {
-    /// Number of steps `n` (`states.len()/4`).
-    pub fn len(&self) -> usize {
-        self.states.len() / 4
+/// Checks a caller trajectory for the learner: given per-step features of dimension `dim`
+/// (the view's road and NPC, if any, are not read), `1 ≤ n ≤ max_steps`, every state, action
+/// and feature finite, and a feature total `Φ` of norm at most `MAX_PSI_NORM/2`; returns `Φ`.
+fn check_view(t: &TrajectoryView<'_>, dim: usize, max_steps: usize) -> Result<[f32; MAX_DIM]> {
+    let n = t.len();
+    if n == 0 {
+        return Err(Error::Empty);
     }
-
-    /// Whether there is no step.
-    pub fn is_empty(&self) -> bool {
-        self.states.len() < 4
+    if n > max_steps {
+        return Err(Error::CapacityExceeded);
     }
-
-    /// Checks the shape (`4n`, `2n`, `d·n` floats, `1 ≤ n ≤ max_steps`) and that every value
-    /// is finite; returns `n`.
-    fn check(&self, dim: usize, max_steps: usize) -> Result<usize> {
-        let n = self.len();
-        if n == 0 {
-            return Err(Error::Empty);
-        }
-        if n > max_steps {
-            return Err(Error::CapacityExceeded);
-        }
-        if self.states.len() != 4 * n
-            || self.actions.len() != 2 * n
-            || self.features.len() != dim * n
-        {
-            return Err(Error::DimensionMismatch);
-        }
-        crate::error::ensure_finite(self.states)?;
-        crate::error::ensure_finite(self.actions)?;
-        crate::error::ensure_finite(self.features)?;
-        Ok(n)
+    if t.dim() != dim || t.phi().len() != dim * n {
+        return Err(Error::DimensionMismatch);
     }
-
-    /// `Φ = Σ_t φ_t` (eq. 5.3), summed in step order (as [`crate::features::Features::sum`]).
-    fn total(&self, dim: usize) -> [f32; MAX_DIM] {
-        let mut s = [0.0f32; MAX_DIM];
-        for row in self.features.chunks_exact(dim.max(1)) {
-            for (o, v) in s.iter_mut().zip(row) {
-                *o += v;
-            }
-        }
-        s
-    }
+    crate::error::ensure_finite(t.states().as_flattened())?;
+    crate::error::ensure_finite(t.actions())?;
+    crate::error::ensure_finite(t.phi())?;
+    let total = t.phi_total();
+    check_total(&total, dim)?;
+    Ok(total)
 }
 
 /// What the open query asks.
@@ -476,24 +444,27 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
         }
     }
 
-    fn buf_region(&self, k: usize) -> Option<Trajectory<'_>> {
+    fn buf_region(&self, k: usize) -> Option<TrajectoryView<'_>> {
         let cfg = &self.st.cfg;
         let (rows, d) = (cfg.layout().states, cfg.dim());
         let n = *self.st.lengths.get(k)? as usize;
-        let states = self.rows.get(k * rows..k * rows + n)?.as_flattened();
+        let states = self.rows.get(k * rows..k * rows + n)?;
         let ua = float_region(cfg, 1 + 2 * k);
         let fa = float_region(cfg, 2 + 2 * k);
         let actions = self.store.get(ua.start..ua.start + 2 * n)?;
         let features = self.store.get(fa.start..fa.start + d * n)?;
-        Some(Trajectory {
-            states,
-            actions,
-            features,
-        })
+        let view = TrajectoryView::from_features(states, actions, features, d).ok()?;
+        if !self.st.npc {
+            return Some(view);
+        }
+        let base = 2 * rows;
+        view.with_npc(self.rows.get(base..base + n)?).ok()
     }
 
-    /// Trajectory `k` (0 = A, 1 = B) of the open query, `None` if none is open.
-    pub fn trajectory(&self, k: usize) -> Option<Trajectory<'_>> {
+    /// Trajectory `k` (0 = A, 1 = B) of the open query, `None` if none is open: its states,
+    /// actions and per-step features (`d` per step), with the NPC states of a synthesised
+    /// query; no road (the learner keeps none: a synthesised query's is its world's).
+    pub fn trajectory(&self, k: usize) -> Option<TrajectoryView<'_>> {
         if !self.st.open {
             return None;
         }
@@ -728,11 +699,14 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
     /// total of norm above `MAX_PSI_NORM/2`. Then, as [`crate::segment::segment_pair`]
     /// (segmentation infeasible, e.g. fewer steps than the minimum length): the query is
     /// not opened (any previous open query is closed); the posterior never changes.
-    pub fn next_query_from_pair(&mut self, a: &Trajectory<'_>, b: &Trajectory<'_>) -> Result<()> {
+    pub fn next_query_from_pair(
+        &mut self,
+        a: &TrajectoryView<'_>,
+        b: &TrajectoryView<'_>,
+    ) -> Result<()> {
         let (d, s) = (self.st.cfg.dim(), self.st.cfg.max_steps);
         for t in [a, b] {
-            t.check(d, s)?;
-            check_total(&t.total(d), d)?;
+            check_view(t, d, s)?;
         }
         self.store_pair(a, b)?;
         self.open_query(false, None)
@@ -749,20 +723,36 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
     /// for `N < 2`; [`Error::CapacityExceeded`] for `N > max_candidates`.
     pub fn next_query_from_candidates(
         &mut self,
-        candidates: &[Trajectory<'_>],
+        candidates: &[TrajectoryView<'_>],
+    ) -> Result<(usize, usize)> {
+        self.next_query_from_candidates_with(candidates.len(), |i| {
+            candidates.get(i).copied().ok_or(Error::InvalidArgument)
+        })
+    }
+
+    /// [`Learner::next_query_from_candidates`] over `n` candidates given by `candidate(i)`
+    /// (`i < n`; called at most twice per candidate plus twice in all), so that a candidate
+    /// set needs no array of views: the C layer reads each one from its packed arrays
+    /// instead of keeping up to 64 views on a microcontroller's stack.
+    ///
+    /// # Errors
+    /// As [`Learner::next_query_from_candidates`]; an error of `candidate` is returned as is
+    /// (nothing changes).
+    pub fn next_query_from_candidates_with<'c>(
+        &mut self,
+        n: usize,
+        candidate: impl Fn(usize) -> Result<TrajectoryView<'c>>,
     ) -> Result<(usize, usize)> {
         let cfg = self.st.cfg;
         let (d, s) = (cfg.dim(), cfg.max_steps);
-        let n = candidates.len();
         if n < 2 {
             return Err(Error::InvalidArgument);
         }
         if n > cfg.max_candidates {
             return Err(Error::CapacityExceeded);
         }
-        for t in candidates {
-            t.check(d, s)?;
-            check_total(&t.total(d), d)?;
+        for i in 0..n {
+            check_view(&candidate(i)?, d, s)?;
         }
         // Validated: from here on only scratch is written until the pair is chosen.
         let mut qrng = self.post.query_rng().clone();
@@ -772,17 +762,15 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
                 .candidates
                 .get_mut(..n * d)
                 .ok_or(Error::BufferTooSmall)?;
-            for (row, t) in feats.chunks_exact_mut(d.max(1)).zip(candidates) {
-                row.iter_mut().zip(t.total(d)).for_each(|(o, v)| *o = v);
+            for (i, row) in feats.chunks_exact_mut(d.max(1)).enumerate() {
+                let total = candidate(i)?.phi_total();
+                row.iter_mut().zip(total).for_each(|(o, v)| *o = v);
             }
             let p = &self.post;
             query::best_pair(&p.sample_set()?, feats, cfg.acquisition, &mut qrng)?
         };
-        let (a, b) = match (candidates.get(pair.first), candidates.get(pair.second)) {
-            (Some(a), Some(b)) => (a, b),
-            _ => return Err(Error::InvalidArgument),
-        };
-        self.store_pair(a, b)?;
+        let (a, b) = (candidate(pair.first)?, candidate(pair.second)?);
+        self.store_pair(&a, &b)?;
         self.open_query(false, Some(qrng))?;
         Ok((pair.first, pair.second))
     }
@@ -830,7 +818,7 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
     }
 
     /// Copies a validated pair into the trajectory buffers.
-    fn store_pair(&mut self, a: &Trajectory<'_>, b: &Trajectory<'_>) -> Result<()> {
+    fn store_pair(&mut self, a: &TrajectoryView<'_>, b: &TrajectoryView<'_>) -> Result<()> {
         let cfg = self.st.cfg;
         let st = split_store(&cfg, self.rows, self.store)?;
         for (buf, t) in st.pair.into_iter().zip([a, b]) {
@@ -842,9 +830,9 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
             );
             match (s, u, f) {
                 (Some(s), Some(u), Some(f)) => {
-                    copy_prefix(s, t.states);
-                    copy_prefix(u, t.actions);
-                    copy_prefix(f, t.features);
+                    copy_prefix(s, t.states().as_flattened());
+                    copy_prefix(u, t.actions());
+                    copy_prefix(f, t.phi());
                 }
                 _ => return Err(Error::BufferTooSmall),
             }
@@ -885,8 +873,7 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
                 if let Some(e) = ends.first_mut() {
                     *e = na.min(nb) as u32;
                 }
-                let ta = trajectory_view(a, na, d).total(d);
-                let tb = trajectory_view(b, nb, d).total(d);
+                let (ta, tb) = (buf_total(a, na, d)?, buf_total(b, nb, d)?);
                 for ((o, x), y) in st.psis.iter_mut().zip(ta).zip(tb).take(d) {
                     *o = x - y;
                 }
@@ -1071,9 +1058,124 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
         Ok(())
     }
 
+    /// A best-of-K or ranking answer (issue 20; Plackett–Luce, [`crate::reward::choice`])
+    /// about `options`, `2 ≤ K ≤ MAX_CHOICE` caller trajectories with per-step features
+    /// (their `Φ_i = Σ_t φ_t`, eq. 5.3): `order` lists the preferred options best first (one
+    /// index: best of K; `K − 1` or `K`: a full ranking). The posterior is updated at once
+    /// ([`Posterior::update_choice`]; `K = 2` is bit for bit the pairwise answer to the pair
+    /// `(options[0], options[1])` of the whole method) and the answer stays in the evidence
+    /// as `Σ_i (K − 1 − i)` rows (saved and restored with it; past the capacity folded whole,
+    /// by its Laplace term, [`crate::reward::fold`]). Counts as one answer. The open query,
+    /// if any, stays open.
+    ///
+    /// # Errors
+    /// Checked before anything changes: [`Error::Empty`], [`Error::CapacityExceeded`] (a
+    /// trajectory longer than `max_steps`, `K > MAX_CHOICE`, a full store that cannot be
+    /// folded), [`Error::DimensionMismatch`], [`Error::NonFinite`] and
+    /// [`Error::InvalidArgument`] (a feature total of norm above `MAX_PSI_NORM/2`) as
+    /// [`Learner::next_query_from_pair`] for every option; as [`crate::reward::Choice::new`]
+    /// (`K < 2`, a bad or repeated index, two options with equal totals); `K > 2` with
+    /// "about equal" answers enabled (`δ > 0`) gives [`Error::InvalidArgument`].
+    pub fn answer_choice(&mut self, options: &[TrajectoryView<'_>], order: &[usize]) -> Result<()> {
+        let mut f = [0.0f32; MAX_CHOICE * MAX_DIM];
+        let f = self.option_totals(options, &mut f)?;
+        self.absorb_choice(f, order)
+    }
+
+    /// A demonstration (issue 20, APReL's `Demonstration`): the driver drove `demo` and so
+    /// preferred it to each of `alternatives` (`1 ≤ n ≤ MAX_CHOICE − 1` trajectories: the
+    /// caller's, or sampled ones) with its own rationality `beta_d` (`0 < β_D ≤ MAX_BETA`):
+    /// `P(demo | w) = e^{β_D w·Φ_demo} / Σ_{j ∈ {demo} ∪ alts} e^{β_D w·Φ_j}`
+    /// ([`Posterior::update_demonstration`]: the best-of-`(n + 1)` answer on the totals
+    /// scaled by `β_D/β`). In the evidence, saved, restored and folded as
+    /// [`Learner::answer_choice`]; counts as one answer; the open query stays open.
+    ///
+    /// # Errors
+    /// As [`Learner::answer_choice`] for `demo` and the alternatives;
+    /// [`Error::DimensionMismatch`] without alternatives; [`Error::CapacityExceeded`] for
+    /// more than `MAX_CHOICE − 1`; [`Error::InvalidArgument`] for `β_D` out of range or a
+    /// scaled difference above `MAX_PSI_NORM`. Nothing changes then.
+    pub fn demonstrate(
+        &mut self,
+        demo: &TrajectoryView<'_>,
+        alternatives: &[TrajectoryView<'_>],
+        beta_d: f32,
+    ) -> Result<()> {
+        let cfg = self.st.cfg;
+        let d = cfg.dim();
+        if alternatives.is_empty() {
+            return Err(Error::DimensionMismatch);
+        }
+        let n = alternatives.len();
+        if n >= MAX_CHOICE {
+            return Err(Error::CapacityExceeded);
+        }
+        // Φ_demo, then the alternatives' totals, in one buffer scaled in place.
+        let mut f = [0.0f32; MAX_CHOICE * MAX_DIM];
+        let (head, tail) = f.split_at_mut_checked(d).ok_or(Error::DimensionMismatch)?;
+        self.option_totals(core::slice::from_ref(demo), head)?;
+        self.option_totals(alternatives, tail)?;
+        let f = f.get_mut(..(n + 1) * d).ok_or(Error::CapacityExceeded)?;
+        crate::reward::choice::scale_demonstration(f, d, beta_d, cfg.posterior.beta)?;
+        self.absorb_choice(f, &[0])
+    }
+
+    /// The checked totals `Φ_i` of `options` (at most `MAX_CHOICE`), row-major at the front
+    /// of `out`; returns them.
+    fn option_totals<'o>(
+        &self,
+        options: &[TrajectoryView<'_>],
+        out: &'o mut [f32],
+    ) -> Result<&'o mut [f32]> {
+        let (d, s) = (self.st.cfg.dim(), self.st.cfg.max_steps);
+        if options.len() > MAX_CHOICE {
+            return Err(Error::CapacityExceeded);
+        }
+        let rows = out
+            .get_mut(..options.len() * d)
+            .ok_or(Error::CapacityExceeded)?;
+        for (row, t) in rows.chunks_exact_mut(d.max(1)).zip(options) {
+            let total = check_view(t, d, s)?;
+            row.iter_mut().zip(total).for_each(|(o, v)| *o = v);
+        }
+        Ok(rows)
+    }
+
+    /// Updates the posterior with the K-way answer `order` over the option totals
+    /// `features` (`K·d`), folding first when the store is full; validated before anything
+    /// changes.
+    fn absorb_choice(&mut self, features: &[f32], order: &[usize]) -> Result<()> {
+        let cfg = self.st.cfg;
+        let p = &cfg.posterior;
+        let choice = Choice::new(features, cfg.dim(), order)?;
+        if choice.options() > 2 && p.delta > 0.0 {
+            return Err(Error::InvalidArgument);
+        }
+        let rows = choice.rows();
+        let len = self.post.state().evidence_len();
+        if len + rows > p.evidence_capacity {
+            self.fold(len, rows)?;
+        }
+        let d = cfg.dim();
+        let fold = float_region(&cfg, 8);
+        let q = if self.st.folded > 0 {
+            let region = self.store.get(fold).ok_or(Error::BufferTooSmall)?;
+            let (h, b) = region
+                .split_at_checked(d * d)
+                .ok_or(Error::BufferTooSmall)?;
+            Some(QuadraticPrior::new(h, b.get(..d).unwrap_or(&[]))?)
+        } else {
+            None
+        };
+        self.post.update_choice(features, order, q.as_ref())?;
+        self.st.answers = self.st.answers.wrapping_add(1);
+        Ok(())
+    }
+
     /// Makes room for `k` answers in a full evidence store of `len` items (module
     /// documentation of [`crate::reward::fold`]): the oldest `max(len/2, len + k − cap)`
-    /// answers are folded into the quadratic prior by their Laplace approximation at the
+    /// answers (extended to the end of a K-way answer's choice stage, which is folded whole
+    /// by its own Laplace term) are folded into the quadratic prior by their Laplace approximation at the
     /// posterior mean. Only strict answers and the particle sampler are folded.
     ///
     /// # Errors
@@ -1087,6 +1189,11 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
         }
         let d = cfg.dim();
         let n = (len / 2).max(len + k - p.evidence_capacity);
+        // Never split a K-way answer's choice stage.
+        let n = match n.checked_sub(1) {
+            Some(last) => self.post.evidence().stage_end(last),
+            None => 0,
+        };
         let mut w0 = [0.0f32; MAX_DIM];
         let w0 = w0.get_mut(..d).ok_or(Error::DimensionMismatch)?;
         self.post.mean(w0)?;
@@ -1149,13 +1256,12 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
     }
 }
 
-/// A stored trajectory buffer as a [`Trajectory`] of `n` steps.
-fn trajectory_view<'b>(t: &'b TrajectoryBuf<'_>, n: usize, d: usize) -> Trajectory<'b> {
-    Trajectory {
-        states: t.states.get(..n).map(|r| r.as_flattened()).unwrap_or(&[]),
-        actions: t.actions.get(..2 * n).unwrap_or(&[]),
-        features: t.features.get(..d * n).unwrap_or(&[]),
-    }
+/// `Φ` of the first `n` steps of a stored trajectory buffer ([`TrajectoryView::phi_total`]).
+fn buf_total(t: &TrajectoryBuf<'_>, n: usize, d: usize) -> Result<[f32; MAX_DIM]> {
+    let states = t.states.get(..n).ok_or(Error::BufferTooSmall)?;
+    let actions = t.actions.get(..2 * n).ok_or(Error::BufferTooSmall)?;
+    let features = t.features.get(..d * n).ok_or(Error::BufferTooSmall)?;
+    Ok(TrajectoryView::from_features(states, actions, features, d)?.phi_total())
 }
 
 /// [`Error::InvalidArgument`] if a feature total has norm above `MAX_PSI_NORM/2` (so that
@@ -1203,25 +1309,23 @@ mod tests {
 
     /// A 30-step trajectory that turns by `turn` rad on steps 10..20, features of step t
     /// `[sin(t·a), cos(t·b), c]`.
-    fn traj(turn: f32, a: f32, b: f32, c: f32) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+    type Traj = (Vec<[f32; 4]>, Vec<f32>, Vec<f32>);
+
+    fn traj(turn: f32, a: f32, b: f32, c: f32) -> Traj {
         let mut s = vec![];
         let mut u = vec![];
         let mut f = vec![];
         for t in 0..30 {
             let h = if (10..20).contains(&t) { turn } else { 0.0 };
-            s.extend([t as f32, 0.0, h, 10.0]);
+            s.push([t as f32, 0.0, h, 10.0]);
             u.extend([0.0, 0.0]);
             f.extend([libm::sinf(t as f32 * a), libm::cosf(t as f32 * b), c]);
         }
         (s, u, f)
     }
 
-    fn view(t: &(Vec<f32>, Vec<f32>, Vec<f32>)) -> Trajectory<'_> {
-        Trajectory {
-            states: &t.0,
-            actions: &t.1,
-            features: &t.2,
-        }
+    fn view(t: &Traj) -> TrajectoryView<'_> {
+        TrajectoryView::from_features(&t.0, &t.1, &t.2, D).unwrap()
     }
 
     struct Mem {
@@ -1326,13 +1430,21 @@ mod tests {
             l.next_query_from_pair(&view(&bad), &view(&tb)),
             Err(Error::NonFinite)
         );
-        let short = Trajectory {
-            states: &ta.0,
-            actions: &ta.1[..10],
-            features: &ta.2,
-        };
+        // Features of another dimension, or none (a view on a road only).
+        let two = TrajectoryView::from_features(&ta.0, &ta.1, &ta.2[..60], 2).unwrap();
         assert_eq!(
-            l.next_query_from_pair(&short, &view(&tb)),
+            l.next_query_from_pair(&two, &view(&tb)),
+            Err(Error::DimensionMismatch)
+        );
+        let road = crate::scenario::Scenario::Overtaking
+            .config()
+            .road()
+            .unwrap();
+        let rows = ta.0.clone();
+        let acts: Vec<[f32; 2]> = ta.1.chunks(2).map(|c| [c[0], c[1]]).collect();
+        let bare = TrajectoryView::new(&road, &rows, &acts, &rows, 30).unwrap();
+        assert_eq!(
+            l.next_query_from_pair(&view(&ta), &bare),
             Err(Error::DimensionMismatch)
         );
         let long = traj(0.0, 0.1, 0.1, 0.1);
@@ -1406,7 +1518,7 @@ mod tests {
         l.answer(&[Answer::PreferB]).unwrap();
         let (i, j) = l.next_query_from_candidates(&views).unwrap();
         let p = l.posterior();
-        let tot = |t: &Trajectory<'_>| t.total(D);
+        let tot = |t: &TrajectoryView<'_>| t.phi_total();
         let mut best = (0, 0, -1.0f32);
         for a in 0..5 {
             for b in a + 1..5 {
@@ -1423,5 +1535,153 @@ mod tests {
         assert_eq!(l.trajectory(1).unwrap(), views[j]);
         assert_eq!(l.ask(), Some(Ask::Whole));
         assert_eq!(l.segment_ends(), &[30]);
+    }
+    fn bits(l: &Learner<'_>) -> Vec<u32> {
+        let p = l.posterior();
+        p.samples()
+            .iter()
+            .chain(p.weights())
+            .chain(p.log_likelihoods())
+            .map(|v| v.to_bits())
+            .collect()
+    }
+
+    /// Trajectory `i` of a family with distinct totals.
+    fn option(i: usize) -> Traj {
+        let x = i as f32;
+        traj(0.0, 0.05 + 0.11 * x, 0.03 + 0.07 * x, 0.13 * x - 0.3)
+    }
+
+    #[test]
+    fn two_way_choices_are_the_pairwise_answers_bit_for_bit() {
+        // 80 answers through a 64-answer store: the fold runs on both sides.
+        let c = config(Method::Whole);
+        let ts: Vec<Traj> = (0..6).map(option).collect();
+        let (mut m1, mut m2) = (mem(&c), mem(&c));
+        let mut pair = Learner::new(c, &mut m1.rows, &mut m1.words).unwrap();
+        let mut choice = Learner::new(c, &mut m2.rows, &mut m2.words).unwrap();
+        for q in 0..80usize {
+            let (i, j) = (q % 6, (q * 5 + 1) % 6);
+            if i == j {
+                continue;
+            }
+            let a = if q % 3 == 0 {
+                Answer::PreferB
+            } else {
+                Answer::PreferA
+            };
+            pair.next_query_from_pair(&view(&ts[i]), &view(&ts[j]))
+                .unwrap();
+            pair.answer(&[a]).unwrap();
+            let best = usize::from(a == Answer::PreferB);
+            choice
+                .answer_choice(&[view(&ts[i]), view(&ts[j])], &[best])
+                .unwrap();
+            assert_eq!(bits(&pair), bits(&choice), "answer {q}");
+            assert_eq!(pair.answers(), choice.answers());
+        }
+        assert!(pair.state().folded() > 0);
+        assert_eq!(pair.state().folded(), choice.state().folded());
+        assert_eq!(pair.fold_region(), choice.fold_region());
+    }
+
+    #[test]
+    fn choices_and_demonstrations_are_the_posterior_updates_of_their_totals() {
+        let c = config(Method::Every);
+        let ts: Vec<Traj> = (0..5).map(option).collect();
+        let views: Vec<TrajectoryView<'_>> = ts.iter().map(view).collect();
+        let mut m = mem(&c);
+        let mut l = Learner::new(c, &mut m.rows, &mut m.words).unwrap();
+        let mut arena = vec![0.0f32; c.posterior.floats_needed()];
+        let mut p = Posterior::new(c.posterior, &mut arena, c.seed).unwrap();
+        // Independent totals: Φ_i summed by hand, step by step.
+        let total = |t: &Traj| -> Vec<f32> {
+            (0..D)
+                .map(|f| (0..30).fold(0.0f32, |s, k| s + t.2[k * D + f]))
+                .collect()
+        };
+        let phis: Vec<f32> = ts.iter().flat_map(total).collect();
+        l.answer_choice(&views[..4], &[2, 0, 3]).unwrap();
+        p.update_choice(&phis[..4 * D], &[2, 0, 3], None).unwrap();
+        assert_eq!(l.posterior().samples(), p.samples());
+        assert_eq!(l.posterior().weights(), p.weights());
+        l.answer_choice(&views[1..], &[3]).unwrap();
+        p.update_choice(&phis[D..], &[3], None).unwrap();
+        l.demonstrate(&views[4], &views[..3], 2.5).unwrap();
+        p.update_demonstration(&phis[4 * D..], &phis[..3 * D], 2.5, None)
+            .unwrap();
+        assert_eq!(l.posterior().samples(), p.samples());
+        assert_eq!(l.posterior().weights(), p.weights());
+        // Rows: a full ranking of 4 (3 + 2 + 1), best of 4 (3), a demonstration over 3 (3).
+        assert_eq!(l.posterior().evidence().len(), 6 + 3 + 3);
+        assert_eq!(l.answers(), 3);
+        // Bad input changes nothing.
+        let before = (l.state().clone(), bits(&l));
+        let mut nan = ts[0].clone();
+        nan.2[4] = f32::NAN;
+        let bad: [(&[TrajectoryView<'_>], &[usize], Error); 5] = [
+            (&views[..1], &[0], Error::InvalidArgument),
+            (&views[..3], &[0, 0], Error::InvalidArgument),
+            (&views[..3], &[3], Error::InvalidArgument),
+            (&[views[0], views[0]], &[0], Error::InvalidArgument),
+            (&[views[0], view(&nan)], &[0], Error::NonFinite),
+        ];
+        for (opts, order, e) in bad {
+            assert_eq!(l.answer_choice(opts, order), Err(e));
+        }
+        let nine = [views[0]; 9];
+        assert_eq!(l.answer_choice(&nine, &[0]), Err(Error::CapacityExceeded));
+        assert_eq!(
+            l.demonstrate(&views[0], &[], 1.0),
+            Err(Error::DimensionMismatch)
+        );
+        assert_eq!(
+            l.demonstrate(&views[0], &nine[..8], 1.0),
+            Err(Error::CapacityExceeded)
+        );
+        for beta in [0.0, -1.0, f32::NAN, 2.0e3] {
+            assert_eq!(
+                l.demonstrate(&views[0], &views[1..3], beta),
+                Err(Error::InvalidArgument)
+            );
+        }
+        assert_eq!(
+            l.demonstrate(&views[0], &views[..2], 1.0),
+            Err(Error::InvalidArgument)
+        );
+        let two = TrajectoryView::from_features(&ts[1].0, &ts[1].1, &ts[1].2[..60], 2).unwrap();
+        assert_eq!(
+            l.demonstrate(&views[0], &[two], 1.0),
+            Err(Error::DimensionMismatch)
+        );
+        assert_eq!((l.state().clone(), bits(&l)), before);
+    }
+
+    #[test]
+    fn k_way_answers_past_the_capacity_are_folded_whole() {
+        // Rankings of 4 (6 rows each) through a 64-row store: the fold never splits a stage.
+        let c = config(Method::Whole);
+        let ts: Vec<Traj> = (0..6).map(option).collect();
+        let views: Vec<TrajectoryView<'_>> = ts.iter().map(view).collect();
+        let mut m = mem(&c);
+        let mut l = Learner::new(c, &mut m.rows, &mut m.words).unwrap();
+        let w = [0.6f32, -0.5, 0.3];
+        for q in 0..40usize {
+            let opts: Vec<TrajectoryView<'_>> = (0..4).map(|k| views[(q + k) % 6]).collect();
+            let mut order: Vec<usize> = (0..4).collect();
+            let score = |k: usize| -> f32 { (0..D).map(|f| w[f] * opts[k].phi_total()[f]).sum() };
+            order.sort_by(|&a, &b| score(b).total_cmp(&score(a)));
+            l.answer_choice(&opts, &order).unwrap();
+            let ev = l.posterior().evidence();
+            assert_ne!(ev.codes()[0], crate::reward::choice::CONTINUES);
+            assert_eq!(ev.len() % 6, 0);
+        }
+        assert!(l.state().folded() > 0 && l.state().folded() % 6 == 0);
+        // The learned direction agrees with w: it ranked by it.
+        let mut mean = [0.0f32; D];
+        l.mean(&mut mean).unwrap();
+        let cos = (0..D).map(|i| mean[i] * w[i]).sum::<f32>()
+            / (mean.iter().map(|v| v * v).sum::<f32>().sqrt() * 0.8366);
+        assert!(cos > 0.8, "cos {cos}");
     }
 }

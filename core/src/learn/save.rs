@@ -297,9 +297,9 @@ impl<S: core::ops::DerefMut<Target = LearnerState>> Learner<'_, S> {
         if st.open {
             for k in 0..2 {
                 let t = self.trajectory(k).ok_or(Error::Empty)?;
-                s.floats(t.states)?;
-                s.floats(t.actions)?;
-                s.floats(t.features)?;
+                s.floats(t.states().as_flattened())?;
+                s.floats(t.actions())?;
+                s.floats(t.phi())?;
             }
             s.floats(self.npc())?;
             s.words(self.segment_ends())?;
@@ -540,7 +540,8 @@ impl LearnerConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::learn::{Ask, Trajectory};
+    use crate::features::TrajectoryView;
+    use crate::learn::Ask;
     use crate::query::Acquisition;
     use crate::reward::{Answer, PosteriorConfig};
     use crate::rng::{Rng, StreamId};
@@ -600,7 +601,7 @@ mod tests {
         c
     }
 
-    type Traj = (Vec<f32>, Vec<f32>, Vec<f32>);
+    type Traj = (Vec<[f32; 4]>, Vec<f32>, Vec<f32>);
 
     /// Candidate set `i`: 5 trajectories of 20 steps with random headings and features.
     fn candidates(i: u64) -> Vec<Traj> {
@@ -611,7 +612,7 @@ mod tests {
                 let turn = r.uniform_in(-0.3, 0.3);
                 for t in 0..20 {
                     let h = if (5..12).contains(&t) { turn } else { 0.0 };
-                    s.extend([t as f32, 0.0, h, 8.0]);
+                    s.push([t as f32, 0.0, h, 8.0]);
                     u.extend([0.0, 0.1]);
                     f.extend((0..D).map(|_| r.uniform_in(-0.5, 0.5)));
                 }
@@ -620,13 +621,9 @@ mod tests {
             .collect()
     }
 
-    fn views(c: &[Traj]) -> Vec<Trajectory<'_>> {
+    fn views(c: &[Traj]) -> Vec<TrajectoryView<'_>> {
         c.iter()
-            .map(|t| Trajectory {
-                states: &t.0,
-                actions: &t.1,
-                features: &t.2,
-            })
+            .map(|t| TrajectoryView::from_features(&t.0, &t.1, &t.2, D).unwrap())
             .collect()
     }
 

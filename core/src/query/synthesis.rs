@@ -355,7 +355,7 @@ impl QueryPair {
             _ => return Err(Error::InvalidArgument),
         };
         let after = s.get(1..).ok_or(Error::BufferTooSmall)?;
-        TrajectoryView::new(road, after, u, &self.npc, h)?.with_phi(f)
+        TrajectoryView::new(road, after, u, &self.npc, h)?.with_phi(f.as_flattened(), FEATURES)
     }
 
     /// Writes trajectory `traj` as simulator steps ([`crate::sim::Step`]: state and NPC
@@ -1210,7 +1210,7 @@ mod tests {
             let v = out.view(traj, w.road()).unwrap();
             assert_eq!(v.len(), 148);
             assert_eq!(f.map().sum_view(&v, 0, 148).unwrap(), phi);
-            assert_eq!(v.phi().as_flattened(), out.step_features(traj));
+            assert_eq!(v.phi(), out.step_features(traj));
             for (t, st) in steps.iter().enumerate() {
                 assert_eq!(v.step(t), Some((st.ego, st.action, st.npc)));
             }

@@ -139,6 +139,33 @@ impl<'a> Choice<'a> {
     }
 }
 
+/// Turns the features of a demonstration into a best-of-`(n + 1)` answer, in place (APReL's
+/// `Demonstration`, [`super::Posterior::update_demonstration`]): `features` holds the
+/// demonstrated `Φ_demo` first, then the `n` alternatives (`(n + 1)·dim` floats,
+/// `1 ≤ n ≤ MAX_CHOICE − 1`); every value is scaled by `β_D/β`, so that a posterior of
+/// rationality `beta` gives the demonstration its own `beta_d`. Answer it with the order
+/// `[0]`.
+///
+/// # Errors
+/// [`Error::InvalidArgument`] (`β_D` or `β` not in `(0, MAX_BETA]`);
+/// [`Error::DimensionMismatch`] (`features.len()` not a multiple of `dim ≥ 1`, or fewer than
+/// two rows); [`Error::CapacityExceeded`] (more than `MAX_CHOICE − 1` alternatives). Values
+/// are checked by [`Choice::new`] (a finite input may overflow when scaled). Nothing is
+/// written on error.
+pub fn scale_demonstration(features: &mut [f32], dim: usize, beta_d: f32, beta: f32) -> Result<()> {
+    super::check_beta(beta_d)?;
+    super::check_beta(beta)?;
+    if dim == 0 || features.len() % dim != 0 || features.len() < 2 * dim {
+        return Err(Error::DimensionMismatch);
+    }
+    if features.len() / dim > MAX_CHOICE {
+        return Err(Error::CapacityExceeded);
+    }
+    let scale = beta_d / beta;
+    features.iter_mut().for_each(|v| *v *= scale);
+    Ok(())
+}
+
 /// The log-likelihood of one choice stage, accumulated row by row (the stage's rows hold
 /// `z_j = w·ψ_j`): a stage of one row is the pairwise [`super::likelihood::log_likelihood_with`]
 /// (bit for bit), a longer one `−ln(1 + Σ_j e^{−β z_j})` by a running log-sum-exp.

@@ -79,6 +79,15 @@ impl<'a> EvidenceView<'a> {
         self.codes
     }
 
+    /// The end of the choice stage that item `i` starts or belongs to: the smallest
+    /// `m > i` whose item is not coded [`CONTINUES`] (or `len`). Folding and dropping old
+    /// items stop there, so that a K-way answer is never split. Bounded by `len`.
+    pub fn stage_end(&self, i: usize) -> usize {
+        let rest = self.codes.get(i + 1..).unwrap_or(&[]);
+        let more = rest.iter().take_while(|&&c| c == CONTINUES).count();
+        (i + 1 + more).min(self.len().max(i))
+    }
+
     /// Items in insertion order.
     pub fn iter(&self) -> impl Iterator<Item = (&'a [f32], Answer)> + 'a {
         let (psis, codes) = (self.psis, self.codes);

@@ -37,9 +37,10 @@ pub use user::{SimulatedUser, UserConfig};
 
 use crate::{Error, Result};
 
-/// Largest feature dimension `d` (length of `w` and `ψ`). Bounds the stack scratch of the
-/// Metropolis kernel (`3·MAX_DIM` floats).
-pub const MAX_DIM: usize = 16;
+/// Largest feature dimension `d` (length of `w` and `ψ`; the largest per-step feature row of
+/// a [`crate::features::TrajectoryView`]). Bounds the stack scratch of the Metropolis kernel
+/// (`3·MAX_DIM` floats).
+pub const MAX_DIM: usize = crate::features::MAX_DIM;
 /// Largest number of posterior samples `M` (systematic resampling keeps integer counts in
 /// `f32`, exact up to 2²⁴).
 pub const MAX_SAMPLES: usize = 65_536;

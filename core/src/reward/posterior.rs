@@ -772,12 +772,12 @@ impl<'a> Posterior<'a> {
         if k > super::MAX_CHOICE {
             return Err(Error::CapacityExceeded);
         }
-        let scale = beta_d / cfg.beta;
         let mut f = [0.0f32; super::MAX_CHOICE * MAX_DIM];
         let f = f.get_mut(..k * d).ok_or(Error::CapacityExceeded)?;
         for (o, &v) in f.iter_mut().zip(demo.iter().chain(alternatives)) {
-            *o = scale * v;
+            *o = v;
         }
+        super::choice::scale_demonstration(f, d, beta_d, cfg.beta)?;
         // A finite input may overflow when scaled: checked by `Choice::new`.
         self.update_choice(f, &[0], prior)
     }
