@@ -11,9 +11,13 @@
  * of a corrupt buffer leaves the learner unchanged (its saved bytes; tests/tests/learner_ffi.rs
  * compares the raw object memory); the real-time twin, its slices run to completion after
  * every answer, ends bit-identical to the learner answered in one call, and its mean is
- * finite between slices. */
+ * finite between slices. K-way answers (a ranking, best of 4, a pair) and a demonstration
+ * through the learner give the bits of the posterior-level calls (consim_posterior_add_choice,
+ * _add_answer, _add_demonstration) on the options' feature totals, survive save and restore,
+ * and bad ones (repeated index, k = 9, NaN beta_d, wrong lengths) change nothing. */
 #include "check.h"
 
+#include <math.h>
 #include <string.h>
 
 #define DIM CONSIM_FEATURES
@@ -49,7 +53,11 @@ typedef struct {
     unsigned char data[SLOT_BYTES];
 } slot_t;
 
-static learner_mem_t mem_a, mem_b, mem_c, mem_d;
+static learner_mem_t mem_a, mem_b, mem_c, mem_d, mem_e, mem_f;
+static union {
+    uint64_t align;
+    unsigned char bytes[CONSIM_POSTERIOR_FOOTPRINT(DIM, SAMPLES, CAPACITY)];
+} post_mem;
 static user_mem_t user_mem;
 static rng_mem_t rng_mem;
 static slot_t slots[2];
@@ -79,6 +87,69 @@ static int make_candidates(consim_rng_t *rng) {
         }
     }
     return failures == 0;
+}
+
+/* K-way answers and a demonstration through learner e against posterior p (module comment). */
+static void k_way(consim_learner_t *e, consim_posterior_t *p, consim_learner_t *r) {
+    static const uint32_t rank3[3] = {2u, 0u, 1u}, best[1] = {1u}, rep[2] = {1u, 1u};
+    float tot[N_CAND * DIM], psi[DIM], ml[DIM], mp[DIM];
+    static unsigned char s1[SLOT_BYTES], s2[SLOT_BYTES];
+    size_t n1 = 0, n2 = 0;
+    const size_t S = STEPS * 4u, U = STEPS * 2u, F = STEPS * DIM;
+    uint32_t i, t, f;
+    for (i = 0; i < N_CAND * DIM; i++) tot[i] = 0.0f;
+    for (i = 0; i < N_CAND; i++)
+        for (t = 0; t < STEPS; t++)
+            for (f = 0; f < DIM; f++) tot[i * DIM + f] += features[(i * STEPS + t) * DIM + f];
+    /* Candidates 0..2 ranked 2 > 0 > 1; best of candidates 2..5 is the second (3). */
+    CHECK_STATUS(consim_learner_answer_choice(e, states, 3 * S, actions, 3 * U, features, 3 * F, lengths, 3, rank3, 3),
+                 CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_posterior_add_choice(p, tot, 3 * DIM, 3, rank3, 3), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_learner_answer_choice(e, states + 2 * S, 4 * S, actions + 2 * U, 4 * U, features + 2 * F,
+                                              4 * F, lengths, 4, best, 1),
+                 CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_posterior_add_choice(p, tot + 2 * DIM, 4 * DIM, 4, best, 1), CONSIM_STATUS_OK);
+    /* k = 2, "the first is better": the pairwise answer +1 to psi = Phi_4 - Phi_5. */
+    CHECK_STATUS(consim_learner_answer_choice(e, states + 4 * S, 2 * S, actions + 4 * U, 2 * U, features + 4 * F,
+                                              2 * F, lengths, 2, rank3 + 1, 1),
+                 CONSIM_STATUS_OK);
+    for (f = 0; f < DIM; f++) psi[f] = tot[4 * DIM + f] - tot[5 * DIM + f];
+    CHECK_STATUS(consim_posterior_add_answer(p, psi, DIM, CONSIM_ANSWER_PREFER_A), CONSIM_STATUS_OK);
+    /* Candidate 3 demonstrated against 4 and 5 with beta_D = 4. */
+    CHECK_STATUS(consim_learner_demonstrate(e, states + 3 * S, 3 * S, actions + 3 * U, 3 * U, features + 3 * F, 3 * F,
+                                            lengths, 3, 4.0f),
+                 CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_posterior_add_demonstration(p, tot + 3 * DIM, DIM, tot + 4 * DIM, 2 * DIM, 4.0f),
+                 CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_learner_mean(e, ml, DIM), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_posterior_mean(p, 0, mp, DIM), CONSIM_STATUS_OK);
+    CHECK(memcmp(ml, mp, sizeof ml) == 0);
+    /* Bad K-way input changes nothing. */
+    CHECK_STATUS(consim_learner_save(e, s1, SLOT_BYTES, &n1), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_learner_answer_choice(e, states, 3 * S, actions, 3 * U, features, 3 * F, lengths, 3, rep, 2),
+                 CONSIM_STATUS_INVALID_ARGUMENT);
+    CHECK_STATUS(consim_learner_answer_choice(e, states, 3 * S, actions, 3 * U, features, 3 * F, lengths, 9, best, 1),
+                 CONSIM_STATUS_CAPACITY_EXCEEDED);
+    CHECK_STATUS(consim_learner_answer_choice(e, states, 3 * S - 4, actions, 3 * U, features, 3 * F, lengths, 3, best, 1),
+                 CONSIM_STATUS_DIMENSION_MISMATCH);
+    CHECK_STATUS(consim_learner_answer_choice(e, NULL, 3 * S, actions, 3 * U, features, 3 * F, lengths, 3, best, 1),
+                 CONSIM_STATUS_NULL_POINTER);
+    CHECK_STATUS(consim_learner_demonstrate(e, states, 3 * S, actions, 3 * U, features, 3 * F, lengths, 3, NAN),
+                 CONSIM_STATUS_INVALID_ARGUMENT);
+    CHECK_STATUS(consim_learner_demonstrate(e, states, S, actions, U, features, F, lengths, 1, 1.0f),
+                 CONSIM_STATUS_INVALID_ARGUMENT);
+    CHECK_STATUS(consim_learner_save(e, s2, SLOT_BYTES, &n2), CONSIM_STATUS_OK);
+    CHECK(n1 == n2 && memcmp(s1, s2, n1) == 0);
+    /* The K-way evidence is saved and restored: both continue with the same bits. */
+    CHECK_STATUS(consim_learner_restore(r, s1, n1), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_learner_answer_choice(e, states, 3 * S, actions, 3 * U, features, 3 * F, lengths, 3, best, 1),
+                 CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_learner_answer_choice(r, states, 3 * S, actions, 3 * U, features, 3 * F, lengths, 3, best, 1),
+                 CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_learner_save(e, s1, SLOT_BYTES, &n1), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_learner_save(r, s2, SLOT_BYTES, &n2), CONSIM_STATUS_OK);
+    CHECK(n1 == n2 && memcmp(s1, s2, n1) == 0);
+    printf("learner: K-way answers and a demonstration equal the posterior-level calls, saved and restored\n");
 }
 
 /* Opens the next query on the candidate set. */
@@ -245,6 +316,16 @@ int main(void) {
         CHECK_STATUS(consim_learner_skip(a, &skipped), CONSIM_STATUS_EMPTY);
         CHECK(skipped == 1u);
         printf("learner: can't tell closes the query, posterior unchanged\n");
+    }
+    {
+        consim_posterior_t *p = NULL;
+        consim_learner_t *e = init(&mem_e, &c), *r = init(&mem_f, &c);
+        CHECK_STATUS(consim_posterior_init(post_mem.bytes, sizeof post_mem.bytes, &c.posterior, c.seed, &p),
+                     CONSIM_STATUS_OK);
+        if (e != NULL && r != NULL && p != NULL) k_way(e, p, r);
+        if (e != NULL) CHECK_STATUS(consim_learner_deinit(e), CONSIM_STATUS_OK);
+        if (r != NULL) CHECK_STATUS(consim_learner_deinit(r), CONSIM_STATUS_OK);
+        if (p != NULL) CHECK_STATUS(consim_posterior_deinit(p), CONSIM_STATUS_OK);
     }
     /* A corrupt buffer leaves a learner byte for byte unchanged. */
     t = init(&mem_c, &c);

@@ -331,8 +331,7 @@ constexpr size_t consim_learner_footprint_bytes_(size_t header, size_t align, si
 #define CONSIM_LEARNER_MAX_SEGMENTS 64
 
 /**
- * Largest candidate set of one C call (the trajectory views live on the stack: 48 bytes
- * each).
+ * Largest candidate set of one C call.
  */
 #define CONSIM_LEARNER_MAX_CANDIDATES 64
 
@@ -2371,6 +2370,75 @@ CONSIM_MUST_USE
 consim_status_t consim_learner_answer(struct consim_learner_t *learner,
                                       const int32_t *answers,
                                       size_t k);
+
+/**
+ * A best-of-k or ranking answer (Plackett–Luce, as `consim_posterior_add_choice`) about
+ * `k` caller trajectories (`2 ≤ k ≤ CONSIM_CHOICE_MAX_OPTIONS`), packed as for
+ * `consim_learner_next_query_from_candidates` (`lengths[0..k]`; per-step features φ_t of the
+ * learner's `dim`, whose sums Φ_i are the options): `order` lists the preferred options best
+ * first (`order_len` distinct indices below k: 1 for "which is best?", k − 1 or k for a full
+ * ranking). Updates the posterior at once (`Σ_i (k − 1 − i)` evidence rows; past the evidence
+ * capacity the oldest answers are folded first, a K-way answer always whole); counts as one
+ * answer; saved and restored with the learner. A k = 2 answer `{0}` ("the first is better")
+ * is bit for bit `consim_learner_answer` with +1 to the pair (trajectory 0, trajectory 1) of
+ * the whole method. The open query, if any, stays open.
+ *
+ * Errors (nothing changes): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (a trajectory of 0 steps),
+ * `CONSIM_STATUS_DIMENSION_MISMATCH` (array lengths), `CONSIM_STATUS_NON_FINITE`,
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (k < 2, `order_len` 0 or above k, an index ≥ k or
+ * repeated, two options with equal feature totals, a feature total with norm above 5·10^5,
+ * k > 2 with `delta > 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED` (k or `order_len` above 8, a
+ * trajectory longer than `max_steps`, a full store that cannot be folded: `delta > 0` or the
+ * Metropolis sampler).
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; each array valid for reading its length;
+ * `lengths` for `k` `uint32_t`, `order` for `order_len`.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_learner_answer_choice(struct consim_learner_t *learner,
+                                             const float *states,
+                                             size_t states_len,
+                                             const float *actions,
+                                             size_t actions_len,
+                                             const float *features,
+                                             size_t features_len,
+                                             const uint32_t *lengths,
+                                             size_t k,
+                                             const uint32_t *order,
+                                             size_t order_len);
+
+/**
+ * A demonstration (APReL's, as `consim_posterior_add_demonstration`): the driver drove
+ * trajectory 0 and so preferred it to each of trajectories 1..n−1 (the alternatives: the
+ * caller's own or sampled ones; `2 ≤ n ≤ CONSIM_CHOICE_MAX_OPTIONS`), with its own
+ * rationality `beta_d` (`0 < beta_d ≤ 1000`) instead of the posterior's β. The n
+ * trajectories are packed as for `consim_learner_next_query_from_candidates`
+ * (`lengths[0..n]`, per-step features of the learner's `dim`). Updates the posterior at once
+ * (n − 1 evidence rows, folded whole past the capacity); counts as one answer; saved and
+ * restored with the learner. The open query, if any, stays open.
+ *
+ * Errors (nothing changes): as `consim_learner_answer_choice`;
+ * `CONSIM_STATUS_INVALID_ARGUMENT` also for `beta_d` out of range or NaN, n < 2, and a
+ * difference of totals above 10^6 once scaled by `beta_d/β`; `CONSIM_STATUS_CAPACITY_EXCEEDED`
+ * for n > 8.
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; each array valid for reading its length;
+ * `lengths` for `n` `uint32_t`.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_learner_demonstrate(struct consim_learner_t *learner,
+                                           const float *states,
+                                           size_t states_len,
+                                           const float *actions,
+                                           size_t actions_len,
+                                           const float *features,
+                                           size_t features_len,
+                                           const uint32_t *lengths,
+                                           size_t n,
+                                           float beta_d);
 
 /**
  * `consim_learner_answer` with a bounded cost that does not grow with the number of

@@ -24,7 +24,7 @@ use consim_core::features::TrajectoryView;
 use consim_core::learn::{
     Ask, Learner, LearnerConfig, LearnerState, Method, SelectivePair, DEFAULT_SAMPLES,
 };
-use consim_core::reward::{Answer, MAX_DIM};
+use consim_core::reward::{Answer, MAX_CHOICE, MAX_DIM};
 use consim_core::scenario::Scenario;
 use consim_core::sim::World;
 use core::ffi::c_void;
@@ -918,6 +918,156 @@ pub unsafe extern "C" fn consim_learner_answer(
 ) -> consim_status_t {
     // SAFETY: forwarded from this function's contract.
     unsafe { answer_with(learner, answers, k, |l, a| l.answer(a)) }
+}
+
+/// Views of `k ≤ CONSIM_CHOICE_MAX_OPTIONS` packed trajectories, handed to `f`.
+fn with_views<R>(
+    p: &Packed<'_>,
+    k: usize,
+    f: impl FnOnce(&[TrajectoryView<'_>]) -> Result<R, consim_status_t>,
+) -> Result<R, consim_status_t> {
+    let first = p.view(0)?;
+    let mut views = [first; MAX_CHOICE];
+    for (i, v) in views.iter_mut().enumerate().take(k).skip(1) {
+        *v = p.view(i)?;
+    }
+    f(views.get(..k).ok_or(CONSIM_STATUS_CAPACITY_EXCEEDED)?)
+}
+
+/// A best-of-k or ranking answer (Plackett–Luce, as `consim_posterior_add_choice`) about
+/// `k` caller trajectories (`2 ≤ k ≤ CONSIM_CHOICE_MAX_OPTIONS`), packed as for
+/// `consim_learner_next_query_from_candidates` (`lengths[0..k]`; per-step features φ_t of the
+/// learner's `dim`, whose sums Φ_i are the options): `order` lists the preferred options best
+/// first (`order_len` distinct indices below k: 1 for "which is best?", k − 1 or k for a full
+/// ranking). Updates the posterior at once (`Σ_i (k − 1 − i)` evidence rows; past the evidence
+/// capacity the oldest answers are folded first, a K-way answer always whole); counts as one
+/// answer; saved and restored with the learner. A k = 2 answer `{0}` ("the first is better")
+/// is bit for bit `consim_learner_answer` with +1 to the pair (trajectory 0, trajectory 1) of
+/// the whole method. The open query, if any, stays open.
+///
+/// Errors (nothing changes): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (a trajectory of 0 steps),
+/// `CONSIM_STATUS_DIMENSION_MISMATCH` (array lengths), `CONSIM_STATUS_NON_FINITE`,
+/// `CONSIM_STATUS_INVALID_ARGUMENT` (k < 2, `order_len` 0 or above k, an index ≥ k or
+/// repeated, two options with equal feature totals, a feature total with norm above 5·10^5,
+/// k > 2 with `delta > 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED` (k or `order_len` above 8, a
+/// trajectory longer than `max_steps`, a full store that cannot be folded: `delta > 0` or the
+/// Metropolis sampler).
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; each array valid for reading its length;
+/// `lengths` for `k` `uint32_t`, `order` for `order_len`.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn consim_learner_answer_choice(
+    learner: *mut consim_learner_t,
+    states: *const f32,
+    states_len: usize,
+    actions: *const f32,
+    actions_len: usize,
+    features: *const f32,
+    features_len: usize,
+    lengths: *const u32,
+    k: usize,
+    order: *const u32,
+    order_len: usize,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let (s, a, f, lens, ord) = tri!(unsafe {
+        (|| {
+            Ok((
+                input(states, states_len)?,
+                input(actions, actions_len)?,
+                input(features, features_len)?,
+                input(lengths, k)?,
+                input(order, order_len)?,
+            ))
+        })()
+    });
+    if k > MAX_CHOICE || order_len > MAX_CHOICE {
+        return CONSIM_STATUS_CAPACITY_EXCEEDED;
+    }
+    let mut idx = [0usize; MAX_CHOICE];
+    for (o, &v) in idx.iter_mut().zip(ord) {
+        *o = v as usize;
+    }
+    let idx = idx.get(..order_len).unwrap_or(&[]);
+    if k < 2 {
+        return CONSIM_STATUS_INVALID_ARGUMENT;
+    }
+    // SAFETY: forwarded.
+    tri!(unsafe {
+        with_learner(learner, |l| {
+            let p = Packed::new(s, a, f, lens, l.config().dim())?;
+            with_views(&p, k, |v| {
+                l.answer_choice(v, idx).map_err(consim_status_t::from)
+            })
+        })
+    });
+    CONSIM_STATUS_OK
+}
+
+/// A demonstration (APReL's, as `consim_posterior_add_demonstration`): the driver drove
+/// trajectory 0 and so preferred it to each of trajectories 1..n−1 (the alternatives: the
+/// caller's own or sampled ones; `2 ≤ n ≤ CONSIM_CHOICE_MAX_OPTIONS`), with its own
+/// rationality `beta_d` (`0 < beta_d ≤ 1000`) instead of the posterior's β. The n
+/// trajectories are packed as for `consim_learner_next_query_from_candidates`
+/// (`lengths[0..n]`, per-step features of the learner's `dim`). Updates the posterior at once
+/// (n − 1 evidence rows, folded whole past the capacity); counts as one answer; saved and
+/// restored with the learner. The open query, if any, stays open.
+///
+/// Errors (nothing changes): as `consim_learner_answer_choice`;
+/// `CONSIM_STATUS_INVALID_ARGUMENT` also for `beta_d` out of range or NaN, n < 2, and a
+/// difference of totals above 10^6 once scaled by `beta_d/β`; `CONSIM_STATUS_CAPACITY_EXCEEDED`
+/// for n > 8.
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; each array valid for reading its length;
+/// `lengths` for `n` `uint32_t`.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn consim_learner_demonstrate(
+    learner: *mut consim_learner_t,
+    states: *const f32,
+    states_len: usize,
+    actions: *const f32,
+    actions_len: usize,
+    features: *const f32,
+    features_len: usize,
+    lengths: *const u32,
+    n: usize,
+    beta_d: f32,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let (s, a, f, lens) = tri!(unsafe {
+        (|| {
+            Ok((
+                input(states, states_len)?,
+                input(actions, actions_len)?,
+                input(features, features_len)?,
+                input(lengths, n)?,
+            ))
+        })()
+    });
+    if n > MAX_CHOICE {
+        return CONSIM_STATUS_CAPACITY_EXCEEDED;
+    }
+    if n < 2 {
+        return CONSIM_STATUS_INVALID_ARGUMENT;
+    }
+    // SAFETY: forwarded.
+    tri!(unsafe {
+        with_learner(learner, |l| {
+            let p = Packed::new(s, a, f, lens, l.config().dim())?;
+            with_views(&p, n, |v| match v.split_first() {
+                Some((demo, alts)) => l
+                    .demonstrate(demo, alts, beta_d)
+                    .map_err(consim_status_t::from),
+                None => Err(CONSIM_STATUS_INVALID_ARGUMENT),
+            })
+        })
+    });
+    CONSIM_STATUS_OK
 }
 
 /// `consim_learner_answer` with a bounded cost that does not grow with the number of

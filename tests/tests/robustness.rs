@@ -11,6 +11,7 @@
 
 use consim::bnn::*;
 use consim::choice::*;
+use consim::learner::*;
 use consim::math::*;
 use consim::posterior::*;
 use consim::query::*;
@@ -46,6 +47,9 @@ struct Fx {
     bnn: *mut consim_bnn_t,
     ro_mem: Block,
     ro: *mut consim_rollout_t,
+    /// A learner (dim 3) after one K-way answer.
+    learner_mem: Block,
+    learner: *mut consim_learner_t,
     /// Memory for init rows (must stay untouched on failure).
     fresh: Block,
     out: Vec<f32>,
@@ -86,6 +90,112 @@ fn corrupted_copy(src: &Block, at: usize) -> Block {
     b
 }
 
+/// Three packed 2-step trajectories for the learner's K-way rows: states, actions, features
+/// (dim 3), lengths.
+struct Packed3 {
+    s: [f32; 24],
+    u: [f32; 12],
+    f: [f32; 18],
+    n: [u32; 3],
+}
+
+const K3: Packed3 = Packed3 {
+    s: [0.0; 24],
+    u: [0.0; 12],
+    f: [
+        0.1, 0.2, 0.3, 0.0, 0.1, 0.0, -0.2, 0.1, 0.0, 0.3, 0.0, -0.1, 0.0, 0.0, 0.4, 0.2, -0.3, 0.1,
+    ],
+    n: [2; 3],
+};
+
+fn new_learner() -> (Block, *mut consim_learner_t) {
+    let mut c = std::mem::MaybeUninit::<consim_learner_config_t>::zeroed();
+    let mut n = 0;
+    let mut h = null_mut();
+    // SAFETY: valid pointers to live memory of the stated sizes.
+    unsafe {
+        assert_eq!(
+            consim_learner_config_default(CONSIM_LEARNER_METHOD_WHOLE, 0, c.as_mut_ptr()),
+            CONSIM_STATUS_OK
+        );
+        let mut c = c.assume_init();
+        c.posterior.dim = 3;
+        c.posterior.samples = 64;
+        c.posterior.evidence_capacity = 32;
+        c.synthesis.horizon = 0;
+        c.max_steps = 8;
+        c.max_candidates = 4;
+        c.segmentation.min_length = 1;
+        assert_eq!(consim_learner_footprint(&c, &mut n), CONSIM_STATUS_OK);
+        let mut b = Block::new(n, 0);
+        assert_eq!(
+            consim_learner_init(b.ptr(), n, &c, &mut h),
+            CONSIM_STATUS_OK
+        );
+        let k = &K3;
+        assert_eq!(
+            consim_learner_answer_choice(
+                h,
+                k.s.as_ptr(),
+                24,
+                k.u.as_ptr(),
+                12,
+                k.f.as_ptr(),
+                18,
+                k.n.as_ptr(),
+                3,
+                [2u32].as_ptr(),
+                1
+            ),
+            CONSIM_STATUS_OK
+        );
+        (b, h)
+    }
+}
+
+/// `consim_learner_answer_choice` on the fixture's learner with `K3`'s arrays, `k` options,
+/// `order`, and the features' length changed by `df`.
+unsafe fn choice(f: &mut Fx, k: usize, order: &[u32], df: usize) -> consim_status_t {
+    let p = &K3;
+    // SAFETY: live arrays of the stated lengths (`df` only shortens).
+    unsafe {
+        consim_learner_answer_choice(
+            f.learner,
+            p.s.as_ptr(),
+            24,
+            p.u.as_ptr(),
+            12,
+            p.f.as_ptr(),
+            18 - df,
+            p.n.as_ptr(),
+            k,
+            order.as_ptr(),
+            order.len(),
+        )
+    }
+}
+
+/// `consim_learner_demonstrate` on the fixture's learner with `K3`'s arrays (`features` as
+/// given), `n` trajectories and `beta_d`.
+unsafe fn demonstrate(f: &mut Fx, features: &[f32], n: usize, beta_d: f32) -> consim_status_t {
+    let p = &K3;
+    // SAFETY: live arrays of the stated lengths.
+    unsafe {
+        consim_learner_demonstrate(
+            f.learner,
+            p.s.as_ptr(),
+            8 * n,
+            p.u.as_ptr(),
+            4 * n,
+            features.as_ptr(),
+            features.len(),
+            p.n.as_ptr(),
+            n,
+            beta_d,
+        )
+    }
+}
+
 fn fixture() -> Fx {
     let mut rng_mem = Block::new(CONSIM_RNG_FOOTPRINT, 0);
     let mut rng = null_mut();
@@ -97,6 +207,7 @@ fn fixture() -> Fx {
     let mut world = null_mut();
     let (bnn_mem, bnn) = new_bnn(0);
     let (ro_mem, ro) = new_rollout();
+    let (learner_mem, learner) = new_learner();
     let w = [0.5f32, -0.5, 0.25];
     let (mut obs, mut n, mut done, mut loss) = ([0.0f32; 8], 0usize, 0u32, 0.0f32);
     // SAFETY: every pointer is to live memory of the stated size.
@@ -165,6 +276,8 @@ fn fixture() -> Fx {
         bnn,
         ro_mem,
         ro,
+        learner_mem,
+        learner,
         fresh: Block::new(1 << 16, 0x77),
         out: vec![SENTINEL; 4096],
         out_u32: [7; 4],
@@ -187,6 +300,7 @@ impl Fx {
             &self.world_mem,
             &self.bnn_mem,
             &self.ro_mem,
+            &self.learner_mem,
             &self.fresh,
         ] {
             v.extend_from_slice(b.bytes());
@@ -294,6 +408,36 @@ fn table() -> Vec<Row> {
             |f| consim_posterior_add_answers(f.post, PSI.as_ptr(), 3, [5].as_ptr(), 1);
         "consim_posterior_add_answers", "capacity (k above the batch cap)" => CONSIM_STATUS_CAPACITY_EXCEEDED:
             |f| { let p = vec![0.1f32; 3 * 65]; let a = vec![1i32; 65]; consim_posterior_add_answers(f.post, p.as_ptr(), p.len(), a.as_ptr(), 65) };
+        "consim_learner_answer_choice", "NULL array (states)" => CONSIM_STATUS_NULL_POINTER:
+            |f| consim_learner_answer_choice(f.learner, std::ptr::null(), 24, K3.u.as_ptr(), 12, K3.f.as_ptr(), 18, K3.n.as_ptr(), 3, [0u32].as_ptr(), 1);
+        "consim_learner_answer_choice", "wrong handle type" => CONSIM_STATUS_INVALID_HANDLE:
+            |f| consim_learner_answer_choice(f.post.cast(), K3.s.as_ptr(), 24, K3.u.as_ptr(), 12, K3.f.as_ptr(), 18, K3.n.as_ptr(), 3, [0u32].as_ptr(), 1);
+        "consim_learner_answer_choice", "K beyond the maximum (9 options)" => CONSIM_STATUS_CAPACITY_EXCEEDED:
+            |f| { let n = [0u32; 9]; consim_learner_answer_choice(f.learner, K3.s.as_ptr(), 0, K3.u.as_ptr(), 0, K3.f.as_ptr(), 0, n.as_ptr(), 9, [0u32].as_ptr(), 1) };
+        "consim_learner_answer_choice", "repeated index in a ranking" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| choice(f, 3, &[1, 1], 0);
+        "consim_learner_answer_choice", "index out of range" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| choice(f, 3, &[3], 0);
+        "consim_learner_answer_choice", "one option (k = 1)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| choice(f, 1, &[0], 0);
+        "consim_learner_answer_choice", "length mismatch (features_len)" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| choice(f, 3, &[0], 1);
+        "consim_learner_answer_choice", "NaN in array (features)" => CONSIM_STATUS_NON_FINITE:
+            |f| { let mut x = K3.f; x[4] = f32::NAN; consim_learner_answer_choice(f.learner, K3.s.as_ptr(), 24, K3.u.as_ptr(), 12, x.as_ptr(), 18, K3.n.as_ptr(), 3, [0u32].as_ptr(), 1) };
+        "consim_learner_answer_choice", "trajectory of 0 steps" => CONSIM_STATUS_EMPTY:
+            |f| { let n = [2u32, 0, 2]; consim_learner_answer_choice(f.learner, K3.s.as_ptr(), 16, K3.u.as_ptr(), 8, K3.f.as_ptr(), 12, n.as_ptr(), 3, [0u32].as_ptr(), 1) };
+        "consim_learner_demonstrate", "NaN beta_d" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| demonstrate(f, &K3.f, 3, f32::NAN);
+        "consim_learner_demonstrate", "beta_d out of range (0)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| demonstrate(f, &K3.f, 3, 0.0);
+        "consim_learner_demonstrate", "no alternative (n = 1)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| demonstrate(f, &K3.f[..6], 1, 1.0);
+        "consim_learner_demonstrate", "demonstration of the wrong length" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| demonstrate(f, &K3.f[..17], 3, 1.0);
+        "consim_learner_demonstrate", "NaN in array (features)" => CONSIM_STATUS_NON_FINITE:
+            |f| { let mut x = K3.f; x[0] = f32::NAN; demonstrate(f, &x, 3, 1.0) };
+        "consim_learner_demonstrate", "K beyond the maximum (9)" => CONSIM_STATUS_CAPACITY_EXCEEDED:
+            |f| { let n = [0u32; 9]; consim_learner_demonstrate(f.learner, K3.s.as_ptr(), 0, K3.u.as_ptr(), 0, K3.f.as_ptr(), 0, n.as_ptr(), 9, 1.0) };
         "consim_posterior_add_choice", "K beyond the maximum (9 options)" => CONSIM_STATUS_CAPACITY_EXCEEDED:
             |f| { let x: Vec<f32> = (0..27).map(|i| i as f32 * 0.1).collect(); consim_posterior_add_choice(f.post, x.as_ptr(), 27, 9, [0u32].as_ptr(), 1) };
         "consim_posterior_add_choice", "repeated index in a ranking" => CONSIM_STATUS_INVALID_ARGUMENT:
