@@ -9,6 +9,9 @@
 //!      candidate set under the acquisition ([`crate::query::best_pair`]);
 //!    - [`Learner::next_query_from_pair`]: a caller-supplied pair.
 //!
+//!    Every trajectory comes in and goes out as the one [`crate::features::TrajectoryView`]
+//!    (states, actions, per-step features of the learner's `d`; the road is not needed,
+//!    because the caller supplies `φ_t`, and a synthesised query runs on its world's road).
 //!    The learner stores both trajectories (states, actions, per-step features) in its
 //!    arena, segments them (section 5.7, [`crate::segment::segment_pair`]; one segment for
 //!    the whole method or a pair of unequal lengths), drops segments with `ψ_k = 0`, and
@@ -20,6 +23,13 @@
 //!    5.12);
 //!    Past the evidence capacity the oldest answers are folded into a quadratic (Laplace)
 //!    log-prior ([`crate::reward::fold`]; cost measured in docs/learner-capacity.md);
+//!
+//!    Besides the open query, [`Learner::answer_choice`] takes a best-of-K or ranking answer
+//!    about `K ≤ 8` caller trajectories and [`Learner::demonstrate`] a demonstration against
+//!    alternatives with its own rationality `β_D` (issue 20; [`crate::reward::choice`]); both
+//!    update the posterior at once, stay in its evidence (saved, restored, and folded whole
+//!    past the capacity) and leave the open query open. `K = 2` is bit for bit the pairwise
+//!    answer of the whole method;
 //! 3. **read-outs** — mean, covariance, goodness `m` (eq. 6.1), alignment, the open
 //!    query's information ([`Learner::information`]), the number of answers.
 //!

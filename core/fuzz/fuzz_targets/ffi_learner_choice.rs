@@ -1,0 +1,126 @@
+//! Drives `consim_learner_answer_choice` and `consim_learner_demonstrate` with arbitrary
+//! options (counts, lengths, per-step features, orders, β_D) on a learner whose evidence store
+//! is small (16 rows), so that answers past the capacity are folded. A failed call must leave
+//! the learner's memory bit-identical; a successful one must leave finite read-outs and a
+//! learner that saves and restores into fresh memory with the same bytes.
+#![no_main]
+
+use consim::learner::*;
+use consim::status::consim_status_t::*;
+use libfuzzer_sys::fuzz_target;
+
+fn learner(mem: &mut [u64]) -> *mut consim_learner_t {
+    let mut c = std::mem::MaybeUninit::uninit();
+    // SAFETY: valid out pointer.
+    unsafe {
+        assert_eq!(
+            consim_learner_config_default(0, 0, c.as_mut_ptr()),
+            CONSIM_STATUS_OK
+        )
+    };
+    // SAFETY: written on success.
+    let mut c = unsafe { c.assume_init() };
+    c.posterior.samples = 16;
+    c.posterior.evidence_capacity = 16;
+    c.max_steps = 6;
+    c.max_candidates = 2;
+    c.synthesis.horizon = 0;
+    c.segmentation.min_length = 1;
+    let mut h = std::ptr::null_mut();
+    // SAFETY: `mem` is aligned and large enough (checked by init).
+    let s = unsafe { consim_learner_init(mem.as_mut_ptr().cast(), mem.len() * 8, &c, &mut h) };
+    assert_eq!(s, CONSIM_STATUS_OK);
+    h
+}
+
+fn save(h: *mut consim_learner_t) -> Vec<u8> {
+    let mut n = 0usize;
+    // SAFETY: valid handle and pointers.
+    unsafe { assert_eq!(consim_learner_save_size(h, &mut n), CONSIM_STATUS_OK) };
+    let mut b = vec![0u8; n];
+    // SAFETY: as above.
+    unsafe {
+        assert_eq!(
+            consim_learner_save(h, b.as_mut_ptr(), n, &mut n),
+            CONSIM_STATUS_OK
+        )
+    };
+    b
+}
+
+fuzz_target!(|data: &[u8]| {
+    let mut mem = vec![0u64; 8192];
+    let h = learner(&mut mem);
+    let mut bytes = data.iter().copied();
+    let mut next = || bytes.next().unwrap_or(0);
+    // Up to 12 calls, each described by the bytes that follow.
+    for _ in 0..12 {
+        let op = next();
+        let k = usize::from(next() % 11);
+        let lengths: Vec<u32> = (0..k).map(|_| u32::from(next() % 8)).collect();
+        let steps: usize = lengths.iter().map(|&n| n as usize).sum();
+        let states = vec![0.5f32; 4 * steps];
+        let actions = vec![0.0f32; 2 * steps];
+        let features: Vec<f32> = (0..5 * steps)
+            .map(|_| match next() {
+                255 => f32::NAN,
+                254 => 3.0e5,
+                b => f32::from(b) * 0.02 - 2.5,
+            })
+            .collect();
+        let order: Vec<u32> = (0..usize::from(next() % 10))
+            .map(|_| u32::from(next() % 10))
+            .collect();
+        let beta_d = match next() {
+            0 => f32::NAN,
+            b => f32::from(b) * 0.1 - 1.0,
+        };
+        let before = mem.clone();
+        // SAFETY: valid handle and arrays of the stated lengths.
+        let s = unsafe {
+            if op & 1 == 0 {
+                consim_learner_answer_choice(
+                    h,
+                    states.as_ptr(),
+                    states.len(),
+                    actions.as_ptr(),
+                    actions.len(),
+                    features.as_ptr(),
+                    features.len(),
+                    lengths.as_ptr(),
+                    k,
+                    order.as_ptr(),
+                    order.len(),
+                )
+            } else {
+                consim_learner_demonstrate(
+                    h,
+                    states.as_ptr(),
+                    states.len(),
+                    actions.as_ptr(),
+                    actions.len(),
+                    features.as_ptr(),
+                    features.len(),
+                    lengths.as_ptr(),
+                    k,
+                    beta_d,
+                )
+            }
+        };
+        if s != CONSIM_STATUS_OK {
+            assert_eq!(mem, before, "a failed K-way answer changed the learner");
+            continue;
+        }
+        let mut m = [0.0f32; 5];
+        // SAFETY: valid handle and pointers.
+        unsafe { assert_eq!(consim_learner_mean(h, m.as_mut_ptr(), 5), CONSIM_STATUS_OK) };
+        assert!(m.iter().all(|v| v.is_finite()));
+    }
+    let buf = save(h);
+    let mut copy = vec![0u64; 8192];
+    let r = learner(&mut copy);
+    // SAFETY: valid handle and buffer.
+    let s = unsafe { consim_learner_restore(r, buf.as_ptr(), buf.len()) };
+    assert_eq!(s, CONSIM_STATUS_OK);
+    assert_eq!(save(r), buf, "the K-way evidence saves and restores");
+});
