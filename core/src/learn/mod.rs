@@ -61,7 +61,7 @@
 //! ([`LearnerState`]) is held by value ([`Learner::new`]) or borrowed from a slot
 //! ([`Learner::attach_in`], the C handle), so no copy of it lands on the stack. Stack: the
 //! firmware test (examples_c/bits.c, case `learner`: init, restore, query, answer, opening a
-//! segmented query) measures 3 788 bytes on the Cortex-M4F and 3 692 on the M3 (budget
+//! segmented query) measures 3 276 bytes on the Cortex-M4F and 3 244 on the M3 (budget
 //! 4 096); synthesis (not in that test) adds the optimiser's frames
 //! (`crate::query::synthesis`).
 //!
