@@ -20,10 +20,11 @@ use crate::posterior::{acquisition_of, consim_posterior_config_t};
 use crate::query::consim_synthesis_config_t;
 use crate::segment::consim_segment_config_t;
 use crate::status::consim_status_t::{self, *};
+use consim_core::features::TrajectoryView;
 use consim_core::learn::{
-    Ask, Learner, LearnerConfig, LearnerState, Method, SelectivePair, Trajectory, DEFAULT_SAMPLES,
+    Ask, Learner, LearnerConfig, LearnerState, Method, SelectivePair, DEFAULT_SAMPLES,
 };
-use consim_core::reward::{Answer, MAX_DIM};
+use consim_core::reward::{Answer, MAX_CHOICE, MAX_DIM};
 use consim_core::scenario::Scenario;
 use consim_core::sim::World;
 use core::ffi::c_void;
@@ -410,39 +411,62 @@ pub unsafe extern "C" fn consim_learner_deinit(learner: *mut consim_learner_t) -
     unsafe { handle::deinit::<LearnerState, _>(learner) }
 }
 
-/// Checked packed trajectories: trajectory `i` has `lengths[i]` steps and occupies the
-/// next `4·lengths[i]` states, `2·lengths[i]` actions and `d·lengths[i]` features of the
-/// arrays (trajectories one after the other).
-fn unpack<'t>(
-    states: &'t [f32],
+/// Packed caller trajectories (C arrays): trajectory `i` has `lengths[i]` steps and occupies
+/// the next `4·lengths[i]` states, `2·lengths[i]` actions and `d·lengths[i]` features of the
+/// arrays (one after the other). Read as the core's one trajectory view (given features, no
+/// road) by [`Packed::view`]; no array of views is built.
+#[derive(Clone, Copy)]
+struct Packed<'t> {
+    states: &'t [[f32; 4]],
     actions: &'t [f32],
     features: &'t [f32],
-    lengths: &[u32],
+    lengths: &'t [u32],
     dim: usize,
-    out: &mut [Trajectory<'t>],
-) -> Result<(), consim_status_t> {
-    let (mut s, mut u, mut f) = (0usize, 0usize, 0usize);
-    for (o, &n) in out.iter_mut().zip(lengths) {
-        let n = n as usize;
-        let st = states.get(s..s + 4 * n);
-        let ac = actions.get(u..u + 2 * n);
-        let fe = features.get(f..f + dim * n);
-        let (Some(st), Some(ac), Some(fe)) = (st, ac, fe) else {
+}
+
+impl<'t> Packed<'t> {
+    /// Checks that the array lengths are the sums the lengths imply.
+    fn new(
+        states: &'t [f32],
+        actions: &'t [f32],
+        features: &'t [f32],
+        lengths: &'t [u32],
+        dim: usize,
+    ) -> Result<Self, consim_status_t> {
+        let steps = lengths
+            .iter()
+            .try_fold(0usize, |a, &n| a.checked_add(n as usize));
+        let fits = |len: usize, per: usize| steps.and_then(|s| s.checked_mul(per)) == Some(len);
+        let states = crate::check::rows::<4>(states)?;
+        if !(fits(states.len(), 1) && fits(actions.len(), 2) && fits(features.len(), dim)) {
             return Err(CONSIM_STATUS_DIMENSION_MISMATCH);
-        };
-        *o = Trajectory {
-            states: st,
-            actions: ac,
-            features: fe,
-        };
-        s += 4 * n;
-        u += 2 * n;
-        f += dim * n;
+        }
+        Ok(Packed {
+            states,
+            actions,
+            features,
+            lengths,
+            dim,
+        })
     }
-    if s != states.len() || u != actions.len() || f != features.len() {
-        return Err(CONSIM_STATUS_DIMENSION_MISMATCH);
+
+    /// Trajectory `i` (`O(i)`: its offset is the sum of the lengths before it).
+    fn view(&self, i: usize) -> consim_core::Result<TrajectoryView<'t>> {
+        let before: usize = self.lengths.iter().take(i).map(|&n| n as usize).sum();
+        let n = *self
+            .lengths
+            .get(i)
+            .ok_or(consim_core::Error::InvalidArgument)? as usize;
+        let (d, e) = (self.dim, before + n);
+        match (
+            self.states.get(before..e),
+            self.actions.get(2 * before..2 * e),
+            self.features.get(d * before..d * e),
+        ) {
+            (Some(s), Some(a), Some(f)) => TrajectoryView::from_features(s, a, f, d),
+            _ => Err(consim_core::Error::DimensionMismatch),
+        }
     }
-    Ok(())
 }
 
 /// Opens a query on the best pair of `n` caller trajectories under the configured
@@ -501,18 +525,14 @@ pub unsafe extern "C" fn consim_learner_next_query_from_candidates(
     // SAFETY: forwarded.
     let (i, j) = tri!(unsafe {
         with_learner(learner, |l| {
-            let d = l.config().dim();
-            let mut views = [Trajectory {
-                states: &[],
-                actions: &[],
-                features: &[],
-            }; MAX_CANDIDATES_ON_STACK];
             if n < 2 {
                 return Err(CONSIM_STATUS_INVALID_ARGUMENT);
             }
-            let views = views.get_mut(..n).ok_or(CONSIM_STATUS_CAPACITY_EXCEEDED)?;
-            unpack(s, a, f, lens, d, views)?;
-            l.next_query_from_candidates(views)
+            if n > CONSIM_LEARNER_MAX_CANDIDATES {
+                return Err(CONSIM_STATUS_CAPACITY_EXCEEDED);
+            }
+            let p = Packed::new(s, a, f, lens, l.config().dim())?;
+            l.next_query_from_candidates_with(n, |i| p.view(i))
                 .map_err(consim_status_t::from)
         })
     });
@@ -521,10 +541,8 @@ pub unsafe extern "C" fn consim_learner_next_query_from_candidates(
     CONSIM_STATUS_OK
 }
 
-/// Largest candidate set of one C call (the trajectory views live on the stack: 48 bytes
-/// each).
+/// Largest candidate set of one C call.
 pub const CONSIM_LEARNER_MAX_CANDIDATES: usize = 64;
-const MAX_CANDIDATES_ON_STACK: usize = CONSIM_LEARNER_MAX_CANDIDATES;
 
 /// Opens a query on the caller's pair: A has `length_a` steps, B `length_b`, packed one
 /// after the other in `states`, `actions`, `features` as for
@@ -561,15 +579,9 @@ pub unsafe extern "C" fn consim_learner_next_query_from_pair(
     // SAFETY: forwarded.
     tri!(unsafe {
         with_learner(learner, |l| {
-            let d = l.config().dim();
-            let mut v = [Trajectory {
-                states: &[],
-                actions: &[],
-                features: &[],
-            }; 2];
-            unpack(s, a, f, &[length_a, length_b], d, &mut v)?;
-            let [ta, tb] = v;
-            l.next_query_from_pair(&ta, &tb)
+            let lengths = [length_a, length_b];
+            let p = Packed::new(s, a, f, &lengths, l.config().dim())?;
+            l.next_query_from_pair(&p.view(0)?, &p.view(1)?)
                 .map_err(consim_status_t::from)
         })
     });
@@ -704,8 +716,11 @@ pub unsafe extern "C" fn consim_learner_trajectory(
     let n = tri!(unsafe {
         with_learner(learner, |l| {
             let t = l.trajectory(which as usize).ok_or(CONSIM_STATUS_EMPTY)?;
-            let pairs: [(Option<&mut [f32]>, &[f32]); 3] =
-                [(so, t.states), (ao, t.actions), (fo, t.features)];
+            let pairs: [(Option<&mut [f32]>, &[f32]); 3] = [
+                (so, t.states().as_flattened()),
+                (ao, t.actions()),
+                (fo, t.phi()),
+            ];
             if pairs
                 .iter()
                 .any(|(o, s)| o.as_ref().is_some_and(|o| o.len() < s.len()))
@@ -903,6 +918,156 @@ pub unsafe extern "C" fn consim_learner_answer(
 ) -> consim_status_t {
     // SAFETY: forwarded from this function's contract.
     unsafe { answer_with(learner, answers, k, |l, a| l.answer(a)) }
+}
+
+/// Views of `k ≤ CONSIM_CHOICE_MAX_OPTIONS` packed trajectories, handed to `f`.
+fn with_views<R>(
+    p: &Packed<'_>,
+    k: usize,
+    f: impl FnOnce(&[TrajectoryView<'_>]) -> Result<R, consim_status_t>,
+) -> Result<R, consim_status_t> {
+    let first = p.view(0)?;
+    let mut views = [first; MAX_CHOICE];
+    for (i, v) in views.iter_mut().enumerate().take(k).skip(1) {
+        *v = p.view(i)?;
+    }
+    f(views.get(..k).ok_or(CONSIM_STATUS_CAPACITY_EXCEEDED)?)
+}
+
+/// A best-of-k or ranking answer (Plackett–Luce, as `consim_posterior_add_choice`) about
+/// `k` caller trajectories (`2 ≤ k ≤ CONSIM_CHOICE_MAX_OPTIONS`), packed as for
+/// `consim_learner_next_query_from_candidates` (`lengths[0..k]`; per-step features φ_t of the
+/// learner's `dim`, whose sums Φ_i are the options): `order` lists the preferred options best
+/// first (`order_len` distinct indices below k: 1 for "which is best?", k − 1 or k for a full
+/// ranking). Updates the posterior at once (`Σ_i (k − 1 − i)` evidence rows; past the evidence
+/// capacity the oldest answers are folded first, a K-way answer always whole); counts as one
+/// answer; saved and restored with the learner. A k = 2 answer `{0}` ("the first is better")
+/// is bit for bit `consim_learner_answer` with +1 to the pair (trajectory 0, trajectory 1) of
+/// the whole method. The open query, if any, stays open.
+///
+/// Errors (nothing changes): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (a trajectory of 0 steps),
+/// `CONSIM_STATUS_DIMENSION_MISMATCH` (array lengths), `CONSIM_STATUS_NON_FINITE`,
+/// `CONSIM_STATUS_INVALID_ARGUMENT` (k < 2, `order_len` 0 or above k, an index ≥ k or
+/// repeated, two options with equal feature totals, a feature total with norm above 5·10^5,
+/// k > 2 with `delta > 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED` (k or `order_len` above 8, a
+/// trajectory longer than `max_steps`, a full store that cannot be folded: `delta > 0` or the
+/// Metropolis sampler).
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; each array valid for reading its length;
+/// `lengths` for `k` `uint32_t`, `order` for `order_len`.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn consim_learner_answer_choice(
+    learner: *mut consim_learner_t,
+    states: *const f32,
+    states_len: usize,
+    actions: *const f32,
+    actions_len: usize,
+    features: *const f32,
+    features_len: usize,
+    lengths: *const u32,
+    k: usize,
+    order: *const u32,
+    order_len: usize,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let (s, a, f, lens, ord) = tri!(unsafe {
+        (|| {
+            Ok((
+                input(states, states_len)?,
+                input(actions, actions_len)?,
+                input(features, features_len)?,
+                input(lengths, k)?,
+                input(order, order_len)?,
+            ))
+        })()
+    });
+    if k > MAX_CHOICE || order_len > MAX_CHOICE {
+        return CONSIM_STATUS_CAPACITY_EXCEEDED;
+    }
+    let mut idx = [0usize; MAX_CHOICE];
+    for (o, &v) in idx.iter_mut().zip(ord) {
+        *o = v as usize;
+    }
+    let idx = idx.get(..order_len).unwrap_or(&[]);
+    if k < 2 {
+        return CONSIM_STATUS_INVALID_ARGUMENT;
+    }
+    // SAFETY: forwarded.
+    tri!(unsafe {
+        with_learner(learner, |l| {
+            let p = Packed::new(s, a, f, lens, l.config().dim())?;
+            with_views(&p, k, |v| {
+                l.answer_choice(v, idx).map_err(consim_status_t::from)
+            })
+        })
+    });
+    CONSIM_STATUS_OK
+}
+
+/// A demonstration (APReL's, as `consim_posterior_add_demonstration`): the driver drove
+/// trajectory 0 and so preferred it to each of trajectories 1..n−1 (the alternatives: the
+/// caller's own or sampled ones; `2 ≤ n ≤ CONSIM_CHOICE_MAX_OPTIONS`), with its own
+/// rationality `beta_d` (`0 < beta_d ≤ 1000`) instead of the posterior's β. The n
+/// trajectories are packed as for `consim_learner_next_query_from_candidates`
+/// (`lengths[0..n]`, per-step features of the learner's `dim`). Updates the posterior at once
+/// (n − 1 evidence rows, folded whole past the capacity); counts as one answer; saved and
+/// restored with the learner. The open query, if any, stays open.
+///
+/// Errors (nothing changes): as `consim_learner_answer_choice`;
+/// `CONSIM_STATUS_INVALID_ARGUMENT` also for `beta_d` out of range or NaN, n < 2, and a
+/// difference of totals above 10^6 once scaled by `beta_d/β`; `CONSIM_STATUS_CAPACITY_EXCEEDED`
+/// for n > 8.
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; each array valid for reading its length;
+/// `lengths` for `n` `uint32_t`.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn consim_learner_demonstrate(
+    learner: *mut consim_learner_t,
+    states: *const f32,
+    states_len: usize,
+    actions: *const f32,
+    actions_len: usize,
+    features: *const f32,
+    features_len: usize,
+    lengths: *const u32,
+    n: usize,
+    beta_d: f32,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let (s, a, f, lens) = tri!(unsafe {
+        (|| {
+            Ok((
+                input(states, states_len)?,
+                input(actions, actions_len)?,
+                input(features, features_len)?,
+                input(lengths, n)?,
+            ))
+        })()
+    });
+    if n > MAX_CHOICE {
+        return CONSIM_STATUS_CAPACITY_EXCEEDED;
+    }
+    if n < 2 {
+        return CONSIM_STATUS_INVALID_ARGUMENT;
+    }
+    // SAFETY: forwarded.
+    tri!(unsafe {
+        with_learner(learner, |l| {
+            let p = Packed::new(s, a, f, lens, l.config().dim())?;
+            with_views(&p, n, |v| match v.split_first() {
+                Some((demo, alts)) => l
+                    .demonstrate(demo, alts, beta_d)
+                    .map_err(consim_status_t::from),
+                None => Err(CONSIM_STATUS_INVALID_ARGUMENT),
+            })
+        })
+    });
+    CONSIM_STATUS_OK
 }
 
 /// `consim_learner_answer` with a bounded cost that does not grow with the number of
