@@ -504,6 +504,121 @@ pub const fn backward_scratch(shape: &MlpShape, rows: usize) -> usize {
     2 * rows * shape.max_width()
 }
 
+// Column panels of the transposed weights for the input gradient ([`PackedWeights`]): one
+// panel of `PANEL` inputs keeps `kernel::LANES` accumulator vectors of `PANEL` floats in
+// registers (8 xmm with SSE2, 8 ymm with AVX, 8 zmm or 16 ymm with AVX-512); one input per
+// panel on scalar FPUs. Every width divides `PANEL_PAD`, so the packed size is the same on
+// every target, and the bits do not depend on the width (`kernel::dot_panel`).
+#[cfg(target_feature = "avx512f")]
+const PANEL: usize = 16;
+#[cfg(all(target_feature = "avx", not(target_feature = "avx512f")))]
+const PANEL: usize = 8;
+#[cfg(all(
+    any(
+        target_feature = "sse2",
+        target_feature = "neon",
+        target_feature = "simd128"
+    ),
+    not(target_feature = "avx")
+))]
+const PANEL: usize = 4;
+#[cfg(not(any(
+    target_feature = "sse2",
+    target_feature = "neon",
+    target_feature = "simd128"
+)))]
+const PANEL: usize = 1;
+/// The packed inputs of every layer are padded to a multiple of this (the widest panel).
+const PANEL_PAD: usize = 16;
+
+/// Floats of [`PackedWeights`] for `shape`: `Σ_l ⌈n_l / 16⌉·16 · m_l` (saturating), the same
+/// on every target.
+pub const fn packed_floats(shape: &MlpShape) -> usize {
+    let mut s = 0usize;
+    let mut l = 0;
+    while l < shape.layers() {
+        let (a, b) = shape.layer_dims(l);
+        s = s.saturating_add(
+            a.div_ceil(PANEL_PAD)
+                .saturating_mul(PANEL_PAD)
+                .saturating_mul(b),
+        );
+        l += 1;
+    }
+    s
+}
+
+/// A copy of a network's weights transposed into column panels, for input gradients that are
+/// matrix–matrix products at the arithmetic throughput ([`backward`] with `packed`): per
+/// layer, panel `p` holds inputs `p·P .. p·P + P` (`P` = the target's panel width, zeros past
+/// `n_l`) as an `m_l × P` row-major block (row `j` = the weights of those inputs into output
+/// `j`). Packed once per set of weights (e.g. once per policy gradient, whose weights are
+/// fixed for the whole pass), it turns every input-gradient entry into [`kernel::dot_panel`]
+/// columns with the bits of [`kernel::dot`].
+#[derive(Clone, Copy, Debug)]
+pub struct PackedWeights<'a> {
+    shape: MlpShape,
+    data: &'a [f32],
+}
+
+impl<'a> PackedWeights<'a> {
+    /// Packs the weights of `params` (layout of this module) into `buf`
+    /// ([`packed_floats`] floats or more; only those are written).
+    ///
+    /// # Errors
+    /// [`MlpShape::validate`]'s errors; [`Error::DimensionMismatch`] if
+    /// `params.len() != param_count()` or `buf` is shorter than [`packed_floats`]. Nothing
+    /// is written then.
+    pub fn pack(shape: &MlpShape, params: &[f32], buf: &'a mut [f32]) -> Result<Self> {
+        shape.validate()?;
+        let total = packed_floats(shape);
+        if params.len() != shape.param_count() || buf.len() < total {
+            return Err(Error::DimensionMismatch);
+        }
+        let (data, _) = buf
+            .split_at_mut_checked(total)
+            .ok_or(Error::DimensionMismatch)?;
+        let mut rest: &mut [f32] = &mut *data;
+        for l in 0..shape.layers() {
+            let (n_in, n_out) = shape.layer_dims(l);
+            let (wt, _) = layer_params(shape, params, l);
+            let len = n_in.div_ceil(PANEL_PAD) * PANEL_PAD * n_out;
+            let (block, r) = core::mem::take(&mut rest)
+                .split_at_mut_checked(len)
+                .ok_or(Error::DimensionMismatch)?;
+            rest = r;
+            for (p, panel) in block.chunks_exact_mut((n_out * PANEL).max(1)).enumerate() {
+                for (j, prow) in panel.chunks_exact_mut(PANEL).enumerate() {
+                    for (c, v) in prow.iter_mut().enumerate() {
+                        let i = p * PANEL + c;
+                        *v = if i < n_in {
+                            wt.get(i * n_out + j).copied().unwrap_or(0.0)
+                        } else {
+                            0.0
+                        };
+                    }
+                }
+            }
+        }
+        Ok(PackedWeights {
+            shape: *shape,
+            data: &*data,
+        })
+    }
+
+    /// The packed block of layer `l` (`⌈n_l / 16⌉·16 · m_l` floats).
+    fn layer(&self, l: usize) -> &'a [f32] {
+        let mut off = 0usize;
+        for i in 0..l.min(self.shape.layers()) {
+            let (a, b) = self.shape.layer_dims(i);
+            off += a.div_ceil(PANEL_PAD) * PANEL_PAD * b;
+        }
+        let (a, b) = self.shape.layer_dims(l);
+        let len = a.div_ceil(PANEL_PAD) * PANEL_PAD * b;
+        self.data.get(off..off + len).unwrap_or(&[])
+    }
+}
+
 /// Backward pass (reverse-mode, hand-written) of [`forward`] for the same `x`, `masks` and
 /// `acts`: given `d_out = ∂L/∂(raw outputs)` (`rows × n_out`), **adds** `∂L/∂θ` to `grad`
 /// (same layout as `params`) and, if `d_x` is given, writes `∂L/∂x` (`rows × n_in`).
@@ -527,6 +642,7 @@ pub fn backward(
     grad: &mut [f32],
     d_x: Option<&mut [f32]>,
     scratch: &mut [f32],
+    packed: Option<&PackedWeights>,
 ) -> Result<()> {
     backward_impl(
         shape,
@@ -539,6 +655,7 @@ pub fn backward(
         Some(grad),
         d_x,
         scratch,
+        packed,
     )
 }
 
@@ -559,6 +676,7 @@ pub fn backward_input(
     d_out: &[f32],
     d_x: &mut [f32],
     scratch: &mut [f32],
+    packed: Option<&PackedWeights>,
 ) -> Result<()> {
     backward_impl(
         shape,
@@ -571,6 +689,7 @@ pub fn backward_input(
         None,
         Some(d_x),
         scratch,
+        packed,
     )
 }
 
@@ -586,12 +705,14 @@ fn backward_impl(
     mut grad: Option<&mut [f32]>,
     d_x: Option<&mut [f32]>,
     scratch: &mut [f32],
+    packed: Option<&PackedWeights>,
 ) -> Result<()> {
     check_forward(shape, params, x, rows, masks, acts)?;
     let w = shape.max_width();
     if rows.checked_mul(shape.n_out) != Some(d_out.len())
         || grad.as_deref().is_some_and(|g| g.len() != params.len())
         || scratch.len() < 2 * rows * w
+        || packed.is_some_and(|p| p.shape != *shape)
     {
         return Err(Error::DimensionMismatch);
     }
@@ -679,7 +800,10 @@ fn backward_impl(
             } else {
                 next.get_mut(..rows * n_in).unwrap_or(&mut [])
             };
-            input_gradient(wt, delta, n_in, n_out, out);
+            match packed {
+                Some(p) => input_gradient_packed(p.layer(l), delta, n_in, n_out, out),
+                None => input_gradient(wt, delta, n_in, n_out, out),
+            }
         }
         if l > 0 {
             if let (Some(c), Some(nx)) = (cur.get_mut(..rows * n_in), next.get(..rows * n_in)) {
@@ -752,6 +876,35 @@ fn input_gradient(wt: &[f32], delta: &[f32], n_in: usize, n_out: usize, out: &mu
     for (dr, or) in rest_d.chunks_exact(no).zip(rest_o.chunks_exact_mut(ni)) {
         for (o, wr) in or.iter_mut().zip(wt.chunks_exact(no)) {
             *o = kernel::dot(wr, dr);
+        }
+    }
+}
+
+/// `∂x = Δ W` from panel-packed transposed weights (`packed`: one layer's block of
+/// [`PackedWeights`]) into `out` (`rows × n_in`), the same bits as [`input_gradient`]: every
+/// entry is the [`kernel::dot`] order, by [`kernel::dot_panel`] over `PANEL` inputs at a
+/// time. Panels outside, rows inside, so that one panel (`n_out × PANEL` floats, 6.4 kB for
+/// 200 × 8) stays in L1 while the `δ` rows stream past. Bounded by the sizes.
+fn input_gradient_packed(
+    packed: &[f32],
+    delta: &[f32],
+    n_in: usize,
+    n_out: usize,
+    out: &mut [f32],
+) {
+    let (ni, no) = (n_in.max(1), n_out.max(1));
+    for (p, panel) in packed
+        .chunks_exact(no.saturating_mul(PANEL))
+        .take(n_in.div_ceil(PANEL))
+        .enumerate()
+    {
+        let i0 = p * PANEL;
+        let width = PANEL.min(n_in - i0);
+        for (dr, or) in delta.chunks_exact(no).zip(out.chunks_exact_mut(ni)) {
+            let v = kernel::dot_panel::<PANEL>(panel, dr);
+            if let (Some(o), Some(v)) = (or.get_mut(i0..i0 + width), v.get(..width)) {
+                o.copy_from_slice(v);
+            }
         }
     }
 }
@@ -1011,6 +1164,7 @@ mod tests {
             &mut grad,
             Some(&mut dx),
             &mut scratch,
+            None,
         )
         .unwrap();
         let h = 2e-3f32;
@@ -1164,6 +1318,7 @@ mod tests {
                 &mut g1,
                 Some(&mut dx1),
                 &mut scratch,
+                None,
             )
             .unwrap();
             reference_backward(&shape, &p, &x, rows, &m, &acts, &c, &mut g2, &mut dx2);
@@ -1183,9 +1338,69 @@ mod tests {
                 &c,
                 &mut dx3,
                 &mut scratch,
+                None,
             )
             .unwrap();
             assert_eq!(bits(&dx3), bits(&dx2), "{shape:?}");
+            // With panel-packed transposed weights: the same bits of ∂x and ∂θ.
+            let mut buf = vec![f32::NAN; packed_floats(&shape) + 3];
+            let packed = PackedWeights::pack(&shape, &p, &mut buf).unwrap();
+            let mut dx4 = vec![f32::NAN; x.len()];
+            backward_input(
+                &shape,
+                &p,
+                &x,
+                rows,
+                Some(&m),
+                &acts,
+                &c,
+                &mut dx4,
+                &mut scratch,
+                Some(&packed),
+            )
+            .unwrap();
+            assert_eq!(bits(&dx4), bits(&dx2), "{shape:?}");
+            let (mut g5, mut dx5) = (g0.clone(), vec![f32::NAN; x.len()]);
+            backward(
+                &shape,
+                &p,
+                &x,
+                rows,
+                Some(&m),
+                &acts,
+                &c,
+                &mut g5,
+                Some(&mut dx5),
+                &mut scratch,
+                Some(&packed),
+            )
+            .unwrap();
+            assert_eq!(bits(&g5), bits(&g2), "{shape:?}");
+            assert_eq!(bits(&dx5), bits(&dx2), "{shape:?}");
+            // Weights packed for another shape are refused.
+            let other = MlpShape::new(shape.n_in, &[4], shape.n_out);
+            let po = vec![0.0; other.param_count()];
+            let mut bo = vec![0.0; packed_floats(&other)];
+            let wrong = PackedWeights::pack(&other, &po, &mut bo).unwrap();
+            assert_eq!(
+                backward_input(
+                    &shape,
+                    &p,
+                    &x,
+                    rows,
+                    Some(&m),
+                    &acts,
+                    &c,
+                    &mut dx4,
+                    &mut scratch,
+                    Some(&wrong),
+                ),
+                Err(Error::DimensionMismatch)
+            );
+            assert_eq!(
+                PackedWeights::pack(&shape, &p, &mut buf[..packed_floats(&shape) - 1]).err(),
+                Some(Error::DimensionMismatch)
+            );
         }
     }
 

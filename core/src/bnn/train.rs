@@ -127,6 +127,7 @@ impl Bnn<'_> {
                 p.grad,
                 None,
                 p.scratch,
+                None,
             )?;
             let mut g_rest = &mut p.grad[..];
             for l in 0..shape.layers() {

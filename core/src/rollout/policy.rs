@@ -74,7 +74,8 @@ impl<'p> Policy<'p> {
     /// `d_u = ∂J/∂u` (`rows × U`), **adds** `∂J/∂θ` to `grad` (layout of the parameters) and
     /// writes `∂J/∂x` to `d_x` (`rows × D`). Through the squashing,
     /// `∂u/∂r = (hi − lo)/2 · (1 − tanh² r)`. `d_raw` is scratch of `rows × U` floats and
-    /// `scratch` of [`mlp::backward_scratch`] floats.
+    /// `scratch` of [`mlp::backward_scratch`] floats; `packed`, if given, the policy's
+    /// weights packed by [`mlp::PackedWeights::pack`] (the same bits, faster input gradients).
     ///
     /// # Errors
     /// [`Error::DimensionMismatch`] for wrong lengths (nothing written then).
@@ -90,6 +91,7 @@ impl<'p> Policy<'p> {
         grad: &mut [f32],
         d_x: &mut [f32],
         scratch: &mut [f32],
+        packed: Option<&mlp::PackedWeights>,
     ) -> Result<()> {
         let n_out = self.shape.n_out;
         if rows.checked_mul(n_out) != Some(d_u.len()) || d_raw.len() != d_u.len() {
@@ -126,6 +128,7 @@ impl<'p> Policy<'p> {
             grad,
             Some(d_x),
             scratch,
+            packed,
         )
     }
 

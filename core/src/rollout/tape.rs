@@ -78,15 +78,19 @@ impl TapeConfig {
     const fn scratch_floats(&self) -> usize {
         let c = &self.rollout;
         let (k, d, u) = (c.particles, c.state_dim(), c.action_dim());
-        // x̄, ȳ, ∂raw_f (2D), ∂inp (D+U), ū (U), ∂raw_π (U), ∂s (D); μ̄ (D), L̄, Σ̄, two D².
+        // x̄, ȳ, ∂raw_f (2D), ∂inp (D+U), ū (U), ∂raw_π (U), ∂s (D); μ̄ (D), L̄, Σ̄, two D²;
+        // both nets' packed transposed weights.
         k.saturating_mul(d + d + 2 * d + (d + u) + u + u + d)
             .saturating_add(d + 4 * d * d)
             .saturating_add(self.mlp_scratch())
+            .saturating_add(mlp::packed_floats(&c.dynamics))
+            .saturating_add(mlp::packed_floats(&c.policy))
     }
 
     /// Floats of the tape arena (saturating): `segment` slots of [`TapeConfig::step_floats`],
     /// the Cholesky factors `(H + 1) × D²`, and the backward pass's scratch
-    /// (`K × (6D + 3U)` + `D + 4D²` + two `K × widest layer` buffers).
+    /// (`K × (6D + 3U)` + `D + 4D²` + two `K × widest layer` buffers + both nets' weights
+    /// packed for the input gradients, [`mlp::packed_floats`]).
     pub const fn floats_needed(&self) -> usize {
         let c = &self.rollout;
         let d = c.state_dim();
@@ -153,6 +157,8 @@ struct Scratch<'b> {
     w1: &'b mut [f32],
     w2: &'b mut [f32],
     mlp: &'b mut [f32],
+    pack_f: &'b mut [f32],
+    pack_p: &'b mut [f32],
 }
 
 impl<'a> Tape<'a> {
@@ -192,28 +198,7 @@ impl<'a> Tape<'a> {
     /// The buffers of step `t` (slot `t mod segment`).
     pub(super) fn slot(&mut self, t: usize) -> Result<StepBuffers<'_>> {
         let cfg = self.st.cfg;
-        let c = &cfg.rollout;
-        let (k, d, u) = (c.particles, c.state_dim(), c.action_dim());
-        let sf = cfg.step_floats();
-        let at = (t % cfg.segment.max(1)) * sf;
-        let slot = self
-            .arena
-            .get_mut(at..at + sf)
-            .ok_or(Error::BufferTooSmall)?;
-        let (s, r) = carve(slot, k * d)?;
-        let (pol_acts, r) = carve(r, k * c.policy.act_total())?;
-        let (uu, r) = carve(r, k * u)?;
-        let (inp, r) = carve(r, k * (d + u))?;
-        let (dyn_acts, r) = carve(r, k * c.dynamics.act_total())?;
-        let (y, _) = carve(r, k * d)?;
-        Ok(StepBuffers {
-            s: Some(s),
-            pol_acts,
-            u: uu,
-            inp,
-            dyn_acts,
-            y,
-        })
+        slot_in(&cfg, self.arena, t)
     }
 
     fn chol_offset(&self) -> usize {
@@ -247,7 +232,9 @@ impl<'a> Tape<'a> {
         let (sbar, r) = carve(r, d * d)?;
         let (w1, r) = carve(r, d * d)?;
         let (w2, r) = carve(r, d * d)?;
-        let (mlp, _) = carve(r, cfg.mlp_scratch())?;
+        let (mlp, r) = carve(r, cfg.mlp_scratch())?;
+        let (pack_f, r) = carve(r, mlp::packed_floats(&c.dynamics))?;
+        let (pack_p, _) = carve(r, mlp::packed_floats(&c.policy))?;
         Ok((
             slots,
             chol,
@@ -265,9 +252,35 @@ impl<'a> Tape<'a> {
                 w1,
                 w2,
                 mlp,
+                pack_f,
+                pack_p,
             },
         ))
     }
+}
+
+/// The buffers of step `t` (slot `t mod segment`) inside `slots` (the slot region at the
+/// start of a tape arena).
+fn slot_in<'b>(cfg: &TapeConfig, slots: &'b mut [f32], t: usize) -> Result<StepBuffers<'b>> {
+    let c = &cfg.rollout;
+    let (k, d, u) = (c.particles, c.state_dim(), c.action_dim());
+    let sf = cfg.step_floats();
+    let at = (t % cfg.segment.max(1)) * sf;
+    let slot = slots.get_mut(at..at + sf).ok_or(Error::BufferTooSmall)?;
+    let (s, r) = carve(slot, k * d)?;
+    let (pol_acts, r) = carve(r, k * c.policy.act_total())?;
+    let (uu, r) = carve(r, k * u)?;
+    let (inp, r) = carve(r, k * (d + u))?;
+    let (dyn_acts, r) = carve(r, k * c.dynamics.act_total())?;
+    let (y, _) = carve(r, k * d)?;
+    Ok(StepBuffers {
+        s: Some(s),
+        pol_acts,
+        u: uu,
+        inp,
+        dyn_acts,
+        y,
+    })
 }
 
 /// One step's slot, read-only (the layout of [`Tape::slot`]).
@@ -376,10 +389,11 @@ impl Rollout<'_> {
         grad.iter_mut().for_each(|g| *g = 0.0);
         let n_seg = h.div_ceil(seg);
         let last = n_seg - 1;
-        {
-            let (_, _, sc) = tape.split()?;
-            sc.xbar.iter_mut().for_each(|v| *v = 0.0);
-        }
+        let (slots, chol, sc) = tape.split()?;
+        sc.xbar.iter_mut().for_each(|v| *v = 0.0);
+        // Both nets' weights are fixed for the whole pass: transposed once for all steps.
+        let pack_f = mlp::PackedWeights::pack(&c.dynamics, params, sc.pack_f)?;
+        let pack_p = mlp::PackedWeights::pack(&c.policy, policy.params(), sc.pack_p)?;
         for sgi in (0..n_seg).rev() {
             let (t0, t1) = (sgi * seg, ((sgi + 1) * seg).min(h));
             if sgi != last {
@@ -389,7 +403,7 @@ impl Rollout<'_> {
                         dyn_masks,
                         eps: row(z_out, t, kd),
                     };
-                    let bufs = tape.slot(t)?;
+                    let bufs = slot_in(&cfg, slots, t)?;
                     propagate(
                         &c,
                         model,
@@ -401,7 +415,6 @@ impl Rollout<'_> {
                     )?;
                 }
             }
-            let (slots, chol, sc) = tape.split()?;
             for t in (t0..t1).rev() {
                 let sl = read_slot(&cfg, slots, t)?;
                 let l = row(chol, t + 1, dd);
@@ -490,6 +503,7 @@ impl Rollout<'_> {
                     sc.d_raw_f,
                     sc.d_inp,
                     sc.mlp,
+                    Some(&pack_f),
                 )?;
                 // x̄_t = ȳ + ∂inp/∂x ᵀ(…); ū from the action part of the inputs.
                 for j in 0..k {
@@ -517,6 +531,7 @@ impl Rollout<'_> {
                     grad,
                     sc.d_s,
                     sc.mlp,
+                    Some(&pack_p),
                 )?;
                 for r in 0..k {
                     let (xr, sr) = (row_mut(sc.xbar, r, d), row(sc.d_s, r, d));
