@@ -60,6 +60,42 @@ fn report(name: &str, reps: usize, mut f: impl FnMut()) -> f64 {
     cpu.first().copied().unwrap_or(wall[0])
 }
 
+/// Multiply-adds of one row through every layer of `shape`.
+fn layer_macs(shape: &MlpShape) -> usize {
+    (0..shape.layers())
+        .map(|l| {
+            let (a, b) = shape.layer_dims(l);
+            a * b
+        })
+        .sum()
+}
+
+/// The arithmetic peak without fused multiply-add, GMAC/s: the nominal clock of
+/// `/proc/cpuinfo` (or `CONSIM_PEAK_GHZ`) × the f32 lanes of this build's vectors (8 with AVX,
+/// 4 with the SSE2 baseline) × `CONSIM_PEAK_MACS_PER_CYCLE` vector multiply-adds per cycle
+/// (default 2: AMD Zen 3 issues two vector multiplies and two vector adds per cycle, on
+/// separate pipes).
+fn non_fused_peak_gmacs() -> f64 {
+    let env = |k: &str| std::env::var(k).ok().and_then(|v| v.parse::<f64>().ok());
+    let ghz = env("CONSIM_PEAK_GHZ").unwrap_or_else(|| {
+        std::fs::read_to_string("/proc/cpuinfo")
+            .ok()
+            .and_then(|s| {
+                s.lines()
+                    .find(|l| l.starts_with("cpu MHz"))
+                    .and_then(|l| l.split(':').nth(1))
+                    .and_then(|v| v.trim().parse::<f64>().ok())
+            })
+            .map_or(f64::NAN, |mhz| mhz / 1e3)
+    });
+    let lanes = if cfg!(target_feature = "avx") {
+        8.0
+    } else {
+        4.0
+    };
+    ghz * lanes * env("CONSIM_PEAK_MACS_PER_CYCLE").unwrap_or(2.0)
+}
+
 fn main() {
     let (k, h, width) = (100usize, 148usize, 200usize);
     let reps: usize = std::env::var("CONSIM_IMITATION_REPS")
@@ -157,16 +193,29 @@ fn main() {
             Some(r) => assert_eq!(r, &grad, "checkpointing changed the gradient"),
         }
         if seg == h {
-            // MACs: forward 83.8k per particle-step; backward policy dX + dW (2 × 41.4k),
-            // dynamics dX only (42.4k) — pilco-sim-anchors.md section 4.
-            let macs = (k * h) as f64 * (83_800.0 + 2.0 * 41_400.0 + 42_400.0);
+            // MACs per particle-step, from the shapes: forward = both nets; backward = the
+            // policy's ∂x and ∂θ and the dynamics' ∂x (every layer: ∂x of the first layers is
+            // needed, the state feeds both nets).
+            let (fp, fd) = (layer_macs(&pshape), layer_macs(&mcfg.shape()));
+            let (fwd, macs) = (
+                (k * h) as f64 * (fp + fd) as f64,
+                (k * h) as f64 * (3 * fp + 2 * fd) as f64,
+            );
+            let peak = non_fused_peak_gmacs();
             eprintln!(
-                "gradient: {:.2} GMAC in {:.1} ms = {:.1} GMAC/s ({:.0} % of the forward's {:.1} GMAC/s)",
+                "gradient: {:.3} GMAC ({} + {} MAC per particle-step forward, {} backward) in {:.1} ms = {:.1} GMAC/s \
+                 ({:.0} % of the taped forward's {:.1} GMAC/s; {:.0} % of the non-fused peak {:.1} GMAC/s, forward {:.0} %)",
                 macs / 1e9,
+                fp,
+                fd,
+                2 * fp + fd,
                 t,
                 macs / 1e6 / t,
-                100.0 * (macs / t) / ((k * h) as f64 * 83_800.0 / forward_only),
-                (k * h) as f64 * 83_800.0 / 1e6 / forward_only
+                100.0 * (macs / t) / (fwd / forward_only),
+                fwd / 1e6 / forward_only,
+                100.0 * macs / 1e6 / t / peak,
+                peak,
+                100.0 * fwd / 1e6 / forward_only / peak,
             );
         }
     }

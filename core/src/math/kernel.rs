@@ -137,35 +137,48 @@ pub fn dot_2x4(a0: &[f32], a1: &[f32], b: [&[f32]; 4]) -> [[f32; 4]; 2] {
 pub fn dot_panel<const C: usize>(panel: &[f32], d: &[f32]) -> [f32; C] {
     let n = d.len().min(panel.len() / C.max(1));
     let t = n / LANES * LANES;
-    let mut acc = [[0.0f32; C]; LANES];
     let (head, tail) = panel.split_at_checked(t * C).unwrap_or((&[], &[]));
     let (dh, dt) = d.split_at_checked(t).unwrap_or((&[], &[]));
+    // Eight named accumulator sets (one per lane), so that they stay in registers.
+    let z = [0.0f32; C];
+    let (mut a0, mut a1, mut a2, mut a3, mut a4, mut a5, mut a6, mut a7) = (z, z, z, z, z, z, z, z);
     for (p8, d8) in head
         .chunks_exact((LANES * C).max(1))
         .zip(dh.chunks_exact(LANES))
     {
-        for (l, (a, dv)) in acc.iter_mut().zip(d8).enumerate() {
-            let w = row_of::<C>(p8, l);
-            for c in 0..C {
-                a[c] += w[c] * dv;
-            }
-        }
+        let d8 = lanes(d8);
+        mac_column(&mut a0, row_of::<C>(p8, 0), d8[0]);
+        mac_column(&mut a1, row_of::<C>(p8, 1), d8[1]);
+        mac_column(&mut a2, row_of::<C>(p8, 2), d8[2]);
+        mac_column(&mut a3, row_of::<C>(p8, 3), d8[3]);
+        mac_column(&mut a4, row_of::<C>(p8, 4), d8[4]);
+        mac_column(&mut a5, row_of::<C>(p8, 5), d8[5]);
+        mac_column(&mut a6, row_of::<C>(p8, 6), d8[6]);
+        mac_column(&mut a7, row_of::<C>(p8, 7), d8[7]);
     }
+    let mut acc = [a0, a1, a2, a3, a4, a5, a6, a7];
     for (l, (a, dv)) in acc
         .iter_mut()
         .zip(dt.get(..n - t).unwrap_or(&[]))
         .enumerate()
     {
-        let w = row_of::<C>(tail, l);
-        for c in 0..C {
-            a[c] += w[c] * dv;
-        }
+        mac_column(a, row_of::<C>(tail, l), *dv);
     }
+    // The combining tree of `combine`, element-wise over the columns.
+    let [b0, b1, b2, b3, b4, b5, b6, b7] = acc;
     let mut out = [0.0f32; C];
-    for (c, o) in out.iter_mut().enumerate() {
-        *o = combine(acc.map(|a| a[c]));
+    for c in 0..C {
+        out[c] = ((b0[c] + b4[c]) + (b2[c] + b6[c])) + ((b1[c] + b5[c]) + (b3[c] + b7[c]));
     }
     out
+}
+
+/// `a[c] += w[c] · d` for every column (one vector multiply and add).
+#[inline(always)]
+fn mac_column<const C: usize>(a: &mut [f32; C], w: &[f32; C], d: f32) {
+    for c in 0..C {
+        a[c] += w[c] * d;
+    }
 }
 
 /// Row `r` (`C` floats) of a row-major panel (zeros if out of range, which the callers rule
