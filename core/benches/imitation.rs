@@ -27,6 +27,7 @@ fn thread_cpu_ns() -> Option<u64> {
 
 /// Min and median wall time and median thread CPU time of `reps` runs (after one warm-up),
 /// on stderr, and a `BENCH name wall_median wall_min cpu_median cpu_min` line on stdout (ms).
+/// Returns the thread CPU minimum, or the wall minimum for runs under 20 ms.
 fn report(name: &str, reps: usize, mut f: impl FnMut()) -> f64 {
     f();
     let (mut wall, mut cpu) = (Vec::new(), Vec::new());
@@ -57,7 +58,11 @@ fn report(name: &str, reps: usize, mut f: impl FnMut()) -> f64 {
         med(&cpu),
         cpu.first().copied().unwrap_or(f64::NAN)
     );
-    cpu.first().copied().unwrap_or(wall[0])
+    // Thread CPU time is tick-coarse (1-4 ms): the wall minimum for short runs.
+    match cpu.first() {
+        Some(c) if *c >= 20.0 => *c,
+        _ => wall[0],
+    }
 }
 
 /// Multiply-adds of one row through every layer of `shape`.
@@ -189,8 +194,31 @@ fn main() {
             black_box(j);
         });
         match &reference {
-            None => reference = Some(grad.clone()),
+            None => {
+                // FNV-1a of the gradient's bits: equal in every build (default, native).
+                let fnv = grad.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, g| {
+                    (h ^ u64::from(g.to_bits())).wrapping_mul(0x100_0000_01b3)
+                });
+                eprintln!("gradient bits: FNV-1a {fnv:016x}");
+                reference = Some(grad.clone())
+            }
             Some(r) => assert_eq!(r, &grad, "checkpointing changed the gradient"),
+        }
+        if seg == h {
+            // The adjoint alone (cost and backward, no clip) on the tape of the last run.
+            report("policy_gradient_backward_only", reps, || {
+                let j = cost
+                    .evaluate(
+                        ro.means().unwrap(),
+                        ro.covariances().unwrap(),
+                        Some((&mut dm, &mut dc)),
+                        &mut work,
+                    )
+                    .unwrap();
+                ro.backward(&model, &policy, &scale, &dm, &dc, &mut tape, &mut grad)
+                    .unwrap();
+                black_box(j);
+            });
         }
         if seg == h {
             // MACs per particle-step, from the shapes: forward = both nets; backward = the
@@ -218,6 +246,52 @@ fn main() {
                 100.0 * fwd / 1e6 / forward_only / peak,
             );
         }
+    }
+    // The input-gradient kernel alone at the big layers' shape (100 rows × 200 × 200, panels
+    // outside, rows inside as in `mlp`), for each panel width: the width is a per-target
+    // constant of `mlp` (the bits do not depend on it), chosen from these figures.
+    let (rows, n) = (100usize, 200usize);
+    let mut rng = Rng::from_seed(9);
+    let mut wpack = vec![0.0f32; n * n];
+    rng.fill_normal(&mut wpack);
+    let mut delta = vec![0.0f32; rows * n];
+    rng.fill_normal(&mut delta);
+    let mut out = vec![0.0f32; rows * n];
+    fn panels<const C: usize>(wpack: &[f32], delta: &[f32], out: &mut [f32], n: usize) {
+        for (p, panel) in wpack.chunks_exact(n * C).enumerate() {
+            for (dr, or) in delta.chunks_exact(n).zip(out.chunks_exact_mut(n)) {
+                let v = consim_core::math::kernel::dot_panel::<C>(panel, dr);
+                or[p * C..p * C + C].copy_from_slice(&v);
+            }
+        }
+    }
+    let kreps = 20 * reps;
+    let macs = (rows * n * n) as f64;
+    for (c, t) in [
+        (
+            4,
+            report("input_gradient_panel_4", kreps, || {
+                panels::<4>(&wpack, &delta, &mut out, n)
+            }),
+        ),
+        (
+            8,
+            report("input_gradient_panel_8", kreps, || {
+                panels::<8>(&wpack, &delta, &mut out, n)
+            }),
+        ),
+        (
+            16,
+            report("input_gradient_panel_16", kreps, || {
+                panels::<16>(&wpack, &delta, &mut out, n)
+            }),
+        ),
+    ] {
+        eprintln!(
+            "panel width {c:2}: {:.1} GMAC/s ({:.0} % of the non-fused peak)",
+            macs / 1e6 / t,
+            100.0 * macs / 1e6 / t / non_fused_peak_gmacs()
+        );
     }
     // The embedded policy: footprint of one action.
     let small = MlpShape::new(D, &[32, 32], U);

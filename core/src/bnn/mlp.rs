@@ -509,10 +509,8 @@ pub const fn backward_scratch(shape: &MlpShape, rows: usize) -> usize {
 // registers (8 xmm with SSE2, 8 ymm with AVX, 8 zmm or 16 ymm with AVX-512); one input per
 // panel on scalar FPUs. Every width divides `PANEL_PAD`, so the packed size is the same on
 // every target, and the bits do not depend on the width (`kernel::dot_panel`).
-#[cfg(target_feature = "avx512f")]
+#[cfg(target_feature = "avx")]
 const PANEL: usize = 16;
-#[cfg(all(target_feature = "avx", not(target_feature = "avx512f")))]
-const PANEL: usize = 8;
 #[cfg(all(
     any(
         target_feature = "sse2",
