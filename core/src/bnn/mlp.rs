@@ -505,10 +505,11 @@ pub const fn backward_scratch(shape: &MlpShape, rows: usize) -> usize {
 }
 
 // Column panels of the transposed weights for the input gradient ([`PackedWeights`]): one
-// panel of `PANEL` inputs keeps `kernel::LANES` accumulator vectors of `PANEL` floats in
-// registers (8 xmm with SSE2, 8 ymm with AVX, 8 zmm or 16 ymm with AVX-512); one input per
-// panel on scalar FPUs. Every width divides `PANEL_PAD`, so the packed size is the same on
-// every target, and the bits do not depend on the width (`kernel::dot_panel`).
+// panel of `PANEL` inputs keeps `kernel::LANES` accumulator sets of `PANEL` floats in
+// registers (8 xmm with SSE2; 16 ymm with AVX: measured 1.3-1.5x faster than 4 or 8 wide,
+// `benches/imitation.rs`, docs/bench-imitation.md); one input per panel on scalar FPUs.
+// Every width divides `PANEL_PAD`, so the packed size is the same on every target, and the
+// bits do not depend on the width (`kernel::dot_panel`).
 #[cfg(target_feature = "avx")]
 const PANEL: usize = 16;
 #[cfg(all(
