@@ -892,17 +892,19 @@ fn input_gradient_packed(
     out: &mut [f32],
 ) {
     let (ni, no) = (n_in.max(1), n_out.max(1));
+    // `max(1)`s and zips: no chunk-size or length-mismatch panic path (the firmware's
+    // no-panic proof).
     for (p, panel) in packed
-        .chunks_exact(no.saturating_mul(PANEL))
+        .chunks_exact(no.saturating_mul(PANEL).max(1))
         .take(n_in.div_ceil(PANEL))
         .enumerate()
     {
         let i0 = p * PANEL;
-        let width = PANEL.min(n_in - i0);
         for (dr, or) in delta.chunks_exact(no).zip(out.chunks_exact_mut(ni)) {
             let v = kernel::dot_panel::<PANEL>(panel, dr);
-            if let (Some(o), Some(v)) = (or.get_mut(i0..i0 + width), v.get(..width)) {
-                o.copy_from_slice(v);
+            // Inputs past `n_in` (the zero padding of the last panel) are not written.
+            for (o, x) in or.iter_mut().skip(i0).zip(v) {
+                *o = x;
             }
         }
     }
