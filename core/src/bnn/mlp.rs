@@ -15,7 +15,9 @@
 //! on the inputs — the same for any block size, batch size, SIMD width or target (DESIGN.md
 //! section 3, invariant 3; checked by the tests against a plain scalar loop). The backward
 //! pass sums every weight gradient over the batch in row order (register-blocked on vector
-//! targets, same order) and uses [`kernel::dot`] for input gradients.
+//! targets, same order) and uses [`kernel::dot`] for input gradients (with [`PackedWeights`],
+//! transposed weights in column panels, [`kernel::dot_panel`]: the same bits, vectorised across
+//! inputs — the policy gradient of thesis section 4.4 packs both nets once per pass).
 //!
 //! Dropout masks are `0` or `1/(1 − p)` ("inverted" dropout, so the mean activation is
 //! unchanged) and are supplied by the caller: drawn once per particle and kept (PEGASUS,
