@@ -107,17 +107,28 @@ impl Criterion {
         let mut out = *self;
         for (e, r) in out.epsilon.iter_mut().zip(full_range) {
             if let Some(e) = e {
-                if t >= 1.0 {
-                    *e = (*e).max(*r);
-                } else if e.is_finite() {
-                    // Both terms are finite, so the sum is finite or +∞ (clamped to f32::MAX,
-                    // still ≤ the t = 1 value max(ε, r) because that exceeds it).
-                    let gap = (*r - *e).clamp(0.0, f32::MAX);
-                    *e = (*e + t * gap).min(f32::MAX).max(*e);
-                }
+                *e = if t >= 1.0 {
+                    (*e).max(*r)
+                } else {
+                    relax_tolerance(*e, *r, t)
+                };
             }
         }
         out
+    }
+}
+
+/// One tolerance of [`Criterion::relaxed`] below full relaxation: `ε + t·max(0, r − ε)` for
+/// `t ∈ [0, 1)` in this operation order (a finite `ε`; `+∞` stays). Non-decreasing in `t`
+/// (every rounding is monotone), which the segmentation's search over `t` relies on.
+pub(crate) fn relax_tolerance(e: f32, r: f32, t: f32) -> f32 {
+    if e.is_finite() {
+        // Both terms are finite, so the sum is finite or +∞ (clamped to f32::MAX, still ≤
+        // the t = 1 value max(ε, r) because that exceeds it).
+        let gap = (r - e).clamp(0.0, f32::MAX);
+        (e + t * gap).min(f32::MAX).max(e)
+    } else {
+        e
     }
 }
 
@@ -150,6 +161,16 @@ impl RangeWindow {
         let mut w = *self;
         w.push(v);
         criterion.holds_for_range(&w.min, &w.max)
+    }
+
+    /// Per-attribute range `max − min` of the window (the quantity the range criterion
+    /// compares with ε).
+    pub fn range(&self) -> AttributeValues {
+        let mut r = [0.0; ATTRIBUTE_COUNT];
+        for a in 0..ATTRIBUTE_COUNT {
+            r[a] = self.max[a] - self.min[a];
+        }
+        r
     }
 }
 

@@ -31,25 +31,34 @@
 //! **Maximum number of segments** `K_max`: greedy's (or the DP's) count is the minimum for the
 //! given tolerances, so when it exceeds `K_max` (or the problem is infeasible) the tolerances
 //! are relaxed towards the full range of the pair ([`Criterion::relaxed`]) and the smallest
-//! relaxation meeting `K_max` is found by bisection ([`BISECTION_STEPS`] steps; the count is
-//! non-increasing in the tolerances). The segmentation records the criterion it satisfies.
+//! relaxation meeting `K_max` on the grid `t = m·2^−24` is found by a bisection over `m`
+//! ([`BISECTION_STEPS`] steps at most; the count is non-increasing in the tolerances). Every
+//! pass also reports the tolerance interval on which its result cannot change (the largest
+//! range of a window it accepted and the smallest range of a window whose rejection it used,
+//! per attribute), and the bisection jumps to that interval's end: the result is the one of
+//! the plain bisection (the same smallest `m`, the same segment ends) in fewer passes.
+//! The segmentation records the criterion it satisfies.
 //!
 //! The number of segments is bounded by the const generic capacity `K` of [`Segmentation`].
 
 use super::attribute::{
     validate_trajectory, Attribute, AttributeStream, AttributeValues, State, ATTRIBUTE_COUNT,
 };
-use super::criterion::{Criterion, RangeWindow};
+use super::criterion::{relax_tolerance, Criterion, RangeWindow};
 use crate::features::TrajectoryView;
 use crate::{Error, Result};
 use core::ops::Range;
 
 /// Number of bisection steps on the tolerance relaxation when a maximum number of segments is
-/// configured: the relaxation parameter is located to within `2^−24` of the full range.
+/// configured: the relaxation parameter is located on the grid `m·2^−24` of the full range.
 /// Each step runs one segmentation pass, so the worst-case cost is `(BISECTION_STEPS + 2)`
 /// passes of O(n) (the first at the configured tolerances, one per step, and one at the
-/// result unless the last step already ran there).
+/// result unless the last successful step already gave its ends); the jumps over the
+/// intervals where a pass's result cannot change end the search earlier.
 pub const BISECTION_STEPS: u32 = 24;
+
+/// Points of the relaxation grid: `t = m / GRID`, `m ∈ [0, GRID]` (exact in `f32`).
+const GRID: u32 = 1 << BISECTION_STEPS;
 
 /// Words of workspace per step for the minimum-length dynamic programme: the attribute
 /// values of both trajectories ([`VALUE_WORDS_PER_STEP`]), the DP's best count, parent and
@@ -325,7 +334,8 @@ pub fn segment_pair_into<const K: usize>(
     seg.criterion = cfg.criterion;
     let cap = cfg.max_segments.unwrap_or(K);
     let base = cfg.criterion;
-    let mut outcome = pass.run(&base, cap, &mut seg.ends, work);
+    let mut stability = Stability::new();
+    let mut outcome = pass.run(&base, cap, &mut seg.ends, work, &mut stability);
     if !matches!(outcome, Outcome::Done(_)) {
         if cfg.max_segments.is_none() {
             return Err(match outcome {
@@ -341,28 +351,38 @@ pub fn segment_pair_into<const K: usize>(
         if n < cfg.min_length.max(1) || cap.min(K) == 0 {
             return Err(Error::InvalidArgument);
         }
-        let (mut lo, mut hi) = (0.0f32, 1.0f32);
-        let mut last = Outcome::Infeasible;
+        // Bisection for the smallest grid point m ≥ 1 where the pass succeeds (m = GRID, full
+        // relaxation, counts as a success without a pass): `lo` fails, `hi` succeeds. A pass
+        // at `mid` gives the same result on its whole interval [first, end) of grid points,
+        // so a success moves `hi` down to `first` and a failure `lo` up to `end − 1`; each
+        // step still at least halves `hi − lo`, so BISECTION_STEPS steps reach `hi = lo + 1`.
+        let grid = RelaxationGrid { base, range };
+        let mut lo = grid.interval(&stability).end.saturating_sub(1);
+        let mut hi = GRID;
+        // Whether `seg.ends` holds the segmentation at `hi` (a failing pass of the greedy
+        // scan may overwrite them; the dynamic programme writes only on success).
+        let mut ends_at_hi = false;
         for _ in 0..BISECTION_STEPS {
-            let mid = 0.5 * (lo + hi);
-            last = pass.run(&base.relaxed(mid, &range), cap, &mut seg.ends, work);
-            if matches!(last, Outcome::Done(_)) {
-                hi = mid;
+            if hi - lo <= 1 {
+                break;
+            }
+            let mid = lo + (hi - lo) / 2;
+            let mut stability = Stability::new();
+            let out = pass.run(&grid.at(mid), cap, &mut seg.ends, work, &mut stability);
+            let same = grid.interval(&stability);
+            if matches!(out, Outcome::Done(_)) {
+                hi = same.start.max(lo + 1).min(mid);
+                outcome = out;
+                ends_at_hi = true;
             } else {
-                lo = mid;
+                lo = same.end.saturating_sub(1).min(hi - 1).max(mid);
+                ends_at_hi &= pass.min_length > 1;
             }
         }
-        seg.criterion = if hi >= 1.0 {
-            full
-        } else {
-            base.relaxed(hi, &range)
-        };
-        // The last bisection pass ran at `hi` when it succeeded: its ends are in place.
-        outcome = if matches!(last, Outcome::Done(_)) {
-            last
-        } else {
-            pass.run(&seg.criterion, cap, &mut seg.ends, work)
-        };
+        seg.criterion = if hi >= GRID { full } else { grid.at(hi) };
+        if !ends_at_hi {
+            outcome = pass.run(&seg.criterion, cap, &mut seg.ends, work, &mut stability);
+        }
     }
     match outcome {
         Outcome::Done(len) => {
@@ -454,6 +474,100 @@ enum Outcome {
     Infeasible,
 }
 
+/// What a pass's result depends on: per attribute, the largest range of a window it accepted
+/// and the smallest range of a window whose rejection decided a cut or a window start (the
+/// range criterion accepts a window when `max − min ≤ ε`). For tolerances `ε'` with
+/// `admitted[a] ≤ ε'_a < rejected[a]` for every enabled attribute, every test the pass made
+/// comes out the same, so the pass gives the same result (the same segment ends or the same
+/// failure).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Stability {
+    admitted: AttributeValues,
+    rejected: AttributeValues,
+}
+
+impl Stability {
+    /// No test made yet (every tolerance keeps the result).
+    const fn new() -> Self {
+        Stability {
+            admitted: [0.0; ATTRIBUTE_COUNT],
+            rejected: [f32::INFINITY; ATTRIBUTE_COUNT],
+        }
+    }
+
+    /// Records a window of range `r` accepted (`r ≤ ε`) on attribute `a`.
+    #[inline]
+    fn admit(&mut self, a: usize, r: f32) {
+        if let Some(x) = self.admitted.get_mut(a) {
+            *x = x.max(r);
+        }
+    }
+
+    /// Records a window of range `r` rejected (`r > ε`) on attribute `a`.
+    #[inline]
+    fn reject(&mut self, a: usize, r: f32) {
+        if let Some(x) = self.rejected.get_mut(a) {
+            *x = x.min(r);
+        }
+    }
+}
+
+/// The relaxations the bisection may run: `base.relaxed(m / GRID, range)`, `m ∈ [0, GRID)`.
+struct RelaxationGrid {
+    base: Criterion,
+    range: AttributeValues,
+}
+
+impl RelaxationGrid {
+    /// The criterion at grid point `m < GRID`.
+    fn at(&self, m: u32) -> Criterion {
+        self.base.relaxed(grid_t(m), &self.range)
+    }
+
+    /// The grid points `m ∈ [start, end)` whose tolerances keep a pass's result
+    /// (`stability`): the smallest `m` whose tolerance admits every accepted range, up to the
+    /// smallest `m` whose tolerance admits a rejected one (`GRID` if none below `GRID`). Each
+    /// tolerance is non-decreasing in `m` ([`relax_tolerance`]), so the bounds are found by
+    /// bisection on the tolerance alone (no pass; `BISECTION_STEPS` evaluations each).
+    fn interval(&self, stability: &Stability) -> Range<u32> {
+        let mut out = 0..GRID;
+        for a in 0..ATTRIBUTE_COUNT {
+            let (Some(e), Some(r)) = (self.base.epsilon[a], self.range.get(a)) else {
+                continue;
+            };
+            let first = |x: f32| first_grid_point(|m| relax_tolerance(e, *r, grid_t(m)) >= x);
+            out.start = out.start.max(first(stability.admitted[a]));
+            if stability.rejected[a] < f32::INFINITY {
+                out.end = out.end.min(first(stability.rejected[a]));
+            }
+        }
+        out
+    }
+}
+
+/// `m / GRID` (exact: `m ≤ GRID = 2^24`).
+fn grid_t(m: u32) -> f32 {
+    m as f32 * (1.0 / GRID as f32)
+}
+
+/// The smallest `m ∈ [0, GRID)` with `holds(m)`, or `GRID` if none, for `holds` monotone
+/// (false then true). `BISECTION_STEPS + 1` evaluations.
+fn first_grid_point(holds: impl Fn(u32) -> bool) -> u32 {
+    if holds(0) {
+        return 0;
+    }
+    let (mut lo, mut hi) = (0u32, GRID);
+    for _ in 0..BISECTION_STEPS {
+        let mid = lo + (hi - lo) / 2;
+        if holds(mid) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    hi
+}
+
 /// One segmentation problem (validated input), run for various criteria.
 struct Pass<'a> {
     a: &'a [State],
@@ -467,20 +581,26 @@ struct Pass<'a> {
 }
 
 impl Pass<'_> {
+    /// One pass with criterion `c` and at most `cap` segments into `ends`, recording in
+    /// `stability` what its result depends on. A failing pass leaves `ends` unchanged with
+    /// the dynamic programme (`min_length > 1`) and may overwrite them with the greedy scan.
     fn run<const K: usize>(
         &self,
         c: &Criterion,
         cap: usize,
         ends: &mut [u32; K],
         work: &mut [u32],
+        stability: &mut Stability,
     ) -> Outcome {
+        #[cfg(test)]
+        tests::PASSES.with(|p| p.set(p.get() + 1));
         let cap = cap.min(K);
         let Some(out) = ends.get_mut(..cap) else {
             return Outcome::TooMany;
         };
         match self.mode {
-            PairMode::Joint => self.scan((self.a, 0), (self.b, 1), c, out, work),
-            PairMode::ThesisRule => self.thesis_rule::<K>(c, cap, out, work),
+            PairMode::Joint => self.scan((self.a, 0), (self.b, 1), c, out, work, stability),
+            PairMode::ThesisRule => self.thesis_rule::<K>(c, cap, out, work, stability),
         }
     }
 
@@ -493,16 +613,17 @@ impl Pass<'_> {
         cap: usize,
         out: &mut [u32],
         work: &mut [u32],
+        stability: &mut Stability,
     ) -> Outcome {
         let mut tmp = [0u32; K];
         let Some(tmp) = tmp.get_mut(..cap) else {
             return Outcome::TooMany;
         };
-        let ka = match self.scan((self.a, 0), (self.a, 0), c, tmp, work) {
+        let ka = match self.scan((self.a, 0), (self.a, 0), c, tmp, work, stability) {
             Outcome::Done(k) => k,
             other => return other,
         };
-        match self.scan((self.b, 1), (self.b, 1), c, out, work) {
+        match self.scan((self.b, 1), (self.b, 1), c, out, work, stability) {
             // B has strictly more segments: its cuts are already in `out`.
             Outcome::Done(kb) if kb > ka => Outcome::Done(kb),
             Outcome::Done(_) => match (out.get_mut(..ka), tmp.get(..ka)) {
@@ -527,16 +648,25 @@ impl Pass<'_> {
         c: &Criterion,
         out: &mut [u32],
         work: &mut [u32],
+        stability: &mut Stability,
     ) -> Outcome {
         if self.min_length <= 1 {
-            return greedy(a, b, self.dt, c, out);
+            return greedy(a, b, self.dt, c, out, stability);
         }
         let n = a.len();
         let per = ATTRIBUTE_COUNT * n;
         let of = |i: usize| self.values.get(i * per..(i + 1) * per).unwrap_or(&[]);
         // The same trajectory twice (the thesis rule): its own series suffice.
         let second = if ia == ib { None } else { Some(of(ib)) };
-        min_length_dp(n, [Some(of(ia)), second], c, self.min_length, out, work)
+        min_length_dp(
+            n,
+            [Some(of(ia)), second],
+            c,
+            self.min_length,
+            out,
+            work,
+            stability,
+        )
     }
 }
 
@@ -571,27 +701,65 @@ fn emit(out: &mut [u32], count: &mut usize, end: usize) -> bool {
 }
 
 /// Joint greedy scan over a validated pair: cut before the first step that breaks the
-/// criterion on either trajectory. At most `n` iterations.
-fn greedy(a: &[State], b: &[State], dt: f32, c: &Criterion, out: &mut [u32]) -> Outcome {
+/// criterion on either trajectory. At most `n` iterations. Records in `stability` the
+/// segments' ranges (accepted) and, for every cut, the ranges of the attributes that broke
+/// the extended window (rejected: it stays broken while one of them does).
+fn greedy(
+    a: &[State],
+    b: &[State],
+    dt: f32,
+    c: &Criterion,
+    out: &mut [u32],
+    stability: &mut Stability,
+) -> Outcome {
     let cms = c.curvature_min_speed;
     let curv = c.epsilon[Attribute::Curvature.index()].is_some();
     let sa = AttributeStream::new_unchecked(a, dt, cms).with_curvature(curv);
     let sb = AttributeStream::new_unchecked(b, dt, cms).with_curvature(curv);
     let mut count = 0;
     let mut win: Option<(RangeWindow, RangeWindow)> = None;
+    // Per attribute, the larger range of the two trajectories' windows.
+    let ranges = |wa: &RangeWindow, wb: &RangeWindow| {
+        let (ra, rb) = (wa.range(), wb.range());
+        let mut r = [0.0f32; ATTRIBUTE_COUNT];
+        for k in 0..ATTRIBUTE_COUNT {
+            r[k] = ra[k].max(rb[k]);
+        }
+        r
+    };
     for (t, (va, vb)) in sa.zip(sb).enumerate() {
-        match win.as_mut() {
-            Some((wa, wb)) if wa.holds_with(c, &va) && wb.holds_with(c, &vb) => {
-                wa.push(&va);
-                wb.push(&vb);
-            }
-            Some(_) => {
-                if !emit(out, &mut count, t) {
-                    return Outcome::TooMany;
+        let Some((wa, wb)) = win.as_mut() else {
+            win = Some((RangeWindow::start(&va), RangeWindow::start(&vb)));
+            continue;
+        };
+        let (mut xa, mut xb) = (*wa, *wb);
+        xa.push(&va);
+        xb.push(&vb);
+        if c.holds_for_range(&xa.min, &xa.max) && c.holds_for_range(&xb.min, &xb.max) {
+            (*wa, *wb) = (xa, xb);
+            continue;
+        }
+        for (k, (e, (kept, broken))) in c
+            .epsilon
+            .iter()
+            .zip(ranges(wa, wb).iter().zip(ranges(&xa, &xb)))
+            .enumerate()
+        {
+            if let Some(e) = e {
+                stability.admit(k, *kept);
+                if broken > *e {
+                    stability.reject(k, broken);
                 }
-                win = Some((RangeWindow::start(&va), RangeWindow::start(&vb)));
             }
-            None => win = Some((RangeWindow::start(&va), RangeWindow::start(&vb))),
+        }
+        if !emit(out, &mut count, t) {
+            return Outcome::TooMany;
+        }
+        win = Some((RangeWindow::start(&va), RangeWindow::start(&vb)));
+    }
+    if let Some((wa, wb)) = win.as_ref() {
+        for (k, r) in ranges(wa, wb).iter().enumerate() {
+            stability.admit(k, *r);
         }
     }
     if emit(out, &mut count, a.len()) {
@@ -677,6 +845,11 @@ struct Series<'w> {
     /// Smallest start of a window ending at the last step on which this series' range
     /// criterion holds (never decreases).
     lo: usize,
+    /// Largest range of a window `[lo, t]` so far (accepted), and smallest range of a window
+    /// `[lo − 1, t]` (rejected, by the minimality of `lo`): the tolerances between them give
+    /// the same `lo` at every step ([`Stability`]).
+    admitted: f32,
+    rejected: f32,
 }
 
 impl<'w> Series<'w> {
@@ -687,6 +860,8 @@ impl<'w> Series<'w> {
             min: Deque::new(take(work, n)?),
             max: Deque::new(take(work, n)?),
             lo: 0,
+            admitted: 0.0,
+            rejected: f32::INFINITY,
         })
     }
 
@@ -699,7 +874,7 @@ impl<'w> Series<'w> {
     /// holds on `[lo, t]`: while the range of the fronts exceeds ε, every start up to the
     /// older front keeps both fronts, so `lo` jumps past it. Each iteration pops at least one
     /// front (the window `[t, t]` always holds: range 0 ≤ ε), so the work over a whole pass
-    /// is bounded by the pushes.
+    /// is bounded by the pushes. Then records the ranges of `[lo, t]` and `[lo − 1, t]`.
     #[inline]
     fn push(&mut self, t: usize) {
         let vals = self.vals;
@@ -707,7 +882,13 @@ impl<'w> Series<'w> {
         self.min.push_popping(t, |i| Self::val(vals, i) >= v);
         self.max.push_popping(t, |i| Self::val(vals, i) <= v);
         while let (Some(i), Some(k)) = (self.min.front(), self.max.front()) {
-            if Self::val(vals, k) - Self::val(vals, i) <= self.epsilon {
+            let (lo, hi) = (Self::val(vals, i), Self::val(vals, k));
+            if hi - lo <= self.epsilon {
+                self.admitted = self.admitted.max(hi - lo);
+                if let Some(p) = self.lo.checked_sub(1) {
+                    let p = Self::val(vals, p);
+                    self.rejected = self.rejected.min(hi.max(p) - lo.min(p));
+                }
                 break;
             }
             self.lo = i.min(k) + 1;
@@ -729,6 +910,7 @@ fn min_length_dp(
     l: usize,
     out: &mut [u32],
     work: &mut [u32],
+    stability: &mut Stability,
 ) -> Outcome {
     let mut rest = work;
     let (Some(best), Some(parent), Some(dqbuf)) = (
@@ -739,7 +921,7 @@ fn min_length_dp(
         return Outcome::Infeasible;
     };
     // The enabled series, packed at the front (at most SERIES).
-    let mut series: [Option<Series<'_>>; SERIES] = [const { None }; SERIES];
+    let mut series: [Option<(usize, Series<'_>)>; SERIES] = [const { None }; SERIES];
     let mut active = 0usize;
     for vals in trajectories.into_iter().flatten() {
         for (at, e) in c.epsilon.iter().enumerate() {
@@ -751,7 +933,7 @@ fn min_length_dp(
             else {
                 return Outcome::Infeasible;
             };
-            *slot = Some(ser);
+            *slot = Some((at, ser));
             active += 1;
         }
     }
@@ -766,7 +948,7 @@ fn min_length_dp(
         let j = t + 1;
         // The smallest valid start of the conjunction is the largest of the series' own
         // (each criterion is decreasing monotone); [t, t] is always valid (range 0 ≤ ε).
-        for ser in series.iter_mut().flatten() {
+        for (_, ser) in series.iter_mut().flatten() {
             ser.push(t);
             lo = lo.max(ser.lo);
         }
@@ -784,6 +966,10 @@ fn min_length_dp(
             *x = bj;
             *p = pj;
         }
+    }
+    for (at, ser) in series.iter().flatten() {
+        stability.admit(*at, ser.admitted);
+        stability.reject(*at, ser.rejected);
     }
     let k = get(best, n);
     if k == INF {
@@ -809,6 +995,89 @@ pub(crate) mod tests {
     use proptest::prelude::*;
 
     const CAP: usize = 64;
+
+    std::thread_local! {
+        /// Segmentation passes run by this thread (counted by `Pass::run`).
+        pub(crate) static PASSES: core::cell::Cell<u32> = const { core::cell::Cell::new(0) };
+    }
+
+    /// Passes of one call of `f`.
+    fn passes<T>(f: impl FnOnce() -> T) -> (T, u32) {
+        let before = PASSES.with(|p| p.get());
+        let out = f();
+        (out, PASSES.with(|p| p.get()) - before)
+    }
+
+    /// The plain bisection of the relaxation (the algorithm before the interval jumps), through
+    /// the public API with no maximum: 24 halvings of `[0, 1]` in `f32`, a success when the
+    /// unlimited segmentation has at most `m` segments; the result at the final `hi` (full
+    /// relaxation when no step succeeded). Also returns its pass count.
+    fn plain_bisection(
+        a: &[State],
+        b: &[State],
+        cf: &SegmentConfig,
+        m: usize,
+        work: &mut [u32],
+    ) -> (Result<Segmentation<CAP>>, u32) {
+        let unlimited = |c: Criterion, work: &mut [u32]| {
+            let cf = SegmentConfig {
+                criterion: c,
+                max_segments: None,
+                ..*cf
+            };
+            let (r, _) = passes(|| segment_pair::<CAP>(a, b, 0.1, &cf, work));
+            r.ok().filter(|s| s.len() <= m)
+        };
+        if let Some(s) = unlimited(cf.criterion, work) {
+            return (Ok(s), 1);
+        }
+        if a.len() < cf.min_length {
+            return (Err(Error::InvalidArgument), 1);
+        }
+        let cms = cf.criterion.curvature_min_speed;
+        let range = pair_range(a, b, 0.1, cms);
+        let (mut lo, mut hi) = (0.0f32, 1.0f32);
+        for _ in 0..BISECTION_STEPS {
+            let mid = 0.5 * (lo + hi);
+            if unlimited(cf.criterion.relaxed(mid, &range), work).is_some() {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        let c = cf.criterion.relaxed(hi, &range);
+        let mut s = unlimited(c, work).ok_or(Error::InvalidArgument);
+        if let Ok(s) = s.as_mut() {
+            s.criterion = c;
+        }
+        (s, BISECTION_STEPS + 2)
+    }
+
+    /// A data-sheet pair (examples_c/embedded/datasheet.c): two 148-step drives at 8–14 m/s,
+    /// each with a lane change (a heading bump of random size and time).
+    fn lane_change_pair(rng: &mut Rng) -> (Vec<State>, Vec<State>) {
+        let mut drive = || {
+            let u: [f32; 4] = core::array::from_fn(|_| rng.uniform_in(0.0, 1.0));
+            let (mut x, mut y) = (0.0f32, 0.0f32);
+            (0..148)
+                .map(|t| {
+                    let (start, len) = (20.0 + 60.0 * u[0], 20.0 + 30.0 * u[1]);
+                    let v = 8.0 + 6.0 * u[2] + 0.05 * t as f32 * (u[3] - 0.5);
+                    let ph = (t as f32 - start) / len;
+                    let h = if ph > 0.0 && ph < 1.0 {
+                        2.4 * (u[3] - 0.5) * ph.min(1.0 - ph)
+                    } else {
+                        0.0
+                    };
+                    x += v * 0.1 * (1.0 - 0.5 * h * h);
+                    y += v * 0.1 * h;
+                    [x, y, h, v]
+                })
+                .collect()
+        };
+        let a = drive();
+        (a, drive())
+    }
 
     /// A random trajectory: speed and heading random walks (heading starting anywhere on the
     /// circle, so the walk often crosses ±π), positions integrated with simple kinematics.
@@ -1159,6 +1428,67 @@ pub(crate) mod tests {
             }
         }
         assert!(relaxed > 50, "only {relaxed} relaxed");
+    }
+
+    #[test]
+    fn interval_jumps_give_the_plain_bisection_result_in_fewer_passes() {
+        let mut rng = Rng::stream(6, StreamId::USER_DEFINED);
+        let (mut relaxed, mut ours, mut plain) = (0u32, 0u32, 0u32);
+        let (mut worst, mut sheet, mut sheet_cases) = (0u32, 0u32, 0u32);
+        for case in 0..1200 {
+            // Every third case a data-sheet pair (148 steps, speed 1 m/s and heading 0.1 rad,
+            // at least 10 steps, at most 8 segments), else random walks and criteria.
+            let (a, b, c, l, m) = if case % 3 == 0 {
+                let (a, b) = lane_change_pair(&mut rng);
+                let c = Criterion::none()
+                    .with(Attribute::Speed, 1.0)
+                    .with(Attribute::Heading, 0.1);
+                (a, b, c, 10usize, 8usize)
+            } else {
+                let n = 2 + rng.below(80) as usize;
+                let a = random_trajectory(&mut rng, n, 0.5, 0.05);
+                let b = random_trajectory(&mut rng, n, 0.5, 0.05);
+                let l = 1 + rng.below(6) as usize;
+                (
+                    a,
+                    b,
+                    random_criterion(&mut rng),
+                    l,
+                    1 + rng.below(8) as usize,
+                )
+            };
+            let mode = if rng.below(4) == 0 {
+                PairMode::ThesisRule
+            } else {
+                PairMode::Joint
+            };
+            let mut work = vec![0; work_len(a.len(), l)];
+            let cf = SegmentConfig {
+                criterion: c,
+                min_length: l,
+                max_segments: Some(m),
+                mode,
+            };
+            let (want, p0) = plain_bisection(&a, &b, &cf, m, &mut work);
+            let (got, p1) = passes(|| segment_pair::<CAP>(&a, &b, 0.1, &cf, &mut work));
+            assert_eq!(got, want, "case {case}");
+            assert!(p1 <= p0, "case {case}: {p1} passes > {p0}");
+            if p0 > 1 {
+                relaxed += 1;
+                ours += p1;
+                plain += p0;
+                if case % 3 == 0 && mode == PairMode::Joint {
+                    worst = worst.max(p1);
+                    sheet += p1;
+                    sheet_cases += 1;
+                }
+            }
+        }
+        std::println!(
+            "relaxed cases {relaxed}: {ours} passes with the jumps, {plain} plain; data-sheet pairs: {sheet} passes in {sheet_cases}, worst {worst}"
+        );
+        assert!(relaxed > 300, "only {relaxed} relaxed");
+        assert!(2 * ours < plain, "{ours} vs {plain}");
     }
 
     #[test]
