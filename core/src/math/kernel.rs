@@ -11,8 +11,10 @@ use crate::{Error, Result};
 /// Number of explicit accumulators in every reduction.
 pub const LANES: usize = 8;
 
+/// Combines the lane sums in the module's fixed tree
+/// `((l0 + l4) + (l2 + l6)) + ((l1 + l5) + (l3 + l7))`.
 #[inline(always)]
-fn combine(acc: [f32; LANES]) -> f32 {
+pub fn combine(acc: [f32; LANES]) -> f32 {
     ((acc[0] + acc[4]) + (acc[2] + acc[6])) + ((acc[1] + acc[5]) + (acc[3] + acc[7]))
 }
 

@@ -23,7 +23,7 @@
 //! [`crate::reward::MAX_PSI_NORM`].
 
 use crate::math::exp::exp;
-use crate::math::kernel::dot;
+use crate::math::kernel::{combine, dot, LANES};
 use crate::math::log::{log, log1p};
 use crate::math::special::{binary_entropy, log_sigmoid, sigmoid};
 use crate::reward::{check_psi, SampleSet, MAX_DIM};
@@ -130,9 +130,10 @@ fn logistic_terms(z: f32) -> (f32, f32, f32) {
 }
 
 /// The logits `z_m = β·w_m·ψ` of up to [`IG_BLOCK`] particles and their
-/// [`logistic_terms`]: the dot products first, then the logistic terms of the whole block in
-/// one branch-free pass (vectorised on x86-64), so the callers' sums can run in index order
-/// as before (same bits as one particle at a time).
+/// [`logistic_terms`]: the products `w_m·ψ = Σ_k w_mk ψ_k` first (in index order `k`: at
+/// `d = 5` five multiply-adds, where [`dot`]'s lane tree takes twelve additions; the rows
+/// are independent chains), then the logistic terms of the whole block in one branch-free
+/// pass (vectorised on x86-64; the same bits in scalar code on Cortex-M).
 struct LogisticBlock {
     z: [f32; IG_BLOCK],
     sp: [f32; IG_BLOCK],
@@ -150,11 +151,16 @@ impl LogisticBlock {
         }
     }
 
-    /// Fills the block from the rows of `wb` (at most `IG_BLOCK` rows of `dim`).
+    /// Fills the block from the rows of `wb` (at most `IG_BLOCK` rows of `dim`; the logits
+    /// past the last row are those of zero rows).
     #[inline]
     fn fill(&mut self, wb: &[f32], dim: usize, psi: &[f32], beta: f32) {
         for (z, w) in self.z.iter_mut().zip(wb.chunks_exact(dim.max(1))) {
-            *z = beta * dot(w, psi);
+            let mut acc = 0.0f32;
+            for (&wk, &pk) in w.iter().zip(psi) {
+                acc += wk * pk;
+            }
+            *z = beta * acc;
         }
         for (((&z, sp), sm), h) in self
             .z
@@ -174,19 +180,30 @@ impl LogisticBlock {
 pub(crate) fn ig(set: &SampleSet<'_>, psi: &[f32]) -> f32 {
     let (samples, weights, dim) = (set.samples(), set.weights(), set.dim());
     let (beta, total) = (set.beta(), set.total());
-    let mut pbar = 0.0f32;
-    let mut gap = 0.0f32;
+    // Particle m adds to lane m % LANES (blocks are whole multiples of LANES); the lanes
+    // are combined in the fixed tree of `math::kernel`.
+    let mut pbar = [0.0f32; LANES];
+    let mut gap = [0.0f32; LANES];
     let mut block = LogisticBlock::new();
     for (wb, pb) in samples
         .chunks((IG_BLOCK * dim).max(1))
         .zip(weights.chunks(IG_BLOCK))
     {
         block.fill(wb, dim, psi, beta);
-        for ((&p, &sp), &h) in pb.iter().zip(&block.sp).zip(&block.h) {
-            pbar += p * sp;
-            gap += p * (LN_2 - h);
+        let terms = block
+            .sp
+            .chunks_exact(LANES)
+            .zip(block.h.chunks_exact(LANES));
+        for (p8, (sp8, h8)) in pb.chunks(LANES).zip(terms) {
+            for (l, ((&p, &sp), &h)) in p8.iter().zip(sp8).zip(h8).enumerate() {
+                if let (Some(a), Some(g)) = (pbar.get_mut(l), gap.get_mut(l)) {
+                    *a += p * sp;
+                    *g += p * (LN_2 - h);
+                }
+            }
         }
     }
+    let (pbar, gap) = (combine(pbar), combine(gap));
     (gap / total - (LN_2 - binary_entropy(pbar / total))).max(0.0)
 }
 
@@ -289,7 +306,8 @@ pub fn information_gain_gradient(
 pub(crate) fn ig_with_gradient(set: &SampleSet<'_>, psi: &[f32], grad: &mut [f32; MAX_DIM]) -> f32 {
     let (samples, weights, dim) = (set.samples(), set.weights(), set.dim());
     let (beta, total) = (set.beta(), set.total());
-    let (mut pp, mut pm, mut gap) = (0.0f32, 0.0f32, 0.0f32);
+    // The scalar sums in lanes as in `ig` (the same bits for the value).
+    let (mut pp, mut pm, mut gap) = ([0.0f32; LANES], [0.0f32; LANES], [0.0f32; LANES]);
     let mut a = [0.0f32; MAX_DIM];
     let mut b = [0.0f32; MAX_DIM];
     let mut block = LogisticBlock::new();
@@ -299,10 +317,18 @@ pub(crate) fn ig_with_gradient(set: &SampleSet<'_>, psi: &[f32], grad: &mut [f32
     {
         block.fill(wb, dim, psi, beta);
         let terms = block.z.iter().zip(&block.sp).zip(&block.sm).zip(&block.h);
-        for ((w, &p), (((&z, &sp), &sm), &h)) in wb.chunks_exact(dim.max(1)).zip(pb).zip(terms) {
-            pp += p * sp;
-            pm += p * sm;
-            gap += p * (LN_2 - h);
+        for (m, ((w, &p), (((&z, &sp), &sm), &h))) in
+            wb.chunks_exact(dim.max(1)).zip(pb).zip(terms).enumerate()
+        {
+            if let (Some(x), Some(y), Some(g)) = (
+                pp.get_mut(m % LANES),
+                pm.get_mut(m % LANES),
+                gap.get_mut(m % LANES),
+            ) {
+                *x += p * sp;
+                *y += p * sm;
+                *g += p * (LN_2 - h);
+            }
             let cs = p * (sp * sm);
             let cz = cs * z;
             for ((aj, bj), &wj) in a.iter_mut().zip(b.iter_mut()).zip(w) {
@@ -311,6 +337,7 @@ pub(crate) fn ig_with_gradient(set: &SampleSet<'_>, psi: &[f32], grad: &mut [f32
             }
         }
     }
+    let (pp, pm, gap) = (combine(pp), combine(pm), combine(gap));
     let logit = if pp > 0.0 && pm > 0.0 {
         log(pp) - log(pm)
     } else {
