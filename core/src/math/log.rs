@@ -119,6 +119,21 @@ pub fn log1p(x: f32) -> f32 {
     }
 }
 
+/// [`log1p`] for `x ∈ [0, 1]` (bit-identical there, tested), without the special cases
+/// and the `x ≥ 1` branch of the rounding correction, which cannot occur in that range: the
+/// entropy `ln(1 + e^{−|z|}) + …` of the information gain calls it once per particle, where
+/// the skipped selects are about 5 % of the work on the Cortex-M4F. Outside `[0, 1]` the
+/// result is unspecified (finite for finite `x > −1`).
+#[inline(always)]
+pub fn log1p_unit(x: f32) -> f32 {
+    let u = 1.0 + x;
+    let (k, fu) = split(u);
+    let direct = k == 0;
+    let f = if direct { x } else { fu };
+    let c = if direct { 0.0 } else { (x - (u - 1.0)) / u };
+    log_core(k, f, c)
+}
+
 /// `v ← ln(1 + v)` for every element (the same bits as [`log1p`] element by element;
 /// vectorises on x86-64).
 pub fn log1p_slice(values: &mut [f32]) {
@@ -177,6 +192,18 @@ mod tests {
         assert_eq!(log1p(-0.0).to_bits(), (-0.0f32).to_bits());
         assert_eq!(log1p(f32::MAX), (f32::MAX as f64).ln() as f32);
         assert_eq!(log1p(-1.0e-45), -1.0e-45);
+    }
+
+    #[test]
+    fn unit_form_equals_log1p_on_zero_to_one() {
+        // Every 61st bit pattern of [0, 1] (17.5 M values), and both ends.
+        let mut n = 0u32;
+        for b in (0..=1.0f32.to_bits()).step_by(61).chain([1.0f32.to_bits()]) {
+            let x = f32::from_bits(b);
+            assert_eq!(log1p_unit(x).to_bits(), log1p(x).to_bits(), "x = {x:e}");
+            n += 1;
+        }
+        assert!(n > 17_000_000);
     }
 
     #[test]

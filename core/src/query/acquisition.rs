@@ -24,7 +24,7 @@
 
 use crate::math::exp::exp;
 use crate::math::kernel::{combine, dot, LANES};
-use crate::math::log::{log, log1p};
+use crate::math::log::{log, log1p_unit};
 use crate::math::special::{binary_entropy, log_sigmoid, sigmoid};
 use crate::reward::{check_psi, SampleSet, MAX_DIM};
 use crate::rng::Rng;
@@ -121,7 +121,7 @@ fn logistic_terms(z: f32) -> (f32, f32, f32) {
     let e = exp(-a);
     let big = 1.0 / (1.0 + e);
     let small = e / (1.0 + e);
-    let h = log1p(e) + a * small;
+    let h = log1p_unit(e) + a * small;
     if z >= 0.0 {
         (big, small, h)
     } else {
