@@ -29,8 +29,8 @@ section() {
     !hdr { for (i = 2; i <= NF; i++) col[i] = $i; hdr = 1; next }
     { for (i = 2; i <= NF; i++) t[$1 SUBSEP col[i]] = $i }
     END {
-      n = split("next_query segment_pair answer work_move update_choice save restore", g, " ")
-      split("`consim_learner_next_query_from_pair` (store, segment, best segment)|`consim_segment_pair` alone (minimum length 10, at most 8 segments)|`consim_learner_answer_deferred` (reweight; resample when the ESS is low)|one move of `consim_learner_work` (at up to 256 answers)|answer + next query, worst of one query|`consim_learner_save`|`consim_learner_restore`", d, "|")
+      n = split("next_query segment_pair answer work_move update_choice save restore best_pair", g, " ")
+      split("`consim_learner_next_query_from_pair` (store, segment, best segment)|`consim_segment_pair` alone (minimum length 10, at most 8 segments)|`consim_learner_answer_deferred` (reweight; resample when the ESS is low)|one move of `consim_learner_work` (at up to 256 answers)|answer + next query, worst of one query|`consim_learner_save`|`consim_learner_restore`|`consim_posterior_best_pair` (16 candidates, 120 pairs)", d, "|")
       print "| call (d = 5, 256 stored answers, 148-step pairs) | M4F M = 128 | M4F M = 512 | ms at 168 MHz, M = 512 | M3 M = 128 | M3 M = 512 | stack M4F / M3 (B) |"
       print "|---|---:|---:|---:|---:|---:|---:|"
       for (i = 1; i <= n; i++) {
@@ -48,7 +48,7 @@ section() {
         printf "| %s | %s | %s | %s / %s |\n", o[i], sp(v(o[i], "instr_m4f")), sp(v(o[i], "instr_m3")), sp(v(o[i], "stack_m4f")), sp(v(o[i], "stack_m3"))
       print ""
       printf "RAM of the learner (`CONSIM_LEARNER_FOOTPRINT`, the posterior and two stored trajectories): %s B at M = 128, %s B at M = 512. ", sp(v("learner_m128", "ram_m4f")), sp(v("learner_m512", "ram_m4f"))
-      printf "Flash of the reward-learning-only firmware `datasheet.c` (`.text` + `.data`: the learner, segmentation and rng, and newlib printf): %s B on the M4F, %s B on the M3.\n", sp(v("datasheet_m512", "flash_m4f")), sp(v("datasheet_m512", "flash_m3"))
+      printf "Flash of the reward-learning-only firmware `datasheet.c` (`.text` + `.data`: the learner, segmentation, rng and the posterior pair choice, and newlib printf): %s B on the M4F, %s B on the M3.\n", sp(v("datasheet_m512", "flash_m4f")), sp(v("datasheet_m512", "flash_m3"))
     }' "$BUDGET"
 }
 

@@ -211,7 +211,9 @@ firmware() {
 run_board() {
   local label=$1 elf=$2 machine=$3 cpu=$4 run=$5 rc
   shift 5
-  timeout 120 qemu-system-arm -machine "$machine" -cpu "$cpu" -nographic -monitor none \
+  # 600 s: the M3's data sheet at M = 512 needs about 32 s of CPU, and a shared machine
+  # stretches that several times (timeouts are failures).
+  timeout 600 qemu-system-arm -machine "$machine" -cpu "$cpu" -nographic -monitor none \
     -semihosting-config enable=on,target=native "$@" -kernel "$elf" >"$run" 2>"$run.err"
   rc=$?
   if [ "$rc" -ne 0 ]; then

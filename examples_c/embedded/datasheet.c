@@ -17,6 +17,9 @@
  *   update_choice_mM  the aim of issue 15: the worst answer + the worst segment choice
  *                     (printed, and budgeted like any group)
  *   save_mM, restore_mM  consim_learner_save / consim_learner_restore at 256 answers
+ *   best_pair_mM      consim_posterior_best_pair over PAIR_CANDIDATES = 16 candidates (120
+ *                     pairs, information gain) on a posterior of M prior particles (the
+ *                     cost does not depend on the answers: M samples per pair either way)
  * It also prints the learner's RAM (footprint) and the fraction of resampling updates, and
  * checks the results: every status OK, the work runs to completion after every answer, the
  * restored learner saves the same bytes, and the learned mean points towards the user's w;
@@ -44,6 +47,7 @@ unsigned long bits_icount_stop(void);
 #define STEPS 148u
 #define MIN_LENGTH 10u
 #define WORK_BUDGET 64u
+#define PAIR_CANDIDATES 16u
 #define SAVE_BYTES (2u * (DS_SAMPLES * 40u + 8192u)) /* two saves: one to restore, one to compare */
 
 #define LEARNER_BYTES CONSIM_LEARNER_FOOTPRINT(DIM, DS_SAMPLES, CAPACITY, STEPS, 2u, 0u, MIN_LENGTH)
@@ -56,6 +60,11 @@ static union {
     uint64_t align;
     unsigned char bytes[CONSIM_RNG_FOOTPRINT];
 } g_rng_mem;
+static union {
+    uint64_t align;
+    unsigned char bytes[CONSIM_POSTERIOR_FOOTPRINT(DIM, DS_SAMPLES, 1u)];
+} g_post_mem;
+static float g_candidates[PAIR_CANDIDATES * DIM];
 static float g_states[2 * STEPS * 4], g_actions[2 * STEPS * 2], g_features[2 * STEPS * DIM];
 static unsigned char g_save[SAVE_BYTES];
 static const float W_TRUE[DIM] = {0.5f, -0.6f, 0.3f, 0.4f, -0.38f};
@@ -76,10 +85,10 @@ typedef struct {
     unsigned long instr, stack;
 } group_t;
 
-enum { NEXT_QUERY, SEGMENT, ANSWER, WORK_MOVE, SAVE, RESTORE, GROUPS };
+enum { NEXT_QUERY, SEGMENT, ANSWER, WORK_MOVE, SAVE, RESTORE, BEST_PAIR, GROUPS };
 static group_t g_groups[GROUPS] = {
-    {"next_query", 0, 0}, {"segment_pair", 0, 0}, {"answer", 0, 0},
-    {"work_move", 0, 0},  {"save", 0, 0},         {"restore", 0, 0},
+    {"next_query", 0, 0}, {"segment_pair", 0, 0}, {"answer", 0, 0},    {"work_move", 0, 0},
+    {"save", 0, 0},       {"restore", 0, 0},      {"best_pair", 0, 0},
 };
 static uint32_t g_seg_work[CONSIM_SEGMENT_WORK_LEN(STEPS, MIN_LENGTH)], g_ends[STEPS];
 
@@ -217,6 +226,30 @@ int main(void)
     if (!(dot > 0.0f)) {
         printf("FAIL datasheet: E[w]·w_true = %g is not positive\n", (double)dot);
         g_failures++;
+    }
+    {
+        /* The candidate-pair choice: 16 candidates' feature totals (norm below 1). */
+        consim_posterior_config_t pc;
+        consim_posterior_t *post = NULL;
+        uint32_t first = 0, second = 0;
+        float score = 0.0f;
+        expect_ok(consim_posterior_config_default(DIM, DS_SAMPLES, 1u, &pc), "posterior config");
+        expect_ok(consim_posterior_init(g_post_mem.bytes, sizeof g_post_mem.bytes, &pc, 3, &post), "posterior init");
+        expect_ok(consim_rng_fill_uniform(rng, g_candidates, PAIR_CANDIDATES * DIM), "rng");
+        for (k = 0; k < PAIR_CANDIDATES * DIM; k++) g_candidates[k] = 0.8f * (g_candidates[k] - 0.5f);
+        if (post != NULL) {
+            begin();
+            expect_ok(consim_posterior_best_pair(post, g_candidates, PAIR_CANDIDATES * DIM, PAIR_CANDIDATES,
+                                                 CONSIM_ACQUISITION_INFORMATION_GAIN, &first, &second, &score),
+                      "best pair");
+            end(BEST_PAIR, 1);
+            if (!(first < second && second < PAIR_CANDIDATES && score > 0.0f)) {
+                printf("FAIL datasheet: best pair (%u, %u) score %g\n", (unsigned)first, (unsigned)second,
+                       (double)score);
+                g_failures++;
+            }
+            expect_ok(consim_posterior_deinit(post), "posterior deinit");
+        }
     }
     if (g_groups[WORK_MOVE].instr == 0) {
         printf("FAIL datasheet: no rejuvenation slice measured\n");
