@@ -14,9 +14,12 @@
 //! `w_true`. The NPC's start jitter is then off, so its trajectory (per step, recorded
 //! under the scripted expert from the scenario's start) is the one the cost uses. Each seed
 //! ends with the true return `Σ_t w_true·φ` of the final policy and of the scripted
-//! expert over the same 10 ConSim episodes. `--reward both` runs every seed with both and,
+//! expert over the same 10 ConSim episodes. `--termination collision` (the default) ends a
+//! predicted particle's return at a collision as ConSim ends the episode
+//! ([`Termination::Collision`]); `--termination none` is the plain expected reward. `--reward both` runs every seed with both and,
 //! with `--figures DIR`, draws figure 6.4's comparison to
-//! `DIR/imitation_<scenario>_reward_returns.svg`.
+//! `DIR/imitation_<scenario>_reward_returns.svg` and, with `--table FILE`, writes the
+//! comparison (per seed and mean ± standard error) as a Markdown table to `FILE`.
 //!
 //! With `--figures DIR`, writes figures 4.3–4.14 ([`imitation_plot`]) for the first,
 //! middle and last measurement of every seed to `DIR/imitation_<scenario>[_reward-learned|_reward-true]_seed<s>_it<i>.svg`.
@@ -38,7 +41,7 @@ mod active;
 mod imitation_plot;
 mod road_plot;
 use consim_core::features::{Features, FEATURES};
-use consim_core::imitation::{learn_with, RewardCost, TrajectoryCost};
+use consim_core::imitation::{learn_with, RewardCost, Termination, TrajectoryCost};
 use consim_core::learn::Method;
 use consim_core::rollout::Policy;
 use consim_core::sim::{Action, Expert};
@@ -65,6 +68,10 @@ struct Args {
     /// `--reward both`: every seed with the learned and with the true reward.
     both: bool,
     answers: usize,
+    /// `--termination`: whether a predicted particle's return ends at a collision.
+    termination: Termination,
+    /// `--table FILE` (with `--reward both`): figure 6.4's comparison as a Markdown table.
+    table: Option<String>,
 }
 
 fn parse() -> Args {
@@ -80,6 +87,8 @@ fn parse() -> Args {
         reward: None,
         both: false,
         answers: 20,
+        termination: Termination::Collision,
+        table: None,
     };
     let v: Vec<String> = std::env::args().skip(1).collect();
     let mut i = 0;
@@ -99,8 +108,19 @@ fn parse() -> Args {
             "--particles" => a.particles = val.parse().unwrap_or(20),
             "--csv" => a.csv = Some(val),
             "--figures" => a.figures = Some(val),
+            "--table" => a.table = Some(val),
             "--first-seed" => a.first_seed = val.parse().unwrap_or(1),
             "--answers" => a.answers = val.parse().unwrap_or(20),
+            "--termination" => {
+                a.termination = match val.as_str() {
+                    "none" => Termination::None,
+                    "collision" => Termination::Collision,
+                    _ => {
+                        eprintln!("--termination collision|none");
+                        std::process::exit(2);
+                    }
+                }
+            }
             "--reward" => {
                 a.reward = match val.as_str() {
                     "learned" => Some(RewardSource::Learned),
@@ -165,6 +185,87 @@ fn a_words(a: &Args) -> String {
         a.particles,
         a.answers
     )
+}
+
+/// One run of a `--reward both` table: seed, learned (else `w_true`), `w`, the final
+/// policy's true return, the expert's, and the last measurement.
+type TableRow = (u64, bool, [f32; FEATURES], f64, f64, IterationReport);
+
+/// Mean and standard error.
+fn mean_se(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+    (m, (var / n).sqrt())
+}
+
+/// Figure 6.4's comparison as a Markdown table (module docs): per seed `ŵ`, its cosine with
+/// `w_true`, the true return, position error and completed / collided episodes of the
+/// policies from `ŵ` and from `w_true`, and the scripted expert's return; then means ±
+/// standard errors and the paired difference learned − true.
+fn returns_table(rows: &[TableRow], a: &Args) -> String {
+    let cos = |w: &[f32; FEATURES]| {
+        let (mut d, mut n1, mut n2) = (0.0f64, 0.0f64, 0.0f64);
+        for (x, y) in w.iter().zip(active::W_TRUE) {
+            d += (*x as f64) * y as f64;
+            n1 += (*x as f64).powi(2);
+            n2 += (y as f64).powi(2);
+        }
+        d / (n1.sqrt() * n2.sqrt())
+    };
+    let mut s = format!(
+        "{}; termination {}:\n\n| seed | learned ŵ ({} answers) | cos(ŵ, w_true) | policy from ŵ: true return | its position error, completed / collided (of 10) | policy from w_true: true return | its position error, completed / collided | scripted expert |\n|---|---|---|---|---|---|---|---|\n",
+        a_words(a),
+        match a.termination {
+            Termination::Collision => "at a collision",
+            Termination::None => "none",
+        },
+        a.answers
+    );
+    let (mut lv, mut tv, mut ev, mut dv) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut seeds: Vec<u64> = rows.iter().map(|r| r.0).collect();
+    seeds.dedup();
+    for seed in seeds {
+        let l = rows.iter().find(|r| r.0 == seed && r.1);
+        let t = rows.iter().find(|r| r.0 == seed && !r.1);
+        let (Some(l), Some(t)) = (l, t) else { continue };
+        let w: Vec<String> =
+            l.2.iter()
+                .map(|v| format!("{v:.3}").replace('-', "−"))
+                .collect();
+        let num = |v: f64| format!("{v:.1}").replace('-', "−");
+        s += &format!(
+            "| {seed} | [{}] | {:.3} | {} | {:.1} m, {} / {} | {} | {:.1} m, {} / {} | {} |\n",
+            w.join(", "),
+            cos(&l.2),
+            num(l.3),
+            l.5.position_error,
+            l.5.completed,
+            l.5.collided,
+            num(t.3),
+            t.5.position_error,
+            t.5.completed,
+            t.5.collided,
+            num(l.4)
+        );
+        lv.push(l.3);
+        tv.push(t.3);
+        ev.push(l.4);
+        dv.push(l.3 - t.3);
+    }
+    let ms = |v: &[f64]| {
+        let (m, e) = mean_se(v);
+        format!("{m:.1} ± {e:.1}").replace('-', "−")
+    };
+    s += &format!(
+        "| **mean ± s.e.** | | | **{}** | | **{}** | | **{}** |\n\n(paired learned − true: {}; {} seeds.)\n",
+        ms(&lv),
+        ms(&tv),
+        ms(&ev),
+        ms(&dv),
+        lv.len()
+    );
+    s
 }
 
 /// The posterior mean after `answers` answers of the summing user (module docs).
@@ -340,7 +441,7 @@ fn run_seed(a: &Args, seed: u64) -> SeedResult {
         RewardSource::Learned => learned_w(a.scenario, seed, a.answers),
         RewardSource::True => active::W_TRUE,
     });
-    let objective = w.map(|w| RewardCost::new(&features, w, &npc, h + 1).unwrap());
+    let objective = w.map(|w| RewardCost::new(&features, w, &npc, h + 1, a.termination).unwrap());
     let run = match objective {
         Some(c) => learn_with(&mut sys, &lc, Some(c), &mut fig),
         None => learn_with::<TrajectoryCost>(&mut sys, &lc, None, &mut fig),
@@ -442,6 +543,7 @@ fn main() {
         vec![a.reward]
     };
     let mut returns_all = Vec::new();
+    let mut table_rows = Vec::new();
     for seed in a.first_seed..a.first_seed + a.seeds {
         for mode in &modes {
             let am = Args {
@@ -456,6 +558,16 @@ fn main() {
                 reward_label(*mode)
             );
                 returns_all.push((seed, *mode == Some(RewardSource::Learned), pol, exp));
+                if let Some(last) = r.last() {
+                    table_rows.push((
+                        seed,
+                        *mode == Some(RewardSource::Learned),
+                        w,
+                        pol,
+                        exp,
+                        *last,
+                    ));
+                }
             }
             for (i, x) in r.iter().enumerate() {
                 println!(
@@ -489,6 +601,9 @@ fn main() {
             a.scenario.name()
         ));
         imitation_plot::draw_returns(&returns_all, &a_words(&a), &file).expect("returns figure");
+    }
+    if let (true, Some(path)) = (a.both, a.table.as_ref()) {
+        std::fs::write(path, returns_table(&table_rows, &a)).expect("table");
     }
     let first: Vec<f64> = all.iter().map(|r| r[0].kl_env as f64).collect();
     let last: Vec<f64> = all.iter().map(|r| r[r.len() - 1].kl_env as f64).collect();

@@ -187,16 +187,35 @@ fn wrong_report_count_is_rejected_before_anything_runs() {
 }
 
 /// Section 6.2.3's cost through the whole rollout: the BPTT gradient of
-/// `−Σ_t E[w·φ(x_t)]` equals central finite differences of the cost (an untrained BNN on
-/// overtaking, H = 10, K = 8, policy 5-6-2; every tenth parameter).
+/// `−Σ_t E[S_t w·φ(x_t)]` equals central finite differences of the cost (an untrained BNN
+/// on overtaking, H = 10, K = 8, policy 5-6-2; every tenth parameter), with `S_t = 1` and
+/// with the collision termination `S_t = Π_{s<t}(1 − φ_col)` beside a close NPC.
 #[test]
 fn reward_cost_gradient_through_the_rollout_matches_finite_differences() {
     use consim_core::features::Features;
-    use consim_core::imitation::{PolicyOptimiser, RewardCost};
-    use consim_core::rng::{Rng, StreamId};
+    use consim_core::imitation::Termination;
     let h = 10;
     let mut cfg = Scenario::Overtaking.config();
     cfg.horizon = h as u32;
+    let features = Features::new(&cfg).unwrap();
+    // The NPC a car length ahead, slower: the collision hazard matters.
+    let mut npc = Vec::new();
+    for t in 0..=h {
+        npc.extend([6.0 + 0.8 * t as f32, 0.5, 0.0, 8.0]);
+    }
+    for termination in [Termination::None, Termination::Collision] {
+        reward_gradient_case(&features, &npc, termination, h);
+    }
+}
+
+fn reward_gradient_case(
+    features: &consim_core::features::Features,
+    npc: &[f32],
+    termination: consim_core::imitation::Termination,
+    h: usize,
+) {
+    use consim_core::imitation::{PolicyOptimiser, RewardCost};
+    use consim_core::rng::{Rng, StreamId};
     let (d, u) = (5usize, 2usize);
     let mut mcfg = BnnConfig::with_hidden(d, u, 16, 2);
     mcfg.max_samples = 4;
@@ -213,12 +232,14 @@ fn reward_cost_gradient_through_the_rollout_matches_finite_differences() {
     let mut tst = TapeState::new(tcfg).unwrap();
     let mut tarena = vec![0.0; tcfg.floats_needed()];
     let mut tape = Tape::attach(&mut tst, &mut tarena).unwrap();
-    let features = Features::new(&cfg).unwrap();
-    let mut npc = Vec::new();
-    for t in 0..=h {
-        npc.extend([30.0 + t as f32, 0.0, 0.0, 10.0]);
-    }
-    let cost = RewardCost::new(&features, [-0.4, 0.6, -0.65, 0.15, -0.15], &npc, h + 1).unwrap();
+    let cost = RewardCost::new(
+        features,
+        [-0.4, 0.6, -0.65, 0.15, -0.15],
+        npc,
+        h + 1,
+        termination,
+    )
+    .unwrap();
     let (em, ec) = (vec![0.0; (h + 1) * d], vec![1.0; (h + 1) * d * d]);
     let kl = TrajectoryCost::new(&em, &ec, h + 1, d, CostWeights::default()).unwrap();
     let (low, high) = ([-0.8f32, -5.0], [0.8f32, 5.0]);
@@ -259,18 +280,26 @@ fn reward_cost_gradient_through_the_rollout_matches_finite_differences() {
         .unwrap();
     assert!(j.is_finite() && j != 0.0);
     let mut checked = 0;
+    let scale = grad.iter().fold(0.0f64, |m, g| m.max(g.abs() as f64));
     for i in (0..p).step_by(10) {
-        let e = 1e-2f32;
-        let mut q = params.clone();
-        q[i] += e;
-        let jp = opt.cost_of(&mut rollout, &mut tape, &q, &mut work).unwrap() as f64;
-        q[i] -= 2.0 * e;
-        let jm = opt.cost_of(&mut rollout, &mut tape, &q, &mut work).unwrap() as f64;
-        let fd = (jp - jm) / (2.0 * e as f64);
+        // Central differences at steps 2e and e, Richardson-extrapolated (the O(e²) error
+        // cancels; the hazard beside the NPC makes the cost strongly curved).
+        let mut central = |e: f32| {
+            let mut q = params.clone();
+            q[i] += e;
+            let jp = opt.cost_of(&mut rollout, &mut tape, &q, &mut work).unwrap() as f64;
+            q[i] -= 2.0 * e;
+            let jm = opt.cost_of(&mut rollout, &mut tape, &q, &mut work).unwrap() as f64;
+            (jp - jm) / (2.0 * e as f64)
+        };
+        let (wide, narrow) = (central(1e-2), central(5e-3));
+        let fd = (4.0 * narrow - wide) / 3.0;
         let g = grad[i] as f64;
+        // f32 rounding of J limits the differences: an absolute floor of 1e-3 of the
+        // largest gradient component.
         assert!(
-            (fd - g).abs() <= 0.05 * g.abs().max(fd.abs()) + 2e-3,
-            "param {i}: BPTT {g} vs FD {fd}"
+            (fd - g).abs() <= 0.05 * g.abs().max(fd.abs()) + 1e-3 * scale,
+            "{termination:?} param {i}: BPTT {g} vs FD {fd} (steps 1e-2: {wide}, 5e-3: {narrow})"
         );
         checked += 1;
     }

@@ -19,4 +19,4 @@ pub use cost::{gaussian_kl, CostWeights, TrajectoryCost};
 pub use expert::{demonstrate, expert_moments};
 pub use learn::{learn, learn_with, ImitationSystem, IterationReport, LearnConfig, ReportSink};
 pub use optimise::{Adam, AdamConfig, PolicyOptimiser, RolloutCost};
-pub use reward_cost::RewardCost;
+pub use reward_cost::{RewardCost, Termination};

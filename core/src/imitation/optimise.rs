@@ -9,6 +9,7 @@ use crate::bnn::model::carve;
 use crate::bnn::Bnn;
 use crate::error::ensure_finite;
 use crate::imitation::cost::TrajectoryCost;
+use crate::imitation::reward_cost::RewardCost;
 use crate::rollout::tape::Tape;
 use crate::rollout::{InputScale, Policy, Rollout};
 use crate::{Error, Result};
@@ -142,13 +143,27 @@ impl<'a> Adam<'a> {
     }
 }
 
+/// Work floats of either [`RolloutCost`] of the library for state dimension `d` and `steps`
+/// steps: the larger of [`TrajectoryCost::work_floats`] and [`RewardCost::work_floats`].
+pub const fn cost_work_floats(d: usize, steps: usize) -> usize {
+    let (a, b) = (
+        TrajectoryCost::work_floats(d),
+        RewardCost::work_floats(d, steps),
+    );
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
 /// A differentiable cost of the last run of a particle rollout: the imitation cost eq. 4.9
 /// ([`TrajectoryCost`], of the fitted moments) or minus the expected learned reward
 /// ([`super::RewardCost`], section 6.2.3, of the resampled particles).
 pub trait RolloutCost {
     /// `J` of the last run of `rollout` (`H + 1` steps); with `grad`, `∂J/∂μ_t` and
     /// `∂J/∂Σ_t` (`(H + 1) × D` and `(H + 1) × D²`, the layouts of [`Rollout::backward`]).
-    /// `work` holds at least [`TrajectoryCost::work_floats`]`(D)` floats.
+    /// `work` holds at least [`cost_work_floats`]`(D, H + 1)` floats.
     ///
     /// # Errors
     /// The cost's own; `grad` is unspecified after an error.
@@ -197,9 +212,10 @@ pub struct PolicyOptimiser<'p, C = TrajectoryCost<'p>> {
 impl PolicyOptimiser<'_> {
     /// Work floats of [`PolicyOptimiser::run`] for `param_count` parameters, state
     /// dimension `d` and horizon `h`: gradient and a backup of parameters and Adam moments
-    /// (`4 P`), `∂J/∂μ`, `∂J/∂Σ` (`(H + 1)(D + D²)`) and the cost's work.
+    /// (`4 P`), `∂J/∂μ`, `∂J/∂Σ` (`(H + 1)(D + D²)`) and the cost's work
+    /// ([`cost_work_floats`]).
     pub const fn work_floats(param_count: usize, d: usize, h: usize) -> usize {
-        4 * param_count + (h + 1) * (d + d * d) + TrajectoryCost::work_floats(d)
+        4 * param_count + (h + 1) * (d + d * d) + cost_work_floats(d, h + 1)
     }
 }
 
