@@ -264,6 +264,20 @@ constexpr size_t consim_learner_footprint_bytes_(size_t header, size_t align, si
 #define CONSIM_IMITATION_MAX_DIM 8
 
 /**
+ * Termination id of `consim_imitation_optimise_reward`: every predicted step's reward
+ * counts (the model's rollout never ends).
+ */
+#define CONSIM_TERMINATION_NONE 0
+
+/**
+ * Termination id of `consim_imitation_optimise_reward`: a predicted particle's return ends
+ * at a collision as the ConSim episode does, smoothly: step `t` counts with the weight
+ * `Π_{s<t} (1 − φ_col(x_s))`, `φ_col` the collision feature (feature 4 of
+ * `consim_features_step`).
+ */
+#define CONSIM_TERMINATION_COLLISION 1
+
+/**
  * Bytes of the fixed part of a `consim_learner_t` (before its arena).
  */
 #define CONSIM_LEARNER_HEADER_BYTES 1024
@@ -2099,6 +2113,89 @@ consim_status_t consim_imitation_learn(struct consim_world_t *world,
                                        size_t work_len,
                                        struct consim_imitation_report_t *reports,
                                        size_t reports_len);
+
+/**
+ * Writes to `*out_floats` the floats of the work buffer `consim_imitation_optimise_reward`
+ * needs for `rollout`, `policy` and `config`: the tape (as for
+ * `consim_imitation_work_floats`), Adam's moments, gradient and backups (`6P`), the cost
+ * of each step (`policy_iterations`), the cost's gradients `(H+1)(D+D²)` and its scratch
+ * (`max(7D² + 3D, 4D² + H + 2)`).
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_NON_FINITE`,
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (a setting out of range, `tape_segment > H`),
+ * `CONSIM_STATUS_DIMENSION_MISMATCH` (the policy's shape differs from the rollout's policy).
+ *
+ * # Safety
+ * Handles as for their deinit functions; `config` valid for reading; `out_floats` for
+ * writing one `size_t`.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_imitation_optimise_reward_work_floats(struct consim_rollout_t *rollout,
+                                                             struct consim_policy_t *policy,
+                                                             const struct consim_imitation_config_t *config,
+                                                             size_t *out_floats);
+
+/**
+ * Driving from a learned reward (thesis section 6.2.3): one policy optimisation of
+ * Algorithm 3 on the model — `config->policy_iterations` times the particle rollout of
+ * `policy` through `bnn` (`rollout`'s fixed random numbers), the BPTT gradient of
+ * `J = −(1/K) Σ_k Σ_{t=1..H} S_t w·φ(x_t^k, npc_t)`, global-norm clipping to
+ * `config->clip` and an Adam step (`config->learning_rate`, `beta1`, `beta2`, `epsilon`;
+ * fresh moments) on the policy's parameters, in place, from their current values.
+ *
+ * `w[CONSIM_FEATURES]`: reward weights over the five features of `consim_features_step`
+ * (dimensionless; e.g. a learner's posterior mean). `φ` is evaluated on `world`'s road
+ * (read only; its horizon `H` must be the rollout's) at the first four state dimensions of
+ * each particle (`[x, y, θ, v]`, m, rad, m/s) beside the NPC's state of step `t`,
+ * `npc[(H+1)·4]` (`[x, y, θ, v]` per step, e.g. recorded by `consim_world_run_expert`).
+ * `termination`: `CONSIM_TERMINATION_NONE` (`S_t = 1`) or `CONSIM_TERMINATION_COLLISION`
+ * (`S_t = Π_{s<t}(1 − φ_col(x_s))`). The rollouts start from `N(x0_mean[D], x0_cov[D·D])`.
+ * The policy's input scaling and action box are its own (`consim_policy_init`,
+ * `consim_policy_set_input_scale`). Of `config` the fields above and `tape_segment` are
+ * used; the others must be in their ranges. `costs`, if not NULL (`costs_len =
+ * policy_iterations`), receives `J` before each step; `*out_cost` receives `J` of the final
+ * parameters, and the rollout then holds their particles (`consim_rollout_particles`).
+ * Deterministic. Bounded work: `policy_iterations + 1` taped rollouts and
+ * `policy_iterations` backward passes.
+ *
+ * Errors checked before anything changes: `CONSIM_STATUS_NULL_POINTER`,
+ * `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
+ * `CONSIM_STATUS_UNKNOWN_ENUM` (`termination`), `CONSIM_STATUS_NON_FINITE` (NaN/inf in a
+ * setting, `w`, `npc`, `x0_mean` or `x0_cov`), `CONSIM_STATUS_INVALID_ARGUMENT` (a setting
+ * out of range), `CONSIM_STATUS_DIMENSION_MISMATCH` (`w_len ≠ CONSIM_FEATURES`, `npc_len ≠
+ * (H+1)·4`, `x0` lengths ≠ `D`, `D²`, `D < 4`, the rollout's horizon ≠ the world's, the
+ * policy's shape ≠ the rollout's policy, the model's shape ≠ the rollout's, `costs_len`),
+ * `CONSIM_STATUS_BUFFER_TOO_SMALL` (`work_len` below
+ * `consim_imitation_optimise_reward_work_floats`). Later errors (a rollout failing:
+ * `CONSIM_STATUS_NOT_POSITIVE_DEFINITE`, `CONSIM_STATUS_NON_FINITE`) restore the policy's
+ * parameters; the rollout then holds the failed step's particles. Outputs are written only
+ * on success.
+ *
+ * # Safety
+ * Handles as for their deinit functions, distinct objects; arrays valid for their lengths,
+ * `work`, `costs` and `out_cost` writable and not overlapping anything else.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_imitation_optimise_reward(struct consim_world_t *world,
+                                                 struct consim_bnn_t *bnn,
+                                                 struct consim_rollout_t *rollout,
+                                                 struct consim_policy_t *policy,
+                                                 const float *w,
+                                                 size_t w_len,
+                                                 const float *npc,
+                                                 size_t npc_len,
+                                                 const float *x0_mean,
+                                                 size_t x0_mean_len,
+                                                 const float *x0_cov,
+                                                 size_t x0_cov_len,
+                                                 uint32_t termination_id,
+                                                 const struct consim_imitation_config_t *config,
+                                                 float *work,
+                                                 size_t work_len,
+                                                 float *costs,
+                                                 size_t costs_len,
+                                                 float *out_cost);
 
 /**
  * Writes the experiments' configuration of `method` (`CONSIM_LEARNER_METHOD_*`) for the

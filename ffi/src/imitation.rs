@@ -11,13 +11,16 @@ use crate::status::consim_status_t::{self, *};
 use crate::world::{consim_expert_config_t, consim_world_t, expert_style};
 use consim_core::bnn::MlpShape;
 use consim_core::error::ensure_finite;
+use consim_core::features::{Features, FEATURES};
 use consim_core::imitation::cost::{gaussian_kl, kl_work_floats};
+use consim_core::imitation::optimise::MAX_ITERATIONS;
 use consim_core::imitation::{
-    demonstrate, expert_moments, learn, AdamConfig, ImitationSystem, IterationReport, LearnConfig,
-    ReportSink,
+    demonstrate, expert_moments, learn, Adam, AdamConfig, ImitationSystem, IterationReport,
+    LearnConfig, PolicyOptimiser, ReportSink, RewardCost, Termination,
 };
 use consim_core::rollout::tape::{Tape, TapeConfig, TapeState};
 use consim_core::rollout::{InputScale, Rollout, RolloutConfig, RolloutState};
+use consim_core::sim::vehicle::STATE_DIM;
 use consim_core::sim::World;
 
 /// Largest state dimension accepted by `consim_imitation_kl` (its scratch is on the stack:
@@ -536,5 +539,238 @@ pub unsafe extern "C" fn consim_imitation_learn(
     for (o, v) in pv.high.iter_mut().zip([vp.max_steer, vp.max_accel]) {
         *o = v;
     }
+    CONSIM_STATUS_OK
+}
+
+/// Termination id of `consim_imitation_optimise_reward`: every predicted step's reward
+/// counts (the model's rollout never ends).
+pub const CONSIM_TERMINATION_NONE: u32 = 0;
+/// Termination id of `consim_imitation_optimise_reward`: a predicted particle's return ends
+/// at a collision as the ConSim episode does, smoothly: step `t` counts with the weight
+/// `Π_{s<t} (1 − φ_col(x_s))`, `φ_col` the collision feature (feature 4 of
+/// `consim_features_step`).
+pub const CONSIM_TERMINATION_COLLISION: u32 = 1;
+
+/// The core termination of a C id.
+fn termination(id: u32) -> Result<Termination, consim_status_t> {
+    match id {
+        CONSIM_TERMINATION_NONE => Ok(Termination::None),
+        CONSIM_TERMINATION_COLLISION => Ok(Termination::Collision),
+        _ => Err(CONSIM_STATUS_UNKNOWN_ENUM),
+    }
+}
+
+/// Floats of the work buffer of `consim_imitation_optimise_reward`: the tape, Adam's moments
+/// (`2P`), the cost per step (`policy_iterations`) and the optimiser's work.
+fn optimise_work_floats(p: usize, iterations: usize, tc: &TapeConfig) -> usize {
+    let rc = tc.rollout;
+    tc.floats_needed()
+        .saturating_add(p.saturating_mul(2))
+        .saturating_add(iterations)
+        .saturating_add(PolicyOptimiser::work_floats(p, rc.state_dim(), rc.horizon))
+}
+
+/// Writes to `*out_floats` the floats of the work buffer `consim_imitation_optimise_reward`
+/// needs for `rollout`, `policy` and `config`: the tape (as for
+/// `consim_imitation_work_floats`), Adam's moments, gradient and backups (`6P`), the cost
+/// of each step (`policy_iterations`), the cost's gradients `(H+1)(D+D²)` and its scratch
+/// (`max(7D² + 3D, 4D² + H + 2)`).
+///
+/// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_NON_FINITE`,
+/// `CONSIM_STATUS_INVALID_ARGUMENT` (a setting out of range, `tape_segment > H`),
+/// `CONSIM_STATUS_DIMENSION_MISMATCH` (the policy's shape differs from the rollout's policy).
+///
+/// # Safety
+/// Handles as for their deinit functions; `config` valid for reading; `out_floats` for
+/// writing one `size_t`.
+#[no_mangle]
+pub unsafe extern "C" fn consim_imitation_optimise_reward_work_floats(
+    rollout: *mut consim_rollout_t,
+    policy: *mut consim_policy_t,
+    config: *const consim_imitation_config_t,
+    out_floats: *mut usize,
+) -> consim_status_t {
+    // SAFETY: forwarded.
+    let out = tri!(unsafe { Out::new(out_floats) });
+    // SAFETY: forwarded.
+    let c = tri!(unsafe { input_value(config) });
+    // SAFETY: forwarded.
+    let (st, _) = tri!(unsafe { handle::get_with_arena::<RolloutState, _>(rollout) });
+    // SAFETY: forwarded.
+    let pv = tri!(unsafe { policy::view(policy) });
+    let rc = *st.config();
+    if rc.policy != pv.shape {
+        return CONSIM_STATUS_DIMENSION_MISMATCH;
+    }
+    let (lc, tc) = tri!(learn_config(&c, &rc));
+    out.write(optimise_work_floats(
+        pv.shape.param_count(),
+        lc.policy_iterations,
+        &tc,
+    ));
+    CONSIM_STATUS_OK
+}
+
+/// Driving from a learned reward (thesis section 6.2.3): one policy optimisation of
+/// Algorithm 3 on the model — `config->policy_iterations` times the particle rollout of
+/// `policy` through `bnn` (`rollout`'s fixed random numbers), the BPTT gradient of
+/// `J = −(1/K) Σ_k Σ_{t=1..H} S_t w·φ(x_t^k, npc_t)`, global-norm clipping to
+/// `config->clip` and an Adam step (`config->learning_rate`, `beta1`, `beta2`, `epsilon`;
+/// fresh moments) on the policy's parameters, in place, from their current values.
+///
+/// `w[CONSIM_FEATURES]`: reward weights over the five features of `consim_features_step`
+/// (dimensionless; e.g. a learner's posterior mean). `φ` is evaluated on `world`'s road
+/// (read only; its horizon `H` must be the rollout's) at the first four state dimensions of
+/// each particle (`[x, y, θ, v]`, m, rad, m/s) beside the NPC's state of step `t`,
+/// `npc[(H+1)·4]` (`[x, y, θ, v]` per step, e.g. recorded by `consim_world_run_expert`).
+/// `termination`: `CONSIM_TERMINATION_NONE` (`S_t = 1`) or `CONSIM_TERMINATION_COLLISION`
+/// (`S_t = Π_{s<t}(1 − φ_col(x_s))`). The rollouts start from `N(x0_mean[D], x0_cov[D·D])`.
+/// The policy's input scaling and action box are its own (`consim_policy_init`,
+/// `consim_policy_set_input_scale`). Of `config` the fields above and `tape_segment` are
+/// used; the others must be in their ranges. `costs`, if not NULL (`costs_len =
+/// policy_iterations`), receives `J` before each step; `*out_cost` receives `J` of the final
+/// parameters, and the rollout then holds their particles (`consim_rollout_particles`).
+/// Deterministic. Bounded work: `policy_iterations + 1` taped rollouts and
+/// `policy_iterations` backward passes.
+///
+/// Errors checked before anything changes: `CONSIM_STATUS_NULL_POINTER`,
+/// `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
+/// `CONSIM_STATUS_UNKNOWN_ENUM` (`termination`), `CONSIM_STATUS_NON_FINITE` (NaN/inf in a
+/// setting, `w`, `npc`, `x0_mean` or `x0_cov`), `CONSIM_STATUS_INVALID_ARGUMENT` (a setting
+/// out of range), `CONSIM_STATUS_DIMENSION_MISMATCH` (`w_len ≠ CONSIM_FEATURES`, `npc_len ≠
+/// (H+1)·4`, `x0` lengths ≠ `D`, `D²`, `D < 4`, the rollout's horizon ≠ the world's, the
+/// policy's shape ≠ the rollout's policy, the model's shape ≠ the rollout's, `costs_len`),
+/// `CONSIM_STATUS_BUFFER_TOO_SMALL` (`work_len` below
+/// `consim_imitation_optimise_reward_work_floats`). Later errors (a rollout failing:
+/// `CONSIM_STATUS_NOT_POSITIVE_DEFINITE`, `CONSIM_STATUS_NON_FINITE`) restore the policy's
+/// parameters; the rollout then holds the failed step's particles. Outputs are written only
+/// on success.
+///
+/// # Safety
+/// Handles as for their deinit functions, distinct objects; arrays valid for their lengths,
+/// `work`, `costs` and `out_cost` writable and not overlapping anything else.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn consim_imitation_optimise_reward(
+    world: *mut consim_world_t,
+    bnn: *mut consim_bnn_t,
+    rollout: *mut consim_rollout_t,
+    policy: *mut consim_policy_t,
+    w: *const f32,
+    w_len: usize,
+    npc: *const f32,
+    npc_len: usize,
+    x0_mean: *const f32,
+    x0_mean_len: usize,
+    x0_cov: *const f32,
+    x0_cov_len: usize,
+    termination_id: u32,
+    config: *const consim_imitation_config_t,
+    work: *mut f32,
+    work_len: usize,
+    costs: *mut f32,
+    costs_len: usize,
+    out_cost: *mut f32,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let wv = tri!(unsafe { input(w, w_len) });
+    // SAFETY: as above.
+    let npc = tri!(unsafe { input(npc, npc_len) });
+    // SAFETY: as above.
+    let m0 = tri!(unsafe { input(x0_mean, x0_mean_len) });
+    // SAFETY: as above.
+    let s0 = tri!(unsafe { input(x0_cov, x0_cov_len) });
+    // SAFETY: as above.
+    let c = tri!(unsafe { input_value(config) });
+    // SAFETY: as above.
+    let work = tri!(unsafe { output(work, work_len) });
+    // SAFETY: as above (NULL allowed).
+    let costs = tri!(unsafe { optional_output(costs, costs_len) });
+    // SAFETY: as above.
+    let out = tri!(unsafe { Out::new(out_cost) });
+    // SAFETY: as above.
+    let world = tri!(unsafe { handle::get::<World, _>(world) });
+    // SAFETY: as above.
+    let (model, _, _) = tri!(unsafe { bnn::open(bnn) });
+    // SAFETY: as above.
+    let (rst, rarena) = tri!(unsafe { handle::get_with_arena::<RolloutState, _>(rollout) });
+    // SAFETY: as above.
+    let pv = tri!(unsafe { policy::view(policy) });
+    let term = tri!(termination(termination_id));
+    let rc = *rst.config();
+    let (lc, tc) = tri!(learn_config(&c, &rc));
+    let wc = *world.config();
+    let (h, d) = (rc.horizon, rc.state_dim());
+    let shape = pv.shape;
+    let iters = lc.policy_iterations;
+    if wv.len() != FEATURES
+        || npc.len() != (h + 1) * STATE_DIM
+        || m0.len() != d
+        || s0.len() != d * d
+        || d < STATE_DIM
+        || wc.horizon as usize != h
+        || rc.policy != shape
+        || rc.dynamics != model.config().shape()
+        || costs.as_deref().is_some_and(|s| s.len() != iters)
+    {
+        return CONSIM_STATUS_DIMENSION_MISMATCH;
+    }
+    if iters > MAX_ITERATIONS {
+        return CONSIM_STATUS_INVALID_ARGUMENT;
+    }
+    tri_core!(ensure_finite(m0));
+    tri_core!(ensure_finite(s0));
+    let p = shape.param_count();
+    if work.len() < optimise_work_floats(p, iters, &tc) {
+        return CONSIM_STATUS_BUFFER_TOO_SMALL;
+    }
+    let features = tri_core!(Features::new(&wc));
+    let mut wa = [0.0f32; FEATURES];
+    wa.copy_from_slice(wv);
+    let cost = tri_core!(RewardCost::new(&features, wa, npc, h + 1, term));
+    let mut tst = tri_core!(TapeState::new(tc));
+    let Some((tarena, rest)) = work.split_at_mut_checked(tc.floats_needed()) else {
+        return CONSIM_STATUS_BUFFER_TOO_SMALL;
+    };
+    let Some((am, rest)) = rest.split_at_mut_checked(p) else {
+        return CONSIM_STATUS_BUFFER_TOO_SMALL;
+    };
+    let Some((av, rest)) = rest.split_at_mut_checked(p) else {
+        return CONSIM_STATUS_BUFFER_TOO_SMALL;
+    };
+    let Some((trace, ow)) = rest.split_at_mut_checked(iters) else {
+        return CONSIM_STATUS_BUFFER_TOO_SMALL;
+    };
+    let mut tape = tri_core!(Tape::attach(&mut tst, tarena));
+    let mut ro = tri_core!(Rollout::attach(rst, rarena));
+    let mut adam = tri_core!(Adam::new(lc.adam, am, av));
+    let opt = PolicyOptimiser {
+        model: &model,
+        shape,
+        low: pv.low,
+        high: pv.high,
+        scale: InputScale {
+            mean: pv.mean,
+            std: pv.std,
+        },
+        x0_mean: m0,
+        x0_cov: s0,
+        cost,
+    };
+    tri_core!(opt.run(
+        &mut ro,
+        &mut tape,
+        pv.params,
+        &mut adam,
+        iters,
+        Some(&mut *trace),
+        ow
+    ));
+    let j = tri_core!(opt.cost_of(&mut ro, &mut tape, pv.params, ow));
+    if let Some(o) = costs {
+        o.copy_from_slice(trace);
+    }
+    out.write(j);
     CONSIM_STATUS_OK
 }

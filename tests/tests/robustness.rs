@@ -11,6 +11,7 @@
 
 use consim::bnn::*;
 use consim::choice::*;
+use consim::imitation::*;
 use consim::math::*;
 use consim::posterior::*;
 use consim::query::*;
@@ -400,6 +401,19 @@ fn table() -> Vec<Row> {
             |f| run(f.ro, f.bnn, [3.0e38, 3.0e38], [1.0, 0.0, 0.0, 1.0]).0;
         "consim_rollout_run", "wrong handle type (model)" => CONSIM_STATUS_INVALID_HANDLE:
             |f| run(f.ro, f.post.cast(), [0.0, 0.5], [1.0, 0.0, 0.0, 1.0]).0;
+        "consim_imitation_optimise_reward", "NULL (w)" => CONSIM_STATUS_NULL_POINTER:
+            |f| { let (w, o) = (f.world, f.o()); optimise_reward(f, w, f.ro.cast(), std::ptr::null(), o) };
+        "consim_imitation_optimise_reward", "misaligned output (work)" => CONSIM_STATUS_MISALIGNED:
+            |f| { let (w, o) = (f.world, f.odd()); optimise_reward(f, w, f.ro.cast(), W5.as_ptr(), o) };
+        "consim_imitation_optimise_reward", "wrong handle type (world)" => CONSIM_STATUS_INVALID_HANDLE:
+            |f| { let o = f.o(); optimise_reward(f, f.bnn.cast(), f.ro.cast(), W5.as_ptr(), o) };
+        "consim_imitation_optimise_reward", "wrong handle type (policy)" => CONSIM_STATUS_INVALID_HANDLE:
+            |f| { let (w, o) = (f.world, f.o()); optimise_reward(f, w, f.ro.cast(), W5.as_ptr(), o) };
+        "consim_imitation_optimise_reward_work_floats", "NULL output" => CONSIM_STATUS_NULL_POINTER:
+            |f| {
+                let c = imitation_config();
+                consim_imitation_optimise_reward_work_floats(f.ro, f.ro.cast(), &c, null_mut())
+            };
         "consim_rollout_particles", "output length mismatch" => CONSIM_STATUS_DIMENSION_MISMATCH:
             |f| { let o = f.o(); consim_rollout_particles(f.ro, o, 3) };
         "consim_rollout_particles", "out of order (no successful run yet)" => CONSIM_STATUS_EMPTY:
@@ -513,6 +527,61 @@ unsafe fn synthesize(
             50,
             o.add(1600),
             o.add(1700),
+        )
+    }
+}
+
+/// Reward weights over the five features.
+const W5: [f32; 5] = [-0.4, 0.6, -0.65, 0.15, -0.15];
+
+fn imitation_config() -> consim_imitation_config_t {
+    let mut c = std::mem::MaybeUninit::uninit();
+    // SAFETY: valid out pointer.
+    assert_eq!(
+        unsafe { consim_imitation_config_default(1, c.as_mut_ptr()) },
+        CONSIM_STATUS_OK
+    );
+    // SAFETY: written on OK.
+    unsafe { c.assume_init() }
+}
+
+/// `consim_imitation_optimise_reward` with `world`, `policy` and `w` as given, the fixture's
+/// model and rollout, an overtaking NPC path and `work` (1024 floats) from the caller.
+///
+/// # Safety
+/// `f`'s buffers are live; `work` NULL, misaligned or 1024 writable floats.
+unsafe fn optimise_reward(
+    f: &mut Fx,
+    world: *mut consim_world_t,
+    policy: *mut consim::policy::consim_policy_t,
+    w: *const f32,
+    work: *mut f32,
+) -> consim_status_t {
+    let npc = [0.0f32; 149 * 4];
+    let (m0, c0) = ([0.0f32; 2], [1.0f32, 0.0, 0.0, 1.0]);
+    let c = imitation_config();
+    // SAFETY: forwarded from this function's contract; the cost output is f.out_i32 (4 bytes).
+    unsafe {
+        consim_imitation_optimise_reward(
+            world,
+            f.bnn,
+            f.ro,
+            policy,
+            w,
+            5,
+            npc.as_ptr(),
+            npc.len(),
+            m0.as_ptr(),
+            2,
+            c0.as_ptr(),
+            4,
+            CONSIM_TERMINATION_COLLISION,
+            &c,
+            work,
+            1024,
+            null_mut(),
+            0,
+            f.out_i32.as_mut_ptr().cast(),
         )
     }
 }
