@@ -8,18 +8,24 @@
 #   3. candidate-set queries, 80 queries, summing user, {ig, vr} x {joint, thesis};
 #   4. candidate-set queries, ig, joint, 40 queries, the same γ sweep;
 #   5. the scenario pictures (figures 3.3-3.6) with the scripted expert's trajectories;
-#   6. greedy vs two-step look-ahead query choice on APReL's synthetic tasks (40 tasks).
+#   6. greedy vs two-step look-ahead query choice on APReL's synthetic tasks (40 tasks);
+#   7. driving from a learned reward (thesis section 6.2.3, figures 6.3/6.4): per scenario
+#      (overtaking, merge, roundabout) the policy from the learned ŵ, the policy from w_true and
+#      the scripted expert on the true return, 5 seeds (the imitation example, --reward both).
 # Tables (means ± standard errors over seeds, paired differences to whole trajectories with a
 # within-noise verdict) are spliced into docs/results.md between the markers
 # `<!-- results:NAME -->` and `<!-- /results:NAME -->`; the figures replace docs/img's
 # goodness_*, pair_*, scatter_*, sweep_* and scenario_* files (stale ones are deleted).
 #
 # Usage: scripts/results.sh [--quick] [--seeds N] [--synth-seeds N] [--jobs N] [--splice-only]
+#                           [--reward-only]
 #   default: 20 seeds for every run (the issue's ask; about 40 CPU-minutes, run under nice);
 #   --synth-seeds N: seeds of runs 1-2 only (synthesis is ~4x the cost of the candidate set);
 #   --splice-only: no runs, only the figures and tables from the runs in target/results-runs;
 #   --quick: 3 seeds (2 synthesised), 10/20 queries, writes target/results-quick/ (results.md
-#   img/ and runs/) and leaves docs/ alone — a check of the pipeline (a few minutes).
+#   img/ and runs/) and leaves docs/ alone — a check of the pipeline (a few minutes);
+#   --reward-only: only run 7 (about 35 minutes per scenario on a loaded 2-core machine, the
+#   three scenarios in parallel; with --quick 2 seeds × 2 iterations × 20 policy steps).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 QUICK=0
@@ -27,6 +33,7 @@ SEEDS=20
 SYNTH_SEEDS=
 JOBS=2
 RUN=1
+CHAPTER6=1
 while [ $# -gt 0 ]; do
     case "$1" in
     --quick) QUICK=1 ;;
@@ -34,6 +41,7 @@ while [ $# -gt 0 ]; do
     --synth-seeds) SYNTH_SEEDS="$2"; shift ;;
     --jobs) JOBS="$2"; shift ;;
     --splice-only) RUN=0 ;;
+    --reward-only) CHAPTER6=0 ;;
     -h | --help) sed -n '2,25p' "$0"; exit 0 ;;
     *) echo "results.sh: unknown argument '$1'" >&2; exit 2 ;;
     esac
@@ -59,7 +67,22 @@ GAMMAS=0.9,0.95,0.98,0.99,1
 RUNS=${RUNS:-target/results-runs}
 mkdir -p "$RUNS" "$IMG"
 
+REWARD_SCENARIOS="overtaking merge roundabout"
 if [ "$RUN" = 1 ]; then
+    cargo build -q --release -p consim-core --example imitation
+    IM=${CARGO_TARGET_DIR:-target}/release/examples/imitation
+    if [ "$QUICK" = 1 ]; then RW="--seeds 2 --iterations 2 --policy-iterations 20"
+    else RW="--seeds 5 --iterations 6 --policy-iterations 150"; fi
+    for sc in $REWARD_SCENARIOS; do
+        rm -rf "$RUNS/reward-$sc" && mkdir -p "$RUNS/reward-$sc"
+        nice -n 10 "$IM" --scenario "$sc" $RW --particles 20 --reward both \
+            --termination collision --figures "$RUNS/reward-$sc/img" \
+            --csv "$RUNS/reward-$sc/iterations.csv" --table "$RUNS/reward-$sc/table.md" \
+            >"$RUNS/reward-$sc/log.txt" 2>&1 &
+    done
+    wait
+fi
+if [ "$RUN" = 1 ] && [ "$CHAPTER6" = 1 ]; then
     cargo build --release -q -p consim-core --example experiment --example draw_scenarios \
         --example lookahead
     BIN=${CARGO_TARGET_DIR:-target}/release/examples
@@ -76,15 +99,29 @@ if [ "$RUN" = 1 ]; then
         --out "$RUNS/lookahead.md" >/dev/null
 fi
 
+# Figures of run 7: figure 6.4's comparison and the first seed's last measurement per reward.
+rm -f "$IMG"/imitation_*_reward*.svg
+for sc in $REWARD_SCENARIOS; do
+    d="$RUNS/reward-$sc/img"
+    cp "$d/imitation_${sc}_reward_returns.svg" "$IMG/"
+    for r in learned true; do
+        last=$(ls "$d"/imitation_${sc}_reward-${r}_seed1_it*.svg | sort -V | tail -n 1)
+        cp "$last" "$IMG/imitation_${sc}_reward-${r}_seed1.svg"
+    done
+done
+[ "$CHAPTER6" = 1 ] || SKIP6=1
+
 # Figures: replace this script's files in $IMG.
-rm -f "$IMG"/goodness_*.svg "$IMG"/pair_*.svg "$IMG"/scatter_*.svg "$IMG"/sweep_*.svg \
+[ "${SKIP6:-0}" = 1 ] || rm -f "$IMG"/goodness_*.svg "$IMG"/pair_*.svg "$IMG"/scatter_*.svg "$IMG"/sweep_*.svg \
     "$IMG"/scenario_*.svg
+[ "${SKIP6:-0}" = 1 ] || {
 cp "$RUNS"/synth/img/goodness_*_{sum,g0.99}_*.svg "$RUNS"/synth/img/sweep_synth.svg \
     "$RUNS"/synth/img/{pair,scatter}_*_sum_*.svg "$IMG"/
 cp "$RUNS"/synth-whole/img/goodness_*.svg "$RUNS"/synth-whole/img/pair_*_sum_*.svg "$IMG"/
 cp "$RUNS"/cand/img/{goodness,pair}_*.svg "$RUNS"/cand/img/scatter_overtaking_*.svg \
     "$RUNS"/cand-sweep/img/sweep_cand.svg "$IMG"/
 for f in "$RUNS"/scenarios/*.svg; do cp "$f" "$IMG/scenario_$(basename "$f")"; done
+}
 
 # Tables: fragment NAME -> file.
 frag() {
@@ -107,6 +144,7 @@ frag() {
     cand) tail -n +3 "$RUNS/cand/summary.md" ;;
     cand-compare) cat "$RUNS/cand/compare_sum.md" ;;
     lookahead) cat "$RUNS/lookahead.md" ;;
+    reward-overtaking | reward-merge | reward-roundabout) cat "$RUNS/${1}/table.md" ;;
     *) echo "results.sh: unknown fragment '$1' in $DOC" >&2; return 1 ;;
     esac
 }
@@ -116,8 +154,11 @@ skip=0
 while IFS= read -r line || [ -n "$line" ]; do
     if [[ $line =~ ^\<\!--\ results:([a-z-]+)\ --\>$ ]]; then
         printf '%s\n' "$line" >>"$TMP"
-        frag "${BASH_REMATCH[1]}" >>"$TMP"
-        skip=1
+        # --reward-only keeps the other fragments' committed text.
+        if [ "$CHAPTER6" = 1 ] || [[ ${BASH_REMATCH[1]} == reward-* ]]; then
+            frag "${BASH_REMATCH[1]}" >>"$TMP"
+            skip=1
+        fi
     elif [[ $line =~ ^\<\!--\ /results:[a-z-]+\ --\>$ ]]; then
         printf '%s\n' "$line" >>"$TMP"
         skip=0
