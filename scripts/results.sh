@@ -51,6 +51,7 @@ SYNTH_ITERS=40
 CAND_ITERS=80
 DOC=docs/results.md
 IMG=docs/img
+DATA=docs/data
 if [ "$QUICK" = 1 ]; then
     SEEDS=3
     SYNTH_SEEDS=${SYNTH_SEEDS:-2}
@@ -60,6 +61,7 @@ if [ "$QUICK" = 1 ]; then
     cp docs/results.md target/results-quick/results.md
     DOC=target/results-quick/results.md
     IMG=target/results-quick/img
+    DATA=target/results-quick/data
     RUNS=target/results-quick/runs
 fi
 SYNTH_SEEDS=${SYNTH_SEEDS:-$SEEDS}
@@ -103,6 +105,9 @@ fi
 rm -f "$IMG"/imitation_*_reward*.svg
 for sc in $REWARD_SCENARIOS; do
     d="$RUNS/reward-$sc/img"
+    mkdir -p "$DATA"
+    cp "$RUNS/reward-$sc/log.txt" "$DATA/reward-policy-$sc.log"
+    cp "$RUNS/reward-$sc/iterations.csv" "$DATA/reward-policy-$sc.csv"
     cp "$d/imitation_${sc}_reward_returns.svg" "$IMG/"
     for r in learned true; do
         last=$(ls "$d"/imitation_${sc}_reward-${r}_seed1_it*.svg | sort -V | tail -n 1)
