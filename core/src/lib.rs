@@ -8,8 +8,9 @@
 //! expert distribution, KL cost and the Algorithm 3 loop [`imitation`]; figures 4.3–4.14 by
 //! `examples/imitation.rs --figures`), chapters 5–6 (preference learning with segmentation:
 //! [`features`], [`segment`], [`reward`], [`query`]) and driving from a learned reward
-//! (section 6.2.3, [`imitation::RewardCost`]; compared on the true reward by
-//! `examples/imitation.rs --reward`, with figures 6.3/6.4-style plots).
+//! (section 6.2.3, [`imitation::RewardCost`], the return ended at a predicted collision;
+//! compared on the true reward by `examples/imitation.rs --reward` on overtaking, merge and
+//! roundabout, with figures 6.3/6.4-style plots).
 //!
 //! Rules this crate keeps (see `DESIGN.md` section 3):
 //! - **No allocation**: neither `std` nor `alloc` is linked. Every buffer has a size fixed at
