@@ -1,6 +1,6 @@
 //! Drives `consim_imitation_optimise_reward` (driving from a learned reward, thesis section
 //! 6.2.3) on tiny live objects (overtaking with a horizon of 1..4 steps, an untrained model
-//! 5-4-10, K = 2 particles, policy 5-3-2) with arbitrary reward weights, NPC path, initial
+//! 5-4-10, K = 6 particles (D + 1), policy 5-3-2) with arbitrary reward weights, NPC path, initial
 //! moments, termination id, step count, Adam settings and array lengths (NaN, infinities and
 //! huge values included). Buffers are real (lengths never lie about memory). Checks: on every
 //! error the policy's memory and the cost output are unchanged; on success the cost is finite
@@ -50,7 +50,7 @@ const MARK: u32 = 0x7fc0_4321;
 fuzz_target!(|data: &[u8]| {
     let mut b = Bytes(data);
     let h = 1 + (b.u8() % 4) as usize;
-    let (d, k) = (5usize, 2u32);
+    let (d, k) = (5usize, 6u32);
     // SAFETY: every pointer is NULL or points to a live value/buffer of at least the given
     // length, as the C contract requires.
     unsafe {
