@@ -186,6 +186,26 @@ impl RolloutCost for TrajectoryCost<'_> {
     }
 }
 
+impl RolloutCost for RewardCost<'_> {
+    fn of_rollout(
+        &self,
+        rollout: &Rollout,
+        grad: Option<(&mut [f32], &mut [f32])>,
+        work: &mut [f32],
+    ) -> Result<f32> {
+        let c = rollout.config();
+        self.evaluate(
+            rollout.means()?,
+            rollout.covariances()?,
+            rollout.particles()?,
+            c.particles,
+            c.state_dim(),
+            grad,
+            work,
+        )
+    }
+}
+
 /// What a policy is optimised against: the dynamics model, the action bounds, the policy's
 /// input scaling, the initial state distribution and the cost (by default the imitation
 /// cost eq. 4.9).

@@ -32,13 +32,11 @@
 //! `L̄_t = lower(Σ_k g zᵀ)` with `z = L_t⁻¹(x − μ_t)`, and `∂J/∂Σ_t` the Cholesky adjoint of
 //! `L̄_t` ([`cholesky_backward`]). Step 0 does not depend on the policy and is left out.
 
-use super::optimise::RolloutCost;
 use crate::bnn::model::{carve, MAX_STATE};
 use crate::error::ensure_finite;
 use crate::features::{Features, COLLISION, FEATURES};
 use crate::math::linalg;
 use crate::rollout::tape::cholesky_backward;
-use crate::rollout::Rollout;
 use crate::sim::vehicle::{Action, State, STATE_DIM};
 use crate::{Error, Result};
 
@@ -270,26 +268,6 @@ fn dot(a: &[f32; FEATURES], b: &[f32; FEATURES]) -> f32 {
         s += x * y;
     }
     s
-}
-
-impl RolloutCost for RewardCost<'_> {
-    fn of_rollout(
-        &self,
-        rollout: &Rollout,
-        grad: Option<(&mut [f32], &mut [f32])>,
-        work: &mut [f32],
-    ) -> Result<f32> {
-        let c = rollout.config();
-        self.evaluate(
-            rollout.means()?,
-            rollout.covariances()?,
-            rollout.particles()?,
-            c.particles,
-            c.state_dim(),
-            grad,
-            work,
-        )
-    }
 }
 
 #[cfg(test)]
