@@ -23,6 +23,7 @@ use crate::status::consim_status_t::{self, *};
 use consim_core::learn::{
     Ask, Learner, LearnerConfig, LearnerState, Method, SelectivePair, Trajectory, DEFAULT_SAMPLES,
 };
+use consim_core::reward::misspecified::{UserModel, CELLS};
 use consim_core::reward::{Answer, MAX_DIM};
 use consim_core::scenario::Scenario;
 use consim_core::sim::World;
@@ -42,6 +43,20 @@ pub const CONSIM_SELECTIVE_PAIR_WHOLE_INFORMATION: u32 = 0;
 /// Selective pair: the pair maximises the joint information of `selective_cuts` equal frozen
 /// segments (segment-aware synthesis, the experiments' default).
 pub const CONSIM_SELECTIVE_PAIR_JOINT_INFORMATION: u32 = 1;
+/// User model `consim_learner_config_t.model`: the thesis' summing user with known β (eq.
+/// 5.7; the default).
+pub const CONSIM_LEARNER_MODEL_SUMMING: u32 = 0;
+/// User model: the discount γ ∈ {0.9, 0.95, 0.98, 0.99, 1} of a myopic user unknown on a
+/// grid, β known (issue 17; the learner's estimate is the grid posterior's).
+pub const CONSIM_LEARNER_MODEL_GAMMA: u32 = 1;
+/// User model: the rationality multiplier s ∈ {0.5, 1, 2, 4, 8} of β unknown, summed
+/// features.
+pub const CONSIM_LEARNER_MODEL_BETA: u32 = 2;
+/// User model: γ and s unknown (all 25 cells).
+pub const CONSIM_LEARNER_MODEL_GAMMA_BETA: u32 = 3;
+/// Cells of the grid user models (`consim_learner_model_weights`): 5 discounts × 5
+/// rationality multipliers, γ-major.
+pub const CONSIM_LEARNER_MODEL_CELLS: u32 = 25;
 /// `consim_learner_query_t.ask`: no query is open.
 pub const CONSIM_LEARNER_ASK_NONE: u32 = 0;
 /// Ask about the whole pair (one answer).
@@ -58,7 +73,8 @@ pub const CONSIM_LEARNER_MAX_STEPS: u32 = 4096;
 pub const CONSIM_LEARNER_MAX_SEGMENTS: u32 = 64;
 
 const _: () = assert!(
-    CONSIM_LEARNER_DEFAULT_SAMPLES as usize == DEFAULT_SAMPLES
+    CONSIM_LEARNER_MODEL_CELLS as usize == consim_core::reward::misspecified::CELLS
+        && CONSIM_LEARNER_DEFAULT_SAMPLES as usize == DEFAULT_SAMPLES
         && CONSIM_LEARNER_MAX_STEPS as usize == consim_core::learn::MAX_STEPS
         && CONSIM_LEARNER_MAX_SEGMENTS as usize == consim_core::learn::MAX_QUERY_SEGMENTS
 );
@@ -79,7 +95,23 @@ pub struct consim_learner_t {
 /// `consim_posterior_init`; `synthesis` as `consim_query_synthesize` except: `horizon` is the
 /// synthesised length (steps, `≤ max_steps`, `≤ 200`), **0 disables synthesis** (no work
 /// memory); `objective`, `segments`, `segment_ends`, `seed` and `world_seed` are ignored (set
-/// per query); `scenario` gives the car whose control bounds apply.
+/// per query); `scenario` gives the car whose control bounds apply; `model`
+/// `CONSIM_LEARNER_MODEL_*` (a grid model needs strict answers, `posterior.delta == 0`,
+/// else `CONSIM_STATUS_INVALID_ARGUMENT`); `model_samples` 0 (the posterior's M) or
+/// `2..=65536`.
+///
+/// **User model** (`model`, issue 17): with a grid model the learner keeps, besides its
+/// summing posterior (which still chooses every query: candidates, synthesis, the selective
+/// segment, `consim_learner_information`), a grid posterior over w with the user's
+/// discount γ and/or rationality multiplier unknown, fed the same answers with the
+/// discounted feature differences of the asked steps; `consim_learner_mean`, `_covariance`,
+/// `_goodness` and `_alignment` read the grid posterior, `consim_learner_model_weights` its
+/// cell weights. Supported: every method, acquisition and query source. Not supported:
+/// `consim_learner_answer_deferred` (`CONSIM_STATUS_INVALID_ARGUMENT`), "about equal"
+/// answers, answers past `posterior.evidence_capacity` (`CONSIM_STATUS_CAPACITY_EXCEEDED`:
+/// the grid does not fold). Its memory is in `consim_learner_footprint` (not in
+/// `CONSIM_LEARNER_FOOTPRINT`, which is the summing model's): `4·(C·(5·d + 1) + M_g·(d + 3) +
+/// 2·d²)` more bytes (`C` the evidence capacity, `M_g` the grid's particles).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct consim_learner_config_t {
@@ -106,6 +138,10 @@ pub struct consim_learner_config_t {
     pub posterior: consim_posterior_config_t,
     /// Synthesis settings (default: the library's, horizon 148).
     pub synthesis: consim_synthesis_config_t,
+    /// `CONSIM_LEARNER_MODEL_*` (default summing).
+    pub model: u32,
+    /// Particles of a grid model's posterior (0, the default: `posterior.samples`).
+    pub model_samples: u32,
 }
 
 /// The open query, as `consim_learner_query` reports it.
@@ -163,6 +199,8 @@ pub(crate) fn to_core(c: &consim_learner_config_t) -> Result<LearnerConfig, cons
         synthesis,
         max_steps: c.max_steps as usize,
         max_candidates: c.max_candidates as usize,
+        model: UserModel::from_u32(c.model).ok_or(CONSIM_STATUS_UNKNOWN_ENUM)?,
+        model_samples: c.model_samples as usize,
     };
     cfg.validate().map_err(consim_status_t::from)?;
     Ok(cfg)
@@ -304,6 +342,8 @@ pub unsafe extern "C" fn consim_learner_config_default(
         },
         posterior,
         synthesis,
+        model: CONSIM_LEARNER_MODEL_SUMMING,
+        model_samples: 0,
     });
     CONSIM_STATUS_OK
 }
@@ -891,7 +931,8 @@ unsafe fn answer_with(
 /// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (no open query),
 /// `CONSIM_STATUS_DIMENSION_MISMATCH` (`k != questions`), `CONSIM_STATUS_INVALID_ARGUMENT`
 /// (an unknown code, or 0 with `delta == 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED` (`k > 64`,
-/// or the store is full and cannot be folded: `delta > 0` or the Metropolis sampler).
+/// or the store is full and cannot be folded: `delta > 0` or the Metropolis sampler; with a
+/// grid user model, when `posterior.evidence_capacity` answers are stored).
 ///
 /// # Safety
 /// `learner` as for `consim_learner_deinit`; `answers` valid for reading `k` `int32_t`.
@@ -915,7 +956,9 @@ pub unsafe extern "C" fn consim_learner_answer(
 /// calls with the same budgets give the same bits, and run to completion the result is
 /// bit-identical to `consim_learner_answer`. Cost on a Cortex-M4F: docs/data-sheet.md.
 ///
-/// Errors (nothing changes): as `consim_learner_answer`.
+/// Errors (nothing changes): as `consim_learner_answer`; `CONSIM_STATUS_INVALID_ARGUMENT`
+/// for a learner with a grid user model (`consim_learner_config_t.model`: its update cannot
+/// be deferred).
 ///
 /// # Safety
 /// As `consim_learner_answer`.
@@ -1011,6 +1054,40 @@ pub unsafe extern "C" fn consim_learner_mean(
                 .ok_or(CONSIM_STATUS_DIMENSION_MISMATCH)?;
             l.mean(m).map_err(consim_status_t::from)?;
             o.iter_mut().zip(m.iter()).for_each(|(d, v)| *d = *v);
+            Ok(())
+        })
+    });
+    CONSIM_STATUS_OK
+}
+
+/// The grid user model's cell weights P(c | answers) into `out` (`out_len ==
+/// CONSIM_LEARNER_MODEL_CELLS`, γ-major: cell `5·i + j` is γ ∈ {0.9, 0.95, 0.98, 0.99, 1}[i]
+/// and β multiplier ∈ {0.5, 1, 2, 4, 8}[j]); they sum to 1, cells outside the model are 0.
+///
+/// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH` (`out_len`),
+/// `CONSIM_STATUS_INVALID_ARGUMENT` (a learner with the summing model).
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; `out` valid for writing `out_len` floats.
+#[no_mangle]
+pub unsafe extern "C" fn consim_learner_model_weights(
+    learner: *mut consim_learner_t,
+    out: *mut f32,
+    out_len: usize,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let o = tri!(unsafe { output(out, out_len) });
+    if out_len != CELLS {
+        return CONSIM_STATUS_DIMENSION_MISMATCH;
+    }
+    // SAFETY: forwarded.
+    tri!(unsafe {
+        with_learner(learner, |l| {
+            let g = l.grid().ok_or(CONSIM_STATUS_INVALID_ARGUMENT)?;
+            let mut c = [0.0f32; CELLS];
+            g.cell_weights(&mut c);
+            o.iter_mut().zip(c.iter()).for_each(|(d, v)| *d = *v);
             Ok(())
         })
     });

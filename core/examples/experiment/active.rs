@@ -31,9 +31,7 @@ pub use consim_core::learn::Method;
 pub use consim_core::learn::SelectivePair;
 use consim_core::learn::{Learner, LearnerConfig, Trajectory};
 use consim_core::query::{self, Acquisition};
-use consim_core::reward::misspecified::{
-    discounted_features, GridPosterior, BETA_CELLS, BETA_SCALES, CELLS, GAMMAS, GAMMA_CELLS,
-};
+pub use consim_core::reward::misspecified::UserModel as Model;
 use consim_core::reward::{Answer, PosteriorConfig, SimulatedUser, UserConfig};
 use consim_core::rng::{Rng, StreamId};
 use consim_core::scenario::{Scenario, ScenarioConfig};
@@ -57,61 +55,9 @@ pub const SYNTH_HORIZON: u32 = 148;
 pub const SELECTIVE_CUTS: u32 = 3;
 /// All methods in loop order.
 pub const METHODS: [Method; 3] = Method::ALL;
-/// Particles of the grid user model's posterior ([`Model::Grid`]).
+/// Particles of the grid user model's posterior (`LearnerConfig::model_samples` of a grid
+/// [`Model`]).
 pub const GRID_SAMPLES: usize = 512;
-/// Answers the grid user model's posterior can store (8 segments × 40 queries, doubled).
-pub const GRID_CAPACITY: usize = 640;
-
-/// The user model the reported posterior assumes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Model {
-    /// The thesis' summing user with known β (the learner's own posterior; default).
-    Summing,
-    /// The discount γ and the rationality β unknown on a grid
-    /// (`consim_core::reward::misspecified`): a [`GridPosterior`] per method, fed the same
-    /// questions and answers as the learner (which still chooses the queries with its
-    /// summing posterior); m and alignment are the grid posterior's.
-    Grid,
-    /// [`Model::Grid`] with γ alone unknown (β known: the cells of multiplier 1).
-    GridGamma,
-    /// [`Model::Grid`] with β alone unknown (γ = 1: the summing features).
-    GridBeta,
-}
-
-impl Model {
-    /// The grid cells of the model (`γ`-major), `None` for [`Model::Summing`].
-    fn cells(self) -> Option<[bool; CELLS]> {
-        let mut c = [false; CELLS];
-        for (i, x) in c.iter_mut().enumerate() {
-            let (g, b) = (i / BETA_CELLS, i % BETA_CELLS);
-            *x = match self {
-                Model::Summing => return None,
-                Model::Grid => true,
-                Model::GridGamma => BETA_SCALES[b] == 1.0,
-                Model::GridBeta => g + 1 == GAMMA_CELLS,
-            };
-        }
-        Some(c)
-    }
-}
-
-type Grid = GridPosterior<FEATURES, GRID_CAPACITY, GRID_SAMPLES>;
-
-/// The `G` discounted differences `Φ_γ(a) − Φ_γ(b)` over the question's steps (each
-/// trajectory's steps clipped to its length), for every `γ` of [`GAMMAS`], appended to `out`.
-fn grid_psis(a: &Traj, b: &Traj, range: (usize, usize), out: &mut Vec<f32>) -> Result<(), String> {
-    fn rows(t: &Traj, range: (usize, usize)) -> &[f32] {
-        let (s, e) = (range.0.min(t.n), range.1.min(t.n));
-        &t.phi_steps[s * FEATURES..e * FEATURES]
-    }
-    for &g in &GAMMAS {
-        let (mut fa, mut fb) = ([0.0f32; FEATURES], [0.0f32; FEATURES]);
-        discounted_features(rows(a, range), FEATURES, g, &mut fa).map_err(|e| format!("{e:?}"))?;
-        discounted_features(rows(b, range), FEATURES, g, &mut fb).map_err(|e| format!("{e:?}"))?;
-        out.extend(fa.iter().zip(&fb).map(|(x, y)| x - y));
-    }
-    Ok(())
-}
 
 /// Configuration of one run.
 #[derive(Clone, Copy, Debug)]
@@ -135,7 +81,9 @@ pub struct RunConfig {
     /// [`SelectivePair::JointInformation`] the segment-aware variant (the default; the only one
     /// `consim_demo` runs).
     pub selective_pair: SelectivePair,
-    /// The user model of the reported posterior ([`Model::Summing`] = the thesis).
+    /// The learners' user model (`LearnerConfig::model`; [`Model::Summing`] = the thesis):
+    /// with a grid model m and alignment are its posterior's, the queries still the summing
+    /// posterior's.
     pub model: Model,
 }
 
@@ -349,6 +297,8 @@ pub fn learner_config(cfg: &RunConfig, sc: &ScenarioConfig, method: Method) -> L
         synthesis,
         max_steps: (sc.horizon.max(SYNTH_HORIZON)) as usize,
         max_candidates: cfg.candidates,
+        model: cfg.model,
+        model_samples: GRID_SAMPLES,
     }
 }
 
@@ -416,23 +366,10 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
             .map_err(|e| format!("user: {e:?}"))?,
         );
     }
-    let mut grids: Vec<Box<Grid>> = Vec::new();
-    if let Some(cells) = cfg.model.cells() {
-        for c in &configs {
-            let mut g = Box::new(Grid::ZEROED);
-            g.init_cells(c.posterior.beta, c.seed, cells)
-                .map_err(|e| format!("grid: {e:?}"))?;
-            grids.push(g);
-        }
-    }
-    let measure = |k: usize, l: &Learner<'_>, grids: &[Box<Grid>]| -> Result<(f32, f32), String> {
-        let r = match grids.get(k) {
-            Some(g) => (g.goodness(&W_TRUE), g.alignment(&W_TRUE)),
-            None => (l.goodness(&W_TRUE), l.alignment(&W_TRUE)),
-        };
+    let measure = |l: &Learner<'_>| -> Result<(f32, f32), String> {
         Ok((
-            r.0.map_err(|e| format!("{e:?}"))?,
-            r.1.map_err(|e| format!("{e:?}"))?,
+            l.goodness(&W_TRUE).map_err(|e| format!("{e:?}"))?,
+            l.alignment(&W_TRUE).map_err(|e| format!("{e:?}"))?,
         ))
     };
     let mut rng = Rng::stream(cfg.seed, StreamId(CAND_STREAM));
@@ -442,7 +379,7 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
         .collect();
     let empty = Traj::default();
     for (k, l) in learners.iter().enumerate() {
-        let (m, align) = measure(k, l, &grids)?;
+        let (m, align) = measure(l)?;
         let point = Point {
             m,
             align,
@@ -493,18 +430,10 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
                 (&cands[i], &cands[j])
             };
             let mut ans = Vec::with_capacity(l.questions());
-            let mut gpsis = Vec::new();
             for q in 0..l.questions() {
                 let qn = l.question(q).ok_or("question")?;
                 let range = (qn.steps.start, qn.steps.end);
                 ans.push(answer(user, a, b, range, qn.psi)?);
-                if !grids.is_empty() {
-                    grid_psis(a, b, range, &mut gpsis)?;
-                }
-            }
-            if let Some(g) = grids.get_mut(k) {
-                g.update_many(&gpsis, &ans)
-                    .map_err(|e| format!("grid update: {e:?}"))?;
             }
             let ends = l.segment_ends().to_vec();
             let segments = l.segments();
@@ -513,7 +442,7 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
                 _ => None,
             };
             l.answer(&ans).map_err(|e| format!("update: {e:?}"))?;
-            let (m, align) = measure(k, l, &grids)?;
+            let (m, align) = measure(l)?;
             let point = Point {
                 m,
                 align,

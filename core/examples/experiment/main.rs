@@ -13,8 +13,10 @@
 //! Full run: 5 scenarios × {ig, vr} × {joint, thesis} × 20 seeds × 40 iterations. `--quick`:
 //! 5 scenarios × ig × joint × 4 seeds × 20 iterations. Results go to a temporary folder next
 //! to `--out` (default `results/`) that is renamed to `--out` only when everything is written.
-//! `--model grid` reports m of the grid-marginalised user model (`reward::misspecified`)
-//! fed the learners' questions and answers. `--bits` prints one run's curves in the machine-readable form of `consim_demo --bits`.
+//! `--model grid|grid-gamma|grid-beta` gives the learners that user model
+//! (`LearnerConfig::model`: γ and β, γ alone, β alone on the grid of `reward::misspecified`,
+//! 512 grid particles); m and alignment are then its posterior's, the queries still chosen by
+//! the summing posterior (the same queries and answers as `--model summing`). `--bits` prints one run's curves in the machine-readable form of `consim_demo --bits`.
 mod active;
 
 use active::{Method, Model, Point, RunConfig, SelectivePair, METHODS};
@@ -180,9 +182,9 @@ fn parse() -> Result<Args, String> {
                 let s = it.next().ok_or("--model needs summing, grid, grid-gamma or grid-beta")?;
                 a.model = match s.as_str() {
                     "summing" => Model::Summing,
-                    "grid" => Model::Grid,
-                    "grid-gamma" => Model::GridGamma,
-                    "grid-beta" => Model::GridBeta,
+                    "grid" => Model::GammaBeta,
+                    "grid-gamma" => Model::Gamma,
+                    "grid-beta" => Model::Beta,
                     _ => {
                         return Err(format!(
                             "unknown model '{s}' (summing, grid, grid-gamma, grid-beta)"
@@ -584,8 +586,10 @@ fn header(a: &Args) -> String {
         match a.model {
             Model::Summing => format!("{} particles", a.samples),
             m => format!(
-                "m of the grid user model {m:?} ({} particles)",
-                active::GRID_SAMPLES
+                "m of the learner's grid user model {} ({} grid particles; queries by its {}-particle summing posterior)",
+                m.name(),
+                active::GRID_SAMPLES,
+                a.samples
             ),
         },
         if a.synth {

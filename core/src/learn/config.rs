@@ -4,6 +4,7 @@
 //! fix the learner's footprint.
 
 use crate::query::{Acquisition, SynthesisConfig, SynthesisWork};
+use crate::reward::misspecified::{GridConfig, UserModel};
 use crate::reward::PosteriorConfig;
 use crate::segment::{work_len, SegmentConfig};
 use crate::{Error, Result};
@@ -111,6 +112,14 @@ pub struct LearnerConfig {
     pub max_steps: usize,
     /// Largest candidate set, `2..=MAX_CANDIDATES` (or 0: no candidate queries).
     pub max_candidates: usize,
+    /// The user model of the learner's estimate (issue 17 item 6; module documentation of
+    /// [`super`], *User model*): [`UserModel::Summing`] (the thesis, default) or a grid
+    /// posterior over the discount γ and/or the rationality β
+    /// ([`crate::reward::misspecified`]).
+    pub model: UserModel,
+    /// Particles of the grid posterior (`0`: the posterior's `M`); unused with
+    /// [`UserModel::Summing`].
+    pub model_samples: usize,
 }
 
 /// The learner's arena regions, in order: `4`-float rows (states of A and B, `S + 1` rows
@@ -130,6 +139,8 @@ pub(crate) struct Layout {
     pub synthesis: usize,
     /// Folded evidence `H` (`d²`) and `b` (`d`), [`crate::reward::fold`].
     pub fold: usize,
+    /// The grid posterior ([`GridConfig::floats_needed`], 0 for the summing model).
+    pub grid: usize,
 }
 
 impl Layout {
@@ -142,9 +153,9 @@ impl Layout {
     }
 
     /// Offsets of the float regions (posterior, actions A, features A, actions B,
-    /// features B, psis, candidates, synthesis, fold) and the end, relative to the float
-    /// part.
-    pub const fn floats(&self) -> Option<[usize; 10]> {
+    /// features B, psis, candidates, synthesis, fold, grid) and the end, relative to the
+    /// float part.
+    pub const fn floats(&self) -> Option<[usize; 11]> {
         let sizes = [
             self.posterior,
             self.actions,
@@ -155,8 +166,9 @@ impl Layout {
             self.candidates,
             self.synthesis,
             self.fold,
+            self.grid,
         ];
-        let mut out = [0usize; 10];
+        let mut out = [0usize; 11];
         let mut i = 0;
         while i < sizes.len() {
             out[i + 1] = match out[i].checked_add(sizes[i]) {
@@ -173,7 +185,7 @@ impl Layout {
         let (Some(r), Some(f)) = (self.rows(), self.floats()) else {
             return None;
         };
-        match f[9].checked_add(3) {
+        match f[10].checked_add(3) {
             Some(v) => r.checked_add(v / 4),
             None => None,
         }
@@ -202,7 +214,30 @@ impl LearnerConfig {
             synthesis,
             max_steps: 512,
             max_candidates: 64,
+            model: UserModel::Summing,
+            model_samples: 0,
         }
+    }
+
+    /// The grid posterior's configuration (`None` for [`UserModel::Summing`]): the model's
+    /// cells, the posterior's dimension, evidence capacity and base β, `model_samples`
+    /// particles (or the posterior's `M`).
+    pub const fn grid_config(&self) -> Option<GridConfig> {
+        if matches!(self.model, UserModel::Summing) {
+            return None;
+        }
+        let p = &self.posterior;
+        Some(GridConfig {
+            model: self.model,
+            dim: p.dim,
+            samples: if self.model_samples == 0 {
+                p.samples
+            } else {
+                self.model_samples
+            },
+            capacity: p.evidence_capacity,
+            beta: p.beta,
+        })
     }
 
     /// Feature dimension `d` (the posterior's).
@@ -228,6 +263,10 @@ impl LearnerConfig {
                 SynthesisWork::floats_needed(self.synthesis.horizon as usize)
             },
             fold: d.saturating_mul(d).saturating_add(d),
+            grid: match self.grid_config() {
+                Some(g) => g.floats_needed(),
+                None => 0,
+            },
         }
     }
 
@@ -236,7 +275,8 @@ impl LearnerConfig {
     /// rows, the posterior's ([`PosteriorConfig::floats_needed`]), actions and features of
     /// A and B (`S·(2 + d)` each), segment queries `64·d`, candidate totals `N·d`, the
     /// synthesis work ([`SynthesisWork::floats_needed`] of the horizon, 0 without
-    /// synthesis) and the folded evidence `d² + d`. 0 if it overflows (such a configuration fails
+    /// synthesis), the folded evidence `d² + d` and the grid posterior
+    /// ([`GridConfig::floats_needed`], 0 for the summing model). 0 if it overflows (such a configuration fails
     /// [`LearnerConfig::validate`]).
     pub const fn rows_needed(&self) -> usize {
         match self.layout().total_rows() {
@@ -303,8 +343,18 @@ impl LearnerConfig {
     /// > max_steps` or `max_candidates == 1`; the other synthesis settings are checked
     /// against the world's vehicle by each synthesis ([`SynthesisConfig::validate`]); [`Error::CapacityExceeded`] for sizes above
     /// [`MAX_STEPS`], [`MAX_CANDIDATES`] or [`MAX_QUERY_SEGMENTS`].
+    ///
+    /// A grid model ([`LearnerConfig::model`]): as [`GridConfig::validate`], and
+    /// [`Error::InvalidArgument`] with "about equal" answers (`δ > 0`: the grid's
+    /// likelihood is the strict one).
     pub fn validate(&self) -> Result<()> {
         self.posterior.validate()?;
+        if let Some(g) = self.grid_config() {
+            g.validate()?;
+            if self.posterior.delta > 0.0 {
+                return Err(Error::InvalidArgument);
+            }
+        }
         if self.acquisition == Acquisition::JointInformation {
             return Err(Error::InvalidArgument);
         }

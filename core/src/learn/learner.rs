@@ -5,6 +5,7 @@ use crate::math::copy_prefix;
 use crate::query::{self, PairBuffers, SynthesisWork};
 use crate::reward::evidence::EvidenceView;
 use crate::reward::fold::{accumulate_laplace, QuadraticPrior};
+use crate::reward::misspecified::{GridPosterior, GridState};
 use crate::reward::{check_psi, Answer, Posterior, PosteriorState, Sampler, MAX_DIM, MAX_PSI_NORM};
 use crate::segment::{segment_pair, segment_psi, Segmentation};
 use crate::sim::World;
@@ -116,6 +117,8 @@ pub struct LearnerState {
     pub(crate) folded: u32,
     /// Queries closed by a "can't tell" ([`Learner::skip`]; no evidence).
     pub(crate) skipped: u32,
+    /// The grid posterior's state (a grid [`LearnerConfig::model`] only).
+    pub(crate) grid: Option<GridState>,
 }
 
 impl LearnerState {
@@ -232,10 +235,16 @@ fn split_words(words: &mut [u32]) -> Result<(&mut [u32], &mut [u32], &mut [u32])
 /// Words of the word arena besides the segmentation work: segment ends and kept indices.
 pub(crate) const QUERY_WORDS: usize = 2 * MAX_QUERY_SEGMENTS;
 
-/// A learner arena split into `(rows, posterior, rest)`.
-type ArenaParts<'b> = (&'b mut [[f32; 4]], &'b mut [f32], &'b mut [f32]);
+/// A learner arena split into `(rows, posterior, rest, grid)`.
+type ArenaParts<'b> = (
+    &'b mut [[f32; 4]],
+    &'b mut [f32],
+    &'b mut [f32],
+    &'b mut [f32],
+);
 
-/// Splits a learner arena into `(rows, posterior, rest)`.
+/// Splits a learner arena into `(rows, posterior, rest, grid)` (the grid region is empty
+/// for the summing model).
 fn split_arena<'b>(cfg: &LearnerConfig, arena: &'b mut [[f32; 4]]) -> Result<ArenaParts<'b>> {
     let rows = cfg.layout().rows().ok_or(Error::CapacityExceeded)?;
     let (r, flat) = arena
@@ -245,7 +254,31 @@ fn split_arena<'b>(cfg: &LearnerConfig, arena: &'b mut [[f32; 4]]) -> Result<Are
         .as_flattened_mut()
         .split_at_mut_checked(cfg.posterior.floats_needed())
         .ok_or(Error::BufferTooSmall)?;
-    Ok((r, p, rest))
+    let grid = float_region(cfg, 9);
+    let (rest, tail) = rest
+        .split_at_mut_checked(grid.start)
+        .ok_or(Error::BufferTooSmall)?;
+    let g = tail.get_mut(..grid.len()).ok_or(Error::BufferTooSmall)?;
+    Ok((r, p, rest, g))
+}
+
+/// The grid posterior of a state over its arena region (`None` for the summing model).
+///
+/// # Errors
+/// [`Error::InvalidArgument`] if the state's grid does not match the configuration's model;
+/// as [`GridPosterior::attach`].
+fn attach_grid<'b>(
+    cfg: &LearnerConfig,
+    state: &Option<GridState>,
+    arena: &'b mut [f32],
+) -> Result<Option<GridPosterior<'b>>> {
+    match (cfg.grid_config(), state) {
+        (None, None) => Ok(None),
+        (Some(g), Some(st)) if st.config() == &g => {
+            Ok(Some(GridPosterior::attach(st.clone(), arena)?))
+        }
+        _ => Err(Error::InvalidArgument),
+    }
 }
 
 /// A learner's scalar state held by value (the default of [`Learner`]).
@@ -276,6 +309,7 @@ where
 {
     st: S,
     post: Posterior<'a>,
+    grid: Option<GridPosterior<'a>>,
     rows: &'a mut [[f32; 4]],
     store: &'a mut [f32],
     words: &'a mut [u32],
@@ -292,11 +326,13 @@ impl<'a, 's> Learner<'a, &'s mut LearnerState> {
         arena: &'a mut [[f32; 4]],
         words: &'a mut [u32],
     ) -> Result<Self> {
-        let (rows, pa, store) = check_attach(slot, arena, words)?;
+        let (rows, pa, store, ga) = check_attach(slot, arena, words)?;
+        let grid = attach_grid(&slot.cfg, &slot.grid, ga)?;
         let post = Posterior::attach(slot.posterior.clone(), pa)?;
         Ok(Learner {
             st: slot,
             post,
+            grid,
             rows,
             store,
             words,
@@ -307,10 +343,16 @@ impl<'a, 's> Learner<'a, &'s mut LearnerState> {
     /// failed call leaves every byte of the slot, padding included, as it was) and releases
     /// it.
     pub fn finish(self) {
-        let Learner { st, post, .. } = self;
+        let Learner { st, post, grid, .. } = self;
         let new = post.into_state();
         if st.posterior != new {
             st.posterior = new;
+        }
+        if let Some(g) = grid {
+            let new = Some(g.into_state());
+            if st.grid != new {
+                st.grid = new;
+            }
         }
     }
 }
@@ -347,7 +389,11 @@ impl<'a> Learner<'a> {
         if arena.len() < cfg.rows_needed() || words.len() < Self::words_for(&cfg) {
             return Err(Error::BufferTooSmall);
         }
-        let (rows, pa, store) = split_arena(&cfg, arena)?;
+        let (rows, pa, store, ga) = split_arena(&cfg, arena)?;
+        let grid = match cfg.grid_config() {
+            Some(g) => Some(GridPosterior::new(g, ga, cfg.seed)?),
+            None => None,
+        };
         let post = Posterior::new(cfg.posterior, pa, cfg.seed)?;
         rows.iter_mut().for_each(|v| *v = [0.0; 4]);
         store.iter_mut().for_each(|v| *v = 0.0);
@@ -366,8 +412,10 @@ impl<'a> Learner<'a> {
                 queries: 0,
                 folded: 0,
                 skipped: 0,
+                grid: grid.as_ref().map(|g| g.state().clone()),
             }),
             post,
+            grid,
             rows,
             store,
             words,
@@ -386,11 +434,13 @@ impl<'a> Learner<'a> {
         arena: &'a mut [[f32; 4]],
         words: &'a mut [u32],
     ) -> Result<Self> {
-        let (rows, pa, store) = check_attach(&state, arena, words)?;
+        let (rows, pa, store, ga) = check_attach(&state, arena, words)?;
+        let grid = attach_grid(&state.cfg, &state.grid, ga)?;
         let post = Posterior::attach(state.posterior.clone(), pa)?;
         Ok(Learner {
             st: OwnedState(state),
             post,
+            grid,
             rows,
             store,
             words,
@@ -401,6 +451,7 @@ impl<'a> Learner<'a> {
     pub fn into_state(self) -> LearnerState {
         let mut st = self.st.0;
         st.posterior = self.post.into_state();
+        st.grid = self.grid.map(|g| g.into_state());
         st
     }
 }
@@ -435,9 +486,17 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
         &self.st.cfg
     }
 
-    /// The posterior (read-only).
+    /// The posterior (read-only): the summing model's, which chooses the queries (also with
+    /// a grid [`LearnerConfig::model`]; its estimate is [`Learner::grid`]).
     pub fn posterior(&self) -> &Posterior<'a> {
         &self.post
+    }
+
+    /// The grid posterior of a grid [`LearnerConfig::model`] (read-only; `None` for the
+    /// summing model): the learner's estimate ([`Learner::mean`] and the other read-outs)
+    /// and its cell weights ([`GridPosterior::cell_weights`]).
+    pub fn grid(&self) -> Option<&GridPosterior<'a>> {
+        self.grid.as_ref()
     }
 
     /// Number of answers given so far (a `K`-segment answer counts `K`).
@@ -613,8 +672,9 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
     }
 
     /// Writes a validated saved state ([`Learner::restore`]): the posterior's arena float
-    /// `i` from `arena(i)`, the open query's regions from `q` (A's states, actions,
-    /// features, B's, NPC, ends, kept indices, ψ), then the scalars.
+    /// `i` from `arena(i)`, the folded evidence, the grid posterior's saved parts and the
+    /// open query's regions from `q` (A's states, actions, features, B's, NPC, ends, kept
+    /// indices, ψ), then the scalars.
     pub(crate) fn restore_parts(
         &mut self,
         state: LearnerState,
@@ -630,6 +690,9 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
         let fold = float_region(&cfg, 8);
         if let Some(f) = self.store.get_mut(fold) {
             f.iter_mut().for_each(|v| *v = q.f32());
+        }
+        if let (Some(g), Some(gs)) = (self.grid.as_mut(), &state.grid) {
+            g.overwrite(gs.clone(), || q.f32())?;
         }
         if state.open {
             let st = split_store(&cfg, self.rows, self.store)?;
@@ -953,7 +1016,9 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
     /// [`Error::DimensionMismatch`] for the wrong number of answers; as
     /// [`Posterior::update_many`] (e.g. [`Error::InvalidArgument`] for "about equal" with
     /// `δ = 0`); [`Error::CapacityExceeded`] when the store is full and cannot be folded
-    /// (`δ > 0`, the Metropolis sampler, or more answers than the capacity).
+    /// (`δ > 0`, the Metropolis sampler, or more answers than the capacity), and with a grid
+    /// [`LearnerConfig::model`] when its store (the evidence capacity) is full (the grid
+    /// does not fold); as [`GridPosterior::update_steps`].
     ///
     /// The update is complete when it returns: rejuvenation moves still pending from an
     /// earlier [`Learner::answer_deferred`] run first (at most `R·M` moves in all, one
@@ -971,7 +1036,8 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
     /// to completion gives the bits of [`Learner::answer`].
     ///
     /// # Errors
-    /// As [`Learner::answer`].
+    /// As [`Learner::answer`]; [`Error::InvalidArgument`] with a grid
+    /// [`LearnerConfig::model`] (its update cannot be deferred; use [`Learner::answer`]).
     pub fn answer_deferred(&mut self, answers: &[Answer]) -> Result<()> {
         self.answer_with(answers, false)
     }
@@ -1013,6 +1079,13 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
         if answers.len() != k {
             return Err(Error::DimensionMismatch);
         }
+        if let (Some(g), true) = (&self.grid, k > 0) {
+            if !now {
+                return Err(Error::InvalidArgument);
+            }
+            let (st, words, store) = (&*self.st, &*self.words, &*self.store);
+            g.check_steps(answers, |i| question_rows(st, words, store, i))?;
+        }
         if k > 0 {
             let cfg = self.st.cfg;
             let d = cfg.dim();
@@ -1049,6 +1122,11 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
         if now {
             // Cannot fail: the folded prior was accepted by `observe_many_with` (or unused).
             self.work(u32::MAX)?;
+        }
+        if let (Some(g), true) = (self.grid.as_mut(), k > 0) {
+            // Cannot fail: checked above with the same answers and rows.
+            let (st, words, store) = (&*self.st, &*self.words, &*self.store);
+            g.update_steps(answers, |i| question_rows(st, words, store, i))?;
         }
         self.st.open = false;
         self.st.answers = self.st.answers.wrapping_add(k as u32);
@@ -1116,12 +1194,16 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
 
     // ---- read-outs -------------------------------------------------------------------
 
-    /// Posterior mean `E[w]` into `out` (`d` floats).
+    /// Posterior mean `E[w]` into `out` (`d` floats); of the grid posterior with a grid
+    /// [`LearnerConfig::model`] (as the other read-outs below).
     ///
     /// # Errors
     /// [`Error::DimensionMismatch`] unless `out.len() == d`.
     pub fn mean(&self, out: &mut [f32]) -> Result<()> {
-        self.post.mean(out)
+        match &self.grid {
+            Some(g) => g.mean(out),
+            None => self.post.mean(out),
+        }
     }
 
     /// Posterior covariance, row-major `d × d` into `out`.
@@ -1129,7 +1211,10 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
     /// # Errors
     /// [`Error::DimensionMismatch`] unless `out.len() == d²`.
     pub fn covariance(&self, out: &mut [f32]) -> Result<()> {
-        self.post.covariance(out)
+        match &self.grid {
+            Some(g) => g.covariance(out),
+            None => self.post.covariance(out),
+        }
     }
 
     /// Goodness `m = E[w·w*/(|w||w*|)]` against `w_true` (eq. 6.1).
@@ -1137,7 +1222,10 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
     /// # Errors
     /// As [`Posterior::goodness`].
     pub fn goodness(&self, w_true: &[f32]) -> Result<f32> {
-        self.post.goodness(w_true)
+        match &self.grid {
+            Some(g) => g.goodness(w_true),
+            None => self.post.goodness(w_true),
+        }
     }
 
     /// Alignment `cos(E[w], w_true)`.
@@ -1145,8 +1233,42 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
     /// # Errors
     /// As [`Posterior::alignment`].
     pub fn alignment(&self, w_true: &[f32]) -> Result<f32> {
-        self.post.alignment(w_true)
+        match &self.grid {
+            Some(g) => g.alignment(w_true),
+            None => self.post.alignment(w_true),
+        }
     }
+}
+
+/// The per-step features of A and B (row-major, `d` per step) behind question `i` of the
+/// open query: the whole trajectories for a query of one segment (the whole method, or a
+/// pair of unequal lengths), else the asked segment's steps of both. The grid posterior's
+/// discounted differences `ψ_γ` are computed from them ([`GridPosterior::update_steps`]).
+fn question_rows<'b>(
+    st: &LearnerState,
+    words: &'b [u32],
+    store: &'b [f32],
+    i: usize,
+) -> Option<(&'b [f32], &'b [f32])> {
+    let cfg = &st.cfg;
+    let d = cfg.dim();
+    let [na, nb] = st.lengths;
+    let fa = store.get(float_region(cfg, 2))?.get(..d * na as usize)?;
+    let fb = store.get(float_region(cfg, 4))?.get(..d * nb as usize)?;
+    if st.segments <= 1 {
+        return Some((fa, fb));
+    }
+    let j = match cfg.method {
+        Method::Every => i,
+        _ => st.chosen as usize,
+    };
+    let seg = *words.get(MAX_QUERY_SEGMENTS + j)? as usize;
+    let end = *words.get(seg)? as usize;
+    let start = match seg.checked_sub(1) {
+        Some(p) => *words.get(p)? as usize,
+        None => 0,
+    };
+    Some((fa.get(start * d..end * d)?, fb.get(start * d..end * d)?))
 }
 
 /// A stored trajectory buffer as a [`Trajectory`] of `n` steps.
@@ -1423,5 +1545,95 @@ mod tests {
         assert_eq!(l.trajectory(1).unwrap(), views[j]);
         assert_eq!(l.ask(), Some(Ask::Whole));
         assert_eq!(l.segment_ends(), &[30]);
+    }
+
+    /// A grid-model learner (issue 17): its summing posterior and queries are those of the
+    /// summing learner (bit for bit), its read-outs are those of a [`GridPosterior`] fed by
+    /// hand with the per-step features of the asked steps, and the deferred update is refused.
+    #[test]
+    fn grid_model_estimate_is_the_grid_posterior_fed_by_hand() {
+        use crate::reward::misspecified::{GridPosterior, UserModel};
+        for method in Method::ALL {
+            let mut c = config(method);
+            c.model = UserModel::Gamma;
+            c.model_samples = 150;
+            let summing = LearnerConfig {
+                model: UserModel::Summing,
+                ..c
+            };
+            assert!(c.rows_needed() > summing.rows_needed());
+            let (mut m, mut ms) = (mem(&c), mem(&summing));
+            let mut l = Learner::new(c, &mut m.rows, &mut m.words).unwrap();
+            let mut s = Learner::new(summing, &mut ms.rows, &mut ms.words).unwrap();
+            let g = c.grid_config().unwrap();
+            assert_eq!(g.samples, 150);
+            let mut ga = vec![0.0f32; g.floats_needed()];
+            let mut hand = GridPosterior::new(g, &mut ga, c.seed).unwrap();
+            let ts: Vec<_> = (0..6)
+                .map(|i| {
+                    traj(
+                        0.3 * (i % 3) as f32,
+                        0.1 + 0.05 * i as f32,
+                        0.07 * i as f32,
+                        0.1 * i as f32 - 0.2,
+                    )
+                })
+                .collect();
+            for q in 0..5 {
+                let (ta, tb) = (&ts[q], &ts[q + 1]);
+                l.next_query_from_pair(&view(ta), &view(tb)).unwrap();
+                s.next_query_from_pair(&view(ta), &view(tb)).unwrap();
+                assert_eq!(l.questions(), s.questions());
+                let answers: Vec<Answer> = (0..l.questions())
+                    .map(|i| {
+                        if (i + q) % 2 == 0 {
+                            Answer::PreferA
+                        } else {
+                            Answer::PreferB
+                        }
+                    })
+                    .collect();
+                if q == 0 {
+                    let before = l.state().clone();
+                    assert_eq!(l.answer_deferred(&answers), Err(Error::InvalidArgument));
+                    assert_eq!(l.state(), &before);
+                }
+                // By hand: the question's steps of both trajectories (all of them for one
+                // segment).
+                let ranges: Vec<Range<usize>> = (0..l.questions())
+                    .map(|i| {
+                        let r = l.question(i).unwrap().steps;
+                        if l.segment_ends().len() == 1 {
+                            0..30
+                        } else {
+                            r
+                        }
+                    })
+                    .collect();
+                hand.update_steps(&answers, |i| {
+                    let r = ranges.get(i)?;
+                    Some((&ta.2[r.start * D..r.end * D], &tb.2[r.start * D..r.end * D]))
+                })
+                .unwrap();
+                l.answer(&answers).unwrap();
+                s.answer(&answers).unwrap();
+            }
+            assert_eq!(l.posterior().samples(), s.posterior().samples());
+            let grid = l.grid().unwrap();
+            assert_eq!(grid.state(), hand.state());
+            assert_eq!(grid.samples(), hand.samples());
+            let (mut a, mut b) = ([0.0f32; D], [0.0f32; D]);
+            l.mean(&mut a).unwrap();
+            hand.mean(&mut b).unwrap();
+            assert_eq!(a, b);
+            let w = [0.5f32, -0.3, 0.2];
+            assert_eq!(l.goodness(&w).unwrap(), hand.goodness(&w).unwrap());
+            assert_ne!(l.goodness(&w).unwrap(), s.goodness(&w).unwrap());
+        }
+        // "About equal" answers are not in the grid's likelihood.
+        let mut c = config(Method::Whole);
+        c.model = UserModel::GammaBeta;
+        c.posterior.delta = 0.5;
+        assert_eq!(c.validate(), Err(Error::InvalidArgument));
     }
 }

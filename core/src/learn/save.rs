@@ -10,28 +10,35 @@
 //!    rejuvenation: moves remaining, accepted, proposal kind) and its three
 //!    random streams (4 words each), then the learner's (open flag, lengths of A and B,
 //!    segments, kept segments, chosen, NPC flag, answers, queries, folded answers, skipped
-//!    queries);
+//!    queries), then with a grid model the grid posterior's (answer count, two random
+//!    streams);
 //! 4. the posterior's whole arena ([`crate::reward::PosteriorConfig::floats_needed`]
 //!    floats: samples, log-likelihoods, log-weights, weights, evidence, scratch), then the
-//!    folded evidence `H` (`d²`) and `b` (`d`) ([`crate::reward::fold`]);
+//!    folded evidence `H` (`d²`) and `b` (`d`) ([`crate::reward::fold`]), then with a grid
+//!    model the grid posterior's stored answers (`n·(G·d + 1)`) and particles (`M_g·(d + 3)`);
 //! 5. if a query is open: A's states, actions, features, B's, the NPC states of a
 //!    synthesised query, the segment ends, the kept segments' indices and their ψ;
 //! 6. the CRC-32 (IEEE 802.3, reflected, as zlib's `crc32`) of every byte before it.
 //!
 //! [`Learner::restore`] accepts only a buffer saved by a learner with the **same
 //! configuration** (the configuration words must match: the footprint is fixed by it) and
-//! restores the state bit for bit, or fails and changes nothing.
+//! restores the state bit for bit, or fails and changes nothing. Version 3 buffers (no
+//! model words, no grid) are read by a learner with the summing model.
 
 use super::config::{LearnerConfig, Method, SelectivePair, MAX_QUERY_SEGMENTS};
 use super::learner::{Learner, LearnerState, SavedWords};
+use crate::reward::misspecified::{GridState, UserModel, GAMMA_CELLS};
 use crate::reward::{PendingWork, PosteriorState, Sampler};
 use crate::segment::PairMode;
 use crate::{Error, Result};
 
 /// First word of a saved learner: the bytes `"CSLR"`.
 pub const MAGIC: u32 = u32::from_le_bytes(*b"CSLR");
-/// Layout version written by [`Learner::save`] and the only one [`Learner::restore`] reads.
-pub const VERSION: u32 = 3;
+/// Layout version written by [`Learner::save`]; [`Learner::restore`] reads it and, for the
+/// summing model, version 3 (the same layout without the model words).
+pub const VERSION: u32 = 4;
+/// The previous version, readable by a summing-model learner.
+const VERSION_3: u32 = 3;
 /// Words of the header.
 const HEADER_WORDS: usize = 4;
 
@@ -183,8 +190,9 @@ fn word_at(buf: &[u8], pos: usize) -> Result<u32> {
     }
 }
 
-/// Every field of the configuration, in declaration order.
-fn config_words(s: &mut impl Sink, c: &LearnerConfig) -> Result<()> {
+/// Every field of the configuration, in declaration order (version 3: without the model
+/// and its particle count).
+fn config_words(s: &mut impl Sink, c: &LearnerConfig, version: u32) -> Result<()> {
     s.word(c.method as u32)?;
     s.word(c.acquisition.code())?;
     s.word(match c.selective_pair {
@@ -245,7 +253,20 @@ fn config_words(s: &mut impl Sink, c: &LearnerConfig) -> Result<()> {
         l.curvature,
     ])?;
     s.size(c.max_steps)?;
-    s.size(c.max_candidates)
+    s.size(c.max_candidates)?;
+    if version == VERSION_3 {
+        return Ok(());
+    }
+    s.word(c.model.code())?;
+    s.size(c.model_samples)
+}
+
+/// Floats of the grid posterior's saved parts for `n` stored answers.
+fn grid_floats(cfg: &LearnerConfig, n: usize) -> usize {
+    match cfg.grid_config() {
+        Some(g) => n * (GAMMA_CELLS * g.dim + 1) + g.samples * (g.dim + 3),
+        None => 0,
+    }
 }
 
 /// Words of the open query for lengths `(n_a, n_b)`, `segments`, `kept` and the NPC flag.
@@ -264,11 +285,11 @@ impl<S: core::ops::DerefMut<Target = LearnerState>> Learner<'_, S> {
     fn emit(&self, s: &mut impl Sink, total_bytes: usize) -> Result<()> {
         let cfg = self.config();
         let mut n = Count(0);
-        config_words(&mut n, cfg)?;
+        config_words(&mut n, cfg, VERSION)?;
         s.words(&[MAGIC, VERSION])?;
         s.size(total_bytes)?;
         s.size(n.0)?;
-        config_words(s, cfg)?;
+        config_words(s, cfg, VERSION)?;
         let p = self.posterior().state();
         s.size(p.evidence_len())?;
         s.word(p.updates())?;
@@ -292,8 +313,19 @@ impl<S: core::ops::DerefMut<Target = LearnerState>> Learner<'_, S> {
             q(u32::from(st.npc)),
         ])?;
         s.words(&[st.answers, st.queries, st.folded, st.skipped])?;
+        if let Some(g) = self.grid() {
+            s.size(g.len())?;
+            for r in g.state().stream_states() {
+                s.stream(r)?;
+            }
+        }
         s.floats(self.posterior().arena())?;
         s.floats(self.fold_region())?;
+        if let Some(g) = self.grid() {
+            for r in g.saved() {
+                s.floats(r)?;
+            }
+        }
         if st.open {
             for k in 0..2 {
                 let t = self.trajectory(k).ok_or(Error::Empty)?;
@@ -356,7 +388,9 @@ impl<S: core::ops::DerefMut<Target = LearnerState>> Learner<'_, S> {
         if buf.len() < 4 * (HEADER_WORDS + 1) {
             return Err(Error::BufferTooSmall);
         }
-        if word_at(buf, 0)? != MAGIC || word_at(buf, 4)? != VERSION {
+        let version = word_at(buf, 4)?;
+        let v3 = version == VERSION_3 && cfg.model == UserModel::Summing;
+        if word_at(buf, 0)? != MAGIC || !(version == VERSION || v3) {
             return Err(Error::InvalidArgument);
         }
         if word_at(buf, 8)? as usize != buf.len() || buf.len() % 4 != 0 {
@@ -369,7 +403,7 @@ impl<S: core::ops::DerefMut<Target = LearnerState>> Learner<'_, S> {
             return Err(Error::InvalidArgument);
         }
         let mut n = Count(0);
-        config_words(&mut n, &cfg)?;
+        config_words(&mut n, &cfg, version)?;
         if word_at(buf, 12)? as usize != n.0 {
             return Err(Error::DimensionMismatch);
         }
@@ -377,7 +411,7 @@ impl<S: core::ops::DerefMut<Target = LearnerState>> Learner<'_, S> {
             buf: body,
             pos: 4 * HEADER_WORDS,
         });
-        config_words(&mut m, &cfg)?;
+        config_words(&mut m, &cfg, version)?;
         let mut r = m.0;
         let evidence = r.next()? as usize;
         let (updates, resamples, acceptance) = (r.next()?, r.next()?, r.f32()?);
@@ -416,6 +450,15 @@ impl<S: core::ops::DerefMut<Target = LearnerState>> Learner<'_, S> {
         };
         let (answers, queries, folded) = (r.next()?, r.next()?, r.next()?);
         let skipped = r.next()?;
+        let grid = match cfg.grid_config() {
+            Some(g) => {
+                let len = r.next()? as usize;
+                let streams = [r.stream()?, r.stream()?];
+                Some(GridState::from_parts(g, len, streams)?)
+            }
+            None => None,
+        };
+        let grid_len = grid.as_ref().map_or(0, |g| g.len());
         let state = LearnerState {
             cfg,
             posterior,
@@ -429,6 +472,7 @@ impl<S: core::ops::DerefMut<Target = LearnerState>> Learner<'_, S> {
             queries,
             folded,
             skipped,
+            grid,
         };
         if !open && (lengths != [0; 2] || segments != 0 || kept != 0 || chosen != 0 || npc) {
             // A closed query is saved with zero counts.
@@ -441,6 +485,7 @@ impl<S: core::ops::DerefMut<Target = LearnerState>> Learner<'_, S> {
         let query_at = r;
         let d = cfg.dim();
         r.finite(d * d + d)?;
+        r.finite(grid_floats(&cfg, grid_len))?;
         let qw = query_words(&cfg, &state);
         if body.len() != r.pos + 4 * qw {
             return Err(Error::DimensionMismatch);
@@ -518,10 +563,14 @@ impl LearnerConfig {
     /// query of two `max_steps`-step trajectories, their NPC and 64 kept segments).
     pub fn max_save_len(&self) -> usize {
         let mut n = Count(0);
-        if config_words(&mut n, self).is_err() {
+        if config_words(&mut n, self, VERSION).is_err() {
             return 0;
         }
         let (s, d) = (self.max_steps, self.dim());
+        let grid = match self.grid_config() {
+            Some(_) => 9 + grid_floats(self, self.posterior.evidence_capacity),
+            None => 0,
+        };
         let words = HEADER_WORDS
             + n.0
             + 7
@@ -529,6 +578,7 @@ impl LearnerConfig {
             + 12
             + self.posterior.floats_needed()
             + self.dim() * (self.dim() + 1)
+            + grid
             + 2 * s * (6 + d)
             + 4 * s
             + MAX_QUERY_SEGMENTS * (2 + d)
@@ -687,23 +737,54 @@ mod tests {
 
     #[test]
     fn save_at_every_step_restore_in_fresh_memory_continue_identically() {
-        for (method, acq, capacity, budget) in [
-            (Method::Every, Acquisition::InformationGain, 200, None),
-            (Method::Selective, Acquisition::Random, 200, None),
-            (Method::Whole, Acquisition::VolumeRemoval, 200, None),
+        let s = UserModel::Summing;
+        for (method, acq, capacity, budget, model) in [
+            (Method::Every, Acquisition::InformationGain, 200, None, s),
+            (Method::Selective, Acquisition::Random, 200, None, s),
+            (Method::Whole, Acquisition::VolumeRemoval, 200, None, s),
             // Past the capacity: old answers are folded (and saved) along the way.
-            (Method::Every, Acquisition::InformationGain, 24, None),
+            (Method::Every, Acquisition::InformationGain, 24, None, s),
             // Deferred rejuvenation in slices of 150 of the R·M = 640 moves: saved and
             // restored while moves are pending, folding included.
-            (Method::Every, Acquisition::InformationGain, 24, Some(150)),
+            (
+                Method::Every,
+                Acquisition::InformationGain,
+                24,
+                Some(150),
+                s,
+            ),
+            // The grid user models (issue 17): their posterior saved and restored too.
+            (
+                Method::Every,
+                Acquisition::InformationGain,
+                400,
+                None,
+                UserModel::GammaBeta,
+            ),
+            (
+                Method::Selective,
+                Acquisition::InformationGain,
+                200,
+                None,
+                UserModel::Gamma,
+            ),
+            (
+                Method::Whole,
+                Acquisition::VolumeRemoval,
+                200,
+                None,
+                UserModel::Beta,
+            ),
         ] {
             let mut c = config(method, acq);
             c.posterior.evidence_capacity = capacity;
+            c.model = model;
+            c.model_samples = if model == UserModel::Beta { 48 } else { 0 };
             let mut m = mem(&c);
             let mut l = Learner::new(c, &mut m.0, &mut m.1).unwrap();
             let saves = run(&mut l, 0, budget);
             let mut cw = Count(0);
-            config_words(&mut cw, &c).unwrap();
+            config_words(&mut cw, &c, VERSION).unwrap();
             let at = 4 * (HEADER_WORDS + cw.0 + 4);
             let pending = saves.iter().filter(|s| s[at..at + 4] != [0; 4]).count();
             assert_eq!(pending > 0, budget.is_some(), "saved with moves pending");
@@ -731,8 +812,47 @@ mod tests {
                     "{method:?}: continuation after step {i}"
                 );
                 assert_eq!(l2.posterior().samples(), l.posterior().samples());
+                let grid = |l: &Learner<'_>| l.grid().map(|g| g.samples().to_vec());
+                assert_eq!(grid(&l2), grid(&l));
+            }
+            if let Some(g) = l.grid() {
+                assert_eq!(g.len() as u32, l.answers(), "every answer reached the grid");
+                assert!(g.samples() != l.posterior().samples());
             }
         }
+    }
+
+    /// A version-3 buffer (the layout without the two model words) restores into a
+    /// summing-model learner as its version-4 save does; a grid-model learner refuses it.
+    #[test]
+    fn version_3_buffers_restore_with_the_summing_model() {
+        let c = config(Method::Every, Acquisition::InformationGain);
+        let mut m = mem(&c);
+        let mut l = Learner::new(c, &mut m.0, &mut m.1).unwrap();
+        let saves = run(&mut l, 0, None);
+        let v4 = &saves[21];
+        let mut cw = Count(0);
+        config_words(&mut cw, &c, VERSION).unwrap();
+        // Drop the model words (the last two configuration words), fix the header and CRC.
+        let end = 4 * (HEADER_WORDS + cw.0);
+        let mut v3 = [&v4[..end - 8], &v4[end..v4.len() - 4]].concat();
+        let n = v3.len() + 4;
+        v3[4..8].copy_from_slice(&3u32.to_le_bytes());
+        v3[8..12].copy_from_slice(&(n as u32).to_le_bytes());
+        v3[12..16].copy_from_slice(&(cw.0 as u32 - 2).to_le_bytes());
+        let crc = crc32(&v3);
+        v3.extend(crc.to_le_bytes());
+        let mut m2 = mem(&c);
+        let mut t = Learner::new(c, &mut m2.0, &mut m2.1).unwrap();
+        t.restore(&v3).unwrap();
+        assert_eq!(&save(&t), v4);
+        let mut g = c;
+        g.model = UserModel::Gamma;
+        let mut m3 = mem(&g);
+        let mut t = Learner::new(g, &mut m3.0, &mut m3.1).unwrap();
+        let before = save(&t);
+        assert_eq!(t.restore(&v3), Err(Error::InvalidArgument));
+        assert_eq!(save(&t), before);
     }
 
     #[test]
@@ -805,7 +925,7 @@ mod tests {
         // A NaN sample with a valid CRC.
         let mut nan = good.clone();
         let mut cw = Count(0);
-        config_words(&mut cw, &c).unwrap();
+        config_words(&mut cw, &c, VERSION).unwrap();
         let at = 4 * (HEADER_WORDS + cw.0 + 19 + 12);
         nan[at..at + 4].copy_from_slice(&f32::NAN.to_bits().to_le_bytes());
         let crc = crc32(&nan[..n - 4]);

@@ -10,7 +10,8 @@
 //!   last step counts fully; `γ = 1` is the thesis' `Φ`), and `ψ_γ = Φ_γ(τ_A) − Φ_γ(τ_B)`;
 //! - rationality `β_c = β·s` with `s ∈` [`BETA_SCALES`] (`β` the configured base).
 //!
-//! With the cells `c = (γ, s)` equally likely a priori, the posterior over `w` is the mixture
+//! [`UserModel`] says which cells `c = (γ, s)` are in the model (γ alone, β alone, both).
+//! With them equally likely a priori, the posterior over `w` is the mixture
 //! `p(w | D) ∝ 1_{‖w‖≤1} Σ_c Π_i σ(I_i·β_c·w·ψ_{γ,i})` and each cell's posterior weight is
 //! `P(c | D) = E_{w|D}[P(c | w, D)]` with `P(c | w, D) ∝ Π_i σ(I_i β_c w·ψ_{γ,i})` (log-sum-exp
 //! over the cells in the fixed order `γ`-major, `s`-minor). It is kept as `M` weighted
@@ -19,24 +20,27 @@
 //! sample size falls below `M/2` the particles are resampled (systematic) and rejuvenated by
 //! [`REJUVENATION_STEPS`] Metropolis steps on the mixture target.
 //!
-//! **Footprint** (const generics `D` dimension, `CAP` answers, `M` particles):
-//! `4·(CAP·(G·D + 1) + M·(D + 3)) + 72` bytes (plus up to 4 bytes of padding) with `G = 5`
-//! gamma cells ([`GridPosterior::BYTES`]); the evidence keeps the `G` discounted differences of
-//! every answer. All other work lives on a stack of at most `2·D² + 3·D + CELLS` floats
-//! (covariance, its factor, the mean, a proposal, normals, cell log-likelihoods; 2.3 KB for
-//! `D = 16`).
+//! **Memory**: a caller arena of [`GridConfig::floats_needed`]
+//! `= C·(G·d + 1) + M·(d + 3) + 2·d²` floats (`C` answers, `G = 5` discounts: the `G`
+//! discounted differences and the code of every answer; samples, log-likelihoods,
+//! log-weights, weights; the proposal covariance and its factor) and a small [`GridState`]
+//! (configuration, answer count, two random streams). The stack holds at most a few
+//! `d`-vectors and the `CELLS` cell log-likelihoods (< 0.3 KB).
 //!
-//! **Cost**: one mixture log-likelihood is `n·G` dot products of length `D` and `n·CELLS`
+//! **Cost**: one mixture log-likelihood is `n·G` dot products of length `d` and `n·CELLS`
 //! log-sigmoids (`n` stored answers); an update evaluates it `M` times, plus `M·R` times when it
 //! rejuvenates.
 //!
 //! **Determinism**: the MCMC and resampling streams are seeded xoshiro streams
-//! (`StreamId::MCMC`, `StreamId::RESAMPLE`), every Metropolis step draws `D` normals and one
+//! (`StreamId::MCMC`, `StreamId::RESAMPLE`), every Metropolis step draws `d` normals and one
 //! uniform, every sum runs in a fixed order.
+//!
+//! **Failure atomicity**: every check runs before anything is written; a failed call leaves
+//! the state and the arena bit-identical.
 
 use super::answer::Answer;
 use super::posterior::{normalise, systematic_resample};
-use super::{check_beta, check_psi, metrics};
+use super::{check_beta, check_psi, metrics, MAX_DIM, MAX_EVIDENCE, MAX_SAMPLES};
 use crate::math::kernel::dot;
 use crate::math::linalg::cholesky_jittered;
 use crate::math::log::log;
@@ -59,6 +63,68 @@ pub const CELLS: usize = GAMMA_CELLS * BETA_CELLS;
 pub const REJUVENATION_STEPS: u32 = 10;
 /// Standard deviation of the isotropic fallback proposal of the rejuvenation (units of `w`).
 pub const STEP_FLOOR: f32 = 0.01;
+
+/// The user model a learner assumes (issue 17 item 6): the thesis' summing user, or the
+/// discount `γ` and/or the rationality multiplier `s` as unknowns on the grid.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum UserModel {
+    /// The thesis (eq. 5.7 on `Φ = Σ_t φ_t`, `β` known): no grid (the default).
+    Summing,
+    /// `γ ∈` [`GAMMAS`] unknown, `β` known (the cells of `s = 1`).
+    Gamma,
+    /// `s ∈` [`BETA_SCALES`] unknown, summed features (the cells of `γ = 1`).
+    Beta,
+    /// Both unknown: all [`CELLS`] cells.
+    GammaBeta,
+}
+
+impl UserModel {
+    /// The model with id `id` (0 summing, 1 γ, 2 β, 3 both).
+    pub const fn from_u32(id: u32) -> Option<UserModel> {
+        match id {
+            0 => Some(UserModel::Summing),
+            1 => Some(UserModel::Gamma),
+            2 => Some(UserModel::Beta),
+            3 => Some(UserModel::GammaBeta),
+            _ => None,
+        }
+    }
+
+    /// The id of [`UserModel::from_u32`].
+    pub const fn code(self) -> u32 {
+        match self {
+            UserModel::Summing => 0,
+            UserModel::Gamma => 1,
+            UserModel::Beta => 2,
+            UserModel::GammaBeta => 3,
+        }
+    }
+
+    /// Short name: `summing`, `grid-gamma`, `grid-beta`, `grid`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            UserModel::Summing => "summing",
+            UserModel::Gamma => "grid-gamma",
+            UserModel::Beta => "grid-beta",
+            UserModel::GammaBeta => "grid",
+        }
+    }
+
+    /// The cells of the model (`γ`-major), `None` for [`UserModel::Summing`].
+    pub fn cells(self) -> Option<[bool; CELLS]> {
+        let mut c = [false; CELLS];
+        for (i, x) in c.iter_mut().enumerate() {
+            let (g, b) = (i / BETA_CELLS, i % BETA_CELLS);
+            *x = match self {
+                UserModel::Summing => return None,
+                UserModel::GammaBeta => true,
+                UserModel::Gamma => BETA_SCALES.get(b) == Some(&1.0),
+                UserModel::Beta => g + 1 == GAMMA_CELLS,
+            };
+        }
+        Some(c)
+    }
+}
 
 /// Discounted features `Φ_γ = Σ_{t<T} γ^{T−1−t} φ_t` of `T = steps.len()/dim` per-step
 /// feature rows (row-major), written to `out` (`dim` floats); Horner form in time order,
@@ -86,79 +152,110 @@ pub fn discounted_features(steps: &[f32], dim: usize, gamma: f32, out: &mut [f32
     Ok(())
 }
 
-/// The grid-marginalised particle posterior (module documentation). Build it in place with
-/// [`GridPosterior::ZEROED`] (for example in a `static`) and [`GridPosterior::init`].
-#[derive(Clone, Debug)]
-pub struct GridPosterior<const D: usize, const CAP: usize, const M: usize> {
-    psi: [[[f32; D]; GAMMA_CELLS]; CAP],
-    codes: [f32; CAP],
-    len: usize,
-    samples: [[f32; D]; M],
-    loglik: [f32; M],
-    logw: [f32; M],
-    weights: [f32; M],
-    beta: f32,
-    mcmc: [u8; 16],
-    resample: [u8; 16],
-    ready: bool,
-    cells: [bool; CELLS],
+/// `ψ_γ = Φ_γ(a) − Φ_γ(b)` ([`discounted_features`] of both per-step feature arrays, each
+/// discounted from its own last step) into `out` (`dim ≤ MAX_DIM` floats).
+///
+/// # Errors
+/// As [`discounted_features`]; [`Error::InvalidArgument`] for `dim > MAX_DIM`.
+pub fn discounted_difference(
+    a: &[f32],
+    b: &[f32],
+    dim: usize,
+    gamma: f32,
+    out: &mut [f32],
+) -> Result<()> {
+    let mut fb = [0.0f32; MAX_DIM];
+    let fb = fb.get_mut(..dim).ok_or(Error::InvalidArgument)?;
+    discounted_features(b, dim, gamma, fb)?;
+    let mut fa = [0.0f32; MAX_DIM];
+    let fa = fa.get_mut(..dim).ok_or(Error::InvalidArgument)?;
+    discounted_features(a, dim, gamma, fa)?;
+    if out.len() != dim {
+        return Err(Error::DimensionMismatch);
+    }
+    for ((o, x), y) in out.iter_mut().zip(fa.iter()).zip(fb.iter()) {
+        *o = x - y;
+    }
+    Ok(())
 }
 
-impl<const D: usize, const CAP: usize, const M: usize> GridPosterior<D, CAP, M> {
-    /// An uninitialised posterior (every call but [`GridPosterior::init`] fails on it).
-    pub const ZEROED: Self = GridPosterior {
-        psi: [[[0.0; D]; GAMMA_CELLS]; CAP],
-        codes: [0.0; CAP],
-        len: 0,
-        samples: [[0.0; D]; M],
-        loglik: [0.0; M],
-        logw: [0.0; M],
-        weights: [0.0; M],
-        beta: 1.0,
-        mcmc: [0; 16],
-        resample: [0; 16],
-        ready: false,
-        cells: [false; CELLS],
-    };
+/// Configuration of a [`GridPosterior`]: the sizes that fix its footprint and the base
+/// rationality.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GridConfig {
+    /// The cells (not [`UserModel::Summing`]).
+    pub model: UserModel,
+    /// Feature dimension `d`, `1..=MAX_DIM`.
+    pub dim: usize,
+    /// Particles `M`, `2..=MAX_SAMPLES`.
+    pub samples: usize,
+    /// Answers it can store `C`, `1..=MAX_EVIDENCE`.
+    pub capacity: usize,
+    /// Base rationality `β` (eq. 5.7), `0 < β ≤ MAX_BETA`.
+    pub beta: f32,
+}
 
-    /// Footprint in bytes (module documentation).
-    pub const BYTES: usize = core::mem::size_of::<Self>();
-
-    /// (Re)initialises in place: `M` particles uniform in the unit ball (`StreamId::PRIOR` of
-    /// `seed`), equal weights, no evidence, base rationality `beta`, every cell of the grid.
+impl GridConfig {
+    /// Checks every documented range.
     ///
     /// # Errors
-    /// As [`GridPosterior::init_cells`].
-    pub fn init(&mut self, beta: f32, seed: u64) -> Result<()> {
-        self.init_cells(beta, seed, [true; CELLS])
-    }
-
-    /// [`GridPosterior::init`] with only the cells `c` with `cells[c]` in the model (equally
-    /// likely a priori; the others have prior 0): for example `γ` alone (the cells of `s = 1`)
-    /// or `β` alone (the cells of `γ = 1`).
-    ///
-    /// # Errors
-    /// [`Error::InvalidArgument`] if `D` is 0 or above [`super::MAX_DIM`], `M < 2`, `CAP == 0`,
-    /// no cell is selected, or `beta` fails [`check_beta`] (nothing is written then).
-    pub fn init_cells(&mut self, beta: f32, seed: u64, cells: [bool; CELLS]) -> Result<()> {
-        if D == 0 || D > super::MAX_DIM || M < 2 || CAP == 0 || !cells.contains(&true) {
+    /// [`Error::InvalidArgument`] for a value out of range or [`UserModel::Summing`];
+    /// [`Error::CapacityExceeded`] if the footprint overflows.
+    pub fn validate(&self) -> Result<()> {
+        let ok = self.model != UserModel::Summing
+            && (1..=MAX_DIM).contains(&self.dim)
+            && (2..=MAX_SAMPLES).contains(&self.samples)
+            && (1..=MAX_EVIDENCE).contains(&self.capacity);
+        if !ok {
             return Err(Error::InvalidArgument);
         }
-        check_beta(beta)?;
-        let mut prior = Rng::stream(seed, StreamId::PRIOR);
-        for w in self.samples.iter_mut() {
-            prior.unit_ball(w)?;
+        check_beta(self.beta)?;
+        if Self::floats_for(self.dim, self.samples, self.capacity).is_none() {
+            return Err(Error::CapacityExceeded);
         }
-        self.loglik = [0.0; M];
-        self.logw = [0.0; M];
-        self.weights = [1.0 / M as f32; M];
-        self.len = 0;
-        self.beta = beta;
-        self.mcmc = Rng::stream(seed, StreamId::MCMC).state();
-        self.resample = Rng::stream(seed, StreamId::RESAMPLE).state();
-        self.cells = cells;
-        self.ready = true;
         Ok(())
+    }
+
+    /// `C·(G·d + 1) + M·(d + 3) + 2·d²` floats (module documentation), `None` on overflow.
+    pub const fn floats_for(dim: usize, samples: usize, capacity: usize) -> Option<usize> {
+        if dim > MAX_DIM {
+            return None;
+        }
+        let (Some(a), Some(b)) = (
+            capacity.checked_mul(GAMMA_CELLS * dim + 1),
+            samples.checked_mul(dim + 3),
+        ) else {
+            return None;
+        };
+        match a.checked_add(b) {
+            Some(ab) => ab.checked_add(2 * dim * dim),
+            None => None,
+        }
+    }
+
+    /// Floats of arena ([`GridConfig::floats_for`]); 0 if it overflows (such a
+    /// configuration fails [`GridConfig::validate`]).
+    pub const fn floats_needed(&self) -> usize {
+        match Self::floats_for(self.dim, self.samples, self.capacity) {
+            Some(v) => v,
+            None => 0,
+        }
+    }
+}
+
+/// The scalar state of a [`GridPosterior`] (`Clone`: kept by value in a learner's state).
+#[derive(Clone, Debug, PartialEq)]
+pub struct GridState {
+    cfg: GridConfig,
+    len: usize,
+    mcmc: [u8; 16],
+    resample: [u8; 16],
+}
+
+impl GridState {
+    /// The configuration.
+    pub fn config(&self) -> &GridConfig {
+        &self.cfg
     }
 
     /// Number of stored answers.
@@ -171,45 +268,273 @@ impl<const D: usize, const CAP: usize, const M: usize> GridPosterior<D, CAP, M> 
         self.len == 0
     }
 
-    /// The particles, row-major `M × D`.
+    /// The states of the MCMC and resampling streams (for save and restore).
+    pub fn stream_states(&self) -> [[u8; 16]; 2] {
+        [self.mcmc, self.resample]
+    }
+
+    /// A state from saved parts (the inverse of the accessors).
+    ///
+    /// # Errors
+    /// As [`GridConfig::validate`]; [`Error::CapacityExceeded`] if `len` exceeds the capacity.
+    pub fn from_parts(cfg: GridConfig, len: usize, streams: [[u8; 16]; 2]) -> Result<GridState> {
+        cfg.validate()?;
+        if len > cfg.capacity {
+            return Err(Error::CapacityExceeded);
+        }
+        let [mcmc, resample] = streams;
+        Ok(GridState {
+            cfg,
+            len,
+            mcmc,
+            resample,
+        })
+    }
+}
+
+/// The arena regions of a [`GridPosterior`].
+struct Parts<'b> {
+    psi: &'b mut [f32],
+    codes: &'b mut [f32],
+    samples: &'b mut [f32],
+    loglik: &'b mut [f32],
+    logw: &'b mut [f32],
+    weights: &'b mut [f32],
+    cov: &'b mut [f32],
+    chol: &'b mut [f32],
+}
+
+fn take<'b>(rest: &mut &'b mut [f32], n: usize) -> Result<&'b mut [f32]> {
+    let r = core::mem::take(rest);
+    let (a, b) = r.split_at_mut_checked(n).ok_or(Error::BufferTooSmall)?;
+    *rest = b;
+    Ok(a)
+}
+
+fn split<'b>(cfg: &GridConfig, arena: &'b mut [f32]) -> Result<Parts<'b>> {
+    let (d, m, c) = (cfg.dim, cfg.samples, cfg.capacity);
+    let mut rest = arena;
+    Ok(Parts {
+        psi: take(&mut rest, c * GAMMA_CELLS * d)?,
+        codes: take(&mut rest, c)?,
+        samples: take(&mut rest, m * d)?,
+        loglik: take(&mut rest, m)?,
+        logw: take(&mut rest, m)?,
+        weights: take(&mut rest, m)?,
+        cov: take(&mut rest, d * d)?,
+        chol: take(&mut rest, d * d)?,
+    })
+}
+
+/// `ln Π_i σ(I_i β_c w·ψ_{γ,i})` of every cell (`γ`-major) at `w` over the stored answers
+/// (`psi`: `G·d` floats per answer, `codes`: `±1`), summed in answer order; `−∞` for a cell
+/// outside `cells`.
+fn cell_log_likelihoods(
+    psi: &[f32],
+    codes: &[f32],
+    d: usize,
+    beta: f32,
+    cells: &[bool; CELLS],
+    w: &[f32],
+    out: &mut [f32; CELLS],
+) {
+    *out = [0.0; CELLS];
+    for (rows, &code) in psi.chunks_exact((GAMMA_CELLS * d).max(1)).zip(codes) {
+        for (row, cs) in rows
+            .chunks_exact(d.max(1))
+            .zip(out.chunks_exact_mut(BETA_CELLS))
+        {
+            let z = code * beta * dot(w, row);
+            for (o, &s) in cs.iter_mut().zip(&BETA_SCALES) {
+                *o += log_sigmoid(s * z);
+            }
+        }
+    }
+    for (o, &on) in out.iter_mut().zip(cells) {
+        if !on {
+            *o = f32::NEG_INFINITY;
+        }
+    }
+}
+
+/// The grid-marginalised particle posterior (module documentation) over a caller arena.
+#[derive(Debug)]
+pub struct GridPosterior<'a> {
+    st: GridState,
+    cells: [bool; CELLS],
+    arena: &'a mut [f32],
+}
+
+impl<'a> GridPosterior<'a> {
+    /// A new posterior over `arena` (at least [`GridConfig::floats_needed`] floats): `M`
+    /// particles uniform in the unit ball (`StreamId::PRIOR` of `seed`), equal weights, no
+    /// evidence; the cells of `cfg.model` equally likely a priori.
+    ///
+    /// # Errors
+    /// As [`GridConfig::validate`]; [`Error::BufferTooSmall`] if the arena is too short.
+    /// Nothing is written on error.
+    pub fn new(cfg: GridConfig, arena: &'a mut [f32], seed: u64) -> Result<Self> {
+        cfg.validate()?;
+        let cells = cfg.model.cells().ok_or(Error::InvalidArgument)?;
+        if arena.len() < cfg.floats_needed() {
+            return Err(Error::BufferTooSmall);
+        }
+        let p = split(&cfg, arena)?;
+        let mut prior = Rng::stream(seed, StreamId::PRIOR);
+        for w in p.samples.chunks_exact_mut(cfg.dim) {
+            prior.unit_ball(w)?;
+        }
+        let inv = 1.0 / cfg.samples as f32;
+        p.weights.iter_mut().for_each(|v| *v = inv);
+        for r in [p.psi, p.codes, p.loglik, p.logw, p.cov, p.chol] {
+            r.iter_mut().for_each(|v| *v = 0.0);
+        }
+        let st = GridState {
+            cfg,
+            len: 0,
+            mcmc: Rng::stream(seed, StreamId::MCMC).state(),
+            resample: Rng::stream(seed, StreamId::RESAMPLE).state(),
+        };
+        Ok(GridPosterior { st, cells, arena })
+    }
+
+    /// Re-attaches an arena to a saved state (no re-initialisation): the arena must be the
+    /// one the state was built with (or a bit-copy).
+    ///
+    /// # Errors
+    /// As [`GridConfig::validate`]; [`Error::BufferTooSmall`]; [`Error::CapacityExceeded`] if
+    /// the answer count exceeds the capacity.
+    pub fn attach(state: GridState, arena: &'a mut [f32]) -> Result<Self> {
+        state.cfg.validate()?;
+        let cells = state.cfg.model.cells().ok_or(Error::InvalidArgument)?;
+        if arena.len() < state.cfg.floats_needed() {
+            return Err(Error::BufferTooSmall);
+        }
+        if state.len > state.cfg.capacity {
+            return Err(Error::CapacityExceeded);
+        }
+        Ok(GridPosterior {
+            st: state,
+            cells,
+            arena,
+        })
+    }
+
+    /// Only the cells `c` with `cells[c]` (tests: a single cell is the summing model).
+    #[cfg(test)]
+    fn with_cells(mut self, cells: [bool; CELLS]) -> Self {
+        self.cells = cells;
+        self
+    }
+
+    /// The scalar state.
+    pub fn state(&self) -> &GridState {
+        &self.st
+    }
+
+    /// Gives back the scalar state, releasing the arena.
+    pub fn into_state(self) -> GridState {
+        self.st
+    }
+
+    /// Offset of the particle part (samples, log-likelihoods, log-weights, weights).
+    fn particles_at(&self) -> usize {
+        let c = &self.st.cfg;
+        c.capacity * (GAMMA_CELLS * c.dim + 1)
+    }
+
+    fn region(&self, start: usize, len: usize) -> &[f32] {
+        self.arena.get(start..start + len).unwrap_or(&[])
+    }
+
+    /// The parts of the arena that carry state, in arena order: the `G·d` differences of the
+    /// stored answers, their codes, then the particles (samples, log-likelihoods, log-weights,
+    /// weights; `M·(d + 3)` floats). The unused evidence slots and the covariance scratch are
+    /// left out (for save and restore).
+    pub(crate) fn saved(&self) -> [&[f32]; 3] {
+        let c = &self.st.cfg;
+        let (d, n, m) = (c.dim, self.st.len, c.samples);
+        [
+            self.region(0, n * GAMMA_CELLS * d),
+            self.region(c.capacity * GAMMA_CELLS * d, n),
+            self.region(self.particles_at(), m * (d + 3)),
+        ]
+    }
+
+    /// Overwrites the parts of [`GridPosterior::saved`] (for `state`'s answer count) with
+    /// successive `next()` values, then the state (restore; the caller has validated both).
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] unless `state` has this configuration;
+    /// [`Error::CapacityExceeded`] for a count above the capacity. Nothing changes then.
+    pub(crate) fn overwrite(
+        &mut self,
+        state: GridState,
+        mut next: impl FnMut() -> f32,
+    ) -> Result<()> {
+        if state.cfg != self.st.cfg {
+            return Err(Error::DimensionMismatch);
+        }
+        if state.len > state.cfg.capacity {
+            return Err(Error::CapacityExceeded);
+        }
+        let (d, n) = (state.cfg.dim, state.len);
+        let p = split(&state.cfg, self.arena)?;
+        for r in [
+            p.psi.get_mut(..n * GAMMA_CELLS * d).unwrap_or(&mut []),
+            p.codes.get_mut(..n).unwrap_or(&mut []),
+            p.samples,
+            p.loglik,
+            p.logw,
+            p.weights,
+        ] {
+            r.iter_mut().for_each(|v| *v = next());
+        }
+        self.st = state;
+        Ok(())
+    }
+
+    /// Number of stored answers.
+    pub fn len(&self) -> usize {
+        self.st.len
+    }
+
+    /// `true` before any answer.
+    pub fn is_empty(&self) -> bool {
+        self.st.len == 0
+    }
+
+    /// The particles, row-major `M × d`.
     pub fn samples(&self) -> &[f32] {
-        self.samples.as_flattened()
+        let c = &self.st.cfg;
+        self.region(self.particles_at(), c.samples * c.dim)
     }
 
     /// The normalised particle weights.
     pub fn weights(&self) -> &[f32] {
-        &self.weights
+        let c = &self.st.cfg;
+        self.region(self.particles_at() + c.samples * (c.dim + 2), c.samples)
     }
 
-    /// `ln Π_i σ(I_i β_c w·ψ_{γ,i})` of every cell `c` (`γ`-major) at `w`, summed in answer
-    /// order, written to `out`; `−∞` for a cell left out by [`GridPosterior::init_cells`].
-    pub fn cell_log_likelihoods(&self, w: &[f32; D], out: &mut [f32; CELLS]) {
-        *out = [0.0; CELLS];
-        let stored = self.psi.iter().zip(&self.codes).take(self.len);
-        for (rows, &code) in stored {
-            for (row, cells) in rows.iter().zip(out.chunks_exact_mut(BETA_CELLS)) {
-                let z = code * self.beta * dot(w, row);
-                for (o, &s) in cells.iter_mut().zip(&BETA_SCALES) {
-                    *o += log_sigmoid(s * z);
-                }
-            }
-        }
-        for (o, &on) in out.iter_mut().zip(&self.cells) {
-            if !on {
-                *o = f32::NEG_INFINITY;
-            }
-        }
+    /// `ln Π_i σ(I_i β_c w·ψ_{γ,i})` of every cell `c` (`γ`-major) at `w` (`d` floats),
+    /// summed in answer order, written to `out`; `−∞` for a cell outside the model.
+    pub fn cell_log_likelihoods(&self, w: &[f32], out: &mut [f32; CELLS]) {
+        let c = &self.st.cfg;
+        let (d, n) = (c.dim, self.st.len);
+        let psi = self.region(0, n * GAMMA_CELLS * d);
+        let codes = self.region(c.capacity * GAMMA_CELLS * d, n);
+        cell_log_likelihoods(psi, codes, d, c.beta, &self.cells, w, out);
     }
 
     /// The mixture log-likelihood `ln Σ_c Π_i σ(·)` at `w` (up to the constant `ln CELLS`).
-    pub fn log_likelihood(&self, w: &[f32; D]) -> f32 {
+    pub fn log_likelihood(&self, w: &[f32]) -> f32 {
         let mut cells = [0.0f32; CELLS];
         self.cell_log_likelihoods(w, &mut cells);
         logsumexp(&cells)
     }
 
     /// Adds one answer given its `G` discounted feature differences `ψ_γ` (row-major
-    /// `G × D`, in the order of [`GAMMAS`]) and updates the particles (module documentation).
+    /// `G × d`, in the order of [`GAMMAS`]) and updates the particles (module documentation).
     ///
     /// # Errors
     /// As [`GridPosterior::update_many`].
@@ -218,185 +543,302 @@ impl<const D: usize, const CAP: usize, const M: usize> GridPosterior<D, CAP, M> 
     }
 
     /// Adds `K = answers.len()` answers (a `K`-segment answer, eq. 5.12), answer `k` with its
-    /// `G` discounted differences at `psis[k·G·D..(k+1)·G·D]`, then reweights the particles
+    /// `G` discounted differences at `psis[k·G·d..(k+1)·G·d]`, then reweights the particles
     /// once (and resample-moves if the effective sample size fell below `M/2`).
     ///
     /// # Errors
-    /// [`Error::InvalidArgument`] before [`GridPosterior::init`], for no answer, an "about
-    /// equal" answer (strict model only), or an answer whose `ψ_γ` are all zero or one above
-    /// `MAX_PSI_NORM`; [`Error::DimensionMismatch`] unless `psis.len() == K·G·D`;
-    /// [`Error::NonFinite`]; [`Error::CapacityExceeded`] if the `K` answers do not fit in
-    /// `CAP`. Nothing changes on error.
+    /// [`Error::DimensionMismatch`] unless `psis.len() == K·G·d`; as
+    /// [`GridPosterior::check`]. Nothing changes on error.
     pub fn update_many(&mut self, psis: &[f32], answers: &[Answer]) -> Result<()> {
-        let per = GAMMA_CELLS * D;
-        if !self.ready || answers.is_empty() || answers.contains(&Answer::AboutEqual) {
-            return Err(Error::InvalidArgument);
-        }
+        let per = GAMMA_CELLS * self.st.cfg.dim;
         if answers.len().checked_mul(per) != Some(psis.len()) {
             return Err(Error::DimensionMismatch);
         }
-        for one in psis.chunks_exact(per) {
-            for row in one.chunks_exact(D) {
-                check_psi(row, D, true)?;
+        let rows = |k: usize, g: usize, out: &mut [f32]| -> Result<()> {
+            let src = psis
+                .get(k * per + g * out.len()..k * per + (g + 1) * out.len())
+                .ok_or(Error::DimensionMismatch)?;
+            crate::math::copy_prefix(out, src);
+            Ok(())
+        };
+        self.check(answers, &rows)?;
+        self.absorb(answers, &rows)
+    }
+
+    /// Adds `K = answers.len()` answers given the per-step features of both trajectories
+    /// over each answer's steps: `steps(k) = (φ_A rows, φ_B rows)` (row-major, `d` per step),
+    /// from which the `G` differences `ψ_γ` ([`discounted_difference`]) are computed and
+    /// stored. Then as [`GridPosterior::update_many`].
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] if `steps(k)` is `None`; as [`discounted_difference`]
+    /// and [`GridPosterior::check`]. Nothing changes on error.
+    pub fn update_steps<'s>(
+        &mut self,
+        answers: &[Answer],
+        steps: impl Fn(usize) -> Option<(&'s [f32], &'s [f32])>,
+    ) -> Result<()> {
+        let rows = Self::steps_rows(&steps);
+        self.check(answers, &rows)?;
+        self.absorb(answers, &rows)
+    }
+
+    /// The checks of [`GridPosterior::update_steps`] alone (nothing is written): a caller
+    /// that updates another posterior with the same answers checks both first.
+    ///
+    /// # Errors
+    /// As [`GridPosterior::update_steps`].
+    pub fn check_steps<'s>(
+        &self,
+        answers: &[Answer],
+        steps: impl Fn(usize) -> Option<(&'s [f32], &'s [f32])>,
+    ) -> Result<()> {
+        self.check(answers, &Self::steps_rows(&steps))
+    }
+
+    /// Row writer of the differences `ψ_γ` of answer `k` from its per-step features.
+    fn steps_rows<'s, 'f>(
+        steps: &'f impl Fn(usize) -> Option<(&'s [f32], &'s [f32])>,
+    ) -> impl Fn(usize, usize, &mut [f32]) -> Result<()> + 'f {
+        move |k: usize, g: usize, out: &mut [f32]| {
+            let (a, b) = steps(k).ok_or(Error::DimensionMismatch)?;
+            let gamma = *GAMMAS.get(g).ok_or(Error::InvalidArgument)?;
+            discounted_difference(a, b, out.len(), gamma, out)
+        }
+    }
+
+    /// Checks `K` answers whose rows `rows(k, g, out)` writes (`d` floats): at least one
+    /// answer, strict answers only, room for `K` more, every `ψ_γ` finite with norm at most
+    /// `MAX_PSI_NORM`, and not all `G` rows of an answer zero.
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] for no answer, an "about equal" answer, an answer whose
+    /// `ψ_γ` are all zero or one above `MAX_PSI_NORM`; [`Error::NonFinite`];
+    /// [`Error::CapacityExceeded`] if the `K` answers do not fit; as `rows`.
+    fn check(
+        &self,
+        answers: &[Answer],
+        rows: &impl Fn(usize, usize, &mut [f32]) -> Result<()>,
+    ) -> Result<()> {
+        let d = self.st.cfg.dim;
+        if answers.is_empty() || answers.contains(&Answer::AboutEqual) {
+            return Err(Error::InvalidArgument);
+        }
+        if answers.len() > self.st.cfg.capacity - self.st.len {
+            return Err(Error::CapacityExceeded);
+        }
+        let mut tmp = [0.0f32; MAX_DIM];
+        let tmp = tmp.get_mut(..d).ok_or(Error::InvalidArgument)?;
+        for k in 0..answers.len() {
+            let mut any = false;
+            for g in 0..GAMMA_CELLS {
+                rows(k, g, tmp)?;
+                check_psi(tmp, d, true)?;
+                any |= tmp.iter().any(|&v| v != 0.0);
             }
-            if one.iter().all(|&v| v == 0.0) {
+            if !any {
                 return Err(Error::InvalidArgument);
             }
         }
-        if answers.len() > CAP - self.len {
-            return Err(Error::CapacityExceeded);
-        }
-        let first = self.len;
-        let slots = self.psi.iter_mut().zip(self.codes.iter_mut()).skip(first);
-        for ((slot, code), (one, a)) in slots.zip(psis.chunks_exact(per).zip(answers)) {
-            for (dst, &src) in slot.as_flattened_mut().iter_mut().zip(one) {
-                *dst = src;
+        Ok(())
+    }
+
+    /// Stores checked answers and reweights (resample-moves when the ESS falls below `M/2`).
+    fn absorb(
+        &mut self,
+        answers: &[Answer],
+        rows: &impl Fn(usize, usize, &mut [f32]) -> Result<()>,
+    ) -> Result<()> {
+        let cfg = self.st.cfg;
+        let (d, first) = (cfg.dim, self.st.len);
+        {
+            let p = split(&cfg, self.arena)?;
+            let slots = p.psi.chunks_exact_mut(GAMMA_CELLS * d).skip(first);
+            let codes = p.codes.iter_mut().skip(first);
+            for (k, ((slot, code), a)) in slots.zip(codes).zip(answers).enumerate() {
+                for (g, row) in slot.chunks_exact_mut(d).enumerate() {
+                    rows(k, g, row)?;
+                }
+                *code = a.sign();
             }
-            *code = a.sign();
         }
-        self.len += answers.len();
-        for m in 0..M {
-            let ll = self.log_likelihood(&self.samples[m]);
-            self.logw[m] += ll - self.loglik[m];
-            self.loglik[m] = ll;
+        self.st.len += answers.len();
+        let mut w = [0.0f32; MAX_DIM];
+        let w = w.get_mut(..d).ok_or(Error::InvalidArgument)?;
+        for m in 0..cfg.samples {
+            crate::math::copy_prefix(w, self.samples().get(m * d..(m + 1) * d).unwrap_or(&[]));
+            let ll = self.log_likelihood(w);
+            let p = split(&cfg, self.arena)?;
+            if let (Some(lw), Some(l)) = (p.logw.get_mut(m), p.loglik.get_mut(m)) {
+                *lw += ll - *l;
+                *l = ll;
+            }
         }
-        let ess = normalise(&mut self.logw, &mut self.weights);
-        if ess < M as f32 / 2.0 {
-            self.resample_move();
+        let p = split(&cfg, self.arena)?;
+        let ess = normalise(p.logw, p.weights);
+        if ess < cfg.samples as f32 / 2.0 {
+            self.resample_move()?;
         }
         Ok(())
     }
 
     /// Systematic resampling, then [`REJUVENATION_STEPS`] Metropolis steps per particle with
-    /// the proposal `w' = w + (2.38/√D)·L z`, `L Lᵀ` the weighted particle covariance (plus
+    /// the proposal `w' = w + (2.38/√d)·L z`, `L Lᵀ` the weighted particle covariance (plus
     /// [`super::posterior::PROPOSAL_FLOOR`]·I) before resampling, as [`super::posterior`];
     /// an isotropic step of [`STEP_FLOOR`] if it cannot be factored.
-    fn resample_move(&mut self) {
-        let mut cov = [[0.0f32; D]; D];
-        let mut chol = [[0.0f32; D]; D];
-        let factored = metrics::covariance(
-            self.samples.as_flattened(),
-            &self.weights,
-            D,
-            cov.as_flattened_mut(),
-        )
-        .is_ok()
-            && {
-                for (i, row) in cov.iter_mut().enumerate() {
-                    if let Some(v) = row.get_mut(i) {
+    fn resample_move(&mut self) -> Result<()> {
+        let cfg = self.st.cfg;
+        let d = cfg.dim;
+        let factored = {
+            let p = split(&cfg, self.arena)?;
+            metrics::covariance(p.samples, p.weights, d, p.cov).is_ok() && {
+                for i in 0..d {
+                    if let Some(v) = p.cov.get_mut(i * d + i) {
                         *v += super::posterior::PROPOSAL_FLOOR;
                     }
                 }
-                cholesky_jittered(cov.as_flattened(), D, 1.0e-6, 4, chol.as_flattened_mut()).is_ok()
-            };
-        let scale = 2.38 / sqrtf(D as f32);
-        let mut rs = Rng::from_state(self.resample);
-        systematic_resample(
-            self.samples.as_flattened_mut(),
-            &mut self.loglik,
-            &mut self.weights,
-            D,
-            &mut rs,
-        );
-        self.resample = rs.state();
-        self.logw = [0.0; M];
-        let mut rng = Rng::from_state(self.mcmc);
-        for m in 0..M {
+                cholesky_jittered(p.cov, d, 1.0e-6, 4, p.chol).is_ok()
+            }
+        };
+        let scale = 2.38 / sqrtf(d as f32);
+        {
+            let p = split(&cfg, self.arena)?;
+            let mut rs = Rng::from_state(self.st.resample);
+            systematic_resample(p.samples, p.loglik, p.weights, d, &mut rs);
+            self.st.resample = rs.state();
+            p.logw.iter_mut().for_each(|v| *v = 0.0);
+        }
+        let mut rng = Rng::from_state(self.st.mcmc);
+        let (mut cur, mut z, mut prop) = ([0.0f32; MAX_DIM], [0.0f32; MAX_DIM], [0.0f32; MAX_DIM]);
+        let (Some(cur), Some(z), Some(prop)) =
+            (cur.get_mut(..d), z.get_mut(..d), prop.get_mut(..d))
+        else {
+            return Err(Error::InvalidArgument);
+        };
+        for m in 0..cfg.samples {
+            crate::math::copy_prefix(cur, self.samples().get(m * d..(m + 1) * d).unwrap_or(&[]));
+            let mut ll = self
+                .region(self.particles_at() + cfg.samples * d + m, 1)
+                .first()
+                .copied()
+                .unwrap_or(0.0);
             for _ in 0..REJUVENATION_STEPS {
-                let mut z = [0.0f32; D];
-                rng.fill_normal(&mut z);
+                rng.fill_normal(z);
                 let u = rng.uniform_open0();
-                let mut prop = self.samples[m];
+                crate::math::copy_prefix(prop, cur);
                 if factored {
-                    for (x, row) in prop.iter_mut().zip(&chol) {
-                        *x += scale * dot(row, &z);
+                    let chol =
+                        self.region(self.particles_at() + cfg.samples * (d + 3) + d * d, d * d);
+                    for (x, row) in prop.iter_mut().zip(chol.chunks_exact(d)) {
+                        *x += scale * dot(row, z);
                     }
                 } else {
-                    for (x, &zi) in prop.iter_mut().zip(&z) {
+                    for (x, &zi) in prop.iter_mut().zip(z.iter()) {
                         *x += STEP_FLOOR * zi;
                     }
                 }
-                if dot(&prop, &prop) > 1.0 {
+                if dot(prop, prop) > 1.0 {
                     continue;
                 }
-                let ll = self.log_likelihood(&prop);
-                if log(u) < ll - self.loglik[m] {
-                    self.samples[m] = prop;
-                    self.loglik[m] = ll;
+                let lp = self.log_likelihood(prop);
+                if log(u) < lp - ll {
+                    crate::math::copy_prefix(cur, prop);
+                    ll = lp;
                 }
             }
+            let p = split(&cfg, self.arena)?;
+            if let Some(dst) = p.samples.get_mut(m * d..(m + 1) * d) {
+                crate::math::copy_prefix(dst, cur);
+            }
+            if let Some(l) = p.loglik.get_mut(m) {
+                *l = ll;
+            }
         }
-        self.mcmc = rng.state();
+        self.st.mcmc = rng.state();
+        Ok(())
     }
 
-    /// Posterior mean of `w` into `out` (`D` floats).
+    /// Posterior mean of `w` into `out` (`d` floats).
     ///
     /// # Errors
-    /// [`Error::InvalidArgument`] before [`GridPosterior::init`]; as
-    /// [`metrics::weighted_mean`].
+    /// As [`metrics::weighted_mean`].
     pub fn mean(&self, out: &mut [f32]) -> Result<()> {
-        if !self.ready {
-            return Err(Error::InvalidArgument);
-        }
-        metrics::weighted_mean(self.samples.as_flattened(), &self.weights, D, out)
+        metrics::weighted_mean(self.samples(), self.weights(), self.st.cfg.dim, out)
+    }
+
+    /// Posterior covariance of `w`, row-major `d × d` into `out`.
+    ///
+    /// # Errors
+    /// As [`metrics::covariance`].
+    pub fn covariance(&self, out: &mut [f32]) -> Result<()> {
+        metrics::covariance(self.samples(), self.weights(), self.st.cfg.dim, out)
     }
 
     /// Posterior weights `P(c | D)` of the cells (`γ`-major, module documentation), averaged
-    /// over the particles; they sum to 1.
-    ///
-    /// # Errors
-    /// [`Error::InvalidArgument`] before [`GridPosterior::init`].
-    pub fn cell_weights(&self, out: &mut [f32; CELLS]) -> Result<()> {
-        if !self.ready {
-            return Err(Error::InvalidArgument);
-        }
+    /// over the particles; they sum to 1 (0 for the cells outside the model).
+    pub fn cell_weights(&self, out: &mut [f32; CELLS]) {
         *out = [0.0; CELLS];
+        let d = self.st.cfg.dim;
         let mut cells = [0.0f32; CELLS];
-        for (w, &p) in self.samples.iter().zip(&self.weights) {
+        for (w, &p) in self.samples().chunks_exact(d).zip(self.weights()) {
             self.cell_log_likelihoods(w, &mut cells);
             let lse = logsumexp(&cells);
             for (o, &l) in out.iter_mut().zip(&cells) {
                 *o += p * crate::math::exp::exp(l - lse);
             }
         }
-        Ok(())
     }
 
     /// Goodness `m` (thesis eq. 6.1) of the particles against `w_true`.
     ///
     /// # Errors
-    /// [`Error::InvalidArgument`] before [`GridPosterior::init`]; as [`metrics::goodness`].
+    /// As [`metrics::goodness`].
     pub fn goodness(&self, w_true: &[f32]) -> Result<f32> {
-        if !self.ready {
-            return Err(Error::InvalidArgument);
-        }
-        metrics::goodness(self.samples.as_flattened(), &self.weights, D, w_true)
+        metrics::goodness(self.samples(), self.weights(), self.st.cfg.dim, w_true)
     }
 
     /// Alignment `cos(E[w], w_true)` of the particles.
     ///
     /// # Errors
-    /// As [`GridPosterior::goodness`].
+    /// As [`metrics::alignment`].
     pub fn alignment(&self, w_true: &[f32]) -> Result<f32> {
-        if !self.ready {
-            return Err(Error::InvalidArgument);
-        }
-        metrics::alignment(self.samples.as_flattened(), &self.weights, D, w_true)
+        metrics::alignment(self.samples(), self.weights(), self.st.cfg.dim, w_true)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::vec;
+    use std::vec::Vec;
 
     const T: usize = 30;
 
-    /// Per-step features of `n` answers (2-D, two trajectories of `T` steps each) and the
-    /// answers of a myopic user (γ = 0.9, rationality 2·base) with hidden `w_true`.
-    fn data(n: usize, seed: u64) -> (Vec<[f32; GAMMA_CELLS * 2]>, Vec<Answer>) {
+    fn config(model: UserModel, m: usize, cap: usize, beta: f32) -> GridConfig {
+        GridConfig {
+            model,
+            dim: 2,
+            samples: m,
+            capacity: cap,
+            beta,
+        }
+    }
+
+    /// Per-step features of `n` answers (2-D, two trajectories of `T` steps each), their `G`
+    /// discounted differences and the answers of a myopic user (γ = 0.9, rationality
+    /// 2·base) with hidden `w_true`.
+    #[allow(clippy::type_complexity)]
+    fn data(
+        n: usize,
+        seed: u64,
+    ) -> (
+        Vec<(Vec<f32>, Vec<f32>)>,
+        Vec<[f32; GAMMA_CELLS * 2]>,
+        Vec<Answer>,
+    ) {
         let mut rng = Rng::from_seed(seed);
         let w_true = [0.6f32, -0.8];
-        let (mut psis, mut answers) = (vec![], vec![]);
+        let (mut steps, mut psis, mut answers) = (vec![], vec![], vec![]);
         for _ in 0..n {
             let a: Vec<f32> = (0..2 * T).map(|_| 0.3 * rng.normal()).collect();
             let b: Vec<f32> = (0..2 * T).map(|_| 0.3 * rng.normal()).collect();
@@ -416,8 +858,9 @@ mod tests {
                 Answer::PreferB
             });
             psis.push(psi);
+            steps.push((a, b));
         }
-        (psis, answers)
+        (steps, psis, answers)
     }
 
     #[test]
@@ -446,17 +889,53 @@ mod tests {
     }
 
     #[test]
+    fn models_select_their_cells() {
+        assert_eq!(UserModel::Summing.cells(), None);
+        let count = |m: UserModel| m.cells().unwrap().iter().filter(|&&c| c).count();
+        assert_eq!(count(UserModel::GammaBeta), CELLS);
+        assert_eq!(count(UserModel::Gamma), GAMMA_CELLS);
+        assert_eq!(count(UserModel::Beta), BETA_CELLS);
+        // γ alone: s = 1 (index 1) in every γ row; β alone: the γ = 1 row.
+        let g = UserModel::Gamma.cells().unwrap();
+        assert!((0..GAMMA_CELLS).all(|r| g[r * BETA_CELLS + 1]));
+        let b = UserModel::Beta.cells().unwrap();
+        assert!((0..BETA_CELLS).all(|s| b[CELLS - BETA_CELLS + s]));
+        for id in 0..4 {
+            assert_eq!(UserModel::from_u32(id).unwrap().code(), id);
+        }
+        assert_eq!(UserModel::from_u32(4), None);
+    }
+
+    #[test]
     fn bad_answers_change_nothing() {
-        // The documented footprint: 4·(CAP·(G·D + 1) + M·(D + 3)) + 72 bytes.
+        let cfg = config(UserModel::GammaBeta, 64, 2, 1.0);
+        // The documented footprint: C·(G·d + 1) + M·(d + 3) + 2·d² floats.
         assert_eq!(
-            GridPosterior::<2, 2, 64>::BYTES,
-            4 * (2 * (GAMMA_CELLS * 2 + 1) + 64 * (2 + 3)) + 72
+            cfg.floats_needed(),
+            2 * (GAMMA_CELLS * 2 + 1) + 64 * (2 + 3) + 8
         );
-        let mut p = Box::new(GridPosterior::<2, 2, 64>::ZEROED);
+        let mut short = vec![0.0f32; cfg.floats_needed() - 1];
+        assert!(matches!(
+            GridPosterior::new(cfg, &mut short, 3),
+            Err(Error::BufferTooSmall)
+        ));
+        assert!(short.iter().all(|&v| v == 0.0));
+        let summing = GridConfig {
+            model: UserModel::Summing,
+            ..cfg
+        };
+        assert_eq!(summing.validate(), Err(Error::InvalidArgument));
+        let mut arena = vec![0.0f32; cfg.floats_needed()];
+        let mut p = GridPosterior::new(cfg, &mut arena, 3).unwrap();
         let psi = [0.5f32; GAMMA_CELLS * 2];
-        assert_eq!(p.update(&psi, Answer::PreferA), Err(Error::InvalidArgument));
-        p.init(1.0, 3).unwrap();
-        let before = p.clone();
+        let before = (p.state().clone(), p.arena.to_vec());
+        let unchanged = |p: &GridPosterior<'_>| {
+            assert_eq!(p.state(), &before.0);
+            assert_eq!(
+                p.arena.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                before.1.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+            );
+        };
         let mut nan = psi;
         nan[3] = f32::NAN;
         assert_eq!(p.update(&nan, Answer::PreferA), Err(Error::NonFinite));
@@ -472,15 +951,49 @@ mod tests {
             p.update(&psi, Answer::AboutEqual),
             Err(Error::InvalidArgument)
         );
-        assert_eq!(format!("{before:?}"), format!("{p:?}"));
+        assert_eq!(p.update_many(&[], &[]), Err(Error::InvalidArgument));
+        let (a, b) = (vec![1.0f32; 6], vec![0.5f32; 5]);
+        assert_eq!(
+            p.update_steps(&[Answer::PreferA], |_| Some((&a[..], &b[..]))),
+            Err(Error::DimensionMismatch)
+        );
+        assert_eq!(
+            p.update_steps(&[Answer::PreferA], |_| None),
+            Err(Error::DimensionMismatch)
+        );
+        unchanged(&p);
         p.update(&psi, Answer::PreferA).unwrap();
         p.update(&psi, Answer::PreferB).unwrap();
-        let full = p.clone();
+        let full = (p.state().clone(), p.samples().to_vec());
         assert_eq!(
             p.update(&psi, Answer::PreferA),
             Err(Error::CapacityExceeded)
         );
-        assert_eq!(format!("{full:?}"), format!("{p:?}"));
+        assert_eq!((p.state().clone(), p.samples().to_vec()), full);
+    }
+
+    /// Per-step features through [`GridPosterior::update_steps`] give the bits of their
+    /// discounted differences through [`GridPosterior::update_many`].
+    #[test]
+    fn steps_equal_their_discounted_differences() {
+        let (steps, psis, answers) = data(12, 4);
+        let cfg = config(UserModel::Gamma, 128, 12, 1.0);
+        let (mut x, mut y) = (
+            vec![0.0f32; cfg.floats_needed()],
+            vec![0.0f32; cfg.floats_needed()],
+        );
+        let mut p = GridPosterior::new(cfg, &mut x, 8).unwrap();
+        let mut q = GridPosterior::new(cfg, &mut y, 8).unwrap();
+        for k in (0..12).step_by(3) {
+            let batch: Vec<f32> = psis[k..k + 3].iter().flatten().copied().collect();
+            p.update_many(&batch, &answers[k..k + 3]).unwrap();
+            let pick = |j: usize| steps.get(k + j).map(|(a, b)| (&a[..], &b[..]));
+            q.check_steps(&answers[k..k + 3], pick).unwrap();
+            q.update_steps(&answers[k..k + 3], pick).unwrap();
+        }
+        assert_eq!(p.state(), q.state());
+        let bits = |s: &[f32]| s.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(p.arena), bits(q.arena));
     }
 
     /// With only the cell (γ = 1, s = 1) the model is the thesis' summing likelihood
@@ -488,15 +1001,14 @@ mod tests {
     /// the other cells get weight 0.
     #[test]
     fn one_cell_is_the_summing_model() {
-        let (psis, answers) = data(6, 2);
-        let mut p = Box::new(GridPosterior::<2, 8, 64>::ZEROED);
+        let (_, psis, answers) = data(6, 2);
+        let cfg = config(UserModel::GammaBeta, 64, 8, 1.5);
+        let mut arena = vec![0.0f32; cfg.floats_needed()];
         let mut only = [false; CELLS];
         only[CELLS - BETA_CELLS + 1] = true;
-        assert_eq!(
-            p.init_cells(1.5, 1, [false; CELLS]),
-            Err(Error::InvalidArgument)
-        );
-        p.init_cells(1.5, 1, only).unwrap();
+        let mut p = GridPosterior::new(cfg, &mut arena, 1)
+            .unwrap()
+            .with_cells(only);
         for (psi, &a) in psis.iter().zip(&answers) {
             p.update(psi, a).unwrap();
         }
@@ -508,7 +1020,7 @@ mod tests {
             assert!((p.log_likelihood(&w) - want).abs() <= 1e-5 * want.abs().max(1.0));
         }
         let mut cells = [0.0f32; CELLS];
-        p.cell_weights(&mut cells).unwrap();
+        p.cell_weights(&mut cells);
         for (c, &x) in cells.iter().enumerate() {
             if only[c] {
                 assert!((x - 1.0).abs() < 1e-5, "cell {c}: {x}");
@@ -520,90 +1032,103 @@ mod tests {
 
     /// The particle posterior against the exact posterior of the same model on a grid of the
     /// unit disc (2-D `w`, every `(γ, s)` cell enumerated, `f64`): the mean, the marginal
-    /// weights of the discounts and of the rationalities, and all 25 cell weights.
+    /// weights of the discounts and of the rationalities, and all 25 cell weights; and for γ
+    /// alone ([`UserModel::Gamma`]) the mean and the five γ weights.
     #[test]
     fn matches_the_exact_posterior_on_a_grid() {
         const N: usize = 20;
-        let (psis, answers) = data(N, 11);
-        let mut p = Box::new(GridPosterior::<2, N, 4096>::ZEROED);
-        p.init(1.0, 5).unwrap();
-        // The first answers as one 8-answer batch, the others one by one.
-        let batch: Vec<f32> = psis[..8].iter().flatten().copied().collect();
-        p.update_many(&batch, &answers[..8]).unwrap();
-        for (psi, &a) in psis.iter().zip(&answers).skip(8) {
-            p.update(psi, a).unwrap();
-        }
-        let (mut mean, mut cells) = ([0.0f32; 2], [0.0f32; CELLS]);
-        p.mean(&mut mean).unwrap();
-        p.cell_weights(&mut cells).unwrap();
-        // Exact: w on a square grid of spacing h inside the disc, cell log-likelihoods in f64.
-        let k = 300i32;
-        let h = 1.0 / k as f64;
-        let (mut z, mut zm, mut zc) = (0.0f64, [0.0f64; 2], [0.0f64; CELLS]);
-        for i in -k..=k {
-            for j in -k..=k {
-                let w = [i as f64 * h, j as f64 * h];
-                if w[0] * w[0] + w[1] * w[1] > 1.0 {
-                    continue;
-                }
-                let mut l = [0.0f64; CELLS];
-                for (psi, a) in psis.iter().zip(&answers) {
-                    for g in 0..GAMMA_CELLS {
-                        let u = a.sign() as f64
-                            * (w[0] * psi[2 * g] as f64 + w[1] * psi[2 * g + 1] as f64);
-                        for (b, &s) in BETA_SCALES.iter().enumerate() {
-                            l[g * BETA_CELLS + b] -= (1.0 + (-(s as f64) * u).exp()).ln();
+        let (_, psis, answers) = data(N, 11);
+        for model in [UserModel::GammaBeta, UserModel::Gamma] {
+            let on = model.cells().unwrap();
+            let cfg = config(model, 4096, N, 1.0);
+            let mut arena = vec![0.0f32; cfg.floats_needed()];
+            let mut p = GridPosterior::new(cfg, &mut arena, 5).unwrap();
+            // The first answers as one 8-answer batch, the others one by one.
+            let batch: Vec<f32> = psis[..8].iter().flatten().copied().collect();
+            p.update_many(&batch, &answers[..8]).unwrap();
+            for (psi, &a) in psis.iter().zip(&answers).skip(8) {
+                p.update(psi, a).unwrap();
+            }
+            let (mut mean, mut cells) = ([0.0f32; 2], [0.0f32; CELLS]);
+            p.mean(&mut mean).unwrap();
+            p.cell_weights(&mut cells);
+            // Exact: w on a square grid of spacing h inside the disc, cell log-likelihoods in
+            // f64.
+            let k = 300i32;
+            let h = 1.0 / k as f64;
+            let (mut z, mut zm, mut zc) = (0.0f64, [0.0f64; 2], [0.0f64; CELLS]);
+            for i in -k..=k {
+                for j in -k..=k {
+                    let w = [i as f64 * h, j as f64 * h];
+                    if w[0] * w[0] + w[1] * w[1] > 1.0 {
+                        continue;
+                    }
+                    let mut l = [0.0f64; CELLS];
+                    for (psi, a) in psis.iter().zip(&answers) {
+                        for g in 0..GAMMA_CELLS {
+                            let u = a.sign() as f64
+                                * (w[0] * psi[2 * g] as f64 + w[1] * psi[2 * g + 1] as f64);
+                            for (b, &s) in BETA_SCALES.iter().enumerate() {
+                                l[g * BETA_CELLS + b] -= (1.0 + (-(s as f64) * u).exp()).ln();
+                            }
                         }
                     }
-                }
-                let lik: Vec<f64> = l.iter().map(|x| x.exp()).collect();
-                let tot: f64 = lik.iter().sum();
-                z += tot;
-                zm[0] += tot * w[0];
-                zm[1] += tot * w[1];
-                for (c, &x) in zc.iter_mut().zip(&lik) {
-                    *c += x;
+                    let lik: Vec<f64> = l
+                        .iter()
+                        .zip(&on)
+                        .map(|(x, &c)| if c { x.exp() } else { 0.0 })
+                        .collect();
+                    let tot: f64 = lik.iter().sum();
+                    z += tot;
+                    zm[0] += tot * w[0];
+                    zm[1] += tot * w[1];
+                    for (c, &x) in zc.iter_mut().zip(&lik) {
+                        *c += x;
+                    }
                 }
             }
-        }
-        let exact_mean = [zm[0] / z, zm[1] / z];
-        let exact_cells: Vec<f64> = zc.iter().map(|c| c / z).collect();
-        for f in 0..2 {
+            let exact_mean = [zm[0] / z, zm[1] / z];
+            let exact_cells: Vec<f64> = zc.iter().map(|c| c / z).collect();
+            for f in 0..2 {
+                assert!(
+                    (mean[f] as f64 - exact_mean[f]).abs() < 0.02,
+                    "{model:?}: mean {mean:?} exact {exact_mean:?}"
+                );
+            }
+            let mut worst = 0.0f64;
+            for (c, &e) in cells.iter().zip(&exact_cells) {
+                worst = worst.max((*c as f64 - e).abs());
+            }
             assert!(
-                (mean[f] as f64 - exact_mean[f]).abs() < 0.02,
-                "mean {mean:?} exact {exact_mean:?}"
+                worst < 0.01,
+                "{model:?}: cells {cells:?} exact {exact_cells:?}"
             );
+            for g in 0..GAMMA_CELLS {
+                let got: f32 = cells[g * BETA_CELLS..(g + 1) * BETA_CELLS].iter().sum();
+                let want: f64 = exact_cells[g * BETA_CELLS..(g + 1) * BETA_CELLS]
+                    .iter()
+                    .sum();
+                assert!(
+                    (got as f64 - want).abs() < 0.015,
+                    "{model:?}: γ cell {g}: {got} vs {want}"
+                );
+            }
+            for b in 0..BETA_CELLS {
+                let got: f32 = (0..GAMMA_CELLS).map(|g| cells[g * BETA_CELLS + b]).sum();
+                let want: f64 = (0..GAMMA_CELLS)
+                    .map(|g| exact_cells[g * BETA_CELLS + b])
+                    .sum();
+                assert!(
+                    (got as f64 - want).abs() < 0.015,
+                    "{model:?}: β cell {b}: {got} vs {want}"
+                );
+            }
+            // The data were made by γ = 0.9 at 2× base rationality: the exact posterior must
+            // put more weight on γ = 0.9 than on γ = 1 (else the test would not discriminate).
+            let g_first: f64 = exact_cells[..BETA_CELLS].iter().sum();
+            let g_last: f64 = exact_cells[CELLS - BETA_CELLS..].iter().sum();
+            eprintln!("{model:?}: mean {mean:?} exact {exact_mean:?}; γ=0.9 {g_first:.3} γ=1 {g_last:.3}; worst cell error {worst:.4}");
+            assert!(g_first > g_last);
         }
-        let mut worst = 0.0f64;
-        for (c, &e) in cells.iter().zip(&exact_cells) {
-            worst = worst.max((*c as f64 - e).abs());
-        }
-        assert!(worst < 0.01, "cells {cells:?} exact {exact_cells:?}");
-        for g in 0..GAMMA_CELLS {
-            let got: f32 = cells[g * BETA_CELLS..(g + 1) * BETA_CELLS].iter().sum();
-            let want: f64 = exact_cells[g * BETA_CELLS..(g + 1) * BETA_CELLS]
-                .iter()
-                .sum();
-            assert!(
-                (got as f64 - want).abs() < 0.015,
-                "γ cell {g}: {got} vs {want}"
-            );
-        }
-        for b in 0..BETA_CELLS {
-            let got: f32 = (0..GAMMA_CELLS).map(|g| cells[g * BETA_CELLS + b]).sum();
-            let want: f64 = (0..GAMMA_CELLS)
-                .map(|g| exact_cells[g * BETA_CELLS + b])
-                .sum();
-            assert!(
-                (got as f64 - want).abs() < 0.015,
-                "β cell {b}: {got} vs {want}"
-            );
-        }
-        // The data were made by γ = 0.9 at 2× base rationality: the exact posterior must put
-        // more weight on γ = 0.9 than on γ = 1 (else the test would not discriminate).
-        let g_first: f64 = exact_cells[..BETA_CELLS].iter().sum();
-        let g_last: f64 = exact_cells[CELLS - BETA_CELLS..].iter().sum();
-        eprintln!("mean {mean:?} exact {exact_mean:?}; γ=0.9 {g_first:.3} γ=1 {g_last:.3}; worst cell error {worst:.4}");
-        assert!(g_first > g_last);
     }
 }
