@@ -296,6 +296,35 @@ constexpr size_t consim_learner_footprint_bytes_(size_t header, size_t align, si
 #define CONSIM_SELECTIVE_PAIR_JOINT_INFORMATION 1
 
 /**
+ * User model `consim_learner_config_t.model`: the thesis' summing user with known β (eq.
+ * 5.7; the default).
+ */
+#define CONSIM_LEARNER_MODEL_SUMMING 0
+
+/**
+ * User model: the discount γ ∈ {0.9, 0.95, 0.98, 0.99, 1} of a myopic user unknown on a
+ * grid, β known (issue 17; the learner's estimate is the grid posterior's).
+ */
+#define CONSIM_LEARNER_MODEL_GAMMA 1
+
+/**
+ * User model: the rationality multiplier s ∈ {0.5, 1, 2, 4, 8} of β unknown, summed
+ * features.
+ */
+#define CONSIM_LEARNER_MODEL_BETA 2
+
+/**
+ * User model: γ and s unknown (all 25 cells).
+ */
+#define CONSIM_LEARNER_MODEL_GAMMA_BETA 3
+
+/**
+ * Cells of the grid user models (`consim_learner_model_weights`): 5 discounts × 5
+ * rationality multipliers, γ-major.
+ */
+#define CONSIM_LEARNER_MODEL_CELLS 25
+
+/**
  * `consim_learner_query_t.ask`: no query is open.
  */
 #define CONSIM_LEARNER_ASK_NONE 0
@@ -1200,7 +1229,23 @@ typedef struct consim_synthesis_config_t {
  * `consim_posterior_init`; `synthesis` as `consim_query_synthesize` except: `horizon` is the
  * synthesised length (steps, `≤ max_steps`, `≤ 200`), **0 disables synthesis** (no work
  * memory); `objective`, `segments`, `segment_ends`, `seed` and `world_seed` are ignored (set
- * per query); `scenario` gives the car whose control bounds apply.
+ * per query); `scenario` gives the car whose control bounds apply; `model`
+ * `CONSIM_LEARNER_MODEL_*` (a grid model needs strict answers, `posterior.delta == 0`,
+ * else `CONSIM_STATUS_INVALID_ARGUMENT`); `model_samples` 0 (the posterior's M) or
+ * `2..=65536`.
+ *
+ * **User model** (`model`, issue 17): with a grid model the learner keeps, besides its
+ * summing posterior (which still chooses every query: candidates, synthesis, the selective
+ * segment, `consim_learner_information`), a grid posterior over w with the user's
+ * discount γ and/or rationality multiplier unknown, fed the same answers with the
+ * discounted feature differences of the asked steps; `consim_learner_mean`, `_covariance`,
+ * `_goodness` and `_alignment` read the grid posterior, `consim_learner_model_weights` its
+ * cell weights. Supported: every method, acquisition and query source. Not supported:
+ * `consim_learner_answer_deferred` (`CONSIM_STATUS_INVALID_ARGUMENT`), "about equal"
+ * answers, answers past `posterior.evidence_capacity` (`CONSIM_STATUS_CAPACITY_EXCEEDED`:
+ * the grid does not fold). Its memory is in `consim_learner_footprint` (not in
+ * `CONSIM_LEARNER_FOOTPRINT`, which is the summing model's): `4·(C·(5·d + 1) + M_g·(d + 3) +
+ * 2·d²)` more bytes (`C` the evidence capacity, `M_g` the grid's particles).
  */
 typedef struct consim_learner_config_t {
   /**
@@ -1248,6 +1293,14 @@ typedef struct consim_learner_config_t {
    * Synthesis settings (default: the library's, horizon 148).
    */
   struct consim_synthesis_config_t synthesis;
+  /**
+   * `CONSIM_LEARNER_MODEL_*` (default summing).
+   */
+  uint32_t model;
+  /**
+   * Particles of a grid model's posterior (0, the default: `posterior.samples`).
+   */
+  uint32_t model_samples;
 } consim_learner_config_t;
 
 /**
@@ -2362,7 +2415,8 @@ consim_status_t consim_learner_question(struct consim_learner_t *learner,
  * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (no open query),
  * `CONSIM_STATUS_DIMENSION_MISMATCH` (`k != questions`), `CONSIM_STATUS_INVALID_ARGUMENT`
  * (an unknown code, or 0 with `delta == 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED` (`k > 64`,
- * or the store is full and cannot be folded: `delta > 0` or the Metropolis sampler).
+ * or the store is full and cannot be folded: `delta > 0` or the Metropolis sampler; with a
+ * grid user model, when `posterior.evidence_capacity` answers are stored).
  *
  * # Safety
  * `learner` as for `consim_learner_deinit`; `answers` valid for reading `k` `int32_t`.
@@ -2383,7 +2437,9 @@ consim_status_t consim_learner_answer(struct consim_learner_t *learner,
  * calls with the same budgets give the same bits, and run to completion the result is
  * bit-identical to `consim_learner_answer`. Cost on a Cortex-M4F: docs/data-sheet.md.
  *
- * Errors (nothing changes): as `consim_learner_answer`.
+ * Errors (nothing changes): as `consim_learner_answer`; `CONSIM_STATUS_INVALID_ARGUMENT`
+ * for a learner with a grid user model (`consim_learner_config_t.model`: its update cannot
+ * be deferred).
  *
  * # Safety
  * As `consim_learner_answer`.
@@ -2442,6 +2498,23 @@ CONSIM_MUST_USE
 consim_status_t consim_learner_mean(struct consim_learner_t *learner,
                                     float *out,
                                     size_t out_len);
+
+/**
+ * The grid user model's cell weights P(c | answers) into `out` (`out_len ==
+ * CONSIM_LEARNER_MODEL_CELLS`, γ-major: cell `5·i + j` is γ ∈ {0.9, 0.95, 0.98, 0.99, 1}[i]
+ * and β multiplier ∈ {0.5, 1, 2, 4, 8}[j]); they sum to 1, cells outside the model are 0.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_DIMENSION_MISMATCH` (`out_len`),
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (a learner with the summing model).
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; `out` valid for writing `out_len` floats.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_learner_model_weights(struct consim_learner_t *learner,
+                                             float *out,
+                                             size_t out_len);
 
 /**
  * Posterior covariance, row-major `dim × dim` into `out` (`out_len == dim²`).

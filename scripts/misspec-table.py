@@ -1,12 +1,15 @@
 #!/usr/bin/env python3
-# The paired summing-vs-grid table of docs/results.md "A misspecified user" from two runs of
-# the experiment runner (same seeds and settings, --model summing and --model grid).
-# Usage: scripts/misspec-table.py SUMMING/curves.csv GRID/curves.csv
+# The paired summing-vs-grid table of docs/results.md "A misspecified user" from runs of the
+# experiment runner (same seeds and settings, --model summing and --model grid|grid-gamma|...).
+# Usage: scripts/misspec-table.py SUMMING/curves.csv GRID/curves.csv [GRID2/curves.csv ...]
+# (several grid runs, e.g. one per scenario, against one summing run holding all of them; a
+# scenario column is printed when the grid runs cover more than one scenario; pairs by seed,
+# over the grid runs' seeds).
 import csv, sys, math, collections
 def load(p):
     d = collections.defaultdict(dict)
     for r in csv.DictReader(open(p)):
-        d[(r['user_gamma'], r['method'], r['seed'])][int(r['iteration'])] = (float(r['m']), float(r['alignment']))
+        d[(r['scenario'], r['user_gamma'], r['method'], r['seed'])][int(r['iteration'])] = (float(r['m']), float(r['alignment']))
     return d
 def ms(v):
     n=len(v); m=sum(v)/n
@@ -19,18 +22,24 @@ def verdict(v, up="rises", down="falls"):
     s=f"{m:+.3f} ± {se:.3f}"
     if abs(m) <= 2*se: return s+" (within noise)"
     return s+(f" ({up})" if m>0 else f" ({down})")
-S=load(sys.argv[1]); G=load(sys.argv[2])
-print("| user γ | method | summing m@20 | summing m@40 | summing m@40 − m@20 | grid m@20 | grid m@40 | grid m@40 − m@20 | grid − summing m@40 (paired) | grid alignment@40 | grid queries to m≥0.9 |")
-print("|---|---|---|---|---|---|---|---|---|---|---|")
-gammas = sorted({k[0] for k in G}, key=float)
-for g in gammas:
+S=load(sys.argv[1]); G={}
+for p in sys.argv[2:]: G.update(load(p))
+scen = sorted({k[0] for k in G}, key=lambda x: x)
+many = len(scen) > 1
+head = "| user γ | method | summing m@20 | summing m@40 | summing m@40 − m@20 | grid m@20 | grid m@40 | grid m@40 − m@20 | grid − summing m@40 (paired) | grid alignment@40 | grid queries to m≥0.9 |"
+print(("| scenario " if many else "") + head)
+print("|---" * (11 + many) + "|")
+for sc in scen:
+  gammas = sorted({k[1] for k in G if k[0]==sc}, key=float)
+  for g in gammas:
     for meth in ["whole","every","selective"]:
-        seeds = sorted({k[2] for k in G if k[0]==g and k[1]==meth})
-        s20=[S[(g,meth,s)][20][0] for s in seeds]; s40=[S[(g,meth,s)][40][0] for s in seeds]
-        g20=[G[(g,meth,s)][20][0] for s in seeds]; g40=[G[(g,meth,s)][40][0] for s in seeds]
-        ga=[G[(g,meth,s)][40][1] for s in seeds]
+        seeds = sorted({k[3] for k in G if k[0]==sc and k[1]==g and k[2]==meth}, key=int)
+        key = lambda s: (sc,g,meth,s)
+        s20=[S[key(s)][20][0] for s in seeds]; s40=[S[key(s)][40][0] for s in seeds]
+        g20=[G[key(s)][20][0] for s in seeds]; g40=[G[key(s)][40][0] for s in seeds]
+        ga=[G[key(s)][40][1] for s in seeds]
         q=[]
         for s in seeds:
-            c=G[(g,meth,s)]; it=[i for i in sorted(c) if c[i][0]>=0.9]
+            c=G[key(s)]; it=[i for i in sorted(c) if c[i][0]>=0.9]
             q.append(it[0] if it else 41)
-        print(f"| {g} | {meth} | {pm(s20)} | {pm(s40)} | {verdict([b-a for a,b in zip(s20,s40)])} | {pm(g20)} | {pm(g40)} | {verdict([b-a for a,b in zip(g20,g40)])} | {verdict([b-a for a,b in zip(s40,g40)],'higher','lower')} | {pm(ga)} | {ms(q)[0]:.1f} ± {ms(q)[1]:.1f} |")
+        print((f"| {sc} " if many else "") + f"| {g} | {meth} | {pm(s20)} | {pm(s40)} | {verdict([b-a for a,b in zip(s20,s40)])} | {pm(g20)} | {pm(g40)} | {verdict([b-a for a,b in zip(g20,g40)])} | {verdict([b-a for a,b in zip(s40,g40)],'higher','lower')} | {pm(ga)} | {ms(q)[0]:.1f} ± {ms(q)[1]:.1f} |")

@@ -11,6 +11,7 @@
 
 use consim::bnn::*;
 use consim::choice::*;
+use consim::learner::*;
 use consim::math::*;
 use consim::posterior::*;
 use consim::query::*;
@@ -437,6 +438,13 @@ fn table() -> Vec<Row> {
             |f| synthesize(f, f.post, |c| c.objective = CONSIM_ACQUISITION_RANDOM);
         "consim_query_synthesize", "corrupted object (posterior)" => CONSIM_STATUS_CORRUPT:
             |f| synthesize(f, f.bad_post, |_| {});
+
+        "consim_learner_footprint", "unknown enum (model)" => CONSIM_STATUS_UNKNOWN_ENUM:
+            |f| learner_footprint(f, |c| c.model = 4);
+        "consim_learner_footprint", "grid model with about-equal answers (delta 0.5)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| learner_footprint(f, |c| { c.model = CONSIM_LEARNER_MODEL_GAMMA; c.posterior.delta = 0.5 });
+        "consim_learner_footprint", "config out of range (model_samples 1)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| learner_footprint(f, |c| { c.model = CONSIM_LEARNER_MODEL_GAMMA_BETA; c.model_samples = 1 });
     ]
 }
 
@@ -475,6 +483,31 @@ unsafe fn segment(f: &mut Fx, change: fn(&mut consim_segment_config_t)) -> consi
             eps.as_mut_ptr(),
         )
     }
+}
+
+/// `consim_learner_footprint` of the overtaking defaults under a modified config.
+///
+/// # Safety
+/// `f`'s buffers are live.
+unsafe fn learner_footprint(
+    f: &mut Fx,
+    change: fn(&mut consim_learner_config_t),
+) -> consim_status_t {
+    let mut c = std::mem::MaybeUninit::uninit();
+    // SAFETY: valid out pointer.
+    let s = unsafe {
+        consim_learner_config_default(
+            CONSIM_LEARNER_METHOD_WHOLE,
+            CONSIM_SCENARIO_OVERTAKING,
+            c.as_mut_ptr(),
+        )
+    };
+    assert_eq!(s, CONSIM_STATUS_OK);
+    // SAFETY: written on OK.
+    let mut c = unsafe { c.assume_init() };
+    change(&mut c);
+    // SAFETY: valid pointers.
+    unsafe { consim_learner_footprint(&c, f.out_usize.as_mut_ptr()) }
 }
 
 /// `consim_query_synthesize` (horizon 10) with a modified config on posterior `p`.

@@ -2,7 +2,9 @@
 //! bytes changed and (half of the time) its CRC-32 recomputed so that the checks behind the
 //! checksum are reached. A failed restore must leave the learner's memory bit-identical; a
 //! successful one must save back the same bytes and keep working (its open query can be
-//! answered, its read-outs are finite).
+//! answered, its read-outs are finite). The learner's user model (`model`: summing or one of
+//! the three grid models, issue 17) is `data.len() % 4`; the template has answered one query
+//! before its open one, so a grid model saves evidence and particles too.
 #![no_main]
 
 use consim::learner::*;
@@ -10,7 +12,7 @@ use consim::status::consim_status_t::*;
 use consim_core::learn::crc32;
 use libfuzzer_sys::fuzz_target;
 
-fn learner(mem: &mut [u64]) -> *mut consim_learner_t {
+fn learner(mem: &mut [u64], model: u32) -> *mut consim_learner_t {
     let mut c = std::mem::MaybeUninit::uninit();
     // SAFETY: valid out pointer.
     unsafe {
@@ -27,6 +29,7 @@ fn learner(mem: &mut [u64]) -> *mut consim_learner_t {
     c.max_candidates = 2;
     c.synthesis.horizon = 0;
     c.segmentation.min_length = 2;
+    c.model = model;
     let mut h = std::ptr::null_mut();
     // SAFETY: `mem` is aligned and large enough (checked by init).
     let s = unsafe { consim_learner_init(mem.as_mut_ptr().cast(), mem.len() * 8, &c, &mut h) };
@@ -50,8 +53,9 @@ fn save(h: *mut consim_learner_t) -> Vec<u8> {
 }
 
 fuzz_target!(|data: &[u8]| {
+    let model = (data.len() % 4) as u32;
     let mut src_mem = vec![0u64; 8192];
-    let src = learner(&mut src_mem);
+    let src = learner(&mut src_mem, model);
     // An open query on two 12-step trajectories (turning differently), as the template.
     let mut states = vec![];
     let mut features = vec![];
@@ -67,21 +71,33 @@ fuzz_target!(|data: &[u8]| {
         }
     }
     let actions = vec![0.0f32; 48];
-    // SAFETY: valid arrays.
-    let s = unsafe {
-        consim_learner_next_query_from_pair(
-            src,
-            states.as_ptr(),
-            states.len(),
-            actions.as_ptr(),
-            actions.len(),
-            features.as_ptr(),
-            features.len(),
-            12,
-            12,
-        )
-    };
-    assert_eq!(s, CONSIM_STATUS_OK);
+    for round in 0..2 {
+        // SAFETY: valid arrays.
+        let s = unsafe {
+            consim_learner_next_query_from_pair(
+                src,
+                states.as_ptr(),
+                states.len(),
+                actions.as_ptr(),
+                actions.len(),
+                features.as_ptr(),
+                features.len(),
+                12,
+                12,
+            )
+        };
+        assert_eq!(s, CONSIM_STATUS_OK);
+        if round == 0 {
+            let mut q = consim_learner_query_t::default();
+            // SAFETY: valid handle and pointers.
+            unsafe {
+                assert_eq!(consim_learner_query(src, &mut q), CONSIM_STATUS_OK);
+                let ans = vec![1i32; q.questions as usize];
+                let s = consim_learner_answer(src, ans.as_ptr(), ans.len());
+                assert_eq!(s, CONSIM_STATUS_OK);
+            }
+        }
+    }
     let mut buf = save(src);
     if let Some((&mode, rest)) = data.split_first() {
         if mode & 1 == 0 {
@@ -104,7 +120,7 @@ fuzz_target!(|data: &[u8]| {
         }
     }
     let mut mem = vec![0u64; 8192];
-    let h = learner(&mut mem);
+    let h = learner(&mut mem, model);
     let before = mem.clone();
     // SAFETY: valid handle and buffer.
     let s = unsafe { consim_learner_restore(h, buf.as_ptr(), buf.len()) };

@@ -34,6 +34,27 @@
 //! random streams are those of the experiment runner before the learner existed
 //! (`core/examples/experiment/active.rs`, now a user of this module).
 //!
+//! # User model
+//! [`LearnerConfig::model`] (issue 17 item 6, beyond the thesis): with
+//! [`crate::reward::misspecified::UserModel::Summing`] (the default) the learner is the
+//! thesis'. With a grid model (the user's discount γ, the rationality multiplier of β, or
+//! both unknown on the grid of [`crate::reward::misspecified`]) it also keeps a
+//! [`crate::reward::misspecified::GridPosterior`] of [`LearnerConfig::model_samples`]
+//! particles in its arena, fed the same answers: each with the `G = 5` discounted feature
+//! differences `ψ_γ` of the asked steps (the whole trajectories for a one-segment query,
+//! else the asked segment's steps of both), computed from the stored per-step features.
+//! The read-outs ([`Learner::mean`], [`Learner::covariance`], [`Learner::goodness`],
+//! [`Learner::alignment`]) are then the grid posterior's, its cell weights
+//! [`Learner::grid`]. The summing posterior still chooses every query (candidate pair,
+//! synthesis objective, selective segment, [`Learner::information`]), so a grid learner asks
+//! exactly the queries of a summing one: a grid-aware acquisition is not implemented.
+//! Supported: every method, acquisition and query source. Refused: the deferred answer
+//! ([`Learner::answer_deferred`], [`crate::Error::InvalidArgument`]: the grid's update is not
+//! split), "about equal" answers (`δ > 0` fails [`LearnerConfig::validate`]) and answers past
+//! the evidence capacity ([`crate::Error::CapacityExceeded`]: the grid posterior does not
+//! fold). Cost per answer: the grid's reweighting and, when it resamples, its rejuvenation
+//! (`M_g·R` mixture log-likelihoods over the stored answers).
+//!
 //! # Sample count
 //! The posterior's `M` samples are most of the footprint (`M·(d + 3)` floats) and set its
 //! calibration. Measured from outside on APReL-style tasks (5-D features, unit-ball prior,
