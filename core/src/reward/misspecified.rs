@@ -144,7 +144,7 @@ pub fn discounted_features(steps: &[f32], dim: usize, gamma: f32, out: &mut [f32
     }
     crate::error::ensure_finite(steps)?;
     out.iter_mut().for_each(|v| *v = 0.0);
-    for row in steps.chunks_exact(dim) {
+    for row in steps.chunks_exact(dim.max(1)) {
         for (u, &p) in out.iter_mut().zip(row) {
             *u = gamma * *u + p;
         }
@@ -381,7 +381,7 @@ impl<'a> GridPosterior<'a> {
         }
         let p = split(&cfg, arena)?;
         let mut prior = Rng::stream(seed, StreamId::PRIOR);
-        for w in p.samples.chunks_exact_mut(cfg.dim) {
+        for w in p.samples.chunks_exact_mut(cfg.dim.max(1)) {
             prior.unit_ball(w)?;
         }
         let inv = 1.0 / cfg.samples as f32;
@@ -624,7 +624,7 @@ impl<'a> GridPosterior<'a> {
         if answers.is_empty() || answers.contains(&Answer::AboutEqual) {
             return Err(Error::InvalidArgument);
         }
-        if answers.len() > self.st.cfg.capacity - self.st.len {
+        if answers.len() > self.st.cfg.capacity.saturating_sub(self.st.len) {
             return Err(Error::CapacityExceeded);
         }
         let mut tmp = [0.0f32; MAX_DIM];
@@ -653,10 +653,10 @@ impl<'a> GridPosterior<'a> {
         let (d, first) = (cfg.dim, self.st.len);
         {
             let p = split(&cfg, self.arena)?;
-            let slots = p.psi.chunks_exact_mut(GAMMA_CELLS * d).skip(first);
+            let slots = p.psi.chunks_exact_mut((GAMMA_CELLS * d).max(1)).skip(first);
             let codes = p.codes.iter_mut().skip(first);
             for (k, ((slot, code), a)) in slots.zip(codes).zip(answers).enumerate() {
-                for (g, row) in slot.chunks_exact_mut(d).enumerate() {
+                for (g, row) in slot.chunks_exact_mut(d.max(1)).enumerate() {
                     rows(k, g, row)?;
                 }
                 *code = a.sign();
@@ -729,7 +729,7 @@ impl<'a> GridPosterior<'a> {
                 if factored {
                     let chol =
                         self.region(self.particles_at() + cfg.samples * (d + 3) + d * d, d * d);
-                    for (x, row) in prop.iter_mut().zip(chol.chunks_exact(d)) {
+                    for (x, row) in prop.iter_mut().zip(chol.chunks_exact(d.max(1))) {
                         *x += scale * dot(row, z);
                     }
                 } else {
@@ -780,7 +780,7 @@ impl<'a> GridPosterior<'a> {
         *out = [0.0; CELLS];
         let d = self.st.cfg.dim;
         let mut cells = [0.0f32; CELLS];
-        for (w, &p) in self.samples().chunks_exact(d).zip(self.weights()) {
+        for (w, &p) in self.samples().chunks_exact(d.max(1)).zip(self.weights()) {
             self.cell_log_likelihoods(w, &mut cells);
             let lse = logsumexp(&cells);
             for (o, &l) in out.iter_mut().zip(&cells) {
