@@ -53,7 +53,7 @@ static void episode(consim_world_t *w, const consim_expert_config_t *ex, int exp
     float start[D], npc0[D];
     size_t steps = 0, i;
     CHECK_STATUS(consim_world_reset(w, seed), CONSIM_STATUS_OK);
-    CHECK_STATUS(consim_world_state(w, start, npc0), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_world_state(w, start, 4, npc0, 4), CONSIM_STATUS_OK);
     if (expert) {
         CHECK_STATUS(consim_world_run_expert(w, ex, seed, states, HORIZON * D, actions,
                                              HORIZON * U, npc, HORIZON * D, &steps),
@@ -226,7 +226,7 @@ int main(void) {
     }
     float m0[D], npc0[D];
     CHECK_STATUS(consim_world_reset(w, 2000), CONSIM_STATUS_OK);
-    CHECK_STATUS(consim_world_state(w, m0, npc0), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_world_state(w, m0, 4, npc0, 4), CONSIM_STATUS_OK);
     static float sim[H * D], sim_npc[H * D];
     size_t sim_steps = 0;
     CHECK_STATUS(consim_world_rollout(w, u_const, H * U, H, sim, H * D, sim_npc, H * D,

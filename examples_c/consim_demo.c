@@ -442,7 +442,7 @@ static int candidates(const consim_world_config_t *wc, consim_world_t *w, consim
         }
         t->n = n;
         TRY(consim_features_sum(wc, t->states, MAX_STEPS * 4, t->actions, MAX_STEPS * 2, t->npc,
-                                MAX_STEPS * 4, n, 0, n, t->phi_sum));
+                                MAX_STEPS * 4, n, 0, n, t->phi_sum, CONSIM_FEATURES));
         TRY(consim_features_per_step(wc, t->states, MAX_STEPS * 4, t->actions, MAX_STEPS * 2, t->npc,
                                      MAX_STEPS * 4, n, t->phi_steps, MAX_STEPS * DIM));
     }

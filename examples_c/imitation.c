@@ -196,7 +196,7 @@ static void imitation_loop(void) {
     for (t = 0; t <= LH; t++) {
       if (t > 0 && !done) {
         CHECK_STATUS(consim_policy_act(pol, obs, LD, u, 2), CONSIM_STATUS_OK);
-        CHECK_STATUS(consim_world_step(w, u, obs, CONSIM_OBSERVATION_MAX, &n, &done),
+        CHECK_STATUS(consim_world_step(w, u, 2, obs, CONSIM_OBSERVATION_MAX, &n, &done),
                      CONSIM_STATUS_OK);
       }
       memcpy(row + t * LD, obs, LD * sizeof(float));

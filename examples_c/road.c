@@ -146,14 +146,14 @@ static void compare(uint32_t scenario, void (*describe)(consim_road_config_t *))
                  CONSIM_STATUS_OK);
     CHECK(memcmp(phi_preset, phi_road, sizeof phi_road) == 0);
     CHECK_STATUS(consim_features_sum(&wc, states, H * 4, actions, H * 2, npc, H * 4, H, 10, 90,
-                                     sum_preset),
+                                     sum_preset, CONSIM_FEATURES),
                  CONSIM_STATUS_OK);
     CHECK_STATUS(consim_road_features_sum(road, states, H * 4, actions, H * 2, npc, H * 4, H, 10,
-                                          90, sum_road),
+                                          90, sum_road, CONSIM_FEATURES),
                  CONSIM_STATUS_OK);
     CHECK(memcmp(sum_preset, sum_road, sizeof sum_road) == 0);
-    CHECK_STATUS(consim_road_features_step(road, states + 4 * 40, actions + 2 * 40, npc + 4 * 40,
-                                           sum_road),
+    CHECK_STATUS(consim_road_features_step(road, states + 4 * 40, 4, actions + 2 * 40, 2, npc + 4 * 40, 4,
+                                           sum_road, CONSIM_FEATURES),
                  CONSIM_STATUS_OK);
     CHECK(memcmp(sum_road, phi_preset + 40 * CONSIM_FEATURES, sizeof sum_road) == 0);
     printf("road: scenario %u described by the caller: %d steps, features equal bit for bit "
@@ -162,7 +162,7 @@ static void compare(uint32_t scenario, void (*describe)(consim_road_config_t *))
            (double)sum_road[2], (double)sum_road[3], (double)sum_road[4]);
     CHECK_STATUS(consim_road_deinit(road), CONSIM_STATUS_OK);
     CHECK_STATUS(consim_road_features_sum(road, states, H * 4, actions, H * 2, npc, H * 4, H, 0,
-                                          H, sum_road),
+                                          H, sum_road, CONSIM_FEATURES),
                  CONSIM_STATUS_INVALID_HANDLE);
     CHECK_STATUS(consim_world_deinit(w), CONSIM_STATUS_OK);
 }
@@ -179,7 +179,7 @@ static void bad_input(void) {
     CHECK(bytes == CONSIM_ROAD_FOOTPRINT);
     CHECK_STATUS(consim_road_init(road_mem2.bytes, sizeof road_mem2.bytes, &rc, &keep),
                  CONSIM_STATUS_OK);
-    CHECK_STATUS(consim_road_features_step(keep, states + 8, actions + 4, npc + 8, good),
+    CHECK_STATUS(consim_road_features_step(keep, states + 8, 4, actions + 4, 2, npc + 8, 4, good, CONSIM_FEATURES),
                  CONSIM_STATUS_OK);
     /* Failed inits go to memory the library never wrote: it must stay exactly as filled. */
     memset(&road_mem3, 0x5A, sizeof road_mem3);
@@ -232,19 +232,19 @@ static void bad_input(void) {
     CHECK(memcmp(&before, &road_mem3, sizeof before) == 0);
     /* Bad inputs to the features: status, output untouched, the road as it was. */
     states[1] = nan;
-    CHECK_STATUS(consim_road_features_step(keep, states, actions, npc, out),
+    CHECK_STATUS(consim_road_features_step(keep, states, 4, actions, 2, npc, 4, out, CONSIM_FEATURES),
                  CONSIM_STATUS_NON_FINITE);
     CHECK_STATUS(consim_road_features_sum(keep, states, H * 4, actions, H * 2, npc, H * 4, H, 0,
-                                          H, out),
+                                          H, out, CONSIM_FEATURES),
                  CONSIM_STATUS_NON_FINITE);
-    CHECK_STATUS(consim_road_features_sum(keep, states, 3, actions, H * 2, npc, H * 4, H, 0, H, out),
+    CHECK_STATUS(consim_road_features_sum(keep, states, 3, actions, H * 2, npc, H * 4, H, 0, H, out, CONSIM_FEATURES),
                  CONSIM_STATUS_BUFFER_TOO_SMALL);
-    CHECK_STATUS(consim_road_features_step(NULL, states, actions, npc, out),
+    CHECK_STATUS(consim_road_features_step(NULL, states, 4, actions, 2, npc, 4, out, CONSIM_FEATURES),
                  CONSIM_STATUS_NULL_POINTER);
-    CHECK_STATUS(consim_road_features_step(keep, NULL, actions, npc, out),
+    CHECK_STATUS(consim_road_features_step(keep, NULL, 4, actions, 2, npc, 4, out, CONSIM_FEATURES),
                  CONSIM_STATUS_NULL_POINTER);
     CHECK(out[0] == 7.0f && out[4] == 7.0f);
-    CHECK_STATUS(consim_road_features_step(keep, states + 8, actions + 4, npc + 8, again),
+    CHECK_STATUS(consim_road_features_step(keep, states + 8, 4, actions + 4, 2, npc + 8, 4, again, CONSIM_FEATURES),
                  CONSIM_STATUS_OK);
     CHECK(memcmp(good, again, sizeof good) == 0);
     CHECK_STATUS(consim_road_deinit(keep), CONSIM_STATUS_OK);

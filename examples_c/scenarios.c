@@ -52,7 +52,7 @@ static void run_scenario(uint32_t id) {
     for (seed = 0; seed < SEEDS; seed++) {
         CHECK_STATUS(consim_world_reset(w, seed), CONSIM_STATUS_OK);
         CHECK_STATUS(consim_world_reset(r, seed), CONSIM_STATUS_OK);
-        CHECK_STATUS(consim_world_state(w, start, start_npc), CONSIM_STATUS_OK);
+        CHECK_STATUS(consim_world_state(w, start, 4, start_npc, 4), CONSIM_STATUS_OK);
         CHECK_STATUS(consim_world_run_expert(w, &ex, seed, states, H * 4, actions, H * 2, npc,
                                              H * 4, &n),
                      CONSIM_STATUS_OK);
@@ -78,14 +78,14 @@ static void run_scenario(uint32_t id) {
         CHECK(memcmp(states, states2, sizeof states) == 0);
         CHECK(memcmp(npc, npc2, sizeof npc) == 0);
         /* Episode over: further steps and runs are refused. */
-        CHECK_STATUS(consim_world_step(w, actions, obs, CONSIM_OBSERVATION_MAX, &obs_len, &done),
+        CHECK_STATUS(consim_world_step(w, actions, 2, obs, CONSIM_OBSERVATION_MAX, &obs_len, &done),
                      CONSIM_STATUS_INVALID_ARGUMENT);
         /* Phi over the trajectory = Phi over [0, 50) + Phi over [50, H). */
-        CHECK_STATUS(consim_features_sum(&cfg, states, H * 4, actions, H * 2, npc, H * 4, n, 0, n, phi),
+        CHECK_STATUS(consim_features_sum(&cfg, states, H * 4, actions, H * 2, npc, H * 4, n, 0, n, phi, CONSIM_FEATURES),
                      CONSIM_STATUS_OK);
-        CHECK_STATUS(consim_features_sum(&cfg, states, H * 4, actions, H * 2, npc, H * 4, n, 0, 50, a),
+        CHECK_STATUS(consim_features_sum(&cfg, states, H * 4, actions, H * 2, npc, H * 4, n, 0, 50, a, CONSIM_FEATURES),
                      CONSIM_STATUS_OK);
-        CHECK_STATUS(consim_features_sum(&cfg, states, H * 4, actions, H * 2, npc, H * 4, n, 50, n, b),
+        CHECK_STATUS(consim_features_sum(&cfg, states, H * 4, actions, H * 2, npc, H * 4, n, 50, n, b, CONSIM_FEATURES),
                      CONSIM_STATUS_OK);
         for (k = 0; k < CONSIM_FEATURES; k++) {
             CHECK(isfinite(phi[k]));
@@ -93,7 +93,7 @@ static void run_scenario(uint32_t id) {
         }
         CHECK(phi[3] > 0.8f * H); /* heading aligned with the road most of the time */
     }
-    CHECK_STATUS(consim_world_state(w, end_state, NULL), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_world_state(w, end_state, 4, NULL, 0), CONSIM_STATUS_OK);
 
     /* Bad inputs: documented status, nothing changes. */
     {
@@ -102,28 +102,42 @@ static void run_scenario(uint32_t id) {
         consim_world_config_t bad = cfg;
         consim_world_t *none = NULL;
         CHECK_STATUS(consim_world_reset(w, 123), CONSIM_STATUS_OK);
-        CHECK_STATUS(consim_world_state(w, before, NULL), CONSIM_STATUS_OK);
-        CHECK_STATUS(consim_world_step(w, nan_action, obs, CONSIM_OBSERVATION_MAX, &obs_len, &done),
+        CHECK_STATUS(consim_world_state(w, before, 4, NULL, 0), CONSIM_STATUS_OK);
+        CHECK_STATUS(consim_world_step(w, nan_action, 2, obs, CONSIM_OBSERVATION_MAX, &obs_len, &done),
                      CONSIM_STATUS_NON_FINITE);
-        CHECK_STATUS(consim_world_step(w, ok_action, obs_short, 4, &obs_len, &done),
+        CHECK_STATUS(consim_world_step(w, ok_action, 2, obs_short, 4, &obs_len, &done),
                      CONSIM_STATUS_BUFFER_TOO_SMALL);
         CHECK(obs_short[0] == 7.0f);
+        /* ABI 4: fixed-size arrays come with their lengths; a wrong one writes nothing. */
+        CHECK_STATUS(consim_world_step(w, ok_action, 1, obs_short, 4, &obs_len, &done),
+                     CONSIM_STATUS_DIMENSION_MISMATCH);
+        CHECK_STATUS(consim_world_state(w, obs_short, 3, NULL, 0), CONSIM_STATUS_DIMENSION_MISMATCH);
+        CHECK_STATUS(consim_world_state(w, after, 4, obs_short, 5), CONSIM_STATUS_DIMENSION_MISMATCH);
+        CHECK(obs_short[0] == 7.0f && obs_short[3] == 7.0f);
+        {
+            float out[CONSIM_FEATURES + 1] = {7.0f, 7.0f, 7.0f, 7.0f, 7.0f, 7.0f};
+            CHECK_STATUS(consim_features_step(&cfg, before, 4, ok_action, 2, before, 4, out, CONSIM_FEATURES + 1),
+                         CONSIM_STATUS_DIMENSION_MISMATCH);
+            CHECK_STATUS(consim_features_step(&cfg, before, 3, ok_action, 2, before, 4, out, CONSIM_FEATURES),
+                         CONSIM_STATUS_DIMENSION_MISMATCH);
+            CHECK(out[0] == 7.0f && out[CONSIM_FEATURES] == 7.0f);
+        }
         CHECK_STATUS(consim_world_run_expert(w, &ex, 1, states, H * 4 - 4, actions, H * 2, npc, H * 4, &n),
                      CONSIM_STATUS_BUFFER_TOO_SMALL);
         CHECK_STATUS(consim_world_rollout(w, actions, H * 2, 0, states, H * 4, npc, H * 4, &n),
                      CONSIM_STATUS_EMPTY);
-        CHECK_STATUS(consim_world_state(w, after, NULL), CONSIM_STATUS_OK);
+        CHECK_STATUS(consim_world_state(w, after, 4, NULL, 0), CONSIM_STATUS_OK);
         CHECK(memcmp(before, after, sizeof before) == 0);
         bad.scenario = 5;
         CHECK_STATUS(consim_world_init(mem_b.bytes, sizeof mem_b.bytes, &bad, 0, &none),
                      CONSIM_STATUS_UNKNOWN_ENUM);
         CHECK(none == NULL);
-        CHECK_STATUS(consim_features_sum(&cfg, states, H * 4, actions, H * 2, npc, H * 4, 0, 0, 0, phi),
+        CHECK_STATUS(consim_features_sum(&cfg, states, H * 4, actions, H * 2, npc, H * 4, 0, 0, 0, phi, CONSIM_FEATURES),
                      CONSIM_STATUS_EMPTY);
-        CHECK_STATUS(consim_features_sum(&cfg, states, H * 4 - 1, actions, H * 2, npc, H * 4, H, 0, H, phi),
+        CHECK_STATUS(consim_features_sum(&cfg, states, H * 4 - 1, actions, H * 2, npc, H * 4, H, 0, H, phi, CONSIM_FEATURES),
                      CONSIM_STATUS_BUFFER_TOO_SMALL);
         /* One step works, and gives an observation of the documented length. */
-        CHECK_STATUS(consim_world_step(w, ok_action, obs, CONSIM_OBSERVATION_MAX, &obs_len, &done),
+        CHECK_STATUS(consim_world_step(w, ok_action, 2, obs, CONSIM_OBSERVATION_MAX, &obs_len, &done),
                      CONSIM_STATUS_OK);
         CHECK(obs_len == (id == CONSIM_SCENARIO_INTERSECTION ? 6u : 5u));
         CHECK(done == 0);

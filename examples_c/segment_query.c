@@ -52,7 +52,7 @@ static void drive(const consim_world_config_t *wc, consim_world_t *w, const cons
                                           MAX_STEPS * 4, t->n, t->phi, MAX_STEPS * DIM),
                  CONSIM_STATUS_OK);
     CHECK_STATUS(consim_features_sum(wc, t->states, MAX_STEPS * 4, t->actions, MAX_STEPS * 2, t->npc,
-                                     MAX_STEPS * 4, t->n, 0, t->n, t->total),
+                                     MAX_STEPS * 4, t->n, 0, t->n, t->total, CONSIM_FEATURES),
                  CONSIM_STATUS_OK);
 }
 
@@ -67,7 +67,7 @@ int main(void) {
     consim_user_t *user = NULL;
     uint32_t ends[MAX_SEG], best = 0;
     size_t n_seg = 0, k, f, evidence = 0;
-    float psis[MAX_SEG * DIM], info[MAX_SEG], best_value = 0.0f, joint = 0.0f, eps_used = 0.0f;
+    float psis[MAX_SEG * DIM], info[MAX_SEG], best_value = 0.0f, joint = 0.0f, eps_used[3] = {0.0f, 0.0f, 0.0f};
     float m_before = 0.0f, m_after = 0.0f, ess = 0.0f, sum_info = 0.0f, max_info = 0.0f;
     int32_t answers[MAX_SEG];
 
@@ -99,7 +99,7 @@ int main(void) {
     sc.mode = CONSIM_SEGMENT_MODE_JOINT;
     CHECK_STATUS(consim_segment_pair(traj[0].states, traj[1].states, traj[0].n, DT, &sc, work,
                                      consim_segment_work_len(traj[0].n, MIN_LENGTH), ends, MAX_SEG, &n_seg,
-                                     &eps_used),
+                                     eps_used, 3),
                  CONSIM_STATUS_OK);
     CHECK(n_seg >= 1 && n_seg <= MAX_SEG);
     CHECK_STATUS(consim_segment_psi(ends, n_seg, traj[0].phi, traj[1].phi, traj[0].n, DIM, psis, MAX_SEG * DIM),
@@ -118,7 +118,7 @@ int main(void) {
     CHECK_STATUS(consim_posterior_best_segment(post, psis, n_seg * DIM, n_seg, &best, &best_value),
                  CONSIM_STATUS_OK);
     printf("segment_query: overtaking, %lu steps, %lu joint segments (speed range <= %.2f m/s)\n",
-           (unsigned long)traj[0].n, (unsigned long)n_seg, (double)eps_used);
+           (unsigned long)traj[0].n, (unsigned long)n_seg, (double)eps_used[CONSIM_ATTRIBUTE_SPEED]);
     printf("  k  steps      psi_k (border lane speed heading collision)         I_k [nats]\n");
     for (k = 0; k < n_seg; k++) {
         uint32_t start = k == 0 ? 0u : ends[k - 1];

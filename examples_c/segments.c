@@ -92,7 +92,7 @@ static size_t run(const char *name, const consim_segment_config_t *cfg, uint32_t
   consim_status_t st;
   int f, t;
   CHECK(work_len <= sizeof work / sizeof work[0], "workspace");
-  st = consim_segment_pair(&a[0][0], &b[0][0], N, DT, cfg, work, work_len, ends, MAXSEG, &n_seg, eps);
+  st = consim_segment_pair(&a[0][0], &b[0][0], N, DT, cfg, work, work_len, ends, MAXSEG, &n_seg, eps, 3);
   CHECK(st == CONSIM_STATUS_OK, "%s: status %s", name, consim_status_str(st));
   if (st != CONSIM_STATUS_OK) return 0;
   st = consim_segment_psi(ends, n_seg, &phi_a[0][0], &phi_b[0][0], N, NF, psi, MAXSEG * NF);
@@ -140,6 +140,7 @@ int main(void) {
   uint32_t ends[MAXSEG], ends2[MAXSEG], before[MAXSEG];
   size_t k_joint, k_thesis, k_min, k_max, n_seg = 12345, bad_a, bad_b;
   size_t k_alone_a = 0, k_alone_b = 0;
+  float eps_short[1] = {7.0f};
   consim_status_t st;
 
   memset(ends, 0, sizeof ends);
@@ -162,9 +163,9 @@ int main(void) {
   CHECK(bad_a == 0 && bad_b == 0, "joint segments must be valid on both");
 
   /* Each trajectory alone (pair with itself), to compare with the thesis rule. */
-  CHECK(consim_segment_pair(&a[0][0], &a[0][0], N, DT, &cfg, NULL, 0, ends2, MAXSEG, &k_alone_a, NULL) ==
+  CHECK(consim_segment_pair(&a[0][0], &a[0][0], N, DT, &cfg, NULL, 0, ends2, MAXSEG, &k_alone_a, NULL, 0) ==
             CONSIM_STATUS_OK, "A alone");
-  CHECK(consim_segment_pair(&b[0][0], &b[0][0], N, DT, &cfg, NULL, 0, ends2, MAXSEG, &k_alone_b, NULL) ==
+  CHECK(consim_segment_pair(&b[0][0], &b[0][0], N, DT, &cfg, NULL, 0, ends2, MAXSEG, &k_alone_b, NULL, 0) ==
             CONSIM_STATUS_OK, "B alone");
   printf("A alone: %zu segments, B alone: %zu segments\n", k_alone_a, k_alone_b);
 
@@ -200,22 +201,25 @@ int main(void) {
   cfg.max_segments = 0;
   memcpy(before, ends, sizeof ends);
   a[7][2] = (float)NAN;
-  st = consim_segment_pair(&a[0][0], &b[0][0], N, DT, &cfg, NULL, 0, ends, MAXSEG, &n_seg, NULL);
+  st = consim_segment_pair(&a[0][0], &b[0][0], N, DT, &cfg, NULL, 0, ends, MAXSEG, &n_seg, NULL, 0);
   CHECK(st == CONSIM_STATUS_NON_FINITE, "NaN state: %s", consim_status_str(st));
   a[7][2] = 0.0f;
-  st = consim_segment_pair(&a[0][0], &b[0][0], N, DT, &cfg, NULL, 0, ends, 1, &n_seg, NULL);
+  st = consim_segment_pair(&a[0][0], &b[0][0], N, DT, &cfg, NULL, 0, ends, 1, &n_seg, NULL, 0);
   CHECK(st == CONSIM_STATUS_BUFFER_TOO_SMALL, "short ends: %s", consim_status_str(st));
+  st = consim_segment_pair(&a[0][0], &b[0][0], N, DT, &cfg, NULL, 0, ends, MAXSEG, &n_seg, eps_short, 1);
+  CHECK(st == CONSIM_STATUS_DIMENSION_MISMATCH && eps_short[0] == 7.0f, "epsilon_len 1: %s",
+        consim_status_str(st));
   cfg.mode = 7;
-  st = consim_segment_pair(&a[0][0], &b[0][0], N, DT, &cfg, NULL, 0, ends, MAXSEG, &n_seg, NULL);
+  st = consim_segment_pair(&a[0][0], &b[0][0], N, DT, &cfg, NULL, 0, ends, MAXSEG, &n_seg, NULL, 0);
   CHECK(st == CONSIM_STATUS_UNKNOWN_ENUM, "bad mode: %s", consim_status_str(st));
   cfg.mode = CONSIM_SEGMENT_MODE_JOINT;
   cfg.min_length = 4;
-  st = consim_segment_pair(&a[0][0], &b[0][0], N, DT, &cfg, NULL, 0, ends, MAXSEG, &n_seg, NULL);
+  st = consim_segment_pair(&a[0][0], &b[0][0], N, DT, &cfg, NULL, 0, ends, MAXSEG, &n_seg, NULL, 0);
   CHECK(st == CONSIM_STATUS_BUFFER_TOO_SMALL, "missing workspace: %s", consim_status_str(st));
   cfg.min_length = 1;
-  st = consim_segment_pair(&a[0][0], &b[0][0], 0, DT, &cfg, NULL, 0, ends, MAXSEG, &n_seg, NULL);
+  st = consim_segment_pair(&a[0][0], &b[0][0], 0, DT, &cfg, NULL, 0, ends, MAXSEG, &n_seg, NULL, 0);
   CHECK(st == CONSIM_STATUS_EMPTY, "zero steps: %s", consim_status_str(st));
-  st = consim_segment_pair(&a[0][0], &b[0][0], N, -DT, &cfg, NULL, 0, ends, MAXSEG, &n_seg, NULL);
+  st = consim_segment_pair(&a[0][0], &b[0][0], N, -DT, &cfg, NULL, 0, ends, MAXSEG, &n_seg, NULL, 0);
   CHECK(st == CONSIM_STATUS_INVALID_ARGUMENT, "negative dt: %s", consim_status_str(st));
   CHECK(n_seg == 12345 && memcmp(before, ends, sizeof ends) == 0, "outputs unchanged on error");
 

@@ -36,11 +36,16 @@ static float states[2][(H + 1) * 4];
 static float controls[2][H * 2];
 static float phi[2][H * 5];
 
-static consim_status_t run(const consim_synthesis_config_t *c, consim_posterior_t *p,
-                           float *psi, float *value) {
+static consim_status_t run_psi(const consim_synthesis_config_t *c, consim_posterior_t *p,
+                               float *psi, size_t psi_len, float *value) {
     return consim_query_synthesize(c, p, work, sizeof work / sizeof work[0], states[0],
                                    states[1], (H + 1) * 4, controls[0], controls[1], H * 2,
-                                   phi[0], phi[1], H * 5, psi, value);
+                                   phi[0], phi[1], H * 5, psi, psi_len, value);
+}
+
+static consim_status_t run(const consim_synthesis_config_t *c, consim_posterior_t *p,
+                           float *psi, float *value) {
+    return run_psi(c, p, psi, CONSIM_FEATURES, value);
 }
 
 static void bad_input(consim_posterior_t *post, consim_posterior_t *post4) {
@@ -68,6 +73,7 @@ static void bad_input(consim_posterior_t *post, consim_posterior_t *post4) {
     CHECK_STATUS(consim_synthesis_config_default(0, &c), CONSIM_STATUS_OK);
     CHECK_STATUS(run(&c, post4, psi, &value), CONSIM_STATUS_DIMENSION_MISMATCH);
     CHECK_STATUS(run(&c, NULL, psi, &value), CONSIM_STATUS_NULL_POINTER);
+    CHECK_STATUS(run_psi(&c, post, psi, 4, &value), CONSIM_STATUS_DIMENSION_MISMATCH);
     CHECK(value == 7.0f && psi[0] == 7.0f && states[0][0] == before);
 }
 

@@ -566,7 +566,7 @@ constexpr size_t consim_learner_footprint_bytes_(size_t header, size_t align, si
  * ABI version: bumped on every incompatible change of a signature, struct or constant.
  * Compare `consim_abi_version()` with this macro at start-up.
  */
-#define CONSIM_ABI_VERSION 3
+#define CONSIM_ABI_VERSION 4
 
 /**
  * Alignment in bytes that object memory passed to any `consim_X_init` must have.
@@ -1848,36 +1848,43 @@ consim_status_t consim_posterior_batch_pairs(struct consim_posterior_t *posterio
  * 0 border `Σ_b exp(−d_b²/1 m²)` (the nearest border counts 1 off the road),
  * 1 lane centre `exp(−d²/(2·1 m²))`, 2 speed `((v − v_max)/v_max)²`,
  * 3 heading `cos(θ − θ_road)`, 4 collision `exp(−½(d_l²/3² + d_w²/1.2²))` in the ego's
- * heading frame. `ego` and `npc` are `[x, y, heading, speed]`, `action` `[steer, accel]`.
+ * heading frame. `ego` and `npc` are `[x, y, heading, speed]` (`ego_len == npc_len == 4`),
+ * `action` `[steer, accel]` (`action_len == 2`), `out_len == 5`.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_DIMENSION_MISMATCH` (a length other than 4, 2, 4, 5),
  * `CONSIM_STATUS_UNKNOWN_ENUM` (scenario/observation id), `CONSIM_STATUS_INVALID_ARGUMENT`
  * or `CONSIM_STATUS_NON_FINITE` (config values), `CONSIM_STATUS_NON_FINITE` (NaN/inf input).
  * `out` is written only on success.
  *
  * # Safety
- * `config` one readable `consim_world_config_t`; `ego`, `npc` 4 readable floats; `action` 2
- * readable floats; `out` 5 writable floats.
+ * `config` one readable `consim_world_config_t`; `ego`, `action`, `npc` their length of
+ * readable floats; `out` `out_len` writable floats.
  */
 CONSIM_MUST_USE
 consim_status_t consim_features_step(const struct consim_world_config_t *config,
                                      const float *ego,
+                                     size_t ego_len,
                                      const float *action,
+                                     size_t action_len,
                                      const float *npc,
-                                     float *out);
+                                     size_t npc_len,
+                                     float *out,
+                                     size_t out_len);
 
 /**
  * Sum of the features over steps `[begin, end)` of a trajectory of `n_steps` steps given as
  * arrays: `ego` (4 floats per step), `actions` (2 per step), `npc` (4 per step); step `t`
- * pairs `ego[t]`, `actions[t]`, `npc[t]`. Writes Φ to `out[0..5]` (summed in step order).
+ * pairs `ego[t]`, `actions[t]`, `npc[t]`. Writes Φ to `out[0..5]` (summed in step order;
+ * `out_len == 5`).
  *
  * Errors: as `consim_features_step`, plus `CONSIM_STATUS_EMPTY` (`n_steps == 0` or
  * `begin == end`), `CONSIM_STATUS_BUFFER_TOO_SMALL` (an array shorter than `n_steps` steps),
- * `CONSIM_STATUS_INVALID_ARGUMENT` (`begin > end` or `end > n_steps`). `out` is written only
- * on success.
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (`begin > end` or `end > n_steps`),
+ * `CONSIM_STATUS_DIMENSION_MISMATCH` (`out_len != 5`). `out` is written only on success.
  *
  * # Safety
- * `config` one readable config; each array its length of readable floats; `out` 5
+ * `config` one readable config; each array its length of readable floats; `out` `out_len`
  * writable floats.
  */
 CONSIM_MUST_USE
@@ -1891,7 +1898,8 @@ consim_status_t consim_features_sum(const struct consim_world_config_t *config,
                                     size_t n_steps,
                                     size_t begin,
                                     size_t end,
-                                    float *out);
+                                    float *out,
+                                    size_t out_len);
 
 /**
  * Features of every step of a trajectory given as arrays (as `consim_features_sum`),
@@ -3208,7 +3216,7 @@ CONSIM_MUST_USE consim_status_t consim_synthesis_work_floats(uint32_t horizon, s
  * dimension must be 5, the ConSim features): writes both trajectories — states
  * `x_0..x_H` (`[x, y, θ, v]` per step, `(H+1)·4` floats), controls `u_0..u_{H−1}`
  * (`[δ, a]`, `H·2`) and per-step features `φ_t = φ(x_{t+1}, npc_{t+1})` (`H·5`) — the query
- * `ψ = Φ_A − Φ_B` (5 floats) and the maximised objective value (nats for information
+ * `ψ = Φ_A − Φ_B` (5 floats, `psi_len == 5`) and the maximised objective value (nats for information
  * gain). `H` is `config->horizon` or the scenario's 148. Deterministic from the seeds. The
  * posterior is not changed.
  *
@@ -3218,14 +3226,15 @@ CONSIM_MUST_USE consim_status_t consim_synthesis_work_floats(uint32_t horizon, s
  * intervals or more than the horizon, empty/inverted/out-of-range bounds, bad segment ends,
  * `optimize_start` not 0/1), `CONSIM_STATUS_NON_FINITE` (NaN/inf bounds; every start gave
  * a non-finite value), `CONSIM_STATUS_CAPACITY_EXCEEDED` (intervals above 10, horizon above
- * 200, segments above 8), `CONSIM_STATUS_DIMENSION_MISMATCH` (posterior dimension not 5),
+ * 200, segments above 8), `CONSIM_STATUS_DIMENSION_MISMATCH` (posterior dimension or
+ * `psi_len` not 5),
  * `CONSIM_STATUS_BUFFER_TOO_SMALL` (workspace or an output buffer too short).
  *
  * # Safety
  * `config` valid for reading; `posterior` as for `consim_posterior_deinit`; `work` valid
  * for writing `work_len` floats; `states_a`/`states_b` for `states_len`, `controls_a`/
- * `controls_b` for `controls_len`, `phi_a`/`phi_b` for `phi_len` floats, `psi` for 5 floats
- * and `out_value` for one float; no output buffer overlaps another or the posterior.
+ * `controls_b` for `controls_len`, `phi_a`/`phi_b` for `phi_len` floats, `psi` for `psi_len`
+ * floats and `out_value` for one float; no output buffer overlaps another or the posterior.
  */
 CONSIM_MUST_USE
 consim_status_t consim_query_synthesize(const struct consim_synthesis_config_t *config,
@@ -3242,6 +3251,7 @@ consim_status_t consim_query_synthesize(const struct consim_synthesis_config_t *
                                         float *phi_b,
                                         size_t phi_len,
                                         float *psi,
+                                        size_t psi_len,
                                         float *out_value);
 
 /**
@@ -3401,35 +3411,42 @@ CONSIM_MUST_USE consim_status_t consim_road_deinit(struct consim_road_t *road);
 /**
  * Features of one step on `road`, written to `out[0..5]` (the formulas of
  * `consim_features_step`, with this road's borders, lanes and speed limit). `ego` and `npc`
- * are `[x, y, heading, speed]`, `action` `[steer, accel]`.
+ * are `[x, y, heading, speed]` (`ego_len == npc_len == 4`), `action` `[steer, accel]`
+ * (`action_len == 2`), `out_len == 5`.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_NON_FINITE` (NaN/inf input). `out` is
- * written only on success; the road is never changed.
+ * `CONSIM_STATUS_DIMENSION_MISMATCH` (a length other than 4, 2, 4, 5),
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_NON_FINITE`
+ * (NaN/inf input). `out` is written only on success; the road is never changed.
  *
  * # Safety
- * `road` as `consim_road_deinit`; `ego`, `npc` 4 readable floats; `action` 2 readable floats;
- * `out` 5 writable floats.
+ * `road` as `consim_road_deinit`; `ego`, `action`, `npc` their length of readable floats;
+ * `out` `out_len` writable floats.
  */
 CONSIM_MUST_USE
 consim_status_t consim_road_features_step(struct consim_road_t *road,
                                           const float *ego,
+                                          size_t ego_len,
                                           const float *action,
+                                          size_t action_len,
                                           const float *npc,
-                                          float *out);
+                                          size_t npc_len,
+                                          float *out,
+                                          size_t out_len);
 
 /**
  * Sum of the features over steps `[begin, end)` of a trajectory of `n_steps` steps on
- * `road` given as arrays (as `consim_features_sum`): writes Φ to `out[0..5]`.
+ * `road` given as arrays (as `consim_features_sum`): writes Φ to `out[0..5]` (`out_len == 5`).
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (`n_steps == 0` or `begin == end`),
- * `CONSIM_STATUS_BUFFER_TOO_SMALL` (an array shorter than `n_steps` steps),
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_EMPTY`
+ * (`n_steps == 0` or `begin == end`), `CONSIM_STATUS_BUFFER_TOO_SMALL` (an array shorter
+ * than `n_steps` steps), `CONSIM_STATUS_DIMENSION_MISMATCH` (`out_len != 5`),
  * `CONSIM_STATUS_INVALID_ARGUMENT` (`begin > end`, `end > n_steps`, or sizes overflow),
  * `CONSIM_STATUS_NON_FINITE` (NaN/inf in the range). `out` is written only on success.
  *
  * # Safety
- * `road` as `consim_road_deinit`; each array its length of readable floats; `out` 5
+ * `road` as `consim_road_deinit`; each array its length of readable floats; `out` `out_len`
  * writable floats.
  */
 CONSIM_MUST_USE
@@ -3443,7 +3460,8 @@ consim_status_t consim_road_features_sum(struct consim_road_t *road,
                                          size_t n_steps,
                                          size_t begin,
                                          size_t end,
-                                         float *out);
+                                         float *out,
+                                         size_t out_len);
 
 /**
  * Features of every step of a trajectory on `road` given as arrays (as
@@ -3479,13 +3497,14 @@ CONSIM_MUST_USE size_t consim_segment_work_len(size_t n_steps, uint32_t min_leng
  * Common segmentation of trajectories A and B (`n_steps` states each, step `dt` s) under
  * `*config` (thesis §5.7): writes the segment ends to `ends[0..K]` and `K` to
  * `*out_n_segments`, and, if `out_epsilon` is not NULL, the tolerances actually used (3
- * floats, −1 for an attribute that is off; larger than configured when `max_segments` forced
- * a relaxation).
+ * floats, `epsilon_len == 3`, −1 for an attribute that is off; larger than configured when
+ * `max_segments` forced a relaxation; `epsilon_len` is ignored when `out_epsilon` is NULL).
  *
  * `work`/`work_len`: `consim_segment_work_len(n_steps, config->min_length)` words of scratch
  * (may be NULL with `work_len == 0` when `min_length ≤ 1`).
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`;
+ * `CONSIM_STATUS_DIMENSION_MISMATCH` (`out_epsilon` non-NULL with `epsilon_len != 3`);
  * `CONSIM_STATUS_EMPTY` (`n_steps == 0`); `CONSIM_STATUS_NON_FINITE` (NaN/±inf in a state,
  * `dt` or `curvature_min_speed`, NaN in `epsilon`); `CONSIM_STATUS_INVALID_ARGUMENT` (`dt ≤ 0`,
  * `curvature_min_speed ≤ 0`, `min_length == 0`, `n_steps` overflows, or the minimum length
@@ -3500,7 +3519,7 @@ CONSIM_MUST_USE size_t consim_segment_work_len(size_t n_steps, uint32_t min_leng
  * `states_a`, `states_b` valid for reading `4·n_steps` floats; `config` valid for reading;
  * `work` NULL (with `work_len == 0`) or valid for writing `work_len` words; `ends` valid for
  * writing `ends_len` words; `out_n_segments` valid for writing; `out_epsilon` NULL or valid
- * for writing 3 floats. No output may overlap an input.
+ * for writing `epsilon_len` floats. No output may overlap an input.
  */
 CONSIM_MUST_USE
 consim_status_t consim_segment_pair(const float *states_a,
@@ -3513,7 +3532,8 @@ consim_status_t consim_segment_pair(const float *states_a,
                                     uint32_t *ends,
                                     size_t ends_len,
                                     size_t *out_n_segments,
-                                    float *out_epsilon);
+                                    float *out_epsilon,
+                                    size_t epsilon_len);
 
 /**
  * Number of the `n_segments` segments given by `ends` on which the criterion of `*config`
@@ -3758,45 +3778,53 @@ CONSIM_MUST_USE consim_status_t consim_world_deinit(struct consim_world_t *world
 CONSIM_MUST_USE consim_status_t consim_world_reset(struct consim_world_t *world, uint64_t seed);
 
 /**
- * One step with `action[0..2]` = (steering rad, acceleration m/s²; clamped to ±π/4, ±5):
- * the ego moves (kinematic bicycle), then the NPC (IDM), then collision is checked. Writes
- * the new observation to `obs[0..n]` (`obs_len ≥ n`, n = 5 or 6) and its length to
- * `*out_obs_len`, and `*out_done` = 1 if the episode is over (horizon or collision), else 0.
+ * One step with `action[0..2]` = (steering rad, acceleration m/s²; clamped to ±π/4, ±5;
+ * `action_len == 2`): the ego moves (kinematic bicycle), then the NPC (IDM), then collision
+ * is checked. Writes the new observation to `obs[0..n]` (`obs_len ≥ n`, n = 5 or 6) and its
+ * length to `*out_obs_len`, and `*out_done` = 1 if the episode is over (horizon or
+ * collision), else 0.
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_DIMENSION_MISMATCH` (`action_len != 2`),
  * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_BUFFER_TOO_SMALL` (`obs_len` below the
  * observation length), `CONSIM_STATUS_NON_FINITE` (NaN/inf action),
  * `CONSIM_STATUS_INVALID_ARGUMENT` (the episode is already over: reset first). The world
  * and the outputs are unchanged on error.
  *
  * # Safety
- * `world` as `consim_world_deinit`; `action` NULL or 2 readable floats; `obs` NULL or
- * `obs_len` writable floats; `out_obs_len` NULL or one `size_t`; `out_done` NULL or one
- * `uint32_t`.
+ * `world` as `consim_world_deinit`; `action` NULL or `action_len` readable floats; `obs`
+ * NULL or `obs_len` writable floats; `out_obs_len` NULL or one `size_t`; `out_done` NULL or
+ * one `uint32_t`.
  */
 CONSIM_MUST_USE
 consim_status_t consim_world_step(struct consim_world_t *world,
                                   const float *action,
+                                  size_t action_len,
                                   float *obs,
                                   size_t obs_len,
                                   size_t *out_obs_len,
                                   uint32_t *out_done);
 
 /**
- * Writes the ego state `[x, y, heading, speed]` to `out[0..4]` and the NPC state to
- * `npc_out[0..4]` (`npc_out` may be NULL to skip it).
+ * Writes the ego state `[x, y, heading, speed]` to `out[0..4]` (`out_len == 4`) and the NPC
+ * state to `npc_out[0..4]` (`npc_out_len == 4`; `npc_out` may be NULL to skip it, its
+ * length is then ignored).
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER` (`world`, `out`), `CONSIM_STATUS_MISALIGNED`,
- * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`. Nothing is written on error.
+ * `CONSIM_STATUS_DIMENSION_MISMATCH` (`out_len` or, for a non-NULL `npc_out`,
+ * `npc_out_len` other than 4), `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
+ * Nothing is written on error.
  *
  * # Safety
- * `world` as `consim_world_deinit`; `out` 4 writable floats; `npc_out` NULL or 4 writable
- * floats.
+ * `world` as `consim_world_deinit`; `out` `out_len` writable floats; `npc_out` NULL or
+ * `npc_out_len` writable floats.
  */
 CONSIM_MUST_USE
 consim_status_t consim_world_state(struct consim_world_t *world,
                                    float *out,
-                                   float *npc_out);
+                                   size_t out_len,
+                                   float *npc_out,
+                                   size_t npc_out_len);
 
 /**
  * Writes the current observation to `obs[0..n]` and `n` (5 or 6) to `*out_len`.

@@ -169,10 +169,10 @@ int main(void)
         choice_cost = end(NEXT_QUERY, 1);
         {
             size_t segs = 0;
-            float relax = 0.0f;
+            float relax[3] = {0.0f, 0.0f, 0.0f};
             begin();
             expect_ok(consim_segment_pair(g_states, g_states + STEPS * 4, STEPS, c.dt, &c.segmentation, g_seg_work,
-                                          sizeof g_seg_work / sizeof g_seg_work[0], g_ends, STEPS, &segs, &relax),
+                                          sizeof g_seg_work / sizeof g_seg_work[0], g_ends, STEPS, &segs, relax, 3),
                       "segment_pair");
             end(SEGMENT, 1);
         }

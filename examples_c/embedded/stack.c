@@ -206,7 +206,7 @@ static void segment_with(uint32_t mode)
     consim_segment_config_t c;
     uint32_t ends[STEPS];
     size_t k = 0;
-    float eps = 0.0f;
+    float eps[3] = {0.0f, 0.0f, 0.0f};
     memset(&c, 0, sizeof c);
     c.epsilon[CONSIM_ATTRIBUTE_SPEED] = 1.0f;
     c.epsilon[CONSIM_ATTRIBUTE_HEADING] = 0.03f;
@@ -216,7 +216,7 @@ static void segment_with(uint32_t mode)
     c.max_segments = 4; /* relaxation by bisection: the deepest path */
     c.mode = mode;
     expect_ok(consim_segment_pair(g_states[0], g_states[1], STEPS, 0.1f, &c, g_seg_work,
-                                  sizeof g_seg_work / sizeof g_seg_work[0], ends, STEPS, &k, &eps),
+                                  sizeof g_seg_work / sizeof g_seg_work[0], ends, STEPS, &k, eps, 3),
               "segment pair");
 }
 
@@ -252,7 +252,7 @@ static void world_step(void)
     size_t n = 0;
     uint32_t done = 0;
     expect_ok(consim_world_reset(g_world, 5), "reset");
-    expect_ok(consim_world_step(g_world, action, obs, CONSIM_OBSERVATION_MAX, &n, &done), "step");
+    expect_ok(consim_world_step(g_world, action, 2, obs, CONSIM_OBSERVATION_MAX, &n, &done), "step");
 }
 
 static void world_init(void)
@@ -281,7 +281,7 @@ static void features(void)
 {
     float phi[5];
     expect_ok(consim_features_sum(&g_wcfg, g_states[0], STEPS * 4, g_actions[0], STEPS * 2,
-                                  g_npc[0], STEPS * 4, STEPS, 0, STEPS, phi),
+                                  g_npc[0], STEPS * 4, STEPS, 0, STEPS, phi, CONSIM_FEATURES),
               "features sum");
 }
 
@@ -298,7 +298,7 @@ static void synthesis(void)
                                       sizeof g_syn_work / sizeof g_syn_work[0], g_syn_states[0],
                                       g_syn_states[1], (SYN_H + 1) * 4, g_syn_controls[0],
                                       g_syn_controls[1], SYN_H * 2, g_syn_phi[0], g_syn_phi[1],
-                                      SYN_H * 5, psi, &value),
+                                      SYN_H * 5, psi, CONSIM_FEATURES, &value),
               "synthesize");
 }
 

@@ -65,6 +65,25 @@ pub(crate) unsafe fn input<'a, T>(p: *const T, len: usize) -> Result<&'a [T], co
     Ok(unsafe { core::slice::from_raw_parts(p, len) })
 }
 
+/// A checked input array of fixed size `want` (a state, an action) given with its length
+/// `len`: the pointer checks of [`input`], then `CONSIM_STATUS_DIMENSION_MISMATCH` unless
+/// `len == want` (the README's rule: every array takes a length).
+///
+/// # Safety
+/// As [`input`].
+pub(crate) unsafe fn input_exact<'a, T>(
+    p: *const T,
+    len: usize,
+    want: usize,
+) -> Result<&'a [T], consim_status_t> {
+    check_ptr(p)?;
+    if len != want {
+        return Err(CONSIM_STATUS_DIMENSION_MISMATCH);
+    }
+    // SAFETY: forwarded from this function's contract.
+    unsafe { input(p, len) }
+}
+
 /// A checked single input value, copied out.
 ///
 /// # Safety
@@ -86,6 +105,42 @@ pub(crate) unsafe fn output<'a, T>(p: *mut T, len: usize) -> Result<&'a mut [T],
     // SAFETY: non-NULL, aligned, length in range (checked); the caller promises `len`
     // writable, unaliased elements.
     Ok(unsafe { core::slice::from_raw_parts_mut(p, len) })
+}
+
+/// A checked output array of fixed size `want` given with its length `len`: the pointer
+/// checks of [`output`], then `CONSIM_STATUS_DIMENSION_MISMATCH` unless `len == want`.
+///
+/// # Safety
+/// As [`output`].
+pub(crate) unsafe fn output_exact<'a, T>(
+    p: *mut T,
+    len: usize,
+    want: usize,
+) -> Result<&'a mut [T], consim_status_t> {
+    check_ptr(p.cast_const())?;
+    if len != want {
+        return Err(CONSIM_STATUS_DIMENSION_MISMATCH);
+    }
+    // SAFETY: forwarded from this function's contract.
+    unsafe { output(p, len) }
+}
+
+/// As [`output_exact`] for an output the caller may omit: NULL means "not wanted" (`None`,
+/// whatever `len`).
+///
+/// # Safety
+/// As [`output`] when `p` is non-NULL.
+pub(crate) unsafe fn optional_output_exact<'a, T>(
+    p: *mut T,
+    len: usize,
+    want: usize,
+) -> Result<Option<&'a mut [T]>, consim_status_t> {
+    if p.is_null() {
+        Ok(None)
+    } else {
+        // SAFETY: forwarded from this function's contract; non-NULL.
+        unsafe { output_exact(p, len, want) }.map(Some)
+    }
 }
 
 /// A checked output array that the caller may omit: NULL means "not wanted" (`None`).

@@ -10,10 +10,11 @@
 //! The scenario's world and the optimiser's state live at the start of that workspace
 //! (`CONSIM_SYNTHESIS_SCRATCH_FLOATS`), so the call needs less than 4 KB of stack.
 
-use crate::check::{finite_fields, input_value, output, Out};
+use crate::check::{finite_fields, input_value, output, output_exact, Out};
 use crate::handle;
 use crate::posterior::consim_posterior_t;
 use crate::status::consim_status_t::{self, *};
+use consim_core::features::FEATURES;
 use consim_core::query::synthesis::{
     synthesize_into_with, PairBuffers, SynthesisConfig, SynthesisScratch, SynthesisWork,
     MAX_HORIZON, MAX_INTERVALS,
@@ -226,7 +227,7 @@ pub unsafe extern "C" fn consim_synthesis_work_floats(
 /// dimension must be 5, the ConSim features): writes both trajectories — states
 /// `x_0..x_H` (`[x, y, θ, v]` per step, `(H+1)·4` floats), controls `u_0..u_{H−1}`
 /// (`[δ, a]`, `H·2`) and per-step features `φ_t = φ(x_{t+1}, npc_{t+1})` (`H·5`) — the query
-/// `ψ = Φ_A − Φ_B` (5 floats) and the maximised objective value (nats for information
+/// `ψ = Φ_A − Φ_B` (5 floats, `psi_len == 5`) and the maximised objective value (nats for information
 /// gain). `H` is `config->horizon` or the scenario's 148. Deterministic from the seeds. The
 /// posterior is not changed.
 ///
@@ -236,14 +237,15 @@ pub unsafe extern "C" fn consim_synthesis_work_floats(
 /// intervals or more than the horizon, empty/inverted/out-of-range bounds, bad segment ends,
 /// `optimize_start` not 0/1), `CONSIM_STATUS_NON_FINITE` (NaN/inf bounds; every start gave
 /// a non-finite value), `CONSIM_STATUS_CAPACITY_EXCEEDED` (intervals above 10, horizon above
-/// 200, segments above 8), `CONSIM_STATUS_DIMENSION_MISMATCH` (posterior dimension not 5),
+/// 200, segments above 8), `CONSIM_STATUS_DIMENSION_MISMATCH` (posterior dimension or
+/// `psi_len` not 5),
 /// `CONSIM_STATUS_BUFFER_TOO_SMALL` (workspace or an output buffer too short).
 ///
 /// # Safety
 /// `config` valid for reading; `posterior` as for `consim_posterior_deinit`; `work` valid
 /// for writing `work_len` floats; `states_a`/`states_b` for `states_len`, `controls_a`/
-/// `controls_b` for `controls_len`, `phi_a`/`phi_b` for `phi_len` floats, `psi` for 5 floats
-/// and `out_value` for one float; no output buffer overlaps another or the posterior.
+/// `controls_b` for `controls_len`, `phi_a`/`phi_b` for `phi_len` floats, `psi` for `psi_len`
+/// floats and `out_value` for one float; no output buffer overlaps another or the posterior.
 #[no_mangle]
 #[allow(clippy::too_many_arguments)]
 pub unsafe extern "C" fn consim_query_synthesize(
@@ -261,6 +263,7 @@ pub unsafe extern "C" fn consim_query_synthesize(
     phi_b: *mut f32,
     phi_len: usize,
     psi: *mut f32,
+    psi_len: usize,
     out_value: *mut f32,
 ) -> consim_status_t {
     // SAFETY: forwarded (the caller's promises of the # Safety section).
@@ -280,14 +283,14 @@ pub unsafe extern "C" fn consim_query_synthesize(
     // SAFETY: forwarded.
     let pb = tri!(unsafe { output(phi_b, phi_len) });
     // SAFETY: forwarded.
-    let psi_out = tri!(unsafe { output(psi, 5) });
+    let psi_out = tri!(unsafe { output_exact(psi, psi_len, FEATURES) });
     // SAFETY: forwarded.
     let value_out = tri!(unsafe { Out::new(out_value) });
     let (scenario, cfg) = tri!(core_config(&c));
     // SAFETY: forwarded.
     let (st, arena) = tri!(unsafe { handle::get_with_arena::<PosteriorState, _>(posterior) });
     let post = tri_core!(Posterior::attach(st.clone(), arena));
-    if post.config().dim != consim_core::features::FEATURES {
+    if post.config().dim != FEATURES {
         return CONSIM_STATUS_DIMENSION_MISMATCH;
     }
     // Buffers are checked by the core before anything is written (the work arena is scratch).

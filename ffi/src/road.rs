@@ -11,13 +11,12 @@
 //! the ego/NPC states it led to. Five features per step, in the order of
 //! `consim_features_step`.
 
-use crate::check::{input, output};
-use crate::features::{per_step, sum};
+use crate::check::input;
+use crate::features::{per_step, step_arrays, sum};
 use crate::handle::{self, assert_layout, Object};
 use crate::status::consim_status_t::{self, *};
-use consim_core::features::{FeatureConfig, FeatureMap, FEATURES};
+use consim_core::features::{FeatureConfig, FeatureMap};
 use consim_core::road::{Path, Piece, Road, MAX_BORDERS, MAX_LANES, MAX_PIECES};
-use consim_core::sim::{Action, State};
 use core::ffi::c_void;
 
 /// Largest number of pieces of one path.
@@ -262,54 +261,50 @@ pub unsafe extern "C" fn consim_road_deinit(road: *mut consim_road_t) -> consim_
 
 /// Features of one step on `road`, written to `out[0..5]` (the formulas of
 /// `consim_features_step`, with this road's borders, lanes and speed limit). `ego` and `npc`
-/// are `[x, y, heading, speed]`, `action` `[steer, accel]`.
+/// are `[x, y, heading, speed]` (`ego_len == npc_len == 4`), `action` `[steer, accel]`
+/// (`action_len == 2`), `out_len == 5`.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_NON_FINITE` (NaN/inf input). `out` is
-/// written only on success; the road is never changed.
+/// `CONSIM_STATUS_DIMENSION_MISMATCH` (a length other than 4, 2, 4, 5),
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_NON_FINITE`
+/// (NaN/inf input). `out` is written only on success; the road is never changed.
 ///
 /// # Safety
-/// `road` as `consim_road_deinit`; `ego`, `npc` 4 readable floats; `action` 2 readable floats;
-/// `out` 5 writable floats.
+/// `road` as `consim_road_deinit`; `ego`, `action`, `npc` their length of readable floats;
+/// `out` `out_len` writable floats.
 #[no_mangle]
+#[allow(clippy::too_many_arguments)]
 pub unsafe extern "C" fn consim_road_features_step(
     road: *mut consim_road_t,
     ego: *const f32,
+    ego_len: usize,
     action: *const f32,
+    action_len: usize,
     npc: *const f32,
+    npc_len: usize,
     out: *mut f32,
+    out_len: usize,
 ) -> consim_status_t {
     // SAFETY: forwarded.
-    let e = tri!(unsafe { input(ego, 4) });
-    // SAFETY: forwarded.
-    let a = tri!(unsafe { input(action, 2) });
-    // SAFETY: forwarded.
-    let n = tri!(unsafe { input(npc, 4) });
-    // SAFETY: forwarded.
-    let out = tri!(unsafe { output(out, FEATURES) });
+    let step =
+        tri!(unsafe { step_arrays(ego, ego_len, action, action_len, npc, npc_len, out, out_len) });
     // SAFETY: forwarded.
     let r = tri!(unsafe { handle::get::<RoadObject, _>(road) });
-    let phi = tri_core!(r.map.phi(
-        &r.road,
-        &tri_core!(State::from_slice(e)),
-        &tri_core!(Action::from_slice(a)),
-        &tri_core!(State::from_slice(n))
-    ));
-    out.copy_from_slice(&phi);
-    CONSIM_STATUS_OK
+    step.write(&r.road, &r.map)
 }
 
 /// Sum of the features over steps `[begin, end)` of a trajectory of `n_steps` steps on
-/// `road` given as arrays (as `consim_features_sum`): writes Φ to `out[0..5]`.
+/// `road` given as arrays (as `consim_features_sum`): writes Φ to `out[0..5]` (`out_len == 5`).
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_EMPTY` (`n_steps == 0` or `begin == end`),
-/// `CONSIM_STATUS_BUFFER_TOO_SMALL` (an array shorter than `n_steps` steps),
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_EMPTY`
+/// (`n_steps == 0` or `begin == end`), `CONSIM_STATUS_BUFFER_TOO_SMALL` (an array shorter
+/// than `n_steps` steps), `CONSIM_STATUS_DIMENSION_MISMATCH` (`out_len != 5`),
 /// `CONSIM_STATUS_INVALID_ARGUMENT` (`begin > end`, `end > n_steps`, or sizes overflow),
 /// `CONSIM_STATUS_NON_FINITE` (NaN/inf in the range). `out` is written only on success.
 ///
 /// # Safety
-/// `road` as `consim_road_deinit`; each array its length of readable floats; `out` 5
+/// `road` as `consim_road_deinit`; each array its length of readable floats; `out` `out_len`
 /// writable floats.
 #[no_mangle]
 #[allow(clippy::too_many_arguments)]
@@ -325,6 +320,7 @@ pub unsafe extern "C" fn consim_road_features_sum(
     begin: usize,
     end: usize,
     out: *mut f32,
+    out_len: usize,
 ) -> consim_status_t {
     // SAFETY: forwarded.
     let r = tri!(unsafe { handle::get::<RoadObject, _>(road) });
@@ -343,6 +339,7 @@ pub unsafe extern "C" fn consim_road_features_sum(
             begin,
             end,
             out,
+            out_len,
         )
     }
 }

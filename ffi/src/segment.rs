@@ -6,7 +6,7 @@
 //! segment ends `0 < ends[0] < … < ends[K−1] = n_steps`: segment `k` holds the steps
 //! `[ends[k−1], ends[k])` (with `ends[−1] = 0`).
 
-use crate::check::{finite_fields, input, input_value, optional_output, output, Out};
+use crate::check::{finite_fields, input, input_value, optional_output_exact, output, Out};
 use crate::status::consim_status_t::{self, *};
 use consim_core::segment::{
     count_invalid, segment_features, segment_pair_into, segmentation, Attribute, Criterion,
@@ -127,13 +127,14 @@ pub extern "C" fn consim_segment_work_len(n_steps: usize, min_length: u32) -> us
 /// Common segmentation of trajectories A and B (`n_steps` states each, step `dt` s) under
 /// `*config` (thesis §5.7): writes the segment ends to `ends[0..K]` and `K` to
 /// `*out_n_segments`, and, if `out_epsilon` is not NULL, the tolerances actually used (3
-/// floats, −1 for an attribute that is off; larger than configured when `max_segments` forced
-/// a relaxation).
+/// floats, `epsilon_len == 3`, −1 for an attribute that is off; larger than configured when
+/// `max_segments` forced a relaxation; `epsilon_len` is ignored when `out_epsilon` is NULL).
 ///
 /// `work`/`work_len`: `consim_segment_work_len(n_steps, config->min_length)` words of scratch
 /// (may be NULL with `work_len == 0` when `min_length ≤ 1`).
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`;
+/// `CONSIM_STATUS_DIMENSION_MISMATCH` (`out_epsilon` non-NULL with `epsilon_len != 3`);
 /// `CONSIM_STATUS_EMPTY` (`n_steps == 0`); `CONSIM_STATUS_NON_FINITE` (NaN/±inf in a state,
 /// `dt` or `curvature_min_speed`, NaN in `epsilon`); `CONSIM_STATUS_INVALID_ARGUMENT` (`dt ≤ 0`,
 /// `curvature_min_speed ≤ 0`, `min_length == 0`, `n_steps` overflows, or the minimum length
@@ -148,7 +149,7 @@ pub extern "C" fn consim_segment_work_len(n_steps: usize, min_length: u32) -> us
 /// `states_a`, `states_b` valid for reading `4·n_steps` floats; `config` valid for reading;
 /// `work` NULL (with `work_len == 0`) or valid for writing `work_len` words; `ends` valid for
 /// writing `ends_len` words; `out_n_segments` valid for writing; `out_epsilon` NULL or valid
-/// for writing 3 floats. No output may overlap an input.
+/// for writing `epsilon_len` floats. No output may overlap an input.
 #[no_mangle]
 #[allow(clippy::too_many_arguments)]
 pub unsafe extern "C" fn consim_segment_pair(
@@ -163,6 +164,7 @@ pub unsafe extern "C" fn consim_segment_pair(
     ends_len: usize,
     out_n_segments: *mut usize,
     out_epsilon: *mut f32,
+    epsilon_len: usize,
 ) -> consim_status_t {
     // SAFETY: forwarded from this function's contract.
     let a = tri!(unsafe { trajectory(states_a, n_steps) });
@@ -175,7 +177,7 @@ pub unsafe extern "C" fn consim_segment_pair(
     // SAFETY: as above.
     let out_n = tri!(unsafe { Out::new(out_n_segments) });
     // SAFETY: as above (NULL allowed).
-    let out_eps = tri!(unsafe { optional_output(out_epsilon, ATTRIBUTE_COUNT) });
+    let out_eps = tri!(unsafe { optional_output_exact(out_epsilon, epsilon_len, ATTRIBUTE_COUNT) });
     let work: &mut [u32] = if work.is_null() && work_len == 0 {
         &mut []
     } else {

@@ -10,7 +10,7 @@ pub const CONSIM_VERSION_MINOR: u32 = 1;
 pub const CONSIM_VERSION_PATCH: u32 = 0;
 /// ABI version: bumped on every incompatible change of a signature, struct or constant.
 /// Compare `consim_abi_version()` with this macro at start-up.
-pub const CONSIM_ABI_VERSION: u32 = 3;
+pub const CONSIM_ABI_VERSION: u32 = 4;
 /// Alignment in bytes that object memory passed to any `consim_X_init` must have.
 pub const CONSIM_ALIGN: usize = 8;
 

@@ -5,7 +5,10 @@
 //! `[steering, acceleration]` (rad, m/s²). Step `t` of a recorded trajectory holds the action
 //! taken at time `t` and the ego/NPC states it led to.
 
-use crate::check::{finite_fields, input, input_value, optional_output, output, Out};
+use crate::check::{
+    finite_fields, input, input_exact, input_value, optional_output_exact, output, output_exact,
+    Out,
+};
 use crate::handle::{self, assert_layout, Object};
 use crate::status::consim_status_t::{self, *};
 use consim_core::scenario::{Scenario, ScenarioConfig};
@@ -271,32 +274,35 @@ pub unsafe extern "C" fn consim_world_reset(
     CONSIM_STATUS_OK
 }
 
-/// One step with `action[0..2]` = (steering rad, acceleration m/s²; clamped to ±π/4, ±5):
-/// the ego moves (kinematic bicycle), then the NPC (IDM), then collision is checked. Writes
-/// the new observation to `obs[0..n]` (`obs_len ≥ n`, n = 5 or 6) and its length to
-/// `*out_obs_len`, and `*out_done` = 1 if the episode is over (horizon or collision), else 0.
+/// One step with `action[0..2]` = (steering rad, acceleration m/s²; clamped to ±π/4, ±5;
+/// `action_len == 2`): the ego moves (kinematic bicycle), then the NPC (IDM), then collision
+/// is checked. Writes the new observation to `obs[0..n]` (`obs_len ≥ n`, n = 5 or 6) and its
+/// length to `*out_obs_len`, and `*out_done` = 1 if the episode is over (horizon or
+/// collision), else 0.
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_DIMENSION_MISMATCH` (`action_len != 2`),
 /// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_BUFFER_TOO_SMALL` (`obs_len` below the
 /// observation length), `CONSIM_STATUS_NON_FINITE` (NaN/inf action),
 /// `CONSIM_STATUS_INVALID_ARGUMENT` (the episode is already over: reset first). The world
 /// and the outputs are unchanged on error.
 ///
 /// # Safety
-/// `world` as `consim_world_deinit`; `action` NULL or 2 readable floats; `obs` NULL or
-/// `obs_len` writable floats; `out_obs_len` NULL or one `size_t`; `out_done` NULL or one
-/// `uint32_t`.
+/// `world` as `consim_world_deinit`; `action` NULL or `action_len` readable floats; `obs`
+/// NULL or `obs_len` writable floats; `out_obs_len` NULL or one `size_t`; `out_done` NULL or
+/// one `uint32_t`.
 #[no_mangle]
 pub unsafe extern "C" fn consim_world_step(
     world: *mut consim_world_t,
     action: *const f32,
+    action_len: usize,
     obs: *mut f32,
     obs_len: usize,
     out_obs_len: *mut usize,
     out_done: *mut u32,
 ) -> consim_status_t {
     // SAFETY: forwarded (each pointer checked by the helpers).
-    let action = tri!(unsafe { input(action, 2) });
+    let action = tri!(unsafe { input_exact(action, action_len, 2) });
     // SAFETY: as above.
     let obs = tri!(unsafe { output(obs, obs_len) });
     // SAFETY: as above.
@@ -317,25 +323,30 @@ pub unsafe extern "C" fn consim_world_step(
     CONSIM_STATUS_OK
 }
 
-/// Writes the ego state `[x, y, heading, speed]` to `out[0..4]` and the NPC state to
-/// `npc_out[0..4]` (`npc_out` may be NULL to skip it).
+/// Writes the ego state `[x, y, heading, speed]` to `out[0..4]` (`out_len == 4`) and the NPC
+/// state to `npc_out[0..4]` (`npc_out_len == 4`; `npc_out` may be NULL to skip it, its
+/// length is then ignored).
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER` (`world`, `out`), `CONSIM_STATUS_MISALIGNED`,
-/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`. Nothing is written on error.
+/// `CONSIM_STATUS_DIMENSION_MISMATCH` (`out_len` or, for a non-NULL `npc_out`,
+/// `npc_out_len` other than 4), `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`.
+/// Nothing is written on error.
 ///
 /// # Safety
-/// `world` as `consim_world_deinit`; `out` 4 writable floats; `npc_out` NULL or 4 writable
-/// floats.
+/// `world` as `consim_world_deinit`; `out` `out_len` writable floats; `npc_out` NULL or
+/// `npc_out_len` writable floats.
 #[no_mangle]
 pub unsafe extern "C" fn consim_world_state(
     world: *mut consim_world_t,
     out: *mut f32,
+    out_len: usize,
     npc_out: *mut f32,
+    npc_out_len: usize,
 ) -> consim_status_t {
     // SAFETY: forwarded.
-    let out = tri!(unsafe { output(out, 4) });
+    let out = tri!(unsafe { output_exact(out, out_len, 4) });
     // SAFETY: forwarded (NULL allowed).
-    let npc_out = tri!(unsafe { optional_output(npc_out, 4) });
+    let npc_out = tri!(unsafe { optional_output_exact(npc_out, npc_out_len, 4) });
     // SAFETY: forwarded.
     let w = tri!(unsafe { handle::get::<World, _>(world) });
     out.copy_from_slice(&w.ego().to_array());

@@ -453,6 +453,7 @@ fn equal_objects_stay_byte_equal_after_the_same_calls() {
                     let s = consim_world_step(
                         h,
                         a.as_ptr(),
+                        2,
                         obs.as_mut_ptr(),
                         obs.len(),
                         &mut n,

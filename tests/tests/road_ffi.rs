@@ -240,6 +240,7 @@ fn described_roads_give_the_presets_features_bit_for_bit() {
                         3,
                         n - 2,
                         sum.as_mut_ptr(),
+                        5,
                     )
                 };
                 assert_eq!(st, CONSIM_STATUS_OK);
@@ -362,4 +363,105 @@ fn bad_descriptions_are_errors_and_change_nothing() {
     assert_eq!(s, CONSIM_STATUS_NULL_POINTER);
     assert!(h.is_null() && mem.0 == before);
     assert!(init(&mut mem, &good).is_ok());
+}
+
+/// The fixed-size arrays of `consim_road_features_step` and `_sum` come with their lengths
+/// (ABI 4): each wrong length gives `CONSIM_STATUS_DIMENSION_MISMATCH` and writes nothing
+/// (neither the output nor the road), while the right lengths give the features of the same
+/// step that `consim_road_features_per_step` computes (an independent path through the road).
+#[test]
+fn wrong_step_lengths_are_rejected_and_change_nothing() {
+    let mut mem = Mem([0; CONSIM_ROAD_FOOTPRINT]);
+    let road = init(&mut mem, &described(Scenario::Overtaking)).expect("init");
+    let (ego, act, npc) = (
+        [10.0f32, 1.5, 0.1, 20.0],
+        [0.05f32, 0.5],
+        [30.0f32, 0.0, 0.0, 25.0],
+    );
+    let mut want = [0.0f32; 5];
+    // SAFETY: one step of each array, `want` 5 floats; `road` live.
+    let st = unsafe {
+        consim_road_features_per_step(
+            road,
+            ego.as_ptr(),
+            4,
+            act.as_ptr(),
+            2,
+            npc.as_ptr(),
+            4,
+            1,
+            want.as_mut_ptr(),
+            5,
+        )
+    };
+    assert_eq!(st, CONSIM_STATUS_OK);
+    let road_before = mem.0;
+    // (ego_len, action_len, npc_len, out_len) of every case; the first is the right one.
+    let cases = [
+        (4, 2, 4, 5),
+        (3, 2, 4, 5),
+        (5, 2, 4, 5),
+        (4, 1, 4, 5),
+        (4, 3, 4, 5),
+        (4, 2, 0, 5),
+        (4, 2, 4, 4),
+        (4, 2, 4, 6),
+    ];
+    for (i, &(el, al, nl, ol)) in cases.iter().enumerate() {
+        // Long enough for every length tried; the sentinel shows what was written.
+        let (e, a, n) = (pad(&ego), pad(&act), pad(&npc));
+        let mut out = [-7.0f32; 8];
+        // SAFETY: every array holds 8 floats ≥ its length; `road` live.
+        let st = unsafe {
+            consim_road_features_step(
+                road,
+                e.as_ptr(),
+                el,
+                a.as_ptr(),
+                al,
+                n.as_ptr(),
+                nl,
+                out.as_mut_ptr(),
+                ol,
+            )
+        };
+        if i == 0 {
+            assert_eq!(st, CONSIM_STATUS_OK);
+            assert_eq!(out[..5], want, "right lengths");
+            assert_eq!(out[5..], [-7.0; 3], "wrote past out_len");
+        } else {
+            assert_eq!(st, CONSIM_STATUS_DIMENSION_MISMATCH, "case {i}");
+            assert_eq!(out, [-7.0; 8], "case {i}: output written");
+        }
+        assert_eq!(mem.0, road_before, "case {i}: road changed");
+    }
+    for ol in [0usize, 4, 6] {
+        let mut out = [-7.0f32; 8];
+        // SAFETY: one step of each array, `out` 8 floats ≥ ol; `road` live.
+        let st = unsafe {
+            consim_road_features_sum(
+                road,
+                ego.as_ptr(),
+                4,
+                act.as_ptr(),
+                2,
+                npc.as_ptr(),
+                4,
+                1,
+                0,
+                1,
+                out.as_mut_ptr(),
+                ol,
+            )
+        };
+        assert_eq!(st, CONSIM_STATUS_DIMENSION_MISMATCH, "sum out_len {ol}");
+        assert_eq!(out, [-7.0; 8]);
+    }
+}
+
+/// `v` followed by zeros, 8 floats.
+fn pad(v: &[f32]) -> [f32; 8] {
+    let mut p = [0.0; 8];
+    p[..v.len()].copy_from_slice(v);
+    p
 }

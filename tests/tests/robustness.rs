@@ -11,6 +11,7 @@
 
 use consim::bnn::*;
 use consim::choice::*;
+use consim::features::*;
 use consim::math::*;
 use consim::posterior::*;
 use consim::query::*;
@@ -133,7 +134,15 @@ fn fixture() -> Fx {
         );
         let act = [0.0f32, 0.5];
         assert_eq!(
-            consim_world_step(world, act.as_ptr(), obs.as_mut_ptr(), 8, &mut n, &mut done),
+            consim_world_step(
+                world,
+                act.as_ptr(),
+                2,
+                obs.as_mut_ptr(),
+                8,
+                &mut n,
+                &mut done
+            ),
             CONSIM_STATUS_OK
         );
         assert_eq!(add_data(bnn), CONSIM_STATUS_OK);
@@ -355,11 +364,31 @@ fn table() -> Vec<Row> {
         "consim_world_init", "memory too small" => CONSIM_STATUS_BUFFER_TOO_SMALL:
             |f| { let m = f.fresh(); consim_world_init(m, 100, &world_config(), 1, &mut null_mut()) };
         "consim_world_step", "NaN in array (action)" => CONSIM_STATUS_NON_FINITE:
-            |f| { let a = [f32::NAN, 0.0]; let (o, n) = (f.out.as_mut_ptr(), f.out_usize.as_mut_ptr()); consim_world_step(f.world, a.as_ptr(), o, 8, n, f.out_u32.as_mut_ptr()) };
+            |f| { let a = [f32::NAN, 0.0]; let (o, n) = (f.out.as_mut_ptr(), f.out_usize.as_mut_ptr()); consim_world_step(f.world, a.as_ptr(), 2, o, 8, n, f.out_u32.as_mut_ptr()) };
         "consim_world_step", "output too short (obs)" => CONSIM_STATUS_BUFFER_TOO_SMALL:
-            |f| { let a = [0.0f32, 0.0]; let (o, n) = (f.out.as_mut_ptr(), f.out_usize.as_mut_ptr()); consim_world_step(f.world, a.as_ptr(), o, 1, n, f.out_u32.as_mut_ptr()) };
+            |f| { let a = [0.0f32, 0.0]; let (o, n) = (f.out.as_mut_ptr(), f.out_usize.as_mut_ptr()); consim_world_step(f.world, a.as_ptr(), 2, o, 1, n, f.out_u32.as_mut_ptr()) };
+        "consim_world_step", "length mismatch (action_len != 2)" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| { let a = [0.0f32, 0.0, 0.0]; let (o, n) = (f.out.as_mut_ptr(), f.out_usize.as_mut_ptr()); consim_world_step(f.world, a.as_ptr(), 3, o, 8, n, f.out_u32.as_mut_ptr()) };
+        "consim_world_state", "length mismatch (out_len != 4)" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| { let o = f.o(); consim_world_state(f.world, o, 3, null_mut(), 0) };
+        "consim_world_state", "length mismatch (npc_out_len != 4)" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| { let o = f.o(); consim_world_state(f.world, o, 4, o.add(4), 5) };
+        "consim_world_state", "misaligned output (npc_out)" => CONSIM_STATUS_MISALIGNED:
+            |f| { let (o, odd) = (f.o(), f.odd()); consim_world_state(f.world, o.add(8), 4, odd, 4) };
+        "consim_features_step", "length mismatch (ego_len != 4)" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| { let x = [0.0f32; 10]; let o = f.o(); consim_features_step(&world_config(), x.as_ptr(), 3, x[4..].as_ptr(), 2, x[6..].as_ptr(), 4, o, 5) };
+        "consim_features_step", "length mismatch (action_len != 2)" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| { let x = [0.0f32; 10]; let o = f.o(); consim_features_step(&world_config(), x.as_ptr(), 4, x[4..].as_ptr(), 1, x[6..].as_ptr(), 4, o, 5) };
+        "consim_features_step", "length mismatch (npc_len != 4)" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| { let x = [0.0f32; 10]; let o = f.o(); consim_features_step(&world_config(), x.as_ptr(), 4, x[4..].as_ptr(), 2, x[6..].as_ptr(), 0, o, 5) };
+        "consim_features_step", "length mismatch (out_len != 5)" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| { let x = [0.0f32; 10]; let o = f.o(); consim_features_step(&world_config(), x.as_ptr(), 4, x[4..].as_ptr(), 2, x[6..].as_ptr(), 4, o, 4) };
+        "consim_features_step", "NULL input (action)" => CONSIM_STATUS_NULL_POINTER:
+            |f| { let x = [0.0f32; 10]; let o = f.o(); consim_features_step(&world_config(), x.as_ptr(), 4, std::ptr::null(), 2, x[6..].as_ptr(), 4, o, 5) };
+        "consim_features_sum", "length mismatch (out_len != 5)" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| { let x = [0.0f32; 10]; let o = f.o(); consim_features_sum(&world_config(), x.as_ptr(), 4, x[4..].as_ptr(), 2, x[6..].as_ptr(), 4, 1, 0, 1, o, 6) };
         "consim_world_step", "wrong handle type" => CONSIM_STATUS_INVALID_HANDLE:
-            |f| { let a = [0.0f32, 0.0]; let (o, n) = (f.out.as_mut_ptr(), f.out_usize.as_mut_ptr()); consim_world_step(f.user.cast(), a.as_ptr(), o, 8, n, f.out_u32.as_mut_ptr()) };
+            |f| { let a = [0.0f32, 0.0]; let (o, n) = (f.out.as_mut_ptr(), f.out_usize.as_mut_ptr()); consim_world_step(f.user.cast(), a.as_ptr(), 2, o, 8, n, f.out_u32.as_mut_ptr()) };
 
         "consim_bnn_init", "NaN/inf in config (learning_rate)" => CONSIM_STATUS_NON_FINITE:
             |f| { let mut c = bnn_config(); c.learning_rate = f32::NAN; let m = f.fresh(); consim_bnn_init(m, 60000, &c, &mut null_mut()) };
@@ -423,28 +452,37 @@ fn table() -> Vec<Row> {
             |f| { let a = [1.0f32, 2.0, 2.0, 1.0]; let o = f.o(); consim_math_cholesky(a.as_ptr(), 4, 2, o, 4, null_mut()) };
 
         "consim_segment_pair", "unknown enum (mode)" => CONSIM_STATUS_UNKNOWN_ENUM:
-            |f| segment(f, |c| c.mode = 9);
+            |f| segment(f, 3, |c| c.mode = 9);
         "consim_segment_pair", "NaN/inf in config (curvature_min_speed)" => CONSIM_STATUS_NON_FINITE:
-            |f| segment(f, |c| c.curvature_min_speed = f32::INFINITY);
+            |f| segment(f, 3, |c| c.curvature_min_speed = f32::INFINITY);
         "consim_segment_pair", "capacity (max_segments above 256)" => CONSIM_STATUS_CAPACITY_EXCEEDED:
-            |f| segment(f, |c| c.max_segments = 257);
+            |f| segment(f, 3, |c| c.max_segments = 257);
+        "consim_segment_pair", "length mismatch (epsilon_len != 3)" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| segment(f, 1, |_| {});
 
         "consim_query_synthesize", "NaN/inf in config (start bound)" => CONSIM_STATUS_NON_FINITE:
-            |f| synthesize(f, f.post, |c| c.start_lower[0] = f32::NAN);
+            |f| synthesize(f, f.post, 5, |c| c.start_lower[0] = f32::NAN);
         "consim_query_synthesize", "unknown enum (objective)" => CONSIM_STATUS_UNKNOWN_ENUM:
-            |f| synthesize(f, f.post, |c| c.objective = 9);
+            |f| synthesize(f, f.post, 5, |c| c.objective = 9);
         "consim_query_synthesize", "random objective (no gradient)" => CONSIM_STATUS_INVALID_ARGUMENT:
-            |f| synthesize(f, f.post, |c| c.objective = CONSIM_ACQUISITION_RANDOM);
+            |f| synthesize(f, f.post, 5, |c| c.objective = CONSIM_ACQUISITION_RANDOM);
         "consim_query_synthesize", "corrupted object (posterior)" => CONSIM_STATUS_CORRUPT:
-            |f| synthesize(f, f.bad_post, |_| {});
+            |f| synthesize(f, f.bad_post, 5, |_| {});
+        "consim_query_synthesize", "length mismatch (psi_len != 5)" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| synthesize(f, f.post, 4, |_| {});
     ]
 }
 
-/// `consim_segment_pair` on two straight 10-step trajectories under a modified config.
+/// `consim_segment_pair` on two straight 10-step trajectories under a modified config, with
+/// `epsilon_len` given for its tolerance output.
 ///
 /// # Safety
 /// `f`'s buffers are live.
-unsafe fn segment(f: &mut Fx, change: fn(&mut consim_segment_config_t)) -> consim_status_t {
+unsafe fn segment(
+    f: &mut Fx,
+    epsilon_len: usize,
+    change: fn(&mut consim_segment_config_t),
+) -> consim_status_t {
     let mut states = [0.0f32; 40];
     for t in 0..10 {
         states[4 * t] = t as f32;
@@ -473,17 +511,20 @@ unsafe fn segment(f: &mut Fx, change: fn(&mut consim_segment_config_t)) -> consi
             16,
             f.out_usize.as_mut_ptr(),
             eps.as_mut_ptr(),
+            epsilon_len,
         )
     }
 }
 
-/// `consim_query_synthesize` (horizon 10) with a modified config on posterior `p`.
+/// `consim_query_synthesize` (horizon 10) with a modified config on posterior `p`, with
+/// `psi_len` given for its ψ output.
 ///
 /// # Safety
 /// `f`'s buffers are live; `p` one of its posterior handles.
 unsafe fn synthesize(
     f: &mut Fx,
     p: *mut consim_posterior_t,
+    psi_len: usize,
     change: fn(&mut consim_synthesis_config_t),
 ) -> consim_status_t {
     let mut c = std::mem::MaybeUninit::uninit();
@@ -512,6 +553,7 @@ unsafe fn synthesize(
             o.add(1500),
             50,
             o.add(1600),
+            psi_len,
             o.add(1700),
         )
     }
@@ -534,7 +576,9 @@ fn render(rows: &[Row]) -> String {
          `CONSIM_STATUS_CORRUPT`; an unknown enumeration value `CONSIM_STATUS_UNKNOWN_ENUM`; \
          NaN or ±inf in an array or a configuration field `CONSIM_STATUS_NON_FINITE`; finite \
          inputs whose result would overflow `CONSIM_STATUS_NON_FINITE` or a documented range \
-         error; a fixed capacity `CONSIM_STATUS_CAPACITY_EXCEEDED`; a call out of order \
+         error; a fixed capacity `CONSIM_STATUS_CAPACITY_EXCEEDED`; a length argument other than \
+         the size of a fixed-size array (a state, an action, ψ) \
+         `CONSIM_STATUS_DIMENSION_MISMATCH`; a call out of order \
          (no data, no run yet) `CONSIM_STATUS_EMPTY`. A failed call writes no output and \
          leaves its objects byte-identical. Each function's header comment lists its \
          statuses.\n\n\

@@ -70,6 +70,7 @@ fn call(
             out.ends.len(),
             &mut out.n,
             out.eps.as_mut_ptr(),
+            3,
         )
     }
 }
@@ -226,6 +227,7 @@ fn errors_write_nothing() {
             5,
             &mut out.n,
             null_mut(),
+            0,
         )
     };
     assert_eq!(s, CONSIM_STATUS_BUFFER_TOO_SMALL);
@@ -280,7 +282,8 @@ fn errors_write_nothing() {
                 out.ends.as_mut_ptr(),
                 64,
                 &mut out.n,
-                null_mut()
+                null_mut(),
+                0
             ),
             CONSIM_STATUS_NULL_POINTER
         );
@@ -296,7 +299,8 @@ fn errors_write_nothing() {
                 out.ends.as_mut_ptr(),
                 64,
                 &mut out.n,
-                null_mut()
+                null_mut(),
+                0
             ),
             CONSIM_STATUS_NULL_POINTER
         );
@@ -312,7 +316,8 @@ fn errors_write_nothing() {
                 null_mut(),
                 64,
                 &mut out.n,
-                null_mut()
+                null_mut(),
+                0
             ),
             CONSIM_STATUS_NULL_POINTER
         );
@@ -328,7 +333,8 @@ fn errors_write_nothing() {
                 out.ends.as_mut_ptr(),
                 64,
                 null_mut(),
-                null_mut()
+                null_mut(),
+                0
             ),
             CONSIM_STATUS_NULL_POINTER
         );
@@ -345,7 +351,8 @@ fn errors_write_nothing() {
                 out.ends.as_mut_ptr(),
                 64,
                 &mut out.n,
-                null_mut()
+                null_mut(),
+                0
             ),
             CONSIM_STATUS_MISALIGNED
         );
@@ -361,7 +368,8 @@ fn errors_write_nothing() {
                 out.ends.as_mut_ptr(),
                 64,
                 &mut out.n,
-                null_mut()
+                null_mut(),
+                0
             ),
             CONSIM_STATUS_INVALID_ARGUMENT
         );

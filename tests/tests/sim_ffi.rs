@@ -160,6 +160,7 @@ fn run_expert_matches_the_core_bit_for_bit() {
                 20,
                 90,
                 phi.as_mut_ptr(),
+                5,
             )
         };
         assert_eq!(r, CONSIM_STATUS_OK);
@@ -187,9 +188,13 @@ fn run_expert_matches_the_core_bit_for_bit() {
             consim_features_step(
                 &cfg(s as u32),
                 st[40..].as_ptr(),
+                4,
                 ac[20..].as_ptr(),
+                2,
                 np[40..].as_ptr(),
+                4,
                 one.as_mut_ptr(),
+                5,
             )
         };
         assert_eq!(r, CONSIM_STATUS_OK);
@@ -216,8 +221,9 @@ fn bad_inputs_leave_world_and_outputs_unchanged() {
         [f32::NEG_INFINITY, 1.0],
     ] {
         // SAFETY: valid pointers.
-        let s =
-            unsafe { consim_world_step(w, bad.as_ptr(), obs.as_mut_ptr(), 6, &mut len, &mut done) };
+        let s = unsafe {
+            consim_world_step(w, bad.as_ptr(), 2, obs.as_mut_ptr(), 6, &mut len, &mut done)
+        };
         assert_eq!(s, CONSIM_STATUS_NON_FINITE);
     }
     // SAFETY: valid pointers; short observation buffer, NULL action.
@@ -226,6 +232,7 @@ fn bad_inputs_leave_world_and_outputs_unchanged() {
             consim_world_step(
                 w,
                 [0.0f32, 0.0].as_ptr(),
+                2,
                 obs.as_mut_ptr(),
                 4,
                 &mut len,
@@ -234,7 +241,7 @@ fn bad_inputs_leave_world_and_outputs_unchanged() {
             CONSIM_STATUS_BUFFER_TOO_SMALL
         );
         assert_eq!(
-            consim_world_step(w, null(), obs.as_mut_ptr(), 6, &mut len, &mut done),
+            consim_world_step(w, null(), 2, obs.as_mut_ptr(), 6, &mut len, &mut done),
             CONSIM_STATUS_NULL_POINTER
         );
     }
@@ -377,7 +384,8 @@ fn bad_inputs_leave_world_and_outputs_unchanged() {
                 10,
                 5,
                 5,
-                phi.as_mut_ptr()
+                phi.as_mut_ptr(),
+                5
             ),
             CONSIM_STATUS_EMPTY
         );
@@ -393,7 +401,8 @@ fn bad_inputs_leave_world_and_outputs_unchanged() {
                 10,
                 6,
                 11,
-                phi.as_mut_ptr()
+                phi.as_mut_ptr(),
+                5
             ),
             CONSIM_STATUS_INVALID_ARGUMENT
         );
@@ -409,7 +418,8 @@ fn bad_inputs_leave_world_and_outputs_unchanged() {
                 10,
                 0,
                 10,
-                phi.as_mut_ptr()
+                phi.as_mut_ptr(),
+                5
             ),
             CONSIM_STATUS_BUFFER_TOO_SMALL
         );
@@ -425,13 +435,24 @@ fn bad_inputs_leave_world_and_outputs_unchanged() {
                 10,
                 0,
                 10,
-                phi.as_mut_ptr()
+                phi.as_mut_ptr(),
+                5
             ),
             CONSIM_STATUS_UNKNOWN_ENUM
         );
         let nan = [f32::NAN, 0.0, 0.0, 0.0];
         assert_eq!(
-            consim_features_step(&c, nan.as_ptr(), ac.as_ptr(), np.as_ptr(), phi.as_mut_ptr()),
+            consim_features_step(
+                &c,
+                nan.as_ptr(),
+                4,
+                ac.as_ptr(),
+                2,
+                np.as_ptr(),
+                4,
+                phi.as_mut_ptr(),
+                5
+            ),
             CONSIM_STATUS_NON_FINITE
         );
         let mut per = [3.0f32; 49];
@@ -486,8 +507,9 @@ fn step_observation_and_episode_end() {
     for k in 0..5 {
         let u = [0.01 * k as f32, 0.5];
         // SAFETY: valid pointers.
-        let s =
-            unsafe { consim_world_step(w, u.as_ptr(), obs.as_mut_ptr(), 6, &mut len, &mut done) };
+        let s = unsafe {
+            consim_world_step(w, u.as_ptr(), 2, obs.as_mut_ptr(), 6, &mut len, &mut done)
+        };
         assert_eq!(s, CONSIM_STATUS_OK);
         let info = core
             .step(&consim_core::sim::Action::new(u[0], u[1]))
@@ -506,13 +528,14 @@ fn step_observation_and_episode_end() {
             CONSIM_STATUS_OK
         );
         assert_eq!(
-            consim_world_state(w, e.as_mut_ptr(), np.as_mut_ptr()),
+            consim_world_state(w, e.as_mut_ptr(), 4, np.as_mut_ptr(), 4),
             CONSIM_STATUS_OK
         );
         assert_eq!(
             consim_world_step(
                 w,
                 [0.0f32, 0.0].as_ptr(),
+                2,
                 obs.as_mut_ptr(),
                 6,
                 &mut len,

@@ -47,7 +47,7 @@ fuzz_target!(|data: &[u8]| {
     let eptr = if null & 2 != 0 { std::ptr::null() } else { st.as_ptr() };
     let optr = if null & 4 != 0 { std::ptr::null_mut() } else { out.as_mut_ptr() };
     // SAFETY: real buffers of 4, 2, 4 and 5 floats (or NULL).
-    let s1 = unsafe { consim_features_step(cp, eptr, st[4..].as_ptr(), st[6..].as_ptr(), optr) };
+    let s1 = unsafe { consim_features_step(cp, eptr, 4, st[4..].as_ptr(), 2, st[6..].as_ptr(), 4, optr, 5) };
     if s1 == CONSIM_STATUS_OK {
         assert!(out.iter().all(|v| v.is_finite()), "non-finite feature {out:?}");
     } else {
@@ -78,6 +78,7 @@ fuzz_target!(|data: &[u8]| {
             begin,
             end,
             if null & 8 != 0 { std::ptr::null_mut() } else { sum.as_mut_ptr() },
+            5,
         )
     };
     if s2 == CONSIM_STATUS_OK {
@@ -124,7 +125,7 @@ fuzz_target!(|data: &[u8]| {
     // Step 0 via consim_features_step equals row 0 (the step call takes the action too).
     let mut one = [SENTINEL; CONSIM_FEATURES];
     // SAFETY: e, a, n hold at least one step (per_step succeeded).
-    let s4 = unsafe { consim_features_step(cp, e.as_ptr(), a.as_ptr(), n.as_ptr(), one.as_mut_ptr()) };
+    let s4 = unsafe { consim_features_step(cp, e.as_ptr(), 4, a.as_ptr(), 2, n.as_ptr(), 4, one.as_mut_ptr(), 5) };
     assert_eq!(s4, CONSIM_STATUS_OK);
     for (p, q) in one.iter().zip(&rows[..CONSIM_FEATURES]) {
         assert!((p - q).abs() <= 1e-5 * (1.0 + p.abs()), "step {one:?} vs row0");

@@ -174,6 +174,7 @@ fuzz_target!(|data: &[u8]| {
             fb.as_mut_ptr(),
             fl,
             if nul == 3 { std::ptr::null_mut() } else { psi.as_mut_ptr() },
+            5,
             if nul == 4 { std::ptr::null_mut() } else { &mut value },
         )
     };
@@ -229,6 +230,7 @@ fuzz_target!(|data: &[u8]| {
                     fb.as_mut_ptr(),
                     5 * hh,
                     psi.as_mut_ptr(),
+                    5,
                     value.as_mut_ptr(),
                 )
             };

@@ -170,7 +170,7 @@ fuzz_target!(|data: &[u8]| {
     let mut n = 0usize;
     // SAFETY: valid handle and buffers.
     unsafe {
-        assert_eq!(consim_world_state(w, ego.as_mut_ptr(), npc.as_mut_ptr()), CONSIM_STATUS_OK);
+        assert_eq!(consim_world_state(w, ego.as_mut_ptr(), 4, npc.as_mut_ptr(), 4), CONSIM_STATUS_OK);
         assert_eq!(consim_world_observation(w, obs.as_mut_ptr(), obs.len(), &mut n), CONSIM_STATUS_OK);
     }
     assert!(ego.iter().chain(&npc).all(|v| v.is_finite()));

@@ -54,7 +54,7 @@ fuzz_target!(|input: (u8, u8, u8, [f32; 4], Vec<f32>)| {
     // SAFETY: all pointers are live buffers of the stated lengths.
     let st = unsafe {
         consim_segment_pair(flat.as_ptr(), flat[4 * n..].as_ptr(), n, dt, &c, work.as_mut_ptr(), work.len(),
-            ends.as_mut_ptr(), ends.len(), &mut out_n, std::ptr::null_mut())
+            ends.as_mut_ptr(), ends.len(), &mut out_n, std::ptr::null_mut(), 0)
     };
     if st == CONSIM_STATUS_OK {
         if let Ok(s) = &got {

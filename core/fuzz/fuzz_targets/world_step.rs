@@ -45,7 +45,7 @@ fuzz_target!(|data: &[u8]| {
         ];
         let before = w;
         // SAFETY: h is a live handle, all pointers valid.
-        let sc = unsafe { consim_world_step(h, u.as_ptr(), obs.as_mut_ptr(), obs.len(), &mut len, &mut done) };
+        let sc = unsafe { consim_world_step(h, u.as_ptr(), 2, obs.as_mut_ptr(), obs.len(), &mut len, &mut done) };
         match w.step(&Action::new(u[0], u[1])) {
             Err(_) => {
                 assert_eq!(w, before, "world changed on a rejected action");
