@@ -66,6 +66,9 @@ pub struct Rng {
     inner: Xoshiro128PlusPlus,
 }
 
+// No padding byte (issue 14, item 4): four 32-bit words of state.
+const _: () = assert!(size_of::<Rng>() == 4 * size_of::<u32>());
+
 impl Rng {
     /// The generator seeded from `seed` (through SplitMix64), i.e. stream 0.
     pub fn from_seed(seed: u64) -> Rng {

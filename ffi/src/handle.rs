@@ -163,15 +163,15 @@ pub(crate) unsafe fn init_with<T: Object, H>(
     let recorded = arena_floats as u64;
     let slot = mem.cast::<Slot<T>>();
     // SAFETY: mem is non-NULL, aligned to CONSIM_ALIGN ≥ align_of::<Slot<T>>() (assert_layout)
-    // and holds ≥ HEADER_BYTES ≥ size_of::<Slot<T>>() writable bytes (checked above).
+    // and holds ≥ HEADER_BYTES ≥ size_of::<Slot<T>>() writable bytes (checked above). Field by
+    // field, so a padding byte after the state (on some targets) keeps the zero written above
+    // instead of a byte of a stack temporary.
     unsafe {
-        slot.write(Slot {
-            magic: T::MAGIC,
-            seal: seal(T::MAGIC, recorded),
-            arena_floats: recorded,
-            value,
-        })
-    };
+        core::ptr::addr_of_mut!((*slot).magic).write(T::MAGIC);
+        core::ptr::addr_of_mut!((*slot).seal).write(seal(T::MAGIC, recorded));
+        core::ptr::addr_of_mut!((*slot).arena_floats).write(recorded);
+        core::ptr::addr_of_mut!((*slot).value).write(value);
+    }
     out.write(mem.cast());
     CONSIM_STATUS_OK
 }

@@ -387,11 +387,7 @@ impl<S: core::ops::DerefMut<Target = LearnerState>> Learner<'_, S> {
             1 => true,
             _ => return Err(Error::InvalidArgument),
         };
-        let work = PendingWork {
-            remaining,
-            accepted,
-            correlated,
-        };
+        let work = PendingWork::new(remaining, accepted, correlated);
         let streams = [r.stream()?, r.stream()?, r.stream()?];
         let posterior = PosteriorState::from_parts(
             cfg.posterior,

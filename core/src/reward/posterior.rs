@@ -68,8 +68,10 @@ pub const MAX_THINNING: u32 = 10_000;
 /// `w²`): keeps the kernel able to move in every direction after a collapse.
 pub const PROPOSAL_FLOOR: f32 = 1.0e-4;
 
-/// Which sampler keeps the posterior.
+/// Which sampler keeps the posterior (`repr(u32)`: a 4-byte tag, so the configuration has no
+/// padding byte).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u32)]
 pub enum Sampler {
     /// Weighted particles with resample-move (default; bounded, incremental).
     Particles,
@@ -225,7 +227,9 @@ impl PosteriorConfig {
 }
 
 /// The rejuvenation moves a resampling scheduled and that have not run yet
-/// ([`Posterior::observe_many_with`], [`Posterior::rejuvenate`]).
+/// ([`Posterior::observe_many_with`], [`Posterior::rejuvenate`]). Made by
+/// [`PendingWork::new`]; no padding byte (checked at compile time), so posteriors in caller
+/// memory have reproducible bytes (issue 14, item 4).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub struct PendingWork {
     /// Moves still to run (`≤ R·M`; 0 = nothing pending). The next one moves particle
@@ -236,6 +240,21 @@ pub struct PendingWork {
     /// Whether the proposal is the particle-covariance factor kept in the arena (else the
     /// isotropic `step`).
     pub correlated: bool,
+    /// Always zero: the three bytes that would otherwise be padding.
+    pad: [u8; 3],
+}
+
+impl PendingWork {
+    /// `remaining` moves still to run, `accepted` accepted so far, with the correlated
+    /// proposal if `correlated`.
+    pub const fn new(remaining: u32, accepted: u32, correlated: bool) -> PendingWork {
+        PendingWork {
+            remaining,
+            accepted,
+            correlated,
+            pad: [0; 3],
+        }
+    }
 }
 
 /// The small scalar state of a [`Posterior`] (configuration, counters, random streams):
@@ -253,6 +272,23 @@ pub struct PosteriorState {
     resample: Rng,
     query: Rng,
 }
+
+// No padding byte in the state a posterior keeps in caller memory (issue 14, item 4): each
+// size is the sum of its fields' sizes (on every target: the `usize` fields come first).
+const _: () = assert!(
+    size_of::<PosteriorConfig>()
+        == 3 * size_of::<usize>() + 7 * size_of::<f32>() + size_of::<Sampler>()
+);
+const _: () = assert!(size_of::<PendingWork>() == 2 * size_of::<u32>() + size_of::<bool>() + 3);
+const _: () = assert!(
+    size_of::<PosteriorState>()
+        == size_of::<PosteriorConfig>()
+            + size_of::<usize>()
+            + 2 * size_of::<u32>()
+            + size_of::<f32>()
+            + size_of::<PendingWork>()
+            + 3 * size_of::<Rng>()
+);
 
 impl PosteriorState {
     /// The configuration.
@@ -827,11 +863,7 @@ impl<'a> Posterior<'a> {
                     };
                     systematic_resample(p.samples, p.loglik, p.weights, d, &mut self.st.resample);
                     p.logw.iter_mut().for_each(|v| *v = 0.0);
-                    self.st.work = PendingWork {
-                        remaining: cfg.moves_per_resampling(),
-                        accepted: 0,
-                        correlated: chol_ok,
-                    };
+                    self.st.work = PendingWork::new(cfg.moves_per_resampling(), 0, chol_ok);
                     if self.st.work.remaining == 0 {
                         self.st.acceptance = 0.0;
                     }

@@ -19,6 +19,7 @@ use crate::math::kernel::dot;
 use crate::math::special::sigmoid;
 use crate::rng::{Rng, StreamId};
 use crate::{Error, Result};
+use core::mem::size_of;
 
 /// Behaviour of a [`SimulatedUser`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -79,13 +80,53 @@ impl UserConfig {
 }
 
 /// A simulated user with hidden weights `w_true` (see the module documentation).
+///
+/// Laid out without padding bytes (the dimension a `u32`, the behaviour a [`Behaviour`]), so
+/// equal users are byte-equal in caller memory (issue 14, item 4; checked at compile time).
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimulatedUser {
     w: [f32; MAX_DIM],
-    dim: usize,
-    cfg: UserConfig,
+    dim: u32,
+    cfg: Behaviour,
     rng: Rng,
 }
+
+/// A [`UserConfig`] as a user keeps it: the same fields, with the three bytes after the flag
+/// that would otherwise be padding made explicit (always zero).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Behaviour {
+    beta: f32,
+    mistake_rate: f32,
+    equal_threshold: f32,
+    myopic_gamma: f32,
+    deterministic: bool,
+    pad: [u8; 3],
+}
+
+impl From<UserConfig> for Behaviour {
+    fn from(c: UserConfig) -> Behaviour {
+        Behaviour {
+            beta: c.beta,
+            mistake_rate: c.mistake_rate,
+            equal_threshold: c.equal_threshold,
+            myopic_gamma: c.myopic_gamma,
+            deterministic: c.deterministic,
+            pad: [0; 3],
+        }
+    }
+}
+
+// No padding byte: each size is the sum of its fields' sizes.
+const _: () = assert!(
+    size_of::<Behaviour>() == 4 * size_of::<f32>() + size_of::<bool>() + size_of::<[u8; 3]>()
+);
+const _: () = assert!(
+    size_of::<SimulatedUser>()
+        == size_of::<[f32; MAX_DIM]>()
+            + size_of::<u32>()
+            + size_of::<Behaviour>()
+            + size_of::<Rng>()
+);
 
 impl SimulatedUser {
     /// A user with weights `w_true` (any non-zero finite vector of length `1..=MAX_DIM`),
@@ -110,20 +151,33 @@ impl SimulatedUser {
         }
         Ok(SimulatedUser {
             w,
-            dim: d,
-            cfg,
+            // d ≤ MAX_DIM (checked above).
+            dim: d as u32,
+            cfg: Behaviour::from(cfg),
             rng: Rng::stream(seed, StreamId::USER),
         })
     }
 
     /// The hidden weights.
     pub fn w_true(&self) -> &[f32] {
-        self.w.get(..self.dim).unwrap_or(&[])
+        self.w.get(..self.dim()).unwrap_or(&[])
     }
 
     /// The behaviour.
-    pub fn config(&self) -> &UserConfig {
-        &self.cfg
+    pub fn config(&self) -> UserConfig {
+        let b = &self.cfg;
+        UserConfig {
+            beta: b.beta,
+            deterministic: b.deterministic,
+            mistake_rate: b.mistake_rate,
+            equal_threshold: b.equal_threshold,
+            myopic_gamma: b.myopic_gamma,
+        }
+    }
+
+    /// Length of `w_true`.
+    fn dim(&self) -> usize {
+        self.dim as usize
     }
 
     /// Probability that the next answer to `ψ` is "τ_A" (before nothing is drawn), including
@@ -132,7 +186,7 @@ impl SimulatedUser {
     /// # Errors
     /// As [`check_psi`] (zero allowed).
     pub fn probability_prefer_a(&self, psi: &[f32]) -> Result<f32> {
-        check_psi(psi, self.dim, true)?;
+        check_psi(psi, self.dim(), true)?;
         Ok(self.p_a(dot(self.w_true(), psi)))
     }
 
@@ -182,7 +236,7 @@ impl SimulatedUser {
     /// # Errors
     /// As [`check_psi`] (zero allowed: then `u = 0`). Nothing is drawn on error.
     pub fn answer(&mut self, psi: &[f32]) -> Result<Answer> {
-        check_psi(psi, self.dim, true)?;
+        check_psi(psi, self.dim(), true)?;
         let u = dot(self.w_true(), psi);
         Ok(self.decide(u))
     }
@@ -194,13 +248,13 @@ impl SimulatedUser {
     /// [`Error::DimensionMismatch`] unless `psis.len() == K·d`; as [`check_psi`] for each.
     /// Nothing is drawn or written on error.
     pub fn answer_many(&mut self, psis: &[f32], out: &mut [Answer]) -> Result<()> {
-        if out.len().checked_mul(self.dim) != Some(psis.len()) {
+        if out.len().checked_mul(self.dim()) != Some(psis.len()) {
             return Err(Error::DimensionMismatch);
         }
-        for psi in psis.chunks_exact(self.dim.max(1)) {
-            check_psi(psi, self.dim, true)?;
+        for psi in psis.chunks_exact(self.dim().max(1)) {
+            check_psi(psi, self.dim(), true)?;
         }
-        for (o, psi) in out.iter_mut().zip(psis.chunks_exact(self.dim.max(1))) {
+        for (o, psi) in out.iter_mut().zip(psis.chunks_exact(self.dim().max(1))) {
             let u = dot(self.w_true(), psi);
             *o = self.decide(u);
         }
@@ -214,7 +268,7 @@ impl SimulatedUser {
     /// [`Error::DimensionMismatch`] (lengths), [`Error::InvalidArgument`] (`T = 0`),
     /// [`Error::NonFinite`]. Nothing is drawn on error.
     pub fn answer_steps(&mut self, phi_a: &[f32], phi_b: &[f32]) -> Result<Answer> {
-        let d = self.dim;
+        let d = self.dim();
         if phi_a.len() != phi_b.len() || phi_a.len() % d.max(1) != 0 {
             return Err(Error::DimensionMismatch);
         }

@@ -59,6 +59,16 @@ pub struct Road {
     lane_width: f32,
 }
 
+// No padding byte (issue 14, item 4): the size is the sum of the fields' sizes.
+const _: () = assert!(
+    size_of::<Road>()
+        == size_of::<[Path; MAX_BORDERS]>()
+            + size_of::<[Path; MAX_LANES]>()
+            + 2 * size_of::<u8>()
+            + 2
+            + size_of::<f32>()
+);
+
 impl Road {
     /// A road of no paths: the blank a road is built over in place ([`Road::build_with`]),
     /// e.g. inside an object in caller memory, so that no copy of the ~1.5 KB road passes

@@ -62,6 +62,9 @@ pub enum Piece {
     },
 }
 
+// No padding byte (issue 14, item 4): a 4-byte tag and 9 floats in either variant.
+const _: () = assert!(size_of::<Piece>() == size_of::<u32>() + 9 * size_of::<f32>());
+
 /// The closest point of a path to a query point.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Projection {
@@ -299,6 +302,16 @@ pub struct Path {
     /// Always zero: the two bytes that would otherwise be padding (reproducible bytes).
     pad: [u8; 2],
 }
+
+// No padding byte (issue 14, item 4): the size is the sum of the fields' sizes.
+const _: () = assert!(
+    size_of::<Path>()
+        == size_of::<[Piece; MAX_PIECES]>()
+            + size_of::<[[f32; 2]; MAX_PIECES]>()
+            + size_of::<u8>()
+            + size_of::<bool>()
+            + 2
+);
 
 impl Path {
     /// A path of no pieces: the placeholder of unused and not yet built paths of a road

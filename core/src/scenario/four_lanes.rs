@@ -11,8 +11,8 @@ pub(super) const PRESET: Preset = Preset {
     road: |g, road| straight_road(g, 4, road),
     ego_route: right_lane,
     npc_route: right_lane,
-    goal: |_, _| Goal::PassNpc,
-    expert: |_| ExpertRule::ChangeLanes,
+    goal: |_, _| Goal::PASS_NPC,
+    expert: |_| ExpertRule::CHANGE_LANES,
 };
 
 /// Ego at (0, 0), 12 m/s in lane 0; NPC 30 m ahead at 8 m/s; v_max 15 m/s.

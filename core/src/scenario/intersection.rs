@@ -25,8 +25,9 @@ pub(super) const PRESET: Preset = Preset {
         westward: false,
         y: -(0.5 * g.lane_width),
         half_width: 0.5 * g.lane_width,
+        pad: [0; 3],
     },
-    expert: |_| ExpertRule::Cross,
+    expert: |_| ExpertRule::CROSS,
 };
 
 /// Ego at (−50, −w/2), 10 m/s eastbound; NPC northbound 40 m before the centre at 8 m/s;

@@ -19,8 +19,9 @@ pub(super) const PRESET: Preset = Preset {
         westward: false,
         y: 0.0,
         half_width: 0.5 * g.lane_width,
+        pad: [0; 3],
     },
-    expert: |_| ExpertRule::Merge,
+    expert: |_| ExpertRule::MERGE,
 };
 
 /// Ego at (0, −w), 12 m/s on the merging lane; NPC on the main lane 8 m ahead at 11 m/s;

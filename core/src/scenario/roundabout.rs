@@ -22,6 +22,7 @@ pub(super) const PRESET: Preset = Preset {
         westward: true,
         y: g.ring_radius,
         half_width: 0.5 * g.lane_width,
+        pad: [0; 3],
     },
     expert: |g| ExpertRule::Roundabout {
         entry_s: g.arm_length,

@@ -52,23 +52,37 @@ impl Observation {
 
 /// The goal of the ego car ([`World::completed`](super::world::World::completed)); reached
 /// only without a collision.
+///
+/// Laid out without padding bytes (`repr(u32)`: a 4-byte tag, then 16 bytes in both
+/// variants), so that a world in caller memory has reproducible bytes (issue 14, item 4).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(u32)]
 pub enum Goal {
     /// Ahead of the NPC by more than a car length, on the road (overtaking, four lanes).
-    PassNpc,
+    PassNpc {
+        /// Always zero: makes this goal as long as [`Goal::Reach`] (no padding byte).
+        pad: [u32; 4],
+    },
     /// Beyond `x` (m) — east of it, or west if `westward` — within `half_width` (m) of the
     /// line `y` (merge: past the taper on the main lane; intersection: past the crossing;
     /// roundabout: on the exit road).
     Reach {
         /// The line to cross (m).
         x: f32,
-        /// Cross it towards −x instead of +x.
-        westward: bool,
         /// Centre of the band to be in (m).
         y: f32,
         /// Half width of the band (m), > 0.
         half_width: f32,
+        /// Cross it towards −x instead of +x.
+        westward: bool,
+        /// Always zero: the three bytes that would otherwise be padding.
+        pad: [u8; 3],
     },
+}
+
+impl Goal {
+    /// [`Goal::PassNpc`].
+    pub const PASS_NPC: Goal = Goal::PassNpc { pad: [0; 4] };
 }
 
 impl Goal {
@@ -82,12 +96,13 @@ impl Goal {
         on_road: impl Fn() -> bool,
     ) -> bool {
         match *self {
-            Goal::PassNpc => ego.x > npc.x + length && on_road(),
+            Goal::PassNpc { .. } => ego.x > npc.x + length && on_road(),
             Goal::Reach {
                 x,
                 westward,
                 y,
                 half_width,
+                ..
             } => {
                 let past = if westward { ego.x < x } else { ego.x > x };
                 past && (ego.y - y).abs() < half_width
@@ -97,7 +112,7 @@ impl Goal {
 
     fn validate(&self) -> Result<()> {
         match *self {
-            Goal::PassNpc => Ok(()),
+            Goal::PassNpc { .. } => Ok(()),
             Goal::Reach {
                 x, y, half_width, ..
             } => {
@@ -113,18 +128,36 @@ impl Goal {
 
 /// Which scenario rule a scripted expert follows (module documentation), with the dimensions
 /// of the road it needs ([`WorldConfig::expert`]; the rules are in [`super::expert`]).
+///
+/// Laid out without padding bytes (`repr(u32)`: a 4-byte tag, then 12 bytes in every
+/// variant; the rules without dimensions carry `pad`, always zero; the constants
+/// [`ExpertRule::OVERTAKE`], ... make them), so that a world in caller memory has
+/// reproducible bytes (issue 14, item 4).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(u32)]
 pub enum ExpertRule {
     /// Overtaking: over to the left lane (lane 1) and back to the right lane (lane 0); the
     /// lanes are the road's lanes `0, 1, …` at `y = i·w`.
-    Overtake,
+    Overtake {
+        /// Always zero.
+        pad: [u32; 3],
+    },
     /// Four lanes: lane by lane to the style's `target_lane`, and stay.
-    ChangeLanes,
+    ChangeLanes {
+        /// Always zero.
+        pad: [u32; 3],
+    },
     /// Merge: the road's first lane is the main lane; merged once `y > −w/2`.
-    Merge,
+    Merge {
+        /// Always zero.
+        pad: [u32; 3],
+    },
     /// Intersection: the ego route runs east along `y = −w/2`, the NPC north along
     /// `x = w/2`; the stop line is before the crossing box `x = −w`.
-    Cross,
+    Cross {
+        /// Always zero.
+        pad: [u32; 3],
+    },
     /// Roundabout: gap acceptance at the ring's entry.
     Roundabout {
         /// Arc length of the ego route at the entry point onto the ring (m).
@@ -138,6 +171,15 @@ pub enum ExpertRule {
 }
 
 impl ExpertRule {
+    /// [`ExpertRule::Overtake`].
+    pub const OVERTAKE: ExpertRule = ExpertRule::Overtake { pad: [0; 3] };
+    /// [`ExpertRule::ChangeLanes`].
+    pub const CHANGE_LANES: ExpertRule = ExpertRule::ChangeLanes { pad: [0; 3] };
+    /// [`ExpertRule::Merge`].
+    pub const MERGE: ExpertRule = ExpertRule::Merge { pad: [0; 3] };
+    /// [`ExpertRule::Cross`].
+    pub const CROSS: ExpertRule = ExpertRule::Cross { pad: [0; 3] };
+
     /// [`Error::InvalidArgument`] unless the roundabout's dimensions are finite and its
     /// radius positive.
     pub fn validate(&self) -> Result<()> {
@@ -205,8 +247,8 @@ impl WorldConfig {
         road: Road::BLANK,
         ego_route: Path::BLANK,
         npc_route: Path::BLANK,
-        goal: Goal::PassNpc,
-        expert: ExpertRule::Overtake,
+        goal: Goal::PASS_NPC,
+        expert: ExpertRule::OVERTAKE,
         speed_limit: 0.0,
         vehicle: VehicleParams::DEFAULT,
         idm: IdmParams::DEFAULT,

@@ -186,10 +186,10 @@ impl Expert {
         };
         let lanes = road.lanes();
         let route: Path = match cfg.expert {
-            ExpertRule::Overtake | ExpertRule::ChangeLanes => {
+            ExpertRule::Overtake { .. } | ExpertRule::ChangeLanes { .. } => {
                 let gap = npc.x - ego.x;
                 let n_lanes = lanes.len().max(1);
-                let desired = if cfg.expert == ExpertRule::Overtake {
+                let desired = if matches!(cfg.expert, ExpertRule::Overtake { .. }) {
                     usize::from(gap < st.lane_change_distance && gap > -st.return_gap)
                 } else if gap < st.lane_change_distance {
                     (st.target_lane as usize).min(n_lanes - 1)
@@ -218,7 +218,7 @@ impl Expert {
                 }
                 lanes.get(target).copied().unwrap_or(*world.ego_route())
             }
-            ExpertRule::Merge => {
+            ExpertRule::Merge { .. } => {
                 let dx = npc.x - ego.x;
                 if dx > 0.0 {
                     take(Some((dx, npc.speed)));
@@ -231,7 +231,7 @@ impl Expert {
                     *world.ego_route()
                 }
             }
-            ExpertRule::Cross => {
+            ExpertRule::Cross { .. } => {
                 let route = *world.ego_route();
                 let h = 0.5 * w;
                 let reach = 0.5 * p.width + 0.5 * p.length + 1.0;

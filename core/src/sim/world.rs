@@ -8,9 +8,9 @@
 //! `horizon` steps or at the first collision. A `World` is a small `Copy` value (no arena).
 
 use super::collision::cars_collide;
-use super::config::{Observation, WorldConfig, WorldSource};
-use super::npc::Npc;
-use super::vehicle::{self, Action, State};
+use super::config::{ExpertRule, Goal, Observation, WorldConfig, WorldSource};
+use super::npc::{IdmParams, Npc};
+use super::vehicle::{self, Action, State, VehicleParams};
 use crate::rng::{Rng, StreamId};
 use crate::road::{Path, Road};
 use crate::{Error, Result};
@@ -33,6 +33,10 @@ pub struct StepInfo {
 
 /// A world: its description (road, routes, goal, constants) and the current ego and NPC
 /// states.
+///
+/// No byte of a world is padding (explicit `pad` fields down to the pieces of its paths,
+/// checked at compile time below), so equal worlds are byte-equal in caller memory and their
+/// bytes can be saved or checksummed (issue 14, item 4).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct World {
     cfg: WorldConfig,
@@ -40,7 +44,42 @@ pub struct World {
     npc: Npc,
     t: u32,
     collided: bool,
+    /// Always zero: the three bytes that would otherwise be padding.
+    pad: [u8; 3],
 }
+
+// No padding byte: each size is the sum of its fields' sizes (the road's and paths' own
+// checks are in `crate::road`).
+const _: () = assert!(
+    size_of::<World>()
+        == size_of::<WorldConfig>()
+            + size_of::<State>()
+            + size_of::<Npc>()
+            + size_of::<u32>()
+            + size_of::<bool>()
+            + 3
+);
+const _: () = assert!(
+    size_of::<WorldConfig>()
+        == size_of::<Road>()
+            + 2 * size_of::<Path>()
+            + size_of::<Goal>()
+            + size_of::<ExpertRule>()
+            + size_of::<f32>()
+            + size_of::<VehicleParams>()
+            + size_of::<IdmParams>()
+            + size_of::<u32>()
+            + size_of::<State>()
+            + 5 * size_of::<f32>()
+            + size_of::<Observation>()
+);
+const _: () = assert!(size_of::<Goal>() == size_of::<u32>() + 4 * size_of::<f32>());
+const _: () = assert!(size_of::<ExpertRule>() == size_of::<u32>() + 3 * size_of::<f32>());
+const _: () = assert!(size_of::<Observation>() == size_of::<u32>());
+const _: () = assert!(size_of::<State>() == 4 * size_of::<f32>());
+const _: () = assert!(size_of::<Npc>() == 3 * size_of::<f32>());
+const _: () = assert!(size_of::<VehicleParams>() == 6 * size_of::<f32>());
+const _: () = assert!(size_of::<IdmParams>() == 8 * size_of::<f32>());
 
 impl World {
     /// A world with a blank description ([`WorldConfig::BLANK`]): what a world in caller
@@ -55,6 +94,7 @@ impl World {
         },
         t: 0,
         collided: false,
+        pad: [0; 3],
     };
 
     /// The world `source` describes (a [`WorldConfig`], or a scenario preset:
