@@ -152,6 +152,15 @@ int main(void) {
     c.seed = 7;
     CHECK_STATUS(consim_learner_footprint(&c, &bytes), CONSIM_STATUS_OK);
     CHECK(bytes == LEARNER_BYTES);
+    {
+        /* With synthesis (horizon > 0): the work and the optimiser's state are included. */
+        consim_learner_config_t cs = c;
+        size_t with_synthesis = 0;
+        cs.synthesis.horizon = 20;
+        CHECK_STATUS(consim_learner_footprint(&cs, &with_synthesis), CONSIM_STATUS_OK);
+        CHECK(with_synthesis == CONSIM_LEARNER_FOOTPRINT(DIM, SAMPLES, CAPACITY, STEPS, N_CAND, 20u, MIN_LENGTH));
+        CHECK(with_synthesis >= bytes + 4u * CONSIM_LEARNER_SYNTHESIS_SCRATCH_FLOATS);
+    }
     CHECK_STATUS(consim_learner_max_save_size(&c, &max_save), CONSIM_STATUS_OK);
     CHECK(max_save <= SLOT_BYTES);
     a = init(&mem_a, &c);

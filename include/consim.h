@@ -156,11 +156,11 @@ constexpr size_t consim_posterior_footprint_bytes_(size_t header, size_t align, 
 #endif
 /*
  * Floats of the workspace consim_query_synthesize needs for a horizon of h steps
- * (CONSIM_SYNTHESIS_SCRATCH_FLOATS + 62*h + 16: the world and the optimiser's state, then the
- * per-step records). Equals consim_synthesis_work_floats() (checked by
+ * (CONSIM_SYNTHESIS_SCRATCH_FLOATS + 62*h + 96: the world and the optimiser's state, then the
+ * per-step records and the segment queries). Equals consim_synthesis_work_floats() (checked by
  * examples_c/synthesize.c).
  */
-#define CONSIM_SYNTHESIS_FLOATS_(h) (1700u + 62u * (h) + 96u)
+#define CONSIM_SYNTHESIS_FLOATS_(h) (2852u + 62u * (h) + 96u)
 #if defined(__cplusplus)
 constexpr size_t consim_synthesis_work_floats_(size_t h) { return CONSIM_SYNTHESIS_FLOATS_(h); }
 #  define CONSIM_SYNTHESIS_WORK_FLOATS(h) (consim_synthesis_work_floats_(h))
@@ -172,8 +172,10 @@ constexpr size_t consim_synthesis_work_floats_(size_t h) { return CONSIM_SYNTHES
  * (3*max_steps + 2 rows of states, then the floats rounded up to rows: the posterior's
  * samples*(dim+3) + capacity*(dim+1) + 2*dim*dim, actions and features 2*max_steps*(2+dim),
  * segment queries 64*dim, candidate totals max_candidates*dim, synthesis work
- * 62*horizon + 16 if horizon > 0, folded evidence dim*dim + dim), then
- * 128 + (min_length >= 2 ? 21*max_steps + 3 : 0) words, rounded up to CONSIM_ALIGN. Equals
+ * 62*horizon + 96 if horizon > 0, folded evidence dim*dim + dim), then
+ * 128 + (min_length >= 2 ? 21*max_steps + 3 : 0) words, then, if horizon > 0, the
+ * optimiser's state of consim_learner_next_query_synthesized
+ * (CONSIM_LEARNER_SYNTHESIS_SCRATCH_FLOATS = 2340 floats), rounded up to CONSIM_ALIGN. Equals
  * consim_learner_footprint() for any valid configuration (tested); usable for static arrays.
  * Arguments: posterior dim, samples and evidence_capacity, max_steps, max_candidates,
  * synthesis horizon, segmentation min_length.
@@ -185,7 +187,7 @@ constexpr size_t consim_synthesis_work_floats_(size_t h) { return CONSIM_SYNTHES
     (128u + ((min_length) <= 1u ? 0u : 21u * (s) + 3u))
 #define CONSIM_LEARNER_BYTES_(header, align, d, m, c, s, n, h, min_length) \
     ((((header) + 16u * (3u * (s) + 2u + (CONSIM_LEARNER_FLOATS_(d, m, c, s, n, h) + 3u) / 4u) \
-       + 4u * CONSIM_LEARNER_WORDS_(s, min_length)) \
+       + 4u * CONSIM_LEARNER_WORDS_(s, min_length) + ((h) == 0u ? 0u : 4u * 2340u)) \
       + (align) - 1u) / (align) * (align))
 #if defined(__cplusplus)
 constexpr size_t consim_learner_footprint_bytes_(size_t header, size_t align, size_t d,
@@ -443,10 +445,18 @@ constexpr size_t consim_learner_footprint_bytes_(size_t header, size_t align, si
 
 /**
  * Floats at the start of the workspace of `consim_query_synthesize` that hold the
- * scenario's world and the optimiser's state (so that the call stays within 4 KB of stack);
- * included in `CONSIM_SYNTHESIS_WORK_FLOATS`.
+ * scenario's world and the optimiser's state (so that the call stays within 4 KB of stack
+ * with every objective); included in `CONSIM_SYNTHESIS_WORK_FLOATS`. 1700 before the
+ * joint-information objective's arrays moved here (ABI 4).
  */
-#define CONSIM_SYNTHESIS_SCRATCH_FLOATS 1700
+#define CONSIM_SYNTHESIS_SCRATCH_FLOATS 2852
+
+/**
+ * Floats a blank optimiser's state ([`optimiser_in`]) takes: the learner's synthesis
+ * scratch (`consim_learner_next_query_synthesized`, at the end of a learner's arena when
+ * its synthesis horizon is not 0; in `CONSIM_LEARNER_FOOTPRINT`).
+ */
+#define CONSIM_LEARNER_SYNTHESIS_SCRATCH_FLOATS 2340
 
 /**
  * Bytes of memory a `consim_rng_t` needs (equals `consim_rng_footprint`, tested).

@@ -60,14 +60,6 @@ static union {
 } g_rng_mem;
 static union {
     uint64_t align;
-    unsigned char bytes[CONSIM_BNN_FOOTPRINT(BNN_D, BNN_U, BNN_W, 1, BNN_N, BNN_N, BNN_N)];
-} g_bnn_mem;
-static union {
-    uint64_t align;
-    unsigned char bytes[8192];
-} g_ro_mem;
-static union {
-    uint64_t align;
     unsigned char bytes[CONSIM_POLICY_FOOTPRINT(5, 2, 32, 2)];
 } g_policy_mem;
 static union {
@@ -78,6 +70,29 @@ static union {
     uint64_t align;
     unsigned char bytes[CONSIM_ROAD_FOOTPRINT];
 } g_road_mem;
+/* A learner synthesising pairs of SYN_H steps (segment-aware selective method: the
+ * joint-information objective over LEARNER_CUTS frozen segments). Its memory overlays the
+ * synthesis workspace, the model and the rollout (the M3 board's 64 KiB of RAM): it is
+ * built right before its case, the last (learner_prepare). */
+#define LEARNER_CUTS 2
+static union {
+    uint64_t align;
+    struct {
+        float syn_work[CONSIM_SYNTHESIS_WORK_FLOATS(SYN_H)];
+        union {
+            uint64_t align;
+            unsigned char bytes[CONSIM_BNN_FOOTPRINT(BNN_D, BNN_U, BNN_W, 1, BNN_N, BNN_N, BNN_N)];
+        } bnn;
+        union {
+            uint64_t align;
+            unsigned char bytes[5632]; /* the rollout's footprint is 5408 B (checked in setup) */
+        } ro;
+    } s;
+    unsigned char learner[CONSIM_LEARNER_FOOTPRINT(DIM, SAMPLES, CAPACITY, SYN_H, 2, SYN_H, 2)];
+} g_shared;
+#define g_syn_work g_shared.s.syn_work
+#define g_bnn_mem g_shared.s.bnn
+#define g_ro_mem g_shared.s.ro
 /* A road with every lane and border used, each of the most pieces (built in setup). */
 static consim_road_config_t g_road_cfg;
 
@@ -87,6 +102,7 @@ static consim_rng_t *g_rng;
 static consim_bnn_t *g_bnn;
 static consim_rollout_t *g_ro;
 static consim_policy_t *g_policy;
+static consim_learner_t *g_learner;
 static consim_world_config_t g_wcfg;
 
 /* Two trajectories of the world (states [x, y, θ, v] per step), actions and NPC states. */
@@ -96,7 +112,6 @@ static float g_npc[2][STEPS * 4];
 static float g_feats[4 * DIM];
 static float g_psis[3 * DIM];
 static uint32_t g_seg_work[CONSIM_SEGMENT_WORK_LEN(STEPS, 2)];
-static float g_syn_work[CONSIM_SYNTHESIS_WORK_FLOATS(SYN_H)];
 static float g_syn_states[2][(SYN_H + 1) * 4];
 static float g_syn_controls[2][SYN_H * 2];
 static float g_syn_phi[2][SYN_H * 5];
@@ -196,6 +211,33 @@ static void setup(void)
               "policy init");
 }
 
+/* Builds the learner over the shared memory (the synthesis, model and rollout cases are
+ * done). */
+static void learner_prepare(void)
+{
+    consim_posterior_config_t pc;
+    expect_ok(consim_posterior_config_default(DIM, SAMPLES, CAPACITY, &pc), "posterior config");
+    {
+        consim_learner_config_t lc;
+        expect_ok(consim_learner_config_default(CONSIM_LEARNER_METHOD_SELECTIVE,
+                                                CONSIM_SCENARIO_OVERTAKING, &lc),
+                  "learner config");
+        lc.selective_pair = CONSIM_SELECTIVE_PAIR_JOINT_INFORMATION;
+        lc.selective_cuts = LEARNER_CUTS;
+        lc.posterior = pc;
+        lc.max_steps = SYN_H;
+        lc.max_candidates = 2;
+        lc.segmentation.min_length = 2;
+        lc.segmentation.max_segments = 4;
+        lc.synthesis.horizon = SYN_H;
+        lc.synthesis.intervals = 2;
+        lc.synthesis.starts = 1;
+        lc.synthesis.evaluations = 4;
+        expect_ok(consim_learner_init(g_shared.learner, sizeof g_shared.learner, &lc, &g_learner),
+                  "learner init");
+    }
+}
+
 static void posterior_update(void)
 {
     expect_ok(consim_posterior_add_answer(g_post, g_psis, DIM, CONSIM_ANSWER_PREFER_A), "answer");
@@ -285,7 +327,8 @@ static void features(void)
               "features sum");
 }
 
-static void synthesis(void)
+/* One synthesis with `objective` (two segments for the joint information). */
+static void synthesize(uint32_t objective)
 {
     consim_synthesis_config_t c;
     float psi[5], value = 0.0f;
@@ -294,12 +337,36 @@ static void synthesis(void)
     c.intervals = 2;
     c.starts = 1;
     c.evaluations = 4;
+    c.objective = objective;
+    c.segments = 2;
+    c.segment_ends[0] = SYN_H / 2;
+    c.segment_ends[1] = SYN_H;
     expect_ok(consim_query_synthesize(&c, g_post, g_syn_work,
                                       sizeof g_syn_work / sizeof g_syn_work[0], g_syn_states[0],
                                       g_syn_states[1], (SYN_H + 1) * 4, g_syn_controls[0],
                                       g_syn_controls[1], SYN_H * 2, g_syn_phi[0], g_syn_phi[1],
                                       SYN_H * 5, psi, CONSIM_FEATURES, &value),
               "synthesize");
+}
+
+static void synthesis(void)
+{
+    synthesize(CONSIM_ACQUISITION_INFORMATION_GAIN);
+}
+
+static void synthesis_volume_removal(void)
+{
+    synthesize(CONSIM_ACQUISITION_VOLUME_REMOVAL);
+}
+
+static void synthesis_joint_information(void)
+{
+    synthesize(CONSIM_ACQUISITION_JOINT_INFORMATION);
+}
+
+static void learner_synthesized(void)
+{
+    expect_ok(consim_learner_next_query_synthesized(g_learner, g_world, 5), "learner synthesis");
 }
 
 static void bnn_predict(void)
@@ -330,23 +397,29 @@ static void policy_act(void)
     expect_ok(consim_policy_act(g_policy, x, 5, u, 2), "policy act");
 }
 
+/* One case: its group, an optional preparation (not measured) and the measured call. */
 static const struct {
     const char *group;
+    void (*prepare)(void);
     void (*run)(void);
 } CASES[] = {
-    {"posterior_update", posterior_update},
-    {"segmentation", segmentation},
-    {"segmentation_thesis_rule", segmentation_thesis_rule},
-    {"best_segment", best_segment},
-    {"best_pair", best_pair},
-    {"world_step", world_step},
-    {"world_init", world_init},
-    {"road_init", road_init},
-    {"features", features},
-    {"synthesis", synthesis},
-    {"bnn_predict", bnn_predict},
-    {"rollout", rollout},
-    {"policy_act", policy_act},
+    {"posterior_update", NULL, posterior_update},
+    {"segmentation", NULL, segmentation},
+    {"segmentation_thesis_rule", NULL, segmentation_thesis_rule},
+    {"best_segment", NULL, best_segment},
+    {"best_pair", NULL, best_pair},
+    {"world_step", NULL, world_step},
+    {"world_init", NULL, world_init},
+    {"road_init", NULL, road_init},
+    {"features", NULL, features},
+    {"synthesis", NULL, synthesis},
+    {"synthesis_volume_removal", NULL, synthesis_volume_removal},
+    {"synthesis_joint_information", NULL, synthesis_joint_information},
+    {"bnn_predict", NULL, bnn_predict},
+    {"rollout", NULL, rollout},
+    {"policy_act", NULL, policy_act},
+    /* Last: its memory overlays the synthesis workspace, the model and the rollout. */
+    {"learner_synthesized", learner_prepare, learner_synthesized},
 };
 
 int main(void)
@@ -356,6 +429,9 @@ int main(void)
     setup();
     for (i = 0; i < sizeof CASES / sizeof CASES[0]; i++) {
         g_group = CASES[i].group;
+        if (CASES[i].prepare != NULL) {
+            CASES[i].prepare();
+        }
         bits_stack_paint();
         bits_icount_start();
         CASES[i].run();

@@ -17,7 +17,7 @@
 use crate::check::{input, input_value, optional_output, output, Out};
 use crate::handle::{self, assert_layout, footprint, Object};
 use crate::posterior::{acquisition_of, consim_posterior_config_t};
-use crate::query::consim_synthesis_config_t;
+use crate::query::{consim_synthesis_config_t, CONSIM_LEARNER_SYNTHESIS_SCRATCH_FLOATS};
 use crate::segment::consim_segment_config_t;
 use crate::status::consim_status_t::{self, *};
 use consim_core::learn::{
@@ -168,11 +168,23 @@ pub(crate) fn to_core(c: &consim_learner_config_t) -> Result<LearnerConfig, cons
     Ok(cfg)
 }
 
-/// Floats of a learner's arena: `4·rows` then the words (same size as floats).
+/// Floats of the synthesis scratch at the end of a learner's arena: the optimiser's state
+/// of `consim_learner_next_query_synthesized` if synthesis is enabled, else none.
+fn scratch_floats(cfg: &LearnerConfig) -> usize {
+    if cfg.synthesis.horizon > 0 {
+        CONSIM_LEARNER_SYNTHESIS_SCRATCH_FLOATS
+    } else {
+        0
+    }
+}
+
+/// Floats of a learner's arena: `4·rows`, the words (same size as floats), then the
+/// synthesis scratch.
 fn arena_floats(cfg: &LearnerConfig) -> Option<usize> {
     cfg.rows_needed()
         .checked_mul(4)?
-        .checked_add(Learner::words_for(cfg))
+        .checked_add(Learner::words_for(cfg))?
+        .checked_add(scratch_floats(cfg))
 }
 
 impl Object for LearnerState {
@@ -189,17 +201,24 @@ fn footprint_of(cfg: &LearnerConfig) -> Result<usize, consim_status_t> {
     footprint::<LearnerState>(floats).ok_or(CONSIM_STATUS_INVALID_ARGUMENT)
 }
 
-/// Views a learner arena of `rows·4 + words` floats as (rows, words).
+/// The parts of a learner's arena: rows, words, synthesis scratch.
+type ArenaParts<'a> = (&'a mut [[f32; 4]], &'a mut [u32], &'a mut [f32]);
+
+/// Views the arena of a learner of configuration `cfg` (`rows·4 + words + scratch` floats,
+/// [`arena_floats`]) as (rows, words, scratch).
 ///
 /// # Safety
-/// `arena` must be the arena of a learner with `rows` rows (at least `4·rows` floats,
-/// aligned for `f32`).
-unsafe fn split(
-    rows: usize,
-    arena: &mut [f32],
-) -> Result<(&mut [[f32; 4]], &mut [u32]), consim_status_t> {
-    let (r, w) = arena
+/// `arena` must be the arena of a learner of configuration `cfg` (aligned for `f32`).
+unsafe fn split<'a>(
+    cfg: &LearnerConfig,
+    arena: &'a mut [f32],
+) -> Result<ArenaParts<'a>, consim_status_t> {
+    let rows = cfg.rows_needed();
+    let (r, rest) = arena
         .split_at_mut_checked(rows * 4)
+        .ok_or(CONSIM_STATUS_BUFFER_TOO_SMALL)?;
+    let (w, scratch) = rest
+        .split_at_mut_checked(Learner::words_for(cfg))
         .ok_or(CONSIM_STATUS_BUFFER_TOO_SMALL)?;
     // SAFETY: `[f32; 4]` has the alignment of f32 and the size of 4 floats; `r` holds
     // exactly `4·rows` floats, so the cast slice covers the same bytes.
@@ -207,7 +226,7 @@ unsafe fn split(
     // SAFETY: u32 has the size and alignment of f32 and every bit pattern is valid for both;
     // the slice covers the same bytes as `w`.
     let words = unsafe { core::slice::from_raw_parts_mut(w.as_mut_ptr().cast::<u32>(), w.len()) };
-    Ok((rows, words))
+    Ok((rows, words, scratch))
 }
 
 /// Runs `f` on the learner attached in place to its handle slot (no copy of the state on
@@ -221,12 +240,25 @@ unsafe fn with_learner<R>(
     f: impl FnOnce(&mut Learner<'_, &mut LearnerState>) -> Result<R, consim_status_t>,
 ) -> Result<R, consim_status_t> {
     // SAFETY: forwarded.
+    unsafe { with_learner_scratch(h, |l, _| f(l)) }
+}
+
+/// As [`with_learner`], also lending `f` the learner's synthesis scratch (empty when its
+/// synthesis is disabled).
+///
+/// # Safety
+/// As [`with_learner`].
+unsafe fn with_learner_scratch<R>(
+    h: *mut consim_learner_t,
+    f: impl FnOnce(&mut Learner<'_, &mut LearnerState>, &mut [f32]) -> Result<R, consim_status_t>,
+) -> Result<R, consim_status_t> {
+    // SAFETY: forwarded.
     let (st, arena) = unsafe { handle::get_with_arena::<LearnerState, _>(h)? };
-    let rows_n = st.config().rows_needed();
+    let cfg = *st.config();
     // SAFETY: the arena of a live learner with this configuration.
-    let (rows, words) = unsafe { split(rows_n, arena)? };
+    let (rows, words, scratch) = unsafe { split(&cfg, arena)? };
     let mut l = Learner::attach_in(st, rows, words).map_err(consim_status_t::from)?;
-    let r = f(&mut l);
+    let r = f(&mut l, scratch);
     l.finish();
     r
 }
@@ -383,7 +415,7 @@ pub unsafe extern "C" fn consim_learner_init(
             |arena| {
                 // `split` is sound here: `arena` is the one `init_with` formed for this
                 // configuration (the enclosing unsafe block covers the call).
-                let (rows, words) = split(cfg.rows_needed(), arena)?;
+                let (rows, words, _) = split(&cfg, arena)?;
                 Learner::new(cfg, rows, words)
                     .map(Learner::into_state)
                     .map_err(consim_status_t::from)
@@ -602,11 +634,17 @@ pub unsafe extern "C" fn consim_learner_next_query_synthesized(
 ) -> consim_status_t {
     // SAFETY: forwarded from this function's contract.
     let w: &World = tri!(unsafe { handle::get::<World, _>(world) });
-    let w = *w;
+    // The world is borrowed in place (no ~1.9 KB copy on the stack: a world handle's memory
+    // is not the learner's, whose tag differs), the optimiser's state lives in the learner's
+    // synthesis scratch (issue 14: the firmware's 4 KB of stack).
     // SAFETY: forwarded.
     tri!(unsafe {
-        with_learner(learner, |l| {
-            l.next_query_synthesized(&w, seed)
+        with_learner_scratch(learner, |l, scratch| {
+            if l.config().synthesis.horizon == 0 {
+                return Err(CONSIM_STATUS_INVALID_ARGUMENT);
+            }
+            let opt = crate::query::optimiser_in(scratch)?;
+            l.next_query_synthesized_with(w, seed, opt)
                 .map_err(consim_status_t::from)
         })
     });

@@ -108,7 +108,7 @@ fn core_config(
 
 /// What `consim_query_synthesize` keeps at the start of the caller's workspace instead of on
 /// its stack (issue 14, item 1): the scenario's world (~1.9 KB) and the optimiser's state
-/// (~4.7 KB).
+/// (~9.4 KB, of which 4.6 KB are the joint-information objective's arrays).
 #[repr(C)]
 struct Scratch {
     world: World,
@@ -116,13 +116,42 @@ struct Scratch {
 }
 
 /// Floats at the start of the workspace of `consim_query_synthesize` that hold the
-/// scenario's world and the optimiser's state (so that the call stays within 4 KB of stack);
-/// included in `CONSIM_SYNTHESIS_WORK_FLOATS`.
-pub const CONSIM_SYNTHESIS_SCRATCH_FLOATS: usize = 1700;
+/// scenario's world and the optimiser's state (so that the call stays within 4 KB of stack
+/// with every objective); included in `CONSIM_SYNTHESIS_WORK_FLOATS`. 1700 before the
+/// joint-information objective's arrays moved here (ABI 4).
+pub const CONSIM_SYNTHESIS_SCRATCH_FLOATS: usize = 2852;
 const _: () = assert!(
     size_of::<Scratch>() <= CONSIM_SYNTHESIS_SCRATCH_FLOATS * size_of::<f32>()
         && align_of::<Scratch>() <= align_of::<f32>()
 );
+
+/// Floats a blank optimiser's state ([`optimiser_in`]) takes: the learner's synthesis
+/// scratch (`consim_learner_next_query_synthesized`, at the end of a learner's arena when
+/// its synthesis horizon is not 0; in `CONSIM_LEARNER_FOOTPRINT`).
+pub const CONSIM_LEARNER_SYNTHESIS_SCRATCH_FLOATS: usize = 2340;
+const _: () = assert!(
+    size_of::<SynthesisScratch>() <= CONSIM_LEARNER_SYNTHESIS_SCRATCH_FLOATS * size_of::<f32>()
+        && align_of::<SynthesisScratch>() <= align_of::<f32>()
+);
+
+/// A blank optimiser's state laid over `floats` (caller memory borrowed for the call,
+/// instead of ~9.4 KB of stack); `CONSIM_STATUS_BUFFER_TOO_SMALL` if `floats` holds fewer
+/// than [`CONSIM_LEARNER_SYNTHESIS_SCRATCH_FLOATS`].
+pub(crate) fn optimiser_in(floats: &mut [f32]) -> Result<&mut SynthesisScratch, consim_status_t> {
+    if floats.len() < CONSIM_LEARNER_SYNTHESIS_SCRATCH_FLOATS {
+        return Err(CONSIM_STATUS_BUFFER_TOO_SMALL);
+    }
+    let p = floats.as_mut_ptr().cast::<SynthesisScratch>();
+    // SAFETY: `p` points to at least CONSIM_LEARNER_SYNTHESIS_SCRATCH_FLOATS writable floats
+    // borrowed exclusively for the returned lifetime (≥ size_of::<SynthesisScratch>() bytes,
+    // and f32 alignment ≥ align_of::<SynthesisScratch>(): both checked at compile time); a
+    // whole valid value (the all-zero blank, a memset) is written before the reference is
+    // made, and the floats are not used as floats while it lives (the borrow).
+    unsafe {
+        p.write(SynthesisScratch::BLANK);
+        Ok(&mut *p)
+    }
+}
 
 /// Workspace floats of `consim_query_synthesize` for horizon `h` (≤ `MAX_HORIZON`).
 const fn work_floats(h: usize) -> usize {

@@ -166,7 +166,7 @@ fn default_footprint_is_the_readme_figure() {
         unsafe { consim_learner_footprint(&c, &mut bytes) },
         CONSIM_STATUS_OK
     );
-    assert_eq!(bytes, 178_768, "README.md, section The learner");
+    assert_eq!(bytes, 188_128, "README.md, section The learner");
 }
 
 #[test]
@@ -190,10 +190,14 @@ fn footprint_is_the_documented_formula() {
             + d * d
             + d;
         let words = 128 + if l <= 1 { 0 } else { 21 * s + 3 };
-        let want =
-            (CONSIM_LEARNER_HEADER_BYTES + 16 * (3 * s + 2 + floats.div_ceil(4)) + 4 * words)
-                .div_ceil(8)
-                * 8;
+        // The optimiser's state of a synthesised query, with synthesis only.
+        let scratch = if h == 0 { 0 } else { 2340 };
+        let want = (CONSIM_LEARNER_HEADER_BYTES
+            + 16 * (3 * s + 2 + floats.div_ceil(4))
+            + 4 * words
+            + 4 * scratch)
+            .div_ceil(8)
+            * 8;
         assert_eq!(bytes, want);
     }
 }

@@ -2,6 +2,7 @@
 
 use super::config::{LearnerConfig, Method, MAX_QUERY_SEGMENTS};
 use crate::math::copy_prefix;
+use crate::query::synthesis::SynthesisScratch;
 use crate::query::{self, PairBuffers, SynthesisWork};
 use crate::reward::evidence::EvidenceView;
 use crate::reward::fold::{accumulate_laplace, QuadraticPrior};
@@ -798,7 +799,26 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
     /// [`crate::query::Acquisition::Random`]; [`Error::DimensionMismatch`] unless `d = 5`;
     /// as [`crate::query::synthesize`] (nothing changed). After a successful synthesis, as
     /// [`Learner::next_query_from_pair`] for the segmentation.
+    ///
+    /// The optimiser's state (a [`SynthesisScratch`], about 9.4 KB) is on the stack here;
+    /// [`Learner::next_query_synthesized_with`] takes it from the caller (the C ABI keeps it
+    /// in the learner's memory, so the call fits the firmware's 4 KB of stack).
     pub fn next_query_synthesized(&mut self, world: &World, seed: u64) -> Result<()> {
+        let mut scratch = SynthesisScratch::BLANK;
+        self.next_query_synthesized_with(world, seed, &mut scratch)
+    }
+
+    /// [`Learner::next_query_synthesized`] with the optimiser's state in `scratch` (its
+    /// content after the call is scratch); same bits.
+    ///
+    /// # Errors
+    /// As [`Learner::next_query_synthesized`].
+    pub fn next_query_synthesized_with(
+        &mut self,
+        world: &World,
+        seed: u64,
+        scratch: &mut SynthesisScratch,
+    ) -> Result<()> {
         let cfg = self.st.cfg;
         let sc = cfg.synthesis_for(seed)?;
         let h = sc.horizon as usize;
@@ -807,7 +827,7 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
             let mut work = SynthesisWork::new(st.synthesis)?;
             let [a, b] = st.pair;
             let p = &self.post;
-            query::synthesize_into(
+            query::synthesis::synthesize_into_with(
                 world,
                 &p.sample_set()?,
                 &sc,
@@ -818,6 +838,7 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
                     phi: [a.features, b.features],
                     npc: st.npc.as_flattened_mut(),
                 },
+                scratch,
             )?;
         }
         // The buffers now hold the pair: x_0..x_H; keep the post-step states x_1..x_H.

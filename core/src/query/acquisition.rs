@@ -43,8 +43,8 @@ pub const MAX_SEGMENTS: usize = 64;
 /// `4·IG_BLOCK` floats = 512 B).
 const IG_BLOCK: usize = 32;
 
-/// Particles per block of the joint-information enumeration (stack scratch
-/// `2·BLOCK·MAX_JOINT_SEGMENTS + 256` floats = 2 KiB).
+/// Particles per block of the joint-information enumeration (scratch
+/// `2·BLOCK·MAX_JOINT_SEGMENTS + 256` floats = 2 KiB, [`JointBlocks`]).
 const BLOCK: usize = 16;
 
 /// The acquisition objectives: the one enumeration of the library (the C ABI's
@@ -384,18 +384,50 @@ pub fn best_segment(set: &SampleSet<'_>, psis: &[f32]) -> Result<(usize, f32)> {
     Ok(best)
 }
 
+/// The arrays of one joint-information evaluation ([`joint_unchecked_in`]): the answer
+/// pattern probabilities `P(a)` and one block of per-sample answer probabilities
+/// (`256 + 2·BLOCK·MAX_JOINT_SEGMENTS` floats = 2 KiB). Their content between calls is
+/// scratch.
+#[derive(Clone, Debug)]
+pub(crate) struct JointBlocks {
+    pa: [f32; 1 << MAX_JOINT_SEGMENTS],
+    sp: [[f32; MAX_JOINT_SEGMENTS]; BLOCK],
+    sn: [[f32; MAX_JOINT_SEGMENTS]; BLOCK],
+}
+
+impl JointBlocks {
+    /// All zero.
+    pub(crate) const BLANK: JointBlocks = JointBlocks {
+        pa: [0.0; 1 << MAX_JOINT_SEGMENTS],
+        sp: [[0.0; MAX_JOINT_SEGMENTS]; BLOCK],
+        sn: [[0.0; MAX_JOINT_SEGMENTS]; BLOCK],
+    };
+}
+
 /// Joint information of the segments `subset` of the segment queries in `psis` (all
 /// answered; eq. 5.12): `H(P(a)) − Σ_k Σ_m π_m H(p_mk)` over the `2^{|subset|}` answer
-/// patterns.
+/// patterns. Its 2 KiB of arrays on the stack; [`joint_unchecked_in`] takes them from the
+/// caller.
+#[inline(never)]
 pub(crate) fn joint_unchecked(set: &SampleSet<'_>, psis: &[f32], subset: &[usize]) -> f32 {
+    let mut blocks = JointBlocks::BLANK;
+    joint_unchecked_in(set, psis, subset, &mut blocks)
+}
+
+/// [`joint_unchecked`] with its arrays in `blocks` (same bits).
+pub(crate) fn joint_unchecked_in(
+    set: &SampleSet<'_>,
+    psis: &[f32],
+    subset: &[usize],
+    blocks: &mut JointBlocks,
+) -> f32 {
     let (samples, weights, dim) = (set.samples(), set.weights(), set.dim());
     let (beta, inv) = (set.beta(), 1.0 / set.total());
     let k = subset.len();
     let patterns = 1usize << k;
-    let mut pa = [0.0f32; 1 << MAX_JOINT_SEGMENTS];
+    let JointBlocks { pa, sp, sn } = blocks;
+    pa.fill(0.0);
     let mut cond = 0.0f32;
-    let mut sp = [[0.0f32; MAX_JOINT_SEGMENTS]; BLOCK];
-    let mut sn = [[0.0f32; MAX_JOINT_SEGMENTS]; BLOCK];
     for (wb, pb) in samples
         .chunks((BLOCK * dim).max(1))
         .zip(weights.chunks(BLOCK))
@@ -446,9 +478,24 @@ pub(crate) fn joint_unchecked(set: &SampleSet<'_>, psis: &[f32], subset: &[usize
 /// # Errors
 /// As [`segment_information`], with [`Error::CapacityExceeded`] for `K > MAX_JOINT_SEGMENTS`.
 pub fn joint_information(set: &SampleSet<'_>, psis: &[f32]) -> Result<f32> {
+    let mut blocks = JointBlocks::BLANK;
+    joint_information_in(set, psis, &mut blocks)
+}
+
+/// [`joint_information`] with its arrays in `blocks` (same bits).
+pub(crate) fn joint_information_in(
+    set: &SampleSet<'_>,
+    psis: &[f32],
+    blocks: &mut JointBlocks,
+) -> Result<f32> {
     let k = check_segments(psis, set.dim(), MAX_JOINT_SEGMENTS)?;
     let all = [0usize, 1, 2, 3, 4, 5, 6, 7];
-    Ok(joint_unchecked(set, psis, all.get(..k).unwrap_or(&all)))
+    Ok(joint_unchecked_in(
+        set,
+        psis,
+        all.get(..k).unwrap_or(&all),
+        blocks,
+    ))
 }
 
 /// Joint information of the answers to the segments listed in `subset` (distinct indices

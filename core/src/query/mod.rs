@@ -31,7 +31,10 @@ pub mod adjoint;
 pub mod psi_gradient;
 pub mod synthesis;
 
-pub use psi_gradient::{joint_information_gradient, volume_removal_gradient};
+pub use psi_gradient::{
+    joint_information_gradient, joint_information_gradient_in, volume_removal_gradient,
+    JointScratch,
+};
 pub use synthesis::{
     synthesize, synthesize_for, synthesize_into, PairBuffers, QueryPair, SynthesisConfig,
     SynthesisReport, SynthesisWork,

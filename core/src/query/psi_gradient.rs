@@ -17,7 +17,8 @@
 //! Both are checked against central finite differences in the tests.
 
 use super::acquisition::{
-    information_gain_gradient, joint_information, volume_removal, Acquisition, MAX_JOINT_SEGMENTS,
+    information_gain_gradient, joint_information_in, volume_removal, Acquisition, JointBlocks,
+    MAX_JOINT_SEGMENTS,
 };
 use crate::math::kernel::dot;
 use crate::math::special::sigmoid;
@@ -82,21 +83,62 @@ pub fn volume_removal_gradient(set: &SampleSet<'_>, psi: &[f32], grad: &mut [f32
     Ok(value)
 }
 
+/// The arrays of [`joint_information_gradient_in`] (its value's [`JointBlocks`], then
+/// `P(a)`, `ln P(a)` and `∂J/∂ψ`: `2·256 + 8·MAX_DIM` floats more, 5.5 KiB in all), for
+/// callers that keep them off the stack: query synthesis keeps them in its
+/// [`super::SynthesisScratch`] (issue 14: the firmware's 4 KB stack). Content between calls
+/// is scratch.
+#[derive(Clone, Debug)]
+pub struct JointScratch {
+    blocks: JointBlocks,
+    pa: [f32; 1 << MAX_JOINT_SEGMENTS],
+    lnp: [f32; 1 << MAX_JOINT_SEGMENTS],
+    g: [f32; MAX_JOINT_SEGMENTS * MAX_DIM],
+}
+
+impl JointScratch {
+    /// All zero (writing it is a memset).
+    pub const BLANK: JointScratch = JointScratch {
+        blocks: JointBlocks::BLANK,
+        pa: [0.0; 1 << MAX_JOINT_SEGMENTS],
+        lnp: [0.0; 1 << MAX_JOINT_SEGMENTS],
+        g: [0.0; MAX_JOINT_SEGMENTS * MAX_DIM],
+    };
+}
+
 /// Joint information ([`super::joint_information`], eq. 5.12) of the `K = psis.len()/dim`
 /// segment queries and its gradient with respect to every `ψ_k`, written to `grad`
-/// (`K·dim` floats, row-major like `psis`; module documentation). Returns `J`.
+/// (`K·dim` floats, row-major like `psis`; module documentation). Returns `J`. Its 5.5 KiB
+/// of arrays ([`JointScratch`]) on the stack; [`joint_information_gradient_in`] takes them
+/// from the caller (same bits).
 ///
 /// Cost: `M·K·(2 dim + 2^K)` multiply-adds and `2^K` logarithms.
 ///
 /// # Errors
 /// As [`super::joint_information`]; [`Error::DimensionMismatch`] unless
 /// `grad.len() == psis.len()`. `grad` is written only on success.
+#[inline(never)]
 pub fn joint_information_gradient(
     set: &SampleSet<'_>,
     psis: &[f32],
     grad: &mut [f32],
 ) -> Result<f32> {
-    let value = joint_information(set, psis)?;
+    let mut scratch = JointScratch::BLANK;
+    joint_information_gradient_in(set, psis, grad, &mut scratch)
+}
+
+/// [`joint_information_gradient`] with its arrays in `scratch`.
+///
+/// # Errors
+/// As [`joint_information_gradient`].
+pub fn joint_information_gradient_in(
+    set: &SampleSet<'_>,
+    psis: &[f32],
+    grad: &mut [f32],
+    scratch: &mut JointScratch,
+) -> Result<f32> {
+    let JointScratch { blocks, pa, lnp, g } = scratch;
+    let value = joint_information_in(set, psis, blocks)?;
     let (beta, total) = (set.beta(), set.total());
     if grad.len() != psis.len() {
         return Err(Error::DimensionMismatch);
@@ -123,7 +165,7 @@ pub fn joint_information_gradient(
         q
     };
     // Pass 1: P(a).
-    let mut pa = [0.0f32; 1 << MAX_JOINT_SEGMENTS];
+    pa.fill(0.0);
     let mut z = [0.0f32; MAX_JOINT_SEGMENTS];
     for (w, p) in set.iter() {
         logits(w, &mut z);
@@ -131,12 +173,11 @@ pub fn joint_information_gradient(
             *acc += p * inv * prod(&z, a);
         }
     }
-    let mut lnp = [0.0f32; 1 << MAX_JOINT_SEGMENTS];
     for (l, &p) in lnp.iter_mut().zip(pa.iter()).take(patterns) {
         *l = if p > 0.0 { logf(p) } else { 0.0 };
     }
     // Pass 2: ∂J/∂z_mk, accumulated into ∂J/∂ψ_k.
-    let mut g = [0.0f32; MAX_JOINT_SEGMENTS * MAX_DIM];
+    g.fill(0.0);
     for (w, p) in set.iter() {
         logits(w, &mut z);
         let mut dz = [0.0f32; MAX_JOINT_SEGMENTS];
@@ -215,6 +256,27 @@ mod tests {
                     assert!((a - b).abs() < 1e-3 * (1.0 + b.abs()), "{g1:?} {g2:?}");
                 }
             }
+        }
+    }
+
+    #[test]
+    fn joint_gradient_in_caller_scratch_has_the_same_bits_whatever_it_held() {
+        // The scratch of an earlier call (other K, other ψ) must not leak into the next.
+        let (s, w) = particles(37, 5, 6);
+        let set = SampleSet::new(&s, &w, 5, 1.5).unwrap();
+        let mut rng = Rng::stream(7, StreamId::USER_DEFINED);
+        let mut scratch = JointScratch::BLANK;
+        for k in [4usize, 1, 3, 8, 2] {
+            let psis: std::vec::Vec<f32> = (0..5 * k).map(|_| rng.uniform_in(-1.0, 1.0)).collect();
+            let (mut g1, mut g2) = (std::vec![0.0f32; 5 * k], std::vec![0.0f32; 5 * k]);
+            let a = joint_information_gradient(&set, &psis, &mut g1).unwrap();
+            let b = joint_information_gradient_in(&set, &psis, &mut g2, &mut scratch).unwrap();
+            assert_eq!(a.to_bits(), b.to_bits(), "k={k}");
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<std::vec::Vec<_>>();
+            assert_eq!(bits(&g1), bits(&g2), "k={k}");
+            // And the value is the joint information's.
+            let j = crate::query::joint_information(&set, &psis).unwrap();
+            assert_eq!(a.to_bits(), j.to_bits(), "k={k}");
         }
     }
 

@@ -56,6 +56,10 @@
 
 use super::acquisition::{ig_with_gradient, Acquisition};
 use super::adjoint::{backpropagate, interval_of, rollout, STEP_FLOATS};
+use super::psi_gradient::{
+    joint_information_gradient, joint_information_gradient_in, volume_removal_gradient,
+    JointScratch,
+};
 use super::MAX_JOINT_SEGMENTS;
 use crate::features::{FeatureConfig, FeatureMap, TrajectoryView, FEATURES};
 use crate::optim::{multistart, Lbfgs, LbfgsConfig, MultiStartConfig, MultiStartReport, Objective};
@@ -419,6 +423,9 @@ pub struct SynthesisProblem<'w, 's> {
     npc: &'w [f32],
     /// `ψ_k` then `∂J/∂ψ_k` of one evaluation ([`PSI_FLOATS`], scratch).
     psi_buf: &'w mut [f32],
+    /// The joint-information objective's arrays, if the caller keeps them (else on the
+    /// stack of each evaluation).
+    joint: Option<&'w mut JointScratch>,
 }
 
 /// Segment of step `t` under frozen cuts `ends` (0 for single-query objectives).
@@ -529,10 +536,19 @@ impl SynthesisProblem<'_, '_> {
                     .ok_or(Error::CapacityExceeded)?;
                 ig_with_gradient(&self.set, psis, full)
             }
-            other => {
-                let g = dpsi.get_mut(..ks * dim).ok_or(Error::CapacityExceeded)?;
-                other.gradient(&self.set, psis, g)?
+            // Each objective's own call (no dispatch frame holding every objective's arrays).
+            Acquisition::VolumeRemoval => {
+                let g = dpsi.get_mut(..dim).ok_or(Error::CapacityExceeded)?;
+                volume_removal_gradient(&self.set, psis, g)?
             }
+            Acquisition::JointInformation => {
+                let g = dpsi.get_mut(..ks * dim).ok_or(Error::CapacityExceeded)?;
+                match self.joint.as_deref_mut() {
+                    Some(s) => joint_information_gradient_in(&self.set, psis, g, s)?,
+                    None => joint_information_gradient(&self.set, psis, g)?,
+                }
+            }
+            Acquisition::Random => return Err(Error::InvalidArgument),
         };
         if let Some(grad) = grad {
             if grad.len() != x.len() {
@@ -649,7 +665,8 @@ pub fn prepare<'w, 's>(
     work: &'w mut SynthesisWork<'_>,
 ) -> Result<Prepared<'w, 's>> {
     let (mut lower, mut upper) = ([0.0f32; MAX_VARIABLES], [0.0f32; MAX_VARIABLES]);
-    let (problem, start, horizon) = prepare_in(world, set, cfg, work, &mut lower, &mut upper)?;
+    let (problem, start, horizon) =
+        prepare_in(world, set, cfg, work, &mut lower, &mut upper, None)?;
     Ok(Prepared {
         problem,
         lower,
@@ -660,7 +677,8 @@ pub fn prepare<'w, 's>(
 }
 
 /// [`prepare`] writing the box to `lower` and `upper` (caller storage, e.g. a
-/// [`SynthesisScratch`]) and returning the problem, the first start and the horizon.
+/// [`SynthesisScratch`]) and returning the problem, the first start and the horizon; the
+/// problem keeps the joint-information arrays in `joint` if given.
 #[allow(clippy::too_many_arguments)]
 fn prepare_in<'w, 's>(
     world: &'w World,
@@ -669,6 +687,7 @@ fn prepare_in<'w, 's>(
     work: &'w mut SynthesisWork<'_>,
     lower: &mut [f32; MAX_VARIABLES],
     upper: &mut [f32; MAX_VARIABLES],
+    joint: Option<&'w mut JointScratch>,
 ) -> Result<(SynthesisProblem<'w, 's>, State, usize)> {
     let wc = world.config();
     let p = wc.vehicle;
@@ -753,6 +772,7 @@ fn prepare_in<'w, 's>(
             steps_b,
             npc,
             psi_buf,
+            joint,
         },
         start,
         h,
@@ -845,13 +865,14 @@ pub fn synthesize_into(
 /// The L-BFGS workspace of a synthesis (`(2·6 + 7)·44` floats, about 3.5 KiB).
 pub type SynthesisLbfgs = Lbfgs<MAX_VARIABLES, HISTORY>;
 
-/// The optimiser's state of one synthesis (about 4.7 KB: the L-BFGS workspace, the box of
-/// the decision vector and the unit box, the optimiser's point and decision vectors), which
-/// [`synthesize_into_with`] takes from its caller so that it need not be on the stack. Its
-/// content between calls is scratch.
+/// The optimiser's state of one synthesis (about 10.2 KB: the L-BFGS workspace, the box of
+/// the decision vector and the unit box, the optimiser's point and decision vectors, and the
+/// joint-information objective's arrays), which [`synthesize_into_with`] takes from its
+/// caller so that it need not be on the stack. Its content between calls is scratch.
 #[derive(Clone, Debug)]
 pub struct SynthesisScratch {
     lbfgs: SynthesisLbfgs,
+    joint: JointScratch,
     lower: [f32; MAX_VARIABLES],
     upper: [f32; MAX_VARIABLES],
     eval_x: [f32; MAX_VARIABLES],
@@ -866,6 +887,7 @@ impl SynthesisScratch {
     /// bits, so writing it is a memset).
     pub const BLANK: SynthesisScratch = SynthesisScratch {
         lbfgs: SynthesisLbfgs::BLANK,
+        joint: JointScratch::BLANK,
         lower: [0.0; MAX_VARIABLES],
         upper: [0.0; MAX_VARIABLES],
         eval_x: [0.0; MAX_VARIABLES],
@@ -893,6 +915,7 @@ pub fn synthesize_into_with(
 ) -> Result<SynthesisReport> {
     let SynthesisScratch {
         lbfgs,
+        joint,
         lower: lower_buf,
         upper: upper_buf,
         eval_x,
@@ -901,7 +924,8 @@ pub fn synthesize_into_with(
         t: tbuf,
         x: xbuf,
     } = scratch;
-    let (mut problem, _first_start, h) = prepare_in(world, set, cfg, work, lower_buf, upper_buf)?;
+    let (mut problem, _first_start, h) =
+        prepare_in(world, set, cfg, work, lower_buf, upper_buf, Some(joint))?;
     let n = problem.dimension();
     out.check(h)?;
     let lower = lower_buf.get(..n).ok_or(Error::CapacityExceeded)?;
