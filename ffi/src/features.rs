@@ -89,7 +89,9 @@ impl StepArrays<'_> {
             &tri_core!(Action::from_slice(self.action)),
             &tri_core!(State::from_slice(self.npc))
         ));
-        self.out.copy_from_slice(&phi);
+        // Element by element (a `copy_from_slice` of a checked-length slice keeps a panic
+        // path the firmware's no-panic link proof rejects).
+        self.out.iter_mut().zip(phi).for_each(|(o, v)| *o = v);
         CONSIM_STATUS_OK
     }
 }

@@ -349,9 +349,14 @@ pub unsafe extern "C" fn consim_world_state(
     let npc_out = tri!(unsafe { optional_output_exact(npc_out, npc_out_len, 4) });
     // SAFETY: forwarded.
     let w = tri!(unsafe { handle::get::<World, _>(world) });
-    out.copy_from_slice(&w.ego().to_array());
+    // Element by element (no `copy_from_slice` panic path: the no-panic link proof).
+    out.iter_mut()
+        .zip(w.ego().to_array())
+        .for_each(|(o, v)| *o = v);
     if let Some(n) = npc_out {
-        n.copy_from_slice(&w.npc_state().to_array());
+        n.iter_mut()
+            .zip(w.npc_state().to_array())
+            .for_each(|(o, v)| *o = v);
     }
     CONSIM_STATUS_OK
 }
