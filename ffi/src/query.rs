@@ -10,10 +10,11 @@
 //! The scenario's world and the optimiser's state live at the start of that workspace
 //! (`CONSIM_SYNTHESIS_SCRATCH_FLOATS`), so the call needs less than 4 KB of stack.
 
-use crate::check::{finite_fields, input_value, output, Out};
+use crate::check::{finite_fields, input_value, output, output_exact, Out};
 use crate::handle;
 use crate::posterior::consim_posterior_t;
 use crate::status::consim_status_t::{self, *};
+use consim_core::features::FEATURES;
 use consim_core::query::synthesis::{
     synthesize_into_with, PairBuffers, SynthesisConfig, SynthesisScratch, SynthesisWork,
     MAX_HORIZON, MAX_INTERVALS,
@@ -107,7 +108,7 @@ fn core_config(
 
 /// What `consim_query_synthesize` keeps at the start of the caller's workspace instead of on
 /// its stack (issue 14, item 1): the scenario's world (~1.9 KB) and the optimiser's state
-/// (~4.7 KB).
+/// (~9.4 KB, of which 4.6 KB are the joint-information objective's arrays).
 #[repr(C)]
 struct Scratch {
     world: World,
@@ -115,13 +116,42 @@ struct Scratch {
 }
 
 /// Floats at the start of the workspace of `consim_query_synthesize` that hold the
-/// scenario's world and the optimiser's state (so that the call stays within 4 KB of stack);
-/// included in `CONSIM_SYNTHESIS_WORK_FLOATS`.
-pub const CONSIM_SYNTHESIS_SCRATCH_FLOATS: usize = 1700;
+/// scenario's world and the optimiser's state (so that the call stays within 4 KB of stack
+/// with every objective); included in `CONSIM_SYNTHESIS_WORK_FLOATS`. 1700 before the
+/// joint-information objective's arrays moved here (ABI 4).
+pub const CONSIM_SYNTHESIS_SCRATCH_FLOATS: usize = 2852;
 const _: () = assert!(
     size_of::<Scratch>() <= CONSIM_SYNTHESIS_SCRATCH_FLOATS * size_of::<f32>()
         && align_of::<Scratch>() <= align_of::<f32>()
 );
+
+/// Floats a blank optimiser's state ([`optimiser_in`]) takes: the learner's synthesis
+/// scratch (`consim_learner_next_query_synthesized`, at the end of a learner's arena when
+/// its synthesis horizon is not 0; in `CONSIM_LEARNER_FOOTPRINT`).
+pub const CONSIM_LEARNER_SYNTHESIS_SCRATCH_FLOATS: usize = 2340;
+const _: () = assert!(
+    size_of::<SynthesisScratch>() <= CONSIM_LEARNER_SYNTHESIS_SCRATCH_FLOATS * size_of::<f32>()
+        && align_of::<SynthesisScratch>() <= align_of::<f32>()
+);
+
+/// A blank optimiser's state laid over `floats` (caller memory borrowed for the call,
+/// instead of ~9.4 KB of stack); `CONSIM_STATUS_BUFFER_TOO_SMALL` if `floats` holds fewer
+/// than [`CONSIM_LEARNER_SYNTHESIS_SCRATCH_FLOATS`].
+pub(crate) fn optimiser_in(floats: &mut [f32]) -> Result<&mut SynthesisScratch, consim_status_t> {
+    if floats.len() < CONSIM_LEARNER_SYNTHESIS_SCRATCH_FLOATS {
+        return Err(CONSIM_STATUS_BUFFER_TOO_SMALL);
+    }
+    let p = floats.as_mut_ptr().cast::<SynthesisScratch>();
+    // SAFETY: `p` points to at least CONSIM_LEARNER_SYNTHESIS_SCRATCH_FLOATS writable floats
+    // borrowed exclusively for the returned lifetime (≥ size_of::<SynthesisScratch>() bytes,
+    // and f32 alignment ≥ align_of::<SynthesisScratch>(): both checked at compile time); a
+    // whole valid value (the all-zero blank, a memset) is written before the reference is
+    // made, and the floats are not used as floats while it lives (the borrow).
+    unsafe {
+        p.write(SynthesisScratch::BLANK);
+        Ok(&mut *p)
+    }
+}
 
 /// Workspace floats of `consim_query_synthesize` for horizon `h` (≤ `MAX_HORIZON`).
 const fn work_floats(h: usize) -> usize {
@@ -226,7 +256,7 @@ pub unsafe extern "C" fn consim_synthesis_work_floats(
 /// dimension must be 5, the ConSim features): writes both trajectories — states
 /// `x_0..x_H` (`[x, y, θ, v]` per step, `(H+1)·4` floats), controls `u_0..u_{H−1}`
 /// (`[δ, a]`, `H·2`) and per-step features `φ_t = φ(x_{t+1}, npc_{t+1})` (`H·5`) — the query
-/// `ψ = Φ_A − Φ_B` (5 floats) and the maximised objective value (nats for information
+/// `ψ = Φ_A − Φ_B` (5 floats, `psi_len == 5`) and the maximised objective value (nats for information
 /// gain). `H` is `config->horizon` or the scenario's 148. Deterministic from the seeds. The
 /// posterior is not changed.
 ///
@@ -236,14 +266,15 @@ pub unsafe extern "C" fn consim_synthesis_work_floats(
 /// intervals or more than the horizon, empty/inverted/out-of-range bounds, bad segment ends,
 /// `optimize_start` not 0/1), `CONSIM_STATUS_NON_FINITE` (NaN/inf bounds; every start gave
 /// a non-finite value), `CONSIM_STATUS_CAPACITY_EXCEEDED` (intervals above 10, horizon above
-/// 200, segments above 8), `CONSIM_STATUS_DIMENSION_MISMATCH` (posterior dimension not 5),
+/// 200, segments above 8), `CONSIM_STATUS_DIMENSION_MISMATCH` (posterior dimension or
+/// `psi_len` not 5),
 /// `CONSIM_STATUS_BUFFER_TOO_SMALL` (workspace or an output buffer too short).
 ///
 /// # Safety
 /// `config` valid for reading; `posterior` as for `consim_posterior_deinit`; `work` valid
 /// for writing `work_len` floats; `states_a`/`states_b` for `states_len`, `controls_a`/
-/// `controls_b` for `controls_len`, `phi_a`/`phi_b` for `phi_len` floats, `psi` for 5 floats
-/// and `out_value` for one float; no output buffer overlaps another or the posterior.
+/// `controls_b` for `controls_len`, `phi_a`/`phi_b` for `phi_len` floats, `psi` for `psi_len`
+/// floats and `out_value` for one float; no output buffer overlaps another or the posterior.
 #[no_mangle]
 #[allow(clippy::too_many_arguments)]
 pub unsafe extern "C" fn consim_query_synthesize(
@@ -261,6 +292,7 @@ pub unsafe extern "C" fn consim_query_synthesize(
     phi_b: *mut f32,
     phi_len: usize,
     psi: *mut f32,
+    psi_len: usize,
     out_value: *mut f32,
 ) -> consim_status_t {
     // SAFETY: forwarded (the caller's promises of the # Safety section).
@@ -280,14 +312,14 @@ pub unsafe extern "C" fn consim_query_synthesize(
     // SAFETY: forwarded.
     let pb = tri!(unsafe { output(phi_b, phi_len) });
     // SAFETY: forwarded.
-    let psi_out = tri!(unsafe { output(psi, 5) });
+    let psi_out = tri!(unsafe { output_exact(psi, psi_len, FEATURES) });
     // SAFETY: forwarded.
     let value_out = tri!(unsafe { Out::new(out_value) });
     let (scenario, cfg) = tri!(core_config(&c));
     // SAFETY: forwarded.
     let (st, arena) = tri!(unsafe { handle::get_with_arena::<PosteriorState, _>(posterior) });
     let post = tri_core!(Posterior::attach(st.clone(), arena));
-    if post.config().dim != consim_core::features::FEATURES {
+    if post.config().dim != FEATURES {
         return CONSIM_STATUS_DIMENSION_MISMATCH;
     }
     // Buffers are checked by the core before anything is written (the work arena is scratch).
