@@ -11,9 +11,9 @@
 
 use consim::bnn::*;
 use consim::choice::*;
+use consim::features::*;
 use consim::imitation::*;
 use consim::learner::*;
-use consim::features::*;
 use consim::math::*;
 use consim::posterior::*;
 use consim::query::*;

@@ -1174,7 +1174,8 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
     /// [`Error::InvalidArgument`] (a feature total of norm above `MAX_PSI_NORM/2`) as
     /// [`Learner::next_query_from_pair`] for every option; as [`crate::reward::Choice::new`]
     /// (`K < 2`, a bad or repeated index, two options with equal totals); `K > 2` with
-    /// "about equal" answers enabled (`δ > 0`) gives [`Error::InvalidArgument`].
+    /// "about equal" answers enabled (`δ > 0`), or a learner with a grid user model
+    /// ([`LearnerConfig::model`] other than summing), gives [`Error::InvalidArgument`].
     pub fn answer_choice(&mut self, options: &[TrajectoryView<'_>], order: &[usize]) -> Result<()> {
         let mut f = [0.0f32; MAX_CHOICE * MAX_DIM];
         let f = self.option_totals(options, &mut f)?;
@@ -1245,6 +1246,11 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
     /// changes.
     fn absorb_choice(&mut self, features: &[f32], order: &[usize]) -> Result<()> {
         let cfg = self.st.cfg;
+        // The grid user model's likelihood (issue 17) is over pairwise answers and per-step
+        // features of the asked steps: a K-way answer or a demonstration has no term in it.
+        if self.grid.is_some() {
+            return Err(Error::InvalidArgument);
+        }
         let p = &cfg.posterior;
         let choice = Choice::new(features, cfg.dim(), order)?;
         if choice.options() > 2 && p.delta > 0.0 {
@@ -1877,6 +1883,13 @@ mod tests {
                 if q == 0 {
                     let before = l.state().clone();
                     assert_eq!(l.answer_deferred(&answers), Err(Error::InvalidArgument));
+                    // K-way answers and demonstrations have no term in the grid's likelihood.
+                    let (va, vb) = (view(ta), view(tb));
+                    assert_eq!(
+                        l.answer_choice(&[va, vb], &[0]),
+                        Err(Error::InvalidArgument)
+                    );
+                    assert_eq!(l.demonstrate(&va, &[vb], 1.0), Err(Error::InvalidArgument));
                     assert_eq!(l.state(), &before);
                 }
                 // By hand: the question's steps of both trajectories (all of them for one

@@ -23,12 +23,13 @@
 //! [`Learner::restore`] accepts only a buffer saved by a learner with the **same
 //! configuration** (the configuration words must match: the footprint is fixed by it) and
 //! restores the state bit for bit, or fails and changes nothing. Version 3 buffers (no
-//! model words, no grid) are read by a learner with the summing model.
+//! model or prior words, no grid) are read by a learner with the summing model and the
+//! unit-ball prior.
 
 use super::config::{LearnerConfig, Method, SelectivePair, MAX_QUERY_SEGMENTS};
 use super::learner::{Learner, LearnerState, SavedWords};
 use crate::reward::misspecified::{GridState, UserModel, GAMMA_CELLS};
-use crate::reward::{PendingWork, PosteriorState, Sampler};
+use crate::reward::{PendingWork, PosteriorState, Prior, Sampler};
 use crate::segment::PairMode;
 use crate::{Error, Result};
 
@@ -190,8 +191,8 @@ fn word_at(buf: &[u8], pos: usize) -> Result<u32> {
     }
 }
 
-/// Every field of the configuration, in declaration order (version 3: without the model
-/// and its particle count).
+/// Every field of the configuration, in declaration order, then (version 4) the user model,
+/// its particle count and the posterior's prior (version 3 has none of the three).
 fn config_words(s: &mut impl Sink, c: &LearnerConfig, version: u32) -> Result<()> {
     s.word(c.method as u32)?;
     s.word(c.acquisition.code())?;
@@ -258,7 +259,8 @@ fn config_words(s: &mut impl Sink, c: &LearnerConfig, version: u32) -> Result<()
         return Ok(());
     }
     s.word(c.model.code())?;
-    s.size(c.model_samples)
+    s.size(c.model_samples)?;
+    s.word(c.posterior.prior.code())
 }
 
 /// Floats of the grid posterior's saved parts for `n` stored answers.
@@ -389,7 +391,9 @@ impl<S: core::ops::DerefMut<Target = LearnerState>> Learner<'_, S> {
             return Err(Error::BufferTooSmall);
         }
         let version = word_at(buf, 4)?;
-        let v3 = version == VERSION_3 && cfg.model == UserModel::Summing;
+        let v3 = version == VERSION_3
+            && cfg.model == UserModel::Summing
+            && cfg.posterior.prior == Prior::UnitBall;
         if word_at(buf, 0)? != MAGIC || !(version == VERSION || v3) {
             return Err(Error::InvalidArgument);
         }
@@ -826,13 +830,14 @@ mod tests {
         let v4 = &saves[21];
         let mut cw = Count(0);
         config_words(&mut cw, &c, VERSION).unwrap();
-        // Drop the model words (the last two configuration words), fix the header and CRC.
+        // Drop the model and prior words (the last three configuration words), fix the
+        // header and CRC.
         let end = 4 * (HEADER_WORDS + cw.0);
-        let mut v3 = [&v4[..end - 8], &v4[end..v4.len() - 4]].concat();
+        let mut v3 = [&v4[..end - 12], &v4[end..v4.len() - 4]].concat();
         let n = v3.len() + 4;
         v3[4..8].copy_from_slice(&3u32.to_le_bytes());
         v3[8..12].copy_from_slice(&(n as u32).to_le_bytes());
-        v3[12..16].copy_from_slice(&(cw.0 as u32 - 2).to_le_bytes());
+        v3[12..16].copy_from_slice(&(cw.0 as u32 - 3).to_le_bytes());
         let crc = crc32(&v3);
         v3.extend(crc.to_le_bytes());
         let mut m2 = mem(&c);
@@ -845,6 +850,16 @@ mod tests {
         let mut t = Learner::new(g, &mut m3.0, &mut m3.1).unwrap();
         let before = save(&t);
         assert_eq!(t.restore(&v3), Err(Error::InvalidArgument));
+        assert_eq!(save(&t), before);
+        // A unit-sphere learner (issue 20) refuses it too: version 3 knew only the ball, and
+        // its own version-4 saves differ from the ball learner's in the prior word.
+        let mut p = c;
+        p.posterior.prior = Prior::UnitSphere;
+        let mut m4 = mem(&p);
+        let mut t = Learner::new(p, &mut m4.0, &mut m4.1).unwrap();
+        let before = save(&t);
+        assert_eq!(t.restore(&v3), Err(Error::InvalidArgument));
+        assert_ne!(t.restore(v4), Ok(()));
         assert_eq!(save(&t), before);
     }
 

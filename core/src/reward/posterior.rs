@@ -283,7 +283,10 @@ pub struct PosteriorState {
 // size is the sum of its fields' sizes (on every target: the `usize` fields come first).
 const _: () = assert!(
     size_of::<PosteriorConfig>()
-        == 3 * size_of::<usize>() + 7 * size_of::<f32>() + size_of::<Sampler>()
+        == 3 * size_of::<usize>()
+            + 7 * size_of::<f32>()
+            + size_of::<Sampler>()
+            + size_of::<Prior>()
 );
 const _: () = assert!(size_of::<PendingWork>() == 2 * size_of::<u32>() + size_of::<bool>() + 3);
 const _: () = assert!(

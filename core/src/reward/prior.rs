@@ -26,8 +26,10 @@ use crate::rng::Rng;
 use crate::{Error, Result};
 use libm::sqrtf;
 
-/// The prior over `w` (see the module documentation).
+/// The prior over `w` (see the module documentation). Pointer-sized (`repr(usize)`), so
+/// that [`super::PosteriorConfig`] has no padding byte on 32- and 64-bit targets alike.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+#[repr(usize)]
 pub enum Prior {
     /// Uniform in the unit ball `‖w‖ ≤ 1` (thesis section 5.3; default).
     #[default]

@@ -115,6 +115,7 @@ struct Behaviour {
     mistake_rate: f32,
     equal_threshold: f32,
     myopic_gamma: f32,
+    skip_threshold: f32,
     deterministic: bool,
     pad: [u8; 3],
 }
@@ -126,6 +127,7 @@ impl From<UserConfig> for Behaviour {
             mistake_rate: c.mistake_rate,
             equal_threshold: c.equal_threshold,
             myopic_gamma: c.myopic_gamma,
+            skip_threshold: c.skip_threshold,
             deterministic: c.deterministic,
             pad: [0; 3],
         }
@@ -134,7 +136,7 @@ impl From<UserConfig> for Behaviour {
 
 // No padding byte: each size is the sum of its fields' sizes.
 const _: () = assert!(
-    size_of::<Behaviour>() == 4 * size_of::<f32>() + size_of::<bool>() + size_of::<[u8; 3]>()
+    size_of::<Behaviour>() == 5 * size_of::<f32>() + size_of::<bool>() + size_of::<[u8; 3]>()
 );
 const _: () = assert!(
     size_of::<SimulatedUser>()
@@ -188,6 +190,7 @@ impl SimulatedUser {
             mistake_rate: b.mistake_rate,
             equal_threshold: b.equal_threshold,
             myopic_gamma: b.myopic_gamma,
+            skip_threshold: b.skip_threshold,
         }
     }
 
@@ -265,7 +268,7 @@ impl SimulatedUser {
     /// [`Error::DimensionMismatch`] (lengths), [`Error::NonFinite`] (NaN/±∞ in the features
     /// or a non-finite return).
     pub fn skips(&self, phi_a: &[f32], phi_b: &[f32]) -> Result<bool> {
-        if phi_a.len() != self.dim || phi_b.len() != self.dim {
+        if phi_a.len() != self.dim() || phi_b.len() != self.dim() {
             return Err(Error::DimensionMismatch);
         }
         crate::error::ensure_finite(phi_a)?;
@@ -288,11 +291,11 @@ impl SimulatedUser {
     pub fn respond(&mut self, phi_a: &[f32], phi_b: &[f32]) -> Result<Option<Answer>> {
         let skip = self.skips(phi_a, phi_b)?;
         let mut psi = [0.0f32; MAX_DIM];
-        let psi = psi.get_mut(..self.dim).ok_or(Error::DimensionMismatch)?;
+        let psi = psi.get_mut(..self.dim()).ok_or(Error::DimensionMismatch)?;
         for ((p, &a), &b) in psi.iter_mut().zip(phi_a).zip(phi_b) {
             *p = a - b;
         }
-        check_psi(psi, self.dim, true)?;
+        check_psi(psi, self.dim(), true)?;
         let a = self.decide(dot(self.w_true(), psi));
         Ok(if skip { None } else { Some(a) })
     }
