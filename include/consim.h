@@ -2614,7 +2614,8 @@ consim_status_t consim_learner_answer(struct consim_learner_t *learner,
  * `CONSIM_STATUS_DIMENSION_MISMATCH` (array lengths), `CONSIM_STATUS_NON_FINITE`,
  * `CONSIM_STATUS_INVALID_ARGUMENT` (k < 2, `order_len` 0 or above k, an index ≥ k or
  * repeated, two options with equal feature totals, a feature total with norm above 5·10^5,
- * k > 2 with `delta > 0`), `CONSIM_STATUS_CAPACITY_EXCEEDED` (k or `order_len` above 8, a
+ * k > 2 with `delta > 0`, a learner whose `model` is not `CONSIM_LEARNER_MODEL_SUMMING`:
+ * the grid user model has no K-way term), `CONSIM_STATUS_CAPACITY_EXCEEDED` (k or `order_len` above 8, a
  * trajectory longer than `max_steps`, a full store that cannot be folded: `delta > 0` or the
  * Metropolis sampler).
  *
