@@ -53,8 +53,8 @@ static double cost_of_particles(consim_rollout_t *ro, int ends) {
       float phi[CONSIM_FEATURES];
       double r = 0.0;
       int f;
-      if (consim_features_step(&g_wc, g_particles + (t * K + k) * D, u0, g_npc + t * 4, phi) !=
-          CONSIM_STATUS_OK)
+      if (consim_features_step(&g_wc, g_particles + (t * K + k) * D, 4, u0, 2, g_npc + t * 4, 4, phi,
+                               CONSIM_FEATURES) != CONSIM_STATUS_OK)
         return NAN;
       for (f = 0; f < CONSIM_FEATURES; f++) r += (double)W[f] * (double)phi[f];
       j -= alive * r / K;
@@ -101,7 +101,7 @@ int main(void) {
   CHECK_STATUS(consim_world_observation(w, obs, CONSIM_OBSERVATION_MAX, &n), CONSIM_STATUS_OK);
   CHECK(n == D);
   memcpy(m0, obs, sizeof m0);
-  CHECK_STATUS(consim_world_state(w, ego, g_npc), CONSIM_STATUS_OK);
+  CHECK_STATUS(consim_world_state(w, ego, 4, g_npc, 4), CONSIM_STATUS_OK);
   CHECK_STATUS(consim_world_run_expert(w, &ex, 0, ego, sizeof ego / 4, acts, sizeof acts / 4,
                                        npc_rec, sizeof npc_rec / 4, &steps),
                CONSIM_STATUS_OK);
@@ -111,7 +111,7 @@ int main(void) {
   CHECK_STATUS(consim_world_reset(w, 0), CONSIM_STATUS_OK);
   for (t = 0; t < H; t++) {
     memcpy(x + t * D, t == 0 ? m0 : xn + (t - 1) * D, D * sizeof(float));
-    CHECK_STATUS(consim_world_step(w, acts + 2 * t, obs, CONSIM_OBSERVATION_MAX, &n, &done),
+    CHECK_STATUS(consim_world_step(w, acts + 2 * t, 2, obs, CONSIM_OBSERVATION_MAX, &n, &done),
                  CONSIM_STATUS_OK);
     memcpy(xn + t * D, obs, D * sizeof(float));
   }
@@ -137,7 +137,7 @@ int main(void) {
         u[a] = ((float)((rnd >> 8) & 0xffffu) / 65535.0f - 0.5f) * (a == 0 ? 0.8f : 5.0f);
       }
       memcpy(before, obs, sizeof before);
-      CHECK_STATUS(consim_world_step(w, u, obs, CONSIM_OBSERVATION_MAX, &n, &done),
+      CHECK_STATUS(consim_world_step(w, u, 2, obs, CONSIM_OBSERVATION_MAX, &n, &done),
                    CONSIM_STATUS_OK);
       CHECK_STATUS(consim_bnn_add_transitions(bnn, before, D, u, 2, obs, D), CONSIM_STATUS_OK);
     }
