@@ -726,8 +726,12 @@ pub unsafe extern "C" fn consim_imitation_optimise_reward(
         return CONSIM_STATUS_BUFFER_TOO_SMALL;
     }
     let features = tri_core!(Features::new(&wc));
+    // Element by element (lengths checked above; no `copy_from_slice` panic path for the
+    // firmware's no-panic link proof).
     let mut wa = [0.0f32; FEATURES];
-    wa.copy_from_slice(wv);
+    for (a, &v) in wa.iter_mut().zip(wv) {
+        *a = v;
+    }
     let cost = tri_core!(RewardCost::new(&features, wa, npc, h + 1, term));
     let mut tst = tri_core!(TapeState::new(tc));
     let Some((tarena, rest)) = work.split_at_mut_checked(tc.floats_needed()) else {
@@ -769,7 +773,9 @@ pub unsafe extern "C" fn consim_imitation_optimise_reward(
     ));
     let j = tri_core!(opt.cost_of(&mut ro, &mut tape, pv.params, ow));
     if let Some(o) = costs {
-        o.copy_from_slice(trace);
+        for (c, &v) in o.iter_mut().zip(trace.iter()) {
+            *c = v;
+        }
     }
     out.write(j);
     CONSIM_STATUS_OK

@@ -35,7 +35,7 @@
 use crate::bnn::model::{carve, MAX_STATE};
 use crate::error::ensure_finite;
 use crate::features::{Features, COLLISION, FEATURES};
-use crate::math::linalg;
+use crate::math::{copy_prefix, linalg};
 use crate::rollout::tape::cholesky_backward;
 use crate::sim::vehicle::{Action, State, STATE_DIM};
 use crate::{Error, Result};
@@ -233,7 +233,8 @@ impl<'a> RewardCost<'a> {
                 let gs_t = gs
                     .get_mut(t * dd..(t + 1) * dd)
                     .ok_or(Error::DimensionMismatch)?;
-                lbar.copy_from_slice(gs_t);
+                // Both are `dd` floats (carved and sliced above).
+                copy_prefix(lbar, gs_t);
                 linalg::cholesky(cov, d, l)?;
                 cholesky_backward(l, lbar, d, w1, w2, gs_t)?;
             }

@@ -4,7 +4,7 @@
 //! offset, arc length, travel direction) and the point at an arc length ([`Path::point_at`]).
 //! All distances are in metres, angles in radians, x to the east, y to the north.
 
-use crate::math::clamp_to;
+use crate::math::{clamp_to, copy_prefix};
 use crate::{Error, Result};
 use core::f32::consts::{FRAC_PI_2, PI, TAU};
 use libm::{atan2f, cosf, floorf, sinf, sqrtf};
@@ -347,8 +347,9 @@ impl Path {
         {
             return Err(Error::InvalidArgument);
         }
-        let mut all = [pieces[0]; MAX_PIECES];
-        all[..pieces.len()].copy_from_slice(pieces);
+        let first = *pieces.first().ok_or(Error::InvalidArgument)?;
+        let mut all = [first; MAX_PIECES];
+        copy_prefix(&mut all, pieces);
         let mut line_trig = [[1.0, 0.0]; MAX_PIECES];
         for (t, piece) in line_trig.iter_mut().zip(&all) {
             if let Piece::Line { heading, .. } = *piece {
