@@ -82,9 +82,10 @@
 //! ([`LearnerState`]) is held by value ([`Learner::new`]) or borrowed from a slot
 //! ([`Learner::attach_in`], the C handle), so no copy of it lands on the stack. Stack: the
 //! firmware test (examples_c/bits.c, case `learner`: init, restore, query, answer, opening a
-//! segmented query) measures 3 276 bytes on the Cortex-M4F and 3 244 on the M3 (budget
-//! 4 096); synthesis (not in that test) adds the optimiser's frames
-//! (`crate::query::synthesis`).
+//! segmented query) measures 3 916 bytes on the Cortex-M4F and 3 876 on the M3 (budget
+//! 4 096); a synthesised query (`consim_learner_next_query_synthesized`, its optimiser state
+//! in the learner's memory) is measured on its own by `examples_c/embedded/stack.c`:
+//! 3 764 / 3 684 bytes.
 //!
 //! # Save and restore
 //! [`Learner::save`] / [`Learner::restore`] ([`save`]): a versioned little-endian layout with
