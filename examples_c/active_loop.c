@@ -81,6 +81,8 @@ int main(void) {
     ucfg.mistake_rate = 0.0f;
     ucfg.equal_threshold = 0.0f;
     ucfg.myopic_gamma = 1.0f;
+    ucfg.skip = 0;
+    ucfg.skip_threshold = 0.0f;
     CHECK_STATUS(consim_user_init(&user_mem, sizeof user_mem, &ucfg, w_true, DIM, 11, &user),
                  CONSIM_STATUS_OK);
     if (failures) {

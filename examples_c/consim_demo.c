@@ -584,6 +584,8 @@ static int run_seed(const options_t *o, uint64_t seed, long index, const buffers
         uc.mistake_rate = 0.0f;
         uc.equal_threshold = 0.0f;
         uc.myopic_gamma = o->user_gamma;
+        uc.skip = 0;
+        uc.skip_threshold = 0.0f;
         TRY(consim_user_init(user_mem[k].bytes, sizeof user_mem[k].bytes, &uc, W_TRUE, DIM, seed * 4u + 3u,
                              &user[k]));
     }

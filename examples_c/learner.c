@@ -194,6 +194,76 @@ static uint32_t restore_from_flash(consim_learner_t *l) {
     return 0;
 }
 
+/* B-Pref's skip teacher (issue 20): "can't tell" exactly when both returns are at most the
+ * threshold (recomputed here in double), otherwise the answer a non-skipping twin of the same
+ * seed gives; the answer's random numbers are drawn either way, so the two users' streams stay
+ * aligned. Bad input leaves the user's bytes unchanged. */
+static user_mem_t skip_mem, twin_mem;
+static void skip_teacher(void) {
+    consim_user_config_t uc;
+    consim_user_t *s = NULL, *t = NULL;
+    float fa[DIM], fb[DIM], psi[DIM];
+    unsigned char before[CONSIM_USER_FOOTPRINT];
+    const float threshold = 0.1f;
+    uint32_t rnd = 12345u, skipped = 0, answered = 0;
+    int i, k;
+    memset(&uc, 0, sizeof uc);
+    uc.beta = 1.0f;
+    uc.myopic_gamma = 1.0f;
+    uc.skip = 2;
+    CHECK_STATUS(consim_user_init(skip_mem.bytes, sizeof skip_mem.bytes, &uc, W_TRUE, DIM, 9, &s),
+                 CONSIM_STATUS_INVALID_ARGUMENT);
+    uc.skip = 1;
+    uc.skip_threshold = NAN;
+    CHECK_STATUS(consim_user_init(skip_mem.bytes, sizeof skip_mem.bytes, &uc, W_TRUE, DIM, 9, &s),
+                 CONSIM_STATUS_NON_FINITE);
+    uc.skip_threshold = threshold;
+    CHECK_STATUS(consim_user_init(skip_mem.bytes, sizeof skip_mem.bytes, &uc, W_TRUE, DIM, 9, &s),
+                 CONSIM_STATUS_OK);
+    uc.skip = 0;
+    CHECK_STATUS(consim_user_init(twin_mem.bytes, sizeof twin_mem.bytes, &uc, W_TRUE, DIM, 9, &t),
+                 CONSIM_STATUS_OK);
+    if (s == NULL || t == NULL) return;
+    for (k = 0; k < 200; k++) {
+        int32_t got = 99, want = 99;
+        double ra = 0.0, rb = 0.0;
+        for (i = 0; i < DIM; i++) {
+            rnd = rnd * 1103515245u + 12345u;
+            fa[i] = ((float)((rnd >> 8) & 0xffffu) / 65535.0f - 0.5f);
+            rnd = rnd * 1103515245u + 12345u;
+            fb[i] = ((float)((rnd >> 8) & 0xffffu) / 65535.0f - 0.5f);
+            psi[i] = fa[i] - fb[i];
+            ra += (double)W_TRUE[i] * fa[i];
+            rb += (double)W_TRUE[i] * fb[i];
+        }
+        CHECK_STATUS(consim_user_respond(s, fa, DIM, fb, DIM, &got), CONSIM_STATUS_OK);
+        CHECK_STATUS(consim_user_answer(t, psi, DIM, &want), CONSIM_STATUS_OK);
+        /* Away from the threshold (float vs double rounding), the skip rule by hand. */
+        if (fabs((ra > rb ? ra : rb) - threshold) > 1e-5) {
+            CHECK((got == CONSIM_ANSWER_CANT_TELL) == ((ra > rb ? ra : rb) <= threshold));
+        }
+        if (got == CONSIM_ANSWER_CANT_TELL) {
+            skipped++;
+        } else {
+            CHECK(got == want);
+            answered++;
+        }
+    }
+    CHECK(skipped > 20 && answered > 20);
+    memcpy(before, skip_mem.bytes, sizeof before);
+    CHECK_STATUS(consim_user_respond(s, fa, DIM - 1, fb, DIM, NULL), CONSIM_STATUS_NULL_POINTER);
+    {
+        int32_t got = 99;
+        CHECK_STATUS(consim_user_respond(s, fa, DIM - 1, fb, DIM, &got), CONSIM_STATUS_DIMENSION_MISMATCH);
+        fa[0] = NAN;
+        CHECK_STATUS(consim_user_respond(s, fa, DIM, fb, DIM, &got), CONSIM_STATUS_NON_FINITE);
+        CHECK(got == 99);
+    }
+    CHECK(memcmp(before, skip_mem.bytes, sizeof before) == 0);
+    CHECK_STATUS(consim_user_deinit(s), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_user_deinit(t), CONSIM_STATUS_OK);
+}
+
 static consim_learner_t *init(learner_mem_t *mem, const consim_learner_config_t *c) {
     consim_learner_t *l = NULL;
     CHECK_STATUS(consim_learner_init(mem->bytes, sizeof mem->bytes, c, &l), CONSIM_STATUS_OK);
@@ -239,6 +309,8 @@ int main(void) {
     memset(&uc, 0, sizeof uc);
     uc.beta = 1.0f;
     uc.myopic_gamma = 1.0f;
+    uc.skip = 0;
+    uc.skip_threshold = 0.0f;
     CHECK_STATUS(consim_user_init(user_mem.bytes, sizeof user_mem.bytes, &uc, W_TRUE, DIM, 3, &user),
                  CONSIM_STATUS_OK);
     CHECK_STATUS(consim_rng_init(rng_mem.bytes, sizeof rng_mem.bytes, 5, 40, &rng), CONSIM_STATUS_OK);
@@ -336,6 +408,7 @@ int main(void) {
         if (r != NULL) CHECK_STATUS(consim_learner_deinit(r), CONSIM_STATUS_OK);
         if (p != NULL) CHECK_STATUS(consim_posterior_deinit(p), CONSIM_STATUS_OK);
     }
+    skip_teacher();
     /* A corrupt buffer leaves a learner byte for byte unchanged. */
     t = init(&mem_c, &c);
     CHECK_STATUS(consim_learner_save(t, save_b, SLOT_BYTES, &nb), CONSIM_STATUS_OK);

@@ -146,6 +146,8 @@ int main(void) {
     uc.mistake_rate = 0.0f;
     uc.equal_threshold = 0.0f;
     uc.myopic_gamma = 1.0f;
+    uc.skip = 0;
+    uc.skip_threshold = 0.0f;
     CHECK_STATUS(consim_user_init(user_mem.bytes, sizeof user_mem.bytes, &uc, W_TRUE, DIM, 5, &user),
                  CONSIM_STATUS_OK);
     for (k = 0; k < n_seg; k++) CHECK_STATUS(consim_user_answer(user, &psis[k * DIM], DIM, &answers[k]), CONSIM_STATUS_OK);

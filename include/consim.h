@@ -484,6 +484,12 @@ constexpr size_t consim_learner_footprint_bytes_(size_t header, size_t align, si
 #define CONSIM_ANSWER_ABOUT_EQUAL 0
 
 /**
+ * Output code of `consim_user_respond` only: the skip teacher "can't tell" (no evidence; a
+ * learner closes the query with `consim_learner_skip`). Never an answer to a posterior.
+ */
+#define CONSIM_ANSWER_CANT_TELL 2
+
+/**
  * Largest `intervals`.
  */
 #define CONSIM_SYNTHESIS_MAX_INTERVALS 10
@@ -1514,7 +1520,8 @@ typedef struct consim_road_config_t {
 /**
  * Behaviour of a simulated user. Ranges: `0 < beta ≤ 1000`, `deterministic` 0 or 1,
  * `0 ≤ mistake_rate ≤ 1`, `equal_threshold ≥ 0` (0 = never "about equal"),
- * `0 < myopic_gamma ≤ 1` (1 = no discount).
+ * `0 < myopic_gamma ≤ 1` (1 = no discount), `skip` 0 or 1, `skip_threshold` finite. Set
+ * every field (a zeroed struct then the fields you need: `skip = 0` is the thesis' user).
  */
 typedef struct consim_user_config_t {
   /**
@@ -1537,6 +1544,15 @@ typedef struct consim_user_config_t {
    * Discount γ of `consim_user_answer_steps`: u = Σ_t γ^(T−1−t) w_true·(φ_A(t) − φ_B(t)).
    */
   float myopic_gamma;
+  /**
+   * 1: B-Pref's skip teacher, `consim_user_respond` says "can't tell" when
+   * `max(w_true·Φ_A, w_true·Φ_B) ≤ skip_threshold`; 0: never skips.
+   */
+  uint32_t skip;
+  /**
+   * Threshold of the skip teacher (feature·weight units; read when `skip == 1`).
+   */
+  float skip_threshold;
 } consim_user_config_t;
 
 /**
@@ -3936,7 +3952,8 @@ CONSIM_MUST_USE consim_status_t consim_user_footprint(size_t *out_bytes);
  *
  * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
  * `CONSIM_STATUS_BUFFER_TOO_SMALL`, `CONSIM_STATUS_INVALID_ARGUMENT` (config range,
- * `deterministic` not 0/1, dim, zero `w_true`), `CONSIM_STATUS_NON_FINITE`. Nothing is
+ * `deterministic` or `skip` not 0/1, dim, zero `w_true`), `CONSIM_STATUS_NON_FINITE` (NaN/inf
+ * in `w_true` or a config field). Nothing is
  * written on error.
  *
  * # Safety
@@ -3999,6 +4016,32 @@ consim_status_t consim_user_answer_steps(struct consim_user_t *user,
                                          const float *phi_b,
                                          size_t len,
                                          int32_t *out_answer);
+
+/**
+ * The whole teacher on a pair with feature totals `phi_a`, `phi_b` (`a_len == b_len ==
+ * dim`): `*out_answer` is `CONSIM_ANSWER_CANT_TELL` (2) when the skip teacher skips
+ * (`skip == 1` and `max(w_true·Φ_A, w_true·Φ_B) ≤ skip_threshold`; then close a learner's
+ * query with `consim_learner_skip`), else the answer to ψ = Φ_A − Φ_B as `consim_user_answer`
+ * gives it (+1, −1, 0). The answer's random numbers are drawn whether or not it skips, so a
+ * user's stream does not depend on its threshold.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH`
+ * (a length other than dim), `CONSIM_STATUS_NON_FINITE` (NaN/inf in the features or a
+ * non-finite return), `CONSIM_STATUS_INVALID_ARGUMENT` (norm of ψ above 10^6). Nothing is
+ * drawn on error.
+ *
+ * # Safety
+ * `user` as for `consim_user_deinit`; `phi_a` valid for `a_len` floats, `phi_b` for `b_len`;
+ * `out_answer` valid for writing one `int32_t`.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_user_respond(struct consim_user_t *user,
+                                    const float *phi_a,
+                                    size_t a_len,
+                                    const float *phi_b,
+                                    size_t b_len,
+                                    int32_t *out_answer);
 
 /**
  * The library version as a static NUL-terminated string `"MAJOR.MINOR.PATCH"`.

@@ -73,6 +73,9 @@ pub const CONSIM_ANSWER_PREFER_A: i32 = 1;
 pub const CONSIM_ANSWER_PREFER_B: i32 = -1;
 /// Answer code: "about equal" (only with `delta > 0`).
 pub const CONSIM_ANSWER_ABOUT_EQUAL: i32 = 0;
+/// Output code of `consim_user_respond` only: the skip teacher "can't tell" (no evidence; a
+/// learner closes the query with `consim_learner_skip`). Never an answer to a posterior.
+pub const CONSIM_ANSWER_CANT_TELL: i32 = 2;
 
 /// Opaque handle of a posterior; points into memory the caller owns.
 pub struct consim_posterior_t {

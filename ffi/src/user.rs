@@ -19,7 +19,8 @@ pub struct consim_user_t {
 
 /// Behaviour of a simulated user. Ranges: `0 < beta ≤ 1000`, `deterministic` 0 or 1,
 /// `0 ≤ mistake_rate ≤ 1`, `equal_threshold ≥ 0` (0 = never "about equal"),
-/// `0 < myopic_gamma ≤ 1` (1 = no discount).
+/// `0 < myopic_gamma ≤ 1` (1 = no discount), `skip` 0 or 1, `skip_threshold` finite. Set
+/// every field (a zeroed struct then the fields you need: `skip = 0` is the thesis' user).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct consim_user_config_t {
@@ -33,6 +34,11 @@ pub struct consim_user_config_t {
     pub equal_threshold: f32,
     /// Discount γ of `consim_user_answer_steps`: u = Σ_t γ^(T−1−t) w_true·(φ_A(t) − φ_B(t)).
     pub myopic_gamma: f32,
+    /// 1: B-Pref's skip teacher, `consim_user_respond` says "can't tell" when
+    /// `max(w_true·Φ_A, w_true·Φ_B) ≤ skip_threshold`; 0: never skips.
+    pub skip: u32,
+    /// Threshold of the skip teacher (feature·weight units; read when `skip == 1`).
+    pub skip_threshold: f32,
 }
 
 impl Object for SimulatedUser {
@@ -60,7 +66,8 @@ pub unsafe extern "C" fn consim_user_footprint(out_bytes: *mut usize) -> consim_
 ///
 /// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
 /// `CONSIM_STATUS_BUFFER_TOO_SMALL`, `CONSIM_STATUS_INVALID_ARGUMENT` (config range,
-/// `deterministic` not 0/1, dim, zero `w_true`), `CONSIM_STATUS_NON_FINITE`. Nothing is
+/// `deterministic` or `skip` not 0/1, dim, zero `w_true`), `CONSIM_STATUS_NON_FINITE` (NaN/inf
+/// in `w_true` or a config field). Nothing is
 /// written on error.
 ///
 /// # Safety
@@ -84,9 +91,10 @@ pub unsafe extern "C" fn consim_user_init(
         c.beta,
         c.mistake_rate,
         c.equal_threshold,
-        c.myopic_gamma
+        c.myopic_gamma,
+        c.skip_threshold
     ]));
-    if c.deterministic > 1 {
+    if c.deterministic > 1 || c.skip > 1 {
         return CONSIM_STATUS_INVALID_ARGUMENT;
     }
     let cfg = UserConfig {
@@ -95,7 +103,11 @@ pub unsafe extern "C" fn consim_user_init(
         mistake_rate: c.mistake_rate,
         equal_threshold: c.equal_threshold,
         myopic_gamma: c.myopic_gamma,
-        skip_threshold: f32::NEG_INFINITY,
+        skip_threshold: if c.skip == 1 {
+            c.skip_threshold
+        } else {
+            f32::NEG_INFINITY
+        },
     };
     let user = tri_core!(SimulatedUser::new(w, cfg, seed));
     // SAFETY: forwarded.
@@ -171,5 +183,46 @@ pub unsafe extern "C" fn consim_user_answer_steps(
     let u = tri!(unsafe { handle::get::<SimulatedUser, _>(user) });
     let ans = tri_core!(u.answer_steps(a, b));
     out.write(ans.code());
+    CONSIM_STATUS_OK
+}
+
+/// The whole teacher on a pair with feature totals `phi_a`, `phi_b` (`a_len == b_len ==
+/// dim`): `*out_answer` is `CONSIM_ANSWER_CANT_TELL` (2) when the skip teacher skips
+/// (`skip == 1` and `max(w_true·Φ_A, w_true·Φ_B) ≤ skip_threshold`; then close a learner's
+/// query with `consim_learner_skip`), else the answer to ψ = Φ_A − Φ_B as `consim_user_answer`
+/// gives it (+1, −1, 0). The answer's random numbers are drawn whether or not it skips, so a
+/// user's stream does not depend on its threshold.
+///
+/// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_DIMENSION_MISMATCH`
+/// (a length other than dim), `CONSIM_STATUS_NON_FINITE` (NaN/inf in the features or a
+/// non-finite return), `CONSIM_STATUS_INVALID_ARGUMENT` (norm of ψ above 10^6). Nothing is
+/// drawn on error.
+///
+/// # Safety
+/// `user` as for `consim_user_deinit`; `phi_a` valid for `a_len` floats, `phi_b` for `b_len`;
+/// `out_answer` valid for writing one `int32_t`.
+#[no_mangle]
+pub unsafe extern "C" fn consim_user_respond(
+    user: *mut consim_user_t,
+    phi_a: *const f32,
+    a_len: usize,
+    phi_b: *const f32,
+    b_len: usize,
+    out_answer: *mut i32,
+) -> consim_status_t {
+    // SAFETY: forwarded.
+    let a = tri!(unsafe { input(phi_a, a_len) });
+    // SAFETY: forwarded.
+    let b = tri!(unsafe { input(phi_b, b_len) });
+    // SAFETY: forwarded.
+    let out = tri!(unsafe { Out::new(out_answer) });
+    // SAFETY: forwarded.
+    let u = tri!(unsafe { handle::get::<SimulatedUser, _>(user) });
+    let code = match tri_core!(u.respond(a, b)) {
+        Some(ans) => ans.code(),
+        None => crate::posterior::CONSIM_ANSWER_CANT_TELL,
+    };
+    out.write(code);
     CONSIM_STATUS_OK
 }

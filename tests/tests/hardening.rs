@@ -130,6 +130,8 @@ fn equal_objects_are_byte_equal_whatever_the_memory_held() {
         mistake_rate: 0.1,
         equal_threshold: 0.0,
         myopic_gamma: 1.0,
+        skip: 0,
+        skip_threshold: 0.0,
     };
     let w = [0.5f32, -0.5, 0.25];
     let user = |fill| {
@@ -348,6 +350,8 @@ fn nan_or_inf_in_a_config_field_gives_non_finite() {
                 mistake_rate: 0.1,
                 equal_threshold: 0.0,
                 myopic_gamma: 1.0,
+                skip: 0,
+                skip_threshold: 0.0,
             };
             *[
                 &mut c.beta,
@@ -494,6 +498,8 @@ fn equal_objects_stay_byte_equal_after_the_same_calls() {
         mistake_rate: 0.1,
         equal_threshold: 0.0,
         myopic_gamma: 1.0,
+        skip: 0,
+        skip_threshold: 0.0,
     };
     let w = [0.5f32, -0.5, 0.25];
     let user = |fill| {

@@ -294,6 +294,8 @@ fn user_answers_like_the_core_user() {
         mistake_rate: 0.1,
         equal_threshold: 0.0,
         myopic_gamma: 1.0,
+        skip: 0,
+        skip_threshold: 0.0,
     };
     let mut u: *mut consim_user_t = null_mut();
     // SAFETY: valid memory and pointers.

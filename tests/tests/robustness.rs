@@ -80,6 +80,8 @@ fn user_config() -> consim_user_config_t {
         mistake_rate: 0.1,
         equal_threshold: 0.0,
         myopic_gamma: 1.0,
+        skip: 0,
+        skip_threshold: 0.0,
     }
 }
 
@@ -511,6 +513,18 @@ fn table() -> Vec<Row> {
             |f| consim_user_answer(f.user, NAN3.as_ptr(), 3, f.out_i32.as_mut_ptr());
         "consim_user_answer", "wrong handle type" => CONSIM_STATUS_INVALID_HANDLE:
             |f| consim_user_answer(f.world.cast(), PSI.as_ptr(), 3, f.out_i32.as_mut_ptr());
+        "consim_user_init", "unknown enum (skip 2)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| { let mut c = user_config(); c.skip = 2; let m = f.fresh(); consim_user_init(m, 128, &c, PSI.as_ptr(), 3, 1, &mut null_mut()) };
+        "consim_user_init", "NaN/inf in config (skip_threshold)" => CONSIM_STATUS_NON_FINITE:
+            |f| { let mut c = user_config(); c.skip = 1; c.skip_threshold = f32::INFINITY; let m = f.fresh(); consim_user_init(m, 128, &c, PSI.as_ptr(), 3, 1, &mut null_mut()) };
+        "consim_user_respond", "length mismatch (b_len)" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| consim_user_respond(f.user, PSI.as_ptr(), 3, PSI.as_ptr(), 2, f.out_i32.as_mut_ptr());
+        "consim_user_respond", "NaN in array (phi_a)" => CONSIM_STATUS_NON_FINITE:
+            |f| consim_user_respond(f.user, NAN3.as_ptr(), 3, PSI.as_ptr(), 3, f.out_i32.as_mut_ptr());
+        "consim_user_respond", "NULL pointer (out_answer)" => CONSIM_STATUS_NULL_POINTER:
+            |f| consim_user_respond(f.user, PSI.as_ptr(), 3, PSI.as_ptr(), 3, null_mut());
+        "consim_user_respond", "wrong handle type" => CONSIM_STATUS_INVALID_HANDLE:
+            |f| consim_user_respond(f.world.cast(), PSI.as_ptr(), 3, PSI.as_ptr(), 3, f.out_i32.as_mut_ptr());
 
         "consim_world_init", "unknown enum (scenario)" => CONSIM_STATUS_UNKNOWN_ENUM:
             |f| { let mut c = world_config(); c.scenario = 40; let m = f.fresh(); consim_world_init(m, 4096, &c, 1, &mut null_mut()) };

@@ -144,6 +144,8 @@ fuzz_target!(|data: &[u8]| {
             mistake_rate: 0.1,
             equal_threshold: 0.0,
             myopic_gamma: 1.0,
+            skip: 0,
+            skip_threshold: 0.0,
         };
         let mut um = [0u64; CONSIM_USER_FOOTPRINT / 8];
         let mut u = std::ptr::null_mut();

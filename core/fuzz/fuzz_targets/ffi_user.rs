@@ -7,6 +7,7 @@
 #![no_main]
 
 use consim::status::consim_status_t::*;
+use consim::posterior::CONSIM_ANSWER_CANT_TELL;
 use consim::user::*;
 use libfuzzer_sys::fuzz_target;
 
@@ -42,6 +43,8 @@ fuzz_target!(|data: &[u8]| {
         mistake_rate: pick(h[2], r(1), 0.0),
         equal_threshold: pick(h[3], r(2), 0.0),
         myopic_gamma: pick(h[4], r(3), 1.0),
+        skip: u32::from((h[1] >> 2) % 3),
+        skip_threshold: 0.0,
     };
     let dim = usize::from(h[5] % 20);
     let w: Vec<f32> = (0..dim).map(|i| r(4 + i)).collect();
@@ -86,6 +89,12 @@ fuzz_target!(|data: &[u8]| {
             // SAFETY: valid handle; psi holds len floats.
             let s = unsafe { consim_user_answer(u, if mode & 0x20 != 0 && step == 0 { std::ptr::null() } else { psi.as_ptr() }, psi.len(), &mut a) };
             (s, Some(psi))
+        } else if mode & 0x42 == 0x42 {
+            let pa = take(pos, len);
+            let pb = take(pos + len, len);
+            pos += 2 * len;
+            // SAFETY: valid handle; pa and pb hold len floats.
+            (unsafe { consim_user_respond(u, pa.as_ptr(), pa.len(), pb.as_ptr(), pb.len(), &mut a) }, None)
         } else {
             let t = 1 + usize::from(mode >> 5) % 3;
             let n = if mode & 0x10 != 0 { len } else { t * dim };
@@ -100,7 +109,7 @@ fuzz_target!(|data: &[u8]| {
             assert_eq!(mem, snapshot, "failed answer changed the user");
             continue;
         }
-        assert!((-1..=1).contains(&a), "answer {a}");
+        assert!((-1..=1).contains(&a) || (a == CONSIM_ANSWER_CANT_TELL && cfg.skip == 1), "answer {a}");
         if let (true, Some(psi)) = (simple, psi) {
             let dotp: f64 = w.iter().zip(&psi).map(|(p, q)| f64::from(*p) * f64::from(*q)).sum();
             if dotp.abs() > 1e-3 * (1.0 + w.iter().zip(&psi).map(|(p, q)| f64::from((p * q).abs())).sum::<f64>()) {
