@@ -43,7 +43,7 @@ section() {
       print ""
       print "| group | M4F instructions | M3 instructions | stack M4F / M3 (B) |"
       print "|---|---:|---:|---:|"
-      m = split("posterior_update segmentation segmentation_thesis_rule best_segment best_pair world_step features synthesis synthesis_volume_removal synthesis_joint_information learner_synthesized bnn_predict rollout", o, " ")
+      m = split("posterior_update segmentation segmentation_thesis_rule best_segment best_pair world_step features synthesis synthesis_volume_removal synthesis_joint_information learner_synthesized learner_answer_choice learner_demonstrate bnn_predict rollout", o, " ")
       for (i = 1; i <= m; i++)
         printf "| %s | %s | %s | %s / %s |\n", o[i], sp(v(o[i], "instr_m4f")), sp(v(o[i], "instr_m3")), sp(v(o[i], "stack_m4f")), sp(v(o[i], "stack_m3"))
       print ""

@@ -34,6 +34,8 @@ unsigned long bits_icount_stop(void);
 #define BNN_N 8
 #define RO_K 8
 #define RO_H 4
+#define KW_K CONSIM_CHOICE_MAX_OPTIONS /* K-way options: the largest */
+#define KW_T 4                         /* steps per option (below the learner's max_steps) */
 
 static int g_failures;
 static const char *g_group;
@@ -115,6 +117,12 @@ static uint32_t g_seg_work[CONSIM_SEGMENT_WORK_LEN(STEPS, 2)];
 static float g_syn_states[2][(SYN_H + 1) * 4];
 static float g_syn_controls[2][SYN_H * 2];
 static float g_syn_phi[2][SYN_H * 5];
+/* KW_K options of KW_T steps for the learner's K-way calls, packed as for
+ * consim_learner_answer_choice (distinct feature totals; built in setup). */
+static float g_kw_states[KW_K * KW_T * 4];
+static float g_kw_actions[KW_K * KW_T * 2];
+static float g_kw_features[KW_K * KW_T * DIM];
+static uint32_t g_kw_lengths[KW_K];
 
 /* Path of CONSIM_ROAD_MAX_PIECES collinear segments along y from x = -50 to 400 m. */
 static void straight_path(consim_road_path_t *p, float y, int westward)
@@ -235,6 +243,28 @@ static void learner_prepare(void)
         lc.synthesis.evaluations = 4;
         expect_ok(consim_learner_init(g_shared.learner, sizeof g_shared.learner, &lc, &g_learner),
                   "learner init");
+    }
+}
+
+/* Options i = 0..KW_K-1: straight at 8 m/s, per-step features that differ by option. */
+static void k_way_prepare(void)
+{
+    uint32_t i, t, f;
+    for (i = 0; i < KW_K; i++) {
+        g_kw_lengths[i] = KW_T;
+        for (t = 0; t < KW_T; t++) {
+            float *st = &g_kw_states[(i * KW_T + t) * 4];
+            st[0] = 0.8f * (float)t;
+            st[1] = 0.0f;
+            st[2] = 0.0f;
+            st[3] = 8.0f;
+            g_kw_actions[(i * KW_T + t) * 2] = 0.0f;
+            g_kw_actions[(i * KW_T + t) * 2 + 1] = 0.1f;
+            for (f = 0; f < DIM; f++) {
+                g_kw_features[(i * KW_T + t) * DIM + f] =
+                    0.05f * (float)((i * 3u + f * 5u + t) % 11u) - 0.25f;
+            }
+        }
     }
 }
 
@@ -369,6 +399,30 @@ static void learner_synthesized(void)
     expect_ok(consim_learner_next_query_synthesized(g_learner, g_world, 5), "learner synthesis");
 }
 
+/* The two best of KW_K options: 7 + 6 evidence rows, the most that the learner's CAPACITY
+ * rows hold (a full ranking would be 28). */
+#define KW_ORDER 2
+static void learner_answer_choice(void)
+{
+    static const uint32_t order[KW_ORDER] = {3u, 0u};
+    expect_ok(consim_learner_answer_choice(g_learner, g_kw_states, sizeof g_kw_states / sizeof g_kw_states[0],
+                                           g_kw_actions, sizeof g_kw_actions / sizeof g_kw_actions[0],
+                                           g_kw_features, sizeof g_kw_features / sizeof g_kw_features[0],
+                                           g_kw_lengths, KW_K, order, KW_ORDER),
+              "learner answer choice");
+}
+
+/* A demonstration against KW_K - 1 alternatives (7 rows: the store folds the K-way answer
+ * first). */
+static void learner_demonstrate(void)
+{
+    expect_ok(consim_learner_demonstrate(g_learner, g_kw_states, sizeof g_kw_states / sizeof g_kw_states[0],
+                                         g_kw_actions, sizeof g_kw_actions / sizeof g_kw_actions[0],
+                                         g_kw_features, sizeof g_kw_features / sizeof g_kw_features[0],
+                                         g_kw_lengths, KW_K, 2.0f),
+              "learner demonstrate");
+}
+
 static void bnn_predict(void)
 {
     float x[BNN_D] = {0.1f, 0.2f, 0.0f, 0.3f}, u[BNN_U] = {0.0f, 0.1f}, m[BNN_D], v[BNN_D];
@@ -418,8 +472,11 @@ static const struct {
     {"bnn_predict", NULL, bnn_predict},
     {"rollout", NULL, rollout},
     {"policy_act", NULL, policy_act},
-    /* Last: its memory overlays the synthesis workspace, the model and the rollout. */
+    /* Last (with the K-way calls on the same learner): its memory overlays the synthesis
+     * workspace, the model and the rollout. */
     {"learner_synthesized", learner_prepare, learner_synthesized},
+    {"learner_answer_choice", k_way_prepare, learner_answer_choice},
+    {"learner_demonstrate", NULL, learner_demonstrate},
 };
 
 int main(void)
