@@ -10,7 +10,14 @@
 //! failed answer (NaN ψ), after answers up to and past its evidence capacity. After the
 //! fuzzed call (failed or not) the same posterior synthesises again with full buffers, and
 //! must give bit for bit what a byte copy of it taken before that call gives.
+//!
+//! `psi_len` (ABI 4) is drawn from the input (mostly 5, sometimes one off or 0): a wrong one
+//! gives `CONSIM_STATUS_DIMENSION_MISMATCH` (unless the config or ψ pointer is NULL) and
+//! writes nothing.
 #![no_main]
+
+#[path = "common/lengths.rs"]
+mod lengths;
 
 use consim::posterior::*;
 use consim::query::*;
@@ -28,10 +35,10 @@ fn untouched(v: &[f32]) -> bool {
 }
 
 fuzz_target!(|data: &[u8]| {
-    if data.len() < 20 {
+    if data.len() < 21 {
         return;
     }
-    let (h, rest) = data.split_at(20);
+    let (h, rest) = data.split_at(21);
     let x = floats(rest);
     let r = |i: usize, d: f32| x.get(i).copied().unwrap_or(d);
 
@@ -154,7 +161,8 @@ fuzz_target!(|data: &[u8]| {
     let (mut sa, mut sb) = (vec![S; sl], vec![S; sl]);
     let (mut ca, mut cb) = (vec![S; cl], vec![S; cl]);
     let (mut fa, mut fb) = (vec![S; fl], vec![S; fl]);
-    let mut psi = [S; 5];
+    let mut psi = [S; 6];
+    let psi_len = lengths::drawn(h[20], 5);
     let mut value = S;
     let nul = h[19] >> 3;
     // SAFETY: every buffer is a real allocation of the length passed (or NULL).
@@ -174,11 +182,14 @@ fuzz_target!(|data: &[u8]| {
             fb.as_mut_ptr(),
             fl,
             if nul == 3 { std::ptr::null_mut() } else { psi.as_mut_ptr() },
-            5,
+            psi_len,
             if nul == 4 { std::ptr::null_mut() } else { &mut value },
         )
     };
     assert_eq!(pm, post_before, "synthesis changed the posterior");
+    if psi_len != 5 && nul != 1 && nul != 3 {
+        assert_eq!(s, CONSIM_STATUS_DIMENSION_MISMATCH, "psi_len {psi_len}");
+    }
     if s != CONSIM_STATUS_OK {
         for b in [&sa, &sb, &ca, &cb, &fa, &fb] {
             assert!(untouched(b), "failed synthesis wrote an output ({s:?})");
@@ -190,8 +201,10 @@ fuzz_target!(|data: &[u8]| {
         for b in [&sa, &sb, &ca, &cb, &fa, &fb] {
             assert!(b.iter().all(|v| v.is_finite()), "non-finite output");
         }
-        assert!(psi.iter().all(|v| v.is_finite()));
-        for (i, q) in psi.iter().enumerate() {
+        assert_eq!(psi_len, 5);
+        assert!(psi[..5].iter().all(|v| v.is_finite()));
+        assert_eq!(psi[5].to_bits(), S.to_bits(), "ψ written past 5");
+        for (i, q) in psi[..5].iter().enumerate() {
             let pa: f32 = (0..hh).map(|t| fa[5 * t + i]).sum();
             let pb: f32 = (0..hh).map(|t| fb[5 * t + i]).sum();
             let d = pa - pb;

@@ -2,15 +2,25 @@
 //! scenario ids, seeds and action sequences (including NaN, ±inf, huge values). Checks: no
 //! panic; a rejected action leaves the world bit-identical; accepted steps keep the state
 //! finite, the speed within [0, v_max]; the features of every reached state are finite; the C
-//! step agrees with the core step bit for bit.
+//! step agrees with the core step bit for bit. The length arguments of ABI 4 (`action_len` of
+//! `consim_world_step`, `out_len` / `npc_out_len` of `consim_world_state`) are drawn from the
+//! input (mostly right, sometimes one off or 0): a wrong one gives
+//! `CONSIM_STATUS_DIMENSION_MISMATCH`, writes nothing and leaves the world unchanged.
 #![no_main]
 
+#[path = "common/lengths.rs"]
+mod lengths;
+
 use consim::status::consim_status_t::*;
-use consim::world::{consim_world_config_t, consim_world_init, consim_world_step, CONSIM_WORLD_FOOTPRINT};
+use consim::world::{
+    consim_world_config_t, consim_world_init, consim_world_state, consim_world_step, CONSIM_WORLD_FOOTPRINT,
+};
 use consim_core::features::Features;
 use consim_core::sim::{Action, World};
 use consim_core::scenario::Scenario;
 use libfuzzer_sys::fuzz_target;
+
+const S: f32 = -12345.5;
 
 #[repr(C, align(8))]
 struct Mem([u8; CONSIM_WORLD_FOOTPRINT]);
@@ -38,12 +48,38 @@ fuzz_target!(|data: &[u8]| {
     let f = Features::new(&cfg).unwrap();
     let mut obs = [0.0f32; 6];
     let (mut len, mut done) = (0usize, 0u32);
-    for chunk in data[9..].chunks_exact(8) {
+    // Each step: 8 bytes of action and one byte of drawn lengths.
+    for chunk in data[9..].chunks_exact(9) {
         let u = [
             f32::from_le_bytes([chunk[0], chunk[1], chunk[2], chunk[3]]),
             f32::from_le_bytes([chunk[4], chunk[5], chunk[6], chunk[7]]),
+            0.0,
         ];
         let before = w;
+        let mem_before = mem.0;
+        let action_len = lengths::drawn(chunk[8], 2);
+        if action_len != 2 {
+            let (mut o, mut l, mut d) = ([S; 6], usize::MAX, u32::MAX);
+            // SAFETY: h is a live handle; u holds 3 floats, at least action_len.
+            let sc = unsafe { consim_world_step(h, u.as_ptr(), action_len, o.as_mut_ptr(), o.len(), &mut l, &mut d) };
+            assert_eq!(sc, CONSIM_STATUS_DIMENSION_MISMATCH, "action_len {action_len}");
+            assert!(o.iter().all(|v| v.to_bits() == S.to_bits()) && l == usize::MAX && d == u32::MAX);
+            assert!(mem.0 == mem_before, "a wrong action_len changed the world");
+        }
+        let (out_len, npc_len) = (lengths::drawn(chunk[8] >> 3, 4), lengths::drawn(chunk[8] >> 5, 4));
+        let (mut ego, mut npc) = ([S; 5], [S; 5]);
+        // SAFETY: h is a live handle; ego and npc hold 5 floats, at least each length.
+        let ss = unsafe { consim_world_state(h, ego.as_mut_ptr(), out_len, npc.as_mut_ptr(), npc_len) };
+        if out_len == 4 && npc_len == 4 {
+            assert_eq!(ss, CONSIM_STATUS_OK);
+            assert_eq!(ego[..4], w.ego().to_array());
+            assert_eq!(npc[..4], w.npc_state().to_array());
+            assert!(ego[4].to_bits() == S.to_bits() && npc[4].to_bits() == S.to_bits(), "state wrote past 4");
+        } else {
+            assert_eq!(ss, CONSIM_STATUS_DIMENSION_MISMATCH, "state lengths {out_len}, {npc_len}");
+            assert!(ego.iter().chain(&npc).all(|v| v.to_bits() == S.to_bits()), "failed state wrote");
+        }
+        assert!(mem.0 == mem_before, "consim_world_state changed the world");
         // SAFETY: h is a live handle, all pointers valid.
         let sc = unsafe { consim_world_step(h, u.as_ptr(), 2, obs.as_mut_ptr(), obs.len(), &mut len, &mut done) };
         match w.step(&Action::new(u[0], u[1])) {
