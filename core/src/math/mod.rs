@@ -13,6 +13,8 @@ pub mod linalg;
 pub mod log;
 pub mod special;
 pub mod trig;
+
+use crate::{Error, Result};
 #[cfg(test)]
 pub(crate) mod ulp;
 
@@ -30,6 +32,18 @@ pub(crate) const ROUND_TO_INT: f32 = 12_582_912.0;
 #[inline]
 pub(crate) fn clamp_to(x: f32, lo: f32, hi: f32) -> f32 {
     x.max(lo).min(hi)
+}
+
+/// The first `n` floats of `*rest`, which keeps the remainder: one region of an arena carved
+/// front to back (the posterior's and the grid posterior's layouts).
+///
+/// # Errors
+/// [`Error::BufferTooSmall`] if fewer than `n` floats remain (`*rest` is then empty).
+pub(crate) fn take_front<'b>(rest: &mut &'b mut [f32], n: usize) -> Result<&'b mut [f32]> {
+    let r = core::mem::take(rest);
+    let (a, b) = r.split_at_mut_checked(n).ok_or(Error::BufferTooSmall)?;
+    *rest = b;
+    Ok(a)
 }
 
 /// Copies `src` into the start of `dst` (the shorter length), element by element: a copy

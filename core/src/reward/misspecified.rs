@@ -45,6 +45,7 @@ use crate::math::kernel::dot;
 use crate::math::linalg::cholesky_jittered;
 use crate::math::log::log;
 use crate::math::special::{log_sigmoid, logsumexp};
+use crate::math::take_front;
 use crate::rng::{Rng, StreamId};
 use crate::{Error, Result};
 use libm::sqrtf;
@@ -304,25 +305,18 @@ struct Parts<'b> {
     chol: &'b mut [f32],
 }
 
-fn take<'b>(rest: &mut &'b mut [f32], n: usize) -> Result<&'b mut [f32]> {
-    let r = core::mem::take(rest);
-    let (a, b) = r.split_at_mut_checked(n).ok_or(Error::BufferTooSmall)?;
-    *rest = b;
-    Ok(a)
-}
-
 fn split<'b>(cfg: &GridConfig, arena: &'b mut [f32]) -> Result<Parts<'b>> {
     let (d, m, c) = (cfg.dim, cfg.samples, cfg.capacity);
     let mut rest = arena;
     Ok(Parts {
-        psi: take(&mut rest, c * GAMMA_CELLS * d)?,
-        codes: take(&mut rest, c)?,
-        samples: take(&mut rest, m * d)?,
-        loglik: take(&mut rest, m)?,
-        logw: take(&mut rest, m)?,
-        weights: take(&mut rest, m)?,
-        cov: take(&mut rest, d * d)?,
-        chol: take(&mut rest, d * d)?,
+        psi: take_front(&mut rest, c * GAMMA_CELLS * d)?,
+        codes: take_front(&mut rest, c)?,
+        samples: take_front(&mut rest, m * d)?,
+        loglik: take_front(&mut rest, m)?,
+        logw: take_front(&mut rest, m)?,
+        weights: take_front(&mut rest, m)?,
+        cov: take_front(&mut rest, d * d)?,
+        chol: take_front(&mut rest, d * d)?,
     })
 }
 

@@ -57,6 +57,7 @@ use super::{check_beta, check_psi, MAX_DELTA, MAX_DIM, MAX_EVIDENCE, MAX_SAMPLES
 use crate::math::exp::exp;
 use crate::math::kernel::dot;
 use crate::math::linalg::cholesky_jittered;
+use crate::math::take_front;
 use crate::rng::{Rng, StreamId};
 use crate::{Error, Result};
 use libm::{ceilf, sqrtf};
@@ -390,25 +391,18 @@ struct Parts<'b> {
     chol: &'b mut [f32],
 }
 
-fn take<'b>(rest: &mut &'b mut [f32], n: usize) -> Result<&'b mut [f32]> {
-    let r = core::mem::take(rest);
-    let (a, b) = r.split_at_mut_checked(n).ok_or(Error::BufferTooSmall)?;
-    *rest = b;
-    Ok(a)
-}
-
 fn split<'b>(cfg: &PosteriorConfig, arena: &'b mut [f32]) -> Result<Parts<'b>> {
     let (d, m, c) = (cfg.dim, cfg.samples, cfg.evidence_capacity);
     let mut rest = arena;
     Ok(Parts {
-        samples: take(&mut rest, m * d)?,
-        loglik: take(&mut rest, m)?,
-        logw: take(&mut rest, m)?,
-        weights: take(&mut rest, m)?,
-        psi: take(&mut rest, c * d)?,
-        codes: take(&mut rest, c)?,
-        cov: take(&mut rest, d * d)?,
-        chol: take(&mut rest, d * d)?,
+        samples: take_front(&mut rest, m * d)?,
+        loglik: take_front(&mut rest, m)?,
+        logw: take_front(&mut rest, m)?,
+        weights: take_front(&mut rest, m)?,
+        psi: take_front(&mut rest, c * d)?,
+        codes: take_front(&mut rest, c)?,
+        cov: take_front(&mut rest, d * d)?,
+        chol: take_front(&mut rest, d * d)?,
     })
 }
 
