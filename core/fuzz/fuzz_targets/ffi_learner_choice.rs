@@ -9,43 +9,15 @@ use consim::learner::*;
 use consim::status::consim_status_t::*;
 use libfuzzer_sys::fuzz_target;
 
-fn learner(mem: &mut [u64]) -> *mut consim_learner_t {
-    let mut c = std::mem::MaybeUninit::uninit();
-    // SAFETY: valid out pointer.
-    unsafe {
-        assert_eq!(
-            consim_learner_config_default(0, 0, c.as_mut_ptr()),
-            CONSIM_STATUS_OK
-        )
-    };
-    // SAFETY: written on success.
-    let mut c = unsafe { c.assume_init() };
-    c.posterior.samples = 16;
-    c.posterior.evidence_capacity = 16;
-    c.max_steps = 6;
-    c.max_candidates = 2;
-    c.synthesis.horizon = 0;
-    c.segmentation.min_length = 1;
-    let mut h = std::ptr::null_mut();
-    // SAFETY: `mem` is aligned and large enough (checked by init).
-    let s = unsafe { consim_learner_init(mem.as_mut_ptr().cast(), mem.len() * 8, &c, &mut h) };
-    assert_eq!(s, CONSIM_STATUS_OK);
-    h
-}
+#[path = "common/learner.rs"]
+mod common;
+use common::save;
 
-fn save(h: *mut consim_learner_t) -> Vec<u8> {
-    let mut n = 0usize;
-    // SAFETY: valid handle and pointers.
-    unsafe { assert_eq!(consim_learner_save_size(h, &mut n), CONSIM_STATUS_OK) };
-    let mut b = vec![0u8; n];
-    // SAFETY: as above.
-    unsafe {
-        assert_eq!(
-            consim_learner_save(h, b.as_mut_ptr(), n, &mut n),
-            CONSIM_STATUS_OK
-        )
-    };
-    b
+fn learner(mem: &mut [u64]) -> *mut consim_learner_t {
+    common::learner(mem, 0, |c| {
+        c.max_steps = 6;
+        c.segmentation.min_length = 1;
+    })
 }
 
 fuzz_target!(|data: &[u8]| {

@@ -337,20 +337,7 @@ impl<const N: usize, const M: usize> Lbfgs<N, M> {
         }
         Ok(Lbfgs {
             config,
-            s: [[0.0; N]; M],
-            y: [[0.0; N]; M],
-            rho: [0.0; M],
-            alpha: [0.0; M],
-            sy: [0.0; M],
-            yy: [0.0; M],
-            x: [0.0; N],
-            g: [0.0; N],
-            d: [0.0; N],
-            xt: [0.0; N],
-            gt: [0.0; N],
-            gb: [0.0; N],
-            best: [0.0; N],
-            free: [false; N],
+            ..Self::BLANK
         })
     }
 
