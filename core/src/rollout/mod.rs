@@ -314,8 +314,9 @@ impl<'a> Rollout<'a> {
     /// each step's resampling block (module docs). Invalidates earlier outputs.
     ///
     /// # Errors
-    /// [`Error::NotPositiveDefinite`] if a block of normals cannot be whitened (probability
-    /// zero for `K > D`); the rollout is then marked as not drawn.
+    /// [`Error::NotPositiveDefinite`] if a block of normals cannot be whitened even with the
+    /// configured jitter ladder (for `K > D` only when `K − 1 ≈ D` and the draw is nearly
+    /// degenerate, which the ladder normally absorbs); the rollout is then marked as not drawn.
     pub fn redraw(&mut self, seed: u64) -> Result<()> {
         self.st.valid = false;
         self.st.drawn = false;
@@ -337,7 +338,9 @@ impl<'a> Rollout<'a> {
         rng.fill_normal(p.z_x);
         for block in p.z_x.chunks_exact_mut((k * d).max(1)) {
             fit_moments(block, k, d, p.y, p.cov);
-            linalg::cholesky(p.cov, d, p.chol)?;
+            // K = D + 1 normals span D dimensions but can be ill-conditioned in f32: the
+            // same jitter ladder as the run's fits (no jitter first, so the usual bits).
+            linalg::cholesky_jittered(p.cov, d, c.jitter, c.jitter_tries, p.chol)?;
             for zk in block.chunks_exact_mut(d.max(1)) {
                 for (v, m) in zk.iter_mut().zip(p.y.iter()) {
                     *v -= m;
