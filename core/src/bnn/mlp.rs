@@ -257,6 +257,8 @@ const BLOCKED_GRAD_W: bool = !TAIL_BLOCKS.is_empty();
 // training step). The bits are the same either way; unit tests always take the tiles, so
 // the bitwise test covers them on every host.
 const DOT_TILES: bool = cfg!(any(target_feature = "avx", test));
+/// Layers with fewer outputs than this take the packed input gradient.
+const PACKED_BELOW: usize = 32;
 
 #[inline(always)]
 fn chunk<const C: usize>(s: &[f32], at: usize) -> &[f32; C] {
@@ -431,6 +433,14 @@ enum Product<'a> {
         n_out: usize,
         gw: &'a mut [f32],
     },
+    /// `∂x = Δ W` from the weights ([`input_gradient`]).
+    InputGradientDots {
+        wt: &'a [f32],
+        delta: &'a [f32],
+        n_in: usize,
+        n_out: usize,
+        out: &'a mut [f32],
+    },
     /// `∂x = Δ W` from packed weights ([`input_gradient_packed`]).
     InputGradient {
         packed: &'a [f32],
@@ -442,9 +452,10 @@ enum Product<'a> {
 }
 
 impl Product<'_> {
-    /// The product with `W`-wide output blocks and `R × C` input-gradient tiles.
+    /// The product with `W`-wide output blocks, `R × C` packed input-gradient tiles and
+    /// (`T`) 2 × 4 dot tiles.
     #[inline(always)]
-    fn compute<const W: usize, const R: usize, const C: usize>(self) {
+    fn compute<const W: usize, const R: usize, const C: usize, const T: bool>(self) {
         match self {
             Product::Affine {
                 wt,
@@ -461,6 +472,13 @@ impl Product<'_> {
                 n_out,
                 gw,
             } => grad_weights::<W>(input, delta, n_in, n_out, gw),
+            Product::InputGradientDots {
+                wt,
+                delta,
+                n_in,
+                n_out,
+                out,
+            } => input_gradient::<T>(wt, delta, n_in, n_out, out),
             Product::InputGradient {
                 packed,
                 delta,
@@ -476,11 +494,11 @@ impl Wide for Product<'_> {
     type Output = ();
     #[inline(always)]
     fn portable(self) {
-        self.compute::<CB, IG_ROWS, IG_COLS>()
+        self.compute::<CB, IG_ROWS, IG_COLS, DOT_TILES>()
     }
     #[inline(always)]
     fn wide(self) {
-        self.compute::<CB_WIDE, IG_ROWS_WIDE, IG_COLS_WIDE>()
+        self.compute::<CB_WIDE, IG_ROWS_WIDE, IG_COLS_WIDE, true>()
     }
 }
 
@@ -923,15 +941,24 @@ fn backward_impl(
             } else {
                 next.get_mut(..rows * n_in).unwrap_or(&mut [])
             };
+            // Packed lane tiles for narrow outputs (the heads: dots of under 32 floats are
+            // mostly tail), 2 × 4 dot tiles over the weight rows otherwise (measured faster
+            // there, docs/bench-imitation.md); the same bits.
             match packed {
-                Some(p) => isa::run(Product::InputGradient {
+                Some(p) if n_out < PACKED_BELOW => isa::run(Product::InputGradient {
                     packed: p.layer(l),
                     delta,
                     n_in,
                     n_out,
                     out,
                 }),
-                None => input_gradient(wt, delta, n_in, n_out, out),
+                _ => isa::run(Product::InputGradientDots {
+                    wt,
+                    delta,
+                    n_in,
+                    n_out,
+                    out,
+                }),
             }
         }
         if l > 0 {
@@ -982,13 +1009,21 @@ fn input_gradient_pair(wt: &[f32], d: &[f32], n_out: usize, out: &mut [f32]) {
 }
 
 /// `∂x = Δ W` for every row of `delta` (`rows × n_out`) into `out` (`rows × n_in`), every
-/// entry a [`kernel::dot`] of a weight row with a `δ` row (bit-identical): with AVX pairs of
-/// rows in 2 × 4 tiles (eight independent accumulators instead of one dependent chain per
-/// dot), elsewhere and for an odd last row one dot per entry.
-fn input_gradient(wt: &[f32], delta: &[f32], n_in: usize, n_out: usize, out: &mut [f32]) {
+/// entry a [`kernel::dot`] of a weight row with a `δ` row (bit-identical): with `TILES`
+/// (AVX, and the AVX2 form of [`isa::run`]) pairs of rows in 2 × 4 tiles (eight independent
+/// accumulators instead of one dependent chain per dot), elsewhere and for an odd last row
+/// one dot per entry.
+#[inline(always)]
+fn input_gradient<const TILES: bool>(
+    wt: &[f32],
+    delta: &[f32],
+    n_in: usize,
+    n_out: usize,
+    out: &mut [f32],
+) {
     let (ni, no) = (n_in.max(1), n_out.max(1));
     let mut pairs = 0usize;
-    if DOT_TILES {
+    if TILES {
         let d2 = delta.chunks_exact(no.saturating_mul(2));
         for (d, o) in d2.zip(out.chunks_exact_mut(ni.saturating_mul(2))) {
             input_gradient_pair(wt, d, n_out, o);
@@ -1012,30 +1047,31 @@ fn input_gradient(wt: &[f32], delta: &[f32], n_in: usize, n_out: usize, out: &mu
 /// Lane `l` of [`kernel::dot`]'s order for `R` rows × `C` inputs: `Σ_{j ≡ l mod 8, j < n}
 /// d_r[j] · panel[j·PANEL + c0 + c]`, `j` ascending, from `0` — what `dot` accumulates in its
 /// lane `l` (element `j` goes to lane `j mod 8`, the tail included). One accumulator per
-/// entry, vectorised across the `C` inputs. Bounded by `n / 8 + 1` steps.
+/// entry, vectorised across the `C` inputs. Bounded by `n / 8 + 1` steps (`n` cut to the
+/// shortest row).
 #[inline(always)]
 fn lane_sums<const R: usize, const C: usize>(
     panel: &[f32],
     c0: usize,
-    d: &[&[f32]; R],
+    d: [&[f32]; R],
     n: usize,
     l: usize,
 ) -> [[f32; C]; R] {
     let mut a = [[0.0f32; C]; R];
-    let steps = n.saturating_sub(l).div_ceil(kernel::LANES);
-    let wrows = panel
-        .get(l * PANEL..)
-        .unwrap_or(&[])
-        .chunks(kernel::LANES * PANEL);
-    for (m, wr) in wrows.take(steps).enumerate() {
-        let w = chunk::<C>(wr, c0);
-        let j = l + kernel::LANES * m;
+    // Every row cut to the common length: `min` proves the cuts, and the cuts let LLVM keep
+    // the accumulators in registers (measured 1.6x faster than unchecked-length rows).
+    let n = d.iter().fold(n, |m, s| m.min(s.len()));
+    let d: [&[f32]; R] = core::array::from_fn(|r| d[r].get(..n).unwrap_or(&[]));
+    let mut j = l;
+    while j < n {
+        let w = chunk::<C>(panel, j * PANEL + c0);
         let v: [f32; R] = core::array::from_fn(|r| d[r].get(j).copied().unwrap_or(0.0));
         for r in 0..R {
             for c in 0..C {
                 a[r][c] += v[r] * w[c];
             }
         }
+        j += kernel::LANES;
     }
     a
 }
@@ -1088,7 +1124,7 @@ fn input_gradient_packed<const R: usize, const C: usize>(
                     let kr = (k + r).min(rows - 1);
                     delta.get(kr * no..kr * no + n_out).unwrap_or(&[])
                 });
-                let lane = |l| lane_sums::<R, C>(panel, c0, &d, n_out, l);
+                let lane = |l| lane_sums::<R, C>(panel, c0, d, n_out, l);
                 let t = add_tiles(
                     add_tiles(add_tiles(lane(0), lane(4)), add_tiles(lane(2), lane(6))),
                     add_tiles(add_tiles(lane(1), lane(5)), add_tiles(lane(3), lane(7))),
@@ -1693,6 +1729,19 @@ mod tests {
                     bits(&gw),
                     bits(&gw_ref),
                     "dW {rows}x{n_in}x{n_out} form {form}"
+                );
+                let mut dx = vec![f32::NAN; rows * n_in];
+                go(Product::InputGradientDots {
+                    wt: &wt,
+                    delta: &delta,
+                    n_in,
+                    n_out,
+                    out: &mut dx,
+                });
+                assert_eq!(
+                    bits(&dx),
+                    bits(&dx_ref),
+                    "dx dots {rows}x{n_in}x{n_out} form {form}"
                 );
                 let mut dx = vec![f32::NAN; rows * n_in];
                 go(Product::InputGradient {
