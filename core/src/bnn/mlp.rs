@@ -623,12 +623,12 @@ pub const fn backward_scratch(shape: &MlpShape, rows: usize) -> usize {
 }
 
 // The input gradient from panel-packed transposed weights ([`PackedWeights`], panels of
-// `PANEL` inputs on every target): tiles of `IG_ROWS` rows × `IG_COLS` inputs, one
-// accumulator per entry and lane of `kernel::dot`'s order (`input_gradient_packed`). Per
-// target so that the `IG_ROWS · IG_COLS` accumulators fit the vector registers, measured
-// on the 100 × 200 × 200 layer (docs/bench-imitation.md): AVX 4 × 16 (8 ymm, 30 GMAC/s
-// against 15 for the earlier 8-lane panels), SSE2 6 × 8 (12 xmm, 13 against 10), one entry
-// at a time on scalar FPUs. The bits do not depend on the tile.
+// `PANEL` inputs on every target, used for layers of under `PACKED_BELOW` outputs): tiles of
+// `IG_ROWS` rows × `IG_COLS` inputs, one accumulator per entry and lane of `kernel::dot`'s
+// order (`input_gradient_packed`). Per target so that the `IG_ROWS · IG_COLS` accumulators
+// fit the vector registers (measured alone on 100 × 200 × 200: AVX 4 × 16, 8 ymm, 30
+// GMAC/s; SSE2 6 × 8, 12 xmm, 13 GMAC/s); one entry at a time on scalar FPUs. The bits do
+// not depend on the tile.
 #[cfg(target_feature = "avx")]
 const IG_ROWS: usize = 4;
 #[cfg(target_feature = "avx")]
