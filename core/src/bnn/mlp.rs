@@ -413,92 +413,101 @@ fn affine<const W: usize>(
     }
 }
 
-/// One dense-layer matrix product, run by [`isa::run`] in the target's widths or in AVX2's
-/// (the same bits: the widths only block the work, every sum keeps its order).
-enum Product<'a> {
-    /// `y = b + x Wᵀ` ([`affine`]).
-    Affine {
-        wt: &'a [f32],
-        bias: &'a [f32],
-        x: &'a [f32],
-        n_in: usize,
-        n_out: usize,
-        y: &'a mut [f32],
-    },
-    /// `∂W += Xᵀ Δ` ([`grad_weights`]).
-    GradWeights {
-        input: &'a [f32],
-        delta: &'a [f32],
-        n_in: usize,
-        n_out: usize,
-        gw: &'a mut [f32],
-    },
-    /// `∂x = Δ W` from the weights ([`input_gradient`]).
-    InputGradientDots {
-        wt: &'a [f32],
-        delta: &'a [f32],
-        n_in: usize,
-        n_out: usize,
-        out: &'a mut [f32],
-    },
-    /// `∂x = Δ W` from packed weights ([`input_gradient_packed`]).
-    InputGradient {
-        packed: &'a [f32],
-        delta: &'a [f32],
-        n_in: usize,
-        n_out: usize,
-        out: &'a mut [f32],
-    },
+// The dense-layer matrix products as [`Wide`] computations, run by [`isa::run`] in the
+// target's widths or in AVX2's (the same bits: the widths only block the work, every sum
+// keeps its order). One type per product, so that each `isa::run` instance holds one kernel
+// (the flash of the Cortex-M builds).
+
+/// `y = b + x Wᵀ` ([`affine`]).
+struct Affine<'a> {
+    wt: &'a [f32],
+    bias: &'a [f32],
+    x: &'a [f32],
+    n_in: usize,
+    n_out: usize,
+    y: &'a mut [f32],
 }
 
-impl Product<'_> {
-    /// The product with `W`-wide output blocks, `R × C` packed input-gradient tiles and
-    /// (`T`) 2 × 4 dot tiles.
+impl Affine<'_> {
     #[inline(always)]
-    fn compute<const W: usize, const R: usize, const C: usize, const T: bool>(self) {
-        match self {
-            Product::Affine {
-                wt,
-                bias,
-                x,
-                n_in,
-                n_out,
-                y,
-            } => affine::<W>(wt, bias, x, n_in, n_out, y),
-            Product::GradWeights {
-                input,
-                delta,
-                n_in,
-                n_out,
-                gw,
-            } => grad_weights::<W>(input, delta, n_in, n_out, gw),
-            Product::InputGradientDots {
-                wt,
-                delta,
-                n_in,
-                n_out,
-                out,
-            } => input_gradient::<T>(wt, delta, n_in, n_out, out),
-            Product::InputGradient {
-                packed,
-                delta,
-                n_in,
-                n_out,
-                out,
-            } => input_gradient_packed::<R, C>(packed, delta, n_in, n_out, out),
+    fn go<const W: usize>(self) {
+        affine::<W>(self.wt, self.bias, self.x, self.n_in, self.n_out, self.y)
+    }
+}
+
+impl Wide for Affine<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn portable(self) {
+        self.go::<CB>()
+    }
+    #[inline(always)]
+    fn wide(self) {
+        self.go::<CB_WIDE>()
+    }
+}
+
+/// `∂W += Xᵀ Δ` ([`grad_weights`]).
+struct GradWeights<'a> {
+    input: &'a [f32],
+    delta: &'a [f32],
+    n_in: usize,
+    n_out: usize,
+    gw: &'a mut [f32],
+}
+
+impl GradWeights<'_> {
+    #[inline(always)]
+    fn go<const W: usize>(self) {
+        grad_weights::<W>(self.input, self.delta, self.n_in, self.n_out, self.gw)
+    }
+}
+
+impl Wide for GradWeights<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn portable(self) {
+        self.go::<CB>()
+    }
+    #[inline(always)]
+    fn wide(self) {
+        self.go::<CB_WIDE>()
+    }
+}
+
+/// `∂x = Δ W`: from the weights ([`input_gradient`]) or, with `packed`, from one layer's
+/// block of [`PackedWeights`] ([`input_gradient_packed`]).
+struct InputGradient<'a> {
+    wt: &'a [f32],
+    packed: Option<&'a [f32]>,
+    delta: &'a [f32],
+    n_in: usize,
+    n_out: usize,
+    out: &'a mut [f32],
+}
+
+impl InputGradient<'_> {
+    /// With `R × C` packed tiles or (`T`) 2 × 4 dot tiles.
+    #[inline(always)]
+    fn go<const R: usize, const C: usize, const T: bool>(self) {
+        match self.packed {
+            Some(p) => {
+                input_gradient_packed::<R, C>(p, self.delta, self.n_in, self.n_out, self.out)
+            }
+            None => input_gradient::<T>(self.wt, self.delta, self.n_in, self.n_out, self.out),
         }
     }
 }
 
-impl Wide for Product<'_> {
+impl Wide for InputGradient<'_> {
     type Output = ();
     #[inline(always)]
     fn portable(self) {
-        self.compute::<CB, IG_ROWS, IG_COLS, DOT_TILES>()
+        self.go::<IG_ROWS, IG_COLS, DOT_TILES>()
     }
     #[inline(always)]
     fn wide(self) {
-        self.compute::<CB_WIDE, IG_ROWS_WIDE, IG_COLS_WIDE, true>()
+        self.go::<IG_ROWS_WIDE, IG_COLS_WIDE, true>()
     }
 }
 
@@ -560,7 +569,7 @@ pub fn forward(
             let in_off = shape.act_offset(l - 1, rows);
             before.get(in_off..in_off + rows * n_in).unwrap_or(&[])
         };
-        isa::run(Product::Affine {
+        isa::run(Affine {
             wt,
             bias,
             x: input,
@@ -909,7 +918,7 @@ fn backward_impl(
                 .split_at_mut_checked(n_in * n_out)
                 .unwrap_or((&mut [], &mut []));
             if BLOCKED_GRAD_W {
-                isa::run(Product::GradWeights {
+                isa::run(GradWeights {
                     input,
                     delta,
                     n_in,
@@ -944,22 +953,14 @@ fn backward_impl(
             // Packed lane tiles for narrow outputs (the heads: dots of under 32 floats are
             // mostly tail), 2 × 4 dot tiles over the weight rows otherwise (measured faster
             // there, docs/bench-imitation.md); the same bits.
-            match packed {
-                Some(p) if n_out < PACKED_BELOW => isa::run(Product::InputGradient {
-                    packed: p.layer(l),
-                    delta,
-                    n_in,
-                    n_out,
-                    out,
-                }),
-                _ => isa::run(Product::InputGradientDots {
-                    wt,
-                    delta,
-                    n_in,
-                    n_out,
-                    out,
-                }),
-            }
+            isa::run(InputGradient {
+                wt,
+                packed: packed.filter(|_| n_out < PACKED_BELOW).map(|p| p.layer(l)),
+                delta,
+                n_in,
+                n_out,
+                out,
+            });
         }
         if l > 0 {
             if let (Some(c), Some(nx)) = (cur.get_mut(..rows * n_in), next.get(..rows * n_in)) {
@@ -1698,59 +1699,75 @@ mod tests {
             let mut buf = vec![0.0f32; packed_floats(&shape)];
             let packed = PackedWeights::pack(&shape, &params, &mut buf).unwrap();
             for form in 0..3 {
-                let go = |p: Product| match form {
-                    0 => p.portable(),
-                    1 => p.wide(),
-                    _ => isa::run(p),
-                };
+                fn go<K: Wide<Output = ()>>(form: usize, k: K) {
+                    match form {
+                        0 => k.portable(),
+                        1 => k.wide(),
+                        _ => isa::run(k),
+                    }
+                }
                 let mut y = vec![f32::NAN; rows * n_out];
-                go(Product::Affine {
-                    wt: &wt,
-                    bias: &bias,
-                    x: &x,
-                    n_in,
-                    n_out,
-                    y: &mut y,
-                });
+                go(
+                    form,
+                    Affine {
+                        wt: &wt,
+                        bias: &bias,
+                        x: &x,
+                        n_in,
+                        n_out,
+                        y: &mut y,
+                    },
+                );
                 assert_eq!(
                     bits(&y),
                     bits(&y_ref),
                     "forward {rows}x{n_in}x{n_out} form {form}"
                 );
                 let mut gw = g0.clone();
-                go(Product::GradWeights {
-                    input: &x,
-                    delta: &delta,
-                    n_in,
-                    n_out,
-                    gw: &mut gw,
-                });
+                go(
+                    form,
+                    GradWeights {
+                        input: &x,
+                        delta: &delta,
+                        n_in,
+                        n_out,
+                        gw: &mut gw,
+                    },
+                );
                 assert_eq!(
                     bits(&gw),
                     bits(&gw_ref),
                     "dW {rows}x{n_in}x{n_out} form {form}"
                 );
                 let mut dx = vec![f32::NAN; rows * n_in];
-                go(Product::InputGradientDots {
-                    wt: &wt,
-                    delta: &delta,
-                    n_in,
-                    n_out,
-                    out: &mut dx,
-                });
+                go(
+                    form,
+                    InputGradient {
+                        wt: &wt,
+                        packed: None,
+                        delta: &delta,
+                        n_in,
+                        n_out,
+                        out: &mut dx,
+                    },
+                );
                 assert_eq!(
                     bits(&dx),
                     bits(&dx_ref),
                     "dx dots {rows}x{n_in}x{n_out} form {form}"
                 );
                 let mut dx = vec![f32::NAN; rows * n_in];
-                go(Product::InputGradient {
-                    packed: packed.layer(0),
-                    delta: &delta,
-                    n_in,
-                    n_out,
-                    out: &mut dx,
-                });
+                go(
+                    form,
+                    InputGradient {
+                        wt: &wt,
+                        packed: Some(packed.layer(0)),
+                        delta: &delta,
+                        n_in,
+                        n_out,
+                        out: &mut dx,
+                    },
+                );
                 assert_eq!(
                     bits(&dx),
                     bits(&dx_ref),
