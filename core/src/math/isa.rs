@@ -19,8 +19,9 @@
 //! **The only `unsafe` of consim-core** (DESIGN.md section 3, invariant 4, amended): calling
 //! a `#[target_feature]` function from code compiled without that feature is `unsafe` in
 //! Rust, because running AVX2 instructions on a CPU without them is undefined behaviour.
-//! The two blocks below are sound because the call is made only after `cpuid` reported
-//! AVX2 and OSXSAVE and `xgetbv` reported that the OS saves the SSE and AVX register state.
+//! The call below is sound because it is made only after `cpuid` reported AVX2 and OSXSAVE
+//! and `xgetbv` reported that the OS saves the SSE and AVX register state; the three blocks
+//! of the check itself (`cpuid` twice, `xgetbv` once) state their own conditions.
 //! Builds that already assume AVX2 (`-C target-cpu=native`, `x86-64-v3`), other
 //! architectures (Cortex-M, AArch64) and Miri compile none of this and run the portable form.
 #![allow(unsafe_code)]
