@@ -94,7 +94,7 @@ fn non_fused_peak_gmacs() -> f64 {
             })
             .map_or(f64::NAN, |mhz| mhz / 1e3)
     });
-    let lanes = if cfg!(target_feature = "avx") || consim_core::math::isa::wide_available() {
+    let lanes = if cfg!(target_feature = "avx") {
         8.0
     } else {
         4.0
@@ -105,10 +105,8 @@ fn non_fused_peak_gmacs() -> f64 {
 fn main() {
     eprintln!(
         "matrix kernels: {}",
-        if cfg!(target_feature = "avx2") {
-            "AVX2 (compile time)"
-        } else if consim_core::math::isa::wide_available() {
-            "AVX2 (run-time dispatch)"
+        if consim_core::math::isa::WIDE {
+            "AVX2 widths (the build assumes AVX2)"
         } else {
             "portable (target widths)"
         }

@@ -30,8 +30,7 @@
 //! assert!(math::kernel::dot(&w, &w) <= 1.0);
 //! ```
 #![cfg_attr(not(test), no_std)]
-// `deny`, not `forbid`: `math::isa` alone allows the two `unsafe` calls of the AVX2 dispatch.
-#![deny(unsafe_code)]
+#![forbid(unsafe_code)]
 #![deny(missing_docs)]
 // Numerical kernels index several arrays with one loop variable; iterator chains read worse.
 #![allow(clippy::needless_range_loop)]

@@ -20,9 +20,9 @@
 //! sums combined in its tree, the same bits, vectorised across inputs — the policy gradient
 //! of thesis section 4.4 packs both nets once per pass).
 //!
-//! **Instruction set.** On x86-64 the matrix products run through [`isa::run`]: with AVX2
-//! when the CPU has it, even in a default (SSE2) build, with the same bits (the widths only
-//! block the work).
+//! **Instruction set.** The matrix products run through [`isa::run`]: in AVX2's block widths
+//! when the build assumes AVX2 (`-C target-cpu=native`), else in 128-bit widths, with the same
+//! bits (the widths only block the work).
 //!
 //! Dropout masks are `0` or `1/(1 − p)` ("inverted" dropout, so the mean activation is
 //! unchanged) and are supplied by the caller: drawn once per particle and kept (PEGASUS,
@@ -1649,8 +1649,8 @@ mod tests {
     }
 
     /// The three matrix products in the target's widths ([`Wide::portable`]), in AVX2's
-    /// ([`Wide::wide`], compiled for the target) and through [`isa::run`] (with AVX2 enabled
-    /// when the CPU has it) give the same bits as plain index-order / `dot`-order loops.
+    /// ([`Wide::wide`], compiled for the target) and through [`isa::run`] give the same bits as
+    /// plain index-order / `dot`-order loops.
     #[test]
     fn wide_and_portable_kernels_agree_bitwise() {
         let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
@@ -1774,10 +1774,6 @@ mod tests {
                     "dx {rows}x{n_in}x{n_out} form {form}"
                 );
             }
-        }
-        #[cfg(all(target_arch = "x86_64", not(target_feature = "avx2")))]
-        if !isa::wide_available() {
-            std::eprintln!("this CPU has no AVX2: the run-time form was the portable one");
         }
     }
 
