@@ -15,6 +15,7 @@
 pub mod acquisition;
 pub mod candidates;
 pub mod choice;
+pub mod choice_synthesis;
 pub mod dpp;
 
 pub use acquisition::{
@@ -28,6 +29,10 @@ pub use candidates::{
 pub use choice::{
     answer_count, choice_information, choice_information_gradient, greedy_choice, ChoiceKind,
     MAX_RANKING_OPTIONS,
+};
+pub use choice_synthesis::{
+    synthesize_choice, ChoiceBuffers, ChoiceSynthesisReport, ChoiceSynthesisScratch, ChoiceWork,
+    MAX_CHOICE_VARIABLES,
 };
 pub use dpp::{dpp_pairs, DppConfig, MAX_DPP_POOL};
 pub mod adjoint;

@@ -609,7 +609,7 @@ pub fn to_decision(lower: &[f32], upper: &[f32], t: &[f32], x: &mut [f32]) {
 
 /// The box of the search variables: `[0, 1]` for a free decision variable, `[0, 0]` for a
 /// fixed one (`lower = upper`); `n` values each.
-fn unit_box(lower: &[f32], upper: &[f32], lo: &mut [f32], hi: &mut [f32]) {
+pub(crate) fn unit_box(lower: &[f32], upper: &[f32], lo: &mut [f32], hi: &mut [f32]) {
     for (((a, b), &l), &u) in lo.iter_mut().zip(hi.iter_mut()).zip(lower).zip(upper) {
         *a = 0.0;
         *b = if u > l { 1.0 } else { 0.0 };
@@ -617,16 +617,20 @@ fn unit_box(lower: &[f32], upper: &[f32], lo: &mut [f32], hi: &mut [f32]) {
 }
 
 /// `−J` and `−∇J` over the search variables `t` ([`to_decision`]; `∂/∂t_i = (u_i − l_i)
-/// ∂/∂x_i`), the objective [`synthesize`] hands to the optimiser.
-struct Normalised<'p, 'w, 's> {
-    problem: &'p mut SynthesisProblem<'w, 's>,
+/// ∂/∂x_i`) of a problem `P` (`−J`, `−∇J` over the decision vector), the objective
+/// [`search`] hands to the optimiser.
+struct Normalised<'p, P: Objective> {
+    /// The problem over the decision vector.
+    problem: &'p mut P,
+    /// Lower bounds of the decision vector.
     lower: &'p [f32],
+    /// Upper bounds of the decision vector.
     upper: &'p [f32],
-    /// Storage of the decision vector of one evaluation.
-    x: &'p mut [f32; MAX_VARIABLES],
+    /// Storage of the decision vector of one evaluation (at least `t.len()` floats).
+    x: &'p mut [f32],
 }
 
-impl Objective for Normalised<'_, '_, '_> {
+impl<P: Objective> Objective for Normalised<'_, P> {
     fn eval(&mut self, t: &[f32], grad: &mut [f32]) -> Result<f32> {
         let x = self.x.get_mut(..t.len()).ok_or(Error::CapacityExceeded)?;
         to_decision(self.lower, self.upper, t, x);
@@ -704,6 +708,43 @@ fn prepare_in<'w, 's>(
     ego.validate()?;
     let k = cfg.intervals as usize;
     let n = STATE_DIM + 2 * ACTION_DIM * k;
+    let start = decision_box(cfg, &ego, n, lower, upper);
+    let features = FeatureMap::new(FeatureConfig::with_speed_limit(wc.speed_limit))?;
+    let (steps_a, steps_b, npc, psi_buf) = work.split(h)?;
+    simulate_npc(world, &start, npc)?;
+    Ok((
+        SynthesisProblem {
+            params: p,
+            road: world.road(),
+            features,
+            objective: cfg.objective,
+            segments: cfg.segments as usize,
+            segment_ends: cfg.segment_ends,
+            intervals: k,
+            set: *set,
+            steps_a,
+            steps_b,
+            npc,
+            psi_buf,
+            joint,
+        },
+        start,
+        h,
+    ))
+}
+
+/// The box of a decision vector `[x_0 (4), controls (n − 4)]` (module documentation,
+/// *Parameterisation*) into the first `n` entries of `lower`/`upper` (the rest zero): the
+/// start box of `cfg` (or the ego state `ego`, fixed) and the control bounds `[δ, a]`
+/// repeated; returns the first start's state (`ego` projected into the start box).
+pub(crate) fn decision_box(
+    cfg: &SynthesisConfig,
+    ego: &State,
+    n: usize,
+    lower: &mut [f32],
+    upper: &mut [f32],
+) -> State {
+    let ego = *ego;
     lower.fill(0.0);
     upper.fill(0.0);
     let start = if cfg.optimize_start {
@@ -739,11 +780,20 @@ fn prepare_in<'w, 's>(
         *l = cl.get(c).copied().unwrap_or(0.0);
         *u = cu.get(c).copied().unwrap_or(0.0);
     }
-    let features = FeatureMap::new(FeatureConfig::with_speed_limit(wc.speed_limit))?;
-    let (steps_a, steps_b, npc, psi_buf) = work.split(h)?;
+    start
+}
+
+/// The NPC of a query, simulated once from the world's NPC against the nominal ego (`start`,
+/// zero controls; module documentation, *NPC*): its states after each step into `npc`
+/// (`4` floats per step, `npc.len() / 4` steps).
+///
+/// # Errors
+/// [`Error::NonFinite`] for a non-finite NPC state.
+pub(crate) fn simulate_npc(world: &World, start: &State, npc: &mut [f32]) -> Result<()> {
+    let (wc, p) = (world.config(), world.config().vehicle);
     // The NPC, once: against the nominal ego (start state, zero controls).
     let mut car = *world.npc();
-    let mut nominal = start;
+    let mut nominal = *start;
     for q in npc.chunks_exact_mut(STATE_DIM) {
         car = car.step(
             world.npc_route(),
@@ -758,25 +808,7 @@ fn prepare_in<'w, 's>(
         s.validate()?;
         q.iter_mut().zip(s.to_array()).for_each(|(o, v)| *o = v);
     }
-    Ok((
-        SynthesisProblem {
-            params: p,
-            road: world.road(),
-            features,
-            objective: cfg.objective,
-            segments: cfg.segments as usize,
-            segment_ends: cfg.segment_ends,
-            intervals: k,
-            set: *set,
-            steps_a,
-            steps_b,
-            npc,
-            psi_buf,
-            joint,
-        },
-        start,
-        h,
-    ))
+    Ok(())
 }
 
 /// Caller buffers receiving a synthesised pair (see [`QueryPair`] for the layout): per
@@ -865,36 +897,57 @@ pub fn synthesize_into(
 /// The L-BFGS workspace of a synthesis (`(2·6 + 7)·44` floats, about 3.5 KiB).
 pub type SynthesisLbfgs = Lbfgs<MAX_VARIABLES, HISTORY>;
 
-/// The optimiser's state of one synthesis (about 10.2 KB: the L-BFGS workspace, the box of
-/// the decision vector and the unit box, the optimiser's point and decision vectors, and the
-/// joint-information objective's arrays), which [`synthesize_into_with`] takes from its
-/// caller so that it need not be on the stack. Its content between calls is scratch.
+/// The state of one search over at most `N` decision variables ([`search`]): the L-BFGS
+/// workspace, the box of the decision vector and the unit box, the optimiser's point and
+/// decision vectors (`(2·6 + 7 + 7)·N` floats and `N` flags). Content between calls is
+/// scratch.
+#[derive(Clone, Debug)]
+pub struct SearchScratch<const N: usize> {
+    lbfgs: Lbfgs<N, HISTORY>,
+    lower: [f32; N],
+    upper: [f32; N],
+    eval_x: [f32; N],
+    unit_lower: [f32; N],
+    unit_upper: [f32; N],
+    t: [f32; N],
+    x: [f32; N],
+}
+
+impl<const N: usize> SearchScratch<N> {
+    /// An all-zero scratch (all zero bits, so writing it is a memset).
+    pub const BLANK: SearchScratch<N> = SearchScratch {
+        lbfgs: Lbfgs::BLANK,
+        lower: [0.0; N],
+        upper: [0.0; N],
+        eval_x: [0.0; N],
+        unit_lower: [0.0; N],
+        unit_upper: [0.0; N],
+        t: [0.0; N],
+        x: [0.0; N],
+    };
+
+    /// The box of the decision vector, to be filled before [`search`].
+    pub(crate) fn decision_box(&mut self) -> (&mut [f32; N], &mut [f32; N]) {
+        (&mut self.lower, &mut self.upper)
+    }
+}
+
+/// The optimiser's state of one synthesis (about 10.2 KB: the [`SearchScratch`] of
+/// [`MAX_VARIABLES`] and the joint-information objective's arrays), which
+/// [`synthesize_into_with`] takes from its caller so that it need not be on the stack. Its
+/// content between calls is scratch.
 #[derive(Clone, Debug)]
 pub struct SynthesisScratch {
-    lbfgs: SynthesisLbfgs,
+    search: SearchScratch<MAX_VARIABLES>,
     joint: JointScratch,
-    lower: [f32; MAX_VARIABLES],
-    upper: [f32; MAX_VARIABLES],
-    eval_x: [f32; MAX_VARIABLES],
-    unit_lower: [f32; MAX_VARIABLES],
-    unit_upper: [f32; MAX_VARIABLES],
-    t: [f32; MAX_VARIABLES],
-    x: [f32; MAX_VARIABLES],
 }
 
 impl SynthesisScratch {
     /// An all-zero scratch (place it where it is needed, e.g. in caller memory; all zero
     /// bits, so writing it is a memset).
     pub const BLANK: SynthesisScratch = SynthesisScratch {
-        lbfgs: SynthesisLbfgs::BLANK,
+        search: SearchScratch::BLANK,
         joint: JointScratch::BLANK,
-        lower: [0.0; MAX_VARIABLES],
-        upper: [0.0; MAX_VARIABLES],
-        eval_x: [0.0; MAX_VARIABLES],
-        unit_lower: [0.0; MAX_VARIABLES],
-        unit_upper: [0.0; MAX_VARIABLES],
-        t: [0.0; MAX_VARIABLES],
-        x: [0.0; MAX_VARIABLES],
     };
 }
 
@@ -914,53 +967,15 @@ pub fn synthesize_into_with(
     scratch: &mut SynthesisScratch,
 ) -> Result<SynthesisReport> {
     let SynthesisScratch {
-        lbfgs,
+        search: state,
         joint,
-        lower: lower_buf,
-        upper: upper_buf,
-        eval_x,
-        unit_lower,
-        unit_upper,
-        t: tbuf,
-        x: xbuf,
     } = scratch;
+    let (lower_buf, upper_buf) = state.decision_box();
     let (mut problem, _first_start, h) =
         prepare_in(world, set, cfg, work, lower_buf, upper_buf, Some(joint))?;
     let n = problem.dimension();
     out.check(h)?;
-    let lower = lower_buf.get(..n).ok_or(Error::CapacityExceeded)?;
-    let upper = upper_buf.get(..n).ok_or(Error::CapacityExceeded)?;
-    lbfgs.reset(cfg.lbfgs)?;
-    let mut rng = Rng::stream(cfg.seed, StreamId::QUERY);
-    let ms = MultiStartConfig {
-        starts: cfg.starts,
-        total_evaluations: cfg.evaluations,
-    };
-    for b in [&mut *unit_lower, &mut *unit_upper, &mut *tbuf, &mut *xbuf] {
-        b.fill(0.0);
-    }
-    let t_lower = unit_lower.get_mut(..n).ok_or(Error::CapacityExceeded)?;
-    let t_upper = unit_upper.get_mut(..n).ok_or(Error::CapacityExceeded)?;
-    unit_box(lower, upper, t_lower, t_upper);
-    let t = tbuf.get_mut(..n).ok_or(Error::CapacityExceeded)?;
-    let mut normalised = Normalised {
-        problem: &mut problem,
-        lower,
-        upper,
-        x: eval_x,
-    };
-    let report = multistart(
-        lbfgs,
-        &mut normalised,
-        &mut rng,
-        &ms,
-        None,
-        t_lower,
-        t_upper,
-        t,
-    )?;
-    let x = xbuf.get_mut(..n).ok_or(Error::CapacityExceeded)?;
-    to_decision(lower, upper, t, x);
+    let (report, x) = search(&mut problem, state, cfg, n)?;
     // Re-run the best point to fill the per-step records.
     let value = problem.value(x, None)?;
     let k = cfg.intervals as usize;
@@ -982,28 +997,7 @@ pub fn synthesize_into_with(
         .zip(phi)
         .zip(totals.iter_mut())
     {
-        let (s0, rest) = st
-            .split_at_mut_checked(STATE_DIM)
-            .ok_or(Error::BufferTooSmall)?;
-        s0.iter_mut()
-            .zip(start.to_array())
-            .for_each(|(o, v)| *o = v);
-        let rows = steps
-            .chunks_exact(STEP_FLOATS)
-            .zip(rest.chunks_exact_mut(STATE_DIM))
-            .zip(co.chunks_exact_mut(ACTION_DIM))
-            .zip(ph.chunks_exact_mut(FEATURES))
-            .enumerate();
-        for (t, (((rec, so), uo), po)) in rows {
-            so.iter_mut().zip(rec).for_each(|(o, v)| *o = *v);
-            let uk = super::adjoint::control(u, interval_of(t, h, k)).to_array();
-            uo.iter_mut().zip(uk).for_each(|(o, v)| *o = v);
-            let f = rec.get(STATE_DIM..STATE_DIM + FEATURES).unwrap_or(&[]);
-            for ((o, v), tot) in po.iter_mut().zip(f).zip(total.iter_mut()) {
-                *o = *v;
-                *tot += *v;
-            }
-        }
+        *total = write_trajectory(steps, &start, u, k, st, co, ph)?;
     }
     npc.iter_mut()
         .zip(problem.npc.iter())
@@ -1024,6 +1018,112 @@ pub fn synthesize_into_with(
     })
 }
 
+/// Writes one synthesised trajectory from its step records `steps` (`H` records of
+/// [`STEP_FLOATS`]; [`rollout`]) and its `2K` controls `u`: the states `x_0 = start,
+/// x_1..x_H` to `states` (`(H+1)·4`), the piecewise-constant control of each step to
+/// `controls` (`H·2`) and the per-step features to `phi` (`H·5`); returns `Φ = Σ_t φ_t`
+/// summed in step order.
+///
+/// # Errors
+/// [`Error::BufferTooSmall`] if `states` has fewer than 4 floats (shorter buffers are
+/// written as far as they go: the callers check them first).
+pub(crate) fn write_trajectory(
+    steps: &[f32],
+    start: &State,
+    u: &[f32],
+    k: usize,
+    states: &mut [f32],
+    controls: &mut [f32],
+    phi: &mut [f32],
+) -> Result<[f32; FEATURES]> {
+    let h = steps.len() / STEP_FLOATS;
+    let mut total = [0.0f32; FEATURES];
+    let (s0, rest) = states
+        .split_at_mut_checked(STATE_DIM)
+        .ok_or(Error::BufferTooSmall)?;
+    s0.iter_mut()
+        .zip(start.to_array())
+        .for_each(|(o, v)| *o = v);
+    let rows = steps
+        .chunks_exact(STEP_FLOATS)
+        .zip(rest.chunks_exact_mut(STATE_DIM))
+        .zip(controls.chunks_exact_mut(ACTION_DIM))
+        .zip(phi.chunks_exact_mut(FEATURES))
+        .enumerate();
+    for (t, (((rec, so), uo), po)) in rows {
+        so.iter_mut().zip(rec).for_each(|(o, v)| *o = *v);
+        let uk = super::adjoint::control(u, interval_of(t, h, k)).to_array();
+        uo.iter_mut().zip(uk).for_each(|(o, v)| *o = v);
+        let f = rec.get(STATE_DIM..STATE_DIM + FEATURES).unwrap_or(&[]);
+        for ((o, v), tot) in po.iter_mut().zip(f).zip(total.iter_mut()) {
+            *o = *v;
+            *tot += *v;
+        }
+    }
+    Ok(total)
+}
+
+/// The search of a synthesis (module documentation, *Search*): multi-start L-BFGS of
+/// `problem` (`−J`, `−∇J` over the decision vector of `n` values) over the normalised
+/// variables of the box in `state` ([`SearchScratch::decision_box`]), with `cfg`'s starts,
+/// budget, seed and L-BFGS settings; returns the report and the best decision vector (in
+/// `state`). The rest of `state` is reset here.
+///
+/// # Errors
+/// As [`crate::optim::multistart()`]; [`Error::CapacityExceeded`] for `n > N`.
+#[inline(always)] // one frame, as before it served two callers (M4F stack budget)
+pub(crate) fn search<'s, P: Objective, const N: usize>(
+    problem: &mut P,
+    state: &'s mut SearchScratch<N>,
+    cfg: &SynthesisConfig,
+    n: usize,
+) -> Result<(MultiStartReport, &'s [f32])> {
+    let SearchScratch {
+        lbfgs,
+        lower: lower_buf,
+        upper: upper_buf,
+        eval_x,
+        unit_lower,
+        unit_upper,
+        t: tbuf,
+        x: xbuf,
+    } = state;
+    let lower = lower_buf.get(..n).ok_or(Error::CapacityExceeded)?;
+    let upper = upper_buf.get(..n).ok_or(Error::CapacityExceeded)?;
+    lbfgs.reset(cfg.lbfgs)?;
+    let mut rng = Rng::stream(cfg.seed, StreamId::QUERY);
+    let ms = MultiStartConfig {
+        starts: cfg.starts,
+        total_evaluations: cfg.evaluations,
+    };
+    for b in [&mut *unit_lower, &mut *unit_upper, &mut *tbuf, &mut *xbuf] {
+        b.fill(0.0);
+    }
+    let t_lower = unit_lower.get_mut(..n).ok_or(Error::CapacityExceeded)?;
+    let t_upper = unit_upper.get_mut(..n).ok_or(Error::CapacityExceeded)?;
+    unit_box(lower, upper, t_lower, t_upper);
+    let t = tbuf.get_mut(..n).ok_or(Error::CapacityExceeded)?;
+    let mut normalised = Normalised {
+        problem,
+        lower,
+        upper,
+        x: eval_x,
+    };
+    let report = multistart(
+        lbfgs,
+        &mut normalised,
+        &mut rng,
+        &ms,
+        None,
+        t_lower,
+        t_upper,
+        t,
+    )?;
+    let x = xbuf.get_mut(..n).ok_or(Error::CapacityExceeded)?;
+    to_decision(lower, upper, t, x);
+    Ok((report, x))
+}
+
 /// [`synthesize`] with the samples, weights and β of a [`Posterior`].
 ///
 /// # Errors
@@ -1039,7 +1139,7 @@ pub fn synthesize_for(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::features::Features;
     use crate::optim::{check_gradient, draw_start, Stencil};
@@ -1048,7 +1148,7 @@ mod tests {
     use std::vec::Vec;
 
     /// `m` samples uniform in the unit ball's cube, normalised, equal weights.
-    fn posterior(m: usize, seed: u64) -> (Vec<f32>, Vec<f32>) {
+    pub(crate) fn posterior(m: usize, seed: u64) -> (Vec<f32>, Vec<f32>) {
         let mut rng = Rng::stream(seed, StreamId::USER_DEFINED);
         let mut s = Vec::new();
         for _ in 0..m {
@@ -1063,13 +1163,13 @@ mod tests {
         SampleSet::new(s, wt, FEATURES, 1.0).unwrap()
     }
 
-    fn world(sc: Scenario) -> World {
+    pub(crate) fn world(sc: Scenario) -> World {
         let mut w = World::new(&sc.config()).unwrap();
         w.reset(3);
         w
     }
 
-    fn start_box(cfg: &mut SynthesisConfig, w: &World) {
+    pub(crate) fn start_box(cfg: &mut SynthesisConfig, w: &World) {
         let e = *w.ego();
         cfg.optimize_start = true;
         cfg.start_lower = State::new(
