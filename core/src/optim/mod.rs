@@ -19,7 +19,7 @@ pub use fd::{check_gradient, GradientCheck, Stencil};
 pub use lbfgs::{
     AcceptedStep, ConvergenceReason, Lbfgs, LbfgsConfig, Objective, Report, StepKind, Termination,
 };
-pub use multistart::{draw_start, multistart, MultiStartConfig, MultiStartReport};
+pub use multistart::{draw_start, multistart, multistart_in, MultiStartConfig, MultiStartReport};
 
 #[cfg(test)]
 mod test_problems;

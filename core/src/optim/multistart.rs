@@ -110,13 +110,46 @@ pub fn multistart<O: Objective + ?Sized, const N: usize, const M: usize>(
     upper: &[f32],
     x: &mut [f32],
 ) -> Result<MultiStartReport> {
+    let mut start_buf = [0.0f32; N];
+    let mut best_buf = [0.0f32; N];
+    multistart_in(
+        lbfgs,
+        objective,
+        rng,
+        config,
+        first_start,
+        lower,
+        upper,
+        x,
+        [&mut start_buf, &mut best_buf],
+    )
+}
+
+/// [`multistart()`] with its two vectors of `N` floats (the current start and the best
+/// point) in caller storage `buffers` instead of on the stack (a large `N` on a 4 KB stack:
+/// the K-way synthesis), each at least `x.len()` floats; their content after the call is
+/// scratch. Same results, bit for bit.
+///
+/// # Errors
+/// As [`multistart()`]; [`Error::CapacityExceeded`] also for a buffer shorter than `x`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)] // multistart()'s frame as before the split (M4F stack budget)
+pub fn multistart_in<O: Objective + ?Sized, const N: usize, const M: usize>(
+    lbfgs: &mut Lbfgs<N, M>,
+    objective: &mut O,
+    rng: &mut Rng,
+    config: &MultiStartConfig,
+    first_start: Option<&[f32]>,
+    lower: &[f32],
+    upper: &[f32],
+    x: &mut [f32],
+    [start_buf, best_buf]: [&mut [f32]; 2],
+) -> Result<MultiStartReport> {
     config.validate()?;
     let n = x.len();
     if n > N {
         return Err(Error::CapacityExceeded);
     }
-    let mut start_buf = [0.0f32; N];
-    let mut best_buf = [0.0f32; N];
     let (Some(start), Some(best_x)) = (start_buf.get_mut(..n), best_buf.get_mut(..n)) else {
         return Err(Error::CapacityExceeded);
     };

@@ -258,10 +258,24 @@ impl Objective for ChoiceProblem<'_, '_> {
     }
 }
 
-/// The optimiser's state of one K-way synthesis (a [`SearchScratch`] of
-/// [`MAX_CHOICE_VARIABLES`], about 17 KB), taken from the caller so that it need not be on
-/// the stack. Content between calls is scratch.
-pub type ChoiceSynthesisScratch = SearchScratch<MAX_CHOICE_VARIABLES>;
+/// The optimiser's state of one K-way synthesis (about 18 KB: a [`SearchScratch`] of
+/// [`MAX_CHOICE_VARIABLES`] and the multistart's two vectors), taken from the caller so that
+/// none of it is on the stack. Content between calls is scratch.
+#[derive(Clone, Debug)]
+pub struct ChoiceSynthesisScratch {
+    search: SearchScratch<MAX_CHOICE_VARIABLES>,
+    start: [f32; MAX_CHOICE_VARIABLES],
+    best: [f32; MAX_CHOICE_VARIABLES],
+}
+
+impl ChoiceSynthesisScratch {
+    /// An all-zero scratch (all zero bits: writing it is a memset).
+    pub const BLANK: ChoiceSynthesisScratch = ChoiceSynthesisScratch {
+        search: SearchScratch::BLANK,
+        start: [0.0; MAX_CHOICE_VARIABLES],
+        best: [0.0; MAX_CHOICE_VARIABLES],
+    };
+}
 
 /// The problem of one K-way synthesis and its box (built by [`prepare_choice`]), for
 /// gradient checks and baselines.
@@ -371,11 +385,17 @@ pub fn synthesize_choice(
     out: ChoiceBuffers<'_>,
     scratch: &mut ChoiceSynthesisScratch,
 ) -> Result<ChoiceSynthesisReport> {
-    let (lower, upper) = scratch.decision_box();
+    let ChoiceSynthesisScratch {
+        search: state,
+        start: start_buf,
+        best: best_buf,
+    } = scratch;
+    let (lower, upper) = state.decision_box();
     let (mut problem, h) = prepare_in(world, set, cfg, options, work, lower, upper)?;
     let n = problem.dimension();
     out.check(options, h)?;
-    let (report, x) = search(&mut problem, scratch, cfg, n)?;
+    let buffers = [start_buf.as_mut_slice(), best_buf.as_mut_slice()];
+    let (report, x) = search(&mut problem, state, cfg, n, Some(buffers))?;
     // Re-run the best point to fill the per-step records.
     let value = problem.value(x, None)?;
     let (s, controls) = x
