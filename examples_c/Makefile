@@ -22,7 +22,7 @@ CC       ?= cc
 CXX      ?= c++
 
 # One program per line; each is <name>.c in this folder. Modules add theirs here.
-PROGRAMS := abi_check bits segments active_loop bnn scenarios synthesize consim_demo segment_query corrupt road learner imitation policy queries reward_policy learner_model
+PROGRAMS := abi_check bits segments active_loop bnn scenarios synthesize consim_demo segment_query corrupt road learner imitation policy queries reward_policy learner_model synthesize_choice
 
 .PHONY: all lib check run-plain run-cxx run-asan run-valgrind run-shared clean
 all: lib $(addprefix $(BUILD)/,$(PROGRAMS))

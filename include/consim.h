@@ -168,6 +168,22 @@ constexpr size_t consim_synthesis_work_floats_(size_t h) { return CONSIM_SYNTHES
 #  define CONSIM_SYNTHESIS_WORK_FLOATS(h) CONSIM_SYNTHESIS_FLOATS_((size_t)(h))
 #endif
 /*
+ * Floats of the workspace consim_query_synthesize_choice needs for k options of h steps
+ * (CONSIM_CHOICE_SYNTHESIS_SCRATCH_FLOATS + 29*k*h + 4*h + 10*k: the world and the optimiser's
+ * state, then the per-step records of the k trajectories, the NPC and the options' totals).
+ * Equals consim_choice_synthesis_work_floats() (checked by examples_c/synthesize_choice.c).
+ */
+#define CONSIM_CHOICE_SYNTHESIS_FLOATS_(k, h) (5160u + 29u * (k) * (h) + 4u * (h) + 10u * (k))
+#if defined(__cplusplus)
+constexpr size_t consim_choice_synthesis_work_floats_(size_t k, size_t h) {
+    return CONSIM_CHOICE_SYNTHESIS_FLOATS_(k, h);
+}
+#  define CONSIM_CHOICE_SYNTHESIS_WORK_FLOATS(k, h) (consim_choice_synthesis_work_floats_(k, h))
+#else
+#  define CONSIM_CHOICE_SYNTHESIS_WORK_FLOATS(k, h) \
+    CONSIM_CHOICE_SYNTHESIS_FLOATS_((size_t)(k), (size_t)(h))
+#endif
+/*
  * Bytes of memory a consim_learner_t needs: the fixed header, then 16-byte rows
  * (3*max_steps + 2 rows of states, then the floats rounded up to rows: the posterior's
  * samples*(dim+3) + capacity*(dim+1) + 2*dim*dim, actions and features 2*max_steps*(2+dim),
@@ -518,6 +534,13 @@ constexpr size_t consim_learner_footprint_bytes_(size_t header, size_t align, si
  * its synthesis horizon is not 0; in `CONSIM_LEARNER_FOOTPRINT`).
  */
 #define CONSIM_LEARNER_SYNTHESIS_SCRATCH_FLOATS 2340
+
+/**
+ * Floats at the start of the workspace of `consim_query_synthesize_choice` that hold the
+ * scenario's world and the optimiser's state; included in
+ * `CONSIM_CHOICE_SYNTHESIS_WORK_FLOATS`.
+ */
+#define CONSIM_CHOICE_SYNTHESIS_SCRATCH_FLOATS 5160
 
 /**
  * Bytes of memory a `consim_rng_t` needs (equals `consim_rng_footprint`, tested).
@@ -3575,6 +3598,74 @@ consim_status_t consim_query_synthesize(const struct consim_synthesis_config_t *
                                         float *psi,
                                         size_t psi_len,
                                         float *out_value);
+
+/**
+ * Writes to `*out_floats` the workspace length `CONSIM_CHOICE_SYNTHESIS_WORK_FLOATS(k,
+ * horizon)` = `CONSIM_CHOICE_SYNTHESIS_SCRATCH_FLOATS + 29·k·horizon + 4·horizon + 10·k`
+ * floats that `consim_query_synthesize_choice` needs for `k` options of `horizon` steps
+ * (use the scenario's 148 for `horizon = 0` configurations).
+ *
+ * Errors: `CONSIM_STATUS_CAPACITY_EXCEEDED` (k above `CONSIM_CHOICE_MAX_OPTIONS` = 8,
+ * horizon above 200), `CONSIM_STATUS_INVALID_ARGUMENT` (k below 2, horizon 0),
+ * `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`.
+ *
+ * # Safety
+ * `out_floats` NULL or valid for writing one `size_t`.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_choice_synthesis_work_floats(size_t k,
+                                                    uint32_t horizon,
+                                                    size_t *out_floats);
+
+/**
+ * Synthesises a best-of-K query of `k` trajectories (`2 ≤ k ≤ CONSIM_CHOICE_MAX_OPTIONS` =
+ * 8) for the scenario of `config` and the posterior `posterior` (dimension 5, the ConSim
+ * features), maximising the information gain (nats, `0 ≤ I ≤ ln k`) of the answer "option
+ * c is best" under the Plackett–Luce / softmax model with the posterior's β. `config` as for
+ * `consim_query_synthesize`; its `objective` must be `CONSIM_ACQUISITION_INFORMATION_GAIN`
+ * (the segments are not used). Writes, option-major (option `c` first at `c·(H+1)·4`,
+ * `c·H·2`, `c·H·5`): the states `x_0..x_H` (`[x, y, θ, v]`, m, m, rad, m/s; all options
+ * share `x_0`), the controls `u_0..u_{H−1}` (`[δ, a]`, rad, m/s²), the per-step features
+ * `φ_t`, the feature totals `Φ_1..Φ_k` (`totals_len == 5·k`) and the information gain
+ * (`*out_value`). `H` is `config->horizon` or the scenario's 148. Deterministic from the
+ * seeds; `k = 2` gives the bits of `consim_query_synthesize` (information gain). The
+ * posterior is not changed.
+ *
+ * Cost: the evaluation budget `config->evaluations`, each `k` rollouts of `H` steps and
+ * their adjoint passes.
+ *
+ * Errors (no output is written): `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_UNKNOWN_ENUM`
+ * (scenario or objective), `CONSIM_STATUS_INVALID_ARGUMENT` (k below 2, an objective other
+ * than the information gain, zero starts or budget, budget below starts, zero intervals or
+ * more than the horizon, empty/inverted/out-of-range bounds, `optimize_start` not 0/1),
+ * `CONSIM_STATUS_NON_FINITE` (NaN/inf bounds; every start gave a non-finite value),
+ * `CONSIM_STATUS_CAPACITY_EXCEEDED` (k above 8, intervals above 10, horizon above 200),
+ * `CONSIM_STATUS_DIMENSION_MISMATCH` (posterior dimension not 5, `totals_len` not `5·k`),
+ * `CONSIM_STATUS_BUFFER_TOO_SMALL` (workspace below `CONSIM_CHOICE_SYNTHESIS_WORK_FLOATS`,
+ * `states_len` below `k·(H+1)·4`, `controls_len` below `k·H·2`, `phi_len` below `k·H·5`).
+ *
+ * # Safety
+ * `config` valid for reading; `posterior` as for `consim_posterior_deinit`; `work` valid
+ * for writing `work_len` floats; `states`, `controls`, `phi`, `totals` for `states_len`,
+ * `controls_len`, `phi_len`, `totals_len` floats and `out_value` for one float; no buffer
+ * overlaps another or the posterior.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_query_synthesize_choice(const struct consim_synthesis_config_t *config,
+                                               struct consim_posterior_t *posterior,
+                                               size_t k,
+                                               float *work,
+                                               size_t work_len,
+                                               float *states,
+                                               size_t states_len,
+                                               float *controls,
+                                               size_t controls_len,
+                                               float *phi,
+                                               size_t phi_len,
+                                               float *totals,
+                                               size_t totals_len,
+                                               float *out_value);
 
 /**
  * Writes the number of bytes a `consim_rng_t` needs to `*out_bytes` (always

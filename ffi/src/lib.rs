@@ -33,6 +33,7 @@ pub mod math;
 pub mod policy;
 pub mod posterior;
 pub mod query;
+pub mod choice_synthesis;
 pub mod rng;
 pub mod road;
 pub mod segment;

@@ -83,7 +83,7 @@ pub struct consim_synthesis_config_t {
 }
 
 /// Checks `c` and returns its scenario and the core settings.
-fn core_config(
+pub(crate) fn core_config(
     c: &consim_synthesis_config_t,
 ) -> Result<(Scenario, SynthesisConfig), consim_status_t> {
     for f in [

@@ -653,6 +653,23 @@ fn table() -> Vec<Row> {
         "consim_query_synthesize", "length mismatch (psi_len != 5)" => CONSIM_STATUS_DIMENSION_MISMATCH:
             |f| synthesize(f, f.post, 4, |_| {});
 
+        "consim_query_synthesize_choice", "argument out of range (k = 1)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| synthesize_choice(f, f.post, 1, 5, 2000, |_| {});
+        "consim_query_synthesize_choice", "capacity (k = 9)" => CONSIM_STATUS_CAPACITY_EXCEEDED:
+            |f| synthesize_choice(f, f.post, 9, 45, 2000, |_| {});
+        "consim_query_synthesize_choice", "length mismatch (totals_len != 5k)" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| synthesize_choice(f, f.post, 3, 14, 2000, |_| {});
+        "consim_query_synthesize_choice", "NaN/inf in config (control bound)" => CONSIM_STATUS_NON_FINITE:
+            |f| synthesize_choice(f, f.post, 3, 15, 2000, |c| c.control_upper[1] = f32::INFINITY);
+        "consim_query_synthesize_choice", "unknown enum (objective)" => CONSIM_STATUS_UNKNOWN_ENUM:
+            |f| synthesize_choice(f, f.post, 3, 15, 2000, |c| c.objective = 9);
+        "consim_query_synthesize_choice", "corrupted object (posterior)" => CONSIM_STATUS_CORRUPT:
+            |f| synthesize_choice(f, f.bad_post, 3, 15, 2000, |_| {});
+        "consim_query_synthesize_choice", "posterior dimension not 5 (the features)" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| synthesize_choice(f, f.post, 3, 15, 2000, |_| {});
+        "consim_query_synthesize_choice", "NULL workspace" => CONSIM_STATUS_NULL_POINTER:
+            |f| synthesize_choice(f, f.post, 3, 15, 0, |_| {});
+
         "consim_learner_footprint", "unknown enum (model)" => CONSIM_STATUS_UNKNOWN_ENUM:
             |f| learner_footprint(f, |c| c.model = 4);
         "consim_learner_footprint", "grid model with about-equal answers (delta 0.5)" => CONSIM_STATUS_INVALID_ARGUMENT:
@@ -769,6 +786,58 @@ unsafe fn synthesize(
             o.add(1600),
             psi_len,
             o.add(1700),
+        )
+    }
+}
+
+/// `consim_query_synthesize_choice` (horizon 10, `k` options) with a modified config on
+/// posterior `p`, `totals_len` floats for the totals and a workspace of `work_len` floats
+/// (0: NULL) — always too small for a synthesis (and the fixture's posterior is not over the
+/// five features), so a row's status comes from the checks.
+///
+/// # Safety
+/// `f`'s buffers are live; `p` one of its posterior handles.
+unsafe fn synthesize_choice(
+    f: &mut Fx,
+    p: *mut consim_posterior_t,
+    k: usize,
+    totals_len: usize,
+    work_len: usize,
+    change: fn(&mut consim_synthesis_config_t),
+) -> consim_status_t {
+    let mut c = std::mem::MaybeUninit::uninit();
+    // SAFETY: valid out pointer.
+    let s = unsafe { consim_synthesis_config_default(CONSIM_SCENARIO_OVERTAKING, c.as_mut_ptr()) };
+    assert_eq!(s, CONSIM_STATUS_OK);
+    // SAFETY: written on OK.
+    let mut c = unsafe { c.assume_init() };
+    c.horizon = 10;
+    change(&mut c);
+    let o = f.out.as_mut_ptr();
+    // SAFETY: the parts below are disjoint ranges of the 4096-float output buffer (the
+    // workspace at its end, at most 2000 floats; the outputs, below 1101, hold k ≤ 9 options
+    // of H = 10).
+    unsafe {
+        let work = if work_len == 0 {
+            null_mut()
+        } else {
+            o.add(4096 - work_len)
+        };
+        consim::choice_synthesis::consim_query_synthesize_choice(
+            &c,
+            p,
+            k,
+            work,
+            work_len,
+            o,
+            k * 44,
+            o.add(400),
+            k * 20,
+            o.add(600),
+            k * 50,
+            o.add(1050),
+            totals_len,
+            o.add(1100),
         )
     }
 }
