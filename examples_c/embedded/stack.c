@@ -36,6 +36,7 @@ unsigned long bits_icount_stop(void);
 #define RO_H 4
 #define KW_K CONSIM_CHOICE_MAX_OPTIONS /* K-way options: the largest */
 #define KW_T 4                         /* steps per option (below the learner's max_steps) */
+#define CH_K 3 /* options of the synthesised best-of-K query (APReL's best-of-3) */
 
 static int g_failures;
 static const char *g_group;
@@ -91,6 +92,8 @@ static union {
         } ro;
     } s;
     unsigned char learner[CONSIM_LEARNER_FOOTPRINT(DIM, SAMPLES, CAPACITY, SYN_H, 2, SYN_H, 2)];
+    /* The best-of-CH_K synthesis (its case runs after the model's and the rollout's). */
+    float choice_work[CONSIM_CHOICE_SYNTHESIS_WORK_FLOATS(CH_K, SYN_H)];
 } g_shared;
 #define g_syn_work g_shared.s.syn_work
 #define g_bnn_mem g_shared.s.bnn
@@ -117,6 +120,11 @@ static uint32_t g_seg_work[CONSIM_SEGMENT_WORK_LEN(STEPS, 2)];
 static float g_syn_states[2][(SYN_H + 1) * 4];
 static float g_syn_controls[2][SYN_H * 2];
 static float g_syn_phi[2][SYN_H * 5];
+#if defined(__ARM_FP)
+static float g_ch_states[CH_K * (SYN_H + 1) * 4];
+static float g_ch_controls[CH_K * SYN_H * 2];
+static float g_ch_phi[CH_K * SYN_H * 5];
+#endif
 /* KW_K options of KW_T steps for the learner's K-way calls, packed as for
  * consim_learner_answer_choice (distinct feature totals; built in setup). */
 static float g_kw_states[KW_K * KW_T * 4];
@@ -394,6 +402,27 @@ static void synthesis_joint_information(void)
     synthesize(CONSIM_ACQUISITION_JOINT_INFORMATION);
 }
 
+#if defined(__ARM_FP)
+/* One synthesis of a best-of-CH_K query (information gain), as `synthesis` with CH_K
+ * trajectories. */
+static void synthesis_choice(void)
+{
+    consim_synthesis_config_t c;
+    float totals[CH_K * 5], value = 0.0f;
+    expect_ok(consim_synthesis_config_default(CONSIM_SCENARIO_OVERTAKING, &c), "config");
+    c.horizon = SYN_H;
+    c.intervals = 2;
+    c.starts = 1;
+    c.evaluations = 4;
+    expect_ok(consim_query_synthesize_choice(
+                  &c, g_post, CH_K, g_shared.choice_work,
+                  sizeof g_shared.choice_work / sizeof g_shared.choice_work[0], g_ch_states,
+                  CH_K * (SYN_H + 1) * 4, g_ch_controls, CH_K * SYN_H * 2, g_ch_phi,
+                  CH_K * SYN_H * 5, totals, CH_K * 5, &value),
+              "synthesize choice");
+}
+#endif
+
 static void learner_synthesized(void)
 {
     expect_ok(consim_learner_next_query_synthesized(g_learner, g_world, 5), "learner synthesis");
@@ -472,6 +501,12 @@ static const struct {
     {"bnn_predict", NULL, bnn_predict},
     {"rollout", NULL, rollout},
     {"policy_act", NULL, policy_act},
+#if defined(__ARM_FP)
+    /* M4F only: with every other group the M3 board's 256 KiB of flash cannot also hold the
+     * K-way synthesis (+29 KB: its L-BFGS over 164 variables and the best-of-K gradient).
+     * Its workspace overlays the model and the rollout (not used after their cases). */
+    {"synthesis_choice", NULL, synthesis_choice},
+#endif
     /* Last (with the K-way calls on the same learner): its memory overlays the synthesis
      * workspace, the model and the rollout. */
     {"learner_synthesized", learner_prepare, learner_synthesized},

@@ -25,6 +25,7 @@
 mod check;
 pub mod bnn;
 pub mod choice;
+pub mod choice_synthesis;
 pub mod features;
 pub mod handle;
 pub mod imitation;
@@ -33,7 +34,6 @@ pub mod math;
 pub mod policy;
 pub mod posterior;
 pub mod query;
-pub mod choice_synthesis;
 pub mod rng;
 pub mod road;
 pub mod segment;

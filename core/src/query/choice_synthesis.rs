@@ -156,6 +156,16 @@ pub struct ChoiceProblem<'w, 's> {
     phis: &'w mut [f32],
 }
 
+/// Block `o` of `n` floats of `s` (option `o`'s part of an option-major array).
+fn block(s: &[f32], o: usize, n: usize) -> Result<&[f32]> {
+    s.get(o * n..(o + 1) * n).ok_or(Error::BufferTooSmall)
+}
+
+/// [`block`], mutable.
+fn block_mut(s: &mut [f32], o: usize, n: usize) -> Result<&mut [f32]> {
+    s.get_mut(o * n..(o + 1) * n).ok_or(Error::BufferTooSmall)
+}
+
 impl ChoiceProblem<'_, '_> {
     /// Decision-vector length `4 + 2IK`.
     pub fn dimension(&self) -> usize {
@@ -183,12 +193,13 @@ impl ChoiceProblem<'_, '_> {
             .phis
             .split_at_mut_checked(FEATURES * k)
             .ok_or(Error::BufferTooSmall)?;
-        for ((steps, u), phi) in self
-            .steps
-            .chunks_exact_mut((h * STEP_FLOATS).max(1))
-            .zip(controls.chunks_exact(per.max(1)))
-            .zip(phis.chunks_exact_mut(FEATURES))
-        {
+        // Options by index (no zip of chunk iterators of variable size: their length division
+        // is a panic path the firmware's no-panic link proof rejects).
+        let n = h * STEP_FLOATS;
+        for o in 0..k {
+            let steps = block_mut(self.steps, o, n)?;
+            let u = block(controls, o, per)?;
+            let phi = block_mut(phis, o, FEATURES)?;
             let total = rollout(
                 &self.params,
                 self.road,
@@ -204,14 +215,16 @@ impl ChoiceProblem<'_, '_> {
         let j = if k == 2 {
             // The pair's arithmetic (module documentation): ψ = Φ_1 − Φ_2, ∂J/∂Φ = ±∂J/∂ψ.
             let mut psi = [0.0f32; FEATURES];
-            let (a, b) = phis.split_at(FEATURES);
+            let (a, b) = (block(phis, 0, FEATURES)?, block(phis, 1, FEATURES)?);
             for ((p, a), b) in psi.iter_mut().zip(a).zip(b) {
                 *p = a - b;
             }
             crate::reward::check_psi(&psi, FEATURES, true)?;
             let mut full = [0.0f32; MAX_DIM];
             let j = ig_with_gradient(&self.set, &psi, &mut full);
-            let (da, db) = dphis.split_at_mut(FEATURES);
+            let (da, db) = dphis
+                .split_at_mut_checked(FEATURES)
+                .ok_or(Error::BufferTooSmall)?;
             for ((a, b), &d) in da.iter_mut().zip(db.iter_mut()).zip(&full) {
                 *a = d;
                 *b = -d;
@@ -228,21 +241,18 @@ impl ChoiceProblem<'_, '_> {
             let (gs, gu) = grad
                 .split_at_mut_checked(STATE_DIM)
                 .ok_or(Error::DimensionMismatch)?;
-            let mut first = true;
-            for ((steps, g), d) in self
-                .steps
-                .chunks_exact((h * STEP_FLOATS).max(1))
-                .zip(gu.chunks_exact_mut(per.max(1)))
-                .zip(dphis.chunks_exact(FEATURES))
-            {
+            for o in 0..k {
+                let steps = block(self.steps, o, n)?;
+                let g = block_mut(gu, o, per)?;
                 let mut c = [0.0f32; FEATURES];
-                c.iter_mut().zip(d).for_each(|(o, &v)| *o = v);
+                c.iter_mut()
+                    .zip(block(dphis, o, FEATURES)?)
+                    .for_each(|(ci, &v)| *ci = v);
                 let l = backpropagate(i, steps, |_| c, g);
                 // Σ_k λ_k in index order (the first assigned: the pair's `λ_A + λ_B`).
-                for (o, v) in gs.iter_mut().zip(l) {
-                    *o = if first { v } else { *o + v };
+                for (s, v) in gs.iter_mut().zip(l) {
+                    *s = if o == 0 { v } else { *s + v };
                 }
-                first = false;
             }
         }
         Ok(j)
@@ -410,16 +420,16 @@ pub fn synthesize_choice(
         phi,
         npc,
     } = out;
-    let options_out = states
-        .chunks_exact_mut((h + 1) * STATE_DIM)
-        .zip(controls_out.chunks_exact_mut((h * ACTION_DIM).max(1)))
-        .zip(phi.chunks_exact_mut((h * FEATURES).max(1)));
-    let records = problem
-        .steps
-        .chunks_exact((h * STEP_FLOATS).max(1))
-        .zip(controls.chunks_exact((ACTION_DIM * i).max(1)));
-    for (((steps, u), ((st, co), ph)), total) in records.zip(options_out).zip(totals.iter_mut()) {
-        *total = write_trajectory(steps, &start, u, i, st, co, ph)?;
+    for (o, total) in totals.iter_mut().enumerate().take(options) {
+        *total = write_trajectory(
+            block(problem.steps, o, h * STEP_FLOATS)?,
+            &start,
+            block(controls, o, ACTION_DIM * i)?,
+            i,
+            block_mut(states, o, (h + 1) * STATE_DIM)?,
+            block_mut(controls_out, o, h * ACTION_DIM)?,
+            block_mut(phi, o, h * FEATURES)?,
+        )?;
     }
     npc.iter_mut()
         .zip(problem.npc.iter())
