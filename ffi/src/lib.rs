@@ -25,7 +25,6 @@
 mod check;
 pub mod bnn;
 pub mod choice;
-pub mod choice_synthesis;
 pub mod features;
 pub mod handle;
 pub mod imitation;
@@ -34,6 +33,7 @@ pub mod math;
 pub mod policy;
 pub mod posterior;
 pub mod query;
+pub mod query_choice;
 pub mod rng;
 pub mod road;
 pub mod segment;

@@ -823,7 +823,7 @@ unsafe fn synthesize_choice(
         } else {
             o.add(4096 - work_len)
         };
-        consim::choice_synthesis::consim_query_synthesize_choice(
+        consim::query_choice::consim_query_synthesize_choice(
             &c,
             p,
             k,

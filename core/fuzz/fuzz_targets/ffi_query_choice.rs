@@ -13,7 +13,7 @@
 mod lengths;
 
 use consim::choice::*;
-use consim::choice_synthesis::*;
+use consim::query_choice::*;
 use consim::posterior::*;
 use consim::query::*;
 use consim::status::consim_status_t::*;
