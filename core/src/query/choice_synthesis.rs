@@ -405,7 +405,7 @@ pub fn synthesize_choice(
     let n = problem.dimension();
     out.check(options, h)?;
     let buffers = [start_buf.as_mut_slice(), best_buf.as_mut_slice()];
-    let (report, x) = search(&mut problem, state, cfg, n, Some(buffers))?;
+    let (report, x) = search(&mut problem, state, cfg, n, buffers)?;
     // Re-run the best point to fill the per-step records.
     let value = problem.value(x, None)?;
     let (s, controls) = x

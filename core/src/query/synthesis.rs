@@ -63,7 +63,7 @@ use super::psi_gradient::{
 use super::MAX_JOINT_SEGMENTS;
 use crate::features::{FeatureConfig, FeatureMap, TrajectoryView, FEATURES};
 use crate::optim::{
-    multistart, multistart_in, Lbfgs, LbfgsConfig, MultiStartConfig, MultiStartReport, Objective,
+    multistart_in, Lbfgs, LbfgsConfig, MultiStartConfig, MultiStartReport, Objective,
 };
 use crate::reward::{Posterior, SampleSet};
 use crate::rng::{Rng, StreamId};
@@ -977,7 +977,10 @@ pub fn synthesize_into_with(
         prepare_in(world, set, cfg, work, lower_buf, upper_buf, Some(joint))?;
     let n = problem.dimension();
     out.check(h)?;
-    let (report, x) = search(&mut problem, state, cfg, n, None)?;
+    // The multistart's two vectors, on the stack as in `multistart` (no room in the scratch:
+    // CONSIM_LEARNER_SYNTHESIS_SCRATCH_FLOATS).
+    let (mut start, mut best) = ([0.0f32; MAX_VARIABLES], [0.0f32; MAX_VARIABLES]);
+    let (report, x) = search(&mut problem, state, cfg, n, [&mut start, &mut best])?;
     // Re-run the best point to fill the per-step records.
     let value = problem.value(x, None)?;
     let k = cfg.intervals as usize;
@@ -1069,8 +1072,8 @@ pub(crate) fn write_trajectory(
 /// `problem` (`−J`, `−∇J` over the decision vector of `n` values) over the normalised
 /// variables of the box in `state` ([`SearchScratch::decision_box`]), with `cfg`'s starts,
 /// budget, seed and L-BFGS settings; returns the report and the best decision vector (in
-/// `state`). The rest of `state` is reset here. The multistart's two vectors are on the
-/// stack ([`crate::optim::multistart()`]) or in `buffers` ([`multistart_in`], same bits).
+/// `state`). The rest of `state` is reset here. The multistart's two vectors are `buffers`
+/// ([`multistart_in`]; one call site, so that L-BFGS's run is inlined as before: M3 flash).
 ///
 /// # Errors
 /// As [`crate::optim::multistart()`]; [`Error::CapacityExceeded`] for `n > N`.
@@ -1080,7 +1083,7 @@ pub(crate) fn search<'s, P: Objective, const N: usize>(
     state: &'s mut SearchScratch<N>,
     cfg: &SynthesisConfig,
     n: usize,
-    buffers: Option<[&mut [f32]; 2]>,
+    buffers: [&mut [f32]; 2],
 ) -> Result<(MultiStartReport, &'s [f32])> {
     let SearchScratch {
         lbfgs,
@@ -1113,29 +1116,17 @@ pub(crate) fn search<'s, P: Objective, const N: usize>(
         upper,
         x: eval_x,
     };
-    let report = match buffers {
-        None => multistart(
-            lbfgs,
-            &mut normalised,
-            &mut rng,
-            &ms,
-            None,
-            t_lower,
-            t_upper,
-            t,
-        )?,
-        Some(b) => multistart_in(
-            lbfgs,
-            &mut normalised,
-            &mut rng,
-            &ms,
-            None,
-            t_lower,
-            t_upper,
-            t,
-            b,
-        )?,
-    };
+    let report = multistart_in(
+        lbfgs,
+        &mut normalised,
+        &mut rng,
+        &ms,
+        None,
+        t_lower,
+        t_upper,
+        t,
+        buffers,
+    )?;
     let x = xbuf.get_mut(..n).ok_or(Error::CapacityExceeded)?;
     to_decision(lower, upper, t, x);
     Ok((report, x))
