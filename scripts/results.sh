@@ -11,21 +11,28 @@
 #   6. greedy vs two-step look-ahead query choice on APReL's synthetic tasks (40 tasks);
 #   7. driving from a learned reward (thesis section 6.2.3, figures 6.3/6.4): per scenario
 #      (overtaking, merge, roundabout) the policy from the learned ŵ, the policy from w_true and
-#      the scripted expert on the true return, 5 seeds (the imitation example, --reward both).
+#      the scripted expert on the true return, 5 seeds (the imitation example, --reward both);
+#   8. imitation by trajectory matching (thesis chapter 4, Algorithm 3): per scenario 5 seeds
+#      of the imitation loop (overtaking 10 iterations, merge and roundabout 6; 150 policy
+#      steps, K = 20), its table and figures 4.3-4.14 of overtaking seed 3, merge seed 4 and
+#      roundabout seed 4 (the seeds the page has always shown).
 # Tables (means ± standard errors over seeds, paired differences to whole trajectories with a
 # within-noise verdict) are spliced into docs/results.md between the markers
 # `<!-- results:NAME -->` and `<!-- /results:NAME -->`; the figures replace docs/img's
 # goodness_*, pair_*, scatter_*, sweep_* and scenario_* files (stale ones are deleted).
 #
 # Usage: scripts/results.sh [--quick] [--seeds N] [--synth-seeds N] [--jobs N] [--splice-only]
-#                           [--reward-only]
+#                           [--reward-only | --imitation-only]
 #   default: 20 seeds for every run (the issue's ask; about 40 CPU-minutes, run under nice);
 #   --synth-seeds N: seeds of runs 1-2 only (synthesis is ~4x the cost of the candidate set);
 #   --splice-only: no runs, only the figures and tables from the runs in target/results-runs;
 #   --quick: 3 seeds (2 synthesised), 10/20 queries, writes target/results-quick/ (results.md
 #   img/ and runs/) and leaves docs/ alone — a check of the pipeline (a few minutes);
 #   --reward-only: only run 7 (about 35 minutes per scenario on a loaded 2-core machine, the
-#   three scenarios in parallel; with --quick 2 seeds × 2 iterations × 20 policy steps).
+#   three scenarios in parallel; with --quick 2 seeds × 2 iterations × 20 policy steps);
+#   --imitation-only: only run 8 (the three scenarios in parallel, about 30-60 minutes each on
+#   a loaded 2-core machine; with --quick 2 seeds × 2 iterations × 20 policy steps).
+#   With --splice-only, --reward-only / --imitation-only splice only that run's tables.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 QUICK=0
@@ -34,6 +41,8 @@ SYNTH_SEEDS=
 JOBS=2
 RUN=1
 CHAPTER6=1
+REWARD=1
+IMITATION=1
 while [ $# -gt 0 ]; do
     case "$1" in
     --quick) QUICK=1 ;;
@@ -41,8 +50,9 @@ while [ $# -gt 0 ]; do
     --synth-seeds) SYNTH_SEEDS="$2"; shift ;;
     --jobs) JOBS="$2"; shift ;;
     --splice-only) RUN=0 ;;
-    --reward-only) CHAPTER6=0 ;;
-    -h | --help) sed -n '2,25p' "$0"; exit 0 ;;
+    --reward-only) CHAPTER6=0; IMITATION=0 ;;
+    --imitation-only) CHAPTER6=0; REWARD=0 ;;
+    -h | --help) sed -n '2,33p' "$0"; exit 0 ;;
     *) echo "results.sh: unknown argument '$1'" >&2; exit 2 ;;
     esac
     shift
@@ -70,9 +80,22 @@ RUNS=${RUNS:-target/results-runs}
 mkdir -p "$RUNS" "$IMG"
 
 REWARD_SCENARIOS="overtaking merge roundabout"
-if [ "$RUN" = 1 ]; then
+IM=${CARGO_TARGET_DIR:-target}/release/examples/imitation
+if [ "$RUN" = 1 ] && [ "$IMITATION" = 1 ]; then
     cargo build -q --release -p consim-core --example imitation
-    IM=${CARGO_TARGET_DIR:-target}/release/examples/imitation
+    for sc in $REWARD_SCENARIOS; do
+        if [ "$QUICK" = 1 ]; then IT="--seeds 2 --iterations 2 --policy-iterations 20"
+        elif [ "$sc" = overtaking ]; then IT="--seeds 5 --iterations 10 --policy-iterations 150"
+        else IT="--seeds 5 --iterations 6 --policy-iterations 150"; fi
+        rm -rf "$RUNS/imitation-$sc" && mkdir -p "$RUNS/imitation-$sc"
+        nice -n 10 "$IM" --scenario "$sc" $IT --particles 20 --figures "$RUNS/imitation-$sc/img" \
+            --csv "$RUNS/imitation-$sc/iterations.csv" --table "$RUNS/imitation-$sc/table.md" \
+            >"$RUNS/imitation-$sc/log.txt" 2>&1 &
+    done
+    wait
+fi
+if [ "$RUN" = 1 ] && [ "$REWARD" = 1 ]; then
+    cargo build -q --release -p consim-core --example imitation
     if [ "$QUICK" = 1 ]; then RW="--seeds 2 --iterations 2 --policy-iterations 20"
     else RW="--seeds 5 --iterations 6 --policy-iterations 150"; fi
     for sc in $REWARD_SCENARIOS; do
@@ -101,19 +124,50 @@ if [ "$RUN" = 1 ] && [ "$CHAPTER6" = 1 ]; then
         --out "$RUNS/lookahead.md" >/dev/null
 fi
 
-# Figures of run 7: figure 6.4's comparison and the first seed's last measurement per reward.
-rm -f "$IMG"/imitation_*_reward*.svg
-for sc in $REWARD_SCENARIOS; do
-    d="$RUNS/reward-$sc/img"
+# Figures of run 8: the figure seed's first, middle and last measurement per scenario.
+FIGURE_SEEDS="overtaking:3 merge:4 roundabout:4"
+if [ "$IMITATION" = 1 ]; then
+    rm -f "$IMG"/imitation_{overtaking,merge,roundabout}_seed*_it*.svg
     mkdir -p "$DATA"
-    cp "$RUNS/reward-$sc/log.txt" "$DATA/reward-policy-$sc.log"
-    cp "$RUNS/reward-$sc/iterations.csv" "$DATA/reward-policy-$sc.csv"
-    cp "$d/imitation_${sc}_reward_returns.svg" "$IMG/"
-    for r in learned true; do
-        last=$(ls "$d"/imitation_${sc}_reward-${r}_seed1_it*.svg | sort -V | tail -n 1)
-        cp "$last" "$IMG/imitation_${sc}_reward-${r}_seed1.svg"
+    for sc in $REWARD_SCENARIOS; do
+        cp "$RUNS/imitation-$sc/log.txt" "$DATA/imitation-$sc.log"
+        cp "$RUNS/imitation-$sc/iterations.csv" "$DATA/imitation-$sc.csv"
     done
-done
+    for f in $FIGURE_SEEDS; do
+        cp "$RUNS/imitation-${f%:*}/img/imitation_${f%:*}_seed${f#*:}_it"*.svg "$IMG/"
+    done
+fi
+# The figures' table: one row per drawn measurement (iterations 0, n/2, n of the figure seed).
+figure_rows() {
+    echo "| scenario, seed | iteration | figure | KL(env) | position error | completed / collided (of 10) |"
+    echo "|---|---|---|---|---|---|"
+    for f in $FIGURE_SEEDS; do
+        sc=${f%:*} seed=${f#*:}
+        for svg in $(ls "$IMG"/imitation_${sc}_seed${seed}_it*.svg | sort -V); do
+            it=${svg##*_it}; it=${it%.svg}
+            awk -F, -v sc="$sc" -v s="$seed" -v it="$it" -v f="$(basename "$svg")" \
+                '$1 == sc && $2 == s && $3 == it {
+                    printf "| %s, %s | %s | [it%s](img/%s) | %.2e | %.1f m | %s / %s |\n",
+                        sc, s, it, it, f, $4, $6, $7, $8 }' "$DATA/imitation-$sc.csv"
+        done
+    done
+}
+
+# Figures of run 7: figure 6.4's comparison and the first seed's last measurement per reward.
+if [ "$REWARD" = 1 ]; then
+    rm -f "$IMG"/imitation_*_reward*.svg
+    for sc in $REWARD_SCENARIOS; do
+        d="$RUNS/reward-$sc/img"
+        mkdir -p "$DATA"
+        cp "$RUNS/reward-$sc/log.txt" "$DATA/reward-policy-$sc.log"
+        cp "$RUNS/reward-$sc/iterations.csv" "$DATA/reward-policy-$sc.csv"
+        cp "$d/imitation_${sc}_reward_returns.svg" "$IMG/"
+        for r in learned true; do
+            last=$(ls "$d"/imitation_${sc}_reward-${r}_seed1_it*.svg | sort -V | tail -n 1)
+            cp "$last" "$IMG/imitation_${sc}_reward-${r}_seed1.svg"
+        done
+    done
+fi
 [ "$CHAPTER6" = 1 ] || SKIP6=1
 
 # Figures: replace this script's files in $IMG.
@@ -150,18 +204,25 @@ frag() {
     cand-compare) cat "$RUNS/cand/compare_sum.md" ;;
     lookahead) cat "$RUNS/lookahead.md" ;;
     reward-overtaking | reward-merge | reward-roundabout) cat "$RUNS/${1}/table.md" ;;
+    imitation)
+        cat "$RUNS/imitation-overtaking/table.md"
+        for sc in merge roundabout; do tail -n +3 "$RUNS/imitation-$sc/table.md"; done
+        ;;
+    imitation-figures) figure_rows ;;
     *) echo "results.sh: unknown fragment '$1' in $DOC" >&2; return 1 ;;
     esac
 }
-TMP="$DOC.tmp"
+TMP="$DOC.tmp.$$"
 : >"$TMP"
 skip=0
 while IFS= read -r line || [ -n "$line" ]; do
     if [[ $line =~ ^\<\!--\ results:([a-z-]+)\ --\>$ ]]; then
         printf '%s\n' "$line" >>"$TMP"
-        # --reward-only keeps the other fragments' committed text.
-        if [ "$CHAPTER6" = 1 ] || [[ ${BASH_REMATCH[1]} == reward-* ]]; then
-            frag "${BASH_REMATCH[1]}" >>"$TMP"
+        # --reward-only / --imitation-only keep the other fragments' committed text.
+        name=${BASH_REMATCH[1]}
+        if [ "$CHAPTER6" = 1 ] || { [ "$REWARD" = 1 ] && [[ $name == reward-* ]]; } ||
+            { [ "$IMITATION" = 1 ] && [[ $name == imitation* ]]; }; then
+            frag "$name" >>"$TMP"
             skip=1
         fi
     elif [[ $line =~ ^\<\!--\ /results:[a-z-]+\ --\>$ ]]; then

@@ -19,7 +19,9 @@
 //! ([`Termination::Collision`]); `--termination none` is the plain expected reward. `--reward both` runs every seed with both and,
 //! with `--figures DIR`, draws figure 6.4's comparison to
 //! `DIR/imitation_<scenario>_reward_returns.svg` and, with `--table FILE`, writes the
-//! comparison (per seed and mean ± standard error) as a Markdown table to `FILE`.
+//! comparison (per seed and mean ± standard error) as a Markdown table to `FILE`; without
+//! `--reward`, `--table FILE` writes the Algorithm 3 table (KL(env) first and last,
+//! position error, completed / collided per seed, means ± standard errors).
 //!
 //! With `--figures DIR`, writes figures 4.3–4.14 ([`imitation_plot`]) for the first,
 //! middle and last measurement of every seed to `DIR/imitation_<scenario>[_reward-learned|_reward-true]_seed<s>_it<i>.svg`.
@@ -197,6 +199,66 @@ fn mean_se(v: &[f64]) -> (f64, f64) {
     let m = v.iter().sum::<f64>() / n;
     let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
     (m, (var / n).sqrt())
+}
+
+/// The Algorithm 3 table (docs/results.md): per seed the KL(env) of the first and the last
+/// iteration, their factor, the position error first → last and the last iteration's
+/// completed / collided episodes; then means ± standard errors over seeds (KL as log10).
+fn imitation_table(all: &[Vec<IterationReport>], a: &Args) -> String {
+    let factor = |v: f32| {
+        if (0.1..1000.0).contains(&v) {
+            format!("{v:.2}")
+        } else {
+            format!("{v:.1e}")
+        }
+    };
+    let mut s = String::from("| scenario | seed | KL(env) iteration 0 | KL(env) last | factor | position error first → last | completed / collided (last, of 10) |\n|---|---|---|---|---|---|---|\n");
+    let (mut lf, mut ll, mut pf, mut pl, mut done, mut coll) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), 0, 0);
+    for (i, r) in all.iter().enumerate() {
+        let (Some(f), Some(l)) = (r.first(), r.last()) else {
+            continue;
+        };
+        let failed = if r.len() < a.iterations + 1 {
+            format!(" (iteration {})", r.len() - 1)
+        } else {
+            String::new()
+        };
+        s += &format!(
+            "| {} | {} | {:.2e} | {:.2e}{failed} | {} | {:.1} → {:.1} m | {} / {} |\n",
+            a.scenario.name(),
+            a.first_seed + i as u64,
+            f.kl_env,
+            l.kl_env,
+            factor(f.kl_env / l.kl_env),
+            f.position_error,
+            l.position_error,
+            l.completed,
+            l.collided
+        );
+        lf.push((f.kl_env as f64).log10());
+        ll.push((l.kl_env as f64).log10());
+        pf.push(f.position_error as f64);
+        pl.push(l.position_error as f64);
+        done += l.completed;
+        coll += l.collided;
+    }
+    let ms = |v: &[f64], p: usize| {
+        let (m, e) = mean_se(v);
+        format!("{m:.p$} ± {e:.p$}")
+    };
+    let drop: Vec<f64> = lf.iter().zip(&ll).map(|(f, l)| f - l).collect();
+    s += &format!(
+        "| **mean ± s.e.** | {} seeds | log10 {} | log10 {} | log10 {} | {} → {} m | {done} / {coll} (of {}) |\n",
+        lf.len(),
+        ms(&lf, 2),
+        ms(&ll, 2),
+        ms(&drop, 2),
+        ms(&pf, 1),
+        ms(&pl, 1),
+        10 * lf.len()
+    );
+    s
 }
 
 /// Figure 6.4's comparison as a Markdown table (module docs): per seed `ŵ`, its cosine with
@@ -603,8 +665,13 @@ fn main() {
         ));
         imitation_plot::draw_returns(&returns_all, &a_words(&a), &file).expect("returns figure");
     }
-    if let (true, Some(path)) = (a.both, a.table.as_ref()) {
-        std::fs::write(path, returns_table(&table_rows, &a)).expect("table");
+    if let Some(path) = a.table.as_ref() {
+        let table = if a.both {
+            returns_table(&table_rows, &a)
+        } else {
+            imitation_table(&all, &a)
+        };
+        std::fs::write(path, table).expect("table");
     }
     let first: Vec<f64> = all.iter().map(|r| r[0].kl_env as f64).collect();
     let last: Vec<f64> = all.iter().map(|r| r[r.len() - 1].kl_env as f64).collect();

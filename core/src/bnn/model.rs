@@ -2,9 +2,24 @@
 //! ([`super::mlp`]) over normalised inputs `[x, u]` with a heteroscedastic Gaussian head — per
 //! state dimension a mean and a bounded log standard deviation, in normalised units.
 //!
-//! Normalisation (fitted from the data by [`Bnn::train`]): inputs
+//! Normalisation (fitted from the data by [`Bnn::train`]; the standardisation behind the
+//! model of section 4.2 and eq. 4.3, which the thesis leaves implicit): inputs
 //! `x̃ = (x − mean_in) / std_in`, targets `δ̃ = (δx − mean_out) / std_out` (per dimension,
-//! centred two-pass estimates, std floored at [`STD_FLOOR`]).
+//! centred two-pass estimates with divisor `N`).
+//!
+//! - An **input** whose spread over the data is negligible — range `max − min ≤`
+//!   [`NEGLIGIBLE_SPREAD`]` · max(|mean|, 1)`, the absolute scale being one unit of the data
+//!   (1 m, 1 m/s, 1 rad: the rule allows 10 µm around 0, or 84 f32 ulps of a larger
+//!   magnitude) — is centred but left unscaled (`std_in = 1`). Centred, so on the data the
+//!   column is 0 up to rounding and the fitted model does not depend on the constant's value;
+//!   unscaled, so a rollout that moves it by `δ` feeds `δ` (not `δ / 10⁻⁶`) into the network.
+//!   Example: the NPC's `y` in overtaking and merge is exactly 0 in every transition, and the
+//!   rollout's start spread in it used to enter the network multiplied by 10⁶.
+//! - A **target**'s standard deviation is floored at [`STD_FLOOR`]: a small target scale
+//!   multiplies the network's output (`δx = mean_out + std_out · δ̃`), so it damps a
+//!   prediction and never amplifies one; a target constant over the data stays predicted
+//!   constant (to `STD_FLOOR · |δ̃|`) wherever the rollout goes.
+//! - Every other column is scaled by its standard deviation, bit for bit as before the rule.
 //!
 //! Bounded log-std (the soft clamp of the PETS / prob_mbrl anchors):
 //! `s₁ = hi − softplus(hi − s)`, `log σ = lo + softplus(s₁ − lo)`, so `lo < log σ < hi`
@@ -16,8 +31,11 @@ use crate::math::special::{sigmoid, softplus};
 use crate::rng::{Rng, StreamId};
 use crate::{Error, Result};
 
-/// Floor of the normalisation standard deviations (units of the data).
+/// Floor of the target normalisation standard deviations (units of the data).
 pub const STD_FLOOR: f32 = 1e-6;
+/// Relative spread below which an input column counts as constant: its range
+/// `max − min ≤ NEGLIGIBLE_SPREAD · max(|mean|, 1)` (data units; see the module doc).
+pub const NEGLIGIBLE_SPREAD: f32 = 1e-5;
 /// Largest state dimension of the model.
 pub const MAX_STATE: usize = 32;
 /// Largest action dimension of the model.
@@ -469,6 +487,13 @@ pub(crate) fn bounded_log_std(s: f32, lo: f32, hi: f32) -> (f32, f32) {
     let s1 = hi - softplus(hi - s);
     let ls = lo + softplus(s1 - lo);
     (ls, sigmoid(hi - s) * sigmoid(s1 - lo))
+}
+
+/// Whether an input column of range `range` (`max − min` over the data) and mean `mean`
+/// counts as constant: `range ≤ NEGLIGIBLE_SPREAD · max(|mean|, 1)` (module doc).
+#[inline]
+pub(crate) fn negligible_spread(range: f32, mean: f32) -> bool {
+    range <= NEGLIGIBLE_SPREAD * mean.abs().max(1.0)
 }
 
 /// Normalised input row `[(x − m)/s, (u − m)/s]`.

@@ -12,7 +12,9 @@
 
 use super::dataset::Dataset;
 use super::mlp;
-use super::model::{bounded_log_std, normalise_into, row, row_mut, Bnn, STD_FLOOR};
+use super::model::{
+    bounded_log_std, negligible_spread, normalise_into, row, row_mut, Bnn, STD_FLOOR,
+};
 use crate::{Error, Result};
 use libm::{expf, powf, sqrtf};
 
@@ -37,7 +39,10 @@ impl Bnn<'_> {
     }
 
     /// Sets the input and target normalisation from `data`: per dimension the mean and the
-    /// standard deviation (centred two-pass, divisor `N`, floored at [`STD_FLOOR`]).
+    /// standard deviation (centred two-pass, divisor `N`). A target's standard deviation is
+    /// floored at [`STD_FLOOR`]; an input whose spread is negligible
+    /// ([`negligible_spread`]) keeps its mean and gets scale 1 (see the module doc of
+    /// [`super::model`]).
     ///
     /// # Errors
     /// [`Error::DimensionMismatch`] if the dataset's dimensions differ from the model's;
@@ -47,13 +52,17 @@ impl Bnn<'_> {
         let n = data.len();
         let p = self.parts()?;
         // Columns 0..D+U of a row are the inputs, D+U.. the targets.
+        let n_in = p.in_mean.len();
         let means = p.in_mean.iter_mut().chain(p.out_mean.iter_mut());
         let stds = p.in_std.iter_mut().chain(p.out_std.iter_mut());
         for (c, (m, sd)) in means.zip(stds).enumerate() {
             let col = |i: usize| data.row(i).and_then(|r| r.get(c)).copied().unwrap_or(0.0);
-            let mut s = 0.0f32;
+            let (mut s, mut lo, mut hi) = (0.0f32, col(0), col(0));
             for i in 0..n {
-                s += col(i);
+                let v = col(i);
+                s += v;
+                lo = lo.min(v);
+                hi = hi.max(v);
             }
             let mean = s / n as f32;
             let mut s2 = 0.0f32;
@@ -62,7 +71,11 @@ impl Bnn<'_> {
                 s2 += e * e;
             }
             *m = mean;
-            *sd = sqrtf(s2 / n as f32).max(STD_FLOOR);
+            *sd = if c < n_in && negligible_spread(hi - lo, mean) {
+                1.0
+            } else {
+                sqrtf(s2 / n as f32).max(STD_FLOOR)
+            };
         }
         Ok(())
     }
