@@ -151,3 +151,100 @@ fn collection_is_reproducible_and_bad_arguments_change_nothing() {
         Err(Error::DimensionMismatch)
     );
 }
+
+/// The constant-input finding of docs/results.md ("Driving from a learned reward", From C) as
+/// a check: on overtaking's observation `[x, y, θ, v, y_npc]` the NPC's y is exactly 0 in every
+/// transition. The imitation loop's model (7-64-64-10, 1000 steps on 10 random-action
+/// episodes) must predict the same constant-action rollout whether the start's y_npc variance
+/// is the covariance floor 1e-3 or 1e-9 (before the normaliser left that input unscaled, the
+/// step-40 mean position was (−10 727, 7 274) m against (44.1, 4.0) m), and close to where
+/// ConSim drives that action.
+#[test]
+fn a_constant_npc_input_does_not_change_the_rollout_of_the_imitation_model() {
+    use consim_core::bnn::mlp::MlpShape;
+    use consim_core::rollout::{Policy, Rollout, RolloutConfig, RolloutState};
+    const H: usize = 40;
+    let cfg = Scenario::Overtaking.config();
+    let d = cfg.observation.len();
+    assert_eq!(d, 5);
+    let layout = DatasetLayout {
+        state_dim: d,
+        action_dim: 2,
+        capacity: 2000,
+    };
+    let mut buf = vec![0.0; layout.floats_needed()];
+    let mut data = Dataset::new(layout, &mut buf).unwrap();
+    // The loop's random-action episodes (imitation::learn: half the action box, uniform).
+    let mut world = World::new(&cfg).unwrap();
+    let vp = cfg.vehicle;
+    let mut rng = Rng::from_seed(3);
+    for ep in 0..10 {
+        world.reset(1_000_000 + ep);
+        for _ in 0..cfg.horizon {
+            if world.done() {
+                break;
+            }
+            let a = Action::new(
+                rng.uniform_in(-0.5 * vp.max_steer, 0.5 * vp.max_steer),
+                rng.uniform_in(-0.5 * vp.max_accel, 0.5 * vp.max_accel),
+            );
+            let x = world.observe().0;
+            world.step(&a).unwrap();
+            let x1 = world.observe().0;
+            data.push_transition(&x[..d], &a.to_array(), &x1[..d])
+                .unwrap();
+        }
+    }
+    assert!((0..data.len()).all(|i| data.get(i).unwrap().0[4] == 0.0));
+    let mcfg = BnnConfig {
+        batch: 100,
+        max_samples: 8,
+        learning_rate: 1e-3,
+        ..BnnConfig::with_hidden(d, 2, 64, 2)
+    };
+    let mut st = BnnState::new(mcfg, 1).unwrap();
+    let mut arena = vec![0.0; mcfg.floats_needed()];
+    let mut model = Bnn::init(&mut st, &mut arena).unwrap();
+    model.train(&data, 1000).unwrap();
+    // A constant-action policy (zero weights: the middle of the action box, u = 0).
+    let shape = MlpShape::new(d, &[4], 2);
+    let params = vec![0.0; shape.param_count()];
+    let (low, high) = ([-vp.max_steer, -vp.max_accel], [vp.max_steer, vp.max_accel]);
+    let policy = Policy::new(shape, &params, &low, &high).unwrap();
+    let mut rcfg = RolloutConfig::new(&mcfg, shape, 20, H);
+    rcfg.policy_dropout = 0.0;
+    world.reset(0);
+    let x0 = world.observe().0;
+    let mut end = Vec::new();
+    for var_npc in [1e-3f32, 1e-9] {
+        let mut cov = vec![0.0; d * d];
+        for i in 0..d {
+            cov[i * d + i] = if i == 4 { var_npc } else { 1e-3 };
+        }
+        let mut rst = RolloutState::new(rcfg).unwrap();
+        let mut rarena = vec![0.0; rcfg.floats_needed()];
+        let mut ro = Rollout::init(&mut rst, &mut rarena, 7).unwrap();
+        ro.run(&model, &policy, &x0[..d], &cov).unwrap();
+        let m = ro.means().unwrap();
+        end.push([m[H * d], m[H * d + 1]]);
+    }
+    for _ in 0..H {
+        world.step(&Action::new(0.0, 0.0)).unwrap();
+    }
+    let truth = world.observe().0;
+    println!(
+        "step-{H} mean position: {:?} (y_npc variance 1e-3), {:?} (1e-9), ConSim {:?}",
+        end[0],
+        end[1],
+        &truth[..2]
+    );
+    for k in 0..2 {
+        assert!((end[0][k] - end[1][k]).abs() < 0.5, "{end:?}");
+        assert!(
+            (end[0][k] - truth[k]).abs() < 10.0,
+            "{end:?} vs {:?}",
+            &truth[..2]
+        );
+    }
+    assert_eq!(&model.normalisation().1[4..5], &[1.0]);
+}

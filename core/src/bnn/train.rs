@@ -264,6 +264,217 @@ mod tests {
     use super::*;
     use crate::rng::Rng;
 
+    use super::super::dataset::DatasetLayout;
+    use super::super::model::NEGLIGIBLE_SPREAD;
+
+    const N: usize = 200;
+
+    /// `N` transitions of `δx₀ = 0.3 sin x₀ + 0.2 u`, `x₀ ∈ [−2, 2]`, `u ∈ [−1, 1]`, with
+    /// `x₁ = col1(i)` unchanged by the step (its target is exactly 0).
+    fn data(buf: &mut Vec<f32>, col1: impl Fn(usize) -> f32) -> Dataset<'_> {
+        let layout = DatasetLayout {
+            state_dim: 2,
+            action_dim: 1,
+            capacity: N,
+        };
+        buf.resize(layout.floats_needed(), 0.0);
+        let mut d = Dataset::new(layout, buf).unwrap();
+        let mut r = Rng::from_seed(31);
+        for i in 0..N {
+            let (x0, u) = (r.uniform_in(-2.0, 2.0), r.uniform_in(-1.0, 1.0));
+            let x = [x0, col1(i)];
+            let next = [x0 + 0.3 * libm::sinf(x0) + 0.2 * u, x[1]];
+            d.push_transition(&x, &[u], &next).unwrap();
+        }
+        d
+    }
+
+    fn config() -> BnnConfig {
+        BnnConfig {
+            batch: 32,
+            max_samples: 8,
+            ..BnnConfig::with_hidden(2, 1, 16, 2)
+        }
+    }
+
+    fn model<'a>(st: &'a mut BnnState, arena: &'a mut Vec<f32>) -> Bnn<'a> {
+        *st = BnnState::new(config(), 4).unwrap();
+        arena.resize(config().floats_needed(), 0.0);
+        Bnn::init(st, arena).unwrap()
+    }
+
+    /// The normaliser before the negligible-spread rule: two-pass mean and standard deviation
+    /// (divisor `N`, index order) floored at `STD_FLOOR`, for every column.
+    fn old_normaliser(data: &Dataset, c: usize) -> (f32, f32) {
+        let n = data.len();
+        let col = |i: usize| data.row(i).unwrap()[c];
+        let mut s = 0.0f32;
+        for i in 0..n {
+            s += col(i);
+        }
+        let m = s / n as f32;
+        let mut s2 = 0.0f32;
+        for i in 0..n {
+            s2 += (col(i) - m) * (col(i) - m);
+        }
+        (m, sqrtf(s2 / n as f32).max(STD_FLOOR))
+    }
+
+    /// Predictive mean at `(x, u = 0.4)` with the masks of a fixed stream.
+    fn predict(b: &mut Bnn, x: [f32; 2]) -> [f32; 2] {
+        let (mut m, mut v) = ([0.0; 2], [0.0; 2]);
+        let mut r = Rng::from_seed(5);
+        b.predict(&x, &[0.4], 8, &mut r, &mut m, &mut v).unwrap();
+        m
+    }
+
+    /// Lipschitz bound of the predictive mean of output `j` in input `c` for an input scale
+    /// `scale`: `std_out_j · ‖W₁[c, :]‖ · Π_hidden ‖W_l‖_F · ‖W_L[:, j]‖ / (1 − p)^depth / scale`
+    /// (ReLU is 1-Lipschitz, a dropout mask is `0` or `1/(1 − p)`, and the prediction averages
+    /// samples each within the bound).
+    fn lipschitz(b: &Bnn, c: usize, j: usize, scale: f32) -> f64 {
+        let cfg = config();
+        let shape = cfg.shape();
+        let layers = shape.layers();
+        let norm =
+            |v: &mut dyn Iterator<Item = f32>| v.map(|w| (w as f64).powi(2)).sum::<f64>().sqrt();
+        let mut bound = b.normalisation().3[j] as f64 / scale as f64;
+        for l in 0..layers {
+            let (a, m) = shape.layer_dims(l);
+            let (w, _) = mlp::layer_params(&shape, b.params(), l);
+            bound *= if l == 0 {
+                norm(&mut w[c * m..(c + 1) * m].iter().copied())
+            } else if l + 1 == layers {
+                norm(&mut (0..a).map(|i| w[i * m + j]))
+            } else {
+                norm(&mut w.iter().copied())
+            };
+        }
+        bound / (1.0 - cfg.dropout as f64).powi(cfg.depth as i32)
+    }
+
+    /// A model trained on data whose input `x₁` is constant: the normaliser leaves `x₁`
+    /// unscaled, so a move `δ` of `x₁` (a rollout leaving the data) changes the prediction by
+    /// at most the Lipschitz bound of a unit-scale input, computed from the weights, which is
+    /// of the order of the bound of the ordinary input `x₀`. The same weights with the old
+    /// normaliser (`std = STD_FLOOR`) exceed that bound by orders of magnitude, so this test
+    /// fails on the old behaviour.
+    #[test]
+    fn a_constant_input_is_left_unscaled_and_a_move_of_it_stays_bounded() {
+        for c1 in [0.0f32, 3.5, -120.25] {
+            let mut buf = Vec::new();
+            let d = data(&mut buf, |_| c1);
+            let (mut st, mut arena) = (BnnState::new(config(), 4).unwrap(), Vec::new());
+            let mut b = model(&mut st, &mut arena);
+            b.train(&d, 300).unwrap();
+            let (im, is, om, os) = b.normalisation();
+            assert_eq!((im[1].to_bits(), is[1]), (c1.to_bits(), 1.0));
+            // The constant's target (δx₁ = 0) keeps the floored scale; x₀ and u are scaled.
+            assert_eq!((om[1], os[1]), (0.0, STD_FLOOR));
+            assert_eq!((im[0], is[0]), old_normaliser(&d, 0));
+            let (im, is, om, os) = (im.to_vec(), is.to_vec(), om.to_vec(), os.to_vec());
+            let delta = 0.5;
+            let m0 = predict(&mut b, [0.3, c1]);
+            let m1 = predict(&mut b, [0.3, c1 + delta]);
+            for j in 0..2 {
+                let bound = lipschitz(&b, 1, j, 1.0) * delta as f64;
+                let change = (m1[j] - m0[j]).abs() as f64;
+                assert!(
+                    change <= bound * 1.001 + 1e-6,
+                    "c {c1} output {j}: {change} > {bound}"
+                );
+            }
+            // The bound is that of an ordinary input: x₀ (std ≈ 1.15) has one of the same
+            // order, where the old factor 1/STD_FLOOR would put the constant's 10⁶ above it.
+            let b_x0 = lipschitz(&b, 0, 0, is[0]);
+            let b_x1 = lipschitz(&b, 1, 0, 1.0);
+            assert!(b_x1 < 100.0 * b_x0 && b_x0 < 100.0 * b_x1, "{b_x0} {b_x1}");
+            // The old normaliser on the same weights: x₁'s move enters multiplied by 10⁶.
+            let params = b.params().to_vec();
+            let mut old_is = is.clone();
+            old_is[1] = STD_FLOOR;
+            b.load(&params, &im, &old_is, &om, &os).unwrap();
+            let o0 = predict(&mut b, [0.3, c1]);
+            let o1 = predict(&mut b, [0.3, c1 + delta]);
+            let bound = lipschitz(&b, 1, 0, 1.0) * delta as f64;
+            let change = (o1[0] - o0[0]).abs() as f64;
+            println!("x1 = {c1}: new change {:.3e}, bound {bound:.3e} (x0's {:.3e}), old change {change:.3e}", (m1[0] - m0[0]).abs(), b_x0 * delta as f64);
+            assert!(change > 1e3 * bound, "old normaliser: {change} vs {bound}");
+        }
+    }
+
+    /// The fitted model does not depend on the constant's value: `x₁ = 0` and `x₁ = 3.5`
+    /// (exact in f32, so the centred column is exactly 0 in both) give the same weights.
+    #[test]
+    fn a_centred_constant_input_does_not_change_the_fit() {
+        let mut weights = Vec::new();
+        for c1 in [0.0f32, 3.5] {
+            let mut buf = Vec::new();
+            let d = data(&mut buf, |_| c1);
+            let (mut st, mut arena) = (BnnState::new(config(), 4).unwrap(), Vec::new());
+            let mut b = model(&mut st, &mut arena);
+            b.train(&d, 50).unwrap();
+            weights.push(b.params().iter().map(|w| w.to_bits()).collect::<Vec<_>>());
+        }
+        assert_eq!(weights[0], weights[1]);
+    }
+
+    /// Data with no constant input column are scaled exactly as before the rule (bits of the
+    /// old two-pass normaliser), including a column of small but not negligible spread
+    /// (range 0.05 around 1000: above 1e-5 · 1000); a column of range at the threshold counts
+    /// as constant, and targets keep the floored standard deviation.
+    #[test]
+    fn non_constant_columns_are_scaled_as_before_and_the_threshold_is_the_documented_one() {
+        let cases: [(f32, f32, bool); 4] = [
+            (1000.0, 0.05, false),
+            (0.0, 2.0 * NEGLIGIBLE_SPREAD, false),
+            (0.0, NEGLIGIBLE_SPREAD, true),
+            (1000.0, 0.007_812_5, true), // 2⁻⁷ ≤ 1e-5 · 1000
+        ];
+        for (centre, range, negligible) in cases {
+            let mut buf = Vec::new();
+            let d = data(&mut buf, |i| centre + if i % 2 == 0 { range } else { 0.0 });
+            let (mut st, mut arena) = (BnnState::new(config(), 4).unwrap(), Vec::new());
+            let mut b = model(&mut st, &mut arena);
+            b.fit_normalisation(&d).unwrap();
+            let (im, is, om, os) = b.normalisation();
+            for c in 0..3 {
+                let (m, sd) = old_normaliser(&d, c);
+                assert_eq!(im[c].to_bits(), m.to_bits(), "column {c}");
+                let want = if c == 1 && negligible { 1.0 } else { sd };
+                assert_eq!(
+                    is[c].to_bits(),
+                    want.to_bits(),
+                    "{centre} {range} column {c}"
+                );
+            }
+            for j in 0..2 {
+                let (m, sd) = old_normaliser(&d, 3 + j);
+                assert_eq!(
+                    (om[j].to_bits(), os[j].to_bits()),
+                    (m.to_bits(), sd.to_bits())
+                );
+            }
+        }
+        // A fixed case, independent of the helper: x₀ ∈ {1, 3} and u ∈ {0, 2} have mean 2 and 1
+        // and std 1; x₁ = 7 is constant; both targets are constant.
+        let layout = DatasetLayout {
+            state_dim: 2,
+            action_dim: 1,
+            capacity: 2,
+        };
+        let mut buf = vec![0.0; layout.floats_needed()];
+        let mut d = Dataset::new(layout, &mut buf).unwrap();
+        d.push_transition(&[1.0, 7.0], &[0.0], &[1.5, 7.0]).unwrap();
+        d.push_transition(&[3.0, 7.0], &[2.0], &[3.5, 7.0]).unwrap();
+        let (mut st, mut arena) = (BnnState::new(config(), 4).unwrap(), Vec::new());
+        let mut b = model(&mut st, &mut arena);
+        b.fit_normalisation(&d).unwrap();
+        let (im, is, om, os) = b.normalisation();
+        assert_eq!((im, is), (&[2.0, 7.0, 1.0][..], &[1.0, 1.0, 1.0][..]));
+        assert_eq!((om, os), (&[0.5, 0.0][..], &[STD_FLOOR, STD_FLOOR][..]));
+    }
+
     /// ∂L/∂θ of the full objective (NLL head + penalty) against central differences.
     #[test]
     fn objective_gradient_matches_finite_differences() {
