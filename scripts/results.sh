@@ -147,8 +147,9 @@ figure_rows() {
             it=${svg##*_it}; it=${it%.svg}
             awk -F, -v sc="$sc" -v s="$seed" -v it="$it" -v f="$(basename "$svg")" \
                 '$1 == sc && $2 == s && $3 == it {
-                    printf "| %s, %s | %s | [it%s](img/%s) | %.2e | %.1f m | %s / %s |\n",
-                        sc, s, it, it, f, $4, $6, $7, $8 }' "$DATA/imitation-$sc.csv"
+                    kl = sprintf("%.2e", $4); sub(/e\+0*/, "e", kl)
+                    printf "| %s, %s | %s | [it%s](img/%s) | %s | %.1f m | %s / %s |\n",
+                        sc, s, it, it, f, kl, $6, $7, $8 }' "$DATA/imitation-$sc.csv"
         done
     done
 }
