@@ -126,6 +126,7 @@ fi
 
 # Figures of run 8: the figure seed's first, middle and last measurement per scenario.
 FIGURE_SEEDS="overtaking:3 merge:4 roundabout:4"
+[ "$QUICK" = 1 ] && FIGURE_SEEDS="overtaking:1 merge:1 roundabout:1"
 if [ "$IMITATION" = 1 ]; then
     rm -f "$IMG"/imitation_{overtaking,merge,roundabout}_seed*_it*.svg
     mkdir -p "$DATA"
