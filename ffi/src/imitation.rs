@@ -762,7 +762,7 @@ pub unsafe extern "C" fn consim_imitation_optimise_reward(
         x0_cov: s0,
         cost,
     };
-    tri_core!(opt.run(
+    let (_, j) = tri_core!(opt.run_and_cost(
         &mut ro,
         &mut tape,
         pv.params,
@@ -771,7 +771,6 @@ pub unsafe extern "C" fn consim_imitation_optimise_reward(
         Some(&mut *trace),
         ow
     ));
-    let j = tri_core!(opt.cost_of(&mut ro, &mut tape, pv.params, ow));
     if let Some(o) = costs {
         for (c, &v) in o.iter_mut().zip(trace.iter()) {
             *c = v;

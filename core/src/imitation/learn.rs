@@ -164,7 +164,8 @@ impl ImitationSystem<'_, '_> {
 
 /// One policy optimisation on the model, then the cost of its result (the rollout then
 /// holds that policy's prediction); `None` if the optimisation failed on a non-finite
-/// gradient or a covariance that does not factor (`run` restored the parameters).
+/// gradient or a covariance that does not factor, in a step or in the final evaluation
+/// (`run_and_cost` restored the parameters).
 fn optimise<C: RolloutCost>(
     opt: &PolicyOptimiser<'_, C>,
     rollout: &mut Rollout,
@@ -174,10 +175,10 @@ fn optimise<C: RolloutCost>(
     cfg: &LearnConfig,
     ow: &mut [f32],
 ) -> Result<Option<f32>> {
-    match opt.run(rollout, tape, params, adam, cfg.policy_iterations, None, ow) {
+    match opt.run_and_cost(rollout, tape, params, adam, cfg.policy_iterations, None, ow) {
         Err(Error::NonFinite | Error::NotPositiveDefinite) => Ok(None),
         Err(e) => Err(e),
-        Ok(_) => opt.cost_of(rollout, tape, params, ow).map(Some),
+        Ok((_, j)) => Ok(Some(j)),
     }
 }
 

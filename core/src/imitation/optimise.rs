@@ -333,9 +333,48 @@ impl<C: RolloutCost> PolicyOptimiser<'_, C> {
         params: &mut [f32],
         adam: &mut Adam,
         iterations: usize,
-        mut costs: Option<&mut [f32]>,
+        costs: Option<&mut [f32]>,
         work: &mut [f32],
     ) -> Result<f32> {
+        self.steps(rollout, tape, params, adam, iterations, costs, work, false)
+            .map(|(last, _)| last)
+    }
+
+    /// [`PolicyOptimiser::run`], then `J` of the final parameters
+    /// ([`PolicyOptimiser::cost_of`]; the rollout then holds their particles). Returns
+    /// `(J of the last iterate before its step, J of the final parameters)`.
+    ///
+    /// # Errors
+    /// As [`PolicyOptimiser::run`]; an error of the final evaluation also restores `params`
+    /// and `adam` to their values at the call, so a failed call changes neither.
+    #[allow(clippy::too_many_arguments)]
+    pub fn run_and_cost(
+        &self,
+        rollout: &mut Rollout,
+        tape: &mut Tape,
+        params: &mut [f32],
+        adam: &mut Adam,
+        iterations: usize,
+        costs: Option<&mut [f32]>,
+        work: &mut [f32],
+    ) -> Result<(f32, f32)> {
+        self.steps(rollout, tape, params, adam, iterations, costs, work, true)
+    }
+
+    /// The loop of [`PolicyOptimiser::run`], and with `evaluate` the final cost, under one
+    /// backup of `params` and `adam`.
+    #[allow(clippy::too_many_arguments)]
+    fn steps(
+        &self,
+        rollout: &mut Rollout,
+        tape: &mut Tape,
+        params: &mut [f32],
+        adam: &mut Adam,
+        iterations: usize,
+        mut costs: Option<&mut [f32]>,
+        work: &mut [f32],
+        evaluate: bool,
+    ) -> Result<(f32, f32)> {
         let c = *rollout.config();
         let p = self.shape.param_count();
         if iterations == 0 || iterations > MAX_ITERATIONS {
@@ -375,7 +414,17 @@ impl<C: RolloutCost> PolicyOptimiser<'_, C> {
                 }
             }
         }
-        Ok(last)
+        if !evaluate {
+            return Ok((last, last));
+        }
+        match self.cost_of(rollout, tape, params, rest) {
+            Ok(j) => Ok((last, j)),
+            Err(e) => {
+                params.iter_mut().zip(bp.iter()).for_each(|(a, b)| *a = *b);
+                adam.restore(bm, bv, bt);
+                Err(e)
+            }
+        }
     }
 }
 
