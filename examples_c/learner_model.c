@@ -11,7 +11,8 @@
  * weights (consim_learner_model_weights) match the exact ones (0.03 and 0.02); the cells
  * outside the model are 0 and the weights sum to 1; the data discriminate (more weight on γ =
  * 0.9 than on 1); the grid model's footprint exceeds the summing one's by its documented
- * 4·(C·(5d + 1) + M·(d + 3) + 2d²) bytes (within a 16-byte row and the alignment); saved and
+ * 4·(C·(5d + 1) + M·(d + 3 + K) + 2d²) bytes (K = 5 cells of γ, no candidates; within a
+ * 16-byte row and the alignment); saved and
  * restored into fresh memory it gives the same mean bits and save bytes; unsupported uses
  * fail and change nothing: the deferred answer (INVALID_ARGUMENT), an unknown model
  * (UNKNOWN_ENUM), "about equal" answers (δ > 0: INVALID_ARGUMENT), cell weights of a summing
@@ -142,7 +143,7 @@ int main(void) {
     /* Footprints and the configuration checks (nothing is initialised on error). */
     CHECK_STATUS(consim_learner_footprint(&cg, &fg), CONSIM_STATUS_OK);
     CHECK_STATUS(consim_learner_footprint(&cs, &fs), CONSIM_STATUS_OK);
-    extra = 4u * (CAPACITY * (5u * DIM + 1u) + GRID_SAMPLES * (DIM + 3u) + 2u * DIM * DIM);
+    extra = 4u * (CAPACITY * (5u * DIM + 1u) + GRID_SAMPLES * (DIM + 3u + 5u) + 2u * DIM * DIM);
     CHECK(fg <= MEM_BYTES);
     CHECK(fg >= fs + extra && fg <= fs + extra + 16u + CONSIM_ALIGN);
     bad = cg;

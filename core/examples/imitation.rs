@@ -282,6 +282,7 @@ fn learned_w(scenario: Scenario, seed: u64, answers: usize) -> [f32; FEATURES] {
         user_gamma: 1.0,
         selective_pair: active::SelectivePair::JointInformation,
         model: active::Model::Summing,
+        model_queries: true,
         teacher: active::Teacher::default(),
     };
     let mut w = [0.0f32; FEATURES];

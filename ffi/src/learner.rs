@@ -102,17 +102,21 @@ pub struct consim_learner_t {
 /// `2..=65536`.
 ///
 /// **User model** (`model`, issue 17): with a grid model the learner keeps, besides its
-/// summing posterior (which still chooses every query: candidates, synthesis, the selective
-/// segment, `consim_learner_information`), a grid posterior over w with the user's
-/// discount γ and/or rationality multiplier unknown, fed the same answers with the
-/// discounted feature differences of the asked steps; `consim_learner_mean`, `_covariance`,
-/// `_goodness` and `_alignment` read the grid posterior, `consim_learner_model_weights` its
-/// cell weights. Supported: every method, acquisition and query source. Not supported:
+/// summing posterior, a grid posterior over w with the user's discount γ and/or rationality
+/// multiplier unknown, fed the same answers with the discounted feature differences of the
+/// asked steps; `consim_learner_mean`, `_covariance`, `_goodness` and `_alignment` read the
+/// grid posterior, `consim_learner_model_weights` its cell weights. Its queries are chosen
+/// under the grid model: the candidate pair and the selective segment by the information
+/// gain (or volume removal) of their discounted differences with the answer probabilities
+/// of the grid model, γ and β marginalised; a synthesised pair by the synthesis objective
+/// on the grid posterior's particles; `consim_learner_information` stays the summing
+/// posterior's. Supported: every method, acquisition and query source. Not supported:
 /// `consim_learner_answer_deferred` (`CONSIM_STATUS_INVALID_ARGUMENT`), "about equal"
 /// answers, answers past `posterior.evidence_capacity` (`CONSIM_STATUS_CAPACITY_EXCEEDED`:
 /// the grid does not fold). Its memory is in `consim_learner_footprint` (not in
-/// `CONSIM_LEARNER_FOOTPRINT`, which is the summing model's): `4·(C·(5·d + 1) + M_g·(d + 3) +
-/// 2·d²)` more bytes (`C` the evidence capacity, `M_g` the grid's particles).
+/// `CONSIM_LEARNER_FOOTPRINT`, which is the summing model's): `4·(C·(5·d + 1) + M_g·(d + 3 +
+/// K) + 2·d² + 4·N·d)` more bytes (`C` the evidence capacity, `M_g` the grid's particles, `K`
+/// its cells: 5, or 25 for `CONSIM_LEARNER_MODEL_GAMMA_BETA`; `N` = `max_candidates`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct consim_learner_config_t {
@@ -202,6 +206,7 @@ pub(crate) fn to_core(c: &consim_learner_config_t) -> Result<LearnerConfig, cons
         max_candidates: c.max_candidates as usize,
         model: UserModel::from_u32(c.model).ok_or(CONSIM_STATUS_UNKNOWN_ENUM)?,
         model_samples: c.model_samples as usize,
+        model_queries: true,
     };
     cfg.validate().map_err(consim_status_t::from)?;
     Ok(cfg)

@@ -67,6 +67,7 @@ fn c_program_equals_rust_loop_bit_for_bit() {
             user_gamma: gamma,
             selective_pair: active::SelectivePair::JointInformation,
             model: active::Model::Summing,
+            model_queries: true,
             teacher: active::Teacher::default(),
         };
         let acq_s = if acq == Vr { "vr" } else { "ig" };

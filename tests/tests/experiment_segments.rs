@@ -55,6 +55,7 @@ fn mean_queries(
             user_gamma,
             selective_pair: active::SelectivePair::JointInformation,
             model: active::Model::Summing,
+            model_queries: true,
             teacher: active::Teacher::default(),
         };
         let curves = active::run(&cfg, |_| {}).expect("loop runs");
@@ -131,6 +132,7 @@ fn selective_pair_switch_changes_only_the_selective_method() {
             user_gamma: 1.0,
             selective_pair: pair,
             model: active::Model::Summing,
+            model_queries: true,
             teacher: active::Teacher::default(),
         };
         active::run(&cfg, |_| {}).expect("loop runs")

@@ -27,6 +27,7 @@ fn config(teacher: Teacher) -> active::RunConfig {
         user_gamma: 1.0,
         selective_pair: active::SelectivePair::JointInformation,
         model: active::Model::Summing,
+        model_queries: true,
         teacher,
     }
 }

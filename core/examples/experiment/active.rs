@@ -82,9 +82,12 @@ pub struct RunConfig {
     /// `consim_demo` runs).
     pub selective_pair: SelectivePair,
     /// The learners' user model (`LearnerConfig::model`; [`Model::Summing`] = the thesis):
-    /// with a grid model m and alignment are its posterior's, the queries still the summing
-    /// posterior's.
+    /// with a grid model m and alignment are its posterior's.
     pub model: Model,
+    /// With a grid model: queries chosen under the grid model (`true`,
+    /// `LearnerConfig::model_queries`) or by the summing posterior (`false`: the same
+    /// queries and answers as [`Model::Summing`]).
+    pub model_queries: bool,
     /// The simulated user's teacher (B-Pref zoo; [`Teacher::Stochastic`] with β = 1 is the
     /// thesis' user). The myopic teacher is `user_gamma`.
     pub teacher: Teacher,
@@ -439,6 +442,7 @@ pub fn learner_config(cfg: &RunConfig, sc: &ScenarioConfig, method: Method) -> L
         max_candidates: cfg.candidates,
         model: cfg.model,
         model_samples: GRID_SAMPLES,
+        model_queries: cfg.model_queries,
     }
 }
 

@@ -7,7 +7,7 @@
 //! ```text
 //! cargo run --release -p consim-core --example experiment -- [--quick] [--out DIR]
 //!     [--seeds N] [--iterations N] [--samples N] [--candidates N] [--scenario NAME|all]
-//!     [--queries candidates|synth] [--user-gamma G[,G...]] [--selective-pair joint|whole] [--model summing|grid|grid-gamma|grid-beta]
+//!     [--queries candidates|synth] [--user-gamma G[,G...]] [--selective-pair joint|whole] [--model summing|grid|grid-gamma|grid-beta] [--model-queries grid|summing]
 //!     [--teacher stochastic[:B]|oracle|mistake[:E]|skip:T|equal:T|myopic:G]
 //!     [--jobs N] [--bits --seed S --acquisition ig|vr --segmentation joint|thesis]
 //! ```
@@ -16,8 +16,9 @@
 //! to `--out` (default `results/`) that is renamed to `--out` only when everything is written.
 //! `--model grid|grid-gamma|grid-beta` gives the learners that user model
 //! (`LearnerConfig::model`: γ and β, γ alone, β alone on the grid of `reward::misspecified`,
-//! 512 grid particles); m and alignment are then its posterior's, the queries still chosen by
-//! the summing posterior (the same queries and answers as `--model summing`). `--teacher` picks the simulated user from
+//! 512 grid particles); m and alignment are then its posterior's, the queries chosen under the
+//! grid model (`LearnerConfig::model_queries`; `--model-queries summing`: by the summing
+//! posterior, the same queries and answers as `--model summing`). `--teacher` picks the simulated user from
 //! B-Pref's teacher zoo (`active::Teacher`; default `stochastic:1`, the thesis' user); the
 //! skip teacher's "can't tell" answers are counted in the CSV column `skipped`. `--bits` prints one run's curves in the machine-readable form of `consim_demo --bits`.
 mod active;
@@ -61,6 +62,9 @@ struct Args {
     selective_pair: SelectivePair,
     /// The user model of the reported posterior (`--model`).
     model: Model,
+    /// A grid model's queries under the grid model (`--model-queries grid`, default) or by
+    /// the summing posterior (`summing`).
+    model_queries: bool,
     /// The simulated user's teacher (`--teacher NAME[:param]`, [`Teacher`]).
     teacher: Teacher,
     /// Worker threads over the runs (the runs are independent; results do not depend on it).
@@ -112,6 +116,7 @@ fn parse() -> Result<Args, String> {
         user_gammas: vec![1.0],
         selective_pair: SelectivePair::JointInformation,
         model: Model::Summing,
+        model_queries: true,
         teacher: Teacher::default(),
         jobs: 1,
     };
@@ -198,6 +203,14 @@ fn parse() -> Result<Args, String> {
                     }
                 };
             }
+            "--model-queries" => {
+                let s = it.next().ok_or("--model-queries needs grid or summing")?;
+                a.model_queries = match s.as_str() {
+                    "grid" => true,
+                    "summing" => false,
+                    _ => return Err(format!("unknown query model '{s}' (grid, summing)")),
+                };
+            }
             "--teacher" => {
                 let s = it.next().ok_or("--teacher needs NAME[:param]")?;
                 let (t, gamma) = Teacher::parse(&s)?;
@@ -207,7 +220,7 @@ fn parse() -> Result<Args, String> {
                 }
             }
             "--jobs" => a.jobs = count(it.next(), "--jobs", 1)?,
-            "-h" | "--help" => return Err("usage: experiment [--quick] [--out DIR] [--seeds N] [--iterations N] [--samples N] [--candidates N] [--scenario NAME|all] [--acquisition ig|vr] [--segmentation joint|thesis] [--queries candidates|synth] [--user-gamma G[,G...]] [--selective-pair joint|whole] [--model summing|grid|grid-gamma|grid-beta] [--teacher stochastic[:B]|oracle|mistake[:E]|skip:T|equal:T|myopic:G] [--jobs N] [--bits --seed S]".into()),
+            "-h" | "--help" => return Err("usage: experiment [--quick] [--out DIR] [--seeds N] [--iterations N] [--samples N] [--candidates N] [--scenario NAME|all] [--acquisition ig|vr] [--segmentation joint|thesis] [--queries candidates|synth] [--user-gamma G[,G...]] [--selective-pair joint|whole] [--model summing|grid|grid-gamma|grid-beta] [--model-queries grid|summing] [--teacher stochastic[:B]|oracle|mistake[:E]|skip:T|equal:T|myopic:G] [--jobs N] [--bits --seed S]".into()),
             other => return Err(format!("unknown argument '{other}'")),
         }
     }
@@ -282,6 +295,7 @@ fn run_config(
         user_gamma: gamma,
         selective_pair: a.selective_pair,
         model: a.model,
+        model_queries: a.model_queries,
         teacher: a.teacher,
     }
 }
@@ -603,10 +617,14 @@ fn header(a: &Args) -> String {
         match a.model {
             Model::Summing => format!("{} particles", a.samples),
             m => format!(
-                "m of the learner's grid user model {} ({} grid particles; queries by its {}-particle summing posterior)",
+                "m of the learner's grid user model {} ({} grid particles; queries {})",
                 m.name(),
                 active::GRID_SAMPLES,
-                a.samples
+                if a.model_queries {
+                    "under the grid model".to_string()
+                } else {
+                    format!("by its {}-particle summing posterior", a.samples)
+                }
             ),
         },
         if a.synth {

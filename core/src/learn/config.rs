@@ -120,6 +120,12 @@ pub struct LearnerConfig {
     /// Particles of the grid posterior (`0`: the posterior's `M`); unused with
     /// [`UserModel::Summing`].
     pub model_samples: usize,
+    /// With a grid [`LearnerConfig::model`]: `true` (the default) chooses the queries under
+    /// the grid model (the candidate pair, the selective segment and the synthesis'
+    /// particles; module documentation of [`super`], *User model*), `false` by the summing
+    /// posterior (the learner of saved-format version 4). Unused with
+    /// [`UserModel::Summing`].
+    pub model_queries: bool,
 }
 
 /// The learner's arena regions, in order: `4`-float rows (states of A and B, `S + 1` rows
@@ -216,6 +222,7 @@ impl LearnerConfig {
             max_candidates: 64,
             model: UserModel::Summing,
             model_samples: 0,
+            model_queries: true,
         }
     }
 
@@ -256,7 +263,13 @@ impl LearnerConfig {
             actions: s.saturating_mul(2),
             features: s.saturating_mul(d),
             psis: MAX_QUERY_SEGMENTS * d,
-            candidates: self.max_candidates.saturating_mul(d),
+            candidates: match self.model {
+                UserModel::Summing => self.max_candidates.saturating_mul(d),
+                _ => self
+                    .max_candidates
+                    .saturating_mul(d)
+                    .saturating_mul(crate::reward::misspecified::GAMMA_CELLS),
+            },
             synthesis: if self.synthesis.horizon == 0 {
                 0
             } else {
@@ -273,7 +286,8 @@ impl LearnerConfig {
     /// Rows of 4 floats (16 bytes, `[f32; 4]`) of arena this configuration needs: states of
     /// A and B (`S + 1` rows each) and NPC states (`S` rows), then, as floats rounded up to
     /// rows, the posterior's ([`PosteriorConfig::floats_needed`]), actions and features of
-    /// A and B (`S·(2 + d)` each), segment queries `64·d`, candidate totals `N·d`, the
+    /// A and B (`S·(2 + d)` each), segment queries `64·d`, candidate totals `N·d` (`N·5·d`,
+    /// the discounted totals `Φ_γ`, with a grid model), the
     /// synthesis work ([`SynthesisWork::floats_needed`] of the horizon, 0 without
     /// synthesis), the folded evidence `d² + d` and the grid posterior
     /// ([`GridConfig::floats_needed`], 0 for the summing model). 0 if it overflows (such a configuration fails

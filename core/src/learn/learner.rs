@@ -7,9 +7,11 @@ use crate::query::synthesis::SynthesisScratch;
 use crate::query::{self, PairBuffers, SynthesisWork};
 use crate::reward::evidence::EvidenceView;
 use crate::reward::fold::{accumulate_laplace, QuadraticPrior};
-use crate::reward::misspecified::{GridPosterior, GridState};
+use crate::reward::misspecified::{
+    discounted_difference, discounted_features, GridPosterior, GridState, GAMMAS, GAMMA_CELLS,
+};
 use crate::reward::{
-    check_psi, Answer, Choice, Posterior, PosteriorState, Sampler, MAX_CHOICE, MAX_DIM,
+    check_psi, Answer, Choice, Posterior, PosteriorState, SampleSet, Sampler, MAX_CHOICE, MAX_DIM,
     MAX_PSI_NORM,
 };
 use crate::segment::{segment_pair, segment_psi, Segmentation};
@@ -822,16 +824,36 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
         let mut qrng = self.post.query_rng().clone();
         let pair = {
             let st = split_store(&cfg, self.rows, self.store)?;
-            let feats = st
-                .candidates
-                .get_mut(..n * d)
-                .ok_or(Error::BufferTooSmall)?;
-            for (i, row) in feats.chunks_exact_mut(d.max(1)).enumerate() {
-                let total = candidate(i)?.phi_total();
-                row.iter_mut().zip(total).for_each(|(o, v)| *o = v);
+            match (self.grid.as_mut(), cfg.model_queries) {
+                (Some(g), true) => {
+                    // The grid model: the discounted totals Φ_γ of every candidate.
+                    let per = GAMMA_CELLS * d;
+                    let totals = st
+                        .candidates
+                        .get_mut(..n * per)
+                        .ok_or(Error::BufferTooSmall)?;
+                    for (i, row) in totals.chunks_exact_mut(per.max(1)).enumerate() {
+                        let c = candidate(i)?;
+                        for (gamma, out) in GAMMAS.iter().zip(row.chunks_exact_mut(d.max(1))) {
+                            discounted_features(c.phi(), d, *gamma, out)?;
+                        }
+                    }
+                    let model = g.answer_model()?;
+                    query::misspecified::best_pair(&model, totals, cfg.acquisition, &mut qrng)?
+                }
+                _ => {
+                    let feats = st
+                        .candidates
+                        .get_mut(..n * d)
+                        .ok_or(Error::BufferTooSmall)?;
+                    for (i, row) in feats.chunks_exact_mut(d.max(1)).enumerate() {
+                        let total = candidate(i)?.phi_total();
+                        row.iter_mut().zip(total).for_each(|(o, v)| *o = v);
+                    }
+                    let p = &self.post;
+                    query::best_pair(&p.sample_set()?, feats, cfg.acquisition, &mut qrng)?
+                }
             }
-            let p = &self.post;
-            query::best_pair(&p.sample_set()?, feats, cfg.acquisition, &mut qrng)?
         };
         let (a, b) = (candidate(pair.first)?, candidate(pair.second)?);
         self.store_pair(&a, &b)?;
@@ -877,10 +899,15 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
             let st = split_store(&cfg, self.rows, self.store)?;
             let mut work = SynthesisWork::new(st.synthesis)?;
             let [a, b] = st.pair;
-            let p = &self.post;
+            let set = match (&self.grid, cfg.model_queries) {
+                (Some(g), true) => {
+                    SampleSet::new(g.samples(), g.weights(), cfg.dim(), cfg.posterior.beta)?
+                }
+                _ => self.post.sample_set()?,
+            };
             query::synthesis::synthesize_into_with(
                 world,
-                &p.sample_set()?,
+                &set,
                 &sc,
                 &mut work,
                 PairBuffers {
@@ -998,8 +1025,29 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
                 .store
                 .get(base..base + n_kept * d)
                 .ok_or(Error::BufferTooSmall)?;
-            let p = &self.post;
-            let (i, _) = query::best_segment(&p.sample_set()?, psis)?;
+            let i = match (self.grid.as_mut(), cfg.model_queries) {
+                (Some(g), true) => {
+                    let model = g.answer_model()?;
+                    let mut rows = [0.0f32; GAMMA_CELLS * MAX_DIM];
+                    let rows = rows
+                        .get_mut(..GAMMA_CELLS * d)
+                        .ok_or(Error::InvalidArgument)?;
+                    let mut best = (0usize, f32::NEG_INFINITY);
+                    for j in 0..n_kept {
+                        let (fa, fb) = kept_rows(&self.st, &*self.words, &*self.store, j)
+                            .ok_or(Error::BufferTooSmall)?;
+                        for (gamma, out) in GAMMAS.iter().zip(rows.chunks_exact_mut(d.max(1))) {
+                            discounted_difference(fa, fb, d, *gamma, out)?;
+                        }
+                        let v = query::misspecified::information_gain(&model, rows)?;
+                        if v > best.1 {
+                            best = (j, v);
+                        }
+                    }
+                    best.0
+                }
+                _ => query::best_segment(&self.post.sample_set()?, psis)?.0,
+            };
             self.st.chosen = i as u32;
         }
         if let Some(r) = qrng {
@@ -1392,6 +1440,21 @@ fn question_rows<'b>(
     store: &'b [f32],
     i: usize,
 ) -> Option<(&'b [f32], &'b [f32])> {
+    let j = match st.cfg.method {
+        Method::Every => i,
+        _ => st.chosen as usize,
+    };
+    kept_rows(st, words, store, j)
+}
+
+/// The per-step features of A and B behind kept segment `j` of the open query (the whole
+/// trajectories for a query of one segment).
+fn kept_rows<'b>(
+    st: &LearnerState,
+    words: &'b [u32],
+    store: &'b [f32],
+    j: usize,
+) -> Option<(&'b [f32], &'b [f32])> {
     let cfg = &st.cfg;
     let d = cfg.dim();
     let [na, nb] = st.lengths;
@@ -1400,10 +1463,6 @@ fn question_rows<'b>(
     if st.segments <= 1 {
         return Some((fa, fb));
     }
-    let j = match cfg.method {
-        Method::Every => i,
-        _ => st.chosen as usize,
-    };
     let seg = *words.get(MAX_QUERY_SEGMENTS + j)? as usize;
     let end = *words.get(seg)? as usize;
     let start = match seg.checked_sub(1) {
@@ -1434,6 +1493,7 @@ mod tests {
     use super::*;
     use crate::query::Acquisition;
     use crate::reward::PosteriorConfig;
+    use crate::rng::Rng;
     use crate::segment::{Attribute, Criterion, SegmentConfig};
     use std::vec;
     use std::vec::Vec;
@@ -1834,8 +1894,8 @@ mod tests {
         assert!(cos > 0.8, "cos {cos}");
     }
 
-    /// A grid-model learner (issue 17): its summing posterior and queries are those of the
-    /// summing learner (bit for bit), its read-outs are those of a [`GridPosterior`] fed by
+    /// A grid-model learner (issue 17) with `model_queries = false`: its summing posterior
+    /// and queries are those of the summing learner (bit for bit), its read-outs are those of a [`GridPosterior`] fed by
     /// hand with the per-step features of the asked steps, and the deferred update is refused.
     #[test]
     fn grid_model_estimate_is_the_grid_posterior_fed_by_hand() {
@@ -1844,6 +1904,7 @@ mod tests {
             let mut c = config(method);
             c.model = UserModel::Gamma;
             c.model_samples = 150;
+            c.model_queries = false;
             let summing = LearnerConfig {
                 model: UserModel::Summing,
                 ..c
@@ -1929,5 +1990,135 @@ mod tests {
         c.model = UserModel::GammaBeta;
         c.posterior.delta = 0.5;
         assert_eq!(c.validate(), Err(Error::InvalidArgument));
+    }
+
+    /// A grid-model learner with `model_queries` (the default) chooses its candidate pair
+    /// and its selective segment under the grid model: the pair is
+    /// [`query::misspecified::best_pair`] over the discounted totals `Φ_γ` computed by hand
+    /// and the asked segment the argmax of the grid information gain of the segments' `ψ_γ`,
+    /// both with the answer model of a [`GridPosterior`] fed the same answers by hand; and at
+    /// least once the choice differs from the summing posterior's (the test discriminates).
+    #[test]
+    fn grid_model_queries_are_chosen_under_the_grid_model() {
+        use crate::reward::misspecified::{GridPosterior, UserModel};
+        let ts: Vec<_> = (0..6)
+            .map(|i| {
+                traj(
+                    0.3 * (i % 3) as f32,
+                    0.1 + 0.05 * i as f32,
+                    0.07 * i as f32,
+                    0.1 * i as f32 - 0.2,
+                )
+            })
+            .collect();
+        let views: Vec<_> = ts.iter().map(view).collect();
+        let mut differs = 0;
+        for method in Method::ALL {
+            let mut c = config(method);
+            c.model = UserModel::Gamma;
+            c.model_samples = 150;
+            assert!(c.model_queries);
+            let mut m = mem(&c);
+            let mut l = Learner::new(c, &mut m.rows, &mut m.words).unwrap();
+            let g = c.grid_config().unwrap();
+            let mut ga = vec![0.0f32; g.floats_needed()];
+            let mut hand = GridPosterior::new(g, &mut ga, c.seed).unwrap();
+            for q in 0..5 {
+                let (i, j) = l.next_query_from_candidates(&views).unwrap();
+                let totals: Vec<f32> = ts
+                    .iter()
+                    .flat_map(|t| {
+                        let mut out = vec![0.0f32; GAMMA_CELLS * D];
+                        for (gamma, row) in GAMMAS.iter().zip(out.chunks_exact_mut(D)) {
+                            discounted_features(&t.2, D, *gamma, row).unwrap();
+                        }
+                        out
+                    })
+                    .collect();
+                let mut rng = Rng::from_seed(0);
+                let want = {
+                    let model = hand.answer_model().unwrap();
+                    query::misspecified::best_pair(
+                        &model,
+                        &totals,
+                        Acquisition::InformationGain,
+                        &mut rng,
+                    )
+                    .unwrap()
+                };
+                assert_eq!((i, j), (want.first, want.second), "{method:?} query {q}");
+                let whole: Vec<f32> = ts
+                    .iter()
+                    .flat_map(|t| view(t).phi_total()[..D].to_vec())
+                    .collect();
+                let summing = query::best_pair(
+                    &l.posterior().sample_set().unwrap(),
+                    &whole,
+                    Acquisition::InformationGain,
+                    &mut rng,
+                )
+                .unwrap();
+                differs += usize::from((summing.first, summing.second) != (i, j));
+                let (ta, tb) = (&ts[i], &ts[j]);
+                if method == Method::Selective && l.segments() > 1 {
+                    let model = hand.answer_model().unwrap();
+                    let mut best = (0usize, f32::NEG_INFINITY);
+                    for k in 0..l.segments() {
+                        let r = l.kept_question(k).unwrap().1.steps;
+                        let mut rows = vec![0.0f32; GAMMA_CELLS * D];
+                        for (gamma, row) in GAMMAS.iter().zip(rows.chunks_exact_mut(D)) {
+                            discounted_difference(
+                                &ta.2[r.start * D..r.end * D],
+                                &tb.2[r.start * D..r.end * D],
+                                D,
+                                *gamma,
+                                row,
+                            )
+                            .unwrap();
+                        }
+                        let v = query::misspecified::information_gain(&model, &rows).unwrap();
+                        if v > best.1 {
+                            best = (k, v);
+                        }
+                    }
+                    assert_eq!(l.st.chosen as usize, best.0, "query {q}");
+                    let psis: Vec<f32> = (0..l.segments())
+                        .flat_map(|k| l.kept_question(k).unwrap().1.psi.to_vec())
+                        .collect();
+                    let (summing, _) =
+                        query::best_segment(&l.posterior().sample_set().unwrap(), &psis).unwrap();
+                    differs += usize::from(summing != best.0);
+                }
+                let answers: Vec<Answer> = (0..l.questions())
+                    .map(|k| {
+                        if (k + q) % 2 == 0 {
+                            Answer::PreferA
+                        } else {
+                            Answer::PreferB
+                        }
+                    })
+                    .collect();
+                let ranges: Vec<Range<usize>> = (0..l.questions())
+                    .map(|k| {
+                        if l.segment_ends().len() == 1 {
+                            0..30
+                        } else {
+                            l.question(k).unwrap().steps
+                        }
+                    })
+                    .collect();
+                hand.update_steps(&answers, |k| {
+                    let r = ranges.get(k)?;
+                    Some((&ta.2[r.start * D..r.end * D], &tb.2[r.start * D..r.end * D]))
+                })
+                .unwrap();
+                l.answer(&answers).unwrap();
+            }
+            assert_eq!(l.grid().unwrap().samples(), hand.samples());
+        }
+        assert!(
+            differs > 0,
+            "the grid-aware choice never differed from the summing one"
+        );
     }
 }

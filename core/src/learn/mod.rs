@@ -55,15 +55,30 @@
 //! else the asked segment's steps of both), computed from the stored per-step features.
 //! The read-outs ([`Learner::mean`], [`Learner::covariance`], [`Learner::goodness`],
 //! [`Learner::alignment`]) are then the grid posterior's, its cell weights
-//! [`Learner::grid`]. The summing posterior still chooses every query (candidate pair,
-//! synthesis objective, selective segment, [`Learner::information`]), so a grid learner asks
-//! exactly the queries of a summing one: a grid-aware acquisition is not implemented.
+//! [`Learner::grid`]. With [`LearnerConfig::model_queries`] (the default) the queries are
+//! chosen under the grid model ([`crate::query::misspecified`]: the acquisitions of section
+//! 5.4 with the predicted answer `P(I | w_m) = Σ_c q_mc σ(I s_c β w_m·ψ_{γ_c})`, the cells
+//! marginalised by their posterior given each particle):
+//! - **candidate pair**: the pair of largest grid information gain (or volume removal) of
+//!   its discounted differences `ψ_γ`, computed from the candidates' per-step features;
+//! - **selective segment** (section 5.10): the kept segment of largest grid information
+//!   gain of its steps' `ψ_γ`;
+//! - **synthesis** (section 5.4): the synthesis objective (whose internals are
+//!   [`crate::query::synthesis`]'s) runs on the grid posterior's weighted particles with the
+//!   base `β` and the summed `ψ` — the particles are the grid model's, the answer model
+//!   inside the optimiser is still eq. 5.7's (a discounted objective is not implemented).
+//!
+//! [`Learner::information`] stays the summing posterior's. With `model_queries = false`
+//! (the learner of saved-format version 4) the summing posterior chooses every query, so a
+//! grid learner asks exactly the queries of a summing one.
 //! Supported: every method, acquisition and query source. Refused: the deferred answer
 //! ([`Learner::answer_deferred`], [`crate::Error::InvalidArgument`]: the grid's update is not
 //! split), "about equal" answers (`δ > 0` fails [`LearnerConfig::validate`]) and answers past
 //! the evidence capacity ([`crate::Error::CapacityExceeded`]: the grid posterior does not
 //! fold). Cost per answer: the grid's reweighting and, when it resamples, its rejuvenation
-//! (`M_g·R` mixture log-likelihoods over the stored answers).
+//! (`M_g·R` mixture log-likelihoods over the stored answers). Cost per grid-aware query
+//! choice: the answer model (`M_g` cell log-likelihoods over the stored answers), then per
+//! scored pair or segment `M_g·(G` dot products `+ K` logistic functions`)`.
 //!
 //! # Sample count
 //! The posterior's `M` samples are most of the footprint (`M·(d + 3)` floats) and set its

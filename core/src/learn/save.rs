@@ -22,9 +22,11 @@
 //!
 //! [`Learner::restore`] accepts only a buffer saved by a learner with the **same
 //! configuration** (the configuration words must match: the footprint is fixed by it) and
-//! restores the state bit for bit, or fails and changes nothing. Version 3 buffers (no
-//! model or prior words, no grid) are read by a learner with the summing model and the
-//! unit-ball prior.
+//! restores the state bit for bit, or fails and changes nothing. Version 4 buffers (no
+//! `model_queries` word: a grid learner of version 4 chose its queries by the summing
+//! posterior) are read by a learner of either `model_queries`, which then chooses its next
+//! queries as its configuration says. Version 3 buffers (no model or prior words, no grid)
+//! are read by a learner with the summing model and the unit-ball prior.
 
 use super::config::{LearnerConfig, Method, SelectivePair, MAX_QUERY_SEGMENTS};
 use super::learner::{Learner, LearnerState, SavedWords};
@@ -35,10 +37,13 @@ use crate::{Error, Result};
 
 /// First word of a saved learner: the bytes `"CSLR"`.
 pub const MAGIC: u32 = u32::from_le_bytes(*b"CSLR");
-/// Layout version written by [`Learner::save`]; [`Learner::restore`] reads it and, for the
-/// summing model, version 3 (the same layout without the model words).
-pub const VERSION: u32 = 4;
-/// The previous version, readable by a summing-model learner.
+/// Layout version written by [`Learner::save`]; [`Learner::restore`] reads it, version 4
+/// (the same layout without the `model_queries` word) and, for the summing model, version 3
+/// (without the model words either).
+pub const VERSION: u32 = 5;
+/// The previous version (no `model_queries` word), readable by every learner.
+const VERSION_4: u32 = 4;
+/// The version before, readable by a summing-model learner.
 const VERSION_3: u32 = 3;
 /// Words of the header.
 const HEADER_WORDS: usize = 4;
@@ -192,7 +197,8 @@ fn word_at(buf: &[u8], pos: usize) -> Result<u32> {
 }
 
 /// Every field of the configuration, in declaration order, then (version 4) the user model,
-/// its particle count and the posterior's prior (version 3 has none of the three).
+/// its particle count and the posterior's prior (version 3 has none of the three), then
+/// (version 5) `model_queries`.
 fn config_words(s: &mut impl Sink, c: &LearnerConfig, version: u32) -> Result<()> {
     s.word(c.method as u32)?;
     s.word(c.acquisition.code())?;
@@ -260,7 +266,11 @@ fn config_words(s: &mut impl Sink, c: &LearnerConfig, version: u32) -> Result<()
     }
     s.word(c.model.code())?;
     s.size(c.model_samples)?;
-    s.word(c.posterior.prior.code())
+    s.word(c.posterior.prior.code())?;
+    if version == VERSION_4 {
+        return Ok(());
+    }
+    s.word(u32::from(c.model_queries))
 }
 
 /// Floats of the grid posterior's saved parts for `n` stored answers.
@@ -394,7 +404,7 @@ impl<S: core::ops::DerefMut<Target = LearnerState>> Learner<'_, S> {
         let v3 = version == VERSION_3
             && cfg.model == UserModel::Summing
             && cfg.posterior.prior == Prior::UnitBall;
-        if word_at(buf, 0)? != MAGIC || !(version == VERSION || v3) {
+        if word_at(buf, 0)? != MAGIC || !(version == VERSION || version == VERSION_4 || v3) {
             return Err(Error::InvalidArgument);
         }
         if word_at(buf, 8)? as usize != buf.len() || buf.len() % 4 != 0 {
@@ -819,31 +829,38 @@ mod tests {
         }
     }
 
-    /// A version-3 buffer (the layout without the two model words) restores into a
-    /// summing-model learner as its version-4 save does; a grid-model learner refuses it.
+    /// `v5` (a version-5 save of a learner of configuration `c`) rewritten as version
+    /// `version` by dropping the last `drop` configuration words, with its header and CRC
+    /// fixed.
+    fn downgrade(v5: &[u8], c: &LearnerConfig, drop: usize, version: u32) -> Vec<u8> {
+        let mut cw = Count(0);
+        config_words(&mut cw, c, VERSION).unwrap();
+        let end = 4 * (HEADER_WORDS + cw.0);
+        let mut old = [&v5[..end - 4 * drop], &v5[end..v5.len() - 4]].concat();
+        let n = old.len() + 4;
+        old[4..8].copy_from_slice(&version.to_le_bytes());
+        old[8..12].copy_from_slice(&(n as u32).to_le_bytes());
+        old[12..16].copy_from_slice(&((cw.0 - drop) as u32).to_le_bytes());
+        let crc = crc32(&old);
+        old.extend(crc.to_le_bytes());
+        old
+    }
+
+    /// A version-3 buffer (the layout without the model, prior and `model_queries` words)
+    /// restores into a summing-model learner as its version-5 save does; a grid-model
+    /// learner refuses it.
     #[test]
     fn version_3_buffers_restore_with_the_summing_model() {
         let c = config(Method::Every, Acquisition::InformationGain);
         let mut m = mem(&c);
         let mut l = Learner::new(c, &mut m.0, &mut m.1).unwrap();
         let saves = run(&mut l, 0, None);
-        let v4 = &saves[21];
-        let mut cw = Count(0);
-        config_words(&mut cw, &c, VERSION).unwrap();
-        // Drop the model and prior words (the last three configuration words), fix the
-        // header and CRC.
-        let end = 4 * (HEADER_WORDS + cw.0);
-        let mut v3 = [&v4[..end - 12], &v4[end..v4.len() - 4]].concat();
-        let n = v3.len() + 4;
-        v3[4..8].copy_from_slice(&3u32.to_le_bytes());
-        v3[8..12].copy_from_slice(&(n as u32).to_le_bytes());
-        v3[12..16].copy_from_slice(&(cw.0 as u32 - 3).to_le_bytes());
-        let crc = crc32(&v3);
-        v3.extend(crc.to_le_bytes());
+        let v5 = &saves[21];
+        let v3 = downgrade(v5, &c, 4, 3);
         let mut m2 = mem(&c);
         let mut t = Learner::new(c, &mut m2.0, &mut m2.1).unwrap();
         t.restore(&v3).unwrap();
-        assert_eq!(&save(&t), v4);
+        assert_eq!(&save(&t), v5);
         let mut g = c;
         g.model = UserModel::Gamma;
         let mut m3 = mem(&g);
@@ -852,15 +869,55 @@ mod tests {
         assert_eq!(t.restore(&v3), Err(Error::InvalidArgument));
         assert_eq!(save(&t), before);
         // A unit-sphere learner (issue 20) refuses it too: version 3 knew only the ball, and
-        // its own version-4 saves differ from the ball learner's in the prior word.
+        // its own saves differ from the ball learner's in the prior word.
         let mut p = c;
         p.posterior.prior = Prior::UnitSphere;
         let mut m4 = mem(&p);
         let mut t = Learner::new(p, &mut m4.0, &mut m4.1).unwrap();
         let before = save(&t);
         assert_eq!(t.restore(&v3), Err(Error::InvalidArgument));
-        assert_ne!(t.restore(v4), Ok(()));
+        assert_ne!(t.restore(v5), Ok(()));
         assert_eq!(save(&t), before);
+    }
+
+    /// A version-4 buffer (no `model_queries` word) restores into a learner of the same
+    /// configuration with either `model_queries`, summing and grid models alike: the state
+    /// is the version-5 save's, bit for bit; a version-5 buffer needs the same
+    /// `model_queries`.
+    #[test]
+    fn version_4_buffers_restore_with_either_query_model() {
+        for model in [UserModel::Summing, UserModel::Gamma] {
+            let mut c = config(Method::Selective, Acquisition::InformationGain);
+            c.model = model;
+            c.model_samples = 48;
+            c.model_queries = false;
+            let mut m = mem(&c);
+            let mut l = Learner::new(c, &mut m.0, &mut m.1).unwrap();
+            let saves = run(&mut l, 0, None);
+            let v5 = &saves[13];
+            let v4 = downgrade(v5, &c, 1, 4);
+            for queries in [false, true] {
+                let d = LearnerConfig {
+                    model_queries: queries,
+                    ..c
+                };
+                let mut m2 = mem(&d);
+                let mut t = Learner::new(d, &mut m2.0, &mut m2.1).unwrap();
+                t.restore(&v4).unwrap();
+                let again = save(&t);
+                // The same state; only the configuration word differs.
+                assert_eq!(again.len(), v5.len());
+                let diff = again.iter().zip(v5.iter()).filter(|(a, b)| a != b).count();
+                if queries {
+                    assert!(diff > 0);
+                    let before = save(&t);
+                    assert_eq!(t.restore(v5), Err(Error::DimensionMismatch));
+                    assert_eq!(save(&t), before);
+                } else {
+                    assert_eq!(&again, v5);
+                }
+            }
+        }
     }
 
     #[test]

@@ -16,6 +16,7 @@ pub mod acquisition;
 pub mod candidates;
 pub mod choice;
 pub mod dpp;
+pub mod misspecified;
 
 pub use acquisition::{
     best_segment, greedy_segments, information_gain, information_gain_gradient,

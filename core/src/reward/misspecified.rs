@@ -21,9 +21,11 @@
 //! [`REJUVENATION_STEPS`] Metropolis steps on the mixture target.
 //!
 //! **Memory**: a caller arena of [`GridConfig::floats_needed`]
-//! `= C·(G·d + 1) + M·(d + 3) + 2·d²` floats (`C` answers, `G = 5` discounts: the `G`
+//! `= C·(G·d + 1) + M·(d + 3) + 2·d² + M·K` floats (`C` answers, `G = 5` discounts: the `G`
 //! discounted differences and the code of every answer; samples, log-likelihoods,
-//! log-weights, weights; the proposal covariance and its factor) and a small [`GridState`]
+//! log-weights, weights; the proposal covariance and its factor; the `K` cell posteriors
+//! `P(c | w_m, D)` of every particle, scratch of [`GridPosterior::answer_model`], `K` the
+//! model's cells [`UserModel::cell_count`]) and a small [`GridState`]
 //! (configuration, answer count, two random streams). The stack holds at most a few
 //! `d`-vectors and the `CELLS` cell log-likelihoods (< 0.3 KB).
 //!
@@ -40,7 +42,7 @@
 
 use super::answer::Answer;
 use super::posterior::{normalise, systematic_resample};
-use super::{check_beta, check_psi, metrics, MAX_DIM, MAX_EVIDENCE, MAX_SAMPLES};
+use super::{check_beta, check_psi, metrics, SampleSet, MAX_DIM, MAX_EVIDENCE, MAX_SAMPLES};
 use crate::math::kernel::dot;
 use crate::math::linalg::cholesky_jittered;
 use crate::math::log::log;
@@ -108,6 +110,17 @@ impl UserModel {
             UserModel::Gamma => "grid-gamma",
             UserModel::Beta => "grid-beta",
             UserModel::GammaBeta => "grid",
+        }
+    }
+
+    /// Number of cells `K` of the model (5 for γ or β alone, [`CELLS`] for both, 0 for
+    /// [`UserModel::Summing`]).
+    pub const fn cell_count(self) -> usize {
+        match self {
+            UserModel::Summing => 0,
+            UserModel::Gamma => GAMMA_CELLS,
+            UserModel::Beta => BETA_CELLS,
+            UserModel::GammaBeta => CELLS,
         }
     }
 
@@ -211,20 +224,26 @@ impl GridConfig {
             return Err(Error::InvalidArgument);
         }
         check_beta(self.beta)?;
-        if Self::floats_for(self.dim, self.samples, self.capacity).is_none() {
+        if Self::floats_for(self.model, self.dim, self.samples, self.capacity).is_none() {
             return Err(Error::CapacityExceeded);
         }
         Ok(())
     }
 
-    /// `C·(G·d + 1) + M·(d + 3) + 2·d²` floats (module documentation), `None` on overflow.
-    pub const fn floats_for(dim: usize, samples: usize, capacity: usize) -> Option<usize> {
+    /// `C·(G·d + 1) + M·(d + 3 + K) + 2·d²` floats (module documentation; `K` the cells of
+    /// `model`), `None` on overflow.
+    pub const fn floats_for(
+        model: UserModel,
+        dim: usize,
+        samples: usize,
+        capacity: usize,
+    ) -> Option<usize> {
         if dim > MAX_DIM {
             return None;
         }
         let (Some(a), Some(b)) = (
             capacity.checked_mul(GAMMA_CELLS * dim + 1),
-            samples.checked_mul(dim + 3),
+            samples.checked_mul(dim + 3 + model.cell_count()),
         ) else {
             return None;
         };
@@ -237,7 +256,7 @@ impl GridConfig {
     /// Floats of arena ([`GridConfig::floats_for`]); 0 if it overflows (such a
     /// configuration fails [`GridConfig::validate`]).
     pub const fn floats_needed(&self) -> usize {
-        match Self::floats_for(self.dim, self.samples, self.capacity) {
+        match Self::floats_for(self.model, self.dim, self.samples, self.capacity) {
             Some(v) => v,
             None => 0,
         }
@@ -303,6 +322,7 @@ struct Parts<'b> {
     weights: &'b mut [f32],
     cov: &'b mut [f32],
     chol: &'b mut [f32],
+    cell_post: &'b mut [f32],
 }
 
 fn split<'b>(cfg: &GridConfig, arena: &'b mut [f32]) -> Result<Parts<'b>> {
@@ -317,6 +337,7 @@ fn split<'b>(cfg: &GridConfig, arena: &'b mut [f32]) -> Result<Parts<'b>> {
         weights: take_front(&mut rest, m)?,
         cov: take_front(&mut rest, d * d)?,
         chol: take_front(&mut rest, d * d)?,
+        cell_post: take_front(&mut rest, m * cfg.model.cell_count())?,
     })
 }
 
@@ -351,6 +372,37 @@ fn cell_log_likelihoods(
     }
 }
 
+/// The answer model of a [`GridPosterior`] for the next query
+/// ([`GridPosterior::answer_model`]): its particles and, per particle, the posterior
+/// `q_mc = P(c | w_m, D)` of the model's `K` cells. An answer `I` to a query with discounted
+/// differences `ψ_γ` is predicted as `P(I | w_m) = Σ_c q_mc σ(I·s_c·β·w_m·ψ_{γ_c})`: the
+/// unknown `γ` and `β` marginalised under the posterior.
+#[derive(Clone, Copy, Debug)]
+pub struct AnswerModel<'a> {
+    set: SampleSet<'a>,
+    cell_post: &'a [f32],
+    cells: [(usize, f32); CELLS],
+    count: usize,
+}
+
+impl<'a> AnswerModel<'a> {
+    /// The particles `w_m`, their weights `π_m`, `d` and the base `β`.
+    pub fn set(&self) -> &SampleSet<'a> {
+        &self.set
+    }
+
+    /// The model's cells in `γ`-major order: the index into [`GAMMAS`] and the multiplier
+    /// `s` of `β` ([`BETA_SCALES`]) of each.
+    pub fn cells(&self) -> &[(usize, f32)] {
+        self.cells.get(..self.count).unwrap_or(&[])
+    }
+
+    /// The cell posteriors, row-major `M × K` (row `m` sums to 1 up to rounding).
+    pub fn cell_posteriors(&self) -> &'a [f32] {
+        self.cell_post
+    }
+}
+
 /// The grid-marginalised particle posterior (module documentation) over a caller arena.
 #[derive(Debug)]
 pub struct GridPosterior<'a> {
@@ -380,7 +432,7 @@ impl<'a> GridPosterior<'a> {
         }
         let inv = 1.0 / cfg.samples as f32;
         p.weights.iter_mut().for_each(|v| *v = inv);
-        for r in [p.psi, p.codes, p.loglik, p.logw, p.cov, p.chol] {
+        for r in [p.psi, p.codes, p.loglik, p.logw, p.cov, p.chol, p.cell_post] {
             r.iter_mut().for_each(|v| *v = 0.0);
         }
         let st = GridState {
@@ -416,7 +468,7 @@ impl<'a> GridPosterior<'a> {
 
     /// Only the cells `c` with `cells[c]` (tests: a single cell is the summing model).
     #[cfg(test)]
-    fn with_cells(mut self, cells: [bool; CELLS]) -> Self {
+    pub(crate) fn with_cells(mut self, cells: [bool; CELLS]) -> Self {
         self.cells = cells;
         self
     }
@@ -752,6 +804,65 @@ impl<'a> GridPosterior<'a> {
         Ok(())
     }
 
+    /// The predicted answer model of the next query (for a grid-aware acquisition,
+    /// [`crate::query::misspecified`]): the particles `w_m` with their weights `π_m` and,
+    /// per particle, the posterior of the model's cells given `w_m` and the answers,
+    /// `q_mc = P(c | w_m, D) = Π_i σ(I_i β_c w_m·ψ_{γ_c,i}) / Σ_c' Π_i σ(I_i β_c' w_m·ψ_{γ_c',i})`
+    /// (the cells equally likely a priori), so that the joint posterior is
+    /// `p(w, c | D) ≈ Σ_m π_m δ(w − w_m) q_mc`. The `q_mc` are written to the arena's
+    /// cell-posterior scratch (`M·K` floats; nothing else changes).
+    ///
+    /// Cost: one [`GridPosterior::cell_log_likelihoods`] per particle (`M·n·G` dot products
+    /// and `M·n·CELLS` log-sigmoids for `n` stored answers) and `M·CELLS` exponentials.
+    ///
+    /// # Errors
+    /// As [`SampleSet::new`] (not in practice: the particles are finite and their weights
+    /// normalised).
+    pub fn answer_model(&mut self) -> Result<AnswerModel<'_>> {
+        let cfg = self.st.cfg;
+        let (d, m) = (cfg.dim, cfg.samples);
+        let mut list = [(0usize, 0.0f32); CELLS];
+        let mut k = 0usize;
+        for (i, &on) in self.cells.iter().enumerate() {
+            let scale = BETA_SCALES.get(i % BETA_CELLS).copied().unwrap_or(1.0);
+            if let (true, Some(slot)) = (on, list.get_mut(k)) {
+                *slot = (i / BETA_CELLS, scale);
+                k += 1;
+            }
+        }
+        let at = self.particles_at() + m * (d + 3) + 2 * d * d;
+        if k == 0 || k > cfg.model.cell_count() {
+            return Err(Error::InvalidArgument);
+        }
+        let mut w = [0.0f32; MAX_DIM];
+        let w = w.get_mut(..d).ok_or(Error::InvalidArgument)?;
+        let mut ll = [0.0f32; CELLS];
+        for j in 0..m {
+            crate::math::copy_prefix(w, self.samples().get(j * d..(j + 1) * d).unwrap_or(&[]));
+            self.cell_log_likelihoods(w, &mut ll);
+            let lse = logsumexp(&ll);
+            let row = self
+                .arena
+                .get_mut(at + j * k..at + (j + 1) * k)
+                .ok_or(Error::BufferTooSmall)?;
+            let on = ll.iter().zip(&self.cells).filter(|(_, &c)| c);
+            for (q, (&l, _)) in row.iter_mut().zip(on) {
+                *q = if lse.is_finite() {
+                    crate::math::exp::exp(l - lse)
+                } else {
+                    1.0 / k as f32
+                };
+            }
+        }
+        let set = SampleSet::new(self.samples(), self.weights(), d, cfg.beta)?;
+        Ok(AnswerModel {
+            set,
+            cell_post: self.region(at, m * k),
+            cells: list,
+            count: k,
+        })
+    }
+
     /// Posterior mean of `w` into `out` (`d` floats).
     ///
     /// # Errors
@@ -903,10 +1014,18 @@ mod tests {
     #[test]
     fn bad_answers_change_nothing() {
         let cfg = config(UserModel::GammaBeta, 64, 2, 1.0);
-        // The documented footprint: C·(G·d + 1) + M·(d + 3) + 2·d² floats.
+        // The documented footprint: C·(G·d + 1) + M·(d + 3 + K) + 2·d² floats.
         assert_eq!(
             cfg.floats_needed(),
-            2 * (GAMMA_CELLS * 2 + 1) + 64 * (2 + 3) + 8
+            2 * (GAMMA_CELLS * 2 + 1) + 64 * (2 + 3 + CELLS) + 8
+        );
+        let gamma = GridConfig {
+            model: UserModel::Gamma,
+            ..cfg
+        };
+        assert_eq!(
+            gamma.floats_needed(),
+            2 * (GAMMA_CELLS * 2 + 1) + 64 * (2 + 3 + GAMMA_CELLS) + 8
         );
         let mut short = vec![0.0f32; cfg.floats_needed() - 1];
         assert!(matches!(
