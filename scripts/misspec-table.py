@@ -5,7 +5,15 @@
 # (several grid runs, e.g. one per scenario, against one summing run holding all of them; a
 # scenario column is printed when the grid runs cover more than one scenario; pairs by seed,
 # over the grid runs' seeds).
+#        scripts/misspec-table.py --labels A,B FIRST/curves.csv SECOND/curves.csv ...: the same
+# table with the two columns named A and B instead of "summing" and "grid" (e.g. two grid
+# runs that differ in how they choose their queries, `--model-queries summing|grid`).
 import csv, sys, math, collections
+args = sys.argv[1:]
+LA, LB = "summing", "grid"
+if args[:1] == ["--labels"]:
+    LA, LB = args[1].split(",")
+    args = args[2:]
 def load(p):
     d = collections.defaultdict(dict)
     for r in csv.DictReader(open(p)):
@@ -22,11 +30,12 @@ def verdict(v, up="rises", down="falls"):
     s=f"{m:+.3f} ± {se:.3f}"
     if abs(m) <= 2*se: return s+" (within noise)"
     return s+(f" ({up})" if m>0 else f" ({down})")
-S=load(sys.argv[1]); G={}
-for p in sys.argv[2:]: G.update(load(p))
+S=load(args[0]); G={}
+for p in args[1:]: G.update(load(p))
 scen = sorted({k[0] for k in G}, key=lambda x: x)
 many = len(scen) > 1
-head = "| user γ | method | summing m@20 | summing m@40 | summing m@40 − m@20 | grid m@20 | grid m@40 | grid m@40 − m@20 | grid − summing m@40 (paired) | grid alignment@40 | grid queries to m≥0.9 |"
+head = (f"| user γ | method | {LA} m@20 | {LA} m@40 | {LA} m@40 − m@20 | {LB} m@20 | {LB} m@40 "
+        f"| {LB} m@40 − m@20 | {LB} − {LA} m@40 (paired) | {LB} alignment@40 | {LB} queries to m≥0.9 |")
 print(("| scenario " if many else "") + head)
 print("|---" * (11 + many) + "|")
 for sc in scen:
