@@ -781,7 +781,9 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
     /// Opens a query on the pair of `candidates` (2 ≤ N ≤ `max_candidates`) whose
     /// `ψ = Φ_i − Φ_j` maximises the acquisition (exhaustive over the `N(N−1)/2` pairs,
     /// [`crate::query::best_pair`]; [`crate::query::Acquisition::Random`] draws from the
-    /// posterior's query stream); A = the smaller index. Then as
+    /// posterior's query stream; with a grid model and [`LearnerConfig::model_queries`],
+    /// [`crate::query::misspecified::best_pair`] over the candidates' discounted totals
+    /// `Φ_γ` and the grid posterior's answer model); A = the smaller index. Then as
     /// [`Learner::next_query_from_pair`]. Returns the chosen indices `(i, j)`.
     ///
     /// # Errors
@@ -864,8 +866,10 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
     /// Opens a query on a pair synthesised from the start of `world` (its current ego and
     /// NPC states; thesis section 5.4, [`crate::query::synthesize`]) with the configured
     /// synthesis settings, objective [`LearnerConfig::synthesis_objective`] and starts
-    /// seeded by `seed`; both trajectories run `synthesis.horizon` steps. Then as
-    /// [`Learner::next_query_from_pair`]; the NPC states are kept ([`Learner::npc`]).
+    /// seeded by `seed`; both trajectories run `synthesis.horizon` steps (the objective over
+    /// the grid posterior's particles with a grid model and
+    /// [`LearnerConfig::model_queries`]). Then as [`Learner::next_query_from_pair`]; the NPC
+    /// states are kept ([`Learner::npc`]).
     ///
     /// # Errors
     /// [`Error::InvalidArgument`] without synthesis (`synthesis.horizon == 0`) or with
@@ -953,7 +957,9 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
     }
 
     /// Segments the stored pair, keeps the segments with `ψ_k ≠ 0`, chooses the asked one
-    /// (selective) and opens the query; commits `qrng` as the posterior's query stream.
+    /// (selective: largest information gain, of the grid model with a grid model and
+    /// [`LearnerConfig::model_queries`]) and opens the query; commits `qrng` as the
+    /// posterior's query stream.
     fn open_query(&mut self, npc: bool, qrng: Option<crate::rng::Rng>) -> Result<()> {
         self.st.open = false;
         let cfg = self.st.cfg;
