@@ -495,7 +495,25 @@ impl<S: core::ops::DerefMut<Target = LearnerState>> Learner<'_, S> {
         let query_at = r;
         let d = cfg.dim();
         r.finite(d * d + d)?;
+        let grid_at = r;
         r.finite(grid_floats(&cfg, grid_len))?;
+        if let Some(g) = cfg.grid_config() {
+            // The grid's particle weights: non-negative with a positive sum (its read-outs
+            // and answers need them so).
+            let mut w = grid_at;
+            w.finite(grid_len * (GAMMA_CELLS * g.dim + 1) + g.samples * (g.dim + 2))?;
+            let mut total = 0.0f32;
+            for _ in 0..g.samples {
+                let v = w.f32()?;
+                if v < 0.0 {
+                    return Err(Error::InvalidArgument);
+                }
+                total += v;
+            }
+            if !(total > 0.0 && total.is_finite()) {
+                return Err(Error::InvalidArgument);
+            }
+        }
         let qw = query_words(&cfg, &state);
         if body.len() != r.pos + 4 * qw {
             return Err(Error::DimensionMismatch);
@@ -917,6 +935,42 @@ mod tests {
                     assert_eq!(&again, v5);
                 }
             }
+        }
+    }
+
+    /// A buffer whose grid particle weights are finite but negative, or all zero (CRC
+    /// recomputed, found by fuzz target `ffi_learner_restore`), is refused and the learner
+    /// is unchanged: its read-outs would fail after such a restore.
+    #[test]
+    fn grid_weights_must_be_non_negative_with_a_positive_sum() {
+        let mut c = config(Method::Whole, Acquisition::InformationGain);
+        c.model = UserModel::Beta;
+        c.model_samples = 16;
+        let mut m = mem(&c);
+        let mut l = Learner::new(c, &mut m.0, &mut m.1).unwrap();
+        let good = run(&mut l, 0, None).swap_remove(5);
+        // The grid's weights: the last `M_g` floats of its region, right before the CRC (no
+        // query is open after an answer).
+        let end = good.len() - 4;
+        for bad in [-0.5f32, 0.0] {
+            let mut buf = good.clone();
+            for k in 0..16 {
+                let at = end - 4 * (16 - k);
+                let v = if bad == 0.0 || k == 3 {
+                    bad
+                } else {
+                    f32::from_le_bytes(buf[at..at + 4].try_into().unwrap())
+                };
+                buf[at..at + 4].copy_from_slice(&v.to_le_bytes());
+            }
+            let crc = crc32(&buf[..end]);
+            buf[end..].copy_from_slice(&crc.to_le_bytes());
+            let mut m2 = mem(&c);
+            let mut t = Learner::new(c, &mut m2.0, &mut m2.1).unwrap();
+            let before = save(&t);
+            assert_eq!(t.restore(&buf), Err(Error::InvalidArgument), "weight {bad}");
+            assert_eq!(save(&t), before);
+            t.restore(&good).unwrap();
         }
     }
 
