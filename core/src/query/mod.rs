@@ -17,6 +17,7 @@ pub mod candidates;
 pub mod choice;
 pub mod choice_synthesis;
 pub mod dpp;
+pub mod misspecified;
 
 pub use acquisition::{
     best_segment, greedy_segments, information_gain, information_gain_gradient,
