@@ -10,5 +10,5 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 t0=$(date +%s)
 cargo test -q -p consim-core --lib math:: -- --ignored --nocapture --test-threads=1 exhaustive_ |
-  grep -E 'all 2\^32|test result|FAILED|panicked'
+  grep -E 'all 2\^32|moderate reduction|test result|FAILED|panicked'
 echo "kernels-exhaustive: passed in $(($(date +%s) - t0)) s"

@@ -7,14 +7,17 @@
 //! same bits on every target.
 //!
 //! Method:
-//! 1. **Reduction, exact for every input** (Payne–Hanek in integer arithmetic, no branch):
+//! 1. **Reduction, exact for every input** (Payne–Hanek in integer arithmetic):
 //!    `|x| = M·2^E` with a 24-bit integer `M`; the 96 bits of `2/π` that matter at exponent
 //!    `E` (those whose product with `M` is not a multiple of 4) are cut from a table of 224
 //!    bits, multiplied by `M` (120-bit product), and give the quadrant `n` (nearest multiple
 //!    of `π/2`) and the remainder as a 64-bit fraction of a quarter turn; times `π/2`
 //!    (64-bit fixed point) it is `r + y` (`r` the rounded remainder, `|r| ≤ π/4`, `y` its
 //!    rounding error). The remainder's absolute error is below 2⁻⁶², far below one ulp of the
-//!    smallest remainder an `f32` input can have. For `|x| ≤ π/4`, `r = |x|` and `y = 0`.
+//!    smallest remainder an `f32` input can have. For `|x| ≤ π/4`, `r = |x|` and `y = 0` (no
+//!    reduction is run: a branch, taken by most headings of the simulator); for
+//!    `|x| < 2²⁶` the window is one shift of `⌊2/π·2⁹⁶⌋` instead of a table cut, the same
+//!    integer (so the same `(n, r, y)` bit for bit; checked on every input of the range).
 //! 2. **Kernels** on `|r| ≤ π/4` (fdlibm's single-precision `__kernel_sinf`/`__kernel_cosf`
 //!    evaluation order with the tail `y`; Taylor coefficients rounded to `f32`, truncation
 //!    below 10⁻¹¹): `sin(r + y) ≈ r − ((r²(½y − r³S) − y) − r³/6)` and
@@ -44,6 +47,12 @@ const TWO_OVER_PI: [u32; 8] = [
 ];
 /// `π/2·2⁶²` rounded to an integer.
 const PIO2_FIXED: i64 = 0x6487_ed51_10b4_611a;
+/// `⌊2/π·2⁹⁶⌋`: the table's words 1 to 3 as one integer (the window of every `|x| < 2²⁶`,
+/// shifted; [`reduce_moderate`]).
+const TWO_OVER_PI_96: u128 =
+    (TWO_OVER_PI[1] as u128) << 64 | (TWO_OVER_PI[2] as u128) << 32 | TWO_OVER_PI[3] as u128;
+/// Bit pattern of `2²⁶`: below it [`reduce_moderate`] replaces [`reduce`].
+const MODERATE_BITS: u32 = 0x4c80_0000;
 /// `π/4` rounded down to `f32`: inputs up to it need no reduction.
 const PIO4: f32 = f32::from_bits(0x3f49_0fda);
 /// `sin`: `−1/3!`, `1/5!`, `−1/7!`, `1/9!`, `−1/11!` rounded to `f32`.
@@ -65,18 +74,46 @@ const C: [f32; 5] = [
 
 /// `(n mod 4, r, y)` with `|x| = n·π/2 + r + y`, `|r| ≤ π/4` (see the module documentation,
 /// step 1) for a finite `|x|` above `π/4` given by its bit pattern (others give values the
-/// caller selects away).
+/// caller selects away): the window of `2/π` cut from the table.
 #[inline(always)]
 fn reduce(abs_bits: u32) -> (u32, f32, f32) {
-    let m = (abs_bits & 0x007f_ffff) | 0x0080_0000;
-    // |x| = m·2^e; e ≥ −24 for |x| > π/4 (the clamp keeps other inputs in the table).
-    let e = ((abs_bits >> 23) as i32 - 150).max(-24);
+    let (m, e) = mantissa_exponent(abs_bits);
     // Bits of 2/π from index e − 1 on: lower indices only add multiples of 4 to x·2/π.
     let pos = (e - 1 + 31) as u32;
     let word = (pos >> 5) as usize;
     let bits = |i: usize| TWO_OVER_PI[(word + i) & 7] as u128;
     let chunk = (bits(0) << 96) | (bits(1) << 64) | (bits(2) << 32) | bits(3);
     let window = (chunk << (pos & 31)) >> 32;
+    reduce_window(window, m)
+}
+
+/// [`reduce`] for `|x| < 2²⁶` ([`MODERATE_BITS`]), the same `(n, r, y)` bit for bit with a
+/// cheaper window: for `e ≤ 2` the table's window is `⌊2/π·2^{94+e}⌋` (its 96 bits hold the
+/// whole integer, nothing is cut above), which is `⌊2/π·2⁹⁶⌋` ([`TWO_OVER_PI_96`]) shifted
+/// right by `2 − e`: one shift instead of four table loads and a 128-bit funnel. Checked
+/// against [`reduce`] on every `f32` of the range (`exhaustive_moderate_reduction`, run by
+/// `scripts/kernels-exhaustive.sh`; sampled in every `cargo test`).
+#[inline(always)]
+fn reduce_moderate(abs_bits: u32) -> (u32, f32, f32) {
+    let (m, e) = mantissa_exponent(abs_bits);
+    // e ≤ 2 here (the caller's range), so the shift is 0..=26; `min` keeps others defined.
+    let window = TWO_OVER_PI_96 >> (2 - e.min(2)) as u32;
+    reduce_window(window, m)
+}
+
+/// `|x| = m·2^e` with the 24-bit integer `m`; `e ≥ −24` for `|x| > π/4` (the clamp keeps
+/// other inputs in the table).
+#[inline(always)]
+fn mantissa_exponent(abs_bits: u32) -> (u32, i32) {
+    let m = (abs_bits & 0x007f_ffff) | 0x0080_0000;
+    let e = ((abs_bits >> 23) as i32 - 150).max(-24);
+    (m, e)
+}
+
+/// `(n mod 4, r, y)` from the 96-bit window of `2/π` aligned so that `x·2/π = window·m·2⁻⁹⁴`
+/// (mod 4): the common tail of [`reduce`] and [`reduce_moderate`].
+#[inline(always)]
+fn reduce_window(window: u128, m: u32) -> (u32, f32, f32) {
     // x·2/π = product·2⁻⁹⁴ (mod 4): 2 integer bits, then 94 fraction bits.
     let product = window * m as u128;
     let fraction = (product >> 30) as u64;
@@ -134,9 +171,15 @@ fn kernel_cos(r: f32, y: f32) -> f32 {
 pub fn sincos(x: f32) -> (f32, f32) {
     let abs_bits = x.to_bits() & 0x7fff_ffff;
     let a = f32::from_bits(abs_bits);
-    let small = a <= PIO4;
-    let (n, r, y) = reduce(abs_bits);
-    let (n, r, y) = if small { (0, a, 0.0) } else { (n, r, y) };
+    // Three ranges, each a predictable branch in the simulator's scalar calls (headings
+    // mostly need no reduction): the same (n, r, y) in all of them as the table's reduction.
+    let (n, r, y) = if a <= PIO4 {
+        (0, a, 0.0)
+    } else if abs_bits < MODERATE_BITS {
+        reduce_moderate(abs_bits)
+    } else {
+        reduce(abs_bits)
+    };
     let (s, c) = (kernel_sin(r, y), kernel_cos(r, y));
     let (s, c) = if n & 1 == 1 { (c, s) } else { (s, c) };
     let s = if n & 2 == 2 { -s } else { s };
@@ -219,6 +262,51 @@ mod tests {
             assert_eq!((sn.to_bits(), cn.to_bits()), ((-s).to_bits(), c.to_bits()));
             assert_eq!((sin(x), cos(x)), (s, c));
         }
+    }
+
+    /// `reduce_moderate` against the table's `reduce` on the bit patterns `bits` of
+    /// `(π/4, 2²⁶)`: `(n, r, y)` bit for bit. Returns the number of inputs checked.
+    fn moderate_equals_table(bits: impl Iterator<Item = u32>) -> u64 {
+        let mut count = 0u64;
+        for b in bits {
+            let (n0, r0, y0) = reduce(b);
+            let (n1, r1, y1) = reduce_moderate(b);
+            assert_eq!(
+                (n1, r1.to_bits(), y1.to_bits()),
+                (n0, r0.to_bits(), y0.to_bits()),
+                "x = {:e}",
+                f32::from_bits(b)
+            );
+            count += 1;
+        }
+        count
+    }
+
+    #[test]
+    fn moderate_reduction_equals_table_on_sampled_inputs() {
+        // Every 101st pattern of the range, both ends, and the multiples of π/2 nearest to
+        // f32 values (the remainders that lose the most bits).
+        let lo = PIO4.to_bits() + 1;
+        let ends = [lo, lo + 1, MODERATE_BITS - 2, MODERATE_BITS - 1];
+        let near = (1..20_000u32).flat_map(|k| {
+            let b = (k as f32 * core::f32::consts::FRAC_PI_2).to_bits();
+            [b - 1, b, b + 1]
+        });
+        let n = moderate_equals_table((lo..MODERATE_BITS).step_by(101).chain(ends).chain(near));
+        assert!(n > 2_100_000, "{n}");
+        // The cut-over: the moderate window is wrong above 2^26 (the table cuts bits off).
+        let (n0, r0, _) = reduce(MODERATE_BITS + 12_345);
+        let (n1, r1, _) = reduce_moderate(MODERATE_BITS + 12_345);
+        assert_ne!((n0, r0.to_bits()), (n1, r1.to_bits()));
+    }
+
+    #[test]
+    #[ignore = "every f32 of (π/4, 2^26): run by scripts/kernels-exhaustive.sh (release profile)"]
+    fn exhaustive_moderate_reduction() {
+        let lo = PIO4.to_bits() + 1;
+        let n = moderate_equals_table(lo..MODERATE_BITS);
+        println!("moderate reduction: all {n} f32 of (pi/4, 2^26) equal the table's (n, r, y)");
+        assert_eq!(n, u64::from(MODERATE_BITS - lo));
     }
 
     #[test]
