@@ -118,7 +118,8 @@ impl Features {
     /// clamped to ±`STATE_MAGNITUDE_BOUND` (10⁶) first). Pure.
     #[inline]
     pub fn phi_unchecked(&self, ego: &State, npc: &State) -> [f32; FEATURES] {
-        self.map.eval(&self.road, ego, npc, None)
+        self.map
+            .eval(&self.road, ego, npc, sincos(ego.heading), None)
     }
 
     /// φ and its Jacobian `∂φ_i/∂x_j` with respect to the ego state `[x, y, θ, v]` (row i =
@@ -179,11 +180,28 @@ impl FeatureMap {
         action: &Action,
         npc: &State,
     ) -> Result<([f32; FEATURES], [[f32; STATE_DIM]; FEATURES])> {
+        self.gradient_at(road, ego, action, npc, sincos(ego.heading))
+    }
+
+    /// [`FeatureMap::gradient`] given `heading = sincos(ego.heading)` (bit-identical when it
+    /// is): a rollout passes it on to the next step
+    /// ([`crate::sim::vehicle::step_with_jacobian_at`]) instead of computing it twice.
+    ///
+    /// # Errors
+    /// As [`Features::phi`].
+    pub fn gradient_at(
+        &self,
+        road: &Road,
+        ego: &State,
+        action: &Action,
+        npc: &State,
+        heading: (f32, f32),
+    ) -> Result<([f32; FEATURES], [[f32; STATE_DIM]; FEATURES])> {
         ego.validate()?;
         action.validate()?;
         npc.validate()?;
         let mut jac = [[0.0f32; STATE_DIM]; FEATURES];
-        let phi = self.eval(road, ego, npc, Some(&mut jac));
+        let phi = self.eval(road, ego, npc, heading, Some(&mut jac));
         Ok((phi, jac))
     }
 
@@ -202,20 +220,22 @@ impl FeatureMap {
         ego.validate()?;
         action.validate()?;
         npc.validate()?;
-        Ok(self.eval(road, ego, npc, None))
+        Ok(self.eval(road, ego, npc, sincos(ego.heading), None))
     }
 
     /// φ on `road` without input checks, as [`Features::phi_unchecked`]. Pure.
     #[inline]
     pub fn phi_on(&self, road: &Road, ego: &State, npc: &State) -> [f32; FEATURES] {
-        self.eval(road, ego, npc, None)
+        self.eval(road, ego, npc, sincos(ego.heading), None)
     }
 
+    /// φ (and `∂φ/∂x` into `jac`) with `(sh, ch) = sincos(ego.heading)` (the callers' value).
     fn eval(
         &self,
         road: &Road,
         ego: &State,
         npc: &State,
+        (sh, ch): (f32, f32),
         mut jac: Option<&mut [[f32; STATE_DIM]; FEATURES]>,
     ) -> [f32; FEATURES] {
         let (ego, npc) = (&bounded(ego), &bounded(npc));
@@ -271,8 +291,7 @@ impl FeatureMap {
             phi[HEADING] = cos(rel);
         }
 
-        // 4: collision Gaussian in the ego frame.
-        let (sh, ch) = sincos(ego.heading);
+        // 4: collision Gaussian in the ego frame (`(sh, ch)`: bounding keeps the heading).
         let (dx, dy) = (npc.x - ego.x, npc.y - ego.y);
         let dl = dx * ch + dy * sh;
         let dw = -dx * sh + dy * ch;

@@ -13,14 +13,16 @@
 //! `k(t) = ⌊t·K/H⌋` of `K` intervals. Bounded: `H` steps each way.
 //!
 //! **Cost.** The forward pass computes the step's slip terms once per control interval
-//! ([`crate::sim::vehicle::SlipTerms`], bit-identical states) and records the step and
+//! ([`crate::sim::vehicle::SlipTerms`], bit-identical states) and the heading's `sincos` once
+//! per step (the features of `x_{t+1}` and the step from it share it) and records the step and
 //! feature Jacobians in compact form, so the reverse pass is about 25 multiply-adds per step
 //! and evaluates no function.
 
 use crate::features::{FeatureMap, FEATURES};
 use crate::features::{BORDER, COLLISION, HEADING, LANE, SPEED};
+use crate::math::trig::sincos;
 use crate::road::Road;
-use crate::sim::vehicle::{step_with_jacobian, Action, SlipTerms, State, ACTION_DIM, STATE_DIM};
+use crate::sim::vehicle::{step_with_jacobian_at, Action, SlipTerms, State, ACTION_DIM, STATE_DIM};
 use crate::sim::VehicleParams;
 use crate::{Error, Result};
 
@@ -92,6 +94,9 @@ pub fn rollout(
         return Err(Error::BufferTooSmall);
     }
     let mut s = *start;
+    // sincos(s.heading), computed once per step: by the features of the new state, then
+    // reused by the next step.
+    let mut heading = sincos(s.heading);
     let mut total = [0.0f32; FEATURES];
     let mut current: Option<(usize, Action, SlipTerms)> = None;
     for (t, (out, q)) in steps
@@ -109,10 +114,11 @@ pub fn rollout(
                 (u, terms)
             }
         };
-        let (next, sj) = step_with_jacobian(p, &s, &u, &terms);
+        let (next, sj) = step_with_jacobian_at(p, &s, &u, &terms, heading);
         s = next;
+        heading = sincos(s.heading);
         let npc_s = State::from_slice(q)?;
-        let (phi, jac) = features.gradient(road, &s, &u, &npc_s)?;
+        let (phi, jac) = features.gradient_at(road, &s, &u, &npc_s, heading)?;
         let (xs, rest) = out
             .split_at_mut_checked(STATE_DIM)
             .ok_or(Error::BufferTooSmall)?;

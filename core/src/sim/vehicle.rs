@@ -247,14 +247,18 @@ impl SlipTerms {
 /// action the terms were made from).
 #[inline]
 pub fn step_with(p: &VehicleParams, s: &State, terms: &SlipTerms) -> State {
-    step_parts(p, s, terms).0
+    step_parts(p, s, terms, sincos(s.heading)).0
 }
 
-/// [`step`] and its heading's `(sin θ, cos θ)` (the same operations as [`step`]).
+/// [`step`] given its heading's `(sin θ, cos θ)` (the same operations as [`step`]).
 #[inline]
-fn step_parts(p: &VehicleParams, s: &State, terms: &SlipTerms) -> (State, f32, f32) {
+fn step_parts(
+    p: &VehicleParams,
+    s: &State,
+    terms: &SlipTerms,
+    (sh, ch): (f32, f32),
+) -> (State, f32, f32) {
     let (cb, sb) = (terms.cos_slip, terms.sin_slip);
-    let (sh, ch) = sincos(s.heading);
     let vdt = s.speed * p.dt;
     let next = State {
         x: s.x + vdt * (ch * cb - sh * sb),
@@ -303,7 +307,21 @@ pub fn step_with_jacobian(
     u: &Action,
     terms: &SlipTerms,
 ) -> (State, StepJacobian) {
-    let (next, sh, ch) = step_parts(p, s, terms);
+    step_with_jacobian_at(p, s, u, terms, sincos(s.heading))
+}
+
+/// [`step_with_jacobian`] given `heading = sincos(s.heading)` (bit-identical when it is; a
+/// rollout has it from the features of the previous step, [`crate::features::FeatureMap::
+/// gradient_at`], and saves one of its three `sincos` per step).
+#[inline]
+pub fn step_with_jacobian_at(
+    p: &VehicleParams,
+    s: &State,
+    u: &Action,
+    terms: &SlipTerms,
+    heading: (f32, f32),
+) -> (State, StepJacobian) {
+    let (next, sh, ch) = step_parts(p, s, terms, heading);
     let (cb, sb, t) = (terms.cos_slip, terms.sin_slip, terms.half_tan);
     let steer_free = u.steer.abs() <= p.max_steer;
     let accel_free = u.accel.abs() <= p.max_accel;
