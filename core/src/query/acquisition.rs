@@ -22,6 +22,7 @@
 //! Queries may be zero (then `I = 0`); they must be finite with norm at most
 //! [`crate::reward::MAX_PSI_NORM`].
 
+use crate::features::FEATURES;
 use crate::math::exp::exp;
 use crate::math::kernel::{combine, dot, LANES};
 use crate::math::log::{log, log1p_unit};
@@ -190,18 +191,8 @@ pub(crate) fn ig(set: &SampleSet<'_>, psi: &[f32]) -> f32 {
         .zip(weights.chunks(IG_BLOCK))
     {
         block.fill(wb, dim, psi, beta);
-        let terms = block
-            .sp
-            .chunks_exact(LANES)
-            .zip(block.h.chunks_exact(LANES));
-        for (p8, (sp8, h8)) in pb.chunks(LANES).zip(terms) {
-            for (l, ((&p, &sp), &h)) in p8.iter().zip(sp8).zip(h8).enumerate() {
-                if let (Some(a), Some(g)) = (pbar.get_mut(l), gap.get_mut(l)) {
-                    *a += p * sp;
-                    *g += p * (LN_2 - h);
-                }
-            }
-        }
+        lane_sums(&mut pbar, pb, &block.sp, |p, sp| p * sp);
+        lane_sums(&mut gap, pb, &block.h, |p, h| p * (LN_2 - h));
     }
     let (pbar, gap) = (combine(pbar), combine(gap));
     (gap / total - (LN_2 - binary_entropy(pbar / total))).max(0.0)
@@ -311,30 +302,32 @@ pub(crate) fn ig_with_gradient(set: &SampleSet<'_>, psi: &[f32], grad: &mut [f32
     let mut a = [0.0f32; MAX_DIM];
     let mut b = [0.0f32; MAX_DIM];
     let mut block = LogisticBlock::new();
+    let (mut cs, mut cz) = ([0.0f32; IG_BLOCK], [0.0f32; IG_BLOCK]);
     for (wb, pb) in samples
         .chunks((IG_BLOCK * dim).max(1))
         .zip(weights.chunks(IG_BLOCK))
     {
         block.fill(wb, dim, psi, beta);
-        let terms = block.z.iter().zip(&block.sp).zip(&block.sm).zip(&block.h);
-        for (m, ((w, &p), (((&z, &sp), &sm), &h))) in
-            wb.chunks_exact(dim.max(1)).zip(pb).zip(terms).enumerate()
+        // Each sum below gets the same terms in the same (sample) order as one loop over
+        // the samples doing all of them would: the loops are split so that each vectorises.
+        lane_sums(&mut pp, pb, &block.sp, |p, sp| p * sp);
+        lane_sums(&mut pm, pb, &block.sm, |p, sm| p * sm);
+        lane_sums(&mut gap, pb, &block.h, |p, h| p * (LN_2 - h));
+        let terms = block.z.iter().zip(&block.sp).zip(&block.sm);
+        for ((c, cm), (&p, ((&z, &sp), &sm))) in
+            cs.iter_mut().zip(cz.iter_mut()).zip(pb.iter().zip(terms))
         {
-            if let (Some(x), Some(y), Some(g)) = (
-                pp.get_mut(m % LANES),
-                pm.get_mut(m % LANES),
-                gap.get_mut(m % LANES),
-            ) {
-                *x += p * sp;
-                *y += p * sm;
-                *g += p * (LN_2 - h);
-            }
-            let cs = p * (sp * sm);
-            let cz = cs * z;
-            for ((aj, bj), &wj) in a.iter_mut().zip(b.iter_mut()).zip(w) {
-                *aj += cz * wj;
-                *bj += cs * wj;
-            }
+            *c = p * (sp * sm);
+            *cm = *c * z;
+        }
+        let (cz, cs) = (
+            cz.get(..pb.len()).unwrap_or(&[]),
+            cs.get(..pb.len()).unwrap_or(&[]),
+        );
+        if dim == FEATURES {
+            moment_sums::<FEATURES>(&mut a, &mut b, wb, dim, cz, cs);
+        } else {
+            moment_sums::<MAX_DIM>(&mut a, &mut b, wb, dim, cz, cs);
         }
     }
     let (pp, pm, gap) = (combine(pp), combine(pm), combine(gap));
@@ -347,6 +340,65 @@ pub(crate) fn ig_with_gradient(set: &SampleSet<'_>, psi: &[f32], grad: &mut [f32
         *o = beta * (aj - logit * bj) / total;
     }
     (gap / total - (LN_2 - binary_entropy(pp / total))).max(0.0)
+}
+
+/// `acc[m % LANES] += term(p_m, t_m)` over the block's weights `pb` (at most [`IG_BLOCK`],
+/// a multiple of `LANES` except in the last block) and per-sample values `t`, in sample
+/// order: whole chunks of `LANES` as one vector operation, the tail element by element.
+#[inline(always)]
+fn lane_sums(
+    acc: &mut [f32; LANES],
+    pb: &[f32],
+    t: &[f32; IG_BLOCK],
+    term: impl Fn(f32, f32) -> f32,
+) {
+    #[inline(always)]
+    fn add(acc: &mut [f32; LANES], p8: &[f32], t8: &[f32], term: &impl Fn(f32, f32) -> f32) {
+        for ((l, &p), &v) in acc.iter_mut().zip(p8).zip(t8) {
+            *l += term(p, v);
+        }
+    }
+    for (p8, t8) in pb.chunks(LANES).zip(t.chunks_exact(LANES)) {
+        // A whole chunk with its length known (one vector operation), or the tail.
+        match <&[f32; LANES]>::try_from(p8) {
+            Ok(full) => add(acc, full, t8, &term),
+            Err(_) => add(acc, p8, t8, &term),
+        }
+    }
+}
+
+/// `a += Σ_m cz_m w_m` and `b += Σ_m cs_m w_m` over the rows `w_m` of the block `wb` (`dim`
+/// floats each), in row order, for `dim ≤ D`: the sums of the first `dim`
+/// entries get the same terms in the same order for any such `D` (the rows are padded with
+/// zeros to `D`; the entries past `dim` are not read). With `D = dim` the running sums stay
+/// in registers.
+#[inline(always)]
+fn moment_sums<const D: usize>(
+    a: &mut [f32; MAX_DIM],
+    b: &mut [f32; MAX_DIM],
+    wb: &[f32],
+    dim: usize,
+    cz: &[f32],
+    cs: &[f32],
+) {
+    let dim = dim.clamp(1, D);
+    let (mut al, mut bl) = ([0.0f32; D], [0.0f32; D]);
+    for ((x, y), (&aj, &bj)) in al.iter_mut().zip(bl.iter_mut()).zip(a.iter().zip(b.iter())) {
+        (*x, *y) = (aj, bj);
+    }
+    for ((w, &czm), &csm) in wb.chunks_exact(dim).zip(cz).zip(cs) {
+        let mut row = [0.0f32; D];
+        for (r, &v) in row.iter_mut().zip(w) {
+            *r = v;
+        }
+        for ((x, y), &wj) in al.iter_mut().zip(bl.iter_mut()).zip(&row) {
+            *x += czm * wj;
+            *y += csm * wj;
+        }
+    }
+    for ((aj, bj), (&x, &y)) in a.iter_mut().zip(b.iter_mut()).zip(al.iter().zip(bl.iter())) {
+        (*aj, *bj) = (x, y);
+    }
 }
 
 /// Sadigh's volume removal `min(E[1 − f_ψ(w)], E[1 − f_{−ψ}(w)])` with
@@ -605,6 +657,79 @@ mod tests {
                 assert_eq!(h.to_bits(), binary_entropy_logit(v).to_bits(), "H({v})");
             }
             z += 0.0137;
+        }
+    }
+
+    /// The information gain and gradient as one loop over the samples doing every sum in
+    /// turn (the formulation before the loops were split; an independent reference for the
+    /// order of every addition).
+    fn ig_with_gradient_one_loop(set: &SampleSet<'_>, psi: &[f32]) -> (f32, [f32; MAX_DIM]) {
+        let (dim, beta, total) = (set.dim(), set.beta(), set.total());
+        let (mut pp, mut pm, mut gap) = ([0.0f32; LANES], [0.0f32; LANES], [0.0f32; LANES]);
+        let (mut a, mut b) = ([0.0f32; MAX_DIM], [0.0f32; MAX_DIM]);
+        for (m, (w, p)) in set.iter().enumerate() {
+            let mut acc = 0.0f32;
+            for (&wk, &pk) in w.iter().zip(psi) {
+                acc += wk * pk;
+            }
+            let z = beta * acc;
+            let (sp, sm, h) = logistic_terms(z);
+            pp[m % LANES] += p * sp;
+            pm[m % LANES] += p * sm;
+            gap[m % LANES] += p * (LN_2 - h);
+            let cs = p * (sp * sm);
+            let cz = cs * z;
+            for j in 0..dim {
+                a[j] += cz * w[j];
+                b[j] += cs * w[j];
+            }
+        }
+        let (pp, pm, gap) = (combine(pp), combine(pm), combine(gap));
+        let logit = if pp > 0.0 && pm > 0.0 {
+            log(pp) - log(pm)
+        } else {
+            0.0
+        };
+        let mut g = [0.0f32; MAX_DIM];
+        for j in 0..dim {
+            g[j] = beta * (a[j] - logit * b[j]) / total;
+        }
+        (
+            (gap / total - (LN_2 - binary_entropy(pp / total))).max(0.0),
+            g,
+        )
+    }
+
+    #[test]
+    fn split_loops_are_bit_identical_to_one_loop() {
+        let mut rng = Rng::from_seed(5);
+        // Dimensions on both paths (FEATURES and the padded one), sample counts that end
+        // mid-lane and mid-block.
+        for (dim, m) in [
+            (5, 1000),
+            (5, 37),
+            (5, 1),
+            (2, 70),
+            (7, 33),
+            (16, 65),
+            (1, 8),
+        ] {
+            let w: std::vec::Vec<f32> = (0..dim * m).map(|_| rng.normal()).collect();
+            let pi: std::vec::Vec<f32> = (0..m).map(|_| rng.uniform_in(0.1, 2.0)).collect();
+            let set = SampleSet::new(&w, &pi, dim, 1.3).unwrap();
+            for _ in 0..20 {
+                let psi: std::vec::Vec<f32> = (0..dim).map(|_| rng.uniform_in(-2.0, 2.0)).collect();
+                let mut g = [0.0f32; MAX_DIM];
+                let v = ig_with_gradient(&set, &psi, &mut g);
+                let (v_ref, g_ref) = ig_with_gradient_one_loop(&set, &psi);
+                assert_eq!(v.to_bits(), v_ref.to_bits(), "dim {dim} M {m}");
+                assert_eq!(
+                    g.map(f32::to_bits),
+                    g_ref.map(f32::to_bits),
+                    "dim {dim} M {m}"
+                );
+                assert_eq!(ig(&set, &psi).to_bits(), v_ref.to_bits(), "dim {dim} M {m}");
+            }
         }
     }
 }
