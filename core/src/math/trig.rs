@@ -48,10 +48,10 @@ const TWO_OVER_PI: [u32; 8] = [
 /// `π/2·2⁶²` rounded to an integer.
 const PIO2_FIXED: i64 = 0x6487_ed51_10b4_611a;
 /// `⌊2/π·2⁹⁶⌋`: the table's words 1 to 3 as one integer (the window of every `|x| < 2²⁶`,
-/// shifted; [`reduce_moderate`]).
+/// shifted; [`moderate_window`]).
 const TWO_OVER_PI_96: u128 =
     (TWO_OVER_PI[1] as u128) << 64 | (TWO_OVER_PI[2] as u128) << 32 | TWO_OVER_PI[3] as u128;
-/// Bit pattern of `2²⁶`: below it [`reduce_moderate`] replaces [`reduce`].
+/// Bit pattern of `2²⁶`: below it [`moderate_window`] replaces [`table_window`].
 const MODERATE_BITS: u32 = 0x4c80_0000;
 /// `π/4` rounded down to `f32`: inputs up to it need no reduction.
 const PIO4: f32 = f32::from_bits(0x3f49_0fda);
@@ -74,31 +74,39 @@ const C: [f32; 5] = [
 
 /// `(n mod 4, r, y)` with `|x| = n·π/2 + r + y`, `|r| ≤ π/4` (see the module documentation,
 /// step 1) for a finite `|x|` above `π/4` given by its bit pattern (others give values the
-/// caller selects away): the window of `2/π` cut from the table.
+/// caller selects away).
 #[inline(always)]
 fn reduce(abs_bits: u32) -> (u32, f32, f32) {
     let (m, e) = mantissa_exponent(abs_bits);
-    // Bits of 2/π from index e − 1 on: lower indices only add multiples of 4 to x·2/π.
+    let window = if abs_bits < MODERATE_BITS {
+        moderate_window(e)
+    } else {
+        table_window(e)
+    };
+    reduce_window(window, m)
+}
+
+/// The 96 bits of `2/π` that matter at exponent `e` (`x·2/π = window·m·2⁻⁹⁴` mod 4), cut
+/// from the table: bits from index `e − 1` on (lower indices only add multiples of 4).
+#[inline(always)]
+fn table_window(e: i32) -> u128 {
     let pos = (e - 1 + 31) as u32;
     let word = (pos >> 5) as usize;
     let bits = |i: usize| TWO_OVER_PI[(word + i) & 7] as u128;
     let chunk = (bits(0) << 96) | (bits(1) << 64) | (bits(2) << 32) | bits(3);
-    let window = (chunk << (pos & 31)) >> 32;
-    reduce_window(window, m)
+    (chunk << (pos & 31)) >> 32
 }
 
-/// [`reduce`] for `|x| < 2²⁶` ([`MODERATE_BITS`]), the same `(n, r, y)` bit for bit with a
-/// cheaper window: for `e ≤ 2` the table's window is `⌊2/π·2^{94+e}⌋` (its 96 bits hold the
-/// whole integer, nothing is cut above), which is `⌊2/π·2⁹⁶⌋` ([`TWO_OVER_PI_96`]) shifted
-/// right by `2 − e`: one shift instead of four table loads and a 128-bit funnel. Checked
-/// against [`reduce`] on every `f32` of the range (`exhaustive_moderate_reduction`, run by
-/// `scripts/kernels-exhaustive.sh`; sampled in every `cargo test`).
+/// [`table_window`] for `e ≤ 2` (`|x| < 2²⁶`, [`MODERATE_BITS`]), the same integer with one
+/// shift: there the table's window is `⌊2/π·2^{94+e}⌋` (its 96 bits hold the whole integer,
+/// nothing is cut above), which is `⌊2/π·2⁹⁶⌋` ([`TWO_OVER_PI_96`]) shifted right by `2 − e`.
+/// Checked against [`table_window`] on every `f32` of the range
+/// (`exhaustive_moderate_reduction`, run by `scripts/kernels-exhaustive.sh`; sampled in every
+/// `cargo test`).
 #[inline(always)]
-fn reduce_moderate(abs_bits: u32) -> (u32, f32, f32) {
-    let (m, e) = mantissa_exponent(abs_bits);
-    // e ≤ 2 here (the caller's range), so the shift is 0..=26; `min` keeps others defined.
-    let window = TWO_OVER_PI_96 >> (2 - e.min(2)) as u32;
-    reduce_window(window, m)
+fn moderate_window(e: i32) -> u128 {
+    // The shift is 0..=26 for e in [−24, 2]; `min` keeps other exponents defined.
+    TWO_OVER_PI_96 >> (2 - e.min(2)) as u32
 }
 
 /// `|x| = m·2^e` with the 24-bit integer `m`; `e ≥ −24` for `|x| > π/4` (the clamp keeps
@@ -111,7 +119,7 @@ fn mantissa_exponent(abs_bits: u32) -> (u32, i32) {
 }
 
 /// `(n mod 4, r, y)` from the 96-bit window of `2/π` aligned so that `x·2/π = window·m·2⁻⁹⁴`
-/// (mod 4): the common tail of [`reduce`] and [`reduce_moderate`].
+/// (mod 4).
 #[inline(always)]
 fn reduce_window(window: u128, m: u32) -> (u32, f32, f32) {
     // x·2/π = product·2⁻⁹⁴ (mod 4): 2 integer bits, then 94 fraction bits.
@@ -171,12 +179,10 @@ fn kernel_cos(r: f32, y: f32) -> f32 {
 pub fn sincos(x: f32) -> (f32, f32) {
     let abs_bits = x.to_bits() & 0x7fff_ffff;
     let a = f32::from_bits(abs_bits);
-    // Three ranges, each a predictable branch in the simulator's scalar calls (headings
-    // mostly need no reduction): the same (n, r, y) in all of them as the table's reduction.
+    // Predictable branches in the simulator's scalar calls: no reduction up to π/4, the
+    // window by a shift below 2^26 (the same integer as the table's cut).
     let (n, r, y) = if a <= PIO4 {
         (0, a, 0.0)
-    } else if abs_bits < MODERATE_BITS {
-        reduce_moderate(abs_bits)
     } else {
         reduce(abs_bits)
     };
@@ -264,16 +270,16 @@ mod tests {
         }
     }
 
-    /// `reduce_moderate` against the table's `reduce` on the bit patterns `bits` of
-    /// `(π/4, 2²⁶)`: `(n, r, y)` bit for bit. Returns the number of inputs checked.
+    /// `moderate_window` against the table's `table_window` on the bit patterns `bits` of
+    /// `(π/4, 2²⁶)`: the same 96-bit integer (so the same `(n, r, y)`). Returns the number of
+    /// inputs checked.
     fn moderate_equals_table(bits: impl Iterator<Item = u32>) -> u64 {
         let mut count = 0u64;
         for b in bits {
-            let (n0, r0, y0) = reduce(b);
-            let (n1, r1, y1) = reduce_moderate(b);
+            let (_, e) = mantissa_exponent(b);
             assert_eq!(
-                (n1, r1.to_bits(), y1.to_bits()),
-                (n0, r0.to_bits(), y0.to_bits()),
+                moderate_window(e),
+                table_window(e),
                 "x = {:e}",
                 f32::from_bits(b)
             );
@@ -285,7 +291,7 @@ mod tests {
     #[test]
     fn moderate_reduction_equals_table_on_sampled_inputs() {
         // Every 101st pattern of the range, both ends, and the multiples of π/2 nearest to
-        // f32 values (the remainders that lose the most bits).
+        // f32 values (the remainders that lose the most bits), also through `sincos`.
         let lo = PIO4.to_bits() + 1;
         let ends = [lo, lo + 1, MODERATE_BITS - 2, MODERATE_BITS - 1];
         let near = (1..20_000u32).flat_map(|k| {
@@ -294,10 +300,19 @@ mod tests {
         });
         let n = moderate_equals_table((lo..MODERATE_BITS).step_by(101).chain(ends).chain(near));
         assert!(n > 2_100_000, "{n}");
-        // The cut-over: the moderate window is wrong above 2^26 (the table cuts bits off).
-        let (n0, r0, _) = reduce(MODERATE_BITS + 12_345);
-        let (n1, r1, _) = reduce_moderate(MODERATE_BITS + 12_345);
-        assert_ne!((n0, r0.to_bits()), (n1, r1.to_bits()));
+        // The full result against the table's window on the same inputs.
+        for b in (lo..MODERATE_BITS).step_by(9973).chain(ends) {
+            let (m, e) = mantissa_exponent(b);
+            let (n0, r0, y0) = reduce_window(table_window(e), m);
+            let (n1, r1, y1) = reduce(b);
+            assert_eq!(
+                (n1, r1.to_bits(), y1.to_bits()),
+                (n0, r0.to_bits(), y0.to_bits())
+            );
+        }
+        // The shortcut is wrong above 2^26 (the table cuts bits off there).
+        let (_, e) = mantissa_exponent(MODERATE_BITS + 12_345);
+        assert_ne!(moderate_window(e), table_window(e));
     }
 
     #[test]
@@ -305,7 +320,7 @@ mod tests {
     fn exhaustive_moderate_reduction() {
         let lo = PIO4.to_bits() + 1;
         let n = moderate_equals_table(lo..MODERATE_BITS);
-        println!("moderate reduction: all {n} f32 of (pi/4, 2^26) equal the table's (n, r, y)");
+        println!("moderate reduction: all {n} f32 of (pi/4, 2^26) give the table's window");
         assert_eq!(n, u64::from(MODERATE_BITS - lo));
     }
 

@@ -156,12 +156,28 @@ impl LogisticBlock {
     /// past the last row are those of zero rows).
     #[inline]
     fn fill(&mut self, wb: &[f32], dim: usize, psi: &[f32], beta: f32) {
-        for (z, w) in self.z.iter_mut().zip(wb.chunks_exact(dim.max(1))) {
-            let mut acc = 0.0f32;
-            for (&wk, &pk) in w.iter().zip(psi) {
-                acc += wk * pk;
+        /// `z_m = β Σ_k w_mk ψ_k` (index order) for the rows `rows`.
+        #[inline(always)]
+        fn logits<'a>(
+            z: &mut [f32; IG_BLOCK],
+            rows: impl Iterator<Item = &'a [f32]>,
+            psi: &[f32],
+            beta: f32,
+        ) {
+            for (z, w) in z.iter_mut().zip(rows) {
+                let mut acc = 0.0f32;
+                for (&wk, &pk) in w.iter().zip(psi) {
+                    acc += wk * pk;
+                }
+                *z = beta * acc;
             }
-            *z = beta * acc;
+        }
+        // At d = FEATURES the row length is a constant: the products unroll (the same
+        // operations in the same order as the general loop).
+        if dim == FEATURES {
+            logits(&mut self.z, wb.chunks_exact(FEATURES), psi, beta);
+        } else {
+            logits(&mut self.z, wb.chunks_exact(dim.max(1)), psi, beta);
         }
         for (((&z, sp), sm), h) in self
             .z
@@ -302,7 +318,6 @@ pub(crate) fn ig_with_gradient(set: &SampleSet<'_>, psi: &[f32], grad: &mut [f32
     let mut a = [0.0f32; MAX_DIM];
     let mut b = [0.0f32; MAX_DIM];
     let mut block = LogisticBlock::new();
-    let (mut cs, mut cz) = ([0.0f32; IG_BLOCK], [0.0f32; IG_BLOCK]);
     for (wb, pb) in samples
         .chunks((IG_BLOCK * dim).max(1))
         .zip(weights.chunks(IG_BLOCK))
@@ -313,21 +328,22 @@ pub(crate) fn ig_with_gradient(set: &SampleSet<'_>, psi: &[f32], grad: &mut [f32
         lane_sums(&mut pp, pb, &block.sp, |p, sp| p * sp);
         lane_sums(&mut pm, pb, &block.sm, |p, sm| p * sm);
         lane_sums(&mut gap, pb, &block.h, |p, h| p * (LN_2 - h));
-        let terms = block.z.iter().zip(&block.sp).zip(&block.sm);
-        for ((c, cm), (&p, ((&z, &sp), &sm))) in
-            cs.iter_mut().zip(cz.iter_mut()).zip(pb.iter().zip(terms))
-        {
-            *c = p * (sp * sm);
-            *cm = *c * z;
+        // Then, in place (σ(±z) are no longer needed): sp ← c_s = π σ(z)σ(−z), sm ← c_z = c_s z.
+        let terms = block
+            .z
+            .iter()
+            .zip(block.sp.iter_mut().zip(block.sm.iter_mut()));
+        for (&p, (&z, (sp, sm))) in pb.iter().zip(terms) {
+            let c = p * (*sp * *sm);
+            (*sp, *sm) = (c, c * z);
         }
-        let (cz, cs) = (
-            cz.get(..pb.len()).unwrap_or(&[]),
-            cs.get(..pb.len()).unwrap_or(&[]),
-        );
-        if dim == FEATURES {
-            moment_sums::<FEATURES>(&mut a, &mut b, wb, dim, cz, cs);
+        let (cs, cz) = (&block.sp, &block.sm);
+        // At d = FEATURES the row length is a constant: the running sums stay in registers.
+        if let (FEATURES, Some(a5), Some(b5)) = (dim, a.get_mut(..FEATURES), b.get_mut(..FEATURES))
+        {
+            moment_sums(a5, b5, wb.chunks_exact(FEATURES), cz, cs);
         } else {
-            moment_sums::<MAX_DIM>(&mut a, &mut b, wb, dim, cz, cs);
+            moment_sums(&mut a, &mut b, wb.chunks_exact(dim.max(1)), cz, cs);
         }
     }
     let (pp, pm, gap) = (combine(pp), combine(pm), combine(gap));
@@ -367,37 +383,21 @@ fn lane_sums(
     }
 }
 
-/// `a += Σ_m cz_m w_m` and `b += Σ_m cs_m w_m` over the rows `w_m` of the block `wb` (`dim`
-/// floats each), in row order, for `dim ≤ D`: the sums of the first `dim`
-/// entries get the same terms in the same order for any such `D` (the rows are padded with
-/// zeros to `D`; the entries past `dim` are not read). With `D = dim` the running sums stay
-/// in registers.
+/// `a += Σ_m cz_m w_m` and `b += Σ_m cs_m w_m` over the block's `rows` (`w_m`, `a.len()`
+/// floats used of each), in row order.
 #[inline(always)]
-fn moment_sums<const D: usize>(
-    a: &mut [f32; MAX_DIM],
-    b: &mut [f32; MAX_DIM],
-    wb: &[f32],
-    dim: usize,
-    cz: &[f32],
-    cs: &[f32],
+fn moment_sums<'a>(
+    a: &mut [f32],
+    b: &mut [f32],
+    rows: impl Iterator<Item = &'a [f32]>,
+    cz: &[f32; IG_BLOCK],
+    cs: &[f32; IG_BLOCK],
 ) {
-    let dim = dim.clamp(1, D);
-    let (mut al, mut bl) = ([0.0f32; D], [0.0f32; D]);
-    for ((x, y), (&aj, &bj)) in al.iter_mut().zip(bl.iter_mut()).zip(a.iter().zip(b.iter())) {
-        (*x, *y) = (aj, bj);
-    }
-    for ((w, &czm), &csm) in wb.chunks_exact(dim).zip(cz).zip(cs) {
-        let mut row = [0.0f32; D];
-        for (r, &v) in row.iter_mut().zip(w) {
-            *r = v;
-        }
-        for ((x, y), &wj) in al.iter_mut().zip(bl.iter_mut()).zip(&row) {
+    for ((w, &czm), &csm) in rows.zip(cz).zip(cs) {
+        for ((x, y), &wj) in a.iter_mut().zip(b.iter_mut()).zip(w) {
             *x += czm * wj;
             *y += csm * wj;
         }
-    }
-    for ((aj, bj), (&x, &y)) in a.iter_mut().zip(b.iter_mut()).zip(al.iter().zip(bl.iter())) {
-        (*aj, *bj) = (x, y);
     }
 }
 
