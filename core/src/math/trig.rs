@@ -74,8 +74,10 @@ const C: [f32; 5] = [
 
 /// `(n mod 4, r, y)` with `|x| = n·π/2 + r + y`, `|r| ≤ π/4` (see the module documentation,
 /// step 1) for a finite `|x|` above `π/4` given by its bit pattern (others give values the
-/// caller selects away).
-#[inline(always)]
+/// caller selects away). Not inlined: `sincos` is inlined at every call site, and the
+/// 128-bit arithmetic here is large on a Cortex-M3 (the M3 firmware's 256 KiB of flash);
+/// the call costs a few cycles beside the reduction.
+#[inline(never)]
 fn reduce(abs_bits: u32) -> (u32, f32, f32) {
     let (m, e) = mantissa_exponent(abs_bits);
     let window = if abs_bits < MODERATE_BITS {
