@@ -311,8 +311,8 @@ pub fn step_with_jacobian(
 }
 
 /// [`step_with_jacobian`] given `heading = sincos(s.heading)` (bit-identical when it is; a
-/// rollout has it from the features of the previous step, [`crate::features::FeatureMap::
-/// gradient_at`], and saves one of its three `sincos` per step).
+/// rollout has it from the features of the state it steps from, and saves one of its three
+/// `sincos` per step).
 #[inline]
 pub fn step_with_jacobian_at(
     p: &VehicleParams,
