@@ -17,7 +17,7 @@
 #   7. cargo build of consim-core and consim-ffi for thumbv7m-none-eabi;
 #   8. on both boards, runs examples_c/embedded/stack.c (one call of every group of entry
 #      points) and examples_c/embedded/datasheet.c (the learner's real-time calls at M = 128
-#      and 512, counted under QEMU -icount; on the M3 on mps2-an385 for its RAM) and checks
+#      and 512, counted under QEMU -icount; on the M3 both on mps2-an385, for its flash and RAM) and checks
 #      each call's painted-stack high-water, instruction count, the learner's RAM and the
 #      data-sheet firmware's flash against the committed budget table
 #      examples_c/embedded/budget.txt (scripts/data-sheet.sh makes the README's data sheet
@@ -340,7 +340,7 @@ firmware "M3" thumbv7m-none-eabi m3 lm3s6965evb cortex-m3
 
 echo "== budget table ($BUDGET): painted stack, instructions, RAM, flash"
 board_table "M4F" m4f mps2-an386 cortex-m4 mps2-an386 cortex-m4
-board_table "M3" m3 lm3s6965evb cortex-m3 mps2-an385 cortex-m3
+board_table "M3" m3 mps2-an385 cortex-m3 mps2-an385 cortex-m3
 for m in 128 512; do
   a=$OUT/datasheet-m4f-m$m.out b=$OUT/datasheet-m3-m$m.out
   if [ -s "$a" ] && [ -s "$b" ] && [ "$(grep '^# bits ' "$a")" = "$(grep '^# bits ' "$b")" ] &&

@@ -81,8 +81,10 @@ $(OUT)/stack-m4f.elf: stack.c startup.c mps2_an386.ld $(M4F_LIB) | $(OUT)
 	$(ARM_CC) $(M4F_ARCH) $(FW_CFLAGS) -DSTACK_PAINT_BYTES=65536u $(FW_LDFLAGS) -T mps2_an386.ld \
 	  startup.c stack.c $(M4F_LIB) -o $@
 
-$(OUT)/stack-m3.elf: stack.c startup.c lm3s6965.ld $(M3_LIB) | $(OUT)
-	$(ARM_CC) $(M3_ARCH) $(FW_CFLAGS) -DSTACK_PAINT_BYTES=24576u $(FW_LDFLAGS) -T lm3s6965.ld \
+# The M3 stack probe runs on QEMU's mps2-an385 (Cortex-M3, the an386's 4 MiB memory map): a
+# firmware that links every group of entry points outgrew the lm3s6965's 256 KiB of flash.
+$(OUT)/stack-m3.elf: stack.c startup.c mps2_an386.ld $(M3_LIB) | $(OUT)
+	$(ARM_CC) $(M3_ARCH) $(FW_CFLAGS) -DSTACK_PAINT_BYTES=24576u $(FW_LDFLAGS) -T mps2_an386.ld \
 	  startup.c stack.c $(M3_LIB) -o $@
 
 datasheet-m4f: $(OUT)/datasheet-m4f-m128.elf $(OUT)/datasheet-m4f-m512.elf
