@@ -76,9 +76,8 @@ fn layer_macs(shape: &MlpShape) -> usize {
 }
 
 /// The arithmetic peak without fused multiply-add, GMAC/s: the nominal clock of
-/// `/proc/cpuinfo` (or `CONSIM_PEAK_GHZ`) × the f32 lanes of the matrix kernels (8 with AVX2,
-/// compiled in or picked at run time, 4 with the SSE2 baseline) ×
-/// `CONSIM_PEAK_MACS_PER_CYCLE` vector multiply-adds per cycle
+/// `/proc/cpuinfo` (or `CONSIM_PEAK_GHZ`) × the f32 lanes of this build's vectors (8 with AVX,
+/// 4 with the SSE2 baseline) × `CONSIM_PEAK_MACS_PER_CYCLE` vector multiply-adds per cycle
 /// (default 2: AMD Zen 3 issues two vector multiplies and two vector adds per cycle, on
 /// separate pipes).
 fn non_fused_peak_gmacs() -> f64 {
@@ -103,14 +102,6 @@ fn non_fused_peak_gmacs() -> f64 {
 }
 
 fn main() {
-    eprintln!(
-        "matrix kernels: {}",
-        if consim_core::math::isa::WIDE {
-            "AVX2 widths (the build assumes AVX2)"
-        } else {
-            "portable (target widths)"
-        }
-    );
     let (k, h, width) = (100usize, 148usize, 200usize);
     let reps: usize = std::env::var("CONSIM_IMITATION_REPS")
         .ok()
@@ -255,6 +246,52 @@ fn main() {
                 100.0 * fwd / 1e6 / forward_only / peak,
             );
         }
+    }
+    // The input-gradient kernel alone at the big layers' shape (100 rows × 200 × 200, panels
+    // outside, rows inside as in `mlp`), for each panel width: the width is a per-target
+    // constant of `mlp` (the bits do not depend on it), chosen from these figures.
+    let (rows, n) = (100usize, 200usize);
+    let mut rng = Rng::from_seed(9);
+    let mut wpack = vec![0.0f32; n * n];
+    rng.fill_normal(&mut wpack);
+    let mut delta = vec![0.0f32; rows * n];
+    rng.fill_normal(&mut delta);
+    let mut out = vec![0.0f32; rows * n];
+    fn panels<const C: usize>(wpack: &[f32], delta: &[f32], out: &mut [f32], n: usize) {
+        for (p, panel) in wpack.chunks_exact(n * C).enumerate() {
+            for (dr, or) in delta.chunks_exact(n).zip(out.chunks_exact_mut(n)) {
+                let v = consim_core::math::kernel::dot_panel::<C>(panel, dr);
+                or[p * C..p * C + C].copy_from_slice(&v);
+            }
+        }
+    }
+    let kreps = 20 * reps;
+    let macs = (rows * n * n) as f64;
+    for (c, t) in [
+        (
+            4,
+            report("input_gradient_panel_4", kreps, || {
+                panels::<4>(&wpack, &delta, &mut out, n)
+            }),
+        ),
+        (
+            8,
+            report("input_gradient_panel_8", kreps, || {
+                panels::<8>(&wpack, &delta, &mut out, n)
+            }),
+        ),
+        (
+            16,
+            report("input_gradient_panel_16", kreps, || {
+                panels::<16>(&wpack, &delta, &mut out, n)
+            }),
+        ),
+    ] {
+        eprintln!(
+            "panel width {c:2}: {:.1} GMAC/s ({:.0} % of the non-fused peak)",
+            macs / 1e6 / t,
+            100.0 * macs / 1e6 / t / non_fused_peak_gmacs()
+        );
     }
     // The embedded policy: footprint of one action.
     let small = MlpShape::new(D, &[32, 32], U);

@@ -16,19 +16,13 @@
 //! section 3, invariant 3; checked by the tests against a plain scalar loop). The backward
 //! pass sums every weight gradient over the batch in row order (register-blocked on vector
 //! targets, same order) and uses [`kernel::dot`] for input gradients (with [`PackedWeights`],
-//! transposed weights in column panels: `dot`'s eight lanes as separate register-blocked
-//! sums combined in its tree, the same bits, vectorised across inputs — the policy gradient
-//! of thesis section 4.4 packs both nets once per pass).
-//!
-//! **Instruction set.** The matrix products run through [`isa::run`]: in AVX2's block widths
-//! when the build assumes AVX2 (`-C target-cpu=native`), else in 128-bit widths, with the same
-//! bits (the widths only block the work).
+//! transposed weights in column panels, [`kernel::dot_panel`]: the same bits, vectorised across
+//! inputs — the policy gradient of thesis section 4.4 packs both nets once per pass).
 //!
 //! Dropout masks are `0` or `1/(1 − p)` ("inverted" dropout, so the mean activation is
 //! unchanged) and are supplied by the caller: drawn once per particle and kept (PEGASUS,
 //! Algorithm 2) or drawn per mini-batch row during training ([`draw_masks`]).
 
-use crate::math::isa::{self, Wide};
 use crate::math::kernel;
 use crate::rng::Rng;
 use crate::{Error, Result};
@@ -222,9 +216,8 @@ pub fn draw_masks(rng: &mut Rng, p: f32, masks: &mut [f32]) -> Result<()> {
     Ok(())
 }
 
-// Register blocking of the forward kernel and of `∂W`: 4 rows × CB outputs, CB chosen per
-// target so the 4 accumulators fit the vector registers (CB_WIDE for the AVX2 form that
-// `math::isa` picks at run time on x86-64); the `n_out mod CB` outputs left over are done in
+// Register blocking of the forward kernel: 4 rows × CB outputs, CB chosen per target so the
+// 4 accumulators fit the vector registers; the `n_out mod CB` outputs left over are done in
 // narrower blocks of 16, 8, 4 and 1 outputs (the bits do not depend on any of this: every
 // output is summed in the same order).
 #[cfg(target_feature = "avx512f")]
@@ -233,8 +226,6 @@ const CB: usize = 32;
 const CB: usize = 16;
 #[cfg(not(target_feature = "avx"))]
 const CB: usize = 8;
-/// `CB` of the AVX2 form ([`isa::Wide::wide`]).
-const CB_WIDE: usize = 16;
 const RB: usize = 4;
 // Narrower column blocks for the `n_out mod CB` tail, and the register-blocked `∂W`, only on
 // vector targets: on scalar FPUs (Cortex-M) they buy nothing and cost flash (~11-15 kB).
@@ -257,8 +248,6 @@ const BLOCKED_GRAD_W: bool = !TAIL_BLOCKS.is_empty();
 // training step). The bits are the same either way; unit tests always take the tiles, so
 // the bitwise test covers them on every host.
 const DOT_TILES: bool = cfg!(any(target_feature = "avx", test));
-/// Layers with fewer outputs than this take the packed input gradient.
-const PACKED_BELOW: usize = 32;
 
 #[inline(always)]
 fn chunk<const C: usize>(s: &[f32], at: usize) -> &[f32; C] {
@@ -340,12 +329,12 @@ fn block1<const C: usize>(
 }
 
 /// Calls the const-generic kernel `$f::<W>(args)` for the column-block width `$w` produced by
-/// [`column_blocks`] (`$cb`, 16, 8, 4 or 1). An `if` chain, not a `match`: `$cb` equals 16 or
-/// 8 in some forms.
+/// [`column_blocks`] (`CB`, 16, 8, 4 or 1). An `if` chain, not a `match`: `CB` equals 16 or 8
+/// on some targets.
 macro_rules! by_width {
-    ($cb:ident, $w:expr, $f:ident($($a:expr),*)) => {
-        if $w == $cb {
-            $f::<$cb>($($a),*)
+    ($w:expr, $f:ident($($a:expr),*)) => {
+        if $w == CB {
+            $f::<CB>($($a),*)
         } else if $w == 16 {
             $f::<16>($($a),*)
         } else if $w == 8 {
@@ -358,19 +347,19 @@ macro_rules! by_width {
     };
 }
 
-/// Calls `f(j0, width)` for consecutive column blocks covering `0..n_out`: blocks of `W`,
-/// then (vector targets) at most one each of 16 (if `W > 16`), 8 (if `W > 8`) and 4, then
-/// single columns (at most 3 on vector targets, `W − 1` otherwise). Bounded:
-/// `n_out / W + W + 3` calls.
+/// Calls `f(j0, width)` for consecutive column blocks covering `0..n_out`: blocks of `CB`,
+/// then (vector targets) at most one each of 16 (if `CB > 16`), 8 (if `CB > 8`) and 4, then
+/// single columns (at most 3 on vector targets, `CB − 1` otherwise). Bounded:
+/// `n_out / CB + CB + 3` calls.
 #[inline(always)]
-fn column_blocks<const W: usize>(n_out: usize, mut f: impl FnMut(usize, usize)) {
+fn column_blocks(n_out: usize, mut f: impl FnMut(usize, usize)) {
     let mut j = 0;
-    while j + W <= n_out {
-        f(j, W);
-        j += W;
+    while j + CB <= n_out {
+        f(j, CB);
+        j += CB;
     }
     for w in TAIL_BLOCKS {
-        if w < W && j + w <= n_out {
+        if w < CB && j + w <= n_out {
             f(j, w);
             j += w;
         }
@@ -382,24 +371,15 @@ fn column_blocks<const W: usize>(n_out: usize, mut f: impl FnMut(usize, usize)) 
 }
 
 /// `y = b + x Wᵀ` for `rows` rows (`x`: `rows × n_in`, `y`: `rows × n_out`); each output
-/// summed in index order starting from its bias, in blocks of 4 rows × `W` outputs. Sizes
-/// are validated by the callers (rows beyond `min(x.len() / n_in, y.len() / n_out)` are not
-/// computed).
-#[inline(always)]
-fn affine<const W: usize>(
-    wt: &[f32],
-    bias: &[f32],
-    x: &[f32],
-    n_in: usize,
-    n_out: usize,
-    y: &mut [f32],
-) {
+/// summed in index order starting from its bias. Sizes are validated by the callers (rows
+/// beyond `min(x.len() / n_in, y.len() / n_out)` are not computed).
+fn affine(wt: &[f32], bias: &[f32], x: &[f32], n_in: usize, n_out: usize, y: &mut [f32]) {
     let (ni, no) = (n_in.max(1), n_out.max(1));
     let mut xb = x.chunks_exact((RB * n_in).max(1));
     let mut yb = y.chunks_exact_mut((RB * n_out).max(1));
     for (xs, ys) in (&mut xb).zip(&mut yb) {
-        column_blocks::<W>(n_out, |j, w| {
-            by_width!(W, w, block4(wt, bias, xs, n_in, n_out, j, ys));
+        column_blocks(n_out, |j, w| {
+            by_width!(w, block4(wt, bias, xs, n_in, n_out, j, ys));
         });
     }
     for (x0, y0) in xb
@@ -407,107 +387,9 @@ fn affine<const W: usize>(
         .chunks_exact(ni)
         .zip(yb.into_remainder().chunks_exact_mut(no))
     {
-        column_blocks::<W>(n_out, |j, w| {
-            by_width!(W, w, block1(wt, bias, x0, n_out, j, y0));
+        column_blocks(n_out, |j, w| {
+            by_width!(w, block1(wt, bias, x0, n_out, j, y0));
         });
-    }
-}
-
-// The dense-layer matrix products as [`Wide`] computations, run by [`isa::run`] in the
-// target's widths or in AVX2's (the same bits: the widths only block the work, every sum
-// keeps its order). One type per product, so that each `isa::run` instance holds one kernel
-// (the flash of the Cortex-M builds).
-
-/// `y = b + x Wᵀ` ([`affine`]).
-struct Affine<'a> {
-    wt: &'a [f32],
-    bias: &'a [f32],
-    x: &'a [f32],
-    n_in: usize,
-    n_out: usize,
-    y: &'a mut [f32],
-}
-
-impl Affine<'_> {
-    #[inline(always)]
-    fn go<const W: usize>(self) {
-        affine::<W>(self.wt, self.bias, self.x, self.n_in, self.n_out, self.y)
-    }
-}
-
-impl Wide for Affine<'_> {
-    type Output = ();
-    #[inline(always)]
-    fn portable(self) {
-        self.go::<CB>()
-    }
-    #[inline(always)]
-    fn wide(self) {
-        self.go::<CB_WIDE>()
-    }
-}
-
-/// `∂W += Xᵀ Δ` ([`grad_weights`]).
-struct GradWeights<'a> {
-    input: &'a [f32],
-    delta: &'a [f32],
-    n_in: usize,
-    n_out: usize,
-    gw: &'a mut [f32],
-}
-
-impl GradWeights<'_> {
-    #[inline(always)]
-    fn go<const W: usize>(self) {
-        grad_weights::<W>(self.input, self.delta, self.n_in, self.n_out, self.gw)
-    }
-}
-
-impl Wide for GradWeights<'_> {
-    type Output = ();
-    #[inline(always)]
-    fn portable(self) {
-        self.go::<CB>()
-    }
-    #[inline(always)]
-    fn wide(self) {
-        self.go::<CB_WIDE>()
-    }
-}
-
-/// `∂x = Δ W`: from the weights ([`input_gradient`]) or, with `packed`, from one layer's
-/// block of [`PackedWeights`] ([`input_gradient_packed`]).
-struct InputGradient<'a> {
-    wt: &'a [f32],
-    packed: Option<&'a [f32]>,
-    delta: &'a [f32],
-    n_in: usize,
-    n_out: usize,
-    out: &'a mut [f32],
-}
-
-impl InputGradient<'_> {
-    /// With `R × C` packed tiles or (`T`) 2 × 4 dot tiles.
-    #[inline(always)]
-    fn go<const R: usize, const C: usize, const T: bool>(self) {
-        match self.packed {
-            Some(p) => {
-                input_gradient_packed::<R, C>(p, self.delta, self.n_in, self.n_out, self.out)
-            }
-            None => input_gradient::<T>(self.wt, self.delta, self.n_in, self.n_out, self.out),
-        }
-    }
-}
-
-impl Wide for InputGradient<'_> {
-    type Output = ();
-    #[inline(always)]
-    fn portable(self) {
-        self.go::<IG_ROWS, IG_COLS, DOT_TILES>()
-    }
-    #[inline(always)]
-    fn wide(self) {
-        self.go::<IG_ROWS_WIDE, IG_COLS_WIDE, true>()
     }
 }
 
@@ -569,14 +451,7 @@ pub fn forward(
             let in_off = shape.act_offset(l - 1, rows);
             before.get(in_off..in_off + rows * n_in).unwrap_or(&[])
         };
-        isa::run(Affine {
-            wt,
-            bias,
-            x: input,
-            n_in,
-            n_out,
-            y,
-        });
+        affine(wt, bias, input, n_in, n_out, y);
         if l < shape.depth {
             let mo = shape.mask_offset(l);
             match masks {
@@ -631,53 +506,31 @@ pub const fn backward_scratch(shape: &MlpShape, rows: usize) -> usize {
     2 * rows * shape.max_width()
 }
 
-// The input gradient from panel-packed transposed weights ([`PackedWeights`], panels of
-// `PANEL` inputs on every target, used for layers of under `PACKED_BELOW` outputs): tiles of
-// `IG_ROWS` rows × `IG_COLS` inputs, one accumulator per entry and lane of `kernel::dot`'s
-// order (`input_gradient_packed`). Per target so that the `IG_ROWS · IG_COLS` accumulators
-// fit the vector registers (measured alone on 100 × 200 × 200: AVX 4 × 16, 8 ymm, 30
-// GMAC/s; SSE2 6 × 8, 12 xmm, 13 GMAC/s); one entry at a time on scalar FPUs. The bits do
-// not depend on the tile.
+// Column panels of the transposed weights for the input gradient ([`PackedWeights`]): one
+// panel of `PANEL` inputs keeps `kernel::LANES` accumulator sets of `PANEL` floats in
+// registers (8 xmm with SSE2; 16 ymm with AVX: measured 1.3-1.5x faster than 4 or 8 wide,
+// `benches/imitation.rs`, docs/bench-imitation.md); one input per panel on scalar FPUs.
+// Every width divides `PANEL_PAD`, so the packed size is the same on every target, and the
+// bits do not depend on the width (`kernel::dot_panel`).
 #[cfg(target_feature = "avx")]
-const IG_ROWS: usize = 4;
-#[cfg(target_feature = "avx")]
-const IG_COLS: usize = 16;
-#[cfg(all(
-    any(
-        target_feature = "sse2",
-        target_feature = "neon",
-        target_feature = "simd128"
-    ),
-    not(target_feature = "avx")
-))]
-const IG_ROWS: usize = 6;
-#[cfg(all(
-    any(
-        target_feature = "sse2",
-        target_feature = "neon",
-        target_feature = "simd128"
-    ),
-    not(target_feature = "avx")
-))]
-const IG_COLS: usize = 8;
-#[cfg(not(any(
-    target_feature = "sse2",
-    target_feature = "neon",
-    target_feature = "simd128"
-)))]
-const IG_ROWS: usize = 1;
-#[cfg(not(any(
-    target_feature = "sse2",
-    target_feature = "neon",
-    target_feature = "simd128"
-)))]
-const IG_COLS: usize = 1;
-/// `IG_ROWS` and `IG_COLS` of the AVX2 form ([`isa::Wide::wide`]).
-const IG_ROWS_WIDE: usize = 4;
-const IG_COLS_WIDE: usize = 16;
-/// Inputs per panel of [`PackedWeights`] (every tile width divides it), the same on every
-/// target: the packed layout and size do not depend on the target.
 const PANEL: usize = 16;
+#[cfg(all(
+    any(
+        target_feature = "sse2",
+        target_feature = "neon",
+        target_feature = "simd128"
+    ),
+    not(target_feature = "avx")
+))]
+const PANEL: usize = 4;
+#[cfg(not(any(
+    target_feature = "sse2",
+    target_feature = "neon",
+    target_feature = "simd128"
+)))]
+const PANEL: usize = 1;
+/// The packed inputs of every layer are padded to a multiple of this (the widest panel).
+const PANEL_PAD: usize = 16;
 
 /// Floats of [`PackedWeights`] for `shape`: `Σ_l ⌈n_l / 16⌉·16 · m_l` (saturating), the same
 /// on every target.
@@ -686,7 +539,11 @@ pub const fn packed_floats(shape: &MlpShape) -> usize {
     let mut l = 0;
     while l < shape.layers() {
         let (a, b) = shape.layer_dims(l);
-        s = s.saturating_add(a.div_ceil(PANEL).saturating_mul(PANEL).saturating_mul(b));
+        s = s.saturating_add(
+            a.div_ceil(PANEL_PAD)
+                .saturating_mul(PANEL_PAD)
+                .saturating_mul(b),
+        );
         l += 1;
     }
     s
@@ -694,11 +551,11 @@ pub const fn packed_floats(shape: &MlpShape) -> usize {
 
 /// A copy of a network's weights transposed into column panels, for input gradients that are
 /// matrix–matrix products at the arithmetic throughput ([`backward`] with `packed`): per
-/// layer, panel `p` holds inputs `p·16 .. p·16 + 16` (zeros past `n_l`) as an `m_l × 16`
-/// row-major block (row `j` = the weights of those inputs into output `j`). Packed once per
-/// set of weights (e.g. once per policy gradient, whose weights are fixed for the whole
-/// pass), it turns the input gradient into register-blocked tiles with the bits of
-/// [`kernel::dot`].
+/// layer, panel `p` holds inputs `p·P .. p·P + P` (`P` = the target's panel width, zeros past
+/// `n_l`) as an `m_l × P` row-major block (row `j` = the weights of those inputs into output
+/// `j`). Packed once per set of weights (e.g. once per policy gradient, whose weights are
+/// fixed for the whole pass), it turns every input-gradient entry into [`kernel::dot_panel`]
+/// columns with the bits of [`kernel::dot`].
 #[derive(Clone, Copy, Debug)]
 pub struct PackedWeights<'a> {
     shape: MlpShape,
@@ -726,7 +583,7 @@ impl<'a> PackedWeights<'a> {
         for l in 0..shape.layers() {
             let (n_in, n_out) = shape.layer_dims(l);
             let (wt, _) = layer_params(shape, params, l);
-            let len = n_in.div_ceil(PANEL) * PANEL * n_out;
+            let len = n_in.div_ceil(PANEL_PAD) * PANEL_PAD * n_out;
             let (block, r) = core::mem::take(&mut rest)
                 .split_at_mut_checked(len)
                 .ok_or(Error::DimensionMismatch)?;
@@ -755,10 +612,10 @@ impl<'a> PackedWeights<'a> {
         let mut off = 0usize;
         for i in 0..l.min(self.shape.layers()) {
             let (a, b) = self.shape.layer_dims(i);
-            off += a.div_ceil(PANEL) * PANEL * b;
+            off += a.div_ceil(PANEL_PAD) * PANEL_PAD * b;
         }
         let (a, b) = self.shape.layer_dims(l);
-        let len = a.div_ceil(PANEL) * PANEL * b;
+        let len = a.div_ceil(PANEL_PAD) * PANEL_PAD * b;
         self.data.get(off..off + len).unwrap_or(&[])
     }
 }
@@ -918,13 +775,7 @@ fn backward_impl(
                 .split_at_mut_checked(n_in * n_out)
                 .unwrap_or((&mut [], &mut []));
             if BLOCKED_GRAD_W {
-                isa::run(GradWeights {
-                    input,
-                    delta,
-                    n_in,
-                    n_out,
-                    gw,
-                });
+                grad_weights(input, delta, n_in, n_out, gw);
             } else {
                 // One axpy per row and input: the same order as `grad_weights`.
                 for (dr, xr) in delta.chunks_exact(no).zip(input.chunks_exact(n_in.max(1))) {
@@ -950,17 +801,10 @@ fn backward_impl(
             } else {
                 next.get_mut(..rows * n_in).unwrap_or(&mut [])
             };
-            // Packed lane tiles for narrow outputs (the heads: dots of under 32 floats are
-            // mostly tail), 2 × 4 dot tiles over the weight rows otherwise (measured faster
-            // there, docs/bench-imitation.md); the same bits.
-            isa::run(InputGradient {
-                wt,
-                packed: packed.filter(|_| n_out < PACKED_BELOW).map(|p| p.layer(l)),
-                delta,
-                n_in,
-                n_out,
-                out,
-            });
+            match packed {
+                Some(p) => input_gradient_packed(p.layer(l), delta, n_in, n_out, out),
+                None => input_gradient(wt, delta, n_in, n_out, out),
+            }
         }
         if l > 0 {
             if let (Some(c), Some(nx)) = (cur.get_mut(..rows * n_in), next.get(..rows * n_in)) {
@@ -1010,21 +854,13 @@ fn input_gradient_pair(wt: &[f32], d: &[f32], n_out: usize, out: &mut [f32]) {
 }
 
 /// `∂x = Δ W` for every row of `delta` (`rows × n_out`) into `out` (`rows × n_in`), every
-/// entry a [`kernel::dot`] of a weight row with a `δ` row (bit-identical): with `TILES`
-/// (AVX, and the AVX2 form of [`isa::run`]) pairs of rows in 2 × 4 tiles (eight independent
-/// accumulators instead of one dependent chain per dot), elsewhere and for an odd last row
-/// one dot per entry.
-#[inline(always)]
-fn input_gradient<const TILES: bool>(
-    wt: &[f32],
-    delta: &[f32],
-    n_in: usize,
-    n_out: usize,
-    out: &mut [f32],
-) {
+/// entry a [`kernel::dot`] of a weight row with a `δ` row (bit-identical): with AVX pairs of
+/// rows in 2 × 4 tiles (eight independent accumulators instead of one dependent chain per
+/// dot), elsewhere and for an odd last row one dot per entry.
+fn input_gradient(wt: &[f32], delta: &[f32], n_in: usize, n_out: usize, out: &mut [f32]) {
     let (ni, no) = (n_in.max(1), n_out.max(1));
     let mut pairs = 0usize;
-    if TILES {
+    if DOT_TILES {
         let d2 = delta.chunks_exact(no.saturating_mul(2));
         for (d, o) in d2.zip(out.chunks_exact_mut(ni.saturating_mul(2))) {
             input_gradient_pair(wt, d, n_out, o);
@@ -1045,62 +881,12 @@ fn input_gradient<const TILES: bool>(
     }
 }
 
-/// Lane `l` of [`kernel::dot`]'s order for `R` rows × `C` inputs: `Σ_{j ≡ l mod 8, j < n}
-/// d_r[j] · panel[j·PANEL + c0 + c]`, `j` ascending, from `0` — what `dot` accumulates in its
-/// lane `l` (element `j` goes to lane `j mod 8`, the tail included). One accumulator per
-/// entry, vectorised across the `C` inputs. Bounded by `n / 8 + 1` steps (`n` cut to the
-/// shortest row).
-#[inline(always)]
-fn lane_sums<const R: usize, const C: usize>(
-    panel: &[f32],
-    c0: usize,
-    d: [&[f32]; R],
-    n: usize,
-    l: usize,
-) -> [[f32; C]; R] {
-    let mut a = [[0.0f32; C]; R];
-    // Every row cut to the common length: `min` proves the cuts, and the cuts let LLVM keep
-    // the accumulators in registers (measured 1.6x faster than unchecked-length rows).
-    let n = d.iter().fold(n, |m, s| m.min(s.len()));
-    let d: [&[f32]; R] = core::array::from_fn(|r| d[r].get(..n).unwrap_or(&[]));
-    let mut j = l;
-    while j < n {
-        let w = chunk::<C>(panel, j * PANEL + c0);
-        let v: [f32; R] = core::array::from_fn(|r| d[r].get(j).copied().unwrap_or(0.0));
-        for r in 0..R {
-            for c in 0..C {
-                a[r][c] += v[r] * w[c];
-            }
-        }
-        j += kernel::LANES;
-    }
-    a
-}
-
-/// Element-wise `a + b` of two tiles.
-#[inline(always)]
-fn add_tiles<const R: usize, const C: usize>(
-    mut a: [[f32; C]; R],
-    b: [[f32; C]; R],
-) -> [[f32; C]; R] {
-    for r in 0..R {
-        for c in 0..C {
-            a[r][c] += b[r][c];
-        }
-    }
-    a
-}
-
 /// `∂x = Δ W` from panel-packed transposed weights (`packed`: one layer's block of
-/// [`PackedWeights`]) into `out` (`rows × n_in`), every entry bit-identical to the
-/// [`kernel::dot`] of its weight row with its `δ` row: the 8 lanes of `dot`'s order
-/// ([`lane_sums`]) combined in [`kernel::combine`]'s tree
-/// `((l0 + l4) + (l2 + l6)) + ((l1 + l5) + (l3 + l7))`, for tiles of `R` rows × `C` inputs.
-/// Panels outside, rows inside, so that one panel (`n_out × 16` floats, 12.8 kB for 200
-/// outputs) stays in L1 while the `δ` rows stream past; a last partial tile repeats the last
-/// row and drops its copies. Bounded by the sizes.
-#[inline(always)]
-fn input_gradient_packed<const R: usize, const C: usize>(
+/// [`PackedWeights`]) into `out` (`rows × n_in`), the same bits as [`input_gradient`]: every
+/// entry is the [`kernel::dot`] order, by [`kernel::dot_panel`] over `PANEL` inputs at a
+/// time. Panels outside, rows inside, so that one panel (`n_out × PANEL` floats, 6.4 kB for
+/// 200 × 8) stays in L1 while the `δ` rows stream past. Bounded by the sizes.
+fn input_gradient_packed(
     packed: &[f32],
     delta: &[f32],
     n_in: usize,
@@ -1108,40 +894,20 @@ fn input_gradient_packed<const R: usize, const C: usize>(
     out: &mut [f32],
 ) {
     let (ni, no) = (n_in.max(1), n_out.max(1));
-    let rows = (delta.len() / no).min(out.len() / ni);
-    // `max(1)`s, `get`s and zips: no division, chunk-size or index panic path (the
-    // firmware's no-panic proof).
+    // `max(1)`s and zips: no chunk-size or length-mismatch panic path (the firmware's
+    // no-panic proof).
     for (p, panel) in packed
         .chunks_exact(no.saturating_mul(PANEL).max(1))
         .take(n_in.div_ceil(PANEL))
         .enumerate()
     {
-        let mut c0 = 0;
-        while c0 < PANEL && p * PANEL + c0 < n_in {
-            let i0 = p * PANEL + c0;
-            let mut k = 0;
-            while k < rows {
-                let d: [&[f32]; R] = core::array::from_fn(|r| {
-                    let kr = (k + r).min(rows - 1);
-                    delta.get(kr * no..kr * no + n_out).unwrap_or(&[])
-                });
-                let lane = |l| lane_sums::<R, C>(panel, c0, d, n_out, l);
-                let t = add_tiles(
-                    add_tiles(add_tiles(lane(0), lane(4)), add_tiles(lane(2), lane(6))),
-                    add_tiles(add_tiles(lane(1), lane(5)), add_tiles(lane(3), lane(7))),
-                );
-                for (r, tr) in t.iter().enumerate().take(rows - k) {
-                    let o = out
-                        .get_mut((k + r) * ni..(k + r) * ni + n_in)
-                        .unwrap_or(&mut []);
-                    // Inputs past `n_in` (the zero padding of the last panel) are not written.
-                    for (ov, x) in o.iter_mut().skip(i0).zip(tr) {
-                        *ov = *x;
-                    }
-                }
-                k += R;
+        let i0 = p * PANEL;
+        for (dr, or) in delta.chunks_exact(no).zip(out.chunks_exact_mut(ni)) {
+            let v = kernel::dot_panel::<PANEL>(panel, dr);
+            // Inputs past `n_in` (the zero padding of the last panel) are not written.
+            for (o, x) in or.iter_mut().skip(i0).zip(v) {
+                *o = x;
             }
-            c0 += C;
         }
     }
 }
@@ -1210,25 +976,18 @@ fn grad_w_block1<const C: usize>(
 /// `∂W += Xᵀ Δ` (`X`: `rows × n_in`, `Δ`: `rows × n_out`, `∂W`: `n_in × n_out`), every entry
 /// summed over the rows in order (bit-identical to one `axpy` per row and input, checked by
 /// `blocked_backward_equals_plain_reference_bitwise`). Blocks of 4 inputs (then single inputs)
-/// × [`column_blocks`] of `W` outputs; bounded by the sizes.
-#[inline(always)]
-fn grad_weights<const W: usize>(
-    input: &[f32],
-    delta: &[f32],
-    n_in: usize,
-    n_out: usize,
-    gw: &mut [f32],
-) {
+/// × [`column_blocks`] outputs; bounded by the sizes.
+fn grad_weights(input: &[f32], delta: &[f32], n_in: usize, n_out: usize, gw: &mut [f32]) {
     let mut i = 0;
     while i < n_in {
         if i + RB <= n_in {
-            column_blocks::<W>(n_out, |j, w| {
-                by_width!(W, w, grad_w_block4(input, delta, n_in, n_out, i, j, gw));
+            column_blocks(n_out, |j, w| {
+                by_width!(w, grad_w_block4(input, delta, n_in, n_out, i, j, gw));
             });
             i += RB;
         } else {
-            column_blocks::<W>(n_out, |j, w| {
-                by_width!(W, w, grad_w_block1(input, delta, n_in, n_out, i, j, gw));
+            column_blocks(n_out, |j, w| {
+                by_width!(w, grad_w_block1(input, delta, n_in, n_out, i, j, gw));
             });
             i += 1;
         }
@@ -1645,135 +1404,6 @@ mod tests {
                 PackedWeights::pack(&shape, &p, &mut buf[..packed_floats(&shape) - 1]).err(),
                 Some(Error::DimensionMismatch)
             );
-        }
-    }
-
-    /// The three matrix products in the target's widths ([`Wide::portable`]), in AVX2's
-    /// ([`Wide::wide`], compiled for the target) and through [`isa::run`] give the same bits as
-    /// plain index-order / `dot`-order loops.
-    #[test]
-    fn wide_and_portable_kernels_agree_bitwise() {
-        let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
-        for (rows, n_in, n_out) in [
-            (100usize, 200usize, 200usize),
-            (7, 37, 45),
-            (3, 5, 200),
-            (9, 200, 10),
-            (1, 1, 1),
-        ] {
-            let mut rng = Rng::stream(5, StreamId::PRIOR);
-            let mut v = |n: usize| {
-                let mut x = vec![0.0f32; n];
-                rng.fill_normal(&mut x);
-                x
-            };
-            let (wt, bias, x, delta, g0) = (
-                v(n_in * n_out),
-                v(n_out),
-                v(rows * n_in),
-                v(rows * n_out),
-                v(n_in * n_out),
-            );
-            // Plain references.
-            let mut y_ref = vec![0.0f32; rows * n_out];
-            let mut gw_ref = g0.clone();
-            let mut dx_ref = vec![0.0f32; rows * n_in];
-            for k in 0..rows {
-                for j in 0..n_out {
-                    let mut a = bias[j];
-                    for i in 0..n_in {
-                        a += x[k * n_in + i] * wt[i * n_out + j];
-                    }
-                    y_ref[k * n_out + j] = a;
-                }
-                for i in 0..n_in {
-                    for j in 0..n_out {
-                        gw_ref[i * n_out + j] += x[k * n_in + i] * delta[k * n_out + j];
-                    }
-                    let w_row = &wt[i * n_out..(i + 1) * n_out];
-                    dx_ref[k * n_in + i] = kernel::dot(w_row, &delta[k * n_out..(k + 1) * n_out]);
-                }
-            }
-            let shape = MlpShape::new(n_in, &[], n_out);
-            let params: Vec<f32> = wt.iter().chain(&bias).copied().collect();
-            let mut buf = vec![0.0f32; packed_floats(&shape)];
-            let packed = PackedWeights::pack(&shape, &params, &mut buf).unwrap();
-            for form in 0..3 {
-                fn go<K: Wide<Output = ()>>(form: usize, k: K) {
-                    match form {
-                        0 => k.portable(),
-                        1 => k.wide(),
-                        _ => isa::run(k),
-                    }
-                }
-                let mut y = vec![f32::NAN; rows * n_out];
-                go(
-                    form,
-                    Affine {
-                        wt: &wt,
-                        bias: &bias,
-                        x: &x,
-                        n_in,
-                        n_out,
-                        y: &mut y,
-                    },
-                );
-                assert_eq!(
-                    bits(&y),
-                    bits(&y_ref),
-                    "forward {rows}x{n_in}x{n_out} form {form}"
-                );
-                let mut gw = g0.clone();
-                go(
-                    form,
-                    GradWeights {
-                        input: &x,
-                        delta: &delta,
-                        n_in,
-                        n_out,
-                        gw: &mut gw,
-                    },
-                );
-                assert_eq!(
-                    bits(&gw),
-                    bits(&gw_ref),
-                    "dW {rows}x{n_in}x{n_out} form {form}"
-                );
-                let mut dx = vec![f32::NAN; rows * n_in];
-                go(
-                    form,
-                    InputGradient {
-                        wt: &wt,
-                        packed: None,
-                        delta: &delta,
-                        n_in,
-                        n_out,
-                        out: &mut dx,
-                    },
-                );
-                assert_eq!(
-                    bits(&dx),
-                    bits(&dx_ref),
-                    "dx dots {rows}x{n_in}x{n_out} form {form}"
-                );
-                let mut dx = vec![f32::NAN; rows * n_in];
-                go(
-                    form,
-                    InputGradient {
-                        wt: &wt,
-                        packed: Some(packed.layer(0)),
-                        delta: &delta,
-                        n_in,
-                        n_out,
-                        out: &mut dx,
-                    },
-                );
-                assert_eq!(
-                    bits(&dx),
-                    bits(&dx_ref),
-                    "dx {rows}x{n_in}x{n_out} form {form}"
-                );
-            }
         }
     }
 

@@ -120,6 +120,79 @@ pub fn dot_2x4(a0: &[f32], a1: &[f32], b: [&[f32]; 4]) -> [[f32; 4]; 2] {
     ]
 }
 
+/// `C` dot products at once, `out[c] = Σ_j panel[j·C + c] · d[j]` over `j < n` with
+/// `n = min(d.len(), panel.len() / C)`: the `C` columns of a row-major `n × C` panel against
+/// one vector, each **bit-identical** to [`dot`] of that column with `d` (the same lanes,
+/// per-lane order and combining tree). The lanes are vectorised across the `C` independent
+/// columns instead of within one sum: `LANES` accumulator sets of `C` floats, so `LANES`
+/// independent add chains per column block (a [`dot`] alone waits on its chain's add
+/// latency), every loaded `d[j]` used `C` times. Used for the input gradient of a dense
+/// layer from transposed, panel-packed weights ([`crate::bnn::mlp::PackedWeights`]).
+///
+/// ```
+/// use consim_core::math::kernel::{dot, dot_panel};
+/// let panel = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]; // 3 × 2: columns [1, 3, 5] and [2, 4, 6]
+/// let d = [1.0, -1.0, 0.5];
+/// assert_eq!(dot_panel::<2>(&panel, &d), [dot(&[1.0, 3.0, 5.0], &d), dot(&[2.0, 4.0, 6.0], &d)]);
+/// ```
+#[inline(always)]
+pub fn dot_panel<const C: usize>(panel: &[f32], d: &[f32]) -> [f32; C] {
+    let n = d.len().min(panel.len() / C.max(1));
+    let t = n / LANES * LANES;
+    let (head, tail) = panel.split_at_checked(t * C).unwrap_or((&[], &[]));
+    let (dh, dt) = d.split_at_checked(t).unwrap_or((&[], &[]));
+    // Eight named accumulator sets (one per lane), so that they stay in registers.
+    let z = [0.0f32; C];
+    let (mut a0, mut a1, mut a2, mut a3, mut a4, mut a5, mut a6, mut a7) = (z, z, z, z, z, z, z, z);
+    for (p8, d8) in head
+        .chunks_exact((LANES * C).max(1))
+        .zip(dh.chunks_exact(LANES))
+    {
+        let d8 = lanes(d8);
+        mac_column(&mut a0, row_of::<C>(p8, 0), d8[0]);
+        mac_column(&mut a1, row_of::<C>(p8, 1), d8[1]);
+        mac_column(&mut a2, row_of::<C>(p8, 2), d8[2]);
+        mac_column(&mut a3, row_of::<C>(p8, 3), d8[3]);
+        mac_column(&mut a4, row_of::<C>(p8, 4), d8[4]);
+        mac_column(&mut a5, row_of::<C>(p8, 5), d8[5]);
+        mac_column(&mut a6, row_of::<C>(p8, 6), d8[6]);
+        mac_column(&mut a7, row_of::<C>(p8, 7), d8[7]);
+    }
+    let mut acc = [a0, a1, a2, a3, a4, a5, a6, a7];
+    for (l, (a, dv)) in acc
+        .iter_mut()
+        .zip(dt.get(..n - t).unwrap_or(&[]))
+        .enumerate()
+    {
+        mac_column(a, row_of::<C>(tail, l), *dv);
+    }
+    // The combining tree of `combine`, element-wise over the columns.
+    let [b0, b1, b2, b3, b4, b5, b6, b7] = acc;
+    let mut out = [0.0f32; C];
+    for c in 0..C {
+        out[c] = ((b0[c] + b4[c]) + (b2[c] + b6[c])) + ((b1[c] + b5[c]) + (b3[c] + b7[c]));
+    }
+    out
+}
+
+/// `a[c] += w[c] · d` for every column (one vector multiply and add).
+#[inline(always)]
+fn mac_column<const C: usize>(a: &mut [f32; C], w: &[f32; C], d: f32) {
+    for c in 0..C {
+        a[c] += w[c] * d;
+    }
+}
+
+/// Row `r` (`C` floats) of a row-major panel (zeros if out of range, which the callers rule
+/// out; the fallback only keeps the kernel free of a panic path).
+#[inline(always)]
+fn row_of<const C: usize>(panel: &[f32], r: usize) -> &[f32; C] {
+    match panel.get(r * C..r * C + C).map(<&[f32; C]>::try_from) {
+        Some(Ok(c)) => c,
+        _ => &[0.0; C],
+    }
+}
+
 /// Sum `Σ_i a_i` in the fixed lane order of this module.
 #[inline]
 pub fn sum(a: &[f32]) -> f32 {
@@ -212,6 +285,34 @@ mod tests {
                     assert_eq!(t[r][k].to_bits(), dot(&a[..n], &b[..n]).to_bits());
                 }
             }
+        }
+    }
+
+    #[test]
+    fn dot_panel_equals_the_column_dots_bitwise() {
+        fn check<const C: usize>(n: usize) {
+            let panel: Vec<f32> = (0..n * C).map(|i| 1.0 / (i as f32 * 0.37 - 11.3)).collect();
+            let d: Vec<f32> = (0..n).map(|i| (i as f32 * 0.61 + 0.2).sin()).collect();
+            let got = dot_panel::<C>(&panel, &d);
+            for (c, g) in got.iter().enumerate() {
+                let col: Vec<f32> = (0..n).map(|j| panel[j * C + c]).collect();
+                assert_eq!(
+                    g.to_bits(),
+                    lane_order_reference(&col, &d).to_bits(),
+                    "n={n} C={C} c={c}"
+                );
+                assert_eq!(g.to_bits(), dot(&col, &d).to_bits());
+            }
+            // A longer vector than the panel: the panel's rows decide.
+            let mut d2 = d.clone();
+            d2.push(7.0);
+            assert_eq!(dot_panel::<C>(&panel, &d2), got);
+        }
+        for n in 0..41usize {
+            check::<1>(n);
+            check::<4>(n);
+            check::<8>(n);
+            check::<16>(n);
         }
     }
 

@@ -1,7 +1,6 @@
 //! Numerics shared by every module: stable scalar functions ([`special`]), deterministic
-//! reduction kernels ([`kernel`]), the run-time choice of the matrix kernels' vector width
-//! ([`isa`]), small dense linear algebra on caller buffers ([`linalg`]), and the core's own
-//! single-precision transcendental kernels ([`exp`], [`log`], [`trig`]).
+//! reduction kernels ([`kernel`]), small dense linear algebra on caller buffers ([`linalg`]),
+//! and the core's own single-precision transcendental kernels ([`exp`], [`log`], [`trig`]).
 //!
 //! Transcendental functions are either these kernels (pure `f32` arithmetic, no fused
 //! multiply-add, a fixed operation order, error bounds checked over all 2³² inputs) or
@@ -9,7 +8,6 @@
 //! could switch on), so that results are bit-identical across targets.
 
 pub mod exp;
-pub mod isa;
 pub mod kernel;
 pub mod linalg;
 pub mod log;
