@@ -127,7 +127,7 @@ fuzz_target!(|data: &[u8]| {
             if b.u8() < 240 {
                 n
             } else {
-                n + 1 - (b.u8() % 3) as usize
+                (n + 1).saturating_sub((b.u8() % 3) as usize)
             }
         };
         let w = b.floats(5);
