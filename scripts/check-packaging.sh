@@ -42,6 +42,10 @@ for t in cc c++ cmake pkg-config nm readelf; do
   command -v "$t" >/dev/null || { bad "missing tool $t (run scripts/setup.sh)"; finish; }
 done
 
+echo "== a debug build of the whole workspace links (plain \`cargo build\`)"
+step "cargo build --workspace (dev profile: the C libraries link unoptimised too)" \
+  cargo build -q --workspace
+
 TMP=$(mktemp -d)
 trap 'rm -rf "$TMP"' EXIT
 PREFIX=$TMP/prefix

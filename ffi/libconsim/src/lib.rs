@@ -29,6 +29,15 @@ fn panic(_info: &core::panic::PanicInfo<'_>) -> ! {
     unsafe { abort() }
 }
 
+/// The unwinding personality routine that the precompiled `core`'s unwind tables name. A
+/// release build (LTO, `panic = "abort"`) drops those tables, so its libraries define no such
+/// symbol and link beside Rust static libraries (`scripts/check-packaging.sh`); an unoptimised
+/// debug build keeps them and would otherwise fail to link the shared library. Never called:
+/// with `panic = "abort"` nothing unwinds.
+#[cfg(all(debug_assertions, not(target_os = "none")))]
+#[no_mangle]
+pub extern "C" fn rust_eh_personality() {}
+
 /// Panic handler of the firmware library without the no-panic proof: halts the core.
 #[cfg(all(target_os = "none", not(feature = "panic-never")))]
 #[panic_handler]
