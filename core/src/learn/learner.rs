@@ -1526,6 +1526,17 @@ mod tests {
     /// `[sin(t·a), cos(t·b), c]`.
     type Traj = (Vec<[f32; 4]>, Vec<f32>, Vec<f32>);
 
+    /// Six distinct trajectories (turns, speeds and offsets stepping with the index), the
+    /// candidates of the grid-model query tests.
+    fn six_trajectories() -> Vec<Traj> {
+        (0..6)
+            .map(|i| {
+                let i = i as f32;
+                traj(0.3 * (i % 3.0), 0.1 + 0.05 * i, 0.07 * i, 0.1 * i - 0.2)
+            })
+            .collect()
+    }
+
     fn traj(turn: f32, a: f32, b: f32, c: f32) -> Traj {
         let mut s = vec![];
         let mut u = vec![];
@@ -1923,16 +1934,7 @@ mod tests {
             assert_eq!(g.samples, 150);
             let mut ga = vec![0.0f32; g.floats_needed()];
             let mut hand = GridPosterior::new(g, &mut ga, c.seed).unwrap();
-            let ts: Vec<_> = (0..6)
-                .map(|i| {
-                    traj(
-                        0.3 * (i % 3) as f32,
-                        0.1 + 0.05 * i as f32,
-                        0.07 * i as f32,
-                        0.1 * i as f32 - 0.2,
-                    )
-                })
-                .collect();
+            let ts = six_trajectories();
             for q in 0..5 {
                 let (ta, tb) = (&ts[q], &ts[q + 1]);
                 l.next_query_from_pair(&view(ta), &view(tb)).unwrap();
@@ -2007,16 +2009,7 @@ mod tests {
     #[test]
     fn grid_model_queries_are_chosen_under_the_grid_model() {
         use crate::reward::misspecified::{GridPosterior, UserModel};
-        let ts: Vec<_> = (0..6)
-            .map(|i| {
-                traj(
-                    0.3 * (i % 3) as f32,
-                    0.1 + 0.05 * i as f32,
-                    0.07 * i as f32,
-                    0.1 * i as f32 - 0.2,
-                )
-            })
-            .collect();
+        let ts = six_trajectories();
         let views: Vec<_> = ts.iter().map(view).collect();
         let mut differs = 0;
         for method in Method::ALL {
