@@ -107,6 +107,9 @@ fn main() {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(7);
+    // CONSIM_IMITATION_QUICK=1: the full-tape gradient only (no checkpointed segments, no
+    // kernel widths), for side-by-side rounds (scripts/bench-imitation.sh).
+    let quick = std::env::var("CONSIM_IMITATION_QUICK").is_ok_and(|v| v == "1");
     let mcfg = BnnConfig {
         batch: 100,
         max_samples: 32,
@@ -157,7 +160,8 @@ fn main() {
     let mut grad = vec![0.0f32; pshape.param_count()];
     let mut forward_only = 0.0;
     let mut reference: Option<Vec<f32>> = None;
-    for seg in [h, 37, 12, 1] {
+    let segments: &[usize] = if quick { &[h] } else { &[h, 37, 12, 1] };
+    for &seg in segments {
         let tc = TapeConfig::new(cfg, seg);
         let mut tst = TapeState::new(tc).unwrap();
         let mut tarena = vec![0.0f32; tc.floats_needed()];
@@ -246,6 +250,9 @@ fn main() {
                 100.0 * fwd / 1e6 / forward_only / peak,
             );
         }
+    }
+    if quick {
+        return;
     }
     // The input-gradient kernel alone at the big layers' shape (100 rows × 200 × 200, panels
     // outside, rows inside as in `mlp`), for each panel width: the width is a per-target

@@ -17,7 +17,9 @@
 //! pass sums every weight gradient over the batch in row order (register-blocked on vector
 //! targets, same order) and uses [`kernel::dot`] for input gradients (with [`PackedWeights`],
 //! transposed weights in column panels, [`kernel::dot_panel`]: the same bits, vectorised across
-//! inputs — the policy gradient of thesis section 4.4 packs both nets once per pass).
+//! inputs — the policy gradient of thesis section 4.4 packs both nets once per pass). A build
+//! for AVX2 (`-C target-cpu=x86-64-v3`) computes those packed input gradients in a wider form
+//! of register tiles, chosen at compile time, with the same bits (`WIDE`).
 //!
 //! Dropout masks are `0` or `1/(1 − p)` ("inverted" dropout, so the mean activation is
 //! unchanged) and are supplied by the caller: drawn once per particle and kept (PEGASUS,
@@ -532,6 +534,22 @@ const PANEL: usize = 1;
 /// The packed inputs of every layer are padded to a multiple of this (the widest panel).
 const PANEL_PAD: usize = 16;
 
+/// The form of the packed input gradient ([`backward`] with `packed`), chosen when the library
+/// is compiled: `true` (the *wide* form, [`input_gradient_wide`]) when the build assumes AVX2
+/// (`RUSTFLAGS="-C target-cpu=x86-64-v3"`, or `native` on an AVX2 host:
+/// `scripts/build-x86-64-v3.sh`), else the *portable* form ([`input_gradient_packed`]:
+/// [`kernel::dot_panel`] over `PANEL`-wide panels; SSE2, NEON, Cortex-M). No run-time CPU
+/// dispatch: calling AVX2 code from a build without it needs `unsafe`, which lives in the
+/// `ffi` crate alone (DESIGN.md section 3). Both forms give every entry [`kernel::dot`]'s
+/// bits (test `wide_and_portable_input_gradients_agree_bitwise`, which runs both in any
+/// build), so the choice only changes the speed (docs/bench-imitation.md).
+const WIDE: bool = cfg!(target_feature = "avx2");
+/// In the wide form, layers with fewer outputs than this take the packed lane tiles, the
+/// others the 2 × 4 dot tiles.
+const PACKED_BELOW: usize = 32;
+// The wide form reads `PackedWeights` in panels of `PANEL_PAD` inputs.
+const _: () = assert!(!WIDE || PANEL == PANEL_PAD);
+
 /// Floats of [`PackedWeights`] for `shape`: `Σ_l ⌈n_l / 16⌉·16 · m_l` (saturating), the same
 /// on every target.
 pub const fn packed_floats(shape: &MlpShape) -> usize {
@@ -571,7 +589,21 @@ impl<'a> PackedWeights<'a> {
     /// `params.len() != param_count()` or `buf` is shorter than [`packed_floats`]. Nothing
     /// is written then.
     pub fn pack(shape: &MlpShape, params: &[f32], buf: &'a mut [f32]) -> Result<Self> {
+        Self::pack_panels(shape, params, buf, PANEL)
+    }
+
+    /// [`PackedWeights::pack`] with panels of `panel` inputs (a divisor of `PANEL_PAD`; the
+    /// tests pack 16-wide panels for the wide form in every build).
+    fn pack_panels(
+        shape: &MlpShape,
+        params: &[f32],
+        buf: &'a mut [f32],
+        panel: usize,
+    ) -> Result<Self> {
         shape.validate()?;
+        if panel == 0 || PANEL_PAD % panel != 0 {
+            return Err(Error::InvalidArgument);
+        }
         let total = packed_floats(shape);
         if params.len() != shape.param_count() || buf.len() < total {
             return Err(Error::DimensionMismatch);
@@ -588,10 +620,10 @@ impl<'a> PackedWeights<'a> {
                 .split_at_mut_checked(len)
                 .ok_or(Error::DimensionMismatch)?;
             rest = r;
-            for (p, panel) in block.chunks_exact_mut((n_out * PANEL).max(1)).enumerate() {
-                for (j, prow) in panel.chunks_exact_mut(PANEL).enumerate() {
+            for (p, pb) in block.chunks_exact_mut((n_out * panel).max(1)).enumerate() {
+                for (j, prow) in pb.chunks_exact_mut(panel).enumerate() {
                     for (c, v) in prow.iter_mut().enumerate() {
-                        let i = p * PANEL + c;
+                        let i = p * panel + c;
                         *v = if i < n_in {
                             wt.get(i * n_out + j).copied().unwrap_or(0.0)
                         } else {
@@ -802,8 +834,9 @@ fn backward_impl(
                 next.get_mut(..rows * n_in).unwrap_or(&mut [])
             };
             match packed {
+                Some(p) if WIDE => input_gradient_wide(wt, p.layer(l), delta, n_in, n_out, out),
                 Some(p) => input_gradient_packed(p.layer(l), delta, n_in, n_out, out),
-                None => input_gradient(wt, delta, n_in, n_out, out),
+                None => input_gradient::<DOT_TILES>(wt, delta, n_in, n_out, out),
             }
         }
         if l > 0 {
@@ -854,13 +887,20 @@ fn input_gradient_pair(wt: &[f32], d: &[f32], n_out: usize, out: &mut [f32]) {
 }
 
 /// `∂x = Δ W` for every row of `delta` (`rows × n_out`) into `out` (`rows × n_in`), every
-/// entry a [`kernel::dot`] of a weight row with a `δ` row (bit-identical): with AVX pairs of
-/// rows in 2 × 4 tiles (eight independent accumulators instead of one dependent chain per
-/// dot), elsewhere and for an odd last row one dot per entry.
-fn input_gradient(wt: &[f32], delta: &[f32], n_in: usize, n_out: usize, out: &mut [f32]) {
+/// entry a [`kernel::dot`] of a weight row with a `δ` row (bit-identical): with `TILES`
+/// ([`DOT_TILES`], and the wide form) pairs of rows in 2 × 4 tiles (eight independent
+/// accumulators instead of one dependent chain per dot), else and for an odd last row one dot
+/// per entry.
+fn input_gradient<const TILES: bool>(
+    wt: &[f32],
+    delta: &[f32],
+    n_in: usize,
+    n_out: usize,
+    out: &mut [f32],
+) {
     let (ni, no) = (n_in.max(1), n_out.max(1));
     let mut pairs = 0usize;
-    if DOT_TILES {
+    if TILES {
         let d2 = delta.chunks_exact(no.saturating_mul(2));
         for (d, o) in d2.zip(out.chunks_exact_mut(ni.saturating_mul(2))) {
             input_gradient_pair(wt, d, n_out, o);
@@ -908,6 +948,132 @@ fn input_gradient_packed(
             for (o, x) in or.iter_mut().skip(i0).zip(v) {
                 *o = x;
             }
+        }
+    }
+}
+
+/// The wide form of the packed input gradient ([`WIDE`]): layers of at least
+/// [`PACKED_BELOW`] outputs by 2 × 4 dot tiles over the weight rows `wt`
+/// ([`input_gradient`]), narrower ones (the heads, whose dots are mostly tail) by tiles of
+/// 4 rows × 16 inputs from `packed` (one layer's block of [`PackedWeights`] in panels of
+/// `PANEL_PAD` = 16 inputs, the AVX builds' `PANEL`, [`input_gradient_tiles`]). The same bits
+/// as [`input_gradient_packed`]. Measured
+/// with AVX2: the dot tiles take 8 ymm accumulators where `dot_panel`'s 16-wide lane sets
+/// spill (docs/bench-imitation.md); with SSE2 both tiles spill, hence the portable form there.
+#[inline(always)]
+fn input_gradient_wide(
+    wt: &[f32],
+    packed: &[f32],
+    delta: &[f32],
+    n_in: usize,
+    n_out: usize,
+    out: &mut [f32],
+) {
+    if n_out >= PACKED_BELOW {
+        input_gradient::<true>(wt, delta, n_in, n_out, out);
+    } else {
+        input_gradient_tiles::<4, 16, PANEL_PAD>(packed, delta, n_in, n_out, out);
+    }
+}
+
+/// Lane `l` of [`kernel::dot`]'s order for `R` rows × `C` inputs: `Σ_{j ≡ l mod 8, j < n}
+/// d_r[j] · panel[j·P + c0 + c]`, `j` ascending, from `0` — what `dot` accumulates in its
+/// lane `l` (element `j` goes to lane `j mod 8`, the tail included). One accumulator per
+/// entry, vectorised across the `C` inputs. Bounded by `n / 8 + 1` steps (`n` cut to the
+/// shortest row).
+#[inline(always)]
+fn lane_sums<const R: usize, const C: usize, const P: usize>(
+    panel: &[f32],
+    c0: usize,
+    d: [&[f32]; R],
+    n: usize,
+    l: usize,
+) -> [[f32; C]; R] {
+    let mut a = [[0.0f32; C]; R];
+    // Every row cut to the common length: `min` proves the cuts, and the cuts let LLVM keep
+    // the accumulators in registers (measured 1.6x faster than unchecked-length rows).
+    let n = d.iter().fold(n, |m, s| m.min(s.len()));
+    let d: [&[f32]; R] = core::array::from_fn(|r| d[r].get(..n).unwrap_or(&[]));
+    let mut j = l;
+    while j < n {
+        let w = chunk::<C>(panel, j * P + c0);
+        let v: [f32; R] = core::array::from_fn(|r| d[r].get(j).copied().unwrap_or(0.0));
+        for r in 0..R {
+            for c in 0..C {
+                a[r][c] += v[r] * w[c];
+            }
+        }
+        j += kernel::LANES;
+    }
+    a
+}
+
+/// Element-wise `a + b` of two tiles.
+#[inline(always)]
+fn add_tiles<const R: usize, const C: usize>(
+    mut a: [[f32; C]; R],
+    b: [[f32; C]; R],
+) -> [[f32; C]; R] {
+    for r in 0..R {
+        for c in 0..C {
+            a[r][c] += b[r][c];
+        }
+    }
+    a
+}
+
+/// `∂x = Δ W` from panel-packed transposed weights (`packed`: one layer's block of
+/// [`PackedWeights`] in panels of `P` inputs) into `out` (`rows × n_in`), every entry
+/// bit-identical to the [`kernel::dot`] of its weight row with its `δ` row: the 8 lanes of
+/// `dot`'s order ([`lane_sums`]) combined in `dot`'s tree
+/// `((l0 + l4) + (l2 + l6)) + ((l1 + l5) + (l3 + l7))`, for tiles of `R` rows × `C` inputs
+/// (`C` divides `P`). Panels outside, rows inside, so that one panel stays in L1 while the
+/// `δ` rows stream past; a last partial tile repeats the last row and drops its copies.
+/// Bounded by the sizes.
+#[inline(always)]
+fn input_gradient_tiles<const R: usize, const C: usize, const P: usize>(
+    packed: &[f32],
+    delta: &[f32],
+    n_in: usize,
+    n_out: usize,
+    out: &mut [f32],
+) {
+    const { assert!(C > 0 && P % C == 0) };
+    let (ni, no) = (n_in.max(1), n_out.max(1));
+    let rows = (delta.len() / no).min(out.len() / ni);
+    // `max(1)`s, `get`s and zips: no division, chunk-size or index panic path (the
+    // firmware's no-panic proof).
+    for (p, panel) in packed
+        .chunks_exact(no.saturating_mul(P).max(1))
+        .take(n_in.div_ceil(P))
+        .enumerate()
+    {
+        let mut c0 = 0;
+        while c0 < P && p * P + c0 < n_in {
+            let i0 = p * P + c0;
+            let mut k = 0;
+            while k < rows {
+                let d: [&[f32]; R] = core::array::from_fn(|r| {
+                    let kr = (k + r).min(rows - 1);
+                    delta.get(kr * no..kr * no + n_out).unwrap_or(&[])
+                });
+                let lane = |l| lane_sums::<R, C, P>(panel, c0, d, n_out, l);
+                let t = add_tiles(
+                    add_tiles(add_tiles(lane(0), lane(4)), add_tiles(lane(2), lane(6))),
+                    add_tiles(add_tiles(lane(1), lane(5)), add_tiles(lane(3), lane(7))),
+                );
+                for (r, tr) in t.iter().enumerate().take(rows - k) {
+                    let o = out
+                        .get_mut((k + r) * ni..(k + r) * ni + n_in)
+                        .unwrap_or(&mut []);
+                    // Inputs past `n_in` (the zero padding of the last panel) are not written.
+                    for (ov, x) in o.iter_mut().skip(i0).zip(tr) {
+                        *ov = *x;
+                    }
+                }
+                k += R;
+            }
+            c0 += C;
         }
     }
 }
@@ -1405,6 +1571,80 @@ mod tests {
                 Some(Error::DimensionMismatch)
             );
         }
+    }
+
+    /// The two forms of the packed input gradient ([`WIDE`]) run in every build — the wide
+    /// one on 16-wide panels (what an AVX2 build packs), the portable one on this build's
+    /// panels — and give the bits of a plain [`kernel::dot`] per entry: an AVX2 build and a
+    /// default build compute the same gradient.
+    #[test]
+    fn wide_and_portable_input_gradients_agree_bitwise() {
+        let bits = |v: &[f32]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+        for (rows, n_in, n_out) in [
+            (100usize, 200usize, 200usize),
+            (100, 200, 10),
+            (100, 200, 2),
+            (7, 37, 45),
+            (9, 33, 31),
+            (3, 5, 200),
+            (1, 1, 1),
+        ] {
+            let mut rng = Rng::stream(5, StreamId::PRIOR);
+            let mut v = |n: usize| {
+                let mut x = vec![0.0f32; n];
+                rng.fill_normal(&mut x);
+                x
+            };
+            let (wt, bias, delta) = (v(n_in * n_out), v(n_out), v(rows * n_out));
+            let mut reference = vec![0.0f32; rows * n_in];
+            for k in 0..rows {
+                for i in 0..n_in {
+                    reference[k * n_in + i] = kernel::dot(
+                        &wt[i * n_out..(i + 1) * n_out],
+                        &delta[k * n_out..(k + 1) * n_out],
+                    );
+                }
+            }
+            let shape = MlpShape::new(n_in, &[], n_out);
+            let params: Vec<f32> = wt.iter().chain(&bias).copied().collect();
+            let mut buf = vec![f32::NAN; packed_floats(&shape)];
+            let portable = PackedWeights::pack(&shape, &params, &mut buf).unwrap();
+            let mut dx = vec![f32::NAN; rows * n_in];
+            input_gradient_packed(portable.layer(0), &delta, n_in, n_out, &mut dx);
+            assert_eq!(
+                bits(&dx),
+                bits(&reference),
+                "portable {rows}x{n_in}x{n_out}"
+            );
+            let mut buf16 = vec![f32::NAN; packed_floats(&shape)];
+            let wide = PackedWeights::pack_panels(&shape, &params, &mut buf16, PANEL_PAD).unwrap();
+            let mut dx = vec![f32::NAN; rows * n_in];
+            input_gradient_wide(&wt, wide.layer(0), &delta, n_in, n_out, &mut dx);
+            assert_eq!(bits(&dx), bits(&reference), "wide {rows}x{n_in}x{n_out}");
+            // Both branches of the wide form, whatever the layer's width.
+            let mut dx = vec![f32::NAN; rows * n_in];
+            input_gradient_tiles::<4, 16, PANEL_PAD>(wide.layer(0), &delta, n_in, n_out, &mut dx);
+            assert_eq!(
+                bits(&dx),
+                bits(&reference),
+                "lane tiles {rows}x{n_in}x{n_out}"
+            );
+            let mut dx = vec![f32::NAN; rows * n_in];
+            input_gradient::<true>(&wt, &delta, n_in, n_out, &mut dx);
+            assert_eq!(
+                bits(&dx),
+                bits(&reference),
+                "dot tiles {rows}x{n_in}x{n_out}"
+            );
+        }
+        // A panel width that does not divide the padding is refused.
+        let shape = MlpShape::new(3, &[], 2);
+        let params = vec![0.0f32; shape.param_count()];
+        let mut buf = vec![0.0f32; packed_floats(&shape)];
+        assert_eq!(
+            PackedWeights::pack_panels(&shape, &params, &mut buf, 3).err(),
+            Some(Error::InvalidArgument)
+        );
     }
 
     #[test]
