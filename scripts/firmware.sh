@@ -10,8 +10,9 @@
 #      is reachable from any export (the link-time no-panic proof);
 #   4. checks the ELF has no panic symbol, runs it under QEMU mps2-an386 with semihosting,
 #      and diffs its bit patterns with examples_c/bits.expected;
-#   5. builds and runs the same bits.c on the host (target/release/libconsim.a, and a second
-#      library built with -C target-cpu=native) and diffs it
+#   5. builds and runs the same bits.c on the host (target/release/libconsim.a, a second
+#      library built with -C target-cpu=native and, on an AVX2 host, a third built as
+#      scripts/build-x86-64-v3.sh does, -C target-cpu=x86-64-v3) and diffs it
 #      with the golden file and with the firmware output;
 #   6. the same for Cortex-M3 without FPU (thumbv7m-none-eabi, soft float, lm3s6965evb);
 #   7. cargo build of consim-core and consim-ffi for thumbv7m-none-eabi;
@@ -332,6 +333,12 @@ host_bits host "$TD" "" build
 # built for this CPU's own features (AVX2/AVX-512 on x86-64; separate target dir).
 echo "== host, -C target-cpu=native ($TD/native/release/libconsim.a)"
 host_bits host-native "$TD/native" "-C target-cpu=native" build/native
+# The shipped workstation build (scripts/build-x86-64-v3.sh: AVX2 and FMA, the wide form of
+# the dense layers' input gradients) has the same bits; only on a CPU that can run it.
+if grep -qw avx2 /proc/cpuinfo 2>/dev/null; then
+  echo "== host, -C target-cpu=x86-64-v3 ($TD/x86-64-v3/release/libconsim.a)"
+  host_bits host-v3 "$TD/x86-64-v3" "-C target-cpu=x86-64-v3" build/v3
+fi
 
 echo "== Cortex-M3 (thumbv7m-none-eabi, soft float) on QEMU lm3s6965evb"
 firmware "M3" thumbv7m-none-eabi m3 lm3s6965evb cortex-m3

@@ -1223,4 +1223,48 @@ mod tests {
             .unwrap();
         assert_ne!(bits(&plain), bits(ro.particles().unwrap()));
     }
+
+    /// The policy gradient's bits are pinned: nets wide enough (40 hidden units) that the
+    /// packed input gradient of an AVX2 build takes both branches of its wide form (dot
+    /// tiles for the 40-output layers, lane tiles for the heads), against an FNV-1a of the
+    /// gradient computed by the default (SSE2) build. Run in an x86-64-v3 build
+    /// (`RUSTFLAGS="-C target-cpu=x86-64-v3" cargo test -p consim-core --lib rollout::tape`)
+    /// it proves that build gives the default build's bits (no fused multiply-add either).
+    #[test]
+    fn policy_gradient_bits_are_those_of_the_default_build() {
+        let mut mcfg = BnnConfig::with_hidden(3, 2, 40, 2);
+        mcfg.batch = 4;
+        mcfg.max_samples = 4;
+        let c = Case {
+            mcfg,
+            pshape: MlpShape::new(3, &[40, 40], 2),
+            k: 10,
+            h: 5,
+        };
+        let mut bl = build(&c);
+        let model = Bnn::init(&mut bl.mst, &mut bl.marena).unwrap();
+        let rcfg = RolloutConfig::new(&c.mcfg, c.pshape, c.k, c.h);
+        let mut rst = RolloutState::new(rcfg).unwrap();
+        let mut rarena = vec![0.0; rcfg.floats_needed()];
+        let mut ro = Rollout::init(&mut rst, &mut rarena, 23).unwrap();
+        let scale = InputScale {
+            mean: &SM,
+            std: &SS,
+        };
+        let policy = Policy::new(c.pshape, &bl.pp, &LO, &HI).unwrap();
+        let tcfg = TapeConfig::new(rcfg, c.h);
+        let mut tst = TapeState::new(tcfg).unwrap();
+        let mut tarena = vec![0.0; tcfg.floats_needed()];
+        let mut tape = Tape::attach(&mut tst, &mut tarena).unwrap();
+        ro.run_taped(&model, &policy, &scale, &X0, &X0C, &mut tape)
+            .unwrap();
+        let mut g = vec![0.0; c.pshape.param_count()];
+        ro.backward(&model, &policy, &scale, &bl.a, &bl.b, &mut tape, &mut g)
+            .unwrap();
+        assert!(g.iter().all(|v| v.is_finite()) && g.iter().filter(|v| **v != 0.0).count() > 100);
+        let fnv = g.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, v| {
+            (h ^ u64::from(v.to_bits())).wrapping_mul(0x100_0000_01b3)
+        });
+        assert_eq!(fnv, 0x3ea2_7c8e_5bde_26d6, "gradient FNV-1a {fnv:016x}");
+    }
 }
