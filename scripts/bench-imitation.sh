@@ -11,8 +11,8 @@
 #      interpreter $CONSIM_TORCH_PYTHON if set), CONSIM_BENCH_REPS repetitions each (default 5);
 #      CONSIM_BENCH_EXTRA="label=/path/to/imitation-binary ..." adds other builds (e.g. of
 #      another revision) to every round;
-#   3. prints per build the median over the rounds of the thread-CPU medians, the ratio
-#      PyTorch / build (> 1: libconsim faster), GMAC/s and the fraction of the non-fused peak
+#   3. prints per build the median over the rounds of the thread-CPU medians, the median of
+#      the per-round ratios PyTorch / build (> 1: libconsim faster), every round's figures, GMAC/s and the fraction of the non-fused peak
 #      (nominal clock x f32 lanes x 2 vector multiply-adds per cycle, as the bench), the load
 #      average before and after, and checks that every build printed the same gradient bits.
 # Bounded: the rounds take about 2 minutes on an idle 2-vCPU machine once built.
@@ -70,15 +70,24 @@ for lab in labels:
     gmac = re.search(r"gradient: ([0-9.]+) GMAC", err)
     peak = re.search(r"non-fused peak ([0-9.]+) GMAC/s", err)
     info[lab] = (fnv, float(gmac.group(1)), float(peak.group(1)))
-print(f"one policy gradient, thread-CPU ms: median over {rounds} rounds of the per-round medians")
+def per_round(label, name):
+    return [bench(f"{out}/{label}.{r}.txt")[name][2] for r in range(1, rounds + 1)]
+print(f"one policy gradient, thread-CPU ms: median over {rounds} rounds of the per-round medians;"
+      " torch/x = median of the per-round ratios")
 print(f"{'build':<14} {'gradient':>9} {'forward':>8} {'adjoint':>8} {'torch/x':>8} {'GMAC/s':>7} {'% peak':>7}  bits")
+tr = per_round("torch", "torch_policy_gradient")
 print(f"{'pytorch':<14} {torch:9.1f}")
 for lab in labels:
     g = med(lab, "policy_gradient_segment_148")
     fnv, gmac, peak = info[lab]
+    ratio = statistics.median(t / x for t, x in zip(tr, per_round(lab, "policy_gradient_segment_148")))
     print(f"{lab:<14} {g:9.1f} {med(lab, 'rollout_forward_taped'):8.1f} "
-          f"{med(lab, 'policy_gradient_backward_only'):8.1f} {torch / g:7.2f}x "
+          f"{med(lab, 'policy_gradient_backward_only'):8.1f} {ratio:7.2f}x "
           f"{gmac * 1e3 / g:7.1f} {100 * gmac * 1e3 / g / peak:6.0f}%  {','.join(sorted(fnv))}")
+print("per round (gradient, thread-CPU median ms):")
+for lab in ["torch"] + labels:
+    name = "torch_policy_gradient" if lab == "torch" else "policy_gradient_segment_148"
+    print(f"  {lab:<14} " + " ".join(f"{v:7.1f}" for v in per_round(lab, name)))
 all_bits = set().union(*(i[0] for i in info.values()))
 print("gradient bits equal in every build" if len(all_bits) == 1 else f"GRADIENT BITS DIFFER: {all_bits}")
 sys.exit(0 if len(all_bits) == 1 else 1)
