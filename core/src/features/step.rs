@@ -2,17 +2,11 @@
 
 use super::config::{FeatureConfig, BORDER, COLLISION, FEATURES, HEADING, LANE, SPEED};
 use crate::math::exp::exp;
-use crate::math::trig::{cos, sincos};
-use crate::road::Road;
+use crate::math::trig::sincos;
+use crate::road::{Road, MAX_BORDERS};
 use crate::sim::vehicle::{Action, State, STATE_DIM};
 use crate::sim::WorldSource;
 use crate::Result;
-
-/// `exp(−x)` (the core's branch-free `f32` kernel: no slow path where it underflows).
-#[inline]
-fn exp_neg(x: f32) -> f32 {
-    exp(-x)
-}
 
 /// Bound (m, m/s) applied to the positions and speeds of `ego` and `npc` before the features
 /// are evaluated: physical states are far inside it, and it keeps every feature finite for any
@@ -230,6 +224,12 @@ impl FeatureMap {
     }
 
     /// φ (and `∂φ/∂x` into `jac`) with `(sh, ch) = sincos(ego.heading)` (the callers' value).
+    ///
+    /// **Cost.** The step's exponentials (one per border, the lane's, the collision's) are
+    /// evaluated together over one fixed array ([`exp`] element by element, the same bits as
+    /// one call each; the loop vectorises), and the heading feature reuses `(sh, ch)` when
+    /// `θ − θ_road` is `θ` bit for bit (a road direction of `+0`, e.g. the straight scenarios'
+    /// lanes along +x): the same input, so the same `sincos` output.
     fn eval(
         &self,
         road: &Road,
@@ -244,28 +244,43 @@ impl FeatureMap {
         let q = road.query(p);
         let mut phi = [0.0f32; FEATURES];
 
+        // The exponentials' arguments: `−c2 d²` per border (`f32::MAX` past the border count
+        // gives `e⁰… = 0`, never read), `−½ d²/σ²` of the lane, the collision exponent.
+        let d = q.lane.distance;
+        let inv_s2 = self.inv.lane;
+        let (dx, dy) = (npc.x - ego.x, npc.y - ego.y);
+        let dl = dx * ch + dy * sh;
+        let dw = -dx * sh + dy * ch;
+        let (il, iw) = (self.inv.long, self.inv.lat);
+        let mut e = [0.0f32; EXPONENTIALS];
+        for (a, &db) in e.iter_mut().zip(&q.border) {
+            *a = -(c.border_sharpness * db * db);
+        }
+        e[LANE_EXP] = -0.5 * d * d * inv_s2;
+        e[COLLISION_EXP] = -(0.5 * (dl * dl * il + dw * dw * iw));
+        for a in e.iter_mut() {
+            *a = exp(*a);
+        }
+
         // 0: border penalty.
-        for b in 0..road.border_count() {
-            let d = q.border[b];
+        for (b, &eb) in e.iter().enumerate().take(road.border_count()) {
             let off_nearest = !q.on_road && b == q.nearest_border;
             if off_nearest {
                 phi[BORDER] += c.border_scale;
             } else {
-                let e = c.border_scale * exp_neg(c.border_sharpness * d * d);
+                let e = c.border_scale * eb;
                 phi[BORDER] += e;
-                if let Some(j) = jac.as_deref_mut() {
+                if let (Some(j), Some(closest)) = (jac.as_deref_mut(), q.border_closest.get(b)) {
                     // ∂(c1 e^{−c2 d²})/∂p = −2 c2 c1 e^{−c2 d²} d ∇d, d ∇d = p − closest.
                     let k = -2.0 * c.border_sharpness * e;
-                    j[BORDER][0] += k * (p[0] - q.border_closest[b][0]);
-                    j[BORDER][1] += k * (p[1] - q.border_closest[b][1]);
+                    j[BORDER][0] += k * (p[0] - closest[0]);
+                    j[BORDER][1] += k * (p[1] - closest[1]);
                 }
             }
         }
 
         // 1: lane centre.
-        let d = q.lane.distance;
-        let inv_s2 = self.inv.lane;
-        phi[LANE] = exp(-0.5 * d * d * inv_s2);
+        phi[LANE] = e[LANE_EXP];
         if let Some(j) = jac.as_deref_mut() {
             j[LANE][0] = -phi[LANE] * inv_s2 * (p[0] - q.lane.closest[0]);
             j[LANE][1] = -phi[LANE] * inv_s2 * (p[1] - q.lane.closest[1]);
@@ -281,22 +296,20 @@ impl FeatureMap {
         // 3: heading alignment cos(θ − θ_road).
         // `sincos` returns exactly the bits of `sin` and `cos` (they are its outputs).
         let rel = ego.heading - q.lane.heading;
+        let (s, cr) = if rel.to_bits() == ego.heading.to_bits() {
+            (sh, ch)
+        } else {
+            sincos(rel)
+        };
+        phi[HEADING] = cr;
         if let Some(j) = jac.as_deref_mut() {
-            let (s, cr) = sincos(rel);
-            phi[HEADING] = cr;
             j[HEADING][2] = -s;
             j[HEADING][0] = s * q.lane.heading_grad[0];
             j[HEADING][1] = s * q.lane.heading_grad[1];
-        } else {
-            phi[HEADING] = cos(rel);
         }
 
         // 4: collision Gaussian in the ego frame (`(sh, ch)`: bounding keeps the heading).
-        let (dx, dy) = (npc.x - ego.x, npc.y - ego.y);
-        let dl = dx * ch + dy * sh;
-        let dw = -dx * sh + dy * ch;
-        let (il, iw) = (self.inv.long, self.inv.lat);
-        let g = exp_neg(0.5 * (dl * dl * il + dw * dw * iw));
+        let g = e[COLLISION_EXP];
         phi[COLLISION] = g;
         if let Some(j) = jac {
             // ∂dl/∂(x, y, θ) = (−cos, −sin, dw); ∂dw/∂(x, y, θ) = (sin, −cos, −dl).
@@ -308,6 +321,15 @@ impl FeatureMap {
         phi
     }
 }
+
+/// Exponentials of one feature evaluation ([`FeatureMap::eval`]): one per border slot, the
+/// lane's, the collision's, padded to two 4-wide vectors.
+const EXPONENTIALS: usize = 8;
+/// Slot of the lane exponential.
+const LANE_EXP: usize = MAX_BORDERS;
+/// Slot of the collision exponential.
+const COLLISION_EXP: usize = MAX_BORDERS + 1;
+const _: () = assert!(COLLISION_EXP < EXPONENTIALS);
 
 #[cfg(test)]
 mod tests {
@@ -523,7 +545,12 @@ mod tests {
         }
     }
 
-    use crate::math::trig::sin;
+    use crate::math::trig::{cos, sin};
+
+    /// `exp(−x)` (the old evaluation's helper).
+    fn exp_neg(x: f32) -> f32 {
+        exp(-x)
+    }
 
     /// The feature evaluation before the fast paths (verbatim, over the old road query).
     fn reference_eval(
