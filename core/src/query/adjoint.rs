@@ -40,13 +40,6 @@ pub const PHI_JACOBIAN_FLOATS: usize = 11;
 /// Entries of [`crate::sim::vehicle::StepJacobian`] stored per step (all nine).
 pub const STEP_JACOBIAN_FLOATS: usize = 9;
 
-/// Offset of the φ values in a step record.
-const PHI_AT: usize = STATE_DIM;
-/// Offset of the compact `∂φ/∂x` in a step record.
-const DPHI_AT: usize = PHI_AT + FEATURES;
-/// Offset of the step Jacobian in a step record.
-const JAC_AT: usize = DPHI_AT + PHI_JACOBIAN_FLOATS;
-
 /// The compact `∂φ/∂x` ([`PHI_JACOBIAN_FLOATS`]) of a full `5 × 4` Jacobian.
 fn compact_phi_jacobian(j: &[[f32; STATE_DIM]; FEATURES]) -> [f32; PHI_JACOBIAN_FLOATS] {
     let (b, l, v, h, c) = (j[BORDER], j[LANE], j[SPEED], j[HEADING], j[COLLISION]);
@@ -59,6 +52,23 @@ fn compact_phi_jacobian(j: &[[f32; STATE_DIM]; FEATURES]) -> [f32; PHI_JACOBIAN_
 #[inline]
 pub fn interval_of(t: usize, horizon: usize, intervals: usize) -> usize {
     (t * intervals) / horizon.max(1)
+}
+
+/// First step `⌈k·H/K⌉` of interval `k`: the smallest `t` with `interval_of(t, H, K) ≥ k`
+/// (`⌊tK/H⌋ ≥ k ⇔ tK ≥ kH`); for `K = 0` every step is in interval 0 (`0` for `k = 0`,
+/// `usize::MAX` for later ones). The passes below divide once per interval with it instead
+/// of once per step.
+#[inline]
+fn first_step(k: usize, horizon: usize, intervals: usize) -> usize {
+    if intervals == 0 {
+        if k == 0 {
+            0
+        } else {
+            usize::MAX
+        }
+    } else {
+        k.saturating_mul(horizon.max(1)).div_ceil(intervals)
+    }
 }
 
 /// The control of interval `k` from the `2K` control values `[δ_0, a_0, δ_1, a_1, …]`.
@@ -98,20 +108,23 @@ pub fn rollout(
     // reused by the next step.
     let mut heading = sincos(s.heading);
     let mut total = [0.0f32; FEATURES];
-    let mut current: Option<(usize, Action, SlipTerms)> = None;
+    // The control and slip terms of the current interval, and the first step of the next.
+    let mut current: Option<(Action, SlipTerms)> = None;
+    let mut next_interval = 0;
     for (t, (out, q)) in steps
         .chunks_exact_mut(STEP_FLOATS)
         .zip(npc.chunks_exact(STATE_DIM))
         .enumerate()
     {
-        let k = interval_of(t, h, intervals);
         let (u, terms) = match current {
-            Some((kc, u, terms)) if kc == k => (u, terms),
+            Some(c) if t < next_interval => c,
             _ => {
+                let k = interval_of(t, h, intervals);
+                next_interval = first_step(k + 1, h, intervals);
                 let u = control(controls, k);
-                let terms = SlipTerms::new(p, &u);
-                current = Some((k, u, terms));
-                (u, terms)
+                let c = (u, SlipTerms::new(p, &u));
+                current = Some(c);
+                c
             }
         };
         let (next, sj) = step_with_jacobian_at(p, &s, &u, &terms, heading);
@@ -119,26 +132,35 @@ pub fn rollout(
         heading = sincos(s.heading);
         let npc_s = State::from_slice(q)?;
         let (phi, jac) = features.gradient_at(road, &s, &u, &npc_s, heading)?;
-        let (xs, rest) = out
-            .split_at_mut_checked(STATE_DIM)
-            .ok_or(Error::BufferTooSmall)?;
-        let (ph, rest) = rest
-            .split_at_mut_checked(FEATURES)
-            .ok_or(Error::BufferTooSmall)?;
-        let (jc, jx) = rest
-            .split_at_mut_checked(PHI_JACOBIAN_FLOATS)
-            .ok_or(Error::BufferTooSmall)?;
-        for (o, v) in xs.iter_mut().zip(s.to_array()) {
-            *o = v;
-        }
-        for ((o, v), tot) in ph.iter_mut().zip(phi).zip(total.iter_mut()) {
-            *o = v;
+        let out: &mut [f32; STEP_FLOATS] = out.try_into().map_err(|_| Error::BufferTooSmall)?;
+        for (tot, v) in total.iter_mut().zip(phi) {
             *tot += v;
         }
-        for (o, v) in jc.iter_mut().zip(compact_phi_jacobian(&jac)) {
-            *o = v;
-        }
-        let sj = [
+        let [x, y, th, v] = s.to_array();
+        let [p0, p1, p2, p3, p4] = phi;
+        let [db_x, db_y, dl_x, dl_y, ds_v, dh_x, dh_y, dh_h, dc_x, dc_y, dc_h] =
+            compact_phi_jacobian(&jac);
+        *out = [
+            x,
+            y,
+            th,
+            v,
+            p0,
+            p1,
+            p2,
+            p3,
+            p4,
+            db_x,
+            db_y,
+            dl_x,
+            dl_y,
+            ds_v,
+            dh_x,
+            dh_y,
+            dh_h,
+            dc_x,
+            dc_y,
+            dc_h,
             sj.dx_dheading,
             sj.dx_dspeed,
             sj.dy_dheading,
@@ -149,9 +171,6 @@ pub fn rollout(
             sj.dheading_dsteer,
             sj.dspeed_daccel,
         ];
-        for (o, v) in jx.iter_mut().zip(sj) {
-            *o = v;
-        }
     }
     if total.iter().all(|v| v.is_finite()) {
         Ok(total)
@@ -172,7 +191,8 @@ pub fn backpropagate<F: Fn(usize) -> [f32; FEATURES]>(
     let h = steps.len() / STEP_FLOATS;
     // λ = (λ_x, λ_y, λ_θ, λ_v).
     let (mut lx, mut ly, mut lh, mut lv) = (0.0f32, 0.0f32, 0.0f32, 0.0f32);
-    let mut k_cur = usize::MAX;
+    // The interval of the steps being summed and its first step (`usize::MAX`: none yet).
+    let (mut k_cur, mut k_start) = (usize::MAX, usize::MAX);
     let (mut g_steer, mut g_accel) = (0.0f32, 0.0f32);
     let mut flush = |k: usize, gs: f32, ga: f32| {
         if let Some([d, a]) = grad_controls.get_mut(ACTION_DIM * k..ACTION_DIM * k + ACTION_DIM) {
@@ -182,32 +202,27 @@ pub fn backpropagate<F: Fn(usize) -> [f32; FEATURES]>(
     };
     for (t, rec) in steps.chunks_exact(STEP_FLOATS).enumerate().rev() {
         let c = weight(t);
-        let (Some(d), Some(j)) = (
-            rec.get(DPHI_AT..DPHI_AT + PHI_JACOBIAN_FLOATS),
-            rec.get(JAC_AT..JAC_AT + STEP_JACOBIAN_FLOATS),
-        ) else {
+        let Ok(rec) = <&[f32; STEP_FLOATS]>::try_from(rec) else {
             continue;
         };
-        let (
-            [db_x, db_y, dl_x, dl_y, ds_v, dh_x, dh_y, dh_h, dc_x, dc_y, dc_h],
-            [jx_h, jx_v, jy_h, jy_v, jh_v, jv_v, dslip, jh_d, jv_a],
-        ) = (
-            <[f32; PHI_JACOBIAN_FLOATS]>::try_from(d).unwrap_or([0.0; PHI_JACOBIAN_FLOATS]),
-            <[f32; STEP_JACOBIAN_FLOATS]>::try_from(j).unwrap_or([0.0; STEP_JACOBIAN_FLOATS]),
-        );
+        // The record: x_{t+1} (4), φ_t (5), the compact ∂φ/∂x, the step Jacobian.
+        let [_, _, _, _, _, _, _, _, _, dphi @ .., _, _, _, _, _, _, _, _, _] = *rec;
+        let [.., jx_h, jx_v, jy_h, jy_v, jh_v, jv_v, dslip, jh_d, jv_a] = *rec;
+        let [db_x, db_y, dl_x, dl_y, ds_v, dh_x, dh_y, dh_h, dc_x, dc_y, dc_h] = dphi;
         let [cb, cl, cs, ch, cc] = c;
         // λ += (∂φ/∂x)ᵀ c.
         lx += cb * db_x + cl * dl_x + ch * dh_x + cc * dc_x;
         ly += cb * db_y + cl * dl_y + ch * dh_y + cc * dc_y;
         lh += ch * dh_h + cc * dc_h;
         lv += cs * ds_v;
-        // ∂J/∂u_k += (∂x'/∂u)ᵀ λ, summed per interval and added when the interval changes.
-        let k = interval_of(t, h, intervals);
-        if k != k_cur {
+        // ∂J/∂u_k += (∂x'/∂u)ᵀ λ, summed per interval and added when the interval changes
+        // (steps run backwards: below the interval's first step).
+        if t < k_start {
             if k_cur != usize::MAX {
                 flush(k_cur, g_steer, g_accel);
             }
-            k_cur = k;
+            k_cur = interval_of(t, h, intervals);
+            k_start = first_step(k_cur, h, intervals);
             g_steer = 0.0;
             g_accel = 0.0;
         }
@@ -231,6 +246,27 @@ mod tests {
     use crate::features::Features;
     use crate::rng::{Rng, StreamId};
     use crate::scenario::Scenario;
+
+    /// `first_step(j)` is where `interval_of` reaches `j`: for every step `t`,
+    /// `t ≥ first_step(j) ⇔ interval_of(t) ≥ j` (brute force over horizons, interval counts
+    /// including more intervals than steps and none, and every `j` up to `K + 1`).
+    #[test]
+    fn first_step_is_where_each_interval_begins() {
+        for h in 1..=160 {
+            for k in 0..=24 {
+                for j in 0..=k + 1 {
+                    let first = first_step(j, h, k);
+                    for t in 0..h {
+                        assert_eq!(
+                            t >= first,
+                            interval_of(t, h, k) >= j,
+                            "H {h} K {k} j {j} t {t}"
+                        );
+                    }
+                }
+            }
+        }
+    }
 
     /// The compact `∂φ/∂x` keeps every entry that can be non-zero: over random states of
     /// every scenario the dropped entries of [`Features::gradient`] are exactly 0.
