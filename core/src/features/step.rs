@@ -226,7 +226,7 @@ impl FeatureMap {
     /// φ (and `∂φ/∂x` into `jac`) with `(sh, ch) = sincos(ego.heading)` (the callers' value).
     ///
     /// **Cost.** The step's exponentials (one per border, the lane's, the collision's) are
-    /// evaluated together over one fixed array ([`exp`] element by element, the same bits as
+    /// evaluated together in 4-wide vectors of one fixed array ([`exp`] element by element, the same bits as
     /// one call each; the loop vectorises), and the heading feature reuses `(sh, ch)` when
     /// `θ − θ_road` is `θ` bit for bit (a road direction of `+0`, e.g. the straight scenarios'
     /// lanes along +x): the same input, so the same `sincos` output.
@@ -244,8 +244,8 @@ impl FeatureMap {
         let q = road.query(p);
         let mut phi = [0.0f32; FEATURES];
 
-        // The exponentials' arguments: `−c2 d²` per border (`f32::MAX` past the border count
-        // gives `e⁰… = 0`, never read), `−½ d²/σ²` of the lane, the collision exponent.
+        // The exponentials' arguments: `−½ d²/σ²` of the lane, the collision exponent, `−c2 d²`
+        // per border (`f32::MAX` past the border count: `exp(−∞) = 0`, never read).
         let d = q.lane.distance;
         let inv_s2 = self.inv.lane;
         let (dx, dy) = (npc.x - ego.x, npc.y - ego.y);
@@ -253,17 +253,26 @@ impl FeatureMap {
         let dw = -dx * sh + dy * ch;
         let (il, iw) = (self.inv.long, self.inv.lat);
         let mut e = [0.0f32; EXPONENTIALS];
-        for (a, &db) in e.iter_mut().zip(&q.border) {
-            *a = -(c.border_sharpness * db * db);
-        }
         e[LANE_EXP] = -0.5 * d * d * inv_s2;
         e[COLLISION_EXP] = -(0.5 * (dl * dl * il + dw * dw * iw));
-        for a in e.iter_mut() {
-            *a = exp(*a);
+        for (a, &db) in e.iter_mut().skip(BORDER_EXP).zip(&q.border) {
+            *a = -(c.border_sharpness * db * db);
+        }
+        // Only the vectors holding a used slot (one for roads of at most two borders).
+        let vectors = (BORDER_EXP + road.border_count()).div_ceil(EXP_LANES);
+        for v in e.chunks_exact_mut(EXP_LANES).take(vectors) {
+            for a in v.iter_mut() {
+                *a = exp(*a);
+            }
         }
 
         // 0: border penalty.
-        for (b, &eb) in e.iter().enumerate().take(road.border_count()) {
+        for (b, &eb) in e
+            .iter()
+            .skip(BORDER_EXP)
+            .enumerate()
+            .take(road.border_count())
+        {
             let off_nearest = !q.on_road && b == q.nearest_border;
             if off_nearest {
                 phi[BORDER] += c.border_scale;
@@ -322,14 +331,17 @@ impl FeatureMap {
     }
 }
 
-/// Exponentials of one feature evaluation ([`FeatureMap::eval`]): one per border slot, the
-/// lane's, the collision's, padded to two 4-wide vectors.
-const EXPONENTIALS: usize = 8;
+/// Exponentials of one feature evaluation ([`FeatureMap::eval`]): the lane's, the
+/// collision's, then one per border slot, padded to whole vectors of [`EXP_LANES`].
+const EXPONENTIALS: usize = (BORDER_EXP + MAX_BORDERS).div_ceil(EXP_LANES) * EXP_LANES;
+/// Width of one vector of exponentials (SSE2, Cortex-M: computed element by element).
+const EXP_LANES: usize = 4;
 /// Slot of the lane exponential.
-const LANE_EXP: usize = MAX_BORDERS;
+const LANE_EXP: usize = 0;
 /// Slot of the collision exponential.
-const COLLISION_EXP: usize = MAX_BORDERS + 1;
-const _: () = assert!(COLLISION_EXP < EXPONENTIALS);
+const COLLISION_EXP: usize = 1;
+/// Slot of border 0's exponential.
+const BORDER_EXP: usize = 2;
 
 #[cfg(test)]
 mod tests {
