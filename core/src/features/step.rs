@@ -191,9 +191,25 @@ impl FeatureMap {
         npc: &State,
         heading: (f32, f32),
     ) -> Result<([f32; FEATURES], [[f32; STATE_DIM]; FEATURES])> {
-        ego.validate()?;
         action.validate()?;
         npc.validate()?;
+        self.gradient_at_checked(road, ego, npc, heading)
+    }
+
+    /// [`FeatureMap::gradient_at`] for an action and an `npc` the caller has already checked
+    /// to be finite (a rollout: the action once per control interval, the NPC state as it is
+    /// read): only `ego` is checked.
+    ///
+    /// # Errors
+    /// [`crate::Error::NonFinite`] if a component of `ego` is NaN or infinite.
+    pub(crate) fn gradient_at_checked(
+        &self,
+        road: &Road,
+        ego: &State,
+        npc: &State,
+        heading: (f32, f32),
+    ) -> Result<([f32; FEATURES], [[f32; STATE_DIM]; FEATURES])> {
+        ego.validate()?;
         let mut jac = [[0.0f32; STATE_DIM]; FEATURES];
         let phi = self.eval(road, ego, npc, heading, Some(&mut jac));
         Ok((phi, jac))

@@ -86,7 +86,7 @@ pub(crate) fn control(controls: &[f32], k: usize) -> Action {
 /// to `steps`, and returns `Φ = Σ_t φ_t` (eq. 5.3).
 ///
 /// # Errors
-/// [`Error::NonFinite`] if a state or feature becomes non-finite; [`Error::BufferTooSmall`]
+/// [`Error::NonFinite`] if a control is not finite or a state or feature becomes non-finite; [`Error::BufferTooSmall`]
 /// if `npc` is shorter than `4H`.
 #[allow(clippy::too_many_arguments)]
 pub fn rollout(
@@ -122,6 +122,8 @@ pub fn rollout(
                 let k = interval_of(t, h, intervals);
                 next_interval = first_step(k + 1, h, intervals);
                 let u = control(controls, k);
+                // Checked once per interval (the features' check of the same action).
+                u.validate()?;
                 let c = (u, SlipTerms::new(p, &u));
                 current = Some(c);
                 c
@@ -131,7 +133,7 @@ pub fn rollout(
         s = next;
         heading = sincos(s.heading);
         let npc_s = State::from_slice(q)?;
-        let (phi, jac) = features.gradient_at(road, &s, &u, &npc_s, heading)?;
+        let (phi, jac) = features.gradient_at_checked(road, &s, &npc_s, heading)?;
         let out: &mut [f32; STEP_FLOATS] = out.try_into().map_err(|_| Error::BufferTooSmall)?;
         for (tot, v) in total.iter_mut().zip(phi) {
             *tot += v;
