@@ -201,7 +201,8 @@ impl Road {
         let mut border_closest = [p; MAX_BORDERS];
         let mut nearest_border = 0;
         for (i, b) in self.borders().iter().enumerate() {
-            let (d, c) = b.nearest(p);
+            // A one-line border takes the shortcut of `nearest_line` (the same distance and point).
+            let (d, c, _) = b.nearest_line(p);
             border[i] = d;
             border_closest[i] = c;
             if d < border[nearest_border] {
