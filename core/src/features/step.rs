@@ -242,10 +242,10 @@ impl FeatureMap {
     /// φ (and `∂φ/∂x` into `jac`) with `(sh, ch) = sincos(ego.heading)` (the callers' value).
     ///
     /// **Cost.** The step's exponentials (one per border, the lane's, the collision's) are
-    /// evaluated together in 4-wide vectors of one fixed array ([`exp`] element by element, the same bits as
-    /// one call each; the loop vectorises), and the heading feature reuses `(sh, ch)` when
-    /// `θ − θ_road` is `θ` bit for bit (a road direction of `+0`, e.g. the straight scenarios'
-    /// lanes along +x): the same input, so the same `sincos` output.
+    /// evaluated together in 4-wide vectors of one fixed array ([`exp`] element by element,
+    /// the same bits as one call each; the loop vectorises), and the heading feature reuses
+    /// `(sh, ch)` when `θ − θ_road` is `θ` bit for bit (a road direction of `+0`, e.g. the
+    /// straight scenarios' lanes along +x): the same input, so the same `sincos` output.
     fn eval(
         &self,
         road: &Road,

@@ -86,8 +86,8 @@ pub(crate) fn control(controls: &[f32], k: usize) -> Action {
 /// to `steps`, and returns `Φ = Σ_t φ_t` (eq. 5.3).
 ///
 /// # Errors
-/// [`Error::NonFinite`] if a control is not finite or a state or feature becomes non-finite; [`Error::BufferTooSmall`]
-/// if `npc` is shorter than `4H`.
+/// [`Error::NonFinite`] if a control is not finite or a state or feature becomes
+/// non-finite; [`Error::BufferTooSmall`] if `npc` is shorter than `4H`.
 #[allow(clippy::too_many_arguments)]
 pub fn rollout(
     p: &VehicleParams,
