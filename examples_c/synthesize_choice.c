@@ -11,7 +11,18 @@
  * and it is also consim_posterior_choice_information's; it lies in (0, ln K]; K = 2 gives
  * consim_query_synthesize's trajectories bit for bit; bad inputs (K = 1, K = 9, volume
  * removal, totals_len not 5K, a short workspace or buffer, NULL) return their documented
- * status and write nothing. Exits 0 only if every check passes. */
+ * status and write nothing.
+ *
+ * The learner's entry (consim_learner_next_choice_synthesized, H = 60, on a world handle):
+ * the workspace macro equals consim_learner_choice_work_floats; K = 2 gives the learner's
+ * own synthesised pair (consim_learner_next_query_synthesized: trajectories, features and
+ * NPC) bit for bit and its information; after two answers (the learner's and a twin
+ * posterior's, same seed and configuration, checked by equal means) the K = 3 value is the
+ * best-of-3 information recomputed in double from the returned features and the twin's
+ * samples, and the options are consim_query_synthesize_choice's on the twin, bit for bit;
+ * the learner's saved bytes do not change on success nor on any bad input (K = 1, K = 9, a
+ * short workspace or buffer, NULL world), which writes nothing; the answer goes back in
+ * through consim_learner_answer_choice. Exits 0 only if every check passes. */
 #include "consim.h"
 
 #include <math.h>
@@ -22,7 +33,7 @@
 #include "check.h"
 
 #define H 60
-#define KMAX 4
+#define KMAX 4 /* also the learner's LK = 3 below */
 #define DIM 5
 #define SAMPLES 100
 #define CAPACITY 16
@@ -139,6 +150,214 @@ static void bad_input(consim_posterior_t *post) {
                  CONSIM_STATUS_CAPACITY_EXCEEDED);
 }
 
+#define LH 60
+#define LK 3
+
+static union {
+    uint64_t align;
+    unsigned char bytes[1u << 20];
+} learner_mem;
+static union {
+    uint64_t align;
+    unsigned char bytes[CONSIM_WORLD_FOOTPRINT];
+} world_mem;
+static union {
+    uint64_t align;
+    unsigned char bytes[CONSIM_POSTERIOR_FOOTPRINT(DIM, SAMPLES, CAPACITY)];
+} twin_mem;
+static float lwork[CONSIM_LEARNER_CHOICE_WORK_FLOATS(LK, LH)];
+static float lstates[LK * LH * 4], lcontrols[LK * LH * 2], lphi[LK * LH * 5], lnpc[LH * 4];
+static uint8_t saved[1u << 18], saved_after[1u << 18];
+
+static consim_status_t learner_run(consim_learner_t *l, consim_world_t *w, uint64_t seed, size_t k,
+                                   size_t work_len, size_t states_len, float *value) {
+    return consim_learner_next_choice_synthesized(l, w, seed, k, lwork, work_len, lstates,
+                                                  states_len, lcontrols, k * LH * 2, lphi,
+                                                  k * LH * 5, lnpc, LH * 4, value);
+}
+
+/* The learner's saved bytes into `buf`; returns their length. */
+static size_t save_into(consim_learner_t *l, uint8_t *buf) {
+    size_t n = 0, written = 0;
+    CHECK_STATUS(consim_learner_save_size(l, &n), CONSIM_STATUS_OK);
+    CHECK(n <= sizeof saved);
+    CHECK_STATUS(consim_learner_save(l, buf, sizeof saved, &written), CONSIM_STATUS_OK);
+    CHECK(written == n);
+    return written;
+}
+
+static void learner_choice(void) {
+    consim_learner_config_t lc;
+    consim_world_config_t wc;
+    consim_posterior_t *twin = NULL;
+    consim_learner_t *l = NULL;
+    consim_world_t *w = NULL;
+    consim_learner_query_t q;
+    float value = -1.0f, info = -1.0f, m1[DIM], m2[DIM], totals[LK * 5], twin_value = -1.0f;
+    static float traj_s[LH * 4], traj_u[LH * 2], traj_f[LH * 5], npc2[LH * 4];
+    uint32_t lengths[LK] = {LH, LH, LH}, best = 1;
+    size_t bytes = 0, floats = 0, n = 0, o, t, j, len0, len1;
+    int same = 1;
+    double ig;
+    CHECK_STATUS(consim_learner_config_default(CONSIM_LEARNER_METHOD_WHOLE,
+                                               CONSIM_SCENARIO_OVERTAKING, &lc),
+                 CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_posterior_config_default(DIM, SAMPLES, CAPACITY, &lc.posterior),
+                 CONSIM_STATUS_OK);
+    lc.synthesis.horizon = LH;
+    lc.synthesis.intervals = 4;
+    lc.synthesis.evaluations = 60;
+    lc.max_steps = 64;
+    lc.seed = 21;
+    CHECK_STATUS(consim_learner_footprint(&lc, &bytes), CONSIM_STATUS_OK);
+    CHECK(bytes <= sizeof learner_mem.bytes);
+    CHECK_STATUS(consim_learner_init(learner_mem.bytes, sizeof learner_mem.bytes, &lc, &l),
+                 CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_posterior_init(&twin_mem, sizeof twin_mem, &lc.posterior, lc.seed, &twin),
+                 CONSIM_STATUS_OK);
+    memset(&wc, 0, sizeof wc);
+    wc.scenario = CONSIM_SCENARIO_OVERTAKING;
+    CHECK_STATUS(consim_world_init(world_mem.bytes, sizeof world_mem.bytes, &wc, 0, &w),
+                 CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_world_reset(w, 3), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_learner_choice_work_floats(l, LK, &floats), CONSIM_STATUS_OK);
+    CHECK(floats == CONSIM_LEARNER_CHOICE_WORK_FLOATS(LK, LH));
+    CHECK_STATUS(consim_learner_choice_work_floats(l, 9, &floats),
+                 CONSIM_STATUS_CAPACITY_EXCEEDED);
+    CHECK_STATUS(consim_learner_choice_work_floats(l, 1, &floats), CONSIM_STATUS_INVALID_ARGUMENT);
+
+    /* K = 2: the learner's own pair synthesis, bit for bit; the learner does not change. */
+    len0 = save_into(l, saved);
+    CHECK_STATUS(learner_run(l, w, 7, 2, sizeof lwork / sizeof(float), 2 * LH * 4, &value),
+                 CONSIM_STATUS_OK);
+    len1 = save_into(l, saved_after);
+    CHECK(len0 == len1 && memcmp(saved, saved_after, len0) == 0);
+    CHECK_STATUS(consim_learner_next_query_synthesized(l, w, 7), CONSIM_STATUS_OK);
+    for (o = 0; o < 2; o++) {
+        CHECK_STATUS(consim_learner_trajectory(l, (uint32_t)o, traj_s, LH * 4, traj_u, LH * 2,
+                                               traj_f, LH * 5, &n),
+                     CONSIM_STATUS_OK);
+        CHECK(n == LH);
+        same &= memcmp(traj_s, lstates + o * LH * 4, sizeof traj_s) == 0;
+        same &= memcmp(traj_u, lcontrols + o * LH * 2, sizeof traj_u) == 0;
+        same &= memcmp(traj_f, lphi + o * LH * 5, sizeof traj_f) == 0;
+    }
+    CHECK_STATUS(consim_learner_npc(l, npc2, LH * 4, &n), CONSIM_STATUS_OK);
+    same &= n == LH && memcmp(npc2, lnpc, sizeof npc2) == 0;
+    CHECK(same);
+    CHECK_STATUS(consim_learner_information(l, &info), CONSIM_STATUS_OK);
+    CHECK(memcmp(&info, &value, sizeof info) == 0);
+    printf("learner K = 2: its synthesised pair bit for bit (%.5f nats)\n", (double)value);
+
+    /* Two answers, the same to the learner (its pair) and the twin posterior (the pair's
+     * totals as a best-of-2 answer). */
+    for (j = 0; j < 2; j++) {
+        float tot[10];
+        int32_t a = j == 0 ? 1 : -1;
+        uint32_t first = j == 0 ? 0u : 1u;
+        for (o = 0; o < 2; o++) {
+            CHECK_STATUS(consim_learner_trajectory(l, (uint32_t)o, NULL, 0, NULL, 0, traj_f,
+                                                   LH * 5, &n),
+                         CONSIM_STATUS_OK);
+            for (t = 0; t < 5; t++) {
+                float s = 0.0f;
+                size_t u;
+                for (u = 0; u < LH; u++) {
+                    s += traj_f[u * 5 + t];
+                }
+                tot[o * 5 + t] = s;
+            }
+        }
+        CHECK_STATUS(consim_learner_answer(l, &a, 1), CONSIM_STATUS_OK);
+        CHECK_STATUS(consim_posterior_add_choice(twin, tot, 10, 2, &first, 1), CONSIM_STATUS_OK);
+        if (j == 0) {
+            CHECK_STATUS(consim_learner_next_query_synthesized(l, w, 8), CONSIM_STATUS_OK);
+        }
+    }
+    CHECK_STATUS(consim_learner_mean(l, m1, DIM), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_posterior_mean(twin, 0, m2, DIM), CONSIM_STATUS_OK);
+    CHECK(memcmp(m1, m2, sizeof m1) == 0);
+
+    /* K = 3: the value is the best-of-3 information of the returned features in double. */
+    CHECK_STATUS(learner_run(l, w, 9, LK, sizeof lwork / sizeof(float), LK * LH * 4, &value),
+                 CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_posterior_samples(twin, samples, SAMPLES * DIM), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_posterior_weights(twin, weights, SAMPLES), CONSIM_STATUS_OK);
+    for (o = 0; o < LK; o++) {
+        for (j = 0; j < 5; j++) {
+            double s = 0.0;
+            for (t = 0; t < LH; t++) {
+                s += (double)lphi[(o * LH + t) * 5 + j];
+            }
+            totals[o * 5 + j] = (float)s;
+        }
+    }
+    ig = information(totals, LK, (double)lc.posterior.beta);
+    CHECK(fabs(ig - (double)value) < 1e-4);
+    CHECK(value > 0.0f && (double)value <= log(3.0) + 1e-6);
+    /* The same query as consim_query_synthesize_choice on the twin posterior. */
+    {
+        consim_synthesis_config_t c = lc.synthesis;
+        float tt[LK * 5];
+        c.objective = CONSIM_ACQUISITION_INFORMATION_GAIN;
+        c.seed = 9;
+        c.world_seed = 3;
+        CHECK_STATUS(consim_query_synthesize_choice(&c, twin, LK, work, sizeof work / sizeof(float),
+                                                    states, LK * (LH + 1) * 4, controls,
+                                                    LK * LH * 2, phi, LK * LH * 5, tt, LK * 5,
+                                                    &twin_value),
+                     CONSIM_STATUS_OK);
+        CHECK(memcmp(&twin_value, &value, sizeof value) == 0);
+        same = 1;
+        for (o = 0; o < LK; o++) {
+            same &= memcmp(states + o * (LH + 1) * 4 + 4, lstates + o * LH * 4,
+                           LH * 4 * sizeof(float)) == 0;
+        }
+        CHECK(same);
+        CHECK(memcmp(phi, lphi, sizeof lphi) == 0);
+        CHECK(memcmp(controls, lcontrols, sizeof lcontrols) == 0);
+    }
+    printf("learner K = 3: best-of-3 information %.5f nats (double %.5f), the posterior "
+           "entry's query bit for bit\n",
+           (double)value, ig);
+
+    /* Bad input: nothing written, the learner's bytes unchanged. */
+    len0 = save_into(l, saved);
+    {
+        float v = 7.0f, before = lstates[0], s0 = lphi[0];
+        size_t wl = sizeof lwork / sizeof(float);
+        lstates[0] = 7.0f;
+        CHECK_STATUS(learner_run(l, w, 9, 1, wl, LK * LH * 4, &v), CONSIM_STATUS_INVALID_ARGUMENT);
+        CHECK_STATUS(learner_run(l, w, 9, 9, wl, LK * LH * 4, &v),
+                     CONSIM_STATUS_CAPACITY_EXCEEDED);
+        CHECK_STATUS(learner_run(l, w, 9, LK, CONSIM_LEARNER_CHOICE_WORK_FLOATS(LK, LH) - 1,
+                                 LK * LH * 4, &v),
+                     CONSIM_STATUS_BUFFER_TOO_SMALL);
+        CHECK_STATUS(learner_run(l, w, 9, LK, wl, LK * LH * 4 - 1, &v),
+                     CONSIM_STATUS_BUFFER_TOO_SMALL);
+        CHECK_STATUS(consim_learner_next_choice_synthesized(l, w, 9, LK, lwork, wl, lstates,
+                                                            LK * LH * 4, lcontrols, LK * LH * 2,
+                                                            lphi, LK * LH * 5, lnpc, LH * 4 - 1,
+                                                            &v),
+                     CONSIM_STATUS_BUFFER_TOO_SMALL);
+        CHECK_STATUS(learner_run(l, NULL, 9, LK, wl, LK * LH * 4, &v), CONSIM_STATUS_NULL_POINTER);
+        CHECK(v == 7.0f && lstates[0] == 7.0f && lphi[0] == s0);
+        lstates[0] = before;
+    }
+    len1 = save_into(l, saved_after);
+    CHECK(len0 == len1 && memcmp(saved, saved_after, len0) == 0);
+
+    /* The answer goes back in: option 1 is best. */
+    CHECK_STATUS(consim_learner_answer_choice(l, lstates, LK * LH * 4, lcontrols, LK * LH * 2,
+                                              lphi, LK * LH * 5, lengths, LK, &best, 1),
+                 CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_learner_query(l, &q), CONSIM_STATUS_OK);
+    CHECK(q.answers == 3);
+    CHECK_STATUS(consim_world_deinit(w), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_learner_deinit(l), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_posterior_deinit(twin), CONSIM_STATUS_OK);
+}
+
 int main(void) {
     consim_posterior_config_t pc;
     consim_posterior_t *post = NULL;
@@ -211,6 +430,7 @@ int main(void) {
     }
     two_options_are_the_pair(post);
     bad_input(post);
+    learner_choice();
     CHECK_STATUS(consim_posterior_deinit(post), CONSIM_STATUS_OK);
     printf("synthesize_choice: %d checks, %d failures\n", checks, failures);
     return failures == 0 ? 0 : 1;

@@ -184,6 +184,23 @@ constexpr size_t consim_choice_synthesis_work_floats_(size_t k, size_t h) {
     CONSIM_CHOICE_SYNTHESIS_FLOATS_((size_t)(k), (size_t)(h))
 #endif
 /*
+ * Floats of the workspace consim_learner_next_choice_synthesized needs for k options of h
+ * steps, h the learner's synthesis.horizon (CONSIM_LEARNER_CHOICE_SCRATCH_FLOATS +
+ * 33*k*h + 4*h + 14*k: the optimiser's state, the per-step records of the k trajectories,
+ * the NPC, the options' totals and their states x_0..x_H). Equals
+ * consim_learner_choice_work_floats() (checked by examples_c/synthesize_choice.c).
+ */
+#define CONSIM_LEARNER_CHOICE_FLOATS_(k, h) (4700u + 33u * (k) * (h) + 4u * (h) + 14u * (k))
+#if defined(__cplusplus)
+constexpr size_t consim_learner_choice_work_floats_(size_t k, size_t h) {
+    return CONSIM_LEARNER_CHOICE_FLOATS_(k, h);
+}
+#  define CONSIM_LEARNER_CHOICE_WORK_FLOATS(k, h) (consim_learner_choice_work_floats_(k, h))
+#else
+#  define CONSIM_LEARNER_CHOICE_WORK_FLOATS(k, h) \
+    CONSIM_LEARNER_CHOICE_FLOATS_((size_t)(k), (size_t)(h))
+#endif
+/*
  * Bytes of memory a consim_learner_t needs: the fixed header, then 16-byte rows
  * (3*max_steps + 2 rows of states, then the floats rounded up to rows: the posterior's
  * samples*(dim+3) + capacity*(dim+1) + 2*dim*dim, actions and features 2*max_steps*(2+dim),
@@ -395,6 +412,12 @@ constexpr size_t consim_learner_footprint_bytes_(size_t header, size_t align, si
  * Largest candidate set of one C call.
  */
 #define CONSIM_LEARNER_MAX_CANDIDATES 64
+
+/**
+ * Floats at the start of the workspace of `consim_learner_next_choice_synthesized` that
+ * hold the optimiser's state; included in `CONSIM_LEARNER_CHOICE_WORK_FLOATS`.
+ */
+#define CONSIM_LEARNER_CHOICE_SCRATCH_FLOATS 4700
 
 /**
  * Largest matrix order accepted by `consim_math_cholesky` (its scratch is on the stack:
@@ -2917,6 +2940,86 @@ CONSIM_MUST_USE
 consim_status_t consim_learner_restore(struct consim_learner_t *learner,
                                        const uint8_t *buf,
                                        size_t buf_len);
+
+/**
+ * Writes to `*out_floats` the workspace length `CONSIM_LEARNER_CHOICE_WORK_FLOATS(k, H)` =
+ * `CONSIM_LEARNER_CHOICE_SCRATCH_FLOATS + 33·k·H + 4·H + 14·k` floats that
+ * `consim_learner_next_choice_synthesized` needs for `k` options on `learner`, `H` being
+ * its `synthesis.horizon`.
+ *
+ * Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+ * `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
+ * `CONSIM_STATUS_CAPACITY_EXCEEDED` (k above `CONSIM_CHOICE_MAX_OPTIONS` = 8),
+ * `CONSIM_STATUS_INVALID_ARGUMENT` (k below 2, synthesis disabled: horizon 0).
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; `out_floats` NULL or valid for writing one
+ * `size_t`.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_learner_choice_work_floats(struct consim_learner_t *learner,
+                                                  size_t k,
+                                                  size_t *out_floats);
+
+/**
+ * Synthesises a best-of-k query of `k` trajectories (`2 ≤ k ≤ CONSIM_CHOICE_MAX_OPTIONS` =
+ * 8) on the learner's posterior, from the current state of `world` (its ego and NPC states
+ * are the start; thesis section 5.4 with k options, as `consim_query_synthesize_choice`),
+ * with the learner's synthesis settings and starts seeded by `seed`. The objective is the
+ * best-of-k information gain (nats, `0 ≤ I ≤ ln k`, written to `*out_value`) whatever the
+ * learner's `acquisition` (the only k-way objective; `CONSIM_ACQUISITION_RANDOM` is
+ * refused). Every option has `H = synthesis.horizon` steps.
+ *
+ * Writes the k options in the packed form `consim_learner_answer_choice` takes back (each of
+ * `H` steps, option c first at `c·H·4`, `c·H·2`, `c·H·5`): the post-step states
+ * `x_1..x_H` (`[x, y, θ, v]`, m, m, rad, m/s; all options start from the same state), the
+ * controls (`[δ, a]`, rad, m/s²), the per-step features φ_t (5 per step), and, if `npc` is
+ * not NULL and `npc_len` not 0, the NPC states after each step (`H·4`, shared by the options). Show them, then
+ * give the answer ("option c is best", or a ranking) to `consim_learner_answer_choice` with
+ * these arrays and `lengths` all `H`. The learner is not changed (no query is opened, an
+ * open pair query stays open), nor is `world`. Deterministic from the seeds; `k = 2` gives
+ * the trajectories of `consim_learner_next_query_synthesized` bit for bit when that pair's
+ * objective is the information gain of the whole ψ (acquisition information gain, method
+ * whole or every segment, or the selective method's whole-information pair).
+ *
+ * Memory: `work` of at least `CONSIM_LEARNER_CHOICE_WORK_FLOATS(k, H)` floats
+ * (`consim_learner_choice_work_floats`), the caller's, scratch after the call.
+ * Cost: `synthesis.evaluations` evaluations, each k rollouts of H steps and their adjoint
+ * passes.
+ *
+ * Errors (nothing is written, the learner is unchanged): `CONSIM_STATUS_NULL_POINTER`,
+ * `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE` (`learner` or `world`),
+ * `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_INVALID_ARGUMENT` (k below 2, synthesis disabled,
+ * `CONSIM_ACQUISITION_RANDOM`, a learner whose `model` is not `CONSIM_LEARNER_MODEL_SUMMING`
+ * (its answer could not go in), synthesis settings out of range for the world's car),
+ * `CONSIM_STATUS_CAPACITY_EXCEEDED` (k above 8), `CONSIM_STATUS_BUFFER_TOO_SMALL`
+ * (`work_len` below the workspace, `states_len` below `k·H·4`, `controls_len` below
+ * `k·H·2`, `phi_len` below `k·H·5`, `npc_len` below `H·4`),
+ * `CONSIM_STATUS_DIMENSION_MISMATCH` (posterior dim ≠ 5), `CONSIM_STATUS_NON_FINITE`
+ * (every start gave a non-finite value).
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; `world` NULL or the memory given to
+ * `consim_world_init`; `work`, `states`, `controls`, `phi` valid for writing `work_len`,
+ * `states_len`, `controls_len`, `phi_len` floats, `npc` NULL or for `npc_len`, `out_value`
+ * for one float; no buffer overlaps another, the learner or the world.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_learner_next_choice_synthesized(struct consim_learner_t *learner,
+                                                       struct consim_world_t *world,
+                                                       uint64_t seed,
+                                                       size_t k,
+                                                       float *work,
+                                                       size_t work_len,
+                                                       float *states,
+                                                       size_t states_len,
+                                                       float *controls,
+                                                       size_t controls_len,
+                                                       float *phi,
+                                                       size_t phi_len,
+                                                       float *npc,
+                                                       size_t npc_len,
+                                                       float *out_value);
 
 /**
  * Dot product `Σ a[i]·b[i]` of two arrays of `len` floats, with the core's fixed summation

@@ -279,7 +279,7 @@ unsafe fn split<'a>(
 ///
 /// # Safety
 /// `h` NULL or the memory given to `consim_learner_init`.
-unsafe fn with_learner<R>(
+pub(crate) unsafe fn with_learner<R>(
     h: *mut consim_learner_t,
     f: impl FnOnce(&mut Learner<'_, &mut LearnerState>) -> Result<R, consim_status_t>,
 ) -> Result<R, consim_status_t> {

@@ -29,6 +29,7 @@ pub mod features;
 pub mod handle;
 pub mod imitation;
 pub mod learner;
+pub mod learner_choice;
 pub mod math;
 pub mod policy;
 pub mod posterior;

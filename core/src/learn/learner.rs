@@ -4,7 +4,10 @@ use super::config::{LearnerConfig, Method, MAX_QUERY_SEGMENTS};
 use crate::features::TrajectoryView;
 use crate::math::copy_prefix;
 use crate::query::synthesis::SynthesisScratch;
-use crate::query::{self, PairBuffers, SynthesisWork};
+use crate::query::{
+    self, ChoiceBuffers, ChoiceSynthesisReport, ChoiceSynthesisScratch, ChoiceWork, PairBuffers,
+    SynthesisWork,
+};
 use crate::reward::evidence::EvidenceView;
 use crate::reward::fold::{accumulate_laplace, QuadraticPrior};
 use crate::reward::misspecified::{
@@ -15,6 +18,7 @@ use crate::reward::{
     MAX_PSI_NORM,
 };
 use crate::segment::{segment_pair, segment_psi, Segmentation};
+use crate::sim::vehicle::STATE_DIM;
 use crate::sim::World;
 use crate::{Error, Result};
 use core::ops::Range;
@@ -432,6 +436,14 @@ impl<'a> Learner<'a, OwnedState> {
     /// indices) plus the segmentation work ([`LearnerConfig::words_needed`]).
     pub const fn words_for(cfg: &LearnerConfig) -> usize {
         QUERY_WORDS + cfg.words_needed()
+    }
+
+    /// Floats of the caller workspace of [`Learner::next_choice_synthesized`] for `k`
+    /// options of `h` steps: the synthesis' [`ChoiceWork`] (`29·k·h + 4·h + 10·k`) and the
+    /// options' states `x_0..x_H` before only the post-step states are copied out
+    /// (`4·k·(h + 1)`), `33·k·h + 4·h + 14·k` in all.
+    pub const fn choice_work_floats(k: usize, h: usize) -> usize {
+        ChoiceWork::floats_needed(k, h) + k * (h + 1) * STATE_DIM
     }
 }
 
@@ -930,6 +942,103 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
         }
         self.st.lengths = [h as u32; 2];
         self.open_query(true, None)
+    }
+
+    /// Synthesises a best-of-K query of `k` trajectories (`2 ≤ k ≤ MAX_CHOICE`) on the
+    /// learner's posterior from the start of `world` (its current ego and NPC states;
+    /// thesis section 5.4 with `K` options, [`crate::query::synthesize_choice`]) with the
+    /// learner's synthesis settings and starts seeded by `seed`. The objective is the
+    /// best-of-K information gain (the only K-way objective, whatever
+    /// [`LearnerConfig::acquisition`]; volume removal and the joint information of segments
+    /// are pairwise); every option runs `synthesis.horizon` steps.
+    ///
+    /// The learner does not change: no query is opened (an open pair query stays open) and
+    /// no random stream is drawn. The `K` options are written to `out` in the form the
+    /// learner stores trajectories and [`Learner::answer_choice`] takes them back: option
+    /// `c`'s post-step states `x_1..x_H` at `states[c·H·4 ..]` (`K·H·4` floats; not the
+    /// `K·(H+1)·4` of [`crate::query::synthesize_choice`]: the shared start is the report's
+    /// `start`), its controls at `controls[c·H·2 ..]`, per-step features at
+    /// `phi[c·H·5 ..]`, and the NPC states after each step (`H·4`, or `npc` empty). The
+    /// answer ("option c is best", or a ranking) goes in through [`Learner::answer_choice`]
+    /// with these trajectories. `K = 2` gives the trajectories of
+    /// [`Learner::next_query_synthesized`] bit for bit when the learner's pair objective is
+    /// the information gain of the whole `ψ` ([`LearnerConfig::synthesis_objective`]).
+    ///
+    /// Memory: `work` of [`Learner::choice_work_floats`]`(k, H)` floats and the optimiser's
+    /// state `scratch` (about 18 KB), both the caller's; their content after the call is
+    /// scratch.
+    ///
+    /// # Errors
+    /// Checked before anything is written (`out` unchanged; the learner never changes):
+    /// [`Error::InvalidArgument`] for a grid [`LearnerConfig::model`] (its likelihood has no
+    /// K-way term, so [`Learner::answer_choice`] would refuse the answer), without synthesis
+    /// (`synthesis.horizon == 0`), with [`crate::query::Acquisition::Random`], or `k < 2`;
+    /// [`Error::CapacityExceeded`] for `k > MAX_CHOICE`; [`Error::BufferTooSmall`] for a
+    /// short `work` or buffer of `out`; [`Error::DimensionMismatch`] unless `d = 5`; as
+    /// [`crate::query::synthesize_choice`] (settings out of range for the world's car, every
+    /// start non-finite).
+    pub fn next_choice_synthesized(
+        &self,
+        world: &World,
+        seed: u64,
+        k: usize,
+        work: &mut [f32],
+        scratch: &mut ChoiceSynthesisScratch,
+        out: ChoiceBuffers<'_>,
+    ) -> Result<ChoiceSynthesisReport> {
+        let cfg = &self.st.cfg;
+        if self.grid.is_some() {
+            return Err(Error::InvalidArgument);
+        }
+        let mut sc = cfg.synthesis_for(seed)?;
+        sc.objective = query::Acquisition::InformationGain;
+        if k > MAX_CHOICE {
+            return Err(Error::CapacityExceeded);
+        }
+        if k < 2 {
+            return Err(Error::InvalidArgument);
+        }
+        let h = sc.horizon as usize;
+        let ChoiceBuffers {
+            states,
+            controls,
+            phi,
+            npc,
+        } = out;
+        let states = states
+            .get_mut(..k * h * STATE_DIM)
+            .ok_or(Error::BufferTooSmall)?;
+        let (full, rest) = work
+            .split_at_mut_checked(k * (h + 1) * STATE_DIM)
+            .ok_or(Error::BufferTooSmall)?;
+        let set = self.post.sample_set()?;
+        let bufs = ChoiceBuffers {
+            states: full,
+            controls,
+            phi,
+            npc,
+        };
+        let r = query::synthesize_choice(
+            world,
+            &set,
+            &sc,
+            k,
+            &mut ChoiceWork::new(rest),
+            bufs,
+            scratch,
+        )?;
+        // Option c's x_1..x_H, without the shared start x_0 (by index: no chunk iterator of
+        // variable size, whose length division is a panic path for the firmware's link).
+        let n = h * STATE_DIM;
+        for c in 0..k {
+            if let (Some(dst), Some(src)) = (
+                states.get_mut(c * n..(c + 1) * n),
+                full.get(c * (n + STATE_DIM) + STATE_DIM..(c + 1) * (n + STATE_DIM)),
+            ) {
+                copy_prefix(dst, src);
+            }
+        }
+        Ok(r)
     }
 
     /// Copies a validated pair into the trajectory buffers.
@@ -1881,6 +1990,176 @@ mod tests {
             Err(Error::DimensionMismatch)
         );
         assert_eq!((l.state().clone(), bits(&l)), before);
+    }
+
+    /// A summing learner of the ConSim features (d = 5) synthesising 40-step queries, a
+    /// prior posterior of 100 particles and a few answers.
+    fn synthesis_learner(method: Method) -> LearnerConfig {
+        let mut c = config(method);
+        c.posterior = PosteriorConfig::particles(5, 100, 64);
+        c.synthesis = crate::query::SynthesisConfig::for_vehicle(
+            &crate::scenario::Scenario::Overtaking.config().vehicle,
+        );
+        c.synthesis.horizon = 40;
+        c.synthesis.intervals = 4;
+        c.synthesis.evaluations = 40;
+        c
+    }
+
+    /// The outputs of one learner K-way synthesis: post-step states, controls, features, NPC.
+    fn choice_out(k: usize, h: usize) -> [Vec<f32>; 4] {
+        [
+            vec![7.0; k * h * 4],
+            vec![7.0; k * h * 2],
+            vec![7.0; k * h * 5],
+            vec![7.0; h * 4],
+        ]
+    }
+
+    fn choice_bufs(o: &mut [Vec<f32>; 4]) -> ChoiceBuffers<'_> {
+        let [s, c, p, n] = o;
+        ChoiceBuffers {
+            states: s,
+            controls: c,
+            phi: p,
+            npc: n,
+        }
+    }
+
+    #[test]
+    fn synthesised_k_way_queries_are_the_pair_at_two_and_answer_back() {
+        use crate::query::{synthesis::tests::world, ChoiceSynthesisScratch};
+        use crate::scenario::Scenario;
+        let c = synthesis_learner(Method::Whole);
+        let h = 40;
+        let w = world(Scenario::Overtaking);
+        let (mut m1, mut m2) = (mem(&c), mem(&c));
+        let mut pair = Learner::new(c, &mut m1.rows, &mut m1.words).unwrap();
+        let mut l = Learner::new(c, &mut m2.rows, &mut m2.words).unwrap();
+        let mut scratch = std::boxed::Box::new(ChoiceSynthesisScratch::BLANK);
+        let mut work = vec![0.0f32; Learner::choice_work_floats(crate::reward::MAX_CHOICE, h)];
+        // K = 2: the learner's pair synthesis (information gain of the whole ψ), bit for bit.
+        pair.next_query_synthesized(&w, 4).unwrap();
+        let before = bits(&l);
+        let mut o = choice_out(2, h);
+        let r = l
+            .next_choice_synthesized(&w, 4, 2, &mut work, &mut scratch, choice_bufs(&mut o))
+            .unwrap();
+        assert_eq!(bits(&l), before);
+        assert!(l.ask().is_none() && l.state().queries() == 0);
+        let b = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for t in 0..2 {
+            let p = pair.trajectory(t).unwrap();
+            assert_eq!(
+                b(&o[0][t * h * 4..(t + 1) * h * 4]),
+                b(p.states().as_flattened())
+            );
+            assert_eq!(b(&o[1][t * h * 2..(t + 1) * h * 2]), b(p.actions()));
+            assert_eq!(b(&o[2][t * h * 5..(t + 1) * h * 5]), b(p.phi()));
+        }
+        assert_eq!(b(&o[3]), b(pair.npc()));
+        let ig = pair.information().unwrap();
+        assert_eq!(r.value.to_bits(), ig.to_bits());
+        // K = 3 after two pairwise answers: the reported value is the best-of-3 information
+        // recomputed in f64 from the returned features and the posterior's particles.
+        for (a, seed) in [(Answer::PreferA, 5), (Answer::PreferB, 0)] {
+            let (ta, tb) = (pair.trajectory(0).unwrap(), pair.trajectory(1).unwrap());
+            let best = usize::from(a == Answer::PreferB);
+            l.answer_choice(&[ta, tb], &[best]).unwrap();
+            pair.answer(&[a]).unwrap();
+            if seed > 0 {
+                pair.next_query_synthesized(&w, seed).unwrap();
+            }
+        }
+        assert_eq!(bits(&l), bits(&pair));
+        let k = 3;
+        let mut o = choice_out(k, h);
+        let r = l
+            .next_choice_synthesized(&w, 6, k, &mut work, &mut scratch, choice_bufs(&mut o))
+            .unwrap();
+        let totals: Vec<[f64; 5]> = (0..k)
+            .map(|c| {
+                let mut t = [0.0f64; 5];
+                for s in 0..h {
+                    for (f, tf) in t.iter_mut().enumerate() {
+                        *tf += o[2][(c * h + s) * 5 + f] as f64;
+                    }
+                }
+                t
+            })
+            .collect();
+        let set = l.posterior().sample_set().unwrap();
+        let (mut pbar, mut cond, mut total) = ([0.0f64; 3], 0.0f64, 0.0f64);
+        for (wm, pi) in set.iter() {
+            let s: Vec<f64> = totals
+                .iter()
+                .map(|t| (0..5).map(|f| wm[f] as f64 * t[f]).sum::<f64>())
+                .collect();
+            let z: f64 = s.iter().map(|v| v.exp()).sum();
+            for (c, &sc) in s.iter().enumerate() {
+                let p = sc.exp() / z;
+                pbar[c] += pi as f64 * p;
+                cond -= pi as f64 * p * p.ln();
+            }
+            total += pi as f64;
+        }
+        let h_bar: f64 = pbar.iter().map(|&q| -(q / total) * (q / total).ln()).sum();
+        let want = h_bar - cond / total;
+        assert!((want - r.value as f64).abs() < 1e-4, "{want} {}", r.value);
+        assert!(r.value > 0.0);
+        // The options start where the world's ego is and follow the car's dynamics: step 0
+        // from the ego state with control 0 gives the first stored state.
+        let p = w.config().vehicle;
+        for c in 0..k {
+            let u = crate::sim::vehicle::Action::new(o[1][c * h * 2], o[1][c * h * 2 + 1]);
+            let x1 = crate::sim::vehicle::step(&p, w.ego(), &u);
+            assert_eq!(&o[0][c * h * 4..c * h * 4 + 4], &x1.to_array()[..]);
+        }
+        // The answer goes back in as a best-of-3 answer about the returned trajectories.
+        let views: Vec<TrajectoryView<'_>> = (0..k)
+            .map(|c| {
+                TrajectoryView::from_features(
+                    o[0][c * h * 4..(c + 1) * h * 4].as_chunks::<4>().0,
+                    &o[1][c * h * 2..(c + 1) * h * 2],
+                    &o[2][c * h * 5..(c + 1) * h * 5],
+                    5,
+                )
+                .unwrap()
+            })
+            .collect();
+        l.answer_choice(&views, &[1]).unwrap();
+        assert_eq!(l.answers(), 3);
+        // Bad input: nothing written, the learner unchanged.
+        let before = bits(&l);
+        let n = Learner::choice_work_floats(3, h);
+        for (k, len, short, err) in [
+            (1, n, 0, Error::InvalidArgument),
+            (9, n, 0, Error::CapacityExceeded),
+            (3, n - 1, 0, Error::BufferTooSmall),
+            (3, n, 1, Error::BufferTooSmall),
+        ] {
+            let mut o = choice_out(3, h);
+            o[0].truncate(3 * h * 4 - short);
+            let r = l.next_choice_synthesized(
+                &w,
+                6,
+                k,
+                &mut work[..len],
+                &mut scratch,
+                choice_bufs(&mut o),
+            );
+            assert_eq!(r.err(), Some(err), "K = {k}");
+            assert!(o.iter().all(|v| v.iter().all(|&x| x == 7.0)));
+        }
+        assert_eq!(bits(&l), before);
+        // Without synthesis, or with a random acquisition: refused.
+        let mut c0 = c;
+        c0.synthesis.horizon = 0;
+        let mut m3 = mem(&c0);
+        let l0 = Learner::new(c0, &mut m3.rows, &mut m3.words).unwrap();
+        let mut o = choice_out(3, h);
+        let r = l0.next_choice_synthesized(&w, 6, 3, &mut work, &mut scratch, choice_bufs(&mut o));
+        assert_eq!(r.err(), Some(Error::InvalidArgument));
     }
 
     #[test]

@@ -1,0 +1,175 @@
+//! The learner's synthesised K-way query (thesis section 5.4 with `K` options, issue 20):
+//! `consim_learner_next_choice_synthesized` synthesises `K` trajectories on the learner's
+//! posterior from a world's start state (the core's
+//! [`consim_core::learn::Learner::next_choice_synthesized`]); the answer goes back in through
+//! `consim_learner_answer_choice`. The optimiser's state (~18 KB) and the synthesis' records
+//! do not fit the learner's arena, so they live in a caller workspace of
+//! `CONSIM_LEARNER_CHOICE_WORK_FLOATS(k, horizon)` floats (`consim_learner_choice_work_floats`);
+//! the call needs less than 4 KB of stack.
+
+use crate::check::{optional_output, output, Out};
+use crate::learner::{consim_learner_t, with_learner};
+use crate::status::consim_status_t::{self, *};
+use crate::world::consim_world_t;
+use consim_core::learn::Learner;
+use consim_core::query::{ChoiceBuffers, ChoiceSynthesisScratch};
+use consim_core::reward::MAX_CHOICE;
+use consim_core::sim::World;
+use core::mem::{align_of, size_of};
+
+/// Floats at the start of the workspace of `consim_learner_next_choice_synthesized` that
+/// hold the optimiser's state; included in `CONSIM_LEARNER_CHOICE_WORK_FLOATS`.
+pub const CONSIM_LEARNER_CHOICE_SCRATCH_FLOATS: usize = 4700;
+const _: () = assert!(
+    size_of::<ChoiceSynthesisScratch>() <= CONSIM_LEARNER_CHOICE_SCRATCH_FLOATS * size_of::<f32>()
+        && align_of::<ChoiceSynthesisScratch>() <= align_of::<f32>()
+);
+
+/// Workspace floats for `k` options of `h` steps.
+const fn work_floats(k: usize, h: usize) -> usize {
+    CONSIM_LEARNER_CHOICE_SCRATCH_FLOATS + Learner::choice_work_floats(k, h)
+}
+
+/// Writes to `*out_floats` the workspace length `CONSIM_LEARNER_CHOICE_WORK_FLOATS(k, H)` =
+/// `CONSIM_LEARNER_CHOICE_SCRATCH_FLOATS + 33·k·H + 4·H + 14·k` floats that
+/// `consim_learner_next_choice_synthesized` needs for `k` options on `learner`, `H` being
+/// its `synthesis.horizon`.
+///
+/// Errors: `CONSIM_STATUS_NULL_POINTER`, `CONSIM_STATUS_MISALIGNED`,
+/// `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
+/// `CONSIM_STATUS_CAPACITY_EXCEEDED` (k above `CONSIM_CHOICE_MAX_OPTIONS` = 8),
+/// `CONSIM_STATUS_INVALID_ARGUMENT` (k below 2, synthesis disabled: horizon 0).
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; `out_floats` NULL or valid for writing one
+/// `size_t`.
+#[no_mangle]
+pub unsafe extern "C" fn consim_learner_choice_work_floats(
+    learner: *mut consim_learner_t,
+    k: usize,
+    out_floats: *mut usize,
+) -> consim_status_t {
+    // SAFETY: forwarded.
+    let out = tri!(unsafe { Out::new(out_floats) });
+    // SAFETY: forwarded.
+    let h = tri!(unsafe { with_learner(learner, |l| Ok(l.config().synthesis.horizon)) });
+    if k > MAX_CHOICE {
+        return CONSIM_STATUS_CAPACITY_EXCEEDED;
+    }
+    if k < 2 || h == 0 {
+        return CONSIM_STATUS_INVALID_ARGUMENT;
+    }
+    out.write(work_floats(k, h as usize));
+    CONSIM_STATUS_OK
+}
+
+/// Synthesises a best-of-k query of `k` trajectories (`2 ≤ k ≤ CONSIM_CHOICE_MAX_OPTIONS` =
+/// 8) on the learner's posterior, from the current state of `world` (its ego and NPC states
+/// are the start; thesis section 5.4 with k options, as `consim_query_synthesize_choice`),
+/// with the learner's synthesis settings and starts seeded by `seed`. The objective is the
+/// best-of-k information gain (nats, `0 ≤ I ≤ ln k`, written to `*out_value`) whatever the
+/// learner's `acquisition` (the only k-way objective; `CONSIM_ACQUISITION_RANDOM` is
+/// refused). Every option has `H = synthesis.horizon` steps.
+///
+/// Writes the k options in the packed form `consim_learner_answer_choice` takes back (each of
+/// `H` steps, option c first at `c·H·4`, `c·H·2`, `c·H·5`): the post-step states
+/// `x_1..x_H` (`[x, y, θ, v]`, m, m, rad, m/s; all options start from the same state), the
+/// controls (`[δ, a]`, rad, m/s²), the per-step features φ_t (5 per step), and, if `npc` is
+/// not NULL and `npc_len` not 0, the NPC states after each step (`H·4`, shared by the options). Show them, then
+/// give the answer ("option c is best", or a ranking) to `consim_learner_answer_choice` with
+/// these arrays and `lengths` all `H`. The learner is not changed (no query is opened, an
+/// open pair query stays open), nor is `world`. Deterministic from the seeds; `k = 2` gives
+/// the trajectories of `consim_learner_next_query_synthesized` bit for bit when that pair's
+/// objective is the information gain of the whole ψ (acquisition information gain, method
+/// whole or every segment, or the selective method's whole-information pair).
+///
+/// Memory: `work` of at least `CONSIM_LEARNER_CHOICE_WORK_FLOATS(k, H)` floats
+/// (`consim_learner_choice_work_floats`), the caller's, scratch after the call.
+/// Cost: `synthesis.evaluations` evaluations, each k rollouts of H steps and their adjoint
+/// passes.
+///
+/// Errors (nothing is written, the learner is unchanged): `CONSIM_STATUS_NULL_POINTER`,
+/// `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE` (`learner` or `world`),
+/// `CONSIM_STATUS_CORRUPT`, `CONSIM_STATUS_INVALID_ARGUMENT` (k below 2, synthesis disabled,
+/// `CONSIM_ACQUISITION_RANDOM`, a learner whose `model` is not `CONSIM_LEARNER_MODEL_SUMMING`
+/// (its answer could not go in), synthesis settings out of range for the world's car),
+/// `CONSIM_STATUS_CAPACITY_EXCEEDED` (k above 8), `CONSIM_STATUS_BUFFER_TOO_SMALL`
+/// (`work_len` below the workspace, `states_len` below `k·H·4`, `controls_len` below
+/// `k·H·2`, `phi_len` below `k·H·5`, `npc_len` below `H·4`),
+/// `CONSIM_STATUS_DIMENSION_MISMATCH` (posterior dim ≠ 5), `CONSIM_STATUS_NON_FINITE`
+/// (every start gave a non-finite value).
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; `world` NULL or the memory given to
+/// `consim_world_init`; `work`, `states`, `controls`, `phi` valid for writing `work_len`,
+/// `states_len`, `controls_len`, `phi_len` floats, `npc` NULL or for `npc_len`, `out_value`
+/// for one float; no buffer overlaps another, the learner or the world.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn consim_learner_next_choice_synthesized(
+    learner: *mut consim_learner_t,
+    world: *mut consim_world_t,
+    seed: u64,
+    k: usize,
+    work: *mut f32,
+    work_len: usize,
+    states: *mut f32,
+    states_len: usize,
+    controls: *mut f32,
+    controls_len: usize,
+    phi: *mut f32,
+    phi_len: usize,
+    npc: *mut f32,
+    npc_len: usize,
+    out_value: *mut f32,
+) -> consim_status_t {
+    // SAFETY: forwarded (the caller's promises of the # Safety section).
+    let work = tri!(unsafe { output(work, work_len) });
+    // SAFETY: forwarded.
+    let states = tri!(unsafe { output(states, states_len) });
+    // SAFETY: forwarded.
+    let controls = tri!(unsafe { output(controls, controls_len) });
+    // SAFETY: forwarded.
+    let phi = tri!(unsafe { output(phi, phi_len) });
+    // SAFETY: forwarded.
+    let npc = tri!(unsafe { optional_output(npc, npc_len) });
+    // SAFETY: forwarded.
+    let value_out = tri!(unsafe { Out::new(out_value) });
+    // SAFETY: forwarded.
+    let w: &World = tri!(unsafe { crate::handle::get::<World, _>(world) });
+    // The optimiser's state at the start of the workspace, the synthesis' floats after it.
+    let Some((scratch, rest)) = work.split_at_mut_checked(CONSIM_LEARNER_CHOICE_SCRATCH_FLOATS)
+    else {
+        return CONSIM_STATUS_BUFFER_TOO_SMALL;
+    };
+    let opt = scratch.as_mut_ptr().cast::<ChoiceSynthesisScratch>();
+    // SAFETY: `opt` points to CONSIM_LEARNER_CHOICE_SCRATCH_FLOATS writable floats borrowed
+    // exclusively for this call (≥ size_of::<ChoiceSynthesisScratch>() bytes, f32 alignment ≥
+    // its alignment: both checked at compile time); a whole valid value (the all-zero blank)
+    // is written before the reference is made, and the floats are not used as floats again
+    // in this call.
+    let opt = unsafe {
+        opt.write(ChoiceSynthesisScratch::BLANK);
+        &mut *opt
+    };
+    let npc_out: &mut [f32] = match npc {
+        Some(n) => n,
+        None => &mut [],
+    };
+    // SAFETY: forwarded.
+    let value = tri!(unsafe {
+        with_learner(learner, |l| {
+            let bufs = ChoiceBuffers {
+                states,
+                controls,
+                phi,
+                npc: npc_out,
+            };
+            l.next_choice_synthesized(w, seed, k, rest, opt, bufs)
+                .map(|r| r.value)
+                .map_err(consim_status_t::from)
+        })
+    });
+    value_out.write(value);
+    CONSIM_STATUS_OK
+}
