@@ -124,6 +124,9 @@ static float g_syn_phi[2][SYN_H * 5];
 static float g_ch_states[CH_K * (SYN_H + 1) * 4];
 static float g_ch_controls[CH_K * SYN_H * 2];
 static float g_ch_phi[CH_K * SYN_H * 5];
+/* The workspace of the learner's best-of-CH_K synthesis (not overlaid: the learner lives in
+ * the shared memory while it runs). */
+static float g_learner_choice_work[CONSIM_LEARNER_CHOICE_WORK_FLOATS(CH_K, SYN_H)];
 #endif
 /* KW_K options of KW_T steps for the learner's K-way calls, packed as for
  * consim_learner_answer_choice (distinct feature totals; built in setup). */
@@ -428,6 +431,21 @@ static void learner_synthesized(void)
     expect_ok(consim_learner_next_query_synthesized(g_learner, g_world, 5), "learner synthesis");
 }
 
+#if defined(__ARM_FP)
+/* The learner's best-of-CH_K synthesis (consim_learner_next_choice_synthesized), its
+ * options in the packed post-step form, no NPC. */
+static void learner_choice_synthesized(void)
+{
+    float value = 0.0f;
+    expect_ok(consim_learner_next_choice_synthesized(
+                  g_learner, g_world, 6, CH_K, g_learner_choice_work,
+                  sizeof g_learner_choice_work / sizeof g_learner_choice_work[0], g_ch_states,
+                  CH_K * SYN_H * 4, g_ch_controls, CH_K * SYN_H * 2, g_ch_phi, CH_K * SYN_H * 5,
+                  NULL, 0, &value),
+              "learner choice synthesis");
+}
+#endif
+
 /* The two best of KW_K options: 7 + 6 evidence rows, the most that the learner's CAPACITY
  * rows hold (a full ranking would be 28). */
 #define KW_ORDER 2
@@ -510,6 +528,10 @@ static const struct {
     /* Last (with the K-way calls on the same learner): its memory overlays the synthesis
      * workspace, the model and the rollout. */
     {"learner_synthesized", learner_prepare, learner_synthesized},
+#if defined(__ARM_FP)
+    /* M4F only, as synthesis_choice (the same K-way search). */
+    {"learner_choice_synthesized", NULL, learner_choice_synthesized},
+#endif
     {"learner_answer_choice", k_way_prepare, learner_answer_choice},
     {"learner_demonstrate", NULL, learner_demonstrate},
 };

@@ -30,6 +30,28 @@ const fn work_floats(k: usize, h: usize) -> usize {
     CONSIM_LEARNER_CHOICE_SCRATCH_FLOATS + Learner::choice_work_floats(k, h)
 }
 
+/// The optimiser's state laid over the start of a workspace (caller memory borrowed for
+/// the call), and the floats after it; `CONSIM_STATUS_BUFFER_TOO_SMALL` if `work` holds
+/// fewer than [`CONSIM_LEARNER_CHOICE_SCRATCH_FLOATS`].
+fn optimiser_in(
+    work: &mut [f32],
+) -> Result<(&mut ChoiceSynthesisScratch, &mut [f32]), consim_status_t> {
+    let (scratch, rest) = work
+        .split_at_mut_checked(CONSIM_LEARNER_CHOICE_SCRATCH_FLOATS)
+        .ok_or(CONSIM_STATUS_BUFFER_TOO_SMALL)?;
+    let p = scratch.as_mut_ptr().cast::<ChoiceSynthesisScratch>();
+    // SAFETY: `p` points to CONSIM_LEARNER_CHOICE_SCRATCH_FLOATS writable floats borrowed
+    // exclusively for the returned lifetime (≥ size_of::<ChoiceSynthesisScratch>() bytes,
+    // f32 alignment ≥ its alignment: both checked at compile time); a whole valid value (the
+    // all-zero blank) is written before the reference is made, and the floats are not used
+    // as floats while it lives (the borrow of `scratch`).
+    let opt = unsafe {
+        p.write(ChoiceSynthesisScratch::BLANK);
+        &mut *p
+    };
+    Ok((opt, rest))
+}
+
 /// Writes to `*out_floats` the workspace length `CONSIM_LEARNER_CHOICE_WORK_FLOATS(k, H)` =
 /// `CONSIM_LEARNER_CHOICE_SCRATCH_FLOATS + 33·k·H + 4·H + 14·k` floats that
 /// `consim_learner_next_choice_synthesized` needs for `k` options on `learner`, `H` being
@@ -137,21 +159,6 @@ pub unsafe extern "C" fn consim_learner_next_choice_synthesized(
     let value_out = tri!(unsafe { Out::new(out_value) });
     // SAFETY: forwarded.
     let w: &World = tri!(unsafe { crate::handle::get::<World, _>(world) });
-    // The optimiser's state at the start of the workspace, the synthesis' floats after it.
-    let Some((scratch, rest)) = work.split_at_mut_checked(CONSIM_LEARNER_CHOICE_SCRATCH_FLOATS)
-    else {
-        return CONSIM_STATUS_BUFFER_TOO_SMALL;
-    };
-    let opt = scratch.as_mut_ptr().cast::<ChoiceSynthesisScratch>();
-    // SAFETY: `opt` points to CONSIM_LEARNER_CHOICE_SCRATCH_FLOATS writable floats borrowed
-    // exclusively for this call (≥ size_of::<ChoiceSynthesisScratch>() bytes, f32 alignment ≥
-    // its alignment: both checked at compile time); a whole valid value (the all-zero blank)
-    // is written before the reference is made, and the floats are not used as floats again
-    // in this call.
-    let opt = unsafe {
-        opt.write(ChoiceSynthesisScratch::BLANK);
-        &mut *opt
-    };
     let npc_out: &mut [f32] = match npc {
         Some(n) => n,
         None => &mut [],
@@ -159,6 +166,13 @@ pub unsafe extern "C" fn consim_learner_next_choice_synthesized(
     // SAFETY: forwarded.
     let value = tri!(unsafe {
         with_learner(learner, |l| {
+            if k > MAX_CHOICE {
+                return Err(CONSIM_STATUS_CAPACITY_EXCEEDED);
+            }
+            if k < 2 || l.config().synthesis.horizon == 0 {
+                return Err(CONSIM_STATUS_INVALID_ARGUMENT);
+            }
+            let (opt, rest) = optimiser_in(work)?;
             let bufs = ChoiceBuffers {
                 states,
                 controls,

@@ -28,25 +28,6 @@ fn permutations(k: usize) -> Vec<Vec<usize>> {
     out
 }
 
-/// Plackett–Luce log-probability of the ranked prefix `order` of options with scores `s`.
-fn pl64(s: &[f64], order: &[usize]) -> f64 {
-    let mut left: Vec<usize> = (0..s.len()).collect();
-    let mut lp = 0.0;
-    for &c in order.iter().take(s.len() - 1) {
-        let z: f64 = left.iter().map(|&j| s[j].exp()).sum();
-        lp += s[c] - z.ln();
-        left.retain(|&j| j != c);
-    }
-    lp
-}
-
-fn scores(w: &[f64], feats: &[f32], d: usize, beta: f64) -> Vec<f64> {
-    feats
-        .chunks(d)
-        .map(|f| beta * w.iter().zip(f).map(|(a, &b)| a * b as f64).sum::<f64>())
-        .collect()
-}
-
 /// Brute-force information gain: every sample, every answer, in f64.
 fn info64(s: &[f32], wt: &[f32], d: usize, feats: &[f32], kind: ChoiceKind, beta: f64) -> f64 {
     let k = feats.len() / d;
@@ -123,75 +104,6 @@ fn k_way_information_equals_brute_force_enumeration() {
             }
         }
     }
-}
-
-/// Exact grid posterior of K-way evidence (strict PL likelihood), `n` cells per axis.
-fn grid(d: usize, n: usize, ev: &[(Vec<f32>, Vec<usize>, f64)]) -> (Vec<f64>, Vec<f64>) {
-    let h = 2.0 / n as f64;
-    let mut pts = Vec::new();
-    let mut logp = Vec::new();
-    let mut idx = vec![0usize; d];
-    for _ in 0..n.pow(d as u32) {
-        let w: Vec<f64> = idx.iter().map(|&i| -1.0 + h * (i as f64 + 0.5)).collect();
-        if w.iter().map(|x| x * x).sum::<f64>() <= 1.0 {
-            logp.push(
-                ev.iter()
-                    .map(|(f, o, beta)| pl64(&scores(&w, f, d, *beta), o))
-                    .sum::<f64>(),
-            );
-            pts.extend(w);
-        }
-        for k in 0..d {
-            idx[k] += 1;
-            if idx[k] < n {
-                break;
-            }
-            idx[k] = 0;
-        }
-    }
-    let mx = logp.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-    let mut p: Vec<f64> = logp.iter().map(|l| (l - mx).exp()).collect();
-    let t: f64 = p.iter().sum();
-    p.iter_mut().for_each(|v| *v /= t);
-    (pts, p)
-}
-
-/// K-way evidence answered by a Plackett–Luce user with hidden `w_true` (β = 1).
-fn k_way_evidence(
-    w_true: &[f32],
-    k: usize,
-    n: usize,
-    ranked: bool,
-    beta: f64,
-    seed: u64,
-) -> Vec<(Vec<f32>, Vec<usize>, f64)> {
-    let d = w_true.len();
-    let mut r = Rng::stream(seed, StreamId(63));
-    let wt: Vec<f64> = w_true.iter().map(|&v| v as f64).collect();
-    (0..n)
-        .map(|_| {
-            let f: Vec<f32> = (0..k * d).map(|_| r.uniform_in(-2.0, 2.0)).collect();
-            let sc = scores(&wt, &f, d, beta);
-            let mut left: Vec<usize> = (0..k).collect();
-            let mut order = Vec::new();
-            let stages = if ranked { k - 1 } else { 1 };
-            for _ in 0..stages {
-                let z: f64 = left.iter().map(|&j| sc[j].exp()).sum();
-                let mut u = r.uniform() as f64 * z;
-                let mut c = left[left.len() - 1];
-                for &j in &left {
-                    u -= sc[j].exp();
-                    if u <= 0.0 {
-                        c = j;
-                        break;
-                    }
-                }
-                order.push(c);
-                left.retain(|&j| j != c);
-            }
-            (f, order, beta)
-        })
-        .collect()
 }
 
 /// What the grid check feeds the posterior: 3-way best-of / ranking answers, or

@@ -670,6 +670,24 @@ fn table() -> Vec<Row> {
         "consim_query_synthesize_choice", "NULL workspace" => CONSIM_STATUS_NULL_POINTER:
             |f| synthesize_choice(f, f.post, 3, 15, 0, |_| {});
 
+        "consim_learner_next_choice_synthesized", "capacity (k = 9)" => CONSIM_STATUS_CAPACITY_EXCEEDED:
+            |f| learner_choice(f, f.learner, f.world, 9, 2000);
+        "consim_learner_next_choice_synthesized", "argument out of range (k = 1)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| learner_choice(f, f.learner, f.world, 1, 2000);
+        "consim_learner_next_choice_synthesized", "synthesis disabled (horizon 0)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| learner_choice(f, f.learner, f.world, 3, 2000);
+        "consim_learner_next_choice_synthesized", "NULL world" => CONSIM_STATUS_NULL_POINTER:
+            |f| learner_choice(f, f.learner, null_mut(), 3, 2000);
+        "consim_learner_next_choice_synthesized", "NULL workspace" => CONSIM_STATUS_NULL_POINTER:
+            |f| learner_choice(f, f.learner, f.world, 3, 0);
+        "consim_learner_next_choice_synthesized", "wrong handle type (learner)" => CONSIM_STATUS_INVALID_HANDLE:
+            |f| learner_choice(f, f.post.cast(), f.world, 3, 2000);
+        "consim_learner_next_choice_synthesized", "wrong handle type (world)" => CONSIM_STATUS_INVALID_HANDLE:
+            |f| learner_choice(f, f.learner, f.post.cast(), 3, 2000);
+        "consim_learner_choice_work_floats", "synthesis disabled (horizon 0)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| { let o = f.out_usize.as_mut_ptr(); consim::learner_choice::consim_learner_choice_work_floats(f.learner, 3, o) };
+        "consim_learner_choice_work_floats", "NULL output" => CONSIM_STATUS_NULL_POINTER:
+            |f| consim::learner_choice::consim_learner_choice_work_floats(f.learner, 3, null_mut());
         "consim_learner_footprint", "unknown enum (model)" => CONSIM_STATUS_UNKNOWN_ENUM:
             |f| learner_footprint(f, |c| c.model = 4);
         "consim_learner_footprint", "grid model with about-equal answers (delta 0.5)" => CONSIM_STATUS_INVALID_ARGUMENT:
@@ -838,6 +856,49 @@ unsafe fn synthesize_choice(
             o.add(1050),
             totals_len,
             o.add(1100),
+        )
+    }
+}
+
+/// `consim_learner_next_choice_synthesized` on `learner` and `world` with `k` options, a
+/// workspace of `work_len` floats (0: NULL) at the end of the output buffer and outputs for
+/// `k ≤ 9` options of 10 steps below it (the fixture's learner has synthesis disabled, so a
+/// row's status comes from the checks).
+///
+/// # Safety
+/// `f`'s buffers are live; `learner` and `world` handles of the fixture (or NULL).
+unsafe fn learner_choice(
+    f: &mut Fx,
+    learner: *mut consim_learner_t,
+    world: *mut consim_world_t,
+    k: usize,
+    work_len: usize,
+) -> consim_status_t {
+    let o = f.out.as_mut_ptr();
+    // SAFETY: disjoint ranges of the 4096-float output buffer (the workspace at its end, at
+    // most 2000 floats; the outputs below 1300).
+    unsafe {
+        let work = if work_len == 0 {
+            null_mut()
+        } else {
+            o.add(4096 - work_len)
+        };
+        consim::learner_choice::consim_learner_next_choice_synthesized(
+            learner,
+            world,
+            1,
+            k,
+            work,
+            work_len,
+            o,
+            k * 40,
+            o.add(400),
+            k * 20,
+            o.add(600),
+            k * 50,
+            o.add(1100),
+            40,
+            o.add(1200),
         )
     }
 }

@@ -990,14 +990,14 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
         if self.grid.is_some() {
             return Err(Error::InvalidArgument);
         }
-        let mut sc = cfg.synthesis_for(seed)?;
-        sc.objective = query::Acquisition::InformationGain;
         if k > MAX_CHOICE {
             return Err(Error::CapacityExceeded);
         }
         if k < 2 {
             return Err(Error::InvalidArgument);
         }
+        let mut sc = cfg.synthesis_for(seed)?;
+        sc.objective = query::Acquisition::InformationGain;
         let h = sc.horizon as usize;
         let ChoiceBuffers {
             states,

@@ -1,0 +1,122 @@
+//! Drives `consim_learner_next_choice_synthesized` (a K-way query synthesised on the learner's
+//! posterior) with arbitrary option counts, seeds, workspace and buffer lengths (short by a
+//! few floats or not), a NULL or short NPC buffer, mid-episode worlds, and feeds successful
+//! queries back through `consim_learner_answer_choice` with arbitrary orders. A synthesis
+//! must never change the learner's memory (on success or failure) and must write nothing on
+//! failure; a success gives finite outputs, an information in `[0, ln k]`, and trajectories
+//! that the learner takes back as a best-of-k or ranking answer (or refuses with a status,
+//! the learner then unchanged).
+#![no_main]
+
+use consim::learner::*;
+use consim::learner_choice::*;
+use consim::status::consim_status_t::*;
+use consim::world::*;
+use libfuzzer_sys::fuzz_target;
+
+#[path = "common/learner.rs"]
+mod common;
+
+/// Steps of every synthesised option (small: one call is `evaluations` rollouts of K
+/// options).
+const H: usize = 8;
+
+fuzz_target!(|data: &[u8]| {
+    let mut bytes = data.iter().copied();
+    let mut next = || bytes.next().unwrap_or(0);
+    let mut mem = vec![0u64; 16384];
+    let h = common::learner(&mut mem, u32::from(next() % 3), |c| {
+        c.synthesis.horizon = H as u32;
+        c.synthesis.intervals = 2;
+        c.synthesis.starts = 2;
+        c.synthesis.evaluations = 6;
+        c.max_steps = 16;
+        c.segmentation.min_length = 1;
+    });
+    let mut wc = std::mem::MaybeUninit::<consim_world_config_t>::zeroed();
+    // SAFETY: an all-zero world config is the default one (fields documented so).
+    let mut wc = unsafe { wc.assume_init() };
+    wc.scenario = u32::from(next() % 5);
+    let mut wmem = vec![0u64; 1024];
+    let mut w = std::ptr::null_mut();
+    // SAFETY: aligned memory of the stated size.
+    let s = unsafe { consim_world_init(wmem.as_mut_ptr().cast(), wmem.len() * 8, &wc, 1, &mut w) };
+    assert_eq!(s, CONSIM_STATUS_OK);
+    // SAFETY: a live world.
+    unsafe { assert_eq!(consim_world_reset(w, u64::from(next())), CONSIM_STATUS_OK) };
+    let mut work = vec![0.0f32; CONSIM_LEARNER_CHOICE_SCRATCH_FLOATS + 40 * 8 * (H + 1) + 200];
+    for _ in 0..3 {
+        let k = usize::from(next() % 10);
+        let seed = u64::from(next());
+        let short = |b: u8| usize::from(b % 4 == 0) * usize::from(b / 4 % 3);
+        let kk = k.max(1);
+        let (sw, ss, sc, sp) = (short(next()), short(next()), short(next()), short(next()));
+        let npc_mode = next() % 3;
+        let work_len = (CONSIM_LEARNER_CHOICE_SCRATCH_FLOATS + 33 * kk * H + 4 * H + 14 * kk)
+            .saturating_sub(sw)
+            .min(work.len());
+        let mut states = vec![7.0f32; (kk * H * 4).saturating_sub(ss)];
+        let mut controls = vec![7.0f32; (kk * H * 2).saturating_sub(sc)];
+        let mut phi = vec![7.0f32; (kk * H * 5).saturating_sub(sp)];
+        let mut npc = vec![7.0f32; if npc_mode == 2 { H * 4 - 1 } else { H * 4 }];
+        let npc_ptr = if npc_mode == 0 { std::ptr::null_mut() } else { npc.as_mut_ptr() };
+        let mut value = 7.0f32;
+        let before = mem.clone();
+        // SAFETY: a live learner and world, arrays of the stated lengths.
+        let s = unsafe {
+            consim_learner_next_choice_synthesized(
+                h,
+                w,
+                seed,
+                k,
+                work.as_mut_ptr(),
+                work_len,
+                states.as_mut_ptr(),
+                states.len(),
+                controls.as_mut_ptr(),
+                controls.len(),
+                phi.as_mut_ptr(),
+                phi.len(),
+                npc_ptr,
+                npc.len(),
+                &mut value,
+            )
+        };
+        assert_eq!(mem, before, "a K-way synthesis changed the learner");
+        let untouched = |v: &[f32]| v.iter().all(|&x| x == 7.0);
+        if s != CONSIM_STATUS_OK {
+            assert!(value == 7.0 && untouched(&states) && untouched(&controls));
+            assert!(untouched(&phi) && untouched(&npc), "written on {s:?}");
+            continue;
+        }
+        assert!(value >= 0.0 && value <= (k as f32).ln() + 1e-5, "{value}");
+        for v in [&states, &controls, &phi] {
+            assert!(v.iter().all(|x| x.is_finite()));
+        }
+        // The answer back: an arbitrary order over the k options.
+        let order: Vec<u32> = (0..usize::from(next() % 4).max(1))
+            .map(|_| u32::from(next()) % k as u32)
+            .collect();
+        let lengths = vec![H as u32; k];
+        let before = mem.clone();
+        // SAFETY: live learner, arrays of the stated lengths.
+        let a = unsafe {
+            consim_learner_answer_choice(
+                h,
+                states.as_ptr(),
+                states.len(),
+                controls.as_ptr(),
+                controls.len(),
+                phi.as_ptr(),
+                phi.len(),
+                lengths.as_ptr(),
+                k,
+                order.as_ptr(),
+                order.len(),
+            )
+        };
+        if a != CONSIM_STATUS_OK {
+            assert_eq!(mem, before, "a failed answer changed the learner");
+        }
+    }
+});
