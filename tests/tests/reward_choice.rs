@@ -12,47 +12,6 @@ use consim_core::rng::{Rng, StreamId};
 use consim_core::Error;
 use reward_common::*;
 
-/// All orders of `0..k` (f64 oracle side).
-fn permutations(k: usize) -> Vec<Vec<usize>> {
-    if k == 0 {
-        return vec![vec![]];
-    }
-    let mut out = Vec::new();
-    for p in permutations(k - 1) {
-        for i in 0..=p.len() {
-            let mut q = p.clone();
-            q.insert(i, k - 1);
-            out.push(q);
-        }
-    }
-    out
-}
-
-/// Brute-force information gain: every sample, every answer, in f64.
-fn info64(s: &[f32], wt: &[f32], d: usize, feats: &[f32], kind: ChoiceKind, beta: f64) -> f64 {
-    let k = feats.len() / d;
-    let answers: Vec<Vec<usize>> = match kind {
-        ChoiceKind::BestOf => (0..k).map(|c| vec![c]).collect(),
-        ChoiceKind::Ranking => permutations(k),
-    };
-    let total: f64 = wt.iter().map(|&v| v as f64).sum();
-    let mut pbar = vec![0.0; answers.len()];
-    let mut cond = 0.0;
-    for (w, &p) in s.chunks(d).zip(wt) {
-        let w: Vec<f64> = w.iter().map(|&v| v as f64).collect();
-        let sc = scores(&w, feats, d, beta);
-        for (a, o) in answers.iter().enumerate() {
-            let q = pl64(&sc, o).exp();
-            pbar[a] += p as f64 / total * q;
-            if q > 0.0 {
-                cond -= p as f64 / total * q * q.ln();
-            }
-        }
-    }
-    let h: f64 = pbar.iter().filter(|&&q| q > 0.0).map(|q| -q * q.ln()).sum();
-    h - cond
-}
-
 /// A random cloud of `m` samples in the unit ball with random weights.
 fn cloud(m: usize, d: usize, seed: u64) -> (Vec<f32>, Vec<f32>) {
     let mut r = Rng::stream(seed, StreamId(61));

@@ -66,6 +66,34 @@ pub struct Question<'q> {
     pub psi: &'q [f32],
 }
 
+/// The segment a segmented K-way question asks about ([`Learner::choice_segment`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ChoiceSegment {
+    /// Number of common segments of the options.
+    pub segments: usize,
+    /// The asked segment (index into the segment ends).
+    pub chosen: usize,
+    /// Its steps `[start, end)` (of every option).
+    pub steps: Range<usize>,
+    /// Its best-of-K information (nats).
+    pub information: f32,
+}
+
+/// Whether the `K = rows.len()/d` rows of `rows` differ pairwise (a best-of-K answer about
+/// them has no zero difference, [`crate::reward::Choice::new`]).
+fn distinct(rows: &[f32], d: usize) -> bool {
+    let d = d.max(1);
+    let k = rows.len() / d;
+    (0..k).all(|i| {
+        (i + 1..k).all(
+            |j| match (rows.get(i * d..(i + 1) * d), rows.get(j * d..(j + 1) * d)) {
+                (Some(a), Some(b)) => a != b,
+                _ => false,
+            },
+        )
+    })
+}
+
 /// The scalar state of a [`Learner`] besides the arena: configuration, the posterior's
 /// state and the open query's bookkeeping. `Clone`, so the C layer keeps it in its handle
 /// slot and re-attaches the arena on every call ([`Learner::attach`]).
@@ -1039,6 +1067,101 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
             }
         }
         Ok(r)
+    }
+
+    /// The segmented K-way question (issue 20; thesis section 5.10's selective method with
+    /// `K` options): the `k = options.len()` options (`2 ≤ k ≤ MAX_CHOICE`, caller
+    /// trajectories of equal length `n` with per-step features, e.g. those of
+    /// [`Learner::next_choice_synthesized`]) are cut at common steps by the learner's
+    /// segmentation ([`crate::segment::segment_options`]: for `k = 2` the pair's
+    /// [`crate::segment::segment_pair`], for `k > 2` the common refinement of the pairs
+    /// `(0, c)`), segments where two options have equal totals are dropped (nothing could be
+    /// learnt from them, as `ψ_k = 0` for a pair), and the kept segment of largest best-of-K
+    /// information ([`crate::query::segment_choice_information`], first on ties) is the one
+    /// to ask about. Writes the segment ends to `ends` and returns the chosen segment. The
+    /// answer goes in through [`Learner::answer_choice`] with each option's steps of that
+    /// segment. For `k = 2` the ends, the chosen segment and its information are those of
+    /// [`Learner::next_query_from_pair`] on the same pair with the selective method, bit for
+    /// bit. The learner does not change.
+    ///
+    /// Asking every kept segment (method every segment, eq. 5.12) is not offered for
+    /// `k > 2`: a best-of-K answer per segment can be given segment by segment through
+    /// [`Learner::answer_choice`] (one update each, not one multiple-evidence update).
+    ///
+    /// `work`: [`crate::segment::work_len`]`(n, min_length)` words of scratch.
+    ///
+    /// # Errors
+    /// Checked before anything is written: as [`Learner::answer_choice`] for every option
+    /// (and [`Error::InvalidArgument`] for a grid [`LearnerConfig::model`]);
+    /// [`Error::InvalidArgument`] for `k < 2`; [`Error::CapacityExceeded`] for
+    /// `k > MAX_CHOICE`; [`Error::DimensionMismatch`] for options of different lengths;
+    /// [`Error::BufferTooSmall`] if `ends` is shorter than the number of segments; as
+    /// [`crate::segment::segment_options`]; [`Error::Empty`] if every segment has two options
+    /// with equal totals.
+    pub fn choice_segment(
+        &self,
+        options: &[TrajectoryView<'_>],
+        work: &mut [u32],
+        ends: &mut [u32],
+    ) -> Result<ChoiceSegment> {
+        let cfg = &self.st.cfg;
+        let (d, k) = (cfg.dim(), options.len());
+        if self.grid.is_some() {
+            return Err(Error::InvalidArgument);
+        }
+        let mut f = [0.0f32; MAX_CHOICE * MAX_DIM];
+        self.option_totals(options, &mut f)?;
+        if k < 2 {
+            return Err(Error::InvalidArgument);
+        }
+        let n = options.first().map_or(0, |t| t.len());
+        if options.iter().any(|t| t.len() != n) {
+            return Err(Error::DimensionMismatch);
+        }
+        let seg: Segmentation<MAX_QUERY_SEGMENTS> = crate::segment::segment_options(
+            k,
+            |c| {
+                options
+                    .get(c)
+                    .map(|t| t.states())
+                    .ok_or(Error::InvalidArgument)
+            },
+            cfg.dt,
+            &cfg.segmentation,
+            work,
+        )?;
+        let out = ends.get_mut(..seg.len()).ok_or(Error::BufferTooSmall)?;
+        let set = self.post.sample_set()?;
+        let mut best: Option<ChoiceSegment> = None;
+        for (s, steps) in seg.iter().enumerate() {
+            // The options' totals over the segment's steps (the order of the pair's ψ_k).
+            let rows = f.get_mut(..k * d).ok_or(Error::CapacityExceeded)?;
+            for (c, t) in options.iter().enumerate() {
+                let phi = t
+                    .phi()
+                    .get(steps.start * d..steps.end * d)
+                    .ok_or(Error::DimensionMismatch)?;
+                let row = rows
+                    .get_mut(c * d..(c + 1) * d)
+                    .ok_or(Error::CapacityExceeded)?;
+                crate::segment::segment_features(&[steps.len() as u32], phi, d, row)?;
+            }
+            if !distinct(rows, d) {
+                continue;
+            }
+            let v = query::segment_choice_information(&set, rows)?;
+            if best.as_ref().is_none_or(|b| v > b.information) {
+                best = Some(ChoiceSegment {
+                    segments: seg.len(),
+                    chosen: s,
+                    steps,
+                    information: v,
+                });
+            }
+        }
+        let best = best.ok_or(Error::Empty)?;
+        copy_prefix(out, seg.ends());
+        Ok(best)
     }
 
     /// Copies a validated pair into the trajectory buffers.
@@ -2160,6 +2283,86 @@ mod tests {
         let mut o = choice_out(3, h);
         let r = l0.next_choice_synthesized(&w, 6, 3, &mut work, &mut scratch, choice_bufs(&mut o));
         assert_eq!(r.err(), Some(Error::InvalidArgument));
+    }
+
+    #[test]
+    fn two_option_segment_questions_are_the_selective_pair_bit_for_bit() {
+        let c = config(Method::Selective);
+        let (mut m1, mut m2) = (mem(&c), mem(&c));
+        let mut pair = Learner::new(c, &mut m1.rows, &mut m1.words).unwrap();
+        let mut l = Learner::new(c, &mut m2.rows, &mut m2.words).unwrap();
+        let mut work = vec![0u32; crate::segment::work_len(30, c.segmentation.min_length)];
+        // A pair whose first segment has ψ = 0 (B equals A before step 10): dropped by both.
+        let ta = traj(0.3, 0.2, 0.1, 0.5);
+        let mut tb = traj(0.0, 0.3, 0.05, -0.2);
+        tb.2[..30].copy_from_slice(&ta.2[..30]);
+        let pairs = [
+            (traj(0.3, 0.2, 0.1, 0.5), traj(0.0, 0.3, 0.05, -0.2)),
+            (ta, tb),
+            (option(1), traj(0.3, 0.4, 0.2, 0.1)),
+            (traj(0.2, 0.1, 0.3, -0.4), option(4)),
+        ];
+        for (q, (a, b)) in pairs.iter().enumerate() {
+            let mut ends = [0u32; MAX_QUERY_SEGMENTS];
+            let s = l
+                .choice_segment(&[view(a), view(b)], &mut work, &mut ends)
+                .unwrap();
+            pair.next_query_from_pair(&view(a), &view(b)).unwrap();
+            assert_eq!(&ends[..s.segments], pair.segment_ends(), "pair {q}");
+            assert_eq!(Some(s.chosen), pair.question_segment(0), "pair {q}");
+            assert_eq!(s.steps, pair.question(0).unwrap().steps);
+            assert_eq!(
+                s.information.to_bits(),
+                pair.information().unwrap().to_bits()
+            );
+            assert!(s.segments > 1, "pair {q}: segmented");
+            if q == 1 {
+                assert_eq!(pair.segments(), s.segments - 1, "a ψ = 0 segment dropped");
+            }
+            // The same answer to both: the pair's, and best-of-2 about the asked steps.
+            let a_first = q % 2 == 0;
+            pair.answer(&[if a_first {
+                Answer::PreferA
+            } else {
+                Answer::PreferB
+            }])
+            .unwrap();
+            let r = s.steps.clone();
+            let sub = |t: &Traj| {
+                let (s0, u0, f0) = (
+                    &t.0[r.clone()],
+                    &t.1[2 * r.start..2 * r.end],
+                    &t.2[D * r.start..D * r.end],
+                );
+                (s0.to_vec(), u0.to_vec(), f0.to_vec())
+            };
+            let (sa, sb) = (sub(a), sub(b));
+            l.answer_choice(&[view(&sa), view(&sb)], &[usize::from(!a_first)])
+                .unwrap();
+            assert_eq!(bits(&l), bits(&pair), "pair {q}");
+        }
+        // Bad input: nothing written.
+        let mut ends = [7u32; MAX_QUERY_SEGMENTS];
+        let a = option(0);
+        let short = (a.0[..20].to_vec(), a.1[..40].to_vec(), a.2[..60].to_vec());
+        for (opts, err) in [
+            (vec![view(&a)], Error::InvalidArgument),
+            (vec![view(&a), view(&short)], Error::DimensionMismatch),
+            (vec![view(&a); 9], Error::CapacityExceeded),
+            (vec![view(&a), view(&a)], Error::Empty),
+        ] {
+            assert_eq!(
+                l.choice_segment(&opts, &mut work, &mut ends).err(),
+                Some(err)
+            );
+            assert!(ends.iter().all(|&e| e == 7));
+        }
+        let (a, b) = (traj(0.3, 0.2, 0.1, 0.5), traj(0.0, 0.3, 0.05, -0.2));
+        assert_eq!(
+            l.choice_segment(&[view(&a), view(&b)], &mut work, &mut ends[..1])
+                .err(),
+            Some(Error::BufferTooSmall)
+        );
     }
 
     #[test]

@@ -114,5 +114,5 @@ pub use config::{
     LearnerConfig, Method, SelectivePair, DEFAULT_SAMPLES, MAX_CANDIDATES, MAX_QUERY_SEGMENTS,
     MAX_STEPS,
 };
-pub use learner::{Ask, Learner, LearnerState, Question};
+pub use learner::{Ask, ChoiceSegment, Learner, LearnerState, Question};
 pub use save::{crc32, MAGIC, VERSION};

@@ -316,3 +316,29 @@ pub fn greedy_choice(
         .for_each(|(o, &v)| *o = v);
     Ok(value)
 }
+
+/// Information (nats) of asking "which is best?" about one segment of `K =
+/// features.len()/dim` options with segment totals `Φ_{1,k}..Φ_{K,k}` (row-major): the
+/// selective method (section 5.10) for K-way queries ([`crate::learn::Learner::choice_segment`]).
+/// For `K = 2` it is [`super::information_gain`] of `ψ_k = Φ_{1,k} − Φ_{2,k}` (the bits of
+/// the pair's selective path, [`super::best_segment`]), else [`choice_information`] with
+/// [`ChoiceKind::BestOf`].
+///
+/// # Errors
+/// As [`choice_information`] (`K = 2`: as [`super::information_gain`]).
+pub fn segment_choice_information(set: &SampleSet<'_>, features: &[f32]) -> Result<f32> {
+    let d = set.dim().max(1);
+    if features.len() == 2 * d {
+        let mut psi = [0.0f32; MAX_DIM];
+        let psi = psi.get_mut(..d).ok_or(Error::DimensionMismatch)?;
+        for ((p, a), b) in psi
+            .iter_mut()
+            .zip(features)
+            .zip(features.get(d..).unwrap_or(&[]))
+        {
+            *p = a - b;
+        }
+        return super::information_gain(set, psi);
+    }
+    choice_information(set, features, ChoiceKind::BestOf)
+}

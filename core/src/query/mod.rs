@@ -28,8 +28,8 @@ pub use candidates::{
     batch_pairs, best_pair, best_pair_within, pair_count, PairChoice, MAX_CANDIDATES,
 };
 pub use choice::{
-    answer_count, choice_information, choice_information_gradient, greedy_choice, ChoiceKind,
-    MAX_RANKING_OPTIONS,
+    answer_count, choice_information, choice_information_gradient, greedy_choice,
+    segment_choice_information, ChoiceKind, MAX_RANKING_OPTIONS,
 };
 pub use choice_synthesis::{
     synthesize_choice, ChoiceBuffers, ChoiceSynthesisReport, ChoiceSynthesisScratch, ChoiceWork,

@@ -24,6 +24,7 @@
 pub mod attribute;
 pub mod criterion;
 pub mod features;
+pub mod options;
 pub mod segmentation;
 
 pub use attribute::{
@@ -31,6 +32,7 @@ pub use attribute::{
 };
 pub use criterion::{Criterion, RangeWindow};
 pub use features::{segment_features, segment_psi};
+pub use options::segment_options;
 pub use segmentation::{
     count_invalid, segment, segment_pair, segment_pair_into, segment_views, validate_ends,
     work_len, PairMode, SegmentConfig, Segmentation,

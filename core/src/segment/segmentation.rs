@@ -165,6 +165,21 @@ impl<const K: usize> Segmentation<K> {
         }
     }
 
+    /// A segmentation of `n_steps` steps with the ends `ends` (checked by the caller:
+    /// [`validate_ends`], at most `K`) computed with `criterion`.
+    pub(super) fn from_ends(ends: &[u32], n_steps: usize, criterion: Criterion) -> Self {
+        let mut s = Segmentation {
+            criterion,
+            n_steps,
+            ..Segmentation::empty()
+        };
+        for (o, &e) in s.ends.iter_mut().zip(ends) {
+            *o = e;
+            s.len += 1;
+        }
+        s
+    }
+
     /// Number of segments (≥ 1 for a computed segmentation).
     pub fn len(&self) -> usize {
         self.len
