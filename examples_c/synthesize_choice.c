@@ -22,7 +22,12 @@
  * samples, and the options are consim_query_synthesize_choice's on the twin, bit for bit;
  * the learner's saved bytes do not change on success nor on any bad input (K = 1, K = 9, a
  * short workspace or buffer, NULL world), which writes nothing; the answer goes back in
- * through consim_learner_answer_choice. Exits 0 only if every check passes. */
+ * through consim_learner_answer_choice. The segmented question (consim_learner_choice_segment):
+ * for K = 2 a selective learner's segments, asked segment and information bit for bit; for
+ * K = 3 valid ends, the asked segment the most informative in double (the twin's samples),
+ * its information the reported one, the learner unchanged, bad input refused with nothing
+ * written, and its answer taken by consim_learner_answer_choice. Exits 0 only if every check
+ * passes. */
 #include "consim.h"
 
 #include <math.h>
@@ -155,8 +160,8 @@ static void bad_input(consim_posterior_t *post) {
 
 static union {
     uint64_t align;
-    unsigned char bytes[1u << 20];
-} learner_mem;
+    unsigned char bytes[1u << 19];
+} learner_mem, selective_mem;
 static union {
     uint64_t align;
     unsigned char bytes[CONSIM_WORLD_FOOTPRINT];
@@ -168,6 +173,8 @@ static union {
 static float lwork[CONSIM_LEARNER_CHOICE_WORK_FLOATS(LK, LH)];
 static float lstates[LK * LH * 4], lcontrols[LK * LH * 2], lphi[LK * LH * 5], lnpc[LH * 4];
 static uint8_t saved[1u << 18], saved_after[1u << 18];
+static uint32_t seg_work[CONSIM_SEGMENT_WORK_LEN(LH, 10)];
+static float part_s[LK * LH * 4], part_u[LK * LH * 2], part_f[LK * LH * 5];
 
 static consim_status_t learner_run(consim_learner_t *l, consim_world_t *w, uint64_t seed, size_t k,
                                    size_t work_len, size_t states_len, float *value) {
@@ -248,6 +255,33 @@ static void learner_choice(void) {
     CHECK_STATUS(consim_learner_information(l, &info), CONSIM_STATUS_OK);
     CHECK(memcmp(&info, &value, sizeof info) == 0);
     printf("learner K = 2: its synthesised pair bit for bit (%.5f nats)\n", (double)value);
+    /* The segmented question about the two options: a selective learner's on that pair. */
+    {
+        consim_learner_config_t sc = lc;
+        consim_learner_t *sel = NULL;
+        uint32_t ends[64], sel_ends[64], segs = 0, chosen = 0, two[2] = {LH, LH};
+        float si = -1.0f, pi = -2.0f;
+        sc.method = CONSIM_LEARNER_METHOD_SELECTIVE;
+        CHECK_STATUS(consim_learner_init(selective_mem.bytes, sizeof selective_mem.bytes, &sc, &sel),
+                     CONSIM_STATUS_OK);
+        CHECK_STATUS(consim_learner_choice_segment(l, lstates, 2 * LH * 4, lcontrols, 2 * LH * 2,
+                                                   lphi, 2 * LH * 5, two, 2, seg_work,
+                                                   sizeof seg_work / sizeof seg_work[0], ends, 64,
+                                                   &segs, &chosen, &si),
+                     CONSIM_STATUS_OK);
+        CHECK_STATUS(consim_learner_next_query_from_pair(sel, lstates, 2 * LH * 4, lcontrols,
+                                                         2 * LH * 2, lphi, 2 * LH * 5, LH, LH),
+                     CONSIM_STATUS_OK);
+        CHECK_STATUS(consim_learner_query(sel, &q), CONSIM_STATUS_OK);
+        CHECK_STATUS(consim_learner_segment_ends(sel, sel_ends, 64, &n), CONSIM_STATUS_OK);
+        CHECK_STATUS(consim_learner_information(sel, &pi), CONSIM_STATUS_OK);
+        CHECK(q.ask == CONSIM_LEARNER_ASK_SEGMENT && q.chosen == chosen && n == segs);
+        CHECK(memcmp(ends, sel_ends, segs * sizeof ends[0]) == 0);
+        CHECK(memcmp(&si, &pi, sizeof si) == 0);
+        CHECK_STATUS(consim_learner_deinit(sel), CONSIM_STATUS_OK);
+        printf("learner K = 2 segments: the selective pair's %u segments, segment %u, %.5f nats\n",
+               segs, chosen, (double)si);
+    }
 
     /* Two answers, the same to the learner (its pair) and the twin posterior (the pair's
      * totals as a best-of-2 answer). */
@@ -321,6 +355,99 @@ static void learner_choice(void) {
            "entry's query bit for bit\n",
            (double)value, ig);
 
+    /* The segmented K = 3 question: the chosen segment is the most informative in double. */
+    {
+        uint32_t ends[64], segs = 0, chosen = 0, part_len[LK], one = 0;
+        float si = -1.0f, seg_tot[LK * 5];
+        double infos[64], best_info = -1.0;
+        size_t s0 = 0, s1, seg;
+        len0 = save_into(l, saved);
+        CHECK_STATUS(consim_learner_choice_segment(l, lstates, LK * LH * 4, lcontrols,
+                                                   LK * LH * 2, lphi, LK * LH * 5, lengths, LK,
+                                                   seg_work, sizeof seg_work / sizeof seg_work[0],
+                                                   ends, 64, &segs, &chosen, &si),
+                     CONSIM_STATUS_OK);
+        len1 = save_into(l, saved_after);
+        CHECK(len0 == len1 && memcmp(saved, saved_after, len0) == 0);
+        CHECK(segs >= 1 && segs <= 64 && chosen < segs && ends[segs - 1] == LH);
+        for (seg = 0; seg < segs; seg++) {
+            CHECK(ends[seg] > (seg == 0 ? 0u : ends[seg - 1]));
+            s1 = ends[seg];
+            for (o = 0; o < LK; o++) {
+                for (j = 0; j < 5; j++) {
+                    double sum = 0.0;
+                    for (t = s0; t < s1; t++) {
+                        sum += (double)lphi[(o * LH + t) * 5 + j];
+                    }
+                    seg_tot[o * 5 + j] = (float)sum;
+                }
+            }
+            infos[seg] = information(seg_tot, LK, (double)lc.posterior.beta);
+            best_info = infos[seg] > best_info ? infos[seg] : best_info;
+            s0 = s1;
+        }
+        CHECK(fabs(infos[chosen] - (double)si) < 1e-4);
+        CHECK(infos[chosen] >= best_info - 1e-4);
+        /* The answer about that segment: each option's steps [start, end), packed. */
+        s0 = chosen == 0 ? 0u : ends[chosen - 1];
+        s1 = ends[chosen];
+        for (o = 0; o < LK; o++) {
+            memcpy(part_s + o * (s1 - s0) * 4, lstates + (o * LH + s0) * 4,
+                   (s1 - s0) * 4 * sizeof(float));
+            memcpy(part_u + o * (s1 - s0) * 2, lcontrols + (o * LH + s0) * 2,
+                   (s1 - s0) * 2 * sizeof(float));
+            memcpy(part_f + o * (s1 - s0) * 5, lphi + (o * LH + s0) * 5,
+                   (s1 - s0) * 5 * sizeof(float));
+            part_len[o] = (uint32_t)(s1 - s0);
+        }
+        /* Bad input: nothing written, the learner unchanged. */
+        {
+            uint32_t e7[64], s7 = 7, c7 = 7;
+            float i7 = 7.0f;
+            size_t wl = sizeof seg_work / sizeof seg_work[0];
+            memset(e7, 0, sizeof e7);
+            CHECK_STATUS(consim_learner_choice_segment(l, lstates, LK * LH * 4, lcontrols,
+                                                       LK * LH * 2, lphi, LK * LH * 5, lengths,
+                                                       1, seg_work, wl, e7, 64, &s7, &c7, &i7),
+                         CONSIM_STATUS_INVALID_ARGUMENT);
+            CHECK_STATUS(consim_learner_choice_segment(l, lstates, LK * LH * 4, lcontrols,
+                                                       LK * LH * 2, lphi, LK * LH * 5, lengths,
+                                                       9, seg_work, wl, e7, 64, &s7, &c7, &i7),
+                         CONSIM_STATUS_CAPACITY_EXCEEDED);
+            CHECK_STATUS(consim_learner_choice_segment(l, lstates, LK * LH * 4, lcontrols,
+                                                       LK * LH * 2, lphi, LK * LH * 5 - 1,
+                                                       lengths, LK, seg_work, wl, e7, 64, &s7,
+                                                       &c7, &i7),
+                         CONSIM_STATUS_DIMENSION_MISMATCH);
+            CHECK_STATUS(consim_learner_choice_segment(l, lstates, LK * LH * 4, lcontrols,
+                                                       LK * LH * 2, lphi, LK * LH * 5, lengths,
+                                                       LK, seg_work, 3, e7, 64, &s7, &c7, &i7),
+                         CONSIM_STATUS_BUFFER_TOO_SMALL);
+            if (segs > 1) {
+                CHECK_STATUS(consim_learner_choice_segment(l, lstates, LK * LH * 4, lcontrols,
+                                                           LK * LH * 2, lphi, LK * LH * 5,
+                                                           lengths, LK, seg_work, wl, e7,
+                                                           segs - 1, &s7, &c7, &i7),
+                             CONSIM_STATUS_BUFFER_TOO_SMALL);
+            }
+            CHECK_STATUS(consim_learner_choice_segment(l, lstates, LK * LH * 4, lcontrols,
+                                                       LK * LH * 2, lphi, LK * LH * 5, lengths,
+                                                       LK, seg_work, wl, e7, 64, NULL, &c7, &i7),
+                         CONSIM_STATUS_NULL_POINTER);
+            CHECK(s7 == 7 && c7 == 7 && i7 == 7.0f && e7[0] == 0);
+            len1 = save_into(l, saved_after);
+            CHECK(len0 == len1 && memcmp(saved, saved_after, len0) == 0);
+        }
+        one = 0;
+        CHECK_STATUS(consim_learner_answer_choice(l, part_s, LK * (s1 - s0) * 4, part_u,
+                                                  LK * (s1 - s0) * 2, part_f, LK * (s1 - s0) * 5,
+                                                  part_len, LK, &one, 1),
+                     CONSIM_STATUS_OK);
+        printf("learner K = 3 segments: %u common segments, segment %u (steps %u..%u) most "
+               "informative, %.5f nats (double %.5f)\n",
+               segs, chosen, (unsigned)s0, (unsigned)s1, (double)si, infos[chosen]);
+    }
+
     /* Bad input: nothing written, the learner's bytes unchanged. */
     len0 = save_into(l, saved);
     {
@@ -352,7 +479,7 @@ static void learner_choice(void) {
                                               lphi, LK * LH * 5, lengths, LK, &best, 1),
                  CONSIM_STATUS_OK);
     CHECK_STATUS(consim_learner_query(l, &q), CONSIM_STATUS_OK);
-    CHECK(q.answers == 3);
+    CHECK(q.answers == 4);
     CHECK_STATUS(consim_world_deinit(w), CONSIM_STATUS_OK);
     CHECK_STATUS(consim_learner_deinit(l), CONSIM_STATUS_OK);
     CHECK_STATUS(consim_posterior_deinit(twin), CONSIM_STATUS_OK);

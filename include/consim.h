@@ -3022,6 +3022,62 @@ consim_status_t consim_learner_next_choice_synthesized(struct consim_learner_t *
                                                        float *out_value);
 
 /**
+ * The segmented K-way question (the thesis' selective method, section 5.10, with k
+ * options): cuts the k caller options (`2 ≤ k ≤ CONSIM_CHOICE_MAX_OPTIONS`, all of the same
+ * number of steps n, packed as for `consim_learner_answer_choice`: e.g. the output of
+ * `consim_learner_next_choice_synthesized`) at common steps with the learner's
+ * segmentation — for k = 2 the pair's (`consim_segment_pair`), for k > 2 the common
+ * refinement of the segmentations of option 0 with each other option (every segment keeps
+ * the criterion on all k options; it may hold segments shorter than `min_length`) — drops
+ * the segments where two options have equal feature totals, and chooses the kept segment of
+ * largest best-of-k information (first on ties). Writes the segment ends (`e_0 < … = n`,
+ * exclusive step indices) to `ends`, their number to `*out_segments`, the chosen segment's
+ * index into them to `*out_chosen` and its information (nats) to `*out_information`. Ask
+ * "which is best over steps [start, end)?" and give the answer to
+ * `consim_learner_answer_choice` with each option's steps of that segment (lengths `end −
+ * start`). For k = 2 the ends, the chosen segment and the information are those of
+ * `consim_learner_next_query_from_pair` on the same pair with the selective method, bit for
+ * bit. The learner is not changed. Asking every segment is not offered for k > 2 (answer
+ * segment by segment with `consim_learner_answer_choice` instead).
+ *
+ * `work`: `CONSIM_SEGMENT_WORK_LEN(n, segmentation.min_length)` words of scratch (NULL
+ * with `work_len` 0 when `min_length` is 1).
+ *
+ * Errors (nothing is written, the learner is unchanged): as
+ * `consim_learner_answer_choice` for the options (NULL, misaligned, handle, corrupt, empty,
+ * array lengths, NaN, feature totals, k out of range, a grid user model);
+ * `CONSIM_STATUS_DIMENSION_MISMATCH` (options of different lengths),
+ * `CONSIM_STATUS_BUFFER_TOO_SMALL` (`work_len` below the segmentation's work, `ends_len`
+ * below the number of segments), `CONSIM_STATUS_INVALID_ARGUMENT` (a segmentation that
+ * cannot be met, e.g. fewer steps than `min_length`), `CONSIM_STATUS_CAPACITY_EXCEEDED`
+ * (more than 64 common segments), `CONSIM_STATUS_EMPTY` (two options have equal totals on
+ * every segment).
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; each input array valid for reading its length
+ * (`lengths` for `k` `uint32_t`); `work` NULL or valid for writing `work_len` words, `ends`
+ * for `ends_len`; `out_segments`, `out_chosen` for one `uint32_t`, `out_information` for
+ * one float.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_learner_choice_segment(struct consim_learner_t *learner,
+                                              const float *states,
+                                              size_t states_len,
+                                              const float *actions,
+                                              size_t actions_len,
+                                              const float *features,
+                                              size_t features_len,
+                                              const uint32_t *lengths,
+                                              size_t k,
+                                              uint32_t *work,
+                                              size_t work_len,
+                                              uint32_t *ends,
+                                              size_t ends_len,
+                                              uint32_t *out_segments,
+                                              uint32_t *out_chosen,
+                                              float *out_information);
+
+/**
  * Dot product `Σ a[i]·b[i]` of two arrays of `len` floats, with the core's fixed summation
  * order (8 lanes), written to `*out`.
  *

@@ -493,7 +493,7 @@ pub unsafe extern "C" fn consim_learner_deinit(learner: *mut consim_learner_t) -
 /// arrays (one after the other). Read as the core's one trajectory view (given features, no
 /// road) by [`Packed::view`]; no array of views is built.
 #[derive(Clone, Copy)]
-struct Packed<'t> {
+pub(crate) struct Packed<'t> {
     states: &'t [[f32; 4]],
     actions: &'t [f32],
     features: &'t [f32],
@@ -503,7 +503,7 @@ struct Packed<'t> {
 
 impl<'t> Packed<'t> {
     /// Checks that the array lengths are the sums the lengths imply.
-    fn new(
+    pub(crate) fn new(
         states: &'t [f32],
         actions: &'t [f32],
         features: &'t [f32],
@@ -1005,7 +1005,7 @@ pub unsafe extern "C" fn consim_learner_answer(
 }
 
 /// Views of `k ≤ CONSIM_CHOICE_MAX_OPTIONS` packed trajectories, handed to `f`.
-fn with_views<R>(
+pub(crate) fn with_views<R>(
     p: &Packed<'_>,
     k: usize,
     f: impl FnOnce(&[TrajectoryView<'_>]) -> Result<R, consim_status_t>,

@@ -7,8 +7,8 @@
 //! `CONSIM_LEARNER_CHOICE_WORK_FLOATS(k, horizon)` floats (`consim_learner_choice_work_floats`);
 //! the call needs less than 4 KB of stack.
 
-use crate::check::{optional_output, output, Out};
-use crate::learner::{consim_learner_t, with_learner};
+use crate::check::{input, optional_output, output, Out};
+use crate::learner::{consim_learner_t, with_learner, with_views, Packed};
 use crate::status::consim_status_t::{self, *};
 use crate::world::consim_world_t;
 use consim_core::learn::Learner;
@@ -185,5 +185,107 @@ pub unsafe extern "C" fn consim_learner_next_choice_synthesized(
         })
     });
     value_out.write(value);
+    CONSIM_STATUS_OK
+}
+
+/// The segmented K-way question (the thesis' selective method, section 5.10, with k
+/// options): cuts the k caller options (`2 ≤ k ≤ CONSIM_CHOICE_MAX_OPTIONS`, all of the same
+/// number of steps n, packed as for `consim_learner_answer_choice`: e.g. the output of
+/// `consim_learner_next_choice_synthesized`) at common steps with the learner's
+/// segmentation — for k = 2 the pair's (`consim_segment_pair`), for k > 2 the common
+/// refinement of the segmentations of option 0 with each other option (every segment keeps
+/// the criterion on all k options; it may hold segments shorter than `min_length`) — drops
+/// the segments where two options have equal feature totals, and chooses the kept segment of
+/// largest best-of-k information (first on ties). Writes the segment ends (`e_0 < … = n`,
+/// exclusive step indices) to `ends`, their number to `*out_segments`, the chosen segment's
+/// index into them to `*out_chosen` and its information (nats) to `*out_information`. Ask
+/// "which is best over steps [start, end)?" and give the answer to
+/// `consim_learner_answer_choice` with each option's steps of that segment (lengths `end −
+/// start`). For k = 2 the ends, the chosen segment and the information are those of
+/// `consim_learner_next_query_from_pair` on the same pair with the selective method, bit for
+/// bit. The learner is not changed. Asking every segment is not offered for k > 2 (answer
+/// segment by segment with `consim_learner_answer_choice` instead).
+///
+/// `work`: `CONSIM_SEGMENT_WORK_LEN(n, segmentation.min_length)` words of scratch (NULL
+/// with `work_len` 0 when `min_length` is 1).
+///
+/// Errors (nothing is written, the learner is unchanged): as
+/// `consim_learner_answer_choice` for the options (NULL, misaligned, handle, corrupt, empty,
+/// array lengths, NaN, feature totals, k out of range, a grid user model);
+/// `CONSIM_STATUS_DIMENSION_MISMATCH` (options of different lengths),
+/// `CONSIM_STATUS_BUFFER_TOO_SMALL` (`work_len` below the segmentation's work, `ends_len`
+/// below the number of segments), `CONSIM_STATUS_INVALID_ARGUMENT` (a segmentation that
+/// cannot be met, e.g. fewer steps than `min_length`), `CONSIM_STATUS_CAPACITY_EXCEEDED`
+/// (more than 64 common segments), `CONSIM_STATUS_EMPTY` (two options have equal totals on
+/// every segment).
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; each input array valid for reading its length
+/// (`lengths` for `k` `uint32_t`); `work` NULL or valid for writing `work_len` words, `ends`
+/// for `ends_len`; `out_segments`, `out_chosen` for one `uint32_t`, `out_information` for
+/// one float.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn consim_learner_choice_segment(
+    learner: *mut consim_learner_t,
+    states: *const f32,
+    states_len: usize,
+    actions: *const f32,
+    actions_len: usize,
+    features: *const f32,
+    features_len: usize,
+    lengths: *const u32,
+    k: usize,
+    work: *mut u32,
+    work_len: usize,
+    ends: *mut u32,
+    ends_len: usize,
+    out_segments: *mut u32,
+    out_chosen: *mut u32,
+    out_information: *mut f32,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let (s, a, f, lens) = tri!(unsafe {
+        (|| {
+            Ok((
+                input(states, states_len)?,
+                input(actions, actions_len)?,
+                input(features, features_len)?,
+                input(lengths, k)?,
+            ))
+        })()
+    });
+    // SAFETY: forwarded.
+    let work: &mut [u32] = match tri!(unsafe { optional_output(work, work_len) }) {
+        Some(w) => w,
+        None => &mut [],
+    };
+    // SAFETY: forwarded.
+    let ends = tri!(unsafe { output(ends, ends_len) });
+    // SAFETY: forwarded.
+    let o_seg = tri!(unsafe { Out::new(out_segments) });
+    // SAFETY: forwarded.
+    let o_chosen = tri!(unsafe { Out::new(out_chosen) });
+    // SAFETY: forwarded.
+    let o_info = tri!(unsafe { Out::new(out_information) });
+    if k > MAX_CHOICE {
+        return CONSIM_STATUS_CAPACITY_EXCEEDED;
+    }
+    if k < 2 {
+        return CONSIM_STATUS_INVALID_ARGUMENT;
+    }
+    // SAFETY: forwarded.
+    let seg = tri!(unsafe {
+        with_learner(learner, |l| {
+            let p = Packed::new(s, a, f, lens, l.config().dim())?;
+            with_views(&p, k, |v| {
+                l.choice_segment(v, work, ends)
+                    .map_err(consim_status_t::from)
+            })
+        })
+    });
+    o_seg.write(seg.segments as u32);
+    o_chosen.write(seg.chosen as u32);
+    o_info.write(seg.information);
     CONSIM_STATUS_OK
 }

@@ -684,6 +684,18 @@ fn table() -> Vec<Row> {
             |f| learner_choice(f, f.post.cast(), f.world, 3, 2000);
         "consim_learner_next_choice_synthesized", "wrong handle type (world)" => CONSIM_STATUS_INVALID_HANDLE:
             |f| learner_choice(f, f.learner, f.post.cast(), 3, 2000);
+        "consim_learner_choice_segment", "capacity (k = 9)" => CONSIM_STATUS_CAPACITY_EXCEEDED:
+            |f| choice_segment(f, f.learner, 9, 0, 64, false);
+        "consim_learner_choice_segment", "one option (k = 1)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| choice_segment(f, f.learner, 1, 0, 64, false);
+        "consim_learner_choice_segment", "length mismatch (features_len)" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| choice_segment(f, f.learner, 3, 1, 64, false);
+        "consim_learner_choice_segment", "ends too short (ends_len 0)" => CONSIM_STATUS_BUFFER_TOO_SMALL:
+            |f| choice_segment(f, f.learner, 3, 0, 0, false);
+        "consim_learner_choice_segment", "NULL output (out_chosen)" => CONSIM_STATUS_NULL_POINTER:
+            |f| choice_segment(f, f.learner, 3, 0, 64, true);
+        "consim_learner_choice_segment", "wrong handle type" => CONSIM_STATUS_INVALID_HANDLE:
+            |f| choice_segment(f, f.post.cast(), 3, 0, 64, false);
         "consim_learner_choice_work_floats", "synthesis disabled (horizon 0)" => CONSIM_STATUS_INVALID_ARGUMENT:
             |f| { let o = f.out_usize.as_mut_ptr(); consim::learner_choice::consim_learner_choice_work_floats(f.learner, 3, o) };
         "consim_learner_choice_work_floats", "NULL output" => CONSIM_STATUS_NULL_POINTER:
@@ -899,6 +911,52 @@ unsafe fn learner_choice(
             o.add(1100),
             40,
             o.add(1200),
+        )
+    }
+}
+
+/// `consim_learner_choice_segment` on `learner` with `K3`'s arrays, `k` options, the
+/// features' length shortened by `df`, `ends_len` ends in the output buffer and (if
+/// `null_chosen`) no `out_chosen`.
+///
+/// # Safety
+/// `f`'s buffers are live; `learner` a handle of the fixture.
+unsafe fn choice_segment(
+    f: &mut Fx,
+    learner: *mut consim_learner_t,
+    k: usize,
+    df: usize,
+    ends_len: usize,
+    null_chosen: bool,
+) -> consim_status_t {
+    let p = &K3;
+    let n = [2u32; 9];
+    let (seg, chosen) = (
+        f.out_u32.as_mut_ptr(),
+        f.out_u32.as_mut_ptr().wrapping_add(1),
+    );
+    let chosen = if null_chosen { null_mut() } else { chosen };
+    let info = f.out.as_mut_ptr().wrapping_add(3000);
+    // SAFETY: live arrays of the stated lengths (`df` only shortens; the ends are the first
+    // 64 floats of the output buffer as words).
+    unsafe {
+        consim::learner_choice::consim_learner_choice_segment(
+            learner,
+            p.s.as_ptr(),
+            if k == 9 { 0 } else { 24 },
+            p.u.as_ptr(),
+            if k == 9 { 0 } else { 12 },
+            p.f.as_ptr(),
+            if k == 9 { 0 } else { 18 - df },
+            if k == 9 { n.as_ptr() } else { p.n.as_ptr() },
+            k,
+            null_mut(),
+            0,
+            f.out.as_mut_ptr().cast::<u32>(),
+            ends_len,
+            seg,
+            chosen,
+            info,
         )
     }
 }

@@ -1,7 +1,8 @@
 //! Drives `consim_learner_next_choice_synthesized` (a K-way query synthesised on the learner's
 //! posterior) with arbitrary option counts, seeds, workspace and buffer lengths (short by a
 //! few floats or not), a NULL or short NPC buffer, mid-episode worlds, and feeds successful
-//! queries back through `consim_learner_answer_choice` with arbitrary orders. A synthesis
+//! queries to `consim_learner_choice_segment` (the segmented question) and back through
+//! `consim_learner_answer_choice` with arbitrary orders. A synthesis
 //! must never change the learner's memory (on success or failure) and must write nothing on
 //! failure; a success gives finite outputs, an information in `[0, ln k]`, and trajectories
 //! that the learner takes back as a best-of-k or ranking answer (or refuses with a status,
@@ -93,11 +94,44 @@ fuzz_target!(|data: &[u8]| {
         for v in [&states, &controls, &phi] {
             assert!(v.iter().all(|x| x.is_finite()));
         }
+        // The segmented question about the k options (an arbitrary ends length): the
+        // learner never changes; on success its asked segment is within the ends.
+        let mut ends = vec![7u32; usize::from(next() % 10)];
+        let (mut segs, mut chosen, mut info) = (0u32, 0u32, 0.0f32);
+        let lengths = vec![H as u32; k];
+        // SAFETY: live learner, arrays of the stated lengths.
+        let c = unsafe {
+            consim_learner_choice_segment(
+                h,
+                states.as_ptr(),
+                states.len(),
+                controls.as_ptr(),
+                controls.len(),
+                phi.as_ptr(),
+                phi.len(),
+                lengths.as_ptr(),
+                k,
+                std::ptr::null_mut(),
+                0,
+                ends.as_mut_ptr(),
+                ends.len(),
+                &mut segs,
+                &mut chosen,
+                &mut info,
+            )
+        };
+        assert_eq!(mem, before, "a segmented question changed the learner");
+        if c == CONSIM_STATUS_OK {
+            assert!(chosen < segs && segs as usize <= ends.len());
+            assert_eq!(ends[segs as usize - 1], H as u32);
+            assert!(info.is_finite() && info >= 0.0);
+        } else {
+            assert!(ends.iter().all(|&e| e == 7), "ends written on {c:?}");
+        }
         // The answer back: an arbitrary order over the k options.
         let order: Vec<u32> = (0..usize::from(next() % 4).max(1))
             .map(|_| u32::from(next()) % k as u32)
             .collect();
-        let lengths = vec![H as u32; k];
         let before = mem.clone();
         // SAFETY: live learner, arrays of the stated lengths.
         let a = unsafe {
