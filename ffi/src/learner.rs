@@ -7,7 +7,9 @@
 //! opens a query; `consim_learner_query` says what to ask (the whole pair, every segment, or
 //! one segment) and `consim_learner_question` gives each question's steps and ψ;
 //! `consim_learner_answer` takes the answers; `consim_learner_goodness`, `_mean`,
-//! `_covariance`, `_information` read the posterior.
+//! `_covariance`, `_information` read the posterior. K-way queries (issue 20):
+//! `consim_learner_answer_choice` and `_demonstrate` here, the synthesised K-way query and
+//! its segmented form in [`crate::learner_choice`].
 //!
 //! Memory: `consim_learner_footprint` bytes (or `CONSIM_LEARNER_FOOTPRINT(...)`), aligned to
 //! `CONSIM_ALIGN`: a header of `CONSIM_LEARNER_HEADER_BYTES`, then the arena: 16-byte rows

@@ -29,7 +29,13 @@
 //!    alternatives with its own rationality `β_D` (issue 20; [`crate::reward::choice`]); both
 //!    update the posterior at once, stay in its evidence (saved, restored, and folded whole
 //!    past the capacity) and leave the open query open. `K = 2` is bit for bit the pairwise
-//!    answer of the whole method;
+//!    answer of the whole method. A best-of-K query is synthesised on the learner's
+//!    posterior by [`Learner::next_choice_synthesized`] (into caller buffers, in the form
+//!    `answer_choice` takes back; the learner does not change; `K = 2` is its synthesised
+//!    pair) and its segmented form, the selective method of section 5.10 with `K` options,
+//!    by [`Learner::choice_segment`] (common segments of the `K` options, the most
+//!    informative asked; `K = 2` is the selective pair); the cost of folding choice stages is
+//!    measured in docs/results.md ("The learner's K-way queries");
 //! 3. **read-outs** — mean, covariance, goodness `m` (eq. 6.1), alignment, the open
 //!    query's information ([`Learner::information`]), the number of answers.
 //!
