@@ -268,8 +268,10 @@ check_budgets() {
     !hdr { for (i = 1; i <= NF; i++) if ($i == col) c = i; hdr = 1; print; next }
     $1 == g && c { $c = v - 1 }
     { print }' "$BUDGET" >"$low"
+  # grep reads all of awk's output (no -q: with pipefail, awk's SIGPIPE after an early exit of
+  # grep -q would fail the test once the table's output passes awk's buffer).
   if budget_awk "$low" "$label" "$target" "$measured" |
-    grep -qx "FAIL: $label: $g instr $v above its budget $((v - 1))" &&
+    grep -x "FAIL: $label: $g instr $v above its budget $((v - 1))" >/dev/null &&
     [ "$(budget_awk "$low" "$label" "$target" "$measured" | sed -n 's/^BUDGETTABLE [0-9]* //p')" = 1 ]; then
     ok "$label: the checker fails when $g's instruction budget is lowered to $((v - 1)) (measured $v)"
   else
