@@ -7,7 +7,9 @@
 //! opens a query; `consim_learner_query` says what to ask (the whole pair, every segment, or
 //! one segment) and `consim_learner_question` gives each question's steps and ψ;
 //! `consim_learner_answer` takes the answers; `consim_learner_goodness`, `_mean`,
-//! `_covariance`, `_information` read the posterior.
+//! `_covariance`, `_information` read the posterior. K-way queries (issue 20):
+//! `consim_learner_answer_choice` and `_demonstrate` here, the synthesised K-way query and
+//! its segmented form in [`crate::learner_choice`].
 //!
 //! Memory: `consim_learner_footprint` bytes (or `CONSIM_LEARNER_FOOTPRINT(...)`), aligned to
 //! `CONSIM_ALIGN`: a header of `CONSIM_LEARNER_HEADER_BYTES`, then the arena: 16-byte rows
@@ -279,7 +281,7 @@ unsafe fn split<'a>(
 ///
 /// # Safety
 /// `h` NULL or the memory given to `consim_learner_init`.
-unsafe fn with_learner<R>(
+pub(crate) unsafe fn with_learner<R>(
     h: *mut consim_learner_t,
     f: impl FnOnce(&mut Learner<'_, &mut LearnerState>) -> Result<R, consim_status_t>,
 ) -> Result<R, consim_status_t> {
@@ -493,7 +495,7 @@ pub unsafe extern "C" fn consim_learner_deinit(learner: *mut consim_learner_t) -
 /// arrays (one after the other). Read as the core's one trajectory view (given features, no
 /// road) by [`Packed::view`]; no array of views is built.
 #[derive(Clone, Copy)]
-struct Packed<'t> {
+pub(crate) struct Packed<'t> {
     states: &'t [[f32; 4]],
     actions: &'t [f32],
     features: &'t [f32],
@@ -503,7 +505,7 @@ struct Packed<'t> {
 
 impl<'t> Packed<'t> {
     /// Checks that the array lengths are the sums the lengths imply.
-    fn new(
+    pub(crate) fn new(
         states: &'t [f32],
         actions: &'t [f32],
         features: &'t [f32],
@@ -1005,7 +1007,7 @@ pub unsafe extern "C" fn consim_learner_answer(
 }
 
 /// Views of `k ≤ CONSIM_CHOICE_MAX_OPTIONS` packed trajectories, handed to `f`.
-fn with_views<R>(
+pub(crate) fn with_views<R>(
     p: &Packed<'_>,
     k: usize,
     f: impl FnOnce(&[TrajectoryView<'_>]) -> Result<R, consim_status_t>,
