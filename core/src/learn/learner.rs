@@ -866,9 +866,11 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
     /// Opens a query on a pair synthesised from the start of `world` (its current ego and
     /// NPC states; thesis section 5.4, [`crate::query::synthesize`]) with the configured
     /// synthesis settings, objective [`LearnerConfig::synthesis_objective`] and starts
-    /// seeded by `seed`; both trajectories run `synthesis.horizon` steps (the objective over
-    /// the grid posterior's particles with a grid model and
-    /// [`LearnerConfig::model_queries`]). Then as [`Learner::next_query_from_pair`]; the NPC
+    /// seeded by `seed`; both trajectories run `synthesis.horizon` steps. With a grid model
+    /// and [`LearnerConfig::model_queries`] the information gain objective is the grid
+    /// model's of the discounted differences
+    /// ([`crate::query::synthesis::synthesize_grid_into_with`]) and the other objectives run
+    /// on the grid posterior's particles. Then as [`Learner::next_query_from_pair`]; the NPC
     /// states are kept ([`Learner::npc`]).
     ///
     /// # Errors
@@ -903,25 +905,36 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
             let st = split_store(&cfg, self.rows, self.store)?;
             let mut work = SynthesisWork::new(st.synthesis)?;
             let [a, b] = st.pair;
-            let set = match (&self.grid, cfg.model_queries) {
-                (Some(g), true) => {
-                    SampleSet::new(g.samples(), g.weights(), cfg.dim(), cfg.posterior.beta)?
-                }
-                _ => self.post.sample_set()?,
+            let out = PairBuffers {
+                states: [a.states.as_flattened_mut(), b.states.as_flattened_mut()],
+                controls: [a.actions, b.actions],
+                phi: [a.features, b.features],
+                npc: st.npc.as_flattened_mut(),
             };
-            query::synthesis::synthesize_into_with(
-                world,
-                &set,
-                &sc,
-                &mut work,
-                PairBuffers {
-                    states: [a.states.as_flattened_mut(), b.states.as_flattened_mut()],
-                    controls: [a.actions, b.actions],
-                    phi: [a.features, b.features],
-                    npc: st.npc.as_flattened_mut(),
-                },
-                scratch,
-            )?;
+            match (self.grid.as_mut(), cfg.model_queries) {
+                // The grid-aware objective: the grid information gain of the discounted
+                // differences (`query::synthesis`, *Objectives*).
+                (Some(g), true) if sc.objective == query::Acquisition::InformationGain => {
+                    let model = g.answer_model()?;
+                    query::synthesis::synthesize_grid_into_with(
+                        world, &model, &sc, &mut work, out, scratch,
+                    )?;
+                }
+                (grid, queries) => {
+                    let set = match (grid, queries) {
+                        (Some(g), true) => SampleSet::new(
+                            g.samples(),
+                            g.weights(),
+                            cfg.dim(),
+                            cfg.posterior.beta,
+                        )?,
+                        _ => self.post.sample_set()?,
+                    };
+                    query::synthesis::synthesize_into_with(
+                        world, &set, &sc, &mut work, out, scratch,
+                    )?;
+                }
+            }
         }
         // The buffers now hold the pair: x_0..x_H; keep the post-step states x_1..x_H.
         let st = split_store(&cfg, self.rows, self.store)?;

@@ -225,6 +225,63 @@ pub fn backpropagate<F: Fn(usize) -> [f32; FEATURES]>(
     [lx, ly, lh, lv]
 }
 
+/// Discounted feature totals `Φ_γ = Σ_t γ^{H−1−t} φ_t` of the `steps` written by [`rollout`],
+/// one row per discount of `gammas` (Horner in time order, `u ← γ·u + φ_t`, as
+/// [`crate::reward::misspecified::discounted_features`]: the same bits for the same per-step
+/// features), for the grid-aware synthesis objective ([`super::synthesis`]).
+pub fn discounted_totals<const N: usize>(steps: &[f32], gammas: &[f32; N]) -> [[f32; FEATURES]; N] {
+    let mut out = [[0.0f32; FEATURES]; N];
+    for rec in steps.chunks_exact(STEP_FLOATS) {
+        let phi = rec.get(PHI_AT..PHI_AT + FEATURES).unwrap_or(&[]);
+        for (row, &g) in out.iter_mut().zip(gammas) {
+            for (u, &p) in row.iter_mut().zip(phi) {
+                *u = g * *u + p;
+            }
+        }
+    }
+    out
+}
+
+/// [`backpropagate`] of an objective of the discounted totals `Φ_γ` ([`discounted_totals`])
+/// of one trajectory: with `dpsi[g] = ∂J/∂Φ_{γ_g}` (times `sign`: `+1` for A, `−1` for B of
+/// `ψ_γ = Φ_γ(A) − Φ_γ(B)`), the per-step feature weights are
+/// `∂J/∂φ_t = sign · Σ_g γ_g^{H−1−t} dpsi[g]`. The powers are carried from step to step of
+/// the reverse pass (`γ^0` at `t = H − 1`, one multiplication per step and discount; any
+/// other order of calls recomputes them with `powf`). Bounded as [`backpropagate`].
+pub fn backpropagate_discounted<const N: usize>(
+    intervals: usize,
+    steps: &[f32],
+    gammas: &[f32; N],
+    dpsi: &[[f32; FEATURES]; N],
+    sign: f32,
+    grad_controls: &mut [f32],
+) -> [f32; STATE_DIM] {
+    let h = steps.len() / STEP_FLOATS;
+    // (the step t the powers are for, γ_g^{H−1−t}).
+    let powers = core::cell::Cell::new((h.wrapping_sub(1), [1.0f32; N]));
+    let weight = |t: usize| {
+        let (next, mut pw) = powers.get();
+        if t != next {
+            let e = h.saturating_sub(1).saturating_sub(t) as f32;
+            for (p, &g) in pw.iter_mut().zip(gammas) {
+                *p = libm::powf(g, e);
+            }
+        }
+        let mut c = [0.0f32; FEATURES];
+        for (row, &p) in dpsi.iter().zip(pw.iter()) {
+            for (ci, &di) in c.iter_mut().zip(row) {
+                *ci += sign * p * di;
+            }
+        }
+        for (p, &g) in pw.iter_mut().zip(gammas) {
+            *p *= g;
+        }
+        powers.set((t.wrapping_sub(1), pw));
+        c
+    };
+    backpropagate(intervals, steps, weight, grad_controls)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

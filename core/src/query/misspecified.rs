@@ -32,6 +32,7 @@
 use super::acquisition::Acquisition;
 use super::candidates::{PairChoice, MAX_CANDIDATES};
 use crate::math::exp::exp;
+use crate::math::log::log;
 use crate::math::special::{binary_entropy, sigmoid};
 use crate::reward::misspecified::{AnswerModel, GAMMA_CELLS};
 use crate::reward::{check_psi, MAX_DIM, MAX_PSI_NORM};
@@ -99,6 +100,12 @@ pub fn information_gain(model: &AnswerModel<'_>, psis: &[f32]) -> Result<f32> {
 }
 
 fn ig(model: &AnswerModel<'_>, psis: &[f32]) -> f32 {
+    ig_parts(model, psis).1
+}
+
+/// `(p̄, I)` of [`information_gain`] (one pass over the particles; `p̄ = Σ π_m p_m / Σ π`
+/// clamped to `[0, 1]`).
+fn ig_parts(model: &AnswerModel<'_>, psis: &[f32]) -> (f32, f32) {
     let (mut pbar, mut hbar) = (0.0f32, 0.0f32);
     for_each_particle(
         model,
@@ -110,7 +117,79 @@ fn ig(model: &AnswerModel<'_>, psis: &[f32]) -> f32 {
         },
     );
     let total = model.set().total();
-    (binary_entropy((pbar / total).clamp(0.0, 1.0)) - hbar / total).max(0.0)
+    let pbar = (pbar / total).clamp(0.0, 1.0);
+    (pbar, (binary_entropy(pbar) - hbar / total).max(0.0))
+}
+
+/// `H'(p) = ln(1 − p) − ln p` from `p` and `1 − p` computed separately (each a sum of
+/// logistic functions, accurate near 0 and 1); `None` at `p ∈ {0, 1}` (where the particle's
+/// `σ'` factors vanish: it contributes nothing to the gradient).
+fn entropy_slope(p: f32, q: f32) -> Option<f32> {
+    if p > 0.0 && q > 0.0 {
+        Some(log(q) - log(p))
+    } else {
+        None
+    }
+}
+
+/// [`information_gain`] (same bits) and its gradient with respect to the `G` discounted
+/// differences `psis` (`G × d`, written to `grad`, the same layout), the outer factor of the
+/// grid-aware query synthesis ([`crate::query::synthesis`], *Objectives*). With
+/// `u_mg = w_m·ψ_{γ_g}`, `z_mc = s_c β u_{m g_c}`, `p_m = Σ_c q_mc σ(z_mc)`:
+///
+/// `∂I/∂ψ_g = Σ_m (π_m/Σπ) (H'(p̄) − H'(p_m)) Σ_{c: g_c = g} q_mc s_c β σ(z_mc) σ(−z_mc) w_m`,
+///
+/// `H'(p) = ln(1 − p) − ln p` (the derivative of the binary entropy; the clamp of the value
+/// at 0 is not differentiated). Two passes over the particles; cost twice
+/// [`information_gain`]'s plus `M·G·d` multiply-adds and `2M` logarithms.
+///
+/// # Errors
+/// As [`information_gain`]; [`Error::DimensionMismatch`] unless `grad.len() == psis.len()`.
+/// `grad` is written only on success.
+pub fn information_gain_gradient(
+    model: &AnswerModel<'_>,
+    psis: &[f32],
+    grad: &mut [f32],
+) -> Result<f32> {
+    check_rows(model, psis)?;
+    if grad.len() != psis.len() {
+        return Err(Error::DimensionMismatch);
+    }
+    let (pbar, value) = ig_parts(model, psis);
+    let set = model.set();
+    let (d, beta, cells, total) = (set.dim(), set.beta(), model.cells(), set.total());
+    let mut g = [0.0f32; GAMMA_CELLS * MAX_DIM];
+    if let Some(top) = entropy_slope(pbar, 1.0 - pbar) {
+        let k = cells.len().max(1);
+        for ((w, pi), q) in set.iter().zip(model.cell_posteriors().chunks_exact(k)) {
+            let u = dots(w, psis, d);
+            // p_m, 1 − p_m and ∂p_m/∂u_mg.
+            let (mut p, mut pm) = (0.0f32, 0.0f32);
+            let mut dp = [0.0f32; GAMMA_CELLS];
+            for (&qc, &(gi, s)) in q.iter().zip(cells) {
+                let z = s * beta * u.get(gi).copied().unwrap_or(0.0);
+                let (sp, sm) = (sigmoid(z), sigmoid(-z));
+                p += qc * sp;
+                pm += qc * sm;
+                if let Some(v) = dp.get_mut(gi) {
+                    *v += qc * s * beta * sp * sm;
+                }
+            }
+            let Some(own) = entropy_slope(p, pm) else {
+                continue;
+            };
+            let a = pi / total * (top - own);
+            for (row, &dpg) in g.chunks_exact_mut(d.max(1)).zip(dp.iter()) {
+                for (o, &wi) in row.iter_mut().zip(w) {
+                    *o += a * dpg * wi;
+                }
+            }
+        }
+    }
+    for (o, &v) in grad.iter_mut().zip(g.iter()) {
+        *o = v;
+    }
+    Ok(value)
 }
 
 /// `1 − min(1, exp(z))`.
@@ -441,6 +520,39 @@ mod tests {
                 let got_vr = volume_removal(&am, &q).unwrap() as f64;
                 assert!((got_vr - want_vr).abs() < 1e-4, "{got_vr} vs {want_vr}");
             }
+        }
+    }
+
+    /// The gradient of the grid information gain with respect to the `G` discounted
+    /// differences against central finite differences, for the three grid models; its value
+    /// is [`information_gain`]'s bits.
+    #[test]
+    fn information_gain_gradient_matches_finite_differences() {
+        use crate::optim::{check_gradient, Stencil};
+        let data = answers(8, 13);
+        for model in [UserModel::Gamma, UserModel::Beta, UserModel::GammaBeta] {
+            let mut arena = vec![];
+            let mut p = posterior(model, 300, &data, &mut arena);
+            let am = p.answer_model().unwrap();
+            let mut rng = Rng::from_seed(17);
+            for _ in 0..4 {
+                let (a, b) = pair(&mut rng, 0.4);
+                let q = rows(&a, &b);
+                let mut g = [0.0f32; 10];
+                let v = information_gain_gradient(&am, &q, &mut g).unwrap();
+                assert_eq!(v.to_bits(), information_gain(&am, &q).unwrap().to_bits());
+                assert!(g.iter().any(|x| x.abs() > 1e-4), "{model:?}: zero gradient {g:?}");
+                let mut f = |x: &[f32], g: &mut [f32]| information_gain_gradient(&am, x, g);
+                let c = check_gradient::<10, _>(&mut f, &q, 1e-2, Stencil::Central2).unwrap();
+                assert!(c.norm_rel_error < 2e-2, "{model:?}: {c:?}");
+            }
+            let mut short = [7.0f32; 9];
+            let q = rows(&pair(&mut rng, 0.4).0, &pair(&mut rng, 0.4).1);
+            assert_eq!(
+                information_gain_gradient(&am, &q, &mut short),
+                Err(Error::DimensionMismatch)
+            );
+            assert_eq!(short, [7.0; 9]);
         }
     }
 

@@ -25,6 +25,16 @@
 //!   queries `ψ_k = Σ_{t∈[e_{k−1}, e_k)} (φ^A_t − φ^B_t)` with the segment cuts `e_k`
 //!   ([`SynthesisConfig::segment_ends`], step indices, last = H) frozen during the run.
 //!
+//! **Under the grid user model** ([`synthesize_grid_into_with`]; issue 17, beyond the
+//! thesis) the information gain is the grid model's ([`super::misspecified`]): the user
+//! judges the discounted totals `Φ_γ = Σ_t γ^{H−1−t} φ_t`, so the objective is
+//! `I(w; I)` of the `G` discounted differences `ψ_γ = Φ_γ(A) − Φ_γ(B)`, `γ ∈`
+//! [`GAMMAS`], with the grid posterior's particles and cell posteriors; its gradient weights
+//! step `t` by `∂J/∂φ_t = ±Σ_g γ_g^{H−1−t} ∂J/∂ψ_{γ_g}`
+//! ([`super::adjoint::backpropagate_discounted`]). With the single cell `γ = 1, s = 1` it is
+//! the information gain above. The other objectives keep the summed `ψ` on the grid's
+//! particles.
+//!
 //! # Gradient
 //! Analytic adjoint: `∂J/∂ψ` ([`super::information_gain_gradient`],
 //! [`super::volume_removal_gradient`], [`super::joint_information_gradient`]) weights the
@@ -55,7 +65,10 @@
 //! [`SynthesisWork::floats_needed`]) and about 4 KiB of stack for the optimiser.
 
 use super::acquisition::{ig_with_gradient, Acquisition};
-use super::adjoint::{backpropagate, interval_of, rollout, STEP_FLOATS};
+use super::adjoint::{
+    backpropagate, backpropagate_discounted, discounted_totals, interval_of, rollout, STEP_FLOATS,
+};
+use super::misspecified::information_gain_gradient as grid_information_gain_gradient;
 use super::psi_gradient::{
     joint_information_gradient, joint_information_gradient_in, volume_removal_gradient,
     JointScratch,
@@ -65,6 +78,7 @@ use crate::features::{FeatureConfig, FeatureMap, TrajectoryView, FEATURES};
 use crate::optim::{
     multistart_in, Lbfgs, LbfgsConfig, MultiStartConfig, MultiStartReport, Objective,
 };
+use crate::reward::misspecified::{AnswerModel, GAMMAS, GAMMA_CELLS};
 use crate::reward::{Posterior, SampleSet};
 use crate::rng::{Rng, StreamId};
 use crate::road::Road;
@@ -428,6 +442,10 @@ pub struct SynthesisProblem<'w, 's> {
     /// The joint-information objective's arrays, if the caller keeps them (else on the
     /// stack of each evaluation).
     joint: Option<&'w mut JointScratch>,
+    /// The grid user model's answer model (issue 17): the information gain objective is
+    /// then the grid's, of the discounted differences `ψ_γ` (module documentation,
+    /// *Objectives*); `None` for every other synthesis.
+    grid: Option<&'s AnswerModel<'s>>,
 }
 
 /// Segment of step `t` under frozen cuts `ends` (0 for single-query objectives).
@@ -490,6 +508,9 @@ impl SynthesisProblem<'_, '_> {
             self.npc,
             self.steps_b,
         )?;
+        if let (Some(model), Acquisition::InformationGain) = (self.grid, self.objective) {
+            return self.grid_value(model, x, grad);
+        }
         let dim = FEATURES;
         // ψ or the segment ψ_k, and ∂J/∂ψ_k.
         let (psis, dpsi) = self
@@ -581,6 +602,64 @@ impl SynthesisProblem<'_, '_> {
             };
             let la = backpropagate(k, self.steps_a, weight(1.0), ga);
             let lb = backpropagate(k, self.steps_b, weight(-1.0), gb);
+            for ((o, a), b) in gs.iter_mut().zip(la).zip(lb) {
+                *o = a + b;
+            }
+        }
+        Ok(j)
+    }
+}
+
+impl SynthesisProblem<'_, '_> {
+    /// The grid-aware objective of [`SynthesisProblem::value`] after the two rollouts
+    /// (module documentation, *Objectives*): `J` = the grid information gain of
+    /// `ψ_γ = Φ_γ(A) − Φ_γ(B)` for every discount of [`GAMMAS`], and, if `grad` is given,
+    /// `∇J` through [`backpropagate_discounted`]. Its own frame (the summing objectives'
+    /// stack does not grow); `ψ_γ` and `∂J/∂ψ_γ` live in the work arena's ψ buffers.
+    #[inline(never)]
+    fn grid_value(
+        &mut self,
+        model: &AnswerModel<'_>,
+        x: &[f32],
+        grad: Option<&mut [f32]>,
+    ) -> Result<f32> {
+        const ROWS: usize = GAMMA_CELLS * FEATURES;
+        let ta = discounted_totals(self.steps_a, &GAMMAS);
+        let tb = discounted_totals(self.steps_b, &GAMMAS);
+        let (psis, dpsi) = self
+            .psi_buf
+            .split_at_mut_checked(FEATURES * MAX_JOINT_SEGMENTS)
+            .ok_or(Error::BufferTooSmall)?;
+        let (psis, dpsi) = (
+            psis.get_mut(..ROWS).ok_or(Error::BufferTooSmall)?,
+            dpsi.get_mut(..ROWS).ok_or(Error::BufferTooSmall)?,
+        );
+        for ((p, a), b) in psis
+            .iter_mut()
+            .zip(ta.as_flattened())
+            .zip(tb.as_flattened())
+        {
+            *p = a - b;
+        }
+        let j = grid_information_gain_gradient(model, psis, dpsi)?;
+        if let Some(grad) = grad {
+            let k = self.intervals;
+            if grad.len() != x.len() {
+                return Err(Error::DimensionMismatch);
+            }
+            grad.fill(0.0);
+            let (gs, rest) = grad
+                .split_at_mut_checked(STATE_DIM)
+                .ok_or(Error::DimensionMismatch)?;
+            let (ga, gb) = rest
+                .split_at_mut_checked(ACTION_DIM * k)
+                .ok_or(Error::DimensionMismatch)?;
+            let mut rows = [[0.0f32; FEATURES]; GAMMA_CELLS];
+            for (r, d) in rows.iter_mut().zip(dpsi.chunks_exact(FEATURES)) {
+                r.iter_mut().zip(d).for_each(|(o, v)| *o = *v);
+            }
+            let la = backpropagate_discounted(k, self.steps_a, &GAMMAS, &rows, 1.0, ga);
+            let lb = backpropagate_discounted(k, self.steps_b, &GAMMAS, &rows, -1.0, gb);
             for ((o, a), b) in gs.iter_mut().zip(la).zip(lb) {
                 *o = a + b;
             }
@@ -729,6 +808,7 @@ fn prepare_in<'w, 's>(
             npc,
             psi_buf,
             joint,
+            grid: None,
         },
         start,
         h,
@@ -968,6 +1048,41 @@ pub fn synthesize_into_with(
     out: PairBuffers<'_>,
     scratch: &mut SynthesisScratch,
 ) -> Result<SynthesisReport> {
+    synthesize_under(world, set, None, cfg, work, out, scratch)
+}
+
+/// [`synthesize_into_with`] under the grid user model of [`crate::reward::misspecified`]
+/// (issue 17; beyond the thesis): with [`Acquisition::InformationGain`] the objective is the
+/// grid information gain ([`crate::query::misspecified::information_gain`]) of the
+/// discounted differences `ψ_γ` (module documentation, *Objectives*) over `model`'s
+/// particles and cell posteriors; the other objectives are those of [`synthesize_into_with`]
+/// on `model`'s particles (the summed `ψ`). The report's `value` is the objective's.
+///
+/// # Errors
+/// As [`synthesize_into_with`].
+pub fn synthesize_grid_into_with(
+    world: &World,
+    model: &AnswerModel<'_>,
+    cfg: &SynthesisConfig,
+    work: &mut SynthesisWork<'_>,
+    out: PairBuffers<'_>,
+    scratch: &mut SynthesisScratch,
+) -> Result<SynthesisReport> {
+    synthesize_under(world, model.set(), Some(model), cfg, work, out, scratch)
+}
+
+/// The synthesis of [`synthesize_into_with`] (`grid = None`) and
+/// [`synthesize_grid_into_with`] (`set` = the grid model's particles).
+#[allow(clippy::too_many_arguments)]
+fn synthesize_under<'s>(
+    world: &World,
+    set: &SampleSet<'s>,
+    grid: Option<&'s AnswerModel<'s>>,
+    cfg: &SynthesisConfig,
+    work: &mut SynthesisWork<'_>,
+    out: PairBuffers<'_>,
+    scratch: &mut SynthesisScratch,
+) -> Result<SynthesisReport> {
     let SynthesisScratch {
         search: state,
         joint,
@@ -975,6 +1090,7 @@ pub fn synthesize_into_with(
     let (lower_buf, upper_buf) = state.decision_box();
     let (mut problem, _first_start, h) =
         prepare_in(world, set, cfg, work, lower_buf, upper_buf, Some(joint))?;
+    problem.grid = grid;
     let n = problem.dimension();
     out.check(h)?;
     // The multistart's two vectors, on the stack as in `multistart` (no room in the scratch:
@@ -1248,6 +1364,257 @@ pub(crate) mod tests {
         let median = errors[errors.len() / 2];
         std::println!("relative errors: median {median}, max {:?}", errors.last());
         assert!(median < 3e-3, "{errors:?}");
+    }
+
+    /// A `γ`-model grid posterior (`d = 5`, 300 particles) after 8 answers of random
+    /// 30-step pairs (only `cells` if given).
+    fn grid_posterior(
+        arena: &mut Vec<f32>,
+        cells: Option<[bool; crate::reward::misspecified::CELLS]>,
+    ) -> crate::reward::misspecified::GridPosterior<'_> {
+        use crate::reward::misspecified::{discounted_difference, GridConfig, UserModel};
+        let cfg = GridConfig {
+            model: UserModel::Gamma,
+            dim: FEATURES,
+            samples: 300,
+            capacity: 8,
+            beta: 1.0,
+        };
+        arena.resize(cfg.floats_needed(), 0.0);
+        let mut p = crate::reward::misspecified::GridPosterior::new(cfg, arena, 5).unwrap();
+        if let Some(c) = cells {
+            p = p.with_cells(c);
+        }
+        let mut rng = Rng::stream(21, StreamId::USER_DEFINED);
+        for i in 0..8 {
+            let a: Vec<f32> = (0..30 * FEATURES).map(|_| 0.1 * rng.normal()).collect();
+            let b: Vec<f32> = (0..30 * FEATURES).map(|_| 0.1 * rng.normal()).collect();
+            let mut rows = [0.0f32; GAMMA_CELLS * FEATURES];
+            for (g, r) in GAMMAS.iter().zip(rows.chunks_exact_mut(FEATURES)) {
+                discounted_difference(&a, &b, FEATURES, *g, r).unwrap();
+            }
+            let ans = if i % 3 == 0 {
+                crate::reward::Answer::PreferB
+            } else {
+                crate::reward::Answer::PreferA
+            };
+            p.update(&rows, ans).unwrap();
+        }
+        p
+    }
+
+    /// The grid-aware objective's adjoint (discounted per-step seeds) against central finite
+    /// differences on every scenario, as the summing objectives' test.
+    #[test]
+    fn grid_objective_adjoint_matches_finite_differences() {
+        let mut garena = vec![];
+        let mut gp = grid_posterior(&mut garena, None);
+        let am = gp.answer_model().unwrap();
+        let mut arena = vec![0.0f32; SynthesisWork::floats_needed(60)];
+        let mut errors = Vec::new();
+        for sc in Scenario::ALL {
+            let w = world(sc);
+            let mut cfg = SynthesisConfig::for_vehicle(&w.config().vehicle);
+            cfg.horizon = 60;
+            start_box(&mut cfg, &w);
+            cfg.control_lower = Action::new(-0.2, -2.0);
+            cfg.control_upper = Action::new(0.2, 2.0);
+            let mut work = SynthesisWork::new(&mut arena).unwrap();
+            let mut prep = prepare(&w, am.set(), &cfg, &mut work).unwrap();
+            prep.problem.grid = Some(&am);
+            let n = prep.problem.dimension();
+            let mut rng = Rng::stream(sc as u64 * 11 + 3, StreamId::USER_DEFINED);
+            let mut good = 0;
+            for _ in 0..3 {
+                let mut x = vec![0.0f32; n];
+                draw_start(&mut rng, &prep.lower[..n], &prep.upper[..n], &mut x);
+                let mut best = f32::INFINITY;
+                for h in [1e-3f32, 3e-4, 1e-4] {
+                    let c = check_gradient::<MAX_VARIABLES, _>(
+                        &mut prep.problem,
+                        &x,
+                        h,
+                        Stencil::Central2,
+                    )
+                    .unwrap();
+                    assert!(c.analytic().iter().any(|v| v.abs() > 1e-6), "{sc:?}");
+                    best = best.min(c.norm_rel_error);
+                }
+                errors.push(best);
+                good += usize::from(best < 3e-2);
+            }
+            assert!(good >= 2, "{sc:?} {errors:?}");
+        }
+        errors.sort_by(f32::total_cmp);
+        let median = errors[errors.len() / 2];
+        std::println!("grid objective relative errors: median {median}, max {:?}", errors.last());
+        assert!(median < 3e-3, "{errors:?}");
+    }
+
+    /// With the single cell `γ = 1, s = 1` the grid-aware objective is today's information
+    /// gain of the summed `ψ` on the same particles: value and gradient.
+    #[test]
+    fn one_cell_grid_objective_is_the_summing_objective() {
+        let mut one = [false; crate::reward::misspecified::CELLS];
+        one[crate::reward::misspecified::CELLS - crate::reward::misspecified::BETA_CELLS + 1] =
+            true;
+        let mut garena = vec![];
+        let mut gp = grid_posterior(&mut garena, Some(one));
+        let am = gp.answer_model().unwrap();
+        for sc in [Scenario::Overtaking, Scenario::Merge, Scenario::Roundabout] {
+            let w = world(sc);
+            let mut cfg = SynthesisConfig::for_vehicle(&w.config().vehicle);
+            cfg.horizon = 80;
+            let mut rng = Rng::stream(sc as u64 + 40, StreamId::USER_DEFINED);
+            for _ in 0..3 {
+                let mut arena = vec![0.0f32; SynthesisWork::floats_needed(80)];
+                let mut work = SynthesisWork::new(&mut arena).unwrap();
+                let mut prep = prepare(&w, am.set(), &cfg, &mut work).unwrap();
+                let n = prep.problem.dimension();
+                let mut x = vec![0.0f32; n];
+                draw_start(&mut rng, &prep.lower[..n], &prep.upper[..n], &mut x);
+                let (mut g1, mut g2) = (vec![0.0f32; n], vec![0.0f32; n]);
+                let v1 = prep.problem.value(&x, Some(&mut g1)).unwrap();
+                prep.problem.grid = Some(&am);
+                let v2 = prep.problem.value(&x, Some(&mut g2)).unwrap();
+                assert!(v1 > 1e-3, "{sc:?}: uninformative query {v1}");
+                assert!((v1 - v2).abs() < 1e-5 * (1.0 + v1), "{sc:?}: {v1} vs {v2}");
+                let norm: f32 = g1.iter().map(|v| v * v).sum::<f32>().sqrt();
+                let diff: f32 = g1.iter().zip(&g2).map(|(a, b)| (a - b) * (a - b)).sum::<f32>();
+                assert!(norm > 0.0 && diff.sqrt() < 1e-3 * norm, "{sc:?}: {g1:?} {g2:?}");
+            }
+        }
+    }
+
+    /// The grid-aware synthesis: never worse than its starts under the grid objective; its
+    /// report's value is the grid information gain of the written pair's discounted
+    /// differences (bits; as a learner stores them); and, on average over the runs, its
+    /// pair's grid information exceeds that of the pair synthesised for the summed `ψ` on
+    /// the same particles.
+    #[test]
+    fn grid_synthesis_is_never_worse_than_its_starts_and_beats_the_summed_objective() {
+        use crate::reward::misspecified::discounted_difference;
+        let mut garena = vec![];
+        let mut gp = grid_posterior(&mut garena, None);
+        let am = gp.answer_model().unwrap();
+        let grid_ig = |q: &QueryPair| {
+            let h = q.horizon;
+            let (a, b) = (&q.step_features(0)[..h * FEATURES], &q.step_features(1)[..h * FEATURES]);
+            let mut rows = [0.0f32; GAMMA_CELLS * FEATURES];
+            for (g, r) in GAMMAS.iter().zip(rows.chunks_exact_mut(FEATURES)) {
+                discounted_difference(a, b, FEATURES, *g, r).unwrap();
+            }
+            crate::query::misspecified::information_gain(&am, &rows).unwrap()
+        };
+        let (mut gain, mut runs) = (0.0f32, 0);
+        for sc in [Scenario::Overtaking, Scenario::Merge, Scenario::Roundabout] {
+            for seed in 0..3u64 {
+                let w = world(sc);
+                let mut cfg = SynthesisConfig::for_vehicle(&w.config().vehicle);
+                cfg.horizon = 100;
+                cfg.seed = seed + 7 * sc as u64;
+                let mut arena = vec![0.0f32; MAX_WORK_FLOATS];
+                let mut out = std::boxed::Box::new(QueryPair::new());
+                let mut scratch = std::boxed::Box::new(SynthesisScratch::BLANK);
+                let r = {
+                    let mut work = SynthesisWork::new(&mut arena).unwrap();
+                    let [sa, sb] = &mut out.states;
+                    let [ca, cb] = &mut out.controls;
+                    let [pa, pb] = &mut out.phi;
+                    let bufs = PairBuffers {
+                        states: [sa.as_flattened_mut(), sb.as_flattened_mut()],
+                        controls: [ca.as_flattened_mut(), cb.as_flattened_mut()],
+                        phi: [pa.as_flattened_mut(), pb.as_flattened_mut()],
+                        npc: out.npc.as_flattened_mut(),
+                    };
+                    synthesize_grid_into_with(&w, &am, &cfg, &mut work, bufs, &mut scratch)
+                        .unwrap()
+                };
+                out.horizon = r.horizon as usize;
+                assert_eq!(r.value.to_bits(), grid_ig(&out).to_bits(), "{sc:?} {seed}");
+                // The multistart's own starts under the grid objective.
+                let mut work = SynthesisWork::new(&mut arena).unwrap();
+                let mut prep = prepare(&w, am.set(), &cfg, &mut work).unwrap();
+                prep.problem.grid = Some(&am);
+                let n = prep.problem.dimension();
+                let (lo, hi) = (prep.lower, prep.upper);
+                let mut own = Rng::stream(cfg.seed, StreamId::QUERY);
+                let (mut x, mut t) = (vec![0.0f32; n], vec![0.0f32; n]);
+                let (mut tl, mut tu) = (vec![0.0f32; n], vec![0.0f32; n]);
+                unit_box(&lo[..n], &hi[..n], &mut tl, &mut tu);
+                for _ in 0..cfg.starts {
+                    draw_start(&mut own, &tl, &tu, &mut t);
+                    to_decision(&lo[..n], &hi[..n], &t, &mut x);
+                    let v = prep.problem.value(&x, None).unwrap();
+                    assert!(r.value >= v, "{sc:?} {seed}: worse than a start {} < {v}", r.value);
+                }
+                // The summed-ψ objective on the same particles, judged by the grid.
+                let (s2, out2) = {
+                    let samples = gp_samples(&am);
+                    run(sc, &cfg, &samples.0, &samples.1)
+                };
+                s2.unwrap();
+                gain += r.value - grid_ig(&out2);
+                runs += 1;
+            }
+        }
+        std::println!("mean grid information over the summed objective's pair: {}", gain / runs as f32);
+        assert!(gain > 0.0, "{gain}");
+    }
+
+    /// `backpropagate_discounted` with the one discount `γ = 1` is `backpropagate` with the
+    /// constant weights, bit for bit; with `G` discounts it is `backpropagate` with the
+    /// weights `Σ_g γ_g^{H−1−t} dpsi_g` computed with `powf` (within rounding).
+    #[test]
+    fn discounted_reverse_pass_is_the_weighted_reverse_pass() {
+        let (s, wt) = posterior(20, 2);
+        let w = world(Scenario::Merge);
+        let mut cfg = SynthesisConfig::for_vehicle(&w.config().vehicle);
+        cfg.horizon = 90;
+        let mut arena = vec![0.0f32; SynthesisWork::floats_needed(90)];
+        let mut work = SynthesisWork::new(&mut arena).unwrap();
+        let mut prep = prepare(&w, &set_of(&s, &wt), &cfg, &mut work).unwrap();
+        let n = prep.problem.dimension();
+        let mut x = vec![0.0f32; n];
+        draw_start(&mut Rng::stream(3, StreamId::USER_DEFINED), &prep.lower[..n], &prep.upper[..n], &mut x);
+        prep.problem.value(&x, None).unwrap();
+        let (k, steps) = (cfg.intervals as usize, &*prep.problem.steps_a);
+        let d = [0.3f32, -1.2, 0.7, 2.0, -0.4];
+        let (mut g1, mut g2) = (vec![0.0f32; 2 * k], vec![0.0f32; 2 * k]);
+        let l1 = backpropagate(k, steps, |_| d.map(|v| -v), &mut g1);
+        let l2 = backpropagate_discounted(k, steps, &[1.0], &[d], -1.0, &mut g2);
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&g1), bits(&g2));
+        assert_eq!(bits(&l1), bits(&l2));
+        let rows = [d, d.map(|v| 0.5 * v), d.map(|v| -v), [1.0; FEATURES], [0.0; FEATURES]];
+        let h = steps.len() / STEP_FLOATS;
+        let weight = |t: usize| {
+            let mut c = [0.0f32; FEATURES];
+            for (r, &g) in rows.iter().zip(&GAMMAS) {
+                let p = (g as f64).powi((h - 1 - t) as i32) as f32;
+                for (ci, &ri) in c.iter_mut().zip(r) {
+                    *ci += p * ri;
+                }
+            }
+            c
+        };
+        let (mut g3, mut g4) = (vec![0.0f32; 2 * k], vec![0.0f32; 2 * k]);
+        let l3 = backpropagate(k, steps, weight, &mut g3);
+        let l4 = backpropagate_discounted(k, steps, &GAMMAS, &rows, 1.0, &mut g4);
+        for (a, b) in g3.iter().chain(&l3).zip(g4.iter().chain(&l4)) {
+            assert!((a - b).abs() <= 1e-4 * (1.0 + a.abs()), "{g3:?} {l3:?} vs {g4:?} {l4:?}");
+        }
+        assert!(g4.iter().any(|v| v.abs() > 1e-3));
+    }
+
+    /// The particles and weights of an answer model (β = 1).
+    fn gp_samples(am: &AnswerModel<'_>) -> (Vec<f32>, Vec<f32>) {
+        let (mut s, mut w) = (Vec::new(), Vec::new());
+        for (x, p) in am.set().iter() {
+            s.extend_from_slice(x);
+            w.push(p);
+        }
+        (s, w)
     }
 
     #[test]
