@@ -922,12 +922,9 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
                 }
                 (grid, queries) => {
                     let set = match (grid, queries) {
-                        (Some(g), true) => SampleSet::new(
-                            g.samples(),
-                            g.weights(),
-                            cfg.dim(),
-                            cfg.posterior.beta,
-                        )?,
+                        (Some(g), true) => {
+                            SampleSet::new(g.samples(), g.weights(), cfg.dim(), cfg.posterior.beta)?
+                        }
                         _ => self.post.sample_set()?,
                     };
                     query::synthesis::synthesize_into_with(
@@ -2011,6 +2008,107 @@ mod tests {
         c.model = UserModel::GammaBeta;
         c.posterior.delta = 0.5;
         assert_eq!(c.validate(), Err(Error::InvalidArgument));
+    }
+
+    /// A grid-model learner with `model_queries` synthesises exactly the pair of
+    /// [`query::synthesis::synthesize_grid_into_with`] with the answer model of a
+    /// [`GridPosterior`] fed the same answers by hand (bits of both trajectories' per-step
+    /// features, three queries); with `model_queries = false` it asks the summing learner's
+    /// synthesised pairs (the summing objective, bits).
+    #[test]
+    fn grid_model_synthesis_is_the_grid_objective_fed_by_hand() {
+        use crate::query::synthesis::tests::world;
+        use crate::reward::misspecified::{GridPosterior, UserModel};
+        use crate::scenario::Scenario;
+        const F: usize = crate::features::FEATURES;
+        let seg = SegmentConfig {
+            criterion: Criterion::none().with(Attribute::Heading, 0.1),
+            min_length: 5,
+            max_segments: Some(8),
+            mode: crate::segment::PairMode::Joint,
+        };
+        let mut c = LearnerConfig::experiment(Method::Whole, seg, 0.1, F);
+        c.posterior = PosteriorConfig::particles(F, 100, 16);
+        c.synthesis.horizon = 40;
+        c.synthesis.evaluations = 30;
+        c.max_steps = 40;
+        c.model = UserModel::Gamma;
+        c.model_samples = 120;
+        let w = world(Scenario::Overtaking);
+        let feats = |l: &Learner<'_>, k: usize| -> Vec<u32> {
+            let t = l.trajectory(k).unwrap();
+            t.phi()[..40 * F].iter().map(|v| v.to_bits()).collect()
+        };
+        let mut m = mem(&c);
+        let mut l = Learner::new(c, &mut m.rows, &mut m.words).unwrap();
+        let g = c.grid_config().unwrap();
+        let mut ga = vec![0.0f32; g.floats_needed()];
+        let mut hand = GridPosterior::new(g, &mut ga, c.seed).unwrap();
+        for q in 0..3u64 {
+            l.next_query_synthesized(&w, q).unwrap();
+            let mut out = std::boxed::Box::new(query::QueryPair::new());
+            let mut arena = vec![0.0f32; query::synthesis::MAX_WORK_FLOATS];
+            let mut work = SynthesisWork::new(&mut arena).unwrap();
+            let mut scratch = std::boxed::Box::new(SynthesisScratch::BLANK);
+            {
+                let model = hand.answer_model().unwrap();
+                let [sa, sb] = &mut out.states;
+                let [ca, cb] = &mut out.controls;
+                let [pa, pb] = &mut out.phi;
+                let bufs = PairBuffers {
+                    states: [sa.as_flattened_mut(), sb.as_flattened_mut()],
+                    controls: [ca.as_flattened_mut(), cb.as_flattened_mut()],
+                    phi: [pa.as_flattened_mut(), pb.as_flattened_mut()],
+                    npc: out.npc.as_flattened_mut(),
+                };
+                let sc = c.synthesis_for(q).unwrap();
+                query::synthesis::synthesize_grid_into_with(
+                    &w,
+                    &model,
+                    &sc,
+                    &mut work,
+                    bufs,
+                    &mut scratch,
+                )
+                .unwrap();
+            }
+            for k in 0..2 {
+                let want: Vec<u32> = out.phi[k][..40]
+                    .iter()
+                    .flatten()
+                    .map(|v| v.to_bits())
+                    .collect();
+                assert_eq!(feats(&l, k), want, "query {q} trajectory {k}");
+            }
+            let ans = if q % 2 == 0 {
+                Answer::PreferA
+            } else {
+                Answer::PreferB
+            };
+            let (fa, fb) = (
+                out.phi[0][..40].as_flattened().to_vec(),
+                out.phi[1][..40].as_flattened().to_vec(),
+            );
+            l.answer(&[ans]).unwrap();
+            hand.update_steps(&[ans], |_| Some((&fa[..], &fb[..])))
+                .unwrap();
+        }
+        // model_queries = false: the summing learner's pairs.
+        let mut cs = c;
+        cs.model_queries = false;
+        let mut summing = c;
+        summing.model = UserModel::Summing;
+        let (mut m1, mut m2) = (mem(&cs), mem(&summing));
+        let mut l1 = Learner::new(cs, &mut m1.rows, &mut m1.words).unwrap();
+        let mut l2 = Learner::new(summing, &mut m2.rows, &mut m2.words).unwrap();
+        for q in 0..2u64 {
+            l1.next_query_synthesized(&w, q).unwrap();
+            l2.next_query_synthesized(&w, q).unwrap();
+            assert_eq!(feats(&l1, 0), feats(&l2, 0), "query {q}");
+            assert_eq!(feats(&l1, 1), feats(&l2, 1), "query {q}");
+            l1.answer(&[Answer::PreferA]).unwrap();
+            l2.answer(&[Answer::PreferA]).unwrap();
+        }
     }
 
     /// A grid-model learner with `model_queries` (the default) chooses its candidate pair

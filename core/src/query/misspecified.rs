@@ -541,7 +541,10 @@ mod tests {
                 let mut g = [0.0f32; 10];
                 let v = information_gain_gradient(&am, &q, &mut g).unwrap();
                 assert_eq!(v.to_bits(), information_gain(&am, &q).unwrap().to_bits());
-                assert!(g.iter().any(|x| x.abs() > 1e-4), "{model:?}: zero gradient {g:?}");
+                assert!(
+                    g.iter().any(|x| x.abs() > 1e-4),
+                    "{model:?}: zero gradient {g:?}"
+                );
                 let mut f = |x: &[f32], g: &mut [f32]| information_gain_gradient(&am, x, g);
                 let c = check_gradient::<10, _>(&mut f, &q, 1e-2, Stencil::Central2).unwrap();
                 assert!(c.norm_rel_error < 2e-2, "{model:?}: {c:?}");

@@ -1447,7 +1447,10 @@ pub(crate) mod tests {
         }
         errors.sort_by(f32::total_cmp);
         let median = errors[errors.len() / 2];
-        std::println!("grid objective relative errors: median {median}, max {:?}", errors.last());
+        std::println!(
+            "grid objective relative errors: median {median}, max {:?}",
+            errors.last()
+        );
         assert!(median < 3e-3, "{errors:?}");
     }
 
@@ -1480,8 +1483,15 @@ pub(crate) mod tests {
                 assert!(v1 > 1e-3, "{sc:?}: uninformative query {v1}");
                 assert!((v1 - v2).abs() < 1e-5 * (1.0 + v1), "{sc:?}: {v1} vs {v2}");
                 let norm: f32 = g1.iter().map(|v| v * v).sum::<f32>().sqrt();
-                let diff: f32 = g1.iter().zip(&g2).map(|(a, b)| (a - b) * (a - b)).sum::<f32>();
-                assert!(norm > 0.0 && diff.sqrt() < 1e-3 * norm, "{sc:?}: {g1:?} {g2:?}");
+                let diff: f32 = g1
+                    .iter()
+                    .zip(&g2)
+                    .map(|(a, b)| (a - b) * (a - b))
+                    .sum::<f32>();
+                assert!(
+                    norm > 0.0 && diff.sqrt() < 1e-3 * norm,
+                    "{sc:?}: {g1:?} {g2:?}"
+                );
             }
         }
     }
@@ -1499,7 +1509,10 @@ pub(crate) mod tests {
         let am = gp.answer_model().unwrap();
         let grid_ig = |q: &QueryPair| {
             let h = q.horizon;
-            let (a, b) = (&q.step_features(0)[..h * FEATURES], &q.step_features(1)[..h * FEATURES]);
+            let (a, b) = (
+                &q.step_features(0)[..h * FEATURES],
+                &q.step_features(1)[..h * FEATURES],
+            );
             let mut rows = [0.0f32; GAMMA_CELLS * FEATURES];
             for (g, r) in GAMMAS.iter().zip(rows.chunks_exact_mut(FEATURES)) {
                 discounted_difference(a, b, FEATURES, *g, r).unwrap();
@@ -1527,8 +1540,7 @@ pub(crate) mod tests {
                         phi: [pa.as_flattened_mut(), pb.as_flattened_mut()],
                         npc: out.npc.as_flattened_mut(),
                     };
-                    synthesize_grid_into_with(&w, &am, &cfg, &mut work, bufs, &mut scratch)
-                        .unwrap()
+                    synthesize_grid_into_with(&w, &am, &cfg, &mut work, bufs, &mut scratch).unwrap()
                 };
                 out.horizon = r.horizon as usize;
                 assert_eq!(r.value.to_bits(), grid_ig(&out).to_bits(), "{sc:?} {seed}");
@@ -1546,7 +1558,11 @@ pub(crate) mod tests {
                     draw_start(&mut own, &tl, &tu, &mut t);
                     to_decision(&lo[..n], &hi[..n], &t, &mut x);
                     let v = prep.problem.value(&x, None).unwrap();
-                    assert!(r.value >= v, "{sc:?} {seed}: worse than a start {} < {v}", r.value);
+                    assert!(
+                        r.value >= v,
+                        "{sc:?} {seed}: worse than a start {} < {v}",
+                        r.value
+                    );
                 }
                 // The summed-ψ objective on the same particles, judged by the grid.
                 let (s2, out2) = {
@@ -1558,7 +1574,10 @@ pub(crate) mod tests {
                 runs += 1;
             }
         }
-        std::println!("mean grid information over the summed objective's pair: {}", gain / runs as f32);
+        std::println!(
+            "mean grid information over the summed objective's pair: {}",
+            gain / runs as f32
+        );
         assert!(gain > 0.0, "{gain}");
     }
 
@@ -1576,7 +1595,12 @@ pub(crate) mod tests {
         let mut prep = prepare(&w, &set_of(&s, &wt), &cfg, &mut work).unwrap();
         let n = prep.problem.dimension();
         let mut x = vec![0.0f32; n];
-        draw_start(&mut Rng::stream(3, StreamId::USER_DEFINED), &prep.lower[..n], &prep.upper[..n], &mut x);
+        draw_start(
+            &mut Rng::stream(3, StreamId::USER_DEFINED),
+            &prep.lower[..n],
+            &prep.upper[..n],
+            &mut x,
+        );
         prep.problem.value(&x, None).unwrap();
         let (k, steps) = (cfg.intervals as usize, &*prep.problem.steps_a);
         let d = [0.3f32, -1.2, 0.7, 2.0, -0.4];
@@ -1586,7 +1610,13 @@ pub(crate) mod tests {
         let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&g1), bits(&g2));
         assert_eq!(bits(&l1), bits(&l2));
-        let rows = [d, d.map(|v| 0.5 * v), d.map(|v| -v), [1.0; FEATURES], [0.0; FEATURES]];
+        let rows = [
+            d,
+            d.map(|v| 0.5 * v),
+            d.map(|v| -v),
+            [1.0; FEATURES],
+            [0.0; FEATURES],
+        ];
         let h = steps.len() / STEP_FLOATS;
         let weight = |t: usize| {
             let mut c = [0.0f32; FEATURES];
@@ -1602,7 +1632,10 @@ pub(crate) mod tests {
         let l3 = backpropagate(k, steps, weight, &mut g3);
         let l4 = backpropagate_discounted(k, steps, &GAMMAS, &rows, 1.0, &mut g4);
         for (a, b) in g3.iter().chain(&l3).zip(g4.iter().chain(&l4)) {
-            assert!((a - b).abs() <= 1e-4 * (1.0 + a.abs()), "{g3:?} {l3:?} vs {g4:?} {l4:?}");
+            assert!(
+                (a - b).abs() <= 1e-4 * (1.0 + a.abs()),
+                "{g3:?} {l3:?} vs {g4:?} {l4:?}"
+            );
         }
         assert!(g4.iter().any(|v| v.abs() > 1e-3));
     }
