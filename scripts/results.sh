@@ -16,13 +16,20 @@
 #      of the imitation loop (overtaking 10 iterations, merge and roundabout 6; 150 policy
 #      steps, K = 20), its table and figures 4.3-4.14 of overtaking seed 3, merge seed 4 and
 #      roundabout seed 4 (the seeds the page has always shown).
+#   9. a misspecified user (issue 17 item 6, docs/results.md "A misspecified user"):
+#      overtaking, synthesised queries, ig, joint, 40 queries, the learner's grid model
+#      `--model grid-gamma`, its queries chosen by the summing posterior
+#      (`--model-queries summing`) and under the grid model (`grid`: grid-aware synthesis),
+#      paired by seed; user γ = 0.99 with --misspec-seeds N seeds (default 20), the other four
+#      γ of the sweep with N/2; the summing model's columns are run 1's curves.
 # Tables (means ± standard errors over seeds, paired differences to whole trajectories with a
 # within-noise verdict) are spliced into docs/results.md between the markers
 # `<!-- results:NAME -->` and `<!-- /results:NAME -->`; the figures replace docs/img's
 # goodness_*, pair_*, scatter_*, sweep_* and scenario_* files (stale ones are deleted).
 #
 # Usage: scripts/results.sh [--quick] [--seeds N] [--synth-seeds N] [--jobs N] [--splice-only]
-#                           [--reward-only | --imitation-only]
+#                           [--reward-only | --imitation-only | --misspec-only]
+#                           [--misspec-seeds N]
 #   default: 20 seeds for every run (the issue's ask; about 40 CPU-minutes, run under nice);
 #   --synth-seeds N: seeds of runs 1-2 only (synthesis is ~4x the cost of the candidate set);
 #   --splice-only: no runs, only the figures and tables from the runs in target/results-runs;
@@ -32,7 +39,10 @@
 #   three scenarios in parallel; with --quick 2 seeds × 2 iterations × 20 policy steps);
 #   --imitation-only: only run 8 (the three scenarios in parallel, about 30-60 minutes each on
 #   a loaded 2-core machine; with --quick 2 seeds × 2 iterations × 20 policy steps).
-#   With --splice-only, --reward-only / --imitation-only splice only that run's tables.
+#   --misspec-only: only run 9 (about 45 minutes of wall time on a loaded 2-core machine; with
+#   --quick 2 seeds × 10 queries, and run 1's curves must exist: run --quick whole first).
+#   With --splice-only, --reward-only / --imitation-only / --misspec-only splice only that
+#   run's tables.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 QUICK=0
@@ -43,6 +53,8 @@ RUN=1
 CHAPTER6=1
 REWARD=1
 IMITATION=1
+MISSPEC=1
+MISSPEC_SEEDS=20
 while [ $# -gt 0 ]; do
     case "$1" in
     --quick) QUICK=1 ;;
@@ -50,9 +62,11 @@ while [ $# -gt 0 ]; do
     --synth-seeds) SYNTH_SEEDS="$2"; shift ;;
     --jobs) JOBS="$2"; shift ;;
     --splice-only) RUN=0 ;;
-    --reward-only) CHAPTER6=0; IMITATION=0 ;;
-    --imitation-only) CHAPTER6=0; REWARD=0 ;;
-    -h | --help) sed -n '2,33p' "$0"; exit 0 ;;
+    --misspec-seeds) MISSPEC_SEEDS="$2"; shift ;;
+    --reward-only) CHAPTER6=0; IMITATION=0; MISSPEC=0 ;;
+    --imitation-only) CHAPTER6=0; REWARD=0; MISSPEC=0 ;;
+    --misspec-only) CHAPTER6=0; REWARD=0; IMITATION=0 ;;
+    -h | --help) sed -n '2,44p' "$0"; exit 0 ;;
     *) echo "results.sh: unknown argument '$1'" >&2; exit 2 ;;
     esac
     shift
@@ -67,6 +81,7 @@ if [ "$QUICK" = 1 ]; then
     SYNTH_SEEDS=${SYNTH_SEEDS:-2}
     SYNTH_ITERS=10
     CAND_ITERS=20
+    MISSPEC_SEEDS=2
     mkdir -p target/results-quick
     cp docs/results.md target/results-quick/results.md
     DOC=target/results-quick/results.md
@@ -123,6 +138,47 @@ if [ "$RUN" = 1 ] && [ "$CHAPTER6" = 1 ]; then
     nice -n 10 "$BIN/lookahead" --seeds $((QUICK == 1 ? 4 : 40)) --answers 20 \
         --out "$RUNS/lookahead.md" >/dev/null
 fi
+
+# Run 9: the misspecified user, summing-chosen against grid-aware synthesis, one run per
+# (query choice, γ) so that the γ = 0.99 group can have more seeds; the build is recorded.
+MISSPEC_GAMMAS="0.9 0.95 0.98 0.99 1"
+if [ "$RUN" = 1 ] && [ "$MISSPEC" = 1 ]; then
+    cargo build --release -q -p consim-core --example experiment
+    X="nice -n 10 ${CARGO_TARGET_DIR:-target}/release/examples/experiment --jobs $JOBS"
+    MS="--queries synth --scenario overtaking --iterations $SYNTH_ITERS --acquisition ig"
+    MS="$MS --segmentation joint --model grid-gamma"
+    for g in $MISSPEC_GAMMAS; do
+        n=$MISSPEC_SEEDS
+        [ "$g" = 0.99 ] || [ "$QUICK" = 1 ] || n=$(((MISSPEC_SEEDS + 1) / 2))
+        for q in summing grid; do
+            $X $MS --seeds "$n" --user-gamma "$g" --model-queries "$q" --out "$RUNS/misspec-$q-g$g"
+        done
+    done
+    printf 'build %s (%s), %s\n' "$(git describe --always --dirty)" "$(git log -1 --format=%cs)" \
+        "$(date -u +%Y-%m-%d)" >"$RUNS/misspec-build.txt"
+fi
+# The misspecified-user tables: NAME is summing-model (the summing model of run 1 against the
+# grid model with summing-chosen queries) or grid-synthesis (summing-chosen against grid-aware).
+misspec_table() {
+    local a b
+    case "$1" in
+    summing-model) a="$RUNS/synth/curves.csv"; b=summing ;;
+    grid-synthesis) a=$(for g in $MISSPEC_GAMMAS; do printf '%s+' "$RUNS/misspec-summing-g$g/curves.csv"; done)
+        a=${a%+}; b=grid ;;
+    esac
+    local labels=summing,grid
+    [ "$1" = grid-synthesis ] && labels=summing-chosen,grid-aware
+    python3 scripts/misspec-table.py --full --labels "$labels" "$a" \
+        $(for g in $MISSPEC_GAMMAS; do printf '%s ' "$RUNS/misspec-$b-g$g/curves.csv"; done)
+}
+misspec_runs() {
+    printf -- '- build: %s\n' "$(cat "$RUNS/misspec-build.txt")"
+    for g in $MISSPEC_GAMMAS; do
+        for q in summing grid; do
+            printf -- '- `misspec-%s-g%s`: %s\n' "$q" "$g" "$(head -n 1 "$RUNS/misspec-$q-g$g/summary.md")"
+        done
+    done
+}
 
 # Figures of run 8: the figure seed's first, middle and last measurement per scenario.
 FIGURE_SEEDS="overtaking:3 merge:4 roundabout:4"
@@ -211,6 +267,9 @@ frag() {
         for sc in merge roundabout; do tail -n +3 "$RUNS/imitation-$sc/table.md"; done
         ;;
     imitation-figures) figure_rows ;;
+    misspec-runs) misspec_runs ;;
+    misspec-summing-model) misspec_table summing-model ;;
+    misspec-grid-synthesis) misspec_table grid-synthesis ;;
     *) echo "results.sh: unknown fragment '$1' in $DOC" >&2; return 1 ;;
     esac
 }
@@ -222,8 +281,11 @@ while IFS= read -r line || [ -n "$line" ]; do
         printf '%s\n' "$line" >>"$TMP"
         # --reward-only / --imitation-only keep the other fragments' committed text.
         name=${BASH_REMATCH[1]}
-        if [ "$CHAPTER6" = 1 ] || { [ "$REWARD" = 1 ] && [[ $name == reward-* ]]; } ||
-            { [ "$IMITATION" = 1 ] && [[ $name == imitation* ]]; }; then
+        # The misspecified-user fragments only with run 9 (their own runs).
+        if { [ "$CHAPTER6" = 1 ] && [[ $name != misspec-* ]]; } ||
+            { [ "$REWARD" = 1 ] && [[ $name == reward-* ]]; } ||
+            { [ "$IMITATION" = 1 ] && [[ $name == imitation* ]]; } ||
+            { [ "$MISSPEC" = 1 ] && [[ $name == misspec-* ]]; }; then
             frag "$name" >>"$TMP"
             skip=1
         fi
