@@ -1311,8 +1311,9 @@ typedef struct consim_synthesis_config_t {
  * grid posterior, `consim_learner_model_weights` its cell weights. Its queries are chosen
  * under the grid model: the candidate pair and the selective segment by the information
  * gain (or volume removal) of their discounted differences with the answer probabilities
- * of the grid model, γ and β marginalised; a synthesised pair by the synthesis objective
- * on the grid posterior's particles; `consim_learner_information` stays the summing
+ * of the grid model, γ and β marginalised; a synthesised pair, with the information gain
+ * objective, by the grid information gain of its discounted differences (the other
+ * objectives on the grid posterior's particles); `consim_learner_information` stays the summing
  * posterior's. Supported: every method, acquisition and query source. Not supported:
  * `consim_learner_answer_deferred` (`CONSIM_STATUS_INVALID_ARGUMENT`), "about equal"
  * answers, answers past `posterior.evidence_capacity` (`CONSIM_STATUS_CAPACITY_EXCEEDED`:

@@ -121,8 +121,8 @@ pub struct LearnerConfig {
     /// [`UserModel::Summing`].
     pub model_samples: usize,
     /// With a grid [`LearnerConfig::model`]: `true` (the default) chooses the queries under
-    /// the grid model (the candidate pair, the selective segment and the synthesis'
-    /// particles; module documentation of [`super`], *User model*), `false` by the summing
+    /// the grid model (the candidate pair, the selective segment and the synthesis
+    /// objective; module documentation of [`super`], *User model*), `false` by the summing
     /// posterior (the learner of saved-format version 4). Unused with
     /// [`UserModel::Summing`].
     pub model_queries: bool,

@@ -63,10 +63,14 @@
 //!   its discounted differences `ψ_γ`, computed from the candidates' per-step features;
 //! - **selective segment** (section 5.10): the kept segment of largest grid information
 //!   gain of its steps' `ψ_γ`;
-//! - **synthesis** (section 5.4): the synthesis objective (whose internals are
-//!   [`crate::query::synthesis`]'s) runs on the grid posterior's weighted particles with the
-//!   base `β` and the summed `ψ` — the particles are the grid model's, the answer model
-//!   inside the optimiser is still eq. 5.7's (a discounted objective is not implemented).
+//! - **synthesis** (section 5.4): with the information gain objective (whole trajectories,
+//!   every segment, the selective method with the thesis' whole pair) the grid-aware
+//!   objective, the grid information gain of the pair's discounted differences
+//!   `ψ_γ = Φ_γ(A) − Φ_γ(B)` over the `H` synthesised steps, its gradient through the
+//!   adjoint with the discounted per-step seeds
+//!   ([`crate::query::synthesis::synthesize_grid_into_with`]); the other objectives (volume
+//!   removal, the segment-aware selective pair's joint information) run on the grid
+//!   posterior's weighted particles with the base `β` and the summed `ψ`.
 //!
 //! [`Learner::information`] stays the summing posterior's. With `model_queries = false`
 //! (the learner of saved-format version 4) the summing posterior chooses every query, so a
@@ -78,7 +82,10 @@
 //! fold). Cost per answer: the grid's reweighting and, when it resamples, its rejuvenation
 //! (`M_g·R` mixture log-likelihoods over the stored answers). Cost per grid-aware query
 //! choice: the answer model (`M_g` cell log-likelihoods over the stored answers), then per
-//! scored pair or segment `M_g·(G` dot products `+ K` logistic functions`)`.
+//! scored pair or segment `M_g·(G` dot products `+ K` logistic functions`)`; per evaluation
+//! of the grid-aware synthesis objective two passes over the `M_g` particles (`2G` dot
+//! products, `3K` logistic functions and 3 logarithms each) and `2·G·H·d` multiply-adds of
+//! the discounted totals, in the learner's existing synthesis scratch (no new memory).
 //!
 //! # Sample count
 //! The posterior's `M` samples are most of the footprint (`M·(d + 3)` floats) and set its
