@@ -34,9 +34,9 @@ def ms(v):
     return m, se
 def pm(v):
     m,se=ms(v); return f"{m:.3f} ± {se:.3f}"
-def verdict(v, up="rises", down="falls"):
+def verdict(v, up="rises", down="falls", digits=3):
     m,se=ms(v)
-    s=f"{m:+.3f} ± {se:.3f}"
+    s=f"{m:+.{digits}f} ± {se:.{digits}f}"
     if abs(m) <= 2*se: return s+" (within noise)"
     return s+(f" ({up})" if m>0 else f" ({down})")
 S={}
@@ -70,5 +70,5 @@ for sc in scen:
         if FULL:
             qa=[queries(S[key(s)]) for s in seeds]
             reach=sum(1 for s in seeds if any(v[0]>=0.9 for v in G[key(s)].values()))
-            row += f" {ms(qa)[0]:.1f} ± {ms(qa)[1]:.1f} | {verdict([b-a for a,b in zip(qa,q)],'more','fewer')} | {reach} of {len(seeds)} |"
+            row += f" {ms(qa)[0]:.1f} ± {ms(qa)[1]:.1f} | {verdict([b-a for a,b in zip(qa,q)],'more','fewer',1)} | {reach} of {len(seeds)} |"
         print(row)
