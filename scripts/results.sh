@@ -154,8 +154,8 @@ if [ "$RUN" = 1 ] && [ "$MISSPEC" = 1 ]; then
             $X $MS --seeds "$n" --user-gamma "$g" --model-queries "$q" --out "$RUNS/misspec-$q-g$g"
         done
     done
-    printf 'build %s (%s), %s\n' "$(git describe --always --dirty)" "$(git log -1 --format=%cs)" \
-        "$(date -u +%Y-%m-%d)" >"$RUNS/misspec-build.txt"
+    printf '%s (committed %s), run %s\n' "$(git describe --always --dirty)" \
+        "$(git log -1 --format=%cs)" "$(date -u +%Y-%m-%d)" >"$RUNS/misspec-build.txt"
 fi
 # The misspecified-user tables: NAME is summing-model (the summing model of run 1 against the
 # grid model with summing-chosen queries) or grid-synthesis (summing-chosen against grid-aware).
