@@ -915,10 +915,7 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
                 // The grid-aware objective: the grid information gain of the discounted
                 // differences (`query::synthesis`, *Objectives*).
                 (Some(g), true) if sc.objective == query::Acquisition::InformationGain => {
-                    let model = g.answer_model()?;
-                    query::synthesis::synthesize_grid_into_with(
-                        world, &model, &sc, &mut work, out, scratch,
-                    )?;
+                    synthesize_grid(g, world, &sc, &mut work, out, scratch)?;
                 }
                 (grid, queries) => {
                     let set = match (grid, queries) {
@@ -1439,6 +1436,23 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
 }
 
 /// `Φ` of the first `n` steps of a stored trajectory buffer ([`TrajectoryView::phi_total`]).
+/// The grid-aware synthesis of [`Learner::next_query_synthesized_with`] (the answer model of
+/// `grid`, then [`query::synthesis::synthesize_grid_into_with`]), in its own frame so that
+/// the summing model's synthesis keeps its stack (the M4F budget of
+/// `consim_learner_next_query_synthesized`, examples_c/embedded/budget.txt).
+#[inline(never)]
+fn synthesize_grid(
+    grid: &mut GridPosterior<'_>,
+    world: &World,
+    sc: &query::SynthesisConfig,
+    work: &mut SynthesisWork<'_>,
+    out: PairBuffers<'_>,
+    scratch: &mut SynthesisScratch,
+) -> Result<()> {
+    let model = grid.answer_model()?;
+    query::synthesis::synthesize_grid_into_with(world, &model, sc, work, out, scratch).map(|_| ())
+}
+
 fn buf_total(t: &TrajectoryBuf<'_>, n: usize, d: usize) -> Result<[f32; MAX_DIM]> {
     let states = t.states.get(..n).ok_or(Error::BufferTooSmall)?;
     let actions = t.actions.get(..2 * n).ok_or(Error::BufferTooSmall)?;
