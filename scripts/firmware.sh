@@ -268,8 +268,10 @@ check_budgets() {
     !hdr { for (i = 1; i <= NF; i++) if ($i == col) c = i; hdr = 1; print; next }
     $1 == g && c { $c = v - 1 }
     { print }' "$BUDGET" >"$low"
+  # grep without -q reads all of budget_awk's output: with -q it can exit first, and under
+  # pipefail the writer's SIGPIPE then fails this test on a loaded machine.
   if budget_awk "$low" "$label" "$target" "$measured" |
-    grep -qx "FAIL: $label: $g instr $v above its budget $((v - 1))" &&
+    grep -x "FAIL: $label: $g instr $v above its budget $((v - 1))" >/dev/null &&
     [ "$(budget_awk "$low" "$label" "$target" "$measured" | sed -n 's/^BUDGETTABLE [0-9]* //p')" = 1 ]; then
     ok "$label: the checker fails when $g's instruction budget is lowered to $((v - 1)) (measured $v)"
   else
