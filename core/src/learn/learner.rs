@@ -906,9 +906,11 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
     /// Opens a query on a pair synthesised from the start of `world` (its current ego and
     /// NPC states; thesis section 5.4, [`crate::query::synthesize`]) with the configured
     /// synthesis settings, objective [`LearnerConfig::synthesis_objective`] and starts
-    /// seeded by `seed`; both trajectories run `synthesis.horizon` steps (the objective over
-    /// the grid posterior's particles with a grid model and
-    /// [`LearnerConfig::model_queries`]). Then as [`Learner::next_query_from_pair`]; the NPC
+    /// seeded by `seed`; both trajectories run `synthesis.horizon` steps. With a grid model
+    /// and [`LearnerConfig::model_queries`] the information gain objective is the grid
+    /// model's of the discounted differences
+    /// ([`crate::query::synthesis::synthesize_grid_into_with`]) and the other objectives run
+    /// on the grid posterior's particles. Then as [`Learner::next_query_from_pair`]; the NPC
     /// states are kept ([`Learner::npc`]).
     ///
     /// # Errors
@@ -943,25 +945,30 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
             let st = split_store(&cfg, self.rows, self.store)?;
             let mut work = SynthesisWork::new(st.synthesis)?;
             let [a, b] = st.pair;
-            let set = match (&self.grid, cfg.model_queries) {
-                (Some(g), true) => {
-                    SampleSet::new(g.samples(), g.weights(), cfg.dim(), cfg.posterior.beta)?
-                }
-                _ => self.post.sample_set()?,
+            let out = PairBuffers {
+                states: [a.states.as_flattened_mut(), b.states.as_flattened_mut()],
+                controls: [a.actions, b.actions],
+                phi: [a.features, b.features],
+                npc: st.npc.as_flattened_mut(),
             };
-            query::synthesis::synthesize_into_with(
-                world,
-                &set,
-                &sc,
-                &mut work,
-                PairBuffers {
-                    states: [a.states.as_flattened_mut(), b.states.as_flattened_mut()],
-                    controls: [a.actions, b.actions],
-                    phi: [a.features, b.features],
-                    npc: st.npc.as_flattened_mut(),
-                },
-                scratch,
-            )?;
+            match (self.grid.as_mut(), cfg.model_queries) {
+                // The grid-aware objective: the grid information gain of the discounted
+                // differences (`query::synthesis`, *Objectives*).
+                (Some(g), true) if sc.objective == query::Acquisition::InformationGain => {
+                    synthesize_grid(g, world, &sc, &mut work, out, scratch)?;
+                }
+                (grid, queries) => {
+                    let set = match (grid, queries) {
+                        (Some(g), true) => {
+                            SampleSet::new(g.samples(), g.weights(), cfg.dim(), cfg.posterior.beta)?
+                        }
+                        _ => self.post.sample_set()?,
+                    };
+                    query::synthesis::synthesize_into_with(
+                        world, &set, &sc, &mut work, out, scratch,
+                    )?;
+                }
+            }
         }
         // The buffers now hold the pair: x_0..x_H; keep the post-step states x_1..x_H.
         let st = split_store(&cfg, self.rows, self.store)?;
@@ -1661,6 +1668,23 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
 }
 
 /// `Φ` of the first `n` steps of a stored trajectory buffer ([`TrajectoryView::phi_total`]).
+/// The grid-aware synthesis of [`Learner::next_query_synthesized_with`] (the answer model of
+/// `grid`, then [`query::synthesis::synthesize_grid_into_with`]), in its own frame so that
+/// the summing model's synthesis keeps its stack (the M4F budget of
+/// `consim_learner_next_query_synthesized`, examples_c/embedded/budget.txt).
+#[inline(never)]
+fn synthesize_grid(
+    grid: &mut GridPosterior<'_>,
+    world: &World,
+    sc: &query::SynthesisConfig,
+    work: &mut SynthesisWork<'_>,
+    out: PairBuffers<'_>,
+    scratch: &mut SynthesisScratch,
+) -> Result<()> {
+    let model = grid.answer_model()?;
+    query::synthesis::synthesize_grid_into_with(world, &model, sc, work, out, scratch).map(|_| ())
+}
+
 fn buf_total(t: &TrajectoryBuf<'_>, n: usize, d: usize) -> Result<[f32; MAX_DIM]> {
     let states = t.states.get(..n).ok_or(Error::BufferTooSmall)?;
     let actions = t.actions.get(..2 * n).ok_or(Error::BufferTooSmall)?;
@@ -2480,6 +2504,107 @@ mod tests {
         c.model = UserModel::GammaBeta;
         c.posterior.delta = 0.5;
         assert_eq!(c.validate(), Err(Error::InvalidArgument));
+    }
+
+    /// A grid-model learner with `model_queries` synthesises exactly the pair of
+    /// [`query::synthesis::synthesize_grid_into_with`] with the answer model of a
+    /// [`GridPosterior`] fed the same answers by hand (bits of both trajectories' per-step
+    /// features, three queries); with `model_queries = false` it asks the summing learner's
+    /// synthesised pairs (the summing objective, bits).
+    #[test]
+    fn grid_model_synthesis_is_the_grid_objective_fed_by_hand() {
+        use crate::query::synthesis::tests::world;
+        use crate::reward::misspecified::{GridPosterior, UserModel};
+        use crate::scenario::Scenario;
+        const F: usize = crate::features::FEATURES;
+        let seg = SegmentConfig {
+            criterion: Criterion::none().with(Attribute::Heading, 0.1),
+            min_length: 5,
+            max_segments: Some(8),
+            mode: crate::segment::PairMode::Joint,
+        };
+        let mut c = LearnerConfig::experiment(Method::Whole, seg, 0.1, F);
+        c.posterior = PosteriorConfig::particles(F, 100, 16);
+        c.synthesis.horizon = 40;
+        c.synthesis.evaluations = 30;
+        c.max_steps = 40;
+        c.model = UserModel::Gamma;
+        c.model_samples = 120;
+        let w = world(Scenario::Overtaking);
+        let feats = |l: &Learner<'_>, k: usize| -> Vec<u32> {
+            let t = l.trajectory(k).unwrap();
+            t.phi()[..40 * F].iter().map(|v| v.to_bits()).collect()
+        };
+        let mut m = mem(&c);
+        let mut l = Learner::new(c, &mut m.rows, &mut m.words).unwrap();
+        let g = c.grid_config().unwrap();
+        let mut ga = vec![0.0f32; g.floats_needed()];
+        let mut hand = GridPosterior::new(g, &mut ga, c.seed).unwrap();
+        for q in 0..3u64 {
+            l.next_query_synthesized(&w, q).unwrap();
+            let mut out = std::boxed::Box::new(query::QueryPair::new());
+            let mut arena = vec![0.0f32; query::synthesis::MAX_WORK_FLOATS];
+            let mut work = SynthesisWork::new(&mut arena).unwrap();
+            let mut scratch = std::boxed::Box::new(SynthesisScratch::BLANK);
+            {
+                let model = hand.answer_model().unwrap();
+                let [sa, sb] = &mut out.states;
+                let [ca, cb] = &mut out.controls;
+                let [pa, pb] = &mut out.phi;
+                let bufs = PairBuffers {
+                    states: [sa.as_flattened_mut(), sb.as_flattened_mut()],
+                    controls: [ca.as_flattened_mut(), cb.as_flattened_mut()],
+                    phi: [pa.as_flattened_mut(), pb.as_flattened_mut()],
+                    npc: out.npc.as_flattened_mut(),
+                };
+                let sc = c.synthesis_for(q).unwrap();
+                query::synthesis::synthesize_grid_into_with(
+                    &w,
+                    &model,
+                    &sc,
+                    &mut work,
+                    bufs,
+                    &mut scratch,
+                )
+                .unwrap();
+            }
+            for k in 0..2 {
+                let want: Vec<u32> = out.phi[k][..40]
+                    .iter()
+                    .flatten()
+                    .map(|v| v.to_bits())
+                    .collect();
+                assert_eq!(feats(&l, k), want, "query {q} trajectory {k}");
+            }
+            let ans = if q % 2 == 0 {
+                Answer::PreferA
+            } else {
+                Answer::PreferB
+            };
+            let (fa, fb) = (
+                out.phi[0][..40].as_flattened().to_vec(),
+                out.phi[1][..40].as_flattened().to_vec(),
+            );
+            l.answer(&[ans]).unwrap();
+            hand.update_steps(&[ans], |_| Some((&fa[..], &fb[..])))
+                .unwrap();
+        }
+        // model_queries = false: the summing learner's pairs.
+        let mut cs = c;
+        cs.model_queries = false;
+        let mut summing = c;
+        summing.model = UserModel::Summing;
+        let (mut m1, mut m2) = (mem(&cs), mem(&summing));
+        let mut l1 = Learner::new(cs, &mut m1.rows, &mut m1.words).unwrap();
+        let mut l2 = Learner::new(summing, &mut m2.rows, &mut m2.words).unwrap();
+        for q in 0..2u64 {
+            l1.next_query_synthesized(&w, q).unwrap();
+            l2.next_query_synthesized(&w, q).unwrap();
+            assert_eq!(feats(&l1, 0), feats(&l2, 0), "query {q}");
+            assert_eq!(feats(&l1, 1), feats(&l2, 1), "query {q}");
+            l1.answer(&[Answer::PreferA]).unwrap();
+            l2.answer(&[Answer::PreferA]).unwrap();
+        }
     }
 
     /// A grid-model learner with `model_queries` (the default) chooses its candidate pair
