@@ -249,7 +249,8 @@ pub fn backpropagate<F: Fn(usize) -> [f32; FEATURES]>(
 pub fn discounted_totals<const N: usize>(steps: &[f32], gammas: &[f32; N]) -> [[f32; FEATURES]; N] {
     let mut out = [[0.0f32; FEATURES]; N];
     for rec in steps.chunks_exact(STEP_FLOATS) {
-        let phi = rec.get(PHI_AT..PHI_AT + FEATURES).unwrap_or(&[]);
+        // φ_t follows x_{t+1} in the record.
+        let phi = rec.get(STATE_DIM..STATE_DIM + FEATURES).unwrap_or(&[]);
         for (row, &g) in out.iter_mut().zip(gammas) {
             for (u, &p) in row.iter_mut().zip(phi) {
                 *u = g * *u + p;
