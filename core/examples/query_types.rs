@@ -11,58 +11,11 @@
 
 #[path = "common/aprel.rs"]
 mod aprel;
+#[path = "common/query_types.rs"]
+mod query_types;
 
-use aprel::{mean_se, Task, D, M, N};
-use consim_core::query::{self, Acquisition, ChoiceKind};
-use consim_core::rng::{Rng, StreamId};
-
-/// The softmax user's pick among `opts` (indices into `feats`), β = 1.
-fn pick(w: &[f32], feats: &[f32], opts: &[usize], rng: &mut Rng) -> usize {
-    let s: Vec<f64> = opts
-        .iter()
-        .map(|&i| (0..D).map(|k| w[k] as f64 * feats[i * D + k] as f64).sum())
-        .collect();
-    let mx = s.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-    let e: Vec<f64> = s.iter().map(|v| (v - mx).exp()).collect();
-    let mut u = rng.uniform() as f64 * e.iter().sum::<f64>();
-    for (j, v) in e.iter().enumerate() {
-        u -= v;
-        if u <= 0.0 {
-            return j;
-        }
-    }
-    opts.len() - 1
-}
-
-/// Alignment after each of `queries` queries of `k` options (2 = pairs) for one seed.
-fn run(seed: u64, k: usize, queries: usize) -> Vec<f64> {
-    let mut arena = Vec::new();
-    let (task, mut p) = Task::start(seed, &mut arena);
-    let (feats, w, mut user) = (task.feats, task.w, task.user);
-    let mut out = Vec::new();
-    for _ in 0..queries {
-        {
-            let set = p.sample_set().unwrap();
-            let mut chosen = vec![0usize; k];
-            if k == 2 {
-                let mut qr = Rng::stream(0, StreamId::QUERY);
-                let c =
-                    query::best_pair(&set, &feats, Acquisition::InformationGain, &mut qr).unwrap();
-                chosen = vec![c.first, c.second];
-            } else {
-                query::greedy_choice(&set, &feats, ChoiceKind::BestOf, &mut chosen).unwrap();
-            }
-            let best = pick(&w, &feats, &chosen, &mut user);
-            let opts: Vec<f32> = chosen
-                .iter()
-                .flat_map(|&i| feats[i * D..(i + 1) * D].to_vec())
-                .collect();
-            p.update_choice(&opts, &[best], None).unwrap();
-            out.push(p.alignment(&w).unwrap() as f64);
-        }
-    }
-    out
-}
+use aprel::{mean_se, D, M, N};
+use query_types::{queries_to, run};
 
 fn main() {
     let seeds: u64 = aprel::arg(1, 24);
@@ -105,23 +58,27 @@ fn main() {
         let (dm, ds) = mean_se(&diff);
         println!("| {o} | {a:.3} +- {sa:.3} | {b:.3} +- {sb:.3} | {dm:+.3} +- {ds:.3} |");
     }
+    // Queries (and options shown) to reach an alignment, per seed.
     for target in [0.8, 0.9] {
-        let first = |r: &[Vec<f64>]| {
-            let hits: Vec<f64> = r
-                .iter()
-                .map(|v| {
-                    v.iter()
-                        .position(|&a| a >= target)
-                        .map_or(queries as f64 + 1.0, |i| i as f64 + 1.0)
-                })
-                .collect();
-            mean_se(&hits)
-        };
-        let (a, sa) = first(&pairs);
-        let (b, sb) = first(&triples);
+        let (hp, ht) = (queries_to(&pairs, target), queries_to(&triples, target));
+        let (a, sa) = mean_se(&hp);
+        let (b, sb) = mean_se(&ht);
+        let dq: Vec<f64> = hp.iter().zip(&ht).map(|(p, t)| t - p).collect();
+        let (dm, ds) = mean_se(&dq);
+        let dopt: Vec<f64> = hp.iter().zip(&ht).map(|(p, t)| 3.0 * t - 2.0 * p).collect();
+        let (om, os) = mean_se(&dopt);
+        let never = |h: &[f64]| h.iter().filter(|&&x| x > queries as f64).count();
         println!(
-            "\nqueries to reach alignment {target}: pairs {a:.2} +- {sa:.2}, best-of-3 {b:.2} +- {sb:.2} (runs not reaching it count {})",
-            queries + 1
+            "\nalignment {target}: queries pairs {a:.2} +- {sa:.2}, best-of-3 {b:.2} +- {sb:.2}, paired difference (3 - 2) {dm:+.2} +- {ds:.2} ({:.1} s.e.); options shown pairs {:.1} +- {:.1}, best-of-3 {:.1} +- {:.1}, paired difference {om:+.1} +- {os:.1} ({:.1} s.e.); runs never reaching it (count {}): pairs {}, best-of-3 {}",
+            dm / ds,
+            2.0 * a,
+            2.0 * sa,
+            3.0 * b,
+            3.0 * sb,
+            om / os,
+            queries + 1,
+            never(&hp),
+            never(&ht)
         );
     }
 }
