@@ -56,6 +56,8 @@ impl StreamId {
     pub const BNN_COLLECT: StreamId = StreamId(10);
     /// Initial policy weights of the imitation loop (thesis Algorithm 3).
     pub const IMITATION: StreamId = StreamId(11);
+    /// Controls of a demonstration's sampled alternatives (`query::sample_alternatives`).
+    pub const ALTERNATIVES: StreamId = StreamId(12);
     /// First index free for callers' own streams.
     pub const USER_DEFINED: StreamId = StreamId(32);
 }

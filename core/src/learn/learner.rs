@@ -1,12 +1,12 @@
 //! The [`Learner`]: one posterior and the open query of the thesis' loop (chapter 6).
 
 use super::config::{LearnerConfig, Method, MAX_QUERY_SEGMENTS};
-use crate::features::TrajectoryView;
+use crate::features::{TrajectoryView, FEATURES};
 use crate::math::copy_prefix;
 use crate::query::synthesis::SynthesisScratch;
 use crate::query::{
-    self, ChoiceBuffers, ChoiceSynthesisReport, ChoiceSynthesisScratch, ChoiceWork, PairBuffers,
-    SynthesisWork,
+    self, AlternativeBuffers, ChoiceBuffers, ChoiceSynthesisReport, ChoiceSynthesisScratch,
+    ChoiceWork, PairBuffers, SynthesisWork,
 };
 use crate::reward::evidence::EvidenceView;
 use crate::reward::fold::{accumulate_laplace, QuadraticPrior};
@@ -1506,6 +1506,72 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
         self.absorb_choice(f, &[0])
     }
 
+    /// A demonstration against sampled alternatives (issue 20, APReL's `Demonstration` with
+    /// its sampled trajectories): the driver drove `demo` from `world`'s current state (the
+    /// caller sets the world there), and the library draws `n` alternatives of the demo's
+    /// length `H` from that state ([`crate::query::sample_alternatives`]: random
+    /// piecewise-constant controls in the box and intervals of the learner's synthesis
+    /// settings, from `Rng::stream(seed, StreamId::ALTERNATIVES)`), then applies
+    /// [`Learner::demonstrate`] with them and `beta_d` — bit for bit the same update as
+    /// feeding `demo` and the alternatives written to `out` through [`Learner::demonstrate`].
+    /// `out` receives the alternatives in the packed form ([`AlternativeBuffers`]; the NPC
+    /// buffer may be empty); it is written only when the update succeeded. Cost: `2·n·H`
+    /// bicycle, NPC and feature steps (the alternatives are rolled out to check the update,
+    /// then again into `out`).
+    ///
+    /// # Errors
+    /// Checked before anything changes or is written: as [`Learner::demonstrate`]
+    /// (`n = 0` gives [`Error::DimensionMismatch`], `n > MAX_CHOICE − 1`
+    /// [`Error::CapacityExceeded`]; a sampled alternative with the demo's totals, or of norm
+    /// above `MAX_PSI_NORM/2`, [`Error::InvalidArgument`]); [`Error::DimensionMismatch`]
+    /// unless `d = 5` (the features); [`Error::InvalidArgument`] without synthesis settings
+    /// (`synthesis.horizon == 0`); as [`crate::query::sample_alternatives`] (the control
+    /// box against the world's car, a non-finite state, short `out` buffers).
+    #[allow(clippy::too_many_arguments)]
+    pub fn demonstrate_sampled(
+        &mut self,
+        world: &World,
+        demo: &TrajectoryView<'_>,
+        n: usize,
+        seed: u64,
+        beta_d: f32,
+        out: AlternativeBuffers<'_>,
+    ) -> Result<()> {
+        let cfg = self.st.cfg;
+        let d = cfg.dim();
+        if n == 0 {
+            return Err(Error::DimensionMismatch);
+        }
+        if n >= MAX_CHOICE {
+            return Err(Error::CapacityExceeded);
+        }
+        if d != FEATURES {
+            return Err(Error::DimensionMismatch);
+        }
+        if cfg.synthesis.horizon == 0 {
+            return Err(Error::InvalidArgument);
+        }
+        let h = demo.len();
+        out.check(n, h)?;
+        let mut f = [0.0f32; MAX_CHOICE * MAX_DIM];
+        let (head, tail) = f.split_at_mut_checked(d).ok_or(Error::DimensionMismatch)?;
+        self.option_totals(core::slice::from_ref(demo), head)?;
+        let tail = tail.get_mut(..n * d).ok_or(Error::CapacityExceeded)?;
+        query::sample_alternatives(world, &cfg.synthesis, h, seed, tail, None)?;
+        for row in tail.chunks_exact(d) {
+            let mut total = [0.0f32; MAX_DIM];
+            total.iter_mut().zip(row).for_each(|(o, v)| *o = *v);
+            check_total(&total, d)?;
+        }
+        let f = f.get_mut(..(n + 1) * d).ok_or(Error::CapacityExceeded)?;
+        crate::reward::choice::scale_demonstration(f, d, beta_d, cfg.posterior.beta)?;
+        self.absorb_choice(f, &[0])?;
+        // The same rollouts again, into `out` (checked above; cannot fail where the first
+        // pass did not).
+        let again = f.get_mut(d..).ok_or(Error::CapacityExceeded)?;
+        query::sample_alternatives(world, &cfg.synthesis, h, seed, again, Some(out))
+    }
+
     /// The checked totals `Φ_i` of `options` (at most `MAX_CHOICE`), row-major at the front
     /// of `out`; returns them.
     fn option_totals<'o>(
@@ -2147,6 +2213,118 @@ mod tests {
             phi: p,
             npc: n,
         }
+    }
+
+    /// `n` sampled alternatives of `h` steps from `w` (seed `seed`) as trajectories.
+    fn sampled(w: &World, c: &LearnerConfig, n: usize, h: usize, seed: u64) -> Vec<Traj> {
+        let mut o = choice_out(n, h);
+        let mut totals = vec![0.0f32; n * 5];
+        let [s, u, p, q] = &mut o;
+        let out = AlternativeBuffers {
+            states: s,
+            controls: u,
+            phi: p,
+            npc: q,
+        };
+        query::sample_alternatives(w, &c.synthesis, h, seed, &mut totals, Some(out)).unwrap();
+        (0..n)
+            .map(|a| {
+                let st = o[0][a * h * 4..(a + 1) * h * 4]
+                    .chunks_exact(4)
+                    .map(|r| [r[0], r[1], r[2], r[3]])
+                    .collect();
+                let u = o[1][a * h * 2..(a + 1) * h * 2].to_vec();
+                (st, u, o[2][a * h * 5..(a + 1) * h * 5].to_vec())
+            })
+            .collect()
+    }
+
+    #[test]
+    fn sampled_demonstrations_are_the_demonstration_with_their_alternatives_bit_for_bit() {
+        use crate::query::synthesis::tests::world;
+        use crate::scenario::Scenario;
+        fn view5(t: &Traj) -> TrajectoryView<'_> {
+            TrajectoryView::from_features(&t.0, &t.1, &t.2, 5).unwrap()
+        }
+        let c = synthesis_learner(Method::Whole);
+        let w = world(Scenario::Overtaking);
+        let (h, n) = (30, 4);
+        let demo = sampled(&w, &c, 1, h, 99).remove(0);
+        let (mut m1, mut m2) = (mem(&c), mem(&c));
+        let mut l = Learner::new(c, &mut m1.rows, &mut m1.words).unwrap();
+        let mut by_hand = Learner::new(c, &mut m2.rows, &mut m2.words).unwrap();
+        let mut o = choice_out(n, h);
+        let [s, u, p, q] = &mut o;
+        let out = AlternativeBuffers {
+            states: s,
+            controls: u,
+            phi: p,
+            npc: q,
+        };
+        l.demonstrate_sampled(&w, &view5(&demo), n, 3, 2.0, out)
+            .unwrap();
+        // The written alternatives are those of the sampler, and fed by hand they give the
+        // same posterior and the same answer count.
+        let alts = sampled(&w, &c, n, h, 3);
+        let b = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        for (a, t) in alts.iter().enumerate() {
+            assert_eq!(b(&o[2][a * h * 5..(a + 1) * h * 5]), b(&t.2));
+        }
+        let views: Vec<_> = alts.iter().map(view5).collect();
+        by_hand.demonstrate(&view5(&demo), &views, 2.0).unwrap();
+        assert_eq!(bits(&l), bits(&by_hand));
+        assert_eq!(l.answers(), 1);
+        // The update moved the posterior (an independent check of its direction: the mean
+        // reward of the demo rose against the alternatives' mean).
+        let mut m0 = [0.0f32; 5];
+        let mut m = [0.0f32; 5];
+        let mut m3 = mem(&c);
+        let fresh = Learner::new(c, &mut m3.rows, &mut m3.words).unwrap();
+        fresh.mean(&mut m0).unwrap();
+        l.mean(&mut m).unwrap();
+        let gap = |w: &[f32; 5]| {
+            let r = |t: &Traj| (0..5).map(|i| w[i] * view5(t).phi_total()[i]).sum::<f32>();
+            r(&demo) - alts.iter().map(r).sum::<f32>() / n as f32
+        };
+        assert!(gap(&m) > gap(&m0), "{} vs {}", gap(&m), gap(&m0));
+        // Bad input: nothing changes, nothing is written.
+        let before = bits(&l);
+        let mut o2 = choice_out(n, h);
+        let written = o2.clone();
+        let dv = view5(&demo);
+        for (k, beta, hh, want) in [
+            (0, 1.0, h, Error::DimensionMismatch),
+            (8, 1.0, h, Error::CapacityExceeded),
+            (n, f32::NAN, h, Error::InvalidArgument),
+            (n, 1.0, h - 1, Error::BufferTooSmall),
+        ] {
+            let mut short = choice_out(n, hh);
+            let [s, u, p, q] = if hh < h { &mut short } else { &mut o2 };
+            let out = AlternativeBuffers {
+                states: s,
+                controls: u,
+                phi: p,
+                npc: q,
+            };
+            assert_eq!(l.demonstrate_sampled(&w, &dv, k, 3, beta, out), Err(want));
+        }
+        assert_eq!(o2, written);
+        let mut no_synth = c;
+        no_synth.synthesis.horizon = 0;
+        let mut m5 = mem(&no_synth);
+        let mut l5 = Learner::new(no_synth, &mut m5.rows, &mut m5.words).unwrap();
+        let [s, u, p, q] = &mut o2;
+        let out = AlternativeBuffers {
+            states: s,
+            controls: u,
+            phi: p,
+            npc: q,
+        };
+        assert_eq!(
+            l5.demonstrate_sampled(&w, &dv, n, 3, 1.0, out),
+            Err(Error::InvalidArgument)
+        );
+        assert_eq!(bits(&l), before);
     }
 
     #[test]

@@ -13,6 +13,7 @@
 //! posterior that accepts "about equal" answers (`δ > 0`).
 
 pub mod acquisition;
+pub mod alternatives;
 pub mod candidates;
 pub mod choice;
 pub mod choice_synthesis;
@@ -24,6 +25,7 @@ pub use acquisition::{
     information_gain_kl_form, joint_information, joint_information_of, segment_information,
     volume_removal, Acquisition, MAX_JOINT_SEGMENTS, MAX_SEGMENTS,
 };
+pub use alternatives::{sample_alternatives, AlternativeBuffers};
 pub use candidates::{
     batch_pairs, best_pair, best_pair_within, pair_count, PairChoice, MAX_CANDIDATES,
 };

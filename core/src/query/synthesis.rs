@@ -792,25 +792,50 @@ pub(crate) fn decision_box(
 /// # Errors
 /// [`Error::NonFinite`] for a non-finite NPC state.
 pub(crate) fn simulate_npc(world: &World, start: &State, npc: &mut [f32]) -> Result<()> {
-    let (wc, p) = (world.config(), world.config().vehicle);
-    // The NPC, once: against the nominal ego (start state, zero controls).
-    let mut car = *world.npc();
-    let mut nominal = *start;
+    let mut track = NominalNpc::new(world, start);
     for q in npc.chunks_exact_mut(STATE_DIM) {
-        car = car.step(
-            world.npc_route(),
-            &wc.idm,
-            p.dt,
-            &nominal,
-            p.length,
-            p.width,
-        );
-        nominal = step(&p, &nominal, &Action::default());
-        let s = car.state(world.npc_route());
-        s.validate()?;
+        let s = track.next_state()?;
         q.iter_mut().zip(s.to_array()).for_each(|(o, v)| *o = v);
     }
     Ok(())
+}
+
+/// The NPC of a query step by step ([`simulate_npc`]): the world's NPC driving against the
+/// nominal ego (the start state under zero controls).
+pub(crate) struct NominalNpc<'w> {
+    /// The world (NPC route, IDM, vehicle).
+    world: &'w World,
+    /// The NPC car.
+    car: crate::sim::npc::Npc,
+    /// The nominal ego.
+    nominal: State,
+}
+
+impl<'w> NominalNpc<'w> {
+    /// The world's NPC at the start, against the nominal ego from `start`.
+    pub(crate) fn new(world: &'w World, start: &State) -> NominalNpc<'w> {
+        NominalNpc {
+            world,
+            car: *world.npc(),
+            nominal: *start,
+        }
+    }
+
+    /// The NPC state after the next step.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] for a non-finite NPC state.
+    pub(crate) fn next_state(&mut self) -> Result<State> {
+        let (wc, p) = (self.world.config(), self.world.config().vehicle);
+        let route = self.world.npc_route();
+        self.car = self
+            .car
+            .step(route, &wc.idm, p.dt, &self.nominal, p.length, p.width);
+        self.nominal = step(&p, &self.nominal, &Action::default());
+        let s = self.car.state(route);
+        s.validate()?;
+        Ok(s)
+    }
 }
 
 /// Caller buffers receiving a synthesised pair (see [`QueryPair`] for the layout): per
