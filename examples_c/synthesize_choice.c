@@ -26,8 +26,12 @@
  * for K = 2 a selective learner's segments, asked segment and information bit for bit; for
  * K = 3 valid ends, the asked segment the most informative in double (the twin's samples),
  * its information the reported one, the learner unchanged, bad input refused with nothing
- * written, and its answer taken by consim_learner_answer_choice. Exits 0 only if every check
- * passes. */
+ * written, and its answer taken by consim_learner_answer_choice. A demonstration against
+ * sampled alternatives (consim_learner_demonstrate_sampled): bad input refused with nothing
+ * written and the learner unchanged; the alternatives' features consim_features_step's of
+ * their written states bit for bit, their controls in the box; the learner bit for bit the
+ * one restored from before and fed the same trajectories through consim_learner_demonstrate.
+ * Exits 0 only if every check passes. */
 #include "consim.h"
 
 #include <math.h>
@@ -191,6 +195,93 @@ static size_t save_into(consim_learner_t *l, uint8_t *buf) {
     CHECK_STATUS(consim_learner_save(l, buf, sizeof saved, &written), CONSIM_STATUS_OK);
     CHECK(written == n);
     return written;
+}
+
+#define NALT 4
+static float alt_s[NALT * LH * 4], alt_u[NALT * LH * 2], alt_f[NALT * LH * 5], alt_npc[LH * 4];
+static float all_s[(NALT + 1) * LH * 4], all_u[(NALT + 1) * LH * 2], all_f[(NALT + 1) * LH * 5];
+
+/* consim_learner_demonstrate_sampled with option 0 of the last synthesised query (lstates,
+ * lcontrols, lphi) as the demonstration, seed 11. */
+static consim_status_t sampled(consim_learner_t *l, consim_world_t *w, size_t n, float beta_d,
+                               size_t phi_len) {
+    return consim_learner_demonstrate_sampled(l, w, 11, n, lstates, LH * 4, lcontrols, LH * 2,
+                                              lphi, LH * 5, LH, beta_d, alt_s, NALT * LH * 4,
+                                              alt_u, NALT * LH * 2, alt_f, phi_len, alt_npc,
+                                              LH * 4);
+}
+
+/* A demonstration against NALT sampled alternatives: bad input changes nothing and writes
+ * nothing; on success every alternative's features are consim_features_step's of its written
+ * states, controls and NPC states (bit for bit), its controls lie in the synthesis' box, and
+ * the learner is bit for bit (saved bytes) the learner restored from before and fed the
+ * demonstration and the written alternatives through consim_learner_demonstrate. */
+static void sampled_demonstration(consim_learner_t *l, consim_world_t *w,
+                                  const consim_world_config_t *wc,
+                                  const consim_learner_config_t *lc) {
+    consim_learner_t *twin = NULL;
+    uint32_t lengths[NALT + 1];
+    size_t len0, len1, a, t, j;
+    int same = 1, bounded = 1, untouched = 1;
+    float phi_t[5];
+    for (j = 0; j < NALT * LH * 5; j++) {
+        alt_f[j] = 7.0f;
+    }
+    alt_s[0] = 7.0f;
+    len0 = save_into(l, saved);
+    CHECK_STATUS(sampled(l, w, 8, 1.0f, NALT * LH * 5), CONSIM_STATUS_CAPACITY_EXCEEDED);
+    CHECK_STATUS(sampled(l, w, 0, 1.0f, NALT * LH * 5), CONSIM_STATUS_DIMENSION_MISMATCH);
+    CHECK_STATUS(sampled(l, w, NALT, (float)NAN, NALT * LH * 5), CONSIM_STATUS_INVALID_ARGUMENT);
+    CHECK_STATUS(sampled(l, w, NALT, 0.0f, NALT * LH * 5), CONSIM_STATUS_INVALID_ARGUMENT);
+    CHECK_STATUS(sampled(l, w, NALT, 1.0f, NALT * LH * 5 - 1), CONSIM_STATUS_BUFFER_TOO_SMALL);
+    CHECK_STATUS(sampled(l, NULL, NALT, 1.0f, NALT * LH * 5), CONSIM_STATUS_NULL_POINTER);
+    for (j = 0; j < NALT * LH * 5; j++) {
+        untouched &= alt_f[j] == 7.0f;
+    }
+    CHECK(untouched && alt_s[0] == 7.0f);
+    len1 = save_into(l, saved_after);
+    CHECK(len0 == len1 && memcmp(saved, saved_after, len0) == 0);
+
+    CHECK_STATUS(sampled(l, w, NALT, 2.0f, NALT * LH * 5), CONSIM_STATUS_OK);
+    for (a = 0; a < NALT; a++) {
+        for (t = 0; t < LH; t++) {
+            size_t r = a * LH + t;
+            CHECK_STATUS(consim_features_step(wc, alt_s + r * 4, 4, alt_u + r * 2, 2,
+                                              alt_npc + t * 4, 4, phi_t, 5),
+                         CONSIM_STATUS_OK);
+            same &= memcmp(phi_t, alt_f + r * 5, sizeof phi_t) == 0;
+            for (j = 0; j < 2; j++) {
+                bounded &= alt_u[r * 2 + j] >= lc->synthesis.control_lower[j] &&
+                           alt_u[r * 2 + j] <= lc->synthesis.control_upper[j];
+            }
+        }
+    }
+    CHECK(same);
+    CHECK(bounded);
+    /* By hand: the learner from before, fed the same trajectories. */
+    memcpy(all_s, lstates, LH * 4 * sizeof(float));
+    memcpy(all_u, lcontrols, LH * 2 * sizeof(float));
+    memcpy(all_f, lphi, LH * 5 * sizeof(float));
+    memcpy(all_s + LH * 4, alt_s, sizeof alt_s);
+    memcpy(all_u + LH * 2, alt_u, sizeof alt_u);
+    memcpy(all_f + LH * 5, alt_f, sizeof alt_f);
+    for (a = 0; a <= NALT; a++) {
+        lengths[a] = LH;
+    }
+    CHECK_STATUS(consim_learner_init(selective_mem.bytes, sizeof selective_mem.bytes, lc, &twin),
+                 CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_learner_restore(twin, saved, len0), CONSIM_STATUS_OK);
+    CHECK_STATUS(consim_learner_demonstrate(twin, all_s, sizeof all_s / sizeof(float), all_u,
+                                            sizeof all_u / sizeof(float), all_f,
+                                            sizeof all_f / sizeof(float), lengths, NALT + 1, 2.0f),
+                 CONSIM_STATUS_OK);
+    len0 = save_into(l, saved);
+    len1 = save_into(twin, saved_after);
+    CHECK(len0 == len1 && memcmp(saved, saved_after, len0) == 0);
+    CHECK_STATUS(consim_learner_deinit(twin), CONSIM_STATUS_OK);
+    printf("learner demonstration against %d sampled alternatives: their features recomputed "
+           "bit for bit, the learner fed them by hand bit for bit\n",
+           NALT);
 }
 
 static void learner_choice(void) {
@@ -480,6 +571,9 @@ static void learner_choice(void) {
                  CONSIM_STATUS_OK);
     CHECK_STATUS(consim_learner_query(l, &q), CONSIM_STATUS_OK);
     CHECK(q.answers == 4);
+    sampled_demonstration(l, w, &wc, &lc);
+    CHECK_STATUS(consim_learner_query(l, &q), CONSIM_STATUS_OK);
+    CHECK(q.answers == 5);
     CHECK_STATUS(consim_world_deinit(w), CONSIM_STATUS_OK);
     CHECK_STATUS(consim_learner_deinit(l), CONSIM_STATUS_OK);
     CHECK_STATUS(consim_posterior_deinit(twin), CONSIM_STATUS_OK);

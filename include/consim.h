@@ -3078,6 +3078,69 @@ consim_status_t consim_learner_choice_segment(struct consim_learner_t *learner,
                                               float *out_information);
 
 /**
+ * A demonstration against sampled alternatives (APReL's `Demonstration` with its sampled
+ * trajectories; as `consim_learner_demonstrate` with alternatives the library draws): the
+ * driver drove the trajectory of `steps` steps (packed as one trajectory for
+ * `consim_learner_demonstrate`: `states` `steps·4`, `actions` `steps·2`, `features`
+ * `steps·5`) from the current state of `world` (set the world there: its ego and NPC states
+ * are the demonstration's start), and the library draws `n` alternatives
+ * (`1 ≤ n ≤ CONSIM_CHOICE_MAX_OPTIONS − 1` = 7) of `steps` steps from that state: random
+ * piecewise-constant controls `[δ, a]`, uniform in the learner's `synthesis.control_lower`..
+ * `control_upper` box over `min(synthesis.intervals, steps)` intervals, seeded by `seed`,
+ * driven by the kinematic bicycle against the world's NPC simulated against the nominal ego
+ * (as the synthesis). The posterior is then updated as by `consim_learner_demonstrate` with
+ * the demonstration and these alternatives and `beta_d` (`0 < beta_d ≤ 1000`), bit for bit
+ * (n evidence rows, folded whole past the capacity; one answer; saved and restored with
+ * the learner; the open query, if any, stays open), and the alternatives are written in
+ * the packed form `consim_learner_demonstrate` takes (alternative c first at `c·steps·4`,
+ * `c·steps·2`, `c·steps·5`): post-step states to `out_states` (`[x, y, θ, v]`, m, m, rad,
+ * m/s), controls to `out_controls` (rad, m/s²), per-step features to `out_phi`, and, if
+ * `out_npc` is not NULL and `out_npc_len` not 0, the NPC states after each step
+ * (`steps·4`, shared). `world` is not changed. Deterministic from `seed`. Cost: `2·n·steps`
+ * bicycle, NPC and feature steps.
+ *
+ * Errors (nothing changes, nothing is written): as `consim_learner_demonstrate` for the
+ * demonstration (NULL, misaligned, handle, corrupt, empty, array lengths, NaN, feature
+ * totals, `beta_d` out of range or NaN, a grid user model, "about equal" answers enabled);
+ * `CONSIM_STATUS_INVALID_HANDLE` also for `world`; `CONSIM_STATUS_DIMENSION_MISMATCH` for
+ * n = 0 or a posterior dim ≠ 5; `CONSIM_STATUS_CAPACITY_EXCEEDED` for n > 7 or `steps`
+ * above the learner's `max_steps`; `CONSIM_STATUS_INVALID_ARGUMENT` without synthesis
+ * settings (`synthesis.horizon` 0), a control box outside the world's car limits, or a
+ * sampled alternative with the demonstration's totals; `CONSIM_STATUS_BUFFER_TOO_SMALL`
+ * (`out_states_len` below `n·steps·4`, `out_controls_len` below `n·steps·2`, `out_phi_len`
+ * below `n·steps·5`, `out_npc_len` below `steps·4`); `CONSIM_STATUS_NON_FINITE` (a
+ * non-finite state on the way).
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; `world` NULL or the memory given to
+ * `consim_world_init`; `states`, `actions`, `features` valid for reading their lengths;
+ * `out_states`, `out_controls`, `out_phi` valid for writing their lengths, `out_npc` NULL
+ * or for `out_npc_len`; no output overlaps an input, another output, the learner or the
+ * world.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_learner_demonstrate_sampled(struct consim_learner_t *learner,
+                                                   struct consim_world_t *world,
+                                                   uint64_t seed,
+                                                   size_t n,
+                                                   const float *states,
+                                                   size_t states_len,
+                                                   const float *actions,
+                                                   size_t actions_len,
+                                                   const float *features,
+                                                   size_t features_len,
+                                                   uint32_t steps,
+                                                   float beta_d,
+                                                   float *out_states,
+                                                   size_t out_states_len,
+                                                   float *out_controls,
+                                                   size_t out_controls_len,
+                                                   float *out_phi,
+                                                   size_t out_phi_len,
+                                                   float *out_npc,
+                                                   size_t out_npc_len);
+
+/**
  * Dot product `Σ a[i]·b[i]` of two arrays of `len` floats, with the core's fixed summation
  * order (8 lanes), written to `*out`.
  *

@@ -5,14 +5,17 @@
 //! `consim_learner_answer_choice`. The optimiser's state (~18 KB) and the synthesis' records
 //! do not fit the learner's arena, so they live in a caller workspace of
 //! `CONSIM_LEARNER_CHOICE_WORK_FLOATS(k, horizon)` floats (`consim_learner_choice_work_floats`);
-//! the call needs less than 4 KB of stack.
+//! the call needs less than 4 KB of stack. Also the segmented K-way question
+//! (`consim_learner_choice_segment`) and a demonstration against alternatives the library
+//! samples from a world (`consim_learner_demonstrate_sampled`, the core's
+//! [`consim_core::learn::Learner::demonstrate_sampled`]).
 
 use crate::check::{input, optional_output, output, Out};
 use crate::learner::{consim_learner_t, with_learner, with_views, Packed};
 use crate::status::consim_status_t::{self, *};
 use crate::world::consim_world_t;
 use consim_core::learn::Learner;
-use consim_core::query::{ChoiceBuffers, ChoiceSynthesisScratch};
+use consim_core::query::{AlternativeBuffers, ChoiceBuffers, ChoiceSynthesisScratch};
 use consim_core::reward::MAX_CHOICE;
 use consim_core::sim::World;
 use core::mem::{align_of, size_of};
@@ -287,5 +290,112 @@ pub unsafe extern "C" fn consim_learner_choice_segment(
     o_seg.write(seg.segments as u32);
     o_chosen.write(seg.chosen as u32);
     o_info.write(seg.information);
+    CONSIM_STATUS_OK
+}
+
+/// A demonstration against sampled alternatives (APReL's `Demonstration` with its sampled
+/// trajectories; as `consim_learner_demonstrate` with alternatives the library draws): the
+/// driver drove the trajectory of `steps` steps (packed as one trajectory for
+/// `consim_learner_demonstrate`: `states` `steps·4`, `actions` `steps·2`, `features`
+/// `steps·5`) from the current state of `world` (set the world there: its ego and NPC states
+/// are the demonstration's start), and the library draws `n` alternatives
+/// (`1 ≤ n ≤ CONSIM_CHOICE_MAX_OPTIONS − 1` = 7) of `steps` steps from that state: random
+/// piecewise-constant controls `[δ, a]`, uniform in the learner's `synthesis.control_lower`..
+/// `control_upper` box over `min(synthesis.intervals, steps)` intervals, seeded by `seed`,
+/// driven by the kinematic bicycle against the world's NPC simulated against the nominal ego
+/// (as the synthesis). The posterior is then updated as by `consim_learner_demonstrate` with
+/// the demonstration and these alternatives and `beta_d` (`0 < beta_d ≤ 1000`), bit for bit
+/// (n evidence rows, folded whole past the capacity; one answer; saved and restored with
+/// the learner; the open query, if any, stays open), and the alternatives are written in
+/// the packed form `consim_learner_demonstrate` takes (alternative c first at `c·steps·4`,
+/// `c·steps·2`, `c·steps·5`): post-step states to `out_states` (`[x, y, θ, v]`, m, m, rad,
+/// m/s), controls to `out_controls` (rad, m/s²), per-step features to `out_phi`, and, if
+/// `out_npc` is not NULL and `out_npc_len` not 0, the NPC states after each step
+/// (`steps·4`, shared). `world` is not changed. Deterministic from `seed`. Cost: `2·n·steps`
+/// bicycle, NPC and feature steps.
+///
+/// Errors (nothing changes, nothing is written): as `consim_learner_demonstrate` for the
+/// demonstration (NULL, misaligned, handle, corrupt, empty, array lengths, NaN, feature
+/// totals, `beta_d` out of range or NaN, a grid user model, "about equal" answers enabled);
+/// `CONSIM_STATUS_INVALID_HANDLE` also for `world`; `CONSIM_STATUS_DIMENSION_MISMATCH` for
+/// n = 0 or a posterior dim ≠ 5; `CONSIM_STATUS_CAPACITY_EXCEEDED` for n > 7 or `steps`
+/// above the learner's `max_steps`; `CONSIM_STATUS_INVALID_ARGUMENT` without synthesis
+/// settings (`synthesis.horizon` 0), a control box outside the world's car limits, or a
+/// sampled alternative with the demonstration's totals; `CONSIM_STATUS_BUFFER_TOO_SMALL`
+/// (`out_states_len` below `n·steps·4`, `out_controls_len` below `n·steps·2`, `out_phi_len`
+/// below `n·steps·5`, `out_npc_len` below `steps·4`); `CONSIM_STATUS_NON_FINITE` (a
+/// non-finite state on the way).
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; `world` NULL or the memory given to
+/// `consim_world_init`; `states`, `actions`, `features` valid for reading their lengths;
+/// `out_states`, `out_controls`, `out_phi` valid for writing their lengths, `out_npc` NULL
+/// or for `out_npc_len`; no output overlaps an input, another output, the learner or the
+/// world.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn consim_learner_demonstrate_sampled(
+    learner: *mut consim_learner_t,
+    world: *mut consim_world_t,
+    seed: u64,
+    n: usize,
+    states: *const f32,
+    states_len: usize,
+    actions: *const f32,
+    actions_len: usize,
+    features: *const f32,
+    features_len: usize,
+    steps: u32,
+    beta_d: f32,
+    out_states: *mut f32,
+    out_states_len: usize,
+    out_controls: *mut f32,
+    out_controls_len: usize,
+    out_phi: *mut f32,
+    out_phi_len: usize,
+    out_npc: *mut f32,
+    out_npc_len: usize,
+) -> consim_status_t {
+    // SAFETY: forwarded from this function's contract.
+    let (s, a, f) = tri!(unsafe {
+        (|| {
+            Ok((
+                input(states, states_len)?,
+                input(actions, actions_len)?,
+                input(features, features_len)?,
+            ))
+        })()
+    });
+    // SAFETY: forwarded.
+    let o_states = tri!(unsafe { output(out_states, out_states_len) });
+    // SAFETY: forwarded.
+    let o_controls = tri!(unsafe { output(out_controls, out_controls_len) });
+    // SAFETY: forwarded.
+    let o_phi = tri!(unsafe { output(out_phi, out_phi_len) });
+    // SAFETY: forwarded.
+    let o_npc: &mut [f32] = match tri!(unsafe { optional_output(out_npc, out_npc_len) }) {
+        Some(q) => q,
+        None => &mut [],
+    };
+    // SAFETY: forwarded.
+    let w: &World = tri!(unsafe { crate::handle::get::<World, _>(world) });
+    let lens = [steps];
+    // SAFETY: forwarded.
+    tri!(unsafe {
+        with_learner(learner, |l| {
+            let p = Packed::new(s, a, f, &lens, l.config().dim())?;
+            with_views(&p, 1, |v| {
+                let demo = v.first().ok_or(CONSIM_STATUS_INVALID_ARGUMENT)?;
+                let out = AlternativeBuffers {
+                    states: o_states,
+                    controls: o_controls,
+                    phi: o_phi,
+                    npc: o_npc,
+                };
+                l.demonstrate_sampled(w, demo, n, seed, beta_d, out)
+                    .map_err(consim_status_t::from)
+            })
+        })
+    });
     CONSIM_STATUS_OK
 }

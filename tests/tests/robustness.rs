@@ -684,6 +684,22 @@ fn table() -> Vec<Row> {
             |f| learner_choice(f, f.post.cast(), f.world, 3, 2000);
         "consim_learner_next_choice_synthesized", "wrong handle type (world)" => CONSIM_STATUS_INVALID_HANDLE:
             |f| learner_choice(f, f.learner, f.post.cast(), 3, 2000);
+        "consim_learner_demonstrate_sampled", "capacity (n = 8 alternatives)" => CONSIM_STATUS_CAPACITY_EXCEEDED:
+            |f| demonstrate_sampled(f, f.learner, f.world, 8, 0, false);
+        "consim_learner_demonstrate_sampled", "no alternative (n = 0)" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| demonstrate_sampled(f, f.learner, f.world, 0, 0, false);
+        "consim_learner_demonstrate_sampled", "posterior dimension not 5 (the features)" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| demonstrate_sampled(f, f.learner, f.world, 2, 0, false);
+        "consim_learner_demonstrate_sampled", "length mismatch (features_len)" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| demonstrate_sampled(f, f.learner, f.world, 2, 1, false);
+        "consim_learner_demonstrate_sampled", "NULL world" => CONSIM_STATUS_NULL_POINTER:
+            |f| demonstrate_sampled(f, f.learner, null_mut(), 2, 0, false);
+        "consim_learner_demonstrate_sampled", "NULL output (out_phi)" => CONSIM_STATUS_NULL_POINTER:
+            |f| demonstrate_sampled(f, f.learner, f.world, 2, 0, true);
+        "consim_learner_demonstrate_sampled", "wrong handle type (learner)" => CONSIM_STATUS_INVALID_HANDLE:
+            |f| demonstrate_sampled(f, f.post.cast(), f.world, 2, 0, false);
+        "consim_learner_demonstrate_sampled", "wrong handle type (world)" => CONSIM_STATUS_INVALID_HANDLE:
+            |f| demonstrate_sampled(f, f.learner, f.post.cast(), 2, 0, false);
         "consim_learner_choice_segment", "capacity (k = 9)" => CONSIM_STATUS_CAPACITY_EXCEEDED:
             |f| choice_segment(f, f.learner, 9, 0, 64, false);
         "consim_learner_choice_segment", "one option (k = 1)" => CONSIM_STATUS_INVALID_ARGUMENT:
@@ -911,6 +927,50 @@ unsafe fn learner_choice(
             o.add(1100),
             40,
             o.add(1200),
+        )
+    }
+}
+
+/// `consim_learner_demonstrate_sampled` on `learner` and `world` with `K3`'s first
+/// trajectory (2 steps; its features' length shortened by `df`) as the demonstration, `n`
+/// alternatives, the outputs in the output buffer (`out_phi` NULL if `null_phi`).
+///
+/// # Safety
+/// `f`'s buffers are live.
+unsafe fn demonstrate_sampled(
+    f: &mut Fx,
+    learner: *mut consim_learner_t,
+    world: *mut consim_world_t,
+    n: usize,
+    df: usize,
+    null_phi: bool,
+) -> consim_status_t {
+    let (p, o) = (&K3, f.out.as_mut_ptr());
+    // SAFETY: live arrays of the stated lengths; disjoint ranges of the 4096-float output
+    // buffer (at most 8 alternatives of 2 steps: 64, 32, 80 and 8 floats).
+    unsafe {
+        let phi = if null_phi { null_mut() } else { o.add(200) };
+        consim::learner_choice::consim_learner_demonstrate_sampled(
+            learner,
+            world,
+            1,
+            n,
+            p.s.as_ptr(),
+            8,
+            p.u.as_ptr(),
+            4,
+            p.f.as_ptr(),
+            6 - df,
+            2,
+            1.0,
+            o,
+            64,
+            o.add(100),
+            32,
+            phi,
+            80,
+            o.add(300),
+            8,
         )
     }
 }

@@ -6,7 +6,12 @@
 //! must never change the learner's memory (on success or failure) and must write nothing on
 //! failure; a success gives finite outputs, an information in `[0, ln k]`, and trajectories
 //! that the learner takes back as a best-of-k or ranking answer (or refuses with a status,
-//! the learner then unchanged).
+//! the learner then unchanged). Option 0 of a successful query is also given to
+//! `consim_learner_demonstrate_sampled` as a demonstration with arbitrary alternative
+//! counts, seeds, β_D and short or NULL outputs: a failure changes neither the learner nor
+//! the world and writes nothing; a success writes finite alternatives, and the learner is
+//! bit for bit the one `consim_learner_demonstrate` makes of the demonstration and those
+//! alternatives.
 #![no_main]
 
 use consim::learner::*;
@@ -128,6 +133,8 @@ fuzz_target!(|data: &[u8]| {
         } else {
             assert!(ends.iter().all(|&e| e == 7), "ends written on {c:?}");
         }
+        // Option 0 as a demonstration against n sampled alternatives.
+        demonstrate_sampled(h, w, &mut mem, &wmem, &states, &controls, &phi, &mut next);
         // The answer back: an arbitrary order over the k options.
         let order: Vec<u32> = (0..usize::from(next() % 4).max(1))
             .map(|_| u32::from(next()) % k as u32)
@@ -154,3 +161,92 @@ fuzz_target!(|data: &[u8]| {
         }
     }
 });
+
+/// `consim_learner_demonstrate_sampled` with the first `H` steps of the arrays as the
+/// demonstration and arbitrary other arguments from `next`; checks the promises above.
+#[allow(clippy::too_many_arguments)]
+fn demonstrate_sampled(
+    h: *mut consim_learner_t,
+    w: *mut consim_world_t,
+    mem: &mut [u64],
+    wmem: &[u64],
+    states: &[f32],
+    controls: &[f32],
+    phi: &[f32],
+    next: &mut impl FnMut() -> u8,
+) {
+    let (n, seed) = (usize::from(next() % 9), u64::from(next()));
+    let beta_d = [1.0f32, 0.5, 20.0, 0.0, f32::NAN][usize::from(next() % 5)];
+    let short = usize::from(next() % 4 == 0);
+    let npc_null = next() % 2 == 0;
+    let nn = n.max(1);
+    let mut o_s = vec![7.0f32; (nn * H * 4).saturating_sub(short)];
+    let mut o_c = vec![7.0f32; nn * H * 2];
+    let mut o_p = vec![7.0f32; nn * H * 5];
+    let mut o_n = vec![7.0f32; H * 4];
+    let npc_ptr = if npc_null { std::ptr::null_mut() } else { o_n.as_mut_ptr() };
+    let (before, wbefore) = (mem.to_vec(), wmem.to_vec());
+    // SAFETY: live learner and world, arrays of the stated lengths.
+    let s = unsafe {
+        consim_learner_demonstrate_sampled(
+            h,
+            w,
+            seed,
+            n,
+            states.as_ptr(),
+            H * 4,
+            controls.as_ptr(),
+            H * 2,
+            phi.as_ptr(),
+            H * 5,
+            H as u32,
+            beta_d,
+            o_s.as_mut_ptr(),
+            o_s.len(),
+            o_c.as_mut_ptr(),
+            o_c.len(),
+            o_p.as_mut_ptr(),
+            o_p.len(),
+            npc_ptr,
+            o_n.len(),
+        )
+    };
+    assert_eq!(wmem, &wbefore[..], "a sampled demonstration changed the world");
+    let untouched = |v: &[f32]| v.iter().all(|&x| x == 7.0);
+    if s != CONSIM_STATUS_OK {
+        assert_eq!(mem, &before[..], "a failed sampled demonstration changed the learner");
+        assert!(untouched(&o_s) && untouched(&o_c) && untouched(&o_p) && untouched(&o_n));
+        return;
+    }
+    for v in [&o_s, &o_c, &o_p] {
+        assert!(v.iter().all(|x| x.is_finite()));
+    }
+    assert_eq!(untouched(&o_n), npc_null);
+    // By hand: the same update from the memory before, through consim_learner_demonstrate.
+    let after = mem.to_vec();
+    mem.copy_from_slice(&before);
+    let cat = |a: &[f32], b: &[f32]| [a, b].concat();
+    let (ps, pc, pp) = (
+        cat(&states[..H * 4], &o_s[..n * H * 4]),
+        cat(&controls[..H * 2], &o_c[..n * H * 2]),
+        cat(&phi[..H * 5], &o_p[..n * H * 5]),
+    );
+    let lengths = vec![H as u32; n + 1];
+    // SAFETY: live learner, arrays of the stated lengths.
+    let d = unsafe {
+        consim_learner_demonstrate(
+            h,
+            ps.as_ptr(),
+            ps.len(),
+            pc.as_ptr(),
+            pc.len(),
+            pp.as_ptr(),
+            pp.len(),
+            lengths.as_ptr(),
+            n + 1,
+            beta_d,
+        )
+    };
+    assert_eq!(d, CONSIM_STATUS_OK);
+    assert_eq!(mem, &after[..], "the sampled demonstration is not the one fed by hand");
+}
