@@ -14,7 +14,11 @@
  * finite between slices. K-way answers (a ranking, best of 4, a pair) and a demonstration
  * through the learner give the bits of the posterior-level calls (consim_posterior_add_choice,
  * _add_answer, _add_demonstration) on the options' feature totals, survive save and restore,
- * and bad ones (repeated index, k = 9, NaN beta_d, wrong lengths) change nothing. */
+ * and bad ones (repeated index, k = 9, NaN beta_d, wrong lengths) change nothing. K-way
+ * queries from the candidates (consim_learner_choice_from_candidates, best of 3 and a ranking
+ * of 4) are consim_posterior_greedy_choice's on their totals bit for bit, leave the learner's
+ * saved bytes unchanged, and bad ones (unknown kind, k = 9, n = 1, wrong lengths) write
+ * nothing. */
 #include "check.h"
 
 #include <math.h>
@@ -124,6 +128,42 @@ static void k_way(consim_learner_t *e, consim_posterior_t *p, consim_learner_t *
     CHECK_STATUS(consim_learner_mean(e, ml, DIM), CONSIM_STATUS_OK);
     CHECK_STATUS(consim_posterior_mean(p, 0, mp, DIM), CONSIM_STATUS_OK);
     CHECK(memcmp(ml, mp, sizeof ml) == 0);
+    /* A best-of-3 and a ranking-of-4 query from the candidates: the posterior's greedy choice
+     * on their totals, bit for bit; the learner unchanged; bad input writes nothing. */
+    {
+        uint32_t ci[4] = {99u, 99u, 99u, 99u}, pi[4], k;
+        float cv = -1.0f, pv = -2.0f;
+        CHECK_STATUS(consim_learner_save(e, s1, SLOT_BYTES, &n1), CONSIM_STATUS_OK);
+        for (k = 3; k <= 4; k++) {
+            uint32_t kind = k == 3 ? CONSIM_CHOICE_BEST_OF : CONSIM_CHOICE_RANKING;
+            CHECK_STATUS(consim_learner_choice_from_candidates(e, states, N_CAND * S, actions, N_CAND * U, features,
+                                                               N_CAND * F, lengths, N_CAND, kind, ci, k, &cv),
+                         CONSIM_STATUS_OK);
+            CHECK_STATUS(consim_posterior_greedy_choice(p, tot, N_CAND * DIM, N_CAND, kind, pi, k, &pv),
+                         CONSIM_STATUS_OK);
+            CHECK(memcmp(ci, pi, k * sizeof ci[0]) == 0 && memcmp(&cv, &pv, sizeof cv) == 0);
+        }
+        ci[0] = 99u;
+        cv = -1.0f;
+        CHECK_STATUS(consim_learner_choice_from_candidates(e, states, N_CAND * S, actions, N_CAND * U, features,
+                                                           N_CAND * F, lengths, N_CAND, 7u, ci, 3, &cv),
+                     CONSIM_STATUS_UNKNOWN_ENUM);
+        CHECK_STATUS(consim_learner_choice_from_candidates(e, states, N_CAND * S, actions, N_CAND * U, features,
+                                                           N_CAND * F, lengths, N_CAND, CONSIM_CHOICE_BEST_OF, ci, 9,
+                                                           &cv),
+                     CONSIM_STATUS_CAPACITY_EXCEEDED);
+        CHECK_STATUS(consim_learner_choice_from_candidates(e, states, S, actions, U, features, F, lengths, 1,
+                                                           CONSIM_CHOICE_BEST_OF, ci, 2, &cv),
+                     CONSIM_STATUS_INVALID_ARGUMENT);
+        CHECK_STATUS(consim_learner_choice_from_candidates(e, states, N_CAND * S - 4, actions, N_CAND * U, features,
+                                                           N_CAND * F, lengths, N_CAND, CONSIM_CHOICE_BEST_OF, ci, 3,
+                                                           &cv),
+                     CONSIM_STATUS_DIMENSION_MISMATCH);
+        CHECK(ci[0] == 99u && cv == -1.0f);
+        CHECK_STATUS(consim_learner_save(e, s2, SLOT_BYTES, &n2), CONSIM_STATUS_OK);
+        CHECK(n1 == n2 && memcmp(s1, s2, n1) == 0);
+        printf("learner: best-of-3 and ranking-of-4 queries from the candidates are the posterior's greedy choice\n");
+    }
     /* Bad K-way input changes nothing. */
     CHECK_STATUS(consim_learner_save(e, s1, SLOT_BYTES, &n1), CONSIM_STATUS_OK);
     CHECK_STATUS(consim_learner_answer_choice(e, states, 3 * S, actions, 3 * U, features, 3 * F, lengths, 3, rep, 2),

@@ -3141,6 +3141,48 @@ consim_status_t consim_learner_demonstrate_sampled(struct consim_learner_t *lear
                                                    size_t out_npc_len);
 
 /**
+ * A k-way query from the caller's candidates (APReL's best-of-k or ranking query over a
+ * candidate set): chooses `k = out_len` options (`2 ≤ k ≤ min(n, CONSIM_CHOICE_MAX_OPTIONS)`)
+ * among `n` candidate trajectories (`2 ≤ n ≤` the learner's `max_candidates`), packed as for
+ * `consim_learner_next_query_from_candidates` (`lengths[0..n]`, per-step features of the
+ * learner's `dim`), greedily on the learner's posterior as `consim_posterior_greedy_choice`
+ * on the candidates' feature totals (the best pair by information gain, then each further
+ * option of largest information of `kind`, `CONSIM_CHOICE_*`). Writes the candidate
+ * indices in the order picked to `out_indices[0..k]` and the information of the set (nats)
+ * to `*out_value` (may be NULL). The posterior and the open query do not change (the saved
+ * bytes are the same); show the chosen candidates and give the answer to
+ * `consim_learner_answer_choice` with them. Cost: n(n−1)/2 pair evaluations plus
+ * Σ_{s=2}^{k−1} (n − s) evaluations of s + 1 options.
+ *
+ * Errors (nothing is written, the learner's state is unchanged): `CONSIM_STATUS_NULL_POINTER`,
+ * `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
+ * `CONSIM_STATUS_UNKNOWN_ENUM` (`kind`), `CONSIM_STATUS_INVALID_ARGUMENT` (n < 2, k < 2,
+ * k > n, a grid user model), `CONSIM_STATUS_CAPACITY_EXCEEDED` (n above `max_candidates`,
+ * k above 8, or above 6 for a ranking, a trajectory above `max_steps`), and for the
+ * candidates as `consim_learner_next_query_from_candidates` (`CONSIM_STATUS_EMPTY`,
+ * `CONSIM_STATUS_DIMENSION_MISMATCH`, `CONSIM_STATUS_NON_FINITE`, feature totals).
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; each input array valid for reading its length
+ * (`lengths` for `n` `uint32_t`); `out_indices` valid for writing `out_len` `uint32_t`,
+ * `out_value` NULL or for one float.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_learner_choice_from_candidates(struct consim_learner_t *learner,
+                                                      const float *states,
+                                                      size_t states_len,
+                                                      const float *actions,
+                                                      size_t actions_len,
+                                                      const float *features,
+                                                      size_t features_len,
+                                                      const uint32_t *lengths,
+                                                      size_t n,
+                                                      uint32_t kind,
+                                                      uint32_t *out_indices,
+                                                      size_t out_len,
+                                                      float *out_value);
+
+/**
  * Dot product `Σ a[i]·b[i]` of two arrays of `len` floats, with the core's fixed summation
  * order (8 lanes), written to `*out`.
  *

@@ -23,7 +23,8 @@ const _: () = assert!(
         && CONSIM_RANKING_MAX_OPTIONS == query::MAX_RANKING_OPTIONS
 );
 
-fn kind_of(kind: u32) -> Result<ChoiceKind, consim_status_t> {
+/// The core choice kind of a `CONSIM_CHOICE_*` value; `CONSIM_STATUS_UNKNOWN_ENUM` otherwise.
+pub(crate) fn kind_of(kind: u32) -> Result<ChoiceKind, consim_status_t> {
     match kind {
         CONSIM_CHOICE_BEST_OF => Ok(ChoiceKind::BestOf),
         CONSIM_CHOICE_RANKING => Ok(ChoiceKind::Ranking),

@@ -530,7 +530,7 @@ impl<'t> Packed<'t> {
     }
 
     /// Trajectory `i` (`O(i)`: its offset is the sum of the lengths before it).
-    fn view(&self, i: usize) -> consim_core::Result<TrajectoryView<'t>> {
+    pub(crate) fn view(&self, i: usize) -> consim_core::Result<TrajectoryView<'t>> {
         let before: usize = self.lengths.iter().take(i).map(|&n| n as usize).sum();
         let n = *self
             .lengths

@@ -399,3 +399,83 @@ pub unsafe extern "C" fn consim_learner_demonstrate_sampled(
     });
     CONSIM_STATUS_OK
 }
+
+/// A k-way query from the caller's candidates (APReL's best-of-k or ranking query over a
+/// candidate set): chooses `k = out_len` options (`2 ≤ k ≤ min(n, CONSIM_CHOICE_MAX_OPTIONS)`)
+/// among `n` candidate trajectories (`2 ≤ n ≤` the learner's `max_candidates`), packed as for
+/// `consim_learner_next_query_from_candidates` (`lengths[0..n]`, per-step features of the
+/// learner's `dim`), greedily on the learner's posterior as `consim_posterior_greedy_choice`
+/// on the candidates' feature totals (the best pair by information gain, then each further
+/// option of largest information of `kind`, `CONSIM_CHOICE_*`). Writes the candidate
+/// indices in the order picked to `out_indices[0..k]` and the information of the set (nats)
+/// to `*out_value` (may be NULL). The posterior and the open query do not change (the saved
+/// bytes are the same); show the chosen candidates and give the answer to
+/// `consim_learner_answer_choice` with them. Cost: n(n−1)/2 pair evaluations plus
+/// Σ_{s=2}^{k−1} (n − s) evaluations of s + 1 options.
+///
+/// Errors (nothing is written, the learner's state is unchanged): `CONSIM_STATUS_NULL_POINTER`,
+/// `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
+/// `CONSIM_STATUS_UNKNOWN_ENUM` (`kind`), `CONSIM_STATUS_INVALID_ARGUMENT` (n < 2, k < 2,
+/// k > n, a grid user model), `CONSIM_STATUS_CAPACITY_EXCEEDED` (n above `max_candidates`,
+/// k above 8, or above 6 for a ranking, a trajectory above `max_steps`), and for the
+/// candidates as `consim_learner_next_query_from_candidates` (`CONSIM_STATUS_EMPTY`,
+/// `CONSIM_STATUS_DIMENSION_MISMATCH`, `CONSIM_STATUS_NON_FINITE`, feature totals).
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; each input array valid for reading its length
+/// (`lengths` for `n` `uint32_t`); `out_indices` valid for writing `out_len` `uint32_t`,
+/// `out_value` NULL or for one float.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn consim_learner_choice_from_candidates(
+    learner: *mut consim_learner_t,
+    states: *const f32,
+    states_len: usize,
+    actions: *const f32,
+    actions_len: usize,
+    features: *const f32,
+    features_len: usize,
+    lengths: *const u32,
+    n: usize,
+    kind: u32,
+    out_indices: *mut u32,
+    out_len: usize,
+    out_value: *mut f32,
+) -> consim_status_t {
+    let kind = tri!(crate::choice::kind_of(kind));
+    // SAFETY: forwarded from this function's contract.
+    let (s, a, f, lens) = tri!(unsafe {
+        (|| {
+            Ok((
+                input(states, states_len)?,
+                input(actions, actions_len)?,
+                input(features, features_len)?,
+                input(lengths, n)?,
+            ))
+        })()
+    });
+    // SAFETY: forwarded.
+    let oi = tri!(unsafe { output(out_indices, out_len) });
+    // SAFETY: forwarded (NULL allowed).
+    let ov = tri!(unsafe { Out::optional(out_value) });
+    if out_len > MAX_CHOICE {
+        return CONSIM_STATUS_CAPACITY_EXCEEDED;
+    }
+    let mut chosen = [0usize; MAX_CHOICE];
+    // SAFETY: forwarded.
+    let v = tri!(unsafe {
+        with_learner(learner, |l| {
+            let p = Packed::new(s, a, f, lens, l.config().dim())?;
+            let c = chosen.get_mut(..out_len).unwrap_or(&mut []);
+            l.choice_from_candidates(n, |i| p.view(i), kind, c)
+                .map_err(consim_status_t::from)
+        })
+    });
+    for (o, &c) in oi.iter_mut().zip(chosen.iter()) {
+        *o = c as u32;
+    }
+    if let Some(o) = ov {
+        o.write(v);
+    }
+    CONSIM_STATUS_OK
+}

@@ -700,6 +700,20 @@ fn table() -> Vec<Row> {
             |f| demonstrate_sampled(f, f.post.cast(), f.world, 2, 0, false);
         "consim_learner_demonstrate_sampled", "wrong handle type (world)" => CONSIM_STATUS_INVALID_HANDLE:
             |f| demonstrate_sampled(f, f.learner, f.post.cast(), 2, 0, false);
+        "consim_learner_choice_from_candidates", "unknown enum (kind)" => CONSIM_STATUS_UNKNOWN_ENUM:
+            |f| choice_from_candidates(f, f.learner, 3, 7, 2, 0, false);
+        "consim_learner_choice_from_candidates", "capacity (k = 9)" => CONSIM_STATUS_CAPACITY_EXCEEDED:
+            |f| choice_from_candidates(f, f.learner, 3, CONSIM_CHOICE_BEST_OF, 9, 0, false);
+        "consim_learner_choice_from_candidates", "one candidate (n = 1)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| choice_from_candidates(f, f.learner, 1, CONSIM_CHOICE_BEST_OF, 2, 0, false);
+        "consim_learner_choice_from_candidates", "more options than candidates (k = 4 > n = 3)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| choice_from_candidates(f, f.learner, 3, CONSIM_CHOICE_BEST_OF, 4, 0, false);
+        "consim_learner_choice_from_candidates", "length mismatch (features_len)" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| choice_from_candidates(f, f.learner, 3, CONSIM_CHOICE_BEST_OF, 2, 1, false);
+        "consim_learner_choice_from_candidates", "NULL output (out_indices)" => CONSIM_STATUS_NULL_POINTER:
+            |f| choice_from_candidates(f, f.learner, 3, CONSIM_CHOICE_BEST_OF, 2, 0, true);
+        "consim_learner_choice_from_candidates", "wrong handle type" => CONSIM_STATUS_INVALID_HANDLE:
+            |f| choice_from_candidates(f, f.post.cast(), 3, CONSIM_CHOICE_BEST_OF, 2, 0, false);
         "consim_learner_choice_segment", "capacity (k = 9)" => CONSIM_STATUS_CAPACITY_EXCEEDED:
             |f| choice_segment(f, f.learner, 9, 0, 64, false);
         "consim_learner_choice_segment", "one option (k = 1)" => CONSIM_STATUS_INVALID_ARGUMENT:
@@ -971,6 +985,49 @@ unsafe fn demonstrate_sampled(
             80,
             o.add(300),
             8,
+        )
+    }
+}
+
+/// `consim_learner_choice_from_candidates` on `learner` with `K3`'s first `n` trajectories
+/// (features shortened by `df`), `kind`, `k` indices into the output buffer (NULL if
+/// `null_out`) and a value output.
+///
+/// # Safety
+/// `f`'s buffers are live.
+unsafe fn choice_from_candidates(
+    f: &mut Fx,
+    learner: *mut consim_learner_t,
+    n: usize,
+    kind: u32,
+    k: usize,
+    df: usize,
+    null_out: bool,
+) -> consim_status_t {
+    let p = &K3;
+    let v = f.out.as_mut_ptr();
+    // SAFETY: live arrays of the stated lengths; the indices at floats 100.. of the
+    // 4096-float output buffer (u32 and f32 share size and alignment), the value at 0.
+    unsafe {
+        let out = if null_out {
+            null_mut()
+        } else {
+            v.add(100).cast::<u32>()
+        };
+        consim::learner_choice::consim_learner_choice_from_candidates(
+            learner,
+            p.s.as_ptr(),
+            8 * n,
+            p.u.as_ptr(),
+            4 * n,
+            p.f.as_ptr(),
+            6 * n - df,
+            p.n.as_ptr(),
+            n,
+            kind,
+            out,
+            k,
+            v,
         )
     }
 }

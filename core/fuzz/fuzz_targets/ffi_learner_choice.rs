@@ -2,10 +2,16 @@
 //! options (counts, lengths, per-step features, orders, β_D) on a learner whose evidence store
 //! is small (16 rows), so that answers past the capacity are folded. A failed call must leave
 //! the learner's memory bit-identical; a successful one must leave finite read-outs and a
-//! learner that saves and restores into fresh memory with the same bytes.
+//! learner that saves and restores into fresh memory with the same bytes. The same options
+//! go to `consim_learner_choice_from_candidates` as a candidate set (arbitrary option
+//! counts and kinds): a failure leaves the learner's memory bit-identical and writes
+//! nothing; a success leaves the saved bytes unchanged and writes distinct candidate indices
+//! and an information in `[0, ln k]`.
 #![no_main]
 
+use consim::choice::CONSIM_CHOICE_BEST_OF;
 use consim::learner::*;
+use consim::learner_choice::consim_learner_choice_from_candidates;
 use consim::status::consim_status_t::*;
 use libfuzzer_sys::fuzz_target;
 
@@ -47,10 +53,24 @@ fuzz_target!(|data: &[u8]| {
             0 => f32::NAN,
             b => f32::from(b) * 0.1 - 1.0,
         };
+        if op % 3 == 2 {
+            let kind = CONSIM_CHOICE_BEST_OF + u32::from(beta_d.is_nan()) + u32::from(op >= 128);
+            choose(
+                h,
+                &mut mem,
+                &states,
+                &actions,
+                &features,
+                &lengths,
+                kind,
+                order.len(),
+            );
+            continue;
+        }
         let before = mem.clone();
         // SAFETY: valid handle and arrays of the stated lengths.
         let s = unsafe {
-            if op & 1 == 0 {
+            if op % 3 == 0 {
                 consim_learner_answer_choice(
                     h,
                     states.as_ptr(),
@@ -96,3 +116,61 @@ fuzz_target!(|data: &[u8]| {
     assert_eq!(s, CONSIM_STATUS_OK);
     assert_eq!(save(r), buf, "the K-way evidence saves and restores");
 });
+
+/// `consim_learner_choice_from_candidates` over the packed candidates with `kind` and `k`
+/// options; checks the promises of the module documentation.
+#[allow(clippy::too_many_arguments)]
+fn choose(
+    h: *mut consim_learner_t,
+    mem: &mut [u64],
+    states: &[f32],
+    actions: &[f32],
+    features: &[f32],
+    lengths: &[u32],
+    kind: u32,
+    k: usize,
+) {
+    let (before, saved) = (mem.to_vec(), save(h));
+    let (mut idx, mut value) = (vec![99u32; k], 7.0f32);
+    // SAFETY: valid handle and arrays of the stated lengths.
+    let s = unsafe {
+        consim_learner_choice_from_candidates(
+            h,
+            states.as_ptr(),
+            states.len(),
+            actions.as_ptr(),
+            actions.len(),
+            features.as_ptr(),
+            features.len(),
+            lengths.as_ptr(),
+            lengths.len(),
+            kind,
+            idx.as_mut_ptr(),
+            k,
+            &mut value,
+        )
+    };
+    if s != CONSIM_STATUS_OK {
+        assert_eq!(
+            mem,
+            &before[..],
+            "a failed K-way choice changed the learner"
+        );
+        assert!(
+            value == 7.0 && idx.iter().all(|&i| i == 99),
+            "written on {s:?}"
+        );
+        return;
+    }
+    assert_eq!(save(h), saved, "a K-way choice changed the learner's state");
+    assert!(
+        value.is_finite() && value >= 0.0 && value <= (k as f32).ln() + 1e-5,
+        "{value}"
+    );
+    for (a, &i) in idx.iter().enumerate() {
+        assert!(
+            (i as usize) < lengths.len() && !idx[..a].contains(&i),
+            "{idx:?}"
+        );
+    }
+}

@@ -1572,6 +1572,65 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
         query::sample_alternatives(world, &cfg.synthesis, h, seed, again, Some(out))
     }
 
+    /// A K-way query from the caller's candidates (issue 20; APReL's best-of-K or ranking
+    /// query over a candidate set): the `K = chosen.len()` options among `n` candidate
+    /// trajectories (`candidate(i)`, `2 ≤ K ≤ n ≤ max_candidates`) chosen greedily on the
+    /// learner's posterior ([`crate::query::greedy_choice`] on the candidates' totals
+    /// `Φ_i`: the best pair by information gain, then each further option of largest
+    /// information of `kind`), written to `chosen` in the order picked; returns the
+    /// information of the set (nats). The posterior and the open query do not change (only
+    /// the candidates' scratch rows are written); the answer goes in through
+    /// [`Learner::answer_choice`] with the chosen candidates. Cost: as
+    /// [`crate::query::greedy_choice`].
+    ///
+    /// # Errors
+    /// Checked before anything is written: [`Error::InvalidArgument`] for a grid
+    /// [`LearnerConfig::model`] (its answer could not go in) or `n < 2`;
+    /// [`Error::CapacityExceeded`] for `n > max_candidates` or `K` above `MAX_CHOICE`
+    /// (`MAX_RANKING_OPTIONS` for a ranking); [`Error::InvalidArgument`] for `K < 2` or
+    /// `K > n`; as [`Learner::next_query_from_candidates`] for every candidate.
+    pub fn choice_from_candidates<'c>(
+        &mut self,
+        n: usize,
+        candidate: impl Fn(usize) -> Result<TrajectoryView<'c>>,
+        kind: query::ChoiceKind,
+        chosen: &mut [usize],
+    ) -> Result<f32> {
+        let cfg = self.st.cfg;
+        let (d, s) = (cfg.dim(), cfg.max_steps);
+        if self.grid.is_some() || n < 2 {
+            return Err(Error::InvalidArgument);
+        }
+        if n > cfg.max_candidates {
+            return Err(Error::CapacityExceeded);
+        }
+        // K's range as greedy_choice checks it, here before the scratch rows are written.
+        let k = chosen.len();
+        let max = match kind {
+            query::ChoiceKind::BestOf => MAX_CHOICE,
+            query::ChoiceKind::Ranking => query::MAX_RANKING_OPTIONS,
+        };
+        if k > max {
+            return Err(Error::CapacityExceeded);
+        }
+        if k < 2 || k > n {
+            return Err(Error::InvalidArgument);
+        }
+        for i in 0..n {
+            check_view(&candidate(i)?, d, s)?;
+        }
+        let st = split_store(&cfg, self.rows, self.store)?;
+        let feats = st
+            .candidates
+            .get_mut(..n * d)
+            .ok_or(Error::BufferTooSmall)?;
+        for (i, row) in feats.chunks_exact_mut(d.max(1)).enumerate() {
+            let total = candidate(i)?.phi_total();
+            row.iter_mut().zip(total).for_each(|(o, v)| *o = v);
+        }
+        query::greedy_choice(&self.post.sample_set()?, feats, kind, chosen)
+    }
+
     /// The checked totals `Φ_i` of `options` (at most `MAX_CHOICE`), row-major at the front
     /// of `out`; returns them.
     fn option_totals<'o>(
@@ -2026,6 +2085,75 @@ mod tests {
         assert_eq!(now, bits);
         // No evidence: the same posterior asks the same query again.
         assert_eq!(l.next_query_from_candidates(&views).unwrap(), first);
+    }
+
+    #[test]
+    fn k_way_choices_from_candidates_are_the_greedy_choice_on_the_posterior() {
+        use crate::query::ChoiceKind;
+        let c = config(Method::Whole);
+        let ts = six_trajectories();
+        let views: Vec<_> = ts.iter().map(view).collect();
+        let mut m = mem(&c);
+        let mut l = Learner::new(c, &mut m.rows, &mut m.words).unwrap();
+        l.answer_choice(&views[..3], &[2]).unwrap();
+        let before = (bits(&l), l.state().clone());
+        // By hand: the candidates' totals summed in step order (eq. 5.3) and the posterior's
+        // greedy choice on them.
+        let mut feats = vec![0.0f32; 6 * D];
+        for (i, t) in ts.iter().enumerate() {
+            for step in t.2.chunks_exact(D) {
+                (0..D).for_each(|f| feats[i * D + f] += step[f]);
+            }
+        }
+        let set_bits = bits(&l);
+        for (k, kind) in [
+            (3, ChoiceKind::BestOf),
+            (4, ChoiceKind::Ranking),
+            (2, ChoiceKind::BestOf),
+        ] {
+            let mut want = vec![0usize; k];
+            let v = query::greedy_choice(
+                &l.posterior().sample_set().unwrap(),
+                &feats,
+                kind,
+                &mut want,
+            )
+            .unwrap();
+            let mut got = vec![9usize; k];
+            let r = l
+                .choice_from_candidates(6, |i| Ok(views[i]), kind, &mut got)
+                .unwrap();
+            assert_eq!((got, r.to_bits()), (want, v.to_bits()));
+            assert_eq!(bits(&l), set_bits);
+        }
+        assert_eq!((bits(&l), l.state().clone()), before);
+        // Bad input: nothing written.
+        let mut out = [9usize; 3];
+        let cases: [(usize, usize, Error); 3] = [
+            (1, 3, Error::InvalidArgument),
+            (6, 9, Error::CapacityExceeded),
+            (2, 3, Error::InvalidArgument),
+        ];
+        for (n, k, e) in cases {
+            let mut o = vec![9usize; k];
+            assert_eq!(
+                l.choice_from_candidates(n, |i| Ok(views[i]), ChoiceKind::BestOf, &mut o),
+                Err(e)
+            );
+            assert!(o.iter().all(|&x| x == 9));
+        }
+        let nan: Traj = (
+            ts[0].0.clone(),
+            ts[0].1.clone(),
+            vec![f32::NAN; ts[0].2.len()],
+        );
+        let bad = |i: usize| Ok(if i == 1 { view(&nan) } else { views[i] });
+        assert_eq!(
+            l.choice_from_candidates(3, bad, ChoiceKind::BestOf, &mut out),
+            Err(Error::NonFinite)
+        );
+        assert_eq!(out, [9; 3]);
+        assert_eq!((bits(&l), l.state().clone()), before);
     }
 
     #[test]
