@@ -1558,7 +1558,7 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
         self.option_totals(core::slice::from_ref(demo), head)?;
         let tail = tail.get_mut(..n * d).ok_or(Error::CapacityExceeded)?;
         query::sample_alternatives(world, &cfg.synthesis, h, seed, tail, None)?;
-        for row in tail.chunks_exact(d) {
+        for row in tail.chunks_exact(FEATURES) {
             let mut total = [0.0f32; MAX_DIM];
             total.iter_mut().zip(row).for_each(|(o, v)| *o = *v);
             check_total(&total, d)?;

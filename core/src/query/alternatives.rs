@@ -14,6 +14,7 @@
 use super::adjoint::{control, interval_of};
 use super::synthesis::{NominalNpc, SynthesisConfig, MAX_VARIABLES};
 use crate::features::{FeatureConfig, FeatureMap, FEATURES};
+use crate::math::copy_prefix;
 use crate::rng::{Rng, StreamId};
 use crate::sim::vehicle::{step, ACTION_DIM, STATE_DIM};
 use crate::sim::World;
@@ -116,9 +117,7 @@ pub fn sample_alternatives(
             if let Some(o) = out.as_mut() {
                 let row = a * h + t;
                 let put = |dst: &mut [f32], at: usize, src: &[f32]| {
-                    if let Some(d) = dst.get_mut(at..at + src.len()) {
-                        d.copy_from_slice(src);
-                    }
+                    copy_prefix(dst.get_mut(at..).unwrap_or(&mut []), src);
                 };
                 put(o.states, row * STATE_DIM, &ego.to_array());
                 put(o.controls, row * ACTION_DIM, &action.to_array());
