@@ -1638,6 +1638,67 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
         query::greedy_choice(&self.post.sample_set()?, feats, kind, chosen)
     }
 
+    /// A batch of pair queries from the caller's candidates (issue 20 item 4, for a learner
+    /// that asks several questions in one stop): `b = first.len()` pairs of the `n`
+    /// candidate trajectories (`candidate(i)`, `2 ≤ n ≤ max_candidates`,
+    /// `1 ≤ b ≤ MAX_JOINT_SEGMENTS`, `b ≤ n(n−1)/2`) chosen at once on the learner's
+    /// posterior by `rule` on the candidates' totals `Φ_i` over all `n(n−1)/2` pairs
+    /// ([`crate::query::batch_pairs`]: greedy joint information; [`crate::query::dpp_pairs`]:
+    /// the DPP), written to `first`/`second` (`first[k] < second[k]`, in the order picked);
+    /// returns the joint information of the batch's answers (eq. 5.12, nats). The posterior
+    /// and the open query do not change (only the candidates' scratch rows are written); ask
+    /// each pair with [`Learner::next_query_from_pair`] and give its answer to
+    /// [`Learner::answer`]. Cost: as the rule's function with `max_pairs = n(n−1)/2`.
+    ///
+    /// # Errors
+    /// Checked before anything is written: [`Error::InvalidArgument`] when the learner's
+    /// queries are chosen on a grid model's answer model ([`LearnerConfig::model_queries`]),
+    /// for `n < 2`, `b = 0`, `first.len() ≠ second.len()`, `b > n(n−1)/2`, or a DPP setting
+    /// out of range ([`crate::query::DppConfig::validate`], `b > pool`);
+    /// [`Error::CapacityExceeded`] for `n > max_candidates` or `b > MAX_JOINT_SEGMENTS`; as
+    /// [`Learner::next_query_from_candidates`] for every candidate; as the rule's function.
+    pub fn batch_from_candidates<'c>(
+        &mut self,
+        n: usize,
+        candidate: impl Fn(usize) -> Result<TrajectoryView<'c>>,
+        rule: query::BatchRule,
+        first: &mut [usize],
+        second: &mut [usize],
+    ) -> Result<f32> {
+        let cfg = self.st.cfg;
+        let (d, s) = (cfg.dim(), cfg.max_steps);
+        let b = first.len();
+        if (self.grid.is_some() && cfg.model_queries) || n < 2 || b == 0 || second.len() != b {
+            return Err(Error::InvalidArgument);
+        }
+        if n > cfg.max_candidates || b > query::MAX_JOINT_SEGMENTS {
+            return Err(Error::CapacityExceeded);
+        }
+        let pairs = query::pair_count(n);
+        if b > pairs {
+            return Err(Error::InvalidArgument);
+        }
+        if let query::BatchRule::Dpp(c) = rule {
+            c.validate()?;
+            if b > c.pool {
+                return Err(Error::InvalidArgument);
+            }
+        }
+        for i in 0..n {
+            check_view(&candidate(i)?, d, s)?;
+        }
+        let st = split_store(&cfg, self.rows, self.store)?;
+        let feats = st
+            .candidates
+            .get_mut(..n * d)
+            .ok_or(Error::BufferTooSmall)?;
+        for (i, row) in feats.chunks_exact_mut(d.max(1)).enumerate() {
+            let total = candidate(i)?.phi_total();
+            row.iter_mut().zip(total).for_each(|(o, v)| *o = v);
+        }
+        rule.choose(&self.post.sample_set()?, feats, pairs, first, second)
+    }
+
     /// The checked totals `Φ_i` of `options` (at most `MAX_CHOICE`), row-major at the front
     /// of `out`; returns them.
     fn option_totals<'o>(
@@ -2177,6 +2238,91 @@ mod tests {
             Err(Error::NonFinite)
         );
         assert_eq!(out, [9; 3]);
+        assert_eq!((bits(&l), l.state().clone()), before);
+    }
+
+    #[test]
+    fn batches_from_candidates_are_the_posterior_batch_rules_on_the_samples() {
+        use crate::query::{BatchRule, DppConfig};
+        let c = config(Method::Whole);
+        let ts = six_trajectories();
+        let views: Vec<_> = ts.iter().map(view).collect();
+        let mut m = mem(&c);
+        let mut l = Learner::new(c, &mut m.rows, &mut m.words).unwrap();
+        l.answer_choice(&views[..3], &[2]).unwrap();
+        let before = (bits(&l), l.state().clone());
+        // By hand: the candidates' totals summed in step order (eq. 5.3), then the posterior
+        // batch functions on the learner's samples over all 15 pairs.
+        let mut feats = vec![0.0f32; 6 * D];
+        for (i, t) in ts.iter().enumerate() {
+            for step in t.2.chunks_exact(D) {
+                (0..D).for_each(|f| feats[i * D + f] += step[f]);
+            }
+        }
+        let small = DppConfig {
+            pool: 4,
+            gamma: 2.0,
+            bandwidth: 0.5,
+        };
+        for (b, rule) in [
+            (3, BatchRule::Greedy),
+            (1, BatchRule::Greedy),
+            (4, BatchRule::Dpp(DppConfig::aprel())),
+            (4, BatchRule::Dpp(small)),
+        ] {
+            let set = l.posterior().sample_set().unwrap();
+            let (mut wf, mut ws) = (vec![0usize; b], vec![0usize; b]);
+            let v = match rule {
+                BatchRule::Greedy => query::batch_pairs(&set, &feats, 15, &mut wf, &mut ws),
+                BatchRule::Dpp(cfg) => query::dpp_pairs(&set, &feats, 15, &cfg, &mut wf, &mut ws),
+            }
+            .unwrap();
+            let (mut gf, mut gs) = (vec![99usize; b], vec![99usize; b]);
+            let r = l
+                .batch_from_candidates(6, |i| Ok(views[i]), rule, &mut gf, &mut gs)
+                .unwrap();
+            assert_eq!((gf, gs, r.to_bits()), (wf, ws, v.to_bits()));
+            assert!(v > 0.0);
+            assert_eq!((bits(&l), l.state().clone()), before);
+        }
+        // Bad input: nothing written, nothing changed.
+        let bad_pool = DppConfig { pool: 2, ..small };
+        let nan_gamma = DppConfig {
+            gamma: f32::NAN,
+            ..small
+        };
+        let cases: [(usize, usize, usize, BatchRule, Error); 8] = [
+            (1, 1, 1, BatchRule::Greedy, Error::InvalidArgument),
+            (6, 0, 0, BatchRule::Greedy, Error::InvalidArgument),
+            (6, 2, 3, BatchRule::Greedy, Error::InvalidArgument),
+            (2, 2, 2, BatchRule::Greedy, Error::InvalidArgument),
+            (6, 9, 9, BatchRule::Greedy, Error::CapacityExceeded),
+            (7, 2, 2, BatchRule::Greedy, Error::CapacityExceeded),
+            (6, 3, 3, BatchRule::Dpp(bad_pool), Error::InvalidArgument),
+            (6, 3, 3, BatchRule::Dpp(nan_gamma), Error::InvalidArgument),
+        ];
+        let seven: Vec<_> = (0..7).map(|i| views[i % 6]).collect();
+        for (n, b1, b2, rule, e) in cases {
+            let (mut f, mut s) = (vec![99usize; b1], vec![99usize; b2]);
+            assert_eq!(
+                l.batch_from_candidates(n, |i| Ok(seven[i]), rule, &mut f, &mut s),
+                Err(e),
+                "n {n} b {b1}/{b2} {rule:?}"
+            );
+            assert!(f.iter().chain(&s).all(|&x| x == 99));
+        }
+        let nan: Traj = (
+            ts[0].0.clone(),
+            ts[0].1.clone(),
+            vec![f32::NAN; ts[0].2.len()],
+        );
+        let bad = |i: usize| Ok(if i == 1 { view(&nan) } else { views[i] });
+        let (mut f, mut s) = ([99usize; 2], [99usize; 2]);
+        assert_eq!(
+            l.batch_from_candidates(3, bad, BatchRule::Greedy, &mut f, &mut s),
+            Err(Error::NonFinite)
+        );
+        assert_eq!((f, s), ([99; 2], [99; 2]));
         assert_eq!((bits(&l), l.state().clone()), before);
     }
 

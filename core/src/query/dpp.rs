@@ -85,6 +85,37 @@ impl DppConfig {
     }
 }
 
+/// The rule that chooses a batch of pair queries for one stop (issue 20 item 4): the greedy
+/// joint-information batch of [`super::batch_pairs`] or the DPP batch of [`dpp_pairs`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum BatchRule {
+    /// [`super::batch_pairs`]: each pair maximises the joint information of the batch so far.
+    Greedy,
+    /// [`dpp_pairs`] with these settings: informative and diverse pairs.
+    Dpp(DppConfig),
+}
+
+impl BatchRule {
+    /// The batch of `b = first.len()` pairs under this rule: [`super::batch_pairs`] or
+    /// [`dpp_pairs`] with the same arguments; returns the batch's joint information (nats).
+    ///
+    /// # Errors
+    /// As the rule's function; the outputs are written only on success.
+    pub fn choose(
+        &self,
+        set: &SampleSet<'_>,
+        features: &[f32],
+        max_pairs: usize,
+        first: &mut [usize],
+        second: &mut [usize],
+    ) -> Result<f32> {
+        match self {
+            BatchRule::Greedy => super::batch_pairs(set, features, max_pairs, first, second),
+            BatchRule::Dpp(cfg) => dpp_pairs(set, features, max_pairs, cfg, first, second),
+        }
+    }
+}
+
 /// `ln cosh t − ln ½` = `|t| + ln(1 + e^{−2|t|})` (the constant cancels in [`similarity`]).
 fn log_cosh(t: f32) -> f32 {
     let a = t.abs();

@@ -37,7 +37,7 @@ pub use choice_synthesis::{
     synthesize_choice, ChoiceBuffers, ChoiceSynthesisReport, ChoiceSynthesisScratch, ChoiceWork,
     MAX_CHOICE_VARIABLES,
 };
-pub use dpp::{dpp_pairs, DppConfig, MAX_DPP_POOL};
+pub use dpp::{dpp_pairs, BatchRule, DppConfig, MAX_DPP_POOL};
 pub mod adjoint;
 pub mod psi_gradient;
 pub mod synthesis;
