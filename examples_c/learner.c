@@ -18,7 +18,10 @@
  * queries from the candidates (consim_learner_choice_from_candidates, best of 3 and a ranking
  * of 4) are consim_posterior_greedy_choice's on their totals bit for bit, leave the learner's
  * saved bytes unchanged, and bad ones (unknown kind, k = 9, n = 1, wrong lengths) write
- * nothing. */
+ * nothing. Batches of pairs from the candidates (consim_learner_batch_from_candidates, greedy
+ * and DPP) are consim_posterior_batch_pairs' and _dpp_pairs' (APReL settings, all pairs) on
+ * their totals bit for bit, leave the saved bytes unchanged, and bad ones (unknown method,
+ * b = 0, b = 9, n = 1, wrong lengths) write nothing. */
 #include "check.h"
 
 #include <math.h>
@@ -163,6 +166,53 @@ static void k_way(consim_learner_t *e, consim_posterior_t *p, consim_learner_t *
         CHECK_STATUS(consim_learner_save(e, s2, SLOT_BYTES, &n2), CONSIM_STATUS_OK);
         CHECK(n1 == n2 && memcmp(s1, s2, n1) == 0);
         printf("learner: best-of-3 and ranking-of-4 queries from the candidates are the posterior's greedy choice\n");
+    }
+    /* Batches of 3 pairs from the candidates, greedy and DPP: the posterior's batch functions on
+     * their totals over all pairs, bit for bit; the learner unchanged; bad input writes nothing. */
+    {
+        uint32_t c1[3] = {99u, 99u, 99u}, c2[3] = {99u, 99u, 99u}, p1[3], p2[3], m;
+        float cv = -1.0f, pv = -2.0f;
+        const size_t all = N_CAND * (N_CAND - 1) / 2;
+        CHECK_STATUS(consim_learner_save(e, s1, SLOT_BYTES, &n1), CONSIM_STATUS_OK);
+        for (m = CONSIM_BATCH_GREEDY; m <= CONSIM_BATCH_DPP; m++) {
+            CHECK_STATUS(consim_learner_batch_from_candidates(e, states, N_CAND * S, actions, N_CAND * U, features,
+                                                              N_CAND * F, lengths, N_CAND, m, c1, c2, 3, &cv),
+                         CONSIM_STATUS_OK);
+            if (m == CONSIM_BATCH_GREEDY) {
+                CHECK_STATUS(consim_posterior_batch_pairs(p, tot, N_CAND * DIM, N_CAND, all, p1, p2, 3, &pv),
+                             CONSIM_STATUS_OK);
+            } else {
+                CHECK_STATUS(consim_posterior_dpp_pairs(p, tot, N_CAND * DIM, N_CAND, all, 64u, 1.0f, 0.0f, p1, p2, 3,
+                                                        &pv),
+                             CONSIM_STATUS_OK);
+            }
+            CHECK(memcmp(c1, p1, sizeof c1) == 0 && memcmp(c2, p2, sizeof c2) == 0);
+            CHECK(memcmp(&cv, &pv, sizeof cv) == 0 && cv > 0.0f);
+        }
+        c1[0] = c2[0] = 99u;
+        cv = -1.0f;
+        CHECK_STATUS(consim_learner_batch_from_candidates(e, states, N_CAND * S, actions, N_CAND * U, features,
+                                                          N_CAND * F, lengths, N_CAND, 7u, c1, c2, 3, &cv),
+                     CONSIM_STATUS_UNKNOWN_ENUM);
+        CHECK_STATUS(consim_learner_batch_from_candidates(e, states, N_CAND * S, actions, N_CAND * U, features,
+                                                          N_CAND * F, lengths, N_CAND, CONSIM_BATCH_GREEDY, c1, c2, 0,
+                                                          &cv),
+                     CONSIM_STATUS_INVALID_ARGUMENT);
+        CHECK_STATUS(consim_learner_batch_from_candidates(e, states, N_CAND * S, actions, N_CAND * U, features,
+                                                          N_CAND * F, lengths, N_CAND, CONSIM_BATCH_DPP, c1, c2,
+                                                          CONSIM_BATCH_MAX_PAIRS + 1, &cv),
+                     CONSIM_STATUS_CAPACITY_EXCEEDED);
+        CHECK_STATUS(consim_learner_batch_from_candidates(e, states, S, actions, U, features, F, lengths, 1,
+                                                          CONSIM_BATCH_GREEDY, c1, c2, 1, &cv),
+                     CONSIM_STATUS_INVALID_ARGUMENT);
+        CHECK_STATUS(consim_learner_batch_from_candidates(e, states, N_CAND * S - 4, actions, N_CAND * U, features,
+                                                          N_CAND * F, lengths, N_CAND, CONSIM_BATCH_GREEDY, c1, c2, 3,
+                                                          &cv),
+                     CONSIM_STATUS_DIMENSION_MISMATCH);
+        CHECK(c1[0] == 99u && c2[0] == 99u && cv == -1.0f);
+        CHECK_STATUS(consim_learner_save(e, s2, SLOT_BYTES, &n2), CONSIM_STATUS_OK);
+        CHECK(n1 == n2 && memcmp(s1, s2, n1) == 0);
+        printf("learner: greedy and DPP batches of 3 pairs from the candidates are the posterior's batches\n");
     }
     /* Bad K-way input changes nothing. */
     CHECK_STATUS(consim_learner_save(e, s1, SLOT_BYTES, &n1), CONSIM_STATUS_OK);

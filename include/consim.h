@@ -283,6 +283,24 @@ constexpr size_t consim_learner_footprint_bytes_(size_t header, size_t align, si
 #define CONSIM_CHOICE_RANKING 1
 
 /**
+ * Largest number of pairs b of a batch (`consim_posterior_batch_pairs`,
+ * `consim_posterior_dpp_pairs`, `consim_learner_batch_from_candidates`).
+ */
+#define CONSIM_BATCH_MAX_PAIRS 8
+
+/**
+ * Batch rule: greedy by the joint information of the batch's answers
+ * (`consim_posterior_batch_pairs`).
+ */
+#define CONSIM_BATCH_GREEDY 0
+
+/**
+ * Batch rule: the DPP's greedy MAP with APReL's settings (`consim_posterior_dpp_pairs` with
+ * pool 64, gamma 1, bandwidth 0 = automatic).
+ */
+#define CONSIM_BATCH_DPP 1
+
+/**
  * Number of features per step (the core's `FEATURES`, checked at compile time).
  */
 #define CONSIM_FEATURES 5
@@ -3182,6 +3200,52 @@ consim_status_t consim_learner_choice_from_candidates(struct consim_learner_t *l
                                                       uint32_t *out_indices,
                                                       size_t out_len,
                                                       float *out_value);
+
+/**
+ * A batch of pair queries from the caller's candidates, for a learner that asks several
+ * questions in one stop: chooses `b = out_len` pairs (`1 ≤ b ≤ CONSIM_BATCH_MAX_PAIRS`,
+ * `b ≤ n(n−1)/2`) of `n` candidate trajectories (`2 ≤ n ≤` the learner's `max_candidates`),
+ * packed as for `consim_learner_next_query_from_candidates` (`lengths[0..n]`, per-step
+ * features of the learner's `dim`), at once on the learner's posterior by `method`
+ * (`CONSIM_BATCH_GREEDY`: as `consim_posterior_batch_pairs`; `CONSIM_BATCH_DPP`: as
+ * `consim_posterior_dpp_pairs` with pool 64, gamma 1 and the automatic bandwidth) on the
+ * candidates' feature totals, scoring all n(n−1)/2 pairs. Writes the pairs in the order
+ * picked to `out_first[0..b]` / `out_second[0..b]` (first < second) and the joint
+ * information of the batch's answers (nats) to `*out_value` (may be NULL). The posterior
+ * and the open query do not change (the saved bytes are the same); ask each pair with
+ * `consim_learner_next_query_from_pair` and give its answer to `consim_learner_answer`.
+ * Cost: greedy, b steps of n(n−1)/2 joint evaluations of ≤ b queries; DPP, n(n−1)/2
+ * information gains and b greedy steps over 64 pairs.
+ *
+ * Errors (nothing is written, the learner's state is unchanged): `CONSIM_STATUS_NULL_POINTER`,
+ * `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
+ * `CONSIM_STATUS_UNKNOWN_ENUM` (`method`), `CONSIM_STATUS_INVALID_ARGUMENT` (n < 2, b = 0,
+ * b > n(n−1)/2, a grid user model whose queries use its answer model),
+ * `CONSIM_STATUS_CAPACITY_EXCEEDED` (n above `max_candidates`, b above
+ * `CONSIM_BATCH_MAX_PAIRS`, a trajectory above `max_steps`), and for the candidates as
+ * `consim_learner_next_query_from_candidates` (`CONSIM_STATUS_EMPTY`,
+ * `CONSIM_STATUS_DIMENSION_MISMATCH`, `CONSIM_STATUS_NON_FINITE`, feature totals).
+ *
+ * # Safety
+ * `learner` as for `consim_learner_deinit`; each input array valid for reading its length
+ * (`lengths` for `n` `uint32_t`); `out_first`/`out_second` valid for writing `out_len`
+ * `uint32_t`, `out_value` NULL or for one float.
+ */
+CONSIM_MUST_USE
+consim_status_t consim_learner_batch_from_candidates(struct consim_learner_t *learner,
+                                                     const float *states,
+                                                     size_t states_len,
+                                                     const float *actions,
+                                                     size_t actions_len,
+                                                     const float *features,
+                                                     size_t features_len,
+                                                     const uint32_t *lengths,
+                                                     size_t n,
+                                                     uint32_t method,
+                                                     uint32_t *out_first,
+                                                     uint32_t *out_second,
+                                                     size_t out_len,
+                                                     float *out_value);
 
 /**
  * Dot product `Σ a[i]·b[i]` of two arrays of `len` floats, with the core's fixed summation

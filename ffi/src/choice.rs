@@ -18,9 +18,20 @@ pub const CONSIM_CHOICE_BEST_OF: u32 = 0;
 /// K-way query kind: "rank them" (K! answers, K ≤ `CONSIM_RANKING_MAX_OPTIONS`).
 pub const CONSIM_CHOICE_RANKING: u32 = 1;
 
+/// Largest number of pairs b of a batch (`consim_posterior_batch_pairs`,
+/// `consim_posterior_dpp_pairs`, `consim_learner_batch_from_candidates`).
+pub const CONSIM_BATCH_MAX_PAIRS: usize = 8;
+/// Batch rule: greedy by the joint information of the batch's answers
+/// (`consim_posterior_batch_pairs`).
+pub const CONSIM_BATCH_GREEDY: u32 = 0;
+/// Batch rule: the DPP's greedy MAP with APReL's settings (`consim_posterior_dpp_pairs` with
+/// pool 64, gamma 1, bandwidth 0 = automatic).
+pub const CONSIM_BATCH_DPP: u32 = 1;
+
 const _: () = assert!(
     CONSIM_CHOICE_MAX_OPTIONS == MAX_CHOICE
         && CONSIM_RANKING_MAX_OPTIONS == query::MAX_RANKING_OPTIONS
+        && CONSIM_BATCH_MAX_PAIRS == query::MAX_JOINT_SEGMENTS
 );
 
 /// The core choice kind of a `CONSIM_CHOICE_*` value; `CONSIM_STATUS_UNKNOWN_ENUM` otherwise.
@@ -28,6 +39,15 @@ pub(crate) fn kind_of(kind: u32) -> Result<ChoiceKind, consim_status_t> {
     match kind {
         CONSIM_CHOICE_BEST_OF => Ok(ChoiceKind::BestOf),
         CONSIM_CHOICE_RANKING => Ok(ChoiceKind::Ranking),
+        _ => Err(CONSIM_STATUS_UNKNOWN_ENUM),
+    }
+}
+
+/// The core batch rule of a `CONSIM_BATCH_*` value; `CONSIM_STATUS_UNKNOWN_ENUM` otherwise.
+pub(crate) fn batch_rule_of(method: u32) -> Result<query::BatchRule, consim_status_t> {
+    match method {
+        CONSIM_BATCH_GREEDY => Ok(query::BatchRule::Greedy),
+        CONSIM_BATCH_DPP => Ok(query::BatchRule::Dpp(query::DppConfig::aprel())),
         _ => Err(CONSIM_STATUS_UNKNOWN_ENUM),
     }
 }

@@ -8,14 +8,19 @@
 //! the call needs less than 4 KB of stack. Also the segmented K-way question
 //! (`consim_learner_choice_segment`) and a demonstration against alternatives the library
 //! samples from a world (`consim_learner_demonstrate_sampled`, the core's
-//! [`consim_core::learn::Learner::demonstrate_sampled`]).
+//! [`consim_core::learn::Learner::demonstrate_sampled`]); from the caller's candidates, a
+//! K-way query (`consim_learner_choice_from_candidates`) and a batch of pair queries
+//! (`consim_learner_batch_from_candidates`, the core's
+//! [`consim_core::learn::Learner::batch_from_candidates`]).
 
 use crate::check::{input, optional_output, output, Out};
 use crate::learner::{consim_learner_t, with_learner, with_views, Packed};
 use crate::status::consim_status_t::{self, *};
 use crate::world::consim_world_t;
 use consim_core::learn::Learner;
-use consim_core::query::{AlternativeBuffers, ChoiceBuffers, ChoiceSynthesisScratch};
+use consim_core::query::{
+    AlternativeBuffers, ChoiceBuffers, ChoiceSynthesisScratch, MAX_JOINT_SEGMENTS,
+};
 use consim_core::reward::MAX_CHOICE;
 use consim_core::sim::World;
 use core::mem::{align_of, size_of};
@@ -473,6 +478,99 @@ pub unsafe extern "C" fn consim_learner_choice_from_candidates(
     });
     for (o, &c) in oi.iter_mut().zip(chosen.iter()) {
         *o = c as u32;
+    }
+    if let Some(o) = ov {
+        o.write(v);
+    }
+    CONSIM_STATUS_OK
+}
+
+/// A batch of pair queries from the caller's candidates, for a learner that asks several
+/// questions in one stop: chooses `b = out_len` pairs (`1 ≤ b ≤ CONSIM_BATCH_MAX_PAIRS`,
+/// `b ≤ n(n−1)/2`) of `n` candidate trajectories (`2 ≤ n ≤` the learner's `max_candidates`),
+/// packed as for `consim_learner_next_query_from_candidates` (`lengths[0..n]`, per-step
+/// features of the learner's `dim`), at once on the learner's posterior by `method`
+/// (`CONSIM_BATCH_GREEDY`: as `consim_posterior_batch_pairs`; `CONSIM_BATCH_DPP`: as
+/// `consim_posterior_dpp_pairs` with pool 64, gamma 1 and the automatic bandwidth) on the
+/// candidates' feature totals, scoring all n(n−1)/2 pairs. Writes the pairs in the order
+/// picked to `out_first[0..b]` / `out_second[0..b]` (first < second) and the joint
+/// information of the batch's answers (nats) to `*out_value` (may be NULL). The posterior
+/// and the open query do not change (the saved bytes are the same); ask each pair with
+/// `consim_learner_next_query_from_pair` and give its answer to `consim_learner_answer`.
+/// Cost: greedy, b steps of n(n−1)/2 joint evaluations of ≤ b queries; DPP, n(n−1)/2
+/// information gains and b greedy steps over 64 pairs.
+///
+/// Errors (nothing is written, the learner's state is unchanged): `CONSIM_STATUS_NULL_POINTER`,
+/// `CONSIM_STATUS_MISALIGNED`, `CONSIM_STATUS_INVALID_HANDLE`, `CONSIM_STATUS_CORRUPT`,
+/// `CONSIM_STATUS_UNKNOWN_ENUM` (`method`), `CONSIM_STATUS_INVALID_ARGUMENT` (n < 2, b = 0,
+/// b > n(n−1)/2, a grid user model whose queries use its answer model),
+/// `CONSIM_STATUS_CAPACITY_EXCEEDED` (n above `max_candidates`, b above
+/// `CONSIM_BATCH_MAX_PAIRS`, a trajectory above `max_steps`), and for the candidates as
+/// `consim_learner_next_query_from_candidates` (`CONSIM_STATUS_EMPTY`,
+/// `CONSIM_STATUS_DIMENSION_MISMATCH`, `CONSIM_STATUS_NON_FINITE`, feature totals).
+///
+/// # Safety
+/// `learner` as for `consim_learner_deinit`; each input array valid for reading its length
+/// (`lengths` for `n` `uint32_t`); `out_first`/`out_second` valid for writing `out_len`
+/// `uint32_t`, `out_value` NULL or for one float.
+#[no_mangle]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn consim_learner_batch_from_candidates(
+    learner: *mut consim_learner_t,
+    states: *const f32,
+    states_len: usize,
+    actions: *const f32,
+    actions_len: usize,
+    features: *const f32,
+    features_len: usize,
+    lengths: *const u32,
+    n: usize,
+    method: u32,
+    out_first: *mut u32,
+    out_second: *mut u32,
+    out_len: usize,
+    out_value: *mut f32,
+) -> consim_status_t {
+    let rule = tri!(crate::choice::batch_rule_of(method));
+    // SAFETY: forwarded from this function's contract.
+    let (s, a, f, lens) = tri!(unsafe {
+        (|| {
+            Ok((
+                input(states, states_len)?,
+                input(actions, actions_len)?,
+                input(features, features_len)?,
+                input(lengths, n)?,
+            ))
+        })()
+    });
+    // SAFETY: forwarded.
+    let o1 = tri!(unsafe { output(out_first, out_len) });
+    // SAFETY: forwarded.
+    let o2 = tri!(unsafe { output(out_second, out_len) });
+    // SAFETY: forwarded (NULL allowed).
+    let ov = tri!(unsafe { Out::optional(out_value) });
+    if out_len > MAX_JOINT_SEGMENTS {
+        return CONSIM_STATUS_CAPACITY_EXCEEDED;
+    }
+    let mut first = [0usize; MAX_JOINT_SEGMENTS];
+    let mut second = [0usize; MAX_JOINT_SEGMENTS];
+    // SAFETY: forwarded.
+    let v = tri!(unsafe {
+        with_learner(learner, |l| {
+            let p = Packed::new(s, a, f, lens, l.config().dim())?;
+            let b = out_len.min(MAX_JOINT_SEGMENTS);
+            let (f1, f2) = (&mut first[..b], &mut second[..b]);
+            l.batch_from_candidates(n, |i| p.view(i), rule, f1, f2)
+                .map_err(consim_status_t::from)
+        })
+    });
+    for ((a, b), (&x, &y)) in o1
+        .iter_mut()
+        .zip(o2.iter_mut())
+        .zip(first.iter().zip(&second))
+    {
+        *a = x as u32;
+        *b = y as u32;
     }
     if let Some(o) = ov {
         o.write(v);

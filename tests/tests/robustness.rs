@@ -714,6 +714,22 @@ fn table() -> Vec<Row> {
             |f| choice_from_candidates(f, f.learner, 3, CONSIM_CHOICE_BEST_OF, 2, 0, true);
         "consim_learner_choice_from_candidates", "wrong handle type" => CONSIM_STATUS_INVALID_HANDLE:
             |f| choice_from_candidates(f, f.post.cast(), 3, CONSIM_CHOICE_BEST_OF, 2, 0, false);
+        "consim_learner_batch_from_candidates", "unknown enum (method)" => CONSIM_STATUS_UNKNOWN_ENUM:
+            |f| batch_from_candidates(f, f.learner, 3, 7, 2, 0, false);
+        "consim_learner_batch_from_candidates", "capacity (b = 9)" => CONSIM_STATUS_CAPACITY_EXCEEDED:
+            |f| batch_from_candidates(f, f.learner, 3, CONSIM_BATCH_GREEDY, 9, 0, false);
+        "consim_learner_batch_from_candidates", "empty batch (b = 0)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| batch_from_candidates(f, f.learner, 3, CONSIM_BATCH_DPP, 0, 0, false);
+        "consim_learner_batch_from_candidates", "one candidate (n = 1)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| batch_from_candidates(f, f.learner, 1, CONSIM_BATCH_GREEDY, 1, 0, false);
+        "consim_learner_batch_from_candidates", "more pairs than the candidates have (b = 4 > 3)" => CONSIM_STATUS_INVALID_ARGUMENT:
+            |f| batch_from_candidates(f, f.learner, 3, CONSIM_BATCH_GREEDY, 4, 0, false);
+        "consim_learner_batch_from_candidates", "length mismatch (features_len)" => CONSIM_STATUS_DIMENSION_MISMATCH:
+            |f| batch_from_candidates(f, f.learner, 3, CONSIM_BATCH_DPP, 2, 1, false);
+        "consim_learner_batch_from_candidates", "NULL output (out_first)" => CONSIM_STATUS_NULL_POINTER:
+            |f| batch_from_candidates(f, f.learner, 3, CONSIM_BATCH_GREEDY, 2, 0, true);
+        "consim_learner_batch_from_candidates", "wrong handle type" => CONSIM_STATUS_INVALID_HANDLE:
+            |f| batch_from_candidates(f, f.post.cast(), 3, CONSIM_BATCH_GREEDY, 2, 0, false);
         "consim_learner_choice_segment", "capacity (k = 9)" => CONSIM_STATUS_CAPACITY_EXCEEDED:
             |f| choice_segment(f, f.learner, 9, 0, 64, false);
         "consim_learner_choice_segment", "one option (k = 1)" => CONSIM_STATUS_INVALID_ARGUMENT:
@@ -1027,6 +1043,50 @@ unsafe fn choice_from_candidates(
             kind,
             out,
             k,
+            v,
+        )
+    }
+}
+
+/// `consim_learner_batch_from_candidates` on `learner` with `K3`'s first `n` trajectories
+/// (features shortened by `df`), `method`, `b` pairs into the output buffer (`out_first`
+/// NULL if `null_out`) and a value output.
+///
+/// # Safety
+/// `f`'s buffers are live.
+unsafe fn batch_from_candidates(
+    f: &mut Fx,
+    learner: *mut consim_learner_t,
+    n: usize,
+    method: u32,
+    b: usize,
+    df: usize,
+    null_out: bool,
+) -> consim_status_t {
+    let p = &K3;
+    let v = f.out.as_mut_ptr();
+    // SAFETY: live arrays of the stated lengths; the pairs at floats 100.. and 200.. of the
+    // 4096-float output buffer (u32 and f32 share size and alignment), the value at 0.
+    unsafe {
+        let first = if null_out {
+            null_mut()
+        } else {
+            v.add(100).cast::<u32>()
+        };
+        consim::learner_choice::consim_learner_batch_from_candidates(
+            learner,
+            p.s.as_ptr(),
+            8 * n,
+            p.u.as_ptr(),
+            4 * n,
+            p.f.as_ptr(),
+            6 * n - df,
+            p.n.as_ptr(),
+            n,
+            method,
+            first,
+            v.add(200).cast::<u32>(),
+            b,
             v,
         )
     }

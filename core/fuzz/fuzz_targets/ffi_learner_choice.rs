@@ -6,12 +6,17 @@
 //! go to `consim_learner_choice_from_candidates` as a candidate set (arbitrary option
 //! counts and kinds): a failure leaves the learner's memory bit-identical and writes
 //! nothing; a success leaves the saved bytes unchanged and writes distinct candidate indices
-//! and an information in `[0, ln k]`.
+//! and an information in `[0, ln k]`. They also go to `consim_learner_batch_from_candidates`
+//! (arbitrary batch sizes and methods, unknown ones included): a failure leaves the learner's
+//! memory bit-identical and writes nothing; a success leaves the saved bytes unchanged and
+//! writes distinct pairs `first < second < n` and a joint information in `[0, b ln 2]`.
 #![no_main]
 
-use consim::choice::CONSIM_CHOICE_BEST_OF;
+use consim::choice::{CONSIM_BATCH_GREEDY, CONSIM_CHOICE_BEST_OF};
 use consim::learner::*;
-use consim::learner_choice::consim_learner_choice_from_candidates;
+use consim::learner_choice::{
+    consim_learner_batch_from_candidates, consim_learner_choice_from_candidates,
+};
 use consim::status::consim_status_t::*;
 use libfuzzer_sys::fuzz_target;
 
@@ -53,6 +58,12 @@ fuzz_target!(|data: &[u8]| {
             0 => f32::NAN,
             b => f32::from(b) * 0.1 - 1.0,
         };
+        if op % 4 == 3 {
+            let method = CONSIM_BATCH_GREEDY + u32::from(beta_d.is_nan()) + u32::from(op >= 128);
+            let b = order.len();
+            batch(h, &mut mem, &states, &actions, &features, &lengths, method, b);
+            continue;
+        }
         if op % 3 == 2 {
             let kind = CONSIM_CHOICE_BEST_OF + u32::from(beta_d.is_nan()) + u32::from(op >= 128);
             choose(
@@ -171,6 +182,62 @@ fn choose(
         assert!(
             (i as usize) < lengths.len() && !idx[..a].contains(&i),
             "{idx:?}"
+        );
+    }
+}
+
+/// `consim_learner_batch_from_candidates` over the packed candidates with `method` and `b`
+/// pairs; checks the promises of the module documentation.
+#[allow(clippy::too_many_arguments)]
+fn batch(
+    h: *mut consim_learner_t,
+    mem: &mut [u64],
+    states: &[f32],
+    actions: &[f32],
+    features: &[f32],
+    lengths: &[u32],
+    method: u32,
+    b: usize,
+) {
+    let (before, saved) = (mem.to_vec(), save(h));
+    let (mut first, mut second, mut value) = (vec![99u32; b], vec![99u32; b], 7.0f32);
+    // SAFETY: valid handle and arrays of the stated lengths.
+    let s = unsafe {
+        consim_learner_batch_from_candidates(
+            h,
+            states.as_ptr(),
+            states.len(),
+            actions.as_ptr(),
+            actions.len(),
+            features.as_ptr(),
+            features.len(),
+            lengths.as_ptr(),
+            lengths.len(),
+            method,
+            first.as_mut_ptr(),
+            second.as_mut_ptr(),
+            b,
+            &mut value,
+        )
+    };
+    if s != CONSIM_STATUS_OK {
+        assert_eq!(mem, &before[..], "a failed batch changed the learner");
+        assert!(
+            value == 7.0 && first.iter().chain(&second).all(|&i| i == 99),
+            "written on {s:?}"
+        );
+        return;
+    }
+    assert_eq!(save(h), saved, "a batch changed the learner's state");
+    assert!(
+        value.is_finite() && value >= 0.0 && value <= b as f32 * 2f32.ln() + 1e-5,
+        "{value}"
+    );
+    let pairs: Vec<_> = first.iter().zip(&second).collect();
+    for (a, &(&i, &j)) in pairs.iter().enumerate() {
+        assert!(
+            i < j && (j as usize) < lengths.len() && !pairs[..a].contains(&(&i, &j)),
+            "{pairs:?}"
         );
     }
 }
