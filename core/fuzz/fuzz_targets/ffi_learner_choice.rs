@@ -6,13 +6,14 @@
 //! go to `consim_learner_choice_from_candidates` as a candidate set (arbitrary option
 //! counts and kinds): a failure leaves the learner's memory bit-identical and writes
 //! nothing; a success leaves the saved bytes unchanged and writes distinct candidate indices
-//! and an information in `[0, ln k]`. They also go to `consim_learner_batch_from_candidates`
-//! (arbitrary batch sizes and methods, unknown ones included): a failure leaves the learner's
-//! memory bit-identical and writes nothing; a success leaves the saved bytes unchanged and
-//! writes distinct pairs `first < second < n` and a joint information in `[0, b ln 2]`.
+//! and an information in `[0, ln k]` (`[0, ln k!]` for a ranking). They also go to
+//! `consim_learner_batch_from_candidates` (arbitrary batch sizes and methods, unknown ones
+//! included): a failure leaves the learner's memory bit-identical and writes nothing; a
+//! success leaves the saved bytes unchanged and writes distinct pairs `first < second < n`
+//! and a joint information in `[0, b ln 2]`. The learner takes up to 6 candidates.
 #![no_main]
 
-use consim::choice::{CONSIM_BATCH_GREEDY, CONSIM_CHOICE_BEST_OF};
+use consim::choice::{CONSIM_BATCH_GREEDY, CONSIM_CHOICE_BEST_OF, CONSIM_CHOICE_RANKING};
 use consim::learner::*;
 use consim::learner_choice::{
     consim_learner_batch_from_candidates, consim_learner_choice_from_candidates,
@@ -28,6 +29,8 @@ fn learner(mem: &mut [u64]) -> *mut consim_learner_t {
     common::learner(mem, 0, |c| {
         c.max_steps = 6;
         c.segmentation.min_length = 1;
+        // Candidate sets of up to 6 (batches of up to 8 of their 15 pairs).
+        c.max_candidates = 6;
     })
 }
 
@@ -61,7 +64,9 @@ fuzz_target!(|data: &[u8]| {
         if op % 4 == 3 {
             let method = CONSIM_BATCH_GREEDY + u32::from(beta_d.is_nan()) + u32::from(op >= 128);
             let b = order.len();
-            batch(h, &mut mem, &states, &actions, &features, &lengths, method, b);
+            batch(
+                h, &mut mem, &states, &actions, &features, &lengths, method, b,
+            );
             continue;
         }
         if op % 3 == 2 {
@@ -174,8 +179,15 @@ fn choose(
         return;
     }
     assert_eq!(save(h), saved, "a K-way choice changed the learner's state");
+    // The entropy of the answer bounds the information: ln k answers of a best-of-k, ln k! of
+    // a ranking.
+    let answers: f32 = if kind == CONSIM_CHOICE_RANKING {
+        (2..=k).map(|i| (i as f32).ln()).sum()
+    } else {
+        (k as f32).ln()
+    };
     assert!(
-        value.is_finite() && value >= 0.0 && value <= (k as f32).ln() + 1e-5,
+        value.is_finite() && value >= 0.0 && value <= answers + 1e-5,
         "{value}"
     );
     for (a, &i) in idx.iter().enumerate() {
