@@ -498,6 +498,59 @@ static void policy_act(void)
     expect_ok(consim_policy_act(g_policy, x, 5, u, 2), "policy act");
 }
 
+/* The segmented K-way question on the KW_K options (their common segmentation, the
+ * selective segment; consim_learner_choice_segment). */
+static void learner_choice_segment(void)
+{
+    static uint32_t work[CONSIM_SEGMENT_WORK_LEN(KW_T, 2)];
+    uint32_t ends[KW_T], segments = 0, chosen = 0;
+    float information = 0.0f;
+    expect_ok(consim_learner_choice_segment(g_learner, g_kw_states, sizeof g_kw_states / sizeof g_kw_states[0],
+                                            g_kw_actions, sizeof g_kw_actions / sizeof g_kw_actions[0],
+                                            g_kw_features, sizeof g_kw_features / sizeof g_kw_features[0],
+                                            g_kw_lengths, KW_K, work, sizeof work / sizeof work[0], ends,
+                                            KW_T, &segments, &chosen, &information),
+              "learner choice segment");
+}
+
+/* Option 0 as a demonstration against the most sampled alternatives
+ * (CONSIM_CHOICE_MAX_OPTIONS - 1), drawn from the world's state. */
+#define DS_N (CONSIM_CHOICE_MAX_OPTIONS - 1)
+static void learner_demonstrate_sampled(void)
+{
+    static float st[DS_N * KW_T * 4], ctl[DS_N * KW_T * 2], phi[DS_N * KW_T * 5];
+    expect_ok(consim_learner_demonstrate_sampled(g_learner, g_world, 9, DS_N, g_kw_states, KW_T * 4,
+                                                 g_kw_actions, KW_T * 2, g_kw_features, KW_T * DIM,
+                                                 KW_T, 2.0f, st, sizeof st / sizeof st[0], ctl,
+                                                 sizeof ctl / sizeof ctl[0], phi,
+                                                 sizeof phi / sizeof phi[0], NULL, 0),
+              "learner demonstrate sampled");
+}
+
+/* A best-of-2 query and a one-pair greedy batch from the first two options (the stack
+ * learner's max_candidates is 2). */
+static void learner_choice_from_candidates(void)
+{
+    uint32_t idx[2];
+    float value = 0.0f;
+    expect_ok(consim_learner_choice_from_candidates(g_learner, g_kw_states, 2 * KW_T * 4, g_kw_actions,
+                                                    2 * KW_T * 2, g_kw_features, 2 * KW_T * DIM,
+                                                    g_kw_lengths, 2, CONSIM_CHOICE_BEST_OF, idx, 2,
+                                                    &value),
+              "learner choice from candidates");
+}
+
+static void learner_batch_from_candidates(void)
+{
+    uint32_t first[1], second[1];
+    float value = 0.0f;
+    expect_ok(consim_learner_batch_from_candidates(g_learner, g_kw_states, 2 * KW_T * 4, g_kw_actions,
+                                                   2 * KW_T * 2, g_kw_features, 2 * KW_T * DIM,
+                                                   g_kw_lengths, 2, CONSIM_BATCH_GREEDY, first,
+                                                   second, 1, &value),
+              "learner batch from candidates");
+}
+
 /* One case: its group, an optional preparation (not measured) and the measured call. */
 static const struct {
     const char *group;
@@ -534,6 +587,10 @@ static const struct {
 #endif
     {"learner_answer_choice", k_way_prepare, learner_answer_choice},
     {"learner_demonstrate", NULL, learner_demonstrate},
+    {"learner_choice_segment", NULL, learner_choice_segment},
+    {"learner_demonstrate_sampled", NULL, learner_demonstrate_sampled},
+    {"learner_choice_from_candidates", NULL, learner_choice_from_candidates},
+    {"learner_batch_from_candidates", NULL, learner_batch_from_candidates},
 };
 
 int main(void)
