@@ -301,11 +301,18 @@ unsafe fn with_learner_scratch<R>(
 ) -> Result<R, consim_status_t> {
     // SAFETY: forwarded.
     let (st, arena) = unsafe { handle::get_with_arena::<LearnerState, _>(h)? };
-    let cfg = *st.config();
+    // The configuration is borrowed, not copied (a copy would put its ~250 B on the stack
+    // of every learner call).
     // SAFETY: the arena of a live learner with this configuration.
-    let (rows, words, scratch) = unsafe { split(&cfg, arena)? };
-    let mut l = Learner::attach_in(st, rows, words).map_err(consim_status_t::from)?;
-    let r = f(&mut l, scratch);
+    let (rows, words, scratch) = unsafe { split(st.config(), arena)? };
+    // Used inside the Result: moving the learner out of it would copy its ~250 B (the
+    // stack would hold it twice during the call).
+    let mut attached = Learner::attach_in(st, rows, words);
+    let l = match &mut attached {
+        Ok(l) => l,
+        Err(e) => return Err(consim_status_t::from(*e)),
+    };
+    let r = f(l, scratch);
     l.finish();
     r
 }

@@ -320,7 +320,8 @@ where
 
 impl<'a, 's> Learner<'a, &'s mut LearnerState> {
     /// Attaches the arenas of the state in `slot` without copying it; the posterior's part
-    /// of the slot is brought up to date by [`Learner::finish`].
+    /// of the slot is brought up to date by [`Learner::finish`]. (Use the learner inside the
+    /// returned `Result`, e.g. `if let Ok(l) = &mut r`: moving it out copies it.)
     ///
     /// # Errors
     /// As [`Learner::attach`].
@@ -343,18 +344,19 @@ impl<'a, 's> Learner<'a, &'s mut LearnerState> {
     }
 
     /// Writes the posterior's state back into the slot (only if it changed, so that a
-    /// failed call leaves every byte of the slot, padding included, as it was) and releases
-    /// it.
-    pub fn finish(self) {
+    /// failed call leaves every byte of the slot, padding included, as it was). By
+    /// reference: the C layer keeps the learner where [`Learner::attach_in`]'s result is
+    /// (no move of it, whose copy would sit on the stack beside it).
+    pub fn finish(&mut self) {
         let Learner { st, post, grid, .. } = self;
-        let new = post.into_state();
-        if st.posterior != new {
-            st.posterior = new;
+        let new = post.state();
+        if st.posterior != *new {
+            st.posterior = new.clone();
         }
         if let Some(g) = grid {
-            let new = Some(g.into_state());
-            if st.grid != new {
-                st.grid = new;
+            let new = g.state();
+            if st.grid.as_ref() != Some(new) {
+                st.grid = Some(new.clone());
             }
         }
     }
@@ -1125,7 +1127,8 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
         if options.iter().any(|t| t.len() != n) {
             return Err(Error::DimensionMismatch);
         }
-        let seg: Segmentation<MAX_QUERY_SEGMENTS> = crate::segment::segment_options(
+        let mut seg: Segmentation<MAX_QUERY_SEGMENTS> = Segmentation::empty();
+        crate::segment::segment_options(
             k,
             |c| {
                 options
@@ -1136,6 +1139,7 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
             cfg.dt,
             &cfg.segmentation,
             work,
+            &mut seg,
         )?;
         let out = ends.get_mut(..seg.len()).ok_or(Error::BufferTooSmall)?;
         let set = self.post.sample_set()?;
@@ -1603,7 +1607,7 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
         kind: query::ChoiceKind,
         chosen: &mut [usize],
     ) -> Result<f32> {
-        let cfg = self.st.cfg;
+        let cfg = &self.st.cfg;
         let (d, s) = (cfg.dim(), cfg.max_steps);
         if self.grid.is_some() || n < 2 {
             return Err(Error::InvalidArgument);
@@ -1626,7 +1630,7 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
         for i in 0..n {
             check_view(&candidate(i)?, d, s)?;
         }
-        let st = split_store(&cfg, self.rows, self.store)?;
+        let st = split_store(cfg, self.rows, self.store)?;
         let feats = st
             .candidates
             .get_mut(..n * d)
@@ -1665,7 +1669,7 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
         first: &mut [usize],
         second: &mut [usize],
     ) -> Result<f32> {
-        let cfg = self.st.cfg;
+        let cfg = &self.st.cfg;
         let (d, s) = (cfg.dim(), cfg.max_steps);
         let b = first.len();
         if (self.grid.is_some() && cfg.model_queries) || n < 2 || b == 0 || second.len() != b {
@@ -1687,7 +1691,7 @@ impl<'a, S: core::ops::DerefMut<Target = LearnerState>> Learner<'a, S> {
         for i in 0..n {
             check_view(&candidate(i)?, d, s)?;
         }
-        let st = split_store(&cfg, self.rows, self.store)?;
+        let st = split_store(cfg, self.rows, self.store)?;
         let feats = st
             .candidates
             .get_mut(..n * d)

@@ -181,9 +181,9 @@ pub fn batch_pairs(
     if (b as u64) > cap {
         return Err(Error::InvalidArgument);
     }
+    // Nothing fails past the checks: the pairs picked so far are kept in the outputs.
     let mut psis = [0.0f32; MAX_JOINT_SEGMENTS * MAX_DIM];
-    let mut picked = [(0usize, 0usize); MAX_JOINT_SEGMENTS];
-    let all = [0usize, 1, 2, 3, 4, 5, 6, 7];
+    let all: &[usize; MAX_JOINT_SEGMENTS] = &[0, 1, 2, 3, 4, 5, 6, 7];
     let mut value = 0.0f32;
     for s in 0..b {
         let mut best = (0usize, 0usize, f32::NEG_INFINITY);
@@ -196,7 +196,8 @@ pub fn batch_pairs(
                     continue;
                 }
                 k += 1;
-                if picked.get(..s).is_some_and(|p| p.contains(&(i, j))) {
+                let mut taken = first.iter().zip(second.iter()).take(s);
+                if taken.any(|(&x, &y)| (x, y) == (i, j)) {
                     continue;
                 }
                 if let Some(slot) = psis.get_mut(s * d..(s + 1) * d) {
@@ -205,14 +206,14 @@ pub fn batch_pairs(
                     }
                 }
                 let q = psis.get(..(s + 1) * d).unwrap_or(&[]);
-                let v = joint_unchecked(set, q, all.get(..=s).unwrap_or(&all));
+                let v = joint_unchecked(set, q, all.get(..=s).unwrap_or(all));
                 if v > best.2 {
                     best = (i, j, v);
                 }
             }
         }
-        if let Some(p) = picked.get_mut(s) {
-            *p = (best.0, best.1);
+        if let (Some(f), Some(t)) = (first.get_mut(s), second.get_mut(s)) {
+            (*f, *t) = (best.0, best.1);
         }
         value = best.2.max(0.0);
         let (fi, fj) = (
@@ -224,10 +225,6 @@ pub fn batch_pairs(
                 *p = x - y;
             }
         }
-    }
-    for ((f, s), &(i, j)) in first.iter_mut().zip(second.iter_mut()).zip(picked.iter()) {
-        *f = i;
-        *s = j;
     }
     Ok(value)
 }

@@ -197,6 +197,42 @@ pub fn dpp_pairs(
         return Err(Error::InvalidArgument);
     }
 
+    let pairs = dpp_map(set, features, d, (n, total_pairs, cap), cfg, b)?;
+    // The joint information of the batch's answers (in this frame, after the pool's frame
+    // has returned: the two big frames are never on the stack together).
+    let mut psis = [0.0f32; MAX_JOINT_SEGMENTS * MAX_DIM];
+    for (slot, &(i, j)) in psis.chunks_exact_mut(d).zip(pairs.iter()).take(b) {
+        psi_of(features, d, &Item { i, j, quality: 0.0 }, slot);
+    }
+    let all = [0usize, 1, 2, 3, 4, 5, 6, 7];
+    let value = joint_unchecked(
+        set,
+        psis.get(..b * d).unwrap_or(&[]),
+        all.get(..b).unwrap_or(&all),
+    )
+    .max(0.0);
+    for ((f, s), &(i, j)) in first.iter_mut().zip(second.iter_mut()).zip(pairs.iter()) {
+        *f = i;
+        *s = j;
+    }
+    Ok(value)
+}
+
+/// The two stages of [`dpp_pairs`] after its checks (`d` the features' width; `(n,
+/// total_pairs, cap)`: candidates, their pairs, pairs scored): the pool of the most
+/// informative pairs and the greedy MAP over it; returns the `b` pairs `(i, j)` in the order
+/// picked. Not inlined (issue 20): its frame (the pool, its qualities and the Cholesky
+/// factor, about 2 KB) returns before the batch's joint information, whose 2 KiB of arrays
+/// would otherwise sit below it on the stack.
+#[inline(never)]
+fn dpp_map(
+    set: &SampleSet<'_>,
+    features: &[f32],
+    d: usize,
+    (n, total_pairs, cap): (usize, u64, u64),
+    cfg: &DppConfig,
+    b: usize,
+) -> Result<[(usize, usize); MAX_JOINT_SEGMENTS]> {
     // Stage 1: the pool of the most informative pairs, sorted by quality (descending).
     let blank = Item {
         i: 0,
@@ -331,24 +367,12 @@ pub fn dpp_pairs(
         }
     }
 
-    // The joint information of the batch's answers.
-    let mut psis = [0.0f32; MAX_JOINT_SEGMENTS * MAX_DIM];
-    for (slot, &a) in psis.chunks_exact_mut(d).zip(chosen.iter()).take(b) {
-        psi_of(features, d, pool.get(a).unwrap_or(&blank), slot);
-    }
-    let all = [0usize, 1, 2, 3, 4, 5, 6, 7];
-    let value = joint_unchecked(
-        set,
-        psis.get(..b * d).unwrap_or(&[]),
-        all.get(..b).unwrap_or(&all),
-    )
-    .max(0.0);
-    for ((f, s), &a) in first.iter_mut().zip(second.iter_mut()).zip(chosen.iter()) {
+    let mut pairs = [(0usize, 0usize); MAX_JOINT_SEGMENTS];
+    for (p, &a) in pairs.iter_mut().zip(chosen.iter()).take(b) {
         let it = pool.get(a).unwrap_or(&blank);
-        *f = it.i;
-        *s = it.j;
+        *p = (it.i, it.j);
     }
-    Ok(value)
+    Ok(pairs)
 }
 
 /// Mean of `min(‖x − y‖, ‖x + y‖)` over the pool's pairs of queries; 1 if it is not

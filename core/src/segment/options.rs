@@ -19,18 +19,22 @@
 //! Cost: `K − 1` pair segmentations (`K` is the caller's count: the learner's K-way calls
 //! take at most 8) and a merge of `O(K·C)` cut points.
 
-use super::segmentation::{segment_pair, validate_ends, SegmentConfig, Segmentation};
+use super::segmentation::{segment_pair_into, validate_ends, SegmentConfig, Segmentation};
 use super::State;
 use crate::{Error, Result};
 
-/// Common segmentation of `k ≥ 2` options of equal length, option `c`'s
-/// states given by `option(c)` (module documentation): for `k = 2` exactly
-/// [`segment_pair`]`(option(0), option(1), …)`.
+/// Common segmentation of `k ≥ 2` options of equal length, option `c`'s states given by
+/// `option(c)` (module documentation), written to `seg` (its previous contents are
+/// overwritten; on error they are unspecified): for `k = 2` exactly
+/// [`super::segment_pair`]`(option(0), option(1), …)`.
 ///
-/// `work` as for [`segment_pair`] (`work_len(n, cfg.min_length)` words).
+/// `work` as for [`super::segment_pair`] (`work_len(n, cfg.min_length)` words). Stack: `seg` is the caller's, and the call holds one more segmentation
+/// (the pair `(0, c)`'s) while a pair is segmented; the union of the cut points is made in
+/// a frame of its own ([`refine`]), so its ends array is never on the stack beside the pair
+/// segmentation's frames (issue 20: the learner's segmented K-way question within 4 KB).
 ///
 /// # Errors
-/// As [`segment_pair`] for every pair `(0, c)` (and an error of `option` as is);
+/// As [`super::segment_pair`] for every pair `(0, c)` (and an error of `option` as is);
 /// [`Error::CapacityExceeded`] for a union of more than `C` segments;
 /// [`Error::InvalidArgument`] for `k < 2`.
 pub fn segment_options<'s, const C: usize>(
@@ -39,22 +43,29 @@ pub fn segment_options<'s, const C: usize>(
     dt: f32,
     cfg: &SegmentConfig,
     work: &mut [u32],
-) -> Result<Segmentation<C>> {
+    seg: &mut Segmentation<C>,
+) -> Result<()> {
     if k < 2 {
         return Err(Error::InvalidArgument);
     }
     let first = option(0)?;
-    let mut seg: Segmentation<C> = segment_pair(first, option(1)?, dt, cfg, work)?;
-    for c in 2..k {
-        let other: Segmentation<C> = segment_pair(first, option(c)?, dt, cfg, work)?;
-        seg = union(&seg, &other)?;
+    segment_pair_into(first, option(1)?, dt, cfg, work, seg)?;
+    if k > 2 {
+        let mut other: Segmentation<C> = Segmentation::empty();
+        for c in 2..k {
+            segment_pair_into(first, option(c)?, dt, cfg, work, &mut other)?;
+            refine(seg, &other)?;
+        }
     }
-    Ok(seg)
+    Ok(())
 }
 
-/// The union of the ends of `a` and `b` (both of the same steps), with per attribute the
-/// looser tolerance of the two criteria.
-fn union<const C: usize>(a: &Segmentation<C>, b: &Segmentation<C>) -> Result<Segmentation<C>> {
+/// `a` becomes the union of the ends of `a` and `b` (both of the same steps), with per
+/// attribute the looser tolerance of the two criteria; `a` is unchanged on error. Not
+/// inlined: its ends array and the new segmentation stay out of the frame that holds the
+/// pair segmentations' calls.
+#[inline(never)]
+fn refine<const C: usize>(a: &mut Segmentation<C>, b: &Segmentation<C>) -> Result<()> {
     let (ea, eb) = (a.ends(), b.ends());
     let mut ends = [0u32; C];
     let (mut i, mut j, mut n) = (0usize, 0usize, 0usize);
@@ -81,5 +92,6 @@ fn union<const C: usize>(a: &Segmentation<C>, b: &Segmentation<C>) -> Result<Seg
             (x, y) => x.or(y),
         };
     }
-    Ok(Segmentation::from_ends(ends, a.n_steps(), c))
+    *a = Segmentation::from_ends(ends, a.n_steps(), c);
+    Ok(())
 }
