@@ -108,6 +108,7 @@ static consim_bnn_t *g_bnn;
 static consim_rollout_t *g_ro;
 static consim_policy_t *g_policy;
 static consim_learner_t *g_learner;
+static consim_road_t *g_road;
 static consim_world_config_t g_wcfg;
 
 /* Two trajectories of the world (states [x, y, θ, v] per step), actions and NPC states. */
@@ -551,6 +552,267 @@ static void learner_batch_from_candidates(void)
               "learner batch from candidates");
 }
 
+/* The batch of pair queries by the DPP (pool 64, gamma 1, automatic bandwidth) from the
+ * first two options: the DPP's pool and the batch's joint information. */
+static void learner_batch_dpp(void)
+{
+    uint32_t first[1], second[1];
+    float value = 0.0f;
+    expect_ok(consim_learner_batch_from_candidates(g_learner, g_kw_states, 2 * KW_T * 4, g_kw_actions,
+                                                   2 * KW_T * 2, g_kw_features, 2 * KW_T * DIM,
+                                                   g_kw_lengths, 2, CONSIM_BATCH_DPP, first,
+                                                   second, 1, &value),
+              "learner batch dpp");
+}
+
+/* A pair query from the first two options (opens the query: segmentation, best segment). */
+static void learner_next_query_from_candidates(void)
+{
+    uint32_t a = 0, b = 0;
+    expect_ok(consim_learner_next_query_from_candidates(g_learner, g_kw_states, 2 * KW_T * 4,
+                                                        g_kw_actions, 2 * KW_T * 2, g_kw_features,
+                                                        2 * KW_T * DIM, g_kw_lengths, 2, &a, &b),
+              "learner next query from candidates");
+}
+
+/* The learner's read-outs of the open query and of its posterior, then "can't tell". */
+static void learner_read(void)
+{
+    static float st[KW_T * 4], ac[KW_T * 2], ft[KW_T * DIM], npc[KW_T * 4];
+    consim_learner_query_t q;
+    uint32_t ends[KW_T], start = 0, end = 0, skipped = 0;
+    float psi[DIM], mean[DIM], cov[DIM * DIM], w[DIM] = {0.5f, -0.5f, 0.5f, -0.25f, 0.25f};
+    float m = 0.0f, alignment = 0.0f, info = 0.0f;
+    size_t n = 0, k = 0;
+    expect_ok(consim_learner_query(g_learner, &q), "query");
+    expect_ok(consim_learner_question(g_learner, 0, &start, &end, psi, DIM), "question");
+    expect_ok(consim_learner_segment_ends(g_learner, ends, KW_T, &k), "segment ends");
+    expect_ok(consim_learner_trajectory(g_learner, 0, st, KW_T * 4, ac, KW_T * 2, ft, KW_T * DIM, &n),
+              "trajectory");
+    expect_ok(consim_learner_npc(g_learner, npc, KW_T * 4, &n), "npc");
+    expect_ok(consim_learner_mean(g_learner, mean, DIM), "mean");
+    expect_ok(consim_learner_covariance(g_learner, cov, DIM * DIM), "covariance");
+    expect_ok(consim_learner_goodness(g_learner, w, DIM, &m, &alignment), "goodness");
+    expect_ok(consim_learner_information(g_learner, &info), "information");
+    expect_ok(consim_learner_skip(g_learner, &skipped), "skip");
+}
+
+/* The posterior's batch of 3 pairs of the 4 candidates of g_feats (all 6 pairs scored):
+ * greedy joint information, then the DPP (pool 64, gamma 1, automatic bandwidth). */
+static void posterior_batch_pairs(void)
+{
+    uint32_t first[3], second[3];
+    float value = 0.0f;
+    expect_ok(consim_posterior_batch_pairs(g_post, g_feats, 4 * DIM, 4, 6, first, second, 3, &value),
+              "batch pairs");
+}
+
+static void posterior_dpp_pairs(void)
+{
+    uint32_t first[3], second[3];
+    float value = 0.0f;
+    expect_ok(consim_posterior_dpp_pairs(g_post, g_feats, 4 * DIM, 4, 6, 64, 1.0f, 0.0f, first,
+                                         second, 3, &value),
+              "dpp pairs");
+}
+
+/* Best-of-3 of the 4 candidates, chosen greedily. */
+static void posterior_greedy_choice(void)
+{
+    uint32_t idx[3];
+    float value = 0.0f;
+    expect_ok(consim_posterior_greedy_choice(g_post, g_feats, 4 * DIM, 4, CONSIM_CHOICE_BEST_OF, idx,
+                                             3, &value),
+              "greedy choice");
+}
+
+/* The joint-information acquisition of one query (its 2 KiB of arrays). */
+static void posterior_acquisition(void)
+{
+    float v = 0.0f;
+    expect_ok(consim_posterior_acquisition(g_post, CONSIM_ACQUISITION_JOINT_INFORMATION, g_psis, DIM,
+                                           &v),
+              "acquisition");
+}
+
+static void posterior_joint_information(void)
+{
+    float v = 0.0f;
+    expect_ok(consim_posterior_joint_information(g_post, g_psis, 3 * DIM, 3, &v), "joint information");
+}
+
+static void posterior_greedy_segments(void)
+{
+    uint32_t idx[2];
+    float v = 0.0f;
+    expect_ok(consim_posterior_greedy_segments(g_post, g_psis, 3 * DIM, 3, idx, 2, &v),
+              "greedy segments");
+}
+
+/* The other information measures: per segment, of a best-of-3 query, the gradient of the
+ * information gain, and the predictive probability of an answer. */
+static void posterior_information(void)
+{
+    float out[3], grad[DIM], v = 0.0f;
+    expect_ok(consim_posterior_segment_information(g_post, g_psis, 3 * DIM, 3, out, 3),
+              "segment information");
+    expect_ok(consim_posterior_choice_information(g_post, g_feats, 3 * DIM, 3, CONSIM_CHOICE_BEST_OF,
+                                                  &v),
+              "choice information");
+    expect_ok(consim_posterior_information_gain_gradient(g_post, g_psis, DIM, grad, DIM, &v),
+              "information gain gradient");
+    expect_ok(consim_posterior_predictive(g_post, g_psis, DIM, CONSIM_ANSWER_PREFER_A, &v), "predictive");
+}
+
+/* Evidence of every other kind: 3 pair answers, a ranking of 3 (3 rows) and a demonstration
+ * against 3 alternatives (3 rows; the posterior holds CAPACITY rows). */
+static void posterior_evidence(void)
+{
+    static const int32_t answers[3] = {CONSIM_ANSWER_PREFER_A, CONSIM_ANSWER_PREFER_B,
+                                       CONSIM_ANSWER_PREFER_A};
+    static const uint32_t order[3] = {2u, 0u, 1u};
+    expect_ok(consim_posterior_add_answers(g_post, g_psis, 3 * DIM, answers, 3), "answers");
+    expect_ok(consim_posterior_add_choice(g_post, g_feats, 3 * DIM, 3, order, 3), "choice");
+    expect_ok(consim_posterior_add_demonstration(g_post, g_feats, DIM, g_feats + DIM, 3 * DIM, 2.0f),
+              "demonstration");
+}
+
+/* The posterior's read-outs. */
+static void posterior_read(void)
+{
+    static float samples[SAMPLES * DIM], weights[SAMPLES];
+    float mean[DIM], cov[DIM * DIM], w[DIM] = {0.5f, -0.5f, 0.5f, -0.25f, 0.25f};
+    float ess = 0.0f, g = 0.0f, a = 0.0f;
+    size_t evidence = 0;
+    expect_ok(consim_posterior_mean(g_post, 1, mean, DIM), "mean");
+    expect_ok(consim_posterior_covariance(g_post, cov, DIM * DIM), "covariance");
+    expect_ok(consim_posterior_stats(g_post, &ess, &evidence), "stats");
+    expect_ok(consim_posterior_goodness(g_post, w, DIM, &g, &a), "goodness");
+    expect_ok(consim_posterior_samples(g_post, samples, SAMPLES * DIM), "samples");
+    expect_ok(consim_posterior_weights(g_post, weights, SAMPLES), "weights");
+}
+
+/* The per-step features of the 24-step trajectory and of its first step. */
+static void features_per_step(void)
+{
+    static float phi[STEPS * 5];
+    float one[5];
+    expect_ok(consim_features_per_step(&g_wcfg, g_states[0], STEPS * 4, g_actions[0], STEPS * 2,
+                                       g_npc[0], STEPS * 4, STEPS, phi, STEPS * 5),
+              "features per step");
+    expect_ok(consim_features_step(&g_wcfg, g_states[0], 4, g_actions[0], 2, g_npc[0], 4, one, 5),
+              "features step");
+}
+
+static void road_prepare(void)
+{
+    expect_ok(consim_road_init(g_road_mem.bytes, sizeof g_road_mem.bytes, &g_road_cfg, &g_road),
+              "road init");
+}
+
+/* The features on the road of every lane and border (road_prepare). */
+static void road_features(void)
+{
+    static float phi[STEPS * 5];
+    float one[5];
+    expect_ok(consim_road_features_per_step(g_road, g_states[0], STEPS * 4, g_actions[0], STEPS * 2,
+                                            g_npc[0], STEPS * 4, STEPS, phi, STEPS * 5),
+              "road features per step");
+    expect_ok(consim_road_features_sum(g_road, g_states[0], STEPS * 4, g_actions[0], STEPS * 2,
+                                       g_npc[0], STEPS * 4, STEPS, 0, STEPS, one, 5),
+              "road features sum");
+    expect_ok(consim_road_features_step(g_road, g_states[0], 4, g_actions[0], 2, g_npc[0], 4, one, 5),
+              "road features step");
+}
+
+/* The world's read-outs, an expert's episode and a rollout of the actions it took. */
+static void world_read(void)
+{
+    float obs[CONSIM_OBSERVATION_MAX], ego[4], npc[4];
+    size_t n = 0;
+    uint32_t t = 0, collided = 0, completed = 0;
+    expect_ok(consim_world_reset(g_world, 5), "reset");
+    expect_ok(consim_world_observation(g_world, obs, CONSIM_OBSERVATION_MAX, &n), "observation");
+    expect_ok(consim_world_state(g_world, ego, 4, npc, 4), "state");
+    expect_ok(consim_world_status(g_world, &t, &collided, &completed), "status");
+}
+
+static void world_run_expert(void)
+{
+    static float st[STEPS * 4], ac[STEPS * 2], npc[STEPS * 4];
+    consim_expert_config_t ex;
+    size_t n = 0;
+    expect_ok(consim_expert_default_config(CONSIM_SCENARIO_OVERTAKING, &ex), "expert config");
+    expect_ok(consim_world_reset(g_world, 3), "reset");
+    expect_ok(consim_world_run_expert(g_world, &ex, 7, st, STEPS * 4, ac, STEPS * 2, npc, STEPS * 4, &n),
+              "run expert");
+}
+
+static void world_rollout(void)
+{
+    static float st[STEPS * 4], npc[STEPS * 4];
+    size_t n = 0;
+    expect_ok(consim_world_reset(g_world, 3), "reset");
+    expect_ok(consim_world_rollout(g_world, g_actions[0], STEPS * 2, STEPS, st, STEPS * 4, npc,
+                                   STEPS * 4, &n),
+              "rollout");
+}
+
+/* A simulated user (its memory in static storage) answering a query three ways. */
+static union {
+    uint64_t align;
+    unsigned char bytes[CONSIM_USER_FOOTPRINT];
+} g_user_mem;
+static void user(void)
+{
+    consim_user_config_t c;
+    consim_user_t *u = NULL;
+    const float w[DIM] = {0.5f, -0.5f, 0.5f, -0.25f, 0.25f};
+    int32_t answer = 0;
+    memset(&c, 0, sizeof c);
+    c.beta = 1.0f;
+    c.myopic_gamma = 1.0f;
+    expect_ok(consim_user_init(g_user_mem.bytes, sizeof g_user_mem.bytes, &c, w, DIM, 3, &u), "user init");
+    if (u == NULL) {
+        return;
+    }
+    expect_ok(consim_user_answer(u, g_psis, DIM, &answer), "answer");
+    expect_ok(consim_user_respond(u, g_feats, DIM, g_feats + DIM, DIM, &answer), "respond");
+    expect_ok(consim_user_answer_steps(u, g_kw_features, g_kw_features + KW_T * DIM, KW_T * DIM, &answer),
+              "answer steps");
+    expect_ok(consim_user_deinit(u), "user deinit");
+}
+
+/* Segment totals, a pair's segment queries and the invalid-segment count of a cut into two. */
+static void segment_helpers(void)
+{
+    static const uint32_t ends[2] = {STEPS / 2, STEPS};
+    static float phi_a[STEPS * 5], phi_b[STEPS * 5];
+    float out[2 * 5];
+    size_t count = 0;
+    consim_segment_config_t c;
+    memset(&c, 0, sizeof c);
+    c.epsilon[CONSIM_ATTRIBUTE_SPEED] = 1.0f;
+    c.epsilon[CONSIM_ATTRIBUTE_HEADING] = 0.03f;
+    c.epsilon[CONSIM_ATTRIBUTE_CURVATURE] = -1.0f;
+    c.curvature_min_speed = CONSIM_SEGMENT_DEFAULT_CURVATURE_MIN_SPEED;
+    c.min_length = 2;
+    c.max_segments = 4;
+    expect_ok(consim_segment_features(ends, 2, phi_a, STEPS, 5, out, 2 * 5), "segment features");
+    expect_ok(consim_segment_psi(ends, 2, phi_a, phi_b, STEPS, 5, out, 2 * 5), "segment psi");
+    expect_ok(consim_segment_count_invalid(g_states[0], STEPS, 0.1f, &c, ends, 2, &count),
+              "count invalid");
+}
+
+/* The policy saved to a buffer and loaded back. */
+static void policy_save_load(void)
+{
+    static uint8_t buf[CONSIM_POLICY_FOOTPRINT(5, 2, 32, 2)];
+    size_t n = 0;
+    expect_ok(consim_policy_save(g_policy, buf, sizeof buf, &n), "policy save");
+    expect_ok(consim_policy_load(g_policy, buf, n), "policy load");
+}
+
 /* One case: its group, an optional preparation (not measured) and the measured call. */
 static const struct {
     const char *group;
@@ -591,6 +853,26 @@ static const struct {
     {"learner_demonstrate_sampled", NULL, learner_demonstrate_sampled},
     {"learner_choice_from_candidates", NULL, learner_choice_from_candidates},
     {"learner_batch_from_candidates", NULL, learner_batch_from_candidates},
+    {"learner_batch_dpp", NULL, learner_batch_dpp},
+    {"learner_next_query_from_candidates", NULL, learner_next_query_from_candidates},
+    {"learner_read", NULL, learner_read},
+    {"posterior_batch_pairs", NULL, posterior_batch_pairs},
+    {"posterior_dpp_pairs", NULL, posterior_dpp_pairs},
+    {"posterior_greedy_choice", NULL, posterior_greedy_choice},
+    {"posterior_acquisition", NULL, posterior_acquisition},
+    {"posterior_joint_information", NULL, posterior_joint_information},
+    {"posterior_greedy_segments", NULL, posterior_greedy_segments},
+    {"posterior_information", NULL, posterior_information},
+    {"posterior_evidence", NULL, posterior_evidence},
+    {"posterior_read", NULL, posterior_read},
+    {"features_per_step", NULL, features_per_step},
+    {"road_features", road_prepare, road_features},
+    {"world_read", NULL, world_read},
+    {"world_run_expert", NULL, world_run_expert},
+    {"world_rollout", NULL, world_rollout},
+    {"user", NULL, user},
+    {"segment_helpers", NULL, segment_helpers},
+    {"policy_save_load", NULL, policy_save_load},
 };
 
 int main(void)

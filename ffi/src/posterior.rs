@@ -285,9 +285,15 @@ pub(crate) unsafe fn with_posterior<R>(
 ) -> Result<R, consim_status_t> {
     // SAFETY: forwarded.
     let (st, arena) = unsafe { handle::get_with_arena::<PosteriorState, _>(h)? };
-    let mut p = Posterior::attach(st.clone(), arena).map_err(consim_status_t::from)?;
-    let r = f(&mut p)?;
-    *st = p.into_state();
+    // Used inside the Result: moving the posterior out of it would copy it (the stack would
+    // hold it twice during the call).
+    let mut attached = Posterior::attach(st.clone(), arena);
+    let p = match &mut attached {
+        Ok(p) => p,
+        Err(e) => return Err(consim_status_t::from(*e)),
+    };
+    let r = f(p)?;
+    st.clone_from(p.state());
     Ok(r)
 }
 
@@ -374,8 +380,11 @@ pub(crate) unsafe fn read<R>(
 ) -> Result<R, consim_status_t> {
     // SAFETY: forwarded.
     let (st, arena) = unsafe { handle::get_with_arena::<PosteriorState, _>(h)? };
-    let p = Posterior::attach(st.clone(), arena).map_err(consim_status_t::from)?;
-    f(&p)
+    // Used inside the Result (as in `with_posterior`: no second copy on the stack).
+    match &Posterior::attach(st.clone(), arena) {
+        Ok(p) => f(p),
+        Err(e) => Err(consim_status_t::from(*e)),
+    }
 }
 
 /// Copies `src` to `dst[..src.len()]`, or fails with BUFFER_TOO_SMALL without writing.

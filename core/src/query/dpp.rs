@@ -27,7 +27,7 @@
 //! `s` so far (an incremental Cholesky factor of `L_Y`, `b²` floats). Stack: the pool
 //! (`pool` pairs and qualities) and the factor, under 1.5 KB.
 
-use super::acquisition::{ig, joint_unchecked, Acquisition, MAX_JOINT_SEGMENTS};
+use super::acquisition::{ig, joint_unchecked_in, Acquisition, JointBlocks, MAX_JOINT_SEGMENTS};
 use super::candidates::{best_pair_within, pair_count};
 use crate::math::exp::exp;
 use crate::math::kernel::dot;
@@ -197,33 +197,44 @@ pub fn dpp_pairs(
         return Err(Error::InvalidArgument);
     }
 
-    let pairs = dpp_map(set, features, d, (n, total_pairs, cap), cfg, b)?;
-    // The joint information of the batch's answers (in this frame, after the pool's frame
-    // has returned: the two big frames are never on the stack together).
+    dpp_map(set, features, d, (n, total_pairs, cap), cfg, first, second)?;
+    Ok(batch_information(set, features, d, first, second))
+}
+
+/// The joint information of the answers to the pair queries `(first[k], second[k])` (at
+/// most [`MAX_JOINT_SEGMENTS`]; eq. 5.12, nats, at least 0). Not inlined (issue 20): its queries'
+/// array is on the stack only while it runs, not while [`dpp_map`] does.
+#[inline(never)]
+fn batch_information(
+    set: &SampleSet<'_>,
+    features: &[f32],
+    d: usize,
+    first: &[usize],
+    second: &[usize],
+) -> f32 {
     let mut psis = [0.0f32; MAX_JOINT_SEGMENTS * MAX_DIM];
-    for (slot, &(i, j)) in psis.chunks_exact_mut(d).zip(pairs.iter()).take(b) {
+    let pairs = first.iter().zip(second);
+    for (slot, (&i, &j)) in psis.chunks_exact_mut(d.max(1)).zip(pairs) {
         psi_of(features, d, &Item { i, j, quality: 0.0 }, slot);
     }
+    let b = first.len().min(second.len()).min(MAX_JOINT_SEGMENTS);
     let all = [0usize, 1, 2, 3, 4, 5, 6, 7];
-    let value = joint_unchecked(
+    let mut blocks = JointBlocks::BLANK;
+    joint_unchecked_in(
         set,
         psis.get(..b * d).unwrap_or(&[]),
         all.get(..b).unwrap_or(&all),
+        &mut blocks,
     )
-    .max(0.0);
-    for ((f, s), &(i, j)) in first.iter_mut().zip(second.iter_mut()).zip(pairs.iter()) {
-        *f = i;
-        *s = j;
-    }
-    Ok(value)
+    .max(0.0)
 }
 
 /// The two stages of [`dpp_pairs`] after its checks (`d` the features' width; `(n,
 /// total_pairs, cap)`: candidates, their pairs, pairs scored): the pool of the most
-/// informative pairs and the greedy MAP over it; returns the `b` pairs `(i, j)` in the order
-/// picked. Not inlined (issue 20): its frame (the pool, its qualities and the Cholesky
-/// factor, about 2 KB) returns before the batch's joint information, whose 2 KiB of arrays
-/// would otherwise sit below it on the stack.
+/// informative pairs and the greedy MAP over it; writes the `b = first.len()` pairs
+/// `(first[k], second[k])` in the order picked (only on success). Not inlined (issue 20): its frame (the pool, its qualities and the Cholesky
+/// factor, about 2 KB) returns before [`batch_information`], whose 2 KiB of arrays would
+/// otherwise sit below it on the stack.
 #[inline(never)]
 fn dpp_map(
     set: &SampleSet<'_>,
@@ -231,8 +242,10 @@ fn dpp_map(
     d: usize,
     (n, total_pairs, cap): (usize, u64, u64),
     cfg: &DppConfig,
-    b: usize,
-) -> Result<[(usize, usize); MAX_JOINT_SEGMENTS]> {
+    first: &mut [usize],
+    second: &mut [usize],
+) -> Result<()> {
+    let b = first.len();
     // Stage 1: the pool of the most informative pairs, sorted by quality (descending).
     let blank = Item {
         i: 0,
@@ -367,12 +380,12 @@ fn dpp_map(
         }
     }
 
-    let mut pairs = [(0usize, 0usize); MAX_JOINT_SEGMENTS];
-    for (p, &a) in pairs.iter_mut().zip(chosen.iter()).take(b) {
+    for ((f, s), &a) in first.iter_mut().zip(second.iter_mut()).zip(chosen.iter()) {
         let it = pool.get(a).unwrap_or(&blank);
-        *p = (it.i, it.j);
+        *f = it.i;
+        *s = it.j;
     }
-    Ok(pairs)
+    Ok(())
 }
 
 /// Mean of `min(‖x − y‖, ‖x + y‖)` over the pool's pairs of queries; 1 if it is not
