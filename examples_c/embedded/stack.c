@@ -813,6 +813,166 @@ static void policy_save_load(void)
     expect_ok(consim_policy_load(g_policy, buf, n), "policy load");
 }
 
+/* Two demonstrations of the overtaking expert over the world's horizon (thesis section 4.5;
+ * the world is not changed), then their expert distribution (eq. 4.7) and the KL divergence of
+ * the imitation cost (eq. 4.9) between two of its steps. */
+static float g_demo[2 * (STEPS + 1) * CONSIM_OBSERVATION_MAX];
+static size_t g_demo_dim;
+static void imitation_demonstrate(void)
+{
+    float obs[CONSIM_OBSERVATION_MAX];
+    consim_expert_config_t ex;
+    uint32_t early = 0;
+    expect_ok(consim_world_observation(g_world, obs, CONSIM_OBSERVATION_MAX, &g_demo_dim), "observation");
+    expect_ok(consim_expert_default_config(CONSIM_SCENARIO_OVERTAKING, &ex), "expert config");
+    expect_ok(consim_imitation_demonstrate(g_world, &ex, 2, 3, g_demo, 2 * (STEPS + 1) * g_demo_dim,
+                                           &early),
+              "demonstrate");
+}
+
+static void imitation_statistics(void)
+{
+    static float means[(STEPS + 1) * CONSIM_OBSERVATION_MAX];
+    static float covs[(STEPS + 1) * CONSIM_OBSERVATION_MAX * CONSIM_OBSERVATION_MAX];
+    float kl = 0.0f, gm[CONSIM_OBSERVATION_MAX], gc[CONSIM_OBSERVATION_MAX * CONSIM_OBSERVATION_MAX];
+    size_t d = g_demo_dim;
+    expect_ok(consim_expert_stats_compute(g_demo, 2 * (STEPS + 1) * d, 2, STEPS + 1, (uint32_t)d, 1e-3f,
+                                          means, (STEPS + 1) * d, covs, (STEPS + 1) * d * d),
+              "expert stats");
+    expect_ok(consim_imitation_kl(means, covs, means + d, covs + d * d, (uint32_t)d, &kl, gm, d, gc,
+                                  d * d),
+              "kl");
+}
+
+/* The imitation loop (thesis Algorithm 3) and the policy's optimisation on a learned reward,
+ * tiny: overtaking cut to IM_H steps, a model 5-16-16-5 of IM_CAP transitions, 8 particles,
+ * a policy 5-8-8-2; one iteration of each stage (im_prepare builds the objects). */
+#define IM_H 4
+#define IM_D 5
+#define IM_CAP 64
+#define IM_WORK 16384
+static union {
+    uint64_t align;
+    unsigned char bytes[CONSIM_BNN_FOOTPRINT(IM_D, 2, 16, 2, IM_CAP, 8, 8)];
+} g_im_bnn_mem;
+static union {
+    uint64_t align;
+    unsigned char bytes[32768];
+} g_im_ro_mem;
+static union {
+    uint64_t align;
+    unsigned char bytes[CONSIM_POLICY_FOOTPRINT(IM_D, 2, 8, 2)];
+} g_im_pol_mem;
+static float g_im_work[IM_WORK];
+static float g_im_demos[2 * (IM_H + 1) * IM_D];
+static float g_im_means[(IM_H + 1) * IM_D], g_im_covs[(IM_H + 1) * IM_D * IM_D];
+static consim_world_t *g_im_world;
+static consim_bnn_t *g_im_bnn;
+static consim_rollout_t *g_im_ro;
+static consim_policy_t *g_im_pol;
+static consim_imitation_config_t g_im_cfg;
+
+static void im_prepare(void)
+{
+    consim_world_config_t wc;
+    consim_expert_config_t ex;
+    consim_bnn_config_t bc;
+    consim_rollout_config_t rc;
+    consim_policy_config_t pc;
+    size_t bytes = 0, floats = 0;
+    uint32_t early = 0;
+    memset(&wc, 0, sizeof wc);
+    wc.scenario = CONSIM_SCENARIO_OVERTAKING;
+    wc.horizon = IM_H;
+    expect_ok(consim_world_init(g_world2_mem.bytes, sizeof g_world2_mem.bytes, &wc, 1, &g_im_world),
+              "world init");
+    expect_ok(consim_expert_default_config(CONSIM_SCENARIO_OVERTAKING, &ex), "expert config");
+    ex.accel_noise = 0.3f;
+    expect_ok(consim_imitation_demonstrate(g_im_world, &ex, 2, 100, g_im_demos,
+                                           sizeof g_im_demos / sizeof g_im_demos[0], &early),
+              "demonstrate");
+    expect_ok(consim_expert_stats_compute(g_im_demos, sizeof g_im_demos / sizeof g_im_demos[0], 2,
+                                          IM_H + 1, IM_D, 1e-3f, g_im_means,
+                                          sizeof g_im_means / sizeof g_im_means[0], g_im_covs,
+                                          sizeof g_im_covs / sizeof g_im_covs[0]),
+              "expert stats");
+    expect_ok(consim_bnn_config_default(IM_D, 2, 16, 2, IM_CAP, &bc), "bnn config");
+    bc.batch = 8;
+    bc.max_samples = 8;
+    bc.seed = 3;
+    memset(&rc, 0, sizeof rc);
+    rc.particles = 8;
+    rc.horizon = IM_H;
+    rc.policy_depth = 2;
+    rc.policy_hidden[0] = rc.policy_hidden[1] = rc.policy_hidden[2] = rc.policy_hidden[3] = 8;
+    rc.jitter = 1e-6f;
+    rc.jitter_tries = 6;
+    rc.seed = 4;
+    expect_ok(consim_bnn_init(g_im_bnn_mem.bytes, sizeof g_im_bnn_mem.bytes, &bc, &g_im_bnn), "bnn init");
+    expect_ok(consim_rollout_footprint(&bc, &rc, &bytes), "rollout footprint");
+    if (bytes > sizeof g_im_ro_mem.bytes) {
+        printf("FAIL %s: rollout needs %lu bytes\n", g_group, (unsigned long)bytes);
+        g_failures++;
+        return;
+    }
+    expect_ok(consim_rollout_init(g_im_ro_mem.bytes, sizeof g_im_ro_mem.bytes, &bc, &rc, &g_im_ro),
+              "rollout init");
+    expect_ok(consim_policy_config_default(IM_D, 2, 8, 2, &pc), "policy config");
+    expect_ok(consim_policy_init(g_im_pol_mem.bytes, sizeof g_im_pol_mem.bytes, &pc, &g_im_pol),
+              "policy init");
+    expect_ok(consim_imitation_config_default(1, &g_im_cfg), "imitation config");
+    g_im_cfg.random_episodes = 1;
+    g_im_cfg.train_steps = 2;
+    g_im_cfg.policy_iterations = 1;
+    g_im_cfg.eval_episodes = 2;
+    g_im_cfg.tape_segment = 2;
+    g_im_cfg.seed = 9;
+    expect_ok(consim_imitation_work_floats(g_im_ro, g_im_pol, &g_im_cfg, &floats), "work floats");
+    if (floats > IM_WORK) {
+        printf("FAIL %s: imitation needs %lu floats\n", g_group, (unsigned long)floats);
+        g_failures++;
+    }
+    expect_ok(consim_imitation_optimise_reward_work_floats(g_im_ro, g_im_pol, &g_im_cfg, &floats),
+              "optimise work floats");
+    if (floats > IM_WORK) {
+        printf("FAIL %s: the reward optimisation needs %lu floats\n", g_group, (unsigned long)floats);
+        g_failures++;
+    }
+}
+
+static void imitation_learn(void)
+{
+    consim_imitation_report_t rep[2];
+    expect_ok(consim_imitation_learn(g_im_world, g_im_bnn, g_im_ro, g_im_pol, g_im_means,
+                                     sizeof g_im_means / sizeof g_im_means[0], g_im_covs,
+                                     sizeof g_im_covs / sizeof g_im_covs[0], &g_im_cfg, g_im_work,
+                                     IM_WORK, rep, 2),
+              "imitation learn");
+}
+
+static void imitation_optimise_reward(void)
+{
+    static const float w[5] = {-1.0f, -0.5f, 0.2f, -0.3f, -2.0f};
+    float npc[(IM_H + 1) * 4], m0[IM_D], c0[IM_D * IM_D], cost = 0.0f;
+    size_t i;
+    for (i = 0; i < IM_H + 1; i++) {
+        npc[i * 4] = 30.0f + 1.0f * (float)i;
+        npc[i * 4 + 1] = 0.0f;
+        npc[i * 4 + 2] = 0.0f;
+        npc[i * 4 + 3] = 10.0f;
+    }
+    memset(c0, 0, sizeof c0);
+    for (i = 0; i < IM_D; i++) {
+        m0[i] = g_im_means[i];
+        c0[i * IM_D + i] = 0.01f;
+    }
+    expect_ok(consim_imitation_optimise_reward(g_im_world, g_im_bnn, g_im_ro, g_im_pol, w, 5, npc,
+                                               (IM_H + 1) * 4, m0, IM_D, c0, IM_D * IM_D,
+                                               CONSIM_TERMINATION_COLLISION, &g_im_cfg, g_im_work,
+                                               IM_WORK, NULL, 0, &cost),
+              "imitation optimise reward");
+}
+
 /* One case: its group, an optional preparation (not measured) and the measured call. */
 static const struct {
     const char *group;
@@ -873,6 +1033,10 @@ static const struct {
     {"user", NULL, user},
     {"segment_helpers", NULL, segment_helpers},
     {"policy_save_load", NULL, policy_save_load},
+    {"imitation_demonstrate", NULL, imitation_demonstrate},
+    {"imitation_statistics", NULL, imitation_statistics},
+    {"imitation_learn", im_prepare, imitation_learn},
+    {"imitation_optimise_reward", NULL, imitation_optimise_reward},
 };
 
 int main(void)

@@ -11,7 +11,7 @@ use crate::status::consim_status_t::{self, *};
 use crate::world::{consim_expert_config_t, consim_world_t, expert_style};
 use consim_core::bnn::MlpShape;
 use consim_core::error::ensure_finite;
-use consim_core::features::{Features, FEATURES};
+use consim_core::features::{FeatureConfig, FeatureMap, FEATURES};
 use consim_core::imitation::cost::{gaussian_kl, kl_work_floats};
 use consim_core::imitation::optimise::MAX_ITERATIONS;
 use consim_core::imitation::{
@@ -205,9 +205,10 @@ pub unsafe extern "C" fn consim_imitation_demonstrate(
     let out = tri!(unsafe { Out::new(out_early) });
     // SAFETY: as above.
     let w = tri!(unsafe { handle::get::<World, _>(world) });
-    let wc = *w.config();
-    let style = tri!(expert_style(&wc, &ex));
-    let early = tri_core!(demonstrate(&wc, &style, n as usize, seed, states, None));
+    // By reference: a copy of the configuration (~1.9 KB) would stay on the stack.
+    let wc = w.config();
+    let style = tri!(expert_style(wc, &ex));
+    let early = tri_core!(demonstrate(wc, &style, n as usize, seed, states, None));
     out.write(early as u32);
     CONSIM_STATUS_OK
 }
@@ -482,10 +483,13 @@ pub unsafe extern "C" fn consim_imitation_learn(
     let (rst, rarena) = tri!(unsafe { handle::get_with_arena::<RolloutState, _>(rollout) });
     // SAFETY: as above.
     let pv = tri!(unsafe { policy::view(policy) });
-    let rc = *rst.config();
-    let (lc, tc) = tri!(learn_config(&c, &rc));
-    let wc = *w.config();
-    let (h, d) = (wc.horizon as usize, wc.observation.len());
+    let rc = rst.config();
+    let (lc, tc) = tri!(learn_config(&c, rc));
+    // Read by reference, not copied (a copy of the configuration is ~1.9 KB of stack).
+    let (h, d, vp) = {
+        let wc = w.config();
+        (wc.horizon as usize, wc.observation.len(), wc.vehicle)
+    };
     let shape = pv.shape;
     let mc = model.config();
     if shape.n_in != d
@@ -511,15 +515,24 @@ pub unsafe extern "C" fn consim_imitation_learn(
     let Some((tarena, rest)) = work.split_at_mut_checked(tc.floats_needed()) else {
         return CONSIM_STATUS_BUFFER_TOO_SMALL;
     };
-    let mut tape = tri_core!(Tape::attach(&mut tst, tarena));
-    let mut ro = tri_core!(Rollout::attach(rst, rarena));
-    let vp = wc.vehicle;
+    // The tape and the rollout used inside their Results: moved out, each would be on the
+    // stack twice during the loop (issue 20: the call within 4 KB).
+    let mut tape = Tape::attach(&mut tst, tarena);
+    let tape = match &mut tape {
+        Ok(t) => t,
+        Err(e) => return consim_status_t::from(*e),
+    };
+    let mut ro = Rollout::attach(rst, rarena);
+    let ro = match &mut ro {
+        Ok(r) => r,
+        Err(e) => return consim_status_t::from(*e),
+    };
     let mut sys = ImitationSystem {
         world: w,
         model: &mut model,
         data: &mut data,
-        rollout: &mut ro,
-        tape: &mut tape,
+        rollout: ro,
+        tape,
         shape,
         params: pv.params,
         expert_means: em,
@@ -700,7 +713,8 @@ pub unsafe extern "C" fn consim_imitation_optimise_reward(
     let term = tri!(termination(termination_id));
     let rc = *rst.config();
     let (lc, tc) = tri!(learn_config(&c, &rc));
-    let wc = *world.config();
+    // By reference: a copy of the configuration (~1.9 KB) would stay on the stack.
+    let wc = world.config();
     let (h, d) = (rc.horizon, rc.state_dim());
     let shape = pv.shape;
     let iters = lc.policy_iterations;
@@ -725,14 +739,18 @@ pub unsafe extern "C" fn consim_imitation_optimise_reward(
     if work.len() < optimise_work_floats(p, iters, &tc) {
         return CONSIM_STATUS_BUFFER_TOO_SMALL;
     }
-    let features = tri_core!(Features::new(&wc));
+    // The world's own road, borrowed (a Features value would hold a ~1.9 KB copy of it, and
+    // building one another); the same road and constants as `Features::new(wc)`.
+    let map = tri_core!(FeatureMap::new(FeatureConfig::with_speed_limit(
+        wc.speed_limit
+    )));
     // Element by element (lengths checked above; no `copy_from_slice` panic path for the
     // firmware's no-panic link proof).
     let mut wa = [0.0f32; FEATURES];
     for (a, &v) in wa.iter_mut().zip(wv) {
         *a = v;
     }
-    let cost = tri_core!(RewardCost::new(&features, wa, npc, h + 1, term));
+    let cost = tri_core!(RewardCost::on_road(world.road(), map, wa, npc, h + 1, term));
     let mut tst = tri_core!(TapeState::new(tc));
     let Some((tarena, rest)) = work.split_at_mut_checked(tc.floats_needed()) else {
         return CONSIM_STATUS_BUFFER_TOO_SMALL;

@@ -122,10 +122,15 @@ pub fn demonstrate(
     states: &mut [f32],
     mut actions: Option<&mut [f32]>,
 ) -> Result<usize> {
-    let mut world = World::new(cfg)?;
+    // Built in place and its configuration read by reference: a moved world or a copied
+    // configuration (~1.9 KB each) would sit on the stack beside it (issue 20, 4 KB).
+    let mut world = World::BLANK;
+    world.init(cfg)?;
     style.validate()?;
-    let wc = *world.config();
-    let (h, d) = (wc.horizon as usize, wc.observation.len());
+    let (h, d) = {
+        let wc = world.config();
+        (wc.horizon as usize, wc.observation.len())
+    };
     if n == 0 {
         return Err(Error::InvalidArgument);
     }

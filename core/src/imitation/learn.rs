@@ -229,16 +229,19 @@ pub fn learn_with<C: RolloutCost + Copy>(
     reports: &mut (impl ReportSink + ?Sized),
 ) -> Result<()> {
     cfg.validate()?;
-    let wcfg = *sys.world.config();
-    let (h, d) = (wcfg.horizon as usize, wcfg.observation.len());
-    let rc = *sys.rollout.config();
+    // Read, not copied: the world's configuration alone is ~1.9 KB (issue 20, 4 KB stack).
+    let (h, d, vp) = {
+        let wcfg = sys.world.config();
+        (wcfg.horizon as usize, wcfg.observation.len(), wcfg.vehicle)
+    };
+    let (rh, rp) = (sys.rollout.config().horizon, sys.rollout.config().policy);
     let shape = sys.shape;
     let p = shape.param_count();
     let e = cfg.eval_episodes;
     if shape.n_in != d
         || shape.n_out != ACTION_DIM
-        || rc.horizon != h
-        || rc.policy != shape
+        || rh != h
+        || rp != shape
         || sys.params.len() != p
         || reports.capacity() != cfg.iterations + 1
         || sys.expert_means.len() != (h + 1) * d
@@ -259,7 +262,6 @@ pub fn learn_with<C: RolloutCost + Copy>(
         d,
         Default::default(),
     )?;
-    let vp = wcfg.vehicle;
     let low = [-vp.max_steer, -vp.max_accel];
     let high = [vp.max_steer, vp.max_accel];
     let (am, r) = carve(sys.work, p)?;

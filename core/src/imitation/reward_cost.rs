@@ -34,8 +34,9 @@
 
 use crate::bnn::model::{carve, MAX_STATE};
 use crate::error::ensure_finite;
-use crate::features::{Features, COLLISION, FEATURES};
+use crate::features::{FeatureMap, Features, COLLISION, FEATURES};
 use crate::math::{copy_prefix, linalg};
+use crate::road::Road;
 use crate::rollout::tape::cholesky_backward;
 use crate::sim::vehicle::{Action, State, STATE_DIM};
 use crate::{Error, Result};
@@ -66,7 +67,8 @@ impl Termination {
 /// Minus the expected learned return of a particle rollout (module docs).
 #[derive(Clone, Copy, Debug)]
 pub struct RewardCost<'a> {
-    features: &'a Features,
+    road: &'a Road,
+    map: FeatureMap,
     w: [f32; FEATURES],
     npc: &'a [f32],
     steps: usize,
@@ -75,13 +77,31 @@ pub struct RewardCost<'a> {
 
 impl<'a> RewardCost<'a> {
     /// The cost of reward weights `w` on `features`' road, with the NPC's states
+    /// `[x, y, θ, v]` of steps `0..steps` in `npc` (`steps × 4`); `steps = H + 1`:
+    /// [`RewardCost::on_road`] with the features' road and map.
+    ///
+    /// # Errors
+    /// As [`RewardCost::on_road`].
+    pub fn new(
+        features: &'a Features,
+        w: [f32; FEATURES],
+        npc: &'a [f32],
+        steps: usize,
+        termination: Termination,
+    ) -> Result<Self> {
+        RewardCost::on_road(features.road(), *features.map(), w, npc, steps, termination)
+    }
+
+    /// The cost of reward weights `w` of the feature map `map` on a borrowed `road` (e.g. a
+    /// world's own: no ~1.9 KB copy of a road on the stack), with the NPC's states
     /// `[x, y, θ, v]` of steps `0..steps` in `npc` (`steps × 4`); `steps = H + 1`.
     ///
     /// # Errors
     /// [`Error::InvalidArgument`] for `steps == 0`; [`Error::DimensionMismatch`] for a
     /// wrong `npc` length; [`Error::NonFinite`] for NaN/∞ in `w` or `npc`.
-    pub fn new(
-        features: &'a Features,
+    pub fn on_road(
+        road: &'a Road,
+        map: FeatureMap,
         w: [f32; FEATURES],
         npc: &'a [f32],
         steps: usize,
@@ -96,7 +116,8 @@ impl<'a> RewardCost<'a> {
         ensure_finite(&w)?;
         ensure_finite(npc)?;
         Ok(RewardCost {
-            features,
+            road,
+            map,
             w,
             npc,
             steps,
@@ -179,9 +200,12 @@ impl<'a> RewardCost<'a> {
             let mut alive = 1.0f32;
             for t in 1..n {
                 let x = x_at(t).ok_or(Error::DimensionMismatch)?;
-                let (phi, jac) =
-                    self.features
-                        .gradient(&self.state(x, 0, d), &NO_ACTION, &self.npc_at(t))?;
+                let (phi, jac) = self.map.gradient(
+                    self.road,
+                    &self.state(x, 0, d),
+                    &NO_ACTION,
+                    &self.npc_at(t),
+                )?;
                 let (h, depends) = self.termination.hazard(&phi);
                 let next = to_go.get(t + 1).copied().unwrap_or(0.0);
                 let mut g = [0.0f32; MAX_STATE];
@@ -247,8 +271,8 @@ impl<'a> RewardCost<'a> {
     /// φ of the particle `x` (its ego dimensions) beside the NPC of step `t`.
     fn phi(&self, x: &[f32], t: usize) -> Result<[f32; FEATURES]> {
         let d = x.len();
-        self.features
-            .phi(&self.state(x, 0, d), &NO_ACTION, &self.npc_at(t))
+        self.map
+            .phi(self.road, &self.state(x, 0, d), &NO_ACTION, &self.npc_at(t))
     }
 
     /// The NPC's state at step `t`.
