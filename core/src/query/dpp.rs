@@ -24,8 +24,11 @@
 //! information gain and keep the `pool ≤` [`MAX_DPP_POOL`] best (insertion into a sorted
 //! list: `≤ pool` comparisons each); (2) `b ≤` [`MAX_JOINT_SEGMENTS`] greedy steps over the
 //! pool, each `pool·(s·d + s²)` multiply-adds and `pool·s` kernel evaluations for a batch of
-//! `s` so far (an incremental Cholesky factor of `L_Y`, `b²` floats). Stack: the pool
-//! (`pool` pairs and qualities) and the factor, under 1.5 KB.
+//! `s` so far (an incremental Cholesky factor of `L_Y`, `b²` floats). Stack: the two stages
+//! run in a frame of their own (the pool's pairs and qualities and the factor, 1.9 KB on the
+//! Cortex-M4F), which returns before the batch's joint information runs in another (its
+//! queries and 2 KiB of answer-pattern arrays, 2.7 KB): `consim_posterior_dpp_pairs` needs
+//! 3.6 KB in all (examples_c/embedded/budget.txt).
 
 use super::acquisition::{ig, joint_unchecked_in, Acquisition, JointBlocks, MAX_JOINT_SEGMENTS};
 use super::candidates::{best_pair_within, pair_count};
