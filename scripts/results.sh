@@ -21,7 +21,10 @@
 #      `--model grid-gamma`, its queries chosen by the summing posterior
 #      (`--model-queries summing`) and under the grid model (`grid`: grid-aware synthesis),
 #      paired by seed; user γ = 0.99 with --misspec-seeds N seeds (default 20), the other four
-#      γ of the sweep with N/2; the summing model's columns are run 1's curves.
+#      γ of the sweep with N/2; the summing model's columns are run 1's curves. Then the other
+#      four scenarios (four lanes, merge, intersection, roundabout): `--model grid-gamma`,
+#      grid-aware queries, the γ sweep, --misspec-scenario-seeds N seeds (default 5), paired
+#      by seed with run 1's summing curves (same seeds, users, worlds and priors).
 # Tables (means ± standard errors over seeds, paired differences to whole trajectories with a
 # within-noise verdict) are spliced into docs/results.md between the markers
 # `<!-- results:NAME -->` and `<!-- /results:NAME -->`; the figures replace docs/img's
@@ -29,7 +32,8 @@
 #
 # Usage: scripts/results.sh [--quick] [--seeds N] [--synth-seeds N] [--jobs N] [--splice-only]
 #                           [--reward-only | --imitation-only | --misspec-only]
-#                           [--misspec-seeds N]
+#                           [--misspec-seeds N] [--misspec-scenario-seeds N]
+#                           [--misspec-scenarios-only]
 #   default: 20 seeds for every run (the issue's ask; about 40 CPU-minutes, run under nice);
 #   --synth-seeds N: seeds of runs 1-2 only (synthesis is ~4x the cost of the candidate set);
 #   --splice-only: no runs, only the figures and tables from the runs in target/results-runs;
@@ -40,7 +44,10 @@
 #   --imitation-only: only run 8 (the three scenarios in parallel, about 30-60 minutes each on
 #   a loaded 2-core machine; with --quick 2 seeds × 2 iterations × 20 policy steps).
 #   --misspec-only: only run 9 (about 45 minutes of wall time on a loaded 2-core machine; with
-#   --quick 2 seeds × 10 queries, and run 1's curves must exist: run --quick whole first).
+#   --quick 2 seeds × 10 queries, and run 1's curves must exist: run --quick whole first);
+#   --misspec-scenarios-only: only run 9's four-scenario lanes (its overtaking runs are kept;
+#   5 seeds about 30 minutes of wall time on a loaded 2-core machine, 210 s per seed measured
+#   with 2 jobs on a lightly loaded one), then the misspecified-user tables.
 #   With --splice-only, --reward-only / --imitation-only / --misspec-only splice only that
 #   run's tables.
 set -euo pipefail
@@ -55,6 +62,8 @@ REWARD=1
 IMITATION=1
 MISSPEC=1
 MISSPEC_SEEDS=20
+MISSPEC_SCENARIO_SEEDS=5
+MISSPEC_OVERTAKING=1
 while [ $# -gt 0 ]; do
     case "$1" in
     --quick) QUICK=1 ;;
@@ -63,10 +72,12 @@ while [ $# -gt 0 ]; do
     --jobs) JOBS="$2"; shift ;;
     --splice-only) RUN=0 ;;
     --misspec-seeds) MISSPEC_SEEDS="$2"; shift ;;
+    --misspec-scenario-seeds) MISSPEC_SCENARIO_SEEDS="$2"; shift ;;
+    --misspec-scenarios-only) CHAPTER6=0; REWARD=0; IMITATION=0; MISSPEC_OVERTAKING=0 ;;
     --reward-only) CHAPTER6=0; IMITATION=0; MISSPEC=0 ;;
     --imitation-only) CHAPTER6=0; REWARD=0; MISSPEC=0 ;;
     --misspec-only) CHAPTER6=0; REWARD=0; IMITATION=0 ;;
-    -h | --help) sed -n '2,44p' "$0"; exit 0 ;;
+    -h | --help) awk 'NR > 1 && !/^#/ { exit } NR > 1 { print }' "$0"; exit 0 ;;
     *) echo "results.sh: unknown argument '$1'" >&2; exit 2 ;;
     esac
     shift
@@ -82,6 +93,7 @@ if [ "$QUICK" = 1 ]; then
     SYNTH_ITERS=10
     CAND_ITERS=20
     MISSPEC_SEEDS=2
+    MISSPEC_SCENARIO_SEEDS=2
     mkdir -p target/results-quick
     cp docs/results.md target/results-quick/results.md
     DOC=target/results-quick/results.md
@@ -140,22 +152,35 @@ if [ "$RUN" = 1 ] && [ "$CHAPTER6" = 1 ]; then
 fi
 
 # Run 9: the misspecified user, summing-chosen against grid-aware synthesis, one run per
-# (query choice, γ) so that the γ = 0.99 group can have more seeds; the build is recorded.
+# (query choice, γ) so that the γ = 0.99 group can have more seeds; then the other four
+# scenarios with grid-aware queries, one run per scenario; the builds are recorded.
 MISSPEC_GAMMAS="0.9 0.95 0.98 0.99 1"
+MISSPEC_SCENARIOS="four_lanes merge intersection roundabout"
+build_record() {
+    printf '%s (committed %s), run %s\n' "$(git describe --always --dirty)" \
+        "$(git log -1 --format=%cs)" "$(date -u +%Y-%m-%d)" >"$1"
+}
 if [ "$RUN" = 1 ] && [ "$MISSPEC" = 1 ]; then
     cargo build --release -q -p consim-core --example experiment
     X="nice -n 10 ${CARGO_TARGET_DIR:-target}/release/examples/experiment --jobs $JOBS"
-    MS="--queries synth --scenario overtaking --iterations $SYNTH_ITERS --acquisition ig"
+    MS="--queries synth --iterations $SYNTH_ITERS --acquisition ig"
     MS="$MS --segmentation joint --model grid-gamma"
-    for g in $MISSPEC_GAMMAS; do
-        n=$MISSPEC_SEEDS
-        [ "$g" = 0.99 ] || [ "$QUICK" = 1 ] || n=$(((MISSPEC_SEEDS + 1) / 2))
-        for q in summing grid; do
-            $X $MS --seeds "$n" --user-gamma "$g" --model-queries "$q" --out "$RUNS/misspec-$q-g$g"
+    if [ "$MISSPEC_OVERTAKING" = 1 ]; then
+        for g in $MISSPEC_GAMMAS; do
+            n=$MISSPEC_SEEDS
+            [ "$g" = 0.99 ] || [ "$QUICK" = 1 ] || n=$(((MISSPEC_SEEDS + 1) / 2))
+            for q in summing grid; do
+                $X $MS --scenario overtaking --seeds "$n" --user-gamma "$g" --model-queries "$q" \
+                    --out "$RUNS/misspec-$q-g$g"
+            done
         done
+        build_record "$RUNS/misspec-build.txt"
+    fi
+    for sc in $MISSPEC_SCENARIOS; do
+        $X $MS --scenario "$sc" --seeds "$MISSPEC_SCENARIO_SEEDS" --user-gamma $GAMMAS \
+            --model-queries grid --out "$RUNS/misspec-scenario-$sc"
     done
-    printf '%s (committed %s), run %s\n' "$(git describe --always --dirty)" \
-        "$(git log -1 --format=%cs)" "$(date -u +%Y-%m-%d)" >"$RUNS/misspec-build.txt"
+    build_record "$RUNS/misspec-scenarios-build.txt"
 fi
 # The misspecified-user tables: NAME is summing-model (the summing model of run 1 against the
 # grid model with summing-chosen queries) or grid-synthesis (summing-chosen against grid-aware).
@@ -165,6 +190,10 @@ misspec_table() {
     summing-model) a="$RUNS/synth/curves.csv"; b=summing ;;
     grid-synthesis) a=$(for g in $MISSPEC_GAMMAS; do printf '%s+' "$RUNS/misspec-summing-g$g/curves.csv"; done)
         a=${a%+}; b=grid ;;
+    scenarios)
+        python3 scripts/misspec-table.py --full --labels summing,grid-aware "$RUNS/synth/curves.csv" \
+            $(for sc in $MISSPEC_SCENARIOS; do printf '%s ' "$RUNS/misspec-scenario-$sc/curves.csv"; done)
+        return ;;
     esac
     local labels=summing,grid
     [ "$1" = grid-synthesis ] && labels=summing-chosen,grid-aware
@@ -177,6 +206,12 @@ misspec_runs() {
         for q in summing grid; do
             printf -- '- `misspec-%s-g%s`: %s\n' "$q" "$g" "$(head -n 1 "$RUNS/misspec-$q-g$g/summary.md")"
         done
+    done
+}
+misspec_scenario_runs() {
+    printf -- '- build: %s\n' "$(cat "$RUNS/misspec-scenarios-build.txt")"
+    for sc in $MISSPEC_SCENARIOS; do
+        printf -- '- `misspec-scenario-%s`: %s\n' "$sc" "$(head -n 1 "$RUNS/misspec-scenario-$sc/summary.md")"
     done
 }
 
@@ -270,6 +305,8 @@ frag() {
     misspec-runs) misspec_runs ;;
     misspec-summing-model) misspec_table summing-model ;;
     misspec-grid-synthesis) misspec_table grid-synthesis ;;
+    misspec-scenarios-runs) misspec_scenario_runs ;;
+    misspec-scenarios) misspec_table scenarios ;;
     *) echo "results.sh: unknown fragment '$1' in $DOC" >&2; return 1 ;;
     esac
 }
