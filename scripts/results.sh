@@ -24,7 +24,10 @@
 #      γ of the sweep with N/2; the summing model's columns are run 1's curves. Then the other
 #      four scenarios (four lanes, merge, intersection, roundabout): `--model grid-gamma`,
 #      grid-aware queries, the γ sweep, --misspec-scenario-seeds N seeds (default 5), paired
-#      by seed with run 1's summing curves (same seeds, users, worlds and priors).
+#      by seed with run 1's summing curves (same seeds, users, worlds and priors). Then β
+#      alone (`--model grid-beta`, grid-aware queries) on overtaking, γ in {0.9, 0.99, 1},
+#      --misspec-beta-seeds N seeds (default 6), paired with run 1 and with the γ model's
+#      grid-aware runs above.
 # Tables (means ± standard errors over seeds, paired differences to whole trajectories with a
 # within-noise verdict) are spliced into docs/results.md between the markers
 # `<!-- results:NAME -->` and `<!-- /results:NAME -->`; the figures replace docs/img's
@@ -33,21 +36,25 @@
 # Usage: scripts/results.sh [--quick] [--seeds N] [--synth-seeds N] [--jobs N] [--splice-only]
 #                           [--reward-only | --imitation-only | --misspec-only]
 #                           [--misspec-seeds N] [--misspec-scenario-seeds N]
-#                           [--misspec-scenarios-only]
+#                           [--misspec-beta-seeds N] [--misspec-part overtaking|scenarios|beta]
 #   default: 20 seeds for every run (the issue's ask; about 40 CPU-minutes, run under nice);
 #   --synth-seeds N: seeds of runs 1-2 only (synthesis is ~4x the cost of the candidate set);
 #   --splice-only: no runs, only the figures and tables from the runs in target/results-runs;
 #   --quick: 3 seeds (2 synthesised), 10/20 queries, writes target/results-quick/ (results.md
-#   img/ and runs/) and leaves docs/ alone — a check of the pipeline (a few minutes);
+#   img/ and runs/) and leaves docs/ alone — a check of the pipeline (runs 1-9: 8 min 43 s
+#   of wall time on the shared 2-core machine beside another run, 2026-12-18);
 #   --reward-only: only run 7 (about 35 minutes per scenario on a loaded 2-core machine, the
 #   three scenarios in parallel; with --quick 2 seeds × 2 iterations × 20 policy steps);
 #   --imitation-only: only run 8 (the three scenarios in parallel, about 30-60 minutes each on
 #   a loaded 2-core machine; with --quick 2 seeds × 2 iterations × 20 policy steps).
-#   --misspec-only: only run 9 (about 45 minutes of wall time on a loaded 2-core machine; with
-#   --quick 2 seeds × 10 queries, and run 1's curves must exist: run --quick whole first);
-#   --misspec-scenarios-only: only run 9's four-scenario lanes (its overtaking runs are kept;
-#   5 seeds about 30 minutes of wall time on a loaded 2-core machine, 210 s per seed measured
-#   with 2 jobs on a lightly loaded one), then the misspecified-user tables.
+#   --misspec-only: only run 9 (about 95 minutes of wall time on a loaded 2-core machine; with
+#   --quick 2 seeds × 10 queries, 6 min 16 s, and run 1's curves must exist: run --quick
+#   whole first);
+#   --misspec-part P: only that part of run 9, the other parts' runs are kept, then all of
+#   run 9's tables (overtaking: the γ model's two query choices, about 45 minutes; scenarios:
+#   the other four scenarios, 5 seeds 40.5 minutes beside other runs, 453-726 s per
+#   scenario, 210 s per seed with 2 jobs on a lightly loaded machine; beta: β alone, 6 seeds
+#   9.5 minutes).
 #   With --splice-only, --reward-only / --imitation-only / --misspec-only splice only that
 #   run's tables.
 set -euo pipefail
@@ -63,7 +70,8 @@ IMITATION=1
 MISSPEC=1
 MISSPEC_SEEDS=20
 MISSPEC_SCENARIO_SEEDS=5
-MISSPEC_OVERTAKING=1
+MISSPEC_BETA_SEEDS=6
+MISSPEC_PARTS="overtaking scenarios beta"
 while [ $# -gt 0 ]; do
     case "$1" in
     --quick) QUICK=1 ;;
@@ -73,7 +81,11 @@ while [ $# -gt 0 ]; do
     --splice-only) RUN=0 ;;
     --misspec-seeds) MISSPEC_SEEDS="$2"; shift ;;
     --misspec-scenario-seeds) MISSPEC_SCENARIO_SEEDS="$2"; shift ;;
-    --misspec-scenarios-only) CHAPTER6=0; REWARD=0; IMITATION=0; MISSPEC_OVERTAKING=0 ;;
+    --misspec-beta-seeds) MISSPEC_BETA_SEEDS="$2"; shift ;;
+    --misspec-part)
+        case "$2" in overtaking | scenarios | beta) ;;
+        *) echo "results.sh: unknown run 9 part '$2'" >&2; exit 2 ;; esac
+        CHAPTER6=0; REWARD=0; IMITATION=0; MISSPEC_PARTS="$2"; shift ;;
     --reward-only) CHAPTER6=0; IMITATION=0; MISSPEC=0 ;;
     --imitation-only) CHAPTER6=0; REWARD=0; MISSPEC=0 ;;
     --misspec-only) CHAPTER6=0; REWARD=0; IMITATION=0 ;;
@@ -94,6 +106,7 @@ if [ "$QUICK" = 1 ]; then
     CAND_ITERS=20
     MISSPEC_SEEDS=2
     MISSPEC_SCENARIO_SEEDS=2
+    MISSPEC_BETA_SEEDS=2
     mkdir -p target/results-quick
     cp docs/results.md target/results-quick/results.md
     DOC=target/results-quick/results.md
@@ -163,29 +176,37 @@ build_record() {
 if [ "$RUN" = 1 ] && [ "$MISSPEC" = 1 ]; then
     cargo build --release -q -p consim-core --example experiment
     X="nice -n 10 ${CARGO_TARGET_DIR:-target}/release/examples/experiment --jobs $JOBS"
-    MS="--queries synth --iterations $SYNTH_ITERS --acquisition ig"
-    MS="$MS --segmentation joint --model grid-gamma"
-    if [ "$MISSPEC_OVERTAKING" = 1 ]; then
+    MS="--queries synth --iterations $SYNTH_ITERS --acquisition ig --segmentation joint"
+    if [[ " $MISSPEC_PARTS " == *" overtaking "* ]]; then
         for g in $MISSPEC_GAMMAS; do
             n=$MISSPEC_SEEDS
             [ "$g" = 0.99 ] || [ "$QUICK" = 1 ] || n=$(((MISSPEC_SEEDS + 1) / 2))
             for q in summing grid; do
-                $X $MS --scenario overtaking --seeds "$n" --user-gamma "$g" --model-queries "$q" \
-                    --out "$RUNS/misspec-$q-g$g"
+                $X $MS --model grid-gamma --scenario overtaking --seeds "$n" --user-gamma "$g" \
+                    --model-queries "$q" --out "$RUNS/misspec-$q-g$g"
             done
         done
         build_record "$RUNS/misspec-build.txt"
     fi
-    for sc in $MISSPEC_SCENARIOS; do
-        $X $MS --scenario "$sc" --seeds "$MISSPEC_SCENARIO_SEEDS" --user-gamma $GAMMAS \
-            --model-queries grid --out "$RUNS/misspec-scenario-$sc"
-    done
-    build_record "$RUNS/misspec-scenarios-build.txt"
+    if [[ " $MISSPEC_PARTS " == *" scenarios "* ]]; then
+        for sc in $MISSPEC_SCENARIOS; do
+            $X $MS --model grid-gamma --scenario "$sc" --seeds "$MISSPEC_SCENARIO_SEEDS" \
+                --user-gamma $GAMMAS --model-queries grid --out "$RUNS/misspec-scenario-$sc"
+        done
+        build_record "$RUNS/misspec-scenarios-build.txt"
+    fi
+    if [[ " $MISSPEC_PARTS " == *" beta "* ]]; then
+        $X $MS --model grid-beta --scenario overtaking --seeds "$MISSPEC_BETA_SEEDS" \
+            --user-gamma 0.9,0.99,1 --model-queries grid --out "$RUNS/misspec-beta"
+        build_record "$RUNS/misspec-beta-build.txt"
+    fi
 fi
 # The misspecified-user tables: NAME is summing-model (the summing model of run 1 against the
-# grid model with summing-chosen queries) or grid-synthesis (summing-chosen against grid-aware).
+# grid model with summing-chosen queries), grid-synthesis (summing-chosen against grid-aware),
+# scenarios (run 1 against the γ model on the other four scenarios), beta-summing (run 1
+# against β alone) or beta-gamma (γ alone against β alone, both grid-aware).
 misspec_table() {
-    local a b
+    local a b labels
     case "$1" in
     summing-model) a="$RUNS/synth/curves.csv"; b=summing ;;
     grid-synthesis) a=$(for g in $MISSPEC_GAMMAS; do printf '%s+' "$RUNS/misspec-summing-g$g/curves.csv"; done)
@@ -194,8 +215,16 @@ misspec_table() {
         python3 scripts/misspec-table.py --full --labels summing,grid-aware "$RUNS/synth/curves.csv" \
             $(for sc in $MISSPEC_SCENARIOS; do printf '%s ' "$RUNS/misspec-scenario-$sc/curves.csv"; done)
         return ;;
+    beta-summing | beta-gamma)
+        a="$RUNS/synth/curves.csv" labels=summing,β-alone
+        if [ "$1" = beta-gamma ]; then
+            a=$(for g in 0.9 0.99 1; do printf '%s+' "$RUNS/misspec-grid-g$g/curves.csv"; done)
+            a=${a%+} labels=γ-alone,β-alone
+        fi
+        python3 scripts/misspec-table.py --full --labels "$labels" "$a" "$RUNS/misspec-beta/curves.csv"
+        return ;;
     esac
-    local labels=summing,grid
+    labels=summing,grid
     [ "$1" = grid-synthesis ] && labels=summing-chosen,grid-aware
     python3 scripts/misspec-table.py --full --labels "$labels" "$a" \
         $(for g in $MISSPEC_GAMMAS; do printf '%s ' "$RUNS/misspec-$b-g$g/curves.csv"; done)
@@ -307,10 +336,15 @@ frag() {
     misspec-grid-synthesis) misspec_table grid-synthesis ;;
     misspec-scenarios-runs) misspec_scenario_runs ;;
     misspec-scenarios) misspec_table scenarios ;;
+    misspec-beta-runs)
+        printf -- '- build: %s\n- `misspec-beta`: %s\n' "$(cat "$RUNS/misspec-beta-build.txt")" \
+            "$(head -n 1 "$RUNS/misspec-beta/summary.md")" ;;
+    misspec-beta-summing | misspec-beta-gamma) misspec_table "${1#misspec-}" ;;
     *) echo "results.sh: unknown fragment '$1' in $DOC" >&2; return 1 ;;
     esac
 }
 TMP="$DOC.tmp.$$"
+trap 'rm -f "$TMP"' EXIT
 : >"$TMP"
 skip=0
 while IFS= read -r line || [ -n "$line" ]; do
