@@ -41,15 +41,16 @@
 #   --synth-seeds N: seeds of runs 1-2 only (synthesis is ~4x the cost of the candidate set);
 #   --splice-only: no runs, only the figures and tables from the runs in target/results-runs;
 #   --quick: 3 seeds (2 synthesised), 10/20 queries, writes target/results-quick/ (results.md
-#   img/ and runs/) and leaves docs/ alone — a check of the pipeline (runs 1-9: 8 min 43 s
-#   of wall time on the shared 2-core machine beside another run, 2026-12-18);
+#   img/ and runs/) and leaves docs/ alone — a check of the pipeline (runs 1-9: 3 min 32 s
+#   of wall time on the shared 2-core machine at load 3-5, 8 min 43 s beside a 2-job run 9;
+#   2026-12-18);
 #   --reward-only: only run 7 (about 35 minutes per scenario on a loaded 2-core machine, the
 #   three scenarios in parallel; with --quick 2 seeds × 2 iterations × 20 policy steps);
 #   --imitation-only: only run 8 (the three scenarios in parallel, about 30-60 minutes each on
 #   a loaded 2-core machine; with --quick 2 seeds × 2 iterations × 20 policy steps).
 #   --misspec-only: only run 9 (about 95 minutes of wall time on a loaded 2-core machine; with
-#   --quick 2 seeds × 10 queries, 6 min 16 s, and run 1's curves must exist: run --quick
-#   whole first);
+#   --quick 2 seeds × 10 queries, 2 min 20 s at load 3-5, 6 min 16 s beside a 2-job run 9;
+#   run 1's curves must exist: run --quick whole first);
 #   --misspec-part P: only that part of run 9, the other parts' runs are kept, then all of
 #   run 9's tables (overtaking: the γ model's two query choices, about 45 minutes; scenarios:
 #   the other four scenarios, 5 seeds 40.5 minutes beside other runs, 453-726 s per
