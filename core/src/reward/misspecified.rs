@@ -79,10 +79,16 @@ pub enum UserModel {
     Beta,
     /// Both unknown: all [`CELLS`] cells.
     GammaBeta,
+    /// The discount known, `GAMMAS[g]` for `KnownGamma(g)`, and `β` known: the single cell
+    /// `(γ_g, s = 1)`, the likelihood `σ(I·β·w·ψ_{γ_g})` of the user's own model (the oracle
+    /// bound of a γ model; `g < GAMMA_CELLS`, else the model has no cells and
+    /// [`GridConfig::validate`] refuses it). Rust only: it has no C id.
+    KnownGamma(usize),
 }
 
 impl UserModel {
-    /// The model with id `id` (0 summing, 1 γ, 2 β, 3 both).
+    /// The model with C id `id` (`consim_learner_config_t.model`: 0 summing, 1 γ, 2 β,
+    /// 3 both); [`UserModel::KnownGamma`] has none.
     pub const fn from_u32(id: u32) -> Option<UserModel> {
         match id {
             0 => Some(UserModel::Summing),
@@ -93,47 +99,68 @@ impl UserModel {
         }
     }
 
-    /// The id of [`UserModel::from_u32`].
+    /// The id of [`UserModel::from_u32`]; `4 + g` for [`UserModel::KnownGamma`]`(g)` (a
+    /// word of the saved learner's configuration only).
     pub const fn code(self) -> u32 {
         match self {
             UserModel::Summing => 0,
             UserModel::Gamma => 1,
             UserModel::Beta => 2,
             UserModel::GammaBeta => 3,
+            UserModel::KnownGamma(g) => (g as u32).saturating_add(4),
         }
     }
 
-    /// Short name: `summing`, `grid-gamma`, `grid-beta`, `grid`.
+    /// The model that knows the discount `gamma` exactly, if it is one of [`GAMMAS`].
+    pub fn known_gamma(gamma: f32) -> Option<UserModel> {
+        GAMMAS
+            .iter()
+            .position(|&g| g == gamma)
+            .map(UserModel::KnownGamma)
+    }
+
+    /// Short name: `summing`, `grid-gamma`, `grid-beta`, `grid`, `known-gamma=γ`.
     pub const fn name(self) -> &'static str {
         match self {
             UserModel::Summing => "summing",
             UserModel::Gamma => "grid-gamma",
             UserModel::Beta => "grid-beta",
             UserModel::GammaBeta => "grid",
+            UserModel::KnownGamma(0) => "known-gamma=0.9",
+            UserModel::KnownGamma(1) => "known-gamma=0.95",
+            UserModel::KnownGamma(2) => "known-gamma=0.98",
+            UserModel::KnownGamma(3) => "known-gamma=0.99",
+            UserModel::KnownGamma(4) => "known-gamma=1",
+            UserModel::KnownGamma(_) => "known-gamma (invalid)",
         }
     }
 
-    /// Number of cells `K` of the model (5 for γ or β alone, [`CELLS`] for both, 0 for
-    /// [`UserModel::Summing`]).
+    /// Number of cells `K` of the model (5 for γ or β alone, [`CELLS`] for both, 1 for a
+    /// known γ, 0 for [`UserModel::Summing`] and a known γ outside [`GAMMAS`]).
     pub const fn cell_count(self) -> usize {
         match self {
             UserModel::Summing => 0,
             UserModel::Gamma => GAMMA_CELLS,
             UserModel::Beta => BETA_CELLS,
             UserModel::GammaBeta => CELLS,
+            UserModel::KnownGamma(g) => (g < GAMMA_CELLS) as usize,
         }
     }
 
-    /// The cells of the model (`γ`-major), `None` for [`UserModel::Summing`].
+    /// The cells of the model (`γ`-major), `None` for [`UserModel::Summing`] and a known γ
+    /// outside [`GAMMAS`].
     pub fn cells(self) -> Option<[bool; CELLS]> {
         let mut c = [false; CELLS];
         for (i, x) in c.iter_mut().enumerate() {
             let (g, b) = (i / BETA_CELLS, i % BETA_CELLS);
+            let unit = BETA_SCALES.get(b) == Some(&1.0);
             *x = match self {
                 UserModel::Summing => return None,
                 UserModel::GammaBeta => true,
-                UserModel::Gamma => BETA_SCALES.get(b) == Some(&1.0),
+                UserModel::Gamma => unit,
                 UserModel::Beta => g + 1 == GAMMA_CELLS,
+                UserModel::KnownGamma(k) if k >= GAMMA_CELLS => return None,
+                UserModel::KnownGamma(k) => unit && g == k,
             };
         }
         Some(c)
@@ -213,10 +240,11 @@ impl GridConfig {
     /// Checks every documented range.
     ///
     /// # Errors
-    /// [`Error::InvalidArgument`] for a value out of range or [`UserModel::Summing`];
+    /// [`Error::InvalidArgument`] for a value out of range or a model without cells
+    /// ([`UserModel::Summing`], a known γ outside [`GAMMAS`]);
     /// [`Error::CapacityExceeded`] if the footprint overflows.
     pub fn validate(&self) -> Result<()> {
-        let ok = self.model != UserModel::Summing
+        let ok = self.model.cells().is_some()
             && (1..=MAX_DIM).contains(&self.dim)
             && (2..=MAX_SAMPLES).contains(&self.samples)
             && (1..=MAX_EVIDENCE).contains(&self.capacity);
@@ -1009,6 +1037,65 @@ mod tests {
             assert_eq!(UserModel::from_u32(id).unwrap().code(), id);
         }
         assert_eq!(UserModel::from_u32(4), None);
+        // A known γ: the single cell (γ_g, s = 1); no C id; outside the grid no cells.
+        for (g, &gamma) in GAMMAS.iter().enumerate() {
+            let m = UserModel::known_gamma(gamma).unwrap();
+            assert_eq!(m, UserModel::KnownGamma(g));
+            assert_eq!((count(m), m.cell_count()), (1, 1));
+            assert!(m.cells().unwrap()[g * BETA_CELLS + 1]);
+            assert_eq!(m.code(), 4 + g as u32);
+            assert_eq!(UserModel::from_u32(m.code()), None);
+            assert!(m.name().ends_with(&std::format!("={gamma}")));
+        }
+        assert_eq!(UserModel::known_gamma(0.97), None);
+        let bad = UserModel::KnownGamma(GAMMA_CELLS);
+        assert_eq!((bad.cells(), bad.cell_count()), (None, 0));
+        assert_eq!(UserModel::KnownGamma(usize::MAX).code(), u32::MAX);
+        let cfg = config(bad, 8, 2, 1.0);
+        assert_eq!(cfg.validate(), Err(Error::InvalidArgument));
+        let mut arena = vec![0.0f32; 1024];
+        assert!(matches!(
+            GridPosterior::new(cfg, &mut arena, 1),
+            Err(Error::InvalidArgument)
+        ));
+    }
+
+    /// A known γ is the γ model restricted to its cell: the same particles, weights and
+    /// likelihood bit for bit as [`UserModel::Gamma`] with only the cell `(γ, s = 1)`, and
+    /// all of the cell weight on it.
+    #[test]
+    fn known_gamma_is_the_gamma_model_on_one_cell() {
+        let (_, psis, answers) = data(16, 9);
+        let known = config(UserModel::KnownGamma(3), 64, 16, 1.0);
+        let gamma = config(UserModel::Gamma, 64, 16, 1.0);
+        assert_eq!(
+            known.floats_needed(),
+            16 * (GAMMA_CELLS * 2 + 1) + 64 * (2 + 3 + 1) + 8
+        );
+        let (mut x, mut y) = (
+            vec![0.0f32; known.floats_needed()],
+            vec![0.0f32; gamma.floats_needed()],
+        );
+        let mut only = [false; CELLS];
+        only[3 * BETA_CELLS + 1] = true;
+        let mut p = GridPosterior::new(known, &mut x, 6).unwrap();
+        let mut q = GridPosterior::new(gamma, &mut y, 6)
+            .unwrap()
+            .with_cells(only);
+        for (psi, &a) in psis.iter().zip(&answers) {
+            p.update(psi, a).unwrap();
+            q.update(psi, a).unwrap();
+        }
+        let bits = |s: &[f32]| s.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(p.samples()), bits(q.samples()));
+        assert_eq!(bits(p.weights()), bits(q.weights()));
+        let mut cells = [0.0f32; CELLS];
+        p.cell_weights(&mut cells);
+        assert!((cells[3 * BETA_CELLS + 1] - 1.0).abs() < 1e-5);
+        assert_eq!(cells.iter().filter(|&&c| c != 0.0).count(), 1);
+        let am = p.answer_model().unwrap();
+        assert_eq!(am.cells(), &[(3, 1.0)]);
+        assert!(am.cell_posteriors().iter().all(|&c| c == 1.0));
     }
 
     #[test]
