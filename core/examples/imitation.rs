@@ -345,6 +345,8 @@ fn learned_w(scenario: Scenario, seed: u64, answers: usize) -> [f32; FEATURES] {
         selective_pair: active::SelectivePair::JointInformation,
         model: active::Model::Summing,
         model_queries: true,
+        model_samples: active::GRID_SAMPLES,
+        exact_samples: 0,
         teacher: active::Teacher::default(),
     };
     let mut w = [0.0f32; FEATURES];

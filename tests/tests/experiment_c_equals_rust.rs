@@ -68,6 +68,8 @@ fn c_program_equals_rust_loop_bit_for_bit() {
             selective_pair: active::SelectivePair::JointInformation,
             model: active::Model::Summing,
             model_queries: true,
+            model_samples: active::GRID_SAMPLES,
+            exact_samples: 0,
             teacher: active::Teacher::default(),
         };
         let acq_s = if acq == Vr { "vr" } else { "ig" };

@@ -56,6 +56,8 @@ fn mean_queries(
             selective_pair: active::SelectivePair::JointInformation,
             model: active::Model::Summing,
             model_queries: true,
+            model_samples: active::GRID_SAMPLES,
+            exact_samples: 0,
             teacher: active::Teacher::default(),
         };
         let curves = active::run(&cfg, |_| {}).expect("loop runs");
@@ -133,6 +135,8 @@ fn selective_pair_switch_changes_only_the_selective_method() {
             selective_pair: pair,
             model: active::Model::Summing,
             model_queries: true,
+            model_samples: active::GRID_SAMPLES,
+            exact_samples: 0,
             teacher: active::Teacher::default(),
         };
         active::run(&cfg, |_| {}).expect("loop runs")

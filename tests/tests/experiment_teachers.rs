@@ -28,6 +28,8 @@ fn config(teacher: Teacher) -> active::RunConfig {
         selective_pair: active::SelectivePair::JointInformation,
         model: active::Model::Summing,
         model_queries: true,
+        model_samples: active::GRID_SAMPLES,
+        exact_samples: 0,
         teacher,
     }
 }

@@ -26,6 +26,9 @@
 //! 3. goodness m (eq. 6.1) and alignment of each posterior.
 #![allow(dead_code)]
 
+#[path = "exact.rs"]
+pub mod exact;
+
 use consim_core::features::{Features, TrajectoryView, FEATURES};
 pub use consim_core::learn::Method;
 pub use consim_core::learn::SelectivePair;
@@ -56,8 +59,10 @@ pub const SELECTIVE_CUTS: u32 = 3;
 /// All methods in loop order.
 pub const METHODS: [Method; 3] = Method::ALL;
 /// Particles of the grid user model's posterior (`LearnerConfig::model_samples` of a grid
-/// [`Model`]).
+/// [`Model`]) unless a run says otherwise ([`RunConfig::model_samples`]).
 pub const GRID_SAMPLES: usize = 512;
+/// The iterations at which [`RunConfig::exact_samples`] checks the grid posterior's m.
+pub const EXACT_EVERY: usize = 10;
 
 /// Configuration of one run.
 #[derive(Clone, Copy, Debug)]
@@ -88,6 +93,13 @@ pub struct RunConfig {
     /// `LearnerConfig::model_queries`) or by the summing posterior (`false`: the same
     /// queries and answers as [`Model::Summing`]).
     pub model_queries: bool,
+    /// Particles of a grid model's posterior (`LearnerConfig::model_samples`;
+    /// [`GRID_SAMPLES`] in every table unless it says otherwise).
+    pub model_samples: usize,
+    /// With a grid model and `> 0`: every [`EXACT_EVERY`] iterations, m of the grid
+    /// posterior's exact target by importance sampling with this many draws
+    /// ([`exact::goodness`]), in [`Point::exact`]; reads the learner only (no bits change).
+    pub exact_samples: usize,
     /// The simulated user's teacher (B-Pref zoo; [`Teacher::Stochastic`] with β = 1 is the
     /// thesis' user). The myopic teacher is `user_gamma`.
     pub teacher: Teacher,
@@ -234,6 +246,9 @@ pub struct Point {
     /// Wall time of this method's part of the iteration (s): acquisition over the candidate
     /// pairs, segmentation, answers, update, goodness; the shared candidate set excluded.
     pub secs: f64,
+    /// m of the grid posterior's exact target and the effective sample size of its
+    /// importance sampling ([`RunConfig::exact_samples`]), where it was checked.
+    pub exact: Option<(f64, f64)>,
 }
 
 /// A recorded candidate trajectory.
@@ -441,7 +456,7 @@ pub fn learner_config(cfg: &RunConfig, sc: &ScenarioConfig, method: Method) -> L
         max_steps: (sc.horizon.max(SYNTH_HORIZON)) as usize,
         max_candidates: cfg.candidates,
         model: cfg.model,
-        model_samples: GRID_SAMPLES,
+        model_samples: cfg.model_samples,
         model_queries: cfg.model_queries,
     }
 }
@@ -521,6 +536,7 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
             skipped: 0,
             segments: 0,
             secs: 0.0,
+            exact: None,
         };
         curves[k].push(point);
         observe(&Step {
@@ -587,13 +603,24 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
                 l.answer(&ans).map_err(|e| format!("update: {e:?}"))?;
             }
             let (m, align) = measure(l)?;
+            let secs = t0.elapsed().as_secs_f64();
+            let exact = match (l.grid(), it % EXACT_EVERY) {
+                (Some(g), 0) if cfg.exact_samples > 0 => Some(exact::goodness(
+                    g,
+                    &W_TRUE,
+                    cfg.exact_samples,
+                    cfg.seed * 4 + k as u64 + 1,
+                )?),
+                _ => None,
+            };
             let point = Point {
                 m,
                 align,
                 answers: l.answers() as usize,
                 skipped: l.skipped() as usize,
                 segments,
-                secs: t0.elapsed().as_secs_f64(),
+                secs,
+                exact,
             };
             curves[k].push(point);
             observe(&Step {

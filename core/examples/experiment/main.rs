@@ -7,8 +7,8 @@
 //! ```text
 //! cargo run --release -p consim-core --example experiment -- [--quick] [--out DIR]
 //!     [--seeds N] [--iterations N] [--samples N] [--candidates N] [--scenario NAME|all]
-//!     [--queries candidates|synth] [--user-gamma G[,G...]] [--selective-pair joint|whole] [--model summing|grid|grid-gamma|grid-beta] [--model-queries grid|summing]
-//!     [--teacher stochastic[:B]|oracle|mistake[:E]|skip:T|equal:T|myopic:G]
+//!     [--queries candidates|synth] [--user-gamma G[,G...]] [--selective-pair joint|whole] [--model summing|grid|grid-gamma|grid-beta|known-gamma=G] [--model-queries grid|summing]
+//!     [--model-samples N] [--exact-m N] [--teacher stochastic[:B]|oracle|mistake[:E]|skip:T|equal:T|myopic:G]
 //!     [--jobs N] [--bits --seed S --acquisition ig|vr --segmentation joint|thesis]
 //! ```
 //! Full run: 5 scenarios × {ig, vr} × {joint, thesis} × 20 seeds × 40 iterations. `--quick`:
@@ -18,7 +18,13 @@
 //! (`LearnerConfig::model`: γ and β, γ alone, β alone on the grid of `reward::misspecified`,
 //! 512 grid particles); m and alignment are then its posterior's, the queries chosen under the
 //! grid model (`LearnerConfig::model_queries`; `--model-queries summing`: by the summing
-//! posterior, the same queries and answers as `--model summing`). `--teacher` picks the simulated user from
+//! posterior, the same queries and answers as `--model summing`). `--model known-gamma=G`
+//! (G one of the grid's discounts 0.9, 0.95, 0.98, 0.99, 1) is the oracle of the γ model:
+//! the single cell (γ = G, β known), the likelihood of a myopic user of discount G
+//! (`UserModel::KnownGamma`). `--model-samples N` sets the grid posterior's particles
+//! (default 512); `--exact-m N` checks the grid posterior's m every 10 iterations against
+//! its exact target by importance sampling with N draws (`exact.rs`; written to
+//! `exact.csv`, nothing else changes). `--teacher` picks the simulated user from
 //! B-Pref's teacher zoo (`active::Teacher`; default `stochastic:1`, the thesis' user); the
 //! skip teacher's "can't tell" answers are counted in the CSV column `skipped`. `--bits` prints one run's curves in the machine-readable form of `consim_demo --bits`.
 mod active;
@@ -65,6 +71,10 @@ struct Args {
     /// A grid model's queries under the grid model (`--model-queries grid`, default) or by
     /// the summing posterior (`summing`).
     model_queries: bool,
+    /// Particles of a grid model's posterior (`--model-samples`).
+    model_samples: usize,
+    /// Importance draws of the exact-m check (`--exact-m`, 0 = off).
+    exact_samples: usize,
     /// The simulated user's teacher (`--teacher NAME[:param]`, [`Teacher`]).
     teacher: Teacher,
     /// Worker threads over the runs (the runs are independent; results do not depend on it).
@@ -117,6 +127,8 @@ fn parse() -> Result<Args, String> {
         selective_pair: SelectivePair::JointInformation,
         model: Model::Summing,
         model_queries: true,
+        model_samples: active::GRID_SAMPLES,
+        exact_samples: 0,
         teacher: Teacher::default(),
         jobs: 1,
     };
@@ -190,17 +202,22 @@ fn parse() -> Result<Args, String> {
                 };
             }
             "--model" => {
-                let s = it.next().ok_or("--model needs summing, grid, grid-gamma or grid-beta")?;
+                let s = it.next().ok_or(
+                    "--model needs summing, grid, grid-gamma, grid-beta or known-gamma=G",
+                )?;
                 a.model = match s.as_str() {
                     "summing" => Model::Summing,
                     "grid" => Model::GammaBeta,
                     "grid-gamma" => Model::Gamma,
                     "grid-beta" => Model::Beta,
-                    _ => {
-                        return Err(format!(
-                            "unknown model '{s}' (summing, grid, grid-gamma, grid-beta)"
-                        ))
-                    }
+                    _ => s
+                        .strip_prefix("known-gamma=")
+                        .and_then(|g| g.parse::<f32>().ok())
+                        .and_then(Model::known_gamma)
+                        .ok_or(format!(
+                            "unknown model '{s}' (summing, grid, grid-gamma, grid-beta, \
+                             known-gamma=G with G in 0.9, 0.95, 0.98, 0.99, 1)"
+                        ))?,
                 };
             }
             "--model-queries" => {
@@ -219,8 +236,10 @@ fn parse() -> Result<Args, String> {
                     a.user_gammas = vec![g];
                 }
             }
+            "--model-samples" => a.model_samples = count(it.next(), "--model-samples", 2)?,
+            "--exact-m" => a.exact_samples = count(it.next(), "--exact-m", 1)?,
             "--jobs" => a.jobs = count(it.next(), "--jobs", 1)?,
-            "-h" | "--help" => return Err("usage: experiment [--quick] [--out DIR] [--seeds N] [--iterations N] [--samples N] [--candidates N] [--scenario NAME|all] [--acquisition ig|vr] [--segmentation joint|thesis] [--queries candidates|synth] [--user-gamma G[,G...]] [--selective-pair joint|whole] [--model summing|grid|grid-gamma|grid-beta] [--model-queries grid|summing] [--teacher stochastic[:B]|oracle|mistake[:E]|skip:T|equal:T|myopic:G] [--jobs N] [--bits --seed S]".into()),
+            "-h" | "--help" => return Err("usage: experiment [--quick] [--out DIR] [--seeds N] [--iterations N] [--samples N] [--candidates N] [--scenario NAME|all] [--acquisition ig|vr] [--segmentation joint|thesis] [--queries candidates|synth] [--user-gamma G[,G...]] [--selective-pair joint|whole] [--model summing|grid|grid-gamma|grid-beta|known-gamma=G] [--model-queries grid|summing] [--model-samples N] [--exact-m N] [--teacher stochastic[:B]|oracle|mistake[:E]|skip:T|equal:T|myopic:G] [--jobs N] [--bits --seed S]".into()),
             other => return Err(format!("unknown argument '{other}'")),
         }
     }
@@ -296,6 +315,8 @@ fn run_config(
         selective_pair: a.selective_pair,
         model: a.model,
         model_queries: a.model_queries,
+        model_samples: a.model_samples,
+        exact_samples: a.exact_samples,
         teacher: a.teacher,
     }
 }
@@ -569,7 +590,37 @@ fn write_csv(groups: &[Group], a: &Args, dir: &Path) -> Result<(), String> {
             }
         }
     }
-    std::fs::write(dir.join("curves.csv"), s).map_err(|e| format!("write curves.csv: {e}"))
+    std::fs::write(dir.join("curves.csv"), s).map_err(|e| format!("write curves.csv: {e}"))?;
+    if a.exact_samples > 0 {
+        write_exact(groups, a, dir)?;
+    }
+    Ok(())
+}
+
+/// `exact.csv` (`--exact-m`): per checked point the particles' m, the importance-sampling m
+/// of the grid posterior's exact target and its effective sample size.
+fn write_exact(groups: &[Group], a: &Args, dir: &Path) -> Result<(), String> {
+    let mut s = String::from("scenario,user_gamma,seed,method,iteration,m,m_exact,ess\n");
+    for g in groups {
+        for (i, c) in g.curves.iter().enumerate() {
+            for (k, m) in METHODS.iter().enumerate() {
+                for (it, p) in c[k].iter().enumerate() {
+                    if let Some((e, ess)) = p.exact {
+                        let _ = writeln!(
+                            s,
+                            "{},{},{},{},{it},{},{e},{ess:.1}",
+                            g.scenario.name(),
+                            g.gamma,
+                            a.seed + i as u64,
+                            m.name(),
+                            p.m
+                        );
+                    }
+                }
+            }
+        }
+    }
+    std::fs::write(dir.join("exact.csv"), s).map_err(|e| format!("write exact.csv: {e}"))
 }
 
 fn mean_sd(v: &[f64]) -> (f64, f64) {
@@ -619,7 +670,7 @@ fn header(a: &Args) -> String {
             m => format!(
                 "m of the learner's grid user model {} ({} grid particles; queries {})",
                 m.name(),
-                active::GRID_SAMPLES,
+                a.model_samples,
                 if a.model_queries {
                     "under the grid model".to_string()
                 } else {

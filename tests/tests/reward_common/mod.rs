@@ -22,6 +22,20 @@ pub struct Grid {
 
 impl Grid {
     pub fn new(dim: usize, n: usize, evidence: &[(Vec<f32>, Answer)], beta: f64) -> Grid {
+        Grid::with_log_likelihood(dim, n, |w| {
+            evidence
+                .iter()
+                .map(|(psi, a)| {
+                    let z: f64 = w.iter().zip(psi).map(|(x, &p)| x * p as f64).sum();
+                    ll64(*a, z, beta)
+                })
+                .sum()
+        })
+    }
+
+    /// The exact posterior of any likelihood: `log_lik(w)` at every cell centre inside the
+    /// unit ball, `n` cells per axis, normalised (uniform prior).
+    pub fn with_log_likelihood(dim: usize, n: usize, log_lik: impl Fn(&[f64]) -> f64) -> Grid {
         let h = 2.0 / n as f64;
         let total = n.pow(dim as u32);
         let mut points = Vec::new();
@@ -30,13 +44,8 @@ impl Grid {
         for _ in 0..total {
             let w: Vec<f64> = idx.iter().map(|&i| -1.0 + h * (i as f64 + 0.5)).collect();
             if w.iter().map(|x| x * x).sum::<f64>() <= 1.0 {
-                let mut l = 0.0;
-                for (psi, a) in evidence {
-                    let z: f64 = w.iter().zip(psi).map(|(x, &p)| x * p as f64).sum();
-                    l += ll64(*a, z, beta);
-                }
+                logp.push(log_lik(&w));
                 points.extend_from_slice(&w);
-                logp.push(l);
             }
             for k in 0..dim {
                 idx[k] += 1;
