@@ -22,6 +22,15 @@
 #      (`--model-queries summing`) and under the grid model (`grid`: grid-aware synthesis),
 #      paired by seed; user γ = 0.99 with --misspec-seeds N seeds (default 20), the other four
 #      γ of the sweep with N/2; the summing model's columns are run 1's curves.
+#  9b. what limits whole trajectories at γ = 0.99 (docs/results.md "What limits whole
+#      trajectories at γ = 0.99"): the same setting, user γ = 0.99, grid-aware queries, three
+#      learners on the same seeds — the oracle that knows γ = 0.99 (`--model known-gamma=0.99`)
+#      with --misspec-limit-seeds N seeds (default 20), the γ model with 2048 particles and
+#      the γ model itself (`--model grid-gamma`, 512 grid particles: run 9's bits) on N/2;
+#      every run checks its particles' m every 10 queries against the exact posterior's by
+#      importance sampling (`--exact-m 50000`). The tables take the γ model's particle curves
+#      from run 9's `misspec-grid-g0.99` (its seeds, checked bit-identical on the shared ones)
+#      when it exists, so the oracle's difference is paired over all N seeds.
 # Tables (means ± standard errors over seeds, paired differences to whole trajectories with a
 # within-noise verdict) are spliced into docs/results.md between the markers
 # `<!-- results:NAME -->` and `<!-- /results:NAME -->`; the figures replace docs/img's
@@ -29,7 +38,7 @@
 #
 # Usage: scripts/results.sh [--quick] [--seeds N] [--synth-seeds N] [--jobs N] [--splice-only]
 #                           [--reward-only | --imitation-only | --misspec-only]
-#                           [--misspec-seeds N]
+#                           [--misspec-seeds N] [--misspec-limit-only] [--misspec-limit-seeds N]
 #   default: 20 seeds for every run (the issue's ask; about 40 CPU-minutes, run under nice);
 #   --synth-seeds N: seeds of runs 1-2 only (synthesis is ~4x the cost of the candidate set);
 #   --splice-only: no runs, only the figures and tables from the runs in target/results-runs;
@@ -41,8 +50,10 @@
 #   a loaded 2-core machine; with --quick 2 seeds × 2 iterations × 20 policy steps).
 #   --misspec-only: only run 9 (about 45 minutes of wall time on a loaded 2-core machine; with
 #   --quick 2 seeds × 10 queries, and run 1's curves must exist: run --quick whole first).
-#   With --splice-only, --reward-only / --imitation-only / --misspec-only splice only that
-#   run's tables.
+#   --misspec-limit-only: only run 9b (about 60 minutes of wall time on a loaded 2-core
+#   machine; with --quick 2 seeds × 10 queries).
+#   With --splice-only, --reward-only / --imitation-only / --misspec-only /
+#   --misspec-limit-only splice only that run's tables.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 QUICK=0
@@ -55,6 +66,8 @@ REWARD=1
 IMITATION=1
 MISSPEC=1
 MISSPEC_SEEDS=20
+LIMIT=1
+LIMIT_SEEDS=20
 while [ $# -gt 0 ]; do
     case "$1" in
     --quick) QUICK=1 ;;
@@ -63,10 +76,12 @@ while [ $# -gt 0 ]; do
     --jobs) JOBS="$2"; shift ;;
     --splice-only) RUN=0 ;;
     --misspec-seeds) MISSPEC_SEEDS="$2"; shift ;;
-    --reward-only) CHAPTER6=0; IMITATION=0; MISSPEC=0 ;;
-    --imitation-only) CHAPTER6=0; REWARD=0; MISSPEC=0 ;;
-    --misspec-only) CHAPTER6=0; REWARD=0; IMITATION=0 ;;
-    -h | --help) sed -n '2,44p' "$0"; exit 0 ;;
+    --misspec-limit-seeds) LIMIT_SEEDS="$2"; shift ;;
+    --reward-only) CHAPTER6=0; IMITATION=0; MISSPEC=0; LIMIT=0 ;;
+    --imitation-only) CHAPTER6=0; REWARD=0; MISSPEC=0; LIMIT=0 ;;
+    --misspec-only) CHAPTER6=0; REWARD=0; IMITATION=0; LIMIT=0 ;;
+    --misspec-limit-only) CHAPTER6=0; REWARD=0; IMITATION=0; MISSPEC=0 ;;
+    -h | --help) sed -n '2,56p' "$0"; exit 0 ;;
     *) echo "results.sh: unknown argument '$1'" >&2; exit 2 ;;
     esac
     shift
@@ -82,6 +97,7 @@ if [ "$QUICK" = 1 ]; then
     SYNTH_ITERS=10
     CAND_ITERS=20
     MISSPEC_SEEDS=2
+    LIMIT_SEEDS=2
     mkdir -p target/results-quick
     cp docs/results.md target/results-quick/results.md
     DOC=target/results-quick/results.md
@@ -180,6 +196,42 @@ misspec_runs() {
     done
 }
 
+# Run 9b: what limits whole trajectories at γ = 0.99 — the γ model (run 9's bits), the
+# known-γ oracle and the γ model with 2048 particles, each with its exact-m check; the build
+# is recorded.
+LIMIT_RUNS="oracle gamma2048 gamma"
+if [ "$RUN" = 1 ] && [ "$LIMIT" = 1 ]; then
+    cargo build --release -q -p consim-core --example experiment
+    X="nice -n 10 ${CARGO_TARGET_DIR:-target}/release/examples/experiment --jobs $JOBS"
+    MS="--queries synth --scenario overtaking --iterations $SYNTH_ITERS --acquisition ig"
+    MS="$MS --segmentation joint --user-gamma 0.99 --exact-m 50000"
+    for r in $LIMIT_RUNS; do
+        case "$r" in
+        oracle) o="--model known-gamma=0.99 --seeds $LIMIT_SEEDS" ;;
+        gamma2048) o="--model grid-gamma --model-samples 2048" ;;
+        gamma) o="--model grid-gamma" ;;
+        esac
+        n=$(((LIMIT_SEEDS + 1) / 2))
+        [ "$r" = oracle ] || [ "$QUICK" = 1 ] || o="$o --seeds $n"
+        [ "$r" = oracle ] || [ "$QUICK" = 0 ] || o="$o --seeds $LIMIT_SEEDS"
+        $X $MS $o --out "$RUNS/misspec9b-$r"
+    done
+    printf '%s (committed %s), run %s\n' "$(git describe --always --dirty)" \
+        "$(git log -1 --format=%cs)" "$(date -u +%Y-%m-%d)" >"$RUNS/misspec9b-build.txt"
+fi
+misspec9b_runs() {
+    printf -- '- build: %s\n' "$(cat "$RUNS/misspec9b-build.txt")"
+    for r in $LIMIT_RUNS; do
+        printf -- '- `misspec9b-%s`: %s\n' "$r" "$(head -n 1 "$RUNS/misspec9b-$r/summary.md")"
+    done
+}
+misspec9b_table() {
+    local run9="$RUNS/misspec-grid-g0.99/curves.csv"
+    [ -f "$run9" ] || run9=
+    python3 scripts/misspec-limit-table.py "$1" "$RUNS/misspec9b-gamma" "$RUNS/misspec9b-oracle" \
+        "$RUNS/misspec9b-gamma2048" $run9
+}
+
 # Figures of run 8: the figure seed's first, middle and last measurement per scenario.
 FIGURE_SEEDS="overtaking:3 merge:4 roundabout:4"
 [ "$QUICK" = 1 ] && FIGURE_SEEDS="overtaking:1 merge:1 roundabout:1"
@@ -270,6 +322,9 @@ frag() {
     misspec-runs) misspec_runs ;;
     misspec-summing-model) misspec_table summing-model ;;
     misspec-grid-synthesis) misspec_table grid-synthesis ;;
+    misspec9b-runs) misspec9b_runs ;;
+    misspec9b-paired) misspec9b_table paired ;;
+    misspec9b-exact) misspec9b_table exact ;;
     *) echo "results.sh: unknown fragment '$1' in $DOC" >&2; return 1 ;;
     esac
 }
@@ -282,10 +337,11 @@ while IFS= read -r line || [ -n "$line" ]; do
         # --reward-only / --imitation-only keep the other fragments' committed text.
         name=${BASH_REMATCH[1]}
         # The misspecified-user fragments only with run 9 (their own runs).
-        if { [ "$CHAPTER6" = 1 ] && [[ $name != misspec-* ]]; } ||
+        if { [ "$CHAPTER6" = 1 ] && [[ $name != misspec* ]]; } ||
             { [ "$REWARD" = 1 ] && [[ $name == reward-* ]]; } ||
             { [ "$IMITATION" = 1 ] && [[ $name == imitation* ]]; } ||
-            { [ "$MISSPEC" = 1 ] && [[ $name == misspec-* ]]; }; then
+            { [ "$MISSPEC" = 1 ] && [[ $name == misspec-* ]]; } ||
+            { [ "$LIMIT" = 1 ] && [[ $name == misspec9b-* ]]; }; then
             frag "$name" >>"$TMP"
             skip=1
         fi

@@ -2871,13 +2871,15 @@ mod tests {
 
     /// A grid-model learner (issue 17) with `model_queries = false`: its summing posterior
     /// and queries are those of the summing learner (bit for bit), its read-outs are those of a [`GridPosterior`] fed by
-    /// hand with the per-step features of the asked steps, and the deferred update is refused.
+    /// hand with the per-step features of the asked steps, and the deferred update is refused;
+    /// for the γ model and the known-γ oracle.
     #[test]
     fn grid_model_estimate_is_the_grid_posterior_fed_by_hand() {
         use crate::reward::misspecified::{GridPosterior, UserModel};
-        for method in Method::ALL {
+        let models = [UserModel::Gamma, UserModel::KnownGamma(3)];
+        for (method, model) in Method::ALL.into_iter().flat_map(|m| models.map(|g| (m, g))) {
             let mut c = config(method);
-            c.model = UserModel::Gamma;
+            c.model = model;
             c.model_samples = 150;
             c.model_queries = false;
             let summing = LearnerConfig {

@@ -54,7 +54,9 @@
 //! [`LearnerConfig::model`] (issue 17 item 6, beyond the thesis): with
 //! [`crate::reward::misspecified::UserModel::Summing`] (the default) the learner is the
 //! thesis'. With a grid model (the user's discount γ, the rationality multiplier of β, or
-//! both unknown on the grid of [`crate::reward::misspecified`]) it also keeps a
+//! both unknown on the grid of [`crate::reward::misspecified`]; or, Rust only, one discount
+//! of the grid known, [`crate::reward::misspecified::UserModel::KnownGamma`], the γ model's
+//! oracle) it also keeps a
 //! [`crate::reward::misspecified::GridPosterior`] of [`LearnerConfig::model_samples`]
 //! particles in its arena, fed the same answers: each with the `G = 5` discounted feature
 //! differences `ψ_γ` of the asked steps (the whole trajectories for a one-segment query,

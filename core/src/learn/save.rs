@@ -800,11 +800,21 @@ mod tests {
                 None,
                 UserModel::Beta,
             ),
+            (
+                Method::Whole,
+                Acquisition::InformationGain,
+                200,
+                None,
+                UserModel::KnownGamma(3),
+            ),
         ] {
             let mut c = config(method, acq);
             c.posterior.evidence_capacity = capacity;
             c.model = model;
-            c.model_samples = if model == UserModel::Beta { 48 } else { 0 };
+            c.model_samples = match model {
+                UserModel::Beta | UserModel::KnownGamma(_) => 48,
+                _ => 0,
+            };
             let mut m = mem(&c);
             let mut l = Learner::new(c, &mut m.0, &mut m.1).unwrap();
             let saves = run(&mut l, 0, budget);
