@@ -332,7 +332,7 @@ TMP="$DOC.tmp.$$"
 : >"$TMP"
 skip=0
 while IFS= read -r line || [ -n "$line" ]; do
-    if [[ $line =~ ^\<\!--\ results:([a-z-]+)\ --\>$ ]]; then
+    if [[ $line =~ ^\<\!--\ results:([a-z0-9-]+)\ --\>$ ]]; then
         printf '%s\n' "$line" >>"$TMP"
         # --reward-only / --imitation-only keep the other fragments' committed text.
         name=${BASH_REMATCH[1]}
@@ -345,7 +345,7 @@ while IFS= read -r line || [ -n "$line" ]; do
             frag "$name" >>"$TMP"
             skip=1
         fi
-    elif [[ $line =~ ^\<\!--\ /results:[a-z-]+\ --\>$ ]]; then
+    elif [[ $line =~ ^\<\!--\ /results:[a-z0-9-]+\ --\>$ ]]; then
         printf '%s\n' "$line" >>"$TMP"
         skip=0
     elif [ "$skip" = 0 ]; then
