@@ -9,7 +9,9 @@
 #   paired: per method and learner, m (the particles', what the learner reports) and the
 #           exact posterior's m (importance sampling, exact.csv) at N/2 and N queries, the
 #           paired differences to the γ model at N (over the seeds both runs have), queries
-#           to m ≥ 0.9 and the seeds reaching it, by the particles and by the exact m at N.
+#           to m ≥ 0.9 and the seeds reaching it, by the particles and by the exact m at N; for
+#           a model with several cells the exact m at N of the posterior that knows γ on the
+#           same answers (exact.csv's m_known) and its paired difference to the model's.
 #   exact:  per method, learner and checked iteration: the particles' m, the exact m, their
 #           paired difference (the particles' bias) and the smallest effective sample size.
 import csv, sys, math, collections, os
@@ -30,7 +32,8 @@ def load(d):
     curves = load_curves(os.path.join(d, "curves.csv"))
     exact = collections.defaultdict(dict)
     for r in csv.DictReader(open(os.path.join(d, "exact.csv"))):
-        exact[(r["method"], int(r["seed"]))][int(r["iteration"])] = (float(r["m_exact"]), float(r["ess"]))
+        known = float(r["m_known"]) if r.get("m_known") else None
+        exact[(r["method"], int(r["seed"]))][int(r["iteration"])] = (float(r["m_exact"]), float(r["ess"]), known)
     head = open(os.path.join(d, "summary.md")).readline()
     return curves, exact, head
 
@@ -84,9 +87,9 @@ def queries(c):
 
 if mode == "paired":
     print(f"| method | learner | seeds | m@{H} | m@{N} | m@{N} − γ model (paired) | exact m@{H} | exact m@{N} "
-          f"| exact m@{N} − γ model (paired) | queries to m≥0.9 | seeds reaching m≥0.9 (particles) "
-          f"| seeds with exact m@{N} ≥ 0.9 |")
-    print("|---" * 12 + "|")
+          f"| exact m@{N} − γ model (paired) | γ known, same answers: exact m@{N} (− exact m@{N}, paired) "
+          f"| queries to m≥0.9 | seeds reaching m≥0.9 (particles) | seeds with exact m@{N} ≥ 0.9 |")
+    print("|---" * 13 + "|")
     for meth in METHODS:
         for k, run in enumerate(runs):
             ss = seeds(run, meth)
@@ -98,6 +101,11 @@ if mode == "paired":
             e_h = [e[(meth, s)][H][0] for s in es] if has_h else None
             e_n = [e[(meth, s)][N][0] for s in es]
             q = [queries(c[(meth, s)]) for s in ss]
+            kn = [e[(meth, s)][N][2] for s in es]
+            if kn and all(x is not None for x in kn):
+                kc = f"{pm(kn)} ({verdict([a - b for a, b in zip(kn, e_n)])})"
+            else:
+                kc = "—"
             reach = sum(1 for s in ss if any(v >= 0.9 for v in c[(meth, s)].values()))
             reach_e = sum(1 for x in e_n if x >= 0.9)
             if k == 0:
@@ -109,7 +117,7 @@ if mode == "paired":
                 de = verdict([e[(meth, s)][N][0] - ref[1][(meth, s)][N][0] for s in both])
                 de += f" ({len(both)} seeds)" 
             print(f"| {meth} | {labels[k]} | {ss[0]}–{ss[-1]} (exact: {es[0]}–{es[-1]}) | {pm(m_h)} | {pm(m_n)} | {d} | "
-                  f"{pm(e_h) if e_h else '—'} | {pm(e_n)} | {de} | {pm(q, 1)} | {reach} of {len(ss)} | "
+                  f"{pm(e_h) if e_h else '—'} | {pm(e_n)} | {de} | {kc} | {pm(q, 1)} | {reach} of {len(ss)} | "
                   f"{reach_e} of {len(es)} |")
 elif mode == "exact":
     print("| method | learner | queries | particles' m | exact m (importance sampling) "

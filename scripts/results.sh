@@ -199,7 +199,7 @@ misspec_runs() {
 # Run 9b: what limits whole trajectories at γ = 0.99 — the γ model (run 9's bits), the
 # known-γ oracle and the γ model with 2048 particles, each with its exact-m check; the build
 # is recorded.
-LIMIT_RUNS="oracle gamma2048 gamma"
+LIMIT_RUNS="oracle gamma gamma2048"
 if [ "$RUN" = 1 ] && [ "$LIMIT" = 1 ]; then
     cargo build --release -q -p consim-core --example experiment
     X="nice -n 10 ${CARGO_TARGET_DIR:-target}/release/examples/experiment --jobs $JOBS"

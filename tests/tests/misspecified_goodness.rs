@@ -14,7 +14,7 @@ mod exact;
 mod reward_common;
 
 use consim_core::reward::misspecified::{
-    discounted_difference, GridConfig, GridPosterior, UserModel, GAMMAS, GAMMA_CELLS,
+    discounted_difference, GridConfig, GridPosterior, UserModel, BETA_CELLS, GAMMAS, GAMMA_CELLS,
 };
 use consim_core::reward::{Answer, SimulatedUser, UserConfig};
 use consim_core::rng::{Rng, StreamId};
@@ -58,7 +58,9 @@ fn data(seed: u64) -> Vec<(Vec<f32>, Answer)> {
 /// axis: the mixture over the cells of `Π_i σ(I_i w·ψ_{γ,i})`.
 fn exact(model: UserModel, ev: &[(Vec<f32>, Answer)], n: usize) -> Grid {
     let on = model.cells().unwrap();
-    let gammas: Vec<usize> = (0..GAMMA_CELLS).filter(|&g| on[g * 5 + 1]).collect();
+    let gammas: Vec<usize> = (0..GAMMA_CELLS)
+        .filter(|&g| on[g * BETA_CELLS + 1])
+        .collect();
     Grid::with_log_likelihood(D, n, |w| {
         let cells: Vec<f64> = gammas
             .iter()
@@ -124,26 +126,29 @@ fn mean_se(v: &[f64]) -> (f64, f64) {
 
 /// The particles' m against the exact m of the same model (the bias is reported; asserted
 /// small with room), and the importance-sampling check against the exact m (asserted
-/// tight). The grid is fine enough (its m moves by less than 0.002 from 60 to 80 cells per
+/// tight; for the γ model's posterior also its estimate of the known-γ posterior on the same
+/// answers, against that grid). The grid is fine enough (its m moves by less than 0.002 from 60 to 80 cells per
 /// axis), and the data discriminate: the γ model's exact m differs from the known-γ one.
 #[test]
 fn particle_goodness_against_the_exact_posterior() {
     const SEEDS: u64 = 4;
     for data_seed in [1u64, 2, 3] {
         let ev = data(data_seed);
-        let mut exact_m = [0.0f64; 2];
-        for (k, model) in [UserModel::Gamma, UserModel::KnownGamma(3)]
-            .into_iter()
-            .enumerate()
-        {
-            let grid = exact(model, &ev, 80);
-            let m_grid = goodness(&grid);
+        let models = [UserModel::Gamma, UserModel::KnownGamma(3)];
+        let exact_m = models.map(|model| {
+            let m_grid = goodness(&exact(model, &ev, 80));
             let m_coarse = goodness(&exact(model, &ev, 60));
             assert!(
                 (m_grid - m_coarse).abs() < 0.002,
                 "grid resolution: {m_grid} at 80, {m_coarse} at 60"
             );
-            exact_m[k] = m_grid;
+            m_grid
+        });
+        for (k, model) in models.into_iter().enumerate() {
+            let m_grid = exact_m[k];
+            // The γ model's check also estimates the known-γ posterior on the same answers
+            // (the cell γ = 0.99, s = 1).
+            let known = (k == 0).then_some(3 * BETA_CELLS + 1);
             for samples in [512usize, 2048] {
                 let mut arena = Vec::new();
                 let mut bias = Vec::new();
@@ -152,9 +157,14 @@ fn particle_goodness_against_the_exact_posterior() {
                     let p = posterior(model, samples, &ev, 100 + seed, &mut arena);
                     bias.push(p.goodness(&W_TRUE).unwrap() as f64 - m_grid);
                     if samples == 512 {
-                        let (m_is, ess) = exact::goodness(&p, &W_TRUE, 40_000, seed).unwrap();
-                        assert!(ess > 1000.0, "importance sampling ESS {ess}");
-                        is_err.push(m_is - m_grid);
+                        let (e, cell) = exact::goodness(&p, &W_TRUE, 40_000, seed, known).unwrap();
+                        assert!(e.ess > 1000.0, "importance sampling ESS {}", e.ess);
+                        is_err.push(e.m - m_grid);
+                        assert_eq!(cell.is_some(), known.is_some());
+                        if let Some(c) = cell {
+                            assert!(c.ess > 200.0, "known-γ ESS {}", c.ess);
+                            is_err.push(c.m - exact_m[1]);
+                        }
                     }
                 }
                 let (b, se) = mean_se(&bias);

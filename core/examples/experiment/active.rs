@@ -247,8 +247,10 @@ pub struct Point {
     /// pairs, segmentation, answers, update, goodness; the shared candidate set excluded.
     pub secs: f64,
     /// m of the grid posterior's exact target and the effective sample size of its
-    /// importance sampling ([`RunConfig::exact_samples`]), where it was checked.
-    pub exact: Option<(f64, f64)>,
+    /// importance sampling ([`RunConfig::exact_samples`]), where it was checked; and, for a
+    /// model with several cells, that of the posterior that knows the user's γ on the same
+    /// answers ([`exact::goodness`] with the cell of `UserModel::known_gamma(user_gamma)`).
+    pub exact: Option<(exact::Estimate, Option<exact::Estimate>)>,
 }
 
 /// A recorded candidate trajectory.
@@ -551,6 +553,14 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
         });
     }
     let mut pair_buf = [Traj::default(), Traj::default()];
+    // The exact-m check's known cell: the user's γ (s = 1), for a model with several cells.
+    let known_cell = match cfg.model {
+        Model::Summing | Model::KnownGamma(_) => None,
+        _ => Model::known_gamma(cfg.user_gamma)
+            .and_then(|m| m.cells())
+            .and_then(|c| c.iter().position(|&on| on))
+            .filter(|&c| cfg.model.cells().is_some_and(|on| on[c])),
+    };
     for it in 1..=cfg.iterations {
         let world_seed = if cfg.synth {
             u64::from(rng.next_u32())
@@ -610,6 +620,7 @@ pub fn run(cfg: &RunConfig, mut observe: impl FnMut(&Step<'_>)) -> Result<Vec<Ve
                     &W_TRUE,
                     cfg.exact_samples,
                     cfg.seed * 4 + k as u64 + 1,
+                    known_cell,
                 )?),
                 _ => None,
             };

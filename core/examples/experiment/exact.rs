@@ -11,26 +11,42 @@
 //! ball, so a mode the particles missed is still found, and the Gaussian half puts most draws
 //! where the particles say the mass is. Its reliability is the effective sample size
 //! `(Σ v)² / Σ v²`, reported with the estimate. Everything but the likelihood is `f64`.
+//!
+//! With `known = Some(c)` the same draws also estimate m of the posterior that knows the
+//! cell `c` (one of the model's cells, e.g. the user's γ),
+//! `∝ 1_{‖w‖≤1} Π_i σ(I_i β_c w·ψ_{γ_c,i})` over the *same* stored answers: what the oracle
+//! would conclude from the γ model's queries and answers (the price of not knowing γ in the
+//! estimate alone, the queries held fixed).
 //! Draws: `Rng::stream(seed, StreamId(EXACT_STREAM))`, so the check never touches the
 //! learners' streams and changes none of their bits.
 
-use consim_core::reward::misspecified::GridPosterior;
+use consim_core::reward::misspecified::{GridPosterior, CELLS};
 use consim_core::reward::MAX_DIM;
 use consim_core::rng::{Rng, StreamId};
 
 /// Stream of the importance draws (user-defined range; the candidates use 40).
 pub const EXACT_STREAM: u32 = 41;
 
-/// The importance-sampling estimate of `m` of `grid`'s exact target and its effective
-/// sample size (module documentation), with `n` draws seeded by `seed`.
+/// One importance-sampling estimate: m and the effective sample size of its weights.
+#[derive(Clone, Copy, Debug)]
+pub struct Estimate {
+    pub m: f64,
+    pub ess: f64,
+}
+
+/// The importance-sampling estimate of `m` of `grid`'s exact target (module documentation),
+/// with `n` draws seeded by `seed`, and with `known = Some(c)` that of the posterior that
+/// knows the cell `c` (`γ`-major index of `CELLS`; a cell of the model) on the same answers.
 pub fn goodness(
     grid: &GridPosterior<'_>,
     w_true: &[f32],
     n: usize,
     seed: u64,
-) -> Result<(f64, f64), String> {
+    known: Option<usize>,
+) -> Result<(Estimate, Option<Estimate>), String> {
     let d = grid.state().config().dim;
-    if d == 0 || d > MAX_DIM || w_true.len() != d || n == 0 {
+    let bad_cell = known.is_some_and(|c| c >= CELLS);
+    if d == 0 || d > MAX_DIM || w_true.len() != d || n == 0 || bad_cell {
         return Err("exact m: bad sizes".into());
     }
     let (mut mu, mut cov) = (vec![0.0f32; d], vec![0.0f32; d * d]);
@@ -68,7 +84,9 @@ pub fn goodness(
         .sqrt();
     let mut rng = Rng::stream(seed, StreamId(EXACT_STREAM));
     let (mut z, mut w, mut y) = (vec![0.0f32; d], vec![0.0f32; d], vec![0.0f64; d]);
-    let mut draws: Vec<(f64, f64)> = Vec::with_capacity(n);
+    let mut cells = [0.0f32; CELLS];
+    // Per draw inside the ball: ln L(w) − ln q(w) of the model and of the known cell, cos.
+    let mut draws: Vec<(f64, f64, f64)> = Vec::with_capacity(n);
     for j in 0..n {
         if j & 1 == 0 {
             rng.unit_ball(&mut w)
@@ -93,27 +111,49 @@ pub fn goodness(
         let (lu, lg) = (-log_ball, log_gauss_norm - 0.5 * maha);
         let lq = lu.max(lg) + ((lu - lu.max(lg)).exp() + (lg - lu.max(lg)).exp()).ln()
             - std::f64::consts::LN_2;
-        let lv = f64::from(grid.log_likelihood(&w)) - lq;
+        grid.cell_log_likelihoods(&w, &mut cells);
+        let top = cells.iter().fold(f32::NEG_INFINITY, |a, &c| a.max(c));
+        let mixture = f64::from(top)
+            + cells
+                .iter()
+                .map(|&c| f64::from(c - top).exp())
+                .sum::<f64>()
+                .ln();
+        let lk = known.map_or(f64::NEG_INFINITY, |c| f64::from(cells[c]));
         let cos = w
             .iter()
             .zip(w_true)
             .map(|(&a, &b)| f64::from(a) * f64::from(b))
             .sum::<f64>()
             / (r2.sqrt() * nt);
-        draws.push((lv, cos));
+        draws.push((mixture - lq, lk - lq, cos));
     }
-    let top = draws.iter().map(|v| v.0).fold(f64::NEG_INFINITY, f64::max);
+    let model = weighted(draws.iter().map(|v| (v.0, v.2)))?;
+    let cell = match known {
+        Some(_) => Some(weighted(draws.iter().map(|v| (v.1, v.2)))?),
+        None => None,
+    };
+    Ok((model, cell))
+}
+
+/// The self-normalised average of `cos` over `(ln v, cos)` pairs and its effective sample
+/// size.
+fn weighted(draws: impl Iterator<Item = (f64, f64)> + Clone) -> Result<Estimate, String> {
+    let top = draws.clone().map(|v| v.0).fold(f64::NEG_INFINITY, f64::max);
     if !top.is_finite() {
         return Err("exact m: no draw inside the ball has a finite likelihood".into());
     }
     let (mut sv, mut sv2, mut svc) = (0.0f64, 0.0f64, 0.0f64);
-    for &(lv, cos) in &draws {
+    for (lv, cos) in draws {
         let v = (lv - top).exp();
         sv += v;
         sv2 += v * v;
         svc += v * cos;
     }
-    Ok((svc / sv, sv * sv / sv2))
+    Ok(Estimate {
+        m: svc / sv,
+        ess: sv * sv / sv2,
+    })
 }
 
 /// `ln Γ(k/2)` for an integer `k ≥ 1` (`Γ(1/2) = √π`, `Γ(1) = 1`, `Γ(x + 1) = x·Γ(x)`).

@@ -598,22 +598,29 @@ fn write_csv(groups: &[Group], a: &Args, dir: &Path) -> Result<(), String> {
 }
 
 /// `exact.csv` (`--exact-m`): per checked point the particles' m, the importance-sampling m
-/// of the grid posterior's exact target and its effective sample size.
+/// of the grid posterior's exact target and its effective sample size, and (a model with
+/// several cells) those of the posterior that knows the user's γ on the same answers.
 fn write_exact(groups: &[Group], a: &Args, dir: &Path) -> Result<(), String> {
-    let mut s = String::from("scenario,user_gamma,seed,method,iteration,m,m_exact,ess\n");
+    let mut s =
+        String::from("scenario,user_gamma,seed,method,iteration,m,m_exact,ess,m_known,ess_known\n");
     for g in groups {
         for (i, c) in g.curves.iter().enumerate() {
             for (k, m) in METHODS.iter().enumerate() {
                 for (it, p) in c[k].iter().enumerate() {
-                    if let Some((e, ess)) = p.exact {
+                    if let Some((e, known)) = p.exact {
+                        let (km, ke) = known.map_or((String::new(), String::new()), |k| {
+                            (k.m.to_string(), format!("{:.1}", k.ess))
+                        });
                         let _ = writeln!(
                             s,
-                            "{},{},{},{},{it},{},{e},{ess:.1}",
+                            "{},{},{},{},{it},{},{},{:.1},{km},{ke}",
                             g.scenario.name(),
                             g.gamma,
                             a.seed + i as u64,
                             m.name(),
-                            p.m
+                            p.m,
+                            e.m,
+                            e.ess
                         );
                     }
                 }
