@@ -103,7 +103,7 @@ if mode == "paired":
             q = [queries(c[(meth, s)]) for s in ss]
             kn = [e[(meth, s)][N][2] for s in es]
             if kn and all(x is not None for x in kn):
-                kc = f"{pm(kn)} ({verdict([a - b for a, b in zip(kn, e_n)])})"
+                kc = f"{pm(kn)} ({verdict([a - b for a, b in zip(kn, e_n)], digits=4)})"
             else:
                 kc = "—"
             reach = sum(1 for s in ss if any(v >= 0.9 for v in c[(meth, s)].values()))

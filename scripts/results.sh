@@ -50,7 +50,7 @@
 #   a loaded 2-core machine; with --quick 2 seeds × 2 iterations × 20 policy steps).
 #   --misspec-only: only run 9 (about 45 minutes of wall time on a loaded 2-core machine; with
 #   --quick 2 seeds × 10 queries, and run 1's curves must exist: run --quick whole first).
-#   --misspec-limit-only: only run 9b (about 60 minutes of wall time on a loaded 2-core
+#   --misspec-limit-only: only run 9b (about 50 minutes of wall time on a loaded 2-core
 #   machine; with --quick 2 seeds × 10 queries).
 #   With --splice-only, --reward-only / --imitation-only / --misspec-only /
 #   --misspec-limit-only splice only that run's tables.
