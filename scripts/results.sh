@@ -28,6 +28,15 @@
 #      alone (`--model grid-beta`, grid-aware queries) on overtaking, γ in {0.9, 0.99, 1},
 #      --misspec-beta-seeds N seeds (default 6), paired with run 1 and with the γ model's
 #      grid-aware runs above.
+#  9b. what limits whole trajectories at γ = 0.99 (docs/results.md "What limits whole
+#      trajectories at γ = 0.99"): the same setting, user γ = 0.99, grid-aware queries, three
+#      learners on the same seeds — the oracle that knows γ = 0.99 (`--model known-gamma=0.99`)
+#      with --misspec-limit-seeds N seeds (default 20), the γ model with 2048 particles and
+#      the γ model itself (`--model grid-gamma`, 512 grid particles: run 9's bits) on N/2;
+#      every run checks its particles' m every 10 queries against the exact posterior's by
+#      importance sampling (`--exact-m 50000`). The tables take the γ model's particle curves
+#      from run 9's `misspec-grid-g0.99` (its seeds, checked bit-identical on the shared ones)
+#      when it exists, so the oracle's difference is paired over all N seeds.
 # Tables (means ± standard errors over seeds, paired differences to whole trajectories with a
 # within-noise verdict) are spliced into docs/results.md between the markers
 # `<!-- results:NAME -->` and `<!-- /results:NAME -->`; the figures replace docs/img's
@@ -37,6 +46,7 @@
 #                           [--reward-only | --imitation-only | --misspec-only]
 #                           [--misspec-seeds N] [--misspec-scenario-seeds N]
 #                           [--misspec-beta-seeds N] [--misspec-part overtaking|scenarios|beta]
+#                           [--misspec-limit-only] [--misspec-limit-seeds N]
 #   default: 20 seeds for every run (the issue's ask; about 40 CPU-minutes, run under nice);
 #   --synth-seeds N: seeds of runs 1-2 only (synthesis is ~4x the cost of the candidate set);
 #   --splice-only: no runs, only the figures and tables from the runs in target/results-runs;
@@ -56,8 +66,10 @@
 #   the other four scenarios, 5 seeds 40.5 minutes beside other runs, 453-726 s per
 #   scenario, 210 s per seed with 2 jobs on a lightly loaded machine; beta: β alone, 6 seeds
 #   9.5 minutes).
-#   With --splice-only, --reward-only / --imitation-only / --misspec-only splice only that
-#   run's tables.
+#   --misspec-limit-only: only run 9b (about 50 minutes of wall time on a loaded 2-core
+#   machine; with --quick 2 seeds × 10 queries).
+#   With --splice-only, --reward-only / --imitation-only / --misspec-only /
+#   --misspec-limit-only splice only that run's tables.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 QUICK=0
@@ -73,6 +85,8 @@ MISSPEC_SEEDS=20
 MISSPEC_SCENARIO_SEEDS=5
 MISSPEC_BETA_SEEDS=6
 MISSPEC_PARTS="overtaking scenarios beta"
+LIMIT=1
+LIMIT_SEEDS=20
 while [ $# -gt 0 ]; do
     case "$1" in
     --quick) QUICK=1 ;;
@@ -86,10 +100,12 @@ while [ $# -gt 0 ]; do
     --misspec-part)
         case "$2" in overtaking | scenarios | beta) ;;
         *) echo "results.sh: unknown run 9 part '$2'" >&2; exit 2 ;; esac
-        CHAPTER6=0; REWARD=0; IMITATION=0; MISSPEC_PARTS="$2"; shift ;;
-    --reward-only) CHAPTER6=0; IMITATION=0; MISSPEC=0 ;;
-    --imitation-only) CHAPTER6=0; REWARD=0; MISSPEC=0 ;;
-    --misspec-only) CHAPTER6=0; REWARD=0; IMITATION=0 ;;
+        CHAPTER6=0; REWARD=0; IMITATION=0; LIMIT=0; MISSPEC_PARTS="$2"; shift ;;
+    --misspec-limit-seeds) LIMIT_SEEDS="$2"; shift ;;
+    --reward-only) CHAPTER6=0; IMITATION=0; MISSPEC=0; LIMIT=0 ;;
+    --imitation-only) CHAPTER6=0; REWARD=0; MISSPEC=0; LIMIT=0 ;;
+    --misspec-only) CHAPTER6=0; REWARD=0; IMITATION=0; LIMIT=0 ;;
+    --misspec-limit-only) CHAPTER6=0; REWARD=0; IMITATION=0; MISSPEC=0 ;;
     -h | --help) awk 'NR > 1 && !/^#/ { exit } NR > 1 { print }' "$0"; exit 0 ;;
     *) echo "results.sh: unknown argument '$1'" >&2; exit 2 ;;
     esac
@@ -108,6 +124,7 @@ if [ "$QUICK" = 1 ]; then
     MISSPEC_SEEDS=2
     MISSPEC_SCENARIO_SEEDS=2
     MISSPEC_BETA_SEEDS=2
+    LIMIT_SEEDS=2
     mkdir -p target/results-quick
     cp docs/results.md target/results-quick/results.md
     DOC=target/results-quick/results.md
@@ -245,6 +262,42 @@ misspec_scenario_runs() {
     done
 }
 
+# Run 9b: what limits whole trajectories at γ = 0.99 — the γ model (run 9's bits), the
+# known-γ oracle and the γ model with 2048 particles, each with its exact-m check; the build
+# is recorded.
+LIMIT_RUNS="oracle gamma gamma2048"
+if [ "$RUN" = 1 ] && [ "$LIMIT" = 1 ]; then
+    cargo build --release -q -p consim-core --example experiment
+    X="nice -n 10 ${CARGO_TARGET_DIR:-target}/release/examples/experiment --jobs $JOBS"
+    MS="--queries synth --scenario overtaking --iterations $SYNTH_ITERS --acquisition ig"
+    MS="$MS --segmentation joint --user-gamma 0.99 --exact-m 50000"
+    for r in $LIMIT_RUNS; do
+        case "$r" in
+        oracle) o="--model known-gamma=0.99 --seeds $LIMIT_SEEDS" ;;
+        gamma2048) o="--model grid-gamma --model-samples 2048" ;;
+        gamma) o="--model grid-gamma" ;;
+        esac
+        n=$(((LIMIT_SEEDS + 1) / 2))
+        [ "$r" = oracle ] || [ "$QUICK" = 1 ] || o="$o --seeds $n"
+        [ "$r" = oracle ] || [ "$QUICK" = 0 ] || o="$o --seeds $LIMIT_SEEDS"
+        $X $MS $o --out "$RUNS/misspec9b-$r"
+    done
+    printf '%s (committed %s), run %s\n' "$(git describe --always --dirty)" \
+        "$(git log -1 --format=%cs)" "$(date -u +%Y-%m-%d)" >"$RUNS/misspec9b-build.txt"
+fi
+misspec9b_runs() {
+    printf -- '- build: %s\n' "$(cat "$RUNS/misspec9b-build.txt")"
+    for r in $LIMIT_RUNS; do
+        printf -- '- `misspec9b-%s`: %s\n' "$r" "$(head -n 1 "$RUNS/misspec9b-$r/summary.md")"
+    done
+}
+misspec9b_table() {
+    local run9="$RUNS/misspec-grid-g0.99/curves.csv"
+    [ -f "$run9" ] || run9=
+    python3 scripts/misspec-limit-table.py "$1" "$RUNS/misspec9b-gamma" "$RUNS/misspec9b-oracle" \
+        "$RUNS/misspec9b-gamma2048" $run9
+}
+
 # Figures of run 8: the figure seed's first, middle and last measurement per scenario.
 FIGURE_SEEDS="overtaking:3 merge:4 roundabout:4"
 [ "$QUICK" = 1 ] && FIGURE_SEEDS="overtaking:1 merge:1 roundabout:1"
@@ -341,6 +394,9 @@ frag() {
         printf -- '- build: %s\n- `misspec-beta`: %s\n' "$(cat "$RUNS/misspec-beta-build.txt")" \
             "$(head -n 1 "$RUNS/misspec-beta/summary.md")" ;;
     misspec-beta-summing | misspec-beta-gamma) misspec_table "${1#misspec-}" ;;
+    misspec9b-runs) misspec9b_runs ;;
+    misspec9b-paired) misspec9b_table paired ;;
+    misspec9b-exact) misspec9b_table exact ;;
     *) echo "results.sh: unknown fragment '$1' in $DOC" >&2; return 1 ;;
     esac
 }
@@ -349,19 +405,20 @@ trap 'rm -f "$TMP"' EXIT
 : >"$TMP"
 skip=0
 while IFS= read -r line || [ -n "$line" ]; do
-    if [[ $line =~ ^\<\!--\ results:([a-z-]+)\ --\>$ ]]; then
+    if [[ $line =~ ^\<\!--\ results:([a-z0-9-]+)\ --\>$ ]]; then
         printf '%s\n' "$line" >>"$TMP"
         # --reward-only / --imitation-only keep the other fragments' committed text.
         name=${BASH_REMATCH[1]}
         # The misspecified-user fragments only with run 9 (their own runs).
-        if { [ "$CHAPTER6" = 1 ] && [[ $name != misspec-* ]]; } ||
+        if { [ "$CHAPTER6" = 1 ] && [[ $name != misspec* ]]; } ||
             { [ "$REWARD" = 1 ] && [[ $name == reward-* ]]; } ||
             { [ "$IMITATION" = 1 ] && [[ $name == imitation* ]]; } ||
-            { [ "$MISSPEC" = 1 ] && [[ $name == misspec-* ]]; }; then
+            { [ "$MISSPEC" = 1 ] && [[ $name == misspec-* ]]; } ||
+            { [ "$LIMIT" = 1 ] && [[ $name == misspec9b-* ]]; }; then
             frag "$name" >>"$TMP"
             skip=1
         fi
-    elif [[ $line =~ ^\<\!--\ /results:[a-z-]+\ --\>$ ]]; then
+    elif [[ $line =~ ^\<\!--\ /results:[a-z0-9-]+\ --\>$ ]]; then
         printf '%s\n' "$line" >>"$TMP"
         skip=0
     elif [ "$skip" = 0 ]; then
