@@ -28,13 +28,21 @@
 #      alone (`--model grid-beta`, grid-aware queries) on overtaking, γ in {0.9, 0.99, 1},
 #      --misspec-beta-seeds N seeds (default 6), paired with run 1 and with the γ model's
 #      grid-aware runs above.
+#  10. the query-type and batch measurements on APReL's synthetic tasks and the checks whose
+#      tables docs/results.md shows (issue 20; the "Query types", "The learner's K-way
+#      queries" and "Batch queries" sections, and the imitation section's "The same loop from
+#      C"): the query_types example (100 seeds, 30 queries), the fold calibration test
+#      tests/tests/learner_fold_choice.rs (12 seeds; its assertions hold before it writes its
+#      table), the batch_types example (24 seeds, 6 stops of 5) and examples_c/imitation.c
+#      (built by make -C examples_c; its report lines made a table here).
 # Tables (means ± standard errors over seeds, paired differences to whole trajectories with a
 # within-noise verdict) are spliced into docs/results.md between the markers
 # `<!-- results:NAME -->` and `<!-- /results:NAME -->`; the figures replace docs/img's
 # goodness_*, pair_*, scatter_*, sweep_* and scenario_* files (stale ones are deleted).
 #
 # Usage: scripts/results.sh [--quick] [--seeds N] [--synth-seeds N] [--jobs N] [--splice-only]
-#                           [--reward-only | --imitation-only | --misspec-only]
+#                           [--reward-only | --imitation-only | --misspec-only |
+#                            --query-types-only]
 #                           [--misspec-seeds N] [--misspec-scenario-seeds N]
 #                           [--misspec-beta-seeds N] [--misspec-part overtaking|scenarios|beta]
 #   default: 20 seeds for every run (the issue's ask; about 40 CPU-minutes, run under nice);
@@ -56,8 +64,10 @@
 #   the other four scenarios, 5 seeds 40.5 minutes beside other runs, 453-726 s per
 #   scenario, 210 s per seed with 2 jobs on a lightly loaded machine; beta: β alone, 6 seeds
 #   9.5 minutes).
-#   With --splice-only, --reward-only / --imitation-only / --misspec-only splice only that
-#   run's tables.
+#   --query-types-only: only run 10 (about 3 minutes on a loaded 2-core machine; with --quick
+#   10 query-type seeds, 2 fold seeds and 4 batch seeds).
+#   With --splice-only, --reward-only / --imitation-only / --misspec-only / --query-types-only
+#   splice only that run's tables.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 QUICK=0
@@ -69,6 +79,7 @@ CHAPTER6=1
 REWARD=1
 IMITATION=1
 MISSPEC=1
+QTYPES=1
 MISSPEC_SEEDS=20
 MISSPEC_SCENARIO_SEEDS=5
 MISSPEC_BETA_SEEDS=6
@@ -86,10 +97,11 @@ while [ $# -gt 0 ]; do
     --misspec-part)
         case "$2" in overtaking | scenarios | beta) ;;
         *) echo "results.sh: unknown run 9 part '$2'" >&2; exit 2 ;; esac
-        CHAPTER6=0; REWARD=0; IMITATION=0; MISSPEC_PARTS="$2"; shift ;;
-    --reward-only) CHAPTER6=0; IMITATION=0; MISSPEC=0 ;;
-    --imitation-only) CHAPTER6=0; REWARD=0; MISSPEC=0 ;;
-    --misspec-only) CHAPTER6=0; REWARD=0; IMITATION=0 ;;
+        CHAPTER6=0; REWARD=0; IMITATION=0; QTYPES=0; MISSPEC_PARTS="$2"; shift ;;
+    --reward-only) CHAPTER6=0; IMITATION=0; MISSPEC=0; QTYPES=0 ;;
+    --imitation-only) CHAPTER6=0; REWARD=0; MISSPEC=0; QTYPES=0 ;;
+    --misspec-only) CHAPTER6=0; REWARD=0; IMITATION=0; QTYPES=0 ;;
+    --query-types-only) CHAPTER6=0; REWARD=0; IMITATION=0; MISSPEC=0 ;;
     -h | --help) awk 'NR > 1 && !/^#/ { exit } NR > 1 { print }' "$0"; exit 0 ;;
     *) echo "results.sh: unknown argument '$1'" >&2; exit 2 ;;
     esac
@@ -245,6 +257,57 @@ misspec_scenario_runs() {
     done
 }
 
+# Run 10: the query types, the fold calibration, the batch rules and the C imitation loop;
+# each program writes its table (the C program's report lines are made a table below).
+QT="$RUNS/query-types"
+RUN10_FRAGMENTS=" query-types-per-query query-types-per-option query-types-to-alignment fold-choice batch-types c-imitation-loop "
+if [ "$RUN" = 1 ] && [ "$QTYPES" = 1 ]; then
+    cargo build --release -q -p consim-core --example query_types --example batch_types
+    make -s -C examples_c lib build/imitation
+    rm -rf "$QT" && mkdir -p "$QT"
+    BIN=${CARGO_TARGET_DIR:-target}/release/examples
+    QSEEDS=100 FSEEDS=12 BSEEDS=24
+    [ "$QUICK" = 1 ] && QSEEDS=10 FSEEDS=2 BSEEDS=4
+    nice -n 10 "$BIN/query_types" "$QSEEDS" 30 --tables "$QT" >"$QT/query_types.log"
+    CONSIM_FOLD_SEEDS=$FSEEDS CONSIM_TABLE_OUT="$(cd "$QT" && pwd)/fold.md" nice -n 10 \
+        cargo test -q -p consim-tests --test learner_fold_choice -- --nocapture >"$QT/fold.log" 2>&1
+    nice -n 10 "$BIN/batch_types" "$BSEEDS" 6 5 --tables "$QT" >"$QT/batch_types.log"
+    (cd examples_c && nice -n 10 ./build/imitation) >"$QT/imitation_c.log"
+    build_record "$QT/build.txt"
+fi
+# The C imitation loop's report lines (`imitation loop, iteration I: KL(env) X  KL(model) Y
+# position error Z m ... transitions N`) as the table; the last report's KL(model) is 0 by
+# definition (no optimisation after it), shown as —; thousands grouped by a space.
+c_imitation_rows() {
+    echo "| iteration | KL(env) | KL(model) | position error | transitions |"
+    echo "|---|---|---|---|---|"
+    awk 'function after(label,   i) {
+            for (i = 1; i < NF; i++) if ($i == label) return $(i + 1)
+            return "?"
+         }
+         function group(x,   whole, frac, out) {
+            whole = x; frac = ""
+            if (index(x, ".")) { whole = substr(x, 1, index(x, ".") - 1); frac = substr(x, index(x, ".")) }
+            out = ""
+            while (length(whole) > 3) {
+                out = " " substr(whole, length(whole) - 2) out
+                whole = substr(whole, 1, length(whole) - 3)
+            }
+            return whole out frac
+         }
+         /^imitation loop, iteration [0-9]+:/ {
+            it = $4; sub(/:$/, "", it)
+            n++; row[n, 1] = (it == 0 ? "0 (initial policy)" : it)
+            row[n, 2] = group(after("KL(env)")); row[n, 3] = group(after("KL(model)"))
+            row[n, 4] = after("error") " m"; row[n, 5] = after("transitions")
+         }
+         END {
+            for (i = 1; i <= n; i++)
+                printf "| %s | %s | %s | %s | %s |\n", row[i, 1], row[i, 2], (i == n ? "—" : row[i, 3]),
+                    row[i, 4], row[i, 5]
+         }' "$QT/imitation_c.log"
+}
+
 # Figures of run 8: the figure seed's first, middle and last measurement per scenario.
 FIGURE_SEEDS="overtaking:3 merge:4 roundabout:4"
 [ "$QUICK" = 1 ] && FIGURE_SEEDS="overtaking:1 merge:1 roundabout:1"
@@ -341,6 +404,11 @@ frag() {
         printf -- '- build: %s\n- `misspec-beta`: %s\n' "$(cat "$RUNS/misspec-beta-build.txt")" \
             "$(head -n 1 "$RUNS/misspec-beta/summary.md")" ;;
     misspec-beta-summing | misspec-beta-gamma) misspec_table "${1#misspec-}" ;;
+    query-types-per-query | query-types-per-option | query-types-to-alignment)
+        cat "$QT/${1#query-types-}.md" ;;
+    fold-choice) cat "$QT/fold.md" ;;
+    batch-types) cat "$QT/batch.md" ;;
+    c-imitation-loop) c_imitation_rows ;;
     *) echo "results.sh: unknown fragment '$1' in $DOC" >&2; return 1 ;;
     esac
 }
@@ -353,11 +421,14 @@ while IFS= read -r line || [ -n "$line" ]; do
         printf '%s\n' "$line" >>"$TMP"
         # --reward-only / --imitation-only keep the other fragments' committed text.
         name=${BASH_REMATCH[1]}
-        # The misspecified-user fragments only with run 9 (their own runs).
-        if { [ "$CHAPTER6" = 1 ] && [[ $name != misspec-* ]]; } ||
+        # The misspecified-user fragments only with run 9, run 10's only with run 10.
+        run10=0
+        [[ $RUN10_FRAGMENTS == *" $name "* ]] && run10=1
+        if { [ "$CHAPTER6" = 1 ] && [[ $name != misspec-* ]] && [ "$run10" = 0 ]; } ||
             { [ "$REWARD" = 1 ] && [[ $name == reward-* ]]; } ||
             { [ "$IMITATION" = 1 ] && [[ $name == imitation* ]]; } ||
-            { [ "$MISSPEC" = 1 ] && [[ $name == misspec-* ]]; }; then
+            { [ "$MISSPEC" = 1 ] && [[ $name == misspec-* ]]; } ||
+            { [ "$QTYPES" = 1 ] && [ "$run10" = 1 ]; }; then
             frag "$name" >>"$TMP"
             skip=1
         fi

@@ -7,18 +7,21 @@
 //! (`query::dpp_pairs`, APReL's settings γ = 1, automatic bandwidth, pool 64). The posterior
 //! (particles, M = 512) is updated with the batch's answers after each stop; the alignment
 //! `cos(E[w], w_true)` is recorded per query (after each stop). Prints the mean ± standard
-//! error over seeds and the paired difference DPP − greedy.
+//! error over seeds and the paired difference DPP − greedy, as the markdown table of
+//! docs/results.md "Batch queries" (with `--tables DIR` also written to `DIR/batch.md`, which
+//! `scripts/results.sh` run 10 splices).
 //!
-//! Run: `cargo run --release -p consim-core --example batch_types [seeds] [stops] [b]`
-//! (defaults 24 seeds, 6 stops, b = 5).
+//! Run: `cargo run --release -p consim-core --example batch_types [seeds] [stops] [b]
+//! [--tables DIR]` (defaults 24 seeds, 6 stops, b = 5).
 
 #[path = "common/aprel.rs"]
 mod aprel;
 
-use aprel::{mean_se, Task, D, M, N};
+use aprel::{emit_table, mean_se, pm, Task, D, M, N};
 use consim_core::query::{self, Acquisition, DppConfig};
 use consim_core::reward::Answer;
 use consim_core::rng::{Rng, StreamId};
+use std::fmt::Write as _;
 const ALL_PAIRS: usize = N * (N - 1) / 2;
 
 #[derive(Clone, Copy, PartialEq)]
@@ -101,17 +104,25 @@ fn main() {
         "APReL task: N = {N}, d = {D}, softmax user beta = 1, M = {M}, batch b = {b}, {seeds} seeds ({:.1} s)",
         t0.elapsed().as_secs_f64()
     );
-    println!("\nalignment cos(E[w], w_true) after each stop, mean +- s.e.");
-    println!("| queries | sequential (b = 1) | greedy batch | DPP batch | DPP - greedy (paired) |");
-    println!("|---|---|---|---|---|");
+    println!("\nalignment cos(E[w], w_true) after each stop, mean ± s.e.");
+    let mut t = String::from(
+        "| queries | sequential (b = 1) | greedy batch | DPP batch | DPP − greedy (paired) |\n\
+         |---|---|---|---|---|\n",
+    );
     for s in 0..stops {
         let at = |r: &[Vec<f64>]| mean_se(&r.iter().map(|v| v[s]).collect::<Vec<_>>());
         let ((a, sa), (g, sg), (d, sd)) = (at(&seq), at(&greedy), at(&dpp));
         let diff: Vec<f64> = dpp.iter().zip(&greedy).map(|(x, y)| x[s] - y[s]).collect();
         let (dm, ds) = mean_se(&diff);
-        println!(
-            "| {} | {a:.3} +- {sa:.3} | {g:.3} +- {sg:.3} | {d:.3} +- {sd:.3} | {dm:+.3} +- {ds:.3} |",
-            (s + 1) * b
+        let _ = writeln!(
+            t,
+            "| {} | {} | {} | {} | {} |",
+            (s + 1) * b,
+            pm(a, sa, 3, false),
+            pm(g, sg, 3, false),
+            pm(d, sd, 3, false),
+            pm(dm, ds, 3, true)
         );
     }
+    emit_table("batch.md", &t);
 }

@@ -5,7 +5,9 @@
 //! posterior of all the answers (a grid over the unit ball in f64, Plackett–Luce
 //! likelihood), in 2-D and 3-D over 12 seeds: the error of the goodness m (eq. 6.1) and of
 //! the mean, and the signed error of m (a fold that over- or under-states the learner's
-//! confidence shows up there). Prints the table of docs/results.md "Query types".
+//! confidence shows up there). Prints the table of docs/results.md "The learner's K-way
+//! queries" (and writes it to the file `CONSIM_TABLE_OUT` names, if set: `scripts/results.sh`
+//! run 10 splices it).
 
 #![allow(clippy::needless_range_loop)]
 
@@ -18,8 +20,18 @@ use reward_common::*;
 
 /// Best-of-3 answers per seed (2 stored rows each: 160 rows through a 24-row store).
 const ANSWERS: usize = 80;
+/// Seeds (100..100 + SEEDS); `CONSIM_FOLD_SEEDS` lowers it (at least 2) for the quick check
+/// of `scripts/results.sh --quick`.
 const SEEDS: u64 = 12;
 const K: usize = 3;
+
+/// The seeds to run: `SEEDS`, or `CONSIM_FOLD_SEEDS` clamped to 2..=SEEDS.
+fn seeds() -> u64 {
+    std::env::var("CONSIM_FOLD_SEEDS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .map_or(SEEDS, |n: u64| n.clamp(2, SEEDS))
+}
 
 fn config(d: usize, capacity: usize) -> LearnerConfig {
     let mut c =
@@ -98,7 +110,7 @@ fn mse(v: &[f64]) -> (f64, f64) {
 
 /// Per seed: (|m − exact| fold, keep; |E[w] − exact| fold, keep; m − exact fold, keep).
 fn calibrate(d: usize, cells: usize, w: &[f32]) -> Vec<[f64; 6]> {
-    (0..SEEDS)
+    (0..seeds())
         .map(|seed| {
             let ev = k_way_evidence(w, K, ANSWERS, false, 1.0, 100 + seed);
             let (points, probs) = grid(d, cells, &ev);
@@ -123,7 +135,8 @@ fn calibrate(d: usize, cells: usize, w: &[f32]) -> Vec<[f64; 6]> {
         .collect()
 }
 
-fn report(label: &str, rows: &[[f64; 6]]) -> [(f64, f64); 8] {
+/// Appends the table row of `label` to `table` and returns its eight mean ± s.e. pairs.
+fn report(table: &mut String, label: &str, rows: &[[f64; 6]]) -> [(f64, f64); 8] {
     let col = |i: usize| rows.iter().map(|r| r[i]).collect::<Vec<_>>();
     let diff = |i: usize, j: usize| rows.iter().map(|r| r[i] - r[j]).collect::<Vec<_>>();
     let out = [
@@ -136,9 +149,9 @@ fn report(label: &str, rows: &[[f64; 6]]) -> [(f64, f64); 8] {
         mse(&col(4)),
         mse(&col(5)),
     ];
-    let f = |(m, s): (f64, f64)| format!("{m:.4} ± {s:.4}");
-    println!(
-        "| {label} | {} | {} | {} | {} | {} | {} | {} | {} |",
+    let f = |(m, s): (f64, f64)| format!("{m:.4} ± {s:.4}").replace('-', "−");
+    let row = format!(
+        "| {label} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
         f(out[0]),
         f(out[1]),
         f(out[2]),
@@ -148,18 +161,21 @@ fn report(label: &str, rows: &[[f64; 6]]) -> [(f64, f64); 8] {
         f(out[6]),
         f(out[7])
     );
+    print!("{row}");
+    *table += &row;
     out
 }
 
 #[test]
 fn folding_best_of_3_stages_costs_little_against_the_exact_posterior() {
-    println!(
-        "| d | |m − exact| fold | keep | paired | |E[w] − exact| fold | keep | paired | \
-         m − exact fold | keep |"
+    let mut table = String::from(
+        "| d | \\|m − exact\\| fold | keep | paired | \\|E[w] − exact\\| fold | keep | paired | \
+         m − exact fold | keep |\n|---|---|---|---|---|---|---|---|---|\n",
     );
+    print!("{table}");
     for (d, cells, w) in [(2, 200, vec![0.6f32, -0.8]), (3, 60, vec![0.5, -0.6, 0.3])] {
         let rows = calibrate(d, cells, &w);
-        let r = report(&format!("{d}-D"), &rows);
+        let r = report(&mut table, &format!("{d}-D"), &rows);
         // Stated margins (docs/results.md): the fold's mean errors stay within 0.02 in m and
         // 0.06 in E[w] of the exact posterior, and within 0.015 / 0.04 of keeping every
         // stage (paired by seed).
@@ -167,5 +183,9 @@ fn folding_best_of_3_stages_costs_little_against_the_exact_posterior() {
         assert!(r[2].0 < 0.015, "{d}-D paired m {:?}", r[2]);
         assert!(r[3].0 < 0.06, "{d}-D |E[w] − exact| {:?}", r[3]);
         assert!(r[5].0 < 0.04, "{d}-D paired E[w] {:?}", r[5]);
+    }
+    // The markdown table for `scripts/results.sh` run 10, written after the assertions hold.
+    if let Ok(f) = std::env::var("CONSIM_TABLE_OUT") {
+        std::fs::write(&f, &table).unwrap_or_else(|e| panic!("write {f}: {e}"));
     }
 }

@@ -56,6 +56,32 @@ pub fn mean_se(v: &[f64]) -> (f64, f64) {
     (m, (var / n).sqrt())
 }
 
+/// `mean ± se` with `digits` decimals as docs/results.md writes it: a typographic minus, and
+/// with `signed` an explicit `+` on non-negative means (a paired difference).
+pub fn pm(mean: f64, se: f64, digits: usize, signed: bool) -> String {
+    let m = if signed {
+        format!("{mean:+.digits$}")
+    } else {
+        format!("{mean:.digits$}")
+    };
+    format!("{} ± {se:.digits$}", m.replace('-', "−"))
+}
+
+/// Prints `text` (a markdown table) and, with `--tables DIR` on the command line, writes it to
+/// `DIR/name` too: the fragment `scripts/results.sh` splices into docs/results.md.
+pub fn emit_table(name: &str, text: &str) {
+    print!("{text}");
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(dir) = args
+        .iter()
+        .position(|a| a == "--tables")
+        .and_then(|i| args.get(i + 1))
+    {
+        let f = std::path::Path::new(dir).join(name);
+        std::fs::write(&f, text).unwrap_or_else(|e| panic!("write {}: {e}", f.display()));
+    }
+}
+
 /// Command-line argument `i` parsed as `T`, or `default`.
 pub fn arg<T: std::str::FromStr>(i: usize, default: T) -> T {
     std::env::args()
