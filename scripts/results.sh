@@ -64,8 +64,8 @@
 #   the other four scenarios, 5 seeds 40.5 minutes beside other runs, 453-726 s per
 #   scenario, 210 s per seed with 2 jobs on a lightly loaded machine; beta: β alone, 6 seeds
 #   9.5 minutes).
-#   --query-types-only: only run 10 (about 3 minutes on a loaded 2-core machine; with --quick
-#   10 query-type seeds, 2 fold seeds and 4 batch seeds).
+#   --query-types-only: only run 10 (1 min 56 s of wall time at load 1-3, 2026-12-18; with
+#   --quick 10 query-type seeds, 2 fold seeds and 4 batch seeds, 16 s).
 #   With --splice-only, --reward-only / --imitation-only / --misspec-only / --query-types-only
 #   splice only that run's tables.
 set -euo pipefail
