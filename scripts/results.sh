@@ -283,7 +283,7 @@ c_imitation_rows() {
     echo "|---|---|---|---|---|"
     awk 'function after(label,   i) {
             for (i = 1; i < NF; i++) if ($i == label) return $(i + 1)
-            return "?"
+            print "results.sh: no " label " in: " $0 >"/dev/stderr"; bad = 1; exit 1
          }
          function group(x,   whole, frac, out) {
             whole = x; frac = ""
@@ -302,6 +302,7 @@ c_imitation_rows() {
             row[n, 4] = after("error") " m"; row[n, 5] = after("transitions")
          }
          END {
+            if (bad || n == 0) { print "results.sh: no C imitation report lines" >"/dev/stderr"; exit 1 }
             for (i = 1; i <= n; i++)
                 printf "| %s | %s | %s | %s | %s |\n", row[i, 1], row[i, 2], (i == n ? "—" : row[i, 3]),
                     row[i, 4], row[i, 5]
