@@ -14,7 +14,8 @@ mod exact;
 mod reward_common;
 
 use consim_core::reward::misspecified::{
-    discounted_difference, GridConfig, GridPosterior, UserModel, BETA_CELLS, GAMMAS, GAMMA_CELLS,
+    discounted_difference, GammaCell, GridConfig, GridPosterior, UserModel, BETA_CELLS, GAMMAS,
+    GAMMA_CELLS,
 };
 use consim_core::reward::{Answer, SimulatedUser, UserConfig};
 use consim_core::rng::{Rng, StreamId};
@@ -134,7 +135,7 @@ fn particle_goodness_against_the_exact_posterior() {
     const SEEDS: u64 = 4;
     for data_seed in [1u64, 2, 3] {
         let ev = data(data_seed);
-        let models = [UserModel::Gamma, UserModel::KnownGamma(3)];
+        let models = [UserModel::Gamma, UserModel::KnownGamma(GammaCell::G099)];
         let exact_m = models.map(|model| {
             let m_grid = goodness(&exact(model, &ev, 80));
             let m_coarse = goodness(&exact(model, &ev, 60));

@@ -2879,8 +2879,8 @@ mod tests {
     /// for the γ model and the known-γ oracle.
     #[test]
     fn grid_model_estimate_is_the_grid_posterior_fed_by_hand() {
-        use crate::reward::misspecified::{GridPosterior, UserModel};
-        let models = [UserModel::Gamma, UserModel::KnownGamma(3)];
+        use crate::reward::misspecified::{GammaCell, GridPosterior, UserModel};
+        let models = [UserModel::Gamma, UserModel::KnownGamma(GammaCell::G099)];
         for (method, model) in Method::ALL.into_iter().flat_map(|m| models.map(|g| (m, g))) {
             let mut c = config(method);
             c.model = model;

@@ -805,7 +805,7 @@ mod tests {
                 Acquisition::InformationGain,
                 200,
                 None,
-                UserModel::KnownGamma(3),
+                UserModel::KnownGamma(crate::reward::misspecified::GammaCell::G099),
             ),
         ] {
             let mut c = config(method, acq);

@@ -67,6 +67,45 @@ pub const REJUVENATION_STEPS: u32 = 10;
 /// Standard deviation of the isotropic fallback proposal of the rejuvenation (units of `w`).
 pub const STEP_FLOOR: f32 = 0.01;
 
+/// One discount of the grid [`GAMMAS`]: the `γ` a [`UserModel::KnownGamma`] learner knows.
+/// A field-less enum, so that [`UserModel`] is one fully initialised byte (a `usize` index
+/// would leave the other variants' payload bytes uninitialised, which valgrind reports on
+/// every branch over the model) and an index outside the grid cannot be written.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum GammaCell {
+    /// `γ = 0.9`.
+    G090,
+    /// `γ = 0.95`.
+    G095,
+    /// `γ = 0.98`.
+    G098,
+    /// `γ = 0.99`.
+    G099,
+    /// `γ = 1` (the summing user's features).
+    G100,
+}
+
+impl GammaCell {
+    /// Every cell, in the order of [`GAMMAS`].
+    pub const ALL: [GammaCell; GAMMA_CELLS] = [
+        GammaCell::G090,
+        GammaCell::G095,
+        GammaCell::G098,
+        GammaCell::G099,
+        GammaCell::G100,
+    ];
+
+    /// The index `g` of the cell in [`GAMMAS`].
+    pub const fn index(self) -> usize {
+        self as usize
+    }
+
+    /// The discount `GAMMAS[g]`.
+    pub const fn gamma(self) -> f32 {
+        GAMMAS[self as usize]
+    }
+}
+
 /// The user model a learner assumes (issue 17 item 6): the thesis' summing user, or the
 /// discount `γ` and/or the rationality multiplier `s` as unknowns on the grid.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -79,11 +118,10 @@ pub enum UserModel {
     Beta,
     /// Both unknown: all [`CELLS`] cells.
     GammaBeta,
-    /// The discount known, `GAMMAS[g]` for `KnownGamma(g)`, and `β` known: the single cell
+    /// The discount known, `γ_g` of the cell `g`, and `β` known: the single cell
     /// `(γ_g, s = 1)`, the likelihood `σ(I·β·w·ψ_{γ_g})` of the user's own model (the oracle
-    /// bound of a γ model; `g < GAMMA_CELLS`, else the model has no cells and
-    /// [`GridConfig::validate`] refuses it). Rust only: it has no C id.
-    KnownGamma(usize),
+    /// bound of a γ model). Rust only: it has no C id.
+    KnownGamma(GammaCell),
 }
 
 impl UserModel {
@@ -107,15 +145,15 @@ impl UserModel {
             UserModel::Gamma => 1,
             UserModel::Beta => 2,
             UserModel::GammaBeta => 3,
-            UserModel::KnownGamma(g) => (g as u32).saturating_add(4),
+            UserModel::KnownGamma(g) => 4 + g.index() as u32,
         }
     }
 
     /// The model that knows the discount `gamma` exactly, if it is one of [`GAMMAS`].
     pub fn known_gamma(gamma: f32) -> Option<UserModel> {
-        GAMMAS
-            .iter()
-            .position(|&g| g == gamma)
+        GammaCell::ALL
+            .into_iter()
+            .find(|g| g.gamma() == gamma)
             .map(UserModel::KnownGamma)
     }
 
@@ -126,29 +164,27 @@ impl UserModel {
             UserModel::Gamma => "grid-gamma",
             UserModel::Beta => "grid-beta",
             UserModel::GammaBeta => "grid",
-            UserModel::KnownGamma(0) => "known-gamma=0.9",
-            UserModel::KnownGamma(1) => "known-gamma=0.95",
-            UserModel::KnownGamma(2) => "known-gamma=0.98",
-            UserModel::KnownGamma(3) => "known-gamma=0.99",
-            UserModel::KnownGamma(4) => "known-gamma=1",
-            UserModel::KnownGamma(_) => "known-gamma (invalid)",
+            UserModel::KnownGamma(GammaCell::G090) => "known-gamma=0.9",
+            UserModel::KnownGamma(GammaCell::G095) => "known-gamma=0.95",
+            UserModel::KnownGamma(GammaCell::G098) => "known-gamma=0.98",
+            UserModel::KnownGamma(GammaCell::G099) => "known-gamma=0.99",
+            UserModel::KnownGamma(GammaCell::G100) => "known-gamma=1",
         }
     }
 
     /// Number of cells `K` of the model (5 for γ or β alone, [`CELLS`] for both, 1 for a
-    /// known γ, 0 for [`UserModel::Summing`] and a known γ outside [`GAMMAS`]).
+    /// known γ, 0 for [`UserModel::Summing`]).
     pub const fn cell_count(self) -> usize {
         match self {
             UserModel::Summing => 0,
             UserModel::Gamma => GAMMA_CELLS,
             UserModel::Beta => BETA_CELLS,
             UserModel::GammaBeta => CELLS,
-            UserModel::KnownGamma(g) => (g < GAMMA_CELLS) as usize,
+            UserModel::KnownGamma(_) => 1,
         }
     }
 
-    /// The cells of the model (`γ`-major), `None` for [`UserModel::Summing`] and a known γ
-    /// outside [`GAMMAS`].
+    /// The cells of the model (`γ`-major), `None` for [`UserModel::Summing`].
     pub fn cells(self) -> Option<[bool; CELLS]> {
         let mut c = [false; CELLS];
         for (i, x) in c.iter_mut().enumerate() {
@@ -159,8 +195,7 @@ impl UserModel {
                 UserModel::GammaBeta => true,
                 UserModel::Gamma => unit,
                 UserModel::Beta => g + 1 == GAMMA_CELLS,
-                UserModel::KnownGamma(k) if k >= GAMMA_CELLS => return None,
-                UserModel::KnownGamma(k) => unit && g == k,
+                UserModel::KnownGamma(k) => unit && g == k.index(),
             };
         }
         Some(c)
@@ -1040,7 +1075,7 @@ mod tests {
         // A known γ: the single cell (γ_g, s = 1); no C id; outside the grid no cells.
         for (g, &gamma) in GAMMAS.iter().enumerate() {
             let m = UserModel::known_gamma(gamma).unwrap();
-            assert_eq!(m, UserModel::KnownGamma(g));
+            assert_eq!(m, UserModel::KnownGamma(GammaCell::ALL[g]));
             assert_eq!((count(m), m.cell_count()), (1, 1));
             assert!(m.cells().unwrap()[g * BETA_CELLS + 1]);
             assert_eq!(m.code(), 4 + g as u32);
@@ -1048,16 +1083,8 @@ mod tests {
             assert!(m.name().ends_with(&std::format!("={gamma}")));
         }
         assert_eq!(UserModel::known_gamma(0.97), None);
-        let bad = UserModel::KnownGamma(GAMMA_CELLS);
-        assert_eq!((bad.cells(), bad.cell_count()), (None, 0));
-        assert_eq!(UserModel::KnownGamma(usize::MAX).code(), u32::MAX);
-        let cfg = config(bad, 8, 2, 1.0);
-        assert_eq!(cfg.validate(), Err(Error::InvalidArgument));
-        let mut arena = vec![0.0f32; 1024];
-        assert!(matches!(
-            GridPosterior::new(cfg, &mut arena, 1),
-            Err(Error::InvalidArgument)
-        ));
+        // One fully initialised byte (see `GammaCell`).
+        assert_eq!(core::mem::size_of::<UserModel>(), 1);
     }
 
     /// A known γ is the γ model restricted to its cell: the same particles, weights and
@@ -1066,7 +1093,7 @@ mod tests {
     #[test]
     fn known_gamma_is_the_gamma_model_on_one_cell() {
         let (_, psis, answers) = data(16, 9);
-        let known = config(UserModel::KnownGamma(3), 64, 16, 1.0);
+        let known = config(UserModel::KnownGamma(GammaCell::G099), 64, 16, 1.0);
         let gamma = config(UserModel::Gamma, 64, 16, 1.0);
         assert_eq!(
             known.floats_needed(),
