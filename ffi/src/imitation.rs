@@ -11,7 +11,7 @@ use crate::status::consim_status_t::{self, *};
 use crate::world::{consim_expert_config_t, consim_world_t, expert_style};
 use consim_core::bnn::MlpShape;
 use consim_core::error::ensure_finite;
-use consim_core::features::{FeatureConfig, FeatureMap, FEATURES};
+use consim_core::features::{FeatureMap, FEATURES};
 use consim_core::imitation::cost::{gaussian_kl, kl_work_floats};
 use consim_core::imitation::optimise::MAX_ITERATIONS;
 use consim_core::imitation::{
@@ -741,9 +741,7 @@ pub unsafe extern "C" fn consim_imitation_optimise_reward(
     }
     // The world's own road, borrowed (a Features value would hold a ~1.9 KB copy of it, and
     // building one another); the same road and constants as `Features::new(wc)`.
-    let map = tri_core!(FeatureMap::new(FeatureConfig::with_speed_limit(
-        wc.speed_limit
-    )));
+    let map = tri_core!(FeatureMap::for_speed_limit(wc.speed_limit));
     // Element by element (lengths checked above; no `copy_from_slice` panic path for the
     // firmware's no-panic link proof).
     let mut wa = [0.0f32; FEATURES];

@@ -15,7 +15,7 @@ use crate::check::input;
 use crate::features::{per_step, step_arrays, sum};
 use crate::handle::{self, assert_layout, Object};
 use crate::status::consim_status_t::{self, *};
-use consim_core::features::{FeatureConfig, FeatureMap};
+use consim_core::features::FeatureMap;
 use consim_core::road::{Path, Piece, Road, MAX_BORDERS, MAX_LANES, MAX_PIECES};
 use core::ffi::c_void;
 
@@ -171,7 +171,7 @@ fn feature_map(c: &consim_road_config_t) -> Result<FeatureMap, consim_status_t> 
     if !c.lane_width.is_finite() || !c.speed_limit.is_finite() {
         return Err(CONSIM_STATUS_NON_FINITE);
     }
-    FeatureMap::new(FeatureConfig::with_speed_limit(c.speed_limit)).map_err(consim_status_t::from)
+    FeatureMap::for_speed_limit(c.speed_limit).map_err(consim_status_t::from)
 }
 
 /// Checks a whole C road description (nothing is built: each path is made and dropped).

@@ -158,6 +158,15 @@ impl FeatureMap {
         })
     }
 
+    /// The map of the default constants for the speed limit `v_max` (m/s) of a world's road
+    /// ([`FeatureConfig::with_speed_limit`]): the map of [`Features::new`].
+    ///
+    /// # Errors
+    /// As [`FeatureConfig::validate`] (e.g. a non-positive or non-finite `v_max`).
+    pub fn for_speed_limit(v_max: f32) -> Result<FeatureMap> {
+        FeatureMap::new(FeatureConfig::with_speed_limit(v_max))
+    }
+
     /// The constants.
     pub const fn config(&self) -> &FeatureConfig {
         &self.cfg
@@ -367,6 +376,19 @@ mod tests {
 
     fn feats(s: Scenario) -> Features {
         Features::new(&s.config()).unwrap()
+    }
+
+    /// The map a borrowed-road caller builds is the one `Features::new` holds, on every
+    /// scenario; a bad speed limit is refused.
+    #[test]
+    fn map_for_speed_limit_is_that_of_features_new() {
+        for s in Scenario::ALL {
+            let c = s.config();
+            let map = FeatureMap::for_speed_limit(c.speed_limit).unwrap();
+            assert_eq!(&map, feats(s).map());
+        }
+        assert!(FeatureMap::for_speed_limit(f32::NAN).is_err());
+        assert!(FeatureMap::for_speed_limit(0.0).is_err());
     }
 
     const FAR: State = State::new(1.0e4, 1.0e4, 0.0, 0.0);

@@ -13,7 +13,7 @@
 
 use super::adjoint::{control, interval_of};
 use super::synthesis::{NominalNpc, SynthesisConfig, MAX_VARIABLES};
-use crate::features::{FeatureConfig, FeatureMap, FEATURES};
+use crate::features::{FeatureMap, FEATURES};
 use crate::math::copy_prefix;
 use crate::rng::{Rng, StreamId};
 use crate::sim::vehicle::{step, ACTION_DIM, STATE_DIM};
@@ -91,7 +91,7 @@ pub fn sample_alternatives(
     }
     let start = *world.ego();
     start.validate()?;
-    let features = FeatureMap::new(FeatureConfig::with_speed_limit(wc.speed_limit))?;
+    let features = FeatureMap::for_speed_limit(wc.speed_limit)?;
     let k = c.intervals as usize;
     let (lo, hi) = (c.control_lower.to_array(), c.control_upper.to_array());
     let mut rng = Rng::stream(seed, StreamId::ALTERNATIVES);
@@ -165,7 +165,7 @@ mod tests {
         sample_alternatives(&w, &cfg, h, 7, &mut totals, Some(out)).unwrap();
         sample_alternatives(&w, &cfg, h, 7, &mut again, None).unwrap();
         assert_eq!(totals, again);
-        let fm = FeatureMap::new(FeatureConfig::with_speed_limit(w.config().speed_limit)).unwrap();
+        let fm = FeatureMap::for_speed_limit(w.config().speed_limit).unwrap();
         let p = w.config().vehicle;
         let (lo, hi) = (cfg.control_lower.to_array(), cfg.control_upper.to_array());
         let k = cfg.intervals as usize;

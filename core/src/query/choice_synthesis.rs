@@ -41,7 +41,7 @@ use super::synthesis::{
     decision_box, search, simulate_npc, write_trajectory, SearchScratch, SynthesisConfig,
     MAX_INTERVALS,
 };
-use crate::features::{FeatureConfig, FeatureMap, FEATURES};
+use crate::features::{FeatureMap, FEATURES};
 use crate::optim::{MultiStartReport, Objective};
 use crate::reward::{SampleSet, MAX_CHOICE, MAX_DIM};
 use crate::road::Road;
@@ -350,7 +350,7 @@ fn prepare_in<'w, 's>(
     ego.validate()?;
     let i = cfg.intervals as usize;
     let n = STATE_DIM + ACTION_DIM * i * options;
-    let features = FeatureMap::new(FeatureConfig::with_speed_limit(wc.speed_limit))?;
+    let features = FeatureMap::for_speed_limit(wc.speed_limit)?;
     let (steps, npc, phis) = work.split(options, h)?;
     let start = decision_box(cfg, &ego, n, lower, upper);
     simulate_npc(world, &start, npc)?;

@@ -74,7 +74,7 @@ use super::psi_gradient::{
     JointScratch,
 };
 use super::MAX_JOINT_SEGMENTS;
-use crate::features::{FeatureConfig, FeatureMap, TrajectoryView, FEATURES};
+use crate::features::{FeatureMap, TrajectoryView, FEATURES};
 use crate::optim::{
     multistart_in, Lbfgs, LbfgsConfig, MultiStartConfig, MultiStartReport, Objective,
 };
@@ -790,7 +790,7 @@ fn prepare_in<'w, 's>(
     let k = cfg.intervals as usize;
     let n = STATE_DIM + 2 * ACTION_DIM * k;
     let start = decision_box(cfg, &ego, n, lower, upper);
-    let features = FeatureMap::new(FeatureConfig::with_speed_limit(wc.speed_limit))?;
+    let features = FeatureMap::for_speed_limit(wc.speed_limit)?;
     let (steps_a, steps_b, npc, psi_buf) = work.split(h)?;
     simulate_npc(world, &start, npc)?;
     Ok((
