@@ -511,6 +511,50 @@ pub(crate) struct Packed<'t> {
     dim: usize,
 }
 
+/// The four C arrays of packed candidates as the caller gave them, read by
+/// [`PackedArrays::read`] and checked against each other by [`PackedArrays::packed`].
+#[derive(Clone, Copy)]
+pub(crate) struct PackedArrays<'t> {
+    states: &'t [f32],
+    actions: &'t [f32],
+    features: &'t [f32],
+    lengths: &'t [u32],
+}
+
+impl<'t> PackedArrays<'t> {
+    /// Reads `states`, `actions`, `features` (floats) and `lengths` (`n` counts), in that
+    /// order (the first NULL, misaligned or oversized one gives its status).
+    ///
+    /// # Safety
+    /// Each pointer NULL or valid for reading its length of elements for `'t`.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) unsafe fn read(
+        states: *const f32,
+        states_len: usize,
+        actions: *const f32,
+        actions_len: usize,
+        features: *const f32,
+        features_len: usize,
+        lengths: *const u32,
+        n: usize,
+    ) -> Result<Self, consim_status_t> {
+        // SAFETY: each pointer with its length, forwarded from this function's contract.
+        unsafe {
+            Ok(PackedArrays {
+                states: input(states, states_len)?,
+                actions: input(actions, actions_len)?,
+                features: input(features, features_len)?,
+                lengths: input(lengths, n)?,
+            })
+        }
+    }
+
+    /// The packed trajectories of `dim` features per step ([`Packed::new`]).
+    pub(crate) fn packed(self, dim: usize) -> Result<Packed<'t>, consim_status_t> {
+        Packed::new(self.states, self.actions, self.features, self.lengths, dim)
+    }
+}
+
 impl<'t> Packed<'t> {
     /// Checks that the array lengths are the sums the lengths imply.
     pub(crate) fn new(
@@ -595,15 +639,17 @@ pub unsafe extern "C" fn consim_learner_next_query_from_candidates(
     out_second: *mut u32,
 ) -> consim_status_t {
     // SAFETY: forwarded from this function's contract.
-    let (s, a, f, lens) = tri!(unsafe {
-        (|| {
-            Ok((
-                input(states, states_len)?,
-                input(actions, actions_len)?,
-                input(features, features_len)?,
-                input(lengths, n)?,
-            ))
-        })()
+    let arrays = tri!(unsafe {
+        PackedArrays::read(
+            states,
+            states_len,
+            actions,
+            actions_len,
+            features,
+            features_len,
+            lengths,
+            n,
+        )
     });
     // SAFETY: as above.
     let o1 = tri!(unsafe { Out::new(out_first) });
@@ -618,7 +664,7 @@ pub unsafe extern "C" fn consim_learner_next_query_from_candidates(
             if n > CONSIM_LEARNER_MAX_CANDIDATES {
                 return Err(CONSIM_STATUS_CAPACITY_EXCEEDED);
             }
-            let p = Packed::new(s, a, f, lens, l.config().dim())?;
+            let p = arrays.packed(l.config().dim())?;
             l.next_query_from_candidates_with(n, |i| p.view(i))
                 .map_err(consim_status_t::from)
         })
@@ -1068,17 +1114,20 @@ pub unsafe extern "C" fn consim_learner_answer_choice(
     order_len: usize,
 ) -> consim_status_t {
     // SAFETY: forwarded from this function's contract.
-    let (s, a, f, lens, ord) = tri!(unsafe {
-        (|| {
-            Ok((
-                input(states, states_len)?,
-                input(actions, actions_len)?,
-                input(features, features_len)?,
-                input(lengths, k)?,
-                input(order, order_len)?,
-            ))
-        })()
+    let arrays = tri!(unsafe {
+        PackedArrays::read(
+            states,
+            states_len,
+            actions,
+            actions_len,
+            features,
+            features_len,
+            lengths,
+            k,
+        )
     });
+    // SAFETY: as above.
+    let ord = tri!(unsafe { input(order, order_len) });
     if k > MAX_CHOICE || order_len > MAX_CHOICE {
         return CONSIM_STATUS_CAPACITY_EXCEEDED;
     }
@@ -1093,7 +1142,7 @@ pub unsafe extern "C" fn consim_learner_answer_choice(
     // SAFETY: forwarded.
     tri!(unsafe {
         with_learner(learner, |l| {
-            let p = Packed::new(s, a, f, lens, l.config().dim())?;
+            let p = arrays.packed(l.config().dim())?;
             with_views(&p, k, |v| {
                 l.answer_choice(v, idx).map_err(consim_status_t::from)
             })
@@ -1134,15 +1183,17 @@ pub unsafe extern "C" fn consim_learner_demonstrate(
     beta_d: f32,
 ) -> consim_status_t {
     // SAFETY: forwarded from this function's contract.
-    let (s, a, f, lens) = tri!(unsafe {
-        (|| {
-            Ok((
-                input(states, states_len)?,
-                input(actions, actions_len)?,
-                input(features, features_len)?,
-                input(lengths, n)?,
-            ))
-        })()
+    let arrays = tri!(unsafe {
+        PackedArrays::read(
+            states,
+            states_len,
+            actions,
+            actions_len,
+            features,
+            features_len,
+            lengths,
+            n,
+        )
     });
     if n > MAX_CHOICE {
         return CONSIM_STATUS_CAPACITY_EXCEEDED;
@@ -1153,7 +1204,7 @@ pub unsafe extern "C" fn consim_learner_demonstrate(
     // SAFETY: forwarded.
     tri!(unsafe {
         with_learner(learner, |l| {
-            let p = Packed::new(s, a, f, lens, l.config().dim())?;
+            let p = arrays.packed(l.config().dim())?;
             with_views(&p, n, |v| match v.split_first() {
                 Some((demo, alts)) => l
                     .demonstrate(demo, alts, beta_d)

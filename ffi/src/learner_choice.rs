@@ -14,7 +14,7 @@
 //! [`consim_core::learn::Learner::batch_from_candidates`]).
 
 use crate::check::{input, optional_output, output, Out};
-use crate::learner::{consim_learner_t, with_learner, with_views, Packed};
+use crate::learner::{consim_learner_t, with_learner, with_views, Packed, PackedArrays};
 use crate::status::consim_status_t::{self, *};
 use crate::world::consim_world_t;
 use consim_core::learn::Learner;
@@ -253,15 +253,17 @@ pub unsafe extern "C" fn consim_learner_choice_segment(
     out_information: *mut f32,
 ) -> consim_status_t {
     // SAFETY: forwarded from this function's contract.
-    let (s, a, f, lens) = tri!(unsafe {
-        (|| {
-            Ok((
-                input(states, states_len)?,
-                input(actions, actions_len)?,
-                input(features, features_len)?,
-                input(lengths, k)?,
-            ))
-        })()
+    let arrays = tri!(unsafe {
+        PackedArrays::read(
+            states,
+            states_len,
+            actions,
+            actions_len,
+            features,
+            features_len,
+            lengths,
+            k,
+        )
     });
     // SAFETY: forwarded.
     let work: &mut [u32] = match tri!(unsafe { optional_output(work, work_len) }) {
@@ -285,7 +287,7 @@ pub unsafe extern "C" fn consim_learner_choice_segment(
     // SAFETY: forwarded.
     let seg = tri!(unsafe {
         with_learner(learner, |l| {
-            let p = Packed::new(s, a, f, lens, l.config().dim())?;
+            let p = arrays.packed(l.config().dim())?;
             with_views(&p, k, |v| {
                 l.choice_segment(v, work, ends)
                     .map_err(consim_status_t::from)
@@ -449,15 +451,17 @@ pub unsafe extern "C" fn consim_learner_choice_from_candidates(
 ) -> consim_status_t {
     let kind = tri!(crate::choice::kind_of(kind));
     // SAFETY: forwarded from this function's contract.
-    let (s, a, f, lens) = tri!(unsafe {
-        (|| {
-            Ok((
-                input(states, states_len)?,
-                input(actions, actions_len)?,
-                input(features, features_len)?,
-                input(lengths, n)?,
-            ))
-        })()
+    let arrays = tri!(unsafe {
+        PackedArrays::read(
+            states,
+            states_len,
+            actions,
+            actions_len,
+            features,
+            features_len,
+            lengths,
+            n,
+        )
     });
     // SAFETY: forwarded.
     let oi = tri!(unsafe { output(out_indices, out_len) });
@@ -470,7 +474,7 @@ pub unsafe extern "C" fn consim_learner_choice_from_candidates(
     // SAFETY: forwarded.
     let v = tri!(unsafe {
         with_learner(learner, |l| {
-            let p = Packed::new(s, a, f, lens, l.config().dim())?;
+            let p = arrays.packed(l.config().dim())?;
             let c = chosen.get_mut(..out_len).unwrap_or(&mut []);
             l.choice_from_candidates(n, |i| p.view(i), kind, c)
                 .map_err(consim_status_t::from)
@@ -533,15 +537,17 @@ pub unsafe extern "C" fn consim_learner_batch_from_candidates(
 ) -> consim_status_t {
     let rule = tri!(crate::choice::batch_rule_of(method));
     // SAFETY: forwarded from this function's contract.
-    let (s, a, f, lens) = tri!(unsafe {
-        (|| {
-            Ok((
-                input(states, states_len)?,
-                input(actions, actions_len)?,
-                input(features, features_len)?,
-                input(lengths, n)?,
-            ))
-        })()
+    let arrays = tri!(unsafe {
+        PackedArrays::read(
+            states,
+            states_len,
+            actions,
+            actions_len,
+            features,
+            features_len,
+            lengths,
+            n,
+        )
     });
     // SAFETY: forwarded.
     let o1 = tri!(unsafe { output(out_first, out_len) });
@@ -557,7 +563,7 @@ pub unsafe extern "C" fn consim_learner_batch_from_candidates(
     // SAFETY: forwarded.
     let v = tri!(unsafe {
         with_learner(learner, |l| {
-            let p = Packed::new(s, a, f, lens, l.config().dim())?;
+            let p = arrays.packed(l.config().dim())?;
             let b = out_len.min(MAX_JOINT_SEGMENTS);
             let (f1, f2) = (&mut first[..b], &mut second[..b]);
             l.batch_from_candidates(n, |i| p.view(i), rule, f1, f2)

@@ -205,8 +205,8 @@ pub fn dpp_pairs(
 }
 
 /// The joint information of the answers to the pair queries `(first[k], second[k])` (at
-/// most [`MAX_JOINT_SEGMENTS`]; eq. 5.12, nats, at least 0). Not inlined (issue 20): its queries'
-/// array is on the stack only while it runs, not while [`dpp_map`] does.
+/// most [`MAX_JOINT_SEGMENTS`]; eq. 5.12, nats, at least 0). Not inlined (issue 20): its
+/// queries' array is on the stack only while it runs, not while [`dpp_map`] does.
 #[inline(never)]
 fn batch_information(
     set: &SampleSet<'_>,
@@ -235,8 +235,8 @@ fn batch_information(
 /// The two stages of [`dpp_pairs`] after its checks (`d` the features' width; `(n,
 /// total_pairs, cap)`: candidates, their pairs, pairs scored): the pool of the most
 /// informative pairs and the greedy MAP over it; writes the `b = first.len()` pairs
-/// `(first[k], second[k])` in the order picked (only on success). Not inlined (issue 20): its frame (the pool, its qualities and the Cholesky
-/// factor, about 2 KB) returns before [`batch_information`], whose 2 KiB of arrays would
+/// `(first[k], second[k])` in the order picked (only on success). Not inlined (issue 20):
+/// its frame (the pool, its qualities and the Cholesky factor, about 2 KB) returns before [`batch_information`], whose 2 KiB of arrays would
 /// otherwise sit below it on the stack.
 #[inline(never)]
 fn dpp_map(

@@ -275,8 +275,8 @@ impl GridConfig {
     /// Checks every documented range.
     ///
     /// # Errors
-    /// [`Error::InvalidArgument`] for a value out of range or a model without cells
-    /// ([`UserModel::Summing`], a known γ outside [`GAMMAS`]);
+    /// [`Error::InvalidArgument`] for a value out of range or [`UserModel::Summing`] (the
+    /// model without cells);
     /// [`Error::CapacityExceeded`] if the footprint overflows.
     pub fn validate(&self) -> Result<()> {
         let ok = self.model.cells().is_some()

@@ -28,8 +28,9 @@ use crate::{Error, Result};
 /// overwritten; on error they are unspecified): for `k = 2` exactly
 /// [`super::segment_pair`]`(option(0), option(1), …)`.
 ///
-/// `work` as for [`super::segment_pair`] (`work_len(n, cfg.min_length)` words). Stack: `seg` is the caller's, and the call holds one more segmentation
-/// (the pair `(0, c)`'s) while a pair is segmented; the union of the cut points is made in
+/// `work` as for [`super::segment_pair`] (`work_len(n, cfg.min_length)` words). Stack:
+/// `seg` is the caller's, and the call holds one more segmentation (the pair `(0, c)`'s)
+/// while a pair is segmented; the union of the cut points is made in
 /// a frame of its own ([`refine`]), so its ends array is never on the stack beside the pair
 /// segmentation's frames (issue 20: the learner's segmented K-way question within 4 KB).
 ///
